@@ -1,0 +1,161 @@
+"""Camera math shared by the preview, the CPU reference, Cycles and Mitsuba.
+
+A Camera is a camera-to-world matrix (Blender's convention: the camera looks
+along its local -Z with +Y up) and an OpenGL projection matrix (clip space
+from camera space, NDC in [-1, 1]^3), plus the image size in pixels.
+Pixel coordinates are continuous, origin at the top-left corner of the
+image, x to the right, y down; pixel (c, r) has its centre at (c + 1/2, r + 1/2).
+Images are arrays (height, width, channels) with row 0 at the top.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import VolVizError
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Camera-to-world 4x4 for a camera at ``eye`` looking at ``target``."""
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    back = eye - target
+    if np.linalg.norm(back) == 0:
+        raise VolVizError("camera eye and target coincide", element="camera")
+    back /= np.linalg.norm(back)
+    right = np.cross(up, back)
+    if np.linalg.norm(right) < 1e-12:
+        raise VolVizError("camera up vector is parallel to the view direction", element="camera")
+    right /= np.linalg.norm(right)
+    true_up = np.cross(back, right)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, back, eye
+    return m
+
+
+def perspective_matrix(fov_x: float, aspect: float, clip_start: float, clip_end: float,
+                       shift=(0.0, 0.0)) -> np.ndarray:
+    """OpenGL projection with horizontal field of view ``fov_x`` (radians).
+
+    aspect : width / height. shift : lens shift in NDC units (x, y).
+    """
+    sx = 1.0 / math.tan(fov_x / 2.0)
+    n, f = clip_start, clip_end
+    return np.array([
+        [sx, 0.0, shift[0], 0.0],
+        [0.0, sx * aspect, shift[1], 0.0],
+        [0.0, 0.0, -(f + n) / (f - n), -2.0 * f * n / (f - n)],
+        [0.0, 0.0, -1.0, 0.0],
+    ])
+
+
+def orthographic_matrix(width: float, aspect: float, clip_start: float, clip_end: float,
+                        shift=(0.0, 0.0)) -> np.ndarray:
+    """OpenGL orthographic projection showing ``width`` world units across."""
+    n, f = clip_start, clip_end
+    height = width / aspect
+    return np.array([
+        [2.0 / width, 0.0, 0.0, shift[0]],
+        [0.0, 2.0 / height, 0.0, shift[1]],
+        [0.0, 0.0, -2.0 / (f - n), -(f + n) / (f - n)],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+
+
+@dataclass(frozen=True)
+class Camera:
+    """camera_to_world : (4, 4) float64; projection : (4, 4) float64 OpenGL;
+    width, height : image size in pixels."""
+
+    camera_to_world: np.ndarray
+    projection: np.ndarray
+    width: int
+    height: int
+
+    def __post_init__(self):
+        for name in ("camera_to_world", "projection"):
+            m = np.asarray(getattr(self, name), dtype=np.float64)
+            if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+                raise VolVizError(f"{name} must be a finite 4x4 matrix", element="camera")
+            object.__setattr__(self, name, m)
+        if self.width < 1 or self.height < 1:
+            raise VolVizError(f"image size must be >= 1x1, got {self.width}x{self.height}", element="camera")
+
+    @classmethod
+    def perspective(cls, camera_to_world, width, height, fov_x, clip_start=0.01, clip_end=1000.0):
+        return cls(camera_to_world, perspective_matrix(fov_x, width / height, clip_start, clip_end),
+                   width, height)
+
+    @classmethod
+    def orthographic(cls, camera_to_world, width, height, ortho_width, clip_start=0.01, clip_end=1000.0):
+        return cls(camera_to_world, orthographic_matrix(ortho_width, width / height, clip_start, clip_end),
+                   width, height)
+
+    @property
+    def is_orthographic(self) -> bool:
+        return self.projection[3, 3] == 1.0
+
+    @property
+    def fov_x(self) -> float:
+        """Horizontal field of view (radians) of a perspective camera."""
+        return 2.0 * math.atan(1.0 / self.projection[0, 0])
+
+    @property
+    def ortho_width(self) -> float:
+        return 2.0 / self.projection[0, 0]
+
+    @property
+    def view_matrix(self) -> np.ndarray:
+        return np.linalg.inv(self.camera_to_world)
+
+    @property
+    def view_projection(self) -> np.ndarray:
+        return self.projection @ self.view_matrix
+
+    def pixel_to_ndc(self, px, py):
+        return 2.0 * np.asarray(px) / self.width - 1.0, 1.0 - 2.0 * np.asarray(py) / self.height
+
+    def project(self, points) -> np.ndarray:
+        """(N, 2) pixel coordinates of (N, 3) world points."""
+        pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        clip = np.c_[pts, np.ones(len(pts))] @ self.view_projection.T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        return np.c_[(ndc[:, 0] + 1.0) * self.width / 2.0, (1.0 - ndc[:, 1]) * self.height / 2.0]
+
+    def rays(self, px, py) -> tuple[np.ndarray, np.ndarray]:
+        """World rays through pixel positions (arrays of equal shape).
+
+        Returns origins on the near clip plane and unit directions, each (..., 3).
+        """
+        nx, ny = self.pixel_to_ndc(px, py)
+        inv = np.linalg.inv(self.view_projection)
+        shape = np.shape(nx)
+        nx, ny = np.ravel(nx), np.ravel(ny)
+        near = np.c_[nx, ny, -np.ones_like(nx), np.ones_like(nx)] @ inv.T
+        far = np.c_[nx, ny, np.ones_like(nx), np.ones_like(nx)] @ inv.T
+        near = near[:, :3] / near[:, 3:4]
+        far = far[:, :3] / far[:, 3:4]
+        d = far - near
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        return near.reshape(*shape, 3), d.reshape(*shape, 3)
+
+    def pixel_centre_rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rays through every pixel centre, each (height, width, 3), row 0 at the top."""
+        py, px = np.mgrid[0:self.height, 0:self.width] + 0.5
+        return self.rays(px, py)
+
+
+def frame_points(points, width: int, height: int, direction=(1.0, -1.3, 0.8), fov_x=math.radians(40.0),
+                 up=(0.0, 0.0, 1.0)) -> Camera:
+    """A perspective camera looking along ``-direction`` that fits every point in view."""
+    pts = np.asarray(points, dtype=np.float64)
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    radius = float(np.linalg.norm(pts - centre, axis=1).max()) or 1.0
+    fov_y = 2.0 * math.atan(math.tan(fov_x / 2.0) * height / width)
+    distance = radius / math.sin(min(fov_x, fov_y) / 2.0)
+    d = np.asarray(direction, dtype=np.float64)
+    eye = centre + distance * d / np.linalg.norm(d)
+    return Camera.perspective(look_at(eye, centre, up), width, height, fov_x,
+                              clip_start=max(1e-4, (distance - radius) * 0.5), clip_end=(distance + radius) * 2.0)

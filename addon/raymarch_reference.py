@@ -1,0 +1,102 @@
+"""CPU reference for the preview's emission-absorption integral.
+
+Slow and obviously correct, written independently of the GLSL ray-marcher:
+float64 throughout, rays intersected with the volume box in index space,
+each ray's inside segment cut into ``M`` equal pieces (midpoint rule, so the
+last piece is never a partial step), trilinear sampling by
+``scipy.ndimage.map_coordinates`` with edge clamping, post-classification.
+
+The integral, for colour c(s) and extinction sigma(s) along the ray:
+``C = int c sigma exp(-int_0^s sigma) ds`` and ``alpha = 1 - exp(-int sigma)``,
+each piece integrated exactly for piecewise-constant c and sigma.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from .camera import Camera
+from .opacity import opacity_from_optical_depth
+from .transfer_function import TransferFunction
+from .volume import Volume
+
+
+def ray_box_interval(origins, directions, lo, hi):
+    """Slab test. origins, directions : (N, 3); lo, hi : (3,) box corners.
+
+    Returns (t_enter, t_exit), each (N,), with t_enter clamped to >= 0;
+    rays that miss have t_exit <= t_enter. Axis-parallel directions are
+    handled without dividing by zero.
+    """
+    o = np.asarray(origins, dtype=np.float64)
+    d = np.asarray(directions, dtype=np.float64)
+    t_enter = np.zeros(len(o))
+    t_exit = np.full(len(o), np.inf)
+    for axis in range(3):
+        da, oa = d[:, axis], o[:, axis]
+        parallel = np.abs(da) < 1e-300
+        outside = parallel & ((oa < lo[axis]) | (oa > hi[axis]))
+        safe = np.where(parallel, 1.0, da)
+        t0 = (lo[axis] - oa) / safe
+        t1 = (hi[axis] - oa) / safe
+        near = np.where(parallel, -np.inf, np.minimum(t0, t1))
+        far = np.where(parallel, np.inf, np.maximum(t0, t1))
+        t_enter = np.maximum(t_enter, near)
+        t_exit = np.minimum(t_exit, far)
+        t_exit = np.where(outside, -np.inf, t_exit)
+    return t_enter, t_exit
+
+
+def integrate_emission_absorption(volume: Volume, tf: TransferFunction, camera: Camera,
+                                  max_step: float | None = None) -> np.ndarray:
+    """Reference image (height, width, 4) float64: premultiplied RGB and alpha.
+
+    max_step : longest piece in world units (default: 1/8 of the smallest voxel).
+    """
+    if max_step is None:
+        max_step = min(volume.voxel_size) / 8.0
+    origins, dirs = camera.pixel_centre_rays()
+    h, w = origins.shape[:2]
+    origins, dirs = origins.reshape(-1, 3), dirs.reshape(-1, 3)
+
+    # Work in index space: the affine's inverse maps world rays to index rays;
+    # the world length of a unit index-space step along each ray is recovered
+    # from the linear part.
+    world_to_index = np.linalg.inv(volume.index_to_world)
+    o_idx = origins @ world_to_index[:3, :3].T + world_to_index[:3, 3]
+    d_idx = dirs @ world_to_index[:3, :3].T
+    world_per_index = 1.0 / np.linalg.norm(d_idx, axis=1)
+    d_idx = d_idx * world_per_index[:, None]
+
+    n = np.asarray(volume.shape, dtype=np.float64)
+    t0, t1 = ray_box_interval(o_idx, d_idx, np.full(3, -0.5), n - 0.5)
+    hit = t1 > t0
+    length_idx = np.where(hit, t1 - t0, 0.0)
+    length_world = length_idx * world_per_index
+    pieces = max(1, int(np.ceil(length_world.max(initial=0.0) / max_step)))
+
+    rgb = np.zeros((len(o_idx), 3))
+    log_t = np.zeros(len(o_idx))  # log transmittance so far
+    data = volume.data.astype(np.float64)
+    idx = np.flatnonzero(hit)
+    piece_idx = length_idx[idx] / pieces
+    piece_world = length_world[idx] / pieces
+    for m in range(pieces):
+        t_mid = t0[idx] + (m + 0.5) * piece_idx
+        p = o_idx[idx] + t_mid[:, None] * d_idx[idx]
+        values = map_coordinates(data, p.T, order=1, mode="nearest")
+        color, sigma = tf.classify(values)
+        tau = sigma * piece_world
+        weight = np.exp(log_t[idx]) * opacity_from_optical_depth(tau)
+        rgb[idx] += weight[:, None] * color
+        log_t[idx] -= tau
+    image = np.empty((len(o_idx), 4))
+    image[:, :3] = rgb
+    image[:, 3] = -np.expm1(log_t)
+    return image.reshape(h, w, 4)
+
+
+def homogeneous_slab_radiance(color, sigma: float, length: float) -> np.ndarray:
+    """Analytic emission-absorption through a homogeneous slab: ``c (1 - exp(-sigma L))``."""
+    return np.asarray(color, dtype=np.float64) * opacity_from_optical_depth(sigma * length)

@@ -1,0 +1,145 @@
+"""The Volume type: a dense scalar grid with its index-to-world transform.
+
+Conventions (shared by every stage, see ../shared/design.md):
+
+* ``data[i, j, k]`` is indexed x, y, z (the order ``openvdb.copyFromArray``
+  takes) and holds the sample at grid vertex (i, j, k).
+* ``index_to_world`` is a 4x4 affine in column-vector convention:
+  ``world = index_to_world @ (i, j, k, 1)``.
+* Voxel (i, j, k) is the cell ``[i - 1/2, i + 1/2] x ...`` around its sample,
+  so the volume covers index space ``[-1/2, n - 1/2]`` on each axis. GPU
+  textures, Cycles (through OpenVDB) and Mitsuba's ``gridvolume`` all place
+  texel centres there; ``unit_box_to_world`` maps the texture cube
+  ``[0, 1]^3`` onto that box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import VolVizError
+
+
+def affine_from_voxel_size(voxel_size, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Axis-aligned index-to-world affine.
+
+    voxel_size : float or (3,) floats, world units per voxel along x, y, z
+    origin : (3,) world position of voxel (0, 0, 0)'s sample
+    """
+    size = np.broadcast_to(np.asarray(voxel_size, dtype=np.float64), (3,))
+    if not np.all(np.isfinite(size)) or np.any(size <= 0):
+        raise VolVizError(f"voxel size must be finite and > 0, got {tuple(size)}", element="voxel size")
+    affine = np.diag([*size, 1.0])
+    affine[:3, 3] = np.asarray(origin, dtype=np.float64)
+    return affine
+
+
+def first_nonfinite_index(data: np.ndarray):
+    """Index tuple of the first NaN/Inf in ``data``, or None when all are finite."""
+    bad = ~np.isfinite(data)
+    if not bad.any():
+        return None
+    return tuple(int(v) for v in np.argwhere(bad)[0])
+
+
+@dataclass(frozen=True)
+class GridStats:
+    """Summary of one grid, as printed by ``volviz info`` and ``--json``."""
+
+    name: str
+    shape: tuple[int, int, int]
+    voxel_size: tuple[float, float, float]
+    index_to_world: tuple[tuple[float, ...], ...]
+    min: float
+    max: float
+    sum: float
+    active_voxels: int
+
+    def as_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "shape": list(self.shape),
+            "voxel_size": list(self.voxel_size),
+            "index_to_world": [list(row) for row in self.index_to_world],
+            "min": self.min,
+            "max": self.max,
+            "sum": self.sum,
+            "active_voxels": self.active_voxels,
+        }
+
+
+@dataclass(frozen=True)
+class Volume:
+    """A dense scalar field on a regular grid.
+
+    data : (nx, ny, nz) float32, indexed [i, j, k] = x, y, z, finite
+    index_to_world : (4, 4) float64 affine, column-vector convention
+    field_name : the quantity held ("density", "temperature", ...)
+    units : its unit, free text ("" when unknown)
+    """
+
+    data: np.ndarray
+    index_to_world: np.ndarray
+    field_name: str = "density"
+    units: str = ""
+    active: np.ndarray | None = field(default=None, compare=False)
+
+    def __post_init__(self):
+        data = np.asarray(self.data)
+        if data.ndim != 3 or min(data.shape) < 1:
+            raise VolVizError(f"a volume needs a 3D array with every axis >= 1, got shape {data.shape}",
+                              element=self.field_name)
+        data = np.ascontiguousarray(data, dtype=np.float32)
+        bad = first_nonfinite_index(data)
+        if bad is not None:
+            raise VolVizError(f"value {data[bad]} at voxel {bad} is not finite", element=self.field_name)
+        affine = np.asarray(self.index_to_world, dtype=np.float64)
+        if affine.shape != (4, 4) or not np.all(np.isfinite(affine)):
+            raise VolVizError("index_to_world must be a finite 4x4 matrix", element=self.field_name)
+        if not np.allclose(affine[3], (0, 0, 0, 1)) or abs(np.linalg.det(affine[:3, :3])) < 1e-300:
+            raise VolVizError("index_to_world must be an invertible affine (last row 0 0 0 1)",
+                              element=self.field_name)
+        object.__setattr__(self, "data", data)
+        object.__setattr__(self, "index_to_world", affine)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(int(n) for n in self.data.shape)
+
+    @property
+    def voxel_size(self) -> tuple[float, float, float]:
+        """World length of one voxel step along i, j and k."""
+        return tuple(float(v) for v in np.linalg.norm(self.index_to_world[:3, :3], axis=0))
+
+    def unit_box_to_world(self) -> np.ndarray:
+        """4x4 taking texture coordinates [0, 1]^3 to world (texel centres at (i + 1/2) / n)."""
+        n = np.asarray(self.shape, dtype=np.float64)
+        tex_to_index = np.diag([*n, 1.0])
+        tex_to_index[:3, 3] = -0.5
+        return self.index_to_world @ tex_to_index
+
+    def world_corners(self) -> np.ndarray:
+        """(8, 3) world positions of the corners of the volume's box."""
+        cube = np.array([[x, y, z, 1.0] for x in (0, 1) for y in (0, 1) for z in (0, 1)])
+        return (cube @ self.unit_box_to_world().T)[:, :3]
+
+    def index_to_world_points(self, ijk) -> np.ndarray:
+        """(N, 3) world positions of (N, 3) (possibly fractional) index coordinates."""
+        ijk = np.atleast_2d(np.asarray(ijk, dtype=np.float64))
+        return ijk @ self.index_to_world[:3, :3].T + self.index_to_world[:3, 3]
+
+    def stats(self) -> GridStats:
+        data = self.data
+        active = int(np.count_nonzero(data)) if self.active is None else int(np.count_nonzero(self.active))
+        return GridStats(
+            name=self.field_name,
+            shape=self.shape,
+            voxel_size=self.voxel_size,
+            index_to_world=tuple(tuple(float(v) for v in row) for row in self.index_to_world),
+            min=float(data.min()),
+            max=float(data.max()),
+            sum=float(data.sum(dtype=np.float64)),
+            active_voxels=active,
+        )

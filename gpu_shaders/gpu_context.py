@@ -1,0 +1,72 @@
+"""Start the GPU module in background Blender and say what it runs on."""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+from dataclasses import dataclass
+
+from ..addon.errors import VolVizError
+
+# Shared libraries the headless OpenGL backend loads through EGL.
+EGL_LIBRARIES = ("libEGL.so.1", "libGL.so.1", "libgbm.so.1")
+
+
+@dataclass(frozen=True)
+class GPUInfo:
+    renderer: str
+    vendor: str
+    version: str
+    backend: str
+
+    def as_dict(self) -> dict:
+        return {"renderer": self.renderer, "vendor": self.vendor, "version": self.version,
+                "backend": self.backend}
+
+
+def _missing_libraries() -> list[str]:
+    missing = []
+    for name in EGL_LIBRARIES:
+        try:
+            ctypes.CDLL(name)
+        except OSError:
+            missing.append(name)
+    return missing
+
+
+def _info() -> GPUInfo:
+    import gpu
+
+    return GPUInfo(gpu.platform.renderer_get(), gpu.platform.vendor_get(), gpu.platform.version_get(),
+                   gpu.platform.backend_type_get())
+
+
+def init_gpu() -> GPUInfo:
+    """Initialise ``gpu`` for background use (once) and describe the device.
+
+    Raises VolVizError saying why when the GPU cannot start: missing EGL
+    libraries (with the Debian packages that provide them), or the driver's
+    own refusal.
+    """
+    import bpy
+    import gpu
+
+    try:
+        return _info()
+    except SystemError:
+        pass  # not initialised yet
+    if not bpy.app.background:
+        return _info()
+    missing = _missing_libraries()
+    if missing:
+        raise VolVizError(
+            f"cannot start the GPU: {', '.join(missing)} not found "
+            "(install Debian's libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1)",
+            element="gpu")
+    try:
+        gpu.init()
+        return _info()
+    except Exception as err:  # the backend reports driver failures as several types
+        raise VolVizError(f"cannot start the GPU: the driver refused ({type(err).__name__}: {err}); "
+                          "check that Mesa's EGL driver works (EGL_PLATFORM=surfaceless)",
+                          element="gpu") from err

@@ -1,0 +1,1 @@
+"""Blender operators and the Python API behind them (imports bpy)."""

@@ -1,0 +1,78 @@
+"""Final frames with Cycles on the CPU, set up for comparison with Mitsuba.
+
+Defaults that would make a comparison meaningless are pinned: Standard view
+transform, linear 32-bit EXR output, no adaptive sampling, no denoiser, the
+narrowest pixel filter, a fixed seed.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..addon.effects import Effects
+
+# Cycles' smallest pixel filter width (pixels); close to Mitsuba's box filter.
+NARROWEST_FILTER = 0.01
+
+
+@dataclass(frozen=True)
+class CyclesSettings:
+    samples: int = 64
+    seed: int = 0
+    threads: int = 0  # 0 = all cores
+
+
+def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
+    scene.render.engine = "CYCLES"
+    cycles = scene.cycles
+    cycles.device = "CPU"
+    cycles.samples = settings.samples
+    cycles.seed = settings.seed
+    cycles.use_adaptive_sampling = False
+    cycles.use_denoising = False
+    cycles.volume_bounces = effects.cycles_volume_bounces
+    cycles.max_bounces = max(effects.cycles_volume_bounces + 1, 1)
+    cycles.transparent_max_bounces = 8
+    cycles.sample_clamp_direct = 0.0
+    cycles.sample_clamp_indirect = 0.0
+    cycles.pixel_filter_type = "BOX"
+    cycles.filter_width = NARROWEST_FILTER
+    scene.render.film_transparent = False
+    scene.render.threads_mode = "FIXED" if settings.threads else "AUTO"
+    if settings.threads:
+        scene.render.threads = settings.threads
+    view = scene.view_settings
+    view.view_transform = "Standard"
+    view.look = "None"
+    view.exposure = 0.0
+    view.gamma = 1.0
+    image = scene.render.image_settings
+    image.file_format = "OPEN_EXR"
+    image.color_depth = "32"
+    image.exr_codec = "ZIP"
+
+
+def render_cycles(scene) -> np.ndarray:
+    """Render the scene camera's view: (height, width, 4) float32 linear RGBA, row 0 at the top."""
+    import bpy
+
+    with tempfile.TemporaryDirectory(prefix="volviz-cycles-") as tmp:
+        path = Path(tmp) / "frame.exr"
+        previous = scene.render.filepath
+        scene.render.filepath = str(path)
+        try:
+            bpy.ops.render.render(write_still=True, scene=scene.name)
+        finally:
+            scene.render.filepath = previous
+        image = bpy.data.images.load(str(path))
+        try:
+            w, h = image.size
+            pixels = np.empty(w * h * 4, dtype=np.float32)
+            image.pixels.foreach_get(pixels)
+        finally:
+            bpy.data.images.remove(image)
+    return np.ascontiguousarray(pixels.reshape(h, w, 4)[::-1])

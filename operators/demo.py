@@ -1,0 +1,145 @@
+"""The end-to-end slice that ``make demo`` runs.
+
+An analytic field is written as .npy, imported (OpenVDB file + Volume object
++ TF material), rendered with the GPU preview, checked against the CPU
+reference integral, rendered with Cycles and with Mitsuba 3 from the same
+scene, and written to a folder with a side-by-side picture and a report.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..addon.analytic_fields import gaussian_blobs
+from ..addon.camera import frame_points
+from ..addon.preview_settings import PreviewSettings
+from ..addon.progress import ProgressBar
+from ..addon.raymarch_reference import integrate_emission_absorption
+from ..gpu_shaders.gpu_context import init_gpu
+from ..reference import image_metrics
+from ..reference.mitsuba_render import render_mitsuba
+from ..reference.mitsuba_scene import ReferenceScene
+from .cycles_render import CyclesSettings, configure_cycles, render_cycles
+from .image_files import save_png
+from .import_grid import import_grid
+from .render_preview import render_object_preview
+from .scene_setup import add_camera, reset_to_empty_scene, set_world_color
+from .volume_object import transfer_function_of
+
+PREVIEW_BACKGROUND = (0.05, 0.05, 0.05)
+
+
+def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int = 64) -> dict:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    timings = {}
+    stages = ("field", "import", "preview", "cpu reference", "cycles", "mitsuba", "report")
+    with ProgressBar("demo", len(stages)) as bar:
+        t = time.perf_counter()
+        field = gaussian_blobs((grid_size,) * 3, size=2.0)
+        npy_path = out / "blobs.npy"
+        np.save(npy_path, field.data)
+        timings["field"] = time.perf_counter() - t
+        bar.update(1)
+
+        t = time.perf_counter()
+        scene = reset_to_empty_scene()
+        voxel = field.voxel_size[0]
+        result = import_grid(npy_path, out / "blobs.vdb", voxel_size=voxel, origin=field.index_to_world[:3, 3],
+                             field_name="density", preset="cool_to_warm", collection=scene.collection)
+        obj = bpy.data.objects[result.object_name]
+        camera = frame_points(result.volume.world_corners(), resolution, resolution)
+        add_camera(scene, camera)
+        set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
+        timings["import"] = time.perf_counter() - t
+        bar.update(2)
+
+        gpu_info = init_gpu()
+        settings = PreviewSettings(samples_per_voxel=2.0)
+        t = time.perf_counter()
+        preview = render_object_preview(obj, camera, settings)
+        timings["preview"] = time.perf_counter() - t
+        bar.update(3)
+
+        tf = transfer_function_of(obj.volviz)
+        t = time.perf_counter()
+        cpu_ref = integrate_emission_absorption(result.volume, tf, camera, max_step=voxel / 4.0)
+        timings["cpu_reference"] = time.perf_counter() - t
+        bar.update(4)
+
+        reference_scene = ReferenceScene(result.volume, tf, camera, environment=(1.0, 1.0, 1.0))
+        configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples))
+        bpy.ops.wm.save_as_mainfile(filepath=str((out / "demo.blend").resolve()))
+        t = time.perf_counter()
+        cycles = render_cycles(scene)[..., :3]
+        timings["cycles"] = time.perf_counter() - t
+        bar.update(5)
+
+        t = time.perf_counter()
+        mitsuba = render_mitsuba(reference_scene, spp=samples, seed=0)
+        timings["mitsuba"] = time.perf_counter() - t
+        mitsuba_seed1 = render_mitsuba(reference_scene, spp=samples, seed=1)
+        bar.update(6)
+
+        preview_rgb = preview[..., :3] + (1.0 - preview[..., 3:4]) * np.asarray(PREVIEW_BACKGROUND)
+        images = {"preview.png": preview_rgb, "cycles.png": cycles, "mitsuba.png": mitsuba}
+        for name, image in images.items():
+            save_png(out / name, image)
+        save_png(out / "side_by_side.png", np.concatenate([preview_rgb, cycles, mitsuba], axis=1))
+        metrics = {
+            "preview_vs_cpu_reference": image_metrics.compare(preview, cpu_ref),
+            "cycles_vs_mitsuba": image_metrics.compare(cycles, mitsuba),
+            "mitsuba_seed0_vs_seed1": image_metrics.compare(mitsuba, mitsuba_seed1),
+        }
+        report = {
+            "command": "demo",
+            "inputs": {"field": "three Gaussian blobs", "grid": [grid_size] * 3, "resolution": resolution,
+                       "samples": samples},
+            "outputs": {name: str(out / name) for name in (*images, "side_by_side.png", "report.md",
+                                                           "blobs.vdb", "demo.blend")},
+            "grids": [result.volume.stats().as_dict()],
+            "gpu": gpu_info.as_dict(),
+            "effects": reference_scene.effects.describe(),
+            "preview_step": settings.step_length(result.volume),
+            "metrics": metrics,
+            "timings": timings,
+        }
+        (out / "report.md").write_text(_report_markdown(report))
+        (out / "report.json").write_text(json.dumps(report, indent=2))
+        bar.update(7)
+    return report
+
+
+def _report_markdown(report: dict) -> str:
+    t, m = report["timings"], report["metrics"]
+    lines = [
+        "# VolViz demo report",
+        "",
+        "![preview | Cycles | Mitsuba](side_by_side.png)",
+        "",
+        "Left: GPU preview (emission-absorption, composited over dark grey). Middle: Cycles. "
+        "Right: Mitsuba 3 `volpath`. Cycles and Mitsuba render the same single-scattering medium "
+        "(albedo = TF colour, extinction from the TF) lit by a white constant environment.",
+        "",
+        f"GPU: {report['gpu']['renderer']} ({report['gpu']['backend']}). "
+        f"Grid {report['inputs']['grid']}, image {report['inputs']['resolution']}^2, "
+        f"{report['inputs']['samples']} samples per pixel. Effects: {report['effects']}.",
+        "",
+        "| stage | seconds |",
+        "|---|---|",
+        *[f"| {k} | {v:.3f} |" for k, v in t.items()],
+        "",
+        "| comparison | RMSE | max abs | mean a | mean b |",
+        "|---|---|---|---|---|",
+        *[f"| {k} | {v['rmse']:.5f} | {v['max_abs']:.5f} | {v['mean_a']:.5f} | {v['mean_b']:.5f} |"
+          for k, v in m.items()],
+        "",
+        "`mitsuba_seed0_vs_seed1` is Monte Carlo noise alone: a Cycles-Mitsuba RMSE of the same order "
+        "means the renderers agree within noise.",
+    ]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,59 @@
+"""Offscreen preview frames: the viewport's ray-marcher seen through a camera."""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from ..addon.camera import Camera
+from ..addon.errors import VolVizError
+from ..addon.preview_settings import PreviewSettings
+from ..gpu_shaders.gpu_context import init_gpu
+from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
+from .scene_setup import camera_from_blender
+from .vdb_files import read_vdb
+from .volume_object import transfer_function_of
+
+
+def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None = None) -> np.ndarray:
+    """(height, width, 4) premultiplied RGBA of one VolViz volume object."""
+    init_gpu()
+    if settings is None:
+        settings = PreviewSettings(samples_per_voxel=obj.volviz.samples_per_voxel)
+    volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+    resources = VolumeResources.create(volume, transfer_function_of(obj.volviz))
+    return render_offscreen(resources, camera, settings, np.array(obj.matrix_world))
+
+
+class VOLVIZ_OT_render_preview(bpy.types.Operator):
+    """Render the active VolViz volume with the GPU preview through the scene camera into the image "VolViz Preview\""""
+
+    bl_idname = "volviz.render_preview"
+    bl_label = "Render Preview Frame"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return (obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
+                and context.scene.camera is not None)
+
+    def execute(self, context):
+        scene = context.scene
+        try:
+            camera = camera_from_blender(scene)
+            pixels = render_object_preview(context.active_object, camera)
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        image = bpy.data.images.get("VolViz Preview")
+        if image is None or tuple(image.size) != (camera.width, camera.height):
+            if image is not None:
+                bpy.data.images.remove(image)
+            image = bpy.data.images.new("VolViz Preview", camera.width, camera.height, alpha=True,
+                                        float_buffer=True)
+        image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1]).ravel())
+        self.report({"INFO"}, "Preview written to image 'VolViz Preview'")
+        return {"FINISHED"}
+
+
+classes = (VOLVIZ_OT_render_preview,)

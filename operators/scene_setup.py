@@ -1,0 +1,88 @@
+"""Blender scene pieces built from core values: cameras and the world."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..addon.camera import Camera
+
+
+def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
+    """A Blender camera object matching ``camera`` (made the scene camera)."""
+    import bpy
+    from mathutils import Matrix
+
+    data = bpy.data.cameras.new(name)
+    # Set sensor_fit before the angle, or Blender recomputes the FOV.
+    data.sensor_fit = "HORIZONTAL"
+    p = camera.projection
+    data.clip_start = float(p[2, 3] / (p[2, 2] - 1.0)) if not camera.is_orthographic else _ortho_near(p)
+    data.clip_end = float(p[2, 3] / (p[2, 2] + 1.0)) if not camera.is_orthographic else _ortho_far(p)
+    if camera.is_orthographic:
+        data.type = "ORTHO"
+        data.ortho_scale = camera.ortho_width
+    else:
+        data.type = "PERSP"
+        data.angle = camera.fov_x
+    obj = bpy.data.objects.new(name, data)
+    obj.matrix_world = Matrix(camera.camera_to_world.tolist())
+    scene.collection.objects.link(obj)
+    scene.camera = obj
+    scene.render.resolution_x = camera.width
+    scene.render.resolution_y = camera.height
+    scene.render.resolution_percentage = 100
+    scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
+    return obj
+
+
+def _ortho_near(p):
+    # p22 = -2/(f-n), p23 = -(f+n)/(f-n)  =>  n = (p23 + 1) / p22
+    return float((p[2, 3] + 1.0) / p[2, 2])
+
+
+def _ortho_far(p):
+    return float((p[2, 3] - 1.0) / p[2, 2])
+
+
+def camera_from_blender(scene, camera_obj=None) -> Camera:
+    """The core Camera of a Blender camera object at the scene's render size."""
+    if camera_obj is None:
+        camera_obj = scene.camera
+    render = scene.render
+    width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
+    height = max(1, round(render.resolution_y * render.resolution_percentage / 100))
+    depsgraph = scene.view_layers[0].depsgraph if hasattr(scene.view_layers[0], "depsgraph") else None
+    projection = camera_obj.calc_matrix_camera(depsgraph, x=width, y=height,
+                                               scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y)
+    return Camera(np.array(camera_obj.matrix_world), np.array(projection), width, height)
+
+
+def set_world_color(scene, rgb, strength: float = 1.0) -> None:
+    """A constant world background (an environment light of that radiance)."""
+    import bpy
+
+    world = scene.world or bpy.data.worlds.new("VolViz World")
+    scene.world = world
+    if world.node_tree is None:
+        world.use_nodes = True
+    background = world.node_tree.nodes.get("Background")
+    if background is None:
+        background = world.node_tree.nodes.new("ShaderNodeBackground")
+        output = world.node_tree.nodes.get("World Output") or world.node_tree.nodes.new("ShaderNodeOutputWorld")
+        world.node_tree.links.new(background.outputs["Background"], output.inputs["Surface"])
+    background.inputs["Color"].default_value = (*[float(c) for c in rgb], 1.0)
+    background.inputs["Strength"].default_value = float(strength)
+
+
+def fov_degrees(camera: Camera) -> float:
+    return math.degrees(camera.fov_x)
+
+
+def reset_to_empty_scene():
+    """A new empty file from factory startup, keeping the preferences (and so the add-on) loaded."""
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    return bpy.context.scene

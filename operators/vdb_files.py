@@ -1,0 +1,103 @@
+"""OpenVDB files through the ``openvdb`` module bundled inside Blender."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..addon.errors import VolVizError
+from ..addon.volume import Volume
+
+
+def openvdb_module():
+    """Blender's own openvdb (importable only after expose_bundled_modules)."""
+    import bpy
+
+    bpy.utils.expose_bundled_modules()
+    import openvdb
+
+    return openvdb
+
+
+def write_vdb(path, volumes: list[Volume]) -> Path:
+    """Write volumes as float grids, one per field, atomically (temp file + rename).
+
+    Each grid's transform is the volume's index-to-world affine, so the file
+    places itself in world space; voxels equal to 0 are inactive (background).
+    """
+    vdb = openvdb_module()
+    path = Path(path)
+    grids = []
+    for volume in volumes:
+        grid = vdb.FloatGrid()
+        grid.name = volume.field_name
+        # copyFromArray ignores memory order and refuses read-only arrays
+        # (memory-mapped inputs): hand it a C-ordered, writable float32 copy.
+        grid.copyFromArray(np.array(volume.data, dtype=np.float32, order="C", copy=True))
+        # openvdb takes the matrix in row-vector convention (translation in the last row).
+        grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
+        if volume.units:
+            grid["units"] = volume.units
+        grids.append(grid)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        vdb.write(str(tmp), grids=grids)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _affine_of(grid) -> np.ndarray:
+    transform = grid.transform
+    origin = np.asarray(transform.indexToWorld((0, 0, 0)), dtype=np.float64)
+    affine = np.eye(4)
+    for axis in range(3):
+        unit = [0, 0, 0]
+        unit[axis] = 1
+        affine[:3, axis] = np.asarray(transform.indexToWorld(tuple(unit))) - origin
+    affine[:3, 3] = origin
+    return affine
+
+
+def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
+    """Float grids of a .vdb file as dense Volumes over their active bounding box."""
+    vdb = openvdb_module()
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    try:
+        grids, _metadata = vdb.readAll(str(path))
+    except Exception as err:  # openvdb raises its own IoError/ValueError types
+        raise VolVizError(f"not a readable OpenVDB file ({err})", path=path) from None
+    volumes = []
+    for grid in grids:
+        if grid_name is not None and grid.name != grid_name:
+            continue
+        if grid.valueTypeName not in ("float", "double"):
+            continue
+        lo, hi = grid.evalActiveVoxelBoundingBox()
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        if np.any(hi < lo):  # no active voxels
+            lo, hi = np.zeros(3, int), np.zeros(3, int)
+        array = np.zeros(tuple(int(v) for v in hi - lo + 1), dtype=np.float32)
+        grid.copyToArray(array, ijk=tuple(int(v) for v in lo))
+        affine = _affine_of(grid) @ _translation(lo)
+        units = grid["units"] if "units" in grid else ""
+        try:
+            volumes.append(Volume(array, affine, field_name=grid.name or "density", units=units))
+        except VolVizError as err:
+            raise VolVizError(err.reason, path=path, element=f"grid {grid.name!r}") from None
+    if not volumes:
+        wanted = f"a float grid named {grid_name!r}" if grid_name else "a float grid"
+        raise VolVizError(f"has no {wanted}", path=path)
+    return volumes
+
+
+def _translation(offset) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = offset
+    return m

@@ -1,0 +1,1 @@
+"""Reference rendering with Mitsuba 3 and image metrics (imports mitsuba lazily)."""

@@ -1,0 +1,35 @@
+"""Render a ReferenceScene with Mitsuba 3."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..addon.errors import VolVizError
+from .mitsuba_scene import ReferenceScene, scene_dict
+
+PREFERRED_VARIANTS = ("llvm_ad_rgb", "scalar_rgb")
+
+
+def mitsuba_module(variant: str | None = None):
+    """Mitsuba with a variant set (LLVM first; it needs libLLVM 19 on this machine)."""
+    try:
+        import mitsuba as mi
+    except ImportError:
+        raise VolVizError("Mitsuba 3 is not installed (pip install mitsuba==3.9.1)", element="reference") from None
+    if mi.variant() is None or (variant and mi.variant() != variant):
+        wanted = (variant,) if variant else PREFERRED_VARIANTS
+        for name in wanted:
+            if name in mi.variants():
+                mi.set_variant(name)
+                break
+        else:
+            raise VolVizError(f"none of the Mitsuba variants {wanted} is available", element="reference")
+    return mi
+
+
+def render_mitsuba(scene: ReferenceScene, spp: int = 64, seed: int = 0, variant: str | None = None) -> np.ndarray:
+    """(height, width, 3) float32 linear RGB, row 0 at the top."""
+    mi = mitsuba_module(variant)
+    loaded = mi.load_dict(scene_dict(scene, spp, seed))
+    image = mi.render(loaded, spp=spp, seed=seed)
+    return np.array(image, dtype=np.float32)
