@@ -120,11 +120,11 @@ PRESETS = {"grey_ramp": ramp, "cool_to_warm": cool_to_warm}
 
 
 def default_for(values, sigma_max: float, preset: str = "grey_ramp") -> TransferFunction:
-    """A TF spanning the data's finite range (a range of width 1 for constant data)."""
+    """A TF spanning the data's range; constant data maps to the top (fully visible)."""
     values = np.asarray(values)
     vmin, vmax = float(values.min()), float(values.max())
     if vmax <= vmin:
-        vmax = vmin + 1.0
+        vmin = vmax - max(1.0, abs(vmax))
     return PRESETS[preset]((vmin, vmax), sigma_max)
 
 

@@ -32,6 +32,10 @@ from .scene_setup import add_camera, reset_to_empty_scene, set_world_color
 from .volume_object import transfer_function_of
 
 PREVIEW_BACKGROUND = (0.05, 0.05, 0.05)
+# Extinction at the top of the value range (1/m): optical depth ~6 through the biggest blob.
+DEMO_MAX_EXTINCTION = 12.0
+# The blobs fill the inner ~65 % of the box; the camera frames that part.
+FRAMED_FRACTION = 0.65
 
 
 def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int = 64) -> dict:
@@ -53,7 +57,8 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         result = import_grid(npy_path, out / "blobs.vdb", voxel_size=voxel, origin=field.index_to_world[:3, 3],
                              field_name="density", preset="cool_to_warm", collection=scene.collection)
         obj = bpy.data.objects[result.object_name]
-        camera = frame_points(result.volume.world_corners(), resolution, resolution)
+        obj.volviz.max_extinction = DEMO_MAX_EXTINCTION  # rebuilds the material from the TF
+        camera = frame_points(FRAMED_FRACTION * result.volume.world_corners(), resolution, resolution)
         add_camera(scene, camera)
         set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
         timings["import"] = time.perf_counter() - t
@@ -74,7 +79,9 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
 
         reference_scene = ReferenceScene(result.volume, tf, camera, environment=(1.0, 1.0, 1.0))
         configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples))
-        bpy.ops.wm.save_as_mainfile(filepath=str((out / "demo.blend").resolve()))
+        blend = (out / "demo.blend").resolve()
+        blend.unlink(missing_ok=True)  # no demo.blend1 backups piling up on reruns
+        bpy.ops.wm.save_as_mainfile(filepath=str(blend))
         t = time.perf_counter()
         cycles = render_cycles(scene)[..., :3]
         timings["cycles"] = time.perf_counter() - t

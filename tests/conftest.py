@@ -1,0 +1,78 @@
+"""Shared fixtures.
+
+* ``volviz`` (core): the source tree imported as package ``volviz``, for the
+  bpy-free core tests; importing it never imports bpy.
+* ``addon``: the built zip installed into a temporary Blender user folder
+  (HOME points there before bpy is imported) and enabled: the installed
+  ``bl_ext.user_default.volviz`` that a user's Blender runs.
+* ``gpu_info``: the headless GPU, started once through the add-on's own
+  ``init_gpu``.
+* ``scene``: a fresh empty scene per test.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import pkgutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _load_source_package():
+    if "volviz" in sys.modules:
+        return sys.modules["volviz"]
+    spec = importlib.util.spec_from_file_location("volviz", ROOT / "__init__.py",
+                                                  submodule_search_locations=[str(ROOT)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["volviz"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_load_source_package()
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if "blender" in item.fixturenames or "addon" in item.fixturenames:
+            item.add_marker(pytest.mark.blender)
+
+
+@pytest.fixture(scope="session")
+def extension_zip():
+    import build_extension
+
+    return build_extension.build()
+
+
+@pytest.fixture(scope="session")
+def blender_home(tmp_path_factory):
+    return tmp_path_factory.mktemp("blender-home")
+
+
+@pytest.fixture(scope="session")
+def addon(extension_zip, blender_home):
+    import blender_session
+
+    module = blender_session.open_session(blender_home, extension_zip)
+    # Import every installed submodule so tests can reach them as attributes.
+    for info in pkgutil.walk_packages(module.__path__, module.__name__ + "."):
+        importlib.import_module(info.name)
+    return module
+
+
+@pytest.fixture(scope="session")
+def gpu_info(addon):
+    return addon.gpu_shaders.gpu_context.init_gpu()
+
+
+@pytest.fixture
+def scene(addon):
+    return addon.operators.scene_setup.reset_to_empty_scene()

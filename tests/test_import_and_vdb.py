@@ -1,0 +1,75 @@
+"""VDB files, the import operator, and a scene left as it was on bad input."""
+
+import numpy as np
+import pytest
+from tolerances import VDB_AFFINE_ABS, VDB_VALUE_ABS
+
+from volviz.addon.volume import Volume
+
+
+def _affine():
+    a = np.eye(4)
+    a[:3, :3] = [[0.0, -0.3, 0.0], [0.2, 0.0, 0.0], [0.0, 0.0, 0.5]]  # rotated, anisotropic
+    a[:3, 3] = (-5.0, 3.0, 12.0)
+    return a
+
+
+def test_vdb_round_trip_keeps_values_and_placement(addon, tmp_path):
+    rng = np.random.default_rng(4)
+    data = rng.uniform(0.1, 2.0, size=(5, 6, 7)).astype(np.float32)
+    path = addon.operators.vdb_files.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
+    (back,) = addon.operators.vdb_files.read_vdb(path)
+    assert back.field_name == "temperature" and back.units == "K"
+    np.testing.assert_allclose(back.data, data, atol=VDB_VALUE_ABS)
+    np.testing.assert_allclose(back.index_to_world, _affine(), atol=VDB_AFFINE_ABS)
+
+
+def test_vdb_crops_to_active_voxels_but_keeps_world_positions(addon, tmp_path):
+    data = np.zeros((6, 6, 6), np.float32)
+    data[2, 3, 4] = 7.0
+    volume = Volume(data, _affine())
+    (back,) = addon.operators.vdb_files.read_vdb(addon.operators.vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
+    assert back.shape == (1, 1, 1) and back.data[0, 0, 0] == 7.0
+    np.testing.assert_allclose(back.index_to_world_points([(0, 0, 0)]), volume.index_to_world_points([(2, 3, 4)]),
+                               atol=VDB_AFFINE_ABS)
+
+
+def _counts():
+    import bpy
+
+    return {name: len(getattr(bpy.data, name)) for name in ("objects", "volumes", "materials", "images")}
+
+
+def test_import_operator_makes_a_volume_with_a_tf_material(addon, scene, tmp_path):
+    import bpy
+
+    np.save(tmp_path / "g.npy", np.linspace(0, 1, 4 * 5 * 6).reshape(4, 5, 6))
+    assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy"), voxel_size=(0.1, 0.1, 0.2)) == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert obj.type == "VOLUME" and obj.volviz.is_volume
+    assert (tmp_path / "g.vdb").is_file()
+    obj.data.grids.load()
+    assert [g.name for g in obj.data.grids] == ["g"]
+    material = obj.data.materials[0]
+    assert any(n.bl_idname == "ShaderNodeVolumePrincipled" for n in material.node_tree.nodes)
+    # One source of truth: editing the TF on the object rebuilds the material.
+    obj.volviz.max_extinction = 42.0
+    scale = next(n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeMath")
+    assert scale.inputs[1].default_value == pytest.approx(42.0)
+
+
+@pytest.mark.parametrize("content", [b"garbage", None])
+def test_bad_input_is_reported_and_leaves_the_scene_as_it_was(addon, scene, tmp_path, content):
+    import bpy
+
+    path = tmp_path / "bad.npy"
+    if content is None:
+        np.save(path, np.array([[[0.0, np.inf]]]))
+    else:
+        path.write_bytes(content)
+    before = _counts()
+    with pytest.raises(RuntimeError) as err:
+        bpy.ops.volviz.import_grid(filepath=str(path))
+    assert str(path) in str(err.value)
+    assert _counts() == before
+    assert not (tmp_path / "bad.vdb").exists()

@@ -1,0 +1,76 @@
+"""One bright voxel at a known world point lands on the same pixel in the
+preview, in Cycles and in Mitsuba (the index / world / half-voxel convention)."""
+
+import math
+
+import numpy as np
+import pytest
+from tolerances import REGISTRATION_PX
+
+from volviz.addon import analytic_fields, camera, transfer_function
+from volviz.addon.effects import Effects
+from volviz.addon.preview_settings import PreviewSettings
+from volviz.reference.image_metrics import weighted_centroid
+
+pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
+
+SHAPE = (9, 7, 5)
+VOXEL = (6, 2, 3)
+SIGMA_MAX = 25.0  # 1/m: a dark, well-defined spot against the white environment
+
+
+def _affine():
+    # Anisotropic voxels, rotated 30 degrees about z, translated: any swapped
+    # axis, transposed matrix or half-voxel shift moves the spot.
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    rotation = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    affine = np.eye(4)
+    affine[:3, :3] = rotation @ np.diag([0.15, 0.2, 0.25])
+    affine[:3, 3] = (0.3, -0.2, 0.1)
+    return affine
+
+
+@pytest.fixture(scope="module")
+def setup():
+    volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
+    target = volume.index_to_world_points([VOXEL])[0]
+    cam = camera.Camera.perspective(camera.look_at(target + (2.5, -3.0, 2.0), target + (0.07, 0.05, -0.04)),
+                                    64, 64, math.radians(25))
+    expected = cam.project([target])[0]
+    return volume, cam, expected
+
+
+def test_preview(addon, gpu_info, setup):
+    volume, cam, expected = setup
+    tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX)
+    raymarch = addon.gpu_shaders.raymarch
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, tf), cam,
+                                      PreviewSettings(samples_per_voxel=8.0))
+    assert np.linalg.norm(np.subtract(weighted_centroid(image[..., 3]), expected)) < REGISTRATION_PX
+
+
+def test_cycles(addon, scene, setup, tmp_path):
+    volume, cam, expected = setup
+    ops = addon.operators
+    tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))  # albedo 0: absorption only
+    vdb = ops.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    ops.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
+    ops.scene_setup.add_camera(scene, cam)
+    ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
+    ops.cycles_render.configure_cycles(scene, effects, ops.cycles_render.CyclesSettings(samples=32))
+    image = ops.cycles_render.render_cycles(scene)
+    darkness = 1.0 - image[..., :3].mean(axis=-1)
+    assert darkness.max() > 0.3, "the voxel must show"
+    assert np.linalg.norm(np.subtract(weighted_centroid(darkness), expected)) < REGISTRATION_PX
+
+
+def test_mitsuba(addon, setup):
+    volume, cam, expected = setup
+    reference = addon.reference
+    tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
+    scene = reference.mitsuba_scene.ReferenceScene(volume, tf, cam)
+    image = reference.mitsuba_render.render_mitsuba(scene, spp=32)
+    darkness = 1.0 - image.mean(axis=-1)
+    assert darkness.max() > 0.3, "the voxel must show"
+    assert np.linalg.norm(np.subtract(weighted_centroid(darkness), expected)) < REGISTRATION_PX

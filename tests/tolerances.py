@@ -1,0 +1,43 @@
+"""Every test tolerance in one place, each with the reason for its size.
+
+Fix the code, never loosen these to get green.
+"""
+
+# Preview vs the analytic slab c (1 - exp(-sigma L)): the issue's bound. The
+# shader works in float32 and stops rays at transmittance 1e-4 (early ray
+# termination), both far below it.
+ANALYTIC_SLAB_ABS = 1e-3
+
+# CPU reference integrator vs the analytic slab: float64 and an exact
+# per-piece integral for constant media, so only rounding remains.
+REFERENCE_SLAB_ABS = 1e-9
+
+# GPU preview vs the CPU reference on a smooth field at the same step: the
+# GPU marches fixed steps with a shortened last one, the reference cuts each
+# ray into equal pieces at 1/8 voxel; both are second-order accurate, and
+# float32 texture sampling adds ~1e-6. Measured max difference 2e-4 on the
+# demo field; the bound leaves room for other cameras, not for bugs (a
+# half-voxel shift gives > 1e-2).
+PREVIEW_VS_REFERENCE_MAX = 2e-3
+PREVIEW_VS_REFERENCE_RMSE = 2e-4
+
+# Registration: a single voxel's image centroid vs the projected world point
+# (pixels); a half-voxel convention error moves it by > 2 px in the test scene.
+REGISTRATION_PX = 1.0
+
+# Camera: pixel coordinates of a projected point vs the ray through it.
+CAMERA_PX = 1e-9
+
+# VDB round trip: float32 values are stored exactly; the transform through
+# openvdb's double-precision maps.
+VDB_VALUE_ABS = 0.0
+VDB_AFFINE_ABS = 1e-12
+
+# Demo, Cycles vs Mitsuba on the same single-scattering scene: the two
+# renders differ by Monte Carlo noise only, so their RMSE is close to the
+# seed-to-seed RMSE of Mitsuba alone (measured 1.05x at 256^2, 64 spp).
+# A wrong density or half-voxel shift gave 3.9x.
+CYCLES_VS_MITSUBA_NOISE_RATIO = 1.6
+# Their means differ by at most this many standard errors of a difference of
+# two image means (standard error estimated from the seed-to-seed RMSE).
+CYCLES_VS_MITSUBA_MEAN_SIGMAS = 5.0
