@@ -35,33 +35,37 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     return m
 
 
-def perspective_matrix(fov_x: float, aspect: float, clip_start: float, clip_end: float,
-                       shift=(0.0, 0.0)) -> np.ndarray:
+def perspective_matrix(fov_x: float, aspect: float, clip_start: float, clip_end: float, shift=(0.0, 0.0)) -> np.ndarray:
     """OpenGL projection with horizontal field of view ``fov_x`` (radians).
 
     aspect : width / height. shift : lens shift in NDC units (x, y).
     """
     sx = 1.0 / math.tan(fov_x / 2.0)
     n, f = clip_start, clip_end
-    return np.array([
-        [sx, 0.0, shift[0], 0.0],
-        [0.0, sx * aspect, shift[1], 0.0],
-        [0.0, 0.0, -(f + n) / (f - n), -2.0 * f * n / (f - n)],
-        [0.0, 0.0, -1.0, 0.0],
-    ])
+    return np.array(
+        [
+            [sx, 0.0, shift[0], 0.0],
+            [0.0, sx * aspect, shift[1], 0.0],
+            [0.0, 0.0, -(f + n) / (f - n), -2.0 * f * n / (f - n)],
+            [0.0, 0.0, -1.0, 0.0],
+        ]
+    )
 
 
-def orthographic_matrix(width: float, aspect: float, clip_start: float, clip_end: float,
-                        shift=(0.0, 0.0)) -> np.ndarray:
+def orthographic_matrix(
+    width: float, aspect: float, clip_start: float, clip_end: float, shift=(0.0, 0.0)
+) -> np.ndarray:
     """OpenGL orthographic projection showing ``width`` world units across."""
     n, f = clip_start, clip_end
     height = width / aspect
-    return np.array([
-        [2.0 / width, 0.0, 0.0, shift[0]],
-        [0.0, 2.0 / height, 0.0, shift[1]],
-        [0.0, 0.0, -2.0 / (f - n), -(f + n) / (f - n)],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+    return np.array(
+        [
+            [2.0 / width, 0.0, 0.0, shift[0]],
+            [0.0, 2.0 / height, 0.0, shift[1]],
+            [0.0, 0.0, -2.0 / (f - n), -(f + n) / (f - n)],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 @dataclass(frozen=True)
@@ -85,13 +89,13 @@ class Camera:
 
     @classmethod
     def perspective(cls, camera_to_world, width, height, fov_x, clip_start=0.01, clip_end=1000.0):
-        return cls(camera_to_world, perspective_matrix(fov_x, width / height, clip_start, clip_end),
-                   width, height)
+        return cls(camera_to_world, perspective_matrix(fov_x, width / height, clip_start, clip_end), width, height)
 
     @classmethod
     def orthographic(cls, camera_to_world, width, height, ortho_width, clip_start=0.01, clip_end=1000.0):
-        return cls(camera_to_world, orthographic_matrix(ortho_width, width / height, clip_start, clip_end),
-                   width, height)
+        return cls(
+            camera_to_world, orthographic_matrix(ortho_width, width / height, clip_start, clip_end), width, height
+        )
 
     @property
     def is_orthographic(self) -> bool:
@@ -143,12 +147,16 @@ class Camera:
 
     def pixel_centre_rays(self) -> tuple[np.ndarray, np.ndarray]:
         """Rays through every pixel centre, each (height, width, 3), row 0 at the top."""
-        py, px = np.mgrid[0:self.height, 0:self.width] + 0.5
+        py, px = np.mgrid[0 : self.height, 0 : self.width] + 0.5
         return self.rays(px, py)
 
 
-def frame_points(points, width: int, height: int, direction=(1.0, -1.3, 0.8), fov_x=math.radians(40.0),
-                 up=(0.0, 0.0, 1.0)) -> Camera:
+DEFAULT_FOV_X = math.radians(40.0)
+
+
+def frame_points(
+    points, width: int, height: int, direction=(1.0, -1.3, 0.8), fov_x=DEFAULT_FOV_X, up=(0.0, 0.0, 1.0)
+) -> Camera:
     """A perspective camera looking along ``-direction`` that fits every point in view."""
     pts = np.asarray(points, dtype=np.float64)
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
@@ -157,5 +165,11 @@ def frame_points(points, width: int, height: int, direction=(1.0, -1.3, 0.8), fo
     distance = radius / math.sin(min(fov_x, fov_y) / 2.0)
     d = np.asarray(direction, dtype=np.float64)
     eye = centre + distance * d / np.linalg.norm(d)
-    return Camera.perspective(look_at(eye, centre, up), width, height, fov_x,
-                              clip_start=max(1e-4, (distance - radius) * 0.5), clip_end=(distance + radius) * 2.0)
+    return Camera.perspective(
+        look_at(eye, centre, up),
+        width,
+        height,
+        fov_x,
+        clip_start=max(1e-4, (distance - radius) * 0.5),
+        clip_end=(distance + radius) * 2.0,
+    )

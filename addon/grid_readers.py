@@ -40,8 +40,9 @@ def read_npy(path, *, voxel_size=1.0, origin=(0.0, 0.0, 0.0), field_name: str | 
     name = field_name or path.stem
     if array.ndim != 3:
         raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=name)
-    if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.floating)
-            or array.dtype == np.bool_):
+    if not (
+        np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.floating) or array.dtype == np.bool_
+    ):
         raise VolVizError(f"unsupported dtype {array.dtype}", path=path, element=name)
     if np.issubdtype(array.dtype, np.floating):
         bad = first_nonfinite_index(array)
@@ -50,8 +51,7 @@ def read_npy(path, *, voxel_size=1.0, origin=(0.0, 0.0, 0.0), field_name: str | 
         too_big = np.abs(array) > FLOAT32_MAX
         if too_big.any():
             where = tuple(int(v) for v in np.argwhere(too_big)[0])
-            raise VolVizError(f"value {array[where]} at voxel {where} exceeds float32 range",
-                              path=path, element=name)
+            raise VolVizError(f"value {array[where]} at voxel {where} exceeds float32 range", path=path, element=name)
     try:
         affine = affine_from_voxel_size(voxel_size, origin)
     except VolVizError as err:
@@ -67,6 +67,7 @@ def read_grid(path, **options) -> Volume:
     path = Path(path)
     reader = READERS.get(path.suffix.lower())
     if reader is None:
-        raise VolVizError(f"unsupported grid format {path.suffix!r} (supported: {', '.join(sorted(READERS))})",
-                          path=path)
+        raise VolVizError(
+            f"unsupported grid format {path.suffix!r} (supported: {', '.join(sorted(READERS))})", path=path
+        )
     return reader(path, **options)

@@ -25,8 +25,9 @@ class PreviewSettings:
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
-            raise VolVizError(f"unknown preview mode {self.mode!r} (known: {', '.join(PREVIEW_MODES)})",
-                              element="preview settings")
+            raise VolVizError(
+                f"unknown preview mode {self.mode!r} (known: {', '.join(PREVIEW_MODES)})", element="preview settings"
+            )
         if not self.samples_per_voxel > 0:
             raise VolVizError("samples per voxel must be > 0", element="preview settings")
         if self.step_world is not None and not self.step_world > 0:

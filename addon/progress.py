@@ -18,8 +18,9 @@ class ProgressBar:
         frac = min(1.0, done / self.total)
         filled = int(round(frac * self.width))
         elapsed = time.perf_counter() - self.start
-        self.stream.write(f"\r{self.label:<24} [{'#' * filled}{'.' * (self.width - filled)}] "
-                          f"{done}/{self.total} {elapsed:6.1f}s")
+        self.stream.write(
+            f"\r{self.label:<24} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{self.total} {elapsed:6.1f}s"
+        )
         self.stream.flush()
 
     def __enter__(self):

@@ -48,8 +48,9 @@ def ray_box_interval(origins, directions, lo, hi):
     return t_enter, t_exit
 
 
-def integrate_emission_absorption(volume: Volume, tf: TransferFunction, camera: Camera,
-                                  max_step: float | None = None) -> np.ndarray:
+def integrate_emission_absorption(
+    volume: Volume, tf: TransferFunction, camera: Camera, max_step: float | None = None
+) -> np.ndarray:
     """Reference image (height, width, 4) float64: premultiplied RGB and alpha.
 
     max_step : longest piece in world units (default: 1/8 of the smallest voxel).

@@ -37,22 +37,26 @@ class TransferFunction:
     def __post_init__(self):
         vmin, vmax = (float(v) for v in self.value_range)
         if not (np.isfinite(vmin) and np.isfinite(vmax)) or vmax <= vmin:
-            raise VolVizError(f"value range must be finite with max > min, got {self.value_range}",
-                              element="transfer function")
+            raise VolVizError(
+                f"value range must be finite with max > min, got {self.value_range}", element="transfer function"
+            )
         object.__setattr__(self, "value_range", (vmin, vmax))
         for label, points in (("colour", self.color_points), ("extinction", self.extinction_points)):
             us = [float(u) for u, _ in points]
-            if not us or any(b < a for a, b in zip(us, us[1:])) or us[0] < 0 or us[-1] > 1:
-                raise VolVizError(f"{label} points need ascending positions in [0, 1], got {us}",
-                                  element="transfer function")
+            if not us or any(b < a for a, b in zip(us, us[1:], strict=False)) or us[0] < 0 or us[-1] > 1:
+                raise VolVizError(
+                    f"{label} points need ascending positions in [0, 1], got {us}", element="transfer function"
+                )
         for u, sigma in self.extinction_points:
             if not np.isfinite(sigma) or sigma < 0:
-                raise VolVizError(f"extinction at u={u} must be finite and >= 0, got {sigma}",
-                                  element="transfer function")
+                raise VolVizError(
+                    f"extinction at u={u} must be finite and >= 0, got {sigma}", element="transfer function"
+                )
         for u, rgb in self.color_points:
             if len(rgb) != 3 or not all(np.isfinite(c) and c >= 0 for c in rgb):
-                raise VolVizError(f"colour at u={u} must be 3 finite values >= 0, got {rgb}",
-                                  element="transfer function")
+                raise VolVizError(
+                    f"colour at u={u} must be 3 finite values >= 0, got {rgb}", element="transfer function"
+                )
 
     def normalise(self, values) -> np.ndarray:
         """u in [0, 1] for field values (clamped)."""
@@ -96,19 +100,26 @@ class TransferFunction:
 
 def ramp(value_range, sigma_max: float, color=(1.0, 1.0, 1.0)) -> TransferFunction:
     """Constant colour, extinction rising linearly from 0 at vmin to sigma_max at vmax."""
-    return TransferFunction(tuple(value_range), ((0.0, tuple(color)), (1.0, tuple(color))),
-                            ((0.0, 0.0), (1.0, float(sigma_max))))
+    return TransferFunction(
+        tuple(value_range), ((0.0, tuple(color)), (1.0, tuple(color))), ((0.0, 0.0), (1.0, float(sigma_max)))
+    )
 
 
 def constant(value_range, sigma: float, color=(1.0, 1.0, 1.0)) -> TransferFunction:
     """Same colour and extinction for every value (homogeneous media, analytic tests)."""
-    return TransferFunction(tuple(value_range), ((0.0, tuple(color)), (1.0, tuple(color))),
-                            ((0.0, float(sigma)), (1.0, float(sigma))))
+    return TransferFunction(
+        tuple(value_range), ((0.0, tuple(color)), (1.0, tuple(color))), ((0.0, float(sigma)), (1.0, float(sigma)))
+    )
 
 
 # Moreland's "cool to warm" diverging map, 5 control points.
-COOL_TO_WARM = ((0.0, (0.230, 0.299, 0.754)), (0.25, (0.552, 0.690, 0.996)), (0.5, (0.865, 0.865, 0.865)),
-                (0.75, (0.958, 0.604, 0.482)), (1.0, (0.706, 0.016, 0.150)))
+COOL_TO_WARM = (
+    (0.0, (0.230, 0.299, 0.754)),
+    (0.25, (0.552, 0.690, 0.996)),
+    (0.5, (0.865, 0.865, 0.865)),
+    (0.75, (0.958, 0.604, 0.482)),
+    (1.0, (0.706, 0.016, 0.150)),
+)
 
 
 def cool_to_warm(value_range, sigma_max: float) -> TransferFunction:

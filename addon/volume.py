@@ -89,8 +89,9 @@ class Volume:
     def __post_init__(self):
         data = np.asarray(self.data)
         if data.ndim != 3 or min(data.shape) < 1:
-            raise VolVizError(f"a volume needs a 3D array with every axis >= 1, got shape {data.shape}",
-                              element=self.field_name)
+            raise VolVizError(
+                f"a volume needs a 3D array with every axis >= 1, got shape {data.shape}", element=self.field_name
+            )
         data = np.ascontiguousarray(data, dtype=np.float32)
         bad = first_nonfinite_index(data)
         if bad is not None:
@@ -99,8 +100,7 @@ class Volume:
         if affine.shape != (4, 4) or not np.all(np.isfinite(affine)):
             raise VolVizError("index_to_world must be a finite 4x4 matrix", element=self.field_name)
         if not np.allclose(affine[3], (0, 0, 0, 1)) or abs(np.linalg.det(affine[:3, :3])) < 1e-300:
-            raise VolVizError("index_to_world must be an invertible affine (last row 0 0 0 1)",
-                              element=self.field_name)
+            raise VolVizError("index_to_world must be an invertible affine (last row 0 0 0 1)", element=self.field_name)
         object.__setattr__(self, "data", data)
         object.__setattr__(self, "index_to_world", affine)
 

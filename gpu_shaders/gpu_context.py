@@ -20,8 +20,7 @@ class GPUInfo:
     backend: str
 
     def as_dict(self) -> dict:
-        return {"renderer": self.renderer, "vendor": self.vendor, "version": self.version,
-                "backend": self.backend}
+        return {"renderer": self.renderer, "vendor": self.vendor, "version": self.version, "backend": self.backend}
 
 
 def _missing_libraries() -> list[str]:
@@ -37,8 +36,12 @@ def _missing_libraries() -> list[str]:
 def _info() -> GPUInfo:
     import gpu
 
-    return GPUInfo(gpu.platform.renderer_get(), gpu.platform.vendor_get(), gpu.platform.version_get(),
-                   gpu.platform.backend_type_get())
+    return GPUInfo(
+        gpu.platform.renderer_get(),
+        gpu.platform.vendor_get(),
+        gpu.platform.version_get(),
+        gpu.platform.backend_type_get(),
+    )
 
 
 def init_gpu() -> GPUInfo:
@@ -62,11 +65,14 @@ def init_gpu() -> GPUInfo:
         raise VolVizError(
             f"cannot start the GPU: {', '.join(missing)} not found "
             "(install Debian's libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1)",
-            element="gpu")
+            element="gpu",
+        )
     try:
         gpu.init()
         return _info()
     except Exception as err:  # the backend reports driver failures as several types
-        raise VolVizError(f"cannot start the GPU: the driver refused ({type(err).__name__}: {err}); "
-                          "check that Mesa's EGL driver works (EGL_PLATFORM=surfaceless)",
-                          element="gpu") from err
+        raise VolVizError(
+            f"cannot start the GPU: the driver refused ({type(err).__name__}: {err}); "
+            "check that Mesa's EGL driver works (EGL_PLATFORM=surfaceless)",
+            element="gpu",
+        ) from err

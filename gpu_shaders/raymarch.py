@@ -20,12 +20,18 @@ MAX_STEPS = 1 << 16
 # The unit cube as 12 outward-facing (counter-clockwise seen from outside) triangles.
 CUBE_VERTICES = [(x, y, z) for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]
 CUBE_TRIANGLES = [
-    (0, 1, 3), (0, 3, 2),  # x = 0
-    (4, 6, 7), (4, 7, 5),  # x = 1
-    (0, 4, 5), (0, 5, 1),  # y = 0
-    (2, 3, 7), (2, 7, 6),  # y = 1
-    (0, 2, 6), (0, 6, 4),  # z = 0
-    (1, 5, 7), (1, 7, 3),  # z = 1
+    (0, 1, 3),
+    (0, 3, 2),  # x = 0
+    (4, 6, 7),
+    (4, 7, 5),  # x = 1
+    (0, 4, 5),
+    (0, 5, 1),  # y = 0
+    (2, 3, 7),
+    (2, 7, 6),  # y = 1
+    (0, 2, 6),
+    (0, 6, 4),  # z = 0
+    (1, 5, 7),
+    (1, 7, 3),  # z = 1
 ]
 
 # Per-draw parameters in one uniform block (std140: two mat4, one vec4).
@@ -126,8 +132,13 @@ def _gpu_matrix(m: np.ndarray):
     return Matrix(m.tolist())
 
 
-def draw_volume(resources: VolumeResources, object_to_world: np.ndarray, view: np.ndarray,
-                projection: np.ndarray, settings: PreviewSettings) -> None:
+def draw_volume(
+    resources: VolumeResources,
+    object_to_world: np.ndarray,
+    view: np.ndarray,
+    projection: np.ndarray,
+    settings: PreviewSettings,
+) -> None:
     """Draw one volume into the bound framebuffer (premultiplied RGBA).
 
     object_to_world : (4, 4) the Blender object's matrix (identity offscreen);
@@ -148,8 +159,7 @@ def draw_volume(resources: VolumeResources, object_to_world: np.ndarray, view: n
     # GLSL matrices are column-major: the transpose's rows are the columns.
     params[0:16] = np.linalg.inv(mvp).T.ravel()
     params[16:32] = tex_to_world.T.ravel()
-    params[32:36] = (vmin, 1.0 / (vmax - vmin), settings.step_length(resources.volume),
-                     settings.early_termination)
+    params[32:36] = (vmin, 1.0 / (vmax - vmin), settings.step_length(resources.volume), settings.early_termination)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.uniform_block("params", ubo)
     shader.uniform_sampler("volume_tex", resources.volume_tex)
@@ -162,8 +172,9 @@ def draw_volume(resources: VolumeResources, object_to_world: np.ndarray, view: n
     gpu.state.face_culling_set("NONE")
 
 
-def render_offscreen(resources: VolumeResources, camera: Camera, settings: PreviewSettings,
-                     object_to_world: np.ndarray | None = None) -> np.ndarray:
+def render_offscreen(
+    resources: VolumeResources, camera: Camera, settings: PreviewSettings, object_to_world: np.ndarray | None = None
+) -> np.ndarray:
     """Preview image (height, width, 4) float32, premultiplied RGBA over black, row 0 at the top."""
     import gpu
 

@@ -33,8 +33,13 @@ def cmd_info(args) -> dict:
     path = Path(args.file)
     t = time.perf_counter()
     volumes = _grid_info(path, args)
-    return {"command": "info", "inputs": {"file": str(path)}, "outputs": {},
-            "grids": [v.stats().as_dict() for v in volumes], "timings": {"read": time.perf_counter() - t}}
+    return {
+        "command": "info",
+        "inputs": {"file": str(path)},
+        "outputs": {},
+        "grids": [v.stats().as_dict() for v in volumes],
+        "timings": {"read": time.perf_counter() - t},
+    }
 
 
 def cmd_import_grid(args) -> dict:
@@ -43,16 +48,26 @@ def cmd_import_grid(args) -> dict:
     from .import_grid import import_grid
 
     t = time.perf_counter()
-    result = import_grid(args.input, args.out, voxel_size=args.voxel_size, origin=args.origin,
-                         field_name=args.field, preset=args.preset, collection=bpy.context.scene.collection)
+    result = import_grid(
+        args.input,
+        args.out,
+        voxel_size=args.voxel_size,
+        origin=args.origin,
+        field_name=args.field,
+        preset=args.preset,
+        collection=bpy.context.scene.collection,
+    )
     outputs = {"vdb": str(result.vdb_path), "object": result.object_name}
     if args.blend:
         bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs["blend"] = str(args.blend)
-    return {"command": "import-grid", "inputs": {"file": str(args.input), "voxel_size": args.voxel_size,
-                                                 "origin": args.origin},
-            "outputs": outputs, "grids": [result.volume.stats().as_dict()],
-            "timings": {"import": time.perf_counter() - t}}
+    return {
+        "command": "import-grid",
+        "inputs": {"file": str(args.input), "voxel_size": args.voxel_size, "origin": args.origin},
+        "outputs": outputs,
+        "grids": [result.volume.stats().as_dict()],
+        "timings": {"import": time.perf_counter() - t},
+    }
 
 
 def _camera_for(volume, args):
@@ -81,11 +96,18 @@ def cmd_preview(args) -> dict:
     image = render_offscreen(resources, camera, settings)
     draw = time.perf_counter() - t
     save_png(args.out, image[..., :3])
-    return {"command": "preview", "inputs": {"file": str(args.input), "samples_per_voxel": args.samples_per_voxel},
-            "outputs": {"png": str(args.out)}, "grids": [volume.stats().as_dict()], "gpu": info.as_dict(),
-            "image": {"mean_rgb": [float(v) for v in image[..., :3].mean(axis=(0, 1))],
-                      "mean_alpha": float(image[..., 3].mean())},
-            "timings": {"upload": upload, "render": draw}}
+    return {
+        "command": "preview",
+        "inputs": {"file": str(args.input), "samples_per_voxel": args.samples_per_voxel},
+        "outputs": {"png": str(args.out)},
+        "grids": [volume.stats().as_dict()],
+        "gpu": info.as_dict(),
+        "image": {
+            "mean_rgb": [float(v) for v in image[..., :3].mean(axis=(0, 1))],
+            "mean_alpha": float(image[..., 3].mean()),
+        },
+        "timings": {"upload": upload, "render": draw},
+    }
 
 
 def cmd_demo(args) -> dict:
@@ -99,10 +121,22 @@ def _add_json(parser):
 
 
 def _add_placement(parser):
-    parser.add_argument("--voxel-size", type=float, nargs="+", default=[1.0], metavar="S",
-                        help="world size of a voxel: one value, or three for x y z (default 1)")
-    parser.add_argument("--origin", type=float, nargs=3, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "Z"),
-                        help="world position of voxel (0, 0, 0) (default 0 0 0)")
+    parser.add_argument(
+        "--voxel-size",
+        type=float,
+        nargs="+",
+        default=[1.0],
+        metavar="S",
+        help="world size of a voxel: one value, or three for x y z (default 1)",
+    )
+    parser.add_argument(
+        "--origin",
+        type=float,
+        nargs=3,
+        default=[0.0, 0.0, 0.0],
+        metavar=("X", "Y", "Z"),
+        help="world position of voxel (0, 0, 0) (default 0 0 0)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -132,8 +166,14 @@ def build_parser() -> argparse.ArgumentParser:
     prev.add_argument("--width", type=int, default=512)
     prev.add_argument("--height", type=int, default=512)
     prev.add_argument("--samples-per-voxel", type=float, default=2.0)
-    prev.add_argument("--view", type=float, nargs=3, default=[1.0, -1.3, 0.8], metavar=("X", "Y", "Z"),
-                      help="direction from the volume's centre to the camera")
+    prev.add_argument(
+        "--view",
+        type=float,
+        nargs=3,
+        default=[1.0, -1.3, 0.8],
+        metavar=("X", "Y", "Z"),
+        help="direction from the volume's centre to the camera",
+    )
     prev.add_argument("--preset", default="grey_ramp", choices=("grey_ramp", "cool_to_warm"))
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
@@ -182,9 +222,11 @@ def main(argv) -> int:
         print(json.dumps(result, default=_json_default))
     else:
         for grid in result.get("grids", []):
-            print(f"{grid['name']}: shape {grid['shape']} voxel {grid['voxel_size']} "
-                  f"range [{grid['min']:.6g}, {grid['max']:.6g}] sum {grid['sum']:.6g} "
-                  f"active {grid['active_voxels']}")
+            print(
+                f"{grid['name']}: shape {grid['shape']} voxel {grid['voxel_size']} "
+                f"range [{grid['min']:.6g}, {grid['max']:.6g}] sum {grid['sum']:.6g} "
+                f"active {grid['active_voxels']}"
+            )
         for name, path in result.get("outputs", {}).items():
             print(f"{name}: {path}")
     sys.stdout.flush()

@@ -24,8 +24,6 @@ RAMP_MAX_ELEMENTS = 32  # Blender's ColorRamp limit
 MATERIAL_STYLES = ("scattering", "emission")
 
 
-
-
 def _fill_ramp(ramp_node, positions, rgba) -> None:
     elements = ramp_node.color_ramp.elements
     ramp_node.color_ramp.interpolation = "LINEAR"
@@ -33,7 +31,7 @@ def _fill_ramp(ramp_node, positions, rgba) -> None:
         elements.remove(elements[-1])
     elements[0].position = float(positions[0])
     elements[0].color = tuple(float(c) for c in rgba[0])
-    for pos, col in zip(positions[1:], rgba[1:]):
+    for pos, col in zip(positions[1:], rgba[1:], strict=True):
         element = elements.new(float(pos))
         element.color = tuple(float(c) for c in col)
 

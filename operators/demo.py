@@ -54,8 +54,15 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         t = time.perf_counter()
         scene = reset_to_empty_scene()
         voxel = field.voxel_size[0]
-        result = import_grid(npy_path, out / "blobs.vdb", voxel_size=voxel, origin=field.index_to_world[:3, 3],
-                             field_name="density", preset="cool_to_warm", collection=scene.collection)
+        result = import_grid(
+            npy_path,
+            out / "blobs.vdb",
+            voxel_size=voxel,
+            origin=field.index_to_world[:3, 3],
+            field_name="density",
+            preset="cool_to_warm",
+            collection=scene.collection,
+        )
         obj = bpy.data.objects[result.object_name]
         obj.volviz.max_extinction = DEMO_MAX_EXTINCTION  # rebuilds the material from the TF
         camera = frame_points(FRAMED_FRACTION * result.volume.world_corners(), resolution, resolution)
@@ -105,10 +112,15 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         }
         report = {
             "command": "demo",
-            "inputs": {"field": "three Gaussian blobs", "grid": [grid_size] * 3, "resolution": resolution,
-                       "samples": samples},
-            "outputs": {name: str(out / name) for name in (*images, "side_by_side.png", "report.md",
-                                                           "blobs.vdb", "demo.blend")},
+            "inputs": {
+                "field": "three Gaussian blobs",
+                "grid": [grid_size] * 3,
+                "resolution": resolution,
+                "samples": samples,
+            },
+            "outputs": {
+                name: str(out / name) for name in (*images, "side_by_side.png", "report.md", "blobs.vdb", "demo.blend")
+            },
             "grids": [result.volume.stats().as_dict()],
             "gpu": gpu_info.as_dict(),
             "effects": reference_scene.effects.describe(),
@@ -143,8 +155,10 @@ def _report_markdown(report: dict) -> str:
         "",
         "| comparison | RMSE | max abs | mean a | mean b |",
         "|---|---|---|---|---|",
-        *[f"| {k} | {v['rmse']:.5f} | {v['max_abs']:.5f} | {v['mean_a']:.5f} | {v['mean_b']:.5f} |"
-          for k, v in m.items()],
+        *[
+            f"| {k} | {v['rmse']:.5f} | {v['max_abs']:.5f} | {v['mean_a']:.5f} | {v['mean_b']:.5f} |"
+            for k, v in m.items()
+        ],
         "",
         "`mitsuba_seed0_vs_seed1` is Monte Carlo noise alone: a Cycles-Mitsuba RMSE of the same order "
         "means the renderers agree within noise.",

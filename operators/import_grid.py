@@ -28,8 +28,17 @@ def default_transfer_function(volume: Volume, preset: str = "grey_ramp") -> Tran
     return default_for(volume.data, default_extinction(extent), preset)
 
 
-def import_grid(path, vdb_path=None, *, voxel_size=1.0, origin=(0.0, 0.0, 0.0), field_name=None,
-                preset: str = "grey_ramp", style: str = "scattering", collection=None) -> ImportResult:
+def import_grid(
+    path,
+    vdb_path=None,
+    *,
+    voxel_size=1.0,
+    origin=(0.0, 0.0, 0.0),
+    field_name=None,
+    preset: str = "grey_ramp",
+    style: str = "scattering",
+    collection=None,
+) -> ImportResult:
     """Read ``path``, write ``vdb_path`` (default: beside the input) and, when a
     collection is given, link a Volume object for it there.
 
@@ -45,9 +54,15 @@ def import_grid(path, vdb_path=None, *, voxel_size=1.0, origin=(0.0, 0.0, 0.0), 
     write_vdb(vdb_path, [volume])
     name = None
     if collection is not None:
-        obj = create_volume_object(collection, vdb_path, volume.field_name, tf,
-                                   name=f"{path.stem} {volume.field_name}" if field_name else path.stem,
-                                   preset=preset, style=style)
+        obj = create_volume_object(
+            collection,
+            vdb_path,
+            volume.field_name,
+            tf,
+            name=f"{path.stem} {volume.field_name}" if field_name else path.stem,
+            preset=preset,
+            style=style,
+        )
         name = obj.name
     return ImportResult(volume, tf, vdb_path, name)
 
@@ -66,23 +81,44 @@ class VOLVIZ_OT_import_grid(bpy.types.Operator, ImportHelper):
     filename_ext = ".npy"
     filter_glob: bpy.props.StringProperty(default="*.npy", options={"HIDDEN"})
     voxel_size: bpy.props.FloatVectorProperty(
-        name="Voxel Size", description="World size of one voxel along x, y, z",
-        size=3, default=(0.01, 0.01, 0.01), min=1e-12, subtype="XYZ_LENGTH", unit="LENGTH")
+        name="Voxel Size",
+        description="World size of one voxel along x, y, z",
+        size=3,
+        default=(0.01, 0.01, 0.01),
+        min=1e-12,
+        subtype="XYZ_LENGTH",
+        unit="LENGTH",
+    )
     origin: bpy.props.FloatVectorProperty(
-        name="Origin", description="World position of voxel (0, 0, 0)",
-        size=3, default=(0.0, 0.0, 0.0), subtype="TRANSLATION", unit="LENGTH")
+        name="Origin",
+        description="World position of voxel (0, 0, 0)",
+        size=3,
+        default=(0.0, 0.0, 0.0),
+        subtype="TRANSLATION",
+        unit="LENGTH",
+    )
     field_name: bpy.props.StringProperty(
-        name="Field", description="Name of the grid (empty: the file name)", default="")
+        name="Field", description="Name of the grid (empty: the file name)", default=""
+    )
     preset: bpy.props.EnumProperty(
-        name="Transfer Function", description="Initial transfer function",
-        items=[("grey_ramp", "Grey Ramp", "White, extinction rising with the value"),
-               ("cool_to_warm", "Cool to Warm", "Diverging blue-red map for CFD fields")])
+        name="Transfer Function",
+        description="Initial transfer function",
+        items=[
+            ("grey_ramp", "Grey Ramp", "White, extinction rising with the value"),
+            ("cool_to_warm", "Cool to Warm", "Diverging blue-red map for CFD fields"),
+        ],
+    )
 
     def execute(self, context):
         try:
-            result = import_grid(self.filepath, voxel_size=tuple(self.voxel_size), origin=tuple(self.origin),
-                                 field_name=self.field_name or None, preset=self.preset,
-                                 collection=context.collection)
+            result = import_grid(
+                self.filepath,
+                voxel_size=tuple(self.voxel_size),
+                origin=tuple(self.origin),
+                field_name=self.field_name or None,
+                preset=self.preset,
+                collection=context.collection,
+            )
         except VolVizError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}

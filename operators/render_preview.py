@@ -34,8 +34,7 @@ class VOLVIZ_OT_render_preview(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return (obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
-                and context.scene.camera is not None)
+        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume and context.scene.camera is not None
 
     def execute(self, context):
         scene = context.scene
@@ -49,8 +48,7 @@ class VOLVIZ_OT_render_preview(bpy.types.Operator):
         if image is None or tuple(image.size) != (camera.width, camera.height):
             if image is not None:
                 bpy.data.images.remove(image)
-            image = bpy.data.images.new("VolViz Preview", camera.width, camera.height, alpha=True,
-                                        float_buffer=True)
+            image = bpy.data.images.new("VolViz Preview", camera.width, camera.height, alpha=True, float_buffer=True)
         image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1]).ravel())
         self.report({"INFO"}, "Preview written to image 'VolViz Preview'")
         return {"FINISHED"}

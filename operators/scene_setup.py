@@ -54,8 +54,9 @@ def camera_from_blender(scene, camera_obj=None) -> Camera:
     width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
     height = max(1, round(render.resolution_y * render.resolution_percentage / 100))
     depsgraph = scene.view_layers[0].depsgraph if hasattr(scene.view_layers[0], "depsgraph") else None
-    projection = camera_obj.calc_matrix_camera(depsgraph, x=width, y=height,
-                                               scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y)
+    projection = camera_obj.calc_matrix_camera(
+        depsgraph, x=width, y=height, scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y
+    )
     return Camera(np.array(camera_obj.matrix_world), np.array(projection), width, height)
 
 

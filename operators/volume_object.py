@@ -8,8 +8,15 @@ from ..addon.transfer_function import PRESETS, TransferFunction
 from .cycles_material import build_volume_material
 
 
-def create_volume_object(collection, vdb_path, grid_name: str, tf: TransferFunction, name: str,
-                         preset: str = "grey_ramp", style: str = "scattering"):
+def create_volume_object(
+    collection,
+    vdb_path,
+    grid_name: str,
+    tf: TransferFunction,
+    name: str,
+    preset: str = "grey_ramp",
+    style: str = "scattering",
+):
     """A Volume object reading ``vdb_path``, with a TF material; all or nothing.
 
     If any step fails, every datablock made so far is removed again, so the

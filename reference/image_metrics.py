@@ -30,11 +30,16 @@ def weighted_centroid(weights) -> tuple[float, float]:
     total = w.sum()
     if total <= 0:
         raise ValueError("weight image is empty")
-    rows, cols = np.mgrid[0:w.shape[0], 0:w.shape[1]] + 0.5
+    rows, cols = np.mgrid[0 : w.shape[0], 0 : w.shape[1]] + 0.5
     return float((w * cols).sum() / total), float((w * rows).sum() / total)
 
 
 def compare(a, b) -> dict:
     """The metrics a report shows for two renders of the same view."""
-    return {"rmse": rmse(a, b), "max_abs": max_abs(a, b), "mean_a": float(np.mean(a)),
-            "mean_b": float(np.mean(b)), "relative_mean_difference": relative_mean_difference(a, b)}
+    return {
+        "rmse": rmse(a, b),
+        "max_abs": max_abs(a, b),
+        "mean_a": float(np.mean(a)),
+        "mean_b": float(np.mean(b)),
+        "relative_mean_difference": relative_mean_difference(a, b),
+    }

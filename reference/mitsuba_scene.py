@@ -52,22 +52,39 @@ def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
 
     to_world = camera.camera_to_world @ BLENDER_TO_MITSUBA_CAMERA
     p = camera.projection
-    film = {"type": "hdrfilm", "width": camera.width, "height": camera.height,
-            "rfilter": {"type": "box"}, "pixel_format": "rgb"}
+    film = {
+        "type": "hdrfilm",
+        "width": camera.width,
+        "height": camera.height,
+        "rfilter": {"type": "box"},
+        "pixel_format": "rgb",
+    }
     sampler = {"type": "independent", "sample_count": int(spp), "seed": int(seed)}
     if camera.is_orthographic:
         half_w = 1.0 / p[0, 0]
         half_h = 1.0 / p[1, 1]
         near = (p[2, 3] + 1.0) / p[2, 2]
         far = (p[2, 3] - 1.0) / p[2, 2]
-        return {"type": "orthographic", "near_clip": float(near), "far_clip": float(far),
-                "to_world": mi.ScalarTransform4f((to_world @ np.diag([half_w, half_h, 1.0, 1.0])).tolist()),
-                "film": film, "sampler": sampler}
+        return {
+            "type": "orthographic",
+            "near_clip": float(near),
+            "far_clip": float(far),
+            "to_world": mi.ScalarTransform4f((to_world @ np.diag([half_w, half_h, 1.0, 1.0])).tolist()),
+            "film": film,
+            "sampler": sampler,
+        }
     near = p[2, 3] / (p[2, 2] - 1.0)
     far = p[2, 3] / (p[2, 2] + 1.0)
-    return {"type": "perspective", "fov": float(np.degrees(camera.fov_x)), "fov_axis": "x",
-            "near_clip": float(near), "far_clip": float(far),
-            "to_world": mi.ScalarTransform4f(to_world.tolist()), "film": film, "sampler": sampler}
+    return {
+        "type": "perspective",
+        "fov": float(np.degrees(camera.fov_x)),
+        "fov_axis": "x",
+        "near_clip": float(near),
+        "far_clip": float(far),
+        "to_world": mi.ScalarTransform4f(to_world.tolist()),
+        "film": film,
+        "sampler": sampler,
+    }
 
 
 def medium_grids(volume: Volume, tf: TransferFunction):

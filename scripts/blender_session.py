@@ -36,7 +36,8 @@ def open_session(user_home, zip_path):
     installed = stamp.is_file() and stamp.read_text() == digest
     if not installed:
         result = bpy.ops.extensions.package_install_files(
-            filepath=str(zip_path), repo="user_default", enable_on_install=True, overwrite=True)
+            filepath=str(zip_path), repo="user_default", enable_on_install=True, overwrite=True
+        )
         if result != {"FINISHED"}:
             raise RuntimeError(f"installing {zip_path} failed: {result}")
         bpy.ops.wm.save_userpref()

@@ -20,8 +20,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 BUILD = ROOT / "build"
 # Folders that are never part of the extension (see the manifest's excludes).
-NOT_INPUTS = {".git", ".venv", "build", "out", "tests", "scripts", ".ci", "__pycache__", ".pytest_cache",
-              ".ruff_cache", "benchmarks", "docs"}
+NOT_INPUTS = {
+    ".git",
+    ".venv",
+    "build",
+    "out",
+    "tests",
+    "scripts",
+    ".ci",
+    "__pycache__",
+    ".pytest_cache",
+    ".ruff_cache",
+    "benchmarks",
+    "docs",
+}
 
 
 def blender_ext_script() -> Path:
@@ -46,9 +58,24 @@ def fetch_wheels(wheels: list[str]) -> None:
             continue
         # name-version-pythontag-abitag-platformtag.whl (PEP 427)
         name, version, py_tag, abi_tag, platform_tag = path.name[:-4].split("-")
-        cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--only-binary=:all:",
-               f"{name}=={version}", "--dest", str(path.parent), "--implementation", py_tag[:2],
-               "--python-version", py_tag[2:], "--abi", abi_tag]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pip",
+            "download",
+            "--quiet",
+            "--no-deps",
+            "--only-binary=:all:",
+            f"{name}=={version}",
+            "--dest",
+            str(path.parent),
+            "--implementation",
+            py_tag[:2],
+            "--python-version",
+            py_tag[2:],
+            "--abi",
+            abi_tag,
+        ]
         for platform in platform_tag.split("."):
             cmd += ["--platform", platform]
         print(f"build: fetching {path.name}", file=sys.stderr)

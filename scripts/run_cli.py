@@ -10,8 +10,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-import build_extension  # noqa: E402
 import blender_session  # noqa: E402
+import build_extension  # noqa: E402
 
 
 def main() -> int:

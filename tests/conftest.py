@@ -28,8 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 def _load_source_package():
     if "volviz" in sys.modules:
         return sys.modules["volviz"]
-    spec = importlib.util.spec_from_file_location("volviz", ROOT / "__init__.py",
-                                                  submodule_search_locations=[str(ROOT)])
+    spec = importlib.util.spec_from_file_location(
+        "volviz", ROOT / "__init__.py", submodule_search_locations=[str(ROOT)]
+    )
     module = importlib.util.module_from_spec(spec)
     sys.modules["volviz"] = module
     spec.loader.exec_module(module)

@@ -17,8 +17,9 @@ def volviz(tmp_path_factory):
 
     def run(*args, expect=0):
         env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(home))
-        done = subprocess.run([str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env,
-                              timeout=600)
+        done = subprocess.run(
+            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
+        )
         assert done.returncode == expect, done.stdout[-2000:] + done.stderr[-4000:]
         return done
 
@@ -44,13 +45,29 @@ def test_import_grid_writes_a_vdb_that_reads_back_the_same(volviz, tmp_path):
     rng = np.random.default_rng(1)
     data = rng.uniform(0.5, 3.0, size=(6, 5, 4)).astype(np.float32)
     np.save(tmp_path / "g.npy", data)
-    imported = _last_json(volviz("import-grid", tmp_path / "g.npy", "--out", tmp_path / "g.vdb",
-                                 "--voxel-size", "0.1", "0.2", "0.3", "--origin", "1", "2", "3", "--json"))
+    imported = _last_json(
+        volviz(
+            "import-grid",
+            tmp_path / "g.npy",
+            "--out",
+            tmp_path / "g.vdb",
+            "--voxel-size",
+            "0.1",
+            "0.2",
+            "0.3",
+            "--origin",
+            "1",
+            "2",
+            "3",
+            "--json",
+        )
+    )
     info = _last_json(volviz("info", tmp_path / "g.vdb", "--json"))
     a, b = imported["grids"][0], info["grids"][0]
     assert a["shape"] == b["shape"] == [6, 5, 4]
-    np.testing.assert_allclose(b["index_to_world"], [[0.1, 0, 0, 1], [0, 0.2, 0, 2], [0, 0, 0.3, 3], [0, 0, 0, 1]],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        b["index_to_world"], [[0.1, 0, 0, 1], [0, 0.2, 0, 2], [0, 0, 0.3, 3], [0, 0, 0, 1]], atol=1e-12
+    )
     assert b["sum"] == pytest.approx(float(data.sum(dtype=np.float64)), rel=1e-12)
     assert (b["min"], b["max"]) == (float(data.min()), float(data.max()))
 
@@ -68,8 +85,11 @@ def test_preview_renders_a_png(volviz, tmp_path):
     data[2:6, 2:6, 2:6] = 1.0
     np.save(tmp_path / "cube.npy", data)
     volviz("import-grid", tmp_path / "cube.npy", "--out", tmp_path / "cube.vdb", "--voxel-size", "0.1")
-    out = _last_json(volviz("preview", tmp_path / "cube.vdb", "--out", tmp_path / "p.png", "--width", "64",
-                            "--height", "48", "--json"))
+    out = _last_json(
+        volviz(
+            "preview", tmp_path / "cube.vdb", "--out", tmp_path / "p.png", "--width", "64", "--height", "48", "--json"
+        )
+    )
     assert (tmp_path / "p.png").stat().st_size > 100
     assert 0.0 < out["image"]["mean_alpha"] < 1.0
     assert out["gpu"]["backend"] == "OPENGL"

@@ -10,7 +10,7 @@ PROBE = f"""
 import importlib, importlib.util, pkgutil, sys
 for blocked in ("bpy", "gpu", "gpu_extras", "mathutils", "mitsuba", "drjit", "openvdb"):
     sys.modules[blocked] = None  # any import of these now raises ImportError
-spec = importlib.util.spec_from_file_location("volviz", {str(ROOT / '__init__.py')!r},
+spec = importlib.util.spec_from_file_location("volviz", {str(ROOT / "__init__.py")!r},
                                               submodule_search_locations=[{str(ROOT)!r}])
 pkg = importlib.util.module_from_spec(spec); sys.modules["volviz"] = pkg; spec.loader.exec_module(pkg)
 import volviz.addon

@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from tolerances import CAMERA_PX, REFERENCE_SLAB_ABS
 
+from tolerances import CAMERA_PX, REFERENCE_SLAB_ABS
 from volviz.addon import analytic_fields, camera, opacity, raymarch_reference, transfer_function
 from volviz.addon.errors import VolVizError
 from volviz.addon.volume import affine_from_voxel_size
@@ -44,15 +44,21 @@ class TestTransferFunction:
         _, sigma = tf.classify(np.array([-5.0, 0.5, 7.0]))
         np.testing.assert_allclose(sigma, [0.0, 1.5, 3.0])
 
-    @pytest.mark.parametrize("bad", [
-        dict(value_range=(1.0, 1.0)),
-        dict(value_range=(0.0, float("nan"))),
-        dict(extinction_points=((0.0, -1.0), (1.0, 1.0))),
-        dict(color_points=((0.5, (1, 1, 1)), (0.2, (1, 1, 1)))),
-    ])
+    @pytest.mark.parametrize(
+        "bad",
+        [
+            dict(value_range=(1.0, 1.0)),
+            dict(value_range=(0.0, float("nan"))),
+            dict(extinction_points=((0.0, -1.0), (1.0, 1.0))),
+            dict(color_points=((0.5, (1, 1, 1)), (0.2, (1, 1, 1)))),
+        ],
+    )
     def test_bad_transfer_functions_are_refused(self, bad):
-        args = dict(value_range=(0.0, 1.0), color_points=((0.0, (1, 1, 1)), (1.0, (1, 1, 1))),
-                    extinction_points=((0.0, 0.0), (1.0, 1.0)))
+        args = dict(
+            value_range=(0.0, 1.0),
+            color_points=((0.0, (1, 1, 1)), (1.0, (1, 1, 1))),
+            extinction_points=((0.0, 0.0), (1.0, 1.0)),
+        )
         args.update(bad)
         with pytest.raises(VolVizError, match="transfer function"):
             transfer_function.TransferFunction(**args)
@@ -62,8 +68,11 @@ class TestCamera:
     @pytest.mark.parametrize("ortho", [False, True])
     def test_rays_pass_through_their_projected_pixels(self, ortho):
         c2w = camera.look_at((3.0, -2.0, 1.5), (0.1, 0.2, -0.3))
-        cam = (camera.Camera.orthographic(c2w, 40, 30, 2.5) if ortho
-               else camera.Camera.perspective(c2w, 40, 30, math.radians(50)))
+        cam = (
+            camera.Camera.orthographic(c2w, 40, 30, 2.5)
+            if ortho
+            else camera.Camera.perspective(c2w, 40, 30, math.radians(50))
+        )
         px, py = np.array([0.5, 13.25, 39.5]), np.array([0.5, 7.75, 29.5])
         origins, dirs = cam.rays(px, py)
         points = origins + 2.7 * dirs
@@ -86,8 +95,7 @@ class TestReferenceIntegrator:
         volume = analytic_fields.homogeneous_box((10, 10, 4), affine, 1.0)
         sigma, color = 2.5, (0.9, 0.5, 0.2)
         tf = transfer_function.constant((0.0, 2.0), sigma, color)
-        cam = camera.Camera.orthographic(camera.look_at((0.45, 0.45, 3.0), (0.45, 0.45, 0.0), up=(0, 1, 0)),
-                                         8, 8, 0.6)
+        cam = camera.Camera.orthographic(camera.look_at((0.45, 0.45, 3.0), (0.45, 0.45, 0.0), up=(0, 1, 0)), 8, 8, 0.6)
         image = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=max_step)
         expected = raymarch_reference.homogeneous_slab_radiance(color, sigma, 0.4)
         np.testing.assert_allclose(image[..., :3], np.broadcast_to(expected, (8, 8, 3)), atol=REFERENCE_SLAB_ABS)

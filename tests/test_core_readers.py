@@ -27,13 +27,16 @@ def test_box_covers_half_a_voxel_beyond_the_outer_samples(tmp_path):
     np.testing.assert_allclose(corners.max(axis=0), [3.5, 1.5, 0.5])
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda p: np.save(p, np.zeros((4, 4))), "expected a 3D array"),
-    (lambda p: np.save(p, np.array([[[1.0, np.nan]]])), r"voxel \(0, 0, 1\) is not finite"),
-    (lambda p: np.save(p, np.full((1, 1, 2), 1e300)), "exceeds float32 range"),
-    (lambda p: np.save(p, np.array([[[{"a": 1}]]], dtype=object), allow_pickle=True), "not a plain numeric"),
-    (lambda p: p.write_bytes(b"not numpy at all"), "cannot read as .npy|not a plain numeric"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda p: np.save(p, np.zeros((4, 4))), "expected a 3D array"),
+        (lambda p: np.save(p, np.array([[[1.0, np.nan]]])), r"voxel \(0, 0, 1\) is not finite"),
+        (lambda p: np.save(p, np.full((1, 1, 2), 1e300)), "exceeds float32 range"),
+        (lambda p: np.save(p, np.array([[[{"a": 1}]]], dtype=object), allow_pickle=True), "not a plain numeric"),
+        (lambda p: p.write_bytes(b"not numpy at all"), "cannot read as .npy|not a plain numeric"),
+    ],
+)
 def test_bad_files_name_the_file_and_the_reason(tmp_path, make, message):
     path = tmp_path / "bad.npy"
     make(path)

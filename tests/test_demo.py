@@ -4,8 +4,13 @@ import json
 import math
 
 import pytest
-from tolerances import (CYCLES_VS_MITSUBA_MEAN_SIGMAS, CYCLES_VS_MITSUBA_NOISE_RATIO, PREVIEW_VS_REFERENCE_MAX,
-                        PREVIEW_VS_REFERENCE_RMSE)
+
+from tolerances import (
+    CYCLES_VS_MITSUBA_MEAN_SIGMAS,
+    CYCLES_VS_MITSUBA_NOISE_RATIO,
+    PREVIEW_VS_REFERENCE_MAX,
+    PREVIEW_VS_REFERENCE_RMSE,
+)
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
 
@@ -20,8 +25,16 @@ def report(addon, gpu_info, tmp_path_factory):
 
 def test_writes_every_output(report):
     result, out = report
-    for name in ("preview.png", "cycles.png", "mitsuba.png", "side_by_side.png", "report.md", "blobs.vdb",
-                 "demo.blend", "report.json"):
+    for name in (
+        "preview.png",
+        "cycles.png",
+        "mitsuba.png",
+        "side_by_side.png",
+        "report.md",
+        "blobs.vdb",
+        "demo.blend",
+        "report.json",
+    ):
         assert (out / name).stat().st_size > 0, name
     assert json.loads((out / "report.json").read_text())["metrics"] == result["metrics"]
 

@@ -51,8 +51,10 @@ def test_the_installed_code_is_the_one_that_runs(addon, blender_home):
 
 def test_bundled_wheels_import_from_the_installed_extension(addon, blender_home):
     # A fresh process, so the venv's own scipy (used by the core tests) is not already imported.
-    probe = ("import bpy, scipy, scipy.ndimage; "
-             "print(bpy.utils.user_resource('EXTENSIONS', path='.local')); print(scipy.__file__, scipy.__version__)")
+    probe = (
+        "import bpy, scipy, scipy.ndimage; "
+        "print(bpy.utils.user_resource('EXTENSIONS', path='.local')); print(scipy.__file__, scipy.__version__)"
+    )
     env = dict(os.environ, HOME=str(blender_home))
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from tolerances import VDB_AFFINE_ABS, VDB_VALUE_ABS
 
+from tolerances import VDB_AFFINE_ABS, VDB_VALUE_ABS
 from volviz.addon.volume import Volume
 
 
@@ -30,8 +30,9 @@ def test_vdb_crops_to_active_voxels_but_keeps_world_positions(addon, tmp_path):
     volume = Volume(data, _affine())
     (back,) = addon.operators.vdb_files.read_vdb(addon.operators.vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
     assert back.shape == (1, 1, 1) and back.data[0, 0, 0] == 7.0
-    np.testing.assert_allclose(back.index_to_world_points([(0, 0, 0)]), volume.index_to_world_points([(2, 3, 4)]),
-                               atol=VDB_AFFINE_ABS)
+    np.testing.assert_allclose(
+        back.index_to_world_points([(0, 0, 0)]), volume.index_to_world_points([(2, 3, 4)]), atol=VDB_AFFINE_ABS
+    )
 
 
 def _counts():

@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 import pytest
-from tolerances import REGISTRATION_PX
 
+from tolerances import REGISTRATION_PX
 from volviz.addon import analytic_fields, camera, transfer_function
 from volviz.addon.effects import Effects
 from volviz.addon.preview_settings import PreviewSettings
@@ -34,8 +34,9 @@ def _affine():
 def setup():
     volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
     target = volume.index_to_world_points([VOXEL])[0]
-    cam = camera.Camera.perspective(camera.look_at(target + (2.5, -3.0, 2.0), target + (0.07, 0.05, -0.04)),
-                                    64, 64, math.radians(25))
+    cam = camera.Camera.perspective(
+        camera.look_at(target + (2.5, -3.0, 2.0), target + (0.07, 0.05, -0.04)), 64, 64, math.radians(25)
+    )
     expected = cam.project([target])[0]
     return volume, cam, expected
 
@@ -44,8 +45,9 @@ def test_preview(addon, gpu_info, setup):
     volume, cam, expected = setup
     tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX)
     raymarch = addon.gpu_shaders.raymarch
-    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, tf), cam,
-                                      PreviewSettings(samples_per_voxel=8.0))
+    image = raymarch.render_offscreen(
+        raymarch.VolumeResources.create(volume, tf), cam, PreviewSettings(samples_per_voxel=8.0)
+    )
     assert np.linalg.norm(np.subtract(weighted_centroid(image[..., 3]), expected)) < REGISTRATION_PX
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from ...gpu_shaders.raymarch import VolumeResources
 from ...operators.vdb_files import read_vdb
-from ..errors import VolVizError
 from ...operators.volume_object import transfer_function_of
+from ..errors import VolVizError
 
 # object session_uid -> (key, VolumeResources or None when loading failed)
 _cache: dict = {}

@@ -22,34 +22,54 @@ def _tf_changed(self, context):
 
 class VolVizObjectSettings(bpy.types.PropertyGroup):
     is_volume: bpy.props.BoolProperty(
-        name="VolViz Volume", description="This object is a volume managed by VolViz", default=False)
-    field_name: bpy.props.StringProperty(
-        name="Field", description="Name of the grid that the transfer function reads")
+        name="VolViz Volume", description="This object is a volume managed by VolViz", default=False
+    )
+    field_name: bpy.props.StringProperty(name="Field", description="Name of the grid that the transfer function reads")
     preset: bpy.props.EnumProperty(
-        name="Preset", description="Colour map of the transfer function",
-        items=[("grey_ramp", "Grey Ramp", "Constant white"),
-               ("cool_to_warm", "Cool to Warm", "Moreland's diverging map")],
-        update=_tf_changed)
+        name="Preset",
+        description="Colour map of the transfer function",
+        items=[
+            ("grey_ramp", "Grey Ramp", "Constant white"),
+            ("cool_to_warm", "Cool to Warm", "Moreland's diverging map"),
+        ],
+        update=_tf_changed,
+    )
     style: bpy.props.EnumProperty(
-        name="Style", description="What the colour means in final renders",
-        items=[("scattering", "Scattering", "Colour is the single-scattering albedo, lit by the scene"),
-               ("emission", "Emission", "Colour is emitted (emission-absorption, like the preview)")],
-        update=_tf_changed)
+        name="Style",
+        description="What the colour means in final renders",
+        items=[
+            ("scattering", "Scattering", "Colour is the single-scattering albedo, lit by the scene"),
+            ("emission", "Emission", "Colour is emitted (emission-absorption, like the preview)"),
+        ],
+        update=_tf_changed,
+    )
     value_min: bpy.props.FloatProperty(
-        name="Min", description="Field value mapped to the start of the transfer function",
-        update=_tf_changed)
+        name="Min", description="Field value mapped to the start of the transfer function", update=_tf_changed
+    )
     value_max: bpy.props.FloatProperty(
-        name="Max", description="Field value mapped to the end of the transfer function", default=1.0,
-        update=_tf_changed)
+        name="Max",
+        description="Field value mapped to the end of the transfer function",
+        default=1.0,
+        update=_tf_changed,
+    )
     max_extinction: bpy.props.FloatProperty(
-        name="Max Extinction", description="Extinction coefficient at Max, per metre (1/m)",
-        min=0.0, soft_max=1000.0, default=10.0, update=_tf_changed)
+        name="Max Extinction",
+        description="Extinction coefficient at Max, per metre (1/m)",
+        min=0.0,
+        soft_max=1000.0,
+        default=10.0,
+        update=_tf_changed,
+    )
     samples_per_voxel: bpy.props.FloatProperty(
-        name="Samples per Voxel", description="Preview ray-march samples per voxel edge",
-        min=0.05, max=64.0, default=2.0)
+        name="Samples per Voxel",
+        description="Preview ray-march samples per voxel edge",
+        min=0.05,
+        max=64.0,
+        default=2.0,
+    )
     show_preview: bpy.props.BoolProperty(
-        name="GPU Preview", description="Draw this volume with the VolViz ray-marcher in the viewport",
-        default=True)
+        name="GPU Preview", description="Draw this volume with the VolViz ray-marcher in the viewport", default=True
+    )
 
 
 classes = (VolVizObjectSettings,)

@@ -13,8 +13,11 @@ _handle = None
 
 
 def _preview_objects(context):
-    return [obj for obj in context.visible_objects
-            if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview]
+    return [
+        obj
+        for obj in context.visible_objects
+        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview
+    ]
 
 
 def draw_volumes() -> None:
