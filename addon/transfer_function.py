@@ -1,10 +1,13 @@
 """The transfer function (TF): the single source of truth for colour and extinction.
 
 A TF maps a field value to an RGB colour and an extinction coefficient
-sigma (1/metre). Values are first normalised to ``u = (v - vmin) / (vmax - vmin)``
-and clamped to [0, 1]; colour and extinction are piecewise linear in u
-between control points. The preview's LUT texture, the Cycles material and
-the Mitsuba medium are all derived from one TransferFunction.
+sigma (1/metre). Values are first normalised to
+``u = (v - vmin) / (vmax - vmin)`` (or, on a log scale,
+``u = (log v - log vmin) / (log vmax - log vmin)``, values <= 0 mapping to
+u = 0) and clamped to [0, 1]; colour and extinction are piecewise linear in
+u between control points. The preview's LUT texture, the Cycles material and
+the Mitsuba medium are all derived from one TransferFunction, and it is
+saved and loaded as JSON (``to_json`` / ``from_json``).
 
 What the colour means depends on the render style: in emission-absorption
 (the preview's composite mode) it is the emitted colour per unit extinction,
@@ -14,25 +17,39 @@ scattering render it is the single-scattering albedo.
 
 from __future__ import annotations
 
+import colorsys
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .errors import VolVizError
 
 LUT_SIZE = 256
+JSON_VERSION = 1
+# Smallest positive value a log-scale TF looks at (values below map to u = 0).
+LOG_FLOOR = 1e-37  # above float32 denormals, so GPU, Cycles and numpy agree
+
+
+def _check_points(label: str, points) -> None:
+    us = [float(u) for u, _ in points]
+    if not us or any(b < a for a, b in zip(us, us[1:], strict=False)) or us[0] < 0 or us[-1] > 1:
+        raise VolVizError(f"{label} points need ascending positions in [0, 1], got {us}", element="transfer function")
 
 
 @dataclass(frozen=True)
 class TransferFunction:
-    """value_range : (vmin, vmax) of the field, vmax > vmin
-    color_points : ((u, (r, g, b)), ...) with u ascending in [0, 1], colours in [0, 1]
+    """value_range : (vmin, vmax) of the field, vmax > vmin (> 0 on a log scale)
+    color_points : ((u, (r, g, b)), ...) with u ascending in [0, 1], colours >= 0
     extinction_points : ((u, sigma), ...) with u ascending in [0, 1], sigma >= 0 in 1/m
+    log_scale : normalise log10 of the value instead of the value
     """
 
     value_range: tuple[float, float]
     color_points: tuple[tuple[float, tuple[float, float, float]], ...]
     extinction_points: tuple[tuple[float, float], ...]
+    log_scale: bool = False
 
     def __post_init__(self):
         vmin, vmax = (float(v) for v in self.value_range)
@@ -40,13 +57,13 @@ class TransferFunction:
             raise VolVizError(
                 f"value range must be finite with max > min, got {self.value_range}", element="transfer function"
             )
+        if self.log_scale and vmin <= 0:
+            raise VolVizError(
+                f"a log-scale value range must be > 0, got {self.value_range}", element="transfer function"
+            )
         object.__setattr__(self, "value_range", (vmin, vmax))
-        for label, points in (("colour", self.color_points), ("extinction", self.extinction_points)):
-            us = [float(u) for u, _ in points]
-            if not us or any(b < a for a, b in zip(us, us[1:], strict=False)) or us[0] < 0 or us[-1] > 1:
-                raise VolVizError(
-                    f"{label} points need ascending positions in [0, 1], got {us}", element="transfer function"
-                )
+        _check_points("colour", self.color_points)
+        _check_points("extinction", self.extinction_points)
         for u, sigma in self.extinction_points:
             if not np.isfinite(sigma) or sigma < 0:
                 raise VolVizError(
@@ -57,11 +74,28 @@ class TransferFunction:
                 raise VolVizError(
                     f"colour at u={u} must be 3 finite values >= 0, got {rgb}", element="transfer function"
                 )
+        object.__setattr__(
+            self, "color_points", tuple((float(u), tuple(float(c) for c in rgb)) for u, rgb in self.color_points)
+        )
+        object.__setattr__(self, "extinction_points", tuple((float(u), float(s)) for u, s in self.extinction_points))
+
+    # -- evaluation -----------------------------------------------------------------
+    @property
+    def normalisation(self) -> tuple[float, float]:
+        """(offset, scale) with u = (x - offset) * scale, x the value or its log10."""
+        vmin, vmax = self.value_range
+        if self.log_scale:
+            lo, hi = np.log10(vmin), np.log10(vmax)
+            return float(lo), float(1.0 / (hi - lo))
+        return vmin, 1.0 / (vmax - vmin)
 
     def normalise(self, values) -> np.ndarray:
         """u in [0, 1] for field values (clamped)."""
-        vmin, vmax = self.value_range
-        return np.clip((np.asarray(values, dtype=np.float64) - vmin) / (vmax - vmin), 0.0, 1.0)
+        x = np.asarray(values, dtype=np.float64)
+        if self.log_scale:
+            x = np.log10(np.maximum(x, LOG_FLOOR))
+        offset, scale = self.normalisation
+        return np.clip((x - offset) * scale, 0.0, 1.0)
 
     def color_at(self, u) -> np.ndarray:
         """(..., 3) colour at normalised positions u."""
@@ -97,6 +131,116 @@ class TransferFunction:
         table[:, 3] = self.extinction_at(u)
         return table
 
+    # -- JSON -----------------------------------------------------------------------
+    def as_dict(self) -> dict:
+        return {
+            "volviz_transfer_function": JSON_VERSION,
+            "value_range": list(self.value_range),
+            "log_scale": self.log_scale,
+            "color_points": [[u, list(rgb)] for u, rgb in self.color_points],
+            "extinction_points": [[u, s] for u, s in self.extinction_points],
+        }
+
+    def to_json(self, path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.as_dict(), indent=2) + "\n")
+        return path
+
+    @classmethod
+    def from_dict(cls, data: dict, path=None) -> TransferFunction:
+        try:
+            if data.get("volviz_transfer_function") != JSON_VERSION:
+                raise KeyError("volviz_transfer_function")
+            return cls(
+                tuple(data["value_range"]),
+                tuple((u, tuple(rgb)) for u, rgb in data["color_points"]),
+                tuple((u, s) for u, s in data["extinction_points"]),
+                bool(data.get("log_scale", False)),
+            )
+        except (KeyError, TypeError, ValueError) as err:
+            raise VolVizError(
+                f"not a VolViz transfer function (missing or bad {err})", path=path, element="transfer function"
+            ) from None
+        except VolVizError as err:
+            raise VolVizError(err.reason, path=path, element="transfer function") from None
+
+    @classmethod
+    def from_json(cls, path) -> TransferFunction:
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise VolVizError("file not found", path=path) from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise VolVizError(f"not valid JSON ({err})", path=path) from None
+        if not isinstance(data, dict):
+            raise VolVizError("not a VolViz transfer function (expected a JSON object)", path=path)
+        return cls.from_dict(data, path)
+
+
+# -- presets ----------------------------------------------------------------------------
+# Each preset is colour points and relative extinction points (0..1), scaled
+# by the user's maximum extinction. Positions are normalised values u.
+
+GREY = ((0.0, (1.0, 1.0, 1.0)), (1.0, (1.0, 1.0, 1.0)))
+LINEAR_RAMP = ((0.0, 0.0), (1.0, 1.0))
+# Moreland's "cool to warm" diverging map, 5 control points.
+COOL_TO_WARM = (
+    (0.0, (0.230, 0.299, 0.754)),
+    (0.25, (0.552, 0.690, 0.996)),
+    (0.5, (0.865, 0.865, 0.865)),
+    (0.75, (0.958, 0.604, 0.482)),
+    (1.0, (0.706, 0.016, 0.150)),
+)
+# CT over -1000..2000 HU: air clear, skin/soft tissue (about -100..100 HU,
+# u 0.30..0.37) faint and skin-coloured, bone (>= 300 HU, u >= 0.43) dense and ivory.
+CT_SKIN_BONE_COLORS = (
+    (0.0, (0.0, 0.0, 0.0)),
+    (0.30, (0.80, 0.55, 0.45)),
+    (0.37, (0.90, 0.65, 0.55)),
+    (0.43, (0.95, 0.92, 0.85)),
+    (1.0, (1.0, 1.0, 0.95)),
+)
+CT_SKIN_BONE_EXTINCTION = ((0.0, 0.0), (0.29, 0.0), (0.33, 0.05), (0.37, 0.05), (0.40, 0.0), (0.43, 0.3), (1.0, 1.0))
+CT_RANGE = (-1000.0, 2000.0)
+# MRI: dark fluid clear, tissue warm grey rising to white.
+MRI_COLORS = ((0.0, (0.0, 0.0, 0.0)), (0.35, (0.55, 0.45, 0.40)), (0.7, (0.90, 0.85, 0.80)), (1.0, (1.0, 1.0, 1.0)))
+MRI_EXTINCTION = ((0.0, 0.0), (0.15, 0.0), (0.5, 0.4), (1.0, 1.0))
+
+PRESET_POINTS = {
+    "grey_ramp": (GREY, LINEAR_RAMP),
+    "cool_to_warm": (COOL_TO_WARM, LINEAR_RAMP),
+    "ct_skin_bone": (CT_SKIN_BONE_COLORS, CT_SKIN_BONE_EXTINCTION),
+    "mri": (MRI_COLORS, MRI_EXTINCTION),
+}
+PRESET_LABELS = {
+    "grey_ramp": "Grey Ramp",
+    "cool_to_warm": "Cool to Warm (CFD)",
+    "ct_skin_bone": "CT Skin and Bone",
+    "mri": "MRI",
+}
+# Presets whose value range is a property of the modality (Hounsfield units).
+PRESET_RANGES = {"ct_skin_bone": CT_RANGE}
+
+
+def from_relative(
+    value_range, color_points, relative_extinction, sigma_max: float, log_scale: bool = False
+) -> TransferFunction:
+    """A TF from colour points and extinction points relative to ``sigma_max`` (1/m)."""
+    return TransferFunction(
+        tuple(value_range),
+        tuple(color_points),
+        tuple((u, float(r) * sigma_max) for u, r in relative_extinction),
+        log_scale,
+    )
+
+
+def preset(name: str, value_range, sigma_max: float, log_scale: bool = False) -> TransferFunction:
+    if name not in PRESET_POINTS:
+        raise VolVizError(f"unknown preset {name!r} (known: {', '.join(PRESET_POINTS)})", element="transfer function")
+    colors, extinction = PRESET_POINTS[name]
+    return from_relative(value_range, colors, extinction, sigma_max, log_scale)
+
 
 def ramp(value_range, sigma_max: float, color=(1.0, 1.0, 1.0)) -> TransferFunction:
     """Constant colour, extinction rising linearly from 0 at vmin to sigma_max at vmax."""
@@ -112,32 +256,73 @@ def constant(value_range, sigma: float, color=(1.0, 1.0, 1.0)) -> TransferFuncti
     )
 
 
-# Moreland's "cool to warm" diverging map, 5 control points.
-COOL_TO_WARM = (
-    (0.0, (0.230, 0.299, 0.754)),
-    (0.25, (0.552, 0.690, 0.996)),
-    (0.5, (0.865, 0.865, 0.865)),
-    (0.75, (0.958, 0.604, 0.482)),
-    (1.0, (0.706, 0.016, 0.150)),
-)
-
-
 def cool_to_warm(value_range, sigma_max: float) -> TransferFunction:
     """CFD-style colour map with a linear extinction ramp."""
-    return TransferFunction(tuple(value_range), COOL_TO_WARM, ((0.0, 0.0), (1.0, float(sigma_max))))
+    return preset("cool_to_warm", value_range, sigma_max)
 
 
-PRESETS = {"grey_ramp": ramp, "cool_to_warm": cool_to_warm}
+# -- feature bands ----------------------------------------------------------------------
 
 
-def default_for(values, sigma_max: float, preset: str = "grey_ramp") -> TransferFunction:
-    """A TF spanning the data's range; constant data maps to the top (fully visible)."""
-    values = np.asarray(values)
-    vmin, vmax = float(values.min()), float(values.max())
-    if vmax <= vmin:
-        vmin = vmax - max(1.0, abs(vmax))
-    return PRESETS[preset]((vmin, vmax), sigma_max)
+@dataclass(frozen=True)
+class FeatureBand:
+    """One feature of interest, as in the seed system's band editor.
 
+    centre, width : the band's span in normalised value u (centre +- width/2)
+    hue_scale, hue_shift : colour from the HSV hue bar, hue = shift + scale * t
+        with t running 0..1 across the band (full saturation and value)
+    opacity : constant relative extinction inside the band (0..1, times sigma_max)
+    """
+
+    centre: float
+    width: float
+    hue_scale: float = 1.0
+    hue_shift: float = 0.0
+    opacity: float = 1.0
+
+    def __post_init__(self):
+        if not (np.isfinite(self.centre) and np.isfinite(self.width)) or self.width <= 0:
+            raise VolVizError(
+                f"a band needs a finite centre and a width > 0, got {self.centre}, {self.width}",
+                element="transfer function band",
+            )
+        if not 0.0 <= self.opacity <= 1.0:
+            raise VolVizError(f"band opacity must be in [0, 1], got {self.opacity}", element="transfer function band")
+
+
+def merge_bands(
+    bands, value_range, sigma_max: float, size: int = LUT_SIZE, log_scale: bool = False
+) -> TransferFunction:
+    """Merge bands into one table TF sampled at ``size`` positions.
+
+    Where bands overlap, extinctions add (clamped at sigma_max) and colours
+    mix weighted by each band's extinction; outside every band the medium is
+    clear. The table is the single TF the LUT, Cycles and Mitsuba use.
+    """
+    if not bands:
+        raise VolVizError("merging bands needs at least one band", element="transfer function band")
+    u = np.linspace(0.0, 1.0, size)
+    weight = np.zeros(size)
+    color = np.zeros((size, 3))
+    for band in bands:
+        lo = band.centre - band.width / 2.0
+        t = (u - lo) / band.width
+        inside = (t >= 0.0) & (t <= 1.0)
+        hue = np.mod(band.hue_shift + band.hue_scale * t[inside], 1.0)
+        rgb = np.array([colorsys.hsv_to_rgb(h, 1.0, 1.0) for h in hue]).reshape(-1, 3)
+        weight[inside] += band.opacity
+        color[inside] += band.opacity * rgb
+    mixed = np.divide(color, weight[:, None], out=np.zeros_like(color), where=weight[:, None] > 0)
+    extinction = np.minimum(weight, 1.0) * sigma_max
+    return TransferFunction(
+        tuple(value_range),
+        tuple((float(a), tuple(c)) for a, c in zip(u, mixed, strict=True)),
+        tuple((float(a), float(s)) for a, s in zip(u, extinction, strict=True)),
+        log_scale,
+    )
+
+
+# -- defaults ---------------------------------------------------------------------------
 
 # Default optical depth across the volume's largest world extent at the top of
 # the value range: dense enough to show structure, thin enough to see inside.
@@ -147,3 +332,18 @@ DEFAULT_OPTICAL_DEPTH = 8.0
 def default_extinction(world_extent: float) -> float:
     """sigma_max (1/m) giving DEFAULT_OPTICAL_DEPTH across ``world_extent`` metres."""
     return DEFAULT_OPTICAL_DEPTH / world_extent
+
+
+def default_range(values) -> tuple[float, float]:
+    """The data's min and max; constant data gets a range ending at its value (so it shows)."""
+    values = np.asarray(values)
+    vmin, vmax = float(values.min()), float(values.max())
+    if vmax <= vmin:
+        vmin = vmax - max(1.0, abs(vmax))
+    return vmin, vmax
+
+
+def default_for(values, sigma_max: float, preset_name: str = "grey_ramp") -> TransferFunction:
+    """A preset TF spanning the data's range (or the preset's own, e.g. Hounsfield units)."""
+    value_range = PRESET_RANGES.get(preset_name) or default_range(values)
+    return preset(preset_name, value_range, sigma_max)

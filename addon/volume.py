@@ -78,6 +78,8 @@ class Volume:
     index_to_world : (4, 4) float64 affine, column-vector convention
     field_name : the quantity held ("density", "temperature", ...)
     units : its unit, free text ("" when unknown)
+    active : optional (nx, ny, nz) bool, False where the input had no valid value
+    source_dtype : the value type in the file the data came from (data itself is float32)
     """
 
     data: np.ndarray
@@ -85,6 +87,7 @@ class Volume:
     field_name: str = "density"
     units: str = ""
     active: np.ndarray | None = field(default=None, compare=False)
+    source_dtype: str = field(default="float32", compare=False)
 
     def __post_init__(self):
         data = np.asarray(self.data)
@@ -113,6 +116,11 @@ class Volume:
         """World length of one voxel step along i, j and k."""
         return tuple(float(v) for v in np.linalg.norm(self.index_to_world[:3, :3], axis=0))
 
+    @property
+    def masked_voxels(self) -> int:
+        """Voxels whose input value was NaN/Inf and were masked to 0 (see readers.common.to_volume)."""
+        return 0 if self.active is None else int(self.active.size - np.count_nonzero(self.active))
+
     def unit_box_to_world(self) -> np.ndarray:
         """4x4 taking texture coordinates [0, 1]^3 to world (texel centres at (i + 1/2) / n)."""
         n = np.asarray(self.shape, dtype=np.float64)
@@ -132,7 +140,8 @@ class Volume:
 
     def stats(self) -> GridStats:
         data = self.data
-        active = int(np.count_nonzero(data)) if self.active is None else int(np.count_nonzero(self.active))
+        # Active = what the OpenVDB file holds: non-zero voxels (masked ones are 0).
+        active = int(np.count_nonzero(data))
         return GridStats(
             name=self.field_name,
             shape=self.shape,

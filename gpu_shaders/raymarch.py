@@ -11,7 +11,7 @@ import numpy as np
 
 from ..addon.camera import Camera
 from ..addon.preview_settings import PreviewSettings
-from ..addon.transfer_function import LUT_SIZE, TransferFunction
+from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..addon.volume import Volume
 
 SHADER_DIR = Path(__file__).parent
@@ -70,6 +70,7 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     info.sampler(1, "FLOAT_1D", "tf_lut")
     info.fragment_out(0, "VEC4", "frag_color")
     info.define("LUT_SIZE", str(LUT_SIZE))
+    info.define("LOG_FLOOR", repr(LOG_FLOOR))
     info.define("MAX_STEPS", str(MAX_STEPS))
     for name, value in defines:
         info.define(name, value)
@@ -78,6 +79,11 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     shader = gpu.shader.create_from_info(info)
     _shader_cache[defines] = shader
     return shader
+
+
+def variant_defines(settings: PreviewSettings, tf: TransferFunction) -> tuple[tuple[str, str], ...]:
+    """The shader variant for these settings and this TF (log scale is compiled in)."""
+    return settings.defines + ((("LOG_SCALE", "1"),) if tf.log_scale else ())
 
 
 def _cube_batch(shader):
@@ -150,8 +156,8 @@ def draw_volume(
 
     tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
-    vmin, vmax = resources.tf.value_range
-    shader = shader_for(settings.defines)
+    offset, scale = resources.tf.normalisation
+    shader = shader_for(variant_defines(settings, resources.tf))
     batch = _cube_batch(shader)
     shader.bind()
     shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
@@ -159,7 +165,7 @@ def draw_volume(
     # GLSL matrices are column-major: the transpose's rows are the columns.
     params[0:16] = np.linalg.inv(mvp).T.ravel()
     params[16:32] = tex_to_world.T.ravel()
-    params[32:36] = (vmin, 1.0 / (vmax - vmin), settings.step_length(resources.volume), settings.early_termination)
+    params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.uniform_block("params", ubo)
     shader.uniform_sampler("volume_tex", resources.volume_tex)

@@ -50,6 +50,9 @@ void main()
     float seg = min(ds, t_exit - t);
     vec3 p = origin + (t + 0.5 * seg) * dir;
     float value = texture(volume_tex, p).r;
+#ifdef LOG_SCALE
+    value = log(max(value, LOG_FLOOR)) * 0.43429448190325176; /* log10 */
+#endif
     float u = clamp((value - params.value_step.x) * params.value_step.y, 0.0, 1.0);
     vec4 tf = texture(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE));
     float alpha = opacity_of(tf.a * seg * world_per_tex);

@@ -17,27 +17,58 @@ from pathlib import Path
 import numpy as np
 
 from ..addon.errors import VolVizError
+from ..addon.transfer_function import PRESET_POINTS
+
+PRESETS = tuple(PRESET_POINTS)
 
 
-def _grid_info(path: Path, args) -> list:
-    if path.suffix.lower() == ".vdb":
-        from .vdb_files import read_vdb
+def _read_options(args) -> dict:
+    """Reader keyword arguments from the shared input options."""
+    options = {
+        "format_name": args.format,
+        "voxel_size": args.voxel_size,
+        "origin": args.origin,
+        "field_name": args.field,
+        "nonfinite": args.nonfinite,
+    }
+    if args.shape is not None:
+        options.update(
+            shape=tuple(args.shape), dtype=args.dtype, byte_order=args.byte_order, header_bytes=args.header_bytes
+        )
+    elif args.format == "raw":
+        raise VolVizError("raw input needs --shape NX NY NZ and --dtype", path=args.input)
+    return options
 
-        return read_vdb(path)
-    from ..addon.grid_readers import read_grid
 
-    return [read_grid(path, voxel_size=args.voxel_size, origin=args.origin)]
+def _load_tf(args):
+    from ..addon.transfer_function import TransferFunction
+
+    return TransferFunction.from_json(args.tf) if getattr(args, "tf", None) else None
 
 
 def cmd_info(args) -> dict:
-    path = Path(args.file)
+    from ..addon.value_statistics import value_statistics
+    from .import_grid import read_volumes
+
     t = time.perf_counter()
-    volumes = _grid_info(path, args)
+    volumes = read_volumes(args.input, **_read_options(args))
+    grids = []
+    for v in volumes:
+        stats = value_statistics(v)
+        grids.append(
+            {
+                **v.stats().as_dict(),
+                "source_dtype": v.source_dtype,
+                "masked_voxels": v.masked_voxels,
+                "robust_range": list(stats.robust_range()),
+                "histogram": list(stats.histogram),
+            }
+        )
     return {
         "command": "info",
-        "inputs": {"file": str(path)},
+        "inputs": {"file": str(args.input)},
         "outputs": {},
-        "grids": [v.stats().as_dict() for v in volumes],
+        "grids": grids,
         "timings": {"read": time.perf_counter() - t},
     }
 
@@ -51,22 +82,42 @@ def cmd_import_grid(args) -> dict:
     result = import_grid(
         args.input,
         args.out,
-        voxel_size=args.voxel_size,
-        origin=args.origin,
-        field_name=args.field,
         preset=args.preset,
+        tf=_load_tf(args),
         collection=bpy.context.scene.collection,
+        **_read_options(args),
     )
-    outputs = {"vdb": str(result.vdb_path), "object": result.object_name}
+    outputs = {"vdb": str(result.vdb_path), "objects": result.object_names}
     if args.blend:
         bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs["blend"] = str(args.blend)
     return {
         "command": "import-grid",
-        "inputs": {"file": str(args.input), "voxel_size": args.voxel_size, "origin": args.origin},
+        "inputs": {
+            "file": str(args.input),
+            "format": args.format,
+            "voxel_size": args.voxel_size,
+            "origin": args.origin,
+        },
         "outputs": outputs,
-        "grids": [result.volume.stats().as_dict()],
+        "grids": [{**v.stats().as_dict(), "masked_voxels": v.masked_voxels} for v in result.volumes],
+        "transfer_functions": [tf.as_dict() for tf in result.tfs],
         "timings": {"import": time.perf_counter() - t},
+    }
+
+
+def cmd_tf(args) -> dict:
+    from ..addon.transfer_function import PRESET_RANGES, preset
+
+    value_range = tuple(args.range) if args.range else PRESET_RANGES.get(args.preset, (0.0, 1.0))
+    tf = preset(args.preset, value_range, args.max_extinction, args.log_scale)
+    tf.to_json(args.out)
+    return {
+        "command": "tf",
+        "inputs": {"preset": args.preset},
+        "outputs": {"tf": str(args.out)},
+        "transfer_function": tf.as_dict(),
+        "timings": {},
     }
 
 
@@ -85,7 +136,7 @@ def cmd_preview(args) -> dict:
     from .vdb_files import read_vdb
 
     volume = read_vdb(args.input, args.grid)[0]
-    tf = default_transfer_function(volume, args.preset)
+    tf = _load_tf(args) or default_transfer_function(volume, args.preset)
     camera = _camera_for(volume, args)
     info = init_gpu()
     settings = PreviewSettings(samples_per_voxel=args.samples_per_voxel)
@@ -102,6 +153,7 @@ def cmd_preview(args) -> dict:
         "outputs": {"png": str(args.out)},
         "grids": [volume.stats().as_dict()],
         "gpu": info.as_dict(),
+        "transfer_function": tf.as_dict(),
         "image": {
             "mean_rgb": [float(v) for v in image[..., :3].mean(axis=(0, 1))],
             "mean_alpha": float(image[..., 3].mean()),
@@ -120,23 +172,44 @@ def _add_json(parser):
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last stdout line")
 
 
-def _add_placement(parser):
+def _add_input(parser):
+    from ..addon.readers import FORMATS
+
+    parser.add_argument("input", help="the grid file (or a folder, for DICOM series and slice stacks)")
+    parser.add_argument(
+        "--format",
+        default=None,
+        choices=sorted([*FORMATS, "vdb"]),
+        help="the file format (default: from the extension)",
+    )
+    parser.add_argument("--field", default=None, help="only this field / array / grid (default: all)")
     parser.add_argument(
         "--voxel-size",
         type=float,
         nargs="+",
-        default=[1.0],
+        default=None,
         metavar="S",
-        help="world size of a voxel: one value, or three for x y z (default 1)",
+        help="override the voxel size: one value, or three for x y z (default: the file's, else 1)",
     )
     parser.add_argument(
         "--origin",
         type=float,
         nargs=3,
-        default=[0.0, 0.0, 0.0],
+        default=None,
         metavar=("X", "Y", "Z"),
-        help="world position of voxel (0, 0, 0) (default 0 0 0)",
+        help="override the world position of voxel (0, 0, 0) (default: the file's, else 0)",
     )
+    parser.add_argument(
+        "--nonfinite",
+        default="refuse",
+        choices=("refuse", "mask"),
+        help="NaN/Inf values: stop with an error (default) or mask them to 0",
+    )
+    raw = parser.add_argument_group("raw binary input")
+    raw.add_argument("--shape", type=int, nargs=3, default=None, metavar=("NX", "NY", "NZ"))
+    raw.add_argument("--dtype", default="uint8", help="numpy dtype name, e.g. uint16, float32 (default uint8)")
+    raw.add_argument("--byte-order", default="little", choices=("little", "big"))
+    raw.add_argument("--header-bytes", type=int, default=0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,20 +217,27 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     info = sub.add_parser("info", help="describe the grids of a file")
-    info.add_argument("file")
-    _add_placement(info)
+    _add_input(info)
     _add_json(info)
     info.set_defaults(func=cmd_info)
 
     imp = sub.add_parser("import-grid", help="import a grid file as an OpenVDB volume")
-    imp.add_argument("input")
+    _add_input(imp)
     imp.add_argument("--out", required=True, help="the .vdb file to write")
-    _add_placement(imp)
-    imp.add_argument("--field", default=None, help="grid name (default: the file name)")
-    imp.add_argument("--preset", default="grey_ramp", choices=("grey_ramp", "cool_to_warm"))
+    imp.add_argument("--preset", default="grey_ramp", choices=PRESETS)
+    imp.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     imp.add_argument("--blend", default=None, help="also save the Blender scene here")
     _add_json(imp)
     imp.set_defaults(func=cmd_import_grid)
+
+    tf = sub.add_parser("tf", help="write a preset transfer function as JSON (to edit, or for --tf)")
+    tf.add_argument("preset", choices=PRESETS)
+    tf.add_argument("--out", required=True)
+    tf.add_argument("--range", type=float, nargs=2, default=None, metavar=("MIN", "MAX"))
+    tf.add_argument("--max-extinction", type=float, default=10.0, help="extinction at relative 1, per metre")
+    tf.add_argument("--log-scale", action="store_true")
+    _add_json(tf)
+    tf.set_defaults(func=cmd_tf)
 
     prev = sub.add_parser("preview", help="render a .vdb with the GPU preview to a PNG")
     prev.add_argument("input")
@@ -174,7 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("X", "Y", "Z"),
         help="direction from the volume's centre to the camera",
     )
-    prev.add_argument("--preset", default="grey_ramp", choices=("grey_ramp", "cool_to_warm"))
+    prev.add_argument("--preset", default="grey_ramp", choices=PRESETS)
+    prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
 
@@ -189,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _normalise(args) -> None:
-    if hasattr(args, "voxel_size"):
+    if getattr(args, "voxel_size", None) is not None:
         if len(args.voxel_size) not in (1, 3):
             raise VolVizError("--voxel-size takes one value or three", element="command line")
         args.voxel_size = args.voxel_size[0] if len(args.voxel_size) == 1 else tuple(args.voxel_size)
@@ -198,8 +279,10 @@ def _normalise(args) -> None:
 def _json_default(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
-    if isinstance(value, (Path, tuple)):
-        return str(value) if isinstance(value, Path) else list(value)
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, tuple):
+        return list(value)
     raise TypeError(type(value).__name__)
 
 

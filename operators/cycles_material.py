@@ -1,11 +1,21 @@
 """The Cycles/EEVEE material of a VolViz volume, derived from its transfer function.
 
-attribute (the grid) -> Map Range (value range to 0..1, clamped)
-  -> ColorRamp "colour"     -> Principled Volume Color / Emission Color
-  -> ColorRamp "extinction" (alpha = sigma / sigma_max) x sigma_max -> Density
-Both ramps interpolate linearly, like the TF itself. In Cycles the Principled
-Volume's density is the extinction coefficient per world unit; with Absorption
-Color black its extinction equals Density and its albedo equals Color.
+    Attribute (the grid) [-> max(v, floor) -> log10, on a log scale]
+      -> Map Range (TF normalisation to 0..1, clamped)
+      -> ColorRamp "colour"      -> Principled Volume Color (or Emission Color)
+      -> ColorRamp "extinction"  (alpha = sigma / sigma_max) x sigma_max -> Density
+
+Both ramps interpolate linearly between the TF's own control points, so the
+material is the TF exactly. A TF with more points than a ColorRamp holds
+(32; feature bands merge into 256-entry tables) is sampled instead by an
+Image Texture reading a packed float LUT image (RGB = colour, A =
+sigma / sigma_max, channel-packed so alpha does not premultiply), through the
+same texel-centre mapping as the preview's LUT.
+
+In Cycles the Principled Volume's Density is the extinction coefficient per
+world unit; with Absorption Color black its extinction equals Density and
+its albedo equals Color. Its default attribute multipliers ("density",
+colour and temperature attributes) are cleared so the TF alone decides.
 
 Styles:
   'scattering' : Color = TF colour (albedo), no emission.
@@ -18,10 +28,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.transfer_function import TransferFunction
+from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 
 RAMP_MAX_ELEMENTS = 32  # Blender's ColorRamp limit
 MATERIAL_STYLES = ("scattering", "emission")
+
+
+def uses_ramps(tf: TransferFunction) -> bool:
+    """True when both control-point lists fit a ColorRamp (else the LUT image path)."""
+    return len(tf.color_points) <= RAMP_MAX_ELEMENTS and len(tf.extinction_points) <= RAMP_MAX_ELEMENTS
 
 
 def _fill_ramp(ramp_node, positions, rgba) -> None:
@@ -36,21 +51,23 @@ def _fill_ramp(ramp_node, positions, rgba) -> None:
         element.color = tuple(float(c) for c in col)
 
 
-def _tf_tables(tf: TransferFunction):
-    """Colour and extinction stops (positions, RGBA) within the ramp limit."""
-    if len(tf.color_points) <= RAMP_MAX_ELEMENTS:
-        cpos = np.array([u for u, _ in tf.color_points])
-    else:
-        cpos = np.linspace(0, 1, RAMP_MAX_ELEMENTS)
-    if len(tf.extinction_points) <= RAMP_MAX_ELEMENTS:
-        epos = np.array([u for u, _ in tf.extinction_points])
-    else:
-        epos = np.linspace(0, 1, RAMP_MAX_ELEMENTS)
-    colors = np.c_[tf.color_at(cpos), np.ones(len(cpos))]
+def _lut_image(name: str, tf: TransferFunction):
+    """A packed, channel-packed float image holding the TF table (A = sigma / sigma_max)."""
+    import bpy
+
+    table = tf.lut(LUT_SIZE).astype(np.float64)
     sigma_max = tf.max_extinction
-    alpha = tf.extinction_at(epos) / sigma_max if sigma_max > 0 else np.zeros(len(epos))
-    ext = np.c_[np.ones((len(epos), 3)), alpha]
-    return cpos, colors, epos, ext, sigma_max
+    table[:, 3] = table[:, 3] / sigma_max if sigma_max > 0 else 0.0
+    image = bpy.data.images.get(name)
+    if image is None or tuple(image.size) != (LUT_SIZE, 1):
+        if image is not None:
+            bpy.data.images.remove(image)
+        image = bpy.data.images.new(name, LUT_SIZE, 1, alpha=True, float_buffer=True)
+    image.colorspace_settings.name = "Non-Color"
+    image.alpha_mode = "CHANNEL_PACKED"
+    image.pixels.foreach_set(table.astype(np.float32).ravel())
+    image.pack()
+    return image
 
 
 def build_volume_material(name: str, grid_name: str, tf: TransferFunction, style: str = "scattering"):
@@ -72,49 +89,83 @@ def update_volume_material(material, grid_name: str, tf: TransferFunction, style
     nodes, links = tree.nodes, tree.links
     nodes.clear()
     output = nodes.new("ShaderNodeOutputMaterial")
-    output.location = (900, 0)
+    output.location = (1000, 0)
     volume = nodes.new("ShaderNodeVolumePrincipled")
-    volume.location = (650, 0)
+    volume.location = (750, 0)
     attribute = nodes.new("ShaderNodeAttribute")
     attribute.attribute_name = grid_name
-    attribute.location = (-400, 0)
+    attribute.location = (-700, 0)
+    value = attribute.outputs["Fac"]
+    if tf.log_scale:
+        floor = nodes.new("ShaderNodeMath")
+        floor.operation = "MAXIMUM"
+        floor.inputs[1].default_value = LOG_FLOOR
+        floor.location = (-500, 0)
+        log = nodes.new("ShaderNodeMath")
+        log.operation = "LOGARITHM"
+        log.inputs[1].default_value = 10.0
+        log.location = (-350, 0)
+        links.new(value, floor.inputs[0])
+        links.new(floor.outputs["Value"], log.inputs[0])
+        value = log.outputs["Value"]
+    offset, scale = tf.normalisation
     value_map = nodes.new("ShaderNodeMapRange")
     value_map.clamp = True
-    value_map.inputs["From Min"].default_value = tf.value_range[0]
-    value_map.inputs["From Max"].default_value = tf.value_range[1]
-    value_map.inputs["To Min"].default_value = 0.0
-    value_map.inputs["To Max"].default_value = 1.0
+    value_map.inputs["From Min"].default_value = offset
+    value_map.inputs["From Max"].default_value = offset + 1.0 / scale
     value_map.location = (-200, 0)
-    color_ramp = nodes.new("ShaderNodeValToRGB")
-    color_ramp.label = "colour"
-    color_ramp.location = (50, 200)
-    ext_ramp = nodes.new("ShaderNodeValToRGB")
-    ext_ramp.label = "extinction"
-    ext_ramp.location = (50, -200)
-    scale = nodes.new("ShaderNodeMath")
-    scale.operation = "MULTIPLY"
-    scale.location = (350, -200)
+    links.new(value, value_map.inputs["Value"])
+    scale_node = nodes.new("ShaderNodeMath")
+    scale_node.operation = "MULTIPLY"
+    scale_node.inputs[1].default_value = tf.max_extinction
+    scale_node.location = (450, -200)
 
-    cpos, colors, epos, ext, sigma_max = _tf_tables(tf)
-    _fill_ramp(color_ramp, cpos, colors)
-    _fill_ramp(ext_ramp, epos, ext)
-    scale.inputs[1].default_value = sigma_max
+    if uses_ramps(tf):
+        value_map.inputs["To Min"].default_value = 0.0
+        value_map.inputs["To Max"].default_value = 1.0
+        color_ramp = nodes.new("ShaderNodeValToRGB")
+        color_ramp.label = "colour"
+        color_ramp.location = (50, 200)
+        ext_ramp = nodes.new("ShaderNodeValToRGB")
+        ext_ramp.label = "extinction"
+        ext_ramp.location = (50, -200)
+        sigma_max = tf.max_extinction
+        _fill_ramp(color_ramp, [u for u, _ in tf.color_points], [(*rgb, 1.0) for _, rgb in tf.color_points])
+        _fill_ramp(
+            ext_ramp,
+            [u for u, _ in tf.extinction_points],
+            [(1.0, 1.0, 1.0, s / sigma_max if sigma_max > 0 else 0.0) for _, s in tf.extinction_points],
+        )
+        links.new(value_map.outputs["Result"], color_ramp.inputs["Fac"])
+        links.new(value_map.outputs["Result"], ext_ramp.inputs["Fac"])
+        color_out, relative_ext = color_ramp.outputs["Color"], ext_ramp.outputs["Alpha"]
+    else:
+        # Texel centres: u = 0 at 0.5 / N, u = 1 at (N - 0.5) / N, as in the preview shader.
+        value_map.inputs["To Min"].default_value = 0.5 / LUT_SIZE
+        value_map.inputs["To Max"].default_value = (LUT_SIZE - 0.5) / LUT_SIZE
+        coords = nodes.new("ShaderNodeCombineXYZ")
+        coords.inputs["Y"].default_value = 0.5
+        coords.location = (50, 0)
+        lut = nodes.new("ShaderNodeTexImage")
+        lut.label = "transfer function"
+        lut.image = _lut_image(f"{material.name} LUT", tf)
+        lut.interpolation = "Linear"
+        lut.extension = "EXTEND"
+        lut.location = (200, 0)
+        links.new(value_map.outputs["Result"], coords.inputs["X"])
+        links.new(coords.outputs["Vector"], lut.inputs["Vector"])
+        color_out, relative_ext = lut.outputs["Color"], lut.outputs["Alpha"]
 
-    links.new(attribute.outputs["Fac"], value_map.inputs["Value"])
-    links.new(value_map.outputs["Result"], color_ramp.inputs["Fac"])
-    links.new(value_map.outputs["Result"], ext_ramp.inputs["Fac"])
-    links.new(ext_ramp.outputs["Alpha"], scale.inputs[0])
-    links.new(scale.outputs["Value"], volume.inputs["Density"])
+    links.new(relative_ext, scale_node.inputs[0])
+    links.new(scale_node.outputs["Value"], volume.inputs["Density"])
     volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-    # The Principled Volume multiplies Density by a "density" attribute and
-    # reads colour and temperature attributes by default: the TF alone decides.
     for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
         volume.inputs[attribute_socket].default_value = ""
     if style == "scattering":
-        links.new(color_ramp.outputs["Color"], volume.inputs["Color"])
+        links.new(color_out, volume.inputs["Color"])
         volume.inputs["Emission Strength"].default_value = 0.0
     else:
         volume.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-        links.new(color_ramp.outputs["Color"], volume.inputs["Emission Color"])
-        links.new(scale.outputs["Value"], volume.inputs["Emission Strength"])
+        links.new(color_out, volume.inputs["Emission Color"])
+        links.new(scale_node.outputs["Value"], volume.inputs["Emission Strength"])
     links.new(volume.outputs["Volume"], output.inputs["Volume"])

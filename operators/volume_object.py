@@ -1,11 +1,94 @@
-"""Blender Volume objects backed by VolViz VDB files."""
+"""Blender Volume objects backed by VolViz VDB files, and the mapping between
+an object's ``volviz`` settings and the core TransferFunction."""
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
-from ..addon.transfer_function import PRESETS, TransferFunction
-from .cycles_material import build_volume_material
+from ..addon import transfer_function as tfm
+from ..addon.transfer_function import FeatureBand, TransferFunction
+from .cycles_material import build_volume_material, update_volume_material
+
+_bulk = [0]
+
+
+@contextmanager
+def bulk_edit():
+    """Inside it, property updates skip the refresh (the caller refreshes once at the end)."""
+    _bulk[0] += 1
+    try:
+        yield
+    finally:
+        _bulk[0] -= 1
+
+
+def in_bulk_edit() -> bool:
+    return _bulk[0] > 0
+
+
+def transfer_function_of(settings) -> TransferFunction:
+    """The core TF described by an object's ``volviz`` settings (the one source of truth)."""
+    value_range = (settings.value_min, settings.value_max)
+    sigma_max = settings.max_extinction
+    if settings.use_bands and len(settings.bands):
+        bands = [FeatureBand(b.centre, b.width, b.hue_scale, b.hue_shift, b.opacity) for b in settings.bands]
+        return tfm.merge_bands(bands, value_range, sigma_max, log_scale=settings.log_scale)
+    if not len(settings.color_points) or not len(settings.extinction_points):
+        preset = settings.preset if settings.preset in tfm.PRESET_POINTS else "grey_ramp"
+        return tfm.preset(preset, value_range, sigma_max, settings.log_scale)
+    colors = sorted((p.position, tuple(p.color)) for p in settings.color_points)
+    extinction = sorted((p.position, p.extinction) for p in settings.extinction_points)
+    return tfm.from_relative(value_range, colors, extinction, sigma_max, settings.log_scale)
+
+
+def _fill_points(settings, colors, relative_extinction) -> None:
+    settings.color_points.clear()
+    for u, rgb in colors:
+        point = settings.color_points.add()
+        point.position, point.color = u, rgb
+    settings.extinction_points.clear()
+    for u, r in relative_extinction:
+        point = settings.extinction_points.add()
+        point.position, point.extinction = u, r
+
+
+def apply_preset(settings, name: str) -> None:
+    """Fill the settings' points from a preset (and its value range, where it has one)."""
+    colors, extinction = tfm.PRESET_POINTS[name]
+    with bulk_edit():
+        _fill_points(settings, colors, extinction)
+        settings.use_bands = False
+        if name in tfm.PRESET_RANGES:
+            settings.value_min, settings.value_max = tfm.PRESET_RANGES[name]
+
+
+def apply_transfer_function(settings, tf: TransferFunction, preset: str = "custom") -> None:
+    """Store a core TF in the settings (extinction relative to its maximum)."""
+    sigma_max = tf.max_extinction if tf.max_extinction > 0 else 1.0
+    with bulk_edit():
+        settings.value_min, settings.value_max = tf.value_range
+        settings.log_scale = tf.log_scale
+        settings.max_extinction = sigma_max
+        settings.use_bands = False
+        _fill_points(settings, tf.color_points, [(u, s / sigma_max) for u, s in tf.extinction_points])
+        settings["preset"] = (
+            list(tfm.PRESET_POINTS).index(preset) if preset in tfm.PRESET_POINTS else len(tfm.PRESET_POINTS)
+        )  # set without running the preset callback
+
+
+def refresh_material(obj) -> TransferFunction | None:
+    """Rebuild the object's material from its settings; the TF used, or None when it is invalid."""
+    from ..addon.errors import VolVizError
+
+    settings = obj.volviz
+    try:
+        tf = transfer_function_of(settings)
+    except VolVizError:
+        return None  # e.g. Min >= Max while the user is typing: keep the last good material
+    if obj.data.materials and obj.data.materials[0] is not None:
+        update_volume_material(obj.data.materials[0], settings.field_name, tf, settings.style)
+    return tf
 
 
 def create_volume_object(
@@ -14,11 +97,14 @@ def create_volume_object(
     grid_name: str,
     tf: TransferFunction,
     name: str,
-    preset: str = "grey_ramp",
+    preset: str = "custom",
     style: str = "scattering",
+    statistics=None,
+    source=None,
 ):
     """A Volume object reading ``vdb_path``, with a TF material; all or nothing.
 
+    statistics : optional ``ValueStatistics`` shown in the panel.
     If any step fails, every datablock made so far is removed again, so the
     scene is left as it was.
     """
@@ -35,20 +121,21 @@ def create_volume_object(
         obj = bpy.data.objects.new(name, data)
         made.append((bpy.data.objects, obj))
         settings = obj.volviz
-        settings.is_volume = True
-        settings.field_name = grid_name
-        settings.preset = preset
-        settings.style = style
-        settings.value_min, settings.value_max = tf.value_range
-        settings.max_extinction = tf.max_extinction
+        with bulk_edit():
+            settings.is_volume = True
+            settings.field_name = grid_name
+            settings.style = style
+            apply_transfer_function(settings, tf, preset)
+            if source is not None:
+                settings.source = str(source)
+            if statistics is not None:
+                settings.data_min, settings.data_max = statistics.minimum, statistics.maximum
+                settings.histogram = statistics.sparkline()
+                settings.source_dtype = statistics.dtype
+                settings.masked_voxels = statistics.masked_voxels
         collection.objects.link(obj)
         return obj
     except BaseException:
         for store, block in reversed(made):
             store.remove(block)
         raise
-
-
-def transfer_function_of(settings) -> TransferFunction:
-    """The core TF described by an object's ``volviz`` settings."""
-    return PRESETS[settings.preset]((settings.value_min, settings.value_max), settings.max_extinction)

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from volviz.addon.errors import VolVizError
-from volviz.addon.grid_readers import read_grid
+from volviz.addon.readers import read_grid
 
 
 def test_array_axes_voxel_size_and_origin(tmp_path):
     data = np.arange(24, dtype=np.uint16).reshape(2, 3, 4)
     np.save(tmp_path / "g.npy", data)
-    volume = read_grid(tmp_path / "g.npy", voxel_size=(0.5, 0.25, 2.0), origin=(1.0, -1.0, 3.0))
+    (volume,) = read_grid(tmp_path / "g.npy", voxel_size=(0.5, 0.25, 2.0), origin=(1.0, -1.0, 3.0))
     assert volume.shape == (2, 3, 4)
     assert volume.data.dtype == np.float32
     assert volume.data[1, 2, 3] == 23.0
@@ -21,7 +21,7 @@ def test_array_axes_voxel_size_and_origin(tmp_path):
 
 def test_box_covers_half_a_voxel_beyond_the_outer_samples(tmp_path):
     np.save(tmp_path / "g.npy", np.zeros((4, 2, 1), np.float32))
-    volume = read_grid(tmp_path / "g.npy", voxel_size=1.0)
+    (volume,) = read_grid(tmp_path / "g.npy", voxel_size=1.0)
     corners = volume.world_corners()
     np.testing.assert_allclose(corners.min(axis=0), [-0.5, -0.5, -0.5])
     np.testing.assert_allclose(corners.max(axis=0), [3.5, 1.5, 0.5])

@@ -45,7 +45,10 @@ def test_import_operator_makes_a_volume_with_a_tf_material(addon, scene, tmp_pat
     import bpy
 
     np.save(tmp_path / "g.npy", np.linspace(0, 1, 4 * 5 * 6).reshape(4, 5, 6))
-    assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy"), voxel_size=(0.1, 0.1, 0.2)) == {"FINISHED"}
+    result = bpy.ops.volviz.import_grid(
+        filepath=str(tmp_path / "g.npy"), use_voxel_size=True, voxel_size=(0.1, 0.1, 0.2)
+    )
+    assert result == {"FINISHED"}
     obj = bpy.context.active_object
     assert obj.type == "VOLUME" and obj.volviz.is_volume
     assert (tmp_path / "g.vdb").is_file()

@@ -1,35 +1,113 @@
-"""The VolViz sidebar panel in the 3D viewport."""
+"""The VolViz panels: the 3D viewport sidebar and the Volume data properties.
+
+Both draw the same layout: field and data, value range with the histogram,
+transfer function (preset, points or bands, files), preview and quality.
+"""
 
 from __future__ import annotations
 
 import bpy
 
 
+def _volume(context):
+    obj = context.active_object
+    return obj if obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume else None
+
+
+def _draw_points(layout, settings, collection: str, value_prop: str) -> None:
+    items = getattr(settings, collection)
+    for index, item in enumerate(items):
+        row = layout.row(align=True)
+        row.prop(item, "position", text="")
+        row.prop(item, value_prop, text="")
+        op = row.operator("volviz.tf_remove", text="", icon="X")
+        op.collection, op.index = collection, index
+    layout.operator("volviz.tf_add", text="Add Point", icon="ADD").collection = collection
+
+
+def draw_volume_settings(layout, obj) -> None:
+    settings = obj.volviz
+    col = layout.column()
+    col.label(text=f"Field: {settings.field_name}  ({settings.source_dtype or 'float32'})")
+    col.label(text=f"Data: {settings.data_min:.4g} .. {settings.data_max:.4g}")
+    if settings.histogram:
+        col.label(text=settings.histogram)
+    if settings.masked_voxels:
+        col.label(text=f"{settings.masked_voxels} NaN/Inf voxels masked", icon="ERROR")
+
+    box = layout.box()
+    box.label(text="Transfer Function", icon="COLOR")
+    row = box.row(align=True)
+    row.prop(settings, "value_min")
+    row.prop(settings, "value_max")
+    row = box.row(align=True)
+    row.prop(settings, "log_scale")
+    row.operator("volviz.tf_fit_range", text="Fit", icon="FULLSCREEN_ENTER")
+    box.prop(settings, "preset")
+    box.prop(settings, "max_extinction")
+    box.prop(settings, "style")
+    box.prop(settings, "use_bands")
+    if settings.use_bands:
+        for index, band in enumerate(settings.bands):
+            sub = box.box()
+            row = sub.row(align=True)
+            row.prop(band, "centre")
+            row.prop(band, "width")
+            op = row.operator("volviz.tf_remove", text="", icon="X")
+            op.collection, op.index = "bands", index
+            row = sub.row(align=True)
+            row.prop(band, "hue_shift")
+            row.prop(band, "hue_scale")
+            sub.prop(band, "opacity")
+        box.operator("volviz.tf_add", text="Add Band", icon="ADD").collection = "bands"
+    else:
+        box.label(text="Colour points")
+        _draw_points(box, settings, "color_points", "color")
+        box.label(text="Extinction points (relative)")
+        _draw_points(box, settings, "extinction_points", "extinction")
+    row = box.row(align=True)
+    row.operator("volviz.tf_load", icon="FILE_FOLDER")
+    row.operator("volviz.tf_save", icon="FILE_TICK")
+
+    box = layout.box()
+    box.label(text="Preview", icon="SHADING_RENDERED")
+    box.prop(settings, "show_preview")
+    box.label(text="Mode: emission-absorption")
+    box.prop(settings, "samples_per_voxel")
+    box.operator("volviz.render_preview", icon="RENDER_STILL")
+
+
 class VOLVIZ_PT_volume(bpy.types.Panel):
+    """VolViz in the 3D viewport's sidebar"""
+
     bl_label = "VolViz"
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "VolViz"
 
     def draw(self, context):
-        layout = self.layout
-        layout.operator("volviz.import_grid", icon="IMPORT")
-        obj = context.active_object
-        if obj is None or obj.type != "VOLUME" or not obj.volviz.is_volume:
-            layout.label(text="Select a VolViz volume")
+        self.layout.operator("volviz.import_grid", icon="IMPORT")
+        obj = _volume(context)
+        if obj is None:
+            self.layout.label(text="Select a VolViz volume")
             return
-        settings = obj.volviz
-        layout.prop(settings, "show_preview")
-        layout.prop(settings, "samples_per_voxel")
-        box = layout.box()
-        box.label(text=f"Transfer Function: {settings.field_name}")
-        box.prop(settings, "preset")
-        box.prop(settings, "style")
-        row = box.row(align=True)
-        row.prop(settings, "value_min")
-        row.prop(settings, "value_max")
-        box.prop(settings, "max_extinction")
-        layout.operator("volviz.render_preview", icon="RENDER_STILL")
+        draw_volume_settings(self.layout, obj)
 
 
-classes = (VOLVIZ_PT_volume,)
+class VOLVIZ_PT_volume_data(bpy.types.Panel):
+    """VolViz in the Volume object's data properties"""
+
+    bl_label = "VolViz"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "data"
+
+    @classmethod
+    def poll(cls, context):
+        return _volume(context) is not None
+
+    def draw(self, context):
+        draw_volume_settings(self.layout, _volume(context))
+
+
+classes = (VOLVIZ_PT_volume, VOLVIZ_PT_volume_data)

@@ -1,8 +1,8 @@
 """GPU copies of the volumes the viewport preview draws, one per object.
 
 Loaded lazily from the object's VDB file on first draw and kept until the
-file, the grid or the object changes. Transfer-function edits only
-re-upload the small LUT texture.
+file or the grid changes. A transfer-function edit only re-uploads the small
+LUT texture: each draw compares the object's current TF with the one on the GPU.
 """
 
 from __future__ import annotations
@@ -21,27 +21,27 @@ def _key(obj):
 
 
 def resources_for(obj) -> VolumeResources | None:
-    """The object's GPU volume, or None when its file cannot be read (error kept, not raised)."""
+    """The object's GPU volume with its current TF, or None when its file or TF is unusable."""
     import bpy
 
+    try:
+        tf = transfer_function_of(obj.volviz)
+    except VolVizError:
+        return None  # e.g. Min >= Max while typing
     key = _key(obj)
     entry = _cache.get(obj.session_uid)
-    if entry is not None and entry[0] == key:
-        return entry[1]
-    try:
-        volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
-        resources = VolumeResources.create(volume, transfer_function_of(obj.volviz))
-    except VolVizError as err:
-        print(f"VolViz preview: {obj.name}: {err}")
-        resources = None
-    _cache[obj.session_uid] = (key, resources)
+    if entry is None or entry[0] != key:
+        try:
+            volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+            entry = (key, VolumeResources.create(volume, tf))
+        except VolVizError as err:
+            print(f"VolViz preview: {obj.name}: {err}")
+            entry = (key, None)
+        _cache[obj.session_uid] = entry
+    resources = entry[1]
+    if resources is not None and resources.tf != tf:
+        resources.set_transfer_function(tf)
     return resources
-
-
-def transfer_function_changed(obj, tf) -> None:
-    entry = _cache.get(obj.session_uid)
-    if entry is not None and entry[1] is not None:
-        entry[1].set_transfer_function(tf)
 
 
 def clear() -> None:

@@ -1,23 +1,101 @@
-"""Per-object VolViz settings (``bpy.types.Object.volviz``)."""
+"""Per-object VolViz settings (``bpy.types.Object.volviz``).
+
+The transfer function lives here and only here: colour points, relative
+extinction points (times Max Extinction), or feature bands. Every edit
+rebuilds the Cycles material and the preview's LUT from the one core
+TransferFunction that ``operators.volume_object.transfer_function_of`` derives.
+"""
 
 from __future__ import annotations
 
 import bpy
 
-from ...operators.volume_object import transfer_function_of
+from ...operators import volume_object
+from ..transfer_function import PRESET_LABELS
 
 
 def _tf_changed(self, context):
-    from ...operators.cycles_material import update_volume_material
-    from . import preview_cache
-
+    if volume_object.in_bulk_edit():
+        return  # a preset or a file is filling the points; one refresh follows
     obj = self.id_data
-    if not self.is_volume or obj.type != "VOLUME" or self.value_max <= self.value_min:
+    if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
+        volume_object.refresh_material(obj)  # the preview compares TFs at each draw
+
+
+def _preset_chosen(self, context):
+    if self.preset == "custom":
         return
-    tf = transfer_function_of(self)
-    if obj.data.materials and obj.data.materials[0] is not None:
-        update_volume_material(obj.data.materials[0], self.field_name, tf, self.style)
-    preview_cache.transfer_function_changed(obj, tf)
+    with volume_object.bulk_edit():
+        volume_object.apply_preset(self, self.preset)
+    _tf_changed(self, context)
+
+
+class VolVizColorPoint(bpy.types.PropertyGroup):
+    position: bpy.props.FloatProperty(
+        name="Position", description="Normalised value (0 = Min, 1 = Max)", min=0.0, max=1.0, update=_tf_changed
+    )
+    color: bpy.props.FloatVectorProperty(
+        name="Colour",
+        description="Colour (emission) or albedo (scattering)",
+        subtype="COLOR",
+        size=3,
+        min=0.0,
+        soft_max=1.0,
+        default=(1.0, 1.0, 1.0),
+        update=_tf_changed,
+    )
+
+
+class VolVizExtinctionPoint(bpy.types.PropertyGroup):
+    position: bpy.props.FloatProperty(
+        name="Position", description="Normalised value (0 = Min, 1 = Max)", min=0.0, max=1.0, update=_tf_changed
+    )
+    extinction: bpy.props.FloatProperty(
+        name="Extinction",
+        description="Extinction relative to Max Extinction",
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+        update=_tf_changed,
+    )
+
+
+class VolVizBand(bpy.types.PropertyGroup):
+    centre: bpy.props.FloatProperty(
+        name="Centre", description="Band centre in normalised value", min=0.0, max=1.0, default=0.5, update=_tf_changed
+    )
+    width: bpy.props.FloatProperty(
+        name="Width", description="Band width in normalised value", min=1e-4, max=1.0, default=0.1, update=_tf_changed
+    )
+    hue_scale: bpy.props.FloatProperty(
+        name="Hue Scale",
+        description="Hue range swept across the band",
+        soft_min=-1.0,
+        soft_max=1.0,
+        default=0.3,
+        update=_tf_changed,
+    )
+    hue_shift: bpy.props.FloatProperty(
+        name="Hue Shift",
+        description="Hue at the band's start (0..1)",
+        min=0.0,
+        max=1.0,
+        default=0.0,
+        update=_tf_changed,
+    )
+    opacity: bpy.props.FloatProperty(
+        name="Opacity",
+        description="Extinction inside the band, relative to Max",
+        min=0.0,
+        max=1.0,
+        default=1.0,
+        subtype="FACTOR",
+        update=_tf_changed,
+    )
+
+
+PRESET_ITEMS = [(key, label, f"{label} transfer function") for key, label in PRESET_LABELS.items()]
+PRESET_ITEMS.append(("custom", "Custom", "Edited points or a loaded file"))
 
 
 class VolVizObjectSettings(bpy.types.PropertyGroup):
@@ -25,14 +103,20 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         name="VolViz Volume", description="This object is a volume managed by VolViz", default=False
     )
     field_name: bpy.props.StringProperty(name="Field", description="Name of the grid that the transfer function reads")
+    source: bpy.props.StringProperty(
+        name="Source", description="The file this volume was imported from", subtype="FILE_PATH"
+    )
+    source_dtype: bpy.props.StringProperty(name="Data Type", description="Value type in the source file")
+    masked_voxels: bpy.props.IntProperty(name="Masked Voxels", description="NaN/Inf voxels masked on import", min=0)
+    histogram: bpy.props.StringProperty(name="Histogram", description="Value histogram (log counts), for display")
+    data_min: bpy.props.FloatProperty(name="Data Min", description="Smallest value in the data")
+    data_max: bpy.props.FloatProperty(name="Data Max", description="Largest value in the data")
     preset: bpy.props.EnumProperty(
         name="Preset",
-        description="Colour map of the transfer function",
-        items=[
-            ("grey_ramp", "Grey Ramp", "Constant white"),
-            ("cool_to_warm", "Cool to Warm", "Moreland's diverging map"),
-        ],
-        update=_tf_changed,
+        description="Fill the transfer function from a preset",
+        items=PRESET_ITEMS,
+        default="grey_ramp",
+        update=_preset_chosen,
     )
     style: bpy.props.EnumProperty(
         name="Style",
@@ -44,22 +128,28 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         update=_tf_changed,
     )
     value_min: bpy.props.FloatProperty(
-        name="Min", description="Field value mapped to the start of the transfer function", update=_tf_changed
+        name="Min", description="Field value mapped to the start of the TF", update=_tf_changed
     )
     value_max: bpy.props.FloatProperty(
-        name="Max",
-        description="Field value mapped to the end of the transfer function",
-        default=1.0,
-        update=_tf_changed,
+        name="Max", description="Field value mapped to the end of the TF", default=1.0, update=_tf_changed
+    )
+    log_scale: bpy.props.BoolProperty(
+        name="Log Scale", description="Map log10 of the value (Min must be > 0)", default=False, update=_tf_changed
     )
     max_extinction: bpy.props.FloatProperty(
         name="Max Extinction",
-        description="Extinction coefficient at Max, per metre (1/m)",
+        description="Extinction coefficient of relative extinction 1, per metre",
         min=0.0,
         soft_max=1000.0,
         default=10.0,
         update=_tf_changed,
     )
+    color_points: bpy.props.CollectionProperty(type=VolVizColorPoint)
+    extinction_points: bpy.props.CollectionProperty(type=VolVizExtinctionPoint)
+    use_bands: bpy.props.BoolProperty(
+        name="Feature Bands", description="Build the TF from feature bands instead", default=False, update=_tf_changed
+    )
+    bands: bpy.props.CollectionProperty(type=VolVizBand)
     samples_per_voxel: bpy.props.FloatProperty(
         name="Samples per Voxel",
         description="Preview ray-march samples per voxel edge",
@@ -72,7 +162,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     )
 
 
-classes = (VolVizObjectSettings,)
+classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizObjectSettings)
 
 
 def register_properties():

@@ -1,0 +1,66 @@
+"""Grid readers: files to Volumes, chosen by format name or file extension.
+
+Every reader is ``read_x(path, *, placement, field_name, nonfinite, **format_options) -> list[Volume]``
+(a file may hold several fields). Readers validate before allocating, never
+let NaN/Inf through (refused, or masked when asked), and raise VolVizError
+naming the file, the element and the reason. OpenVDB files are read in
+``operators/vdb_files.py`` (the openvdb module lives inside Blender).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import VolVizError
+from .common import Placement
+from .numpy_files import read_npy, read_npz
+
+
+@dataclass(frozen=True)
+class GridFormat:
+    name: str
+    label: str
+    extensions: tuple[str, ...]
+    read: object
+
+
+FORMATS: dict[str, GridFormat] = {}
+
+
+def register_format(fmt: GridFormat) -> None:
+    FORMATS[fmt.name] = fmt
+
+
+register_format(GridFormat("npy", "NumPy array", (".npy",), read_npy))
+register_format(GridFormat("npz", "NumPy archive", (".npz",), read_npz))
+
+
+def format_for(path, format_name: str | None = None) -> GridFormat:
+    """The format named, or the one whose extension the file has (longest match)."""
+    if format_name:
+        if format_name not in FORMATS:
+            raise VolVizError(f"unknown format {format_name!r} (known: {', '.join(sorted(FORMATS))})", path=path)
+        return FORMATS[format_name]
+    name = Path(path).name.lower()
+    matches = [(len(ext), fmt) for fmt in FORMATS.values() for ext in fmt.extensions if name.endswith(ext)]
+    if not matches:
+        known = ", ".join(sorted(ext for fmt in FORMATS.values() for ext in fmt.extensions))
+        raise VolVizError(f"unsupported grid format (known extensions: {known}; or name one with --format)", path=path)
+    return max(matches, key=lambda m: m[0])[1]
+
+
+def read_grid(
+    path,
+    *,
+    format_name: str | None = None,
+    voxel_size=None,
+    origin=None,
+    field_name=None,
+    nonfinite: str = "refuse",
+    **format_options,
+) -> list:
+    """Read any supported grid file as a list of Volumes."""
+    fmt = format_for(path, format_name)
+    placement = Placement(voxel_size=voxel_size, origin=origin)
+    return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)

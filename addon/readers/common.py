@@ -1,0 +1,131 @@
+"""What every grid reader shares: allocation limits, dtype conversion, and
+the handling of non-finite values, each failing with the file, the element
+and the reason.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import VolVizError
+from ..volume import Volume, affine_from_voxel_size, first_nonfinite_index
+
+# Largest magnitude a float32 holds; larger finite input would become Inf.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+# Hard cap on voxels per grid (8 Gi voxels = 32 GiB as float32), checked
+# against the header before anything is allocated or read.
+MAX_VOXELS = 1 << 33
+NONFINITE_POLICIES = ("refuse", "mask")
+# Integer and float dtypes VolViz converts to float32 (bool as 0/1).
+SUPPORTED_KINDS = "biuf"
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the user wants the grid, overriding what the file says.
+
+    voxel_size : float or (3,) world units per voxel, or None (file's, else 1)
+    origin : (3,) world position of voxel (0, 0, 0), or None (file's, else 0)
+    """
+
+    voxel_size: object = None
+    origin: object = None
+
+    def affine(self, file_affine: np.ndarray | None = None) -> np.ndarray:
+        if file_affine is None:
+            file_affine = np.eye(4)
+        affine = np.array(file_affine, dtype=np.float64)
+        if self.voxel_size is not None:
+            size = affine_from_voxel_size(self.voxel_size)
+            directions = affine[:3, :3] / np.linalg.norm(affine[:3, :3], axis=0)
+            affine[:3, :3] = directions @ size[:3, :3]
+        if self.origin is not None:
+            affine[:3, 3] = np.asarray(self.origin, dtype=np.float64)
+        return affine
+
+
+# The default: everything from the file.
+FROM_FILE = Placement()
+
+
+def available_memory_bytes() -> int:
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return 1 << 40
+
+
+def check_allocation(shape, path, element: str, bytes_per_voxel: int = 4) -> None:
+    """Refuse a grid whose header asks for more than VolViz can hold, before allocating it."""
+    shape = tuple(int(n) for n in shape)
+    if len(shape) != 3 or min(shape) < 1:
+        raise VolVizError(f"expected 3 dimensions >= 1, got {shape}", path=path, element=element)
+    voxels = int(np.prod(shape, dtype=object))
+    if voxels > MAX_VOXELS:
+        raise VolVizError(
+            f"{shape} is {voxels:.3g} voxels, more than the limit of {MAX_VOXELS:.3g}", path=path, element=element
+        )
+    need = voxels * bytes_per_voxel
+    have = available_memory_bytes()
+    if need > have:
+        raise VolVizError(
+            f"{shape} needs {need / 2**30:.1f} GiB as float32, only {have / 2**30:.1f} GiB is free",
+            path=path,
+            element=element,
+        )
+
+
+def check_dtype(dtype, path, element: str) -> None:
+    dtype = np.dtype(dtype)
+    if dtype.kind not in SUPPORTED_KINDS or dtype.fields is not None:
+        raise VolVizError(f"unsupported dtype {dtype} (integers, floats and bool are)", path=path, element=element)
+
+
+def to_volume(array, affine, *, path, field_name: str, nonfinite: str = "refuse", units: str = "") -> Volume:
+    """A float32 Volume from any numeric array of shape (nx, ny, nz).
+
+    nonfinite : 'refuse' raises on the first NaN/Inf, naming its voxel;
+    'mask' sets them to 0 and leaves them out of ``Volume.active`` (the
+    count is ``Volume.masked_voxels``).
+    """
+    if nonfinite not in NONFINITE_POLICIES:
+        raise VolVizError(f"nonfinite must be one of {NONFINITE_POLICIES}, got {nonfinite!r}", path=path)
+    array = np.asarray(array)
+    source_dtype = array.dtype
+    check_dtype(array.dtype, path, field_name)
+    if array.ndim != 3:
+        raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=field_name)
+    active = None
+    if array.dtype.kind == "f":
+        finite = np.isfinite(array)
+        if not finite.all():
+            if nonfinite == "refuse":
+                bad = first_nonfinite_index(array)
+                raise VolVizError(
+                    f"value {array[bad]} at voxel {bad} is not finite (use nonfinite='mask' to "
+                    f"mask the {int((~finite).sum())} such voxels)",
+                    path=path,
+                    element=field_name,
+                )
+            array = np.where(finite, array, 0)
+            active = finite
+        too_big = np.abs(np.where(np.isfinite(array), array, 0)) > FLOAT32_MAX
+        if too_big.any():
+            where = tuple(int(v) for v in np.argwhere(too_big)[0])
+            raise VolVizError(
+                f"value {array[where]} at voxel {where} exceeds float32 range", path=path, element=field_name
+            )
+    try:
+        return Volume(
+            np.asarray(array, dtype=np.float32),
+            affine,
+            field_name=field_name,
+            units=units,
+            active=active,
+            source_dtype=str(source_dtype),
+        )
+    except VolVizError as err:
+        raise VolVizError(err.reason, path=path, element=field_name) from None

@@ -1,0 +1,74 @@
+"""NumPy ``.npy`` and ``.npz`` grids (never unpickled, memory-mapped)."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VolVizError
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+
+
+def _open_npy(path: Path):
+    try:
+        return np.load(path, mmap_mode="r", allow_pickle=False)
+    except FileNotFoundError:
+        raise VolVizError("file not found", path=path) from None
+    except ValueError as err:
+        raise VolVizError(f"not a plain numeric .npy array ({err})", path=path) from None
+    except OSError as err:
+        raise VolVizError(f"cannot read as .npy ({err})", path=path) from None
+
+
+def read_npy(
+    path, *, placement: Placement = FROM_FILE, field_name: str | None = None, nonfinite: str = "refuse"
+) -> list:
+    """One Volume from a 3D ``.npy`` array indexed [i, j, k] = x, y, z.
+
+    The file carries no placement: voxel size and origin come from
+    ``placement`` (default 1 and 0).
+    """
+    path = Path(path)
+    array = _open_npy(path)
+    name = field_name or path.stem
+    check_dtype(array.dtype, path, name)
+    if array.ndim != 3:
+        raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=name)
+    check_allocation(array.shape, path, name)
+    return [to_volume(array, placement.affine(), path=path, field_name=name, nonfinite=nonfinite)]
+
+
+def read_npz(
+    path, *, placement: Placement = FROM_FILE, field_name: str | None = None, nonfinite: str = "refuse"
+) -> list:
+    """Every 3D array of a ``.npz`` archive as a Volume named after its key
+    (or only ``field_name``). Arrays of other ranks are skipped; an archive
+    without a 3D array is an error."""
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, zipfile.BadZipFile) as err:
+        raise VolVizError(f"cannot read as .npz ({err})", path=path) from None
+    volumes = []
+    with archive:
+        keys = [field_name] if field_name else list(archive.files)
+        for key in keys:
+            if key not in archive.files:
+                raise VolVizError(f"no array named {key!r} (has {', '.join(archive.files)})", path=path)
+            try:
+                array = archive[key]
+            except ValueError as err:
+                raise VolVizError(f"not a plain numeric array ({err})", path=path, element=key) from None
+            if array.ndim != 3:
+                if field_name:
+                    raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=key)
+                continue
+            check_allocation(array.shape, path, key)
+            volumes.append(to_volume(array, placement.affine(), path=path, field_name=key, nonfinite=nonfinite))
+    if not volumes:
+        raise VolVizError("holds no 3D array", path=path)
+    return volumes

@@ -1,0 +1,176 @@
+"""Operators that edit an object's transfer function: points, bands, files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import bpy
+from bpy_extras.io_utils import ExportHelper, ImportHelper
+
+from ..addon.errors import VolVizError
+from ..addon.transfer_function import TransferFunction
+from .volume_object import apply_transfer_function, bulk_edit, refresh_material, transfer_function_of
+
+COLLECTIONS = [
+    ("color_points", "Colour", "A colour control point"),
+    ("extinction_points", "Extinction", "An extinction control point"),
+    ("bands", "Band", "A feature band"),
+]
+
+
+def _active_volume(context):
+    obj = context.active_object
+    return obj if obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume else None
+
+
+class _ActiveVolume:
+    @classmethod
+    def poll(cls, context):
+        return _active_volume(context) is not None
+
+
+class VOLVIZ_OT_tf_add(_ActiveVolume, bpy.types.Operator):
+    """Add a control point or a feature band to the active volume's transfer function"""
+
+    bl_idname = "volviz.tf_add"
+    bl_label = "Add"
+    bl_options = {"REGISTER", "UNDO"}
+    collection: bpy.props.EnumProperty(name="What", description="Which list to add to", items=COLLECTIONS)
+
+    def execute(self, context):
+        obj = _active_volume(context)
+        settings = obj.volviz
+        items = getattr(settings, self.collection)
+        with bulk_edit():
+            item = items.add()
+            if self.collection == "bands":
+                settings.use_bands = True
+            else:
+                # Midway between the last two points, so the TF does not change shape.
+                positions = sorted(p.position for p in items if p != item)
+                item.position = 0.5 * (positions[-1] + positions[-2]) if len(positions) > 1 else 0.5
+                tf = transfer_function_of(settings) if len(items) > 1 else None
+                if tf is not None and self.collection == "color_points":
+                    item.color = tuple(tf.color_at(item.position))
+                elif tf is not None:
+                    item.extinction = float(tf.extinction_at(item.position) / max(settings.max_extinction, 1e-30))
+            settings["preset"] = len(settings.bl_rna.properties["preset"].enum_items) - 1
+        refresh_material(obj)
+        return {"FINISHED"}
+
+
+class VOLVIZ_OT_tf_remove(_ActiveVolume, bpy.types.Operator):
+    """Remove a control point or a feature band"""
+
+    bl_idname = "volviz.tf_remove"
+    bl_label = "Remove"
+    bl_options = {"REGISTER", "UNDO"}
+    collection: bpy.props.EnumProperty(name="What", description="Which list to remove from", items=COLLECTIONS)
+    index: bpy.props.IntProperty(name="Index", description="Which entry", min=0)
+
+    def execute(self, context):
+        obj = _active_volume(context)
+        items = getattr(obj.volviz, self.collection)
+        if self.collection != "bands" and len(items) <= 1:
+            self.report({"ERROR"}, "a transfer function needs at least one point")
+            return {"CANCELLED"}
+        items.remove(self.index)
+        refresh_material(obj)
+        return {"FINISHED"}
+
+
+class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
+    """Set Min and Max to the data's robust range (0.5th to 99.5th percentile)"""
+
+    bl_idname = "volviz.tf_fit_range"
+    bl_label = "Fit Range to Data"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        from ..addon.value_statistics import value_statistics
+        from .vdb_files import read_vdb
+
+        obj = _active_volume(context)
+        try:
+            volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        with bulk_edit():
+            obj.volviz.value_min, obj.volviz.value_max = value_statistics(volume).robust_range()
+        refresh_material(obj)
+        return {"FINISHED"}
+
+
+class VOLVIZ_OT_tf_save(_ActiveVolume, bpy.types.Operator, ExportHelper):
+    """Save the active volume's transfer function as a JSON file (for other objects or --tf)"""
+
+    bl_idname = "volviz.tf_save"
+    bl_label = "Save Transfer Function"
+    filename_ext = ".json"
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def execute(self, context):
+        settings = _active_volume(context).volviz
+        try:
+            tf = transfer_function_of(settings)
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        data = tf.as_dict()
+        if settings.use_bands:  # kept so the bands stay editable after loading
+            data["bands"] = [
+                {
+                    "centre": b.centre,
+                    "width": b.width,
+                    "hue_scale": b.hue_scale,
+                    "hue_shift": b.hue_shift,
+                    "opacity": b.opacity,
+                }
+                for b in settings.bands
+            ]
+            data["max_extinction"] = settings.max_extinction
+        Path(self.filepath).write_text(json.dumps(data, indent=2) + "\n")
+        return {"FINISHED"}
+
+
+def load_transfer_function_file(obj, path) -> TransferFunction:
+    """Apply a TF JSON file to an object (its bands too, when the file has them)."""
+    path = Path(path)
+    tf = TransferFunction.from_json(path)
+    data = json.loads(path.read_text())
+    settings = obj.volviz
+    with bulk_edit():
+        apply_transfer_function(settings, tf)
+        if data.get("bands"):
+            settings.bands.clear()
+            for spec in data["bands"]:
+                band = settings.bands.add()
+                for key in ("centre", "width", "hue_scale", "hue_shift", "opacity"):
+                    setattr(band, key, float(spec[key]))
+            settings.max_extinction = float(data.get("max_extinction", settings.max_extinction))
+            settings.use_bands = True
+    refresh_material(obj)
+    return tf
+
+
+class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):
+    """Load a transfer function JSON file onto the active volume"""
+
+    bl_idname = "volviz.tf_load"
+    bl_label = "Load Transfer Function"
+    bl_options = {"REGISTER", "UNDO"}
+    filename_ext = ".json"
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    def execute(self, context):
+        try:
+            load_transfer_function_file(_active_volume(context), self.filepath)
+        except (VolVizError, KeyError, TypeError, ValueError) as err:
+            self.report({"ERROR"}, f"{self.filepath}: {err}")
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+classes = (VOLVIZ_OT_tf_add, VOLVIZ_OT_tf_remove, VOLVIZ_OT_tf_fit_range, VOLVIZ_OT_tf_save, VOLVIZ_OT_tf_load)
