@@ -83,19 +83,13 @@ def build_volume_material(name: str, grid_name: str, tf: TransferFunction, style
     return material
 
 
-def update_volume_material(material, grid_name: str, tf: TransferFunction, style: str = "scattering") -> None:
-    """Rebuild the node tree from the TF (called whenever the TF changes)."""
-    tree = material.node_tree
+def tf_node_chain(tree, value, tf: TransferFunction, lut_name: str):
+    """Add the nodes that evaluate ``tf`` at the float socket ``value``.
+
+    Returns (colour socket, extinction socket in 1/m). The same chain serves
+    the volume material and the test that bakes it on a surface.
+    """
     nodes, links = tree.nodes, tree.links
-    nodes.clear()
-    output = nodes.new("ShaderNodeOutputMaterial")
-    output.location = (1000, 0)
-    volume = nodes.new("ShaderNodeVolumePrincipled")
-    volume.location = (750, 0)
-    attribute = nodes.new("ShaderNodeAttribute")
-    attribute.attribute_name = grid_name
-    attribute.location = (-700, 0)
-    value = attribute.outputs["Fac"]
     if tf.log_scale:
         floor = nodes.new("ShaderNodeMath")
         floor.operation = "MAXIMUM"
@@ -148,16 +142,31 @@ def update_volume_material(material, grid_name: str, tf: TransferFunction, style
         coords.location = (50, 0)
         lut = nodes.new("ShaderNodeTexImage")
         lut.label = "transfer function"
-        lut.image = _lut_image(f"{material.name} LUT", tf)
+        lut.image = _lut_image(lut_name, tf)
         lut.interpolation = "Linear"
         lut.extension = "EXTEND"
         lut.location = (200, 0)
         links.new(value_map.outputs["Result"], coords.inputs["X"])
         links.new(coords.outputs["Vector"], lut.inputs["Vector"])
         color_out, relative_ext = lut.outputs["Color"], lut.outputs["Alpha"]
-
     links.new(relative_ext, scale_node.inputs[0])
-    links.new(scale_node.outputs["Value"], volume.inputs["Density"])
+    return color_out, scale_node.outputs["Value"]
+
+
+def update_volume_material(material, grid_name: str, tf: TransferFunction, style: str = "scattering") -> None:
+    """Rebuild the node tree from the TF (called whenever the TF changes)."""
+    tree = material.node_tree
+    nodes, links = tree.nodes, tree.links
+    nodes.clear()
+    output = nodes.new("ShaderNodeOutputMaterial")
+    output.location = (1000, 0)
+    volume = nodes.new("ShaderNodeVolumePrincipled")
+    volume.location = (750, 0)
+    attribute = nodes.new("ShaderNodeAttribute")
+    attribute.attribute_name = grid_name
+    attribute.location = (-700, 0)
+    color_out, sigma_out = tf_node_chain(tree, attribute.outputs["Fac"], tf, f"{material.name} LUT")
+    links.new(sigma_out, volume.inputs["Density"])
     volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
     for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
         volume.inputs[attribute_socket].default_value = ""
@@ -167,5 +176,5 @@ def update_volume_material(material, grid_name: str, tf: TransferFunction, style
     else:
         volume.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
         links.new(color_out, volume.inputs["Emission Color"])
-        links.new(scale_node.outputs["Value"], volume.inputs["Emission Strength"])
+        links.new(sigma_out, volume.inputs["Emission Strength"])
     links.new(volume.outputs["Volume"], output.inputs["Volume"])

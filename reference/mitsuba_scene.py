@@ -4,9 +4,9 @@ Conventions written down once:
 * Camera: Mitsuba cameras look along local +Z with +Y up and +X to the
   left; Blender's look along -Z with +X to the right, so
   ``to_world = camera_to_world @ diag(-1, 1, -1, 1)``. Field of view is
-  horizontal (``fov_axis = 'x'``). An orthographic sensor maps [-1, 1]^2 of
-  its local XY plane to the film, so its to_world also scales by half the
-  view's width and height.
+  horizontal (``fov_axis = 'x'``). An orthographic sensor maps [-1, 1] of
+  its local x and [-1/aspect, 1/aspect] of y to the film, so its to_world
+  also scales x and y by half the view's width.
 * Volume: ``gridvolume`` spans the unit cube with texel centres at
   (i + 1/2) / n, the same as the GPU preview, so its to_world is
   ``Volume.unit_box_to_world()``; the bounding ``cube`` shape spans [-1, 1]^3.
@@ -61,15 +61,16 @@ def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
     }
     sampler = {"type": "independent", "sample_count": int(spp), "seed": int(seed)}
     if camera.is_orthographic:
+        # Mitsuba's orthographic sensor sees x in [-1, 1] and y in [-1/aspect, 1/aspect]
+        # of its local frame: one uniform scale by half the view's width fits both.
         half_w = 1.0 / p[0, 0]
-        half_h = 1.0 / p[1, 1]
         near = (p[2, 3] + 1.0) / p[2, 2]
         far = (p[2, 3] - 1.0) / p[2, 2]
         return {
             "type": "orthographic",
             "near_clip": float(near),
             "far_clip": float(far),
-            "to_world": mi.ScalarTransform4f((to_world @ np.diag([half_w, half_h, 1.0, 1.0])).tolist()),
+            "to_world": mi.ScalarTransform4f((to_world @ np.diag([half_w, half_w, 1.0, 1.0])).tolist()),
             "film": film,
             "sampler": sampler,
         }

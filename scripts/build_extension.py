@@ -18,6 +18,9 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+# Blender 5.2's Python and the platform the bundled wheels are for.
+TARGET_PYTHON = "3.13"
+TARGET_PLATFORM = "manylinux_2_28_x86_64"
 BUILD = ROOT / "build"
 # Folders that are never part of the extension (see the manifest's excludes).
 NOT_INPUTS = {
@@ -56,8 +59,10 @@ def fetch_wheels(wheels: list[str]) -> None:
         path = ROOT / rel
         if path.is_file():
             continue
-        # name-version-pythontag-abitag-platformtag.whl (PEP 427)
-        name, version, py_tag, abi_tag, platform_tag = path.name[:-4].split("-")
+        # name-version-pythontag-abitag-platformtag.whl (PEP 427). Ask pip for
+        # Blender's interpreter; pure wheels (py3-none-any) match it too.
+        name, version, _py_tag, _abi_tag, platform_tag = path.name[:-4].split("-")
+        platforms = [TARGET_PLATFORM] if platform_tag == "any" else platform_tag.split(".")
         cmd = [
             sys.executable,
             "-m",
@@ -70,13 +75,13 @@ def fetch_wheels(wheels: list[str]) -> None:
             "--dest",
             str(path.parent),
             "--implementation",
-            py_tag[:2],
+            "cp",
             "--python-version",
-            py_tag[2:],
+            TARGET_PYTHON,
             "--abi",
-            abi_tag,
+            f"cp{TARGET_PYTHON.replace('.', '')}",
         ]
-        for platform in platform_tag.split("."):
+        for platform in platforms:
             cmd += ["--platform", platform]
         print(f"build: fetching {path.name}", file=sys.stderr)
         subprocess.run(cmd, check=True)

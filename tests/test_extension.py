@@ -1,5 +1,6 @@
 """The built zip installs like a user's, registers and unregisters cleanly, and its wheels import."""
 
+import json
 import os
 import subprocess
 import sys
@@ -49,19 +50,33 @@ def test_the_installed_code_is_the_one_that_runs(addon, blender_home):
     assert Path(addon.__file__).resolve().is_relative_to(Path(blender_home).resolve())
 
 
+# Wheel name -> import name of the runtime dependencies the readers use.
+BUNDLED_IMPORTS = {
+    "scipy": "scipy",
+    "pynrrd": "nrrd",
+    "nibabel": "nibabel",
+    "tifffile": "tifffile",
+    "pydicom": "pydicom",
+    "pillow": "PIL",
+}
+
+
 def test_bundled_wheels_import_from_the_installed_extension(addon, blender_home):
-    # A fresh process, so the venv's own scipy (used by the core tests) is not already imported.
+    # A fresh process, so the venv's own copies (used by the core tests) are not already imported.
     probe = (
-        "import bpy, scipy, scipy.ndimage; "
-        "print(bpy.utils.user_resource('EXTENSIONS', path='.local')); print(scipy.__file__, scipy.__version__)"
+        "import bpy, importlib, json; "
+        f"names = {list(BUNDLED_IMPORTS.values())!r}; "
+        "print(bpy.utils.user_resource('EXTENSIONS', path='.local')); "
+        "print(json.dumps({n: importlib.import_module(n).__file__ for n in names}))"
     )
     env = dict(os.environ, HOME=str(blender_home))
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr
     local, line = done.stdout.strip().splitlines()[-2:]
-    path, version = line.split()
-    assert Path(path).resolve().is_relative_to(Path(local).resolve())
-    assert f"scipy-{version}-" in "".join(tomllib.loads((ROOT / "blender_manifest.toml").read_text())["wheels"])
+    wheels = "".join(tomllib.loads((ROOT / "blender_manifest.toml").read_text())["wheels"])
+    for wheel_name, path in zip(BUNDLED_IMPORTS, json.loads(line).values(), strict=True):
+        assert f"/{wheel_name}-" in wheels, f"{wheel_name} is not in the manifest"
+        assert Path(path).resolve().is_relative_to(Path(local).resolve()), f"{wheel_name} came from {path}"
 
 
 def test_the_command_line_is_registered(addon):

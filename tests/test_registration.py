@@ -30,13 +30,16 @@ def _affine():
     return affine
 
 
-@pytest.fixture(scope="module")
-def setup():
+@pytest.fixture(scope="module", params=["perspective", "orthographic"])
+def setup(request):
     volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
     target = volume.index_to_world_points([VOXEL])[0]
-    cam = camera.Camera.perspective(
-        camera.look_at(target + (2.5, -3.0, 2.0), target + (0.07, 0.05, -0.04)), 64, 64, math.radians(25)
-    )
+    # Off-centre (about a third of the view), so scale and aspect mistakes move the spot.
+    c2w = camera.look_at(target + (2.5, -3.0, 2.0), target + (0.35, 0.25, -0.3))
+    if request.param == "perspective":
+        cam = camera.Camera.perspective(c2w, 64, 64, math.radians(25))
+    else:  # not square, so a mixed-up aspect ratio shows
+        cam = camera.Camera.orthographic(c2w, 72, 48, 1.9, clip_start=0.5, clip_end=20.0)
     expected = cam.project([target])[0]
     return volume, cam, expected
 

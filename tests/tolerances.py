@@ -41,3 +41,22 @@ CYCLES_VS_MITSUBA_NOISE_RATIO = 1.6
 # Their means differ by at most this many standard errors of a difference of
 # two image means (standard error estimated from the seed-to-seed RMSE).
 CYCLES_VS_MITSUBA_MEAN_SIGMAS = 5.0
+
+# Cycles' evaluation of the TF node chain (baked, float32 shader math and
+# bake-time UV interpolation) vs the core TF in float64. Measured max 4.4e-5
+# on the ramp path. A texel-centre mistake on the LUT path (half a texel)
+# gives slope / 512 ~ 5e-3; a wrong range or log mapping far more.
+NODE_TREE_ABS = 1e-4
+# Bake UV precision (fraction of the plane's width) at which Cycles
+# evaluates a pixel: measured offsets ~2e-5.
+BAKE_UV_PRECISION = 1e-4
+# Mitsuba vs the exact transmittance of a homogeneous block, in binomial
+# standard errors of the block mean (delta tracking gives 0/1 samples).
+MITSUBA_STDERR_SIGMAS = 5.0
+
+# Grid readers: world position of a marked voxel vs where the test put it
+# (the file's world units). The tests' geometry is exactly representable in
+# every format's storage (float32 NIfTI sform, decimal text in NRRD, VTK XML
+# and DICOM DS), so only float64 rounding of the affine products remains
+# (measured 0); a half-voxel or axis-order bug moves the point by >= 0.25.
+READER_WORLD_ABS = 1e-9
