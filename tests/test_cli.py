@@ -93,3 +93,27 @@ def test_preview_renders_a_png(volviz, tmp_path):
     assert (tmp_path / "p.png").stat().st_size > 100
     assert 0.0 < out["image"]["mean_alpha"] < 1.0
     assert out["gpu"]["backend"] == "OPENGL"
+
+
+def test_a_tf_file_made_by_the_cli_drives_the_import(volviz, tmp_path):
+    made = _last_json(
+        volviz(
+            "tf", "cool_to_warm", "--range", "0", "5", "--max-extinction", "3", "--out", tmp_path / "tf.json", "--json"
+        )
+    )
+    np.save(tmp_path / "g.npy", np.arange(27, dtype=np.int16).reshape(3, 3, 3))
+    out = _last_json(
+        volviz("import-grid", tmp_path / "g.npy", "--out", tmp_path / "g.vdb", "--tf", tmp_path / "tf.json", "--json")
+    )
+    assert out["transfer_functions"] == [made["transfer_function"]]
+
+
+def test_nonfinite_values_are_masked_when_asked(volviz, tmp_path):
+    data = np.ones((4, 4, 4), np.float32)
+    data[1, 2, 3] = np.nan
+    data[0, 0, 0] = np.inf
+    np.save(tmp_path / "n.npy", data)
+    refused = volviz("info", tmp_path / "n.npy", "--json", expect=2)
+    assert "not finite" in refused.stderr
+    (grid,) = _last_json(volviz("info", tmp_path / "n.npy", "--nonfinite", "mask", "--json"))["grids"]
+    assert grid["masked_voxels"] == 2 and grid["sum"] == 62.0 and grid["active_voxels"] == 62
