@@ -14,7 +14,13 @@ from pathlib import Path
 
 from ..errors import VolVizError
 from .common import Placement
+from .dicom_series import read_dicom_series
+from .image_stacks import read_png_stack, read_tiff
+from .nifti_files import read_nifti
+from .nrrd_files import read_nrrd
 from .numpy_files import read_npy, read_npz
+from .raw_files import read_raw
+from .vtk_image import read_legacy_vtk, read_vti
 
 
 @dataclass(frozen=True)
@@ -34,6 +40,14 @@ def register_format(fmt: GridFormat) -> None:
 
 register_format(GridFormat("npy", "NumPy array", (".npy",), read_npy))
 register_format(GridFormat("npz", "NumPy archive", (".npz",), read_npz))
+register_format(GridFormat("nrrd", "NRRD", (".nrrd", ".nhdr"), read_nrrd))
+register_format(GridFormat("raw", "Raw binary (shape and dtype given)", (".raw", ".bin"), read_raw))
+register_format(GridFormat("vti", "VTK XML ImageData", (".vti",), read_vti))
+register_format(GridFormat("vtk_image", "VTK legacy STRUCTURED_POINTS", (".vtk",), read_legacy_vtk))
+register_format(GridFormat("nifti", "NIfTI", (".nii", ".nii.gz"), read_nifti))
+register_format(GridFormat("tiff", "TIFF stack", (".tif", ".tiff"), read_tiff))
+register_format(GridFormat("png_stack", "Numbered PNG slices", (".png",), read_png_stack))
+register_format(GridFormat("dicom", "DICOM series", (".dcm",), read_dicom_series))
 
 
 def format_for(path, format_name: str | None = None) -> GridFormat:

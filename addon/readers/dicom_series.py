@@ -1,0 +1,255 @@
+"""DICOM series (one 2D slice per file) through pydicom.
+
+Given one file, its series is every file in the same folder with the same
+SeriesInstanceUID; given a folder, the one series in it (or ``series_uid``).
+Headers are read first (without pixels), checked and sorted; pixels only
+after the allocation check.
+
+Axes and placement: i is the column and j the row of a slice, k the slice
+in order along the slice normal (row cosines x column cosines). Pixel
+(column c, row r) of slice k sits at ``P_k + c * dc * X + r * dr * Y`` with
+X, Y the ImageOrientationPatient row and column cosines, PixelSpacing =
+[dr (between rows), dc (between columns)] and P_k the slice's
+ImagePositionPatient; the k step is the mean step between the sorted
+positions (which must be uniform within 1 %). DICOM's patient space is LPS;
+it is converted to VolViz's RAS-like world (+x right, +y anterior, +z
+superior) by negating the x and y rows of the affine. Lengths stay in mm:
+give ``placement`` for Blender metres.
+
+Values: RescaleSlope and RescaleIntercept are applied per slice (Hounsfield
+units for CT, whose field is named "HU" with units "HU"); other modalities
+are named after the file or folder. MONOCHROME1 images are not inverted:
+the values are the data, not the display.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VolVizError
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+
+# World = LPS_TO_RAS @ LPS point: DICOM's left-posterior-superior to right-anterior-superior.
+LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
+# Slice positions along the normal may vary by this fraction of the median step.
+SLICE_STEP_TOLERANCE = 0.01
+# Orientation cosines and pixel spacings of one series agree to this (absolute, relative).
+GEOMETRY_TOLERANCE = 1e-4
+REQUIRED_KEYWORDS = ("Rows", "Columns", "PixelSpacing", "ImageOrientationPatient", "ImagePositionPatient")
+
+
+def _header(file: Path, path: Path, *, must_be_dicom: bool):
+    """The file's header without pixel data, or None for a non-DICOM file (when that is allowed)."""
+    import pydicom
+    from pydicom.errors import InvalidDicomError
+
+    try:
+        return pydicom.dcmread(file, stop_before_pixels=True)
+    except InvalidDicomError as err:
+        if must_be_dicom:
+            raise VolVizError(f"not a DICOM file ({err})", path=path, element=file.name) from None
+        return None
+    except (OSError, ValueError, EOFError, KeyError, TypeError) as err:
+        raise VolVizError(f"unreadable DICOM header ({err})", path=path, element=file.name) from None
+
+
+def _series_headers(path: Path, series_uid: str | None) -> list:
+    """(file, header) of every slice of the wanted series."""
+    if path.is_dir():
+        folder, wanted = path, series_uid
+    elif path.is_file():
+        folder, wanted = path.parent, series_uid
+        given = _header(path, path, must_be_dicom=True)
+        if wanted is None:
+            wanted = given.get("SeriesInstanceUID")
+            if wanted is None:
+                raise VolVizError("has no SeriesInstanceUID", path=path, element=path.name)
+    else:
+        raise VolVizError("file not found", path=path)
+    series: dict[str, list] = {}
+    for file in sorted(f for f in folder.iterdir() if f.is_file()):
+        header = _header(file, path, must_be_dicom=False)
+        if header is not None and header.get("SeriesInstanceUID") is not None:
+            series.setdefault(str(header.SeriesInstanceUID), []).append((file, header))
+    if wanted is None:
+        if len(series) > 1:
+            found = "; ".join(
+                f"{uid} ({len(s)} files, {s[0][1].get('SeriesDescription', 'no description')})"
+                for uid, s in series.items()
+            )
+            raise VolVizError(
+                f"holds {len(series)} DICOM series ({found}); give one file of the series or series_uid", path=path
+            )
+        wanted = next(iter(series), None)
+    if wanted not in series:
+        raise VolVizError(f"holds no DICOM slices of series {wanted}" if wanted else "holds no DICOM slices", path=path)
+    return series[wanted]
+
+
+def _floats(header, keyword: str, count: int, file: Path, path: Path) -> np.ndarray:
+    """(count,) float64 values of a multi-valued DS attribute, or an error naming the file."""
+    try:
+        values = np.asarray([float(v) for v in np.atleast_1d(header.get(keyword))], dtype=np.float64)
+    except (TypeError, ValueError):
+        values = np.empty(0)
+    if values.shape != (count,) or not np.all(np.isfinite(values)):
+        raise VolVizError(f"{keyword} {header.get(keyword)!r} is not {count} numbers", path=path, element=file.name)
+    return values
+
+
+def _optional_float(header, keyword: str, default: float, file: Path, path: Path) -> float:
+    """A single-valued numeric attribute, ``default`` when absent or empty."""
+    if header.get(keyword) in (None, ""):
+        return default
+    return float(_floats(header, keyword, 1, file, path)[0])
+
+
+def _checked_geometry(slices, path: Path):
+    """Slices sorted along the normal, their (n, 3) positions, and the row cosines, column cosines,
+    normal and [dr, dc] pixel spacing that all share."""
+    for file, header in slices:
+        missing = [k for k in REQUIRED_KEYWORDS if header.get(k) is None]
+        if missing:
+            raise VolVizError(f"has no {', '.join(missing)}", path=path, element=file.name)
+        if int(header.get("NumberOfFrames", 1) or 1) > 1:
+            raise VolVizError(
+                "is a multi-frame image; VolViz reads series of single-frame slices", path=path, element=file.name
+            )
+        if int(header.get("SamplesPerPixel", 1)) != 1:
+            raise VolVizError(
+                f"has {header.SamplesPerPixel} samples per pixel; expected greyscale", path=path, element=file.name
+            )
+    first_file, first = slices[0]
+    orientation = _floats(first, "ImageOrientationPatient", 6, first_file, path)
+    spacing = _floats(first, "PixelSpacing", 2, first_file, path)
+    if np.any(spacing <= 0):
+        raise VolVizError(f"PixelSpacing {list(spacing)} must be > 0", path=path, element=first_file.name)
+    for file, header in slices[1:]:
+        if (header.Rows, header.Columns) != (first.Rows, first.Columns):
+            raise VolVizError(
+                f"is {header.Columns}x{header.Rows} pixels, but {first_file.name} is {first.Columns}x{first.Rows}",
+                path=path,
+                element=file.name,
+            )
+        other = _floats(header, "ImageOrientationPatient", 6, file, path)
+        if not np.allclose(other, orientation, rtol=0, atol=GEOMETRY_TOLERANCE):
+            raise VolVizError(
+                f"ImageOrientationPatient {list(other)} differs from {first_file.name}'s {list(orientation)}",
+                path=path,
+                element=file.name,
+            )
+        other = _floats(header, "PixelSpacing", 2, file, path)
+        if not np.allclose(other, spacing, rtol=GEOMETRY_TOLERANCE, atol=0):
+            raise VolVizError(
+                f"PixelSpacing {list(other)} differs from {first_file.name}'s {list(spacing)}",
+                path=path,
+                element=file.name,
+            )
+    row_cosines, column_cosines = orientation[:3], orientation[3:]
+    normal = np.cross(row_cosines, column_cosines)
+    if not np.isclose(np.linalg.norm(normal), 1.0, rtol=0, atol=1e-3):
+        raise VolVizError(
+            f"ImageOrientationPatient {list(orientation)} is not two orthonormal directions",
+            path=path,
+            element=first_file.name,
+        )
+    positions = np.array([_floats(h, "ImagePositionPatient", 3, f, path) for f, h in slices])
+    # Sort by distance along the slice normal.
+    order = np.argsort(positions @ normal, kind="stable")
+    return [slices[n] for n in order], positions[order], row_cosines, column_cosines, normal, spacing
+
+
+def _slice_step(slices, positions: np.ndarray, normal: np.ndarray, path: Path) -> np.ndarray:
+    """World (LPS) step from one sorted slice to the next, checked to be uniform."""
+    if len(slices) == 1:
+        file, header = slices[0]
+        thickness = _optional_float(header, "SliceThickness", 1.0, file, path)
+        return normal * _optional_float(header, "SpacingBetweenSlices", thickness, file, path)
+    steps = np.diff(positions @ normal)
+    for n, step in enumerate(steps):
+        if step <= 0:
+            raise VolVizError(
+                f"lies at the same position as {slices[n][0].name}", path=path, element=slices[n + 1][0].name
+            )
+    median = float(np.median(steps))
+    for n, step in enumerate(steps):
+        if abs(step - median) > SLICE_STEP_TOLERANCE * median:
+            raise VolVizError(
+                f"is {step:g} mm from the previous slice {slices[n][0].name}, but the median step is "
+                f"{median:g} mm: the slices are not evenly spaced (a missing slice?)",
+                path=path,
+                element=slices[n + 1][0].name,
+            )
+    return (positions[-1] - positions[0]) / (len(slices) - 1)
+
+
+def _pixels(file: Path, path: Path, rows: int, columns: int) -> tuple[np.ndarray, float, float]:
+    """(rows, columns) stored pixels of one slice, its slope and intercept."""
+    import pydicom
+
+    try:
+        dataset = pydicom.dcmread(file)
+    except (OSError, ValueError, EOFError, KeyError, TypeError) as err:
+        raise VolVizError(f"unreadable DICOM file ({err})", path=path, element=file.name) from None
+    try:
+        pixels = dataset.pixel_array
+    except (AttributeError, ValueError, RuntimeError, NotImplementedError, OSError, EOFError, KeyError) as err:
+        syntax = (getattr(dataset, "file_meta", None) or {}).get("TransferSyntaxUID")
+        detail = f", transfer syntax {syntax.name}" if syntax is not None else ""
+        raise VolVizError(f"cannot read the pixel data ({err}{detail})", path=path, element=file.name) from None
+    if pixels.shape != (rows, columns):
+        raise VolVizError(
+            f"pixel data has shape {pixels.shape}, the header says {rows} rows x {columns} columns",
+            path=path,
+            element=file.name,
+        )
+    check_dtype(pixels.dtype, path, file.name)
+    slope = _optional_float(dataset, "RescaleSlope", 1.0, file, path)
+    intercept = _optional_float(dataset, "RescaleIntercept", 0.0, file, path)
+    if slope == 0:
+        raise VolVizError("RescaleSlope is 0", path=path, element=file.name)
+    return pixels, slope, intercept
+
+
+def read_dicom_series(
+    path,
+    *,
+    placement: Placement = FROM_FILE,
+    field_name: str | None = None,
+    nonfinite: str = "refuse",
+    series_uid: str | None = None,
+) -> list:
+    """One Volume from a DICOM series, given one of its files or their folder."""
+    path = Path(path)
+    slices = _series_headers(path, series_uid)
+    slices, positions, row_cosines, column_cosines, normal, spacing = _checked_geometry(slices, path)
+    step = _slice_step(slices, positions, normal, path)
+    first = slices[0][1]
+    rows, columns = int(first.Rows), int(first.Columns)
+    is_ct = str(first.get("Modality", "")).upper() == "CT"
+    name = field_name or ("HU" if is_ct else (path.name if path.is_dir() else path.stem))
+    shape = (columns, rows, len(slices))
+    check_allocation(shape, path, name)
+    data = np.empty(shape, dtype=np.float32)
+    for k, (file, _) in enumerate(slices):
+        pixels, slope, intercept = _pixels(file, path, rows, columns)
+        # Stored value to modality value (HU for CT), in float64, then [row, column] to [i, j] = [column, row].
+        data[:, :, k] = (pixels.astype(np.float64) * slope + intercept).T
+    # Index (column, row, slice) to LPS millimetres, then to RAS.
+    affine = np.eye(4)
+    affine[:3, 0] = row_cosines * spacing[1]
+    affine[:3, 1] = column_cosines * spacing[0]
+    affine[:3, 2] = step
+    affine[:3, 3] = positions[0]
+    return [
+        to_volume(
+            data,
+            placement.affine(LPS_TO_RAS @ affine),
+            path=path,
+            field_name=name,
+            nonfinite=nonfinite,
+            units="HU" if is_ct else "",
+        )
+    ]

@@ -1,0 +1,86 @@
+"""NIfTI-1/2 images (``.nii``, ``.nii.gz``) through nibabel.
+
+Placement: nibabel's ``img.affine`` (the sform, else the qform, else the
+voxel sizes), which maps voxel index (i, j, k) to RAS+ world coordinates:
++x right, +y anterior, +z superior, VolViz's world axes, so it is used as is.
+World units stay the file's (millimetres in practice): give ``placement``
+for Blender metres.
+
+Values: ``scl_slope``/``scl_inter`` are applied (nibabel's array proxy), so
+integer data with a non-trivial scaling become floats. Only the voxels of
+the one 3D volume asked for are read.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VolVizError
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+
+EXTENSIONS = (".nii.gz", ".nii")
+
+
+def _stem(path: Path) -> str:
+    name = path.name
+    for ext in EXTENSIONS:
+        if name.lower().endswith(ext):
+            return name[: -len(ext)]
+    return path.stem
+
+
+def _load(path: Path):
+    import nibabel
+    from nibabel.filebasedimages import ImageFileError
+    from nibabel.spatialimages import HeaderDataError
+
+    try:
+        return nibabel.load(path)
+    except FileNotFoundError:
+        raise VolVizError("file not found", path=path) from None
+    except (ImageFileError, HeaderDataError, ValueError, EOFError, OSError) as err:
+        raise VolVizError(f"unreadable NIfTI header ({err})", path=path, element="header") from None
+
+
+def read_nifti(
+    path,
+    *,
+    placement: Placement = FROM_FILE,
+    field_name: str | None = None,
+    nonfinite: str = "refuse",
+    volume_index: int = 0,
+) -> list:
+    """One Volume from a 3D NIfTI image, or volume ``volume_index`` of a 4D one.
+
+    The field is named after the file (without ``.nii``/``.nii.gz``) unless
+    ``field_name`` is given.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    image = _load(path)
+    name = field_name or _stem(path)
+    shape = tuple(int(n) for n in image.shape)
+    if len(shape) not in (3, 4):
+        raise VolVizError(f"expected a 3D (or 4D) image, got shape {shape}", path=path, element=name)
+    count = shape[3] if len(shape) == 4 else 1
+    if (
+        isinstance(volume_index, bool)
+        or not isinstance(volume_index, int | np.integer)
+        or not 0 <= volume_index < count
+    ):
+        raise VolVizError(
+            f"volume_index {volume_index!r} is out of range: the image holds {count} volume(s) (0..{count - 1})",
+            path=path,
+            element="volume_index",
+        )
+    check_allocation(shape[:3], path, name)
+    check_dtype(image.get_data_dtype(), path, name)
+    try:
+        # Slicing the proxy reads only that volume and applies scl_slope / scl_inter.
+        data = np.asanyarray(image.dataobj[..., volume_index] if len(shape) == 4 else image.dataobj)
+    except (OSError, ValueError, EOFError) as err:
+        raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
+    return [to_volume(data, placement.affine(image.affine), path=path, field_name=name, nonfinite=nonfinite)]

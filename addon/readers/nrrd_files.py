@@ -1,0 +1,182 @@
+"""NRRD grids: ``.nrrd`` (attached header) and ``.nhdr`` (detached header) through pynrrd.
+
+NRRD lists its axes fastest first, so pynrrd's default index order 'F' gives
+the array as [x, y, z], VolViz's own order, with no transpose.
+
+Placement: ``space directions`` (one world vector per axis) and ``space
+origin`` (the world position of sample (0, 0, 0)), else ``spacings`` on the
+axes (an unknown spacing counts as 1), else unit voxels at the origin. A
+``space`` of ``left-posterior-superior`` (LPS, DICOM's patient space, which
+3D Slicer and ITK write) is converted to VolViz's RAS-like world (+x right,
++y anterior, +z superior) by negating the x and y rows of the affine;
+``left-anterior-superior`` negates x only; RAS, ``scanner-xyz`` and the
+``3D-*-handed`` spaces are taken as they are. Lengths stay in the file's
+``space units`` (usually mm): give ``placement`` for Blender metres.
+"""
+
+from __future__ import annotations
+
+import os
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VolVizError
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+
+# World = LPS_TO_RAS @ LPS point: DICOM/ITK's left-posterior-superior to right-anterior-superior.
+LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
+LAS_TO_RAS = np.diag([-1.0, 1.0, 1.0, 1.0])
+# NRRD ``space`` values (long and short spellings) and the flip that takes each to RAS.
+SPACE_TO_RAS = {
+    "left-posterior-superior": LPS_TO_RAS,
+    "lps": LPS_TO_RAS,
+    "left-anterior-superior": LAS_TO_RAS,
+    "las": LAS_TO_RAS,
+    "right-anterior-superior": np.eye(4),
+    "ras": np.eye(4),
+    "scanner-xyz": np.eye(4),
+    "3d-right-handed": np.eye(4),
+    "3d-left-handed": np.eye(4),
+}
+ENCODINGS_READ_AS_IS = ("raw",)
+REQUIRED_FIELDS = ("type", "dimension", "sizes", "encoding")
+
+
+def _read_header(path: Path, fh):
+    import nrrd
+
+    try:
+        return nrrd.read_header(fh)
+    except (nrrd.NRRDError, ValueError, KeyError, UnicodeDecodeError) as err:
+        raise VolVizError(f"unreadable NRRD header ({err})", path=path) from None
+
+
+def _check_data_size(path: Path, header, fh, dtype: np.dtype) -> None:
+    """Refuse data split over several files; for uncompressed data, compare the bytes on
+    disk with what ``sizes`` promise (pynrrd would read a short file and fail only after
+    allocating)."""
+    line_skip = int(header.get("lineskip", header.get("line skip", 0)))
+    byte_skip = int(header.get("byteskip", header.get("byte skip", 0)))
+    data_file = header.get("datafile", header.get("data file"))
+    if data_file is not None and (data_file == "LIST" or len(data_file.split()) > 1):
+        raise VolVizError(
+            f"data split over several files ({data_file!r}) is not supported", path=path, element="data file"
+        )
+    if header.get("encoding") not in ENCODINGS_READ_AS_IS or line_skip != 0 or byte_skip < 0:
+        return
+    if data_file is None:
+        data_path, start = path, fh.tell()
+    else:
+        data_path, start = path.parent / data_file, 0
+        if not data_path.is_file():
+            raise VolVizError(f"data file {str(data_path)!r} not found", path=path, element="data file")
+    where = "the file" if data_file is None else f"data file {data_file!r}"
+    have = os.path.getsize(data_path) - start - byte_skip
+    need = int(np.prod(header["sizes"], dtype=object)) * dtype.itemsize
+    if have < need:
+        raise VolVizError(
+            f"truncated: sizes {tuple(header['sizes'])} need {need} bytes of data, {where} has {have}",
+            path=path,
+            element="sizes",
+        )
+    if have > need:
+        raise VolVizError(
+            f"{where} holds {have} bytes of data but sizes {tuple(header['sizes'])} need {need}: "
+            "the sizes do not match the data",
+            path=path,
+            element="sizes",
+        )
+
+
+def _file_affine(header, path: Path) -> np.ndarray:
+    """(4, 4) index-to-world affine from the header, in RAS (see the module docstring)."""
+    affine = np.eye(4)
+    if header.get("space directions") is not None:
+        # A matrix with a NaN row per non-spatial axis, or (pynrrd's other setting) a list with None rows.
+        rows = [
+            np.full(3, np.nan) if row is None else np.asarray(row, dtype=np.float64)
+            for row in header["space directions"]
+        ]
+        directions = np.array(rows) if len({row.shape for row in rows}) == 1 else np.empty((0, 0))
+        if directions.shape != (3, 3) or not np.all(np.isfinite(directions)):
+            raise VolVizError(
+                f"expected three 3D direction vectors, got {[row.tolist() for row in rows]}",
+                path=path,
+                element="space directions",
+            )
+        # Row a of 'space directions' is the world step of axis a: column a of the affine.
+        affine[:3, :3] = directions.T
+    elif header.get("spacings") is not None:
+        spacings = np.asarray(header["spacings"], dtype=np.float64)
+        affine[:3, :3] = np.diag(np.where(np.isfinite(spacings), spacings, 1.0))
+    if header.get("space origin") is not None:
+        origin = np.asarray(header["space origin"], dtype=np.float64)
+        if origin.shape != (3,) or not np.all(np.isfinite(origin)):
+            raise VolVizError(f"expected a 3D point, got {origin.tolist()}", path=path, element="space origin")
+        affine[:3, 3] = origin
+    space = header.get("space")
+    if space is None:
+        return affine
+    if space.lower() not in SPACE_TO_RAS:
+        raise VolVizError(
+            f"space {space!r} is not a 3D space VolViz places (known: {', '.join(SPACE_TO_RAS)})",
+            path=path,
+            element="space",
+        )
+    return SPACE_TO_RAS[space.lower()] @ affine
+
+
+def read_nrrd(
+    path,
+    *,
+    placement: Placement = FROM_FILE,
+    field_name: str | None = None,
+    nonfinite: str = "refuse",
+) -> list:
+    """One Volume from a 3D NRRD file (``.nrrd``, or ``.nhdr`` with its data file).
+
+    The header is read and checked (3 axes, size, type, data length) before
+    any voxel is read. Values are converted to float32; the field is named
+    after the file's stem unless ``field_name`` is given.
+    """
+    import nrrd
+
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    name = field_name or path.stem
+    with open(path, "rb") as fh:
+        header = _read_header(path, fh)
+        missing = [field for field in REQUIRED_FIELDS if field not in header]
+        if missing:
+            raise VolVizError(f"the header has no {', '.join(missing)}", path=path, element=missing[0])
+        sizes = tuple(int(n) for n in header.get("sizes", ()))
+        if header.get("dimension") != 3 or len(sizes) != 3:
+            kinds = f" (kinds {' '.join(header['kinds'])})" if header.get("kinds") else ""
+            raise VolVizError(
+                f"expected 3D data, the header gives dimension {header.get('dimension')} with sizes {sizes}{kinds}",
+                path=path,
+                element="dimension",
+            )
+        check_allocation(sizes, path, name)
+        try:
+            # pynrrd's own NRRD-type-to-dtype table (no public accessor in pynrrd 1.1, pinned in requirements.txt).
+            dtype = nrrd.reader._determine_datatype(header)
+        except KeyError:
+            raise VolVizError(f"unknown NRRD type {header.get('type')!r}", path=path, element="type") from None
+        except nrrd.NRRDError as err:
+            raise VolVizError(f"unreadable NRRD header ({err})", path=path, element="type") from None
+        check_dtype(dtype, path, name)
+        affine = _file_affine(header, path)
+        _check_data_size(path, header, fh, dtype)
+        try:
+            data = nrrd.read_data(header, fh, str(path), index_order="F")
+        except FileNotFoundError as err:
+            raise VolVizError(f"data file {err.filename!r} not found", path=path, element="data file") from None
+        except (nrrd.NRRDError, ValueError, OSError, EOFError, zlib.error) as err:
+            raise VolVizError(
+                f"cannot read the {header.get('encoding')} data ({err})", path=path, element="data"
+            ) from None
+    return [to_volume(data, placement.affine(affine), path=path, field_name=name, nonfinite=nonfinite)]

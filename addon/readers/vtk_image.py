@@ -1,0 +1,205 @@
+"""VTK image data: XML ``.vti`` and legacy ``.vtk`` STRUCTURED_POINTS, through the vtk package.
+
+Every point-data array becomes a Volume named after the array; an array with
+several components (a vector, a tensor) becomes its Euclidean norm, named
+``NAME_magnitude``. Cell data is skipped (it lives on cell centres, not grid
+points); a file with cell data only is an error.
+
+VTK stores points x fastest, the same [x, y, z] order as VolViz. Placement:
+point (i, j, k) of the array sits at ``origin + D @ (spacing * (extent_min +
+(i, j, k)))`` (VTK's TransformIndexToPhysicalPoint), with D the image's
+direction matrix (identity in legacy files, which cannot store one). Lengths
+stay in the file's units: give ``placement`` for Blender metres.
+
+The vtk package is imported only when such a file is read: the core runs
+without it.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VolVizError
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+
+# Legacy dataset kinds VolViz does not read as grids, with what to do instead.
+LEGACY_NOT_IMAGES = (
+    ("IsFileUnstructuredGrid", "is an unstructured grid; import it as a mesh"),
+    ("IsFilePolyData", "is polygonal data (points, lines or surfaces); import it as a mesh or particles"),
+    ("IsFileStructuredGrid", "is a curvilinear structured grid; import it as a mesh"),
+    ("IsFileRectilinearGrid", "is a rectilinear grid (non-uniform spacing); VolViz reads uniform image data"),
+)
+
+
+def _vtk(path: Path, suffix: str):
+    """The few vtk modules needed, imported on first use."""
+    try:
+        from vtkmodules.util.misc import calldata_type
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.util.vtkConstants import VTK_STRING
+        from vtkmodules.vtkCommonCore import vtkDataArray
+        from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
+        from vtkmodules.vtkIOLegacy import vtkDataReader, vtkStructuredPointsReader
+        from vtkmodules.vtkIOXML import vtkXMLImageDataReader
+    except ImportError:
+        raise VolVizError(f"reading {suffix} needs the vtk package (pip install vtk)", path=path) from None
+    return {
+        "calldata_type": calldata_type,
+        "vtk_to_numpy": vtk_to_numpy,
+        "VTK_STRING": VTK_STRING,
+        "vtkDataArray": vtkDataArray,
+        "WHOLE_EXTENT": vtkStreamingDemandDrivenPipeline.WHOLE_EXTENT,
+        "vtkDataReader": vtkDataReader,
+        "vtkStructuredPointsReader": vtkStructuredPointsReader,
+        "vtkXMLImageDataReader": vtkXMLImageDataReader,
+    }
+
+
+@contextmanager
+def _collect_errors(vtk, reader):
+    """Catch the reader's (and its pipeline's and XML parser's) error messages
+    instead of printing them; yields the list they are appended to."""
+    messages = []
+
+    @vtk["calldata_type"](vtk["VTK_STRING"])
+    def on_error(_obj, _event, text):
+        # VTK's text is "ERROR: In FILE, line N\nCLASS (ADDRESS): what went wrong"; keep what went wrong.
+        lines = [line for line in str(text).splitlines() if line.strip()]
+        messages.append(lines[1].split("): ", 1)[-1] if len(lines) > 1 else str(text).strip())
+
+    tags = [(reader, reader.AddObserver("ErrorEvent", on_error))]
+    executive = reader.GetExecutive()
+    tags.append((executive, executive.AddObserver("ErrorEvent", on_error)))
+    if hasattr(reader, "SetParserErrorObserver"):
+        reader.SetParserErrorObserver(reader.GetCommand(tags[0][1]))
+    try:
+        yield messages
+    finally:
+        if hasattr(reader, "SetParserErrorObserver"):
+            reader.SetParserErrorObserver(None)
+        for obj, tag in tags:
+            obj.RemoveObserver(tag)
+
+
+def _fail_on(messages, path: Path, what: str) -> None:
+    if messages:
+        raise VolVizError(f"cannot read {what} ({messages[0]})", path=path)
+
+
+def _image_affine(image) -> np.ndarray:
+    """(4, 4) affine from array index (i, j, k) to VTK's physical point."""
+    direction = image.GetDirectionMatrix()
+    rotation = np.array([[direction.GetElement(r, c) for c in range(3)] for r in range(3)])
+    spacing = np.asarray(image.GetSpacing(), dtype=np.float64)
+    extent_min = np.asarray(image.GetExtent()[::2], dtype=np.float64)
+    affine = np.eye(4)
+    affine[:3, :3] = rotation * spacing
+    affine[:3, 3] = np.asarray(image.GetOrigin(), dtype=np.float64) + rotation @ (spacing * extent_min)
+    return affine
+
+
+def _shape_of(extent) -> tuple[int, int, int]:
+    return tuple(int(extent[2 * a + 1]) - int(extent[2 * a]) + 1 for a in range(3))
+
+
+def _volumes_from_image(vtk, image, path: Path, placement: Placement, field_name, nonfinite: str) -> list:
+    shape = _shape_of(image.GetExtent())
+    point_data, cell_data = image.GetPointData(), image.GetCellData()
+    arrays = [point_data.GetAbstractArray(n) for n in range(point_data.GetNumberOfArrays())]
+    arrays = [a for a in arrays if isinstance(a, vtk["vtkDataArray"])]
+    if not arrays:
+        cells = [cell_data.GetArrayName(n) for n in range(cell_data.GetNumberOfArrays())]
+        if cells:
+            raise VolVizError(
+                f"holds cell data only ({', '.join(map(str, cells))}); VolViz reads point data", path=path
+            )
+        raise VolVizError("holds no point-data arrays", path=path)
+    affine = placement.affine(_image_affine(image))
+    volumes, names = [], []
+    for number, array in enumerate(arrays):
+        base = array.GetName() or (path.stem if len(arrays) == 1 else f"{path.stem}_{number}")
+        components = array.GetNumberOfComponents()
+        name = base if components == 1 else f"{base}_magnitude"
+        names.append(name)
+        if field_name and field_name not in (name, base):
+            continue
+        values = vtk["vtk_to_numpy"](array)
+        check_dtype(values.dtype, path, name)
+        if values.shape[0] != int(np.prod(shape)):
+            raise VolVizError(f"{values.shape[0]} values for {shape} points", path=path, element=name)
+        if components > 1:
+            values = np.linalg.norm(values.reshape(values.shape[0], components).astype(np.float64), axis=1)
+        # Point index n = i + nx * (j + ny * k): x fastest, Fortran order of (nx, ny, nz).
+        grid = values.reshape(shape, order="F")
+        volumes.append(to_volume(grid, affine, path=path, field_name=name, nonfinite=nonfinite))
+    if not volumes:
+        raise VolVizError(f"no point-data array named {field_name!r} (has {', '.join(names)})", path=path)
+    return volumes
+
+
+def _read_image(vtk, reader, path: Path, what: str):
+    """Header first (extent, allocation check), then the data."""
+    reader.SetFileName(str(path))
+    with _collect_errors(vtk, reader) as messages:
+        reader.UpdateInformation()
+        _fail_on(messages, path, what)
+        extent = reader.GetOutputInformation(0).Get(vtk["WHOLE_EXTENT"]())
+        if extent is None:
+            raise VolVizError(f"cannot read {what} (no extent in the header)", path=path)
+        check_allocation(_shape_of(extent), path, "extent")
+        reader.Update()
+        _fail_on(messages, path, what)
+    image = reader.GetOutput()
+    if image is None or _shape_of(image.GetExtent()) != _shape_of(extent):
+        raise VolVizError(f"cannot read {what} (the data does not fill extent {tuple(extent)})", path=path)
+    return image
+
+
+def read_vti(
+    path,
+    *,
+    placement: Placement = FROM_FILE,
+    field_name: str | None = None,
+    nonfinite: str = "refuse",
+) -> list:
+    """Every point-data array of a VTK XML ImageData file (``.vti``) as a Volume
+    (or only the one named ``field_name``, by array name or ``NAME_magnitude``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    vtk = _vtk(path, ".vti")
+    reader = vtk["vtkXMLImageDataReader"]()
+    if not reader.CanReadFile(str(path)):
+        raise VolVizError('not a VTK XML ImageData file (no <VTKFile type="ImageData"> header)', path=path)
+    image = _read_image(vtk, reader, path, "VTK ImageData")
+    return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
+
+
+def read_legacy_vtk(
+    path,
+    *,
+    placement: Placement = FROM_FILE,
+    field_name: str | None = None,
+    nonfinite: str = "refuse",
+) -> list:
+    """Every point-data array of a legacy VTK STRUCTURED_POINTS file (``.vtk``)
+    as a Volume; other legacy datasets are refused with what they are."""
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    vtk = _vtk(path, ".vtk")
+    probe = vtk["vtkDataReader"]()
+    probe.SetFileName(str(path))
+    with _collect_errors(vtk, probe) as messages:
+        is_image = probe.IsFileStructuredPoints()
+        if not is_image:
+            for test, reason in LEGACY_NOT_IMAGES:
+                if getattr(probe, test)():
+                    raise VolVizError(reason, path=path)
+            _fail_on(messages, path, "legacy VTK header")
+            raise VolVizError("not a legacy VTK STRUCTURED_POINTS file", path=path)
+    image = _read_image(vtk, vtk["vtkStructuredPointsReader"](), path, "legacy VTK STRUCTURED_POINTS")
+    return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
