@@ -1,27 +1,51 @@
-"""Settings of the GPU ray-march preview, as a typed value."""
+"""Settings of the GPU ray-march preview, as a typed value.
+
+Every mode and effect is a compile-time option of the shader (``defines``):
+an effect that is off is not in the compiled code at all.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import VolVizError
 from .volume import Volume
 
-PREVIEW_MODES = ("composite",)
+# composite: front-to-back emission-absorption; mip / minip: maximum / minimum
+# intensity projection; average: mean value along the ray (X-ray); iso: first
+# hit above a threshold, shaded; dvt: distance to that first hit.
+PREVIEW_MODES = ("composite", "mip", "minip", "average", "iso", "dvt")
+FIRST_HIT_MODES = ("iso", "dvt")
+MAX_CLIP_PLANES = 6
 
 
 @dataclass(frozen=True)
 class PreviewSettings:
-    """mode : 'composite' (front-to-back emission-absorption)
+    """mode : one of PREVIEW_MODES
     samples_per_voxel : ray samples per smallest voxel edge (step = voxel / spv)
     step_world : fixed step in world units; overrides samples_per_voxel when set
-    early_termination : stop a ray once its transmittance falls below this (0 disables)
+    early_termination : stop a composite ray once its transmittance falls below this (0 disables)
+    iso_value : the threshold of 'iso' and 'dvt' (field units)
+    shading : Phong shading of the isosurface (gradients by central differences)
+    jitter : randomise each ray's first step (against wood-grain artefacts)
+    empty_skip : skip bricks of 8^3 voxels that cannot contribute: transparent under the TF
+        (composite) or entirely below the threshold (iso, dvt); same image, faster
+    clip_planes : up to 6 world-space planes (nx, ny, nz, d); the half-space n.p + d >= 0 is kept
+    output_normals : 'iso' writes the world-space surface normal instead of a colour (for tests)
     """
 
     mode: str = "composite"
     samples_per_voxel: float = 2.0
     step_world: float | None = None
     early_termination: float = 1e-4
+    iso_value: float = 0.5
+    shading: bool = True
+    jitter: bool = False
+    empty_skip: bool = True
+    clip_planes: tuple = ()
+    output_normals: bool = False
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
@@ -34,6 +58,15 @@ class PreviewSettings:
             raise VolVizError("step length must be > 0", element="preview settings")
         if not 0.0 <= self.early_termination < 1.0:
             raise VolVizError("early termination threshold must be in [0, 1)", element="preview settings")
+        if not np.isfinite(self.iso_value):
+            raise VolVizError("iso value must be finite", element="preview settings")
+        planes = tuple(tuple(float(c) for c in plane) for plane in self.clip_planes)
+        if len(planes) > MAX_CLIP_PLANES or any(len(p) != 4 or np.linalg.norm(p[:3]) == 0 for p in planes):
+            raise VolVizError(
+                f"up to {MAX_CLIP_PLANES} clip planes (nx, ny, nz, d) with a non-zero normal",
+                element="preview settings",
+            )
+        object.__setattr__(self, "clip_planes", planes)
 
     def step_length(self, volume: Volume) -> float:
         """World length of one ray-march step for this volume."""
@@ -45,6 +78,28 @@ class PreviewSettings:
     def defines(self) -> tuple[tuple[str, str], ...]:
         """The compile-time options of the shader variant these settings need."""
         defines = [("MODE_" + self.mode.upper(), "1")]
-        if self.early_termination > 0:
+        if self.mode == "composite" and self.early_termination > 0:
             defines.append(("EARLY_TERMINATION", "1"))
+        if self.mode in ("composite", "iso", "dvt") and self.empty_skip:
+            defines.append(("EMPTY_SKIP", "1"))
+        if self.mode == "iso" and (self.shading or self.output_normals):
+            defines.append(("SHADING", "1"))
+            if self.output_normals:
+                defines.append(("OUTPUT_NORMALS", "1"))
+        if self.jitter and self.mode not in FIRST_HIT_MODES:
+            defines.append(("JITTER", "1"))
+        if self.clip_planes:
+            defines.append(("CLIP_PLANES", str(len(self.clip_planes))))
         return tuple(defines)
+
+
+def box_clip_planes(lo, hi) -> tuple:
+    """The six planes that keep the world-space box [lo, hi] (axis-aligned)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    planes = []
+    for axis in range(3):
+        n = np.zeros(3)
+        n[axis] = 1.0
+        planes.append((*n, -lo[axis]))
+        planes.append((*(-n), hi[axis]))
+    return tuple(planes)

@@ -48,45 +48,57 @@ def ray_box_interval(origins, directions, lo, hi):
     return t_enter, t_exit
 
 
-def integrate_emission_absorption(
-    volume: Volume, tf: TransferFunction, camera: Camera, max_step: float | None = None
-) -> np.ndarray:
-    """Reference image (height, width, 4) float64: premultiplied RGB and alpha.
+def _index_rays(volume: Volume, camera: Camera, t_limit=None):
+    """Every pixel-centre ray in index space, clipped to the volume box (and to t_limit).
 
-    max_step : longest piece in world units (default: 1/8 of the smallest voxel).
+    Returns (origins, unit directions) in index space, world length per unit
+    index step, entry and exit distances (index units) and the hit mask.
+    t_limit : optional (height, width) world distance from the near plane where rays stop.
     """
-    if max_step is None:
-        max_step = min(volume.voxel_size) / 8.0
     origins, dirs = camera.pixel_centre_rays()
-    h, w = origins.shape[:2]
     origins, dirs = origins.reshape(-1, 3), dirs.reshape(-1, 3)
-
-    # Work in index space: the affine's inverse maps world rays to index rays;
-    # the world length of a unit index-space step along each ray is recovered
-    # from the linear part.
+    # The affine's inverse maps world rays to index rays; the world length of
+    # a unit index-space step along each ray comes from the linear part.
     world_to_index = np.linalg.inv(volume.index_to_world)
     o_idx = origins @ world_to_index[:3, :3].T + world_to_index[:3, 3]
     d_idx = dirs @ world_to_index[:3, :3].T
     world_per_index = 1.0 / np.linalg.norm(d_idx, axis=1)
     d_idx = d_idx * world_per_index[:, None]
-
     n = np.asarray(volume.shape, dtype=np.float64)
     t0, t1 = ray_box_interval(o_idx, d_idx, np.full(3, -0.5), n - 0.5)
-    hit = t1 > t0
+    if t_limit is not None:
+        t1 = np.minimum(t1, np.ravel(t_limit) / world_per_index)
+    return o_idx, d_idx, world_per_index, t0, t1, t1 > t0
+
+
+def _sample(volume: Volume, points_idx: np.ndarray) -> np.ndarray:
+    """Trilinear samples at (N, 3) index-space points, edges clamped (float64)."""
+    return map_coordinates(volume.data.astype(np.float64, copy=False), points_idx.T, order=1, mode="nearest")
+
+
+def integrate_emission_absorption(
+    volume: Volume, tf: TransferFunction, camera: Camera, max_step: float | None = None, t_limit=None
+) -> np.ndarray:
+    """Reference image (height, width, 4) float64: premultiplied RGB and alpha.
+
+    max_step : longest piece in world units (default: 1/8 of the smallest voxel).
+    t_limit : optional (height, width) world distances where opaque geometry stops each ray.
+    """
+    if max_step is None:
+        max_step = min(volume.voxel_size) / 8.0
+    o_idx, d_idx, world_per_index, t0, t1, hit = _index_rays(volume, camera, t_limit)
     length_idx = np.where(hit, t1 - t0, 0.0)
     length_world = length_idx * world_per_index
     pieces = max(1, int(np.ceil(length_world.max(initial=0.0) / max_step)))
 
     rgb = np.zeros((len(o_idx), 3))
     log_t = np.zeros(len(o_idx))  # log transmittance so far
-    data = volume.data.astype(np.float64)
     idx = np.flatnonzero(hit)
     piece_idx = length_idx[idx] / pieces
     piece_world = length_world[idx] / pieces
     for m in range(pieces):
         t_mid = t0[idx] + (m + 0.5) * piece_idx
-        p = o_idx[idx] + t_mid[:, None] * d_idx[idx]
-        values = map_coordinates(data, p.T, order=1, mode="nearest")
+        values = _sample(volume, o_idx[idx] + t_mid[:, None] * d_idx[idx])
         color, sigma = tf.classify(values)
         tau = sigma * piece_world
         weight = np.exp(log_t[idx]) * opacity_from_optical_depth(tau)
@@ -95,7 +107,70 @@ def integrate_emission_absorption(
     image = np.empty((len(o_idx), 4))
     image[:, :3] = rgb
     image[:, 3] = -np.expm1(log_t)
-    return image.reshape(h, w, 4)
+    return image.reshape(camera.height, camera.width, 4)
+
+
+def project_values(volume: Volume, camera: Camera, mode: str, max_step: float | None = None) -> np.ndarray:
+    """(height, width) maximum ('mip'), minimum ('minip') or length-weighted mean
+    ('average') of the field along each ray, NaN where the ray misses the volume."""
+    if max_step is None:
+        max_step = min(volume.voxel_size) / 8.0
+    o_idx, d_idx, world_per_index, t0, t1, hit = _index_rays(volume, camera)
+    idx = np.flatnonzero(hit)
+    length_idx = (t1 - t0)[idx]
+    pieces = max(1, int(np.ceil((length_idx * world_per_index[idx]).max(initial=0.0) / max_step)))
+    reduce = {"mip": np.maximum, "minip": np.minimum}
+    acc = np.full(len(idx), -np.inf if mode == "mip" else np.inf) if mode in reduce else np.zeros(len(idx))
+    for m in range(pieces):
+        values = _sample(volume, o_idx[idx] + (t0[idx] + (m + 0.5) * length_idx / pieces)[:, None] * d_idx[idx])
+        acc = reduce[mode](acc, values) if mode in reduce else acc + values / pieces
+    out = np.full(len(o_idx), np.nan)
+    out[idx] = acc
+    return out.reshape(camera.height, camera.width)
+
+
+def first_hit(
+    volume: Volume, camera: Camera, iso: float, max_step: float | None = None, refinements: int = 40
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each ray first reaches ``iso``: (world points (height, width, 3), distance
+    from the volume entry in world units (height, width)), NaN where it never does.
+
+    Fine steps find the first sample at or above the threshold, then bisection
+    on the trilinear field pins the crossing down.
+    """
+    if max_step is None:
+        max_step = min(volume.voxel_size) / 16.0
+    o_idx, d_idx, world_per_index, t0, t1, hit = _index_rays(volume, camera)
+    idx = np.flatnonzero(hit)
+    length_idx = (t1 - t0)[idx]
+    pieces = max(1, int(np.ceil((length_idx * world_per_index[idx]).max(initial=0.0) / max_step)))
+    t_found = np.full(len(idx), np.nan)
+    t_prev = t0[idx].copy()
+    inside = _sample(volume, o_idx[idx] + t_prev[:, None] * d_idx[idx]) >= iso
+    t_found[inside] = t_prev[inside]  # the ray starts inside the surface
+    done = inside.copy()
+    lo, hi = t_prev.copy(), np.full(len(idx), np.nan)
+    for m in range(pieces):
+        t = t0[idx] + (m + 0.5) * length_idx / pieces
+        values = _sample(volume, o_idx[idx] + t[:, None] * d_idx[idx])
+        crossed = ~done & (values >= iso)
+        lo[crossed], hi[crossed] = t_prev[crossed], t[crossed]
+        t_prev = np.where(~done & ~crossed, t, t_prev)
+        done |= crossed
+    bracketed = ~np.isnan(hi)
+    hi = np.where(bracketed, hi, lo)
+    for _ in range(refinements):
+        mid = 0.5 * (lo + hi)
+        above = _sample(volume, o_idx[idx] + mid[:, None] * d_idx[idx]) >= iso
+        hi = np.where(bracketed & above, mid, hi)
+        lo = np.where(bracketed & ~above, mid, lo)
+    t_found[bracketed] = 0.5 * (lo + hi)[bracketed]
+    points_idx = o_idx[idx] + t_found[:, None] * d_idx[idx]
+    points = np.full((len(o_idx), 3), np.nan)
+    points[idx] = volume.index_to_world_points(points_idx)
+    distance = np.full(len(o_idx), np.nan)
+    distance[idx] = (t_found - t0[idx]) * world_per_index[idx]
+    return points.reshape(camera.height, camera.width, 3), distance.reshape(camera.height, camera.width)
 
 
 def homogeneous_slab_radiance(color, sigma: float, length: float) -> np.ndarray:

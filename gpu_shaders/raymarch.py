@@ -4,13 +4,14 @@ used by both the viewport draw handler and offscreen renders.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..addon.camera import Camera
-from ..addon.preview_settings import PreviewSettings
+from ..addon.empty_space import BRICK, brick_value_ranges, occupancy
+from ..addon.preview_settings import MAX_CLIP_PLANES, PreviewSettings
 from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..addon.volume import Volume
 
@@ -20,28 +21,26 @@ MAX_STEPS = 1 << 16
 # The unit cube as 12 outward-facing (counter-clockwise seen from outside) triangles.
 CUBE_VERTICES = [(x, y, z) for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]
 CUBE_TRIANGLES = [
-    (0, 1, 3),
-    (0, 3, 2),  # x = 0
-    (4, 6, 7),
-    (4, 7, 5),  # x = 1
-    (0, 4, 5),
-    (0, 5, 1),  # y = 0
-    (2, 3, 7),
-    (2, 7, 6),  # y = 1
-    (0, 2, 6),
-    (0, 6, 4),  # z = 0
-    (1, 5, 7),
-    (1, 7, 3),  # z = 1
-]
+    (0, 1, 3), (0, 3, 2),  # x = 0
+    (4, 6, 7), (4, 7, 5),  # x = 1
+    (0, 4, 5), (0, 5, 1),  # y = 0
+    (2, 3, 7), (2, 7, 6),  # y = 1
+    (0, 2, 6), (0, 6, 4),  # z = 0
+    (1, 5, 7), (1, 7, 3),  # z = 1
+]  # fmt: skip
 
-# Per-draw parameters in one uniform block (std140: two mat4, one vec4).
-RAYMARCH_PARAMS_STRUCT = """
-struct RaymarchParams {
+# Per-draw parameters in one uniform block (std140: 2 mat4, 3 vec4, vec4[6]).
+RAYMARCH_PARAMS_STRUCT = f"""
+struct RaymarchParams {{
   mat4 ndc_to_tex;
   mat4 tex_to_world;
-  vec4 value_step;
-};
+  vec4 value_step;  /* TF offset, TF scale, step (world), early-termination threshold */
+  vec4 mode_params; /* iso value, jitter seed, unused, unused */
+  vec4 bricks;      /* voxels / BRICK along x, y, z (empty-space skipping) */
+  vec4 clip[{MAX_CLIP_PLANES}];    /* texture-space planes, n.p + d >= 0 kept */
+}};
 """
+PARAMS_FLOATS = 16 + 16 + 4 + 4 + 4 + 4 * MAX_CLIP_PLANES
 
 _shader_cache: dict = {}
 _batch_cache: dict = {}
@@ -49,6 +48,10 @@ _batch_cache: dict = {}
 
 def _source(name: str) -> str:
     return (SHADER_DIR / name).read_text()
+
+
+def _has(defines, name: str) -> bool:
+    return any(key == name for key, _ in defines)
 
 
 def shader_for(defines: tuple[tuple[str, str], ...]):
@@ -68,6 +71,12 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     info.uniform_buf(0, "RaymarchParams", "params")
     info.sampler(0, "FLOAT_3D", "volume_tex")
     info.sampler(1, "FLOAT_1D", "tf_lut")
+    if _has(defines, "EMPTY_SKIP"):
+        info.sampler(2, "FLOAT_3D", "occupancy_tex")
+    if _has(defines, "DEPTH_TEXTURE"):
+        info.sampler(3, "FLOAT_2D", "depth_tex")
+    if _has(defines, "MODE_ISO") or _has(defines, "MODE_DVT"):
+        info.depth_write("ANY")
     info.fragment_out(0, "VEC4", "frag_color")
     info.define("LUT_SIZE", str(LUT_SIZE))
     info.define("LOG_FLOOR", repr(LOG_FLOOR))
@@ -81,9 +90,12 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     return shader
 
 
-def variant_defines(settings: PreviewSettings, tf: TransferFunction) -> tuple[tuple[str, str], ...]:
-    """The shader variant for these settings and this TF (log scale is compiled in)."""
-    return settings.defines + ((("LOG_SCALE", "1"),) if tf.log_scale else ())
+def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool = False) -> tuple:
+    """The shader variant for these settings, this TF (log scale is compiled in) and a depth texture."""
+    extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
+    if depth:
+        extra += (("DEPTH_TEXTURE", "1"),)
+    return settings.defines + extra
 
 
 def _cube_batch(shader):
@@ -96,13 +108,12 @@ def _cube_batch(shader):
     return batch
 
 
-def upload_volume_texture(volume: Volume):
-    """3D R32F texture of the volume (x fastest, as GL expects)."""
+def _texture_3d(array: np.ndarray):
+    """3D R32F texture of an [i, j, k] array (x fastest, as GL expects)."""
     import gpu
 
-    flat = np.ravel(volume.data, order="F").astype(np.float32, copy=False)
-    buffer = gpu.types.Buffer("FLOAT", flat.size, flat)
-    return gpu.types.GPUTexture(volume.shape, format="R32F", data=buffer)
+    flat = np.ravel(array, order="F").astype(np.float32, copy=False)
+    return gpu.types.GPUTexture(array.shape, format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
 
 
 def upload_lut_texture(tf: TransferFunction):
@@ -110,26 +121,43 @@ def upload_lut_texture(tf: TransferFunction):
     import gpu
 
     table = tf.lut(LUT_SIZE)
-    buffer = gpu.types.Buffer("FLOAT", table.size, table.ravel())
-    return gpu.types.GPUTexture(LUT_SIZE, format="RGBA32F", data=buffer)
+    return gpu.types.GPUTexture(LUT_SIZE, format="RGBA32F", data=gpu.types.Buffer("FLOAT", table.size, table.ravel()))
 
 
 @dataclass
 class VolumeResources:
-    """The GPU-side copy of one volume and its TF."""
+    """The GPU-side copy of one volume and its TF (textures made on demand)."""
 
     volume: Volume
     tf: TransferFunction
     volume_tex: object
     lut_tex: object
+    brick_ranges: tuple = field(default=None, repr=False)
+    _occupancy_tex: object = field(default=None, repr=False)
+    _occupancy_key: tuple = field(default=None, repr=False)
 
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction) -> VolumeResources:
-        return cls(volume, tf, upload_volume_texture(volume), upload_lut_texture(tf))
+        return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf))
 
     def set_transfer_function(self, tf: TransferFunction) -> None:
         self.tf = tf
         self.lut_tex = upload_lut_texture(tf)
+        self._occupancy_key = None
+
+    def occupancy_texture(self, settings: PreviewSettings):
+        """Bricks that may contribute: visible under the TF (composite) or reaching the
+        threshold (first-hit modes). Brick value ranges are computed once per volume."""
+        if self.brick_ranges is None:
+            self.brick_ranges = brick_value_ranges(self.volume.data)
+        key = ("iso", settings.iso_value) if settings.mode in ("iso", "dvt") else ("tf",)
+        if self._occupancy_key != key:
+            if key[0] == "iso":
+                grid = (self.brick_ranges[1] >= settings.iso_value).astype(np.float32)
+            else:
+                grid = occupancy(*self.brick_ranges, self.tf)
+            self._occupancy_tex, self._occupancy_key = _texture_3d(grid), key
+        return self._occupancy_tex
 
 
 def _gpu_matrix(m: np.ndarray):
@@ -138,12 +166,31 @@ def _gpu_matrix(m: np.ndarray):
     return Matrix(m.tolist())
 
 
+def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSettings, seed: int) -> np.ndarray:
+    params = np.zeros(PARAMS_FLOATS, dtype=np.float32)
+    # GLSL matrices are column-major: the transpose's rows are the columns.
+    params[0:16] = np.linalg.inv(mvp).T.ravel()
+    params[16:32] = tex_to_world.T.ravel()
+    offset, scale = resources.tf.normalisation
+    params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
+    params[36:40] = (settings.iso_value, float(seed), 0.0, 0.0)
+    params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), 0.0)
+    # A world plane (n, d) keeps n.p + d >= 0; with p = M q + t in texture space q
+    # it keeps (M^T n).q + (n.t + d) >= 0.
+    for k, plane in enumerate(settings.clip_planes):
+        n, d = np.asarray(plane[:3]), plane[3]
+        params[44 + 4 * k : 48 + 4 * k] = (*(tex_to_world[:3, :3].T @ n), n @ tex_to_world[:3, 3] + d)
+    return params
+
+
 def draw_volume(
     resources: VolumeResources,
     object_to_world: np.ndarray,
     view: np.ndarray,
     projection: np.ndarray,
     settings: PreviewSettings,
+    depth_texture=None,
+    seed: int = 0,
 ) -> None:
     """Draw one volume into the bound framebuffer (premultiplied RGBA).
 
@@ -151,25 +198,27 @@ def draw_volume(
     view, projection : (4, 4) OpenGL camera matrices. All products are
     formed in float64 here and sent once, so the shader only sees matrices
     of moderate size even far from the world origin.
+    depth_texture : the scene's depth (a FLOAT_2D texture of NDC depth in [0, 1])
+    where opaque geometry ends the rays, or None.
     """
     import gpu
 
     tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
-    offset, scale = resources.tf.normalisation
-    shader = shader_for(variant_defines(settings, resources.tf))
+    defines = variant_defines(settings, resources.tf, depth_texture is not None)
+    shader = shader_for(defines)
     batch = _cube_batch(shader)
+    params = _params(resources, mvp, tex_to_world, settings, seed)
+    ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.bind()
     shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
-    params = np.zeros(36, dtype=np.float32)
-    # GLSL matrices are column-major: the transpose's rows are the columns.
-    params[0:16] = np.linalg.inv(mvp).T.ravel()
-    params[16:32] = tex_to_world.T.ravel()
-    params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
-    ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.uniform_block("params", ubo)
     shader.uniform_sampler("volume_tex", resources.volume_tex)
     shader.uniform_sampler("tf_lut", resources.lut_tex)
+    if _has(defines, "EMPTY_SKIP"):
+        shader.uniform_sampler("occupancy_tex", resources.occupancy_texture(settings))
+    if depth_texture is not None:
+        shader.uniform_sampler("depth_tex", depth_texture)
     # Back faces only: every pixel the box covers gets exactly one fragment,
     # also with the camera inside the box. A mirroring transform flips winding.
     mirrored = np.linalg.det(tex_to_world[:3, :3]) < 0
@@ -178,22 +227,70 @@ def draw_volume(
     gpu.state.face_culling_set("NONE")
 
 
+def draw_volumes(items, view: np.ndarray, projection: np.ndarray, depth_texture=None, seed: int = 0) -> None:
+    """Draw several (resources, object_to_world, settings) back to front with premultiplied blending.
+
+    The one drawing path of the viewport handler and of offscreen renders.
+    """
+    import gpu
+
+    eye = np.linalg.inv(view)[:3, 3]
+
+    def distance(item):
+        resources, object_to_world, _ = item
+        centre = (object_to_world @ resources.volume.unit_box_to_world() @ (0.5, 0.5, 0.5, 1.0))[:3]
+        return -np.linalg.norm(centre - eye)
+
+    for resources, object_to_world, settings in sorted(items, key=distance):
+        first_hit = settings.mode in ("iso", "dvt")
+        gpu.state.blend_set("NONE" if first_hit else "ALPHA_PREMULT")
+        gpu.state.depth_test_set("LESS_EQUAL" if first_hit else "NONE")
+        gpu.state.depth_mask_set(first_hit)
+        draw_volume(resources, object_to_world, view, projection, settings, depth_texture, seed)
+    gpu.state.blend_set("NONE")
+    gpu.state.depth_test_set("NONE")
+    gpu.state.depth_mask_set(False)
+
+
+def depth_texture_from(depth: np.ndarray):
+    """A FLOAT_2D texture of a (height, width) depth image (row 0 at the bottom, GL order)."""
+    import gpu
+
+    h, w = depth.shape
+    flat = np.ascontiguousarray(depth, dtype=np.float32).ravel()
+    return gpu.types.GPUTexture((w, h), format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
+
+
 def render_offscreen(
-    resources: VolumeResources, camera: Camera, settings: PreviewSettings, object_to_world: np.ndarray | None = None
+    resources: VolumeResources,
+    camera: Camera,
+    settings: PreviewSettings,
+    object_to_world: np.ndarray | None = None,
+    scene_depth: np.ndarray | None = None,
+    seed: int = 0,
 ) -> np.ndarray:
-    """Preview image (height, width, 4) float32, premultiplied RGBA over black, row 0 at the top."""
+    """Preview image (height, width, 4) float32, premultiplied RGBA over black, row 0 at the top.
+
+    scene_depth : optional (height, width) NDC depth in [0, 1] of opaque geometry
+    (row 0 at the top, like the image); rays stop there.
+    """
     import gpu
 
     if object_to_world is None:
         object_to_world = np.eye(4)
+    depth_tex = None if scene_depth is None else depth_texture_from(np.asarray(scene_depth)[::-1])
     offscreen = gpu.types.GPUOffScreen(camera.width, camera.height, format="RGBA32F")
     try:
         with offscreen.bind():
             framebuffer = gpu.state.active_framebuffer_get()
-            framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0))
-            gpu.state.blend_set("NONE")
-            gpu.state.depth_test_set("NONE")
-            draw_volume(resources, object_to_world, camera.view_matrix, camera.projection, settings)
+            framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
+            draw_volumes(
+                [(resources, np.asarray(object_to_world), settings)],
+                camera.view_matrix,
+                camera.projection,
+                depth_tex,
+                seed,
+            )
             pixels = framebuffer.read_color(0, 0, camera.width, camera.height, 4, 0, "FLOAT")
         pixels.dimensions = camera.width * camera.height * 4
         image = np.array(pixels, dtype=np.float32).reshape(camera.height, camera.width, 4)

@@ -1,12 +1,21 @@
-/* Front-to-back emission-absorption ray marching, post-classification.
+/* The VolViz ray-marcher: one fragment, one ray, one mode.
  *
  * The ray is built and marched in texture space ([0, 1]^3, texel centres at
  * (i + 1/2) / n), so positions stay accurate far from the world origin.
  * Distances along the ray are converted to world units for the optical
  * depth: tau = sigma * ds_world, opacity = 1 - exp(-tau) (opacity
  * correction for the step length, computed without cancellation).
- * Each step samples the middle of its segment; the last segment is
- * shortened to end exactly at the box exit. */
+ * Step i covers [t_enter + i ds, t_enter + (i + 1) ds], shortened to end at
+ * the exit, and samples its middle (post-classification through the LUT).
+ *
+ * Modes (exactly one is defined): MODE_COMPOSITE, MODE_MIP, MODE_MINIP,
+ * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
+ * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
+ * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE. */
+
+#if defined(MODE_ISO) || defined(MODE_DVT)
+#  define FIRST_HIT
+#endif
 
 float opacity_of(float tau)
 {
@@ -18,6 +27,41 @@ float safe_component(float x)
 {
   return (abs(x) < 1e-20) ? 1e-20 : x;
 }
+
+vec4 classify(float value)
+{
+#ifdef LOG_SCALE
+  value = log(max(value, LOG_FLOOR)) * 0.43429448190325176; /* log10 */
+#endif
+  float u = clamp((value - params.value_step.x) * params.value_step.y, 0.0, 1.0);
+  return texture(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE));
+}
+
+float sample_volume(vec3 p)
+{
+  return texture(volume_tex, p).r;
+}
+
+/* Exit distance of the ray from the axis-aligned box [lo, hi]. */
+float box_exit(vec3 origin, vec3 inv_dir, vec3 lo, vec3 hi)
+{
+  vec3 t_a = (lo - origin) * inv_dir;
+  vec3 t_b = (hi - origin) * inv_dir;
+  vec3 t_hi = max(t_a, t_b);
+  return min(min(t_hi.x, t_hi.y), t_hi.z);
+}
+
+#ifdef JITTER
+/* A per-pixel value in (0, 1]: integer hash of the pixel and the frame seed. */
+float jitter_of(vec2 pixel)
+{
+  uint h = uint(pixel.x) * 1973u + uint(pixel.y) * 9277u + uint(params.mode_params.y) * 26699u;
+  h = (h ^ (h >> 15)) * 0x2c1b3c6du;
+  h = (h ^ (h >> 12)) * 0x297a2d39u;
+  h ^= h >> 15;
+  return (float(h >> 8) + 1.0) / 16777216.0;
+}
+#endif
 
 void main()
 {
@@ -35,34 +79,184 @@ void main()
   vec3 t_hi = max(t_a, t_b);
   float t_enter = max(max(t_lo.x, t_lo.y), max(t_lo.z, 0.0));
   float t_exit = min(min(t_hi.x, t_hi.y), t_hi.z);
+
+#ifdef CLIP_PLANES
+  /* Keep n.p + d >= 0 for every plane (given in texture space). */
+  for (int c = 0; c < CLIP_PLANES; c++) {
+    vec4 plane = params.clip[c];
+    float along = dot(plane.xyz, dir);
+    float dist = dot(plane.xyz, origin) + plane.w;
+    if (abs(along) < 1e-20) {
+      if (dist < 0.0) {
+        t_exit = -1.0;
+      }
+    }
+    else if (along > 0.0) {
+      t_enter = max(t_enter, -dist / along);
+    }
+    else {
+      t_exit = min(t_exit, -dist / along);
+    }
+  }
+#endif
+
+#ifdef DEPTH_TEXTURE
+  /* Opaque scene geometry ends the ray at its depth. */
+  float scene_depth = texelFetch(depth_tex, ivec2(gl_FragCoord.xy), 0).r;
+  if (scene_depth < 1.0) {
+    vec4 hit_h = params.ndc_to_tex * vec4(ndc, scene_depth * 2.0 - 1.0, 1.0);
+    t_exit = min(t_exit, dot(hit_h.xyz / hit_h.w - origin, dir));
+  }
+#endif
+
   if (t_exit <= t_enter) {
     discard;
   }
 
   float world_per_tex = length(mat3(params.tex_to_world) * dir);
   float ds = params.value_step.z / world_per_tex;
-  int steps = int(min(ceil((t_exit - t_enter) / ds), float(MAX_STEPS)));
+#ifdef JITTER
+  /* The first step is shortened by a random fraction; the rest keep length ds. */
+  float t_first = t_enter - (1.0 - jitter_of(gl_FragCoord.xy)) * ds;
+#else
+  float t_first = t_enter;
+#endif
+  int steps = int(min(ceil((t_exit - t_first) / ds), float(MAX_STEPS)));
 
+#if defined(MODE_COMPOSITE)
   vec3 radiance = vec3(0.0);
   float transmittance = 1.0;
-  for (int i = 0; i < steps; i++) {
-    float t = t_enter + float(i) * ds;
-    float seg = min(ds, t_exit - t);
-    vec3 p = origin + (t + 0.5 * seg) * dir;
-    float value = texture(volume_tex, p).r;
-#ifdef LOG_SCALE
-    value = log(max(value, LOG_FLOOR)) * 0.43429448190325176; /* log10 */
+#elif defined(MODE_MIP)
+  float projected = -3.4e38;
+#elif defined(MODE_MINIP)
+  float projected = 3.4e38;
+#elif defined(MODE_AVERAGE)
+  float weighted = 0.0;
+  float length_sum = 0.0;
+#elif defined(FIRST_HIT)
+  float iso = params.mode_params.x;
+  float t_prev = t_enter;
+  float v_prev = sample_volume(origin + t_enter * dir);
+  float t_hit = -1.0;
+  float v_hit = 0.0;
 #endif
-    float u = clamp((value - params.value_step.x) * params.value_step.y, 0.0, 1.0);
-    vec4 tf = texture(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE));
+
+  int i = 0;
+  while (i < steps) {
+    float t = max(t_first + float(i) * ds, t_enter);
+    float seg = min(t_first + float(i + 1) * ds, t_exit) - t;
+    vec3 p = origin + (t + 0.5 * seg) * dir;
+#ifdef EMPTY_SKIP
+    /* A brick the TF makes transparent contributes exactly nothing: jump to
+     * the first sample past it (the samples stay where they were). */
+    /* bricks.xyz = n / BRICK: brick b spans texture [b, b + 1] / bricks.xyz (index 8b - 1/2 ..). */
+    ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
+    if (texelFetch(occupancy_tex, brick, 0).r == 0.0) {
+      float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz,
+                             vec3(brick + 1) / params.bricks.xyz);
+      i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
+#  ifdef FIRST_HIT
+      t_prev = t_out; /* below the threshold: the brick's whole range is */
+      v_prev = sample_volume(origin + t_out * dir);
+#  endif
+      continue;
+    }
+#endif
+    float value = sample_volume(p);
+#if defined(MODE_COMPOSITE)
+    vec4 tf = classify(value);
     float alpha = opacity_of(tf.a * seg * world_per_tex);
     radiance += transmittance * alpha * tf.rgb;
     transmittance *= 1.0 - alpha;
-#ifdef EARLY_TERMINATION
+#  ifdef EARLY_TERMINATION
     if (transmittance < params.value_step.w) {
       break;
     }
+#  endif
+#elif defined(MODE_MIP)
+    projected = max(projected, value);
+#elif defined(MODE_MINIP)
+    projected = min(projected, value);
+#elif defined(MODE_AVERAGE)
+    weighted += value * seg;
+    length_sum += seg;
+#elif defined(FIRST_HIT)
+    if (value >= iso) {
+      t_hit = t + 0.5 * seg; /* refined after the loop: no divergent work in it */
+      v_hit = value;
+      break;
+    }
+    t_prev = t + 0.5 * seg;
+    v_prev = value;
 #endif
+    i++;
   }
+
+#if defined(MODE_COMPOSITE)
   frag_color = vec4(radiance, 1.0 - transmittance);
+#elif defined(MODE_MIP) || defined(MODE_MINIP)
+  frag_color = vec4(classify(projected).rgb, 1.0);
+#elif defined(MODE_AVERAGE)
+  frag_color = vec4(classify(weighted / max(length_sum, 1e-30)).rgb, 1.0);
+#elif defined(FIRST_HIT)
+  if (t_hit < 0.0) {
+    discard;
+  }
+  if (v_prev >= iso) {
+    t_hit = t_enter; /* the ray starts inside the surface */
+  }
+  else {
+    /* Refine between the last sample below and the first above: secant, then bisection. */
+    float t_lo_hit = t_prev, t_hi_hit = t_hit;
+    float v_lo = v_prev, v_hi = v_hit;
+    for (int r = 0; r < 6; r++) {
+      float t_mid = mix(t_lo_hit, t_hi_hit, clamp((iso - v_lo) / max(v_hi - v_lo, 1e-30), 0.05, 0.95));
+      float v_mid = sample_volume(origin + t_mid * dir);
+      if (v_mid >= iso) {
+        t_hi_hit = t_mid;
+        v_hi = v_mid;
+      }
+      else {
+        t_lo_hit = t_mid;
+        v_lo = v_mid;
+      }
+    }
+    t_hit = mix(t_lo_hit, t_hi_hit, clamp((iso - v_lo) / max(v_hi - v_lo, 1e-30), 0.0, 1.0));
+  }
+  vec3 hit = origin + t_hit * dir;
+  vec4 hit_clip = model_view_projection * vec4(hit, 1.0);
+  gl_FragDepth = clamp(0.5 * hit_clip.z / hit_clip.w + 0.5, 0.0, 1.0);
+#  if defined(MODE_DVT)
+  /* Distance (world units) from where the ray enters the volume to the surface. */
+  frag_color = vec4(vec3((t_hit - t_enter) * world_per_tex), 1.0);
+#  else
+  vec3 base = classify(iso).rgb;
+#    ifdef SHADING
+  /* Central differences one texel apart, taken to world space by M^-T. */
+  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0));
+  vec3 grad_tex = vec3(sample_volume(hit + vec3(h.x, 0, 0)) - sample_volume(hit - vec3(h.x, 0, 0)),
+                       sample_volume(hit + vec3(0, h.y, 0)) - sample_volume(hit - vec3(0, h.y, 0)),
+                       sample_volume(hit + vec3(0, 0, h.z)) - sample_volume(hit - vec3(0, 0, h.z))) /
+                  (2.0 * h);
+  mat3 tex_to_world3 = mat3(params.tex_to_world);
+  vec3 normal = normalize(transpose(inverse(tex_to_world3)) * grad_tex);
+  /* The field grows inwards: the outward normal points down the gradient. */
+  normal = -normal;
+  vec3 view_dir = -normalize(tex_to_world3 * dir);
+  if (dot(normal, view_dir) < 0.0) {
+    normal = -normal; /* two-sided */
+  }
+  /* Headlight: the light comes from the eye. */
+  float diffuse = max(dot(normal, view_dir), 0.0);
+  float specular = pow(max(dot(reflect(-view_dir, normal), view_dir), 0.0), 32.0);
+#      ifdef OUTPUT_NORMALS
+  frag_color = vec4(normal, 1.0); /* world-space unit normal, for tests */
+#      else
+  frag_color = vec4(base * (0.15 + 0.75 * diffuse) + vec3(0.25 * specular), 1.0);
+#      endif
+#    else
+  frag_color = vec4(base, 1.0);
+#    endif
+#  endif
+#endif
 }

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 import pytest
-from tolerances import REGISTRATION_PX
 
+from tolerances import REGISTRATION_PX
 from volviz.addon import camera
 from volviz.addon.effects import Effects
 from volviz.reference.image_metrics import weighted_centroid

@@ -60,3 +60,13 @@ MITSUBA_STDERR_SIGMAS = 5.0
 # and DICOM DS), so only float64 rounding of the affine products remains
 # (measured 0); a half-voxel or axis-order bug moves the point by >= 0.25.
 READER_WORLD_ABS = 1e-9
+
+# MIP / MinIP / average of a linear field through a linear grey TF: float32
+# texture values and LUT interpolation only.
+PROJECTION_ABS = 1e-5
+# Isosurface of a sphere's signed-distance field: the hit lies on the sphere
+# within this many voxels (the bound: a tenth of a voxel).
+ISO_SURFACE_VOXELS = 0.1
+# Shaded normal vs the sphere's analytic normal at the hit (central
+# differences of the trilinear field one texel apart).
+ISO_NORMAL_DEGREES = 1.0  # measured 0.2 degrees

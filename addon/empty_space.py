@@ -1,0 +1,44 @@
+"""Empty-space skipping: which bricks of a volume a transfer function leaves transparent.
+
+The volume is cut into bricks of BRICK^3 voxels. A brick's value range is
+taken over it and its 26 neighbours (a trilinear sample inside a brick reads
+voxels up to one beyond it, so this range is a safe superset). A brick is
+empty when the TF's extinction is exactly 0 over its whole value range, as
+the LUT interpolates it: the ray-marcher then jumps over it and the image is
+bit-identical, since every skipped sample would have added exactly nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import maximum_filter, minimum_filter
+
+from .transfer_function import LUT_SIZE, TransferFunction
+
+BRICK = 8
+
+
+def brick_value_ranges(data: np.ndarray, brick: int = BRICK) -> tuple[np.ndarray, np.ndarray]:
+    """(mins, maxs), each (bx, by, bz) float32: value range of each brick and its neighbours."""
+    shape = np.asarray(data.shape)
+    bricks = -(-shape // brick)
+    pad = [(0, int(b * brick - n)) for b, n in zip(bricks, shape, strict=True)]
+    padded = np.pad(data, pad, mode="edge")
+    blocks = padded.reshape(bricks[0], brick, bricks[1], brick, bricks[2], brick)
+    mins = blocks.min(axis=(1, 3, 5))
+    maxs = blocks.max(axis=(1, 3, 5))
+    return (
+        minimum_filter(mins, size=3, mode="nearest").astype(np.float32),
+        maximum_filter(maxs, size=3, mode="nearest").astype(np.float32),
+    )
+
+
+def occupancy(mins: np.ndarray, maxs: np.ndarray, tf: TransferFunction, lut_size: int = LUT_SIZE) -> np.ndarray:
+    """(bx, by, bz) float32: 1 where the brick may be visible, 0 where it is surely transparent."""
+    sigma = tf.lut(lut_size)[:, 3]
+    positive = np.concatenate([[0], np.cumsum(sigma > 0)])  # positive[k] = count of sigma > 0 below entry k
+    # The LUT is sampled with linear filtering: u in [0, 1] reads entries floor and ceil of u (N - 1).
+    lo = np.floor(tf.normalise(mins) * (lut_size - 1)).astype(np.int64)
+    hi = np.ceil(tf.normalise(maxs) * (lut_size - 1)).astype(np.int64)
+    visible = positive[hi + 1] - positive[lo] > 0
+    return visible.astype(np.float32)
