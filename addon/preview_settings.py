@@ -103,3 +103,18 @@ def box_clip_planes(lo, hi) -> tuple:
         planes.append((*n, -lo[axis]))
         planes.append((*(-n), hi[axis]))
     return tuple(planes)
+
+
+def texture_box_planes(tex_to_world: np.ndarray, lo, hi) -> tuple:
+    """World-space planes keeping the part of a volume between fractions ``lo`` and
+    ``hi`` (each (3,), in [0, 1]) of its own box, whatever its orientation."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    inverse_t = np.linalg.inv(tex_to_world[:3, :3]).T
+    planes = []
+    for axis in range(3):
+        for sign, bound in ((1.0, lo[axis]), (-1.0, hi[axis])):
+            n_tex = np.zeros(3)
+            n_tex[axis] = sign
+            n_world = inverse_t @ n_tex  # n_tex . q - sign*bound >= 0 with q = M^-1 (p - t)
+            planes.append((*n_world, -sign * bound - n_world @ tex_to_world[:3, 3]))
+    return tuple(planes)

@@ -261,6 +261,30 @@ def depth_texture_from(depth: np.ndarray):
     return gpu.types.GPUTexture((w, h), format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
 
 
+def render_items(items, camera: Camera, scene_depth: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
+    """Offscreen image of several (resources, object_to_world, settings) through ``camera``:
+    (height, width, 4) float32 premultiplied RGBA over black, row 0 at the top.
+
+    scene_depth : optional (height, width) NDC depth in [0, 1] of opaque geometry
+    (row 0 at the top, like the image); rays stop there.
+    """
+    import gpu
+
+    depth_tex = None if scene_depth is None else depth_texture_from(np.asarray(scene_depth)[::-1])
+    offscreen = gpu.types.GPUOffScreen(camera.width, camera.height, format="RGBA32F")
+    try:
+        with offscreen.bind():
+            framebuffer = gpu.state.active_framebuffer_get()
+            framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
+            draw_volumes(items, camera.view_matrix, camera.projection, depth_tex, seed)
+            pixels = framebuffer.read_color(0, 0, camera.width, camera.height, 4, 0, "FLOAT")
+        pixels.dimensions = camera.width * camera.height * 4
+        image = np.array(pixels, dtype=np.float32).reshape(camera.height, camera.width, 4)
+    finally:
+        offscreen.free()
+    return np.ascontiguousarray(image[::-1])
+
+
 def render_offscreen(
     resources: VolumeResources,
     camera: Camera,
@@ -269,31 +293,18 @@ def render_offscreen(
     scene_depth: np.ndarray | None = None,
     seed: int = 0,
 ) -> np.ndarray:
-    """Preview image (height, width, 4) float32, premultiplied RGBA over black, row 0 at the top.
-
-    scene_depth : optional (height, width) NDC depth in [0, 1] of opaque geometry
-    (row 0 at the top, like the image); rays stop there.
-    """
-    import gpu
-
+    """Preview image of one volume (see ``render_items``)."""
     if object_to_world is None:
         object_to_world = np.eye(4)
-    depth_tex = None if scene_depth is None else depth_texture_from(np.asarray(scene_depth)[::-1])
-    offscreen = gpu.types.GPUOffScreen(camera.width, camera.height, format="RGBA32F")
-    try:
-        with offscreen.bind():
-            framebuffer = gpu.state.active_framebuffer_get()
-            framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
-            draw_volumes(
-                [(resources, np.asarray(object_to_world), settings)],
-                camera.view_matrix,
-                camera.projection,
-                depth_tex,
-                seed,
-            )
-            pixels = framebuffer.read_color(0, 0, camera.width, camera.height, 4, 0, "FLOAT")
-        pixels.dimensions = camera.width * camera.height * 4
-        image = np.array(pixels, dtype=np.float32).reshape(camera.height, camera.width, 4)
-    finally:
-        offscreen.free()
-    return np.ascontiguousarray(image[::-1])
+    return render_items([(resources, np.asarray(object_to_world), settings)], camera, scene_depth, seed)
+
+
+def render_stereo(items, camera: Camera, interocular: float = 0.065, **kw) -> tuple[np.ndarray, np.ndarray]:
+    """(left, right) images for a parallel stereo pair: the camera moved by half the
+    interocular distance (world units) along its own x axis each way."""
+    images = []
+    for side in (-0.5, 0.5):
+        shifted = np.array(camera.camera_to_world)
+        shifted[:3, 3] += side * interocular * shifted[:3, 0]
+        images.append(render_items(items, Camera(shifted, camera.projection, camera.width, camera.height), **kw))
+    return images[0], images[1]

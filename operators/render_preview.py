@@ -10,17 +10,20 @@ from ..addon.errors import VolVizError
 from ..addon.preview_settings import PreviewSettings
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
+from ..gpu_shaders.volume_fit import fit_to_gpu
 from .scene_setup import camera_from_blender
 from .vdb_files import read_vdb
-from .volume_object import transfer_function_of
+from .volume_object import preview_settings_of, transfer_function_of
 
 
 def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None = None) -> np.ndarray:
-    """(height, width, 4) premultiplied RGBA of one VolViz volume object."""
+    """(height, width, 4) premultiplied RGBA of one VolViz volume object, at the
+    finest level the GPU holds, with the object's preview settings unless given."""
     init_gpu()
-    if settings is None:
-        settings = PreviewSettings(samples_per_voxel=obj.volviz.samples_per_voxel)
     volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+    volume, _level = fit_to_gpu(volume)
+    if settings is None:
+        settings = preview_settings_of(obj, volume)
     resources = VolumeResources.create(volume, transfer_function_of(obj.volviz))
     return render_offscreen(resources, camera, settings, np.array(obj.matrix_world))
 

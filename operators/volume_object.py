@@ -139,3 +139,28 @@ def create_volume_object(
         for store, block in reversed(made):
             store.remove(block)
         raise
+
+
+def preview_settings_of(obj, volume, interactive: bool = False):
+    """The core PreviewSettings of an object's ``volviz`` settings.
+
+    volume : the Volume drawn (its box places the clip box);
+    interactive : the view is moving: use the coarser 'While Moving' step.
+    """
+    import numpy as np
+
+    from ..addon.preview_settings import PreviewSettings, texture_box_planes
+
+    settings = obj.volviz
+    planes = ()
+    if settings.use_clip_box:
+        tex_to_world = np.array(obj.matrix_world) @ volume.unit_box_to_world()
+        planes = texture_box_planes(tex_to_world, tuple(settings.clip_min), tuple(settings.clip_max))
+    return PreviewSettings(
+        mode=settings.preview_mode,
+        samples_per_voxel=settings.interactive_samples_per_voxel if interactive else settings.samples_per_voxel,
+        iso_value=settings.iso_value,
+        shading=settings.shading,
+        jitter=settings.jitter,
+        clip_planes=planes,
+    )

@@ -1,13 +1,15 @@
 """GPU copies of the volumes the viewport preview draws, one per object.
 
-Loaded lazily from the object's VDB file on first draw and kept until the
-file or the grid changes. A transfer-function edit only re-uploads the small
-LUT texture: each draw compares the object's current TF with the one on the GPU.
+Loaded lazily from the object's VDB file on first draw, at the finest level
+the GPU holds, and kept until the file or the grid changes. A
+transfer-function edit only re-uploads the small LUT texture: each draw
+compares the object's current TF with the one on the GPU.
 """
 
 from __future__ import annotations
 
 from ...gpu_shaders.raymarch import VolumeResources
+from ...gpu_shaders.volume_fit import fit_to_gpu
 from ...operators.vdb_files import read_vdb
 from ...operators.volume_object import transfer_function_of
 from ..errors import VolVizError
@@ -33,7 +35,10 @@ def resources_for(obj) -> VolumeResources | None:
     if entry is None or entry[0] != key:
         try:
             volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+            volume, level = fit_to_gpu(volume)
             entry = (key, VolumeResources.create(volume, tf))
+            if obj.volviz.preview_level != level:
+                obj.volviz.preview_level = level
         except VolVizError as err:
             print(f"VolViz preview: {obj.name}: {err}")
             entry = (key, None)

@@ -150,6 +150,49 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         name="Feature Bands", description="Build the TF from feature bands instead", default=False, update=_tf_changed
     )
     bands: bpy.props.CollectionProperty(type=VolVizBand)
+    preview_mode: bpy.props.EnumProperty(
+        name="Mode",
+        description="How the preview turns each ray into a colour",
+        items=[
+            ("composite", "Emission-Absorption", "Front-to-back compositing through the TF"),
+            ("mip", "Maximum Intensity", "The largest value along the ray"),
+            ("minip", "Minimum Intensity", "The smallest value along the ray"),
+            ("average", "Average (X-ray)", "The mean value along the ray"),
+            ("iso", "Isosurface", "First hit above the threshold, shaded"),
+            ("dvt", "Distance to Value", "Distance from the volume's face to the first hit"),
+        ],
+    )
+    iso_value: bpy.props.FloatProperty(name="Threshold", description="Field value of the isosurface", default=0.5)
+    shading: bpy.props.BoolProperty(name="Shading", description="Phong-shade the isosurface", default=True)
+    jitter: bpy.props.BoolProperty(
+        name="Jitter", description="Randomise ray starts against wood-grain artefacts", default=False
+    )
+    use_scene_depth: bpy.props.BoolProperty(
+        name="Occlusion",
+        description="Stop rays at opaque scene geometry (reads the depth buffer each draw)",
+        default=True,
+    )
+    use_clip_box: bpy.props.BoolProperty(
+        name="Clip Box", description="Show only part of the volume's box", default=False
+    )
+    clip_min: bpy.props.FloatVectorProperty(
+        name="Clip Min",
+        description="Start of the shown part (box fractions)",
+        size=3,
+        min=0.0,
+        max=1.0,
+        default=(0.0, 0.0, 0.0),
+        subtype="XYZ",
+    )
+    clip_max: bpy.props.FloatVectorProperty(
+        name="Clip Max",
+        description="End of the shown part (box fractions)",
+        size=3,
+        min=0.0,
+        max=1.0,
+        default=(1.0, 1.0, 1.0),
+        subtype="XYZ",
+    )
     samples_per_voxel: bpy.props.FloatProperty(
         name="Samples per Voxel",
         description="Preview ray-march samples per voxel edge",
@@ -157,8 +200,18 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         max=64.0,
         default=2.0,
     )
+    interactive_samples_per_voxel: bpy.props.FloatProperty(
+        name="While Moving",
+        description="Samples per voxel while the view moves (refined when it stops)",
+        min=0.05,
+        max=64.0,
+        default=0.5,
+    )
     show_preview: bpy.props.BoolProperty(
         name="GPU Preview", description="Draw this volume with the VolViz ray-marcher in the viewport", default=True
+    )
+    preview_level: bpy.props.IntProperty(
+        name="Level", description="Resolution level shown (0 = full, 1 = half, ...)", min=0
     )
 
 

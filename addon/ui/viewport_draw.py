@@ -1,15 +1,26 @@
-"""The viewport draw handler: every visible VolViz volume through the GPU ray-marcher."""
+"""The viewport draw handler: every visible VolViz volume through the GPU ray-marcher.
+
+The handler reads the view and projection at draw time (so each eye of a
+stereo view gets its own rays), stops rays at the scene's depth, and draws
+with a coarse step while the view moves, refining once it has been still
+for REFINE_AFTER seconds (the seed system's "dynamic refinement").
+"""
 
 from __future__ import annotations
+
+import time
 
 import bpy
 import numpy as np
 
-from ...addon.preview_settings import PreviewSettings
-from ...gpu_shaders.raymarch import draw_volume
+from ...gpu_shaders import raymarch
+from ...operators.volume_object import preview_settings_of
 from . import preview_cache
 
+REFINE_AFTER = 0.3  # seconds of a still view before the fine step is drawn
+
 _handle = None
+_motion = {"view": None, "changed": 0.0, "timer": False}
 
 
 def _preview_objects(context):
@@ -20,10 +31,53 @@ def _preview_objects(context):
     ]
 
 
-def draw_volumes() -> None:
-    """POST_VIEW callback. Costs one list scan when no VolViz volume is visible."""
+def _view_is_moving(view: np.ndarray) -> bool:
+    now = time.monotonic()
+    if _motion["view"] is None or not np.array_equal(_motion["view"], view):
+        _motion["view"], _motion["changed"] = view.copy(), now
+        if not _motion["timer"]:
+            _motion["timer"] = True
+            bpy.app.timers.register(_refine, first_interval=REFINE_AFTER)
+    return now - _motion["changed"] < REFINE_AFTER
+
+
+def _refine():
+    """Timer: once the view is still, redraw the 3D views at the fine step."""
+    if time.monotonic() - _motion["changed"] < REFINE_AFTER:
+        return REFINE_AFTER  # still moving: check again
+    _motion["timer"] = False
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+    return None
+
+
+def _scene_depth(region):
+    """The viewport's depth buffer as a texture (opaque geometry cuts the rays)."""
     import gpu
 
+    framebuffer = gpu.state.active_framebuffer_get()
+    depth = framebuffer.read_depth(0, 0, region.width, region.height)
+    depth.dimensions = region.width * region.height
+    return raymarch.depth_texture_from(np.array(depth, dtype=np.float32).reshape(region.height, region.width))
+
+
+def draw_items(objects, interactive: bool):
+    """(resources, object_to_world, settings) for each drawable object: what both
+    the viewport and offscreen renders hand to ``raymarch.draw_volumes``."""
+    items = []
+    for obj in objects:
+        resources = preview_cache.resources_for(obj)
+        if resources is not None:
+            items.append(
+                (resources, np.array(obj.matrix_world), preview_settings_of(obj, resources.volume, interactive))
+            )
+    return items
+
+
+def draw_volumes() -> None:
+    """POST_VIEW callback. Costs one list scan when no VolViz volume is visible."""
     context = bpy.context
     objects = _preview_objects(context)
     if not objects or context.region_data is None:
@@ -31,18 +85,11 @@ def draw_volumes() -> None:
     rv3d = context.region_data
     view = np.array(rv3d.view_matrix)
     projection = np.array(rv3d.window_matrix)
-    eye = np.linalg.inv(view)[:3, 3]
-    # Premultiplied "over" compositing: farthest volume first.
-    objects.sort(key=lambda o: -np.linalg.norm(np.array(o.matrix_world.translation) - eye))
-    gpu.state.blend_set("ALPHA_PREMULT")
-    gpu.state.depth_mask_set(False)
-    for obj in objects:
-        resources = preview_cache.resources_for(obj)
-        if resources is None:
-            continue
-        settings = PreviewSettings(samples_per_voxel=obj.volviz.samples_per_voxel)
-        draw_volume(resources, np.array(obj.matrix_world), view, projection, settings)
-    gpu.state.blend_set("NONE")
+    items = draw_items(objects, _view_is_moving(view))
+    if not items:
+        return
+    depth = _scene_depth(context.region) if any(obj.volviz.use_scene_depth for obj in objects) else None
+    raymarch.draw_volumes(items, view, projection, depth)
 
 
 def register_draw_handler():
@@ -55,4 +102,7 @@ def unregister_draw_handler():
     if _handle is not None:
         bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")
         _handle = None
+    if bpy.app.timers.is_registered(_refine):
+        bpy.app.timers.unregister(_refine)
+    _motion.update(view=None, timer=False)
     preview_cache.clear()

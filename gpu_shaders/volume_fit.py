@@ -1,0 +1,21 @@
+"""Choose the finest resolution level of a volume that this GPU can hold."""
+
+from __future__ import annotations
+
+from ..addon.multiresolution import fit
+from ..addon.volume import Volume
+
+# Largest float32 volume texture the preview uploads (bytes); beyond it, or
+# beyond the GPU's 3D texture size, the preview shows a coarser level.
+PREVIEW_MEMORY_BUDGET = 1 << 30
+# Blender's gpu module reports only the 2D limit; OpenGL 4 guarantees 3D
+# textures of 2048 per axis (Mesa llvmpipe and most GPUs stop there).
+MAX_3D_TEXTURE_SIZE = 2048
+
+
+def fit_to_gpu(volume: Volume, budget_bytes: int = PREVIEW_MEMORY_BUDGET) -> tuple[Volume, int]:
+    """(volume to upload, level): level 0 is full resolution, each level halves it."""
+    import gpu
+
+    limit = min(gpu.capabilities.max_texture_size_get(), MAX_3D_TEXTURE_SIZE)
+    return fit(volume, limit, budget_bytes)
