@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..addon.errors import VolVizError
+from ..addon.preview_settings import PREVIEW_MODES
 from ..addon.transfer_function import PRESET_POINTS
 
 PRESETS = tuple(PRESET_POINTS)
@@ -121,17 +122,49 @@ def cmd_tf(args) -> dict:
     }
 
 
-def _camera_for(volume, args):
-    from ..addon.camera import frame_points
+def _vector(text: str, flag: str) -> tuple:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise VolVizError(f"{flag} takes x,y,z (three comma-separated numbers), got {text!r}", element="command line")
+    return values
 
-    return frame_points(volume.world_corners(), args.width, args.height, direction=args.view)
+
+def _camera_for(volume, args):
+    """The camera the options describe; by default one that frames the volume."""
+    import math
+
+    from ..addon.camera import Camera, frame_points, look_at
+
+    corners = volume.world_corners()
+    if args.eye is None and args.target is None and args.ortho is None:
+        return frame_points(corners, args.width, args.height, direction=args.view, fov_x=math.radians(args.fov))
+    centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
+    target = _vector(args.target, "--target") if args.target else tuple(centre)
+    if args.eye:
+        eye = _vector(args.eye, "--eye")
+    else:
+        radius = float(np.linalg.norm(corners - centre, axis=1).max())
+        direction = np.asarray(args.view) / np.linalg.norm(args.view)
+        eye = tuple(np.asarray(target) + 3.0 * radius * direction)
+    up = _vector(args.up, "--up")
+    c2w = look_at(eye, target, up)
+    distance = float(np.linalg.norm(np.subtract(eye, target)))
+    radius = float(np.linalg.norm(corners - centre, axis=1).max())
+    clip = (max(1e-4, (distance - radius) * 0.5), (distance + radius) * 2.0 + 1.0)
+    if args.ortho is not None:
+        return Camera.orthographic(c2w, args.width, args.height, args.ortho, *clip)
+    return Camera.perspective(c2w, args.width, args.height, math.radians(args.fov), *clip)
 
 
 def cmd_preview(args) -> dict:
     from ..addon.preview_settings import PreviewSettings
     from ..gpu_shaders.gpu_context import init_gpu
     from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
-    from .image_files import save_png
+    from ..gpu_shaders.volume_fit import fit_to_gpu
+    from .image_files import save_image
     from .import_grid import default_transfer_function
     from .vdb_files import read_vdb
 
@@ -139,21 +172,31 @@ def cmd_preview(args) -> dict:
     tf = _load_tf(args) or default_transfer_function(volume, args.preset)
     camera = _camera_for(volume, args)
     info = init_gpu()
-    settings = PreviewSettings(samples_per_voxel=args.samples_per_voxel)
+    iso = args.iso if args.iso is not None else float(np.mean(tf.value_range))
+    settings = PreviewSettings(mode=args.mode, samples_per_voxel=args.step, iso_value=iso, jitter=args.jitter)
     t = time.perf_counter()
-    resources = VolumeResources.create(volume, tf)
+    shown, level = fit_to_gpu(volume)
+    resources = VolumeResources.create(shown, tf)
     upload = time.perf_counter() - t
+    render_offscreen(resources, camera, settings)  # compiles the variant; not timed
     t = time.perf_counter()
     image = render_offscreen(resources, camera, settings)
     draw = time.perf_counter() - t
-    save_png(args.out, image[..., :3])
+    save_image(args.out, image)
     return {
         "command": "preview",
-        "inputs": {"file": str(args.input), "samples_per_voxel": args.samples_per_voxel},
-        "outputs": {"png": str(args.out)},
+        "inputs": {"file": str(args.input), "mode": args.mode, "samples_per_voxel": args.step, "iso": iso},
+        "outputs": {"image": str(args.out)},
         "grids": [volume.stats().as_dict()],
         "gpu": info.as_dict(),
+        "level": level,
         "transfer_function": tf.as_dict(),
+        "camera": {
+            "camera_to_world": camera.camera_to_world.tolist(),
+            "projection": camera.projection.tolist(),
+            "width": camera.width,
+            "height": camera.height,
+        },
         "image": {
             "mean_rgb": [float(v) for v in image[..., :3].mean(axis=(0, 1))],
             "mean_alpha": float(image[..., 3].mean()),
@@ -239,21 +282,37 @@ def build_parser() -> argparse.ArgumentParser:
     _add_json(tf)
     tf.set_defaults(func=cmd_tf)
 
-    prev = sub.add_parser("preview", help="render a .vdb with the GPU preview to a PNG")
+    prev = sub.add_parser("preview", help="render a .vdb with the GPU preview to a PNG or a linear EXR")
     prev.add_argument("input")
-    prev.add_argument("--out", required=True)
+    prev.add_argument("--out", required=True, help="the image to write (.png: sRGB 8-bit, .exr: linear float)")
     prev.add_argument("--grid", default=None, help="grid name (default: the first float grid)")
     prev.add_argument("--width", type=int, default=512)
     prev.add_argument("--height", type=int, default=512)
-    prev.add_argument("--samples-per-voxel", type=float, default=2.0)
+    prev.add_argument("--eye", default=None, metavar="X,Y,Z", help="camera position (default: framing the volume)")
+    prev.add_argument("--target", default=None, metavar="X,Y,Z", help="point looked at (default: the volume's centre)")
+    prev.add_argument("--up", default="0,0,1", metavar="X,Y,Z", help="up direction (default 0,0,1)")
+    prev.add_argument("--fov", type=float, default=40.0, help="horizontal field of view in degrees (default 40)")
+    prev.add_argument(
+        "--ortho",
+        type=float,
+        default=None,
+        metavar="SCALE",
+        help="orthographic view this many world units wide (instead of --fov)",
+    )
     prev.add_argument(
         "--view",
         type=float,
         nargs=3,
         default=[1.0, -1.3, 0.8],
         metavar=("X", "Y", "Z"),
-        help="direction from the volume's centre to the camera",
+        help="direction from the volume's centre to the default camera",
     )
+    prev.add_argument("--mode", default="composite", choices=PREVIEW_MODES)
+    prev.add_argument(
+        "--step", "--samples-per-voxel", dest="step", type=float, default=2.0, help="ray samples per voxel (default 2)"
+    )
+    prev.add_argument("--iso", type=float, default=None, help="threshold of iso and dvt (default: mid-range)")
+    prev.add_argument("--jitter", action="store_true", help="randomise ray starts")
     prev.add_argument("--preset", default="grey_ramp", choices=PRESETS)
     prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     _add_json(prev)

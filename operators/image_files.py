@@ -33,3 +33,38 @@ def save_png(path, linear_rgb: np.ndarray) -> Path:
     finally:
         bpy.data.images.remove(image)
     return path
+
+
+def save_exr(path, linear_rgba: np.ndarray) -> Path:
+    """Save (height, width, 3|4) linear float values, row 0 at the top, as a 32-bit
+    OpenEXR with no view transform (values written as they are)."""
+    import bpy
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = np.asarray(linear_rgba, dtype=np.float32)
+    h, w = data.shape[:2]
+    rgba = np.ones((h, w, 4), dtype=np.float32)
+    rgba[..., : data.shape[2]] = data[..., :4]
+    image = bpy.data.images.new("volviz-exr", w, h, alpha=True, float_buffer=True)
+    try:
+        image.colorspace_settings.name = "Non-Color"
+        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
+        image.filepath_raw = str(path)
+        image.file_format = "OPEN_EXR"
+        image.save()
+    finally:
+        bpy.data.images.remove(image)
+    return path
+
+
+def save_image(path, linear_rgba: np.ndarray) -> Path:
+    """PNG (sRGB, 8-bit) or EXR (linear float) by the file's extension."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".exr":
+        return save_exr(path, linear_rgba)
+    if suffix == ".png":
+        return save_png(path, linear_rgba)
+    from ..addon.errors import VolVizError
+
+    raise VolVizError("images are written as .png or .exr", path=path)

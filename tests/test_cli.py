@@ -117,3 +117,97 @@ def test_nonfinite_values_are_masked_when_asked(volviz, tmp_path):
     assert "not finite" in refused.stderr
     (grid,) = _last_json(volviz("info", tmp_path / "n.npy", "--nonfinite", "mask", "--json"))["grids"]
     assert grid["masked_voxels"] == 2 and grid["sum"] == 62.0 and grid["active_voxels"] == 62
+
+
+def _read_exr(path):
+    import bpy
+
+    image = bpy.data.images.load(str(path))
+    try:
+        w, h = image.size
+        pixels = np.empty(w * h * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return pixels.reshape(h, w, 4)[::-1]
+
+
+def test_preview_with_a_given_camera_writes_a_linear_exr_matching_the_reference(volviz, addon, tmp_path):
+    from tolerances import PREVIEW_VS_REFERENCE_MAX
+    from volviz.addon import analytic_fields, raymarch_reference
+    from volviz.addon.camera import Camera
+    from volviz.addon.transfer_function import TransferFunction
+
+    field = analytic_fields.gaussian_blobs((20, 20, 20), size=2.0)
+    np.save(tmp_path / "b.npy", field.data)
+    volviz(
+        "import-grid",
+        tmp_path / "b.npy",
+        "--out",
+        tmp_path / "b.vdb",
+        "--voxel-size",
+        str(field.voxel_size[0]),
+        "--origin",
+        *map(str, field.index_to_world[:3, 3]),
+    )
+    volviz("tf", "cool_to_warm", "--range", "0", "1", "--max-extinction", "5", "--out", tmp_path / "tf.json")
+    out = _last_json(
+        volviz(
+            "preview",
+            tmp_path / "b.vdb",
+            "--out",
+            tmp_path / "p.exr",
+            "--width",
+            "40",
+            "--height",
+            "32",
+            "--eye",
+            "2.5,-2,1.2",
+            "--target",
+            "0.1,0,0",
+            "--fov",
+            "45",
+            "--step",
+            "8",
+            "--tf",
+            tmp_path / "tf.json",
+            "--json",
+        )
+    )
+    image = _read_exr(tmp_path / "p.exr")
+    cam = Camera(np.array(out["camera"]["camera_to_world"]), np.array(out["camera"]["projection"]), 40, 32)
+    tf = TransferFunction.from_json(tmp_path / "tf.json")
+    # The VDB holds only the active (non-zero) voxels: read the same cropped volume back.
+    (volume,) = addon.operators.vdb_files.read_vdb(tmp_path / "b.vdb")
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=0.01)
+    assert reference[..., 3].max() > 0.3
+    assert np.abs(image - reference).max() < PREVIEW_VS_REFERENCE_MAX
+
+
+@pytest.mark.parametrize("mode", ["mip", "iso", "dvt"])
+def test_preview_modes_from_the_command_line(volviz, tmp_path, mode):
+    data = np.zeros((12, 12, 12), np.float32)
+    data[3:9, 3:9, 3:9] = 1.0
+    np.save(tmp_path / "c.npy", data)
+    volviz("import-grid", tmp_path / "c.npy", "--out", tmp_path / "c.vdb", "--voxel-size", "0.1")
+    out = _last_json(
+        volviz(
+            "preview",
+            tmp_path / "c.vdb",
+            "--out",
+            tmp_path / f"{mode}.png",
+            "--mode",
+            mode,
+            "--ortho",
+            "2",
+            "--iso",
+            "0.5",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--json",
+        )
+    )
+    assert out["inputs"]["mode"] == mode and (tmp_path / f"{mode}.png").is_file()
+    assert 0 < out["image"]["mean_alpha"] < 1
