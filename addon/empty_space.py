@@ -1,8 +1,8 @@
 """Empty-space skipping: which bricks of a volume a transfer function leaves transparent.
 
 The volume is cut into bricks of BRICK^3 voxels. A brick's value range is
-taken over it and its 26 neighbours (a trilinear sample inside a brick reads
-voxels up to one beyond it, so this range is a safe superset). A brick is
+taken over it and a one-voxel apron (a trilinear sample inside a brick reads
+voxels up to one beyond it), so no sample it holds can fall outside it. A brick is
 empty when the TF's extinction is exactly 0 over its whole value range, as
 the LUT interpolates it: the ray-marcher then jumps over it and the image is
 bit-identical, since every skipped sample would have added exactly nothing.
@@ -19,17 +19,20 @@ BRICK = 8
 
 
 def brick_value_ranges(data: np.ndarray, brick: int = BRICK) -> tuple[np.ndarray, np.ndarray]:
-    """(mins, maxs), each (bx, by, bz) float32: value range of each brick and its neighbours."""
+    """(mins, maxs), each (bx, by, bz) float32: value range each brick's samples can read.
+
+    A trilinear sample inside brick b reads voxels up to one beyond it, so each
+    voxel first takes the range of its 3x3x3 neighbourhood; bricks then reduce that.
+    """
     shape = np.asarray(data.shape)
     bricks = -(-shape // brick)
     pad = [(0, int(b * brick - n)) for b, n in zip(bricks, shape, strict=True)]
-    padded = np.pad(data, pad, mode="edge")
-    blocks = padded.reshape(bricks[0], brick, bricks[1], brick, bricks[2], brick)
-    mins = blocks.min(axis=(1, 3, 5))
-    maxs = blocks.max(axis=(1, 3, 5))
+    lo = np.pad(minimum_filter(data, size=3, mode="nearest"), pad, mode="edge")
+    hi = np.pad(maximum_filter(data, size=3, mode="nearest"), pad, mode="edge")
+    split = (bricks[0], brick, bricks[1], brick, bricks[2], brick)
     return (
-        minimum_filter(mins, size=3, mode="nearest").astype(np.float32),
-        maximum_filter(maxs, size=3, mode="nearest").astype(np.float32),
+        lo.reshape(split).min(axis=(1, 3, 5)).astype(np.float32),
+        hi.reshape(split).max(axis=(1, 3, 5)).astype(np.float32),
     )
 
 

@@ -141,25 +141,36 @@ void main()
   float v_hit = 0.0;
 #endif
 
+#ifdef EMPTY_SKIP
+  float brick_exit = -1.0; /* where the current, occupied brick ends */
+#endif
   int i = 0;
+#if defined(MODE_COMPOSITE) && defined(EARLY_TERMINATION)
+  /* Early ray termination folded into the loop test: no extra branch per step. */
+  while (i < steps && transmittance >= params.value_step.w) {
+#else
   while (i < steps) {
+#endif
     float t = max(t_first + float(i) * ds, t_enter);
     float seg = min(t_first + float(i + 1) * ds, t_exit) - t;
     vec3 p = origin + (t + 0.5 * seg) * dir;
 #ifdef EMPTY_SKIP
-    /* A brick the TF makes transparent contributes exactly nothing: jump to
-     * the first sample past it (the samples stay where they were). */
-    /* bricks.xyz = n / BRICK: brick b spans texture [b, b + 1] / bricks.xyz (index 8b - 1/2 ..). */
-    ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
-    if (texelFetch(occupancy_tex, brick, 0).r == 0.0) {
-      float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz,
-                             vec3(brick + 1) / params.bricks.xyz);
-      i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
+    /* Entering a new brick: look it up once. One the TF makes transparent (or
+     * that stays below the threshold) contributes exactly nothing: jump to the
+     * first sample past it (the samples stay where they were). bricks.xyz =
+     * n / BRICK: brick b spans texture [b, b + 1] / bricks.xyz. */
+    if (t + 0.5 * seg >= brick_exit) {
+      ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
+      float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
+      if (texelFetch(occupancy_tex, brick, 0).r == 0.0) {
+        i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
 #  ifdef FIRST_HIT
-      t_prev = t_out; /* below the threshold: the brick's whole range is */
-      v_prev = sample_volume(origin + t_out * dir);
+        t_prev = t_out; /* below the threshold: the brick's whole range is */
+        v_prev = sample_volume(origin + t_out * dir);
 #  endif
-      continue;
+        continue;
+      }
+      brick_exit = t_out;
     }
 #endif
     float value = sample_volume(p);
@@ -168,11 +179,6 @@ void main()
     float alpha = opacity_of(tf.a * seg * world_per_tex);
     radiance += transmittance * alpha * tf.rgb;
     transmittance *= 1.0 - alpha;
-#  ifdef EARLY_TERMINATION
-    if (transmittance < params.value_step.w) {
-      break;
-    }
-#  endif
 #elif defined(MODE_MIP)
     projected = max(projected, value);
 #elif defined(MODE_MINIP)

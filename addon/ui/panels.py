@@ -72,8 +72,26 @@ def draw_volume_settings(layout, obj) -> None:
     box = layout.box()
     box.label(text="Preview", icon="SHADING_RENDERED")
     box.prop(settings, "show_preview")
-    box.label(text="Mode: emission-absorption")
-    box.prop(settings, "samples_per_voxel")
+    box.prop(settings, "preview_mode")
+    if settings.preview_mode in ("iso", "dvt"):
+        box.prop(settings, "iso_value")
+    if settings.preview_mode == "iso":
+        box.prop(settings, "shading")
+    row = box.row(align=True)
+    row.prop(settings, "samples_per_voxel")
+    row.prop(settings, "interactive_samples_per_voxel")
+    row = box.row(align=True)
+    row.prop(settings, "jitter")
+    row.prop(settings, "use_scene_depth")
+    box.prop(settings, "use_clip_box")
+    if settings.use_clip_box:
+        row = box.row()
+        row.column().prop(settings, "clip_min")
+        row.column().prop(settings, "clip_max")
+    if settings.preview_level:
+        box.label(
+            text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"
+        )
     box.operator("volviz.render_preview", icon="RENDER_STILL")
 
 

@@ -1,0 +1,242 @@
+"""Preview frame rates on this machine, beside VTK's volume mappers, on the same
+volume, view, transfer function and sample distance; image error of each against
+a fine-step reference.
+
+    .venv/bin/python benchmarks/preview_benchmark.py [--size 256] [--resolution 512] [--repeats 3] [--out DIR]
+
+Prints a markdown table (and writes it with a JSON copy to --out). Speed is the
+minimum wall time of the repeats after one untimed frame; CPU seconds are the
+process's own (VTK's fixed-point mapper uses all cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests")]
+
+
+def open_addon():
+    import conftest  # noqa: F401  (registers the source tree as package `volviz` for the core)
+
+    import blender_session
+    import build_extension
+
+    home = Path(os.environ.get("VOLVIZ_BLENDER_HOME", ROOT / "build" / "bench-home"))
+    addon = blender_session.open_session(home, build_extension.build())
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.walk_packages(addon.__path__, addon.__name__ + "."):
+        importlib.import_module(info.name)
+    return addon
+
+
+def timed(render, repeats: int):
+    render()  # compile and upload: not timed
+    walls, cpus = [], []
+    for _ in range(repeats):
+        t, c = time.perf_counter(), time.process_time()
+        image = render()
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    return min(walls), float(np.median(cpus)), image
+
+
+def errors(image_rgb, reference_rgb) -> tuple[float, float]:
+    d = np.asarray(image_rgb, np.float64) - np.asarray(reference_rgb, np.float64)
+    return float(np.sqrt(np.mean(d * d))), float(np.abs(d).max())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=256)
+    parser.add_argument("--resolution", type=int, default=512)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", default=str(ROOT / "out" / "benchmarks"))
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    addon = open_addon()
+    from volviz.addon import analytic_fields, camera
+    from volviz.addon import transfer_function as tfm
+    from volviz.addon.preview_settings import PreviewSettings
+
+    gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
+    raymarch = addon.gpu_shaders.raymarch
+    volume = analytic_fields.gaussian_blobs((args.size,) * 3, size=2.0)
+    # Clear below 10 % of the range, as real data's background usually is.
+    tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
+    fov = math.radians(40.0)
+    cam = camera.frame_points(volume.world_corners(), args.resolution, args.resolution, fov_x=fov)
+    voxel = min(volume.voxel_size)
+    iso = 0.5
+    resources = raymarch.VolumeResources.create(volume, tf)
+
+    def ours(settings):
+        return lambda: raymarch.render_offscreen(resources, cam, settings)
+
+    def fine_settings(mode: str) -> PreviewSettings:
+        if mode == "iso_flat":  # VTK's isosurface is unshaded here
+            return PreviewSettings(mode="iso", samples_per_voxel=16, iso_value=iso, shading=False)
+        return PreviewSettings(mode=mode, samples_per_voxel=16, early_termination=0.0, iso_value=iso)
+
+    fine = {
+        m: raymarch.render_offscreen(resources, cam, fine_settings(m)) for m in ("composite", "mip", "iso", "iso_flat")
+    }
+    rows = []
+    cases = [
+        ("composite", "2 spv, skipping + early termination", PreviewSettings()),
+        ("composite", "2 spv, skipping, no early termination", PreviewSettings(early_termination=0.0)),
+        (
+            "composite",
+            "2 spv, no skipping, no early termination",
+            PreviewSettings(empty_skip=False, early_termination=0.0),
+        ),
+        ("composite", "2 spv + jitter", PreviewSettings(jitter=True)),
+        ("composite", "0.5 spv (while moving)", PreviewSettings(samples_per_voxel=0.5)),
+        ("mip", "2 spv", PreviewSettings(mode="mip")),
+        ("minip", "2 spv", PreviewSettings(mode="minip")),
+        ("average", "2 spv", PreviewSettings(mode="average")),
+        ("iso", "2 spv, shaded, skipping", PreviewSettings(mode="iso", iso_value=iso)),
+        ("iso", "2 spv, shaded, no skipping", PreviewSettings(mode="iso", iso_value=iso, empty_skip=False)),
+        ("iso_flat", "2 spv, unshaded (as VTK here)", PreviewSettings(mode="iso", iso_value=iso, shading=False)),
+        ("dvt", "2 spv", PreviewSettings(mode="dvt", iso_value=iso)),
+    ]
+    for mode, label, settings in cases:
+        wall, cpu, image = timed(ours(settings), args.repeats)
+        rmse, worst = errors(image[..., :3], fine[mode][..., :3]) if mode in fine else (float("nan"),) * 2
+        rows.append(
+            {
+                "renderer": "VolViz (gpu module)",
+                "mode": mode,
+                "setting": label,
+                "seconds": wall,
+                "fps": 1.0 / wall,
+                "cpu_seconds": cpu,
+                "rmse": rmse,
+                "max_error": worst,
+            }
+        )
+
+    # VTK in a subprocess on the same data, camera, TF table and sample distance (voxel / 2).
+    np.save(out / "volume.npy", volume.data)
+    table_u = np.linspace(0.0, 1.0, 64)
+    spec = {
+        "volume": str(out / "volume.npy"),
+        "spacing": list(volume.voxel_size),
+        "origin": list(volume.index_to_world[:3, 3]),
+        "tf_values": table_u.tolist(),  # the TF range is 0..1, so values = normalised positions
+        "tf_colors": tf.color_at(table_u).tolist(),
+        "tf_sigma": tf.extinction_at(table_u).tolist(),
+        "opacity_unit_distance": voxel,
+        "sample_distance": voxel / 2.0,
+        "iso": iso,
+        "width": args.resolution,
+        "height": args.resolution,
+        "eye": list(cam.camera_to_world[:3, 3]),
+        "target": list(cam.camera_to_world[:3, 3] - cam.camera_to_world[:3, 2]),
+        "up": list(cam.camera_to_world[:3, 1]),
+        "fov_y_degrees": math.degrees(fov),
+        "clip": [0.1, 50.0],
+        "repeats": args.repeats,
+        "out_prefix": str(out / "vtk"),
+        "runs": [
+            ["fixed_point", "composite"],
+            ["fixed_point", "mip"],
+            ["gpu", "composite"],
+            ["gpu", "mip"],
+            ["gpu", "iso"],
+        ],
+    }
+    (out / "vtk_spec.json").write_text(json.dumps(spec))
+    env = dict(os.environ)
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / "vtk_spec.json")],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    vtk_results = json.loads(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else {}
+    if done.returncode != 0:
+        print("VTK peer failed:", done.stderr[-2000:], file=sys.stderr)
+    for key, result in vtk_results.items():
+        mapper, mode = key.split(":")
+        name = {
+            "fixed_point": "VTK vtkFixedPointVolumeRayCastMapper (CPU)",
+            "gpu": "VTK vtkGPUVolumeRayCastMapper (llvmpipe)",
+        }[mapper]
+        if "error" in result:
+            rows.append(
+                {
+                    "renderer": name,
+                    "mode": mode,
+                    "setting": result["error"],
+                    "seconds": float("nan"),
+                    "fps": float("nan"),
+                    "cpu_seconds": float("nan"),
+                    "rmse": float("nan"),
+                    "max_error": float("nan"),
+                }
+            )
+            continue
+        reference = fine["iso_flat" if mode == "iso" else mode]
+        rmse, worst = errors(np.load(result["image"]), reference[..., :3])
+        rows.append(
+            {
+                "renderer": name,
+                "mode": mode,
+                "setting": "sample distance voxel/2",
+                "seconds": result["seconds"],
+                "fps": 1.0 / result["seconds"],
+                "cpu_seconds": result["cpu_seconds"],
+                "rmse": rmse,
+                "max_error": worst,
+            }
+        )
+
+    best_vtk = {
+        m: max(
+            (r["fps"] for r in rows if r["renderer"].startswith("VTK") and r["mode"] == m and np.isfinite(r["fps"])),
+            default=float("nan"),
+        )
+        for m in ("composite", "mip", "iso")
+    }
+    lines = [
+        f"Preview benchmark: {args.size}^3 float volume, {args.resolution}x{args.resolution}, "
+        f"{gpu_info.renderer}, {os.cpu_count()} cores; error against VolViz at 16 samples per voxel.",
+        "",
+        "| renderer | mode | setting | fps | CPU s/frame | RMSE | max error | fps / best VTK |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ratio = (
+            r["fps"] / best_vtk[r["mode"]]
+            if r["mode"] in best_vtk and np.isfinite(best_vtk[r["mode"]])
+            else float("nan")
+        )
+        lines.append(
+            f"| {r['renderer']} | {r['mode']} | {r['setting']} | {r['fps']:.2f} | {r['cpu_seconds']:.2f} | "
+            f"{r['rmse']:.4f} | {r['max_error']:.3f} | {ratio:.2f} |"
+        )
+    table = "\n".join(lines)
+    print(table)
+    (out / "preview_benchmark.md").write_text(table + "\n")
+    (out / "preview_benchmark.json").write_text(json.dumps(rows, indent=2))
+    sys.stdout.flush()
+    os._exit(0)  # skip bpy's teardown noise
+
+
+if __name__ == "__main__":
+    main()
