@@ -34,6 +34,8 @@ class PreviewSettings:
         (composite) or entirely below the threshold (iso, dvt); same image, faster
     clip_planes : up to 6 world-space planes (nx, ny, nz, d); the half-space n.p + d >= 0 is kept
     output_normals : 'iso' writes the world-space surface normal instead of a colour (for tests)
+    pre_classification : composite classifies each voxel first and interpolates colour and
+        extinction (an RGBA texture, 4x the memory) instead of interpolating the value
     """
 
     mode: str = "composite"
@@ -46,6 +48,7 @@ class PreviewSettings:
     empty_skip: bool = True
     clip_planes: tuple = ()
     output_normals: bool = False
+    pre_classification: bool = False
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
@@ -80,6 +83,8 @@ class PreviewSettings:
         defines = [("MODE_" + self.mode.upper(), "1")]
         if self.mode == "composite" and self.early_termination > 0:
             defines.append(("EARLY_TERMINATION", "1"))
+        if self.mode == "composite" and self.pre_classification:
+            defines.append(("PRE_CLASSIFICATION", "1"))
         if self.mode in ("composite", "iso", "dvt") and self.empty_skip:
             defines.append(("EMPTY_SKIP", "1"))
         if self.mode == "iso" and (self.shading or self.output_normals):

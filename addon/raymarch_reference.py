@@ -77,12 +77,19 @@ def _sample(volume: Volume, points_idx: np.ndarray) -> np.ndarray:
 
 
 def integrate_emission_absorption(
-    volume: Volume, tf: TransferFunction, camera: Camera, max_step: float | None = None, t_limit=None
+    volume: Volume,
+    tf: TransferFunction,
+    camera: Camera,
+    max_step: float | None = None,
+    t_limit=None,
+    classification: str = "post",
 ) -> np.ndarray:
     """Reference image (height, width, 4) float64: premultiplied RGB and alpha.
 
     max_step : longest piece in world units (default: 1/8 of the smallest voxel).
     t_limit : optional (height, width) world distances where opaque geometry stops each ray.
+    classification : 'post' interpolates values then applies the TF; 'pre' applies the TF
+        to every voxel and interpolates colour and extinction.
     """
     if max_step is None:
         max_step = min(volume.voxel_size) / 8.0
@@ -94,12 +101,20 @@ def integrate_emission_absorption(
     rgb = np.zeros((len(o_idx), 3))
     log_t = np.zeros(len(o_idx))  # log transmittance so far
     idx = np.flatnonzero(hit)
+    if classification == "pre":
+        voxel_rgb, voxel_sigma = tf.classify(volume.data)
     piece_idx = length_idx[idx] / pieces
     piece_world = length_world[idx] / pieces
     for m in range(pieces):
         t_mid = t0[idx] + (m + 0.5) * piece_idx
-        values = _sample(volume, o_idx[idx] + t_mid[:, None] * d_idx[idx])
-        color, sigma = tf.classify(values)
+        points = o_idx[idx] + t_mid[:, None] * d_idx[idx]
+        if classification == "pre":
+            color = np.stack(
+                [map_coordinates(voxel_rgb[..., c], points.T, order=1, mode="nearest") for c in range(3)], axis=-1
+            )
+            sigma = map_coordinates(voxel_sigma, points.T, order=1, mode="nearest")
+        else:
+            color, sigma = tf.classify(_sample(volume, points))
         tau = sigma * piece_world
         weight = np.exp(log_t[idx]) * opacity_from_optical_depth(tau)
         rgb[idx] += weight[:, None] * color

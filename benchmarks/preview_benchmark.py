@@ -228,7 +228,7 @@ def main() -> None:
         )
         lines.append(
             f"| {r['renderer']} | {r['mode']} | {r['setting']} | {r['fps']:.2f} | {r['cpu_seconds']:.2f} | "
-            f"{r['rmse']:.4f} | {r['max_error']:.3f} | {ratio:.2f} |"
+            f"{r['rmse']:.1e} | {r['max_error']:.1e} | {ratio:.2f} |"
         )
     table = "\n".join(lines)
     print(table)

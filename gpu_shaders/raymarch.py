@@ -75,6 +75,8 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
         info.sampler(2, "FLOAT_3D", "occupancy_tex")
     if _has(defines, "DEPTH_TEXTURE"):
         info.sampler(3, "FLOAT_2D", "depth_tex")
+    if _has(defines, "PRE_CLASSIFICATION"):
+        info.sampler(4, "FLOAT_3D", "classified_tex")
     if _has(defines, "MODE_ISO") or _has(defines, "MODE_DVT"):
         info.depth_write("ANY")
     info.fragment_out(0, "VEC4", "frag_color")
@@ -135,6 +137,7 @@ class VolumeResources:
     brick_ranges: tuple = field(default=None, repr=False)
     _occupancy_tex: object = field(default=None, repr=False)
     _occupancy_key: tuple = field(default=None, repr=False)
+    _classified_tex: object = field(default=None, repr=False)
 
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction) -> VolumeResources:
@@ -144,6 +147,20 @@ class VolumeResources:
         self.tf = tf
         self.lut_tex = upload_lut_texture(tf)
         self._occupancy_key = None
+        self._classified_tex = None
+
+    def classified_texture(self):
+        """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification)."""
+        import gpu
+
+        if self._classified_tex is None:
+            color, sigma = self.tf.classify(self.volume.data)
+            rgba = np.concatenate([color, sigma[..., None]], axis=-1).astype(np.float32)
+            flat = np.ascontiguousarray(rgba.transpose(2, 1, 0, 3)).ravel()  # x fastest, RGBA per texel
+            self._classified_tex = gpu.types.GPUTexture(
+                self.volume.shape, format="RGBA32F", data=gpu.types.Buffer("FLOAT", flat.size, flat)
+            )
+        return self._classified_tex
 
     def occupancy_texture(self, settings: PreviewSettings):
         """Bricks that may contribute: visible under the TF (composite) or reaching the
@@ -219,6 +236,8 @@ def draw_volume(
         shader.uniform_sampler("occupancy_tex", resources.occupancy_texture(settings))
     if depth_texture is not None:
         shader.uniform_sampler("depth_tex", depth_texture)
+    if _has(defines, "PRE_CLASSIFICATION"):
+        shader.uniform_sampler("classified_tex", resources.classified_texture())
     # Back faces only: every pixel the box covers gets exactly one fragment,
     # also with the camera inside the box. A mirroring transform flips winding.
     mirrored = np.linalg.det(tex_to_world[:3, :3]) < 0

@@ -11,7 +11,7 @@
  * Modes (exactly one is defined): MODE_COMPOSITE, MODE_MIP, MODE_MINIP,
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
- * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE. */
+ * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION. */
 
 #if defined(MODE_ISO) || defined(MODE_DVT)
 #  define FIRST_HIT
@@ -175,7 +175,11 @@ void main()
 #endif
     float value = sample_volume(p);
 #if defined(MODE_COMPOSITE)
+#  ifdef PRE_CLASSIFICATION
+    vec4 tf = texture(classified_tex, p); /* colour and extinction interpolated */
+#  else
     vec4 tf = classify(value);
+#  endif
     float alpha = opacity_of(tf.a * seg * world_per_tex);
     radiance += transmittance * alpha * tf.rgb;
     transmittance *= 1.0 - alpha;

@@ -230,3 +230,28 @@ def test_every_shader_variant_compiles(addon, gpu_info):
         assert raymarch.shader_for(raymarch.variant_defines(settings, tf, depth)) is not None
         count += 1
     assert count == len(PREVIEW_MODES) * 32
+
+
+def test_pre_classification_matches_its_cpu_reference(addon, gpu_info):
+    volume = analytic_fields.gaussian_blobs((24, 24, 24), size=2.0)
+    tf = transfer_function.from_relative((0, 1), transfer_function.COOL_TO_WARM, ((0, 0), (0.3, 0), (1, 1)), 10.0)
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 32, 32, math.radians(35))
+    step = min(volume.voxel_size) / 4
+    pre = _render(
+        addon, volume, tf, cam, PreviewSettings(step_world=step, pre_classification=True, early_termination=0.0)
+    )
+    post = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, early_termination=0.0))
+    reference = raymarch_reference.integrate_emission_absorption(
+        volume, tf, cam, max_step=step / 2, classification="pre"
+    )
+    assert np.abs(pre - reference).max() < PREVIEW_VS_REFERENCE_MAX
+    assert np.abs(pre - post).max() > 10 * PREVIEW_VS_REFERENCE_MAX  # a TF with a kink: they differ
+
+
+def test_pre_and_post_classification_agree_for_a_linear_tf(addon, gpu_info):
+    volume = analytic_fields.gaussian_blobs((24, 24, 24), size=2.0)
+    tf = transfer_function.ramp((0.0, 1.0), 6.0, color=(0.9, 0.5, 0.2))  # linear in the value: commutes
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 32, 32, math.radians(35))
+    pre = _render(addon, volume, tf, cam, PreviewSettings(pre_classification=True))
+    post = _render(addon, volume, tf, cam, PreviewSettings())
+    np.testing.assert_allclose(pre, post, atol=1e-5)
