@@ -280,28 +280,34 @@ def depth_texture_from(depth: np.ndarray):
     return gpu.types.GPUTexture((w, h), format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
 
 
-def render_items(items, camera: Camera, scene_depth: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
-    """Offscreen image of several (resources, object_to_world, settings) through ``camera``:
-    (height, width, 4) float32 premultiplied RGBA over black, row 0 at the top.
-
-    scene_depth : optional (height, width) NDC depth in [0, 1] of opaque geometry
-    (row 0 at the top, like the image); rays stop there.
-    """
+def offscreen_image(camera: Camera, draw) -> np.ndarray:
+    """Run ``draw(view, projection)`` into a float offscreen of the camera's size:
+    (height, width, 4) float32 premultiplied RGBA over black, row 0 at the top."""
     import gpu
 
-    depth_tex = None if scene_depth is None else depth_texture_from(np.asarray(scene_depth)[::-1])
     offscreen = gpu.types.GPUOffScreen(camera.width, camera.height, format="RGBA32F")
     try:
         with offscreen.bind():
             framebuffer = gpu.state.active_framebuffer_get()
             framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
-            draw_volumes(items, camera.view_matrix, camera.projection, depth_tex, seed)
+            draw(camera.view_matrix, camera.projection)
             pixels = framebuffer.read_color(0, 0, camera.width, camera.height, 4, 0, "FLOAT")
         pixels.dimensions = camera.width * camera.height * 4
         image = np.array(pixels, dtype=np.float32).reshape(camera.height, camera.width, 4)
     finally:
         offscreen.free()
     return np.ascontiguousarray(image[::-1])
+
+
+def render_items(items, camera: Camera, scene_depth: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
+    """Offscreen image of several (resources, object_to_world, settings) through ``camera``
+    (see ``offscreen_image``).
+
+    scene_depth : optional (height, width) NDC depth in [0, 1] of opaque geometry
+    (row 0 at the top, like the image); rays stop there.
+    """
+    depth_tex = None if scene_depth is None else depth_texture_from(np.asarray(scene_depth)[::-1])
+    return offscreen_image(camera, lambda view, projection: draw_volumes(items, view, projection, depth_tex, seed))
 
 
 def render_offscreen(

@@ -164,3 +164,15 @@ def preview_settings_of(obj, volume, interactive: bool = False):
         jitter=settings.jitter,
         clip_planes=planes,
     )
+
+
+def slice_settings_of(obj):
+    """The core SliceSettings of an object's ``volviz`` settings, or None when it shows none."""
+    from ..addon.slice_settings import SliceSettings
+
+    settings = obj.volviz
+    if settings.slices == "orthogonal":
+        return SliceSettings.orthogonal(tuple(settings.slice_point), settings.slice_opacity)
+    if settings.slices == "multi":
+        return SliceSettings.multi(int(settings.slice_axis), settings.slice_count, settings.slice_opacity)
+    return None

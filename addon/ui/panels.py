@@ -88,6 +88,15 @@ def draw_volume_settings(layout, obj) -> None:
         row = box.row()
         row.column().prop(settings, "clip_min")
         row.column().prop(settings, "clip_max")
+    box.prop(settings, "slices")
+    if settings.slices == "orthogonal":
+        box.prop(settings, "slice_point")
+    elif settings.slices == "multi":
+        row = box.row(align=True)
+        row.prop(settings, "slice_axis", expand=True)
+        row.prop(settings, "slice_count")
+    if settings.slices != "none":
+        box.prop(settings, "slice_opacity")
     if settings.preview_level:
         box.label(
             text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"

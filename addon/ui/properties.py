@@ -193,6 +193,36 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         default=(1.0, 1.0, 1.0),
         subtype="XYZ",
     )
+    slices: bpy.props.EnumProperty(
+        name="Slices",
+        description="Slice planes drawn with the volume",
+        items=[
+            ("none", "None", "No slices"),
+            ("orthogonal", "Orthogonal", "Three orthogonal slices through a point"),
+            ("multi", "Multi-Slice", "Evenly spaced semi-transparent slices along one axis"),
+        ],
+    )
+    slice_point: bpy.props.FloatVectorProperty(
+        name="Slice Point",
+        description="Where the orthogonal slices cross (box fractions)",
+        size=3,
+        min=0.0,
+        max=1.0,
+        default=(0.5, 0.5, 0.5),
+        subtype="XYZ",
+    )
+    slice_axis: bpy.props.EnumProperty(
+        name="Axis",
+        description="Axis of the multi-slice view",
+        items=[("0", "X", ""), ("1", "Y", ""), ("2", "Z", "")],
+        default="2",
+    )
+    slice_count: bpy.props.IntProperty(
+        name="Count", description="Slices in the multi-slice view", min=1, max=256, default=8
+    )
+    slice_opacity: bpy.props.FloatProperty(
+        name="Slice Opacity", description="1 = opaque slices", min=0.01, max=1.0, default=1.0, subtype="FACTOR"
+    )
     samples_per_voxel: bpy.props.FloatProperty(
         name="Samples per Voxel",
         description="Preview ray-march samples per voxel edge",

@@ -13,8 +13,8 @@ import time
 import bpy
 import numpy as np
 
-from ...gpu_shaders import raymarch
-from ...operators.volume_object import preview_settings_of
+from ...gpu_shaders import raymarch, slices
+from ...operators.volume_object import preview_settings_of, slice_settings_of
 from . import preview_cache
 
 REFINE_AFTER = 0.3  # seconds of a still view before the fine step is drawn
@@ -90,6 +90,11 @@ def draw_volumes() -> None:
         return
     depth = _scene_depth(context.region) if any(obj.volviz.use_scene_depth for obj in objects) else None
     raymarch.draw_volumes(items, view, projection, depth)
+    for obj in objects:
+        slice_settings = slice_settings_of(obj)
+        resources = preview_cache.resources_for(obj) if slice_settings else None
+        if resources is not None:
+            slices.draw_slices(resources, np.array(obj.matrix_world), view, projection, slice_settings)
 
 
 def register_draw_handler():

@@ -1,0 +1,90 @@
+"""Orthogonal slice planes and the multi-slice view: axis-aligned cuts through a
+volume's own box, coloured by its transfer function, optionally semi-transparent."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..addon.camera import Camera
+from ..addon.slice_settings import SliceSettings
+from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE
+from .raymarch import VolumeResources, _gpu_matrix, _source, offscreen_image
+
+_shaders: dict = {}
+
+
+def slice_shader(log_scale: bool):
+    import gpu
+
+    shader = _shaders.get(log_scale)
+    if shader is not None:
+        return shader
+    iface = gpu.types.GPUStageInterfaceInfo("volviz_slice_iface")
+    iface.smooth("VEC3", "tex_pos")
+    info = gpu.types.GPUShaderCreateInfo()
+    info.vertex_in(0, "VEC3", "pos")
+    info.vertex_out(iface)
+    info.push_constant("MAT4", "model_view_projection")
+    info.push_constant("VEC4", "slice_params")  # TF offset, TF scale, opacity, unused
+    info.sampler(0, "FLOAT_3D", "volume_tex")
+    info.sampler(1, "FLOAT_1D", "tf_lut")
+    info.fragment_out(0, "VEC4", "frag_color")
+    info.define("LUT_SIZE", str(LUT_SIZE))
+    info.define("LOG_FLOOR", repr(LOG_FLOOR))
+    if log_scale:
+        info.define("LOG_SCALE", "1")
+    info.vertex_source(_source("slice_vert.glsl"))
+    info.fragment_source(_source("slice_frag.glsl"))
+    shader = gpu.shader.create_from_info(info)
+    _shaders[log_scale] = shader
+    return shader
+
+
+def slice_quads(settings: SliceSettings) -> tuple[list, list]:
+    """Vertices and triangles of every slice, in texture space."""
+    vertices, triangles = [], []
+    for axis, fraction in settings.planes:
+        u, v = [a for a in range(3) if a != axis]
+        base = len(vertices)
+        for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
+            corner = [0.0, 0.0, 0.0]
+            corner[axis], corner[u], corner[v] = fraction, a, b
+            vertices.append(tuple(corner))
+        triangles += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
+    return vertices, triangles
+
+
+def draw_slices(resources: VolumeResources, object_to_world, view, projection, settings: SliceSettings) -> None:
+    """Draw the slices into the bound framebuffer, back to front, premultiplied."""
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    if not settings.planes:
+        return
+    tex_to_world = np.asarray(object_to_world, np.float64) @ resources.volume.unit_box_to_world()
+    mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
+    shader = slice_shader(resources.tf.log_scale)
+    vertices, triangles = slice_quads(settings)
+    # Sort slices far to near (view-space depth of their centres) for "over" blending.
+    model_view = np.asarray(view) @ tex_to_world
+    centres = [np.mean(vertices[4 * k : 4 * k + 4], axis=0) for k in range(len(settings.planes))]
+    order = np.argsort([(model_view @ (*c, 1.0))[2] for c in centres])  # most negative z = farthest
+    triangles = [triangles[2 * k + j] for k in order for j in (0, 1)]
+    batch = batch_for_shader(shader, "TRIS", {"pos": vertices}, indices=triangles)
+    offset, scale = resources.tf.normalisation
+    shader.bind()
+    shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
+    shader.uniform_float("slice_params", (offset, scale, settings.opacity, 0.0))
+    shader.uniform_sampler("volume_tex", resources.volume_tex)
+    shader.uniform_sampler("tf_lut", resources.lut_tex)
+    gpu.state.blend_set("ALPHA_PREMULT")
+    batch.draw(shader)
+    gpu.state.blend_set("NONE")
+
+
+def render_slices(
+    resources: VolumeResources, camera: Camera, settings: SliceSettings, object_to_world=None
+) -> np.ndarray:
+    """Offscreen image of the slices alone (see ``raymarch.offscreen_image``)."""
+    matrix = np.eye(4) if object_to_world is None else np.asarray(object_to_world)
+    return offscreen_image(camera, lambda view, projection: draw_slices(resources, matrix, view, projection, settings))
