@@ -36,6 +36,8 @@ class PreviewSettings:
     output_normals : 'iso' writes the world-space surface normal instead of a colour (for tests)
     pre_classification : composite classifies each voxel first and interpolates colour and
         extinction (an RGBA texture, 4x the memory) instead of interpolating the value
+    pre_integration : composite looks each full step up in a pre-integrated table
+        (front and back value), so thin TF features survive large steps
     """
 
     mode: str = "composite"
@@ -49,6 +51,7 @@ class PreviewSettings:
     clip_planes: tuple = ()
     output_normals: bool = False
     pre_classification: bool = False
+    pre_integration: bool = False
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
@@ -83,7 +86,9 @@ class PreviewSettings:
         defines = [("MODE_" + self.mode.upper(), "1")]
         if self.mode == "composite" and self.early_termination > 0:
             defines.append(("EARLY_TERMINATION", "1"))
-        if self.mode == "composite" and self.pre_classification:
+        if self.mode == "composite" and self.pre_integration:
+            defines.append(("PRE_INTEGRATION", "1"))
+        elif self.mode == "composite" and self.pre_classification:
             defines.append(("PRE_CLASSIFICATION", "1"))
         if self.mode in ("composite", "iso", "dvt") and self.empty_skip:
             defines.append(("EMPTY_SKIP", "1"))

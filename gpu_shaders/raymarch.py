@@ -11,6 +11,8 @@ import numpy as np
 
 from ..addon.camera import Camera
 from ..addon.empty_space import BRICK, brick_value_ranges, occupancy
+from ..addon.preintegration import TABLE_SIZE as PREINT_SIZE
+from ..addon.preintegration import preintegration_table
 from ..addon.preview_settings import MAX_CLIP_PLANES, PreviewSettings
 from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..addon.volume import Volume
@@ -77,6 +79,9 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
         info.sampler(3, "FLOAT_2D", "depth_tex")
     if _has(defines, "PRE_CLASSIFICATION"):
         info.sampler(4, "FLOAT_3D", "classified_tex")
+    if _has(defines, "PRE_INTEGRATION"):
+        info.sampler(5, "FLOAT_2D", "preint_tex")
+        info.define("PREINT_SIZE", str(PREINT_SIZE))
     if _has(defines, "MODE_ISO") or _has(defines, "MODE_DVT"):
         info.depth_write("ANY")
     info.fragment_out(0, "VEC4", "frag_color")
@@ -138,6 +143,7 @@ class VolumeResources:
     _occupancy_tex: object = field(default=None, repr=False)
     _occupancy_key: tuple = field(default=None, repr=False)
     _classified_tex: object = field(default=None, repr=False)
+    _preint: tuple = field(default=None, repr=False)
 
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction) -> VolumeResources:
@@ -148,6 +154,20 @@ class VolumeResources:
         self.lut_tex = upload_lut_texture(tf)
         self._occupancy_key = None
         self._classified_tex = None
+        self._preint = None
+
+    def preintegration_texture(self, ds: float):
+        """The pre-integrated table of the current TF for steps of ``ds`` metres (cached)."""
+        import gpu
+
+        if self._preint is None or self._preint[0] != ds:
+            table = preintegration_table(self.tf, ds)
+            flat = np.ascontiguousarray(table.transpose(1, 0, 2)).ravel()  # x = front value fastest
+            texture = gpu.types.GPUTexture(
+                (PREINT_SIZE, PREINT_SIZE), format="RGBA32F", data=gpu.types.Buffer("FLOAT", flat.size, flat)
+            )
+            self._preint = (ds, texture)
+        return self._preint[1]
 
     def classified_texture(self):
         """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification)."""
@@ -238,6 +258,8 @@ def draw_volume(
         shader.uniform_sampler("depth_tex", depth_texture)
     if _has(defines, "PRE_CLASSIFICATION"):
         shader.uniform_sampler("classified_tex", resources.classified_texture())
+    if _has(defines, "PRE_INTEGRATION"):
+        shader.uniform_sampler("preint_tex", resources.preintegration_texture(settings.step_length(resources.volume)))
     # Back faces only: every pixel the box covers gets exactly one fragment,
     # also with the camera inside the box. A mirroring transform flips winding.
     mirrored = np.linalg.det(tex_to_world[:3, :3]) < 0

@@ -11,7 +11,8 @@
  * Modes (exactly one is defined): MODE_COMPOSITE, MODE_MIP, MODE_MINIP,
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
- * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION. */
+ * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
+ * PRE_INTEGRATION. */
 
 #if defined(MODE_ISO) || defined(MODE_DVT)
 #  define FIRST_HIT
@@ -28,12 +29,17 @@ float safe_component(float x)
   return (abs(x) < 1e-20) ? 1e-20 : x;
 }
 
-vec4 classify(float value)
+float normalised(float value)
 {
 #ifdef LOG_SCALE
   value = log(max(value, LOG_FLOOR)) * 0.43429448190325176; /* log10 */
 #endif
-  float u = clamp((value - params.value_step.x) * params.value_step.y, 0.0, 1.0);
+  return clamp((value - params.value_step.x) * params.value_step.y, 0.0, 1.0);
+}
+
+vec4 classify(float value)
+{
+  float u = normalised(value);
   return texture(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE));
 }
 
@@ -126,6 +132,10 @@ void main()
 #if defined(MODE_COMPOSITE)
   vec3 radiance = vec3(0.0);
   float transmittance = 1.0;
+#  ifdef PRE_INTEGRATION
+  float u_front = 0.0;
+  bool front_valid = false; /* u_front holds the value where this step starts */
+#  endif
 #elif defined(MODE_MIP)
   float projected = -3.4e38;
 #elif defined(MODE_MINIP)
@@ -164,6 +174,9 @@ void main()
       float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
       if (texelFetch(occupancy_tex, brick, 0).r == 0.0) {
         i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
+#  ifdef PRE_INTEGRATION
+        front_valid = false;
+#  endif
 #  ifdef FIRST_HIT
         t_prev = t_out; /* below the threshold: the brick's whole range is */
         v_prev = sample_volume(origin + t_out * dir);
@@ -174,7 +187,29 @@ void main()
     }
 #endif
     float value = sample_volume(p);
-#if defined(MODE_COMPOSITE)
+#if defined(MODE_COMPOSITE) && defined(PRE_INTEGRATION)
+    if (seg > 0.999 * ds) {
+      /* A full step: the table integrates the TF between the values at its ends. */
+      if (!front_valid) {
+        u_front = normalised(sample_volume(origin + t * dir));
+      }
+      float u_back = normalised(sample_volume(origin + (t + seg) * dir));
+      vec4 segment = texture(preint_tex, (vec2(u_front, u_back) * float(PREINT_SIZE - 1) + 0.5) /
+                                             float(PREINT_SIZE));
+      radiance += transmittance * segment.rgb;
+      transmittance *= 1.0 - segment.a;
+      u_front = u_back;
+      front_valid = true;
+    }
+    else {
+      /* A shortened first or last step: the midpoint rule, as without pre-integration. */
+      vec4 tf = classify(value);
+      float alpha = opacity_of(tf.a * seg * world_per_tex);
+      radiance += transmittance * alpha * tf.rgb;
+      transmittance *= 1.0 - alpha;
+      front_valid = false;
+    }
+#elif defined(MODE_COMPOSITE)
 #  ifdef PRE_CLASSIFICATION
     vec4 tf = texture(classified_tex, p); /* colour and extinction interpolated */
 #  else

@@ -163,6 +163,8 @@ def preview_settings_of(obj, volume, interactive: bool = False):
         shading=settings.shading,
         jitter=settings.jitter,
         clip_planes=planes,
+        pre_classification=settings.classification == "pre",
+        pre_integration=settings.classification == "preintegrated",
     )
 
 

@@ -10,6 +10,7 @@ from tolerances import (
     ANALYTIC_SLAB_ABS,
     ISO_NORMAL_DEGREES,
     ISO_SURFACE_VOXELS,
+    PREINTEGRATION_ABS,
     PREVIEW_VS_REFERENCE_MAX,
     PROJECTION_ABS,
 )
@@ -255,3 +256,21 @@ def test_pre_and_post_classification_agree_for_a_linear_tf(addon, gpu_info):
     pre = _render(addon, volume, tf, cam, PreviewSettings(pre_classification=True))
     post = _render(addon, volume, tf, cam, PreviewSettings())
     np.testing.assert_allclose(pre, post, atol=1e-5)
+
+
+def test_pre_integration_keeps_a_thin_feature_at_large_steps(addon, gpu_info):
+    # A field rising linearly along z and a TF that is clear but for a thin band:
+    # at two voxels per step the midpoints mostly miss the band; the
+    # pre-integrated table, exact for a linear field, does not.
+    i, j, k = np.meshgrid(np.arange(8), np.arange(8), np.arange(32), indexing="ij")
+    volume = Volume((k / 31.0 + 0.002 * i).astype(np.float32), affine_from_voxel_size(VOXEL))
+    tf = transfer_function.merge_bands([transfer_function.FeatureBand(0.5, 0.015, 0.0, 0.3, 1.0)], (0.0, 1.0), 60.0)
+    cam = _down_z(volume, 16, 16, 0.6)
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=VOXEL / 64)
+    assert reference[..., 3].min() > 0.2, "every ray crosses the band"
+    coarse = dict(step_world=2 * VOXEL, early_termination=0.0)
+    plain = _render(addon, volume, tf, cam, PreviewSettings(**coarse))
+    integrated = _render(addon, volume, tf, cam, PreviewSettings(pre_integration=True, **coarse))
+    plain_error = np.abs(plain - reference).max()
+    integrated_error = np.abs(integrated - reference).max()
+    assert integrated_error < PREINTEGRATION_ABS < plain_error, (integrated_error, plain_error)

@@ -70,3 +70,8 @@ ISO_SURFACE_VOXELS = 0.1
 # Shaded normal vs the sphere's analytic normal at the hit (central
 # differences of the trilinear field one texel apart).
 ISO_NORMAL_DEGREES = 1.0  # measured 0.2 degrees
+
+# Pre-integrated composite vs the fine-step reference on a field linear along
+# the ray (the table is then exact up to its 256^2 resolution and 256
+# substeps); the midpoint rule at the same step misses the thin band by far more.
+PREINTEGRATION_ABS = 2e-2

@@ -77,6 +77,8 @@ def draw_volume_settings(layout, obj) -> None:
         box.prop(settings, "iso_value")
     if settings.preview_mode == "iso":
         box.prop(settings, "shading")
+    if settings.preview_mode == "composite":
+        box.prop(settings, "classification")
     row = box.row(align=True)
     row.prop(settings, "samples_per_voxel")
     row.prop(settings, "interactive_samples_per_voxel")

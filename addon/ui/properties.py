@@ -193,6 +193,15 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         default=(1.0, 1.0, 1.0),
         subtype="XYZ",
     )
+    classification: bpy.props.EnumProperty(
+        name="Classification",
+        description="How compositing applies the transfer function",
+        items=[
+            ("post", "Post", "Interpolate the value, then apply the TF (sharpest)"),
+            ("pre", "Pre", "Apply the TF per voxel, then interpolate colour and extinction"),
+            ("preintegrated", "Pre-Integrated", "Integrate the TF over each step (thin features at large steps)"),
+        ],
+    )
     slices: bpy.props.EnumProperty(
         name="Slices",
         description="Slice planes drawn with the volume",
