@@ -40,12 +40,12 @@ float normalised(float value)
 vec4 classify(float value)
 {
   float u = normalised(value);
-  return texture(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE));
+  return textureLod(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE), 0.0);
 }
 
 float sample_volume(vec3 p)
 {
-  return texture(volume_tex, p).r;
+  return textureLod(volume_tex, p, 0.0).r;
 }
 
 /* Exit distance of the ray from the axis-aligned box [lo, hi]. */
