@@ -71,6 +71,15 @@ def _index_rays(volume: Volume, camera: Camera, t_limit=None):
     return o_idx, d_idx, world_per_index, t0, t1, t1 > t0
 
 
+def _pieces(t0, t1, hit, world_per_index, max_step: float):
+    """Rays that hit (indices), their inside lengths (index units) and a piece count
+    making every piece at most ``max_step`` world units long."""
+    idx = np.flatnonzero(hit)
+    length_idx = (t1 - t0)[idx]
+    pieces = max(1, int(np.ceil((length_idx * world_per_index[idx]).max(initial=0.0) / max_step)))
+    return idx, length_idx, pieces
+
+
 def _sample(volume: Volume, points_idx: np.ndarray) -> np.ndarray:
     """Trilinear samples at (N, 3) index-space points, edges clamped (float64)."""
     return map_coordinates(volume.data.astype(np.float64, copy=False), points_idx.T, order=1, mode="nearest")
@@ -131,9 +140,7 @@ def project_values(volume: Volume, camera: Camera, mode: str, max_step: float | 
     if max_step is None:
         max_step = min(volume.voxel_size) / 8.0
     o_idx, d_idx, world_per_index, t0, t1, hit = _index_rays(volume, camera)
-    idx = np.flatnonzero(hit)
-    length_idx = (t1 - t0)[idx]
-    pieces = max(1, int(np.ceil((length_idx * world_per_index[idx]).max(initial=0.0) / max_step)))
+    idx, length_idx, pieces = _pieces(t0, t1, hit, world_per_index, max_step)
     reduce = {"mip": np.maximum, "minip": np.minimum}
     acc = np.full(len(idx), -np.inf if mode == "mip" else np.inf) if mode in reduce else np.zeros(len(idx))
     for m in range(pieces):
@@ -156,9 +163,7 @@ def first_hit(
     if max_step is None:
         max_step = min(volume.voxel_size) / 16.0
     o_idx, d_idx, world_per_index, t0, t1, hit = _index_rays(volume, camera)
-    idx = np.flatnonzero(hit)
-    length_idx = (t1 - t0)[idx]
-    pieces = max(1, int(np.ceil((length_idx * world_per_index[idx]).max(initial=0.0) / max_step)))
+    idx, length_idx, pieces = _pieces(t0, t1, hit, world_per_index, max_step)
     t_found = np.full(len(idx), np.nan)
     t_prev = t0[idx].copy()
     inside = _sample(volume, o_idx[idx] + t_prev[:, None] * d_idx[idx]) >= iso

@@ -13,49 +13,40 @@ def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
 
 
-def save_png(path, linear_rgb: np.ndarray) -> Path:
-    """Save (height, width, 3|4) linear values, row 0 at the top, as an sRGB PNG."""
+def _save_with_blender(path, rgba: np.ndarray, *, float_buffer: bool, colorspace: str, file_format: str) -> Path:
+    """Write (height, width, 4) values, row 0 at the top, through a temporary Blender image."""
     import bpy
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    rgb = np.asarray(linear_rgb)[..., :3]
-    h, w = rgb.shape[:2]
-    rgba = np.ones((h, w, 4), dtype=np.float32)
-    rgba[..., :3] = linear_to_srgb(rgb)
-    image = bpy.data.images.new("volviz-png", w, h, alpha=False, float_buffer=False)
+    h, w = rgba.shape[:2]
+    image = bpy.data.images.new("volviz-image", w, h, alpha=float_buffer, float_buffer=float_buffer)
     try:
-        image.colorspace_settings.name = "sRGB"
-        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
+        image.colorspace_settings.name = colorspace
+        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1], dtype=np.float32).ravel())
         image.filepath_raw = str(path)
-        image.file_format = "PNG"
+        image.file_format = file_format
         image.save()
     finally:
         bpy.data.images.remove(image)
     return path
+
+
+def save_png(path, linear_rgb: np.ndarray) -> Path:
+    """Save (height, width, 3|4) linear values, row 0 at the top, as an sRGB PNG."""
+    rgb = np.asarray(linear_rgb)[..., :3]
+    rgba = np.ones((*rgb.shape[:2], 4), dtype=np.float32)
+    rgba[..., :3] = linear_to_srgb(rgb)
+    return _save_with_blender(path, rgba, float_buffer=False, colorspace="sRGB", file_format="PNG")
 
 
 def save_exr(path, linear_rgba: np.ndarray) -> Path:
     """Save (height, width, 3|4) linear float values, row 0 at the top, as a 32-bit
     OpenEXR with no view transform (values written as they are)."""
-    import bpy
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = np.asarray(linear_rgba, dtype=np.float32)
-    h, w = data.shape[:2]
-    rgba = np.ones((h, w, 4), dtype=np.float32)
+    rgba = np.ones((*data.shape[:2], 4), dtype=np.float32)
     rgba[..., : data.shape[2]] = data[..., :4]
-    image = bpy.data.images.new("volviz-exr", w, h, alpha=True, float_buffer=True)
-    try:
-        image.colorspace_settings.name = "Non-Color"
-        image.pixels.foreach_set(np.ascontiguousarray(rgba[::-1]).ravel())
-        image.filepath_raw = str(path)
-        image.file_format = "OPEN_EXR"
-        image.save()
-    finally:
-        bpy.data.images.remove(image)
-    return path
+    return _save_with_blender(path, rgba, float_buffer=True, colorspace="Non-Color", file_format="OPEN_EXR")
 
 
 def save_image(path, linear_rgba: np.ndarray) -> Path:
