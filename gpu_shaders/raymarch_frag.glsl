@@ -120,7 +120,9 @@ void main()
   }
 
   float world_per_tex = length(mat3(params.tex_to_world) * dir);
-  float ds = params.value_step.z / world_per_tex;
+  /* A step so short that the ray would need more than MAX_STEPS is lengthened
+   * to fit: the whole ray is always integrated. */
+  float ds = max(params.value_step.z / world_per_tex, (t_exit - t_enter) / float(MAX_STEPS - 2));
 #ifdef JITTER
   /* The first step is shortened by a random fraction; the rest keep length ds. */
   float t_first = t_enter - (1.0 - jitter_of(gl_FragCoord.xy)) * ds;
