@@ -38,6 +38,8 @@ class PreviewSettings:
         extinction (an RGBA texture, 4x the memory) instead of interpolating the value
     pre_integration : composite looks each full step up in a pre-integrated table
         (front and back value), so thin TF features survive large steps
+    opacity_correction : False uses each sample's opacity for one voxel whatever the
+        step (the naive scheme, kept only to measure what correction buys)
     """
 
     mode: str = "composite"
@@ -52,6 +54,7 @@ class PreviewSettings:
     output_normals: bool = False
     pre_classification: bool = False
     pre_integration: bool = False
+    opacity_correction: bool = True
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
@@ -86,6 +89,8 @@ class PreviewSettings:
         defines = [("MODE_" + self.mode.upper(), "1")]
         if self.mode == "composite" and self.early_termination > 0:
             defines.append(("EARLY_TERMINATION", "1"))
+        if self.mode == "composite" and not self.opacity_correction:
+            defines.append(("NO_OPACITY_CORRECTION", "1"))
         if self.mode == "composite" and self.pre_integration:
             defines.append(("PRE_INTEGRATION", "1"))
         elif self.mode == "composite" and self.pre_classification:

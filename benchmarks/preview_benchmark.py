@@ -230,6 +230,25 @@ def main() -> None:
             f"| {r['renderer']} | {r['mode']} | {r['setting']} | {r['fps']:.2f} | {r['cpu_seconds']:.2f} | "
             f"{r['rmse']:.1e} | {r['max_error']:.1e} | {ratio:.2f} |"
         )
+    # What accuracy costs: composite error against the fine render as the step shrinks.
+    lines += [
+        "",
+        "Composite error (RMSE) against 16 samples per voxel, and the order between rows:",
+        "",
+        "| samples per voxel | opacity corrected | order | not corrected | pre-integrated | order |",
+        "|---|---|---|---|---|---|",
+    ]
+    previous = None
+    for spv in (0.25, 0.5, 1.0, 2.0, 4.0):
+        row = []
+        for kwargs in ({}, {"opacity_correction": False}, {"pre_integration": True}):
+            image = raymarch.render_offscreen(
+                resources, cam, PreviewSettings(samples_per_voxel=spv, early_termination=0.0, **kwargs)
+            )
+            row.append(errors(image[..., :3], fine["composite"][..., :3])[0])
+        orders = ["" if previous is None else f"{math.log2(previous[k] / row[k]):.2f}" for k in (0, 2)]
+        lines.append(f"| {spv} | {row[0]:.2e} | {orders[0]} | {row[1]:.2e} | {row[2]:.2e} | {orders[1]} |")
+        previous = row
     table = "\n".join(lines)
     print(table)
     (out / "preview_benchmark.md").write_text(table + "\n")

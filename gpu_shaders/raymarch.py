@@ -37,7 +37,7 @@ struct RaymarchParams {{
   mat4 ndc_to_tex;
   mat4 tex_to_world;
   vec4 value_step;  /* TF offset, TF scale, step (world), early-termination threshold */
-  vec4 mode_params; /* iso value, jitter seed, unused, unused */
+  vec4 mode_params; /* iso value, jitter seed, reference step (world, no opacity correction), unused */
   vec4 bricks;      /* voxels / BRICK along x, y, z (empty-space skipping) */
   vec4 clip[{MAX_CLIP_PLANES}];    /* texture-space planes, n.p + d >= 0 kept */
 }};
@@ -210,7 +210,7 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
     params[16:32] = tex_to_world.T.ravel()
     offset, scale = resources.tf.normalisation
     params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
-    params[36:40] = (settings.iso_value, float(seed), 0.0, 0.0)
+    params[36:40] = (settings.iso_value, float(seed), min(resources.volume.voxel_size), 0.0)
     params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), 0.0)
     # A world plane (n, d) keeps n.p + d >= 0; with p = M q + t in texture space q
     # it keeps (M^T n).q + (n.t + d) >= 0.

@@ -217,7 +217,12 @@ void main()
 #  else
     vec4 tf = classify(value);
 #  endif
+#  ifdef NO_OPACITY_CORRECTION
+    /* The naive scheme: opacity defined for a one-voxel step, used for any step. */
+    float alpha = opacity_of(tf.a * params.mode_params.z);
+#  else
     float alpha = opacity_of(tf.a * seg * world_per_tex);
+#  endif
     radiance += transmittance * alpha * tf.rgb;
     transmittance *= 1.0 - alpha;
 #elif defined(MODE_MIP)

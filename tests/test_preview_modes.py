@@ -274,3 +274,35 @@ def test_pre_integration_keeps_a_thin_feature_at_large_steps(addon, gpu_info):
     plain_error = np.abs(plain - reference).max()
     integrated_error = np.abs(integrated - reference).max()
     assert integrated_error < PREINTEGRATION_ABS < plain_error, (integrated_error, plain_error)
+
+
+def test_without_opacity_correction_the_error_does_not_fall_with_the_step(addon, gpu_info):
+    volume = analytic_fields.gaussian_blobs((24, 24, 24), size=2.0)
+    tf = transfer_function.cool_to_warm((0.0, 1.0), 8.0)
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 32, 32, math.radians(35))
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=min(volume.voxel_size) / 64)
+    errors = {}
+    for correction in (True, False):
+        errors[correction] = [
+            np.sqrt(
+                np.mean(
+                    (
+                        _render(
+                            addon,
+                            volume,
+                            tf,
+                            cam,
+                            PreviewSettings(
+                                samples_per_voxel=spv, early_termination=0.0, opacity_correction=correction
+                            ),
+                        )
+                        - reference
+                    )
+                    ** 2
+                )
+            )
+            for spv in (0.5, 1.0, 2.0)
+        ]
+    assert errors[True][-1] < errors[True][0] / 6  # about second order over two halvings
+    assert errors[False][-1] > errors[False][0] / 2  # no convergence: the answer itself is wrong
+    assert errors[False][-1] > 10 * errors[True][-1]
