@@ -75,3 +75,15 @@ ISO_NORMAL_DEGREES = 1.0  # measured 0.2 degrees
 # the ray (the table is then exact up to its 256^2 resolution and 256
 # substeps); the midpoint rule at the same step misses the thin band by far more.
 PREINTEGRATION_ABS = 2e-2
+
+# Dr.Jit reference (float32, Mitsuba's rays, exact TF) vs the numpy reference
+# (float64, its own rays) at the same 1/32-voxel pieces: measured 2e-5.
+EA_REFERENCES_ABS = 1e-4
+# A feature-band TF rises across one table cell (1/255 of the range): both
+# references converge at first order there; at 1/128 voxel they differ by
+# 4.5e-4 (8x that at 1/32 voxel).
+BAND_REFERENCES_ABS = 2e-3
+# The preview with pre-integration at 2 samples per voxel vs that reference,
+# worst pixel: measured 0.044 (the plain midpoint rule: 0.094). The steep
+# band edges are where the 256^2 table's bilinear lookup is least exact.
+BAND_PREVIEW_ABS = 0.05

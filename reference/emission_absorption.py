@@ -1,0 +1,142 @@
+"""An emission-absorption reference integrator written with Dr.Jit and registered
+with Mitsuba as ``volviz_ea`` (Mitsuba's media have no volumetric emission).
+
+It solves the integral of the preview's composite mode,
+``C = int c(s) sigma(s) exp(-int_0^s sigma) ds``, by an independent method:
+Mitsuba's sensor makes the rays, Mitsuba's bounding box intersects them with
+the volume, Dr.Jit's texture does the trilinear lookups (texel centres at
+(i + 1/2) / n, edges clamped), the transfer function is evaluated exactly
+from its control points (no LUT), and each ray is cut into equal pieces no
+longer than ``step`` world units, in a symbolic loop compiled for the LLVM
+backend.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..addon.camera import Camera
+from ..addon.transfer_function import LOG_FLOOR, TransferFunction
+from ..addon.volume import Volume
+from .mitsuba_render import mitsuba_module
+from .mitsuba_scene import sensor_dict
+
+PLUGIN = "volviz_ea"
+
+
+def _piecewise_linear(dr, u, points):
+    """np.interp of u over ((u_k, value_k), ...) with Dr.Jit operations."""
+    first = points[0][1]
+    result = first
+    for (u0, v0), (u1, v1) in zip(points, points[1:], strict=False):
+        span = u1 - u0
+        w = dr.clip((u - u0) / span, 0.0, 1.0) if span > 0 else dr.select(u >= u1, 1.0, 0.0)
+        segment = v0 + (v1 - v0) * w
+        result = dr.select(u >= u0, segment, result)
+    return result
+
+
+def classify(mi, tf: TransferFunction, value):
+    """(colour Color3f, sigma Float) of the TF at Dr.Jit values, exactly as the core defines it."""
+    import drjit as dr
+
+    x = value
+    if tf.log_scale:
+        x = dr.log(dr.maximum(x, LOG_FLOOR)) / math.log(10.0)
+    offset, scale = tf.normalisation
+    u = dr.clip((x - offset) * scale, 0.0, 1.0)
+    channels = [_piecewise_linear(dr, u, [(p, c[k]) for p, c in tf.color_points]) for k in range(3)]
+    sigma = _piecewise_linear(dr, u, list(tf.extinction_points))
+    return mi.Color3f(*channels), mi.Float(sigma)
+
+
+_registered: set = set()
+
+
+def register() -> None:
+    """Register ``volviz_ea`` with Mitsuba (once per process and variant)."""
+    mi = mitsuba_module()
+    if mi.variant() in _registered:
+        return
+    _registered.add(mi.variant())
+    import drjit as dr
+
+    class EmissionAbsorptionIntegrator(mi.SamplingIntegrator):
+        def __init__(self, props):
+            super().__init__(props)
+            self.step = props.get("step", 1e-3)
+            self.volume = None
+
+        def configure(self, volume: Volume, tf: TransferFunction) -> None:
+            grid = np.ascontiguousarray(volume.data.transpose(2, 1, 0)[..., None], dtype=np.float32)
+            self.texture = mi.Texture3f(mi.TensorXf(grid))
+            box = volume.unit_box_to_world()
+            self.world_to_tex = mi.Transform4f(np.linalg.inv(box).tolist())
+            self.tex_to_world = mi.Transform4f(box.tolist())
+            self.volume, self.tf = volume, tf
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            o = self.world_to_tex @ ray.o
+            d = self.world_to_tex @ ray.d
+            d_len = dr.norm(d)
+            d = d / d_len
+            hit, t0, t1 = mi.BoundingBox3f(0.0, 1.0).ray_intersect(mi.Ray3f(o, d))
+            t0 = dr.maximum(t0, 0.0)
+            hit &= active & (t1 > t0)
+            world_per_tex = dr.norm(self.tex_to_world @ d)
+            length_world = dr.select(hit, (t1 - t0) * world_per_tex, 0.0)
+            pieces = mi.UInt32(dr.maximum(dr.ceil(length_world / self.step), 1.0))
+            dt = (t1 - t0) / mi.Float(pieces)
+            radiance = mi.Color3f(0.0)
+            log_t = mi.Float(0.0)
+            i = mi.UInt32(0)
+            texture, tf = self.texture, self.tf
+
+            def cond(i, radiance, log_t):
+                return hit & (i < pieces)
+
+            def body(i, radiance, log_t):
+                t = t0 + (mi.Float(i) + 0.5) * dt
+                value = texture.eval(o + t * d)[0]
+                color, sigma = classify(mi, tf, value)
+                tau = sigma * dt * world_per_tex
+                opacity = dr.select(tau < 1e-4, tau * (1.0 - 0.5 * tau), 1.0 - dr.exp(-tau))
+                radiance += dr.exp(log_t) * opacity * color
+                return i + 1, radiance, log_t - tau
+
+            i, radiance, log_t = dr.while_loop((i, radiance, log_t), cond, body)
+            return radiance, hit, [1.0 - dr.exp(log_t)]  # AOV: alpha
+
+        def aov_names(self):
+            return ["alpha"]
+
+    mi.register_integrator(PLUGIN, lambda props: EmissionAbsorptionIntegrator(props))
+
+
+def render_reference(volume: Volume, tf: TransferFunction, camera: Camera, step: float | None = None) -> np.ndarray:
+    """(height, width, 4) float32 premultiplied RGB and alpha at the pixel centres."""
+    mi = mitsuba_module()
+    import drjit as dr
+
+    register()
+    if step is None:
+        step = min(volume.voxel_size) / 32.0
+    integrator = mi.load_dict({"type": PLUGIN, "step": float(step)})
+    integrator.configure(volume, tf)
+    sensor = mi.load_dict(sensor_dict(camera, spp=1, seed=0))
+    scene = mi.load_dict({"type": "scene"})
+    # One ray through the centre of every pixel (row 0 at the top, as the film).
+    rows, cols = np.mgrid[0 : camera.height, 0 : camera.width]
+    position = mi.Point2f(
+        ((cols.ravel() + 0.5) / camera.width).astype(np.float32),
+        ((rows.ravel() + 0.5) / camera.height).astype(np.float32),
+    )
+    ray, _ = sensor.sample_ray(0.0, 0.5, position, mi.Point2f(0.5, 0.5))
+    radiance, _, (alpha,) = integrator.sample(scene, None, ray)
+    dr.eval(radiance, alpha)
+    image = np.empty((camera.height * camera.width, 4), dtype=np.float32)
+    image[:, :3] = np.array(radiance).T  # Color3f converts to (3, N)
+    image[:, 3] = np.array(alpha)
+    return image.reshape(camera.height, camera.width, 4)
