@@ -205,6 +205,64 @@ def cmd_preview(args) -> dict:
     }
 
 
+def _open_scene(path):
+    import bpy
+
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    if path.suffix.lower() != ".blend":
+        raise VolVizError("a scene is a .blend file (import-grid --blend or the demo write one)", path=path)
+    bpy.ops.wm.open_mainfile(filepath=str(path.resolve()))
+    return bpy.context.scene
+
+
+def _frames(text: str | None, scene) -> list:
+    if text is None:
+        return [scene.frame_current]
+    try:
+        first, _, last = text.partition("-")
+        frames = list(range(int(first), int(last or first) + 1))
+    except ValueError:
+        frames = []
+    if not frames:
+        raise VolVizError(f"--frames takes a or a-b with a <= b, got {text!r}", element="command line")
+    return frames
+
+
+def cmd_render(args) -> dict:
+    from ..addon.progress import ProgressBar
+    from .image_files import save_image
+    from .reference_check import frame_path, render_engine
+
+    scene = _open_scene(args.scene)
+    frames = _frames(args.frames, scene)
+    outputs, timings = [], []
+    with ProgressBar(f"render {args.engine}", len(frames)) as bar:
+        for n, frame in enumerate(frames):
+            scene.frame_set(frame)
+            t = time.perf_counter()
+            image = render_engine(scene, args.engine, args.spp, seed=frame)
+            timings.append(time.perf_counter() - t)
+            path = frame_path(args.out, frame) if len(frames) > 1 or "#" in args.out else Path(args.out)
+            save_image(path, image)
+            outputs.append(str(path))
+            bar.update(n + 1)
+    return {
+        "command": "render",
+        "inputs": {"scene": str(args.scene), "engine": args.engine, "spp": args.spp, "frames": frames},
+        "outputs": {"images": outputs},
+        "timings": {"frames": timings},
+    }
+
+
+def cmd_check(args) -> dict:
+    from .reference_check import run_check
+
+    scene = _open_scene(args.scene)
+    return run_check(scene, args.spp, args.runs, args.out)
+
+
 def cmd_demo(args) -> dict:
     from .demo import run_demo
 
@@ -317,6 +375,23 @@ def build_parser() -> argparse.ArgumentParser:
     prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
+
+    render = sub.add_parser("render", help="render a scene's frames with Cycles, Mitsuba or the preview")
+    render.add_argument("scene", help="a .blend file with VolViz volumes and a camera")
+    render.add_argument("--engine", default="cycles", choices=("cycles", "mitsuba", "preview"))
+    render.add_argument("--out", required=True, help="image path (.png or .exr; # runs become the frame number)")
+    render.add_argument("--frames", default=None, metavar="A-B", help="frame range (default: the current frame)")
+    render.add_argument("--spp", type=int, default=64, help="samples per pixel (Cycles, Mitsuba)")
+    _add_json(render)
+    render.set_defaults(func=cmd_render)
+
+    check = sub.add_parser("check", help="render with Cycles and Mitsuba and test that they agree within noise")
+    check.add_argument("scene", help="a .blend file with one VolViz volume (scattering style) and a camera")
+    check.add_argument("--spp", type=int, default=32)
+    check.add_argument("--runs", type=int, default=4, help="independent runs per renderer for the noise estimate")
+    check.add_argument("--out", default="out/check")
+    _add_json(check)
+    check.set_defaults(func=cmd_check)
 
     demo = sub.add_parser("demo", help="the end-to-end slice: import, preview, Cycles, Mitsuba, report")
     demo.add_argument("--out", default="out/demo")

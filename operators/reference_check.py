@@ -1,0 +1,175 @@
+"""Final renders of a Blender scene (Cycles, Mitsuba, or the preview) and the
+check that Cycles and Mitsuba agree within their Monte Carlo noise."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..addon.errors import VolVizError
+from ..addon.progress import ProgressBar
+from ..addon.transfer_function import TransferFunction
+from ..addon.volume import Volume
+from ..reference.image_metrics import compare
+from ..reference.mitsuba_render import render_mitsuba
+from ..reference.mitsuba_scene import ReferenceScene
+from ..reference.noise_test import compare_within_noise
+from .cycles_render import CyclesSettings, configure_cycles, render_cycles
+from .image_files import save_exr, save_png
+from .render_preview import render_object_preview
+from .scene_setup import camera_from_blender
+from .vdb_files import read_vdb
+from .volume_object import transfer_function_of
+
+ENGINES = ("cycles", "mitsuba", "preview")
+
+
+def volviz_objects(scene) -> list:
+    return [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume and not o.hide_render]
+
+
+def world_color(scene) -> tuple:
+    """The world background's colour times strength (a constant environment)."""
+    world = scene.world
+    if world is None or world.node_tree is None or "Background" not in world.node_tree.nodes:
+        return (0.0, 0.0, 0.0)
+    background = world.node_tree.nodes["Background"]
+    strength = background.inputs["Strength"].default_value
+    return tuple(float(c) * strength for c in background.inputs["Color"].default_value[:3])
+
+
+def reference_scene_of(scene) -> ReferenceScene:
+    """The scene's one VolViz volume, its TF, camera and world, as the renderers' common question."""
+    objects = volviz_objects(scene)
+    if len(objects) != 1:
+        raise VolVizError(
+            f"the reference check needs exactly one VolViz volume, the scene has {len(objects)}", element="scene"
+        )
+    obj = objects[0]
+    if obj.volviz.style != "scattering":
+        raise VolVizError(
+            "the Mitsuba check needs the scattering style (Mitsuba's media do not emit)", element=obj.name
+        )
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera", element="scene")
+    grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+    placed = Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
+    return ReferenceScene(placed, transfer_function_of(obj.volviz), camera_from_blender(scene), world_color(scene))
+
+
+def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: ReferenceScene | None = None) -> np.ndarray:
+    """(height, width, 3) linear RGB of the scene camera's view with one engine."""
+    if engine not in ENGINES:
+        raise VolVizError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})", element="engine")
+    if engine == "preview":
+        camera = camera_from_blender(scene)
+        background = np.asarray(world_color(scene))
+        image = np.zeros((camera.height, camera.width, 3))
+        alpha = np.zeros((camera.height, camera.width, 1))
+        for obj in volviz_objects(scene):  # each over the rest (one volume is the common case)
+            layer = render_object_preview(obj, camera)
+            image = layer[..., :3] + (1.0 - layer[..., 3:]) * image
+            alpha = layer[..., 3:] + (1.0 - layer[..., 3:]) * alpha
+        return image + (1.0 - alpha) * background
+    reference = reference or reference_scene_of(scene)
+    if engine == "mitsuba":
+        return render_mitsuba(reference, spp=spp, seed=seed)
+    configure_cycles(scene, reference.effects, CyclesSettings(samples=spp, seed=seed))
+    return render_cycles(scene)[..., :3]
+
+
+def scaled_extinction(tf: TransferFunction, factor: float) -> TransferFunction:
+    """The same TF with every extinction multiplied (to see the check fail)."""
+    return replace(tf, extinction_points=tuple((u, s * factor) for u, s in tf.extinction_points))
+
+
+def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceScene | None = None) -> dict:
+    """Render ``runs`` independent Cycles and Mitsuba images, compare within noise, write the report.
+
+    mitsuba_reference : ask Mitsuba a different question (tests perturb it to see the check fail).
+    """
+    if runs < 3:
+        raise VolVizError("the noise estimate needs at least 3 runs per renderer", element="runs")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    reference = reference_scene_of(scene)
+    images = {"cycles": [], "mitsuba": []}
+    timings = {"cycles": 0.0, "mitsuba": 0.0}
+    with ProgressBar("check", 2 * runs) as bar:
+        for k in range(runs):
+            for n, engine in enumerate(("cycles", "mitsuba")):
+                t = time.perf_counter()
+                question = mitsuba_reference if engine == "mitsuba" and mitsuba_reference else reference
+                images[engine].append(render_engine(scene, engine, spp, seed=k, reference=question))
+                timings[engine] += time.perf_counter() - t
+                bar.update(2 * k + n + 1)
+    result = compare_within_noise(np.array(images["cycles"]), np.array(images["mitsuba"]))
+    means = {engine: np.mean(images[engine], axis=0) for engine in images}
+    for engine, mean in means.items():
+        save_exr(out / f"{engine}.exr", mean)
+        save_png(out / f"{engine}.png", mean)
+    difference = means["cycles"] - means["mitsuba"]
+    save_exr(out / "difference.exr", difference)
+    save_png(out / "difference.png", np.abs(difference) * 10.0)
+    save_png(out / "t_score.png", np.abs(result.t) / max(result.threshold, 1e-30))
+    report = {
+        "command": "check",
+        "passed": result.passed,
+        "noise_test": result.as_dict(),
+        "effects": reference.effects.describe(),
+        "simulated": {
+            "cycles_volume_bounces": reference.effects.cycles_volume_bounces,
+            "mitsuba_max_depth": reference.effects.mitsuba_max_depth,
+        },
+        "metrics": compare(means["cycles"], means["mitsuba"]),
+        "spp": spp,
+        "runs": runs,
+        "timings": timings,
+        "outputs": {
+            name: str(out / name)
+            for name in ("cycles.exr", "mitsuba.exr", "difference.exr", "t_score.png", "report.md")
+        },
+    }
+    verdict = "PASS: Cycles and Mitsuba agree within noise" if result.passed else "FAIL: they differ beyond noise"
+    (out / "report.md").write_text(
+        "\n".join(
+            [
+                "# VolViz reference check",
+                "",
+                f"**{verdict}** (false-alarm rate {result.as_dict()['false_alarm_rate']} for the whole check).",
+                "",
+                f"- image means: Welch t = {result.global_t:.2f}, bound {result.global_threshold:.2f}",
+                f"- {result.tests} block-channel tests (4x4 pixels), Sidak-corrected: |t| bound "
+                f"{result.threshold:.2f}, worst {result.worst_t:.2f}, failing {100 * result.failing_fraction:.2f} %",
+                "",
+                f"{runs} runs per renderer at {spp} samples per pixel; effects {reference.effects.describe()}; "
+                f"Cycles volume bounces {reference.effects.cycles_volume_bounces}, Mitsuba max_depth "
+                f"{reference.effects.mitsuba_max_depth}.",
+                "",
+                f"Time: Cycles {timings['cycles']:.1f} s, Mitsuba {timings['mitsuba']:.1f} s.",
+                "",
+                "![Cycles](cycles.png) ![Mitsuba](mitsuba.png) ![difference x10](difference.png) "
+                "![|t| / threshold](t_score.png)",
+                "",
+            ]
+        )
+    )
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=float))
+    return report
+
+
+def frame_path(pattern: str, frame: int) -> Path:
+    """``#`` runs in the pattern become the zero-padded frame (Blender's convention); else _NNNN is appended."""
+    if "#" in pattern:
+        start = pattern.index("#")
+        end = start
+        while end < len(pattern) and pattern[end] == "#":
+            end += 1
+        return Path(pattern[:start] + str(frame).zfill(end - start) + pattern[end:])
+    path = Path(pattern)
+    return path.with_name(f"{path.stem}_{frame:04d}{path.suffix}")

@@ -1,0 +1,94 @@
+"""Is the difference of two Monte Carlo renders within their noise?
+
+Each renderer renders the same view K times with independent seeds. Two
+Welch t-tests compare them, each at half the false-alarm rate ``alpha``:
+
+* globally: the K per-run image means of one renderer against the other's
+  (powerful against a bias everywhere: a density, unit or phase error);
+* locally: each block of BLOCK x BLOCK pixels and each channel, with a Sidak
+  correction over the blocks, so the whole image raises a false alarm with
+  probability alpha / 2 (finds a difference confined to a region).
+
+Blocks where both renderers have no variance must agree exactly (background
+seen unobstructed). With few runs the t distribution's heavy tails make the
+local test weak; the global one stays sharp.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+FALSE_ALARM_RATE = 0.01
+BLOCK = 4
+
+
+@dataclass(frozen=True)
+class NoiseComparison:
+    passed: bool
+    global_t: float
+    global_threshold: float
+    t: np.ndarray  # (blocks_y, blocks_x, channels) local Welch t statistic
+    threshold: float  # median local |t| threshold
+    failing_fraction: float
+    worst_t: float
+    tests: int
+
+    def as_dict(self) -> dict:
+        return {
+            "passed": self.passed,
+            "global_t": self.global_t,
+            "global_threshold": self.global_threshold,
+            "local_threshold": self.threshold,
+            "local_failing_fraction": self.failing_fraction,
+            "local_worst_t": self.worst_t,
+            "local_tests": self.tests,
+            "false_alarm_rate": FALSE_ALARM_RATE,
+        }
+
+
+def _welch(a: np.ndarray, b: np.ndarray):
+    """(difference of means, standard error, degrees of freedom) over axis 0."""
+    ka, kb = len(a), len(b)
+    var_a, var_b = a.var(axis=0, ddof=1) / ka, b.var(axis=0, ddof=1) / kb
+    se = np.sqrt(var_a + var_b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dof = (var_a + var_b) ** 2 / (var_a**2 / (ka - 1) + var_b**2 / (kb - 1))
+    dof = np.maximum(np.nan_to_num(dof, nan=1.0, posinf=1e9), min(ka, kb) - 1)
+    return a.mean(axis=0) - b.mean(axis=0), se, dof
+
+
+def _blocks(runs: np.ndarray, block: int) -> np.ndarray:
+    k, h, w, c = runs.shape
+    hb, wb = h // block, w // block
+    return runs[:, : hb * block, : wb * block].reshape(k, hb, block, wb, block, c).mean(axis=(2, 4))
+
+
+def compare_within_noise(a_runs, b_runs, alpha: float = FALSE_ALARM_RATE, block: int = BLOCK) -> NoiseComparison:
+    """a_runs, b_runs : (K, height, width, channels) independent renders of the same view (K >= 3)."""
+    a, b = np.asarray(a_runs, np.float64), np.asarray(b_runs, np.float64)
+    # Global: per-run means.
+    diff, se, dof = _welch(a.mean(axis=(1, 2, 3)), b.mean(axis=(1, 2, 3)))
+    global_threshold = float(stats.t.ppf(1.0 - alpha / 4.0, dof))
+    global_t = float(diff / se) if se > 0 else (0.0 if abs(diff) < 1e-9 else float("inf"))
+    global_ok = abs(global_t) <= global_threshold
+    # Local: blocks, Sidak-corrected.
+    diff, se, dof = _welch(_blocks(a, block), _blocks(b, block))
+    noisy = se > 0
+    t = np.where(noisy, diff / np.where(noisy, se, 1.0), 0.0)
+    tests = int(noisy.sum())
+    per_test = 1.0 - (1.0 - alpha / 2.0) ** (1.0 / max(tests, 1))
+    thresholds = stats.t.ppf(1.0 - per_test / 2.0, dof)
+    failing = (noisy & (np.abs(t) > thresholds)) | (~noisy & (np.abs(diff) > 1e-6))
+    return NoiseComparison(
+        passed=bool(global_ok and not failing.any()),
+        global_t=global_t,
+        global_threshold=global_threshold,
+        t=t,
+        threshold=float(np.median(thresholds[noisy])) if tests else float("inf"),
+        failing_fraction=float(failing.mean()),
+        worst_t=float(np.abs(t).max(initial=0.0)),
+        tests=tests,
+    )

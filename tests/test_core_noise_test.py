@@ -1,0 +1,29 @@
+"""The within-noise comparison: false alarms at the stated rate, and real differences caught."""
+
+import numpy as np
+
+from volviz.reference.noise_test import compare_within_noise
+
+
+def _runs(rng, mean, sigma, k=6, shape=(24, 24, 3)):
+    return mean + sigma * rng.standard_normal((k, *shape))
+
+
+def test_two_renders_of_the_same_thing_pass():
+    rng = np.random.default_rng(0)
+    false_alarms = sum(not compare_within_noise(_runs(rng, 0.5, 0.1), _runs(rng, 0.5, 0.05)).passed for _ in range(50))
+    assert false_alarms <= 3  # expected 1 % of 50; 3 or fewer with probability > 0.99
+
+
+def test_a_small_bias_is_caught():
+    rng = np.random.default_rng(1)
+    # 5 % brighter everywhere: a wrong unit factor or density.
+    assert not compare_within_noise(_runs(rng, 0.5, 0.02), _runs(rng, 0.525, 0.02)).passed
+
+
+def test_noise_free_pixels_must_agree_exactly():
+    a = np.ones((4, 8, 8, 3))
+    b = a.copy()
+    assert compare_within_noise(a, b).passed
+    b[:, 0:4, 0:4, 0] = 1.01
+    assert not compare_within_noise(a, b).passed

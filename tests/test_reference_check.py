@@ -1,0 +1,101 @@
+"""Cycles against Mitsuba within Monte Carlo noise, and the check failing when they differ."""
+
+import json
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from volviz.addon import analytic_fields, camera
+
+pytestmark = [pytest.mark.cycles, pytest.mark.mitsuba]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def blend(addon, tmp_path_factory):
+    import bpy
+
+    out = tmp_path_factory.mktemp("check-scene")
+    ops = addon.operators
+    scene = ops.scene_setup.reset_to_empty_scene()
+    field = analytic_fields.gaussian_blobs((24, 24, 24), size=2.0)
+    np.save(out / "blobs.npy", field.data)
+    result = ops.import_grid.import_grid(
+        out / "blobs.npy",
+        out / "blobs.vdb",
+        voxel_size=field.voxel_size[0],
+        origin=field.index_to_world[:3, 3],
+        preset="grey_ramp",
+        collection=scene.collection,
+    )
+    obj = bpy.data.objects[result.object_name]
+    # The full data range: no clamping, so Cycles' post- and Mitsuba's pre-classification agree.
+    obj.volviz.value_min, obj.volviz.value_max = float(field.data.min()), float(field.data.max())
+    obj.volviz.max_extinction = 6.0
+    obj.rotation_euler = (0.3, 0.0, 0.5)  # a rotated object
+    cam = camera.Camera.perspective(camera.look_at((2.6, -3.4, 2.0), (0, 0, 0)), 40, 32, math.radians(35))
+    ops.scene_setup.add_camera(scene, cam)
+    ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
+    path = out / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
+
+
+def _open(blend):
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    return bpy.context.scene
+
+
+def test_cycles_and_mitsuba_agree_within_noise(addon, blend, tmp_path):
+    report = addon.operators.reference_check.run_check(_open(blend), spp=16, runs=4, out_dir=tmp_path)
+    assert report["passed"], report["noise_test"]
+    for name in ("cycles.exr", "mitsuba.exr", "difference.exr", "t_score.png", "report.md"):
+        assert (tmp_path / name).is_file()
+
+
+@pytest.mark.parametrize("factor", [2.0, 0.7])
+def test_the_check_fails_when_the_density_differs(addon, blend, tmp_path, factor):
+    check = addon.operators.reference_check
+    scene = _open(blend)
+    reference = check.reference_scene_of(scene)
+    wrong = type(reference)(
+        reference.volume, check.scaled_extinction(reference.tf, factor), reference.camera, reference.environment
+    )
+    report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path, mitsuba_reference=wrong)
+    assert not report["passed"]
+
+
+def test_check_and_render_from_the_command_line(blend, tmp_path):
+    env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
+
+    def volviz(*args):
+        done = subprocess.run(
+            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
+        )
+        assert done.returncode == 0, done.stderr[-3000:]
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    report = volviz("check", blend, "--spp", "8", "--runs", "3", "--out", tmp_path / "check", "--json")
+    assert report["passed"] and (tmp_path / "check" / "report.md").is_file()
+    frames = volviz(
+        "render",
+        blend,
+        "--engine",
+        "mitsuba",
+        "--frames",
+        "1-2",
+        "--spp",
+        "4",
+        "--out",
+        tmp_path / "frame_##.exr",
+        "--json",
+    )
+    assert [Path(p).name for p in frames["outputs"]["images"]] == ["frame_01.exr", "frame_02.exr"]
+    preview = volviz("render", blend, "--engine", "preview", "--out", tmp_path / "preview.png", "--json")
+    assert Path(preview["outputs"]["images"][0]).is_file()
