@@ -70,7 +70,9 @@ def _lut_image(name: str, tf: TransferFunction):
     return image
 
 
-def build_volume_material(name: str, grid_name: str, tf: TransferFunction, style: str = "scattering"):
+def build_volume_material(
+    name: str, grid_name: str, tf: TransferFunction, style: str = "scattering", anisotropy: float = 0.0
+):
     """A new material (bpy.types.Material) for a volume of ``grid_name``."""
     import bpy
 
@@ -79,7 +81,7 @@ def build_volume_material(name: str, grid_name: str, tf: TransferFunction, style
     material = bpy.data.materials.new(name)
     if material.node_tree is None:  # Blender < 5 makes node trees on request only
         material.use_nodes = True
-    update_volume_material(material, grid_name, tf, style)
+    update_volume_material(material, grid_name, tf, style, anisotropy)
     return material
 
 
@@ -153,8 +155,13 @@ def tf_node_chain(tree, value, tf: TransferFunction, lut_name: str):
     return color_out, scale_node.outputs["Value"]
 
 
-def update_volume_material(material, grid_name: str, tf: TransferFunction, style: str = "scattering") -> None:
-    """Rebuild the node tree from the TF (called whenever the TF changes)."""
+def update_volume_material(
+    material, grid_name: str, tf: TransferFunction, style: str = "scattering", anisotropy: float = 0.0
+) -> None:
+    """Rebuild the node tree from the TF (called whenever the TF changes).
+
+    anisotropy : Henyey-Greenstein g of the scattering (Mitsuba's ``hg`` phase).
+    """
     tree = material.node_tree
     nodes, links = tree.nodes, tree.links
     nodes.clear()
@@ -168,6 +175,7 @@ def update_volume_material(material, grid_name: str, tf: TransferFunction, style
     color_out, sigma_out = tf_node_chain(tree, attribute.outputs["Fac"], tf, f"{material.name} LUT")
     links.new(sigma_out, volume.inputs["Density"])
     volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    volume.inputs["Anisotropy"].default_value = anisotropy
     for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
         volume.inputs[attribute_socket].default_value = ""
     if style == "scattering":

@@ -2,7 +2,7 @@
 
 Defaults that would make a comparison meaningless are pinned: Standard view
 transform, linear 32-bit EXR output, no adaptive sampling, no denoiser, the
-narrowest pixel filter, a fixed seed.
+a one-pixel box filter (Mitsuba's ``box``), a fixed seed.
 """
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ import numpy as np
 
 from ..addon.effects import Effects
 
-# Cycles' smallest pixel filter width (pixels); close to Mitsuba's box filter.
-NARROWEST_FILTER = 0.01
+# A box one pixel wide: each pixel averages its whole footprint, as Mitsuba's
+# ``box`` filter does. (A 0.01 px box samples only the pixel centre: at a
+# silhouette that differs from Mitsuba far beyond the noise.)
+PIXEL_BOX_WIDTH = 1.0
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     cycles.sample_clamp_direct = 0.0
     cycles.sample_clamp_indirect = 0.0
     cycles.pixel_filter_type = "BOX"
-    cycles.filter_width = NARROWEST_FILTER
+    cycles.filter_width = PIXEL_BOX_WIDTH
     scene.render.film_transparent = False
     scene.render.threads_mode = "FIXED" if settings.threads else "AUTO"
     if settings.threads:

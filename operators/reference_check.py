@@ -17,12 +17,12 @@ from ..addon.transfer_function import TransferFunction
 from ..addon.volume import Volume
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
-from ..reference.mitsuba_scene import ReferenceScene
+from ..reference.mitsuba_scene import ReferenceScene, Sun
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
 from .image_files import save_exr, save_png
 from .render_preview import render_object_preview
-from .scene_setup import camera_from_blender
+from .scene_setup import camera_from_blender, suns_of
 from .vdb_files import read_vdb
 from .volume_object import transfer_function_of
 
@@ -57,9 +57,19 @@ def reference_scene_of(scene) -> ReferenceScene:
         )
     if scene.camera is None:
         raise VolVizError("the scene has no camera", element="scene")
+    suns = suns_of(scene)
+    if len(suns) > 1:
+        raise VolVizError(f"the reference check handles one sun, the scene has {len(suns)}", element="scene")
     grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
     placed = Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
-    return ReferenceScene(placed, transfer_function_of(obj.volviz), camera_from_blender(scene), world_color(scene))
+    return ReferenceScene(
+        placed,
+        transfer_function_of(obj.volviz),
+        camera_from_blender(scene),
+        world_color(scene),
+        sun=Sun(*suns[0]) if suns else None,
+        anisotropy=obj.volviz.anisotropy,
+    )
 
 
 def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: ReferenceScene | None = None) -> np.ndarray:
@@ -145,7 +155,8 @@ def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceS
                 "",
                 f"- image means: Welch t = {result.global_t:.2f}, bound {result.global_threshold:.2f}",
                 f"- {result.tests} block-channel tests (4x4 pixels), Sidak-corrected: |t| bound "
-                f"{result.threshold:.2f}, worst {result.worst_t:.2f}, failing {100 * result.failing_fraction:.2f} %",
+                f"{result.threshold:.2f}, worst {result.worst_t:.2f}, failing {100 * result.failing_fraction:.2f} %; "
+                f"{result.unresolved} blocks unresolved (only one renderer's samples varied)",
                 "",
                 f"{runs} runs per renderer at {spp} samples per pixel; effects {reference.effects.describe()}; "
                 f"Cycles volume bounces {reference.effects.cycles_volume_bounces}, Mitsuba max_depth "

@@ -87,3 +87,40 @@ def reset_to_empty_scene():
 
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     return bpy.context.scene
+
+
+def add_sun(scene, direction, irradiance, name: str = "VolViz Sun"):
+    """A sun whose light travels along ``direction`` with ``irradiance`` (r, g, b) W/m^2.
+
+    Its angular size is 0 (a point on the sky), as Mitsuba's directional light."""
+    import bpy
+    from mathutils import Vector
+
+    strength = max(float(c) for c in irradiance)
+    data = bpy.data.lights.new(name, type="SUN")
+    data.energy = strength
+    data.color = tuple(float(c) / strength for c in irradiance) if strength > 0 else (1.0, 1.0, 1.0)
+    data.angle = 0.0
+    obj = bpy.data.objects.new(name, data)
+    # The sun shines along its local -Z.
+    obj.rotation_mode = "QUATERNION"
+    obj.rotation_quaternion = (-Vector(direction)).to_track_quat("Z", "Y")
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def suns_of(scene) -> list:
+    """(direction of travel (3,), irradiance (r, g, b)) of every visible sun."""
+    from mathutils import Vector
+
+    suns = []
+    for obj in scene.objects:
+        if obj.type == "LIGHT" and obj.data.type == "SUN" and not obj.hide_render:
+            direction = np.array(obj.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0)))
+            suns.append(
+                (
+                    tuple(direction / np.linalg.norm(direction)),
+                    tuple(float(c) * obj.data.energy for c in obj.data.color),
+                )
+            )
+    return suns

@@ -87,7 +87,7 @@ def refresh_material(obj) -> TransferFunction | None:
     except VolVizError:
         return None  # e.g. Min >= Max while the user is typing: keep the last good material
     if obj.data.materials and obj.data.materials[0] is not None:
-        update_volume_material(obj.data.materials[0], settings.field_name, tf, settings.style)
+        update_volume_material(obj.data.materials[0], settings.field_name, tf, settings.style, settings.anisotropy)
     return tf
 
 
@@ -99,6 +99,7 @@ def create_volume_object(
     name: str,
     preset: str = "custom",
     style: str = "scattering",
+    anisotropy: float = 0.0,
     statistics=None,
     source=None,
 ):
@@ -115,7 +116,7 @@ def create_volume_object(
         data = bpy.data.volumes.new(name)
         made.append((bpy.data.volumes, data))
         data.filepath = str(Path(vdb_path).resolve())
-        material = build_volume_material(f"{name} TF", grid_name, tf, style)
+        material = build_volume_material(f"{name} TF", grid_name, tf, style, anisotropy)
         made.append((bpy.data.materials, material))
         data.materials.append(material)
         obj = bpy.data.objects.new(name, data)
@@ -125,6 +126,7 @@ def create_volume_object(
             settings.is_volume = True
             settings.field_name = grid_name
             settings.style = style
+            settings.anisotropy = anisotropy
             apply_transfer_function(settings, tf, preset)
             if source is not None:
                 settings.source = str(source)

@@ -15,7 +15,11 @@ Conventions written down once:
   where the TF is linear over each voxel's value span (true for the ramp
   presets inside the value range).
 * Environment: a constant emitter of the world colour times strength,
-  Cycles' world background.
+  Cycles' world background. Sun: Blender's sun Strength is irradiance in
+  W/m^2, as Mitsuba's ``directional`` takes it; the light travels along the
+  sun's local -Z; its angle is set to 0 (a point on the sky) for comparison.
+* Phase: the Principled Volume's Anisotropy is the Henyey-Greenstein g of
+  Mitsuba's ``hg`` phase (same sign convention: g > 0 scatters forward).
 """
 
 from __future__ import annotations
@@ -33,18 +37,32 @@ BLENDER_TO_MITSUBA_CAMERA = np.diag([-1.0, 1.0, -1.0, 1.0])
 
 
 @dataclass(frozen=True)
+class Sun:
+    """A distant light. direction : (3,) the way its light travels (world);
+    irradiance : (r, g, b) W/m^2 on a surface facing it (Blender's sun Strength
+    times its colour; Mitsuba's ``directional`` irradiance: the same unit)."""
+
+    direction: tuple[float, float, float]
+    irradiance: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class ReferenceScene:
-    """What both renderers are asked: one volume, its TF, a camera and a constant environment."""
+    """What both renderers are asked: one volume, its TF and phase, a camera,
+    a constant environment and optionally a sun."""
 
     volume: Volume
     tf: TransferFunction
     camera: Camera
     environment: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    sun: Sun | None = None
+    anisotropy: float = 0.0
 
     @property
     def effects(self) -> Effects:
         albedo = float(np.max([c for _, c in self.tf.color_points]))
-        return Effects.for_medium(albedo=albedo, emission=False, environment=max(self.environment) > 0)
+        lit = max(self.environment) > 0 or (self.sun is not None and max(self.sun.irradiance) > 0)
+        return Effects.for_medium(albedo=albedo, emission=False, environment=lit)
 
 
 def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
@@ -108,7 +126,7 @@ def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0) -> dict:
         "type": "scene",
         "integrator": {"type": "volpath", "max_depth": scene.effects.mitsuba_max_depth},
         "sensor": sensor_dict(scene.camera, spp, seed),
-        "environment": {"type": "constant", "radiance": {"type": "rgb", "value": list(scene.environment)}},
+        **_lights(scene),
         "volume_box": {
             "type": "cube",
             "to_world": cube_to_world,
@@ -118,7 +136,20 @@ def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0) -> dict:
                 "sigma_t": {"type": "gridvolume", "grid": mi.VolumeGrid(sigma), "to_world": grid_to_world},
                 "albedo": {"type": "gridvolume", "grid": mi.VolumeGrid(albedo), "to_world": grid_to_world},
                 "scale": 1.0,
-                "phase": {"type": "isotropic"},
+                "phase": {"type": "hg", "g": float(scene.anisotropy)} if scene.anisotropy else {"type": "isotropic"},
             },
         },
     }
+
+
+def _lights(scene: ReferenceScene) -> dict:
+    lights = {}
+    if max(scene.environment) > 0:
+        lights["environment"] = {"type": "constant", "radiance": {"type": "rgb", "value": list(scene.environment)}}
+    if scene.sun is not None:
+        lights["sun"] = {
+            "type": "directional",
+            "direction": [float(c) for c in scene.sun.direction],
+            "irradiance": {"type": "rgb", "value": [float(c) for c in scene.sun.irradiance]},
+        }
+    return lights

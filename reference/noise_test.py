@@ -10,8 +10,9 @@ Welch t-tests compare them, each at half the false-alarm rate ``alpha``:
   probability alpha / 2 (finds a difference confined to a region).
 
 Blocks where both renderers have no variance must agree exactly (background
-seen unobstructed). With few runs the t distribution's heavy tails make the
-local test weak; the global one stays sharp.
+seen unobstructed); blocks where only one has are reported as unresolved.
+With few runs the t distribution's heavy tails make the local test weak; the
+global one stays sharp.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class NoiseComparison:
     failing_fraction: float
     worst_t: float
     tests: int
+    unresolved: int  # blocks where only one renderer's samples varied (not tested locally)
 
     def as_dict(self) -> dict:
         return {
@@ -75,13 +77,19 @@ def compare_within_noise(a_runs, b_runs, alpha: float = FALSE_ALARM_RATE, block:
     global_t = float(diff / se) if se > 0 else (0.0 if abs(diff) < 1e-9 else float("inf"))
     global_ok = abs(global_t) <= global_threshold
     # Local: blocks, Sidak-corrected.
-    diff, se, dof = _welch(_blocks(a, block), _blocks(b, block))
-    noisy = se > 0
+    blocks_a, blocks_b = _blocks(a, block), _blocks(b, block)
+    diff, se, dof = _welch(blocks_a, blocks_b)
+    spread_a, spread_b = blocks_a.var(axis=0) > 0, blocks_b.var(axis=0) > 0
+    # Only where both renderers' samples vary is the t statistic meaningful: an
+    # estimator that returned the same value K times (rare-event tails, e.g. delta
+    # tracking in a thin medium) says nothing about its own variance.
+    noisy = spread_a & spread_b
+    unresolved = spread_a ^ spread_b
     t = np.where(noisy, diff / np.where(noisy, se, 1.0), 0.0)
     tests = int(noisy.sum())
     per_test = 1.0 - (1.0 - alpha / 2.0) ** (1.0 / max(tests, 1))
     thresholds = stats.t.ppf(1.0 - per_test / 2.0, dof)
-    failing = (noisy & (np.abs(t) > thresholds)) | (~noisy & (np.abs(diff) > 1e-6))
+    failing = (noisy & (np.abs(t) > thresholds)) | (~spread_a & ~spread_b & (np.abs(diff) > 1e-6))
     return NoiseComparison(
         passed=bool(global_ok and not failing.any()),
         global_t=global_t,
@@ -91,4 +99,5 @@ def compare_within_noise(a_runs, b_runs, alpha: float = FALSE_ALARM_RATE, block:
         failing_fraction=float(failing.mean()),
         worst_t=float(np.abs(t).max(initial=0.0)),
         tests=tests,
+        unresolved=int(unresolved.sum()),
     )

@@ -15,11 +15,9 @@ pytestmark = [pytest.mark.cycles, pytest.mark.mitsuba]
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def blend(addon, tmp_path_factory):
+def _make_scene(addon, out, world=(1.0, 1.0, 1.0), sun=None, anisotropy=0.0, max_extinction=6.0):
     import bpy
 
-    out = tmp_path_factory.mktemp("check-scene")
     ops = addon.operators
     scene = ops.scene_setup.reset_to_empty_scene()
     field = analytic_fields.gaussian_blobs((24, 24, 24), size=2.0)
@@ -35,14 +33,33 @@ def blend(addon, tmp_path_factory):
     obj = bpy.data.objects[result.object_name]
     # The full data range: no clamping, so Cycles' post- and Mitsuba's pre-classification agree.
     obj.volviz.value_min, obj.volviz.value_max = float(field.data.min()), float(field.data.max())
-    obj.volviz.max_extinction = 6.0
+    obj.volviz.max_extinction = max_extinction
+    obj.volviz.anisotropy = anisotropy
     obj.rotation_euler = (0.3, 0.0, 0.5)  # a rotated object
     cam = camera.Camera.perspective(camera.look_at((2.6, -3.4, 2.0), (0, 0, 0)), 40, 32, math.radians(35))
     ops.scene_setup.add_camera(scene, cam)
-    ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
+    ops.scene_setup.set_world_color(scene, world, 1.0)
+    if sun is not None:
+        ops.scene_setup.add_sun(scene, *sun)
     path = out / "scene.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
     return path
+
+
+@pytest.fixture(scope="module")
+def blend(addon, tmp_path_factory):
+    return _make_scene(addon, tmp_path_factory.mktemp("check-scene"))
+
+
+# Single, forward scattering (g = 0.8) of a sun behind the volume, no environment.
+SUN = ((0.45, -0.65, -0.3), (3.0, 3.0, 3.0))  # backlit: its light travels towards the camera
+
+
+@pytest.fixture(scope="module")
+def sun_blend(addon, tmp_path_factory):
+    return _make_scene(
+        addon, tmp_path_factory.mktemp("sun-scene"), world=(0.0, 0.0, 0.0), sun=SUN, anisotropy=0.8, max_extinction=10.0
+    )
 
 
 def _open(blend):
@@ -99,3 +116,30 @@ def test_check_and_render_from_the_command_line(blend, tmp_path):
     assert [Path(p).name for p in frames["outputs"]["images"]] == ["frame_01.exr", "frame_02.exr"]
     preview = volviz("render", blend, "--engine", "preview", "--out", tmp_path / "preview.png", "--json")
     assert Path(preview["outputs"]["images"][0]).is_file()
+
+
+def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
+    check = addon.operators.reference_check
+    scene = _open(sun_blend)
+    reference = check.reference_scene_of(scene)
+    assert reference.sun is not None and reference.anisotropy == pytest.approx(0.8)
+    np.testing.assert_allclose(reference.sun.direction, np.array(SUN[0]) / np.linalg.norm(SUN[0]), atol=1e-6)
+    report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path)
+    assert report["passed"], report["noise_test"]
+
+
+@pytest.mark.parametrize("wrong", ["phase flipped", "sun irradiance times pi"])
+def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_path, wrong):
+    from dataclasses import replace
+
+    check = addon.operators.reference_check
+    scene = _open(sun_blend)
+    reference = check.reference_scene_of(scene)
+    if wrong == "phase flipped":
+        question = replace(reference, anisotropy=-reference.anisotropy)
+    else:
+        question = replace(
+            reference, sun=replace(reference.sun, irradiance=tuple(math.pi * c for c in reference.sun.irradiance))
+        )
+    report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path, mitsuba_reference=question)
+    assert not report["passed"]

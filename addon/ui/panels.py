@@ -46,6 +46,8 @@ def draw_volume_settings(layout, obj) -> None:
     box.prop(settings, "preset")
     box.prop(settings, "max_extinction")
     box.prop(settings, "style")
+    if settings.style == "scattering":
+        box.prop(settings, "anisotropy")
     box.prop(settings, "use_bands")
     if settings.use_bands:
         for index, band in enumerate(settings.bands):

@@ -127,6 +127,14 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         ],
         update=_tf_changed,
     )
+    anisotropy: bpy.props.FloatProperty(
+        name="Anisotropy",
+        description="Henyey-Greenstein g of the scattering (0 isotropic, > 0 forward)",
+        min=-0.99,
+        max=0.99,
+        default=0.0,
+        update=_tf_changed,
+    )
     value_min: bpy.props.FloatProperty(
         name="Min", description="Field value mapped to the start of the TF", update=_tf_changed
     )
