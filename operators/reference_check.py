@@ -69,6 +69,7 @@ def reference_scene_of(scene) -> ReferenceScene:
         world_color(scene),
         sun=Sun(*suns[0]) if suns else None,
         anisotropy=obj.volviz.anisotropy,
+        multiple_scattering=obj.volviz.multiple_scattering,
     )
 
 

@@ -57,12 +57,13 @@ class ReferenceScene:
     environment: tuple[float, float, float] = (1.0, 1.0, 1.0)
     sun: Sun | None = None
     anisotropy: float = 0.0
+    multiple_scattering: bool = False
 
     @property
     def effects(self) -> Effects:
         albedo = float(np.max([c for _, c in self.tf.color_points]))
         lit = max(self.environment) > 0 or (self.sun is not None and max(self.sun.irradiance) > 0)
-        return Effects.for_medium(albedo=albedo, emission=False, environment=lit)
+        return Effects.for_medium(albedo=albedo, emission=False, environment=lit, multiple=self.multiple_scattering)
 
 
 def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:

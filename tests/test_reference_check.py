@@ -15,7 +15,9 @@ pytestmark = [pytest.mark.cycles, pytest.mark.mitsuba]
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _make_scene(addon, out, world=(1.0, 1.0, 1.0), sun=None, anisotropy=0.0, max_extinction=6.0):
+def _make_scene(
+    addon, out, world=(1.0, 1.0, 1.0), sun=None, anisotropy=0.0, max_extinction=6.0, albedo=None, multiple=False
+):
     import bpy
 
     ops = addon.operators
@@ -35,6 +37,10 @@ def _make_scene(addon, out, world=(1.0, 1.0, 1.0), sun=None, anisotropy=0.0, max
     obj.volviz.value_min, obj.volviz.value_max = float(field.data.min()), float(field.data.max())
     obj.volviz.max_extinction = max_extinction
     obj.volviz.anisotropy = anisotropy
+    obj.volviz.multiple_scattering = multiple
+    if albedo is not None:
+        for point in obj.volviz.color_points:
+            point.color = (albedo, albedo, albedo)
     obj.rotation_euler = (0.3, 0.0, 0.5)  # a rotated object
     cam = camera.Camera.perspective(camera.look_at((2.6, -3.4, 2.0), (0, 0, 0)), 40, 32, math.radians(35))
     ops.scene_setup.add_camera(scene, cam)
@@ -143,3 +149,21 @@ def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_p
         )
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path, mitsuba_reference=question)
     assert not report["passed"]
+
+
+@pytest.mark.parametrize("case", ["multiple scattering under an environment", "optical depth above 50"])
+def test_more_reference_scenes_agree(addon, tmp_path, case):
+    check = addon.operators.reference_check
+    if case.startswith("multiple"):
+        path = _make_scene(addon, tmp_path, albedo=0.8, multiple=True, max_extinction=12.0)
+    else:
+        path = _make_scene(addon, tmp_path, albedo=0.6, max_extinction=400.0)
+    scene = _open(path)
+    reference = check.reference_scene_of(scene)
+    if case.startswith("multiple"):
+        assert reference.effects.scattering == "multiple" and reference.effects.mitsuba_max_depth == -1
+    else:
+        # The densest ray: sigma_max over about the blob's diameter.
+        assert reference.tf.max_extinction * 0.3 > 50
+    report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "check")
+    assert report["passed"], report["noise_test"]

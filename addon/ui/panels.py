@@ -48,6 +48,7 @@ def draw_volume_settings(layout, obj) -> None:
     box.prop(settings, "style")
     if settings.style == "scattering":
         box.prop(settings, "anisotropy")
+        box.prop(settings, "multiple_scattering")
     box.prop(settings, "use_bands")
     if settings.use_bands:
         for index, band in enumerate(settings.bands):

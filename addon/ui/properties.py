@@ -127,6 +127,11 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         ],
         update=_tf_changed,
     )
+    multiple_scattering: bpy.props.BoolProperty(
+        name="Multiple Scattering",
+        description="Follow light through many scattering events (off: single scattering)",
+        default=False,
+    )
     anisotropy: bpy.props.FloatProperty(
         name="Anisotropy",
         description="Henyey-Greenstein g of the scattering (0 isotropic, > 0 forward)",
