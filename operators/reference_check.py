@@ -99,26 +99,27 @@ def scaled_extinction(tf: TransferFunction, factor: float) -> TransferFunction:
     return replace(tf, extinction_points=tuple((u, s * factor) for u, s in tf.extinction_points))
 
 
-def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceScene | None = None) -> dict:
-    """Render ``runs`` independent Cycles and Mitsuba images, compare within noise, write the report.
+def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceScene | None = None):
+    """The check as a generator: yields (renders done, renders in all) after each render,
+    then returns the report (``StopIteration.value``). Nothing is written until every
+    render is done, so stopping early (a cancelled operator) leaves no partial output.
 
     mitsuba_reference : ask Mitsuba a different question (tests perturb it to see the check fail).
     """
     if runs < 3:
         raise VolVizError("the noise estimate needs at least 3 runs per renderer", element="runs")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     reference = reference_scene_of(scene)
     images = {"cycles": [], "mitsuba": []}
     timings = {"cycles": 0.0, "mitsuba": 0.0}
-    with ProgressBar("check", 2 * runs) as bar:
-        for k in range(runs):
-            for n, engine in enumerate(("cycles", "mitsuba")):
-                t = time.perf_counter()
-                question = mitsuba_reference if engine == "mitsuba" and mitsuba_reference else reference
-                images[engine].append(render_engine(scene, engine, spp, seed=k, reference=question))
-                timings[engine] += time.perf_counter() - t
-                bar.update(2 * k + n + 1)
+    for k in range(runs):
+        for n, engine in enumerate(("cycles", "mitsuba")):
+            t = time.perf_counter()
+            question = mitsuba_reference if engine == "mitsuba" and mitsuba_reference else reference
+            images[engine].append(render_engine(scene, engine, spp, seed=k, reference=question))
+            timings[engine] += time.perf_counter() - t
+            yield 2 * k + n + 1, 2 * runs
+    out.mkdir(parents=True, exist_ok=True)
     result = compare_within_noise(np.array(images["cycles"]), np.array(images["mitsuba"]))
     means = {engine: np.mean(images[engine], axis=0) for engine in images}
     for engine, mean in means.items():
@@ -173,6 +174,92 @@ def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceS
     )
     (out / "report.json").write_text(json.dumps(report, indent=2, default=float))
     return report
+
+
+def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceScene | None = None) -> dict:
+    """Render ``runs`` independent Cycles and Mitsuba images, compare within noise, write the
+    report (a progress bar on stderr). See ``check_steps``."""
+    steps = check_steps(scene, spp, runs, out_dir, mitsuba_reference)
+    with ProgressBar("check", 2 * runs) as bar:
+        while True:
+            try:
+                done, _total = next(steps)
+            except StopIteration as finished:
+                return finished.value
+            bar.update(done)
+
+
+class VOLVIZ_OT_reference_check(bpy.types.Operator):
+    """Render the current frame with Cycles and Mitsuba several times and test that they agree
+    within noise (Esc cancels)"""
+
+    bl_idname = "volviz.reference_check"
+    bl_label = "Check Against Mitsuba"
+    spp: bpy.props.IntProperty(name="Samples", description="Samples per pixel of each render", min=1, default=32)
+    runs: bpy.props.IntProperty(name="Runs", description="Independent renders per renderer", min=3, default=4)
+    directory: bpy.props.StringProperty(
+        name="Output", description="Folder for the images and the report", subtype="DIR_PATH", default="//volviz_check"
+    )
+
+    def _start(self, context):
+        self._steps = check_steps(context.scene, self.spp, self.runs, bpy.path.abspath(self.directory))
+
+    def _finish(self, report):
+        verdict = "agree within noise" if report["passed"] else "DIFFER beyond noise"
+        self.report(
+            {"INFO" if report["passed"] else "WARNING"},
+            f"Cycles and Mitsuba {verdict}; see {report['outputs']['report.md']}",
+        )
+
+    def execute(self, context):
+        try:
+            self._start(context)
+            while True:
+                next(self._steps)
+        except StopIteration as finished:
+            self._finish(finished.value)
+            return {"FINISHED"}
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+
+    def invoke(self, context, event):
+        try:
+            self._start(context)
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        context.window_manager.progress_begin(0, 2 * self.runs)
+        self._timer = context.window_manager.event_timer_add(0.05, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _stop(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._stop(context)
+            self.report({"INFO"}, "Reference check cancelled; nothing written")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            done, _total = next(self._steps)  # one render per tick: Blender stays responsive in between
+            context.window_manager.progress_update(done)
+        except StopIteration as finished:
+            self._stop(context)
+            self._finish(finished.value)
+            return {"FINISHED"}
+        except VolVizError as err:
+            self._stop(context)
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"RUNNING_MODAL"}
+
+
+classes = (VOLVIZ_OT_reference_check,)
 
 
 def frame_path(pattern: str, frame: int) -> Path:

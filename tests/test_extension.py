@@ -10,8 +10,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MODULE = "bl_ext.user_default.volviz"
-OPERATORS = ("VOLVIZ_OT_import_grid", "VOLVIZ_OT_render_preview")
-PANELS = ("VOLVIZ_PT_volume",)
+OPERATORS = ("VOLVIZ_OT_import_grid", "VOLVIZ_OT_render_preview", "VOLVIZ_OT_reference_check", "VOLVIZ_OT_tf_load")
+PANELS = ("VOLVIZ_PT_volume", "VOLVIZ_PT_volume_data")
 
 
 def test_zip_holds_the_extension_and_its_wheels_only(extension_zip):

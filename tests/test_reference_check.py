@@ -167,3 +167,19 @@ def test_more_reference_scenes_agree(addon, tmp_path, case):
         assert reference.tf.max_extinction * 0.3 > 50
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "check")
     assert report["passed"], report["noise_test"]
+
+
+def test_the_check_operator_runs_on_the_current_frame(addon, blend, tmp_path):
+    import bpy
+
+    _open(blend)
+    result = bpy.ops.volviz.reference_check(spp=8, runs=3, directory=str(tmp_path / "ui"))
+    assert result == {"FINISHED"}
+    assert json.loads((tmp_path / "ui" / "report.json").read_text())["runs"] == 3
+
+
+def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
+    steps = addon.operators.reference_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
+    assert next(steps) == (1, 6)
+    steps.close()  # what a cancelled operator does
+    assert not (tmp_path / "stopped").exists()

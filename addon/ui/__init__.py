@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import bpy
 
-from ...operators import command_line, import_grid, render_preview, transfer_function_ops
+from ...operators import command_line, import_grid, reference_check, render_preview, transfer_function_ops
 from . import panels, properties, viewport_draw
 
 # Modules whose ``classes`` are registered, in order (property groups first).
-CLASS_MODULES = (properties, import_grid, transfer_function_ops, render_preview, panels)
+CLASS_MODULES = (properties, import_grid, transfer_function_ops, render_preview, reference_check, panels)
 
 _cli_handle = None
 

@@ -107,6 +107,7 @@ def draw_volume_settings(layout, obj) -> None:
             text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"
         )
     box.operator("volviz.render_preview", icon="RENDER_STILL")
+    layout.operator("volviz.reference_check", icon="CHECKMARK")
 
 
 class VOLVIZ_PT_volume(bpy.types.Panel):
