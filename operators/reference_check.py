@@ -4,6 +4,7 @@ check that Cycles and Mitsuba agree within their Monte Carlo noise."""
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -17,16 +18,21 @@ from ..addon.transfer_function import TransferFunction
 from ..addon.volume import Volume
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
-from ..reference.mitsuba_scene import ReferenceScene, Sun
+from ..reference.mitsuba_scene import PointLight, ReferenceScene, Sun
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
 from .image_files import save_exr, save_png
 from .render_preview import render_object_preview
-from .scene_setup import camera_from_blender, suns_of
+from .scene_setup import camera_from_blender, point_lights_of, suns_of
 from .vdb_files import read_vdb
 from .volume_object import transfer_function_of
 
 ENGINES = ("cycles", "mitsuba", "preview")
+# A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
+# in Cycles: measured by the reference check, which tells it from the other
+# reading found in the wild, P / (4 pi^2), by the factor pi (Cycles was pi times
+# brighter than Mitsuba with that one; tests/test_reference_check.py).
+POINT_POWER_TO_INTENSITY = 4.0 * math.pi
 
 
 def volviz_objects(scene) -> list:
@@ -70,6 +76,7 @@ def reference_scene_of(scene) -> ReferenceScene:
         sun=Sun(*suns[0]) if suns else None,
         anisotropy=obj.volviz.anisotropy,
         multiple_scattering=obj.volviz.multiple_scattering,
+        points=tuple(PointLight(*light) for light in point_lights_of(scene, POINT_POWER_TO_INTENSITY)),
     )
 
 

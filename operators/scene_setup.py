@@ -124,3 +124,27 @@ def suns_of(scene) -> list:
                 )
             )
     return suns
+
+
+def add_point_light(scene, position, power: float, color=(1.0, 1.0, 1.0), name: str = "VolViz Point"):
+    """A point light of ``power`` watts (radius 0: a true point, as Mitsuba's)."""
+    import bpy
+
+    data = bpy.data.lights.new(name, type="POINT")
+    data.energy = float(power)
+    data.color = tuple(float(c) for c in color)
+    data.shadow_soft_size = 0.0
+    obj = bpy.data.objects.new(name, data)
+    obj.location = tuple(float(c) for c in position)
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def point_lights_of(scene, power_to_intensity: float) -> list:
+    """(position (3,), intensity (r, g, b) W/sr) of every visible point light."""
+    lights = []
+    for obj in scene.objects:
+        if obj.type == "LIGHT" and obj.data.type == "POINT" and not obj.hide_render:
+            intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
+            lights.append((tuple(obj.matrix_world.translation), intensity))
+    return lights

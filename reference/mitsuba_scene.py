@@ -47,6 +47,16 @@ class Sun:
 
 
 @dataclass(frozen=True)
+class PointLight:
+    """A point light. position : (3,) world; intensity : (r, g, b) radiant intensity
+    in W/sr (Mitsuba's ``point``). From Blender: Power P (W) times colour over
+    4 pi (operators.reference_check.POINT_POWER_TO_INTENSITY, measured against Cycles)."""
+
+    position: tuple[float, float, float]
+    intensity: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class ReferenceScene:
     """What both renderers are asked: one volume, its TF and phase, a camera,
     a constant environment and optionally a sun."""
@@ -58,11 +68,16 @@ class ReferenceScene:
     sun: Sun | None = None
     anisotropy: float = 0.0
     multiple_scattering: bool = False
+    points: tuple = ()
 
     @property
     def effects(self) -> Effects:
         albedo = float(np.max([c for _, c in self.tf.color_points]))
-        lit = max(self.environment) > 0 or (self.sun is not None and max(self.sun.irradiance) > 0)
+        lit = (
+            max(self.environment) > 0
+            or (self.sun is not None and max(self.sun.irradiance) > 0)
+            or any(max(p.intensity) > 0 for p in self.points)
+        )
         return Effects.for_medium(albedo=albedo, emission=False, environment=lit, multiple=self.multiple_scattering)
 
 
@@ -152,5 +167,11 @@ def _lights(scene: ReferenceScene) -> dict:
             "type": "directional",
             "direction": [float(c) for c in scene.sun.direction],
             "irradiance": {"type": "rgb", "value": [float(c) for c in scene.sun.irradiance]},
+        }
+    for k, point in enumerate(scene.points):
+        lights[f"point_{k}"] = {
+            "type": "point",
+            "position": [float(c) for c in point.position],
+            "intensity": {"type": "rgb", "value": [float(c) for c in point.intensity]},
         }
     return lights

@@ -16,7 +16,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _make_scene(
-    addon, out, world=(1.0, 1.0, 1.0), sun=None, anisotropy=0.0, max_extinction=6.0, albedo=None, multiple=False
+    addon,
+    out,
+    world=(1.0, 1.0, 1.0),
+    sun=None,
+    anisotropy=0.0,
+    max_extinction=6.0,
+    albedo=None,
+    multiple=False,
+    point_light=None,
 ):
     import bpy
 
@@ -47,6 +55,8 @@ def _make_scene(
     ops.scene_setup.set_world_color(scene, world, 1.0)
     if sun is not None:
         ops.scene_setup.add_sun(scene, *sun)
+    if point_light is not None:
+        ops.scene_setup.add_point_light(scene, *point_light)
     path = out / "scene.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
     return path
@@ -183,3 +193,22 @@ def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
     assert next(steps) == (1, 6)
     steps.close()  # what a cancelled operator does
     assert not (tmp_path / "stopped").exists()
+
+
+POINT = ((1.2, -1.5, 1.0), 40.0)  # 40 W, in front of the volume on the camera's side
+
+
+def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
+    from dataclasses import replace
+
+    check = addon.operators.reference_check
+    scene = _open(
+        _make_scene(addon, tmp_path, world=(0.0, 0.0, 0.0), point_light=POINT, albedo=0.9, max_extinction=10.0)
+    )
+    reference = check.reference_scene_of(scene)
+    (light,) = reference.points
+    np.testing.assert_allclose(light.intensity, [40.0 / check.POINT_POWER_TO_INTENSITY] * 3, rtol=1e-6)
+    assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
+    # The other reading of a Blender watt found in the wild, P / (4 pi^2), is pi times darker: reported.
+    wrong = replace(reference, points=(replace(light, intensity=tuple(c / math.pi for c in light.intensity)),))
+    assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
