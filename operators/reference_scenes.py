@@ -1,0 +1,83 @@
+"""The reference scenes: small VolViz scenes on which Cycles and Mitsuba must agree
+within noise (used by the tests and by benchmarks/reference_benchmark.py)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..addon.analytic_fields import gaussian_blobs
+from ..addon.camera import Camera, look_at
+from . import scene_setup
+from .import_grid import import_grid
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A rotated 24^3 Gaussian-blob volume, grey TF over the full data range (so
+    Cycles' post- and Mitsuba's pre-classification agree), seen by a 40x32 camera."""
+
+    world: tuple = (1.0, 1.0, 1.0)
+    sun: tuple | None = None  # (direction of travel, irradiance rgb)
+    point_light: tuple | None = None  # (position, power W)
+    anisotropy: float = 0.0
+    max_extinction: float = 6.0
+    albedo: float | None = None  # None: the grey preset's white
+    multiple: bool = False
+    resolution: tuple = field(default=(40, 32))
+
+
+SCENES = {
+    "environment": SceneSpec(),
+    "sun_forward_g0.8": SceneSpec(
+        world=(0.0, 0.0, 0.0), sun=((0.45, -0.65, -0.3), (3.0, 3.0, 3.0)), anisotropy=0.8, max_extinction=10.0
+    ),
+    "multiple_scattering": SceneSpec(albedo=0.8, multiple=True, max_extinction=12.0),
+    "dense_tau_above_50": SceneSpec(albedo=0.6, max_extinction=400.0),
+    "point_light_40W": SceneSpec(
+        world=(0.0, 0.0, 0.0), point_light=((1.2, -1.5, 1.0), 40.0), albedo=0.9, max_extinction=10.0
+    ),
+}
+
+
+def build_scene(spec: SceneSpec, out_dir) -> Path:
+    """Make the scene from factory startup and save it as ``out_dir/scene.blend``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scene = scene_setup.reset_to_empty_scene()
+    blobs = gaussian_blobs((24, 24, 24), size=2.0)
+    np.save(out / "blobs.npy", blobs.data)
+    result = import_grid(
+        out / "blobs.npy",
+        out / "blobs.vdb",
+        voxel_size=blobs.voxel_size[0],
+        origin=blobs.index_to_world[:3, 3],
+        preset="grey_ramp",
+        collection=scene.collection,
+    )
+    obj = bpy.data.objects[result.object_name]
+    settings = obj.volviz
+    settings.value_min, settings.value_max = float(blobs.data.min()), float(blobs.data.max())
+    settings.max_extinction = spec.max_extinction
+    settings.anisotropy = spec.anisotropy
+    settings.multiple_scattering = spec.multiple
+    if spec.albedo is not None:
+        for point in settings.color_points:
+            point.color = (spec.albedo,) * 3
+    obj.rotation_euler = (0.3, 0.0, 0.5)  # a rotated object
+    width, height = spec.resolution
+    scene_setup.add_camera(
+        scene, Camera.perspective(look_at((2.6, -3.4, 2.0), (0, 0, 0)), width, height, math.radians(35))
+    )
+    scene_setup.set_world_color(scene, spec.world, 1.0)
+    if spec.sun is not None:
+        scene_setup.add_sun(scene, *spec.sun)
+    if spec.point_light is not None:
+        scene_setup.add_point_light(scene, *spec.point_light)
+    path = (out / "scene.blend").resolve()
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
