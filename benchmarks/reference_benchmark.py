@@ -5,8 +5,8 @@
 For each scene of operators/reference_scenes.py: a reference image (the mean
 of both renderers at 256 samples per pixel, which agree within noise), then
 each renderer at 4, 16 and 64 samples per pixel: wall time (minimum of 2 runs)
-and RMSE against the reference. The time to reach the target RMSE is read off
-the fitted RMSE ~ a * time^-1/2 line. Prints a markdown table.
+and RMSE against the reference. The samples needed follow RMSE = k / sqrt(spp),
+their time the fitted fixed + per-sample cost. Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main() -> None:
         f"Time to reach RMSE {args.target} (linear radiance, 40x32), {os.cpu_count()} cores; "
         f"reference: mean of both renderers at {REFERENCE_SPP} spp.",
         "",
-        "| scene | renderer | RMSE at 4 / 16 / 64 spp | s at 64 spp | s to reach target | Mitsuba / Cycles |",
+        "| scene | renderer | RMSE at 4 / 16 / 64 spp | s at 64 spp | to reach the target | Mitsuba / Cycles time |",
         "|---|---|---|---|---|---|",
     ]
     for name, spec in scenes.SCENES.items():
@@ -64,15 +64,18 @@ def main() -> None:
                     walls.append(time.perf_counter() - t)
                 seconds.append(min(walls))
                 rmse.append(float(np.sqrt(np.mean((image - reference) ** 2))))
-            # RMSE = a / sqrt(time - fixed): fit a on the samples, with the fixed cost at the smallest spp.
-            fixed = max(0.0, seconds[0] - (seconds[-1] - seconds[0]) * SPP[0] / (SPP[-1] - SPP[0]))
-            a = np.median([r * np.sqrt(max(s - fixed, 1e-6)) for r, s in zip(rmse, seconds, strict=True)])
-            reach[engine] = fixed + (a / args.target) ** 2
+            # Model: time = fixed + per_sample * spp (scene sync is the fixed part), and
+            # RMSE = k / sqrt(spp) (Monte Carlo); the spp that reaches the target, then its time.
+            per_sample = max(0.0, (seconds[-1] - seconds[0]) / (SPP[-1] - SPP[0]))
+            fixed = max(0.0, seconds[0] - per_sample * SPP[0])
+            k = float(np.median([r * np.sqrt(n) for r, n in zip(rmse, SPP, strict=True)]))
+            needed = (k / args.target) ** 2
+            reach[engine] = fixed + per_sample * needed
+            ratio = f"{reach['mitsuba'] / reach['cycles']:.2f}" if engine == "mitsuba" else ""
             lines.append(
                 f"| {name} | {engine} | {' / '.join(f'{r:.4f}' for r in rmse)} | {seconds[-1]:.2f} | "
-                f"{reach[engine]:.1f} | |"
+                f"{needed:.0f} spp, {reach[engine]:.1f} s | {ratio} |"
             )
-        lines[-1] = lines[-1][:-2] + f"{reach['mitsuba'] / reach['cycles']:.2f} |"
     table = "\n".join(lines)
     print(table)
     (out / "reference_benchmark.md").write_text(table + "\n")
