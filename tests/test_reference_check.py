@@ -137,3 +137,19 @@ def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
     # The other reading of a Blender watt found in the wild, P / (4 pi^2), is pi times darker: reported.
     wrong = replace(reference, points=(replace(light, intensity=tuple(c / math.pi for c in light.intensity)),))
     assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
+
+
+def test_the_check_operator_runs_on_the_current_frame(addon, blend, tmp_path):
+    import bpy
+
+    _open(blend)
+    result = bpy.ops.volviz.reference_check(spp=8, runs=3, directory=str(tmp_path / "ui"))
+    assert result == {"FINISHED"}
+    assert json.loads((tmp_path / "ui" / "report.json").read_text())["runs"] == 3
+
+
+def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
+    steps = addon.operators.reference_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
+    assert next(steps) == (1, 6)
+    steps.close()  # what a cancelled operator does
+    assert not (tmp_path / "stopped").exists()
