@@ -91,7 +91,7 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     for name, value in defines:
         info.define(name, value)
     info.vertex_source(_source("raymarch_vert.glsl"))
-    info.fragment_source(_source("raymarch_frag.glsl"))
+    info.fragment_source(_source("transfer_function_lib.glsl") + _source("raymarch_frag.glsl"))
     shader = gpu.shader.create_from_info(info)
     _shader_cache[defines] = shader
     return shader

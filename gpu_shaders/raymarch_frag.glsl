@@ -31,16 +31,12 @@ float safe_component(float x)
 
 float normalised(float value)
 {
-#ifdef LOG_SCALE
-  value = log(max(value, LOG_FLOOR)) * 0.43429448190325176; /* log10 */
-#endif
-  return clamp((value - params.value_step.x) * params.value_step.y, 0.0, 1.0);
+  return tf_normalised(value, params.value_step.xy);
 }
 
 vec4 classify(float value)
 {
-  float u = normalised(value);
-  return textureLod(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE), 0.0);
+  return tf_lookup(normalised(value));
 }
 
 float sample_volume(vec3 p)
@@ -188,10 +184,10 @@ void main()
       brick_exit = t_out;
     }
 #endif
-    float value = sample_volume(p);
 #if defined(MODE_COMPOSITE) && defined(PRE_INTEGRATION)
     if (seg > 0.999 * ds) {
-      /* A full step: the table integrates the TF between the values at its ends. */
+      /* A full step: the table integrates the TF between the values at its ends
+       * (read there; the midpoint is not sampled). */
       if (!front_valid) {
         u_front = normalised(sample_volume(origin + t * dir));
       }
@@ -205,13 +201,16 @@ void main()
     }
     else {
       /* A shortened first or last step: the midpoint rule, as without pre-integration. */
-      vec4 tf = classify(value);
+      vec4 tf = classify(sample_volume(p));
       float alpha = opacity_of(tf.a * seg * world_per_tex);
       radiance += transmittance * alpha * tf.rgb;
       transmittance *= 1.0 - alpha;
       front_valid = false;
     }
-#elif defined(MODE_COMPOSITE)
+#else
+    float value = sample_volume(p);
+#endif
+#if defined(MODE_COMPOSITE) && !defined(PRE_INTEGRATION)
 #  ifdef PRE_CLASSIFICATION
     vec4 tf = texture(classified_tex, p); /* colour and extinction interpolated */
 #  else

@@ -2,11 +2,6 @@
  * drawn with the slice opacity (premultiplied). */
 void main()
 {
-  float value = texture(volume_tex, tex_pos).r;
-#ifdef LOG_SCALE
-  value = log(max(value, LOG_FLOOR)) * 0.43429448190325176;
-#endif
-  float u = clamp((value - slice_params.x) * slice_params.y, 0.0, 1.0);
-  vec3 color = texture(tf_lut, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE)).rgb;
-  frag_color = vec4(color * slice_params.z, slice_params.z);
+  float u = tf_normalised(texture(volume_tex, tex_pos).r, slice_params.xy);
+  frag_color = vec4(tf_lookup(u).rgb * slice_params.z, slice_params.z);
 }

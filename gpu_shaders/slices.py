@@ -34,7 +34,7 @@ def slice_shader(log_scale: bool):
     if log_scale:
         info.define("LOG_SCALE", "1")
     info.vertex_source(_source("slice_vert.glsl"))
-    info.fragment_source(_source("slice_frag.glsl"))
+    info.fragment_source(_source("transfer_function_lib.glsl") + _source("slice_frag.glsl"))
     shader = gpu.shader.create_from_info(info)
     _shaders[log_scale] = shader
     return shader
