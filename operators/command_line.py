@@ -143,16 +143,15 @@ def _camera_for(volume, args):
         return frame_points(corners, args.width, args.height, direction=args.view, fov_x=math.radians(args.fov))
     centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
     target = _vector(args.target, "--target") if args.target else tuple(centre)
+    radius = float(np.linalg.norm(corners - centre, axis=1).max())
     if args.eye:
         eye = _vector(args.eye, "--eye")
     else:
-        radius = float(np.linalg.norm(corners - centre, axis=1).max())
         direction = np.asarray(args.view) / np.linalg.norm(args.view)
         eye = tuple(np.asarray(target) + 3.0 * radius * direction)
     up = _vector(args.up, "--up")
     c2w = look_at(eye, target, up)
     distance = float(np.linalg.norm(np.subtract(eye, target)))
-    radius = float(np.linalg.norm(corners - centre, axis=1).max())
     clip = (max(1e-4, (distance - radius) * 0.5), (distance + radius) * 2.0 + 1.0)
     if args.ortho is not None:
         return Camera.orthographic(c2w, args.width, args.height, args.ortho, *clip)

@@ -10,7 +10,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..addon.errors import VolVizError
 from ..addon.transfer_function import TransferFunction
-from .volume_object import apply_transfer_function, bulk_edit, refresh_material, transfer_function_of
+from .volume_object import apply_transfer_function, bulk_edit, label_preset, refresh_material, transfer_function_of
 
 COLLECTIONS = [
     ("color_points", "Colour", "A colour control point"),
@@ -55,7 +55,7 @@ class VOLVIZ_OT_tf_add(_ActiveVolume, bpy.types.Operator):
                     item.color = tuple(tf.color_at(item.position))
                 elif tf is not None:
                     item.extinction = float(tf.extinction_at(item.position) / max(settings.max_extinction, 1e-30))
-            settings["preset"] = len(settings.bl_rna.properties["preset"].enum_items) - 1
+            label_preset(settings)
         refresh_material(obj)
         return {"FINISHED"}
 

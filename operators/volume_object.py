@@ -72,9 +72,14 @@ def apply_transfer_function(settings, tf: TransferFunction, preset: str = "custo
         settings.max_extinction = sigma_max
         settings.use_bands = False
         _fill_points(settings, tf.color_points, [(u, s / sigma_max) for u, s in tf.extinction_points])
-        settings["preset"] = (
-            list(tfm.PRESET_POINTS).index(preset) if preset in tfm.PRESET_POINTS else len(tfm.PRESET_POINTS)
-        )  # set without running the preset callback
+        label_preset(settings, preset)
+
+
+def label_preset(settings, preset: str = "custom") -> None:
+    """Show ``preset`` (or Custom) in the panel without running the preset callback,
+    which would overwrite the points."""
+    names = list(tfm.PRESET_POINTS)
+    settings["preset"] = names.index(preset) if preset in names else len(names)  # Custom follows the presets
 
 
 def refresh_material(obj) -> TransferFunction | None:

@@ -63,17 +63,18 @@ def _scene_depth(region):
     return raymarch.depth_texture_from(np.array(depth, dtype=np.float32).reshape(region.height, region.width))
 
 
-def draw_items(objects, interactive: bool):
-    """(resources, object_to_world, settings) for each drawable object: what both
-    the viewport and offscreen renders hand to ``raymarch.draw_volumes``."""
-    items = []
+def _drawable(objects, interactive: bool):
+    """(object, (resources, object_to_world, settings)) for each object whose volume loads."""
     for obj in objects:
         resources = preview_cache.resources_for(obj)
         if resources is not None:
-            items.append(
-                (resources, np.array(obj.matrix_world), preview_settings_of(obj, resources.volume, interactive))
-            )
-    return items
+            yield obj, (resources, np.array(obj.matrix_world), preview_settings_of(obj, resources.volume, interactive))
+
+
+def draw_items(objects, interactive: bool):
+    """(resources, object_to_world, settings) for each drawable object: what both
+    the viewport and offscreen renders hand to ``raymarch.draw_volumes``."""
+    return [item for _, item in _drawable(objects, interactive)]
 
 
 def draw_volumes() -> None:
@@ -85,16 +86,15 @@ def draw_volumes() -> None:
     rv3d = context.region_data
     view = np.array(rv3d.view_matrix)
     projection = np.array(rv3d.window_matrix)
-    items = draw_items(objects, _view_is_moving(view))
-    if not items:
+    drawable = list(_drawable(objects, _view_is_moving(view)))
+    if not drawable:
         return
     depth = _scene_depth(context.region) if any(obj.volviz.use_scene_depth for obj in objects) else None
-    raymarch.draw_volumes(items, view, projection, depth)
-    for obj in objects:
+    raymarch.draw_volumes([item for _, item in drawable], view, projection, depth)
+    for obj, (resources, object_to_world, _settings) in drawable:
         slice_settings = slice_settings_of(obj)
-        resources = preview_cache.resources_for(obj) if slice_settings else None
-        if resources is not None:
-            slices.draw_slices(resources, np.array(obj.matrix_world), view, projection, slice_settings)
+        if slice_settings is not None:
+            slices.draw_slices(resources, object_to_world, view, projection, slice_settings)
 
 
 def register_draw_handler():
