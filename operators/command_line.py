@@ -18,9 +18,11 @@ import numpy as np
 
 from ..addon.errors import VolVizError
 from ..addon.preview_settings import PREVIEW_MODES
+from ..addon.sph_kernels import KERNELS
 from ..addon.transfer_function import PRESET_POINTS
 
 PRESETS = tuple(PRESET_POINTS)
+KERNEL_NAMES = tuple(KERNELS)
 
 
 def _read_options(args) -> dict:
@@ -312,6 +314,66 @@ def _add_input(parser):
     raw.add_argument("--header-bytes", type=int, default=0)
 
 
+def cmd_resample_sph(args) -> dict:
+    from ..addon.particle_readers.columns import parse_columns
+    from ..addon.sph_deposit import DepositSettings
+    from ..addon.sph_grid import parse_bounds
+    from .import_particles import ParticleSource, finish_import, particle_steps, run_with_progress
+
+    if (args.resolution is None) == (args.voxel_size is None):
+        if args.voxel_size is None:
+            args.resolution = 128
+        else:
+            raise VolVizError("give --resolution or --voxel-size, not both", element="command line")
+    fields = tuple(f.strip() for f in args.fields.split(",") if f.strip())
+    source = ParticleSource(
+        str(args.input),
+        args.format,
+        parse_columns(args.columns),
+        args.part_type,
+        args.smoothing,
+        args.neighbours,
+    )
+    settings = DepositSettings(
+        kernel=args.kernel,
+        normalize=args.normalize,
+        level_h=args.level_h if args.level_h > 0 else float("inf"),
+        subsamples=args.subsamples,
+        min_weight=args.min_weight,
+    )
+    steps = particle_steps(
+        source,
+        fields=fields,
+        settings=settings,
+        resolution=args.resolution,
+        voxel_size=args.voxel_size,
+        bounds=parse_bounds(args.bounds) if args.bounds else None,
+        backend=args.backend,
+    )
+    result = run_with_progress(steps)
+    result = finish_import(result, args.input, args.out, source, settings, None, False, "grey_ramp")
+    report = result.report.as_dict()
+    for note in report["notes"]:
+        print(f"note: {note}", file=sys.stderr)
+    print(
+        f"mass on grid / total - 1 = {report['mass_error']:.3g}; {report['particles_outside']} particles outside",
+        file=sys.stderr,
+    )
+    return {
+        "command": "resample-sph",
+        "inputs": {"file": str(args.input), "fields": list(fields), "kernel": args.kernel, "backend": args.backend},
+        "outputs": {"vdb": str(result.vdb_path)},
+        "grid": {
+            "origin": list(result.grid.origin),
+            "voxel_size": list(result.grid.spacing),
+            "shape": list(result.grid.shape),
+        },
+        "grids": [v.stats().as_dict() for v in result.volumes],
+        "report": report,
+        "timings": result.timings,
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="volviz", description="VolViz: scientific volumes in Blender")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -391,6 +453,37 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--out", default="out/check")
     _add_json(check)
     check.set_defaults(func=cmd_check)
+
+    sph = sub.add_parser("resample-sph", help="resample SPH particles to an OpenVDB volume (GPU pass or CPU)")
+    sph.add_argument(
+        "input", type=Path, help="a particle file: .csv/.tsv, .npz, .hdf5 (SWIFT, Gadget), .vtu/.vtk/.vtp, .ply"
+    )
+    sph.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
+    sph.add_argument("--format", default=None, help="particle format (default: from the extension)")
+    size = sph.add_mutually_exclusive_group()
+    size.add_argument("--resolution", type=int, default=None, help="voxels along the longest side (default 128)")
+    size.add_argument(
+        "--voxel-size", type=float, nargs="+", default=None, metavar="S", help="voxel size (1 or 3 values)"
+    )
+    sph.add_argument("--columns", default=None, help="role=NAME,...: x, y, z, position, mass, h, density")
+    sph.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1 (default: every particle's whole support)")
+    sph.add_argument("--kernel", default="cubic", choices=sorted(KERNEL_NAMES))
+    sph.add_argument("--fields", default="density", help="comma-separated fields (default: density)")
+    sph.add_argument("--normalize", action="store_true", help="Shepard-normalise the fields other than density")
+    sph.add_argument("--min-weight", type=float, default=0.05, help="Shepard weight below which a voxel is empty")
+    sph.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
+    sph.add_argument("--part-type", type=int, default=0, help="HDF5 snapshots: the PartType group (default 0, gas)")
+    sph.add_argument("--smoothing", default="knn", choices=("knn", "eta"), help="how to estimate missing h")
+    sph.add_argument("--neighbours", type=int, default=32, help="neighbours for estimated h (default 32)")
+    sph.add_argument(
+        "--level-h",
+        type=float,
+        default=2.0,
+        help="h in voxels above which particles deposit on coarser grids (0: never; default 2)",
+    )
+    sph.add_argument("--subsamples", type=int, default=2, help="most sub-points per axis for particles below a voxel")
+    _add_json(sph)
+    sph.set_defaults(func=cmd_resample_sph)
 
     demo = sub.add_parser("demo", help="the end-to-end slice: import, preview, Cycles, Mitsuba, report")
     demo.add_argument("--out", default="out/demo")

@@ -8,11 +8,26 @@ from __future__ import annotations
 
 import bpy
 
-from ...operators import command_line, import_grid, reference_check, render_preview, transfer_function_ops
+from ...operators import (
+    command_line,
+    import_grid,
+    import_particles,
+    reference_check,
+    render_preview,
+    transfer_function_ops,
+)
 from . import panels, properties, viewport_draw
 
 # Modules whose ``classes`` are registered, in order (property groups first).
-CLASS_MODULES = (properties, import_grid, transfer_function_ops, render_preview, reference_check, panels)
+CLASS_MODULES = (
+    properties,
+    import_grid,
+    import_particles,
+    transfer_function_ops,
+    render_preview,
+    reference_check,
+    panels,
+)
 
 _cli_handle = None
 
@@ -27,6 +42,7 @@ def register():
         bpy.utils.register_class(cls)
     properties.register_properties()
     bpy.types.TOPBAR_MT_file_import.append(import_grid.menu_import)
+    bpy.types.TOPBAR_MT_file_import.append(import_particles.menu_import)
     viewport_draw.register_draw_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
 
@@ -37,6 +53,7 @@ def unregister():
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     viewport_draw.unregister_draw_handler()
+    bpy.types.TOPBAR_MT_file_import.remove(import_particles.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_grid.menu_import)
     properties.unregister_properties()
     for cls in reversed(_classes()):

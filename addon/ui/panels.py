@@ -34,6 +34,10 @@ def draw_volume_settings(layout, obj) -> None:
         col.label(text=settings.histogram)
     if settings.masked_voxels:
         col.label(text=f"{settings.masked_voxels} NaN/Inf voxels masked", icon="ERROR")
+    if "volviz_particles" in obj:
+        # A particle volume: its fields are resampled on demand (only the ones in use).
+        row = col.row(align=True)
+        row.operator("volviz.resample_particle_field", text="Resample Field", icon="PARTICLES")
 
     box = layout.box()
     box.label(text="Transfer Function", icon="COLOR")

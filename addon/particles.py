@@ -1,0 +1,147 @@
+"""The Particles type: an SPH snapshot in world units, validated once.
+
+positions : (N, 3) float64, world units (Blender metres unless the file says otherwise)
+masses : (N,) float64, >= 0
+smoothing_lengths : (N,) float64, >= 0, or None (estimated by ``sph_estimates``)
+densities : (N,) float64, > 0 where the mass is > 0, or None (the SPH sum)
+fields : name -> (N,) or (N, 3) float64 per-particle attributes; a vector
+    field ``v`` is offered as ``v`` (its magnitude) and ``v_x``, ``v_y``, ``v_z``
+units : name -> unit text, where the file has one
+
+A field can be resampled by name (``field_values``); ``density`` is the mass
+density the SPH sum gives on the grid, not the particles' stored value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import VolVizError
+
+DENSITY_FIELD = "density"
+COMPONENTS = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class Particles:
+    positions: np.ndarray
+    masses: np.ndarray
+    smoothing_lengths: np.ndarray | None = None
+    densities: np.ndarray | None = None
+    fields: dict = field(default_factory=dict)
+    units: dict = field(default_factory=dict)
+    path: str | None = None
+
+    def __post_init__(self):
+        path = self.path
+        positions = np.asarray(self.positions, dtype=np.float64)
+        if positions.ndim != 2 or positions.shape[1] != 3:
+            raise VolVizError(f"positions must be (N, 3), got shape {positions.shape}", path=path, element="positions")
+        n = positions.shape[0]
+        if n == 0:
+            raise VolVizError("the file holds no particles", path=path, element="positions")
+        object.__setattr__(self, "positions", positions)
+        _check_finite(positions, "positions", path)
+        masses = _per_particle(self.masses, n, "mass", path)
+        if np.any(masses < 0):
+            raise VolVizError(f"mass {masses[_first(masses < 0)]} < 0", path=path, element=_at("mass", masses < 0))
+        object.__setattr__(self, "masses", masses)
+        if self.smoothing_lengths is not None:
+            h = _per_particle(self.smoothing_lengths, n, "smoothing length", path)
+            if np.any(h < 0):
+                raise VolVizError("smoothing length < 0", path=path, element=_at("smoothing length", h < 0))
+            object.__setattr__(self, "smoothing_lengths", h)
+        if self.densities is not None:
+            rho = _per_particle(self.densities, n, "density", path)
+            bad = (rho < 0) | ((rho == 0) & (masses > 0))
+            if np.any(bad):
+                raise VolVizError(
+                    f"density {rho[_first(bad)]} (must be > 0 where the mass is > 0)",
+                    path=path,
+                    element=_at("density", bad),
+                )
+            object.__setattr__(self, "densities", rho)
+        fields = {}
+        for name, values in self.fields.items():
+            values = np.asarray(values, dtype=np.float64)
+            if values.shape not in ((n,), (n, 3)):
+                raise VolVizError(
+                    f"expected {n} values or {n} 3-vectors, got shape {values.shape}",
+                    path=path,
+                    element=f"field {name!r}",
+                )
+            _check_finite(values, f"field {name!r}", path)
+            fields[name] = values
+        object.__setattr__(self, "fields", fields)
+
+    @property
+    def count(self) -> int:
+        return int(self.positions.shape[0])
+
+    def field_names(self) -> list[str]:
+        """Every resamplable field: density, scalars, vector magnitudes and components."""
+        names = [DENSITY_FIELD]
+        for name, values in self.fields.items():
+            if name == DENSITY_FIELD:
+                continue
+            names.append(name)
+            if values.ndim == 2:
+                names += [f"{name}_{c}" for c in COMPONENTS]
+        return names
+
+    def field_values(self, name: str) -> np.ndarray:
+        """(N,) float64 values of a scalar field, a vector's magnitude or one component."""
+        if name in self.fields:
+            values = self.fields[name]
+            return values if values.ndim == 1 else np.linalg.norm(values, axis=1)
+        base, _, comp = name.rpartition("_")
+        if base in self.fields and self.fields[base].ndim == 2 and comp in COMPONENTS:
+            return self.fields[base][:, COMPONENTS.index(comp)]
+        raise VolVizError(
+            f"no field {name!r} (available: {', '.join(self.field_names())})", path=self.path, element="fields"
+        )
+
+    def with_estimates(self, smoothing_lengths=None, densities=None) -> Particles:
+        """A copy with the smoothing lengths and/or densities replaced."""
+        return Particles(
+            self.positions,
+            self.masses,
+            self.smoothing_lengths if smoothing_lengths is None else smoothing_lengths,
+            self.densities if densities is None else densities,
+            self.fields,
+            self.units,
+            self.path,
+        )
+
+
+def _first(mask) -> int:
+    return int(np.flatnonzero(np.asarray(mask).reshape(len(mask), -1).any(axis=1))[0])
+
+
+def _at(element: str, mask) -> str:
+    return f"{element} of particle {_first(mask)}"
+
+
+def _check_finite(values, element, path) -> None:
+    finite = np.isfinite(values)
+    if not finite.all():
+        bad = ~finite
+        index = _first(bad)
+        raise VolVizError(
+            f"value {np.asarray(values)[index]} is not finite ({int(bad.reshape(len(bad), -1).any(axis=1).sum())} "
+            "particles have NaN/Inf)",
+            path=path,
+            element=f"{element} of particle {index}",
+        )
+
+
+def _per_particle(values, n, element, path) -> np.ndarray:
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim == 0:
+        values = np.full(n, float(values))
+    if values.shape != (n,):
+        raise VolVizError(f"expected {n} values, got shape {values.shape}", path=path, element=element)
+    _check_finite(values, element, path)
+    return values

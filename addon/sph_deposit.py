@@ -1,0 +1,374 @@
+"""Mass-conserving deposition of SPH particles onto a grid: the plan that the
+GPU pass and the CPU reference share, and the CPU reference itself.
+
+What a particle p deposits into voxel v (``W`` the kernel, world units):
+
+* ``w_pv``: W at the voxel centre, or, for particles smaller than a voxel,
+  the mean of W over ``s^3`` sub-points of the voxel (``s`` up to
+  ``DepositSettings.subsamples``): a midpoint-rule estimate of the kernel's
+  integral over the cell, as in Petkova et al. 2018's exact mapping.
+* normalised per particle: ``W~_pv = w_pv / (dV * sum_v' w_pv')``, the sum
+  over the particle's whole (unclipped) footprint, so every particle
+  deposits exactly its mass (minus what falls outside the grid). Where h is
+  at least ``Kernel.lattice_h`` voxels the lattice sum is within 1e-4 of 1
+  and the analytic value is used instead (no second loop). A particle whose
+  support holds no sample (h far below a voxel, or h = 0) deposits all of
+  itself into the voxel that contains it.
+* large particles are deposited on a grid 2^L times coarser, where h is
+  between ``level_h`` and ``2 level_h`` coarse voxels, and the coarse grids
+  are added to the fine one by trilinear prolongation (which conserves
+  mass): the cost per particle stays bounded for any h, at the price of a
+  tent-filter blur of half a coarse voxel (measured in the benchmark).
+  ``level_h = inf`` deposits everything on the fine grid.
+
+Outputs: density ``sum_p m_p W~``; a field A as the SPH interpolant
+``sum_p (m_p / rho_p) A_p W~``, or normalised (Shepard) by
+``sum_p (m_p / rho_p) W~`` where that weight is at least ``min_weight``
+(0 elsewhere: empty space is 0, never NaN or a blow-up).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import VolVizError
+from .particles import DENSITY_FIELD, Particles
+from .sph_grid import ResampleGrid
+from .sph_kernels import SUPPORT, kernel
+
+# Elements per vectorised block of the CPU reference (particles x footprint samples).
+CPU_BLOCK = 1 << 21
+
+
+@dataclass(frozen=True)
+class DepositSettings:
+    """kernel : name in sph_kernels.KERNELS
+    level_h : smoothing length in voxels above which particles go to coarser levels (inf: never)
+    max_level : the coarsest level (2^max_level times the fine voxel)
+    subsamples : most sub-points per axis for particles smaller than a voxel (1: point sampling)
+    normalize : Shepard-normalise the non-density fields
+    min_weight : the Shepard weight below which a voxel is empty
+    """
+
+    kernel: str = "cubic"
+    level_h: float = 2.0
+    max_level: int = 6
+    subsamples: int = 2
+    normalize: bool = False
+    min_weight: float = 0.05
+
+    def __post_init__(self):
+        kernel(self.kernel)
+        if not (self.level_h > 0):
+            raise VolVizError(f"level_h must be > 0, got {self.level_h}", element="level_h")
+        if int(self.subsamples) < 1 or int(self.subsamples) > 8:
+            raise VolVizError(f"subsamples must be 1..8, got {self.subsamples}", element="subsamples")
+        if int(self.max_level) < 0:
+            raise VolVizError("max_level must be >= 0", element="max_level")
+
+
+@dataclass(frozen=True)
+class LevelBatch:
+    """The particles deposited on one level, sorted by footprint (so GPU lanes stay coherent).
+
+    centre : (n, 3) float64 position in the level's voxel indices
+    h : (n,) float64 smoothing length, world units
+    hvox : (n, 3) float64 h in the level's voxels along each axis
+    subsamples : (n,) int sub-points per axis
+    explicit : (n,) bool the normalisation is the explicit sum (else analytic)
+    quantities : (n, Q) float64 what each particle carries (m, or (m/rho) A)
+    """
+
+    level: int
+    grid: ResampleGrid
+    centre: np.ndarray
+    h: np.ndarray
+    hvox: np.ndarray
+    subsamples: np.ndarray
+    explicit: np.ndarray
+    quantities: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(len(self.h))
+
+    def part(self, start: int, stop: int) -> LevelBatch:
+        """Particles start..stop of the batch (for chunked, cancellable work)."""
+        cut = slice(start, stop)
+        return LevelBatch(
+            self.level,
+            self.grid,
+            self.centre[cut],
+            self.h[cut],
+            self.hvox[cut],
+            self.subsamples[cut],
+            self.explicit[cut],
+            self.quantities[cut],
+        )
+
+
+@dataclass(frozen=True)
+class DepositPlan:
+    grid: ResampleGrid
+    settings: DepositSettings
+    quantity_names: tuple[str, ...]
+    output_fields: tuple[str, ...]
+    levels: tuple[LevelBatch, ...]
+    total_mass: float
+    outside: int  # particles whose support misses the grid entirely
+
+
+@dataclass
+class ResampleReport:
+    total_mass: float
+    mass_on_grid: float
+    particles: int
+    outside: int
+    point_masses: int = 0
+    per_level: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {
+            "particles": self.particles,
+            "total_mass": self.total_mass,
+            "mass_on_grid": self.mass_on_grid,
+            "mass_error": (self.mass_on_grid - self.total_mass) / self.total_mass if self.total_mass else 0.0,
+            "particles_outside": self.outside,
+            "point_mass_particles": self.point_masses,
+            "particles_per_level": {str(k): v for k, v in self.per_level.items()},
+            "notes": list(self.notes),
+        }
+
+
+def quantity_columns(particles: Particles, fields, normalize: bool) -> tuple[tuple[str, ...], np.ndarray]:
+    """The per-particle quantities to deposit for the requested fields: (names, (N, Q))."""
+    fields = list(dict.fromkeys(fields))
+    if not fields:
+        raise VolVizError("no fields to resample", element="fields")
+    names, columns = [], []
+    others = [f for f in fields if f != DENSITY_FIELD]
+    if DENSITY_FIELD in fields:
+        names.append(DENSITY_FIELD)
+        columns.append(particles.masses)
+    if others:
+        if particles.densities is None:
+            raise VolVizError("fields other than density need particle densities", element="fields")
+        volume = np.divide(
+            particles.masses, particles.densities, out=np.zeros(particles.count), where=particles.densities > 0
+        )
+        for name in others:
+            names.append(name)
+            columns.append(volume * particles.field_values(name))
+        if normalize:
+            names.append("__weight")
+            columns.append(volume)
+    return tuple(names), np.stack(columns, axis=1)
+
+
+def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: DepositSettings) -> DepositPlan:
+    """Assign every particle a level, its sub-points and its normalisation kind."""
+    if particles.smoothing_lengths is None:
+        raise VolVizError("the particles have no smoothing lengths (estimate them first)", element="smoothing length")
+    k = kernel(settings.kernel)
+    names, quantities = quantity_columns(particles, fields, settings.normalize)
+    h = particles.smoothing_lengths
+    spacing = np.asarray(grid.spacing)
+    centre0 = grid.to_index(particles.positions)
+    reach = SUPPORT * h[:, None] / spacing[None, :]
+    lo_box, hi_box = -0.5, np.asarray(grid.shape) - 0.5
+    touches = np.all((centre0 + reach + 0.5 > lo_box) & (centre0 - reach - 0.5 < hi_box), axis=1)
+    outside = int(np.count_nonzero(~touches))
+    hv_min = h / spacing.max()
+    if math.isinf(settings.level_h):
+        level = np.zeros(len(h), dtype=int)
+    else:
+        with np.errstate(divide="ignore"):
+            level = np.floor(np.log2(np.maximum(hv_min, 1e-300) / settings.level_h))
+        level = np.clip(level, 0, settings.max_level).astype(int)
+    batches = []
+    for lv in np.unique(level[touches]):
+        pick = np.flatnonzero(touches & (level == lv))
+        g = grid.level(int(lv))
+        hvox = h[pick, None] / np.asarray(g.spacing)[None, :]
+        hmin = hvox.min(axis=1)
+        with np.errstate(divide="ignore"):
+            sub = np.where(hmin > 0, np.ceil(1.0 / np.maximum(hmin, 1e-300)), 1.0)
+        sub = np.clip(sub, 1, settings.subsamples).astype(int)
+        explicit = hmin < k.lattice_h
+        # Sort by footprint size (then space) so neighbouring GPU lanes loop alike.
+        order = np.lexsort((centre0[pick, 2], np.ceil(SUPPORT * hvox.max(axis=1)), sub))
+        pick = pick[order]
+        r = 2**lv
+        centre = (centre0[pick] + 0.5) / r - 0.5
+        batches.append(
+            LevelBatch(int(lv), g, centre, h[pick], hvox[order], sub[order], explicit[order], quantities[pick])
+        )
+    output = tuple(n for n in names if not n.startswith("__"))
+    return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
+
+
+# -- CPU reference -------------------------------------------------------------------------------
+
+
+def _subpoints(s: int) -> np.ndarray:
+    """(s^3, 3) sub-point offsets from a voxel centre, in voxels."""
+    t = (np.arange(s) + 0.5) / s - 0.5
+    return np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, int]:
+    """(Q, *shape) float64 grids of one level, and the number of point-mass particles.
+
+    Vectorised over blocks of particles with the same footprint, float64.
+    """
+    k = kernel(kernel_name)
+    g = batch.grid
+    shape = np.asarray(g.shape)
+    nq = batch.quantities.shape[1]
+    out = np.zeros((nq, int(np.prod(shape))))
+    spacing = np.asarray(g.spacing)
+    dv = g.voxel_volume
+    extent = np.ceil(SUPPORT * batch.hvox + 1.0).astype(int)
+    keys = np.concatenate([extent, batch.subsamples[:, None]], axis=1)
+    groups, inverse = np.unique(keys, axis=0, return_inverse=True)
+    point_masses = 0
+    for gi, key in enumerate(groups):
+        members = np.flatnonzero(inverse.ravel() == gi)
+        e, s = key[:3], int(key[3])
+        axes = [np.arange(-a, a + 1) for a in e]
+        offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        subs = _subpoints(s)
+        block = max(1, CPU_BLOCK // (len(offsets) * len(subs)))
+        for start in range(0, len(members), block):
+            idx = members[start : start + block]
+            c = batch.centre[idx]
+            h = batch.h[idx]
+            base = np.rint(c)
+            vox = base[:, None, :] + offsets[None, :, :]
+            w = np.zeros(vox.shape[:2])
+            live = h > 0
+            hs = np.where(live, h, 1.0)[:, None]
+            for sp in subs:
+                r = np.linalg.norm((vox + sp - c[:, None, :]) * spacing, axis=2)
+                w += k(r, hs)
+            w *= live[:, None] / len(subs)
+            total = w.sum(axis=1) * dv
+            explicit = batch.explicit[idx] | ~live
+            point = explicit & (total <= 0)
+            factor = np.where(explicit, 1.0 / np.where(total > 0, total, 1.0), 1.0)
+            w *= factor[:, None]
+            # A point mass: all of it in the voxel that holds the centre.
+            w[point] = 0.0
+            centre_offset = int(np.flatnonzero(np.all(offsets == 0, axis=1))[0])
+            w[point, centre_offset] = 1.0 / dv
+            point_masses += int(point.sum())
+            inside = np.all((vox >= 0) & (vox < shape), axis=2)
+            flat = np.ravel_multi_index(tuple(np.where(inside[..., None], vox, 0).astype(np.int64).T), shape).T
+            flat = flat[inside]
+            wi = w[inside]
+            rows = np.nonzero(inside)[0]
+            for q in range(nq):
+                out[q] += np.bincount(flat, wi * batch.quantities[idx[rows], q], minlength=out.shape[1])
+    return out.reshape(nq, *shape), point_masses
+
+
+def prolong(coarse: np.ndarray, fine_shape, ratio: int) -> np.ndarray:
+    """Trilinear interpolation of a cell-centred grid ``ratio`` times finer (clamped
+    at the edges): fine cell i samples coarse coordinate (i + 1/2) / ratio - 1/2.
+    Each coarse cell's weights sum to ``ratio`` per axis, so mass is conserved."""
+    out = np.asarray(coarse, dtype=np.float64)
+    for axis, n_fine in enumerate(fine_shape):
+        n_coarse = out.shape[axis]
+        if n_coarse == 1:
+            out = np.repeat(out, n_fine, axis=axis)
+            continue
+        x = np.clip((np.arange(n_fine) + 0.5) / ratio - 0.5, 0, n_coarse - 1)
+        i0 = np.minimum(np.floor(x).astype(int), n_coarse - 2)
+        f = x - i0
+        shape = [1] * out.ndim
+        shape[axis] = n_fine
+        f = f.reshape(shape)
+        out = np.take(out, i0, axis=axis) * (1 - f) + np.take(out, i0 + 1, axis=axis) * f
+    return out
+
+
+def combine_levels(plan: DepositPlan, level_grids: dict) -> np.ndarray:
+    """(Q, *fine shape) float64: the fine level plus every coarser level prolonged onto it."""
+    shape = plan.grid.shape
+    total = np.zeros((len(plan.quantity_names), *shape))
+    for lv, grids in level_grids.items():
+        if lv == 0:
+            total += grids
+        else:
+            for q in range(len(grids)):
+                total[q] += prolong(grids[q], shape, 2**lv)
+    return total
+
+
+def finish(plan: DepositPlan, combined: np.ndarray) -> dict:
+    """Output grids (name -> (nx, ny, nz) float32) from the combined quantities."""
+    names = plan.quantity_names
+    grids = {}
+    weight = combined[names.index("__weight")] if "__weight" in names else None
+    for q, name in enumerate(names):
+        if name.startswith("__"):
+            continue
+        values = combined[q]
+        if weight is not None and name != DENSITY_FIELD:
+            keep = weight >= plan.settings.min_weight
+            values = np.divide(values, weight, out=np.zeros_like(values), where=keep)
+        grids[name] = values.astype(np.float32)
+    return grids
+
+
+def resample_steps(plan: DepositPlan, deposit_level, chunk: int):
+    """Deposit every level in chunks of ``chunk`` particles, yielding (done, total)
+    after each (so the caller can show progress and cancel); returns (grids, report).
+
+    deposit_level : (LevelBatch, kernel name) -> ((Q, *level shape) float64, point masses),
+    ``deposit_level_cpu`` or the GPU pass.
+    """
+    total = sum(b.count for b in plan.levels)
+    done, point_masses, level_grids = 0, 0, {}
+    for batch in plan.levels:
+        acc = None
+        for start in range(0, batch.count, chunk):
+            grids, points = deposit_level(batch.part(start, min(batch.count, start + chunk)), plan.settings.kernel)
+            acc = grids if acc is None else acc + grids
+            point_masses += points
+            done += min(batch.count, start + chunk) - start
+            yield done, total
+        level_grids[batch.level] = acc
+    combined = combine_levels(plan, level_grids)
+    return finish(plan, combined), report_for(plan, combined, point_masses)
+
+
+def run_steps(steps):
+    """Run a step generator to the end; its return value."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as finished:
+            return finished.value
+
+
+def resample_cpu(plan: DepositPlan, chunk: int = 100_000) -> tuple[dict, ResampleReport]:
+    """The CPU reference: grids and the report."""
+    return run_steps(resample_steps(plan, deposit_level_cpu, chunk))
+
+
+def report_for(plan: DepositPlan, combined: np.ndarray, point_masses: int) -> ResampleReport:
+    count = sum(b.count for b in plan.levels) + plan.outside
+    mass = float("nan")
+    if DENSITY_FIELD in plan.quantity_names:
+        mass = float(combined[plan.quantity_names.index(DENSITY_FIELD)].sum() * plan.grid.voxel_volume)
+    report = ResampleReport(
+        plan.total_mass, mass, count, plan.outside, point_masses, {b.level: b.count for b in plan.levels}
+    )
+    if plan.outside:
+        report.notes.append(f"{plan.outside} particles lie outside the bounds and were left out")
+    return report

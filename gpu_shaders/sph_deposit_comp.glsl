@@ -1,0 +1,142 @@
+/* Deposit SPH particles into up to 4 quantity grids (see addon/sph_deposit.py).
+ *
+ * One invocation per particle, in voxel units: lengths in the smallest voxel side, spacing
+ * the voxel relative to it, quantities scaled to at most 1 (the caller rescales).
+ * particle_tex: centre (level voxel indices), h;
+ * sample_tex: sub-points per axis, explicit-normalisation flag; quantity_tex: what the
+ * particle carries into grid0..3. The grids are R32UI images holding float bits, added
+ * to with a compare-and-swap loop (portable: float image atomics are an extension). */
+
+void atomic_add_float(int q, ivec3 v, float value)
+{
+  if (q == 0) {
+    uint old = imageLoad(grid0, v).x;
+    for (;;) {
+      uint prev = imageAtomicCompSwap(grid0, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
+      if (prev == old) break;
+      old = prev;
+    }
+  }
+#if NQ > 1
+  else if (q == 1) {
+    uint old = imageLoad(grid1, v).x;
+    for (;;) {
+      uint prev = imageAtomicCompSwap(grid1, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
+      if (prev == old) break;
+      old = prev;
+    }
+  }
+#endif
+#if NQ > 2
+  else if (q == 2) {
+    uint old = imageLoad(grid2, v).x;
+    for (;;) {
+      uint prev = imageAtomicCompSwap(grid2, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
+      if (prev == old) break;
+      old = prev;
+    }
+  }
+#endif
+#if NQ > 3
+  else {
+    uint old = imageLoad(grid3, v).x;
+    for (;;) {
+      uint prev = imageAtomicCompSwap(grid3, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
+      if (prev == old) break;
+      old = prev;
+    }
+  }
+#endif
+}
+
+void deposit(ivec3 v, float w, vec4 q)
+{
+  atomic_add_float(0, v, w * q.x);
+#if NQ > 1
+  atomic_add_float(1, v, w * q.y);
+#endif
+#if NQ > 2
+  atomic_add_float(2, v, w * q.z);
+#endif
+#if NQ > 3
+  atomic_add_float(3, v, w * q.w);
+#endif
+}
+
+/* Mean of W over the s^3 sub-points of voxel v (s = 1: W at the centre). */
+float voxel_weight(vec3 v, vec3 c, float inv_h, int s)
+{
+  if (s == 1) {
+    return sph_kernel(length((v - c) * spacing) * inv_h);
+  }
+  float sum = 0.0, fs = float(s);
+  for (int a = 0; a < s; a++) {
+    for (int b = 0; b < s; b++) {
+      for (int d = 0; d < s; d++) {
+        vec3 sub = (vec3(a, b, d) + 0.5) / fs - 0.5;
+        sum += sph_kernel(length((v + sub - c) * spacing) * inv_h);
+      }
+    }
+  }
+  return sum / (fs * fs * fs);
+}
+
+void main()
+{
+  int id = int(gl_GlobalInvocationID.y) * TEX_WIDTH + int(gl_GlobalInvocationID.x);
+  if (id >= particle_count) {
+    return;
+  }
+  ivec2 texel = ivec2(id % TEX_WIDTH, id / TEX_WIDTH);
+  vec4 p = texelFetch(particle_tex, texel, 0);
+  vec4 sample_info = texelFetch(sample_tex, texel, 0);
+  vec4 q = texelFetch(quantity_tex, texel, 0);
+  vec3 c = p.xyz;
+  float h = p.w;
+  int s = int(sample_info.x);
+  bool explicit_norm = sample_info.y > 0.5;
+  ivec3 centre_voxel = ivec3(floor(c + 0.5));
+  if (h <= 0.0) {
+    if (all(greaterThanEqual(centre_voxel, ivec3(0))) && all(lessThan(centre_voxel, grid_shape))) {
+      deposit(centre_voxel, 1.0 / voxel_volume, q);
+    }
+    return;
+  }
+  float inv_h = 1.0 / h;
+  float h3 = h * h * h;
+  /* Voxels with a sample (centre, or sub-point up to 1/2 - 1/(2s) away) in the support. */
+  vec3 reach = 2.0 * h / spacing + (0.5 - 0.5 / float(s));
+  ivec3 lo = ivec3(ceil(c - reach));
+  ivec3 hi = ivec3(floor(c + reach));
+  float factor = 1.0 / h3;
+  if (explicit_norm) {
+    /* Normalise over the whole (unclipped) footprint: every particle deposits its mass. */
+    float total = 0.0;
+    for (int k = lo.z; k <= hi.z; k++) {
+      for (int j = lo.y; j <= hi.y; j++) {
+        for (int i = lo.x; i <= hi.x; i++) {
+          total += voxel_weight(vec3(i, j, k), c, inv_h, s);
+        }
+      }
+    }
+    if (total <= 0.0) {
+      if (all(greaterThanEqual(centre_voxel, ivec3(0))) && all(lessThan(centre_voxel, grid_shape))) {
+        deposit(centre_voxel, 1.0 / voxel_volume, q);
+      }
+      return;
+    }
+    factor = 1.0 / (total * voxel_volume);
+  }
+  lo = max(lo, ivec3(0));
+  hi = min(hi, grid_shape - 1);
+  for (int k = lo.z; k <= hi.z; k++) {
+    for (int j = lo.y; j <= hi.y; j++) {
+      for (int i = lo.x; i <= hi.x; i++) {
+        float w = voxel_weight(vec3(i, j, k), c, inv_h, s);
+        if (w > 0.0) {
+          deposit(ivec3(i, j, k), w * factor, q);
+        }
+      }
+    }
+  }
+}

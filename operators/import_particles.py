@@ -1,0 +1,515 @@
+"""Import SPH particles: read, estimate what is missing, resample the fields in
+use onto a grid (GPU pass or CPU reference), write OpenVDB, make one Volume
+object with a grid per field (and optionally the particles as points).
+
+``particle_steps`` is the whole job as a generator of (stage, done, total),
+so the modal operator can show progress and cancel between chunks and the
+command line can draw a progress bar; ``import_particles`` is the Python API.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+import numpy as np
+from bpy_extras.io_utils import ImportHelper
+
+from ..addon.errors import VolVizError
+from ..addon.particle_readers import PARTICLE_FORMATS, read_particles
+from ..addon.particle_readers.columns import parse_columns
+from ..addon.particles import DENSITY_FIELD
+from ..addon.progress import ProgressBar
+from ..addon.sph_deposit import DepositSettings, deposit_level_cpu, plan_deposit, resample_steps
+from ..addon.sph_estimates import DEFAULT_NEIGHBOURS, complete
+from ..addon.sph_grid import ResampleGrid, make_grid, support_bounds
+from ..addon.sph_kernels import KERNELS
+from ..addon.value_statistics import value_statistics
+from ..addon.volume import Volume
+from .import_grid import default_transfer_function
+from .vdb_files import read_vdb, write_vdb
+from .volume_object import create_volume_object
+
+BACKENDS = ("gpu", "cpu")
+CPU_CHUNK = 100_000
+SOURCE_KEY = "volviz_particles"  # object custom property: JSON of the source and settings
+
+
+@dataclass(frozen=True)
+class ParticleSource:
+    """Where the particles come from and how they are read (stored on the object)."""
+
+    path: str
+    format_name: str | None = None
+    columns: dict = field(default_factory=dict)
+    part_type: int = 0
+    smoothing: str = "knn"
+    neighbours: int = DEFAULT_NEIGHBOURS
+
+    def read(self, notes: list):
+        particles = read_particles(
+            self.path, format_name=self.format_name, columns=self.columns, notes=notes, part_type=self.part_type
+        )
+        return particles
+
+
+@dataclass
+class ParticleResult:
+    volumes: list
+    report: object
+    grid: ResampleGrid
+    notes: list
+    timings: dict
+    particles: object = None
+    vdb_path: Path | None = None
+    object_names: list = field(default_factory=list)
+
+
+def _grid_for(particles, bounds, resolution, voxel_size) -> ResampleGrid:
+    lo, hi = bounds if bounds is not None else support_bounds(particles)
+    return make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
+
+
+def particle_steps(
+    source: ParticleSource,
+    *,
+    fields=(DENSITY_FIELD,),
+    settings: DepositSettings | None = None,
+    resolution: int | None = 128,
+    voxel_size=None,
+    bounds=None,
+    grid: ResampleGrid | None = None,
+    backend: str = "gpu",
+):
+    """Yields (stage, done, total); returns a ParticleResult (volumes named by field)."""
+    if backend not in BACKENDS:
+        raise VolVizError(f"backend must be one of {BACKENDS}, got {backend!r}", element="backend")
+    settings = settings or DepositSettings()
+    timings, notes = {}, []
+    t = time.perf_counter()
+    yield "read", 0, 1
+    particles = source.read(notes)
+    timings["read"] = time.perf_counter() - t
+    for name in fields:
+        if name != DENSITY_FIELD:
+            particles.field_values(name)  # a clear error before any work for an unknown field
+    t = time.perf_counter()
+    yield "estimate", 0, 1
+    needs_density = any(f != DENSITY_FIELD for f in fields)
+    if particles.smoothing_lengths is None or (needs_density and particles.densities is None):
+        particles, estimated = complete(
+            particles, method=source.smoothing, neighbours=source.neighbours, kernel_name=settings.kernel
+        )
+        notes += estimated
+    timings["estimate"] = time.perf_counter() - t
+    t = time.perf_counter()
+    grid = grid or _grid_for(particles, bounds, resolution, voxel_size)
+    plan = plan_deposit(particles, grid, fields, settings)
+    timings["plan"] = time.perf_counter() - t
+    if backend == "gpu":
+        from ..gpu_shaders.gpu_context import init_gpu
+        from ..gpu_shaders.sph_deposit import CHUNK, deposit_level_gpu
+
+        init_gpu()
+        deposit, chunk = deposit_level_gpu, CHUNK
+    else:
+        deposit, chunk = deposit_level_cpu, CPU_CHUNK
+    t = time.perf_counter()
+    steps = resample_steps(plan, deposit, chunk)
+    while True:
+        try:
+            done, total = next(steps)
+        except StopIteration as finished:
+            grids, report = finished.value
+            break
+        yield "resample", done, total
+    timings["resample"] = time.perf_counter() - t
+    report.notes = notes + report.notes
+    volumes = [
+        Volume(values, grid.index_to_world, field_name=name, units=particles.units.get(name, ""))
+        for name, values in grids.items()
+    ]
+    return ParticleResult(volumes, report, grid, notes, timings, particles)
+
+
+def run_with_progress(steps, label: str = "resample-sph", show: bool = True):
+    """Run a step generator with a command-line progress bar; its return value."""
+    bar = None
+    try:
+        while True:
+            try:
+                stage, done, total = next(steps)
+            except StopIteration as finished:
+                return finished.value
+            if show and stage == "resample":
+                if bar is None:
+                    bar = ProgressBar(label, total).__enter__()
+                bar.update(done)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+
+
+def _source_record(source: ParticleSource, settings: DepositSettings, grid: ResampleGrid, fields) -> str:
+    return json.dumps(
+        {
+            "path": str(Path(source.path).resolve()),
+            "format": source.format_name,
+            "columns": source.columns,
+            "part_type": source.part_type,
+            "smoothing": source.smoothing,
+            "neighbours": source.neighbours,
+            "kernel": settings.kernel,
+            "level_h": None if math.isinf(settings.level_h) else settings.level_h,
+            "subsamples": settings.subsamples,
+            "normalize": settings.normalize,
+            "min_weight": settings.min_weight,
+            "grid": {"origin": list(grid.origin), "spacing": list(grid.spacing), "shape": list(grid.shape)},
+            "fields": list(fields),
+        }
+    )
+
+
+def import_particles(
+    path,
+    vdb_path=None,
+    *,
+    format_name=None,
+    columns=None,
+    fields=(DENSITY_FIELD,),
+    kernel_name: str = "cubic",
+    resolution: int | None = 128,
+    voxel_size=None,
+    bounds=None,
+    normalize: bool = False,
+    backend: str = "gpu",
+    level_h: float = DepositSettings.level_h,
+    subsamples: int = DepositSettings.subsamples,
+    smoothing: str = "knn",
+    neighbours: int = DEFAULT_NEIGHBOURS,
+    collection=None,
+    point_cloud: bool = False,
+    preset: str = "grey_ramp",
+    show_progress: bool = False,
+) -> ParticleResult:
+    """Resample ``path`` and write ``vdb_path`` (default: beside the input); with a
+    collection, link a Volume object showing the first field (the others are grids of it).
+    Nothing is made in Blender when any step fails."""
+    path = Path(path)
+    source = ParticleSource(str(path), format_name, dict(columns or {}), smoothing=smoothing, neighbours=neighbours)
+    settings = DepositSettings(
+        kernel=kernel_name, normalize=normalize, level_h=level_h if level_h else math.inf, subsamples=subsamples
+    )
+    steps = particle_steps(
+        source,
+        fields=tuple(fields),
+        settings=settings,
+        resolution=resolution,
+        voxel_size=voxel_size,
+        bounds=bounds,
+        backend=backend,
+    )
+    result = run_with_progress(steps, show=show_progress)
+    return finish_import(result, path, vdb_path, source, settings, collection, point_cloud, preset)
+
+
+def finish_import(result, path, vdb_path, source, settings, collection, point_cloud, preset) -> ParticleResult:
+    path = Path(path)
+    vdb_path = Path(vdb_path) if vdb_path else path.parent / (path.name.split(".")[0] + ".vdb")
+    if vdb_path.resolve() == path.resolve():
+        raise VolVizError("output would overwrite the input (give another output path)", path=path)
+    t = time.perf_counter()
+    write_vdb(vdb_path, result.volumes)
+    result.timings["write"] = time.perf_counter() - t
+    result.vdb_path = vdb_path
+    if collection is not None:
+        result.object_names = _make_objects(result, path, vdb_path, source, settings, collection, point_cloud, preset)
+    return result
+
+
+def _make_objects(result, path, vdb_path, source, settings, collection, point_cloud, preset) -> list:
+    volume = result.volumes[0]
+    made = []
+    try:
+        obj = create_volume_object(
+            collection,
+            vdb_path,
+            volume.field_name,
+            default_transfer_function(volume, preset),
+            path.name.split(".")[0],
+            preset=preset,
+            statistics=value_statistics(volume),
+            source=path,
+        )
+        made.append(obj)
+        obj[SOURCE_KEY] = _source_record(source, settings, result.grid, [v.field_name for v in result.volumes])
+        if point_cloud:
+            made.append(_points_object(collection, f"{obj.name} particles", result.particles))
+    except BaseException:
+        for block in reversed(made):
+            data = block.data
+            materials = list(getattr(data, "materials", []))
+            bpy.data.objects.remove(block)
+            if isinstance(data, bpy.types.Volume):
+                bpy.data.volumes.remove(data)
+            elif data is not None:
+                bpy.data.meshes.remove(data)
+            for material in materials:
+                if material is not None:
+                    bpy.data.materials.remove(material)
+        raise
+    return [o.name for o in made]
+
+
+def _points_object(collection, name: str, particles):
+    """The particles as a vertex-only mesh with a 'radius' (= h) attribute, for context."""
+    mesh = bpy.data.meshes.new(name)
+    try:
+        mesh.vertices.add(particles.count)
+        mesh.vertices.foreach_set("co", particles.positions.astype(np.float32).ravel())
+        radius = mesh.attributes.new("radius", "FLOAT", "POINT")
+        radius.data.foreach_set("value", particles.smoothing_lengths.astype(np.float32))
+        mesh.update()
+        obj = bpy.data.objects.new(name, mesh)
+    except BaseException:
+        bpy.data.meshes.remove(mesh)
+        raise
+    collection.objects.link(obj)
+    return obj
+
+
+def resample_field(obj, field_name: str, backend: str = "gpu", show_progress: bool = False) -> ParticleResult:
+    """Resample one more field of an imported particle object on its grid, add it to
+    the object's VDB and show it (the fields already there are not resampled)."""
+    if SOURCE_KEY not in obj:
+        raise VolVizError("not a VolViz particle volume (no particle source recorded)", element=obj.name)
+    record = json.loads(obj[SOURCE_KEY])
+    if field_name in record["fields"]:
+        obj.volviz.field_name = field_name
+        return None
+    source = ParticleSource(
+        record["path"],
+        record["format"],
+        record["columns"],
+        record["part_type"],
+        record["smoothing"],
+        record["neighbours"],
+    )
+    settings = DepositSettings(
+        kernel=record["kernel"],
+        level_h=record["level_h"] if record["level_h"] is not None else math.inf,
+        subsamples=record["subsamples"],
+        normalize=record["normalize"],
+        min_weight=record["min_weight"],
+    )
+    g = record["grid"]
+    grid = ResampleGrid(tuple(g["origin"]), tuple(g["spacing"]), tuple(g["shape"]))
+    steps = particle_steps(source, fields=(field_name,), settings=settings, grid=grid, backend=backend)
+    result = run_with_progress(steps, show=show_progress)
+    vdb_path = Path(bpy.path.abspath(obj.data.filepath))
+    existing = read_vdb(vdb_path)
+    full = [_on_grid(v, grid) for v in existing] + result.volumes
+    write_vdb(vdb_path, full)
+    record["fields"].append(field_name)
+    obj[SOURCE_KEY] = json.dumps(record)
+    obj.data.filepath = obj.data.filepath  # reload the grids
+    from .volume_object import refresh_material
+
+    obj.volviz.field_name = field_name
+    refresh_material(obj)
+    result.vdb_path = vdb_path
+    return result
+
+
+def _on_grid(volume: Volume, grid: ResampleGrid) -> Volume:
+    """A grid read back from the VDB (active bounding box only) placed on the full grid again."""
+    data = np.zeros(grid.shape, dtype=np.float32)
+    offset = np.rint(np.linalg.solve(grid.index_to_world, volume.index_to_world)[:3, 3]).astype(int)
+    sx, sy, sz = volume.shape
+    ox, oy, oz = offset
+    if volume.data.any():
+        data[ox : ox + sx, oy : oy + sy, oz : oz + sz] = volume.data
+    return Volume(data, grid.index_to_world, field_name=volume.field_name, units=volume.units)
+
+
+# -- operators --------------------------------------------------------------------------------
+
+KERNEL_ITEMS = [(k, k.replace("_", " ").title(), f"The {k} kernel (support 2h)") for k in KERNELS]
+
+
+class VOLVIZ_OT_import_particles(ImportHelper, bpy.types.Operator):
+    """Import SPH particles and resample them to a volume on the GPU (Esc cancels)"""
+
+    bl_idname = "volviz.import_particles"
+    bl_label = "Import SPH Particles (VolViz)"
+    bl_options = {"REGISTER", "UNDO"}
+    filename_ext = ".csv"
+    filter_glob: bpy.props.StringProperty(
+        default=";".join(f"*{e}" for f in PARTICLE_FORMATS.values() for e in f.extensions), options={"HIDDEN"}
+    )
+    fields: bpy.props.StringProperty(
+        name="Fields",
+        description="Comma-separated fields to resample (density is the SPH mass density; "
+        "others need per-particle densities, estimated when missing)",
+        default=DENSITY_FIELD,
+    )
+    columns: bpy.props.StringProperty(
+        name="Columns", description="Map roles to the file's names: x=COL,y=COL,z=COL,mass=COL,h=COL,density=COL"
+    )
+    kernel: bpy.props.EnumProperty(name="Kernel", description="SPH smoothing kernel", items=KERNEL_ITEMS)
+    use_voxel_size: bpy.props.BoolProperty(
+        name="Set Voxel Size", description="Use the voxel size below instead of a resolution", default=False
+    )
+    resolution: bpy.props.IntProperty(
+        name="Resolution", description="Voxels along the longest side of the bounds", min=1, max=2048, default=128
+    )
+    voxel_size: bpy.props.FloatProperty(
+        name="Voxel Size", description="World size of a voxel", min=1e-12, default=0.01, unit="LENGTH"
+    )
+    use_bounds: bpy.props.BoolProperty(
+        name="Set Bounds", description="Resample inside the box below (default: every particle's whole support)"
+    )
+    bounds_min: bpy.props.FloatVectorProperty(
+        name="Min", description="Lower corner of the box", size=3, subtype="TRANSLATION", unit="LENGTH"
+    )
+    bounds_max: bpy.props.FloatVectorProperty(
+        name="Max",
+        description="Upper corner of the box",
+        size=3,
+        default=(1, 1, 1),
+        subtype="TRANSLATION",
+        unit="LENGTH",
+    )
+    normalize: bpy.props.BoolProperty(
+        name="Normalise Fields", description="Shepard-normalise the fields other than density (intensive quantities)"
+    )
+    backend: bpy.props.EnumProperty(
+        name="Backend",
+        description="Where to resample",
+        items=[("gpu", "GPU", "Compute shader pass"), ("cpu", "CPU", "The NumPy reference (slow)")],
+    )
+    point_cloud: bpy.props.BoolProperty(
+        name="Particles as Points", description="Also make a point object of the particles, for context"
+    )
+
+    def _start(self):
+        self._source = ParticleSource(self.filepath, None, parse_columns(self.columns))
+        self._settings = DepositSettings(kernel=self.kernel, normalize=self.normalize)
+        fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or (DENSITY_FIELD,)
+        bounds = (np.array(self.bounds_min), np.array(self.bounds_max)) if self.use_bounds else None
+        self._steps = particle_steps(
+            self._source,
+            fields=fields,
+            settings=self._settings,
+            resolution=None if self.use_voxel_size else self.resolution,
+            voxel_size=self.voxel_size if self.use_voxel_size else None,
+            bounds=bounds,
+            backend=self.backend,
+        )
+
+    def _finish(self, context, result):
+        result = finish_import(
+            result,
+            self.filepath,
+            None,
+            self._source,
+            self._settings,
+            context.collection,
+            self.point_cloud,
+            "grey_ramp",
+        )
+        for other in context.selected_objects:
+            other.select_set(False)
+        obj = bpy.data.objects[result.object_names[0]]
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        r = result.report.as_dict()
+        self.report(
+            {"INFO"},
+            f"Resampled {r['particles']} particles to {result.grid.shape} "
+            f"(mass on grid / total - 1 = {r['mass_error']:.2g}; {r['particles_outside']} outside)",
+        )
+
+    def execute(self, context):
+        if context.window is not None and not bpy.app.background:
+            return self.start_modal(context)
+        try:
+            self._start()
+            self._finish(context, run_with_progress(self._steps, show=False))
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._stop(context)
+            self.report({"INFO"}, "Particle import cancelled; nothing made")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            _stage, done, total = next(self._steps)
+            context.window_manager.progress_update(int(100 * done / max(total, 1)))
+        except StopIteration as finished:
+            self._stop(context)
+            try:
+                self._finish(context, finished.value)
+            except VolVizError as err:
+                self.report({"ERROR"}, str(err))
+                return {"CANCELLED"}
+            return {"FINISHED"}
+        except VolVizError as err:
+            self._stop(context)
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"RUNNING_MODAL"}
+
+    def _stop(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+
+    def start_modal(self, context):
+        """After the file browser: run step by step from a timer (progress, Esc cancels)."""
+        try:
+            self._start()
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        context.window_manager.progress_begin(0, 100)
+        self._timer = context.window_manager.event_timer_add(0.01, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+
+class VOLVIZ_OT_resample_particle_field(bpy.types.Operator):
+    """Resample one more particle field onto this volume's grid and show it (fields already resampled are kept)"""
+
+    bl_idname = "volviz.resample_particle_field"
+    bl_label = "Resample Particle Field"
+    bl_options = {"REGISTER", "UNDO"}
+    field_name: bpy.props.StringProperty(name="Field", description="The particle field to resample")
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and SOURCE_KEY in obj
+
+    def execute(self, context):
+        try:
+            resample_field(context.object, self.field_name)
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+classes = (VOLVIZ_OT_import_particles, VOLVIZ_OT_resample_particle_field)
+
+
+def menu_import(self, context):
+    self.layout.operator(VOLVIZ_OT_import_particles.bl_idname, text="SPH Particles (VolViz)")
