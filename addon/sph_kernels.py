@@ -84,8 +84,8 @@ class Kernel:
 KERNELS = {
     k.name: k
     for k in (
-        Kernel("cubic", 1.0 / math.pi, _cubic, 2.0),
-        Kernel("quintic", 1.5**3 / (120.0 * math.pi), _quintic, 2.0),
+        Kernel("cubic", 1.0 / math.pi, _cubic, 3.0),
+        Kernel("quintic", 1.5**3 / (120.0 * math.pi), _quintic, 3.0),
         Kernel("wendland_c2", 21.0 / (16.0 * math.pi), _wendland(4, lambda q: 1.0 + 2.0 * q), 3.0),
         Kernel(
             "wendland_c4", 495.0 / (256.0 * math.pi), _wendland(6, lambda q: 1.0 + 3.0 * q + 35.0 / 12.0 * q**2), 3.0
@@ -94,7 +94,7 @@ KERNELS = {
             "wendland_c6",
             1365.0 / (512.0 * math.pi),
             _wendland(8, lambda q: 1.0 + 4.0 * q + 6.25 * q**2 + 4.0 * q**3),
-            3.0,
+            2.5,
         ),
     )
 }

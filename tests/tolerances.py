@@ -87,3 +87,29 @@ BAND_REFERENCES_ABS = 2e-3
 # worst pixel: measured 0.044 (the plain midpoint rule: 0.094). The steep
 # band edges are where the 256^2 table's bilinear lookup is least exact.
 BAND_PREVIEW_ABS = 0.05
+
+# SPH kernels: the radial integral 4 pi int r^2 W dr by adaptive quadrature
+# (scipy quad, piecewise-polynomial integrand split at its breakpoints).
+KERNEL_INTEGRAL_ABS = 1e-10
+
+# Total mass on the grid vs the particles' for any mix of h (issue #3's bound).
+# Each particle is normalised over its own footprint, so only the analytic
+# normalisation of well-resolved particles (lattice error < 1e-4 by
+# construction) and float rounding remain.
+SPH_MASS_REL = 1e-3
+# One particle, any h and offset: its own deposited mass. Explicitly
+# normalised particles are exact to rounding; analytically normalised ones
+# carry the kernel's lattice-sum error, below 1e-4 above Kernel.lattice_h.
+SPH_PARTICLE_MASS_EXPLICIT = 1e-12
+SPH_PARTICLE_MASS_ANALYTIC = 1e-4
+
+# A uniform field on a particle lattice (h = 2 spacings), away from the edges:
+# the kernel's lattice sum at h/dp = 2 is within 1e-4 of 1 (cubic); the bound
+# is the issue's.
+SPH_UNIFORM_INTERIOR_REL = 1e-3
+# Shepard normalisation of a constant is that constant: float64 rounding only.
+SPH_SHEPARD_CONSTANT_REL = 1e-9
+
+# GPU (float32, atomic adds in any order) vs CPU reference (float64), relative
+# to the grid's largest value (issue #3's bound). Measured ~1.5e-5.
+SPH_GPU_VS_CPU_REL = 1e-4

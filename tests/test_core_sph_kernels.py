@@ -1,0 +1,50 @@
+"""SPH kernels: normalisation, support, and the lattice-sum claim behind analytic normalisation."""
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+from tolerances import KERNEL_INTEGRAL_ABS
+
+from volviz.addon.sph_kernels import KERNELS, SUPPORT, kernel
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+@pytest.mark.parametrize("h", [0.37, 1.0, 5.0])
+def test_kernel_integrates_to_one_in_3d(name, h):
+    w = kernel(name)
+    breaks = [h * b for b in (2.0 / 3.0, 1.0, 4.0 / 3.0)]  # the pieces of M4 and rescaled M6
+    value, _ = quad(lambda r: 4 * np.pi * r * r * float(w(r, h)), 0, SUPPORT * h, points=breaks, epsabs=1e-13)
+    assert abs(value - 1.0) < KERNEL_INTEGRAL_ABS
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_kernel_has_compact_support_2h_and_is_positive_inside(name):
+    w = kernel(name)
+    q = np.linspace(0, 3, 3001)
+    values = w.of_q(q)
+    assert np.all(values[q >= SUPPORT] == 0)
+    assert np.all(values[q < SUPPORT - 1e-3] > 0)
+    assert np.all(np.diff(values) <= 1e-15)  # non-increasing
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_lattice_sum_is_within_1e4_of_one_above_lattice_h(name):
+    """What lets the deposit use the analytic normalisation for particles with h >= lattice_h voxels."""
+    w = kernel(name)
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for h in (w.lattice_h, 1.3 * w.lattice_h, 2.0 * w.lattice_h):
+        for _ in range(12):
+            c = rng.random(3)
+            r = int(np.ceil(SUPPORT * h)) + 1
+            axis = np.arange(-r, r + 1)
+            x, y, z = np.meshgrid(axis - c[0], axis - c[1], axis - c[2], indexing="ij")
+            worst = max(worst, abs(float(w(np.sqrt(x * x + y * y + z * z), h).sum()) - 1.0))
+    assert worst < 1e-4
+
+
+def test_unknown_kernel_is_a_clear_error():
+    from volviz.addon.errors import VolVizError
+
+    with pytest.raises(VolVizError, match="unknown kernel 'gauss'"):
+        kernel("gauss")
