@@ -25,7 +25,10 @@ from .raymarch import _source
 TEX_WIDTH = 2048
 GROUP = 64
 CHUNK = TEX_WIDTH * 1024  # particles per dispatch (three RGBA32F textures of 32 MiB)
-QUANTITIES_PER_PASS = 4
+# One quantity per dispatch: with four images per dispatch llvmpipe (Mesa 22.3) lost 2-4 %
+# of the deposits of some particles, deterministically (tests/test_gpu_sph.py caught it);
+# one image per pass agrees with the CPU reference to 1e-5. Revisit on other drivers.
+QUANTITIES_PER_PASS = 1
 
 _shaders: dict = {}
 

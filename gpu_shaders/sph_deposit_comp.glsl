@@ -7,59 +7,30 @@
  * particle carries into grid0..3. The grids are R32UI images holding float bits, added
  * to with a compare-and-swap loop (portable: float image atomics are an extension). */
 
-void atomic_add_float(int q, ivec3 v, float value)
-{
-  if (q == 0) {
-    uint old = imageLoad(grid0, v).x;
-    for (;;) {
-      uint prev = imageAtomicCompSwap(grid0, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
-      if (prev == old) break;
-      old = prev;
-    }
+/* value += add on one texel, as a compare-and-swap loop on the float's bits. */
+#define ATOMIC_ADD_FLOAT(image, v, add) \
+  { \
+    uint old_bits = imageLoad(image, v).x; \
+    for (int attempt = 0; attempt < 1000000; attempt++) { \
+      uint seen = imageAtomicCompSwap(image, v, old_bits, floatBitsToUint(uintBitsToFloat(old_bits) + (add))); \
+      if (seen == old_bits) { \
+        break; \
+      } \
+      old_bits = seen; \
+    } \
   }
-#if NQ > 1
-  else if (q == 1) {
-    uint old = imageLoad(grid1, v).x;
-    for (;;) {
-      uint prev = imageAtomicCompSwap(grid1, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
-      if (prev == old) break;
-      old = prev;
-    }
-  }
-#endif
-#if NQ > 2
-  else if (q == 2) {
-    uint old = imageLoad(grid2, v).x;
-    for (;;) {
-      uint prev = imageAtomicCompSwap(grid2, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
-      if (prev == old) break;
-      old = prev;
-    }
-  }
-#endif
-#if NQ > 3
-  else {
-    uint old = imageLoad(grid3, v).x;
-    for (;;) {
-      uint prev = imageAtomicCompSwap(grid3, v, old, floatBitsToUint(uintBitsToFloat(old) + value));
-      if (prev == old) break;
-      old = prev;
-    }
-  }
-#endif
-}
 
 void deposit(ivec3 v, float w, vec4 q)
 {
-  atomic_add_float(0, v, w * q.x);
+  ATOMIC_ADD_FLOAT(grid0, v, w * q.x);
 #if NQ > 1
-  atomic_add_float(1, v, w * q.y);
+  ATOMIC_ADD_FLOAT(grid1, v, w * q.y);
 #endif
 #if NQ > 2
-  atomic_add_float(2, v, w * q.z);
+  ATOMIC_ADD_FLOAT(grid2, v, w * q.z);
 #endif
 #if NQ > 3
-  atomic_add_float(3, v, w * q.w);
+  ATOMIC_ADD_FLOAT(grid3, v, w * q.w);
 #endif
 }
 

@@ -113,3 +113,7 @@ SPH_SHEPARD_CONSTANT_REL = 1e-9
 # GPU (float32, atomic adds in any order) vs CPU reference (float64), relative
 # to the grid's largest value (issue #3's bound). Measured ~1.5e-5.
 SPH_GPU_VS_CPU_REL = 1e-4
+# Shepard-normalised fields N / w divide two deposits by a weight w >= min_weight
+# (0.05): d(N/w) <= dN / w + |N/w| dw / w, each term at most SPH_GPU_VS_CPU_REL /
+# min_weight relative to the particles' largest value.
+SPH_GPU_VS_CPU_SHEPARD_REL = 2 * SPH_GPU_VS_CPU_REL / 0.05

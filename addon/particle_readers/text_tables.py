@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import warnings
 
 import numpy as np
 
@@ -29,7 +30,9 @@ def read_table(path, *, columns=None, notes=None, **_):
     if len(set(names)) != len(names) or not all(names):
         raise VolVizError(f"header {header.strip()!r} has empty or repeated column names", path=path, element="header")
     try:
-        data = np.loadtxt(path, delimiter=delimiter, skiprows=1, ndmin=2, dtype=np.float64)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": reported below
+            data = np.loadtxt(path, delimiter=delimiter, skiprows=1, ndmin=2, dtype=np.float64)
     except ValueError as err:
         raise VolVizError(f"not a numeric table ({err})", path=path, element="rows") from None
     if data.shape[0] == 0:

@@ -1,0 +1,86 @@
+"""The GPU deposit (compute shader on the headless GPU) against the CPU reference."""
+
+import numpy as np
+import pytest
+from tolerances import SPH_GPU_VS_CPU_REL, SPH_GPU_VS_CPU_SHEPARD_REL
+
+
+def _particles(core, n=1500, seed=4, h_range=(0.05, 12.0), voxel=1 / 32):
+    rng = np.random.default_rng(seed)
+    h = voxel * np.exp(rng.uniform(np.log(h_range[0]), np.log(h_range[1]), n))
+    fields = {"T": rng.uniform(1, 2, n), "v": rng.normal(size=(n, 3))}
+    return core.particles.Particles(rng.uniform(0, 1, (n, 3)), rng.uniform(0.5, 1.5, n), h, rng.uniform(0.5, 2, n), fields)
+
+
+def _both(addon, particles, fields, settings, voxel):
+    core = addon.addon
+    lo, hi = core.sph_grid.support_bounds(particles)
+    grid = core.sph_grid.make_grid(lo, hi, voxel_size=voxel)
+    plan = core.sph_deposit.plan_deposit(particles, grid, list(fields), settings)
+    cpu, cpu_report = core.sph_deposit.resample_cpu(plan)
+    gpu, gpu_report = addon.gpu_shaders.sph_deposit.resample_gpu(plan)
+    return cpu, gpu, cpu_report, gpu_report, plan
+
+
+def _assert_close(cpu, gpu, normalized=(), particles=None):
+    for name in cpu:
+        # A Shepard-normalised field is a weighted mean of the particles' values: its scale is theirs.
+        scale = np.abs(particles.field_values(name)).max() if name in normalized else np.abs(cpu[name]).max()
+        assert scale > 0
+        diff = np.abs(gpu[name].astype(np.float64) - cpu[name]).max() / scale
+        tol = SPH_GPU_VS_CPU_SHEPARD_REL if name in normalized else SPH_GPU_VS_CPU_REL
+        assert diff < tol, (name, diff)
+
+
+@pytest.mark.parametrize("kernel_name", ["cubic", "quintic", "wendland_c2", "wendland_c4", "wendland_c6"])
+def test_gpu_matches_cpu_for_every_kernel(addon, gpu_info, kernel_name):
+    core = addon.addon
+    p = _particles(core, n=600, seed=hash(kernel_name) % 1000)
+    settings = core.sph_deposit.DepositSettings(kernel=kernel_name)
+    cpu, gpu, cr, gr, plan = _both(addon, p, ["density"], settings, 1 / 32)
+    assert len(plan.levels) >= 2  # fine and coarse levels both exercised
+    _assert_close(cpu, gpu)
+    assert abs(gr.mass_on_grid / gr.total_mass - 1) < 1e-3
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+def test_gpu_matches_cpu_for_fields_subsamples_and_anisotropic_voxels(addon, gpu_info, normalize):
+    core = addon.addon
+    p = _particles(core, n=1200, h_range=(0.02, 6.0))
+    settings = core.sph_deposit.DepositSettings(normalize=normalize, subsamples=4)
+    fields = ["density", "T", "v", "v_x", "v_z"]  # 5 + weight quantities: two passes of four
+    cpu, gpu, *_ = _both(addon, p, fields, settings, (1 / 32, 1 / 20, 1 / 45))
+    _assert_close(cpu, gpu, fields[1:] if normalize else (), p)
+    for values in gpu.values():
+        assert np.all(np.isfinite(values))
+
+
+def test_gpu_handles_extreme_units_and_point_masses(addon, gpu_info):
+    """Astrophysical SI: positions ~1e20 m, masses ~1e30 kg; h = 0 particles are point masses."""
+    core = addon.addon
+    rng = np.random.default_rng(9)
+    n = 400
+    scale = 3e20
+    h = rng.uniform(0.01, 0.1, n) * scale
+    h[:25] = 0.0
+    p = core.particles.Particles(rng.uniform(0, 1, (n, 3)) * scale, np.full(n, 2e30), h)
+    cpu, gpu, cr, gr, _ = _both(addon, p, ["density"], core.sph_deposit.DepositSettings(), scale / 40)
+    _assert_close(cpu, gpu)
+    assert gr.point_masses == 25 and cr.point_masses >= 25
+    assert abs(gr.mass_on_grid / gr.total_mass - 1) < 1e-3
+
+
+def test_glsl_kernels_match_numpy_point_by_point(addon, gpu_info):
+    """One well-resolved particle (analytic normalisation, no sub-points): the grid is m W(r)."""
+    core = addon.addon
+    for name, kernel in core.sph_kernels.KERNELS.items():
+        p = core.particles.Particles([[0.013, -0.021, 0.007]], [1.0], [0.35])
+        grid = core.sph_grid.make_grid(np.full(3, -0.8), np.full(3, 0.8), voxel_size=0.1)
+        settings = core.sph_deposit.DepositSettings(kernel=name, level_h=float("inf"), subsamples=1)
+        plan = core.sph_deposit.plan_deposit(p, grid, ["density"], settings)
+        assert not plan.levels[0].explicit[0]
+        gpu, _ = addon.gpu_shaders.sph_deposit.resample_gpu(plan)
+        ijk = np.stack(np.meshgrid(*[np.arange(n) for n in grid.shape], indexing="ij"), axis=-1)
+        world = np.asarray(grid.origin) + ijk * 0.1
+        expected = kernel(np.linalg.norm(world - p.positions[0], axis=-1), 0.35)
+        np.testing.assert_allclose(gpu["density"], expected, rtol=0, atol=2e-6 * expected.max(), err_msg=name)
