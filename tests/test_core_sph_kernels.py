@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 from scipy.integrate import quad
-from tolerances import KERNEL_INTEGRAL_ABS
 
+from tolerances import KERNEL_INTEGRAL_ABS
 from volviz.addon.sph_kernels import KERNELS, SUPPORT, kernel
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tolerances import (
     SPH_MASS_REL,
     SPH_PARTICLE_MASS_ANALYTIC,
@@ -9,7 +10,6 @@ from tolerances import (
     SPH_SHEPARD_CONSTANT_REL,
     SPH_UNIFORM_INTERIOR_REL,
 )
-
 from volviz.addon.errors import VolVizError
 from volviz.addon.particles import Particles
 from volviz.addon.sph_deposit import DepositSettings, plan_deposit, resample_cpu
@@ -17,7 +17,8 @@ from volviz.addon.sph_grid import make_grid, support_bounds
 from volviz.addon.sph_kernels import KERNELS
 
 
-def _resample(particles, fields=("density",), settings=DepositSettings(), voxel=0.1, bounds=None):
+def _resample(particles, fields=("density",), settings=None, voxel=0.1, bounds=None):
+    settings = settings or DepositSettings()
     lo, hi = bounds if bounds is not None else support_bounds(particles)
     grid = make_grid(lo, hi, voxel_size=voxel)
     grids, report = resample_cpu(plan_deposit(particles, grid, list(fields), settings))

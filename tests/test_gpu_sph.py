@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tolerances import SPH_GPU_VS_CPU_REL, SPH_GPU_VS_CPU_SHEPARD_REL
 
 
@@ -9,7 +10,9 @@ def _particles(core, n=1500, seed=4, h_range=(0.05, 12.0), voxel=1 / 32):
     rng = np.random.default_rng(seed)
     h = voxel * np.exp(rng.uniform(np.log(h_range[0]), np.log(h_range[1]), n))
     fields = {"T": rng.uniform(1, 2, n), "v": rng.normal(size=(n, 3))}
-    return core.particles.Particles(rng.uniform(0, 1, (n, 3)), rng.uniform(0.5, 1.5, n), h, rng.uniform(0.5, 2, n), fields)
+    return core.particles.Particles(
+        rng.uniform(0, 1, (n, 3)), rng.uniform(0.5, 1.5, n), h, rng.uniform(0.5, 2, n), fields
+    )
 
 
 def _both(addon, particles, fields, settings, voxel):

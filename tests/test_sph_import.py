@@ -1,0 +1,133 @@
+"""SPH import in Blender and on the command line: one Volume with a grid per field, the
+VDB equal to the CPU reference, fields resampled on demand, bad input leaving the scene as it was."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tolerances import SPH_GPU_VS_CPU_REL
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write_csv(path, n=2000, seed=3):
+    rng = np.random.default_rng(seed)
+    pos = rng.normal(size=(n, 3)) * [0.3, 0.2, 0.1] + [1.0, -2.0, 0.5]
+    table = np.column_stack([pos, np.full(n, 2.0 / n), rng.uniform(10, 20, n), rng.normal(size=(n, 3))])
+    np.savetxt(path, table, delimiter=",", header="x,y,z,mass,temperature,vx,vy,vz", comments="")
+    return path
+
+
+def _counts():
+    import bpy
+
+    return {name: len(getattr(bpy.data, name)) for name in ("objects", "volumes", "materials", "meshes")}
+
+
+def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path):
+    import bpy
+
+    path = _write_csv(tmp_path / "blob.csv")
+    result = bpy.ops.volviz.import_particles(
+        filepath=str(path), fields="density,temperature", resolution=40, point_cloud=True
+    )
+    assert result == {"FINISHED"}
+    obj = bpy.data.objects["blob"]
+    assert obj.type == "VOLUME" and obj.volviz.field_name == "density"
+    obj.data.grids.load()
+    assert sorted(g.name for g in obj.data.grids) == ["density", "temperature"]
+    points = bpy.data.objects["blob particles"]
+    assert len(points.data.vertices) == 2000
+    record = json.loads(obj["volviz_particles"])
+    assert record["fields"] == ["density", "temperature"] and max(record["grid"]["shape"]) == 40
+    # The VDB holds what the CPU reference computes from the same file (independent path).
+    vdb = addon.operators.vdb_files.read_vdb(tmp_path / "blob.vdb", "density")[0]
+    core = addon.addon
+    particles, _ = core.sph_estimates.complete(core.particle_readers.read_particles(path))
+    grid = core.sph_grid.ResampleGrid(
+        tuple(record["grid"]["origin"]), tuple(record["grid"]["spacing"]), tuple(record["grid"]["shape"])
+    )
+    cpu, report = core.sph_deposit.resample_cpu(
+        core.sph_deposit.plan_deposit(particles, grid, ["density"], core.sph_deposit.DepositSettings())
+    )
+    full = addon.operators.import_particles._on_grid(vdb, grid).data
+    assert np.abs(full - cpu["density"]).max() / cpu["density"].max() < SPH_GPU_VS_CPU_REL
+    assert abs(report.mass_on_grid / 2.0 - 1) < 1e-3
+
+
+def test_a_field_added_later_is_the_only_one_resampled(addon, scene, tmp_path):
+    import bpy
+
+    path = _write_csv(tmp_path / "p.csv", n=800)
+    bpy.ops.volviz.import_particles(filepath=str(path), resolution=24)
+    obj = bpy.data.objects["p"]
+    before = addon.operators.vdb_files.read_vdb(tmp_path / "p.vdb", "density")[0].data.copy()
+    result = addon.operators.import_particles.resample_field(obj, "velocity", backend="cpu")
+    assert [v.field_name for v in result.volumes] == ["velocity"]  # just that field
+    names = sorted(v.field_name for v in addon.operators.vdb_files.read_vdb(tmp_path / "p.vdb"))
+    assert names == ["density", "velocity"]
+    after = addon.operators.vdb_files.read_vdb(tmp_path / "p.vdb", "density")[0].data
+    np.testing.assert_array_equal(after, before)
+    assert obj.volviz.field_name == "velocity"
+    assert json.loads(obj["volviz_particles"])["fields"] == ["density", "velocity"]
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [("x,y,z\n", "holds no particles"), ("x,y,z,mass\n0,0,0,1\n1,1,nan,1\n", "positions of particle 1")],
+)
+def test_bad_particle_files_leave_the_scene_as_it_was(addon, scene, tmp_path, content, message):
+    import bpy
+
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    before = _counts()
+    with pytest.raises(RuntimeError) as err:
+        bpy.ops.volviz.import_particles(filepath=str(path), point_cloud=True)
+    assert str(path) in str(err.value) and message in str(err.value)
+    assert _counts() == before
+    assert not (tmp_path / "bad.vdb").exists()
+
+
+@pytest.fixture(scope="module")
+def volviz(tmp_path_factory):
+    home = tmp_path_factory.mktemp("cli-home")
+
+    def run(*args, expect=0):
+        env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(home))
+        done = subprocess.run(
+            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
+        )
+        assert done.returncode == expect, done.stdout[-2000:] + done.stderr[-4000:]
+        return done
+
+    return run
+
+
+def test_resample_sph_command_line(volviz, tmp_path):
+    path = _write_csv(tmp_path / "snap.csv", n=1500)
+    done = volviz(
+        "resample-sph", path, "--out", tmp_path / "snap.vdb", "--resolution", "32", "--fields",
+        "density,temperature,velocity_z", "--normalize", "--kernel", "wendland_c2",
+        "--bounds", "0,-3,0,2,-1,1", "--json",
+    )  # fmt: skip
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert [g["name"] for g in out["grids"]] == ["density", "temperature", "velocity_z"]
+    assert out["grid"]["shape"] == [32, 32, 16] and out["grid"]["voxel_size"] == [1 / 16] * 3
+    assert out["report"]["particles"] == 1500 and out["inputs"]["kernel"] == "wendland_c2"
+    temperature = next(g for g in out["grids"] if g["name"] == "temperature")
+    assert 10 <= temperature["max"] <= 20  # Shepard: a weighted mean of 10..20
+    assert "resample-sph" in done.stderr  # the progress bar
+    bad = volviz("resample-sph", tmp_path / "none.csv", "--out", tmp_path / "x.vdb", "--json", expect=2)
+    assert "file not found" in json.loads(bad.stdout.strip().splitlines()[-1])["error"]
+    cpu = volviz(
+        "resample-sph", path, "--out", tmp_path / "cpu.vdb", "--resolution", "32", "--backend", "cpu",
+        "--columns", "x=x,y=y,z=z,mass=mass", "--json",
+    )  # fmt: skip
+    assert (
+        json.loads(cpu.stdout.strip().splitlines()[-1])["report"]["mass_error"] > -1e-3
+    )  # the bounds cut some mass off: never more on the grid
