@@ -13,7 +13,8 @@ What a particle p deposits into voxel v (``W`` the kernel, world units):
   at least ``Kernel.lattice_h`` voxels the lattice sum is within 1e-4 of 1
   and the analytic value is used instead (no second loop). A particle whose
   support holds no sample (h far below a voxel, or h = 0) deposits all of
-  itself into the voxel that contains it.
+  itself into the voxel that contains it (so does one whose samples hold less
+  than ``POINT_MASS_FRACTION`` of the kernel's integral).
 * large particles are deposited on a grid 2^L times coarser, where h is
   between ``level_h`` and ``2 level_h`` coarse voxels, and the coarse grids
   are added to the fine one by trilinear prolongation (which conserves
@@ -41,6 +42,12 @@ from .sph_kernels import SUPPORT, kernel
 
 # Elements per vectorised block of the CPU reference (particles x footprint samples).
 CPU_BLOCK = 1 << 21
+# A particle whose samples hold less than this fraction of its kernel's integral is a
+# point mass (all of it in the voxel that contains it): its few samples say little about
+# it, and the threshold keeps float32 (GPU) and float64 (CPU) from taking different
+# branches for a sample right at the edge of the support. The same value is a define
+# of the GPU shader.
+POINT_MASS_FRACTION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -76,7 +83,6 @@ class LevelBatch:
 
     centre : (n, 3) float64 position in the level's voxel indices
     h : (n,) float64 smoothing length, world units
-    hvox : (n, 3) float64 h in the level's voxels along each axis
     subsamples : (n,) int sub-points per axis
     explicit : (n,) bool the normalisation is the explicit sum (else analytic)
     quantities : (n, Q) float64 what each particle carries (m, or (m/rho) A)
@@ -86,7 +92,6 @@ class LevelBatch:
     grid: ResampleGrid
     centre: np.ndarray
     h: np.ndarray
-    hvox: np.ndarray
     subsamples: np.ndarray
     explicit: np.ndarray
     quantities: np.ndarray
@@ -94,6 +99,11 @@ class LevelBatch:
     @property
     def count(self) -> int:
         return int(len(self.h))
+
+    @property
+    def hvox(self) -> np.ndarray:
+        """(n, 3) h in the level's voxels along each axis."""
+        return self.h[:, None] / np.asarray(self.grid.spacing)[None, :]
 
     def part(self, start: int, stop: int) -> LevelBatch:
         """Particles start..stop of the batch (for chunked, cancellable work)."""
@@ -103,7 +113,6 @@ class LevelBatch:
             self.grid,
             self.centre[cut],
             self.h[cut],
-            self.hvox[cut],
             self.subsamples[cut],
             self.explicit[cut],
             self.quantities[cut],
@@ -177,35 +186,61 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     names, quantities = quantity_columns(particles, fields, settings.normalize)
     h = particles.smoothing_lengths
     spacing = np.asarray(grid.spacing)
-    centre0 = grid.to_index(particles.positions)
-    reach = SUPPORT * h[:, None] / spacing[None, :]
-    lo_box, hi_box = -0.5, np.asarray(grid.shape) - 0.5
-    touches = np.all((centre0 + reach + 0.5 > lo_box) & (centre0 - reach - 0.5 < hi_box), axis=1)
-    outside = int(np.count_nonzero(~touches))
-    hv_min = h / spacing.max()
+    # Written for few large temporaries: fresh pages are what 1M-particle plans pay for.
+    centre0 = particles.positions - np.asarray(grid.origin)
+    centre0 /= spacing
+    touches = np.ones(len(h), dtype=bool)
+    for axis in range(3):
+        reach = h * (SUPPORT / spacing[axis])
+        reach += 0.5
+        c = centre0[:, axis]
+        touches &= (c + reach > -0.5) & (c - reach < grid.shape[axis] - 0.5)
+    outside = int(len(h) - np.count_nonzero(touches))
     if math.isinf(settings.level_h):
-        level = np.zeros(len(h), dtype=int)
+        level = np.zeros(len(h), dtype=np.int64)
     else:
         with np.errstate(divide="ignore"):
-            level = np.floor(np.log2(np.maximum(hv_min, 1e-300) / settings.level_h))
-        level = np.clip(level, 0, settings.max_level).astype(int)
+            level = np.floor(np.log2(np.maximum(h / (spacing.max() * settings.level_h), 1e-300)))
+        level = np.clip(level, 0, settings.max_level).astype(np.int64)
+    levels_used = np.unique(level[touches]) if outside else np.unique(level)
     batches = []
-    for lv in np.unique(level[touches]):
-        pick = np.flatnonzero(touches & (level == lv))
+    for lv in levels_used:
+        pick = np.flatnonzero(touches & (level == lv)) if (outside or len(levels_used) > 1) else None
         g = grid.level(int(lv))
-        hvox = h[pick, None] / np.asarray(g.spacing)[None, :]
-        hmin = hvox.min(axis=1)
+        hp = h if pick is None else h[pick]
+        level_spacing = np.asarray(g.spacing)
+        hmin = hp / level_spacing.max()
         with np.errstate(divide="ignore"):
-            sub = np.where(hmin > 0, np.ceil(1.0 / np.maximum(hmin, 1e-300)), 1.0)
-        sub = np.clip(sub, 1, settings.subsamples).astype(int)
+            sub = np.ceil(1.0 / np.maximum(hmin, 1e-300))
+        sub = np.clip(sub, 1, settings.subsamples).astype(np.int64)
         explicit = hmin < k.lattice_h
-        # Sort by footprint size (then space) so neighbouring GPU lanes loop alike.
-        order = np.lexsort((centre0[pick, 2], np.ceil(SUPPORT * hvox.max(axis=1)), sub))
-        pick = pick[order]
         r = 2**lv
-        centre = (centre0[pick] + 0.5) / r - 0.5
+        centre = centre0 if pick is None else centre0[pick]
+        if r > 1:
+            centre += 0.5
+            centre /= r
+            centre -= 0.5
+        # Sort by sub-points, then footprint, then space (one integer key, one argsort), so
+        # neighbouring GPU lanes run loops of the same length and write nearby voxels.
+        footprint = np.minimum(np.ceil(hp * (SUPPORT / level_spacing.min())), 255).astype(np.int64)
+        shape = np.asarray(g.shape, dtype=np.int64)
+        cell = np.clip(np.rint(centre).astype(np.int64), 0, shape - 1)
+        key = (cell[:, 2] * shape[1] + cell[:, 1]) * shape[0] + cell[:, 0]
+        key *= 0x9E3779B1  # scatter cells: lanes adding to one voxel at once retry their CAS
+        key &= (1 << 48) - 1
+        key |= (sub << 56) | (footprint << 48)
+        order = np.argsort(key)
+        source = order if pick is None else pick[order]
         batches.append(
-            LevelBatch(int(lv), g, centre, h[pick], hvox[order], sub[order], explicit[order], quantities[pick])
+            LevelBatch(
+                int(lv),
+                g,
+                centre[order],
+                h[source],
+                sub[order],
+                explicit[order],
+                quantities[source],
+            )
         )
     output = tuple(n for n in names if not n.startswith("__"))
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
@@ -258,7 +293,7 @@ def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, 
             w *= live[:, None] / len(subs)
             total = w.sum(axis=1) * dv
             explicit = batch.explicit[idx] | ~live
-            point = explicit & (total <= 0)
+            point = explicit & (total <= POINT_MASS_FRACTION)
             factor = np.where(explicit, 1.0 / np.where(total > 0, total, 1.0), 1.0)
             w *= factor[:, None]
             # A point mass: all of it in the voxel that holds the centre.

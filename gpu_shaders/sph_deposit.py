@@ -18,17 +18,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.sph_deposit import DepositPlan, LevelBatch, ResampleReport, resample_steps, run_steps
+from ..addon.sph_deposit import POINT_MASS_FRACTION, DepositPlan, LevelBatch, ResampleReport, resample_steps, run_steps
 from ..addon.sph_kernels import kernel
 from .raymarch import _source
 
 TEX_WIDTH = 2048
 GROUP = 64
 CHUNK = TEX_WIDTH * 1024  # particles per dispatch (three RGBA32F textures of 32 MiB)
-# One quantity per dispatch: with four images per dispatch llvmpipe (Mesa 22.3) lost 2-4 %
-# of the deposits of some particles, deterministically (tests/test_gpu_sph.py caught it);
-# one image per pass agrees with the CPU reference to 1e-5. Revisit on other drivers.
-QUANTITIES_PER_PASS = 1
+# Four images per dispatch. An earlier shader (point samples through the sub-point
+# function, a branchy kernel) lost 2-4 % of some particles' deposits on llvmpipe (Mesa
+# 22.3) with four images and not with one, deterministically; tests/test_gpu_sph.py
+# (five quantities: a pass of four and one of one) guards this.
+QUANTITIES_PER_PASS = 4
 
 _shaders: dict = {}
 
@@ -53,6 +54,7 @@ def deposit_shader(kernel_name: str, quantities: int):
     info.push_constant("FLOAT", "voxel_volume")
     info.define("TEX_WIDTH", str(TEX_WIDTH))
     info.define("NQ", str(quantities))
+    info.define("POINT_MASS_FRACTION", repr(POINT_MASS_FRACTION))
     info.define(f"KERNEL_{kernel_name.upper()}", "1")
     info.define("KERNEL_NORM", repr(float(kernel(kernel_name).norm)))
     info.local_group_size(GROUP, 1, 1)

@@ -34,6 +34,13 @@ void deposit(ivec3 v, float w, vec4 q)
 #endif
 }
 
+void deposit_point_mass(ivec3 v, vec4 q)
+{
+  if (all(greaterThanEqual(v, ivec3(0))) && all(lessThan(v, grid_shape))) {
+    deposit(v, 1.0 / voxel_volume, q);
+  }
+}
+
 /* Mean of W over the s^3 sub-points of voxel v (s = 1: W at the centre). */
 float voxel_weight(vec3 v, vec3 c, float inv_h, int s)
 {
@@ -68,9 +75,7 @@ void main()
   bool explicit_norm = sample_info.y > 0.5;
   ivec3 centre_voxel = ivec3(floor(c + 0.5));
   if (h <= 0.0) {
-    if (all(greaterThanEqual(centre_voxel, ivec3(0))) && all(lessThan(centre_voxel, grid_shape))) {
-      deposit(centre_voxel, 1.0 / voxel_volume, q);
-    }
+    deposit_point_mass(centre_voxel, q);
     return;
   }
   float inv_h = 1.0 / h;
@@ -80,6 +85,55 @@ void main()
   ivec3 lo = ivec3(ceil(c - reach));
   ivec3 hi = ivec3(floor(c + reach));
   float factor = 1.0 / h3;
+  if (s == 1) {
+    /* Point samples (most particles): only the voxels whose centres lie in the support
+     * sphere (radius 2h), row by row; the others have W = 0. */
+    float radius2 = 4.0 * h * h;
+    if (explicit_norm) {
+      float total = 0.0;
+      for (int k = lo.z; k <= hi.z; k++) {
+        float dz = (float(k) - c.z) * spacing.z;
+        for (int j = lo.y; j <= hi.y; j++) {
+          float dy = (float(j) - c.y) * spacing.y;
+          float rest = radius2 - dz * dz - dy * dy;
+          if (rest <= 0.0) {
+            continue;
+          }
+          float half_width = sqrt(rest) / spacing.x;
+          int i0 = int(ceil(c.x - half_width)), i1 = int(floor(c.x + half_width));
+          for (int i = i0; i <= i1; i++) {
+            total += sph_kernel(length(vec3((float(i) - c.x) * spacing.x, dy, dz)) * inv_h);
+          }
+        }
+      }
+      if (total * voxel_volume <= POINT_MASS_FRACTION * h3) {
+        deposit_point_mass(centre_voxel, q);
+        return;
+      }
+      factor = 1.0 / (total * voxel_volume);
+    }
+    lo = max(lo, ivec3(0));
+    hi = min(hi, grid_shape - 1);
+    for (int k = lo.z; k <= hi.z; k++) {
+      float dz = (float(k) - c.z) * spacing.z;
+      for (int j = lo.y; j <= hi.y; j++) {
+        float dy = (float(j) - c.y) * spacing.y;
+        float rest = radius2 - dz * dz - dy * dy;
+        if (rest <= 0.0) {
+          continue;
+        }
+        float half_width = sqrt(rest) / spacing.x;
+        int i0 = max(int(ceil(c.x - half_width)), 0), i1 = min(int(floor(c.x + half_width)), grid_shape.x - 1);
+        for (int i = i0; i <= i1; i++) {
+          float w = sph_kernel(length(vec3((float(i) - c.x) * spacing.x, dy, dz)) * inv_h);
+          if (w > 0.0) {
+            deposit(ivec3(i, j, k), w * factor, q);
+          }
+        }
+      }
+    }
+    return;
+  }
   if (explicit_norm) {
     /* Normalise over the whole (unclipped) footprint: every particle deposits its mass. */
     float total = 0.0;
@@ -90,10 +144,8 @@ void main()
         }
       }
     }
-    if (total <= 0.0) {
-      if (all(greaterThanEqual(centre_voxel, ivec3(0))) && all(lessThan(centre_voxel, grid_shape))) {
-        deposit(centre_voxel, 1.0 / voxel_volume, q);
-      }
+    if (total * voxel_volume <= POINT_MASS_FRACTION * h3) {
+      deposit_point_mass(centre_voxel, q);
       return;
     }
     factor = 1.0 / (total * voxel_volume);

@@ -1,5 +1,7 @@
 """The GPU deposit (compute shader on the headless GPU) against the CPU reference."""
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -35,10 +37,11 @@ def _assert_close(cpu, gpu, normalized=(), particles=None):
         assert diff < tol, (name, diff)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("kernel_name", ["cubic", "quintic", "wendland_c2", "wendland_c4", "wendland_c6"])
-def test_gpu_matches_cpu_for_every_kernel(addon, gpu_info, kernel_name):
+def test_gpu_matches_cpu_for_every_kernel(addon, gpu_info, kernel_name, seed):
     core = addon.addon
-    p = _particles(core, n=600, seed=hash(kernel_name) % 1000)
+    p = _particles(core, n=600, seed=zlib.crc32(kernel_name.encode()) + seed)
     settings = core.sph_deposit.DepositSettings(kernel=kernel_name)
     cpu, gpu, cr, gr, plan = _both(addon, p, ["density"], settings, 1 / 32)
     assert len(plan.levels) >= 2  # fine and coarse levels both exercised

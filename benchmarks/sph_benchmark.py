@@ -1,0 +1,167 @@
+"""SPH particles to a grid: the VolViz GPU pass and CPU reference beside Sarracen,
+on the same 1,000,000 clumpy particles, bounds and kernel (cubic), in one run.
+
+    .venv/bin/python benchmarks/sph_benchmark.py [--particles 1000000] [--resolutions 128 256]
+        [--repeats 3] [--cpu-max 128] [--out out/bench-sph]
+
+Input (fixed seed): 8 Gaussian clumps plus 20 % uniform background in the unit
+cube, m = 1/N, h = half the distance to the 32nd neighbour (as in
+../shared/peers.md). The bounds are the cube holding every particle's whole
+support, so all mass belongs on the grid. Columns: wall seconds (minimum of the
+repeats after one untimed run: shader compile, numba compile), process CPU
+seconds, total mass on the grid / particle mass - 1, and the L1 error of the
+mass distribution (sum |rho - rho_ref| dV / M) against the most accurate VolViz
+setting (one level, 4 sub-points per axis below a voxel). Sarracen runs in its
+own process (numba's LLVM apart from Blender's), 2 threads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from preview_benchmark import open_addon  # noqa: E402  (after the path set-up)
+
+
+def clumpy_particles(count: int, seed: int = 42):
+    """(pos (N, 3), h (N,), m (N,)): 8 clumps + 20 % background, h from 32 neighbours."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    background = int(0.2 * count)
+    clumped = count - background
+    centres = rng.uniform(0.2, 0.8, (8, 3))
+    widths = rng.uniform(0.03, 0.08, 8)
+    which = rng.integers(0, 8, clumped)
+    pos = np.concatenate(
+        [centres[which] + rng.normal(size=(clumped, 3)) * widths[which, None], rng.uniform(0, 1, (background, 3))]
+    )
+    pos = np.clip(pos, 0.0, 1.0)
+    distances, _ = cKDTree(pos).query(pos, k=33, workers=-1)
+    h = 0.5 * distances[:, -1]
+    return pos, h, np.full(len(pos), 1.0 / len(pos))
+
+
+def timed(run, repeats):
+    """(min wall, median CPU, result) of ``repeats`` runs after an untimed one; repeats = 0:
+    a single timed run (for the slow CPU reference)."""
+    result = run() if repeats else None  # compile / warm up: not timed
+    walls, cpus = [], []
+    for _ in range(max(repeats, 1)):
+        t, c = time.perf_counter(), time.process_time()
+        result = run()
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    return min(walls), float(np.median(cpus)), result
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--particles", type=int, default=1_000_000)
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cpu-max", type=int, default=128, help="largest resolution for the (slow) CPU reference")
+    parser.add_argument("--out", type=Path, default=Path("out/bench-sph"))
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    addon = open_addon()
+    core = addon.addon
+    addon.gpu_shaders.gpu_context.init_gpu()
+    gpu_pass = addon.gpu_shaders.sph_deposit
+
+    input_path = args.out / f"clumpy_{args.particles}.npz"
+    if not input_path.is_file():
+        pos, h, m = clumpy_particles(args.particles)
+        np.savez(input_path, pos=pos, h=h, m=m)
+    data = np.load(input_path)
+    particles = core.particles.Particles(data["pos"], data["m"], data["h"])
+    lo, hi = core.sph_grid.support_bounds(particles)
+    side = float((hi - lo).max())
+    total = float(particles.masses.sum())
+    Settings = core.sph_deposit.DepositSettings
+
+    rows = []
+    for n in args.resolutions:
+        grid = core.sph_grid.make_grid(lo, lo + side, resolution=n)
+        dv = grid.voxel_volume
+
+        def volviz(settings, backend, grid=grid):
+            def run():
+                plan = core.sph_deposit.plan_deposit(particles, grid, ["density"], settings)
+                if backend == "gpu":
+                    return gpu_pass.resample_gpu(plan)[0]["density"]
+                return core.sph_deposit.resample_cpu(plan)[0]["density"]
+
+            return run
+
+        reference = volviz(Settings(level_h=float("inf"), subsamples=4), "gpu")().astype(np.float64)
+        runs = [
+            ("VolViz GPU, default (levels above h = 2 voxels, 2 sub-points)", volviz(Settings(), "gpu"), args.repeats),
+            ("VolViz GPU, one level, 2 sub-points", volviz(Settings(level_h=float("inf")), "gpu"), args.repeats),
+            ("VolViz GPU, one level, point samples", volviz(Settings(level_h=float("inf"), subsamples=1), "gpu"), 1),
+        ]
+        if n <= args.cpu_max:
+            runs.append(("VolViz CPU reference, default", volviz(Settings(), "cpu"), 0))
+        for label, run, repeats in runs:
+            wall, cpu, density = timed(run, repeats)
+            rows.append(_row(label, n, wall, cpu, density, reference, dv, total))
+            print(_format(rows[-1]), flush=True)
+        prefix = str(args.out / f"sarracen_{n}")
+        subprocess.run(
+            [sys.executable, str(HERE / "sarracen_peer.py"), str(input_path), prefix, str(n), *map(str, lo), str(side),
+             "--repeats", str(args.repeats)],
+            check=True,
+        )  # fmt: skip
+        info = json.loads(Path(prefix + ".json").read_text())
+        rows.append(
+            _row(f"Sarracen {info['version']}, normalize=False, 2 threads", n, info["wall"], info["cpu"],
+                 np.load(prefix + ".npy"), reference, dv, total)
+        )  # fmt: skip
+        print(_format(rows[-1]), flush=True)
+    table = _table(rows)
+    print(table)
+    (args.out / "sph_benchmark.md").write_text(table + "\n")
+    (args.out / "sph_benchmark.json").write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+def _row(label, n, wall, cpu, density, reference, dv, total) -> dict:
+    density = np.asarray(density, dtype=np.float64)
+    return {
+        "method": label,
+        "resolution": n,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "mass_error": float(density.sum() * dv / total - 1),
+        "l1_error": float(np.abs(density - reference).sum() * dv / total),
+    }
+
+
+def _format(row) -> str:
+    return (
+        f"| {row['method']} | {row['resolution']}^3 | {row['wall_s']:.2f} | {row['cpu_s']:.2f} | "
+        f"{row['mass_error']:+.1e} | {row['l1_error']:.4f} |"
+    )
+
+
+def _table(rows) -> str:
+    lines = ["| method | grid | wall s | CPU s | mass error | L1 vs finest |", "|---|---|---|---|---|---|"]
+    lines += [_format(r) for r in rows]
+    for n in sorted({r["resolution"] for r in rows}):
+        ours = next(r for r in rows if r["resolution"] == n and r["method"].startswith("VolViz GPU, default"))
+        peer = next(r for r in rows if r["resolution"] == n and r["method"].startswith("Sarracen"))
+        lines.append(f"\n{n}^3: Sarracen / VolViz GPU default = {peer['wall_s'] / ours['wall_s']:.2f}x")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
