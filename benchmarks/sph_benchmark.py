@@ -95,13 +95,13 @@ def main(argv=None) -> int:
         dv = grid.voxel_volume
 
         def volviz(settings, backend, grid=grid):
-            def run():
+            def resample():
                 plan = core.sph_deposit.plan_deposit(particles, grid, ["density"], settings)
                 if backend == "gpu":
                     return gpu_pass.resample_gpu(plan)[0]["density"]
                 return core.sph_deposit.resample_cpu(plan)[0]["density"]
 
-            return run
+            return resample
 
         reference = volviz(Settings(level_h=float("inf"), subsamples=4), "gpu")().astype(np.float64)
         runs = [
