@@ -276,6 +276,13 @@ def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, 
         e, s = key[:3], int(key[3])
         axes = [np.arange(-a, a + 1) for a in e]
         offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        # Only offsets that some member's support can reach: |o| <= 2 h + the distance from
+        # the centre voxel to the particle (<= half a voxel per axis) + the sub-points' reach.
+        slack = np.linalg.norm((0.5 + (0.5 - 0.5 / s)) * spacing)
+        reach = SUPPORT * batch.h[members].max() + slack
+        offsets = offsets[np.linalg.norm(offsets * spacing, axis=1) <= reach]
+        if not np.any(np.all(offsets == 0, axis=1)):
+            offsets = np.vstack([offsets, np.zeros((1, 3), dtype=offsets.dtype)])
         subs = _subpoints(s)
         block = max(1, CPU_BLOCK // (len(offsets) * len(subs)))
         for start in range(0, len(members), block):
