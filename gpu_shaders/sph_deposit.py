@@ -18,7 +18,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.sph_deposit import POINT_MASS_FRACTION, DepositPlan, LevelBatch, ResampleReport, resample_steps, run_steps
+from ..addon.sph_deposit import (
+    POINT_MASS_FRACTION,
+    DepositPlan,
+    LevelBatch,
+    ResampleReport,
+    finish,
+    report_for,
+    run_steps,
+)
 from ..addon.sph_kernels import kernel
 from .raymarch import _source
 
@@ -30,6 +38,7 @@ CHUNK = TEX_WIDTH * 1024  # particles per dispatch (three RGBA32F textures of 32
 # 22.3) with four images and not with one, deterministically; tests/test_gpu_sph.py
 # (five quantities: a pass of four and one of one) guards this.
 QUANTITIES_PER_PASS = 4
+PROLONG_GROUP = 4
 
 _shaders: dict = {}
 
@@ -76,61 +85,144 @@ def _texture(rows: np.ndarray):
     )
 
 
-def _read_grid(texture, shape) -> np.ndarray:
-    """(nx, ny, nz) float32 from an R32UI image holding float bits (x fastest on the GPU)."""
-    flat = np.asarray(texture.read(), dtype=np.uint32).reshape(-1)
-    return flat.view(np.float32).reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0)
-
-
-def deposit_level_gpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, int]:
-    """(Q, *shape) float64 grids of one level in world units, and the point masses (h = 0)
-    (the GPU counterpart of ``sph_deposit.deposit_level_cpu``)."""
+def prolong_shader():
+    """The shader that adds a deposited level onto the fine grid (cached)."""
     import gpu
 
-    g = batch.grid
-    spacing = np.asarray(g.spacing, dtype=np.float64)
-    unit = spacing.min()
-    rel = spacing / unit
-    shape = tuple(int(n) for n in g.shape)
-    nq = batch.quantities.shape[1]
-    scale = np.abs(batch.quantities).max(axis=0)
-    scale[scale == 0] = 1.0
-    out = np.zeros((nq, *shape))
-    particle_rows = np.empty((batch.count, 4), dtype=np.float32)
-    particle_rows[:, :3] = batch.centre
-    particle_rows[:, 3] = batch.h / unit
-    sample_rows = np.zeros((batch.count, 4), dtype=np.float32)
-    sample_rows[:, 0] = batch.subsamples
-    sample_rows[:, 1] = batch.explicit
-    for q0 in range(0, nq, QUANTITIES_PER_PASS):
-        group = list(range(q0, min(nq, q0 + QUANTITIES_PER_PASS)))
-        shader = deposit_shader(kernel_name, len(group))
-        grids = []
-        for _ in group:
-            tex = gpu.types.GPUTexture(shape, format="R32UI")
-            tex.clear(format="UINT", value=(0,))
-            grids.append(tex)
-        for start in range(0, batch.count, CHUNK):
-            stop = min(batch.count, start + CHUNK)
-            quantity_rows = np.zeros((stop - start, 4), dtype=np.float32)
-            quantity_rows[:, : len(group)] = batch.quantities[start:stop, group] / scale[group]
-            textures = [_texture(particle_rows[start:stop]), _texture(sample_rows[start:stop]), _texture(quantity_rows)]
+    shader = _shaders.get("prolong")
+    if shader is not None:
+        return shader
+    info = gpu.types.GPUShaderCreateInfo()
+    info.image(0, "R32UI", "UINT_3D", "src", qualifiers={"READ"})
+    info.image(1, "R32F", "FLOAT_3D", "dst", qualifiers={"READ", "WRITE"})
+    info.push_constant("IVEC3", "fine_shape")
+    info.push_constant("IVEC3", "coarse_shape")
+    info.push_constant("INT", "ratio")
+    info.push_constant("FLOAT", "scale")
+    info.local_group_size(PROLONG_GROUP, PROLONG_GROUP, PROLONG_GROUP)
+    info.compute_source(_source("sph_prolong_comp.glsl"))
+    shader = gpu.shader.create_from_info(info)
+    _shaders["prolong"] = shader
+    return shader
+
+
+def _read_floats(texture, shape) -> np.ndarray:
+    """(nx, ny, nz) float32 of a 3D R32F texture (x fastest on the GPU)."""
+    flat = np.asarray(texture.read(), dtype=np.float32).reshape(-1)
+    return flat.reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0)
+
+
+class GPUDeposit:
+    """Every level's grids kept on the GPU while chunks of particles are added, then
+    added onto the fine grid on the GPU: only the fine result is read back.
+
+    Per level and quantity an R32UI image in voxel units (see deposit_shader); the
+    level's scale to world units is scale_q / unit^3.
+    """
+
+    def __init__(self, plan: DepositPlan):
+        self.plan = plan
+        self.images: dict = {}
+        self.scales: dict = {}
+        for batch in plan.levels:
+            scale = np.abs(batch.quantities).max(axis=0) if batch.count else np.ones(len(plan.quantity_names))
+            scale[scale == 0] = 1.0
+            self.scales[batch.level] = scale
+        self.point_masses = 0
+
+    def _images_of(self, batch: LevelBatch) -> list:
+        import gpu
+
+        if batch.level not in self.images:
+            shape = tuple(int(n) for n in batch.grid.shape)
+            images = []
+            for _ in self.plan.quantity_names:
+                tex = gpu.types.GPUTexture(shape, format="R32UI")
+                tex.clear(format="UINT", value=(0,))
+                images.append(tex)
+            self.images[batch.level] = images
+        return self.images[batch.level]
+
+    def add(self, batch: LevelBatch) -> None:
+        """Deposit (part of) one level's particles."""
+        import gpu
+
+        g = batch.grid
+        spacing = np.asarray(g.spacing, dtype=np.float64)
+        unit = spacing.min()
+        rel = spacing / unit
+        shape = tuple(int(n) for n in g.shape)
+        images = self._images_of(batch)
+        scale = self.scales[batch.level]
+        particle_rows = np.empty((batch.count, 4), dtype=np.float32)
+        particle_rows[:, :3] = batch.centre
+        particle_rows[:, 3] = batch.h / unit
+        sample_rows = np.zeros((batch.count, 4), dtype=np.float32)
+        sample_rows[:, 0] = batch.subsamples
+        sample_rows[:, 1] = batch.explicit
+        particle_tex, sample_tex = _texture(particle_rows), _texture(sample_rows)
+        nq = len(images)
+        for q0 in range(0, nq, QUANTITIES_PER_PASS):
+            group = list(range(q0, min(nq, q0 + QUANTITIES_PER_PASS)))
+            shader = deposit_shader(self.plan.settings.kernel, len(group))
+            quantity_rows = np.zeros((batch.count, 4), dtype=np.float32)
+            quantity_rows[:, : len(group)] = batch.quantities[:, group] / scale[group]
+            quantity_tex = _texture(quantity_rows)  # held until the dispatch ran: the shader samples it
             shader.bind()
-            for name, tex in zip(("particle_tex", "sample_tex", "quantity_tex"), textures, strict=True):
-                shader.uniform_sampler(name, tex)
-            for q, tex in enumerate(grids):
-                shader.image(f"grid{q}", tex)
-            shader.uniform_int("particle_count", stop - start)
+            shader.uniform_sampler("particle_tex", particle_tex)
+            shader.uniform_sampler("sample_tex", sample_tex)
+            shader.uniform_sampler("quantity_tex", quantity_tex)
+            for slot, q in enumerate(group):
+                shader.image(f"grid{slot}", images[q])
+            shader.uniform_int("particle_count", batch.count)
             shader.uniform_int("grid_shape", shape)
             shader.uniform_float("spacing", tuple(float(v) for v in rel))
             shader.uniform_float("voxel_volume", float(np.prod(rel)))
-            rows = -(-(stop - start) // TEX_WIDTH)
-            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, rows, 1)
-        for q, tex in zip(group, grids, strict=True):
-            out[q] = _read_grid(tex, shape) * (scale[q] / unit**3)
-    return out, int(np.count_nonzero(batch.h <= 0))
+            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-batch.count // TEX_WIDTH), 1)
+        self.point_masses += int(np.count_nonzero(batch.h <= 0))
+
+    def resolve(self) -> np.ndarray:
+        """(Q, *fine shape) float64 world-unit grids: every level added onto the fine one."""
+        import gpu
+
+        fine = self.plan.grid
+        shape = tuple(int(n) for n in fine.shape)
+        shader = prolong_shader()
+        groups = [-(-n // PROLONG_GROUP) for n in shape]
+        out = np.zeros((len(self.plan.quantity_names), *shape))
+        for q in range(len(self.plan.quantity_names)):
+            dst = gpu.types.GPUTexture(shape, format="R32F")
+            dst.clear(format="FLOAT", value=(0.0,))
+            for level, images in self.images.items():
+                g = fine.level(level)
+                unit = float(np.min(g.spacing))
+                shader.bind()
+                shader.image("src", images[q])
+                shader.image("dst", dst)
+                shader.uniform_int("fine_shape", shape)
+                shader.uniform_int("coarse_shape", tuple(int(n) for n in g.shape))
+                shader.uniform_int("ratio", 2**level)
+                shader.uniform_float("scale", float(self.scales[level][q] / unit**3))
+                gpu.compute.dispatch(shader, *groups)
+            out[q] = _read_floats(dst, shape)
+        return out
+
+
+def resample_gpu_steps(plan: DepositPlan, chunk: int = CHUNK):
+    """The GPU pass as steps: yields (done, total) after each chunk; returns (grids, report)."""
+    deposit = GPUDeposit(plan)
+    total = sum(b.count for b in plan.levels)
+    done = 0
+    for batch in plan.levels:
+        for start in range(0, batch.count, chunk):
+            stop = min(batch.count, start + chunk)
+            deposit.add(batch.part(start, stop))
+            done += stop - start
+            yield done, total
+    combined = deposit.resolve()
+    return finish(plan, combined), report_for(plan, combined, deposit.point_masses)
 
 
 def resample_gpu(plan: DepositPlan) -> tuple[dict, ResampleReport]:
-    """The GPU pass over every level; prolongation and normalisation as the CPU reference."""
-    return run_steps(resample_steps(plan, deposit_level_gpu, CHUNK))
+    """The GPU pass over every level, added up on the GPU; normalisation as the CPU reference."""
+    return run_steps(resample_gpu_steps(plan))

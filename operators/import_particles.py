@@ -110,16 +110,15 @@ def particle_steps(
     grid = grid or _grid_for(particles, bounds, resolution, voxel_size)
     plan = plan_deposit(particles, grid, fields, settings)
     timings["plan"] = time.perf_counter() - t
+    t = time.perf_counter()
     if backend == "gpu":
         from ..gpu_shaders.gpu_context import init_gpu
-        from ..gpu_shaders.sph_deposit import CHUNK, deposit_level_gpu
+        from ..gpu_shaders.sph_deposit import resample_gpu_steps
 
         init_gpu()
-        deposit, chunk = deposit_level_gpu, CHUNK
+        steps = resample_gpu_steps(plan)
     else:
-        deposit, chunk = deposit_level_cpu, CPU_CHUNK
-    t = time.perf_counter()
-    steps = resample_steps(plan, deposit, chunk)
+        steps = resample_steps(plan, deposit_level_cpu, CPU_CHUNK)
     while True:
         try:
             done, total = next(steps)
