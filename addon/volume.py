@@ -80,6 +80,7 @@ class Volume:
     units : its unit, free text ("" when unknown)
     active : optional (nx, ny, nz) bool, False where the input had no valid value
     source_dtype : the value type in the file the data came from (data itself is float32)
+    zeros_inside : voxels of value 0 that ``active`` marks stay active in OpenVDB files
     """
 
     data: np.ndarray
@@ -88,6 +89,9 @@ class Volume:
     units: str = ""
     active: np.ndarray | None = field(default=None, compare=False)
     source_dtype: str = field(default="float32", compare=False)
+    # The OpenVDB file keeps active the voxels of value 0 that ``active`` marks (an FE cell
+    # whose field is 0 is inside the mesh); off for readers' masks, where 0 is background.
+    zeros_inside: bool = field(default=False, compare=False)
 
     def __post_init__(self):
         data = np.asarray(self.data)

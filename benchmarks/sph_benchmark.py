@@ -108,6 +108,11 @@ def main(argv=None) -> int:
             ("VolViz GPU, default (levels above h = 2 voxels, 2 sub-points)", volviz(Settings(), "gpu"), args.repeats),
             ("VolViz GPU, one level, 2 sub-points", volviz(Settings(level_h=float("inf")), "gpu"), args.repeats),
             ("VolViz GPU, one level, point samples", volviz(Settings(level_h=float("inf"), subsamples=1), "gpu"), 1),
+            (
+                "VolViz GPU, fast (levels above h = 0.5, point samples)",
+                volviz(Settings(level_h=0.5, subsamples=1), "gpu"),
+                args.repeats,
+            ),
         ]
         if n <= args.cpu_max:
             runs.append(("VolViz CPU reference, default", volviz(Settings(), "cpu"), 0))

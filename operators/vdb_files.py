@@ -25,7 +25,8 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     """Write volumes as float grids, one per field, atomically (temp file + rename).
 
     Each grid's transform is the volume's index-to-world affine, so the file
-    places itself in world space; voxels equal to 0 are inactive (background).
+    places itself in world space; voxels equal to 0 are inactive (background),
+    except those the volume's ``active`` mask marks as inside (``zeros_inside``).
     """
     vdb = openvdb_module()
     path = Path(path)
@@ -36,6 +37,12 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
         # copyFromArray ignores memory order and refuses read-only arrays
         # (memory-mapped inputs): hand it a C-ordered, writable float32 copy.
         grid.copyFromArray(np.array(volume.data, dtype=np.float32, order="C", copy=True))
+        if volume.zeros_inside and volume.active is not None:
+            # copyFromArray leaves every 0 inactive; where the volume says "inside" (an FE
+            # cell with a field value of exactly 0, say) switch it on again.
+            accessor = grid.getAccessor()
+            for ijk in np.argwhere(volume.active & (volume.data == 0)):
+                accessor.setActiveState(tuple(int(v) for v in ijk), True)
         # openvdb takes the matrix in row-vector convention (translation in the last row).
         grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
         if volume.units:
