@@ -18,6 +18,7 @@ import numpy as np
 
 from ..addon.errors import VolVizError
 from ..addon.preview_settings import PREVIEW_MODES
+from ..addon.progress import ProgressBar
 from ..addon.sph_kernels import KERNELS
 from ..addon.transfer_function import PRESET_POINTS
 
@@ -374,6 +375,50 @@ def cmd_resample_sph(args) -> dict:
     }
 
 
+def cmd_resample_fe(args) -> dict:
+    from ..addon.sph_grid import parse_bounds
+    from .import_mesh import finish_import, mesh_steps
+
+    if args.resolution is None and args.voxel_size is None:
+        args.resolution = 128
+    fields = tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None
+    steps = mesh_steps(
+        args.input,
+        fields=fields,
+        resolution=args.resolution,
+        voxel_size=args.voxel_size,
+        bounds=parse_bounds(args.bounds) if args.bounds else None,
+        backend=args.backend,
+        format_name=args.format,
+    )
+    with ProgressBar("resample-fe", 3) as bar:
+        while True:
+            try:
+                _stage, done, _total = next(steps)
+            except StopIteration as finished:
+                result = finished.value
+                bar.update(3)
+                break
+            bar.update(done)
+    result = finish_import(result, args.input, args.out, None, False)
+    report = result.report.as_dict()
+    for note in report["notes"]:
+        print(f"note: {note}", file=sys.stderr)
+    return {
+        "command": "resample-fe",
+        "inputs": {"file": str(args.input), "fields": [v.field_name for v in result.volumes], "backend": args.backend},
+        "outputs": {"vdb": str(result.vdb_path)},
+        "grid": {
+            "origin": list(result.grid.origin),
+            "voxel_size": list(result.grid.spacing),
+            "shape": list(result.grid.shape),
+        },
+        "grids": [{**v.stats().as_dict(), "active_voxels": report["active_voxels"]} for v in result.volumes],
+        "report": report,
+        "timings": result.timings,
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="volviz", description="VolViz: scientific volumes in Blender")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -484,6 +529,19 @@ def build_parser() -> argparse.ArgumentParser:
     sph.add_argument("--subsamples", type=int, default=2, help="most sub-points per axis for particles below a voxel")
     _add_json(sph)
     sph.set_defaults(func=cmd_resample_sph)
+
+    fe = sub.add_parser("resample-fe", help="scan-convert a finite-element mesh to an OpenVDB volume (GPU or CPU)")
+    fe.add_argument("input", type=Path, help="a mesh meshio reads: .vtu, .vtk, .msh, .inp, .exo, .xdmf, .bdf, ...")
+    fe.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
+    fe.add_argument("--format", default=None, help="meshio file format (default: from the extension)")
+    fe_size = fe.add_mutually_exclusive_group()
+    fe_size.add_argument("--resolution", type=int, default=None, help="voxels along the longest side (default 128)")
+    fe_size.add_argument("--voxel-size", type=float, nargs="+", default=None, metavar="S", help="voxel size (1 or 3)")
+    fe.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1: convert only this box (default: the mesh's)")
+    fe.add_argument("--fields", default=None, help="comma-separated point/cell data (default: the first)")
+    fe.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
+    _add_json(fe)
+    fe.set_defaults(func=cmd_resample_fe)
 
     demo = sub.add_parser("demo", help="the end-to-end slice: import, preview, Cycles, Mitsuba, report")
     demo.add_argument("--out", default="out/demo")

@@ -117,3 +117,14 @@ SPH_GPU_VS_CPU_REL = 1e-4
 # (0.05): d(N/w) <= dN / w + |N/w| dw / w, each term at most SPH_GPU_VS_CPU_REL /
 # min_weight relative to the particles' largest value.
 SPH_GPU_VS_CPU_SHEPARD_REL = 2 * SPH_GPU_VS_CPU_REL / 0.05
+
+# FE scan conversion: a linear field is reproduced by every linear cell's own
+# interpolation; the grid stores float32 (values ~1-5 here: ~5e-7) and Newton
+# stops at a residual of 1e-10 of the cell size.
+FE_LINEAR_ABS = 2e-6
+# Second-order convergence of a smooth field under refinement: the measured
+# order must be at least this (trilinear interpolation is second order).
+FE_MIN_ORDER = 1.8
+# GPU (float32 Newton, tolerance 1e-5 of the cell size) vs the CPU reference
+# (float64), relative to the largest value (issue #4's bound).
+FE_GPU_VS_CPU_REL = 1e-5

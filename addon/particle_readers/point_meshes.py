@@ -23,7 +23,8 @@ def read_meshio_points(path, *, columns=None, notes=None, **_):
 
     try:
         mesh = meshio.read(path)
-    except Exception as err:  # meshio raises ReadError, ValueError, KeyError... for bad files
+    # meshio raises ReadError, ValueError, KeyError... for bad files, and exits on some.
+    except (Exception, SystemExit) as err:
         raise VolVizError(f"not a readable point file ({type(err).__name__}: {err})", path=path) from None
     if len(mesh.points) == 0:
         raise VolVizError("the file holds no particles", path=path, element="points")

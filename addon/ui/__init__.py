@@ -11,6 +11,7 @@ import bpy
 from ...operators import (
     command_line,
     import_grid,
+    import_mesh,
     import_particles,
     reference_check,
     render_preview,
@@ -22,6 +23,7 @@ from . import panels, properties, viewport_draw
 CLASS_MODULES = (
     properties,
     import_grid,
+    import_mesh,
     import_particles,
     transfer_function_ops,
     render_preview,
@@ -43,6 +45,7 @@ def register():
     properties.register_properties()
     bpy.types.TOPBAR_MT_file_import.append(import_grid.menu_import)
     bpy.types.TOPBAR_MT_file_import.append(import_particles.menu_import)
+    bpy.types.TOPBAR_MT_file_import.append(import_mesh.menu_import)
     viewport_draw.register_draw_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
 
@@ -53,6 +56,7 @@ def unregister():
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     viewport_draw.unregister_draw_handler()
+    bpy.types.TOPBAR_MT_file_import.remove(import_mesh.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_particles.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_grid.menu_import)
     properties.unregister_properties()

@@ -1,0 +1,168 @@
+"""The FEMesh type: an unstructured volume mesh of linear cells, validated once,
+and its reading through meshio.
+
+points : (P, 3) float64 world positions
+cells : dict cell type -> (C, k) int64 node indices, the types of CELL_NODES
+    (quadratic cells keep their corner nodes: meshio lists those first)
+cell_ids : dict cell type -> (C,) int64 global cell index (file order across blocks)
+point_data : name -> (P,) or (P, 3) float64
+cell_data : name -> (total cells,) or (total cells, 3) float64, in global cell order
+units : name -> unit text where the file has one
+
+A vector field ``v`` is offered as ``v`` (its magnitude) and ``v_x``, ``v_y``, ``v_z``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import VolVizError
+
+# Linear cell types and their corner-node counts (VTK / meshio node order).
+CELL_NODES = {"tetra": 4, "hexahedron": 8, "wedge": 6, "pyramid": 5}
+# Quadratic (and higher) cells: the linear cell of their corner nodes.
+QUADRATIC = {
+    "tetra10": "tetra",
+    "hexahedron20": "hexahedron",
+    "hexahedron27": "hexahedron",
+    "wedge15": "wedge",
+    "wedge18": "wedge",
+    "pyramid13": "pyramid",
+    "pyramid14": "pyramid",
+}
+SURFACE_AND_LINE = {"vertex", "line", "line3", "triangle", "triangle6", "quad", "quad8", "quad9", "polygon"}
+COMPONENTS = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class FEMesh:
+    points: np.ndarray
+    cells: dict
+    cell_ids: dict
+    point_data: dict = field(default_factory=dict)
+    cell_data: dict = field(default_factory=dict)
+    units: dict = field(default_factory=dict)
+    path: str | None = None
+
+    @property
+    def cell_count(self) -> int:
+        return int(sum(len(c) for c in self.cells.values()))
+
+    def field_names(self) -> list[str]:
+        names = []
+        for data in (self.point_data, self.cell_data):
+            for name, values in data.items():
+                names.append(name)
+                if values.ndim == 2:
+                    names += [f"{name}_{c}" for c in COMPONENTS]
+        return names
+
+    def field(self, name: str) -> tuple[str, np.ndarray]:
+        """('point' | 'cell', (P,) or (C,) float64 values) of a field, magnitude or component."""
+        for kind, data in (("point", self.point_data), ("cell", self.cell_data)):
+            if name in data:
+                values = data[name]
+                return kind, values if values.ndim == 1 else np.linalg.norm(values, axis=1)
+            base, _, comp = name.rpartition("_")
+            if base in data and data[base].ndim == 2 and comp in COMPONENTS:
+                return kind, data[base][:, COMPONENTS.index(comp)]
+        raise VolVizError(
+            f"no field {name!r} (available: {', '.join(self.field_names())})", path=self.path, element="fields"
+        )
+
+
+def _finite(values, path, element):
+    bad = ~np.isfinite(values)
+    if bad.any():
+        index = int(np.flatnonzero(bad.reshape(len(values), -1).any(axis=1))[0])
+        raise VolVizError(f"value {values[index]} is not finite", path=path, element=f"{element} at {index}")
+
+
+def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
+    """An FEMesh of the volume cells of a ``meshio.Mesh`` (surface and line cells are skipped)."""
+    points = np.asarray(mesh.points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[0] == 0:
+        raise VolVizError("the mesh has no points", path=path, element="points")
+    if points.shape[1] == 2:
+        points = np.column_stack([points, np.zeros(len(points))])
+    _finite(points, path, "point")
+    cells, ids, kept_blocks = {}, {}, []
+    global_index = 0
+    skipped = {}
+    for block_index, block in enumerate(mesh.cells):
+        kind = block.type
+        data = np.asarray(block.data, dtype=np.int64)
+        if kind in QUADRATIC:
+            linear = QUADRATIC[kind]
+            if notes is not None:
+                notes.append(f"{len(data)} {kind} cells used as {linear} (their corner nodes)")
+            data = data[:, : CELL_NODES[linear]]
+            kind = linear
+        if kind not in CELL_NODES:
+            skipped[kind] = skipped.get(kind, 0) + len(data)
+            continue
+        if data.size and (data.min() < 0 or data.max() >= len(points)):
+            bad = int(np.flatnonzero((data < 0).any(axis=1) | (data >= len(points)).any(axis=1))[0])
+            raise VolVizError(
+                f"node index out of range (the mesh has {len(points)} points)",
+                path=path,
+                element=f"{block.type} cell {bad} of block {block_index}",
+            )
+        cells.setdefault(kind, []).append(data)
+        ids.setdefault(kind, []).append(np.arange(global_index, global_index + len(data)))
+        kept_blocks.append(block_index)
+        global_index += len(data)
+    if not cells:
+        raise VolVizError(
+            f"no volume cells (tetra, hexahedron, wedge, pyramid); found {', '.join(skipped) or 'none'}",
+            path=path,
+            element="cells",
+        )
+    if skipped and notes is not None:
+        notes.append("skipped non-volume cells: " + ", ".join(f"{n} {k}" for k, n in skipped.items()))
+    cells = {k: np.concatenate(v) for k, v in cells.items()}
+    ids = {k: np.concatenate(v) for k, v in ids.items()}
+    point_data = {}
+    for name, values in mesh.point_data.items():
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim == 2 and values.shape[1] == 1:
+            values = values[:, 0]
+        if values.shape[0] != len(points) or values.ndim > 2 or (values.ndim == 2 and values.shape[1] != 3):
+            if notes is not None:
+                notes.append(f"point data {name!r} of shape {values.shape} skipped")
+            continue
+        _finite(values, path, f"point data {name!r}")
+        point_data[name] = values
+    cell_data = {}
+    for name, blocks in mesh.cell_data.items():
+        parts = [np.asarray(blocks[b], dtype=np.float64) for b in kept_blocks if b < len(blocks)]
+        if len(parts) != len(kept_blocks):
+            continue
+        values = np.concatenate([p.reshape(len(p), -1) for p in parts])
+        if values.shape[1] == 1:
+            values = values[:, 0]
+        elif values.shape[1] != 3:
+            if notes is not None:
+                notes.append(f"cell data {name!r} with {values.shape[1]} components skipped")
+            continue
+        _finite(values, path, f"cell data {name!r}")
+        cell_data[name] = values
+    return FEMesh(points, cells, ids, point_data, cell_data, {}, None if path is None else str(path))
+
+
+def read_fe_mesh(path, *, format_name: str | None = None, notes=None) -> FEMesh:
+    """Read a volume mesh with meshio (VTU, VTK, Gmsh, Abaqus, Exodus, XDMF, Nastran, ...)."""
+    import meshio
+
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    try:
+        mesh = meshio.read(path, file_format=format_name)
+    # meshio raises ReadError, KeyError, ValueError... for bad files, and exits on some.
+    except (Exception, SystemExit) as err:
+        raise VolVizError(f"not a readable mesh ({type(err).__name__}: {err})", path=path) from None
+    return mesh_from_meshio(mesh, path, notes)

@@ -1,0 +1,160 @@
+"""The GPU scan conversion of FE meshes: a compute shader per cell kind, one
+invocation per cell, an owner pass (imageAtomicMin of the cell index) and a
+value pass (the owner writes its interpolation), both over the voxel centres
+inside the cell. Cells go in chunks of ``CHUNK``; the owner image spans them.
+Sub-voxel cells and the result assembly are the CPU reference's
+(``addon/scan_convert.py``), from the hit counts the owner pass writes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..addon.fe_cells import INSIDE_EPS, NEWTON_ITERATIONS
+from ..addon.scan_convert import ScanPlan, ScanReport, fill_sub_voxel_cells
+from .raymarch import _source
+
+TEX_WIDTH = 1024
+GROUP = 64
+CHUNK = TEX_WIDTH * 1024
+FIELDS_PER_PASS = 4
+NEWTON_TOLERANCE = 1e-5  # residual / cell diagonal, float32
+KIND_DEFINES = {"tetra": "CELL_TETRA", "hexahedron": "CELL_HEXAHEDRON", "wedge": "CELL_WEDGE"}
+NODES = {"tetra": 4, "hexahedron": 8, "wedge": 6}
+
+_shaders: dict = {}
+
+
+def scan_shader(kind: str, owner_pass: bool, fields: int):
+    import gpu
+
+    key = (kind, owner_pass, fields)
+    if key in _shaders:
+        return _shaders[key]
+    info = gpu.types.GPUShaderCreateInfo()
+    info.sampler(0, "FLOAT_2D", "corner_tex")
+    info.sampler(1, "FLOAT_2D", "info_tex")
+    info.sampler(2, "FLOAT_2D", "value_tex")
+    info.image(0, "R32UI", "UINT_3D", "owner", qualifiers={"READ", "WRITE"})
+    if owner_pass:
+        info.image(1, "R32F", "FLOAT_2D", "hit_count", qualifiers={"WRITE"})
+        info.define("OWNER_PASS", "1")
+    else:
+        for q in range(fields):
+            info.image(1 + q, "R32F", "FLOAT_3D", f"out{q}", qualifiers={"WRITE"})
+    info.push_constant("INT", "cell_count")
+    info.push_constant("IVEC3", "grid_shape")
+    info.define(KIND_DEFINES[kind], "1")
+    info.define("TEX_WIDTH", str(TEX_WIDTH))
+    info.define("NQ", str(max(fields, 1)))
+    info.define("INSIDE_EPS", repr(INSIDE_EPS))
+    info.define("NEWTON_ITERATIONS", str(NEWTON_ITERATIONS))
+    info.define("NEWTON_TOLERANCE", repr(NEWTON_TOLERANCE))
+    info.local_group_size(GROUP, 1, 1)
+    info.compute_source(_source("scan_convert_comp.glsl"))
+    shader = gpu.shader.create_from_info(info)
+    _shaders[key] = shader
+    return shader
+
+
+def _texture(rows: np.ndarray, width: int):
+    """A ``width``-wide RGBA32F texture of (n, 4) rows."""
+    import gpu
+
+    height = max(1, -(-len(rows) // width))
+    data = np.zeros((height * width, 4), dtype=np.float32)
+    data[: len(rows)] = rows
+    return gpu.types.GPUTexture(
+        (width, height), format="RGBA32F", data=gpu.types.Buffer("FLOAT", data.size, data.ravel())
+    )
+
+
+def _per_corner(values: np.ndarray, count: int, nodes_per_cell: int) -> np.ndarray:
+    """(count * 8, 4) rows: each cell's corners padded to 8 texels."""
+    rows = np.zeros((count, 8, 4), dtype=np.float32)
+    rows[:, :nodes_per_cell, : values.shape[-1]] = values
+    return rows.reshape(-1, 4)
+
+
+def _read3d(texture, shape, dtype) -> np.ndarray:
+    flat = np.asarray(texture.read(), dtype=dtype).reshape(-1)
+    return flat.reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0)
+
+
+def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
+    """GPU owner and value passes; the same outputs as ``scan_convert_cpu``."""
+    import gpu
+
+    grid_shape = tuple(int(n) for n in plan.grid.shape)
+    if plan.cell_count >= 1 << 32:
+        raise ValueError("more than 2^32 cells")
+    owner = gpu.types.GPUTexture(grid_shape, format="R32UI")
+    owner.clear(format="UINT", value=(0,))  # 0: no owner; else 0xFFFFFFFF - cell id (atomicMax)
+    hits = np.zeros(plan.cell_count, dtype=np.int64)
+    chunks = []  # (kind, textures, count) kept for the value pass
+    for kind, nodes in plan.primitives.nodes.items():
+        cells = plan.primitives.cell[kind]
+        k = NODES[kind]
+        for start in range(0, len(nodes), CHUNK):
+            stop = min(len(nodes), start + CHUNK)
+            n = stop - start
+            corners = plan.index_points[nodes[start:stop]]  # (n, k, 3)
+            corner_tex = _texture(_per_corner(corners, n, k), TEX_WIDTH * 8)
+            ids = cells[start:stop]
+            info_rows = np.zeros((n, 4), dtype=np.float32)
+            info_rows[:, 0], info_rows[:, 1] = ids // 65536, ids % 65536
+            info_tex = _texture(info_rows, TEX_WIDTH)
+            hit_tex = gpu.types.GPUTexture((TEX_WIDTH, max(1, -(-n // TEX_WIDTH))), format="R32F")
+            hit_tex.clear(format="FLOAT", value=(0.0,))
+            shader = scan_shader(kind, True, 0)
+            shader.bind()
+            shader.uniform_sampler("corner_tex", corner_tex)
+            shader.uniform_sampler("info_tex", info_tex)
+            shader.uniform_sampler("value_tex", corner_tex)  # unused by the owner pass
+            shader.image("owner", owner)
+            shader.image("hit_count", hit_tex)
+            shader.uniform_int("cell_count", n)
+            shader.uniform_int("grid_shape", grid_shape)
+            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-n // TEX_WIDTH), 1)
+            counts = np.asarray(hit_tex.read(), dtype=np.float32).reshape(-1)[:n]
+            np.add.at(hits, ids, counts.astype(np.int64))
+            chunks.append((kind, start, stop, corner_tex, info_tex))
+    outs = []
+    for q0 in range(0, len(plan.fields), FIELDS_PER_PASS):
+        group = plan.fields[q0 : q0 + FIELDS_PER_PASS]
+        images = []
+        for _ in group:
+            tex = gpu.types.GPUTexture(grid_shape, format="R32F")
+            tex.clear(format="FLOAT", value=(0.0,))
+            images.append(tex)
+        for kind, start, stop, corner_tex, info_tex in chunks:
+            nodes = plan.primitives.nodes[kind][start:stop]
+            cells = plan.primitives.cell[kind][start:stop]
+            n, k = len(nodes), NODES[kind]
+            values = np.zeros((n, k, len(group)))
+            for column, (_name, field_kind, data) in enumerate(group):
+                values[:, :, column] = data[nodes] if field_kind == "point" else data[cells][:, None]
+            value_tex = _texture(_per_corner(values, n, k), TEX_WIDTH * 8)
+            shader = scan_shader(kind, False, len(group))
+            shader.bind()
+            shader.uniform_sampler("corner_tex", corner_tex)
+            shader.uniform_sampler("info_tex", info_tex)
+            shader.uniform_sampler("value_tex", value_tex)
+            shader.image("owner", owner)
+            for q, tex in enumerate(images):
+                shader.image(f"out{q}", tex)
+            shader.uniform_int("cell_count", n)
+            shader.uniform_int("grid_shape", grid_shape)
+            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-n // TEX_WIDTH), 1)
+        outs += [_read3d(tex, grid_shape, np.float32).astype(np.float64) for tex in images]
+    owned = _read3d(owner, grid_shape, np.uint32) != 0
+    # The sub-voxel cells and assembly as the CPU reference (flat arrays, x fastest).
+    flat_outs = [o.transpose(2, 1, 0).reshape(-1).copy() for o in outs]
+    filled, sub_voxel = fill_sub_voxel_cells(plan, hits, owned.transpose(2, 1, 0).reshape(-1), flat_outs)
+    active = owned | filled.reshape(grid_shape[2], grid_shape[1], grid_shape[0]).transpose(2, 1, 0)
+    grids = {
+        name: out.reshape(grid_shape[2], grid_shape[1], grid_shape[0]).transpose(2, 1, 0).astype(np.float32)
+        for (name, _, _), out in zip(plan.fields, flat_outs, strict=True)
+    }
+    report = ScanReport(plan.cell_count, int(active.sum()), sub_voxel, plan.primitives.notes())
+    return grids, active, report

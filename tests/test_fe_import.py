@@ -1,0 +1,93 @@
+"""FE mesh import in Blender and on the command line: a Volume with a grid per field,
+inactive voxels outside the mesh, the outer surface, bad files leaving the scene as it was."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from fe_meshes import jittered_hexes, linear
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(path, keep=None):
+    points, hexes = jittered_hexes(n=4, jitter=0.25, seed=9, keep=keep)
+    zero_region = np.where(points[:, 0] < 0.3, 0.0, linear(points))  # exact zeros inside the mesh
+    meshio.write(
+        path,
+        meshio.Mesh(
+            points,
+            [("hexahedron", hexes)],
+            point_data={"f": linear(points), "z": zero_region, "u": np.tile([1.0, 2.0, 2.0], (len(points), 1))},
+            cell_data={"id": [np.arange(len(hexes), dtype=float)]},
+        ),
+    )
+    return path
+
+
+def _counts():
+    import bpy
+
+    return {name: len(getattr(bpy.data, name)) for name in ("objects", "volumes", "materials", "meshes")}
+
+
+def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, scene, tmp_path):
+    import bpy
+
+    def outside_hole(c):
+        return not np.all(np.abs(c - 0.5) < 0.2)
+
+    path = _write(tmp_path / "part.vtu", keep=outside_hole)
+    result = bpy.ops.volviz.import_fe_mesh(filepath=str(path), fields="f,z,u,id", resolution=20, surface=True)
+    assert result == {"FINISHED"}
+    obj = bpy.data.objects["part"]
+    obj.data.grids.load()
+    assert sorted(g.name for g in obj.data.grids) == ["f", "id", "u", "z"]
+    surface = bpy.data.objects["part surface"]
+    assert len(surface.data.polygons) == 6 * 16 + 6 * 4  # the outer box and the hole's walls (4x4 cells, 2x2 hole)
+    vdb = addon.operators.vdb_files.openvdb_module()
+    grids, _ = vdb.readAll(str(tmp_path / "part.vdb"))
+    by_name = {g.name: g for g in grids}
+    # z is exactly 0 on a third of the mesh: those voxels are inside, so active.
+    assert by_name["z"].activeVoxelCount() == by_name["f"].activeVoxelCount() < 20**3
+    accessor = by_name["f"].getAccessor()
+    assert not accessor.isValueOn((10, 10, 10))  # the hole
+    assert accessor.isValueOn((1, 1, 1))
+
+
+def test_bad_mesh_leaves_the_scene_as_it_was(addon, scene, tmp_path):
+    import bpy
+
+    path = tmp_path / "flat.vtu"
+    meshio.write(path, meshio.Mesh(np.eye(3), [("triangle", np.array([[0, 1, 2]]))]))
+    before = _counts()
+    with pytest.raises(RuntimeError, match="no volume cells"):
+        bpy.ops.volviz.import_fe_mesh(filepath=str(path), surface=True)
+    assert _counts() == before and not (tmp_path / "flat.vdb").exists()
+
+
+def test_resample_fe_command_line(tmp_path):
+    path = _write(tmp_path / "mesh.vtu")
+    env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
+    done = subprocess.run(
+        [str(ROOT / "volviz"), "resample-fe", str(path), "--out", str(tmp_path / "m.vdb"), "--resolution", "16",
+         "--fields", "f,u_y,id", "--bounds", "0.25,0.25,0.25,0.75,0.75,0.5", "--json"],
+        capture_output=True, text=True, env=env, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert [g["name"] for g in out["grids"]] == ["f", "u_y", "id"]
+    assert out["grid"]["shape"] == [16, 16, 8]
+    u_y = next(g for g in out["grids"] if g["name"] == "u_y")
+    assert u_y["min"] == pytest.approx(2.0) and u_y["max"] == pytest.approx(2.0)
+    assert out["report"]["active_voxels"] == 16 * 16 * 8
+    bad = subprocess.run(
+        [str(ROOT / "volviz"), "resample-fe", str(tmp_path / "none.vtu"), "--out", str(tmp_path / "x.vdb"), "--json"],
+        capture_output=True, text=True, env=env, timeout=600,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "file not found" in bad.stdout
