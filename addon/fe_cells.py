@@ -13,10 +13,11 @@ Primitives (VTK node order):
   reduces to linear on each half; a documented simplification).
 
 A hexahedron or wedge whose corner Jacobians all have one sign is valid (all
-negative: mirrored node order, repaired by renumbering); mixed signs or a
-(near-)zero Jacobian (repeated nodes, collapsed or tangled cells) split it
-into tetrahedra, each kept when its volume is not (near-)zero. Both are
-counted with their first cell indices.
+negative: mirrored node order, repaired by renumbering); mixed signs (a
+tangled cell) keep the cell's own map, whose faces match the neighbours'; a
+(near-)zero corner Jacobian (repeated nodes, a collapsed cell) splits it into
+tetrahedra, each kept when its volume is not (near-)zero. All are counted
+with their first cell indices.
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ class Primitives:
     nodes: dict = field(default_factory=dict)
     cell: dict = field(default_factory=dict)
     inverted: list = field(default_factory=list)  # global cell indices renumbered
+    tangled: list = field(default_factory=list)  # mixed-sign corner Jacobians, kept
     split: list = field(default_factory=list)  # split into tetrahedra
     degenerate: list = field(default_factory=list)  # skipped (or pieces skipped)
 
@@ -87,6 +89,7 @@ class Primitives:
         notes = []
         for label, cells in (
             ("inverted cells renumbered", self.inverted),
+            ("tangled cells (corner Jacobians of both signs) kept with their own map", self.tangled),
             ("tangled or collapsed cells split into tetrahedra", self.split),
             ("degenerate (zero-volume) cells or pieces skipped", self.degenerate),
         ):
@@ -142,7 +145,13 @@ def primitives_of(mesh) -> Primitives:
         prims.add(kind, nodes[positive], cells[positive])
         prims.add(kind, nodes[negative][:, mirror], cells[negative])
         prims.inverted += cells[negative].tolist()
-        rest = ~(positive | negative)
+        # Mixed signs without a vanishing corner: a tangled (strongly distorted) cell. It keeps
+        # its own trilinear map, so its faces still match its neighbours' (splitting it would
+        # open slivers between them); Newton finds a preimage where the map folds.
+        tangled = ~(positive | negative) & ~np.any(tiny, axis=1)
+        prims.add(kind, nodes[tangled], cells[tangled])
+        prims.tangled += cells[tangled].tolist()
+        rest = ~(positive | negative | tangled)
         if rest.any():
             prims.split += cells[rest].tolist()
             for tet in tets:
