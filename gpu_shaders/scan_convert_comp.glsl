@@ -132,6 +132,12 @@ void main()
     hi = max(hi, x[i]);
   }
   float size = length(hi - lo);
+  /* Work relative to the first corner: float32 residuals of coordinates near 100 voxels
+   * would otherwise be ~1e-5 voxel, above the Newton tolerance for small cells. */
+  vec3 base = x[0];
+  for (int i = 0; i < NODES; i++) {
+    x[i] -= base;
+  }
   ivec3 vlo = max(ivec3(ceil(lo - 1e-6)), ivec3(0));
   ivec3 vhi = min(ivec3(floor(hi + 1e-6)), grid_shape - 1);
   int hits = 0;
@@ -140,7 +146,7 @@ void main()
       for (int i = vlo.x; i <= vhi.x; i++) {
         ivec3 v = ivec3(i, j, k);
         vec3 r;
-        if (!locate(vec3(v), x, size, r)) {
+        if (!locate(vec3(v) - base, x, size, r)) {
           continue;
         }
         hits++;
