@@ -57,3 +57,14 @@ def test_gpu_sub_voxel_cells_and_subvolume(addon, gpu_info):
     assert grid.shape == (16, 12, 8)
     assert np.array_equal(ca, ga) and gr.sub_voxel_cells == cr.sub_voxel_cells == len(hexes)
     assert np.abs(gg["f"] - cg["f"]).max() <= FE_GPU_VS_CPU_REL * np.abs(cg["f"]).max()
+
+
+def test_gpu_locates_small_cells_far_from_the_grid_origin(addon, gpu_info):
+    """Cells of ~2 voxels at index coordinates ~230: float32 residuals in absolute coordinates
+    (~1e-5 voxel) would fail the Newton tolerance and leave voxels out."""
+    core = addon.addon
+    points, hexes = jittered_hexes(n=12, jitter=0.25, seed=12, lo=0.85, hi=0.95)
+    mesh = fe_mesh(core, points, {"hexahedron": hexes}, {"f": linear(points)})
+    (cg, ca, cr), (gg, ga, gr), grid = _both(addon, mesh, ["f"], resolution=256)
+    assert ca.sum() > 10000
+    assert np.array_equal(ca, ga)
