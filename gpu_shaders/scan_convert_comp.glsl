@@ -146,6 +146,13 @@ void main()
       for (int i = vlo.x; i <= vhi.x; i++) {
         ivec3 v = ivec3(i, j, k);
         vec3 r;
+#if !defined(OWNER_PASS)
+        /* Only the voxels this cell owns (the owner pass located them): one cheap load
+         * spares the inverse map everywhere else in the bounding box. */
+        if (imageLoad(owner, v).x != id) {
+          continue;
+        }
+#endif
         if (!locate(vec3(v) - base, x, size, r)) {
           continue;
         }
@@ -153,9 +160,6 @@ void main()
 #if defined(OWNER_PASS)
         imageAtomicMax(owner, v, id);
 #else
-        if (imageLoad(owner, v).x != id) {
-          continue;
-        }
         float n[8];
         shape(r, n);
         vec4 value = vec4(0.0);
