@@ -54,9 +54,19 @@ def tet_volumes(corners: np.ndarray) -> np.ndarray:
 def corner_jacobians(corners: np.ndarray, edges) -> np.ndarray:
     """(C, n corners) determinant of the three edge vectors at each corner (orientation-signed)."""
     out = np.empty((len(corners), len(edges)))
+    # Three reused edge buffers and one for the cross product: fresh (C, 3) temporaries per
+    # corner cost more in page faults than the arithmetic for 200k cells.
+    by_axis = np.ascontiguousarray(corners.transpose(2, 1, 0))  # (3, k, C): contiguous rows
+    e1, e2, e3 = (np.empty((3, len(corners))) for _ in range(3))
     for i, (a, b, c) in enumerate(edges):
-        e1, e2, e3 = (corners[:, j] - corners[:, i] for j in (a, b, c))
-        out[:, i] = np.einsum("ij,ij->i", np.cross(e1, e2), e3)
+        np.subtract(by_axis[:, a], by_axis[:, i], out=e1)
+        np.subtract(by_axis[:, b], by_axis[:, i], out=e2)
+        np.subtract(by_axis[:, c], by_axis[:, i], out=e3)
+        out[:, i] = (
+            (e1[1] * e2[2] - e1[2] * e2[1]) * e3[0]
+            + (e1[2] * e2[0] - e1[0] * e2[2]) * e3[1]
+            + (e1[0] * e2[1] - e1[1] * e2[0]) * e3[2]
+        )
     return out
 
 
