@@ -238,6 +238,8 @@ def cmd_render(args) -> dict:
     from .reference_check import frame_path, render_engine
 
     scene = _open_scene(args.scene)
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera to render through", path=args.scene, element="camera")
     frames = _frames(args.frames, scene)
     outputs, timings = [], []
     with ProgressBar(f"render {args.engine}", len(frames)) as bar:
@@ -419,6 +421,47 @@ def cmd_resample_fe(args) -> dict:
     }
 
 
+def cmd_bake(args) -> dict:
+    import bpy
+
+    from ..addon.sph_grid import parse_bounds
+    from .volume_series import bake_series, make_volume_sequence
+
+    options = {
+        "fields": [f.strip() for f in args.fields.split(",") if f.strip()] if args.fields else None,
+        "resolution": args.resolution or 128,
+        "voxel_size": args.voxel_size,
+        "bounds": parse_bounds(args.bounds) if args.bounds else None,
+        "backend": args.backend,
+    }
+    result = bake_series(args.series, args.out, name=args.name, kind=args.kind, options=options, show_progress=True)
+    outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
+    if args.blend:
+        from ..addon.camera import frame_points
+        from .scene_setup import add_camera, reset_to_empty_scene
+        from .vdb_files import read_vdb
+
+        scene = reset_to_empty_scene()
+        obj = make_volume_sequence(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
+        scene.frame_start, scene.frame_end = args.frame_start, args.frame_start + len(result.files) - 1
+        # A camera that frames every step (the union of their boxes).
+        corners = np.concatenate([read_vdb(f)[0].world_corners() for f in result.files])
+        add_camera(scene, frame_points(corners, 256, 256))
+        bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
+        outputs.update(blend=str(args.blend), object=obj.name)
+    print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)
+    return {
+        "command": "bake",
+        "inputs": {"series": str(args.series), "steps": len(result.files)},
+        "outputs": outputs,
+        "converted": result.converted,
+        "cached": result.cached,
+        "times": result.times,
+        "files": [str(f) for f in result.files],
+        "timings": result.timings,
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="volviz", description="VolViz: scientific volumes in Blender")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -542,6 +585,25 @@ def build_parser() -> argparse.ArgumentParser:
     fe.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
     _add_json(fe)
     fe.set_defaults(func=cmd_resample_fe)
+
+    bake = sub.add_parser("bake", help="bake a time series (grids, particles, meshes) to a numbered VDB sequence")
+    bake.add_argument("series", help="one file of a numbered series, a pattern (name_####.ext, name_*.ext) or a .pvd")
+    bake.add_argument("--out", required=True, help="the folder for NAME_0001.vdb ... and bake.json")
+    bake.add_argument("--kind", default=None, choices=("grid", "particles", "mesh"), help="default: from the extension")
+    bake.add_argument("--name", default=None, help="file name stem (default: the series' own)")
+    bake.add_argument("--fields", default=None, help="comma-separated fields (default: all grids; density; the first)")
+    bake_size = bake.add_mutually_exclusive_group()
+    bake_size.add_argument(
+        "--resolution", type=int, default=None, help="particles/meshes: voxels along the longest side"
+    )
+    bake_size.add_argument("--voxel-size", type=float, nargs="+", default=None, metavar="S")
+    bake.add_argument("--bounds", default=None, help="particles/meshes: x0,y0,z0,x1,y1,z1 for every step")
+    bake.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
+    bake.add_argument("--frame-start", type=int, default=1, help="the frame that shows the first step")
+    bake.add_argument("--blend", default=None, help="also save a scene with the Volume sequence here")
+    bake.add_argument("--preset", default="grey_ramp", choices=PRESETS)
+    _add_json(bake)
+    bake.set_defaults(func=cmd_bake)
 
     demo = sub.add_parser("demo", help="the end-to-end slice: import, preview, Cycles, Mitsuba, report")
     demo.add_argument("--out", default="out/demo")

@@ -13,14 +13,17 @@ from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
 from ..gpu_shaders.volume_fit import fit_to_gpu
 from .scene_setup import camera_from_blender
 from .vdb_files import read_vdb
-from .volume_object import preview_settings_of, transfer_function_of
+from .volume_object import preview_settings_of, transfer_function_of, volume_file_at
 
 
 def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None = None) -> np.ndarray:
     """(height, width, 4) premultiplied RGBA of one VolViz volume object, at the
     finest level the GPU holds, with the object's preview settings unless given."""
     init_gpu()
-    volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+    path = volume_file_at(obj)
+    if path is None:
+        raise VolVizError("the volume sequence shows nothing at this frame", element=obj.name)
+    volume = read_vdb(path, obj.volviz.field_name or None)[0]
     volume, _level = fit_to_gpu(volume)
     if settings is None:
         settings = preview_settings_of(obj, volume)

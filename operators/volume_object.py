@@ -185,3 +185,27 @@ def slice_settings_of(obj):
     if settings.slices == "multi":
         return SliceSettings.multi(int(settings.slice_axis), settings.slice_count, settings.slice_opacity)
     return None
+
+
+def volume_file_at(obj, frame: int | None = None) -> Path | None:
+    """The VDB file a VolViz Volume object shows at ``frame`` (default: the scene's):
+    its file, or for a sequence the numbered file Blender picks (None outside a
+    clipped sequence)."""
+    import bpy
+
+    from ..addon.time_series import sequence_frame
+
+    data = obj.data
+    path = Path(bpy.path.abspath(data.filepath))
+    if not data.is_sequence:
+        return path
+    if frame is None:
+        frame = bpy.context.scene.frame_current
+    number = sequence_frame(frame, data.frame_start, data.frame_duration, data.frame_offset, data.sequence_mode)
+    if number is None:
+        return None
+    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
+    digits = len(stem) - len(stem.rstrip("0123456789"))
+    if digits == 0:
+        return path
+    return path.with_name(f"{stem[:-digits]}{number:0{digits}d}{path.suffix}")

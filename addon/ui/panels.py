@@ -34,6 +34,17 @@ def draw_volume_settings(layout, obj) -> None:
         col.label(text=settings.histogram)
     if settings.masked_voxels:
         col.label(text=f"{settings.masked_voxels} NaN/Inf voxels masked", icon="ERROR")
+    if obj.data.is_sequence and "volviz_times" in obj:
+        # A volume movie: which step the current frame shows, and its physical time.
+        from ...addon.time_series import sequence_frame
+
+        data, times = obj.data, list(obj["volviz_times"])
+        frame = bpy.context.scene.frame_current
+        number = sequence_frame(frame, data.frame_start, data.frame_duration, data.frame_offset, data.sequence_mode)
+        if number is not None and 1 <= number <= len(times):
+            col.label(text=f"Step {number} of {len(times)}, t = {times[number - 1]:.6g}", icon="TIME")
+        else:
+            col.label(text=f"No step at this frame ({len(times)} steps)", icon="TIME")
     if "volviz_particles" in obj:
         # A particle volume: its fields are resampled on demand (only the ones in use).
         row = col.row(align=True)

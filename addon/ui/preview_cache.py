@@ -11,7 +11,7 @@ from __future__ import annotations
 from ...gpu_shaders.raymarch import VolumeResources
 from ...gpu_shaders.volume_fit import fit_to_gpu
 from ...operators.vdb_files import read_vdb
-from ...operators.volume_object import transfer_function_of
+from ...operators.volume_object import transfer_function_of, volume_file_at
 from ..errors import VolVizError
 
 # object session_uid -> (key, VolumeResources or None when loading failed)
@@ -19,13 +19,12 @@ _cache: dict = {}
 
 
 def _key(obj):
-    return (obj.data.filepath, obj.volviz.field_name)
+    """The file shown now (a sequence's numbered file follows the frame) and the field."""
+    return (str(volume_file_at(obj)), obj.volviz.field_name)
 
 
 def resources_for(obj) -> VolumeResources | None:
     """The object's GPU volume with its current TF, or None when its file or TF is unusable."""
-    import bpy
-
     try:
         tf = transfer_function_of(obj.volviz)
     except VolVizError:
@@ -34,7 +33,9 @@ def resources_for(obj) -> VolumeResources | None:
     entry = _cache.get(obj.session_uid)
     if entry is None or entry[0] != key:
         try:
-            volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+            if key[0] == "None":
+                raise VolVizError("no file at this frame (outside the sequence)", element=obj.name)
+            volume = read_vdb(key[0], obj.volviz.field_name or None)[0]
             volume, level = fit_to_gpu(volume)
             entry = (key, VolumeResources.create(volume, tf))
             if obj.volviz.preview_level != level:

@@ -1,0 +1,199 @@
+"""Volume movies: bake a time series of grids, particles or meshes to a numbered
+OpenVDB sequence (each step converted once, cached by its input's content and
+the settings), and make the Blender Volume sequence Cycles renders.
+
+The bake folder holds ``NAME_0001.vdb``, ``NAME_0002.vdb``, ... (Blender's
+sequence numbering: step k is file k + 1) and ``bake.json``: per step the
+source, its SHA-256 and the settings' digest. A step is converted again only
+when its input's content or the settings changed; every file is written to a
+temporary name and renamed, so an interrupted bake never leaves a half file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..addon.errors import VolVizError
+from ..addon.progress import ProgressBar
+from ..addon.time_series import find_series
+from .vdb_files import write_vdb
+
+KINDS = ("grid", "particles", "mesh")
+PARTICLE_SUFFIXES = (".csv", ".tsv", ".txt", ".hdf5", ".h5", ".hdf", ".vtp", ".ply")
+MESH_SUFFIXES = (".vtu", ".msh", ".inp", ".exo", ".e", ".xdmf", ".xmf", ".bdf", ".nas")
+MANIFEST = "bake.json"
+
+
+@dataclass
+class BakeResult:
+    files: list
+    converted: list = field(default_factory=list)  # step indices converted in this bake
+    cached: list = field(default_factory=list)  # step indices whose file was up to date
+    times: list = field(default_factory=list)  # physical time of each step
+    timings: dict = field(default_factory=dict)
+
+
+def kind_of(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix in PARTICLE_SUFFIXES:
+        return "particles"
+    if suffix in MESH_SUFFIXES:
+        return "mesh"
+    return "grid"
+
+
+def file_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def convert_step(path: Path, kind: str, options: dict, series_name: str = "volume") -> list:
+    """The Volumes of one step. Grids named after their file (single-array formats) take
+    the series' name, so every step has the same grid names."""
+    fields = options.get("fields")
+    if kind == "grid":
+        import dataclasses
+
+        from .import_grid import read_volumes
+
+        stem = path.name.split(".")[0]
+        volumes = [
+            dataclasses.replace(v, field_name=series_name) if v.field_name in (stem, path.stem) else v
+            for v in read_volumes(path)
+        ]
+        if fields:
+            volumes = [v for v in volumes if v.field_name in fields]
+            if not volumes:
+                raise VolVizError(f"none of the fields {list(fields)}", path=path, element="fields")
+        return volumes
+    grid_options = {
+        "resolution": None if options.get("voxel_size") else options.get("resolution", 128),
+        "voxel_size": options.get("voxel_size"),
+        "bounds": options.get("bounds"),
+    }
+    if kind == "particles":
+        from ..addon.sph_deposit import DepositSettings
+        from .import_particles import ParticleSource, particle_steps, run_with_progress
+
+        steps = particle_steps(
+            ParticleSource(str(path)),
+            fields=tuple(fields or ("density",)),
+            settings=DepositSettings(kernel=options.get("kernel", "cubic"), normalize=options.get("normalize", False)),
+            backend=options.get("backend", "gpu"),
+            **grid_options,
+        )
+        return run_with_progress(steps, show=False).volumes
+    from .import_mesh import mesh_steps, run_steps
+
+    steps = mesh_steps(path, fields=fields, backend=options.get("backend", "gpu"), **grid_options)
+    return run_steps(steps).volumes
+
+
+def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = None, options: dict | None = None):
+    """Yields (done, total) per step; returns a BakeResult."""
+    series = find_series(source)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    kind = kind or kind_of(series[0].path)
+    if kind not in KINDS:
+        raise VolVizError(f"kind must be one of {KINDS}", element="kind")
+    options = dict(options or {})
+    settings = json.dumps({"kind": kind, **options}, sort_keys=True, default=str)
+    settings_digest = hashlib.sha256(settings.encode()).hexdigest()
+    stem = name or series[0].path.name.split(".")[0].rstrip("0123456789_-.") or "volume"
+    manifest_path = out_dir / MANIFEST
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"steps": {}}
+    result = BakeResult([], times=[s.time for s in series.steps])
+    t0 = time.perf_counter()
+    for step in series.steps:
+        target = out_dir / f"{stem}_{step.index + 1:04d}.vdb"
+        digest = file_digest(step.path)
+        entry = manifest["steps"].get(str(step.index))
+        up_to_date = (
+            entry is not None
+            and entry.get("sha256") == digest
+            and entry.get("settings") == settings_digest
+            and target.is_file()
+        )
+        if up_to_date:
+            result.cached.append(step.index)
+        else:
+            write_vdb(target, convert_step(step.path, kind, options, stem))
+            manifest["steps"][str(step.index)] = {
+                "source": str(step.path),
+                "sha256": digest,
+                "settings": settings_digest,
+                "time": step.time,
+                "file": target.name,
+            }
+            _write_json(manifest_path, manifest)
+            result.converted.append(step.index)
+        result.files.append(target)
+        yield len(result.files), len(series)
+    result.timings["bake"] = time.perf_counter() - t0
+    return result
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def bake_series(source, out_dir, *, name=None, kind=None, options=None, show_progress=False) -> BakeResult:
+    steps = bake_steps(source, out_dir, name=name, kind=kind, options=options)
+    bar = None
+    try:
+        while True:
+            try:
+                done, total = next(steps)
+            except StopIteration as finished:
+                return finished.value
+            if show_progress:
+                if bar is None:
+                    bar = ProgressBar("bake", total).__enter__()
+                bar.update(done)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+
+
+def make_volume_sequence(collection, result: BakeResult, *, frame_start: int = 1, field_name: str | None = None,
+                         preset: str = "grey_ramp", name: str | None = None):  # fmt: skip
+    """A Volume object playing the baked files, step k at frame ``frame_start + k``, with a
+    transfer function over the first step's range; the steps' physical times are kept
+    on the object (``volviz_times``)."""
+    from ..addon.value_statistics import value_statistics
+    from .import_grid import default_transfer_function
+    from .vdb_files import read_vdb
+    from .volume_object import create_volume_object
+
+    if not result.files:
+        raise VolVizError("the bake made no files", element="series")
+    first = read_vdb(result.files[0], field_name)[0]
+    obj = create_volume_object(
+        collection,
+        result.files[0],
+        first.field_name,
+        default_transfer_function(first, preset),
+        name or result.files[0].name.rsplit("_", 1)[0],
+        preset=preset,
+        statistics=value_statistics(first),
+        source=result.files[0].parent,
+    )
+    data = obj.data
+    data.is_sequence = True
+    data.frame_start = frame_start
+    data.frame_duration = len(result.files)
+    data.frame_offset = 0
+    data.sequence_mode = "CLIP"
+    obj["volviz_times"] = [float(t) for t in result.times]
+    return obj

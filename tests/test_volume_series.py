@@ -1,0 +1,129 @@
+"""Volume movies: series detection, a cached bake of an advected blob, the Blender Volume
+sequence showing step k at frame k (scrubbing backwards too), and the bake command."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from volviz.addon.errors import VolVizError
+from volviz.addon.time_series import find_series, sequence_frame
+
+ROOT = Path(__file__).resolve().parents[1]
+STEPS = 6
+N = 24
+
+
+def blob_centre(k):
+    """The analytic blob centre (voxel indices) at step k: advected along +x and +z."""
+    return np.array([5.0 + 2.0 * k, 12.0, 8.0 + 1.0 * k])
+
+
+def write_blob_series(folder: Path, steps=STEPS):
+    folder.mkdir(parents=True, exist_ok=True)
+    ijk = np.stack(np.meshgrid(*[np.arange(N)] * 3, indexing="ij"), axis=-1)
+    for k in range(steps):
+        blob = np.exp(-np.sum((ijk - blob_centre(k)) ** 2, axis=-1) / (2 * 2.0**2)).astype(np.float32)
+        np.save(folder / f"blob_{k * 10:03d}.npy", blob)  # numbers 0, 10, 20...: sorted numerically
+    return folder / "blob_000.npy"
+
+
+def test_numbered_files_sort_by_number_and_patterns_match(tmp_path):
+    for n in (9, 10, 100, 2):
+        (tmp_path / f"snap_{n}.hdf5").write_bytes(b"")
+    (tmp_path / "snap_x.hdf5").write_bytes(b"")
+    (tmp_path / "other_3.hdf5").write_bytes(b"")
+    for source in ("snap_9.hdf5", "snap_*.hdf5", "snap_#.hdf5"):
+        series = find_series(tmp_path / source)
+        assert [s.number for s in series.steps] == [2, 9, 10, 100]
+    with pytest.raises(VolVizError, match="no files"):
+        find_series(tmp_path / "none_*.vtu")
+
+
+def test_pvd_collection_gives_files_and_times(tmp_path):
+    for name in ("a.vtu", "b.vtu"):
+        (tmp_path / name).write_text("")
+    (tmp_path / "run.pvd").write_text(
+        '<VTKFile type="Collection"><Collection>'
+        '<DataSet timestep="0.5" file="b.vtu"/><DataSet timestep="0.25" file="a.vtu"/>'
+        "</Collection></VTKFile>"
+    )
+    series = find_series(tmp_path / "run.pvd")
+    assert [(s.path.name, s.time) for s in series.steps] == [("a.vtu", 0.25), ("b.vtu", 0.5)]
+    (tmp_path / "bad.pvd").write_text('<VTKFile><Collection><DataSet file="gone.vtu"/></Collection></VTKFile>')
+    with pytest.raises(VolVizError, match="file not found"):
+        find_series(tmp_path / "bad.pvd")
+
+
+def test_sequence_frame_modes():
+    assert [sequence_frame(f, 10, 3) for f in (9, 10, 12, 13)] == [None, 1, 3, None]
+    assert [sequence_frame(f, 10, 3, mode="EXTEND") for f in (5, 20)] == [1, 3]
+    assert [sequence_frame(f, 1, 3, mode="REPEAT") for f in (1, 4, 5)] == [1, 1, 2]
+    assert [sequence_frame(f, 1, 3, mode="PING_PONG") for f in range(1, 7)] == [1, 2, 3, 2, 1, 2]
+    assert sequence_frame(10, 10, 3, frame_offset=4) == 5
+
+
+def _peak(volume):
+    return np.array(np.unravel_index(np.argmax(volume.data), volume.data.shape), float)
+
+
+def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, tmp_path):
+    import bpy
+
+    series = addon.operators.volume_series
+    first = write_blob_series(tmp_path / "in")
+    out = tmp_path / "baked"
+    result = series.bake_series(first, out)
+    assert result.converted == list(range(STEPS)) and [f.name for f in result.files][:2] == [
+        "blob_0001.vdb",
+        "blob_0002.vdb",
+    ]
+    read_vdb = addon.operators.vdb_files.read_vdb
+    for k, path in enumerate(result.files):
+        assert np.allclose(_peak(read_vdb(path)[0]), blob_centre(k))
+    # A second bake converts nothing; a changed input converts only its step.
+    again = series.bake_series(first, out)
+    assert again.converted == [] and again.cached == list(range(STEPS))
+    changed = np.load(tmp_path / "in" / "blob_030.npy") * 2
+    np.save(tmp_path / "in" / "blob_030.npy", changed)
+    third = series.bake_series(first, out)
+    assert third.converted == [3]
+    # The Volume sequence: step k at frame 5 + k, forwards and backwards.
+    obj = series.make_volume_sequence(scene.collection, third, frame_start=5)
+    file_at = addon.operators.volume_object.volume_file_at
+    for k in list(range(STEPS)) + list(reversed(range(STEPS))):
+        scene.frame_set(5 + k)
+        path = file_at(obj)
+        assert path.name == f"blob_{k + 1:04d}.vdb"
+        evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        assert Path(bpy.path.abspath(evaluated.data.grids.frame_filepath)).name == path.name
+        assert np.allclose(_peak(read_vdb(path)[0]), blob_centre(k))
+    scene.frame_set(5 + STEPS)
+    assert file_at(obj) is None  # past the end (clipped)
+    assert list(obj["volviz_times"]) == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+
+
+def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
+    first = write_blob_series(tmp_path / "in", steps=3)
+    env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
+
+    def run(*args):
+        done = subprocess.run([str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env,
+                              timeout=600)  # fmt: skip
+        assert done.returncode == 0, done.stderr[-3000:]
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    out = run(
+        "bake", first, "--out", tmp_path / "baked", "--blend", tmp_path / "movie.blend", "--frame-start", "1", "--json"
+    )
+    assert len(out["files"]) == 3 and out["converted"] == [0, 1, 2]
+    # Render frames 1-3 with the preview engine: the blob moves along +x between frames.
+    run("render", tmp_path / "movie.blend", "--engine", "preview", "--frames", "1-3",
+        "--out", tmp_path / "frames" / "f_####.exr", "--json")  # fmt: skip
+    names = sorted(p.name for p in (tmp_path / "frames").iterdir())
+    assert names == ["f_0001.exr", "f_0002.exr", "f_0003.exr"]
+    again = run("bake", first, "--out", tmp_path / "baked", "--json")
+    assert again["converted"] == [] and again["cached"] == [0, 1, 2]
