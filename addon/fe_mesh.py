@@ -153,15 +153,50 @@ def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
     return FEMesh(points, cells, ids, point_data, cell_data, {}, None if path is None else str(path))
 
 
-def read_fe_mesh(path, *, format_name: str | None = None, notes=None) -> FEMesh:
-    """Read a volume mesh with meshio (VTU, VTK, Gmsh, Abaqus, Exodus, XDMF, Nastran, ...)."""
+XDMF_SUFFIXES = (".xdmf", ".xmf")
+
+
+def fe_time_steps(path) -> list[float] | None:
+    """The physical times of an XDMF time series (meshio's TimeSeriesReader), or None
+    when the file holds one mesh."""
+    path = Path(path)
+    if path.suffix.lower() not in XDMF_SUFFIXES:
+        return None
+    import meshio
+
+    try:
+        reader = meshio.xdmf.TimeSeriesReader(path)
+        reader.read_points_cells()
+        times = [float(reader.read_data(k)[0]) for k in range(reader.num_steps)]
+    except (Exception, SystemExit):
+        return None  # not a time series: read as one mesh
+    return times if len(times) > 1 else None
+
+
+def _read_time_step(path: Path, step: int):
+    import meshio
+
+    reader = meshio.xdmf.TimeSeriesReader(path)
+    points, cells = reader.read_points_cells()
+    if not 0 <= step < reader.num_steps:
+        raise VolVizError(f"time step {step} of {reader.num_steps}", path=path, element="time step")
+    _time, point_data, cell_data = reader.read_data(step)
+    return meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data)
+
+
+def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step: int | None = None) -> FEMesh:
+    """Read a volume mesh with meshio (VTU, VTK, Gmsh, Abaqus, Exodus, XDMF, Nastran, ...);
+    ``time_step`` picks one step of an XDMF time series."""
     import meshio
 
     path = Path(path)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
     try:
-        mesh = meshio.read(path, file_format=format_name)
+        if time_step is not None:
+            mesh = _read_time_step(path, int(time_step))
+        else:
+            mesh = meshio.read(path, file_format=format_name)
     # meshio raises ReadError, KeyError, ValueError... for bad files, and exits on some.
     except (Exception, SystemExit) as err:
         raise VolVizError(f"not a readable mesh ({type(err).__name__}: {err})", path=path) from None

@@ -1,6 +1,7 @@
 """Time series of input files: numbered sequences and ParaView .pvd collections.
 
-A series is a list of steps (index, path, physical time). Numbered files are
+A series is a list of steps (index, path, physical time). An XDMF time series
+(one file, several steps) gives its steps and times. Numbered files are
 found from any one of them, or from a pattern with ``#`` runs or ``*``
 (``blob_0001.vdb``, ``snapshot_###.hdf5``, ``out_*.vtu``): the siblings with
 the same text around the last run of digits, sorted by that number (not by
@@ -25,6 +26,7 @@ class Step:
     path: Path
     time: float  # physical time where the source gives one, else the file number
     number: int | None = None  # the number in the file name
+    part: int | None = None  # the time step inside the file (XDMF time series), else None
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,12 @@ def find_series(source) -> TimeSeries:
     source = Path(source)
     if source.suffix.lower() == ".pvd":
         return _pvd(source)
+    if source.is_file():
+        from .fe_mesh import fe_time_steps
+
+        times = fe_time_steps(source)
+        if times:
+            return TimeSeries(tuple(Step(k, source, t, None, k) for k, t in enumerate(times)))
     name = source.name
     if "#" in name or "*" in name:
         run = re.search(r"#+|\*", name)

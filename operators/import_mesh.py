@@ -44,14 +44,16 @@ class MeshResult:
     object_names: list = field(default_factory=list)
 
 
-def mesh_steps(path, *, fields=None, resolution=128, voxel_size=None, bounds=None, backend="gpu", format_name=None):
+def mesh_steps(
+    path, *, fields=None, resolution=128, voxel_size=None, bounds=None, backend="gpu", format_name=None, time_step=None
+):
     """Yields (stage, done, total); returns a MeshResult (volumes named by field)."""
     if backend not in BACKENDS:
         raise VolVizError(f"backend must be one of {BACKENDS}, got {backend!r}", element="backend")
     timings, notes = {}, []
     t = time.perf_counter()
     yield "read", 0, 3
-    mesh = read_fe_mesh(path, format_name=format_name, notes=notes)
+    mesh = read_fe_mesh(path, format_name=format_name, notes=notes, time_step=time_step)
     timings["read"] = time.perf_counter() - t
     fields = tuple(fields) if fields else tuple(mesh.field_names()[:1])
     if not fields:

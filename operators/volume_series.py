@@ -55,7 +55,7 @@ def file_digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def convert_step(path: Path, kind: str, options: dict, series_name: str = "volume") -> list:
+def convert_step(path: Path, kind: str, options: dict, series_name: str = "volume", part=None) -> list:
     """The Volumes of one step. Grids named after their file (single-array formats) take
     the series' name, so every step has the same grid names."""
     fields = options.get("fields")
@@ -93,7 +93,7 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
         return run_with_progress(steps, show=False).volumes
     from .import_mesh import mesh_steps, run_steps
 
-    steps = mesh_steps(path, fields=fields, backend=options.get("backend", "gpu"), **grid_options)
+    steps = mesh_steps(path, fields=fields, backend=options.get("backend", "gpu"), time_step=part, **grid_options)
     return run_steps(steps).volumes
 
 
@@ -121,17 +121,19 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
             entry is not None
             and entry.get("sha256") == digest
             and entry.get("settings") == settings_digest
+            and entry.get("part") == step.part
             and target.is_file()
         )
         if up_to_date:
             result.cached.append(step.index)
         else:
-            write_vdb(target, convert_step(step.path, kind, options, stem))
+            write_vdb(target, convert_step(step.path, kind, options, stem, step.part))
             manifest["steps"][str(step.index)] = {
                 "source": str(step.path),
                 "sha256": digest,
                 "settings": settings_digest,
                 "time": step.time,
+                "part": step.part,
                 "file": target.name,
             }
             _write_json(manifest_path, manifest)

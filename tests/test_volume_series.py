@@ -127,3 +127,29 @@ def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
     assert names == ["f_0001.exr", "f_0002.exr", "f_0003.exr"]
     again = run("bake", first, "--out", tmp_path / "baked", "--json")
     assert again["converted"] == [] and again["cached"] == [0, 1, 2]
+
+
+def test_xdmf_time_series_is_one_step_per_time(addon, tmp_path):
+    import meshio
+    from fe_meshes import jittered_hexes
+
+    points, hexes = jittered_hexes(n=3, jitter=0.2, seed=13)
+    path = tmp_path / "flow.xdmf"
+    cwd = os.getcwd()
+    os.chdir(tmp_path)  # meshio writes the heavy data beside the .xdmf, relative to the working folder
+    try:
+        with meshio.xdmf.TimeSeriesWriter(path.name) as writer:
+            writer.write_points_cells(points, [("hexahedron", hexes)])
+            for t in (0.0, 0.25, 0.5):
+                writer.write_data(t, point_data={"T": points[:, 0] + 10 * t})
+    finally:
+        os.chdir(cwd)
+    series = find_series(path)
+    assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
+    result = addon.operators.volume_series.bake_series(
+        path, tmp_path / "baked", options={"fields": ["T"], "resolution": 12, "backend": "cpu"}
+    )
+    read_vdb = addon.operators.vdb_files.read_vdb
+    maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
+    assert result.times == [0.0, 0.25, 0.5]
+    assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
