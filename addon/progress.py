@@ -31,3 +31,12 @@ class ProgressBar:
         self.stream.write("\n")
         self.stream.flush()
         return False
+
+
+def run_steps(steps):
+    """Run a step generator (one that yields progress and returns its result) to the end."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as finished:
+            return finished.value

@@ -37,6 +37,7 @@ import numpy as np
 
 from .errors import VolVizError
 from .particles import DENSITY_FIELD, Particles
+from .progress import run_steps
 from .sph_grid import ResampleGrid
 from .sph_kernels import SUPPORT, kernel
 
@@ -387,15 +388,6 @@ def resample_steps(plan: DepositPlan, deposit_level, chunk: int):
         level_grids[batch.level] = acc
     combined = combine_levels(plan, level_grids)
     return finish(plan, combined), report_for(plan, combined, point_masses)
-
-
-def run_steps(steps):
-    """Run a step generator to the end; its return value."""
-    while True:
-        try:
-            next(steps)
-        except StopIteration as finished:
-            return finished.value
 
 
 def resample_cpu(plan: DepositPlan, chunk: int = 100_000) -> tuple[dict, ResampleReport]:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..addon.progress import run_steps
 from ..addon.sph_deposit import (
     POINT_MASS_FRACTION,
     DepositPlan,
@@ -25,7 +26,6 @@ from ..addon.sph_deposit import (
     ResampleReport,
     finish,
     report_for,
-    run_steps,
 )
 from ..addon.sph_kernels import kernel
 from .raymarch import _source

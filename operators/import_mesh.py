@@ -20,11 +20,13 @@ from bpy_extras.io_utils import ImportHelper
 from ..addon.errors import VolVizError
 from ..addon.fe_mesh import read_fe_mesh
 from ..addon.fe_surface import outer_faces
+from ..addon.progress import run_steps
 from ..addon.scan_convert import plan_scan, scan_convert_cpu
 from ..addon.sph_grid import make_grid
 from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
 from .import_grid import default_transfer_function
+from .stepped_operator import SteppedOperator
 from .vdb_files import write_vdb
 from .volume_object import create_volume_object
 
@@ -81,14 +83,6 @@ def mesh_steps(
         for name, values in grids.items()
     ]
     return MeshResult(volumes, report, grid, notes, timings, mesh)
-
-
-def run_steps(steps):
-    while True:
-        try:
-            next(steps)
-        except StopIteration as finished:
-            return finished.value
 
 
 def finish_import(result: MeshResult, path, vdb_path, collection, surface: bool, preset="grey_ramp") -> MeshResult:
@@ -175,11 +169,12 @@ def import_fe_mesh(
     return finish_import(run_steps(steps), path, vdb_path, collection, surface)
 
 
-class VOLVIZ_OT_import_fe_mesh(ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_fe_mesh(SteppedOperator, ImportHelper, bpy.types.Operator):
     """Import a finite-element mesh and scan-convert its fields to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_fe_mesh"
     bl_label = "Import FE Mesh (VolViz)"
+    cancel_message = "Mesh import cancelled; nothing made"
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".vtu"
     filter_glob: bpy.props.StringProperty(default=";".join(f"*{e}" for e in MESH_EXTENSIONS), options={"HIDDEN"})
@@ -226,56 +221,6 @@ class VOLVIZ_OT_import_fe_mesh(ImportHelper, bpy.types.Operator):
         context.view_layer.objects.active = obj
         r = result.report.as_dict()
         self.report({"INFO"}, f"{r['cells']} cells to {result.grid.shape}: {r['active_voxels']} voxels inside")
-
-    def execute(self, context):
-        if context.window is not None and not bpy.app.background:
-            return self.start_modal(context)
-        try:
-            self._start()
-            self._finish(context, run_steps(self._steps))
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"FINISHED"}
-
-    def start_modal(self, context):
-        try:
-            self._start()
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        context.window_manager.progress_begin(0, 3)
-        self._timer = context.window_manager.event_timer_add(0.01, window=context.window)
-        context.window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def _stop(self, context):
-        context.window_manager.event_timer_remove(self._timer)
-        context.window_manager.progress_end()
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._stop(context)
-            self.report({"INFO"}, "Mesh import cancelled; nothing made")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            _stage, done, _total = next(self._steps)
-            context.window_manager.progress_update(done)
-        except StopIteration as finished:
-            self._stop(context)
-            try:
-                self._finish(context, finished.value)
-            except VolVizError as err:
-                self.report({"ERROR"}, str(err))
-                return {"CANCELLED"}
-            return {"FINISHED"}
-        except VolVizError as err:
-            self._stop(context)
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"RUNNING_MODAL"}
 
 
 classes = (VOLVIZ_OT_import_fe_mesh,)

@@ -31,6 +31,7 @@ from ..addon.sph_kernels import KERNELS
 from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
 from .import_grid import default_transfer_function
+from .stepped_operator import SteppedOperator
 from .vdb_files import read_vdb, write_vdb
 from .volume_object import create_volume_object
 
@@ -340,11 +341,12 @@ def _on_grid(volume: Volume, grid: ResampleGrid) -> Volume:
 KERNEL_ITEMS = [(k, k.replace("_", " ").title(), f"The {k} kernel (support 2h)") for k in KERNELS]
 
 
-class VOLVIZ_OT_import_particles(ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operator):
     """Import SPH particles and resample them to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_particles"
     bl_label = "Import SPH Particles (VolViz)"
+    cancel_message = "Particle import cancelled; nothing made"
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".csv"
     filter_glob: bpy.props.StringProperty(
@@ -432,57 +434,6 @@ class VOLVIZ_OT_import_particles(ImportHelper, bpy.types.Operator):
             f"Resampled {r['particles']} particles to {result.grid.shape} "
             f"(mass on grid / total - 1 = {r['mass_error']:.2g}; {r['particles_outside']} outside)",
         )
-
-    def execute(self, context):
-        if context.window is not None and not bpy.app.background:
-            return self.start_modal(context)
-        try:
-            self._start()
-            self._finish(context, run_with_progress(self._steps, show=False))
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"FINISHED"}
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._stop(context)
-            self.report({"INFO"}, "Particle import cancelled; nothing made")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            _stage, done, total = next(self._steps)
-            context.window_manager.progress_update(int(100 * done / max(total, 1)))
-        except StopIteration as finished:
-            self._stop(context)
-            try:
-                self._finish(context, finished.value)
-            except VolVizError as err:
-                self.report({"ERROR"}, str(err))
-                return {"CANCELLED"}
-            return {"FINISHED"}
-        except VolVizError as err:
-            self._stop(context)
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"RUNNING_MODAL"}
-
-    def _stop(self, context):
-        context.window_manager.event_timer_remove(self._timer)
-        context.window_manager.progress_end()
-
-    def start_modal(self, context):
-        """After the file browser: run step by step from a timer (progress, Esc cancels)."""
-        try:
-            self._start()
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        context.window_manager.progress_begin(0, 100)
-        self._timer = context.window_manager.event_timer_add(0.01, window=context.window)
-        context.window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
 
 
 class VOLVIZ_OT_resample_particle_field(bpy.types.Operator):

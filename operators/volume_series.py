@@ -91,7 +91,8 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
             **grid_options,
         )
         return run_with_progress(steps, show=False).volumes
-    from .import_mesh import mesh_steps, run_steps
+    from ..addon.progress import run_steps
+    from .import_mesh import mesh_steps
 
     steps = mesh_steps(path, fields=fields, backend=options.get("backend", "gpu"), time_step=part, **grid_options)
     return run_steps(steps).volumes

@@ -77,3 +77,23 @@ def gpu_info(addon):
 @pytest.fixture
 def scene(addon):
     return addon.operators.scene_setup.reset_to_empty_scene()
+
+
+@pytest.fixture(scope="module")
+def volviz(tmp_path_factory):
+    """Run ./volviz as a user would (a subprocess through the installed extension), in an
+    isolated Blender user folder; returns the CompletedProcess (status checked)."""
+    import os
+    import subprocess
+
+    home = tmp_path_factory.mktemp("cli-home")
+
+    def run(*args, expect=0):
+        env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(home))
+        done = subprocess.run(
+            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
+        )
+        assert done.returncode == expect, done.stdout[-2000:] + done.stderr[-4000:]
+        return done
+
+    return run

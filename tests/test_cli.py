@@ -1,29 +1,12 @@
 """The ./volviz command line, run as a user would (a subprocess through the installed extension)."""
 
 import json
-import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def volviz(tmp_path_factory):
-    home = tmp_path_factory.mktemp("cli-home")
-
-    def run(*args, expect=0):
-        env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(home))
-        done = subprocess.run(
-            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
-        )
-        assert done.returncode == expect, done.stdout[-2000:] + done.stderr[-4000:]
-        return done
-
-    return run
 
 
 def _last_json(done):

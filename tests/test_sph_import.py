@@ -2,8 +2,6 @@
 VDB equal to the CPU reference, fields resampled on demand, bad input leaving the scene as it was."""
 
 import json
-import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -91,21 +89,6 @@ def test_bad_particle_files_leave_the_scene_as_it_was(addon, scene, tmp_path, co
     assert str(path) in str(err.value) and message in str(err.value)
     assert _counts() == before
     assert not (tmp_path / "bad.vdb").exists()
-
-
-@pytest.fixture(scope="module")
-def volviz(tmp_path_factory):
-    home = tmp_path_factory.mktemp("cli-home")
-
-    def run(*args, expect=0):
-        env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(home))
-        done = subprocess.run(
-            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
-        )
-        assert done.returncode == expect, done.stdout[-2000:] + done.stderr[-4000:]
-        return done
-
-    return run
 
 
 def test_resample_sph_command_line(volviz, tmp_path):

@@ -131,6 +131,7 @@ def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
 
 def test_xdmf_time_series_is_one_step_per_time(addon, tmp_path):
     import meshio
+
     from fe_meshes import jittered_hexes
 
     points, hexes = jittered_hexes(n=3, jitter=0.2, seed=13)
