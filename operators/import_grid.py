@@ -24,8 +24,8 @@ from ..addon.transfer_function import (
 from ..addon.transfer_function import preset as preset_tf
 from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
-from .vdb_files import read_vdb, write_vdb
-from .volume_object import create_volume_object
+from .vdb_files import read_vdb, vdb_output_path, write_vdb
+from .volume_object import create_volume_object, remove_objects
 
 VDB_FORMAT = "vdb"
 
@@ -115,9 +115,7 @@ def import_grid(
         **format_options,
     )
     tfs = [tf or default_transfer_function(v, preset) for v in volumes]
-    vdb_path = Path(vdb_path) if vdb_path else path.parent / (path.name.split(".")[0] + ".vdb")
-    if vdb_path.resolve() == path.resolve():
-        raise VolVizError("output would overwrite the input (give another output path)", path=path)
+    vdb_path = vdb_output_path(path, vdb_path)
     write_vdb(vdb_path, volumes)
     names = []
     if collection is not None:
@@ -137,20 +135,10 @@ def import_grid(
                 )
                 made.append(obj)
         except BaseException:
-            for obj in made:
-                _remove_object(obj)
+            remove_objects(made)
             raise
         names = [obj.name for obj in made]
     return ImportResult(volumes, tfs, vdb_path, names)
-
-
-def _remove_object(obj) -> None:
-    data, materials = obj.data, list(obj.data.materials)
-    bpy.data.objects.remove(obj)
-    bpy.data.volumes.remove(data)
-    for material in materials:
-        if material is not None:
-            bpy.data.materials.remove(material)
 
 
 # -- operators --------------------------------------------------------------------------------

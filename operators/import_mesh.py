@@ -27,8 +27,8 @@ from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
 from .import_grid import default_transfer_function
 from .stepped_operator import SteppedOperator
-from .vdb_files import write_vdb
-from .volume_object import create_volume_object
+from .vdb_files import vdb_output_path, write_vdb
+from .volume_object import create_volume_object, remove_objects
 
 BACKENDS = ("gpu", "cpu")
 MESH_EXTENSIONS = (".vtu", ".vtk", ".msh", ".inp", ".exo", ".e", ".xdmf", ".xmf", ".bdf", ".nas", ".fem")
@@ -87,9 +87,7 @@ def mesh_steps(
 
 def finish_import(result: MeshResult, path, vdb_path, collection, surface: bool, preset="grey_ramp") -> MeshResult:
     path = Path(path)
-    vdb_path = Path(vdb_path) if vdb_path else path.parent / (path.name.split(".")[0] + ".vdb")
-    if vdb_path.resolve() == path.resolve():
-        raise VolVizError("output would overwrite the input (give another output path)", path=path)
+    vdb_path = vdb_output_path(path, vdb_path)
     t = time.perf_counter()
     write_vdb(vdb_path, result.volumes)
     result.timings["write"] = time.perf_counter() - t
@@ -113,13 +111,7 @@ def finish_import(result: MeshResult, path, vdb_path, collection, surface: bool,
             if surface:
                 made.append(_surface_object(collection, f"{made[0].name} surface", result.mesh))
         except BaseException:
-            for obj in reversed(made):
-                data, materials = obj.data, list(getattr(obj.data, "materials", []))
-                bpy.data.objects.remove(obj)
-                (bpy.data.volumes if isinstance(data, bpy.types.Volume) else bpy.data.meshes).remove(data)
-                for material in materials:
-                    if material is not None:
-                        bpy.data.materials.remove(material)
+            remove_objects(made)
             raise
         result.object_names = [o.name for o in made]
     return result

@@ -32,8 +32,8 @@ from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
 from .import_grid import default_transfer_function
 from .stepped_operator import SteppedOperator
-from .vdb_files import read_vdb, write_vdb
-from .volume_object import create_volume_object
+from .vdb_files import read_vdb, vdb_output_path, write_vdb
+from .volume_object import create_volume_object, remove_objects
 
 BACKENDS = ("gpu", "cpu")
 CPU_CHUNK = 100_000
@@ -219,9 +219,7 @@ def import_particles(
 
 def finish_import(result, path, vdb_path, source, settings, collection, point_cloud, preset) -> ParticleResult:
     path = Path(path)
-    vdb_path = Path(vdb_path) if vdb_path else path.parent / (path.name.split(".")[0] + ".vdb")
-    if vdb_path.resolve() == path.resolve():
-        raise VolVizError("output would overwrite the input (give another output path)", path=path)
+    vdb_path = vdb_output_path(path, vdb_path)
     t = time.perf_counter()
     write_vdb(vdb_path, result.volumes)
     result.timings["write"] = time.perf_counter() - t
@@ -250,17 +248,7 @@ def _make_objects(result, path, vdb_path, source, settings, collection, point_cl
         if point_cloud:
             made.append(_points_object(collection, f"{obj.name} particles", result.particles))
     except BaseException:
-        for block in reversed(made):
-            data = block.data
-            materials = list(getattr(data, "materials", []))
-            bpy.data.objects.remove(block)
-            if isinstance(data, bpy.types.Volume):
-                bpy.data.volumes.remove(data)
-            elif data is not None:
-                bpy.data.meshes.remove(data)
-            for material in materials:
-                if material is not None:
-                    bpy.data.materials.remove(material)
+        remove_objects(made)
         raise
     return [o.name for o in made]
 

@@ -58,6 +58,16 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     return path
 
 
+def vdb_output_path(source, vdb_path=None) -> Path:
+    """Where an import writes its VDB: ``vdb_path``, or beside the source with its stem;
+    never the source itself."""
+    source = Path(source)
+    out = Path(vdb_path) if vdb_path else source.parent / (source.name.split(".")[0] + ".vdb")
+    if out.resolve() == source.resolve():
+        raise VolVizError("output would overwrite the input (give another output path)", path=source)
+    return out
+
+
 def _affine_of(grid) -> np.ndarray:
     transform = grid.transform
     origin = np.asarray(transform.indexToWorld((0, 0, 0)), dtype=np.float64)

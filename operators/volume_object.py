@@ -209,3 +209,20 @@ def volume_file_at(obj, frame: int | None = None) -> Path | None:
     if digits == 0:
         return path
     return path.with_name(f"{stem[:-digits]}{number:0{digits}d}{path.suffix}")
+
+
+def remove_objects(objects) -> None:
+    """Remove objects with their data (Volume or mesh) and materials: undoing a failed import."""
+    import bpy
+
+    for obj in reversed(list(objects)):
+        data = obj.data
+        materials = list(getattr(data, "materials", []))
+        bpy.data.objects.remove(obj)
+        if isinstance(data, bpy.types.Volume):
+            bpy.data.volumes.remove(data)
+        elif isinstance(data, bpy.types.Mesh):
+            bpy.data.meshes.remove(data)
+        for material in materials:
+            if material is not None:
+                bpy.data.materials.remove(material)
