@@ -154,7 +154,7 @@ def run_with_progress(steps, label: str = "resample-sph", show: bool = True):
             bar.__exit__(None, None, None)
 
 
-def _source_record(source: ParticleSource, settings: DepositSettings, grid: ResampleGrid, fields) -> str:
+def _source_record(source: ParticleSource, settings: DepositSettings, grid: ResampleGrid, fields, available=()) -> str:
     return json.dumps(
         {
             "path": str(Path(source.path).resolve()),
@@ -170,6 +170,7 @@ def _source_record(source: ParticleSource, settings: DepositSettings, grid: Resa
             "min_weight": settings.min_weight,
             "grid": {"origin": list(grid.origin), "spacing": list(grid.spacing), "shape": list(grid.shape)},
             "fields": list(fields),
+            "available": list(available),
         }
     )
 
@@ -244,7 +245,9 @@ def _make_objects(result, path, vdb_path, source, settings, collection, point_cl
             source=path,
         )
         made.append(obj)
-        obj[SOURCE_KEY] = _source_record(source, settings, result.grid, [v.field_name for v in result.volumes])
+        obj[SOURCE_KEY] = _source_record(
+            source, settings, result.grid, [v.field_name for v in result.volumes], result.particles.field_names()
+        )
         if point_cloud:
             made.append(_points_object(collection, f"{obj.name} particles", result.particles))
     except BaseException:
@@ -277,7 +280,7 @@ def resample_field(obj, field_name: str, backend: str = "gpu", show_progress: bo
         raise VolVizError("not a VolViz particle volume (no particle source recorded)", element=obj.name)
     record = json.loads(obj[SOURCE_KEY])
     if field_name in record["fields"]:
-        obj.volviz.field_name = field_name
+        _show_field(obj, read_vdb(Path(bpy.path.abspath(obj.data.filepath)), field_name)[0])
         return None
     source = ParticleSource(
         record["path"],
@@ -305,12 +308,24 @@ def resample_field(obj, field_name: str, backend: str = "gpu", show_progress: bo
     record["fields"].append(field_name)
     obj[SOURCE_KEY] = json.dumps(record)
     obj.data.filepath = obj.data.filepath  # reload the grids
-    from .volume_object import refresh_material
-
-    obj.volviz.field_name = field_name
-    refresh_material(obj)
+    _show_field(obj, result.volumes[0])
     result.vdb_path = vdb_path
     return result
+
+
+def _show_field(obj, volume: Volume) -> None:
+    """Make the object show ``volume``'s field: the TF keeps its colours and takes the
+    field's robust range; the panel's data statistics follow."""
+    from .volume_object import bulk_edit, refresh_material
+
+    stats = value_statistics(volume)
+    settings = obj.volviz
+    with bulk_edit():
+        settings.field_name = volume.field_name
+        settings.value_min, settings.value_max = stats.robust_range()
+        settings.data_min, settings.data_max = stats.minimum, stats.maximum
+        settings.histogram = stats.sparkline()
+    refresh_material(obj)
 
 
 def _on_grid(volume: Volume, grid: ResampleGrid) -> Volume:
@@ -424,13 +439,30 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
         )
 
 
+_enum_items: list = []  # Blender keeps only pointers to dynamic enum strings: hold them here
+
+
+def _field_items(self, context):
+    """The file's fields, those already on the grid marked as such."""
+    obj = context.object if context else None
+    record = json.loads(obj[SOURCE_KEY]) if obj is not None and SOURCE_KEY in obj else {}
+    done = set(record.get("fields", []))
+    names = record.get("available") or sorted(done) or ["density"]
+    _enum_items[:] = [
+        (n, n, "on the grid: show it" if n in done else "resample onto the grid, then show it") for n in names
+    ]
+    return _enum_items
+
+
 class VOLVIZ_OT_resample_particle_field(bpy.types.Operator):
     """Resample one more particle field onto this volume's grid and show it (fields already resampled are kept)"""
 
     bl_idname = "volviz.resample_particle_field"
     bl_label = "Resample Particle Field"
     bl_options = {"REGISTER", "UNDO"}
-    field_name: bpy.props.StringProperty(name="Field", description="The particle field to resample")
+    field_name: bpy.props.EnumProperty(
+        name="Field", description="The particle field to show (resampled first when it is not yet)", items=_field_items
+    )
 
     @classmethod
     def poll(cls, context):

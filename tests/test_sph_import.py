@@ -114,3 +114,20 @@ def test_resample_sph_command_line(volviz, tmp_path):
     assert (
         json.loads(cpu.stdout.strip().splitlines()[-1])["report"]["mass_error"] > -1e-3
     )  # the bounds cut some mass off: never more on the grid
+
+
+def test_the_field_menu_lists_the_files_fields_and_switches_or_resamples(addon, scene, tmp_path):
+    import bpy
+
+    path = _write_csv(tmp_path / "menu.csv", n=600)
+    bpy.ops.volviz.import_particles(filepath=str(path), resolution=16)
+    obj = bpy.data.objects["menu"]
+    bpy.context.view_layer.objects.active = obj
+    names = [item[0] for item in addon.operators.import_particles._field_items(None, bpy.context)]
+    assert set(names) >= {"density", "temperature", "velocity", "velocity_x"}
+    assert bpy.ops.volviz.resample_particle_field(field_name="temperature") == {"FINISHED"}
+    assert obj.volviz.field_name == "temperature"
+    assert 0 <= obj.volviz.value_min < obj.volviz.value_max <= 20  # the TF follows the field's range
+    assert json.loads(obj["volviz_particles"])["fields"] == ["density", "temperature"]
+    assert bpy.ops.volviz.resample_particle_field(field_name="density") == {"FINISHED"}  # already there: shown
+    assert obj.volviz.field_name == "density"

@@ -48,7 +48,7 @@ def draw_volume_settings(layout, obj) -> None:
     if "volviz_particles" in obj:
         # A particle volume: its fields are resampled on demand (only the ones in use).
         row = col.row(align=True)
-        row.operator("volviz.resample_particle_field", text="Resample Field", icon="PARTICLES")
+        row.operator_menu_enum("volviz.resample_particle_field", "field_name", text="Field", icon="PARTICLES")
 
     box = layout.box()
     box.label(text="Transfer Function", icon="COLOR")
