@@ -167,3 +167,15 @@ def test_missing_file_and_unknown_format(tmp_path):
     (tmp_path / "broken.hdf5").write_bytes(b"not hdf5")
     with pytest.raises(VolVizError, match="not a readable HDF5"):
         read_particles(tmp_path / "broken.hdf5")
+
+
+def test_dualsphysics_style_names_with_units_and_semicolons(tmp_path):
+    """'Pos.x [m];...;Vel.x [m/s];...;Rhop [kg/m^3];Mass [kg]': positions, velocity, density, mass."""
+    path = tmp_path / "PartFluid_0000.csv"
+    header = "Pos.x [m];Pos.y [m];Pos.z [m];Idp;Vel.x [m/s];Vel.y [m/s];Vel.z [m/s];Rhop [kg/m^3];Mass [kg]"
+    table = np.column_stack([POS, np.arange(N), VEL, RHO, MASS])
+    np.savetxt(path, table, delimiter=";", header=header, comments="", fmt="%.17g")
+    p = read_particles(path)
+    _check(p, has_h=False)
+    np.testing.assert_allclose(p.fields["velocity"], VEL)
+    assert "Idp" in p.fields

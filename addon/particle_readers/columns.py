@@ -9,6 +9,8 @@ vector field). Names match case-insensitively.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ..errors import VolVizError
@@ -24,7 +26,7 @@ SYNONYMS = {
     "density": ("density", "densities", "rho", "dens", "rhop"),
 }
 ROLES = tuple(SYNONYMS)
-VELOCITY_TRIPLETS = (("vx", "vy", "vz"), ("velx", "vely", "velz"), ("u", "v", "w"))
+VELOCITY_TRIPLETS = (("vx", "vy", "vz"), ("velx", "vely", "velz"), ("vel_x", "vel_y", "vel_z"), ("u", "v", "w"))
 
 
 def parse_columns(text: str | None) -> dict:
@@ -44,11 +46,20 @@ def parse_columns(text: str | None) -> dict:
     return mapping
 
 
+_UNITS = re.compile(r"\s*[\[(][^\])]*[\])]\s*")
+
+
+def canonical(name: str) -> str:
+    """A column name as the common-name lookup sees it: lower case, units in brackets
+    dropped, dots and spaces as underscores ("Pos.x [m]" -> "pos_x", "Rhop (kg/m^3)" -> "rhop")."""
+    return re.sub(r"[.\s]+", "_", _UNITS.sub("", name).strip().lower()).strip("_")
+
+
 def _find(arrays: dict, names) -> str | None:
-    lower = {k.lower(): k for k in arrays}
+    lookup = {canonical(k): k for k in arrays}
     for name in names:
-        if name.lower() in lower:
-            return lower[name.lower()]
+        if canonical(name) in lookup:
+            return lookup[canonical(name)]
     return None
 
 
@@ -96,10 +107,12 @@ def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, un
         if all(names):
             fields["velocity"] = np.stack([rest.pop(n).astype(np.float64).reshape(-1) for n in names], axis=1)
             break
-    bases = {k[:-2] for k in rest if k.lower().endswith(("_x", "_y", "_z"))}
+    # Other triplets NAME_x NAME_y NAME_z (also "Name.x [unit]"): one vector field NAME.
+    by_canonical = {canonical(k): k for k in rest}
+    bases = {c[:-2] for c in by_canonical if c.endswith(("_x", "_y", "_z"))}
     for base in sorted(bases):
-        names = [f"{base}_{c}" for c in "xyz"]
-        if all(n in rest for n in names):
+        names = [by_canonical.get(f"{base}_{c}") for c in "xyz"]
+        if all(names):
             fields[base] = np.stack([rest.pop(n).astype(np.float64).reshape(-1) for n in names], axis=1)
     for name, values in rest.items():
         if values.dtype.kind not in "biuf":
