@@ -9,6 +9,7 @@ Python API behind the operator and ``volviz resample-fe``.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,7 @@ from .vdb_files import vdb_output_path, write_vdb
 from .volume_object import create_volume_object, remove_objects
 
 BACKENDS = ("gpu", "cpu")
+SOURCE_KEY = "volviz_mesh"  # object custom property: JSON of the mesh source, grid and fields
 MESH_EXTENSIONS = (".vtu", ".vtk", ".msh", ".inp", ".exo", ".e", ".xdmf", ".xmf", ".bdf", ".nas", ".fem")
 
 
@@ -47,7 +49,16 @@ class MeshResult:
 
 
 def mesh_steps(
-    path, *, fields=None, resolution=128, voxel_size=None, bounds=None, backend="gpu", format_name=None, time_step=None
+    path,
+    *,
+    fields=None,
+    resolution=128,
+    voxel_size=None,
+    bounds=None,
+    backend="gpu",
+    format_name=None,
+    time_step=None,
+    grid=None,
 ):
     """Yields (stage, done, total); returns a MeshResult (volumes named by field)."""
     if backend not in BACKENDS:
@@ -60,8 +71,9 @@ def mesh_steps(
     fields = tuple(fields) if fields else tuple(mesh.field_names()[:1])
     if not fields:
         raise VolVizError("the mesh has no point or cell data to convert", path=path, element="fields")
-    lo, hi = bounds if bounds is not None else (mesh.points.min(axis=0), mesh.points.max(axis=0))
-    grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
+    if grid is None:
+        lo, hi = bounds if bounds is not None else (mesh.points.min(axis=0), mesh.points.max(axis=0))
+        grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
     t = time.perf_counter()
     yield "plan", 1, 3
     plan = plan_scan(mesh, grid, fields)
@@ -107,6 +119,15 @@ def finish_import(result: MeshResult, path, vdb_path, collection, surface: bool,
                     statistics=value_statistics(volume),
                     source=path,
                 )
+            )
+            g = result.grid
+            made[0][SOURCE_KEY] = json.dumps(
+                {
+                    "path": str(path.resolve()),
+                    "grid": {"origin": list(g.origin), "spacing": list(g.spacing), "shape": list(g.shape)},
+                    "fields": [v.field_name for v in result.volumes],
+                    "available": result.mesh.field_names(),
+                }
             )
             if surface:
                 made.append(_surface_object(collection, f"{made[0].name} surface", result.mesh))
@@ -159,6 +180,74 @@ def import_fe_mesh(
         format_name=format_name,
     )
     return finish_import(run_steps(steps), path, vdb_path, collection, surface)
+
+
+def convert_field(obj, field_name: str, backend: str = "gpu") -> MeshResult | None:
+    """Convert one more field of an imported mesh onto its grid, add it to the object's VDB
+    and show it; a field already there is just shown."""
+    import bpy
+
+    from ..addon.sph_grid import ResampleGrid
+    from .import_particles import _on_grid, _show_field
+    from .vdb_files import read_vdb
+
+    if SOURCE_KEY not in obj:
+        raise VolVizError("not a VolViz mesh volume (no mesh source recorded)", element=obj.name)
+    record = json.loads(obj[SOURCE_KEY])
+    vdb_path = Path(bpy.path.abspath(obj.data.filepath))
+    if field_name in record["fields"]:
+        _show_field(obj, read_vdb(vdb_path, field_name)[0])
+        return None
+    g = record["grid"]
+    grid = ResampleGrid(tuple(g["origin"]), tuple(g["spacing"]), tuple(g["shape"]))
+    result = run_steps(mesh_steps(record["path"], fields=(field_name,), backend=backend, grid=grid))
+    active = result.volumes[0].active
+    existing = [
+        Volume(_on_grid(v, grid).data, grid.index_to_world, field_name=v.field_name, active=active, zeros_inside=True)
+        for v in read_vdb(vdb_path)
+    ]
+    write_vdb(vdb_path, existing + result.volumes)
+    record["fields"].append(field_name)
+    obj[SOURCE_KEY] = json.dumps(record)
+    obj.data.filepath = obj.data.filepath  # reload the grids
+    _show_field(obj, result.volumes[0])
+    result.vdb_path = vdb_path
+    return result
+
+
+_enum_items: list = []  # Blender keeps only pointers to dynamic enum strings: hold them here
+
+
+def _field_items(self, context):
+    obj = context.object if context else None
+    record = json.loads(obj[SOURCE_KEY]) if obj is not None and SOURCE_KEY in obj else {}
+    done = set(record.get("fields", []))
+    names = record.get("available") or sorted(done) or ["none"]
+    _enum_items[:] = [
+        (n, n, "on the grid: show it" if n in done else "convert onto the grid, then show it") for n in names
+    ]
+    return _enum_items
+
+
+class VOLVIZ_OT_convert_mesh_field(bpy.types.Operator):
+    """Show another field of this mesh volume, converting it onto the same grid first when needed"""
+
+    bl_idname = "volviz.convert_mesh_field"
+    bl_label = "Convert Mesh Field"
+    bl_options = {"REGISTER", "UNDO"}
+    field_name: bpy.props.EnumProperty(name="Field", description="The mesh field to show", items=_field_items)
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and SOURCE_KEY in context.object
+
+    def execute(self, context):
+        try:
+            convert_field(context.object, self.field_name)
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"FINISHED"}
 
 
 class VOLVIZ_OT_import_fe_mesh(SteppedOperator, ImportHelper, bpy.types.Operator):
@@ -215,7 +304,7 @@ class VOLVIZ_OT_import_fe_mesh(SteppedOperator, ImportHelper, bpy.types.Operator
         self.report({"INFO"}, f"{r['cells']} cells to {result.grid.shape}: {r['active_voxels']} voxels inside")
 
 
-classes = (VOLVIZ_OT_import_fe_mesh,)
+classes = (VOLVIZ_OT_import_fe_mesh, VOLVIZ_OT_convert_mesh_field)
 
 
 def menu_import(self, context):

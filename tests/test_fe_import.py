@@ -91,3 +91,23 @@ def test_resample_fe_command_line(tmp_path):
         capture_output=True, text=True, env=env, timeout=600,
     )  # fmt: skip
     assert bad.returncode == 2 and "file not found" in bad.stdout
+
+
+def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_path):
+    import bpy
+
+    path = _write(tmp_path / "late.vtu")
+    bpy.ops.volviz.import_fe_mesh(filepath=str(path), fields="f", resolution=12)
+    obj = bpy.data.objects["late"]
+    bpy.context.view_layer.objects.active = obj
+    names = [i[0] for i in addon.operators.import_mesh._field_items(None, bpy.context)]
+    assert set(names) >= {"f", "z", "u", "u_x", "id"}
+    read_vdb = addon.operators.vdb_files.read_vdb
+    before = read_vdb(tmp_path / "late.vdb", "f")[0].data.copy()
+    assert bpy.ops.volviz.convert_mesh_field(field_name="z") == {"FINISHED"}
+    assert obj.volviz.field_name == "z"
+    assert sorted(v.field_name for v in read_vdb(tmp_path / "late.vdb")) == ["f", "z"]
+    np.testing.assert_array_equal(read_vdb(tmp_path / "late.vdb", "f")[0].data, before)
+    vdb = addon.operators.vdb_files.openvdb_module()
+    grids = {g.name: g for g in vdb.readAll(str(tmp_path / "late.vdb"))[0]}
+    assert grids["z"].activeVoxelCount() == grids["f"].activeVoxelCount() == 12**3  # zeros inside stay active

@@ -49,6 +49,10 @@ def draw_volume_settings(layout, obj) -> None:
         # A particle volume: its fields are resampled on demand (only the ones in use).
         row = col.row(align=True)
         row.operator_menu_enum("volviz.resample_particle_field", "field_name", text="Field", icon="PARTICLES")
+    if "volviz_mesh" in obj:
+        # A mesh volume: its fields are converted on demand (only the ones in use).
+        row = col.row(align=True)
+        row.operator_menu_enum("volviz.convert_mesh_field", "field_name", text="Field", icon="MESH_DATA")
 
     box = layout.box()
     box.label(text="Transfer Function", icon="COLOR")
