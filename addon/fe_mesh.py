@@ -157,20 +157,31 @@ XDMF_SUFFIXES = (".xdmf", ".xmf")
 
 
 def fe_time_steps(path) -> list[float] | None:
-    """The physical times of an XDMF time series (meshio's TimeSeriesReader), or None
-    when the file holds one mesh."""
+    """The physical times of an XDMF time series, or None when the file holds one mesh.
+
+    Read from the XML's temporal collection (``<Time Value=...>`` of each grid): the
+    heavy data is read later, one step at a time, by the step that needs it.
+    """
+    import xml.etree.ElementTree as ET
+
     path = Path(path)
     if path.suffix.lower() not in XDMF_SUFFIXES:
         return None
-    import meshio
-
     try:
-        reader = meshio.xdmf.TimeSeriesReader(path)
-        reader.read_points_cells()
-        times = [float(reader.read_data(k)[0]) for k in range(reader.num_steps)]
-    except (Exception, SystemExit):
-        return None  # not a time series: read as one mesh
-    return times if len(times) > 1 else None
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return None  # meshio's reader reports what is wrong with it
+    for grid in root.iter("Grid"):
+        if grid.get("GridType") == "Collection" and grid.get("CollectionType") == "Temporal":
+            times = []
+            for step in grid.findall("Grid"):
+                time = step.find("Time")
+                try:
+                    times.append(float(time.get("Value")))
+                except (AttributeError, TypeError, ValueError):
+                    return None
+            return times if len(times) > 1 else None
+    return None
 
 
 def _read_time_step(path: Path, step: int):

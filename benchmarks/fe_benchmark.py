@@ -18,7 +18,6 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,25 +25,13 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE), str(HERE.parent / "tests")]
 
-from preview_benchmark import open_addon  # noqa: E402
+from preview_benchmark import open_addon, timed  # noqa: E402
 
 from fe_meshes import fe_mesh, jittered_hexes, voxel_centres  # noqa: E402
 
 
 def smooth(x):
     return np.sin(3.0 * x[..., 0]) * np.cos(2.0 * x[..., 1]) + x[..., 2] ** 2
-
-
-def timed(run, repeats):
-    if repeats:
-        run()
-    walls, cpus = [], []
-    for _ in range(max(repeats, 1)):
-        t, c = time.perf_counter(), time.process_time()
-        result = run()
-        walls.append(time.perf_counter() - t)
-        cpus.append(time.process_time() - c)
-    return min(walls), float(np.median(cpus)), result
 
 
 def main(argv=None) -> int:

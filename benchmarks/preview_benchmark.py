@@ -43,9 +43,12 @@ def open_addon():
 
 
 def timed(render, repeats: int):
-    render()  # compile and upload: not timed
+    """(min wall, median CPU seconds, last result) of ``repeats`` runs after an untimed one
+    (compile, upload, numba); repeats = 0: one timed run alone (for slow references)."""
+    if repeats:
+        render()
     walls, cpus = [], []
-    for _ in range(repeats):
+    for _ in range(max(repeats, 1)):
         t, c = time.perf_counter(), time.process_time()
         image = render()
         walls.append(time.perf_counter() - t)

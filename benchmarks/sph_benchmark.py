@@ -21,7 +21,6 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from preview_benchmark import open_addon  # noqa: E402  (after the path set-up)
+from preview_benchmark import open_addon, timed  # noqa: E402  (after the path set-up)
 
 
 def clumpy_particles(count: int, seed: int = 42):
@@ -49,19 +48,6 @@ def clumpy_particles(count: int, seed: int = 42):
     distances, _ = cKDTree(pos).query(pos, k=33, workers=-1)
     h = 0.5 * distances[:, -1]
     return pos, h, np.full(len(pos), 1.0 / len(pos))
-
-
-def timed(run, repeats):
-    """(min wall, median CPU, result) of ``repeats`` runs after an untimed one; repeats = 0:
-    a single timed run (for the slow CPU reference)."""
-    result = run() if repeats else None  # compile / warm up: not timed
-    walls, cpus = [], []
-    for _ in range(max(repeats, 1)):
-        t, c = time.perf_counter(), time.process_time()
-        result = run()
-        walls.append(time.perf_counter() - t)
-        cpus.append(time.process_time() - c)
-    return min(walls), float(np.median(cpus)), result
 
 
 def main(argv=None) -> int:

@@ -439,14 +439,12 @@ def cmd_bake(args) -> dict:
     if args.blend:
         from ..addon.camera import frame_points
         from .scene_setup import add_camera, reset_to_empty_scene
-        from .vdb_files import read_vdb
 
         scene = reset_to_empty_scene()
         obj = make_volume_sequence(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
         scene.frame_start, scene.frame_end = args.frame_start, args.frame_start + len(result.files) - 1
         # A camera that frames every step (the union of their boxes).
-        corners = np.concatenate([read_vdb(f)[0].world_corners() for f in result.files])
-        add_camera(scene, frame_points(corners, 256, 256))
+        add_camera(scene, frame_points(np.concatenate(result.corners), 256, 256))
         bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs.update(blend=str(args.blend), object=obj.name)
     print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)

@@ -26,6 +26,7 @@ from ..addon.scan_convert import plan_scan, scan_convert_cpu
 from ..addon.sph_grid import make_grid
 from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
+from .fields_on_demand import add_field, field_menu
 from .import_grid import default_transfer_function
 from .stepped_operator import SteppedOperator
 from .vdb_files import vdb_output_path, write_vdb
@@ -183,50 +184,16 @@ def import_fe_mesh(
 
 
 def convert_field(obj, field_name: str, backend: str = "gpu") -> MeshResult | None:
-    """Convert one more field of an imported mesh onto its grid, add it to the object's VDB
-    and show it; a field already there is just shown."""
-    import bpy
+    """Show one more field of an imported mesh, converting it onto its grid first when
+    needed (``fields_on_demand.add_field``: the fields already there stay)."""
 
-    from ..addon.sph_grid import ResampleGrid
-    from .import_particles import _on_grid, _show_field
-    from .vdb_files import read_vdb
+    def convert(record, grid):
+        return run_steps(mesh_steps(record["path"], fields=(field_name,), backend=backend, grid=grid))
 
-    if SOURCE_KEY not in obj:
-        raise VolVizError("not a VolViz mesh volume (no mesh source recorded)", element=obj.name)
-    record = json.loads(obj[SOURCE_KEY])
-    vdb_path = Path(bpy.path.abspath(obj.data.filepath))
-    if field_name in record["fields"]:
-        _show_field(obj, read_vdb(vdb_path, field_name)[0])
-        return None
-    g = record["grid"]
-    grid = ResampleGrid(tuple(g["origin"]), tuple(g["spacing"]), tuple(g["shape"]))
-    result = run_steps(mesh_steps(record["path"], fields=(field_name,), backend=backend, grid=grid))
-    active = result.volumes[0].active
-    existing = [
-        Volume(_on_grid(v, grid).data, grid.index_to_world, field_name=v.field_name, active=active, zeros_inside=True)
-        for v in read_vdb(vdb_path)
-    ]
-    write_vdb(vdb_path, existing + result.volumes)
-    record["fields"].append(field_name)
-    obj[SOURCE_KEY] = json.dumps(record)
-    obj.data.filepath = obj.data.filepath  # reload the grids
-    _show_field(obj, result.volumes[0])
-    result.vdb_path = vdb_path
-    return result
+    return add_field(obj, SOURCE_KEY, "mesh", field_name, convert)
 
 
-_enum_items: list = []  # Blender keeps only pointers to dynamic enum strings: hold them here
-
-
-def _field_items(self, context):
-    obj = context.object if context else None
-    record = json.loads(obj[SOURCE_KEY]) if obj is not None and SOURCE_KEY in obj else {}
-    done = set(record.get("fields", []))
-    names = record.get("available") or sorted(done) or ["none"]
-    _enum_items[:] = [
-        (n, n, "on the grid: show it" if n in done else "convert onto the grid, then show it") for n in names
-    ]
-    return _enum_items
+_field_items = field_menu(SOURCE_KEY, "convert")
 
 
 class VOLVIZ_OT_convert_mesh_field(bpy.types.Operator):

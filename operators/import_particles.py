@@ -30,9 +30,10 @@ from ..addon.sph_grid import ResampleGrid, make_grid, support_bounds
 from ..addon.sph_kernels import KERNELS
 from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
+from .fields_on_demand import add_field, field_menu
 from .import_grid import default_transfer_function
 from .stepped_operator import SteppedOperator
-from .vdb_files import read_vdb, vdb_output_path, write_vdb
+from .vdb_files import vdb_output_path, write_vdb
 from .volume_object import create_volume_object, remove_objects
 
 BACKENDS = ("gpu", "cpu")
@@ -274,69 +275,29 @@ def _points_object(collection, name: str, particles):
 
 
 def resample_field(obj, field_name: str, backend: str = "gpu", show_progress: bool = False) -> ParticleResult:
-    """Resample one more field of an imported particle object on its grid, add it to
-    the object's VDB and show it (the fields already there are not resampled)."""
-    if SOURCE_KEY not in obj:
-        raise VolVizError("not a VolViz particle volume (no particle source recorded)", element=obj.name)
-    record = json.loads(obj[SOURCE_KEY])
-    if field_name in record["fields"]:
-        _show_field(obj, read_vdb(Path(bpy.path.abspath(obj.data.filepath)), field_name)[0])
-        return None
-    source = ParticleSource(
-        record["path"],
-        record["format"],
-        record["columns"],
-        record["part_type"],
-        record["smoothing"],
-        record["neighbours"],
-    )
-    settings = DepositSettings(
-        kernel=record["kernel"],
-        level_h=record["level_h"] if record["level_h"] is not None else math.inf,
-        subsamples=record["subsamples"],
-        normalize=record["normalize"],
-        min_weight=record["min_weight"],
-    )
-    g = record["grid"]
-    grid = ResampleGrid(tuple(g["origin"]), tuple(g["spacing"]), tuple(g["shape"]))
-    steps = particle_steps(source, fields=(field_name,), settings=settings, grid=grid, backend=backend)
-    result = run_with_progress(steps, show=show_progress)
-    vdb_path = Path(bpy.path.abspath(obj.data.filepath))
-    existing = read_vdb(vdb_path)
-    full = [_on_grid(v, grid) for v in existing] + result.volumes
-    write_vdb(vdb_path, full)
-    record["fields"].append(field_name)
-    obj[SOURCE_KEY] = json.dumps(record)
-    obj.data.filepath = obj.data.filepath  # reload the grids
-    _show_field(obj, result.volumes[0])
-    result.vdb_path = vdb_path
-    return result
+    """Show one more field of an imported particle object, resampling it onto its grid
+    first when needed (``fields_on_demand.add_field``: the fields already there stay)."""
 
+    def convert(record, grid):
+        source = ParticleSource(
+            record["path"],
+            record["format"],
+            record["columns"],
+            record["part_type"],
+            record["smoothing"],
+            record["neighbours"],
+        )
+        settings = DepositSettings(
+            kernel=record["kernel"],
+            level_h=record["level_h"] if record["level_h"] is not None else math.inf,
+            subsamples=record["subsamples"],
+            normalize=record["normalize"],
+            min_weight=record["min_weight"],
+        )
+        steps = particle_steps(source, fields=(field_name,), settings=settings, grid=grid, backend=backend)
+        return run_with_progress(steps, show=show_progress)
 
-def _show_field(obj, volume: Volume) -> None:
-    """Make the object show ``volume``'s field: the TF keeps its colours and takes the
-    field's robust range; the panel's data statistics follow."""
-    from .volume_object import bulk_edit, refresh_material
-
-    stats = value_statistics(volume)
-    settings = obj.volviz
-    with bulk_edit():
-        settings.field_name = volume.field_name
-        settings.value_min, settings.value_max = stats.robust_range()
-        settings.data_min, settings.data_max = stats.minimum, stats.maximum
-        settings.histogram = stats.sparkline()
-    refresh_material(obj)
-
-
-def _on_grid(volume: Volume, grid: ResampleGrid) -> Volume:
-    """A grid read back from the VDB (active bounding box only) placed on the full grid again."""
-    data = np.zeros(grid.shape, dtype=np.float32)
-    offset = np.rint(np.linalg.solve(grid.index_to_world, volume.index_to_world)[:3, 3]).astype(int)
-    sx, sy, sz = volume.shape
-    ox, oy, oz = offset
-    if volume.data.any():
-        data[ox : ox + sx, oy : oy + sy, oz : oz + sz] = volume.data
-    return Volume(data, grid.index_to_world, field_name=volume.field_name, units=volume.units)
+    return add_field(obj, SOURCE_KEY, "particle", field_name, convert)
 
 
 # -- operators --------------------------------------------------------------------------------
@@ -439,19 +400,7 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
         )
 
 
-_enum_items: list = []  # Blender keeps only pointers to dynamic enum strings: hold them here
-
-
-def _field_items(self, context):
-    """The file's fields, those already on the grid marked as such."""
-    obj = context.object if context else None
-    record = json.loads(obj[SOURCE_KEY]) if obj is not None and SOURCE_KEY in obj else {}
-    done = set(record.get("fields", []))
-    names = record.get("available") or sorted(done) or ["density"]
-    _enum_items[:] = [
-        (n, n, "on the grid: show it" if n in done else "resample onto the grid, then show it") for n in names
-    ]
-    return _enum_items
+_field_items = field_menu(SOURCE_KEY, "resample")
 
 
 class VOLVIZ_OT_resample_particle_field(bpy.types.Operator):

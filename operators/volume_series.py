@@ -18,6 +18,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from ..addon.errors import VolVizError
 from ..addon.progress import ProgressBar
 from ..addon.time_series import find_series
@@ -35,6 +37,7 @@ class BakeResult:
     converted: list = field(default_factory=list)  # step indices converted in this bake
     cached: list = field(default_factory=list)  # step indices whose file was up to date
     times: list = field(default_factory=list)  # physical time of each step
+    corners: list = field(default_factory=list)  # (8, 3) world corners of each step's grids, bounding them all
     timings: dict = field(default_factory=dict)
 
 
@@ -125,24 +128,34 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
             and entry.get("part") == step.part
             and target.is_file()
         )
-        if up_to_date:
+        if up_to_date and "corners" in entry:
             result.cached.append(step.index)
         else:
-            write_vdb(target, convert_step(step.path, kind, options, stem, step.part))
-            manifest["steps"][str(step.index)] = {
+            volumes = convert_step(step.path, kind, options, stem, step.part)
+            write_vdb(target, volumes)
+            entry = manifest["steps"][str(step.index)] = {
                 "source": str(step.path),
                 "sha256": digest,
                 "settings": settings_digest,
                 "time": step.time,
                 "part": step.part,
                 "file": target.name,
+                "corners": _box_corners(volumes),
             }
             _write_json(manifest_path, manifest)
             result.converted.append(step.index)
         result.files.append(target)
+        result.corners.append(np.asarray(entry["corners"]))
         yield len(result.files), len(series)
     result.timings["bake"] = time.perf_counter() - t0
     return result
+
+
+def _box_corners(volumes) -> list:
+    """The 8 corners of the axis-aligned box around every volume of a step (for framing)."""
+    points = np.concatenate([v.world_corners() for v in volumes])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    return [[(lo, hi)[a][0], (lo, hi)[b][1], (lo, hi)[c][2]] for a in (0, 1) for b in (0, 1) for c in (0, 1)]
 
 
 def _write_json(path: Path, data) -> None:

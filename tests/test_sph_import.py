@@ -52,7 +52,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     cpu, report = core.sph_deposit.resample_cpu(
         core.sph_deposit.plan_deposit(particles, grid, ["density"], core.sph_deposit.DepositSettings())
     )
-    full = addon.operators.import_particles._on_grid(vdb, grid).data
+    full = addon.operators.fields_on_demand.place_on_grid(vdb, grid).data
     assert np.abs(full - cpu["density"]).max() / cpu["density"].max() < SPH_GPU_VS_CPU_REL
     assert abs(report.mass_on_grid / 2.0 - 1) < 1e-3
 
