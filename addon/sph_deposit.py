@@ -51,6 +51,9 @@ CPU_BLOCK = 1 << 21
 POINT_MASS_FRACTION = 1e-3
 
 
+SMALLEST_WEIGHT = float(np.finfo(np.float32).tiny)
+
+
 @dataclass(frozen=True)
 class DepositSettings:
     """kernel : name in sph_kernels.KERNELS
@@ -76,6 +79,8 @@ class DepositSettings:
             raise VolVizError(f"subsamples must be 1..8, got {self.subsamples}", element="subsamples")
         if int(self.max_level) < 0:
             raise VolVizError("max_level must be >= 0", element="max_level")
+        if not (np.isfinite(self.min_weight) and self.min_weight >= 0):
+            raise VolVizError(f"min_weight must be finite and >= 0, got {self.min_weight}", element="min_weight")
 
 
 @dataclass(frozen=True)
@@ -362,7 +367,9 @@ def finish(plan: DepositPlan, combined: np.ndarray) -> dict:
             continue
         values = combined[q]
         if weight is not None and name != DENSITY_FIELD:
-            keep = weight >= plan.settings.min_weight
+            # Weights below float32's smallest normal number are no weight at all (also when
+            # the guard is off, min_weight = 0): 0, never 0/0 or a ratio of denormals.
+            keep = weight >= max(plan.settings.min_weight, SMALLEST_WEIGHT)
             values = np.divide(values, weight, out=np.zeros_like(values), where=keep)
         grids[name] = values.astype(np.float32)
     return grids

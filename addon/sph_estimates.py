@@ -60,6 +60,28 @@ def sph_densities(positions, masses, smoothing_lengths, kernel_name: str = "cubi
     return rho
 
 
+def scatter_sum_at(points, positions, masses, smoothing_lengths, kernel_name: str = "cubic", chunk: int = 50_000):
+    """(M,) sum_j m_j W(|x - x_j|, h_j) at world points x: the SPH density field itself
+    (each particle with its own h), which a resampled grid converges to."""
+    w = kernel(kernel_name)
+    points = np.asarray(points, dtype=np.float64)
+    h = np.asarray(smoothing_lengths, dtype=np.float64)
+    tree = cKDTree(positions)
+    reach = SUPPORT * float(h.max(initial=0.0))
+    out = np.zeros(len(points))
+    for start in range(0, len(points), chunk):
+        stop = min(start + chunk, len(points))
+        lists = tree.query_ball_point(points[start:stop], reach, workers=-1)
+        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=stop - start)
+        owner = np.repeat(np.arange(stop - start), lengths)
+        other = np.concatenate(lists).astype(np.int64) if lengths.sum() else np.zeros(0, np.int64)
+        r = np.linalg.norm(points[start:stop][owner] - positions[other], axis=1)
+        hj = h[other]
+        contrib = np.where(hj > 0, masses[other] * w(r, np.where(hj > 0, hj, 1.0)), 0.0)
+        out[start:stop] = np.bincount(owner, contrib, minlength=stop - start)
+    return out
+
+
 def eta_smoothing_lengths(
     positions, masses, eta: float = 1.2, neighbours: int = DEFAULT_NEIGHBOURS, iterations: int = 5, tol: float = 1e-3
 ) -> np.ndarray:

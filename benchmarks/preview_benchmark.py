@@ -17,7 +17,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +24,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests")]
 
+import conftest  # noqa: E402, F401  (registers the source tree as package `volviz` for the core)
+
+from volviz.addon.timing import timed  # noqa: E402, F401  (the other benchmarks import it from here)
+
 
 def open_addon():
-    import conftest  # noqa: F401  (registers the source tree as package `volviz` for the core)
-
     import blender_session
     import build_extension
 
@@ -40,20 +41,6 @@ def open_addon():
     for info in pkgutil.walk_packages(addon.__path__, addon.__name__ + "."):
         importlib.import_module(info.name)
     return addon
-
-
-def timed(render, repeats: int):
-    """(min wall, median CPU seconds, last result) of ``repeats`` runs after an untimed one
-    (compile, upload, numba); repeats = 0: one timed run alone (for slow references)."""
-    if repeats:
-        render()
-    walls, cpus = [], []
-    for _ in range(max(repeats, 1)):
-        t, c = time.perf_counter(), time.process_time()
-        image = render()
-        walls.append(time.perf_counter() - t)
-        cpus.append(time.process_time() - c)
-    return min(walls), float(np.median(cpus)), image
 
 
 def errors(image_rgb, reference_rgb) -> tuple[float, float]:

@@ -273,6 +273,30 @@ def cmd_demo(args) -> dict:
     return run_demo(args.out, grid_size=args.grid_size, resolution=args.resolution, samples=args.samples)
 
 
+def cmd_study(args) -> dict:
+    from .quality_study import describe_front, run_study
+
+    result = run_study(args.out, only=args.only, quick=args.quick)
+    if not args.json:
+        for sweep in result["sweeps"]:
+            print("\n".join(describe_front(sweep)))
+    paths = result["paths"]
+    return {
+        "command": "study",
+        "inputs": {"only": args.only, "quick": args.quick},
+        "outputs": {
+            "summary": paths["summary"],
+            "study": paths["study"],
+            **{f"{name}_csv": path for name, path in paths["csv"].items()},
+            **{f"{name}_plot": path for name, path in paths["plots"].items() if path},
+            **({"presets_record": result["record"]} if result["record"] else {}),
+        },
+        "machine": result["machine"],
+        "sweeps": [s.as_dict() for s in result["sweeps"]],
+        "timings": {s.name: sum(m.seconds for m in s.measurements) for s in result["sweeps"]},
+    }
+
+
 def _add_json(parser):
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last stdout line")
 
@@ -602,6 +626,15 @@ def build_parser() -> argparse.ArgumentParser:
     bake.add_argument("--preset", default="grey_ramp", choices=PRESETS)
     _add_json(bake)
     bake.set_defaults(func=cmd_bake)
+
+    study = sub.add_parser(
+        "study", help="measure error against time for every quality knob (CSV, plots, markdown summary)"
+    )
+    study.add_argument("--only", default=None, help="comma-separated sweeps: preview, sph, fe, cycles, mitsuba")
+    study.add_argument("--out", default="out/study", help="folder for the CSVs, plots, study.md and study.json")
+    study.add_argument("--quick", action="store_true", help="small inputs and few points (under 2 minutes)")
+    _add_json(study)
+    study.set_defaults(func=cmd_study)
 
     demo = sub.add_parser("demo", help="the end-to-end slice: import, preview, Cycles, Mitsuba, report")
     demo.add_argument("--out", default="out/demo")

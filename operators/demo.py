@@ -38,53 +38,57 @@ DEMO_MAX_EXTINCTION = 12.0
 FRAMED_FRACTION = 0.65
 
 
+def blob_scene(scene, out: Path, grid_size: int, resolution: int):
+    """The demo's scene in ``scene``: three Gaussian blobs written as .npy, imported as an
+    OpenVDB volume with the cool-to-warm TF, a camera framing them, a white world.
+    Returns (object, volume, camera)."""
+    field = gaussian_blobs((grid_size,) * 3, size=2.0)
+    npy_path = out / "blobs.npy"
+    np.save(npy_path, field.data)
+    result = import_grid(
+        npy_path,
+        out / "blobs.vdb",
+        voxel_size=field.voxel_size[0],
+        origin=field.index_to_world[:3, 3],
+        field_name="density",
+        preset="cool_to_warm",
+        collection=scene.collection,
+    )
+    obj = bpy.data.objects[result.object_name]
+    obj.volviz.max_extinction = DEMO_MAX_EXTINCTION  # rebuilds the material from the TF
+    camera = frame_points(FRAMED_FRACTION * result.volume.world_corners(), resolution, resolution)
+    add_camera(scene, camera)
+    set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
+    return obj, result.volume, camera
+
+
 def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int = 64) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
-    stages = ("field", "import", "preview", "cpu reference", "cycles", "mitsuba", "report")
+    stages = ("import", "preview", "cpu reference", "cycles", "mitsuba", "report")
     with ProgressBar("demo", len(stages)) as bar:
         t = time.perf_counter()
-        field = gaussian_blobs((grid_size,) * 3, size=2.0)
-        npy_path = out / "blobs.npy"
-        np.save(npy_path, field.data)
-        timings["field"] = time.perf_counter() - t
-        bar.update(1)
-
-        t = time.perf_counter()
         scene = reset_to_empty_scene()
-        voxel = field.voxel_size[0]
-        result = import_grid(
-            npy_path,
-            out / "blobs.vdb",
-            voxel_size=voxel,
-            origin=field.index_to_world[:3, 3],
-            field_name="density",
-            preset="cool_to_warm",
-            collection=scene.collection,
-        )
-        obj = bpy.data.objects[result.object_name]
-        obj.volviz.max_extinction = DEMO_MAX_EXTINCTION  # rebuilds the material from the TF
-        camera = frame_points(FRAMED_FRACTION * result.volume.world_corners(), resolution, resolution)
-        add_camera(scene, camera)
-        set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
+        obj, volume, camera = blob_scene(scene, out, grid_size, resolution)
+        voxel = volume.voxel_size[0]
         timings["import"] = time.perf_counter() - t
-        bar.update(2)
+        bar.update(1)
 
         gpu_info = init_gpu()
         settings = PreviewSettings(samples_per_voxel=2.0)
         t = time.perf_counter()
         preview = render_object_preview(obj, camera, settings)
         timings["preview"] = time.perf_counter() - t
-        bar.update(3)
+        bar.update(2)
 
         tf = transfer_function_of(obj.volviz)
         t = time.perf_counter()
-        cpu_ref = integrate_emission_absorption(result.volume, tf, camera, max_step=voxel / 4.0)
+        cpu_ref = integrate_emission_absorption(volume, tf, camera, max_step=voxel / 4.0)
         timings["cpu_reference"] = time.perf_counter() - t
-        bar.update(4)
+        bar.update(3)
 
-        reference_scene = ReferenceScene(result.volume, tf, camera, environment=(1.0, 1.0, 1.0))
+        reference_scene = ReferenceScene(volume, tf, camera, environment=(1.0, 1.0, 1.0))
         configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples))
         blend = (out / "demo.blend").resolve()
         blend.unlink(missing_ok=True)  # no demo.blend1 backups piling up on reruns
@@ -92,13 +96,13 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         t = time.perf_counter()
         cycles = render_cycles(scene)[..., :3]
         timings["cycles"] = time.perf_counter() - t
-        bar.update(5)
+        bar.update(4)
 
         t = time.perf_counter()
         mitsuba = render_mitsuba(reference_scene, spp=samples, seed=0)
         timings["mitsuba"] = time.perf_counter() - t
         mitsuba_seed1 = render_mitsuba(reference_scene, spp=samples, seed=1)
-        bar.update(6)
+        bar.update(5)
 
         preview_rgb = preview[..., :3] + (1.0 - preview[..., 3:4]) * np.asarray(PREVIEW_BACKGROUND)
         images = {"preview.png": preview_rgb, "cycles.png": cycles, "mitsuba.png": mitsuba}
@@ -121,16 +125,16 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
             "outputs": {
                 name: str(out / name) for name in (*images, "side_by_side.png", "report.md", "blobs.vdb", "demo.blend")
             },
-            "grids": [result.volume.stats().as_dict()],
+            "grids": [volume.stats().as_dict()],
             "gpu": gpu_info.as_dict(),
             "effects": reference_scene.effects.describe(),
-            "preview_step": settings.step_length(result.volume),
+            "preview_step": settings.step_length(volume),
             "metrics": metrics,
             "timings": timings,
         }
         (out / "report.md").write_text(_report_markdown(report))
         (out / "report.json").write_text(json.dumps(report, indent=2))
-        bar.update(7)
+        bar.update(6)
     return report
 
 

@@ -29,6 +29,7 @@ class SceneSpec:
     albedo: float | None = None  # None: the grey preset's white
     multiple: bool = False
     resolution: tuple = field(default=(40, 32))
+    value_scale: float = 1.0  # the field's values times this (and the TF range with them)
 
 
 SCENES = {
@@ -50,6 +51,7 @@ def build_scene(spec: SceneSpec, out_dir) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     scene = scene_setup.reset_to_empty_scene()
     blobs = gaussian_blobs((24, 24, 24), size=2.0)
+    blobs.data[...] *= spec.value_scale
     np.save(out / "blobs.npy", blobs.data)
     result = import_grid(
         out / "blobs.npy",

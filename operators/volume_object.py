@@ -121,6 +121,11 @@ def create_volume_object(
         data = bpy.data.volumes.new(name)
         made.append((bpy.data.volumes, data))
         data.filepath = str(Path(vdb_path).resolve())
+        # Blender's defaults would make Cycles treat voxels below an absolute 0.001 as empty
+        # space (data in small units, 1e-6 kg/m^3, would vanish) and quantise the grid to half
+        # floats. Every active voxel counts, at float32 as in the VDB and in Mitsuba's grids.
+        data.render.clipping = 0.0
+        data.render.precision = "FULL"
         material = build_volume_material(f"{name} TF", grid_name, tf, style, anisotropy)
         made.append((bpy.data.materials, material))
         data.materials.append(material)

@@ -10,29 +10,17 @@ HEX_TO_PYRAMIDS = None  # pyramids are tested through the split in fe_cells
 
 
 def jittered_hexes(n=6, jitter=0.25, seed=0, lo=0.0, hi=1.0, keep=None):
-    """(points, hexahedra) of an n^3 grid of cells over [lo, hi]^3, interior nodes jittered
-    by up to ``jitter`` cell sizes (not parallelepipeds); ``keep(centre) -> bool`` drops cells."""
-    rng = np.random.default_rng(seed)
-    a = np.linspace(lo, hi, n + 1)
-    points = np.stack(np.meshgrid(a, a, a, indexing="ij"), axis=-1).reshape(-1, 3)
-    d = (hi - lo) / n
-    inner = np.all((points > lo + 1e-9) & (points < hi - 1e-9), axis=1)
-    points[inner] += rng.uniform(-jitter * d, jitter * d, (int(inner.sum()), 3))
+    """(points, hexahedra) of the core's jittered n^3 cell mesh over [lo, hi]^3;
+    ``keep(centre) -> bool`` drops cells."""
+    from volviz.addon.analytic_fields import jittered_hex_mesh
 
-    def node(i, j, k):
-        return (i * (n + 1) + j) * (n + 1) + k
-
-    cells = []
-    for i in range(n):
-        for j in range(n):
-            for k in range(n):
-                if keep is not None and not keep(lo + (np.array([i, j, k]) + 0.5) * d):
-                    continue
-                cells.append(
-                    [node(i, j, k), node(i + 1, j, k), node(i + 1, j + 1, k), node(i, j + 1, k),
-                     node(i, j, k + 1), node(i + 1, j, k + 1), node(i + 1, j + 1, k + 1), node(i, j + 1, k + 1)]
-                )  # fmt: skip
-    return points, np.array(cells, dtype=np.int64)
+    points, cells = jittered_hex_mesh(n, jitter, seed, lo, hi)
+    if keep is not None:
+        d = (hi - lo) / n
+        i, j, k = (c.ravel() for c in np.meshgrid(*(np.arange(n),) * 3, indexing="ij"))
+        centres = lo + (np.stack([i, j, k], axis=1) + 0.5) * d
+        cells = cells[np.array([bool(keep(c)) for c in centres], dtype=bool)]
+    return points, cells
 
 
 def fe_mesh(core, points, cells_by_kind, point_data=None, cell_data=None):

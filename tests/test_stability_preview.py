@@ -136,3 +136,80 @@ def test_far_from_the_origin_the_image_does_not_move(addon, gpu_info):
     # float32 world positions at 1e5 would be off by ~0.008 m here (a quarter voxel);
     # marching in volume-local coordinates keeps the image in place.
     assert np.abs(a - b).max() < 2e-3
+
+
+def test_camera_inside_the_volume(addon, gpu_info):
+    # The eye at the box's centre looking down: the centre ray starts at the eye, not at
+    # the box's far side or its front face. Bound: the slab integral over the remaining
+    # 0.4 m within 2e-3.
+    volume = analytic_fields.homogeneous_box((8, 8, 8), affine_from_voxel_size(0.1), 1.0)
+    tf = transfer_function.constant((0.0, 2.0), 2.0, COLOR)
+    cam = camera.Camera.perspective(
+        camera.look_at((0.35, 0.35, 0.35), (0.35, 0.35, 0.0), up=(0, 1, 0)), 8, 8, math.radians(20), 1e-4, 10.0
+    )
+    image = _render(addon, volume, tf, cam, PreviewSettings(early_termination=0.0))
+    _assert_sane(image)
+    expected = raymarch_reference.homogeneous_slab_radiance(COLOR, 2.0, 0.4 - 1e-4)
+    np.testing.assert_allclose(image[3:5, 3:5, :3].mean(axis=(0, 1)), expected, atol=2e-3)
+
+
+@pytest.mark.parametrize("step", [1e-6, 0.05, 10.0])
+def test_opacity_exactly_one_and_exactly_zero_through_the_correction(addon, gpu_info, step):
+    # Half the box clear (extinction 0), half at float32's largest extinction: sigma * ds
+    # overflows to inf at the long step. Bound: alpha exactly 0 over the clear half and
+    # exactly 1 over the dense half, the colour exactly the TF's, never NaN.
+    data = np.zeros((8, 4, 4), np.float32)
+    data[4:] = 1.0
+    volume = Volume(data, affine_from_voxel_size(0.1))
+    tf = transfer_function.TransferFunction(
+        (0.0, 1.0), ((0.0, COLOR), (1.0, COLOR)), ((0.0, 0.0), (0.5, 0.0), (0.5, 3e38), (1.0, 3e38))
+    )
+    cam = camera.Camera.orthographic(
+        camera.look_at((0.35, 0.15, 5), (0.35, 0.15, 0), up=(0, 1, 0)), 16, 4, 0.8, clip_start=1.0, clip_end=20.0
+    )
+    image = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, early_termination=0.0))
+    _assert_sane(image)
+    clear, dense = image[:, 1:6], image[:, 10:15]  # x in [-0.05, 0.25) and [0.45, 0.75)
+    assert np.all(clear == 0.0)
+    assert np.all(dense[..., 3] == 1.0)
+    np.testing.assert_allclose(dense[..., :3], np.broadcast_to(COLOR, dense[..., :3].shape), atol=1e-6)
+
+
+def test_float16_input_keeps_its_values_and_range(addon, gpu_info, tmp_path):
+    # float16's extremes: its largest value, its smallest normal and subnormal numbers.
+    # Bound: the volume holds them exactly (float16 -> float32 is exact) and the preview of
+    # a log-scale TF over that range is finite.
+    from volviz.addon.readers import read_grid
+
+    special = np.array([65504.0, 6.1035e-05, 6e-08, 0.0, 1.0], np.float16)
+    data = np.resize(special, (5, 4, 3)).astype(np.float16)
+    np.save(tmp_path / "half.npy", data)
+    (volume,) = read_grid(tmp_path / "half.npy")
+    assert volume.source_dtype == "float16"
+    np.testing.assert_array_equal(volume.data, data.astype(np.float32))
+    tf = transfer_function.TransferFunction(
+        (6e-08, 65504.0), ((0, (0, 0, 0)), (1, (1, 1, 1))), ((0, 2.0), (1, 2.0)), log_scale=True
+    )
+    centre = volume.index_to_world_points([(np.asarray(data.shape) - 1) / 2])[0]
+    _assert_sane(_render(addon, volume, tf, _straight_down(centre, 6.0, pixels=8)))
+
+
+def test_denormal_values_render_as_zero(addon, gpu_info):
+    # float32 subnormals (1e-45 .. 1e-39): the GPU may flush them to zero, numpy keeps them.
+    # Bound: the image equals that of an all-zero volume within 1e-6, and is finite, on the
+    # GPU and in the CPU reference, on a linear and a log scale.
+    tiny = np.geomspace(1.4e-45, 1e-39, 4 * 4 * 4).astype(np.float32).reshape(4, 4, 4)
+    assert np.all(tiny < np.finfo(np.float32).tiny) and np.all(tiny > 0)
+    denormal = Volume(tiny, affine_from_voxel_size(0.1))
+    zero = Volume(np.zeros_like(tiny), affine_from_voxel_size(0.1))
+    cam = _straight_down((0.15, 0.15, 0.15), 0.5, pixels=8)
+    for tf in (
+        transfer_function.ramp((0.0, 1.0), 5.0, COLOR),
+        transfer_function.TransferFunction((1e-30, 1.0), ((0, COLOR), (1, COLOR)), ((0, 1.0), (1, 5.0)), True),
+    ):
+        a, b = _render(addon, denormal, tf, cam), _render(addon, zero, tf, cam)
+        _assert_sane(a)
+        assert np.abs(a - b).max() < 1e-6
+        ref = raymarch_reference.integrate_emission_absorption(denormal, tf, cam)
+        assert np.all(np.isfinite(ref))
+        np.testing.assert_allclose(ref, raymarch_reference.integrate_emission_absorption(zero, tf, cam), atol=1e-6)

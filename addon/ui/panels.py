@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import bpy
 
+from ..quality_presets import PRESETS, preset_cost
+from .preview_cache import shown_shape
+from .study_record import last_study
+
 
 def _volume(context):
     obj = context.active_object
@@ -23,6 +27,21 @@ def _draw_points(layout, settings, collection: str, value_prop: str) -> None:
         op = row.operator("volviz.tf_remove", text="", icon="X")
         op.collection, op.index = collection, index
     layout.operator("volviz.tf_add", text="Add Point", icon="ADD").collection = collection
+
+
+def _draw_quality(layout, obj) -> None:
+    """The quality presets, each with its price: measured by the last ``volviz study`` here,
+    or estimated from the README's study when there is none."""
+    layout.prop(obj.volviz, "quality")
+    study = last_study()
+    shape = shown_shape(obj)  # None until the preview has loaded it: the study's own volume
+    col = layout.column(align=True)
+    for preset in PRESETS:
+        cost = preset_cost(preset, shape, study)
+        if cost is not None:
+            col.label(text=f"{preset.label}: {cost.describe()}")
+    if study is None:
+        col.label(text="Run ./volviz study to measure these here", icon="INFO")
 
 
 def draw_volume_settings(layout, obj) -> None:
@@ -100,6 +119,7 @@ def draw_volume_settings(layout, obj) -> None:
     if settings.preview_mode == "iso":
         box.prop(settings, "shading")
     if settings.preview_mode == "composite":
+        _draw_quality(box, obj)
         box.prop(settings, "classification")
     row = box.row(align=True)
     row.prop(settings, "samples_per_voxel")

@@ -50,5 +50,13 @@ def resources_for(obj) -> VolumeResources | None:
     return resources
 
 
+def shown_shape(obj) -> tuple | None:
+    """The grid shape the preview draws for ``obj`` if it is loaded already (never loads)."""
+    entry = _cache.get(obj.session_uid)
+    if entry is None or entry[1] is None:
+        return None
+    return tuple(entry[1].volume.shape)
+
+
 def clear() -> None:
     _cache.clear()

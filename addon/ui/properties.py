@@ -11,7 +11,20 @@ from __future__ import annotations
 import bpy
 
 from ...operators import volume_object
+from ..quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
 from ..transfer_function import PRESET_LABELS
+
+QUALITY_ITEMS = [
+    (
+        p.name,
+        p.label,
+        f"{p.samples_per_voxel:g} samples per voxel, {p.classification}-classified"
+        f"{', jitter' if p.jitter else ''}; {p.render_samples} Cycles samples",
+    )
+    for p in PRESETS
+]
+QUALITY_ITEMS.append(("custom", "Custom", "Settings of your own"))
+QUALITY_NAMES = [item[0] for item in QUALITY_ITEMS]
 
 
 def _tf_changed(self, context):
@@ -20,6 +33,23 @@ def _tf_changed(self, context):
     obj = self.id_data
     if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
         volume_object.refresh_material(obj)  # the preview compares TFs at each draw
+
+
+def _get_quality(self) -> int:
+    return QUALITY_NAMES.index(matching_preset(self.samples_per_voxel, self.classification, self.jitter))
+
+
+def _set_quality(self, index: int) -> None:
+    name = QUALITY_NAMES[index]
+    if name == "custom":
+        return
+    preset = PRESET_BY_NAME[name]
+    self.samples_per_voxel = preset.samples_per_voxel
+    self.classification = preset.classification
+    self.jitter = preset.jitter
+    scene = bpy.context.scene
+    if scene is not None and hasattr(scene, "cycles"):
+        scene.cycles.samples = preset.render_samples
 
 
 def _preset_chosen(self, context):
@@ -258,6 +288,14 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         min=0.05,
         max=64.0,
         default=0.5,
+    )
+    quality: bpy.props.EnumProperty(
+        name="Quality",
+        description="Preview samples, classification and jitter, and Cycles samples, as one measured preset "
+        "(Custom when edited)",
+        items=QUALITY_ITEMS,
+        get=_get_quality,
+        set=_set_quality,
     )
     show_preview: bpy.props.BoolProperty(
         name="GPU Preview", description="Draw this volume with the VolViz ray-marcher in the viewport", default=True
