@@ -88,13 +88,21 @@ class Camera:
             raise VolVizError(f"image size must be >= 1x1, got {self.width}x{self.height}", element="camera")
 
     @classmethod
-    def perspective(cls, camera_to_world, width, height, fov_x, clip_start=0.01, clip_end=1000.0):
-        return cls(camera_to_world, perspective_matrix(fov_x, width / height, clip_start, clip_end), width, height)
+    def perspective(cls, camera_to_world, width, height, fov_x, clip_start=0.01, clip_end=1000.0, shift=(0.0, 0.0)):
+        """shift : lens shift in NDC units (Blender's shift_x, shift_y times 2, y times width / height)."""
+        return cls(
+            camera_to_world, perspective_matrix(fov_x, width / height, clip_start, clip_end, shift), width, height
+        )
 
     @classmethod
-    def orthographic(cls, camera_to_world, width, height, ortho_width, clip_start=0.01, clip_end=1000.0):
+    def orthographic(
+        cls, camera_to_world, width, height, ortho_width, clip_start=0.01, clip_end=1000.0, shift=(0.0, 0.0)
+    ):
         return cls(
-            camera_to_world, orthographic_matrix(ortho_width, width / height, clip_start, clip_end), width, height
+            camera_to_world,
+            orthographic_matrix(ortho_width, width / height, clip_start, clip_end, shift),
+            width,
+            height,
         )
 
     @property

@@ -18,12 +18,19 @@ from ..addon.transfer_function import TransferFunction
 from ..addon.volume import Volume
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
-from ..reference.mitsuba_scene import PointLight, ReferenceScene, Sun
+from ..reference.mitsuba_scene import AreaLight, PointLight, ReferenceScene, SpotLight, Sun
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
 from .image_files import save_exr, save_png
 from .render_preview import render_object_preview
-from .scene_setup import camera_from_blender, point_lights_of, suns_of
+from .scene_setup import (
+    area_lights_of,
+    camera_from_blender,
+    point_lights_of,
+    spot_lights_of,
+    suns_of,
+    world_environment_map,
+)
 from .vdb_files import read_vdb
 from .volume_object import transfer_function_of
 
@@ -66,17 +73,29 @@ def reference_scene_of(scene) -> ReferenceScene:
     suns = suns_of(scene)
     if len(suns) > 1:
         raise VolVizError(f"the reference check handles one sun, the scene has {len(suns)}", element="scene")
+    spots = spot_lights_of(scene, POINT_POWER_TO_INTENSITY)
+    for *_, blend in spots:
+        if blend > 0:
+            raise VolVizError(
+                f"the reference check needs spot lights with Blend 0 (this one has {blend:g}): Blender's smooth "
+                "edge and Mitsuba's linear one differ in shape",
+                element="spot light",
+            )
     grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
     placed = Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
+    sky = world_environment_map(scene)
     return ReferenceScene(
         placed,
         transfer_function_of(obj.volviz),
         camera_from_blender(scene),
-        world_color(scene),
+        world_color(scene) if sky is None else (0.0, 0.0, 0.0),
         sun=Sun(*suns[0]) if suns else None,
         anisotropy=obj.volviz.anisotropy,
         multiple_scattering=obj.volviz.multiple_scattering,
         points=tuple(PointLight(*light) for light in point_lights_of(scene, POINT_POWER_TO_INTENSITY)),
+        spots=tuple(SpotLight(*spot[:4]) for spot in spots),
+        areas=tuple(AreaLight(*area) for area in area_lights_of(scene)),
+        environment_map=sky,
     )
 
 

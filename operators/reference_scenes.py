@@ -24,6 +24,9 @@ class SceneSpec:
     world: tuple = (1.0, 1.0, 1.0)
     sun: tuple | None = None  # (direction of travel, irradiance rgb)
     point_light: tuple | None = None  # (position, power W)
+    spot: tuple | None = None  # (position, direction, power W, full cone angle in degrees)
+    area: tuple | None = None  # (position, direction, power W, (size x, size y), shape)
+    sky: bool = False  # an equirectangular environment map (gradient_sky) instead of the world colour
     anisotropy: float = 0.0
     max_extinction: float = 6.0
     albedo: float | None = None  # None: the grey preset's white
@@ -42,7 +45,41 @@ SCENES = {
     "point_light_40W": SceneSpec(
         world=(0.0, 0.0, 0.0), point_light=((1.2, -1.5, 1.0), 40.0), albedo=0.9, max_extinction=10.0
     ),
+    # Lights out of the camera's view, from the upper left. The cone (30 degrees) is narrower
+    # than the volume seen from the light: its edge cuts the blobs, so a full/half angle
+    # mix-up shows as well as a power unit.
+    "spot_light_30deg": SceneSpec(
+        world=(0.0, 0.0, 0.0),
+        spot=((-1.5, -1.0, 2.2), (1.5, 1.0, -2.2), 60.0, 30.0),
+        albedo=0.9,
+        max_extinction=10.0,
+    ),
+    "area_light_rectangle": SceneSpec(
+        world=(0.0, 0.0, 0.0),
+        area=((-1.5, -1.0, 2.2), (1.5, 1.0, -2.2), 60.0, (1.0, 0.5), "RECTANGLE"),
+        albedo=0.9,
+        max_extinction=10.0,
+    ),
+    "environment_map": SceneSpec(sky=True, albedo=0.9, max_extinction=8.0),
+    "area_light_disk": SceneSpec(
+        world=(0.0, 0.0, 0.0),
+        area=((-1.5, -1.0, 2.2), (1.5, 1.0, -2.2), 60.0, (0.8, 0.8), "DISK"),
+        albedo=0.9,
+        max_extinction=10.0,
+    ),
 }
+
+
+def gradient_sky(width: int = 64, height: int = 32) -> np.ndarray:
+    """(height, width, 3) linear sky, row 0 at the zenith: bright and bluish above, warm
+    towards one azimuth, dark below; smooth (low noise) and asymmetric in every direction, so
+    a rotated or mirrored mapping changes the light on the volume and the background."""
+    u = (np.arange(width) + 0.5) / width
+    v = (np.arange(height) + 0.5) / height
+    uu, vv = np.meshgrid(u, v)
+    up = np.clip(1.2 - 1.6 * vv, 0.05, None)
+    warm = 0.5 + 0.5 * np.cos(2 * np.pi * (uu - 0.2))
+    return np.stack([0.3 * up + 0.9 * warm * up, 0.35 * up + 0.3 * warm * up, 0.8 * up], axis=-1).astype(np.float32)
 
 
 def build_scene(spec: SceneSpec, out_dir) -> Path:
@@ -76,10 +113,17 @@ def build_scene(spec: SceneSpec, out_dir) -> Path:
         scene, Camera.perspective(look_at((2.6, -3.4, 2.0), (0, 0, 0)), width, height, math.radians(35))
     )
     scene_setup.set_world_color(scene, spec.world, 1.0)
+    if spec.sky:
+        scene_setup.set_world_environment(scene, gradient_sky(), out / "sky.exr")
     if spec.sun is not None:
         scene_setup.add_sun(scene, *spec.sun)
     if spec.point_light is not None:
         scene_setup.add_point_light(scene, *spec.point_light)
+    if spec.spot is not None:
+        position, direction, power, degrees = spec.spot
+        scene_setup.add_spot_light(scene, position, direction, power, math.radians(degrees))
+    if spec.area is not None:
+        scene_setup.add_area_light(scene, *spec.area)
     path = (out / "scene.blend").resolve()
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
     return path

@@ -6,7 +6,10 @@ Conventions written down once:
   ``to_world = camera_to_world @ diag(-1, 1, -1, 1)``. Field of view is
   horizontal (``fov_axis = 'x'``). An orthographic sensor maps [-1, 1] of
   its local x and [-1/aspect, 1/aspect] of y to the film, so its to_world
-  also scales x and y by half the view's width.
+  also scales x and y by half the view's width. Lens shift: a perspective
+  camera's off-axis projection terms become Mitsuba's principal point offset
+  (p02 / 2, -p12 / 2, fractions of the film); an orthographic camera's shift
+  moves the sensor in its own plane.
 * Volume: ``gridvolume`` spans the unit cube with texel centres at
   (i + 1/2) / n, the same as the GPU preview, so its to_world is
   ``Volume.unit_box_to_world()``; the bounding ``cube`` shape spans [-1, 1]^3.
@@ -15,9 +18,14 @@ Conventions written down once:
   where the TF is linear over each voxel's value span (true for the ramp
   presets inside the value range).
 * Environment: a constant emitter of the world colour times strength,
-  Cycles' world background. Sun: Blender's sun Strength is irradiance in
-  W/m^2, as Mitsuba's ``directional`` takes it; the light travels along the
-  sun's local -Z; its angle is set to 0 (a point on the sky) for comparison.
+  Cycles' world background; or an equirectangular Environment Texture as
+  Mitsuba's ``envmap`` (pixels times strength, linear; ENVMAP_TO_WORLD).
+* Sun: Blender's sun Strength is irradiance in W/m^2, as Mitsuba's
+  ``directional`` takes it; the light travels along the sun's local -Z; its
+  angle is set to 0 (a point on the sky) for comparison.
+* Point and spot lights: Blender's Power P is radiant intensity P / (4 pi) W/sr
+  (a spot: inside its cone, hard edge at Blend 0). Area lights: Lambertian, one
+  side, radiance P / (pi A) (see SpotLight, AreaLight).
 * Phase: the Principled Volume's Anisotropy is the Henyey-Greenstein g of
   Mitsuba's ``hg`` phase (same sign convention: g > 0 scatters forward).
 """
@@ -34,6 +42,12 @@ from ..addon.transfer_function import TransferFunction
 from ..addon.volume import Volume
 
 BLENDER_TO_MITSUBA_CAMERA = np.diag([-1.0, 1.0, -1.0, 1.0])
+# Mitsuba's envmap is Y-up with u = atan2(x, -z) / 2 pi; Blender's equirectangular world
+# texture is Z-up with u = 1/2 - atan2(y, x) / 2 pi and v = acos(z) / pi from the top row.
+# The rotation taking Mitsuba's local axes (x, y, z) to Blender's world (y, z, x): found by
+# rendering a u/v gradient sky in both along seven directions (tests/test_reference_check.py
+# checks it within noise, and a quarter-turned map is reported as different).
+ENVMAP_TO_WORLD = np.array([[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
@@ -57,6 +71,32 @@ class PointLight:
 
 
 @dataclass(frozen=True)
+class SpotLight:
+    """A spot light. position, direction (the cone's axis, world); intensity (r, g, b) W/sr
+    on the axis; cutoff : half the cone's full angle, radians. Blender's spot of Power P has
+    the intensity of a point light of that power, P / (4 pi), inside its cone, and a hard
+    edge at Blend 0 (Mitsuba's ``spot`` with beam width = cutoff); other blends differ in
+    shape from Mitsuba's linear falloff and are refused by the check."""
+
+    position: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    intensity: tuple[float, float, float]
+    cutoff: float
+
+
+@dataclass(frozen=True)
+class AreaLight:
+    """A one-sided area light. to_world : (4, 4) maps Mitsuba's shape (``rectangle``:
+    [-1, 1]^2, ``disk``: the unit disk, both at z = 0 emitting towards +z) onto the light;
+    radiance : (r, g, b) W/(m^2 sr), uniform (Lambertian). From Blender: Power P over the
+    area A and pi, P / (pi A) times the colour (operators.reference_check.area_lights_of)."""
+
+    shape: str
+    to_world: np.ndarray
+    radiance: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class ReferenceScene:
     """What both renderers are asked: one volume, its TF and phase, a camera,
     a constant environment and optionally a sun."""
@@ -69,14 +109,20 @@ class ReferenceScene:
     anisotropy: float = 0.0
     multiple_scattering: bool = False
     points: tuple = ()
+    spots: tuple = ()
+    areas: tuple = ()
+    environment_map: np.ndarray | None = None  # (H, W, 3) linear radiance, row 0 at the top; replaces environment
 
     @property
     def effects(self) -> Effects:
         albedo = float(np.max([c for _, c in self.tf.color_points]))
         lit = (
             max(self.environment) > 0
+            or (self.environment_map is not None and float(np.max(self.environment_map)) > 0)
             or (self.sun is not None and max(self.sun.irradiance) > 0)
             or any(max(p.intensity) > 0 for p in self.points)
+            or any(max(p.intensity) > 0 for p in self.spots)
+            or any(max(a.radiance) > 0 for a in self.areas)
         )
         return Effects.for_medium(albedo=albedo, emission=False, environment=lit, multiple=self.multiple_scattering)
 
@@ -84,8 +130,14 @@ class ReferenceScene:
 def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
     import mitsuba as mi
 
-    to_world = camera.camera_to_world @ BLENDER_TO_MITSUBA_CAMERA
     p = camera.projection
+    camera_to_world = camera.camera_to_world
+    if camera.is_orthographic and (p[0, 3] or p[1, 3]):
+        # Lens shift of an orthographic view moves the view in its own plane.
+        shift = np.eye(4)
+        shift[:2, 3] = (-p[0, 3] / p[0, 0], -p[1, 3] / p[1, 1])
+        camera_to_world = camera_to_world @ shift
+    to_world = camera_to_world @ BLENDER_TO_MITSUBA_CAMERA
     film = {
         "type": "hdrfilm",
         "width": camera.width,
@@ -117,6 +169,10 @@ def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
         "near_clip": float(near),
         "far_clip": float(far),
         "to_world": mi.ScalarTransform4f(to_world.tolist()),
+        # Lens shift: the off-axis terms of the projection, as fractions of the film
+        # (measured: +x right, +y down in Mitsuba; the projection's y points up).
+        "principal_point_offset_x": float(p[0, 2] / 2.0),
+        "principal_point_offset_y": float(-p[1, 2] / 2.0),
         "film": film,
         "sampler": sampler,
     }
@@ -158,9 +214,32 @@ def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0) -> dict:
     }
 
 
+def mitsuba_latitudes(image: np.ndarray) -> np.ndarray:
+    """Blender's equirectangular rows for Mitsuba's ``envmap``.
+
+    Both put column i at u = (i + 1/2) / W, but Cycles puts row j at v = (j + 1/2) / H while
+    Mitsuba spreads its rows from pole to pole, row j at v = j / (rows - 1). Sampling Cycles'
+    bilinear image at 2H + 1 such rows puts a Mitsuba row on every Cycles row (v = (2j + 1) / 2H),
+    so Mitsuba's bilinear interpolation between them is Cycles' exactly (clamped at the poles)."""
+    h = image.shape[0]
+    x = np.clip(np.arange(2 * h + 1) / (2 * h) * h - 0.5, 0.0, h - 1.0)
+    i0 = np.minimum(np.floor(x).astype(int), h - 1)
+    i1 = np.minimum(i0 + 1, h - 1)
+    w = (x - i0)[:, None, None]
+    return np.ascontiguousarray(image[i0] * (1.0 - w) + image[i1] * w, dtype=np.float32)
+
+
 def _lights(scene: ReferenceScene) -> dict:
     lights = {}
-    if max(scene.environment) > 0:
+    import mitsuba as mi
+
+    if scene.environment_map is not None:
+        lights["environment"] = {
+            "type": "envmap",
+            "bitmap": mi.Bitmap(mitsuba_latitudes(scene.environment_map)),
+            "to_world": mi.ScalarTransform4f(ENVMAP_TO_WORLD.tolist()),
+        }
+    elif max(scene.environment) > 0:
         lights["environment"] = {"type": "constant", "radiance": {"type": "rgb", "value": list(scene.environment)}}
     if scene.sun is not None:
         lights["sun"] = {
@@ -173,5 +252,27 @@ def _lights(scene: ReferenceScene) -> dict:
             "type": "point",
             "position": [float(c) for c in point.position],
             "intensity": {"type": "rgb", "value": [float(c) for c in point.intensity]},
+        }
+
+    for k, spot in enumerate(scene.spots):
+        position = np.asarray(spot.position, dtype=np.float64)
+        direction = np.asarray(spot.direction, dtype=np.float64)
+        up = (0.0, 0.0, 1.0) if abs(direction[2]) < 0.9 * np.linalg.norm(direction) else (0.0, 1.0, 0.0)
+        cutoff = float(np.degrees(spot.cutoff))
+        lights[f"spot_{k}"] = {
+            "type": "spot",
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=position.tolist(), target=(position + direction).tolist(), up=list(up)
+            ),
+            "intensity": {"type": "rgb", "value": [float(c) for c in spot.intensity]},
+            "cutoff_angle": cutoff,
+            "beam_width": cutoff * (1.0 - 1e-6),  # a hard edge, as Blender's Blend 0
+        }
+    for k, area in enumerate(scene.areas):
+        lights[f"area_{k}"] = {
+            "type": area.shape,
+            "to_world": mi.ScalarTransform4f(np.asarray(area.to_world, dtype=np.float64).tolist()),
+            "bsdf": {"type": "null"},  # a Blender light neither blocks nor reflects light
+            "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [float(c) for c in area.radiance]}},
         }
     return lights

@@ -153,3 +153,70 @@ def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
     assert next(steps) == (1, 6)
     steps.close()  # what a cancelled operator does
     assert not (tmp_path / "stopped").exists()
+
+
+def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp_path):
+    from dataclasses import replace
+
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
+    reference = check.reference_scene_of(scene)
+    (spot,) = reference.spots
+    assert spot.cutoff == pytest.approx(math.radians(15.0))  # half of Blender's 30 degree Spot Size
+    np.testing.assert_allclose(spot.intensity, [60.0 / check.POINT_POWER_TO_INTENSITY] * 3, rtol=1e-6)
+    assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
+    for label, wrong_spot in {
+        "full angle read as the half angle": replace(spot, cutoff=2 * spot.cutoff),
+        "intensity over pi": replace(spot, intensity=tuple(c / math.pi for c in spot.intensity)),
+    }.items():
+        wrong = replace(reference, spots=(wrong_spot,))
+        report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)
+        assert not report["passed"], label
+
+
+def test_a_spot_with_a_soft_edge_is_refused_by_the_check(addon, tmp_path):
+    import bpy
+
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
+    next(o for o in scene.objects if o.type == "LIGHT").data.spot_blend = 0.2
+    with pytest.raises(addon.addon.errors.VolVizError, match="Blend 0"):
+        check.reference_scene_of(scene)
+    assert bpy.context.scene is scene
+
+
+@pytest.mark.parametrize("name", ["area_light_rectangle", "area_light_disk"])
+def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, name):
+    from dataclasses import replace
+
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, name, tmp_path))
+    reference = check.reference_scene_of(scene)
+    (area,) = reference.areas
+    sx, sy = (1.0, 0.5) if name.endswith("rectangle") else (0.8, 0.8)
+    a = sx * sy if name.endswith("rectangle") else math.pi * sx * sy / 4
+    np.testing.assert_allclose(area.radiance, [60.0 / (math.pi * a)] * 3, rtol=1e-6)
+    assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
+    # Radiance P / A (without the Lambertian pi) is pi times too bright: reported.
+    wrong = replace(reference, areas=(replace(area, radiance=tuple(c * math.pi for c in area.radiance)),))
+    assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
+
+
+def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_path):
+    from dataclasses import replace
+
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, "environment_map", tmp_path))
+    reference = check.reference_scene_of(scene)
+    sky = addon.operators.reference_scenes.gradient_sky()
+    np.testing.assert_allclose(reference.environment_map, sky, atol=1e-6)  # read back from the saved EXR
+    assert reference.environment == (0.0, 0.0, 0.0) and reference.effects.environment
+    assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
+    # A quarter turn about the vertical (u shifted by 1/4) and the map upside down: reported.
+    for label, wrong_map in {
+        "quarter turn": np.roll(sky, sky.shape[1] // 4, axis=1),
+        "upside down": sky[::-1],
+    }.items():
+        wrong = replace(reference, environment_map=np.ascontiguousarray(wrong_map))
+        report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / label, mitsuba_reference=wrong)
+        assert not report["passed"], label

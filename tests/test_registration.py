@@ -30,16 +30,18 @@ def _affine():
     return affine
 
 
-@pytest.fixture(scope="module", params=["perspective", "orthographic"])
+@pytest.fixture(scope="module", params=["perspective", "orthographic", "perspective shifted", "orthographic shifted"])
 def setup(request):
     volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
     target = volume.index_to_world_points([VOXEL])[0]
     # Off-centre (about a third of the view), so scale and aspect mistakes move the spot.
     c2w = camera.look_at(target + (2.5, -3.0, 2.0), target + (0.35, 0.25, -0.3))
-    if request.param == "perspective":
-        cam = camera.Camera.perspective(c2w, 64, 64, math.radians(25))
+    # Lens shift (NDC units), different in x and y so a swapped or flipped axis shows.
+    shift = (0.3, -0.2) if "shifted" in request.param else (0.0, 0.0)
+    if request.param.startswith("perspective"):
+        cam = camera.Camera.perspective(c2w, 64, 64, math.radians(25), shift=shift)
     else:  # not square, so a mixed-up aspect ratio shows
-        cam = camera.Camera.orthographic(c2w, 72, 48, 1.9, clip_start=0.5, clip_end=20.0)
+        cam = camera.Camera.orthographic(c2w, 72, 48, 1.9, clip_start=0.5, clip_end=20.0, shift=shift)
     expected = cam.project([target])[0]
     return volume, cam, expected
 
@@ -60,7 +62,10 @@ def test_cycles(addon, scene, setup, tmp_path):
     tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))  # albedo 0: absorption only
     vdb = ops.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
     ops.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
-    ops.scene_setup.add_camera(scene, cam)
+    blender_camera = ops.scene_setup.add_camera(scene, cam)
+    # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
+    np.testing.assert_allclose(ops.scene_setup.camera_from_blender(scene, blender_camera).projection, cam.projection,
+                               rtol=1e-5, atol=1e-6)  # fmt: skip
     ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
     ops.cycles_render.configure_cycles(scene, effects, ops.cycles_render.CyclesSettings(samples=32))
