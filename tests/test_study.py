@@ -86,9 +86,10 @@ def test_resampling_keeps_mass_and_renderers_noise_falls_with_samples(study):
         sweep = by_name[name]
         spp = np.array(sorted(m.value for m in sweep.measurements))
         rmse = _curve(sweep, "path tracing", "rmse")
-        # RMSE ~ spp^-1/2 (plus the reference's own, smaller noise): the fitted slope.
+        # Monte Carlo: RMSE ~ spp^-1/2 (Mitsuba's independent sampler); Cycles' blue-noise
+        # Sobol sequences converge faster at low counts, never faster than 1/spp.
         slope = np.polyfit(np.log(spp), np.log(rmse), 1)[0]
-        assert -0.65 < slope < -0.3, (name, slope, rmse)
+        assert -1.0 < slope < -0.4, (name, slope, rmse)
 
 
 def test_the_presets_read_the_study_just_run(study):

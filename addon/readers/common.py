@@ -112,7 +112,12 @@ def to_volume(array, affine, *, path, field_name: str, nonfinite: str = "refuse"
                 )
             array = np.where(finite, array, 0)
             active = finite
-        too_big = np.abs(np.where(np.isfinite(array), array, 0)) > FLOAT32_MAX
+        # Only types wider than float32 can hold values beyond its range (float16 cannot).
+        too_big = (
+            np.abs(np.where(np.isfinite(array), array, 0)) > FLOAT32_MAX
+            if array.dtype.itemsize > 4
+            else np.zeros(array.shape, dtype=bool)
+        )
         if too_big.any():
             where = tuple(int(v) for v in np.argwhere(too_big)[0])
             raise VolVizError(
