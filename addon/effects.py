@@ -35,6 +35,15 @@ class Effects:
             scattering = "multiple" if multiple else "single"
         return cls(emission=emission, scattering=scattering, environment=environment)
 
+    def skipped(self) -> tuple[tuple[str, int], ...]:
+        """(effect, the Mitsuba max_depth that would simulate it) for each scattering level
+        above the one simulated: what the check measures to show what skipping saved."""
+        return {
+            "none": (("single scattering", 2), ("multiple scattering", -1)),
+            "single": (("multiple scattering", -1),),
+            "multiple": (),
+        }[self.scattering]
+
     @property
     def mitsuba_max_depth(self) -> int:
         """volpath ``max_depth``: 1 = emitters seen through the medium, 2 = + single scattering."""

@@ -56,6 +56,25 @@ def world_color(scene) -> tuple:
     return tuple(float(c) * strength for c in background.inputs["Color"].default_value[:3])
 
 
+def placed_volume(obj) -> Volume:
+    """The object's grid with its transform applied (world placement)."""
+    grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+    return Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
+
+
+def emission_question(scene) -> ReferenceScene:
+    """An emission-style volume's question for the emission-absorption reference: its placed
+    grid, TF, the camera and the world colour seen through it (no scattering is simulated:
+    the emission style's colour is emitted, its albedo 0)."""
+    obj = volviz_objects(scene)[0]
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera", element="scene")
+    if world_environment_map(scene) is not None:
+        raise VolVizError("the emission check composites over a plain world colour, not a map", element="world")
+    return ReferenceScene(placed_volume(obj), transfer_function_of(obj.volviz), camera_from_blender(scene),
+                          world_color(scene))  # fmt: skip
+
+
 def reference_scene_of(scene) -> ReferenceScene:
     """The scene's one VolViz volume, its TF, camera and world, as the renderers' common question."""
     objects = volviz_objects(scene)
@@ -81,8 +100,7 @@ def reference_scene_of(scene) -> ReferenceScene:
                 "edge and Mitsuba's linear one differ in shape",
                 element="spot light",
             )
-    grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
-    placed = Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
+    placed = placed_volume(obj)
     sky = world_environment_map(scene)
     return ReferenceScene(
         placed,
@@ -135,7 +153,12 @@ def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: Referenc
     if runs < 3:
         raise VolVizError("the noise estimate needs at least 3 runs per renderer", element="runs")
     out = Path(out_dir)
+    objects = volviz_objects(scene)
+    if len(objects) == 1 and objects[0].volviz.style == "emission":
+        return (yield from emission_check_steps(scene, spp, runs, out, mitsuba_reference))
     reference = reference_scene_of(scene)
+    skipped = reference.effects.skipped()
+    total = 2 * runs + len(skipped)
     images = {"cycles": [], "mitsuba": []}
     timings = {"cycles": 0.0, "mitsuba": 0.0}
     for k in range(runs):
@@ -144,7 +167,24 @@ def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: Referenc
             question = mitsuba_reference if engine == "mitsuba" and mitsuba_reference else reference
             images[engine].append(render_engine(scene, engine, spp, seed=k, reference=question))
             timings[engine] += time.perf_counter() - t
-            yield 2 * k + n + 1, 2 * runs
+            yield 2 * k + n + 1, total
+    # What the effects left out would have cost: one Mitsuba render each that simulates them,
+    # its time against a simulated run's, and how much the image moves (beside the noise).
+    costs = []
+    noise = compare(images["mitsuba"][0], images["mitsuba"][1])["rmse"]
+    for j, (effect, depth) in enumerate(skipped):
+        t = time.perf_counter()
+        with_effect = render_mitsuba(reference, spp=spp, seed=0, max_depth=depth)
+        costs.append(
+            {
+                "effect": effect,
+                "mitsuba_seconds": time.perf_counter() - t,
+                "simulated_mitsuba_seconds": timings["mitsuba"] / runs,
+                "image_change_rmse": compare(with_effect, images["mitsuba"][0])["rmse"],
+                "run_to_run_rmse": noise,
+            }
+        )
+        yield 2 * runs + j + 1, total
     out.mkdir(parents=True, exist_ok=True)
     result = compare_within_noise(np.array(images["cycles"]), np.array(images["mitsuba"]))
     means = {engine: np.mean(images[engine], axis=0) for engine in images}
@@ -164,6 +204,7 @@ def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: Referenc
             "cycles_volume_bounces": reference.effects.cycles_volume_bounces,
             "mitsuba_max_depth": reference.effects.mitsuba_max_depth,
         },
+        "skipped": costs,
         "metrics": compare(means["cycles"], means["mitsuba"]),
         "spp": spp,
         "runs": runs,
@@ -192,6 +233,7 @@ def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: Referenc
                 "",
                 f"Time: Cycles {timings['cycles']:.1f} s, Mitsuba {timings['mitsuba']:.1f} s.",
                 "",
+                *_skipped_lines(costs),
                 "![Cycles](cycles.png) ![Mitsuba](mitsuba.png) ![difference x10](difference.png) "
                 "![|t| / threshold](t_score.png)",
                 "",
@@ -202,17 +244,118 @@ def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: Referenc
     return report
 
 
+EA_PIXEL_SAMPLES = 8  # sub-pixel rays per axis: the reference integrates each pixel's box as the film does
+
+
+def emission_check_steps(scene, spp: int, runs: int, out: Path, question: ReferenceScene | None = None):
+    """The check for an emission-style volume: ``runs`` Cycles renders against the Dr.Jit
+    emission-absorption integrator ``volviz_ea`` (deterministic: ray marching at 1/32 voxel,
+    8 x 8 rays per pixel), by one-sample t tests (``compare_to_deterministic``). Same outputs
+    as the scattering check, ``volviz_ea.*`` in place of ``mitsuba.*``."""
+    from ..addon.effects import Effects
+    from ..reference.emission_absorption import render_reference
+    from ..reference.noise_test import compare_to_deterministic
+
+    reference = emission_question(scene)
+    question = question or reference
+    effects = Effects.for_medium(albedo=0.0, emission=True, environment=max(reference.environment) > 0)
+    total = runs + 1
+    runs_images, timings = [], {"cycles": 0.0, "volviz_ea": 0.0}
+    for k in range(runs):
+        t = time.perf_counter()
+        configure_cycles(scene, effects, CyclesSettings(samples=spp, seed=k))
+        runs_images.append(render_cycles(scene)[..., :3])
+        timings["cycles"] += time.perf_counter() - t
+        yield k + 1, total
+    t = time.perf_counter()
+    ea = render_reference(question.volume, question.tf, question.camera, pixel_samples=EA_PIXEL_SAMPLES)
+    expected = ea[..., :3] + (1.0 - ea[..., 3:]) * np.asarray(question.environment)
+    timings["volviz_ea"] = time.perf_counter() - t
+    yield total, total
+    out.mkdir(parents=True, exist_ok=True)
+    result = compare_to_deterministic(np.array(runs_images), expected)
+    mean = np.mean(runs_images, axis=0)
+    for name, image in (("cycles", mean), ("volviz_ea", expected)):
+        save_exr(out / f"{name}.exr", image)
+        save_png(out / f"{name}.png", image)
+    save_exr(out / "difference.exr", mean - expected)
+    save_png(out / "difference.png", np.abs(mean - expected) * 10.0)
+    save_png(out / "t_score.png", np.abs(result.t) / max(result.threshold, 1e-30))
+    verdict = "PASS: Cycles agrees with volviz_ea within its noise" if result.passed else "FAIL: beyond noise"
+    report = {
+        "command": "check",
+        "method": "emission-absorption: Cycles against the Dr.Jit integrator volviz_ea",
+        "passed": result.passed,
+        "noise_test": result.as_dict(),
+        "effects": effects.describe(),
+        "simulated": {"cycles_volume_bounces": effects.cycles_volume_bounces},
+        "skipped": [],
+        "metrics": compare(mean, expected),
+        "spp": spp,
+        "runs": runs,
+        "timings": timings,
+        "outputs": {
+            name: str(out / name)
+            for name in ("cycles.exr", "volviz_ea.exr", "difference.exr", "t_score.png", "report.md")
+        },
+    }
+    (out / "report.md").write_text(
+        "\n".join(
+            [
+                "# VolViz reference check (emission-absorption)",
+                "",
+                f"**{verdict}** (false-alarm rate {result.as_dict()['false_alarm_rate']} for the whole check).",
+                "",
+                f"- image means: one-sample t = {result.global_t:.2f}, bound {result.global_threshold:.2f}",
+                f"- {result.tests} block-channel tests (4x4 pixels), Sidak-corrected: |t| bound "
+                f"{result.threshold:.2f}, worst {result.worst_t:.2f}, failing {100 * result.failing_fraction:.2f} %",
+                "",
+                f"{runs} Cycles runs at {spp} samples per pixel against volviz_ea (ray marching at 1/32 voxel, "
+                f"{EA_PIXEL_SAMPLES}x{EA_PIXEL_SAMPLES} rays per pixel, composited over the world colour); the "
+                "emission style scatters nothing, so no lights are simulated.",
+                "",
+                f"Time: Cycles {timings['cycles']:.1f} s, volviz_ea {timings['volviz_ea']:.1f} s.",
+                "",
+                "![Cycles](cycles.png) ![volviz_ea](volviz_ea.png) ![difference x10](difference.png)",
+                "",
+            ]
+        )
+    )
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=float))
+    return report
+
+
+def _skipped_lines(costs) -> list[str]:
+    if not costs:
+        return ["Nothing was skipped: the scene calls for every effect Mitsuba can simulate here.", ""]
+    return [
+        "Effects the scene does not call for, priced with one Mitsuba render each that simulates them "
+        "(an image change near the run-to-run noise means the effect contributes nothing here):",
+        "",
+        "| skipped effect | Mitsuba s per render with it | without (simulated) | image change (RMSE) "
+        "| run-to-run RMSE |",
+        "|---|---|---|---|---|",
+        *[
+            f"| {c['effect']} | {c['mitsuba_seconds']:.2f} | {c['simulated_mitsuba_seconds']:.2f} | "
+            f"{c['image_change_rmse']:.4f} | {c['run_to_run_rmse']:.4f} |"
+            for c in costs
+        ],
+        "",
+    ]
+
+
 def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceScene | None = None) -> dict:
     """Render ``runs`` independent Cycles and Mitsuba images, compare within noise, write the
     report (a progress bar on stderr). See ``check_steps``."""
     steps = check_steps(scene, spp, runs, out_dir, mitsuba_reference)
-    with ProgressBar("check", 2 * runs) as bar:
+    done, total = next(steps)
+    with ProgressBar("check", total) as bar:
         while True:
+            bar.update(done)
             try:
                 done, _total = next(steps)
             except StopIteration as finished:
                 return finished.value
-            bar.update(done)
 
 
 class VOLVIZ_OT_reference_check(bpy.types.Operator):
@@ -232,9 +375,10 @@ class VOLVIZ_OT_reference_check(bpy.types.Operator):
 
     def _finish(self, report):
         verdict = "agree within noise" if report["passed"] else "DIFFER beyond noise"
+        against = "volviz_ea" if "volviz_ea.exr" in report["outputs"] else "Mitsuba"
         self.report(
             {"INFO" if report["passed"] else "WARNING"},
-            f"Cycles and Mitsuba {verdict}; see {report['outputs']['report.md']}",
+            f"Cycles and {against} {verdict}; see {report['outputs']['report.md']}",
         )
 
     def execute(self, context):
@@ -255,7 +399,7 @@ class VOLVIZ_OT_reference_check(bpy.types.Operator):
         except VolVizError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
-        context.window_manager.progress_begin(0, 2 * self.runs)
+        context.window_manager.progress_begin(0, 2 * self.runs + 2)  # + the priced skipped effects
         self._timer = context.window_manager.event_timer_add(0.05, window=context.window)
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}

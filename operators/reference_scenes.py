@@ -26,6 +26,7 @@ class SceneSpec:
     point_light: tuple | None = None  # (position, power W)
     spot: tuple | None = None  # (position, direction, power W, full cone angle in degrees)
     area: tuple | None = None  # (position, direction, power W, (size x, size y), shape)
+    style: str = "scattering"  # or 'emission' (checked against volviz_ea)
     sky: bool = False  # an equirectangular environment map (gradient_sky) instead of the world colour
     anisotropy: float = 0.0
     max_extinction: float = 6.0
@@ -37,6 +38,8 @@ class SceneSpec:
 
 SCENES = {
     "environment": SceneSpec(),
+    "absorbing": SceneSpec(albedo=0.0, max_extinction=6.0),
+    "emission_absorption": SceneSpec(world=(0.1, 0.15, 0.2), style="emission", max_extinction=6.0),
     "sun_forward_g0.8": SceneSpec(
         world=(0.0, 0.0, 0.0), sun=((0.45, -0.65, -0.3), (3.0, 3.0, 3.0)), anisotropy=0.8, max_extinction=10.0
     ),
@@ -104,6 +107,7 @@ def build_scene(spec: SceneSpec, out_dir) -> Path:
     settings.max_extinction = spec.max_extinction
     settings.anisotropy = spec.anisotropy
     settings.multiple_scattering = spec.multiple
+    settings.style = spec.style
     if spec.albedo is not None:
         for point in settings.color_points:
             point.color = (spec.albedo,) * 3

@@ -115,8 +115,12 @@ def register() -> None:
     mi.register_integrator(PLUGIN, lambda props: EmissionAbsorptionIntegrator(props))
 
 
-def render_reference(volume: Volume, tf: TransferFunction, camera: Camera, step: float | None = None) -> np.ndarray:
-    """(height, width, 4) float32 premultiplied RGB and alpha at the pixel centres."""
+def render_reference(
+    volume: Volume, tf: TransferFunction, camera: Camera, step: float | None = None, pixel_samples: int = 1
+) -> np.ndarray:
+    """(height, width, 4) float32 premultiplied RGB and alpha: at the pixel centres, or with
+    ``pixel_samples`` > 1 the mean of an n x n grid of sub-pixel rays (a box-filtered pixel,
+    as Cycles' and Mitsuba's one-pixel box filter integrate it)."""
     mi = mitsuba_module()
     import drjit as dr
 
@@ -127,16 +131,19 @@ def render_reference(volume: Volume, tf: TransferFunction, camera: Camera, step:
     integrator.configure(volume, tf)
     sensor = mi.load_dict(sensor_dict(camera, spp=1, seed=0))
     scene = mi.load_dict({"type": "scene"})
-    # One ray through the centre of every pixel (row 0 at the top, as the film).
+    # Rays through every pixel's centre, or an n x n grid inside it (row 0 at the top, as the film).
+    n = max(1, int(pixel_samples))
     rows, cols = np.mgrid[0 : camera.height, 0 : camera.width]
-    position = mi.Point2f(
-        ((cols.ravel() + 0.5) / camera.width).astype(np.float32),
-        ((rows.ravel() + 0.5) / camera.height).astype(np.float32),
-    )
-    ray, _ = sensor.sample_ray(0.0, 0.5, position, mi.Point2f(0.5, 0.5))
-    radiance, _, (alpha,) = integrator.sample(scene, None, ray)
-    dr.eval(radiance, alpha)
-    image = np.empty((camera.height * camera.width, 4), dtype=np.float32)
-    image[:, :3] = np.array(radiance).T  # Color3f converts to (3, N)
-    image[:, 3] = np.array(alpha)
-    return image.reshape(camera.height, camera.width, 4)
+    image = np.zeros((camera.height * camera.width, 4), dtype=np.float64)
+    for sy in range(n):
+        for sx in range(n):
+            position = mi.Point2f(
+                ((cols.ravel() + (sx + 0.5) / n) / camera.width).astype(np.float32),
+                ((rows.ravel() + (sy + 0.5) / n) / camera.height).astype(np.float32),
+            )
+            ray, _ = sensor.sample_ray(0.0, 0.5, position, mi.Point2f(0.5, 0.5))
+            radiance, _, (alpha,) = integrator.sample(scene, None, ray)
+            dr.eval(radiance, alpha)
+            image[:, :3] += np.array(radiance).T  # Color3f converts to (3, N)
+            image[:, 3] += np.array(alpha)
+    return (image / (n * n)).astype(np.float32).reshape(camera.height, camera.width, 4)

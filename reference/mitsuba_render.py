@@ -27,9 +27,12 @@ def mitsuba_module(variant: str | None = None):
     return mi
 
 
-def render_mitsuba(scene: ReferenceScene, spp: int = 64, seed: int = 0, variant: str | None = None) -> np.ndarray:
-    """(height, width, 3) float32 linear RGB, row 0 at the top."""
+def render_mitsuba(
+    scene: ReferenceScene, spp: int = 64, seed: int = 0, variant: str | None = None, max_depth: int | None = None
+) -> np.ndarray:
+    """(height, width, 3) float32 linear RGB, row 0 at the top; ``max_depth`` overrides the
+    depth the scene's effects ask for."""
     mi = mitsuba_module(variant)
-    loaded = mi.load_dict(scene_dict(scene, spp, seed))
+    loaded = mi.load_dict(scene_dict(scene, spp, seed, max_depth))
     image = mi.render(loaded, spp=spp, seed=seed)
     return np.array(image, dtype=np.float32)

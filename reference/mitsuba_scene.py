@@ -186,7 +186,8 @@ def medium_grids(volume: Volume, tf: TransferFunction):
     return sigma_zyx, albedo_zyx
 
 
-def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0) -> dict:
+def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0, max_depth: int | None = None) -> dict:
+    """max_depth : override the depth the scene's effects ask for (to price a skipped effect)."""
     import mitsuba as mi
 
     sigma, albedo = medium_grids(scene.volume, scene.tf)
@@ -196,7 +197,10 @@ def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0) -> dict:
     cube_to_world = mi.ScalarTransform4f((scene.volume.unit_box_to_world() @ half).tolist())
     return {
         "type": "scene",
-        "integrator": {"type": "volpath", "max_depth": scene.effects.mitsuba_max_depth},
+        "integrator": {
+            "type": "volpath",
+            "max_depth": scene.effects.mitsuba_max_depth if max_depth is None else int(max_depth),
+        },
         "sensor": sensor_dict(scene.camera, spp, seed),
         **_lights(scene),
         "volume_box": {

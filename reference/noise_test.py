@@ -101,3 +101,48 @@ def compare_within_noise(a_runs, b_runs, alpha: float = FALSE_ALARM_RATE, block:
         tests=tests,
         unresolved=int(unresolved.sum()),
     )
+
+
+def compare_to_deterministic(
+    runs, reference, alpha: float = FALSE_ALARM_RATE, block: int = BLOCK, tolerance: float = 1e-3
+) -> NoiseComparison:
+    """Monte Carlo runs (K, height, width, channels) against a deterministic reference image
+    (height, width, channels) whose own error is below ``tolerance``: one-sample t tests on
+    the per-run means (half the false-alarm rate) and per block and channel (the other half,
+    Sidak-corrected). A difference fails only where it is both beyond the noise and beyond
+    the reference's own accuracy (a block of nearly constant runs otherwise turns a 1e-6
+    quadrature difference into a huge t); blocks where the runs do not vary at all must match
+    within ``tolerance``."""
+    a = np.asarray(runs, np.float64)
+    ref = np.asarray(reference, np.float64)
+    k = len(a)
+    if k < 3:
+        raise ValueError("at least 3 runs are needed to estimate the noise")
+    means = a.mean(axis=(1, 2, 3))
+    se = means.std(ddof=1) / np.sqrt(k)
+    diff = means.mean() - ref.mean()
+    global_threshold = float(stats.t.ppf(1.0 - alpha / 4.0, k - 1))
+    global_t = float(diff / se) if se > 0 else (0.0 if abs(diff) <= 1e-6 else float("inf"))
+    blocks, ref_blocks = _blocks(a, block), _blocks(ref[None], block)[0]
+    spread = blocks.var(axis=0, ddof=1)
+    noisy = spread > 0
+    block_diff = blocks.mean(axis=0) - ref_blocks
+    t = np.where(noisy, block_diff / np.sqrt(np.where(noisy, spread, 1.0) / k), 0.0)
+    tests = int(noisy.sum())
+    per_test = 1.0 - (1.0 - alpha / 2.0) ** (1.0 / max(tests, 1))
+    threshold = float(stats.t.ppf(1.0 - per_test / 2.0, k - 1))
+    beyond = np.abs(block_diff) > tolerance
+    failing = beyond & (~noisy | (np.abs(t) > threshold))
+    # The image mean averages the quadrature errors away: held to float32 precision.
+    global_ok = abs(global_t) <= global_threshold or abs(diff) <= 1e-4 * max(abs(ref.mean()), 1.0)
+    return NoiseComparison(
+        passed=bool(global_ok and not failing.any()),
+        global_t=global_t,
+        global_threshold=global_threshold,
+        t=t,
+        threshold=threshold,
+        failing_fraction=float(failing.mean()),
+        worst_t=float(np.abs(t).max(initial=0.0)),
+        tests=tests,
+        unresolved=0,
+    )

@@ -27,3 +27,18 @@ def test_noise_free_pixels_must_agree_exactly():
     assert compare_within_noise(a, b).passed
     b[:, 0:4, 0:4, 0] = 1.01
     assert not compare_within_noise(a, b).passed
+
+
+def test_runs_against_a_deterministic_reference_pass_within_noise_and_fail_beyond_it():
+    from volviz.reference.noise_test import compare_to_deterministic
+
+    rng = np.random.default_rng(3)
+    truth = rng.uniform(0.2, 0.8, (16, 16, 3))
+    truth[:4] = 0.5  # a region every run renders exactly (background): held to the tolerance
+    noise = np.where(np.arange(16)[None, :, None, None] >= 4, 0.05, 0.0)  # rows 4.. are noisy
+    runs = truth[None] + rng.normal(size=(4, 16, 16, 3)) * noise
+    assert compare_to_deterministic(runs, truth).passed
+    assert not compare_to_deterministic(runs, truth * 1.1).passed  # a 10 % bias
+    shifted = truth.copy()
+    shifted[:4] += 0.01  # only the noiseless region differs, beyond the tolerance
+    assert not compare_to_deterministic(runs, shifted).passed

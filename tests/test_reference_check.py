@@ -38,8 +38,27 @@ def _open(blend):
 def test_cycles_and_mitsuba_agree_within_noise(addon, blend, tmp_path):
     report = addon.operators.reference_check.run_check(_open(blend), spp=16, runs=4, out_dir=tmp_path)
     assert report["passed"], report["noise_test"]
+    # Single scattering is what the scene asks for; multiple scattering, skipped, is priced
+    # and would visibly change this bright medium (albedo 1): far above the run-to-run noise.
+    (skipped,) = report["skipped"]
+    assert skipped["effect"] == "multiple scattering" and skipped["mitsuba_seconds"] > 0
+    assert skipped["image_change_rmse"] > 3 * skipped["run_to_run_rmse"]
+    assert "multiple scattering" in (tmp_path / "report.md").read_text()
     for name in ("cycles.exr", "mitsuba.exr", "difference.exr", "t_score.png", "report.md"):
         assert (tmp_path / name).is_file()
+
+
+def test_an_absorbing_medium_skips_scattering_and_loses_nothing(addon, tmp_path):
+    # Albedo 0: no scattering is simulated. Simulating it anyway changes the image by no
+    # more than the noise between two runs (bound: 1.5x the run-to-run RMSE).
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, "absorbing", tmp_path))
+    report = check.run_check(scene, spp=8, runs=3, out_dir=tmp_path / "check")
+    assert report["passed"], report["noise_test"]
+    assert report["simulated"]["mitsuba_max_depth"] == 1
+    assert [c["effect"] for c in report["skipped"]] == ["single scattering", "multiple scattering"]
+    for cost in report["skipped"]:
+        assert cost["image_change_rmse"] <= 1.5 * cost["run_to_run_rmse"] + 1e-6, cost
 
 
 @pytest.mark.parametrize("factor", [2.0, 0.7])
@@ -150,7 +169,7 @@ def test_the_check_operator_runs_on_the_current_frame(addon, blend, tmp_path):
 
 def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
     steps = addon.operators.reference_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
-    assert next(steps) == (1, 6)
+    assert next(steps) == (1, 7)  # 3 runs x 2 renderers + multiple scattering priced
     steps.close()  # what a cancelled operator does
     assert not (tmp_path / "stopped").exists()
 
@@ -219,4 +238,23 @@ def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_pat
     }.items():
         wrong = replace(reference, environment_map=np.ascontiguousarray(wrong_map))
         report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / label, mitsuba_reference=wrong)
+        assert not report["passed"], label
+
+
+def test_an_emission_style_volume_is_checked_against_the_ea_integrator(addon, tmp_path):
+    from dataclasses import replace
+
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, "emission_absorption", tmp_path))
+    report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")
+    assert report["passed"], report["noise_test"]
+    assert (tmp_path / "right" / "volviz_ea.exr").is_file() and report["method"].startswith("emission")
+    question = check.emission_question(scene)
+    brighter = replace(question.tf, color_points=tuple((u, tuple(1.1 * c for c in rgb)) for u, rgb in
+                                                      question.tf.color_points))  # fmt: skip
+    for label, wrong in {
+        "extinction x2": replace(question, tf=check.scaled_extinction(question.tf, 2.0)),
+        "emission x1.1": replace(question, tf=brighter),
+    }.items():
+        report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)
         assert not report["passed"], label

@@ -84,3 +84,47 @@ def test_mitsuba(addon, setup):
     darkness = 1.0 - image.mean(axis=-1)
     assert darkness.max() > 0.3, "the voxel must show"
     assert np.linalg.norm(np.subtract(weighted_centroid(darkness), expected)) < REGISTRATION_PX
+
+
+def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_info, tmp_path):
+    # A camera made in Blender, not from our core values: vertical sensor fit on a landscape
+    # image, lens shift, a 35 mm lens. Its projection (read back with Blender's own
+    # calc_matrix_camera) must put the voxel at the same pixel in all three renderers.
+    import bpy
+    from mathutils import Matrix
+
+    ops = addon.operators
+    volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
+    target = volume.index_to_world_points([VOXEL])[0]
+    data = bpy.data.cameras.new("fit")
+    data.sensor_fit, data.lens, data.sensor_height = "VERTICAL", 35.0, 24.0
+    data.shift_x, data.shift_y = 0.12, -0.08
+    obj = bpy.data.objects.new("fit", data)
+    obj.matrix_world = Matrix(camera.look_at(target + (2.5, -3.0, 2.0), target + (0.3, 0.2, -0.2)).tolist())
+    scene.collection.objects.link(obj)
+    scene.camera = obj
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 80, 48, 100
+    cam = ops.scene_setup.camera_from_blender(scene)
+    expected = cam.project([target])[0]
+    assert 0 < expected[0] < 80 and 0 < expected[1] < 48
+
+    raymarch = addon.gpu_shaders.raymarch
+    preview = raymarch.render_offscreen(
+        raymarch.VolumeResources.create(volume, transfer_function.ramp((0.0, 1.0), SIGMA_MAX)),
+        cam,
+        PreviewSettings(samples_per_voxel=8.0),
+    )
+    dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
+    vdb = ops.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    ops.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
+    ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
+    ops.cycles_render.configure_cycles(scene, effects, ops.cycles_render.CyclesSettings(samples=32))
+    cycles = 1.0 - ops.cycles_render.render_cycles(scene)[..., :3].mean(axis=-1)
+    reference = addon.reference
+    mitsuba = 1.0 - reference.mitsuba_render.render_mitsuba(
+        reference.mitsuba_scene.ReferenceScene(volume, dark_tf, cam), spp=32
+    ).mean(axis=-1)
+    for name, weights in (("preview", preview[..., 3]), ("cycles", cycles), ("mitsuba", mitsuba)):
+        assert weights.max() > 0.3, name
+        assert np.linalg.norm(np.subtract(weighted_centroid(weights), expected)) < REGISTRATION_PX, name
