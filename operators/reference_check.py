@@ -18,7 +18,15 @@ from ..addon.transfer_function import TransferFunction
 from ..addon.volume import Volume
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
-from ..reference.mitsuba_scene import AreaLight, PointLight, ReferenceScene, SpotLight, Sun
+from ..reference.mitsuba_scene import (
+    AreaLight,
+    Medium,
+    PointLight,
+    ReferenceScene,
+    SpotLight,
+    Sun,
+    overlapping_media,
+)
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
 from .image_files import save_exr, save_png
@@ -56,6 +64,13 @@ def world_color(scene) -> tuple:
     return tuple(float(c) * strength for c in background.inputs["Color"].default_value[:3])
 
 
+def _up_to_date(scene) -> None:
+    """Bring world matrices up to date: an object or camera moved by a script keeps its old
+    ``matrix_world`` until the depsgraph is evaluated (Cycles evaluates it; we must too)."""
+    for layer in scene.view_layers:
+        layer.update()
+
+
 def placed_volume(obj) -> Volume:
     """The object's grid with its transform applied (world placement)."""
     grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
@@ -66,6 +81,7 @@ def emission_question(scene) -> ReferenceScene:
     """An emission-style volume's question for the emission-absorption reference: its placed
     grid, TF, the camera and the world colour seen through it (no scattering is simulated:
     the emission style's colour is emitted, its albedo 0)."""
+    _up_to_date(scene)
     obj = volviz_objects(scene)[0]
     if scene.camera is None:
         raise VolVizError("the scene has no camera", element="scene")
@@ -76,17 +92,20 @@ def emission_question(scene) -> ReferenceScene:
 
 
 def reference_scene_of(scene) -> ReferenceScene:
-    """The scene's one VolViz volume, its TF, camera and world, as the renderers' common question."""
+    """The scene's VolViz volumes, their TFs, the camera, world and lights, as the renderers'
+    common question."""
+    _up_to_date(scene)
     objects = volviz_objects(scene)
-    if len(objects) != 1:
-        raise VolVizError(
-            f"the reference check needs exactly one VolViz volume, the scene has {len(objects)}", element="scene"
-        )
+    if not objects:
+        raise VolVizError("the reference check needs a VolViz volume; the scene has none", element="scene")
+    for obj in objects:
+        if obj.volviz.style != "scattering":
+            raise VolVizError(
+                "the Mitsuba check needs the scattering style (Mitsuba's media do not emit; a single "
+                "emission-style volume is checked against volviz_ea)",
+                element=obj.name,
+            )
     obj = objects[0]
-    if obj.volviz.style != "scattering":
-        raise VolVizError(
-            "the Mitsuba check needs the scattering style (Mitsuba's media do not emit)", element=obj.name
-        )
     if scene.camera is None:
         raise VolVizError("the scene has no camera", element="scene")
     suns = suns_of(scene)
@@ -101,6 +120,14 @@ def reference_scene_of(scene) -> ReferenceScene:
                 element="spot light",
             )
     placed = placed_volume(obj)
+    more = tuple(Medium(placed_volume(o), transfer_function_of(o.volviz), o.volviz.anisotropy) for o in objects[1:])
+    pair = overlapping_media([placed, *(m.volume for m in more)])
+    if pair is not None:
+        raise VolVizError(
+            f"the boxes of {objects[pair[0]].name!r} and {objects[pair[1]].name!r} overlap: Mitsuba does not nest "
+            "media, so the check needs volumes apart",
+            element="scene",
+        )
     sky = world_environment_map(scene)
     return ReferenceScene(
         placed,
@@ -109,11 +136,12 @@ def reference_scene_of(scene) -> ReferenceScene:
         world_color(scene) if sky is None else (0.0, 0.0, 0.0),
         sun=Sun(*suns[0]) if suns else None,
         anisotropy=obj.volviz.anisotropy,
-        multiple_scattering=obj.volviz.multiple_scattering,
+        multiple_scattering=any(o.volviz.multiple_scattering for o in objects),
         points=tuple(PointLight(*light) for light in point_lights_of(scene, POINT_POWER_TO_INTENSITY)),
         spots=tuple(SpotLight(*spot[:4]) for spot in spots),
         areas=tuple(AreaLight(*area) for area in area_lights_of(scene)),
         environment_map=sky,
+        more_media=more,
     )
 
 

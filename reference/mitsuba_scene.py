@@ -97,9 +97,20 @@ class AreaLight:
 
 
 @dataclass(frozen=True)
+class Medium:
+    """One more volume of a scene: its placed grid, TF and Henyey-Greenstein g."""
+
+    volume: Volume
+    tf: TransferFunction
+    anisotropy: float = 0.0
+
+
+@dataclass(frozen=True)
 class ReferenceScene:
-    """What both renderers are asked: one volume, its TF and phase, a camera,
-    a constant environment and optionally a sun."""
+    """What both renderers are asked: the volumes (the first in ``volume``, ``tf``,
+    ``anisotropy``, any others in ``more_media``; their boxes must not overlap, as Mitsuba
+    does not nest media), a camera, the world (a constant colour or an environment map)
+    and the lights."""
 
     volume: Volume
     tf: TransferFunction
@@ -112,10 +123,15 @@ class ReferenceScene:
     spots: tuple = ()
     areas: tuple = ()
     environment_map: np.ndarray | None = None  # (H, W, 3) linear radiance, row 0 at the top; replaces environment
+    more_media: tuple = ()
+
+    @property
+    def media(self) -> tuple[Medium, ...]:
+        return (Medium(self.volume, self.tf, self.anisotropy), *self.more_media)
 
     @property
     def effects(self) -> Effects:
-        albedo = float(np.max([c for _, c in self.tf.color_points]))
+        albedo = float(max(np.max([c for _, c in m.tf.color_points]) for m in self.media))
         lit = (
             max(self.environment) > 0
             or (self.environment_map is not None and float(np.max(self.environment_map)) > 0)
@@ -188,13 +204,7 @@ def medium_grids(volume: Volume, tf: TransferFunction):
 
 def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0, max_depth: int | None = None) -> dict:
     """max_depth : override the depth the scene's effects ask for (to price a skipped effect)."""
-    import mitsuba as mi
 
-    sigma, albedo = medium_grids(scene.volume, scene.tf)
-    grid_to_world = mi.ScalarTransform4f(scene.volume.unit_box_to_world().tolist())
-    half = np.diag([0.5, 0.5, 0.5, 1.0])
-    half[:3, 3] = 0.5
-    cube_to_world = mi.ScalarTransform4f((scene.volume.unit_box_to_world() @ half).tolist())
     return {
         "type": "scene",
         "integrator": {
@@ -203,19 +213,44 @@ def scene_dict(scene: ReferenceScene, spp: int = 64, seed: int = 0, max_depth: i
         },
         "sensor": sensor_dict(scene.camera, spp, seed),
         **_lights(scene),
-        "volume_box": {
-            "type": "cube",
-            "to_world": cube_to_world,
-            "bsdf": {"type": "null"},
-            "interior": {
-                "type": "heterogeneous",
-                "sigma_t": {"type": "gridvolume", "grid": mi.VolumeGrid(sigma), "to_world": grid_to_world},
-                "albedo": {"type": "gridvolume", "grid": mi.VolumeGrid(albedo), "to_world": grid_to_world},
-                "scale": 1.0,
-                "phase": {"type": "hg", "g": float(scene.anisotropy)} if scene.anisotropy else {"type": "isotropic"},
-            },
+        **{f"volume_box_{k}" if k else "volume_box": _medium_box(m) for k, m in enumerate(scene.media)},
+    }
+
+
+def _medium_box(medium: Medium) -> dict:
+    """A null-surfaced cube around one volume, holding its heterogeneous medium."""
+    import mitsuba as mi
+
+    sigma, albedo = medium_grids(medium.volume, medium.tf)
+    grid_to_world = mi.ScalarTransform4f(medium.volume.unit_box_to_world().tolist())
+    half = np.diag([0.5, 0.5, 0.5, 1.0])
+    half[:3, 3] = 0.5
+    return {
+        "type": "cube",
+        "to_world": mi.ScalarTransform4f((medium.volume.unit_box_to_world() @ half).tolist()),
+        "bsdf": {"type": "null"},
+        "interior": {
+            "type": "heterogeneous",
+            "sigma_t": {"type": "gridvolume", "grid": mi.VolumeGrid(sigma), "to_world": grid_to_world},
+            "albedo": {"type": "gridvolume", "grid": mi.VolumeGrid(albedo), "to_world": grid_to_world},
+            "scale": 1.0,
+            "phase": {"type": "hg", "g": float(medium.anisotropy)} if medium.anisotropy else {"type": "isotropic"},
         },
     }
+
+
+def overlapping_media(volumes) -> tuple[int, int] | None:
+    """The first pair of volumes whose world-space boxes (axis-aligned hulls) overlap, or None."""
+    boxes = []
+    for v in volumes:
+        corners = np.asarray(v.world_corners())
+        boxes.append((corners.min(axis=0), corners.max(axis=0)))
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            (lo_a, hi_a), (lo_b, hi_b) = boxes[i], boxes[j]
+            if np.all(lo_a < hi_b) and np.all(lo_b < hi_a):
+                return i, j
+    return None
 
 
 def mitsuba_latitudes(image: np.ndarray) -> np.ndarray:

@@ -258,3 +258,38 @@ def test_an_emission_style_volume_is_checked_against_the_ea_integrator(addon, tm
     }.items():
         report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)
         assert not report["passed"], label
+
+
+def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
+    # The blobs and a second, smaller volume above them with its own TF; the camera backed
+    # off to see both. Mitsuba gets one medium per volume; a wrong extinction on the second
+    # alone is reported; overlapping boxes are refused with both names.
+    from dataclasses import replace
+
+    import bpy
+
+    check = addon.operators.reference_check
+    scene = _open(_scene(addon, "environment", tmp_path))
+    scene.camera.location = [1.8 * c for c in scene.camera.location]
+    small = np.exp(-np.sum((np.mgrid[0:12, 0:12, 0:12].T - 5.5) ** 2, axis=-1) / 8.0).T
+    np.save(tmp_path / "small.npy", small.astype(np.float32))
+    result = addon.operators.import_grid.import_grid(
+        tmp_path / "small.npy", tmp_path / "small.vdb", voxel_size=0.07, origin=(-0.385, -0.385, 1.6),
+        preset="grey_ramp", collection=scene.collection,
+    )  # fmt: skip
+    second = bpy.data.objects[result.object_name]
+    # A linear TF over the whole data range (Mitsuba classifies per voxel, Cycles after
+    # interpolation: they agree where the TF is linear over each voxel's span), tinted.
+    second.volviz.value_min, second.volviz.value_max = float(small.min()), float(small.max())
+    second.volviz.max_extinction = 12.0
+    for point in second.volviz.color_points:
+        point.color = (0.9, 0.6, 0.3)
+    reference = check.reference_scene_of(scene)
+    assert len(reference.media) == 2
+    assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
+    wrong_medium = replace(reference.more_media[0], tf=check.scaled_extinction(reference.more_media[0].tf, 2.0))
+    wrong = replace(reference, more_media=(wrong_medium,))
+    assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
+    second.location = (0.0, 0.0, -1.5)  # into the blobs' box
+    with pytest.raises(addon.addon.errors.VolVizError, match="overlap"):
+        check.reference_scene_of(scene)
