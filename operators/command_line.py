@@ -458,7 +458,20 @@ def cmd_bake(args) -> dict:
         "bounds": parse_bounds(args.bounds) if args.bounds else None,
         "backend": args.backend,
     }
-    result = bake_series(args.series, args.out, name=args.name, kind=args.kind, options=options, show_progress=True)
+    client = cluster = None
+    if args.scheduler or args.workers is not None:
+        from .dask_bake import open_client
+
+        client, cluster = open_client(args.scheduler, args.workers)
+    try:
+        result = bake_series(
+            args.series, args.out, name=args.name, kind=args.kind, options=options, show_progress=True, client=client
+        )
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
         from ..addon.camera import frame_points
@@ -474,7 +487,12 @@ def cmd_bake(args) -> dict:
     print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)
     return {
         "command": "bake",
-        "inputs": {"series": str(args.series), "steps": len(result.files)},
+        "inputs": {
+            "series": str(args.series),
+            "steps": len(result.files),
+            "scheduler": args.scheduler,
+            "workers": args.workers,
+        },
         "outputs": outputs,
         "converted": result.converted,
         "cached": result.cached,
@@ -622,6 +640,10 @@ def build_parser() -> argparse.ArgumentParser:
     bake.add_argument("--bounds", default=None, help="particles/meshes: x0,y0,z0,x1,y1,z1 for every step")
     bake.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
     bake.add_argument("--frame-start", type=int, default=1, help="the frame that shows the first step")
+    bake.add_argument(
+        "--workers", type=int, default=None, help="bake on a local Dask cluster of N worker processes, a task per step"
+    )
+    bake.add_argument("--scheduler", default=None, help="bake on an existing Dask scheduler (tcp://host:port)")
     bake.add_argument("--blend", default=None, help="also save a scene with the Volume sequence here")
     bake.add_argument("--preset", default="grey_ramp", choices=PRESETS)
     _add_json(bake)

@@ -101,8 +101,10 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
     return run_steps(steps).volumes
 
 
-def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = None, options: dict | None = None):
-    """Yields (done, total) per step; returns a BakeResult."""
+def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = None, options: dict | None = None,
+               client=None):  # fmt: skip
+    """Yields (done, total) per step; returns a BakeResult. ``client``: a Dask distributed
+    client that converts the steps to do in parallel, one task each (``dask_bake``)."""
     series = find_series(source)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -117,41 +119,63 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"steps": {}}
     result = BakeResult([], times=[s.time for s in series.steps])
     t0 = time.perf_counter()
+    targets = {step.index: out_dir / f"{stem}_{step.index + 1:04d}.vdb" for step in series.steps}
+    digests, todo = {}, []
     for step in series.steps:
-        target = out_dir / f"{stem}_{step.index + 1:04d}.vdb"
-        digest = file_digest(step.path)
+        digest = digests[step.index] = file_digest(step.path)
         entry = manifest["steps"].get(str(step.index))
         up_to_date = (
             entry is not None
             and entry.get("sha256") == digest
             and entry.get("settings") == settings_digest
             and entry.get("part") == step.part
-            and target.is_file()
+            and "corners" in entry
+            and targets[step.index].is_file()
         )
-        if up_to_date and "corners" in entry:
-            result.cached.append(step.index)
-        else:
+        (result.cached if up_to_date else todo).append(step)
+    by_index = {step.index: step for step in series.steps}
+
+    def record(index: int, corners) -> None:
+        step = by_index[index]
+        manifest["steps"][str(index)] = {
+            "source": str(step.path),
+            "sha256": digests[index],
+            "settings": settings_digest,
+            "time": step.time,
+            "part": step.part,
+            "file": targets[index].name,
+            "corners": corners,
+        }
+        _write_json(manifest_path, manifest)
+        result.converted.append(index)
+
+    result.cached = [step.index for step in result.cached]
+    done = len(result.cached)
+    if done:
+        yield done, len(series)
+    if client is None:
+        for step in todo:
             volumes = convert_step(step.path, kind, options, stem, step.part)
-            write_vdb(target, volumes)
-            entry = manifest["steps"][str(step.index)] = {
-                "source": str(step.path),
-                "sha256": digest,
-                "settings": settings_digest,
-                "time": step.time,
-                "part": step.part,
-                "file": target.name,
-                "corners": _box_corners(volumes),
-            }
-            _write_json(manifest_path, manifest)
-            result.converted.append(step.index)
-        result.files.append(target)
-        result.corners.append(np.asarray(entry["corners"]))
-        yield len(result.files), len(series)
+            write_vdb(targets[step.index], volumes)
+            record(step.index, box_corners(volumes))
+            done += 1
+            yield done, len(series)
+    else:
+        from .dask_bake import run_tasks
+
+        tasks = [(s.index, (str(s.path), kind, options, stem, s.part, str(targets[s.index]))) for s in todo]
+        for index, outcome in run_tasks(client, tasks):
+            record(index, outcome["corners"])
+            done += 1
+            yield done, len(series)
+    result.converted.sort()
+    result.files = [targets[step.index] for step in series.steps]
+    result.corners = [np.asarray(manifest["steps"][str(step.index)]["corners"]) for step in series.steps]
     result.timings["bake"] = time.perf_counter() - t0
     return result
 
 
-def _box_corners(volumes) -> list:
+def box_corners(volumes) -> list:
     """The 8 corners of the axis-aligned box around every volume of a step (for framing)."""
     points = np.concatenate([v.world_corners() for v in volumes])
     lo, hi = points.min(axis=0), points.max(axis=0)
@@ -164,8 +188,8 @@ def _write_json(path: Path, data) -> None:
     os.replace(tmp, path)
 
 
-def bake_series(source, out_dir, *, name=None, kind=None, options=None, show_progress=False) -> BakeResult:
-    steps = bake_steps(source, out_dir, name=name, kind=kind, options=options)
+def bake_series(source, out_dir, *, name=None, kind=None, options=None, show_progress=False, client=None) -> BakeResult:
+    steps = bake_steps(source, out_dir, name=name, kind=kind, options=options, client=client)
     bar = None
     try:
         while True:
