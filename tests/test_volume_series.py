@@ -154,3 +154,41 @@ def test_xdmf_time_series_is_one_step_per_time(addon, tmp_path):
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
     assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
+
+
+def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info, scene, tmp_path, monkeypatch):
+    # The frame handler decodes the next steps (in the direction of playback) in a
+    # background thread: stepping forwards or backwards through prefetched frames never
+    # stalls the draw; a jump past what was prefetched is one stall; every step shown is
+    # the analytic blob of its frame.
+    import bpy
+
+    series = addon.operators.volume_series
+    prefetch = addon.addon.ui.step_prefetch
+    cache = addon.addon.ui.preview_cache
+    result = series.bake_series(write_blob_series(tmp_path / "in", steps=10), tmp_path / "baked")
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    prefetch.PREFETCHER.clear()
+    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)  # headless: no window draws
+    stats = prefetch.STATS
+
+    def show(frame):
+        scene.frame_set(frame)  # runs the frame-change handler: requests frames ahead
+        prefetch.PREFETCHER.wait_all()
+        resources = cache.resources_for(obj)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+
+    scene.frame_set(1)
+    prefetch.PREFETCHER.wait_all()
+    frames, stalls = stats.frames, stats.stalls
+    for frame in (2, 3):  # each was decoded while the previous one showed
+        show(frame)
+    assert (stats.frames - frames, stats.stalls - stalls) == (2, 0)
+    show(10)  # a jump past what was decoded ahead: one stall
+    assert stats.stalls - stalls == 1 and stats.wait_s > 0
+    show(9)  # turning round: this frame was not ahead of the forward play
+    assert stats.stalls - stalls == 2
+    for frame in (8, 7):  # scrubbing back: the handler now decodes the frames before
+        show(frame)
+    assert stats.stalls - stalls == 2
+    assert prefetch.on_frame_change in bpy.app.handlers.frame_change_post

@@ -17,7 +17,7 @@ from ...operators import (
     render_preview,
     transfer_function_ops,
 )
-from . import panels, properties, viewport_draw
+from . import panels, properties, step_prefetch, viewport_draw
 
 # Modules whose ``classes`` are registered, in order (property groups first).
 CLASS_MODULES = (
@@ -47,6 +47,7 @@ def register():
     bpy.types.TOPBAR_MT_file_import.append(import_particles.menu_import)
     bpy.types.TOPBAR_MT_file_import.append(import_mesh.menu_import)
     viewport_draw.register_draw_handler()
+    step_prefetch.register_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
 
 
@@ -55,6 +56,7 @@ def unregister():
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
+    step_prefetch.unregister_handler()
     viewport_draw.unregister_draw_handler()
     bpy.types.TOPBAR_MT_file_import.remove(import_mesh.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_particles.menu_import)

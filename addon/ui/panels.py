@@ -64,6 +64,9 @@ def draw_volume_settings(layout, obj) -> None:
             col.label(text=f"Step {number} of {len(times)}, t = {times[number - 1]:.6g}", icon="TIME")
         else:
             col.label(text=f"No step at this frame ({len(times)} steps)", icon="TIME")
+        from .step_prefetch import STATS
+
+        col.label(text=f"Playback: {STATS.describe()}", icon="PLAY")
     if "volviz_particles" in obj:
         # A particle volume: its fields are resampled on demand (only the ones in use).
         row = col.row(align=True)

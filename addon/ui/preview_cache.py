@@ -8,11 +8,14 @@ compares the object's current TF with the one on the GPU.
 
 from __future__ import annotations
 
+import time
+
 from ...gpu_shaders.raymarch import VolumeResources
 from ...gpu_shaders.volume_fit import fit_to_gpu
 from ...operators.vdb_files import read_vdb
 from ...operators.volume_object import transfer_function_of, volume_file_at
 from ..errors import VolVizError
+from .step_prefetch import PREFETCHER, STATS
 
 # object session_uid -> (key, VolumeResources or None when loading failed)
 _cache: dict = {}
@@ -35,9 +38,15 @@ def resources_for(obj) -> VolumeResources | None:
         try:
             if key[0] == "None":
                 raise VolVizError("no file at this frame (outside the sequence)", element=obj.name)
-            volume = read_vdb(key[0], obj.volviz.field_name or None)[0]
-            volume, level = fit_to_gpu(volume)
+            if obj.data.is_sequence:
+                # A movie: the step was (or is being) decoded ahead by the frame handler.
+                volume, level = PREFETCHER.take(key)
+            else:
+                volume, level = fit_to_gpu(read_vdb(key[0], obj.volviz.field_name or None)[0])
+            t = time.perf_counter()
             entry = (key, VolumeResources.create(volume, tf))
+            if obj.data.is_sequence:
+                STATS.upload_s = time.perf_counter() - t
             if obj.volviz.preview_level != level:
                 obj.volviz.preview_level = level
         except VolVizError as err:
