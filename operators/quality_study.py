@@ -122,6 +122,10 @@ def _fe_field(x):
     return np.sin(3.0 * x[..., 0]) * np.cos(2.0 * x[..., 1]) + x[..., 2] ** 2
 
 
+def _image_errors(rgb, reference) -> dict:
+    return {"rmse": image_metrics.rmse(rgb, reference), "max": image_metrics.max_abs(rgb, reference)}
+
+
 def planned_measurements(size: StudySize, names) -> int:
     counts = {
         "preview": len(PREVIEW_VARIANTS) * len(size.preview_spv) + 1,
@@ -165,15 +169,7 @@ def preview_sweep(size: StudySize, tick) -> Sweep:
             settings = PreviewSettings(samples_per_voxel=spv, **options)
             wall, cpu, image = timed(lambda s=settings: render_offscreen(resources, camera, s), size.repeats)
             rgb = np.asarray(image, np.float64)[..., :3]
-            sweep.measurements.append(
-                Measurement(
-                    variant,
-                    spv,
-                    wall,
-                    cpu,
-                    {"rmse": image_metrics.rmse(rgb, reference), "max": image_metrics.max_abs(rgb, reference)},
-                )
-            )
+            sweep.measurements.append(Measurement(variant, spv, wall, cpu, _image_errors(rgb, reference)))
             tick()
     return sweep
 
@@ -310,15 +306,7 @@ def _render_sweep(name: str, title: str, render, size: StudySize, tick, setup: s
     for spp in size.samples:
         wall, cpu, image = timed(lambda s=spp: render(s, 0), 0)
         rgb = np.asarray(image, np.float64)
-        sweep.measurements.append(
-            Measurement(
-                "path tracing",
-                spp,
-                wall,
-                cpu,
-                {"rmse": image_metrics.rmse(rgb, reference), "max": image_metrics.max_abs(rgb, reference)},
-            )
-        )
+        sweep.measurements.append(Measurement("path tracing", spp, wall, cpu, _image_errors(rgb, reference)))
         tick()
     return sweep
 

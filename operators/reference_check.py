@@ -171,6 +171,18 @@ def scaled_extinction(tf: TransferFunction, factor: float) -> TransferFunction:
     return replace(tf, extinction_points=tuple((u, s * factor) for u, s in tf.extinction_points))
 
 
+def write_check_images(out: Path, images: dict, result) -> None:
+    """Each renderer's mean (EXR and PNG), the first minus the second (EXR, and x10 as PNG)
+    and the |t| image over its threshold."""
+    for name, image in images.items():
+        save_exr(out / f"{name}.exr", image)
+        save_png(out / f"{name}.png", image)
+    first, second = images.values()
+    save_exr(out / "difference.exr", first - second)
+    save_png(out / "difference.png", np.abs(first - second) * 10.0)
+    save_png(out / "t_score.png", np.abs(result.t) / max(result.threshold, 1e-30))
+
+
 def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceScene | None = None):
     """The check as a generator: yields (renders done, renders in all) after each render,
     then returns the report (``StopIteration.value``). Nothing is written until every
@@ -216,13 +228,7 @@ def check_steps(scene, spp: int, runs: int, out_dir, mitsuba_reference: Referenc
     out.mkdir(parents=True, exist_ok=True)
     result = compare_within_noise(np.array(images["cycles"]), np.array(images["mitsuba"]))
     means = {engine: np.mean(images[engine], axis=0) for engine in images}
-    for engine, mean in means.items():
-        save_exr(out / f"{engine}.exr", mean)
-        save_png(out / f"{engine}.png", mean)
-    difference = means["cycles"] - means["mitsuba"]
-    save_exr(out / "difference.exr", difference)
-    save_png(out / "difference.png", np.abs(difference) * 10.0)
-    save_png(out / "t_score.png", np.abs(result.t) / max(result.threshold, 1e-30))
+    write_check_images(out, means, result)
     report = {
         "command": "check",
         "passed": result.passed,
@@ -303,12 +309,7 @@ def emission_check_steps(scene, spp: int, runs: int, out: Path, question: Refere
     out.mkdir(parents=True, exist_ok=True)
     result = compare_to_deterministic(np.array(runs_images), expected)
     mean = np.mean(runs_images, axis=0)
-    for name, image in (("cycles", mean), ("volviz_ea", expected)):
-        save_exr(out / f"{name}.exr", image)
-        save_png(out / f"{name}.png", image)
-    save_exr(out / "difference.exr", mean - expected)
-    save_png(out / "difference.png", np.abs(mean - expected) * 10.0)
-    save_png(out / "t_score.png", np.abs(result.t) / max(result.threshold, 1e-30))
+    write_check_images(out, {"cycles": mean, "volviz_ea": expected}, result)
     verdict = "PASS: Cycles agrees with volviz_ea within its noise" if result.passed else "FAIL: beyond noise"
     report = {
         "command": "check",

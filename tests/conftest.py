@@ -97,3 +97,14 @@ def volviz(tmp_path_factory):
         return done
 
     return run
+
+
+@pytest.fixture
+def volume_obj(addon, scene, tmp_path):
+    """A small VolViz volume imported through the operator (values 0..2, 6 x 5 x 4), active."""
+    import bpy
+    import numpy as np
+
+    np.save(tmp_path / "g.npy", np.linspace(0, 2, 6 * 5 * 4).reshape(6, 5, 4))
+    assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy")) == {"FINISHED"}
+    return bpy.context.active_object

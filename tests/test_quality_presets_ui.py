@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 from volviz.addon import quality_presets
@@ -36,15 +35,6 @@ class RecordingLayout:
 
     def separator(self, **kwargs):
         pass
-
-
-@pytest.fixture
-def volume_obj(addon, scene, tmp_path):
-    import bpy
-
-    np.save(tmp_path / "g.npy", np.linspace(0, 2, 8 * 6 * 4).reshape(8, 6, 4))
-    assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy")) == {"FINISHED"}
-    return bpy.context.active_object
 
 
 def test_choosing_a_preset_sets_its_knobs_and_editing_one_makes_it_custom(addon, volume_obj):

@@ -8,15 +8,6 @@ import pytest
 from volviz.addon import transfer_function as tfm
 
 
-@pytest.fixture
-def volume_obj(addon, scene, tmp_path):
-    import bpy
-
-    np.save(tmp_path / "g.npy", np.linspace(0, 2, 6 * 5 * 4).reshape(6, 5, 4))
-    assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy")) == {"FINISHED"}
-    return bpy.context.active_object
-
-
 def _tf(addon, obj):
     return addon.operators.volume_object.transfer_function_of(obj.volviz)
 
