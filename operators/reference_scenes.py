@@ -34,11 +34,13 @@ class SceneSpec:
     multiple: bool = False
     resolution: tuple = field(default=(40, 32))
     value_scale: float = 1.0  # the field's values times this (and the TF range with them)
+    voxel_scale: tuple = (1.0, 1.0, 1.0)  # per-axis factors on the voxel size (anisotropic voxels)
 
 
 SCENES = {
     "environment": SceneSpec(),
     "absorbing": SceneSpec(albedo=0.0, max_extinction=6.0),
+    "anisotropic_voxels": SceneSpec(voxel_scale=(1.3, 0.8, 0.55), albedo=0.8, max_extinction=8.0),
     "emission_absorption": SceneSpec(world=(0.1, 0.15, 0.2), style="emission", max_extinction=6.0),
     "sun_forward_g0.8": SceneSpec(
         world=(0.0, 0.0, 0.0), sun=((0.45, -0.65, -0.3), (3.0, 3.0, 3.0)), anisotropy=0.8, max_extinction=10.0
@@ -93,11 +95,12 @@ def build_scene(spec: SceneSpec, out_dir) -> Path:
     blobs = gaussian_blobs((24, 24, 24), size=2.0)
     blobs.data[...] *= spec.value_scale
     np.save(out / "blobs.npy", blobs.data)
+    voxel = blobs.voxel_size[0] * np.asarray(spec.voxel_scale, dtype=np.float64)
     result = import_grid(
         out / "blobs.npy",
         out / "blobs.vdb",
-        voxel_size=blobs.voxel_size[0],
-        origin=blobs.index_to_world[:3, 3],
+        voxel_size=tuple(float(v) for v in voxel),
+        origin=tuple(float(o) for o in -0.5 * voxel * (np.asarray(blobs.data.shape) - 1)),
         preset="grey_ramp",
         collection=scene.collection,
     )

@@ -131,13 +131,16 @@ def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_p
     assert not report["passed"]
 
 
-@pytest.mark.parametrize("name", ["multiple_scattering", "dense_tau_above_50"])
+@pytest.mark.parametrize("name", ["multiple_scattering", "dense_tau_above_50", "anisotropic_voxels"])
 def test_more_reference_scenes_agree(addon, tmp_path, name):
     check = addon.operators.reference_check
     scene = _open(_scene(addon, name, tmp_path))
     reference = check.reference_scene_of(scene)
     if name == "multiple_scattering":
         assert reference.effects.scattering == "multiple" and reference.effects.mitsuba_max_depth == -1
+    elif name == "anisotropic_voxels":
+        spacing = np.linalg.norm(reference.volume.index_to_world[:3, :3], axis=0)  # rotated, so column norms
+        np.testing.assert_allclose(spacing / spacing[0], [1.0, 0.8 / 1.3, 0.55 / 1.3], rtol=1e-5)
     else:
         assert reference.tf.max_extinction * 0.3 > 50  # sigma_max over about the blob's diameter
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "check")
