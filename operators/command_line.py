@@ -465,7 +465,14 @@ def cmd_bake(args) -> dict:
         client, cluster = open_client(args.scheduler, args.workers)
     try:
         result = bake_series(
-            args.series, args.out, name=args.name, kind=args.kind, options=options, show_progress=True, client=client
+            args.series,
+            args.out,
+            name=args.name,
+            kind=args.kind,
+            options=options,
+            show_progress=True,
+            client=client,
+            stride=args.stride,
         )
     finally:
         if client is not None:
@@ -644,6 +651,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers", type=int, default=None, help="bake on a local Dask cluster of N worker processes, a task per step"
     )
     bake.add_argument("--scheduler", default=None, help="bake on an existing Dask scheduler (tcp://host:port)")
+    bake.add_argument(
+        "--stride", type=int, default=1, help="frames per step: above 1, frames in between are interpolated linearly"
+    )
     bake.add_argument("--blend", default=None, help="also save a scene with the Volume sequence here")
     bake.add_argument("--preset", default="grey_ramp", choices=PRESETS)
     _add_json(bake)

@@ -102,9 +102,14 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
 
 
 def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = None, options: dict | None = None,
-               client=None):  # fmt: skip
+               client=None, stride: int = 1):  # fmt: skip
     """Yields (done, total) per step; returns a BakeResult. ``client``: a Dask distributed
-    client that converts the steps to do in parallel, one task each (``dask_bake``)."""
+    client that converts the steps to do in parallel, one task each (``dask_bake``).
+    ``stride``: frames per step; above 1, each step is followed by ``stride - 1`` frames
+    interpolated linearly towards the next (slow motion that Cycles renders too)."""
+    if int(stride) < 1:
+        raise VolVizError(f"stride must be >= 1 frame per step, got {stride}", element="--stride")
+    stride = int(stride)
     series = find_series(source)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -119,7 +124,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"steps": {}}
     result = BakeResult([], times=[s.time for s in series.steps])
     t0 = time.perf_counter()
-    targets = {step.index: out_dir / f"{stem}_{step.index + 1:04d}.vdb" for step in series.steps}
+    targets = {step.index: out_dir / f"{stem}_{step.index * stride + 1:04d}.vdb" for step in series.steps}
     digests, todo = {}, []
     for step in series.steps:
         digest = digests[step.index] = file_digest(step.path)
@@ -171,8 +176,52 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     result.converted.sort()
     result.files = [targets[step.index] for step in series.steps]
     result.corners = [np.asarray(manifest["steps"][str(step.index)]["corners"]) for step in series.steps]
+    if stride > 1:
+        _interpolate_frames(result, series.steps, targets, stride, stem)
     result.timings["bake"] = time.perf_counter() - t0
     return result
+
+
+def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, stem: str) -> None:
+    """Write the frames between each pair of steps, (1 - w) A + w B for w = j / stride, and
+    splice them into the result (files, times, corners) in frame order."""
+    from ..addon.volume import Volume
+    from .vdb_files import read_vdb
+
+    files, times, corners = [], [], []
+    for a, b in zip(steps, steps[1:], strict=False):
+        first, second = read_vdb(targets[a.index]), read_vdb(targets[b.index])
+        for va, vb in zip(first, second, strict=True):
+            if va.data.shape != vb.data.shape or not np.allclose(va.index_to_world, vb.index_to_world):
+                raise VolVizError(
+                    "interpolating between steps needs the same grid at every step (give --bounds and a "
+                    "--resolution or --voxel-size)",
+                    path=targets[b.index],
+                    element=va.field_name,
+                )
+        files.append(targets[a.index])
+        times.append(a.time)
+        corners.append(result.corners[a.index])
+        for j in range(1, stride):
+            w = j / stride
+            volumes = [
+                Volume(
+                    ((1.0 - w) * va.data.astype(np.float64) + w * vb.data).astype(np.float32),
+                    va.index_to_world,
+                    va.field_name,
+                    va.units,
+                )
+                for va, vb in zip(first, second, strict=True)
+            ]
+            target = targets[a.index].with_name(f"{stem}_{a.index * stride + 1 + j:04d}.vdb")
+            write_vdb(target, volumes)
+            files.append(target)
+            times.append((1.0 - w) * a.time + w * b.time)
+            corners.append(result.corners[a.index])
+    files.append(targets[steps[-1].index])
+    times.append(steps[-1].time)
+    corners.append(result.corners[steps[-1].index])
+    result.files, result.times, result.corners = files, times, corners
 
 
 def box_corners(volumes) -> list:
@@ -188,8 +237,9 @@ def _write_json(path: Path, data) -> None:
     os.replace(tmp, path)
 
 
-def bake_series(source, out_dir, *, name=None, kind=None, options=None, show_progress=False, client=None) -> BakeResult:
-    steps = bake_steps(source, out_dir, name=name, kind=kind, options=options, client=client)
+def bake_series(source, out_dir, *, name=None, kind=None, options=None, show_progress=False, client=None,
+                stride: int = 1) -> BakeResult:  # fmt: skip
+    steps = bake_steps(source, out_dir, name=name, kind=kind, options=options, client=client, stride=stride)
     bar = None
     try:
         while True:

@@ -192,3 +192,23 @@ def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info
         show(frame)
     assert stats.stalls - stalls == 2
     assert prefetch.on_frame_change in bpy.app.handlers.frame_change_post
+
+
+def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path):
+    # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
+    # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the
+    # steps themselves stay where they were baked, and the sequence plays every frame.
+    series = addon.operators.volume_series
+    read = addon.operators.vdb_files.read_vdb
+    first = write_blob_series(tmp_path / "in", steps=3)
+    result = series.bake_series(first, tmp_path / "slow", stride=3)
+    assert [f.name for f in result.files] == [f"blob_{n:04d}.vdb" for n in range(1, 8)]
+    a, b = read(result.files[0])[0].data, read(result.files[3])[0].data
+    for j, w in ((1, 1 / 3), (2, 2 / 3)):
+        np.testing.assert_allclose(read(result.files[j])[0].data, (1 - w) * a + w * b, atol=1e-6)
+    np.testing.assert_allclose(_peak(read(result.files[6])[0]), blob_centre(2), atol=0.5)
+    np.testing.assert_allclose(result.times[1], result.times[0] + (result.times[3] - result.times[0]) / 3)
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    assert obj.data.frame_duration == 7
+    with pytest.raises(addon.addon.errors.VolVizError, match="stride"):
+        series.bake_series(first, tmp_path / "bad", stride=0)
