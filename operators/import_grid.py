@@ -50,12 +50,29 @@ class ImportResult:
         return self.object_names[0] if self.object_names else None
 
 
-def default_transfer_function(volume: Volume, preset: str = "grey_ramp") -> TransferFunction:
+def default_transfer_function(volume: Volume, preset: str = "grey_ramp", statistics=None) -> TransferFunction:
     """The preset over the data's robust range (or the preset's own range), dense
-    enough to show structure across the volume."""
+    enough to show structure across the volume. ``statistics``: the volume's
+    ``value_statistics`` when the caller has them already."""
     extent = float(np.ptp(volume.world_corners(), axis=0).max())
-    value_range = PRESET_RANGES.get(preset) or value_statistics(volume).robust_range()
+    value_range = PRESET_RANGES.get(preset) or (statistics or value_statistics(volume)).robust_range()
     return preset_tf(preset, value_range, default_extinction(extent))
+
+
+def object_with_default_tf(collection, vdb_path, volume: Volume, name: str, *, preset: str = "grey_ramp", source=None):
+    """A Volume object for one grid of ``vdb_path`` with the preset's default TF, the value
+    statistics computed once for both the TF's range and the panel."""
+    statistics = value_statistics(volume)
+    return create_volume_object(
+        collection,
+        vdb_path,
+        volume.field_name,
+        default_transfer_function(volume, preset, statistics),
+        name,
+        preset=preset,
+        statistics=statistics,
+        source=source,
+    )
 
 
 def read_volumes(
@@ -114,14 +131,15 @@ def import_grid(
         nonfinite=nonfinite,
         **format_options,
     )
-    tfs = [tf or default_transfer_function(v, preset) for v in volumes]
+    statistics = [value_statistics(v) for v in volumes]
+    tfs = [tf or default_transfer_function(v, preset, st) for v, st in zip(volumes, statistics, strict=True)]
     vdb_path = vdb_output_path(path, vdb_path)
     write_vdb(vdb_path, volumes)
     names = []
     if collection is not None:
         made = []
         try:
-            for volume, volume_tf in zip(volumes, tfs, strict=True):
+            for volume, volume_tf, volume_statistics in zip(volumes, tfs, statistics, strict=True):
                 obj = create_volume_object(
                     collection,
                     vdb_path,
@@ -130,7 +148,7 @@ def import_grid(
                     _object_name(path, volume, len(volumes)),
                     preset="custom" if tf is not None else preset,
                     style=style,
-                    statistics=value_statistics(volume),
+                    statistics=volume_statistics,
                     source=path,
                 )
                 made.append(obj)

@@ -24,13 +24,12 @@ from ..addon.fe_surface import outer_faces
 from ..addon.progress import run_steps
 from ..addon.scan_convert import plan_scan, scan_convert_cpu
 from ..addon.sph_grid import make_grid
-from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
 from .fields_on_demand import add_field, field_menu
-from .import_grid import default_transfer_function
+from .import_grid import object_with_default_tf
 from .stepped_operator import SteppedOperator
 from .vdb_files import vdb_output_path, write_vdb
-from .volume_object import create_volume_object, remove_objects
+from .volume_object import remove_objects
 
 BACKENDS = ("gpu", "cpu")
 SOURCE_KEY = "volviz_mesh"  # object custom property: JSON of the mesh source, grid and fields
@@ -109,18 +108,8 @@ def finish_import(result: MeshResult, path, vdb_path, collection, surface: bool,
         made = []
         try:
             volume = result.volumes[0]
-            made.append(
-                create_volume_object(
-                    collection,
-                    vdb_path,
-                    volume.field_name,
-                    default_transfer_function(volume, preset),
-                    path.name.split(".")[0],
-                    preset=preset,
-                    statistics=value_statistics(volume),
-                    source=path,
-                )
-            )
+            made.append(object_with_default_tf(collection, vdb_path, volume, path.name.split(".")[0],
+                                               preset=preset, source=path))  # fmt: skip
             g = result.grid
             made[0][SOURCE_KEY] = json.dumps(
                 {

@@ -28,13 +28,12 @@ from ..addon.sph_deposit import DepositSettings, deposit_level_cpu, plan_deposit
 from ..addon.sph_estimates import DEFAULT_NEIGHBOURS, complete
 from ..addon.sph_grid import ResampleGrid, make_grid, support_bounds
 from ..addon.sph_kernels import KERNELS
-from ..addon.value_statistics import value_statistics
 from ..addon.volume import Volume
 from .fields_on_demand import add_field, field_menu
-from .import_grid import default_transfer_function
+from .import_grid import object_with_default_tf
 from .stepped_operator import SteppedOperator
 from .vdb_files import vdb_output_path, write_vdb
-from .volume_object import create_volume_object, remove_objects
+from .volume_object import remove_objects
 
 BACKENDS = ("gpu", "cpu")
 CPU_CHUNK = 100_000
@@ -235,16 +234,7 @@ def _make_objects(result, path, vdb_path, source, settings, collection, point_cl
     volume = result.volumes[0]
     made = []
     try:
-        obj = create_volume_object(
-            collection,
-            vdb_path,
-            volume.field_name,
-            default_transfer_function(volume, preset),
-            path.name.split(".")[0],
-            preset=preset,
-            statistics=value_statistics(volume),
-            source=path,
-        )
+        obj = object_with_default_tf(collection, vdb_path, volume, path.name.split(".")[0], preset=preset, source=path)
         made.append(obj)
         obj[SOURCE_KEY] = _source_record(
             source, settings, result.grid, [v.field_name for v in result.volumes], result.particles.field_names()

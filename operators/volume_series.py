@@ -261,24 +261,14 @@ def make_volume_sequence(collection, result: BakeResult, *, frame_start: int = 1
     """A Volume object playing the baked files, step k at frame ``frame_start + k``, with a
     transfer function over the first step's range; the steps' physical times are kept
     on the object (``volviz_times``)."""
-    from ..addon.value_statistics import value_statistics
-    from .import_grid import default_transfer_function
+    from .import_grid import object_with_default_tf
     from .vdb_files import read_vdb
-    from .volume_object import create_volume_object
 
     if not result.files:
         raise VolVizError("the bake made no files", element="series")
     first = read_vdb(result.files[0], field_name)[0]
-    obj = create_volume_object(
-        collection,
-        result.files[0],
-        first.field_name,
-        default_transfer_function(first, preset),
-        name or result.files[0].name.rsplit("_", 1)[0],
-        preset=preset,
-        statistics=value_statistics(first),
-        source=result.files[0].parent,
-    )
+    obj = object_with_default_tf(collection, result.files[0], first, name or result.files[0].name.rsplit("_", 1)[0],
+                                 preset=preset, source=result.files[0].parent)  # fmt: skip
     data = obj.data
     data.is_sequence = True
     data.frame_start = frame_start
