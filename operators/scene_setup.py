@@ -98,7 +98,6 @@ def add_sun(scene, direction, irradiance, name: str = "VolViz Sun"):
 
     Its angular size is 0 (a point on the sky), as Mitsuba's directional light."""
     import bpy
-    from mathutils import Vector
 
     strength = max(float(c) for c in irradiance)
     data = bpy.data.lights.new(name, type="SUN")
@@ -106,28 +105,17 @@ def add_sun(scene, direction, irradiance, name: str = "VolViz Sun"):
     data.color = tuple(float(c) / strength for c in irradiance) if strength > 0 else (1.0, 1.0, 1.0)
     data.angle = 0.0
     obj = bpy.data.objects.new(name, data)
-    # The sun shines along its local -Z.
-    obj.rotation_mode = "QUATERNION"
-    obj.rotation_quaternion = (-Vector(direction)).to_track_quat("Z", "Y")
+    _aim(obj, (0.0, 0.0, 0.0), direction)  # a sun's place does not matter, its direction does
     scene.collection.objects.link(obj)
     return obj
 
 
 def suns_of(scene) -> list:
     """(direction of travel (3,), irradiance (r, g, b)) of every visible sun."""
-    from mathutils import Vector
-
-    suns = []
-    for obj in scene.objects:
-        if obj.type == "LIGHT" and obj.data.type == "SUN" and not obj.hide_render:
-            direction = np.array(obj.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0)))
-            suns.append(
-                (
-                    tuple(direction / np.linalg.norm(direction)),
-                    tuple(float(c) * obj.data.energy for c in obj.data.color),
-                )
-            )
-    return suns
+    return [
+        (_shine_direction(obj), tuple(float(c) * obj.data.energy for c in obj.data.color))
+        for obj in _visible_lights(scene, "SUN")
+    ]
 
 
 def add_point_light(scene, position, power: float, color=(1.0, 1.0, 1.0), name: str = "VolViz Point"):
@@ -147,10 +135,9 @@ def add_point_light(scene, position, power: float, color=(1.0, 1.0, 1.0), name: 
 def point_lights_of(scene, power_to_intensity: float) -> list:
     """(position (3,), intensity (r, g, b) W/sr) of every visible point light."""
     lights = []
-    for obj in scene.objects:
-        if obj.type == "LIGHT" and obj.data.type == "POINT" and not obj.hide_render:
-            intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
-            lights.append((tuple(obj.matrix_world.translation), intensity))
+    for obj in _visible_lights(scene, "POINT"):
+        intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
+        lights.append((tuple(obj.matrix_world.translation), intensity))
     return lights
 
 
@@ -202,15 +189,20 @@ def _visible_lights(scene, kind: str) -> list:
     return [o for o in scene.objects if o.type == "LIGHT" and o.data.type == kind and not o.hide_render]
 
 
-def spot_lights_of(scene, power_to_intensity: float) -> list:
-    """(position, direction, intensity (r, g, b) W/sr, half cone angle, blend) of every visible spot."""
+def _shine_direction(obj) -> tuple:
+    """The unit direction a light shines in: its local -Z in the world."""
     from mathutils import Vector
 
+    direction = np.array(obj.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0)))
+    return tuple(direction / np.linalg.norm(direction))
+
+
+def spot_lights_of(scene, power_to_intensity: float) -> list:
+    """(position, direction, intensity (r, g, b) W/sr, half cone angle, blend) of every visible spot."""
     spots = []
     for obj in _visible_lights(scene, "SPOT"):
-        direction = np.array(obj.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0)))
         intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
-        spots.append((tuple(obj.matrix_world.translation), tuple(direction / np.linalg.norm(direction)), intensity,
+        spots.append((tuple(obj.matrix_world.translation), _shine_direction(obj), intensity,
                       0.5 * float(obj.data.spot_size), float(obj.data.spot_blend)))  # fmt: skip
     return spots
 
