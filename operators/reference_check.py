@@ -39,6 +39,7 @@ from .scene_setup import (
     suns_of,
     world_environment_map,
 )
+from .stepped_operator import SteppedOperator
 from .vdb_files import read_vdb
 from .volume_object import transfer_function_of
 
@@ -387,75 +388,40 @@ def run_check(scene, spp: int, runs: int, out_dir, mitsuba_reference: ReferenceS
                 return finished.value
 
 
-class VOLVIZ_OT_reference_check(bpy.types.Operator):
+def _staged(steps, stage: str):
+    """The check's (done, total) steps as the (stage, done, total) steps SteppedOperator runs."""
+    while True:
+        try:
+            done, total = next(steps)
+        except StopIteration as finished:
+            return finished.value
+        yield stage, done, total
+
+
+class VOLVIZ_OT_reference_check(SteppedOperator, bpy.types.Operator):
     """Render the current frame with Cycles and Mitsuba several times and test that they agree
     within noise (Esc cancels)"""
 
     bl_idname = "volviz.reference_check"
     bl_label = "Check Against Mitsuba"
+    cancel_message = "Reference check cancelled; nothing written"
     spp: bpy.props.IntProperty(name="Samples", description="Samples per pixel of each render", min=1, default=32)
     runs: bpy.props.IntProperty(name="Runs", description="Independent renders per renderer", min=3, default=4)
     directory: bpy.props.StringProperty(
         name="Output", description="Folder for the images and the report", subtype="DIR_PATH", default="//volviz_check"
     )
 
-    def _start(self, context):
-        self._steps = check_steps(context.scene, self.spp, self.runs, bpy.path.abspath(self.directory))
+    def _start(self):
+        steps = check_steps(bpy.context.scene, self.spp, self.runs, bpy.path.abspath(self.directory))
+        self._steps = _staged(steps, "check")
 
-    def _finish(self, report):
+    def _finish(self, context, report):
         verdict = "agree within noise" if report["passed"] else "DIFFER beyond noise"
         against = "volviz_ea" if "volviz_ea.exr" in report["outputs"] else "Mitsuba"
         self.report(
             {"INFO" if report["passed"] else "WARNING"},
             f"Cycles and {against} {verdict}; see {report['outputs']['report.md']}",
         )
-
-    def execute(self, context):
-        try:
-            self._start(context)
-            while True:
-                next(self._steps)
-        except StopIteration as finished:
-            self._finish(finished.value)
-            return {"FINISHED"}
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-
-    def invoke(self, context, event):
-        try:
-            self._start(context)
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        context.window_manager.progress_begin(0, 2 * self.runs + 2)  # + the priced skipped effects
-        self._timer = context.window_manager.event_timer_add(0.05, window=context.window)
-        context.window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def _stop(self, context):
-        context.window_manager.event_timer_remove(self._timer)
-        context.window_manager.progress_end()
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._stop(context)
-            self.report({"INFO"}, "Reference check cancelled; nothing written")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            done, _total = next(self._steps)  # one render per tick: Blender stays responsive in between
-            context.window_manager.progress_update(done)
-        except StopIteration as finished:
-            self._stop(context)
-            self._finish(finished.value)
-            return {"FINISHED"}
-        except VolVizError as err:
-            self._stop(context)
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"RUNNING_MODAL"}
 
 
 classes = (VOLVIZ_OT_reference_check,)
