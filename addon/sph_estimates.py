@@ -41,22 +41,34 @@ def knn_smoothing_lengths(positions: np.ndarray, neighbours: int = DEFAULT_NEIGH
     return 0.5 * distances[:, -1]
 
 
+def _neighbour_pairs(tree: cKDTree, points: np.ndarray, radii, chunk: int):
+    """Per chunk of ``points``: (start, stop, owner, other) with ``owner`` the chunk-local index
+    of a point and ``other`` the tree index of each neighbour within its radius (a scalar or
+    one per point)."""
+    radii = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(points),))
+    for start in range(0, len(points), chunk):
+        stop = min(start + chunk, len(points))
+        lists = tree.query_ball_point(points[start:stop], radii[start:stop], workers=-1)
+        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=stop - start)
+        owner = np.repeat(np.arange(stop - start), lengths)
+        other = np.concatenate(lists).astype(np.int64) if lengths.sum() else np.zeros(0, np.int64)
+        yield start, stop, owner, other
+
+
+def _kernel_sum(w, masses, r, h, owner, count) -> np.ndarray:
+    """sum over pairs of m W(r, h) per owner; pairs with h = 0 contribute nothing."""
+    contrib = np.where(h > 0, masses * w(r, np.where(h > 0, h, 1.0)), 0.0)
+    return np.bincount(owner, contrib, minlength=count)
+
+
 def sph_densities(positions, masses, smoothing_lengths, kernel_name: str = "cubic", chunk: int = 200_000) -> np.ndarray:
     """(N,) rho_i = sum_j m_j W(r_ij, h_i), in mass per world unit cubed."""
     w = kernel(kernel_name)
-    tree = cKDTree(positions)
-    rho = np.empty(len(positions))
     h = np.asarray(smoothing_lengths, dtype=np.float64)
-    for start in range(0, len(positions), chunk):
-        stop = min(start + chunk, len(positions))
-        lists = tree.query_ball_point(positions[start:stop], SUPPORT * h[start:stop], workers=-1)
-        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=stop - start)
-        owner = np.repeat(np.arange(start, stop), lengths)
-        other = np.concatenate(lists).astype(np.int64) if lengths.sum() else np.zeros(0, np.int64)
-        r = np.linalg.norm(positions[owner] - positions[other], axis=1)
-        hi = h[owner]
-        contrib = np.where(hi > 0, masses[other] * w(r, np.where(hi > 0, hi, 1.0)), 0.0)
-        rho[start:stop] = np.bincount(owner - start, contrib, minlength=stop - start)
+    rho = np.empty(len(positions))
+    for start, stop, owner, other in _neighbour_pairs(cKDTree(positions), positions, SUPPORT * h, chunk):
+        r = np.linalg.norm(positions[start + owner] - positions[other], axis=1)
+        rho[start:stop] = _kernel_sum(w, masses[other], r, h[start + owner], owner, stop - start)
     return rho
 
 
@@ -66,19 +78,11 @@ def scatter_sum_at(points, positions, masses, smoothing_lengths, kernel_name: st
     w = kernel(kernel_name)
     points = np.asarray(points, dtype=np.float64)
     h = np.asarray(smoothing_lengths, dtype=np.float64)
-    tree = cKDTree(positions)
     reach = SUPPORT * float(h.max(initial=0.0))
     out = np.zeros(len(points))
-    for start in range(0, len(points), chunk):
-        stop = min(start + chunk, len(points))
-        lists = tree.query_ball_point(points[start:stop], reach, workers=-1)
-        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=stop - start)
-        owner = np.repeat(np.arange(stop - start), lengths)
-        other = np.concatenate(lists).astype(np.int64) if lengths.sum() else np.zeros(0, np.int64)
-        r = np.linalg.norm(points[start:stop][owner] - positions[other], axis=1)
-        hj = h[other]
-        contrib = np.where(hj > 0, masses[other] * w(r, np.where(hj > 0, hj, 1.0)), 0.0)
-        out[start:stop] = np.bincount(owner, contrib, minlength=stop - start)
+    for start, stop, owner, other in _neighbour_pairs(cKDTree(positions), points, reach, chunk):
+        r = np.linalg.norm(points[start + owner] - positions[other], axis=1)
+        out[start:stop] = _kernel_sum(w, masses[other], r, h[other], owner, stop - start)
     return out
 
 
