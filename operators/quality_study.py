@@ -416,16 +416,23 @@ def run_study(out, only: str | None = None, quick: bool = False) -> dict:
     return {"paths": paths, "record": record, "sweeps": sweeps, "machine": machine_description(gpu.renderer)}
 
 
-def _record_for_presets(study_path: str) -> str | None:
-    """Copy ``study.json`` where the panel's quality presets look (the extension's user folder)."""
+def study_record_path(create: bool = False) -> Path | None:
+    """Where the panel's quality presets read the last study: the extension's user folder
+    (None when not running as an installed extension)."""
     import bpy
 
-    package = __package__.rpartition(".")[0]
+    package = __package__.rpartition(".")[0]  # the extension's package (operators' parent)
     try:
-        folder = Path(bpy.utils.extension_path_user(package, create=True))
-    except (ValueError, RuntimeError):  # not running as an installed extension
+        return Path(bpy.utils.extension_path_user(package, create=create)) / STUDY_RECORD
+    except (ValueError, RuntimeError):
         return None
-    target = folder / STUDY_RECORD
+
+
+def _record_for_presets(study_path: str) -> str | None:
+    """Copy ``study.json`` where the panel's quality presets look."""
+    target = study_record_path(create=True)
+    if target is None:
+        return None
     target.write_text(Path(study_path).read_text())
     return str(target)
 

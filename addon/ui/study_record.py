@@ -10,19 +10,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import bpy
-
-from ..quality_presets import STUDY_RECORD
+from ...operators.quality_study import study_record_path
 
 _cache: dict = {"key": None, "study": None}
 
 
 def record_path() -> Path | None:
-    package = __package__.rpartition(".")[0].rpartition(".")[0]  # bl_ext.<repo>.volviz
-    try:
-        return Path(bpy.utils.extension_path_user(package, create=False)) / STUDY_RECORD
-    except (ValueError, RuntimeError):
-        return None
+    return study_record_path(create=False)
 
 
 def last_study() -> dict | None:
