@@ -17,37 +17,39 @@ from .transfer_function import LUT_SIZE, TransferFunction
 BRICK = 8
 
 
-def _neighbourhood(data: np.ndarray, op) -> np.ndarray:
-    """op (np.minimum / np.maximum) over each voxel's 3x3x3 neighbourhood, clamped at the
-    edges: three separable passes of in-place slice operations (5x faster than
-    scipy.ndimage's filters on 256^3 here, which made every new volume's first frame slow)."""
-    out = np.array(data, dtype=np.float32, copy=True)
-    for axis in range(out.ndim):
-        src = out.copy()
-        lead = [slice(None)] * out.ndim
-        lag = [slice(None)] * out.ndim
-        lead[axis], lag[axis] = slice(1, None), slice(None, -1)
-        op(out[tuple(lead)], src[tuple(lag)], out=out[tuple(lead)])
-        op(out[tuple(lag)], src[tuple(lead)], out=out[tuple(lag)])
-    return out
+def _reduce_bricks(values: np.ndarray, brick: int, axis: int, op) -> np.ndarray:
+    """op over each run of ``brick`` entries along ``axis`` and the one entry either side of
+    it (the apron; none beyond the ends, as clamped sampling reads the edge itself)."""
+    n = values.shape[axis]
+    along = np.moveaxis(values, axis, 0)  # a view
+    full = n - n % brick
+    parts = [op.reduce(along[:full].reshape(full // brick, brick, *along.shape[1:]), axis=1)] if full else []
+    if full < n:
+        parts.append(op.reduce(along[full:], axis=0, keepdims=True))
+    inner = np.concatenate(parts) if len(parts) > 1 else parts[0]
+    starts = np.arange(0, n, brick)
+    op(inner[:-1], along[starts[1:]], out=inner[:-1])  # the next brick's first entry
+    op(inner[1:], along[starts[1:] - 1], out=inner[1:])  # the previous brick's last entry
+    return np.moveaxis(inner, 0, axis)
 
 
 def brick_value_ranges(data: np.ndarray, brick: int = BRICK) -> tuple[np.ndarray, np.ndarray]:
     """(mins, maxs), each (bx, by, bz) float32: value range each brick's samples can read.
 
-    A trilinear sample inside brick b reads voxels up to one beyond it, so each
-    voxel first takes the range of its 3x3x3 neighbourhood; bricks then reduce that.
+    A trilinear sample inside brick b reads voxels up to one beyond it, so a brick's
+    range is taken over its voxels and a one-voxel apron. A box reduction is separable:
+    one axis at a time, the first pass over the whole volume by reshaping (no copy),
+    the others over arrays a brick's length smaller (0.08 s at 256^3 here; a 3x3x3
+    neighbourhood filter first took 1.1 s, the first frame of every new volume).
     """
-    shape = np.asarray(data.shape)
-    bricks = -(-shape // brick)
-    pad = [(0, int(b * brick - n)) for b, n in zip(bricks, shape, strict=True)]
-    lo = np.pad(_neighbourhood(data, np.minimum), pad, mode="edge")
-    hi = np.pad(_neighbourhood(data, np.maximum), pad, mode="edge")
-    split = (bricks[0], brick, bricks[1], brick, bricks[2], brick)
-    return (
-        lo.reshape(split).min(axis=(1, 3, 5)).astype(np.float32),
-        hi.reshape(split).max(axis=(1, 3, 5)).astype(np.float32),
-    )
+    values = np.asarray(data, dtype=np.float32)
+    ranges = []
+    for op in (np.minimum, np.maximum):
+        reduced = values
+        for axis in range(values.ndim):
+            reduced = _reduce_bricks(reduced, brick, axis, op)
+        ranges.append(reduced)
+    return ranges[0], ranges[1]
 
 
 def occupancy(mins: np.ndarray, maxs: np.ndarray, tf: TransferFunction, lut_size: int = LUT_SIZE) -> np.ndarray:

@@ -116,11 +116,13 @@ def _cube_batch(shader):
 
 
 def _texture_3d(array: np.ndarray):
-    """3D R32F texture of an [i, j, k] array (x fastest, as GL expects)."""
+    """3D R32F texture of an [i, j, k] array, axes reversed: texel (s, t, r) holds
+    array[r, t, s], so the array's own (C) order is GL's and uploads without the
+    transposing copy (which took 5x the upload itself at 256^3). Shaders sample at p.zyx."""
     import gpu
 
-    flat = np.ravel(array, order="F").astype(np.float32, copy=False)
-    return gpu.types.GPUTexture(array.shape, format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
+    flat = np.ascontiguousarray(array, dtype=np.float32).ravel()
+    return gpu.types.GPUTexture(array.shape[::-1], format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
 
 
 def upload_lut_texture(tf: TransferFunction):
@@ -170,15 +172,16 @@ class VolumeResources:
         return self._preint[1]
 
     def classified_texture(self):
-        """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification)."""
+        """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification),
+        axes reversed as in ``_texture_3d``."""
         import gpu
 
         if self._classified_tex is None:
             color, sigma = self.tf.classify(self.volume.data)
             rgba = np.concatenate([color, sigma[..., None]], axis=-1).astype(np.float32)
-            flat = np.ascontiguousarray(rgba.transpose(2, 1, 0, 3)).ravel()  # x fastest, RGBA per texel
+            flat = rgba.ravel()  # k fastest, RGBA per texel
             self._classified_tex = gpu.types.GPUTexture(
-                self.volume.shape, format="RGBA32F", data=gpu.types.Buffer("FLOAT", flat.size, flat)
+                self.volume.shape[::-1], format="RGBA32F", data=gpu.types.Buffer("FLOAT", flat.size, flat)
             )
         return self._classified_tex
 

@@ -41,7 +41,7 @@ vec4 classify(float value)
 
 float sample_volume(vec3 p)
 {
-  return textureLod(volume_tex, p, 0.0).r;
+  return textureLod(volume_tex, p.zyx, 0.0).r; /* 3D textures hold [i, j, k] axes reversed */
 }
 
 /* Exit distance of the ray from the axis-aligned box [lo, hi]. */
@@ -170,7 +170,7 @@ void main()
     if (t + 0.5 * seg >= brick_exit) {
       ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
       float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
-      if (texelFetch(occupancy_tex, brick, 0).r == 0.0) {
+      if (texelFetch(occupancy_tex, brick.zyx, 0).r == 0.0) {
         i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
 #  ifdef PRE_INTEGRATION
         front_valid = false;
@@ -212,7 +212,7 @@ void main()
 #endif
 #if defined(MODE_COMPOSITE) && !defined(PRE_INTEGRATION)
 #  ifdef PRE_CLASSIFICATION
-    vec4 tf = texture(classified_tex, p); /* colour and extinction interpolated */
+    vec4 tf = texture(classified_tex, p.zyx); /* colour and extinction interpolated */
 #  else
     vec4 tf = classify(value);
 #  endif
@@ -284,7 +284,7 @@ void main()
   vec3 base = classify(iso).rgb;
 #    ifdef SHADING
   /* Central differences one texel apart, taken to world space by M^-T. */
-  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0));
+  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
   vec3 grad_tex = vec3(sample_volume(hit + vec3(h.x, 0, 0)) - sample_volume(hit - vec3(h.x, 0, 0)),
                        sample_volume(hit + vec3(0, h.y, 0)) - sample_volume(hit - vec3(0, h.y, 0)),
                        sample_volume(hit + vec3(0, 0, h.z)) - sample_volume(hit - vec3(0, 0, h.z))) /

@@ -2,6 +2,6 @@
  * drawn with the slice opacity (premultiplied). */
 void main()
 {
-  float u = tf_normalised(texture(volume_tex, tex_pos).r, slice_params.xy);
+  float u = tf_normalised(texture(volume_tex, tex_pos.zyx).r, slice_params.xy);
   frag_color = vec4(tf_lookup(u).rgb * slice_params.z, slice_params.z);
 }

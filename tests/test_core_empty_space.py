@@ -30,3 +30,16 @@ def test_no_visible_sample_lies_in_an_empty_brick(seed):
 def test_a_tf_without_zero_extinction_leaves_nothing_empty():
     data = np.zeros((32, 32, 32), np.float32)
     assert occupancy(*brick_value_ranges(data), tfm.constant((0.0, 1.0), 2.0)).min() == 1.0
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 1), (7, 9, 8), (8, 8, 8), (17, 3, 33), (24, 25, 9), (1, 20, 3)])
+def test_brick_ranges_are_those_of_the_brick_and_its_one_voxel_apron(shape):
+    """Oracle: each brick's min and max taken directly over its voxels and one voxel
+    either side (clamped at the volume's edges), on ragged shapes."""
+    data = np.random.default_rng(sum(shape)).standard_normal(shape).astype(np.float32)
+    mins, maxs = brick_value_ranges(data)
+    bricks = tuple(-(-n // BRICK) for n in shape)
+    assert mins.shape == maxs.shape == bricks
+    for b in np.ndindex(*bricks):
+        box = tuple(slice(max(k * BRICK - 1, 0), min((k + 1) * BRICK + 1, n)) for k, n in zip(b, shape, strict=True))
+        assert mins[b] == data[box].min() and maxs[b] == data[box].max(), b
