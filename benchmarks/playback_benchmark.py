@@ -5,23 +5,29 @@ the decode / upload / draw split, beside VTK playing the same series.
 
 A series of float32 volumes (a blob advected across the box) written as OpenVDB
 (VolViz) and as uncompressed .vti (VTK). VolViz per step: decode = ``read_vdb``,
-upload = ``fit_to_gpu`` + ``VolumeResources.create`` (3D texture, occupancy bricks),
-draw = one 512x512 composite frame; "synchronous" is their sum, "decode ahead"
-runs the next step's decode in a background thread while this one uploads and
-draws, with the empty-space brick ranges the first frame of a new volume needs
-(what a prefetching frame handler can reach). Medians over the steps after
-a warm-up pass.
+``fit_to_gpu`` and the empty-space brick ranges (what the background thread does),
+upload = ``VolumeResources.create`` (3D texture), draw = one 512x512 composite frame;
+"synchronous" is their sum (medians over the steps after a warm-up pass).
+
+"Played" runs the add-on's own path on a Volume sequence object: ``frame_set`` (the
+frame handler decodes the next steps in its thread), the viewport's draw items (the
+step swapped in: uploaded ahead, or uploaded now), one offscreen frame, then what the
+upload-ahead timer does between frames. It is played looping, three times round (the
+first fills the decode-ahead pipeline; the two after it are counted): as fast as it
+goes (steps/s), then on a clock as Blender plays with frame dropping, at that rate or
+the highest of 90 %, 80 %, ... of it that drops no frame. Each frame's image says which
+step it showed (the blob's centroid against each step's): wrong, shown twice, skipped.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +43,95 @@ def blob_step(n: int, k: int, steps: int) -> np.ndarray:
     x, y, z = np.meshgrid(axis, axis, axis, indexing="ij")
     cx = 0.25 + 0.5 * k / max(steps - 1, 1)
     return np.exp(-((x - cx) ** 2 + (y - 0.5) ** 2 + (z - 0.5) ** 2) / (2 * 0.12**2)).astype(np.float32)
+
+
+def _centroid_x(image: np.ndarray) -> float:
+    weight = image[..., 3].astype(np.float64)
+    return float((weight * np.arange(image.shape[1])).sum() / max(weight.sum(), 1e-30))
+
+
+def play_sequence(addon, vdbs, cam, tf, passes: int = 3) -> dict:
+    """Play the files as a Volume sequence through the add-on's frame handler, prefetcher,
+    upload-ahead and draw items (see the module docstring)."""
+    import bpy
+
+    ui = addon.addon.ui
+    prefetch, cache = ui.step_prefetch, ui.preview_cache
+    raymarch = addon.gpu_shaders.raymarch
+    scene = addon.operators.scene_setup.reset_to_empty_scene()
+    result = addon.operators.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
+    obj = addon.operators.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
+    addon.operators.volume_object.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
+    prefetch.PREFETCH_WITHOUT_WINDOW = True
+    prefetch.PREFETCHER.clear()
+    cache.clear()
+    frames = list(range(1, len(vdbs) + 1))
+    scene.frame_start, scene.frame_end = frames[0], frames[-1]  # playback loops over the steps
+
+    def draw_frame(frame):
+        scene.frame_set(frame)  # the frame handler: decode ahead
+        return raymarch.render_items(ui.viewport_draw.draw_items([obj], interactive=False), cam)
+
+    # Each step's own image (everything waited for), to tell which step a frame showed.
+    reference = []
+    for frame in frames:
+        reference.append(_centroid_x(draw_frame(frame)))
+        prefetch.PREFETCHER.wait_all()
+    reference = np.asarray(reference)
+
+    def run(rate=None):
+        """Play the sequence ``passes`` times round, looping; the first pass fills the
+        decode-ahead pipeline (as fast as it goes), the others are counted. With a rate,
+        frames follow a clock as Blender's playback with frame dropping does: frame k is
+        due at k / rate; one that is drawn late delays the next, and once a whole frame
+        late, the clock's frame is drawn and those between are dropped (skipped)."""
+        scene.frame_set(frames[0] - 1)
+        cache.clear()
+        prefetch.PREFETCHER.clear()
+        for frame in frames:  # fill the pipeline
+            draw_frame(frame)
+            cache.upload_ahead(obj)
+        stats, start = dataclasses.replace(prefetch.STATS), time.perf_counter()
+        sequence = frames * (passes - 1)
+        shown, drawn, k = [], [], 0
+        while k < len(sequence):
+            if rate:
+                while time.perf_counter() < start + k / rate:  # idle until due: the timer's polls
+                    cache.upload_ahead(obj)
+                    time.sleep(cache.UPLOAD_AHEAD_POLL_S)
+            image = draw_frame(sequence[k])
+            shown.append(int(np.argmin(np.abs(reference - _centroid_x(image)))) + 1)
+            drawn.append(sequence[k])
+            cache.upload_ahead(obj)  # between frames
+            k = max(k + 1, int((time.perf_counter() - start) * rate)) if rate else k + 1
+        seconds = time.perf_counter() - start
+        now = prefetch.STATS
+        steps = np.diff(shown)
+        return {
+            "steps_per_s": len(drawn) / seconds,
+            "wrong": int(sum(a != b for a, b in zip(shown, drawn, strict=True))),
+            "shown_twice": int(np.sum(steps == 0)),
+            "skipped": len(sequence) - len(drawn),
+            "stalls": now.stalls - stats.stalls,
+            "uploaded_ahead": now.uploaded_ahead - stats.uploaded_ahead,
+            "frames": now.frames - stats.frames,
+        }
+
+    fast = run()
+    # The highest of these fractions of that rate played without a skipped frame.
+    for fraction in (1.0, 0.9, 0.8, 0.7, 0.6, 0.5):
+        paced = run(rate=fraction * fast["steps_per_s"])
+        if paced["skipped"] == 0:
+            break
+    prefetch.PREFETCHER.clear()
+    cache.clear()
+    bpy.data.objects.remove(obj)
+    played = {f"played_{k}": v for k, v in fast.items()}
+    return {
+        **played,
+        **{f"paced_{k}": v for k, v in paced.items()},
+        "paced_steps_per_s": fraction * fast["steps_per_s"],
+    }
 
 
 def main(argv=None) -> int:
@@ -85,40 +180,20 @@ def main(argv=None) -> int:
         cam = camera_math.frame_points(first.world_corners(), args.resolution, args.resolution, fov_x=math.radians(40))
         settings = PreviewSettings()
 
-        def upload_and_draw(volume, cam=cam, settings=settings, ranges=None):
-            t = time.perf_counter()
-            fitted, _level = fit_to_gpu(volume)
-            resources = raymarch.VolumeResources.create(fitted, tf)
-            if ranges is not None and fitted is volume:
-                resources.brick_ranges = ranges  # computed ahead, off the main thread
-            t1 = time.perf_counter()
-            raymarch.render_offscreen(resources, cam, settings)
-            return t1 - t, time.perf_counter() - t1
-
         decode, upload, draw = [], [], []
         for path in vdbs * 2:  # warm-up pass, then the timed one
             t = time.perf_counter()
-            volume = read_vdb(path)[0]
-            d = time.perf_counter() - t
-            u, w = upload_and_draw(volume)
-            decode.append(d), upload.append(u), draw.append(w)
+            fitted, _level = fit_to_gpu(read_vdb(path)[0])
+            ranges = brick_value_ranges(fitted.data)
+            t1 = time.perf_counter()
+            resources = raymarch.VolumeResources.create(fitted, tf)
+            resources.brick_ranges = ranges
+            t2 = time.perf_counter()
+            raymarch.render_offscreen(resources, cam, settings)
+            decode.append(t1 - t), upload.append(t2 - t1), draw.append(time.perf_counter() - t2)
         decode, upload, draw = (np.median(x[args.steps :]) for x in (decode, upload, draw))
-
-        # Decode ahead: the next step's read and its empty-space brick ranges run in a thread
-        # while this one uploads and draws.
-        def decode_ahead(path):
-            volume = read_vdb(path)[0]
-            return volume, brick_value_ranges(volume.data)
-
-        with ThreadPoolExecutor(1) as pool:
-            future = pool.submit(decode_ahead, vdbs[0])
-            t = time.perf_counter()
-            for k in range(args.steps):
-                volume, ranges = future.result()
-                future = pool.submit(decode_ahead, vdbs[(k + 1) % args.steps])
-                upload_and_draw(volume, ranges=ranges)
-            ahead = (time.perf_counter() - t) / args.steps
-            future.result()
+        played = play_sequence(addon, vdbs, cam, tf)
+        print(json.dumps({"size": n, **played}), flush=True)
         spec = {
             "files": vtis,
             "sample_distance": 1.0 / n,  # voxel / 2, as the VolViz default of 2 samples per voxel
@@ -140,24 +215,26 @@ def main(argv=None) -> int:
                               capture_output=True, text=True, check=True)  # fmt: skip
         peer = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append({"size": n, "decode": decode, "upload": upload, "draw": draw,
-                     "sync_steps_per_s": 1.0 / (decode + upload + draw), "ahead_steps_per_s": 1.0 / ahead,
+                     "sync_steps_per_s": 1.0 / (decode + upload + draw), **played,
                      "vtk_decode": peer["decode"], "vtk_draw": peer["draw"],
                      "vtk_steps_per_s": 1.0 / (peer["decode"] + peer["draw"]), "vtk": peer["version"]})  # fmt: skip
         print(json.dumps(rows[-1]), flush=True)
     lines = [
-        "| volume | VolViz decode s | upload s | draw s | VolViz steps/s (synchronous) | VolViz steps/s (decode ahead) "
-        "| VTK decode s | VTK draw s | VTK steps/s |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| volume | VolViz decode s | upload s | draw s | VolViz steps/s (synchronous) | VolViz steps/s (played) "
+        "| stalls / uploaded ahead | wrong / twice | sustained steps/s (no frame skipped) | skipped there "
+        "| VTK decode s | VTK draw s | VTK steps/s | played / VTK |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        ours = (
+        lines.append(
             f"| {r['size']}^3 | {r['decode']:.3f} | {r['upload']:.3f} | {r['draw']:.3f} | {r['sync_steps_per_s']:.1f} "
+            f"| {r['played_steps_per_s']:.1f} "
+            f"| {r['played_stalls']} / {r['played_uploaded_ahead']} of {r['played_frames']} "
+            f"| {r['played_wrong'] + r['paced_wrong']} / {r['played_shown_twice'] + r['paced_shown_twice']} "
+            f"| {r['paced_steps_per_s']:.1f} | {r['paced_skipped']} of {r['paced_frames'] + r['paced_skipped']} "
+            f"| {r['vtk_decode']:.3f} | {r['vtk_draw']:.3f} | {r['vtk_steps_per_s']:.1f} "
+            f"| {r['played_steps_per_s'] / r['vtk_steps_per_s']:.1f}x |"
         )
-        peer = (
-            f"| {r['ahead_steps_per_s']:.1f} | {r['vtk_decode']:.3f} | {r['vtk_draw']:.3f} "
-            f"| {r['vtk_steps_per_s']:.1f} |"
-        )
-        lines.append(ours + peer)
     table = "\n".join(lines)
     print(table)
     (args.out / "playback_benchmark.md").write_text(table + "\n")

@@ -194,6 +194,75 @@ def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info
     assert prefetch.on_frame_change in bpy.app.handlers.frame_change_post
 
 
+def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, tmp_path, monkeypatch):
+    # Double-buffered: once the next step (in the direction of playback) is decoded, the
+    # main-thread timer's upload_ahead puts it on the GPU beside the shown one, so the
+    # frame change only swaps textures (no stall, no upload); each step shown is the
+    # analytic blob of its frame, forwards and after turning round.
+    series = addon.operators.volume_series
+    prefetch = addon.addon.ui.step_prefetch
+    cache = addon.addon.ui.preview_cache
+    result = series.bake_series(write_blob_series(tmp_path / "in", steps=6), tmp_path / "baked")
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    prefetch.PREFETCHER.clear()
+    cache.clear()
+    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)  # headless: no window draws
+    stats = prefetch.STATS
+
+    def show(frame):
+        scene.frame_set(frame)
+        resources = cache.resources_for(obj)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+        prefetch.PREFETCHER.wait_all()
+
+    def swapped_in_ahead(frame):
+        assert cache.upload_ahead(obj) is True  # the next step, decoded: uploaded now
+        assert cache.upload_ahead(obj) is False  # and only once
+        ahead, stalls = stats.uploaded_ahead, stats.stalls
+        show(frame)
+        return stats.uploaded_ahead - ahead == 1 and stats.stalls == stalls
+
+    show(1)
+    show(2)  # playing forwards (the first frame change only tells where playback is)
+    assert all(swapped_in_ahead(frame) for frame in (3, 4, 5))
+    assert cache.upload_ahead(obj) is True  # step 6, ahead of frame 5 forwards
+    ahead = stats.uploaded_ahead
+    show(3)  # a jump back: not the step uploaded ahead (dropped), the prefetched one
+    assert stats.uploaded_ahead == ahead
+    assert swapped_in_ahead(2)  # now backwards: the step before is the one ahead
+
+
+def test_playback_decodes_ahead_across_the_loop_of_the_scene_range(addon, gpu_info, scene, tmp_path, monkeypatch):
+    # Blender's playback loops over the scene's frame range: at its end the frames
+    # decoded ahead are its first ones (backwards, its last), never past the range.
+    series = addon.operators.volume_series
+    prefetch = addon.addon.ui.step_prefetch
+    assert [prefetch.frame_after(6, k, (1, 6)) for k in (1, 2, -6, 0)] == [1, 2, 6, 6]
+    assert [prefetch.frame_after(1, -k, (1, 6)) for k in (1, 2)] == [6, 5]
+    assert prefetch.frame_after(9, 1, (1, 6)) == 10  # outside the range: no loop
+    # From the range's end to its start is playback looping on, not a turn.
+    assert [prefetch.direction_of(a, b, (1, 6)) for a, b in ((6, 1), (1, 6), (3, 2), (2, 3), (6, 2))] == [
+        1,
+        -1,
+        -1,
+        1,
+        -1,
+    ]
+    result = series.bake_series(write_blob_series(tmp_path / "in", steps=6), tmp_path / "baked")
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    scene.frame_start, scene.frame_end = 1, 6
+    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
+    prefetch.PREFETCHER.clear()
+    scene.frame_set(5)
+    scene.frame_set(6)  # forwards, at the end of the range
+    names = [Path(p).name for p, _ in prefetch.upcoming_keys(obj, 6, 1, (1, 6))]
+    assert names == ["blob_0001.vdb", "blob_0002.vdb", "blob_0003.vdb"]
+    prefetch.PREFETCHER.wait_all()
+    assert prefetch.PREFETCHER.ready((str(result.files[0]), obj.volviz.field_name))
+    names = [Path(p).name for p, _ in prefetch.upcoming_keys(obj, 1, -1, (1, 6))]
+    assert names == ["blob_0006.vdb", "blob_0005.vdb", "blob_0004.vdb"]
+
+
 def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path):
     # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the

@@ -2,11 +2,13 @@
 
 A ``frame_change_post`` handler asks, for every previewed VolViz sequence, for the files
 of the next ``AHEAD`` frames in the direction playback is going (forwards, or backwards
-when scrubbing back); one worker thread reads them (OpenVDB) and fits them to the GPU's
-limits. When the draw needs a step, ``take`` hands over the decoded volume; if it is not
-ready the draw waits for it or decodes it itself, and that is a stall. ``STATS`` counts
-frames, stalls and the time spent waiting, decoding and uploading; the panel shows them.
-Uploading stays on the drawing thread (GPU textures belong to its context).
+when scrubbing back); one worker thread reads them (OpenVDB), fits them to the GPU's
+limits and takes their empty-space brick ranges. When the draw needs a step, ``take``
+hands over the decoded step; if it is not ready the draw waits for it or decodes it
+itself, and that is a stall. Uploading stays on the main thread (GPU textures belong to
+its context): ``preview_cache`` uploads the next decoded step ahead, between frames.
+``STATS`` counts frames, stalls, steps uploaded ahead and the time spent waiting,
+decoding and uploading; the panel shows them.
 """
 
 from __future__ import annotations
@@ -29,20 +31,32 @@ KEEP = 2 * AHEAD + 2  # decoded steps kept (behind and ahead), least recently us
 
 @dataclass
 class PlaybackStats:
-    frames: int = 0  # steps taken by the draw
+    frames: int = 0  # steps the draw swapped in
     stalls: int = 0  # of those, steps that were not decoded in time
+    uploaded_ahead: int = 0  # of those, steps already on the GPU (uploaded between frames)
     wait_s: float = 0.0  # time the draw spent waiting for or decoding them
     decode_s: float = 0.0  # last decode (background), seconds
-    upload_s: float = 0.0  # last upload (drawing thread), seconds
+    upload_s: float = 0.0  # last upload (main thread), seconds
 
     def describe(self) -> str:
         return (
-            f"{self.frames} steps shown, {self.stalls} stalls ({self.wait_s * 1000:.0f} ms waited); "
-            f"decode {self.decode_s * 1000:.0f} ms, upload {self.upload_s * 1000:.0f} ms"
+            f"{self.frames} steps shown, {self.stalls} stalls ({self.wait_s * 1000:.0f} ms waited), "
+            f"{self.uploaded_ahead} uploaded ahead; decode {self.decode_s * 1000:.0f} ms, "
+            f"upload {self.upload_s * 1000:.0f} ms"
         )
 
 
 STATS = PlaybackStats()
+
+
+@dataclass(frozen=True)
+class DecodedStep:
+    """A time step ready to upload: the volume fitted to the GPU, its level, and the
+    brick value ranges its first frame's empty-space skipping needs."""
+
+    volume: object
+    level: int
+    brick_ranges: tuple
 
 
 class Prefetcher:
@@ -57,14 +71,15 @@ class Prefetcher:
     def _decode(self, key):
         from ...gpu_shaders.volume_fit import PREVIEW_MEMORY_BUDGET
         from ...operators.vdb_files import read_vdb
+        from ..empty_space import brick_value_ranges
         from ..multiresolution import fit
 
         t = time.perf_counter()
         path, field = key
-        volume = read_vdb(path, field or None)[0]
-        shown = fit(volume, self._limit, PREVIEW_MEMORY_BUDGET)
+        volume, level = fit(read_vdb(path, field or None)[0], self._limit, PREVIEW_MEMORY_BUDGET)
+        step = DecodedStep(volume, level, brick_value_ranges(volume.data))
         STATS.decode_s = time.perf_counter() - t
-        return shown
+        return step
 
     def _texture_limit(self) -> int:
         if self._limit is None:
@@ -98,9 +113,8 @@ class Prefetcher:
             future = self._futures.get(key)
         return future is not None and future.done()
 
-    def take(self, key):
-        """(volume, level) for the draw: decoded ahead (no stall), or waited for / decoded now (a stall)."""
-        STATS.frames += 1
+    def take(self, key) -> DecodedStep:
+        """The step for the draw: decoded ahead (no stall), or waited for / decoded now (a stall)."""
         with self._lock:
             future: Future | None = self._futures.get(key)
         if future is not None and future.done() and not future.cancelled():
@@ -114,6 +128,14 @@ class Prefetcher:
             return self._decode(key)
         finally:
             STATS.wait_s += time.perf_counter() - t
+
+    def peek(self, key) -> DecodedStep | None:
+        """The decoded step if it is ready (never waits)."""
+        with self._lock:
+            future = self._futures.get(key)
+        if future is None or not future.done() or future.cancelled() or future.exception() is not None:
+            return None
+        return future.result()
 
     def wait_all(self) -> None:
         """Block until every requested step is decoded (tests, benchmarks)."""
@@ -131,17 +153,45 @@ class Prefetcher:
 
 
 PREFETCHER = Prefetcher()
-_last_frame = {"frame": None}
+_last_frame = {"frame": None, "direction": 1}
 
 
-def upcoming_keys(obj, frame: int, direction: int) -> list:
-    """(file, field) of the next AHEAD frames an object's sequence shows, in playback order."""
+def playback_direction() -> int:
+    """+1 while frames go forwards, -1 while they go back (from the last frame change)."""
+    return _last_frame["direction"]
+
+
+def frame_after(frame: int, steps: int, frame_range: tuple[int, int]) -> int:
+    """The frame ``steps`` frames on from ``frame`` (negative: back) as playback goes:
+    it loops over the scene's range (start, end), as Blender's playback does."""
+    start, end = frame_range
+    if not start <= frame <= end:
+        return frame + steps  # outside the range: no loop
+    return start + (frame - start + steps) % (end - start + 1)
+
+
+def direction_of(previous: int | None, frame: int, frame_range: tuple[int, int]) -> int:
+    """+1 forwards, -1 backwards, from the last frame to this one; the loop from the
+    range's end to its start goes on forwards (and from its start to its end, back)."""
+    start, end = frame_range
+    if previous is None or frame == previous:
+        return _last_frame["direction"]
+    if (previous, frame) == (end, start) and start < end:
+        return 1
+    if (previous, frame) == (start, end) and start < end:
+        return -1
+    return 1 if frame > previous else -1
+
+
+def upcoming_keys(obj, frame: int, direction: int, frame_range: tuple[int, int]) -> list:
+    """(file, field) of the next AHEAD frames an object's sequence shows, in playback
+    order, looping over the scene's frame range."""
     from ...operators.volume_object import volume_file_at
 
     keys = []
     for k in range(1, AHEAD + 1):
-        path = volume_file_at(obj, frame + direction * k)
-        if path is not None and Path(path).is_file():
+        path = volume_file_at(obj, frame_after(frame, direction * k, frame_range))
+        if path is not None and Path(path).is_file() and (str(path), obj.volviz.field_name) not in keys:
             keys.append((str(path), obj.volviz.field_name))
     return keys
 
@@ -151,12 +201,19 @@ def on_frame_change(scene, depsgraph=None) -> None:
     if bpy.app.background and not PREFETCH_WITHOUT_WINDOW:
         return
     frame = scene.frame_current
-    previous = _last_frame["frame"]
-    direction = -1 if previous is not None and frame < previous else 1
-    _last_frame["frame"] = frame
-    for obj in scene.objects:
-        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview and obj.data.is_sequence:
-            PREFETCHER.request(upcoming_keys(obj, frame, direction))
+    direction = direction_of(_last_frame["frame"], frame, (scene.frame_start, scene.frame_end))
+    _last_frame.update(frame=frame, direction=direction)
+    sequences = [
+        obj
+        for obj in scene.objects
+        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview and obj.data.is_sequence
+    ]
+    for obj in sequences:
+        PREFETCHER.request(upcoming_keys(obj, frame, direction, (scene.frame_start, scene.frame_end)))
+    if sequences and not bpy.app.background:
+        from . import preview_cache
+
+        preview_cache.schedule_upload_ahead()
 
 
 def register_handler() -> None:
