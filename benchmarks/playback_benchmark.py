@@ -50,13 +50,15 @@ def _centroid_x(image: np.ndarray) -> float:
     return float((weight * np.arange(image.shape[1])).sum() / max(weight.sum(), 1e-30))
 
 
-def play_sequence(addon, vdbs, cam, tf, passes: int = 3) -> dict:
+def play_sequence(addon, vdbs, cam, tf, memory_budget: int, passes: int = 3) -> dict:
     """Play the files as a Volume sequence through the add-on's frame handler, prefetcher,
-    upload-ahead and draw items (see the module docstring)."""
+    upload-ahead and draw items (see the module docstring), keeping up to
+    ``memory_budget`` bytes of decoded steps."""
     import bpy
 
     ui = addon.addon.ui
     prefetch, cache = ui.step_prefetch, ui.preview_cache
+    prefetch.MEMORY_BUDGET = memory_budget
     raymarch = addon.gpu_shaders.raymarch
     scene = addon.operators.scene_setup.reset_to_empty_scene()
     result = addon.operators.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
@@ -137,7 +139,7 @@ def play_sequence(addon, vdbs, cam, tf, passes: int = 3) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[128, 256])
-    parser.add_argument("--steps", type=int, default=8)
+    parser.add_argument("--steps", type=int, default=12)  # more than MIN_KEEP: a long movie decodes each
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--out", type=Path, default=Path("out/bench-playback"))
     args = parser.parse_args(argv)
@@ -192,8 +194,13 @@ def main(argv=None) -> int:
             raymarch.render_offscreen(resources, cam, settings)
             decode.append(t1 - t), upload.append(t2 - t1), draw.append(time.perf_counter() - t2)
         decode, upload, draw = (np.median(x[args.steps :]) for x in (decode, upload, draw))
-        played = play_sequence(addon, vdbs, cam, tf)
-        print(json.dumps({"size": n, **played}), flush=True)
+        budget = addon.addon.ui.step_prefetch.MEMORY_BUDGET
+        cases = {
+            "fits in memory": play_sequence(addon, vdbs, cam, tf, budget),
+            "every step decoded": play_sequence(addon, vdbs, cam, tf, 1),  # keeps MIN_KEEP < steps
+        }
+        addon.addon.ui.step_prefetch.MEMORY_BUDGET = budget
+        print(json.dumps({"size": n, **cases}), flush=True)
         spec = {
             "files": vtis,
             "sample_distance": 1.0 / n,  # voxel / 2, as the VolViz default of 2 samples per voxel
@@ -215,26 +222,35 @@ def main(argv=None) -> int:
                               capture_output=True, text=True, check=True)  # fmt: skip
         peer = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append({"size": n, "decode": decode, "upload": upload, "draw": draw,
-                     "sync_steps_per_s": 1.0 / (decode + upload + draw), **played,
+                     "sync_steps_per_s": 1.0 / (decode + upload + draw), "cases": cases,
                      "vtk_decode": peer["decode"], "vtk_draw": peer["draw"],
                      "vtk_steps_per_s": 1.0 / (peer["decode"] + peer["draw"]), "vtk": peer["version"]})  # fmt: skip
         print(json.dumps(rows[-1]), flush=True)
     lines = [
-        "| volume | VolViz decode s | upload s | draw s | VolViz steps/s (synchronous) | VolViz steps/s (played) "
-        "| stalls / uploaded ahead | wrong / twice | sustained steps/s (no frame skipped) | skipped there "
-        "| VTK decode s | VTK draw s | VTK steps/s | played / VTK |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| volume | VolViz decode s | upload s | draw s | VolViz steps/s (synchronous) "
+        "| VTK decode s | VTK draw s | VTK steps/s |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['size']}^3 | {r['decode']:.3f} | {r['upload']:.3f} | {r['draw']:.3f} | {r['sync_steps_per_s']:.1f} "
-            f"| {r['played_steps_per_s']:.1f} "
-            f"| {r['played_stalls']} / {r['played_uploaded_ahead']} of {r['played_frames']} "
-            f"| {r['played_wrong'] + r['paced_wrong']} / {r['played_shown_twice'] + r['paced_shown_twice']} "
-            f"| {r['paced_steps_per_s']:.1f} | {r['paced_skipped']} of {r['paced_frames'] + r['paced_skipped']} "
-            f"| {r['vtk_decode']:.3f} | {r['vtk_draw']:.3f} | {r['vtk_steps_per_s']:.1f} "
-            f"| {r['played_steps_per_s'] / r['vtk_steps_per_s']:.1f}x |"
+            f"| {r['vtk_decode']:.3f} | {r['vtk_draw']:.3f} | {r['vtk_steps_per_s']:.1f} |"
         )
+    lines += [
+        "",
+        "| volume | played | VolViz steps/s | vs VTK | stalls / uploaded ahead | wrong / shown twice "
+        "| sustained steps/s (no frame skipped) | skipped there |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        for case, c in r["cases"].items():
+            lines.append(
+                f"| {r['size']}^3 | {case} | {c['played_steps_per_s']:.1f} "
+                f"| {c['played_steps_per_s'] / r['vtk_steps_per_s']:.1f}x "
+                f"| {c['played_stalls']} / {c['played_uploaded_ahead']} of {c['played_frames']} "
+                f"| {c['played_wrong'] + c['paced_wrong']} / {c['played_shown_twice'] + c['paced_shown_twice']} "
+                f"| {c['paced_steps_per_s']:.1f} | {c['paced_skipped']} of {c['paced_frames'] + c['paced_skipped']} |"
+            )
     table = "\n".join(lines)
     print(table)
     (args.out / "playback_benchmark.md").write_text(table + "\n")

@@ -113,3 +113,14 @@ class TestReferenceIntegrator:
 def test_default_tf_of_constant_data_shows_it():
     tf = transfer_function.default_for(np.full((2, 2, 2), 3.0), 5.0)
     assert tf.classify(np.array([3.0]))[1][0] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_first_nonfinite_index_finds_the_first_bad_voxel(bad):
+    from volviz.addon.volume import first_nonfinite_index
+
+    data = np.full((5, 6, 7), np.finfo(np.float32).max, np.float32)  # finite extremes are fine
+    data[0, 0, 0] = -np.finfo(np.float32).max
+    assert first_nonfinite_index(data) is None
+    data[3, 1, 4], data[4, 5, 6] = bad, bad
+    assert first_nonfinite_index(data) == (3, 1, 4)

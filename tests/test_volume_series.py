@@ -263,6 +263,33 @@ def test_playback_decodes_ahead_across_the_loop_of_the_scene_range(addon, gpu_in
     assert names == ["blob_0006.vdb", "blob_0005.vdb", "blob_0004.vdb"]
 
 
+@pytest.mark.parametrize("budget, stalls", [(1, 1), (None, 0)])
+def test_decoded_steps_stay_in_memory_up_to_the_budget(addon, gpu_info, scene, tmp_path, monkeypatch, budget, stalls):
+    # Steps seen stay decoded while they fit MEMORY_BUDGET (at least MIN_KEEP of them):
+    # after playing 1..10, a jump back to frame 1 is a stall only when the budget held
+    # too little to keep it.
+    series = addon.operators.volume_series
+    prefetch = addon.addon.ui.step_prefetch
+    cache = addon.addon.ui.preview_cache
+    result = series.bake_series(write_blob_series(tmp_path / "in", steps=10), tmp_path / "baked")
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
+    if budget is not None:
+        monkeypatch.setattr(prefetch, "MEMORY_BUDGET", budget)
+    assert prefetch.MIN_KEEP < 10
+    prefetch.PREFETCHER.clear()
+    cache.clear()
+    for frame in range(1, 11):
+        scene.frame_set(frame)
+        prefetch.PREFETCHER.wait_all()
+        cache.resources_for(obj)
+    before = prefetch.STATS.stalls
+    scene.frame_set(1)
+    resources = cache.resources_for(obj)
+    np.testing.assert_allclose(_peak(resources.volume), blob_centre(0), atol=0.5)
+    assert prefetch.STATS.stalls - before == stalls
+
+
 def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path):
     # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the

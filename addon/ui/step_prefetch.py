@@ -26,7 +26,11 @@ AHEAD = 3  # steps decoded ahead of the frame shown
 # Without a window nothing draws the preview (command-line renders): decoding ahead would be
 # work for nothing. Benchmarks and tests that draw offscreen switch it on.
 PREFETCH_WITHOUT_WINDOW = False
-KEEP = 2 * AHEAD + 2  # decoded steps kept (behind and ahead), least recently used dropped
+# Decoded steps stay in memory (behind and ahead, least recently used dropped) up to this
+# many bytes, so scrubbing back, or a movie short enough to fit looping round, decodes
+# nothing again; at least MIN_KEEP steps are kept whatever their size.
+MEMORY_BUDGET = 2 << 30
+MIN_KEEP = 2 * AHEAD + 2
 
 
 @dataclass
@@ -104,9 +108,21 @@ class Prefetcher:
                     self._futures.move_to_end(key)
                     continue
                 self._futures[key] = self._pool.submit(self._decode, key)
-            while len(self._futures) > KEEP:
+            keep = self._keep()
+            while len(self._futures) > keep:
                 _, old = self._futures.popitem(last=False)
                 old.cancel()
+
+    def _keep(self) -> int:
+        """Steps kept: as many as MEMORY_BUDGET holds, judged by the decoded ones' size."""
+        sizes = [
+            f.result().volume.data.nbytes
+            for f in self._futures.values()
+            if f.done() and not f.cancelled() and not f.exception()
+        ]
+        if not sizes:
+            return MIN_KEEP
+        return max(MIN_KEEP, int(MEMORY_BUDGET // max(sizes)))
 
     def ready(self, key) -> bool:
         with self._lock:
@@ -125,7 +141,11 @@ class Prefetcher:
             if future is not None and not future.cancelled():
                 return future.result()
             self._texture_limit()
-            return self._decode(key)
+            done = Future()
+            done.set_result(self._decode(key))
+            with self._lock:
+                self._futures[key] = done  # kept like those decoded ahead
+            return done.result()
         finally:
             STATS.wait_s += time.perf_counter() - t
 
