@@ -157,14 +157,24 @@ XDMF_SUFFIXES = (".xdmf", ".xmf")
 
 
 def fe_time_steps(path) -> list[float] | None:
-    """The physical times of an XDMF time series, or None when the file holds one mesh.
+    """The physical times of an XDMF or Exodus II time series, or None when the file
+    holds one mesh.
 
-    Read from the XML's temporal collection (``<Time Value=...>`` of each grid): the
-    heavy data is read later, one step at a time, by the step that needs it.
+    Read from the XML's temporal collection (``<Time Value=...>`` of each grid) or
+    Exodus's ``time_whole``: the heavy data is read later, one step at a time, by the
+    step that needs it.
     """
     import xml.etree.ElementTree as ET
 
+    from .exodus import exodus_times, is_exodus
+
     path = Path(path)
+    if is_exodus(path):
+        try:
+            times = exodus_times(path)
+        except VolVizError:
+            return None  # the reader reports what is wrong with it
+        return times if len(times) > 1 else None
     if path.suffix.lower() not in XDMF_SUFFIXES:
         return None
     try:
@@ -196,13 +206,18 @@ def _read_time_step(path: Path, step: int):
 
 
 def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step: int | None = None) -> FEMesh:
-    """Read a volume mesh with meshio (VTU, VTK, Gmsh, Abaqus, Exodus, XDMF, Nastran, ...);
-    ``time_step`` picks one step of an XDMF time series."""
+    """Read a volume mesh: Exodus II with ``exodus`` (every time step), the rest with
+    meshio (VTU, VTK, Gmsh, Abaqus, XDMF, Nastran, ...); ``time_step`` picks one step of
+    an XDMF or Exodus time series."""
     import meshio
+
+    from .exodus import is_exodus, read_exodus
 
     path = Path(path)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
+    if format_name in (None, "exodus") and (is_exodus(path) or format_name == "exodus"):
+        return read_exodus(path, time_step=time_step, notes=notes)
     try:
         if time_step is not None:
             mesh = _read_time_step(path, int(time_step))

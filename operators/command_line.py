@@ -416,6 +416,7 @@ def cmd_resample_fe(args) -> dict:
         bounds=parse_bounds(args.bounds) if args.bounds else None,
         backend=args.backend,
         format_name=args.format,
+        time_step=args.time_step,
     )
     with ProgressBar("resample-fe", 3) as bar:
         while True:
@@ -432,7 +433,12 @@ def cmd_resample_fe(args) -> dict:
         print(f"note: {note}", file=sys.stderr)
     return {
         "command": "resample-fe",
-        "inputs": {"file": str(args.input), "fields": [v.field_name for v in result.volumes], "backend": args.backend},
+        "inputs": {
+            "file": str(args.input),
+            "fields": [v.field_name for v in result.volumes],
+            "backend": args.backend,
+            "time_step": args.time_step,
+        },
         "outputs": {"vdb": str(result.vdb_path)},
         "grid": {
             "origin": list(result.grid.origin),
@@ -621,7 +627,11 @@ def build_parser() -> argparse.ArgumentParser:
     sph.set_defaults(func=cmd_resample_sph)
 
     fe = sub.add_parser("resample-fe", help="scan-convert a finite-element mesh to an OpenVDB volume (GPU or CPU)")
-    fe.add_argument("input", type=Path, help="a mesh meshio reads: .vtu, .vtk, .msh, .inp, .exo, .xdmf, .bdf, ...")
+    fe.add_argument(
+        "input",
+        type=Path,
+        help="a volume mesh: Exodus II (.exo, .e) or what meshio reads (.vtu, .vtk, .msh, .inp, .xdmf, .bdf, ...)",
+    )
     fe.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
     fe.add_argument("--format", default=None, help="meshio file format (default: from the extension)")
     fe_size = fe.add_mutually_exclusive_group()
@@ -630,6 +640,9 @@ def build_parser() -> argparse.ArgumentParser:
     fe.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1: convert only this box (default: the mesh's)")
     fe.add_argument("--fields", default=None, help="comma-separated point/cell data (default: the first)")
     fe.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
+    fe.add_argument(
+        "--time-step", type=int, default=None, metavar="K", help="XDMF/Exodus time series: step K, from 0 (default 0)"
+    )
     _add_json(fe)
     fe.set_defaults(func=cmd_resample_fe)
 

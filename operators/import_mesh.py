@@ -19,6 +19,7 @@ import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
 from ..addon.errors import VolVizError
+from ..addon.exodus import EXODUS_SUFFIXES
 from ..addon.fe_mesh import read_fe_mesh
 from ..addon.fe_surface import outer_faces
 from ..addon.progress import run_steps
@@ -33,7 +34,7 @@ from .volume_object import remove_objects
 
 BACKENDS = ("gpu", "cpu")
 SOURCE_KEY = "volviz_mesh"  # object custom property: JSON of the mesh source, grid and fields
-MESH_EXTENSIONS = (".vtu", ".vtk", ".msh", ".inp", ".exo", ".e", ".xdmf", ".xmf", ".bdf", ".nas", ".fem")
+MESH_EXTENSIONS = (".vtu", ".vtk", ".msh", ".inp", *EXODUS_SUFFIXES, ".xdmf", ".xmf", ".bdf", ".nas", ".fem")
 
 
 @dataclass

@@ -21,13 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from ..addon.errors import VolVizError
+from ..addon.exodus import EXODUS_SUFFIXES
 from ..addon.progress import ProgressBar
 from ..addon.time_series import find_series
 from .vdb_files import write_vdb
 
 KINDS = ("grid", "particles", "mesh")
 PARTICLE_SUFFIXES = (".csv", ".tsv", ".txt", ".hdf5", ".h5", ".hdf", ".vtp", ".ply")
-MESH_SUFFIXES = (".vtu", ".msh", ".inp", ".exo", ".e", ".xdmf", ".xmf", ".bdf", ".nas")
+MESH_SUFFIXES = (".vtu", ".msh", ".inp", *EXODUS_SUFFIXES, ".xdmf", ".xmf", ".bdf", ".nas")
 MANIFEST = "bake.json"
 
 

@@ -93,6 +93,27 @@ def test_resample_fe_command_line(tmp_path):
     assert bad.returncode == 2 and "file not found" in bad.stdout
 
 
+def test_resample_fe_reads_the_exodus_time_step_asked_for(tmp_path):
+    from exodus_files import write_exodus
+
+    from fe_meshes import jittered_hexes
+
+    points, hexes = jittered_hexes(n=3, jitter=0.0, seed=2)
+    times = [0.0, 0.5, 1.0]
+    path = tmp_path / "flow.exo"
+    write_exodus(path, points, [("HEX8", hexes)], times, {"T": np.stack([points[:, 0] + 10 * t for t in times])})
+    env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
+    done = subprocess.run(
+        [str(ROOT / "volviz"), "resample-fe", str(path), "--out", str(tmp_path / "m.vdb"), "--resolution", "8",
+         "--time-step", "2", "--backend", "cpu", "--json"],
+        capture_output=True, text=True, env=env, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    grid = json.loads(done.stdout.strip().splitlines()[-1])["grids"][0]
+    # T = x + 10 t at step 2 (t = 1): voxel centres span x in [1/16, 15/16]
+    assert (grid["name"], grid["min"], grid["max"]) == ("T", pytest.approx(10 + 1 / 16), pytest.approx(10 + 15 / 16))
+
+
 def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_path):
     import bpy
 

@@ -156,6 +156,26 @@ def test_xdmf_time_series_is_one_step_per_time(addon, tmp_path):
     assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
 
 
+def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
+    from exodus_files import write_exodus
+
+    from fe_meshes import jittered_hexes
+
+    points, hexes = jittered_hexes(n=3, jitter=0.2, seed=13)
+    path = tmp_path / "flow.e"
+    times = [0.0, 0.25, 0.5]
+    write_exodus(path, points, [("HEX8", hexes)], times, {"T": np.stack([points[:, 0] + 10 * t for t in times])})
+    series = find_series(path)
+    assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
+    result = addon.operators.volume_series.bake_series(
+        path, tmp_path / "baked", options={"fields": ["T"], "resolution": 12, "backend": "cpu"}
+    )
+    read_vdb = addon.operators.vdb_files.read_vdb
+    maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
+    assert result.times == times
+    assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
+
+
 def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info, scene, tmp_path, monkeypatch):
     # The frame handler decodes the next steps (in the direction of playback) in a
     # background thread: stepping forwards or backwards through prefetched frames never
