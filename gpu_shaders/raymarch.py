@@ -38,7 +38,7 @@ struct RaymarchParams {{
   mat4 tex_to_world;
   vec4 value_step;  /* TF offset, TF scale, step (world), early-termination threshold */
   vec4 mode_params; /* iso value, jitter seed, reference step (world, no opacity correction), unused */
-  vec4 bricks;      /* voxels / BRICK along x, y, z (empty-space skipping) */
+  vec4 bricks;      /* voxels / BRICK along x, y, z (empty-space skipping), weight of next_tex */
   vec4 clip[{MAX_CLIP_PLANES}];    /* texture-space planes, n.p + d >= 0 kept */
 }};
 """
@@ -73,6 +73,8 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     info.uniform_buf(0, "RaymarchParams", "params")
     info.sampler(0, "FLOAT_3D", "volume_tex")
     info.sampler(1, "FLOAT_1D", "tf_lut")
+    if _has(defines, "INTERPOLATE_STEPS"):
+        info.sampler(6, "FLOAT_3D", "next_tex")
     if _has(defines, "EMPTY_SKIP"):
         info.sampler(2, "FLOAT_3D", "occupancy_tex")
     if _has(defines, "DEPTH_TEXTURE"):
@@ -97,11 +99,14 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     return shader
 
 
-def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool = False) -> tuple:
-    """The shader variant for these settings, this TF (log scale is compiled in) and a depth texture."""
+def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool = False, blend: bool = False) -> tuple:
+    """The shader variant for these settings, this TF (log scale is compiled in), a depth
+    texture, and a blend of two time steps."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
     if depth:
         extra += (("DEPTH_TEXTURE", "1"),)
+    if blend:
+        extra += (("INTERPOLATE_STEPS", "1"),)
     return settings.defines + extra
 
 
@@ -146,10 +151,38 @@ class VolumeResources:
     _occupancy_key: tuple = field(default=None, repr=False)
     _classified_tex: object = field(default=None, repr=False)
     _preint: tuple = field(default=None, repr=False)
+    # A blend of two time steps: the next step's texture and volume, and its weight w
+    # (the shader samples (1 - w) this + w next).
+    next_tex: object = field(default=None, repr=False)
+    next_volume: Volume | None = field(default=None, repr=False)
+    blend: float = 0.0
 
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction) -> VolumeResources:
         return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf))
+
+    def blended_with(self, other: VolumeResources, w: float) -> VolumeResources:
+        """A view of this step and ``other`` (the same grid) blended with weight ``w`` of
+        ``other``: their textures shared, nothing uploaded but the LUT. Its brick ranges
+        bound both steps', so the blend's (between them) are inside."""
+        if other.volume.shape != self.volume.shape or not np.allclose(
+            other.volume.index_to_world, self.volume.index_to_world
+        ):
+            raise ValueError("blending time steps needs the same grid")
+        ranges = None
+        if self.brick_ranges is not None and other.brick_ranges is not None:
+            ranges = (np.minimum(self.brick_ranges[0], other.brick_ranges[0]),
+                      np.maximum(self.brick_ranges[1], other.brick_ranges[1]))  # fmt: skip
+        return VolumeResources(self.volume, self.tf, self.volume_tex, upload_lut_texture(self.tf), brick_ranges=ranges,
+                               next_tex=other.volume_tex, next_volume=other.volume, blend=float(w))  # fmt: skip
+
+    def _values(self) -> np.ndarray:
+        """The voxel values drawn: this step's, or the blend of two."""
+        if self.next_volume is None:
+            return self.volume.data
+        return ((1.0 - self.blend) * self.volume.data.astype(np.float64) + self.blend * self.next_volume.data).astype(
+            np.float32
+        )
 
     def set_transfer_function(self, tf: TransferFunction) -> None:
         self.tf = tf
@@ -177,7 +210,7 @@ class VolumeResources:
         import gpu
 
         if self._classified_tex is None:
-            color, sigma = self.tf.classify(self.volume.data)
+            color, sigma = self.tf.classify(self._values())
             rgba = np.concatenate([color, sigma[..., None]], axis=-1).astype(np.float32)
             flat = rgba.ravel()  # k fastest, RGBA per texel
             self._classified_tex = gpu.types.GPUTexture(
@@ -189,7 +222,7 @@ class VolumeResources:
         """Bricks that may contribute: visible under the TF (composite) or reaching the
         threshold (first-hit modes). Brick value ranges are computed once per volume."""
         if self.brick_ranges is None:
-            self.brick_ranges = brick_value_ranges(self.volume.data)
+            self.brick_ranges = brick_value_ranges(self._values())
         key = ("iso", settings.iso_value) if settings.mode in ("iso", "dvt") else ("tf",)
         if self._occupancy_key != key:
             if key[0] == "iso":
@@ -214,7 +247,7 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
     offset, scale = resources.tf.normalisation
     params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
     params[36:40] = (settings.iso_value, float(seed), min(resources.volume.voxel_size), 0.0)
-    params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), 0.0)
+    params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), resources.blend)
     # A world plane (n, d) keeps n.p + d >= 0; with p = M q + t in texture space q
     # it keeps (M^T n).q + (n.t + d) >= 0.
     for k, plane in enumerate(settings.clip_planes):
@@ -245,7 +278,7 @@ def draw_volume(
 
     tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
-    defines = variant_defines(settings, resources.tf, depth_texture is not None)
+    defines = variant_defines(settings, resources.tf, depth_texture is not None, resources.next_tex is not None)
     shader = shader_for(defines)
     batch = _cube_batch(shader)
     params = _params(resources, mvp, tex_to_world, settings, seed)
@@ -255,6 +288,8 @@ def draw_volume(
     shader.uniform_block("params", ubo)
     shader.uniform_sampler("volume_tex", resources.volume_tex)
     shader.uniform_sampler("tf_lut", resources.lut_tex)
+    if resources.next_tex is not None:
+        shader.uniform_sampler("next_tex", resources.next_tex)
     if _has(defines, "EMPTY_SKIP"):
         shader.uniform_sampler("occupancy_tex", resources.occupancy_texture(settings))
     if depth_texture is not None:

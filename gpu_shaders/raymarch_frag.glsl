@@ -12,7 +12,7 @@
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
- * PRE_INTEGRATION. */
+ * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended). */
 
 #if defined(MODE_ISO) || defined(MODE_DVT)
 #  define FIRST_HIT
@@ -41,7 +41,14 @@ vec4 classify(float value)
 
 float sample_volume(vec3 p)
 {
-  return textureLod(volume_tex, p.zyx, 0.0).r; /* 3D textures hold [i, j, k] axes reversed */
+  /* 3D textures hold [i, j, k] axes reversed. */
+#ifdef INTERPOLATE_STEPS
+  /* Between two time steps: (1 - w) a + w b, as a baked in-between frame holds. */
+  float a = textureLod(volume_tex, p.zyx, 0.0).r;
+  return a + params.bricks.w * (textureLod(next_tex, p.zyx, 0.0).r - a);
+#else
+  return textureLod(volume_tex, p.zyx, 0.0).r;
+#endif
 }
 
 /* Exit distance of the ray from the axis-aligned box [lo, hi]. */

@@ -13,10 +13,10 @@ from .raymarch import VolumeResources, _gpu_matrix, _source, offscreen_image
 _shaders: dict = {}
 
 
-def slice_shader(log_scale: bool):
+def slice_shader(log_scale: bool, blend: bool = False):
     import gpu
 
-    shader = _shaders.get(log_scale)
+    shader = _shaders.get((log_scale, blend))
     if shader is not None:
         return shader
     iface = gpu.types.GPUStageInterfaceInfo("volviz_slice_iface")
@@ -25,9 +25,12 @@ def slice_shader(log_scale: bool):
     info.vertex_in(0, "VEC3", "pos")
     info.vertex_out(iface)
     info.push_constant("MAT4", "model_view_projection")
-    info.push_constant("VEC4", "slice_params")  # TF offset, TF scale, opacity, unused
+    info.push_constant("VEC4", "slice_params")  # TF offset, TF scale, opacity, weight of next_tex
     info.sampler(0, "FLOAT_3D", "volume_tex")
     info.sampler(1, "FLOAT_1D", "tf_lut")
+    if blend:
+        info.sampler(2, "FLOAT_3D", "next_tex")
+        info.define("INTERPOLATE_STEPS", "1")
     info.fragment_out(0, "VEC4", "frag_color")
     info.define("LUT_SIZE", str(LUT_SIZE))
     info.define("LOG_FLOOR", repr(LOG_FLOOR))
@@ -36,7 +39,7 @@ def slice_shader(log_scale: bool):
     info.vertex_source(_source("slice_vert.glsl"))
     info.fragment_source(_source("transfer_function_lib.glsl") + _source("slice_frag.glsl"))
     shader = gpu.shader.create_from_info(info)
-    _shaders[log_scale] = shader
+    _shaders[(log_scale, blend)] = shader
     return shader
 
 
@@ -63,7 +66,8 @@ def draw_slices(resources: VolumeResources, object_to_world, view, projection, s
         return
     tex_to_world = np.asarray(object_to_world, np.float64) @ resources.volume.unit_box_to_world()
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
-    shader = slice_shader(resources.tf.log_scale)
+    blend = resources.next_tex is not None
+    shader = slice_shader(resources.tf.log_scale, blend)
     vertices, triangles = slice_quads(settings)
     # Sort slices far to near (view-space depth of their centres) for "over" blending.
     model_view = np.asarray(view) @ tex_to_world
@@ -74,8 +78,10 @@ def draw_slices(resources: VolumeResources, object_to_world, view, projection, s
     offset, scale = resources.tf.normalisation
     shader.bind()
     shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
-    shader.uniform_float("slice_params", (offset, scale, settings.opacity, 0.0))
+    shader.uniform_float("slice_params", (offset, scale, settings.opacity, resources.blend))
     shader.uniform_sampler("volume_tex", resources.volume_tex)
+    if blend:
+        shader.uniform_sampler("next_tex", resources.next_tex)
     shader.uniform_sampler("tf_lut", resources.lut_tex)
     gpu.state.blend_set("ALPHA_PREMULT")
     batch.draw(shader)

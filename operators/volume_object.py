@@ -192,28 +192,60 @@ def slice_settings_of(obj):
     return None
 
 
+def _sequence_number(obj, frame: int | None) -> int | None:
+    import bpy
+
+    from ..addon.time_series import sequence_frame
+
+    data = obj.data
+    if frame is None:
+        frame = bpy.context.scene.frame_current
+    return sequence_frame(frame, data.frame_start, data.frame_duration, data.frame_offset, data.sequence_mode)
+
+
+def _numbered_file(path: Path, number: int) -> Path:
+    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
+    digits = len(stem) - len(stem.rstrip("0123456789"))
+    if digits == 0:
+        return path
+    return path.with_name(f"{stem[:-digits]}{number:0{digits}d}{path.suffix}")
+
+
 def volume_file_at(obj, frame: int | None = None) -> Path | None:
     """The VDB file a VolViz Volume object shows at ``frame`` (default: the scene's):
     its file, or for a sequence the numbered file Blender picks (None outside a
     clipped sequence)."""
     import bpy
 
-    from ..addon.time_series import sequence_frame
+    path = Path(bpy.path.abspath(obj.data.filepath))
+    if not obj.data.is_sequence:
+        return path
+    number = _sequence_number(obj, frame)
+    return None if number is None else _numbered_file(path, number)
 
-    data = obj.data
-    path = Path(bpy.path.abspath(data.filepath))
-    if not data.is_sequence:
-        return path
-    if frame is None:
-        frame = bpy.context.scene.frame_current
-    number = sequence_frame(frame, data.frame_start, data.frame_duration, data.frame_offset, data.sequence_mode)
-    if number is None:
-        return None
-    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
-    digits = len(stem) - len(stem.rstrip("0123456789"))
-    if digits == 0:
-        return path
-    return path.with_name(f"{stem[:-digits]}{number:0{digits}d}{path.suffix}")
+
+def steps_shown_at(obj, frame: int | None = None) -> tuple[list[Path], float]:
+    """([file], 0) the preview draws at ``frame``; for a slow-motion sequence (baked with a
+    stride K, ``volviz_stride``) that interpolates steps, between two baked steps
+    ([step before, step after], w): it blends them, (1 - w) before + w after, the values
+    the baked in-between file holds. ([], 0) outside a clipped sequence."""
+    import bpy
+
+    path = volume_file_at(obj, frame)
+    if path is None:
+        return [], 0.0
+    stride = int(obj.get("volviz_stride", 1))
+    if not obj.data.is_sequence or stride <= 1 or not obj.volviz.interpolate_steps:
+        return [path], 0.0
+    number = _sequence_number(obj, frame)
+    offset = (number - 1) % stride
+    if offset == 0:
+        return [path], 0.0
+    base = Path(bpy.path.abspath(obj.data.filepath))
+    before, after = _numbered_file(base, number - offset), _numbered_file(base, number - offset + stride)
+    if not (before.is_file() and after.is_file()):
+        return [path], 0.0  # the steps are not all there: the baked frame itself
+    return [before, after], offset / stride
 
 
 def remove_objects(objects) -> None:

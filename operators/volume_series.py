@@ -40,6 +40,7 @@ class BakeResult:
     times: list = field(default_factory=list)  # physical time of each step
     corners: list = field(default_factory=list)  # (8, 3) world corners of each step's grids, bounding them all
     timings: dict = field(default_factory=dict)
+    stride: int = 1  # frames per step: the files between steps are interpolated
 
 
 def kind_of(path: Path) -> str:
@@ -179,6 +180,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     result.corners = [np.asarray(manifest["steps"][str(step.index)]["corners"]) for step in series.steps]
     if stride > 1:
         _interpolate_frames(result, series.steps, targets, stride, stem)
+        result.stride = stride
     result.timings["bake"] = time.perf_counter() - t0
     return result
 
@@ -277,4 +279,6 @@ def make_volume_sequence(collection, result: BakeResult, *, frame_start: int = 1
     data.frame_offset = 0
     data.sequence_mode = "CLIP"
     obj["volviz_times"] = [float(t) for t in result.times]
+    if result.stride > 1:
+        obj["volviz_stride"] = result.stride  # the preview may blend the steps itself
     return obj

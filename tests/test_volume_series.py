@@ -310,6 +310,57 @@ def test_decoded_steps_stay_in_memory_up_to_the_budget(addon, gpu_info, scene, t
     assert prefetch.STATS.stalls - before == stalls
 
 
+def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, scene, tmp_path, monkeypatch):
+    # With a stride, the preview blends the two baked steps around an in-between frame on
+    # the GPU; playing through decodes only the steps' own files, and each in-between image
+    # equals the one of the baked in-between file (float rounding), ray-marched and sliced.
+    import math
+
+    from volviz.addon import camera
+    from volviz.addon.slice_settings import SliceSettings
+
+    series = addon.operators.volume_series
+    prefetch, cache = addon.addon.ui.step_prefetch, addon.addon.ui.preview_cache
+    raymarch, slices = addon.gpu_shaders.raymarch, addon.gpu_shaders.slices
+    result = series.bake_series(write_blob_series(tmp_path / "in", steps=3), tmp_path / "slow", stride=3)
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    assert obj["volviz_stride"] == 3 and obj.volviz.interpolate_steps
+    from volviz.addon import transfer_function as tfm
+
+    cool_warm = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (1.0, 1.0)), 4.0)
+    addon.operators.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
+    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
+    prefetch.PREFETCHER.clear()
+    cache.clear()
+    first = addon.operators.vdb_files.read_vdb(result.files[0])[0]
+    cam = camera.frame_points(first.world_corners(), 40, 40, fov_x=math.radians(40))
+    cut = SliceSettings(planes=((2, 0.4),), opacity=1.0)
+
+    def images():
+        items = addon.addon.ui.viewport_draw.draw_items([obj], interactive=False)
+        resources = items[0][0]
+        return resources, raymarch.render_items(items, cam), slices.render_slices(resources, cam, cut)
+
+    decoded = set()
+    for frame in range(1, 8):  # playing through: only the steps' own files are decoded
+        scene.frame_set(frame)
+        prefetch.PREFETCHER.wait_all()
+        images()
+        decoded |= {Path(p).name for p, _ in prefetch.PREFETCHER._futures}
+    assert decoded == {"blob_0001.vdb", "blob_0004.vdb", "blob_0007.vdb"}
+    for frame in (2, 3, 5, 6):
+        scene.frame_set(frame)
+        prefetch.PREFETCHER.wait_all()
+        resources, blended, cut_blended = images()
+        assert resources.next_tex is not None and resources.blend == pytest.approx(((frame - 1) % 3) / 3)
+        obj.volviz.interpolate_steps = False  # the baked in-between file instead
+        baked, image, cut_image = images()
+        obj.volviz.interpolate_steps = True
+        assert baked.next_tex is None and image[..., 3].max() > 0.05
+        assert np.abs(blended - image).max() < 2e-5
+        assert np.abs(cut_blended - cut_image).max() < 2e-5 and cut_image[..., 3].max() > 0
+
+
 def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path):
     # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the

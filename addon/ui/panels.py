@@ -64,6 +64,8 @@ def draw_volume_settings(layout, obj) -> None:
             col.label(text=f"Step {number} of {len(times)}, t = {times[number - 1]:.6g}", icon="TIME")
         else:
             col.label(text=f"No step at this frame ({len(times)} steps)", icon="TIME")
+        if int(obj.get("volviz_stride", 1)) > 1:  # slow motion: blend the steps on the GPU
+            col.prop(obj.volviz, "interpolate_steps")
         from .step_prefetch import STATS
 
         col.label(text=f"Playback: {STATS.describe()}", icon="PLAY")

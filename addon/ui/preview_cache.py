@@ -5,35 +5,59 @@ the GPU holds, and kept until the file or the grid changes. A
 transfer-function edit only re-uploads the small LUT texture: each draw
 compares the object's current TF with the one on the GPU.
 
-Volume movies are double-buffered: besides the step shown, the next one (in the
-direction of playback) is uploaded ahead as soon as the background thread has
-decoded it, by a main-thread timer between frames (``upload_ahead``), so the
-frame change only swaps textures.
+Volume movies keep their steps on the GPU by file: the one or two the frame shows
+(two when a slow-motion frame blends the steps around it) and the next one in the
+direction of playback, uploaded ahead as soon as the background thread has decoded it,
+by a main-thread timer between frames (``upload_ahead``), so a frame change only
+swaps textures.
 """
 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 
 import bpy
 
 from ...gpu_shaders.raymarch import VolumeResources
 from ...gpu_shaders.volume_fit import fit_to_gpu
 from ...operators.vdb_files import read_vdb
-from ...operators.volume_object import transfer_function_of, volume_file_at
+from ...operators.volume_object import steps_shown_at, transfer_function_of
 from ..errors import VolVizError
 from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
 
-# object session_uid -> (key, VolumeResources or None when loading failed)
+# object session_uid -> (key, VolumeResources or None when loading failed): what the draw shows
 _cache: dict = {}
-# object session_uid -> (key, VolumeResources): a sequence's next step, uploaded ahead
-_ahead: dict = {}
+# object session_uid -> OrderedDict (file, field) -> [VolumeResources, level, shown yet]:
+# a sequence's steps on the GPU, least recently used first
+_steps: dict = {}
+STEPS_ON_GPU = 3  # the two a blended frame shows and the next one
 UPLOAD_AHEAD_POLL_S = 0.01  # how often the timer looks for a newly decoded step
 
 
 def _key(obj):
-    """The file shown now (a sequence's numbered file follows the frame) and the field."""
-    return (str(volume_file_at(obj)), obj.volviz.field_name)
+    """What the draw shows now: the files (a sequence's follow the frame), the blend weight
+    of the second (slow motion), and the field."""
+    files, w = steps_shown_at(obj)
+    return (tuple(str(f) for f in files), w, obj.volviz.field_name)
+
+
+def _step(obj, key, tf) -> tuple[VolumeResources, int]:
+    """One step of a sequence on the GPU: uploaded ahead (a swap), or taken from the
+    decoding thread (waiting for it is a stall) and uploaded now."""
+    steps = _steps.setdefault(obj.session_uid, OrderedDict())
+    entry = steps.get(key)
+    if entry is not None:
+        steps.move_to_end(key)
+        if not entry[2]:
+            STATS.uploaded_ahead += 1  # uploaded between frames: the frame change only swaps
+            entry[2] = True
+        return entry[0], entry[1]
+    step = PREFETCHER.take(key)
+    steps[key] = [_upload(step, tf), step.level, True]
+    while len(steps) > STEPS_ON_GPU:
+        steps.popitem(last=False)
+    return steps[key][0], step.level
 
 
 def resources_for(obj) -> VolumeResources | None:
@@ -46,21 +70,25 @@ def resources_for(obj) -> VolumeResources | None:
     entry = _cache.get(obj.session_uid)
     if entry is None or entry[0] != key:
         try:
-            if key[0] == "None":
+            files, w, field = key
+            if not files:
                 raise VolVizError("no file at this frame (outside the sequence)", element=obj.name)
-            ahead = _ahead.pop(obj.session_uid, None)
             if not obj.data.is_sequence:
-                volume, level = fit_to_gpu(read_vdb(key[0], obj.volviz.field_name or None)[0])
+                volume, level = fit_to_gpu(read_vdb(files[0], field or None)[0])
                 resources = VolumeResources.create(volume, tf)
-            elif ahead is not None and ahead[0] == key:
-                STATS.frames += 1
-                STATS.uploaded_ahead += 1  # uploaded between frames: the frame change only swaps
-                _, resources, level = ahead
             else:
-                # A movie: the step was (or is being) decoded ahead by the frame handler.
                 STATS.frames += 1
-                step = PREFETCHER.take(key)
-                resources, level = _upload(step, tf), step.level
+                shown = [_step(obj, (f, field), tf) for f in files]
+                resources, level = shown[0]
+                if len(shown) == 2:
+                    try:
+                        resources = resources.blended_with(shown[1][0], w)
+                    except ValueError:
+                        raise VolVizError(
+                            "blending steps needs the same grid at both (turn Interpolate Steps off)",
+                            path=files[1],
+                            element=obj.name,
+                        ) from None
             entry = (key, resources)
             if obj.volviz.preview_level != level:
                 obj.volviz.preview_level = level
@@ -89,12 +117,10 @@ def upload_ahead(obj) -> bool | None:
         return False
     scene = bpy.context.scene
     upcoming = upcoming_keys(obj, scene.frame_current, playback_direction(), (scene.frame_start, scene.frame_end))
-    if not upcoming:
-        return False
+    steps = _steps.setdefault(obj.session_uid, OrderedDict())
+    if not upcoming or upcoming[0] in steps:
+        return False  # one step ahead of those shown is enough: double buffering
     key = upcoming[0]
-    ahead = _ahead.get(obj.session_uid)
-    if (ahead is not None and ahead[0] == key) or _cache[obj.session_uid][0] == key:
-        return False
     step = PREFETCHER.peek(key)
     if step is None:
         return None
@@ -102,7 +128,13 @@ def upload_ahead(obj) -> bool | None:
         tf = transfer_function_of(obj.volviz)
     except VolVizError:
         return False
-    _ahead[obj.session_uid] = (key, _upload(step, tf), step.level)  # replaces (frees) an older one
+    steps[key] = [_upload(step, tf), step.level, False]
+    shown = set(_cache[obj.session_uid][0][0])
+    while len(steps) > STEPS_ON_GPU:  # drop the oldest not shown now
+        old = next((k for k in steps if k[0] not in shown and k != key), None)
+        if old is None:
+            break
+        del steps[old]
     return True
 
 
@@ -131,6 +163,6 @@ def shown_shape(obj) -> tuple | None:
 
 def clear() -> None:
     _cache.clear()
-    _ahead.clear()
+    _steps.clear()
     if bpy.app.timers.is_registered(_upload_ahead_timer):
         bpy.app.timers.unregister(_upload_ahead_timer)

@@ -303,6 +303,13 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     preview_level: bpy.props.IntProperty(
         name="Level", description="Resolution level shown (0 = full, 1 = half, ...)", min=0
     )
+    interpolate_steps: bpy.props.BoolProperty(
+        name="Interpolate Steps",
+        description="Slow-motion movies (baked with --stride): the preview blends the two time steps "
+        "around a frame on the GPU instead of loading the baked in-between frame (the same values, "
+        "read from 2 files per stride instead of one per frame)",
+        default=True,
+    )
 
 
 classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizObjectSettings)

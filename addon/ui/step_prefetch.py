@@ -18,7 +18,6 @@ import time
 from collections import OrderedDict
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 
 import bpy
 
@@ -204,15 +203,22 @@ def direction_of(previous: int | None, frame: int, frame_range: tuple[int, int])
 
 
 def upcoming_keys(obj, frame: int, direction: int, frame_range: tuple[int, int]) -> list:
-    """(file, field) of the next AHEAD frames an object's sequence shows, in playback
-    order, looping over the scene's frame range."""
-    from ...operators.volume_object import volume_file_at
+    """(file, field) of the next AHEAD steps an object's sequence shows after ``frame``, in
+    playback order, looping over the scene's frame range: the files of the frames to come
+    (a slow-motion frame that blends two steps shows both), not those shown now."""
+    from ...operators.volume_object import steps_shown_at
 
+    field = obj.volviz.field_name
+    shown_now = {str(p) for p in steps_shown_at(obj, frame)[0]}
     keys = []
-    for k in range(1, AHEAD + 1):
-        path = volume_file_at(obj, frame_after(frame, direction * k, frame_range))
-        if path is not None and Path(path).is_file() and (str(path), obj.volviz.field_name) not in keys:
-            keys.append((str(path), obj.volviz.field_name))
+    stride = max(int(obj.get("volviz_stride", 1)), 1)
+    for k in range(1, AHEAD * stride + 1):
+        for path in steps_shown_at(obj, frame_after(frame, direction * k, frame_range))[0]:
+            key = (str(path), field)
+            if key[0] not in shown_now and key not in keys and path.is_file():
+                keys.append(key)
+        if len(keys) >= AHEAD:
+            return keys[:AHEAD]
     return keys
 
 
