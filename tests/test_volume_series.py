@@ -129,6 +129,31 @@ def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
     assert again["converted"] == [] and again["cached"] == [0, 1, 2]
 
 
+def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_path):
+    # File > Import > Volume Series: the steps baked beside the series (cached like the
+    # bake command), one Volume sequence from the start frame, the scene's range set;
+    # a series that is not there is a clear error and makes nothing.
+    import bpy
+
+    first = write_blob_series(tmp_path / "in", steps=4)
+    bpy.ops.volviz.import_series(filepath=str(first), frame_start=3)
+    obj = bpy.context.view_layer.objects.active
+    assert obj.data.is_sequence and (obj.data.frame_start, obj.data.frame_duration) == (3, 4)
+    assert (scene.frame_start, scene.frame_end) == (3, 6)
+    folder = tmp_path / "in" / "blob_vdb"
+    assert sorted(p.name for p in folder.glob("*.vdb")) == [f"blob_{k:04d}.vdb" for k in range(1, 5)]
+    read_vdb = addon.operators.vdb_files.read_vdb
+    for k in (0, 3, 1):
+        scene.frame_set(3 + k)
+        np.testing.assert_allclose(
+            _peak(read_vdb(addon.operators.volume_object.volume_file_at(obj))[0]), blob_centre(k)
+        )
+    names = set(bpy.data.objects.keys())
+    with pytest.raises(RuntimeError, match="no files"):
+        bpy.ops.volviz.import_series(filepath=str(tmp_path / "in" / "none_0001.npy"))
+    assert set(bpy.data.objects.keys()) == names
+
+
 def test_xdmf_time_series_is_one_step_per_time(addon, tmp_path):
     import meshio
 
@@ -176,6 +201,19 @@ def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
     assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
 
 
+def _playing(addon, scene, tmp_path, monkeypatch, steps, stride=1):
+    """A baked blob sequence from frame 1 with the prefetcher and the GPU cache cleared and
+    decoding ahead on although headless (no window draws): (obj, result, prefetch, cache)."""
+    series = addon.operators.volume_series
+    prefetch, cache = addon.addon.ui.step_prefetch, addon.addon.ui.preview_cache
+    result = series.bake_series(write_blob_series(tmp_path / "in", steps=steps), tmp_path / "baked", stride=stride)
+    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
+    prefetch.PREFETCHER.clear()
+    cache.clear()
+    return obj, result, prefetch, cache
+
+
 def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info, scene, tmp_path, monkeypatch):
     # The frame handler decodes the next steps (in the direction of playback) in a
     # background thread: stepping forwards or backwards through prefetched frames never
@@ -183,13 +221,7 @@ def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info
     # the analytic blob of its frame.
     import bpy
 
-    series = addon.operators.volume_series
-    prefetch = addon.addon.ui.step_prefetch
-    cache = addon.addon.ui.preview_cache
-    result = series.bake_series(write_blob_series(tmp_path / "in", steps=10), tmp_path / "baked")
-    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
-    prefetch.PREFETCHER.clear()
-    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)  # headless: no window draws
+    obj, _result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=10)
     stats = prefetch.STATS
 
     def show(frame):
@@ -219,14 +251,7 @@ def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, t
     # main-thread timer's upload_ahead puts it on the GPU beside the shown one, so the
     # frame change only swaps textures (no stall, no upload); each step shown is the
     # analytic blob of its frame, forwards and after turning round.
-    series = addon.operators.volume_series
-    prefetch = addon.addon.ui.step_prefetch
-    cache = addon.addon.ui.preview_cache
-    result = series.bake_series(write_blob_series(tmp_path / "in", steps=6), tmp_path / "baked")
-    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
-    prefetch.PREFETCHER.clear()
-    cache.clear()
-    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)  # headless: no window draws
+    obj, _result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=6)
     stats = prefetch.STATS
 
     def show(frame):
@@ -255,8 +280,7 @@ def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, t
 def test_playback_decodes_ahead_across_the_loop_of_the_scene_range(addon, gpu_info, scene, tmp_path, monkeypatch):
     # Blender's playback loops over the scene's frame range: at its end the frames
     # decoded ahead are its first ones (backwards, its last), never past the range.
-    series = addon.operators.volume_series
-    prefetch = addon.addon.ui.step_prefetch
+    obj, result, prefetch, _cache = _playing(addon, scene, tmp_path, monkeypatch, steps=6)
     assert [prefetch.frame_after(6, k, (1, 6)) for k in (1, 2, -6, 0)] == [1, 2, 6, 6]
     assert [prefetch.frame_after(1, -k, (1, 6)) for k in (1, 2)] == [6, 5]
     assert prefetch.frame_after(9, 1, (1, 6)) == 10  # outside the range: no loop
@@ -268,11 +292,7 @@ def test_playback_decodes_ahead_across_the_loop_of_the_scene_range(addon, gpu_in
         1,
         -1,
     ]
-    result = series.bake_series(write_blob_series(tmp_path / "in", steps=6), tmp_path / "baked")
-    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
     scene.frame_start, scene.frame_end = 1, 6
-    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
-    prefetch.PREFETCHER.clear()
     scene.frame_set(5)
     scene.frame_set(6)  # forwards, at the end of the range
     names = [Path(p).name for p, _ in prefetch.upcoming_keys(obj, 6, 1, (1, 6))]
@@ -288,17 +308,10 @@ def test_decoded_steps_stay_in_memory_up_to_the_budget(addon, gpu_info, scene, t
     # Steps seen stay decoded while they fit MEMORY_BUDGET (at least MIN_KEEP of them):
     # after playing 1..10, a jump back to frame 1 is a stall only when the budget held
     # too little to keep it.
-    series = addon.operators.volume_series
-    prefetch = addon.addon.ui.step_prefetch
-    cache = addon.addon.ui.preview_cache
-    result = series.bake_series(write_blob_series(tmp_path / "in", steps=10), tmp_path / "baked")
-    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
-    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
+    obj, _result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=10)
     if budget is not None:
         monkeypatch.setattr(prefetch, "MEMORY_BUDGET", budget)
     assert prefetch.MIN_KEEP < 10
-    prefetch.PREFETCHER.clear()
-    cache.clear()
     for frame in range(1, 11):
         scene.frame_set(frame)
         prefetch.PREFETCHER.wait_all()
@@ -319,19 +332,13 @@ def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, sc
     from volviz.addon import camera
     from volviz.addon.slice_settings import SliceSettings
 
-    series = addon.operators.volume_series
-    prefetch, cache = addon.addon.ui.step_prefetch, addon.addon.ui.preview_cache
     raymarch, slices = addon.gpu_shaders.raymarch, addon.gpu_shaders.slices
-    result = series.bake_series(write_blob_series(tmp_path / "in", steps=3), tmp_path / "slow", stride=3)
-    obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
+    obj, result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=3, stride=3)
     assert obj["volviz_stride"] == 3 and obj.volviz.interpolate_steps
     from volviz.addon import transfer_function as tfm
 
     cool_warm = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (1.0, 1.0)), 4.0)
     addon.operators.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
-    monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
-    prefetch.PREFETCHER.clear()
-    cache.clear()
     first = addon.operators.vdb_files.read_vdb(result.files[0])[0]
     cam = camera.frame_points(first.world_corners(), 40, 40, fov_x=math.radians(40))
     cut = SliceSettings(planes=((2, 0.4),), opacity=1.0)

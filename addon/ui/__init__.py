@@ -13,6 +13,7 @@ from ...operators import (
     import_grid,
     import_mesh,
     import_particles,
+    import_series,
     reference_check,
     render_preview,
     transfer_function_ops,
@@ -25,6 +26,7 @@ CLASS_MODULES = (
     import_grid,
     import_mesh,
     import_particles,
+    import_series,
     transfer_function_ops,
     render_preview,
     reference_check,
@@ -46,6 +48,7 @@ def register():
     bpy.types.TOPBAR_MT_file_import.append(import_grid.menu_import)
     bpy.types.TOPBAR_MT_file_import.append(import_particles.menu_import)
     bpy.types.TOPBAR_MT_file_import.append(import_mesh.menu_import)
+    bpy.types.TOPBAR_MT_file_import.append(import_series.menu_import)
     viewport_draw.register_draw_handler()
     step_prefetch.register_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
@@ -58,6 +61,7 @@ def unregister():
         _cli_handle = None
     step_prefetch.unregister_handler()
     viewport_draw.unregister_draw_handler()
+    bpy.types.TOPBAR_MT_file_import.remove(import_series.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_mesh.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_particles.menu_import)
     bpy.types.TOPBAR_MT_file_import.remove(import_grid.menu_import)

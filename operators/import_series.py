@@ -1,0 +1,132 @@
+"""File > Import > Volume Series: bake a time series to an OpenVDB sequence and play it.
+
+The UI face of ``./volviz bake``: pick one file of the series (a numbered file, a .pvd,
+an XDMF or Exodus file holding its steps), the steps are converted once into
+``NAME_####.vdb`` (cached by content and settings in ``bake.json``, as the command
+does), with a progress bar and Esc; at the end one Volume object plays the sequence,
+step k at frame start + k * stride, and the scene's frame range covers it. An error
+or Esc makes nothing in the scene (the files baked so far stay: they are the cache a
+rerun resumes from).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+import numpy as np
+from bpy_extras.io_utils import ImportHelper
+
+from ..addon.errors import VolVizError
+from .stepped_operator import SteppedOperator
+from .volume_series import bake_steps, make_volume_sequence
+
+
+def _staged(steps):
+    """bake_steps' (done, total) as SteppedOperator's (stage, done, total)."""
+    while True:
+        try:
+            done, total = next(steps)
+        except StopIteration as finished:
+            return finished.value
+        yield "bake", done, total
+
+
+def default_out_folder(filepath) -> Path:
+    """Beside the series: ``<folder>/<name>_vdb``."""
+    path = Path(filepath)
+    stem = path.name.split(".")[0].rstrip("0123456789_-#*") or "series"
+    return path.parent / f"{stem}_vdb"
+
+
+class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator):
+    """Bake a time series (grids, particles or an FE mesh) to an OpenVDB sequence and play it (Esc cancels)"""
+
+    bl_idname = "volviz.import_series"
+    bl_label = "Import Volume Series (VolViz)"
+    cancel_message = "Series import cancelled; nothing made (the steps baked so far are kept as a cache)"
+    bl_options = {"REGISTER", "UNDO"}
+    filename_ext = ""
+    filter_glob: bpy.props.StringProperty(default="*", options={"HIDDEN"})
+    kind: bpy.props.EnumProperty(
+        name="Kind",
+        description="What the files hold",
+        items=[
+            ("AUTO", "From Extension", "Grids, particles or meshes by the file extension"),
+            ("grid", "Grids", "3D grids (VDB, NRRD, NIfTI, TIFF, NumPy, ...)"),
+            ("particles", "Particles", "SPH particles, resampled to a grid"),
+            ("mesh", "FE Mesh", "Finite-element meshes, scan-converted to a grid"),
+        ],
+    )
+    fields: bpy.props.StringProperty(name="Fields", description="Comma-separated fields (empty: the default)")
+    resolution: bpy.props.IntProperty(
+        name="Resolution",
+        description="Particles and meshes: voxels along the longest side",
+        min=1,
+        max=2048,
+        default=128,
+    )
+    use_bounds: bpy.props.BoolProperty(
+        name="One Box", description="Particles and meshes: the same box at every step (needed for Stride > 1)"
+    )
+    bounds_min: bpy.props.FloatVectorProperty(name="Min", description="Lower corner", size=3, subtype="TRANSLATION")
+    bounds_max: bpy.props.FloatVectorProperty(
+        name="Max", description="Upper corner", size=3, default=(1, 1, 1), subtype="TRANSLATION"
+    )
+    backend: bpy.props.EnumProperty(
+        name="Backend",
+        description="Where particles and meshes are resampled",
+        items=[("gpu", "GPU", "Compute shader passes"), ("cpu", "CPU", "The NumPy reference (slow)")],
+    )
+    stride: bpy.props.IntProperty(
+        name="Frames per Step",
+        description="Slow motion: frames per time step, those between interpolated linearly",
+        min=1,
+        max=1000,
+        default=1,
+    )
+    frame_start: bpy.props.IntProperty(name="Start Frame", description="The frame showing the first step", default=1)
+    out_folder: bpy.props.StringProperty(
+        name="Bake Folder",
+        description="Where the .vdb sequence goes (empty: <name>_vdb beside the series)",
+        subtype="DIR_PATH",
+    )
+    set_frame_range: bpy.props.BoolProperty(
+        name="Set Frame Range", description="Make the scene's frame range the sequence's", default=True
+    )
+
+    def _start(self):
+        if not self.filepath:
+            raise VolVizError("no file chosen", element="series")
+        self._out = Path(bpy.path.abspath(self.out_folder)) if self.out_folder else default_out_folder(self.filepath)
+        options = {
+            "fields": [f.strip() for f in self.fields.split(",") if f.strip()] or None,
+            "resolution": self.resolution,
+            "voxel_size": None,
+            "bounds": (np.array(self.bounds_min), np.array(self.bounds_max)) if self.use_bounds else None,
+            "backend": self.backend,
+        }
+        kind = None if self.kind == "AUTO" else self.kind
+        self._steps = _staged(bake_steps(self.filepath, self._out, kind=kind, options=options, stride=self.stride))
+
+    def _finish(self, context, result):
+        obj = make_volume_sequence(context.collection, result, frame_start=self.frame_start)
+        if self.set_frame_range:
+            context.scene.frame_start = self.frame_start
+            context.scene.frame_end = self.frame_start + len(result.files) - 1
+        for other in context.selected_objects:
+            other.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        self.report(
+            {"INFO"},
+            f"{len(result.files)} frames in {self._out}: {len(result.converted)} steps converted, "
+            f"{len(result.cached)} up to date",
+        )
+
+
+classes = (VOLVIZ_OT_import_series,)
+
+
+def menu_import(self, context):
+    self.layout.operator(VOLVIZ_OT_import_series.bl_idname, text="Volume Series (VolViz)")
