@@ -51,23 +51,34 @@ def tet_volumes(corners: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", np.cross(a, b), c) / 6.0
 
 
-def corner_jacobians(corners: np.ndarray, edges) -> np.ndarray:
-    """(C, n corners) determinant of the three edge vectors at each corner (orientation-signed)."""
-    out = np.empty((len(corners), len(edges)))
-    # Three reused edge buffers and one for the cross product: fresh (C, 3) temporaries per
-    # corner cost more in page faults than the arithmetic for 200k cells.
-    by_axis = np.ascontiguousarray(corners.transpose(2, 1, 0))  # (3, k, C): contiguous rows
-    e1, e2, e3 = (np.empty((3, len(corners))) for _ in range(3))
+def corners_by_axis(points: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """(3, k, C) coordinates of (C, k) cells' corners, gathered straight into rows that
+    are contiguous over the cells (what the vectorised checks below read)."""
+    return np.ascontiguousarray(points.T)[:, nodes.T]
+
+
+def corner_jacobians(by_axis: np.ndarray, edges) -> np.ndarray:
+    """(C, n corners) determinant of the three edge vectors at each corner (orientation-signed),
+    of (3, k, C) corners (``corners_by_axis``)."""
+    count = by_axis.shape[2]
+    out = np.empty((len(edges), count))
+    # Every temporary is a reused buffer: fresh (C,) arrays per operation cost more in page
+    # faults than the arithmetic for 200k cells (4x the time).
+    e1, e2, e3 = (np.empty((3, count)) for _ in range(3))
+    t1, t2 = np.empty(count), np.empty(count)
     for i, (a, b, c) in enumerate(edges):
         np.subtract(by_axis[:, a], by_axis[:, i], out=e1)
         np.subtract(by_axis[:, b], by_axis[:, i], out=e2)
         np.subtract(by_axis[:, c], by_axis[:, i], out=e3)
-        out[:, i] = (
-            (e1[1] * e2[2] - e1[2] * e2[1]) * e3[0]
-            + (e1[2] * e2[0] - e1[0] * e2[2]) * e3[1]
-            + (e1[0] * e2[1] - e1[1] * e2[0]) * e3[2]
-        )
-    return out
+        row = out[i]
+        row[:] = 0.0
+        for x, y, z in ((1, 2, 0), (2, 0, 1), (0, 1, 2)):  # (e1 x e2)_z e3_z, term by term
+            np.multiply(e1[x], e2[y], out=t1)
+            np.multiply(e1[y], e2[x], out=t2)
+            np.subtract(t1, t2, out=t1)
+            np.multiply(t1, e3[z], out=t1)
+            np.add(row, t1, out=row)
+    return out.T
 
 
 @dataclass
@@ -109,15 +120,16 @@ class Primitives:
         return notes
 
 
-def _box_volume(corners):
-    return np.prod(corners.max(axis=1) - corners.min(axis=1), axis=1)
+def _box_volume(by_axis):
+    """(C,) volume of each cell's bounding box, of (3, k, C) corners."""
+    return np.prod(by_axis.max(axis=1) - by_axis.min(axis=1), axis=0)
 
 
 def _add_tets(prims: Primitives, points, tets, cells):
     """Tetrahedra with positive volume (inverted ones renumbered, flat ones dropped)."""
     corners = points[tets]
     vol = tet_volumes(corners)
-    scale = np.maximum(_box_volume(corners), np.finfo(float).tiny)
+    scale = np.maximum(_box_volume(corners.transpose(2, 1, 0)), np.finfo(float).tiny)
     flat = np.abs(vol) <= DEGENERATE_VOLUME * scale
     prims.degenerate += cells[flat].tolist()
     flip = (vol < 0) & ~flat
@@ -146,9 +158,9 @@ def primitives_of(mesh) -> Primitives:
             if kind == "hexahedron"
             else (WEDGE_CORNER_EDGES, WEDGE_MIRROR, WEDGE_TETS)
         )
-        corners = points[nodes]
-        jac = corner_jacobians(corners, edges)
-        scale = np.maximum(_box_volume(corners), np.finfo(float).tiny)[:, None]
+        by_axis = corners_by_axis(points, nodes)
+        jac = corner_jacobians(by_axis, edges)
+        scale = np.maximum(_box_volume(by_axis), np.finfo(float).tiny)[:, None]
         tiny = np.abs(jac) <= DEGENERATE_VOLUME * scale
         positive = np.all((jac > 0) & ~tiny, axis=1)
         negative = np.all((jac < 0) & ~tiny, axis=1)

@@ -2,7 +2,7 @@
 jittered hexahedral mesh, field and voxel centres, in one run.
 
     .venv/bin/python benchmarks/fe_benchmark.py [--cells-per-side 58] [--resolution 128]
-        [--repeats 3] [--out out/bench-fe]
+        [--repeats 3] [--no-cpu-reference] [--out out/bench-fe]
 
 Input: 58^3 = 195,112 hexahedra over the unit cube, interior nodes jittered by
 up to 0.25 cell (fixed seed), point data f = sin(3x) cos(2y) + z^2. Columns: wall
@@ -39,6 +39,7 @@ def main(argv=None) -> int:
     parser.add_argument("--cells-per-side", type=int, default=58)
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-cpu-reference", action="store_true", help="skip the (90 s) CPU reference row")
     parser.add_argument("--out", type=Path, default=Path("out/bench-fe"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -79,8 +80,9 @@ def main(argv=None) -> int:
 
     wall, cpu_s, (grids, active, _) = timed(gpu, args.repeats)
     row("VolViz GPU (compute, owner + value passes)", wall, cpu_s, grids["f"], active)
-    wall, cpu_s, (cgrids, cactive, _) = timed(cpu, 0)
-    row("VolViz CPU reference", wall, cpu_s, cgrids["f"], cactive)
+    if not args.no_cpu_reference:
+        wall, cpu_s, (cgrids, cactive, _) = timed(cpu, 0)
+        row("VolViz CPU reference", wall, cpu_s, cgrids["f"], cactive)
     prefix = str(args.out / "vtk_probe")
     subprocess.run(
         [sys.executable, str(HERE / "vtk_fe_peer.py"), str(mesh_path), prefix, *map(str, grid.origin),

@@ -19,6 +19,11 @@ GROUP = 64
 CHUNK = TEX_WIDTH * 1024
 FIELDS_PER_PASS = 4
 NEWTON_TOLERANCE = 1e-5  # residual / cell diagonal, float32
+# The owner pass skips bounding-box voxels outside the slabs of the cell's corner projections
+# along its face normals (the cell lies in its corners' convex hull), widened by this fraction
+# of the normal's length times the cell size: far above float32 rounding (1e-7) and the
+# inside test's slack, so nothing the inverse map would accept is skipped.
+HULL_MARGIN = 1e-4
 KIND_DEFINES = {"tetra": "CELL_TETRA", "hexahedron": "CELL_HEXAHEDRON", "wedge": "CELL_WEDGE"}
 NODES = {"tetra": 4, "hexahedron": 8, "wedge": 6}
 
@@ -50,6 +55,7 @@ def scan_shader(kind: str, owner_pass: bool, fields: int):
     info.define("INSIDE_EPS", repr(INSIDE_EPS))
     info.define("NEWTON_ITERATIONS", str(NEWTON_ITERATIONS))
     info.define("NEWTON_TOLERANCE", repr(NEWTON_TOLERANCE))
+    info.define("HULL_MARGIN", repr(HULL_MARGIN))
     info.local_group_size(GROUP, 1, 1)
     info.compute_source(_source("scan_convert_comp.glsl"))
     shader = gpu.shader.create_from_info(info)
@@ -74,11 +80,6 @@ def _per_corner(values: np.ndarray, count: int, nodes_per_cell: int) -> np.ndarr
     rows = np.zeros((count, 8, 4), dtype=np.float32)
     rows[:, :nodes_per_cell, : values.shape[-1]] = values
     return rows.reshape(-1, 4)
-
-
-def _read3d(texture, shape, dtype) -> np.ndarray:
-    flat = np.asarray(texture.read(), dtype=dtype).reshape(-1)
-    return flat.reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0)
 
 
 def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
@@ -146,15 +147,15 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
             shader.uniform_int("cell_count", n)
             shader.uniform_int("grid_shape", grid_shape)
             gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-n // TEX_WIDTH), 1)
-        outs += [_read3d(tex, grid_shape, np.float32).astype(np.float64) for tex in images]
-    owned = _read3d(owner, grid_shape, np.uint32) != 0
-    # The sub-voxel cells and assembly as the CPU reference (flat arrays, x fastest).
-    flat_outs = [o.transpose(2, 1, 0).reshape(-1).copy() for o in outs]
-    filled, sub_voxel = fill_sub_voxel_cells(plan, hits, owned.transpose(2, 1, 0).reshape(-1), flat_outs)
-    active = owned | filled.reshape(grid_shape[2], grid_shape[1], grid_shape[0]).transpose(2, 1, 0)
-    grids = {
-        name: out.reshape(grid_shape[2], grid_shape[1], grid_shape[0]).transpose(2, 1, 0).astype(np.float32)
-        for (name, _, _), out in zip(plan.fields, flat_outs, strict=True)
-    }
+        # Flat, x fastest, as the images hold them (the CPU reference's order too).
+        outs += [np.asarray(tex.read(), dtype=np.float32).reshape(-1).astype(np.float64) for tex in images]
+    owned = np.asarray(owner.read(), dtype=np.uint32).reshape(-1) != 0
+    filled, sub_voxel = fill_sub_voxel_cells(plan, hits, owned, outs)
+
+    def ijk(flat, dtype):  # one strided copy to the [i, j, k] array
+        return np.ascontiguousarray(flat.reshape(grid_shape[::-1]).transpose(2, 1, 0), dtype=dtype)
+
+    active = ijk(owned | filled, bool)
+    grids = {name: ijk(out, np.float32) for (name, _, _), out in zip(plan.fields, outs, strict=True)}
     report = ScanReport(plan.cell_count, int(active.sum()), sub_voxel, plan.primitives.notes())
     return grids, active, report

@@ -71,6 +71,23 @@ mat3 jacobian(vec3 r, vec3 x[8])
 }
 #endif
 
+#if defined(OWNER_PASS) && !defined(CELL_TETRA)
+/* Every point of a hexahedron or wedge is a convex combination of its corners (the shape
+ * functions are non-negative inside the reference cell, whatever the corner positions), so
+ * a point outside the slab of the corners' projections along any direction is outside the
+ * cell: the owner pass tests the slabs along the face normals (diagonal cross products; a
+ * triangle repeats its last corner) before the inverse map, widened by HULL_MARGIN. */
+#  if defined(CELL_HEXAHEDRON)
+#    define FACES 6
+const ivec4 FACE_CORNERS[6] = ivec4[6](ivec4(0, 1, 2, 3), ivec4(4, 5, 6, 7), ivec4(0, 1, 5, 4),
+                                       ivec4(1, 2, 6, 5), ivec4(2, 3, 7, 6), ivec4(3, 0, 4, 7));
+#  else
+#    define FACES 5
+const ivec4 FACE_CORNERS[5] = ivec4[5](ivec4(0, 1, 2, 2), ivec4(3, 4, 5, 5), ivec4(0, 1, 4, 3),
+                                       ivec4(1, 2, 5, 4), ivec4(2, 0, 3, 5));
+#  endif
+#endif
+
 /* Reference coordinates of p; false when p is outside (or the inverse map failed). */
 bool locate(vec3 p, vec3 x[8], float size, inout vec3 r)
 {
@@ -138,6 +155,29 @@ void main()
   for (int i = 0; i < NODES; i++) {
     x[i] -= base;
   }
+#if defined(OWNER_PASS) && !defined(CELL_TETRA)
+  vec3 hull_n[FACES];
+  vec2 hull_range[FACES];
+  for (int f = 0; f < FACES; f++) {
+    ivec4 c = FACE_CORNERS[f];
+    vec3 n = cross(x[c.z] - x[c.x], x[c.w] - x[c.y]);
+    float d_lo = 1e30, d_hi = -1e30;
+    for (int i = 0; i < NODES; i++) {
+      float d = dot(n, x[i]);
+      d_lo = min(d_lo, d);
+      d_hi = max(d_hi, d);
+    }
+    float margin = HULL_MARGIN * length(n) * size;
+    hull_n[f] = n;
+    hull_range[f] = vec2(d_lo - margin, d_hi + margin);
+  }
+#endif
+#if !defined(OWNER_PASS)
+  vec4 corner_values[8]; /* fetched once per cell, not per voxel */
+  for (int c = 0; c < NODES; c++) {
+    corner_values[c] = texelFetch(value_tex, ivec2((cell % TEX_WIDTH) * 8 + c, cell / TEX_WIDTH), 0);
+  }
+#endif
   ivec3 vlo = max(ivec3(ceil(lo - 1e-6)), ivec3(0));
   ivec3 vhi = min(ivec3(floor(hi + 1e-6)), grid_shape - 1);
   int hits = 0;
@@ -153,6 +193,16 @@ void main()
           continue;
         }
 #endif
+#if defined(OWNER_PASS) && !defined(CELL_TETRA)
+        bool outside_hull = false;
+        for (int f = 0; f < FACES; f++) {
+          float d = dot(hull_n[f], vec3(v) - base);
+          outside_hull = outside_hull || d < hull_range[f].x || d > hull_range[f].y;
+        }
+        if (outside_hull) {
+          continue;
+        }
+#endif
         if (!locate(vec3(v) - base, x, size, r)) {
           continue;
         }
@@ -164,7 +214,7 @@ void main()
         shape(r, n);
         vec4 value = vec4(0.0);
         for (int c = 0; c < NODES; c++) {
-          value += n[c] * texelFetch(value_tex, ivec2((cell % TEX_WIDTH) * 8 + c, cell / TEX_WIDTH), 0);
+          value += n[c] * corner_values[c];
         }
         imageStore(out0, v, vec4(value.x));
 #  if NQ > 1
