@@ -68,3 +68,30 @@ def test_gpu_locates_small_cells_far_from_the_grid_origin(addon, gpu_info):
     (cg, ca, cr), (gg, ga, gr), grid = _both(addon, mesh, ["f"], resolution=256)
     assert ca.sum() > 10000
     assert np.array_equal(ca, ga)
+
+
+@pytest.mark.parametrize("kind", ["hexahedron", "tetra"])
+def test_gpu_voxels_on_shared_faces_go_to_the_lowest_cell_for_every_field(addon, gpu_info, kind):
+    # An unjittered mesh whose faces pass exactly through voxel centres: those voxels are
+    # claimed by two or more cells, and the lowest cell's value (cell data differs per cell)
+    # must win on the GPU as in the CPU reference; six fields take two value groups.
+    core = addon.addon
+    points, hexes = jittered_hexes(n=4, jitter=0.0, seed=1)
+    cells = (
+        {"hexahedron": hexes}
+        if kind == "hexahedron"
+        else {"tetra": np.concatenate([hexes[:, list(t)] for t in HEX_TO_TETS])}
+    )
+    count = sum(len(c) for c in cells.values())
+    rng = np.random.default_rng(3)
+    mesh = fe_mesh(core, points, cells, {"f": linear(points), "v": rng.normal(size=(len(points), 3))},
+                   {"id": np.arange(count, dtype=float)})  # fmt: skip
+    fields = ["f", "v", "v_x", "v_y", "v_z", "id"]
+    (cg, ca, _), (gg, ga, _), grid = _both(addon, mesh, fields, resolution=9, lo=(-1 / 16,) * 3, hi=(1 + 1 / 16,) * 3)
+    centres = voxel_centres(grid)
+    on_faces = np.any(np.isclose(np.mod(centres, 0.25), 0.0) & (centres > 0) & (centres < 1), axis=-1)
+    assert on_faces[ca].sum() > 100  # many ties to break
+    assert np.array_equal(ca, ga)
+    np.testing.assert_array_equal(gg["id"], cg["id"])  # the lowest cell, exactly
+    for name in fields:
+        assert np.abs(gg[name] - cg[name]).max() <= FE_GPU_VS_CPU_REL * max(np.abs(cg[name]).max(), 1.0), name
