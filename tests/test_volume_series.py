@@ -170,6 +170,12 @@ def test_xdmf_time_series_is_one_step_per_time(addon, tmp_path):
                 writer.write_data(t, point_data={"T": points[:, 0] + 10 * t})
     finally:
         os.chdir(cwd)
+    _assert_one_step_per_time(addon, path, tmp_path)
+
+
+def _assert_one_step_per_time(addon, path, tmp_path):
+    """A file holding T = x + 10 t at t = 0, 0.25, 0.5: one series step and one baked
+    VDB per time, the same voxels at every step."""
     series = find_series(path)
     assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
     result = addon.operators.volume_series.bake_series(
@@ -190,15 +196,7 @@ def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
     path = tmp_path / "flow.e"
     times = [0.0, 0.25, 0.5]
     write_exodus(path, points, [("HEX8", hexes)], times, {"T": np.stack([points[:, 0] + 10 * t for t in times])})
-    series = find_series(path)
-    assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
-    result = addon.operators.volume_series.bake_series(
-        path, tmp_path / "baked", options={"fields": ["T"], "resolution": 12, "backend": "cpu"}
-    )
-    read_vdb = addon.operators.vdb_files.read_vdb
-    maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
-    assert result.times == times
-    assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
+    _assert_one_step_per_time(addon, path, tmp_path)
 
 
 def _playing(addon, scene, tmp_path, monkeypatch, steps, stride=1):
