@@ -50,10 +50,11 @@ def _centroid_x(image: np.ndarray) -> float:
     return float((weight * np.arange(image.shape[1])).sum() / max(weight.sum(), 1e-30))
 
 
-def play_sequence(addon, vdbs, cam, tf, memory_budget: int, passes: int = 3) -> dict:
+def play_sequence(addon, vdbs, cam, tf, memory_budget: int, interactive: bool = False, passes: int = 3) -> dict:
     """Play the files as a Volume sequence through the add-on's frame handler, prefetcher,
     upload-ahead and draw items (see the module docstring), keeping up to
-    ``memory_budget`` bytes of decoded steps."""
+    ``memory_budget`` bytes of decoded steps; ``interactive``: drawn at the object's
+    'While Moving' step, as the viewport draws while the animation plays."""
     import bpy
 
     ui = addon.addon.ui
@@ -72,7 +73,7 @@ def play_sequence(addon, vdbs, cam, tf, memory_budget: int, passes: int = 3) -> 
 
     def draw_frame(frame):
         scene.frame_set(frame)  # the frame handler: decode ahead
-        return raymarch.render_items(ui.viewport_draw.draw_items([obj], interactive=False), cam)
+        return raymarch.render_items(ui.viewport_draw.draw_items([obj], interactive=interactive), cam)
 
     # Each step's own image (everything waited for), to tell which step a frame showed.
     reference = []
@@ -195,9 +196,11 @@ def main(argv=None) -> int:
             decode.append(t1 - t), upload.append(t2 - t1), draw.append(time.perf_counter() - t2)
         decode, upload, draw = (np.median(x[args.steps :]) for x in (decode, upload, draw))
         budget = addon.addon.ui.step_prefetch.MEMORY_BUDGET
-        cases = {
-            "fits in memory": play_sequence(addon, vdbs, cam, tf, budget),
-            "every step decoded": play_sequence(addon, vdbs, cam, tf, 1),  # keeps MIN_KEEP < steps
+        cases = {  # the fine step (2 samples per voxel, VTK's sample distance), then the viewport's while playing
+            "fits in memory, 2 spv": play_sequence(addon, vdbs, cam, tf, budget),
+            "every step decoded, 2 spv": play_sequence(addon, vdbs, cam, tf, 1),  # keeps MIN_KEEP < steps
+            "fits in memory, 0.5 spv (while playing)": play_sequence(addon, vdbs, cam, tf, budget, interactive=True),
+            "every step decoded, 0.5 spv (while playing)": play_sequence(addon, vdbs, cam, tf, 1, interactive=True),
         }
         addon.addon.ui.step_prefetch.MEMORY_BUDGET = budget
         print(json.dumps({"size": n, **cases}), flush=True)

@@ -284,7 +284,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     )
     interactive_samples_per_voxel: bpy.props.FloatProperty(
         name="While Moving",
-        description="Samples per voxel while the view moves (refined when it stops)",
+        description="Samples per voxel while the view moves or a movie plays (refined when it stops)",
         min=0.05,
         max=64.0,
         default=0.5,

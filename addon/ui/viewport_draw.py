@@ -2,8 +2,9 @@
 
 The handler reads the view and projection at draw time (so each eye of a
 stereo view gets its own rays), stops rays at the scene's depth, and draws
-with a coarse step while the view moves, refining once it has been still
-for REFINE_AFTER seconds (the seed system's "dynamic refinement").
+with a coarse step while the view moves or the animation plays (a volume
+movie), refining once the view has been still for REFINE_AFTER seconds or
+playback stops (the seed system's "dynamic refinement").
 """
 
 from __future__ import annotations
@@ -41,16 +42,32 @@ def _view_is_moving(view: np.ndarray) -> bool:
     return now - _motion["changed"] < REFINE_AFTER
 
 
+def _tag_3d_views() -> None:
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+
+
 def _refine():
     """Timer: once the view is still, redraw the 3D views at the fine step."""
     if time.monotonic() - _motion["changed"] < REFINE_AFTER:
         return REFINE_AFTER  # still moving: check again
     _motion["timer"] = False
-    for window in bpy.context.window_manager.windows:
-        for area in window.screen.areas:
-            if area.type == "VIEW_3D":
-                area.tag_redraw()
+    _tag_3d_views()
     return None
+
+
+def _playing(context) -> bool:
+    screen = context.screen
+    return screen is not None and screen.is_animation_playing
+
+
+@bpy.app.handlers.persistent
+def _on_playback_stopped(scene, depsgraph=None) -> None:
+    """Playback ended: redraw at the fine step."""
+    if not bpy.app.background:
+        _tag_3d_views()
 
 
 def _scene_depth(region):
@@ -86,7 +103,7 @@ def draw_volumes() -> None:
     rv3d = context.region_data
     view = np.array(rv3d.view_matrix)
     projection = np.array(rv3d.window_matrix)
-    drawable = list(_drawable(objects, _view_is_moving(view)))
+    drawable = list(_drawable(objects, _view_is_moving(view) or _playing(context)))
     if not drawable:
         return
     depth = _scene_depth(context.region) if any(obj.volviz.use_scene_depth for obj in objects) else None
@@ -100,6 +117,8 @@ def draw_volumes() -> None:
 def register_draw_handler():
     global _handle
     _handle = bpy.types.SpaceView3D.draw_handler_add(draw_volumes, (), "WINDOW", "POST_VIEW")
+    if _on_playback_stopped not in bpy.app.handlers.animation_playback_post:
+        bpy.app.handlers.animation_playback_post.append(_on_playback_stopped)
 
 
 def unregister_draw_handler():
@@ -107,6 +126,8 @@ def unregister_draw_handler():
     if _handle is not None:
         bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")
         _handle = None
+    if _on_playback_stopped in bpy.app.handlers.animation_playback_post:
+        bpy.app.handlers.animation_playback_post.remove(_on_playback_stopped)
     if bpy.app.timers.is_registered(_refine):
         bpy.app.timers.unregister(_refine)
     _motion.update(view=None, timer=False)
