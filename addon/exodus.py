@@ -32,6 +32,7 @@ from .errors import VolVizError
 EXODUS_SUFFIXES = (".exo", ".e", ".ex2", ".exii", ".g", ".gen")
 # Volume element types by their name's start, and their corner-node counts.
 _VOLUME_KINDS = (("HEX", "hexahedron", 8), ("TET", "tetra", 4), ("WEDGE", "wedge", 6), ("PYRA", "pyramid", 5))
+_VOLUME_TYPES = {cell_type for _, cell_type, _ in _VOLUME_KINDS}
 
 
 def is_exodus(path) -> bool:
@@ -214,7 +215,7 @@ def read_exodus(path, *, time_step: int | None = None, notes=None):
                     key = f"vals_elem_var{k + 1}eb{b + 1}"
                     if key in nc:
                         parts.append(_step_values(nc, key, step, path, f"element variable {n!r}"))
-                    elif block.type in ("hexahedron", "tetra", "wedge", "pyramid"):
+                    elif block.type in _VOLUME_TYPES:
                         parts = None
                         break
                     else:

@@ -216,7 +216,7 @@ def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step:
     path = Path(path)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
-    if format_name in (None, "exodus") and (is_exodus(path) or format_name == "exodus"):
+    if format_name == "exodus" or (format_name is None and is_exodus(path)):
         return read_exodus(path, time_step=time_step, notes=notes)
     try:
         if time_step is not None:

@@ -125,6 +125,15 @@ class Volume:
         """Voxels whose input value was NaN/Inf and were masked to 0 (see readers.common.to_volume)."""
         return 0 if self.active is None else int(self.active.size - np.count_nonzero(self.active))
 
+    def same_grid(self, other: Volume) -> bool:
+        """Whether ``other`` has this volume's voxels (shape and index-to-world)."""
+        return self.shape == other.shape and np.allclose(self.index_to_world, other.index_to_world)
+
+    def blended(self, other: Volume, w: float) -> np.ndarray:
+        """(1 - w) this + w other on the same grid, in float64, stored as float32: a frame
+        between two time steps (the baked in-between files, and the preview's blend)."""
+        return ((1.0 - w) * self.data.astype(np.float64) + w * other.data).astype(np.float32)
+
     def unit_box_to_world(self) -> np.ndarray:
         """4x4 taking texture coordinates [0, 1]^3 to world (texel centres at (i + 1/2) / n)."""
         n = np.asarray(self.shape, dtype=np.float64)

@@ -165,9 +165,7 @@ class VolumeResources:
         """A view of this step and ``other`` (the same grid) blended with weight ``w`` of
         ``other``: their textures shared, nothing uploaded but the LUT. Its brick ranges
         bound both steps', so the blend's (between them) are inside."""
-        if other.volume.shape != self.volume.shape or not np.allclose(
-            other.volume.index_to_world, self.volume.index_to_world
-        ):
+        if not self.volume.same_grid(other.volume):
             raise ValueError("blending time steps needs the same grid")
         ranges = None
         if self.brick_ranges is not None and other.brick_ranges is not None:
@@ -180,9 +178,7 @@ class VolumeResources:
         """The voxel values drawn: this step's, or the blend of two."""
         if self.next_volume is None:
             return self.volume.data
-        return ((1.0 - self.blend) * self.volume.data.astype(np.float64) + self.blend * self.next_volume.data).astype(
-            np.float32
-        )
+        return self.volume.blended(self.next_volume, self.blend)
 
     def set_transfer_function(self, tf: TransferFunction) -> None:
         self.tf = tf

@@ -13,9 +13,16 @@ PREVIEW_MEMORY_BUDGET = 1 << 30
 MAX_3D_TEXTURE_SIZE = 2048
 
 
-def fit_to_gpu(volume: Volume, budget_bytes: int = PREVIEW_MEMORY_BUDGET) -> tuple[Volume, int]:
-    """(volume to upload, level): level 0 is full resolution, each level halves it."""
+def texture_limit() -> int:
+    """The largest 3D texture side this GPU takes (call on the thread that owns the GPU)."""
     import gpu
 
-    limit = min(gpu.capabilities.max_texture_size_get(), MAX_3D_TEXTURE_SIZE)
-    return fit(volume, limit, budget_bytes)
+    return min(gpu.capabilities.max_texture_size_get(), MAX_3D_TEXTURE_SIZE)
+
+
+def fit_to_gpu(
+    volume: Volume, budget_bytes: int = PREVIEW_MEMORY_BUDGET, limit: int | None = None
+) -> tuple[Volume, int]:
+    """(volume to upload, level): level 0 is full resolution, each level halves it.
+    ``limit``: the texture limit read beforehand (``texture_limit``), for worker threads."""
+    return fit(volume, texture_limit() if limit is None else limit, budget_bytes)

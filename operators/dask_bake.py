@@ -105,14 +105,11 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
 def bake_task(path: str, kind: str, options: dict, stem: str, part, target: str) -> dict:
     """One step, on a worker: convert, write atomically, return what the manifest records."""
     from ..gpu_shaders.gpu_context import init_gpu
-    from .vdb_files import write_vdb
-    from .volume_series import box_corners, convert_step
+    from .volume_series import convert_and_write
 
     if kind != "grid" and options.get("backend", "gpu") == "gpu":
         init_gpu()
-    volumes = convert_step(Path(path), kind, options, stem, part)
-    write_vdb(target, volumes)
-    return {"corners": box_corners(volumes)}
+    return {"corners": convert_and_write(path, kind, options, stem, part, target)}
 
 
 def run_tasks(client, tasks):

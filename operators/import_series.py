@@ -19,7 +19,7 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..addon.errors import VolVizError
 from .stepped_operator import SteppedOperator
-from .volume_series import bake_steps, make_volume_sequence
+from .volume_series import bake_steps, make_volume_sequence, series_stem
 
 
 def _staged(steps):
@@ -33,10 +33,8 @@ def _staged(steps):
 
 
 def default_out_folder(filepath) -> Path:
-    """Beside the series: ``<folder>/<name>_vdb``."""
-    path = Path(filepath)
-    stem = path.name.split(".")[0].rstrip("0123456789_-#*") or "series"
-    return path.parent / f"{stem}_vdb"
+    """Beside the series: ``<folder>/<name>_vdb``, named as its baked files are."""
+    return Path(filepath).parent / f"{series_stem(filepath)}_vdb"
 
 
 class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator):

@@ -224,6 +224,16 @@ def volume_file_at(obj, frame: int | None = None) -> Path | None:
     return None if number is None else _numbered_file(path, number)
 
 
+def is_previewed(obj) -> bool:
+    """A VolViz volume the GPU preview draws."""
+    return obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview
+
+
+def sequence_stride(obj) -> int:
+    """Frames per time step of a sequence baked with ``--stride`` (1 otherwise)."""
+    return max(int(obj.get("volviz_stride", 1)), 1)
+
+
 def steps_shown_at(obj, frame: int | None = None) -> tuple[list[Path], float]:
     """([file], 0) the preview draws at ``frame``; for a slow-motion sequence (baked with a
     stride K, ``volviz_stride``) that interpolates steps, between two baked steps
@@ -234,7 +244,7 @@ def steps_shown_at(obj, frame: int | None = None) -> tuple[list[Path], float]:
     path = volume_file_at(obj, frame)
     if path is None:
         return [], 0.0
-    stride = int(obj.get("volviz_stride", 1))
+    stride = sequence_stride(obj)
     if not obj.data.is_sequence or stride <= 1 or not obj.volviz.interpolate_steps:
         return [path], 0.0
     number = _sequence_number(obj, frame)

@@ -43,6 +43,11 @@ class BakeResult:
     stride: int = 1  # frames per step: the files between steps are interpolated
 
 
+def series_stem(path) -> str:
+    """The name a series' baked files share: its first file's, without the step number."""
+    return Path(path).name.split(".")[0].rstrip("0123456789_-.") or "volume"
+
+
 def kind_of(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix in PARTICLE_SUFFIXES:
@@ -121,7 +126,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     options = dict(options or {})
     settings = json.dumps({"kind": kind, **options}, sort_keys=True, default=str)
     settings_digest = hashlib.sha256(settings.encode()).hexdigest()
-    stem = name or series[0].path.name.split(".")[0].rstrip("0123456789_-.") or "volume"
+    stem = name or series_stem(series[0].path)
     manifest_path = out_dir / MANIFEST
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"steps": {}}
     result = BakeResult([], times=[s.time for s in series.steps])
@@ -162,9 +167,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
         yield done, len(series)
     if client is None:
         for step in todo:
-            volumes = convert_step(step.path, kind, options, stem, step.part)
-            write_vdb(targets[step.index], volumes)
-            record(step.index, box_corners(volumes))
+            record(step.index, convert_and_write(step.path, kind, options, stem, step.part, targets[step.index]))
             done += 1
             yield done, len(series)
     else:
@@ -192,10 +195,11 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
     from .vdb_files import read_vdb
 
     files, times, corners = [], [], []
+    second = read_vdb(targets[steps[0].index])
     for a, b in zip(steps, steps[1:], strict=False):
-        first, second = read_vdb(targets[a.index]), read_vdb(targets[b.index])
+        first, second = second, read_vdb(targets[b.index])  # each step read once
         for va, vb in zip(first, second, strict=True):
-            if va.data.shape != vb.data.shape or not np.allclose(va.index_to_world, vb.index_to_world):
+            if not va.same_grid(vb):
                 raise VolVizError(
                     "interpolating between steps needs the same grid at every step (give --bounds and a "
                     "--resolution or --voxel-size)",
@@ -208,12 +212,7 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
         for j in range(1, stride):
             w = j / stride
             volumes = [
-                Volume(
-                    ((1.0 - w) * va.data.astype(np.float64) + w * vb.data).astype(np.float32),
-                    va.index_to_world,
-                    va.field_name,
-                    va.units,
-                )
+                Volume(va.blended(vb, w), va.index_to_world, va.field_name, va.units)
                 for va, vb in zip(first, second, strict=True)
             ]
             target = targets[a.index].with_name(f"{stem}_{a.index * stride + 1 + j:04d}.vdb")
@@ -225,6 +224,14 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
     times.append(steps[-1].time)
     corners.append(result.corners[steps[-1].index])
     result.files, result.times, result.corners = files, times, corners
+
+
+def convert_and_write(path, kind: str, options: dict, stem: str, part, target) -> list:
+    """Convert one step and write its VDB atomically (temp + rename); the box corners the
+    manifest records. The serial bake and each Dask task run this."""
+    volumes = convert_step(Path(path), kind, options, stem, part)
+    write_vdb(target, volumes)
+    return box_corners(volumes)
 
 
 def box_corners(volumes) -> list:

@@ -56,6 +56,7 @@ def draw_volume_settings(layout, obj) -> None:
     if obj.data.is_sequence and "volviz_times" in obj:
         # A volume movie: which step the current frame shows, and its physical time.
         from ...addon.time_series import sequence_frame
+        from ...operators.volume_object import sequence_stride
 
         data, times = obj.data, list(obj["volviz_times"])
         frame = bpy.context.scene.frame_current
@@ -64,7 +65,7 @@ def draw_volume_settings(layout, obj) -> None:
             col.label(text=f"Step {number} of {len(times)}, t = {times[number - 1]:.6g}", icon="TIME")
         else:
             col.label(text=f"No step at this frame ({len(times)} steps)", icon="TIME")
-        if int(obj.get("volviz_stride", 1)) > 1:  # slow motion: blend the steps on the GPU
+        if sequence_stride(obj) > 1:  # slow motion: blend the steps on the GPU
             col.prop(obj.volviz, "interpolate_steps")
         from .step_prefetch import STATS
 

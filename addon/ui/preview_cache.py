@@ -22,7 +22,7 @@ import bpy
 from ...gpu_shaders.raymarch import VolumeResources
 from ...gpu_shaders.volume_fit import fit_to_gpu
 from ...operators.vdb_files import read_vdb
-from ...operators.volume_object import steps_shown_at, transfer_function_of
+from ...operators.volume_object import is_previewed, steps_shown_at, transfer_function_of
 from ..errors import VolVizError
 from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
 
@@ -55,9 +55,14 @@ def _step(obj, key, tf) -> tuple[VolumeResources, int]:
         return entry[0], entry[1]
     step = PREFETCHER.take(key)
     steps[key] = [_upload(step, tf), step.level, True]
-    while len(steps) > STEPS_ON_GPU:
-        steps.popitem(last=False)
+    _trim(steps, {key})
     return steps[key][0], step.level
+
+
+def _trim(steps: OrderedDict, keep: set) -> None:
+    """Drop the least recently used steps beyond STEPS_ON_GPU, never those in ``keep``."""
+    for old in [k for k in steps if k not in keep][: max(len(steps) - STEPS_ON_GPU, 0)]:
+        del steps[old]
 
 
 def resources_for(obj) -> VolumeResources | None:
@@ -129,12 +134,8 @@ def upload_ahead(obj) -> bool | None:
     except VolVizError:
         return False
     steps[key] = [_upload(step, tf), step.level, False]
-    shown = set(_cache[obj.session_uid][0][0])
-    while len(steps) > STEPS_ON_GPU:  # drop the oldest not shown now
-        old = next((k for k in steps if k[0] not in shown and k != key), None)
-        if old is None:
-            break
-        del steps[old]
+    files_shown, _w, field = _cache[obj.session_uid][0]
+    _trim(steps, {key, *((f, field) for f in files_shown)})
     return True
 
 
@@ -142,7 +143,7 @@ def _upload_ahead_timer():
     """Main-thread timer while a movie plays: uploads each previewed sequence's next step."""
     pending = False
     for obj in bpy.context.scene.objects:
-        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview:
+        if is_previewed(obj):
             pending |= upload_ahead(obj) is None
     return UPLOAD_AHEAD_POLL_S if pending else None
 

@@ -63,7 +63,7 @@ class DecodedStep:
 
 
 class Prefetcher:
-    """Decoded steps by (file, field): futures of (volume, level)."""
+    """Decoded steps by (file, field): futures of DecodedStep."""
 
     def __init__(self):
         self._pool = None
@@ -72,25 +72,22 @@ class Prefetcher:
         self._limit = None
 
     def _decode(self, key):
-        from ...gpu_shaders.volume_fit import PREVIEW_MEMORY_BUDGET
+        from ...gpu_shaders.volume_fit import fit_to_gpu
         from ...operators.vdb_files import read_vdb
         from ..empty_space import brick_value_ranges
-        from ..multiresolution import fit
 
         t = time.perf_counter()
         path, field = key
-        volume, level = fit(read_vdb(path, field or None)[0], self._limit, PREVIEW_MEMORY_BUDGET)
+        volume, level = fit_to_gpu(read_vdb(path, field or None)[0], limit=self._limit)
         step = DecodedStep(volume, level, brick_value_ranges(volume.data))
         STATS.decode_s = time.perf_counter() - t
         return step
 
     def _texture_limit(self) -> int:
         if self._limit is None:
-            import gpu
+            from ...gpu_shaders.volume_fit import texture_limit
 
-            from ...gpu_shaders.volume_fit import MAX_3D_TEXTURE_SIZE
-
-            self._limit = min(gpu.capabilities.max_texture_size_get(), MAX_3D_TEXTURE_SIZE)
+            self._limit = texture_limit()
         return self._limit
 
     def request(self, keys) -> None:
@@ -206,13 +203,12 @@ def upcoming_keys(obj, frame: int, direction: int, frame_range: tuple[int, int])
     """(file, field) of the next AHEAD steps an object's sequence shows after ``frame``, in
     playback order, looping over the scene's frame range: the files of the frames to come
     (a slow-motion frame that blends two steps shows both), not those shown now."""
-    from ...operators.volume_object import steps_shown_at
+    from ...operators.volume_object import sequence_stride, steps_shown_at
 
     field = obj.volviz.field_name
     shown_now = {str(p) for p in steps_shown_at(obj, frame)[0]}
     keys = []
-    stride = max(int(obj.get("volviz_stride", 1)), 1)
-    for k in range(1, AHEAD * stride + 1):
+    for k in range(1, AHEAD * sequence_stride(obj) + 1):
         for path in steps_shown_at(obj, frame_after(frame, direction * k, frame_range))[0]:
             key = (str(path), field)
             if key[0] not in shown_now and key not in keys and path.is_file():
@@ -229,11 +225,9 @@ def on_frame_change(scene, depsgraph=None) -> None:
     frame = scene.frame_current
     direction = direction_of(_last_frame["frame"], frame, (scene.frame_start, scene.frame_end))
     _last_frame.update(frame=frame, direction=direction)
-    sequences = [
-        obj
-        for obj in scene.objects
-        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview and obj.data.is_sequence
-    ]
+    from ...operators.volume_object import is_previewed
+
+    sequences = [obj for obj in scene.objects if is_previewed(obj) and obj.data.is_sequence]
     for obj in sequences:
         PREFETCHER.request(upcoming_keys(obj, frame, direction, (scene.frame_start, scene.frame_end)))
     if sequences and not bpy.app.background:

@@ -15,7 +15,7 @@ import bpy
 import numpy as np
 
 from ...gpu_shaders import raymarch, slices
-from ...operators.volume_object import preview_settings_of, slice_settings_of
+from ...operators.volume_object import is_previewed, preview_settings_of, slice_settings_of
 from . import preview_cache
 
 REFINE_AFTER = 0.3  # seconds of a still view before the fine step is drawn
@@ -25,11 +25,7 @@ _motion = {"view": None, "changed": 0.0, "timer": False}
 
 
 def _preview_objects(context):
-    return [
-        obj
-        for obj in context.visible_objects
-        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview
-    ]
+    return [obj for obj in context.visible_objects if is_previewed(obj)]
 
 
 def _view_is_moving(view: np.ndarray) -> bool:
