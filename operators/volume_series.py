@@ -129,6 +129,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     stem = name or series_stem(series[0].path)
     manifest_path = out_dir / MANIFEST
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"steps": {}}
+    frames_stride = manifest.get("stride")  # of the in-between frames on disk, None if unknown
     result = BakeResult([], times=[s.time for s in series.steps])
     t0 = time.perf_counter()
     targets = {step.index: out_dir / f"{stem}_{step.index * stride + 1:04d}.vdb" for step in series.steps}
@@ -142,6 +143,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
             and entry.get("settings") == settings_digest
             and entry.get("part") == step.part
             and "corners" in entry
+            and entry.get("file") == targets[step.index].name  # another stride moves the steps
             and targets[step.index].is_file()
         )
         (result.cached if up_to_date else todo).append(step)
@@ -158,6 +160,7 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
             "file": targets[index].name,
             "corners": corners,
         }
+        manifest.pop("stride", None)  # the in-between frames are stale until this bake ends
         _write_json(manifest_path, manifest)
         result.converted.append(index)
 
@@ -182,22 +185,48 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     result.files = [targets[step.index] for step in series.steps]
     result.corners = [np.asarray(manifest["steps"][str(step.index)]["corners"]) for step in series.steps]
     if stride > 1:
-        _interpolate_frames(result, series.steps, targets, stride, stem)
+        # A pair's in-between frames are up to date when neither step changed and the last
+        # complete bake had this stride (and they are all there).
+        cached = set(result.cached) if frames_stride == stride else set()
+        _interpolate_frames(result, series.steps, targets, stride, stem, keep=lambda a, b: {a, b} <= cached)
         result.stride = stride
+    if manifest.get("stride") != stride:
+        manifest["stride"] = stride
+        _write_json(manifest_path, manifest)
     result.timings["bake"] = time.perf_counter() - t0
     return result
 
 
-def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, stem: str) -> None:
+def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, stem: str, keep) -> None:
     """Write the frames between each pair of steps, (1 - w) A + w B for w = j / stride, and
-    splice them into the result (files, times, corners) in frame order."""
+    splice them into the result (files, times, corners) in frame order. ``keep(a, b)``:
+    the pair of step indices' frames on disk are up to date (written only if one is missing)."""
     from ..addon.volume import Volume
     from .vdb_files import read_vdb
 
     files, times, corners = [], [], []
-    second = read_vdb(targets[steps[0].index])
+    read = {}  # step index -> its volumes: each step read once, and only for pairs to write
+
+    def volumes_of(step):
+        if step.index not in read:
+            read[step.index] = read_vdb(targets[step.index])
+        return read[step.index]
+
     for a, b in zip(steps, steps[1:], strict=False):
-        first, second = second, read_vdb(targets[b.index])  # each step read once
+        between = [targets[a.index].with_name(f"{stem}_{a.index * stride + 1 + j:04d}.vdb") for j in range(1, stride)]
+        files.append(targets[a.index])
+        times.append(a.time)
+        corners.append(result.corners[a.index])
+        for j, target in enumerate(between, start=1):
+            w = j / stride
+            files.append(target)
+            times.append((1.0 - w) * a.time + w * b.time)
+            corners.append(result.corners[a.index])
+        if keep(a.index, b.index) and all(t.is_file() for t in between):
+            continue
+        first, second = volumes_of(a), volumes_of(b)
+        for old in set(read) - {a.index, b.index}:
+            del read[old]
         for va, vb in zip(first, second, strict=True):
             if not va.same_grid(vb):
                 raise VolVizError(
@@ -206,20 +235,10 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
                     path=targets[b.index],
                     element=va.field_name,
                 )
-        files.append(targets[a.index])
-        times.append(a.time)
-        corners.append(result.corners[a.index])
-        for j in range(1, stride):
+        for j, target in enumerate(between, start=1):
             w = j / stride
-            volumes = [
-                Volume(va.blended(vb, w), va.index_to_world, va.field_name, va.units)
-                for va, vb in zip(first, second, strict=True)
-            ]
-            target = targets[a.index].with_name(f"{stem}_{a.index * stride + 1 + j:04d}.vdb")
-            write_vdb(target, volumes)
-            files.append(target)
-            times.append((1.0 - w) * a.time + w * b.time)
-            corners.append(result.corners[a.index])
+            write_vdb(target, [Volume(va.blended(vb, w), va.index_to_world, va.field_name, va.units)
+                               for va, vb in zip(first, second, strict=True)])  # fmt: skip
     files.append(targets[steps[-1].index])
     times.append(steps[-1].time)
     corners.append(result.corners[steps[-1].index])

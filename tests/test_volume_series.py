@@ -321,6 +321,24 @@ def test_decoded_steps_stay_in_memory_up_to_the_budget(addon, gpu_info, scene, t
     assert prefetch.STATS.stalls - before == stalls
 
 
+def test_a_rebake_rewrites_no_in_between_frame_and_a_new_stride_reconverts(addon, scene, tmp_path):
+    # The cache covers the interpolated frames too: the same bake again writes nothing.
+    # With another stride the step files move (step k at frame k * stride + 1); an old
+    # in-between file now at a step's name must not be taken for that step.
+    series = addon.operators.volume_series
+    read_vdb = addon.operators.vdb_files.read_vdb
+    first = write_blob_series(tmp_path / "in", steps=3)
+    out = tmp_path / "slow"
+    series.bake_series(first, out, stride=3)
+    stamps = {f.name: f.stat().st_mtime_ns for f in out.glob("*.vdb")}
+    again = series.bake_series(first, out, stride=3)
+    assert again.converted == [] and {f.name: f.stat().st_mtime_ns for f in out.glob("*.vdb")} == stamps
+    two = series.bake_series(first, out, stride=2)
+    assert two.converted == [1, 2]  # step 0 stays blob_0001.vdb; blob_0003.vdb was an in-between frame
+    for k in range(3):
+        np.testing.assert_allclose(_peak(read_vdb(two.files[2 * k])[0]), blob_centre(k))
+
+
 def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, scene, tmp_path, monkeypatch):
     # With a stride, the preview blends the two baked steps around an in-between frame on
     # the GPU; playing through decodes only the steps' own files, and each in-between image
