@@ -73,6 +73,12 @@ def plan_scan(mesh: FEMesh, grid: ResampleGrid, fields) -> ScanPlan:
     return ScanPlan(grid, prims, index_points, resolved, mesh.cell_count)
 
 
+def flat_index(ijk: np.ndarray, shape) -> np.ndarray:
+    """Flat index of (n, 3) voxel indices in the C-ordered [i, j, k] grid (k fastest: the
+    order the GPU images hold too, as they store the grid with its axes reversed)."""
+    return (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
+
+
 def _tet_barycentric(corners, points):
     """(n, m, 4) barycentric coordinates of (n, m, 3) points in (n, 4, 3) tetrahedra."""
     t = np.stack([corners[:, i] - corners[:, 0] for i in (1, 2, 3)], axis=-1)  # (n, 3, 3)
@@ -121,7 +127,7 @@ def inside_pairs(plan: ScanPlan):
                 if not len(rows):
                     continue
                 v = vox[rows, cols]
-                out_flat.append((v[:, 2] * shape[1] + v[:, 1]) * shape[0] + v[:, 0])
+                out_flat.append(flat_index(v, shape))
                 out_cell.append(cells[idx][rows])
                 padded_nodes = np.zeros((len(rows), 8), dtype=np.int64)
                 padded_w = np.zeros((len(rows), 8))
@@ -168,7 +174,7 @@ def fill_sub_voxel_cells(plan: ScanPlan, hits, owned, values_by_field) -> tuple[
     vox = np.rint(centroids[tiny]).astype(np.int64)
     inside = np.all((vox >= 0) & (vox < shape), axis=1)
     tiny, vox = tiny[inside], vox[inside]
-    flat = (vox[:, 2] * shape[1] + vox[:, 1]) * shape[0] + vox[:, 0]
+    flat = flat_index(vox, shape)
     free = ~owned[flat]
     tiny, flat = tiny[free], flat[free]
     weight = np.bincount(flat, volumes[tiny], minlength=filled.size)
@@ -220,9 +226,6 @@ def scan_convert_cpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
         outs.append(out)
     filled, sub_voxel = fill_sub_voxel_cells(plan, hits, owned, outs)
     active = owned | filled
-    grids = {
-        name: out.reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0).astype(np.float32)
-        for (name, _, _), out in zip(plan.fields, outs, strict=True)
-    }
+    grids = {name: out.reshape(shape).astype(np.float32) for (name, _, _), out in zip(plan.fields, outs, strict=True)}
     report = ScanReport(plan.cell_count, int(active.sum()), sub_voxel, plan.primitives.notes())
-    return grids, active.reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0), report
+    return grids, active.reshape(shape), report

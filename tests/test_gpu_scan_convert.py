@@ -95,3 +95,20 @@ def test_gpu_voxels_on_shared_faces_go_to_the_lowest_cell_for_every_field(addon,
     np.testing.assert_array_equal(gg["id"], cg["id"])  # the lowest cell, exactly
     for name in fields:
         assert np.abs(gg[name] - cg[name]).max() <= FE_GPU_VS_CPU_REL * max(np.abs(cg[name]).max(), 1.0), name
+
+
+def test_gpu_reads_node_numbers_past_16_bits(addon, gpu_info):
+    # The GPU gets each cell's node numbers as two 16-bit halves and the points a texel each,
+    # POINT_WIDTH to a row: 70,000 unused points before the mesh's own put every node number
+    # past 65,535 and the points on many rows; the result must be the CPU reference's.
+    core = addon.addon
+    points, hexes = jittered_hexes(n=4, jitter=0.3, seed=5)
+    unused = np.random.default_rng(4).uniform(-5.0, -4.0, size=(70_000, 3))
+    shifted = hexes + len(unused)
+    all_points = np.vstack([unused, points])
+    mesh = fe_mesh(core, all_points, {"hexahedron": shifted}, {"f": linear(all_points)},
+                   {"id": np.arange(len(hexes), dtype=float)})  # fmt: skip
+    (cg, ca, _), (gg, ga, _), _grid = _both(addon, mesh, ["f", "id"], resolution=12, lo=(0, 0, 0), hi=(1, 1, 1))
+    assert ca.sum() > 0.9 * ca.size and np.array_equal(ca, ga)
+    np.testing.assert_array_equal(gg["id"], cg["id"])
+    assert np.abs(gg["f"] - cg["f"]).max() <= FE_GPU_VS_CPU_REL * np.abs(cg["f"]).max()
