@@ -6,6 +6,12 @@ voxels up to one beyond it), so no sample it holds can fall outside it. A brick 
 empty when the TF's extinction is exactly 0 over its whole value range, as
 the LUT interpolates it: the ray-marcher then jumps over it and the image is
 bit-identical, since every skipped sample would have added exactly nothing.
+
+What the ray-marcher reads per brick is its skip distance (``skip_distances``):
+0 for a brick that may be visible, else the Chebyshev distance (in bricks) to
+the nearest one that may be: every brick nearer than that is empty too, so a
+ray in empty space leaves the whole cube of empty bricks around it in one
+jump instead of crossing them one at a time.
 """
 
 from __future__ import annotations
@@ -61,3 +67,16 @@ def occupancy(mins: np.ndarray, maxs: np.ndarray, tf: TransferFunction, lut_size
     hi = np.ceil(tf.normalise(maxs) * (lut_size - 1)).astype(np.int64)
     visible = positive[hi + 1] - positive[lo] > 0
     return visible.astype(np.float32)
+
+
+def skip_distances(visible: np.ndarray) -> np.ndarray:
+    """(bx, by, bz) float32 of a brick mask (non-zero: may be visible): 0 on visible bricks,
+    elsewhere the Chebyshev distance to the nearest visible brick (>= 1), so the bricks within
+    distance d - 1 of an empty brick are all empty. Without any visible brick, every brick
+    gets the grid's largest side (the cube around any brick then covers the grid)."""
+    from scipy import ndimage
+
+    empty = np.asarray(visible) == 0
+    if empty.all():
+        return np.full(empty.shape, float(max(empty.shape)), dtype=np.float32)
+    return ndimage.distance_transform_cdt(empty, metric="chessboard").astype(np.float32)

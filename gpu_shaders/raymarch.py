@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..addon.camera import Camera
-from ..addon.empty_space import BRICK, brick_value_ranges, occupancy
+from ..addon.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
 from ..addon.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..addon.preintegration import preintegration_table
 from ..addon.preview_settings import MAX_CLIP_PLANES, PreviewSettings
@@ -215,8 +215,9 @@ class VolumeResources:
         return self._classified_tex
 
     def occupancy_texture(self, settings: PreviewSettings):
-        """Bricks that may contribute: visible under the TF (composite) or reaching the
-        threshold (first-hit modes). Brick value ranges are computed once per volume."""
+        """Per brick, its skip distance (``skip_distances``) to the bricks that may contribute:
+        visible under the TF (composite) or reaching the threshold (first-hit modes). Brick
+        value ranges are computed once per volume."""
         if self.brick_ranges is None:
             self.brick_ranges = brick_value_ranges(self._values())
         key = ("iso", settings.iso_value) if settings.mode in ("iso", "dvt") else ("tf",)
@@ -225,7 +226,7 @@ class VolumeResources:
                 grid = (self.brick_ranges[1] >= settings.iso_value).astype(np.float32)
             else:
                 grid = occupancy(*self.brick_ranges, self.tf)
-            self._occupancy_tex, self._occupancy_key = _texture_3d(grid), key
+            self._occupancy_tex, self._occupancy_key = _texture_3d(skip_distances(grid)), key
         return self._occupancy_tex
 
 

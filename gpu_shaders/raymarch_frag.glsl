@@ -171,13 +171,17 @@ void main()
     vec3 p = origin + (t + 0.5 * seg) * dir;
 #ifdef EMPTY_SKIP
     /* Entering a new brick: look it up once. One the TF makes transparent (or
-     * that stays below the threshold) contributes exactly nothing: jump to the
-     * first sample past it (the samples stay where they were). bricks.xyz =
-     * n / BRICK: brick b spans texture [b, b + 1] / bricks.xyz. */
+     * that stays below the threshold) contributes exactly nothing, nor does any
+     * brick nearer to it than its skip distance d: jump to the first sample past
+     * the cube of bricks within d - 1 of it (the samples stay where they were).
+     * bricks.xyz = n / BRICK: brick b spans texture [b, b + 1] / bricks.xyz. */
     if (t + 0.5 * seg >= brick_exit) {
       ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
-      float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
-      if (texelFetch(occupancy_tex, brick.zyx, 0).r == 0.0) {
+      float skip = texelFetch(occupancy_tex, brick.zyx, 0).r;
+      vec3 reach = vec3(max(skip - 1.0, 0.0));
+      float t_out = box_exit(
+          origin, inv_dir, (vec3(brick) - reach) / params.bricks.xyz, (vec3(brick + 1) + reach) / params.bricks.xyz);
+      if (skip > 0.0) {
         i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
 #  ifdef PRE_INTEGRATION
         front_valid = false;

@@ -5,7 +5,7 @@ import pytest
 from scipy.ndimage import map_coordinates
 
 from volviz.addon import transfer_function as tfm
-from volviz.addon.empty_space import BRICK, brick_value_ranges, occupancy
+from volviz.addon.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -43,3 +43,21 @@ def test_brick_ranges_are_those_of_the_brick_and_its_one_voxel_apron(shape):
     for b in np.ndindex(*bricks):
         box = tuple(slice(max(k * BRICK - 1, 0), min((k + 1) * BRICK + 1, n)) for k, n in zip(b, shape, strict=True))
         assert mins[b] == data[box].min() and maxs[b] == data[box].max(), b
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 1), (5, 3, 7), (9, 9, 4)])
+def test_skip_distance_is_the_chebyshev_distance_to_the_nearest_visible_brick(shape):
+    # The ray-marcher jumps over the cube of bricks within d - 1 of an empty brick: d must
+    # never exceed the true distance (brute force over every pair of bricks).
+    rng = np.random.default_rng(sum(shape))
+    for fraction in (0.0, 0.05, 0.3, 1.0):
+        visible = (rng.random(shape) < fraction).astype(np.float32)
+        d = skip_distances(visible)
+        assert d.dtype == np.float32 and d.shape == shape
+        idx = np.stack(np.meshgrid(*[np.arange(n) for n in shape], indexing="ij"), axis=-1).reshape(-1, 3)
+        seen = idx[visible.ravel() > 0]
+        if not len(seen):
+            assert np.all(d == max(shape))  # nothing visible: every jump leaves the grid
+            continue
+        expected = np.abs(idx[:, None, :] - seen[None, :, :]).max(axis=-1).min(axis=1).reshape(shape)
+        np.testing.assert_array_equal(d, expected)
