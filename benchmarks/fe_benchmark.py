@@ -4,6 +4,9 @@ jittered hexahedral mesh, field and voxel centres, in one run.
     .venv/bin/python benchmarks/fe_benchmark.py [--cells-per-side 58] [--resolution 128]
         [--repeats 3] [--no-cpu-reference] [--out out/bench-fe]
 
+Rows: the compute pass VolViz uses, the render-target formulation it was measured
+against (benchmarks/fe_slices_variant.py), the CPU reference and VTK.
+
 Input: 58^3 = 195,112 hexahedra over the unit cube, interior nodes jittered by
 up to 0.25 cell (fixed seed), point data f = sin(3x) cos(2y) + z^2. Columns: wall
 seconds (minimum of the repeats after an untimed run; the CPU reference once),
@@ -25,6 +28,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE), str(HERE.parent / "tests")]
 
+from fe_slices_variant import scan_convert_slices  # noqa: E402
 from preview_benchmark import open_addon, timed  # noqa: E402
 
 from fe_meshes import fe_mesh, jittered_hexes, voxel_centres  # noqa: E402
@@ -80,6 +84,12 @@ def main(argv=None) -> int:
 
     wall, cpu_s, (grids, active, _) = timed(gpu, args.repeats)
     row("VolViz GPU (compute, owner + value passes)", wall, cpu_s, grids["f"], active)
+
+    def slices():  # the render-target formulation, for the comparison the issue asks for
+        return scan_convert_slices(addon, core.scan_convert.plan_scan(mesh, grid, ["f"]))
+
+    wall, cpu_s, (sgrids, sactive, _) = timed(slices, args.repeats)
+    row("VolViz GPU (slices as render targets, depth test; not used)", wall, cpu_s, sgrids["f"], sactive)
     if not args.no_cpu_reference:
         wall, cpu_s, (cgrids, cactive, _) = timed(cpu, 0)
         row("VolViz CPU reference", wall, cpu_s, cgrids["f"], cactive)

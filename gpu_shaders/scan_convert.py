@@ -66,7 +66,7 @@ def scan_shader(kind: str, owner_pass: bool, fields: int):
     info.define("NEWTON_TOLERANCE", repr(NEWTON_TOLERANCE))
     info.define("HULL_MARGIN", repr(HULL_MARGIN))
     info.local_group_size(GROUP, 1, 1)
-    info.compute_source(_source("scan_convert_comp.glsl"))
+    info.compute_source(_source("fe_cell_lib.glsl") + _source("scan_convert_comp.glsl"))
     shader = gpu.shader.create_from_info(info)
     _shaders[key] = shader
     return shader
