@@ -249,7 +249,9 @@ def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, t
     # main-thread timer's upload_ahead puts it on the GPU beside the shown one, so the
     # frame change only swaps textures (no stall, no upload); each step shown is the
     # analytic blob of its frame, forwards and after turning round.
+    # With a texture budget of nothing, only the steps shown and the one ahead stay.
     obj, _result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=6)
+    monkeypatch.setattr(cache, "STEP_TEXTURE_BUDGET", 0)
     stats = prefetch.STATS
 
     def show(frame):
@@ -273,6 +275,33 @@ def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, t
     show(3)  # a jump back: not the step uploaded ahead (dropped), the prefetched one
     assert stats.uploaded_ahead == ahead
     assert swapped_in_ahead(2)  # now backwards: the step before is the one ahead
+
+
+@pytest.mark.parametrize("budget, uploads", [(None, 0), (0, 6)])
+def test_a_movie_within_the_texture_budget_replays_without_uploads(
+    addon, gpu_info, scene, tmp_path, monkeypatch, budget, uploads
+):
+    # Steps shown stay on the GPU while they fit STEP_TEXTURE_BUDGET: after one pass over
+    # a 6-step movie, a second pass uploads nothing (each frame only swaps textures) and
+    # shows every step right; with no budget each step is uploaded again.
+    obj, _result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=6)
+    if budget is not None:
+        monkeypatch.setattr(cache, "STEP_TEXTURE_BUDGET", budget)
+    uploaded = []
+    real_upload = cache._upload
+    monkeypatch.setattr(cache, "_upload", lambda step, tf: uploaded.append(step) or real_upload(step, tf))
+    for frame in range(1, 7):
+        scene.frame_set(frame)
+        prefetch.PREFETCHER.wait_all()
+        cache.resources_for(obj)
+    assert len(uploaded) == 6
+    uploaded.clear()
+    for frame in range(1, 7):
+        scene.frame_set(frame)
+        prefetch.PREFETCHER.wait_all()
+        resources = cache.resources_for(obj)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+    assert len(uploaded) == uploads
 
 
 def test_playback_decodes_ahead_across_the_loop_of_the_scene_range(addon, gpu_info, scene, tmp_path, monkeypatch):
@@ -305,8 +334,9 @@ def test_playback_decodes_ahead_across_the_loop_of_the_scene_range(addon, gpu_in
 def test_decoded_steps_stay_in_memory_up_to_the_budget(addon, gpu_info, scene, tmp_path, monkeypatch, budget, stalls):
     # Steps seen stay decoded while they fit MEMORY_BUDGET (at least MIN_KEEP of them):
     # after playing 1..10, a jump back to frame 1 is a stall only when the budget held
-    # too little to keep it.
+    # too little to keep it (the GPU keeping no more than it must, so it is not there).
     obj, _result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=10)
+    monkeypatch.setattr(cache, "STEP_TEXTURE_BUDGET", 0)
     if budget is not None:
         monkeypatch.setattr(prefetch, "MEMORY_BUDGET", budget)
     assert prefetch.MIN_KEEP < 10

@@ -9,7 +9,9 @@ Volume movies keep their steps on the GPU by file: the one or two the frame show
 (two when a slow-motion frame blends the steps around it) and the next one in the
 direction of playback, uploaded ahead as soon as the background thread has decoded it,
 by a main-thread timer between frames (``upload_ahead``), so a frame change only
-swaps textures.
+swaps textures. Steps already shown stay on the GPU, least recently used dropped
+first, while they fit ``STEP_TEXTURE_BUDGET`` (at least ``MIN_STEPS_ON_GPU`` of them):
+a movie that fits is uploaded once and then plays by swaps alone.
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ _cache: dict = {}
 # object session_uid -> OrderedDict (file, field) -> [VolumeResources, level, shown yet]:
 # a sequence's steps on the GPU, least recently used first
 _steps: dict = {}
-STEPS_ON_GPU = 3  # the two a blended frame shows and the next one
+MIN_STEPS_ON_GPU = 3  # the two a blended frame shows and the next one
+STEP_TEXTURE_BUDGET = 1 << 30  # bytes of step textures a sequence keeps on the GPU (at least the minimum)
 UPLOAD_AHEAD_POLL_S = 0.01  # how often the timer looks for a newly decoded step
 
 
@@ -60,8 +63,13 @@ def _step(obj, key, tf) -> tuple[VolumeResources, int]:
 
 
 def _trim(steps: OrderedDict, keep: set) -> None:
-    """Drop the least recently used steps beyond STEPS_ON_GPU, never those in ``keep``."""
-    for old in [k for k in steps if k not in keep][: max(len(steps) - STEPS_ON_GPU, 0)]:
+    """Drop the least recently used steps while they hold more than STEP_TEXTURE_BUDGET
+    bytes and more than MIN_STEPS_ON_GPU are kept, never those in ``keep``."""
+    total = sum(entry[0].volume.data.size * 4 for entry in steps.values())  # float32 textures
+    for old in [k for k in steps if k not in keep]:
+        if total <= STEP_TEXTURE_BUDGET or len(steps) <= MIN_STEPS_ON_GPU:
+            break
+        total -= steps[old][0].volume.data.size * 4
         del steps[old]
 
 
