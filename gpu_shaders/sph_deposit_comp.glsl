@@ -134,27 +134,56 @@ void main()
     }
     return;
   }
+  float radius2 = 4.0 * h * h;
+  float fs = float(s);
   if (explicit_norm) {
-    /* Normalise over the whole (unclipped) footprint: every particle deposits its mass. */
+    /* Normalise over the whole (unclipped) footprint: every particle deposits its mass.
+     * The sum runs over the sub-point lattice (spacing 1 / s, sub-point a of voxel v at
+     * v + (a + 1/2) / s - 1/2) row by row inside the support sphere only: the sub-points
+     * outside it have W = 0, so this is the sum over the footprint's voxels. */
     float total = 0.0;
-    for (int k = lo.z; k <= hi.z; k++) {
-      for (int j = lo.y; j <= hi.y; j++) {
-        for (int i = lo.x; i <= hi.x; i++) {
-          total += voxel_weight(vec3(i, j, k), c, inv_h, s);
+    ivec3 f_lo = ivec3(ceil((c - 2.0 * h / spacing + 0.5) * fs - 0.5));
+    ivec3 f_hi = ivec3(floor((c + 2.0 * h / spacing + 0.5) * fs - 0.5));
+    for (int k = f_lo.z; k <= f_hi.z; k++) {
+      float dz = ((float(k) + 0.5) / fs - 0.5 - c.z) * spacing.z;
+      for (int j = f_lo.y; j <= f_hi.y; j++) {
+        float dy = ((float(j) + 0.5) / fs - 0.5 - c.y) * spacing.y;
+        float rest = radius2 - dz * dz - dy * dy;
+        if (rest <= 0.0) {
+          continue;
+        }
+        float half_width = sqrt(rest) / spacing.x;
+        int i0 = int(ceil((c.x - half_width + 0.5) * fs - 0.5));
+        int i1 = int(floor((c.x + half_width + 0.5) * fs - 0.5));
+        for (int i = i0; i <= i1; i++) {
+          float dx = ((float(i) + 0.5) / fs - 0.5 - c.x) * spacing.x;
+          total += sph_kernel(length(vec3(dx, dy, dz)) * inv_h);
         }
       }
     }
+    total /= fs * fs * fs;
     if (total * voxel_volume <= POINT_MASS_FRACTION * h3) {
       deposit_point_mass(centre_voxel, q);
       return;
     }
     factor = 1.0 / (total * voxel_volume);
   }
+  /* Only the voxels with a sub-point in the support, row by row: a voxel's sub-points lie
+   * within sub_reach of its centre along each axis. */
+  float sub_reach = 0.5 - 0.5 / fs;
   lo = max(lo, ivec3(0));
   hi = min(hi, grid_shape - 1);
   for (int k = lo.z; k <= hi.z; k++) {
+    float dz = max(abs(float(k) - c.z) - sub_reach, 0.0) * spacing.z;
     for (int j = lo.y; j <= hi.y; j++) {
-      for (int i = lo.x; i <= hi.x; i++) {
+      float dy = max(abs(float(j) - c.y) - sub_reach, 0.0) * spacing.y;
+      float rest = radius2 - dz * dz - dy * dy;
+      if (rest < 0.0) {
+        continue;
+      }
+      float half_width = sqrt(rest) / spacing.x + sub_reach;
+      int i0 = max(int(ceil(c.x - half_width)), lo.x), i1 = min(int(floor(c.x + half_width)), hi.x);
+      for (int i = i0; i <= i1; i++) {
         float w = voxel_weight(vec3(i, j, k), c, inv_h, s);
         if (w > 0.0) {
           deposit(ivec3(i, j, k), w * factor, q);
