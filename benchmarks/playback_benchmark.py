@@ -50,16 +50,28 @@ def _centroid_x(image: np.ndarray) -> float:
     return float((weight * np.arange(image.shape[1])).sum() / max(weight.sum(), 1e-30))
 
 
-def play_sequence(addon, vdbs, cam, tf, memory_budget: int, interactive: bool = False, passes: int = 3) -> dict:
+def play_sequence(addon, vdbs, cam, tf, long_movie: bool, interactive: bool = False, passes: int = 3) -> dict:
     """Play the files as a Volume sequence through the add-on's frame handler, prefetcher,
-    upload-ahead and draw items (see the module docstring), keeping up to
-    ``memory_budget`` bytes of decoded steps; ``interactive``: drawn at the object's
-    'While Moving' step, as the viewport draws while the animation plays."""
+    upload-ahead and draw items (see the module docstring). ``long_movie``: as a movie
+    longer than the memory budgets, only the fewest steps kept decoded (MIN_KEEP) and on
+    the GPU (MIN_STEPS_ON_GPU), so every step is decoded and uploaded again each time
+    round; else the add-on's own budgets, which hold these steps. ``interactive``: drawn at
+    the object's 'While Moving' step, as the viewport draws while the animation plays."""
+    ui = addon.addon.ui
+    prefetch, cache = ui.step_prefetch, ui.preview_cache
+    budgets = prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET
+    if long_movie:
+        prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET = 1, 0
+    try:
+        return _play(addon, prefetch, cache, vdbs, cam, tf, interactive, passes)
+    finally:
+        prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET = budgets
+
+
+def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int) -> dict:
     import bpy
 
     ui = addon.addon.ui
-    prefetch, cache = ui.step_prefetch, ui.preview_cache
-    prefetch.MEMORY_BUDGET = memory_budget
     raymarch = addon.gpu_shaders.raymarch
     scene = addon.operators.scene_setup.reset_to_empty_scene()
     result = addon.operators.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
@@ -195,14 +207,14 @@ def main(argv=None) -> int:
             raymarch.render_offscreen(resources, cam, settings)
             decode.append(t1 - t), upload.append(t2 - t1), draw.append(time.perf_counter() - t2)
         decode, upload, draw = (np.median(x[args.steps :]) for x in (decode, upload, draw))
-        budget = addon.addon.ui.step_prefetch.MEMORY_BUDGET
         cases = {  # the fine step (2 samples per voxel, VTK's sample distance), then the viewport's while playing
-            "fits in memory, 2 spv": play_sequence(addon, vdbs, cam, tf, budget),
-            "every step decoded, 2 spv": play_sequence(addon, vdbs, cam, tf, 1),  # keeps MIN_KEEP < steps
-            "fits in memory, 0.5 spv (while playing)": play_sequence(addon, vdbs, cam, tf, budget, interactive=True),
-            "every step decoded, 0.5 spv (while playing)": play_sequence(addon, vdbs, cam, tf, 1, interactive=True),
+            "fits in memory, 2 spv": play_sequence(addon, vdbs, cam, tf, False),
+            "long movie: every step decoded and uploaded, 2 spv": play_sequence(addon, vdbs, cam, tf, True),
+            "fits in memory, 0.5 spv (while playing)": play_sequence(addon, vdbs, cam, tf, False, interactive=True),
+            "long movie: every step decoded and uploaded, 0.5 spv (while playing)": play_sequence(
+                addon, vdbs, cam, tf, True, interactive=True
+            ),
         }
-        addon.addon.ui.step_prefetch.MEMORY_BUDGET = budget
         print(json.dumps({"size": n, **cases}), flush=True)
         spec = {
             "files": vtis,

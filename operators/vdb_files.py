@@ -87,7 +87,14 @@ def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
     if not path.is_file():
         raise VolVizError("file not found", path=path)
     try:
-        grids, _metadata = vdb.readAll(str(path))
+        grids = None
+        if grid_name is not None:  # only that grid's data is read (a file may hold many fields)
+            try:
+                grids = [vdb.read(str(path), grid_name)]
+            except KeyError:
+                grids = []
+        if grids is None:
+            grids, _metadata = vdb.readAll(str(path))
     except Exception as err:  # openvdb raises its own IoError/ValueError types
         raise VolVizError(f"not a readable OpenVDB file ({err})", path=path) from None
     volumes = []
