@@ -372,7 +372,7 @@ def finish(plan: DepositPlan, combined: np.ndarray) -> dict:
             # the guard is off, min_weight = 0): 0, never 0/0 or a ratio of denormals.
             keep = weight >= max(plan.settings.min_weight, SMALLEST_WEIGHT)
             values = np.divide(values, weight, out=np.zeros_like(values), where=keep)
-        grids[name] = values.astype(np.float32)
+        grids[name] = values.astype(np.float32, copy=False)
     return grids
 
 
@@ -407,7 +407,8 @@ def report_for(plan: DepositPlan, combined: np.ndarray, point_masses: int) -> Re
     count = sum(b.count for b in plan.levels) + plan.outside
     mass = float("nan")
     if DENSITY_FIELD in plan.quantity_names:
-        mass = float(combined[plan.quantity_names.index(DENSITY_FIELD)].sum() * plan.grid.voxel_volume)
+        density = combined[plan.quantity_names.index(DENSITY_FIELD)]
+        mass = float(density.sum(dtype=np.float64) * plan.grid.voxel_volume)
     report = ResampleReport(
         plan.total_mass, mass, count, plan.outside, point_masses, {b.level: b.count for b in plan.levels}
     )

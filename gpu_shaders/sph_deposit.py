@@ -10,7 +10,11 @@ scatter was the fastest and needs no CPU preparation beyond the plan.
 
 Everything runs in voxel units (lengths in the level's smallest voxel side,
 quantities scaled to at most 1) so any world units fit float32; the grids
-come back in float64 world units. Particles are uploaded in chunks of at most
+come back in float32 world units. The GPU sees every grid with its axes
+reversed (the shaders' x is the grid's k: centres, spacing and shapes go up
+as zyx, and the kernel is radial), so the images hold the C-ordered
+``[i, j, k]`` array and read back with no transposing copy (it was 0.6 s at
+256^3), the deposit rows running along the images' rows. Particles are uploaded in chunks of at most
 ``CHUNK`` per dispatch, quantities in groups of four.
 """
 
@@ -107,9 +111,8 @@ def prolong_shader():
 
 
 def _read_floats(texture, shape) -> np.ndarray:
-    """(nx, ny, nz) float32 of a 3D R32F texture (x fastest on the GPU)."""
-    flat = np.asarray(texture.read(), dtype=np.float32).reshape(-1)
-    return flat.reshape(shape[2], shape[1], shape[0]).transpose(2, 1, 0)
+    """(nx, ny, nz) float32 of a 3D R32F texture holding the grid axes reversed."""
+    return np.asarray(texture.read(), dtype=np.float32).reshape(shape)
 
 
 class GPUDeposit:
@@ -137,7 +140,7 @@ class GPUDeposit:
             shape = tuple(int(n) for n in batch.grid.shape)
             images = []
             for _ in self.plan.quantity_names:
-                tex = gpu.types.GPUTexture(shape, format="R32UI")
+                tex = gpu.types.GPUTexture(shape[::-1], format="R32UI")
                 tex.clear(format="UINT", value=(0,))
                 images.append(tex)
             self.images[batch.level] = images
@@ -155,7 +158,7 @@ class GPUDeposit:
         images = self._images_of(batch)
         scale = self.scales[batch.level]
         particle_rows = np.empty((batch.count, 4), dtype=np.float32)
-        particle_rows[:, :3] = batch.centre
+        particle_rows[:, :3] = batch.centre[:, ::-1]
         particle_rows[:, 3] = batch.h / unit
         sample_rows = np.zeros((batch.count, 4), dtype=np.float32)
         sample_rows[:, 0] = batch.subsamples
@@ -175,23 +178,23 @@ class GPUDeposit:
             for slot, q in enumerate(group):
                 shader.image(f"grid{slot}", images[q])
             shader.uniform_int("particle_count", batch.count)
-            shader.uniform_int("grid_shape", shape)
-            shader.uniform_float("spacing", tuple(float(v) for v in rel))
+            shader.uniform_int("grid_shape", shape[::-1])
+            shader.uniform_float("spacing", tuple(float(v) for v in rel[::-1]))
             shader.uniform_float("voxel_volume", float(np.prod(rel)))
             gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-batch.count // TEX_WIDTH), 1)
         self.point_masses += int(np.count_nonzero(batch.h <= 0))
 
     def resolve(self) -> np.ndarray:
-        """(Q, *fine shape) float64 world-unit grids: every level added onto the fine one."""
+        """(Q, *fine shape) float32 world-unit grids: every level added onto the fine one."""
         import gpu
 
         fine = self.plan.grid
         shape = tuple(int(n) for n in fine.shape)
         shader = prolong_shader()
-        groups = [-(-n // PROLONG_GROUP) for n in shape]
-        out = np.zeros((len(self.plan.quantity_names), *shape))
+        groups = [-(-n // PROLONG_GROUP) for n in shape[::-1]]
+        out = np.empty((len(self.plan.quantity_names), *shape), dtype=np.float32)
         for q in range(len(self.plan.quantity_names)):
-            dst = gpu.types.GPUTexture(shape, format="R32F")
+            dst = gpu.types.GPUTexture(shape[::-1], format="R32F")
             dst.clear(format="FLOAT", value=(0.0,))
             for level, images in self.images.items():
                 g = fine.level(level)
@@ -199,8 +202,8 @@ class GPUDeposit:
                 shader.bind()
                 shader.image("src", images[q])
                 shader.image("dst", dst)
-                shader.uniform_int("fine_shape", shape)
-                shader.uniform_int("coarse_shape", tuple(int(n) for n in g.shape))
+                shader.uniform_int("fine_shape", shape[::-1])
+                shader.uniform_int("coarse_shape", tuple(int(n) for n in g.shape[::-1]))
                 shader.uniform_int("ratio", 2**level)
                 shader.uniform_float("scale", float(self.scales[level][q] / unit**3))
                 gpu.compute.dispatch(shader, *groups)
