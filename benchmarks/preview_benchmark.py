@@ -97,6 +97,7 @@ def main() -> None:
         ("composite", "2 spv + jitter", PreviewSettings(jitter=True)),
         ("composite", "0.5 spv (while moving)", PreviewSettings(samples_per_voxel=0.5)),
         ("mip", "2 spv", PreviewSettings(mode="mip")),
+        ("mip", "0.5 spv (while moving)", PreviewSettings(mode="mip", samples_per_voxel=0.5)),
         ("minip", "2 spv", PreviewSettings(mode="minip")),
         ("average", "2 spv", PreviewSettings(mode="average")),
         ("iso", "2 spv, shaded, skipping", PreviewSettings(mode="iso", iso_value=iso)),
@@ -220,6 +221,28 @@ def main() -> None:
             f"| {r['renderer']} | {r['mode']} | {r['setting']} | {r['fps']:.2f} | {r['cpu_seconds']:.2f} | "
             f"{r['rmse']:.1e} | {r['max_error']:.1e} | {ratio:.2f} |"
         )
+    # The goal, per mode: VolViz's fastest setting whose error (RMSE and max) is no
+    # larger than that of VTK's fastest mapper, against that mapper's rate.
+    lines += ["", "At no larger error than VTK's fastest mapper (RMSE and max against the same reference):", ""]
+    for m in ("composite", "mip", "iso"):
+        vtk = [r for r in rows if r["renderer"].startswith("VTK") and r["mode"] == m and np.isfinite(r["fps"])]
+        if not vtk:
+            continue
+        best = max(vtk, key=lambda r: r["fps"])
+        ours = [
+            r
+            for r in rows
+            if r["renderer"].startswith("VolViz")
+            and r["mode"] == ("iso_flat" if m == "iso" else m)
+            and r["rmse"] <= best["rmse"]
+            and r["max_error"] <= best["max_error"]
+        ]
+        if ours:
+            fastest = max(ours, key=lambda r: r["fps"])
+            lines.append(
+                f"- {m}: VolViz {fastest['setting']} {fastest['fps']:.2f} fps against {best['renderer']} "
+                f"{best['fps']:.2f} fps = {fastest['fps'] / best['fps']:.2f}x"
+            )
     # What accuracy costs: composite error against the fine render as the step shrinks.
     lines += [
         "",
