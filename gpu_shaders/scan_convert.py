@@ -30,7 +30,6 @@ NEWTON_TOLERANCE = 1e-5  # residual / cell diagonal, float32
 # inside test's slack, so nothing the inverse map would accept is skipped.
 HULL_MARGIN = 1e-4
 KIND_DEFINES = {"tetra": "CELL_TETRA", "hexahedron": "CELL_HEXAHEDRON", "wedge": "CELL_WEDGE"}
-NODES = {"tetra": 4, "hexahedron": 8, "wedge": 6}
 
 _shaders: dict = {}
 

@@ -13,8 +13,9 @@ quantities scaled to at most 1) so any world units fit float32; the grids
 come back in float32 world units. The GPU sees every grid with its axes
 reversed (the shaders' x is the grid's k: centres, spacing and shapes go up
 as zyx, and the kernel is radial), so the images hold the C-ordered
-``[i, j, k]`` array and read back with no transposing copy (it was 0.6 s at
-256^3), the deposit rows running along the images' rows. Particles are uploaded in chunks of at most
+``[i, j, k]`` array and read back with no transposing float64 copy (0.2-0.4 s
+of a 256^3 run), the deposit rows running along the images' rows. Particles
+are uploaded in chunks of at most
 ``CHUNK`` per dispatch, quantities in groups of four.
 """
 
