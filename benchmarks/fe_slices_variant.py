@@ -16,19 +16,22 @@ benchmark needs.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 TEX_WIDTH = 1024
+HERE = Path(__file__).resolve().parent
+_shader_cache: list = []  # compiled once per process, as the compute pass's shaders are
 
 
-def _shader(addon, fields: int):
+def _shader(addon):
     import gpu
 
+    if _shader_cache:
+        return _shader_cache[0]
     sc = addon.gpu_shaders.scan_convert
     source = addon.gpu_shaders.raymarch._source
-    from pathlib import Path
-
-    here = Path(__file__).resolve().parent
     iface = gpu.types.GPUStageInterfaceInfo("volviz_fe_slices_iface")
     for name in ("a0", "a1", "a2", "a3", "a4", "a5", "a6", "a7", "n0", "n1", "n2", "n3", "n4", "n5"):
         iface.flat("VEC3", name)
@@ -60,9 +63,10 @@ def _shader(addon, fields: int):
     info.define("NEWTON_TOLERANCE", repr(sc.NEWTON_TOLERANCE))
     info.define("HULL_MARGIN", repr(sc.HULL_MARGIN))
     lib = source("fe_cell_lib.glsl")
-    info.vertex_source(lib + (here / "fe_slices_vert.glsl").read_text())
-    info.fragment_source(lib + (here / "fe_slices_frag.glsl").read_text())
-    return gpu.shader.create_from_info(info)
+    info.vertex_source(lib + (HERE / "fe_slices_vert.glsl").read_text())
+    info.fragment_source(lib + (HERE / "fe_slices_frag.glsl").read_text())
+    _shader_cache.append(gpu.shader.create_from_info(info))
+    return _shader_cache[0]
 
 
 def scan_convert_slices(addon, plan):
@@ -111,7 +115,7 @@ def scan_convert_slices(addon, plan):
     pair_tex = sc._texture(pair_rows, TEX_WIDTH)
     hit_tex = gpu.types.GPUTexture((TEX_WIDTH, max(1, -(-n // TEX_WIDTH))), format="R32UI")
     hit_tex.clear(format="UINT", value=(0,))
-    shader = _shader(addon, len(plan.fields))
+    shader = _shader(addon)
     quad = batch_for_shader(shader, "TRI_STRIP", {"quad": [(0, 0), (1, 0), (0, 1), (1, 1)]})
     color = gpu.types.GPUTexture((nx, ny), format="RGBA32F")
     depth = gpu.types.GPUTexture((nx, ny), format="DEPTH_COMPONENT32F")
