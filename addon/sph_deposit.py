@@ -3,10 +3,23 @@ GPU pass and the CPU reference share, and the CPU reference itself.
 
 What a particle p deposits into voxel v (``W`` the kernel, world units):
 
-* ``w_pv``: W at the voxel centre, or, for particles smaller than a voxel,
-  the mean of W over ``s^3`` sub-points of the voxel (``s`` up to
-  ``DepositSettings.subsamples``): a midpoint-rule estimate of the kernel's
-  integral over the cell, as in Petkova et al. 2018's exact mapping.
+* particles smaller than a voxel (h below ``DepositSettings.box_h`` of the
+  smallest voxel side) deposit the kernel integrated over each voxel, as in
+  Petkova et al. 2018's exact mapping, in a separable form: the fraction of
+  the particle's mass in voxel v is ``F_x(v) F_y(v) F_z(v)``, each factor the
+  exact integral of the kernel's 1D marginal over the voxel's extent along
+  that axis (differences of ``Kernel.cdf`` at the voxel's faces). The slab masses along every axis are
+  exact, the factors along an axis sum to 1, so the particle deposits exactly
+  its mass with no normalisation pass; the product differs from the radial
+  kernel's true cell integrals only by the kernel not being a Gaussian (the
+  one radial separable kernel): 0.3-1 % of the particle's mass (L1) at
+  h = 0.4 voxel, 1-4 % at 0.7-1 voxel for the five kernels, against a
+  24^3-point midpoint rule of each cell (tests/test_core_sph_resample.py),
+  where 2^3 sub-points are off by 6-45 %.
+* ``w_pv``, otherwise: W at the voxel centre, or the mean of W over ``s^3``
+  sub-points of the voxel (``s`` up to ``DepositSettings.subsamples``, for
+  particles below a voxel when ``box_h`` is 0): a midpoint-rule estimate of
+  the kernel's integral over the cell.
 * normalised per particle: ``W~_pv = w_pv / (dV * sum_v' w_pv')``, the sum
   over the particle's whole (unclipped) footprint, so every particle
   deposits exactly its mass (minus what falls outside the grid). Where h is
@@ -52,6 +65,11 @@ POINT_MASS_FRACTION = 1e-3
 
 
 SMALLEST_WEIGHT = float(np.finfo(np.float32).tiny)
+# The largest box_h: a box particle's footprint then spans at most 4 MAX_BOX_H + 2 voxels
+# along an axis (the GPU pass keeps one row of factors in a fixed array).
+MAX_BOX_H = 4.0
+SORT_BRICK = 8  # voxels per side of the bricks a level's particles are sorted by
+BOX = 0  # LevelBatch.subsamples of a particle deposited as the separable cell integral
 
 
 @dataclass(frozen=True)
@@ -65,6 +83,7 @@ class DepositSettings:
     """
 
     kernel: str = "cubic"
+    box_h: float = 1.0
     level_h: float = 2.0
     max_level: int = 6
     subsamples: int = 2
@@ -75,6 +94,8 @@ class DepositSettings:
         kernel(self.kernel)
         if not (self.level_h > 0):
             raise VolVizError(f"level_h must be > 0, got {self.level_h}", element="level_h")
+        if not (0 <= self.box_h <= MAX_BOX_H):
+            raise VolVizError(f"box_h must be 0..{MAX_BOX_H}, got {self.box_h}", element="box_h")
         if int(self.subsamples) < 1 or int(self.subsamples) > 8:
             raise VolVizError(f"subsamples must be 1..8, got {self.subsamples}", element="subsamples")
         if int(self.max_level) < 0:
@@ -85,12 +106,12 @@ class DepositSettings:
 
 @dataclass(frozen=True)
 class LevelBatch:
-    """The particles deposited on one level, sorted by footprint (so GPU lanes stay coherent).
+    """The particles deposited on one level, sorted by deposit kind and place (so GPU lanes stay coherent).
 
     centre : (n, 3) float64 position in the level's voxel indices
     h : (n,) float64 smoothing length, world units
-    subsamples : (n,) int sub-points per axis
-    explicit : (n,) bool the normalisation is the explicit sum (else analytic)
+    subsamples : (n,) int sub-points per axis, or BOX (0): the separable cell integral
+    explicit : (n,) bool the normalisation is the explicit sum (else analytic; BOX needs none)
     quantities : (n, Q) float64 what each particle carries (m, or (m/rho) A)
     """
 
@@ -220,6 +241,9 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
             sub = np.ceil(1.0 / np.maximum(hmin, 1e-300))
         sub = np.clip(sub, 1, settings.subsamples).astype(np.int64)
         explicit = hmin < k.lattice_h
+        box = (hp > 0) & (hp < settings.box_h * level_spacing.min())
+        sub[box] = BOX
+        explicit &= ~box
         r = 2**lv
         # np.take gathers rows 3x faster than fancy indexing (1M particles: 33 vs 103 ms).
         centre = centre0 if pick is None else np.take(centre0, pick, axis=0)
@@ -227,15 +251,20 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
             centre += 0.5
             centre /= r
             centre -= 0.5
-        # Sort by sub-points, then footprint, then space (one integer key, one argsort), so
-        # neighbouring GPU lanes run loops of the same length and write nearby voxels.
-        footprint = np.minimum(np.ceil(hp * (SUPPORT / level_spacing.min())), 255).astype(np.int64)
+        # Sort by deposit kind (sub-points or BOX), then space: bricks of SORT_BRICK^3 voxels,
+        # cells within a brick (one integer key, one argsort), so neighbouring GPU lanes run
+        # the same code and add into nearby voxels. Measured on llvmpipe (1M clumpy
+        # particles, 128^3): 16-18 % faster than footprint-major with cells scattered by a
+        # hash (meant to spare the compare-and-swap retries of lanes adding to one voxel):
+        # the caches matter more than the retries.
         shape = np.asarray(g.shape, dtype=np.int64)
         cell = np.clip(np.rint(centre).astype(np.int64), 0, shape - 1)
-        key = (cell[:, 2] * shape[1] + cell[:, 1]) * shape[0] + cell[:, 0]
-        key *= 0x9E3779B1  # scatter cells: lanes adding to one voxel at once retry their CAS
-        key &= (1 << 48) - 1
-        key |= (sub << 56) | (footprint << 48)
+        bricks = -(-shape // SORT_BRICK)
+        brick, within = np.divmod(cell, SORT_BRICK)
+        key = (brick[:, 2] * bricks[1] + brick[:, 1]) * bricks[0] + brick[:, 0]
+        key *= SORT_BRICK**3
+        key += (within[:, 2] * SORT_BRICK + within[:, 1]) * SORT_BRICK + within[:, 0]
+        key |= sub << 56
         order = np.argsort(key)
         source = order if pick is None else pick[order]
         batches.append(
@@ -281,6 +310,9 @@ def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, 
     for gi, key in enumerate(groups):
         members = np.flatnonzero(inverse.ravel() == gi)
         e, s = key[:3], int(key[3])
+        if s == BOX:
+            point_masses += _deposit_boxes_cpu(batch, members, e, k, out)
+            continue
         axes = [np.arange(-a, a + 1) for a in e]
         offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         # Only offsets that some member's support can reach: |o| <= 2 h + the distance from
@@ -323,6 +355,38 @@ def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, 
             for q in range(nq):
                 out[q] += np.bincount(flat, wi * batch.quantities[idx[rows], q], minlength=out.shape[1])
     return out.reshape(nq, *shape), point_masses
+
+
+def box_factors(centre: np.ndarray, h: np.ndarray, spacing: float, kernel_name: str, extent: int):
+    """(n, 2 extent + 1) float64: the fraction of each particle's mass in the voxels
+    round(centre) - extent .. + extent along one axis (centre in voxel indices, h and
+    spacing in world units): the kernel's 1D marginal integrated over each voxel."""
+    k = kernel(kernel_name)
+    edges = np.rint(centre)[:, None] + np.arange(-extent, extent + 2)[None, :] - 0.5
+    below = k.cdf((edges - centre[:, None]) * (spacing / h[:, None]))
+    return np.maximum(np.diff(below, axis=1), 0.0)
+
+
+def _deposit_boxes_cpu(batch: LevelBatch, members: np.ndarray, extent, k, out: np.ndarray) -> int:
+    """Add the separable cell integrals of ``members`` (all h > 0) to ``out`` (Q, voxels)."""
+    g = batch.grid
+    shape = np.asarray(g.shape)
+    spacing = np.asarray(g.spacing)
+    axes = [np.arange(-a, a + 1) for a in extent]
+    offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    block = max(1, CPU_BLOCK // len(offsets))
+    for start in range(0, len(members), block):
+        idx = members[start : start + block]
+        c, h = batch.centre[idx], batch.h[idx]
+        factors = [box_factors(c[:, a], h, spacing[a], k.name, int(extent[a])) for a in range(3)]
+        w = np.einsum("pi,pj,pk->pijk", *factors).reshape(len(idx), -1) / g.voxel_volume
+        vox = np.rint(c)[:, None, :] + offsets[None, :, :]
+        inside = np.all((vox >= 0) & (vox < shape), axis=2) & (w > 0)
+        rows, cols = np.nonzero(inside)
+        flat = np.ravel_multi_index(tuple(vox[rows, cols].astype(np.int64).T), shape)
+        for q in range(out.shape[0]):
+            out[q] += np.bincount(flat, w[rows, cols] * batch.quantities[idx[rows], q], minlength=out.shape[1])
+    return 0
 
 
 def prolong(coarse: np.ndarray, fine_shape, ratio: int) -> np.ndarray:

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..addon.progress import run_steps
 from ..addon.sph_deposit import (
+    MAX_BOX_H,
     POINT_MASS_FRACTION,
     DepositPlan,
     LevelBatch,
@@ -44,6 +45,7 @@ CHUNK = TEX_WIDTH * 1024  # particles per dispatch (three RGBA32F textures of 32
 # (five quantities: a pass of four and one of one) guards this.
 QUANTITIES_PER_PASS = 4
 PROLONG_GROUP = 4
+COARSE_PER_PASS = 4  # coarse levels added onto the fine grid in one pass
 
 _shaders: dict = {}
 
@@ -71,11 +73,25 @@ def deposit_shader(kernel_name: str, quantities: int):
     info.define("POINT_MASS_FRACTION", repr(POINT_MASS_FRACTION))
     info.define(f"KERNEL_{kernel_name.upper()}", "1")
     info.define("KERNEL_NORM", repr(float(kernel(kernel_name).norm)))
+    info.define("BOX_ROW", str(int(4 * MAX_BOX_H) + 3))
     info.local_group_size(GROUP, 1, 1)
-    info.compute_source(_source("sph_kernels.glsl") + _source("sph_deposit_comp.glsl"))
+    info.compute_source(_source("sph_kernels.glsl") + _tail_function(kernel_name) + _source("sph_deposit_comp.glsl"))
     shader = gpu.shader.create_from_info(info)
     _shaders[key] = shader
     return shader
+
+
+def _tail_function(kernel_name: str) -> str:
+    """GLSL ``float kernel_tail(float u)`` for 0 <= u <= 2: the polynomials of
+    Kernel.tail_pieces with their coefficients as literals, every piece evaluated and the
+    right one selected (no branch, no table look-up in the deposit loops)."""
+    lines = ["float kernel_tail(float u)", "{", "  float value = 0.0, s, p;"]
+    for _, b, coef in reversed(kernel(kernel_name).tail_pieces):
+        lines.append(f"  s = {b!r} - u;")
+        lines.append(f"  p = {float(coef[-1]):.9e};")
+        lines += [f"  p = p * s + {float(c):.9e};" for c in coef[-2::-1]]
+        lines.append(f"  value = u < {b!r} ? p : value;")
+    return "\n".join([*lines, "  return value;", "}", ""])
 
 
 def _texture(rows: np.ndarray):
@@ -90,30 +106,45 @@ def _texture(rows: np.ndarray):
     )
 
 
-def prolong_shader():
-    """The shader that adds a deposited level onto the fine grid (cached)."""
+def prolong_shader(levels: int, fine: bool, add: bool):
+    """The shader that adds 1..COARSE_PER_PASS deposited coarse levels (and the fine one)
+    onto the fine grid in one pass (cached per variant)."""
     import gpu
 
-    shader = _shaders.get("prolong")
+    key = ("prolong", levels, fine, add)
+    shader = _shaders.get(key)
     if shader is not None:
         return shader
     info = gpu.types.GPUShaderCreateInfo()
-    info.image(0, "R32UI", "UINT_3D", "src", qualifiers={"READ"})
-    info.image(1, "R32F", "FLOAT_3D", "dst", qualifiers={"READ", "WRITE"})
+    for slot in range(levels):
+        info.image(slot, "R32UI", "UINT_3D", f"level{slot}", qualifiers={"READ"})
+    info.image(levels, "R32F", "FLOAT_3D", "dst", qualifiers={"READ", "WRITE"} if add else {"WRITE"})
+    if fine:
+        info.image(levels + 1, "R32UI", "UINT_3D", "fine", qualifiers={"READ"})
     info.push_constant("IVEC3", "fine_shape")
-    info.push_constant("IVEC3", "coarse_shape")
-    info.push_constant("INT", "ratio")
-    info.push_constant("FLOAT", "scale")
+    info.push_constant("FLOAT", "fine_scale")
+    for slot in range(levels):
+        info.push_constant("INT", f"ratio{slot}")
+        info.push_constant("IVEC3", f"shape{slot}")
+        info.push_constant("FLOAT", f"scale{slot}")
+    info.define("LEVELS", str(levels))
+    info.define("FINE", str(int(fine)))
+    info.define("ADD", str(int(add)))
     info.local_group_size(PROLONG_GROUP, PROLONG_GROUP, PROLONG_GROUP)
     info.compute_source(_source("sph_prolong_comp.glsl"))
     shader = gpu.shader.create_from_info(info)
-    _shaders["prolong"] = shader
+    _shaders[key] = shader
     return shader
 
 
 def _read_floats(texture, shape) -> np.ndarray:
     """(nx, ny, nz) float32 of a 3D R32F texture holding the grid axes reversed."""
     return np.asarray(texture.read(), dtype=np.float32).reshape(shape)
+
+
+def _read_float_bits(texture, shape) -> np.ndarray:
+    """(nx, ny, nz) float32 of a 3D R32UI image holding float bits, the grid axes reversed."""
+    return np.asarray(texture.read(), dtype=np.uint32).view(np.float32).reshape(shape)
 
 
 class GPUDeposit:
@@ -186,27 +217,44 @@ class GPUDeposit:
         self.point_masses += int(np.count_nonzero(batch.h <= 0))
 
     def resolve(self) -> np.ndarray:
-        """(Q, *fine shape) float32 world-unit grids: every level added onto the fine one."""
+        """(Q, *fine shape) float32 world-unit grids: every level added onto the fine one.
+
+        The fine level alone reads back as it is (its float bits, scaled on the CPU);
+        coarse levels are added in passes of up to COARSE_PER_PASS, the first of which
+        also takes the fine level, so the fine grid is written once or twice, not once a
+        level (a 256^3 grid: 16M invocations a pass)."""
         import gpu
 
         fine = self.plan.grid
         shape = tuple(int(n) for n in fine.shape)
-        shader = prolong_shader()
         groups = [-(-n // PROLONG_GROUP) for n in shape[::-1]]
+        coarse = sorted(level for level in self.images if level > 0)
         out = np.empty((len(self.plan.quantity_names), *shape), dtype=np.float32)
         for q in range(len(self.plan.quantity_names)):
+            fine_image = self.images[0][q] if 0 in self.images else None
+            fine_scale = float(self.scales[0][q] / np.min(fine.spacing) ** 3) if fine_image is not None else 0.0
+            if not coarse:
+                out[q] = _read_float_bits(fine_image, shape) if fine_image is not None else 0.0
+                out[q] *= fine_scale
+                continue
             dst = gpu.types.GPUTexture(shape[::-1], format="R32F")
-            dst.clear(format="FLOAT", value=(0.0,))
-            for level, images in self.images.items():
-                g = fine.level(level)
-                unit = float(np.min(g.spacing))
+            for first in range(0, len(coarse), COARSE_PER_PASS):
+                group = coarse[first : first + COARSE_PER_PASS]
+                with_fine = first == 0 and fine_image is not None
+                shader = prolong_shader(len(group), with_fine, add=first > 0)
                 shader.bind()
-                shader.image("src", images[q])
+                for slot, level in enumerate(group):
+                    shader.image(f"level{slot}", self.images[level][q])
                 shader.image("dst", dst)
+                if with_fine:  # (fine_scale is compiled out of the other variants)
+                    shader.image("fine", fine_image)
+                    shader.uniform_float("fine_scale", fine_scale)
                 shader.uniform_int("fine_shape", shape[::-1])
-                shader.uniform_int("coarse_shape", tuple(int(n) for n in g.shape[::-1]))
-                shader.uniform_int("ratio", 2**level)
-                shader.uniform_float("scale", float(self.scales[level][q] / unit**3))
+                for slot, level in enumerate(group):
+                    g = fine.level(level)
+                    shader.uniform_int(f"ratio{slot}", 2**level)
+                    shader.uniform_int(f"shape{slot}", tuple(int(n) for n in g.shape[::-1]))
+                    shader.uniform_float(f"scale{slot}", float(self.scales[level][q] / float(np.min(g.spacing)) ** 3))
                 gpu.compute.dispatch(shader, *groups)
             out[q] = _read_floats(dst, shape)
         return out

@@ -3,7 +3,7 @@
  * One invocation per particle, in voxel units: lengths in the smallest voxel side, spacing
  * the voxel relative to it, quantities scaled to at most 1 (the caller rescales).
  * particle_tex: centre (level voxel indices), h;
- * sample_tex: sub-points per axis, explicit-normalisation flag; quantity_tex: what the
+ * sample_tex: sub-points per axis (0: the separable cell integral), explicit-normalisation flag; quantity_tex: what the
  * particle carries into grid0..3. The grids are R32UI images holding float bits, added
  * to with a compare-and-swap loop (portable: float image atomics are an extension). */
 
@@ -38,6 +38,59 @@ void deposit_point_mass(ivec3 v, vec4 q)
 {
   if (all(greaterThanEqual(v, ivec3(0))) && all(lessThan(v, grid_shape))) {
     deposit(v, 1.0 / voxel_volume, q);
+  }
+}
+
+/* A particle below a voxel (s = 0): the separable cell integral, each voxel's share the
+ * product of the kernel's 1D marginal integrated over the voxel's extent along each axis
+ * (addon/sph_deposit.py). The factors sum to 1 along each axis: no normalisation pass. */
+/* The fraction of the kernel's mass below x = u h along one axis (Kernel.cdf). */
+float kernel_cdf(float u)
+{
+  float t = kernel_tail(min(abs(u), 2.0));
+  return u >= 0.0 ? 1.0 - t : t;
+}
+
+void deposit_box(vec3 c, float h, vec4 q)
+{
+  vec3 to_u = spacing / h;
+  vec3 reach = 2.0 * h / spacing;
+  ivec3 lo = max(ivec3(ceil(c - reach - 0.5)), ivec3(0));
+  ivec3 hi = min(ivec3(floor(c + reach + 0.5)), grid_shape - 1);
+  /* Each axis's factors: differences of the marginal's CDF at the voxels' faces. */
+  float fx[BOX_ROW], fy[BOX_ROW];
+  float below = kernel_cdf((float(lo.x) - 0.5 - c.x) * to_u.x);
+  for (int i = lo.x; i <= hi.x; i++) {
+    float next = kernel_cdf((float(i) + 0.5 - c.x) * to_u.x);
+    fx[i - lo.x] = max(next - below, 0.0);
+    below = next;
+  }
+  below = kernel_cdf((float(lo.y) - 0.5 - c.y) * to_u.y);
+  for (int j = lo.y; j <= hi.y; j++) {
+    float next = kernel_cdf((float(j) + 0.5 - c.y) * to_u.y);
+    fy[j - lo.y] = max(next - below, 0.0) / voxel_volume;
+    below = next;
+  }
+  below = kernel_cdf((float(lo.z) - 0.5 - c.z) * to_u.z);
+  for (int k = lo.z; k <= hi.z; k++) {
+    float next = kernel_cdf((float(k) + 0.5 - c.z) * to_u.z);
+    float fz = max(next - below, 0.0);
+    below = next;
+    if (fz <= 0.0) {
+      continue;
+    }
+    for (int j = lo.y; j <= hi.y; j++) {
+      float fyz = fz * fy[j - lo.y];
+      if (fyz <= 0.0) {
+        continue;
+      }
+      for (int i = lo.x; i <= hi.x; i++) {
+        float w = fx[i - lo.x] * fyz;
+        if (w > 0.0) {
+          deposit(ivec3(i, j, k), w, q);
+        }
+      }
+    }
   }
 }
 
@@ -76,6 +129,10 @@ void main()
   ivec3 centre_voxel = ivec3(floor(c + 0.5));
   if (h <= 0.0) {
     deposit_point_mass(centre_voxel, q);
+    return;
+  }
+  if (s == 0) {
+    deposit_box(c, h, q);
     return;
   }
   float inv_h = 1.0 / h;

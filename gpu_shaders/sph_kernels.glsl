@@ -25,3 +25,6 @@ float sph_kernel(float q)
 #  endif
 #endif
 }
+
+/* float kernel_tail(float u), the kernel's 1D marginal tail T(u) for 0 <= u <= 2
+ * (addon/sph_kernels.py, Kernel.tail), follows this file: deposit_shader writes it. */

@@ -48,3 +48,24 @@ def test_unknown_kernel_is_a_clear_error():
 
     with pytest.raises(VolVizError, match="unknown kernel 'gauss'"):
         kernel("gauss")
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_marginal_tail_is_the_mass_of_the_kernel_beyond_a_plane(name):
+    """Kernel.tail(u): the mass of W (h = 1) in x > u, by nested quadrature of the 3D kernel."""
+    w = kernel(name)
+
+    def slab_density(x):  # the kernel integrated over the plane at x, in polar coordinates
+        kinks = [np.sqrt(b * b - x * x) for b in w.breaks if b > abs(x)]  # where f changes piece
+        return quad(
+            lambda r: 2 * np.pi * r * float(w.of_q(np.hypot(x, r))), 0, SUPPORT, points=kinks, epsabs=1e-14, limit=200
+        )[0]
+
+    for u in (0.0, 0.05, 0.3, 2.0 / 3.0, 0.9, 1.0, 1.25, 4.0 / 3.0, 1.7, 1.95):
+        expected = quad(slab_density, u, SUPPORT, epsabs=1e-13, limit=200)[0]
+        assert abs(float(w.tail(u)) - expected) < 1e-9, (u, float(w.tail(u)), expected)
+    assert float(w.tail(SUPPORT)) == 0.0 and float(w.tail(5.0)) == 0.0
+    # Intervals: the shares of consecutive cells sum to 1 (the deposit's mass conservation).
+    edges = np.linspace(-2.3, 2.1, 12) + 0.017
+    shares = np.diff(w.cdf(edges))
+    assert np.all(shares >= 0) and abs(shares.sum() - 1.0) < 1e-12

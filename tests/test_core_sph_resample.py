@@ -163,14 +163,13 @@ def test_resolution_means_voxels_along_the_longest_side():
     assert grid.origin == pytest.approx((1 / 64, 1 / 64, 1 / 64))
 
 
-def _centroid_error(h_voxels, subsamples=2, voxel=0.1):
+def _centroid_error(h_voxels, subsamples=2, voxel=0.1, box_h=DepositSettings.box_h):
     """(3,) centroid of the deposited mass minus the particle's position, in voxels."""
     centre = np.array([0.3127, -0.2051, 0.0833])
     p = Particles([centre], [1.0], [h_voxels * voxel])
     lo, hi = support_bounds(p)
-    grids, report, grid = _resample(
-        p, settings=DepositSettings(subsamples=subsamples), voxel=voxel, bounds=(lo - 2 * voxel, hi + 2.37 * voxel)
-    )
+    settings = DepositSettings(subsamples=subsamples, box_h=box_h)
+    grids, report, grid = _resample(p, settings=settings, voxel=voxel, bounds=(lo - 2 * voxel, hi + 2.37 * voxel))
     rho = grids["density"].astype(np.float64)
     ijk = np.stack(np.meshgrid(*[np.arange(n) for n in grid.shape], indexing="ij"), axis=-1)
     world = grid.index_to_world[:3, 3] + ijk * np.asarray(grid.spacing)
@@ -187,5 +186,52 @@ def test_deposit_is_centred_on_the_particle_on_every_level(h_voxels):
 def test_sub_voxel_particles_alias_less_with_more_sub_points():
     """Point sampling a particle of h = 0.6 voxel moves its centroid by a fraction of a voxel;
     sub-points (the midpoint rule of the exact cell integral) shrink that."""
-    errors = {s: np.abs(_centroid_error(0.6, s)).max() for s in (1, 2)}
+    errors = {s: np.abs(_centroid_error(0.6, s, box_h=0.0)).max() for s in (1, 2)}
     assert errors[2] < errors[1] and errors[2] < 0.1, errors
+    box = np.abs(_centroid_error(0.6)).max()  # the separable cell integral (the default below a voxel)
+    assert box < errors[2] and box < 0.05, (box, errors)
+
+
+def _cell_integrals(centre, h, kernel_name, spacing, extent, points=24):
+    """Oracle: the kernel's integral over each voxel round(centre) +- extent (voxel indices),
+    by a points^3 midpoint rule in float64, as a fraction of the particle's mass."""
+    k = KERNELS[kernel_name]
+    t = (np.arange(points) + 0.5) / points - 0.5
+    base = np.rint(centre)
+    axes = [np.arange(-extent, extent + 1) + base[a] for a in range(3)]
+    out = np.zeros((2 * extent + 1,) * 3)
+    for a, i in enumerate(axes[0]):
+        for b, j in enumerate(axes[1]):
+            dz = (axes[2][:, None] + t - centre[2]).ravel() * spacing[2]
+            x, y, z = np.meshgrid((i + t - centre[0]) * spacing[0], (j + t - centre[1]) * spacing[1], dz, indexing="ij")
+            w = k(np.sqrt(x * x + y * y + z * z), h).reshape(points, points, len(axes[2]), points)
+            out[a, b] = w.mean(axis=(0, 1, 3)) * np.prod(spacing)
+    return out
+
+
+@pytest.mark.parametrize("h_voxels, tolerance", [(0.15, 0.02), (0.4, 0.02), (0.7, 0.05), (0.95, 0.05)])
+@pytest.mark.parametrize("kernel_name", ["cubic", "wendland_c2"])
+def test_particles_below_a_voxel_deposit_their_cell_integrals(h_voxels, tolerance, kernel_name):
+    """The separable cell integral against the radial kernel's cell integrals (L1 over the
+    voxels, as a fraction of the particle's mass); 2^3 sub-points are far worse there."""
+    rng = np.random.default_rng(int(h_voxels * 1000))
+    voxel = 0.1
+    for _ in range(3):
+        centre = rng.uniform(-0.5, 0.5, 3)
+        p = Particles([centre * voxel], [1.0], [h_voxels * voxel])
+        bounds = (np.full(3, -0.8), np.full(3, 0.8))
+        errors = {}
+        for name, settings in {
+            "box": DepositSettings(kernel=kernel_name),
+            "sub-points": DepositSettings(kernel=kernel_name, box_h=0.0, subsamples=2),
+        }.items():
+            grids, report, grid = _resample(p, settings=settings, voxel=voxel, bounds=bounds)
+            mass = grids["density"].astype(np.float64) * grid.voxel_volume
+            index = (centre * voxel - np.asarray(grid.origin)) / voxel  # the particle in voxel indices
+            at = np.rint(index).astype(int)
+            window = mass[at[0] - 3 : at[0] + 4, at[1] - 3 : at[1] + 4, at[2] - 3 : at[2] + 4]
+            truth = _cell_integrals(index, h_voxels, kernel_name, (1.0, 1.0, 1.0), 3)
+            errors[name] = np.abs(window - truth).sum()
+        assert errors["box"] < tolerance, errors
+        if h_voxels >= 0.4:  # (below, both are mostly the voxel that holds the particle)
+            assert errors["box"] < 0.75 * errors["sub-points"], errors

@@ -90,3 +90,21 @@ def test_glsl_kernels_match_numpy_point_by_point(addon, gpu_info):
         world = np.asarray(grid.origin) + ijk * 0.1
         expected = kernel(np.linalg.norm(world - p.positions[0], axis=-1), 0.35)
         np.testing.assert_allclose(gpu["density"], expected, rtol=0, atol=2e-6 * expected.max(), err_msg=name)
+
+
+@pytest.mark.parametrize("smallest_h", [0.3, 6.0])  # with and without a fine level
+def test_gpu_adds_many_coarse_levels_in_passes(addon, gpu_info, smallest_h):
+    """Five and more coarse levels (more than one prolongation pass of four), one of them a
+    single coarse voxel; with smallest_h = 6 no particle stays on the fine level."""
+    core = addon.addon
+    rng = np.random.default_rng(21)
+    n, voxel = 400, 1 / 32
+    h = voxel * np.exp(rng.uniform(np.log(smallest_h), np.log(70.0), n))
+    p = core.particles.Particles(rng.uniform(0, 1, (n, 3)), rng.uniform(0.5, 1.5, n), h)
+    grid = core.sph_grid.make_grid(np.zeros(3), np.ones(3), voxel_size=voxel)
+    plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings())
+    levels = [b.level for b in plan.levels]
+    assert len([lv for lv in levels if lv > 0]) >= 5 and (0 in levels) == (smallest_h < 1)
+    cpu, _ = core.sph_deposit.resample_cpu(plan)
+    gpu, _ = addon.gpu_shaders.sph_deposit.resample_gpu(plan)
+    _assert_close(cpu, gpu)
