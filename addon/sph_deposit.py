@@ -31,8 +31,10 @@ What a particle p deposits into voxel v (``W`` the kernel, world units):
 * large particles are deposited on a grid 2^L times coarser, where h is
   between ``level_h`` and ``2 level_h`` coarse voxels, and the coarse grids
   are added to the fine one by trilinear prolongation (which conserves
-  mass): the cost per particle stays bounded for any h, at the price of a
-  tent-filter blur of half a coarse voxel (measured in the benchmark).
+  mass): the cost per particle stays bounded for any h. The prolongation's
+  blur (a tent one coarse voxel wide) is compensated by depositing with a
+  smaller h whose spread plus the blur's equals the particle's
+  (``coarse_smoothing_lengths``).
   ``level_h = inf`` deposits everything on the fine grid.
 
 Outputs: density ``sum_p m_p W~``; a field A as the SPH interpolant
@@ -69,6 +71,7 @@ SMALLEST_WEIGHT = float(np.finfo(np.float32).tiny)
 # along an axis (the GPU pass keeps one row of factors in a fixed array).
 MAX_BOX_H = 4.0
 SORT_BRICK = 8  # voxels per side of the bricks a level's particles are sorted by
+MIN_SHRINK = 0.25  # the smallest h' / h of coarse_smoothing_lengths
 BOX = 0  # LevelBatch.subsamples of a particle deposited as the separable cell integral
 
 
@@ -84,7 +87,7 @@ class DepositSettings:
 
     kernel: str = "cubic"
     box_h: float = 1.0
-    level_h: float = 2.0
+    level_h: float = 1.0
     max_level: int = 6
     subsamples: int = 2
     normalize: bool = False
@@ -109,7 +112,8 @@ class LevelBatch:
     """The particles deposited on one level, sorted by deposit kind and place (so GPU lanes stay coherent).
 
     centre : (n, 3) float64 position in the level's voxel indices
-    h : (n,) float64 smoothing length, world units
+    h : (n,) float64 smoothing length deposited with, world units (on a coarse level the
+        particle's h shrunk to make up for the prolongation's blur: coarse_smoothing_lengths)
     subsamples : (n,) int sub-points per axis, or BOX (0): the separable cell integral
     explicit : (n,) bool the normalisation is the explicit sum (else analytic; BOX needs none)
     quantities : (n, Q) float64 what each particle carries (m, or (m/rho) A)
@@ -236,12 +240,15 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
         g = grid.level(int(lv))
         hp = h if pick is None else h[pick]
         level_spacing = np.asarray(g.spacing)
+        if lv > 0:
+            hp, box = coarse_smoothing_lengths(hp, level_spacing, k, settings.box_h)
+        else:
+            box = (hp > 0) & (hp < settings.box_h * level_spacing.min())
         hmin = hp / level_spacing.max()
         with np.errstate(divide="ignore"):
             sub = np.ceil(1.0 / np.maximum(hmin, 1e-300))
         sub = np.clip(sub, 1, settings.subsamples).astype(np.int64)
         explicit = hmin < k.lattice_h
-        box = (hp > 0) & (hp < settings.box_h * level_spacing.min())
         sub[box] = BOX
         explicit &= ~box
         r = 2**lv
@@ -272,7 +279,7 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
                 int(lv),
                 g,
                 np.take(centre, order, axis=0),
-                np.take(h, source),
+                np.take(hp, order),
                 np.take(sub, order),
                 np.take(explicit, order),
                 np.take(quantities, source, axis=0),
@@ -280,6 +287,29 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
         )
     output = tuple(n for n in names if not n.startswith("__"))
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
+
+
+def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, k, box_h: float):
+    """(h', box): the smoothing lengths a coarse level deposits with, and which of them
+    deposit cell integrals.
+
+    Adding a coarse level to the fine grid by trilinear prolongation blurs what it holds
+    by a tent one coarse voxel c wide (variance c^2 / 6 along an axis, averaged over where
+    particles lie), cell integrals by a further box (c^2 / 12). The kernel is deposited
+    with h' such that the spread matches the particle's own:
+    h'^2 var_W + blur = h^2 var_W (var_W: Kernel.axis_variance), so the coarse levels
+    add no blur to second order (h' at least MIN_SHRINK h). Measured on 1M clumpy
+    particles at 256^3 (benchmarks/sph_benchmark.py): L1 from one level's result
+    0.018 -> 0.013 (levels above h = 1 voxel), 0.0027 -> 0.0006 (above h = 2), and
+    slightly faster (smaller footprints)."""
+    c2 = float(np.mean(np.asarray(spacing, dtype=np.float64) ** 2))
+    tent = c2 / 6.0 / k.axis_variance
+    h2 = h * h
+    floor = (MIN_SHRINK * h) ** 2
+    point = np.sqrt(np.maximum(h2 - tent, floor))
+    box = (h > 0) & (point < box_h * float(np.min(spacing)))
+    boxed = np.sqrt(np.maximum(h2 - tent - c2 / 12.0 / k.axis_variance, floor))
+    return np.where(box, boxed, point), box
 
 
 # -- CPU reference -------------------------------------------------------------------------------

@@ -106,6 +106,17 @@ class Kernel:
             g_above, t_above = float(g(a)), float(t(a))
         return tuple(reversed(tails))
 
+    @cached_property
+    def axis_variance(self) -> float:
+        """The kernel's variance along one axis for h = 1: int x^2 W d^3x = 4 pi / 3 int q^4 C f dq
+        (Gauss-Legendre on each piece, exact for q^4 f up to degree 15)."""
+        nodes, weights = np.polynomial.legendre.leggauss(8)
+        total = 0.0
+        for a, b in zip(self.breaks[:-1], self.breaks[1:], strict=True):
+            q = a + (b - a) * (nodes + 1) / 2
+            total += (b - a) / 2 * float(np.sum(weights * q**4 * self.shape(q)))
+        return 4.0 * math.pi / 3.0 * self.norm * total
+
     def tail(self, u):
         """T(u): the fraction of the kernel's mass beyond u h along one axis (u >= 0), float64."""
         u = np.asarray(u, dtype=np.float64)

@@ -10,9 +10,11 @@ cube, m = 1/N, h = half the distance to the 32nd neighbour (as in
 support, so all mass belongs on the grid. Columns: wall seconds (minimum of the
 repeats after one untimed run: shader compile, numba compile), process CPU
 seconds, total mass on the grid / particle mass - 1, and the L1 error of the
-mass distribution (sum |rho - rho_ref| dV / M) against the most accurate VolViz
-setting (one level, 4 sub-points per axis below a voxel). Sarracen runs in its
-own process (numba's LLVM apart from Blender's), 2 threads.
+mass distribution (sum |rho - rho_ref| dV / M) against the reference: VolViz on
+one level (no coarse grids: no prolongation blur), particles below a voxel as
+their cell integrals (within 0.3-4 % of the exact ones per particle, tested
+in tests/test_core_sph_resample.py), the others sampled at voxel centres.
+Sarracen runs in its own process (numba's LLVM apart from Blender's), 2 threads.
 """
 
 from __future__ import annotations
@@ -89,17 +91,18 @@ def main(argv=None) -> int:
 
             return resample
 
-        reference = volviz(Settings(level_h=float("inf"), subsamples=4), "gpu")().astype(np.float64)
+        reference = volviz(Settings(level_h=float("inf")), "gpu")().astype(np.float64)
         runs = [
-            ("VolViz GPU, default (levels above h = 2 voxels, 2 sub-points)", volviz(Settings(), "gpu"), args.repeats),
-            ("VolViz GPU, one level, 2 sub-points", volviz(Settings(level_h=float("inf")), "gpu"), args.repeats),
-            ("VolViz GPU, one level, point samples", volviz(Settings(level_h=float("inf"), subsamples=1), "gpu"), 1),
-            (
-                "VolViz GPU, fast (levels above h = 0.5, point samples)",
-                volviz(Settings(level_h=0.5, subsamples=1), "gpu"),
-                args.repeats,
-            ),
-        ]
+            ("VolViz GPU, default (cell integrals below a voxel, levels above h = 2 voxels)", volviz(Settings(), "gpu"),
+             args.repeats),
+            ("VolViz GPU, one level (the reference)", volviz(Settings(level_h=float("inf")), "gpu"), 1),
+            ("VolViz GPU, 2 sub-points below a voxel, levels above h = 2 (the default before)",
+             volviz(Settings(box_h=0.0), "gpu"), args.repeats),
+            ("VolViz GPU, fast (levels above h = 0.5 voxel, so cell integrals for all)",
+             volviz(Settings(level_h=0.5), "gpu"), args.repeats),
+            ("VolViz GPU, fast with point samples (levels above h = 0.5)",
+             volviz(Settings(level_h=0.5, box_h=0.0, subsamples=1), "gpu"), args.repeats),
+        ]  # fmt: skip
         if n <= args.cpu_max:
             runs.append(("VolViz CPU reference, default", volviz(Settings(), "cpu"), 0))
         for label, run, repeats in runs:
@@ -145,12 +148,21 @@ def _format(row) -> str:
 
 
 def _table(rows) -> str:
-    lines = ["| method | grid | wall s | CPU s | mass error | L1 vs finest |", "|---|---|---|---|---|---|"]
+    lines = ["| method | grid | wall s | CPU s | mass error | L1 vs reference |", "|---|---|---|---|---|---|"]
     lines += [_format(r) for r in rows]
     for n in sorted({r["resolution"] for r in rows}):
-        ours = next(r for r in rows if r["resolution"] == n and r["method"].startswith("VolViz GPU, default"))
-        peer = next(r for r in rows if r["resolution"] == n and r["method"].startswith("Sarracen"))
+        at_n = [r for r in rows if r["resolution"] == n]
+        peer = next(r for r in at_n if r["method"].startswith("Sarracen"))
+        ours = next(r for r in at_n if r["method"].startswith("VolViz GPU, default"))
         lines.append(f"\n{n}^3: Sarracen / VolViz GPU default = {peer['wall_s'] / ours['wall_s']:.2f}x")
+        gpu = [r for r in at_n if r["method"].startswith("VolViz GPU") and r["l1_error"] <= peer["l1_error"]]
+        if gpu:
+            best = min(gpu, key=lambda r: r["wall_s"])
+            speedup = peer["wall_s"] / best["wall_s"]
+            lines.append(
+                f"{n}^3: at no larger L1 error than Sarracen's ({peer['l1_error']:.4f}), the fastest VolViz GPU setting"
+                f" ({best['method']}, {best['l1_error']:.4f}) is {speedup:.2f}x Sarracen's speed"
+            )
     return "\n".join(lines)
 
 

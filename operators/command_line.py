@@ -19,6 +19,7 @@ import numpy as np
 from ..addon.errors import VolVizError
 from ..addon.preview_settings import PREVIEW_MODES
 from ..addon.progress import ProgressBar
+from ..addon.sph_deposit import MAX_BOX_H, DepositSettings
 from ..addon.sph_kernels import KERNELS
 from ..addon.transfer_function import PRESET_POINTS
 
@@ -343,7 +344,6 @@ def _add_input(parser):
 
 def cmd_resample_sph(args) -> dict:
     from ..addon.particle_readers.columns import parse_columns
-    from ..addon.sph_deposit import DepositSettings
     from ..addon.sph_grid import parse_bounds
     from .import_particles import ParticleSource, finish_import, particle_steps, run_with_progress
 
@@ -366,6 +366,7 @@ def cmd_resample_sph(args) -> dict:
         normalize=args.normalize,
         level_h=args.level_h if args.level_h > 0 else float("inf"),
         subsamples=args.subsamples,
+        box_h=args.box_h,
         min_weight=args.min_weight,
     )
     steps = particle_steps(
@@ -388,7 +389,15 @@ def cmd_resample_sph(args) -> dict:
     )
     return {
         "command": "resample-sph",
-        "inputs": {"file": str(args.input), "fields": list(fields), "kernel": args.kernel, "backend": args.backend},
+        "inputs": {
+            "file": str(args.input),
+            "fields": list(fields),
+            "kernel": args.kernel,
+            "backend": args.backend,
+            "box_h": settings.box_h,
+            "level_h": None if settings.level_h == float("inf") else settings.level_h,
+            "subsamples": settings.subsamples,
+        },
         "outputs": {"vdb": str(result.vdb_path)},
         "grid": {
             "origin": list(result.grid.origin),
@@ -619,10 +628,20 @@ def build_parser() -> argparse.ArgumentParser:
     sph.add_argument(
         "--level-h",
         type=float,
-        default=2.0,
-        help="h in voxels above which particles deposit on coarser grids (0: never; default 2)",
+        default=DepositSettings.level_h,
+        help="h in voxels above which particles deposit on coarser grids "
+        f"(0: never; default {DepositSettings.level_h:g})",
     )
-    sph.add_argument("--subsamples", type=int, default=2, help="most sub-points per axis for particles below a voxel")
+    sph.add_argument(
+        "--box-h",
+        type=float,
+        default=DepositSettings.box_h,
+        help="h in voxels below which a particle deposits its kernel's (separable) cell integrals "
+        f"(0: never, sub-points instead; at most {MAX_BOX_H:g}; default {DepositSettings.box_h:g})",
+    )
+    sph.add_argument(
+        "--subsamples", type=int, default=2, help="most sub-points per axis for particles below a voxel when --box-h 0"
+    )
     _add_json(sph)
     sph.set_defaults(func=cmd_resample_sph)
 

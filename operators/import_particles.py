@@ -166,6 +166,7 @@ def _source_record(source: ParticleSource, settings: DepositSettings, grid: Resa
             "kernel": settings.kernel,
             "level_h": None if math.isinf(settings.level_h) else settings.level_h,
             "subsamples": settings.subsamples,
+            "box_h": settings.box_h,
             "normalize": settings.normalize,
             "min_weight": settings.min_weight,
             "grid": {"origin": list(grid.origin), "spacing": list(grid.spacing), "shape": list(grid.shape)},
@@ -190,6 +191,7 @@ def import_particles(
     backend: str = "gpu",
     level_h: float = DepositSettings.level_h,
     subsamples: int = DepositSettings.subsamples,
+    box_h: float = DepositSettings.box_h,
     smoothing: str = "knn",
     neighbours: int = DEFAULT_NEIGHBOURS,
     collection=None,
@@ -203,7 +205,11 @@ def import_particles(
     path = Path(path)
     source = ParticleSource(str(path), format_name, dict(columns or {}), smoothing=smoothing, neighbours=neighbours)
     settings = DepositSettings(
-        kernel=kernel_name, normalize=normalize, level_h=level_h if level_h else math.inf, subsamples=subsamples
+        kernel=kernel_name,
+        normalize=normalize,
+        level_h=level_h if level_h else math.inf,
+        subsamples=subsamples,
+        box_h=box_h,
     )
     steps = particle_steps(
         source,
@@ -281,6 +287,7 @@ def resample_field(obj, field_name: str, backend: str = "gpu", show_progress: bo
             kernel=record["kernel"],
             level_h=record["level_h"] if record["level_h"] is not None else math.inf,
             subsamples=record["subsamples"],
+            box_h=record.get("box_h", 0.0),  # volumes made before cell integrals used sub-points
             normalize=record["normalize"],
             min_weight=record["min_weight"],
         )

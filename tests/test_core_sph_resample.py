@@ -40,19 +40,28 @@ def test_total_mass_is_conserved_for_any_mix_of_h(kernel_name):
 
 
 @pytest.mark.parametrize("h_voxels", [0.0, 0.05, 0.3, 0.7, 1.0, 2.9, 3.5, 9.0, 20.0])
-@pytest.mark.parametrize("subsamples", [1, 4])
-def test_each_particle_deposits_its_own_mass(h_voxels, subsamples):
+@pytest.mark.parametrize(
+    "subsamples, box_h, level_h", [(1, 0.0, 2.0), (4, 0.0, 2.0), (2, 1.0, 1.0), (2, 4.0, 0.5), (1, 1.0, float("inf"))]
+)
+def test_each_particle_deposits_its_own_mass(h_voxels, subsamples, box_h, level_h):
     """Per particle, not just in total: a total hides particles that deposit nothing or 7x (peers.md)."""
-    rng = np.random.default_rng(int(h_voxels * 100) + subsamples)
+    rng = np.random.default_rng(int(h_voxels * 100) + subsamples + int(10 * box_h))
     voxel = 0.1
     for _ in range(3):
         p = Particles(rng.uniform(-1, 1, (1, 3)), [2.5], [h_voxels * voxel])
         lo, hi = support_bounds(p)
         bounds = (lo - 3 * voxel, hi + 3 * voxel)
-        grids, report, grid = _resample(p, settings=DepositSettings(subsamples=subsamples), voxel=voxel, bounds=bounds)
+        settings = DepositSettings(subsamples=subsamples, box_h=box_h, level_h=level_h)
+        grid = make_grid(bounds[0], bounds[1], voxel_size=voxel)
+        plan = plan_deposit(p, grid, ["density"], settings)
+        grids, report = resample_cpu(plan)
         mass = grids["density"].sum(dtype=np.float64) * grid.voxel_volume
-        analytic = h_voxels / 2 ** max(0, np.floor(np.log2(max(h_voxels, 1e-9) / 2))) >= 3.0
-        tol = SPH_PARTICLE_MASS_ANALYTIC if analytic else SPH_PARTICLE_MASS_EXPLICIT
+        (batch,) = plan.levels
+        exact = batch.explicit[0] or batch.subsamples[0] == 0  # an explicit sum, or cell integrals
+        # On a coarse level, a coarse cell that straddles the fine grid's edge loses the part of
+        # its prolongation beyond it (here up to 1e-5 of the mass): the analytic tolerance.
+        exact &= batch.level == 0
+        tol = SPH_PARTICLE_MASS_EXPLICIT if exact else SPH_PARTICLE_MASS_ANALYTIC
         assert abs(mass / 2.5 - 1) < tol + 1e-6, (h_voxels, mass)  # + float32 storage of the grid
 
 
@@ -235,3 +244,29 @@ def test_particles_below_a_voxel_deposit_their_cell_integrals(h_voxels, toleranc
         assert errors["box"] < tolerance, errors
         if h_voxels >= 0.4:  # (below, both are mostly the voxel that holds the particle)
             assert errors["box"] < 0.75 * errors["sub-points"], errors
+
+
+@pytest.mark.parametrize(
+    "h_voxels, positions, tolerance", [(5.5, 1, 0.02), (11.0, 1, 0.02), (4.5, 12, 0.03), (9.0, 12, 0.03)]
+)
+def test_coarse_levels_keep_the_kernels_spread(h_voxels, positions, tolerance):
+    """A particle deposited on a coarse level and prolonged has the kernel's own second
+    moment along each axis (h^2 var_W, analytic), not that plus the prolongation's blur
+    (+30 % at h = 5.5 voxels). h = 5.5 and 11 sample the shrunk kernel at coarse voxel
+    centres (exact at any position); h = 4.5 and 9 deposit coarse cell integrals, whose
+    spread matches on average over where the particle lies (one position: up to 11 % off)."""
+    rng = np.random.default_rng(int(h_voxels * 10))
+    voxel = 0.1
+    grid = make_grid(np.full(3, -3.2), np.full(3, 3.2), voxel_size=voxel)
+    expected = (h_voxels * voxel) ** 2 * KERNELS["cubic"].axis_variance
+    ratios = []
+    for _ in range(positions):
+        centre = rng.uniform(-0.6, 0.6, 3)
+        plan = plan_deposit(Particles([centre], [1.0], [h_voxels * voxel]), grid, ["density"], DepositSettings())
+        assert plan.levels[0].level >= 2
+        rho = resample_cpu(plan)[0]["density"].astype(np.float64)
+        for a in range(3):
+            axis = grid.origin[a] + np.arange(grid.shape[a]) * voxel
+            profile = rho.sum(axis=tuple(b for b in range(3) if b != a))
+            ratios.append((profile * (axis - centre[a]) ** 2).sum() / profile.sum() / expected)
+    assert abs(np.mean(ratios) - 1) < tolerance, ratios

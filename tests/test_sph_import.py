@@ -107,10 +107,12 @@ def test_resample_sph_command_line(volviz, tmp_path):
     assert "resample-sph" in done.stderr  # the progress bar
     bad = volviz("resample-sph", tmp_path / "none.csv", "--out", tmp_path / "x.vdb", "--json", expect=2)
     assert "file not found" in json.loads(bad.stdout.strip().splitlines()[-1])["error"]
+    assert out["inputs"]["box_h"] == 1.0 and out["inputs"]["level_h"] == 1.0
     cpu = volviz(
         "resample-sph", path, "--out", tmp_path / "cpu.vdb", "--resolution", "32", "--backend", "cpu",
-        "--columns", "x=x,y=y,z=z,mass=mass", "--json",
+        "--columns", "x=x,y=y,z=z,mass=mass", "--box-h", "0", "--level-h", "0", "--json",
     )  # fmt: skip
+    assert json.loads(cpu.stdout.strip().splitlines()[-1])["inputs"]["box_h"] == 0.0
     assert (
         json.loads(cpu.stdout.strip().splitlines()[-1])["report"]["mass_error"] > -1e-3
     )  # the bounds cut some mass off: never more on the grid
