@@ -70,7 +70,7 @@ SMALLEST_WEIGHT = float(np.finfo(np.float32).tiny)
 # The largest box_h: a box particle's footprint then spans at most 4 MAX_BOX_H + 2 voxels
 # along an axis (the GPU pass keeps one row of factors in a fixed array).
 MAX_BOX_H = 4.0
-SORT_BRICK = 8  # voxels per side of the bricks a level's particles are sorted by
+SORT_BRICK = 8  # voxels per side of the bricks a level's particles are sorted by (_sort_key)
 MIN_SHRINK = 0.25  # the smallest h' / h of coarse_smoothing_lengths
 BOX = 0  # LevelBatch.subsamples of a particle deposited as the separable cell integral
 
@@ -210,7 +210,11 @@ def quantity_columns(particles: Particles, fields, normalize: bool) -> tuple[tup
 
 
 def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: DepositSettings) -> DepositPlan:
-    """Assign every particle a level, its sub-points and its normalisation kind."""
+    """Assign every particle a level, its sub-points and its normalisation kind.
+
+    Vectorised over all particles at once (each particle's level sets its voxel size),
+    and one sort orders them by level, deposit kind and place (see _sort_key), so each
+    level's batch is a slice of one gather."""
     if particles.smoothing_lengths is None:
         raise VolVizError("the particles have no smoothing lengths (estimate them first)", element="smoothing length")
     k = kernel(settings.kernel)
@@ -218,13 +222,13 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     h = particles.smoothing_lengths
     spacing = np.asarray(grid.spacing)
     # Written for few large temporaries: fresh pages are what 1M-particle plans pay for.
-    centre0 = particles.positions - np.asarray(grid.origin)
-    centre0 /= spacing
+    centre = particles.positions - np.asarray(grid.origin)
+    centre /= spacing
     touches = np.ones(len(h), dtype=bool)
     for axis in range(3):
         reach = h * (SUPPORT / spacing[axis])
         reach += 0.5
-        c = centre0[:, axis]
+        c = centre[:, axis]
         touches &= (c + reach > -0.5) & (c - reach < grid.shape[axis] - 0.5)
     outside = int(len(h) - np.count_nonzero(touches))
     if math.isinf(settings.level_h):
@@ -234,64 +238,83 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
             level = np.floor(np.log2(np.maximum(h / (spacing.max() * settings.level_h), 1e-300)))
         level = np.clip(level, 0, settings.max_level).astype(np.int64)
     levels_used = np.flatnonzero(np.bincount(level[touches] if outside else level))  # sorted, as np.unique
+    coarse = len(levels_used) > 1 or levels_used[0] > 0
+    ratio = np.ldexp(1.0, level) if coarse else None  # 2^level
+    hp, box = deposit_lengths(h, level, ratio, spacing, k, settings.box_h)
+    hmin = hp / (spacing.max() if ratio is None else spacing.max() * ratio)
+    with np.errstate(divide="ignore"):
+        sub = np.ceil(1.0 / np.maximum(hmin, 1e-300))
+    sub = np.clip(sub, 1, settings.subsamples).astype(np.int64)
+    explicit = hmin < k.lattice_h
+    sub[box] = BOX
+    explicit &= ~box
+    if coarse:  # the centre in its level's voxel indices
+        centre += 0.5
+        centre /= ratio[:, None]
+        centre -= 0.5
+    if outside:
+        level[~touches] = settings.max_level + 1  # sorted after every level, then dropped
+    order = np.argsort(_sort_key(centre, level, sub, grid.shape, coarse))
+    ends = np.cumsum(np.bincount(level)[levels_used])  # the levels come in order: the key's top bits
+    order = order[: ends[-1]]
+    # np.take gathers rows 3x faster than fancy indexing (1M particles: 33 vs 103 ms).
+    centre, hp, sub, explicit, quantities = (np.take(a, order, axis=0) for a in (centre, hp, sub, explicit, quantities))
     batches = []
-    for lv in levels_used:
-        pick = np.flatnonzero(touches & (level == lv)) if (outside or len(levels_used) > 1) else None
-        g = grid.level(int(lv))
-        hp = h if pick is None else h[pick]
-        level_spacing = np.asarray(g.spacing)
-        if lv > 0:
-            hp, box = coarse_smoothing_lengths(hp, level_spacing, k, settings.box_h)
-        else:
-            box = (hp > 0) & (hp < settings.box_h * level_spacing.min())
-        hmin = hp / level_spacing.max()
-        with np.errstate(divide="ignore"):
-            sub = np.ceil(1.0 / np.maximum(hmin, 1e-300))
-        sub = np.clip(sub, 1, settings.subsamples).astype(np.int64)
-        explicit = hmin < k.lattice_h
-        sub[box] = BOX
-        explicit &= ~box
-        r = 2**lv
-        # np.take gathers rows 3x faster than fancy indexing (1M particles: 33 vs 103 ms).
-        centre = centre0 if pick is None else np.take(centre0, pick, axis=0)
-        if r > 1:
-            centre += 0.5
-            centre /= r
-            centre -= 0.5
-        # Sort by deposit kind (sub-points or BOX), then space: bricks of SORT_BRICK^3 voxels,
-        # cells within a brick (one integer key, one argsort), so neighbouring GPU lanes run
-        # the same code and add into nearby voxels. Measured on llvmpipe (1M clumpy
-        # particles, 128^3): 16-18 % faster than footprint-major with cells scattered by a
-        # hash (meant to spare the compare-and-swap retries of lanes adding to one voxel):
-        # the caches matter more than the retries.
-        shape = np.asarray(g.shape, dtype=np.int64)
-        cell = np.clip(np.rint(centre).astype(np.int64), 0, shape - 1)
-        bricks = -(-shape // SORT_BRICK)
-        brick, within = np.divmod(cell, SORT_BRICK)
-        key = (brick[:, 2] * bricks[1] + brick[:, 1]) * bricks[0] + brick[:, 0]
-        key *= SORT_BRICK**3
-        key += (within[:, 2] * SORT_BRICK + within[:, 1]) * SORT_BRICK + within[:, 0]
-        key |= sub << 56
-        order = np.argsort(key)
-        source = order if pick is None else pick[order]
-        batches.append(
-            LevelBatch(
-                int(lv),
-                g,
-                np.take(centre, order, axis=0),
-                np.take(hp, order),
-                np.take(sub, order),
-                np.take(explicit, order),
-                np.take(quantities, source, axis=0),
-            )
-        )
+    for lv, start, stop in zip(levels_used, [0, *ends[:-1]], ends, strict=True):
+        part = slice(int(start), int(stop))
+        batch = (centre[part], hp[part], sub[part], explicit[part], quantities[part])
+        batches.append(LevelBatch(int(lv), grid.level(int(lv)), *batch))
     output = tuple(n for n in names if not n.startswith("__"))
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
 
 
-def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, k, box_h: float):
-    """(h', box): the smoothing lengths a coarse level deposits with, and which of them
-    deposit cell integrals.
+def _sort_key(centre: np.ndarray, level: np.ndarray, sub: np.ndarray, shape, coarse: bool) -> np.ndarray:
+    """(n,) int64: level, then deposit kind (sub-points or BOX), then place: bricks of
+    SORT_BRICK^3 voxels of the particle's level, cells within a brick. Neighbouring GPU
+    lanes then run the same code and add into nearby voxels. Measured on llvmpipe (1M
+    clumpy particles, 128^3): 16-18 % faster than footprint-major with cells scattered by
+    a hash (meant to spare the compare-and-swap retries of lanes adding to one voxel): the
+    caches matter more than the retries."""
+    fine = np.asarray(shape, dtype=np.int64)
+    cell = np.rint(centre).astype(np.int64)
+    if coarse:  # each level's grid shape, looked up per particle
+        levels = np.arange(int(level.max()) + 1)
+        shapes = np.maximum(1, -(-fine[None, :] // np.left_shift(1, levels)[:, None]))
+        shape = np.take(shapes, level, axis=0)
+        np.clip(cell, 0, shape - 1, out=cell)
+        bricks = np.take(-(-shapes // SORT_BRICK), level, axis=0)
+        bricks_x, bricks_y = bricks[:, 0], bricks[:, 1]
+    else:
+        np.clip(cell, 0, fine - 1, out=cell)
+        bricks_x, bricks_y = -(-fine[:2] // SORT_BRICK)
+    shift = SORT_BRICK.bit_length() - 1  # SORT_BRICK is a power of two
+    brick = cell >> shift
+    cell &= SORT_BRICK - 1
+    key = (brick[:, 2] * bricks_y + brick[:, 1]) * bricks_x + brick[:, 0]
+    key <<= 3 * shift
+    key |= (cell[:, 2] << (2 * shift)) | (cell[:, 1] << shift) | cell[:, 0]
+    key |= sub << 48  # below 2^48: any grid of up to 65536^3 voxels
+    key |= level << 52
+    return key
+
+
+def deposit_lengths(h, level, ratio, spacing, k, box_h: float):
+    """(h', box) per particle: the smoothing length each deposits with on its level
+    (``level`` with ``ratio`` = 2^level, or None when every particle is on the fine
+    level), and which of them deposit cell integrals. On the fine level h' = h; on a
+    coarse one see coarse_smoothing_lengths."""
+    fine_box = (h > 0) & (h < box_h * float(np.min(spacing)))
+    if ratio is None:
+        return h, fine_box
+    coarse_h, coarse_box = coarse_smoothing_lengths(h, spacing, ratio, k, box_h)
+    on_coarse = level > 0
+    return np.where(on_coarse, coarse_h, h), np.where(on_coarse, coarse_box, fine_box)
+
+
+def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, ratio, k, box_h: float):
+    """(h', box): the smoothing lengths particles deposit with on the level 2^L = ``ratio``
+    (a number or one per particle) times coarser than a grid of ``spacing``, and which of
+    them deposit cell integrals there.
 
     Adding a coarse level to the fine grid by trilinear prolongation blurs what it holds
     by a tent one coarse voxel c wide (variance c^2 / 6 along an axis, averaged over where
@@ -302,13 +325,14 @@ def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, k, box_h: float
     particles at 256^3 (benchmarks/sph_benchmark.py): L1 from one level's result
     0.018 -> 0.013 (levels above h = 1 voxel), 0.0027 -> 0.0006 (above h = 2), and
     slightly faster (smaller footprints)."""
-    c2 = float(np.mean(np.asarray(spacing, dtype=np.float64) ** 2))
-    tent = c2 / 6.0 / k.axis_variance
+    ratio = np.asarray(ratio, dtype=np.float64)
+    c2 = float(np.mean(np.asarray(spacing, dtype=np.float64) ** 2)) * ratio * ratio  # the coarse voxel's
+    tent = c2 / (6.0 * k.axis_variance)
     h2 = h * h
     floor = (MIN_SHRINK * h) ** 2
     point = np.sqrt(np.maximum(h2 - tent, floor))
-    box = (h > 0) & (point < box_h * float(np.min(spacing)))
-    boxed = np.sqrt(np.maximum(h2 - tent - c2 / 12.0 / k.axis_variance, floor))
+    box = (h > 0) & (point < box_h * float(np.min(spacing)) * ratio)
+    boxed = np.sqrt(np.maximum(h2 - tent - c2 / (12.0 * k.axis_variance), floor))
     return np.where(box, boxed, point), box
 
 

@@ -227,7 +227,7 @@ class GPUDeposit:
 
         fine = self.plan.grid
         shape = tuple(int(n) for n in fine.shape)
-        groups = [-(-n // PROLONG_GROUP) for n in shape[::-1]]
+        groups = [-(-n // (2 * PROLONG_GROUP)) for n in shape[::-1]]  # an invocation per 2^3 fine voxels
         coarse = sorted(level for level in self.images if level > 0)
         out = np.empty((len(self.plan.quantity_names), *shape), dtype=np.float32)
         for q in range(len(self.plan.quantity_names)):
