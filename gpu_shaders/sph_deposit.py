@@ -94,15 +94,20 @@ def _tail_function(kernel_name: str) -> str:
     return "\n".join([*lines, "  return value;", "}", ""])
 
 
+def _rows(count: int) -> np.ndarray:
+    """Zeroed (TEX_WIDTH * rows, 4) float32 for ``count`` texels, filled in place, so the
+    upload needs no padded copy."""
+    height = max(1, -(-count // TEX_WIDTH))
+    return np.zeros((height * TEX_WIDTH, 4), dtype=np.float32)
+
+
 def _texture(rows: np.ndarray):
-    """A TEX_WIDTH-wide RGBA32F texture holding (n, 4) rows, row-major."""
+    """A TEX_WIDTH-wide RGBA32F texture of rows from _rows, row-major."""
     import gpu
 
-    height = max(1, -(-len(rows) // TEX_WIDTH))
-    data = np.zeros((height * TEX_WIDTH, 4), dtype=np.float32)
-    data[: len(rows)] = rows
+    height = len(rows) // TEX_WIDTH
     return gpu.types.GPUTexture(
-        (TEX_WIDTH, height), format="RGBA32F", data=gpu.types.Buffer("FLOAT", data.size, data.ravel())
+        (TEX_WIDTH, height), format="RGBA32F", data=gpu.types.Buffer("FLOAT", rows.size, rows.ravel())
     )
 
 
@@ -189,19 +194,21 @@ class GPUDeposit:
         shape = tuple(int(n) for n in g.shape)
         images = self._images_of(batch)
         scale = self.scales[batch.level]
-        particle_rows = np.empty((batch.count, 4), dtype=np.float32)
-        particle_rows[:, :3] = batch.centre[:, ::-1]
-        particle_rows[:, 3] = batch.h / unit
-        sample_rows = np.zeros((batch.count, 4), dtype=np.float32)
-        sample_rows[:, 0] = batch.subsamples
-        sample_rows[:, 1] = batch.explicit
+        n = batch.count
+        particle_rows = _rows(n)
+        particle_rows[:n, :3] = batch.centre[:, ::-1]
+        particle_rows[:n, 3] = batch.h
+        particle_rows[:n, 3] /= unit
+        sample_rows = _rows(n)
+        sample_rows[:n, 0] = batch.subsamples
+        sample_rows[:n, 1] = batch.explicit
         particle_tex, sample_tex = _texture(particle_rows), _texture(sample_rows)
         nq = len(images)
         for q0 in range(0, nq, QUANTITIES_PER_PASS):
             group = list(range(q0, min(nq, q0 + QUANTITIES_PER_PASS)))
             shader = deposit_shader(self.plan.settings.kernel, len(group))
-            quantity_rows = np.zeros((batch.count, 4), dtype=np.float32)
-            quantity_rows[:, : len(group)] = batch.quantities[:, group] / scale[group]
+            quantity_rows = _rows(n)
+            quantity_rows[:n, : len(group)] = batch.quantities[:, group] / scale[group]
             quantity_tex = _texture(quantity_rows)  # held until the dispatch ran: the shader samples it
             shader.bind()
             shader.uniform_sampler("particle_tex", particle_tex)
