@@ -107,6 +107,28 @@ class DepositSettings:
             raise VolVizError(f"min_weight must be finite and >= 0, got {self.min_weight}", element="min_weight")
 
 
+# Named settings, best first (the import dialog's Quality and --quality). Measured on 1M
+# clumpy particles by benchmarks/sph_benchmark.py (128^3 / 256^3 on 2 cores, llvmpipe;
+# L1 of the mass distribution against one level): see the README's table.
+QUALITY_PRESETS = {
+    "accurate": ("Accurate", "Coarse levels only above h = 2 voxels", {"level_h": 2.0}),
+    "default": ("Default", "Coarse levels above h = 1 voxel (L1 0.7-1.4 %)", {}),
+    "fast": ("Fast", "Coarse levels above h = 0.75 voxel (L1 2.4-4.6 %)", {"level_h": 0.75}),
+    "fastest": (
+        "Fastest",
+        "Coarse levels above h = 0.5 voxel, point samples (L1 11-16 %)",
+        {"level_h": 0.5, "box_h": 0.0, "subsamples": 1},
+    ),
+}
+
+
+def quality_settings(quality: str, **overrides) -> DepositSettings:
+    """DepositSettings of a QUALITY_PRESETS name, with other fields (kernel, normalize...) set."""
+    if quality not in QUALITY_PRESETS:
+        raise VolVizError(f"unknown quality {quality!r} (known: {', '.join(QUALITY_PRESETS)})", element="quality")
+    return DepositSettings(**{**QUALITY_PRESETS[quality][2], **overrides})
+
+
 @dataclass(frozen=True)
 class LevelBatch:
     """The particles deposited on one level, sorted by deposit kind and place (so GPU lanes stay coherent).

@@ -19,7 +19,7 @@ import numpy as np
 from ..addon.errors import VolVizError
 from ..addon.preview_settings import PREVIEW_MODES
 from ..addon.progress import ProgressBar
-from ..addon.sph_deposit import MAX_BOX_H, DepositSettings
+from ..addon.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
 from ..addon.sph_kernels import KERNELS
 from ..addon.transfer_function import PRESET_POINTS
 
@@ -361,13 +361,15 @@ def cmd_resample_sph(args) -> dict:
         args.smoothing,
         args.neighbours,
     )
-    settings = DepositSettings(
-        kernel=args.kernel,
-        normalize=args.normalize,
-        level_h=args.level_h if args.level_h > 0 else float("inf"),
-        subsamples=args.subsamples,
-        box_h=args.box_h,
-        min_weight=args.min_weight,
+    explicit = {}  # the knobs given on the command line override the --quality preset
+    if args.level_h is not None:
+        explicit["level_h"] = args.level_h if args.level_h > 0 else float("inf")
+    if args.box_h is not None:
+        explicit["box_h"] = args.box_h
+    if args.subsamples is not None:
+        explicit["subsamples"] = args.subsamples
+    settings = quality_settings(
+        args.quality, kernel=args.kernel, normalize=args.normalize, min_weight=args.min_weight, **explicit
     )
     steps = particle_steps(
         source,
@@ -394,6 +396,7 @@ def cmd_resample_sph(args) -> dict:
             "fields": list(fields),
             "kernel": args.kernel,
             "backend": args.backend,
+            "quality": args.quality,
             "box_h": settings.box_h,
             "level_h": None if settings.level_h == float("inf") else settings.level_h,
             "subsamples": settings.subsamples,
@@ -626,21 +629,30 @@ def build_parser() -> argparse.ArgumentParser:
     sph.add_argument("--smoothing", default="knn", choices=("knn", "eta"), help="how to estimate missing h")
     sph.add_argument("--neighbours", type=int, default=32, help="neighbours for estimated h (default 32)")
     sph.add_argument(
+        "--quality",
+        default="default",
+        choices=list(QUALITY_PRESETS),
+        help="deposit preset: " + "; ".join(f"{k}: {text}" for k, (_, text, _) in QUALITY_PRESETS.items()),
+    )
+    sph.add_argument(
         "--level-h",
         type=float,
-        default=DepositSettings.level_h,
+        default=None,
         help="h in voxels above which particles deposit on coarser grids "
-        f"(0: never; default {DepositSettings.level_h:g})",
+        f"(0: never; default {DepositSettings.level_h:g}, or the --quality preset's)",
     )
     sph.add_argument(
         "--box-h",
         type=float,
-        default=DepositSettings.box_h,
+        default=None,
         help="h in voxels below which a particle deposits its kernel's (separable) cell integrals "
         f"(0: never, sub-points instead; at most {MAX_BOX_H:g}; default {DepositSettings.box_h:g})",
     )
     sph.add_argument(
-        "--subsamples", type=int, default=2, help="most sub-points per axis for particles below a voxel when --box-h 0"
+        "--subsamples",
+        type=int,
+        default=None,
+        help="most sub-points per axis for particles below a voxel when --box-h 0",
     )
     _add_json(sph)
     sph.set_defaults(func=cmd_resample_sph)

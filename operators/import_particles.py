@@ -24,7 +24,14 @@ from ..addon.particle_readers import PARTICLE_FORMATS, read_particles
 from ..addon.particle_readers.columns import parse_columns
 from ..addon.particles import DENSITY_FIELD
 from ..addon.progress import ProgressBar
-from ..addon.sph_deposit import DepositSettings, deposit_level_cpu, plan_deposit, resample_steps
+from ..addon.sph_deposit import (
+    QUALITY_PRESETS,
+    DepositSettings,
+    deposit_level_cpu,
+    plan_deposit,
+    quality_settings,
+    resample_steps,
+)
 from ..addon.sph_estimates import DEFAULT_NEIGHBOURS, complete
 from ..addon.sph_grid import ResampleGrid, make_grid, support_bounds
 from ..addon.sph_kernels import KERNELS
@@ -346,6 +353,12 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
         subtype="TRANSLATION",
         unit="LENGTH",
     )
+    quality: bpy.props.EnumProperty(
+        name="Quality",
+        description="How particles are deposited: coarse levels for large ones, cell integrals below a voxel",
+        items=[(key, label, text) for key, (label, text, _) in QUALITY_PRESETS.items()],
+        default="default",
+    )
     normalize: bpy.props.BoolProperty(
         name="Normalise Fields", description="Shepard-normalise the fields other than density (intensive quantities)"
     )
@@ -360,7 +373,7 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
 
     def _start(self):
         self._source = ParticleSource(self.filepath, None, parse_columns(self.columns))
-        self._settings = DepositSettings(kernel=self.kernel, normalize=self.normalize)
+        self._settings = quality_settings(self.quality, kernel=self.kernel, normalize=self.normalize)
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or (DENSITY_FIELD,)
         bounds = (np.array(self.bounds_min), np.array(self.bounds_max)) if self.use_bounds else None
         self._steps = particle_steps(

@@ -108,3 +108,20 @@ def test_gpu_adds_many_coarse_levels_in_passes(addon, gpu_info, smallest_h):
     cpu, _ = core.sph_deposit.resample_cpu(plan)
     gpu, _ = addon.gpu_shaders.sph_deposit.resample_gpu(plan)
     _assert_close(cpu, gpu)
+
+
+def test_a_tiny_particle_on_a_voxel_face_splits_its_mass_in_half(addon, gpu_info):
+    """Cell integrals of a particle far below a voxel: all of it in the voxel that holds it, or
+    half in each when it sits on the face between two (x = 0 is a face), never a lost or
+    doubled particle; GPU and CPU alike."""
+    core = addon.addon
+    grid = core.sph_grid.make_grid(np.full(3, -0.4), np.full(3, 0.4), voxel_size=0.1)
+    p = core.particles.Particles([[0.0, 0.031, -0.012], [0.0, 0.0, 0.0]], [1.0, 2.0], [1e-7, 1e-7])
+    plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings())
+    assert np.all(plan.levels[0].subsamples == core.sph_deposit.BOX)
+    for grids, _ in (core.sph_deposit.resample_cpu(plan), addon.gpu_shaders.sph_deposit.resample_gpu(plan)):
+        mass = grids["density"].astype(np.float64) * grid.voxel_volume
+        assert mass.sum() == pytest.approx(3.0, rel=1e-6)
+        nonzero = sorted(round(float(v), 6) for v in mass[mass > 0])
+        # The second sits on a corner: 2/8 in each of 8 voxels, two of which also hold the first's halves.
+        assert nonzero == [0.25] * 6 + [0.75] * 2, nonzero

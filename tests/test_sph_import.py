@@ -31,7 +31,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
 
     path = _write_csv(tmp_path / "blob.csv")
     result = bpy.ops.volviz.import_particles(
-        filepath=str(path), fields="density,temperature", resolution=40, point_cloud=True
+        filepath=str(path), fields="density,temperature", resolution=40, point_cloud=True, quality="accurate"
     )
     assert result == {"FINISHED"}
     obj = bpy.data.objects["blob"]
@@ -49,9 +49,9 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     grid = core.sph_grid.ResampleGrid(
         tuple(record["grid"]["origin"]), tuple(record["grid"]["spacing"]), tuple(record["grid"]["shape"])
     )
-    cpu, report = core.sph_deposit.resample_cpu(
-        core.sph_deposit.plan_deposit(particles, grid, ["density"], core.sph_deposit.DepositSettings())
-    )
+    assert record["level_h"] == 2.0 and record["box_h"] == 1.0  # the Quality preset, recorded for added fields
+    settings = core.sph_deposit.DepositSettings(level_h=2.0)
+    cpu, report = core.sph_deposit.resample_cpu(core.sph_deposit.plan_deposit(particles, grid, ["density"], settings))
     full = addon.operators.fields_on_demand.place_on_grid(vdb, grid).data
     assert np.abs(full - cpu["density"]).max() / cpu["density"].max() < SPH_GPU_VS_CPU_REL
     assert abs(report.mass_on_grid / 2.0 - 1) < 1e-3
@@ -113,6 +113,12 @@ def test_resample_sph_command_line(volviz, tmp_path):
         "--columns", "x=x,y=y,z=z,mass=mass", "--box-h", "0", "--level-h", "0", "--json",
     )  # fmt: skip
     assert json.loads(cpu.stdout.strip().splitlines()[-1])["inputs"]["box_h"] == 0.0
+    fast = volviz(
+        "resample-sph", path, "--out", tmp_path / "fast.vdb", "--resolution", "32", "--quality", "fastest",
+        "--level-h", "0.6", "--json",
+    )  # fmt: skip
+    inputs = json.loads(fast.stdout.strip().splitlines()[-1])["inputs"]
+    assert (inputs["quality"], inputs["level_h"], inputs["box_h"], inputs["subsamples"]) == ("fastest", 0.6, 0.0, 1)
     assert (
         json.loads(cpu.stdout.strip().splitlines()[-1])["report"]["mass_error"] > -1e-3
     )  # the bounds cut some mass off: never more on the grid
