@@ -87,7 +87,7 @@ class DepositSettings:
 
     kernel: str = "cubic"
     box_h: float = 1.0
-    level_h: float = 1.0
+    level_h: float = 1.5
     max_level: int = 6
     subsamples: int = 2
     normalize: bool = False
@@ -112,8 +112,8 @@ class DepositSettings:
 # L1 of the mass distribution against one level): see the README's table.
 QUALITY_PRESETS = {
     "accurate": ("Accurate", "Coarse levels only above h = 2 voxels", {"level_h": 2.0}),
-    "default": ("Default", "Coarse levels above h = 1 voxel (L1 0.7-1.4 %)", {}),
-    "fast": ("Fast", "Coarse levels above h = 0.75 voxel (L1 2.4-4.6 %)", {"level_h": 0.75}),
+    "default": ("Default", "Coarse levels above h = 1.5 voxels", {}),
+    "fast": ("Fast", "Coarse levels above h = 1 voxel (at a finer grid, no finer than h)", {"level_h": 1.0}),
     "fastest": (
         "Fastest",
         "Coarse levels above h = 0.5 voxel, point samples (L1 11-16 %)",

@@ -93,13 +93,13 @@ def main(argv=None) -> int:
 
         reference = volviz(Settings(level_h=float("inf")), "gpu")().astype(np.float64)
         runs = [
-            ("VolViz GPU, default (cell integrals below a voxel, levels above h = 1 voxel)", volviz(Settings(), "gpu"),
-             args.repeats),
+            ("VolViz GPU, default (cell integrals below a voxel, levels above h = 1.5 voxels)",
+             volviz(Settings(), "gpu"), args.repeats),
             ("VolViz GPU, one level (the reference)", volviz(Settings(level_h=float("inf")), "gpu"), 1),
             ("VolViz GPU, accurate (levels above h = 2 voxels)", volviz(Settings(level_h=2.0), "gpu"), args.repeats),
             ("VolViz GPU, 2 sub-points below a voxel (before), levels above h = 2",
              volviz(Settings(box_h=0.0, level_h=2.0), "gpu"), args.repeats),
-            ("VolViz GPU, fast (levels above h = 0.75 voxel)", volviz(Settings(level_h=0.75), "gpu"), args.repeats),
+            ("VolViz GPU, fast (levels above h = 1 voxel)", volviz(Settings(level_h=1.0), "gpu"), args.repeats),
             ("VolViz GPU, fastest (levels above h = 0.5, point samples)",
              volviz(Settings(level_h=0.5, box_h=0.0, subsamples=1), "gpu"), args.repeats),
         ]  # fmt: skip

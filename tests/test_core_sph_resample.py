@@ -262,7 +262,8 @@ def test_coarse_levels_keep_the_kernels_spread(h_voxels, positions, tolerance):
     ratios = []
     for _ in range(positions):
         centre = rng.uniform(-0.6, 0.6, 3)
-        plan = plan_deposit(Particles([centre], [1.0], [h_voxels * voxel]), grid, ["density"], DepositSettings())
+        settings = DepositSettings(level_h=1.0)  # h between 1 and 2 coarse voxels: both deposit kinds there
+        plan = plan_deposit(Particles([centre], [1.0], [h_voxels * voxel]), grid, ["density"], settings)
         assert plan.levels[0].level >= 2
         rho = resample_cpu(plan)[0]["density"].astype(np.float64)
         for a in range(3):

@@ -102,7 +102,7 @@ def test_gpu_adds_many_coarse_levels_in_passes(addon, gpu_info, smallest_h):
     h = voxel * np.exp(rng.uniform(np.log(smallest_h), np.log(70.0), n))
     p = core.particles.Particles(rng.uniform(0, 1, (n, 3)), rng.uniform(0.5, 1.5, n), h)
     grid = core.sph_grid.make_grid(np.zeros(3), np.ones(3), voxel_size=voxel)
-    plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings())
+    plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings(level_h=1.0))
     levels = [b.level for b in plan.levels]
     assert len([lv for lv in levels if lv > 0]) >= 5 and (0 in levels) == (smallest_h < 1)
     cpu, _ = core.sph_deposit.resample_cpu(plan)

@@ -107,7 +107,7 @@ def test_resample_sph_command_line(volviz, tmp_path):
     assert "resample-sph" in done.stderr  # the progress bar
     bad = volviz("resample-sph", tmp_path / "none.csv", "--out", tmp_path / "x.vdb", "--json", expect=2)
     assert "file not found" in json.loads(bad.stdout.strip().splitlines()[-1])["error"]
-    assert out["inputs"]["box_h"] == 1.0 and out["inputs"]["level_h"] == 1.0
+    assert out["inputs"]["box_h"] == 1.0 and out["inputs"]["level_h"] == 1.5
     cpu = volviz(
         "resample-sph", path, "--out", tmp_path / "cpu.vdb", "--resolution", "32", "--backend", "cpu",
         "--columns", "x=x,y=y,z=z,mass=mass", "--box-h", "0", "--level-h", "0", "--json",
