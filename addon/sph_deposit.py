@@ -113,7 +113,7 @@ class DepositSettings:
 QUALITY_PRESETS = {
     "accurate": ("Accurate", "Coarse levels only above h = 2 voxels", {"level_h": 2.0}),
     "default": ("Default", "Coarse levels above h = 1.5 voxels", {}),
-    "fast": ("Fast", "Coarse levels above h = 1 voxel (at a finer grid, no finer than h)", {"level_h": 1.0}),
+    "fast": ("Fast", "Coarse levels above h = 1 voxel (voxels much finer than h gain little)", {"level_h": 1.0}),
     "fastest": (
         "Fastest",
         "Coarse levels above h = 0.5 voxel, point samples (L1 11-16 %)",
