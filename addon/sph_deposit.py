@@ -386,11 +386,11 @@ def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, 
     for gi, key in enumerate(groups):
         members = np.flatnonzero(inverse.ravel() == gi)
         e, s = key[:3], int(key[3])
-        if s == BOX:
-            point_masses += _deposit_boxes_cpu(batch, members, e, k, out)
-            continue
         axes = [np.arange(-a, a + 1) for a in e]
         offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        if s == BOX:
+            _deposit_boxes_cpu(batch, members, e, offsets, k, out)
+            continue
         # Only offsets that some member's support can reach: |o| <= 2 h + the distance from
         # the centre voxel to the particle (<= half a voxel per axis) + the sub-points' reach.
         slack = np.linalg.norm((0.5 + (0.5 - 0.5 / s)) * spacing)
@@ -433,28 +433,27 @@ def deposit_level_cpu(batch: LevelBatch, kernel_name: str) -> tuple[np.ndarray, 
     return out.reshape(nq, *shape), point_masses
 
 
-def box_factors(centre: np.ndarray, h: np.ndarray, spacing: float, kernel_name: str, extent: int):
+def box_factors(centre: np.ndarray, h: np.ndarray, spacing: float, k, extent: int):
     """(n, 2 extent + 1) float64: the fraction of each particle's mass in the voxels
     round(centre) - extent .. + extent along one axis (centre in voxel indices, h and
-    spacing in world units): the kernel's 1D marginal integrated over each voxel."""
-    k = kernel(kernel_name)
+    spacing in world units): the kernel k's 1D marginal integrated over each voxel."""
     edges = np.rint(centre)[:, None] + np.arange(-extent, extent + 2)[None, :] - 0.5
     below = k.cdf((edges - centre[:, None]) * (spacing / h[:, None]))
     return np.maximum(np.diff(below, axis=1), 0.0)
 
 
-def _deposit_boxes_cpu(batch: LevelBatch, members: np.ndarray, extent, k, out: np.ndarray) -> int:
-    """Add the separable cell integrals of ``members`` (all h > 0) to ``out`` (Q, voxels)."""
+def _deposit_boxes_cpu(batch: LevelBatch, members: np.ndarray, extent, offsets, k, out: np.ndarray) -> None:
+    """Add the separable cell integrals of ``members`` (all h > 0) to ``out`` (Q, voxels);
+    ``offsets`` are the voxels within ``extent`` of each one's rounded centre, in the
+    order of the factors' outer product."""
     g = batch.grid
     shape = np.asarray(g.shape)
     spacing = np.asarray(g.spacing)
-    axes = [np.arange(-a, a + 1) for a in extent]
-    offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     block = max(1, CPU_BLOCK // len(offsets))
     for start in range(0, len(members), block):
         idx = members[start : start + block]
         c, h = batch.centre[idx], batch.h[idx]
-        factors = [box_factors(c[:, a], h, spacing[a], k.name, int(extent[a])) for a in range(3)]
+        factors = [box_factors(c[:, a], h, spacing[a], k, int(extent[a])) for a in range(3)]
         w = np.einsum("pi,pj,pk->pijk", *factors).reshape(len(idx), -1) / g.voxel_volume
         vox = np.rint(c)[:, None, :] + offsets[None, :, :]
         inside = np.all((vox >= 0) & (vox < shape), axis=2) & (w > 0)
@@ -462,7 +461,6 @@ def _deposit_boxes_cpu(batch: LevelBatch, members: np.ndarray, extent, k, out: n
         flat = np.ravel_multi_index(tuple(vox[rows, cols].astype(np.int64).T), shape)
         for q in range(out.shape[0]):
             out[q] += np.bincount(flat, w[rows, cols] * batch.quantities[idx[rows], q], minlength=out.shape[1])
-    return 0
 
 
 def prolong(coarse: np.ndarray, fine_shape, ratio: int) -> np.ndarray:

@@ -223,6 +223,11 @@ class GPUDeposit:
             gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-batch.count // TEX_WIDTH), 1)
         self.point_masses += int(np.count_nonzero(batch.h <= 0))
 
+    def _world_scale(self, level: int, q: int) -> float:
+        """The factor from level ``level``'s image of quantity q to world units."""
+        unit = float(np.min(self.plan.grid.level(level).spacing))
+        return float(self.scales[level][q] / unit**3)
+
     def resolve(self) -> np.ndarray:
         """(Q, *fine shape) float32 world-unit grids: every level added onto the fine one.
 
@@ -239,7 +244,7 @@ class GPUDeposit:
         out = np.empty((len(self.plan.quantity_names), *shape), dtype=np.float32)
         for q in range(len(self.plan.quantity_names)):
             fine_image = self.images[0][q] if 0 in self.images else None
-            fine_scale = float(self.scales[0][q] / np.min(fine.spacing) ** 3) if fine_image is not None else 0.0
+            fine_scale = self._world_scale(0, q) if fine_image is not None else 0.0
             if not coarse:
                 out[q] = _read_float_bits(fine_image, shape) if fine_image is not None else 0.0
                 out[q] *= fine_scale
@@ -250,18 +255,16 @@ class GPUDeposit:
                 with_fine = first == 0 and fine_image is not None
                 shader = prolong_shader(len(group), with_fine, add=first > 0)
                 shader.bind()
-                for slot, level in enumerate(group):
-                    shader.image(f"level{slot}", self.images[level][q])
                 shader.image("dst", dst)
                 if with_fine:  # (fine_scale is compiled out of the other variants)
                     shader.image("fine", fine_image)
                     shader.uniform_float("fine_scale", fine_scale)
                 shader.uniform_int("fine_shape", shape[::-1])
                 for slot, level in enumerate(group):
-                    g = fine.level(level)
+                    shader.image(f"level{slot}", self.images[level][q])
                     shader.uniform_int(f"ratio{slot}", 2**level)
-                    shader.uniform_int(f"shape{slot}", tuple(int(n) for n in g.shape[::-1]))
-                    shader.uniform_float(f"scale{slot}", float(self.scales[level][q] / float(np.min(g.spacing)) ** 3))
+                    shader.uniform_int(f"shape{slot}", tuple(int(n) for n in fine.level(level).shape[::-1]))
+                    shader.uniform_float(f"scale{slot}", self._world_scale(level, q))
                 gpu.compute.dispatch(shader, *groups)
             out[q] = _read_floats(dst, shape)
         return out

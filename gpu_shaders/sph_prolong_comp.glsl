@@ -11,7 +11,7 @@
  * one voxel at a time (so the result is the same to the bit). */
 #define COARSE(IMG, c) uintBitsToFloat(imageLoad(IMG, c).x)
 
-/* v[0], v[1] or v[2] by a lane-varying index, as selects. */
+/* a, b or c by a lane-varying index 0, 1 or 2, as selects. */
 float pick3(float a, float b, float c, int index)
 {
   return index == 0 ? a : (index == 1 ? b : c);
