@@ -73,6 +73,7 @@ MAX_BOX_H = 4.0
 SORT_BRICK = 8  # voxels per side of the bricks a level's particles are sorted by (_sort_key)
 MIN_SHRINK = 0.25  # the smallest h' / h of coarse_smoothing_lengths
 BOX = 0  # LevelBatch.subsamples of a particle deposited as the separable cell integral
+MAX_SUBSAMPLES = 8
 
 
 @dataclass(frozen=True)
@@ -99,8 +100,8 @@ class DepositSettings:
             raise VolVizError(f"level_h must be > 0, got {self.level_h}", element="level_h")
         if not (0 <= self.box_h <= MAX_BOX_H):
             raise VolVizError(f"box_h must be 0..{MAX_BOX_H}, got {self.box_h}", element="box_h")
-        if int(self.subsamples) < 1 or int(self.subsamples) > 8:
-            raise VolVizError(f"subsamples must be 1..8, got {self.subsamples}", element="subsamples")
+        if int(self.subsamples) < 1 or int(self.subsamples) > MAX_SUBSAMPLES:
+            raise VolVizError(f"subsamples must be 1..{MAX_SUBSAMPLES}, got {self.subsamples}", element="subsamples")
         if int(self.max_level) < 0:
             raise VolVizError("max_level must be >= 0", element="max_level")
         if not (np.isfinite(self.min_weight) and self.min_weight >= 0):
@@ -236,29 +237,33 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
 
     Vectorised over all particles at once (each particle's level sets its voxel size),
     and one sort orders them by level, deposit kind and place (see _sort_key), so each
-    level's batch is a slice of one gather."""
+    level's batch is a slice of one gather. Per-particle values are kept as one
+    contiguous array per axis or quantity (1M particles: a (n, 3) gather costs 2x three
+    column gathers; the fresh pages of large temporaries are much of the plan's time)."""
     if particles.smoothing_lengths is None:
         raise VolVizError("the particles have no smoothing lengths (estimate them first)", element="smoothing length")
     k = kernel(settings.kernel)
     names, quantities = quantity_columns(particles, fields, settings.normalize)
     h = particles.smoothing_lengths
     spacing = np.asarray(grid.spacing)
-    # Written for few large temporaries: fresh pages are what 1M-particle plans pay for.
-    centre = particles.positions - np.asarray(grid.origin)
-    centre /= spacing
+    # (3, n): the centre in fine voxel indices, one row per axis.
+    centre = np.empty((3, len(h)))
+    np.subtract(particles.positions.T, np.asarray(grid.origin)[:, None], out=centre)
+    centre /= spacing[:, None]
     touches = np.ones(len(h), dtype=bool)
-    for axis in range(3):
-        reach = h * (SUPPORT / spacing[axis])
+    reach = np.empty(len(h))
+    for axis, c in enumerate(centre):
+        np.multiply(h, SUPPORT / spacing[axis], out=reach)
         reach += 0.5
-        c = centre[:, axis]
-        touches &= (c + reach > -0.5) & (c - reach < grid.shape[axis] - 0.5)
+        touches &= c + reach > -0.5
+        touches &= c - reach < grid.shape[axis] - 0.5
     outside = int(len(h) - np.count_nonzero(touches))
     if math.isinf(settings.level_h):
         level = np.zeros(len(h), dtype=np.int64)
-    else:
-        with np.errstate(divide="ignore"):
-            level = np.floor(np.log2(np.maximum(h / (spacing.max() * settings.level_h), 1e-300)))
-        level = np.clip(level, 0, settings.max_level).astype(np.int64)
+    else:  # floor(log2(h / (level_h voxels))) as frexp's exponent - 1 (0 for h = 0)
+        level = np.frexp(h / (spacing.max() * settings.level_h))[1].astype(np.int64)
+        level -= 1
+        np.clip(level, 0, settings.max_level, out=level)
     levels_used = np.flatnonzero(np.bincount(level[touches] if outside else level))  # sorted, as np.unique
     coarse = len(levels_used) > 1 or levels_used[0] > 0
     ratio = np.ldexp(1.0, level) if coarse else None  # 2^level
@@ -272,15 +277,16 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     explicit &= ~box
     if coarse:  # the centre in its level's voxel indices
         centre += 0.5
-        centre /= ratio[:, None]
+        centre /= ratio
         centre -= 0.5
     if outside:
         level[~touches] = settings.max_level + 1  # sorted after every level, then dropped
-    order = np.argsort(_sort_key(centre, level, sub, grid.shape, coarse))
-    ends = np.cumsum(np.bincount(level)[levels_used])  # the levels come in order: the key's top bits
+    order = np.argsort(_sort_key(centre, level, sub, grid.shape), kind="stable")  # a radix sort
+    ends = np.cumsum(np.bincount(level)[levels_used])  # the levels come in order: the key's first part
     order = order[: ends[-1]]
-    # np.take gathers rows 3x faster than fancy indexing (1M particles: 33 vs 103 ms).
-    centre, hp, sub, explicit, quantities = (np.take(a, order, axis=0) for a in (centre, hp, sub, explicit, quantities))
+    centre = _gather_rows(centre, order).T
+    quantities = _gather_rows(quantities.T, order).T
+    hp, sub, explicit = (np.take(a, order) for a in (hp, sub, explicit))
     batches = []
     for lv, start, stop in zip(levels_used, [0, *ends[:-1]], ends, strict=True):
         part = slice(int(start), int(stop))
@@ -290,34 +296,51 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
 
 
-def _sort_key(centre: np.ndarray, level: np.ndarray, sub: np.ndarray, shape, coarse: bool) -> np.ndarray:
-    """(n,) int64: level, then deposit kind (sub-points or BOX), then place: bricks of
-    SORT_BRICK^3 voxels of the particle's level, cells within a brick. Neighbouring GPU
-    lanes then run the same code and add into nearby voxels. Measured on llvmpipe (1M
-    clumpy particles, 128^3): 16-18 % faster than footprint-major with cells scattered by
-    a hash (meant to spare the compare-and-swap retries of lanes adding to one voxel): the
-    caches matter more than the retries."""
+def _gather_rows(rows: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """(len(rows), len(order)): each row of ``rows`` gathered by ``order``."""
+    out = np.empty((len(rows), len(order)), dtype=rows.dtype)
+    for row, dst in zip(rows, out, strict=True):
+        np.take(row, order, out=dst)
+    return out
+
+
+def _sort_key(centre: np.ndarray, level: np.ndarray, sub: np.ndarray, shape) -> np.ndarray:
+    """(n,) uint16: the particle's deposit group (level, then sub-points or BOX), then its
+    brick of B^3 voxels of its level (B a power of two, at least SORT_BRICK, as small as
+    lets every group's bricks number below 2^16, so numpy sorts the key by radix; the
+    particles beyond the last level, level max + 1, come last). Neighbouring GPU lanes
+    then run the same code and add into nearby voxels. Measured on llvmpipe (1M clumpy
+    particles, 128^3): 16-18 % faster than footprint-major with cells scattered by a hash
+    (meant to spare the compare-and-swap retries of lanes adding to one voxel): the caches
+    matter more than the retries; cells sorted within the bricks (an int64 key) were no
+    faster than bricks of 4, 8 or 16 alone, and the sort 5x slower."""
     fine = np.asarray(shape, dtype=np.int64)
-    cell = np.rint(centre).astype(np.int64)
-    if coarse:  # each level's grid shape, looked up per particle
-        levels = np.arange(int(level.max()) + 1)
-        shapes = np.maximum(1, -(-fine[None, :] // np.left_shift(1, levels)[:, None]))
-        shape = np.take(shapes, level, axis=0)
-        np.clip(cell, 0, shape - 1, out=cell)
-        bricks = np.take(-(-shapes // SORT_BRICK), level, axis=0)
-        bricks_x, bricks_y = bricks[:, 0], bricks[:, 1]
-    else:
-        np.clip(cell, 0, fine - 1, out=cell)
-        bricks_x, bricks_y = -(-fine[:2] // SORT_BRICK)
-    shift = SORT_BRICK.bit_length() - 1  # SORT_BRICK is a power of two
-    brick = cell >> shift
-    cell &= SORT_BRICK - 1
-    key = (brick[:, 2] * bricks_y + brick[:, 1]) * bricks_x + brick[:, 0]
-    key <<= 3 * shift
-    key |= (cell[:, 2] << (2 * shift)) | (cell[:, 1] << shift) | cell[:, 0]
-    key |= sub << 48  # below 2^48: any grid of up to 65536^3 voxels
-    key |= level << 52
-    return key
+    top = int(level.max())
+    shapes = np.maximum(1, -(-fine[None, :] // np.left_shift(1, np.arange(top + 1))[:, None]))  # (level, axis)
+    group = level * (MAX_SUBSAMPLES + 1) + sub
+    used = np.flatnonzero(np.bincount(group))
+    brick = SORT_BRICK
+    while True:
+        counts = np.prod(-(-shapes[used // (MAX_SUBSAMPLES + 1)] // brick), axis=1)
+        if counts.sum() < 1 << 16:
+            break
+        brick *= 2
+    first = np.zeros(group.max() + 1, dtype=np.int64)  # each group's first key
+    first[used] = np.cumsum(counts) - counts
+    bricks = -(-shapes // brick)  # (level, axis)
+    shift = brick.bit_length() - 1
+    key = np.take(first, group)
+    stride = np.ones(len(level), dtype=np.int64)
+    cell = np.empty(len(level), dtype=np.int64)
+    for axis in range(3):
+        np.rint(centre[axis], out=cell, casting="unsafe")
+        np.clip(cell, 0, np.take(shapes[:, axis], level) - 1, out=cell)
+        cell >>= shift
+        cell *= stride
+        key += cell
+        if axis < 2:
+            stride *= np.take(bricks[:, axis], level)
+    return key.astype(np.uint16)
 
 
 def deposit_lengths(h, level, ratio, spacing, k, box_h: float):
@@ -328,9 +351,10 @@ def deposit_lengths(h, level, ratio, spacing, k, box_h: float):
     fine_box = (h > 0) & (h < box_h * float(np.min(spacing)))
     if ratio is None:
         return h, fine_box
-    coarse_h, coarse_box = coarse_smoothing_lengths(h, spacing, ratio, k, box_h)
-    on_coarse = level > 0
-    return np.where(on_coarse, coarse_h, h), np.where(on_coarse, coarse_box, fine_box)
+    on_coarse = np.flatnonzero(level > 0)  # (usually the few: computed for them alone)
+    hp = h.copy()
+    hp[on_coarse], fine_box[on_coarse] = coarse_smoothing_lengths(h[on_coarse], spacing, ratio[on_coarse], k, box_h)
+    return hp, fine_box
 
 
 def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, ratio, k, box_h: float):
