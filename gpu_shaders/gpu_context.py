@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import os
 from dataclasses import dataclass
 
 from ..addon.errors import VolVizError
 
 # Shared libraries the headless OpenGL backend loads through EGL.
 EGL_LIBRARIES = ("libEGL.so.1", "libGL.so.1", "libgbm.so.1")
+# Mesa's option (driconf, read from the environment when the driver starts) to accept an
+# ``#extension`` line after other code: Blender writes its own header before a shader's
+# source, so the SPH deposit's float atomics (GL_NV_shader_atomic_float) need it.
+# init_gpu sets it for background runs unless the user did.
+MESA_MIDSHADER_OPTION = "allow_glsl_extension_directive_midshader"
 
 
 @dataclass(frozen=True)
@@ -67,6 +73,7 @@ def init_gpu() -> GPUInfo:
             "(install Debian's libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1)",
             element="gpu",
         )
+    os.environ.setdefault(MESA_MIDSHADER_OPTION, "true")
     try:
         gpu.init()
         return _info()
@@ -76,3 +83,15 @@ def init_gpu() -> GPUInfo:
             "check that Mesa's EGL driver works (EGL_PLATFORM=surfaceless)",
             element="gpu",
         ) from err
+
+
+def midshader_extensions_allowed() -> bool:
+    """Whether a shader may enable an extension after Blender's header: Mesa only with
+    MESA_MIDSHADER_OPTION true in the environment it started with (a Blender started
+    without it would log a compile error for every try); other drivers are asked by
+    compiling."""
+    import gpu
+
+    if "Mesa" not in gpu.platform.version_get():
+        return True
+    return os.environ.get(MESA_MIDSHADER_OPTION, "").lower() == "true"

@@ -1,5 +1,7 @@
 """The GPU particle deposit: a compute shader, one invocation per particle,
-scattering into R32UI images with compare-and-swap float adds.
+scattering into images with float atomic adds (``imageAtomicAdd`` on R32F where
+the driver has GL_NV_shader_atomic_float, else a compare-and-swap loop on the
+float bits of R32UI images: float_atomics_supported).
 
 Measured on llvmpipe (2 cores) against the two other GPU formulations the
 issue names, on 1M clumpy particles at 128^3 (see the note in the README):
@@ -34,6 +36,7 @@ from ..addon.sph_deposit import (
     report_for,
 )
 from ..addon.sph_kernels import kernel
+from .gpu_context import midshader_extensions_allowed
 from .raymarch import _source
 
 TEX_WIDTH = 2048
@@ -47,14 +50,60 @@ QUANTITIES_PER_PASS = 4
 PROLONG_GROUP = 4
 COARSE_PER_PASS = 4  # coarse levels added onto the fine grid in one pass
 
+# Float image atomics: measured on llvmpipe (1M clumpy particles, 128^3, one run each way
+# in one process) the deposit takes 1.0-1.3 s where the compare-and-swap loop takes
+# 1.45-1.7 s, the same sums.
+FLOAT_ATOMICS_EXTENSION = "GL_NV_shader_atomic_float"
+_FLOAT_ATOMICS_PROBE = """
+void main()
+{
+  imageAtomicAdd(probe, ivec3(0), 1.0);
+}
+"""
+
 _shaders: dict = {}
+_float_atomics: dict = {}
 
 
-def deposit_shader(kernel_name: str, quantities: int):
-    """The compiled deposit shader for a kernel and 1..4 quantities (cached)."""
+def float_atomics_supported() -> bool:
+    """Whether the deposit can add with imageAtomicAdd on R32F images (cached): the driver
+    lists FLOAT_ATOMICS_EXTENSION and a shader enabling it compiles. Blender writes its own
+    header before a shader's source, so the ``#extension`` line comes mid-shader, which
+    some drivers refuse (gpu_context.midshader_extensions_allowed: Mesa's are not asked)."""
+    if "answer" not in _float_atomics:
+        import gpu
+
+        answer = FLOAT_ATOMICS_EXTENSION in gpu.capabilities.extensions_get() and midshader_extensions_allowed()
+        if answer:
+            info = gpu.types.GPUShaderCreateInfo()
+            info.image(0, "R32F", "FLOAT_3D", "probe", qualifiers={"READ", "WRITE"})
+            info.local_group_size(1, 1, 1)
+            info.compute_source(_extension_line() + _FLOAT_ATOMICS_PROBE)
+            try:
+                gpu.shader.create_from_info(info)
+            except Exception:  # the driver's refusal: the portable path
+                answer = False
+        _float_atomics["answer"] = answer
+    return _float_atomics["answer"]
+
+
+def _extension_line() -> str:
+    return f"#extension {FLOAT_ATOMICS_EXTENSION} : require\n"
+
+
+def _grid_image(info, slot: int, name: str, float_atomics: bool, qualifiers) -> None:
+    """A deposited grid's image: R32F for float atomics, else R32UI holding float bits."""
+    if float_atomics:
+        info.image(slot, "R32F", "FLOAT_3D", name, qualifiers=qualifiers)
+    else:
+        info.image(slot, "R32UI", "UINT_3D", name, qualifiers=qualifiers)
+
+
+def deposit_shader(kernel_name: str, quantities: int, float_atomics: bool):
+    """The compiled deposit shader for a kernel, 1..4 quantities and a way to add (cached)."""
     import gpu
 
-    key = (kernel_name, quantities)
+    key = (kernel_name, quantities, float_atomics)
     shader = _shaders.get(key)
     if shader is not None:
         return shader
@@ -63,7 +112,7 @@ def deposit_shader(kernel_name: str, quantities: int):
     info.sampler(1, "FLOAT_2D", "sample_tex")
     info.sampler(2, "FLOAT_2D", "quantity_tex")
     for q in range(quantities):
-        info.image(q, "R32UI", "UINT_3D", f"grid{q}", qualifiers={"READ", "WRITE"})
+        _grid_image(info, q, f"grid{q}", float_atomics, {"READ", "WRITE"})
     info.push_constant("INT", "particle_count")
     info.push_constant("IVEC3", "grid_shape")
     info.push_constant("VEC3", "spacing")
@@ -74,8 +123,12 @@ def deposit_shader(kernel_name: str, quantities: int):
     info.define(f"KERNEL_{kernel_name.upper()}", "1")
     info.define("KERNEL_NORM", repr(float(kernel(kernel_name).norm)))
     info.define("BOX_ROW", str(int(4 * MAX_BOX_H) + 3))
+    info.define("FLOAT_ATOMICS", str(int(float_atomics)))
     info.local_group_size(GROUP, 1, 1)
-    info.compute_source(_source("sph_kernels.glsl") + _tail_function(kernel_name) + _source("sph_deposit_comp.glsl"))
+    extension = _extension_line() if float_atomics else ""
+    info.compute_source(
+        extension + _source("sph_kernels.glsl") + _tail_function(kernel_name) + _source("sph_deposit_comp.glsl")
+    )
     shader = gpu.shader.create_from_info(info)
     _shaders[key] = shader
     return shader
@@ -111,21 +164,22 @@ def _texture(rows: np.ndarray):
     )
 
 
-def prolong_shader(levels: int, fine: bool, add: bool):
+def prolong_shader(levels: int, fine: bool, add: bool, float_levels: bool):
     """The shader that adds 1..COARSE_PER_PASS deposited coarse levels (and the fine one)
-    onto the fine grid in one pass (cached per variant)."""
+    onto the fine grid in one pass (cached per variant; float_levels: the deposited
+    grids are R32F, else R32UI float bits)."""
     import gpu
 
-    key = ("prolong", levels, fine, add)
+    key = ("prolong", levels, fine, add, float_levels)
     shader = _shaders.get(key)
     if shader is not None:
         return shader
     info = gpu.types.GPUShaderCreateInfo()
     for slot in range(levels):
-        info.image(slot, "R32UI", "UINT_3D", f"level{slot}", qualifiers={"READ"})
+        _grid_image(info, slot, f"level{slot}", float_levels, {"READ"})
     info.image(levels, "R32F", "FLOAT_3D", "dst", qualifiers={"READ", "WRITE"} if add else {"WRITE"})
     if fine:
-        info.image(levels + 1, "R32UI", "UINT_3D", "fine", qualifiers={"READ"})
+        _grid_image(info, levels + 1, "fine", float_levels, {"READ"})
     info.push_constant("IVEC3", "fine_shape")
     info.push_constant("FLOAT", "fine_scale")
     for slot in range(levels):
@@ -135,6 +189,7 @@ def prolong_shader(levels: int, fine: bool, add: bool):
     info.define("LEVELS", str(levels))
     info.define("FINE", str(int(fine)))
     info.define("ADD", str(int(add)))
+    info.define("FLOAT_LEVELS", str(int(float_levels)))
     info.local_group_size(PROLONG_GROUP, PROLONG_GROUP, PROLONG_GROUP)
     info.compute_source(_source("sph_prolong_comp.glsl"))
     shader = gpu.shader.create_from_info(info)
@@ -156,12 +211,14 @@ class GPUDeposit:
     """Every level's grids kept on the GPU while chunks of particles are added, then
     added onto the fine grid on the GPU: only the fine result is read back.
 
-    Per level and quantity an R32UI image in voxel units (see deposit_shader); the
-    level's scale to world units is scale_q / unit^3.
+    Per level and quantity an image in voxel units (R32F with float atomics, else R32UI:
+    see deposit_shader); the level's scale to world units is scale_q / unit^3.
+    ``float_atomics``: None picks float_atomics_supported(); False is the portable path.
     """
 
-    def __init__(self, plan: DepositPlan):
+    def __init__(self, plan: DepositPlan, float_atomics: bool | None = None):
         self.plan = plan
+        self.float_atomics = float_atomics_supported() if float_atomics is None else bool(float_atomics)
         self.images: dict = {}
         self.scales: dict = {}
         for batch in plan.levels:
@@ -177,8 +234,12 @@ class GPUDeposit:
             shape = tuple(int(n) for n in batch.grid.shape)
             images = []
             for _ in self.plan.quantity_names:
-                tex = gpu.types.GPUTexture(shape[::-1], format="R32UI")
-                tex.clear(format="UINT", value=(0,))
+                if self.float_atomics:
+                    tex = gpu.types.GPUTexture(shape[::-1], format="R32F")
+                    tex.clear(format="FLOAT", value=(0.0,))
+                else:
+                    tex = gpu.types.GPUTexture(shape[::-1], format="R32UI")
+                    tex.clear(format="UINT", value=(0,))
                 images.append(tex)
             self.images[batch.level] = images
         return self.images[batch.level]
@@ -206,7 +267,7 @@ class GPUDeposit:
         nq = len(images)
         for q0 in range(0, nq, QUANTITIES_PER_PASS):
             group = list(range(q0, min(nq, q0 + QUANTITIES_PER_PASS)))
-            shader = deposit_shader(self.plan.settings.kernel, len(group))
+            shader = deposit_shader(self.plan.settings.kernel, len(group), self.float_atomics)
             quantity_rows = _rows(n)
             quantity_rows[:n, : len(group)] = batch.quantities[:, group] / scale[group]
             quantity_tex = _texture(quantity_rows)  # held until the dispatch ran: the shader samples it
@@ -246,14 +307,15 @@ class GPUDeposit:
             fine_image = self.images[0][q] if 0 in self.images else None
             fine_scale = self._world_scale(0, q) if fine_image is not None else 0.0
             if not coarse:
-                out[q] = _read_float_bits(fine_image, shape) if fine_image is not None else 0.0
+                read = _read_floats if self.float_atomics else _read_float_bits
+                out[q] = read(fine_image, shape) if fine_image is not None else 0.0
                 out[q] *= fine_scale
                 continue
             dst = gpu.types.GPUTexture(shape[::-1], format="R32F")
             for first in range(0, len(coarse), COARSE_PER_PASS):
                 group = coarse[first : first + COARSE_PER_PASS]
                 with_fine = first == 0 and fine_image is not None
-                shader = prolong_shader(len(group), with_fine, add=first > 0)
+                shader = prolong_shader(len(group), with_fine, add=first > 0, float_levels=self.float_atomics)
                 shader.bind()
                 shader.image("dst", dst)
                 if with_fine:  # (fine_scale is compiled out of the other variants)
@@ -270,9 +332,9 @@ class GPUDeposit:
         return out
 
 
-def resample_gpu_steps(plan: DepositPlan, chunk: int = CHUNK):
+def resample_gpu_steps(plan: DepositPlan, chunk: int = CHUNK, float_atomics: bool | None = None):
     """The GPU pass as steps: yields (done, total) after each chunk; returns (grids, report)."""
-    deposit = GPUDeposit(plan)
+    deposit = GPUDeposit(plan, float_atomics)
     total = sum(b.count for b in plan.levels)
     done = 0
     for batch in plan.levels:
@@ -282,9 +344,12 @@ def resample_gpu_steps(plan: DepositPlan, chunk: int = CHUNK):
             done += stop - start
             yield done, total
     combined = deposit.resolve()
-    return finish(plan, combined), report_for(plan, combined, deposit.point_masses)
+    report = report_for(plan, combined, deposit.point_masses)
+    how = f"float image atomics ({FLOAT_ATOMICS_EXTENSION})" if deposit.float_atomics else "compare-and-swap"
+    report.notes.append(f"the GPU deposit added with {how}")
+    return finish(plan, combined), report
 
 
-def resample_gpu(plan: DepositPlan) -> tuple[dict, ResampleReport]:
+def resample_gpu(plan: DepositPlan, float_atomics: bool | None = None) -> tuple[dict, ResampleReport]:
     """The GPU pass over every level, added up on the GPU; normalisation as the CPU reference."""
-    return run_steps(resample_gpu_steps(plan))
+    return run_steps(resample_gpu_steps(plan, float_atomics=float_atomics))

@@ -4,21 +4,26 @@
  * the voxel relative to it, quantities scaled to at most 1 (the caller rescales).
  * particle_tex: centre (level voxel indices), h;
  * sample_tex: sub-points per axis (0: the separable cell integral), explicit-normalisation flag; quantity_tex: what the
- * particle carries into grid0..3. The grids are R32UI images holding float bits, added
- * to with a compare-and-swap loop (portable: float image atomics are an extension). */
+ * particle carries into grid0..3. With FLOAT_ATOMICS the grids are R32F images added to
+ * with imageAtomicAdd (GL_NV_shader_atomic_float); otherwise R32UI images holding float
+ * bits, added to with a compare-and-swap loop (portable). */
 
+#if FLOAT_ATOMICS
+#  define ATOMIC_ADD_FLOAT(image, v, add) imageAtomicAdd(image, v, add);
+#else
 /* value += add on one texel, as a compare-and-swap loop on the float's bits. */
-#define ATOMIC_ADD_FLOAT(image, v, add) \
-  { \
-    uint old_bits = imageLoad(image, v).x; \
-    for (int attempt = 0; attempt < 1000000; attempt++) { \
-      uint seen = imageAtomicCompSwap(image, v, old_bits, floatBitsToUint(uintBitsToFloat(old_bits) + (add))); \
-      if (seen == old_bits) { \
-        break; \
+#  define ATOMIC_ADD_FLOAT(image, v, add) \
+    { \
+      uint old_bits = imageLoad(image, v).x; \
+      for (int attempt = 0; attempt < 1000000; attempt++) { \
+        uint seen = imageAtomicCompSwap(image, v, old_bits, floatBitsToUint(uintBitsToFloat(old_bits) + (add))); \
+        if (seen == old_bits) { \
+          break; \
+        } \
+        old_bits = seen; \
       } \
-      old_bits = seen; \
-    } \
-  }
+    }
+#endif
 
 void deposit(ivec3 v, float w, vec4 q)
 {

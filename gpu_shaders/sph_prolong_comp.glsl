@@ -1,7 +1,8 @@
 /* Add deposited levels onto the fine grid: dst = [dst +] [fine_scale fine] + sum_l scale<l>
  * trilinear(level<l>), each coarse grid sampled at fine cell centres (clamped at the
- * edges), exactly as addon/sph_deposit.prolong does on the CPU. The deposited grids hold
- * float bits in R32UI images (the deposit's compare-and-swap targets); dst is R32F.
+ * edges), exactly as addon/sph_deposit.prolong does on the CPU. The deposited grids are
+ * R32F images (FLOAT_LEVELS: the deposit added with float atomics) or R32UI images of
+ * float bits (the compare-and-swap targets); dst is R32F.
  * Defines: LEVELS coarse images level0..level<LEVELS-1> (with ratio<l>, shape<l>,
  * scale<l>); FINE: the fine level's image is bound too; ADD: dst is added to.
  *
@@ -9,7 +10,11 @@
  * samples lie in one 3x3x3 neighbourhood, loaded once (27 loads for 8 voxels, not 64),
  * and the trilinear interpolation runs axis by axis in the same order of operations as
  * one voxel at a time (so the result is the same to the bit). */
-#define COARSE(IMG, c) uintBitsToFloat(imageLoad(IMG, c).x)
+#if FLOAT_LEVELS
+#  define COARSE(IMG, c) imageLoad(IMG, c).x
+#else
+#  define COARSE(IMG, c) uintBitsToFloat(imageLoad(IMG, c).x)
+#endif
 
 /* a, b or c by a lane-varying index 0, 1 or 2, as selects. */
 float pick3(float a, float b, float c, int index)
@@ -87,7 +92,7 @@ void main()
     value[n] = imageLoad(dst, v).x;
 #endif
 #if FINE
-    value[n] += fine_scale * uintBitsToFloat(imageLoad(fine, v).x);
+    value[n] += fine_scale * COARSE(fine, v);
 #endif
   }
   add_level0(v0, ratio0, shape0, scale0, value);

@@ -1,4 +1,5 @@
-"""The GPU deposit (compute shader on the headless GPU) against the CPU reference."""
+"""The GPU deposit (compute shader on the headless GPU) against the CPU reference, both
+ways the deposit adds: float image atomics and the portable compare-and-swap loop."""
 
 import zlib
 
@@ -6,6 +7,33 @@ import numpy as np
 import pytest
 
 from tolerances import SPH_GPU_VS_CPU_REL, SPH_GPU_VS_CPU_SHEPARD_REL
+
+
+@pytest.fixture(autouse=True, params=[True, False], ids=["float-atomics", "compare-and-swap"])
+def float_atomics(request, addon, gpu_info, monkeypatch):
+    """Every test of this file runs with each way of adding (the cached answer replaced)."""
+    deposit = addon.gpu_shaders.sph_deposit
+    if request.param and not deposit.float_atomics_supported():
+        pytest.skip("the driver has no float image atomics")
+    monkeypatch.setitem(deposit._float_atomics, "answer", request.param)
+    return request.param
+
+
+def test_llvmpipe_adds_with_float_atomics(addon, gpu_info, float_atomics):
+    """Mesa's llvmpipe has GL_NV_shader_atomic_float and init_gpu lets a shader enable it
+    after Blender's header: the faster path is the one taken here (not skipped unseen),
+    and the report says which one ran."""
+    deposit = addon.gpu_shaders.sph_deposit
+    if "llvmpipe" in gpu_info.renderer:
+        cached = deposit._float_atomics.pop("answer")
+        assert deposit.float_atomics_supported()  # asked afresh
+        deposit._float_atomics["answer"] = cached
+    core = addon.addon
+    p = _particles(core, n=50)
+    grid = core.sph_grid.make_grid(*core.sph_grid.support_bounds(p), voxel_size=1 / 16)
+    plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings())
+    _, report = deposit.resample_gpu(plan)
+    assert any(("float image atomics" in n) == float_atomics for n in report.notes if "GPU deposit" in n)
 
 
 def _particles(core, n=1500, seed=4, h_range=(0.05, 12.0), voxel=1 / 32):
