@@ -182,6 +182,7 @@ def prolong_shader(levels: int, fine: bool, add: bool, float_levels: bool):
         _grid_image(info, levels + 1, "fine", float_levels, {"READ"})
     info.push_constant("IVEC3", "fine_shape")
     info.push_constant("FLOAT", "fine_scale")
+    info.push_constant("FLOAT", "dst_scale")
     for slot in range(levels):
         info.push_constant("INT", f"ratio{slot}")
         info.push_constant("IVEC3", f"shape{slot}")
@@ -205,6 +206,14 @@ def _read_floats(texture, shape) -> np.ndarray:
 def _read_float_bits(texture, shape) -> np.ndarray:
     """(nx, ny, nz) float32 of a 3D R32UI image holding float bits, the grid axes reversed."""
     return np.asarray(texture.read(), dtype=np.uint32).view(np.float32).reshape(shape)
+
+
+def _scaled(grid: np.ndarray, scale: float) -> np.ndarray:
+    """grid * scale, in place where the read-back buffer allows it."""
+    if grid.flags.writeable:
+        grid *= np.float32(scale)
+        return grid
+    return grid * np.float32(scale)
 
 
 class GPUDeposit:
@@ -289,35 +298,42 @@ class GPUDeposit:
         unit = float(np.min(self.plan.grid.level(level).spacing))
         return float(self.scales[level][q] / unit**3)
 
-    def resolve(self) -> np.ndarray:
-        """(Q, *fine shape) float32 world-unit grids: every level added onto the fine one.
+    def resolve(self) -> list[np.ndarray]:
+        """Per quantity a (*fine shape) float32 world-unit grid: every level added onto the fine one.
 
-        The fine level alone reads back as it is (its float bits, scaled on the CPU);
-        coarse levels are added in passes of up to COARSE_PER_PASS, the first of which
-        also takes the fine level, so the fine grid is written once or twice, not once a
-        level (a 256^3 grid: 16M invocations a pass)."""
+        The fine level alone reads back as it is (scaled on the CPU, in place); coarse
+        levels are added in passes of up to COARSE_PER_PASS, the first of which also
+        takes the fine level, so the fine grid is written once or twice, not once a level
+        (a 256^3 grid: 2M invocations a pass). With float atomics the fine level's R32F
+        image is the one added to (no second 64 MB image at 256^3: 0.06 s to allocate)."""
         import gpu
 
         fine = self.plan.grid
         shape = tuple(int(n) for n in fine.shape)
         groups = [-(-n // (2 * PROLONG_GROUP)) for n in shape[::-1]]  # an invocation per 2^3 fine voxels
         coarse = sorted(level for level in self.images if level > 0)
-        out = np.empty((len(self.plan.quantity_names), *shape), dtype=np.float32)
+        out = []
         for q in range(len(self.plan.quantity_names)):
             fine_image = self.images[0][q] if 0 in self.images else None
             fine_scale = self._world_scale(0, q) if fine_image is not None else 0.0
             if not coarse:
-                read = _read_floats if self.float_atomics else _read_float_bits
-                out[q] = read(fine_image, shape) if fine_image is not None else 0.0
-                out[q] *= fine_scale
+                if fine_image is None:
+                    out.append(np.zeros(shape, dtype=np.float32))
+                    continue
+                grid = (_read_floats if self.float_atomics else _read_float_bits)(fine_image, shape)
+                out.append(_scaled(grid, fine_scale))
                 continue
-            dst = gpu.types.GPUTexture(shape[::-1], format="R32F")
+            in_place = self.float_atomics and fine_image is not None
+            dst = fine_image if in_place else gpu.types.GPUTexture(shape[::-1], format="R32F")
             for first in range(0, len(coarse), COARSE_PER_PASS):
                 group = coarse[first : first + COARSE_PER_PASS]
-                with_fine = first == 0 and fine_image is not None
-                shader = prolong_shader(len(group), with_fine, add=first > 0, float_levels=self.float_atomics)
+                with_fine = first == 0 and fine_image is not None and not in_place
+                add = first > 0 or in_place
+                shader = prolong_shader(len(group), with_fine, add, float_levels=self.float_atomics)
                 shader.bind()
                 shader.image("dst", dst)
+                if add:  # dst's scale: the fine level's where it holds it (the first pass in place)
+                    shader.uniform_float("dst_scale", fine_scale if in_place and first == 0 else 1.0)
                 if with_fine:  # (fine_scale is compiled out of the other variants)
                     shader.image("fine", fine_image)
                     shader.uniform_float("fine_scale", fine_scale)
@@ -328,7 +344,7 @@ class GPUDeposit:
                     shader.uniform_int(f"shape{slot}", tuple(int(n) for n in fine.level(level).shape[::-1]))
                     shader.uniform_float(f"scale{slot}", self._world_scale(level, q))
                 gpu.compute.dispatch(shader, *groups)
-            out[q] = _read_floats(dst, shape)
+            out.append(_read_floats(dst, shape))
         return out
 
 

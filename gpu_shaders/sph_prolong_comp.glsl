@@ -4,7 +4,8 @@
  * R32F images (FLOAT_LEVELS: the deposit added with float atomics) or R32UI images of
  * float bits (the compare-and-swap targets); dst is R32F.
  * Defines: LEVELS coarse images level0..level<LEVELS-1> (with ratio<l>, shape<l>,
- * scale<l>); FINE: the fine level's image is bound too; ADD: dst is added to.
+ * scale<l>); FINE: the fine level's image is bound too; ADD: dst is added to, times dst_scale
+ * (1, or the fine level's scale where dst is the fine level's own R32F image).
  *
  * One invocation per block of 2x2x2 fine voxels: for a ratio of 2 or more their coarse
  * samples lie in one 3x3x3 neighbourhood, loaded once (27 loads for 8 voxels, not 64),
@@ -89,7 +90,7 @@ void main()
     ivec3 v = min(v0 + ivec3(n & 1, (n >> 1) & 1, n >> 2), fine_shape - 1);
     value[n] = 0.0;
 #if ADD
-    value[n] = imageLoad(dst, v).x;
+    value[n] = dst_scale * imageLoad(dst, v).x;
 #endif
 #if FINE
     value[n] += fine_scale * COARSE(fine, v);
