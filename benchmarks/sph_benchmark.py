@@ -15,6 +15,8 @@ one level (no coarse grids: no prolongation blur), particles below a voxel as
 their cell integrals (within 0.3-4 % of the exact ones per particle, tested
 in tests/test_core_sph_resample.py), the others sampled at voxel centres.
 Sarracen runs in its own process (numba's LLVM apart from Blender's), 2 threads.
+The GPU rows add with float image atomics where the driver has them (llvmpipe
+does), one row with the portable compare-and-swap loop.
 """
 
 from __future__ import annotations
@@ -82,11 +84,11 @@ def main(argv=None) -> int:
         grid = core.sph_grid.make_grid(lo, lo + side, resolution=n)
         dv = grid.voxel_volume
 
-        def volviz(settings, backend, grid=grid):
+        def volviz(settings, backend, grid=grid, float_atomics=None):
             def resample():
                 plan = core.sph_deposit.plan_deposit(particles, grid, ["density"], settings)
                 if backend == "gpu":
-                    return gpu_pass.resample_gpu(plan)[0]["density"]
+                    return gpu_pass.resample_gpu(plan, float_atomics)[0]["density"]
                 return core.sph_deposit.resample_cpu(plan)[0]["density"]
 
             return resample
@@ -95,6 +97,8 @@ def main(argv=None) -> int:
         runs = [
             ("VolViz GPU, default (cell integrals below a voxel, levels above h = 1.5 voxels)",
              volviz(Settings(), "gpu"), args.repeats),
+            ("VolViz GPU, compare-and-swap adds (drivers without float atomics), default settings",
+             volviz(Settings(), "gpu", float_atomics=False), args.repeats),
             ("VolViz GPU, one level (the reference)", volviz(Settings(level_h=float("inf")), "gpu"), 1),
             ("VolViz GPU, accurate (levels above h = 2 voxels)", volviz(Settings(level_h=2.0), "gpu"), args.repeats),
             ("VolViz GPU, 2 sub-points below a voxel (before), levels above h = 2",
