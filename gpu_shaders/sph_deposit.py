@@ -181,12 +181,10 @@ def prolong_shader(levels: int, fine: bool, add: bool, float_levels: bool):
     if fine:
         _grid_image(info, levels + 1, "fine", float_levels, {"READ"})
     info.push_constant("IVEC3", "fine_shape")
-    info.push_constant("FLOAT", "fine_scale")
-    info.push_constant("FLOAT", "dst_scale")
+    info.push_constant("FLOAT", "fine_scale")  # of the fine image (FINE) or of dst (ADD): never both
     for slot in range(levels):
-        info.push_constant("INT", f"ratio{slot}")
-        info.push_constant("IVEC3", f"shape{slot}")
-        info.push_constant("FLOAT", f"scale{slot}")
+        info.push_constant("IVEC4", f"shape{slot}")  # the level's shape and ratio (w)
+    info.push_constant("VEC4", "scales")  # each level's to world units
     info.define("LEVELS", str(levels))
     info.define("FINE", str(int(fine)))
     info.define("ADD", str(int(add)))
@@ -332,17 +330,19 @@ class GPUDeposit:
                 shader = prolong_shader(len(group), with_fine, add, float_levels=self.float_atomics)
                 shader.bind()
                 shader.image("dst", dst)
-                if add:  # dst's scale: the fine level's where it holds it (the first pass in place)
-                    shader.uniform_float("dst_scale", fine_scale if in_place and first == 0 else 1.0)
-                if with_fine:  # (fine_scale is compiled out of the other variants)
+                if with_fine:
                     shader.image("fine", fine_image)
-                    shader.uniform_float("fine_scale", fine_scale)
+                if with_fine or add:  # (compiled out of the variant with neither)
+                    # The scale of what the fine image holds, or of dst when added to: the
+                    # fine level's where dst is its image (the first pass in place), else 1.
+                    shader.uniform_float("fine_scale", fine_scale if with_fine or (in_place and first == 0) else 1.0)
                 shader.uniform_int("fine_shape", shape[::-1])
                 for slot, level in enumerate(group):
                     shader.image(f"level{slot}", self.images[level][q])
-                    shader.uniform_int(f"ratio{slot}", 2**level)
-                    shader.uniform_int(f"shape{slot}", tuple(int(n) for n in fine.level(level).shape[::-1]))
-                    shader.uniform_float(f"scale{slot}", self._world_scale(level, q))
+                    coarse_shape = tuple(int(n) for n in fine.level(level).shape[::-1])
+                    shader.uniform_int(f"shape{slot}", (*coarse_shape, 2**level))
+                scales = [self._world_scale(level, q) for level in group]
+                shader.uniform_float("scales", (*scales, *[0.0] * (4 - len(scales))))
                 gpu.compute.dispatch(shader, *groups)
             out.append(_read_floats(dst, shape))
         return out

@@ -3,9 +3,10 @@
  * edges), exactly as addon/sph_deposit.prolong does on the CPU. The deposited grids are
  * R32F images (FLOAT_LEVELS: the deposit added with float atomics) or R32UI images of
  * float bits (the compare-and-swap targets); dst is R32F.
- * Defines: LEVELS coarse images level0..level<LEVELS-1> (with ratio<l>, shape<l>,
- * scale<l>); FINE: the fine level's image is bound too; ADD: dst is added to, times dst_scale
- * (1, or the fine level's scale where dst is the fine level's own R32F image).
+ * Defines: LEVELS coarse images level0..level<LEVELS-1> (with shape<l>: xyz the shape, w the
+ * ratio, and scales[l]: packed to keep the push constants within 128 bytes); FINE: the fine level's image is bound too, times fine_scale; ADD: dst is added to,
+ * times fine_scale (1, or the fine level's scale where dst is the fine level's own R32F
+ * image); never both.
  *
  * One invocation per block of 2x2x2 fine voxels: for a ratio of 2 or more their coarse
  * samples lie in one 3x3x3 neighbourhood, loaded once (27 loads for 8 voxels, not 64),
@@ -90,21 +91,21 @@ void main()
     ivec3 v = min(v0 + ivec3(n & 1, (n >> 1) & 1, n >> 2), fine_shape - 1);
     value[n] = 0.0;
 #if ADD
-    value[n] = dst_scale * imageLoad(dst, v).x;
+    value[n] = fine_scale * imageLoad(dst, v).x;
 #endif
 #if FINE
     value[n] += fine_scale * COARSE(fine, v);
 #endif
   }
-  add_level0(v0, ratio0, shape0, scale0, value);
+  add_level0(v0, shape0.w, shape0.xyz, scales[0], value);
 #if LEVELS > 1
-  add_level1(v0, ratio1, shape1, scale1, value);
+  add_level1(v0, shape1.w, shape1.xyz, scales[1], value);
 #endif
 #if LEVELS > 2
-  add_level2(v0, ratio2, shape2, scale2, value);
+  add_level2(v0, shape2.w, shape2.xyz, scales[2], value);
 #endif
 #if LEVELS > 3
-  add_level3(v0, ratio3, shape3, scale3, value);
+  add_level3(v0, shape3.w, shape3.xyz, scales[3], value);
 #endif
   for (int n = 0; n < 8; n++) {
     ivec3 v = v0 + ivec3(n & 1, (n >> 1) & 1, n >> 2);
