@@ -250,13 +250,7 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     centre = np.empty((3, len(h)))
     np.subtract(particles.positions.T, np.asarray(grid.origin)[:, None], out=centre)
     centre /= spacing[:, None]
-    touches = np.ones(len(h), dtype=bool)
-    reach = np.empty(len(h))
-    for axis, c in enumerate(centre):
-        np.multiply(h, SUPPORT / spacing[axis], out=reach)
-        reach += 0.5
-        touches &= c + reach > -0.5
-        touches &= c - reach < grid.shape[axis] - 0.5
+    touches = _touching(centre, h, spacing, grid.shape)
     outside = int(len(h) - np.count_nonzero(touches))
     if math.isinf(settings.level_h):
         level = np.zeros(len(h), dtype=np.int64)
@@ -271,7 +265,7 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     hmin = hp / (spacing.max() if ratio is None else spacing.max() * ratio)
     with np.errstate(divide="ignore"):
         sub = np.ceil(1.0 / np.maximum(hmin, 1e-300))
-    sub = np.clip(sub, 1, settings.subsamples).astype(np.int64)
+    sub = np.clip(sub, 1, settings.subsamples).astype(np.int8)
     explicit = hmin < k.lattice_h
     sub[box] = BOX
     explicit &= ~box
@@ -296,6 +290,22 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
 
 
+def _touching(centre: np.ndarray, h: np.ndarray, spacing: np.ndarray, shape) -> np.ndarray:
+    """(n,) bool: the particles whose support overlaps the grid. All of them when every
+    centre lies in it (the usual bounds: a few reductions, not seven passes an axis)."""
+    upper = np.asarray(shape) - 0.5
+    if np.all(centre.min(axis=1) >= -0.5) and np.all(centre.max(axis=1) < upper):
+        return np.ones(len(h), dtype=bool)
+    touches = np.ones(len(h), dtype=bool)
+    reach = np.empty(len(h))
+    for axis, c in enumerate(centre):
+        np.multiply(h, SUPPORT / spacing[axis], out=reach)
+        reach += 0.5
+        touches &= c + reach > -0.5
+        touches &= c - reach < upper[axis]
+    return touches
+
+
 def _gather_rows(rows: np.ndarray, order: np.ndarray) -> np.ndarray:
     """(len(rows), len(order)): each row of ``rows`` gathered by ``order``."""
     out = np.empty((len(rows), len(order)), dtype=rows.dtype)
@@ -317,7 +327,8 @@ def _sort_key(centre: np.ndarray, level: np.ndarray, sub: np.ndarray, shape) -> 
     fine = np.asarray(shape, dtype=np.int64)
     top = int(level.max())
     shapes = np.maximum(1, -(-fine[None, :] // np.left_shift(1, np.arange(top + 1))[:, None]))  # (level, axis)
-    group = level * (MAX_SUBSAMPLES + 1) + sub
+    group = level * (MAX_SUBSAMPLES + 1)
+    group += sub
     used = np.flatnonzero(np.bincount(group))
     brick = SORT_BRICK
     while True:
@@ -325,21 +336,25 @@ def _sort_key(centre: np.ndarray, level: np.ndarray, sub: np.ndarray, shape) -> 
         if counts.sum() < 1 << 16:
             break
         brick *= 2
-    first = np.zeros(group.max() + 1, dtype=np.int64)  # each group's first key
+    first = np.zeros(group.max() + 1, dtype=np.int32)  # each group's first key
     first[used] = np.cumsum(counts) - counts
     bricks = -(-shapes // brick)  # (level, axis)
     shift = brick.bit_length() - 1
     key = np.take(first, group)
-    stride = np.ones(len(level), dtype=np.int64)
-    cell = np.empty(len(level), dtype=np.int64)
+
+    def per_level(table):  # a level's value for every particle (a number for one level)
+        return table[0] if top == 0 else np.take(table.astype(np.int32), level)
+
+    stride = np.int32(1)
+    cell = np.empty(len(level), dtype=np.int32)
     for axis in range(3):
         np.rint(centre[axis], out=cell, casting="unsafe")
-        np.clip(cell, 0, np.take(shapes[:, axis], level) - 1, out=cell)
+        np.clip(cell, 0, per_level(shapes[:, axis]) - 1, out=cell)
         cell >>= shift
         cell *= stride
         key += cell
         if axis < 2:
-            stride *= np.take(bricks[:, axis], level)
+            stride = stride * per_level(bricks[:, axis])
     return key.astype(np.uint16)
 
 
