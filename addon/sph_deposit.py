@@ -363,13 +363,13 @@ def deposit_lengths(h, level, ratio, spacing, k, box_h: float):
     (``level`` with ``ratio`` = 2^level, or None when every particle is on the fine
     level), and which of them deposit cell integrals. On the fine level h' = h; on a
     coarse one see coarse_smoothing_lengths."""
-    fine_box = (h > 0) & (h < box_h * float(np.min(spacing)))
+    box = (h > 0) & (h < box_h * float(np.min(spacing)))  # as on the fine level
     if ratio is None:
-        return h, fine_box
+        return h, box
     on_coarse = np.flatnonzero(level > 0)  # (usually the few: computed for them alone)
     hp = h.copy()
-    hp[on_coarse], fine_box[on_coarse] = coarse_smoothing_lengths(h[on_coarse], spacing, ratio[on_coarse], k, box_h)
-    return hp, fine_box
+    hp[on_coarse], box[on_coarse] = coarse_smoothing_lengths(h[on_coarse], spacing, ratio[on_coarse], k, box_h)
+    return hp, box
 
 
 def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, ratio, k, box_h: float):

@@ -91,12 +91,15 @@ def _extension_line() -> str:
     return f"#extension {FLOAT_ATOMICS_EXTENSION} : require\n"
 
 
+# A deposited grid's image, by float_atomics: R32F, else R32UI holding float bits (texture
+# format, shader image type, clear format and value).
+_GRID_IMAGES = {True: ("R32F", "FLOAT_3D", "FLOAT", 0.0), False: ("R32UI", "UINT_3D", "UINT", 0)}
+
+
 def _grid_image(info, slot: int, name: str, float_atomics: bool, qualifiers) -> None:
-    """A deposited grid's image: R32F for float atomics, else R32UI holding float bits."""
-    if float_atomics:
-        info.image(slot, "R32F", "FLOAT_3D", name, qualifiers=qualifiers)
-    else:
-        info.image(slot, "R32UI", "UINT_3D", name, qualifiers=qualifiers)
+    """Declare a deposited grid's image in a shader's create info."""
+    texture_format, image_type, _, _ = _GRID_IMAGES[float_atomics]
+    info.image(slot, texture_format, image_type, name, qualifiers=qualifiers)
 
 
 def deposit_shader(kernel_name: str, quantities: int, float_atomics: bool):
@@ -240,13 +243,10 @@ class GPUDeposit:
         if batch.level not in self.images:
             shape = tuple(int(n) for n in batch.grid.shape)
             images = []
+            texture_format, _, clear_format, zero = _GRID_IMAGES[self.float_atomics]
             for _ in self.plan.quantity_names:
-                if self.float_atomics:
-                    tex = gpu.types.GPUTexture(shape[::-1], format="R32F")
-                    tex.clear(format="FLOAT", value=(0.0,))
-                else:
-                    tex = gpu.types.GPUTexture(shape[::-1], format="R32UI")
-                    tex.clear(format="UINT", value=(0,))
+                tex = gpu.types.GPUTexture(shape[::-1], format=texture_format)
+                tex.clear(format=clear_format, value=(zero,))
                 images.append(tex)
             self.images[batch.level] = images
         return self.images[batch.level]
@@ -334,8 +334,8 @@ class GPUDeposit:
                     shader.image("fine", fine_image)
                 if with_fine or add:  # (compiled out of the variant with neither)
                     # The scale of what the fine image holds, or of dst when added to: the
-                    # fine level's where dst is its image (the first pass in place), else 1.
-                    shader.uniform_float("fine_scale", fine_scale if with_fine or (in_place and first == 0) else 1.0)
+                    # fine level's in the first pass (dst is the fine image in place), else 1.
+                    shader.uniform_float("fine_scale", fine_scale if first == 0 else 1.0)
                 shader.uniform_int("fine_shape", shape[::-1])
                 for slot, level in enumerate(group):
                     shader.image(f"level{slot}", self.images[level][q])

@@ -3,10 +3,11 @@
  * edges), exactly as addon/sph_deposit.prolong does on the CPU. The deposited grids are
  * R32F images (FLOAT_LEVELS: the deposit added with float atomics) or R32UI images of
  * float bits (the compare-and-swap targets); dst is R32F.
- * Defines: LEVELS coarse images level0..level<LEVELS-1> (with shape<l>: xyz the shape, w the
- * ratio, and scales[l]: packed to keep the push constants within 128 bytes); FINE: the fine level's image is bound too, times fine_scale; ADD: dst is added to,
- * times fine_scale (1, or the fine level's scale where dst is the fine level's own R32F
- * image); never both.
+ * Defines: LEVELS coarse images level0..level<LEVELS-1> (with shape<l>: xyz the shape, w
+ * the ratio, and scales[l]: packed to keep the push constants within 128 bytes); FINE:
+ * the fine level's image is bound too, times fine_scale; ADD: dst is added to, times
+ * fine_scale (1, or the fine level's scale where dst is the fine level's own R32F image);
+ * never both.
  *
  * One invocation per block of 2x2x2 fine voxels: for a ratio of 2 or more their coarse
  * samples lie in one 3x3x3 neighbourhood, loaded once (27 loads for 8 voxels, not 64),
