@@ -1,18 +1,82 @@
 """VolViz: scientific volumes and SPH simulations in Blender.
 
-This file only registers the extension; everything else lives in the
-packages beside it (see README.md). Nothing is imported until Blender calls
-register(), so the bpy-free core stays importable without Blender.
+This file only registers the extension: the property groups, operators and
+panels in a literal order, the File > Import entries, the viewport's draw and
+frame handlers and the ``volviz`` command. Everything else lives in the
+packages beside it (see README.md, and docs/contributing.md for the layers).
+Nothing is imported until Blender calls register(), so the bpy-free ``core``
+stays importable without Blender.
+
+Registration is explicit and ordered; unregister runs in exact reverse. A
+failure is never swallowed: a half-registered add-on is worse than an error.
 """
+
+_cli_handle = None
+
+
+def _modules():
+    """The modules whose ``classes`` are registered, in order (property groups first),
+    and the import menu entries, in menu order."""
+    from .addon import panels, properties
+    from .operators import (
+        import_grid,
+        import_mesh,
+        import_particles,
+        import_series,
+        reference_check,
+        render_preview,
+        transfer_function_ops,
+    )
+
+    class_modules = (
+        properties,
+        import_grid,
+        import_mesh,
+        import_particles,
+        import_series,
+        transfer_function_ops,
+        render_preview,
+        reference_check,
+        panels,
+    )
+    menus = (import_grid.menu_import, import_particles.menu_import, import_mesh.menu_import, import_series.menu_import)
+    return class_modules, menus
 
 
 def register():
-    from .addon import ui
+    global _cli_handle
+    import bpy
 
-    ui.register()
+    from .addon import properties, step_prefetch, viewport_draw
+    from .cli import command_line
+
+    class_modules, menus = _modules()
+    for module in class_modules:
+        for cls in module.classes:
+            bpy.utils.register_class(cls)
+    properties.register_properties()
+    for menu in menus:
+        bpy.types.TOPBAR_MT_file_import.append(menu)
+    viewport_draw.register_draw_handler()
+    step_prefetch.register_handler()
+    _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
 
 
 def unregister():
-    from .addon import ui
+    global _cli_handle
+    import bpy
 
-    ui.unregister()
+    from .addon import properties, step_prefetch, viewport_draw
+
+    class_modules, menus = _modules()
+    if _cli_handle is not None:
+        bpy.utils.unregister_cli_command(_cli_handle)
+        _cli_handle = None
+    step_prefetch.unregister_handler()
+    viewport_draw.unregister_draw_handler()
+    for menu in reversed(menus):
+        bpy.types.TOPBAR_MT_file_import.remove(menu)
+    properties.unregister_properties()
+    for module in reversed(class_modules):
+        for cls in reversed(module.classes):
+            bpy.utils.unregister_class(cls)

@@ -57,7 +57,7 @@ def play_sequence(addon, vdbs, cam, tf, long_movie: bool, interactive: bool = Fa
     the GPU (MIN_STEPS_ON_GPU), so every step is decoded and uploaded again each time
     round; else the add-on's own budgets, which hold these steps. ``interactive``: drawn at
     the object's 'While Moving' step, as the viewport draws while the animation plays."""
-    ui = addon.addon.ui
+    ui = addon.addon
     prefetch, cache = ui.step_prefetch, ui.preview_cache
     budgets = prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET
     if long_movie:
@@ -71,12 +71,12 @@ def play_sequence(addon, vdbs, cam, tf, long_movie: bool, interactive: bool = Fa
 def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int) -> dict:
     import bpy
 
-    ui = addon.addon.ui
+    ui = addon.addon
     raymarch = addon.gpu_shaders.raymarch
-    scene = addon.operators.scene_setup.reset_to_empty_scene()
-    result = addon.operators.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
-    obj = addon.operators.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
-    addon.operators.volume_object.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
+    scene = addon.addon.scene_setup.reset_to_empty_scene()
+    result = addon.addon.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
+    obj = addon.addon.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
+    addon.addon.volume_object.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
     prefetch.PREFETCH_WITHOUT_WINDOW = True
     prefetch.PREFETCHER.clear()
     cache.clear()
@@ -158,16 +158,16 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     addon = open_addon()
-    from volviz.addon import camera as camera_math
-    from volviz.addon import transfer_function as tfm
-    from volviz.addon.empty_space import brick_value_ranges
-    from volviz.addon.preview_settings import PreviewSettings
-    from volviz.addon.volume import Volume, affine_from_voxel_size
+    from volviz.core import camera as camera_math
+    from volviz.core import transfer_function as tfm
+    from volviz.core.empty_space import brick_value_ranges
+    from volviz.core.preview_settings import PreviewSettings
+    from volviz.core.volume import Volume, affine_from_voxel_size
 
     addon.gpu_shaders.gpu_context.init_gpu()
     raymarch = addon.gpu_shaders.raymarch
     fit_to_gpu = addon.gpu_shaders.volume_fit.fit_to_gpu
-    read_vdb, write_vdb = addon.operators.vdb_files.read_vdb, addon.operators.vdb_files.write_vdb
+    read_vdb, write_vdb = addon.addon.vdb_files.read_vdb, addon.addon.vdb_files.write_vdb
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     rows = []
     for n in args.sizes:

@@ -26,7 +26,7 @@ sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests")]
 
 import conftest  # noqa: E402, F401  (registers the source tree as package `volviz` for the core)
 
-from volviz.addon.timing import timed  # noqa: E402, F401  (the other benchmarks import it from here)
+from volviz.core.timing import timed  # noqa: E402, F401  (the other benchmarks import it from here)
 
 
 def open_addon():
@@ -59,9 +59,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
 
     addon = open_addon()
-    from volviz.addon import analytic_fields, camera
-    from volviz.addon import transfer_function as tfm
-    from volviz.addon.preview_settings import PreviewSettings
+    from volviz.core import analytic_fields, camera
+    from volviz.core import transfer_function as tfm
+    from volviz.core.preview_settings import PreviewSettings
 
     gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
     raymarch = addon.gpu_shaders.raymarch

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/reference_benchmark.py [--target 0.01] [--out DIR]
 
-For each scene of operators/reference_scenes.py: a reference image (the mean
+For each scene of addon/reference_scenes.py: a reference image (the mean
 of both renderers at 256 samples per pixel, which agree within noise), then
 each renderer at 4, 16 and 64 samples per pixel: wall time (minimum of 2 runs)
 and RMSE against the reference. The samples needed follow RMSE = k / sqrt(spp),
@@ -37,7 +37,7 @@ def main() -> None:
     addon = open_addon()
     import bpy
 
-    scenes, check = addon.operators.reference_scenes, addon.operators.reference_check
+    scenes, check = addon.addon.reference_scenes, addon.operators.reference_check
     lines = [
         f"Time to reach RMSE {args.target} (linear radiance, 40x32), {os.cpu_count()} cores; "
         f"reference: mean of both renderers at {REFERENCE_SPP} spp.",

@@ -7,7 +7,7 @@ import ctypes.util
 import os
 from dataclasses import dataclass
 
-from ..addon.errors import VolVizError
+from ..core.errors import VolVizError
 
 # Shared libraries the headless OpenGL backend loads through EGL.
 EGL_LIBRARIES = ("libEGL.so.1", "libGL.so.1", "libgbm.so.1")

@@ -9,13 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..addon.camera import Camera
-from ..addon.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
-from ..addon.preintegration import TABLE_SIZE as PREINT_SIZE
-from ..addon.preintegration import preintegration_table
-from ..addon.preview_settings import MAX_CLIP_PLANES, PreviewSettings
-from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
-from ..addon.volume import Volume
+from ..core.camera import Camera
+from ..core.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
+from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
+from ..core.preintegration import preintegration_table
+from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
+from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
+from ..core.volume import Volume
 
 SHADER_DIR = Path(__file__).parent
 MAX_STEPS = 1 << 16

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.errors import VolVizError
-from ..addon.fe_cells import INSIDE_EPS, NEWTON_ITERATIONS
-from ..addon.scan_convert import ScanPlan, ScanReport, fill_sub_voxel_cells
+from ..core.errors import VolVizError
+from ..core.fe_cells import INSIDE_EPS, NEWTON_ITERATIONS
+from ..core.scan_convert import ScanPlan, ScanReport, fill_sub_voxel_cells
 from .raymarch import _source
 
 TEX_WIDTH = 1024

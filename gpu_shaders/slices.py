@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.camera import Camera
-from ..addon.slice_settings import SliceSettings
-from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE
+from ..core.camera import Camera
+from ..core.slice_settings import SliceSettings
+from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
 from .raymarch import VolumeResources, _gpu_matrix, _source, offscreen_image
 
 _shaders: dict = {}

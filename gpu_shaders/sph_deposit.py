@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.progress import run_steps
-from ..addon.sph_deposit import (
+from ..core.progress import run_steps
+from ..core.sph_deposit import (
     MAX_BOX_H,
     POINT_MASS_FRACTION,
     DepositPlan,
@@ -35,7 +35,7 @@ from ..addon.sph_deposit import (
     finish,
     report_for,
 )
-from ..addon.sph_kernels import kernel
+from ..core.sph_kernels import kernel
 from .gpu_context import midshader_extensions_allowed
 from .raymarch import _source
 

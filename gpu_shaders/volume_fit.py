@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..addon.multiresolution import fit
-from ..addon.volume import Volume
+from ..core.multiresolution import fit
+from ..core.volume import Volume
 
 # Largest float32 volume texture the preview uploads (bytes); beyond it, or
 # beyond the GPU's 3D texture size, the preview shows a coarser level.

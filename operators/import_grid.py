@@ -13,19 +13,14 @@ import bpy
 import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..addon.errors import VolVizError
-from ..addon.readers import FORMATS, read_grid
-from ..addon.transfer_function import (
-    PRESET_LABELS,
-    PRESET_RANGES,
-    TransferFunction,
-    default_extinction,
-)
-from ..addon.transfer_function import preset as preset_tf
-from ..addon.value_statistics import value_statistics
-from ..addon.volume import Volume
-from .vdb_files import read_vdb, vdb_output_path, write_vdb
-from .volume_object import create_volume_object, remove_objects
+from ..core.errors import VolVizError
+from ..core.readers import FORMATS, read_grid
+from ..core.transfer_function import PRESET_LABELS, PRESET_RANGES, TransferFunction, default_extinction
+from ..core.transfer_function import preset as preset_tf
+from ..core.value_statistics import value_statistics
+from ..core.volume import Volume
+from ..addon.vdb_files import read_vdb, vdb_output_path, write_vdb
+from ..addon.volume_object import create_volume_object, remove_objects
 
 VDB_FORMAT = "vdb"
 

@@ -18,19 +18,19 @@ import bpy
 import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..addon.errors import VolVizError
-from ..addon.exodus import EXODUS_SUFFIXES
-from ..addon.fe_mesh import read_fe_mesh
-from ..addon.fe_surface import outer_faces
-from ..addon.progress import run_steps
-from ..addon.scan_convert import plan_scan, scan_convert_cpu
-from ..addon.sph_grid import make_grid
-from ..addon.volume import Volume
-from .fields_on_demand import add_field, field_menu
+from ..core.errors import VolVizError
+from ..core.exodus import EXODUS_SUFFIXES
+from ..core.fe_mesh import read_fe_mesh
+from ..core.fe_surface import outer_faces
+from ..core.progress import run_steps
+from ..core.scan_convert import plan_scan, scan_convert_cpu
+from ..core.sph_grid import make_grid
+from ..core.volume import Volume
+from ..addon.fields_on_demand import add_field, field_menu
 from .import_grid import object_with_default_tf
-from .stepped_operator import SteppedOperator
-from .vdb_files import vdb_output_path, write_vdb
-from .volume_object import remove_objects
+from ..addon.stepped_operator import SteppedOperator
+from ..addon.vdb_files import vdb_output_path, write_vdb
+from ..addon.volume_object import remove_objects
 
 BACKENDS = ("gpu", "cpu")
 SOURCE_KEY = "volviz_mesh"  # object custom property: JSON of the mesh source, grid and fields

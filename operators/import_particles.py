@@ -19,12 +19,12 @@ import bpy
 import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..addon.errors import VolVizError
-from ..addon.particle_readers import PARTICLE_FORMATS, read_particles
-from ..addon.particle_readers.columns import parse_columns
-from ..addon.particles import DENSITY_FIELD
-from ..addon.progress import ProgressBar
-from ..addon.sph_deposit import (
+from ..core.errors import VolVizError
+from ..core.particle_readers import PARTICLE_FORMATS, read_particles
+from ..core.particle_readers.columns import parse_columns
+from ..core.particles import DENSITY_FIELD
+from ..core.progress import ProgressBar
+from ..core.sph_deposit import (
     QUALITY_PRESETS,
     DepositSettings,
     deposit_level_cpu,
@@ -32,15 +32,15 @@ from ..addon.sph_deposit import (
     quality_settings,
     resample_steps,
 )
-from ..addon.sph_estimates import DEFAULT_NEIGHBOURS, complete
-from ..addon.sph_grid import ResampleGrid, make_grid, support_bounds
-from ..addon.sph_kernels import KERNELS
-from ..addon.volume import Volume
-from .fields_on_demand import add_field, field_menu
+from ..core.sph_estimates import DEFAULT_NEIGHBOURS, complete
+from ..core.sph_grid import ResampleGrid, make_grid, support_bounds
+from ..core.sph_kernels import KERNELS
+from ..core.volume import Volume
+from ..addon.fields_on_demand import add_field, field_menu
 from .import_grid import object_with_default_tf
-from .stepped_operator import SteppedOperator
-from .vdb_files import vdb_output_path, write_vdb
-from .volume_object import remove_objects
+from ..addon.stepped_operator import SteppedOperator
+from ..addon.vdb_files import vdb_output_path, write_vdb
+from ..addon.volume_object import remove_objects
 
 BACKENDS = ("gpu", "cpu")
 CPU_CHUNK = 100_000

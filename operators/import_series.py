@@ -17,9 +17,9 @@ import bpy
 import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..addon.errors import VolVizError
-from .stepped_operator import SteppedOperator
-from .volume_series import bake_steps, make_volume_sequence, series_stem
+from ..core.errors import VolVizError
+from ..addon.stepped_operator import SteppedOperator
+from ..addon.volume_series import bake_steps, make_volume_sequence, series_stem
 
 
 def _staged(steps):

@@ -12,26 +12,18 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..addon.errors import VolVizError
-from ..addon.progress import ProgressBar
-from ..addon.transfer_function import TransferFunction
-from ..addon.volume import Volume
+from ..core.errors import VolVizError
+from ..core.progress import ProgressBar
+from ..core.transfer_function import TransferFunction
+from ..core.volume import Volume
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
-from ..reference.mitsuba_scene import (
-    AreaLight,
-    Medium,
-    PointLight,
-    ReferenceScene,
-    SpotLight,
-    Sun,
-    overlapping_media,
-)
+from ..reference.mitsuba_scene import AreaLight, Medium, PointLight, ReferenceScene, SpotLight, Sun, overlapping_media
 from ..reference.noise_test import compare_within_noise
-from .cycles_render import CyclesSettings, configure_cycles, render_cycles
-from .image_files import save_exr, save_png
+from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
+from ..addon.image_files import save_exr, save_png
 from .render_preview import render_object_preview
-from .scene_setup import (
+from ..addon.scene_setup import (
     area_lights_of,
     camera_from_blender,
     point_lights_of,
@@ -39,9 +31,9 @@ from .scene_setup import (
     suns_of,
     world_environment_map,
 )
-from .stepped_operator import SteppedOperator
-from .vdb_files import read_vdb
-from .volume_object import transfer_function_of
+from ..addon.stepped_operator import SteppedOperator
+from ..addon.vdb_files import read_vdb
+from ..addon.volume_object import transfer_function_of
 
 ENGINES = ("cycles", "mitsuba", "preview")
 # A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
@@ -287,7 +279,7 @@ def emission_check_steps(scene, spp: int, runs: int, out: Path, question: Refere
     emission-absorption integrator ``volviz_ea`` (deterministic: ray marching at 1/32 voxel,
     8 x 8 rays per pixel), by one-sample t tests (``compare_to_deterministic``). Same outputs
     as the scattering check, ``volviz_ea.*`` in place of ``mitsuba.*``."""
-    from ..addon.effects import Effects
+    from ..core.effects import Effects
     from ..reference.emission_absorption import render_reference
     from ..reference.noise_test import compare_to_deterministic
 

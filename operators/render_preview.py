@@ -5,15 +5,15 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..addon.camera import Camera
-from ..addon.errors import VolVizError
-from ..addon.preview_settings import PreviewSettings
+from ..core.camera import Camera
+from ..core.errors import VolVizError
+from ..core.preview_settings import PreviewSettings
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
 from ..gpu_shaders.volume_fit import fit_to_gpu
-from .scene_setup import camera_from_blender
-from .vdb_files import read_vdb
-from .volume_object import preview_settings_of, transfer_function_of, volume_file_at
+from ..addon.scene_setup import camera_from_blender
+from ..addon.vdb_files import read_vdb
+from ..addon.volume_object import preview_settings_of, transfer_function_of, volume_file_at
 
 
 def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None = None) -> np.ndarray:

@@ -8,9 +8,15 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from ..addon.errors import VolVizError
-from ..addon.transfer_function import TransferFunction
-from .volume_object import apply_transfer_function, bulk_edit, label_preset, refresh_material, transfer_function_of
+from ..core.errors import VolVizError
+from ..core.transfer_function import TransferFunction
+from ..addon.volume_object import (
+    apply_transfer_function,
+    bulk_edit,
+    label_preset,
+    refresh_material,
+    transfer_function_of,
+)
 
 COLLECTIONS = [
     ("color_points", "Colour", "A colour control point"),
@@ -88,8 +94,8 @@ class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        from ..addon.value_statistics import value_statistics
-        from .vdb_files import read_vdb
+        from ..core.value_statistics import value_statistics
+        from ..addon.vdb_files import read_vdb
 
         obj = _active_volume(context)
         try:

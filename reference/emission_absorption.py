@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from ..addon.camera import Camera
-from ..addon.transfer_function import LOG_FLOOR, TransferFunction
-from ..addon.volume import Volume
+from ..core.camera import Camera
+from ..core.transfer_function import LOG_FLOOR, TransferFunction
+from ..core.volume import Volume
 from .mitsuba_render import mitsuba_module
 from .mitsuba_scene import sensor_dict
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.errors import VolVizError
+from ..core.errors import VolVizError
 from .mitsuba_scene import ReferenceScene, scene_dict
 
 PREFERRED_VARIANTS = ("llvm_ad_rgb", "scalar_rgb")

@@ -36,10 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..addon.camera import Camera
-from ..addon.effects import Effects
-from ..addon.transfer_function import TransferFunction
-from ..addon.volume import Volume
+from ..core.camera import Camera
+from ..core.effects import Effects
+from ..core.transfer_function import TransferFunction
+from ..core.volume import Volume
 
 BLENDER_TO_MITSUBA_CAMERA = np.diag([-1.0, 1.0, -1.0, 1.0])
 # Mitsuba's envmap is Y-up with u = atan2(x, -z) / 2 pi; Blender's equirectangular world

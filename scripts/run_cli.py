@@ -18,7 +18,7 @@ def main() -> int:
     zip_path = build_extension.build()
     home = Path(os.environ.get("VOLVIZ_BLENDER_HOME", HERE.parent / "build" / "blender-home"))
     addon = blender_session.open_session(home, zip_path)
-    return addon.operators.command_line.main(sys.argv[1:])
+    return addon.cli.command_line.main(sys.argv[1:])
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ HEX_TO_PYRAMIDS = None  # pyramids are tested through the split in fe_cells
 def jittered_hexes(n=6, jitter=0.25, seed=0, lo=0.0, hi=1.0, keep=None):
     """(points, hexahedra) of the core's jittered n^3 cell mesh over [lo, hi]^3;
     ``keep(centre) -> bool`` drops cells."""
-    from volviz.addon.analytic_fields import jittered_hex_mesh
+    from volviz.core.analytic_fields import jittered_hex_mesh
 
     points, cells = jittered_hex_mesh(n, jitter, seed, lo, hi)
     if keep is not None:

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.ndimage import map_coordinates
 
-from volviz.addon import transfer_function as tfm
-from volviz.addon.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
+from volviz.core import transfer_function as tfm
+from volviz.core.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
 
 
 @pytest.mark.parametrize("seed", range(4))

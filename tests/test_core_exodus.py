@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from exodus_files import write_exodus
 
-import volviz.addon as core
-import volviz.addon.fe_mesh  # noqa: F401
+import volviz.core as core
+import volviz.core.fe_mesh  # noqa: F401
 from fe_meshes import HEX_TO_TETS, jittered_hexes, linear, voxel_centres
 from tolerances import FE_LINEAR_ABS
-from volviz.addon.errors import VolVizError
-from volviz.addon.exodus import read_exodus
-from volviz.addon.scan_convert import plan_scan, scan_convert_cpu
-from volviz.addon.sph_grid import make_grid
-from volviz.addon.time_series import find_series
+from volviz.core.errors import VolVizError
+from volviz.core.exodus import read_exodus
+from volviz.core.scan_convert import plan_scan, scan_convert_cpu
+from volviz.core.sph_grid import make_grid
+from volviz.core.time_series import find_series
 
 TIMES = [0.0, 0.5, 1.25]
 FORMATS = ["NETCDF3_CLASSIC", "NETCDF3_64BIT_OFFSET", "NETCDF4"]

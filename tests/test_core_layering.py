@@ -13,10 +13,10 @@ for blocked in ("bpy", "gpu", "gpu_extras", "mathutils", "mitsuba", "drjit", "op
 spec = importlib.util.spec_from_file_location("volviz", {str(ROOT / "__init__.py")!r},
                                               submodule_search_locations=[{str(ROOT)!r}])
 pkg = importlib.util.module_from_spec(spec); sys.modules["volviz"] = pkg; spec.loader.exec_module(pkg)
-import volviz.addon
-names = [m.name for m in pkgutil.iter_modules(volviz.addon.__path__) if m.name != "ui"]
+import volviz.core
+names = [m.name for m in pkgutil.iter_modules(volviz.core.__path__) if m.name != "ui"]
 for name in names:
-    importlib.import_module("volviz.addon." + name)
+    importlib.import_module("volviz.core." + name)
 import volviz.reference.image_metrics
 print("imported", len(names))
 """

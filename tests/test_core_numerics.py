@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from tolerances import CAMERA_PX, REFERENCE_SLAB_ABS
-from volviz.addon import analytic_fields, camera, opacity, raymarch_reference, transfer_function
-from volviz.addon.errors import VolVizError
-from volviz.addon.volume import affine_from_voxel_size
+from volviz.core import analytic_fields, camera, opacity, raymarch_reference, transfer_function
+from volviz.core.errors import VolVizError
+from volviz.core.volume import affine_from_voxel_size
 
 
 class TestOpacityCorrection:
@@ -117,7 +117,7 @@ def test_default_tf_of_constant_data_shows_it():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_first_nonfinite_index_finds_the_first_bad_voxel(bad):
-    from volviz.addon.volume import first_nonfinite_index
+    from volviz.core.volume import first_nonfinite_index
 
     data = np.full((5, 6, 7), np.finfo(np.float32).max, np.float32)  # finite extremes are fine
     data[0, 0, 0] = -np.finfo(np.float32).max

@@ -5,9 +5,9 @@ import meshio
 import numpy as np
 import pytest
 
-from volviz.addon.errors import VolVizError
-from volviz.addon.particle_readers import read_particles
-from volviz.addon.particle_readers.columns import parse_columns
+from volviz.core.errors import VolVizError
+from volviz.core.particle_readers import read_particles
+from volviz.core.particle_readers.columns import parse_columns
 
 RNG = np.random.default_rng(2)
 N = 50

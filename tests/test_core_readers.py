@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from volviz.addon.errors import VolVizError
-from volviz.addon.readers import read_grid
+from volviz.core.errors import VolVizError
+from volviz.core.readers import read_grid
 
 
 def test_array_axes_voxel_size_and_origin(tmp_path):

@@ -4,13 +4,13 @@ holes, sub-voxel cells, degenerate and inverted cells (bpy-free)."""
 import numpy as np
 import pytest
 
-import volviz.addon as core
-import volviz.addon.fe_mesh  # noqa: F401  (core.fe_mesh for the helpers)
+import volviz.core as core
+import volviz.core.fe_mesh  # noqa: F401  (core.fe_mesh for the helpers)
 from fe_meshes import HEX_TO_TETS, HEX_TO_WEDGES, fe_mesh, jittered_hexes, linear, voxel_centres
 from tolerances import FE_LINEAR_ABS, FE_MIN_ORDER
-from volviz.addon.errors import VolVizError
-from volviz.addon.scan_convert import plan_scan, scan_convert_cpu
-from volviz.addon.sph_grid import make_grid
+from volviz.core.errors import VolVizError
+from volviz.core.scan_convert import plan_scan, scan_convert_cpu
+from volviz.core.sph_grid import make_grid
 
 
 def _convert(mesh, fields, resolution=24, bounds=((0, 0, 0), (1, 1, 1))):

@@ -5,7 +5,7 @@ import pytest
 from scipy.integrate import quad
 
 from tolerances import KERNEL_INTEGRAL_ABS
-from volviz.addon.sph_kernels import KERNELS, SUPPORT, kernel
+from volviz.core.sph_kernels import KERNELS, SUPPORT, kernel
 
 
 @pytest.mark.parametrize("name", list(KERNELS))
@@ -44,7 +44,7 @@ def test_lattice_sum_is_within_1e4_of_one_above_lattice_h(name):
 
 
 def test_unknown_kernel_is_a_clear_error():
-    from volviz.addon.errors import VolVizError
+    from volviz.core.errors import VolVizError
 
     with pytest.raises(VolVizError, match="unknown kernel 'gauss'"):
         kernel("gauss")

@@ -10,11 +10,11 @@ from tolerances import (
     SPH_SHEPARD_CONSTANT_REL,
     SPH_UNIFORM_INTERIOR_REL,
 )
-from volviz.addon.errors import VolVizError
-from volviz.addon.particles import Particles
-from volviz.addon.sph_deposit import DepositSettings, plan_deposit, resample_cpu
-from volviz.addon.sph_grid import make_grid, support_bounds
-from volviz.addon.sph_kernels import KERNELS
+from volviz.core.errors import VolVizError
+from volviz.core.particles import Particles
+from volviz.core.sph_deposit import DepositSettings, plan_deposit, resample_cpu
+from volviz.core.sph_grid import make_grid, support_bounds
+from volviz.core.sph_kernels import KERNELS
 
 
 def _resample(particles, fields=("density",), settings=None, voxel=0.1, bounds=None):

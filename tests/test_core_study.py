@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from volviz.addon import quality_presets as qp
+from volviz.core import quality_presets as qp
 from volviz.reference import study_report as sr
 
 

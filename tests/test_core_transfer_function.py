@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from volviz.addon import transfer_function as tfm
-from volviz.addon.errors import VolVizError
-from volviz.addon.transfer_function import FeatureBand, TransferFunction
-from volviz.addon.value_statistics import value_statistics
-from volviz.addon.volume import Volume
+from volviz.core import transfer_function as tfm
+from volviz.core.errors import VolVizError
+from volviz.core.transfer_function import FeatureBand, TransferFunction
+from volviz.core.value_statistics import value_statistics
+from volviz.core.volume import Volume
 
 
 @pytest.mark.parametrize("name", list(tfm.PRESET_POINTS))

@@ -20,7 +20,7 @@ RESOLUTION = 96
 @pytest.fixture(scope="module")
 def report(addon, gpu_info, tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
-    return addon.operators.demo.run_demo(out, grid_size=32, resolution=RESOLUTION, samples=32), out
+    return addon.cli.demo.run_demo(out, grid_size=32, resolution=RESOLUTION, samples=32), out
 
 
 def test_writes_every_output(report):

@@ -80,4 +80,4 @@ def test_bundled_wheels_import_from_the_installed_extension(addon, blender_home)
 
 
 def test_the_command_line_is_registered(addon):
-    assert addon.addon.ui._cli_handle is not None
+    assert addon._cli_handle is not None

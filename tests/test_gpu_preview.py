@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from tolerances import ANALYTIC_SLAB_ABS, PREVIEW_VS_REFERENCE_MAX, PREVIEW_VS_REFERENCE_RMSE
-from volviz.addon import analytic_fields, camera, raymarch_reference, transfer_function
-from volviz.addon.preview_settings import PreviewSettings
-from volviz.addon.volume import affine_from_voxel_size
+from volviz.core import analytic_fields, camera, raymarch_reference, transfer_function
+from volviz.core.preview_settings import PreviewSettings
+from volviz.core.volume import affine_from_voxel_size
 
 pytestmark = pytest.mark.gpu
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tolerances import VDB_AFFINE_ABS, VDB_VALUE_ABS
-from volviz.addon.volume import Volume
+from volviz.core.volume import Volume
 
 
 def _affine():
@@ -17,8 +17,8 @@ def _affine():
 def test_vdb_round_trip_keeps_values_and_placement(addon, tmp_path):
     rng = np.random.default_rng(4)
     data = rng.uniform(0.1, 2.0, size=(5, 6, 7)).astype(np.float32)
-    path = addon.operators.vdb_files.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
-    (back,) = addon.operators.vdb_files.read_vdb(path)
+    path = addon.addon.vdb_files.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
+    (back,) = addon.addon.vdb_files.read_vdb(path)
     assert back.field_name == "temperature" and back.units == "K"
     np.testing.assert_allclose(back.data, data, atol=VDB_VALUE_ABS)
     np.testing.assert_allclose(back.index_to_world, _affine(), atol=VDB_AFFINE_ABS)
@@ -28,7 +28,7 @@ def test_vdb_crops_to_active_voxels_but_keeps_world_positions(addon, tmp_path):
     data = np.zeros((6, 6, 6), np.float32)
     data[2, 3, 4] = 7.0
     volume = Volume(data, _affine())
-    (back,) = addon.operators.vdb_files.read_vdb(addon.operators.vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
+    (back,) = addon.addon.vdb_files.read_vdb(addon.addon.vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
     assert back.shape == (1, 1, 1) and back.data[0, 0, 0] == 7.0
     np.testing.assert_allclose(
         back.index_to_world_points([(0, 0, 0)]), volume.index_to_world_points([(2, 3, 4)]), atol=VDB_AFFINE_ABS

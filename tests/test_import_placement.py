@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from tolerances import REGISTRATION_PX
-from volviz.addon import camera
-from volviz.addon.effects import Effects
+from volviz.core import camera
+from volviz.core.effects import Effects
 from volviz.reference.image_metrics import weighted_centroid
 
 SHAPE = (7, 9, 6)
@@ -69,15 +69,14 @@ def test_cycles_shows_the_voxel_at_its_pixel(addon, imported):
     import bpy
 
     obj, _, cam, expected = imported
-    ops = addon.operators
     scene = bpy.context.scene
     obj.volviz.style = "emission"
     obj.volviz.max_extinction = 30.0
-    ops.scene_setup.add_camera(scene, cam)
-    ops.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 0.0)
+    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 0.0)
     effects = Effects(emission=True, environment=False)
-    ops.cycles_render.configure_cycles(scene, effects, ops.cycles_render.CyclesSettings(samples=64))
-    image = ops.cycles_render.render_cycles(scene)
+    addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=64))
+    image = addon.addon.cycles_render.render_cycles(scene)
     brightness = image[..., :3].mean(axis=-1)
     assert brightness.max() > 0.2, "the voxel must show"
     assert np.linalg.norm(np.subtract(weighted_centroid(brightness), expected)) < REGISTRATION_PX

@@ -14,9 +14,9 @@ from tolerances import (
     PREVIEW_VS_REFERENCE_MAX,
     PROJECTION_ABS,
 )
-from volviz.addon import analytic_fields, camera, raymarch_reference, transfer_function
-from volviz.addon.preview_settings import PREVIEW_MODES, PreviewSettings, box_clip_planes
-from volviz.addon.volume import Volume, affine_from_voxel_size
+from volviz.core import analytic_fields, camera, raymarch_reference, transfer_function
+from volviz.core.preview_settings import PREVIEW_MODES, PreviewSettings, box_clip_planes
+from volviz.core.volume import Volume, affine_from_voxel_size
 
 pytestmark = pytest.mark.gpu
 
@@ -191,7 +191,7 @@ def test_effects_that_change_nothing_leave_the_image_identical(addon, gpu_info):
     tf = transfer_function.from_relative((0, 1), transfer_function.COOL_TO_WARM, ((0, 0), (0.3, 0), (1, 1)), 8.0)
     cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 40, 40, math.radians(35))
     resources = addon.gpu_shaders.raymarch.VolumeResources.create(volume, tf)
-    occupancy = addon.addon.empty_space.occupancy(*addon.addon.empty_space.brick_value_ranges(volume.data), tf)
+    occupancy = addon.core.empty_space.occupancy(*addon.core.empty_space.brick_value_ranges(volume.data), tf)
     assert 0.2 < occupancy.mean() < 0.8, "the test needs both empty and occupied bricks"
     del resources
     base = _render(addon, volume, tf, cam, PreviewSettings(empty_skip=False))

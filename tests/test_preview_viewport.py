@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from volviz.addon import analytic_fields, camera, multiresolution, transfer_function
-from volviz.addon.preview_settings import PreviewSettings, texture_box_planes
-from volviz.addon.volume import Volume, affine_from_voxel_size
+from volviz.core import analytic_fields, camera, multiresolution, transfer_function
+from volviz.core.preview_settings import PreviewSettings, texture_box_planes
+from volviz.core.volume import Volume, affine_from_voxel_size
 
 pytestmark = pytest.mark.gpu
 
@@ -40,14 +40,14 @@ def test_the_viewport_path_is_the_offscreen_path(addon, gpu_info, blob_object, m
     blob_object.volviz.preview_mode = mode
     blob_object.volviz.iso_value = 0.3
     offscreen = addon.operators.render_preview.render_object_preview(blob_object, CAMERA)
-    items = addon.addon.ui.viewport_draw.draw_items([blob_object], interactive=False)
+    items = addon.addon.viewport_draw.draw_items([blob_object], interactive=False)
     viewport = addon.gpu_shaders.raymarch.render_items(items, CAMERA)
     assert offscreen[..., 3].max() > 0.2
     np.testing.assert_array_equal(viewport, offscreen)
 
 
 def test_moving_the_view_draws_the_coarse_step(addon, gpu_info, blob_object):
-    items = addon.addon.ui.viewport_draw.draw_items([blob_object], interactive=True)
+    items = addon.addon.viewport_draw.draw_items([blob_object], interactive=True)
     volume = items[0][0].volume
     assert items[0][2].step_length(volume) == pytest.approx(min(volume.voxel_size) / 0.5)
 

@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from volviz.addon import camera, opacity, preintegration, raymarch_reference, sph_deposit, sph_kernels
-from volviz.addon import transfer_function as tfm
-from volviz.addon.scan_convert import _weights
-from volviz.addon.volume import Volume, affine_from_voxel_size
+from volviz.core import camera, opacity, preintegration, raymarch_reference, sph_deposit, sph_kernels
+from volviz.core import transfer_function as tfm
+from volviz.core.scan_convert import _weights
+from volviz.core.volume import Volume, affine_from_voxel_size
 
 PROPERTY = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 unit = st.floats(0.0, 1.0)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from tolerances import READER_WORLD_ABS
-from volviz.addon.errors import VolVizError
-from volviz.addon.readers import format_for, read_grid
+from volviz.core.errors import VolVizError
+from volviz.core.readers import format_for, read_grid
 
 SHAPE = (5, 4, 3)  # nx, ny, nz: asymmetric, so a swapped axis changes the shape
 MARK = (4, 1, 2)  # the marked voxel (i, j, k)

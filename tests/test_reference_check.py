@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _scene(addon, name: str, out) -> Path:
-    scenes = addon.operators.reference_scenes
+    scenes = addon.addon.reference_scenes
     return scenes.build_scene(scenes.SCENES[name], out)
 
 
@@ -108,7 +108,7 @@ def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
     scene = _open(sun_blend)
     reference = check.reference_scene_of(scene)
     assert reference.sun is not None and reference.anisotropy == pytest.approx(0.8)
-    sun = addon.operators.reference_scenes.SCENES["sun_forward_g0.8"].sun
+    sun = addon.addon.reference_scenes.SCENES["sun_forward_g0.8"].sun
     np.testing.assert_allclose(reference.sun.direction, np.array(sun[0]) / np.linalg.norm(sun[0]), atol=1e-6)
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path)
     assert report["passed"], report["noise_test"]
@@ -202,7 +202,7 @@ def test_a_spot_with_a_soft_edge_is_refused_by_the_check(addon, tmp_path):
     check = addon.operators.reference_check
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
     next(o for o in scene.objects if o.type == "LIGHT").data.spot_blend = 0.2
-    with pytest.raises(addon.addon.errors.VolVizError, match="Blend 0"):
+    with pytest.raises(addon.core.errors.VolVizError, match="Blend 0"):
         check.reference_scene_of(scene)
     assert bpy.context.scene is scene
 
@@ -230,7 +230,7 @@ def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_pat
     check = addon.operators.reference_check
     scene = _open(_scene(addon, "environment_map", tmp_path))
     reference = check.reference_scene_of(scene)
-    sky = addon.operators.reference_scenes.gradient_sky()
+    sky = addon.addon.reference_scenes.gradient_sky()
     np.testing.assert_allclose(reference.environment_map, sky, atol=1e-6)  # read back from the saved EXR
     assert reference.environment == (0.0, 0.0, 0.0) and reference.effects.environment
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
@@ -294,5 +294,5 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     wrong = replace(reference, more_media=(wrong_medium,))
     assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
     second.location = (0.0, 0.0, -1.5)  # into the blobs' box
-    with pytest.raises(addon.addon.errors.VolVizError, match="overlap"):
+    with pytest.raises(addon.core.errors.VolVizError, match="overlap"):
         check.reference_scene_of(scene)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from tolerances import REGISTRATION_PX
-from volviz.addon import analytic_fields, camera, transfer_function
-from volviz.addon.effects import Effects
-from volviz.addon.preview_settings import PreviewSettings
+from volviz.core import analytic_fields, camera, transfer_function
+from volviz.core.effects import Effects
+from volviz.core.preview_settings import PreviewSettings
 from volviz.reference.image_metrics import weighted_centroid
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
@@ -58,18 +58,17 @@ def test_preview(addon, gpu_info, setup):
 
 def test_cycles(addon, scene, setup, tmp_path):
     volume, cam, expected = setup
-    ops = addon.operators
     tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))  # albedo 0: absorption only
-    vdb = ops.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
-    ops.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
-    blender_camera = ops.scene_setup.add_camera(scene, cam)
+    vdb = addon.addon.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
+    blender_camera = addon.addon.scene_setup.add_camera(scene, cam)
     # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
-    np.testing.assert_allclose(ops.scene_setup.camera_from_blender(scene, blender_camera).projection, cam.projection,
+    np.testing.assert_allclose(addon.addon.scene_setup.camera_from_blender(scene, blender_camera).projection, cam.projection,
                                rtol=1e-5, atol=1e-6)  # fmt: skip
-    ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
-    ops.cycles_render.configure_cycles(scene, effects, ops.cycles_render.CyclesSettings(samples=32))
-    image = ops.cycles_render.render_cycles(scene)
+    addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=32))
+    image = addon.addon.cycles_render.render_cycles(scene)
     darkness = 1.0 - image[..., :3].mean(axis=-1)
     assert darkness.max() > 0.3, "the voxel must show"
     assert np.linalg.norm(np.subtract(weighted_centroid(darkness), expected)) < REGISTRATION_PX
@@ -93,7 +92,6 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
     import bpy
     from mathutils import Matrix
 
-    ops = addon.operators
     volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
     target = volume.index_to_world_points([VOXEL])[0]
     data = bpy.data.cameras.new("fit")
@@ -104,7 +102,7 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
     scene.collection.objects.link(obj)
     scene.camera = obj
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 80, 48, 100
-    cam = ops.scene_setup.camera_from_blender(scene)
+    cam = addon.addon.scene_setup.camera_from_blender(scene)
     expected = cam.project([target])[0]
     assert 0 < expected[0] < 80 and 0 < expected[1] < 48
 
@@ -115,12 +113,12 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
         PreviewSettings(samples_per_voxel=8.0),
     )
     dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
-    vdb = ops.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
-    ops.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
-    ops.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    vdb = addon.addon.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
+    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
-    ops.cycles_render.configure_cycles(scene, effects, ops.cycles_render.CyclesSettings(samples=32))
-    cycles = 1.0 - ops.cycles_render.render_cycles(scene)[..., :3].mean(axis=-1)
+    addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=32))
+    cycles = 1.0 - addon.addon.cycles_render.render_cycles(scene)[..., :3].mean(axis=-1)
     reference = addon.reference
     mitsuba = 1.0 - reference.mitsuba_render.render_mitsuba(
         reference.mitsuba_scene.ReferenceScene(volume, dark_tf, cam), spp=32

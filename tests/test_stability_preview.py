@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from tolerances import ANALYTIC_SLAB_ABS
-from volviz.addon import analytic_fields, camera, raymarch_reference, transfer_function
-from volviz.addon.preview_settings import PreviewSettings
-from volviz.addon.volume import Volume, affine_from_voxel_size
+from volviz.core import analytic_fields, camera, raymarch_reference, transfer_function
+from volviz.core.preview_settings import PreviewSettings
+from volviz.core.volume import Volume, affine_from_voxel_size
 
 pytestmark = pytest.mark.gpu
 COLOR = (0.9, 0.5, 0.2)
@@ -179,7 +179,7 @@ def test_float16_input_keeps_its_values_and_range(addon, gpu_info, tmp_path):
     # float16's extremes: its largest value, its smallest normal and subnormal numbers.
     # Bound: the volume holds them exactly (float16 -> float32 is exact) and the preview of
     # a log-scale TF over that range is finite.
-    from volviz.addon.readers import read_grid
+    from volviz.core.readers import read_grid
 
     special = np.array([65504.0, 6.1035e-05, 6e-08, 0.0, 1.0], np.float16)
     data = np.resize(special, (5, 4, 3)).astype(np.float16)

@@ -23,7 +23,7 @@ ENGINES = ("cycles", "mitsuba")
 def _open_scene(addon, tmp_path, **spec):
     import bpy
 
-    scenes = addon.operators.reference_scenes
+    scenes = addon.addon.reference_scenes
     path = scenes.build_scene(scenes.SceneSpec(resolution=(24, 20), **spec), tmp_path)
     bpy.ops.wm.open_mainfile(filepath=str(path))
     return bpy.context.scene

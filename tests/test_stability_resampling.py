@@ -11,13 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import volviz.addon as core
-import volviz.addon.fe_mesh  # noqa: F401  (core.fe_mesh for the helpers)
+import volviz.core as core
+import volviz.core.fe_mesh  # noqa: F401  (core.fe_mesh for the helpers)
 from fe_meshes import fe_mesh, jittered_hexes
-from volviz.addon.particles import Particles
-from volviz.addon.scan_convert import plan_scan, scan_convert_cpu
-from volviz.addon.sph_deposit import DepositSettings, plan_deposit, resample_cpu
-from volviz.addon.sph_grid import make_grid
+from volviz.core.particles import Particles
+from volviz.core.scan_convert import plan_scan, scan_convert_cpu
+from volviz.core.sph_deposit import DepositSettings, plan_deposit, resample_cpu
+from volviz.core.sph_grid import make_grid
 
 pytestmark = pytest.mark.gpu
 

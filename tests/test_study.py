@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from volviz.addon import quality_presets
+from volviz.core import quality_presets
 from volviz.reference.study_report import load_study
 
 pytestmark = [pytest.mark.slow, pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]

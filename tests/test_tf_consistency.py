@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from tolerances import ANALYTIC_SLAB_ABS, BAKE_UV_PRECISION, MITSUBA_STDERR_SIGMAS, NODE_TREE_ABS
-from volviz.addon import camera, transfer_function
-from volviz.addon.preview_settings import PreviewSettings
-from volviz.addon.transfer_function import FeatureBand
-from volviz.addon.volume import Volume, affine_from_voxel_size
+from volviz.core import camera, transfer_function
+from volviz.core.preview_settings import PreviewSettings
+from volviz.core.transfer_function import FeatureBand
+from volviz.core.volume import Volume, affine_from_voxel_size
 
 BLOCK = 4  # voxels per block along x; block centres interpolate within one value
 VOXEL = 0.05
@@ -99,8 +99,7 @@ def _bake(addon, tf, which: str) -> tuple[np.ndarray, np.ndarray]:
     """
     import bpy
 
-    ops = addon.operators
-    scene = ops.scene_setup.reset_to_empty_scene()
+    scene = addon.addon.scene_setup.reset_to_empty_scene()
     bpy.ops.mesh.primitive_plane_add()
     plane = bpy.context.active_object
     material = bpy.data.materials.new("bake")
@@ -116,7 +115,7 @@ def _bake(addon, tf, which: str) -> tuple[np.ndarray, np.ndarray]:
     to_value.clamp = False
     tree.links.new(coords.outputs["UV"], split.inputs["Vector"])
     tree.links.new(split.outputs["X"], to_value.inputs["Value"])
-    color, sigma = ops.cycles_material.tf_node_chain(tree, to_value.outputs["Result"], tf, "bake LUT")
+    color, sigma = addon.addon.cycles_material.tf_node_chain(tree, to_value.outputs["Result"], tf, "bake LUT")
     emission = tree.nodes.new("ShaderNodeEmission")
     output = tree.nodes.new("ShaderNodeOutputMaterial")
     if which == "colour":

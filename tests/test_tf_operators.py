@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from volviz.addon import transfer_function as tfm
+from volviz.core import transfer_function as tfm
 
 
 def _tf(addon, obj):
-    return addon.operators.volume_object.transfer_function_of(obj.volviz)
+    return addon.addon.volume_object.transfer_function_of(obj.volviz)
 
 
 def _node_types(obj):

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from volviz.addon.errors import VolVizError
-from volviz.addon.time_series import find_series, sequence_frame
+from volviz.core.errors import VolVizError
+from volviz.core.time_series import find_series, sequence_frame
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = 6
@@ -73,7 +73,7 @@ def _peak(volume):
 def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, tmp_path):
     import bpy
 
-    series = addon.operators.volume_series
+    series = addon.addon.volume_series
     first = write_blob_series(tmp_path / "in")
     out = tmp_path / "baked"
     result = series.bake_series(first, out)
@@ -81,7 +81,7 @@ def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, t
         "blob_0001.vdb",
         "blob_0002.vdb",
     ]
-    read_vdb = addon.operators.vdb_files.read_vdb
+    read_vdb = addon.addon.vdb_files.read_vdb
     for k, path in enumerate(result.files):
         assert np.allclose(_peak(read_vdb(path)[0]), blob_centre(k))
     # A second bake converts nothing; a changed input converts only its step.
@@ -93,7 +93,7 @@ def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, t
     assert third.converted == [3]
     # The Volume sequence: step k at frame 5 + k, forwards and backwards.
     obj = series.make_volume_sequence(scene.collection, third, frame_start=5)
-    file_at = addon.operators.volume_object.volume_file_at
+    file_at = addon.addon.volume_object.volume_file_at
     for k in list(range(STEPS)) + list(reversed(range(STEPS))):
         scene.frame_set(5 + k)
         path = file_at(obj)
@@ -142,11 +142,11 @@ def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_p
     assert (scene.frame_start, scene.frame_end) == (3, 6)
     folder = tmp_path / "in" / "blob_vdb"
     assert sorted(p.name for p in folder.glob("*.vdb")) == [f"blob_{k:04d}.vdb" for k in range(1, 5)]
-    read_vdb = addon.operators.vdb_files.read_vdb
+    read_vdb = addon.addon.vdb_files.read_vdb
     for k in (0, 3, 1):
         scene.frame_set(3 + k)
         np.testing.assert_allclose(
-            _peak(read_vdb(addon.operators.volume_object.volume_file_at(obj))[0]), blob_centre(k)
+            _peak(read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]), blob_centre(k)
         )
     names = set(bpy.data.objects.keys())
     with pytest.raises(RuntimeError, match="no files"):
@@ -178,10 +178,10 @@ def _assert_one_step_per_time(addon, path, tmp_path):
     VDB per time, the same voxels at every step."""
     series = find_series(path)
     assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
-    result = addon.operators.volume_series.bake_series(
+    result = addon.addon.volume_series.bake_series(
         path, tmp_path / "baked", options={"fields": ["T"], "resolution": 12, "backend": "cpu"}
     )
-    read_vdb = addon.operators.vdb_files.read_vdb
+    read_vdb = addon.addon.vdb_files.read_vdb
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
     assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
@@ -202,8 +202,8 @@ def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
 def _playing(addon, scene, tmp_path, monkeypatch, steps, stride=1):
     """A baked blob sequence from frame 1 with the prefetcher and the GPU cache cleared and
     decoding ahead on although headless (no window draws): (obj, result, prefetch, cache)."""
-    series = addon.operators.volume_series
-    prefetch, cache = addon.addon.ui.step_prefetch, addon.addon.ui.preview_cache
+    series = addon.addon.volume_series
+    prefetch, cache = addon.addon.step_prefetch, addon.addon.preview_cache
     result = series.bake_series(write_blob_series(tmp_path / "in", steps=steps), tmp_path / "baked", stride=stride)
     obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
     monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
@@ -355,8 +355,8 @@ def test_a_rebake_rewrites_no_in_between_frame_and_a_new_stride_reconverts(addon
     # The cache covers the interpolated frames too: the same bake again writes nothing.
     # With another stride the step files move (step k at frame k * stride + 1); an old
     # in-between file now at a step's name must not be taken for that step.
-    series = addon.operators.volume_series
-    read_vdb = addon.operators.vdb_files.read_vdb
+    series = addon.addon.volume_series
+    read_vdb = addon.addon.vdb_files.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     out = tmp_path / "slow"
     series.bake_series(first, out, stride=3)
@@ -375,22 +375,22 @@ def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, sc
     # equals the one of the baked in-between file (float rounding), ray-marched and sliced.
     import math
 
-    from volviz.addon import camera
-    from volviz.addon.slice_settings import SliceSettings
+    from volviz.core import camera
+    from volviz.core.slice_settings import SliceSettings
 
     raymarch, slices = addon.gpu_shaders.raymarch, addon.gpu_shaders.slices
     obj, result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=3, stride=3)
     assert obj["volviz_stride"] == 3 and obj.volviz.interpolate_steps
-    from volviz.addon import transfer_function as tfm
+    from volviz.core import transfer_function as tfm
 
     cool_warm = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (1.0, 1.0)), 4.0)
-    addon.operators.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
-    first = addon.operators.vdb_files.read_vdb(result.files[0])[0]
+    addon.addon.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
+    first = addon.addon.vdb_files.read_vdb(result.files[0])[0]
     cam = camera.frame_points(first.world_corners(), 40, 40, fov_x=math.radians(40))
     cut = SliceSettings(planes=((2, 0.4),), opacity=1.0)
 
     def images():
-        items = addon.addon.ui.viewport_draw.draw_items([obj], interactive=False)
+        items = addon.addon.viewport_draw.draw_items([obj], interactive=False)
         resources = items[0][0]
         return resources, raymarch.render_items(items, cam), slices.render_slices(resources, cam, cut)
 
@@ -418,8 +418,8 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the
     # steps themselves stay where they were baked, and the sequence plays every frame.
-    series = addon.operators.volume_series
-    read = addon.operators.vdb_files.read_vdb
+    series = addon.addon.volume_series
+    read = addon.addon.vdb_files.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     result = series.bake_series(first, tmp_path / "slow", stride=3)
     assert [f.name for f in result.files] == [f"blob_{n:04d}.vdb" for n in range(1, 8)]
@@ -430,5 +430,5 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     np.testing.assert_allclose(result.times[1], result.times[0] + (result.times[3] - result.times[0]) / 3)
     obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
     assert obj.data.frame_duration == 7
-    with pytest.raises(addon.addon.errors.VolVizError, match="stride"):
+    with pytest.raises(addon.core.errors.VolVizError, match="stride"):
         series.bake_series(first, tmp_path / "bad", stride=0)

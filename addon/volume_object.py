@@ -6,8 +6,8 @@ from __future__ import annotations
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..addon import transfer_function as tfm
-from ..addon.transfer_function import FeatureBand, TransferFunction
+from ..core import transfer_function as tfm
+from ..core.transfer_function import FeatureBand, TransferFunction
 from .cycles_material import build_volume_material, update_volume_material
 
 _bulk = [0]
@@ -84,7 +84,7 @@ def label_preset(settings, preset: str = "custom") -> None:
 
 def refresh_material(obj) -> TransferFunction | None:
     """Rebuild the object's material from its settings; the TF used, or None when it is invalid."""
-    from ..addon.errors import VolVizError
+    from ..core.errors import VolVizError
 
     settings = obj.volviz
     try:
@@ -161,7 +161,7 @@ def preview_settings_of(obj, volume, interactive: bool = False):
     """
     import numpy as np
 
-    from ..addon.preview_settings import PreviewSettings, texture_box_planes
+    from ..core.preview_settings import PreviewSettings, texture_box_planes
 
     settings = obj.volviz
     planes = ()
@@ -182,7 +182,7 @@ def preview_settings_of(obj, volume, interactive: bool = False):
 
 def slice_settings_of(obj):
     """The core SliceSettings of an object's ``volviz`` settings, or None when it shows none."""
-    from ..addon.slice_settings import SliceSettings
+    from ..core.slice_settings import SliceSettings
 
     settings = obj.volviz
     if settings.slices == "orthogonal":
@@ -195,7 +195,7 @@ def slice_settings_of(obj):
 def _sequence_number(obj, frame: int | None) -> int | None:
     import bpy
 
-    from ..addon.time_series import sequence_frame
+    from ..core.time_series import sequence_frame
 
     data = obj.data
     if frame is None:

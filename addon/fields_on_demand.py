@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..addon.errors import VolVizError
-from ..addon.sph_grid import ResampleGrid
-from ..addon.value_statistics import value_statistics
-from ..addon.volume import Volume
+from ..core.errors import VolVizError
+from ..core.sph_grid import ResampleGrid
+from ..core.value_statistics import value_statistics
+from ..core.volume import Volume
 from .vdb_files import read_vdb, write_vdb
 
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import bpy
 
-from ...operators import volume_object
-from ..quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
-from ..transfer_function import PRESET_LABELS
+from . import volume_object
+from ..core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
+from ..core.transfer_function import PRESET_LABELS
 
 QUALITY_ITEMS = [
     (

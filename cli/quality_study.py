@@ -32,21 +32,21 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import map_coordinates
 
-from ..addon import analytic_fields
-from ..addon.camera import frame_points
-from ..addon.errors import VolVizError
-from ..addon.fe_mesh import FEMesh
-from ..addon.particles import Particles
-from ..addon.preview_settings import PreviewSettings
-from ..addon.progress import ProgressBar
-from ..addon.quality_presets import STUDY_RECORD
-from ..addon.raymarch_reference import integrate_emission_absorption
-from ..addon.scan_convert import plan_scan
-from ..addon.sph_deposit import DepositSettings, plan_deposit
-from ..addon.sph_estimates import scatter_sum_at
-from ..addon.sph_grid import make_grid, support_bounds
-from ..addon.timing import timed
-from ..addon.transfer_function import COOL_TO_WARM, from_relative
+from ..core import analytic_fields
+from ..core.camera import frame_points
+from ..core.errors import VolVizError
+from ..core.fe_mesh import FEMesh
+from ..core.particles import Particles
+from ..core.preview_settings import PreviewSettings
+from ..core.progress import ProgressBar
+from ..core.quality_presets import STUDY_RECORD
+from ..core.raymarch_reference import integrate_emission_absorption
+from ..core.scan_convert import plan_scan
+from ..core.sph_deposit import DepositSettings, plan_deposit
+from ..core.sph_estimates import scatter_sum_at
+from ..core.sph_grid import make_grid, support_bounds
+from ..core.timing import timed
+from ..core.transfer_function import COOL_TO_WARM, from_relative
 from ..reference import image_metrics
 from ..reference.study_report import Measurement, Sweep, save_study
 
@@ -313,8 +313,8 @@ def _render_sweep(name: str, title: str, render, size: StudySize, tick, setup: s
 
 def _render_scene(size: StudySize, folder: Path):
     from .demo import blob_scene
-    from .scene_setup import reset_to_empty_scene
-    from .volume_object import transfer_function_of
+    from ..addon.scene_setup import reset_to_empty_scene
+    from ..addon.volume_object import transfer_function_of
 
     scene = reset_to_empty_scene()
     obj, volume, camera = blob_scene(scene, folder, size.render_grid, size.render_pixels)
@@ -330,7 +330,7 @@ def _render_setup(size: StudySize) -> str:
 
 def cycles_sweep(size: StudySize, tick, folder: Path) -> Sweep:
     from ..reference.mitsuba_scene import ReferenceScene
-    from .cycles_render import CyclesSettings, configure_cycles, render_cycles
+    from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
 
     scene, volume, tf, camera = _render_scene(size, folder)
     effects = ReferenceScene(volume, tf, camera).effects
@@ -421,7 +421,7 @@ def study_record_path(create: bool = False) -> Path | None:
     (None when not running as an installed extension)."""
     import bpy
 
-    package = __package__.rpartition(".")[0]  # the extension's package (operators' parent)
+    package = __package__.rpartition(".")[0]  # the extension's package (cli's parent)
     try:
         return Path(bpy.utils.extension_path_user(package, create=create)) / STUDY_RECORD
     except (ValueError, RuntimeError):

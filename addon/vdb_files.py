@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..addon.errors import VolVizError
-from ..addon.volume import Volume
+from ..core.errors import VolVizError
+from ..core.volume import Volume
 
 
 def openvdb_module():

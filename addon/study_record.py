@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ...operators.quality_study import study_record_path
+from ..cli.quality_study import study_record_path
 
 _cache: dict = {"key": None, "study": None}
 

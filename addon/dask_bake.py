@@ -18,9 +18,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..addon.errors import VolVizError
+from ..core.errors import VolVizError
 
-PACKAGE = __package__.rpartition(".")[0]  # the extension's package (operators' parent)
+PACKAGE = __package__.rpartition(".")[0]  # the extension's package (addon's parent)
 PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
 
 
@@ -64,7 +64,7 @@ def _setup(self, worker):
             module = types.ModuleType(name)
             module.__path__ = [str(folder)]
             sys.modules[name] = module
-    importlib.import_module(self.package + ".operators.volume_series")
+    importlib.import_module(self.package + ".addon.volume_series")
 
 
 def _init(self, package, package_dir):

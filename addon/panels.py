@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..quality_presets import PRESETS, preset_cost
+from ..core.quality_presets import PRESETS, preset_cost
 from .preview_cache import shown_shape
 from .study_record import last_study
 
@@ -55,8 +55,8 @@ def draw_volume_settings(layout, obj) -> None:
         col.label(text=f"{settings.masked_voxels} NaN/Inf voxels masked", icon="ERROR")
     if obj.data.is_sequence and "volviz_times" in obj:
         # A volume movie: which step the current frame shows, and its physical time.
-        from ...addon.time_series import sequence_frame
-        from ...operators.volume_object import sequence_stride
+        from ..core.time_series import sequence_frame
+        from .volume_object import sequence_stride
 
         data, times = obj.data, list(obj["volviz_times"])
         frame = bpy.context.scene.frame_current

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..addon.errors import VolVizError
+from ..core.errors import VolVizError
 
 
 class SteppedOperator:

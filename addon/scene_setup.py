@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..addon.camera import Camera
+from ..core.camera import Camera
 
 
 def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
@@ -246,7 +246,7 @@ def world_environment_map(scene) -> np.ndarray | None:
 
     Handles Environment Texture -> Background Color with no vector mapping; anything else
     linked into the Background is refused with the node named."""
-    from ..addon.errors import VolVizError
+    from ..core.errors import VolVizError
 
     world = scene.world
     if world is None or world.node_tree is None or "Background" not in world.node_tree.nodes:

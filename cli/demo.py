@@ -15,21 +15,21 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..addon.analytic_fields import gaussian_blobs
-from ..addon.camera import frame_points
-from ..addon.preview_settings import PreviewSettings
-from ..addon.progress import ProgressBar
-from ..addon.raymarch_reference import integrate_emission_absorption
+from ..core.analytic_fields import gaussian_blobs
+from ..core.camera import frame_points
+from ..core.preview_settings import PreviewSettings
+from ..core.progress import ProgressBar
+from ..core.raymarch_reference import integrate_emission_absorption
 from ..gpu_shaders.gpu_context import init_gpu
 from ..reference import image_metrics
 from ..reference.mitsuba_render import render_mitsuba
 from ..reference.mitsuba_scene import ReferenceScene
-from .cycles_render import CyclesSettings, configure_cycles, render_cycles
-from .image_files import save_png
-from .import_grid import import_grid
-from .render_preview import render_object_preview
-from .scene_setup import add_camera, reset_to_empty_scene, set_world_color
-from .volume_object import transfer_function_of
+from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
+from ..addon.image_files import save_png
+from ..operators.import_grid import import_grid
+from ..operators.render_preview import render_object_preview
+from ..addon.scene_setup import add_camera, reset_to_empty_scene, set_world_color
+from ..addon.volume_object import transfer_function_of
 
 PREVIEW_BACKGROUND = (0.05, 0.05, 0.05)
 # Extinction at the top of the value range (1/m): optical depth ~6 through the biggest blob.

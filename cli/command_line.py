@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..addon.errors import VolVizError
-from ..addon.preview_settings import PREVIEW_MODES
-from ..addon.progress import ProgressBar
-from ..addon.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
-from ..addon.sph_kernels import KERNELS
-from ..addon.transfer_function import PRESET_POINTS
+from ..core.errors import VolVizError
+from ..core.preview_settings import PREVIEW_MODES
+from ..core.progress import ProgressBar
+from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
+from ..core.sph_kernels import KERNELS
+from ..core.transfer_function import PRESET_POINTS
 
 PRESETS = tuple(PRESET_POINTS)
 KERNEL_NAMES = tuple(KERNELS)
@@ -46,14 +46,14 @@ def _read_options(args) -> dict:
 
 
 def _load_tf(args):
-    from ..addon.transfer_function import TransferFunction
+    from ..core.transfer_function import TransferFunction
 
     return TransferFunction.from_json(args.tf) if getattr(args, "tf", None) else None
 
 
 def cmd_info(args) -> dict:
-    from ..addon.value_statistics import value_statistics
-    from .import_grid import read_volumes
+    from ..core.value_statistics import value_statistics
+    from ..operators.import_grid import read_volumes
 
     t = time.perf_counter()
     volumes = read_volumes(args.input, **_read_options(args))
@@ -81,7 +81,7 @@ def cmd_info(args) -> dict:
 def cmd_import_grid(args) -> dict:
     import bpy
 
-    from .import_grid import import_grid
+    from ..operators.import_grid import import_grid
 
     t = time.perf_counter()
     result = import_grid(
@@ -112,7 +112,7 @@ def cmd_import_grid(args) -> dict:
 
 
 def cmd_tf(args) -> dict:
-    from ..addon.transfer_function import PRESET_RANGES, preset
+    from ..core.transfer_function import PRESET_RANGES, preset
 
     value_range = tuple(args.range) if args.range else PRESET_RANGES.get(args.preset, (0.0, 1.0))
     tf = preset(args.preset, value_range, args.max_extinction, args.log_scale)
@@ -140,7 +140,7 @@ def _camera_for(volume, args):
     """The camera the options describe; by default one that frames the volume."""
     import math
 
-    from ..addon.camera import Camera, frame_points, look_at
+    from ..core.camera import Camera, frame_points, look_at
 
     corners = volume.world_corners()
     if args.eye is None and args.target is None and args.ortho is None:
@@ -163,13 +163,13 @@ def _camera_for(volume, args):
 
 
 def cmd_preview(args) -> dict:
-    from ..addon.preview_settings import PreviewSettings
+    from ..core.preview_settings import PreviewSettings
     from ..gpu_shaders.gpu_context import init_gpu
     from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
     from ..gpu_shaders.volume_fit import fit_to_gpu
-    from .image_files import save_image
-    from .import_grid import default_transfer_function
-    from .vdb_files import read_vdb
+    from ..addon.image_files import save_image
+    from ..operators.import_grid import default_transfer_function
+    from ..addon.vdb_files import read_vdb
 
     volume = read_vdb(args.input, args.grid)[0]
     tf = _load_tf(args) or default_transfer_function(volume, args.preset)
@@ -234,9 +234,9 @@ def _frames(text: str | None, scene) -> list:
 
 
 def cmd_render(args) -> dict:
-    from ..addon.progress import ProgressBar
-    from .image_files import save_image
-    from .reference_check import frame_path, render_engine
+    from ..core.progress import ProgressBar
+    from ..addon.image_files import save_image
+    from ..operators.reference_check import frame_path, render_engine
 
     scene = _open_scene(args.scene)
     if scene.camera is None:
@@ -262,7 +262,7 @@ def cmd_render(args) -> dict:
 
 
 def cmd_check(args) -> dict:
-    from .reference_check import run_check
+    from ..operators.reference_check import run_check
 
     scene = _open_scene(args.scene)
     return run_check(scene, args.spp, args.runs, args.out)
@@ -303,7 +303,7 @@ def _add_json(parser):
 
 
 def _add_input(parser):
-    from ..addon.readers import FORMATS
+    from ..core.readers import FORMATS
 
     parser.add_argument("input", help="the grid file (or a folder, for DICOM series and slice stacks)")
     parser.add_argument(
@@ -343,9 +343,9 @@ def _add_input(parser):
 
 
 def cmd_resample_sph(args) -> dict:
-    from ..addon.particle_readers.columns import parse_columns
-    from ..addon.sph_grid import parse_bounds
-    from .import_particles import ParticleSource, finish_import, particle_steps, run_with_progress
+    from ..core.particle_readers.columns import parse_columns
+    from ..core.sph_grid import parse_bounds
+    from ..operators.import_particles import ParticleSource, finish_import, particle_steps, run_with_progress
 
     if (args.resolution is None) == (args.voxel_size is None):
         if args.voxel_size is None:
@@ -414,8 +414,8 @@ def cmd_resample_sph(args) -> dict:
 
 
 def cmd_resample_fe(args) -> dict:
-    from ..addon.sph_grid import parse_bounds
-    from .import_mesh import finish_import, mesh_steps
+    from ..core.sph_grid import parse_bounds
+    from ..operators.import_mesh import finish_import, mesh_steps
 
     if args.resolution is None and args.voxel_size is None:
         args.resolution = 128
@@ -466,8 +466,8 @@ def cmd_resample_fe(args) -> dict:
 def cmd_bake(args) -> dict:
     import bpy
 
-    from ..addon.sph_grid import parse_bounds
-    from .volume_series import bake_series, make_volume_sequence
+    from ..core.sph_grid import parse_bounds
+    from ..addon.volume_series import bake_series, make_volume_sequence
 
     options = {
         "fields": [f.strip() for f in args.fields.split(",") if f.strip()] if args.fields else None,
@@ -478,7 +478,7 @@ def cmd_bake(args) -> dict:
     }
     client = cluster = None
     if args.scheduler or args.workers is not None:
-        from .dask_bake import open_client
+        from ..addon.dask_bake import open_client
 
         client, cluster = open_client(args.scheduler, args.workers)
     try:
@@ -499,8 +499,8 @@ def cmd_bake(args) -> dict:
             cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
-        from ..addon.camera import frame_points
-        from .scene_setup import add_camera, reset_to_empty_scene
+        from ..core.camera import frame_points
+        from ..addon.scene_setup import add_camera, reset_to_empty_scene
 
         scene = reset_to_empty_scene()
         obj = make_volume_sequence(scene.collection, result, frame_start=args.frame_start, preset=args.preset)

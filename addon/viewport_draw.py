@@ -14,8 +14,8 @@ import time
 import bpy
 import numpy as np
 
-from ...gpu_shaders import raymarch, slices
-from ...operators.volume_object import is_previewed, preview_settings_of, slice_settings_of
+from ..gpu_shaders import raymarch, slices
+from .volume_object import is_previewed, preview_settings_of, slice_settings_of
 from . import preview_cache
 
 REFINE_AFTER = 0.3  # seconds of a still view before the fine step is drawn

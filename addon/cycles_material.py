@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..addon.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
+from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 
 RAMP_MAX_ELEMENTS = 32  # Blender's ColorRamp limit
 MATERIAL_STYLES = ("scattering", "emission")

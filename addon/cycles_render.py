@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..addon.effects import Effects
+from ..core.effects import Effects
 
 # A box one pixel wide: each pixel averages its whole footprint, as Mitsuba's
 # ``box`` filter does. (A 0.01 px box samples only the pixel centre: at a

@@ -10,10 +10,10 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..addon.analytic_fields import gaussian_blobs
-from ..addon.camera import Camera, look_at
+from ..core.analytic_fields import gaussian_blobs
+from ..core.camera import Camera, look_at
 from . import scene_setup
-from .import_grid import import_grid
+from ..operators.import_grid import import_grid
 
 
 @dataclass(frozen=True)

@@ -72,9 +72,9 @@ class Prefetcher:
         self._limit = None
 
     def _decode(self, key):
-        from ...gpu_shaders.volume_fit import fit_to_gpu
-        from ...operators.vdb_files import read_vdb
-        from ..empty_space import brick_value_ranges
+        from ..gpu_shaders.volume_fit import fit_to_gpu
+        from .vdb_files import read_vdb
+        from ..core.empty_space import brick_value_ranges
 
         t = time.perf_counter()
         path, field = key
@@ -85,7 +85,7 @@ class Prefetcher:
 
     def _texture_limit(self) -> int:
         if self._limit is None:
-            from ...gpu_shaders.volume_fit import texture_limit
+            from ..gpu_shaders.volume_fit import texture_limit
 
             self._limit = texture_limit()
         return self._limit
@@ -203,7 +203,7 @@ def upcoming_keys(obj, frame: int, direction: int, frame_range: tuple[int, int])
     """(file, field) of the next AHEAD steps an object's sequence shows after ``frame``, in
     playback order, looping over the scene's frame range: the files of the frames to come
     (a slow-motion frame that blends two steps shows both), not those shown now."""
-    from ...operators.volume_object import sequence_stride, steps_shown_at
+    from .volume_object import sequence_stride, steps_shown_at
 
     field = obj.volviz.field_name
     shown_now = {str(p) for p in steps_shown_at(obj, frame)[0]}
@@ -225,7 +225,7 @@ def on_frame_change(scene, depsgraph=None) -> None:
     frame = scene.frame_current
     direction = direction_of(_last_frame["frame"], frame, (scene.frame_start, scene.frame_end))
     _last_frame.update(frame=frame, direction=direction)
-    from ...operators.volume_object import is_previewed
+    from .volume_object import is_previewed
 
     sequences = [obj for obj in scene.objects if is_previewed(obj) and obj.data.is_sequence]
     for obj in sequences:

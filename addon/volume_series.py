@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..addon.errors import VolVizError
-from ..addon.exodus import EXODUS_SUFFIXES
-from ..addon.progress import ProgressBar
-from ..addon.time_series import find_series
+from ..core.errors import VolVizError
+from ..core.exodus import EXODUS_SUFFIXES
+from ..core.progress import ProgressBar
+from ..core.time_series import find_series
 from .vdb_files import write_vdb
 
 KINDS = ("grid", "particles", "mesh")
@@ -72,7 +72,7 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
     if kind == "grid":
         import dataclasses
 
-        from .import_grid import read_volumes
+        from ..operators.import_grid import read_volumes
 
         stem = path.name.split(".")[0]
         volumes = [
@@ -90,8 +90,8 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
         "bounds": options.get("bounds"),
     }
     if kind == "particles":
-        from ..addon.sph_deposit import DepositSettings
-        from .import_particles import ParticleSource, particle_steps, run_with_progress
+        from ..core.sph_deposit import DepositSettings
+        from ..operators.import_particles import ParticleSource, particle_steps, run_with_progress
 
         steps = particle_steps(
             ParticleSource(str(path)),
@@ -101,8 +101,8 @@ def convert_step(path: Path, kind: str, options: dict, series_name: str = "volum
             **grid_options,
         )
         return run_with_progress(steps, show=False).volumes
-    from ..addon.progress import run_steps
-    from .import_mesh import mesh_steps
+    from ..core.progress import run_steps
+    from ..operators.import_mesh import mesh_steps
 
     steps = mesh_steps(path, fields=fields, backend=options.get("backend", "gpu"), time_step=part, **grid_options)
     return run_steps(steps).volumes
@@ -201,7 +201,7 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
     """Write the frames between each pair of steps, (1 - w) A + w B for w = j / stride, and
     splice them into the result (files, times, corners) in frame order. ``keep(a, b)``:
     the pair of step indices' frames on disk are up to date (written only if one is missing)."""
-    from ..addon.volume import Volume
+    from ..core.volume import Volume
     from .vdb_files import read_vdb
 
     files, times, corners = [], [], []
@@ -290,7 +290,7 @@ def make_volume_sequence(collection, result: BakeResult, *, frame_start: int = 1
     """A Volume object playing the baked files, step k at frame ``frame_start + k``, with a
     transfer function over the first step's range; the steps' physical times are kept
     on the object (``volviz_times``)."""
-    from .import_grid import object_with_default_tf
+    from ..operators.import_grid import object_with_default_tf
     from .vdb_files import read_vdb
 
     if not result.files:

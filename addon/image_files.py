@@ -56,6 +56,6 @@ def save_image(path, linear_rgba: np.ndarray) -> Path:
         return save_exr(path, linear_rgba)
     if suffix == ".png":
         return save_png(path, linear_rgba)
-    from ..addon.errors import VolVizError
+    from ..core.errors import VolVizError
 
     raise VolVizError("images are written as .png or .exr", path=path)
