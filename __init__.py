@@ -47,7 +47,7 @@ def register():
     global _cli_handle
     import bpy
 
-    from .addon import properties, step_prefetch, viewport_draw
+    from .addon import frame_handler, properties, viewport_draw
     from .cli import command_line
 
     class_modules, menus = _modules()
@@ -58,7 +58,7 @@ def register():
     for menu in menus:
         bpy.types.TOPBAR_MT_file_import.append(menu)
     viewport_draw.register_draw_handler()
-    step_prefetch.register_handler()
+    frame_handler.register_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
 
 
@@ -66,13 +66,13 @@ def unregister():
     global _cli_handle
     import bpy
 
-    from .addon import properties, step_prefetch, viewport_draw
+    from .addon import frame_handler, properties, viewport_draw
 
     class_modules, menus = _modules()
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
-    step_prefetch.unregister_handler()
+    frame_handler.unregister_handler()
     viewport_draw.unregister_draw_handler()
     for menu in reversed(menus):
         bpy.types.TOPBAR_MT_file_import.remove(menu)

@@ -64,7 +64,7 @@ def _setup(self, worker):
             module = types.ModuleType(name)
             module.__path__ = [str(folder)]
             sys.modules[name] = module
-    importlib.import_module(self.package + ".addon.volume_series")
+    importlib.import_module(self.package + ".addon.step_conversion")
 
 
 def _init(self, package, package_dir):
@@ -102,12 +102,12 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
     return client, cluster
 
 
-def bake_task(path: str, kind: str, options: dict, stem: str, part, target: str) -> dict:
+def bake_task(path: str, kind: str, options, stem: str, part, target: str) -> dict:
     """One step, on a worker: convert, write atomically, return what the manifest records."""
     from ..gpu_shaders.gpu_context import init_gpu
-    from .volume_series import convert_and_write
+    from .step_conversion import convert_and_write
 
-    if kind != "grid" and options.get("backend", "gpu") == "gpu":
+    if kind != "grid" and options.backend == "gpu":
         init_gpu()
     return {"corners": convert_and_write(path, kind, options, stem, part, target)}
 

@@ -1,7 +1,7 @@
 """Fields converted on demand for volumes made from particles or meshes.
 
 Such an object records its source, grid and converted fields as JSON in a custom
-property (``import_particles.SOURCE_KEY``, ``import_mesh.SOURCE_KEY``). Choosing a
+property (``particle_import.SOURCE_KEY``, ``mesh_import.SOURCE_KEY``). Choosing a
 field in the panel shows it; one not yet on the grid is converted first, onto the
 same grid, and added to the object's VDB beside the grids already there (which
 are not converted again).
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import VolVizError
-from ..core.sph_grid import ResampleGrid
+from ..core.sph_grid import ResampleGrid, grid_of_record
 from ..core.value_statistics import value_statistics
 from ..core.volume import Volume
 from .vdb_files import read_vdb, write_vdb
@@ -25,11 +25,6 @@ def source_record(obj, key: str, what: str) -> dict:
     if key not in obj:
         raise VolVizError(f"not a VolViz {what} volume (no {what} source recorded)", element=obj.name)
     return json.loads(obj[key])
-
-
-def recorded_grid(record: dict) -> ResampleGrid:
-    g = record["grid"]
-    return ResampleGrid(tuple(g["origin"]), tuple(g["spacing"]), tuple(g["shape"]))
 
 
 def place_on_grid(volume: Volume, grid: ResampleGrid, active=None, zeros_inside: bool = False) -> Volume:
@@ -75,7 +70,7 @@ def add_field(obj, key: str, what: str, field_name: str, convert):
     if field_name in record["fields"]:
         show_field(obj, read_vdb(vdb_path, field_name)[0])
         return None
-    grid = recorded_grid(record)
+    grid = grid_of_record(record["grid"])
     result = convert(record, grid)
     new = result.volumes[0]
     existing = [place_on_grid(v, grid, new.active, new.zeros_inside) for v in read_vdb(vdb_path)]

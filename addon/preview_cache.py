@@ -21,12 +21,12 @@ from collections import OrderedDict
 
 import bpy
 
+from ..core.errors import VolVizError
 from ..gpu_shaders.raymarch import VolumeResources
 from ..gpu_shaders.volume_fit import fit_to_gpu
+from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
 from .vdb_files import read_vdb
 from .volume_object import is_previewed, steps_shown_at, transfer_function_of
-from ..core.errors import VolVizError
-from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
 
 # object session_uid -> (key, VolumeResources or None when loading failed): what the draw shows
 _cache: dict = {}

@@ -3,16 +3,17 @@
 The transfer function lives here and only here: colour points, relative
 extinction points (times Max Extinction), or feature bands. Every edit
 rebuilds the Cycles material and the preview's LUT from the one core
-TransferFunction that ``operators.volume_object.transfer_function_of`` derives.
+TransferFunction that ``addon.volume_object.transfer_function_of`` derives.
 """
 
 from __future__ import annotations
 
 import bpy
 
-from . import volume_object
+from ..core import defaults
 from ..core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
 from ..core.transfer_function import PRESET_LABELS
+from . import volume_object
 
 QUALITY_ITEMS = [
     (
@@ -145,7 +146,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         name="Preset",
         description="Fill the transfer function from a preset",
         items=PRESET_ITEMS,
-        default="grey_ramp",
+        default=defaults.PRESET,
         update=_preset_chosen,
     )
     style: bpy.props.EnumProperty(

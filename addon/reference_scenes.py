@@ -10,10 +10,11 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..core import defaults
 from ..core.analytic_fields import gaussian_blobs
 from ..core.camera import Camera, look_at
 from . import scene_setup
-from ..operators.import_grid import import_grid
+from .grid_import import import_grid
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,7 @@ def build_scene(spec: SceneSpec, out_dir) -> Path:
         out / "blobs.vdb",
         voxel_size=tuple(float(v) for v in voxel),
         origin=tuple(float(o) for o in -0.5 * voxel * (np.asarray(blobs.data.shape) - 1)),
-        preset="grey_ramp",
+        preset=defaults.PRESET,
         collection=scene.collection,
     )
     obj = bpy.data.objects[result.object_name]

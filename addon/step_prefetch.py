@@ -19,8 +19,6 @@ from collections import OrderedDict
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
-import bpy
-
 AHEAD = 3  # steps decoded ahead of the frame shown
 # Without a window nothing draws the preview (command-line renders): decoding ahead would be
 # work for nothing. Benchmarks and tests that draw offscreen switch it on.
@@ -72,9 +70,9 @@ class Prefetcher:
         self._limit = None
 
     def _decode(self, key):
+        from ..core.empty_space import brick_value_ranges
         from ..gpu_shaders.volume_fit import fit_to_gpu
         from .vdb_files import read_vdb
-        from ..core.empty_space import brick_value_ranges
 
         t = time.perf_counter()
         path, field = key
@@ -218,30 +216,10 @@ def upcoming_keys(obj, frame: int, direction: int, frame_range: tuple[int, int])
     return keys
 
 
-@bpy.app.handlers.persistent
-def on_frame_change(scene, depsgraph=None) -> None:
-    if bpy.app.background and not PREFETCH_WITHOUT_WINDOW:
-        return
+def note_frame(scene) -> int:
+    """Record the frame shown and the direction of play (forward, or back when the
+    frame went down not by wrapping round the range); the direction."""
     frame = scene.frame_current
     direction = direction_of(_last_frame["frame"], frame, (scene.frame_start, scene.frame_end))
     _last_frame.update(frame=frame, direction=direction)
-    from .volume_object import is_previewed
-
-    sequences = [obj for obj in scene.objects if is_previewed(obj) and obj.data.is_sequence]
-    for obj in sequences:
-        PREFETCHER.request(upcoming_keys(obj, frame, direction, (scene.frame_start, scene.frame_end)))
-    if sequences and not bpy.app.background:
-        from . import preview_cache
-
-        preview_cache.schedule_upload_ahead()
-
-
-def register_handler() -> None:
-    if on_frame_change not in bpy.app.handlers.frame_change_post:
-        bpy.app.handlers.frame_change_post.append(on_frame_change)
-
-
-def unregister_handler() -> None:
-    if on_frame_change in bpy.app.handlers.frame_change_post:
-        bpy.app.handlers.frame_change_post.remove(on_frame_change)
-    PREFETCHER.clear()
+    return direction

@@ -13,6 +13,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.errors import VolVizError
+from ..core.progress import run_steps
 
 
 class SteppedOperator:
@@ -29,12 +30,7 @@ class SteppedOperator:
             return self._start_modal(context)
         try:
             self._start()
-            while True:
-                try:
-                    next(self._steps)
-                except StopIteration as finished:
-                    self._finish(context, finished.value)
-                    break
+            self._finish(context, run_steps(self._steps))
         except VolVizError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..cli.quality_study import study_record_path
+from ..core.quality_presets import STUDY_RECORD
 
 _cache: dict = {"key": None, "study": None}
 
@@ -34,3 +34,26 @@ def last_study() -> dict | None:
                 study = None  # a half-written or foreign file: the presets fall back to estimates
         _cache.update(key=key, study=study)
     return _cache["study"]
+
+
+def study_record_path(create: bool = False) -> Path | None:
+    """Where the panel's quality presets read the last study: the extension's user folder
+    (None when not running as an installed extension)."""
+    import bpy
+
+    package = __package__.rpartition(".")[0]  # the extension's package (addon's parent)
+    try:
+        return Path(bpy.utils.extension_path_user(package, create=create)) / STUDY_RECORD
+    except (ValueError, RuntimeError):
+        return None
+
+
+def record_for_presets(study_path: str) -> str | None:
+    """Copy ``study.json`` where the panel's quality presets look."""
+    target = study_record_path(create=True)
+    if target is None:
+        return None
+    target.write_text(Path(study_path).read_text())
+    return str(target)
+
+

@@ -15,8 +15,8 @@ import bpy
 import numpy as np
 
 from ..gpu_shaders import raymarch, slices
-from .volume_object import is_previewed, preview_settings_of, slice_settings_of
 from . import preview_cache
+from .volume_object import is_previewed, preview_settings_of, slice_settings_of
 
 REFINE_AFTER = 0.3  # seconds of a still view before the fine step is drawn
 

@@ -3,9 +3,11 @@ an object's ``volviz`` settings and the core TransferFunction."""
 
 from __future__ import annotations
 
+import json
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..core import defaults
 from ..core import transfer_function as tfm
 from ..core.transfer_function import FeatureBand, TransferFunction
 from .cycles_material import build_volume_material, update_volume_material
@@ -35,7 +37,7 @@ def transfer_function_of(settings) -> TransferFunction:
         bands = [FeatureBand(b.centre, b.width, b.hue_scale, b.hue_shift, b.opacity) for b in settings.bands]
         return tfm.merge_bands(bands, value_range, sigma_max, log_scale=settings.log_scale)
     if not len(settings.color_points) or not len(settings.extinction_points):
-        preset = settings.preset if settings.preset in tfm.PRESET_POINTS else "grey_ramp"
+        preset = settings.preset if settings.preset in tfm.PRESET_POINTS else defaults.PRESET
         return tfm.preset(preset, value_range, sigma_max, settings.log_scale)
     colors = sorted((p.position, tuple(p.color)) for p in settings.color_points)
     extinction = sorted((p.position, p.extinction) for p in settings.extinction_points)
@@ -273,3 +275,23 @@ def remove_objects(objects) -> None:
         for material in materials:
             if material is not None:
                 bpy.data.materials.remove(material)
+
+
+def load_transfer_function_file(obj, path) -> TransferFunction:
+    """Apply a TF JSON file to an object (its bands too, when the file has them)."""
+    path = Path(path)
+    tf = TransferFunction.from_json(path)
+    data = json.loads(path.read_text())
+    settings = obj.volviz
+    with bulk_edit():
+        apply_transfer_function(settings, tf)
+        if data.get("bands"):
+            settings.bands.clear()
+            for spec in data["bands"]:
+                band = settings.bands.add()
+                for key in ("centre", "width", "hue_scale", "hue_shift", "opacity"):
+                    setattr(band, key, float(spec[key]))
+            settings.max_extinction = float(data.get("max_extinction", settings.max_extinction))
+            settings.use_bands = True
+    refresh_material(obj)
+    return tf

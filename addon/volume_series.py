@@ -20,15 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import defaults
+from ..core.bake_options import BakeOptions
 from ..core.errors import VolVizError
-from ..core.exodus import EXODUS_SUFFIXES
-from ..core.progress import ProgressBar
+from ..core.file_kinds import KINDS, kind_of
+from ..core.progress import run_with_progress
 from ..core.time_series import find_series
-from .vdb_files import write_vdb
+from ..core.volume import Volume
+from .grid_import import object_with_default_tf
+from .step_conversion import convert_and_write
+from .vdb_files import read_vdb, write_vdb
 
-KINDS = ("grid", "particles", "mesh")
-PARTICLE_SUFFIXES = (".csv", ".tsv", ".txt", ".hdf5", ".h5", ".hdf", ".vtp", ".ply")
-MESH_SUFFIXES = (".vtu", ".msh", ".inp", *EXODUS_SUFFIXES, ".xdmf", ".xmf", ".bdf", ".nas")
 MANIFEST = "bake.json"
 
 
@@ -48,15 +50,6 @@ def series_stem(path) -> str:
     return Path(path).name.split(".")[0].rstrip("0123456789_-.") or "volume"
 
 
-def kind_of(path: Path) -> str:
-    suffix = path.suffix.lower()
-    if suffix in PARTICLE_SUFFIXES:
-        return "particles"
-    if suffix in MESH_SUFFIXES:
-        return "mesh"
-    return "grid"
-
-
 def file_digest(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as handle:
@@ -65,51 +58,16 @@ def file_digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def convert_step(path: Path, kind: str, options: dict, series_name: str = "volume", part=None) -> list:
-    """The Volumes of one step. Grids named after their file (single-array formats) take
-    the series' name, so every step has the same grid names."""
-    fields = options.get("fields")
-    if kind == "grid":
-        import dataclasses
-
-        from ..operators.import_grid import read_volumes
-
-        stem = path.name.split(".")[0]
-        volumes = [
-            dataclasses.replace(v, field_name=series_name) if v.field_name in (stem, path.stem) else v
-            for v in read_volumes(path)
-        ]
-        if fields:
-            volumes = [v for v in volumes if v.field_name in fields]
-            if not volumes:
-                raise VolVizError(f"none of the fields {list(fields)}", path=path, element="fields")
-        return volumes
-    grid_options = {
-        "resolution": None if options.get("voxel_size") else options.get("resolution", 128),
-        "voxel_size": options.get("voxel_size"),
-        "bounds": options.get("bounds"),
-    }
-    if kind == "particles":
-        from ..core.sph_deposit import DepositSettings
-        from ..operators.import_particles import ParticleSource, particle_steps, run_with_progress
-
-        steps = particle_steps(
-            ParticleSource(str(path)),
-            fields=tuple(fields or ("density",)),
-            settings=DepositSettings(kernel=options.get("kernel", "cubic"), normalize=options.get("normalize", False)),
-            backend=options.get("backend", "gpu"),
-            **grid_options,
-        )
-        return run_with_progress(steps, show=False).volumes
-    from ..core.progress import run_steps
-    from ..operators.import_mesh import mesh_steps
-
-    steps = mesh_steps(path, fields=fields, backend=options.get("backend", "gpu"), time_step=part, **grid_options)
-    return run_steps(steps).volumes
-
-
-def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = None, options: dict | None = None,
-               client=None, stride: int = 1):  # fmt: skip
+def bake_steps(
+    source,
+    out_dir,
+    *,
+    name: str | None = None,
+    kind: str | None = None,
+    options: BakeOptions | None = None,
+    client=None,
+    stride: int = 1,
+):
     """Yields (done, total) per step; returns a BakeResult. ``client``: a Dask distributed
     client that converts the steps to do in parallel, one task each (``dask_bake``).
     ``stride``: frames per step; above 1, each step is followed by ``stride - 1`` frames
@@ -123,9 +81,8 @@ def bake_steps(source, out_dir, *, name: str | None = None, kind: str | None = N
     kind = kind or kind_of(series[0].path)
     if kind not in KINDS:
         raise VolVizError(f"kind must be one of {KINDS}", element="kind")
-    options = dict(options or {})
-    settings = json.dumps({"kind": kind, **options}, sort_keys=True, default=str)
-    settings_digest = hashlib.sha256(settings.encode()).hexdigest()
+    options = options or BakeOptions()
+    settings_digest = options.digest(kind)
     stem = name or series_stem(series[0].path)
     manifest_path = out_dir / MANIFEST
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"steps": {}}
@@ -201,9 +158,6 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
     """Write the frames between each pair of steps, (1 - w) A + w B for w = j / stride, and
     splice them into the result (files, times, corners) in frame order. ``keep(a, b)``:
     the pair of step indices' frames on disk are up to date (written only if one is missing)."""
-    from ..core.volume import Volume
-    from .vdb_files import read_vdb
-
     files, times, corners = [], [], []
     read = {}  # step index -> its volumes: each step read once, and only for pairs to write
 
@@ -245,54 +199,40 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
     result.files, result.times, result.corners = files, times, corners
 
 
-def convert_and_write(path, kind: str, options: dict, stem: str, part, target) -> list:
-    """Convert one step and write its VDB atomically (temp + rename); the box corners the
-    manifest records. The serial bake and each Dask task run this."""
-    volumes = convert_step(Path(path), kind, options, stem, part)
-    write_vdb(target, volumes)
-    return box_corners(volumes)
-
-
-def box_corners(volumes) -> list:
-    """The 8 corners of the axis-aligned box around every volume of a step (for framing)."""
-    points = np.concatenate([v.world_corners() for v in volumes])
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    return [[(lo, hi)[a][0], (lo, hi)[b][1], (lo, hi)[c][2]] for a in (0, 1) for b in (0, 1) for c in (0, 1)]
-
-
 def _write_json(path: Path, data) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(json.dumps(data, indent=1))
     os.replace(tmp, path)
 
 
-def bake_series(source, out_dir, *, name=None, kind=None, options=None, show_progress=False, client=None,
-                stride: int = 1) -> BakeResult:  # fmt: skip
+def bake_series(
+    source,
+    out_dir,
+    *,
+    name=None,
+    kind=None,
+    options: BakeOptions | None = None,
+    show_progress=False,
+    client=None,
+    stride: int = 1,
+) -> BakeResult:
+    """Bake to the end (``bake_steps``), with a progress bar on stderr when asked."""
     steps = bake_steps(source, out_dir, name=name, kind=kind, options=options, client=client, stride=stride)
-    bar = None
-    try:
-        while True:
-            try:
-                done, total = next(steps)
-            except StopIteration as finished:
-                return finished.value
-            if show_progress:
-                if bar is None:
-                    bar = ProgressBar("bake", total).__enter__()
-                bar.update(done)
-    finally:
-        if bar is not None:
-            bar.__exit__(None, None, None)
+    return run_with_progress(steps, "bake", show=show_progress)
 
 
-def make_volume_sequence(collection, result: BakeResult, *, frame_start: int = 1, field_name: str | None = None,
-                         preset: str = "grey_ramp", name: str | None = None):  # fmt: skip
+def make_volume_sequence(
+    collection,
+    result: BakeResult,
+    *,
+    frame_start: int = 1,
+    field_name: str | None = None,
+    preset: str = defaults.PRESET,
+    name: str | None = None,
+):
     """A Volume object playing the baked files, step k at frame ``frame_start + k``, with a
     transfer function over the first step's range; the steps' physical times are kept
     on the object (``volviz_times``)."""
-    from ..operators.import_grid import object_with_default_tf
-    from .vdb_files import read_vdb
-
     if not result.files:
         raise VolVizError("the bake made no files", element="series")
     first = read_vdb(result.files[0], field_name)[0]
@@ -308,3 +248,8 @@ def make_volume_sequence(collection, result: BakeResult, *, frame_start: int = 1
     if result.stride > 1:
         obj["volviz_stride"] = result.stride  # the preview may blend the steps itself
     return obj
+
+
+def default_out_folder(filepath) -> Path:
+    """Beside the series: ``<folder>/<name>_vdb``, named as its baked files are."""
+    return Path(filepath).parent / f"{series_stem(filepath)}_vdb"

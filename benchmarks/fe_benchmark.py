@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     addon = open_addon()
-    core = addon.addon
+    core = addon.core
     addon.gpu_shaders.gpu_context.init_gpu()
     import meshio
 

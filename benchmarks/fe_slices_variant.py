@@ -75,7 +75,7 @@ def scan_convert_slices(addon, plan):
     from gpu_extras.batch import batch_for_shader
 
     sc = addon.gpu_shaders.scan_convert
-    core = addon.addon
+    core = addon.core
     if set(plan.primitives.nodes) != {"hexahedron"} or len(plan.fields) > 3:
         raise ValueError("the slices variant takes hexahedra and up to three fields")
     nodes = plan.primitives.nodes["hexahedron"]

@@ -37,7 +37,7 @@ def main() -> None:
     addon = open_addon()
     import bpy
 
-    scenes, check = addon.addon.reference_scenes, addon.operators.reference_check
+    scenes, check = addon.addon.reference_scenes, addon.addon.reference_check
     lines = [
         f"Time to reach RMSE {args.target} (linear radiance, 40x32), {os.cpu_count()} cores; "
         f"reference: mean of both renderers at {REFERENCE_SPP} spp.",

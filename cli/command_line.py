@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import defaults
 from ..core.errors import VolVizError
 from ..core.preview_settings import PREVIEW_MODES
 from ..core.progress import ProgressBar
@@ -52,8 +53,8 @@ def _load_tf(args):
 
 
 def cmd_info(args) -> dict:
+    from ..addon.grid_import import read_volumes
     from ..core.value_statistics import value_statistics
-    from ..operators.import_grid import read_volumes
 
     t = time.perf_counter()
     volumes = read_volumes(args.input, **_read_options(args))
@@ -81,7 +82,7 @@ def cmd_info(args) -> dict:
 def cmd_import_grid(args) -> dict:
     import bpy
 
-    from ..operators.import_grid import import_grid
+    from ..addon.grid_import import import_grid
 
     t = time.perf_counter()
     result = import_grid(
@@ -163,13 +164,13 @@ def _camera_for(volume, args):
 
 
 def cmd_preview(args) -> dict:
+    from ..addon.grid_import import default_transfer_function
+    from ..addon.image_files import save_image
+    from ..addon.vdb_files import read_vdb
     from ..core.preview_settings import PreviewSettings
     from ..gpu_shaders.gpu_context import init_gpu
     from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
     from ..gpu_shaders.volume_fit import fit_to_gpu
-    from ..addon.image_files import save_image
-    from ..operators.import_grid import default_transfer_function
-    from ..addon.vdb_files import read_vdb
 
     volume = read_vdb(args.input, args.grid)[0]
     tf = _load_tf(args) or default_transfer_function(volume, args.preset)
@@ -234,9 +235,8 @@ def _frames(text: str | None, scene) -> list:
 
 
 def cmd_render(args) -> dict:
-    from ..core.progress import ProgressBar
     from ..addon.image_files import save_image
-    from ..operators.reference_check import frame_path, render_engine
+    from ..addon.reference_check import frame_path, render_engine
 
     scene = _open_scene(args.scene)
     if scene.camera is None:
@@ -262,7 +262,7 @@ def cmd_render(args) -> dict:
 
 
 def cmd_check(args) -> dict:
-    from ..operators.reference_check import run_check
+    from ..addon.reference_check import run_check
 
     scene = _open_scene(args.scene)
     return run_check(scene, args.spp, args.runs, args.out)
@@ -343,13 +343,14 @@ def _add_input(parser):
 
 
 def cmd_resample_sph(args) -> dict:
+    from ..addon.particle_import import finish_particle_import, resample
+    from ..core.particle_pipeline import ParticleSource
     from ..core.particle_readers.columns import parse_columns
     from ..core.sph_grid import parse_bounds
-    from ..operators.import_particles import ParticleSource, finish_import, particle_steps, run_with_progress
 
     if (args.resolution is None) == (args.voxel_size is None):
         if args.voxel_size is None:
-            args.resolution = 128
+            args.resolution = defaults.RESOLUTION
         else:
             raise VolVizError("give --resolution or --voxel-size, not both", element="command line")
     fields = tuple(f.strip() for f in args.fields.split(",") if f.strip())
@@ -371,17 +372,17 @@ def cmd_resample_sph(args) -> dict:
     settings = quality_settings(
         args.quality, kernel=args.kernel, normalize=args.normalize, min_weight=args.min_weight, **explicit
     )
-    steps = particle_steps(
+    result = resample(
         source,
+        args.backend,
+        show_progress=True,
         fields=fields,
         settings=settings,
         resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
-        backend=args.backend,
     )
-    result = run_with_progress(steps)
-    result = finish_import(result, args.input, args.out, source, settings, None, False, "grey_ramp")
+    result = finish_particle_import(result, path=args.input, source=source, settings=settings, vdb_path=args.out)
     report = result.report.as_dict()
     for note in report["notes"]:
         print(f"note: {note}", file=sys.stderr)
@@ -414,32 +415,24 @@ def cmd_resample_sph(args) -> dict:
 
 
 def cmd_resample_fe(args) -> dict:
+    from ..addon.mesh_import import convert, finish_mesh_import
     from ..core.sph_grid import parse_bounds
-    from ..operators.import_mesh import finish_import, mesh_steps
 
     if args.resolution is None and args.voxel_size is None:
-        args.resolution = 128
+        args.resolution = defaults.RESOLUTION
     fields = tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None
-    steps = mesh_steps(
+    result = convert(
         args.input,
+        args.backend,
+        show_progress=True,
         fields=fields,
         resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
-        backend=args.backend,
         format_name=args.format,
         time_step=args.time_step,
     )
-    with ProgressBar("resample-fe", 3) as bar:
-        while True:
-            try:
-                _stage, done, _total = next(steps)
-            except StopIteration as finished:
-                result = finished.value
-                bar.update(3)
-                break
-            bar.update(done)
-    result = finish_import(result, args.input, args.out, None, False)
+    result = finish_mesh_import(result, path=args.input, vdb_path=args.out)
     report = result.report.as_dict()
     for note in report["notes"]:
         print(f"note: {note}", file=sys.stderr)
@@ -466,16 +459,17 @@ def cmd_resample_fe(args) -> dict:
 def cmd_bake(args) -> dict:
     import bpy
 
-    from ..core.sph_grid import parse_bounds
     from ..addon.volume_series import bake_series, make_volume_sequence
+    from ..core.bake_options import BakeOptions
+    from ..core.sph_grid import parse_bounds
 
-    options = {
-        "fields": [f.strip() for f in args.fields.split(",") if f.strip()] if args.fields else None,
-        "resolution": args.resolution or 128,
-        "voxel_size": args.voxel_size,
-        "bounds": parse_bounds(args.bounds) if args.bounds else None,
-        "backend": args.backend,
-    }
+    options = BakeOptions(
+        fields=tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None,
+        resolution=args.resolution or defaults.RESOLUTION,
+        voxel_size=args.voxel_size,
+        bounds=parse_bounds(args.bounds) if args.bounds else None,
+        backend=args.backend,
+    )
     client = cluster = None
     if args.scheduler or args.workers is not None:
         from ..addon.dask_bake import open_client
@@ -499,8 +493,8 @@ def cmd_bake(args) -> dict:
             cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
-        from ..core.camera import frame_points
         from ..addon.scene_setup import add_camera, reset_to_empty_scene
+        from ..core.camera import frame_points
 
         scene = reset_to_empty_scene()
         obj = make_volume_sequence(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
@@ -539,7 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
     imp = sub.add_parser("import-grid", help="import a grid file as an OpenVDB volume")
     _add_input(imp)
     imp.add_argument("--out", required=True, help="the .vdb file to write")
-    imp.add_argument("--preset", default="grey_ramp", choices=PRESETS)
+    imp.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
     imp.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     imp.add_argument("--blend", default=None, help="also save the Blender scene here")
     _add_json(imp)
@@ -585,7 +579,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     prev.add_argument("--iso", type=float, default=None, help="threshold of iso and dvt (default: mid-range)")
     prev.add_argument("--jitter", action="store_true", help="randomise ray starts")
-    prev.add_argument("--preset", default="grey_ramp", choices=PRESETS)
+    prev.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
     prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
@@ -614,7 +608,9 @@ def build_parser() -> argparse.ArgumentParser:
     sph.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
     sph.add_argument("--format", default=None, help="particle format (default: from the extension)")
     size = sph.add_mutually_exclusive_group()
-    size.add_argument("--resolution", type=int, default=None, help="voxels along the longest side (default 128)")
+    size.add_argument(
+        "--resolution", type=int, default=None, help=f"voxels along the longest side (default {defaults.RESOLUTION})"
+    )
     size.add_argument(
         "--voxel-size", type=float, nargs="+", default=None, metavar="S", help="voxel size (1 or 3 values)"
     )
@@ -666,7 +662,9 @@ def build_parser() -> argparse.ArgumentParser:
     fe.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
     fe.add_argument("--format", default=None, help="meshio file format (default: from the extension)")
     fe_size = fe.add_mutually_exclusive_group()
-    fe_size.add_argument("--resolution", type=int, default=None, help="voxels along the longest side (default 128)")
+    fe_size.add_argument(
+        "--resolution", type=int, default=None, help=f"voxels along the longest side (default {defaults.RESOLUTION})"
+    )
     fe_size.add_argument("--voxel-size", type=float, nargs="+", default=None, metavar="S", help="voxel size (1 or 3)")
     fe.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1: convert only this box (default: the mesh's)")
     fe.add_argument("--fields", default=None, help="comma-separated point/cell data (default: the first)")
@@ -699,7 +697,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--stride", type=int, default=1, help="frames per step: above 1, frames in between are interpolated linearly"
     )
     bake.add_argument("--blend", default=None, help="also save a scene with the Volume sequence here")
-    bake.add_argument("--preset", default="grey_ramp", choices=PRESETS)
+    bake.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
     _add_json(bake)
     bake.set_defaults(func=cmd_bake)
 

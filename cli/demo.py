@@ -15,6 +15,12 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
+from ..addon.grid_import import import_grid
+from ..addon.image_files import save_png
+from ..addon.preview_render import render_object_preview
+from ..addon.scene_setup import add_camera, reset_to_empty_scene, set_world_color
+from ..addon.volume_object import transfer_function_of
 from ..core.analytic_fields import gaussian_blobs
 from ..core.camera import frame_points
 from ..core.preview_settings import PreviewSettings
@@ -24,12 +30,6 @@ from ..gpu_shaders.gpu_context import init_gpu
 from ..reference import image_metrics
 from ..reference.mitsuba_render import render_mitsuba
 from ..reference.mitsuba_scene import ReferenceScene
-from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
-from ..addon.image_files import save_png
-from ..operators.import_grid import import_grid
-from ..operators.render_preview import render_object_preview
-from ..addon.scene_setup import add_camera, reset_to_empty_scene, set_world_color
-from ..addon.volume_object import transfer_function_of
 
 PREVIEW_BACKGROUND = (0.05, 0.05, 0.05)
 # Extinction at the top of the value range (1/m): optical depth ~6 through the biggest blob.

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import map_coordinates
 
+from ..addon.study_record import record_for_presets
 from ..core import analytic_fields
 from ..core.camera import frame_points
 from ..core.errors import VolVizError
@@ -39,7 +40,6 @@ from ..core.fe_mesh import FEMesh
 from ..core.particles import Particles
 from ..core.preview_settings import PreviewSettings
 from ..core.progress import ProgressBar
-from ..core.quality_presets import STUDY_RECORD
 from ..core.raymarch_reference import integrate_emission_absorption
 from ..core.scan_convert import plan_scan
 from ..core.sph_deposit import DepositSettings, plan_deposit
@@ -312,9 +312,9 @@ def _render_sweep(name: str, title: str, render, size: StudySize, tick, setup: s
 
 
 def _render_scene(size: StudySize, folder: Path):
-    from .demo import blob_scene
     from ..addon.scene_setup import reset_to_empty_scene
     from ..addon.volume_object import transfer_function_of
+    from .demo import blob_scene
 
     scene = reset_to_empty_scene()
     obj, volume, camera = blob_scene(scene, folder, size.render_grid, size.render_pixels)
@@ -329,8 +329,8 @@ def _render_setup(size: StudySize) -> str:
 
 
 def cycles_sweep(size: StudySize, tick, folder: Path) -> Sweep:
-    from ..reference.mitsuba_scene import ReferenceScene
     from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
+    from ..reference.mitsuba_scene import ReferenceScene
 
     scene, volume, tf, camera = _render_scene(size, folder)
     effects = ReferenceScene(volume, tf, camera).effects
@@ -412,29 +412,12 @@ def run_study(out, only: str | None = None, quick: bool = False) -> dict:
             sweeps.append(runner(size, tick, *extra))
     settings = {"quick": quick, "size": asdict(size), "sweeps": list(names)}
     paths = save_study(sweeps, out, machine_description(gpu.renderer), settings)
-    record = _record_for_presets(paths["study"])
+    record = record_for_presets(paths["study"])
     return {"paths": paths, "record": record, "sweeps": sweeps, "machine": machine_description(gpu.renderer)}
 
 
-def study_record_path(create: bool = False) -> Path | None:
-    """Where the panel's quality presets read the last study: the extension's user folder
-    (None when not running as an installed extension)."""
-    import bpy
-
-    package = __package__.rpartition(".")[0]  # the extension's package (cli's parent)
-    try:
-        return Path(bpy.utils.extension_path_user(package, create=create)) / STUDY_RECORD
-    except (ValueError, RuntimeError):
-        return None
 
 
-def _record_for_presets(study_path: str) -> str | None:
-    """Copy ``study.json`` where the panel's quality presets look."""
-    target = study_record_path(create=True)
-    if target is None:
-        return None
-    target.write_text(Path(study_path).read_text())
-    return str(target)
 
 
 def describe_front(sweep: Sweep) -> list[str]:

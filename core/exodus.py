@@ -28,6 +28,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .errors import VolVizError
+from .fe_mesh import mesh_from_meshio
 
 EXODUS_SUFFIXES = (".exo", ".e", ".ex2", ".exii", ".g", ".gen")
 # Volume element types by their name's start, and their corner-node counts.
@@ -187,8 +188,6 @@ def _vectors(scalars: dict) -> dict:
 
 def read_exodus(path, *, time_step: int | None = None, notes=None):
     """The FEMesh of an Exodus II file at ``time_step`` (0-based; default the first)."""
-    from .fe_mesh import mesh_from_meshio
-
     path = Path(path)
     step = 0 if time_step is None else int(time_step)
     with _opened(path) as nc:

@@ -1,4 +1,11 @@
-"""A text progress bar for the command line (stderr, so --json stdout stays clean)."""
+"""Step generators and how they are run.
+
+Long work (a resample, a bake, a reference check) is a generator that yields its
+progress, ``(done, total)`` or ``(stage, done, total)``, between units of work and
+returns its result: the modal operators advance it one step per timer tick (a
+progress bar, Esc cancels), everything else runs it to the end with ``run_steps``,
+the command line with a bar on stderr (``run_with_progress``).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +14,7 @@ import time
 
 
 class ProgressBar:
-    """``with ProgressBar("stage", total) as bar: bar.update(k)``."""
+    """``with ProgressBar("stage", total) as bar: bar.update(k)``; on stderr, so --json stdout stays clean."""
 
     def __init__(self, label: str, total: int, stream=None, width: int = 30):
         self.label, self.total, self.width = label, max(1, int(total)), width
@@ -33,10 +40,48 @@ class ProgressBar:
         return False
 
 
-def run_steps(steps):
-    """Run a step generator (one that yields progress and returns its result) to the end."""
+def run_steps(steps, on_step=None):
+    """Run a step generator to its end and return its result; ``on_step(*progress)``
+    is called with what each step yields."""
     while True:
         try:
-            next(steps)
+            progress = next(steps)
         except StopIteration as finished:
             return finished.value
+        if on_step is not None:
+            on_step(*progress)
+
+
+def run_with_progress(steps, label: str, show: bool = True, stage: str | None = None):
+    """Run a step generator with a command-line progress bar (its last two values,
+    done and total); with ``stage``, only that stage's steps move the bar. Its result."""
+    bar = None
+
+    def update(*progress):
+        nonlocal bar
+        if stage is not None and progress[0] != stage:
+            return
+        done, total = progress[-2:]
+        if bar is None:
+            bar = ProgressBar(label, total).__enter__()
+        bar.update(done)
+
+    try:
+        result = run_steps(steps, update if show else None)
+        if bar is not None:
+            bar.update(bar.total)  # the last step's count is the work started, not done
+        return result
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+
+
+def staged(steps, stage: str):
+    """A generator of (done, total) steps as one of (stage, done, total) steps, with the
+    same result (for ``yield from`` in a pipeline of stages, and the modal operators)."""
+    while True:
+        try:
+            done, total = next(steps)
+        except StopIteration as finished:
+            return finished.value
+        yield stage, done, total

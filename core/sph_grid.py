@@ -97,3 +97,13 @@ def make_grid(lo, hi, *, resolution: int | None = None, voxel_size=None) -> Resa
     shape = np.maximum(1, np.ceil(extent / spacing - 1e-9)).astype(int)
     check_allocation(tuple(int(n) for n in shape), None, "grid")
     return ResampleGrid(tuple(lo + 0.5 * spacing), tuple(spacing), tuple(int(n) for n in shape))
+
+
+def grid_record(grid: ResampleGrid) -> dict:
+    """The grid as JSON values (a resampled volume records it to add fields later)."""
+    return {"origin": list(grid.origin), "spacing": list(grid.spacing), "shape": list(grid.shape)}
+
+
+def grid_of_record(record: dict) -> ResampleGrid:
+    """The grid a ``grid_record`` holds."""
+    return ResampleGrid(tuple(record["origin"]), tuple(record["spacing"]), tuple(record["shape"]))

@@ -57,7 +57,7 @@ def find_series(source) -> TimeSeries:
     if source.suffix.lower() == ".pvd":
         return _pvd(source)
     if source.is_file():
-        from .fe_mesh import fe_time_steps
+        from .fe_files import fe_time_steps
 
         times = fe_time_steps(source)
         if times:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import defaults
 from .errors import VolVizError
 
 LUT_SIZE = 256
@@ -343,7 +344,7 @@ def default_range(values) -> tuple[float, float]:
     return vmin, vmax
 
 
-def default_for(values, sigma_max: float, preset_name: str = "grey_ramp") -> TransferFunction:
+def default_for(values, sigma_max: float, preset_name: str = defaults.PRESET) -> TransferFunction:
     """A preset TF spanning the data's range (or the preset's own, e.g. Hounsfield units)."""
     value_range = PRESET_RANGES.get(preset_name) or default_range(values)
     return preset(preset_name, value_range, sigma_max)

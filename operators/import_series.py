@@ -14,27 +14,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import bpy
-import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..core.errors import VolVizError
 from ..addon.stepped_operator import SteppedOperator
-from ..addon.volume_series import bake_steps, make_volume_sequence, series_stem
-
-
-def _staged(steps):
-    """bake_steps' (done, total) as SteppedOperator's (stage, done, total)."""
-    while True:
-        try:
-            done, total = next(steps)
-        except StopIteration as finished:
-            return finished.value
-        yield "bake", done, total
-
-
-def default_out_folder(filepath) -> Path:
-    """Beside the series: ``<folder>/<name>_vdb``, named as its baked files are."""
-    return Path(filepath).parent / f"{series_stem(filepath)}_vdb"
+from ..addon.volume_series import bake_steps, default_out_folder, make_volume_sequence
+from ..core import defaults
+from ..core.bake_options import BakeOptions
+from ..core.errors import VolVizError
+from ..core.progress import staged
 
 
 class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator):
@@ -62,7 +49,7 @@ class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator)
         description="Particles and meshes: voxels along the longest side",
         min=1,
         max=2048,
-        default=128,
+        default=defaults.RESOLUTION,
     )
     use_bounds: bpy.props.BoolProperty(
         name="One Box", description="Particles and meshes: the same box at every step (needed for Stride > 1)"
@@ -97,15 +84,15 @@ class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator)
         if not self.filepath:
             raise VolVizError("no file chosen", element="series")
         self._out = Path(bpy.path.abspath(self.out_folder)) if self.out_folder else default_out_folder(self.filepath)
-        options = {
-            "fields": [f.strip() for f in self.fields.split(",") if f.strip()] or None,
-            "resolution": self.resolution,
-            "voxel_size": None,
-            "bounds": (np.array(self.bounds_min), np.array(self.bounds_max)) if self.use_bounds else None,
-            "backend": self.backend,
-        }
+        options = BakeOptions(
+            fields=tuple(f.strip() for f in self.fields.split(",") if f.strip()) or None,
+            resolution=self.resolution,
+            bounds=(tuple(self.bounds_min), tuple(self.bounds_max)) if self.use_bounds else None,
+            backend=self.backend,
+        )
         kind = None if self.kind == "AUTO" else self.kind
-        self._steps = _staged(bake_steps(self.filepath, self._out, kind=kind, options=options, stride=self.stride))
+        steps = bake_steps(self.filepath, self._out, kind=kind, options=options, stride=self.stride)
+        self._steps = staged(steps, "bake")
 
     def _finish(self, context, result):
         obj = make_volume_sequence(context.collection, result, frame_start=self.frame_start)

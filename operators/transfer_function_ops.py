@@ -8,15 +8,14 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from ..core.errors import VolVizError
-from ..core.transfer_function import TransferFunction
 from ..addon.volume_object import (
-    apply_transfer_function,
     bulk_edit,
     label_preset,
+    load_transfer_function_file,
     refresh_material,
     transfer_function_of,
 )
+from ..core.errors import VolVizError
 
 COLLECTIONS = [
     ("color_points", "Colour", "A colour control point"),
@@ -94,8 +93,8 @@ class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        from ..core.value_statistics import value_statistics
         from ..addon.vdb_files import read_vdb
+        from ..core.value_statistics import value_statistics
 
         obj = _active_volume(context)
         try:
@@ -139,26 +138,6 @@ class VOLVIZ_OT_tf_save(_ActiveVolume, bpy.types.Operator, ExportHelper):
             data["max_extinction"] = settings.max_extinction
         Path(self.filepath).write_text(json.dumps(data, indent=2) + "\n")
         return {"FINISHED"}
-
-
-def load_transfer_function_file(obj, path) -> TransferFunction:
-    """Apply a TF JSON file to an object (its bands too, when the file has them)."""
-    path = Path(path)
-    tf = TransferFunction.from_json(path)
-    data = json.loads(path.read_text())
-    settings = obj.volviz
-    with bulk_edit():
-        apply_transfer_function(settings, tf)
-        if data.get("bands"):
-            settings.bands.clear()
-            for spec in data["bands"]:
-                band = settings.bands.add()
-                for key in ("centre", "width", "hue_scale", "hue_shift", "opacity"):
-                    setattr(band, key, float(spec[key]))
-            settings.max_extinction = float(data.get("max_extinction", settings.max_extinction))
-            settings.use_bands = True
-    refresh_material(obj)
-    return tf
 
 
 class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):

@@ -7,7 +7,7 @@ import pytest
 from exodus_files import write_exodus
 
 import volviz.core as core
-import volviz.core.fe_mesh  # noqa: F401
+import volviz.core.fe_files  # noqa: F401
 from fe_meshes import HEX_TO_TETS, jittered_hexes, linear, voxel_centres
 from tolerances import FE_LINEAR_ABS
 from volviz.core.errors import VolVizError
@@ -138,4 +138,4 @@ def test_bad_files_are_clear_errors(tmp_path):
         read_exodus(tmp_path / "surface.exo")
     with pytest.raises(VolVizError, match="file not found"):
         read_exodus(tmp_path / "missing.exo")
-    assert core.fe_mesh.fe_time_steps(text) is None  # the series finder leaves the error to the reader
+    assert core.fe_files.fe_time_steps(text) is None  # the series finder leaves the error to the reader

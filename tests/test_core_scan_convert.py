@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import volviz.core as core
-import volviz.core.fe_mesh  # noqa: F401  (core.fe_mesh for the helpers)
+import volviz.core.fe_files  # noqa: F401  (core.fe_files for the helpers)
 from fe_meshes import HEX_TO_TETS, HEX_TO_WEDGES, fe_mesh, jittered_hexes, linear, voxel_centres
 from tolerances import FE_LINEAR_ABS, FE_MIN_ORDER
 from volviz.core.errors import VolVizError
@@ -144,12 +144,12 @@ def test_bad_meshes_are_clear_errors(tmp_path):
     path = tmp_path / "surface.vtu"
     meshio.write(path, meshio.Mesh(np.eye(3), [("triangle", np.array([[0, 1, 2]]))]))
     with pytest.raises(VolVizError, match="no volume cells"):
-        core.fe_mesh.read_fe_mesh(path)
+        core.fe_files.read_fe_mesh(path)
     path = tmp_path / "nan.vtu"
     pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
     meshio.write(path, meshio.Mesh(pts, [("tetra", np.array([[0, 1, 2, 3]]))], point_data={"T": [1, np.nan, 2, 3]}))
     with pytest.raises(VolVizError, match="point data 'T' at 1"):
-        core.fe_mesh.read_fe_mesh(path)
+        core.fe_files.read_fe_mesh(path)
     (tmp_path / "junk.vtu").write_text("not xml")
     with pytest.raises(VolVizError, match="not a readable mesh"):
-        core.fe_mesh.read_fe_mesh(tmp_path / "junk.vtu")
+        core.fe_files.read_fe_mesh(tmp_path / "junk.vtu")

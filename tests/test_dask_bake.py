@@ -26,7 +26,12 @@ def _particle_series(folder):
     return folder / "cloud_000.csv"
 
 
-OPTIONS = {"fields": ["density"], "resolution": 40, "backend": "cpu", "bounds": ((0, 0, 0), (1, 1, 1))}
+OPTIONS = {"fields": ("density",), "resolution": 40, "backend": "cpu", "bounds": ((0, 0, 0), (1, 1, 1))}
+
+
+def _options(addon):
+    """OPTIONS as the installed extension's BakeOptions (the workers import that one)."""
+    return addon.core.bake_options.BakeOptions(**OPTIONS)
 
 
 def _grids(addon, files):
@@ -44,7 +49,7 @@ def _assert_identical(addon, a, b):
 def series_and_serial(addon, tmp_path_factory):
     folder = tmp_path_factory.mktemp("dask")
     first = _particle_series(folder / "in")
-    serial = addon.addon.volume_series.bake_series(first, folder / "serial", options=OPTIONS)
+    serial = addon.addon.volume_series.bake_series(first, folder / "serial", options=_options(addon))
     assert len(serial.converted) == STEPS
     return folder, first, serial
 
@@ -60,7 +65,7 @@ def client(addon):
 def test_a_two_worker_bake_equals_the_serial_one_bit_for_bit(addon, series_and_serial, client):
     folder, first, serial = series_and_serial
     series = addon.addon.volume_series
-    parallel = series.bake_series(first, folder / "parallel", options=OPTIONS, client=client)
+    parallel = series.bake_series(first, folder / "parallel", options=_options(addon), client=client)
     assert sorted(parallel.converted) == list(range(STEPS))
     assert [f.name for f in parallel.files] == [f.name for f in serial.files]
     _assert_identical(addon, serial.files, parallel.files)
@@ -73,7 +78,7 @@ def test_killing_a_worker_mid_bake_still_gives_the_complete_series(addon, series
     folder, first, serial = series_and_serial
     series = addon.addon.volume_series
     out = folder / "killed"
-    steps = series.bake_steps(first, out, options=OPTIONS, client=client)
+    steps = series.bake_steps(first, out, options=_options(addon), client=client)
     done, total = next(steps)  # one step finished; others are running on both workers
     assert done < total
     pids = client.run(os.getpid)
@@ -90,7 +95,7 @@ def test_killing_a_worker_mid_bake_still_gives_the_complete_series(addon, series
     assert not list(out.glob(".*.tmp")), "a half-written file was left behind"
     assert victim not in client.run(os.getpid).values()  # the worker really died (and was replaced)
     # The manifest records every step: a second bake converts nothing.
-    assert series.bake_series(first, out, options=OPTIONS, client=client).converted == []
+    assert series.bake_series(first, out, options=_options(addon), client=client).converted == []
 
 
 def test_the_bake_command_runs_on_a_local_cluster(volviz, tmp_path):

@@ -8,7 +8,7 @@ from tolerances import FE_GPU_VS_CPU_REL, FE_LINEAR_ABS
 
 
 def _both(addon, mesh, fields, resolution=20, lo=(0, 0, 0), hi=(1, 1, 1)):
-    core = addon.addon
+    core = addon.core
     grid = core.sph_grid.make_grid(np.asarray(lo, float), np.asarray(hi, float), resolution=resolution)
     plan = core.scan_convert.plan_scan(mesh, grid, fields)
     cpu = core.scan_convert.scan_convert_cpu(plan)
@@ -18,7 +18,7 @@ def _both(addon, mesh, fields, resolution=20, lo=(0, 0, 0), hi=(1, 1, 1)):
 
 @pytest.mark.parametrize("kind", ["hexahedron", "tetra", "wedge", "pyramid"])
 def test_gpu_matches_cpu_on_jittered_cells(addon, gpu_info, kind):
-    core = addon.addon
+    core = addon.core
     points, hexes = jittered_hexes(n=5, jitter=0.3, seed=2)
     if kind == "tetra":
         cells = {"tetra": np.concatenate([hexes[:, list(t)] for t in HEX_TO_TETS])}
@@ -47,7 +47,7 @@ def test_gpu_matches_cpu_on_jittered_cells(addon, gpu_info, kind):
 
 
 def test_gpu_sub_voxel_cells_and_subvolume(addon, gpu_info):
-    core = addon.addon
+    core = addon.core
     points, hexes = jittered_hexes(n=8, jitter=0.2, seed=7, lo=0.3, hi=0.301)
     big, big_hexes = jittered_hexes(n=4, jitter=0.2, seed=8, lo=0.45, hi=1.0)
     all_points = np.vstack([points, big])
@@ -62,7 +62,7 @@ def test_gpu_sub_voxel_cells_and_subvolume(addon, gpu_info):
 def test_gpu_locates_small_cells_far_from_the_grid_origin(addon, gpu_info):
     """Cells of ~2 voxels at index coordinates ~230: float32 residuals in absolute coordinates
     (~1e-5 voxel) would fail the Newton tolerance and leave voxels out."""
-    core = addon.addon
+    core = addon.core
     points, hexes = jittered_hexes(n=12, jitter=0.25, seed=12, lo=0.85, hi=0.95)
     mesh = fe_mesh(core, points, {"hexahedron": hexes}, {"f": linear(points)})
     (cg, ca, cr), (gg, ga, gr), grid = _both(addon, mesh, ["f"], resolution=256)
@@ -75,7 +75,7 @@ def test_gpu_voxels_on_shared_faces_go_to_the_lowest_cell_for_every_field(addon,
     # An unjittered mesh whose faces pass exactly through voxel centres: those voxels are
     # claimed by two or more cells, and the lowest cell's value (cell data differs per cell)
     # must win on the GPU as in the CPU reference; six fields take two value groups.
-    core = addon.addon
+    core = addon.core
     points, hexes = jittered_hexes(n=4, jitter=0.0, seed=1)
     cells = (
         {"hexahedron": hexes}
@@ -101,7 +101,7 @@ def test_gpu_reads_node_numbers_past_16_bits(addon, gpu_info):
     # The GPU gets each cell's node numbers as two 16-bit halves and the points a texel each,
     # POINT_WIDTH to a row: 70,000 unused points before the mesh's own put every node number
     # past 65,535 and the points on many rows; the result must be the CPU reference's.
-    core = addon.addon
+    core = addon.core
     points, hexes = jittered_hexes(n=4, jitter=0.3, seed=5)
     unused = np.random.default_rng(4).uniform(-5.0, -4.0, size=(70_000, 3))
     shifted = hexes + len(unused)

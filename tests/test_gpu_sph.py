@@ -28,7 +28,7 @@ def test_llvmpipe_adds_with_float_atomics(addon, gpu_info, float_atomics):
         cached = deposit._float_atomics.pop("answer")
         assert deposit.float_atomics_supported()  # asked afresh
         deposit._float_atomics["answer"] = cached
-    core = addon.addon
+    core = addon.core
     p = _particles(core, n=50)
     grid = core.sph_grid.make_grid(*core.sph_grid.support_bounds(p), voxel_size=1 / 16)
     plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings())
@@ -46,7 +46,7 @@ def _particles(core, n=1500, seed=4, h_range=(0.05, 12.0), voxel=1 / 32):
 
 
 def _both(addon, particles, fields, settings, voxel):
-    core = addon.addon
+    core = addon.core
     lo, hi = core.sph_grid.support_bounds(particles)
     grid = core.sph_grid.make_grid(lo, hi, voxel_size=voxel)
     plan = core.sph_deposit.plan_deposit(particles, grid, list(fields), settings)
@@ -68,7 +68,7 @@ def _assert_close(cpu, gpu, normalized=(), particles=None):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("kernel_name", ["cubic", "quintic", "wendland_c2", "wendland_c4", "wendland_c6"])
 def test_gpu_matches_cpu_for_every_kernel(addon, gpu_info, kernel_name, seed):
-    core = addon.addon
+    core = addon.core
     p = _particles(core, n=600, seed=zlib.crc32(kernel_name.encode()) + seed)
     settings = core.sph_deposit.DepositSettings(kernel=kernel_name)
     cpu, gpu, cr, gr, plan = _both(addon, p, ["density"], settings, 1 / 32)
@@ -79,7 +79,7 @@ def test_gpu_matches_cpu_for_every_kernel(addon, gpu_info, kernel_name, seed):
 
 @pytest.mark.parametrize("normalize", [False, True])
 def test_gpu_matches_cpu_for_fields_subsamples_and_anisotropic_voxels(addon, gpu_info, normalize):
-    core = addon.addon
+    core = addon.core
     p = _particles(core, n=1200, h_range=(0.02, 6.0))
     settings = core.sph_deposit.DepositSettings(normalize=normalize, subsamples=4)
     fields = ["density", "T", "v", "v_x", "v_z"]  # 5 + weight quantities: two passes of four
@@ -91,7 +91,7 @@ def test_gpu_matches_cpu_for_fields_subsamples_and_anisotropic_voxels(addon, gpu
 
 def test_gpu_handles_extreme_units_and_point_masses(addon, gpu_info):
     """Astrophysical SI: positions ~1e20 m, masses ~1e30 kg; h = 0 particles are point masses."""
-    core = addon.addon
+    core = addon.core
     rng = np.random.default_rng(9)
     n = 400
     scale = 3e20
@@ -106,7 +106,7 @@ def test_gpu_handles_extreme_units_and_point_masses(addon, gpu_info):
 
 def test_glsl_kernels_match_numpy_point_by_point(addon, gpu_info):
     """One well-resolved particle (analytic normalisation, no sub-points): the grid is m W(r)."""
-    core = addon.addon
+    core = addon.core
     for name, kernel in core.sph_kernels.KERNELS.items():
         p = core.particles.Particles([[0.013, -0.021, 0.007]], [1.0], [0.35])
         grid = core.sph_grid.make_grid(np.full(3, -0.8), np.full(3, 0.8), voxel_size=0.1)
@@ -124,7 +124,7 @@ def test_glsl_kernels_match_numpy_point_by_point(addon, gpu_info):
 def test_gpu_adds_many_coarse_levels_in_passes(addon, gpu_info, smallest_h):
     """Five and more coarse levels (more than one prolongation pass of four), one of them a
     single coarse voxel; with smallest_h = 6 no particle stays on the fine level."""
-    core = addon.addon
+    core = addon.core
     rng = np.random.default_rng(21)
     n, voxel = 400, 1 / 32
     h = voxel * np.exp(rng.uniform(np.log(smallest_h), np.log(70.0), n))
@@ -142,7 +142,7 @@ def test_a_tiny_particle_on_a_voxel_face_splits_its_mass_in_half(addon, gpu_info
     """Cell integrals of a particle far below a voxel: all of it in the voxel that holds it, or
     half in each when it sits on the face between two (x = 0 is a face), never a lost or
     doubled particle; GPU and CPU alike."""
-    core = addon.addon
+    core = addon.core
     grid = core.sph_grid.make_grid(np.full(3, -0.4), np.full(3, 0.4), voxel_size=0.1)
     p = core.particles.Particles([[0.0, 0.031, -0.012], [0.0, 0.0, 0.0]], [1.0, 2.0], [1e-7, 1e-7])
     plan = core.sph_deposit.plan_deposit(p, grid, ["density"], core.sph_deposit.DepositSettings())

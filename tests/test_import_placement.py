@@ -60,7 +60,7 @@ def test_the_blender_grid_transform_puts_the_voxel_at_its_world_point(imported):
 def test_the_preview_shows_the_voxel_at_its_pixel(addon, gpu_info, imported):
     obj, _, cam, expected = imported
     obj.volviz.max_extinction = 30.0
-    image = addon.operators.render_preview.render_object_preview(obj, cam)
+    image = addon.addon.preview_render.render_object_preview(obj, cam)
     assert np.linalg.norm(np.subtract(weighted_centroid(image[..., 3]), expected)) < REGISTRATION_PX
 
 

@@ -39,7 +39,7 @@ CAMERA = camera.Camera.perspective(camera.look_at((2.5, -3.2, 1.8), (0.2, -0.1, 
 def test_the_viewport_path_is_the_offscreen_path(addon, gpu_info, blob_object, mode):
     blob_object.volviz.preview_mode = mode
     blob_object.volviz.iso_value = 0.3
-    offscreen = addon.operators.render_preview.render_object_preview(blob_object, CAMERA)
+    offscreen = addon.addon.preview_render.render_object_preview(blob_object, CAMERA)
     items = addon.addon.viewport_draw.draw_items([blob_object], interactive=False)
     viewport = addon.gpu_shaders.raymarch.render_items(items, CAMERA)
     assert offscreen[..., 3].max() > 0.2
@@ -55,9 +55,9 @@ def test_moving_the_view_draws_the_coarse_step(addon, gpu_info, blob_object):
 def test_the_clip_box_follows_the_object(addon, gpu_info, blob_object):
     blob_object.volviz.use_clip_box = True
     blob_object.volviz.clip_max = (0.5, 1.0, 1.0)
-    clipped = addon.operators.render_preview.render_object_preview(blob_object, CAMERA)
+    clipped = addon.addon.preview_render.render_object_preview(blob_object, CAMERA)
     blob_object.volviz.use_clip_box = False
-    full = addon.operators.render_preview.render_object_preview(blob_object, CAMERA)
+    full = addon.addon.preview_render.render_object_preview(blob_object, CAMERA)
     assert 0.2 < clipped[..., 3].sum() / full[..., 3].sum() < 0.8
 
 

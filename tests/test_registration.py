@@ -63,8 +63,8 @@ def test_cycles(addon, scene, setup, tmp_path):
     addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
     blender_camera = addon.addon.scene_setup.add_camera(scene, cam)
     # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
-    np.testing.assert_allclose(addon.addon.scene_setup.camera_from_blender(scene, blender_camera).projection, cam.projection,
-                               rtol=1e-5, atol=1e-6)  # fmt: skip
+    projection = addon.addon.scene_setup.camera_from_blender(scene, blender_camera).projection
+    np.testing.assert_allclose(projection, cam.projection, rtol=1e-5, atol=1e-6)
     addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
     addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=32))

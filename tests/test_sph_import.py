@@ -44,7 +44,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     assert record["fields"] == ["density", "temperature"] and max(record["grid"]["shape"]) == 40
     # The VDB holds what the CPU reference computes from the same file (independent path).
     vdb = addon.addon.vdb_files.read_vdb(tmp_path / "blob.vdb", "density")[0]
-    core = addon.addon
+    core = addon.core
     particles, _ = core.sph_estimates.complete(core.particle_readers.read_particles(path))
     grid = core.sph_grid.ResampleGrid(
         tuple(record["grid"]["origin"]), tuple(record["grid"]["spacing"]), tuple(record["grid"]["shape"])
@@ -64,7 +64,7 @@ def test_a_field_added_later_is_the_only_one_resampled(addon, scene, tmp_path):
     bpy.ops.volviz.import_particles(filepath=str(path), resolution=24)
     obj = bpy.data.objects["p"]
     before = addon.addon.vdb_files.read_vdb(tmp_path / "p.vdb", "density")[0].data.copy()
-    result = addon.operators.import_particles.resample_field(obj, "velocity", backend="cpu")
+    result = addon.addon.particle_import.resample_field(obj, "velocity", backend="cpu")
     assert [v.field_name for v in result.volumes] == ["velocity"]  # just that field
     names = sorted(v.field_name for v in addon.addon.vdb_files.read_vdb(tmp_path / "p.vdb"))
     assert names == ["density", "velocity"]

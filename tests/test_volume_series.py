@@ -145,9 +145,7 @@ def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_p
     read_vdb = addon.addon.vdb_files.read_vdb
     for k in (0, 3, 1):
         scene.frame_set(3 + k)
-        np.testing.assert_allclose(
-            _peak(read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]), blob_centre(k)
-        )
+        np.testing.assert_allclose(_peak(read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]), blob_centre(k))
     names = set(bpy.data.objects.keys())
     with pytest.raises(RuntimeError, match="no files"):
         bpy.ops.volviz.import_series(filepath=str(tmp_path / "in" / "none_0001.npy"))
@@ -178,9 +176,8 @@ def _assert_one_step_per_time(addon, path, tmp_path):
     VDB per time, the same voxels at every step."""
     series = find_series(path)
     assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
-    result = addon.addon.volume_series.bake_series(
-        path, tmp_path / "baked", options={"fields": ["T"], "resolution": 12, "backend": "cpu"}
-    )
+    options = addon.core.bake_options.BakeOptions(fields=("T",), resolution=12, backend="cpu")
+    result = addon.addon.volume_series.bake_series(path, tmp_path / "baked", options=options)
     read_vdb = addon.addon.vdb_files.read_vdb
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
@@ -241,7 +238,7 @@ def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info
     for frame in (8, 7):  # scrubbing back: the handler now decodes the frames before
         show(frame)
     assert stats.stalls - stalls == 2
-    assert prefetch.on_frame_change in bpy.app.handlers.frame_change_post
+    assert addon.addon.frame_handler.on_frame_change in bpy.app.handlers.frame_change_post
 
 
 def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, tmp_path, monkeypatch):

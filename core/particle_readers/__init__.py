@@ -8,29 +8,21 @@ assumed. Bad files raise VolVizError naming the file, the element and the reason
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import VolVizError
+from ..format_registry import FileFormat, FormatRegistry
 from .hdf5_snapshots import read_hdf5
 from .numpy_archives import read_npz
 from .point_meshes import read_meshio_points, read_vtp
 from .text_tables import read_table
 
-
-@dataclass(frozen=True)
-class ParticleFormat:
-    name: str
-    label: str
-    extensions: tuple[str, ...]
-    read: object
-
-
-PARTICLE_FORMATS: dict[str, ParticleFormat] = {}
+PARTICLE_FORMATS = FormatRegistry("particle")
+ParticleFormat = FileFormat
 
 
 def register_particle_format(fmt: ParticleFormat) -> None:
-    PARTICLE_FORMATS[fmt.name] = fmt
+    PARTICLE_FORMATS.register(fmt)
 
 
 register_particle_format(ParticleFormat("csv", "CSV / TSV table", (".csv", ".tsv", ".txt", ".dat"), read_table))
@@ -42,18 +34,8 @@ register_particle_format(ParticleFormat("ply", "PLY points", (".ply",), read_mes
 
 
 def particle_format_for(path, format_name: str | None = None) -> ParticleFormat:
-    if format_name:
-        if format_name not in PARTICLE_FORMATS:
-            raise VolVizError(
-                f"unknown particle format {format_name!r} (known: {', '.join(PARTICLE_FORMATS)})", path=path
-            )
-        return PARTICLE_FORMATS[format_name]
-    name = Path(path).name.lower()
-    for fmt in PARTICLE_FORMATS.values():
-        if name.endswith(fmt.extensions):
-            return fmt
-    known = ", ".join(ext for fmt in PARTICLE_FORMATS.values() for ext in fmt.extensions)
-    raise VolVizError(f"unsupported particle format (known extensions: {known}; or name one with --format)", path=path)
+    """The format named, or the one whose extension the file has (``FormatRegistry.for_path``)."""
+    return PARTICLE_FORMATS.for_path(path, format_name)
 
 
 def read_particles(path, *, format_name: str | None = None, columns=None, notes=None, **options):

@@ -4,15 +4,14 @@ Every reader is ``read_x(path, *, placement, field_name, nonfinite, **format_opt
 (a file may hold several fields). Readers validate before allocating, never
 let NaN/Inf through (refused, or masked when asked), and raise VolVizError
 naming the file, the element and the reason. OpenVDB files are read in
-``operators/vdb_files.py`` (the openvdb module lives inside Blender).
+``addon/vdb_files.py`` (the openvdb module lives inside Blender).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import VolVizError
+from ..format_registry import FileFormat, FormatRegistry
 from .common import Placement
 from .dicom_series import read_dicom_series
 from .image_stacks import read_png_stack, read_tiff
@@ -22,20 +21,13 @@ from .numpy_files import read_npy, read_npz
 from .raw_files import read_raw
 from .vtk_image import read_legacy_vtk, read_vti
 
-
-@dataclass(frozen=True)
-class GridFormat:
-    name: str
-    label: str
-    extensions: tuple[str, ...]
-    read: object
-
-
-FORMATS: dict[str, GridFormat] = {}
+# Grid formats by name (the import menu lists them in this order).
+FORMATS = FormatRegistry("grid")
+GridFormat = FileFormat
 
 
 def register_format(fmt: GridFormat) -> None:
-    FORMATS[fmt.name] = fmt
+    FORMATS.register(fmt)
 
 
 register_format(GridFormat("npy", "NumPy array", (".npy",), read_npy))
@@ -51,17 +43,8 @@ register_format(GridFormat("dicom", "DICOM series", (".dcm",), read_dicom_series
 
 
 def format_for(path, format_name: str | None = None) -> GridFormat:
-    """The format named, or the one whose extension the file has (longest match)."""
-    if format_name:
-        if format_name not in FORMATS:
-            raise VolVizError(f"unknown format {format_name!r} (known: {', '.join(sorted(FORMATS))})", path=path)
-        return FORMATS[format_name]
-    name = Path(path).name.lower()
-    matches = [(len(ext), fmt) for fmt in FORMATS.values() for ext in fmt.extensions if name.endswith(ext)]
-    if not matches:
-        known = ", ".join(sorted(ext for fmt in FORMATS.values() for ext in fmt.extensions))
-        raise VolVizError(f"unsupported grid format (known extensions: {known}; or name one with --format)", path=path)
-    return max(matches, key=lambda m: m[0])[1]
+    """The format named, or the one whose extension the file has (``FormatRegistry.for_path``)."""
+    return FORMATS.for_path(path, format_name)
 
 
 def read_grid(

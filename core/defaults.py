@@ -1,0 +1,12 @@
+"""The defaults that several layers share, named once: the operators' dialogs, the
+command line's flags and the Python API all start from these."""
+
+# Voxels along the longest side of the box particles and meshes are resampled into.
+RESOLUTION = 128
+# The transfer function a new volume starts with (``transfer_function.PRESET_LABELS``).
+PRESET = "grey_ramp"
+# The render style a new volume starts with (``volume_object`` / ``cycles_material``).
+STYLE = "scattering"
+# Where particles and meshes are resampled: the GPU pass, or the NumPy reference.
+BACKEND = "gpu"
+BACKENDS = ("gpu", "cpu")

@@ -1,0 +1,83 @@
+"""Volume mesh files to FEMesh: Exodus II through ``exodus`` (every time step), the
+rest through meshio (XDMF time series by step); the time steps a file holds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import VolVizError
+from .exodus import exodus_times, is_exodus, read_exodus
+from .fe_mesh import FEMesh, mesh_from_meshio
+
+XDMF_SUFFIXES = (".xdmf", ".xmf")
+
+
+def fe_time_steps(path) -> list[float] | None:
+    """The physical times of an XDMF or Exodus II time series, or None when the file
+    holds one mesh.
+
+    Read from the XML's temporal collection (``<Time Value=...>`` of each grid) or
+    Exodus's ``time_whole``: the heavy data is read later, one step at a time, by the
+    step that needs it.
+    """
+    import xml.etree.ElementTree as ET
+
+    from .exodus import is_exodus
+
+    path = Path(path)
+    if is_exodus(path):
+        try:
+            times = exodus_times(path)
+        except VolVizError:
+            return None  # the reader reports what is wrong with it
+        return times if len(times) > 1 else None
+    if path.suffix.lower() not in XDMF_SUFFIXES:
+        return None
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return None  # meshio's reader reports what is wrong with it
+    for grid in root.iter("Grid"):
+        if grid.get("GridType") == "Collection" and grid.get("CollectionType") == "Temporal":
+            times = []
+            for step in grid.findall("Grid"):
+                time = step.find("Time")
+                try:
+                    times.append(float(time.get("Value")))
+                except (AttributeError, TypeError, ValueError):
+                    return None
+            return times if len(times) > 1 else None
+    return None
+
+
+def _read_time_step(path: Path, step: int):
+    import meshio
+
+    reader = meshio.xdmf.TimeSeriesReader(path)
+    points, cells = reader.read_points_cells()
+    if not 0 <= step < reader.num_steps:
+        raise VolVizError(f"time step {step} of {reader.num_steps}", path=path, element="time step")
+    _time, point_data, cell_data = reader.read_data(step)
+    return meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data)
+
+
+def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step: int | None = None) -> FEMesh:
+    """Read a volume mesh: Exodus II with ``exodus`` (every time step), the rest with
+    meshio (VTU, VTK, Gmsh, Abaqus, XDMF, Nastran, ...); ``time_step`` picks one step of
+    an XDMF or Exodus time series."""
+    import meshio
+
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    if format_name == "exodus" or (format_name is None and is_exodus(path)):
+        return read_exodus(path, time_step=time_step, notes=notes)
+    try:
+        if time_step is not None:
+            mesh = _read_time_step(path, int(time_step))
+        else:
+            mesh = meshio.read(path, file_format=format_name)
+    # meshio raises ReadError, KeyError, ValueError... for bad files, and exits on some.
+    except (Exception, SystemExit) as err:
+        raise VolVizError(f"not a readable mesh ({type(err).__name__}: {err})", path=path) from None
+    return mesh_from_meshio(mesh, path, notes)

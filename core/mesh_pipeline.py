@@ -1,0 +1,91 @@
+"""The FE mesh import pipeline without Blender: read the mesh (meshio, Exodus),
+plan the scan conversion of the fields in use onto a grid and run it with the
+pass the caller hands in (the GPU scan-conversion pass, or ``scan_convert_cpu``,
+the NumPy reference), as a generator of ``(stage, done, total)`` steps that
+returns a ``MeshResult``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import defaults
+from .errors import VolVizError
+from .fe_files import read_fe_mesh
+from .scan_convert import plan_scan, scan_convert_cpu
+from .sph_grid import grid_record, make_grid
+from .volume import Volume
+
+
+@dataclass
+class MeshResult:
+    volumes: list
+    report: object
+    grid: object
+    notes: list
+    timings: dict
+    mesh: object = None
+    vdb_path: Path | None = None
+    object_names: list = field(default_factory=list)
+
+
+def mesh_steps(
+    path,
+    scan=scan_convert_cpu,
+    *,
+    fields=None,
+    resolution=defaults.RESOLUTION,
+    voxel_size=None,
+    bounds=None,
+    format_name=None,
+    time_step=None,
+    grid=None,
+):
+    """Yields (stage, done, total); returns a MeshResult (volumes named by field).
+
+    scan : plan -> (grids, active, report): the GPU pass (``gpu_shaders.scan_convert``)
+        or ``scan_convert_cpu``.
+    fields : the point or cell data to convert (default: the mesh's first).
+    grid : the grid to convert onto; else one over ``bounds`` (default: the mesh's
+        points' box) at ``resolution`` voxels along its longest side, or of ``voxel_size``.
+    """
+    timings, notes = {}, []
+    t = time.perf_counter()
+    yield "read", 0, 3
+    mesh = read_fe_mesh(path, format_name=format_name, notes=notes, time_step=time_step)
+    timings["read"] = time.perf_counter() - t
+    fields = tuple(fields) if fields else tuple(mesh.field_names()[:1])
+    if not fields:
+        raise VolVizError("the mesh has no point or cell data to convert", path=path, element="fields")
+    if grid is None:
+        lo, hi = bounds if bounds is not None else (mesh.points.min(axis=0), mesh.points.max(axis=0))
+        grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
+    t = time.perf_counter()
+    yield "plan", 1, 3
+    plan = plan_scan(mesh, grid, fields)
+    timings["plan"] = time.perf_counter() - t
+    t = time.perf_counter()
+    yield "scan", 2, 3
+    grids, active, report = scan(plan)
+    timings["scan"] = time.perf_counter() - t
+    report.notes = notes + report.notes
+    volumes = [
+        Volume(values, grid.index_to_world, field_name=name, active=active, zeros_inside=True)
+        for name, values in grids.items()
+    ]
+    return MeshResult(volumes, report, grid, notes, timings, mesh)
+
+
+def source_record(path, result: MeshResult) -> str:
+    """The JSON a mesh volume keeps: its source, grid and fields."""
+    return json.dumps(
+        {
+            "path": str(Path(path).resolve()),
+            "grid": grid_record(result.grid),
+            "fields": [v.field_name for v in result.volumes],
+            "available": result.mesh.field_names(),
+        }
+    )
