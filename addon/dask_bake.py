@@ -116,7 +116,8 @@ def run_tasks(client, tasks):
     """Submit ``tasks`` ((key, args) for ``bake_task``); yield (key, result) as each finishes.
     A task lost with its worker is rescheduled by Dask; one that raises is retried twice."""
     distributed = _distributed()
-    futures = {client.submit(bake_task, *args, key=f"volviz-bake-{key}", pure=False, retries=2): key
-               for key, args in tasks}  # fmt: skip
+    futures = {
+        client.submit(bake_task, *args, key=f"volviz-bake-{key}", pure=False, retries=2): key for key, args in tasks
+    }
     for future in distributed.as_completed(futures):
         yield futures[future], future.result()

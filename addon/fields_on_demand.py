@@ -36,9 +36,13 @@ def place_on_grid(volume: Volume, grid: ResampleGrid, active=None, zeros_inside:
     if volume.data.any():
         data[ox : ox + sx, oy : oy + sy, oz : oz + sz] = volume.data
     return Volume(
-        data, grid.index_to_world, field_name=volume.field_name, units=volume.units, active=active,
+        data,
+        grid.index_to_world,
+        field_name=volume.field_name,
+        units=volume.units,
+        active=active,
         zeros_inside=zeros_inside,
-    )  # fmt: skip
+    )
 
 
 def show_field(obj, volume: Volume) -> None:
@@ -98,3 +102,26 @@ def field_menu(key: str, verb: str):
         return held
 
     return items
+
+
+class AddFieldOperator:
+    """Mixin of the operators that show one more field of a particle or mesh volume:
+    available on objects that record a source under ``source_key``; ``add_field(obj,
+    field_name)`` (``particle_import.resample_field``, ``mesh_import.convert_field``)
+    does the work, a VolVizError is reported and cancels."""
+
+    bl_options = {"REGISTER", "UNDO"}
+    source_key = ""
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and cls.source_key in obj
+
+    def execute(self, context):
+        try:
+            self.add_field(context.object, self.field_name)
+        except VolVizError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"FINISHED"}

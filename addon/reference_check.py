@@ -4,137 +4,25 @@ check that Cycles and Mitsuba agree within their Monte Carlo noise."""
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import replace
 from pathlib import Path
 
-import bpy
 import numpy as np
 
 from ..core.errors import VolVizError
 from ..core.progress import run_with_progress
 from ..core.transfer_function import TransferFunction
-from ..core.volume import Volume
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
-from ..reference.mitsuba_scene import AreaLight, Medium, PointLight, ReferenceScene, SpotLight, Sun, overlapping_media
+from ..reference.mitsuba_scene import ReferenceScene
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
-from .image_files import save_exr, save_png
+from .image_files import save_exr, save_image, save_png
 from .preview_render import render_object_preview
-from .scene_setup import (
-    area_lights_of,
-    camera_from_blender,
-    point_lights_of,
-    spot_lights_of,
-    suns_of,
-    world_environment_map,
-)
-from .vdb_files import read_vdb
-from .volume_object import transfer_function_of
+from .scene_snapshot import camera_from_blender, emission_question, reference_scene_of, volviz_objects, world_color
 
 ENGINES = ("cycles", "mitsuba", "preview")
-# A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
-# in Cycles: measured by the reference check, which tells it from the other
-# reading found in the wild, P / (4 pi^2), by the factor pi (Cycles was pi times
-# brighter than Mitsuba with that one; tests/test_reference_check.py).
-POINT_POWER_TO_INTENSITY = 4.0 * math.pi
-
-
-def volviz_objects(scene) -> list:
-    return [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume and not o.hide_render]
-
-
-def world_color(scene) -> tuple:
-    """The world background's colour times strength (a constant environment)."""
-    world = scene.world
-    if world is None or world.node_tree is None or "Background" not in world.node_tree.nodes:
-        return (0.0, 0.0, 0.0)
-    background = world.node_tree.nodes["Background"]
-    strength = background.inputs["Strength"].default_value
-    return tuple(float(c) * strength for c in background.inputs["Color"].default_value[:3])
-
-
-def _up_to_date(scene) -> None:
-    """Bring world matrices up to date: an object or camera moved by a script keeps its old
-    ``matrix_world`` until the depsgraph is evaluated (Cycles evaluates it; we must too)."""
-    for layer in scene.view_layers:
-        layer.update()
-
-
-def placed_volume(obj) -> Volume:
-    """The object's grid with its transform applied (world placement)."""
-    grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
-    return Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
-
-
-def emission_question(scene) -> ReferenceScene:
-    """An emission-style volume's question for the emission-absorption reference: its placed
-    grid, TF, the camera and the world colour seen through it (no scattering is simulated:
-    the emission style's colour is emitted, its albedo 0)."""
-    _up_to_date(scene)
-    obj = volviz_objects(scene)[0]
-    if scene.camera is None:
-        raise VolVizError("the scene has no camera", element="scene")
-    if world_environment_map(scene) is not None:
-        raise VolVizError("the emission check composites over a plain world colour, not a map", element="world")
-    return ReferenceScene(placed_volume(obj), transfer_function_of(obj.volviz), camera_from_blender(scene),
-                          world_color(scene))  # fmt: skip
-
-
-def reference_scene_of(scene) -> ReferenceScene:
-    """The scene's VolViz volumes, their TFs, the camera, world and lights, as the renderers'
-    common question."""
-    _up_to_date(scene)
-    objects = volviz_objects(scene)
-    if not objects:
-        raise VolVizError("the reference check needs a VolViz volume; the scene has none", element="scene")
-    for obj in objects:
-        if obj.volviz.style != "scattering":
-            raise VolVizError(
-                "the Mitsuba check needs the scattering style (Mitsuba's media do not emit; a single "
-                "emission-style volume is checked against volviz_ea)",
-                element=obj.name,
-            )
-    obj = objects[0]
-    if scene.camera is None:
-        raise VolVizError("the scene has no camera", element="scene")
-    suns = suns_of(scene)
-    if len(suns) > 1:
-        raise VolVizError(f"the reference check handles one sun, the scene has {len(suns)}", element="scene")
-    spots = spot_lights_of(scene, POINT_POWER_TO_INTENSITY)
-    for *_, blend in spots:
-        if blend > 0:
-            raise VolVizError(
-                f"the reference check needs spot lights with Blend 0 (this one has {blend:g}): Blender's smooth "
-                "edge and Mitsuba's linear one differ in shape",
-                element="spot light",
-            )
-    placed = placed_volume(obj)
-    more = tuple(Medium(placed_volume(o), transfer_function_of(o.volviz), o.volviz.anisotropy) for o in objects[1:])
-    pair = overlapping_media([placed, *(m.volume for m in more)])
-    if pair is not None:
-        raise VolVizError(
-            f"the boxes of {objects[pair[0]].name!r} and {objects[pair[1]].name!r} overlap: Mitsuba does not nest "
-            "media, so the check needs volumes apart",
-            element="scene",
-        )
-    sky = world_environment_map(scene)
-    return ReferenceScene(
-        placed,
-        transfer_function_of(obj.volviz),
-        camera_from_blender(scene),
-        world_color(scene) if sky is None else (0.0, 0.0, 0.0),
-        sun=Sun(*suns[0]) if suns else None,
-        anisotropy=obj.volviz.anisotropy,
-        multiple_scattering=any(o.volviz.multiple_scattering for o in objects),
-        points=tuple(PointLight(*light) for light in point_lights_of(scene, POINT_POWER_TO_INTENSITY)),
-        spots=tuple(SpotLight(*spot[:4]) for spot in spots),
-        areas=tuple(AreaLight(*area) for area in area_lights_of(scene)),
-        environment_map=sky,
-        more_media=more,
-    )
 
 
 def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: ReferenceScene | None = None) -> np.ndarray:
@@ -381,3 +269,20 @@ def frame_path(pattern: str, frame: int) -> Path:
         return Path(pattern[:start] + str(frame).zfill(end - start) + pattern[end:])
     path = Path(pattern)
     return path.with_name(f"{path.stem}_{frame:04d}{path.suffix}")
+
+
+def render_frames(scene, engine: str, spp: int, frames: list, out: str):
+    """Render ``frames`` of the scene with one engine (``render_engine``, the frame as the
+    seed) to ``out`` (``#`` runs become the frame number; several frames without one get
+    _NNNN); yields (done, total) per frame, returns (the image paths, seconds per frame)."""
+    outputs, timings = [], []
+    for n, frame in enumerate(frames):
+        scene.frame_set(frame)
+        t = time.perf_counter()
+        image = render_engine(scene, engine, spp, seed=frame)
+        timings.append(time.perf_counter() - t)
+        path = frame_path(out, frame) if len(frames) > 1 or "#" in out else Path(out)
+        save_image(path, image)
+        outputs.append(str(path))
+        yield n + 1, len(frames)
+    return outputs, timings

@@ -55,5 +55,3 @@ def record_for_presets(study_path: str) -> str | None:
         return None
     target.write_text(Path(study_path).read_text())
     return str(target)
-
-

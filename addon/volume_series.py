@@ -191,8 +191,13 @@ def _interpolate_frames(result: BakeResult, steps, targets: dict, stride: int, s
                 )
         for j, target in enumerate(between, start=1):
             w = j / stride
-            write_vdb(target, [Volume(va.blended(vb, w), va.index_to_world, va.field_name, va.units)
-                               for va, vb in zip(first, second, strict=True)])  # fmt: skip
+            write_vdb(
+                target,
+                [
+                    Volume(va.blended(vb, w), va.index_to_world, va.field_name, va.units)
+                    for va, vb in zip(first, second, strict=True)
+                ],
+            )
     files.append(targets[steps[-1].index])
     times.append(steps[-1].time)
     corners.append(result.corners[steps[-1].index])
@@ -236,8 +241,14 @@ def make_volume_sequence(
     if not result.files:
         raise VolVizError("the bake made no files", element="series")
     first = read_vdb(result.files[0], field_name)[0]
-    obj = object_with_default_tf(collection, result.files[0], first, name or result.files[0].name.rsplit("_", 1)[0],
-                                 preset=preset, source=result.files[0].parent)  # fmt: skip
+    obj = object_with_default_tf(
+        collection,
+        result.files[0],
+        first,
+        name or result.files[0].name.rsplit("_", 1)[0],
+        preset=preset,
+        source=result.files[0].parent,
+    )
     data = obj.data
     data.is_sequence = True
     data.frame_start = frame_start

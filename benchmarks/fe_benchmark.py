@@ -95,13 +95,27 @@ def main(argv=None) -> int:
         row("VolViz CPU reference", wall, cpu_s, cgrids["f"], cactive)
     prefix = str(args.out / "vtk_probe")
     subprocess.run(
-        [sys.executable, str(HERE / "vtk_fe_peer.py"), str(mesh_path), prefix, *map(str, grid.origin),
-         str(grid.spacing[0]), *map(str, grid.shape), "--repeats", str(args.repeats)],
+        [
+            sys.executable,
+            str(HERE / "vtk_fe_peer.py"),
+            str(mesh_path),
+            prefix,
+            *map(str, grid.origin),
+            str(grid.spacing[0]),
+            *map(str, grid.shape),
+            "--repeats",
+            str(args.repeats),
+        ],
         check=True,
-    )  # fmt: skip
+    )
     info = json.loads(Path(prefix + ".json").read_text())
-    row(f"VTK {info['version']} vtkProbeFilter, 2 threads", info["wall"], info["cpu"], np.load(prefix + ".npy"),
-        np.load(prefix + "_mask.npy"))  # fmt: skip
+    row(
+        f"VTK {info['version']} vtkProbeFilter, 2 threads",
+        info["wall"],
+        info["cpu"],
+        np.load(prefix + ".npy"),
+        np.load(prefix + "_mask.npy"),
+    )
     table = _table(rows)
     print(table)
     (args.out / "fe_benchmark.md").write_text(table + "\n")

@@ -31,7 +31,7 @@ def _shader(addon):
     if _shader_cache:
         return _shader_cache[0]
     sc = addon.gpu_shaders.scan_convert
-    source = addon.gpu_shaders.raymarch._source
+    source = addon.gpu_shaders.shader_library.source
     iface = gpu.types.GPUStageInterfaceInfo("volviz_fe_slices_iface")
     for name in ("a0", "a1", "a2", "a3", "a4", "a5", "a6", "a7", "n0", "n1", "n2", "n3", "n4", "n5"):
         iface.flat("VEC3", name)
@@ -130,9 +130,14 @@ def scan_convert_slices(addon, plan):
                 gpu.state.depth_test_set("LESS")
                 gpu.state.depth_mask_set(True)
                 shader.bind()
-                for name, tex in (("point_tex", point_tex), ("node_tex", node_tex), ("info_tex", info_tex),
-                                  ("point_values_tex", point_values_tex), ("cell_values_tex", cell_values_tex),
-                                  ("pair_tex", pair_tex)):  # fmt: skip
+                for name, tex in (
+                    ("point_tex", point_tex),
+                    ("node_tex", node_tex),
+                    ("info_tex", info_tex),
+                    ("point_values_tex", point_values_tex),
+                    ("cell_values_tex", cell_values_tex),
+                    ("pair_tex", pair_tex),
+                ):
                     shader.uniform_sampler(name, tex)
                 shader.image("hit_count", hit_tex)
                 shader.uniform_int("first_pair", int(starts[k]))

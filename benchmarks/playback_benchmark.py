@@ -233,13 +233,27 @@ def main(argv=None) -> int:
         }
         spec_path = args.out / f"vtk_spec_{n}.json"
         spec_path.write_text(json.dumps(spec))
-        done = subprocess.run([sys.executable, str(HERE / "vtk_playback_peer.py"), str(spec_path)],
-                              capture_output=True, text=True, check=True)  # fmt: skip
+        done = subprocess.run(
+            [sys.executable, str(HERE / "vtk_playback_peer.py"), str(spec_path)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         peer = json.loads(done.stdout.strip().splitlines()[-1])
-        rows.append({"size": n, "decode": decode, "upload": upload, "draw": draw,
-                     "sync_steps_per_s": 1.0 / (decode + upload + draw), "cases": cases,
-                     "vtk_decode": peer["decode"], "vtk_draw": peer["draw"],
-                     "vtk_steps_per_s": 1.0 / (peer["decode"] + peer["draw"]), "vtk": peer["version"]})  # fmt: skip
+        rows.append(
+            {
+                "size": n,
+                "decode": decode,
+                "upload": upload,
+                "draw": draw,
+                "sync_steps_per_s": 1.0 / (decode + upload + draw),
+                "cases": cases,
+                "vtk_decode": peer["decode"],
+                "vtk_draw": peer["draw"],
+                "vtk_steps_per_s": 1.0 / (peer["decode"] + peer["draw"]),
+                "vtk": peer["version"],
+            }
+        )
         print(json.dumps(rows[-1]), flush=True)
     lines = [
         "| volume | VolViz decode s | upload s | draw s | VolViz steps/s (synchronous) "

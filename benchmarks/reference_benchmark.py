@@ -49,7 +49,7 @@ def main() -> None:
         path = scenes.build_scene(spec, out / "reference_scenes" / name)
         bpy.ops.wm.open_mainfile(filepath=str(path))
         scene = bpy.context.scene
-        question = check.reference_scene_of(scene)
+        question = addon.addon.scene_snapshot.reference_scene_of(scene)
         reference = np.mean(
             [check.render_engine(scene, e, REFERENCE_SPP, 99, question) for e in ("cycles", "mitsuba")], axis=0
         )

@@ -94,6 +94,7 @@ def main(argv=None) -> int:
             return resample
 
         reference = volviz(Settings(level_h=float("inf")), "gpu")().astype(np.float64)
+        # One (label, method, repeats) a row, as the table prints them (fmt: skip).
         runs = [
             ("VolViz GPU, default (cell integrals below a voxel, levels above h = 1.5 voxels)",
              volviz(Settings(), "gpu"), args.repeats),
@@ -115,15 +116,32 @@ def main(argv=None) -> int:
             print(_format(rows[-1]), flush=True)
         prefix = str(args.out / f"sarracen_{n}")
         subprocess.run(
-            [sys.executable, str(HERE / "sarracen_peer.py"), str(input_path), prefix, str(n), *map(str, lo), str(side),
-             "--repeats", str(args.repeats)],
+            [
+                sys.executable,
+                str(HERE / "sarracen_peer.py"),
+                str(input_path),
+                prefix,
+                str(n),
+                *map(str, lo),
+                str(side),
+                "--repeats",
+                str(args.repeats),
+            ],
             check=True,
-        )  # fmt: skip
+        )
         info = json.loads(Path(prefix + ".json").read_text())
         rows.append(
-            _row(f"Sarracen {info['version']}, normalize=False, 2 threads", n, info["wall"], info["cpu"],
-                 np.load(prefix + ".npy"), reference, dv, total)
-        )  # fmt: skip
+            _row(
+                f"Sarracen {info['version']}, normalize=False, 2 threads",
+                n,
+                info["wall"],
+                info["cpu"],
+                np.load(prefix + ".npy"),
+                reference,
+                dv,
+                total,
+            )
+        )
         print(_format(rows[-1]), flush=True)
     table = _table(rows)
     print(table)

@@ -19,7 +19,7 @@ import numpy as np
 from ..core import defaults
 from ..core.errors import VolVizError
 from ..core.preview_settings import PREVIEW_MODES
-from ..core.progress import ProgressBar
+from ..core.progress import run_with_progress
 from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
 from ..core.sph_kernels import KERNELS
 from ..core.transfer_function import PRESET_POINTS
@@ -141,36 +141,29 @@ def _camera_for(volume, args):
     """The camera the options describe; by default one that frames the volume."""
     import math
 
-    from ..core.camera import Camera, frame_points, look_at
+    from ..core.camera import view_camera
 
-    corners = volume.world_corners()
-    if args.eye is None and args.target is None and args.ortho is None:
-        return frame_points(corners, args.width, args.height, direction=args.view, fov_x=math.radians(args.fov))
-    centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
-    target = _vector(args.target, "--target") if args.target else tuple(centre)
-    radius = float(np.linalg.norm(corners - centre, axis=1).max())
-    if args.eye:
-        eye = _vector(args.eye, "--eye")
-    else:
-        direction = np.asarray(args.view) / np.linalg.norm(args.view)
-        eye = tuple(np.asarray(target) + 3.0 * radius * direction)
-    up = _vector(args.up, "--up")
-    c2w = look_at(eye, target, up)
-    distance = float(np.linalg.norm(np.subtract(eye, target)))
-    clip = (max(1e-4, (distance - radius) * 0.5), (distance + radius) * 2.0 + 1.0)
-    if args.ortho is not None:
-        return Camera.orthographic(c2w, args.width, args.height, args.ortho, *clip)
-    return Camera.perspective(c2w, args.width, args.height, math.radians(args.fov), *clip)
+    return view_camera(
+        volume.world_corners(),
+        args.width,
+        args.height,
+        eye=_vector(args.eye, "--eye") if args.eye else None,
+        target=_vector(args.target, "--target") if args.target else None,
+        up=_vector(args.up, "--up"),
+        direction=args.view,
+        fov_x=math.radians(args.fov),
+        ortho_width=args.ortho,
+    )
 
 
 def cmd_preview(args) -> dict:
     from ..addon.grid_import import default_transfer_function
     from ..addon.image_files import save_image
+    from ..addon.preview_render import preview_resources
     from ..addon.vdb_files import read_vdb
     from ..core.preview_settings import PreviewSettings
     from ..gpu_shaders.gpu_context import init_gpu
-    from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
-    from ..gpu_shaders.volume_fit import fit_to_gpu
+    from ..gpu_shaders.raymarch import render_offscreen
 
     volume = read_vdb(args.input, args.grid)[0]
     tf = _load_tf(args) or default_transfer_function(volume, args.preset)
@@ -179,8 +172,7 @@ def cmd_preview(args) -> dict:
     iso = args.iso if args.iso is not None else float(np.mean(tf.value_range))
     settings = PreviewSettings(mode=args.mode, samples_per_voxel=args.step, iso_value=iso, jitter=args.jitter)
     t = time.perf_counter()
-    shown, level = fit_to_gpu(volume)
-    resources = VolumeResources.create(shown, tf)
+    resources, level = preview_resources(volume, tf)
     upload = time.perf_counter() - t
     render_offscreen(resources, camera, settings)  # compiles the variant; not timed
     t = time.perf_counter()
@@ -235,24 +227,14 @@ def _frames(text: str | None, scene) -> list:
 
 
 def cmd_render(args) -> dict:
-    from ..addon.image_files import save_image
-    from ..addon.reference_check import frame_path, render_engine
+    from ..addon.reference_check import render_frames
 
     scene = _open_scene(args.scene)
     if scene.camera is None:
         raise VolVizError("the scene has no camera to render through", path=args.scene, element="camera")
     frames = _frames(args.frames, scene)
-    outputs, timings = [], []
-    with ProgressBar(f"render {args.engine}", len(frames)) as bar:
-        for n, frame in enumerate(frames):
-            scene.frame_set(frame)
-            t = time.perf_counter()
-            image = render_engine(scene, args.engine, args.spp, seed=frame)
-            timings.append(time.perf_counter() - t)
-            path = frame_path(args.out, frame) if len(frames) > 1 or "#" in args.out else Path(args.out)
-            save_image(path, image)
-            outputs.append(str(path))
-            bar.update(n + 1)
+    steps = render_frames(scene, args.engine, args.spp, frames, args.out)
+    outputs, timings = run_with_progress(steps, f"render {args.engine}")
     return {
         "command": "render",
         "inputs": {"scene": str(args.scene), "engine": args.engine, "spp": args.spp, "frames": frames},

@@ -416,10 +416,6 @@ def run_study(out, only: str | None = None, quick: bool = False) -> dict:
     return {"paths": paths, "record": record, "sweeps": sweeps, "machine": machine_description(gpu.renderer)}
 
 
-
-
-
-
 def describe_front(sweep: Sweep) -> list[str]:
     from ..reference.study_report import sweep_front
 

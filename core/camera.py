@@ -181,3 +181,48 @@ def frame_points(
         clip_start=max(1e-4, (distance - radius) * 0.5),
         clip_end=(distance + radius) * 2.0,
     )
+
+
+def view_camera(
+    points,
+    width: int,
+    height: int,
+    *,
+    eye=None,
+    target=None,
+    up=(0.0, 0.0, 1.0),
+    direction=(1.0, -1.3, 0.8),
+    fov_x=DEFAULT_FOV_X,
+    ortho_width: float | None = None,
+) -> Camera:
+    """The camera a user describes for a view of ``points`` (a volume's world corners):
+    with none of ``eye``, ``target`` and ``ortho_width`` one that frames them
+    (``frame_points``); else looking from ``eye`` (default: 3 radii along ``direction``
+    from the target) at ``target`` (default: the points' centre), perspective with
+    ``fov_x`` radians or orthographic ``ortho_width`` wide, clipped around the points."""
+    if eye is None and target is None and ortho_width is None:
+        return frame_points(points, width, height, direction=direction, fov_x=fov_x, up=up)
+    pts = np.asarray(points, dtype=np.float64)
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    target = np.asarray(target if target is not None else centre, dtype=np.float64)
+    radius = float(np.linalg.norm(pts - centre, axis=1).max())
+    if eye is None:
+        d = np.asarray(direction, dtype=np.float64)
+        eye = target + 3.0 * radius * d / np.linalg.norm(d)
+    c2w = look_at(tuple(eye), tuple(target), up)
+    distance = float(np.linalg.norm(np.subtract(eye, target)))
+    clip = (max(1e-4, (distance - radius) * 0.5), (distance + radius) * 2.0 + 1.0)
+    if ortho_width is not None:
+        return Camera.orthographic(c2w, width, height, ortho_width, *clip)
+    return Camera.perspective(c2w, width, height, fov_x, *clip)
+
+
+def ortho_near(p) -> float:
+    """The near clip distance of an orthographic projection matrix."""
+    # p22 = -2/(f-n), p23 = -(f+n)/(f-n)  =>  n = (p23 + 1) / p22
+    return float((p[2, 3] + 1.0) / p[2, 2])
+
+
+def ortho_far(p) -> float:
+    """The far clip distance of an orthographic projection matrix."""
+    return float((p[2, 3] - 1.0) / p[2, 2])

@@ -9,27 +9,20 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from . import defaults
 from .errors import VolVizError
 from .fe_files import read_fe_mesh
 from .scan_convert import plan_scan, scan_convert_cpu
-from .sph_grid import grid_record, make_grid
+from .sph_grid import ResampleResult, grid_record, make_grid
 from .volume import Volume
 
 
 @dataclass
-class MeshResult:
-    volumes: list
-    report: object
-    grid: object
-    notes: list
-    timings: dict
-    mesh: object = None
-    vdb_path: Path | None = None
-    object_names: list = field(default_factory=list)
+class MeshResult(ResampleResult):
+    mesh: object = None  # the FEMesh as read, for its surface object
 
 
 def mesh_steps(
@@ -76,7 +69,7 @@ def mesh_steps(
         Volume(values, grid.index_to_world, field_name=name, active=active, zeros_inside=True)
         for name, values in grids.items()
     ]
-    return MeshResult(volumes, report, grid, notes, timings, mesh)
+    return MeshResult(volumes, report, grid, notes, timings, mesh=mesh)
 
 
 def source_record(path, result: MeshResult) -> str:

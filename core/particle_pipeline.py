@@ -23,7 +23,7 @@ from .particles import DENSITY_FIELD
 from .progress import staged
 from .sph_deposit import DepositSettings, deposit_level_cpu, plan_deposit, resample_steps
 from .sph_estimates import DEFAULT_NEIGHBOURS, complete
-from .sph_grid import ResampleGrid, grid_record, make_grid, support_bounds
+from .sph_grid import ResampleGrid, ResampleResult, grid_record, make_grid, support_bounds
 from .volume import Volume
 
 # Particles per step of the CPU reference (a progress step, and a point to cancel at).
@@ -48,15 +48,8 @@ class ParticleSource:
 
 
 @dataclass
-class ParticleResult:
-    volumes: list
-    report: object
-    grid: ResampleGrid
-    notes: list
-    timings: dict
-    particles: object = None
-    vdb_path: Path | None = None
-    object_names: list = field(default_factory=list)
+class ParticleResult(ResampleResult):
+    particles: object = None  # the particles as read (and completed), for a point object
 
 
 def cpu_resample(plan):
@@ -115,7 +108,7 @@ def particle_steps(
         Volume(values, grid.index_to_world, field_name=name, units=particles.units.get(name, ""))
         for name, values in grids.items()
     ]
-    return ParticleResult(volumes, report, grid, notes, timings, particles)
+    return ParticleResult(volumes, report, grid, notes, timings, particles=particles)
 
 
 def source_record(source: ParticleSource, settings: DepositSettings, grid: ResampleGrid, fields, available=()) -> str:

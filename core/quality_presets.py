@@ -155,6 +155,7 @@ def _study_from_points(machine: str, preview_grid: int, preview: dict, cycles: t
 # The preview and Cycles sweeps of the README's full study (`./volviz study`, 2026-12-13) on
 # the development machine: Intel Xeon, 2 cores, Mesa llvmpipe (LLVM 15); 128^3 blobs at
 # 256^2 pixels; Cycles on 48^3 blobs at 128^2. The fallback when this machine has no study.
+# The points stay rows of (knob, seconds, error) as the study printed them (fmt: skip).
 BASELINE_STUDY = _study_from_points(
     "Intel Xeon, 2 cores, llvmpipe (the README's study)",
     128,

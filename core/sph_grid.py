@@ -11,7 +11,7 @@ spacing]``, which covers ``hi``: ``origin = lo + spacing / 2``. With
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -107,3 +107,18 @@ def grid_record(grid: ResampleGrid) -> dict:
 def grid_of_record(record: dict) -> ResampleGrid:
     """The grid a ``grid_record`` holds."""
     return ResampleGrid(tuple(record["origin"]), tuple(record["spacing"]), tuple(record["shape"]))
+
+
+@dataclass
+class ResampleResult:
+    """What a particle or mesh pipeline returns: the volumes (one per field, on ``grid``),
+    the resampling report, the readers' notes and the seconds per stage; the import
+    sets ``vdb_path`` and ``object_names``."""
+
+    volumes: list
+    report: object
+    grid: ResampleGrid
+    notes: list
+    timings: dict
+    vdb_path: object = None
+    object_names: list = field(default_factory=list)

@@ -97,8 +97,9 @@ def _pvd(path: Path) -> TimeSeries:
         try:
             time = float(dataset.get("timestep", i))
         except ValueError:
-            raise VolVizError(f"timestep {dataset.get('timestep')!r} is not a number", path=path,
-                              element=f"DataSet {i}") from None  # fmt: skip
+            raise VolVizError(
+                f"timestep {dataset.get('timestep')!r} is not a number", path=path, element=f"DataSet {i}"
+            ) from None
         target = (path.parent / file).resolve()
         if not target.is_file():
             raise VolVizError("file not found", path=target, element=f"DataSet {i} of {path.name}")

@@ -5,7 +5,6 @@ used by both the viewport draw handler and offscreen renders.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -16,11 +15,12 @@ from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..core.volume import Volume
+from .shader_library import compiled, float_texture, source
 
-SHADER_DIR = Path(__file__).parent
 MAX_STEPS = 1 << 16
 
-# The unit cube as 12 outward-facing (counter-clockwise seen from outside) triangles.
+# The unit cube as 12 outward-facing (counter-clockwise seen from outside) triangles,
+# two to a line with the face they cover (fmt: skip keeps the pairs).
 CUBE_VERTICES = [(x, y, z) for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]
 CUBE_TRIANGLES = [
     (0, 1, 3), (0, 3, 2),  # x = 0
@@ -44,12 +44,7 @@ struct RaymarchParams {{
 """
 PARAMS_FLOATS = 16 + 16 + 4 + 4 + 4 + 4 * MAX_CLIP_PLANES
 
-_shader_cache: dict = {}
 _batch_cache: dict = {}
-
-
-def _source(name: str) -> str:
-    return (SHADER_DIR / name).read_text()
 
 
 def _has(defines, name: str) -> bool:
@@ -58,11 +53,12 @@ def _has(defines, name: str) -> bool:
 
 def shader_for(defines: tuple[tuple[str, str], ...]):
     """The compiled ray-march shader for one variant (compiled on first use, cached)."""
+    return compiled("raymarch", defines, lambda: _raymarch_info(defines))
+
+
+def _raymarch_info(defines: tuple[tuple[str, str], ...]):
     import gpu
 
-    shader = _shader_cache.get(defines)
-    if shader is not None:
-        return shader
     iface = gpu.types.GPUStageInterfaceInfo("volviz_raymarch_iface")
     iface.smooth("VEC4", "clip_pos")
     info = gpu.types.GPUShaderCreateInfo()
@@ -92,11 +88,9 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
     info.define("MAX_STEPS", str(MAX_STEPS))
     for name, value in defines:
         info.define(name, value)
-    info.vertex_source(_source("raymarch_vert.glsl"))
-    info.fragment_source(_source("transfer_function_lib.glsl") + _source("raymarch_frag.glsl"))
-    shader = gpu.shader.create_from_info(info)
-    _shader_cache[defines] = shader
-    return shader
+    info.vertex_source(source("raymarch_vert.glsl"))
+    info.fragment_source(source("transfer_function_lib.glsl") + source("raymarch_frag.glsl"))
+    return info
 
 
 def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool = False, blend: bool = False) -> tuple:
@@ -124,18 +118,12 @@ def _texture_3d(array: np.ndarray):
     """3D R32F texture of an [i, j, k] array, axes reversed: texel (s, t, r) holds
     array[r, t, s], so the array's own (C) order is GL's and uploads without the
     transposing copy (which took 5x the upload itself at 256^3). Shaders sample at p.zyx."""
-    import gpu
-
-    flat = np.ascontiguousarray(array, dtype=np.float32).ravel()
-    return gpu.types.GPUTexture(array.shape[::-1], format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
+    return float_texture(array.shape[::-1], "R32F", array)
 
 
 def upload_lut_texture(tf: TransferFunction):
     """1D RGBA32F texture: colour in RGB, extinction sigma (1/m) in A."""
-    import gpu
-
-    table = tf.lut(LUT_SIZE)
-    return gpu.types.GPUTexture(LUT_SIZE, format="RGBA32F", data=gpu.types.Buffer("FLOAT", table.size, table.ravel()))
+    return float_texture(LUT_SIZE, "RGBA32F", tf.lut(LUT_SIZE))
 
 
 @dataclass
@@ -169,10 +157,20 @@ class VolumeResources:
             raise ValueError("blending time steps needs the same grid")
         ranges = None
         if self.brick_ranges is not None and other.brick_ranges is not None:
-            ranges = (np.minimum(self.brick_ranges[0], other.brick_ranges[0]),
-                      np.maximum(self.brick_ranges[1], other.brick_ranges[1]))  # fmt: skip
-        return VolumeResources(self.volume, self.tf, self.volume_tex, upload_lut_texture(self.tf), brick_ranges=ranges,
-                               next_tex=other.volume_tex, next_volume=other.volume, blend=float(w))  # fmt: skip
+            ranges = (
+                np.minimum(self.brick_ranges[0], other.brick_ranges[0]),
+                np.maximum(self.brick_ranges[1], other.brick_ranges[1]),
+            )
+        return VolumeResources(
+            self.volume,
+            self.tf,
+            self.volume_tex,
+            upload_lut_texture(self.tf),
+            brick_ranges=ranges,
+            next_tex=other.volume_tex,
+            next_volume=other.volume,
+            blend=float(w),
+        )
 
     def _values(self) -> np.ndarray:
         """The voxel values drawn: this step's, or the blend of two."""
@@ -189,29 +187,18 @@ class VolumeResources:
 
     def preintegration_texture(self, ds: float):
         """The pre-integrated table of the current TF for steps of ``ds`` metres (cached)."""
-        import gpu
-
         if self._preint is None or self._preint[0] != ds:
-            table = preintegration_table(self.tf, ds)
-            flat = np.ascontiguousarray(table.transpose(1, 0, 2)).ravel()  # x = front value fastest
-            texture = gpu.types.GPUTexture(
-                (PREINT_SIZE, PREINT_SIZE), format="RGBA32F", data=gpu.types.Buffer("FLOAT", flat.size, flat)
-            )
-            self._preint = (ds, texture)
+            table = preintegration_table(self.tf, ds).transpose(1, 0, 2)  # x = front value fastest
+            self._preint = (ds, float_texture((PREINT_SIZE, PREINT_SIZE), "RGBA32F", table))
         return self._preint[1]
 
     def classified_texture(self):
         """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification),
         axes reversed as in ``_texture_3d``."""
-        import gpu
-
         if self._classified_tex is None:
             color, sigma = self.tf.classify(self._values())
-            rgba = np.concatenate([color, sigma[..., None]], axis=-1).astype(np.float32)
-            flat = rgba.ravel()  # k fastest, RGBA per texel
-            self._classified_tex = gpu.types.GPUTexture(
-                self.volume.shape[::-1], format="RGBA32F", data=gpu.types.Buffer("FLOAT", flat.size, flat)
-            )
+            rgba = np.concatenate([color, sigma[..., None]], axis=-1)  # k fastest, RGBA per texel
+            self._classified_tex = float_texture(self.volume.shape[::-1], "RGBA32F", rgba)
         return self._classified_tex
 
     def occupancy_texture(self, settings: PreviewSettings):
@@ -330,11 +317,8 @@ def draw_volumes(items, view: np.ndarray, projection: np.ndarray, depth_texture=
 
 def depth_texture_from(depth: np.ndarray):
     """A FLOAT_2D texture of a (height, width) depth image (row 0 at the bottom, GL order)."""
-    import gpu
-
     h, w = depth.shape
-    flat = np.ascontiguousarray(depth, dtype=np.float32).ravel()
-    return gpu.types.GPUTexture((w, h), format="R32F", data=gpu.types.Buffer("FLOAT", flat.size, flat))
+    return float_texture((w, h), "R32F", depth)
 
 
 def offscreen_image(camera: Camera, draw) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 from ..core.errors import VolVizError
 from ..core.fe_cells import INSIDE_EPS, NEWTON_ITERATIONS
 from ..core.scan_convert import ScanPlan, ScanReport, fill_sub_voxel_cells
-from .raymarch import _source
+from .shader_library import compiled, row_texture, source
 
 TEX_WIDTH = 1024
 POINT_WIDTH = 4096  # texels per row of the point textures
@@ -31,15 +31,15 @@ NEWTON_TOLERANCE = 1e-5  # residual / cell diagonal, float32
 HULL_MARGIN = 1e-4
 KIND_DEFINES = {"tetra": "CELL_TETRA", "hexahedron": "CELL_HEXAHEDRON", "wedge": "CELL_WEDGE"}
 
-_shaders: dict = {}
-
 
 def scan_shader(kind: str, owner_pass: bool, fields: int):
+    """The scan-conversion pass for one cell kind: the owner pass or the value pass of 1..4 fields (cached)."""
+    return compiled("scan_convert", (kind, owner_pass, fields), lambda: _scan_info(kind, owner_pass, fields))
+
+
+def _scan_info(kind: str, owner_pass: bool, fields: int):
     import gpu
 
-    key = (kind, owner_pass, fields)
-    if key in _shaders:
-        return _shaders[key]
     info = gpu.types.GPUShaderCreateInfo()
     info.sampler(0, "FLOAT_2D", "point_tex")
     info.sampler(1, "FLOAT_2D", "node_tex")
@@ -65,22 +65,8 @@ def scan_shader(kind: str, owner_pass: bool, fields: int):
     info.define("NEWTON_TOLERANCE", repr(NEWTON_TOLERANCE))
     info.define("HULL_MARGIN", repr(HULL_MARGIN))
     info.local_group_size(GROUP, 1, 1)
-    info.compute_source(_source("fe_cell_lib.glsl") + _source("scan_convert_comp.glsl"))
-    shader = gpu.shader.create_from_info(info)
-    _shaders[key] = shader
-    return shader
-
-
-def _texture(rows: np.ndarray, width: int):
-    """A ``width``-wide RGBA32F texture of (n, 4) rows."""
-    import gpu
-
-    height = max(1, -(-len(rows) // width))
-    data = np.zeros((height * width, 4), dtype=np.float32)
-    data[: len(rows)] = rows
-    return gpu.types.GPUTexture(
-        (width, height), format="RGBA32F", data=gpu.types.Buffer("FLOAT", data.size, data.ravel())
-    )
+    info.compute_source(source("fe_cell_lib.glsl") + source("scan_convert_comp.glsl"))
+    return info
 
 
 def _node_rows(nodes: np.ndarray) -> np.ndarray:
@@ -106,7 +92,7 @@ def _point_texture(rows: np.ndarray):
             f"{len(rows)} mesh points are more than this GPU's point texture holds ({capacity}); use the CPU backend",
             element="points",
         )
-    return _texture(rows, POINT_WIDTH)
+    return row_texture(rows, POINT_WIDTH)
 
 
 def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
@@ -131,11 +117,11 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
         for start in range(0, len(nodes), CHUNK):
             stop = min(len(nodes), start + CHUNK)
             n = stop - start
-            node_tex = _texture(_node_rows(nodes[start:stop]), TEX_WIDTH * 4)
+            node_tex = row_texture(_node_rows(nodes[start:stop]), TEX_WIDTH * 4)
             ids = cells[start:stop]
             info_rows = np.zeros((n, 4), dtype=np.float32)
             info_rows[:, 0], info_rows[:, 1] = ids // 65536, ids % 65536
-            info_tex = _texture(info_rows, TEX_WIDTH)
+            info_tex = row_texture(info_rows, TEX_WIDTH)
             hit_tex = gpu.types.GPUTexture((TEX_WIDTH, max(1, -(-n // TEX_WIDTH))), format="R32F")
             hit_tex.clear(format="FLOAT", value=(0.0,))
             shader = scan_shader(kind, True, 0)
@@ -172,7 +158,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
             for column, (_name, field_kind, data) in enumerate(group):
                 if field_kind != "point":
                     cell_values[:, column] = data[cells]
-            cell_values_tex = _texture(cell_values, TEX_WIDTH)  # held until the dispatch
+            cell_values_tex = row_texture(cell_values, TEX_WIDTH)  # held until the dispatch
             shader = scan_shader(kind, False, len(group))
             shader.bind()
             shader.uniform_sampler("point_tex", point_tex)

@@ -8,17 +8,18 @@ import numpy as np
 from ..core.camera import Camera
 from ..core.slice_settings import SliceSettings
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
-from .raymarch import VolumeResources, _gpu_matrix, _source, offscreen_image
-
-_shaders: dict = {}
+from .raymarch import VolumeResources, _gpu_matrix, offscreen_image
+from .shader_library import compiled, source
 
 
 def slice_shader(log_scale: bool, blend: bool = False):
+    """The TF-coloured slice shader for a log-scaled TF or not, one time step or two blended (cached)."""
+    return compiled("slices", (log_scale, blend), lambda: _slice_info(log_scale, blend))
+
+
+def _slice_info(log_scale: bool, blend: bool):
     import gpu
 
-    shader = _shaders.get((log_scale, blend))
-    if shader is not None:
-        return shader
     iface = gpu.types.GPUStageInterfaceInfo("volviz_slice_iface")
     iface.smooth("VEC3", "tex_pos")
     info = gpu.types.GPUShaderCreateInfo()
@@ -36,11 +37,9 @@ def slice_shader(log_scale: bool, blend: bool = False):
     info.define("LOG_FLOOR", repr(LOG_FLOOR))
     if log_scale:
         info.define("LOG_SCALE", "1")
-    info.vertex_source(_source("slice_vert.glsl"))
-    info.fragment_source(_source("transfer_function_lib.glsl") + _source("slice_frag.glsl"))
-    shader = gpu.shader.create_from_info(info)
-    _shaders[(log_scale, blend)] = shader
-    return shader
+    info.vertex_source(source("slice_vert.glsl"))
+    info.fragment_source(source("transfer_function_lib.glsl") + source("slice_frag.glsl"))
+    return info
 
 
 def slice_quads(settings: SliceSettings) -> tuple[list, list]:

@@ -37,7 +37,7 @@ from ..core.sph_deposit import (
 )
 from ..core.sph_kernels import kernel
 from .gpu_context import midshader_extensions_allowed
-from .raymarch import _source
+from .shader_library import compiled, row_texture, source
 
 TEX_WIDTH = 2048
 GROUP = 64
@@ -61,7 +61,6 @@ void main()
 }
 """
 
-_shaders: dict = {}
 _float_atomics: dict = {}
 
 
@@ -104,12 +103,13 @@ def _grid_image(info, slot: int, name: str, float_atomics: bool, qualifiers) -> 
 
 def deposit_shader(kernel_name: str, quantities: int, float_atomics: bool):
     """The compiled deposit shader for a kernel, 1..4 quantities and a way to add (cached)."""
+    variant = (kernel_name, quantities, float_atomics)
+    return compiled("sph_deposit", variant, lambda: _deposit_info(*variant))
+
+
+def _deposit_info(kernel_name: str, quantities: int, float_atomics: bool):
     import gpu
 
-    key = (kernel_name, quantities, float_atomics)
-    shader = _shaders.get(key)
-    if shader is not None:
-        return shader
     info = gpu.types.GPUShaderCreateInfo()
     info.sampler(0, "FLOAT_2D", "particle_tex")
     info.sampler(1, "FLOAT_2D", "sample_tex")
@@ -130,11 +130,9 @@ def deposit_shader(kernel_name: str, quantities: int, float_atomics: bool):
     info.local_group_size(GROUP, 1, 1)
     extension = _extension_line() if float_atomics else ""
     info.compute_source(
-        extension + _source("sph_kernels.glsl") + _tail_function(kernel_name) + _source("sph_deposit_comp.glsl")
+        extension + source("sph_kernels.glsl") + _tail_function(kernel_name) + source("sph_deposit_comp.glsl")
     )
-    shader = gpu.shader.create_from_info(info)
-    _shaders[key] = shader
-    return shader
+    return info
 
 
 def _tail_function(kernel_name: str) -> str:
@@ -157,26 +155,17 @@ def _rows(count: int) -> np.ndarray:
     return np.zeros((height * TEX_WIDTH, 4), dtype=np.float32)
 
 
-def _texture(rows: np.ndarray):
-    """A TEX_WIDTH-wide RGBA32F texture of rows from _rows, row-major."""
-    import gpu
-
-    height = len(rows) // TEX_WIDTH
-    return gpu.types.GPUTexture(
-        (TEX_WIDTH, height), format="RGBA32F", data=gpu.types.Buffer("FLOAT", rows.size, rows.ravel())
-    )
-
-
 def prolong_shader(levels: int, fine: bool, add: bool, float_levels: bool):
     """The shader that adds 1..COARSE_PER_PASS deposited coarse levels (and the fine one)
     onto the fine grid in one pass (cached per variant; float_levels: the deposited
     grids are R32F, else R32UI float bits)."""
+    variant = (levels, fine, add, float_levels)
+    return compiled("sph_prolong", variant, lambda: _prolong_info(*variant))
+
+
+def _prolong_info(levels: int, fine: bool, add: bool, float_levels: bool):
     import gpu
 
-    key = ("prolong", levels, fine, add, float_levels)
-    shader = _shaders.get(key)
-    if shader is not None:
-        return shader
     info = gpu.types.GPUShaderCreateInfo()
     for slot in range(levels):
         _grid_image(info, slot, f"level{slot}", float_levels, {"READ"})
@@ -193,10 +182,8 @@ def prolong_shader(levels: int, fine: bool, add: bool, float_levels: bool):
     info.define("ADD", str(int(add)))
     info.define("FLOAT_LEVELS", str(int(float_levels)))
     info.local_group_size(PROLONG_GROUP, PROLONG_GROUP, PROLONG_GROUP)
-    info.compute_source(_source("sph_prolong_comp.glsl"))
-    shader = gpu.shader.create_from_info(info)
-    _shaders[key] = shader
-    return shader
+    info.compute_source(source("sph_prolong_comp.glsl"))
+    return info
 
 
 def _read_floats(texture, shape) -> np.ndarray:
@@ -270,14 +257,14 @@ class GPUDeposit:
         sample_rows = _rows(n)
         sample_rows[:n, 0] = batch.subsamples
         sample_rows[:n, 1] = batch.explicit
-        particle_tex, sample_tex = _texture(particle_rows), _texture(sample_rows)
+        particle_tex, sample_tex = row_texture(particle_rows, TEX_WIDTH), row_texture(sample_rows, TEX_WIDTH)
         nq = len(images)
         for q0 in range(0, nq, QUANTITIES_PER_PASS):
             group = list(range(q0, min(nq, q0 + QUANTITIES_PER_PASS)))
             shader = deposit_shader(self.plan.settings.kernel, len(group), self.float_atomics)
             quantity_rows = _rows(n)
             quantity_rows[:n, : len(group)] = batch.quantities[:, group] / scale[group]
-            quantity_tex = _texture(quantity_rows)  # held until the dispatch ran: the shader samples it
+            quantity_tex = row_texture(quantity_rows, TEX_WIDTH)  # held until the dispatch ran: the shader samples it
             shader.bind()
             shader.uniform_sampler("particle_tex", particle_tex)
             shader.uniform_sampler("sample_tex", sample_tex)

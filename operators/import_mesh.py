@@ -4,43 +4,30 @@
 from __future__ import annotations
 
 import bpy
-import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..addon.fields_on_demand import field_menu
+from ..addon.fields_on_demand import AddFieldOperator, field_menu
+from ..addon.grid_target import GridTargetProperties
 from ..addon.mesh_import import SOURCE_KEY, convert_field, finish_mesh_import
 from ..addon.resample_passes import fe_pass
 from ..addon.stepped_operator import SteppedOperator
-from ..core import defaults
-from ..core.errors import VolVizError
 from ..core.file_kinds import MESH_EXTENSIONS
 from ..core.mesh_pipeline import mesh_steps
 
 _field_items = field_menu(SOURCE_KEY, "convert")
 
 
-class VOLVIZ_OT_convert_mesh_field(bpy.types.Operator):
+class VOLVIZ_OT_convert_mesh_field(AddFieldOperator, bpy.types.Operator):
     """Show another field of this mesh volume, converting it onto the same grid first when needed"""
 
     bl_idname = "volviz.convert_mesh_field"
     bl_label = "Convert Mesh Field"
-    bl_options = {"REGISTER", "UNDO"}
+    source_key = SOURCE_KEY
+    add_field = staticmethod(convert_field)
     field_name: bpy.props.EnumProperty(name="Field", description="The mesh field to show", items=_field_items)
 
-    @classmethod
-    def poll(cls, context):
-        return context.object is not None and SOURCE_KEY in context.object
 
-    def execute(self, context):
-        try:
-            convert_field(context.object, self.field_name)
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"FINISHED"}
-
-
-class VOLVIZ_OT_import_fe_mesh(SteppedOperator, ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_fe_mesh(SteppedOperator, GridTargetProperties, ImportHelper, bpy.types.Operator):
     """Import a finite-element mesh and scan-convert its fields to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_fe_mesh"
@@ -52,40 +39,11 @@ class VOLVIZ_OT_import_fe_mesh(SteppedOperator, ImportHelper, bpy.types.Operator
     fields: bpy.props.StringProperty(
         name="Fields", description="Comma-separated point or cell data to convert (empty: the first)"
     )
-    use_voxel_size: bpy.props.BoolProperty(
-        name="Set Voxel Size", description="Use a voxel size instead of a resolution"
-    )
-    resolution: bpy.props.IntProperty(
-        name="Resolution",
-        description="Voxels along the longest side of the box",
-        min=1,
-        max=2048,
-        default=defaults.RESOLUTION,
-    )
-    voxel_size: bpy.props.FloatProperty(name="Voxel Size", description="World size of a voxel", min=1e-12, default=0.01)
-    use_bounds: bpy.props.BoolProperty(name="Subvolume", description="Convert only inside the box below")
-    bounds_min: bpy.props.FloatVectorProperty(name="Min", description="Lower corner", size=3, subtype="TRANSLATION")
-    bounds_max: bpy.props.FloatVectorProperty(
-        name="Max", description="Upper corner", size=3, default=(1, 1, 1), subtype="TRANSLATION"
-    )
-    backend: bpy.props.EnumProperty(
-        name="Backend",
-        description="Where to scan-convert",
-        items=[("gpu", "GPU", "Compute shader passes"), ("cpu", "CPU", "The NumPy reference (slow)")],
-    )
     surface: bpy.props.BoolProperty(name="Outer Surface", description="Also make the mesh's outer surface (wireframe)")
 
     def _start(self):
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or None
-        bounds = (np.array(self.bounds_min), np.array(self.bounds_max)) if self.use_bounds else None
-        self._steps = mesh_steps(
-            self.filepath,
-            fe_pass(self.backend),
-            fields=fields,
-            resolution=None if self.use_voxel_size else self.resolution,
-            voxel_size=self.voxel_size if self.use_voxel_size else None,
-            bounds=bounds,
-        )
+        self._steps = mesh_steps(self.filepath, fe_pass(self.backend), fields=fields, **self.grid_options())
 
     def _finish(self, context, result):
         result = finish_mesh_import(result, path=self.filepath, collection=context.collection, surface=self.surface)

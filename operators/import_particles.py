@@ -4,15 +4,13 @@
 from __future__ import annotations
 
 import bpy
-import numpy as np
 from bpy_extras.io_utils import ImportHelper
 
-from ..addon.fields_on_demand import field_menu
+from ..addon.fields_on_demand import AddFieldOperator, field_menu
+from ..addon.grid_target import GridTargetProperties
 from ..addon.particle_import import SOURCE_KEY, finish_particle_import, resample_field
 from ..addon.resample_passes import sph_pass
 from ..addon.stepped_operator import SteppedOperator
-from ..core import defaults
-from ..core.errors import VolVizError
 from ..core.file_kinds import PARTICLE_EXTENSIONS
 from ..core.particle_pipeline import ParticleSource, particle_steps
 from ..core.particle_readers.columns import parse_columns
@@ -23,7 +21,7 @@ from ..core.sph_kernels import KERNELS
 KERNEL_ITEMS = [(k, k.replace("_", " ").title(), f"The {k} kernel (support 2h)") for k in KERNELS]
 
 
-class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportHelper, bpy.types.Operator):
     """Import SPH particles and resample them to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_particles"
@@ -42,33 +40,6 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
         name="Columns", description="Map roles to the file's names: x=COL,y=COL,z=COL,mass=COL,h=COL,density=COL"
     )
     kernel: bpy.props.EnumProperty(name="Kernel", description="SPH smoothing kernel", items=KERNEL_ITEMS)
-    use_voxel_size: bpy.props.BoolProperty(
-        name="Set Voxel Size", description="Use the voxel size below instead of a resolution", default=False
-    )
-    resolution: bpy.props.IntProperty(
-        name="Resolution",
-        description="Voxels along the longest side of the bounds",
-        min=1,
-        max=2048,
-        default=defaults.RESOLUTION,
-    )
-    voxel_size: bpy.props.FloatProperty(
-        name="Voxel Size", description="World size of a voxel", min=1e-12, default=0.01, unit="LENGTH"
-    )
-    use_bounds: bpy.props.BoolProperty(
-        name="Set Bounds", description="Resample inside the box below (default: every particle's whole support)"
-    )
-    bounds_min: bpy.props.FloatVectorProperty(
-        name="Min", description="Lower corner of the box", size=3, subtype="TRANSLATION", unit="LENGTH"
-    )
-    bounds_max: bpy.props.FloatVectorProperty(
-        name="Max",
-        description="Upper corner of the box",
-        size=3,
-        default=(1, 1, 1),
-        subtype="TRANSLATION",
-        unit="LENGTH",
-    )
     quality: bpy.props.EnumProperty(
         name="Quality",
         description="How particles are deposited: coarse levels for large ones, cell integrals below a voxel",
@@ -78,11 +49,6 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
     normalize: bpy.props.BoolProperty(
         name="Normalise Fields", description="Shepard-normalise the fields other than density (intensive quantities)"
     )
-    backend: bpy.props.EnumProperty(
-        name="Backend",
-        description="Where to resample",
-        items=[("gpu", "GPU", "Compute shader pass"), ("cpu", "CPU", "The NumPy reference (slow)")],
-    )
     point_cloud: bpy.props.BoolProperty(
         name="Particles as Points", description="Also make a point object of the particles, for context"
     )
@@ -91,15 +57,8 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
         self._source = ParticleSource(self.filepath, None, parse_columns(self.columns))
         self._settings = quality_settings(self.quality, kernel=self.kernel, normalize=self.normalize)
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or (DENSITY_FIELD,)
-        bounds = (np.array(self.bounds_min), np.array(self.bounds_max)) if self.use_bounds else None
         self._steps = particle_steps(
-            self._source,
-            sph_pass(self.backend),
-            fields=fields,
-            settings=self._settings,
-            resolution=None if self.use_voxel_size else self.resolution,
-            voxel_size=self.voxel_size if self.use_voxel_size else None,
-            bounds=bounds,
+            self._source, sph_pass(self.backend), fields=fields, settings=self._settings, **self.grid_options()
         )
 
     def _finish(self, context, result):
@@ -127,28 +86,16 @@ class VOLVIZ_OT_import_particles(SteppedOperator, ImportHelper, bpy.types.Operat
 _field_items = field_menu(SOURCE_KEY, "resample")
 
 
-class VOLVIZ_OT_resample_particle_field(bpy.types.Operator):
+class VOLVIZ_OT_resample_particle_field(AddFieldOperator, bpy.types.Operator):
     """Resample one more particle field onto this volume's grid and show it (fields already resampled are kept)"""
 
     bl_idname = "volviz.resample_particle_field"
     bl_label = "Resample Particle Field"
-    bl_options = {"REGISTER", "UNDO"}
+    source_key = SOURCE_KEY
+    add_field = staticmethod(resample_field)
     field_name: bpy.props.EnumProperty(
         name="Field", description="The particle field to show (resampled first when it is not yet)", items=_field_items
     )
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.object
-        return obj is not None and SOURCE_KEY in obj
-
-    def execute(self, context):
-        try:
-            resample_field(context.object, self.field_name)
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return {"FINISHED"}
 
 
 classes = (VOLVIZ_OT_import_particles, VOLVIZ_OT_resample_particle_field)

@@ -16,15 +16,15 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ImportHelper
 
+from ..addon.grid_target import GridTargetProperties
 from ..addon.stepped_operator import SteppedOperator
 from ..addon.volume_series import bake_steps, default_out_folder, make_volume_sequence
-from ..core import defaults
 from ..core.bake_options import BakeOptions
 from ..core.errors import VolVizError
 from ..core.progress import staged
 
 
-class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_series(SteppedOperator, GridTargetProperties, ImportHelper, bpy.types.Operator):
     """Bake a time series (grids, particles or an FE mesh) to an OpenVDB sequence and play it (Esc cancels)"""
 
     bl_idname = "volviz.import_series"
@@ -44,25 +44,6 @@ class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator)
         ],
     )
     fields: bpy.props.StringProperty(name="Fields", description="Comma-separated fields (empty: the default)")
-    resolution: bpy.props.IntProperty(
-        name="Resolution",
-        description="Particles and meshes: voxels along the longest side",
-        min=1,
-        max=2048,
-        default=defaults.RESOLUTION,
-    )
-    use_bounds: bpy.props.BoolProperty(
-        name="One Box", description="Particles and meshes: the same box at every step (needed for Stride > 1)"
-    )
-    bounds_min: bpy.props.FloatVectorProperty(name="Min", description="Lower corner", size=3, subtype="TRANSLATION")
-    bounds_max: bpy.props.FloatVectorProperty(
-        name="Max", description="Upper corner", size=3, default=(1, 1, 1), subtype="TRANSLATION"
-    )
-    backend: bpy.props.EnumProperty(
-        name="Backend",
-        description="Where particles and meshes are resampled",
-        items=[("gpu", "GPU", "Compute shader passes"), ("cpu", "CPU", "The NumPy reference (slow)")],
-    )
     stride: bpy.props.IntProperty(
         name="Frames per Step",
         description="Slow motion: frames per time step, those between interpolated linearly",
@@ -86,9 +67,8 @@ class VOLVIZ_OT_import_series(SteppedOperator, ImportHelper, bpy.types.Operator)
         self._out = Path(bpy.path.abspath(self.out_folder)) if self.out_folder else default_out_folder(self.filepath)
         options = BakeOptions(
             fields=tuple(f.strip() for f in self.fields.split(",") if f.strip()) or None,
-            resolution=self.resolution,
-            bounds=(tuple(self.bounds_min), tuple(self.bounds_max)) if self.use_bounds else None,
             backend=self.backend,
+            **self.grid_options(),
         )
         kind = None if self.kind == "AUTO" else self.kind
         steps = bake_steps(self.filepath, self._out, kind=kind, options=options, stride=self.stride)

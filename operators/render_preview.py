@@ -6,7 +6,7 @@ import bpy
 import numpy as np
 
 from ..addon.preview_render import render_object_preview
-from ..addon.scene_setup import camera_from_blender
+from ..addon.scene_snapshot import camera_from_blender
 from ..core.errors import VolVizError
 
 

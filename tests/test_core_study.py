@@ -66,15 +66,24 @@ def test_curve_interpolation_is_exact_on_a_power_law():
 
 def _study(preview_points, cycles_points=None, grid=64):
     sweeps = [
-        {"name": "preview", "measurements": [
-            {"variant": "post-classified, opacity-corrected", "value": v, "seconds": s, "errors": {"rmse": e}}
-            for v, s, e in preview_points
-        ]},
-    ]  # fmt: skip
+        {
+            "name": "preview",
+            "measurements": [
+                {"variant": "post-classified, opacity-corrected", "value": v, "seconds": s, "errors": {"rmse": e}}
+                for v, s, e in preview_points
+            ],
+        },
+    ]
     if cycles_points:
-        sweeps.append({"name": "cycles", "measurements": [
-            {"variant": "path tracing", "value": v, "seconds": s, "errors": {"rmse": e}} for v, s, e in cycles_points
-        ]})  # fmt: skip
+        sweeps.append(
+            {
+                "name": "cycles",
+                "measurements": [
+                    {"variant": "path tracing", "value": v, "seconds": s, "errors": {"rmse": e}}
+                    for v, s, e in cycles_points
+                ],
+            }
+        )
     return {"settings": {"size": {"preview_grid": grid}}, "sweeps": sweeps}
 
 

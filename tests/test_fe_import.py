@@ -75,10 +75,25 @@ def test_resample_fe_command_line(tmp_path):
     path = _write(tmp_path / "mesh.vtu")
     env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
     done = subprocess.run(
-        [str(ROOT / "volviz"), "resample-fe", str(path), "--out", str(tmp_path / "m.vdb"), "--resolution", "16",
-         "--fields", "f,u_y,id", "--bounds", "0.25,0.25,0.25,0.75,0.75,0.5", "--json"],
-        capture_output=True, text=True, env=env, timeout=600,
-    )  # fmt: skip
+        [
+            str(ROOT / "volviz"),
+            "resample-fe",
+            str(path),
+            "--out",
+            str(tmp_path / "m.vdb"),
+            "--resolution",
+            "16",
+            "--fields",
+            "f,u_y,id",
+            "--bounds",
+            "0.25,0.25,0.25,0.75,0.75,0.5",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert [g["name"] for g in out["grids"]] == ["f", "u_y", "id"]
@@ -88,8 +103,11 @@ def test_resample_fe_command_line(tmp_path):
     assert out["report"]["active_voxels"] == 16 * 16 * 8
     bad = subprocess.run(
         [str(ROOT / "volviz"), "resample-fe", str(tmp_path / "none.vtu"), "--out", str(tmp_path / "x.vdb"), "--json"],
-        capture_output=True, text=True, env=env, timeout=600,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     assert bad.returncode == 2 and "file not found" in bad.stdout
 
 
@@ -104,10 +122,25 @@ def test_resample_fe_reads_the_exodus_time_step_asked_for(tmp_path):
     write_exodus(path, points, [("HEX8", hexes)], times, {"T": np.stack([points[:, 0] + 10 * t for t in times])})
     env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
     done = subprocess.run(
-        [str(ROOT / "volviz"), "resample-fe", str(path), "--out", str(tmp_path / "m.vdb"), "--resolution", "8",
-         "--time-step", "2", "--backend", "cpu", "--json"],
-        capture_output=True, text=True, env=env, timeout=600,
-    )  # fmt: skip
+        [
+            str(ROOT / "volviz"),
+            "resample-fe",
+            str(path),
+            "--out",
+            str(tmp_path / "m.vdb"),
+            "--resolution",
+            "8",
+            "--time-step",
+            "2",
+            "--backend",
+            "cpu",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     grid = json.loads(done.stdout.strip().splitlines()[-1])["grids"][0]
     # T = x + 10 t at step 2 (t = 1): voxel centres span x in [1/16, 15/16]

@@ -35,8 +35,13 @@ def test_gpu_matches_cpu_on_jittered_cells(addon, gpu_info, kind):
         cells = {"hexahedron": hexes}
     rng = np.random.default_rng(0)
     count = sum(len(c) for c in cells.values())
-    mesh = fe_mesh(core, points, cells, {"f": linear(points), "v": rng.normal(size=(len(points), 3))},
-                   {"id": np.arange(count, dtype=float)})  # fmt: skip
+    mesh = fe_mesh(
+        core,
+        points,
+        cells,
+        {"f": linear(points), "v": rng.normal(size=(len(points), 3))},
+        {"id": np.arange(count, dtype=float)},
+    )
     (cg, ca, cr), (gg, ga, gr), grid = _both(addon, mesh, ["f", "v", "v_y", "id"])
     assert np.array_equal(ca, ga)
     assert cr.active_voxels == gr.active_voxels > 0.9 * ca.size
@@ -84,8 +89,13 @@ def test_gpu_voxels_on_shared_faces_go_to_the_lowest_cell_for_every_field(addon,
     )
     count = sum(len(c) for c in cells.values())
     rng = np.random.default_rng(3)
-    mesh = fe_mesh(core, points, cells, {"f": linear(points), "v": rng.normal(size=(len(points), 3))},
-                   {"id": np.arange(count, dtype=float)})  # fmt: skip
+    mesh = fe_mesh(
+        core,
+        points,
+        cells,
+        {"f": linear(points), "v": rng.normal(size=(len(points), 3))},
+        {"id": np.arange(count, dtype=float)},
+    )
     fields = ["f", "v", "v_x", "v_y", "v_z", "id"]
     (cg, ca, _), (gg, ga, _), grid = _both(addon, mesh, fields, resolution=9, lo=(-1 / 16,) * 3, hi=(1 + 1 / 16,) * 3)
     centres = voxel_centres(grid)
@@ -106,8 +116,9 @@ def test_gpu_reads_node_numbers_past_16_bits(addon, gpu_info):
     unused = np.random.default_rng(4).uniform(-5.0, -4.0, size=(70_000, 3))
     shifted = hexes + len(unused)
     all_points = np.vstack([unused, points])
-    mesh = fe_mesh(core, all_points, {"hexahedron": shifted}, {"f": linear(all_points)},
-                   {"id": np.arange(len(hexes), dtype=float)})  # fmt: skip
+    mesh = fe_mesh(
+        core, all_points, {"hexahedron": shifted}, {"f": linear(all_points)}, {"id": np.arange(len(hexes), dtype=float)}
+    )
     (cg, ca, _), (gg, ga, _), _grid = _both(addon, mesh, ["f", "id"], resolution=12, lo=(0, 0, 0), hi=(1, 1, 1))
     assert ca.sum() > 0.9 * ca.size and np.array_equal(ca, ga)
     np.testing.assert_array_equal(gg["id"], cg["id"])

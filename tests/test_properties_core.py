@@ -53,8 +53,9 @@ def transfer_functions(draw, log_scale=False):
     else:
         lo = draw(st.floats(-1e6, 1e6))
         value_range = (lo, lo + draw(st.floats(1e-3, 1e6)))
-    return tfm.TransferFunction(value_range, tuple(zip(us, colours, strict=True)), tuple(zip(ue, sig, strict=True)),
-                                log_scale)  # fmt: skip
+    return tfm.TransferFunction(
+        value_range, tuple(zip(us, colours, strict=True)), tuple(zip(ue, sig, strict=True)), log_scale
+    )
 
 
 values = hnp.arrays(np.float64, 16, elements=st.floats(-1e30, 1e30, allow_nan=False, allow_infinity=False))
@@ -126,10 +127,11 @@ def test_sph_kernels_are_non_negative_and_fall_with_distance(name, q):
 
 @PROPERTY
 @given(
-    coarse=hnp.arrays(np.float64, hnp.array_shapes(min_dims=3, max_dims=3, min_side=1, max_side=4),
-                      elements=st.floats(0.0, 1e6)),
+    coarse=hnp.arrays(
+        np.float64, hnp.array_shapes(min_dims=3, max_dims=3, min_side=1, max_side=4), elements=st.floats(0.0, 1e6)
+    ),
     ratio_log2=st.integers(1, 3),
-)  # fmt: skip
+)
 def test_prolongation_keeps_mass_and_sign(coarse, ratio_log2):
     r = 2**ratio_log2
     fine_shape = tuple(n * r for n in coarse.shape)
@@ -151,9 +153,18 @@ def test_hexahedron_weights_are_a_partition_of_unity_inside(corners, local):
     hexa = cube + corners
     s, t, u = local.T
     shape = np.stack(
-        [(1 - s) * (1 - t) * (1 - u), s * (1 - t) * (1 - u), s * t * (1 - u), (1 - s) * t * (1 - u),
-         (1 - s) * (1 - t) * u, s * (1 - t) * u, s * t * u, (1 - s) * t * u], axis=1
-    )  # fmt: skip
+        [
+            (1 - s) * (1 - t) * (1 - u),
+            s * (1 - t) * (1 - u),
+            s * t * (1 - u),
+            (1 - s) * t * (1 - u),
+            (1 - s) * (1 - t) * u,
+            s * (1 - t) * u,
+            s * t * u,
+            (1 - s) * t * u,
+        ],
+        axis=1,
+    )
     points = shape @ hexa
     w, inside = _weights("hexahedron", hexa[None], points[None])
     w = w[0]

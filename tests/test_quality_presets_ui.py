@@ -69,11 +69,16 @@ def test_the_panel_prints_each_presets_price_from_the_study_or_an_estimate(addon
     # A study recorded here replaces the estimates with its measurements.
     study = {
         "settings": {"size": {"preview_grid": 8}},
-        "sweeps": [{"name": "preview", "measurements": [
-            {"variant": p.study_variant, "value": p.samples_per_voxel, "seconds": 0.5, "errors": {"rmse": 0.01}}
-            for p in quality_presets.PRESETS
-        ]}],
-    }  # fmt: skip
+        "sweeps": [
+            {
+                "name": "preview",
+                "measurements": [
+                    {"variant": p.study_variant, "value": p.samples_per_voxel, "seconds": 0.5, "errors": {"rmse": 0.01}}
+                    for p in quality_presets.PRESETS
+                ],
+            }
+        ],
+    }
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(study))
     try:

@@ -65,7 +65,7 @@ def test_an_absorbing_medium_skips_scattering_and_loses_nothing(addon, tmp_path)
 def test_the_check_fails_when_the_density_differs(addon, blend, tmp_path, factor):
     check = addon.addon.reference_check
     scene = _open(blend)
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     wrong = type(reference)(
         reference.volume, check.scaled_extinction(reference.tf, factor), reference.camera, reference.environment
     )
@@ -106,7 +106,7 @@ def test_check_and_render_from_the_command_line(blend, tmp_path):
 def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
     check = addon.addon.reference_check
     scene = _open(sun_blend)
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     assert reference.sun is not None and reference.anisotropy == pytest.approx(0.8)
     sun = addon.addon.reference_scenes.SCENES["sun_forward_g0.8"].sun
     np.testing.assert_allclose(reference.sun.direction, np.array(sun[0]) / np.linalg.norm(sun[0]), atol=1e-6)
@@ -120,7 +120,7 @@ def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_p
 
     check = addon.addon.reference_check
     scene = _open(sun_blend)
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     if wrong == "phase flipped":
         question = replace(reference, anisotropy=-reference.anisotropy)
     else:
@@ -135,7 +135,7 @@ def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_p
 def test_more_reference_scenes_agree(addon, tmp_path, name):
     check = addon.addon.reference_check
     scene = _open(_scene(addon, name, tmp_path))
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     if name == "multiple_scattering":
         assert reference.effects.scattering == "multiple" and reference.effects.mitsuba_max_depth == -1
     elif name == "anisotropic_voxels":
@@ -152,9 +152,10 @@ def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
 
     check = addon.addon.reference_check
     scene = _open(_scene(addon, "point_light_40W", tmp_path))
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     (light,) = reference.points
-    np.testing.assert_allclose(light.intensity, [40.0 / check.POINT_POWER_TO_INTENSITY] * 3, rtol=1e-6)
+    power_to_intensity = addon.addon.scene_snapshot.POINT_POWER_TO_INTENSITY
+    np.testing.assert_allclose(light.intensity, [40.0 / power_to_intensity] * 3, rtol=1e-6)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     # The other reading of a Blender watt found in the wild, P / (4 pi^2), is pi times darker: reported.
     wrong = replace(reference, points=(replace(light, intensity=tuple(c / math.pi for c in light.intensity)),))
@@ -182,10 +183,11 @@ def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp
 
     check = addon.addon.reference_check
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     (spot,) = reference.spots
     assert spot.cutoff == pytest.approx(math.radians(15.0))  # half of Blender's 30 degree Spot Size
-    np.testing.assert_allclose(spot.intensity, [60.0 / check.POINT_POWER_TO_INTENSITY] * 3, rtol=1e-6)
+    power_to_intensity = addon.addon.scene_snapshot.POINT_POWER_TO_INTENSITY
+    np.testing.assert_allclose(spot.intensity, [60.0 / power_to_intensity] * 3, rtol=1e-6)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     for label, wrong_spot in {
         "full angle read as the half angle": replace(spot, cutoff=2 * spot.cutoff),
@@ -199,11 +201,10 @@ def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp
 def test_a_spot_with_a_soft_edge_is_refused_by_the_check(addon, tmp_path):
     import bpy
 
-    check = addon.addon.reference_check
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
     next(o for o in scene.objects if o.type == "LIGHT").data.spot_blend = 0.2
     with pytest.raises(addon.core.errors.VolVizError, match="Blend 0"):
-        check.reference_scene_of(scene)
+        addon.addon.scene_snapshot.reference_scene_of(scene)
     assert bpy.context.scene is scene
 
 
@@ -213,7 +214,7 @@ def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, n
 
     check = addon.addon.reference_check
     scene = _open(_scene(addon, name, tmp_path))
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     (area,) = reference.areas
     sx, sy = (1.0, 0.5) if name.endswith("rectangle") else (0.8, 0.8)
     a = sx * sy if name.endswith("rectangle") else math.pi * sx * sy / 4
@@ -229,7 +230,7 @@ def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_pat
 
     check = addon.addon.reference_check
     scene = _open(_scene(addon, "environment_map", tmp_path))
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     sky = addon.addon.reference_scenes.gradient_sky()
     np.testing.assert_allclose(reference.environment_map, sky, atol=1e-6)  # read back from the saved EXR
     assert reference.environment == (0.0, 0.0, 0.0) and reference.effects.environment
@@ -252,9 +253,10 @@ def test_an_emission_style_volume_is_checked_against_the_ea_integrator(addon, tm
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")
     assert report["passed"], report["noise_test"]
     assert (tmp_path / "right" / "volviz_ea.exr").is_file() and report["method"].startswith("emission")
-    question = check.emission_question(scene)
-    brighter = replace(question.tf, color_points=tuple((u, tuple(1.1 * c for c in rgb)) for u, rgb in
-                                                      question.tf.color_points))  # fmt: skip
+    question = addon.addon.scene_snapshot.emission_question(scene)
+    brighter = replace(
+        question.tf, color_points=tuple((u, tuple(1.1 * c for c in rgb)) for u, rgb in question.tf.color_points)
+    )
     for label, wrong in {
         "extinction x2": replace(question, tf=check.scaled_extinction(question.tf, 2.0)),
         "emission x1.1": replace(question, tf=brighter),
@@ -277,9 +279,13 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     small = np.exp(-np.sum((np.mgrid[0:12, 0:12, 0:12].T - 5.5) ** 2, axis=-1) / 8.0).T
     np.save(tmp_path / "small.npy", small.astype(np.float32))
     result = addon.addon.grid_import.import_grid(
-        tmp_path / "small.npy", tmp_path / "small.vdb", voxel_size=0.07, origin=(-0.385, -0.385, 1.6),
-        preset="grey_ramp", collection=scene.collection,
-    )  # fmt: skip
+        tmp_path / "small.npy",
+        tmp_path / "small.vdb",
+        voxel_size=0.07,
+        origin=(-0.385, -0.385, 1.6),
+        preset="grey_ramp",
+        collection=scene.collection,
+    )
     second = bpy.data.objects[result.object_name]
     # A linear TF over the whole data range (Mitsuba classifies per voxel, Cycles after
     # interpolation: they agree where the TF is linear over each voxel's span), tinted.
@@ -287,7 +293,7 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     second.volviz.max_extinction = 12.0
     for point in second.volviz.color_points:
         point.color = (0.9, 0.6, 0.3)
-    reference = check.reference_scene_of(scene)
+    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     assert len(reference.media) == 2
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     wrong_medium = replace(reference.more_media[0], tf=check.scaled_extinction(reference.more_media[0].tf, 2.0))
@@ -295,4 +301,4 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
     second.location = (0.0, 0.0, -1.5)  # into the blobs' box
     with pytest.raises(addon.core.errors.VolVizError, match="overlap"):
-        check.reference_scene_of(scene)
+        addon.addon.scene_snapshot.reference_scene_of(scene)

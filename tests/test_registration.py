@@ -63,7 +63,7 @@ def test_cycles(addon, scene, setup, tmp_path):
     addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
     blender_camera = addon.addon.scene_setup.add_camera(scene, cam)
     # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
-    projection = addon.addon.scene_setup.camera_from_blender(scene, blender_camera).projection
+    projection = addon.addon.scene_snapshot.camera_from_blender(scene, blender_camera).projection
     np.testing.assert_allclose(projection, cam.projection, rtol=1e-5, atol=1e-6)
     addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
@@ -102,7 +102,7 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
     scene.collection.objects.link(obj)
     scene.camera = obj
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 80, 48, 100
-    cam = addon.addon.scene_setup.camera_from_blender(scene)
+    cam = addon.addon.scene_snapshot.camera_from_blender(scene)
     expected = cam.project([target])[0]
     assert 0 < expected[0] < 80 and 0 < expected[1] < 48
 

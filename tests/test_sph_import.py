@@ -94,10 +94,21 @@ def test_bad_particle_files_leave_the_scene_as_it_was(addon, scene, tmp_path, co
 def test_resample_sph_command_line(volviz, tmp_path):
     path = _write_csv(tmp_path / "snap.csv", n=1500)
     done = volviz(
-        "resample-sph", path, "--out", tmp_path / "snap.vdb", "--resolution", "32", "--fields",
-        "density,temperature,velocity_z", "--normalize", "--kernel", "wendland_c2",
-        "--bounds", "0,-3,0,2,-1,1", "--json",
-    )  # fmt: skip
+        "resample-sph",
+        path,
+        "--out",
+        tmp_path / "snap.vdb",
+        "--resolution",
+        "32",
+        "--fields",
+        "density,temperature,velocity_z",
+        "--normalize",
+        "--kernel",
+        "wendland_c2",
+        "--bounds",
+        "0,-3,0,2,-1,1",
+        "--json",
+    )
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert [g["name"] for g in out["grids"]] == ["density", "temperature", "velocity_z"]
     assert out["grid"]["shape"] == [32, 32, 16] and out["grid"]["voxel_size"] == [1 / 16] * 3
@@ -109,14 +120,36 @@ def test_resample_sph_command_line(volviz, tmp_path):
     assert "file not found" in json.loads(bad.stdout.strip().splitlines()[-1])["error"]
     assert out["inputs"]["box_h"] == 1.0 and out["inputs"]["level_h"] == 1.5
     cpu = volviz(
-        "resample-sph", path, "--out", tmp_path / "cpu.vdb", "--resolution", "32", "--backend", "cpu",
-        "--columns", "x=x,y=y,z=z,mass=mass", "--box-h", "0", "--level-h", "0", "--json",
-    )  # fmt: skip
+        "resample-sph",
+        path,
+        "--out",
+        tmp_path / "cpu.vdb",
+        "--resolution",
+        "32",
+        "--backend",
+        "cpu",
+        "--columns",
+        "x=x,y=y,z=z,mass=mass",
+        "--box-h",
+        "0",
+        "--level-h",
+        "0",
+        "--json",
+    )
     assert json.loads(cpu.stdout.strip().splitlines()[-1])["inputs"]["box_h"] == 0.0
     fast = volviz(
-        "resample-sph", path, "--out", tmp_path / "fast.vdb", "--resolution", "32", "--quality", "fastest",
-        "--level-h", "0.6", "--json",
-    )  # fmt: skip
+        "resample-sph",
+        path,
+        "--out",
+        tmp_path / "fast.vdb",
+        "--resolution",
+        "32",
+        "--quality",
+        "fastest",
+        "--level-h",
+        "0.6",
+        "--json",
+    )
     inputs = json.loads(fast.stdout.strip().splitlines()[-1])["inputs"]
     assert (inputs["quality"], inputs["level_h"], inputs["box_h"], inputs["subsamples"]) == ("fastest", 0.6, 0.0, 1)
     assert (

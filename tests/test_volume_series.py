@@ -111,8 +111,9 @@ def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
     env = dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home"))
 
     def run(*args):
-        done = subprocess.run([str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env,
-                              timeout=600)  # fmt: skip
+        done = subprocess.run(
+            [str(ROOT / "volviz"), *map(str, args)], capture_output=True, text=True, env=env, timeout=600
+        )
         assert done.returncode == 0, done.stderr[-3000:]
         return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -121,8 +122,17 @@ def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
     )
     assert len(out["files"]) == 3 and out["converted"] == [0, 1, 2]
     # Render frames 1-3 with the preview engine: the blob moves along +x between frames.
-    run("render", tmp_path / "movie.blend", "--engine", "preview", "--frames", "1-3",
-        "--out", tmp_path / "frames" / "f_####.exr", "--json")  # fmt: skip
+    run(
+        "render",
+        tmp_path / "movie.blend",
+        "--engine",
+        "preview",
+        "--frames",
+        "1-3",
+        "--out",
+        tmp_path / "frames" / "f_####.exr",
+        "--json",
+    )
     names = sorted(p.name for p in (tmp_path / "frames").iterdir())
     assert names == ["f_0001.exr", "f_0002.exr", "f_0003.exr"]
     again = run("bake", first, "--out", tmp_path / "baked", "--json")

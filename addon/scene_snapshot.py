@@ -1,0 +1,253 @@
+"""The scene as values, for every renderer that is not Cycles itself: the VolViz
+volumes placed in the world with their transfer functions, the camera, the world
+(a colour or an environment map) and the lights, read once into the bpy-free
+``ReferenceScene`` that Mitsuba, the emission-absorption reference and the
+preview compositing take. Blender's conventions are converted here, in one place
+(a point light's watts to radiant intensity, an area light's to radiance, sRGB
+environment maps to linear)."""
+
+from __future__ import annotations
+
+import math
+
+import bpy
+import numpy as np
+
+from ..core.camera import Camera
+from ..core.errors import VolVizError
+from ..core.volume import Volume
+from ..reference.mitsuba_scene import AreaLight, Medium, PointLight, ReferenceScene, SpotLight, Sun, overlapping_media
+from .vdb_files import read_vdb
+from .volume_object import transfer_function_of
+
+# A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
+# in Cycles: measured by the reference check, which tells it from the other
+# reading found in the wild, P / (4 pi^2), by the factor pi (Cycles was pi times
+# brighter than Mitsuba with that one; tests/test_reference_check.py).
+POINT_POWER_TO_INTENSITY = 4.0 * math.pi
+
+
+def volviz_objects(scene) -> list:
+    return [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume and not o.hide_render]
+
+
+def world_color(scene) -> tuple:
+    """The world background's colour times strength (a constant environment)."""
+    world = scene.world
+    if world is None or world.node_tree is None or "Background" not in world.node_tree.nodes:
+        return (0.0, 0.0, 0.0)
+    background = world.node_tree.nodes["Background"]
+    strength = background.inputs["Strength"].default_value
+    return tuple(float(c) * strength for c in background.inputs["Color"].default_value[:3])
+
+
+def _up_to_date(scene) -> None:
+    """Bring world matrices up to date: an object or camera moved by a script keeps its old
+    ``matrix_world`` until the depsgraph is evaluated (Cycles evaluates it; we must too)."""
+    for layer in scene.view_layers:
+        layer.update()
+
+
+def placed_volume(obj) -> Volume:
+    """The object's grid with its transform applied (world placement)."""
+    grid = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
+    return Volume(grid.data, np.array(obj.matrix_world) @ grid.index_to_world, grid.field_name, grid.units)
+
+
+def emission_question(scene) -> ReferenceScene:
+    """An emission-style volume's question for the emission-absorption reference: its placed
+    grid, TF, the camera and the world colour seen through it (no scattering is simulated:
+    the emission style's colour is emitted, its albedo 0)."""
+    _up_to_date(scene)
+    obj = volviz_objects(scene)[0]
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera", element="scene")
+    if world_environment_map(scene) is not None:
+        raise VolVizError("the emission check composites over a plain world colour, not a map", element="world")
+    return ReferenceScene(
+        placed_volume(obj), transfer_function_of(obj.volviz), camera_from_blender(scene), world_color(scene)
+    )
+
+
+def reference_scene_of(scene) -> ReferenceScene:
+    """The scene's VolViz volumes, their TFs, the camera, world and lights, as the renderers'
+    common question."""
+    _up_to_date(scene)
+    objects = volviz_objects(scene)
+    if not objects:
+        raise VolVizError("the reference check needs a VolViz volume; the scene has none", element="scene")
+    for obj in objects:
+        if obj.volviz.style != "scattering":
+            raise VolVizError(
+                "the Mitsuba check needs the scattering style (Mitsuba's media do not emit; a single "
+                "emission-style volume is checked against volviz_ea)",
+                element=obj.name,
+            )
+    obj = objects[0]
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera", element="scene")
+    suns = suns_of(scene)
+    if len(suns) > 1:
+        raise VolVizError(f"the reference check handles one sun, the scene has {len(suns)}", element="scene")
+    spots = spot_lights_of(scene, POINT_POWER_TO_INTENSITY)
+    for *_, blend in spots:
+        if blend > 0:
+            raise VolVizError(
+                f"the reference check needs spot lights with Blend 0 (this one has {blend:g}): Blender's smooth "
+                "edge and Mitsuba's linear one differ in shape",
+                element="spot light",
+            )
+    placed = placed_volume(obj)
+    more = tuple(Medium(placed_volume(o), transfer_function_of(o.volviz), o.volviz.anisotropy) for o in objects[1:])
+    pair = overlapping_media([placed, *(m.volume for m in more)])
+    if pair is not None:
+        raise VolVizError(
+            f"the boxes of {objects[pair[0]].name!r} and {objects[pair[1]].name!r} overlap: Mitsuba does not nest "
+            "media, so the check needs volumes apart",
+            element="scene",
+        )
+    sky = world_environment_map(scene)
+    return ReferenceScene(
+        placed,
+        transfer_function_of(obj.volviz),
+        camera_from_blender(scene),
+        world_color(scene) if sky is None else (0.0, 0.0, 0.0),
+        sun=Sun(*suns[0]) if suns else None,
+        anisotropy=obj.volviz.anisotropy,
+        multiple_scattering=any(o.volviz.multiple_scattering for o in objects),
+        points=tuple(PointLight(*light) for light in point_lights_of(scene, POINT_POWER_TO_INTENSITY)),
+        spots=tuple(SpotLight(*spot[:4]) for spot in spots),
+        areas=tuple(AreaLight(*area) for area in area_lights_of(scene)),
+        environment_map=sky,
+        more_media=more,
+    )
+
+
+def camera_from_blender(scene, camera_obj=None) -> Camera:
+    """The core Camera of a Blender camera object at the scene's render size."""
+    if camera_obj is None:
+        camera_obj = scene.camera
+    render = scene.render
+    width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
+    height = max(1, round(render.resolution_y * render.resolution_percentage / 100))
+    depsgraph = scene.view_layers[0].depsgraph if hasattr(scene.view_layers[0], "depsgraph") else None
+    projection = camera_obj.calc_matrix_camera(
+        depsgraph, x=width, y=height, scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y
+    )
+    return Camera(np.array(camera_obj.matrix_world), np.array(projection), width, height)
+
+
+def suns_of(scene) -> list:
+    """(direction of travel (3,), irradiance (r, g, b)) of every visible sun."""
+    return [
+        (_shine_direction(obj), tuple(float(c) * obj.data.energy for c in obj.data.color))
+        for obj in _visible_lights(scene, "SUN")
+    ]
+
+
+def point_lights_of(scene, power_to_intensity: float) -> list:
+    """(position (3,), intensity (r, g, b) W/sr) of every visible point light."""
+    lights = []
+    for obj in _visible_lights(scene, "POINT"):
+        intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
+        lights.append((tuple(obj.matrix_world.translation), intensity))
+    return lights
+
+
+def _visible_lights(scene, kind: str) -> list:
+    return [o for o in scene.objects if o.type == "LIGHT" and o.data.type == kind and not o.hide_render]
+
+
+def _shine_direction(obj) -> tuple:
+    """The unit direction a light shines in: its local -Z in the world."""
+    from mathutils import Vector
+
+    direction = np.array(obj.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0)))
+    return tuple(direction / np.linalg.norm(direction))
+
+
+def spot_lights_of(scene, power_to_intensity: float) -> list:
+    """(position, direction, intensity (r, g, b) W/sr, half cone angle, blend) of every visible spot."""
+    spots = []
+    for obj in _visible_lights(scene, "SPOT"):
+        intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
+        spots.append(
+            (
+                tuple(obj.matrix_world.translation),
+                _shine_direction(obj),
+                intensity,
+                0.5 * float(obj.data.spot_size),
+                float(obj.data.spot_blend),
+            )
+        )
+    return spots
+
+
+# Mitsuba's emitter shapes for Blender's area light shapes, and their area in (size x, size y).
+AREA_SHAPES = {
+    "SQUARE": ("rectangle", lambda sx, sy: sx * sx),
+    "RECTANGLE": ("rectangle", lambda sx, sy: sx * sy),
+    "DISK": ("disk", lambda sx, sy: math.pi * sx * sx / 4.0),
+    "ELLIPSE": ("disk", lambda sx, sy: math.pi * sx * sy / 4.0),
+}
+
+
+def area_lights_of(scene) -> list:
+    """(Mitsuba shape, its to_world (4, 4), radiance (r, g, b) W/(m^2 sr)) of every visible area
+    light: Power P over pi and the area (a Lambertian emitter of power P has radiance P / (pi A))."""
+    areas = []
+    for obj in _visible_lights(scene, "AREA"):
+        data = obj.data
+        sx = float(data.size)
+        sy = sx if data.shape in ("SQUARE", "DISK") else float(data.size_y)
+        shape, area = AREA_SHAPES[data.shape]
+        # Mitsuba's shapes span [-1, 1] and face +z; Blender's face -z: half the size, and a
+        # half turn about x (determinant stays positive, so the front stays the front).
+        to_world = np.array(obj.matrix_world) @ np.diag([0.5 * sx, -0.5 * sy, -1.0, 1.0])
+        radiance = tuple(float(c) * data.energy / (math.pi * area(sx, sy)) for c in data.color)
+        areas.append((shape, to_world, radiance))
+    return areas
+
+
+def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+LINEAR_COLOR_SPACES = ("Linear Rec.709", "Non-Color", "Linear", "Linear CIE-XYZ E", "Raw")
+
+
+def world_environment_map(scene) -> np.ndarray | None:
+    """The world's equirectangular Environment Texture times the Background strength, as
+    (H, W, 3) linear radiance with row 0 at the top; None for a plain colour world.
+
+    Handles Environment Texture -> Background Color with no vector mapping; anything else
+    linked into the Background is refused with the node named."""
+    world = scene.world
+    if world is None or world.node_tree is None or "Background" not in world.node_tree.nodes:
+        return None
+    background = world.node_tree.nodes["Background"]
+    color = background.inputs["Color"]
+    if not color.is_linked:
+        return None
+    node = color.links[0].from_node
+    if node.bl_idname != "ShaderNodeTexEnvironment" or node.projection != "EQUIRECTANGULAR":
+        raise VolVizError(
+            f"the world's Background colour comes from {node.name!r}; only an equirectangular Environment "
+            "Texture (or a plain colour) can be translated",
+            element="world",
+        )
+    if node.inputs["Vector"].is_linked or background.inputs["Strength"].is_linked:
+        raise VolVizError("the environment texture's mapping or strength is driven by nodes", element=node.name)
+    image = node.image
+    if image is None or image.size[0] == 0:
+        raise VolVizError("the environment texture has no image (or it cannot be read)", element=node.name)
+    width, height = image.size
+    pixels = np.empty(width * height * image.channels, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    rgb = pixels.reshape(height, width, image.channels)[::-1, :, :3].astype(np.float32)  # Blender rows: bottom up
+    space = image.colorspace_settings.name
+    if space == "sRGB":
+        rgb = _srgb_to_linear(rgb).astype(np.float32)
+    elif space not in LINEAR_COLOR_SPACES:
+        raise VolVizError(f"colour space {space!r} of the environment image is not handled", element=image.name)
+    return np.ascontiguousarray(rgb * float(background.inputs["Strength"].default_value))
