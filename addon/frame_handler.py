@@ -1,6 +1,14 @@
-"""The frame-change handler of volume movies: on each new frame it asks the
-prefetcher (``step_prefetch``) for the steps ahead in the direction of play and
-schedules their upload (``preview_cache``), so the drawing thread finds them ready."""
+"""The frame-change handler.
+
+* Animated settings render: keyframes and drivers on a volume's transfer function
+  (range, points, extinction, style) change its ``volviz`` settings on every frame,
+  but a material is derived from them only when an edit calls back; so on every new
+  frame (the viewport's, F12's Render Animation, ``volviz render --frames``) each
+  volume whose transfer function differs from the one its material was built from
+  gets its material rebuilt. A volume whose settings do not move costs one comparison.
+* Volume movies: it asks the prefetcher (``step_prefetch``) for the steps ahead in the
+  direction of play and schedules their upload (``preview_cache``), so the drawing
+  thread finds them ready."""
 
 from __future__ import annotations
 
@@ -8,11 +16,48 @@ import bpy
 
 from . import preview_cache, step_prefetch
 from .step_prefetch import PREFETCHER, note_frame, upcoming_keys
-from .volume_object import is_previewed
+from .volume_object import is_previewed, material_inputs, refresh_material
+
+# object session_uid -> the material inputs (field, TF, style, anisotropy) last applied.
+_applied: dict = {}
+
+
+def refresh_animated_materials(scene, depsgraph=None) -> int:
+    """Rebuild the material of each VolViz volume whose settings moved since its material
+    was last built (by this handler); the number rebuilt.
+
+    The settings are read from ``depsgraph``'s evaluated objects where one is given: a
+    render's depsgraph is not the viewport's, and animation evaluated there is not written
+    back to the original objects. Blender evaluates the depsgraph again when a frame-change
+    handler changed data, so the rebuilt material is the one this frame renders with."""
+    rebuilt = 0
+    for obj in scene.objects:
+        if obj.type != "VOLUME" or not obj.volviz.is_volume:
+            continue
+        settings = obj.evaluated_get(depsgraph).volviz if depsgraph is not None else None
+        inputs = material_inputs(obj, settings)
+        if inputs is None or _applied.get(obj.session_uid) == inputs:
+            continue
+        if _applied.get(obj.session_uid) is not None or _animated(obj):
+            refresh_material(obj, inputs)
+            rebuilt += 1
+        _applied[obj.session_uid] = inputs
+    return rebuilt
+
+
+def _animated(obj) -> bool:
+    """Whether keyframes or drivers may move the object's ``volviz`` settings."""
+    animation = obj.animation_data
+    if animation is None:
+        return False
+    if any(d.data_path.startswith("volviz.") for d in animation.drivers):
+        return True
+    return animation.action is not None
 
 
 @bpy.app.handlers.persistent
 def on_frame_change(scene, depsgraph=None) -> None:
+    refresh_animated_materials(scene, depsgraph)
     if bpy.app.background and not step_prefetch.PREFETCH_WITHOUT_WINDOW:
         return
     direction = note_frame(scene)
@@ -33,3 +78,4 @@ def unregister_handler() -> None:
     if on_frame_change in bpy.app.handlers.frame_change_post:
         bpy.app.handlers.frame_change_post.remove(on_frame_change)
     PREFETCHER.clear()
+    _applied.clear()

@@ -31,7 +31,7 @@ def _draw_points(layout, settings, collection: str, value_prop: str) -> None:
 
 def _draw_quality(layout, obj) -> None:
     """The quality presets, each with its price: measured by the last ``volviz study`` here,
-    or estimated from the README's study when there is none."""
+    or estimated from the study in docs/benchmarks.md when there is none."""
     layout.prop(obj.volviz, "quality")
     study = last_study()
     shape = shown_shape(obj)  # None until the preview has loaded it: the study's own volume

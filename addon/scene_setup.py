@@ -1,20 +1,31 @@
-"""Blender scene pieces built from core values: cameras and the world."""
+"""Blender scene pieces built from core values: cameras, lights and the world, and
+the render-ready scene an import leaves: a camera framing every VolViz volume and a
+world and lights from a small set of looks."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.camera import Camera, ortho_far, ortho_near
+from ..core.camera import Camera, frame_points, ortho_far, ortho_near
 
 
 def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
     """A Blender camera object matching ``camera`` (made the scene camera)."""
     import bpy
+
+    obj = bpy.data.objects.new(name, bpy.data.cameras.new(name))
+    scene.collection.objects.link(obj)
+    return place_camera(scene, obj, camera)
+
+
+def place_camera(scene, obj, camera: Camera):
+    """Make the camera object ``obj`` and the scene's image size match ``camera``; the scene camera."""
     from mathutils import Matrix
 
-    data = bpy.data.cameras.new(name)
+    data = obj.data
     # Set sensor_fit before the angle, or Blender recomputes the FOV.
     data.sensor_fit = "HORIZONTAL"
     p = camera.projection
@@ -30,9 +41,7 @@ def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
         data.type = "PERSP"
         data.angle = camera.fov_x
         data.shift_x, data.shift_y = float(p[0, 2] / 2.0), float(p[1, 2] / 2.0 * aspect)
-    obj = bpy.data.objects.new(name, data)
     obj.matrix_world = Matrix(camera.camera_to_world.tolist())
-    scene.collection.objects.link(obj)
     scene.camera = obj
     scene.render.resolution_x = camera.width
     scene.render.resolution_y = camera.height
@@ -168,3 +177,92 @@ def set_world_environment(scene, rgb_map: np.ndarray, path, strength: float = 1.
     texture = nodes.new("ShaderNodeTexEnvironment")
     texture.image = image
     scene.world.node_tree.links.new(texture.outputs["Color"], nodes["Background"].inputs["Color"])
+
+
+@dataclass(frozen=True)
+class Look:
+    """A world and key light for a new scene: the world's constant colour (linear RGB,
+    strength 1) and a sun of ``sun`` W/m^2 from above the camera (0: none)."""
+
+    label: str
+    description: str
+    world: tuple
+    sun: float
+
+
+# The looks an import offers; "none" leaves the scene's world and lights as they are.
+LOOKS = {
+    "studio": Look("Studio", "A light grey world and a key sun from above the camera", (0.45, 0.45, 0.45), 2.0),
+    "dark": Look("Dark Scientific", "A near-black world and a key sun: the data against the dark", (0.01,) * 3, 3.0),
+}
+LOOK_NONE = "none"
+DEFAULT_LOOK = "studio"
+LOOK_SUN = "VolViz Key Light"
+
+
+def apply_look(scene, name: str) -> None:
+    """Set the scene's world and key light from ``LOOKS[name]`` (the key light is one
+    object, reused on the next import; the user's own lights are never touched)."""
+    import bpy
+
+    if name == LOOK_NONE:
+        return
+    look = LOOKS[name]
+    set_world_color(scene, look.world, 1.0)
+    sun = bpy.data.objects.get(LOOK_SUN)
+    if look.sun <= 0:
+        return
+    if sun is None or sun.type != "LIGHT":
+        sun = add_sun(scene, (0.0, 0.0, -1.0), (look.sun,) * 3, name=LOOK_SUN)
+    elif sun.name not in scene.objects:
+        scene.collection.objects.link(sun)
+    sun.data.energy = look.sun
+    direction = np.array([0.3, 0.2, -1.0])
+    if scene.camera is not None:
+        # From above and behind the camera's right shoulder: lit faces towards the viewer.
+        m = np.array(scene.camera.matrix_world)
+        forward, right = -m[:3, 2], m[:3, 0]
+        direction = forward + 0.5 * right + np.array([0.0, 0.0, -1.0])
+    _aim(sun, (0.0, 0.0, 0.0), tuple(direction / np.linalg.norm(direction)))
+
+
+def volume_corners(scene) -> np.ndarray | None:
+    """(8 n, 3) world corners of the boxes of every VolViz volume the scene renders; None if none."""
+    scene.view_layers[0].update()  # Volume bounds are known once the depsgraph has loaded the grids
+    boxes = []
+    for obj in scene.objects:
+        if obj.type == "VOLUME" and obj.volviz.is_volume and not obj.hide_render:
+            m = np.array(obj.matrix_world)
+            corners = np.array([tuple(v) for v in obj.bound_box], dtype=np.float64)
+            boxes.append(corners @ m[:3, :3].T + m[:3, 3])
+    return np.concatenate(boxes) if boxes else None
+
+
+def frame_camera(scene, corners=None, resolution=None):
+    """Aim the scene camera (one is added when the scene has none) so that every VolViz
+    volume is in view, clip start and end around them; keeps the camera's lens and its
+    direction of view. ``resolution``: (width, height) (default: the scene's)."""
+    import math
+
+    corners = volume_corners(scene) if corners is None else np.asarray(corners)
+    if corners is None:
+        return scene.camera
+    width, height = resolution or (scene.render.resolution_x, scene.render.resolution_y)
+    obj = scene.camera
+    if obj is None or obj.type != "CAMERA":
+        return add_camera(scene, frame_points(corners, width, height))
+    m = np.array(obj.matrix_world)
+    data = obj.data
+    data.sensor_fit = "HORIZONTAL"
+    fov_x = data.angle if data.type == "PERSP" else math.radians(39.6)
+    data.type = "PERSP"
+    percentage = scene.render.resolution_percentage  # the user's render size stays theirs
+    place_camera(scene, obj, frame_points(corners, width, height, direction=m[:3, 2], fov_x=fov_x))
+    scene.render.resolution_percentage = percentage
+    return obj
+
+
+def render_ready(scene, look: str = DEFAULT_LOOK, corners=None, resolution=None) -> None:
+    """The camera framing every volume and the world and light of ``look``: F12 shows the data."""
+    frame_camera(scene, corners, resolution)
+    apply_look(scene, look)

@@ -84,17 +84,29 @@ def label_preset(settings, preset: str = "custom") -> None:
     settings["preset"] = names.index(preset) if preset in names else len(names)  # Custom follows the presets
 
 
-def refresh_material(obj) -> TransferFunction | None:
-    """Rebuild the object's material from its settings; the TF used, or None when it is invalid."""
+def material_inputs(obj, settings=None) -> tuple | None:
+    """What an object's material is built from: (field, TF, style, anisotropy), of the
+    object's ``volviz`` settings or of ``settings`` (an evaluated copy's); None while they
+    describe no valid TF."""
     from ..core.errors import VolVizError
 
-    settings = obj.volviz
+    settings = settings or obj.volviz
     try:
         tf = transfer_function_of(settings)
     except VolVizError:
+        return None
+    return settings.field_name, tf, settings.style, float(settings.anisotropy)
+
+
+def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | None:
+    """Rebuild the object's material from its settings (or from ``material_inputs``); the
+    TF used, or None when it is invalid."""
+    inputs = inputs or material_inputs(obj)
+    if inputs is None:
         return None  # e.g. Min >= Max while the user is typing: keep the last good material
+    field_name, tf, style, anisotropy = inputs
     if obj.data.materials and obj.data.materials[0] is not None:
-        update_volume_material(obj.data.materials[0], settings.field_name, tf, settings.style, settings.anisotropy)
+        update_volume_material(obj.data.materials[0], field_name, tf, style, anisotropy)
     return tf
 
 

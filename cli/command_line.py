@@ -83,18 +83,21 @@ def cmd_import_grid(args) -> dict:
     import bpy
 
     from ..addon.grid_import import import_grid
+    from ..addon.scene_setup import render_ready, reset_to_empty_scene
 
     t = time.perf_counter()
+    scene = reset_to_empty_scene()  # the startup file's cube, light and camera are not the user's
     result = import_grid(
         args.input,
         args.out,
         preset=args.preset,
         tf=_load_tf(args),
-        collection=bpy.context.scene.collection,
+        collection=scene.collection,
         **_read_options(args),
     )
     outputs = {"vdb": str(result.vdb_path), "objects": result.object_names}
     if args.blend:
+        render_ready(scene, args.look)
         bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs["blend"] = str(args.blend)
     return {
@@ -232,6 +235,14 @@ def cmd_render(args) -> dict:
     scene = _open_scene(args.scene)
     if scene.camera is None:
         raise VolVizError("the scene has no camera to render through", path=args.scene, element="camera")
+    if args.resolution is not None:
+        if min(args.resolution) < 1:
+            raise VolVizError(f"--resolution takes W H >= 1, got {args.resolution}", element="--resolution")
+        scene.render.resolution_x, scene.render.resolution_y = args.resolution
+    if args.percentage is not None:
+        if not 1 <= args.percentage <= 10000:
+            raise VolVizError(f"--percentage takes 1..10000, got {args.percentage}", element="--percentage")
+        scene.render.resolution_percentage = args.percentage
     frames = _frames(args.frames, scene)
     steps = render_frames(scene, args.engine, args.spp, frames, args.out)
     outputs, timings = run_with_progress(steps, f"render {args.engine}")
@@ -278,6 +289,17 @@ def cmd_study(args) -> dict:
         "sweeps": [s.as_dict() for s in result["sweeps"]],
         "timings": {s.name: sum(m.seconds for m in s.measurements) for s in result["sweeps"]},
     }
+
+
+def _add_look(parser):
+    from ..addon.scene_setup import DEFAULT_LOOK, LOOK_NONE, LOOKS
+
+    parser.add_argument(
+        "--look",
+        default=DEFAULT_LOOK,
+        choices=(*LOOKS, LOOK_NONE),
+        help=f"the world and key light of the --blend scene (default {DEFAULT_LOOK})",
+    )
 
 
 def _add_json(parser):
@@ -475,14 +497,13 @@ def cmd_bake(args) -> dict:
             cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
-        from ..addon.scene_setup import add_camera, reset_to_empty_scene
-        from ..core.camera import frame_points
+        from ..addon.scene_setup import render_ready, reset_to_empty_scene
 
         scene = reset_to_empty_scene()
         obj = make_volume_sequence(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
         scene.frame_start, scene.frame_end = args.frame_start, args.frame_start + len(result.files) - 1
         # A camera that frames every step (the union of their boxes).
-        add_camera(scene, frame_points(np.concatenate(result.corners), 256, 256))
+        render_ready(scene, args.look, corners=np.concatenate(result.corners), resolution=(256, 256))
         bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs.update(blend=str(args.blend), object=obj.name)
     print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)
@@ -517,7 +538,10 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("--out", required=True, help="the .vdb file to write")
     imp.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
     imp.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
-    imp.add_argument("--blend", default=None, help="also save the Blender scene here")
+    imp.add_argument(
+        "--blend", default=None, help="also save a render-ready scene here (an empty scene, the volume framed)"
+    )
+    _add_look(imp)
     _add_json(imp)
     imp.set_defaults(func=cmd_import_grid)
 
@@ -572,6 +596,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--out", required=True, help="image path (.png or .exr; # runs become the frame number)")
     render.add_argument("--frames", default=None, metavar="A-B", help="frame range (default: the current frame)")
     render.add_argument("--spp", type=int, default=64, help="samples per pixel (Cycles, Mitsuba)")
+    render.add_argument(
+        "--resolution", type=int, nargs=2, default=None, metavar=("W", "H"), help="image size (default: the scene's)"
+    )
+    render.add_argument("--percentage", type=int, default=None, help="render size in percent (default: the scene's)")
     _add_json(render)
     render.set_defaults(func=cmd_render)
 
@@ -678,7 +706,8 @@ def build_parser() -> argparse.ArgumentParser:
     bake.add_argument(
         "--stride", type=int, default=1, help="frames per step: above 1, frames in between are interpolated linearly"
     )
-    bake.add_argument("--blend", default=None, help="also save a scene with the Volume sequence here")
+    bake.add_argument("--blend", default=None, help="also save a render-ready scene with the Volume sequence here")
+    _add_look(bake)
     bake.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
     _add_json(bake)
     bake.set_defaults(func=cmd_bake)

@@ -7,7 +7,7 @@ the preset's variant at its samples per voxel (interpolated on log-log axes
 between measured points, extrapolated from the end segment beyond them), its
 time scaled by the ray length of the volume at hand (longest side in voxels)
 against the study's; the Cycles sweep at its samples per pixel. Without a
-study, the same arithmetic runs on ``BASELINE_STUDY``, the README's study on
+study, the same arithmetic runs on ``BASELINE_STUDY``, the study in docs/benchmarks.md on
 the development machine, and the result says it is an estimate.
 """
 
@@ -152,7 +152,7 @@ def _study_from_points(machine: str, preview_grid: int, preview: dict, cycles: t
     }
 
 
-# The preview and Cycles sweeps of the README's full study (`./volviz study`, 2026-12-13) on
+# The preview and Cycles sweeps of the full study in docs/benchmarks.md (`./volviz study`, 2026-12-13) on
 # the development machine: Intel Xeon, 2 cores, Mesa llvmpipe (LLVM 15); 128^3 blobs at
 # 256^2 pixels; Cycles on 48^3 blobs at 128^2. The fallback when this machine has no study.
 # The points stay rows of (knob, seconds, error) as the study printed them (fmt: skip).

@@ -110,7 +110,7 @@ class DepositSettings:
 
 # Named settings, best first (the import dialog's Quality and --quality). Measured on 1M
 # clumpy particles by benchmarks/sph_benchmark.py (128^3 / 256^3 on 2 cores, llvmpipe;
-# L1 of the mass distribution against one level): see the README's table.
+# L1 of the mass distribution against one level): see docs/benchmarks.md.
 QUALITY_PRESETS = {
     "accurate": ("Accurate", "Coarse levels only above h = 2 voxels", {"level_h": 2.0}),
     "default": ("Default", "Coarse levels above h = 1.5 voxels", {}),

@@ -21,7 +21,7 @@ The same formulas are in ``gpu_shaders/sph_kernels.glsl`` (selected by a
 with these.
 
 Marginal tail (for the box deposit of particles below a voxel,
-``addon/sph_deposit.py``): the kernel's 1D marginal, the mass of W in the
+``core/sph_deposit.py``): the kernel's 1D marginal, the mass of W in the
 slab x > u h, is ``T(u) = int_u^2 g(v) dv`` with ``g(v) = 2 pi C int_|v|^2 f(q) q dq``
 (T(0) = 1/2, T(2) = 0). It is a piecewise polynomial, built here exactly from
 the kernel's pieces (``Kernel.tail_pieces``); the GPU pass evaluates the

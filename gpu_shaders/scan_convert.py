@@ -6,7 +6,7 @@ point; each cell carries only its node numbers (and its cell fields), so what
 is uploaded is about the mesh's size, not 8 corners per cell. Cells go in
 chunks of ``CHUNK``; the owner image spans them.
 Sub-voxel cells and the result assembly are the CPU reference's
-(``addon/scan_convert.py``), from the hit counts the owner pass writes.
+(``core/scan_convert.py``), from the hit counts the owner pass writes.
 """
 
 from __future__ import annotations

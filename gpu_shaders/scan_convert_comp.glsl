@@ -1,6 +1,6 @@
 /* Scan conversion of one kind of cell (CELL_TETRA, CELL_HEXAHEDRON or CELL_WEDGE), one
  * invocation per cell, in two passes over the voxels of the cell's bounding box whose
- * centres lie inside it (addon/scan_convert.py is the reference):
+ * centres lie inside it (core/scan_convert.py is the reference):
  *   OWNER_PASS: owner[v] = max(owner[v], 0xFFFFFFFF - cell id) (imageAtomicMax: the lowest
  *   cell index wins, 0 is "no owner") and the hit count;
  *   else: where owner[v] is this cell, out_q[v] = the cell's interpolation of field q.

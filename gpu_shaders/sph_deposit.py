@@ -3,8 +3,8 @@ scattering into images with float atomic adds (``imageAtomicAdd`` on R32F where
 the driver has GL_NV_shader_atomic_float, else a compare-and-swap loop on the
 float bits of R32UI images: float_atomics_supported).
 
-Measured on llvmpipe (2 cores) against the two other GPU formulations the
-issue names, on 1M clumpy particles at 128^3 (see the note in the README):
+Measured on llvmpipe (2 cores) against two other GPU formulations, on 1M
+clumpy particles at 128^3 (docs/benchmarks.md has the table):
 slices as render targets with one point sprite per (particle, slice) pay
 ~0.25-1 us of primitive set-up per sprite; a gather over per-brick particle
 lists spends seconds building the lists on the CPU. The per-particle

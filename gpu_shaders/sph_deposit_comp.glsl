@@ -1,4 +1,4 @@
-/* Deposit SPH particles into up to 4 quantity grids (see addon/sph_deposit.py).
+/* Deposit SPH particles into up to 4 quantity grids (see core/sph_deposit.py).
  *
  * One invocation per particle, in voxel units: lengths in the smallest voxel side, spacing
  * the voxel relative to it, quantities scaled to at most 1 (the caller rescales).
@@ -48,7 +48,7 @@ void deposit_point_mass(ivec3 v, vec4 q)
 
 /* A particle below a voxel (s = 0): the separable cell integral, each voxel's share the
  * product of the kernel's 1D marginal integrated over the voxel's extent along each axis
- * (addon/sph_deposit.py). The factors sum to 1 along each axis: no normalisation pass. */
+ * (core/sph_deposit.py). The factors sum to 1 along each axis: no normalisation pass. */
 /* The fraction of the kernel's mass below x = u h along one axis (Kernel.cdf). */
 float kernel_cdf(float u)
 {

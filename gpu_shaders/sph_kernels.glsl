@@ -1,5 +1,5 @@
 /* SPH kernels with support 2h: sph_kernel(q) = C f(q), W = sph_kernel(r / h) / h^3.
- * The formulas and constants are those of addon/sph_kernels.py (one per KERNEL_* define),
+ * The formulas and constants are those of core/sph_kernels.py (one per KERNEL_* define),
  * written without branches (each piece clamped at 0): on llvmpipe a branch inside the
  * deposit loops costs more than the arithmetic. */
 float sph_kernel(float q)
@@ -27,4 +27,4 @@ float sph_kernel(float q)
 }
 
 /* float kernel_tail(float u), the kernel's 1D marginal tail T(u) for 0 <= u <= 2
- * (addon/sph_kernels.py, Kernel.tail), follows this file: deposit_shader writes it. */
+ * (core/sph_kernels.py, Kernel.tail), follows this file: deposit_shader writes it. */

@@ -1,6 +1,6 @@
 /* Add deposited levels onto the fine grid: dst = [dst +] [fine_scale fine] + sum_l scale<l>
  * trilinear(level<l>), each coarse grid sampled at fine cell centres (clamped at the
- * edges), exactly as addon/sph_deposit.prolong does on the CPU. The deposited grids are
+ * edges), exactly as core/sph_deposit.prolong does on the CPU. The deposited grids are
  * R32F images (FLOAT_LEVELS: the deposit added with float atomics) or R32UI images of
  * float bits (the compare-and-swap targets); dst is R32F.
  * Defines: LEVELS coarse images level0..level<LEVELS-1> (with shape<l>: xyz the shape, w

@@ -10,6 +10,7 @@ import bpy
 from bpy_extras.io_utils import ImportHelper
 
 from ..addon.grid_import import VDB_FORMAT, import_grid
+from ..addon.render_ready import RenderReadyProperties
 from ..core.errors import VolVizError
 from ..core.file_kinds import GRID_EXTENSIONS
 from ..core.readers import FORMATS
@@ -20,7 +21,7 @@ from ..core.transfer_function import PRESET_LABELS
 PRESET_ITEMS = [(key, label, f"Start from the {label} transfer function") for key, label in PRESET_LABELS.items()]
 
 
-class ImportGridBase(ImportHelper):
+class ImportGridBase(RenderReadyProperties, ImportHelper):
     """Shared properties of the per-format import operators."""
 
     bl_options = {"REGISTER", "UNDO", "PRESET"}
@@ -88,6 +89,7 @@ class ImportGridBase(ImportHelper):
         for name in result.object_names:
             bpy.data.objects[name].select_set(True)
         context.view_layer.objects.active = bpy.data.objects[result.object_names[0]]
+        self.make_render_ready(context)
         masked = sum(v.masked_voxels for v in result.volumes)
         note = f"; {masked} NaN/Inf voxels masked" if masked else ""
         self.report({"INFO"}, f"Imported {len(result.volumes)} field(s) to {result.vdb_path}{note}")

@@ -9,6 +9,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..addon.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.grid_target import GridTargetProperties
 from ..addon.mesh_import import SOURCE_KEY, convert_field, finish_mesh_import
+from ..addon.render_ready import RenderReadyProperties
 from ..addon.resample_passes import fe_pass
 from ..addon.stepped_operator import SteppedOperator
 from ..core.file_kinds import MESH_EXTENSIONS
@@ -27,7 +28,9 @@ class VOLVIZ_OT_convert_mesh_field(AddFieldOperator, bpy.types.Operator):
     field_name: bpy.props.EnumProperty(name="Field", description="The mesh field to show", items=_field_items)
 
 
-class VOLVIZ_OT_import_fe_mesh(SteppedOperator, GridTargetProperties, ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_fe_mesh(
+    SteppedOperator, GridTargetProperties, RenderReadyProperties, ImportHelper, bpy.types.Operator
+):
     """Import a finite-element mesh and scan-convert its fields to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_fe_mesh"
@@ -52,6 +55,7 @@ class VOLVIZ_OT_import_fe_mesh(SteppedOperator, GridTargetProperties, ImportHelp
         obj = bpy.data.objects[result.object_names[0]]
         obj.select_set(True)
         context.view_layer.objects.active = obj
+        self.make_render_ready(context)
         r = result.report.as_dict()
         self.report({"INFO"}, f"{r['cells']} cells to {result.grid.shape}: {r['active_voxels']} voxels inside")
 

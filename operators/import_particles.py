@@ -9,6 +9,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..addon.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.grid_target import GridTargetProperties
 from ..addon.particle_import import SOURCE_KEY, finish_particle_import, resample_field
+from ..addon.render_ready import RenderReadyProperties
 from ..addon.resample_passes import sph_pass
 from ..addon.stepped_operator import SteppedOperator
 from ..core.file_kinds import PARTICLE_EXTENSIONS
@@ -21,7 +22,9 @@ from ..core.sph_kernels import KERNELS
 KERNEL_ITEMS = [(k, k.replace("_", " ").title(), f"The {k} kernel (support 2h)") for k in KERNELS]
 
 
-class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_particles(
+    SteppedOperator, GridTargetProperties, RenderReadyProperties, ImportHelper, bpy.types.Operator
+):
     """Import SPH particles and resample them to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_particles"
@@ -75,6 +78,7 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportHe
         obj = bpy.data.objects[result.object_names[0]]
         obj.select_set(True)
         context.view_layer.objects.active = obj
+        self.make_render_ready(context)
         r = result.report.as_dict()
         self.report(
             {"INFO"},

@@ -17,6 +17,7 @@ import bpy
 from bpy_extras.io_utils import ImportHelper
 
 from ..addon.grid_target import GridTargetProperties
+from ..addon.render_ready import RenderReadyProperties
 from ..addon.stepped_operator import SteppedOperator
 from ..addon.volume_series import bake_steps, default_out_folder, make_volume_sequence
 from ..core.bake_options import BakeOptions
@@ -24,7 +25,9 @@ from ..core.errors import VolVizError
 from ..core.progress import staged
 
 
-class VOLVIZ_OT_import_series(SteppedOperator, GridTargetProperties, ImportHelper, bpy.types.Operator):
+class VOLVIZ_OT_import_series(
+    SteppedOperator, GridTargetProperties, RenderReadyProperties, ImportHelper, bpy.types.Operator
+):
     """Bake a time series (grids, particles or an FE mesh) to an OpenVDB sequence and play it (Esc cancels)"""
 
     bl_idname = "volviz.import_series"
@@ -83,6 +86,7 @@ class VOLVIZ_OT_import_series(SteppedOperator, GridTargetProperties, ImportHelpe
             other.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
+        self.make_render_ready(context)
         self.report(
             {"INFO"},
             f"{len(result.files)} frames in {self._out}: {len(result.converted)} steps converted, "

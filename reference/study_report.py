@@ -5,7 +5,7 @@ resolution, samples per pixel, ...) against a converged reference. Each sweep
 holds one ``Measurement`` per (variant, knob value): seconds and named errors.
 This module writes a sweep as CSV, plots error against time on log-log axes
 with the Pareto front marked, and summarises the study in markdown; the
-sweeps themselves run in ``operators/quality_study.py``. No bpy here.
+sweeps themselves run in ``cli/quality_study.py``. No bpy here.
 """
 
 from __future__ import annotations

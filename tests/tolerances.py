@@ -128,3 +128,15 @@ FE_MIN_ORDER = 1.8
 # GPU (float32 Newton, tolerance 1e-5 of the cell size) vs the CPU reference
 # (float64), relative to the largest value (issue #4's bound).
 FE_GPU_VS_CPU_REL = 1e-5
+
+# A frame of an animated transfer function rendered by Render Animation against the same
+# frame rendered still with those values set by hand: the same Cycles scene, seed and
+# samples, so the same image up to float summation order across threads.
+ANIMATED_FRAME_ABS = 1e-4
+# The two keyframes' images differ by far more than that (the check can fail).
+ANIMATED_FRAMES_DIFFER = 0.02
+
+# A render-ready scene shows its volume: the mean |difference| between the rendered image
+# and the same camera's view of the world alone, inside the volume's projected box (a
+# brain or blob covers a good part of it; an empty or missed view gives 0).
+VOLUME_SHOWN_MIN_DIFFERENCE = 0.02
