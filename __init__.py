@@ -17,7 +17,7 @@ _cli_handle = None
 def _modules():
     """The modules whose ``classes`` are registered, in order (property groups first),
     and the import menu entries, in menu order."""
-    from .addon import panels, properties
+    from .addon import import_menu, panels, preferences, properties
     from .operators import (
         import_grid,
         import_mesh,
@@ -29,6 +29,7 @@ def _modules():
     )
 
     class_modules = (
+        preferences,
         properties,
         import_grid,
         import_mesh,
@@ -38,6 +39,7 @@ def _modules():
         render_preview,
         reference_check,
         panels,
+        import_menu,
     )
     menus = (import_grid.menu_import, import_particles.menu_import, import_mesh.menu_import, import_series.menu_import)
     return class_modules, menus
@@ -47,7 +49,7 @@ def register():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, properties, viewport_draw
+    from .addon import frame_handler, import_menu, properties, viewport_draw
     from .cli import command_line
 
     class_modules, menus = _modules()
@@ -55,8 +57,7 @@ def register():
         for cls in module.classes:
             bpy.utils.register_class(cls)
     properties.register_properties()
-    for menu in menus:
-        bpy.types.TOPBAR_MT_file_import.append(menu)
+    import_menu.add_to_file_menu(menus)
     viewport_draw.register_draw_handler()
     frame_handler.register_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
@@ -66,16 +67,15 @@ def unregister():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, properties, viewport_draw
+    from .addon import frame_handler, import_menu, properties, viewport_draw
 
-    class_modules, menus = _modules()
+    class_modules, _menus = _modules()
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     frame_handler.unregister_handler()
     viewport_draw.unregister_draw_handler()
-    for menu in reversed(menus):
-        bpy.types.TOPBAR_MT_file_import.remove(menu)
+    import_menu.remove_from_file_menu()
     properties.unregister_properties()
     for module in reversed(class_modules):
         for cls in reversed(module.classes):

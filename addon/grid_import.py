@@ -7,13 +7,16 @@ call it); everything that can fail on bad input runs before any Blender data is 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..core import defaults
+from ..core.progress import run_steps
 from ..core.readers import read_grid
+from ..core.readers.common import Placement
 from ..core.transfer_function import PRESET_RANGES, TransferFunction, default_extinction
 from ..core.transfer_function import preset as preset_tf
 from ..core.value_statistics import value_statistics
@@ -72,12 +75,29 @@ def object_with_default_tf(
 
 
 def read_volumes(
-    path, *, format_name=None, voxel_size=None, origin=None, field_name=None, nonfinite="refuse", **format_options
+    path,
+    *,
+    format_name=None,
+    voxel_size=None,
+    origin=None,
+    field_name=None,
+    nonfinite="refuse",
+    scale=None,
+    **format_options,
 ) -> list:
-    """Volumes of any supported file, .vdb included (read through Blender's openvdb)."""
+    """Volumes of any supported file, .vdb included (read through Blender's openvdb), placed
+    in metres: ``scale`` metres per file length unit (default: the unit the file states;
+    an OpenVDB file's placement is taken as metres)."""
     path = Path(path)
-    if format_name == VDB_FORMAT or (format_name is None and path.suffix.lower() == ".vdb"):
-        return read_vdb(path, field_name)
+    if _is_vdb(path, format_name):
+        volumes = read_vdb(path, field_name)
+        if scale is None:
+            return volumes
+        factor = Placement(scale=scale).world_scale(path=path)
+        return [
+            dataclasses.replace(v, index_to_world=np.diag([factor] * 3 + [1.0]) @ v.index_to_world, world_scale=factor)
+            for v in volumes
+        ]
     return read_grid(
         path,
         format_name=format_name,
@@ -85,6 +105,7 @@ def read_volumes(
         origin=origin,
         field_name=field_name,
         nonfinite=nonfinite,
+        scale=scale,
         **format_options,
     )
 
@@ -94,7 +115,24 @@ def _object_name(path: Path, volume: Volume, count: int) -> str:
     return stem if count == 1 and volume.field_name in (stem, path.stem) else f"{stem} {volume.field_name}"
 
 
-def import_grid(
+def _is_vdb(path: Path, format_name) -> bool:
+    return format_name == VDB_FORMAT or (format_name is None and path.suffix.lower() == ".vdb")
+
+
+@dataclass(frozen=True)
+class GridRead:
+    """What ``grid_import_steps`` hands to ``make_grid_objects``: the file's volumes, their
+    TFs and statistics, and the VDB the objects read."""
+
+    path: Path
+    volumes: list
+    tfs: list
+    statistics: list
+    vdb_path: Path
+    preset: str
+
+
+def grid_import_steps(
     path,
     vdb_path=None,
     *,
@@ -103,21 +141,17 @@ def import_grid(
     origin=None,
     field_name=None,
     nonfinite: str = "refuse",
+    scale: float | None = None,
     preset: str = defaults.PRESET,
     tf: TransferFunction | None = None,
-    style: str = "scattering",
-    collection=None,
     **format_options,
-) -> ImportResult:
-    """Read ``path``, write every field into ``vdb_path`` (default: beside the
-    input) and, when a collection is given, link one Volume object per field.
-
-    tf : the transfer function for every field (default: ``preset`` over each field's robust range).
-    Everything that can fail on bad input (reading, validation, writing) runs
-    before any Blender datablock is made; a failure while making them removes
-    what was made.
-    """
+):
+    """Read, classify and write a grid file as (stage, done, total) steps; returns a
+    GridRead. Nothing is made in Blender. An OpenVDB file placed as it is (no voxel size
+    or origin given) is not copied unless ``vdb_path`` names another file: the objects
+    read it where it is."""
     path = Path(path)
+    yield "read", 0, 3
     volumes = read_volumes(
         path,
         format_name=format_name,
@@ -125,31 +159,62 @@ def import_grid(
         origin=origin,
         field_name=field_name,
         nonfinite=nonfinite,
+        scale=scale,
         **format_options,
     )
+    yield "classify", 1, 3
     statistics = [value_statistics(v) for v in volumes]
     tfs = [tf or default_transfer_function(v, preset, st) for v, st in zip(volumes, statistics, strict=True)]
-    vdb_path = vdb_output_path(path, vdb_path)
-    write_vdb(vdb_path, volumes)
-    names = []
-    if collection is not None:
-        made = []
-        try:
-            for volume, volume_tf, volume_statistics in zip(volumes, tfs, statistics, strict=True):
-                obj = create_volume_object(
-                    collection,
-                    vdb_path,
-                    volume.field_name,
-                    volume_tf,
-                    _object_name(path, volume, len(volumes)),
-                    preset="custom" if tf is not None else preset,
-                    style=style,
-                    statistics=volume_statistics,
-                    source=path,
-                )
-                made.append(obj)
-        except BaseException:
-            remove_objects(made)
-            raise
-        names = [obj.name for obj in made]
-    return ImportResult(volumes, tfs, vdb_path, names)
+    yield "write", 2, 3
+    in_place = _is_vdb(path, format_name) and voxel_size is None and origin is None and field_name is None
+    if in_place and (vdb_path is None or Path(vdb_path).resolve() == path.resolve()):
+        vdb_path = path
+    else:
+        vdb_path = vdb_output_path(path, vdb_path)
+        write_vdb(vdb_path, volumes)
+    return GridRead(path, volumes, tfs, statistics, Path(vdb_path), "custom" if tf is not None else preset)
+
+
+def make_grid_objects(read: GridRead, collection, style: str = defaults.STYLE) -> list:
+    """One Volume object per field of ``read``, all or none; their names."""
+    made = []
+    try:
+        for volume, volume_tf, volume_statistics in zip(read.volumes, read.tfs, read.statistics, strict=True):
+            obj = create_volume_object(
+                collection,
+                read.vdb_path,
+                volume.field_name,
+                volume_tf,
+                _object_name(read.path, volume, len(read.volumes)),
+                preset=read.preset,
+                style=style,
+                statistics=volume_statistics,
+                source=read.path,
+            )
+            made.append(obj)
+    except BaseException:
+        remove_objects(made)
+        raise
+    return [obj.name for obj in made]
+
+
+def import_grid(
+    path,
+    vdb_path=None,
+    *,
+    style: str = defaults.STYLE,
+    collection=None,
+    **options,
+) -> ImportResult:
+    """Read ``path``, write every field into ``vdb_path`` (default: beside the input; an
+    OpenVDB file is read where it is) and, when a collection is given, link one Volume
+    object per field.
+
+    options : ``grid_import_steps``' (format, placement, field, NaN policy, preset, tf:
+    the transfer function for every field, default the preset over each field's robust
+    range). Everything that can fail on bad input (reading, validation, writing) runs
+    before any Blender datablock is made; a failure while making them removes what was made.
+    """
+    read = run_steps(grid_import_steps(path, vdb_path, **options))
+    names = make_grid_objects(read, collection, style) if collection is not None else []
+    return ImportResult(read.volumes, read.tfs, read.vdb_path, names)

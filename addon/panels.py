@@ -9,6 +9,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.quality_presets import PRESETS, preset_cost
+from ..reference.mitsuba_render import mitsuba_missing
 from .preview_cache import shown_shape
 from .study_record import last_study
 
@@ -152,7 +153,11 @@ def draw_volume_settings(layout, obj) -> None:
             text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"
         )
     box.operator("volviz.render_preview", icon="RENDER_STILL")
-    layout.operator("volviz.reference_check", icon="CHECKMARK")
+    missing = mitsuba_missing()
+    if missing is None:
+        layout.operator("volviz.reference_check", icon="CHECKMARK")
+    else:
+        layout.label(text=f"Check Against Mitsuba: {missing}", icon="INFO")
 
 
 class VOLVIZ_PT_volume(bpy.types.Panel):

@@ -259,8 +259,3 @@ def make_volume_sequence(
     if result.stride > 1:
         obj["volviz_stride"] = result.stride  # the preview may blend the steps itself
     return obj
-
-
-def default_out_folder(filepath) -> Path:
-    """Beside the series: ``<folder>/<name>_vdb``, named as its baked files are."""
-    return Path(filepath).parent / f"{series_stem(filepath)}_vdb"

@@ -36,6 +36,7 @@ def _read_options(args) -> dict:
         "origin": args.origin,
         "field_name": args.field,
         "nonfinite": args.nonfinite,
+        "scale": args.scale,
     }
     if args.shape is not None:
         options.update(
@@ -334,6 +335,13 @@ def _add_input(parser):
         help="override the world position of voxel (0, 0, 0) (default: the file's, else 0)",
     )
     parser.add_argument(
+        "--scale",
+        type=float,
+        default=None,
+        help="metres per length unit of the file's placement (default: from the unit the file states, "
+        "mm -> 0.001; a file that states none is taken as metres)",
+    )
+    parser.add_argument(
         "--nonfinite",
         default="refuse",
         choices=("refuse", "mask"),
@@ -526,6 +534,9 @@ def cmd_bake(args) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="volviz", description="VolViz: scientific volumes in Blender")
+    parser.add_argument(
+        "--verbose", action="store_true", help="show Blender's set-up and the GPU driver's messages (EGL, Mesa)"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     info = sub.add_parser("info", help="describe the grids of a file")
@@ -738,6 +749,12 @@ def _normalise(args) -> None:
         args.voxel_size = args.voxel_size[0] if len(args.voxel_size) == 1 else tuple(args.voxel_size)
 
 
+def _placement_text(grid: dict) -> str:
+    """How the file's lengths became metres, for the text output."""
+    unit = grid.get("file_length_unit") or "no unit stated"
+    return f"in metres ({unit}, x{grid.get('world_scale', 1.0):g})"
+
+
 def _json_default(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
@@ -755,6 +772,12 @@ def main(argv) -> int:
         args = parser.parse_args(list(argv))
     except SystemExit as stop:
         return int(stop.code or 0)
+    if args.verbose:
+        import os
+
+        from ..gpu_shaders.gpu_context import VERBOSE_ENV
+
+        os.environ[VERBOSE_ENV] = "1"
     try:
         _normalise(args)
         result = args.func(args)
@@ -770,7 +793,8 @@ def main(argv) -> int:
             print(
                 f"{grid['name']}: shape {grid['shape']} voxel {grid['voxel_size']} "
                 f"range [{grid['min']:.6g}, {grid['max']:.6g}] sum {grid['sum']:.6g} "
-                f"active {grid['active_voxels']}"
+                f"active {grid['active_voxels']} "
+                f"placed {_placement_text(grid)}"
             )
         for name, path in result.get("outputs", {}).items():
             print(f"{name}: {path}")

@@ -30,7 +30,7 @@ def affine_from_voxel_size(voxel_size, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
     """
     size = np.broadcast_to(np.asarray(voxel_size, dtype=np.float64), (3,))
     if not np.all(np.isfinite(size)) or np.any(size <= 0):
-        raise VolVizError(f"voxel size must be finite and > 0, got {tuple(size)}", element="voxel size")
+        raise VolVizError(f"voxel size must be finite and > 0, got {size.tolist()}", element="voxel size")
     affine = np.diag([*size, 1.0])
     affine[:3, 3] = np.asarray(origin, dtype=np.float64)
     return affine
@@ -56,6 +56,8 @@ class GridStats:
     max: float
     sum: float
     active_voxels: int
+    length_unit: str = ""
+    world_scale: float = 1.0
 
     def as_dict(self) -> dict:
         return {
@@ -67,6 +69,8 @@ class GridStats:
             "max": self.max,
             "sum": self.sum,
             "active_voxels": self.active_voxels,
+            "file_length_unit": self.length_unit,
+            "world_scale": self.world_scale,
         }
 
 
@@ -92,6 +96,10 @@ class Volume:
     # The OpenVDB file keeps active the voxels of value 0 that ``active`` marks (an FE cell
     # whose field is 0 is inside the mesh); off for readers' masks, where 0 is background.
     zeros_inside: bool = field(default=False, compare=False)
+    # The length unit the file stated for its placement ("" when it states none) and the
+    # metres per that unit applied (1 when the numbers were taken as metres).
+    length_unit: str = field(default="", compare=False)
+    world_scale: float = field(default=1.0, compare=False)
 
     def __post_init__(self):
         data = np.asarray(self.data)
@@ -164,4 +172,6 @@ class Volume:
             max=float(data.max()),
             sum=float(data.sum(dtype=np.float64)),
             active_voxels=active,
+            length_unit=self.length_unit,
+            world_scale=self.world_scale,
         )

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import io
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from ..core.errors import VolVizError
@@ -74,15 +76,45 @@ def init_gpu() -> GPUInfo:
             element="gpu",
         )
     os.environ.setdefault(MESA_MIDSHADER_OPTION, "true")
-    try:
-        gpu.init()
-        return _info()
-    except Exception as err:  # the backend reports driver failures as several types
-        raise VolVizError(
-            f"cannot start the GPU: the driver refused ({type(err).__name__}: {err}); "
-            "check that Mesa's EGL driver works (EGL_PLATFORM=surfaceless)",
-            element="gpu",
-        ) from err
+    with _driver_log() as log:
+        try:
+            gpu.init()
+            return _info()
+        except Exception as err:  # the backend reports driver failures as several types
+            log.seek(0)
+            said = log.read().strip()
+            raise VolVizError(
+                f"cannot start the GPU: the driver refused ({type(err).__name__}: {err}); "
+                "check that Mesa's EGL driver works (EGL_PLATFORM=surfaceless)"
+                + (f"; the driver said: {said}" if said else ""),
+                element="gpu",
+            ) from err
+
+
+# Set (to anything but 0) to see what EGL and Mesa print while the GPU starts.
+VERBOSE_ENV = "VOLVIZ_VERBOSE"
+
+
+@contextmanager
+def _driver_log():
+    """Inside it, what C code writes to stderr (EGL's EGL_BAD_MATCH lines, Mesa's
+    ATTENTION notice: harmless on a working start, alarming on a user's terminal) goes
+    to a temporary file, readable through the yielded object, unless VOLVIZ_VERBOSE is set."""
+    import sys
+    import tempfile
+
+    if os.environ.get(VERBOSE_ENV, "0") not in ("", "0"):
+        yield io.StringIO()
+        return
+    sys.stderr.flush()
+    with tempfile.TemporaryFile(mode="w+") as log:
+        saved = os.dup(2)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield log
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 def midshader_extensions_allowed() -> bool:

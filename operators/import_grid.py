@@ -7,11 +7,10 @@ tests call it); the operator classes below only read their properties.
 from __future__ import annotations
 
 import bpy
-from bpy_extras.io_utils import ImportHelper
 
-from ..addon.grid_import import VDB_FORMAT, import_grid
-from ..addon.render_ready import RenderReadyProperties
-from ..core.errors import VolVizError
+from ..addon.grid_import import VDB_FORMAT, grid_import_steps, make_grid_objects
+from ..addon.import_dialog import ImportDialog
+from ..addon.stepped_operator import SteppedOperator
 from ..core.file_kinds import GRID_EXTENSIONS
 from ..core.readers import FORMATS
 from ..core.transfer_function import PRESET_LABELS
@@ -21,11 +20,12 @@ from ..core.transfer_function import PRESET_LABELS
 PRESET_ITEMS = [(key, label, f"Start from the {label} transfer function") for key, label in PRESET_LABELS.items()]
 
 
-class ImportGridBase(RenderReadyProperties, ImportHelper):
+class ImportGridBase(SteppedOperator, ImportDialog):
     """Shared properties of the per-format import operators."""
 
     bl_options = {"REGISTER", "UNDO", "PRESET"}
     format_name = None
+    cancel_message = "Grid import cancelled; nothing made"
 
     use_voxel_size: bpy.props.BoolProperty(
         name="Override Voxel Size", description="Use the voxel size below instead of the file's", default=False
@@ -38,6 +38,15 @@ class ImportGridBase(RenderReadyProperties, ImportHelper):
         min=1e-12,
         subtype="XYZ_LENGTH",
         unit="LENGTH",
+    )
+    use_scale: bpy.props.BoolProperty(
+        name="Override Scale",
+        description="Place the file's lengths at the metres per unit below, instead of converting the unit the "
+        "file states (millimetres: 0.001 m; a file that states none is taken as metres)",
+        default=False,
+    )
+    scale: bpy.props.FloatProperty(
+        name="Metres per Unit", description="World metres per length unit of the file", min=1e-12, default=0.001
     )
     use_origin: bpy.props.BoolProperty(
         name="Override Origin", description="Place voxel (0, 0, 0) at the origin below", default=False
@@ -68,32 +77,36 @@ class ImportGridBase(RenderReadyProperties, ImportHelper):
     def format_options(self) -> dict:
         return {}
 
-    def execute(self, context):
-        try:
-            result = import_grid(
-                self.filepath,
-                format_name=self.format_name,
-                voxel_size=tuple(self.voxel_size) if self.use_voxel_size else None,
-                origin=tuple(self.origin) if self.use_origin else None,
-                field_name=self.field_name or None,
-                nonfinite=self.nonfinite,
-                preset=self.preset,
-                collection=context.collection,
-                **self.format_options(),
-            )
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
+    def _start(self):
+        self._steps = grid_import_steps(
+            self.filepath,
+            None if self._in_place() else self.vdb_output(),
+            format_name=self.format_name,
+            voxel_size=tuple(self.voxel_size) if self.use_voxel_size else None,
+            origin=tuple(self.origin) if self.use_origin else None,
+            field_name=self.field_name or None,
+            nonfinite=self.nonfinite,
+            scale=self.scale if self.use_scale else None,
+            preset=self.preset,
+            **self.format_options(),
+        )
+
+    def _in_place(self) -> bool:
+        """An OpenVDB file is read where it is (no copy), unless an output is given."""
+        is_vdb = self.format_name == VDB_FORMAT or (self.format_name is None and self.filepath.lower().endswith(".vdb"))
+        return is_vdb and not self.output
+
+    def _finish(self, context, read):
+        names = make_grid_objects(read, context.collection)
         for other in context.selected_objects:
             other.select_set(False)
-        for name in result.object_names:
+        for name in names:
             bpy.data.objects[name].select_set(True)
-        context.view_layer.objects.active = bpy.data.objects[result.object_names[0]]
+        context.view_layer.objects.active = bpy.data.objects[names[0]]
         self.make_render_ready(context)
-        masked = sum(v.masked_voxels for v in result.volumes)
+        masked = sum(v.masked_voxels for v in read.volumes)
         note = f"; {masked} NaN/Inf voxels masked" if masked else ""
-        self.report({"INFO"}, f"Imported {len(result.volumes)} field(s) to {result.vdb_path}{note}")
-        return {"FINISHED"}
+        self.report({"INFO"}, f"Imported {len(read.volumes)} field(s) to {read.vdb_path}{note}")
 
 
 def _operator_for(key: str, label: str, extensions: tuple, format_name: str | None) -> type:
@@ -155,4 +168,4 @@ classes = (
 
 def menu_import(self, context):
     for cls in classes:
-        self.layout.operator(cls.bl_idname, text=cls.bl_label.removeprefix("Import "))
+        self.layout.operator(cls.bl_idname, text=cls.bl_label.removeprefix("Import ").removesuffix(" (VolViz)"))

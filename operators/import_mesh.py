@@ -4,12 +4,11 @@
 from __future__ import annotations
 
 import bpy
-from bpy_extras.io_utils import ImportHelper
 
 from ..addon.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.grid_target import GridTargetProperties
+from ..addon.import_dialog import ImportDialog
 from ..addon.mesh_import import SOURCE_KEY, convert_field, finish_mesh_import
-from ..addon.render_ready import RenderReadyProperties
 from ..addon.resample_passes import fe_pass
 from ..addon.stepped_operator import SteppedOperator
 from ..core.file_kinds import MESH_EXTENSIONS
@@ -28,9 +27,7 @@ class VOLVIZ_OT_convert_mesh_field(AddFieldOperator, bpy.types.Operator):
     field_name: bpy.props.EnumProperty(name="Field", description="The mesh field to show", items=_field_items)
 
 
-class VOLVIZ_OT_import_fe_mesh(
-    SteppedOperator, GridTargetProperties, RenderReadyProperties, ImportHelper, bpy.types.Operator
-):
+class VOLVIZ_OT_import_fe_mesh(SteppedOperator, GridTargetProperties, ImportDialog, bpy.types.Operator):
     """Import a finite-element mesh and scan-convert its fields to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_fe_mesh"
@@ -49,7 +46,9 @@ class VOLVIZ_OT_import_fe_mesh(
         self._steps = mesh_steps(self.filepath, fe_pass(self.backend), fields=fields, **self.grid_options())
 
     def _finish(self, context, result):
-        result = finish_mesh_import(result, path=self.filepath, collection=context.collection, surface=self.surface)
+        result = finish_mesh_import(
+            result, path=self.filepath, vdb_path=self.vdb_output(), collection=context.collection, surface=self.surface
+        )
         for other in context.selected_objects:
             other.select_set(False)
         obj = bpy.data.objects[result.object_names[0]]
@@ -64,4 +63,4 @@ classes = (VOLVIZ_OT_import_fe_mesh, VOLVIZ_OT_convert_mesh_field)
 
 
 def menu_import(self, context):
-    self.layout.operator(VOLVIZ_OT_import_fe_mesh.bl_idname, text="FE Mesh (VolViz)")
+    self.layout.operator(VOLVIZ_OT_import_fe_mesh.bl_idname, text="FE Mesh")

@@ -4,12 +4,11 @@
 from __future__ import annotations
 
 import bpy
-from bpy_extras.io_utils import ImportHelper
 
 from ..addon.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.grid_target import GridTargetProperties
+from ..addon.import_dialog import ImportDialog
 from ..addon.particle_import import SOURCE_KEY, finish_particle_import, resample_field
-from ..addon.render_ready import RenderReadyProperties
 from ..addon.resample_passes import sph_pass
 from ..addon.stepped_operator import SteppedOperator
 from ..core.file_kinds import PARTICLE_EXTENSIONS
@@ -22,9 +21,7 @@ from ..core.sph_kernels import KERNELS
 KERNEL_ITEMS = [(k, k.replace("_", " ").title(), f"The {k} kernel (support 2h)") for k in KERNELS]
 
 
-class VOLVIZ_OT_import_particles(
-    SteppedOperator, GridTargetProperties, RenderReadyProperties, ImportHelper, bpy.types.Operator
-):
+class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDialog, bpy.types.Operator):
     """Import SPH particles and resample them to a volume on the GPU (Esc cancels)"""
 
     bl_idname = "volviz.import_particles"
@@ -68,6 +65,7 @@ class VOLVIZ_OT_import_particles(
         result = finish_particle_import(
             result,
             path=self.filepath,
+            vdb_path=self.vdb_output(),
             source=self._source,
             settings=self._settings,
             collection=context.collection,
@@ -106,4 +104,4 @@ classes = (VOLVIZ_OT_import_particles, VOLVIZ_OT_resample_particle_field)
 
 
 def menu_import(self, context):
-    self.layout.operator(VOLVIZ_OT_import_particles.bl_idname, text="SPH Particles (VolViz)")
+    self.layout.operator(VOLVIZ_OT_import_particles.bl_idname, text="SPH Particles")

@@ -11,23 +11,19 @@ rerun resumes from).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import bpy
-from bpy_extras.io_utils import ImportHelper
 
 from ..addon.grid_target import GridTargetProperties
-from ..addon.render_ready import RenderReadyProperties
+from ..addon.import_dialog import ImportDialog
+from ..addon.output_paths import series_output
 from ..addon.stepped_operator import SteppedOperator
-from ..addon.volume_series import bake_steps, default_out_folder, make_volume_sequence
+from ..addon.volume_series import bake_steps, make_volume_sequence
 from ..core.bake_options import BakeOptions
 from ..core.errors import VolVizError
 from ..core.progress import staged
 
 
-class VOLVIZ_OT_import_series(
-    SteppedOperator, GridTargetProperties, RenderReadyProperties, ImportHelper, bpy.types.Operator
-):
+class VOLVIZ_OT_import_series(SteppedOperator, GridTargetProperties, ImportDialog, bpy.types.Operator):
     """Bake a time series (grids, particles or an FE mesh) to an OpenVDB sequence and play it (Esc cancels)"""
 
     bl_idname = "volviz.import_series"
@@ -57,7 +53,8 @@ class VOLVIZ_OT_import_series(
     frame_start: bpy.props.IntProperty(name="Start Frame", description="The frame showing the first step", default=1)
     out_folder: bpy.props.StringProperty(
         name="Bake Folder",
-        description="Where the .vdb sequence goes (empty: <name>_vdb beside the series)",
+        description="Where the .vdb sequence goes (empty: <name>_vdb in //volviz/ beside the saved .blend, else in "
+        "the cache folder of the add-on's Preferences); a second bake there converts only what changed",
         subtype="DIR_PATH",
     )
     set_frame_range: bpy.props.BoolProperty(
@@ -67,7 +64,7 @@ class VOLVIZ_OT_import_series(
     def _start(self):
         if not self.filepath:
             raise VolVizError("no file chosen", element="series")
-        self._out = Path(bpy.path.abspath(self.out_folder)) if self.out_folder else default_out_folder(self.filepath)
+        self._out = series_output(self.filepath, self.out_folder)
         options = BakeOptions(
             fields=tuple(f.strip() for f in self.fields.split(",") if f.strip()) or None,
             backend=self.backend,
@@ -98,4 +95,4 @@ classes = (VOLVIZ_OT_import_series,)
 
 
 def menu_import(self, context):
-    self.layout.operator(VOLVIZ_OT_import_series.bl_idname, text="Volume Series (VolViz)")
+    self.layout.operator(VOLVIZ_OT_import_series.bl_idname, text="Volume Series")

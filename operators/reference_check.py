@@ -7,6 +7,7 @@ import bpy
 from ..addon.reference_check import check_steps
 from ..addon.stepped_operator import SteppedOperator
 from ..core.progress import staged
+from ..reference.mitsuba_render import mitsuba_missing
 
 
 class VOLVIZ_OT_reference_check(SteppedOperator, bpy.types.Operator):
@@ -21,6 +22,13 @@ class VOLVIZ_OT_reference_check(SteppedOperator, bpy.types.Operator):
     directory: bpy.props.StringProperty(
         name="Output", description="Folder for the images and the report", subtype="DIR_PATH", default="//volviz_check"
     )
+
+    @classmethod
+    def poll(cls, context):
+        missing = mitsuba_missing()
+        if missing is not None:
+            cls.poll_message_set(missing)
+        return missing is None
 
     def _start(self):
         steps = check_steps(bpy.context.scene, self.spp, self.runs, bpy.path.abspath(self.directory))

@@ -2,12 +2,24 @@
 
 from __future__ import annotations
 
+import functools
+import importlib.util
+
 import numpy as np
 
 from ..core.errors import VolVizError
 from .mitsuba_scene import ReferenceScene, scene_dict
 
 PREFERRED_VARIANTS = ("llvm_ad_rgb", "scalar_rgb")
+
+
+@functools.cache
+def mitsuba_missing() -> str | None:
+    """Why the Mitsuba check cannot run in this Blender (None: it can). Cheap: the panel
+    asks on every redraw, and Mitsuba is imported only by the check itself."""
+    if importlib.util.find_spec("mitsuba") is None or importlib.util.find_spec("drjit") is None:
+        return "Mitsuba 3 is not installed in Blender's Python (pip install mitsuba==3.9.1)"
+    return None
 
 
 def mitsuba_module(variant: str | None = None):

@@ -1,5 +1,7 @@
 """Reading .npy grids: placement, dtypes, and clear errors for bad files."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -56,3 +58,42 @@ def test_voxel_size_must_be_positive(tmp_path):
     np.save(tmp_path / "g.npy", np.zeros((2, 2, 2)))
     with pytest.raises(VolVizError, match="voxel size"):
         read_grid(tmp_path / "g.npy", voxel_size=0.0)
+
+
+def test_files_that_state_their_units_are_placed_in_metres(tmp_path):
+    # A NIfTI header in millimetres (nibabel's own test MRI) and an NRRD with "space units"
+    # in micrometres: placed in metres, the unit and factor reported; a scale given wins.
+    import shutil
+
+    import nibabel
+    import nrrd
+
+    from volviz.core.readers.common import length_unit_scale
+
+    source = Path(nibabel.__file__).parent / "tests" / "data" / "anatomical.nii"
+    shutil.copy(source, tmp_path / "anatomical.nii")
+    image = nibabel.load(source)
+    assert image.header.get_xyzt_units()[0] == "mm"
+    (brain,) = read_grid(tmp_path / "anatomical.nii")
+    np.testing.assert_allclose(brain.index_to_world[:3], 1e-3 * image.affine[:3], rtol=0, atol=1e-12)
+    assert (brain.length_unit, brain.world_scale) == ("mm", 1e-3)
+    extent = np.ptp(brain.world_corners(), axis=0)
+    assert (extent < 0.1).all()  # a brain is centimetres across, not 66 m
+    (given,) = read_grid(tmp_path / "anatomical.nii", scale=0.01)
+    np.testing.assert_allclose(given.index_to_world[:3], 0.01 * image.affine[:3], rtol=0, atol=1e-12)
+
+    header = {
+        "space": "right-anterior-superior",
+        "space directions": np.diag([2.0, 3.0, 4.0]),
+        "space origin": np.array([10.0, 0.0, 0.0]),
+        "space units": ["um", "um", "um"],
+    }
+    nrrd.write(str(tmp_path / "cells.nrrd"), np.ones((3, 4, 5), np.float32), header)
+    (cells,) = read_grid(tmp_path / "cells.nrrd")
+    np.testing.assert_allclose(np.diag(cells.index_to_world)[:3], [2e-6, 3e-6, 4e-6], rtol=1e-12)
+    np.testing.assert_allclose(cells.index_to_world[:3, 3], [1e-5, 0.0, 0.0], rtol=1e-12)
+    assert cells.length_unit == "um" and length_unit_scale("micron") == 1e-6
+    # Numbers without a unit are metres, and say so.
+    np.save(tmp_path / "plain.npy", np.ones((2, 2, 2)))
+    (plain,) = read_grid(tmp_path / "plain.npy", voxel_size=0.5)
+    assert (plain.length_unit, plain.world_scale) == ("", 1.0) and plain.voxel_size == (0.5, 0.5, 0.5)

@@ -51,7 +51,7 @@ def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, sc
     surface = bpy.data.objects["part surface"]
     assert len(surface.data.polygons) == 6 * 16 + 6 * 4  # the outer box and the hole's walls (4x4 cells, 2x2 hole)
     vdb = addon.addon.vdb_files.openvdb_module()
-    grids, _ = vdb.readAll(str(tmp_path / "part.vdb"))
+    grids, _ = vdb.readAll(bpy.path.abspath(obj.data.filepath))
     by_name = {g.name: g for g in grids}
     # z is exactly 0 on a third of the mesh: those voxels are inside, so active.
     assert by_name["z"].activeVoxelCount() == by_name["f"].activeVoxelCount() < 20**3
@@ -69,6 +69,7 @@ def test_bad_mesh_leaves_the_scene_as_it_was(addon, scene, tmp_path):
     with pytest.raises(RuntimeError, match="no volume cells"):
         bpy.ops.volviz.import_fe_mesh(filepath=str(path), surface=True)
     assert _counts() == before and not (tmp_path / "flat.vdb").exists()
+    assert not list(addon.addon.output_paths.output_folder().glob("flat*.vdb"))
 
 
 def test_resample_fe_command_line(tmp_path):
@@ -157,11 +158,12 @@ def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_pa
     names = [i[0] for i in addon.operators.import_mesh._field_items(None, bpy.context)]
     assert set(names) >= {"f", "z", "u", "u_x", "id"}
     read_vdb = addon.addon.vdb_files.read_vdb
-    before = read_vdb(tmp_path / "late.vdb", "f")[0].data.copy()
+    written = bpy.path.abspath(obj.data.filepath)
+    before = read_vdb(written, "f")[0].data.copy()
     assert bpy.ops.volviz.convert_mesh_field(field_name="z") == {"FINISHED"}
     assert obj.volviz.field_name == "z"
-    assert sorted(v.field_name for v in read_vdb(tmp_path / "late.vdb")) == ["f", "z"]
-    np.testing.assert_array_equal(read_vdb(tmp_path / "late.vdb", "f")[0].data, before)
+    assert sorted(v.field_name for v in read_vdb(written)) == ["f", "z"]
+    np.testing.assert_array_equal(read_vdb(written, "f")[0].data, before)
     vdb = addon.addon.vdb_files.openvdb_module()
-    grids = {g.name: g for g in vdb.readAll(str(tmp_path / "late.vdb"))[0]}
+    grids = {g.name: g for g in vdb.readAll(written)[0]}
     assert grids["z"].activeVoxelCount() == grids["f"].activeVoxelCount() == 12**3  # zeros inside stay active

@@ -1,5 +1,7 @@
 """VDB files, the import operator, and a scene left as it was on bad input."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -51,7 +53,9 @@ def test_import_operator_makes_a_volume_with_a_tf_material(addon, scene, tmp_pat
     assert result == {"FINISHED"}
     obj = bpy.context.active_object
     assert obj.type == "VOLUME" and obj.volviz.is_volume
-    assert (tmp_path / "g.vdb").is_file()
+    # Written in the add-on's cache folder (the .blend is not saved), never beside the source.
+    written = Path(bpy.path.abspath(obj.data.filepath))
+    assert written.is_file() and written.parent != tmp_path and not list(tmp_path.glob("*.vdb"))
     obj.data.grids.load()
     assert [g.name for g in obj.data.grids] == ["g"]
     material = obj.data.materials[0]
@@ -77,3 +81,4 @@ def test_bad_input_is_reported_and_leaves_the_scene_as_it_was(addon, scene, tmp_
     assert str(path) in str(err.value)
     assert _counts() == before
     assert not (tmp_path / "bad.vdb").exists()
+    assert not list(addon.addon.output_paths.output_folder().glob("bad*.vdb"))

@@ -101,3 +101,4 @@ def test_bad_files_of_any_format_leave_the_scene_as_it_was(addon, scene, tmp_pat
     assert str(path) in str(err.value)
     assert {k: len(getattr(bpy.data, k)) for k in before} == before
     assert not (tmp_path / "bad.vdb").exists()
+    assert not list(addon.addon.output_paths.output_folder().glob("bad*.vdb"))

@@ -914,12 +914,18 @@ def test_dicom_orientation_spacing_and_positions_place_the_voxel(tmp_path):
         orientation=(*row_cosines, *column_cosines),
         spacing=(0.8, 0.5),
     )
-    volume = only(read_grid(tmp_path / "mr" / "IM0000.dcm"))
+    volume = only(read_grid(tmp_path / "mr" / "IM0000.dcm", scale=1.0))  # in the file's millimetres
     i, j, k = MARK
     # PixelSpacing = [between rows, between columns]: a column step i is 0.5 mm, a row step j 0.8 mm.
     lps = first + i * 0.5 * row_cosines + j * 0.8 * column_cosines + k * 2.5 * normal
     np.testing.assert_allclose(volume.index_to_world_points([MARK])[0], lps_to_ras(lps), rtol=0, atol=READER_WORLD_ABS)
     assert volume.data[MARK] == MARK_VALUE and volume.field_name == "IM0000" and volume.units == ""
+    # By default DICOM's millimetres are placed in metres, and the volume says so.
+    metres = only(read_grid(tmp_path / "mr" / "IM0000.dcm"))
+    assert (metres.length_unit, metres.world_scale) == ("mm", 1e-3)
+    np.testing.assert_allclose(
+        metres.index_to_world_points([MARK])[0], 1e-3 * lps_to_ras(lps), rtol=0, atol=1e-3 * READER_WORLD_ABS
+    )
 
 
 def test_dicom_uneven_slice_spacing_names_the_slice(tmp_path):
@@ -955,7 +961,7 @@ def test_dicom_single_slice_steps_by_its_thickness(tmp_path):
     ds = pydicom.dcmread(path)
     ds.SliceThickness = 1.5
     ds.save_as(path)
-    volume = only(read_grid(path))
+    volume = only(read_grid(path, scale=1.0))  # in the file's millimetres
     assert volume.shape == (5, 4, 1) and volume.data[4, 3, 0] == 19
     np.testing.assert_allclose(volume.index_to_world[:3, 2], [0.0, 0.0, 1.5], rtol=0, atol=READER_WORLD_ABS)
     np.testing.assert_allclose(volume.index_to_world[:3, 3], [-1.0, -2.0, 3.0], rtol=0, atol=READER_WORLD_ABS)

@@ -140,8 +140,8 @@ def test_bake_command_writes_a_scene_that_renders_the_animation(tmp_path):
 
 
 def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_path):
-    # File > Import > Volume Series: the steps baked beside the series (cached like the
-    # bake command), one Volume sequence from the start frame, the scene's range set;
+    # File > Import > Volume Series: the steps baked into the cache folder (cached like the
+    # bake command; nothing beside the series), one Volume sequence from the start frame, the scene's range set;
     # a series that is not there is a clear error and makes nothing.
     import bpy
 
@@ -150,7 +150,8 @@ def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_p
     obj = bpy.context.view_layer.objects.active
     assert obj.data.is_sequence and (obj.data.frame_start, obj.data.frame_duration) == (3, 4)
     assert (scene.frame_start, scene.frame_end) == (3, 6)
-    folder = tmp_path / "in" / "blob_vdb"
+    folder = Path(bpy.path.abspath(obj.data.filepath)).parent
+    assert folder.name == "blob_vdb" and not (tmp_path / "in" / "blob_vdb").exists()
     assert sorted(p.name for p in folder.glob("*.vdb")) == [f"blob_{k:04d}.vdb" for k in range(1, 5)]
     read_vdb = addon.addon.vdb_files.read_vdb
     for k in (0, 3, 1):

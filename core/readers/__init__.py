@@ -55,9 +55,11 @@ def read_grid(
     origin=None,
     field_name=None,
     nonfinite: str = "refuse",
+    scale: float | None = None,
     **format_options,
 ) -> list:
-    """Read any supported grid file as a list of Volumes."""
+    """Read any supported grid file as a list of Volumes, placed in metres (``Placement``:
+    ``scale`` metres per file length unit, default from the unit the file states)."""
     fmt = format_for(path, format_name)
-    placement = Placement(voxel_size=voxel_size, origin=origin)
+    placement = Placement(voxel_size=voxel_size, origin=origin, scale=scale)
     return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)

@@ -23,21 +23,60 @@ NONFINITE_POLICIES = ("refuse", "mask")
 SUPPORTED_KINDS = "biuf"
 
 
+# Metres per length unit, by the names files use for them (NIfTI xyzt_units as nibabel
+# spells them, NRRD "space units", DICOM's millimetres); fmt: skip keeps five to a line.
+LENGTH_UNITS = {
+    "m": 1.0, "meter": 1.0, "metre": 1.0, "meters": 1.0, "metres": 1.0,
+    "cm": 1e-2, "mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3,
+    "um": 1e-6, "µm": 1e-6, "micron": 1e-6, "micrometer": 1e-6, "micrometre": 1e-6,
+    "nm": 1e-9, "nanometer": 1e-9, "angstrom": 1e-10, "a": 1e-10, "å": 1e-10,
+}  # fmt: skip
+
+
+def length_unit_scale(unit: str, path=None) -> float:
+    """Metres per ``unit`` (a name in LENGTH_UNITS; "" or "unknown": 1, the file's numbers as metres)."""
+    name = (unit or "").strip().lower()
+    if name in ("", "unknown", "none"):
+        return 1.0
+    if name not in LENGTH_UNITS:
+        raise VolVizError(
+            f"unknown length unit {unit!r} (known: {', '.join(sorted(set(LENGTH_UNITS)))}; or give a scale)",
+            path=path,
+            element="units",
+        )
+    return LENGTH_UNITS[name]
+
+
 @dataclass(frozen=True)
 class Placement:
     """Where the user wants the grid, overriding what the file says.
 
-    voxel_size : float or (3,) world units per voxel, or None (file's, else 1)
-    origin : (3,) world position of voxel (0, 0, 0), or None (file's, else 0)
+    voxel_size : float or (3,) world units (metres) per voxel, or None (the file's, else 1)
+    origin : (3,) world position of voxel (0, 0, 0), or None (the file's, else 0)
+    scale : metres per length unit of the file's placement, or None: from the unit the file
+        states (millimetres: 0.001), 1 where it states none. A voxel size and origin given
+        here are metres already and are not scaled.
     """
 
     voxel_size: object = None
     origin: object = None
+    scale: float | None = None
 
-    def affine(self, file_affine: np.ndarray | None = None) -> np.ndarray:
+    def world_scale(self, unit: str = "", path=None) -> float:
+        """The factor from the file's lengths (in ``unit``) to world metres."""
+        if self.scale is not None:
+            if not (np.isfinite(self.scale) and self.scale > 0):
+                raise VolVizError(f"scale must be finite and > 0, got {self.scale}", path=path, element="scale")
+            return float(self.scale)
+        return length_unit_scale(unit, path)
+
+    def affine(self, file_affine: np.ndarray | None = None, unit: str = "", path=None) -> np.ndarray:
+        """The index-to-world affine in metres: the file's (in ``unit``) scaled, then the
+        voxel size and origin given here."""
         if file_affine is None:
             file_affine = np.eye(4)
         affine = np.array(file_affine, dtype=np.float64)
+        affine[:3, :] *= self.world_scale(unit, path)
         if self.voxel_size is not None:
             size = affine_from_voxel_size(self.voxel_size)
             directions = affine[:3, :3] / np.linalg.norm(affine[:3, :3], axis=0)
@@ -84,7 +123,17 @@ def check_dtype(dtype, path, element: str) -> None:
         raise VolVizError(f"unsupported dtype {dtype} (integers, floats and bool are)", path=path, element=element)
 
 
-def to_volume(array, affine, *, path, field_name: str, nonfinite: str = "refuse", units: str = "") -> Volume:
+def to_volume(
+    array,
+    affine,
+    *,
+    path,
+    field_name: str,
+    nonfinite: str = "refuse",
+    units: str = "",
+    length_unit: str = "",
+    world_scale: float = 1.0,
+) -> Volume:
     """A float32 Volume from any numeric array of shape (nx, ny, nz).
 
     nonfinite : 'refuse' raises on the first NaN/Inf, naming its voxel;
@@ -131,6 +180,8 @@ def to_volume(array, affine, *, path, field_name: str, nonfinite: str = "refuse"
             units=units,
             active=active,
             source_dtype=str(source_dtype),
+            length_unit=length_unit,
+            world_scale=world_scale,
         )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=field_name) from None

@@ -13,8 +13,8 @@ X, Y the ImageOrientationPatient row and column cosines, PixelSpacing =
 ImagePositionPatient; the k step is the mean step between the sorted
 positions (which must be uniform within 1 %). DICOM's patient space is LPS;
 it is converted to VolViz's RAS-like world (+x right, +y anterior, +z
-superior) by negating the x and y rows of the affine. Lengths stay in mm:
-give ``placement`` for Blender metres.
+superior) by negating the x and y rows of the affine. Lengths are DICOM's
+millimetres, placed in metres (``Placement.scale`` overrides).
 
 Values: RescaleSlope and RescaleIntercept are applied per slice (Hounsfield
 units for CT, whose field is named "HU" with units "HU"); other modalities
@@ -246,10 +246,12 @@ def read_dicom_series(
     return [
         to_volume(
             data,
-            placement.affine(LPS_TO_RAS @ affine),
+            placement.affine(LPS_TO_RAS @ affine, "mm", path),
             path=path,
             field_name=name,
             nonfinite=nonfinite,
             units="HU" if is_ct else "",
+            length_unit="mm",
+            world_scale=placement.world_scale("mm", path),
         )
     ]

@@ -3,8 +3,9 @@
 Placement: nibabel's ``img.affine`` (the sform, else the qform, else the
 voxel sizes), which maps voxel index (i, j, k) to RAS+ world coordinates:
 +x right, +y anterior, +z superior, VolViz's world axes, so it is used as is.
-World units stay the file's (millimetres in practice): give ``placement``
-for Blender metres.
+Lengths are in the unit the header states (``xyzt_units``: millimetres in practice)
+and are placed in metres (``Placement.scale`` overrides; a header that states no unit
+is taken as metres, and the Volume says so: ``length_unit`` "").
 
 Values: ``scl_slope``/``scl_inter`` are applied (nibabel's array proxy), so
 integer data with a non-trivial scaling become floats. Only the voxels of
@@ -83,4 +84,18 @@ def read_nifti(
         data = np.asanyarray(image.dataobj[..., volume_index] if len(shape) == 4 else image.dataobj)
     except (OSError, ValueError, EOFError) as err:
         raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
-    return [to_volume(data, placement.affine(image.affine), path=path, field_name=name, nonfinite=nonfinite)]
+    unit = _length_unit(image)
+    affine = placement.affine(image.affine, unit, path)
+    scale = placement.world_scale(unit, path)
+    return [
+        to_volume(data, affine, path=path, field_name=name, nonfinite=nonfinite, length_unit=unit, world_scale=scale)
+    ]
+
+
+def _length_unit(image) -> str:
+    """The spatial unit the header states (NIfTI ``xyzt_units``), "" when it states none."""
+    try:
+        unit = image.header.get_xyzt_units()[0]
+    except (AttributeError, KeyError, ValueError):
+        return ""
+    return "" if unit in (None, "unknown") else str(unit)

@@ -10,8 +10,9 @@ axes (an unknown spacing counts as 1), else unit voxels at the origin. A
 3D Slicer and ITK write) is converted to VolViz's RAS-like world (+x right,
 +y anterior, +z superior) by negating the x and y rows of the affine;
 ``left-anterior-superior`` negates x only; RAS, ``scanner-xyz`` and the
-``3D-*-handed`` spaces are taken as they are. Lengths stay in the file's
-``space units`` (usually mm): give ``placement`` for Blender metres.
+``3D-*-handed`` spaces are taken as they are. Lengths are in the header's
+``space units`` (usually mm) and placed in metres; a header without them is taken
+as metres (``Placement.scale`` overrides both).
 """
 
 from __future__ import annotations
@@ -77,13 +78,13 @@ def _check_data_size(path: Path, header, fh, dtype: np.dtype) -> None:
     need = int(np.prod(header["sizes"], dtype=object)) * dtype.itemsize
     if have < need:
         raise VolVizError(
-            f"truncated: sizes {tuple(header['sizes'])} need {need} bytes of data, {where} has {have}",
+            f"truncated: sizes {tuple(int(n) for n in header['sizes'])} need {need} bytes of data, {where} has {have}",
             path=path,
             element="sizes",
         )
     if have > need:
         raise VolVizError(
-            f"{where} holds {have} bytes of data but sizes {tuple(header['sizes'])} need {need}: "
+            f"{where} holds {have} bytes of data but sizes {tuple(int(n) for n in header['sizes'])} need {need}: "
             "the sizes do not match the data",
             path=path,
             element="sizes",
@@ -179,4 +180,26 @@ def read_nrrd(
             raise VolVizError(
                 f"cannot read the {header.get('encoding')} data ({err})", path=path, element="data"
             ) from None
-    return [to_volume(data, placement.affine(affine), path=path, field_name=name, nonfinite=nonfinite)]
+    unit = _space_unit(header, path)
+    scale = placement.world_scale(unit, path)
+    return [
+        to_volume(
+            data,
+            placement.affine(affine, unit, path),
+            path=path,
+            field_name=name,
+            nonfinite=nonfinite,
+            length_unit=unit,
+            world_scale=scale,
+        )
+    ]
+
+
+def _space_unit(header, path) -> str:
+    """The header's ``space units`` when every axis has the same one, "" when there are none."""
+    units = [str(u).strip() for u in header.get("space units", []) if str(u).strip()]
+    if not units:
+        return ""
+    if len(set(units)) > 1:
+        raise VolVizError(f"space units differ between axes ({', '.join(units)})", path=path, element="space units")
+    return units[0]

@@ -154,7 +154,8 @@ def _read_image(vtk, reader, path: Path, what: str):
         _fail_on(messages, path, what)
     image = reader.GetOutput()
     if image is None or _shape_of(image.GetExtent()) != _shape_of(extent):
-        raise VolVizError(f"cannot read {what} (the data does not fill extent {tuple(extent)})", path=path)
+        extent = tuple(int(n) for n in extent)
+        raise VolVizError(f"cannot read {what} (the data does not fill extent {extent})", path=path)
     return image
 
 
