@@ -45,7 +45,8 @@ def _draw_quality(layout, obj) -> None:
         col.label(text="Run ./volviz study to measure these here", icon="INFO")
 
 
-def draw_volume_settings(layout, obj) -> None:
+def draw_data(layout, obj) -> None:
+    """The field, its data range and histogram, the movie step, the fields on demand."""
     settings = obj.volviz
     col = layout.column()
     col.label(text=f"Field: {settings.field_name}  ({settings.source_dtype or 'float32'})")
@@ -80,8 +81,11 @@ def draw_volume_settings(layout, obj) -> None:
         row = col.row(align=True)
         row.operator_menu_enum("volviz.convert_mesh_field", "field_name", text="Field", icon="MESH_DATA")
 
-    box = layout.box()
-    box.label(text="Transfer Function", icon="COLOR")
+
+def draw_transfer_function(layout, obj) -> None:
+    """Range, preset, extinction, style, bands or points, files."""
+    settings = obj.volviz
+    box = layout.column()
     row = box.row(align=True)
     row.prop(settings, "value_min")
     row.prop(settings, "value_max")
@@ -117,8 +121,11 @@ def draw_volume_settings(layout, obj) -> None:
     row.operator("volviz.tf_load", icon="FILE_FOLDER")
     row.operator("volviz.tf_save", icon="FILE_TICK")
 
-    box = layout.box()
-    box.label(text="Preview", icon="SHADING_RENDERED")
+
+def draw_preview(layout, obj) -> None:
+    """The GPU preview: mode, quality, clipping, slices."""
+    settings = obj.volviz
+    box = layout.column()
     box.prop(settings, "show_preview")
     box.prop(settings, "preview_mode")
     if settings.preview_mode in ("iso", "dvt"):
@@ -152,12 +159,33 @@ def draw_volume_settings(layout, obj) -> None:
         box.label(
             text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"
         )
+
+
+def draw_render(layout, obj) -> None:
+    """Preview frames and the reference check."""
+    box = layout.column()
     box.operator("volviz.render_preview", icon="RENDER_STILL")
     missing = mitsuba_missing()
     if missing is None:
         layout.operator("volviz.reference_check", icon="CHECKMARK")
     else:
         layout.label(text=f"Check Against Mitsuba: {missing}", icon="INFO")
+
+
+SECTIONS = (
+    ("Transfer Function", "COLOR", draw_transfer_function),
+    ("Preview", "SHADING_RENDERED", draw_preview),
+    ("Render", "RENDER_STILL", draw_render),
+)
+
+
+def draw_volume_settings(layout, obj) -> None:
+    """Every section in one layout, each in a box (the data properties' panel)."""
+    draw_data(layout, obj)
+    for label, icon, draw in SECTIONS:
+        box = layout.box()
+        box.label(text=label, icon=icon)
+        draw(box, obj)
 
 
 class VOLVIZ_PT_volume(bpy.types.Panel):
@@ -169,12 +197,39 @@ class VOLVIZ_PT_volume(bpy.types.Panel):
     bl_category = "VolViz"
 
     def draw(self, context):
-        self.layout.operator("volviz.import_grid", icon="IMPORT")
+        self.layout.menu("VOLVIZ_MT_import", text="Import", icon="IMPORT")
         obj = _volume(context)
         if obj is None:
             self.layout.label(text="Select a VolViz volume")
             return
-        draw_volume_settings(self.layout, obj)
+        draw_data(self.layout, obj)
+
+
+def _subpanel(label: str, icon: str, draw) -> type:
+    """A sidebar subpanel of VOLVIZ_PT_volume drawing one section for the active volume."""
+
+    def draw_panel(self, context):
+        draw(self.layout, _volume(context))
+
+    def draw_header(self, context):
+        self.layout.label(icon=icon)
+
+    key = label.lower().replace(" ", "_")
+    return type(
+        f"VOLVIZ_PT_volume_{key}",
+        (bpy.types.Panel,),
+        {
+            "__doc__": f"VolViz: {label}",
+            "bl_label": label,
+            "bl_space_type": "VIEW_3D",
+            "bl_region_type": "UI",
+            "bl_category": "VolViz",
+            "bl_parent_id": "VOLVIZ_PT_volume",
+            "poll": classmethod(lambda cls, context: _volume(context) is not None),
+            "draw": draw_panel,
+            "draw_header": draw_header,
+        },
+    )
 
 
 class VOLVIZ_PT_volume_data(bpy.types.Panel):
@@ -193,4 +248,4 @@ class VOLVIZ_PT_volume_data(bpy.types.Panel):
         draw_volume_settings(self.layout, _volume(context))
 
 
-classes = (VOLVIZ_PT_volume, VOLVIZ_PT_volume_data)
+classes = (VOLVIZ_PT_volume, *(_subpanel(*section) for section in SECTIONS), VOLVIZ_PT_volume_data)

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..core.errors import VolVizError
 from ..core.progress import run_with_progress
+from ..core.terminal import captured_output
 from ..core.transfer_function import TransferFunction
 from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
@@ -276,10 +277,12 @@ def render_frames(scene, engine: str, spp: int, frames: list, out: str):
     seed) to ``out`` (``#`` runs become the frame number; several frames without one get
     _NNNN); yields (done, total) per frame, returns (the image paths, seconds per frame)."""
     outputs, timings = [], []
+    yield 0, len(frames)
     for n, frame in enumerate(frames):
         scene.frame_set(frame)
         t = time.perf_counter()
-        image = render_engine(scene, engine, spp, seed=frame)
+        with captured_output():  # Blender's and Cycles' log lines, between the progress bar's
+            image = render_engine(scene, engine, spp, seed=frame)
         timings.append(time.perf_counter() - t)
         path = frame_path(out, frame) if len(frames) > 1 or "#" in out else Path(out)
         save_image(path, image)

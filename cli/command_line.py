@@ -22,6 +22,7 @@ from ..core.preview_settings import PREVIEW_MODES
 from ..core.progress import run_with_progress
 from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
 from ..core.sph_kernels import KERNELS
+from ..core.terminal import captured_output
 from ..core.transfer_function import PRESET_POINTS
 
 PRESETS = tuple(PRESET_POINTS)
@@ -99,7 +100,8 @@ def cmd_import_grid(args) -> dict:
     outputs = {"vdb": str(result.vdb_path), "objects": result.object_names}
     if args.blend:
         render_ready(scene, args.look)
-        bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
+        with captured_output():  # Blender's "Saved as" line
+            bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs["blend"] = str(args.blend)
     return {
         "command": "import-grid",
@@ -213,7 +215,8 @@ def _open_scene(path):
         raise VolVizError("file not found", path=path)
     if path.suffix.lower() != ".blend":
         raise VolVizError("a scene is a .blend file (import-grid --blend or the demo write one)", path=path)
-    bpy.ops.wm.open_mainfile(filepath=str(path.resolve()))
+    with captured_output():  # Blender's "Read blend" log line
+        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()))
     return bpy.context.scene
 
 
@@ -512,7 +515,8 @@ def cmd_bake(args) -> dict:
         scene.frame_start, scene.frame_end = args.frame_start, args.frame_start + len(result.files) - 1
         # A camera that frames every step (the union of their boxes).
         render_ready(scene, args.look, corners=np.concatenate(result.corners), resolution=(256, 256))
-        bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
+        with captured_output():  # Blender's "Saved as" line
+            bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
         outputs.update(blend=str(args.blend), object=obj.name)
     print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)
     return {
@@ -775,7 +779,7 @@ def main(argv) -> int:
     if args.verbose:
         import os
 
-        from ..gpu_shaders.gpu_context import VERBOSE_ENV
+        from ..core.terminal import VERBOSE_ENV
 
         os.environ[VERBOSE_ENV] = "1"
     try:

@@ -55,7 +55,7 @@ def run_steps(steps, on_step=None):
 def run_with_progress(steps, label: str, show: bool = True, stage: str | None = None):
     """Run a step generator with a command-line progress bar (its last two values,
     done and total); with ``stage``, only that stage's steps move the bar. Its result."""
-    bar = None
+    bar, last = None, [None]
 
     def update(*progress):
         nonlocal bar
@@ -65,11 +65,12 @@ def run_with_progress(steps, label: str, show: bool = True, stage: str | None = 
         if bar is None:
             bar = ProgressBar(label, total).__enter__()
         bar.update(done)
+        last[0] = done
 
     try:
         result = run_steps(steps, update if show else None)
-        if bar is not None:
-            bar.update(bar.total)  # the last step's count is the work started, not done
+        if bar is not None and last[0] != bar.total:
+            bar.update(bar.total)  # the last step's count was the work started, not done
         return result
     finally:
         if bar is not None:

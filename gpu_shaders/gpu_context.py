@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
-import io
 import os
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 from ..core.errors import VolVizError
+from ..core.terminal import captured_output
 
 # Shared libraries the headless OpenGL backend loads through EGL.
 EGL_LIBRARIES = ("libEGL.so.1", "libGL.so.1", "libgbm.so.1")
@@ -76,7 +75,7 @@ def init_gpu() -> GPUInfo:
             element="gpu",
         )
     os.environ.setdefault(MESA_MIDSHADER_OPTION, "true")
-    with _driver_log() as log:
+    with captured_output(streams=(2,)) as log:
         try:
             gpu.init()
             return _info()
@@ -89,32 +88,6 @@ def init_gpu() -> GPUInfo:
                 + (f"; the driver said: {said}" if said else ""),
                 element="gpu",
             ) from err
-
-
-# Set (to anything but 0) to see what EGL and Mesa print while the GPU starts.
-VERBOSE_ENV = "VOLVIZ_VERBOSE"
-
-
-@contextmanager
-def _driver_log():
-    """Inside it, what C code writes to stderr (EGL's EGL_BAD_MATCH lines, Mesa's
-    ATTENTION notice: harmless on a working start, alarming on a user's terminal) goes
-    to a temporary file, readable through the yielded object, unless VOLVIZ_VERBOSE is set."""
-    import sys
-    import tempfile
-
-    if os.environ.get(VERBOSE_ENV, "0") not in ("", "0"):
-        yield io.StringIO()
-        return
-    sys.stderr.flush()
-    with tempfile.TemporaryFile(mode="w+") as log:
-        saved = os.dup(2)
-        os.dup2(log.fileno(), 2)
-        try:
-            yield log
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
 
 
 def midshader_extensions_allowed() -> bool:

@@ -94,3 +94,14 @@ def test_one_import_submenu_and_dropped_files_run_the_imports(addon, scene, tmp_
     operator = getattr(getattr(bpy.ops, category), name)
     assert operator("EXEC_DEFAULT", filepath=str(tmp_path / "dropped.npy")) == {"FINISHED"}
     assert bpy.context.active_object.name == "dropped"
+
+
+def test_the_sidebar_has_a_subpanel_per_section(addon, volume_obj):
+    import bpy
+
+    children = {
+        name: getattr(bpy.types, name)
+        for name in ("VOLVIZ_PT_volume_transfer_function", "VOLVIZ_PT_volume_preview", "VOLVIZ_PT_volume_render")
+    }
+    assert all(panel.bl_parent_id == "VOLVIZ_PT_volume" for panel in children.values())
+    assert all(panel.poll(bpy.context) for panel in children.values())  # the imported volume is active

@@ -64,24 +64,31 @@ def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, t
 
     source = tmp_path / "anatomical.nii"
     shutil.copy(NIBABEL_DATA / "anatomical.nii", source)
-    volviz("import-grid", source, "--out", tmp_path / "brain.vdb", "--blend", tmp_path / "brain.blend", "--json")
-    rendered = _last_json(
-        volviz(
-            "render",
-            tmp_path / "brain.blend",
-            "--engine",
-            "cycles",
-            "--spp",
-            "8",
-            "--resolution",
-            "48",
-            "40",
-            "--out",
-            tmp_path / "brain.png",
-            "--json",
-        )
+    imported = volviz(
+        "import-grid", source, "--out", tmp_path / "brain.vdb", "--blend", tmp_path / "brain.blend", "--json"
     )
+    (grid,) = _last_json(imported)["grids"]
+    assert (grid["file_length_unit"], grid["world_scale"]) == ("mm", 1e-3)  # the MRI's millimetres, in metres
+    size = ("--resolution", "48", "40")
+    rendered_run = volviz(
+        "render",
+        tmp_path / "brain.blend",
+        "--engine",
+        "cycles",
+        "--spp",
+        "8",
+        *size,
+        "--out",
+        tmp_path / "brain.png",
+        "--json",
+    )
+    rendered = _last_json(rendered_run)
     assert rendered["outputs"]["images"] == [str(tmp_path / "brain.png")]
+    # Blender's set-up, save and log lines and the GPU driver's start-up lines stay off the terminal.
+    for done in (imported, rendered_run):
+        said = done.stdout + done.stderr
+        for noise in ("EGL", "ATTENTION", "Saved as", "Read blend", "STATUS", "Preferences saved"):
+            assert noise not in said, (noise, said[-2000:])
 
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "brain.blend"))
     scene = bpy.context.scene
