@@ -14,6 +14,7 @@ Prints a markdown table (min of --repeats runs).
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import tempfile
@@ -51,6 +52,36 @@ writer = vtk.vtkPNGWriter(); writer.SetFileName(out); writer.SetInputConnection(
 """
 
 
+# The same two steps inside one Blender session, as a user of the UI has it open already:
+# the import operator's work (read, classify, write the VDB, objects, the render-ready scene)
+# and the first frame, preview and Cycles; session start and GPU start not timed.
+IN_SESSION_SCRIPT = """
+import json, sys, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import blender_session, build_extension
+addon = blender_session.open_session(Path(sys.argv[2]), build_extension.build())
+import importlib
+for name in ("grid_import", "scene_setup", "reference_check"):
+    importlib.import_module(addon.__name__ + ".addon." + name)
+import bpy
+addon.gpu_shaders.gpu_context.init_gpu()
+grid, out, width, height, spp = sys.argv[3], sys.argv[4], int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
+times = {}
+for engine in ("preview", "cycles"):
+    scene = addon.addon.scene_setup.reset_to_empty_scene()
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    t = time.perf_counter()
+    addon.addon.grid_import.import_grid(grid, f"{out}/{engine}.vdb", voxel_size=0.01, collection=scene.collection)
+    addon.addon.scene_setup.render_ready(scene)
+    times[f"import_{engine}"] = time.perf_counter() - t
+    t = time.perf_counter()
+    addon.addon.reference_check.render_engine(scene, engine, spp)
+    times[engine] = time.perf_counter() - t
+print(json.dumps(times))
+"""
+
+
 def _blobs(n: int) -> np.ndarray:
     x, y, z = np.meshgrid(*(np.linspace(-1, 1, n, dtype=np.float32),) * 3, indexing="ij", sparse=True)
     grid = np.zeros((n, n, n), np.float32)
@@ -80,6 +111,7 @@ def main() -> None:
         np.save(tmp / "grid.npy", _blobs(args.size))
         subprocess.run([*volviz, "info", str(tmp / "grid.npy")], check=True, capture_output=True)  # build once
         rows = {"import-grid --blend": [], "render --engine preview": [], "render --engine cycles": [], "VTK": []}
+        session = {"import": [], "preview": [], "cycles": []}
         for _ in range(args.repeats):
             rows["import-grid --blend"].append(
                 _timed(
@@ -126,6 +158,27 @@ def main() -> None:
                     ]
                 )
             )
+            done = subprocess.run(
+                [
+                    sys.executable,
+                    "-c",
+                    IN_SESSION_SCRIPT,
+                    str(ROOT / "scripts"),
+                    str(tmp / "home"),
+                    str(tmp / "grid.npy"),
+                    str(tmp),
+                    str(args.width),
+                    str(args.height),
+                    str(args.spp),
+                ],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            measured = json.loads(done.stdout.strip().splitlines()[-1])
+            session["import"].append(min(measured["import_preview"], measured["import_cycles"]))
+            session["preview"].append(measured["preview"])
+            session["cycles"].append(measured["cycles"])
             rows["VTK"].append(
                 _timed(
                     [
@@ -148,7 +201,17 @@ def main() -> None:
         print(f"| {name} | {seconds:.2f} |")
     print(f"| VolViz to the first preview image (import + render) | {preview_total:.2f} |")
     print(f"| VolViz to the first Cycles F12 image, {args.spp} spp (import + render) | {cycles_total:.2f} |")
-    ratios = f"VTK / VolViz preview: {best['VTK'] / preview_total:.2f}x"
+    inside = {name: min(times) for name, times in session.items()}
+    print(f"| in an open Blender: import (read, VDB, objects, camera, look) | {inside['import']:.2f} |")
+    print(f"| in an open Blender: import + first preview frame | {inside['import'] + inside['preview']:.2f} |")
+    print(
+        f"| in an open Blender: import + first Cycles F12, {args.spp} spp | {inside['import'] + inside['cycles']:.2f} |"
+    )
+    inside_preview = inside["import"] + inside["preview"]
+    ratios = (
+        f"VTK / VolViz preview, from the command line: {best['VTK'] / preview_total:.2f}x, "
+        f"in an open Blender: {best['VTK'] / inside_preview:.2f}x"
+    )
     print(f"\n{ratios}; VTK / VolViz Cycles: {best['VTK'] / cycles_total:.2f}x")
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import os
 import subprocess
 import sys
 import tomllib
@@ -90,12 +91,13 @@ def fetch_wheels(wheels: list[str]) -> None:
 
 
 def input_files() -> list[Path]:
+    """The files the zip is built from: the tree without NOT_INPUTS folders, which are
+    pruned, not walked (.venv alone holds tens of thousands of files)."""
     files = []
-    for path in sorted(ROOT.rglob("*")):
-        rel = path.relative_to(ROOT)
-        if path.is_file() and not (set(rel.parts[:-1]) & NOT_INPUTS) and rel.parts[0] not in NOT_INPUTS:
-            files.append(path)
-    return files
+    for folder, subfolders, names in os.walk(ROOT):
+        subfolders[:] = sorted(d for d in subfolders if d not in NOT_INPUTS)
+        files += [Path(folder) / name for name in names]
+    return sorted(files)
 
 
 def inputs_digest() -> str:
