@@ -128,3 +128,24 @@ def test_ui_import_frames_the_startup_camera_and_keeps_the_users_objects(addon, 
     corners = np.array([(a, b, c) for a in (0, 150.0) for b in (0, 150.0) for c in (0, 150.0)])
     scene.render.resolution_percentage = 100
     _in_view(addon, scene, corners)
+
+    # Saved, reopened, F12 (Cycles): the volume shows where it was framed.
+    from volviz.core.effects import Effects
+
+    name = volume.name
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "startup.blend"))
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "startup.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 48, 27
+    cycles = addon.addon.cycles_render
+    cycles.configure_cycles(
+        scene,
+        Effects.for_medium(albedo=0.8, emission=False, environment=True),
+        cycles.CyclesSettings(samples=8, seed=1),
+    )
+    pixels = _in_view(addon, scene, corners)
+    shown = cycles.render_cycles(scene)[..., :3]
+    bpy.data.objects[name].volviz.max_extinction = 1e-9  # the same view without the volume
+    world = cycles.render_cycles(scene)[..., :3]
+    inside = _box_mask(pixels, 48, 27)
+    assert np.abs(shown - world)[inside].mean() > VOLUME_SHOWN_MIN_DIFFERENCE
