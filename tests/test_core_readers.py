@@ -97,3 +97,68 @@ def test_files_that_state_their_units_are_placed_in_metres(tmp_path):
     np.save(tmp_path / "plain.npy", np.ones((2, 2, 2)))
     (plain,) = read_grid(tmp_path / "plain.npy", voxel_size=0.5)
     assert (plain.length_unit, plain.world_scale) == ("", 1.0) and plain.voxel_size == (0.5, 0.5, 0.5)
+
+
+@pytest.mark.parametrize(
+    "files",
+    [
+        ("test.mgz",),
+        ("minc1_1_scale.mnc",),
+        ("minc2_1_scale.mnc",),
+        ("phantom_EPI_asc_CLEAR_2_1.PAR", "phantom_EPI_asc_CLEAR_2_1.REC"),
+        ("example4d+orig.HEAD", "example4d+orig.BRIK.gz"),
+        ("example_nifti2.nii.gz",),
+    ],
+    ids=["mgz", "minc1", "minc2", "parrec", "afni", "nifti2"],
+)
+def test_every_nibabel_format_reads_as_nibabel_places_it_in_metres(tmp_path, files):
+    # nibabel's own test files, recognised by their extension alone: the data as nibabel
+    # reads it (the first volume of a 4D one), placed by its affine, millimetres to metres.
+    import shutil
+
+    import nibabel
+
+    data_dir = Path(nibabel.__file__).parent / "tests" / "data"
+    for name in files:
+        shutil.copy(data_dir / name, tmp_path / name)
+    image = nibabel.load(data_dir / files[0])
+    expected = np.asanyarray(image.dataobj)
+    expected = expected[..., 0] if expected.ndim == 4 else expected
+    (volume,) = read_grid(tmp_path / files[0])
+    np.testing.assert_allclose(volume.data, expected.astype(np.float32), rtol=1e-6, atol=1e-6)
+    unit = volume.length_unit
+    assert unit in ("mm", "") and volume.world_scale == (1e-3 if unit == "mm" else 1.0)
+    np.testing.assert_allclose(volume.index_to_world[:3], volume.world_scale * image.affine[:3], rtol=1e-12, atol=1e-15)
+
+
+def test_a_nibabel_header_without_its_data_is_refused_naming_the_file(tmp_path):
+    import shutil
+
+    import nibabel
+
+    shutil.copy(Path(nibabel.__file__).parent / "tests" / "data" / "analyze.hdr", tmp_path / "scan.hdr")
+    with pytest.raises(VolVizError, match="unreadable voxel data") as err:
+        read_grid(tmp_path / "scan.hdr")
+    assert str(tmp_path / "scan.hdr") in str(err.value) and "scan.img" in str(err.value)
+    (tmp_path / "junk.mgz").write_bytes(b"not an mgz file at all")
+    with pytest.raises(VolVizError, match="junk.mgz"):
+        read_grid(tmp_path / "junk.mgz")
+
+
+def test_a_folder_of_dicom_files_is_recognised_without_a_format(tmp_path):
+    # pydicom's own test data: a CT slice, copied without its extension into a folder.
+    import shutil
+
+    from pydicom.data import get_testdata_file
+
+    folder = tmp_path / "series"
+    folder.mkdir()
+    shutil.copy(get_testdata_file("CT_small.dcm"), folder / "IM0001")
+    (volume,) = read_grid(folder)
+    (named,) = read_grid(folder, format_name="dicom")
+    np.testing.assert_array_equal(volume.data, named.data)
+    assert volume.length_unit == "mm" and volume.shape[:2] == (128, 128)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(VolVizError, match="unsupported grid format"):
+        read_grid(empty)

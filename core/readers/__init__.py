@@ -15,7 +15,8 @@ from ..format_registry import FileFormat, FormatRegistry
 from .common import Placement
 from .dicom_series import read_dicom_series
 from .image_stacks import read_png_stack, read_tiff
-from .nifti_files import read_nifti
+from .nibabel_images import FORMATS as NIBABEL_FORMATS
+from .nibabel_images import read_nibabel
 from .nrrd_files import read_nrrd
 from .numpy_files import read_npy, read_npz
 from .raw_files import read_raw
@@ -36,15 +37,39 @@ register_format(GridFormat("nrrd", "NRRD", (".nrrd", ".nhdr"), read_nrrd))
 register_format(GridFormat("raw", "Raw binary (shape and dtype given)", (".raw", ".bin"), read_raw))
 register_format(GridFormat("vti", "VTK XML ImageData", (".vti",), read_vti))
 register_format(GridFormat("vtk_image", "VTK legacy STRUCTURED_POINTS", (".vtk",), read_legacy_vtk))
-register_format(GridFormat("nifti", "NIfTI", (".nii", ".nii.gz"), read_nifti))
+for _name, (_label, _extensions, _) in NIBABEL_FORMATS.items():
+    register_format(GridFormat(_name, _label, _extensions, read_nibabel))
 register_format(GridFormat("tiff", "TIFF stack", (".tif", ".tiff"), read_tiff))
 register_format(GridFormat("png_stack", "Numbered PNG slices", (".png",), read_png_stack))
 register_format(GridFormat("dicom", "DICOM series", (".dcm",), read_dicom_series))
 
 
 def format_for(path, format_name: str | None = None) -> GridFormat:
-    """The format named, or the one whose extension the file has (``FormatRegistry.for_path``)."""
+    """The format named, or the one whose extension the file has (``FormatRegistry.for_path``);
+    a folder holding DICOM files is a DICOM series."""
+    if format_name is None and Path(path).is_dir() and _holds_dicom(Path(path)):
+        return FORMATS["dicom"]
     return FORMATS.for_path(path, format_name)
+
+
+def _holds_dicom(folder: Path, looked_at: int = 16) -> bool:
+    """Whether one of the first files of ``folder`` is DICOM: a .dcm name, or the DICM
+    marker at byte 128 of a DICOM Part 10 file (series often come without extensions)."""
+    for count, entry in enumerate(sorted(folder.iterdir())):
+        if count >= looked_at:
+            break
+        if not entry.is_file():
+            continue
+        if entry.suffix.lower() == ".dcm":
+            return True
+        try:
+            with open(entry, "rb") as handle:
+                handle.seek(128)
+                if handle.read(4) == b"DICM":
+                    return True
+        except OSError:
+            continue
+    return False
 
 
 def read_grid(

@@ -1,15 +1,19 @@
-"""NIfTI-1/2 images (``.nii``, ``.nii.gz``) through nibabel.
+"""Neuroimaging formats through nibabel's own loader: NIfTI-1/2 (``.nii``, ``.nii.gz``,
+and ``.hdr``/``.img`` pairs), Analyze 7.5, FreeSurfer MGH/MGZ, MINC 1 and 2, Philips
+PAR/REC and AFNI BRIK/HEAD.
 
-Placement: nibabel's ``img.affine`` (the sform, else the qform, else the
+Placement: nibabel's ``img.affine`` (for NIfTI the sform, else the qform, else the
 voxel sizes), which maps voxel index (i, j, k) to RAS+ world coordinates:
 +x right, +y anterior, +z superior, VolViz's world axes, so it is used as is.
-Lengths are in the unit the header states (``xyzt_units``: millimetres in practice)
-and are placed in metres (``Placement.scale`` overrides; a header that states no unit
-is taken as metres, and the Volume says so: ``length_unit`` "").
+Lengths are in the unit NIfTI's header states (``xyzt_units``) and millimetres in
+the other formats (their world is scanner millimetres), placed in metres
+(``Placement.scale`` overrides; a NIfTI header that states no unit is taken as
+metres, and the Volume says so: ``length_unit`` "").
 
-Values: ``scl_slope``/``scl_inter`` are applied (nibabel's array proxy), so
-integer data with a non-trivial scaling become floats. Only the voxels of
-the one 3D volume asked for are read.
+Values: nibabel's scaling (``scl_slope``/``scl_inter``, MINC's and PAR/REC's) is
+applied by its array proxy, so integer data with a non-trivial scaling become
+floats. Only the voxels of the one 3D volume asked for (``volume_index`` along a 4D
+image's last axis) are read.
 """
 
 from __future__ import annotations
@@ -21,7 +25,16 @@ import numpy as np
 from ..errors import VolVizError
 from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
 
-EXTENSIONS = (".nii.gz", ".nii")
+# name: (label, extensions, the length unit when the header states none)
+FORMATS = {
+    "nifti": ("NIfTI", (".nii", ".nii.gz"), ""),
+    "analyze": ("Analyze / NIfTI pair", (".hdr", ".img"), "mm"),
+    "mgh": ("FreeSurfer MGH / MGZ", (".mgh", ".mgz"), "mm"),
+    "minc": ("MINC 1 / 2", (".mnc",), "mm"),
+    "parrec": ("Philips PAR/REC", (".par", ".rec"), "mm"),
+    "afni": ("AFNI BRIK/HEAD", (".head", ".brik", ".brik.gz"), "mm"),
+}
+EXTENSIONS = tuple(sorted((ext for _, exts, _ in FORMATS.values() for ext in exts), key=len, reverse=True))
 
 
 def _stem(path: Path) -> str:
@@ -30,6 +43,15 @@ def _stem(path: Path) -> str:
         if name.lower().endswith(ext):
             return name[: -len(ext)]
     return path.stem
+
+
+def _label(path: Path) -> str:
+    """The format's name, by the file's extension ("image" when none matches)."""
+    name = path.name.lower()
+    for label, extensions, _ in FORMATS.values():
+        if name.endswith(extensions):
+            return label
+    return "image"
 
 
 def _load(path: Path):
@@ -42,10 +64,10 @@ def _load(path: Path):
     except FileNotFoundError:
         raise VolVizError("file not found", path=path) from None
     except (ImageFileError, HeaderDataError, ValueError, EOFError, OSError) as err:
-        raise VolVizError(f"unreadable NIfTI header ({err})", path=path, element="header") from None
+        raise VolVizError(f"unreadable {_label(path)} header ({err})", path=path, element="header") from None
 
 
-def read_nifti(
+def read_nibabel(
     path,
     *,
     placement: Placement = FROM_FILE,
@@ -53,10 +75,9 @@ def read_nifti(
     nonfinite: str = "refuse",
     volume_index: int = 0,
 ) -> list:
-    """One Volume from a 3D NIfTI image, or volume ``volume_index`` of a 4D one.
+    """One Volume from a 3D image that nibabel reads, or volume ``volume_index`` of a 4D one.
 
-    The field is named after the file (without ``.nii``/``.nii.gz``) unless
-    ``field_name`` is given.
+    The field is named after the file (without its extension) unless ``field_name`` is given.
     """
     path = Path(path)
     if not path.is_file():
@@ -66,6 +87,12 @@ def read_nifti(
     shape = tuple(int(n) for n in image.shape)
     if len(shape) not in (3, 4):
         raise VolVizError(f"expected a 3D (or 4D) image, got shape {shape}", path=path, element=name)
+    if len(shape) == 4 and type(image).__name__.startswith("Minc"):
+        raise VolVizError(
+            f"a 4D MINC image (shape {shape}, time first) is not read as a volume; give a 3D MINC file",
+            path=path,
+            element=name,
+        )
     count = shape[3] if len(shape) == 4 else 1
     if (
         isinstance(volume_index, bool)
@@ -93,7 +120,13 @@ def read_nifti(
 
 
 def _length_unit(image) -> str:
-    """The spatial unit the header states (NIfTI ``xyzt_units``), "" when it states none."""
+    """The spatial unit of the image's affine: what a NIfTI header states (``xyzt_units``,
+    "" when it states none); millimetres for every other format nibabel reads (Analyze,
+    MGH, MINC, PAR/REC and AFNI place in scanner millimetres)."""
+    from nibabel import Nifti1Image, Nifti1Pair, Nifti2Image, Nifti2Pair
+
+    if not isinstance(image, Nifti1Image | Nifti1Pair | Nifti2Image | Nifti2Pair):
+        return "mm"
     try:
         unit = image.header.get_xyzt_units()[0]
     except (AttributeError, KeyError, ValueError):
