@@ -39,6 +39,8 @@ def _read_options(args) -> dict:
         "nonfinite": args.nonfinite,
         "scale": args.scale,
     }
+    if args.series_uid:
+        options["series_uid"] = args.series_uid
     if args.shape is not None:
         options.update(
             shape=tuple(args.shape), dtype=args.dtype, byte_order=args.byte_order, header_bytes=args.header_bytes
@@ -54,12 +56,40 @@ def _load_tf(args):
     return TransferFunction.from_json(args.tf) if getattr(args, "tf", None) else None
 
 
+def _several_dicom_series(args) -> list:
+    """The DICOM series of a folder given to ``info`` without --series-uid, when it holds several."""
+    from ..core.readers import format_for
+    from ..core.readers.dicom_series import dicom_series_in
+
+    path = Path(args.input)
+    if args.series_uid or not path.is_dir() or args.format not in (None, "dicom"):
+        return []
+    if args.format is None and format_for(path).name != "dicom":
+        return []
+    found = dicom_series_in(path)
+    return found if len(found) > 1 else []
+
+
 def cmd_info(args) -> dict:
     from ..addon.grid_import import read_volumes
     from ..core.value_statistics import value_statistics
 
     t = time.perf_counter()
-    volumes = read_volumes(args.input, **_read_options(args))
+    options = _read_options(args)
+    several = _several_dicom_series(args)
+    if several:
+        # A folder of several series: list them (choose one with --series-uid), read none.
+        for summary in several:
+            print(f"series {summary.describe()}")
+        return {
+            "command": "info",
+            "inputs": {"file": str(args.input)},
+            "outputs": {},
+            "series": [summary.as_dict() for summary in several],
+            "grids": [],
+            "timings": {"read": time.perf_counter() - t},
+        }
+    volumes = read_volumes(args.input, **options)
     grids = []
     for v in volumes:
         stats = value_statistics(v)
@@ -336,6 +366,9 @@ def _add_input(parser):
         default=None,
         metavar=("X", "Y", "Z"),
         help="override the world position of voxel (0, 0, 0) (default: the file's, else 0)",
+    )
+    parser.add_argument(
+        "--series-uid", default=None, help="DICOM: the SeriesInstanceUID to read from a folder of several series"
     )
     parser.add_argument(
         "--scale",

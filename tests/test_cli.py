@@ -194,3 +194,26 @@ def test_preview_modes_from_the_command_line(volviz, tmp_path, mode):
     )
     assert out["inputs"]["mode"] == mode and (tmp_path / f"{mode}.png").is_file()
     assert 0 < out["image"]["mean_alpha"] < 1
+
+
+def test_info_lists_the_series_of_a_dicom_folder_and_import_takes_one(volviz, tmp_path):
+    from test_readers_formats import dicom_slices, marked_grid, write_dicom_series
+
+    grid = marked_grid("int16")
+    mr_grid = marked_grid("int16", shape=(*grid.shape[:2], 4))
+    write_dicom_series(tmp_path / "d", dicom_slices(grid, [(0, 0, k) for k in range(3)]))
+    write_dicom_series(
+        tmp_path / "d",
+        dicom_slices(mr_grid, [(0, 0, k) for k in range(4)]),
+        modality="MR",
+        names=["MR0.dcm", "MR1.dcm", "MR2.dcm", "MR3.dcm"],
+    )
+    listed = _last_json(volviz("info", tmp_path / "d", "--json"))
+    assert sorted((s["modality"], s["slices"]) for s in listed["series"]) == [("CT", 3), ("MR", 4)]
+    failed = volviz("import-grid", tmp_path / "d", "--out", tmp_path / "d.vdb", expect=2)
+    assert "--series-uid" in failed.stderr and all(s["uid"] in failed.stderr for s in listed["series"])
+    mr = next(s["uid"] for s in listed["series"] if s["modality"] == "MR")
+    imported = _last_json(
+        volviz("import-grid", tmp_path / "d", "--series-uid", mr, "--out", tmp_path / "d.vdb", "--json")
+    )
+    assert imported["grids"][0]["shape"][2] == 4 and imported["grids"][0]["file_length_unit"] == "mm"

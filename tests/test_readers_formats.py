@@ -980,6 +980,16 @@ def test_dicom_folder_with_two_series_and_a_stray_file(tmp_path):
     with pytest.raises(VolVizError, match="holds 2 DICOM series") as err:
         read_grid(tmp_path / "d", format_name="dicom")
     assert_names(err, tmp_path / "d")
+    # The error and dicom_series_in list each series: UID, modality, slice count; series_uid picks one.
+    from volviz.core.readers.dicom_series import dicom_series_in
+
+    listed = dicom_series_in(tmp_path / "d")
+    assert sorted((s.modality, s.slices) for s in listed) == [("CT", 3), ("MR", 3)]
+    for summary in listed:
+        assert summary.uid in str(err.value) and "--series-uid" in str(err.value)
+    mr = next(s.uid for s in listed if s.modality == "MR")
+    assert only(read_grid(tmp_path / "d", series_uid=mr)).shape == only(read_grid(tmp_path / "d" / "MR1.dcm")).shape
+    assert only(read_grid(tmp_path / "d", series_uid=mr)).field_name != "HU"
     assert only(read_grid(first[0])).field_name == "HU"
     assert only(read_grid(tmp_path / "d" / "MR1.dcm")).field_name == "MR1"
 

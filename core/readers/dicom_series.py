@@ -24,6 +24,7 @@ the values are the data, not the display.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,51 @@ def _header(file: Path, path: Path, *, must_be_dicom: bool):
         raise VolVizError(f"unreadable DICOM header ({err})", path=path, element=file.name) from None
 
 
+@dataclass(frozen=True)
+class SeriesSummary:
+    """One DICOM series of a folder, as ``info`` and the errors list them."""
+
+    uid: str
+    description: str
+    modality: str
+    slices: int
+
+    def as_dict(self) -> dict:
+        return {"uid": self.uid, "description": self.description, "modality": self.modality, "slices": self.slices}
+
+    def describe(self) -> str:
+        modality, description = self.modality or "no modality", self.description or "no description"
+        return f"{self.uid} ({modality}, {self.slices} slices, {description})"
+
+
+def _summaries(series: dict) -> list[SeriesSummary]:
+    return [
+        SeriesSummary(
+            uid,
+            str(slices[0][1].get("SeriesDescription", "") or ""),
+            str(slices[0][1].get("Modality", "") or ""),
+            len(slices),
+        )
+        for uid, slices in series.items()
+    ]
+
+
+def dicom_series_in(path) -> list[SeriesSummary]:
+    """Every DICOM series in ``path`` (a folder, or a file's folder), in file-name order."""
+    path = Path(path)
+    folder = path if path.is_dir() else path.parent
+    return _summaries(_series_of_folder(folder, path))
+
+
+def _series_of_folder(folder: Path, path: Path) -> dict:
+    series: dict[str, list] = {}
+    for file in sorted(f for f in folder.iterdir() if f.is_file()):
+        header = _header(file, path, must_be_dicom=False)
+        if header is not None and header.get("SeriesInstanceUID") is not None:
+            series.setdefault(str(header.SeriesInstanceUID), []).append((file, header))
+    return series
+
+
 def _series_headers(path: Path, series_uid: str | None) -> list:
     """(file, header) of every slice of the wanted series."""
     if path.is_dir():
@@ -68,23 +114,28 @@ def _series_headers(path: Path, series_uid: str | None) -> list:
                 raise VolVizError("has no SeriesInstanceUID", path=path, element=path.name)
     else:
         raise VolVizError("file not found", path=path)
-    series: dict[str, list] = {}
-    for file in sorted(f for f in folder.iterdir() if f.is_file()):
-        header = _header(file, path, must_be_dicom=False)
-        if header is not None and header.get("SeriesInstanceUID") is not None:
-            series.setdefault(str(header.SeriesInstanceUID), []).append((file, header))
+    series = _series_of_folder(folder, path)
     if wanted is None:
         if len(series) > 1:
-            found = "; ".join(
-                f"{uid} ({len(s)} files, {s[0][1].get('SeriesDescription', 'no description')})"
-                for uid, s in series.items()
-            )
+            found = "; ".join(summary.describe() for summary in _summaries(series))
             raise VolVizError(
-                f"holds {len(series)} DICOM series ({found}); give one file of the series or series_uid", path=path
+                f"holds {len(series)} DICOM series: {found}; choose one with --series-uid UID (series_uid), "
+                "or give one file of the series",
+                path=path,
+                element="series",
             )
         wanted = next(iter(series), None)
     if wanted not in series:
-        raise VolVizError(f"holds no DICOM slices of series {wanted}" if wanted else "holds no DICOM slices", path=path)
+        known = "; ".join(summary.describe() for summary in _summaries(series))
+        raise VolVizError(
+            f"holds no DICOM slices of series {wanted} (it holds: {known})"
+            if wanted and known
+            else f"holds no DICOM slices of series {wanted}"
+            if wanted
+            else "holds no DICOM slices",
+            path=path,
+            element="series",
+        )
     return series[wanted]
 
 
