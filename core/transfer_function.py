@@ -56,12 +56,10 @@ class TransferFunction:
         vmin, vmax = (float(v) for v in self.value_range)
         if not (np.isfinite(vmin) and np.isfinite(vmax)) or vmax <= vmin:
             raise VolVizError(
-                f"value range must be finite with max > min, got {self.value_range}", element="transfer function"
+                f"value range must be finite with max > min, got {(vmin, vmax)}", element="transfer function"
             )
         if self.log_scale and vmin <= 0:
-            raise VolVizError(
-                f"a log-scale value range must be > 0, got {self.value_range}", element="transfer function"
-            )
+            raise VolVizError(f"a log-scale value range must be > 0, got {(vmin, vmax)}", element="transfer function")
         object.__setattr__(self, "value_range", (vmin, vmax))
         _check_points("colour", self.color_points)
         _check_points("extinction", self.extinction_points)
@@ -73,7 +71,8 @@ class TransferFunction:
         for u, rgb in self.color_points:
             if len(rgb) != 3 or not all(np.isfinite(c) and c >= 0 for c in rgb):
                 raise VolVizError(
-                    f"colour at u={u} must be 3 finite values >= 0, got {rgb}", element="transfer function"
+                    f"colour at u={float(u)} must be 3 finite values >= 0, got {[float(c) for c in rgb]}",
+                    element="transfer function",
                 )
         object.__setattr__(
             self, "color_points", tuple((float(u), tuple(float(c) for c in rgb)) for u, rgb in self.color_points)

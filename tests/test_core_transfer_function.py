@@ -95,3 +95,17 @@ def test_value_statistics_ignore_outliers_and_masked_voxels():
     assert 80 < low < 95 and 105 < high < 120
     assert stats.masked_voxels == 1 and sum(stats.histogram) == data.size - 1
     assert len(stats.sparkline()) == len(stats.histogram)
+
+
+def test_messages_print_numbers_as_numbers():
+    # Ranges computed by numpy (percentiles) reach the messages as numbers, not numpy reprs.
+    import numpy as np
+
+    from volviz.core.volume import affine_from_voxel_size
+
+    with pytest.raises(VolVizError) as err:
+        TransferFunction((np.float64(0.959171), np.float64(0.5)), ((0.0, (1, 1, 1)), (1.0, (1, 1, 1))), ((0.0, 1.0),))
+    assert "0.959171" in str(err.value) and "np." not in str(err.value)
+    with pytest.raises(VolVizError) as err:
+        affine_from_voxel_size(np.array([0.5, -1.0, 2.0]))
+    assert "[0.5, -1.0, 2.0]" in str(err.value) and "np." not in str(err.value)
