@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.effects import Effects
+from .image_files import read_image
 
 # A box one pixel wide: each pixel averages its whole footprint, as Mitsuba's
 # ``box`` filter does. (A 0.01 px box samples only the pixel centre: at a
@@ -70,11 +71,4 @@ def render_cycles(scene) -> np.ndarray:
             bpy.ops.render.render(write_still=True, scene=scene.name)
         finally:
             scene.render.filepath = previous
-        image = bpy.data.images.load(str(path))
-        try:
-            w, h = image.size
-            pixels = np.empty(w * h * 4, dtype=np.float32)
-            image.pixels.foreach_get(pixels)
-        finally:
-            bpy.data.images.remove(image)
-    return np.ascontiguousarray(pixels.reshape(h, w, 4)[::-1])
+        return read_image(path)

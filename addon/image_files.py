@@ -1,4 +1,4 @@
-"""Writing images: PNG (sRGB-encoded 8-bit) through Blender's image API."""
+"""Images through Blender's image API: PNG (sRGB-encoded 8-bit) and EXR written, any read back."""
 
 from __future__ import annotations
 
@@ -11,6 +11,21 @@ def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
     """The sRGB transfer function on [0, 1] (values clipped first)."""
     x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+
+
+def read_image(path) -> np.ndarray:
+    """(height, width, 4) float32 of an image file as Blender loads it (linear for EXR),
+    row 0 at the top."""
+    import bpy
+
+    image = bpy.data.images.load(str(path))
+    try:
+        w, h = image.size
+        pixels = np.empty(w * h * 4, dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return np.ascontiguousarray(pixels.reshape(h, w, 4)[::-1])
 
 
 def _save_with_blender(path, rgba: np.ndarray, *, float_buffer: bool, colorspace: str, file_format: str) -> Path:

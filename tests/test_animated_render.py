@@ -16,19 +16,6 @@ from tolerances import ANIMATED_FRAME_ABS, ANIMATED_FRAMES_DIFFER
 KEYS = {1: {"max_extinction": 2.0, "value_max": 2.0}, 10: {"max_extinction": 40.0, "value_max": 1.0}}
 
 
-def _exr(path: Path) -> np.ndarray:
-    import bpy
-
-    image = bpy.data.images.load(str(path))
-    try:
-        w, h = image.size
-        pixels = np.empty(w * h * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(h, w, 4)
-
-
 def _scene(addon, tmp_path):
     import bpy
 
@@ -70,7 +57,7 @@ def test_render_animation_follows_a_keyframed_transfer_function(addon, scene, tm
     scene.frame_start, scene.frame_end, scene.frame_step = 1, 10, 9
     scene.render.filepath = str(tmp_path / "anim" / "f_####")
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
-    animated = {f: _exr(tmp_path / "anim" / f"f_{f:04d}.exr") for f in KEYS}
+    animated = {f: addon.addon.image_files.read_image(tmp_path / "anim" / f"f_{f:04d}.exr") for f in KEYS}
 
     # The same frames rendered still, the values set by hand on a scene without keyframes.
     obj = bpy.data.objects[name]
@@ -81,6 +68,6 @@ def test_render_animation_follows_a_keyframed_transfer_function(addon, scene, tm
             setattr(obj.volviz, key, value)
         scene.render.filepath = str(tmp_path / "still" / f"f_{frame:04d}.exr")
         bpy.ops.render.render(write_still=True)
-        still = _exr(Path(scene.render.filepath))
+        still = addon.addon.image_files.read_image(Path(scene.render.filepath))
         np.testing.assert_allclose(animated[frame], still, atol=ANIMATED_FRAME_ABS)
     assert np.abs(animated[1] - animated[10]).mean() > ANIMATED_FRAMES_DIFFER

@@ -46,17 +46,8 @@ def _box_mask(pixels, width, height) -> np.ndarray:
     return mask
 
 
-def _load_rgb(path) -> np.ndarray:
-    import bpy
-
-    image = bpy.data.images.load(str(path))
-    try:
-        w, h = image.size
-        pixels = np.empty(w * h * 4, np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(h, w, 4)[::-1, :, :3]  # row 0 at the top
+def _load_rgb(addon, path) -> np.ndarray:
+    return addon.addon.image_files.read_image(path)[..., :3]
 
 
 def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, tmp_path):
@@ -99,13 +90,13 @@ def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, t
     corners = volume.world_corners() @ np.array(obj.matrix_world)[:3, :3].T + np.array(obj.matrix_world)[:3, 3]
     pixels = _in_view(addon, scene, corners)
 
-    image = _load_rgb(tmp_path / "brain.png")
+    image = _load_rgb(addon, tmp_path / "brain.png")
     assert image.shape == (40, 48, 3)
     obj.volviz.max_extinction = 1e-9  # the same camera's view of the world and light alone
     volviz_png = tmp_path / "world.png"
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "world.blend"))
     volviz("render", tmp_path / "world.blend", "--engine", "cycles", "--spp", "8", "--out", volviz_png)
-    world = _load_rgb(volviz_png)
+    world = _load_rgb(addon, volviz_png)
     inside = _box_mask(pixels, 48, 40)
     assert np.abs(image - world)[inside].mean() > VOLUME_SHOWN_MIN_DIFFERENCE
 
