@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.effects import Effects
+from ..core.terminal import captured_output
 from .image_files import read_image
 
 # A box one pixel wide: each pixel averages its whole footprint, as Mitsuba's
@@ -68,7 +69,8 @@ def render_cycles(scene) -> np.ndarray:
         previous = scene.render.filepath
         scene.render.filepath = str(path)
         try:
-            bpy.ops.render.render(write_still=True, scene=scene.name)
+            with captured_output():  # Blender's "Saved:" line and Cycles' progress log
+                bpy.ops.render.render(write_still=True, scene=scene.name)
         finally:
             scene.render.filepath = previous
         return read_image(path)

@@ -26,6 +26,7 @@ from ..core.camera import frame_points
 from ..core.preview_settings import PreviewSettings
 from ..core.progress import ProgressBar
 from ..core.raymarch_reference import integrate_emission_absorption
+from ..core.terminal import captured_output
 from ..gpu_shaders.gpu_context import init_gpu
 from ..reference import image_metrics
 from ..reference.mitsuba_render import render_mitsuba
@@ -92,7 +93,8 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples))
         blend = (out / "demo.blend").resolve()
         blend.unlink(missing_ok=True)  # no demo.blend1 backups piling up on reruns
-        bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+        with captured_output():  # Blender's "Saved as" line, between the progress bar's
+            bpy.ops.wm.save_as_mainfile(filepath=str(blend))
         t = time.perf_counter()
         cycles = render_cycles(scene)[..., :3]
         timings["cycles"] = time.perf_counter() - t
