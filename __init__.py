@@ -49,7 +49,7 @@ def register():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, import_menu, properties, viewport_draw
+    from .addon import frame_handler, import_menu, preferences, properties, viewport_draw
     from .cli import command_line
 
     class_modules, menus = _modules()
@@ -57,6 +57,7 @@ def register():
         for cls in module.classes:
             bpy.utils.register_class(cls)
     properties.register_properties()
+    preferences.apply_saved_budgets()
     import_menu.add_to_file_menu(menus)
     viewport_draw.register_draw_handler()
     frame_handler.register_handler()

@@ -4,8 +4,8 @@
   (range, points, extinction, style) change its ``volviz`` settings on every frame,
   but a material is derived from them only when an edit calls back; so on every new
   frame (the viewport's, F12's Render Animation, ``volviz render --frames``) each
-  volume whose transfer function differs from the one its material was built from
-  gets its material rebuilt. A volume whose settings do not move costs one comparison.
+  animated volume whose transfer function differs from the one its material was built
+  from gets its material rebuilt. A volume without keyframes or drivers is passed over.
 * Volume movies: it asks the prefetcher (``step_prefetch``) for the steps ahead in the
   direction of play and schedules their upload (``preview_cache``), so the drawing
   thread finds them ready."""
@@ -32,16 +32,15 @@ def refresh_animated_materials(scene, depsgraph=None) -> int:
     handler changed data, so the rebuilt material is the one this frame renders with."""
     rebuilt = 0
     for obj in scene.objects:
-        if obj.type != "VOLUME" or not obj.volviz.is_volume:
-            continue
+        if obj.type != "VOLUME" or not obj.volviz.is_volume or not _animated(obj):
+            continue  # an edit by hand rebuilds the material through its update callback
         settings = obj.evaluated_get(depsgraph).volviz if depsgraph is not None else None
         inputs = material_inputs(obj, settings)
         if inputs is None or _applied.get(obj.session_uid) == inputs:
             continue
-        if _applied.get(obj.session_uid) is not None or _animated(obj):
-            refresh_material(obj, inputs)
-            rebuilt += 1
+        refresh_material(obj, inputs)
         _applied[obj.session_uid] = inputs
+        rebuilt += 1
     return rebuilt
 
 

@@ -89,7 +89,7 @@ def read_volumes(
     in metres: ``scale`` metres per file length unit (default: the unit the file states;
     an OpenVDB file's placement is taken as metres)."""
     path = Path(path)
-    if _is_vdb(path, format_name):
+    if is_vdb(path, format_name):
         volumes = read_vdb(path, field_name)
         if scale is None:
             return volumes
@@ -115,7 +115,9 @@ def _object_name(path: Path, volume: Volume, count: int) -> str:
     return stem if count == 1 and volume.field_name in (stem, path.stem) else f"{stem} {volume.field_name}"
 
 
-def _is_vdb(path: Path, format_name) -> bool:
+def is_vdb(path, format_name=None) -> bool:
+    """Whether the import reads ``path`` as OpenVDB (named so, or by its extension)."""
+    path = Path(path)
     return format_name == VDB_FORMAT or (format_name is None and path.suffix.lower() == ".vdb")
 
 
@@ -166,7 +168,7 @@ def grid_import_steps(
     statistics = [value_statistics(v) for v in volumes]
     tfs = [tf or default_transfer_function(v, preset, st) for v, st in zip(volumes, statistics, strict=True)]
     yield "write", 2, 3
-    in_place = _is_vdb(path, format_name) and voxel_size is None and origin is None and field_name is None
+    in_place = is_vdb(path, format_name) and voxel_size is None and origin is None and field_name is None
     if in_place and (vdb_path is None or Path(vdb_path).resolve() == path.resolve()):
         vdb_path = path
     else:

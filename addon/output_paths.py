@@ -13,6 +13,7 @@ from pathlib import Path
 import bpy
 
 from .preferences import cache_folder
+from .volume_series import series_stem
 
 BLEND_FOLDER = "//volviz"
 
@@ -48,6 +49,4 @@ def series_output(source, output: str = "") -> Path:
     """The folder a series bake writes (its cache: a second bake resumes there)."""
     if output:
         return Path(bpy.path.abspath(output))
-    from .volume_series import series_stem
-
     return output_folder() / f"{series_stem(source)}_vdb"

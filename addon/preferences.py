@@ -44,6 +44,13 @@ class VolVizPreferences(bpy.types.AddonPreferences):
         row.prop(self, "decode_budget_mb")
 
 
+def apply_saved_budgets() -> None:
+    """The playback budgets of the saved Preferences (at registration; an edit applies its own)."""
+    prefs = preferences()
+    if prefs is not None:
+        _apply_budgets(prefs)
+
+
 def _apply_budgets(prefs) -> None:
     from . import preview_cache, step_prefetch
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.camera import Camera, frame_points, ortho_far, ortho_near
+from ..core.camera import DEFAULT_FOV_X, Camera, frame_points, ortho_far, ortho_near
 
 
 def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
@@ -242,8 +242,6 @@ def frame_camera(scene, corners=None, resolution=None):
     """Aim the scene camera (one is added when the scene has none) so that every VolViz
     volume is in view, clip start and end around them; keeps the camera's lens and its
     direction of view. ``resolution``: (width, height) (default: the scene's)."""
-    import math
-
     corners = volume_corners(scene) if corners is None else np.asarray(corners)
     if corners is None:
         return scene.camera
@@ -254,7 +252,7 @@ def frame_camera(scene, corners=None, resolution=None):
     m = np.array(obj.matrix_world)
     data = obj.data
     data.sensor_fit = "HORIZONTAL"
-    fov_x = data.angle if data.type == "PERSP" else math.radians(39.6)
+    fov_x = data.angle if data.type == "PERSP" else DEFAULT_FOV_X
     data.type = "PERSP"
     percentage = scene.render.resolution_percentage  # the user's render size stays theirs
     place_camera(scene, obj, frame_points(corners, width, height, direction=m[:3, 2], fov_x=fov_x))

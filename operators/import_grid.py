@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..addon.grid_import import VDB_FORMAT, grid_import_steps, make_grid_objects
+from ..addon.grid_import import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
 from ..addon.import_dialog import ImportDialog
 from ..addon.stepped_operator import SteppedOperator
 from ..core.file_kinds import GRID_EXTENSIONS
@@ -93,8 +93,7 @@ class ImportGridBase(SteppedOperator, ImportDialog):
 
     def _in_place(self) -> bool:
         """An OpenVDB file is read where it is (no copy), unless an output is given."""
-        is_vdb = self.format_name == VDB_FORMAT or (self.format_name is None and self.filepath.lower().endswith(".vdb"))
-        return is_vdb and not self.output
+        return is_vdb(self.filepath, self.format_name) and not self.output
 
     def _finish(self, context, read):
         names = make_grid_objects(read, context.collection)

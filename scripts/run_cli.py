@@ -3,10 +3,9 @@ isolated Blender user folder, and run its command line inside bpy."""
 
 from __future__ import annotations
 
-import contextlib
+import importlib.util
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -16,43 +15,22 @@ import blender_session  # noqa: E402
 import build_extension  # noqa: E402
 
 
-@contextlib.contextmanager
-def _quiet(verbose: bool):
-    """Blender's install and preference messages go to a log, shown only if the set-up fails
-    (``--verbose``: shown as they come)."""
-    if verbose:
-        yield
-        return
-    sys.stdout.flush()
-    sys.stderr.flush()
-    with tempfile.TemporaryFile() as log:
-        saved = os.dup(1), os.dup(2)
-        os.dup2(log.fileno(), 1)
-        os.dup2(log.fileno(), 2)
-        try:
-            yield
-        except BaseException:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            log.seek(0)
-            sys.stderr.write(log.read().decode(errors="replace"))
-            raise
-        finally:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            os.close(saved[0])
-            os.close(saved[1])
+def _terminal():
+    """``core/terminal.py`` of the source tree (bpy-free, no package imports), loaded before
+    bpy: its ``captured_output`` keeps Blender's set-up messages in a log shown on failure."""
+    spec = importlib.util.spec_from_file_location("volviz_terminal", HERE.parent / "core" / "terminal.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def main() -> int:
     args = sys.argv[1:]
-    verbose = "--verbose" in args
-    if verbose:
+    terminal = _terminal()
+    if "--verbose" in args:
         args.remove("--verbose")
-        os.environ["VOLVIZ_VERBOSE"] = "1"  # the GPU start's EGL and Mesa lines too
-    with _quiet(verbose):
+        os.environ[terminal.VERBOSE_ENV] = "1"  # the GPU start's EGL and Mesa lines too
+    with terminal.captured_output():
         zip_path = build_extension.build()
         home = Path(os.environ.get("VOLVIZ_BLENDER_HOME", HERE.parent / "build" / "blender-home"))
         addon = blender_session.open_session(home, zip_path)
