@@ -17,7 +17,7 @@ _cli_handle = None
 def _modules():
     """The modules whose ``classes`` are registered, in order (property groups first),
     and the import menu entries, in menu order."""
-    from .addon import import_menu, panels, preferences, properties
+    from .addon import import_menu, panels, preferences, preview_engine, properties
     from .operators import (
         import_grid,
         import_mesh,
@@ -40,6 +40,7 @@ def _modules():
         reference_check,
         panels,
         import_menu,
+        preview_engine,
     )
     menus = (import_grid.menu_import, import_particles.menu_import, import_mesh.menu_import, import_series.menu_import)
     return class_modules, menus
@@ -49,7 +50,7 @@ def register():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, import_menu, preferences, properties, viewport_draw
+    from .addon import frame_handler, import_menu, preferences, preview_engine, properties, viewport_draw
     from .cli import command_line
 
     class_modules, menus = _modules()
@@ -59,6 +60,7 @@ def register():
     properties.register_properties()
     preferences.apply_saved_budgets()
     import_menu.add_to_file_menu(menus)
+    preview_engine.register_compatible_panels()
     viewport_draw.register_draw_handler()
     frame_handler.register_handler()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
@@ -68,7 +70,7 @@ def unregister():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, import_menu, properties, viewport_draw
+    from .addon import frame_handler, import_menu, preview_engine, properties, viewport_draw
 
     class_modules, _menus = _modules()
     if _cli_handle is not None:
@@ -77,6 +79,7 @@ def unregister():
     frame_handler.unregister_handler()
     viewport_draw.unregister_draw_handler()
     import_menu.remove_from_file_menu()
+    preview_engine.unregister_compatible_panels()
     properties.unregister_properties()
     for module in reversed(class_modules):
         for cls in reversed(module.classes):

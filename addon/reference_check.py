@@ -20,8 +20,8 @@ from ..reference.mitsuba_scene import ReferenceScene
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
 from .image_files import save_exr, save_image, save_png
-from .preview_render import render_object_preview
-from .scene_snapshot import camera_from_blender, emission_question, reference_scene_of, volviz_objects, world_color
+from .preview_engine import render_with_engine
+from .scene_snapshot import emission_question, reference_scene_of, volviz_objects
 
 ENGINES = ("cycles", "mitsuba", "preview")
 
@@ -31,15 +31,7 @@ def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: Refere
     if engine not in ENGINES:
         raise VolVizError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})", element="engine")
     if engine == "preview":
-        camera = camera_from_blender(scene)
-        background = np.asarray(world_color(scene))
-        image = np.zeros((camera.height, camera.width, 3))
-        alpha = np.zeros((camera.height, camera.width, 1))
-        for obj in volviz_objects(scene):  # each over the rest (one volume is the common case)
-            layer = render_object_preview(obj, camera)
-            image = layer[..., :3] + (1.0 - layer[..., 3:]) * image
-            alpha = layer[..., 3:] + (1.0 - layer[..., 3:]) * alpha
-        return image + (1.0 - alpha) * background
+        return render_with_engine(scene)[..., :3]  # F12 with the VolViz engine
     reference = reference or reference_scene_of(scene)
     if engine == "mitsuba":
         return render_mitsuba(reference, spp=spp, seed=seed)

@@ -123,18 +123,44 @@ def reference_scene_of(scene) -> ReferenceScene:
     )
 
 
-def camera_from_blender(scene, camera_obj=None) -> Camera:
-    """The core Camera of a Blender camera object at the scene's render size."""
+def camera_from_blender(scene, camera_obj=None, *, depsgraph=None, camera_to_world=None, shift_x=None) -> Camera:
+    """The core Camera of a Blender camera object at the scene's render size.
+
+    depsgraph : a render's evaluated depsgraph (the camera then is its evaluated copy: an
+    animation's frame); default the scene's first view layer's.
+    camera_to_world, shift_x : one eye of a stereo pair (``RenderEngine.camera_model_matrix``
+    and ``camera_shift_x`` after ``active_view_set``) instead of the camera's own.
+    """
     if camera_obj is None:
         camera_obj = scene.camera
     render = scene.render
     width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
     height = max(1, round(render.resolution_y * render.resolution_percentage / 100))
-    depsgraph = scene.view_layers[0].depsgraph if hasattr(scene.view_layers[0], "depsgraph") else None
-    projection = camera_obj.calc_matrix_camera(
-        depsgraph, x=width, y=height, scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y
+    if depsgraph is None and hasattr(scene.view_layers[0], "depsgraph"):
+        depsgraph = scene.view_layers[0].depsgraph
+    projection = np.array(
+        camera_obj.calc_matrix_camera(
+            depsgraph, x=width, y=height, scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y
+        )
     )
-    return Camera(np.array(camera_obj.matrix_world), np.array(projection), width, height)
+    if shift_x is not None and shift_x != camera_obj.data.shift_x:
+        projection = _shifted(projection, camera_obj.data, shift_x - camera_obj.data.shift_x, width, height)
+    matrix = camera_obj.matrix_world if camera_to_world is None else camera_to_world
+    return Camera(np.array(matrix), projection, width, height)
+
+
+def _shifted(projection: np.ndarray, lens, delta: float, width: int, height: int) -> np.ndarray:
+    """``projection`` with the lens shifted ``delta`` more along x: Blender's shift is a
+    fraction of the sensor-fit side (measured: 2 shift fit / width in NDC, added to
+    P[0, 2] for a perspective camera, taken from P[0, 3] for an orthographic one)."""
+    fit = {"HORIZONTAL": width, "VERTICAL": height}.get(lens.sensor_fit, max(width, height))
+    ndc = 2.0 * delta * fit / width
+    shifted = projection.copy()
+    if lens.type == "ORTHO":
+        shifted[0, 3] -= ndc
+    else:
+        shifted[0, 2] += ndc
+    return shifted
 
 
 def suns_of(scene) -> list:

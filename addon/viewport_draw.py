@@ -103,6 +103,13 @@ def draw_volumes() -> None:
     if not drawable:
         return
     depth = _scene_depth(context.region) if any(obj.volviz.use_scene_depth for obj in objects) else None
+    draw_with_slices(drawable, view, projection, depth)
+
+
+def draw_with_slices(drawable, view: np.ndarray, projection: np.ndarray, depth=None) -> None:
+    """Draw (object, (resources, object_to_world, settings)) pairs: the volumes back to front,
+    then each object's slices. The one drawing order of the viewport and of F12 with the
+    VolViz engine (``addon.preview_engine``)."""
     raymarch.draw_volumes([item for _, item in drawable], view, projection, depth)
     for obj, (resources, object_to_world, _settings) in drawable:
         slice_settings = slice_settings_of(obj)

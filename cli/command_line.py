@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import defaults
+from ..core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION
 from ..core.errors import VolVizError
 from ..core.preview_settings import PREVIEW_MODES
 from ..core.progress import run_with_progress
@@ -27,6 +29,8 @@ from ..core.transfer_function import PRESET_POINTS
 
 PRESETS = tuple(PRESET_POINTS)
 KERNEL_NAMES = tuple(KERNELS)
+PREVIEW_SIZE = (512, 512)
+DEFAULT_FOV_DEGREES = round(math.degrees(DEFAULT_FOV_X), 6)
 
 
 def _read_options(args) -> dict:
@@ -173,21 +177,54 @@ def _vector(text: str, flag: str) -> tuple:
     return values
 
 
-def _camera_for(volume, args):
-    """The camera the options describe; by default one that frames the volume."""
-    import math
+CAMERA_VIEW_OPTIONS = {"eye": "--eye", "target": "--target", "up": "--up", "fov": "--fov", "ortho": "--ortho"}
+CAMERA_VIEW_OPTIONS.update(view="--view", width="--width", height="--height")
 
+
+def _camera_file(path):
+    """The camera of a JSON file: its "camera" object (a --json report's) or the file's own,
+    with camera_to_world and projection (4x4, OpenGL) and width and height in pixels."""
+    from ..core.camera import Camera
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+        data = data.get("camera", data)
+        return Camera(
+            np.array(data["camera_to_world"], dtype=np.float64),
+            np.array(data["projection"], dtype=np.float64),
+            int(data["width"]),
+            int(data["height"]),
+        )
+    except OSError as err:
+        raise VolVizError(f"cannot read the camera: {err.strerror}", path=path, element="--camera") from None
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
+        raise VolVizError(
+            "a camera file holds camera_to_world and projection (4x4) and width and height "
+            f'(as --json reports give under "camera"): {err!r}',
+            path=path,
+            element="--camera",
+        ) from None
+
+
+def _camera_for(volume, args):
+    """The camera the options describe: a camera file, or by default one that frames the volume."""
     from ..core.camera import view_camera
 
+    given = [flag for name, flag in CAMERA_VIEW_OPTIONS.items() if getattr(args, name) is not None]
+    if args.camera is not None:
+        if given:
+            raise VolVizError(f"--camera sets the whole view; {', '.join(given)} would be ignored", element="--camera")
+        return _camera_file(args.camera)
     return view_camera(
         volume.world_corners(),
-        args.width,
-        args.height,
+        PREVIEW_SIZE[0] if args.width is None else args.width,
+        PREVIEW_SIZE[1] if args.height is None else args.height,
         eye=_vector(args.eye, "--eye") if args.eye else None,
         target=_vector(args.target, "--target") if args.target else None,
-        up=_vector(args.up, "--up"),
-        direction=args.view,
-        fov_x=math.radians(args.fov),
+        up=_vector(args.up or "0,0,1", "--up"),
+        direction=args.view or DEFAULT_VIEW_DIRECTION,
+        fov_x=math.radians(args.fov if args.fov is not None else DEFAULT_FOV_DEGREES),
         ortho_width=args.ortho,
     )
 
@@ -606,12 +643,21 @@ def build_parser() -> argparse.ArgumentParser:
     prev.add_argument("input")
     prev.add_argument("--out", required=True, help="the image to write (.png: sRGB 8-bit, .exr: linear float)")
     prev.add_argument("--grid", default=None, help="grid name (default: the first float grid)")
-    prev.add_argument("--width", type=int, default=512)
-    prev.add_argument("--height", type=int, default=512)
+    prev.add_argument("--width", type=int, default=None, help=f"image width (default {PREVIEW_SIZE[0]})")
+    prev.add_argument("--height", type=int, default=None, help=f"image height (default {PREVIEW_SIZE[1]})")
+    prev.add_argument(
+        "--camera",
+        default=None,
+        metavar="JSON",
+        help="the whole view from a file: camera_to_world, projection, width, height (a --json report's "
+        '"camera", e.g. of a scene camera) instead of the options below',
+    )
     prev.add_argument("--eye", default=None, metavar="X,Y,Z", help="camera position (default: framing the volume)")
     prev.add_argument("--target", default=None, metavar="X,Y,Z", help="point looked at (default: the volume's centre)")
-    prev.add_argument("--up", default="0,0,1", metavar="X,Y,Z", help="up direction (default 0,0,1)")
-    prev.add_argument("--fov", type=float, default=40.0, help="horizontal field of view in degrees (default 40)")
+    prev.add_argument("--up", default=None, metavar="X,Y,Z", help="up direction (default 0,0,1)")
+    prev.add_argument(
+        "--fov", type=float, default=None, help=f"horizontal field of view in degrees (default {DEFAULT_FOV_DEGREES:g})"
+    )
     prev.add_argument(
         "--ortho",
         type=float,
@@ -623,9 +669,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--view",
         type=float,
         nargs=3,
-        default=[1.0, -1.3, 0.8],
+        default=None,
         metavar=("X", "Y", "Z"),
-        help="direction from the volume's centre to the default camera",
+        help="direction from the volume's centre to the default camera (default 1 -1.3 0.8)",
     )
     prev.add_argument("--mode", default="composite", choices=PREVIEW_MODES)
     prev.add_argument(

@@ -153,6 +153,17 @@ class Camera:
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return near.reshape(*shape, 3), d.reshape(*shape, 3)
 
+    def view_depth(self, ndc_depth: np.ndarray, background: float) -> np.ndarray:
+        """Distance along the view axis (Blender's Z pass) of each pixel of a (height, width)
+        depth buffer in [0, 1] (row 0 at the top); ``background`` where nothing was drawn
+        (depth 1)."""
+        depth = np.asarray(ndc_depth, dtype=np.float64)
+        py, px = np.mgrid[0 : self.height, 0 : self.width] + 0.5
+        nx, ny = self.pixel_to_ndc(px, py)
+        points = np.stack([nx, ny, 2.0 * depth - 1.0, np.ones_like(depth)], axis=-1) @ np.linalg.inv(self.projection).T
+        distance = -points[..., 2] / points[..., 3]
+        return np.where(depth < 1.0, distance, background)
+
     def pixel_centre_rays(self) -> tuple[np.ndarray, np.ndarray]:
         """Rays through every pixel centre, each (height, width, 3), row 0 at the top."""
         py, px = np.mgrid[0 : self.height, 0 : self.width] + 0.5
@@ -160,10 +171,12 @@ class Camera:
 
 
 DEFAULT_FOV_X = math.radians(40.0)
+# From the data's centre towards the camera that frames it by default: in front, to the right, above.
+DEFAULT_VIEW_DIRECTION = (1.0, -1.3, 0.8)
 
 
 def frame_points(
-    points, width: int, height: int, direction=(1.0, -1.3, 0.8), fov_x=DEFAULT_FOV_X, up=(0.0, 0.0, 1.0)
+    points, width: int, height: int, direction=DEFAULT_VIEW_DIRECTION, fov_x=DEFAULT_FOV_X, up=(0.0, 0.0, 1.0)
 ) -> Camera:
     """A perspective camera looking along ``-direction`` that fits every point in view."""
     pts = np.asarray(points, dtype=np.float64)
@@ -191,7 +204,7 @@ def view_camera(
     eye=None,
     target=None,
     up=(0.0, 0.0, 1.0),
-    direction=(1.0, -1.3, 0.8),
+    direction=DEFAULT_VIEW_DIRECTION,
     fov_x=DEFAULT_FOV_X,
     ortho_width: float | None = None,
 ) -> Camera:

@@ -321,23 +321,33 @@ def depth_texture_from(depth: np.ndarray):
     return float_texture((w, h), "R32F", depth)
 
 
-def offscreen_image(camera: Camera, draw) -> np.ndarray:
+def offscreen_layers(camera: Camera, draw) -> tuple[np.ndarray, np.ndarray]:
     """Run ``draw(view, projection)`` into a float offscreen of the camera's size:
-    (height, width, 4) float32 premultiplied RGBA over black, row 0 at the top."""
+    ((height, width, 4) float32 premultiplied RGBA over black, (height, width) float32
+    depth buffer in [0, 1], 1 where nothing wrote depth), row 0 at the top."""
     import gpu
 
-    offscreen = gpu.types.GPUOffScreen(camera.width, camera.height, format="RGBA32F")
+    w, h = camera.width, camera.height
+    offscreen = gpu.types.GPUOffScreen(w, h, format="RGBA32F")
     try:
         with offscreen.bind():
             framebuffer = gpu.state.active_framebuffer_get()
             framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
             draw(camera.view_matrix, camera.projection)
-            pixels = framebuffer.read_color(0, 0, camera.width, camera.height, 4, 0, "FLOAT")
-        pixels.dimensions = camera.width * camera.height * 4
-        image = np.array(pixels, dtype=np.float32).reshape(camera.height, camera.width, 4)
+            pixels = framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT")
+            depth = framebuffer.read_depth(0, 0, w, h)
+        pixels.dimensions = w * h * 4
+        depth.dimensions = w * h
+        image = np.array(pixels, dtype=np.float32).reshape(h, w, 4)
+        depth = np.array(depth, dtype=np.float32).reshape(h, w)
     finally:
         offscreen.free()
-    return np.ascontiguousarray(image[::-1])
+    return np.ascontiguousarray(image[::-1]), np.ascontiguousarray(depth[::-1])
+
+
+def offscreen_image(camera: Camera, draw) -> np.ndarray:
+    """The colour of ``offscreen_layers``."""
+    return offscreen_layers(camera, draw)[0]
 
 
 def render_items(items, camera: Camera, scene_depth: np.ndarray | None = None, seed: int = 0) -> np.ndarray:

@@ -140,3 +140,11 @@ ANIMATED_FRAMES_DIFFER = 0.02
 # and the same camera's view of the world alone, inside the volume's projected box (a
 # brain or blob covers a good part of it; an empty or missed view gives 0).
 VOLUME_SHOWN_MIN_DIFFERENCE = 0.02
+
+# F12 with the VolViz engine against `volviz preview` from the same camera: the same shader,
+# volume and TF; the cameras differ only by Blender's float32 storage of the matrix.
+ENGINE_VS_PREVIEW_ABS = 1e-6
+# The same preview through a camera whose matrix Blender rounded to float32 (a stereo eye's
+# matrix, a camera placed from float64 values): the ray-march moves by up to 8e-6 (measured
+# 1.6e-6 to 8e-6 on 48 x 36 views of a smooth blob).
+CAMERA_ROUNDING_ABS = 2e-5
