@@ -156,6 +156,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
             ("scattering", "Scattering", "Colour is the single-scattering albedo, lit by the scene"),
             ("emission", "Emission", "Colour is emitted (emission-absorption, like the preview)"),
         ],
+        default=defaults.STYLE,
         update=_tf_changed,
     )
     multiple_scattering: bpy.props.BoolProperty(

@@ -1,9 +1,11 @@
 """The end-to-end slice that ``make demo`` runs.
 
 An analytic field is written as .npy, imported (OpenVDB file + Volume object
-+ TF material), rendered with the GPU preview, checked against the CPU
-reference integral, rendered with Cycles and with Mitsuba 3 from the same
-scene, and written to a folder with a side-by-side picture and a report.
++ TF material), rendered with the GPU preview (checked against the CPU
+reference integral) and with F12 in the VolViz engine and in Cycles in the
+default look (emission-absorption, the same in both), then in the scattering
+style with Cycles and Mitsuba 3 from the same scene, and written to a folder
+with a side-by-side picture and a report.
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ import numpy as np
 from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
 from ..addon.grid_import import import_grid
 from ..addon.image_files import save_png
+from ..addon.preview_engine import render_with_engine
 from ..addon.preview_render import render_object_preview
 from ..addon.scene_setup import add_camera, reset_to_empty_scene, set_world_color
 from ..addon.volume_object import transfer_function_of
 from ..core.analytic_fields import gaussian_blobs
 from ..core.camera import frame_points
+from ..core.defaults import STYLE
 from ..core.preview_settings import PreviewSettings
 from ..core.progress import ProgressBar
 from ..core.raymarch_reference import integrate_emission_absorption
@@ -32,7 +36,6 @@ from ..reference import image_metrics
 from ..reference.mitsuba_render import render_mitsuba
 from ..reference.mitsuba_scene import ReferenceScene
 
-PREVIEW_BACKGROUND = (0.05, 0.05, 0.05)
 # Extinction at the top of the value range (1/m): optical depth ~6 through the biggest blob.
 DEMO_MAX_EXTINCTION = 12.0
 # The blobs fill the inner ~65 % of the box; the camera frames that part.
@@ -64,10 +67,12 @@ def blob_scene(scene, out: Path, grid_size: int, resolution: int):
 
 
 def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int = 64) -> dict:
+    """The demo: the default look (emission-absorption) in the preview and in Cycles, then the
+    scattering style in Cycles against Mitsuba, from one scene."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
-    stages = ("import", "preview", "cpu reference", "cycles", "mitsuba", "report")
+    stages = ("import", "preview", "cpu reference", "cycles emission", "cycles scattering", "mitsuba", "report")
     with ProgressBar("demo", len(stages)) as bar:
         t = time.perf_counter()
         scene = reset_to_empty_scene()
@@ -81,6 +86,7 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         t = time.perf_counter()
         preview = render_object_preview(obj, camera, settings)
         timings["preview"] = time.perf_counter() - t
+        preview_f12 = render_with_engine(scene)[..., :3]  # F12 with the VolViz engine: over the world
         bar.update(2)
 
         tf = transfer_function_of(obj.volviz)
@@ -89,6 +95,7 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         timings["cpu_reference"] = time.perf_counter() - t
         bar.update(3)
 
+        # The default look in Cycles: the emission style, what the preview shows.
         reference_scene = ReferenceScene(volume, tf, camera, environment=(1.0, 1.0, 1.0))
         configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples))
         blend = (out / "demo.blend").resolve()
@@ -96,23 +103,40 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         with captured_output():  # Blender's "Saved as" line, between the progress bar's
             bpy.ops.wm.save_as_mainfile(filepath=str(blend))
         t = time.perf_counter()
-        cycles = render_cycles(scene)[..., :3]
-        timings["cycles"] = time.perf_counter() - t
+        cycles_emission = render_cycles(scene)[..., :3]
+        timings["cycles_emission"] = time.perf_counter() - t
+        cycles_emission_seed1 = _cycles_with_seed(scene, reference_scene, samples, seed=1)
         bar.update(4)
+
+        # The scattering style: lit by the white world, checked against Mitsuba.
+        obj.volviz.style = "scattering"  # rebuilds the material
+        configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples))
+        t = time.perf_counter()
+        cycles = render_cycles(scene)[..., :3]
+        timings["cycles_scattering"] = time.perf_counter() - t
+        obj.volviz.style = STYLE
+        bar.update(5)
 
         t = time.perf_counter()
         mitsuba = render_mitsuba(reference_scene, spp=samples, seed=0)
         timings["mitsuba"] = time.perf_counter() - t
         mitsuba_seed1 = render_mitsuba(reference_scene, spp=samples, seed=1)
-        bar.update(5)
+        bar.update(6)
 
-        preview_rgb = preview[..., :3] + (1.0 - preview[..., 3:4]) * np.asarray(PREVIEW_BACKGROUND)
-        images = {"preview.png": preview_rgb, "cycles.png": cycles, "mitsuba.png": mitsuba}
+        images = {
+            "preview.png": preview_f12,
+            "cycles_emission.png": cycles_emission,
+            "cycles.png": cycles,
+            "mitsuba.png": mitsuba,
+        }
         for name, image in images.items():
             save_png(out / name, image)
-        save_png(out / "side_by_side.png", np.concatenate([preview_rgb, cycles, mitsuba], axis=1))
+        rows = (np.concatenate([preview_f12, cycles_emission], axis=1), np.concatenate([cycles, mitsuba], axis=1))
+        save_png(out / "side_by_side.png", np.concatenate(rows, axis=0))
         metrics = {
             "preview_vs_cpu_reference": image_metrics.compare(preview, cpu_ref),
+            "preview_vs_cycles_emission": image_metrics.compare(preview_f12, cycles_emission),
+            "cycles_emission_seed0_vs_seed1": image_metrics.compare(cycles_emission, cycles_emission_seed1),
             "cycles_vs_mitsuba": image_metrics.compare(cycles, mitsuba),
             "mitsuba_seed0_vs_seed1": image_metrics.compare(mitsuba, mitsuba_seed1),
         }
@@ -136,8 +160,14 @@ def run_demo(out_dir, grid_size: int = 64, resolution: int = 256, samples: int =
         }
         (out / "report.md").write_text(_report_markdown(report))
         (out / "report.json").write_text(json.dumps(report, indent=2))
-        bar.update(6)
+        bar.update(7)
     return report
+
+
+def _cycles_with_seed(scene, reference_scene, samples: int, seed: int) -> np.ndarray:
+    """One more Cycles render with another seed: the run-to-run noise beside a difference."""
+    configure_cycles(scene, reference_scene.effects, CyclesSettings(samples=samples, seed=seed))
+    return render_cycles(scene)[..., :3]
 
 
 def _report_markdown(report: dict) -> str:
@@ -145,11 +175,13 @@ def _report_markdown(report: dict) -> str:
     lines = [
         "# VolViz demo report",
         "",
-        "![preview | Cycles | Mitsuba](side_by_side.png)",
+        "![preview | Cycles emission / Cycles scattering | Mitsuba](side_by_side.png)",
         "",
-        "Left: GPU preview (emission-absorption, composited over dark grey). Middle: Cycles. "
-        "Right: Mitsuba 3 `volpath`. Cycles and Mitsuba render the same single-scattering medium "
-        "(albedo = TF colour, extinction from the TF) lit by a white constant environment.",
+        "Top, the default look in both renderers: F12 with the VolViz engine (the GPU preview, "
+        "emission-absorption) and Cycles with the emission style, both over the white world. "
+        "Bottom, the scattering style: Cycles and Mitsuba 3 `volpath` render the same "
+        "single-scattering medium (albedo = TF colour, extinction from the TF) lit by the white "
+        "constant environment.",
         "",
         f"GPU: {report['gpu']['renderer']} ({report['gpu']['backend']}). "
         f"Grid {report['inputs']['grid']}, image {report['inputs']['resolution']}^2, "
@@ -166,7 +198,7 @@ def _report_markdown(report: dict) -> str:
             for k, v in m.items()
         ],
         "",
-        "`mitsuba_seed0_vs_seed1` is Monte Carlo noise alone: a Cycles-Mitsuba RMSE of the same order "
-        "means the renderers agree within noise.",
+        "`mitsuba_seed0_vs_seed1` and `cycles_emission_seed0_vs_seed1` are Monte Carlo noise alone: "
+        "a difference of the same order means the renderers agree within noise.",
     ]
     return "\n".join(lines) + "\n"

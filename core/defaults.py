@@ -5,8 +5,11 @@ command line's flags and the Python API all start from these."""
 RESOLUTION = 128
 # The transfer function a new volume starts with (``transfer_function.PRESET_LABELS``).
 PRESET = "grey_ramp"
-# The render style a new volume starts with (``volume_object`` / ``cycles_material``).
-STYLE = "scattering"
+# The render style a new volume starts with (``volume_object`` / ``cycles_material``):
+# emission-absorption, what the viewport preview and the VolViz engine composite, so the
+# viewport and F12 in Cycles or EEVEE show the same thing without a light (scattering
+# needs lights and, in the viewport, the lit preview).
+STYLE = "emission"
 # Where particles and meshes are resampled: the GPU pass, or the NumPy reference.
 BACKEND = "gpu"
 BACKENDS = ("gpu", "cpu")

@@ -8,6 +8,7 @@ import pytest
 from tolerances import (
     CYCLES_VS_MITSUBA_MEAN_SIGMAS,
     CYCLES_VS_MITSUBA_NOISE_RATIO,
+    PREVIEW_VS_CYCLES_NOISE_RATIO,
     PREVIEW_VS_REFERENCE_MAX,
     PREVIEW_VS_REFERENCE_RMSE,
 )
@@ -27,6 +28,7 @@ def test_writes_every_output(report):
     result, out = report
     for name in (
         "preview.png",
+        "cycles_emission.png",
         "cycles.png",
         "mitsuba.png",
         "side_by_side.png",
@@ -42,6 +44,17 @@ def test_writes_every_output(report):
 def test_preview_agrees_with_the_cpu_reference(report):
     m = report[0]["metrics"]["preview_vs_cpu_reference"]
     assert m["max_abs"] < PREVIEW_VS_REFERENCE_MAX and m["rmse"] < PREVIEW_VS_REFERENCE_RMSE
+
+
+def test_the_default_look_is_the_same_in_the_preview_and_in_cycles(report):
+    """F12 with the VolViz engine (deterministic) against Cycles with the emission style over
+    the same world: the difference is Cycles' own noise, sigma = (seed-to-seed RMSE) / sqrt 2."""
+    m = report[0]["metrics"]
+    sigma = m["cycles_emission_seed0_vs_seed1"]["rmse"] / math.sqrt(2)
+    assert sigma > 0
+    assert m["preview_vs_cycles_emission"]["rmse"] < PREVIEW_VS_CYCLES_NOISE_RATIO * sigma
+    diff = abs(m["preview_vs_cycles_emission"]["mean_a"] - m["preview_vs_cycles_emission"]["mean_b"])
+    assert diff < CYCLES_VS_MITSUBA_MEAN_SIGMAS * sigma * math.sqrt(1 / (RESOLUTION * RESOLUTION))
 
 
 def test_cycles_and_mitsuba_agree_within_monte_carlo_noise(report):

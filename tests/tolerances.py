@@ -148,3 +148,7 @@ ENGINE_VS_PREVIEW_ABS = 1e-6
 # matrix, a camera placed from float64 values): the ray-march moves by up to 8e-6 (measured
 # 1.6e-6 to 8e-6 on 48 x 36 views of a smooth blob).
 CAMERA_ROUNDING_ABS = 2e-5
+# The deterministic preview against one Cycles render of the same emission-absorption scene:
+# the RMSE is Cycles' per-pixel noise sigma (plus the preview's step error, ~1e-3, far below);
+# the same margin as CYCLES_VS_MITSUBA_NOISE_RATIO.
+PREVIEW_VS_CYCLES_NOISE_RATIO = 1.6
