@@ -22,9 +22,14 @@ Styles:
   'emission'   : emission-absorption, as the preview: Color black (no
                  scattering), Emission Color = TF colour, Emission Strength = sigma,
                  so a homogeneous slab gives c (1 - exp(-sigma L)).
+
+The clip box multiplies extinction (and so the emission) by a mask computed from the
+shading point's object coordinates: Cycles and EEVEE cut where the preview cuts.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -71,7 +76,12 @@ def _lut_image(name: str, tf: TransferFunction):
 
 
 def build_volume_material(
-    name: str, grid_name: str, tf: TransferFunction, style: str = "scattering", anisotropy: float = 0.0
+    name: str,
+    grid_name: str,
+    tf: TransferFunction,
+    style: str = "scattering",
+    anisotropy: float = 0.0,
+    clip: ClipBox | None = None,
 ):
     """A new material (bpy.types.Material) for a volume of ``grid_name``."""
     import bpy
@@ -81,8 +91,58 @@ def build_volume_material(
     material = bpy.data.materials.new(name)
     if material.node_tree is None:  # Blender < 5 makes node trees on request only
         material.use_nodes = True
-    update_volume_material(material, grid_name, tf, style, anisotropy)
+    update_volume_material(material, grid_name, tf, style, anisotropy, clip)
     return material
+
+
+@dataclass(frozen=True)
+class ClipBox:
+    """The part of a volume's box a material keeps: box fractions ``lo`` .. ``hi`` (each
+    (x, y, z) in [0, 1]) of the box that ``box_to_object`` (4x4, row-major tuples) takes
+    from [0, 1]^3 to object space, as the preview's clip box (``texture_box_planes``)."""
+
+    box_to_object: tuple
+    lo: tuple
+    hi: tuple
+
+
+def clip_mask(tree, clip: ClipBox):
+    """Nodes giving 1 inside the clip box and 0 outside, from the shading point's object
+    coordinates: the box fraction f_i = A_i . p + b_i (A, b of the inverse of
+    ``box_to_object``) tested against lo_i and hi_i. Returns the mask socket."""
+    nodes, links = tree.nodes, tree.links
+    to_box = np.linalg.inv(np.asarray(clip.box_to_object, dtype=np.float64))
+    coords = nodes.new("ShaderNodeTexCoord")
+    coords.label = "clip box"
+    coords.location = (-700, -500)
+    mask = None
+    for axis in range(3):
+        dot = nodes.new("ShaderNodeVectorMath")
+        dot.operation = "DOT_PRODUCT"
+        dot.inputs[1].default_value = tuple(float(v) for v in to_box[axis, :3])
+        dot.location = (-500, -400 - 150 * axis)
+        links.new(coords.outputs["Object"], dot.inputs[0])
+        fraction = nodes.new("ShaderNodeMath")
+        fraction.operation = "ADD"
+        fraction.inputs[1].default_value = float(to_box[axis, 3])
+        fraction.location = (-350, -400 - 150 * axis)
+        links.new(dot.outputs["Value"], fraction.inputs[0])
+        for operation, bound in (("GREATER_THAN", clip.lo[axis]), ("LESS_THAN", clip.hi[axis])):
+            test = nodes.new("ShaderNodeMath")
+            test.operation = operation
+            test.inputs[1].default_value = float(bound)
+            test.location = (-200, -400 - 150 * axis - (0 if operation == "GREATER_THAN" else 70))
+            links.new(fraction.outputs["Value"], test.inputs[0])
+            if mask is None:
+                mask = test.outputs["Value"]
+                continue
+            both = nodes.new("ShaderNodeMath")
+            both.operation = "MULTIPLY"
+            both.location = (0, -400 - 150 * axis)
+            links.new(mask, both.inputs[0])
+            links.new(test.outputs["Value"], both.inputs[1])
+            mask = both.outputs["Value"]
+    return mask
 
 
 def tf_node_chain(tree, value, tf: TransferFunction, lut_name: str):
@@ -156,11 +216,17 @@ def tf_node_chain(tree, value, tf: TransferFunction, lut_name: str):
 
 
 def update_volume_material(
-    material, grid_name: str, tf: TransferFunction, style: str = "scattering", anisotropy: float = 0.0
+    material,
+    grid_name: str,
+    tf: TransferFunction,
+    style: str = "scattering",
+    anisotropy: float = 0.0,
+    clip: ClipBox | None = None,
 ) -> None:
     """Rebuild the node tree from the TF (called whenever the TF changes).
 
     anisotropy : Henyey-Greenstein g of the scattering (Mitsuba's ``hg`` phase).
+    clip : the clip box, a mask on the extinction and the emission (none: the whole box).
     """
     tree = material.node_tree
     nodes, links = tree.nodes, tree.links
@@ -173,6 +239,14 @@ def update_volume_material(
     attribute.attribute_name = grid_name
     attribute.location = (-700, 0)
     color_out, sigma_out = tf_node_chain(tree, attribute.outputs["Fac"], tf, f"{material.name} LUT")
+    if clip is not None:
+        masked = nodes.new("ShaderNodeMath")
+        masked.operation = "MULTIPLY"
+        masked.label = "clipped extinction"
+        masked.location = (600, -300)
+        links.new(sigma_out, masked.inputs[0])
+        links.new(clip_mask(tree, clip), masked.inputs[1])
+        sigma_out = masked.outputs["Value"]
     links.new(sigma_out, volume.inputs["Density"])
     volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
     volume.inputs["Anisotropy"].default_value = anisotropy

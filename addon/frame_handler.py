@@ -18,7 +18,7 @@ from . import preview_cache, step_prefetch
 from .step_prefetch import PREFETCHER, note_frame, upcoming_keys
 from .volume_object import is_previewed, material_inputs, refresh_material
 
-# object session_uid -> the material inputs (field, TF, style, anisotropy) last applied.
+# object session_uid -> the material inputs (field, TF, style, anisotropy, clip box) last applied.
 _applied: dict = {}
 
 
@@ -45,7 +45,10 @@ def refresh_animated_materials(scene, depsgraph=None) -> int:
 
 
 def _animated(obj) -> bool:
-    """Whether keyframes or drivers may move the object's ``volviz`` settings."""
+    """Whether keyframes or drivers may move the object's ``volviz`` settings, or a clipped
+    sequence's box may change with the step shown (its material's clip box follows it)."""
+    if obj.volviz.use_clip_box and obj.data.is_sequence:
+        return True
     animation = obj.animation_data
     if animation is None:
         return False

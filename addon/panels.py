@@ -161,9 +161,28 @@ def draw_preview(layout, obj) -> None:
         )
 
 
+ENGINE_LOOKS = {
+    "VOLVIZ": "F12 draws the preview itself: this mode, clip box and slices",
+    "CYCLES": "F12 renders the {style} style, clip box included",
+    "BLENDER_EEVEE": "F12 renders the {style} style, clip box included",
+}
+PREVIEW_ONLY_MODES = {"mip": "MIP", "minip": "MinIP", "average": "Average", "iso": "Isosurface", "dvt": "Distance"}
+
+
 def draw_render(layout, obj) -> None:
-    """Preview frames and the reference check."""
+    """What F12 shows with the scene's engine; preview frames and the reference check."""
+    settings = obj.volviz
+    scene = bpy.context.scene
     box = layout.column()
+    box.prop(scene.render, "engine", text="F12")
+    look = ENGINE_LOOKS.get(scene.render.engine)
+    if look is not None:
+        box.label(text=look.format(style=settings.style), icon="INFO")
+    mode = PREVIEW_ONLY_MODES.get(settings.preview_mode)
+    if mode is not None and scene.render.engine != "VOLVIZ":
+        box.label(text=f"{mode} renders with the VolViz engine only", icon="ERROR")
+    if settings.slices != "none" and scene.render.engine != "VOLVIZ":
+        box.label(text="Slices render with the VolViz engine only", icon="ERROR")
     box.operator("volviz.render_preview", icon="RENDER_STILL")
     missing = mitsuba_missing()
     if missing is None:

@@ -218,7 +218,10 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         default=True,
     )
     use_clip_box: bpy.props.BoolProperty(
-        name="Clip Box", description="Show only part of the volume's box", default=False
+        name="Clip Box",
+        description="Show only part of the volume's box (the preview, Cycles and EEVEE cut alike)",
+        default=False,
+        update=_tf_changed,
     )
     clip_min: bpy.props.FloatVectorProperty(
         name="Clip Min",
@@ -228,6 +231,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         max=1.0,
         default=(0.0, 0.0, 0.0),
         subtype="XYZ",
+        update=_tf_changed,
     )
     clip_max: bpy.props.FloatVectorProperty(
         name="Clip Max",
@@ -237,6 +241,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         max=1.0,
         default=(1.0, 1.0, 1.0),
         subtype="XYZ",
+        update=_tf_changed,
     )
     classification: bpy.props.EnumProperty(
         name="Classification",

@@ -19,11 +19,12 @@ from ..reference.mitsuba_render import render_mitsuba
 from ..reference.mitsuba_scene import ReferenceScene
 from ..reference.noise_test import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles
+from .eevee_render import EeveeSettings, configure_eevee, render_eevee
 from .image_files import save_exr, save_image, save_png
 from .preview_engine import render_with_engine
 from .scene_snapshot import emission_question, reference_scene_of, volviz_objects
 
-ENGINES = ("cycles", "mitsuba", "preview")
+ENGINES = ("cycles", "eevee", "mitsuba", "preview")
 
 
 def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: ReferenceScene | None = None) -> np.ndarray:
@@ -32,6 +33,9 @@ def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: Refere
         raise VolVizError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})", element="engine")
     if engine == "preview":
         return render_with_engine(scene)[..., :3]  # F12 with the VolViz engine
+    if engine == "eevee":
+        configure_eevee(scene, EeveeSettings(samples=spp))
+        return render_eevee(scene)[..., :3]
     reference = reference or reference_scene_of(scene)
     if engine == "mitsuba":
         return render_mitsuba(reference, spp=spp, seed=seed)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import VolVizError
-from ..core.volume import Volume
+from ..core.volume import Volume, unit_box_matrix
 
 
 def openvdb_module():
@@ -119,6 +119,29 @@ def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
         wanted = f"a float grid named {grid_name!r}" if grid_name else "a float grid"
         raise VolVizError(f"has no {wanted}", path=path)
     return volumes
+
+
+def read_vdb_box(path, grid_name: str | None = None) -> np.ndarray:
+    """The 4x4 from box fractions [0, 1]^3 to object space of a float grid's active bounding
+    box: the ``unit_box_to_world`` of the Volume ``read_vdb`` gives, from the file's metadata
+    alone (the bounding box OpenVDB stores with each grid; no voxel is read)."""
+    vdb = openvdb_module()
+    path = Path(path)
+    try:
+        headers = vdb.readAllGridMetadata(str(path))
+        floats = [g for g in headers if g.valueTypeName in ("float", "double")]
+        header = next((g for g in floats if grid_name is None or g.name == grid_name), None)
+        if header is None:
+            raise VolVizError(f"has no float grid named {grid_name!r}" if grid_name else "has no float grid", path=path)
+        grid = vdb.readGridMetadata(str(path), header.name)
+        lo, hi = np.asarray(grid["file_bbox_min"]), np.asarray(grid["file_bbox_max"])
+    except VolVizError:
+        raise
+    except Exception as err:  # openvdb's own error types; a grid written without its bounding box
+        raise VolVizError(f"cannot read the grid's bounding box ({err})", path=path) from None
+    if np.any(hi < lo):
+        lo = hi = np.zeros(3, int)
+    return unit_box_matrix(_affine_of(grid) @ _translation(lo), hi - lo + 1)
 
 
 def _translation(offset) -> np.ndarray:

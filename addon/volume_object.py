@@ -10,7 +10,7 @@ from pathlib import Path
 from ..core import defaults
 from ..core import transfer_function as tfm
 from ..core.transfer_function import FeatureBand, TransferFunction
-from .cycles_material import build_volume_material, update_volume_material
+from .cycles_material import ClipBox, build_volume_material, update_volume_material
 
 _bulk = [0]
 
@@ -85,17 +85,37 @@ def label_preset(settings, preset: str = "custom") -> None:
 
 
 def material_inputs(obj, settings=None) -> tuple | None:
-    """What an object's material is built from: (field, TF, style, anisotropy), of the
-    object's ``volviz`` settings or of ``settings`` (an evaluated copy's); None while they
-    describe no valid TF."""
+    """What an object's material is built from: (field, TF, style, anisotropy, clip box or
+    None), of the object's ``volviz`` settings or of ``settings`` (an evaluated copy's); None
+    while they describe no valid TF."""
     from ..core.errors import VolVizError
 
     settings = settings or obj.volviz
     try:
         tf = transfer_function_of(settings)
+        clip = clip_box_of(obj, settings)
     except VolVizError:
         return None
-    return settings.field_name, tf, settings.style, float(settings.anisotropy)
+    return settings.field_name, tf, settings.style, float(settings.anisotropy), clip
+
+
+def clip_box_of(obj, settings=None) -> ClipBox | None:
+    """The clip box of the object's settings for its material (None when off): the box of
+    the grid the frame shows, read from the VDB's metadata, as the preview clips it."""
+    from .vdb_files import read_vdb_box
+
+    settings = settings or obj.volviz
+    if not settings.use_clip_box:
+        return None
+    path = volume_file_at(obj)
+    if path is None or not path.is_file():
+        return None  # a sequence outside its frames: nothing is shown to cut
+    box = read_vdb_box(path, settings.field_name or None)
+    return ClipBox(
+        tuple(tuple(float(v) for v in row) for row in box),
+        tuple(float(v) for v in settings.clip_min),
+        tuple(float(v) for v in settings.clip_max),
+    )
 
 
 def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | None:
@@ -104,9 +124,9 @@ def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | Non
     inputs = inputs or material_inputs(obj)
     if inputs is None:
         return None  # e.g. Min >= Max while the user is typing: keep the last good material
-    field_name, tf, style, anisotropy = inputs
+    field_name, tf, style, anisotropy, clip = inputs
     if obj.data.materials and obj.data.materials[0] is not None:
-        update_volume_material(obj.data.materials[0], field_name, tf, style, anisotropy)
+        update_volume_material(obj.data.materials[0], field_name, tf, style, anisotropy, clip)
     return tf
 
 

@@ -30,6 +30,7 @@ from ..core.transfer_function import PRESET_POINTS
 PRESETS = tuple(PRESET_POINTS)
 KERNEL_NAMES = tuple(KERNELS)
 PREVIEW_SIZE = (512, 512)
+RENDER_SPP = 64
 DEFAULT_FOV_DEGREES = round(math.degrees(DEFAULT_FOV_X), 6)
 
 
@@ -315,11 +316,14 @@ def cmd_render(args) -> dict:
             raise VolVizError(f"--percentage takes 1..10000, got {args.percentage}", element="--percentage")
         scene.render.resolution_percentage = args.percentage
     frames = _frames(args.frames, scene)
-    steps = render_frames(scene, args.engine, args.spp, frames, args.out)
+    if args.engine == "preview" and args.spp is not None:
+        raise VolVizError("the preview engine takes no --spp (it marches rays, one per pixel)", element="--spp")
+    spp = RENDER_SPP if args.spp is None else args.spp
+    steps = render_frames(scene, args.engine, spp, frames, args.out)
     outputs, timings = run_with_progress(steps, f"render {args.engine}")
     return {
         "command": "render",
-        "inputs": {"scene": str(args.scene), "engine": args.engine, "spp": args.spp, "frames": frames},
+        "inputs": {"scene": str(args.scene), "engine": args.engine, "spp": spp, "frames": frames},
         "outputs": {"images": outputs},
         "timings": {"frames": timings},
     }
@@ -684,12 +688,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
 
-    render = sub.add_parser("render", help="render a scene's frames with Cycles, Mitsuba or the preview")
+    render = sub.add_parser("render", help="render a scene's frames with Cycles, EEVEE, Mitsuba or the preview")
     render.add_argument("scene", help="a .blend file with VolViz volumes and a camera")
-    render.add_argument("--engine", default="cycles", choices=("cycles", "mitsuba", "preview"))
+    render.add_argument(
+        "--engine",
+        default="cycles",
+        choices=("cycles", "eevee", "mitsuba", "preview"),
+        help="preview: the VolViz engine (F12 with the GPU preview: every mode, clip box, slices)",
+    )
     render.add_argument("--out", required=True, help="image path (.png or .exr; # runs become the frame number)")
     render.add_argument("--frames", default=None, metavar="A-B", help="frame range (default: the current frame)")
-    render.add_argument("--spp", type=int, default=64, help="samples per pixel (Cycles, Mitsuba)")
+    render.add_argument(
+        "--spp", type=int, default=None, help=f"samples per pixel (Cycles, EEVEE, Mitsuba; default {RENDER_SPP})"
+    )
     render.add_argument(
         "--resolution", type=int, nargs=2, default=None, metavar=("W", "H"), help="image size (default: the scene's)"
     )

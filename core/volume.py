@@ -44,6 +44,15 @@ def first_nonfinite_index(data: np.ndarray):
     return tuple(int(v) for v in np.argwhere(bad)[0])
 
 
+def unit_box_matrix(index_to_world: np.ndarray, shape) -> np.ndarray:
+    """4x4 taking the box fractions [0, 1]^3 of a grid of ``shape`` voxels (voxel i spans
+    i - 1/2 .. i + 1/2 in index space) to world: ``Volume.unit_box_to_world`` without the data."""
+    n = np.asarray(shape, dtype=np.float64)
+    tex_to_index = np.diag([*n, 1.0])
+    tex_to_index[:3, 3] = -0.5
+    return np.asarray(index_to_world, dtype=np.float64) @ tex_to_index
+
+
 @dataclass(frozen=True)
 class GridStats:
     """Summary of one grid, as printed by ``volviz info`` and ``--json``."""
@@ -144,10 +153,7 @@ class Volume:
 
     def unit_box_to_world(self) -> np.ndarray:
         """4x4 taking texture coordinates [0, 1]^3 to world (texel centres at (i + 1/2) / n)."""
-        n = np.asarray(self.shape, dtype=np.float64)
-        tex_to_index = np.diag([*n, 1.0])
-        tex_to_index[:3, 3] = -0.5
-        return self.index_to_world @ tex_to_index
+        return unit_box_matrix(self.index_to_world, self.shape)
 
     def world_corners(self) -> np.ndarray:
         """(8, 3) world positions of the corners of the volume's box."""

@@ -28,6 +28,7 @@ def _scene(addon, tmp_path):
         filepath=str(tmp_path / "blob.npy"), use_voxel_size=True, voxel_size=(0.1, 0.1, 0.1)
     ) == {"FINISHED"}
     obj = bpy.context.active_object
+    obj.volviz.style = "scattering"  # lit by the white world: the extinction shows
     scene = bpy.context.scene
     corners = addon.core.volume.Volume(np.zeros((16, 16, 16)), np.diag([0.1, 0.1, 0.1, 1.0])).world_corners()
     addon.addon.scene_setup.add_camera(scene, frame_points(corners, 40, 32))

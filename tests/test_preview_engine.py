@@ -253,3 +253,23 @@ def test_a_scene_without_a_camera_is_an_error_not_a_crash(addon, scene, gpu_info
     _use_engine(scene)
     with pytest.raises(RuntimeError, match="no camera"):
         bpy.ops.render.render(write_still=False)
+
+
+def test_volviz_render_with_the_preview_engine_is_f12(addon, scene, gpu_info, tmp_path, volviz):
+    """``volviz render --engine preview`` on a saved scene (a subprocess, as a user runs it)
+    gives F12's image: an isosurface, which only the VolViz engine renders."""
+    import bpy
+
+    obj, _vdb = _grid(tmp_path)
+    _add_camera(addon, scene, CENTRE + (2.5, -3.0, 1.5))
+    obj.volviz.preview_mode, obj.volviz.iso_value = "iso", 0.5
+    _use_engine(scene)
+    scene.render.engine = "CYCLES"  # the command line picks the engine, whatever the scene's
+    blend = tmp_path / "iso.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    expected = addon.addon.preview_engine.render_with_engine(scene)
+    volviz("render", blend, "--engine", "preview", "--out", tmp_path / "iso.exr")
+    image = addon.addon.image_files.read_image(tmp_path / "iso.exr")
+    np.testing.assert_allclose(image[..., :3], expected[..., :3], rtol=0, atol=ENGINE_VS_PREVIEW_ABS)
+    refused = volviz("render", blend, "--engine", "preview", "--spp", "4", "--out", tmp_path / "x.exr", expect=2)
+    assert "--spp" in refused.stderr and not (tmp_path / "x.exr").exists()

@@ -152,3 +152,6 @@ CAMERA_ROUNDING_ABS = 2e-5
 # the RMSE is Cycles' per-pixel noise sigma (plus the preview's step error, ~1e-3, far below);
 # the same margin as CYCLES_VS_MITSUBA_NOISE_RATIO.
 PREVIEW_VS_CYCLES_NOISE_RATIO = 1.6
+# Where a clip box cuts a volume in the image: Cycles and EEVEE against the preview, in pixels
+# (the issue's bound: the cut edge within one pixel).
+CUT_EDGE_PX = 1.0

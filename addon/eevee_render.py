@@ -1,0 +1,84 @@
+"""Final frames with EEVEE, set up to show what the preview and Cycles show.
+
+EEVEE renders volumes in froxels: a grid of view-aligned cells, ``volumetric_tile_size``
+pixels wide, between ``volumetric_start`` and ``volumetric_end`` along the view. Its defaults
+(8-pixel tiles over 0.1 .. 100 m, 64 slices) blur a volume's edges over 8 pixels and spend
+most slices in front of or behind it; here the froxels are one pixel wide and span the
+VolViz volumes' depth range, the view transform is Standard and frames are linear 32-bit
+EXR, as for Cycles (``cycles_render``).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core.terminal import captured_output
+from .image_files import read_image
+from .scene_setup import volume_corners
+
+ENGINE_ID = "BLENDER_EEVEE"
+
+
+@dataclass(frozen=True)
+class EeveeSettings:
+    samples: int = 16  # anti-aliasing samples per pixel (each also jitters the froxels)
+    volume_slices: int = 128  # froxel slices along the view through the volumes' depth
+    tile_pixels: str = "1"  # froxel width in pixels: '1', '2', '4', '8' or '16'
+
+
+def volume_depth_range(scene) -> tuple[float, float] | None:
+    """(nearest, farthest) view-axis distance of the VolViz volumes' box corners from the
+    scene camera, or None without volumes or camera."""
+    corners = volume_corners(scene)
+    if corners is None or scene.camera is None:
+        return None
+    to_camera = np.linalg.inv(np.array(scene.camera.matrix_world))
+    depth = -(np.c_[corners, np.ones(len(corners))] @ to_camera.T)[:, 2]
+    return float(depth.min()), float(depth.max())
+
+
+def configure_eevee(scene, settings: EeveeSettings = EeveeSettings()) -> None:
+    scene.render.engine = ENGINE_ID
+    eevee = scene.eevee
+    eevee.taa_render_samples = settings.samples
+    eevee.volumetric_tile_size = settings.tile_pixels
+    eevee.volumetric_samples = settings.volume_slices
+    eevee.volumetric_sample_distribution = 0.0  # slices evenly spaced through the range
+    depth = volume_depth_range(scene)
+    eevee.use_volume_custom_range = depth is not None
+    if depth is not None:
+        near, far = depth
+        margin = 0.01 * (far - near)
+        eevee.volumetric_start = max(scene.camera.data.clip_start, near - margin)
+        eevee.volumetric_end = max(eevee.volumetric_start + 1e-3, far + margin)
+    scene.render.film_transparent = False
+    view = scene.view_settings
+    view.view_transform = "Standard"
+    view.look = "None"
+    view.exposure = 0.0
+    view.gamma = 1.0
+    image = scene.render.image_settings
+    image.file_format = "OPEN_EXR"
+    image.color_depth = "32"
+    image.exr_codec = "ZIP"
+
+
+def render_eevee(scene) -> np.ndarray:
+    """Render the scene camera's view with EEVEE: (height, width, 4) float32 linear RGBA,
+    row 0 at the top."""
+    import bpy
+
+    with tempfile.TemporaryDirectory(prefix="volviz-eevee-") as tmp:
+        path = Path(tmp) / "frame.exr"
+        previous = scene.render.filepath
+        scene.render.filepath = str(path)
+        try:
+            with captured_output():  # Blender's "Saved:" line and EEVEE's shader compilation log
+                bpy.ops.render.render(write_still=True, scene=scene.name)
+        finally:
+            scene.render.filepath = previous
+        return read_image(path)
