@@ -180,7 +180,11 @@ def draw_render(layout, obj) -> None:
         box.label(text=look.format(style=settings.style), icon="INFO")
     mode = PREVIEW_ONLY_MODES.get(settings.preview_mode)
     if mode is not None and scene.render.engine != "VOLVIZ":
-        box.label(text=f"{mode} renders with the VolViz engine only", icon="ERROR")
+        if settings.preview_mode == "iso":
+            box.label(text="The isosurface renders here as a mesh:", icon="INFO")
+            box.operator("volviz.isosurface_mesh", icon="MESH_ICOSPHERE")
+        else:
+            box.label(text=f"{mode} renders with the VolViz engine only", icon="ERROR")
     if settings.slices != "none" and scene.render.engine != "VOLVIZ":
         box.label(text="Slices render with the VolViz engine only", icon="ERROR")
     box.operator("volviz.render_preview", icon="RENDER_STILL")

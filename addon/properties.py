@@ -13,7 +13,7 @@ import bpy
 from ..core import defaults
 from ..core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
 from ..core.transfer_function import PRESET_LABELS
-from . import volume_object
+from . import isosurface_mesh, volume_object
 
 QUALITY_ITEMS = [
     (
@@ -34,6 +34,13 @@ def _tf_changed(self, context):
     obj = self.id_data
     if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
         volume_object.refresh_material(obj)  # the preview compares TFs at each draw
+        isosurface_mesh.sync(obj)  # the surface's colour is the TF's at the threshold
+
+
+def _iso_changed(self, context):
+    obj = self.id_data
+    if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
+        isosurface_mesh.sync(obj)
 
 
 def _get_quality(self) -> int:
@@ -207,7 +214,12 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
             ("dvt", "Distance to Value", "Distance from the volume's face to the first hit"),
         ],
     )
-    iso_value: bpy.props.FloatProperty(name="Threshold", description="Field value of the isosurface", default=0.5)
+    iso_value: bpy.props.FloatProperty(
+        name="Threshold",
+        description="Field value of the isosurface (its mesh, when made, follows)",
+        default=0.5,
+        update=_iso_changed,
+    )
     shading: bpy.props.BoolProperty(name="Shading", description="Phong-shade the isosurface", default=True)
     jitter: bpy.props.BoolProperty(
         name="Jitter", description="Randomise ray starts against wood-grain artefacts", default=False

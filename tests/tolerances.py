@@ -155,3 +155,8 @@ PREVIEW_VS_CYCLES_NOISE_RATIO = 1.6
 # Where a clip box cuts a volume in the image: Cycles and EEVEE against the preview, in pixels
 # (the bound: the cut edge within one pixel).
 CUT_EDGE_PX = 1.0
+# The isosurface mesh (Blender's Volume to Mesh) against the analytic sphere: its mean vertex
+# radius, in voxels; and its Cycles silhouette against the preview's (intersection over
+# union; the bound).
+ISO_MESH_RADIUS_VOXELS = 0.25
+ISO_MESH_IOU = 0.95
