@@ -19,6 +19,7 @@ def _modules():
     and the import menu entries, in menu order."""
     from .addon import import_menu, panels, preferences, preview_engine, properties
     from .operators import (
+        clip_plane,
         import_grid,
         import_mesh,
         import_particles,
@@ -40,6 +41,7 @@ def _modules():
         render_preview,
         reference_check,
         isosurface_mesh,
+        clip_plane,
         panels,
         import_menu,
         preview_engine,

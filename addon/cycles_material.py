@@ -23,8 +23,9 @@ Styles:
                  scattering), Emission Color = TF colour, Emission Strength = sigma,
                  so a homogeneous slab gives c (1 - exp(-sigma L)).
 
-The clip box multiplies extinction (and so the emission) by a mask computed from the
-shading point's object coordinates: Cycles and EEVEE cut where the preview cuts.
+The clip box and the clip plane multiply extinction (and so the emission) by a mask
+computed from the shading point's object coordinates (the plane's, from the plane
+object's own space): Cycles and EEVEE cut where the preview cuts.
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ def build_volume_material(
     tf: TransferFunction,
     style: str = "scattering",
     anisotropy: float = 0.0,
-    clip: ClipBox | None = None,
+    clip: Clip | None = None,
 ):
     """A new material (bpy.types.Material) for a volume of ``grid_name``."""
     import bpy
@@ -96,52 +97,83 @@ def build_volume_material(
 
 
 @dataclass(frozen=True)
-class ClipBox:
-    """The part of a volume's box a material keeps: box fractions ``lo`` .. ``hi`` (each
-    (x, y, z) in [0, 1]) of the box that ``box_to_object`` (4x4, row-major tuples) takes
-    from [0, 1]^3 to object space, as the preview's clip box (``texture_box_planes``)."""
+class Clip:
+    """What a material cuts away, as the preview does. The clip box: box fractions ``lo`` ..
+    ``hi`` (each (x, y, z) in [0, 1]) of the box that ``box_to_object`` (4x4, row-major
+    tuples) takes from [0, 1]^3 to object space (``texture_box_planes``); None for none.
+    The clip plane: the object named ``plane_object``, whose local z >= 0 is kept; None
+    for none."""
 
-    box_to_object: tuple
-    lo: tuple
-    hi: tuple
+    box_to_object: tuple | None = None
+    lo: tuple | None = None
+    hi: tuple | None = None
+    plane_object: str | None = None
 
 
-def clip_mask(tree, clip: ClipBox):
-    """Nodes giving 1 inside the clip box and 0 outside, from the shading point's object
-    coordinates: the box fraction f_i = A_i . p + b_i (A, b of the inverse of
-    ``box_to_object``) tested against lo_i and hi_i. Returns the mask socket."""
+def _multiply(tree, a, b, location):
+    if a is None:
+        return b
+    node = tree.nodes.new("ShaderNodeMath")
+    node.operation = "MULTIPLY"
+    node.location = location
+    tree.links.new(a, node.inputs[0])
+    tree.links.new(b, node.inputs[1])
+    return node.outputs["Value"]
+
+
+def _plane_mask(tree, plane_object):
+    """1 where the shading point is on the +Z side of the plane object's local XY plane:
+    Texture Coordinate's Object output in that object's space, so the cut follows the
+    object live (moved, keyframed) with no rebuild."""
+    import bpy
+
     nodes, links = tree.nodes, tree.links
-    to_box = np.linalg.inv(np.asarray(clip.box_to_object, dtype=np.float64))
     coords = nodes.new("ShaderNodeTexCoord")
-    coords.label = "clip box"
-    coords.location = (-700, -500)
+    coords.label = "clip plane"
+    coords.object = bpy.data.objects.get(plane_object)
+    coords.location = (-700, -1000)
+    split = nodes.new("ShaderNodeSeparateXYZ")
+    split.location = (-500, -1000)
+    links.new(coords.outputs["Object"], split.inputs[0])
+    side = nodes.new("ShaderNodeMath")
+    side.operation = "GREATER_THAN"
+    side.inputs[1].default_value = 0.0
+    side.location = (-350, -1000)
+    links.new(split.outputs["Z"], side.inputs[0])
+    return side.outputs["Value"]
+
+
+def clip_mask(tree, clip: Clip):
+    """Nodes giving 1 where ``clip`` keeps the shading point and 0 where it cuts. The box:
+    from the point's object coordinates, the box fraction f_i = A_i . p + b_i (A, b of the
+    inverse of ``box_to_object``) tested against lo_i and hi_i. Returns the mask socket."""
+    nodes, links = tree.nodes, tree.links
     mask = None
-    for axis in range(3):
-        dot = nodes.new("ShaderNodeVectorMath")
-        dot.operation = "DOT_PRODUCT"
-        dot.inputs[1].default_value = tuple(float(v) for v in to_box[axis, :3])
-        dot.location = (-500, -400 - 150 * axis)
-        links.new(coords.outputs["Object"], dot.inputs[0])
-        fraction = nodes.new("ShaderNodeMath")
-        fraction.operation = "ADD"
-        fraction.inputs[1].default_value = float(to_box[axis, 3])
-        fraction.location = (-350, -400 - 150 * axis)
-        links.new(dot.outputs["Value"], fraction.inputs[0])
-        for operation, bound in (("GREATER_THAN", clip.lo[axis]), ("LESS_THAN", clip.hi[axis])):
-            test = nodes.new("ShaderNodeMath")
-            test.operation = operation
-            test.inputs[1].default_value = float(bound)
-            test.location = (-200, -400 - 150 * axis - (0 if operation == "GREATER_THAN" else 70))
-            links.new(fraction.outputs["Value"], test.inputs[0])
-            if mask is None:
-                mask = test.outputs["Value"]
-                continue
-            both = nodes.new("ShaderNodeMath")
-            both.operation = "MULTIPLY"
-            both.location = (0, -400 - 150 * axis)
-            links.new(mask, both.inputs[0])
-            links.new(test.outputs["Value"], both.inputs[1])
-            mask = both.outputs["Value"]
+    if clip.box_to_object is not None:
+        to_box = np.linalg.inv(np.asarray(clip.box_to_object, dtype=np.float64))
+        coords = nodes.new("ShaderNodeTexCoord")
+        coords.label = "clip box"
+        coords.location = (-700, -500)
+        for axis in range(3):
+            dot = nodes.new("ShaderNodeVectorMath")
+            dot.operation = "DOT_PRODUCT"
+            dot.inputs[1].default_value = tuple(float(v) for v in to_box[axis, :3])
+            dot.location = (-500, -400 - 150 * axis)
+            links.new(coords.outputs["Object"], dot.inputs[0])
+            fraction = nodes.new("ShaderNodeMath")
+            fraction.operation = "ADD"
+            fraction.inputs[1].default_value = float(to_box[axis, 3])
+            fraction.location = (-350, -400 - 150 * axis)
+            links.new(dot.outputs["Value"], fraction.inputs[0])
+            for operation, bound in (("GREATER_THAN", clip.lo[axis]), ("LESS_THAN", clip.hi[axis])):
+                test = nodes.new("ShaderNodeMath")
+                test.operation = operation
+                test.inputs[1].default_value = float(bound)
+                test.location = (-200, -400 - 150 * axis - (0 if operation == "GREATER_THAN" else 70))
+                links.new(fraction.outputs["Value"], test.inputs[0])
+                mask = _multiply(tree, mask, test.outputs["Value"], (0, -400 - 150 * axis))
+    if clip.plane_object is not None:
+        mask = _multiply(tree, mask, _plane_mask(tree, clip.plane_object), (0, -1000))
     return mask
 
 
@@ -221,12 +253,12 @@ def update_volume_material(
     tf: TransferFunction,
     style: str = "scattering",
     anisotropy: float = 0.0,
-    clip: ClipBox | None = None,
+    clip: Clip | None = None,
 ) -> None:
     """Rebuild the node tree from the TF (called whenever the TF changes).
 
     anisotropy : Henyey-Greenstein g of the scattering (Mitsuba's ``hg`` phase).
-    clip : the clip box, a mask on the extinction and the emission (none: the whole box).
+    clip : the clip box and plane, a mask on the extinction and so the emission (None: nothing cut).
     """
     tree = material.node_tree
     nodes, links = tree.nodes, tree.links

@@ -146,6 +146,10 @@ def draw_preview(layout, obj) -> None:
         row = box.row()
         row.column().prop(settings, "clip_min")
         row.column().prop(settings, "clip_max")
+    row = box.row(align=True)
+    row.prop(settings, "use_clip_plane")
+    row.prop(settings, "clip_plane", text="")
+    row.operator("volviz.add_clip_plane", text="", icon="ADD")
     box.prop(settings, "slices")
     if settings.slices == "orthogonal":
         box.prop(settings, "slice_point")
@@ -163,8 +167,8 @@ def draw_preview(layout, obj) -> None:
 
 ENGINE_LOOKS = {
     "VOLVIZ": "F12 draws the preview itself: this mode, clip box and slices",
-    "CYCLES": "F12 renders the {style} style, clip box included",
-    "BLENDER_EEVEE": "F12 renders the {style} style, clip box included",
+    "CYCLES": "F12 renders the {style} style, clip box and plane included",
+    "BLENDER_EEVEE": "F12 renders the {style} style, clip box and plane included",
 }
 PREVIEW_ONLY_MODES = {"mip": "MIP", "minip": "MinIP", "average": "Average", "iso": "Isosurface", "dvt": "Distance"}
 

@@ -255,6 +255,20 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         subtype="XYZ",
         update=_tf_changed,
     )
+    use_clip_plane: bpy.props.BoolProperty(
+        name="Clip Plane",
+        description="Keep only the side of a plane object's local XY plane that its +Z points to "
+        "(the preview, Cycles and EEVEE cut alike; move or animate the object)",
+        default=False,
+        update=_tf_changed,
+    )
+    clip_plane: bpy.props.PointerProperty(
+        name="Plane Object",
+        description="The object whose local XY plane cuts the volume (an Empty, say)",
+        type=bpy.types.Object,
+        poll=lambda self, obj: obj.type != "VOLUME",
+        update=_tf_changed,
+    )
     classification: bpy.props.EnumProperty(
         name="Classification",
         description="How compositing applies the transfer function",

@@ -10,7 +10,7 @@ from pathlib import Path
 from ..core import defaults
 from ..core import transfer_function as tfm
 from ..core.transfer_function import FeatureBand, TransferFunction
-from .cycles_material import ClipBox, build_volume_material, update_volume_material
+from .cycles_material import Clip, build_volume_material, update_volume_material
 
 _bulk = [0]
 
@@ -85,7 +85,7 @@ def label_preset(settings, preset: str = "custom") -> None:
 
 
 def material_inputs(obj, settings=None) -> tuple | None:
-    """What an object's material is built from: (field, TF, style, anisotropy, clip box or
+    """What an object's material is built from: (field, TF, style, anisotropy, Clip or
     None), of the object's ``volviz`` settings or of ``settings`` (an evaluated copy's); None
     while they describe no valid TF."""
     from ..core.errors import VolVizError
@@ -93,29 +93,30 @@ def material_inputs(obj, settings=None) -> tuple | None:
     settings = settings or obj.volviz
     try:
         tf = transfer_function_of(settings)
-        clip = clip_box_of(obj, settings)
+        clip = clip_of(obj, settings)
     except VolVizError:
         return None
     return settings.field_name, tf, settings.style, float(settings.anisotropy), clip
 
 
-def clip_box_of(obj, settings=None) -> ClipBox | None:
-    """The clip box of the object's settings for its material (None when off): the box of
-    the grid the frame shows, read from the VDB's metadata, as the preview clips it."""
+def clip_of(obj, settings=None) -> Clip | None:
+    """What the object's material cuts away (None: nothing), as the preview cuts it: the
+    clip box in the box of the grid the frame shows (read from the VDB's metadata), and
+    the clip plane object (by name: the material follows it as it moves)."""
     from .vdb_files import read_vdb_box
 
     settings = settings or obj.volviz
-    if not settings.use_clip_box:
+    box = lo = hi = None
+    if settings.use_clip_box:
+        path = volume_file_at(obj)
+        if path is not None and path.is_file():  # outside a sequence's frames nothing shows
+            box = tuple(tuple(float(v) for v in row) for row in read_vdb_box(path, settings.field_name or None))
+            lo, hi = tuple(float(v) for v in settings.clip_min), tuple(float(v) for v in settings.clip_max)
+    plane = settings.clip_plane if settings.use_clip_plane else None
+    plane_name = (plane.original or plane).name if plane is not None else None
+    if box is None and plane_name is None:
         return None
-    path = volume_file_at(obj)
-    if path is None or not path.is_file():
-        return None  # a sequence outside its frames: nothing is shown to cut
-    box = read_vdb_box(path, settings.field_name or None)
-    return ClipBox(
-        tuple(tuple(float(v) for v in row) for row in box),
-        tuple(float(v) for v in settings.clip_min),
-        tuple(float(v) for v in settings.clip_max),
-    )
+    return Clip(box, lo, hi, plane_name)
 
 
 def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | None:
@@ -202,6 +203,9 @@ def preview_settings_of(obj, volume, interactive: bool = False):
     if settings.use_clip_box:
         tex_to_world = np.array(obj.matrix_world) @ volume.unit_box_to_world()
         planes = texture_box_planes(tex_to_world, tuple(settings.clip_min), tuple(settings.clip_max))
+    plane = clip_plane_of(settings)
+    if plane is not None:
+        planes = (*planes, plane)
     return PreviewSettings(
         mode=settings.preview_mode,
         samples_per_voxel=settings.interactive_samples_per_voxel if interactive else settings.samples_per_voxel,
@@ -212,6 +216,22 @@ def preview_settings_of(obj, volume, interactive: bool = False):
         pre_classification=settings.classification == "pre",
         pre_integration=settings.classification == "preintegrated",
     )
+
+
+def clip_plane_of(settings) -> tuple | None:
+    """The world plane (nx, ny, nz, d), n.p + d >= 0 kept, of the settings' clip plane
+    object: its local z >= 0, i.e. the third row of its world-to-local matrix. None when
+    off or without an object."""
+    import numpy as np
+
+    plane_obj = settings.clip_plane if settings.use_clip_plane else None
+    if plane_obj is None:
+        return None
+    to_local = np.linalg.inv(np.array(plane_obj.matrix_world, dtype=np.float64))
+    row = to_local[2]
+    if not np.linalg.norm(row[:3]) > 0:
+        return None
+    return tuple(float(v) for v in row)
 
 
 def slice_settings_of(obj):

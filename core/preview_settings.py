@@ -18,7 +18,7 @@ from .volume import Volume
 # hit above a threshold, shaded; dvt: distance to that first hit.
 PREVIEW_MODES = ("composite", "mip", "minip", "average", "iso", "dvt")
 FIRST_HIT_MODES = ("iso", "dvt")
-MAX_CLIP_PLANES = 6
+MAX_CLIP_PLANES = 8  # a clip box's six and two more
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,7 @@ class PreviewSettings:
     jitter : randomise each ray's first step (against wood-grain artefacts)
     empty_skip : skip bricks of 8^3 voxels that cannot contribute: transparent under the TF
         (composite) or entirely below the threshold (iso, dvt); same image, faster
-    clip_planes : up to 6 world-space planes (nx, ny, nz, d); the half-space n.p + d >= 0 is kept
+    clip_planes : up to MAX_CLIP_PLANES world-space planes (nx, ny, nz, d); the half-space n.p + d >= 0 is kept
     output_normals : 'iso' writes the world-space surface normal instead of a colour (for tests)
     pre_classification : composite classifies each voxel first and interpolates colour and
         extinction (an RGBA texture, 4x the memory) instead of interpolating the value

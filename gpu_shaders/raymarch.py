@@ -31,7 +31,7 @@ CUBE_TRIANGLES = [
     (1, 5, 7), (1, 7, 3),  # z = 1
 ]  # fmt: skip
 
-# Per-draw parameters in one uniform block (std140: 2 mat4, 3 vec4, vec4[6]).
+# Per-draw parameters in one uniform block (std140: 2 mat4, 3 vec4, vec4[MAX_CLIP_PLANES]).
 RAYMARCH_PARAMS_STRUCT = f"""
 struct RaymarchParams {{
   mat4 ndc_to_tex;

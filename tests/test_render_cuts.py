@@ -1,4 +1,4 @@
-"""The clip box cuts Cycles and EEVEE renders where it cuts the preview.
+"""The clip box and a clip plane cut Cycles and EEVEE renders where they cut the preview.
 
 A box of constant value (flat opacity, so the cut is the only edge inside it), clipped to
 the first 60 % of x, seen head-on: the cut's sub-pixel position along each image row is
@@ -81,3 +81,30 @@ def test_the_clip_box_cuts_cycles_and_eevee_where_it_cuts_the_preview(addon, sce
     addon.addon.eevee_render.configure_eevee(scene)
     eevee = _cut_columns(addon.addon.eevee_render.render_eevee(scene))
     np.testing.assert_allclose(eevee, expected, atol=CUT_EDGE_PX)
+
+
+def test_an_oblique_clip_plane_cuts_cycles_and_eevee_where_it_cuts_the_preview(addon, scene, gpu_info, tmp_path):
+    """A plane object tilted 25 degrees about the view axis, added with Add Clip Plane and
+    moved by hand, keeps the box's left part: a slanted cut, checked row by row."""
+    import bpy
+
+    from volviz.core.effects import Effects
+
+    obj = _clipped_box(addon, scene, tmp_path)
+    obj.volviz.use_clip_box = False
+    assert bpy.ops.volviz.add_clip_plane() == {"FINISHED"}
+    plane = obj.volviz.clip_plane
+    plane.location = (1.2, 0.6, 0.5)
+    plane.rotation_euler = (0.0, math.radians(-90 - 25), 0.0)  # +Z turned to -x, tilted about y
+    scene.render.resolution_x, scene.render.resolution_y = SIZE
+    scene.render.resolution_percentage = 100
+    expected = _cut_columns(addon.addon.preview_engine.render_with_engine(scene))
+    assert np.ptp(expected) > 1.0, "the cut must be slanted"
+    addon.addon.cycles_render.configure_cycles(
+        scene,
+        Effects.for_medium(albedo=0.0, emission=True, environment=False),
+        addon.addon.cycles_render.CyclesSettings(samples=64),
+    )
+    np.testing.assert_allclose(_cut_columns(addon.addon.cycles_render.render_cycles(scene)), expected, atol=CUT_EDGE_PX)
+    addon.addon.eevee_render.configure_eevee(scene)
+    np.testing.assert_allclose(_cut_columns(addon.addon.eevee_render.render_eevee(scene)), expected, atol=CUT_EDGE_PX)
