@@ -22,7 +22,7 @@ from .cycles_render import CyclesSettings, configure_cycles, render_cycles
 from .eevee_render import EeveeSettings, configure_eevee, render_eevee
 from .image_files import save_exr, save_image, save_png
 from .preview_engine import render_with_engine
-from .scene_snapshot import emission_question, reference_scene_of, volviz_objects
+from .scene_snapshot import emission_question, reference_scene_of, render_effects, volviz_objects
 
 ENGINES = ("cycles", "eevee", "mitsuba", "preview")
 
@@ -36,10 +36,10 @@ def render_engine(scene, engine: str, spp: int, seed: int = 0, reference: Refere
     if engine == "eevee":
         configure_eevee(scene, EeveeSettings(samples=spp))
         return render_eevee(scene)[..., :3]
-    reference = reference or reference_scene_of(scene)
     if engine == "mitsuba":
-        return render_mitsuba(reference, spp=spp, seed=seed)
-    configure_cycles(scene, reference.effects, CyclesSettings(samples=spp, seed=seed))
+        return render_mitsuba(reference or reference_scene_of(scene), spp=spp, seed=seed)
+    effects = reference.effects if reference is not None else render_effects(scene)
+    configure_cycles(scene, effects, CyclesSettings(samples=spp, seed=seed))
     return render_cycles(scene)[..., :3]
 
 

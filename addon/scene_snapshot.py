@@ -14,6 +14,7 @@ import bpy
 import numpy as np
 
 from ..core.camera import Camera
+from ..core.effects import Effects
 from ..core.errors import VolVizError
 from ..core.volume import Volume
 from ..reference.mitsuba_scene import AreaLight, Medium, PointLight, ReferenceScene, SpotLight, Sun, overlapping_media
@@ -67,6 +68,20 @@ def emission_question(scene) -> ReferenceScene:
     return ReferenceScene(
         placed_volume(obj), transfer_function_of(obj.volviz), camera_from_blender(scene), world_color(scene)
     )
+
+
+def render_effects(scene) -> Effects:
+    """What a final render of the scene simulates: the scattering-style volumes' scattering
+    (single, or multiple where one asks for it) and the emission-style volumes' emission;
+    a scene of scattering volumes alone asks what the reference check asks."""
+    objects = volviz_objects(scene)
+    scattering = [o for o in objects if o.volviz.style == "scattering"]
+    if scattering and len(scattering) == len(objects):
+        return reference_scene_of(scene).effects
+    level = "none"
+    if scattering:
+        level = "multiple" if any(o.volviz.multiple_scattering for o in scattering) else "single"
+    return Effects(emission=bool(objects), scattering=level, environment=True)
 
 
 def reference_scene_of(scene) -> ReferenceScene:

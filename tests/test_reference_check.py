@@ -287,6 +287,7 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
         collection=scene.collection,
     )
     second = bpy.data.objects[result.object_name]
+    second.volviz.style = "scattering"  # Mitsuba's media scatter; a new volume starts emitting
     # A linear TF over the whole data range (Mitsuba classifies per voxel, Cycles after
     # interpolation: they agree where the TF is linear over each voxel's span), tinted.
     second.volviz.value_min, second.volviz.value_max = float(small.min()), float(small.max())
