@@ -27,6 +27,7 @@ def _modules():
         isosurface_mesh,
         reference_check,
         render_preview,
+        slice_meshes,
         transfer_function_ops,
     )
 
@@ -41,6 +42,7 @@ def _modules():
         render_preview,
         reference_check,
         isosurface_mesh,
+        slice_meshes,
         clip_plane,
         panels,
         import_menu,

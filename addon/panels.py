@@ -190,7 +190,8 @@ def draw_render(layout, obj) -> None:
         else:
             box.label(text=f"{mode} renders with the VolViz engine only", icon="ERROR")
     if settings.slices != "none" and scene.render.engine != "VOLVIZ":
-        box.label(text="Slices render with the VolViz engine only", icon="ERROR")
+        box.label(text="The slices render here as planes:", icon="INFO")
+        box.operator("volviz.slice_meshes", icon="MESH_PLANE")
     box.operator("volviz.render_preview", icon="RENDER_STILL")
     missing = mitsuba_missing()
     if missing is None:

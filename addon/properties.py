@@ -13,7 +13,7 @@ import bpy
 from ..core import defaults
 from ..core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
 from ..core.transfer_function import PRESET_LABELS
-from . import isosurface_mesh, volume_object
+from . import isosurface_mesh, slice_meshes, volume_object
 
 QUALITY_ITEMS = [
     (
@@ -35,6 +35,13 @@ def _tf_changed(self, context):
     if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
         volume_object.refresh_material(obj)  # the preview compares TFs at each draw
         isosurface_mesh.sync(obj)  # the surface's colour is the TF's at the threshold
+        slice_meshes.sync(obj)  # slice planes, when made, are coloured by the TF
+
+
+def _slices_changed(self, context):
+    obj = self.id_data
+    if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
+        slice_meshes.sync(obj)
 
 
 def _iso_changed(self, context):
@@ -286,6 +293,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
             ("orthogonal", "Orthogonal", "Three orthogonal slices through a point"),
             ("multi", "Multi-Slice", "Evenly spaced semi-transparent slices along one axis"),
         ],
+        update=_slices_changed,
     )
     slice_point: bpy.props.FloatVectorProperty(
         name="Slice Point",
@@ -295,18 +303,26 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         max=1.0,
         default=(0.5, 0.5, 0.5),
         subtype="XYZ",
+        update=_slices_changed,
     )
     slice_axis: bpy.props.EnumProperty(
         name="Axis",
         description="Axis of the multi-slice view",
         items=[("0", "X", ""), ("1", "Y", ""), ("2", "Z", "")],
         default="2",
+        update=_slices_changed,
     )
     slice_count: bpy.props.IntProperty(
-        name="Count", description="Slices in the multi-slice view", min=1, max=256, default=8
+        name="Count", description="Slices in the multi-slice view", min=1, max=256, default=8, update=_slices_changed
     )
     slice_opacity: bpy.props.FloatProperty(
-        name="Slice Opacity", description="1 = opaque slices", min=0.01, max=1.0, default=1.0, subtype="FACTOR"
+        name="Slice Opacity",
+        description="1 = opaque slices",
+        min=0.01,
+        max=1.0,
+        default=1.0,
+        subtype="FACTOR",
+        update=_slices_changed,
     )
     samples_per_voxel: bpy.props.FloatProperty(
         name="Samples per Voxel",

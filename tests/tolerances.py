@@ -160,3 +160,7 @@ CUT_EDGE_PX = 1.0
 # union; the issue's bound).
 ISO_MESH_RADIUS_VOXELS = 0.25
 ISO_MESH_IOU = 0.95
+# Slice planes in Cycles against the preview's slices (8 x 8 rays per pixel, box-averaged):
+# the same post-classified colours; what differs is the preview's 256-entry TF table and
+# Cycles' sampling of each pixel's footprint at 64 samples.
+SLICE_PLANES_RMSE = 0.01

@@ -1,0 +1,73 @@
+"""The preview's slices as planes Cycles renders (Slices to Meshes).
+
+Four semi-transparent slices across the view (a multi-slice view, so drawing them back to
+front, as the preview does, is exact), through a volume whose own extinction is zero (the
+slices alone show). Cycles renders the slice planes; the oracle is F12 with the VolViz
+engine at 8 x 8 rays per pixel, box-averaged (the pixel footprint Cycles integrates):
+RMSE within ``SLICE_PLANES_RMSE``. Editing the slices rebuilds the planes.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from tolerances import SLICE_PLANES_RMSE
+
+pytestmark = [pytest.mark.gpu, pytest.mark.cycles]
+
+SIZE = (40, 32)
+SUPERSAMPLE = 8
+
+
+def _volume(addon, scene, tmp_path):
+    import bpy
+
+    i, j, k = np.meshgrid(np.arange(20), np.arange(16), np.arange(12), indexing="ij")
+    field = np.sin(0.4 * i) * np.cos(0.3 * j) + 0.05 * k
+    np.save(tmp_path / "waves.npy", field.astype(np.float32))
+    assert bpy.ops.volviz.import_grid(
+        filepath=str(tmp_path / "waves.npy"), use_voxel_size=True, voxel_size=(0.1, 0.08, 0.12), frame_camera=False
+    ) == {"FINISHED"}
+    obj = bpy.context.active_object
+    settings = obj.volviz
+    settings.preset = "cool_to_warm"
+    settings.value_min, settings.value_max = -1.0, 1.5
+    for point in settings.extinction_points:
+        point.extinction = 0.0  # the volume itself invisible: the slices alone
+    settings.slices, settings.slice_axis, settings.slice_count, settings.slice_opacity = "multi", "1", 4, 0.6
+    return obj
+
+
+def test_cycles_renders_the_preview_slices(addon, scene, gpu_info, tmp_path):
+    import bpy
+
+    from volviz.core.effects import Effects
+
+    obj = _volume(addon, scene, tmp_path)
+    centre = np.array([0.95, 0.6, 0.66])
+    camera = addon.core.camera.Camera.perspective(
+        addon.core.camera.look_at(centre + (0.5, -3.0, 0.7), centre), *SIZE, math.radians(40), 0.5, 20.0
+    )
+    addon.addon.scene_setup.add_camera(scene, camera)
+    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    render = scene.render
+    render.resolution_x, render.resolution_y, render.resolution_percentage = *SIZE, 100 * SUPERSAMPLE
+    fine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
+    preview = fine.reshape(SIZE[1], SUPERSAMPLE, SIZE[0], SUPERSAMPLE, 3).mean(axis=(1, 3))
+    render.resolution_percentage = 100
+    assert bpy.ops.volviz.slice_meshes(hide_volume=True) == {"FINISHED"}
+    assert len(addon.addon.slice_meshes.slices_of(obj)) == 4
+    addon.addon.cycles_render.configure_cycles(
+        scene,
+        Effects.for_medium(albedo=0.0, emission=True, environment=False),
+        addon.addon.cycles_render.CyclesSettings(samples=64),
+    )
+    cycles = addon.addon.cycles_render.render_cycles(scene)[..., :3]
+    assert preview.max() > 0.3, "the view must show the slices"
+    rmse = float(np.sqrt(np.mean((cycles - preview) ** 2)))
+    assert rmse < SLICE_PLANES_RMSE, rmse
+    obj.volviz.slice_count = 2  # an edit rebuilds the planes
+    assert len(addon.addon.slice_meshes.slices_of(obj)) == 2
+    obj.volviz.slices = "none"
+    assert addon.addon.slice_meshes.slices_of(obj) == []
