@@ -26,9 +26,10 @@ def convert_step(path: Path, kind: str, options: BakeOptions, series_name: str =
     fields = options.fields
     if kind == "grid":
         stem = path.name.split(".")[0]
+        step_options = {} if part is None else {"time_step": part}  # a step of a 4D file
         volumes = [
             dataclasses.replace(v, field_name=series_name) if v.field_name in (stem, path.stem) else v
-            for v in read_volumes(path)
+            for v in read_volumes(path, voxel_size=options.voxel_size, origin=options.origin, **step_options)
         ]
         if fields:
             volumes = [v for v in volumes if v.field_name in fields]

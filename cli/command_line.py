@@ -46,6 +46,8 @@ def _read_options(args) -> dict:
     }
     if args.series_uid:
         options["series_uid"] = args.series_uid
+    if getattr(args, "time_step", None) is not None:
+        options["time_step"] = args.time_step
     if args.shape is not None:
         options.update(
             shape=tuple(args.shape), dtype=args.dtype, byte_order=args.byte_order, header_bytes=args.header_bytes
@@ -412,6 +414,14 @@ def _add_input(parser):
         "--series-uid", default=None, help="DICOM: the SeriesInstanceUID to read from a folder of several series"
     )
     parser.add_argument(
+        "--time-step",
+        type=int,
+        default=None,
+        metavar="K",
+        help="4D files (NIfTI, MGH, PAR/REC, TIFF hyperstacks): the step to read, 0-based (default 0; "
+        "info says how many)",
+    )
+    parser.add_argument(
         "--scale",
         type=float,
         default=None,
@@ -550,14 +560,26 @@ def cmd_bake(args) -> dict:
 
     from ..addon.volume_series import bake_series, make_volume_sequence
     from ..core.bake_options import BakeOptions
+    from ..core.file_kinds import kind_of
     from ..core.sph_grid import parse_bounds
+    from ..core.time_series import find_series
 
+    kind = args.kind or kind_of(find_series(args.series)[0].path)
+    ignored = (
+        [flag for flag, value in (("--resolution", args.resolution), ("--bounds", args.bounds)) if value is not None]
+        if kind == "grid"
+        else (["--origin"] if args.origin is not None else [])
+    )
+    if ignored:
+        use = "a grid series is placed by --voxel-size and --origin" if kind == "grid" else "--origin places grids"
+        raise VolVizError(f"{', '.join(ignored)} would be ignored for a {kind} series ({use})", element="bake")
     options = BakeOptions(
         fields=tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None,
         resolution=args.resolution or defaults.RESOLUTION,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
         backend=args.backend,
+        origin=tuple(args.origin) if args.origin is not None else None,
     )
     client = cluster = None
     if args.scheduler or args.workers is not None:
@@ -791,7 +813,11 @@ def build_parser() -> argparse.ArgumentParser:
     fe.set_defaults(func=cmd_resample_fe)
 
     bake = sub.add_parser("bake", help="bake a time series (grids, particles, meshes) to a numbered VDB sequence")
-    bake.add_argument("series", help="one file of a numbered series, a pattern (name_####.ext, name_*.ext) or a .pvd")
+    bake.add_argument(
+        "series",
+        help="one file of a numbered series, a pattern (name_####.ext, name_*.ext), a .pvd, or one 4D grid file "
+        "(its time steps)",
+    )
     bake.add_argument("--out", required=True, help="the folder for NAME_0001.vdb ... and bake.json")
     bake.add_argument("--kind", default=None, choices=("grid", "particles", "mesh"), help="default: from the extension")
     bake.add_argument("--name", default=None, help="file name stem (default: the series' own)")
@@ -800,7 +826,22 @@ def build_parser() -> argparse.ArgumentParser:
     bake_size.add_argument(
         "--resolution", type=int, default=None, help="particles/meshes: voxels along the longest side"
     )
-    bake_size.add_argument("--voxel-size", type=float, nargs="+", default=None, metavar="S")
+    bake_size.add_argument(
+        "--voxel-size",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="S",
+        help="grids: override the files' voxel size (metres; one value or three); particles/meshes: the voxel",
+    )
+    bake.add_argument(
+        "--origin",
+        type=float,
+        nargs=3,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="grids: override the world position of voxel (0, 0, 0), as import-grid's",
+    )
     bake.add_argument("--bounds", default=None, help="particles/meshes: x0,y0,z0,x1,y1,z1 for every step")
     bake.add_argument("--backend", default="gpu", choices=("gpu", "cpu"))
     bake.add_argument("--frame-start", type=int, default=1, help="the frame that shows the first step")
@@ -841,6 +882,14 @@ def _normalise(args) -> None:
         if len(args.voxel_size) not in (1, 3):
             raise VolVizError("--voxel-size takes one value or three", element="command line")
         args.voxel_size = args.voxel_size[0] if len(args.voxel_size) == 1 else tuple(args.voxel_size)
+
+
+def _time_text(grid: dict) -> str:
+    """A 4D file's step, and that there are more (--time-step K reads another)."""
+    steps = grid.get("time_steps", 1)
+    if steps <= 1:
+        return ""
+    return f" time step {grid['time_step']} of {steps} (0..{steps - 1}: --time-step K)"
 
 
 def _placement_text(grid: dict) -> str:
@@ -888,7 +937,7 @@ def main(argv) -> int:
                 f"{grid['name']}: shape {grid['shape']} voxel {grid['voxel_size']} "
                 f"range [{grid['min']:.6g}, {grid['max']:.6g}] sum {grid['sum']:.6g} "
                 f"active {grid['active_voxels']} "
-                f"placed {_placement_text(grid)}"
+                f"placed {_placement_text(grid)}{_time_text(grid)}"
             )
         for name, path in result.get("outputs", {}).items():
             print(f"{name}: {path}")

@@ -14,7 +14,8 @@ from . import defaults
 @dataclass(frozen=True)
 class BakeOptions:
     """fields : the fields to convert (None: a grid file's all, a particle file's density,
-    a mesh's first); resolution or voxel_size : the grid of particles and meshes, over
+    a mesh's first); voxel_size and origin : a grid series' placement (metres, over the
+    file's, as import-grid's); resolution or voxel_size : the grid of particles and meshes, over
     ``bounds`` ((lo, hi) world corners; None: each step's own box); backend : where
     particles and meshes are resampled; kernel, normalize : the SPH deposit's."""
 
@@ -23,6 +24,7 @@ class BakeOptions:
     voxel_size: float | None = None
     bounds: tuple | None = None
     backend: str = defaults.BACKEND
+    origin: tuple | None = None  # a grid series' placement (with voxel_size), as import-grid's
     kernel: str = "cubic"
     normalize: bool = False
 

@@ -1,7 +1,8 @@
 """Time series of input files: numbered sequences and ParaView .pvd collections.
 
 A series is a list of steps (index, path, physical time). An XDMF time series
-(one file, several steps) gives its steps and times. Numbered files are
+(one file, several steps) gives its steps and times; a 4D grid file (NIfTI, MGH,
+PAR/REC, a TIFF hyperstack with a T axis) gives one step per volume along its fourth axis. Numbered files are
 found from any one of them, or from a pattern with ``#`` runs or ``*``
 (``blob_0001.vdb``, ``snapshot_###.hdf5``, ``out_*.vtu``): the siblings with
 the same text around the last run of digits, sorted by that number (not by
@@ -58,10 +59,14 @@ def find_series(source) -> TimeSeries:
         return _pvd(source)
     if source.is_file():
         from .fe_files import fe_time_steps
+        from .readers import grid_time_steps
 
         times = fe_time_steps(source)
         if times:
             return TimeSeries(tuple(Step(k, source, t, None, k) for k, t in enumerate(times)))
+        count = grid_time_steps(source)
+        if count > 1:  # a 4D grid file: its steps are the series (time = the step number)
+            return TimeSeries(tuple(Step(k, source, float(k), None, k) for k in range(count)))
     name = source.name
     if "#" in name or "*" in name:
         run = re.search(r"#+|\*", name)

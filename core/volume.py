@@ -67,6 +67,8 @@ class GridStats:
     active_voxels: int
     length_unit: str = ""
     world_scale: float = 1.0
+    time_step: int = 0
+    time_steps: int = 1
 
     def as_dict(self) -> dict:
         return {
@@ -80,6 +82,8 @@ class GridStats:
             "active_voxels": self.active_voxels,
             "file_length_unit": self.length_unit,
             "world_scale": self.world_scale,
+            "time_step": self.time_step,
+            "time_steps": self.time_steps,
         }
 
 
@@ -109,6 +113,10 @@ class Volume:
     # metres per that unit applied (1 when the numbers were taken as metres).
     length_unit: str = field(default="", compare=False)
     world_scale: float = field(default=1.0, compare=False)
+    # Of a 4D file (time or volumes along a fourth axis): the step this volume is and how many
+    # the file holds (1 for a 3D file).
+    time_step: int = field(default=0, compare=False)
+    time_steps: int = field(default=1, compare=False)
 
     def __post_init__(self):
         data = np.asarray(self.data)
@@ -180,4 +188,6 @@ class Volume:
             active_voxels=active,
             length_unit=self.length_unit,
             world_scale=self.world_scale,
+            time_step=self.time_step,
+            time_steps=self.time_steps,
         )

@@ -73,9 +73,16 @@ class ImportGridBase(SteppedOperator, ImportDialog):
     preset: bpy.props.EnumProperty(
         name="Transfer Function", description="Initial transfer function", items=PRESET_ITEMS
     )
+    time_step: bpy.props.IntProperty(
+        name="Time Step",
+        description="Of a 4D file (NIfTI, MGH, PAR/REC, a TIFF hyperstack): the step to import, from 0 "
+        "(the import says how many the file holds)",
+        min=0,
+        default=0,
+    )
 
     def format_options(self) -> dict:
-        return {}
+        return {"time_step": self.time_step} if self.time_step else {}
 
     def _start(self):
         self._steps = grid_import_steps(
@@ -105,6 +112,9 @@ class ImportGridBase(SteppedOperator, ImportDialog):
         self.make_render_ready(context)
         masked = sum(v.masked_voxels for v in read.volumes)
         note = f"; {masked} NaN/Inf voxels masked" if masked else ""
+        steps = max(v.time_steps for v in read.volumes)
+        if steps > 1:
+            note += f"; time step {read.volumes[0].time_step} of {steps} (0..{steps - 1}: Time Step imports another)"
         self.report({"INFO"}, f"Imported {len(read.volumes)} field(s) to {read.vdb_path}{note}")
 
 

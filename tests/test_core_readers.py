@@ -131,6 +131,26 @@ def test_every_nibabel_format_reads_as_nibabel_places_it_in_metres(tmp_path, fil
     np.testing.assert_allclose(volume.index_to_world[:3], volume.world_scale * image.affine[:3], rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("name", ["example4d.nii.gz", "functional.nii"])
+def test_nibabels_4d_files_are_time_series(name):
+    """nibabel's own 4D test files: ``time_steps`` is the fourth axis, each step is that
+    volume as nibabel reads it, and the file is a series of that many steps."""
+    import nibabel
+
+    from volviz.core.time_series import find_series
+
+    path = Path(nibabel.__file__).parent / "tests" / "data" / name
+    image = nibabel.load(path)
+    steps = image.shape[3]
+    assert steps > 1
+    (first,) = read_grid(path)
+    assert (first.time_step, first.time_steps) == (0, steps)
+    (last,) = read_grid(path, time_step=steps - 1)
+    expected = np.asanyarray(image.dataobj[..., steps - 1]).astype(np.float32)
+    np.testing.assert_allclose(last.data, expected, rtol=1e-6, atol=1e-6)
+    assert [step.part for step in find_series(path)] == list(range(steps))
+
+
 def test_a_nibabel_header_without_its_data_is_refused_naming_the_file(tmp_path):
     import shutil
 

@@ -533,16 +533,24 @@ def test_nifti_affine_places_the_voxel(tmp_path):
     np.testing.assert_allclose(volume.index_to_world_points([MARK])[0], expected, rtol=0, atol=READER_WORLD_ABS)
 
 
-def test_nifti_4d_volume_index(tmp_path):
+def test_nifti_4d_time_steps(tmp_path):
     import nibabel
 
     frames = np.stack([marked_grid("int16") + 1000 * t for t in range(3)], axis=-1)
     nibabel.save(nibabel.Nifti1Image(frames, np.eye(4)), tmp_path / "t.nii")
-    volume = only(read_grid(tmp_path / "t.nii", volume_index=2))
+    first = only(read_grid(tmp_path / "t.nii"))
+    assert (first.time_step, first.time_steps) == (0, 3)  # the file says there are more
+    volume = only(read_grid(tmp_path / "t.nii", time_step=2))
     np.testing.assert_array_equal(volume.data, frames[..., 2])
-    with pytest.raises(VolVizError, match="volume_index 3 is out of range: the image holds 3") as err:
-        read_grid(tmp_path / "t.nii", volume_index=3)
+    assert (volume.time_step, volume.time_steps) == (2, 3)
+    assert volume.stats().as_dict()["time_steps"] == 3
+    with pytest.raises(VolVizError, match="time step 3 is out of range: the file holds 3") as err:
+        read_grid(tmp_path / "t.nii", time_step=3)
     assert_names(err, tmp_path / "t.nii")
+    np.save(tmp_path / "g.npy", marked_grid("float32"))
+    with pytest.raises(VolVizError, match="one time step") as err:
+        read_grid(tmp_path / "g.npy", time_step=1)
+    assert_names(err, tmp_path / "g.npy")
 
 
 def test_nifti_truncated(tmp_path):
@@ -1048,3 +1056,73 @@ def test_dicom_truncated_pixel_data_missing_file_and_not_dicom(tmp_path):
 )
 def test_formats_are_found_by_extension(name, fmt):
     assert format_for(name).name == fmt
+
+
+def _marked_hyperstack():
+    """(T, Z, C, Y, X) = (3, 5, 2, 16, 20) zeros with one voxel marked per (t, c): value
+    10 t + c + 1 at z 3, row 5, column 7."""
+    stack = np.zeros((3, 5, 2, 16, 20), np.float32)
+    for t in range(3):
+        for c in range(2):
+            stack[t, 3, c, 5, 7] = 10 * t + c + 1
+    return stack
+
+
+def _marked_voxel_world(volume):
+    (index,) = np.argwhere(volume.data > 0)
+    return volume.index_to_world_points([index])[0], volume.data[tuple(index)]
+
+
+def test_imagej_hyperstack_channels_time_and_micrometre_spacing(tmp_path):
+    import tifffile
+
+    path = tmp_path / "cells.tif"
+    tifffile.imwrite(
+        path,
+        _marked_hyperstack(),
+        imagej=True,
+        resolution=(1 / 0.25, 1 / 0.5),
+        metadata={"spacing": 2.0, "unit": "micron", "axes": "TZCYX"},
+    )
+    first = read_grid(path)
+    assert [v.field_name for v in first] == ["cells_c0", "cells_c1"]
+    assert all((v.time_step, v.time_steps) == (0, 3) for v in first)
+    volumes = read_grid(path, time_step=2)
+    for c, volume in enumerate(volumes):
+        assert volume.shape == (20, 16, 5) and (volume.length_unit, volume.world_scale) == ("micron", 1e-6)
+        np.testing.assert_allclose(volume.voxel_size, (0.25e-6, 0.5e-6, 2e-6), rtol=1e-12)
+        where, value = _marked_voxel_world(volume)
+        assert value == 20 + c + 1  # the step and channel asked for
+        # column 7 -> i = 7; row 5 -> j = 15 - 5 (rows count down from the top); page 3 -> k = 3
+        np.testing.assert_allclose(where, (7 * 0.25e-6, 10 * 0.5e-6, 3 * 2e-6), rtol=1e-12)
+    with pytest.raises(VolVizError, match="time step 3 is out of range: the file holds 3") as err:
+        read_grid(path, time_step=3)
+    assert_names(err, path)
+
+
+def test_ome_tiff_channel_names_and_physical_sizes(tmp_path):
+    import tifffile
+
+    path = tmp_path / "tissue.ome.tif"
+    tifffile.imwrite(
+        path,
+        _marked_hyperstack()[1],
+        metadata={
+            "axes": "ZCYX",
+            "PhysicalSizeX": 0.25,
+            "PhysicalSizeY": 0.5,
+            "PhysicalSizeZ": 2.0,
+            "PhysicalSizeXUnit": "µm",
+            "Channel": {"Name": ["DAPI", "GFP"]},
+        },
+    )
+    volumes = read_grid(path)
+    assert [v.field_name for v in volumes] == ["tissue_DAPI", "tissue_GFP"]
+    for c, volume in enumerate(volumes):
+        assert (volume.time_steps, volume.length_unit) == (1, "µm")
+        where, value = _marked_voxel_world(volume)
+        assert value == 10 + c + 1
+        np.testing.assert_allclose(where, (7 * 0.25e-6, 10 * 0.5e-6, 3 * 2e-6), rtol=1e-12)
+    # The user's voxel size wins over the file's, in metres.
+    (given,) = read_grid(path, voxel_size=0.001, field_name=None)[:1]
+    np.testing.assert_allclose(given.voxel_size, (0.001,) * 3)

@@ -440,3 +440,50 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     assert obj.data.frame_duration == 7
     with pytest.raises(addon.core.errors.VolVizError, match="stride"):
         series.bake_series(first, tmp_path / "bad", stride=0)
+
+
+def _write_4d_nifti(path, steps=3):
+    """A 4D NIfTI (2 mm voxels) whose step k holds the blob at blob_centre(k)."""
+    import nibabel
+
+    ijk = np.stack(np.meshgrid(*[np.arange(N)] * 3, indexing="ij"), axis=-1)
+    frames = [np.exp(-np.sum((ijk - blob_centre(k)) ** 2, axis=-1) / (2 * 2.0**2)) for k in range(steps)]
+    image = nibabel.Nifti1Image(np.stack(frames, axis=-1).astype(np.float32), np.diag([2.0, 2.0, 2.0, 1.0]))
+    image.header.set_xyzt_units("mm", "sec")
+    nibabel.save(image, path)
+    return path
+
+
+def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene, tmp_path):
+    """File > Import > Volume Series on one 4D file: one step per volume along its fourth
+    axis, step k at frame start + k, placed by the file's affine (2 mm voxels, in metres)."""
+    import bpy
+
+    path = _write_4d_nifti(tmp_path / "fmri.nii", steps=3)
+    assert [s.part for s in find_series(path)] == [0, 1, 2]
+    assert bpy.ops.volviz.import_series(filepath=str(path), frame_start=1) == {"FINISHED"}
+    obj = bpy.context.view_layer.objects.active
+    assert obj.data.is_sequence and obj.data.frame_duration == 3
+    read_vdb = addon.addon.vdb_files.read_vdb
+    for k in (2, 0, 1):
+        scene.frame_set(1 + k)
+        volume = read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]
+        np.testing.assert_allclose(volume.voxel_size, (0.002,) * 3, rtol=1e-6)
+        np.testing.assert_allclose(_peak(volume), blob_centre(k))
+
+
+def test_bake_command_on_a_4d_file_places_it_and_refuses_ignored_options(tmp_path, volviz):
+    path = _write_4d_nifti(tmp_path / "fmri.nii", steps=2)
+    info = volviz("info", path)
+    assert "time step 0 of 2" in info.stdout
+    second = json.loads(volviz("info", path, "--time-step", "1", "--json").stdout.strip().splitlines()[-1])
+    assert second["grids"][0]["time_step"] == 1 and second["grids"][0]["time_steps"] == 2
+    out = json.loads(
+        volviz("bake", path, "--out", tmp_path / "baked", "--voxel-size", "0.01", "--json").stdout.splitlines()[-1]
+    )
+    assert len(out["files"]) == 2
+    placed = json.loads(volviz("info", out["files"][1], "--json").stdout.strip().splitlines()[-1])["grids"][0]
+    np.testing.assert_allclose(placed["voxel_size"], (0.01,) * 3, rtol=1e-6)  # the voxel size given, not 2 mm
+    refused = volviz("bake", path, "--out", tmp_path / "other", "--resolution", "64", expect=2)
+    assert "--resolution would be ignored for a grid series" in refused.stderr
+    assert not (tmp_path / "other").exists()

@@ -9,8 +9,10 @@ naming the file, the element and the reason. OpenVDB files are read in
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
+from ..errors import VolVizError
 from ..format_registry import FileFormat, FormatRegistry
 from .common import Placement
 from .dicom_series import read_dicom_series
@@ -87,4 +89,32 @@ def read_grid(
     ``scale`` metres per file length unit, default from the unit the file states)."""
     fmt = format_for(path, format_name)
     placement = Placement(voxel_size=voxel_size, origin=origin, scale=scale)
+    if "time_step" in format_options and "time_step" not in inspect.signature(fmt.read).parameters:
+        raise VolVizError(
+            f"{fmt.label} files hold one time step: a time step is for 4D files (NIfTI, MGH, PAR/REC, TIFF "
+            "hyperstacks)",
+            path=path,
+            element="time step",
+        )
     return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)
+
+
+def grid_time_steps(path, format_name: str | None = None) -> int:
+    """How many time steps a grid file holds (a 4D NIfTI/MGH/PAR-REC image's fourth axis, a
+    TIFF hyperstack's T axis; 1 for every other file), from its header alone."""
+    path = Path(path)
+    if not path.is_file():
+        return 1
+    try:
+        fmt = format_for(path, format_name)
+    except VolVizError:
+        return 1
+    if fmt.read is read_nibabel:
+        from .nibabel_images import time_steps_of
+
+        return time_steps_of(path)
+    if fmt.read is read_tiff:
+        from .image_stacks import tiff_time_steps
+
+        return tiff_time_steps(path)
+    return 1

@@ -28,7 +28,7 @@ SUPPORTED_KINDS = "biuf"
 LENGTH_UNITS = {
     "m": 1.0, "meter": 1.0, "metre": 1.0, "meters": 1.0, "metres": 1.0,
     "cm": 1e-2, "mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3,
-    "um": 1e-6, "µm": 1e-6, "micron": 1e-6, "micrometer": 1e-6, "micrometre": 1e-6,
+    "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "micron": 1e-6, "microns": 1e-6, "micrometer": 1e-6, "micrometre": 1e-6,
     "nm": 1e-9, "nanometer": 1e-9, "angstrom": 1e-10, "a": 1e-10, "å": 1e-10,
 }  # fmt: skip
 
@@ -133,8 +133,11 @@ def to_volume(
     units: str = "",
     length_unit: str = "",
     world_scale: float = 1.0,
+    time_step: int = 0,
+    time_steps: int = 1,
 ) -> Volume:
-    """A float32 Volume from any numeric array of shape (nx, ny, nz).
+    """A float32 Volume from any numeric array of shape (nx, ny, nz) (step ``time_step`` of
+    the ``time_steps`` a 4D file holds).
 
     nonfinite : 'refuse' raises on the first NaN/Inf, naming its voxel;
     'mask' sets them to 0 and leaves them out of ``Volume.active`` (the
@@ -182,6 +185,19 @@ def to_volume(
             source_dtype=str(source_dtype),
             length_unit=length_unit,
             world_scale=world_scale,
+            time_step=time_step,
+            time_steps=time_steps,
         )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=field_name) from None
+
+
+def check_time_step(time_step, count: int, path, what: str = "time step") -> int:
+    """``time_step`` as an index into ``count`` steps, or a VolVizError naming the range."""
+    if isinstance(time_step, bool) or not isinstance(time_step, int | np.integer) or not 0 <= time_step < count:
+        raise VolVizError(
+            f"{what} {time_step!r} is out of range: the file holds {count} (0..{count - 1})",
+            path=path,
+            element="time step",
+        )
+    return int(time_step)

@@ -10,9 +10,11 @@ Values: greyscale images are read as they are (8/16/32-bit integers,
 ``0.299 R + 0.587 G + 0.114 B`` (those of Pillow's ``convert("L")``),
 computed in float64 without rounding; an alpha channel is not used.
 
-Placement: none is read from the files (TIFF resolution tags and ImageJ
-spacing are not used): voxel size and origin come from ``placement``
-(default 1 and 0).
+Placement: an OME-TIFF's physical sizes (PhysicalSizeX/Y/Z and their units, micrometres
+when none is named) or an ImageJ hyperstack's (the X/Y resolution tags and ``spacing``,
+in its ``unit``) place the voxels, in metres; a plain TIFF or PNG slices state none: voxel
+size 1 unless ``placement`` says. ``placement`` overrides the file as for every reader.
+Channels (a C axis) become one Volume each; a T axis is time (``time_step``).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, to_volume
 
 # ITU-R BT.601 luma weights of R, G, B.
 LUMA_WEIGHTS = (0.299, 0.587, 0.114)
@@ -70,14 +72,95 @@ def _tifffile_errors():
         logger.removeHandler(handler)
 
 
+# Axes a TIFF series may have besides one page axis (z): rows, columns, colour samples,
+# channels and time (tifffile's names). Generic page axes ("I", "Q") are z.
+PAGE_AXES = ("Z", "I", "Q")
+HYPERSTACK_AXES = {"T", "C", "Y", "X", "S"}
+OME_DEFAULT_UNIT = "µm"  # OME-XML's PhysicalSize unit when the file names none
+
+
+def _ome_pixels(tif) -> dict:
+    """The first image's Pixels element of an OME-TIFF's OME-XML (tifffile's xml2dict)."""
+    import tifffile
+
+    images = tifffile.xml2dict(tif.ome_metadata).get("OME", {}).get("Image", {})
+    image = images[0] if isinstance(images, list) else images
+    return image.get("Pixels", {}) or {}
+
+
+def _unit_name(unit) -> str:
+    """A unit as ImageJ or OME writes it ('micron', 'µm', 'μm', '\\u00B5m') in LENGTH_UNITS' spelling."""
+    text = str(unit or "").strip()
+    if text.lower().startswith("\\u00b5"):
+        text = "µ" + text[6:]
+    return text.replace("μ", "µ")  # Greek mu to the micro sign
+
+
+def tiff_spacing(tif, path) -> tuple[tuple[float, float, float], str] | None:
+    """((x, y, z) voxel size, its length unit) a microscopy TIFF states: OME-XML's
+    PhysicalSizeX/Y/Z with their units, or ImageJ's X/Y resolution tags and ``spacing``
+    with its ``unit``; None for a plain TIFF (which states no z spacing)."""
+    from .common import length_unit_scale
+
+    if tif.is_ome:
+        pixels = _ome_pixels(tif)
+        sizes, units = [], []
+        for axis in "XYZ":
+            value = pixels.get(f"PhysicalSize{axis}")
+            sizes.append(1.0 if value is None else float(value))
+            if value is not None:
+                units.append(_unit_name(pixels.get(f"PhysicalSize{axis}Unit", OME_DEFAULT_UNIT)))
+        if not units:
+            return None
+        scales = {length_unit_scale(unit, path) for unit in units}
+        if len(scales) == 1:  # one unit for all (an axis without a size takes 1 of it): keep it
+            return (sizes[0], sizes[1], sizes[2]), units[0]
+        metres = [
+            size * (length_unit_scale(_unit_name(pixels.get(f"PhysicalSize{axis}Unit", OME_DEFAULT_UNIT)), path))
+            for axis, size in zip("XYZ", sizes, strict=True)
+        ]
+        return (metres[0], metres[1], metres[2]), "m"
+    if tif.is_imagej:
+        meta = tif.imagej_metadata or {}
+        page = tif.pages[0]
+
+        def per_pixel(tag: str) -> float:
+            value = page.tags.get(tag)
+            if value is None:
+                return 1.0
+            numerator, denominator = value.value
+            return float(denominator) / float(numerator) if numerator else 1.0
+
+        spacing = float(meta.get("spacing", 1.0) or 1.0)
+        return (per_pixel("XResolution"), per_pixel("YResolution"), spacing), _unit_name(meta.get("unit", ""))
+    return None
+
+
+def _channel_names(tif, count: int, name: str) -> list[str]:
+    """Field names of the channels: OME's channel names where it gives them, else name_c0, ..."""
+    names = [f"{name}_c{k}" for k in range(count)]
+    if tif.is_ome:
+        channels = _ome_pixels(tif).get("Channel", [])
+        channels = channels if isinstance(channels, list) else [channels]
+        for k, channel in enumerate(channels[:count]):
+            label = (channel or {}).get("Name") if isinstance(channel, dict) else None
+            if label:
+                names[k] = f"{name}_{label}"
+    return names
+
+
 def read_tiff(
     path,
     *,
     placement: Placement = FROM_FILE,
     field_name: str | None = None,
     nonfinite: str = "refuse",
+    time_step: int = 0,
 ) -> list:
-    """One Volume from a TIFF holding one 3D stack (a multi-page file or one 3D series).
+    """Volumes from a TIFF holding one 3D stack: a multi-page file, an ImageJ hyperstack or an
+    OME-TIFF. One Volume per channel (C axis; named by OME's channel names or _c0, _c1, ...),
+    of time step ``time_step`` of a T axis; placed by the physical spacing OME-XML or ImageJ
+    states (micrometres and the like, in metres), else voxel size 1.
 
     Pages are z, rows y (flipped, see the module docstring), columns x.
     """
@@ -86,7 +169,7 @@ def read_tiff(
     path = Path(path)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
-    name = field_name or path.stem
+    name = field_name or path.stem.removesuffix(".ome")
     with _tifffile_errors() as errors:
         try:
             tif = tifffile.TiffFile(path)
@@ -105,12 +188,22 @@ def read_tiff(
             axes, shape = series.axes, tuple(int(n) for n in series.shape)
             # Colour samples (chunky YXS or planar SYX) are one axis, "S", folded into luminance below.
             colour = series.keyframe.photometric == tifffile.PHOTOMETRIC.RGB and "S" in axes
-            stack_shape = tuple(n for axis, n in zip(axes, shape, strict=True) if not (colour and axis == "S"))
-            if len(stack_shape) == 2:
+            pages = [a for a in axes if a not in HYPERSTACK_AXES]
+            if not pages and "Y" in axes and "X" in axes:
                 raise VolVizError(f"is a single 2D image {shape} (axes {axes}), not a stack of pages", path=path)
-            if len(stack_shape) != 3:
-                raise VolVizError(f"expected one 3D stack, got shape {shape} (axes {axes})", path=path, element=name)
-            check_allocation(stack_shape[::-1], path, name)
+            if len(pages) != 1 or pages[0] not in PAGE_AXES or ("S" in axes and not colour):
+                raise VolVizError(
+                    f"expected one 3D stack (axes Z, Y, X, optionally C channels and T time), got shape {shape} "
+                    f"(axes {axes})",
+                    path=path,
+                    element=name,
+                )
+            size = dict(zip(axes, shape, strict=True))
+            steps = size.get("T", 1)
+            time_step = check_time_step(time_step, steps, path)
+            channels = size.get("C", 1)
+            nz = size[pages[0]]
+            check_allocation((size["X"], size["Y"], nz * channels), path, name)
             check_dtype(series.dtype, path, name)
             try:
                 stack = series.asarray()
@@ -118,11 +211,51 @@ def read_tiff(
                 raise VolVizError(f"truncated or unreadable pixel data ({err})", path=path, element=name) from None
             if errors:
                 raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=path, element=name)
+            spacing = tiff_spacing(tif, path)
+            names = _channel_names(tif, channels, name) if channels > 1 else [name]
     if colour:
         stack = _luminance(np.moveaxis(stack, axes.index("S"), -1))
+        axes = axes.replace("S", "")
+    if "T" in axes:
+        stack = np.take(stack, time_step, axis=axes.index("T"))
+        axes = axes.replace("T", "")
+    if "C" not in axes:
+        stack, axes = stack[None], "C" + axes
+    stack = np.moveaxis(stack, [axes.index("C"), axes.index(pages[0]), axes.index("Y"), axes.index("X")], [0, 1, 2, 3])
+    file_affine, unit = None, ""
+    if spacing is not None:
+        (sx, sy, sz), unit = spacing
+        file_affine = np.diag([sx, sy, sz, 1.0])
+    affine = placement.affine(file_affine, unit, path)
+    scale = placement.world_scale(unit, path)
     return [
-        to_volume(_slices_to_volume_order(stack), placement.affine(), path=path, field_name=name, nonfinite=nonfinite)
+        to_volume(
+            _slices_to_volume_order(stack[c]),
+            affine,
+            path=path,
+            field_name=names[c],
+            nonfinite=nonfinite,
+            length_unit=unit,
+            world_scale=scale,
+            time_step=time_step,
+            time_steps=steps,
+        )
+        for c in range(channels)
     ]
+
+
+def tiff_time_steps(path) -> int:
+    """The T axis length of a TIFF's one series (1 without one or for a file tifffile refuses)."""
+    import tifffile
+
+    try:
+        with tifffile.TiffFile(path) as tif:
+            series = tif.series
+            if len(series) != 1:
+                return 1
+            return int(dict(zip(series[0].axes, series[0].shape, strict=True)).get("T", 1))
+    except (tifffile.TiffFileError, ValueError, OSError):
+        return 1
 
 
 def _numbered_slices(path: Path) -> tuple[list[Path], str]:

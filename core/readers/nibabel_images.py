@@ -12,7 +12,7 @@ metres, and the Volume says so: ``length_unit`` "").
 
 Values: nibabel's scaling (``scl_slope``/``scl_inter``, MINC's and PAR/REC's) is
 applied by its array proxy, so integer data with a non-trivial scaling become
-floats. Only the voxels of the one 3D volume asked for (``volume_index`` along a 4D
+floats. Only the voxels of the one 3D volume asked for (``time_step`` along a 4D
 image's last axis) are read.
 """
 
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, to_volume
 
 # name: (label, extensions, the length unit when the header states none)
 FORMATS = {
@@ -73,9 +73,10 @@ def read_nibabel(
     placement: Placement = FROM_FILE,
     field_name: str | None = None,
     nonfinite: str = "refuse",
-    volume_index: int = 0,
+    time_step: int = 0,
 ) -> list:
-    """One Volume from a 3D image that nibabel reads, or volume ``volume_index`` of a 4D one.
+    """One Volume from a 3D image that nibabel reads, or step ``time_step`` of a 4D one (its
+    fourth axis: time, or volumes of a series), which says how many steps the file holds.
 
     The field is named after the file (without its extension) unless ``field_name`` is given.
     """
@@ -94,29 +95,36 @@ def read_nibabel(
             element=name,
         )
     count = shape[3] if len(shape) == 4 else 1
-    if (
-        isinstance(volume_index, bool)
-        or not isinstance(volume_index, int | np.integer)
-        or not 0 <= volume_index < count
-    ):
-        raise VolVizError(
-            f"volume_index {volume_index!r} is out of range: the image holds {count} volume(s) (0..{count - 1})",
-            path=path,
-            element="volume_index",
-        )
+    time_step = check_time_step(time_step, count, path)
     check_allocation(shape[:3], path, name)
     check_dtype(image.get_data_dtype(), path, name)
     try:
         # Slicing the proxy reads only that volume and applies scl_slope / scl_inter.
-        data = np.asanyarray(image.dataobj[..., volume_index] if len(shape) == 4 else image.dataobj)
+        data = np.asanyarray(image.dataobj[..., time_step] if len(shape) == 4 else image.dataobj)
     except (OSError, ValueError, EOFError) as err:
         raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
     unit = _length_unit(image)
     affine = placement.affine(image.affine, unit, path)
     scale = placement.world_scale(unit, path)
     return [
-        to_volume(data, affine, path=path, field_name=name, nonfinite=nonfinite, length_unit=unit, world_scale=scale)
+        to_volume(
+            data,
+            affine,
+            path=path,
+            field_name=name,
+            nonfinite=nonfinite,
+            length_unit=unit,
+            world_scale=scale,
+            time_step=time_step,
+            time_steps=count,
+        )
     ]
+
+
+def time_steps_of(path) -> int:
+    """The steps along a 4D image's fourth axis (1 for a 3D one), from the header."""
+    shape = _load(Path(path)).shape
+    return int(shape[3]) if len(shape) == 4 else 1
 
 
 def _length_unit(image) -> str:
