@@ -1126,3 +1126,51 @@ def test_ome_tiff_channel_names_and_physical_sizes(tmp_path):
     # The user's voxel size wins over the file's, in metres.
     (given,) = read_grid(path, voxel_size=0.001, field_name=None)[:1]
     np.testing.assert_allclose(given.voxel_size, (0.001,) * 3)
+
+
+def _write_mrc(path, data, voxel=(1.5, 2.0, 2.5), start=(2, 3, 4), origin=(10.0, 20.0, 30.0), axes=(1, 2, 3)):
+    import mrcfile
+
+    with mrcfile.new(path, overwrite=True) as mrc:
+        mrc.set_data(data)
+        mrc.voxel_size = voxel
+        mrc.header.nxstart, mrc.header.nystart, mrc.header.nzstart = start
+        mrc.header.origin = origin
+        mrc.header.mapc, mrc.header.mapr, mrc.header.maps = axes
+
+
+def test_mrc_map_places_a_marked_voxel_in_angstroms(tmp_path):
+    """A map written with mrcfile (sections, rows, columns): the marked voxel at column 7,
+    row 5, section 3 lands at ORIGIN + (start + index) * voxel, angstroms in metres; with
+    MAPC/MAPR/MAPS permuted, the axes follow."""
+    data = np.zeros((6, 8, 10), np.float32)  # (sections z, rows y, columns x)
+    data[3, 5, 7] = 4.0
+    _write_mrc(tmp_path / "map.mrc", data)
+    volume = only(read_grid(tmp_path / "map.mrc"))
+    assert volume.shape == (10, 8, 6) and (volume.length_unit, volume.world_scale) == ("angstrom", 1e-10)
+    (index,) = np.argwhere(volume.data > 0)
+    assert tuple(index) == (7, 5, 3)
+    expected = np.array([10 + (2 + 7) * 1.5, 20 + (3 + 5) * 2.0, 30 + (4 + 3) * 2.5]) * 1e-10
+    np.testing.assert_allclose(volume.index_to_world_points([index])[0], expected, rtol=1e-6)
+    # Columns along z, rows along x, sections along y.
+    _write_mrc(
+        tmp_path / "permuted.map", data, voxel=(1.0, 1.0, 1.0), start=(0, 0, 0), origin=(0, 0, 0), axes=(3, 1, 2)
+    )
+    permuted = only(read_grid(tmp_path / "permuted.map"))
+    assert permuted.shape == (8, 6, 10)  # x = rows, y = sections, z = columns
+    (index,) = np.argwhere(permuted.data > 0)
+    assert tuple(index) == (5, 3, 7)
+
+
+def test_a_broken_mrc_map_is_refused_naming_the_file(tmp_path):
+    data = np.ones((6, 8, 10), np.float32)
+    _write_mrc(tmp_path / "map.mrc", data)
+    whole = (tmp_path / "map.mrc").read_bytes()
+    (tmp_path / "short.mrc").write_bytes(whole[: len(whole) - 100])
+    with pytest.raises(VolVizError, match="truncated or unreadable|not a readable") as err:
+        read_grid(tmp_path / "short.mrc")
+    assert_names(err, tmp_path / "short.mrc")
+    (tmp_path / "junk.mrc").write_bytes(b"not a map" * 200)
+    with pytest.raises(VolVizError, match="not a readable MRC") as err:
+        read_grid(tmp_path / "junk.mrc")
+    assert_names(err, tmp_path / "junk.mrc")

@@ -17,6 +17,7 @@ from ..format_registry import FileFormat, FormatRegistry
 from .common import Placement
 from .dicom_series import read_dicom_series
 from .image_stacks import read_png_stack, read_tiff
+from .mrc_maps import read_mrc
 from .nibabel_images import FORMATS as NIBABEL_FORMATS
 from .nibabel_images import read_nibabel
 from .nrrd_files import read_nrrd
@@ -44,6 +45,7 @@ for _name, (_label, _extensions, _) in NIBABEL_FORMATS.items():
 register_format(GridFormat("tiff", "TIFF stack", (".tif", ".tiff"), read_tiff))
 register_format(GridFormat("png_stack", "Numbered PNG slices", (".png",), read_png_stack))
 register_format(GridFormat("dicom", "DICOM series", (".dcm",), read_dicom_series))
+register_format(GridFormat("mrc", "MRC / CCP4 map", (".mrc", ".map", ".ccp4", ".mrcs"), read_mrc))
 
 
 def format_for(path, format_name: str | None = None) -> GridFormat:
