@@ -182,3 +182,113 @@ def test_a_folder_of_dicom_files_is_recognised_without_a_format(tmp_path):
     empty.mkdir()
     with pytest.raises(VolVizError, match="unsupported grid format"):
         read_grid(empty)
+
+
+@pytest.mark.parametrize("name", ["rtdose.dcm", "rtdose_rle.dcm", "rtdose_expb.dcm"])
+def test_pydicoms_rt_dose_grids_read_as_3d_doses(tmp_path, name):
+    """pydicom's own RT dose files (15 frames of 10 x 10; plain, RLE-compressed, big endian):
+    frame k lies GridFrameOffsetVector[k] along the normal from ImagePositionPatient, its
+    values are the stored pixels times DoseGridScaling, in DoseUnits; placed like a series
+    (LPS millimetres to RAS metres). The oracle is pydicom's own dataset."""
+    import shutil
+
+    import pydicom
+    from pydicom.data import get_testdata_file
+
+    shutil.copy(get_testdata_file(name), tmp_path / name)
+    ds = pydicom.dcmread(tmp_path / name)
+    (volume,) = read_grid(tmp_path / name)
+    assert (volume.field_name, volume.units) == ("dose", str(ds.DoseUnits))
+    frames = int(ds.NumberOfFrames)
+    offsets = np.array([float(o) for o in ds.GridFrameOffsetVector])
+    order = np.argsort(offsets)
+    expected = ds.pixel_array.astype(np.float64) * float(ds.DoseGridScaling)
+    assert volume.shape == (int(ds.Columns), int(ds.Rows), frames)
+    for k, frame in enumerate(order):
+        np.testing.assert_allclose(volume.data[:, :, k], expected[frame].T, rtol=1e-6)
+    row, column = np.array(ds.ImageOrientationPatient[:3], float), np.array(ds.ImageOrientationPatient[3:], float)
+    normal = np.cross(row, column)
+    dr, dc = (float(v) for v in ds.PixelSpacing)
+    for i, j, k in ((0, 0, 0), (3, 7, frames - 1), (9, 2, 5)):
+        lps = (
+            np.array(ds.ImagePositionPatient, float)
+            + i * dc * row
+            + j * dr * column
+            + (offsets[order[k]] - offsets[0]) * normal
+        )
+        want = np.array([-lps[0], -lps[1], lps[2]]) * 1e-3
+        np.testing.assert_allclose(volume.index_to_world_points([(i, j, k)])[0], want, rtol=0, atol=1e-9)
+
+
+def test_a_dicom_file_with_a_bad_frame_count_is_refused_naming_it(tmp_path):
+    """pydicom's badVR.dcm: NumberOfFrames is not a number (an error, not a traceback), and
+    a good file beside it in the folder still reads."""
+    import shutil
+
+    from pydicom.data import get_testdata_file
+
+    shutil.copy(get_testdata_file("badVR.dcm"), tmp_path / "badVR.dcm")
+    shutil.copy(get_testdata_file("CT_small.dcm"), tmp_path / "CT_small.dcm")
+    with pytest.raises(VolVizError, match="NumberOfFrames .* is not a number") as err:
+        read_grid(tmp_path / "badVR.dcm")
+    assert "badVR.dcm" in str(err.value)
+    (volume,) = read_grid(tmp_path / "CT_small.dcm")
+    assert volume.field_name == "HU"
+
+
+def _enhanced_mr(path, positions, slopes):
+    """An enhanced MR file written with pydicom: frames of 4 x 5 pixels (frame k holds
+    10 k + its pixel index), a shared orientation and spacing, per-frame positions and
+    rescale slopes."""
+    import pydicom
+    from pydicom.dataset import Dataset, FileMetaDataset
+    from pydicom.sequence import Sequence
+    from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+
+    rows, columns, frames = 4, 5, len(positions)
+    pixels = np.stack([10 * k + np.arange(rows * columns).reshape(rows, columns) for k in range(frames)])
+    meta = FileMetaDataset()
+    meta.TransferSyntaxUID = ExplicitVRLittleEndian
+    meta.MediaStorageSOPClassUID = pydicom.uid.EnhancedMRImageStorage
+    meta.MediaStorageSOPInstanceUID = generate_uid()
+    ds = Dataset()
+    ds.file_meta = meta
+    ds.SOPClassUID, ds.SOPInstanceUID = meta.MediaStorageSOPClassUID, meta.MediaStorageSOPInstanceUID
+    ds.SeriesInstanceUID, ds.Modality = generate_uid(), "MR"
+    ds.Rows, ds.Columns, ds.NumberOfFrames = rows, columns, frames
+    ds.SamplesPerPixel, ds.PhotometricInterpretation = 1, "MONOCHROME2"
+    ds.BitsAllocated, ds.BitsStored, ds.HighBit, ds.PixelRepresentation = 16, 16, 15, 0
+    ds.PixelData = pixels.astype(np.uint16).tobytes()
+    shared = Dataset()
+    measures, orientation = Dataset(), Dataset()
+    measures.PixelSpacing = [0.8, 0.5]  # between rows, between columns
+    orientation.ImageOrientationPatient = [0, 1, 0, 0, 0, -1]  # sagittal: rows along y, columns along -z
+    shared.PixelMeasuresSequence, shared.PlaneOrientationSequence = Sequence([measures]), Sequence([orientation])
+    ds.SharedFunctionalGroupsSequence = Sequence([shared])
+    per_frame = []
+    for position, slope in zip(positions, slopes, strict=True):
+        item, plane, transform = Dataset(), Dataset(), Dataset()
+        plane.ImagePositionPatient = list(position)
+        transform.RescaleSlope, transform.RescaleIntercept = slope, -1.0
+        item.PlanePositionSequence, item.PixelValueTransformationSequence = Sequence([plane]), Sequence([transform])
+        per_frame.append(item)
+    ds.PerFrameFunctionalGroupsSequence = Sequence(per_frame)
+    ds.save_as(path, enforce_file_format=True)
+    return pixels
+
+
+def test_an_enhanced_multiframe_image_is_placed_frame_by_frame(tmp_path):
+    """Frames stored out of order (x = 2, 0, 1 mm): sorted along the normal (rows along +y,
+    columns along -z: the normal is -x, so x = 2, 1, 0), each rescaled by its own slope,
+    placed by its own position (LPS mm to RAS m)."""
+    positions = [(2.0, 10.0, 20.0), (0.0, 10.0, 20.0), (1.0, 10.0, 20.0)]
+    slopes = [2.0, 1.0, 0.5]
+    pixels = _enhanced_mr(tmp_path / "enhanced.dcm", positions, slopes)
+    (volume,) = read_grid(tmp_path / "enhanced.dcm")
+    assert volume.shape == (5, 4, 3)
+    for k, frame in enumerate((0, 2, 1)):  # sorted along the normal, -x
+        np.testing.assert_allclose(volume.data[:, :, k], (pixels[frame] * slopes[frame] - 1.0).T)
+    # voxel (column 3, row 2, frame k): LPS (2 - k, 10 + 3 * 0.5, 20 - 2 * 0.8) mm
+    for k in range(3):
+        want = np.array([-(2.0 - k), -(10 + 3 * 0.5), 20 - 2 * 0.8]) * 1e-3
+        np.testing.assert_allclose(volume.index_to_world_points([(3, 2, k)])[0], want, atol=1e-12)

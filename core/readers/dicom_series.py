@@ -1,4 +1,4 @@
-"""DICOM series (one 2D slice per file) through pydicom.
+"""DICOM series (one 2D slice per file) and multi-frame files through pydicom.
 
 Given one file, its series is every file in the same folder with the same
 SeriesInstanceUID; given a folder, the one series in it (or ``series_uid``).
@@ -164,9 +164,9 @@ def _checked_geometry(slices, path: Path):
         missing = [k for k in REQUIRED_KEYWORDS if header.get(k) is None]
         if missing:
             raise VolVizError(f"has no {', '.join(missing)}", path=path, element=file.name)
-        if int(header.get("NumberOfFrames", 1) or 1) > 1:
+        if frame_count(header, file, path) > 1:
             raise VolVizError(
-                "is a multi-frame image; VolViz reads series of single-frame slices", path=path, element=file.name
+                "is a multi-frame image in a series of slices: give the file itself", path=path, element=file.name
             )
         if int(header.get("SamplesPerPixel", 1)) != 1:
             raise VolVizError(
@@ -212,28 +212,42 @@ def _checked_geometry(slices, path: Path):
     return [slices[n] for n in order], positions[order], row_cosines, column_cosines, normal, spacing
 
 
-def _slice_step(slices, positions: np.ndarray, normal: np.ndarray, path: Path) -> np.ndarray:
-    """World (LPS) step from one sorted slice to the next, checked to be uniform."""
-    if len(slices) == 1:
-        file, header = slices[0]
-        thickness = _optional_float(header, "SliceThickness", 1.0, file, path)
-        return normal * _optional_float(header, "SpacingBetweenSlices", thickness, file, path)
+def _slice_step(labels, positions: np.ndarray, normal: np.ndarray, path: Path, single_step: float) -> np.ndarray:
+    """World (LPS) step from one sorted slice (or frame) to the next, checked to be uniform;
+    ``labels`` name them in messages, ``single_step`` is the step of a lone slice."""
+    if len(labels) == 1:
+        return normal * single_step
     steps = np.diff(positions @ normal)
     for n, step in enumerate(steps):
         if step <= 0:
-            raise VolVizError(
-                f"lies at the same position as {slices[n][0].name}", path=path, element=slices[n + 1][0].name
-            )
+            raise VolVizError(f"lies at the same position as {labels[n]}", path=path, element=labels[n + 1])
     median = float(np.median(steps))
     for n, step in enumerate(steps):
         if abs(step - median) > SLICE_STEP_TOLERANCE * median:
             raise VolVizError(
-                f"is {step:g} mm from the previous slice {slices[n][0].name}, but the median step is "
+                f"is {step:g} mm from the previous slice {labels[n]}, but the median step is "
                 f"{median:g} mm: the slices are not evenly spaced (a missing slice?)",
                 path=path,
-                element=slices[n + 1][0].name,
+                element=labels[n + 1],
             )
-    return (positions[-1] - positions[0]) / (len(slices) - 1)
+    return (positions[-1] - positions[0]) / (len(labels) - 1)
+
+
+def _lone_slice_step(header, file: Path, path: Path) -> float:
+    thickness = _optional_float(header, "SliceThickness", 1.0, file, path)
+    return _optional_float(header, "SpacingBetweenSlices", thickness, file, path)
+
+
+def frame_count(header, file: Path, path: Path) -> int:
+    """NumberOfFrames (1 when absent), or an error naming the file when it is not a count."""
+    value = header.get("NumberOfFrames", 1)
+    try:
+        count = int(value if value not in (None, "") else 1)
+    except (TypeError, ValueError):
+        raise VolVizError(f"NumberOfFrames {value!r} is not a number", path=path, element=file.name) from None
+    if count < 1:
+        raise VolVizError(f"NumberOfFrames {count} must be >= 1", path=path, element=file.name)
+    return count
 
 
 def _pixels(file: Path, path: Path, rows: int, columns: int) -> tuple[np.ndarray, float, float]:
@@ -272,12 +286,17 @@ def read_dicom_series(
     nonfinite: str = "refuse",
     series_uid: str | None = None,
 ) -> list:
-    """One Volume from a DICOM series, given one of its files or their folder."""
+    """One Volume from a DICOM series, given one of its files or their folder, or from one
+    multi-frame file (enhanced CT/MR, RT dose: ``read_multiframe``)."""
     path = Path(path)
+    if path.is_file():
+        header = _header(path, path, must_be_dicom=True)
+        if frame_count(header, path, path) > 1:
+            return read_multiframe(path, header, placement=placement, field_name=field_name, nonfinite=nonfinite)
     slices = _series_headers(path, series_uid)
     slices, positions, row_cosines, column_cosines, normal, spacing = _checked_geometry(slices, path)
-    step = _slice_step(slices, positions, normal, path)
-    first = slices[0][1]
+    first_file, first = slices[0]
+    step = _slice_step([f.name for f, _ in slices], positions, normal, path, _lone_slice_step(first, first_file, path))
     rows, columns = int(first.Rows), int(first.Columns)
     is_ct = str(first.get("Modality", "")).upper() == "CT"
     name = field_name or ("HU" if is_ct else (path.name if path.is_dir() else path.stem))
@@ -302,6 +321,138 @@ def read_dicom_series(
             field_name=name,
             nonfinite=nonfinite,
             units="HU" if is_ct else "",
+            length_unit="mm",
+            world_scale=placement.world_scale("mm", path),
+        )
+    ]
+
+
+def _item(sequence_owner, keyword: str):
+    """The first item of a sequence attribute, or None."""
+    sequence = sequence_owner.get(keyword) if sequence_owner is not None else None
+    return sequence[0] if sequence else None
+
+
+def _functional(header, frame: int, group: str):
+    """A functional group macro of one frame of an enhanced image: the frame's own
+    (PerFrameFunctionalGroupsSequence) or the shared one, or None."""
+    per_frame = header.get("PerFrameFunctionalGroupsSequence")
+    if per_frame is not None and frame < len(per_frame):
+        found = _item(per_frame[frame], group)
+        if found is not None:
+            return found
+    return _item(_item(header, "SharedFunctionalGroupsSequence"), group)
+
+
+def _frame_geometry(header, path: Path, frames: int):
+    """(frame positions (n, 3) LPS mm, orientation (6,), pixel spacing [dr, dc], per-frame
+    (slope, intercept)) of a multi-frame file: an enhanced image's functional groups, or an
+    RT dose's ImagePositionPatient moved by each GridFrameOffsetVector entry along the normal."""
+    if header.get("PerFrameFunctionalGroupsSequence") is not None:
+        positions, rescale = [], []
+        orientation = spacing = None
+        for k in range(frames):
+            plane = _functional(header, k, "PlanePositionSequence")
+            oriented = _functional(header, k, "PlaneOrientationSequence")
+            measures = _functional(header, k, "PixelMeasuresSequence")
+            if plane is None or oriented is None or measures is None:
+                raise VolVizError(
+                    "has no plane position, orientation or pixel measures for it", path=path, element=f"frame {k}"
+                )
+            positions.append(_floats(plane, "ImagePositionPatient", 3, Path(f"frame {k}"), path))
+            this = _floats(oriented, "ImageOrientationPatient", 6, Path(f"frame {k}"), path)
+            pitch = _floats(measures, "PixelSpacing", 2, Path(f"frame {k}"), path)
+            if orientation is None:
+                orientation, spacing = this, pitch
+            elif not (
+                np.allclose(this, orientation, rtol=0, atol=GEOMETRY_TOLERANCE)
+                and np.allclose(pitch, spacing, rtol=GEOMETRY_TOLERANCE, atol=0)
+            ):
+                raise VolVizError(
+                    "has another orientation or pixel spacing than frame 0", path=path, element=f"frame {k}"
+                )
+            transform = _functional(header, k, "PixelValueTransformationSequence")
+            rescale.append(
+                (
+                    _optional_float(transform, "RescaleSlope", 1.0, Path(f"frame {k}"), path) if transform else 1.0,
+                    _optional_float(transform, "RescaleIntercept", 0.0, Path(f"frame {k}"), path) if transform else 0.0,
+                )
+            )
+        return np.array(positions), orientation, spacing, rescale
+    missing = [k for k in ("ImagePositionPatient", "ImageOrientationPatient", "PixelSpacing") if header.get(k) is None]
+    if missing or header.get("GridFrameOffsetVector") is None:
+        raise VolVizError(
+            f"is a multi-frame image without {', '.join(missing) or 'GridFrameOffsetVector'}: neither an enhanced "
+            "image (functional groups) nor an RT dose grid, so its frames have no place",
+            path=path,
+            element=path.name,
+        )
+    orientation = _floats(header, "ImageOrientationPatient", 6, path, path)
+    spacing = _floats(header, "PixelSpacing", 2, path, path)
+    offsets = _floats(header, "GridFrameOffsetVector", frames, path, path)
+    origin = _floats(header, "ImagePositionPatient", 3, path, path)
+    normal = np.cross(orientation[:3], orientation[3:])
+    # Offsets relative to the first frame (the first is 0) or absolute along the normal: either
+    # way frame k lies (o_k - o_0) along the normal from ImagePositionPatient.
+    positions = origin + np.outer(offsets - offsets[0], normal)
+    scaling = _optional_float(header, "DoseGridScaling", 1.0, path, path)
+    return positions, orientation, spacing, [(scaling, 0.0)] * frames
+
+
+def read_multiframe(path, header, *, placement: Placement = FROM_FILE, field_name=None, nonfinite="refuse") -> list:
+    """One Volume from a multi-frame DICOM file: an enhanced CT/MR image (each frame placed by
+    its functional groups, rescaled by its pixel value transformation) or an RT dose grid
+    (frames at ImagePositionPatient plus GridFrameOffsetVector along the normal, values times
+    DoseGridScaling, in DoseUnits). Frames are sorted along the normal and must be evenly
+    spaced; the placement is the series reader's (LPS millimetres to RAS metres)."""
+    import pydicom
+
+    path = Path(path)
+    frames = frame_count(header, path, path)
+    rows, columns = int(header.get("Rows", 0) or 0), int(header.get("Columns", 0) or 0)
+    if int(header.get("SamplesPerPixel", 1)) != 1:
+        raise VolVizError(f"has {header.SamplesPerPixel} samples per pixel; expected greyscale", path=path)
+    check_allocation((columns, rows, frames), path, path.name)
+    positions, orientation, spacing, rescale = _frame_geometry(header, path, frames)
+    if np.any(spacing <= 0):
+        raise VolVizError(f"PixelSpacing {list(spacing)} must be > 0", path=path, element=path.name)
+    normal = np.cross(orientation[:3], orientation[3:])
+    if not np.isclose(np.linalg.norm(normal), 1.0, rtol=0, atol=1e-3):
+        raise VolVizError(f"ImageOrientationPatient {list(orientation)} is not orthonormal", path=path)
+    order = np.argsort(positions @ normal, kind="stable")
+    labels = [f"frame {k}" for k in order]
+    step = _slice_step(labels, positions[order], normal, path, _lone_slice_step(header, path, path))
+    try:
+        pixels = pydicom.dcmread(path).pixel_array
+    except (AttributeError, ValueError, RuntimeError, NotImplementedError, OSError, EOFError, KeyError) as err:
+        raise VolVizError(f"cannot read the pixel data ({err})", path=path, element=path.name) from None
+    if pixels.shape != (frames, rows, columns):
+        raise VolVizError(
+            f"pixel data has shape {pixels.shape}, the header says {frames} frames of {rows} x {columns}",
+            path=path,
+            element=path.name,
+        )
+    check_dtype(pixels.dtype, path, path.name)
+    data = np.empty((columns, rows, frames), dtype=np.float32)
+    for k, frame in enumerate(order):
+        slope, intercept = rescale[frame]
+        data[:, :, k] = (pixels[frame].astype(np.float64) * slope + intercept).T
+    modality = str(header.get("Modality", "")).upper()
+    units = {"CT": "HU", "RTDOSE": str(header.get("DoseUnits", "") or "")}.get(modality, "")
+    name = field_name or {"CT": "HU", "RTDOSE": "dose"}.get(modality, path.stem)
+    affine = np.eye(4)
+    affine[:3, 0] = orientation[:3] * spacing[1]
+    affine[:3, 1] = orientation[3:] * spacing[0]
+    affine[:3, 2] = step
+    affine[:3, 3] = positions[order[0]]
+    return [
+        to_volume(
+            data,
+            placement.affine(LPS_TO_RAS @ affine, "mm", path),
+            path=path,
+            field_name=name,
+            nonfinite=nonfinite,
+            units=units,
             length_unit="mm",
             world_scale=placement.world_scale("mm", path),
         )
