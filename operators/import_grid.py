@@ -6,13 +6,17 @@ tests call it); the operator classes below only read their properties.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import bpy
 
 from ..addon.grid_import import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
 from ..addon.import_dialog import ImportDialog
 from ..addon.stepped_operator import SteppedOperator
+from ..core.errors import VolVizError
 from ..core.file_kinds import GRID_EXTENSIONS
 from ..core.readers import FORMATS
+from ..core.readers.dicom_series import dicom_series_in
 from ..core.transfer_function import PRESET_LABELS
 
 # -- operators --------------------------------------------------------------------------------
@@ -164,12 +168,72 @@ class VOLVIZ_OT_import_raw(ImportGridBase, bpy.types.Operator):
         }
 
 
+_series_cache: dict = {}  # folder -> (its modification time, the enum items of its series)
+
+
+def _dicom_folder(filepath: str) -> Path | None:
+    path = Path(bpy.path.abspath(filepath)) if filepath else None
+    if path is None:
+        return None
+    return path if path.is_dir() else path.parent if path.parent.is_dir() else None
+
+
+def _series_items(self, context):
+    """The series of the chosen file's folder (cached per folder and its change time): the
+    dialog lists them to pick one, as ``volviz info`` does."""
+    items = [("", "The File's Series", "The series of the chosen file (a folder's only series)")]
+    folder = _dicom_folder(self.filepath)
+    if folder is None:
+        return items
+    try:
+        stamp = folder.stat().st_mtime_ns
+        cached = _series_cache.get(folder)
+        if cached is None or cached[0] != stamp:
+            found = [
+                (
+                    summary.uid,
+                    f"{summary.modality or '?'} {summary.description or 'no description'} ({summary.slices} slices)",
+                    summary.uid,
+                )
+                for summary in dicom_series_in(folder)
+            ]
+            _series_cache[folder] = cached = (stamp, found)
+    except (OSError, VolVizError):
+        return items
+    return items + cached[1]
+
+
+class VOLVIZ_OT_import_dicom(ImportGridBase, bpy.types.Operator):
+    """Import a DICOM series (a folder, or one of its files) or one multi-frame file (enhanced CT/MR, RT dose)"""
+
+    bl_idname = "volviz.import_dicom"
+    bl_label = "Import DICOM Series (VolViz)"
+    format_name = "dicom"
+    filename_ext = ".dcm"
+    filter_glob: bpy.props.StringProperty(default="*.dcm;*", options={"HIDDEN"})
+    series_uid: bpy.props.EnumProperty(
+        name="Series",
+        description="Which series of the folder to import (a folder of several series lists them here)",
+        items=_series_items,
+    )
+
+    def format_options(self) -> dict:
+        options = super().format_options()
+        if self.series_uid:
+            options["series_uid"] = self.series_uid
+        return options
+
+
 # A generic import (format from the extension), one per registered format
-# (raw has its own, with its options), and OpenVDB.
+# (raw and DICOM have their own, with their options), and OpenVDB.
 VOLVIZ_OT_import_grid = _operator_for("grid", "Volume Grid", GRID_EXTENSIONS, None)
 classes = (
     VOLVIZ_OT_import_grid,
-    *(_operator_for(f.name, f.label, f.extensions, f.name) for f in FORMATS.values() if f.name != "raw"),
+    *(
+        VOLVIZ_OT_import_dicom if f.name == "dicom" else _operator_for(f.name, f.label, f.extensions, f.name)
+        for f in FORMATS.values()
+        if f.name != "raw"
+    ),
     _operator_for(VDB_FORMAT, "OpenVDB", (".vdb",), VDB_FORMAT),
     *((VOLVIZ_OT_import_raw,) if "raw" in FORMATS else ()),
 )
