@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.label_maps import MAX_RENDER_LABELS, mask_grid_name
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 
 RAMP_MAX_ELEMENTS = 32  # Blender's ColorRamp limit
@@ -292,3 +293,104 @@ def update_volume_material(
         links.new(color_out, volume.inputs["Emission Color"])
         links.new(sigma_out, volume.inputs["Emission Strength"])
     links.new(volume.outputs["Volume"], output.inputs["Volume"])
+
+
+def _label_sums(tree, grid_name: str, table):
+    """(sum of colour x mask, sum of masks) sockets over the table's visible labels, each
+    label's mask grid read by an Attribute node (at most MAX_RENDER_LABELS labels)."""
+    nodes, links = tree.nodes, tree.links
+    color_sum = mask_sum = None
+    shown = [(k, rgb) for k, rgb, visible in table.labels[:MAX_RENDER_LABELS] if visible]
+    for n, (label, rgb) in enumerate(shown):
+        attribute = nodes.new("ShaderNodeAttribute")
+        attribute.attribute_name = mask_grid_name(grid_name, label)
+        attribute.label = f"label {label}"
+        attribute.location = (-900, -120 * n)
+        tinted = nodes.new("ShaderNodeVectorMath")
+        tinted.operation = "SCALE"
+        tinted.inputs[0].default_value = tuple(rgb)
+        tinted.location = (-700, -120 * n)
+        links.new(attribute.outputs["Fac"], tinted.inputs["Scale"])
+        if color_sum is None:
+            color_sum, mask_sum = tinted.outputs["Vector"], attribute.outputs["Fac"]
+            continue
+        add_color = nodes.new("ShaderNodeVectorMath")
+        add_color.operation = "ADD"
+        add_color.location = (-500, -120 * n)
+        links.new(color_sum, add_color.inputs[0])
+        links.new(tinted.outputs["Vector"], add_color.inputs[1])
+        add_mask = nodes.new("ShaderNodeMath")
+        add_mask.operation = "ADD"
+        add_mask.location = (-500, -120 * n - 60)
+        links.new(mask_sum, add_mask.inputs[0])
+        links.new(attribute.outputs["Fac"], add_mask.inputs[1])
+        color_sum, mask_sum = add_color.outputs["Vector"], add_mask.outputs["Value"]
+    return color_sum, mask_sum
+
+
+def update_label_material(
+    material, grid_name: str, table, style: str = "emission", anisotropy: float = 0.0, clip: Clip | None = None
+) -> None:
+    """The material of a label map: one mask grid per label (``label_maps.mask_grid_name``,
+    written with the IDs), so no ID is ever interpolated into another. Extinction is the
+    table's per visible label (sum of masks x extinction); emission style: emitted colour
+    sum of colour x mask at that rate; scattering: the masks' mean colour as albedo."""
+    tree = material.node_tree
+    nodes, links = tree.nodes, tree.links
+    nodes.clear()
+    output = nodes.new("ShaderNodeOutputMaterial")
+    output.location = (1000, 0)
+    volume = nodes.new("ShaderNodeVolumePrincipled")
+    volume.location = (750, 0)
+    volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    volume.inputs["Anisotropy"].default_value = anisotropy
+    for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
+        volume.inputs[attribute_socket].default_value = ""
+    links.new(volume.outputs["Volume"], output.inputs["Volume"])
+    color_sum, mask_sum = _label_sums(tree, grid_name, table)
+    if color_sum is None:  # nothing shown
+        volume.inputs["Density"].default_value = 0.0
+        volume.inputs["Emission Strength"].default_value = 0.0
+        return
+    extinction = nodes.new("ShaderNodeMath")
+    extinction.operation = "MULTIPLY"
+    extinction.inputs[1].default_value = table.extinction
+    extinction.location = (300, -200)
+    links.new(mask_sum, extinction.inputs[0])
+    strength_socket = None
+    sigma = extinction.outputs["Value"]
+    if clip is not None:
+        mask = clip_mask(tree, clip)
+        sigma = _multiply(tree, sigma, mask, (450, -300))
+        strength_socket = mask
+    links.new(sigma, volume.inputs["Density"])
+    if style == "emission":
+        volume.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+        links.new(color_sum, volume.inputs["Emission Color"])
+        if strength_socket is None:
+            volume.inputs["Emission Strength"].default_value = table.extinction
+        else:
+            strength = nodes.new("ShaderNodeMath")
+            strength.operation = "MULTIPLY"
+            strength.inputs[1].default_value = table.extinction
+            strength.location = (450, -450)
+            links.new(strength_socket, strength.inputs[0])
+            links.new(strength.outputs["Value"], volume.inputs["Emission Strength"])
+        return
+    floor = nodes.new("ShaderNodeMath")
+    floor.operation = "MAXIMUM"
+    floor.inputs[1].default_value = 1e-6
+    floor.location = (300, 100)
+    links.new(mask_sum, floor.inputs[0])
+    inverse = nodes.new("ShaderNodeMath")
+    inverse.operation = "DIVIDE"
+    inverse.inputs[0].default_value = 1.0
+    inverse.location = (450, 100)
+    links.new(floor.outputs["Value"], inverse.inputs[1])
+    mean = nodes.new("ShaderNodeVectorMath")
+    mean.operation = "SCALE"
+    mean.location = (600, 150)
+    links.new(color_sum, mean.inputs[0])
+    links.new(inverse.outputs["Value"], mean.inputs["Scale"])
+    links.new(mean.outputs["Vector"], volume.inputs["Color"])
+    volume.inputs["Emission Strength"].default_value = 0.0

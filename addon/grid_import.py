@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import defaults
+from ..core.label_maps import label_ids, label_masks
 from ..core.progress import run_steps
 from ..core.readers import read_grid
 from ..core.readers.common import Placement
@@ -146,12 +147,17 @@ def grid_import_steps(
     scale: float | None = None,
     preset: str = defaults.PRESET,
     tf: TransferFunction | None = None,
+    labels: bool | None = None,
     **format_options,
 ):
     """Read, classify and write a grid file as (stage, done, total) steps; returns a
     GridRead. Nothing is made in Blender. An OpenVDB file placed as it is (no voxel size
     or origin given) is not copied unless ``vdb_path`` names another file: the objects
-    read it where it is."""
+    read it where it is.
+
+    labels : read every field as a label map (True), none (False), or as the file says
+    (None: a NIfTI label intent); a label map's VDB also holds one mask grid per label
+    (``core.label_maps.label_masks``) for Cycles and EEVEE."""
     path = Path(path)
     yield "read", 0, 3
     volumes = read_volumes(
@@ -164,6 +170,11 @@ def grid_import_steps(
         scale=scale,
         **format_options,
     )
+    if labels is not None:
+        volumes = [dataclasses.replace(v, labels=bool(labels)) for v in volumes]
+    for v in volumes:
+        if v.labels:
+            label_ids(v.data, path=path, element=v.field_name)  # integer IDs, or an error naming the file
     yield "classify", 1, 3
     statistics = [value_statistics(v) for v in volumes]
     tfs = [tf or default_transfer_function(v, preset, st) for v, st in zip(volumes, statistics, strict=True)]
@@ -173,7 +184,7 @@ def grid_import_steps(
         vdb_path = path
     else:
         vdb_path = vdb_output_path(path, vdb_path)
-        write_vdb(vdb_path, volumes)
+        write_vdb(vdb_path, [*volumes, *(mask for v in volumes if v.labels for mask in label_masks(v))])
     return GridRead(path, volumes, tfs, statistics, Path(vdb_path), "custom" if tf is not None else preset)
 
 
@@ -192,6 +203,7 @@ def make_grid_objects(read: GridRead, collection, style: str = defaults.STYLE) -
                 style=style,
                 statistics=volume_statistics,
                 source=read.path,
+                label_ids=label_ids(volume.data) if volume.labels else None,
             )
             made.append(obj)
     except BaseException:

@@ -82,9 +82,25 @@ def draw_data(layout, obj) -> None:
         row.operator_menu_enum("volviz.convert_mesh_field", "field_name", text="Field", icon="MESH_DATA")
 
 
+def draw_labels(layout, settings) -> None:
+    """A label map's labels: colour, shown, name, ID."""
+    box = layout.column()
+    box.prop(settings, "max_extinction")
+    box.prop(settings, "style")
+    for label in settings.labels:
+        row = box.row(align=True)
+        row.prop(label, "visible", text="", icon="HIDE_OFF" if label.visible else "HIDE_ON", emboss=False)
+        row.prop(label, "color", text="")
+        row.prop(label, "name", text="")
+        row.label(text=str(label.label_id))
+
+
 def draw_transfer_function(layout, obj) -> None:
     """Range, preset, extinction, style, bands or points, files."""
     settings = obj.volviz
+    if settings.is_labels:
+        draw_labels(layout, settings)
+        return
     box = layout.column()
     row = box.row(align=True)
     row.prop(settings, "value_min")

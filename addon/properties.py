@@ -139,6 +139,19 @@ class VolVizBand(bpy.types.PropertyGroup):
     )
 
 
+class VolVizLabel(bpy.types.PropertyGroup):
+    """One label of a label map: its ID in the data, a name, a colour, shown or hidden."""
+
+    label_id: bpy.props.IntProperty(name="ID", description="The label's value in the data", min=1)
+    name: bpy.props.StringProperty(name="Name", description="What the label is")
+    color: bpy.props.FloatVectorProperty(
+        name="Colour", subtype="COLOR", size=3, min=0.0, soft_max=1.0, default=(1.0, 1.0, 1.0), update=_tf_changed
+    )
+    visible: bpy.props.BoolProperty(
+        name="Shown", description="Show this label (hidden: transparent)", default=True, update=_tf_changed
+    )
+
+
 PRESET_ITEMS = [(key, label, f"{label} transfer function") for key, label in PRESET_LABELS.items()]
 PRESET_ITEMS.append(("custom", "Custom", "Edited points or a loaded file"))
 
@@ -203,6 +216,12 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         default=10.0,
         update=_tf_changed,
     )
+    is_labels: bpy.props.BoolProperty(
+        name="Label Map",
+        description="Integer IDs, shown nearest-sampled with a colour per label (set on import)",
+        default=False,
+    )
+    labels: bpy.props.CollectionProperty(type=VolVizLabel)
     color_points: bpy.props.CollectionProperty(type=VolVizColorPoint)
     extinction_points: bpy.props.CollectionProperty(type=VolVizExtinctionPoint)
     use_bands: bpy.props.BoolProperty(
@@ -361,7 +380,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     )
 
 
-classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizObjectSettings)
+classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizLabel, VolVizObjectSettings)
 
 
 def register_properties():

@@ -92,6 +92,8 @@ def reference_scene_of(scene) -> ReferenceScene:
     if not objects:
         raise VolVizError("the reference check needs a VolViz volume; the scene has none", element="scene")
     for obj in objects:
+        if obj.volviz.is_labels:
+            raise VolVizError("label maps are not checked against Mitsuba (its media take a TF)", element=obj.name)
         if obj.volviz.style != "scattering":
             raise VolVizError(
                 "the Mitsuba check needs the scattering style (Mitsuba's media do not emit; a single "

@@ -107,6 +107,8 @@ def _remove(objects) -> None:
 def make_slices(volume_obj) -> list:
     """The slice planes of ``volume_obj``'s slice settings (the old ones replaced); all or
     nothing. Raises VolVizError when the object shows no slices or its file cannot be read."""
+    if volume_obj.volviz.is_labels:
+        raise VolVizError("slice planes of label maps are not made yet", element=volume_obj.name)
     settings = slice_settings_of(volume_obj)
     if settings is None or not settings.planes:
         raise VolVizError("the volume shows no slices (choose Orthogonal or Multi-Slice)", element=volume_obj.name)

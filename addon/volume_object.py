@@ -9,8 +9,9 @@ from pathlib import Path
 
 from ..core import defaults
 from ..core import transfer_function as tfm
+from ..core.label_maps import LabelTable, palette_color
 from ..core.transfer_function import FeatureBand, TransferFunction
-from .cycles_material import Clip, build_volume_material, update_volume_material
+from .cycles_material import Clip, build_volume_material, update_label_material, update_volume_material
 
 _bulk = [0]
 
@@ -29,8 +30,14 @@ def in_bulk_edit() -> bool:
     return _bulk[0] > 0
 
 
-def transfer_function_of(settings) -> TransferFunction:
-    """The core TF described by an object's ``volviz`` settings (the one source of truth)."""
+def transfer_function_of(settings) -> TransferFunction | LabelTable:
+    """The core TF described by an object's ``volviz`` settings (the one source of truth);
+    a label map's is its LabelTable (each label's colour and visibility, Max Extinction)."""
+    if settings.is_labels:
+        return LabelTable(
+            tuple((label.label_id, tuple(label.color), label.visible) for label in settings.labels),
+            extinction=settings.max_extinction,
+        )
     value_range = (settings.value_min, settings.value_max)
     sigma_max = settings.max_extinction
     if settings.use_bands and len(settings.bands):
@@ -127,7 +134,8 @@ def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | Non
         return None  # e.g. Min >= Max while the user is typing: keep the last good material
     field_name, tf, style, anisotropy, clip = inputs
     if obj.data.materials and obj.data.materials[0] is not None:
-        update_volume_material(obj.data.materials[0], field_name, tf, style, anisotropy, clip)
+        update = update_label_material if isinstance(tf, LabelTable) else update_volume_material
+        update(obj.data.materials[0], field_name, tf, style, anisotropy, clip)
     return tf
 
 
@@ -142,8 +150,12 @@ def create_volume_object(
     anisotropy: float = 0.0,
     statistics=None,
     source=None,
+    label_ids=None,
 ):
     """A Volume object reading ``vdb_path``, with a TF material; all or nothing.
+
+    label_ids : the IDs of a label map (the object shows them nearest-sampled, a colour each;
+    its material reads their mask grids), or None for a scalar field.
 
     statistics : optional ``ValueStatistics`` shown in the panel.
     If any step fails, every datablock made so far is removed again, so the
@@ -162,6 +174,9 @@ def create_volume_object(
         data.render.clipping = 0.0
         data.render.precision = "FULL"
         material = build_volume_material(f"{name} TF", grid_name, tf, style, anisotropy)
+        if label_ids is not None:
+            tf = LabelTable(tuple((k, palette_color(n), True) for n, k in enumerate(label_ids)))
+            update_label_material(material, grid_name, tf, style, anisotropy)
         made.append((bpy.data.materials, material))
         data.materials.append(material)
         obj = bpy.data.objects.new(name, data)
@@ -172,7 +187,14 @@ def create_volume_object(
             settings.field_name = grid_name
             settings.style = style
             settings.anisotropy = anisotropy
-            apply_transfer_function(settings, tf, preset)
+            if label_ids is not None:
+                settings.is_labels = True
+                settings.max_extinction = tf.extinction
+                for label, rgb, _visible in tf.labels:
+                    item = settings.labels.add()
+                    item.label_id, item.name, item.color = label, f"Label {label}", rgb
+            else:
+                apply_transfer_function(settings, tf, preset)
             if source is not None:
                 settings.source = str(source)
             if statistics is not None:
@@ -206,15 +228,17 @@ def preview_settings_of(obj, volume, interactive: bool = False):
     plane = clip_plane_of(settings)
     if plane is not None:
         planes = (*planes, plane)
+    labels = settings.is_labels  # IDs: no empty-space table of TF ranges, no blended classification
     return PreviewSettings(
+        empty_skip=not labels,
         mode=settings.preview_mode,
         samples_per_voxel=settings.interactive_samples_per_voxel if interactive else settings.samples_per_voxel,
         iso_value=settings.iso_value,
         shading=settings.shading,
         jitter=settings.jitter,
         clip_planes=planes,
-        pre_classification=settings.classification == "pre",
-        pre_integration=settings.classification == "preintegrated",
+        pre_classification=settings.classification == "pre" and not labels,
+        pre_integration=settings.classification == "preintegrated" and not labels,
     )
 
 

@@ -126,12 +126,15 @@ def cmd_import_grid(args) -> dict:
 
     t = time.perf_counter()
     scene = reset_to_empty_scene()  # the startup file's cube, light and camera are not the user's
+    if args.labels and args.tf:
+        raise VolVizError("a label map is coloured per label: --tf would be ignored", element="--labels")
     result = import_grid(
         args.input,
         args.out,
         preset=args.preset,
         tf=_load_tf(args),
         collection=scene.collection,
+        labels=True if args.labels else None,
         **_read_options(args),
     )
     outputs = {"vdb": str(result.vdb_path), "objects": result.object_names}
@@ -149,7 +152,9 @@ def cmd_import_grid(args) -> dict:
             "origin": args.origin,
         },
         "outputs": outputs,
-        "grids": [{**v.stats().as_dict(), "masked_voxels": v.masked_voxels} for v in result.volumes],
+        "grids": [
+            {**v.stats().as_dict(), "masked_voxels": v.masked_voxels, "labels": v.labels} for v in result.volumes
+        ],
         "transfer_functions": [tf.as_dict() for tf in result.tfs],
         "timings": {"import": time.perf_counter() - t},
     }
@@ -649,6 +654,12 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("--out", required=True, help="the .vdb file to write")
     imp.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
     imp.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
+    imp.add_argument(
+        "--labels",
+        action="store_true",
+        help="a label map (segmentation): integer IDs, never interpolated, a colour per label (a NIfTI label "
+        "intent says so by itself)",
+    )
     imp.add_argument(
         "--blend", default=None, help="also save a render-ready scene here (an empty scene, the volume framed)"
     )

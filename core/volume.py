@@ -117,6 +117,8 @@ class Volume:
     # the file holds (1 for a 3D file).
     time_step: int = field(default=0, compare=False)
     time_steps: int = field(default=1, compare=False)
+    # A label map (segmentation): integer IDs, sampled nearest and coloured per label.
+    labels: bool = field(default=False, compare=False)
 
     def __post_init__(self):
         data = np.asarray(self.data)

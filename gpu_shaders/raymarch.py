@@ -10,6 +10,7 @@ import numpy as np
 
 from ..core.camera import Camera
 from ..core.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
+from ..core.label_maps import LabelTable
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
@@ -94,9 +95,11 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
 
 
 def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool = False, blend: bool = False) -> tuple:
-    """The shader variant for these settings, this TF (log scale is compiled in), a depth
-    texture, and a blend of two time steps."""
+    """The shader variant for these settings, this TF (log scale is compiled in; a label
+    map's table makes the LABELS variant), a depth texture, and a blend of two time steps."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
+    if isinstance(tf, LabelTable):
+        extra += (("LABELS", "1"),)
     if depth:
         extra += (("DEPTH_TEXTURE", "1"),)
     if blend:
@@ -122,7 +125,10 @@ def _texture_3d(array: np.ndarray):
 
 
 def upload_lut_texture(tf: TransferFunction):
-    """1D RGBA32F texture: colour in RGB, extinction sigma (1/m) in A."""
+    """1D RGBA32F texture: colour in RGB, extinction sigma (1/m) in A (a label map's: one
+    texel per ID)."""
+    if isinstance(tf, LabelTable):
+        return float_texture(tf.size, "RGBA32F", tf.lut())
     return float_texture(LUT_SIZE, "RGBA32F", tf.lut(LUT_SIZE))
 
 

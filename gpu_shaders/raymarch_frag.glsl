@@ -34,6 +34,21 @@ float normalised(float value)
   return tf_normalised(value, params.value_step.xy);
 }
 
+#ifdef LABELS
+/* A label map: IDs sampled nearest-neighbour (never blended between IDs) and looked up in
+ * the label table (one texel per ID: colour, extinction; 0 for background and hidden). */
+vec4 classify(float value)
+{
+  return texelFetch(tf_lut, clamp(int(value + 0.5), 0, textureSize(tf_lut, 0) - 1), 0);
+}
+
+float sample_volume(vec3 p)
+{
+  ivec3 size = textureSize(volume_tex, 0);
+  ivec3 texel = clamp(ivec3(floor(p.zyx * vec3(size))), ivec3(0), size - ivec3(1));
+  return texelFetch(volume_tex, texel, 0).r;
+}
+#else
 vec4 classify(float value)
 {
   return tf_lookup(normalised(value));
@@ -50,6 +65,7 @@ float sample_volume(vec3 p)
   return textureLod(volume_tex, p.zyx, 0.0).r;
 #endif
 }
+#endif
 
 /* Exit distance of the ray from the axis-aligned box [lo, hi]. */
 float box_exit(vec3 origin, vec3 inv_dir, vec3 lo, vec3 hi)

@@ -77,6 +77,15 @@ class ImportGridBase(SteppedOperator, ImportDialog):
     preset: bpy.props.EnumProperty(
         name="Transfer Function", description="Initial transfer function", items=PRESET_ITEMS
     )
+    labels: bpy.props.EnumProperty(
+        name="Label Map",
+        description="A segmentation of integer IDs: never interpolated, a colour per label",
+        items=[
+            ("AUTO", "As the File Says", "A label map where the file says so (a NIfTI label intent)"),
+            ("YES", "Label Map", "Integer IDs, a colour per label"),
+            ("NO", "Values", "A scalar field, with a transfer function"),
+        ],
+    )
     time_step: bpy.props.IntProperty(
         name="Time Step",
         description="Of a 4D file (NIfTI, MGH, PAR/REC, a TIFF hyperstack): the step to import, from 0 "
@@ -99,6 +108,7 @@ class ImportGridBase(SteppedOperator, ImportDialog):
             nonfinite=self.nonfinite,
             scale=self.scale if self.use_scale else None,
             preset=self.preset,
+            labels={"AUTO": None, "YES": True, "NO": False}[self.labels],
             **self.format_options(),
         )
 

@@ -135,6 +135,7 @@ def to_volume(
     world_scale: float = 1.0,
     time_step: int = 0,
     time_steps: int = 1,
+    labels: bool = False,
 ) -> Volume:
     """A float32 Volume from any numeric array of shape (nx, ny, nz) (step ``time_step`` of
     the ``time_steps`` a 4D file holds).
@@ -187,6 +188,7 @@ def to_volume(
             world_scale=world_scale,
             time_step=time_step,
             time_steps=time_steps,
+            labels=labels,
         )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=field_name) from None

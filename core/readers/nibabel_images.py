@@ -117,8 +117,20 @@ def read_nibabel(
             world_scale=scale,
             time_step=time_step,
             time_steps=count,
+            labels=_is_label_map(image),
         )
     ]
+
+
+def _is_label_map(image) -> bool:
+    """A NIfTI header's intent says label map (NIFTI_INTENT_LABEL)."""
+    from ..label_maps import NIFTI_INTENT_LABEL
+
+    header = image.header
+    try:
+        return "intent_code" in header and int(header["intent_code"]) == NIFTI_INTENT_LABEL
+    except (TypeError, ValueError):
+        return False
 
 
 def time_steps_of(path) -> int:

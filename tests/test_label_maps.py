@@ -1,0 +1,113 @@
+"""Label maps: integer IDs never blended, a colour each, each shown or hidden.
+
+The oracle is the label table itself: seen straight through a slab of two labels (1 on
+the left, 3 on the right), every pixel is exactly label 1's or label 3's colour times the
+slab's opacity, never label 2's (which the IDs' linear interpolation would pass through)
+nor a mixture, and the boundary lies where the voxels' faces do; a hidden label vanishes.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from volviz.core import camera
+from volviz.core.errors import VolVizError
+from volviz.core.label_maps import label_ids
+from volviz.core.preview_settings import PreviewSettings
+from volviz.core.volume import Volume, affine_from_voxel_size
+
+COLOURS = {1: (1.0, 0.0, 0.0), 2: (0.0, 1.0, 0.0), 3: (0.0, 0.0, 1.0)}
+EXTINCTION = 50.0  # per metre: 1 m of slab is opaque
+
+
+def test_label_ids_are_checked_integers():
+    assert label_ids(np.array([[[0, 3], [1, 3]]], float)) == (1, 3)
+    with pytest.raises(VolVizError, match="integer IDs"):
+        label_ids(np.array([[[0.0, 2.5]]]))
+    with pytest.raises(VolVizError, match="label IDs must be"):
+        label_ids(np.array([[[-1.0]]]))
+
+
+def _two_labels():
+    data = np.zeros((8, 4, 10), np.float32)
+    data[:4] = 1.0
+    data[4:] = 3.0
+    return Volume(data, affine_from_voxel_size(0.1))
+
+
+@pytest.mark.gpu
+def test_the_preview_never_blends_label_ids(addon, gpu_info):
+    raymarch = addon.gpu_shaders.raymarch
+    LabelTable = addon.core.label_maps.LabelTable  # the installed add-on's class, as its renderer checks
+    volume = _two_labels()
+    table = LabelTable(tuple((k, rgb, True) for k, rgb in COLOURS.items()), extinction=EXTINCTION)
+    c2w = camera.look_at((0.35, 0.15, 5.0), (0.35, 0.15, 0.0), up=(0, 1, 0))
+    cam = camera.Camera.orthographic(c2w, 64, 8, 0.8, clip_start=1.0, clip_end=10.0)
+    settings = PreviewSettings(samples_per_voxel=4.0, empty_skip=False)
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, table), cam, settings)
+    opacity = 1.0 - math.exp(-EXTINCTION * 1.0)  # 10 voxels of 0.1 m along z
+    rgb = image[4, :, :3] / opacity
+    red, blue = np.isclose(rgb, COLOURS[1], atol=1e-3).all(axis=1), np.isclose(rgb, COLOURS[3], atol=1e-3).all(axis=1)
+    assert np.all(red | blue), "every pixel one label's colour: none blended, no label 2"
+    # The boundary at the voxels' shared face, x = 0.35 m (voxel 3 spans 0.25..0.35): pixel
+    # centres 0.8 / 64 apart from x = -0.05.
+    x = -0.05 + (np.arange(64) + 0.5) * 0.8 / 64
+    np.testing.assert_array_equal(red, x < 0.35)
+    hidden = LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, hidden), cam, settings)
+    assert np.all(image[4, x < 0.34, 3] == 0.0) and np.all(image[4, x > 0.36, 3] > 0.99)
+
+
+@pytest.mark.gpu
+@pytest.mark.cycles
+def test_a_nifti_label_map_renders_its_labels_in_f12_and_cycles(addon, scene, gpu_info, tmp_path):
+    """Journey: a NIfTI whose header says "label map" (intent 1002) imported through the
+    NIfTI operator: a label object (IDs 1 and 3, a colour each); F12 with the VolViz engine
+    and Cycles (from the VDB's mask grids) both show label 1's and label 3's colours and no
+    ID between them (the green label 2 of a naive interpolation); a hidden label vanishes
+    from both."""
+    import bpy
+    import nibabel
+
+    from volviz.core.effects import Effects
+
+    image = nibabel.Nifti1Image(_two_labels().data.astype(np.int16), np.diag([0.1, 0.1, 0.1, 1.0]))
+    image.header.set_intent("label")
+    nibabel.save(image, tmp_path / "seg.nii")
+    assert bpy.ops.volviz.import_nifti(filepath=str(tmp_path / "seg.nii"), frame_camera=False) == {"FINISHED"}
+    obj = bpy.context.active_object
+    settings = obj.volviz
+    assert settings.is_labels and [label.label_id for label in settings.labels] == [1, 3]
+    settings.labels[0].color, settings.labels[1].color = COLOURS[1], COLOURS[3]
+    settings.max_extinction = EXTINCTION
+    c2w = camera.look_at((0.35, 0.15, 5.0), (0.35, 0.15, 0.0), up=(0, 1, 0))
+    addon.addon.scene_setup.add_camera(scene, camera.Camera.orthographic(c2w, 32, 8, 0.8, 1.0, 10.0))
+    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 8, 100
+    x = -0.05 + (np.arange(32) + 0.5) * 0.8 / 32
+    left, right = x < 0.3, x > 0.4
+    opacity = 1.0 - math.exp(-EXTINCTION * 1.0)
+
+    def renders():
+        preview = addon.addon.preview_engine.render_with_engine(scene)[4, :, :3]
+        addon.addon.cycles_render.configure_cycles(
+            scene,
+            Effects.for_medium(albedo=0.0, emission=True, environment=False),
+            addon.addon.cycles_render.CyclesSettings(samples=16),
+        )
+        return preview, addon.addon.cycles_render.render_cycles(scene)[4, :, :3]
+
+    preview, cycles = renders()
+    for image in (preview, cycles):
+        assert image[:, 1].max() < 0.02, "no ID between 1 and 3 (label 2 is green)"
+        np.testing.assert_allclose(
+            image[left], np.broadcast_to(np.array(COLOURS[1]) * opacity, image[left].shape), atol=0.03
+        )
+        np.testing.assert_allclose(
+            image[right], np.broadcast_to(np.array(COLOURS[3]) * opacity, image[right].shape), atol=0.03
+        )
+    settings.labels[0].visible = False
+    preview, cycles = renders()
+    for image in (preview, cycles):
+        assert image[left].max() < 0.02 and image[right, 2].min() > 0.9 * opacity
