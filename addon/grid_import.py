@@ -22,7 +22,7 @@ from ..core.transfer_function import PRESET_RANGES, TransferFunction, default_ex
 from ..core.transfer_function import preset as preset_tf
 from ..core.value_statistics import value_statistics
 from ..core.volume import Volume
-from .vdb_files import read_vdb, vdb_output_path, write_vdb
+from .vdb_files import magnified_for_vdb, read_vdb, vdb_output_path, write_vdb
 from .volume_object import create_volume_object, remove_objects
 
 VDB_FORMAT = "vdb"
@@ -88,7 +88,9 @@ def read_volumes(
 ) -> list:
     """Volumes of any supported file, .vdb included (read through Blender's openvdb), placed
     in metres: ``scale`` metres per file length unit (default: the unit the file states;
-    an OpenVDB file's placement is taken as metres)."""
+    an OpenVDB file's placement is taken as metres). Voxels too small for OpenVDB (under
+    0.1 mm: micrometres, angstroms) are magnified by a power of ten (``magnified_for_vdb``;
+    ``world_scale`` says by how much)."""
     path = Path(path)
     if is_vdb(path, format_name):
         volumes = read_vdb(path, field_name)
@@ -99,7 +101,7 @@ def read_volumes(
             dataclasses.replace(v, index_to_world=np.diag([factor] * 3 + [1.0]) @ v.index_to_world, world_scale=factor)
             for v in volumes
         ]
-    return read_grid(
+    volumes = read_grid(
         path,
         format_name=format_name,
         voxel_size=voxel_size,
@@ -109,6 +111,7 @@ def read_volumes(
         scale=scale,
         **format_options,
     )
+    return [magnified_for_vdb(v) for v in volumes]  # what the VDB (and so Blender) can hold
 
 
 def _object_name(path: Path, volume: Volume, count: int) -> str:
@@ -205,6 +208,7 @@ def make_grid_objects(read: GridRead, collection, style: str = defaults.STYLE) -
                 source=read.path,
                 label_ids=label_ids(volume.data) if volume.labels else None,
             )
+            obj.volviz.additive = volume.channel >= 0  # microscopy channels add up in the preview
             made.append(obj)
     except BaseException:
         remove_objects(made)

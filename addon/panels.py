@@ -142,7 +142,9 @@ def draw_preview(layout, obj) -> None:
     """The GPU preview: mode, quality, clipping, slices."""
     settings = obj.volviz
     box = layout.column()
-    box.prop(settings, "show_preview")
+    row = box.row()
+    row.prop(settings, "show_preview")
+    row.prop(settings, "additive")
     box.prop(settings, "preview_mode")
     if settings.preview_mode in ("iso", "dvt"):
         box.prop(settings, "iso_value")

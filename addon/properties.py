@@ -365,6 +365,12 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         get=_get_quality,
         set=_set_quality,
     )
+    additive: bpy.props.BoolProperty(
+        name="Add to Others",
+        description="Add this volume's preview to what is behind it instead of compositing over it (the "
+        "channels of a microscopy file, each with its own transfer function; set on import)",
+        default=False,
+    )
     show_preview: bpy.props.BoolProperty(
         name="GPU Preview", description="Draw this volume with the VolViz ray-marcher in the viewport", default=True
     )

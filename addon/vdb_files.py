@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 from pathlib import Path
 
@@ -19,6 +21,24 @@ def openvdb_module():
     import openvdb
 
     return openvdb
+
+
+# OpenVDB refuses an affine transform whose voxels are much under this (measured on the
+# bundled openvdb: 1e-4 m voxels are accepted, 1e-5 m ones "nearly singular").
+VDB_MIN_VOXEL = 1e-4
+
+
+def magnified_for_vdb(volume: Volume) -> Volume:
+    """``volume`` placed so that OpenVDB can hold it: voxels under VDB_MIN_VOXEL (a
+    microscope's micrometres, a cryo-EM map's angstroms) are magnified by the power of ten
+    that brings them to it, and ``world_scale`` (metres per file unit) says so; others as
+    they are."""
+    smallest = min(volume.voxel_size)
+    if smallest >= VDB_MIN_VOXEL:
+        return volume
+    factor = 10.0 ** math.ceil(math.log10(VDB_MIN_VOXEL / smallest))
+    magnified = np.diag([factor, factor, factor, 1.0]) @ volume.index_to_world
+    return dataclasses.replace(volume, index_to_world=magnified, world_scale=volume.world_scale * factor)
 
 
 def write_vdb(path, volumes: list[Volume]) -> Path:
@@ -44,7 +64,14 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
             for ijk in np.argwhere(volume.active & (volume.data == 0)):
                 accessor.setActiveState(tuple(int(v) for v in ijk), True)
         # openvdb takes the matrix in row-vector convention (translation in the last row).
-        grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
+        try:
+            grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
+        except ArithmeticError as err:  # OpenVDB's own refusal of the affine
+            raise VolVizError(
+                f"OpenVDB cannot hold voxels of {min(volume.voxel_size):.3g} m ({err}); give a larger scale",
+                path=path,
+                element=volume.field_name,
+            ) from None
         if volume.units:
             grid["units"] = volume.units
         grids.append(grid)

@@ -239,6 +239,7 @@ def preview_settings_of(obj, volume, interactive: bool = False):
         clip_planes=planes,
         pre_classification=settings.classification == "pre" and not labels,
         pre_integration=settings.classification == "preintegrated" and not labels,
+        additive=settings.additive,
     )
 
 

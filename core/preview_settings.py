@@ -40,6 +40,9 @@ class PreviewSettings:
         (front and back value), so thin TF features survive large steps
     opacity_correction : False uses each sample's opacity for one voxel whatever the
         step (the naive scheme, kept only to measure what correction buys)
+    additive : the image is added to what is drawn before it instead of composited over
+        it: the channels of a microscopy file, each with its own TF, as microscopy viewers
+        combine them (a MIP per channel, summed)
     """
 
     mode: str = "composite"
@@ -55,6 +58,7 @@ class PreviewSettings:
     pre_classification: bool = False
     pre_integration: bool = False
     opacity_correction: bool = True
+    additive: bool = False
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:

@@ -119,6 +119,8 @@ class Volume:
     time_steps: int = field(default=1, compare=False)
     # A label map (segmentation): integer IDs, sampled nearest and coloured per label.
     labels: bool = field(default=False, compare=False)
+    # Channel c of a multi-channel file (microscopy), -1 for a field of its own.
+    channel: int = field(default=-1, compare=False)
 
     def __post_init__(self):
         data = np.asarray(self.data)

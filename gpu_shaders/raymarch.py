@@ -312,7 +312,7 @@ def draw_volumes(items, view: np.ndarray, projection: np.ndarray, depth_texture=
 
     for resources, object_to_world, settings in sorted(items, key=distance):
         first_hit = settings.mode in ("iso", "dvt")
-        gpu.state.blend_set("NONE" if first_hit else "ALPHA_PREMULT")
+        gpu.state.blend_set("NONE" if first_hit else "ADDITIVE" if settings.additive else "ALPHA_PREMULT")
         gpu.state.depth_test_set("LESS_EQUAL" if first_hit else "NONE")
         gpu.state.depth_mask_set(first_hit)
         draw_volume(resources, object_to_world, view, projection, settings, depth_texture, seed)

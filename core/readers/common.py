@@ -136,6 +136,7 @@ def to_volume(
     time_step: int = 0,
     time_steps: int = 1,
     labels: bool = False,
+    channel: int = -1,
 ) -> Volume:
     """A float32 Volume from any numeric array of shape (nx, ny, nz) (step ``time_step`` of
     the ``time_steps`` a 4D file holds).
@@ -189,6 +190,7 @@ def to_volume(
             time_step=time_step,
             time_steps=time_steps,
             labels=labels,
+            channel=channel,
         )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=field_name) from None

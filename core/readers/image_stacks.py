@@ -239,6 +239,7 @@ def read_tiff(
             world_scale=scale,
             time_step=time_step,
             time_steps=steps,
+            channel=c if channels > 1 else -1,
         )
         for c in range(channels)
     ]
