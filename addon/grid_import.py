@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import defaults
+from ..core.errors import VolVizError
 from ..core.label_maps import label_ids, label_masks
 from ..core.progress import run_steps
 from ..core.readers import read_grid
@@ -93,7 +94,13 @@ def read_volumes(
     ``world_scale`` says by how much)."""
     path = Path(path)
     if is_vdb(path, format_name):
+        if format_options:
+            options = ", ".join("--" + name.replace("_", "-") for name in format_options)
+            raise VolVizError(f"OpenVDB files take no {options}", path=path, element="options")
         volumes = read_vdb(path, field_name)
+        if voxel_size is not None or origin is not None:  # the user's placement over the file's
+            given = Placement(voxel_size=voxel_size, origin=origin)
+            volumes = [dataclasses.replace(v, index_to_world=given.affine(v.index_to_world)) for v in volumes]
         if scale is None:
             return volumes
         factor = Placement(scale=scale).world_scale(path=path)

@@ -37,6 +37,24 @@ def test_vdb_crops_to_active_voxels_but_keeps_world_positions(addon, tmp_path):
     )
 
 
+def test_a_vdb_takes_the_users_voxel_size_and_refuses_options_it_would_ignore(addon, tmp_path):
+    """import-grid's placement options over an OpenVDB file's own (they were ignored), and a
+    format option no OpenVDB file has refused."""
+    from volviz.core.errors import VolVizError
+
+    data = np.ones((4, 5, 6), np.float32)
+    path = addon.addon.vdb_files.write_vdb(tmp_path / "v.vdb", [Volume(data, _affine())])
+    read_volumes = addon.addon.grid_import.read_volumes
+    (placed,) = read_volumes(path, voxel_size=0.25, origin=(1.0, 2.0, 3.0))
+    np.testing.assert_allclose(placed.voxel_size, (0.25,) * 3, atol=VDB_AFFINE_ABS)
+    np.testing.assert_allclose(placed.index_to_world[:3, 3], (1.0, 2.0, 3.0), atol=VDB_AFFINE_ABS)
+    directions = _affine()[:3, :3] / np.linalg.norm(_affine()[:3, :3], axis=0)
+    np.testing.assert_allclose(placed.index_to_world[:3, :3], directions * 0.25, atol=VDB_AFFINE_ABS)
+    with pytest.raises(Exception, match="OpenVDB files take no --time-step") as err:
+        read_volumes(path, time_step=1)
+    assert type(err.value).__name__ == VolVizError.__name__ and str(path) in str(err.value)
+
+
 def _counts():
     import bpy
 

@@ -1174,3 +1174,12 @@ def test_a_broken_mrc_map_is_refused_naming_the_file(tmp_path):
     with pytest.raises(VolVizError, match="not a readable MRC") as err:
         read_grid(tmp_path / "junk.mrc")
     assert_names(err, tmp_path / "junk.mrc")
+
+
+def test_an_option_the_format_would_ignore_is_refused(tmp_path):
+    np.save(tmp_path / "g.npy", marked_grid("float32"))
+    with pytest.raises(VolVizError, match="take no --series-uid") as err:
+        read_grid(tmp_path / "g.npy", series_uid="1.2.3")
+    assert_names(err, tmp_path / "g.npy")
+    with pytest.raises(VolVizError, match="take no --shape, --dtype"):
+        read_grid(tmp_path / "g.npy", shape=(4, 4, 4), dtype="uint8")

@@ -91,13 +91,18 @@ def read_grid(
     ``scale`` metres per file length unit, default from the unit the file states)."""
     fmt = format_for(path, format_name)
     placement = Placement(voxel_size=voxel_size, origin=origin, scale=scale)
-    if "time_step" in format_options and "time_step" not in inspect.signature(fmt.read).parameters:
+    accepted = inspect.signature(fmt.read).parameters
+    if "time_step" in format_options and "time_step" not in accepted:
         raise VolVizError(
             f"{fmt.label} files hold one time step: a time step is for 4D files (NIfTI, MGH, PAR/REC, TIFF "
             "hyperstacks)",
             path=path,
             element="time step",
         )
+    ignored = [name for name in format_options if name not in accepted]
+    if ignored:  # an option this format would not use: refused, not silently dropped
+        options = ", ".join("--" + name.replace("_", "-") for name in ignored)
+        raise VolVizError(f"{fmt.label} files take no {options}", path=path, element="options")
     return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)
 
 
