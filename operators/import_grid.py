@@ -128,7 +128,10 @@ class ImportGridBase(SteppedOperator, ImportDialog):
         note = f"; {masked} NaN/Inf voxels masked" if masked else ""
         steps = max(v.time_steps for v in read.volumes)
         if steps > 1:
-            note += f"; time step {read.volumes[0].time_step} of {steps} (0..{steps - 1}: Time Step imports another)"
+            note += (
+                f"; time step {read.volumes[0].time_step} of {steps} (0..{steps - 1}: Time Step imports another, "
+                "Import > VolViz > Volume Series all of them as a sequence)"
+            )
         self.report({"INFO"}, f"Imported {len(read.volumes)} field(s) to {read.vdb_path}{note}")
 
 
