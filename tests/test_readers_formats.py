@@ -1183,3 +1183,52 @@ def test_an_option_the_format_would_ignore_is_refused(tmp_path):
     assert_names(err, tmp_path / "g.npy")
     with pytest.raises(VolVizError, match="take no --shape, --dtype"):
         read_grid(tmp_path / "g.npy", shape=(4, 4, 4), dtype="uint8")
+
+
+def _refused_without_hanging(call, timeout=20.0):
+    """Run ``call`` in a thread: it must end (a read from a FIFO would block for ever) and
+    raise VolVizError; returns the error."""
+    import threading
+
+    outcome = {}
+
+    def run():
+        try:
+            call()
+        except Exception as err:  # noqa: BLE001 (the outcome is checked below)
+            outcome["error"] = err
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(timeout)
+    assert not worker.is_alive(), "the read hung"
+    assert isinstance(outcome.get("error"), VolVizError), outcome
+    return outcome["error"]
+
+
+def test_special_files_are_refused_before_they_are_opened(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "pipe.npy")
+    err = _refused_without_hanging(lambda: read_grid(tmp_path / "pipe.npy"))
+    assert "named pipe" in str(err) and str(tmp_path / "pipe.npy") in str(err)
+    err = _refused_without_hanging(lambda: read_grid("/dev/zero", format_name="npy"))
+    assert "a device" in str(err)
+
+
+@pytest.mark.parametrize(
+    "data_file, reason",
+    [("pipe.raw", "named pipe"), ("../outside.raw", "outside the header's folder"), ("/etc/passwd", "outside")],
+)
+def test_a_detached_nrrd_reads_only_a_regular_file_beside_it(tmp_path, data_file, reason):
+    import os
+
+    folder = tmp_path / "scan"
+    folder.mkdir()
+    os.mkfifo(folder / "pipe.raw")
+    (tmp_path / "outside.raw").write_bytes(bytes(64))
+    (folder / "h.nhdr").write_text(
+        f"NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: {data_file}\n"
+    )
+    err = _refused_without_hanging(lambda: read_grid(folder / "h.nhdr"))
+    assert reason in str(err) and "data file" in str(err)

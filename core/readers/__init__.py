@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..errors import VolVizError
 from ..format_registry import FileFormat, FormatRegistry
-from .common import Placement
+from .common import Placement, check_regular_file
 from .dicom_series import read_dicom_series
 from .image_stacks import read_png_stack, read_tiff
 from .mrc_maps import read_mrc
@@ -89,6 +89,7 @@ def read_grid(
 ) -> list:
     """Read any supported grid file as a list of Volumes, placed in metres (``Placement``:
     ``scale`` metres per file length unit, default from the unit the file states)."""
+    check_regular_file(path)
     fmt = format_for(path, format_name)
     placement = Placement(voxel_size=voxel_size, origin=origin, scale=scale)
     accepted = inspect.signature(fmt.read).parameters

@@ -205,3 +205,44 @@ def check_time_step(time_step, count: int, path, what: str = "time step") -> int
             element="time step",
         )
     return int(time_step)
+
+
+def check_regular_file(path, element: str = "file") -> None:
+    """Refuse what is not a regular file (a FIFO, a device, a socket) before anything opens
+    it: reading one would hang or never end (``/dev/zero``). Folders are left to the readers
+    that take them (DICOM series, PNG stacks)."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return  # missing: the reader says "file not found"
+    if stat.S_ISDIR(mode) or stat.S_ISREG(mode):
+        return
+    if stat.S_ISFIFO(mode):
+        kind = "a named pipe (FIFO)"
+    elif stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        kind = "a device"
+    else:
+        kind = "a socket or another special file"
+    raise VolVizError(f"is {kind}, not a regular file: refused before reading", path=path, element=element)
+
+
+def data_file_beside(header_path, name: str, element: str = "data file"):
+    """The data file a detached header names, checked before it is opened: inside the
+    header's folder or below it (after symbolic links: no ``/etc/passwd`` or ``../..``), and a
+    regular file."""
+    from pathlib import Path
+
+    folder = Path(header_path).resolve().parent
+    target = (folder / name).resolve()
+    try:
+        target.relative_to(folder)
+    except ValueError:
+        raise VolVizError(
+            f"data file {name!r} lies outside the header's folder ({target}): refused",
+            path=header_path,
+            element=element,
+        ) from None
+    check_regular_file(target, element)
+    return target

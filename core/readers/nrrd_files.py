@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, data_file_beside, to_volume
 
 # World = LPS_TO_RAS @ LPS point: DICOM/ITK's left-posterior-superior to right-anterior-superior.
 LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -65,14 +65,16 @@ def _check_data_size(path: Path, header, fh, dtype: np.dtype) -> None:
         raise VolVizError(
             f"data split over several files ({data_file!r}) is not supported", path=path, element="data file"
         )
+    if data_file is not None:
+        data_path = data_file_beside(path, data_file)
+        if not data_path.is_file():
+            raise VolVizError(f"data file {str(data_path)!r} not found", path=path, element="data file")
     if header.get("encoding") not in ENCODINGS_READ_AS_IS or line_skip != 0 or byte_skip < 0:
         return
     if data_file is None:
         data_path, start = path, fh.tell()
     else:
-        data_path, start = path.parent / data_file, 0
-        if not data_path.is_file():
-            raise VolVizError(f"data file {str(data_path)!r} not found", path=path, element="data file")
+        start = 0
     where = "the file" if data_file is None else f"data file {data_file!r}"
     have = os.path.getsize(data_path) - start - byte_skip
     need = int(np.prod(header["sizes"], dtype=object)) * dtype.itemsize
