@@ -34,7 +34,19 @@ class SteppedOperator:
         except VolVizError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
+        except Exception as err:  # a library's error no reader turned into a VolVizError
+            self._report_unexpected(err)
+            return {"CANCELLED"}
         return {"FINISHED"}
+
+    def _report_unexpected(self, err: Exception) -> None:
+        """An error report naming the file (not a traceback in the user's face); the traceback
+        goes to the console for a bug report. Nothing was made: ``_finish`` removes what it made."""
+        import traceback
+
+        traceback.print_exc()
+        where = getattr(self, "filepath", "") or ""
+        self.report({"ERROR"}, f"{where + ': ' if where else ''}unexpected {type(err).__name__}: {err}")
 
     def _start_modal(self, context):
         try:
@@ -72,5 +84,9 @@ class SteppedOperator:
         except VolVizError as err:
             self._stop(context)
             self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        except Exception as err:  # as in execute
+            self._stop(context)
+            self._report_unexpected(err)
             return {"CANCELLED"}
         return {"RUNNING_MODAL"}

@@ -940,6 +940,19 @@ def main(argv) -> int:
         if args.json:
             print(json.dumps({"command": args.command, "error": str(err)}))
         return 2
+    except Exception as err:  # a library's error no reader turned into a VolVizError: still a message, status 2
+        import traceback
+
+        where = getattr(args, "input", None) or getattr(args, "scene", None) or getattr(args, "series", None)
+        message = (
+            f"{where}: unexpected {type(err).__name__}: {err}" if where else f"unexpected {type(err).__name__}: {err}"
+        )
+        print(f"volviz: error: {message} (a check VolViz lacks; --verbose prints where)", file=sys.stderr)
+        if args.verbose:
+            traceback.print_exc()
+        if args.json:
+            print(json.dumps({"command": args.command, "error": message}))
+        return 2
     if args.json:
         print(json.dumps(result, default=_json_default))
     else:

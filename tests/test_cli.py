@@ -217,3 +217,19 @@ def test_info_lists_the_series_of_a_dicom_folder_and_import_takes_one(volviz, tm
         volviz("import-grid", tmp_path / "d", "--series-uid", mr, "--out", tmp_path / "d.vdb", "--json")
     )
     assert imported["grids"][0]["shape"][2] == 4 and imported["grids"][0]["file_length_unit"] == "mm"
+
+
+def test_an_error_no_reader_checked_still_exits_2_naming_the_file(addon, tmp_path, monkeypatch, capsys):
+    """The command line's last net: a library error that no reader turned into a VolVizError
+    (simulated here inside the grid reader) gives status 2 and a message naming the input,
+    not a traceback and status 1."""
+    np.save(tmp_path / "g.npy", np.zeros((2, 2, 2), np.float32))
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(addon.addon.grid_import, "read_volumes", broken)
+    status = addon.cli.command_line.main(["info", str(tmp_path / "g.npy")])
+    said = capsys.readouterr().err
+    assert status == 2
+    assert f"{tmp_path / 'g.npy'}: unexpected ZeroDivisionError: division by zero" in said and "Traceback" not in said

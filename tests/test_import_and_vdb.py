@@ -100,3 +100,22 @@ def test_bad_input_is_reported_and_leaves_the_scene_as_it_was(addon, scene, tmp_
     assert _counts() == before
     assert not (tmp_path / "bad.vdb").exists()
     assert not list(addon.addon.output_paths.output_folder().glob("bad*.vdb"))
+
+
+def test_an_unchecked_library_error_is_an_error_report_and_makes_nothing(addon, scene, tmp_path, monkeypatch):
+    """The import operators' last net: an error no reader turned into a VolVizError (here
+    raised from inside the read) is reported naming the file, as a VolVizError is, and the
+    scene is left as it was."""
+    import bpy
+
+    np.save(tmp_path / "g.npy", np.ones((3, 3, 3), np.float32))
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("division by zero")
+        yield  # a generator, as grid_import_steps is
+
+    monkeypatch.setattr(addon.operators.import_grid, "grid_import_steps", broken)
+    before = _counts()
+    with pytest.raises(RuntimeError, match="g.npy: unexpected ZeroDivisionError: division by zero"):
+        bpy.ops.volviz.import_npy(filepath=str(tmp_path / "g.npy"))
+    assert _counts() == before

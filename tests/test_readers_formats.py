@@ -1232,3 +1232,17 @@ def test_a_detached_nrrd_reads_only_a_regular_file_beside_it(tmp_path, data_file
     )
     err = _refused_without_hanging(lambda: read_grid(folder / "h.nhdr"))
     assert reason in str(err) and "data file" in str(err)
+
+
+def test_a_damaged_npz_member_and_an_empty_npy_are_errors_naming_the_file(tmp_path):
+    np.savez(tmp_path / "a.npz", x=np.arange(64, dtype=np.float32).reshape(4, 4, 4))
+    damaged = bytearray((tmp_path / "a.npz").read_bytes())
+    damaged[100] ^= 0xFF  # inside the member's data: its CRC-32 no longer matches
+    (tmp_path / "crc.npz").write_bytes(bytes(damaged))
+    with pytest.raises(VolVizError, match="damaged archive member") as err:
+        read_grid(tmp_path / "crc.npz")
+    assert_names(err, tmp_path / "crc.npz")
+    (tmp_path / "empty.npy").write_bytes(b"")
+    with pytest.raises(VolVizError, match="cannot read as .npy") as err:
+        read_grid(tmp_path / "empty.npy")
+    assert_names(err, tmp_path / "empty.npy")

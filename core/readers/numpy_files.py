@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +19,8 @@ def _open_npy(path: Path):
         raise VolVizError("file not found", path=path) from None
     except ValueError as err:
         raise VolVizError(f"not a plain numeric .npy array ({err})", path=path) from None
-    except OSError as err:
-        raise VolVizError(f"cannot read as .npy ({err})", path=path) from None
+    except (OSError, EOFError) as err:  # EOFError: an empty or cut header
+        raise VolVizError(f"cannot read as .npy ({err or 'no data'})", path=path) from None
 
 
 def read_npy(
@@ -63,6 +64,8 @@ def read_npz(
                 array = archive[key]
             except ValueError as err:
                 raise VolVizError(f"not a plain numeric array ({err})", path=path, element=key) from None
+            except (zipfile.BadZipFile, EOFError, OSError, zlib.error) as err:  # a damaged member
+                raise VolVizError(f"damaged archive member ({err})", path=path, element=key) from None
             if array.ndim != 3:
                 if field_name:
                     raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=key)
