@@ -7,15 +7,12 @@ a one-pixel box filter (Mitsuba's ``box``), a fixed seed.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..core.effects import Effects
-from ..core.terminal import captured_output
-from .image_files import read_image
+from .frame_output import pin_linear_output, render_still
 
 # A box one pixel wide: each pixel averages its whole footprint, as Mitsuba's
 # ``box`` filter does. (A 0.01 px box samples only the pixel centre: at a
@@ -49,28 +46,9 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     scene.render.threads_mode = "FIXED" if settings.threads else "AUTO"
     if settings.threads:
         scene.render.threads = settings.threads
-    view = scene.view_settings
-    view.view_transform = "Standard"
-    view.look = "None"
-    view.exposure = 0.0
-    view.gamma = 1.0
-    image = scene.render.image_settings
-    image.file_format = "OPEN_EXR"
-    image.color_depth = "32"
-    image.exr_codec = "ZIP"
+    pin_linear_output(scene)
 
 
 def render_cycles(scene) -> np.ndarray:
     """Render the scene camera's view: (height, width, 4) float32 linear RGBA, row 0 at the top."""
-    import bpy
-
-    with tempfile.TemporaryDirectory(prefix="volviz-cycles-") as tmp:
-        path = Path(tmp) / "frame.exr"
-        previous = scene.render.filepath
-        scene.render.filepath = str(path)
-        try:
-            with captured_output():  # Blender's "Saved:" line and Cycles' progress log
-                bpy.ops.render.render(write_still=True, scene=scene.name)
-        finally:
-            scene.render.filepath = previous
-        return read_image(path)
+    return render_still(scene)

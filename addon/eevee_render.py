@@ -10,14 +10,11 @@ EXR, as for Cycles (``cycles_render``).
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..core.terminal import captured_output
-from .image_files import read_image
+from .frame_output import pin_linear_output, render_still
 from .scene_setup import volume_corners
 
 ENGINE_ID = "BLENDER_EEVEE"
@@ -56,29 +53,10 @@ def configure_eevee(scene, settings: EeveeSettings = EeveeSettings()) -> None:
         eevee.volumetric_start = max(scene.camera.data.clip_start, near - margin)
         eevee.volumetric_end = max(eevee.volumetric_start + 1e-3, far + margin)
     scene.render.film_transparent = False
-    view = scene.view_settings
-    view.view_transform = "Standard"
-    view.look = "None"
-    view.exposure = 0.0
-    view.gamma = 1.0
-    image = scene.render.image_settings
-    image.file_format = "OPEN_EXR"
-    image.color_depth = "32"
-    image.exr_codec = "ZIP"
+    pin_linear_output(scene)
 
 
 def render_eevee(scene) -> np.ndarray:
     """Render the scene camera's view with EEVEE: (height, width, 4) float32 linear RGBA,
     row 0 at the top."""
-    import bpy
-
-    with tempfile.TemporaryDirectory(prefix="volviz-eevee-") as tmp:
-        path = Path(tmp) / "frame.exr"
-        previous = scene.render.filepath
-        scene.render.filepath = str(path)
-        try:
-            with captured_output():  # Blender's "Saved:" line and EEVEE's shader compilation log
-                bpy.ops.render.render(write_still=True, scene=scene.name)
-        finally:
-            scene.render.filepath = previous
-        return read_image(path)
+    return render_still(scene)

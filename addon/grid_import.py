@@ -14,10 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from ..core import defaults
-from ..core.errors import VolVizError
 from ..core.label_maps import label_ids, label_masks
 from ..core.progress import run_steps
-from ..core.readers import read_grid
+from ..core.readers import read_grid, refuse_unused_options
 from ..core.readers.common import Placement
 from ..core.transfer_function import PRESET_RANGES, TransferFunction, default_extinction
 from ..core.transfer_function import preset as preset_tf
@@ -94,9 +93,7 @@ def read_volumes(
     ``world_scale`` says by how much)."""
     path = Path(path)
     if is_vdb(path, format_name):
-        if format_options:
-            options = ", ".join("--" + name.replace("_", "-") for name in format_options)
-            raise VolVizError(f"OpenVDB files take no {options}", path=path, element="options")
+        refuse_unused_options("OpenVDB", list(format_options), path)
         volumes = read_vdb(path, field_name)
         if voxel_size is not None or origin is not None:  # the user's placement over the file's
             given = Placement(voxel_size=voxel_size, origin=origin)

@@ -18,18 +18,14 @@ surface depth). ``volviz render --engine preview`` renders through this engine.
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
-
 import bpy
 import numpy as np
 
 from ..core.errors import VolVizError
-from ..core.terminal import captured_output
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, offscreen_layers
 from ..gpu_shaders.volume_fit import fit_to_gpu
-from .image_files import read_image
+from .frame_output import render_still, set_exr_output
 from .scene_snapshot import camera_from_blender, world_color
 from .vdb_files import read_vdb
 from .viewport_draw import draw_with_slices
@@ -182,24 +178,17 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
 
 def render_with_engine(scene) -> np.ndarray:
     """F12 with the VolViz engine, as the interface runs it (``bpy.ops.render.render``):
-    (height, width, 4) float32 linear RGBA of the scene camera's view, row 0 at the top."""
+    (height, width, 4) float32 linear RGBA of the scene camera's view, row 0 at the top.
+    The scene's engine and output format are put back afterwards."""
     render = scene.render
-    saved = (render.engine, render.filepath)
     image = render.image_settings
-    saved_image = (image.file_format, image.color_depth, image.exr_codec)
-    with tempfile.TemporaryDirectory(prefix="volviz-engine-") as tmp:
-        path = Path(tmp) / "frame.exr"
-        render.engine, render.filepath = ENGINE_ID, str(path)
-        image.file_format, image.color_depth, image.exr_codec = "OPEN_EXR", "32", "ZIP"  # lossless
-        try:
-            with captured_output():  # Blender's "Saved:" line
-                bpy.ops.render.render(write_still=True, scene=scene.name)
-        finally:
-            render.engine, render.filepath = saved
-            image.file_format, image.color_depth, image.exr_codec = saved_image
-        if not path.is_file():
-            raise VolVizError("the VolViz engine rendered nothing (see the messages above)", element="render")
-        return read_image(path)
+    saved = (render.engine, image.file_format, image.color_depth, image.exr_codec)
+    render.engine = ENGINE_ID
+    set_exr_output(image)
+    try:
+        return render_still(scene)
+    finally:
+        render.engine, image.file_format, image.color_depth, image.exr_codec = saved
 
 
 def _compatible_panels():

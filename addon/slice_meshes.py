@@ -20,7 +20,7 @@ from ..core.errors import VolVizError
 from ..core.slice_settings import slice_value_image
 from .cycles_material import tf_node_chain
 from .vdb_files import read_vdb
-from .volume_object import slice_settings_of, transfer_function_of, volume_file_at
+from .volume_object import remove_objects, slice_settings_of, transfer_function_of, volume_file_at
 
 SOURCE_KEY = "volviz_slice_of"  # on each slice object: the volume object's name
 
@@ -91,17 +91,20 @@ def _quad(name: str, box_to_object: np.ndarray, axis: int, fraction: float):
 
 
 def _remove(objects) -> None:
-    for slice_obj in objects:
-        mesh = slice_obj.data
-        materials = [m for m in mesh.materials if m is not None]
-        images = [n.image for m in materials for n in m.node_tree.nodes if n.type == "TEX_IMAGE" and n.image]
-        bpy.data.objects.remove(slice_obj)
-        bpy.data.meshes.remove(mesh)
-        for material in materials:
-            bpy.data.materials.remove(material)
-        for image in images:
-            if image.users == 0:
-                bpy.data.images.remove(image)
+    """Remove slice objects with their meshes and materials (``remove_objects``) and the
+    value images no one else uses."""
+    images = [
+        node.image
+        for obj in objects
+        for material in obj.data.materials
+        if material is not None
+        for node in material.node_tree.nodes
+        if node.type == "TEX_IMAGE" and node.image
+    ]
+    remove_objects(objects)
+    for image in images:
+        if image.users == 0:
+            bpy.data.images.remove(image)
 
 
 def make_slices(volume_obj) -> list:

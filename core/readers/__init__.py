@@ -100,11 +100,16 @@ def read_grid(
             path=path,
             element="time step",
         )
-    ignored = [name for name in format_options if name not in accepted]
-    if ignored:  # an option this format would not use: refused, not silently dropped
-        options = ", ".join("--" + name.replace("_", "-") for name in ignored)
-        raise VolVizError(f"{fmt.label} files take no {options}", path=path, element="options")
+    refuse_unused_options(fmt.label, [name for name in format_options if name not in accepted], path)
     return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)
+
+
+def refuse_unused_options(label: str, names, path) -> None:
+    """Refuse the format options ``names`` (keywords) a format of ``label`` would not use,
+    naming them as the command line spells them: never silently dropped."""
+    if names:
+        options = ", ".join("--" + name.replace("_", "-") for name in names)
+        raise VolVizError(f"{label} files take no {options}", path=path, element="options")
 
 
 def grid_time_steps(path, format_name: str | None = None) -> int:
