@@ -17,7 +17,7 @@ _cli_handle = None
 def _modules():
     """The modules whose ``classes`` are registered, in order (property groups first),
     and the import menu entries, in menu order."""
-    from .addon import import_menu, panels, preferences, preview_engine, properties
+    from .addon import import_menu, legend_overlay, panels, preferences, preview_engine, properties
     from .operators import (
         clip_plane,
         import_grid,
@@ -34,6 +34,7 @@ def _modules():
     class_modules = (
         preferences,
         properties,
+        legend_overlay,
         import_grid,
         import_mesh,
         import_particles,
@@ -56,7 +57,16 @@ def register():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, import_menu, preferences, preview_engine, properties, viewport_draw
+    from .addon import (
+        frame_handler,
+        import_menu,
+        legend_overlay,
+        preferences,
+        preview_engine,
+        properties,
+        tf_editor,
+        viewport_draw,
+    )
     from .cli import command_line
 
     class_modules, menus = _modules()
@@ -69,6 +79,8 @@ def register():
     preview_engine.register_compatible_panels()
     viewport_draw.register_draw_handler()
     frame_handler.register_handler()
+    tf_editor.register()
+    legend_overlay.register()
     _cli_handle = bpy.utils.register_cli_command("volviz", command_line.main)
 
 
@@ -76,12 +88,14 @@ def unregister():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, import_menu, preview_engine, properties, viewport_draw
+    from .addon import frame_handler, import_menu, legend_overlay, preview_engine, properties, tf_editor, viewport_draw
 
     class_modules, _menus = _modules()
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
+    legend_overlay.unregister()
+    tf_editor.unregister()
     frame_handler.unregister_handler()
     viewport_draw.unregister_draw_handler()
     import_menu.remove_from_file_menu()

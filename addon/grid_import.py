@@ -18,7 +18,7 @@ from ..core.label_maps import label_ids, label_masks
 from ..core.progress import run_steps
 from ..core.readers import read_grid, refuse_unused_options
 from ..core.readers.common import Placement
-from ..core.transfer_function import PRESET_RANGES, TransferFunction, default_extinction
+from ..core.transfer_function import TransferFunction, default_extinction, preset_range
 from ..core.transfer_function import preset as preset_tf
 from ..core.value_statistics import value_statistics
 from ..core.volume import Volume
@@ -53,7 +53,7 @@ def default_transfer_function(volume: Volume, preset: str = defaults.PRESET, sta
     enough to show structure across the volume. ``statistics``: the volume's
     ``value_statistics`` when the caller has them already."""
     extent = float(np.ptp(volume.world_corners(), axis=0).max())
-    value_range = PRESET_RANGES.get(preset) or (statistics or value_statistics(volume)).robust_range()
+    value_range = preset_range(preset) or (statistics or value_statistics(volume)).robust_range()
     return preset_tf(preset, value_range, default_extinction(extent))
 
 
@@ -72,6 +72,7 @@ def object_with_default_tf(
         preset=preset,
         statistics=statistics,
         source=source,
+        units=volume.units,
     )
 
 
@@ -211,6 +212,7 @@ def make_grid_objects(read: GridRead, collection, style: str = defaults.STYLE) -
                 statistics=volume_statistics,
                 source=read.path,
                 label_ids=label_ids(volume.data) if volume.labels else None,
+                units=volume.units,
             )
             obj.volviz.additive = volume.channel >= 0  # microscopy channels add up in the preview
             made.append(obj)

@@ -6,11 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function on [0, 1] (values clipped first)."""
-    x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+from ..core.color_space import linear_to_srgb
 
 
 def read_image(path) -> np.ndarray:

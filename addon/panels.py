@@ -10,6 +10,7 @@ import bpy
 
 from ..core.quality_presets import PRESETS, preset_cost
 from ..reference.mitsuba_render import mitsuba_missing
+from . import legend_overlay, tf_editor
 from .preview_cache import shown_shape
 from .study_record import last_study
 
@@ -108,7 +109,9 @@ def draw_transfer_function(layout, obj) -> None:
     row = box.row(align=True)
     row.prop(settings, "log_scale")
     row.operator("volviz.tf_fit_range", text="Fit", icon="FULLSCREEN_ENTER")
-    box.prop(settings, "preset")
+    row = box.row(align=True)
+    row.prop(settings, "preset")
+    row.prop(settings, "preset_reversed", text="", icon="ARROW_LEFTRIGHT")
     box.prop(settings, "max_extinction")
     box.prop(settings, "style")
     if settings.style == "scattering":
@@ -129,10 +132,13 @@ def draw_transfer_function(layout, obj) -> None:
             sub.prop(band, "opacity")
         box.operator("volviz.tf_add", text="Add Band", icon="ADD").collection = "bands"
     else:
-        box.label(text="Colour points")
-        _draw_points(box, settings, "color_points", "color")
-        box.label(text="Extinction points (relative)")
-        _draw_points(box, settings, "extinction_points", "extinction")
+        tf_editor.draw(box, obj)
+        box.prop(settings, "show_points")
+        if settings.show_points:
+            box.label(text="Colour points")
+            _draw_points(box, settings, "color_points", "color")
+            box.label(text="Extinction points (relative)")
+            _draw_points(box, settings, "extinction_points", "extinction")
     row = box.row(align=True)
     row.operator("volviz.tf_load", icon="FILE_FOLDER")
     row.operator("volviz.tf_save", icon="FILE_TICK")
@@ -294,4 +300,26 @@ class VOLVIZ_PT_volume_data(bpy.types.Panel):
         draw_volume_settings(self.layout, _volume(context))
 
 
-classes = (VOLVIZ_PT_volume, *(_subpanel(*section) for section in SECTIONS), VOLVIZ_PT_volume_data)
+class VOLVIZ_PT_legend(bpy.types.Panel):
+    """VolViz: the colour bar and the scale bar, in the viewport and in renders"""
+
+    bl_label = "Legend"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "VolViz"
+    bl_parent_id = "VOLVIZ_PT_volume"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw_header(self, context):
+        self.layout.label(icon="COLOR")
+
+    def draw(self, context):
+        legend_overlay.draw_panel(self.layout, context.scene)
+
+
+classes = (
+    VOLVIZ_PT_volume,
+    *(_subpanel(*section) for section in SECTIONS),
+    VOLVIZ_PT_legend,
+    VOLVIZ_PT_volume_data,
+)

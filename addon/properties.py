@@ -12,8 +12,8 @@ import bpy
 
 from ..core import defaults
 from ..core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
-from ..core.transfer_function import PRESET_LABELS
-from . import isosurface_mesh, slice_meshes, volume_object
+from ..core.transfer_function import PRESET_LABELS, REVERSED
+from . import isosurface_mesh, slice_meshes, tf_editor, volume_object
 
 QUALITY_ITEMS = [
     (
@@ -33,9 +33,7 @@ def _tf_changed(self, context):
         return  # a preset or a file is filling the points; one refresh follows
     obj = self.id_data
     if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
-        volume_object.refresh_material(obj)  # the preview compares TFs at each draw
-        isosurface_mesh.sync(obj)  # the surface's colour is the TF's at the threshold
-        slice_meshes.sync(obj)  # slice planes, when made, are coloured by the TF
+        tf_editor.after_edit(obj)  # the ramp and curve, material, isosurface colour, slice planes
 
 
 def _slices_changed(self, context):
@@ -71,7 +69,7 @@ def _preset_chosen(self, context):
     if self.preset == "custom":
         return
     with volume_object.bulk_edit():
-        volume_object.apply_preset(self, self.preset)
+        volume_object.apply_preset(self, self.preset + (REVERSED if self.preset_reversed else ""))
     _tf_changed(self, context)
 
 
@@ -165,6 +163,9 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         name="Source", description="The file this volume was imported from", subtype="FILE_PATH"
     )
     source_dtype: bpy.props.StringProperty(name="Data Type", description="Value type in the source file")
+    units: bpy.props.StringProperty(
+        name="Units", description="The field's unit (from the file; free text), shown in the colour bar"
+    )
     masked_voxels: bpy.props.IntProperty(name="Masked Voxels", description="NaN/Inf voxels masked on import", min=0)
     histogram: bpy.props.StringProperty(name="Histogram", description="Value histogram (log counts), for display")
     data_min: bpy.props.FloatProperty(name="Data Min", description="Smallest value in the data")
@@ -174,6 +175,12 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         description="Fill the transfer function from a preset",
         items=PRESET_ITEMS,
         default=defaults.PRESET,
+        update=_preset_chosen,
+    )
+    preset_reversed: bpy.props.BoolProperty(
+        name="Reversed",
+        description="The preset's colours in reverse order (its extinction kept)",
+        default=False,
         update=_preset_chosen,
     )
     style: bpy.props.EnumProperty(
@@ -222,6 +229,17 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         default=False,
     )
     labels: bpy.props.CollectionProperty(type=VolVizLabel)
+    tf_editor: bpy.props.PointerProperty(
+        name="Transfer Function Editor",
+        description="The hidden node group whose ColorRamp and curve edit this volume's TF",
+        type=bpy.types.NodeTree,
+    )
+    show_points: bpy.props.BoolProperty(
+        name="Points as Numbers", description="Show the colour and extinction points as rows to type in", default=False
+    )
+    tf_editor_state: bpy.props.StringProperty(
+        name="Editor State", description="What the TF editor last showed (to tell who changed)", options={"HIDDEN"}
+    )
     color_points: bpy.props.CollectionProperty(type=VolVizColorPoint)
     extinction_points: bpy.props.CollectionProperty(type=VolVizExtinctionPoint)
     use_bands: bpy.props.BoolProperty(

@@ -268,10 +268,16 @@ def frame_path(pattern: str, frame: int) -> Path:
     return path.with_name(f"{path.stem}_{frame:04d}{path.suffix}")
 
 
-def render_frames(scene, engine: str, spp: int, frames: list, out: str):
+def render_frames(scene, engine: str, spp: int, frames: list, out: str, legend: bool = False, scale: bool = False):
     """Render ``frames`` of the scene with one engine (``render_engine``, the frame as the
     seed) to ``out`` (``#`` runs become the frame number; several frames without one get
-    _NNNN); yields (done, total) per frame, returns (the image paths, seconds per frame)."""
+    _NNNN); yields (done, total) per frame, returns (the image paths, seconds per frame).
+    ``legend``, ``scale``: lay the colour bar, the scale bar over each frame (as does the
+    scene's Legend > In Renders with the bars it shows)."""
+    from .legend_overlay import composite_into, legends_for
+    from .scene_snapshot import camera_from_blender
+
+    in_renders = scene.volviz_legend.in_renders
     outputs, timings = [], []
     yield 0, len(frames)
     for n, frame in enumerate(frames):
@@ -280,6 +286,9 @@ def render_frames(scene, engine: str, spp: int, frames: list, out: str):
         with captured_output():  # Blender's and Cycles' log lines, between the progress bar's
             image = render_engine(scene, engine, spp, seed=frame)
         timings.append(time.perf_counter() - t)
+        if legend or scale or in_renders:
+            bars = (legend or None, scale or None) if legend or scale else (None, None)
+            image = composite_into(image, legends_for(scene, camera_from_blender(scene), None, *bars))
         path = frame_path(out, frame) if len(frames) > 1 or "#" in out else Path(out)
         save_image(path, image)
         outputs.append(str(path))

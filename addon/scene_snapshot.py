@@ -14,6 +14,7 @@ import bpy
 import numpy as np
 
 from ..core.camera import Camera
+from ..core.color_space import srgb_to_linear
 from ..core.effects import Effects
 from ..core.errors import VolVizError
 from ..core.volume import Volume
@@ -252,10 +253,6 @@ def area_lights_of(scene) -> list:
     return areas
 
 
-def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
 LINEAR_COLOR_SPACES = ("Linear Rec.709", "Non-Color", "Linear", "Linear CIE-XYZ E", "Raw")
 
 
@@ -290,7 +287,7 @@ def world_environment_map(scene) -> np.ndarray | None:
     rgb = pixels.reshape(height, width, image.channels)[::-1, :, :3].astype(np.float32)  # Blender rows: bottom up
     space = image.colorspace_settings.name
     if space == "sRGB":
-        rgb = _srgb_to_linear(rgb).astype(np.float32)
+        rgb = srgb_to_linear(rgb).astype(np.float32)
     elif space not in LINEAR_COLOR_SPACES:
         raise VolVizError(f"colour space {space!r} of the environment image is not handled", element=image.name)
     return np.ascontiguousarray(rgb * float(background.inputs["Strength"].default_value))

@@ -45,13 +45,14 @@ def transfer_function_of(settings) -> TransferFunction | LabelTable:
         return tfm.merge_bands(bands, value_range, sigma_max, log_scale=settings.log_scale)
     if not len(settings.color_points) or not len(settings.extinction_points):
         preset = settings.preset if settings.preset in tfm.PRESET_POINTS else defaults.PRESET
+        preset += tfm.REVERSED if settings.preset_reversed else ""
         return tfm.preset(preset, value_range, sigma_max, settings.log_scale)
     colors = sorted((p.position, tuple(p.color)) for p in settings.color_points)
     extinction = sorted((p.position, p.extinction) for p in settings.extinction_points)
     return tfm.from_relative(value_range, colors, extinction, sigma_max, settings.log_scale)
 
 
-def _fill_points(settings, colors, relative_extinction) -> None:
+def fill_points(settings, colors, relative_extinction) -> None:
     settings.color_points.clear()
     for u, rgb in colors:
         point = settings.color_points.add()
@@ -63,13 +64,14 @@ def _fill_points(settings, colors, relative_extinction) -> None:
 
 
 def apply_preset(settings, name: str) -> None:
-    """Fill the settings' points from a preset (and its value range, where it has one)."""
-    colors, extinction = tfm.PRESET_POINTS[name]
+    """Fill the settings' points from a preset (``<preset>_r``: its colours reversed) and
+    its value range, where it has one."""
+    colors, extinction = tfm.preset_points(name)
     with bulk_edit():
-        _fill_points(settings, colors, extinction)
+        fill_points(settings, colors, extinction)
         settings.use_bands = False
-        if name in tfm.PRESET_RANGES:
-            settings.value_min, settings.value_max = tfm.PRESET_RANGES[name]
+        if tfm.preset_range(name):
+            settings.value_min, settings.value_max = tfm.preset_range(name)
 
 
 def apply_transfer_function(settings, tf: TransferFunction, preset: str = "custom") -> None:
@@ -80,15 +82,18 @@ def apply_transfer_function(settings, tf: TransferFunction, preset: str = "custo
         settings.log_scale = tf.log_scale
         settings.max_extinction = sigma_max
         settings.use_bands = False
-        _fill_points(settings, tf.color_points, [(u, s / sigma_max) for u, s in tf.extinction_points])
+        fill_points(settings, tf.color_points, [(u, s / sigma_max) for u, s in tf.extinction_points])
         label_preset(settings, preset)
 
 
 def label_preset(settings, preset: str = "custom") -> None:
-    """Show ``preset`` (or Custom) in the panel without running the preset callback,
-    which would overwrite the points."""
+    """Show ``preset`` (or Custom; ``<preset>_r`` as the preset, Reversed) in the panel
+    without running the preset callbacks, which would overwrite the points."""
     names = list(tfm.PRESET_POINTS)
-    settings["preset"] = names.index(preset) if preset in names else len(names)  # Custom follows the presets
+    reverse = preset not in names and preset.removesuffix(tfm.REVERSED) in names
+    base = preset.removesuffix(tfm.REVERSED) if reverse else preset
+    settings["preset"] = names.index(base) if base in names else len(names)  # Custom follows the presets
+    settings["preset_reversed"] = reverse
 
 
 def material_inputs(obj, settings=None) -> tuple | None:
@@ -151,6 +156,7 @@ def create_volume_object(
     statistics=None,
     source=None,
     label_ids=None,
+    units: str = "",
 ):
     """A Volume object reading ``vdb_path``, with a TF material; all or nothing.
 
@@ -197,11 +203,16 @@ def create_volume_object(
                 apply_transfer_function(settings, tf, preset)
             if source is not None:
                 settings.source = str(source)
+            settings.units = units
             if statistics is not None:
                 settings.data_min, settings.data_max = statistics.minimum, statistics.maximum
                 settings.histogram = statistics.sparkline()
                 settings.source_dtype = statistics.dtype
                 settings.masked_voxels = statistics.masked_voxels
+        if label_ids is None:
+            from . import tf_editor
+
+            made.append((bpy.data.node_groups, tf_editor.ensure_editor(obj)))
         collection.objects.link(obj)
         return obj
     except BaseException:
@@ -344,7 +355,10 @@ def remove_objects(objects) -> None:
     for obj in reversed(list(objects)):
         data = obj.data
         materials = list(getattr(data, "materials", []))
+        editor = obj.volviz.tf_editor
         bpy.data.objects.remove(obj)
+        if editor is not None and editor.users == 0:
+            bpy.data.node_groups.remove(editor)
         if isinstance(data, bpy.types.Volume):
             bpy.data.volumes.remove(data)
         elif isinstance(data, bpy.types.Mesh):
@@ -370,5 +384,7 @@ def load_transfer_function_file(obj, path) -> TransferFunction:
                     setattr(band, key, float(spec[key]))
             settings.max_extinction = float(data.get("max_extinction", settings.max_extinction))
             settings.use_bands = True
-    refresh_material(obj)
+    from . import tf_editor
+
+    tf_editor.after_edit(obj)  # the ramp and curve show the file's points
     return tf

@@ -25,9 +25,12 @@ from ..core.progress import run_with_progress
 from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
 from ..core.sph_kernels import KERNELS
 from ..core.terminal import captured_output
-from ..core.transfer_function import PRESET_POINTS
+from ..core.transfer_function import PRESET_POINTS, REVERSED, preset_names
 
-PRESETS = tuple(PRESET_POINTS)
+PRESETS = preset_names()
+PRESET_HELP = (
+    f"transfer-function preset: {', '.join(PRESET_POINTS)}; add {REVERSED} for its colours reversed (viridis{REVERSED})"
+)
 KERNEL_NAMES = tuple(KERNELS)
 PREVIEW_SIZE = (512, 512)
 RENDER_SPP = 64
@@ -161,9 +164,9 @@ def cmd_import_grid(args) -> dict:
 
 
 def cmd_tf(args) -> dict:
-    from ..core.transfer_function import PRESET_RANGES, preset
+    from ..core.transfer_function import preset, preset_range
 
-    value_range = tuple(args.range) if args.range else PRESET_RANGES.get(args.preset, (0.0, 1.0))
+    value_range = tuple(args.range) if args.range else preset_range(args.preset) or (0.0, 1.0)
     tf = preset(args.preset, value_range, args.max_extinction, args.log_scale)
     tf.to_json(args.out)
     return {
@@ -259,6 +262,11 @@ def cmd_preview(args) -> dict:
     t = time.perf_counter()
     image = render_offscreen(resources, camera, settings)
     draw = time.perf_counter() - t
+    legends = _preview_legends(args, volume, tf, camera)
+    if legends:
+        from ..addon.legend_overlay import composite_into
+
+        image = composite_into(image, legends)
     save_image(args.out, image)
     return {
         "command": "preview",
@@ -308,6 +316,22 @@ def _frames(text: str | None, scene) -> list:
     return frames
 
 
+def _preview_legends(args, volume, tf, camera) -> list:
+    """The colour bar (of the grid's TF, titled with its name and units) and the scale bar
+    (at the volume's centre) that --legend and --scale-bar ask for."""
+    from ..core.legend import OPPOSITE_CORNER, color_bar, scale_bar, view_depth, world_per_pixel
+
+    legends, corner = [], args.legend_corner or "top_right"
+    if args.legend:
+        title = args.legend_title or (f"{volume.field_name} ({volume.units})" if volume.units else volume.field_name)
+        legends.append((color_bar(tf, title), corner))
+    if args.scale_bar:
+        centre = volume.world_corners().mean(axis=0)
+        units = world_per_pixel(camera, view_depth(camera.camera_to_world, centre))
+        legends.append((scale_bar(units, "m"), OPPOSITE_CORNER[corner]))
+    return legends
+
+
 def cmd_render(args) -> dict:
     from ..addon.reference_check import render_frames
 
@@ -326,7 +350,11 @@ def cmd_render(args) -> dict:
     if args.engine == "preview" and args.spp is not None:
         raise VolVizError("the preview engine takes no --spp (it marches rays, one per pixel)", element="--spp")
     spp = RENDER_SPP if args.spp is None else args.spp
-    steps = render_frames(scene, args.engine, spp, frames, args.out)
+    if args.legend_title:
+        scene.volviz_legend.title = args.legend_title
+    if args.legend_corner:
+        scene.volviz_legend.corner = args.legend_corner
+    steps = render_frames(scene, args.engine, spp, frames, args.out, args.legend, args.scale_bar)
     outputs, timings = run_with_progress(steps, f"render {args.engine}")
     return {
         "command": "render",
@@ -381,6 +409,19 @@ def _add_look(parser):
         default=DEFAULT_LOOK,
         choices=(*LOOKS, LOOK_NONE),
         help=f"the world and key light of the --blend scene (default {DEFAULT_LOOK})",
+    )
+
+
+def _add_legend_options(parser) -> None:
+    from ..core.legend import CORNERS
+
+    parser.add_argument(
+        "--legend", action="store_true", help="lay the TF's colour bar (ticks, name, units) over the image"
+    )
+    parser.add_argument("--scale-bar", action="store_true", help="lay a scale bar in world units over the image")
+    parser.add_argument("--legend-title", default="", help="the colour bar's title (default: the field and its units)")
+    parser.add_argument(
+        "--legend-corner", default=None, choices=CORNERS, help="where the colour bar goes (default top_right)"
     )
 
 
@@ -652,7 +693,7 @@ def build_parser() -> argparse.ArgumentParser:
     imp = sub.add_parser("import-grid", help="import a grid file as an OpenVDB volume")
     _add_input(imp)
     imp.add_argument("--out", required=True, help="the .vdb file to write")
-    imp.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
+    imp.add_argument("--preset", default=defaults.PRESET, choices=PRESETS, metavar="PRESET", help=PRESET_HELP)
     imp.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     imp.add_argument(
         "--labels",
@@ -668,7 +709,7 @@ def build_parser() -> argparse.ArgumentParser:
     imp.set_defaults(func=cmd_import_grid)
 
     tf = sub.add_parser("tf", help="write a preset transfer function as JSON (to edit, or for --tf)")
-    tf.add_argument("preset", choices=PRESETS)
+    tf.add_argument("preset", choices=PRESETS, metavar="PRESET", help=PRESET_HELP)
     tf.add_argument("--out", required=True)
     tf.add_argument("--range", type=float, nargs=2, default=None, metavar=("MIN", "MAX"))
     tf.add_argument("--max-extinction", type=float, default=10.0, help="extinction at relative 1, per metre")
@@ -716,8 +757,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     prev.add_argument("--iso", type=float, default=None, help="threshold of iso and dvt (default: mid-range)")
     prev.add_argument("--jitter", action="store_true", help="randomise ray starts")
-    prev.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
+    prev.add_argument("--preset", default=defaults.PRESET, choices=PRESETS, metavar="PRESET", help=PRESET_HELP)
     prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
+    _add_legend_options(prev)
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
 
@@ -738,6 +780,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--resolution", type=int, nargs=2, default=None, metavar=("W", "H"), help="image size (default: the scene's)"
     )
     render.add_argument("--percentage", type=int, default=None, help="render size in percent (default: the scene's)")
+    _add_legend_options(render)
     _add_json(render)
     render.set_defaults(func=cmd_render)
 
@@ -865,7 +908,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bake.add_argument("--blend", default=None, help="also save a render-ready scene with the Volume sequence here")
     _add_look(bake)
-    bake.add_argument("--preset", default=defaults.PRESET, choices=PRESETS)
+    bake.add_argument("--preset", default=defaults.PRESET, choices=PRESETS, metavar="PRESET", help=PRESET_HELP)
     _add_json(bake)
     bake.set_defaults(func=cmd_bake)
 

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import defaults
+from . import color_maps, defaults
+from .color_space import srgb_to_linear
 from .errors import VolVizError
 
 LUT_SIZE = 256
@@ -180,47 +181,99 @@ class TransferFunction:
 
 # -- presets ----------------------------------------------------------------------------
 # Each preset is colour points and relative extinction points (0..1), scaled
-# by the user's maximum extinction. Positions are normalised values u.
+# by the user's maximum extinction. Positions are normalised values u. Colours
+# are written as display (sRGB) colours and linearised once, here: the TF, the
+# preview's LUT and the Cycles material hold scene-linear values, and an image
+# written as sRGB shows the colours given.
 
-GREY = ((0.0, (1.0, 1.0, 1.0)), (1.0, (1.0, 1.0, 1.0)))
 LINEAR_RAMP = ((0.0, 0.0), (1.0, 1.0))
-# Moreland's "cool to warm" diverging map, 5 control points.
-COOL_TO_WARM = (
-    (0.0, (0.230, 0.299, 0.754)),
-    (0.25, (0.552, 0.690, 0.996)),
-    (0.5, (0.865, 0.865, 0.865)),
-    (0.75, (0.958, 0.604, 0.482)),
-    (1.0, (0.706, 0.016, 0.150)),
-)
+
+
+def _linear_points(srgb_points):
+    return tuple((u, tuple(float(c) for c in srgb_to_linear(rgb))) for u, rgb in srgb_points)
+
+
 # CT over -1000..2000 HU: air clear, skin/soft tissue (about -100..100 HU,
 # u 0.30..0.37) faint and skin-coloured, bone (>= 300 HU, u >= 0.43) dense and ivory.
-CT_SKIN_BONE_COLORS = (
-    (0.0, (0.0, 0.0, 0.0)),
-    (0.30, (0.80, 0.55, 0.45)),
-    (0.37, (0.90, 0.65, 0.55)),
-    (0.43, (0.95, 0.92, 0.85)),
-    (1.0, (1.0, 1.0, 0.95)),
+CT_SKIN_BONE_COLORS = _linear_points(
+    (
+        (0.0, (0.0, 0.0, 0.0)),
+        (0.30, (0.80, 0.55, 0.45)),
+        (0.37, (0.90, 0.65, 0.55)),
+        (0.43, (0.95, 0.92, 0.85)),
+        (1.0, (1.0, 1.0, 0.95)),
+    )
 )
 CT_SKIN_BONE_EXTINCTION = ((0.0, 0.0), (0.29, 0.0), (0.33, 0.05), (0.37, 0.05), (0.40, 0.0), (0.43, 0.3), (1.0, 1.0))
 CT_RANGE = (-1000.0, 2000.0)
 # MRI: dark fluid clear, tissue warm grey rising to white.
-MRI_COLORS = ((0.0, (0.0, 0.0, 0.0)), (0.35, (0.55, 0.45, 0.40)), (0.7, (0.90, 0.85, 0.80)), (1.0, (1.0, 1.0, 1.0)))
+MRI_COLORS = _linear_points(
+    ((0.0, (0.0, 0.0, 0.0)), (0.35, (0.55, 0.45, 0.40)), (0.7, (0.90, 0.85, 0.80)), (1.0, (1.0, 1.0, 1.0)))
+)
 MRI_EXTINCTION = ((0.0, 0.0), (0.15, 0.0), (0.5, 0.4), (1.0, 1.0))
 
-PRESET_POINTS = {
-    "grey_ramp": (GREY, LINEAR_RAMP),
-    "cool_to_warm": (COOL_TO_WARM, LINEAR_RAMP),
-    "ct_skin_bone": (CT_SKIN_BONE_COLORS, CT_SKIN_BONE_EXTINCTION),
-    "mri": (MRI_COLORS, MRI_EXTINCTION),
+# Presets named after a colour map take its colours (``core.color_maps``, from
+# matplotlib) with a linear extinction ramp; "grey_ramp" is the grey map.
+MAP_PRESETS = {
+    "grey_ramp": "gray",
+    "cool_to_warm": "coolwarm",
+    "viridis": "viridis",
+    "magma": "magma",
+    "inferno": "inferno",
+    "plasma": "plasma",
+    "cividis": "cividis",
+    "turbo": "turbo",
+    "rdbu": "rdbu",
 }
+PRESET_POINTS = {name: (color_maps.color_points(cmap), LINEAR_RAMP) for name, cmap in MAP_PRESETS.items()}
+PRESET_POINTS["ct_skin_bone"] = (CT_SKIN_BONE_COLORS, CT_SKIN_BONE_EXTINCTION)
+PRESET_POINTS["mri"] = (MRI_COLORS, MRI_EXTINCTION)
+GREY = PRESET_POINTS["grey_ramp"][0]
+COOL_TO_WARM = PRESET_POINTS["cool_to_warm"][0]
 PRESET_LABELS = {
     "grey_ramp": "Grey Ramp",
     "cool_to_warm": "Cool to Warm (CFD)",
+    "viridis": "Viridis",
+    "magma": "Magma",
+    "inferno": "Inferno",
+    "plasma": "Plasma",
+    "cividis": "Cividis",
+    "turbo": "Turbo",
+    "rdbu": "Red to Blue (diverging)",
     "ct_skin_bone": "CT Skin and Bone",
     "mri": "MRI",
 }
 # Presets whose value range is a property of the modality (Hounsfield units).
 PRESET_RANGES = {"ct_skin_bone": CT_RANGE}
+# ``<preset>_r``: the preset's colours reversed (its extinction kept).
+REVERSED = color_maps.REVERSED
+
+
+def preset_names(with_reversed: bool = True) -> tuple[str, ...]:
+    """Every preset's name, and (for the command line) each reversed."""
+    return tuple(PRESET_POINTS) + (tuple(n + REVERSED for n in PRESET_POINTS) if with_reversed else ())
+
+
+def preset_range(name: str) -> tuple[float, float] | None:
+    """The value range a preset (or its reversal) brings, where it has one (Hounsfield units)."""
+    return PRESET_RANGES.get(name) or PRESET_RANGES.get(name.removesuffix(REVERSED))
+
+
+def reversed_colors(color_points):
+    """Colour points mirrored in u (u -> 1 - u)."""
+    return tuple((1.0 - u, rgb) for u, rgb in reversed(tuple(color_points)))
+
+
+def preset_points(name: str):
+    """(colour points, relative extinction points) of a preset, ``<preset>_r`` reversed."""
+    base = name[: -len(REVERSED)] if name.endswith(REVERSED) and name[: -len(REVERSED)] in PRESET_POINTS else name
+    if base not in PRESET_POINTS:
+        raise VolVizError(
+            f"unknown preset {name!r} (known: {', '.join(PRESET_POINTS)}, each also with {REVERSED})",
+            element="transfer function",
+        )
+    colors, extinction = PRESET_POINTS[base]
+    return (reversed_colors(colors) if base != name else colors), extinction
 
 
 def from_relative(
@@ -236,9 +289,7 @@ def from_relative(
 
 
 def preset(name: str, value_range, sigma_max: float, log_scale: bool = False) -> TransferFunction:
-    if name not in PRESET_POINTS:
-        raise VolVizError(f"unknown preset {name!r} (known: {', '.join(PRESET_POINTS)})", element="transfer function")
-    colors, extinction = PRESET_POINTS[name]
+    colors, extinction = preset_points(name)
     return from_relative(value_range, colors, extinction, sigma_max, log_scale)
 
 
@@ -345,5 +396,5 @@ def default_range(values) -> tuple[float, float]:
 
 def default_for(values, sigma_max: float, preset_name: str = defaults.PRESET) -> TransferFunction:
     """A preset TF spanning the data's range (or the preset's own, e.g. Hounsfield units)."""
-    value_range = PRESET_RANGES.get(preset_name) or default_range(values)
+    value_range = preset_range(preset_name) or default_range(values)
     return preset(preset_name, value_range, sigma_max)

@@ -65,3 +65,18 @@ def value_statistics(volume: Volume) -> ValueStatistics:
         volume.source_dtype,
         volume.masked_voxels,
     )
+
+
+def percentile_range(volume: Volume, low: float, high: float) -> tuple[float, float]:
+    """The ``low`` and ``high`` percentiles (0..100) of the valid voxels, widened to the data's
+    range (or a unit range) where they coincide, so a TF can span them."""
+    values = volume.data if volume.active is None else volume.data[volume.active]
+    flat = values.ravel()
+    if flat.size == 0:
+        return 0.0, 1.0
+    sample = flat[:: max(1, flat.size // MAX_SAMPLES)]
+    lo, hi = (float(v) for v in np.percentile(sample, (min(low, high), max(low, high))))
+    if hi > lo:
+        return lo, hi
+    lo, hi = float(flat.min()), float(flat.max())
+    return (lo, hi) if hi > lo else (hi - max(1.0, abs(hi)), hi)

@@ -8,11 +8,11 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
+from ..addon.tf_editor import after_edit, ensure_editor
 from ..addon.volume_object import (
     bulk_edit,
     label_preset,
     load_transfer_function_file,
-    refresh_material,
     transfer_function_of,
 )
 from ..core.errors import VolVizError
@@ -61,7 +61,7 @@ class VOLVIZ_OT_tf_add(_ActiveVolume, bpy.types.Operator):
                 elif tf is not None:
                     item.extinction = float(tf.extinction_at(item.position) / max(settings.max_extinction, 1e-30))
             label_preset(settings)
-        refresh_material(obj)
+        after_edit(obj)
         return {"FINISHED"}
 
 
@@ -81,20 +81,26 @@ class VOLVIZ_OT_tf_remove(_ActiveVolume, bpy.types.Operator):
             self.report({"ERROR"}, "a transfer function needs at least one point")
             return {"CANCELLED"}
         items.remove(self.index)
-        refresh_material(obj)
+        after_edit(obj)
         return {"FINISHED"}
 
 
 class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
-    """Set Min and Max to the data's robust range (0.5th to 99.5th percentile)"""
+    """Set Min and Max to percentiles of the data (default its robust range, 0.5th to 99.5th)"""
 
     bl_idname = "volviz.tf_fit_range"
     bl_label = "Fit Range to Data"
     bl_options = {"REGISTER", "UNDO"}
+    low: bpy.props.FloatProperty(
+        name="Low Percentile", description="Percentile mapped to Min", min=0.0, max=100.0, default=0.5
+    )
+    high: bpy.props.FloatProperty(
+        name="High Percentile", description="Percentile mapped to Max", min=0.0, max=100.0, default=99.5
+    )
 
     def execute(self, context):
         from ..addon.vdb_files import read_vdb
-        from ..core.value_statistics import value_statistics
+        from ..core.value_statistics import percentile_range
 
         obj = _active_volume(context)
         try:
@@ -103,8 +109,8 @@ class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
         with bulk_edit():
-            obj.volviz.value_min, obj.volviz.value_max = value_statistics(volume).robust_range()
-        refresh_material(obj)
+            obj.volviz.value_min, obj.volviz.value_max = percentile_range(volume, self.low, self.high)
+        after_edit(obj)
         return {"FINISHED"}
 
 
@@ -158,4 +164,24 @@ class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):
         return {"FINISHED"}
 
 
-classes = (VOLVIZ_OT_tf_add, VOLVIZ_OT_tf_remove, VOLVIZ_OT_tf_fit_range, VOLVIZ_OT_tf_save, VOLVIZ_OT_tf_load)
+class VOLVIZ_OT_tf_editor(_ActiveVolume, bpy.types.Operator):
+    """Edit the transfer function with Blender's colour ramp and curve widgets (for volumes
+    made before the widgets existed)"""
+
+    bl_idname = "volviz.tf_editor"
+    bl_label = "Edit with Ramp and Curve"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        ensure_editor(_active_volume(context))
+        return {"FINISHED"}
+
+
+classes = (
+    VOLVIZ_OT_tf_editor,
+    VOLVIZ_OT_tf_add,
+    VOLVIZ_OT_tf_remove,
+    VOLVIZ_OT_tf_fit_range,
+    VOLVIZ_OT_tf_save,
+    VOLVIZ_OT_tf_load,
+)

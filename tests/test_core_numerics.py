@@ -34,10 +34,11 @@ class TestOpacityCorrection:
 class TestTransferFunction:
     def test_lut_reproduces_the_control_points(self):
         tf = transfer_function.cool_to_warm((-2.0, 6.0), 5.0)
-        lut = tf.lut(257)  # u = i / 256 hits every control point at 0, 0.25, ... exactly
+        n = len(transfer_function.COOL_TO_WARM)
+        lut = tf.lut(n)  # u = i / (n - 1) hits every control point exactly
         for u, rgb in transfer_function.COOL_TO_WARM:
-            np.testing.assert_allclose(lut[round(u * 256), :3], rgb, atol=1e-7)
-        assert lut[128, 3] == pytest.approx(2.5)
+            np.testing.assert_allclose(lut[round(u * (n - 1)), :3], rgb, atol=1e-7)
+        np.testing.assert_allclose(lut[:, 3], 5.0 * np.linspace(0.0, 1.0, n), rtol=1e-6)
 
     def test_values_outside_the_range_clamp(self):
         tf = transfer_function.ramp((0.0, 1.0), 3.0)

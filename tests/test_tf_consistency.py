@@ -29,7 +29,10 @@ DEPTHS = (4, 12)  # voxels along z
 
 def _tfs():
     return {
-        "points (ramps)": transfer_function.preset("cool_to_warm", (0.0, 1.0), 8.0),
+        "points (ramps)": transfer_function.from_relative(
+            (0.0, 1.0), transfer_function.MRI_COLORS, ((0.0, 0.05), (0.5, 0.4), (1.0, 1.0)), 8.0
+        ),
+        "colour map (LUT image)": transfer_function.preset("viridis", (0.0, 1.0), 8.0),
         "bands (LUT image)": transfer_function.merge_bands(
             [FeatureBand(0.3, 0.3, 0.5, 0.1, 0.6), FeatureBand(0.7, 0.4, -0.3, 0.6, 1.0)], (0.0, 1.0), 8.0
         ),
@@ -61,14 +64,9 @@ def _expected_emission(tf, depth):
     return color * (1.0 - np.exp(-sigma * depth * VOXEL))[:, None]
 
 
-@pytest.mark.parametrize("name", list(_tfs()))
-def test_lut_texture_holds_the_tf(addon, gpu_info, name):
-    tf = _tfs()[name]
-    resources = addon.gpu_shaders.raymarch.VolumeResources.create(_blocks(4), tf)
-    lut = np.asarray(resources.lut_tex.read(), dtype=np.float32).reshape(-1, 4)
-    u = np.linspace(0, 1, len(lut))
-    np.testing.assert_allclose(lut[:, :3], tf.color_at(u), atol=1e-6)
-    np.testing.assert_allclose(lut[:, 3], tf.extinction_at(u), rtol=1e-6, atol=1e-6)
+# The LUT texture itself cannot be read back (a 1D texture's read() is empty in Blender's
+# gpu module: a read-back check here compared two empty arrays and always passed); what
+# the shader makes of it is checked by rendering, below.
 
 
 @pytest.mark.gpu

@@ -22,7 +22,7 @@ def test_import_stores_the_default_tf_and_the_data_statistics(addon, volume_obj)
     assert (settings.data_min, settings.data_max) == (0.0, 2.0)
     assert len(settings.histogram) == 48 and settings.source_dtype == "float64"
     tf = _tf(addon, volume_obj)
-    np.testing.assert_allclose(tf.lut(), tfm.ramp(tf.value_range, tf.max_extinction).lut(), atol=1e-6)
+    np.testing.assert_allclose(tf.lut(), tfm.preset("grey_ramp", tf.value_range, tf.max_extinction).lut(), atol=1e-6)
 
 
 def test_choosing_a_preset_fills_the_points_and_rebuilds_the_material(addon, volume_obj):
@@ -30,8 +30,10 @@ def test_choosing_a_preset_fills_the_points_and_rebuilds_the_material(addon, vol
     tf = _tf(addon, volume_obj)
     # Blender stores the points as float32: compare the tables.
     np.testing.assert_allclose(tf.lut(), tfm.cool_to_warm(tf.value_range, tf.max_extinction).lut(), atol=1e-6)
+    assert "ShaderNodeTexImage" in _node_types(volume_obj)  # a colour map's 256 entries: the LUT image
+    volume_obj.volviz.preset = "mri"  # a few points: ramps
     ramp = next(n for n in volume_obj.data.materials[0].node_tree.nodes if n.label == "colour")
-    assert [round(e.position, 6) for e in ramp.color_ramp.elements] == [u for u, _ in tfm.COOL_TO_WARM]
+    assert [round(e.position, 6) for e in ramp.color_ramp.elements] == [u for u, _ in tfm.MRI_COLORS]
 
 
 def test_editing_a_point_changes_the_tf(addon, volume_obj):

@@ -164,3 +164,27 @@ ISO_MESH_IOU = 0.95
 # the same post-classified colours; what differs is the preview's 256-entry TF table and
 # Cycles' sampling of each pixel's footprint at 64 samples.
 SLICE_PLANES_RMSE = 0.01
+
+# -- colour maps (#25) --------------------------------------------------------------------
+# The shipped tables against matplotlib's: stored to 7 decimals.
+COLOR_MAP_TABLE_ABS = 1e-6
+# A preset's scene-linear points encoded back to sRGB against the map's display colours.
+COLOR_MAP_ROUND_TRIP_ABS = 1e-9
+# A preview PNG (8-bit sRGB) against the map's colours: the issue's bound (rounding is 1/2).
+COLOR_MAP_PNG_ABS = 2.0 / 255.0
+# The TF editor's ramp and curve against the preview LUT and the Cycles ramps: float32 storage.
+TF_EDITOR_ABS = 1e-5
+# The preview's pixels against the ramp: its 256-entry LUT, filtered linearly, cuts the corner
+# at a stop (slope change / 255 / 4 at most, about 1e-3 for the test's ramp).
+TF_EDITOR_LUT_ABS = 2e-3
+# A smooth (B-spline) ramp sampled at 256 positions, linear between: the chord error.
+TF_EDITOR_SAMPLED_ABS = 2e-3
+# A colour map shown in a 32-stop ramp (core.color_ramp_fit), in sRGB: turbo, the worst, is 2.2/255.
+TF_EDITOR_FIT_SRGB_ABS = 2.5 / 255.0
+# Legend pixels (float) against the TF's sRGB colour at the row's value.
+LEGEND_BAR_ABS = 1e-6
+# A legend in an 8-bit PNG against the TF's sRGB colour at the row's value: rounding.
+LEGEND_PNG_ABS = 1.0 / 255.0
+# The bar's colour at a tick's row against the colour at the tick's value: half a row of
+# the steepest shipped map's change across a 220-row bar (turbo: about 1.5/255).
+LEGEND_TICK_COLOR_ABS = 2.0 / 255.0

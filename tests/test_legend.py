@@ -1,0 +1,160 @@
+"""Legends (#25): the colour bar's pixels are the TF's colours at their values, its ticks sit
+where the TF's normalisation puts them (linear and log), the scale bar is as long as it
+says; the same legend is laid over `volviz preview` images, `volviz render` frames and the
+frames a Render Animation writes."""
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tolerances import LEGEND_BAR_ABS, LEGEND_PNG_ABS, LEGEND_TICK_COLOR_ABS
+from volviz.core import legend
+from volviz.core import transfer_function as tfm
+from volviz.core.camera import Camera, look_at
+from volviz.core.color_space import linear_to_srgb
+
+
+def _u_linear(v, vmin, vmax):
+    return (v - vmin) / (vmax - vmin)
+
+
+def _u_log(v, vmin, vmax):
+    return (math.log10(v) - math.log10(vmin)) / (math.log10(vmax) - math.log10(vmin))
+
+
+CASES = {
+    "linear": (tfm.preset("viridis", (-3.0, 7.0), 1.0), _u_linear),
+    "log": (tfm.preset("inferno", (2e-4, 3e5), 1.0, log_scale=True), _u_log),
+    "diverging": (tfm.preset("rdbu_r", (-1.0, 1.0), 1.0), _u_linear),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_bar_shows_the_tf_and_the_ticks_sit_at_their_values(case):
+    tf, u_of = CASES[case]
+    bar = legend.color_bar(tf, "density (kg/m^3)", length=220)
+    x0, top, x1, bottom = bar.bar
+    length = bottom - top
+    rows = bar.rgba[top:bottom, (x0 + x1) // 2, :3]
+    u_rows = 1.0 - (np.arange(length) + 0.5) / length
+    np.testing.assert_allclose(rows, linear_to_srgb(tf.color_at(u_rows)), atol=LEGEND_BAR_ABS)
+    assert np.all(bar.rgba[top:bottom, x0:x1, 3] == 1.0)
+    vmin, vmax = tf.value_range
+    assert len(bar.ticks) >= 3
+    for value, label, y in bar.ticks:
+        assert vmin <= value <= vmax
+        u = u_of(value, vmin, vmax)
+        assert y == pytest.approx(top + (1.0 - u) * length, abs=1e-9)
+        row = min(int(y), bottom - 1)
+        np.testing.assert_allclose(bar.rgba[row, x0, :3], linear_to_srgb(tf.color_at(u)), atol=LEGEND_TICK_COLOR_ABS)
+        assert float(label) == pytest.approx(value, rel=1e-6)
+
+
+def test_ticks_are_round_numbers():
+    assert legend.linear_ticks(0.0, 2.5) == (0.0, 0.5, 1.0, 1.5, 2.0, 2.5)
+    assert legend.linear_ticks(-1000.0, 2000.0) == (-1000.0, 0.0, 1000.0, 2000.0)
+    assert legend.log_ticks(1e-3, 1e4) == (1e-2, 1.0, 1e2, 1e4)
+    assert legend.log_ticks(2.0, 90.0) == (2.0, 5.0, 10.0, 20.0, 50.0)
+    ticks = legend.log_ticks(1e-30, 1e30)
+    assert 3 <= len(ticks) <= 8 and all(math.log10(t) == round(math.log10(t)) for t in ticks)
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_the_scale_bar_is_as_long_as_its_label(ortho):
+    c2w = look_at((0.0, -5.0, 0.0), (0.0, 0.0, 0.0), up=(0, 0, 1))
+    if ortho:
+        cam = Camera.orthographic(c2w, 400, 300, 2.0)
+        expected = 2.0 / 400
+    else:
+        cam = Camera.perspective(c2w, 400, 300, math.radians(40))
+        expected = 2.0 * 5.0 * math.tan(math.radians(20)) / 400  # at the target's distance
+    units = legend.world_per_pixel(cam, legend.view_depth(c2w, (0.0, 0.0, 0.0)))
+    assert units == pytest.approx(expected, rel=1e-12)
+    bar = legend.scale_bar(units, "m")
+    length, label, px = bar.ticks[0]
+    assert px * units == pytest.approx(length, rel=1e-12)
+    mantissa = length / 10 ** math.floor(math.log10(length))
+    assert round(mantissa, 9) in (1.0, 2.0, 5.0) and 120 / 2.5 <= px <= 120
+    x0, _, x1, _ = bar.bar
+    assert abs((x1 - x0) - px) <= 0.5 and label.endswith(" m")
+    assert float(label.split()[0]) == pytest.approx(length)
+
+
+def test_compositing_shows_the_legends_own_colours_in_srgb():
+    tf = tfm.preset("turbo", (0.0, 1.0), 1.0)
+    bar = legend.color_bar(tf, "t")
+    frame = np.zeros((300, 400, 4), np.float32)
+    out = legend.composite_linear(frame, bar, "bottom_left", margin=5)
+    x, y = legend.placement((400, 300), bar.size, "bottom_left", 5)
+    x0, top, x1, bottom = bar.bar
+    np.testing.assert_allclose(
+        linear_to_srgb(out[y + top : y + bottom, x + x0, :3]), bar.rgba[top:bottom, x0, :3], atol=1e-6
+    )
+
+
+def test_bad_legend_requests_are_errors():
+    from volviz.core.errors import VolVizError
+
+    with pytest.raises(VolVizError, match="unknown corner"):
+        legend.placement((10, 10), (2, 2), "middle")
+    with pytest.raises(VolVizError, match="world size per pixel"):
+        legend.scale_bar(float("nan"))
+
+
+def _png(path):
+    return np.asarray(Image.open(path).convert("RGB"), dtype=np.float64) / 255.0
+
+
+def _bar_in(png, bar, corner, margin=12):
+    h, w = png.shape[:2]
+    x, y = legend.placement((w, h), bar.size, corner, margin)
+    x0, top, x1, bottom = bar.bar
+    return png[y + top : y + bottom, x + (x0 + x1) // 2]
+
+
+def test_volviz_preview_lays_the_colour_bar_over_its_png(volviz, tmp_path):
+    data = np.linspace(0.0, 4.0, 16**3).reshape(16, 16, 16).astype(np.float32) + 0.5
+    np.save(tmp_path / "g.npy", data)
+    volviz("import-grid", tmp_path / "g.npy", "--out", tmp_path / "g.vdb", "--voxel-size", "0.1")
+    volviz("tf", "magma", "--range", "0.5", "4.5", "--out", tmp_path / "tf.json")
+    volviz(
+        "preview", tmp_path / "g.vdb", "--tf", tmp_path / "tf.json", "--width", "320", "--height", "300",
+        "--legend", "--legend-corner", "top_left", "--scale-bar", "--out", tmp_path / "p.png",
+    )  # fmt: skip
+    tf = tfm.TransferFunction.from_json(tmp_path / "tf.json")
+    bar = legend.color_bar(tf, "density")
+    column = _bar_in(_png(tmp_path / "p.png"), bar, "top_left")
+    u = 1.0 - (np.arange(len(column)) + 0.5) / len(column)
+    np.testing.assert_allclose(column, linear_to_srgb(tf.color_at(u)), atol=LEGEND_PNG_ABS)
+
+
+@pytest.mark.gpu
+def test_render_animation_and_volviz_render_carry_the_legend(addon, scene, gpu_info, tmp_path, volviz):
+    import bpy
+
+    np.save(tmp_path / "g.npy", np.linspace(0.0, 2.0, 12**3).reshape(12, 12, 12))
+    assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy")) == {"FINISHED"}
+    obj = bpy.context.active_object
+    obj.volviz.preset = "plasma"
+    scene = bpy.context.scene
+    scene.render.engine = "VOLVIZ"
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 260, 280, 100
+    settings = scene.volviz_legend
+    settings.show_color_bar, settings.in_renders, settings.corner = True, True, "bottom_right"
+    scene.frame_start = scene.frame_end = 1
+    scene.render.filepath = str(tmp_path / "anim" / "f_####")
+    scene.render.image_settings.file_format = "PNG"
+    assert bpy.ops.render.render(animation=True) == {"FINISHED"}
+    tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
+    bar = addon.addon.legend_overlay.color_bar_of(obj, settings)  # the scene's length, width, title
+    u = 1.0 - (np.arange(bar.bar[3] - bar.bar[1]) + 0.5) / (bar.bar[3] - bar.bar[1])
+    expected = linear_to_srgb(tf.color_at(u))
+    np.testing.assert_allclose(
+        _bar_in(_png(tmp_path / "anim" / "f_0001.png"), bar, "bottom_right"), expected, atol=LEGEND_PNG_ABS
+    )
+    settings.in_renders = False
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "s.blend"))
+    volviz("render", tmp_path / "s.blend", "--engine", "preview", "--legend", "--out", tmp_path / "r.png")
+    np.testing.assert_allclose(_bar_in(_png(tmp_path / "r.png"), bar, "bottom_right"), expected, atol=LEGEND_PNG_ABS)
