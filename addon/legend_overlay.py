@@ -170,8 +170,8 @@ def _draw_image(texture, x: float, y: float, w: int, h: int) -> None:
     from gpu_extras.batch import batch_for_shader
 
     shader = gpu.shader.from_builtin("IMAGE")
-    quad = ((x, y), (x + w, y), (x + w, y + h), (x, y + h))
-    batch = batch_for_shader(shader, "TRI_FAN", {"pos": quad, "texCoord": ((0, 0), (1, 0), (1, 1), (0, 1))})
+    quad = ((x, y), (x + w, y), (x, y + h), (x + w, y + h))
+    batch = batch_for_shader(shader, "TRI_STRIP", {"pos": quad, "texCoord": ((0, 0), (1, 0), (0, 1), (1, 1))})
     gpu.state.blend_set("ALPHA")
     shader.bind()
     shader.uniform_sampler("image", texture)

@@ -13,14 +13,17 @@ import numpy as np
 from ..core import defaults
 from ..core.analytic_fields import gaussian_blobs
 from ..core.camera import Camera, look_at
+from ..core.transfer_function import ramp
 from . import scene_setup
 from .grid_import import import_grid
+from .volume_object import apply_transfer_function, refresh_material
 
 
 @dataclass(frozen=True)
 class SceneSpec:
-    """A rotated 24^3 Gaussian-blob volume, grey TF over the full data range (so
-    Cycles' post- and Mitsuba's pre-classification agree), seen by a 40x32 camera."""
+    """A rotated 24^3 Gaussian-blob volume, a constant-albedo TF with extinction rising
+    linearly over the full data range (so Cycles' post- and Mitsuba's pre-classification
+    agree), seen by a 40x32 camera."""
 
     world: tuple = (1.0, 1.0, 1.0)
     sun: tuple | None = None  # (direction of travel, irradiance rgb)
@@ -31,7 +34,7 @@ class SceneSpec:
     sky: bool = False  # an equirectangular environment map (gradient_sky) instead of the world colour
     anisotropy: float = 0.0
     max_extinction: float = 6.0
-    albedo: float | None = None  # None: the grey preset's white
+    albedo: float = 1.0  # the TF's colour, the same at every value
     multiple: bool = False
     resolution: tuple = field(default=(40, 32))
     value_scale: float = 1.0  # the field's values times this (and the TF range with them)
@@ -107,14 +110,12 @@ def build_scene(spec: SceneSpec, out_dir) -> Path:
     )
     obj = bpy.data.objects[result.object_name]
     settings = obj.volviz
-    settings.value_min, settings.value_max = float(blobs.data.min()), float(blobs.data.max())
-    settings.max_extinction = spec.max_extinction
+    value_range = (float(blobs.data.min()), float(blobs.data.max()))
+    apply_transfer_function(settings, ramp(value_range, spec.max_extinction, (spec.albedo,) * 3))
     settings.anisotropy = spec.anisotropy
     settings.multiple_scattering = spec.multiple
     settings.style = spec.style
-    if spec.albedo is not None:
-        for point in settings.color_points:
-            point.color = (spec.albedo,) * 3
+    refresh_material(obj)
     obj.rotation_euler = (0.3, 0.0, 0.5)  # a rotated object
     width, height = spec.resolution
     scene_setup.add_camera(

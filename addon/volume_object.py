@@ -11,6 +11,7 @@ from ..core import defaults
 from ..core import transfer_function as tfm
 from ..core.label_maps import LabelTable, palette_color
 from ..core.transfer_function import FeatureBand, TransferFunction
+from . import tf_widgets
 from .cycles_material import Clip, build_volume_material, update_label_material, update_volume_material
 
 _bulk = [0]
@@ -210,9 +211,7 @@ def create_volume_object(
                 settings.source_dtype = statistics.dtype
                 settings.masked_voxels = statistics.masked_voxels
         if label_ids is None:
-            from . import tf_editor
-
-            made.append((bpy.data.node_groups, tf_editor.ensure_editor(obj)))
+            made.append((bpy.data.node_groups, tf_widgets.ensure_editor(obj)))
         collection.objects.link(obj)
         return obj
     except BaseException:
@@ -384,7 +383,5 @@ def load_transfer_function_file(obj, path) -> TransferFunction:
                     setattr(band, key, float(spec[key]))
             settings.max_extinction = float(data.get("max_extinction", settings.max_extinction))
             settings.use_bands = True
-    from . import tf_editor
-
-    tf_editor.after_edit(obj)  # the ramp and curve show the file's points
+    refresh_material(obj)  # the ramp and curve follow at the next reconcile (tf_editor)
     return tf

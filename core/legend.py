@@ -45,7 +45,7 @@ def _nice(x: float, round_to: bool) -> float:
     return nice * 10.0**exponent
 
 
-def linear_ticks(vmin: float, vmax: float, target: int = 5) -> tuple[float, ...]:
+def linear_ticks(vmin: float, vmax: float, target: int = 6) -> tuple[float, ...]:
     """Round values in [vmin, vmax], about ``target`` of them, a nice step apart."""
     step = _nice((vmax - vmin) / max(target - 1, 1), True)
     first, last = math.ceil(vmin / step - 1e-9), math.floor(vmax / step + 1e-9)
@@ -53,7 +53,7 @@ def linear_ticks(vmin: float, vmax: float, target: int = 5) -> tuple[float, ...]
     return tuple(round(k * step, digits + 6) for k in range(first, last + 1))
 
 
-def log_ticks(vmin: float, vmax: float, target: int = 5) -> tuple[float, ...]:
+def log_ticks(vmin: float, vmax: float, target: int = 6) -> tuple[float, ...]:
     """Powers of ten in [vmin, vmax] (every k-th when there are many); 1-2-5 steps within
     a decade or two."""
     lo, hi = math.log10(vmin), math.log10(vmax)
@@ -68,7 +68,7 @@ def log_ticks(vmin: float, vmax: float, target: int = 5) -> tuple[float, ...]:
     return tuple(ticks) if len(ticks) >= 2 else linear_ticks(vmin, vmax, target)
 
 
-def ticks_of(tf: TransferFunction, target: int = 5) -> tuple[float, ...]:
+def ticks_of(tf: TransferFunction, target: int = 6) -> tuple[float, ...]:
     vmin, vmax = tf.value_range
     return log_ticks(vmin, vmax, target) if tf.log_scale else linear_ticks(vmin, vmax, target)
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from ..addon.tf_editor import after_edit, ensure_editor
+from ..addon.tf_editor import after_edit
+from ..addon.tf_widgets import ensure_editor
 from ..addon.volume_object import (
     bulk_edit,
     label_preset,
@@ -156,11 +157,13 @@ class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):
     filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
 
     def execute(self, context):
+        obj = _active_volume(context)
         try:
-            load_transfer_function_file(_active_volume(context), self.filepath)
+            load_transfer_function_file(obj, self.filepath)
         except (VolVizError, KeyError, TypeError, ValueError) as err:
             self.report({"ERROR"}, f"{self.filepath}: {err}")
             return {"CANCELLED"}
+        after_edit(obj)  # the ramp and curve show the file's points
         return {"FINISHED"}
 
 

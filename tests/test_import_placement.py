@@ -71,7 +71,11 @@ def test_cycles_shows_the_voxel_at_its_pixel(addon, imported):
     obj, _, cam, expected = imported
     scene = bpy.context.scene
     obj.volviz.style = "emission"
-    obj.volviz.max_extinction = 30.0
+    settings = obj.volviz  # white at every value: the voxel's brightness is its extinction's
+    addon.addon.volume_object.apply_transfer_function(
+        settings, addon.core.transfer_function.ramp((settings.value_min, settings.value_max), 30.0)
+    )
+    addon.addon.volume_object.refresh_material(obj)
     addon.addon.scene_setup.add_camera(scene, cam)
     addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 0.0)
     effects = Effects(emission=True, environment=False)

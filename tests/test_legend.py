@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tolerances import LEGEND_BAR_ABS, LEGEND_PNG_ABS, LEGEND_TICK_COLOR_ABS
+from tolerances import LEGEND_BAR_ABS, LEGEND_DRAW_ABS, LEGEND_PNG_ABS, LEGEND_TICK_COLOR_ABS
 from volviz.core import legend
 from volviz.core import transfer_function as tfm
 from volviz.core.camera import Camera, look_at
@@ -54,8 +54,9 @@ def test_the_bar_shows_the_tf_and_the_ticks_sit_at_their_values(case):
 
 def test_ticks_are_round_numbers():
     assert legend.linear_ticks(0.0, 2.5) == (0.0, 0.5, 1.0, 1.5, 2.0, 2.5)
-    assert legend.linear_ticks(-1000.0, 2000.0) == (-1000.0, 0.0, 1000.0, 2000.0)
-    assert legend.log_ticks(1e-3, 1e4) == (1e-2, 1.0, 1e2, 1e4)
+    assert legend.linear_ticks(-1000.0, 2000.0, target=4) == (-1000.0, 0.0, 1000.0, 2000.0)
+    assert legend.linear_ticks(1234.0, 13000.0) == (2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0)
+    assert legend.log_ticks(1e-3, 1e4, target=4) == (1e-2, 1.0, 1e2, 1e4)
     assert legend.log_ticks(2.0, 90.0) == (2.0, 5.0, 10.0, 20.0, 50.0)
     ticks = legend.log_ticks(1e-30, 1e30)
     assert 3 <= len(ticks) <= 8 and all(math.log10(t) == round(math.log10(t)) for t in ticks)
@@ -158,3 +159,31 @@ def test_render_animation_and_volviz_render_carry_the_legend(addon, scene, gpu_i
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "s.blend"))
     volviz("render", tmp_path / "s.blend", "--engine", "preview", "--legend", "--out", tmp_path / "r.png")
     np.testing.assert_allclose(_bar_in(_png(tmp_path / "r.png"), bar, "bottom_right"), expected, atol=LEGEND_PNG_ABS)
+
+
+@pytest.mark.gpu
+def test_the_viewport_handler_draws_the_legend_image(addon, gpu_info):
+    """What the POST_PIXEL handler draws (its texture and quad, into an offscreen buffer in
+    pixel coordinates, as the region's are) is the legend's own image."""
+    import gpu
+    from mathutils import Matrix
+
+    overlay = addon.addon.legend_overlay
+    bar = legend.color_bar(tfm.preset("cividis", (0.0, 3.0), 1.0), "pressure (Pa)")
+    w, h = bar.size
+    offscreen = gpu.types.GPUOffScreen(w, h, format="RGBA32F")
+    with offscreen.bind():
+        framebuffer = gpu.state.active_framebuffer_get()
+        framebuffer.clear(color=(0.0, 0.0, 0.0, 0.0))
+        with gpu.matrix.push_pop(), gpu.matrix.push_pop_projection():
+            gpu.matrix.load_identity()
+            to_ndc = Matrix(((2.0 / w, 0, 0, -1.0), (0, 2.0 / h, 0, -1.0), (0, 0, 1, 0), (0, 0, 0, 1)))
+            gpu.matrix.load_projection_matrix(to_ndc)
+            texture, _, _ = overlay._texture(("test", bar.ticks), bar)
+            overlay._draw_image(texture, 0, 0, w, h)
+        drawn = np.array(framebuffer.read_color(0, 0, w, h, 4, 0, "FLOAT").to_list(), dtype=np.float64)
+    offscreen.free()
+    drawn = drawn.reshape(h, w, 4)[::-1]  # rows from the top
+    x0, top, x1, bottom = bar.bar
+    # Over a clear buffer, alpha blending leaves colour * alpha: the bar (alpha 1) exactly.
+    np.testing.assert_allclose(drawn[top:bottom, x0:x1, :3], bar.rgba[top:bottom, x0:x1, :3], atol=LEGEND_DRAW_ABS)

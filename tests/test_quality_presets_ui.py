@@ -36,6 +36,14 @@ class RecordingLayout:
     def separator(self, **kwargs):
         pass
 
+    def template_color_ramp(self, data, name, **kwargs):
+        assert hasattr(data, name), name
+        self.log.append(("color_ramp", name))
+
+    def template_curve_mapping(self, data, name, **kwargs):
+        assert hasattr(data, name), name
+        self.log.append(("curve_mapping", name))
+
 
 def test_choosing_a_preset_sets_its_knobs_and_editing_one_makes_it_custom(addon, volume_obj):
     import bpy

@@ -16,7 +16,7 @@ def _tf(addon, obj):
 
 
 def _editor(addon, obj):
-    return addon.addon.tf_editor.nodes_of(obj)
+    return addon.addon.tf_widgets.nodes_of(obj)
 
 
 def _preview_lut(addon, obj):
@@ -169,7 +169,7 @@ def test_an_import_failing_in_the_editor_leaves_nothing_behind(addon, scene, tmp
     def broken(obj):
         raise ValueError("the editor broke")
 
-    monkeypatch.setattr(addon.addon.tf_editor, "write_editor", broken)
+    monkeypatch.setattr(addon.addon.tf_widgets, "write_editor", broken)
     before = (len(bpy.data.node_groups), len(bpy.data.objects), len(bpy.data.volumes), len(bpy.data.materials))
     np.save(tmp_path / "g.npy", np.ones((3, 3, 3)))
     with pytest.raises(RuntimeError, match="g.npy"):

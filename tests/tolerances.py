@@ -188,3 +188,5 @@ LEGEND_PNG_ABS = 1.0 / 255.0
 # The bar's colour at a tick's row against the colour at the tick's value: half a row of
 # the steepest shipped map's change across a 220-row bar (turbo: about 1.5/255).
 LEGEND_TICK_COLOR_ABS = 2.0 / 255.0
+# The viewport's textured quad against the legend image: linear filtering at its edge rows.
+LEGEND_DRAW_ABS = 1e-4
