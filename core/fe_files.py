@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import VolVizError
+from .errors import VolVizError, reading
 from .exodus import exodus_times, is_exodus, read_exodus
 from .fe_mesh import FEMesh, mesh_from_meshio
+from .readers.common import check_regular_file
 
 XDMF_SUFFIXES = (".xdmf", ".xmf")
 
@@ -68,16 +69,21 @@ def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step:
     import meshio
 
     path = Path(path)
+    check_regular_file(path)
     if not path.is_file():
-        raise VolVizError("file not found", path=path)
+        raise VolVizError("file not found" if not path.exists() else "is a folder, not a mesh file", path=path)
     if format_name == "exodus" or (format_name is None and is_exodus(path)):
-        return read_exodus(path, time_step=time_step, notes=notes)
+        with reading(path, "Exodus II file"):
+            return read_exodus(path, time_step=time_step, notes=notes)
     try:
         if time_step is not None:
             mesh = _read_time_step(path, int(time_step))
         else:
             mesh = meshio.read(path, file_format=format_name)
     # meshio raises ReadError, KeyError, ValueError... for bad files, and exits on some.
+    except MemoryError:
+        raise VolVizError("reading it needs more memory than is free", path=path, element="mesh") from None
     except (Exception, SystemExit) as err:
         raise VolVizError(f"not a readable mesh ({type(err).__name__}: {err})", path=path) from None
-    return mesh_from_meshio(mesh, path, notes)
+    with reading(path, "mesh"):
+        return mesh_from_meshio(mesh, path, notes)

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import VolVizError
+from ..errors import VolVizError, reading
 from ..format_registry import FileFormat, FormatRegistry
+from ..readers.common import check_regular_file
 from .hdf5_snapshots import read_hdf5
 from .numpy_archives import read_npz
 from .point_meshes import read_meshio_points, read_vtp
@@ -41,7 +42,9 @@ def particle_format_for(path, format_name: str | None = None) -> ParticleFormat:
 def read_particles(path, *, format_name: str | None = None, columns=None, notes=None, **options):
     """Read a particle file (see the module docstring)."""
     path = Path(path)
+    check_regular_file(path)
     if not path.is_file():
-        raise VolVizError("file not found", path=path)
+        raise VolVizError("file not found" if not path.exists() else "is a folder, not a particle file", path=path)
     fmt = particle_format_for(path, format_name)
-    return fmt.read(path, columns=columns, notes=notes, **options)
+    with reading(path, f"{fmt.label} file"):
+        return fmt.read(path, columns=columns, notes=notes, **options)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import inspect
 from pathlib import Path
 
-from ..errors import VolVizError
+from ..errors import VolVizError, reading
 from ..format_registry import FileFormat, FormatRegistry
 from .common import Placement, check_regular_file
 from .dicom_series import read_dicom_series
@@ -101,7 +101,8 @@ def read_grid(
             element="time step",
         )
     refuse_unused_options(fmt.label, [name for name in format_options if name not in accepted], path)
-    return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)
+    with reading(path, f"{fmt.label} file"):
+        return fmt.read(Path(path), placement=placement, field_name=field_name, nonfinite=nonfinite, **format_options)
 
 
 def refuse_unused_options(label: str, names, path) -> None:

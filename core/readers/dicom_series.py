@@ -250,6 +250,26 @@ def frame_count(header, file: Path, path: Path) -> int:
     return count
 
 
+def check_pixel_length(dataset, frames: int, rows: int, columns: int, path: Path, element: str) -> None:
+    """Native (uncompressed) pixel data must hold every pixel its header describes: a cut
+    file is refused, not padded (pydicom reads what is there)."""
+    meta = getattr(dataset, "file_meta", None) or {}
+    syntax = meta.get("TransferSyntaxUID")
+    if "PixelData" not in dataset or (syntax is not None and syntax.is_compressed):
+        return
+    samples = int(dataset.get("SamplesPerPixel", 1) or 1)
+    bits = int(dataset.get("BitsAllocated", 16) or 16)
+    needed = frames * rows * columns * samples * bits // 8
+    held = len(dataset.PixelData)
+    if held < needed:
+        raise VolVizError(
+            f"the pixel data holds {held} bytes, its header needs {needed} ({frames} frame(s) of {rows} x "
+            f"{columns}, {samples} sample(s) of {bits} bits): the file is cut short",
+            path=path,
+            element=element,
+        )
+
+
 def _pixels(file: Path, path: Path, rows: int, columns: int) -> tuple[np.ndarray, float, float]:
     """(rows, columns) stored pixels of one slice, its slope and intercept."""
     import pydicom
@@ -258,6 +278,7 @@ def _pixels(file: Path, path: Path, rows: int, columns: int) -> tuple[np.ndarray
         dataset = pydicom.dcmread(file)
     except (OSError, ValueError, EOFError, KeyError, TypeError) as err:
         raise VolVizError(f"unreadable DICOM file ({err})", path=path, element=file.name) from None
+    check_pixel_length(dataset, 1, rows, columns, path, file.name)
     try:
         pixels = dataset.pixel_array
     except (AttributeError, ValueError, RuntimeError, NotImplementedError, OSError, EOFError, KeyError) as err:
@@ -423,7 +444,9 @@ def read_multiframe(path, header, *, placement: Placement = FROM_FILE, field_nam
     labels = [f"frame {k}" for k in order]
     step = _slice_step(labels, positions[order], normal, path, _lone_slice_step(header, path, path))
     try:
-        pixels = pydicom.dcmread(path).pixel_array
+        dataset = pydicom.dcmread(path)
+        check_pixel_length(dataset, frames, rows, columns, path, path.name)
+        pixels = dataset.pixel_array
     except (AttributeError, ValueError, RuntimeError, NotImplementedError, OSError, EOFError, KeyError) as err:
         raise VolVizError(f"cannot read the pixel data ({err})", path=path, element=path.name) from None
     if pixels.shape != (frames, rows, columns):

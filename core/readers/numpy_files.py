@@ -14,13 +14,28 @@ from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volu
 
 def _open_npy(path: Path):
     try:
-        return np.load(path, mmap_mode="r", allow_pickle=False)
+        array = np.load(path, mmap_mode="r", allow_pickle=False)
     except FileNotFoundError:
         raise VolVizError("file not found", path=path) from None
     except ValueError as err:
         raise VolVizError(f"not a plain numeric .npy array ({err})", path=path) from None
     except (OSError, EOFError) as err:  # EOFError: an empty or cut header
         raise VolVizError(f"cannot read as .npy ({err or 'no data'})", path=path) from None
+    check_exact_length(path, getattr(array, "offset", 0) + array.nbytes, "array data")
+    return array
+
+
+def check_exact_length(path: Path, expected: int, element: str) -> None:
+    """Refuse a file longer than its header says (bytes after the data are not VolViz's to
+    guess at); a shorter one the memory map refuses already."""
+    size = path.stat().st_size
+    if size > expected:
+        raise VolVizError(
+            f"{size - expected} bytes follow the {expected} its header describes: not as numpy writes a "
+            ".npy, refused (a damaged or appended file)",
+            path=path,
+            element=element,
+        )
 
 
 def read_npy(

@@ -203,4 +203,48 @@ def read_legacy_vtk(
             _fail_on(messages, path, "legacy VTK header")
             raise VolVizError("not a legacy VTK STRUCTURED_POINTS file", path=path)
     image = _read_image(vtk, vtk["vtkStructuredPointsReader"](), path, "legacy VTK STRUCTURED_POINTS")
+    _check_legacy_binary_length(image, path)
     return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
+
+
+DATA_KEYWORDS = (b"SCALARS", b"VECTORS", b"NORMALS", b"TENSORS", b"COLOR_SCALARS", b"FIELD")
+
+
+def _legacy_binary_data_start(head: bytes) -> int | None:
+    """Where a BINARY legacy file's first data block starts (after the line that opens it:
+    LOOKUP_TABLE after SCALARS, a FIELD's first array line), or None for ASCII files."""
+    lines = head.split(b"\n")
+    if len(lines) < 3 or lines[2].strip().upper() != b"BINARY":
+        return None
+    offset = 0
+    for n, line in enumerate(lines):
+        offset += len(line) + 1
+        word = line.strip().split(b" ")[0].upper()
+        if word in DATA_KEYWORDS:
+            follow = 1 if word in (b"SCALARS", b"FIELD") and n + 1 < len(lines) else 0
+            return offset + sum(len(lines[n + 1 + f]) + 1 for f in range(follow))
+    return None
+
+
+def _check_legacy_binary_length(image, path: Path) -> None:
+    """VTK zero-fills a binary legacy file's arrays when the file ends early; refuse one
+    shorter than its header's data."""
+    with open(path, "rb") as handle:
+        head = handle.read(1 << 16)
+    start = _legacy_binary_data_start(head)
+    if start is None:
+        return
+    needed = 0
+    for data in (image.GetPointData(), image.GetCellData()):
+        for n in range(data.GetNumberOfArrays()):
+            array = data.GetArray(n)
+            if array is not None:
+                needed += array.GetNumberOfTuples() * array.GetNumberOfComponents() * array.GetDataTypeSize()
+    size = path.stat().st_size
+    if size < start + needed:
+        raise VolVizError(
+            f"the file ends {start + needed - size} bytes before its binary data does ({needed} bytes of arrays "
+            f"from byte {start}): cut short",
+            path=path,
+            element="legacy VTK data",
+        )

@@ -1,0 +1,165 @@
+"""Hostile input (#22): a bounded fuzz run over every reader (seed files written by each
+format's own library, mutated; each case in a child process with a memory limit and a
+timeout) must end clean or in a VolVizError, and each class of failure the fuzzing found
+has a hand-made file here, seen failing before its fix."""
+
+import shutil
+import struct
+import sys
+from pathlib import Path
+
+import fuzz_inputs
+import numpy as np
+import pytest
+
+from volviz.core.errors import VolVizError
+from volviz.core.fe_files import read_fe_mesh
+from volviz.core.particle_readers import read_particles
+from volviz.core.readers import read_grid
+
+PER_SEED = 24  # about 480 cases, a few seconds; scripts/fuzz.py runs thousands
+
+
+def test_a_bounded_fuzz_run_ends_clean_or_refused(tmp_path, capsys):
+    results = fuzz_inputs.run_cases(fuzz_inputs.cases(tmp_path, PER_SEED, seed=11))
+    with capsys.disabled():
+        print(f"\nfuzz run: {len(results)} cases\n{fuzz_inputs.summary(results)}", file=sys.stderr)
+    assert len(results) > 400
+    failed = fuzz_inputs.failures(results)
+    assert not failed, "\n".join(f"{c.fmt} [{c.mutation}] {c.path}: {r}" for c, r in failed[:20])
+    # Every refusal names the file (or, for a DICOM series, its folder).
+    unnamed = [
+        (case.path, result["detail"])
+        for case, result in results
+        if result["outcome"] == "refused" and str(Path(case.path).parent) not in result["detail"]
+    ]
+    assert not unnamed, unnamed[:5]
+
+
+def test_the_harness_sees_a_traceback_a_crash_and_a_hang(tmp_path):
+    """The harness itself must be able to fail: its worker, given cases that raise, die and
+    stall (through a test hook), reports each as the failure it is."""
+    worker = fuzz_inputs.Worker()
+    try:
+        for hook, outcome in (("raise", "traceback"), ("exit", "crash"), ("sleep", "hang"), ("allocate", "memory")):
+            case = fuzz_inputs.Case("hook", "hook:" + hook, hook, str(tmp_path))
+            assert worker.run(case, timeout=3.0)["outcome"] == outcome, hook
+    finally:
+        worker.stop()
+
+
+# -- each class, by hand ---------------------------------------------------------------------------
+
+
+def _npz_with_compression_method(path, method: int):
+    np.savez(path, density=np.ones((3, 3, 3), np.float32))
+    data = bytearray(path.read_bytes())
+    at = data.find(b"PK\x03\x04")
+    data[at + 8 : at + 10] = struct.pack("<H", method)  # the local header's compression method
+    central = data.find(b"PK\x01\x02")
+    data[central + 10 : central + 12] = struct.pack("<H", method)
+    path.write_bytes(bytes(data))
+
+
+def test_a_library_error_of_any_class_is_a_volviz_error_naming_the_file(tmp_path):
+    # zipfile raises NotImplementedError for an unknown compression method; numpy a
+    # tokenize.TokenError for a header that is not Python literal syntax.
+    _npz_with_compression_method(tmp_path / "odd.npz", 77)
+    with pytest.raises(VolVizError, match="NumPy.*(NotImplementedError|compression)") as err:
+        read_grid(tmp_path / "odd.npz")
+    assert str(tmp_path / "odd.npz") in str(err.value)
+    np.save(tmp_path / "g.npy", np.ones((3, 3, 3), np.float32))
+    data = bytearray((tmp_path / "g.npy").read_bytes())
+    data[data.find(b"'descr'") + 1] = ord("\x01")  # a non-printable character in the header dict
+    (tmp_path / "g.npy").write_bytes(bytes(data))
+    with pytest.raises(VolVizError) as err:
+        read_grid(tmp_path / "g.npy")
+    assert str(tmp_path / "g.npy") in str(err.value)
+    _npz_with_compression_method(tmp_path / "p.npz", 77)
+    with pytest.raises(VolVizError, match="p.npz"):
+        read_particles(tmp_path / "p.npz")
+
+
+def test_an_unknown_dicom_value_representation_is_refused(tmp_path):
+    from pydicom.data import get_testdata_file
+
+    folder = tmp_path / "d"
+    folder.mkdir()
+    data = bytearray(open(get_testdata_file("CT_small.dcm"), "rb").read())
+    at = data.find(b"\x08\x00\x05\x00CS")  # (0008,0005) SpecificCharacterSet, VR "CS"
+    data[at + 4 : at + 6] = b"C|"
+    (folder / "ct.dcm").write_bytes(bytes(data))
+    with pytest.raises(VolVizError, match="ct.dcm"):
+        read_grid(folder / "ct.dcm")
+
+
+def test_a_npy_longer_than_its_header_says_is_refused(tmp_path):
+    np.save(tmp_path / "g.npy", np.ones((3, 3, 3), np.float32))
+    with open(tmp_path / "g.npy", "ab") as handle:
+        handle.write(b"\x00" * 12)
+    with pytest.raises(VolVizError, match="12 bytes follow"):
+        read_grid(tmp_path / "g.npy")
+
+
+def test_a_cut_binary_legacy_vtk_file_is_refused_not_zero_filled(tmp_path):
+    vtk = pytest.importorskip("vtk")
+    from vtk.util import numpy_support
+
+    image = vtk.vtkImageData()
+    image.SetDimensions(4, 4, 4)
+    array = numpy_support.numpy_to_vtk(np.arange(64, dtype=np.float32) + 1.0, deep=True)
+    array.SetName("density")
+    image.GetPointData().SetScalars(array)
+    writer = vtk.vtkStructuredPointsWriter()
+    writer.SetFileName(str(tmp_path / "g.vtk"))
+    writer.SetInputData(image)
+    writer.SetFileTypeToBinary()
+    writer.Write()
+    data = (tmp_path / "g.vtk").read_bytes()
+    (volume,) = read_grid(tmp_path / "g.vtk")
+    assert volume.data.min() == 1.0  # the whole file reads
+    (tmp_path / "g.vtk").write_bytes(data[: len(data) - 80])  # the last 20 floats gone
+    with pytest.raises(VolVizError, match="before its binary data does"):
+        read_grid(tmp_path / "g.vtk")
+
+
+def test_a_dicom_file_cut_inside_its_pixel_data_is_refused(tmp_path):
+    import pydicom
+    from pydicom.data import get_testdata_file
+
+    folder = tmp_path / "d"
+    folder.mkdir()
+    dataset = pydicom.dcmread(get_testdata_file("MR_small.dcm"))
+    del dataset[0xFFFCFFFC]  # its trailing padding: the pixel data ends the file
+    dataset.save_as(folder / "mr.dcm")
+    assert read_grid(folder / "mr.dcm")[0].shape == (64, 64, 1)
+    data = (folder / "mr.dcm").read_bytes()
+    (folder / "mr.dcm").write_bytes(data[:-100])  # the last 50 pixels gone
+    with pytest.raises(VolVizError, match="cut short"):
+        read_grid(folder / "mr.dcm")
+
+
+def test_folders_given_as_particle_or_mesh_files_are_refused(tmp_path):
+    (tmp_path / "p.csv").mkdir()
+    with pytest.raises(VolVizError, match="is a folder"):
+        read_particles(tmp_path / "p.csv")
+    (tmp_path / "m.vtu").mkdir()
+    with pytest.raises(VolVizError, match="is a folder"):
+        read_fe_mesh(tmp_path / "m.vtu")
+
+
+def test_the_long_run_script_prints_counts_per_format(tmp_path):
+    import subprocess
+
+    script = fuzz_inputs.HERE.parent / "scripts" / "fuzz.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--per-seed", "3", "--only", "npy,csv"], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "| npy |" in done.stdout and "| csv |" in done.stdout and "cases in" in done.stdout
+
+
+@pytest.fixture(autouse=True)
+def _no_stray_files():
+    yield
+    shutil.rmtree("/tmp/volviz-fuzz-never", ignore_errors=True)
