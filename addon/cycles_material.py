@@ -102,13 +102,12 @@ class Clip:
     """What a material cuts away, as the preview does. The clip box: box fractions ``lo`` ..
     ``hi`` (each (x, y, z) in [0, 1]) of the box that ``box_to_object`` (4x4, row-major
     tuples) takes from [0, 1]^3 to object space (``texture_box_planes``); None for none.
-    The clip plane: the object named ``plane_object``, whose local z >= 0 is kept; None
-    for none."""
+    The clip planes: the objects named in ``plane_objects``, each keeping its local z >= 0."""
 
     box_to_object: tuple | None = None
     lo: tuple | None = None
     hi: tuple | None = None
-    plane_object: str | None = None
+    plane_objects: tuple = ()
 
 
 def _multiply(tree, a, b, location):
@@ -122,7 +121,7 @@ def _multiply(tree, a, b, location):
     return node.outputs["Value"]
 
 
-def _plane_mask(tree, plane_object):
+def _plane_mask(tree, plane_object, y: float = -1000):
     """1 where the shading point is on the +Z side of the plane object's local XY plane:
     Texture Coordinate's Object output in that object's space, so the cut follows the
     object live (moved, keyframed) with no rebuild."""
@@ -132,14 +131,14 @@ def _plane_mask(tree, plane_object):
     coords = nodes.new("ShaderNodeTexCoord")
     coords.label = "clip plane"
     coords.object = bpy.data.objects.get(plane_object)
-    coords.location = (-700, -1000)
+    coords.location = (-700, y)
     split = nodes.new("ShaderNodeSeparateXYZ")
-    split.location = (-500, -1000)
+    split.location = (-500, y)
     links.new(coords.outputs["Object"], split.inputs[0])
     side = nodes.new("ShaderNodeMath")
     side.operation = "GREATER_THAN"
     side.inputs[1].default_value = 0.0
-    side.location = (-350, -1000)
+    side.location = (-350, y)
     links.new(split.outputs["Z"], side.inputs[0])
     return side.outputs["Value"]
 
@@ -173,8 +172,8 @@ def clip_mask(tree, clip: Clip):
                 test.location = (-200, -400 - 150 * axis - (0 if operation == "GREATER_THAN" else 70))
                 links.new(fraction.outputs["Value"], test.inputs[0])
                 mask = _multiply(tree, mask, test.outputs["Value"], (0, -400 - 150 * axis))
-    if clip.plane_object is not None:
-        mask = _multiply(tree, mask, _plane_mask(tree, clip.plane_object), (0, -1000))
+    for n, name in enumerate(clip.plane_objects):
+        mask = _multiply(tree, mask, _plane_mask(tree, name, -1000 - 200 * n), (0, -1000 - 200 * n))
     return mask
 
 

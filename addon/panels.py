@@ -174,6 +174,11 @@ def draw_preview(layout, obj) -> None:
     row.prop(settings, "use_clip_plane")
     row.prop(settings, "clip_plane", text="")
     row.operator("volviz.add_clip_plane", text="", icon="ADD")
+    for index, item in enumerate(settings.more_clip_planes):
+        row = box.row(align=True)
+        row.prop(item, "enabled", text=f"Clip Plane {index + 2}")
+        row.prop(item, "plane", text="")
+        row.operator("volviz.remove_clip_plane", text="", icon="X").index = index
     box.prop(settings, "slices")
     if settings.slices == "orthogonal":
         box.prop(settings, "slice_point")

@@ -150,6 +150,19 @@ class VolVizLabel(bpy.types.PropertyGroup):
     )
 
 
+class VolVizClipPlane(bpy.types.PropertyGroup):
+    """One more clip plane: an object whose local XY plane cuts the volume, +Z kept."""
+
+    enabled: bpy.props.BoolProperty(name="Cut", description="Cut with this plane", default=True, update=_tf_changed)
+    plane: bpy.props.PointerProperty(
+        name="Plane Object",
+        description="The object whose local XY plane cuts the volume (an Empty, say)",
+        type=bpy.types.Object,
+        poll=lambda self, obj: obj.type != "VOLUME",
+        update=_tf_changed,
+    )
+
+
 PRESET_ITEMS = [(key, label, f"{label} transfer function") for key, label in PRESET_LABELS.items()]
 PRESET_ITEMS.append(("custom", "Custom", "Edited points or a loaded file"))
 
@@ -313,6 +326,9 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         poll=lambda self, obj: obj.type != "VOLUME",
         update=_tf_changed,
     )
+    more_clip_planes: bpy.props.CollectionProperty(
+        type=VolVizClipPlane, name="More Clip Planes", description="Clip planes after the first (up to six in all)"
+    )
     classification: bpy.props.EnumProperty(
         name="Classification",
         description="How compositing applies the transfer function",
@@ -404,7 +420,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     )
 
 
-classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizLabel, VolVizObjectSettings)
+classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizLabel, VolVizClipPlane, VolVizObjectSettings)
 
 
 def register_properties():

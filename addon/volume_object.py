@@ -125,11 +125,10 @@ def clip_of(obj, settings=None) -> Clip | None:
         if path is not None and path.is_file():  # outside a sequence's frames nothing shows
             box = tuple(tuple(float(v) for v in row) for row in read_vdb_box(path, settings.field_name or None))
             lo, hi = tuple(float(v) for v in settings.clip_min), tuple(float(v) for v in settings.clip_max)
-    plane = settings.clip_plane if settings.use_clip_plane else None
-    plane_name = (plane.original or plane).name if plane is not None else None
-    if box is None and plane_name is None:
+    names = tuple((plane.original or plane).name for plane in clip_plane_objects(settings))
+    if box is None and not names:
         return None
-    return Clip(box, lo, hi, plane_name)
+    return Clip(box, lo, hi, names)
 
 
 def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | None:
@@ -235,9 +234,7 @@ def preview_settings_of(obj, volume, interactive: bool = False):
     if settings.use_clip_box:
         tex_to_world = np.array(obj.matrix_world) @ volume.unit_box_to_world()
         planes = texture_box_planes(tex_to_world, tuple(settings.clip_min), tuple(settings.clip_max))
-    plane = clip_plane_of(settings)
-    if plane is not None:
-        planes = (*planes, plane)
+    planes = (*planes, *clip_planes_of(settings))
     labels = settings.is_labels  # IDs: no empty-space table of TF ranges, no blended classification
     return PreviewSettings(
         empty_skip=not labels,
@@ -253,20 +250,29 @@ def preview_settings_of(obj, volume, interactive: bool = False):
     )
 
 
-def clip_plane_of(settings) -> tuple | None:
-    """The world plane (nx, ny, nz, d), n.p + d >= 0 kept, of the settings' clip plane
-    object: its local z >= 0, i.e. the third row of its world-to-local matrix. None when
-    off or without an object."""
+MAX_PLANE_OBJECTS = 6  # with the clip box's six, the preview's MAX_CLIP_PLANES
+
+
+def clip_plane_objects(settings) -> list:
+    """The objects that cut the volume: the first clip plane (when on) and every enabled one
+    of More Clip Planes, in order, at most MAX_PLANE_OBJECTS."""
+    objects = [settings.clip_plane] if settings.use_clip_plane and settings.clip_plane is not None else []
+    objects += [item.plane for item in settings.more_clip_planes if item.enabled and item.plane is not None]
+    return objects[:MAX_PLANE_OBJECTS]
+
+
+def clip_planes_of(settings) -> tuple:
+    """The world planes (nx, ny, nz, d), n.p + d >= 0 kept, of the clip plane objects: each
+    one's local z >= 0, i.e. the third row of its world-to-local matrix (a degenerate,
+    zero-scaled object cuts nothing)."""
     import numpy as np
 
-    plane_obj = settings.clip_plane if settings.use_clip_plane else None
-    if plane_obj is None:
-        return None
-    to_local = np.linalg.inv(np.array(plane_obj.matrix_world, dtype=np.float64))
-    row = to_local[2]
-    if not np.linalg.norm(row[:3]) > 0:
-        return None
-    return tuple(float(v) for v in row)
+    planes = []
+    for plane_obj in clip_plane_objects(settings):
+        row = np.linalg.inv(np.array(plane_obj.matrix_world, dtype=np.float64))[2]
+        if np.linalg.norm(row[:3]) > 0:
+            planes.append(tuple(float(v) for v in row))
+    return tuple(planes)
 
 
 def slice_settings_of(obj):

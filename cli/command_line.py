@@ -254,7 +254,13 @@ def cmd_preview(args) -> dict:
     camera = _camera_for(volume, args)
     info = init_gpu()
     iso = args.iso if args.iso is not None else float(np.mean(tf.value_range))
-    settings = PreviewSettings(mode=args.mode, samples_per_voxel=args.step, iso_value=iso, jitter=args.jitter)
+    settings = PreviewSettings(
+        mode=args.mode,
+        samples_per_voxel=args.step,
+        iso_value=iso,
+        jitter=args.jitter,
+        clip_planes=_clip_planes(args.clip_plane),
+    )
     t = time.perf_counter()
     resources, level = preview_resources(volume, tf)
     upload = time.perf_counter() - t
@@ -263,15 +269,27 @@ def cmd_preview(args) -> dict:
     image = render_offscreen(resources, camera, settings)
     draw = time.perf_counter() - t
     legends = _preview_legends(args, volume, tf, camera)
-    if legends:
+    outputs = {"image": str(args.out)}
+    if args.stereo is not None:
+        image, outputs = _stereo_outputs(args, resources, settings, camera, legends)
+    elif legends:
         from ..addon.legend_overlay import composite_into
 
         image = composite_into(image, legends)
-    save_image(args.out, image)
+        save_image(args.out, image)
+    else:
+        save_image(args.out, image)
     return {
         "command": "preview",
-        "inputs": {"file": str(args.input), "mode": args.mode, "samples_per_voxel": args.step, "iso": iso},
-        "outputs": {"image": str(args.out)},
+        "inputs": {
+            "file": str(args.input),
+            "mode": args.mode,
+            "samples_per_voxel": args.step,
+            "iso": iso,
+            "clip_planes": [list(p) for p in settings.clip_planes],
+            "stereo": args.stereo,
+        },
+        "outputs": outputs,
         "grids": [volume.stats().as_dict()],
         "gpu": info.as_dict(),
         "level": level,
@@ -314,6 +332,55 @@ def _frames(text: str | None, scene) -> list:
     if not frames:
         raise VolVizError(f"--frames takes a or a-b with a <= b, got {text!r}", element="command line")
     return frames
+
+
+def _clip_planes(texts) -> tuple:
+    """--clip-plane NX,NY,NZ,D (repeated): world planes; the side where n.p + d >= 0 stays."""
+    from ..core.preview_settings import MAX_CLIP_PLANES
+
+    planes = []
+    for text in texts or ():
+        try:
+            plane = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            plane = ()
+        if len(plane) != 4 or not all(math.isfinite(v) for v in plane) or not any(plane[:3]):
+            raise VolVizError(
+                f"--clip-plane takes NX,NY,NZ,D (a non-zero normal and an offset, finite), got {text!r}",
+                element="--clip-plane",
+            )
+        planes.append(plane)
+    if len(planes) > MAX_CLIP_PLANES:
+        raise VolVizError(f"at most {MAX_CLIP_PLANES} clip planes, got {len(planes)}", element="--clip-plane")
+    return tuple(planes)
+
+
+def stereo_path(out, layout: str) -> Path:
+    """Where a stereo layout goes beside ``out``: ``frame.png`` -> ``frame_anaglyph.png``."""
+    out = Path(out)
+    return out if layout == "side_by_side" else out.with_name(f"{out.stem}_{layout}{out.suffix}")
+
+
+def _stereo_outputs(args, resources, settings, camera, legends):
+    """The stereo pair of --stereo SEPARATION: side by side (left eye on the left) at --out,
+    a red-cyan anaglyph (red from the left eye, green and blue from the right) beside it."""
+    from ..addon.image_files import save_image
+    from ..addon.legend_overlay import composite_into
+    from ..core import stereo
+    from ..gpu_shaders.raymarch import render_stereo
+
+    if not (math.isfinite(args.stereo) and args.stereo > 0):
+        raise VolVizError(
+            f"--stereo takes the eyes' separation in world units (> 0), got {args.stereo}", element="--stereo"
+        )
+    left, right = render_stereo([(resources, np.eye(4), settings)], camera, args.stereo)
+    left, right = composite_into(left, legends), composite_into(right, legends)
+    pair = stereo.side_by_side(left, right)
+    outputs = {}
+    for layout, image in (("side_by_side", pair), ("anaglyph", stereo.anaglyph(left, right))):
+        outputs[layout] = str(save_image(stereo_path(args.out, layout), image))
+    outputs["image"] = outputs["side_by_side"]
+    return pair, outputs
 
 
 def _preview_legends(args, volume, tf, camera) -> list:
@@ -757,6 +824,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     prev.add_argument("--iso", type=float, default=None, help="threshold of iso and dvt (default: mid-range)")
     prev.add_argument("--jitter", action="store_true", help="randomise ray starts")
+    prev.add_argument(
+        "--clip-plane",
+        action="append",
+        default=None,
+        metavar="NX,NY,NZ,D",
+        help="cut the volume by a world plane, keeping n.p + d >= 0 (repeat for several, up to 12)",
+    )
+    prev.add_argument(
+        "--stereo",
+        type=float,
+        default=None,
+        metavar="SEPARATION",
+        help="a parallel stereo pair, the eyes this far apart (world units): OUT side by side, OUT_anaglyph red-cyan",
+    )
     prev.add_argument("--preset", default=defaults.PRESET, choices=PRESETS, metavar="PRESET", help=PRESET_HELP)
     prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
     _add_legend_options(prev)

@@ -18,7 +18,7 @@ from .volume import Volume
 # hit above a threshold, shaded; dvt: distance to that first hit.
 PREVIEW_MODES = ("composite", "mip", "minip", "average", "iso", "dvt")
 FIRST_HIT_MODES = ("iso", "dvt")
-MAX_CLIP_PLANES = 8  # a clip box's six and two more
+MAX_CLIP_PLANES = 12  # a clip box's six and six plane objects (or --clip-plane)
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from ..core.label_maps import LabelTable
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
+from ..core.stereo import eyes
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..core.volume import Volume
 from .shader_library import compiled, float_texture, source
@@ -384,9 +385,5 @@ def render_offscreen(
 def render_stereo(items, camera: Camera, interocular: float = 0.065, **kw) -> tuple[np.ndarray, np.ndarray]:
     """(left, right) images for a parallel stereo pair: the camera moved by half the
     interocular distance (world units) along its own x axis each way."""
-    images = []
-    for side in (-0.5, 0.5):
-        shifted = np.array(camera.camera_to_world)
-        shifted[:3, 3] += side * interocular * shifted[:3, 0]
-        images.append(render_items(items, Camera(shifted, camera.projection, camera.width, camera.height), **kw))
-    return images[0], images[1]
+    left, right = eyes(camera, interocular)
+    return render_items(items, left, **kw), render_items(items, right, **kw)

@@ -1,9 +1,12 @@
-"""Add Clip Plane: an Empty whose local XY plane cuts the active volume (``volviz.clip_plane``)."""
+"""Add / Remove Clip Plane: Empties whose local XY planes cut the active volume (the first in
+``volviz.clip_plane``, up to five more in ``volviz.more_clip_planes``)."""
 
 from __future__ import annotations
 
 import bpy
 import numpy as np
+
+from ..addon.volume_object import MAX_PLANE_OBJECTS, clip_plane_objects, refresh_material
 
 
 class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
@@ -20,6 +23,11 @@ class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
 
     def execute(self, context):
         volume_obj = context.active_object
+        settings = volume_obj.volviz
+        first_free = settings.clip_plane is None or not settings.use_clip_plane
+        if not first_free and len(clip_plane_objects(settings)) >= MAX_PLANE_OBJECTS:
+            self.report({"ERROR"}, f"'{volume_obj.name}' has {MAX_PLANE_OBJECTS} clip planes, the most it can take")
+            return {"CANCELLED"}
         context.view_layer.update()  # a Volume's bounds are known once its grids are loaded
         m = np.array(volume_obj.matrix_world)
         corners = np.array([tuple(c) for c in volume_obj.bound_box]) @ m[:3, :3].T + m[:3, 3]
@@ -29,11 +37,37 @@ class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
         plane.location = tuple(corners.mean(axis=0))
         for collection in volume_obj.users_collection:
             collection.objects.link(plane)
-        settings = volume_obj.volviz
-        settings.clip_plane = plane
-        settings.use_clip_plane = True
+        if first_free:
+            settings.clip_plane = plane
+            settings.use_clip_plane = True
+        else:
+            item = settings.more_clip_planes.add()
+            item.plane, item.enabled = plane, True
         self.report({"INFO"}, f"'{plane.name}' cuts '{volume_obj.name}': move or rotate it (its arrow: the side kept)")
         return {"FINISHED"}
 
 
-classes = (VOLVIZ_OT_add_clip_plane,)
+class VOLVIZ_OT_remove_clip_plane(bpy.types.Operator):
+    """Stop cutting the active volume with one of its More Clip Planes (the Empty stays)"""
+
+    bl_idname = "volviz.remove_clip_plane"
+    bl_label = "Remove Clip Plane"
+    bl_options = {"REGISTER", "UNDO"}
+    index: bpy.props.IntProperty(name="Index", description="Which of More Clip Planes", min=0)
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
+
+    def execute(self, context):
+        settings = context.active_object.volviz
+        if self.index >= len(settings.more_clip_planes):
+            self.report({"ERROR"}, f"no clip plane {self.index} to remove")
+            return {"CANCELLED"}
+        settings.more_clip_planes.remove(self.index)
+        refresh_material(context.active_object)
+        return {"FINISHED"}
+
+
+classes = (VOLVIZ_OT_add_clip_plane, VOLVIZ_OT_remove_clip_plane)

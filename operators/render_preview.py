@@ -7,6 +7,7 @@ import numpy as np
 
 from ..addon.preview_render import render_object_preview
 from ..addon.scene_snapshot import camera_from_blender
+from ..core import stereo
 from ..core.errors import VolVizError
 
 
@@ -15,6 +16,15 @@ class VOLVIZ_OT_render_preview(bpy.types.Operator):
 
     bl_idname = "volviz.render_preview"
     bl_label = "Render Preview Frame"
+    bl_options = {"REGISTER"}  # the redo panel: Stereo Separation
+    stereo_separation: bpy.props.FloatProperty(
+        name="Stereo Separation",
+        description="Above 0: a parallel stereo pair, the eyes this far apart (scene units): 'VolViz Preview' "
+        "side by side, 'VolViz Preview Anaglyph' red-cyan",
+        min=0.0,
+        default=0.0,
+        subtype="DISTANCE",
+    )
 
     @classmethod
     def poll(cls, context):
@@ -23,20 +33,33 @@ class VOLVIZ_OT_render_preview(bpy.types.Operator):
 
     def execute(self, context):
         scene = context.scene
+        obj = context.active_object
         try:
             camera = camera_from_blender(scene)
-            pixels = render_object_preview(context.active_object, camera)
+            if self.stereo_separation > 0:
+                left, right = (render_object_preview(obj, eye) for eye in stereo.eyes(camera, self.stereo_separation))
+                images = {"VolViz Preview": stereo.side_by_side(left, right)}
+                images["VolViz Preview Anaglyph"] = stereo.anaglyph(left, right)
+            else:
+                images = {"VolViz Preview": render_object_preview(obj, camera)}
         except VolVizError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
-        image = bpy.data.images.get("VolViz Preview")
-        if image is None or tuple(image.size) != (camera.width, camera.height):
-            if image is not None:
-                bpy.data.images.remove(image)
-            image = bpy.data.images.new("VolViz Preview", camera.width, camera.height, alpha=True, float_buffer=True)
-        image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1]).ravel())
-        self.report({"INFO"}, "Preview written to image 'VolViz Preview'")
+        for name, pixels in images.items():
+            _store(name, pixels)
+        self.report({"INFO"}, f"Preview written to image(s) {', '.join(repr(n) for n in images)}")
         return {"FINISHED"}
+
+
+def _store(name: str, pixels: np.ndarray) -> None:
+    """Write (height, width, 4) pixels, row 0 at the top, into the float image ``name``."""
+    height, width = pixels.shape[:2]
+    image = bpy.data.images.get(name)
+    if image is None or tuple(image.size) != (width, height):
+        if image is not None:
+            bpy.data.images.remove(image)
+        image = bpy.data.images.new(name, width, height, alpha=True, float_buffer=True)
+    image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1], dtype=np.float32).ravel())
 
 
 classes = (VOLVIZ_OT_render_preview,)

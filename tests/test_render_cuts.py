@@ -108,3 +108,45 @@ def test_an_oblique_clip_plane_cuts_cycles_and_eevee_where_it_cuts_the_preview(a
     np.testing.assert_allclose(_cut_columns(addon.addon.cycles_render.render_cycles(scene)), expected, atol=CUT_EDGE_PX)
     addon.addon.eevee_render.configure_eevee(scene)
     np.testing.assert_allclose(_cut_columns(addon.addon.eevee_render.render_eevee(scene)), expected, atol=CUT_EDGE_PX)
+
+
+def _kept(image) -> np.ndarray:
+    """Pixels brighter than half the box's inside level."""
+    intensity = image[..., :3].mean(axis=-1)
+    return intensity > 0.5 * np.percentile(intensity, 99)
+
+
+def test_several_clip_planes_cut_the_preview_and_cycles_alike(addon, scene, gpu_info, tmp_path):
+    """Two planes added with Add Clip Plane (the second goes to More Clip Planes) cut a
+    corner off the box: Cycles keeps the pixels the preview keeps, up to one pixel at the cut."""
+    import bpy
+    from scipy import ndimage
+
+    from volviz.core.effects import Effects
+
+    obj = _clipped_box(addon, scene, tmp_path)
+    obj.volviz.use_clip_box = False
+    scene.render.resolution_x, scene.render.resolution_y = SIZE
+    scene.render.resolution_percentage = 100
+    assert bpy.ops.volviz.add_clip_plane() == {"FINISHED"}
+    first = obj.volviz.clip_plane
+    first.location, first.rotation_euler = (1.3, 0.6, 0.5), (0.0, math.radians(-90 - 20), 0.0)
+    one_plane = _kept(addon.addon.preview_engine.render_with_engine(scene))
+    assert bpy.ops.volviz.add_clip_plane() == {"FINISHED"}
+    assert len(obj.volviz.more_clip_planes) == 1
+    second = obj.volviz.more_clip_planes[0].plane
+    second.location, second.rotation_euler = (0.9, 0.6, 0.7), (math.radians(180 - 15), 0.0, 0.0)  # +Z down
+    bpy.context.view_layer.update()
+    preview = _kept(addon.addon.preview_engine.render_with_engine(scene))
+    assert preview.sum() < one_plane.sum() - 40, "the second plane must cut too"
+    addon.addon.cycles_render.configure_cycles(
+        scene,
+        Effects.for_medium(albedo=0.0, emission=True, environment=False),
+        addon.addon.cycles_render.CyclesSettings(samples=64),
+    )
+    cycles = _kept(addon.addon.cycles_render.render_cycles(scene))
+    edge = preview ^ ndimage.binary_erosion(preview)
+    near_edge = ndimage.binary_dilation(edge, iterations=int(math.ceil(CUT_EDGE_PX)))
+    assert not np.any((cycles != preview) & ~near_edge)
+    assert bpy.ops.volviz.remove_clip_plane(index=0) == {"FINISHED"}
+    assert np.array_equal(_kept(addon.addon.preview_engine.render_with_engine(scene)), one_plane)

@@ -190,3 +190,8 @@ LEGEND_PNG_ABS = 1.0 / 255.0
 LEGEND_TICK_COLOR_ABS = 2.0 / 255.0
 # The viewport's textured quad against the legend image: linear filtering at its edge rows.
 LEGEND_DRAW_ABS = 1e-4
+# A clip plane across the rays: where the preview cuts, recovered from the slab's opacity,
+# against the plane equation: half a ray step (the bound).
+CLIP_PLANE_CUT_STEPS = 0.5
+# Each eye of `volviz preview --stereo` against a preview from that eye's own camera (EXR).
+STEREO_EYE_ABS = 1e-6
