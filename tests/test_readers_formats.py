@@ -1024,7 +1024,9 @@ def test_dicom_truncated_pixel_data_missing_file_and_not_dicom(tmp_path):
     ds = pydicom.dcmread(paths[1])
     ds.PixelData = ds.PixelData[:-6]
     ds.save_as(paths[1])
-    with pytest.raises(VolVizError, match="IM0001.dcm: the pixel data holds 34 bytes, its header needs 40 .*cut short") as err:
+    with pytest.raises(
+        VolVizError, match="IM0001.dcm: the pixel data holds 34 bytes, its header needs 40 .*cut short"
+    ) as err:
         read_grid(paths[0])
     assert_names(err, paths[0])
     with pytest.raises(VolVizError, match="file not found"):
