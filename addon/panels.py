@@ -186,6 +186,10 @@ def draw_preview(layout, obj) -> None:
         row = box.row(align=True)
         row.prop(settings, "slice_axis", expand=True)
         row.prop(settings, "slice_count")
+    elif settings.slices == "plane":
+        row = box.row(align=True)
+        row.prop(settings, "slice_plane", text="")
+        row.operator("volviz.add_slice_plane", text="", icon="ADD")
     if settings.slices != "none":
         box.prop(settings, "slice_opacity")
     if settings.preview_level:

@@ -345,7 +345,15 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
             ("none", "None", "No slices"),
             ("orthogonal", "Orthogonal", "Three orthogonal slices through a point"),
             ("multi", "Multi-Slice", "Evenly spaced semi-transparent slices along one axis"),
+            ("plane", "Along a Plane", "One slice in any orientation: a plane object's local XY plane"),
         ],
+        update=_slices_changed,
+    )
+    slice_plane: bpy.props.PointerProperty(
+        name="Slice Plane",
+        description="The object whose local XY plane the slice lies in (an Empty, say; move or rotate it)",
+        type=bpy.types.Object,
+        poll=lambda self, obj: obj.type != "VOLUME",
         update=_slices_changed,
     )
     slice_point: bpy.props.FloatVectorProperty(

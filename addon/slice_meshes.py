@@ -17,7 +17,7 @@ import bpy
 import numpy as np
 
 from ..core.errors import VolVizError
-from ..core.slice_settings import slice_value_image
+from ..core.slice_settings import box_polygon, plane_basis, slice_value_image, texture_plane, trilinear_at
 from .cycles_material import tf_node_chain
 from .vdb_files import read_vdb
 from .volume_object import remove_objects, slice_settings_of, transfer_function_of, volume_file_at
@@ -90,6 +90,47 @@ def _quad(name: str, box_to_object: np.ndarray, axis: int, fraction: float):
     return mesh
 
 
+OBLIQUE_SAMPLES_PER_VOXEL = 2  # the value image's pixels per voxel across an oblique slice
+
+
+def _oblique(name: str, box_to_object: np.ndarray, plane_tex, data: np.ndarray):
+    """(mesh, values) of an oblique slice: the polygon where the texture-space plane cuts the
+    box, UVs spanning its bounding rectangle in the plane, and the trilinear field sampled
+    at that rectangle's pixel centres (``OBLIQUE_SAMPLES_PER_VOXEL`` per voxel), or None
+    when the plane misses the box."""
+    polygon = box_polygon(plane_tex)
+    if not len(polygon):
+        return None
+    u, v = plane_basis(np.asarray(plane_tex)[:3])
+    centre = polygon.mean(axis=0)
+    a, b = (polygon - centre) @ u, (polygon - centre) @ v
+    lo, size = np.array([a.min(), b.min()]), np.maximum(np.array([np.ptp(a), np.ptp(b)]), 1e-9)
+    n_u, n_v = (max(2, int(np.ceil(OBLIQUE_SAMPLES_PER_VOXEL * s * max(data.shape)))) for s in size)
+    su = lo[0] + (np.arange(n_u) + 0.5) / n_u * size[0]
+    sv = lo[1] + (np.arange(n_v) + 0.5) / n_v * size[1]
+    points = centre + su[:, None, None] * u + sv[None, :, None] * v
+    values = trilinear_at(data, points.reshape(-1, 3)).reshape(n_u, n_v)
+    corners = polygon @ box_to_object[:3, :3].T + box_to_object[:3, 3]
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata([tuple(c) for c in corners], [], [tuple(range(len(corners)))])
+    layer = mesh.uv_layers.new(name="UVMap")
+    for loop in mesh.loops:
+        k = loop.vertex_index
+        layer.data[loop.index].uv = ((a[k] - lo[0]) / size[0], (b[k] - lo[1]) / size[1])
+    return mesh, values
+
+
+def _slice_object(volume_obj, name: str, mesh, made: list) -> None:
+    """A slice object of ``mesh`` (in the volume's object space), parented to the volume,
+    added to ``made`` before it is linked (so a failure removes it too)."""
+    slice_obj = bpy.data.objects.new(name, mesh)
+    made.append(slice_obj)
+    slice_obj[SOURCE_KEY] = volume_obj.name
+    slice_obj.parent = volume_obj
+    for collection in volume_obj.users_collection:
+        collection.objects.link(slice_obj)
+
+
 def _remove(objects) -> None:
     """Remove slice objects with their meshes and materials (``remove_objects``) and the
     value images no one else uses."""
@@ -113,8 +154,10 @@ def make_slices(volume_obj) -> list:
     if volume_obj.volviz.is_labels:
         raise VolVizError("slice planes of label maps are not made yet", element=volume_obj.name)
     settings = slice_settings_of(volume_obj)
-    if settings is None or not settings.planes:
-        raise VolVizError("the volume shows no slices (choose Orthogonal or Multi-Slice)", element=volume_obj.name)
+    if settings is None or not settings.count:
+        raise VolVizError(
+            "the volume shows no slices (choose Orthogonal, Multi-Slice or Along a Plane)", element=volume_obj.name
+        )
     path = volume_file_at(volume_obj)
     if path is None:
         raise VolVizError("the volume sequence shows nothing at this frame", element=volume_obj.name)
@@ -129,12 +172,16 @@ def make_slices(volume_obj) -> list:
             mesh = _quad(name, box, axis, fraction)
             material = _slice_material(name, _value_image(name, values), tf, settings.opacity)
             mesh.materials.append(material)
-            slice_obj = bpy.data.objects.new(name, mesh)
-            slice_obj[SOURCE_KEY] = volume_obj.name
-            slice_obj.parent = volume_obj
-            made_objects.append(slice_obj)
-            for collection in volume_obj.users_collection:
-                collection.objects.link(slice_obj)
+            _slice_object(volume_obj, name, mesh, made_objects)
+        to_object = np.array(volume_obj.matrix_world, dtype=np.float64)
+        for k, plane in enumerate(settings.oblique):
+            name = f"{volume_obj.name} Slice Plane {k}"
+            made = _oblique(name, box, texture_plane(texture_plane(plane, to_object), box), volume.data)
+            if made is None:
+                continue  # the plane misses the volume
+            mesh, values = made
+            mesh.materials.append(_slice_material(name, _value_image(name, values), tf, settings.opacity))
+            _slice_object(volume_obj, name, mesh, made_objects)
     except BaseException:
         _remove(made_objects)
         raise

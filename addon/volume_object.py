@@ -265,14 +265,20 @@ def clip_planes_of(settings) -> tuple:
     """The world planes (nx, ny, nz, d), n.p + d >= 0 kept, of the clip plane objects: each
     one's local z >= 0, i.e. the third row of its world-to-local matrix (a degenerate,
     zero-scaled object cuts nothing)."""
+    planes = (local_xy_plane(plane_obj) for plane_obj in clip_plane_objects(settings))
+    return tuple(plane for plane in planes if plane is not None)
+
+
+def local_xy_plane(plane_obj) -> tuple | None:
+    """The world plane (nx, ny, nz, d) of an object's local XY plane, its +Z side where
+    n.p + d > 0: the third row of its world-to-local matrix (None for a degenerate one)."""
     import numpy as np
 
-    planes = []
-    for plane_obj in clip_plane_objects(settings):
+    try:
         row = np.linalg.inv(np.array(plane_obj.matrix_world, dtype=np.float64))[2]
-        if np.linalg.norm(row[:3]) > 0:
-            planes.append(tuple(float(v) for v in row))
-    return tuple(planes)
+    except np.linalg.LinAlgError:
+        return None  # scaled to zero
+    return tuple(float(v) for v in row) if np.linalg.norm(row[:3]) > 0 else None
 
 
 def slice_settings_of(obj):
@@ -284,6 +290,9 @@ def slice_settings_of(obj):
         return SliceSettings.orthogonal(tuple(settings.slice_point), settings.slice_opacity)
     if settings.slices == "multi":
         return SliceSettings.multi(int(settings.slice_axis), settings.slice_count, settings.slice_opacity)
+    if settings.slices == "plane" and settings.slice_plane is not None:
+        plane = local_xy_plane(settings.slice_plane)
+        return SliceSettings(oblique=(plane,), opacity=settings.slice_opacity) if plane is not None else None
     return None
 
 

@@ -1,12 +1,14 @@
-"""Orthogonal slice planes and the multi-slice view: axis-aligned cuts through a
-volume's own box, coloured by its transfer function, optionally semi-transparent."""
+"""Slices: orthogonal planes, the multi-slice view and oblique planes in any orientation,
+cut to the volume's own box, coloured by its transfer function, optionally
+semi-transparent. Every slice is a polygon in texture space whose fragments sample the
+volume where they lie."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..core.camera import Camera
-from ..core.slice_settings import SliceSettings
+from ..core.slice_settings import SliceSettings, box_polygon, texture_plane
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
 from .raymarch import VolumeResources, _gpu_matrix, offscreen_image
 from .shader_library import compiled, source
@@ -42,18 +44,21 @@ def _slice_info(log_scale: bool, blend: bool):
     return info
 
 
-def slice_quads(settings: SliceSettings) -> tuple[list, list]:
-    """Vertices and triangles of every slice, in texture space."""
-    vertices, triangles = [], []
+def slice_polygons(settings: SliceSettings, tex_to_world) -> list[np.ndarray]:
+    """Every slice as a texture-space polygon (k, 3): the axis planes' quads, then each
+    oblique plane cut to the box (those that miss it left out)."""
+    polygons = []
     for axis, fraction in settings.planes:
         u, v = [a for a in range(3) if a != axis]
-        base = len(vertices)
-        for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
-            corner = [0.0, 0.0, 0.0]
-            corner[axis], corner[u], corner[v] = fraction, a, b
-            vertices.append(tuple(corner))
-        triangles += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
-    return vertices, triangles
+        quad = np.zeros((4, 3))
+        for n, (a, b) in enumerate(((0, 0), (1, 0), (1, 1), (0, 1))):
+            quad[n, axis], quad[n, u], quad[n, v] = fraction, a, b
+        polygons.append(quad)
+    for plane in settings.oblique:
+        polygon = box_polygon(texture_plane(plane, tex_to_world))
+        if len(polygon):
+            polygons.append(polygon)
+    return polygons
 
 
 def draw_slices(resources: VolumeResources, object_to_world, view, projection, settings: SliceSettings) -> None:
@@ -61,18 +66,21 @@ def draw_slices(resources: VolumeResources, object_to_world, view, projection, s
     import gpu
     from gpu_extras.batch import batch_for_shader
 
-    if not settings.planes:
-        return
     tex_to_world = np.asarray(object_to_world, np.float64) @ resources.volume.unit_box_to_world()
+    polygons = slice_polygons(settings, tex_to_world)
+    if not polygons:
+        return
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
     blend = resources.next_tex is not None
     shader = slice_shader(resources.tf.log_scale, blend)
-    vertices, triangles = slice_quads(settings)
     # Sort slices far to near (view-space depth of their centres) for "over" blending.
     model_view = np.asarray(view) @ tex_to_world
-    centres = [np.mean(vertices[4 * k : 4 * k + 4], axis=0) for k in range(len(settings.planes))]
-    order = np.argsort([(model_view @ (*c, 1.0))[2] for c in centres])  # most negative z = farthest
-    triangles = [triangles[2 * k + j] for k in order for j in (0, 1)]
+    order = np.argsort([(model_view @ (*p.mean(axis=0), 1.0))[2] for p in polygons])  # most negative: farthest
+    vertices, triangles = [], []
+    for k in order:
+        base = len(vertices)
+        vertices += [tuple(float(c) for c in point) for point in polygons[k]]
+        triangles += [(base, base + n, base + n + 1) for n in range(1, len(polygons[k]) - 1)]  # a fan
     batch = batch_for_shader(shader, "TRIS", {"pos": vertices}, indices=triangles)
     offset, scale = resources.tf.normalisation
     shader.bind()

@@ -28,15 +28,7 @@ class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
         if not first_free and len(clip_plane_objects(settings)) >= MAX_PLANE_OBJECTS:
             self.report({"ERROR"}, f"'{volume_obj.name}' has {MAX_PLANE_OBJECTS} clip planes, the most it can take")
             return {"CANCELLED"}
-        context.view_layer.update()  # a Volume's bounds are known once its grids are loaded
-        m = np.array(volume_obj.matrix_world)
-        corners = np.array([tuple(c) for c in volume_obj.bound_box]) @ m[:3, :3].T + m[:3, 3]
-        plane = bpy.data.objects.new(f"{volume_obj.name} Clip Plane", None)
-        plane.empty_display_type = "SINGLE_ARROW"
-        plane.empty_display_size = float(0.5 * np.ptp(corners, axis=0).max()) or 1.0
-        plane.location = tuple(corners.mean(axis=0))
-        for collection in volume_obj.users_collection:
-            collection.objects.link(plane)
+        plane = empty_at_centre(context, volume_obj, f"{volume_obj.name} Clip Plane")
         if first_free:
             settings.clip_plane = plane
             settings.use_clip_plane = True
@@ -44,6 +36,42 @@ class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
             item = settings.more_clip_planes.add()
             item.plane, item.enabled = plane, True
         self.report({"INFO"}, f"'{plane.name}' cuts '{volume_obj.name}': move or rotate it (its arrow: the side kept)")
+        return {"FINISHED"}
+
+
+def empty_at_centre(context, volume_obj, name: str):
+    """A single-arrow Empty at the volume's centre, half its size, in its collections."""
+    context.view_layer.update()  # a Volume's bounds are known once its grids are loaded
+    m = np.array(volume_obj.matrix_world)
+    corners = np.array([tuple(c) for c in volume_obj.bound_box]) @ m[:3, :3].T + m[:3, 3]
+    empty = bpy.data.objects.new(name, None)
+    empty.empty_display_type = "SINGLE_ARROW"
+    empty.empty_display_size = float(0.5 * np.ptp(corners, axis=0).max()) or 1.0
+    empty.location = tuple(corners.mean(axis=0))
+    for collection in volume_obj.users_collection:
+        collection.objects.link(empty)
+    return empty
+
+
+class VOLVIZ_OT_add_slice_plane(bpy.types.Operator):
+    """Slice the active volume along a plane in any orientation (an Empty at its centre: move
+    and rotate it; the slice is its local XY plane)"""
+
+    bl_idname = "volviz.add_slice_plane"
+    bl_label = "Add Slice Plane"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
+
+    def execute(self, context):
+        volume_obj = context.active_object
+        settings = volume_obj.volviz
+        settings.slice_plane = empty_at_centre(context, volume_obj, f"{volume_obj.name} Slice Plane")
+        settings.slices = "plane"
+        self.report({"INFO"}, f"'{settings.slice_plane.name}' slices '{volume_obj.name}': move or rotate it")
         return {"FINISHED"}
 
 
@@ -70,4 +98,4 @@ class VOLVIZ_OT_remove_clip_plane(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (VOLVIZ_OT_add_clip_plane, VOLVIZ_OT_remove_clip_plane)
+classes = (VOLVIZ_OT_add_clip_plane, VOLVIZ_OT_remove_clip_plane, VOLVIZ_OT_add_slice_plane)
