@@ -192,6 +192,7 @@ def draw_preview(layout, obj) -> None:
         row.operator("volviz.add_slice_plane", text="", icon="ADD")
     if settings.slices != "none":
         box.prop(settings, "slice_opacity")
+    box.prop(settings, "texture_precision")
     if settings.preview_level:
         box.label(
             text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"

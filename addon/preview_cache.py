@@ -23,7 +23,7 @@ import bpy
 
 from ..core.errors import VolVizError
 from ..gpu_shaders.raymarch import VolumeResources
-from ..gpu_shaders.volume_fit import fit_to_gpu
+from .preview_render import preview_resources
 from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
 from .vdb_files import read_vdb
 from .volume_object import is_previewed, steps_shown_at, transfer_function_of
@@ -42,7 +42,7 @@ def _key(obj):
     """What the draw shows now: the files (a sequence's follow the frame), the blend weight
     of the second (slow motion), and the field."""
     files, w = steps_shown_at(obj)
-    return (tuple(str(f) for f in files), w, obj.volviz.field_name)
+    return (tuple(str(f) for f in files), w, obj.volviz.field_name, obj.volviz.texture_precision, obj.volviz.log_scale)
 
 
 def _step(obj, key, tf) -> tuple[VolumeResources, int]:
@@ -83,12 +83,11 @@ def resources_for(obj) -> VolumeResources | None:
     entry = _cache.get(obj.session_uid)
     if entry is None or entry[0] != key:
         try:
-            files, w, field = key
+            files, w, field, request, _log_scale = key
             if not files:
                 raise VolVizError("no file at this frame (outside the sequence)", element=obj.name)
             if not obj.data.is_sequence:
-                volume, level = fit_to_gpu(read_vdb(files[0], field or None)[0])
-                resources = VolumeResources.create(volume, tf)
+                resources, level = preview_resources(read_vdb(files[0], field or None)[0], tf, request)
             else:
                 STATS.frames += 1
                 shown = [_step(obj, (f, field), tf) for f in files]

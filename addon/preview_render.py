@@ -6,20 +6,24 @@ import numpy as np
 
 from ..core.camera import Camera
 from ..core.errors import VolVizError
+from ..core.label_maps import LabelTable
 from ..core.preview_settings import PreviewSettings
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
-from ..gpu_shaders.volume_fit import fit_to_gpu
+from ..gpu_shaders.volume_fit import fit_with_precision
 from .vdb_files import read_vdb
 from .volume_object import preview_settings_of, transfer_function_of, volume_file_at
 
 
-def preview_resources(volume, tf):
-    """(VolumeResources, level) of a volume on the GPU: at the finest level the GPU holds
-    (``fit_to_gpu``), with the transfer function's LUT."""
+def preview_resources(volume, tf, request: str = "auto"):
+    """(VolumeResources, level) of a volume on the GPU: at the finest level the GPU holds,
+    in the texture precision ``request`` asks for ("auto": float32, or 16 bits before the
+    resolution is halved; a log-scale TF or a label map always float32), with the TF's LUT."""
     init_gpu()
-    shown, level = fit_to_gpu(volume)
-    return VolumeResources.create(shown, tf), level
+    if getattr(tf, "log_scale", False) or isinstance(tf, LabelTable):
+        request = "float32"
+    shown, level, precision = fit_with_precision(volume, request)
+    return VolumeResources.create(shown, tf, precision), level
 
 
 def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None = None) -> np.ndarray:
@@ -29,7 +33,7 @@ def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None 
     if path is None:
         raise VolVizError("the volume sequence shows nothing at this frame", element=obj.name)
     volume = read_vdb(path, obj.volviz.field_name or None)[0]
-    resources, _level = preview_resources(volume, transfer_function_of(obj.volviz))
+    resources, _level = preview_resources(volume, transfer_function_of(obj.volviz), obj.volviz.texture_precision)
     if settings is None:
         settings = preview_settings_of(obj, resources.volume)
     return render_offscreen(resources, camera, settings, np.array(obj.matrix_world))

@@ -416,6 +416,18 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     show_preview: bpy.props.BoolProperty(
         name="GPU Preview", description="Draw this volume with the VolViz ray-marcher in the viewport", default=True
     )
+    texture_precision: bpy.props.EnumProperty(
+        name="Texture",
+        description="How the preview stores the volume on the GPU (core.texture_precision)",
+        items=[
+            ("auto", "Auto", "Float 32-bit while it fits the memory budget, then 16-bit before halving the resolution"),
+            ("float32", "Float 32-bit", "The values as they are (4 bytes a voxel)"),
+            ("half", "Half Float", "Normalised to the data range, 11 significant bits (2 bytes a voxel)"),
+            ("unorm16", "16-bit", "Normalised to the data range, 65536 levels (2 bytes a voxel)"),
+            ("unorm8", "8-bit", "Normalised to the data range, 256 levels (1 byte a voxel)"),
+        ],
+        default="auto",
+    )
     preview_level: bpy.props.IntProperty(
         name="Level", description="Resolution level shown (0 = full, 1 = half, ...)", min=0
     )

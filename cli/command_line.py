@@ -262,7 +262,7 @@ def cmd_preview(args) -> dict:
         clip_planes=_clip_planes(args.clip_plane),
     )
     t = time.perf_counter()
-    resources, level = preview_resources(volume, tf)
+    resources, level = preview_resources(volume, tf, args.texture)
     upload = time.perf_counter() - t
     render_offscreen(resources, camera, settings)  # compiles the variant; not timed
     t = time.perf_counter()
@@ -288,6 +288,7 @@ def cmd_preview(args) -> dict:
             "iso": iso,
             "clip_planes": [list(p) for p in settings.clip_planes],
             "stereo": args.stereo,
+            "texture": resources.precision,
         },
         "outputs": outputs,
         "grids": [volume.stats().as_dict()],
@@ -824,6 +825,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     prev.add_argument("--iso", type=float, default=None, help="threshold of iso and dvt (default: mid-range)")
     prev.add_argument("--jitter", action="store_true", help="randomise ray starts")
+    prev.add_argument(
+        "--texture",
+        default="auto",
+        choices=("auto", "float32", "half", "unorm16", "unorm8"),
+        help="GPU texture precision (auto: float32 while it fits, 16-bit before halving; the others normalised "
+        "to the data range)",
+    )
     prev.add_argument(
         "--clip-plane",
         action="append",

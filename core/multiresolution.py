@@ -26,10 +26,25 @@ def downsample(volume: Volume) -> Volume:
 def fit(volume: Volume, max_texture_size: int, budget_bytes: int) -> tuple[Volume, int]:
     """The finest level (0 = full) whose every axis fits the texture limit and
     whose float32 texture fits the memory budget."""
+    volume, level, _precision = fit_compact(volume, max_texture_size, budget_bytes, compact=False)
+    return volume, level
+
+
+def fit_compact(volume: Volume, max_texture_size: int, budget_bytes: int, compact: bool = True):
+    """(volume, level, precision name): the finest level whose every axis fits the texture
+    limit and whose texture fits the budget, at float32 or, when ``compact``, at 16 bits a
+    voxel before the resolution is halved (``texture_precision.COMPACT_BEFORE_HALVING``)."""
+    from .texture_precision import COMPACT_BEFORE_HALVING, PRECISIONS
+
     level = 0
-    while max(volume.shape) > max_texture_size or volume.data.size * 4 > budget_bytes:
+    while True:
+        if max(volume.shape) <= max_texture_size:
+            if volume.data.size * 4 <= budget_bytes:
+                return volume, level, "float32"
+            compact_bytes = PRECISIONS[COMPACT_BEFORE_HALVING].bytes_per_voxel
+            if compact and volume.data.size * compact_bytes <= budget_bytes:
+                return volume, level, COMPACT_BEFORE_HALVING
         if max(volume.shape) == 1:
-            break
+            return volume, level, "float32"
         volume = downsample(volume)
         level += 1
-    return volume, level

@@ -15,6 +15,7 @@ from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
 from ..core.stereo import eyes
+from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..core.volume import Volume
 from .shader_library import compiled, float_texture, source
@@ -118,11 +119,13 @@ def _cube_batch(shader):
     return batch
 
 
-def _texture_3d(array: np.ndarray):
-    """3D R32F texture of an [i, j, k] array, axes reversed: texel (s, t, r) holds
+def _texture_3d(array: np.ndarray, texture_format: str = "R32F"):
+    """3D texture of an [i, j, k] array, axes reversed: texel (s, t, r) holds
     array[r, t, s], so the array's own (C) order is GL's and uploads without the
-    transposing copy (which took 5x the upload itself at 256^3). Shaders sample at p.zyx."""
-    return float_texture(array.shape[::-1], "R32F", array)
+    transposing copy (which took 5x the upload itself at 256^3). Shaders sample at p.zyx.
+    ``texture_format``: R32F, or a compact one of ``core.texture_precision`` (the array
+    then holds the stored, normalised values)."""
+    return float_texture(array.shape[::-1], texture_format, array)
 
 
 def upload_lut_texture(tf: TransferFunction):
@@ -151,10 +154,27 @@ class VolumeResources:
     next_tex: object = field(default=None, repr=False)
     next_volume: Volume | None = field(default=None, repr=False)
     blend: float = 0.0
+    # How the texture stores the values (core.texture_precision): value = lo + span * stored.
+    precision: str = "float32"
+    encoding: Encoding = field(default_factory=Encoding)
 
     @classmethod
-    def create(cls, volume: Volume, tf: TransferFunction) -> VolumeResources:
-        return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf))
+    def create(cls, volume: Volume, tf: TransferFunction, precision: str = "float32") -> VolumeResources:
+        check_usable(precision, getattr(tf, "log_scale", False), isinstance(tf, LabelTable))
+        if precision == "float32":
+            return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf))
+        encoding = encoding_for(volume.data, precision)
+        texture = _texture_3d(encoding.stored(volume.data), PRECISIONS[precision].texture_format)
+        return cls(volume, tf, texture, upload_lut_texture(tf), precision=precision, encoding=encoding)
+
+    @property
+    def shader_normalisation(self) -> tuple[float, float]:
+        """The TF's (offset, scale) for the values the texture holds."""
+        return self.encoding.normalisation(*self.tf.normalisation)
+
+    def stored_value(self, value: float) -> float:
+        """A value (a threshold) as the texture holds it."""
+        return (float(value) - self.encoding.lo) / self.encoding.span
 
     def blended_with(self, other: VolumeResources, w: float) -> VolumeResources:
         """A view of this step and ``other`` (the same grid) blended with weight ``w`` of
@@ -162,6 +182,8 @@ class VolumeResources:
         bound both steps', so the blend's (between them) are inside."""
         if not self.volume.same_grid(other.volume):
             raise ValueError("blending time steps needs the same grid")
+        if (self.precision, self.encoding) != (other.precision, other.encoding):
+            raise ValueError("blending time steps needs the same texture encoding")
         ranges = None
         if self.brick_ranges is not None and other.brick_ranges is not None:
             ranges = (
@@ -177,6 +199,8 @@ class VolumeResources:
             next_tex=other.volume_tex,
             next_volume=other.volume,
             blend=float(w),
+            precision=self.precision,
+            encoding=self.encoding,
         )
 
     def _values(self) -> np.ndarray:
@@ -235,9 +259,10 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
     # GLSL matrices are column-major: the transpose's rows are the columns.
     params[0:16] = np.linalg.inv(mvp).T.ravel()
     params[16:32] = tex_to_world.T.ravel()
-    offset, scale = resources.tf.normalisation
+    offset, scale = resources.shader_normalisation
     params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
-    params[36:40] = (settings.iso_value, float(seed), min(resources.volume.voxel_size), 0.0)
+    iso = resources.stored_value(settings.iso_value)
+    params[36:40] = (iso, float(seed), min(resources.volume.voxel_size), 0.0)
     params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), resources.blend)
     # A world plane (n, d) keeps n.p + d >= 0; with p = M q + t in texture space q
     # it keeps (M^T n).q + (n.t + d) >= 0.

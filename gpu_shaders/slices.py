@@ -82,7 +82,7 @@ def draw_slices(resources: VolumeResources, object_to_world, view, projection, s
         vertices += [tuple(float(c) for c in point) for point in polygons[k]]
         triangles += [(base, base + n, base + n + 1) for n in range(1, len(polygons[k]) - 1)]  # a fan
     batch = batch_for_shader(shader, "TRIS", {"pos": vertices}, indices=triangles)
-    offset, scale = resources.tf.normalisation
+    offset, scale = resources.shader_normalisation
     shader.bind()
     shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
     shader.uniform_float("slice_params", (offset, scale, settings.opacity, resources.blend))

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ..core.multiresolution import fit
+from ..core.multiresolution import fit, fit_compact
+from ..core.texture_precision import PRECISIONS
 from ..core.volume import Volume
 
 # Largest float32 volume texture the preview uploads (bytes); beyond it, or
@@ -26,3 +27,17 @@ def fit_to_gpu(
     """(volume to upload, level): level 0 is full resolution, each level halves it.
     ``limit``: the texture limit read beforehand (``texture_limit``), for worker threads."""
     return fit(volume, texture_limit() if limit is None else limit, budget_bytes)
+
+
+def fit_with_precision(
+    volume: Volume, request: str = "auto", budget_bytes: int = PREVIEW_MEMORY_BUDGET, limit: int | None = None
+) -> tuple[Volume, int, str]:
+    """(volume, level, precision): ``request`` "auto" keeps float32 while it fits and takes
+    16 bits a voxel before halving the resolution (``core.multiresolution.fit_compact``); a
+    named precision is used as asked, the budget counted in its own bytes per voxel."""
+    limit = texture_limit() if limit is None else limit
+    if request == "auto":
+        return fit_compact(volume, limit, budget_bytes)
+    scaled = budget_bytes * 4 // PRECISIONS[request].bytes_per_voxel  # fit() counts 4 bytes a voxel
+    shown, level = fit(volume, limit, scaled)
+    return shown, level, request

@@ -195,3 +195,7 @@ LEGEND_DRAW_ABS = 1e-4
 CLIP_PLANE_CUT_STEPS = 0.5
 # Each eye of `volviz preview --stereo` against a preview from that eye's own camera (EXR).
 STEREO_EYE_ABS = 1e-6
+# An 8-bit texture on llvmpipe: its 1/2-level quantisation plus the linear filter's own 8-bit
+# arithmetic (the interpolated value is rounded again): measured 1.2 levels on the test's
+# 40x36x32 volume, 1.7 at 256^3 (benchmarks/texture_benchmark.py); bound 2.5.
+UNORM8_FILTERED_LEVELS = 2.5
