@@ -400,6 +400,24 @@ def _preview_legends(args, volume, tf, camera) -> list:
     return legends
 
 
+def _cut_scene(scene, planes) -> None:
+    """--clip-plane on render: an Empty per plane, cutting every VolViz volume of the scene
+    (the preview, Cycles and EEVEE alike, as the UI's clip planes do)."""
+    from ..addon.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty, refresh_material
+
+    if not planes:
+        return
+    volumes = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    empties = [plane_empty(scene.collection, p, f"--clip-plane {n + 1}") for n, p in enumerate(planes)]
+    for obj in volumes:
+        for empty in empties:
+            if not attach_clip_plane(obj, empty):
+                raise VolVizError(
+                    f"{obj.name} would have more than {MAX_PLANE_OBJECTS} clip planes", element="--clip-plane"
+                )
+        refresh_material(obj)
+
+
 def cmd_render(args) -> dict:
     from ..addon.reference_check import render_frames
 
@@ -418,6 +436,7 @@ def cmd_render(args) -> dict:
     if args.engine == "preview" and args.spp is not None:
         raise VolVizError("the preview engine takes no --spp (it marches rays, one per pixel)", element="--spp")
     spp = RENDER_SPP if args.spp is None else args.spp
+    _cut_scene(scene, _clip_planes(args.clip_plane))
     if args.legend_title:
         scene.volviz_legend.title = args.legend_title
     if args.legend_corner:
@@ -869,6 +888,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--resolution", type=int, nargs=2, default=None, metavar=("W", "H"), help="image size (default: the scene's)"
     )
     render.add_argument("--percentage", type=int, default=None, help="render size in percent (default: the scene's)")
+    render.add_argument(
+        "--clip-plane",
+        action="append",
+        default=None,
+        metavar="NX,NY,NZ,D",
+        help="cut every VolViz volume by a world plane, keeping n.p + d >= 0 (repeatable; with the scene's own, "
+        "up to 6 a volume)",
+    )
     _add_legend_options(render)
     _add_json(render)
     render.set_defaults(func=cmd_render)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..addon.volume_object import MAX_PLANE_OBJECTS, clip_plane_objects, refresh_material
+from ..addon.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, clip_plane_objects, refresh_material
 
 
 class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
@@ -29,12 +29,7 @@ class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
             self.report({"ERROR"}, f"'{volume_obj.name}' has {MAX_PLANE_OBJECTS} clip planes, the most it can take")
             return {"CANCELLED"}
         plane = empty_at_centre(context, volume_obj, f"{volume_obj.name} Clip Plane")
-        if first_free:
-            settings.clip_plane = plane
-            settings.use_clip_plane = True
-        else:
-            item = settings.more_clip_planes.add()
-            item.plane, item.enabled = plane, True
+        attach_clip_plane(volume_obj, plane)
         self.report({"INFO"}, f"'{plane.name}' cuts '{volume_obj.name}': move or rotate it (its arrow: the side kept)")
         return {"FINISHED"}
 

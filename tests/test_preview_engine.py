@@ -273,3 +273,28 @@ def test_volviz_render_with_the_preview_engine_is_f12(addon, scene, gpu_info, tm
     np.testing.assert_allclose(image[..., :3], expected[..., :3], rtol=0, atol=ENGINE_VS_PREVIEW_ABS)
     refused = volviz("render", blend, "--engine", "preview", "--spp", "4", "--out", tmp_path / "x.exr", expect=2)
     assert "--spp" in refused.stderr and not (tmp_path / "x.exr").exists()
+
+
+def test_volviz_render_clip_plane_cuts_as_volviz_preview_does(addon, scene, gpu_info, tmp_path, capsys):
+    """`volviz render --clip-plane` (an Empty per plane, cutting every volume of the scene)
+    gives the image `volviz preview --clip-plane` gives from the same camera."""
+    import bpy
+
+    _obj, vdb = _grid(tmp_path)
+    _add_camera(addon, scene, CENTRE + (2.5, -3.0, 1.5))
+    _use_engine(scene)
+    camera = _camera_file(addon, scene, tmp_path / "camera.json")
+    blend = tmp_path / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    plane = "0.3,-0.2,1,-0.7"  # keep 0.3 x - 0.2 y + z >= 0.7
+    expected, _ = _cli_preview(addon, capsys, vdb, tmp_path / "cli.exr", "--camera", camera, "--clip-plane", plane)
+    whole, _ = _cli_preview(addon, capsys, vdb, tmp_path / "whole.exr", "--camera", camera)
+    assert np.abs(expected - whole).max() > 0.05, "the plane must cut the view"
+    capsys.readouterr()
+    status = addon.cli.command_line.main(
+        ["render", str(blend), "--engine", "preview", "--clip-plane", plane, "--out", str(tmp_path / "r.exr")]
+    )
+    assert status == 0, capsys.readouterr()
+    image = addon.addon.image_files.read_image(tmp_path / "r.exr")
+    # volviz render writes the frame over the world (black here): the premultiplied colour.
+    np.testing.assert_allclose(image[..., :3], expected[..., :3], rtol=0, atol=CAMERA_ROUNDING_ABS)
