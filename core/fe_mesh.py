@@ -103,6 +103,13 @@ def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
         if kind not in CELL_NODES:
             skipped[kind] = skipped.get(kind, 0) + len(data)
             continue
+        if data.ndim != 2 or data.shape[1] != CELL_NODES[kind]:
+            shape = data.shape[1] if data.ndim == 2 else data.shape
+            raise VolVizError(
+                f"{shape} nodes per cell where a {kind} has {CELL_NODES[kind]}",
+                path=path,
+                element=f"{block.type} block {block_index}",
+            )
         if data.size and (data.min() < 0 or data.max() >= len(points)):
             bad = int(np.flatnonzero((data < 0).any(axis=1) | (data >= len(points)).any(axis=1))[0])
             raise VolVizError(
@@ -129,7 +136,10 @@ def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
         values = np.asarray(values, dtype=np.float64)
         if values.ndim == 2 and values.shape[1] == 1:
             values = values[:, 0]
-        if values.shape[0] != len(points) or values.ndim > 2 or (values.ndim == 2 and values.shape[1] != 3):
+        if values.ndim == 0 or values.shape[0] != len(points):  # another length: refused, never dropped
+            count = values.shape[0] if values.ndim else 1
+            raise VolVizError(f"{count} values for {len(points)} points", path=path, element=f"point data {name!r}")
+        if values.ndim > 2 or (values.ndim == 2 and values.shape[1] != 3):
             if notes is not None:
                 notes.append(f"point data {name!r} of shape {values.shape} skipped")
             continue
@@ -140,6 +150,13 @@ def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
         parts = [np.asarray(blocks[b], dtype=np.float64) for b in kept_blocks if b < len(blocks)]
         if len(parts) != len(kept_blocks):
             continue
+        for b, part in zip(kept_blocks, parts, strict=True):
+            if part.ndim == 0 or len(part) != len(mesh.cells[b].data):
+                raise VolVizError(
+                    f"{part.shape[0] if part.ndim else 1} values for the {len(mesh.cells[b].data)} cells of block {b}",
+                    path=path,
+                    element=f"cell data {name!r}",
+                )
         values = np.concatenate([p.reshape(len(p), -1) for p in parts])
         if values.shape[1] == 1:
             values = values[:, 0]

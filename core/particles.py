@@ -44,6 +44,7 @@ class Particles:
             raise VolVizError("the file holds no particles", path=path, element="positions")
         object.__setattr__(self, "positions", positions)
         _check_finite(positions, "positions", path)
+        _check_size(np.abs(positions), "position", path)
         masses = _per_particle(self.masses, n, "mass", path)
         if np.any(masses < 0):
             raise VolVizError(f"mass {masses[_first(masses < 0)]} < 0", path=path, element=_at("mass", masses < 0))
@@ -52,6 +53,7 @@ class Particles:
             h = _per_particle(self.smoothing_lengths, n, "smoothing length", path)
             if np.any(h < 0):
                 raise VolVizError("smoothing length < 0", path=path, element=_at("smoothing length", h < 0))
+            _check_size(h, "smoothing length", path)
             object.__setattr__(self, "smoothing_lengths", h)
         if self.densities is not None:
             rho = _per_particle(self.densities, n, "density", path)
@@ -122,6 +124,23 @@ def _first(mask) -> int:
 
 def _at(element: str, mask) -> str:
     return f"{element} of particle {_first(mask)}"
+
+
+# Beyond this (in metres) a coordinate or a smoothing length is taken as damage, not data: the
+# grid over it would have voxels wider than the observable universe (about 1e27 m).
+MAX_LENGTH = 1e30
+
+
+def _check_size(values, element: str, path) -> None:
+    too_big = np.asarray(values) > MAX_LENGTH
+    if np.any(too_big):
+        index = _first(too_big)
+        raise VolVizError(
+            f"{np.asarray(values)[index].max():.3g} m is beyond {MAX_LENGTH:g} m: not a length a grid can hold "
+            f"({int(too_big.reshape(len(too_big), -1).any(axis=1).sum())} particles)",
+            path=path,
+            element=f"{element} of particle {index}",
+        )
 
 
 def _check_finite(values, element, path) -> None:

@@ -163,3 +163,46 @@ def test_the_long_run_script_prints_counts_per_format(tmp_path):
 def _no_stray_files():
     yield
     shutil.rmtree("/tmp/volviz-fuzz-never", ignore_errors=True)
+
+
+def test_absurd_particle_coordinates_and_smoothing_lengths_are_refused(tmp_path):
+    rows = "x,y,z,h,m\n0,0,0,0.1,1\n1e308,0,0,0.1,1\n"
+    (tmp_path / "p.csv").write_text(rows)
+    with pytest.raises(VolVizError, match=r"position of particle 1.*beyond 1e\+30"):
+        read_particles(tmp_path / "p.csv")
+    (tmp_path / "h.csv").write_text("x,y,z,h,m\n0,0,0,1e31,1\n1,0,0,0.1,1\n")
+    with pytest.raises(VolVizError, match="smoothing length of particle 0"):
+        read_particles(tmp_path / "h.csv")
+
+
+def test_an_hdf5_property_of_another_length_is_refused_not_dropped(tmp_path):
+    import h5py
+
+    with h5py.File(tmp_path / "s.hdf5", "w") as f:
+        f.create_group("Header").attrs["NumPart_ThisFile"] = np.array([10, 0, 0, 0, 0, 0])
+        gas = f.create_group("PartType0")
+        gas["Coordinates"] = np.random.default_rng(1).random((10, 3))
+        gas["SmoothingLength"] = np.full(10, 0.1)
+        gas["Masses"] = np.ones(9)  # one short
+    with pytest.raises(VolVizError, match="'Masses' holds 9 values for 10 particles"):
+        read_particles(tmp_path / "s.hdf5")
+
+
+def test_fe_fields_of_another_length_and_short_cells_are_refused():
+    import meshio
+
+    from volviz.core.fe_mesh import mesh_from_meshio
+
+    points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], dtype=np.float64)
+    tetra = [("tetra", np.array([[0, 1, 2, 3], [1, 2, 3, 4]]))]
+    short = meshio.Mesh(points, tetra)
+    short.cell_data = {"p": [np.ones(3)]}  # as a reader may hand it over (meshio's constructor checks)
+    with pytest.raises(VolVizError, match="3 values for the 2 cells of block 0"):
+        mesh_from_meshio(short, "m.vtu")
+    short = meshio.Mesh(points, tetra)
+    short.point_data = {"t": np.ones(4)}
+    with pytest.raises(VolVizError, match="4 values for 5 points"):
+        mesh_from_meshio(short, "m.vtu")
+    with pytest.raises(VolVizError, match="3 nodes per cell where a tetra has 4"):
+        mesh_from_meshio(meshio.Mesh(points, [("tetra", np.array([[0, 1, 2], [1, 2, 3]]))]), "m.vtu")
+    assert mesh_from_meshio(meshio.Mesh(points, tetra, cell_data={"p": [np.ones(2)]}), "m.vtu").cell_count == 2

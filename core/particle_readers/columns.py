@@ -55,7 +55,7 @@ def canonical(name: str) -> str:
     return re.sub(r"[.\s]+", "_", _UNITS.sub("", name).strip().lower()).strip("_")
 
 
-def _find(arrays: dict, names) -> str | None:
+def find_column(arrays: dict, names) -> str | None:
     lookup = {canonical(k): k for k in arrays}
     for name in names:
         if canonical(name) in lookup:
@@ -74,7 +74,7 @@ def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, un
     used = set()
 
     def take(role):
-        name = mapping.get(role) or _find(arrays, SYNONYMS[role])
+        name = mapping.get(role) or find_column(arrays, SYNONYMS[role])
         if name is None:
             return None
         used.add(name)
@@ -103,7 +103,7 @@ def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, un
     fields = {}
     rest = {k: np.asarray(v) for k, v in arrays.items() if k not in used}
     for triplet in VELOCITY_TRIPLETS:
-        names = [_find(rest, [t]) for t in triplet]
+        names = [find_column(rest, [t]) for t in triplet]
         if all(names):
             fields["velocity"] = np.stack([rest.pop(n).astype(np.float64).reshape(-1) for n in names], axis=1)
             break

@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 
 from ..errors import VolVizError
-from .columns import particles_from_arrays
+from .columns import SYNONYMS, find_column, particles_from_arrays
 
 UNIT_ATTRIBUTES = ("Expression for physical CGS units", "units", "Units", "unit")
 
@@ -55,7 +55,8 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
         if not arrays:
             raise VolVizError(f"group {name!r} holds no datasets", path=path)
         counts = {len(a) for k, a in arrays.items() if np.ndim(a) >= 1}
-        n = max(counts) if counts else 0
+        positions = find_column(arrays, SYNONYMS["position"])
+        n = len(arrays[positions]) if positions is not None and np.ndim(arrays[positions]) >= 1 else max(counts or {0})
         if "Masses" not in arrays and "Header" in handle and "MassTable" in handle["Header"].attrs:
             table = handle["Header"].attrs["MassTable"]
             if part_type < len(table) and table[part_type] > 0:
@@ -63,6 +64,12 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
                 if notes is not None:
                     notes.append(f"masses from the header's MassTable: {float(table[part_type]):g}")
         ragged = [k for k, a in arrays.items() if np.ndim(a) >= 1 and len(a) != n and k not in wanted]
+        roles = [k for k in ragged if any(find_column({k: None}, SYNONYMS[role]) for role in ("mass", "h", "density"))]
+        if roles:  # a particle property of another length is refused, never dropped (masses 1 instead)
+            key = roles[0]
+            raise VolVizError(
+                f"dataset {key!r} holds {len(arrays[key])} values for {n} particles", path=path, element=name
+            )
         for key in ragged:
             arrays.pop(key)
             if notes is not None:
