@@ -15,6 +15,7 @@ import numpy as np
 
 from ..core import defaults
 from ..core.label_maps import label_ids, label_masks
+from ..core.names import text_name
 from ..core.progress import run_steps
 from ..core.readers import read_grid, refuse_unused_options
 from ..core.readers.common import Placement
@@ -120,8 +121,8 @@ def read_volumes(
 
 
 def _object_name(path: Path, volume: Volume, count: int) -> str:
-    stem = path.name.split(".")[0] or path.stem
-    return stem if count == 1 and volume.field_name in (stem, path.stem) else f"{stem} {volume.field_name}"
+    stem = text_name(path.name.split(".")[0] or path.stem)
+    return stem if count == 1 and volume.field_name in (stem, text_name(path.stem)) else f"{stem} {volume.field_name}"
 
 
 def is_vdb(path, format_name=None) -> bool:

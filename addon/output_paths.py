@@ -12,6 +12,7 @@ from pathlib import Path
 
 import bpy
 
+from ..core.names import text_name
 from .preferences import cache_folder
 from .volume_series import series_stem
 
@@ -38,7 +39,7 @@ def unique_path(folder: Path, stem: str, suffix: str = ".vdb") -> Path:
 def import_output(source, output: str = "") -> Path:
     """The VDB an import dialog writes: ``output`` as given (a folder: a unique name in it),
     else a unique name in ``output_folder()``."""
-    stem = Path(source).name.split(".")[0] or "volume"
+    stem = text_name(Path(source).name.split(".")[0]) or "volume"
     if output:
         path = Path(bpy.path.abspath(output))
         return unique_path(path, stem) if output.endswith(("/", "\\")) or path.is_dir() else path
@@ -49,4 +50,4 @@ def series_output(source, output: str = "") -> Path:
     """The folder a series bake writes (its cache: a second bake resumes there)."""
     if output:
         return Path(bpy.path.abspath(output))
-    return output_folder() / f"{series_stem(source)}_vdb"
+    return output_folder() / f"{text_name(series_stem(source))}_vdb"

@@ -131,9 +131,14 @@ def cmd_import_grid(args) -> dict:
     scene = reset_to_empty_scene()  # the startup file's cube, light and camera are not the user's
     if args.labels and args.tf:
         raise VolVizError("a label map is coloured per label: --tf would be ignored", element="--labels")
+    out = args.out
+    if Path(out).is_dir():  # a folder: a unique name in it, as the import dialog's Output does
+        from ..addon.output_paths import import_output
+
+        out = import_output(args.input, str(out) + "/")
     result = import_grid(
         args.input,
-        args.out,
+        out,
         preset=args.preset,
         tf=_load_tf(args),
         collection=scene.collection,

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import VolVizError
+from .names import text_name
 
 
 def affine_from_voxel_size(voxel_size, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -123,6 +124,7 @@ class Volume:
     channel: int = field(default=-1, compare=False)
 
     def __post_init__(self):
+        object.__setattr__(self, "field_name", text_name(str(self.field_name)))
         data = np.asarray(self.data)
         if data.ndim != 3 or min(data.shape) < 1:
             raise VolVizError(

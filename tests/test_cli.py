@@ -233,3 +233,17 @@ def test_an_error_no_reader_checked_still_exits_2_naming_the_file(addon, tmp_pat
     said = capsys.readouterr().err
     assert status == 2
     assert f"{tmp_path / 'g.npy'}: unexpected ZeroDivisionError: division by zero" in said and "Traceback" not in said
+
+
+def test_a_file_name_that_is_not_utf8_imports_under_a_readable_name(volviz, tmp_path):
+    """Such a name reaches Python with surrogate escapes; the field, object and output names
+    take U+FFFD for the bad byte (OpenVDB and Blender refused them: a TypeError)."""
+    import os
+
+    name = os.fsdecode(b"scan\xff.npy")
+    np.save(tmp_path / name, np.ones((3, 3, 3), np.float32))
+    out = _last_json(volviz("import-grid", tmp_path / name, "--out", tmp_path, "--json"))
+    assert out["outputs"]["objects"] == ["scan\ufffd"]
+    assert Path(out["outputs"]["vdb"]) == tmp_path / "scan\ufffd.vdb" and (tmp_path / "scan\ufffd.vdb").is_file()
+    report = _last_json(volviz("info", tmp_path / "scan\ufffd.vdb", "--json"))
+    assert report["grids"][0]["name"] == "scan\ufffd"
