@@ -57,6 +57,8 @@ def show_field(obj, volume: Volume) -> None:
         settings.value_min, settings.value_max = stats.robust_range()
         settings.data_min, settings.data_max = stats.minimum, stats.maximum
         settings.histogram = stats.sparkline()
+        obj["volviz_histogram"] = list(stats.fine_counts)
+        obj["volviz_histogram_range"] = list(stats.fine_range)
     refresh_material(obj)
 
 

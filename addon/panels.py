@@ -96,6 +96,25 @@ def draw_labels(layout, settings) -> None:
         row.label(text=str(label.label_id))
 
 
+def _draw_histogram(layout, obj) -> None:
+    """The data's histogram over Min..Max, as the colour ramp below spans it."""
+    from ..core.errors import VolVizError
+    from ..core.value_statistics import histogram_line
+    from .volume_object import transfer_function_of
+
+    if "volviz_histogram" not in obj or obj.volviz.use_bands:
+        return
+    try:
+        tf = transfer_function_of(obj.volviz)
+    except VolVizError:
+        return  # Min >= Max while typing
+    line = histogram_line(list(obj["volviz_histogram"]), tuple(obj["volviz_histogram_range"]), tf,
+                          log_counts=obj.volviz.histogram_log)  # fmt: skip
+    row = layout.row(align=True)
+    row.label(text=line or "(no voxels in Min..Max)")
+    row.prop(obj.volviz, "histogram_log", text="", icon="GRAPH")
+
+
 def draw_transfer_function(layout, obj) -> None:
     """Range, preset, extinction, style, bands or points, files."""
     settings = obj.volviz
@@ -114,6 +133,7 @@ def draw_transfer_function(layout, obj) -> None:
     row.prop(settings, "preset_reversed", text="", icon="ARROW_LEFTRIGHT")
     box.prop(settings, "max_extinction")
     box.prop(settings, "style")
+    _draw_histogram(box, obj)
     if settings.style == "scattering":
         box.prop(settings, "anisotropy")
         box.prop(settings, "multiple_scattering")

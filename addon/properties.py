@@ -181,6 +181,9 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     )
     masked_voxels: bpy.props.IntProperty(name="Masked Voxels", description="NaN/Inf voxels masked on import", min=0)
     histogram: bpy.props.StringProperty(name="Histogram", description="Value histogram (log counts), for display")
+    histogram_log: bpy.props.BoolProperty(
+        name="Log Counts", description="The histogram above the colour ramp in log counts (off: linear)", default=True
+    )
     data_min: bpy.props.FloatProperty(name="Data Min", description="Smallest value in the data")
     data_max: bpy.props.FloatProperty(name="Data Max", description="Largest value in the data")
     preset: bpy.props.EnumProperty(

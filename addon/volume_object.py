@@ -207,6 +207,8 @@ def create_volume_object(
             if statistics is not None:
                 settings.data_min, settings.data_max = statistics.minimum, statistics.maximum
                 settings.histogram = statistics.sparkline()
+                obj["volviz_histogram"] = list(statistics.fine_counts)
+                obj["volviz_histogram_range"] = list(statistics.fine_range)
                 settings.source_dtype = statistics.dtype
                 settings.masked_voxels = statistics.masked_voxels
         if label_ids is None:

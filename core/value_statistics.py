@@ -13,6 +13,9 @@ from .volume import Volume
 # padding value) do not squash the colour map.
 ROBUST_PERCENTILES = (0.5, 99.5)
 HISTOGRAM_BINS = 48
+# The fine histogram kept with a volume, rebinned over the transfer function's range for the
+# panel (``histogram_line``).
+FINE_BINS = 512
 SPARK = " ▁▂▃▄▅▆▇█"
 # Largest sample the percentiles are estimated from (a strided subset beyond).
 MAX_SAMPLES = 1 << 22
@@ -28,6 +31,8 @@ class ValueStatistics:
     bin_edges: tuple[float, ...]
     dtype: str
     masked_voxels: int
+    fine_counts: tuple[int, ...] = ()
+    fine_range: tuple[float, float] = (0.0, 1.0)
 
     def sparkline(self) -> str:
         """The histogram as one line of block characters (log counts)."""
@@ -55,6 +60,7 @@ def value_statistics(volume: Volume) -> ValueStatistics:
     low, high = np.percentile(sample, ROBUST_PERCENTILES)
     lo, hi = float(flat.min()), float(flat.max())
     counts, edges = np.histogram(flat, bins=HISTOGRAM_BINS, range=(lo, hi if hi > lo else lo + 1.0))
+    fine, _ = np.histogram(flat, bins=FINE_BINS, range=(lo, hi if hi > lo else lo + 1.0))
     return ValueStatistics(
         lo,
         hi,
@@ -64,7 +70,31 @@ def value_statistics(volume: Volume) -> ValueStatistics:
         tuple(float(e) for e in edges),
         volume.source_dtype,
         volume.masked_voxels,
+        tuple(int(c) for c in fine),
+        (lo, hi if hi > lo else lo + 1.0),
     )
+
+
+def histogram_line(fine_counts, fine_range, tf, width: int = HISTOGRAM_BINS, log_counts: bool = True) -> str:
+    """The data's histogram over the transfer function's range (Min to Max, linear or log10 as
+    the TF normalises), as ``width`` block characters of linear or log counts: what the
+    colour ramp below it spans. Values outside the range are left out."""
+    counts = np.asarray(fine_counts, dtype=np.float64)
+    if counts.size == 0:
+        return ""
+    lo, hi = fine_range
+    centres = lo + (np.arange(counts.size) + 0.5) * (hi - lo) / counts.size
+    if tf.log_scale:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            centres = np.where(centres > 0, np.log10(np.maximum(centres, 1e-300)), -np.inf)
+    offset, scale = tf.normalisation
+    u = (centres - offset) * scale
+    inside = (u >= 0.0) & (u <= 1.0)
+    line = np.zeros(width)
+    np.add.at(line, np.minimum((u[inside] * width).astype(int), width - 1), counts[inside])
+    heights = np.log1p(line) if log_counts else line
+    top = heights.max() or 1.0
+    return "".join(SPARK[int(round(h / top * (len(SPARK) - 1)))] for h in heights)
 
 
 def percentile_range(volume: Volume, low: float, high: float) -> tuple[float, float]:

@@ -109,3 +109,20 @@ def test_messages_print_numbers_as_numbers():
     with pytest.raises(VolVizError) as err:
         affine_from_voxel_size(np.array([0.5, -1.0, 2.0]))
     assert "[0.5, -1.0, 2.0]" in str(err.value) and "np." not in str(err.value)
+
+
+def test_the_histogram_line_spans_the_tf_range_in_linear_or_log_counts():
+    from volviz.core.value_statistics import SPARK, histogram_line
+
+    data = np.concatenate([np.full(900, 0.25), np.full(100, 0.86), [0.0, 1.0]]).reshape(1, 1, -1)
+    stats = value_statistics(Volume(data.astype(np.float32), np.eye(4)))
+    full = tfm.ramp((0.0, 1.0), 1.0)
+    line = histogram_line(stats.fine_counts, stats.fine_range, full, width=10, log_counts=False)
+    assert len(line) == 10 and line[2] == SPARK[-1] and line[8] == SPARK[1]  # 100 of 900: one ninth
+    log_line = histogram_line(stats.fine_counts, stats.fine_range, full, width=10)
+    assert SPARK.index(log_line[8]) > SPARK.index(line[8])  # log counts lift the small peak
+    upper = histogram_line(stats.fine_counts, stats.fine_range, tfm.ramp((0.5, 1.0), 1.0), width=10)
+    assert upper[7] == SPARK[-1] and set(upper[:7]) == {" "}  # only 0.86 (u = 0.72) is inside
+    log_tf = tfm.preset("grey_ramp", (0.1, 1.0), 1.0, log_scale=True)
+    log_axis = histogram_line(stats.fine_counts, stats.fine_range, log_tf, width=10, log_counts=False)
+    assert log_axis[int(10 * (np.log10(0.25) + 1))] == SPARK[-1]  # 0.25 sits at u = log10(2.5)
