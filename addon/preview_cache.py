@@ -141,7 +141,7 @@ def upload_ahead(obj) -> bool | None:
     except VolVizError:
         return False
     steps[key] = [_upload(step, tf), step.level, False]
-    files_shown, _w, field = _cache[obj.session_uid][0]
+    files_shown, _w, field = _cache[obj.session_uid][0][:3]
     _trim(steps, {key, *((f, field) for f in files_shown)})
     return True
 
