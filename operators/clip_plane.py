@@ -9,17 +9,22 @@ import numpy as np
 from ..addon.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, clip_plane_objects, refresh_material
 
 
-class VOLVIZ_OT_add_clip_plane(bpy.types.Operator):
-    """Cut the active volume with a plane (an Empty at its centre; its arrow points to the side kept)"""
+class _OnActiveVolume:
+    """Operators on the active VolViz volume, undoable."""
 
-    bl_idname = "volviz.add_clip_plane"
-    bl_label = "Add Clip Plane"
     bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
         obj = context.active_object
         return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
+
+
+class VOLVIZ_OT_add_clip_plane(_OnActiveVolume, bpy.types.Operator):
+    """Cut the active volume with a plane (an Empty at its centre; its arrow points to the side kept)"""
+
+    bl_idname = "volviz.add_clip_plane"
+    bl_label = "Add Clip Plane"
 
     def execute(self, context):
         volume_obj = context.active_object
@@ -48,18 +53,12 @@ def empty_at_centre(context, volume_obj, name: str):
     return empty
 
 
-class VOLVIZ_OT_add_slice_plane(bpy.types.Operator):
+class VOLVIZ_OT_add_slice_plane(_OnActiveVolume, bpy.types.Operator):
     """Slice the active volume along a plane in any orientation (an Empty at its centre: move
     and rotate it; the slice is its local XY plane)"""
 
     bl_idname = "volviz.add_slice_plane"
     bl_label = "Add Slice Plane"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
 
     def execute(self, context):
         volume_obj = context.active_object
@@ -70,18 +69,12 @@ class VOLVIZ_OT_add_slice_plane(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_remove_clip_plane(bpy.types.Operator):
+class VOLVIZ_OT_remove_clip_plane(_OnActiveVolume, bpy.types.Operator):
     """Stop cutting the active volume with one of its More Clip Planes (the Empty stays)"""
 
     bl_idname = "volviz.remove_clip_plane"
     bl_label = "Remove Clip Plane"
-    bl_options = {"REGISTER", "UNDO"}
     index: bpy.props.IntProperty(name="Index", description="Which of More Clip Planes", min=0)
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
 
     def execute(self, context):
         settings = context.active_object.volviz

@@ -39,15 +39,16 @@ def _volume(addon, scene, tmp_path):
     return obj
 
 
-def test_cycles_renders_the_preview_slices(addon, scene, gpu_info, tmp_path):
+def _preview_then_cycles(addon, scene, eye_offset):
+    """F12 with the VolViz engine at 8 x 8 rays a pixel, box-averaged (the oracle), then Slices
+    to Meshes and the same view in Cycles (emission, a black world): (preview, cycles) RGB."""
     import bpy
 
     from volviz.core.effects import Effects
 
-    obj = _volume(addon, scene, tmp_path)
     centre = np.array([0.95, 0.6, 0.66])
     camera = addon.core.camera.Camera.perspective(
-        addon.core.camera.look_at(centre + (0.5, -3.0, 0.7), centre), *SIZE, math.radians(40), 0.5, 20.0
+        addon.core.camera.look_at(centre + eye_offset, centre), *SIZE, math.radians(40), 0.5, 20.0
     )
     addon.addon.scene_setup.add_camera(scene, camera)
     addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
@@ -57,13 +58,19 @@ def test_cycles_renders_the_preview_slices(addon, scene, gpu_info, tmp_path):
     preview = fine.reshape(SIZE[1], SUPERSAMPLE, SIZE[0], SUPERSAMPLE, 3).mean(axis=(1, 3))
     render.resolution_percentage = 100
     assert bpy.ops.volviz.slice_meshes(hide_volume=True) == {"FINISHED"}
-    assert len(addon.addon.slice_meshes.slices_of(obj)) == 4
     addon.addon.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=True, environment=False),
         addon.addon.cycles_render.CyclesSettings(samples=64),
     )
-    cycles = addon.addon.cycles_render.render_cycles(scene)[..., :3]
+    return preview, addon.addon.cycles_render.render_cycles(scene)[..., :3]
+
+
+def test_cycles_renders_the_preview_slices(addon, scene, gpu_info, tmp_path):
+
+    obj = _volume(addon, scene, tmp_path)
+    preview, cycles = _preview_then_cycles(addon, scene, (0.5, -3.0, 0.7))
+    assert len(addon.addon.slice_meshes.slices_of(obj)) == 4
     assert preview.max() > 0.3, "the view must show the slices"
     rmse = float(np.sqrt(np.mean((cycles - preview) ** 2)))
     assert rmse < SLICE_PLANES_RMSE, rmse
@@ -79,8 +86,6 @@ def test_an_oblique_slice_renders_in_cycles_as_in_the_preview(addon, scene, gpu_
     ``SLICE_PLANES_RMSE``."""
     import bpy
 
-    from volviz.core.effects import Effects
-
     obj = _volume(addon, scene, tmp_path)
     obj.volviz.slice_opacity = 1.0
     assert bpy.ops.volviz.add_slice_plane() == {"FINISHED"}
@@ -88,26 +93,9 @@ def test_an_oblique_slice_renders_in_cycles_as_in_the_preview(addon, scene, gpu_
     assert obj.volviz.slices == "plane" and plane is not None
     plane.rotation_euler = (math.radians(30), math.radians(20), 0.0)
     bpy.context.view_layer.update()
-    centre = np.array([0.95, 0.6, 0.66])
-    camera = addon.core.camera.Camera.perspective(
-        addon.core.camera.look_at(centre + (1.2, -2.6, 1.6), centre), *SIZE, math.radians(40), 0.5, 20.0
-    )
-    addon.addon.scene_setup.add_camera(scene, camera)
-    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
-    render = scene.render
-    render.resolution_x, render.resolution_y, render.resolution_percentage = *SIZE, 100 * SUPERSAMPLE
-    fine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
-    preview = fine.reshape(SIZE[1], SUPERSAMPLE, SIZE[0], SUPERSAMPLE, 3).mean(axis=(1, 3))
-    render.resolution_percentage = 100
-    assert bpy.ops.volviz.slice_meshes(hide_volume=True) == {"FINISHED"}
+    preview, cycles = _preview_then_cycles(addon, scene, (1.2, -2.6, 1.6))
     (slice_obj,) = addon.addon.slice_meshes.slices_of(obj)
     assert 3 <= len(slice_obj.data.vertices) <= 6
-    addon.addon.cycles_render.configure_cycles(
-        scene,
-        Effects.for_medium(albedo=0.0, emission=True, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=64),
-    )
-    cycles = addon.addon.cycles_render.render_cycles(scene)[..., :3]
     assert preview.max() > 0.3 and (preview.sum(axis=-1) > 0.05).mean() > 0.2, "the view must show the slice"
     rmse = float(np.sqrt(np.mean((cycles - preview) ** 2)))
     assert rmse < SLICE_PLANES_RMSE, rmse
