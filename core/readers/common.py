@@ -123,6 +123,19 @@ def check_dtype(dtype, path, element: str) -> None:
         raise VolVizError(f"unsupported dtype {dtype} (integers, floats and bool are)", path=path, element=element)
 
 
+def placed_volume(array, placement: Placement, file_affine, unit: str, *, path, **volume_options) -> Volume:
+    """``to_volume`` placed by ``placement`` from the file's own affine (None: none) in its
+    length ``unit``: the affine in metres, and the unit and factor it was read with."""
+    return to_volume(
+        array,
+        placement.affine(file_affine, unit, path),
+        path=path,
+        length_unit=unit,
+        world_scale=placement.world_scale(unit, path),
+        **volume_options,
+    )
+
+
 def to_volume(
     array,
     affine,

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, placed_volume
 
 # World = LPS_TO_RAS @ LPS point: DICOM's left-posterior-superior to right-anterior-superior.
 LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -335,15 +335,15 @@ def read_dicom_series(
     affine[:3, 2] = step
     affine[:3, 3] = positions[0]
     return [
-        to_volume(
+        placed_volume(
             data,
-            placement.affine(LPS_TO_RAS @ affine, "mm", path),
+            placement,
+            LPS_TO_RAS @ affine,
+            "mm",
             path=path,
             field_name=name,
             nonfinite=nonfinite,
             units="HU" if is_ct else "",
-            length_unit="mm",
-            world_scale=placement.world_scale("mm", path),
         )
     ]
 
@@ -469,14 +469,14 @@ def read_multiframe(path, header, *, placement: Placement = FROM_FILE, field_nam
     affine[:3, 2] = step
     affine[:3, 3] = positions[order[0]]
     return [
-        to_volume(
+        placed_volume(
             data,
-            placement.affine(LPS_TO_RAS @ affine, "mm", path),
+            placement,
+            LPS_TO_RAS @ affine,
+            "mm",
             path=path,
             field_name=name,
             nonfinite=nonfinite,
             units=units,
-            length_unit="mm",
-            world_scale=placement.world_scale("mm", path),
         )
     ]

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, placed_volume, to_volume
 
 # ITU-R BT.601 luma weights of R, G, B.
 LUMA_WEIGHTS = (0.299, 0.587, 0.114)
@@ -226,17 +226,15 @@ def read_tiff(
     if spacing is not None:
         (sx, sy, sz), unit = spacing
         file_affine = np.diag([sx, sy, sz, 1.0])
-    affine = placement.affine(file_affine, unit, path)
-    scale = placement.world_scale(unit, path)
     return [
-        to_volume(
+        placed_volume(
             _slices_to_volume_order(stack[c]),
-            affine,
+            placement,
+            file_affine,
+            unit,
             path=path,
             field_name=names[c],
             nonfinite=nonfinite,
-            length_unit=unit,
-            world_scale=scale,
             time_step=time_step,
             time_steps=steps,
             channel=c if channels > 1 else -1,

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, placed_volume
 
 ANGSTROM = "angstrom"
 
@@ -76,14 +76,4 @@ def read_mrc(path, *, placement: Placement = FROM_FILE, field_name: str | None =
     origin = np.array([float(header.origin.x), float(header.origin.y), float(header.origin.z)])
     affine = np.diag([*spacing, 1.0])
     affine[:3, 3] = origin + start * spacing
-    return [
-        to_volume(
-            volume_data,
-            placement.affine(affine, ANGSTROM, path),
-            path=path,
-            field_name=name,
-            nonfinite=nonfinite,
-            length_unit=ANGSTROM,
-            world_scale=placement.world_scale(ANGSTROM, path),
-        )
-    ]
+    return [placed_volume(volume_data, placement, affine, ANGSTROM, path=path, field_name=name, nonfinite=nonfinite)]

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, placed_volume
 
 # name: (label, extensions, the length unit when the header states none)
 FORMATS = {
@@ -104,17 +104,15 @@ def read_nibabel(
     except (OSError, ValueError, EOFError) as err:
         raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
     unit = _length_unit(image)
-    affine = placement.affine(image.affine, unit, path)
-    scale = placement.world_scale(unit, path)
     return [
-        to_volume(
+        placed_volume(
             data,
-            affine,
+            placement,
+            image.affine,
+            unit,
             path=path,
             field_name=name,
             nonfinite=nonfinite,
-            length_unit=unit,
-            world_scale=scale,
             time_step=time_step,
             time_steps=count,
             labels=_is_label_map(image),

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, data_file_beside, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, data_file_beside, placed_volume
 
 # World = LPS_TO_RAS @ LPS point: DICOM/ITK's left-posterior-superior to right-anterior-superior.
 LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -183,18 +183,7 @@ def read_nrrd(
                 f"cannot read the {header.get('encoding')} data ({err})", path=path, element="data"
             ) from None
     unit = _space_unit(header, path)
-    scale = placement.world_scale(unit, path)
-    return [
-        to_volume(
-            data,
-            placement.affine(affine, unit, path),
-            path=path,
-            field_name=name,
-            nonfinite=nonfinite,
-            length_unit=unit,
-            world_scale=scale,
-        )
-    ]
+    return [placed_volume(data, placement, affine, unit, path=path, field_name=name, nonfinite=nonfinite)]
 
 
 def _space_unit(header, path) -> str:
