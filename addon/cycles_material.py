@@ -260,30 +260,15 @@ def update_volume_material(
     anisotropy : Henyey-Greenstein g of the scattering (Mitsuba's ``hg`` phase).
     clip : the clip box and plane, a mask on the extinction and so the emission (None: nothing cut).
     """
-    tree = material.node_tree
+    tree, volume = _fresh_volume_shader(material, anisotropy)
     nodes, links = tree.nodes, tree.links
-    nodes.clear()
-    output = nodes.new("ShaderNodeOutputMaterial")
-    output.location = (1000, 0)
-    volume = nodes.new("ShaderNodeVolumePrincipled")
-    volume.location = (750, 0)
     attribute = nodes.new("ShaderNodeAttribute")
     attribute.attribute_name = grid_name
     attribute.location = (-700, 0)
     color_out, sigma_out = tf_node_chain(tree, attribute.outputs["Fac"], tf, f"{material.name} LUT")
     if clip is not None:
-        masked = nodes.new("ShaderNodeMath")
-        masked.operation = "MULTIPLY"
-        masked.label = "clipped extinction"
-        masked.location = (600, -300)
-        links.new(sigma_out, masked.inputs[0])
-        links.new(clip_mask(tree, clip), masked.inputs[1])
-        sigma_out = masked.outputs["Value"]
+        sigma_out = _multiply(tree, sigma_out, clip_mask(tree, clip), (600, -300))  # the clipped extinction
     links.new(sigma_out, volume.inputs["Density"])
-    volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-    volume.inputs["Anisotropy"].default_value = anisotropy
-    for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
-        volume.inputs[attribute_socket].default_value = ""
     if style == "scattering":
         links.new(color_out, volume.inputs["Color"])
         volume.inputs["Emission Strength"].default_value = 0.0
@@ -291,7 +276,24 @@ def update_volume_material(
         volume.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
         links.new(color_out, volume.inputs["Emission Color"])
         links.new(sigma_out, volume.inputs["Emission Strength"])
-    links.new(volume.outputs["Volume"], output.inputs["Volume"])
+
+
+def _fresh_volume_shader(material, anisotropy: float):
+    """(tree, Principled Volume) of ``material`` emptied and rebuilt: the volume shader into
+    the output, no absorption colour, the phase's anisotropy, none of its own attributes
+    (every input is linked or set by the caller)."""
+    tree = material.node_tree
+    tree.nodes.clear()
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    output.location = (1000, 0)
+    volume = tree.nodes.new("ShaderNodeVolumePrincipled")
+    volume.location = (750, 0)
+    volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    volume.inputs["Anisotropy"].default_value = anisotropy
+    for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
+        volume.inputs[attribute_socket].default_value = ""
+    tree.links.new(volume.outputs["Volume"], output.inputs["Volume"])
+    return tree, volume
 
 
 def _label_sums(tree, grid_name: str, table):
@@ -334,18 +336,8 @@ def update_label_material(
     written with the IDs), so no ID is ever interpolated into another. Extinction is the
     table's per visible label (sum of masks x extinction); emission style: emitted colour
     sum of colour x mask at that rate; scattering: the masks' mean colour as albedo."""
-    tree = material.node_tree
+    tree, volume = _fresh_volume_shader(material, anisotropy)
     nodes, links = tree.nodes, tree.links
-    nodes.clear()
-    output = nodes.new("ShaderNodeOutputMaterial")
-    output.location = (1000, 0)
-    volume = nodes.new("ShaderNodeVolumePrincipled")
-    volume.location = (750, 0)
-    volume.inputs["Absorption Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-    volume.inputs["Anisotropy"].default_value = anisotropy
-    for attribute_socket in ("Density Attribute", "Color Attribute", "Temperature Attribute"):
-        volume.inputs[attribute_socket].default_value = ""
-    links.new(volume.outputs["Volume"], output.inputs["Volume"])
     color_sum, mask_sum = _label_sums(tree, grid_name, table)
     if color_sum is None:  # nothing shown
         volume.inputs["Density"].default_value = 0.0
