@@ -38,9 +38,10 @@ def editable(obj) -> bool:
     return obj.type == "VOLUME" and settings.is_volume and not settings.is_labels and not settings.use_bands
 
 
-def reconcile(obj) -> str | None:
+def reconcile(obj, points_too: bool = True) -> str | None:
     """Bring the points and the widgets into step; which side moved ('editor', 'points')
-    or None."""
+    or None. ``points_too`` False: look at the widgets only (the depsgraph handler's case,
+    which runs on every update: points change through ``after_edit``)."""
     if not editable(obj) or nodes_of(obj) is None:
         return None
     settings = obj.volviz
@@ -53,7 +54,7 @@ def reconcile(obj) -> str | None:
         remember(obj)
         refresh_derived(obj)
         return "editor"
-    if points_signature(settings) != seen_points:
+    if points_too and points_signature(settings) != seen_points:
         write_editor(obj)
         return "points"
     return None
@@ -66,16 +67,18 @@ def after_edit(obj) -> None:
         refresh_derived(obj)
 
 
-def reconcile_all() -> None:
+def reconcile_all(points_too: bool = True) -> None:
     for obj in bpy.data.objects:
         if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.tf_editor is not None:
-            reconcile(obj)
+            reconcile(obj, points_too)
 
 
 @bpy.app.handlers.persistent
 def _on_depsgraph_update(scene, depsgraph) -> None:
+    """Every depsgraph update (a frame change, a moved object, a widget edit): only the
+    widgets' cheap fingerprint is compared here."""
     if not volume_object.in_bulk_edit():
-        reconcile_all()
+        reconcile_all(points_too=False)
 
 
 def _timer() -> None:

@@ -13,6 +13,8 @@ that reproduce it best (``core.color_ramp_fit``).
 
 from __future__ import annotations
 
+import hashlib
+
 import bpy
 import numpy as np
 
@@ -55,6 +57,11 @@ def _rounded(values) -> str:
     return ",".join(f"{v:.6g}" for v in values)
 
 
+def _digest(parts) -> str:
+    """A short fingerprint of a state (the object keeps two of these, not the states)."""
+    return hashlib.sha1("|".join(parts).encode()).hexdigest()
+
+
 def editor_signature(obj) -> str:
     ramp, curve = nodes_of(obj)
     cr = ramp.color_ramp
@@ -62,13 +69,13 @@ def editor_signature(obj) -> str:
     parts += [_rounded((e.position, *e.color[:3])) for e in cr.elements]
     mapping = curve.mapping
     parts += [mapping.extend] + [f"{p.handle_type}:{_rounded(p.location)}" for p in mapping.curves[0].points]
-    return "|".join(parts)
+    return _digest(parts)
 
 
 def points_signature(settings) -> str:
     colors = [_rounded((p.position, *p.color)) for p in settings.color_points]
     extinction = [_rounded((p.position, p.extinction)) for p in settings.extinction_points]
-    return ";".join(colors) + "#" + ";".join(extinction)
+    return _digest([*colors, "#", *extinction])
 
 
 def remember(obj) -> None:
