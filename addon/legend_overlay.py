@@ -11,6 +11,7 @@ size are the scene's ``volviz_legend`` settings, in the sidebar's Legend panel.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import bpy
@@ -91,7 +92,13 @@ def color_bar_of(obj, settings):
         tf = transfer_function_of(obj.volviz)
     except VolVizError:
         return None  # e.g. Min >= Max while typing
-    return color_bar(tf, title_of(obj, settings), settings.length, settings.thickness, settings.font_size)
+    return _color_bar(tf, title_of(obj, settings), settings.length, settings.thickness, settings.font_size)
+
+
+# The viewport redraws often with nothing changed: each legend image is drawn (with Pillow)
+# once for its inputs (the TF is a frozen, hashable dataclass), not at every redraw.
+_color_bar = lru_cache(maxsize=16)(color_bar)
+_scale_bar = lru_cache(maxsize=16)(scale_bar)
 
 
 def _depth(camera_to_world: np.ndarray, obj) -> float:
@@ -113,7 +120,7 @@ def legends_for(scene, camera, context_object=None, color_bar: bool | None = Non
             out.append((bar, settings.corner))
     if scale and obj is not None:
         units = world_per_pixel(camera, _depth(np.asarray(camera.camera_to_world), obj))
-        out.append((scale_bar(units, "m", font_size=settings.font_size), OPPOSITE_CORNER[settings.corner]))
+        out.append((_scale_bar(units, "m", font_size=settings.font_size), OPPOSITE_CORNER[settings.corner]))
     return out
 
 
