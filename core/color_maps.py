@@ -31,11 +31,6 @@ def names() -> tuple[str, ...]:
     return tuple(_maps())
 
 
-def label(name: str) -> str:
-    base, reverse = split_reversed(name)
-    return _maps()[base]["label"] + (" (reversed)" if reverse else "")
-
-
 def split_reversed(name: str) -> tuple[str, bool]:
     """(base map, reversed?) of a map name; an unknown name is an error naming the known ones."""
     reverse = name.endswith(REVERSED) and name[: -len(REVERSED)] in _maps()

@@ -4,7 +4,7 @@ Blender's ColorRamp holds at most 32 elements, a colour map 256 entries. The sto
 are chosen greedily: start from the ends, then add the entry whose colour, as the
 ramp would interpolate it (linearly, in scene-linear RGB), is furthest from its own
 in display (sRGB) values, until the ramp holds ``max_stops`` or reproduces every
-entry within ``tolerance``. ``fit_error`` says how far the fitted ramp is off.
+entry within ``tolerance``.
 """
 
 from __future__ import annotations
@@ -21,16 +21,6 @@ DEFAULT_TOLERANCE = 0.1 / 255.0
 def _interpolated(u, rgb, chosen) -> np.ndarray:
     idx = np.flatnonzero(chosen)
     return np.stack([np.interp(u, u[idx], rgb[idx, c]) for c in range(3)], axis=-1)
-
-
-def fit_error(points, stops) -> float:
-    """Largest sRGB difference between ``points`` and the ramp through ``stops``."""
-    u = np.array([p for p, _ in points])
-    rgb = np.array([c for _, c in points], dtype=np.float64)
-    su = np.array([p for p, _ in stops])
-    srgb = np.array([c for _, c in stops], dtype=np.float64)
-    ramp = np.stack([np.interp(u, su, srgb[:, c]) for c in range(3)], axis=-1)
-    return float(np.abs(linear_to_srgb(ramp) - linear_to_srgb(rgb)).max())
 
 
 def fit_stops(points, max_stops: int = MAX_RAMP_STOPS, tolerance: float = DEFAULT_TOLERANCE):

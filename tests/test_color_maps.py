@@ -96,3 +96,20 @@ def test_a_mip_png_of_a_ramp_shows_the_packages_colours(volviz, tmp_path, preset
     expected = _package(cmap)
     for row in png:
         np.testing.assert_allclose(row, expected, atol=COLOR_MAP_PNG_ABS)
+
+
+@pytest.mark.parametrize("name", list(MATPLOTLIB_NAMES))
+def test_a_map_fits_blenders_32_stop_ramp_within_the_stated_bound(name):
+    # The TF editor shows a map in a ColorRamp of at most 32 stops (core.color_ramp_fit): the
+    # ramp through them, interpolated as Blender's linear ramp does, against every entry, in
+    # display values, checked here with numpy's interpolation.
+    from tolerances import TF_EDITOR_FIT_SRGB_ABS
+    from volviz.core.color_ramp_fit import MAX_RAMP_STOPS, fit_stops
+
+    points = color_maps.color_points(name)
+    stops = fit_stops(points)
+    assert len(stops) <= MAX_RAMP_STOPS == 32 and stops[0] == points[0] and stops[-1] == points[-1]
+    u = np.array([p for p, _ in points])
+    su, srgb = np.array([p for p, _ in stops]), np.array([c for _, c in stops])
+    ramp = np.stack([np.interp(u, su, srgb[:, c]) for c in range(3)], axis=-1)
+    np.testing.assert_allclose(linear_to_srgb(ramp), color_maps.srgb_table(name), atol=TF_EDITOR_FIT_SRGB_ABS)
