@@ -4,6 +4,7 @@ says; the same legend is laid over `volviz preview` images, `volviz render` fram
 frames a Render Animation writes."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,3 +188,27 @@ def test_the_viewport_handler_draws_the_legend_image(addon, gpu_info):
     x0, top, x1, bottom = bar.bar
     # Over a clear buffer, alpha blending leaves colour * alpha: the bar (alpha 1) exactly.
     np.testing.assert_allclose(drawn[top:bottom, x0:x1, :3], bar.rgba[top:bottom, x0:x1, :3], atol=LEGEND_DRAW_ABS)
+
+
+def test_a_real_mri_gets_its_legend_in_a_preview_png(volviz, tmp_path):
+    """nibabel's own anatomical.nii, imported and previewed from the command line with
+    --legend: the bar in the PNG shows the TF the preview used (its --json report's) at
+    every row, titled with the field's name."""
+    import json
+
+    import nibabel.testing
+
+    mri = Path(nibabel.testing.data_path) / "anatomical.nii"
+    volviz("import-grid", mri, "--out", tmp_path / "mri.vdb")
+    done = volviz(
+        "preview", tmp_path / "mri.vdb", "--mode", "mip", "--preset", "viridis", "--legend",
+        "--width", "300", "--height", "280", "--out", tmp_path / "mri.png", "--json",
+    )  # fmt: skip
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    tf = tfm.TransferFunction.from_dict(report["transfer_function"])
+    title = report["grids"][0]["name"]
+    assert title == "anatomical"
+    bar = legend.color_bar(tf, title)
+    column = _bar_in(_png(tmp_path / "mri.png"), bar, "top_right")
+    u = 1.0 - (np.arange(len(column)) + 0.5) / len(column)
+    np.testing.assert_allclose(column, linear_to_srgb(tf.color_at(u)), atol=LEGEND_PNG_ABS)
