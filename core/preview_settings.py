@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import VolVizError
+from .lighting import Lights, Shading
 from .volume import Volume
 
 # composite: front-to-back emission-absorption; mip / minip: maximum / minimum
@@ -43,6 +44,10 @@ class PreviewSettings:
     additive : the image is added to what is drawn before it instead of composited over
         it: the channels of a microscopy file, each with its own TF, as microscopy viewers
         combine them (a MIP per channel, summed)
+    shaded : composite with gradient Blinn-Phong lighting (a ``core.lighting.Shading``), or None
+    lit : composite as single scattering of lights with volumetric shadows (a
+        ``core.lighting.Lights``; the TF colour is the albedo), or None. Shaded and lit are
+        composite-only and exclusive; a label map takes neither
     """
 
     mode: str = "composite"
@@ -59,6 +64,8 @@ class PreviewSettings:
     pre_integration: bool = False
     opacity_correction: bool = True
     additive: bool = False
+    shaded: Shading | None = None
+    lit: Lights | None = None
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
@@ -80,6 +87,12 @@ class PreviewSettings:
                 element="preview settings",
             )
         object.__setattr__(self, "clip_planes", planes)
+        if self.shaded is not None and self.lit is not None:
+            raise VolVizError("shaded and lit are two lightings: choose one", element="preview settings")
+        if self.mode != "composite" and (self.shaded is not None or self.lit is not None):
+            raise VolVizError(
+                f"shading and the lit preview light the composite mode, not {self.mode!r}", element="preview settings"
+            )
 
     def step_length(self, volume: Volume) -> float:
         """World length of one ray-march step for this volume."""
@@ -105,6 +118,20 @@ class PreviewSettings:
             defines.append(("SHADING", "1"))
             if self.output_normals:
                 defines.append(("OUTPUT_NORMALS", "1"))
+        if self.shaded is not None:
+            defines.append(("SHADED", "1"))
+            if self.shaded.gradient == "texture":
+                defines.append(("GRADIENT_TEXTURE", "1"))
+            if self.shaded.gradient_modulation:
+                defines.append(("GRADIENT_MODULATION", "1"))
+            if self.shaded.light_direction is None:
+                defines.append(("HEADLIGHT", "1"))
+            if self.output_normals:
+                defines.append(("OUTPUT_NORMALS", "1"))
+        if self.lit is not None:
+            defines.append(("LIT_LIGHTS", str(len(self.lit.lights))))
+            if self.lit.ambient:
+                defines.append(("AMBIENT", "1"))
         if self.jitter and self.mode not in FIRST_HIT_MODES:
             defines.append(("JITTER", "1"))
         if self.clip_planes:

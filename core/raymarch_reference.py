@@ -80,7 +80,7 @@ def _pieces(t0, t1, hit, world_per_index, max_step: float):
     return idx, length_idx, pieces
 
 
-def _sample(volume: Volume, points_idx: np.ndarray) -> np.ndarray:
+def sample(volume: Volume, points_idx: np.ndarray) -> np.ndarray:
     """Trilinear samples at (N, 3) index-space points, edges clamped (float64)."""
     return map_coordinates(volume.data.astype(np.float64, copy=False), points_idx.T, order=1, mode="nearest")
 
@@ -92,6 +92,7 @@ def integrate_emission_absorption(
     max_step: float | None = None,
     t_limit=None,
     classification: str = "post",
+    lighting=None,
 ) -> np.ndarray:
     """Reference image (height, width, 4) float64: premultiplied RGB and alpha.
 
@@ -99,10 +100,13 @@ def integrate_emission_absorption(
     t_limit : optional (height, width) world distances where opaque geometry stops each ray.
     classification : 'post' interpolates values then applies the TF; 'pre' applies the TF
         to every voxel and interpolates colour and extinction.
+    lighting : None, or ``lighting(colors, index_points, world_dirs)`` returning the colours
+        lit (``core.lit_reference``: shading, single scattering), each (N, 3).
     """
     if max_step is None:
         max_step = min(volume.voxel_size) / 8.0
     o_idx, d_idx, world_per_index, t0, t1, hit = _index_rays(volume, camera, t_limit)
+    world_dirs = camera.pixel_centre_rays()[1].reshape(-1, 3)
     length_idx = np.where(hit, t1 - t0, 0.0)
     length_world = length_idx * world_per_index
     pieces = max(1, int(np.ceil(length_world.max(initial=0.0) / max_step)))
@@ -123,7 +127,9 @@ def integrate_emission_absorption(
             )
             sigma = map_coordinates(voxel_sigma, points.T, order=1, mode="nearest")
         else:
-            color, sigma = tf.classify(_sample(volume, points))
+            color, sigma = tf.classify(sample(volume, points))
+        if lighting is not None:
+            color = lighting(color, points, world_dirs[idx])
         tau = sigma * piece_world
         weight = np.exp(log_t[idx]) * opacity_from_optical_depth(tau)
         rgb[idx] += weight[:, None] * color
@@ -144,7 +150,7 @@ def project_values(volume: Volume, camera: Camera, mode: str, max_step: float | 
     reduce = {"mip": np.maximum, "minip": np.minimum}
     acc = np.full(len(idx), -np.inf if mode == "mip" else np.inf) if mode in reduce else np.zeros(len(idx))
     for m in range(pieces):
-        values = _sample(volume, o_idx[idx] + (t0[idx] + (m + 0.5) * length_idx / pieces)[:, None] * d_idx[idx])
+        values = sample(volume, o_idx[idx] + (t0[idx] + (m + 0.5) * length_idx / pieces)[:, None] * d_idx[idx])
         acc = reduce[mode](acc, values) if mode in reduce else acc + values / pieces
     out = np.full(len(o_idx), np.nan)
     out[idx] = acc
@@ -166,13 +172,13 @@ def first_hit(
     idx, length_idx, pieces = _pieces(t0, t1, hit, world_per_index, max_step)
     t_found = np.full(len(idx), np.nan)
     t_prev = t0[idx].copy()
-    inside = _sample(volume, o_idx[idx] + t_prev[:, None] * d_idx[idx]) >= iso
+    inside = sample(volume, o_idx[idx] + t_prev[:, None] * d_idx[idx]) >= iso
     t_found[inside] = t_prev[inside]  # the ray starts inside the surface
     done = inside.copy()
     lo, hi = t_prev.copy(), np.full(len(idx), np.nan)
     for m in range(pieces):
         t = t0[idx] + (m + 0.5) * length_idx / pieces
-        values = _sample(volume, o_idx[idx] + t[:, None] * d_idx[idx])
+        values = sample(volume, o_idx[idx] + t[:, None] * d_idx[idx])
         crossed = ~done & (values >= iso)
         lo[crossed], hi[crossed] = t_prev[crossed], t[crossed]
         t_prev = np.where(~done & ~crossed, t, t_prev)
@@ -181,7 +187,7 @@ def first_hit(
     hi = np.where(bracketed, hi, lo)
     for _ in range(refinements):
         mid = 0.5 * (lo + hi)
-        above = _sample(volume, o_idx[idx] + mid[:, None] * d_idx[idx]) >= iso
+        above = sample(volume, o_idx[idx] + mid[:, None] * d_idx[idx]) >= iso
         hi = np.where(bracketed & above, mid, hi)
         lo = np.where(bracketed & ~above, mid, lo)
     t_found[bracketed] = 0.5 * (lo + hi)[bracketed]

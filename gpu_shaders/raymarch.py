@@ -11,6 +11,7 @@ import numpy as np
 from ..core.camera import Camera
 from ..core.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
 from ..core.label_maps import LabelTable
+from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
@@ -34,18 +35,25 @@ CUBE_TRIANGLES = [
     (1, 5, 7), (1, 7, 3),  # z = 1
 ]  # fmt: skip
 
-# Per-draw parameters in one uniform block (std140: 2 mat4, 3 vec4, vec4[MAX_CLIP_PLANES]).
+# Per-draw parameters in one uniform block (std140: 2 mat4, 6 vec4, vec4[MAX_LIGHTS] twice,
+# vec4[MAX_CLIP_PLANES]).
 RAYMARCH_PARAMS_STRUCT = f"""
 struct RaymarchParams {{
   mat4 ndc_to_tex;
   mat4 tex_to_world;
   vec4 value_step;  /* TF offset, TF scale, step (world), early-termination threshold */
-  vec4 mode_params; /* iso value, jitter seed, reference step (world, no opacity correction), unused */
+  vec4 mode_params; /* iso value, jitter seed, smallest voxel edge (world), unused */
   vec4 bricks;      /* voxels / BRICK along x, y, z (empty-space skipping), weight of next_tex */
+  vec4 shade;       /* shaded: ambient, diffuse, specular, shininess */
+  vec4 light_dir;   /* shaded: world direction towards the light; w: the gradient texture's scale */
+  vec4 world;       /* lit: the world's radiance (rgb), the HG anisotropy g */
+  vec4 light[{MAX_LIGHTS}];   /* lit: a sun's direction of travel or a point's position (world); w 1 point */
+  vec4 light_rgb[{MAX_LIGHTS}]; /* lit: a sun's irradiance, a point's intensity (W/sr), linear RGB */
   vec4 clip[{MAX_CLIP_PLANES}];    /* texture-space planes, n.p + d >= 0 kept */
 }};
 """
-PARAMS_FLOATS = 16 + 16 + 4 + 4 + 4 + 4 * MAX_CLIP_PLANES
+PARAMS_FLOATS = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS + 4 * MAX_CLIP_PLANES
+CLIP_OFFSET = PARAMS_FLOATS - 4 * MAX_CLIP_PLANES
 
 _batch_cache: dict = {}
 
@@ -83,6 +91,13 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
     if _has(defines, "PRE_INTEGRATION"):
         info.sampler(5, "FLOAT_2D", "preint_tex")
         info.define("PREINT_SIZE", str(PREINT_SIZE))
+    if _has(defines, "GRADIENT_TEXTURE"):
+        info.sampler(7, "FLOAT_3D", "gradient_tex")
+    if any(key == "LIT_LIGHTS" for key, _ in defines):
+        info.sampler(8, "FLOAT_3D", "shadow_tex")
+        info.define("GRADIENT_FULL_SPAN", repr(GRADIENT_FULL_SPAN))
+    if _has(defines, "SHADED"):
+        info.define("GRADIENT_FULL_SPAN", repr(GRADIENT_FULL_SPAN))
     if _has(defines, "MODE_ISO") or _has(defines, "MODE_DVT"):
         info.depth_write("ANY")
     info.fragment_out(0, "VEC4", "frag_color")
@@ -149,6 +164,9 @@ class VolumeResources:
     _occupancy_key: tuple = field(default=None, repr=False)
     _classified_tex: object = field(default=None, repr=False)
     _preint: tuple = field(default=None, repr=False)
+    _gradient: tuple = field(default=None, repr=False)  # (texture, scale)
+    _shadow: tuple = field(default=None, repr=False)  # (key, texture)
+    shadow_computations: int = 0  # how often the shadow volume was computed (tests, study)
     # A blend of two time steps: the next step's texture and volume, and its weight w
     # (the shader samples (1 - w) this + w next).
     next_tex: object = field(default=None, repr=False)
@@ -215,6 +233,7 @@ class VolumeResources:
         self._occupancy_key = None
         self._classified_tex = None
         self._preint = None
+        self._shadow = None
 
     def preintegration_texture(self, ds: float):
         """The pre-integrated table of the current TF for steps of ``ds`` metres (cached)."""
@@ -222,6 +241,52 @@ class VolumeResources:
             table = preintegration_table(self.tf, ds).transpose(1, 0, 2)  # x = front value fastest
             self._preint = (ds, float_texture((PREINT_SIZE, PREINT_SIZE), "RGBA32F", table))
         return self._preint[1]
+
+    def gradient_texture(self):
+        """RGBA16F 3D texture of the gradient of the stored values with respect to texture
+        coordinates (central differences on the voxels, one-sided at the faces; df/dq =
+        n df/di), divided by its largest magnitude (``gradient_scale``) so half floats hold
+        any field; axes reversed as in ``_texture_3d``. Computed once per volume."""
+        if self._gradient is None:
+            values = self._values().astype(np.float32, copy=False) / np.float32(self.encoding.span)
+            rgba = np.zeros((*values.shape, 4), dtype=np.float32)
+            for axis, n in enumerate(values.shape):
+                if n > 1:
+                    rgba[..., axis] = np.gradient(values, axis=axis) * n
+            scale = float(np.sqrt((rgba[..., :3] ** 2).sum(axis=-1)).max())
+            if scale > 0:
+                rgba[..., :3] /= scale
+            self._gradient = (float_texture(self.volume.shape[::-1], "RGBA16F", rgba), scale)
+        return self._gradient[0]
+
+    @property
+    def gradient_scale(self) -> float:
+        """What the gradient texture's values are multiplied by (its largest magnitude)."""
+        self.gradient_texture()
+        return self._gradient[1]
+
+    def shadow_texture(self, tex_to_world: np.ndarray, settings: PreviewSettings):
+        """The lit preview's transmittance volume for these lights, this placement, TF and
+        clip (``shadow_volume.compute_shadow_volume``), recomputed only when one changes."""
+        from .shadow_volume import compute_shadow_volume
+
+        step = settings.step_length(self.volume)
+        key = (settings.lit, np.asarray(tex_to_world, dtype=np.float64).tobytes(), settings.clip_planes, step)
+        if self._shadow is None or self._shadow[0] != key:
+            texture = compute_shadow_volume(
+                self.volume_tex,
+                self.lut_tex,
+                self.volume.shape,
+                np.asarray(tex_to_world, dtype=np.float64),
+                settings.lit,
+                self.shader_normalisation,
+                max(step, min(self.volume.voxel_size)),
+                texture_planes(settings.clip_planes, tex_to_world),
+                getattr(self.tf, "log_scale", False),
+            )
+            self._shadow = (key, texture)
+            self.shadow_computations += 1
+        return self._shadow[1]
 
     def classified_texture(self):
         """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification),
@@ -264,12 +329,28 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
     iso = resources.stored_value(settings.iso_value)
     params[36:40] = (iso, float(seed), min(resources.volume.voxel_size), 0.0)
     params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), resources.blend)
-    # A world plane (n, d) keeps n.p + d >= 0; with p = M q + t in texture space q
-    # it keeps (M^T n).q + (n.t + d) >= 0.
-    for k, plane in enumerate(settings.clip_planes):
-        n, d = np.asarray(plane[:3]), plane[3]
-        params[44 + 4 * k : 48 + 4 * k] = (*(tex_to_world[:3, :3].T @ n), n @ tex_to_world[:3, 3] + d)
+    shaded, lit = settings.shaded, settings.lit
+    if shaded is not None:
+        params[44:48] = (shaded.ambient, shaded.diffuse, shaded.specular, shaded.shininess)
+        scale = resources.gradient_scale if shaded.gradient == "texture" else 0.0
+        params[48:52] = (*(shaded.light_direction or (0.0, 0.0, 1.0)), scale)
+    if lit is not None:
+        params[52:56] = (*lit.world, lit.anisotropy)
+        for k, light in enumerate(lit.lights):
+            params[56 + 4 * k : 60 + 4 * k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
+            params[56 + 4 * MAX_LIGHTS + 4 * k : 59 + 4 * MAX_LIGHTS + 4 * k] = light.radiant
+    params[CLIP_OFFSET:] = np.ravel(texture_planes(settings.clip_planes, tex_to_world, MAX_CLIP_PLANES))
     return params
+
+
+def texture_planes(world_planes, tex_to_world: np.ndarray, count: int | None = None) -> np.ndarray:
+    """(count or len, 4) texture-space planes of world planes (n, d) keeping n.p + d >= 0: with
+    p = M q + t they keep (M^T n).q + (n.t + d) >= 0 (rows past the planes zero)."""
+    out = np.zeros((len(world_planes) if count is None else count, 4))
+    for k, plane in enumerate(world_planes):
+        n, d = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
+        out[k] = (*(tex_to_world[:3, :3].T @ n), n @ tex_to_world[:3, 3] + d)
+    return out
 
 
 def draw_volume(
@@ -297,23 +378,29 @@ def draw_volume(
     defines = variant_defines(settings, resources.tf, depth_texture is not None, resources.next_tex is not None)
     shader = shader_for(defines)
     batch = _cube_batch(shader)
+    # Every texture first: the shadow volume's compute pass binds a shader of its own.
+    samplers = {"volume_tex": resources.volume_tex, "tf_lut": resources.lut_tex}
+    if resources.next_tex is not None:
+        samplers["next_tex"] = resources.next_tex
+    if _has(defines, "EMPTY_SKIP"):
+        samplers["occupancy_tex"] = resources.occupancy_texture(settings)
+    if depth_texture is not None:
+        samplers["depth_tex"] = depth_texture
+    if _has(defines, "PRE_CLASSIFICATION"):
+        samplers["classified_tex"] = resources.classified_texture()
+    if _has(defines, "PRE_INTEGRATION"):
+        samplers["preint_tex"] = resources.preintegration_texture(settings.step_length(resources.volume))
+    if _has(defines, "GRADIENT_TEXTURE"):
+        samplers["gradient_tex"] = resources.gradient_texture()
+    if settings.lit is not None:
+        samplers["shadow_tex"] = resources.shadow_texture(tex_to_world, settings)
     params = _params(resources, mvp, tex_to_world, settings, seed)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.bind()
     shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
     shader.uniform_block("params", ubo)
-    shader.uniform_sampler("volume_tex", resources.volume_tex)
-    shader.uniform_sampler("tf_lut", resources.lut_tex)
-    if resources.next_tex is not None:
-        shader.uniform_sampler("next_tex", resources.next_tex)
-    if _has(defines, "EMPTY_SKIP"):
-        shader.uniform_sampler("occupancy_tex", resources.occupancy_texture(settings))
-    if depth_texture is not None:
-        shader.uniform_sampler("depth_tex", depth_texture)
-    if _has(defines, "PRE_CLASSIFICATION"):
-        shader.uniform_sampler("classified_tex", resources.classified_texture())
-    if _has(defines, "PRE_INTEGRATION"):
-        shader.uniform_sampler("preint_tex", resources.preintegration_texture(settings.step_length(resources.volume)))
+    for name, texture in samplers.items():
+        shader.uniform_sampler(name, texture)
     # Back faces only: every pixel the box covers gets exactly one fragment,
     # also with the camera inside the box. A mirroring transform flips winding.
     mirrored = np.linalg.det(tex_to_world[:3, :3]) < 0

@@ -12,7 +12,9 @@
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
- * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended). */
+ * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), and the composite's
+ * lighting (core/lighting.py has the equations): SHADED (GRADIENT_TEXTURE,
+ * GRADIENT_MODULATION, HEADLIGHT, OUTPUT_NORMALS) or LIT_LIGHTS (a count; AMBIENT). */
 
 #if defined(MODE_ISO) || defined(MODE_DVT)
 #  define FIRST_HIT
@@ -88,6 +90,103 @@ float jitter_of(vec2 pixel)
 }
 #endif
 
+#if defined(SHADED) || defined(LIT_LIGHTS)
+vec3 eye_dir; /* world, from the sample towards the eye (the ray is straight: one per pixel) */
+#endif
+
+#ifdef SHADED
+mat3 normal_matrix; /* texture-space gradients to world: (M^-1)^T */
+#  ifdef OUTPUT_NORMALS
+vec3 normal_sum = vec3(0.0);
+#  endif
+
+/* The field's gradient with respect to texture coordinates at p. */
+vec3 gradient_at(vec3 p)
+{
+#  ifdef GRADIENT_TEXTURE
+  return textureLod(gradient_tex, p.zyx, 0.0).xyz * params.light_dir.w;
+#  else
+  /* Central differences one texel apart, as the isosurface's. */
+  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
+  return vec3(sample_volume(p + vec3(h.x, 0, 0)) - sample_volume(p - vec3(h.x, 0, 0)),
+              sample_volume(p + vec3(0, h.y, 0)) - sample_volume(p - vec3(0, h.y, 0)),
+              sample_volume(p + vec3(0, 0, h.z)) - sample_volume(p - vec3(0, 0, h.z))) /
+         (2.0 * h);
+#  endif
+}
+
+/* A sample's premultiplied contribution (alpha c over the step) Blinn-Phong lit:
+ * alpha c (ka + kd n.l) + alpha ks (n.h)^s, mixed in by the gradient's weight. */
+vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
+{
+  vec3 g = normal_matrix * gradient_at(p);
+  float magnitude = length(g);
+  if (magnitude < 1e-30) {
+    return contribution; /* no normal: unlit */
+  }
+  vec3 n = -g / magnitude; /* the field grows inwards: the outward normal points down it */
+  if (dot(n, eye_dir) < 0.0) {
+    n = -n; /* two-sided */
+  }
+#  ifdef OUTPUT_NORMALS
+  normal_sum += weight * alpha * n;
+#  endif
+#  ifdef HEADLIGHT
+  vec3 l = eye_dir;
+#  else
+  vec3 l = params.light_dir.xyz;
+#  endif
+  float diffuse = max(dot(n, l), 0.0);
+  float specular = diffuse > 0.0 ? pow(max(dot(n, normalize(l + eye_dir)), 0.0), params.shade.w) : 0.0;
+  vec3 shaded = contribution * (params.shade.x + params.shade.y * diffuse) + vec3(alpha * params.shade.z * specular);
+#  ifdef GRADIENT_MODULATION
+  /* Fully lit where the normalised value changes by GRADIENT_FULL_SPAN per smallest voxel. */
+  float w = min(magnitude * params.mode_params.z * params.value_step.y / GRADIENT_FULL_SPAN, 1.0);
+  return mix(contribution, shaded, w);
+#  else
+  return shaded;
+#  endif
+}
+#endif
+
+#ifdef LIT_LIGHTS
+float henyey_greenstein(float cos_theta, float g)
+{
+  float d = 1.0 + g * g - 2.0 * g * cos_theta;
+  return (1.0 - g * g) / (12.566370614359172 * d * sqrt(d));
+}
+
+/* A sample's premultiplied contribution (alpha a, a the albedo) times the light it
+ * scatters towards the eye: sum_l E_l T_l p_HG + W T_ambient. */
+vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
+{
+  vec4 shadow = textureLod(shadow_tex, p.zyx, 0.0);
+  vec3 world_p = (params.tex_to_world * vec4(p, 1.0)).xyz;
+  vec3 in_scattered = vec3(0.0);
+  for (int l = 0; l < LIT_LIGHTS; l++) {
+    vec3 travel = params.light[l].xyz;
+    vec3 irradiance = params.light_rgb[l].rgb;
+    if (params.light[l].w > 0.5) {
+      vec3 d = world_p - params.light[l].xyz;
+      float r2 = max(dot(d, d), 1e-30);
+      travel = d * inversesqrt(r2);
+      irradiance /= r2;
+    }
+    in_scattered += irradiance * (shadow[l] * henyey_greenstein(dot(travel, eye_dir), params.world.w));
+  }
+#  ifdef AMBIENT
+  in_scattered += params.world.rgb * shadow.a;
+#  endif
+  return contribution * in_scattered;
+}
+#endif
+
+#if defined(SHADED) || defined(LIT_LIGHTS)
+#  define LIGHT(contribution, alpha, p, weight) lighting(contribution, alpha, p, weight)
+#else
+#  define LIGHT(contribution, alpha, p, weight) (contribution)
+#endif
+
 void main()
 {
   vec2 ndc = clip_pos.xy / clip_pos.w;
@@ -137,6 +236,12 @@ void main()
   if (t_exit <= t_enter) {
     discard;
   }
+#if defined(SHADED) || defined(LIT_LIGHTS)
+  eye_dir = -normalize(mat3(params.tex_to_world) * dir);
+#endif
+#ifdef SHADED
+  normal_matrix = transpose(inverse(mat3(params.tex_to_world)));
+#endif
 
   float world_per_tex = length(mat3(params.tex_to_world) * dir);
   /* A step so short that the ray would need more than MAX_STEPS is lengthened
@@ -221,7 +326,7 @@ void main()
       float u_back = normalised(sample_volume(origin + (t + seg) * dir));
       vec4 segment = texture(preint_tex, (vec2(u_front, u_back) * float(PREINT_SIZE - 1) + 0.5) /
                                              float(PREINT_SIZE));
-      radiance += transmittance * segment.rgb;
+      radiance += transmittance * LIGHT(segment.rgb, segment.a, p, transmittance);
       transmittance *= 1.0 - segment.a;
       u_front = u_back;
       front_valid = true;
@@ -230,7 +335,7 @@ void main()
       /* A shortened first or last step: the midpoint rule, as without pre-integration. */
       vec4 tf = classify(sample_volume(p));
       float alpha = opacity_of(tf.a * seg * world_per_tex);
-      radiance += transmittance * alpha * tf.rgb;
+      radiance += transmittance * LIGHT(alpha * tf.rgb, alpha, p, transmittance);
       transmittance *= 1.0 - alpha;
       front_valid = false;
     }
@@ -249,7 +354,7 @@ void main()
 #  else
     float alpha = opacity_of(tf.a * seg * world_per_tex);
 #  endif
-    radiance += transmittance * alpha * tf.rgb;
+    radiance += transmittance * LIGHT(alpha * tf.rgb, alpha, p, transmittance);
     transmittance *= 1.0 - alpha;
 #elif defined(MODE_MIP)
     projected = max(projected, value);
@@ -270,7 +375,10 @@ void main()
     i++;
   }
 
-#if defined(MODE_COMPOSITE)
+#if defined(MODE_COMPOSITE) && defined(SHADED) && defined(OUTPUT_NORMALS)
+  /* The opacity-weighted mean of the samples' world normals, for tests. */
+  frag_color = vec4(length(normal_sum) > 0.0 ? normalize(normal_sum) : vec3(0.0), 1.0 - transmittance);
+#elif defined(MODE_COMPOSITE)
   frag_color = vec4(radiance, 1.0 - transmittance);
 #elif defined(MODE_MIP) || defined(MODE_MINIP)
   frag_color = vec4(classify(projected).rgb, 1.0);

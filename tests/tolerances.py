@@ -199,3 +199,20 @@ STEREO_EYE_ABS = 1e-6
 # arithmetic (the interpolated value is rounded again): measured 1.2 levels on the test's
 # 40x36x32 volume, 1.7 at 256^3 (benchmarks/texture_benchmark.py); bound 2.5.
 UNORM8_FILTERED_LEVELS = 2.5
+
+# Lighting (issue 23). The shaded composite vs its CPU reference (the same central
+# differences, shading and step, float64): the specular power (32) magnifies float32
+# gradient rounding near highlights. Measured 4.6e-4 (headlight) and 2.6e-3 (a light from
+# the side, no gradient modulation, the sharper highlights).
+SHADED_VS_REFERENCE_MAX = 5e-3
+# The lit preview vs the closed form of a sun in a homogeneous slab: the issue's bound. What
+# remains is the shadow volume's trilinear interpolation of exp(-sigma z / mu) and its clamp
+# in the top half voxel (estimated 4e-4 together for the test's slab; measured 1.6e-4).
+LIT_SLAB_ABS = 1e-3
+# The lit preview vs its CPU reference (shadows marched exactly from every sample, not
+# interpolated in a shadow volume), on a smooth field whose brightest pixel is 0.12:
+# measured 9.4e-4 (a sun, a point light and the world).
+LIT_VS_REFERENCE_MAX = 3e-3
+# A blob's shadow on a sheet vs the line through its centre along the light: the issue's
+# one voxel (measured 0.45 voxel for the centroid of the shadow's core).
+SHADOW_POSITION_VOXELS = 1.0

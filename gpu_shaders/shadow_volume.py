@@ -1,0 +1,100 @@
+"""The lit preview's light-transmittance (shadow) volume, computed on the GPU: a compute
+pass marching from every shadow voxel towards each light (``shadow_volume_comp.glsl``).
+
+Marching costs (shadow voxels) x (lights) x (steps to the box's face): O(n^4) for an n^3
+shadow grid. Slicing along the half angle (Kniss et al.) sweeps the volume once per light,
+O(n^3), but only for a light and a view on the same side of the volume and with one
+resampling blur per slice; the grid here is coarse (DEFAULT_SHADOW_RESOLUTION along the
+longest axis) and recomputed only when the data, the TF, the clip or a light changes, so the
+exact march is the one built (docs/user-guide.md has the measured recompute times).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.lighting import Lights, shadow_shape
+from ..core.preview_settings import MAX_CLIP_PLANES
+from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
+from .shader_library import compiled, source
+
+GROUP = 4  # invocations per axis of a work group
+MAX_SHADOW_STEPS = 1 << 12
+SHADOW_PARAMS_STRUCT = f"""
+struct ShadowParams {{
+  mat4 tex_to_world;
+  mat4 world_to_tex;
+  vec4 value_step;  /* TF offset, TF scale (of the values the texture holds), step (world), unused */
+  vec4 light[3];    /* xyz: a sun's direction of travel or a point light's position (world); w: 1 point, 0 sun */
+  vec4 clip[{MAX_CLIP_PLANES}];     /* texture-space planes, n.p + d >= 0 kept */
+}};
+"""
+PARAMS_FLOATS = 16 + 16 + 4 + 12 + 4 * MAX_CLIP_PLANES
+
+
+def shadow_shader(lights: int, ambient: bool, clip_planes: int, log_scale: bool):
+    variant = (lights, ambient, clip_planes, log_scale)
+    return compiled("shadow_volume", variant, lambda: _shadow_info(*variant))
+
+
+def _shadow_info(lights: int, ambient: bool, clip_planes: int, log_scale: bool):
+    import gpu
+
+    info = gpu.types.GPUShaderCreateInfo()
+    info.typedef_source(SHADOW_PARAMS_STRUCT)
+    info.uniform_buf(0, "ShadowParams", "params")
+    info.sampler(0, "FLOAT_3D", "volume_tex")
+    info.sampler(1, "FLOAT_1D", "tf_lut")
+    info.image(0, "RGBA32F", "FLOAT_3D", "shadow_img", qualifiers={"WRITE"})
+    info.define("LIGHTS", str(lights))
+    info.define("LUT_SIZE", str(LUT_SIZE))
+    info.define("LOG_FLOOR", repr(LOG_FLOOR))
+    info.define("MAX_SHADOW_STEPS", str(MAX_SHADOW_STEPS))
+    if ambient:
+        info.define("AMBIENT", "1")
+    if clip_planes:
+        info.define("CLIP_PLANES", str(clip_planes))
+    if log_scale:
+        info.define("LOG_SCALE", "1")
+    info.local_group_size(GROUP, GROUP, GROUP)
+    info.compute_source(source("transfer_function_lib.glsl") + source("shadow_volume_comp.glsl"))
+    return info
+
+
+def compute_shadow_volume(
+    volume_tex, lut_tex, shape, tex_to_world: np.ndarray, lights: Lights, normalisation, step_world: float,
+    clip_planes_tex=(), log_scale: bool = False,
+):  # fmt: skip
+    """The RGBA32F 3D texture of transmittances (``shadow_shape(shape, lights.shadow_resolution)``,
+    axes reversed): channel l towards ``lights.lights[l]``, A the mean over the six axes
+    when the world lights the scene (else 1).
+
+    tex_to_world : (4, 4) texture space to world (the object's matrix included);
+    normalisation : the TF's (offset, scale) for the values ``volume_tex`` holds;
+    clip_planes_tex : texture-space planes (n, d), n.q + d >= 0 kept; log_scale : the TF's."""
+    import gpu
+
+    grid = shadow_shape(shape, lights.shadow_resolution)
+    params = np.zeros(PARAMS_FLOATS, dtype=np.float32)
+    params[0:16] = tex_to_world.T.ravel()
+    params[16:32] = np.linalg.inv(tex_to_world).T.ravel()
+    params[32:36] = (*normalisation, step_world, 0.0)
+    for k, light in enumerate(lights.lights):
+        params[36 + 4 * k : 40 + 4 * k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
+    for k, plane in enumerate(clip_planes_tex):
+        params[48 + 4 * k : 52 + 4 * k] = plane
+    texture = gpu.types.GPUTexture(grid[::-1], format="RGBA32F")
+    shader = shadow_shader(len(lights.lights), lights.ambient, len(clip_planes_tex), log_scale)
+    ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
+    shader.bind()
+    shader.uniform_block("params", ubo)
+    shader.uniform_sampler("volume_tex", volume_tex)
+    shader.uniform_sampler("tf_lut", lut_tex)
+    shader.image("shadow_img", texture)
+    gpu.compute.dispatch(shader, *(-(-n // GROUP) for n in grid[::-1]))
+    return texture
+
+
+def read_shadow_volume(texture, grid) -> np.ndarray:
+    """The (ni, nj, nk, 4) array a shadow texture of grid ``grid`` (``shadow_shape``) holds."""
+    return np.asarray(texture.read(), dtype=np.float32).reshape(*grid, 4)

@@ -1,0 +1,221 @@
+"""Light in the preview (issue 23): the shaded composite and the lit (single-scattering)
+preview against analytic values and their CPU references (core/lit_reference.py)."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from tolerances import (
+    ISO_NORMAL_DEGREES,
+    LIT_SLAB_ABS,
+    LIT_VS_REFERENCE_MAX,
+    SHADED_VS_REFERENCE_MAX,
+    SHADOW_POSITION_VOXELS,
+)
+from volviz.core import analytic_fields, camera, lit_reference, raymarch_reference, transfer_function
+from volviz.core.lighting import Light, Lights, Shading, henyey_greenstein, shadow_shape
+from volviz.core.preview_settings import PreviewSettings, box_clip_planes
+from volviz.core.volume import Volume, affine_from_voxel_size
+
+pytestmark = pytest.mark.gpu
+
+
+def _render(addon, volume, tf, cam, settings, resources=None):
+    raymarch = addon.gpu_shaders.raymarch
+    resources = resources or raymarch.VolumeResources.create(volume, tf)
+    return raymarch.render_offscreen(resources, cam, settings)
+
+
+def _sphere(radius=0.6):
+    # Anisotropic voxels (2 x 1.6 x 1.8 m in 32 x 40 x 27): a normal taken through the wrong
+    # matrix (M instead of M^-T) tilts.
+    shape = np.array([32, 40, 27])
+    size = np.array([2.0, 1.6, 1.8])
+    affine = affine_from_voxel_size(size / shape, origin=-size / 2 + size / shape / 2)
+    p = analytic_fields.grid_points(tuple(shape), affine)
+    centre = np.array([0.05, -0.03, 0.02])
+    field = radius - np.linalg.norm(p - centre, axis=-1)  # signed distance, > 0 inside
+    return Volume(field.astype(np.float32), affine), centre, radius
+
+
+def _sphere_camera():
+    return camera.Camera.orthographic(
+        camera.look_at((1.5, -2.0, 1.2), (0, 0, 0)), 48, 48, 1.6, clip_start=0.5, clip_end=10.0
+    )
+
+
+@pytest.mark.parametrize("gradient", ["central", "texture"])
+def test_shaded_normals_match_the_sphere(addon, gpu_info, gradient):
+    # An opaque shell just inside the surface: the opacity-weighted normal is the normal
+    # at the first samples past the surface, within a step of the first hit. Towards the
+    # silhouette a ray runs along the shell and its weight spreads over normals that turn
+    # (3 degrees at grazing): the surface facing the eye within 60 degrees is compared.
+    volume, centre, radius = _sphere()
+    cam = _sphere_camera()
+    tf = transfer_function.from_relative(
+        (-1.0, 1.0), ((0.0, (1, 1, 1)), (1.0, (1, 1, 1))), ((0.0, 0.0), (0.5, 0.0), (0.51, 1.0), (1.0, 1.0)), 3000.0
+    )
+    shading = Shading(gradient=gradient, gradient_modulation=False)
+    settings = PreviewSettings(step_world=min(volume.voxel_size) / 32, shaded=shading, output_normals=True)
+    normals = _render(addon, volume, tf, cam, settings)
+    points, _ = raymarch_reference.first_hit(volume, cam, 0.0)  # where the shell starts
+    outward = (points - centre) / np.linalg.norm(points - centre, axis=-1, keepdims=True)
+    eye = -cam.pixel_centre_rays()[1]
+    hit = (normals[..., 3] > 0.99) & (np.sum(outward * eye, axis=-1) > 0.5)
+    assert hit.sum() > 500
+    cosine = np.clip(np.sum(normals[hit][:, :3] * outward[hit], axis=-1), -1, 1)
+    assert np.degrees(np.arccos(cosine)).max() < ISO_NORMAL_DEGREES
+
+
+@pytest.mark.parametrize(
+    "shading",
+    [Shading(), Shading(gradient_modulation=False, light_direction=(0.3, -0.5, 0.8)), Shading(gradient="texture")],
+)
+def test_shaded_composite_matches_its_cpu_reference(addon, gpu_info, shading):
+    volume = analytic_fields.gaussian_blobs((24, 22, 20), size=2.0)
+    tf = transfer_function.cool_to_warm((0.0, 1.0), 6.0)
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 36, 32, math.radians(35))
+    step = min(volume.voxel_size) / 8
+    image = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=shading, early_termination=0.0))
+    lighting = lit_reference.shaded(volume, tf, shading)
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step / 2, lighting=lighting)
+    unlit = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step / 2)
+    assert np.abs(reference - unlit).max() > 0.1, "the shading must change the image"
+    if shading.gradient == "texture":
+        # The gradient of the voxels' central differences, interpolated, is not the
+        # central difference of the interpolated field: the texture is checked against
+        # the normals above; here, that it shades like the on-the-fly gradient.
+        on_the_fly = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=Shading()))
+        assert np.abs(image - on_the_fly).max() < 0.05
+        return
+    assert np.abs(image - reference).max() < SHADED_VS_REFERENCE_MAX
+
+
+def test_unlit_settings_compile_no_lighting_and_change_nothing(addon, gpu_info):
+    raymarch = addon.gpu_shaders.raymarch
+    volume = analytic_fields.gaussian_blobs((20, 20, 20), size=2.0)
+    tf = transfer_function.cool_to_warm((0.0, 1.0), 6.0)
+    defines = dict(PreviewSettings().defines)
+    assert not {"SHADED", "LIT_LIGHTS", "GRADIENT_TEXTURE", "AMBIENT"} & set(defines)
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 32, 32, math.radians(35))
+    resources = raymarch.VolumeResources.create(volume, tf)
+    base = _render(addon, volume, tf, cam, PreviewSettings(), resources)
+    # A lit draw in between (its shadow volume, its samplers) leaves the unlit image as it was.
+    sun = Lights((Light("sun", (0, 0, -1), 2.0),))
+    _render(addon, volume, tf, cam, PreviewSettings(lit=sun), resources)
+    np.testing.assert_array_equal(_render(addon, volume, tf, cam, PreviewSettings(), resources), base)
+
+
+def test_every_lighting_variant_compiles(addon, gpu_info):
+    raymarch = addon.gpu_shaders.raymarch
+    tf = transfer_function.cool_to_warm((0.0, 1.0), 6.0)
+    count = 0
+    for gradient, modulation, light, pre in itertools.product(
+        ("central", "texture"), (False, True), (None, (0, 0, 1)), ("post", "preintegrated")
+    ):
+        shading = Shading(gradient=gradient, gradient_modulation=modulation, light_direction=light)
+        settings = PreviewSettings(shaded=shading, pre_integration=pre == "preintegrated")
+        assert raymarch.shader_for(raymarch.variant_defines(settings, tf)) is not None
+        count += 1
+    for n, world in itertools.product((0, 1, 3), ((0, 0, 0), (0.2, 0.2, 0.3))):
+        lights = Lights(tuple(Light("sun", (0, 0, -1)) for _ in range(n)), world=world)
+        settings = PreviewSettings(lit=lights, clip_planes=box_clip_planes((0, 0, 0), (1, 1, 1)))
+        assert raymarch.shader_for(raymarch.variant_defines(settings, tf)) is not None
+        count += 1
+    assert count == 22
+
+
+def _slab(sigma=4.0, n=(40, 40, 32), voxel=0.05):
+    """A homogeneous slab, wide in x and y, 1.6 m deep in z."""
+    volume = Volume(np.ones(n, dtype=np.float32), affine_from_voxel_size(voxel))
+    tf = transfer_function.constant((0.0, 2.0), sigma, (0.8, 0.6, 0.4))
+    return volume, tf
+
+
+def test_lit_slab_matches_the_closed_form(addon, gpu_info):
+    # A sun at 30 degrees from the slab's normal enters through the top face, which the
+    # orthographic camera looks straight into; HG with g = 0.5 at the angle between them.
+    volume, tf = _slab()
+    sigma, depth = 4.0, 32 * 0.05
+    top = volume.world_corners().max(axis=0)
+    centre_xy = volume.world_corners().mean(axis=0)[:2]
+    c2w = camera.look_at((*centre_xy, top[2] + 5.0), (*centre_xy, 0.0), up=(0, 1, 0))
+    cam = camera.Camera.orthographic(c2w, 8, 8, 0.4, clip_start=1.0, clip_end=20.0)
+    theta = math.radians(30)
+    travel = (math.sin(theta), 0.0, -math.cos(theta))  # downwards, tilted towards +x
+    g = 0.5
+    lights = Lights((Light("sun", travel, 3.0),), anisotropy=g, shadow_resolution=64)
+    image = _render(addon, volume, tf, cam, PreviewSettings(step_world=0.005, lit=lights, early_termination=0.0))
+    phase = float(henyey_greenstein(np.dot(travel, (0.0, 0.0, 1.0)), g))
+    expected = lit_reference.slab_single_scattering((0.8, 0.6, 0.4), sigma, depth, 3.0, math.cos(theta), phase)
+    np.testing.assert_allclose(image[..., :3], np.broadcast_to(expected, image[..., :3].shape), atol=LIT_SLAB_ABS)
+
+
+def test_lit_preview_matches_its_cpu_reference(addon, gpu_info):
+    volume = analytic_fields.gaussian_blobs((24, 22, 20), size=2.0)
+    tf = transfer_function.cool_to_warm((0.0, 1.0), 6.0)
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 28, 24, math.radians(35))
+    lights = Lights(
+        (Light("sun", (-0.3, 0.5, -0.8), 2.0), Light("point", (1.5, 1.5, 1.5), 60.0, (1.0, 0.8, 0.6))),
+        world=(0.1, 0.15, 0.2),
+        anisotropy=0.4,
+        shadow_resolution=32,
+    )
+    step = min(volume.voxel_size) / 4
+    image = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, lit=lights, early_termination=0.0))
+    lighting = lit_reference.single_scattering(volume, tf, lights)
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step, lighting=lighting)
+    assert reference[..., :3].max() > 0.1
+    assert np.abs(image - reference).max() < LIT_VS_REFERENCE_MAX
+
+
+def test_a_blob_casts_its_shadow_where_the_light_says(addon, gpu_info):
+    # A dense ball above a thin sheet, a sun from above at an angle: the sheet is darkest
+    # where the line from the ball's centre along the light meets it.
+    n, voxel = 48, 0.05
+    affine = affine_from_voxel_size(voxel)
+    p = analytic_fields.grid_points((n, n, n), affine)
+    ball = np.array([1.0, 1.2, 1.8])
+    data = np.where(np.linalg.norm(p - ball, axis=-1) < 0.3, 1.0, 0.0)
+    sheet_z = 0.4
+    data = np.where(np.abs(p[..., 2] - sheet_z) < 0.06, 0.2, data).astype(np.float32)
+    volume = Volume(data, affine)
+    tf = transfer_function.from_relative(
+        (0.0, 1.0), ((0.0, (1, 1, 1)), (1.0, (1, 1, 1))), ((0.0, 0.0), (0.4, 0.2), (0.6, 1.0), (1.0, 1.0)), 200.0
+    )
+    travel = np.array([0.35, -0.2, -1.0])
+    travel /= np.linalg.norm(travel)
+    lights = Lights((Light("sun", tuple(travel), 1.0),), shadow_resolution=48)
+    resources = addon.gpu_shaders.raymarch.VolumeResources.create(volume, tf)
+    settings = PreviewSettings(lit=lights)
+    tex_to_world = volume.unit_box_to_world()
+    grid = shadow_shape(volume.shape, lights.shadow_resolution)
+    shadow = addon.gpu_shaders.shadow_volume.read_shadow_volume(resources.shadow_texture(tex_to_world, settings), grid)
+    k = int(round(sheet_z / voxel)) + 1  # the sheet's top layer
+    sheet = shadow[:, :, k, 0]
+    expected = ball[:2] + travel[:2] * (sheet_z - ball[2]) / travel[2]
+    i, j = np.unravel_index(np.argmin(sheet), sheet.shape)
+    darkest = np.array([i, j]) * voxel
+    weights = (sheet < 0.5 * (sheet.max() + sheet.min())).astype(float)
+    centroid = (np.array(np.nonzero(weights)).T * voxel).mean(axis=0)
+    assert sheet.min() < 0.01 and sheet.max() > 0.5
+    assert np.linalg.norm(centroid - expected) < SHADOW_POSITION_VOXELS * voxel, (centroid, darkest, expected)
+
+
+def test_the_shadow_volume_is_computed_only_when_something_changes(addon, gpu_info):
+    raymarch = addon.gpu_shaders.raymarch
+    volume = analytic_fields.gaussian_blobs((20, 20, 20), size=2.0)
+    tf = transfer_function.cool_to_warm((0.0, 1.0), 6.0)
+    cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 16, 16, math.radians(35))
+    resources = raymarch.VolumeResources.create(volume, tf)
+    sun = Lights((Light("sun", (0, 0, -1), 2.0),))
+    for _ in range(3):
+        _render(addon, volume, tf, cam, PreviewSettings(lit=sun), resources)
+    assert resources.shadow_computations == 1  # the camera may move: the light's volume stays
+    _render(addon, volume, tf, cam, PreviewSettings(lit=Lights((Light("sun", (0, 1, -1), 2.0),))), resources)
+    assert resources.shadow_computations == 2
+    resources.set_transfer_function(transfer_function.cool_to_warm((0.0, 1.0), 12.0))
+    _render(addon, volume, tf, cam, PreviewSettings(lit=sun), resources)
+    assert resources.shadow_computations == 3
