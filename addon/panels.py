@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.lighting import MAX_LIGHTS
 from ..core.quality_presets import PRESETS, preset_cost
 from ..reference.mitsuba_render import mitsuba_missing
 from . import legend_overlay, tf_editor
 from .preview_cache import shown_shape
+from .scene_lights import scene_light_list
 from .study_record import last_study
 
 
@@ -164,6 +166,28 @@ def draw_transfer_function(layout, obj) -> None:
     row.operator("volviz.tf_save", icon="FILE_TICK")
 
 
+def _draw_lighting(box, settings) -> None:
+    """The composite's lighting: shading coefficients, or the lit preview's lights."""
+    box.prop(settings, "lighting")
+    if settings.lighting == "shaded":
+        row = box.row(align=True)
+        row.prop(settings, "gradient_method", text="")
+        row.prop(settings, "shade_light", text="")
+        box.prop(settings, "gradient_modulation")
+        row = box.row(align=True)
+        for name in ("shade_ambient", "shade_diffuse", "shade_specular", "shade_shininess"):
+            row.prop(settings, name)
+    elif settings.lighting == "lit":
+        found = len(scene_light_list(bpy.context.scene))
+        box.prop(settings, "shadow_resolution")
+        box.prop(settings, "anisotropy")
+        shadowed = min(found, MAX_LIGHTS)
+        note = f"{shadowed} sun/point light{'s' if shadowed != 1 else ''} shadowed, the world as ambient light"
+        if found > MAX_LIGHTS:
+            note += f" ({found - MAX_LIGHTS} more not drawn)"
+        box.label(text=note, icon="LIGHT_SUN")
+
+
 def draw_preview(layout, obj) -> None:
     """The GPU preview: mode, quality, clipping, slices."""
     settings = obj.volviz
@@ -179,6 +203,8 @@ def draw_preview(layout, obj) -> None:
     if settings.preview_mode == "composite":
         _draw_quality(box, obj)
         box.prop(settings, "classification")
+        if not settings.is_labels:
+            _draw_lighting(box, settings)
     row = box.row(align=True)
     row.prop(settings, "samples_per_voxel")
     row.prop(settings, "interactive_samples_per_voxel")

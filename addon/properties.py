@@ -60,6 +60,7 @@ def _set_quality(self, index: int) -> None:
     self.samples_per_voxel = preset.samples_per_voxel
     self.classification = preset.classification
     self.jitter = preset.jitter
+    self.shadow_resolution = preset.shadow_resolution
     scene = bpy.context.scene
     if scene is not None and hasattr(scene, "cycles"):
         scene.cycles.samples = preset.render_samples
@@ -281,6 +282,48 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         update=_iso_changed,
     )
     shading: bpy.props.BoolProperty(name="Shading", description="Phong-shade the isosurface", default=True)
+    lighting: bpy.props.EnumProperty(
+        name="Lighting",
+        description="How the emission-absorption preview is lit",
+        items=[
+            ("none", "None", "Emission and absorption only (the emission style's F12)"),
+            ("shaded", "Shaded", "Blinn-Phong shading from the field's gradients, for shape cues"),
+            ("lit", "Lit by the Scene", "Single scattering of the scene's suns and point lights with shadows, and the "
+             "world: what the scattering style's F12 shows with no volume bounces"),
+        ],
+        default="none",
+    )  # fmt: skip
+    gradient_method: bpy.props.EnumProperty(
+        name="Gradients",
+        description="Where the shading's gradients come from",
+        items=[
+            ("central", "On the Fly", "Central differences of the field at every sample (no memory)"),
+            ("texture", "Precomputed", "A gradient texture (8 bytes a voxel) made once per volume"),
+        ],
+        default="central",
+    )
+    gradient_modulation: bpy.props.BoolProperty(
+        name="Only Where It Changes",
+        description="Mix the shading in by the gradient's size: flat regions keep their unlit colour",
+        default=True,
+    )
+    shade_light: bpy.props.EnumProperty(
+        name="Light",
+        description="Where the shading's light comes from",
+        items=[("headlight", "Headlight", "From the eye"), ("sun", "Scene Sun", "From the scene's first sun")],
+        default="headlight",
+    )
+    shade_ambient: bpy.props.FloatProperty(name="Ambient", min=0.0, soft_max=1.0, default=0.3)
+    shade_diffuse: bpy.props.FloatProperty(name="Diffuse", min=0.0, soft_max=1.0, default=0.7)
+    shade_specular: bpy.props.FloatProperty(name="Specular", min=0.0, soft_max=1.0, default=0.3)
+    shade_shininess: bpy.props.FloatProperty(name="Shininess", min=1.0, max=1000.0, default=32.0)
+    shadow_resolution: bpy.props.IntProperty(
+        name="Shadow Resolution",
+        description="Shadow voxels along the volume's longest axis (the lit preview's transmittance volume)",
+        min=8,
+        max=512,
+        default=64,
+    )
     jitter: bpy.props.BoolProperty(
         name="Jitter", description="Randomise ray starts against wood-grain artefacts", default=False
     )

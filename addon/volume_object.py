@@ -238,6 +238,17 @@ def preview_settings_of(obj, volume, interactive: bool = False):
         planes = texture_box_planes(tex_to_world, tuple(settings.clip_min), tuple(settings.clip_max))
     planes = (*planes, *clip_planes_of(settings))
     labels = settings.is_labels  # IDs: no empty-space table of TF ranges, no blended classification
+    shaded = lit = None
+    if settings.preview_mode == "composite" and not labels:
+        import bpy
+
+        from .scene_lights import lights_of, shading_of
+
+        scene = obj.users_scene[0] if obj.users_scene else bpy.context.scene
+        if settings.lighting == "shaded":
+            shaded = shading_of(scene, settings)
+        elif settings.lighting == "lit":
+            lit = lights_of(scene, settings)
     return PreviewSettings(
         empty_skip=not labels,
         mode=settings.preview_mode,
@@ -249,6 +260,8 @@ def preview_settings_of(obj, volume, interactive: bool = False):
         pre_classification=settings.classification == "pre" and not labels,
         pre_integration=settings.classification == "preintegrated" and not labels,
         additive=settings.additive,
+        shaded=shaded,
+        lit=lit,
     )
 
 

@@ -13,6 +13,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ import numpy as np
 from ..core import defaults
 from ..core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION
 from ..core.errors import VolVizError
+from ..core.lighting import DEFAULT_SHADOW_RESOLUTION, GRADIENT_METHODS, MAX_LIGHTS, Light
 from ..core.preview_settings import PREVIEW_MODES
 from ..core.progress import run_with_progress
 from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
@@ -259,12 +261,15 @@ def cmd_preview(args) -> dict:
     camera = _camera_for(volume, args)
     info = init_gpu()
     iso = args.iso if args.iso is not None else float(np.mean(tf.value_range))
+    shaded, lit = _lighting_of(args, camera)
     settings = PreviewSettings(
         mode=args.mode,
         samples_per_voxel=args.step,
         iso_value=iso,
         jitter=args.jitter,
         clip_planes=_clip_planes(args.clip_plane),
+        shaded=shaded,
+        lit=lit,
     )
     t = time.perf_counter()
     resources, level = preview_resources(volume, tf, args.texture)
@@ -273,6 +278,13 @@ def cmd_preview(args) -> dict:
     t = time.perf_counter()
     image = render_offscreen(resources, camera, settings)
     draw = time.perf_counter() - t
+    timings = {"upload": upload, "render": draw}
+    if lit is not None:
+        # The transmittance volume again (the frame above reused it): its recompute's cost.
+        resources.clear_shadow()
+        t = time.perf_counter()
+        render_offscreen(resources, camera, settings)
+        timings["shadow_volume"] = max(time.perf_counter() - t - draw, 0.0)
     legends = _preview_legends(args, volume, tf, camera)
     outputs = {"image": str(args.out)}
     if args.stereo is not None:
@@ -294,6 +306,9 @@ def cmd_preview(args) -> dict:
             "clip_planes": [list(p) for p in settings.clip_planes],
             "stereo": args.stereo,
             "texture": resources.precision,
+            "lighting": "shaded" if shaded else "lit" if lit else "none",
+            **({"shading": asdict(shaded)} if shaded else {}),
+            **({"lights": asdict(lit)} if lit else {}),
         },
         "outputs": outputs,
         "grids": [volume.stats().as_dict()],
@@ -310,7 +325,7 @@ def cmd_preview(args) -> dict:
             "mean_rgb": [float(v) for v in image[..., :3].mean(axis=(0, 1))],
             "mean_alpha": float(image[..., 3].mean()),
         },
-        "timings": {"upload": upload, "render": draw},
+        "timings": timings,
     }
 
 
@@ -502,6 +517,79 @@ def _add_look(parser):
         choices=(*LOOKS, LOOK_NONE),
         help=f"the world and key light of the --blend scene (default {DEFAULT_LOOK})",
     )
+
+
+def _add_lighting_options(parser) -> None:
+    light = parser.add_argument_group("lighting (composite mode)")
+    how = light.add_mutually_exclusive_group()
+    how.add_argument("--shading", action="store_true", help="Blinn-Phong shading from the field's gradients")
+    how.add_argument(
+        "--lit",
+        action="store_true",
+        help="single scattering of --light lights with shadows and the --world colour (the TF colour as albedo): "
+        "the scattering style's Cycles frame with no volume bounces",
+    )
+    light.add_argument(
+        "--gradient",
+        default="central",
+        choices=GRADIENT_METHODS,
+        help="--shading: central differences on the fly, or a precomputed gradient texture",
+    )
+    light.add_argument(
+        "--no-modulation", action="store_true", help="--shading: light flat regions too (no gradient-size weight)"
+    )
+    light.add_argument(
+        "--shade-light",
+        default=None,
+        metavar="DX,DY,DZ",
+        help="--shading: the world direction towards the light (default: a headlight from the eye)",
+    )
+    light.add_argument(
+        "--light",
+        action="append",
+        default=None,
+        metavar="KIND:X,Y,Z[,S]",
+        help="--lit: sun:DX,DY,DZ[,STRENGTH] (direction of travel, W/m^2) or point:X,Y,Z[,POWER] (W), repeat for "
+        f"up to {MAX_LIGHTS} (default: one sun of strength 3 from above the camera's left shoulder)",
+    )
+    light.add_argument(
+        "--world", default=None, metavar="R,G,B", help="--lit: the world's constant radiance (default 0)"
+    )
+    light.add_argument("--anisotropy", type=float, default=0.0, help="--lit: Henyey-Greenstein g (default 0)")
+    light.add_argument(
+        "--shadow-resolution",
+        type=int,
+        default=DEFAULT_SHADOW_RESOLUTION,
+        help=f"--lit: shadow voxels along the longest axis (default {DEFAULT_SHADOW_RESOLUTION})",
+    )
+
+
+def _lighting_of(args, camera):
+    """(shaded, lit) of the preview's lighting options: a Shading, Lights or None each."""
+    from ..core.lighting import Lights, Shading, parse_light
+
+    lit_only = [f for f, given in (("--light", args.light), ("--world", args.world)) if given]
+    if not args.lit and (lit_only or args.anisotropy or args.shadow_resolution != DEFAULT_SHADOW_RESOLUTION):
+        raise VolVizError("--light, --world, --anisotropy and --shadow-resolution go with --lit", element="--lit")
+    if not args.shading and (args.shade_light or args.no_modulation or args.gradient != "central"):
+        raise VolVizError("--gradient, --no-modulation and --shade-light go with --shading", element="--shading")
+    if (args.shading or args.lit) and args.mode != "composite":
+        raise VolVizError(f"--shading and --lit light the composite mode, not --mode {args.mode}", element="--mode")
+    if args.shading:
+        direction = _vector(args.shade_light, "--shade-light") if args.shade_light else None
+        return Shading(
+            light_direction=direction, gradient=args.gradient, gradient_modulation=not args.no_modulation
+        ), None
+    if not args.lit:
+        return None, None
+    if args.light:
+        lights = tuple(parse_light(text) for text in args.light)
+    else:
+        # A key light over the viewer's left shoulder: from behind the camera, above, left.
+        right, up, back = (camera.camera_to_world[:3, c] for c in range(3))
+        lights = (Light("sun", tuple(-(up - 0.5 * right + 0.7 * back)), 3.0),)
+    world = _vector(args.world, "--world") if args.world else (0.0, 0.0, 0.0)
+    return None, Lights(lights, world=world, anisotropy=args.anisotropy, shadow_resolution=args.shadow_resolution)
 
 
 def _add_legend_options(parser) -> None:
@@ -872,6 +960,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     prev.add_argument("--preset", default=defaults.PRESET, choices=PRESETS, metavar="PRESET", help=PRESET_HELP)
     prev.add_argument("--tf", default=None, help="a transfer function JSON file (overrides --preset)")
+    _add_lighting_options(prev)
     _add_legend_options(prev)
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)

@@ -14,7 +14,8 @@ shadows, as Cycles renders the scattering style with no volume bounces. At a poi
 albedo a (the TF colour) and extinction sigma, towards the eye along w_o:
 ``S = a (sum_l E_l T_l(p) p_HG(w_l . w_o) + W T_amb(p))``, emitted as c = S in the
 emission-absorption sum. E_l: a sun's irradiance (Blender's Strength, W/m^2), a point
-light's intensity P / (4 pi) over the squared distance (P its Power, W); T_l: transmittance
+light's intensity P / (4 pi) over the squared distance (P its Power, W, the convention
+Cycles and the Mitsuba check share); T_l: transmittance
 from p to the light; w_l: the light's direction of travel at p; p_HG: the Henyey-Greenstein
 phase, ``(1 - g^2) / (4 pi (1 + g^2 - 2 g cos)^1.5)``; W: the world's constant radiance,
 scattered with T_amb, the mean transmittance over ``AMBIENT_DIRECTIONS`` (exact for an
@@ -68,13 +69,13 @@ class Shading:
 
 @dataclass(frozen=True)
 class Light:
-    """kind : 'sun' (vector = its direction of travel, strength = irradiance W/m^2) or
-    'point' (vector = its position, strength = power W); color : linear RGB."""
+    """kind : 'sun' (vector = its direction of travel, rgb = its irradiance, W/m^2, Blender's
+    Strength times the colour) or 'point' (vector = its position, rgb = its radiant intensity,
+    W/sr: Blender's Power / (4 pi) times the colour), linear RGB."""
 
     kind: str
     vector: tuple
-    strength: float = 1.0
-    color: tuple = (1.0, 1.0, 1.0)
+    rgb: tuple = (1.0, 1.0, 1.0)
 
     def __post_init__(self):
         if self.kind not in LIGHT_KINDS:
@@ -85,18 +86,14 @@ class Light:
         if self.kind == "sun":
             vector = _unit(vector, "sun direction")
         object.__setattr__(self, "vector", vector)
-        if not (np.isfinite(self.strength) and self.strength >= 0):
-            raise VolVizError("a light's strength must be finite and >= 0", element="lights")
-        color = tuple(float(c) for c in self.color)
-        if len(color) != 3 or not all(np.isfinite(c) and c >= 0 for c in color):
-            raise VolVizError("a light's colour is three finite numbers >= 0", element="lights")
-        object.__setattr__(self, "color", color)
+        rgb = tuple(float(c) for c in np.broadcast_to(self.rgb, 3))
+        if not all(np.isfinite(c) and c >= 0 for c in rgb):
+            raise VolVizError("a light's strength is finite and >= 0", element="lights")
+        object.__setattr__(self, "rgb", rgb)
 
     @property
     def radiant(self) -> np.ndarray:
-        """Linear RGB: a sun's irradiance, a point light's intensity (W/sr, P / 4 pi)."""
-        scale = self.strength if self.kind == "sun" else self.strength / (4.0 * math.pi)
-        return np.asarray(self.color) * scale
+        return np.asarray(self.rgb)
 
 
 @dataclass(frozen=True)
@@ -152,8 +149,9 @@ def shadow_shape(shape, resolution: int) -> tuple[int, int, int]:
 
 
 def parse_light(text: str) -> Light:
-    """A light of the command line: ``sun:DX,DY,DZ[,STRENGTH]`` (direction of travel) or
-    ``point:X,Y,Z[,POWER]``."""
+    """A light of the command line, white: ``sun:DX,DY,DZ[,STRENGTH]`` (its direction of
+    travel; irradiance, default 1 W/m^2) or ``point:X,Y,Z[,POWER]`` (Blender's Power, default
+    100 W, as a radiant intensity POWER / 4 pi W/sr)."""
     kind, _, rest = text.partition(":")
     try:
         numbers = [float(v) for v in rest.split(",")]
@@ -161,4 +159,5 @@ def parse_light(text: str) -> Light:
         numbers = []
     if kind not in LIGHT_KINDS or len(numbers) not in (3, 4):
         raise VolVizError(f"{text!r}: a light is sun:DX,DY,DZ[,STRENGTH] or point:X,Y,Z[,POWER]", element="--light")
-    return Light(kind, tuple(numbers[:3]), numbers[3] if len(numbers) == 4 else 1.0)
+    strength = numbers[3] if len(numbers) == 4 else (1.0 if kind == "sun" else 100.0)
+    return Light(kind, tuple(numbers[:3]), strength / (4.0 * math.pi) if kind == "point" else strength)

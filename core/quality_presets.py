@@ -1,7 +1,7 @@
 """Quality presets (draft, preview, final) and what each costs, from a measured study.
 
-A preset sets the preview's samples per voxel, classification and jitter, and
-the final render's samples per pixel. Its price is read off the last
+A preset sets the preview's samples per voxel, classification, jitter and the lit
+preview's shadow resolution, and the final render's samples per pixel. Its price is read off the last
 ``volviz study`` on this machine (``study.json``): the preview sweep's curve for
 the preset's variant at its samples per voxel (interpolated on log-log axes
 between measured points, extrapolated from the end segment beyond them), its
@@ -27,6 +27,7 @@ class QualityPreset:
     classification: str  # 'post' | 'pre' | 'preintegrated' (the panel's Classification)
     jitter: bool
     render_samples: int
+    shadow_resolution: int = 64  # the lit preview's transmittance volume
 
     @property
     def study_variant(self) -> str:
@@ -39,9 +40,9 @@ class QualityPreset:
 
 
 PRESETS = (
-    QualityPreset("draft", "Draft", 0.5, "post", False, 8),
-    QualityPreset("preview", "Preview", 2.0, "post", False, 32),
-    QualityPreset("final", "Final", 4.0, "preintegrated", False, 128),
+    QualityPreset("draft", "Draft", 0.5, "post", False, 8, 32),
+    QualityPreset("preview", "Preview", 2.0, "post", False, 32, 64),
+    QualityPreset("final", "Final", 4.0, "preintegrated", False, 128, 128),
 )
 PRESET_BY_NAME = {p.name: p for p in PRESETS}
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..core.camera import Camera
 from ..core.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
+from ..core.errors import VolVizError
 from ..core.label_maps import LabelTable
 from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
@@ -116,6 +117,8 @@ def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool
     map's table makes the LABELS variant), a depth texture, and a blend of two time steps."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
     if isinstance(tf, LabelTable):
+        if settings.shaded is not None or settings.lit is not None:
+            raise VolVizError("a label map is drawn unlit (its IDs have no gradient, nor a TF to shadow)")
         extra += (("LABELS", "1"),)
     if depth:
         extra += (("DEPTH_TEXTURE", "1"),)
@@ -287,6 +290,10 @@ class VolumeResources:
             self._shadow = (key, texture)
             self.shadow_computations += 1
         return self._shadow[1]
+
+    def clear_shadow(self) -> None:
+        """Forget the shadow volume (the next lit draw computes it again)."""
+        self._shadow = None
 
     def classified_texture(self):
         """RGBA32F 3D texture of each voxel's TF colour and extinction (pre-classification),

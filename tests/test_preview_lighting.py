@@ -158,7 +158,7 @@ def test_lit_preview_matches_its_cpu_reference(addon, gpu_info):
     tf = transfer_function.cool_to_warm((0.0, 1.0), 6.0)
     cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 28, 24, math.radians(35))
     lights = Lights(
-        (Light("sun", (-0.3, 0.5, -0.8), 2.0), Light("point", (1.5, 1.5, 1.5), 60.0, (1.0, 0.8, 0.6))),
+        (Light("sun", (-0.3, 0.5, -0.8), 2.0), Light("point", (1.5, 1.5, 1.5), (5.0, 4.0, 3.0))),
         world=(0.1, 0.15, 0.2),
         anisotropy=0.4,
         shadow_resolution=32,
@@ -219,3 +219,77 @@ def test_the_shadow_volume_is_computed_only_when_something_changes(addon, gpu_in
     resources.set_transfer_function(transfer_function.cool_to_warm((0.0, 1.0), 12.0))
     _render(addon, volume, tf, cam, PreviewSettings(lit=sun), resources)
     assert resources.shadow_computations == 3
+
+
+def _last_json(done):
+    import json
+
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _read_exr(path):
+    import bpy
+
+    image = bpy.data.images.load(str(path))
+    try:
+        w, h = image.size
+        pixels = np.empty(w * h * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return pixels.reshape(h, w, 4)[::-1]
+
+
+@pytest.mark.parametrize("lighting", ["shading", "lit"])
+def test_volviz_preview_lights_as_its_options_say(volviz, addon, tmp_path, lighting):
+    # The user's path: import-grid, then volviz preview --shading / --lit with lights of the
+    # command line, the EXR against the CPU reference of what the options describe.
+    field = analytic_fields.gaussian_blobs((20, 20, 20), size=2.0)
+    np.save(tmp_path / "b.npy", field.data)
+    volviz("import-grid", tmp_path / "b.npy", "--out", tmp_path / "b.vdb", "--voxel-size", str(field.voxel_size[0]))
+    volviz("tf", "cool_to_warm", "--range", "0", "1", "--max-extinction", "5", "--out", tmp_path / "tf.json")
+    view = ["--width", "32", "--height", "28", "--eye", "3.5,-2,2.2", "--target", "1,1,1", "--fov", "45", "--step", "8"]
+    options = {
+        "shading": ["--shading", "--shade-light", "0.2,-0.6,0.8"],
+        "lit": ["--lit", "--light", "sun:-0.3,0.5,-0.8,2", "--light", "point:3,3,3,300", "--world", "0.1,0.1,0.15"],
+    }[lighting]
+    args = ("preview", tmp_path / "b.vdb", "--out", tmp_path / "p.exr", *view, "--tf", tmp_path / "tf.json")
+    out = _last_json(volviz(*args, *options, "--anisotropy" if lighting == "lit" else "--json", *(
+        ["0.3", "--json"] if lighting == "lit" else []
+    )))  # fmt: skip
+    assert out["inputs"]["lighting"] == ("shaded" if lighting == "shading" else "lit")
+    image = _read_exr(tmp_path / "p.exr")
+    cam = camera.Camera(np.array(out["camera"]["camera_to_world"]), np.array(out["camera"]["projection"]), 32, 28)
+    tf = transfer_function.TransferFunction.from_json(tmp_path / "tf.json")
+    (volume,) = addon.addon.vdb_files.read_vdb(tmp_path / "b.vdb")
+    if lighting == "shading":
+        lit = lit_reference.shaded(volume, tf, Shading(light_direction=(0.2, -0.6, 0.8)))
+        bound = SHADED_VS_REFERENCE_MAX
+    else:
+        lights = Lights(
+            (Light("sun", (-0.3, 0.5, -0.8), 2.0), Light("point", (3, 3, 3), 300 / (4 * math.pi))),
+            world=(0.1, 0.1, 0.15),
+            anisotropy=0.3,
+        )
+        lit = lit_reference.single_scattering(volume, tf, lights)
+        bound = LIT_VS_REFERENCE_MAX
+        assert out["timings"]["shadow_volume"] >= 0
+    step = min(volume.voxel_size) / 16
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step, lighting=lit)
+    assert reference[..., :3].max() > 0.05
+    assert np.abs(image - reference).max() < bound
+
+
+def test_lighting_options_out_of_place_are_refused(volviz, tmp_path):
+    np.save(tmp_path / "c.npy", np.ones((4, 4, 4), np.float32))
+    volviz("import-grid", tmp_path / "c.npy", "--out", tmp_path / "c.vdb")
+    base = ("preview", tmp_path / "c.vdb", "--out", tmp_path / "p.png", "--width", "8", "--height", "8")
+    for extra, says in (
+        (("--light", "sun:0,0,-1"), "go with --lit"),
+        (("--lit", "--mode", "mip"), "light the composite mode"),
+        (("--lit", "--light", "lamp:0,0,1"), "a light is sun:"),
+        (("--shading", "--shade-light", "0,0,0"), "non-zero"),
+    ):
+        done = volviz(*base, *extra, expect=2)
+        assert says in done.stderr, (extra, done.stderr)
+    assert not (tmp_path / "p.png").exists()
