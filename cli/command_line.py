@@ -475,6 +475,10 @@ def cmd_check(args) -> dict:
     from ..addon.reference_check import run_check
 
     scene = _open_scene(args.scene)
+    if args.engine == "preview":
+        from ..addon.lit_check import lit_check_steps
+
+        return run_with_progress(lit_check_steps(scene, args.spp, args.runs, args.out), "check preview")
     return run_check(scene, args.spp, args.runs, args.out)
 
 
@@ -996,8 +1000,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     check = sub.add_parser("check", help="render with Cycles and Mitsuba and test that they agree within noise")
     check.add_argument("scene", help="a .blend file with one VolViz volume (scattering style) and a camera")
+    check.add_argument(
+        "--engine",
+        default="mitsuba",
+        choices=("mitsuba", "preview"),
+        help="what Cycles is checked against: Mitsuba within noise, or the lit preview checked against Cycles "
+        "(single scattering; RMSE over the image's range, bound 2 %%)",
+    )
     check.add_argument("--spp", type=int, default=32)
-    check.add_argument("--runs", type=int, default=4, help="independent runs per renderer for the noise estimate")
+    check.add_argument("--runs", type=int, default=4, help="independent Cycles runs (and Mitsuba's) for the noise")
     check.add_argument("--out", default="out/check")
     _add_json(check)
     check.set_defaults(func=cmd_check)

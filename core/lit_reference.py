@@ -99,14 +99,14 @@ def single_scattering(volume: Volume, tf: TransferFunction, lights: Lights, step
             phase = henyey_greenstein(np.sum(travel * eye, axis=1), lights.anisotropy)
             light_in += irradiance * (shadow * phase)[:, None]
         if lights.ambient:
-            ambient = np.mean(
-                [
-                    transmittance(volume, tf, points_idx, np.broadcast_to(a, eye.shape), step=step)
-                    for a in AMBIENT_DIRECTIONS
-                ],
-                axis=0,
-            )
-            light_in += np.asarray(lights.world)[None, :] * ambient[:, None]
+            weighted = weights = 0.0
+            for a in AMBIENT_DIRECTIONS:  # light from a travels along -a
+                w = henyey_greenstein(-eye @ np.asarray(a, dtype=np.float64), lights.anisotropy)
+                weighted = weighted + w * transmittance(
+                    volume, tf, points_idx, np.broadcast_to(a, eye.shape), step=step
+                )
+                weights = weights + w
+            light_in += np.asarray(lights.world)[None, :] * (weighted / weights)[:, None]
         return colors * light_in
 
     return lighting

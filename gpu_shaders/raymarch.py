@@ -96,6 +96,9 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
         info.sampler(7, "FLOAT_3D", "gradient_tex")
     if any(key == "LIT_LIGHTS" for key, _ in defines):
         info.sampler(8, "FLOAT_3D", "shadow_tex")
+        if _has(defines, "AMBIENT"):
+            info.sampler(9, "FLOAT_3D", "ambient_pos_tex")
+            info.sampler(10, "FLOAT_3D", "ambient_neg_tex")
         info.define("GRADIENT_FULL_SPAN", repr(GRADIENT_FULL_SPAN))
     if _has(defines, "SHADED"):
         info.define("GRADIENT_FULL_SPAN", repr(GRADIENT_FULL_SPAN))
@@ -269,14 +272,19 @@ class VolumeResources:
         return self._gradient[1]
 
     def shadow_texture(self, tex_to_world: np.ndarray, settings: PreviewSettings):
-        """The lit preview's transmittance volume for these lights, this placement, TF and
-        clip (``shadow_volume.compute_shadow_volume``), recomputed only when one changes."""
+        """The lit preview's transmittance volume towards its lights (see ``shadow_textures``)."""
+        return self.shadow_textures(tex_to_world, settings)[0]
+
+    def shadow_textures(self, tex_to_world: np.ndarray, settings: PreviewSettings) -> tuple:
+        """The lit preview's transmittance volumes (shadow, ambient_pos, ambient_neg) for these
+        lights, this placement, TF and clip (``shadow_volume.compute_shadow_volume``),
+        recomputed only when one changes."""
         from .shadow_volume import compute_shadow_volume
 
         step = settings.step_length(self.volume)
         key = (settings.lit, np.asarray(tex_to_world, dtype=np.float64).tobytes(), settings.clip_planes, step)
         if self._shadow is None or self._shadow[0] != key:
-            texture = compute_shadow_volume(
+            textures = compute_shadow_volume(
                 self.volume_tex,
                 self.lut_tex,
                 self.volume.shape,
@@ -287,7 +295,7 @@ class VolumeResources:
                 texture_planes(settings.clip_planes, tex_to_world),
                 getattr(self.tf, "log_scale", False),
             )
-            self._shadow = (key, texture)
+            self._shadow = (key, textures)
             self.shadow_computations += 1
         return self._shadow[1]
 
@@ -400,7 +408,10 @@ def draw_volume(
     if _has(defines, "GRADIENT_TEXTURE"):
         samplers["gradient_tex"] = resources.gradient_texture()
     if settings.lit is not None:
-        samplers["shadow_tex"] = resources.shadow_texture(tex_to_world, settings)
+        shadow, ambient_pos, ambient_neg = resources.shadow_textures(tex_to_world, settings)
+        samplers["shadow_tex"] = shadow
+        if ambient_pos is not None:
+            samplers["ambient_pos_tex"], samplers["ambient_neg_tex"] = ambient_pos, ambient_neg
     params = _params(resources, mvp, tex_to_world, settings, seed)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.bind()

@@ -175,7 +175,18 @@ vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
     in_scattered += irradiance * (shadow[l] * henyey_greenstein(dot(travel, eye_dir), params.world.w));
   }
 #  ifdef AMBIENT
-  in_scattered += params.world.rgb * shadow.a;
+  /* The world's light from +-x, +-y, +-z, each direction weighted by the phase towards the
+   * eye (light from +x travels along -x), normalised: an unshadowed point gets W. */
+  vec3 t_pos = textureLod(ambient_pos_tex, p.zyx, 0.0).rgb;
+  vec3 t_neg = textureLod(ambient_neg_tex, p.zyx, 0.0).rgb;
+  float weighted = 0.0, weights = 0.0;
+  for (int a = 0; a < 3; a++) {
+    float from_pos = henyey_greenstein(-eye_dir[a], params.world.w);
+    float from_neg = henyey_greenstein(eye_dir[a], params.world.w);
+    weighted += from_pos * t_pos[a] + from_neg * t_neg[a];
+    weights += from_pos + from_neg;
+  }
+  in_scattered += params.world.rgb * (weighted / weights);
 #  endif
   return contribution * in_scattered;
 }

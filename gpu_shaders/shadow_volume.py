@@ -52,6 +52,8 @@ def _shadow_info(lights: int, ambient: bool, clip_planes: int, log_scale: bool):
     info.define("MAX_SHADOW_STEPS", str(MAX_SHADOW_STEPS))
     if ambient:
         info.define("AMBIENT", "1")
+        info.image(1, "RGBA32F", "FLOAT_3D", "ambient_pos", qualifiers={"WRITE"})
+        info.image(2, "RGBA32F", "FLOAT_3D", "ambient_neg", qualifiers={"WRITE"})
     if clip_planes:
         info.define("CLIP_PLANES", str(clip_planes))
     if log_scale:
@@ -65,9 +67,10 @@ def compute_shadow_volume(
     volume_tex, lut_tex, shape, tex_to_world: np.ndarray, lights: Lights, normalisation, step_world: float,
     clip_planes_tex=(), log_scale: bool = False,
 ):  # fmt: skip
-    """The RGBA32F 3D texture of transmittances (``shadow_shape(shape, lights.shadow_resolution)``,
-    axes reversed): channel l towards ``lights.lights[l]``, A the mean over the six axes
-    when the world lights the scene (else 1).
+    """The RGBA32F 3D textures of transmittances (``shadow_shape(shape, lights.shadow_resolution)``,
+    axes reversed): (shadow, ambient_pos, ambient_neg), shadow's channel l towards
+    ``lights.lights[l]``; when the world lights the scene, ambient_pos's RGB towards the world's
+    +x, +y, +z and ambient_neg's towards -x, -y, -z (else both None).
 
     tex_to_world : (4, 4) texture space to world (the object's matrix included);
     normalisation : the TF's (offset, scale) for the values ``volume_tex`` holds;
@@ -91,8 +94,13 @@ def compute_shadow_volume(
     shader.uniform_sampler("volume_tex", volume_tex)
     shader.uniform_sampler("tf_lut", lut_tex)
     shader.image("shadow_img", texture)
+    ambient = (None, None)
+    if lights.ambient:
+        ambient = tuple(gpu.types.GPUTexture(grid[::-1], format="RGBA32F") for _ in range(2))
+        shader.image("ambient_pos", ambient[0])
+        shader.image("ambient_neg", ambient[1])
     gpu.compute.dispatch(shader, *(-(-n // GROUP) for n in grid[::-1]))
-    return texture
+    return (texture, *ambient)
 
 
 def read_shadow_volume(texture, grid) -> np.ndarray:

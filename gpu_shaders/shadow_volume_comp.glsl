@@ -1,8 +1,8 @@
 /* The lit preview's light-transmittance volume: one invocation per shadow voxel, marching
  * from the voxel's centre towards each light through the volume (texture space [0, 1]^3,
  * the ray-marcher's), its extinction from the TF; channel l holds exp(-tau) towards light l
- * (LIGHTS of them), the fourth, with AMBIENT, the mean over the six axis directions (the
- * world's light). Clip planes (CLIP_PLANES) cut the medium as they cut the view. The image
+ * (LIGHTS of them); with AMBIENT, ambient_pos and ambient_neg hold it towards the world's +x,
+ * +y, +z and -x, -y, -z (the world's light, weighted by the phase when the view is known). Clip planes (CLIP_PLANES) cut the medium as they cut the view. The image
  * holds [i, j, k] with its axes reversed, as every VolViz 3D texture does.
  * core/raymarch_reference.py's single_scattering is the CPU reference. */
 
@@ -61,13 +61,15 @@ void main()
     }
   }
 #ifdef AMBIENT
-  float sum = 0.0;
+  vec4 positive = vec4(1.0), negative = vec4(1.0);
   for (int a = 0; a < 3; a++) {
     vec3 axis = vec3(0.0);
     axis[a] = 1.0;
-    sum += transmittance_along(q, world_to_tex3 * axis, 1e30) + transmittance_along(q, world_to_tex3 * -axis, 1e30);
+    positive[a] = transmittance_along(q, world_to_tex3 * axis, 1e30);
+    negative[a] = transmittance_along(q, world_to_tex3 * -axis, 1e30);
   }
-  result.a = sum / 6.0;
+  imageStore(ambient_pos, texel, positive);
+  imageStore(ambient_neg, texel, negative);
 #endif
   imageStore(shadow_img, texel, result);
 }

@@ -1,0 +1,47 @@
+"""The lit preview against converged Cycles (issue 23): a scene with a sun, a constant world
+and anisotropy 0.5, saved and checked through ``volviz check --engine preview`` as a user
+runs it; and the check failing when the preview's light is wrong."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.cycles]
+
+
+@pytest.fixture(scope="module")
+def lit_blend(addon, tmp_path_factory):
+    scenes = addon.addon.reference_scenes
+    return scenes.build_scene(scenes.SCENES["lit_preview"], tmp_path_factory.mktemp("lit-scene"))
+
+
+def test_the_lit_preview_matches_cycles_within_two_percent(volviz, lit_blend, tmp_path):
+    done = volviz("check", lit_blend, "--engine", "preview", "--spp", "1024", "--runs", "2", "--out", tmp_path, "--json")
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    metrics = report["metrics"]
+    assert metrics["image_range"] > 0.3  # the sun lights the blobs
+    assert metrics["cycles_noise_below_difference"] or metrics["rmse_over_range"] < 0.01
+    assert report["passed"] and metrics["rmse_over_range"] <= 0.02, metrics
+    for name in ("preview.png", "cycles.png", "difference.png", "report.md"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_the_check_fails_when_the_preview_lights_differently(addon, lit_blend, tmp_path):
+    # The same scene with the sun twice as bright for the preview only: the check must see it.
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(lit_blend))
+    scene = bpy.context.scene
+    check = addon.addon.lit_check
+    sun = next(o for o in scene.objects if o.type == "LIGHT")
+    steps = check.lit_check_steps(scene, 64, 2, tmp_path)
+    next(steps)  # the preview rendered with the scene's sun
+    sun.data.energy *= 2.0  # Cycles then renders a brighter sun than the preview saw
+    try:
+        while True:
+            next(steps)
+    except StopIteration as stop:
+        report = stop.value
+    assert not report["passed"] and report["metrics"]["rmse_over_range"] > 0.02
+    assert np.isfinite(report["metrics"]["rmse"])
