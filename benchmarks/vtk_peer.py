@@ -57,6 +57,13 @@ def render(spec, mapper_name: str, mode: str):
         mapper.SetNumberOfThreads(os.cpu_count() or 2)
     # MIP shows the TF colour of the maximum, as VolViz does: full opacity.
     prop = volume_property(spec, opaque=(mode == "mip"))
+    if mode == "composite_shaded":
+        # VolViz's shading coefficients (core.lighting.Shading's defaults), VTK's headlight.
+        prop.ShadeOn()
+        prop.SetAmbient(0.3)
+        prop.SetDiffuse(0.7)
+        prop.SetSpecular(0.3)
+        prop.SetSpecularPower(32.0)
     if mode == "mip":
         mapper.SetBlendModeToMaximumIntensity()
     elif mode == "iso":

@@ -12,6 +12,11 @@ reference that does not share the code under test where one exists:
   the analytic density at fixed random points, and the grid's mass error.
 * ``fe``: the resampling grid's resolution on two jittered hexahedral meshes of
   an analytic field; errors of the grid (trilinear) against the field.
+* ``lighting``: the preview's lighting (issue 23). The shaded composite over samples per
+  voxel, gradients on the fly and from a texture, against the CPU shaded integral
+  (``core/lit_reference.py``); the lit preview (a sun and the world, g = 0.3) over the shadow
+  volume's resolution at 1, 2 and 4 samples per voxel, against the CPU single-scattering
+  integral whose shadows are marched exactly from every sample.
 * ``cycles`` / ``mitsuba``: samples per pixel of the demo's scene (single
   scattering under a white sky); against the same renderer at 8x the largest
   count (its own noise is then 1/sqrt(8) of the best point's, stated in the report).
@@ -50,7 +55,7 @@ from ..core.transfer_function import COOL_TO_WARM, from_relative
 from ..reference import image_metrics
 from ..reference.study_report import Measurement, Sweep, save_study
 
-SWEEPS = ("preview", "sph", "fe", "cycles", "mitsuba")
+SWEEPS = ("preview", "lighting", "sph", "fe", "cycles", "mitsuba")
 REFERENCE_SAMPLE_FACTOR = 8
 
 
@@ -62,6 +67,9 @@ class StudySize:
     preview_grid: int
     preview_pixels: int
     preview_spv: tuple
+    lighting_grid: int
+    lighting_pixels: int
+    shadow_resolutions: tuple
     sph_lattice: int
     sph_resolutions: tuple
     sph_kernels: tuple
@@ -78,6 +86,9 @@ FULL = StudySize(
     preview_grid=128,
     preview_pixels=256,
     preview_spv=(0.25, 0.5, 1.0, 2.0, 4.0, 8.0),
+    lighting_grid=48,
+    lighting_pixels=96,
+    shadow_resolutions=(6, 12, 24, 48),
     sph_lattice=64,
     sph_resolutions=(16, 24, 32, 48, 64, 96, 128),
     sph_kernels=("cubic", "quintic", "wendland_c2", "wendland_c4", "wendland_c6"),
@@ -93,6 +104,9 @@ QUICK = StudySize(
     preview_grid=48,
     preview_pixels=96,
     preview_spv=(0.5, 1.0, 2.0, 4.0),
+    lighting_grid=20,
+    lighting_pixels=32,
+    shadow_resolutions=(5, 10, 20),
     sph_lattice=24,
     sph_resolutions=(12, 24, 48),
     sph_kernels=("cubic", "wendland_c2"),
@@ -129,6 +143,7 @@ def _image_errors(rgb, reference) -> dict:
 def planned_measurements(size: StudySize, names) -> int:
     counts = {
         "preview": len(PREVIEW_VARIANTS) * len(size.preview_spv) + 1,
+        "lighting": 2 * len(size.preview_spv) + len(LIT_SPV) * len(size.shadow_resolutions) + 2,
         "sph": len(size.sph_kernels) * len(size.sph_resolutions),
         "fe": len(size.fe_meshes) * len(size.fe_resolutions),
         "cycles": len(size.samples) + 1,
@@ -170,6 +185,70 @@ def preview_sweep(size: StudySize, tick) -> Sweep:
             wall, cpu, image = timed(lambda s=settings: render_offscreen(resources, camera, s), size.repeats)
             rgb = np.asarray(image, np.float64)[..., :3]
             sweep.measurements.append(Measurement(variant, spv, wall, cpu, _image_errors(rgb, reference)))
+            tick()
+    return sweep
+
+
+LIT_SPV = (1.0, 2.0, 4.0)
+
+
+def lighting_sweep(size: StudySize, tick) -> Sweep:
+    from ..core.lighting import Light, Lights, Shading
+    from ..core.lit_reference import shaded, single_scattering
+    from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
+
+    volume = analytic_fields.gaussian_blobs((size.lighting_grid,) * 3, size=2.0)
+    tf = from_relative((0.0, 1.0), COOL_TO_WARM, PREVIEW_EXTINCTION, PREVIEW_MAX_EXTINCTION)
+    px = size.lighting_pixels
+    camera = frame_points(0.65 * volume.world_corners(), px, px)
+    voxel = min(volume.voxel_size)
+    shading = Shading()
+    lights = Lights((Light("sun", (0.45, -0.65, -0.6), 3.0),), world=(0.1, 0.1, 0.12), anisotropy=0.3)
+    step = voxel / (2.0 * max(size.preview_spv))
+    shaded_reference = integrate_emission_absorption(
+        volume, tf, camera, max_step=step, lighting=shaded(volume, tf, shading)
+    )[..., :3]
+    tick()
+    lit_step = voxel / (2.0 * max(LIT_SPV))
+    lit_reference = integrate_emission_absorption(
+        volume, tf, camera, max_step=lit_step, lighting=single_scattering(volume, tf, lights, step=voxel / 2.0)
+    )[..., :3]
+    tick()
+    resources = VolumeResources.create(volume, tf)
+    sweep = Sweep(
+        name="lighting",
+        title="Preview lighting: samples per voxel (shaded) and shadow resolution (lit)",
+        knob="samples per voxel (shaded) or shadow voxels along the longest axis (lit)",
+        metrics={
+            "rmse": "RMSE of linear premultiplied RGB against the CPU reference",
+            "max": "largest per-channel difference in linear RGB",
+        },
+        primary="rmse",
+        reference=f"shaded: the CPU shaded integral at 1/{voxel / step:g} voxel steps; lit: the CPU single-"
+        f"scattering integral at 1/{voxel / lit_step:g} voxel steps, shadows marched at 1/2 voxel from every sample",
+        setup=f"three Gaussian blobs on {size.lighting_grid}^3, {px}x{px} pixels, the preview sweep's TF; shaded: "
+        "headlight, the default coefficients; lit: a sun of 3 W/m^2, the world 0.1, g = 0.3",
+        converging=("shaded, central differences",),
+    )
+    for variant, gradient in (("shaded, central differences", "central"), ("shaded, gradient texture", "texture")):
+        for spv in size.preview_spv:
+            settings = PreviewSettings(samples_per_voxel=spv, shaded=Shading(gradient=gradient))
+            wall, cpu, image = timed(lambda s=settings: render_offscreen(resources, camera, s), size.repeats)
+            rgb = np.asarray(image, np.float64)[..., :3]
+            sweep.measurements.append(Measurement(variant, spv, wall, cpu, _image_errors(rgb, shaded_reference)))
+            tick()
+    for spv in LIT_SPV:
+        for n in size.shadow_resolutions:
+            settings = PreviewSettings(samples_per_voxel=spv, lit=Lights(lights.lights, lights.world, 0.3, n))
+
+            def frame(s=settings):
+                resources.clear_shadow()  # the time of a frame whose light changed: the shadow volume included
+                return render_offscreen(resources, camera, s)
+
+            wall, cpu, image = timed(frame, size.repeats)
+            rgb = np.asarray(image, np.float64)[..., :3]
+            variant = f"lit at {spv:g} spv (shadow recompute included)"
+            sweep.measurements.append(Measurement(variant, n, wall, cpu, _image_errors(rgb, lit_reference)))
             tick()
     return sweep
 
@@ -389,6 +468,7 @@ def run_study(out, only: str | None = None, quick: bool = False) -> dict:
     gpu = init_gpu()
     runners = {
         "preview": preview_sweep,
+        "lighting": lighting_sweep,
         "sph": sph_sweep,
         "fe": fe_sweep,
         "cycles": cycles_sweep,

@@ -18,9 +18,9 @@ light's intensity P / (4 pi) over the squared distance (P its Power, W, the conv
 Cycles and the Mitsuba check share); T_l: transmittance
 from p to the light; w_l: the light's direction of travel at p; p_HG: the Henyey-Greenstein
 phase, ``(1 - g^2) / (4 pi (1 + g^2 - 2 g cos)^1.5)``; W: the world's constant radiance,
-scattered with T_amb, the transmittance towards the six ``AMBIENT_DIRECTIONS`` averaged with
-weights p_HG(-a . w_o), normalised (exact for an unshadowed world; a six-point quadrature of
-the shadowed sphere otherwise).
+scattered with T_amb, the transmittance towards the six faces of the volume's box (along its
+own axes a, where sums replace marches) averaged with weights p_HG(-a . w_o), normalised
+(exact for an unshadowed world; a six-point quadrature of the shadowed sphere otherwise).
 """
 
 from __future__ import annotations
@@ -35,8 +35,6 @@ from .errors import VolVizError
 GRADIENT_METHODS = ("central", "texture")  # on the fly, or a precomputed gradient texture
 MAX_LIGHTS = 3  # lights with shadows (channels of one RGBA texture; the world's have two of their own)
 LIGHT_KINDS = ("sun", "point")
-# Directions whose mean transmittance stands for the world's: the six axes.
-AMBIENT_DIRECTIONS = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 GRADIENT_FULL_SPAN = 0.05  # fraction of the TF span per voxel that is fully lit (modulation)
 DEFAULT_SHADOW_RESOLUTION = 64  # shadow voxels along the volume's longest axis
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lighting import AMBIENT_DIRECTIONS, GRADIENT_FULL_SPAN, Lights, Shading, henyey_greenstein
+from .lighting import GRADIENT_FULL_SPAN, Lights, Shading, henyey_greenstein
 from .raymarch_reference import ray_box_interval, sample
 from .transfer_function import TransferFunction
 from .volume import Volume
@@ -77,6 +77,12 @@ def transmittance(volume: Volume, tf: TransferFunction, points_idx, directions_w
     return np.exp(-tau * t_exit * world_per_index / pieces)
 
 
+def ambient_directions(volume: Volume) -> list:
+    """The world's six directions: towards the faces of the volume's box, along its own axes."""
+    axes = volume.index_to_world[:3, :3] / np.linalg.norm(volume.index_to_world[:3, :3], axis=0)
+    return [sign * axes[:, a] for a in range(3) for sign in (1.0, -1.0)]
+
+
 def single_scattering(volume: Volume, tf: TransferFunction, lights: Lights, step=None):
     """Single scattering of the lights and the world (the TF colour the albedo), each
     sample's shadows marched to the box's face (or to a point light)."""
@@ -100,7 +106,7 @@ def single_scattering(volume: Volume, tf: TransferFunction, lights: Lights, step
             light_in += irradiance * (shadow * phase)[:, None]
         if lights.ambient:
             weighted = weights = 0.0
-            for a in AMBIENT_DIRECTIONS:  # light from a travels along -a
+            for a in ambient_directions(volume):  # light from a travels along -a
                 w = henyey_greenstein(-eye @ np.asarray(a, dtype=np.float64), lights.anisotropy)
                 weighted = weighted + w * transmittance(
                     volume, tf, points_idx, np.broadcast_to(a, eye.shape), step=step

@@ -281,8 +281,7 @@ class VolumeResources:
         recomputed only when one changes."""
         from .shadow_volume import compute_shadow_volume
 
-        step = settings.step_length(self.volume)
-        key = (settings.lit, np.asarray(tex_to_world, dtype=np.float64).tobytes(), settings.clip_planes, step)
+        key = (settings.lit, np.asarray(tex_to_world, dtype=np.float64).tobytes(), settings.clip_planes)
         if self._shadow is None or self._shadow[0] != key:
             textures = compute_shadow_volume(
                 self.volume_tex,
@@ -291,7 +290,6 @@ class VolumeResources:
                 np.asarray(tex_to_world, dtype=np.float64),
                 settings.lit,
                 self.shader_normalisation,
-                max(step, min(self.volume.voxel_size)),
                 texture_planes(settings.clip_planes, tex_to_world),
                 getattr(self.tf, "log_scale", False),
             )

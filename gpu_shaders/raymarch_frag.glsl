@@ -119,6 +119,9 @@ vec3 gradient_at(vec3 p)
  * alpha c (ka + kd n.l) + alpha ks (n.h)^s, mixed in by the gradient's weight. */
 vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
 {
+  if (alpha <= 0.0) {
+    return contribution; /* transparent here: no gradient */
+  }
   vec3 g = normal_matrix * gradient_at(p);
   float magnitude = length(g);
   if (magnitude < 1e-30) {
@@ -150,6 +153,10 @@ vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
 #endif
 
 #ifdef LIT_LIGHTS
+#  ifdef AMBIENT
+vec3 ambient_w_pos, ambient_w_neg; /* the phase weights of the world's six directions (per pixel) */
+#  endif
+
 float henyey_greenstein(float cos_theta, float g)
 {
   float d = 1.0 + g * g - 2.0 * g * cos_theta;
@@ -160,6 +167,9 @@ float henyey_greenstein(float cos_theta, float g)
  * scatters towards the eye: sum_l E_l T_l p_HG + W T_ambient. */
 vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
 {
+  if (alpha <= 0.0) {
+    return contribution; /* nothing scatters here: no fetches */
+  }
   vec4 shadow = textureLod(shadow_tex, p.zyx, 0.0);
   vec3 world_p = (params.tex_to_world * vec4(p, 1.0)).xyz;
   vec3 in_scattered = vec3(0.0);
@@ -175,21 +185,30 @@ vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
     in_scattered += irradiance * (shadow[l] * henyey_greenstein(dot(travel, eye_dir), params.world.w));
   }
 #  ifdef AMBIENT
-  /* The world's light from +-x, +-y, +-z, each direction weighted by the phase towards the
-   * eye (light from +x travels along -x), normalised: an unshadowed point gets W. */
-  vec3 t_pos = textureLod(ambient_pos_tex, p.zyx, 0.0).rgb;
-  vec3 t_neg = textureLod(ambient_neg_tex, p.zyx, 0.0).rgb;
-  float weighted = 0.0, weights = 0.0;
-  for (int a = 0; a < 3; a++) {
-    float from_pos = henyey_greenstein(-eye_dir[a], params.world.w);
-    float from_neg = henyey_greenstein(eye_dir[a], params.world.w);
-    weighted += from_pos * t_pos[a] + from_neg * t_neg[a];
-    weights += from_pos + from_neg;
-  }
-  in_scattered += params.world.rgb * (weighted / weights);
+  /* The world's light from the six faces of the box, each direction weighted by the phase
+   * towards the eye (ambient_weights): an unshadowed point gets W. */
+  in_scattered += params.world.rgb * (dot(ambient_w_pos, textureLod(ambient_pos_tex, p.zyx, 0.0).rgb) +
+                                      dot(ambient_w_neg, textureLod(ambient_neg_tex, p.zyx, 0.0).rgb));
 #  endif
   return contribution * in_scattered;
 }
+
+#  ifdef AMBIENT
+/* Light from the box's +a face travels along -a (a the box's axis in the world): its phase
+ * towards the eye, the six normalised to sum 1. */
+void ambient_weights()
+{
+  float total = 0.0;
+  for (int a = 0; a < 3; a++) {
+    vec3 axis = normalize(mat3(params.tex_to_world)[a]);
+    ambient_w_pos[a] = henyey_greenstein(dot(-axis, eye_dir), params.world.w);
+    ambient_w_neg[a] = henyey_greenstein(dot(axis, eye_dir), params.world.w);
+    total += ambient_w_pos[a] + ambient_w_neg[a];
+  }
+  ambient_w_pos /= total;
+  ambient_w_neg /= total;
+}
+#  endif
 #endif
 
 #if defined(SHADED) || defined(LIT_LIGHTS)
@@ -249,6 +268,9 @@ void main()
   }
 #if defined(SHADED) || defined(LIT_LIGHTS)
   eye_dir = -normalize(mat3(params.tex_to_world) * dir);
+#endif
+#if defined(LIT_LIGHTS) && defined(AMBIENT)
+  ambient_weights();
 #endif
 #ifdef SHADED
   normal_matrix = transpose(inverse(mat3(params.tex_to_world)));

@@ -1,12 +1,15 @@
-"""The lit preview's light-transmittance (shadow) volume, computed on the GPU: a compute
-pass marching from every shadow voxel towards each light (``shadow_volume_comp.glsl``).
+"""The lit preview's light-transmittance (shadow) volumes, computed on the GPU in two
+compute passes (``shadow_volume_comp.glsl``): the mean extinction of each shadow voxel, then
+from every shadow voxel a march towards each light through it, and sums along the box's axes
+towards its faces for the world's light.
 
 Marching costs (shadow voxels) x (lights) x (steps to the box's face): O(n^4) for an n^3
-shadow grid. Slicing along the half angle (Kniss et al.) sweeps the volume once per light,
-O(n^3), but only for a light and a view on the same side of the volume and with one
-resampling blur per slice; the grid here is coarse (DEFAULT_SHADOW_RESOLUTION along the
-longest axis) and recomputed only when the data, the TF, the clip or a light changes, so the
-exact march is the one built (docs/user-guide.md has the measured recompute times).
+shadow grid, on a texture of n^3 floats (in cache) rather than the data's. Slicing along the
+half angle (Kniss et al.) sweeps the volume once per light, O(n^3), but only for a light and
+a view on the same side of the volume and with one resampling blur per slice; the grid here
+is coarse (DEFAULT_SHADOW_RESOLUTION along the longest axis) and recomputed only when the
+data, the TF, the clip or a light changes, so the exact march is the one built
+(docs/benchmarks.md has the measured recompute times).
 """
 
 from __future__ import annotations
@@ -32,20 +35,36 @@ struct ShadowParams {{
 PARAMS_FLOATS = 16 + 16 + 4 + 12 + 4 * MAX_CLIP_PLANES
 
 
-def shadow_shader(lights: int, ambient: bool, clip_planes: int, log_scale: bool):
-    variant = (lights, ambient, clip_planes, log_scale)
-    return compiled("shadow_volume", variant, lambda: _shadow_info(*variant))
+MAX_SUBSAMPLES = 8  # per axis, for the mean extinction of a shadow voxel
 
 
-def _shadow_info(lights: int, ambient: bool, clip_planes: int, log_scale: bool):
+def sigma_shader(subsamples: int, clip_planes: int, log_scale: bool):
+    """The first pass: each shadow voxel's mean extinction (cached per variant)."""
+    variant = ("sigma", subsamples, clip_planes, log_scale)
+    return compiled("shadow_volume", variant, lambda: _shadow_info(0, False, clip_planes, log_scale, subsamples))
+
+
+def shadow_shader(lights: int, ambient: bool):
+    """The second pass: transmittance towards the lights (and the box's faces)."""
+    variant = ("shadow", lights, ambient)
+    return compiled("shadow_volume", variant, lambda: _shadow_info(lights, ambient, 0, False, 0))
+
+
+def _shadow_info(lights: int, ambient: bool, clip_planes: int, log_scale: bool, subsamples: int):
     import gpu
 
     info = gpu.types.GPUShaderCreateInfo()
     info.typedef_source(SHADOW_PARAMS_STRUCT)
     info.uniform_buf(0, "ShadowParams", "params")
-    info.sampler(0, "FLOAT_3D", "volume_tex")
-    info.sampler(1, "FLOAT_1D", "tf_lut")
-    info.image(0, "RGBA32F", "FLOAT_3D", "shadow_img", qualifiers={"WRITE"})
+    if subsamples:
+        info.define("SIGMA_PASS", "1")
+        info.define("SUBSAMPLES", str(subsamples))
+        info.sampler(0, "FLOAT_3D", "volume_tex")
+        info.sampler(1, "FLOAT_1D", "tf_lut")
+        info.image(0, "R32F", "FLOAT_3D", "sigma_img", qualifiers={"WRITE"})
+    else:
+        info.sampler(0, "FLOAT_3D", "sigma_tex")
+        info.image(0, "RGBA32F", "FLOAT_3D", "shadow_img", qualifiers={"WRITE"})
     info.define("LIGHTS", str(lights))
     info.define("LUT_SIZE", str(LUT_SIZE))
     info.define("LOG_FLOOR", repr(LOG_FLOOR))
@@ -59,13 +78,14 @@ def _shadow_info(lights: int, ambient: bool, clip_planes: int, log_scale: bool):
     if log_scale:
         info.define("LOG_SCALE", "1")
     info.local_group_size(GROUP, GROUP, GROUP)
-    info.compute_source(source("transfer_function_lib.glsl") + source("shadow_volume_comp.glsl"))
+    library = source("transfer_function_lib.glsl") if subsamples else ""  # the TF: the first pass's only
+    info.compute_source(library + source("shadow_volume_comp.glsl"))
     return info
 
 
 def compute_shadow_volume(
-    volume_tex, lut_tex, shape, tex_to_world: np.ndarray, lights: Lights, normalisation, step_world: float,
-    clip_planes_tex=(), log_scale: bool = False,
+    volume_tex, lut_tex, shape, tex_to_world: np.ndarray, lights: Lights, normalisation, clip_planes_tex=(),
+    log_scale: bool = False,
 ):  # fmt: skip
     """The RGBA32F 3D textures of transmittances (``shadow_shape(shape, lights.shadow_resolution)``,
     axes reversed): (shadow, ambient_pos, ambient_neg), shadow's channel l towards
@@ -81,25 +101,38 @@ def compute_shadow_volume(
     params = np.zeros(PARAMS_FLOATS, dtype=np.float32)
     params[0:16] = tex_to_world.T.ravel()
     params[16:32] = np.linalg.inv(tex_to_world).T.ravel()
+    # The march's step: half a shadow voxel's shortest world edge.
+    step_world = 0.5 * min(np.linalg.norm(tex_to_world[:3, a]) / grid[a] for a in range(3))
     params[32:36] = (*normalisation, step_world, 0.0)
     for k, light in enumerate(lights.lights):
         params[36 + 4 * k : 40 + 4 * k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
     for k, plane in enumerate(clip_planes_tex):
         params[48 + 4 * k : 52 + 4 * k] = plane
     texture = gpu.types.GPUTexture(grid[::-1], format="RGBA32F")
-    shader = shadow_shader(len(lights.lights), lights.ambient, len(clip_planes_tex), log_scale)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
+    groups = [-(-n // GROUP) for n in grid[::-1]]
+    # Pass 1: the mean extinction, from enough points per cell to see every data voxel in it.
+    subsamples = int(min(MAX_SUBSAMPLES, max(1, *(-(-a // b) for a, b in zip(shape, grid, strict=True)))))
+    sigma = gpu.types.GPUTexture(grid[::-1], format="R32F")
+    shader = sigma_shader(subsamples, len(clip_planes_tex), log_scale)
     shader.bind()
     shader.uniform_block("params", ubo)
     shader.uniform_sampler("volume_tex", volume_tex)
     shader.uniform_sampler("tf_lut", lut_tex)
+    shader.image("sigma_img", sigma)
+    gpu.compute.dispatch(shader, *groups)
+    # Pass 2: the transmittances.
+    shader = shadow_shader(len(lights.lights), lights.ambient)
+    shader.bind()
+    shader.uniform_block("params", ubo)
+    shader.uniform_sampler("sigma_tex", sigma)
     shader.image("shadow_img", texture)
     ambient = (None, None)
     if lights.ambient:
         ambient = tuple(gpu.types.GPUTexture(grid[::-1], format="RGBA32F") for _ in range(2))
         shader.image("ambient_pos", ambient[0])
         shader.image("ambient_neg", ambient[1])
-    gpu.compute.dispatch(shader, *(-(-n // GROUP) for n in grid[::-1]))
+    gpu.compute.dispatch(shader, *groups)
     return (texture, *ambient)
 
 

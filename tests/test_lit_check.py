@@ -17,7 +17,8 @@ def lit_blend(addon, tmp_path_factory):
 
 
 def test_the_lit_preview_matches_cycles_within_two_percent(volviz, lit_blend, tmp_path):
-    done = volviz("check", lit_blend, "--engine", "preview", "--spp", "1024", "--runs", "2", "--out", tmp_path, "--json")
+    options = ("--engine", "preview", "--spp", "1024", "--runs", "2", "--out", tmp_path, "--json")
+    done = volviz("check", lit_blend, *options)
     report = json.loads(done.stdout.strip().splitlines()[-1])
     metrics = report["metrics"]
     assert metrics["image_range"] > 0.3  # the sun lights the blobs

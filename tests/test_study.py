@@ -16,7 +16,7 @@ from volviz.reference.study_report import load_study
 
 pytestmark = [pytest.mark.slow, pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
 
-SWEEPS = ("preview", "sph", "fe", "cycles", "mitsuba")
+SWEEPS = ("preview", "lighting", "sph", "fe", "cycles", "mitsuba")
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +75,21 @@ def test_preview_errors_follow_the_theory_of_each_scheme(study):
     assert naive[-1] > 10 * corrected[-1]
     # Pre-classification converges to another integral: its error stalls at its bias.
     assert pre[-1] > 10 * corrected[-1]
+
+
+def test_lighting_sweeps_gradients_and_shadow_resolution_with_their_cost(study):
+    out, _ = study
+    _, sweeps = load_study(out / "study.json")
+    lighting = next(s for s in sweeps if s.name == "lighting")
+    central = _curve(lighting, "shaded, central differences", "rmse")
+    texture = _curve(lighting, "shaded, gradient texture", "rmse")
+    assert len(central) == len(texture) >= 3
+    # The texture's gradient (interpolated voxel differences) is not the reference's: a floor.
+    assert texture[-1] > central[-1]
+    lit = _curve(lighting, "lit at 4 spv (shadow recompute included)", "rmse")
+    assert len(lit) >= 3 and lit[-1] < lit[0]  # a finer shadow volume errs less
+    seconds = sorted((m.value, m.seconds) for m in lighting.measurements if m.variant.startswith("lit at 4"))
+    assert seconds[-1][1] > seconds[0][1]  # and costs more
 
 
 def test_resampling_keeps_mass_and_renderers_noise_falls_with_samples(study):

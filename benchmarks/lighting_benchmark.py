@@ -1,0 +1,185 @@
+"""The preview's lighting on this machine (issue 23): the shaded composite (gradients on
+the fly and from a texture) and the lit preview (its shadow volume cached, and recomputed
+at three resolutions) beside the unlit composite and VTK's shaded composite
+(``vtkVolumeProperty.ShadeOn``, both mappers) on the same volume, view, TF and sample
+distance; error of each against VolViz's own at 16 samples per voxel.
+
+    .venv/bin/python benchmarks/lighting_benchmark.py [--size 256] [--resolution 512] [--repeats 3] [--out DIR]
+
+Prints a markdown table and writes it with a JSON copy to --out. Speed is the minimum wall
+time of the repeats after one untimed frame. VTK's shading (its light kit's headlight, its
+own gradient estimate) is not VolViz's, so its error against VolViz's reference carries that
+difference too: the ratio of frame rates is the figure that counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from preview_benchmark import ROOT, errors, open_addon, timed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=256)
+    parser.add_argument("--resolution", type=int, default=512)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--out", default=str(ROOT / "out" / "benchmarks"))
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    addon = open_addon()
+    from volviz.core import analytic_fields, camera
+    from volviz.core import transfer_function as tfm
+    from volviz.core.lighting import Light, Lights, Shading, shadow_shape
+    from volviz.core.preview_settings import PreviewSettings
+
+    gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
+    raymarch = addon.gpu_shaders.raymarch
+    volume = analytic_fields.gaussian_blobs((args.size,) * 3, size=2.0)
+    tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
+    fov = math.radians(40.0)
+    cam = camera.frame_points(volume.world_corners(), args.resolution, args.resolution, fov_x=fov)
+    voxel = min(volume.voxel_size)
+    resources = raymarch.VolumeResources.create(volume, tf)
+    sun = (Light("sun", (0.45, -0.65, -0.6), 3.0),)
+
+    def lit(resolution):
+        return Lights(sun, world=(0.1, 0.1, 0.12), anisotropy=0.3, shadow_resolution=resolution)
+
+    def render(settings):
+        return raymarch.render_offscreen(resources, cam, settings)
+
+    references = {
+        "composite": render(PreviewSettings(samples_per_voxel=16, early_termination=0.0)),
+        "shaded": render(PreviewSettings(samples_per_voxel=16, early_termination=0.0, shaded=Shading())),
+        "lit": render(PreviewSettings(samples_per_voxel=16, early_termination=0.0, lit=lit(128))),
+    }
+    cases = [
+        ("composite", "unlit, 2 spv", PreviewSettings(), 0),
+        ("shaded", "central differences, 2 spv", PreviewSettings(shaded=Shading()), 0),
+        (
+            "shaded",
+            "gradient texture (RGBA16F), 2 spv",
+            PreviewSettings(shaded=Shading(gradient="texture")),
+            8 * volume.data.size,
+        ),
+        *[
+            (
+                "lit",
+                f"sun + world, shadow {n}, cached, 2 spv",
+                PreviewSettings(lit=lit(n)),
+                16 * 3 * int(np.prod(shadow_shape(volume.shape, n))),
+            )
+            for n in (32, 64, 128)
+        ],
+    ]
+    rows = []
+    for kind, label, settings, extra_bytes in cases:
+        wall, cpu, image = timed(lambda s=settings: render(s), args.repeats)
+        rmse, worst = errors(image[..., :3], references[kind][..., :3])
+        row = {
+            "renderer": "VolViz (gpu module)",
+            "lighting": kind,
+            "setting": label,
+            "fps": 1.0 / wall,
+            "seconds": wall,
+            "rmse": rmse,
+            "max_error": worst,
+            "extra_mb": extra_bytes / 2**20,
+        }
+        if kind == "lit":
+            recompute = []
+            for _ in range(args.repeats):
+                resources.clear_shadow()
+                t = time.perf_counter()
+                render(settings)
+                recompute.append(time.perf_counter() - t - wall)
+            row["shadow_recompute_s"] = max(min(recompute), 0.0)
+        rows.append(row)
+
+    np.save(out / "volume.npy", volume.data)
+    table_u = np.linspace(0.0, 1.0, 64)
+    spec = {
+        "volume": str(out / "volume.npy"),
+        "spacing": list(volume.voxel_size),
+        "origin": list(volume.index_to_world[:3, 3]),
+        "tf_values": table_u.tolist(),
+        "tf_colors": tf.color_at(table_u).tolist(),
+        "tf_sigma": tf.extinction_at(table_u).tolist(),
+        "opacity_unit_distance": voxel,
+        "sample_distance": voxel / 2.0,
+        "iso": 0.5,
+        "width": args.resolution,
+        "height": args.resolution,
+        "eye": list(cam.camera_to_world[:3, 3]),
+        "target": list(cam.camera_to_world[:3, 3] - cam.camera_to_world[:3, 2]),
+        "up": list(cam.camera_to_world[:3, 1]),
+        "fov_y_degrees": math.degrees(fov),
+        "clip": [0.1, 50.0],
+        "repeats": args.repeats,
+        "out_prefix": str(out / "vtk_lighting"),
+        "runs": [["fixed_point", "composite_shaded"], ["gpu", "composite_shaded"]],
+    }
+    (out / "vtk_lighting_spec.json").write_text(json.dumps(spec))
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / "vtk_lighting_spec.json")],
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        print("VTK peer failed:", done.stderr[-2000:], file=sys.stderr)
+    vtk_results = json.loads(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else {}
+    names = {"fixed_point": "VTK vtkFixedPointVolumeRayCastMapper (CPU)", "gpu": "VTK vtkGPUVolumeRayCastMapper"}
+    for key, result in vtk_results.items():
+        mapper = key.split(":")[0]
+        if "error" in result:
+            rows.append({"renderer": names[mapper], "lighting": "shaded", "setting": result["error"], "fps": math.nan})
+            continue
+        rmse, worst = errors(np.load(result["image"]), references["shaded"][..., :3])
+        rows.append(
+            {
+                "renderer": names[mapper],
+                "lighting": "shaded",
+                "setting": "ShadeOn, sample distance voxel/2",
+                "fps": 1.0 / result["seconds"],
+                "seconds": result["seconds"],
+                "rmse": rmse,
+                "max_error": worst,
+                "extra_mb": 0.0,
+            }
+        )
+    vtk_fps = [r["fps"] for r in rows if r["renderer"].startswith("VTK") and np.isfinite(r["fps"])]
+    best_vtk = max(vtk_fps, default=math.nan)
+    lines = [
+        f"Lighting benchmark: {args.size}^3 float volume, {args.resolution}x{args.resolution}, "
+        f"{gpu_info.renderer}, {os.cpu_count()} cores; error against VolViz at 16 samples per voxel "
+        "(the lit rows: shadow volume 128).",
+        "",
+        "| renderer | lighting | setting | fps | RMSE | max error | extra MB | shadow recompute s "
+        "| fps / best VTK shaded |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['renderer']} | {r['lighting']} | {r['setting']} | {r['fps']:.2f} | {r.get('rmse', math.nan):.1e} | "
+            f"{r.get('max_error', math.nan):.1e} | {r.get('extra_mb', math.nan):.0f} | "
+            f"{r.get('shadow_recompute_s', math.nan):.2f} | {r['fps'] / best_vtk:.2f} |"
+        )
+    text = "\n".join(lines)
+    print(text)
+    (out / "lighting_benchmark.md").write_text(text + "\n")
+    (out / "lighting_benchmark.json").write_text(json.dumps(rows, indent=2, default=float))
+
+
+if __name__ == "__main__":
+    main()
