@@ -297,10 +297,11 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         name="Gradients",
         description="Where the shading's gradients come from",
         items=[
+            ("auto", "Auto", "Precomputed while the texture takes at most 256 MB (faster), else on the fly"),
             ("central", "On the Fly", "Central differences of the field at every sample (no memory)"),
             ("texture", "Precomputed", "A gradient texture (8 bytes a voxel) made once per volume"),
         ],
-        default="central",
+        default="auto",
     )
     gradient_modulation: bpy.props.BoolProperty(
         name="Only Where It Changes",

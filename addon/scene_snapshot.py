@@ -8,8 +8,6 @@ environment maps to linear)."""
 
 from __future__ import annotations
 
-import math
-
 import bpy
 import numpy as np
 
@@ -19,28 +17,20 @@ from ..core.effects import Effects
 from ..core.errors import VolVizError
 from ..core.volume import Volume
 from ..reference.mitsuba_scene import AreaLight, Medium, PointLight, ReferenceScene, SpotLight, Sun, overlapping_media
+from .scene_lights import (
+    POINT_POWER_TO_INTENSITY,
+    area_lights_of,
+    point_lights_of,
+    spot_lights_of,
+    suns_of,
+    world_color,
+)
 from .vdb_files import read_vdb
 from .volume_object import transfer_function_of
-
-# A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
-# in Cycles: measured by the reference check, which tells it from the other
-# reading found in the wild, P / (4 pi^2), by the factor pi (Cycles was pi times
-# brighter than Mitsuba with that one; tests/test_reference_check.py).
-POINT_POWER_TO_INTENSITY = 4.0 * math.pi
 
 
 def volviz_objects(scene) -> list:
     return [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume and not o.hide_render]
-
-
-def world_color(scene) -> tuple:
-    """The world background's colour times strength (a constant environment)."""
-    world = scene.world
-    if world is None or world.node_tree is None or "Background" not in world.node_tree.nodes:
-        return (0.0, 0.0, 0.0)
-    background = world.node_tree.nodes["Background"]
-    strength = background.inputs["Strength"].default_value
-    return tuple(float(c) * strength for c in background.inputs["Color"].default_value[:3])
 
 
 def _up_to_date(scene) -> None:
@@ -179,78 +169,6 @@ def _shifted(projection: np.ndarray, lens, delta: float, width: int, height: int
     else:
         shifted[0, 2] += ndc
     return shifted
-
-
-def suns_of(scene) -> list:
-    """(direction of travel (3,), irradiance (r, g, b)) of every visible sun."""
-    return [
-        (_shine_direction(obj), tuple(float(c) * obj.data.energy for c in obj.data.color))
-        for obj in _visible_lights(scene, "SUN")
-    ]
-
-
-def point_lights_of(scene, power_to_intensity: float) -> list:
-    """(position (3,), intensity (r, g, b) W/sr) of every visible point light."""
-    lights = []
-    for obj in _visible_lights(scene, "POINT"):
-        intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
-        lights.append((tuple(obj.matrix_world.translation), intensity))
-    return lights
-
-
-def _visible_lights(scene, kind: str) -> list:
-    return [o for o in scene.objects if o.type == "LIGHT" and o.data.type == kind and not o.hide_render]
-
-
-def _shine_direction(obj) -> tuple:
-    """The unit direction a light shines in: its local -Z in the world."""
-    from mathutils import Vector
-
-    direction = np.array(obj.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0)))
-    return tuple(direction / np.linalg.norm(direction))
-
-
-def spot_lights_of(scene, power_to_intensity: float) -> list:
-    """(position, direction, intensity (r, g, b) W/sr, half cone angle, blend) of every visible spot."""
-    spots = []
-    for obj in _visible_lights(scene, "SPOT"):
-        intensity = tuple(float(c) * obj.data.energy / power_to_intensity for c in obj.data.color)
-        spots.append(
-            (
-                tuple(obj.matrix_world.translation),
-                _shine_direction(obj),
-                intensity,
-                0.5 * float(obj.data.spot_size),
-                float(obj.data.spot_blend),
-            )
-        )
-    return spots
-
-
-# Mitsuba's emitter shapes for Blender's area light shapes, and their area in (size x, size y).
-AREA_SHAPES = {
-    "SQUARE": ("rectangle", lambda sx, sy: sx * sx),
-    "RECTANGLE": ("rectangle", lambda sx, sy: sx * sy),
-    "DISK": ("disk", lambda sx, sy: math.pi * sx * sx / 4.0),
-    "ELLIPSE": ("disk", lambda sx, sy: math.pi * sx * sy / 4.0),
-}
-
-
-def area_lights_of(scene) -> list:
-    """(Mitsuba shape, its to_world (4, 4), radiance (r, g, b) W/(m^2 sr)) of every visible area
-    light: Power P over pi and the area (a Lambertian emitter of power P has radiance P / (pi A))."""
-    areas = []
-    for obj in _visible_lights(scene, "AREA"):
-        data = obj.data
-        sx = float(data.size)
-        sy = sx if data.shape in ("SQUARE", "DISK") else float(data.size_y)
-        shape, area = AREA_SHAPES[data.shape]
-        # Mitsuba's shapes span [-1, 1] and face +z; Blender's face -z: half the size, and a
-        # half turn about x (determinant stays positive, so the front stays the front).
-        to_world = np.array(obj.matrix_world) @ np.diag([0.5 * sx, -0.5 * sy, -1.0, 1.0])
-        radiance = tuple(float(c) * data.energy / (math.pi * area(sx, sy)) for c in data.color)
-        areas.append((shape, to_world, radiance))
-    return areas
 
 
 LINEAR_COLOR_SPACES = ("Linear Rec.709", "Non-Color", "Linear", "Linear CIE-XYZ E", "Raw")

@@ -61,12 +61,14 @@ def main() -> None:
 
     references = {
         "composite": render(PreviewSettings(samples_per_voxel=16, early_termination=0.0)),
-        "shaded": render(PreviewSettings(samples_per_voxel=16, early_termination=0.0, shaded=Shading())),
+        "shaded": render(
+            PreviewSettings(samples_per_voxel=16, early_termination=0.0, shaded=Shading(gradient="central"))
+        ),
         "lit": render(PreviewSettings(samples_per_voxel=16, early_termination=0.0, lit=lit(128))),
     }
     cases = [
         ("composite", "unlit, 2 spv", PreviewSettings(), 0),
-        ("shaded", "central differences, 2 spv", PreviewSettings(shaded=Shading()), 0),
+        ("shaded", "central differences, 2 spv", PreviewSettings(shaded=Shading(gradient="central")), 0),
         (
             "shaded",
             "gradient texture (RGBA16F), 2 spv",

@@ -535,9 +535,10 @@ def _add_lighting_options(parser) -> None:
     )
     light.add_argument(
         "--gradient",
-        default="central",
+        default="auto",
         choices=GRADIENT_METHODS,
-        help="--shading: central differences on the fly, or a precomputed gradient texture",
+        help="--shading: central differences on the fly, a precomputed gradient texture (8 bytes a voxel), or auto "
+        "(the texture up to 256 MB)",
     )
     light.add_argument(
         "--no-modulation", action="store_true", help="--shading: light flat regions too (no gradient-size weight)"
@@ -575,7 +576,7 @@ def _lighting_of(args, camera):
     lit_only = [f for f, given in (("--light", args.light), ("--world", args.world)) if given]
     if not args.lit and (lit_only or args.anisotropy or args.shadow_resolution != DEFAULT_SHADOW_RESOLUTION):
         raise VolVizError("--light, --world, --anisotropy and --shadow-resolution go with --lit", element="--lit")
-    if not args.shading and (args.shade_light or args.no_modulation or args.gradient != "central"):
+    if not args.shading and (args.shade_light or args.no_modulation or args.gradient != "auto"):
         raise VolVizError("--gradient, --no-modulation and --shade-light go with --shading", element="--shading")
     if (args.shading or args.lit) and args.mode != "composite":
         raise VolVizError(f"--shading and --lit light the composite mode, not --mode {args.mode}", element="--mode")

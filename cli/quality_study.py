@@ -202,7 +202,7 @@ def lighting_sweep(size: StudySize, tick) -> Sweep:
     px = size.lighting_pixels
     camera = frame_points(0.65 * volume.world_corners(), px, px)
     voxel = min(volume.voxel_size)
-    shading = Shading()
+    shading = Shading(gradient="central")
     lights = Lights((Light("sun", (0.45, -0.65, -0.6), 3.0),), world=(0.1, 0.1, 0.12), anisotropy=0.3)
     step = voxel / (2.0 * max(size.preview_spv))
     shaded_reference = integrate_emission_absorption(

@@ -32,7 +32,20 @@ import numpy as np
 
 from .errors import VolVizError
 
-GRADIENT_METHODS = ("central", "texture")  # on the fly, or a precomputed gradient texture
+# auto: the texture while it fits GRADIENT_TEXTURE_BUDGET (faster at 256^3 on llvmpipe:
+# docs/benchmarks.md), else on the fly; central: central differences at every sample;
+# texture: a precomputed RGBA16F gradient texture (8 bytes a voxel).
+GRADIENT_METHODS = ("auto", "central", "texture")
+GRADIENT_TEXTURE_BUDGET = 256 * 2**20  # bytes: up to ~320^3 voxels
+
+
+def gradient_method(requested: str, voxels: int) -> str:
+    """The gradient method drawn for a volume of ``voxels`` voxels ('auto' resolved)."""
+    if requested != "auto":
+        return requested
+    return "texture" if 8 * voxels <= GRADIENT_TEXTURE_BUDGET else "central"
+
+
 MAX_LIGHTS = 3  # lights with shadows (channels of one RGBA texture; the world's have two of their own)
 LIGHT_KINDS = ("sun", "point")
 GRADIENT_FULL_SPAN = 0.05  # fraction of the TF span per voxel that is fully lit (modulation)
@@ -49,7 +62,7 @@ class Shading:
     specular: float = 0.3
     shininess: float = 32.0
     light_direction: tuple | None = None
-    gradient: str = "central"
+    gradient: str = "auto"
     gradient_modulation: bool = True
 
     def __post_init__(self):

@@ -120,7 +120,7 @@ class PreviewSettings:
                 defines.append(("OUTPUT_NORMALS", "1"))
         if self.shaded is not None:
             defines.append(("SHADED", "1"))
-            if self.shaded.gradient == "texture":
+            if self.shaded.gradient == "texture":  # 'auto' is resolved per volume when drawn
                 defines.append(("GRADIENT_TEXTURE", "1"))
             if self.shaded.gradient_modulation:
                 defines.append(("GRADIENT_MODULATION", "1"))

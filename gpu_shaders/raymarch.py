@@ -4,7 +4,7 @@ used by both the viewport draw handler and offscreen renders.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -12,7 +12,7 @@ from ..core.camera import Camera
 from ..core.empty_space import BRICK, brick_value_ranges, occupancy, skip_distances
 from ..core.errors import VolVizError
 from ..core.label_maps import LabelTable
-from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS
+from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS, gradient_method
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
@@ -388,6 +388,9 @@ def draw_volume(
 
     tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
+    if settings.shaded is not None and settings.shaded.gradient == "auto":
+        method = gradient_method("auto", resources.volume.data.size)
+        settings = replace(settings, shaded=replace(settings.shaded, gradient=method))
     defines = variant_defines(settings, resources.tf, depth_texture is not None, resources.next_tex is not None)
     shader = shader_for(defines)
     batch = _cube_batch(shader)

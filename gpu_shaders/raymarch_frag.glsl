@@ -170,7 +170,7 @@ vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
   if (alpha <= 0.0) {
     return contribution; /* nothing scatters here: no fetches */
   }
-  vec4 shadow = textureLod(shadow_tex, p.zyx, 0.0);
+  vec4 shadow = exp(-textureLod(shadow_tex, p.zyx, 0.0)); /* the volumes hold optical depths */
   vec3 world_p = (params.tex_to_world * vec4(p, 1.0)).xyz;
   vec3 in_scattered = vec3(0.0);
   for (int l = 0; l < LIT_LIGHTS; l++) {
@@ -187,8 +187,8 @@ vec3 lighting(vec3 contribution, float alpha, vec3 p, float weight)
 #  ifdef AMBIENT
   /* The world's light from the six faces of the box, each direction weighted by the phase
    * towards the eye (ambient_weights): an unshadowed point gets W. */
-  in_scattered += params.world.rgb * (dot(ambient_w_pos, textureLod(ambient_pos_tex, p.zyx, 0.0).rgb) +
-                                      dot(ambient_w_neg, textureLod(ambient_neg_tex, p.zyx, 0.0).rgb));
+  in_scattered += params.world.rgb * (dot(ambient_w_pos, exp(-textureLod(ambient_pos_tex, p.zyx, 0.0).rgb)) +
+                                      dot(ambient_w_neg, exp(-textureLod(ambient_neg_tex, p.zyx, 0.0).rgb)));
 #  endif
   return contribution * in_scattered;
 }

@@ -87,7 +87,7 @@ def compute_shadow_volume(
     volume_tex, lut_tex, shape, tex_to_world: np.ndarray, lights: Lights, normalisation, clip_planes_tex=(),
     log_scale: bool = False,
 ):  # fmt: skip
-    """The RGBA32F 3D textures of transmittances (``shadow_shape(shape, lights.shadow_resolution)``,
+    """The RGBA32F 3D textures of optical depths (``shadow_shape(shape, lights.shadow_resolution)``,
     axes reversed): (shadow, ambient_pos, ambient_neg), shadow's channel l towards
     ``lights.lights[l]``; when the world lights the scene, ambient_pos's RGB towards the world's
     +x, +y, +z and ambient_neg's towards -x, -y, -z (else both None).
@@ -137,5 +137,6 @@ def compute_shadow_volume(
 
 
 def read_shadow_volume(texture, grid) -> np.ndarray:
-    """The (ni, nj, nk, 4) array a shadow texture of grid ``grid`` (``shadow_shape``) holds."""
-    return np.asarray(texture.read(), dtype=np.float32).reshape(*grid, 4)
+    """The (ni, nj, nk, 4) transmittances a shadow texture of grid ``grid`` (``shadow_shape``)
+    stands for (it holds their optical depths)."""
+    return np.exp(-np.asarray(texture.read(), dtype=np.float32).reshape(*grid, 4))

@@ -8,11 +8,14 @@
  * depth is linear in the extinction, so the march below sees the same medium, at the shadow
  * grid's resolution, from a texture small enough to stay in cache.
  *
- * Otherwise (the shadow pass): from each shadow voxel's centre, exp(-tau) towards each light
- * (LIGHTS of them, one a channel of shadow_img), marching the mean extinction at half a shadow
- * voxel a step; with AMBIENT, towards the six faces of the box along its own axes (ambient_pos:
- * +i, +j, +k; ambient_neg: -i, -j, -k), summed voxel by voxel: the world's light, six
- * directions of the sphere whose phase weights the ray-marcher applies. */
+ * Otherwise (the shadow pass): from each shadow voxel's centre, the optical depth tau towards
+ * each light (LIGHTS of them, one a channel of shadow_img), marching the mean extinction at
+ * half a shadow voxel a step; with AMBIENT, towards the six faces of the box along its own
+ * axes (ambient_pos: +i, +j, +k; ambient_neg: -i, -j, -k), summed voxel by voxel: the world's
+ * light, six directions of the sphere whose phase weights the ray-marcher applies. The
+ * volumes hold tau, not exp(-tau): tau varies smoothly along a light (linearly through a
+ * homogeneous medium), so the ray-marcher's trilinear reads of it err far less than reads of
+ * the transmittance, which falls exponentially across each voxel. */
 
 #ifdef SIGMA_PASS
 float sigma_at(vec3 q)
@@ -48,9 +51,9 @@ void main()
 }
 
 #else
-/* exp(-optical depth) from q along the texture-space direction d (any length) for at most
+/* The optical depth from q along the texture-space direction d (any length) for at most
  * reach (texture units along the unit direction) or to the box's face. */
-float transmittance_along(vec3 q, vec3 d, float reach)
+float optical_depth_along(vec3 q, vec3 d, float reach)
 {
   d = normalize(d);
   vec3 safe = vec3(abs(d.x) < 1e-20 ? 1e-20 : d.x, abs(d.y) < 1e-20 ? 1e-20 : d.y, abs(d.z) < 1e-20 ? 1e-20 : d.z);
@@ -64,7 +67,7 @@ float transmittance_along(vec3 q, vec3 d, float reach)
   for (int i = 0; i < steps && tau < 30.0; i++) {
     tau += textureLod(sigma_tex, (q + (float(i) + 0.5) * ds * d).zyx, 0.0).r * ds_world;
   }
-  return exp(-tau);
+  return tau;
 }
 
 void main()
@@ -76,17 +79,17 @@ void main()
   }
   vec3 q = (vec3(texel.zyx) + 0.5) / vec3(size.zyx);
   mat3 world_to_tex3 = mat3(params.world_to_tex);
-  vec4 result = vec4(1.0);
+  vec4 result = vec4(0.0);
   for (int l = 0; l < LIGHTS; l++) {
     vec4 light = params.light[l];
     if (light.w > 0.5) {
       /* A point light at light.xyz: march to it or to the box's face. */
       vec3 target = (params.world_to_tex * vec4(light.xyz, 1.0)).xyz;
-      result[l] = transmittance_along(q, target - q, length(target - q));
+      result[l] = optical_depth_along(q, target - q, length(target - q));
     }
     else {
       /* A sun travelling along light.xyz: march against it. */
-      result[l] = transmittance_along(q, world_to_tex3 * -light.xyz, 1e30);
+      result[l] = optical_depth_along(q, world_to_tex3 * -light.xyz, 1e30);
     }
   }
   imageStore(shadow_img, texel, result);
@@ -95,7 +98,7 @@ void main()
    * tau = h_a (sum + sigma_here / 2), h_a one shadow voxel's world length along a. */
   ivec3 grid = size.zyx; /* voxels along i, j, k */
   ivec3 here = texel.zyx;
-  vec4 positive = vec4(1.0), negative = vec4(1.0);
+  vec4 positive = vec4(0.0), negative = vec4(0.0);
   for (int a = 0; a < 3; a++) {
     ivec3 step = ivec3(0);
     step[a] = 1;
@@ -108,8 +111,8 @@ void main()
     for (int w = here[a] + 1; w < grid[a]; w++) {
       above += texelFetch(sigma_tex, (here + (w - here[a]) * step).zyx, 0).r;
     }
-    positive[a] = exp(-h * (above + own));
-    negative[a] = exp(-h * (below + own));
+    positive[a] = h * (above + own);
+    negative[a] = h * (below + own);
   }
   imageStore(ambient_pos, texel, positive);
   imageStore(ambient_neg, texel, negative);

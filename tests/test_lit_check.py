@@ -46,3 +46,41 @@ def test_the_check_fails_when_the_preview_lights_differently(addon, lit_blend, t
         report = stop.value
     assert not report["passed"] and report["metrics"]["rmse_over_range"] > 0.02
     assert np.isfinite(report["metrics"]["rmse"])
+
+
+def test_lit_by_the_scene_is_saved_reopened_and_rendered_with_the_scenes_lights(addon, lit_blend, tmp_path):
+    # The user's path: Lighting > Lit by the Scene and the Final quality preset in the panel,
+    # saved, reopened, F12 with the VolViz engine. The oracle is the CPU single-scattering
+    # integral with the lights the scene was built with (not read back from it).
+    import bpy
+
+    from tolerances import LIT_VS_REFERENCE_MAX
+    from volviz.core import lit_reference, raymarch_reference
+    from volviz.core.lighting import Light, Lights
+
+    bpy.ops.wm.open_mainfile(filepath=str(lit_blend))
+    obj = next(o for o in bpy.context.scene.objects if o.type == "VOLUME")
+    obj.volviz.lighting = "lit"
+    obj.volviz.quality = "final"
+    assert obj.volviz.shadow_resolution == 128
+    # The oracle integrates post-classified values: the step and classification of one's own.
+    obj.volviz.classification, obj.volviz.samples_per_voxel = "post", 8.0
+    saved = tmp_path / "lit.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(saved))
+    bpy.ops.wm.open_mainfile(filepath=str(saved))
+    scene = bpy.context.scene
+    obj = next(o for o in scene.objects if o.type == "VOLUME")
+    assert (obj.volviz.lighting, obj.volviz.shadow_resolution) == ("lit", 128)
+    image = addon.addon.preview_engine.render_with_engine(scene)
+    spec = addon.addon.reference_scenes.SCENES["lit_preview"]
+    direction, irradiance = spec.sun
+    lights = Lights((Light("sun", direction, irradiance),), world=spec.world, anisotropy=spec.anisotropy)
+    volume = addon.addon.scene_snapshot.placed_volume(obj)
+    tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
+    cam = addon.addon.scene_snapshot.camera_from_blender(scene)
+    step = min(volume.voxel_size) / 4
+    lighting = lit_reference.single_scattering(volume, tf, lights)
+    reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step, lighting=lighting)
+    expected = reference[..., :3] + (1.0 - reference[..., 3:]) * np.asarray(spec.world)
+    assert np.abs(expected - np.asarray(spec.world)).max() > 0.1  # the sun lights the blobs
+    assert np.abs(image[..., :3] - expected).max() < LIT_VS_REFERENCE_MAX

@@ -71,7 +71,11 @@ def test_shaded_normals_match_the_sphere(addon, gpu_info, gradient):
 
 @pytest.mark.parametrize(
     "shading",
-    [Shading(), Shading(gradient_modulation=False, light_direction=(0.3, -0.5, 0.8)), Shading(gradient="texture")],
+    [
+        Shading(gradient="central"),
+        Shading(gradient="central", gradient_modulation=False, light_direction=(0.3, -0.5, 0.8)),
+        Shading(gradient="texture"),
+    ],
 )
 def test_shaded_composite_matches_its_cpu_reference(addon, gpu_info, shading):
     volume = analytic_fields.gaussian_blobs((24, 22, 20), size=2.0)
@@ -87,10 +91,23 @@ def test_shaded_composite_matches_its_cpu_reference(addon, gpu_info, shading):
         # The gradient of the voxels' central differences, interpolated, is not the
         # central difference of the interpolated field: the texture is checked against
         # the normals above; here, that it shades like the on-the-fly gradient.
-        on_the_fly = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=Shading()))
+        on_the_fly = _render(
+            addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=Shading(gradient="central"))
+        )
         assert np.abs(image - on_the_fly).max() < 0.05
+        # Auto takes the texture for a volume this small (what the benchmark found faster).
+        auto = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=Shading(gradient="auto")))
+        np.testing.assert_array_equal(auto, image)
         return
     assert np.abs(image - reference).max() < SHADED_VS_REFERENCE_MAX
+
+
+def test_auto_gradients_take_the_texture_while_it_fits_the_budget():
+    from volviz.core.lighting import GRADIENT_TEXTURE_BUDGET, gradient_method
+
+    assert gradient_method("auto", 256**3) == "texture"  # 128 MB
+    assert gradient_method("auto", GRADIENT_TEXTURE_BUDGET // 8 + 1) == "central"
+    assert gradient_method("central", 8) == "central" and gradient_method("texture", 10**9) == "texture"
 
 
 def test_unlit_settings_compile_no_lighting_and_change_nothing(addon, gpu_info):
@@ -250,7 +267,7 @@ def test_volviz_preview_lights_as_its_options_say(volviz, addon, tmp_path, light
     volviz("tf", "cool_to_warm", "--range", "0", "1", "--max-extinction", "5", "--out", tmp_path / "tf.json")
     view = ["--width", "32", "--height", "28", "--eye", "3.5,-2,2.2", "--target", "1,1,1", "--fov", "45", "--step", "8"]
     options = {
-        "shading": ["--shading", "--shade-light", "0.2,-0.6,0.8"],
+        "shading": ["--shading", "--gradient", "central", "--shade-light", "0.2,-0.6,0.8"],
         "lit": ["--lit", "--light", "sun:-0.3,0.5,-0.8,2", "--light", "point:3,3,3,300", "--world", "0.1,0.1,0.15"],
     }[lighting]
     args = ("preview", tmp_path / "b.vdb", "--out", tmp_path / "p.exr", *view, "--tf", tmp_path / "tf.json")

@@ -154,7 +154,7 @@ def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
     scene = _open(_scene(addon, "point_light_40W", tmp_path))
     reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     (light,) = reference.points
-    power_to_intensity = addon.addon.scene_snapshot.POINT_POWER_TO_INTENSITY
+    power_to_intensity = addon.addon.scene_lights.POINT_POWER_TO_INTENSITY
     np.testing.assert_allclose(light.intensity, [40.0 / power_to_intensity] * 3, rtol=1e-6)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     # The other reading of a Blender watt found in the wild, P / (4 pi^2), is pi times darker: reported.
@@ -186,7 +186,7 @@ def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp
     reference = addon.addon.scene_snapshot.reference_scene_of(scene)
     (spot,) = reference.spots
     assert spot.cutoff == pytest.approx(math.radians(15.0))  # half of Blender's 30 degree Spot Size
-    power_to_intensity = addon.addon.scene_snapshot.POINT_POWER_TO_INTENSITY
+    power_to_intensity = addon.addon.scene_lights.POINT_POWER_TO_INTENSITY
     np.testing.assert_allclose(spot.intensity, [60.0 / power_to_intensity] * 3, rtol=1e-6)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     for label, wrong_spot in {

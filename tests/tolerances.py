@@ -207,11 +207,15 @@ UNORM8_FILTERED_LEVELS = 2.5
 SHADED_VS_REFERENCE_MAX = 5e-3
 # The lit preview vs the closed form of a sun in a homogeneous slab: the issue's bound. What
 # remains is the shadow volume's trilinear interpolation of exp(-sigma z / mu) and its clamp
-# in the top half voxel (estimated 4e-4 together for the test's slab; measured 1.6e-4).
+# in the top half voxel (estimated 4e-4 together for the test's slab; measured 2.4e-4 with
+# optical depths in the volume, 1.6e-4 when it held exp(-tau)).
 LIT_SLAB_ABS = 1e-3
 # The lit preview vs its CPU reference (shadows marched exactly from every sample, not
 # interpolated in a shadow volume), on a smooth field whose brightest pixel is 0.12:
-# measured 9.4e-4 (a sun, a point light and the world).
+# measured 4.8e-4 (a sun, a point light and the world); through volviz preview --lit 1.1e-3;
+# F12 of the saved lit_preview scene (a rotated volume, a low sun across it) 2.4e-3, the
+# shadow volume's trilinear optical depth across the blobs' steep shadow edges (5.4e-3 when
+# the volume held exp(-tau)).
 LIT_VS_REFERENCE_MAX = 3e-3
 # A blob's shadow on a sheet vs the line through its centre along the light: the issue's
 # one voxel (measured 0.45 voxel for the centroid of the shadow's core).
