@@ -18,13 +18,11 @@ import argparse
 import json
 import math
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from preview_benchmark import ROOT, errors, open_addon, timed
+from preview_benchmark import ROOT, errors, open_addon, run_vtk_peer, timed
 
 
 def main() -> None:
@@ -49,7 +47,7 @@ def main() -> None:
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     fov = math.radians(40.0)
     cam = camera.frame_points(volume.world_corners(), args.resolution, args.resolution, fov_x=fov)
-    voxel = min(volume.voxel_size)
+    min(volume.voxel_size)
     resources = raymarch.VolumeResources.create(volume, tf)
     sun = (Light("sun", (0.45, -0.65, -0.6), 3.0),)
 
@@ -109,38 +107,8 @@ def main() -> None:
             row["shadow_recompute_s"] = max(min(recompute), 0.0)
         rows.append(row)
 
-    np.save(out / "volume.npy", volume.data)
-    table_u = np.linspace(0.0, 1.0, 64)
-    spec = {
-        "volume": str(out / "volume.npy"),
-        "spacing": list(volume.voxel_size),
-        "origin": list(volume.index_to_world[:3, 3]),
-        "tf_values": table_u.tolist(),
-        "tf_colors": tf.color_at(table_u).tolist(),
-        "tf_sigma": tf.extinction_at(table_u).tolist(),
-        "opacity_unit_distance": voxel,
-        "sample_distance": voxel / 2.0,
-        "iso": 0.5,
-        "width": args.resolution,
-        "height": args.resolution,
-        "eye": list(cam.camera_to_world[:3, 3]),
-        "target": list(cam.camera_to_world[:3, 3] - cam.camera_to_world[:3, 2]),
-        "up": list(cam.camera_to_world[:3, 1]),
-        "fov_y_degrees": math.degrees(fov),
-        "clip": [0.1, 50.0],
-        "repeats": args.repeats,
-        "out_prefix": str(out / "vtk_lighting"),
-        "runs": [["fixed_point", "composite_shaded"], ["gpu", "composite_shaded"]],
-    }
-    (out / "vtk_lighting_spec.json").write_text(json.dumps(spec))
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / "vtk_lighting_spec.json")],
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        print("VTK peer failed:", done.stderr[-2000:], file=sys.stderr)
-    vtk_results = json.loads(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else {}
+    runs = [["fixed_point", "composite_shaded"], ["gpu", "composite_shaded"]]
+    vtk_results = run_vtk_peer(volume, tf, cam, fov, args.repeats, out, "vtk_lighting", runs)
     names = {"fixed_point": "VTK vtkFixedPointVolumeRayCastMapper (CPU)", "gpu": "VTK vtkGPUVolumeRayCastMapper"}
     for key, result in vtk_results.items():
         mapper = key.split(":")[0]

@@ -48,6 +48,47 @@ def errors(image_rgb, reference_rgb) -> tuple[float, float]:
     return float(np.sqrt(np.mean(d * d))), float(np.abs(d).max())
 
 
+def run_vtk_peer(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: str, runs, iso: float = 0.5) -> dict:
+    """VTK's mappers (``vtk_peer.py``, a subprocess) on the same volume, camera (vertical field
+    of view ``fov_y``, radians), TF table (64 entries over the TF's 0..1 range) and sample
+    distance (voxel / 2): {"mapper:mode": {"seconds", "cpu_seconds", "image"} or {"error"}}."""
+    np.save(out / "volume.npy", volume.data)
+    table_u = np.linspace(0.0, 1.0, 64)
+    voxel = min(volume.voxel_size)
+    spec = {
+        "volume": str(out / "volume.npy"),
+        "spacing": list(volume.voxel_size),
+        "origin": list(volume.index_to_world[:3, 3]),
+        "tf_values": table_u.tolist(),  # the TF range is 0..1, so values = normalised positions
+        "tf_colors": tf.color_at(table_u).tolist(),
+        "tf_sigma": tf.extinction_at(table_u).tolist(),
+        "opacity_unit_distance": voxel,
+        "sample_distance": voxel / 2.0,
+        "iso": iso,
+        "width": cam.width,
+        "height": cam.height,
+        "eye": list(cam.camera_to_world[:3, 3]),
+        "target": list(cam.camera_to_world[:3, 3] - cam.camera_to_world[:3, 2]),
+        "up": list(cam.camera_to_world[:3, 1]),
+        "fov_y_degrees": math.degrees(fov_y),
+        "clip": [0.1, 50.0],
+        "repeats": repeats,
+        "out_prefix": str(out / name),
+        "runs": runs,
+    }
+    (out / f"{name}_spec.json").write_text(json.dumps(spec))
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / f"{name}_spec.json")],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ),
+    )
+    if done.returncode != 0:
+        print("VTK peer failed:", done.stderr[-2000:], file=sys.stderr)
+        return {}
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=256)
@@ -70,7 +111,7 @@ def main() -> None:
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     fov = math.radians(40.0)
     cam = camera.frame_points(volume.world_corners(), args.resolution, args.resolution, fov_x=fov)
-    voxel = min(volume.voxel_size)
+    min(volume.voxel_size)
     iso = 0.5
     resources = raymarch.VolumeResources.create(volume, tf)
 
@@ -122,46 +163,8 @@ def main() -> None:
         )
 
     # VTK in a subprocess on the same data, camera, TF table and sample distance (voxel / 2).
-    np.save(out / "volume.npy", volume.data)
-    table_u = np.linspace(0.0, 1.0, 64)
-    spec = {
-        "volume": str(out / "volume.npy"),
-        "spacing": list(volume.voxel_size),
-        "origin": list(volume.index_to_world[:3, 3]),
-        "tf_values": table_u.tolist(),  # the TF range is 0..1, so values = normalised positions
-        "tf_colors": tf.color_at(table_u).tolist(),
-        "tf_sigma": tf.extinction_at(table_u).tolist(),
-        "opacity_unit_distance": voxel,
-        "sample_distance": voxel / 2.0,
-        "iso": iso,
-        "width": args.resolution,
-        "height": args.resolution,
-        "eye": list(cam.camera_to_world[:3, 3]),
-        "target": list(cam.camera_to_world[:3, 3] - cam.camera_to_world[:3, 2]),
-        "up": list(cam.camera_to_world[:3, 1]),
-        "fov_y_degrees": math.degrees(fov),
-        "clip": [0.1, 50.0],
-        "repeats": args.repeats,
-        "out_prefix": str(out / "vtk"),
-        "runs": [
-            ["fixed_point", "composite"],
-            ["fixed_point", "mip"],
-            ["gpu", "composite"],
-            ["gpu", "mip"],
-            ["gpu", "iso"],
-        ],
-    }
-    (out / "vtk_spec.json").write_text(json.dumps(spec))
-    env = dict(os.environ)
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / "vtk_spec.json")],
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    vtk_results = json.loads(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else {}
-    if done.returncode != 0:
-        print("VTK peer failed:", done.stderr[-2000:], file=sys.stderr)
+    runs = [["fixed_point", "composite"], ["fixed_point", "mip"], ["gpu", "composite"], ["gpu", "mip"], ["gpu", "iso"]]
+    vtk_results = run_vtk_peer(volume, tf, cam, fov, args.repeats, out, "vtk", runs, iso=iso)
     for key, result in vtk_results.items():
         mapper, mode = key.split(":")
         name = {

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from test_cli import _last_json, _read_exr
+from test_preview_modes import _sphere, _sphere_camera
 
 from tolerances import (
     ISO_NORMAL_DEGREES,
@@ -26,24 +28,6 @@ def _render(addon, volume, tf, cam, settings, resources=None):
     raymarch = addon.gpu_shaders.raymarch
     resources = resources or raymarch.VolumeResources.create(volume, tf)
     return raymarch.render_offscreen(resources, cam, settings)
-
-
-def _sphere(radius=0.6):
-    # Anisotropic voxels (2 x 1.6 x 1.8 m in 32 x 40 x 27): a normal taken through the wrong
-    # matrix (M instead of M^-T) tilts.
-    shape = np.array([32, 40, 27])
-    size = np.array([2.0, 1.6, 1.8])
-    affine = affine_from_voxel_size(size / shape, origin=-size / 2 + size / shape / 2)
-    p = analytic_fields.grid_points(tuple(shape), affine)
-    centre = np.array([0.05, -0.03, 0.02])
-    field = radius - np.linalg.norm(p - centre, axis=-1)  # signed distance, > 0 inside
-    return Volume(field.astype(np.float32), affine), centre, radius
-
-
-def _sphere_camera():
-    return camera.Camera.orthographic(
-        camera.look_at((1.5, -2.0, 1.2), (0, 0, 0)), 48, 48, 1.6, clip_start=0.5, clip_end=10.0
-    )
 
 
 @pytest.mark.parametrize("gradient", ["central", "texture"])
@@ -236,25 +220,6 @@ def test_the_shadow_volume_is_computed_only_when_something_changes(addon, gpu_in
     resources.set_transfer_function(transfer_function.cool_to_warm((0.0, 1.0), 12.0))
     _render(addon, volume, tf, cam, PreviewSettings(lit=sun), resources)
     assert resources.shadow_computations == 3
-
-
-def _last_json(done):
-    import json
-
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def _read_exr(path):
-    import bpy
-
-    image = bpy.data.images.load(str(path))
-    try:
-        w, h = image.size
-        pixels = np.empty(w * h * 4, np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(h, w, 4)[::-1]
 
 
 @pytest.mark.parametrize("lighting", ["shading", "lit"])
