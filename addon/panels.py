@@ -199,7 +199,17 @@ def draw_preview(layout, obj) -> None:
     if settings.preview_mode in ("iso", "dvt"):
         box.prop(settings, "iso_value")
     if settings.preview_mode == "iso":
-        box.prop(settings, "shading")
+        row = box.row(align=True)
+        row.prop(settings, "shading")
+        row.prop(settings, "iso_opacity")
+        for index, item in enumerate(settings.more_isosurfaces):
+            row = box.row(align=True)
+            row.prop(item, "enabled", text="")
+            row.prop(item, "value")
+            row.prop(item, "color", text="")
+            row.prop(item, "opacity")
+            row.operator("volviz.remove_isosurface", text="", icon="X").index = index
+        box.operator("volviz.add_isosurface", icon="ADD")
     if settings.preview_mode == "composite":
         _draw_quality(box, obj)
         box.prop(settings, "classification")

@@ -164,6 +164,19 @@ class VolVizClipPlane(bpy.types.PropertyGroup):
     )
 
 
+class VolVizIsosurface(bpy.types.PropertyGroup):
+    """One more isosurface drawn with the threshold's in iso mode."""
+
+    enabled: bpy.props.BoolProperty(name="Shown", description="Draw this surface", default=True)
+    value: bpy.props.FloatProperty(name="Threshold", description="Field value of this surface", default=0.5)
+    color: bpy.props.FloatVectorProperty(
+        name="Colour", subtype="COLOR", size=3, min=0.0, soft_max=1.0, default=(1.0, 1.0, 1.0)
+    )
+    opacity: bpy.props.FloatProperty(
+        name="Opacity", description="How much of what lies behind it the surface hides", min=0.0, max=1.0, default=1.0
+    )
+
+
 PRESET_ITEMS = [(key, label, f"{label} transfer function") for key, label in PRESET_LABELS.items()]
 PRESET_ITEMS.append(("custom", "Custom", "Edited points or a loaded file"))
 
@@ -282,6 +295,17 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         update=_iso_changed,
     )
     shading: bpy.props.BoolProperty(name="Shading", description="Phong-shade the isosurface", default=True)
+    iso_opacity: bpy.props.FloatProperty(
+        name="Opacity",
+        description="How much of what lies behind it the threshold's surface hides (below 1: see the others "
+        "through it)",
+        min=0.0,
+        max=1.0,
+        default=1.0,
+    )
+    more_isosurfaces: bpy.props.CollectionProperty(
+        type=VolVizIsosurface, name="More Isosurfaces", description="Surfaces drawn with the threshold's (iso mode)"
+    )
     lighting: bpy.props.EnumProperty(
         name="Lighting",
         description="How the emission-absorption preview is lit",
@@ -487,7 +511,15 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     )
 
 
-classes = (VolVizColorPoint, VolVizExtinctionPoint, VolVizBand, VolVizLabel, VolVizClipPlane, VolVizObjectSettings)
+classes = (
+    VolVizColorPoint,
+    VolVizExtinctionPoint,
+    VolVizBand,
+    VolVizLabel,
+    VolVizClipPlane,
+    VolVizIsosurface,
+    VolVizObjectSettings,
+)
 
 
 def register_properties():

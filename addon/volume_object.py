@@ -249,8 +249,10 @@ def preview_settings_of(obj, volume, interactive: bool = False):
             shaded = shading_of(scene, settings)
         elif settings.lighting == "lit":
             lit = lights_of(scene, settings)
+    surfaces = isosurfaces_of(obj) if settings.preview_mode == "iso" and not labels else ()
     return PreviewSettings(
         empty_skip=not labels,
+        isosurfaces=surfaces,
         mode=settings.preview_mode,
         samples_per_voxel=settings.interactive_samples_per_voxel if interactive else settings.samples_per_voxel,
         iso_value=settings.iso_value,
@@ -266,6 +268,20 @@ def preview_settings_of(obj, volume, interactive: bool = False):
 
 
 MAX_PLANE_OBJECTS = 6  # with the clip box's six, the preview's MAX_CLIP_PLANES
+MAX_MORE_ISOSURFACES = 3  # with the threshold's, the preview's MAX_ISOSURFACES
+
+
+def isosurfaces_of(obj) -> tuple:
+    """The preview's surfaces (value, rgb, opacity) when more than the threshold's opaque one
+    is asked for: the threshold's (in the TF's colour, at Opacity) and every shown one of More
+    Isosurfaces; () for the single opaque surface."""
+    settings = obj.volviz
+    more = [item for item in settings.more_isosurfaces if item.enabled][:MAX_MORE_ISOSURFACES]
+    if not more and settings.iso_opacity >= 1.0:
+        return ()
+    rgb = tuple(float(c) for c in transfer_function_of(settings).classify([settings.iso_value])[0][0])
+    surfaces = [(settings.iso_value, rgb, settings.iso_opacity)]
+    return tuple(surfaces + [(item.value, tuple(item.color), item.opacity) for item in more])
 
 
 def clip_plane_objects(settings) -> list:

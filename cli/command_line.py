@@ -262,10 +262,12 @@ def cmd_preview(args) -> dict:
     info = init_gpu()
     iso = args.iso if args.iso is not None else float(np.mean(tf.value_range))
     shaded, lit = _lighting_of(args, camera)
+    surfaces = _isosurfaces(args, tf)
     settings = PreviewSettings(
         mode=args.mode,
         samples_per_voxel=args.step,
         iso_value=iso,
+        isosurfaces=surfaces,
         jitter=args.jitter,
         clip_planes=_clip_planes(args.clip_plane),
         shaded=shaded,
@@ -303,6 +305,7 @@ def cmd_preview(args) -> dict:
             "mode": args.mode,
             "samples_per_voxel": args.step,
             "iso": iso,
+            "isosurfaces": [list(s) for s in settings.isosurfaces],
             "clip_planes": [list(p) for p in settings.clip_planes],
             "stereo": args.stereo,
             "texture": resources.precision,
@@ -521,6 +524,31 @@ def _add_look(parser):
         choices=(*LOOKS, LOOK_NONE),
         help=f"the world and key light of the --blend scene (default {DEFAULT_LOOK})",
     )
+
+
+def _isosurfaces(args, tf) -> tuple:
+    """--isosurface VALUE[:R,G,B[:OPACITY]] (repeated): (value, rgb, opacity) each."""
+    if not args.isosurface:
+        return ()
+    if args.mode != "iso":
+        raise VolVizError(f"--isosurface draws in --mode iso, not {args.mode}", element="--isosurface")
+    if args.iso is not None:
+        raise VolVizError("--isosurface gives every surface; --iso would be ignored", element="--isosurface")
+    surfaces = []
+    for text in args.isosurface:
+        parts = text.split(":")
+        try:
+            value = float(parts[0])
+            rgb = tuple(float(c) for c in parts[1].split(",")) if len(parts) > 1 else None
+            opacity = float(parts[2]) if len(parts) > 2 else 1.0
+        except ValueError:
+            parts = ()
+        if not parts or len(parts) > 3 or (rgb is not None and len(rgb) != 3):
+            raise VolVizError(f"--isosurface takes VALUE[:R,G,B[:OPACITY]], got {text!r}", element="--isosurface")
+        if rgb is None:
+            rgb = tuple(float(c) for c in tf.classify([value])[0][0])
+        surfaces.append((value, rgb, opacity))
+    return tuple(surfaces)
 
 
 def _add_lighting_options(parser) -> None:
@@ -941,6 +969,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--step", "--samples-per-voxel", dest="step", type=float, default=2.0, help="ray samples per voxel (default 2)"
     )
     prev.add_argument("--iso", type=float, default=None, help="threshold of iso and dvt (default: mid-range)")
+    prev.add_argument(
+        "--isosurface",
+        action="append",
+        default=None,
+        metavar="VALUE[:R,G,B[:OPACITY]]",
+        help="--mode iso with several surfaces (repeat, up to 4): each a value, its colour (default: the TF's "
+        "there) and opacity (default 1), composited front to back (instead of --iso)",
+    )
     prev.add_argument("--jitter", action="store_true", help="randomise ray starts")
     prev.add_argument(
         "--texture",

@@ -20,6 +20,7 @@ from .volume import Volume
 PREVIEW_MODES = ("composite", "mip", "minip", "average", "iso", "dvt")
 FIRST_HIT_MODES = ("iso", "dvt")
 MAX_CLIP_PLANES = 12  # a clip box's six and six plane objects (or --clip-plane)
+MAX_ISOSURFACES = 4  # surfaces of one volume drawn together in iso mode
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,10 @@ class PreviewSettings:
         it: the channels of a microscopy file, each with its own TF, as microscopy viewers
         combine them (a MIP per channel, summed)
     shaded : composite with gradient Blinn-Phong lighting (a ``core.lighting.Shading``), or None
+    isosurfaces : 'iso' with several surfaces, each (value, (r, g, b), opacity), up to
+        MAX_ISOSURFACES: every crossing of each along the ray (in and out) refined, shaded and
+        composited front to back by its opacity; replaces iso_value (empty: the one surface of
+        iso_value, opaque, in the TF's colour)
     lit : composite as single scattering of lights with volumetric shadows (a
         ``core.lighting.Lights``; the TF colour is the albedo), or None. Shaded and lit are
         composite-only and exclusive; a label map takes neither
@@ -66,6 +71,7 @@ class PreviewSettings:
     additive: bool = False
     shaded: Shading | None = None
     lit: Lights | None = None
+    isosurfaces: tuple = ()
 
     def __post_init__(self):
         if self.mode not in PREVIEW_MODES:
@@ -87,6 +93,15 @@ class PreviewSettings:
                 element="preview settings",
             )
         object.__setattr__(self, "clip_planes", planes)
+        surfaces = tuple((float(v), tuple(float(c) for c in rgb), float(a)) for v, rgb, a in self.isosurfaces)
+        if len(surfaces) > MAX_ISOSURFACES or any(
+            not np.isfinite(v) or len(rgb) != 3 or not 0.0 <= a <= 1.0 for v, rgb, a in surfaces
+        ):
+            raise VolVizError(
+                f"up to {MAX_ISOSURFACES} isosurfaces, each a finite value, an RGB colour and an opacity in [0, 1]",
+                element="preview settings",
+            )
+        object.__setattr__(self, "isosurfaces", surfaces)
         if self.shaded is not None and self.lit is not None:
             raise VolVizError("shaded and lit are two lightings: choose one", element="preview settings")
         if self.mode != "composite" and (self.shaded is not None or self.lit is not None):
@@ -112,8 +127,15 @@ class PreviewSettings:
             defines.append(("PRE_INTEGRATION", "1"))
         elif self.mode == "composite" and self.pre_classification:
             defines.append(("PRE_CLASSIFICATION", "1"))
-        if self.mode in ("composite", "iso", "dvt") and self.empty_skip:
+        # Several surfaces cross both ways: a crossing just before a skipped brick would be lost.
+        if (
+            self.mode in ("composite", "iso", "dvt")
+            and self.empty_skip
+            and not (self.mode == "iso" and self.isosurfaces)
+        ):
             defines.append(("EMPTY_SKIP", "1"))
+        if self.mode == "iso" and self.isosurfaces:
+            defines.append(("ISO_SURFACES", str(len(self.isosurfaces))))
         if self.mode == "iso" and (self.shading or self.output_normals):
             defines.append(("SHADING", "1"))
             if self.output_normals:

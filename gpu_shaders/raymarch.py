@@ -15,7 +15,7 @@ from ..core.label_maps import LabelTable
 from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS, gradient_method
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
-from ..core.preview_settings import MAX_CLIP_PLANES, PreviewSettings
+from ..core.preview_settings import MAX_CLIP_PLANES, MAX_ISOSURFACES, PreviewSettings
 from ..core.stereo import eyes
 from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
@@ -50,10 +50,13 @@ struct RaymarchParams {{
   vec4 world;       /* lit: the world's radiance (rgb), the HG anisotropy g */
   vec4 light[{MAX_LIGHTS}];   /* lit: a sun's direction of travel or a point's position (world); w 1 point */
   vec4 light_rgb[{MAX_LIGHTS}]; /* lit: a sun's irradiance, a point's intensity (W/sr), linear RGB */
+  vec4 iso[{MAX_ISOSURFACES}];     /* several isosurfaces: x the value (as the texture holds it) */
+  vec4 iso_rgba[{MAX_ISOSURFACES}]; /* their colours and opacities */
   vec4 clip[{MAX_CLIP_PLANES}];    /* texture-space planes, n.p + d >= 0 kept */
 }};
 """
-PARAMS_FLOATS = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS + 4 * MAX_CLIP_PLANES
+PARAMS_FLOATS = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS + 8 * MAX_ISOSURFACES + 4 * MAX_CLIP_PLANES
+ISO_OFFSET = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS
 CLIP_OFFSET = PARAMS_FLOATS - 4 * MAX_CLIP_PLANES
 
 _batch_cache: dict = {}
@@ -352,6 +355,12 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
         for k, light in enumerate(lit.lights):
             params[56 + 4 * k : 60 + 4 * k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
             params[56 + 4 * MAX_LIGHTS + 4 * k : 59 + 4 * MAX_LIGHTS + 4 * k] = light.radiant
+    for k, (value, rgb, opacity) in enumerate(settings.isosurfaces):
+        params[ISO_OFFSET + 4 * k] = resources.stored_value(value)
+        params[ISO_OFFSET + 4 * MAX_ISOSURFACES + 4 * k : ISO_OFFSET + 4 * MAX_ISOSURFACES + 4 * k + 4] = (
+            *rgb,
+            opacity,
+        )
     params[CLIP_OFFSET:] = np.ravel(texture_planes(settings.clip_planes, tex_to_world, MAX_CLIP_PLANES))
     return params
 
@@ -444,7 +453,8 @@ def draw_volumes(items, view: np.ndarray, projection: np.ndarray, depth_texture=
 
     for resources, object_to_world, settings in sorted(items, key=distance):
         first_hit = settings.mode in ("iso", "dvt")
-        gpu.state.blend_set("NONE" if first_hit else "ADDITIVE" if settings.additive else "ALPHA_PREMULT")
+        opaque = first_hit and not settings.isosurfaces  # several surfaces may be see-through
+        gpu.state.blend_set("NONE" if opaque else "ADDITIVE" if settings.additive else "ALPHA_PREMULT")
         gpu.state.depth_test_set("LESS_EQUAL" if first_hit else "NONE")
         gpu.state.depth_mask_set(first_hit)
         draw_volume(resources, object_to_world, view, projection, settings, depth_texture, seed)

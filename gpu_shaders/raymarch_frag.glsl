@@ -211,6 +211,52 @@ void ambient_weights()
 #  endif
 #endif
 
+#ifdef ISO_SURFACES
+/* Where the field crosses iso between (ta, va) and (tb, vb), either way: secant steps kept
+ * inside the bracket, then the secant of the last bracket. */
+float refine_crossing(vec3 origin, vec3 dir, float ta, float va, float tb, float vb, float iso)
+{
+  for (int r = 0; r < 6; r++) {
+    float span = vb - va;
+    float tm = mix(ta, tb, clamp(abs(span) < 1e-30 ? 0.5 : (iso - va) / span, 0.05, 0.95));
+    float vm = sample_volume(origin + tm * dir);
+    if ((vm < iso) == (va < iso)) {
+      ta = tm;
+      va = vm;
+    }
+    else {
+      tb = tm;
+      vb = vm;
+    }
+  }
+  float span = vb - va;
+  return mix(ta, tb, clamp(abs(span) < 1e-30 ? 0.5 : (iso - va) / span, 0.0, 1.0));
+}
+
+/* A surface's colour at a hit: flat, or Phong-shaded with a headlight as the single surface. */
+vec3 shade_hit(vec3 hit, vec3 dir, vec3 base)
+{
+#  ifdef SHADING
+  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
+  vec3 grad_tex = vec3(sample_volume(hit + vec3(h.x, 0, 0)) - sample_volume(hit - vec3(h.x, 0, 0)),
+                       sample_volume(hit + vec3(0, h.y, 0)) - sample_volume(hit - vec3(0, h.y, 0)),
+                       sample_volume(hit + vec3(0, 0, h.z)) - sample_volume(hit - vec3(0, 0, h.z))) /
+                  (2.0 * h);
+  mat3 tex_to_world3 = mat3(params.tex_to_world);
+  vec3 normal = -normalize(transpose(inverse(tex_to_world3)) * grad_tex);
+  vec3 view_dir = -normalize(tex_to_world3 * dir);
+  if (dot(normal, view_dir) < 0.0) {
+    normal = -normal;
+  }
+  float diffuse = max(dot(normal, view_dir), 0.0);
+  float specular = pow(max(dot(reflect(-view_dir, normal), view_dir), 0.0), 32.0);
+  return base * (0.15 + 0.75 * diffuse) + vec3(0.25 * specular);
+#  else
+  return base;
+#  endif
+}
+#endif
+
 #if defined(SHADED) || defined(LIT_LIGHTS)
 #  define LIGHT(contribution, alpha, p, weight) lighting(contribution, alpha, p, weight)
 #else
@@ -308,6 +354,20 @@ void main()
   float v_prev = sample_volume(origin + t_enter * dir);
   float t_hit = -1.0;
   float v_hit = 0.0;
+#  ifdef ISO_SURFACES
+  /* Several surfaces: every crossing composited front to back by its opacity. */
+  vec3 radiance = vec3(0.0);
+  float transmittance = 1.0;
+  for (int s = 0; s < ISO_SURFACES; s++) {
+    if (v_prev >= params.iso[s].x && params.iso_rgba[s].a > 0.0) {
+      /* The ray starts inside this surface: its cap at the entry, as the single surface's. */
+      float a = params.iso_rgba[s].a;
+      radiance += transmittance * a * shade_hit(origin + t_enter * dir, dir, params.iso_rgba[s].rgb);
+      transmittance *= 1.0 - a;
+      t_hit = t_enter;
+    }
+  }
+#  endif
 #endif
 
 #ifdef EMPTY_SKIP
@@ -396,6 +456,39 @@ void main()
 #elif defined(MODE_AVERAGE)
     weighted += value * seg;
     length_sum += seg;
+#elif defined(FIRST_HIT) && defined(ISO_SURFACES)
+    /* The crossings of this step, refined, in the order the ray meets them. */
+    float t_now = t + 0.5 * seg;
+    float hit_t[ISO_SURFACES];
+    int hit_s[ISO_SURFACES];
+    int hits = 0;
+    for (int s = 0; s < ISO_SURFACES; s++) {
+      float level = params.iso[s].x;
+      if ((v_prev < level) != (value < level) && params.iso_rgba[s].a > 0.0) {
+        float th = refine_crossing(origin, dir, t_prev, v_prev, t_now, value, level);
+        int k = hits++;
+        while (k > 0 && hit_t[k - 1] > th) {
+          hit_t[k] = hit_t[k - 1];
+          hit_s[k] = hit_s[k - 1];
+          k--;
+        }
+        hit_t[k] = th;
+        hit_s[k] = s;
+      }
+    }
+    for (int k = 0; k < hits; k++) {
+      float a = params.iso_rgba[hit_s[k]].a;
+      radiance += transmittance * a * shade_hit(origin + hit_t[k] * dir, dir, params.iso_rgba[hit_s[k]].rgb);
+      transmittance *= 1.0 - a;
+      if (t_hit < 0.0) {
+        t_hit = hit_t[k]; /* the depth written: the first surface seen */
+      }
+    }
+    t_prev = t_now;
+    v_prev = value;
+    if (transmittance < 1e-4) {
+      break;
+    }
 #elif defined(FIRST_HIT)
     if (value >= iso) {
       t_hit = t + 0.5 * seg; /* refined after the loop: no divergent work in it */
@@ -417,6 +510,13 @@ void main()
   frag_color = vec4(classify(projected).rgb, 1.0);
 #elif defined(MODE_AVERAGE)
   frag_color = vec4(classify(weighted / max(length_sum, 1e-30)).rgb, 1.0);
+#elif defined(FIRST_HIT) && defined(ISO_SURFACES)
+  if (t_hit < 0.0) {
+    discard;
+  }
+  vec4 hit_clip = model_view_projection * vec4(origin + t_hit * dir, 1.0);
+  gl_FragDepth = clamp(0.5 * hit_clip.z / hit_clip.w + 0.5, 0.0, 1.0);
+  frag_color = vec4(radiance, 1.0 - transmittance);
 #elif defined(FIRST_HIT)
   if (t_hit < 0.0) {
     discard;

@@ -125,7 +125,12 @@ def test_every_lighting_variant_compiles(addon, gpu_info):
         settings = PreviewSettings(lit=lights, clip_planes=box_clip_planes((0, 0, 0), (1, 1, 1)))
         assert raymarch.shader_for(raymarch.variant_defines(settings, tf)) is not None
         count += 1
-    assert count == 22
+    for n, shading in itertools.product((1, 2, 4), (False, True)):
+        surfaces = tuple((0.1 * k, (1.0, 0.5, 0.2), 0.5) for k in range(n))
+        settings = PreviewSettings(mode="iso", shading=shading, isosurfaces=surfaces)
+        assert raymarch.shader_for(raymarch.variant_defines(settings, tf)) is not None
+        count += 1
+    assert count == 28
 
 
 def _slab(sigma=4.0, n=(40, 40, 32), voxel=0.05):
