@@ -2,7 +2,8 @@
 
 - ``colour_maps.png``: a MIP of a ramp through every colour-map preset (``volviz preview``);
 - ``legend_mri.png``: a real MRI volume (nibabel's own ``anatomical.nii``) in MIP and in
-  emission-absorption, each with its colour bar and scale bar (``--legend --scale-bar``).
+  emission-absorption, each with its colour bar and scale bar (``--legend --scale-bar``);
+- ``lighting_mri.png``: the same MRI unlit, ``--shading`` and ``--lit`` (a sun and a world).
 
     .venv/bin/python scripts/make_doc_images.py
 """
@@ -66,9 +67,35 @@ def legend_mri(tmp: Path) -> Path:
     return out
 
 
+def lighting_mri(tmp: Path) -> Path:
+    mri = Path(nibabel.testing.data_path) / "anatomical.nii"
+    volviz("import-grid", mri, "--out", tmp / "mri_l.vdb")
+    common = ("--width", "300", "--height", "260", "--view", "1", "-1.2", "0.6", "--preset", "mri")
+    lights = ("--light", "sun:-0.7,0.4,-0.6,12", "--world", "0.3,0.3,0.35", "--anisotropy", "0.3")
+    panels = {
+        "unlit": (),
+        "--shading": ("--shading",),
+        "--lit": ("--lit", *lights),
+    }
+    font = ImageFont.load_default(size=14)
+    images = []
+    for label, options in panels.items():
+        path = tmp / f"light_{len(images)}.png"
+        volviz("preview", tmp / "mri_l.vdb", *common, *options, "--out", path)
+        image = Image.open(path).convert("RGB")
+        ImageDraw.Draw(image).text((6, 6), label, font=font, fill=(255, 255, 255))
+        images.append(image)
+    sheet = Image.new("RGB", (sum(i.width for i in images) + 8 * (len(images) - 1), images[0].height), (255,) * 3)
+    for n, image in enumerate(images):
+        sheet.paste(image, (n * (image.width + 8), 0))
+    out = IMAGES / "lighting_mri.png"
+    sheet.quantize(colors=255, method=Image.Quantize.MEDIANCUT).save(out, optimize=True)
+    return out
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        for path in (colour_maps(Path(tmp)), legend_mri(Path(tmp))):
+        for path in (colour_maps(Path(tmp)), legend_mri(Path(tmp)), lighting_mri(Path(tmp))):
             print(f"wrote {path.relative_to(ROOT)} ({path.stat().st_size // 1024} KB)")
 
 
