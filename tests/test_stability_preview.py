@@ -213,3 +213,36 @@ def test_denormal_values_render_as_zero(addon, gpu_info):
         ref = raymarch_reference.integrate_emission_absorption(denormal, tf, cam)
         assert np.all(np.isfinite(ref))
         np.testing.assert_allclose(ref, raymarch_reference.integrate_emission_absorption(zero, tf, cam), atol=1e-6)
+
+
+@pytest.mark.parametrize("gradient", ["central", "texture"])
+def test_shading_a_flat_field_with_no_gradient_leaves_it_unlit(addon, gpu_info, gradient):
+    # A constant field has no normal anywhere (the gradient texture's scale is 0): no NaN,
+    # and the shaded image is the unlit one exactly.
+    from volviz.core.lighting import Shading
+
+    volume = analytic_fields.homogeneous_box((6, 6, 6), affine_from_voxel_size(0.2), 1.0)
+    tf = transfer_function.constant((0.0, 2.0), 2.0, COLOR)
+    cam = _straight_down((0.5, 0.5, 0.5), 1.0)
+    shading = Shading(gradient=gradient, gradient_modulation=False)
+    shaded = _render(addon, volume, tf, cam, PreviewSettings(shaded=shading))
+    _assert_sane(shaded)
+    np.testing.assert_array_equal(shaded, _render(addon, volume, tf, cam))
+
+
+def test_lit_optical_depth_of_a_million_and_a_light_inside_stay_finite(addon, gpu_info):
+    # The shadow march stops at tau 30; a point light inside the box sits on a shadow voxel's
+    # centre (a zero-length march, a zero distance clamped): finite and bounded. (The lit skin
+    # of so dense a medium, 1e-6 m deep, is far thinner than a step: the preview draws it dark,
+    # as the CPU reference's midpoint rule does; user-guide.md says so.)
+    from volviz.core.lighting import Light, Lights
+
+    volume = analytic_fields.homogeneous_box((4, 4, 4), affine_from_voxel_size(0.25), 1.0)
+    tf = transfer_function.constant((0.0, 2.0), 1e6, COLOR)
+    cam = _straight_down((0.375, 0.375, 0.375), 0.8)
+    lights = Lights((Light("sun", (0, 0, -1), 2.0), Light("point", (0.375, 0.375, 0.375), 5.0)), world=(0.2, 0.2, 0.2))
+    image = _render(addon, volume, tf, cam, PreviewSettings(lit=lights))
+    _assert_sane(image)
+    # At most an opaque face lit straight on by the sun, back-scattering, plus the world:
+    # albedo x (E p + W).
+    assert image[..., :3].max() <= max(COLOR) * (2.0 / (4 * math.pi) + 0.2) + 1e-3
