@@ -165,15 +165,22 @@ class VolVizClipPlane(bpy.types.PropertyGroup):
 
 
 class VolVizIsosurface(bpy.types.PropertyGroup):
-    """One more isosurface drawn with the threshold's in iso mode."""
+    """One more isosurface drawn with the threshold's in iso mode (its mesh, once made, follows)."""
 
-    enabled: bpy.props.BoolProperty(name="Shown", description="Draw this surface", default=True)
-    value: bpy.props.FloatProperty(name="Threshold", description="Field value of this surface", default=0.5)
+    enabled: bpy.props.BoolProperty(name="Shown", description="Draw this surface", default=True, update=_iso_changed)
+    value: bpy.props.FloatProperty(
+        name="Threshold", description="Field value of this surface", default=0.5, update=_iso_changed
+    )
     color: bpy.props.FloatVectorProperty(
-        name="Colour", subtype="COLOR", size=3, min=0.0, soft_max=1.0, default=(1.0, 1.0, 1.0)
+        name="Colour", subtype="COLOR", size=3, min=0.0, soft_max=1.0, default=(1.0, 1.0, 1.0), update=_iso_changed
     )
     opacity: bpy.props.FloatProperty(
-        name="Opacity", description="How much of what lies behind it the surface hides", min=0.0, max=1.0, default=1.0
+        name="Opacity",
+        description="How much of what lies behind it the surface hides",
+        min=0.0,
+        max=1.0,
+        default=1.0,
+        update=_iso_changed,
     )
 
 
@@ -302,6 +309,7 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
         min=0.0,
         max=1.0,
         default=1.0,
+        update=_iso_changed,
     )
     more_isosurfaces: bpy.props.CollectionProperty(
         type=VolVizIsosurface, name="More Isosurfaces", description="Surfaces drawn with the threshold's (iso mode)"

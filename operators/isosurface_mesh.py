@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import bpy
 
-from ..addon.isosurface_mesh import make_isosurface
+from ..addon.isosurface_mesh import isosurfaces_of, make_isosurface
 from ..core.errors import VolVizError
 
 
 class VOLVIZ_OT_isosurface_mesh(bpy.types.Operator):
-    """Make the active volume's isosurface a mesh that Cycles and EEVEE render (it follows the Threshold)"""
+    """Make the active volume's isosurfaces meshes that Cycles and EEVEE render (they follow the
+    Threshold and More Isosurfaces)"""
 
     bl_idname = "volviz.isosurface_mesh"
     bl_label = "Isosurface to Mesh"
@@ -33,7 +34,9 @@ class VOLVIZ_OT_isosurface_mesh(bpy.types.Operator):
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
         threshold = context.active_object.volviz.iso_value
-        self.report({"INFO"}, f"Isosurface mesh '{mesh_obj.name}' at threshold {threshold:g}")
+        count = len(isosurfaces_of(context.active_object))
+        more = f" and {count - 1} more" if count > 1 else ""
+        self.report({"INFO"}, f"Isosurface mesh '{mesh_obj.name}' at threshold {threshold:g}{more}")
         return {"FINISHED"}
 
 

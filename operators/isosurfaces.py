@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..addon import isosurface_mesh
 from ..addon.volume_object import MAX_MORE_ISOSURFACES, transfer_function_of
 from .clip_plane import _OnActiveVolume
 
@@ -45,6 +46,7 @@ class VOLVIZ_OT_remove_isosurface(_OnActiveVolume, bpy.types.Operator):
             self.report({"ERROR"}, f"no isosurface {self.index} to remove")
             return {"CANCELLED"}
         settings.more_isosurfaces.remove(self.index)
+        isosurface_mesh.sync(context.active_object)  # its mesh, if made, goes with it
         return {"FINISHED"}
 
 

@@ -88,3 +88,31 @@ def test_cycles_renders_the_preview_isosurface_silhouette(addon, scene, gpu_info
     assert preview.sum() > 200, "the view must show the surface"
     iou = (preview & cycles).sum() / (preview | cycles).sum()
     assert iou >= ISO_MESH_IOU, iou
+
+
+def test_several_isosurfaces_become_meshes_that_follow_them(addon, scene, tmp_path):
+    # Nested spheres of the blob, thresholds 0.5 (r = 0.5) and 0.8: a mesh each, on its
+    # sphere, with its colour and opacity; a surface edited moves its mesh, one removed takes
+    # its mesh with it.
+    import bpy
+
+    obj = _blob(addon, scene, tmp_path)
+    obj.volviz.iso_opacity = 0.4
+    assert bpy.ops.volviz.add_isosurface() == {"FINISHED"}
+    inner = obj.volviz.more_isosurfaces[0]
+    inner.value, inner.color, inner.opacity = 0.8, (0.2, 0.9, 0.1), 1.0
+    assert bpy.ops.volviz.isosurface_mesh() == {"FINISHED"}
+    outer_mesh, inner_mesh = addon.addon.isosurface_mesh.isosurfaces_of(obj)
+    for mesh_obj, threshold in ((outer_mesh, 0.5), (inner_mesh, 0.8)):
+        expected = math.sqrt(-S * math.log(threshold))
+        assert _mean_radius(mesh_obj) == pytest.approx(expected, abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
+    bsdf = inner_mesh.data.materials[0].node_tree.nodes["Principled BSDF"]
+    np.testing.assert_allclose(bsdf.inputs["Base Color"].default_value[:3], (0.2, 0.9, 0.1), atol=1e-6)
+    assert outer_mesh.data.materials[0].node_tree.nodes["Principled BSDF"].inputs["Alpha"].default_value == (
+        pytest.approx(0.4)
+    )
+    inner.value = 0.7  # the update callback moves its mesh
+    assert _mean_radius(inner_mesh) == pytest.approx(math.sqrt(-S * math.log(0.7)), abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
+    assert bpy.ops.volviz.remove_isosurface(index=0) == {"FINISHED"}
+    assert addon.addon.isosurface_mesh.isosurfaces_of(obj) == [outer_mesh]
+    assert not any(o.name.endswith("Isosurface 2") for o in bpy.data.objects)
