@@ -15,7 +15,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.errors import VolVizError
-from .volume_object import transfer_function_of
+from .volume_object import MAX_MORE_ISOSURFACES, transfer_function_of
 
 MODIFIER_NAME = "VolViz Isosurface"
 SOURCE_KEY = "volviz_isosurface_of"  # on the mesh object: the volume object's name
@@ -35,8 +35,6 @@ def isosurfaces_of(obj) -> list:
 def surface_specs(volume_obj) -> list:
     """(threshold, RGBA with the opacity as alpha) of each surface the meshes show: the
     Threshold's in the TF's colour at its Opacity, then every shown one of More Isosurfaces."""
-    from .volume_object import MAX_MORE_ISOSURFACES
-
     settings = volume_obj.volviz
     specs = [(settings.iso_value, (*surface_color(settings)[:3], settings.iso_opacity))]
     more = [item for item in settings.more_isosurfaces if item.enabled][:MAX_MORE_ISOSURFACES]

@@ -13,6 +13,7 @@ from ..core.label_maps import LabelTable, palette_color
 from ..core.transfer_function import FeatureBand, TransferFunction
 from . import tf_widgets
 from .cycles_material import Clip, build_volume_material, update_label_material, update_volume_material
+from .scene_lights import lights_of, shading_of
 
 _bulk = [0]
 
@@ -241,8 +242,6 @@ def preview_settings_of(obj, volume, interactive: bool = False):
     shaded = lit = None
     if settings.preview_mode == "composite" and not labels:
         import bpy
-
-        from .scene_lights import lights_of, shading_of
 
         scene = obj.users_scene[0] if obj.users_scene else bpy.context.scene
         if settings.lighting == "shaded":

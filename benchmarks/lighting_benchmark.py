@@ -14,40 +14,23 @@ difference too: the ratio of frame rates is the figure that counts.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
 import time
-from pathlib import Path
 
 import numpy as np
-from preview_benchmark import ROOT, errors, open_addon, run_vtk_peer, timed
+from preview_benchmark import benchmark_scene, errors, run_vtk_peer, timed
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=256)
-    parser.add_argument("--resolution", type=int, default=512)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", default=str(ROOT / "out" / "benchmarks"))
-    args = parser.parse_args()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-
-    addon = open_addon()
-    from volviz.core import analytic_fields, camera
-    from volviz.core import transfer_function as tfm
+    bench = benchmark_scene(__doc__.splitlines()[0])
+    args, out, addon, gpu_info = bench.args, bench.out, bench.addon, bench.gpu_info
+    volume, tf, fov, cam = bench.volume, bench.tf, bench.fov, bench.cam
     from volviz.core.lighting import Light, Lights, Shading, shadow_shape
     from volviz.core.preview_settings import PreviewSettings
 
-    gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
     raymarch = addon.gpu_shaders.raymarch
-    volume = analytic_fields.gaussian_blobs((args.size,) * 3, size=2.0)
-    tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
-    fov = math.radians(40.0)
-    cam = camera.frame_points(volume.world_corners(), args.resolution, args.resolution, fov_x=fov)
-    min(volume.voxel_size)
     resources = raymarch.VolumeResources.create(volume, tf)
     sun = (Light("sun", (0.45, -0.65, -0.6), 3.0),)
 

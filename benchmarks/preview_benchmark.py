@@ -17,6 +17,7 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -89,8 +90,24 @@ def run_vtk_peer(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: s
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+@dataclass
+class BenchmarkScene:
+    """The preview benchmarks' common input: their options, output folder, the installed
+    add-on and its GPU, three Gaussian blobs at --size^3, a TF clear below 10 % of the range (as
+    real data's background usually is) and a camera framing them at --resolution^2."""
+
+    args: argparse.Namespace
+    out: Path
+    addon: object
+    gpu_info: object
+    volume: object
+    tf: object
+    fov: float
+    cam: object
+
+
+def benchmark_scene(description: str) -> BenchmarkScene:
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
@@ -98,20 +115,25 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-
     addon = open_addon()
     from volviz.core import analytic_fields, camera
     from volviz.core import transfer_function as tfm
-    from volviz.core.preview_settings import PreviewSettings
 
     gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
-    raymarch = addon.gpu_shaders.raymarch
     volume = analytic_fields.gaussian_blobs((args.size,) * 3, size=2.0)
-    # Clear below 10 % of the range, as real data's background usually is.
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     fov = math.radians(40.0)
     cam = camera.frame_points(volume.world_corners(), args.resolution, args.resolution, fov_x=fov)
-    min(volume.voxel_size)
+    return BenchmarkScene(args, out, addon, gpu_info, volume, tf, fov, cam)
+
+
+def main() -> None:
+    bench = benchmark_scene(__doc__.splitlines()[0])
+    args, out, addon, gpu_info = bench.args, bench.out, bench.addon, bench.gpu_info
+    volume, tf, fov, cam = bench.volume, bench.tf, bench.fov, bench.cam
+    from volviz.core.preview_settings import PreviewSettings
+
+    raymarch = addon.gpu_shaders.raymarch
     iso = 0.5
     resources = raymarch.VolumeResources.create(volume, tf)
 

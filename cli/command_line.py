@@ -21,7 +21,15 @@ import numpy as np
 from ..core import defaults
 from ..core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION
 from ..core.errors import VolVizError
-from ..core.lighting import DEFAULT_SHADOW_RESOLUTION, GRADIENT_METHODS, MAX_LIGHTS, Light
+from ..core.lighting import (
+    DEFAULT_SHADOW_RESOLUTION,
+    GRADIENT_METHODS,
+    MAX_LIGHTS,
+    Light,
+    Lights,
+    Shading,
+    parse_light,
+)
 from ..core.preview_settings import PREVIEW_MODES
 from ..core.progress import run_with_progress
 from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
@@ -599,8 +607,6 @@ def _add_lighting_options(parser) -> None:
 
 def _lighting_of(args, camera):
     """(shaded, lit) of the preview's lighting options: a Shading, Lights or None each."""
-    from ..core.lighting import Lights, Shading, parse_light
-
     lit_only = [f for f, given in (("--light", args.light), ("--world", args.world)) if given]
     if not args.lit and (lit_only or args.anisotropy or args.shadow_resolution != DEFAULT_SHADOW_RESOLUTION):
         raise VolVizError("--light, --world, --anisotropy and --shadow-resolution go with --lit", element="--lit")

@@ -69,6 +69,38 @@ float sample_volume(vec3 p)
 }
 #endif
 
+#if defined(SHADING) || defined(SHADED)
+/* Central differences one texel apart: the field's gradient with respect to texture
+ * coordinates at p (the isosurfaces' normals and the shaded composite's). */
+vec3 central_gradient(vec3 p)
+{
+  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
+  return vec3(sample_volume(p + vec3(h.x, 0, 0)) - sample_volume(p - vec3(h.x, 0, 0)),
+              sample_volume(p + vec3(0, h.y, 0)) - sample_volume(p - vec3(0, h.y, 0)),
+              sample_volume(p + vec3(0, 0, h.z)) - sample_volume(p - vec3(0, 0, h.z))) /
+         (2.0 * h);
+}
+#endif
+
+#ifdef SHADING
+/* An isosurface's world unit normal at a hit, taken to world space by M^-T, facing the eye
+ * (view_dir, world, towards it): the field grows inwards, so the outward normal points down
+ * the gradient; two-sided. */
+vec3 surface_normal(vec3 hit, vec3 view_dir)
+{
+  vec3 normal = -normalize(transpose(inverse(mat3(params.tex_to_world))) * central_gradient(hit));
+  return dot(normal, view_dir) < 0.0 ? -normal : normal;
+}
+
+/* Phong with a headlight (the light comes from the eye): an isosurface's shaded colour. */
+vec3 headlight_phong(vec3 base, vec3 normal, vec3 view_dir)
+{
+  float diffuse = max(dot(normal, view_dir), 0.0);
+  float specular = pow(max(dot(reflect(-view_dir, normal), view_dir), 0.0), 32.0);
+  return base * (0.15 + 0.75 * diffuse) + vec3(0.25 * specular);
+}
+#endif
+
 /* Exit distance of the ray from the axis-aligned box [lo, hi]. */
 float box_exit(vec3 origin, vec3 inv_dir, vec3 lo, vec3 hi)
 {
@@ -106,12 +138,7 @@ vec3 gradient_at(vec3 p)
 #  ifdef GRADIENT_TEXTURE
   return textureLod(gradient_tex, p.zyx, 0.0).xyz * params.light_dir.w;
 #  else
-  /* Central differences one texel apart, as the isosurface's. */
-  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
-  return vec3(sample_volume(p + vec3(h.x, 0, 0)) - sample_volume(p - vec3(h.x, 0, 0)),
-              sample_volume(p + vec3(0, h.y, 0)) - sample_volume(p - vec3(0, h.y, 0)),
-              sample_volume(p + vec3(0, 0, h.z)) - sample_volume(p - vec3(0, 0, h.z))) /
-         (2.0 * h);
+  return central_gradient(p);
 #  endif
 }
 
@@ -237,20 +264,8 @@ float refine_crossing(vec3 origin, vec3 dir, float ta, float va, float tb, float
 vec3 shade_hit(vec3 hit, vec3 dir, vec3 base)
 {
 #  ifdef SHADING
-  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
-  vec3 grad_tex = vec3(sample_volume(hit + vec3(h.x, 0, 0)) - sample_volume(hit - vec3(h.x, 0, 0)),
-                       sample_volume(hit + vec3(0, h.y, 0)) - sample_volume(hit - vec3(0, h.y, 0)),
-                       sample_volume(hit + vec3(0, 0, h.z)) - sample_volume(hit - vec3(0, 0, h.z))) /
-                  (2.0 * h);
-  mat3 tex_to_world3 = mat3(params.tex_to_world);
-  vec3 normal = -normalize(transpose(inverse(tex_to_world3)) * grad_tex);
-  vec3 view_dir = -normalize(tex_to_world3 * dir);
-  if (dot(normal, view_dir) < 0.0) {
-    normal = -normal;
-  }
-  float diffuse = max(dot(normal, view_dir), 0.0);
-  float specular = pow(max(dot(reflect(-view_dir, normal), view_dir), 0.0), 32.0);
-  return base * (0.15 + 0.75 * diffuse) + vec3(0.25 * specular);
+  vec3 view_dir = -normalize(mat3(params.tex_to_world) * dir);
+  return headlight_phong(base, surface_normal(hit, view_dir), view_dir);
 #  else
   return base;
 #  endif
@@ -551,27 +566,12 @@ void main()
 #  else
   vec3 base = classify(iso).rgb;
 #    ifdef SHADING
-  /* Central differences one texel apart, taken to world space by M^-T. */
-  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
-  vec3 grad_tex = vec3(sample_volume(hit + vec3(h.x, 0, 0)) - sample_volume(hit - vec3(h.x, 0, 0)),
-                       sample_volume(hit + vec3(0, h.y, 0)) - sample_volume(hit - vec3(0, h.y, 0)),
-                       sample_volume(hit + vec3(0, 0, h.z)) - sample_volume(hit - vec3(0, 0, h.z))) /
-                  (2.0 * h);
-  mat3 tex_to_world3 = mat3(params.tex_to_world);
-  vec3 normal = normalize(transpose(inverse(tex_to_world3)) * grad_tex);
-  /* The field grows inwards: the outward normal points down the gradient. */
-  normal = -normal;
-  vec3 view_dir = -normalize(tex_to_world3 * dir);
-  if (dot(normal, view_dir) < 0.0) {
-    normal = -normal; /* two-sided */
-  }
-  /* Headlight: the light comes from the eye. */
-  float diffuse = max(dot(normal, view_dir), 0.0);
-  float specular = pow(max(dot(reflect(-view_dir, normal), view_dir), 0.0), 32.0);
+  vec3 view_dir = -normalize(mat3(params.tex_to_world) * dir);
+  vec3 normal = surface_normal(hit, view_dir);
 #      ifdef OUTPUT_NORMALS
   frag_color = vec4(normal, 1.0); /* world-space unit normal, for tests */
 #      else
-  frag_color = vec4(base * (0.15 + 0.75 * diffuse) + vec3(0.25 * specular), 1.0);
+  frag_color = vec4(headlight_phong(base, normal, view_dir), 1.0);
 #      endif
 #    else
   frag_color = vec4(base, 1.0);
