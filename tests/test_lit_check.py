@@ -84,3 +84,18 @@ def test_lit_by_the_scene_is_saved_reopened_and_rendered_with_the_scenes_lights(
     expected = reference[..., :3] + (1.0 - reference[..., 3:]) * np.asarray(spec.world)
     assert np.abs(expected - np.asarray(spec.world)).max() > 0.1  # the sun lights the blobs
     assert np.abs(image[..., :3] - expected).max() < LIT_VS_REFERENCE_MAX
+
+
+def test_the_check_refuses_a_scene_it_cannot_answer(volviz, lit_blend, tmp_path):
+    # An emission-style volume scatters nothing: the lit preview predicts nothing of it. The
+    # error names the object, and nothing is written.
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(lit_blend))
+    obj = next(o for o in bpy.context.scene.objects if o.type == "VOLUME")
+    obj.volviz.style = "emission"
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "emission.blend"))
+    out = tmp_path / "check"
+    done = volviz("check", tmp_path / "emission.blend", "--engine", "preview", "--out", out, expect=2)
+    assert obj.name in done.stderr and "scattering style" in done.stderr
+    assert not out.exists()

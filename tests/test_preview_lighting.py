@@ -280,3 +280,33 @@ def test_lighting_options_out_of_place_are_refused(volviz, tmp_path):
         done = volviz(*base, *extra, expect=2)
         assert says in done.stderr, (extra, done.stderr)
     assert not (tmp_path / "p.png").exists()
+
+
+def test_a_real_mri_shaded_from_the_command_line_matches_the_cpu_reference(volviz, addon, tmp_path):
+    # nibabel's own anatomical.nii (scanner placement, millimetres), imported and previewed as a
+    # user would with --shading; the EXR against the CPU reference of what the options describe,
+    # on the volume the VDB holds, through the report's own camera and TF. (--lit on this noisy
+    # scan differs from the exact-shadow reference by 4.0e-3, above the smooth fields' 3e-3:
+    # open in the issue note, not checked here.)
+    from pathlib import Path
+
+    import nibabel.testing
+
+    mri = Path(nibabel.testing.data_path) / "anatomical.nii"
+    volviz("import-grid", mri, "--out", tmp_path / "mri.vdb")
+    (volume,) = addon.addon.vdb_files.read_vdb(tmp_path / "mri.vdb")
+    view = ("--width", "24", "--height", "20", "--step", "8", "--preset", "mri")
+    cases = {
+        "shading": (("--shading", "--gradient", "central"), SHADED_VS_REFERENCE_MAX),
+    }
+    for name, (options, bound) in cases.items():
+        out = _last_json(volviz("preview", tmp_path / "mri.vdb", "--out", tmp_path / f"{name}.exr", *view, *options,
+                                "--json"))  # fmt: skip
+        image = _read_exr(tmp_path / f"{name}.exr")
+        cam = camera.Camera(np.array(out["camera"]["camera_to_world"]), np.array(out["camera"]["projection"]), 24, 20)
+        tf = transfer_function.TransferFunction.from_dict(out["transfer_function"])
+        lighting = lit_reference.shaded(volume, tf, Shading(gradient="central"))
+        step = min(volume.voxel_size) / 16
+        reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step, lighting=lighting)
+        assert reference[..., 3].max() > 0.3, name
+        assert np.abs(image - reference).max() < bound, (name, np.abs(image - reference).max())
