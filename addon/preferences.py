@@ -1,6 +1,6 @@
 """The add-on's Preferences (Edit > Preferences > Add-ons > VolViz): where imports
-write their OpenVDB files when the .blend is not saved yet, and the preview's GPU
-memory budgets."""
+write their OpenVDB files when the .blend is not saved yet, the preview's GPU
+memory budgets and the volume movies' playback cache."""
 
 from __future__ import annotations
 
@@ -10,6 +10,20 @@ import bpy
 
 # The extension's own package ("bl_ext.user_default.volviz"): this module's parent's parent.
 PACKAGE = __package__.rpartition(".")[0]
+
+
+def _apply_budgets(prefs) -> None:
+    from . import preview_cache, step_prefetch
+
+    preview_cache.STEP_TEXTURE_BUDGET = prefs.step_texture_budget_mb << 20
+    step_prefetch.MEMORY_BUDGET = prefs.decode_budget_mb << 20
+    step_prefetch.USE_PLAYBACK_CACHE = prefs.playback_cache != "OFF"
+    if step_prefetch.USE_PLAYBACK_CACHE:
+        step_prefetch.PLAYBACK_CACHE_PRECISION = prefs.playback_cache
+
+
+def _budgets_edited(prefs, _context) -> None:
+    _apply_budgets(prefs)
 
 
 class VolVizPreferences(bpy.types.AddonPreferences):
@@ -26,14 +40,26 @@ class VolVizPreferences(bpy.types.AddonPreferences):
         description="GPU memory a volume movie keeps for decoded steps (at least the three a blended frame needs)",
         min=0,
         default=1024,
-        update=lambda self, context: _apply_budgets(self),
+        update=_budgets_edited,
     )
     decode_budget_mb: bpy.props.IntProperty(
         name="Decoded Steps (MB)",
         description="Memory for steps decoded ahead of the frame shown",
         min=1,
         default=2048,
-        update=lambda self, context: _apply_budgets(self),
+        update=_budgets_edited,
+    )
+    playback_cache: bpy.props.EnumProperty(
+        name="Playback Cache",
+        description="Keep each decoded movie step on disk (.volviz-playback beside the VDBs) in the form the "
+        "preview uploads, so a movie longer than memory streams without decoding its VDBs again",
+        items=(
+            ("float32", "Float", "The decoded voxels as they are (fastest to read back)"),
+            ("half", "Half Float", "Half the disk space; relative error up to 2^-11, slower to read back"),
+            ("OFF", "Off", "Decode every step from its VDB each time it plays"),
+        ),
+        default="float32",
+        update=_budgets_edited,
     )
 
     def draw(self, context):
@@ -42,6 +68,7 @@ class VolVizPreferences(bpy.types.AddonPreferences):
         row = layout.row()
         row.prop(self, "step_texture_budget_mb")
         row.prop(self, "decode_budget_mb")
+        layout.prop(self, "playback_cache")
 
 
 def apply_saved_budgets() -> None:
@@ -49,13 +76,6 @@ def apply_saved_budgets() -> None:
     prefs = preferences()
     if prefs is not None:
         _apply_budgets(prefs)
-
-
-def _apply_budgets(prefs) -> None:
-    from . import preview_cache, step_prefetch
-
-    preview_cache.STEP_TEXTURE_BUDGET = prefs.step_texture_budget_mb << 20
-    step_prefetch.MEMORY_BUDGET = prefs.decode_budget_mb << 20
 
 
 def preferences():

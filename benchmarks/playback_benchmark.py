@@ -1,7 +1,15 @@
 """Volume-movie playback: steps per second the preview swaps on this machine, with
 the decode / upload / draw split, beside VTK playing the same series.
 
-    .venv/bin/python benchmarks/playback_benchmark.py [--sizes 128 256] [--steps 8] [--resolution 512]
+    .venv/bin/python benchmarks/playback_benchmark.py [--sizes 128 256] [--steps 12] [--resolution 512]
+        [--no-hugepages]
+
+It runs itself with ``GLIBC_TUNABLES=glibc.malloc.hugetlb=1`` (as the ``volviz`` command
+does) unless ``--no-hugepages``: Mesa allocates each new 3D texture with malloc, and with
+transparent huge pages on "madvise" (this machine, Debian's default) a 64 MB texture is
+16,384 page faults of 4 KiB, 0.06 s of its 0.065 s upload; with the tunable, 32 faults and
+0.02 s. The playback cache's rows read each step back from ``.volviz-playback`` (raw
+float32) instead of decoding its VDB.
 
 A series of float32 volumes (a blob advected across the box) written as OpenVDB
 (VolViz) and as uncompressed .vti (VTK). VolViz per step: decode = ``read_vdb``,
@@ -25,6 +33,8 @@ import argparse
 import dataclasses
 import json
 import math
+import os
+import shutil
 import subprocess
 import sys
 import time
@@ -50,22 +60,27 @@ def _centroid_x(image: np.ndarray) -> float:
     return float((weight * np.arange(image.shape[1])).sum() / max(weight.sum(), 1e-30))
 
 
-def play_sequence(addon, vdbs, cam, tf, long_movie: bool, interactive: bool = False, passes: int = 3) -> dict:
+def play_sequence(
+    addon, vdbs, cam, tf, long_movie: bool, interactive: bool = False, passes: int = 3, cache: bool = False
+) -> dict:
     """Play the files as a Volume sequence through the add-on's frame handler, prefetcher,
     upload-ahead and draw items (see the module docstring). ``long_movie``: as a movie
     longer than the memory budgets, only the fewest steps kept decoded (MIN_KEEP) and on
     the GPU (MIN_STEPS_ON_GPU), so every step is decoded and uploaded again each time
     round; else the add-on's own budgets, which hold these steps. ``interactive``: drawn at
-    the object's 'While Moving' step, as the viewport draws while the animation plays."""
+    the object's 'While Moving' step, as the viewport draws while the animation plays.
+    ``cache``: steps read back from the playback cache (written by the first pass), else
+    decoded from their VDBs every time."""
     ui = addon.addon
-    prefetch, cache = ui.step_prefetch, ui.preview_cache
-    budgets = prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET
+    prefetch, gpu_cache = ui.step_prefetch, ui.preview_cache
+    saved = prefetch.MEMORY_BUDGET, gpu_cache.STEP_TEXTURE_BUDGET, prefetch.USE_PLAYBACK_CACHE
     if long_movie:
-        prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET = 1, 0
+        prefetch.MEMORY_BUDGET, gpu_cache.STEP_TEXTURE_BUDGET = 1, 0
+    prefetch.USE_PLAYBACK_CACHE = cache
     try:
-        return _play(addon, prefetch, cache, vdbs, cam, tf, interactive, passes)
+        return _play(addon, prefetch, gpu_cache, vdbs, cam, tf, interactive, passes)
     finally:
-        prefetch.MEMORY_BUDGET, cache.STEP_TEXTURE_BUDGET = budgets
+        prefetch.MEMORY_BUDGET, gpu_cache.STEP_TEXTURE_BUDGET, prefetch.USE_PLAYBACK_CACHE = saved
 
 
 def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int) -> dict:
@@ -155,8 +170,13 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=12)  # more than MIN_KEEP: a long movie decodes each
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--out", type=Path, default=Path("out/bench-playback"))
+    parser.add_argument("--no-hugepages", action="store_true", help="malloc's 4 KiB pages (no tunable)")
     args = parser.parse_args(argv)
+    if not args.no_hugepages and "glibc.malloc.hugetlb" not in os.environ.get("GLIBC_TUNABLES", ""):
+        tunables = ":".join(t for t in (os.environ.get("GLIBC_TUNABLES"), "glibc.malloc.hugetlb=1") if t)
+        os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, "GLIBC_TUNABLES": tunables})
     args.out.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(args.out / ".volviz-playback", ignore_errors=True)  # the cache rows write their own
     addon = open_addon()
     from volviz.core import camera as camera_math
     from volviz.core import transfer_function as tfm
@@ -168,6 +188,7 @@ def main(argv=None) -> int:
     raymarch = addon.gpu_shaders.raymarch
     fit_to_gpu = addon.gpu_shaders.volume_fit.fit_to_gpu
     read_vdb, write_vdb = addon.addon.vdb_files.read_vdb, addon.addon.vdb_files.write_vdb
+    playback_cache = addon.addon.playback_cache
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     rows = []
     for n in args.sizes:
@@ -195,24 +216,34 @@ def main(argv=None) -> int:
         cam = camera_math.frame_points(first.world_corners(), args.resolution, args.resolution, fov_x=math.radians(40))
         settings = PreviewSettings()
 
-        decode, upload, draw = [], [], []
+        decode, cached, upload, draw = [], [], [], []
+        limit = addon.gpu_shaders.volume_fit.texture_limit()
         for path in vdbs * 2:  # warm-up pass, then the timed one
             t = time.perf_counter()
-            fitted, _level = fit_to_gpu(read_vdb(path)[0])
+            fitted, level = fit_to_gpu(read_vdb(path)[0])
             ranges = brick_value_ranges(fitted.data)
+            decoded = time.perf_counter() - t
+            playback_cache.write(path, None, limit, playback_cache.CachedStep(fitted, level, ranges))
+            t_read = time.perf_counter()
+            playback_cache.read(path, None, limit)
+            cached.append(time.perf_counter() - t_read)
             t1 = time.perf_counter()
             resources = raymarch.VolumeResources.create(fitted, tf)
             resources.brick_ranges = ranges
             t2 = time.perf_counter()
             raymarch.render_offscreen(resources, cam, settings)
-            decode.append(t1 - t), upload.append(t2 - t1), draw.append(time.perf_counter() - t2)
-        decode, upload, draw = (np.median(x[args.steps :]) for x in (decode, upload, draw))
+            decode.append(decoded), upload.append(t2 - t1), draw.append(time.perf_counter() - t2)
+        decode, cached, upload, draw = (np.median(x[args.steps :]) for x in (decode, cached, upload, draw))
         cases = {  # the fine step (2 samples per voxel, VTK's sample distance), then the viewport's while playing
             "fits in memory, 2 spv": play_sequence(addon, vdbs, cam, tf, False),
             "long movie: every step decoded and uploaded, 2 spv": play_sequence(addon, vdbs, cam, tf, True),
             "fits in memory, 0.5 spv (while playing)": play_sequence(addon, vdbs, cam, tf, False, interactive=True),
             "long movie: every step decoded and uploaded, 0.5 spv (while playing)": play_sequence(
                 addon, vdbs, cam, tf, True, interactive=True
+            ),
+            "long movie from the playback cache, 2 spv": play_sequence(addon, vdbs, cam, tf, True, cache=True),
+            "long movie from the playback cache, 0.5 spv (while playing)": play_sequence(
+                addon, vdbs, cam, tf, True, interactive=True, cache=True
             ),
         }
         print(json.dumps({"size": n, **cases}), flush=True)
@@ -244,6 +275,7 @@ def main(argv=None) -> int:
             {
                 "size": n,
                 "decode": decode,
+                "cache_read": cached,
                 "upload": upload,
                 "draw": draw,
                 "sync_steps_per_s": 1.0 / (decode + upload + draw),
@@ -256,13 +288,14 @@ def main(argv=None) -> int:
         )
         print(json.dumps(rows[-1]), flush=True)
     lines = [
-        "| volume | VolViz decode s | upload s | draw s | VolViz steps/s (synchronous) "
-        "| VTK decode s | VTK draw s | VTK steps/s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| volume | VolViz decode s | cache read s | upload s | draw s | VolViz steps/s (synchronous) "
+        "| from the cache | VTK decode s | VTK draw s | VTK steps/s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['size']}^3 | {r['decode']:.3f} | {r['upload']:.3f} | {r['draw']:.3f} | {r['sync_steps_per_s']:.1f} "
+            f"| {r['size']}^3 | {r['decode']:.3f} | {r['cache_read']:.3f} | {r['upload']:.3f} | {r['draw']:.3f} "
+            f"| {r['sync_steps_per_s']:.1f} | {1.0 / (r['cache_read'] + r['upload'] + r['draw']):.1f} "
             f"| {r['vtk_decode']:.3f} | {r['vtk_draw']:.3f} | {r['vtk_steps_per_s']:.1f} |"
         )
     lines += [
@@ -281,6 +314,8 @@ def main(argv=None) -> int:
                 f"| {c['paced_steps_per_s']:.1f} | {c['paced_skipped']} of {c['paced_frames'] + c['paced_skipped']} |"
             )
     table = "\n".join(lines)
+    hugepages = "glibc.malloc.hugetlb=1" in os.environ.get("GLIBC_TUNABLES", "")
+    table += f"\n\nGLIBC_TUNABLES: {os.environ.get('GLIBC_TUNABLES', '(unset)')} (huge pages for malloc: {hugepages})"
     print(table)
     (args.out / "playback_benchmark.md").write_text(table + "\n")
     return 0

@@ -220,3 +220,8 @@ LIT_VS_REFERENCE_MAX = 3e-3
 # A blob's shadow on a sheet vs the line through its centre along the light: the issue's
 # one voxel (measured 0.45 voxel for the centroid of the shadow's core).
 SHADOW_POSITION_VOXELS = 1.0
+
+# Playback cache in half floats: a half float rounds to nearest with 11 significant bits,
+# so each voxel is within 2^-11 of its value (relative) in the normal range (the absolute
+# floor below it, 2^-25, is the cache's own HALF_ABSOLUTE_ERROR).
+HALF_FLOAT_RELATIVE = 2.0**-11
