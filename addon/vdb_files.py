@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import VolVizError
+from ..core.readers.common import check_allocation
 from ..core.volume import Volume, unit_box_matrix
 
 
@@ -134,6 +135,7 @@ def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
         lo, hi = np.asarray(lo), np.asarray(hi)
         if np.any(hi < lo):  # no active voxels
             lo, hi = np.zeros(3, int), np.zeros(3, int)
+        _check_dense_box(grid, tuple(int(v) for v in hi - lo + 1), path)
         array = np.zeros(tuple(int(v) for v in hi - lo + 1), dtype=np.float32)
         grid.copyToArray(array, ijk=tuple(int(v) for v in lo))
         affine = _affine_of(grid) @ _translation(lo)
@@ -146,6 +148,21 @@ def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
         wanted = f"a float grid named {grid_name!r}" if grid_name else "a float grid"
         raise VolVizError(f"has no {wanted}", path=path)
     return volumes
+
+
+def _check_dense_box(grid, shape, path) -> None:
+    """Refuse, before allocating, a grid whose active voxels' bounding box does not fit in
+    memory as float32: VDBs are read densely over that box, so two active voxels far apart,
+    or one large active tile, would be a box of petabytes. The error gives the active count."""
+    try:
+        check_allocation(shape, path, f"grid {grid.name!r}")
+    except VolVizError as err:
+        active = int(grid.activeVoxelCount())
+        raise VolVizError(
+            f"{err.reason}: its {active:,} active voxels span that box, and VolViz reads a VDB densely over it",
+            path=path,
+            element=err.element,
+        ) from None
 
 
 def read_vdb_box(path, grid_name: str | None = None) -> np.ndarray:

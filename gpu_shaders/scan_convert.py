@@ -17,6 +17,7 @@ from ..core.errors import VolVizError
 from ..core.fe_cells import INSIDE_EPS, NEWTON_ITERATIONS
 from ..core.scan_convert import ScanPlan, ScanReport, fill_sub_voxel_cells
 from .shader_library import compiled, row_texture, source
+from .volume_fit import check_gpu_grid
 
 TEX_WIDTH = 1024
 POINT_WIDTH = 4096  # texels per row of the point textures
@@ -100,6 +101,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
     import gpu
 
     grid_shape = tuple(int(n) for n in plan.grid.shape)
+    check_gpu_grid(grid_shape)
     if plan.cell_count >= 1 << 32:
         raise ValueError("more than 2^32 cells")
     # Images hold the grid with its axes reversed (texel (s, t, r) = voxel [r, t, s]), so what

@@ -38,6 +38,7 @@ from ..core.sph_deposit import (
 from ..core.sph_kernels import kernel
 from .gpu_context import midshader_extensions_allowed
 from .shader_library import compiled, row_texture, source
+from .volume_fit import check_gpu_grid
 
 TEX_WIDTH = 2048
 GROUP = 64
@@ -337,6 +338,7 @@ class GPUDeposit:
 
 def resample_gpu_steps(plan: DepositPlan, chunk: int = CHUNK, float_atomics: bool | None = None):
     """The GPU pass as steps: yields (done, total) after each chunk; returns (grids, report)."""
+    check_gpu_grid(plan.grid.shape)
     deposit = GPUDeposit(plan, float_atomics)
     total = sum(b.count for b in plan.levels)
     done = 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..core.errors import VolVizError
 from ..core.multiresolution import fit, fit_compact
 from ..core.texture_precision import PRECISIONS
 from ..core.volume import Volume
@@ -19,6 +20,18 @@ def texture_limit() -> int:
     import gpu
 
     return min(gpu.capabilities.max_texture_size_get(), MAX_3D_TEXTURE_SIZE)
+
+
+def check_gpu_grid(shape, element: str = "grid") -> None:
+    """Refuse a resampling grid that the GPU passes cannot hold as one 3D image (before any
+    texture is made: the driver's own failure says only "unknown error")."""
+    limit = texture_limit()
+    if max(int(n) for n in shape) > limit:
+        raise VolVizError(
+            f"{tuple(int(n) for n in shape)} is wider than the GPU's largest 3D texture ({limit} a side): "
+            "resample at a coarser resolution, or on the CPU (--backend cpu)",
+            element=element,
+        )
 
 
 def fit_to_gpu(

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import VolVizError
+from ..memory_budget import check_fits
 from ..volume import Volume, affine_from_voxel_size, first_nonfinite_index
 
 # Largest magnitude a float32 holds; larger finite input would become Inf.
@@ -90,13 +91,6 @@ class Placement:
 FROM_FILE = Placement()
 
 
-def available_memory_bytes() -> int:
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError):
-        return 1 << 40
-
-
 def check_allocation(shape, path, element: str, bytes_per_voxel: int = 4) -> None:
     """Refuse a grid whose header asks for more than VolViz can hold, before allocating it."""
     shape = tuple(int(n) for n in shape)
@@ -107,14 +101,7 @@ def check_allocation(shape, path, element: str, bytes_per_voxel: int = 4) -> Non
         raise VolVizError(
             f"{shape} is {voxels:.3g} voxels, more than the limit of {MAX_VOXELS:.3g}", path=path, element=element
         )
-    need = voxels * bytes_per_voxel
-    have = available_memory_bytes()
-    if need > have:
-        raise VolVizError(
-            f"{shape} needs {need / 2**30:.1f} GiB as float32, only {have / 2**30:.1f} GiB is free",
-            path=path,
-            element=element,
-        )
+    check_fits(voxels * bytes_per_voxel, f"{shape} as float32", path=path, element=element)
 
 
 def check_dtype(dtype, path, element: str) -> None:

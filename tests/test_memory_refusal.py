@@ -1,0 +1,132 @@
+"""Sizes that cannot fit are refused before anything is allocated: a grid file whose header
+asks for more voxels than memory holds, a resampling grid past memory, through the core and
+through the command line (its peak memory stays that of a start-up)."""
+
+import json
+import math
+import os
+import subprocess
+import tracemalloc
+
+import pytest
+from test_sph_import import _write_csv
+
+from volviz.core import memory_budget, sph_grid
+from volviz.core.errors import VolVizError
+from volviz.core.readers import read_grid
+from volviz.core.readers.common import MAX_VOXELS
+
+# Start-up of the command line (bpy, the add-on, numpy, the GPU): ~0.5 GiB here. A refused
+# size allocates nothing more; past this, something was allocated before the refusal.
+STARTUP_RSS_MAX = 2 << 30
+
+
+def _edge_past_memory(factor: float = 2.0) -> int:
+    """A cube edge whose float32 grid needs ``factor`` times what is available now, or past
+    the voxel limit where that is smaller (a machine with more memory than 32 GiB)."""
+    edge = math.ceil((factor * memory_budget.available_memory_bytes() / 4) ** (1 / 3))
+    return min(edge, math.ceil(MAX_VOXELS ** (1 / 3)) + 1)
+
+
+def _peak_traced(work, error=VolVizError) -> tuple[int, str]:
+    """(peak bytes traced while ``work`` runs, the message of the ``error`` it raises)."""
+    tracemalloc.start()
+    try:
+        with pytest.raises(error) as err:
+            work()
+        return tracemalloc.get_traced_memory()[1], str(err.value)
+    finally:
+        tracemalloc.stop()
+
+
+def test_available_memory_is_the_kernels_estimate():
+    # MemAvailable (free plus reclaimable page cache), not the free pages alone.
+    with open("/proc/meminfo") as handle:
+        fields = {line.split(":")[0]: int(line.split()[1]) * 1024 for line in handle}
+    have = memory_budget.available_memory_bytes()
+    assert have <= fields["MemTotal"]
+    assert abs(have - fields["MemAvailable"]) <= 0.05 * fields["MemTotal"] or have < fields["MemAvailable"]
+
+
+def test_a_grid_past_memory_is_refused_before_allocating():
+    n = _edge_past_memory()
+    peak, message = _peak_traced(lambda: sph_grid.make_grid((0, 0, 0), (1, 1, 1), resolution=n))
+    assert peak < 1 << 20  # numpy's allocations are traced: nothing near n^3 was made
+    assert "grid" in message and ("GiB" in message or "voxels" in message)
+
+
+def test_a_grid_file_asking_for_too_much_is_refused_by_its_header(tmp_path):
+    n = _edge_past_memory()
+    (tmp_path / "huge.raw").write_bytes(bytes(1024))
+    header = tmp_path / "huge.nhdr"
+    header.write_text(
+        f"NRRD0004\ntype: float\ndimension: 3\nsizes: {n} {n} {n}\nencoding: raw\nendian: little\ndata file: huge.raw\n"
+    )
+    peak, message = _peak_traced(lambda: read_grid(header))
+    assert peak < 1 << 20
+    assert "huge.nhdr" in message and ("GiB" in message or "voxels" in message)
+
+
+def test_the_command_line_refuses_a_resolution_past_memory(tmp_path):
+    # volviz resample-sph at an edge needing twice the available memory: exit 2 with the
+    # reason, no VDB, and the process's own peak that of its start-up.
+    from conftest import ROOT
+
+    path = _write_csv(tmp_path / "snap.csv", n=500)
+    n = _edge_past_memory(1.25)  # past memory, under the voxel limit (on up to 27 GiB free)
+    command = [str(ROOT / "volviz"), "resample-sph", str(path), "--out", str(tmp_path / "x.vdb")]
+    command += ["--bounds", "0,-3,0,1,-2,1"]  # a cube: n^3 voxels
+    with open(tmp_path / "out.txt", "w") as out, open(tmp_path / "err.txt", "w") as err:
+        process = subprocess.Popen(
+            [*command, "--resolution", str(n), "--json"],
+            stdout=out,
+            stderr=err,
+            env=dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home")),
+        )
+        _pid, status, usage = os.wait4(process.pid, 0)  # this process's own rusage
+    assert os.waitstatus_to_exitcode(status) == 2, (tmp_path / "err.txt").read_text()[-2000:]
+    error = json.loads((tmp_path / "out.txt").read_text().strip().splitlines()[-1])["error"]
+    assert "GiB" in error or "voxels" in error
+    assert not (tmp_path / "x.vdb").exists()
+    assert usage.ru_maxrss * 1024 < STARTUP_RSS_MAX
+
+
+@pytest.mark.parametrize("kind", ["two voxels far apart", "one huge active tile"])
+def test_a_sparse_vdb_whose_box_cannot_fit_is_refused_with_its_active_count(addon, tmp_path, kind):
+    # VDBs are read densely over their active voxels' box: one whose box is petabytes (two
+    # voxels 10^6 apart on every axis) or 4096^3 (one active tile) is refused before the box
+    # is allocated, naming the file, the grid and its active voxels.
+    vdb = addon.addon.vdb_files.openvdb_module()
+    grid = vdb.FloatGrid()
+    grid.name = "density"
+    if kind == "two voxels far apart":
+        accessor = grid.getAccessor()
+        accessor.setValueOn((0, 0, 0), 1.0)
+        accessor.setValueOn((10**6, 10**6, 10**6), 1.0)
+        active = "2 active voxels"
+    else:
+        grid.fill((0, 0, 0), (4095, 4095, 4095), 1.0, True)
+        active = f"{4096**3:,} active voxels"
+    path = tmp_path / "sparse.vdb"
+    vdb.write(str(path), grids=[grid])
+    peak, message = _peak_traced(lambda: addon.addon.vdb_files.read_vdb(path), addon.core.errors.VolVizError)
+    assert peak < 1 << 20
+    assert "sparse.vdb" in message and "grid 'density'" in message and active in message
+
+
+def test_a_grid_wider_than_the_gpus_3d_textures_is_refused_clearly(addon, gpu_info):
+    # A grid that fits in memory but is wider than the GPU's largest 3D texture: the GPU
+    # passes refuse it naming the limit and the CPU way, before making any texture (the
+    # driver's own failure is an "unknown error").
+    import numpy as np
+
+    core = addon.core
+    limit = addon.gpu_shaders.volume_fit.texture_limit()
+    grid = core.sph_grid.ResampleGrid((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), (limit + 1, 2, 2))
+    particles = core.particles.Particles(np.array([[3.0, 0.5, 0.5]]), np.array([1.0]), np.array([0.6]))
+    plan = core.sph_deposit.plan_deposit(particles, grid, ["density"], core.sph_deposit.DepositSettings())
+    with pytest.raises(core.errors.VolVizError, match=f"largest 3D texture \\({limit} a side\\).*--backend cpu"):
+        addon.gpu_shaders.sph_deposit.resample_gpu(plan)
+    mesh_plan = type("Plan", (), {"grid": grid, "cell_count": 1})()
+    with pytest.raises(core.errors.VolVizError, match="largest 3D texture"):
+        addon.gpu_shaders.scan_convert.scan_convert_gpu(mesh_plan)
