@@ -13,7 +13,10 @@ seconds, total mass on the grid / particle mass - 1, and the L1 error of the
 mass distribution (sum |rho - rho_ref| dV / M) against the reference: VolViz on
 one level (no coarse grids: no prolongation blur), particles below a voxel as
 their cell integrals (within 0.3-4 % of the exact ones per particle, tested
-in tests/test_core_sph_resample.py), the others sampled at voxel centres.
+in tests/test_core_sph_resample.py), the others sampled at voxel centres. The last
+column is independent of VolViz (``sph_reference.py``): the L1 error over a sample of
+--exact-voxels voxels (three quarters drawn where the mass is, a quarter uniformly)
+against the exact cell average of the SPH density, by brute-force quadrature.
 Sarracen runs in its own process (numba's LLVM apart from Blender's), 2 threads.
 The GPU rows add with float image atomics where the driver has them (llvmpipe
 does), one row with the portable compare-and-swap loop.
@@ -32,6 +35,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import sph_reference  # noqa: E402
 from preview_benchmark import open_addon, timed  # noqa: E402  (after the path set-up)
 
 
@@ -60,6 +64,7 @@ def main(argv=None) -> int:
     parser.add_argument("--resolutions", type=int, nargs="+", default=[128, 256])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--cpu-max", type=int, default=128, help="largest resolution for the (slow) CPU reference")
+    parser.add_argument("--exact-voxels", type=int, default=128, help="voxels of the independent exact reference")
     parser.add_argument("--out", type=Path, default=Path("out/bench-sph"))
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -94,6 +99,13 @@ def main(argv=None) -> int:
             return resample
 
         reference = volviz(Settings(level_h=float("inf")), "gpu")().astype(np.float64)
+        voxels = sph_reference.sample_voxels(reference, args.exact_voxels)
+        pos, h, m = data["pos"], data["h"], data["m"]
+        exact = sph_reference.voxel_means(pos, h, m, grid.origin, grid.spacing, voxels)
+        finer = sph_reference.voxel_means(pos, h, m, grid.origin, grid.spacing, voxels[:16], 2 * sph_reference.SUB)
+        quadrature = float(np.abs(exact[:16] - finer).sum() / finer.sum())
+        print(f"{n}^3: exact reference on {len(voxels)} voxels, quadrature error {quadrature:.1e} (L1, SUB vs 2 SUB)")
+        exact_of = (voxels, exact, quadrature)
         # One (label, method, repeats) a row, as the table prints them (fmt: skip).
         runs = [
             ("VolViz GPU, default (cell integrals below a voxel, levels above h = 1.5 voxels)",
@@ -112,7 +124,7 @@ def main(argv=None) -> int:
             runs.append(("VolViz CPU reference, default", volviz(Settings(), "cpu"), 0))
         for label, run, repeats in runs:
             wall, cpu, density = timed(run, repeats)
-            rows.append(_row(label, n, wall, cpu, density, reference, dv, total))
+            rows.append(_row(label, n, wall, cpu, density, reference, dv, total, exact_of))
             print(_format(rows[-1]), flush=True)
         prefix = str(args.out / f"sarracen_{n}")
         subprocess.run(
@@ -140,6 +152,7 @@ def main(argv=None) -> int:
                 reference,
                 dv,
                 total,
+                exact_of,
             )
         )
         print(_format(rows[-1]), flush=True)
@@ -150,9 +163,12 @@ def main(argv=None) -> int:
     return 0
 
 
-def _row(label, n, wall, cpu, density, reference, dv, total) -> dict:
+def _row(label, n, wall, cpu, density, reference, dv, total, exact_of) -> dict:
     density = np.asarray(density, dtype=np.float64)
+    voxels, exact, quadrature = exact_of
     return {
+        "l1_exact": sph_reference.sampled_l1(density, voxels, exact),
+        "exact_quadrature_error": quadrature,
         "method": label,
         "resolution": n,
         "wall_s": wall,
@@ -165,26 +181,34 @@ def _row(label, n, wall, cpu, density, reference, dv, total) -> dict:
 def _format(row) -> str:
     return (
         f"| {row['method']} | {row['resolution']}^3 | {row['wall_s']:.2f} | {row['cpu_s']:.2f} | "
-        f"{row['mass_error']:+.1e} | {row['l1_error']:.4f} |"
+        f"{row['mass_error']:+.1e} | {row['l1_error']:.4f} | {row['l1_exact']:.4f} |"
     )
 
 
 def _table(rows) -> str:
-    lines = ["| method | grid | wall s | CPU s | mass error | L1 vs reference |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| method | grid | wall s | CPU s | mass error | L1 vs reference | L1 vs exact (sampled) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     lines += [_format(r) for r in rows]
     for n in sorted({r["resolution"] for r in rows}):
         at_n = [r for r in rows if r["resolution"] == n]
         peer = next(r for r in at_n if r["method"].startswith("Sarracen"))
         ours = next(r for r in at_n if r["method"].startswith("VolViz GPU, default"))
         lines.append(f"\n{n}^3: Sarracen / VolViz GPU default = {peer['wall_s'] / ours['wall_s']:.2f}x")
-        gpu = [r for r in at_n if r["method"].startswith("VolViz GPU") and r["l1_error"] <= peer["l1_error"]]
+        gpu = [r for r in at_n if r["method"].startswith("VolViz GPU") and r["l1_exact"] <= peer["l1_exact"]]
         if gpu:
             best = min(gpu, key=lambda r: r["wall_s"])
             speedup = peer["wall_s"] / best["wall_s"]
             lines.append(
-                f"{n}^3: at no larger L1 error than Sarracen's ({peer['l1_error']:.4f}), the fastest VolViz GPU setting"
-                f" ({best['method']}, {best['l1_error']:.4f}) is {speedup:.2f}x Sarracen's speed"
+                f"{n}^3: at no larger error against the exact reference than Sarracen's ({peer['l1_exact']:.4f}), the"
+                f" fastest VolViz GPU setting ({best['method']}, {best['l1_exact']:.4f}) is {speedup:.2f}x its speed"
             )
+        lines.append(
+            f"{n}^3: error against the exact reference, Sarracen / VolViz default = "
+            f"{peer['l1_exact'] / max(ours['l1_exact'], 1e-12):.0f}x (the exact reference's quadrature error "
+            f"{ours['exact_quadrature_error']:.1e})"
+        )
     return "\n".join(lines)
 
 
