@@ -49,10 +49,10 @@ def errors(image_rgb, reference_rgb) -> tuple[float, float]:
     return float(np.sqrt(np.mean(d * d))), float(np.abs(d).max())
 
 
-def run_vtk_peer(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: str, runs, iso: float = 0.5) -> dict:
-    """VTK's mappers (``vtk_peer.py``, a subprocess) on the same volume, camera (vertical field
-    of view ``fov_y``, radians), TF table (64 entries over the TF's 0..1 range) and sample
-    distance (voxel / 2): {"mapper:mode": {"seconds", "cpu_seconds", "image"} or {"error"}}."""
+def vtk_peer_command(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: str, runs, iso: float = 0.5):
+    """The command that runs VTK's mappers (``vtk_peer.py``) on the same volume, camera
+    (vertical field of view ``fov_y``, radians), TF table (64 entries over the TF's 0..1
+    range) and sample distance (voxel / 2); its last stdout line is the JSON of the runs."""
     np.save(out / "volume.npy", volume.data)
     table_u = np.linspace(0.0, 1.0, 64)
     voxel = min(volume.voxel_size)
@@ -78,12 +78,14 @@ def run_vtk_peer(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: s
         "runs": runs,
     }
     (out / f"{name}_spec.json").write_text(json.dumps(spec))
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / f"{name}_spec.json")],
-        capture_output=True,
-        text=True,
-        env=dict(os.environ),
-    )
+    return [sys.executable, str(ROOT / "benchmarks" / "vtk_peer.py"), str(out / f"{name}_spec.json")]
+
+
+def run_vtk_peer(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: str, runs, iso: float = 0.5) -> dict:
+    """VTK's mappers in a subprocess (``vtk_peer_command``): {"mapper:mode": {"seconds",
+    "cpu_seconds", "image"} or {"error"}}."""
+    command = vtk_peer_command(volume, tf, cam, fov_y, repeats, out, name, runs, iso)
+    done = subprocess.run(command, capture_output=True, text=True, env=dict(os.environ))
     if done.returncode != 0:
         print("VTK peer failed:", done.stderr[-2000:], file=sys.stderr)
         return {}

@@ -51,11 +51,27 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path[:0] = [str(HERE), str(ROOT / "tests")]
 
+import conftest  # noqa: E402, F401  (registers the source tree as package `volviz` for the core)
+
 MIB = 1 << 20
 
 
-def _rss_bytes(who=resource.RUSAGE_SELF) -> int:
-    return resource.getrusage(who).ru_maxrss * 1024  # Linux: kilobytes
+def _rss_bytes() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: kilobytes
+
+
+def run_peer(command: list) -> tuple[str, float]:
+    """Run a peer's process: (its stdout, its own peak resident set in MB, from wait4)."""
+    import tempfile
+
+    with tempfile.TemporaryFile("w+") as out:
+        process = subprocess.Popen(command, stdout=out, stderr=subprocess.DEVNULL)
+        _pid, status, usage = os.wait4(process.pid, 0)
+        out.seek(0)
+        text = out.read()
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"peer {Path(command[1]).name} exited {os.waitstatus_to_exitcode(status)}")
+    return text, usage.ru_maxrss * 1024 / MIB
 
 
 def _spread(walls) -> dict:
@@ -146,13 +162,11 @@ def run_point(spec: dict) -> dict:
         result["error"] = f"{type(err).__name__}: {err}"
     result["base_mb"] = base / MIB
     result["peak_mb"] = (_rss_bytes() - base) / MIB
-    if "peer_s" in result:
-        result["peer_peak_mb"] = _rss_bytes(resource.RUSAGE_CHILDREN) / MIB
     return result
 
 
 def _preview_point(addon, spec) -> dict:
-    from preview_benchmark import run_vtk_peer
+    from preview_benchmark import vtk_peer_command
 
     from volviz.core import camera
     from volviz.core import transfer_function as tfm
@@ -182,8 +196,11 @@ def _preview_point(addon, spec) -> dict:
         cam = camera.frame_points(volume.world_corners(), spec["images"][0], spec["images"][0], fov_x=fov)
         peer_dir = Path(spec["out"]) / f"vtk_{n}"
         peer_dir.mkdir(exist_ok=True)
-        runs = run_vtk_peer(volume, tf, cam, fov, spec["repeats"], peer_dir, "scaling", [["fixed_point", "composite"]])
-        peer = runs.get("fixed_point:composite", {})
+        command = vtk_peer_command(
+            volume, tf, cam, fov, spec["repeats"], peer_dir, "scaling", [["fixed_point", "composite"]]
+        )
+        text, out["peer_peak_mb"] = run_peer(command)
+        peer = json.loads(text.strip().splitlines()[-1]).get("fixed_point:composite", {})
         if "seconds" in peer:
             out["peer_s"] = peer["seconds"]
         else:
@@ -191,22 +208,19 @@ def _preview_point(addon, spec) -> dict:
     return out
 
 
-def _refused_grid_file(addon, spec) -> dict:
-    """A NRRD header asking for spec['size']^3 float32 voxels (the data file 1 KiB): what
-    import-grid's reader answers."""
-    n = spec["size"]
-    folder = Path(spec["out"])
-    (folder / "huge.raw").write_bytes(bytes(1024))
-    header = folder / "huge.nhdr"
+def _huge_header(header: Path, n: int) -> Path:
+    """A NRRD header asking for n^3 float32 voxels over a 1 KiB data file."""
+    (header.parent / "huge.raw").write_bytes(bytes(1024))
     header.write_text(
         f"NRRD0004\ntype: float\ndimension: 3\nsizes: {n} {n} {n}\nencoding: raw\nendian: little\ndata file: huge.raw\n"
     )
-    t = time.perf_counter()
-    try:
-        addon.core.readers.read_grid(header)
-    except addon.core.errors.VolVizError as err:
-        return {"refused": str(err), "refusal_s": time.perf_counter() - t}
-    return {"refused": "", "refusal_s": time.perf_counter() - t}
+    return header
+
+
+def _refused_grid_file(addon, spec) -> dict:
+    """What import-grid's reader answers for a header asking for spec['size']^3 voxels."""
+    header = _huge_header(Path(spec["out"]) / "huge.nhdr", spec["size"])
+    return _refused(addon.core, lambda: addon.core.readers.read_grid(header))
 
 
 def _sph_point(addon, spec) -> dict:
@@ -231,7 +245,7 @@ def _sph_point(addon, spec) -> dict:
     if spec.get("peer"):
         prefix = str(Path(spec["out"]) / f"sarracen_{spec['particles']}_{spec['grid']}")
         args = [spec["input"], prefix, str(spec["grid"]), *map(str, lo), str(side), "--repeats", str(spec["repeats"])]
-        subprocess.run([sys.executable, str(HERE / "sarracen_peer.py"), *args], check=True, capture_output=True)
+        _text, out["peer_peak_mb"] = run_peer([sys.executable, str(HERE / "sarracen_peer.py"), *args])
         out["peer_s"] = json.loads(Path(prefix + ".json").read_text())["wall"]
     return out
 
@@ -253,10 +267,8 @@ def _fe_point(addon, spec) -> dict:
     if spec.get("peer"):
         prefix = str(Path(spec["out"]) / f"vtk_probe_{spec['cells']}")
         args = [spec["input"], prefix, *map(str, grid.origin), str(grid.spacing[0]), *map(str, grid.shape)]
-        subprocess.run(
-            [sys.executable, str(HERE / "vtk_fe_peer.py"), *args, "--repeats", str(spec["repeats"])],
-            check=True,
-            capture_output=True,
+        _text, out["peer_peak_mb"] = run_peer(
+            [sys.executable, str(HERE / "vtk_fe_peer.py"), *args, "--repeats", str(spec["repeats"])]
         )
         out["peer_s"] = json.loads(Path(prefix + ".json").read_text())["wall"]
     return out
@@ -265,9 +277,13 @@ def _fe_point(addon, spec) -> dict:
 def _bake_point(addon, spec) -> dict:
     import shutil
 
-    core = addon.core
-    if spec.get("refusal"):
-        return _refused(core, lambda: core.sph_grid.make_grid((0, 0, 0), (1, 1, 1), resolution=spec["grid"]))
+    if spec.get("refusal"):  # a series whose steps' headers each ask for grid^3 voxels
+        folder = Path(spec["out"]) / "huge_series"
+        folder.mkdir(exist_ok=True)
+        for k in range(2):
+            _huge_header(folder / f"huge_{k:04d}.nhdr", spec["grid"])
+        work = lambda: addon.addon.volume_series.bake_series(folder / "huge_0000.nhdr", folder / "baked")  # noqa: E731
+        return _refused(addon.core, work)
     target = Path(spec["out"]) / f"baked_{spec['steps']}"
 
     def bake():
@@ -293,15 +309,27 @@ _POINTS = {"preview": _preview_point, "sph": _sph_point, "fe": _fe_point, "bake"
 # --- the sweep (the parent) --------------------------------------------------------------
 
 
+def past_memory_edges() -> list[int]:
+    """Cube edges this machine cannot hold as float32: one past the available memory (1.25x)
+    but under the voxel limit where there is such an edge, and one past the voxel limit."""
+    from volviz.core.memory_budget import available_memory_bytes
+    from volviz.core.readers.common import MAX_VOXELS
+
+    over_memory = math.ceil((1.25 * available_memory_bytes() / 4) ** (1 / 3))
+    over_limit = math.ceil(MAX_VOXELS ** (1 / 3)) * 2
+    return sorted({min(over_memory, over_limit), over_limit})
+
+
 def _points(args) -> list[dict]:
     out = str(args.out)
     common = {"repeats": args.repeats, "out": out}
+    edges = past_memory_edges()
     points = []
     if "preview" in args.stages:
         for n in args.preview_sizes:
             spec = {"stage": "preview", "size": n, "images": args.preview_images, "peer": True}
             points.append({**spec, **common, "input": str(preview_input(args.out, n)), "x": n})
-        points.append({"stage": "preview", "size": 4096, "refusal": True, **common, "x": 4096})
+        points += [{"stage": "preview", "size": n, "refusal": True, **common, "x": n} for n in edges]
     if "sph" in args.stages:
         for count in args.sph_particles:
             spec = {"stage": "sph", "curve": f"particles at {args.sph_grid}^3", "particles": count}
@@ -312,17 +340,17 @@ def _points(args) -> list[dict]:
         for point in points:
             if point["stage"] == "sph":
                 point["input"] = str(particle_input(args.out, point["particles"]))
-        points.append({"stage": "sph", "curve": "past memory", "grid": 4096, "refusal": True, **common, "x": 4096})
+        points += [{"stage": "sph", "grid": n, "refusal": True, **common, "x": n} for n in edges]
     if "fe" in args.stages:
         for cells in args.fe_cells:
             spec = {"stage": "fe", "cells": cells, "grid": args.fe_grid, "peer": True}
             points.append({**spec, **common, "input": str(mesh_input(args.out, cells)), "x": cells})
-        points.append({"stage": "fe", "grid": 4096, "refusal": True, **common, "x": 4096})
+        points += [{"stage": "fe", "grid": n, "refusal": True, **common, "x": n} for n in edges]
     if "bake" in args.stages:
         for steps in args.bake_steps:
             spec = {"stage": "bake", "steps": steps, "grid": args.bake_grid}
             points.append({**spec, **common, "input": str(bake_input(args.out, steps, args.bake_grid)), "x": steps})
-        points.append({"stage": "bake", "grid": 4096, "refusal": True, **common, "x": 4096})
+        points += [{"stage": "bake", "grid": n, "refusal": True, **common, "x": n} for n in edges]
     return points
 
 
