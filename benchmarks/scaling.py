@@ -10,10 +10,11 @@ machine's memory.
         [--bake-steps 10 50 200] [--bake-grid 64] [--out out/bench-scaling]
 
 Every point runs in a fresh process (the installed add-on in bpy), so its peak memory is its
-own: ``peak`` is the process's high-water resident set (``ru_maxrss``) less the one it had
-with bpy, the add-on and the GPU started (``base``), input read included (a user's data must
-be in memory). Its time is the minimum, median and maximum of ``--repeats`` runs after an
-untimed one. The peer runs as that process's own child, so its peak is its own too:
+own: ``peak`` is the process's high-water resident set (VmHWM, reset once bpy, the add-on and
+the GPU are started) less what it held then (``base``), input read included (a user's data
+must be in memory). Its time is the minimum, median and maximum of ``--repeats`` runs after an
+untimed one. The peer runs as that process's own child under ``peak_memory.py``, which
+reports its own peak:
 
 * preview: one composite frame (2 samples per voxel, the default) of three Gaussian blobs
   at n^3 at 512^2 and 1024^2, the volume fitted to the GPU's budget as the add-on does (past
@@ -39,7 +40,6 @@ import argparse
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -56,22 +56,37 @@ import conftest  # noqa: E402, F401  (registers the source tree as package `volv
 MIB = 1 << 20
 
 
-def _rss_bytes() -> int:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: kilobytes
+def _status_kb(field: str) -> int:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    raise RuntimeError(f"no {field} in /proc/self/status")
+
+
+def _reset_peak() -> int:
+    """Reset this process's peak resident set to what it holds now (clear_refs 5); the bytes
+    it holds. (``getrusage``'s ru_maxrss would keep the high-water mark of the process that
+    started this one, from before its exec.)"""
+    Path("/proc/self/clear_refs").write_text("5")
+    return _status_kb("VmRSS") * 1024
+
+
+def _peak_bytes() -> int:
+    return _status_kb("VmHWM") * 1024
 
 
 def run_peer(command: list) -> tuple[str, float]:
-    """Run a peer's process: (its stdout, its own peak resident set in MB, from wait4)."""
+    """Run a peer's script (``[python, script, args...]``) under ``peak_memory.py``: (its
+    stdout, its own peak resident set in MB)."""
     import tempfile
 
-    with tempfile.TemporaryFile("w+") as out:
-        process = subprocess.Popen(command, stdout=out, stderr=subprocess.DEVNULL)
-        _pid, status, usage = os.wait4(process.pid, 0)
-        out.seek(0)
-        text = out.read()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError(f"peer {Path(command[1]).name} exited {os.waitstatus_to_exitcode(status)}")
-    return text, usage.ru_maxrss * 1024 / MIB
+    with tempfile.TemporaryDirectory() as folder:
+        report = Path(folder) / "peak.json"
+        wrapped = [command[0], str(HERE / "peak_memory.py"), str(report), *command[1:]]
+        done = subprocess.run(wrapped, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise RuntimeError(f"peer {Path(command[1]).name} exited {done.returncode}: {done.stderr[-500:]}")
+        return done.stdout, json.loads(report.read_text())["peak_mb"]
 
 
 def _spread(walls) -> dict:
@@ -153,7 +168,7 @@ def run_point(spec: dict) -> dict:
 
     addon = open_addon()
     addon.gpu_shaders.gpu_context.init_gpu()
-    base = _rss_bytes()
+    base = _reset_peak()
     stage = spec["stage"]
     result = {"stage": stage, **{k: v for k, v in spec.items() if k not in ("stage", "out")}}
     try:
@@ -161,7 +176,7 @@ def run_point(spec: dict) -> dict:
     except Exception as err:  # a refusal (VolVizError) or a failure: reported, with its peak
         result["error"] = f"{type(err).__name__}: {err}"
     result["base_mb"] = base / MIB
-    result["peak_mb"] = (_rss_bytes() - base) / MIB
+    result["peak_mb"] = (_peak_bytes() - base) / MIB
     return result
 
 
