@@ -60,3 +60,29 @@ def check_fits(need: int, what: str, *, path=None, element: str) -> None:
             path=path,
             element=element,
         )
+
+
+# What the resampling passes peak at, measured by benchmarks/scaling.py (VmHWM above the
+# start-up, input read included; docs/benchmarks.md, "How cost grows"): the GPU pass's images
+# (host memory on llvmpipe), the read back, the Volume and OpenVDB's copy of the grid, per
+# voxel and field; and the particles' plan (sort keys, levels, footprints) per particle. SPH
+# on 1M particles: 279 MB at 128^3, 462 MB at 256^3, 2.2 GB at 512^3 (19 bytes a voxel past
+# the particles); 10M particles at 256^3: 1.7 GB (140 bytes a particle with its arrays).
+SPH_BYTES_PER_VOXEL = 20
+SPH_BYTES_PER_PARTICLE = 100  # the plan's; the particles themselves are read already
+# FE scan conversion at 128^3: 105 MB with 10^4 hexahedra, 1.8 GB with 2 x 10^6 (880 bytes a
+# cell, the .vtu read included; the mesh's own arrays are 95 of them): the voxels as SPH's
+# (owner and value images, read back, the VDB copy), the cells at the measured bound.
+FE_BYTES_PER_VOXEL = 20
+FE_BYTES_PER_CELL = 800
+
+
+def check_resample_fits(shape, fields: int, bytes_per_voxel: int, extra: int = 0, *, what: str, path=None) -> None:
+    """Refuse a resampling onto a grid of ``shape`` with ``fields`` fields whose peak
+    (``bytes_per_voxel`` a voxel and field, plus ``extra`` bytes) cannot be allocated now."""
+    voxels = 1
+    for n in shape:
+        voxels *= int(n)
+    fields = max(1, int(fields))
+    need = voxels * bytes_per_voxel * fields + int(extra)
+    check_fits(need, f"{what} onto {tuple(int(n) for n in shape)} ({fields} field(s))", path=path, element="grid")

@@ -15,6 +15,7 @@ from pathlib import Path
 from . import defaults
 from .errors import VolVizError
 from .fe_files import read_fe_mesh
+from .memory_budget import FE_BYTES_PER_CELL, FE_BYTES_PER_VOXEL, check_resample_fits
 from .scan_convert import plan_scan, scan_convert_cpu
 from .sph_grid import ResampleResult, grid_record, make_grid
 from .volume import Volume
@@ -56,6 +57,14 @@ def mesh_steps(
     if grid is None:
         lo, hi = bounds if bounds is not None else (mesh.points.min(axis=0), mesh.points.max(axis=0))
         grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
+    check_resample_fits(
+        grid.shape,
+        len(fields),
+        FE_BYTES_PER_VOXEL,
+        mesh.cell_count * FE_BYTES_PER_CELL,
+        what=f"scan-converting {mesh.cell_count:,} cells",
+        path=path,
+    )
     t = time.perf_counter()
     yield "plan", 1, 3
     plan = plan_scan(mesh, grid, fields)

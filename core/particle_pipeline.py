@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import defaults
+from .memory_budget import SPH_BYTES_PER_PARTICLE, SPH_BYTES_PER_VOXEL, check_resample_fits
 from .particle_readers import read_particles
 from .particles import DENSITY_FIELD
 from .progress import staged
@@ -98,6 +99,14 @@ def particle_steps(
     if grid is None:
         lo, hi = bounds if bounds is not None else support_bounds(particles)
         grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
+    check_resample_fits(
+        grid.shape,
+        len(fields),
+        SPH_BYTES_PER_VOXEL,
+        len(particles.masses) * SPH_BYTES_PER_PARTICLE,
+        what=f"resampling {len(particles.masses):,} particles",
+        path=getattr(source, "path", None),
+    )
     plan = plan_deposit(particles, grid, fields, settings)
     timings["plan"] = time.perf_counter() - t
     t = time.perf_counter()

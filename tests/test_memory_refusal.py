@@ -130,3 +130,21 @@ def test_a_grid_wider_than_the_gpus_3d_textures_is_refused_clearly(addon, gpu_in
     mesh_plan = type("Plan", (), {"grid": grid, "cell_count": 1})()
     with pytest.raises(core.errors.VolVizError, match="largest 3D texture"):
         addon.gpu_shaders.scan_convert.scan_convert_gpu(mesh_plan)
+
+
+def test_a_resampling_whose_passes_would_not_fit_is_refused_by_their_measured_peak(tmp_path):
+    # A grid whose float32 array alone fits (4 bytes a voxel) but whose resampling would not
+    # (the passes' measured 20 bytes a voxel): refused before the plan, naming the file, the
+    # particles, the grid and the numbers, with nothing near the grid allocated.
+    from volviz.core.particle_pipeline import ParticleSource, particle_steps
+    from volviz.core.progress import run_steps
+
+    have = memory_budget.available_memory_bytes()
+    n = math.ceil((1.2 * have / memory_budget.SPH_BYTES_PER_VOXEL) ** (1 / 3))
+    assert 4 * n**3 < have  # the array alone would fit
+    path = _write_csv(tmp_path / "snap.csv", n=300)
+    source = ParticleSource(str(path))
+    steps = particle_steps(source, resolution=n, bounds=((0.0, -3.0, 0.0), (1.0, -2.0, 1.0)))
+    peak, message = _peak_traced(lambda: run_steps(steps))
+    assert peak < 16 << 20  # the particles and their neighbour search, not the grid
+    assert "snap.csv" in message and "resampling 300 particles" in message and f"({n}, {n}, {n})" in message

@@ -22,6 +22,7 @@ from .nibabel_images import FORMATS as NIBABEL_FORMATS
 from .nibabel_images import read_nibabel
 from .nrrd_files import read_nrrd
 from .numpy_files import read_npy, read_npz
+from .ome_zarr import image_folder, read_ome_zarr
 from .raw_files import read_raw
 from .vtk_image import read_legacy_vtk, read_vti
 
@@ -46,14 +47,15 @@ register_format(GridFormat("tiff", "TIFF stack", (".tif", ".tiff"), read_tiff))
 register_format(GridFormat("png_stack", "Numbered PNG slices", (".png",), read_png_stack))
 register_format(GridFormat("dicom", "DICOM series", (".dcm",), read_dicom_series))
 register_format(GridFormat("mrc", "MRC / CCP4 map", (".mrc", ".map", ".ccp4", ".mrcs"), read_mrc))
+register_format(GridFormat("ome_zarr", "OME-Zarr image", (".zarr", ".ome.zarr"), read_ome_zarr))
 
 
 def format_for(path, format_name: str | None = None) -> GridFormat:
     """The format named, or the one whose extension the file has (``FormatRegistry.for_path``);
-    a folder holding DICOM files is a DICOM series."""
+    a folder holding DICOM files is a DICOM series, an OME-Zarr image's metadata file its folder's."""
     if format_name is None and Path(path).is_dir() and _holds_dicom(Path(path)):
         return FORMATS["dicom"]
-    return FORMATS.for_path(path, format_name)
+    return FORMATS.for_path(image_folder(path), format_name)
 
 
 def _holds_dicom(folder: Path, looked_at: int = 16) -> bool:
@@ -96,7 +98,7 @@ def read_grid(
     if "time_step" in format_options and "time_step" not in accepted:
         raise VolVizError(
             f"{fmt.label} files hold one time step: a time step is for 4D files (NIfTI, MGH, PAR/REC, TIFF "
-            "hyperstacks)",
+            "hyperstacks, OME-Zarr)",
             path=path,
             element="time step",
         )
@@ -115,13 +117,19 @@ def refuse_unused_options(label: str, names, path) -> None:
 
 def grid_time_steps(path, format_name: str | None = None) -> int:
     """How many time steps a grid file holds (a 4D NIfTI/MGH/PAR-REC image's fourth axis, a
-    TIFF hyperstack's T axis; 1 for every other file), from its header alone."""
+    TIFF hyperstack's or an OME-Zarr image's T axis; 1 for every other file), from its header alone."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         return 1
     try:
         fmt = format_for(path, format_name)
     except VolVizError:
+        return 1
+    if fmt.read is read_ome_zarr:
+        from .ome_zarr import time_steps_of
+
+        return time_steps_of(path)
+    if not path.is_file():
         return 1
     if fmt.read is read_nibabel:
         from .nibabel_images import time_steps_of

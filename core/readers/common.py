@@ -25,12 +25,14 @@ SUPPORTED_KINDS = "biuf"
 
 
 # Metres per length unit, by the names files use for them (NIfTI xyzt_units as nibabel
-# spells them, NRRD "space units", DICOM's millimetres); fmt: skip keeps five to a line.
+# spells them, NRRD "space units", DICOM's millimetres, OME-NGFF's UDUNITS names); fmt: skip
+# keeps five to a line.
 LENGTH_UNITS = {
     "m": 1.0, "meter": 1.0, "metre": 1.0, "meters": 1.0, "metres": 1.0,
-    "cm": 1e-2, "mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3,
+    "km": 1e3, "kilometer": 1e3, "dm": 1e-1, "decimeter": 1e-1, "centimeter": 1e-2,
+    "cm": 1e-2, "mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3, "inch": 0.0254, "foot": 0.3048,
     "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "micron": 1e-6, "microns": 1e-6, "micrometer": 1e-6, "micrometre": 1e-6,
-    "nm": 1e-9, "nanometer": 1e-9, "angstrom": 1e-10, "a": 1e-10, "å": 1e-10,
+    "nm": 1e-9, "nanometer": 1e-9, "angstrom": 1e-10, "a": 1e-10, "å": 1e-10, "pm": 1e-12, "picometer": 1e-12,
 }  # fmt: skip
 
 
