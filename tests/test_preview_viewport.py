@@ -101,3 +101,17 @@ def test_downsampling_keeps_the_volume_in_place_and_its_mean():
     assert coarse.data.mean() == pytest.approx(volume.data.mean(), rel=1e-6)
     fitted, level = multiresolution.fit(volume, max_texture_size=5, budget_bytes=1 << 30)
     assert level == 2 and max(fitted.shape) <= 5
+
+
+@pytest.mark.parametrize("shape", [(37, 6, 5), (2, 3, 1), (1, 1, 1)])
+def test_each_coarse_voxel_is_the_mean_of_its_eight_voxels(shape, monkeypatch):
+    # The oracle: every coarse voxel against the float64 mean of its 2x2x2 block (edges
+    # repeated), across slabs of output planes (a slab of 4 here, so 37 spans ten of them).
+    monkeypatch.setattr(multiresolution, "SLAB_PLANES", 4)
+    rng = np.random.default_rng(2)
+    data = rng.uniform(-1e3, 1e3, shape).astype(np.float32)
+    coarse = multiresolution.downsample(Volume(data, np.eye(4))).data
+    padded = np.pad(data, [(0, n % 2) for n in shape], mode="edge").astype(np.float64)
+    for index in np.ndindex(coarse.shape):
+        block = padded[tuple(slice(2 * i, 2 * i + 2) for i in index)]
+        assert coarse[index] == np.float32(block.mean())
