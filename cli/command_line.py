@@ -61,6 +61,8 @@ def _read_options(args) -> dict:
         options["series_uid"] = args.series_uid
     if getattr(args, "time_step", None) is not None:
         options["time_step"] = args.time_step
+    if getattr(args, "level", None) is not None:
+        options["level"] = args.level
     if args.shape is not None:
         options.update(
             shape=tuple(args.shape), dtype=args.dtype, byte_order=args.byte_order, header_bytes=args.header_bytes
@@ -110,6 +112,9 @@ def cmd_info(args) -> dict:
             "timings": {"read": time.perf_counter() - t},
         }
     volumes = read_volumes(args.input, **options)
+    levels = _multiscale_levels(args)
+    for k, shape in enumerate(levels):
+        print(f"level {k}: {shape}")
     grids = []
     for v in volumes:
         stats = value_statistics(v)
@@ -127,8 +132,19 @@ def cmd_info(args) -> dict:
         "inputs": {"file": str(args.input)},
         "outputs": {},
         "grids": grids,
+        **({"levels": [list(shape) for shape in levels]} if levels else {}),
         "timings": {"read": time.perf_counter() - t},
     }
+
+
+def _multiscale_levels(args) -> list:
+    """An OME-Zarr image's level shapes, finest first ([] for every other file)."""
+    from ..core.readers import format_for
+    from ..core.readers.ome_zarr import levels_of, read_ome_zarr
+
+    if format_for(args.input, args.format).read is not read_ome_zarr:
+        return []
+    return levels_of(args.input)
 
 
 def cmd_import_grid(args) -> dict:
@@ -685,6 +701,13 @@ def _add_input(parser):
         metavar="K",
         help="4D files (NIfTI, MGH, PAR/REC, TIFF hyperstacks): the step to read, 0-based (default 0; "
         "info says how many)",
+    )
+    parser.add_argument(
+        "--level",
+        type=int,
+        default=None,
+        metavar="K",
+        help="OME-Zarr: the multiscale level to read, 0 = the finest (default 0; info lists them)",
     )
     parser.add_argument(
         "--scale",

@@ -237,13 +237,37 @@ class VOLVIZ_OT_import_dicom(ImportGridBase, bpy.types.Operator):
         return options
 
 
+class VOLVIZ_OT_import_ome_zarr(ImportGridBase, bpy.types.Operator):
+    """Import an OME-Zarr image (its .zarr folder, or the zarr.json / .zattrs in it): one level, a
+    volume per channel"""
+
+    bl_idname = "volviz.import_ome_zarr"
+    bl_label = "Import OME-Zarr (VolViz)"
+    format_name = "ome_zarr"
+    filename_ext = ".zarr"
+    filter_glob: bpy.props.StringProperty(default="*.zarr;zarr.json;.zattrs", options={"HIDDEN"})
+    level: bpy.props.IntProperty(
+        name="Level",
+        description="The multiscale level to import, 0 = the finest (each next one is coarser)",
+        min=0,
+        default=0,
+    )
+
+    def format_options(self) -> dict:
+        options = super().format_options()
+        if self.level:
+            options["level"] = self.level
+        return options
+
+
 # A generic import (format from the extension), one per registered format
 # (raw and DICOM have their own, with their options), and OpenVDB.
 VOLVIZ_OT_import_grid = _operator_for("grid", "Volume Grid", GRID_EXTENSIONS, None)
 classes = (
     VOLVIZ_OT_import_grid,
     *(
-        VOLVIZ_OT_import_dicom if f.name == "dicom" else _operator_for(f.name, f.label, f.extensions, f.name)
+        {"dicom": VOLVIZ_OT_import_dicom, "ome_zarr": VOLVIZ_OT_import_ome_zarr}.get(f.name)
+        or _operator_for(f.name, f.label, f.extensions, f.name)
         for f in FORMATS.values()
         if f.name != "raw"
     ),
