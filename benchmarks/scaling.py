@@ -454,6 +454,9 @@ def table(results) -> str:
     return "\n".join(lines)
 
 
+PEERS = {"preview": "VTK fixed-point ray cast", "sph": "Sarracen", "fe": "VTK probe filter"}
+
+
 def plot(results, out: Path) -> list[Path]:
     import matplotlib
 
@@ -475,7 +478,8 @@ def plot(results, out: Path) -> list[Path]:
             peers = [(r["x"], r["peer_s"]) for r, _ in pts if r.get("peer_s")]
             if peers and (stage != "preview" or curve.startswith("512^2")):
                 kp = slope(*zip(*peers, strict=True))
-                ax_t.loglog(*zip(*peers, strict=True), "s--", label="peer" + (f" (slope {kp:.2f})" if kp else ""))
+                label = f"{PEERS[stage]}, {curve}" + (f" (slope {kp:.2f})" if kp else "")
+                ax_t.loglog(*zip(*peers, strict=True), "s--", label=label)
             ax_m.loglog(xs, [max(r["peak_mb"], 1.0) for r, _ in pts], "o-", label=curve)
         unit = units.get(stage, "size")
         ax_t.set(xlabel=unit if stage != "sph" else "particles or grid edge", ylabel="seconds", title=f"{stage}: time")
@@ -506,13 +510,14 @@ def main(argv=None) -> int:
     parser.add_argument("--bake-steps", type=int, nargs="+", default=[10, 50, 200])
     parser.add_argument("--bake-grid", type=int, default=64)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench-scaling")
+    parser.add_argument("--report-only", action="store_true", help="the table and plots of --out's scaling.json")
     args = parser.parse_args(argv)
     if args.point is not None:
         print(json.dumps(run_point(json.loads(args.point))), flush=True)
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
-    results = []
-    for spec in _points(args):
+    results = json.loads((args.out / "scaling.json").read_text()) if args.report_only else []
+    for spec in [] if args.report_only else _points(args):
         t = time.perf_counter()
         results.append(_run_child(spec))
         shown = {k: v for k, v in results[-1].items() if k not in ("out", "input")}
