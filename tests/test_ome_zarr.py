@@ -176,3 +176,20 @@ def test_file_import_of_an_ome_zarr_metadata_file_imports_its_level(addon, scene
     with pytest.raises(RuntimeError, match="has no level 4"):
         bpy.ops.volviz.import_ome_zarr(filepath=str(path) + "/", level=4, frame_camera=False)
     assert len(bpy.data.objects) == before
+
+
+def test_ngff_03_axes_as_names_and_no_transformations(tmp_path):
+    # Before NGFF 0.4 the axes are bare names and there are no coordinate transformations:
+    # the voxels are the file's units (taken as metres, voxel size 1), the channel axis by name.
+    import zarr
+
+    path = tmp_path / "old.zarr"
+    data = np.arange(2 * 3 * 4 * 5, dtype=np.uint8).reshape(2, 3, 4, 5)  # c, z, y, x
+    root = zarr.open_group(str(path), mode="w", zarr_format=2)
+    root.create_array("0", shape=data.shape, chunks=data.shape, dtype=data.dtype)[:] = data
+    root.attrs["multiscales"] = [{"version": "0.3", "axes": ["c", "z", "y", "x"], "datasets": [{"path": "0"}]}]
+    volumes = read_grid(path)
+    assert [v.field_name for v in volumes] == ["old_c0", "old_c1"]
+    for c, volume in enumerate(volumes):
+        np.testing.assert_array_equal(volume.data, data[c].transpose(2, 1, 0)[:, ::-1, :])
+        np.testing.assert_allclose(volume.voxel_size, (1.0, 1.0, 1.0))
