@@ -23,7 +23,7 @@ from ..core.transfer_function import TransferFunction, default_extinction, prese
 from ..core.transfer_function import preset as preset_tf
 from ..core.value_statistics import value_statistics
 from ..core.volume import Volume
-from .vdb_files import magnified_for_vdb, read_vdb, vdb_output_path, write_vdb
+from .vdb_files import magnified_for_vdb, read_vdb, read_vdb_drawable, vdb_output_path, write_vdb
 from .volume_object import create_volume_object, remove_objects
 
 VDB_FORMAT = "vdb"
@@ -86,17 +86,25 @@ def read_volumes(
     field_name=None,
     nonfinite="refuse",
     scale=None,
+    sparse: bool = False,
+    progress: bool = False,
     **format_options,
 ) -> list:
     """Volumes of any supported file, .vdb included (read through Blender's openvdb), placed
     in metres: ``scale`` metres per file length unit (default: the unit the file states;
     an OpenVDB file's placement is taken as metres). Voxels too small for OpenVDB (under
     0.1 mm: micrometres, angstroms) are magnified by a power of ten (``magnified_for_vdb``;
-    ``world_scale`` says by how much)."""
+    ``world_scale`` says by how much). ``sparse``: a VDB's grids as the preview draws them
+    (``read_vdb_drawable``: a cloud too big for its dense box as its stored bricks, with a
+    progress bar when ``progress``), for callers that need no dense array (info, a VDB
+    linked where it is)."""
     path = Path(path)
     if is_vdb(path, format_name):
         refuse_unused_options("OpenVDB", list(format_options), path)
-        volumes = read_vdb(path, field_name)
+        if sparse and scale is None:
+            volumes = read_vdb_drawable(path, field_name, progress=progress)
+        else:
+            volumes = read_vdb(path, field_name)
         if voxel_size is not None or origin is not None:  # the user's placement over the file's
             given = Placement(voxel_size=voxel_size, origin=origin)
             volumes = [dataclasses.replace(v, index_to_world=given.affine(v.index_to_world)) for v in volumes]
@@ -169,6 +177,8 @@ def grid_import_steps(
     (``core.label_maps.label_masks``) for Cycles and EEVEE."""
     path = Path(path)
     yield "read", 0, 3
+    in_place = is_vdb(path, format_name) and voxel_size is None and origin is None and field_name is None
+    linked = in_place and (vdb_path is None or _same(vdb_path, path))
     volumes = read_volumes(
         path,
         format_name=format_name,
@@ -177,6 +187,7 @@ def grid_import_steps(
         field_name=field_name,
         nonfinite=nonfinite,
         scale=scale,
+        sparse=linked and labels is None,  # a VDB linked where it is: a cloud too big for a dense box as bricks
         **format_options,
     )
     if labels is not None:
@@ -188,13 +199,16 @@ def grid_import_steps(
     statistics = [value_statistics(v) for v in volumes]
     tfs = [tf or default_transfer_function(v, preset, st) for v, st in zip(volumes, statistics, strict=True)]
     yield "write", 2, 3
-    in_place = is_vdb(path, format_name) and voxel_size is None and origin is None and field_name is None
-    if in_place and (vdb_path is None or Path(vdb_path).resolve() == path.resolve()):
+    if linked:
         vdb_path = path
     else:
         vdb_path = vdb_output_path(path, vdb_path)
         write_vdb(vdb_path, [*volumes, *(mask for v in volumes if v.labels for mask in label_masks(v))])
     return GridRead(path, volumes, tfs, statistics, Path(vdb_path), "custom" if tf is not None else preset)
+
+
+def _same(a, b) -> bool:
+    return Path(a).resolve() == Path(b).resolve()
 
 
 def make_grid_objects(read: GridRead, collection, style: str = defaults.STYLE) -> list:

@@ -12,7 +12,7 @@ from ..core.lighting import MAX_LIGHTS
 from ..core.quality_presets import PRESETS, preset_cost
 from ..reference.mitsuba_render import mitsuba_missing
 from . import legend_overlay, tf_editor
-from .preview_cache import shown_shape
+from .preview_cache import shown_bricks, shown_shape
 from .scene_lights import scene_light_list
 from .study_record import last_study
 
@@ -253,6 +253,9 @@ def draw_preview(layout, obj) -> None:
         box.label(
             text=f"Shown at level {settings.preview_level} (1/{2**settings.preview_level} resolution)", icon="INFO"
         )
+    bricks = shown_bricks(obj)
+    if bricks:
+        box.label(text=bricks, icon="INFO")
 
 
 ENGINE_LOOKS = {

@@ -25,7 +25,7 @@ from ..core.errors import VolVizError
 from ..gpu_shaders.raymarch import VolumeResources
 from .preview_render import preview_resources
 from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
-from .vdb_files import read_vdb
+from .vdb_files import read_vdb_preview
 from .volume_object import is_previewed, steps_shown_at, transfer_function_of
 
 # object session_uid -> (key, VolumeResources or None when loading failed): what the draw shows
@@ -87,7 +87,7 @@ def resources_for(obj) -> VolumeResources | None:
             if not files:
                 raise VolVizError("no file at this frame (outside the sequence)", element=obj.name)
             if not obj.data.is_sequence:
-                resources, level = preview_resources(read_vdb(files[0], field or None)[0], tf, request)
+                resources, level = preview_resources(read_vdb_preview(files[0], field or None), tf, request)
             else:
                 STATS.frames += 1
                 shown = [_step(obj, (f, field), tf) for f in files]
@@ -167,6 +167,19 @@ def shown_shape(obj) -> tuple | None:
     if entry is None or entry[1] is None:
         return None
     return tuple(entry[1].volume.shape)
+
+
+def shown_bricks(obj) -> str | None:
+    """What the panel says of a volume the preview draws from its stored bricks (a sparse
+    VDB), or None (drawn densely, or not loaded yet)."""
+    entry = _cache.get(obj.session_uid)
+    if entry is None or entry[1] is None or not entry[1].sparse:
+        return None
+    volume = entry[1].volume
+    return (
+        f"Drawn from {len(volume.coords):,} stored bricks ({100 * volume.fill:.2g}% of the box, "
+        f"{entry[1].volume_tex_bytes / 2**20:,.0f} MiB)"
+    )
 
 
 def clear() -> None:

@@ -28,7 +28,7 @@ from ..gpu_shaders.volume_fit import fit_to_gpu
 from .frame_output import render_still, set_exr_output
 from .preview_render import preview_resources
 from .scene_snapshot import camera_from_blender, world_color
-from .vdb_files import read_vdb
+from .vdb_files import read_vdb, read_vdb_preview
 from .viewport_draw import draw_with_slices
 from .volume_object import preview_settings_of, steps_shown_at, transfer_function_of
 
@@ -62,7 +62,7 @@ def step_resources(obj, frame: int) -> VolumeResources | None:
     tf = transfer_function_of(obj.volviz)
     field = obj.volviz.field_name or None
     if len(files) == 1:  # one file: the viewport's texture precision; two blended: float32, one encoding
-        return preview_resources(read_vdb(files[0], field)[0], tf, obj.volviz.texture_precision)[0]
+        return preview_resources(read_vdb_preview(files[0], field), tf, obj.volviz.texture_precision)[0]
     shown = [VolumeResources.create(fit_to_gpu(read_vdb(f, field)[0])[0], tf) for f in files]
     if len(shown) == 2:
         try:

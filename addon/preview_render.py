@@ -8,10 +8,11 @@ from ..core.camera import Camera
 from ..core.errors import VolVizError
 from ..core.label_maps import LabelTable
 from ..core.preview_settings import PreviewSettings
+from ..core.sparse_volume import SparseVolume
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
 from ..gpu_shaders.volume_fit import fit_with_precision
-from .vdb_files import read_vdb
+from .vdb_files import read_vdb_preview
 from .volume_object import preview_settings_of, transfer_function_of, volume_file_at
 
 
@@ -20,6 +21,8 @@ def preview_resources(volume, tf, request: str = "auto"):
     in the texture precision ``request`` asks for ("auto": float32, or 16 bits before the
     resolution is halved; a log-scale TF or a label map always float32), with the TF's LUT."""
     init_gpu()
+    if isinstance(volume, SparseVolume):  # its brick atlas, at full resolution
+        return VolumeResources.create_sparse(volume, tf), 0
     if getattr(tf, "log_scale", False) or isinstance(tf, LabelTable):
         request = "float32"
     shown, level, precision = fit_with_precision(volume, request)
@@ -32,7 +35,7 @@ def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None 
     path = volume_file_at(obj)
     if path is None:
         raise VolVizError("the volume sequence shows nothing at this frame", element=obj.name)
-    volume = read_vdb(path, obj.volviz.field_name or None)[0]
+    volume = read_vdb_preview(path, obj.volviz.field_name or None)
     resources, _level = preview_resources(volume, transfer_function_of(obj.volviz), obj.volviz.texture_precision)
     if settings is None:
         settings = preview_settings_of(obj, resources.volume)

@@ -9,8 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.empty_space import BRICK
 from ..core.errors import VolVizError
+from ..core.memory_budget import available_memory_bytes
+from ..core.progress import run_steps, run_with_progress
 from ..core.readers.common import check_allocation
+from ..core.sparse_volume import STORED, SparseVolume, brick_grid, collect_bricks, slab_shape
 from ..core.volume import Volume, unit_box_matrix
 
 
@@ -108,8 +112,8 @@ def _affine_of(grid) -> np.ndarray:
     return affine
 
 
-def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
-    """Float grids of a .vdb file as dense Volumes over their active bounding box."""
+def _float_grids(path, grid_name: str | None = None) -> list:
+    """The float grids of a .vdb file (only ``grid_name``'s data read when given)."""
     vdb = openvdb_module()
     path = Path(path)
     if not path.is_file():
@@ -125,29 +129,161 @@ def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
             grids, _metadata = vdb.readAll(str(path))
     except Exception as err:  # openvdb raises its own IoError/ValueError types
         raise VolVizError(f"not a readable OpenVDB file ({err})", path=path) from None
-    volumes = []
-    for grid in grids:
-        if grid_name is not None and grid.name != grid_name:
-            continue
-        if grid.valueTypeName not in ("float", "double"):
-            continue
-        lo, hi = grid.evalActiveVoxelBoundingBox()
-        lo, hi = np.asarray(lo), np.asarray(hi)
-        if np.any(hi < lo):  # no active voxels
-            lo, hi = np.zeros(3, int), np.zeros(3, int)
-        _check_dense_box(grid, tuple(int(v) for v in hi - lo + 1), path)
-        array = np.zeros(tuple(int(v) for v in hi - lo + 1), dtype=np.float32)
-        grid.copyToArray(array, ijk=tuple(int(v) for v in lo))
-        affine = _affine_of(grid) @ _translation(lo)
-        units = grid["units"] if "units" in grid else ""
-        try:
-            volumes.append(Volume(array, affine, field_name=grid.name or "density", units=units))
-        except VolVizError as err:
-            raise VolVizError(err.reason, path=path, element=f"grid {grid.name!r}") from None
-    if not volumes:
+    grids = [g for g in grids if (grid_name is None or g.name == grid_name) and g.valueTypeName in ("float", "double")]
+    if not grids:
         wanted = f"a float grid named {grid_name!r}" if grid_name else "a float grid"
         raise VolVizError(f"has no {wanted}", path=path)
+    return grids
+
+
+def _active_box(grid) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """(first voxel, shape) of a grid's active voxels' bounding box (one voxel at the
+    origin for an empty grid)."""
+    lo, hi = grid.evalActiveVoxelBoundingBox()
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    if np.any(hi < lo):  # no active voxels
+        lo, hi = np.zeros(3, int), np.zeros(3, int)
+    return lo, tuple(int(v) for v in hi - lo + 1)
+
+
+def _volume_of(grid, array, lo, path, cls=Volume, **fields):
+    affine = _affine_of(grid) @ _translation(lo)
+    units = grid["units"] if "units" in grid else ""
+    try:
+        return cls(index_to_world=affine, field_name=grid.name or "density", units=units, **fields, **array)
+    except VolVizError as err:
+        raise VolVizError(err.reason, path=path, element=f"grid {grid.name!r}") from None
+
+
+def _dense_volume(grid, path: Path) -> Volume:
+    """A float grid as a dense Volume over its active bounding box (refused when that box
+    cannot fit in memory)."""
+    lo, shape = _active_box(grid)
+    _check_dense_box(grid, shape, path)
+    array = np.zeros(shape, dtype=np.float32)
+    grid.copyToArray(array, ijk=tuple(int(v) for v in lo))
+    return _volume_of(grid, {"data": array}, lo, path)
+
+
+def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
+    """Float grids of a .vdb file as dense Volumes over their active bounding box."""
+    path = Path(path)
+    return [_dense_volume(grid, path) for grid in _float_grids(path, grid_name)]
+
+
+# The preview draws a grid from its stored bricks (``SparseVolume``) rather than densely when
+# its dense texture would not fit and its leaves fill under this fraction of its box (beyond,
+# a dense texture at 16 bits or halved is as good and simpler).
+SPARSE_FILL = 0.25
+
+
+def read_vdb_drawable(
+    path, grid_name: str | None = None, budget_bytes: int | None = None, progress: bool = False
+) -> list[Volume | SparseVolume]:
+    """Float grids of a .vdb file as the preview draws them: each dense over its active box
+    (``read_vdb``) when that fits ``budget_bytes`` (the GPU budget) at float32 and in memory;
+    else, when its leaves fill little of the box (a cloud in a large extent), its stored
+    bricks (``scan_vdb_bricks``, with a progress bar on the command line when ``progress``);
+    else dense, for the preview to halve."""
+    from ..gpu_shaders.volume_fit import MAX_3D_TEXTURE_SIZE, PREVIEW_MEMORY_BUDGET
+
+    budget = PREVIEW_MEMORY_BUDGET if budget_bytes is None else budget_bytes
+    path = Path(path)
+    volumes = []
+    for grid in _float_grids(path, grid_name):
+        _lo, shape = _active_box(grid)
+        dense_bytes = 4 * math.prod(shape)
+        fits_memory = dense_bytes <= available_memory_bytes() // 4
+        fits_dense = dense_bytes <= budget and max(shape) <= MAX_3D_TEXTURE_SIZE and fits_memory
+        if fits_dense or grid.leafCount() * 512 / math.prod(shape) > SPARSE_FILL:
+            volumes.append(_dense_volume(grid, path))
+            continue
+        scan = scan_vdb_bricks(path, grid, budget)
+        volumes.append(run_with_progress(scan, f"bricks of {grid.name or 'the grid'}") if progress else run_steps(scan))
     return volumes
+
+
+def read_vdb_preview(
+    path, grid_name: str | None = None, budget_bytes: int | None = None, progress: bool = False
+) -> Volume | SparseVolume:
+    """The first float grid of a .vdb file (``grid_name``'s when given) as the preview draws
+    it (``read_vdb_drawable``; the texture limit taken is OpenGL 4's 2048, so this runs
+    without the GPU: the GPU's own limit is checked when the atlas is made)."""
+    return read_vdb_drawable(path, grid_name, budget_bytes, progress)[0]
+
+
+def scan_vdb_bricks(path, grid, budget_bytes: int):
+    """Step generator (layers of bricks done, total) returning a float grid's ``SparseVolume``
+    over its active box: the box read one layer of bricks at a time (a slab of STORED voxels
+    along x and the whole box across; OpenVDB fills what is not stored with its background),
+    never the whole box. Refused, before reading, when its active voxels alone would be
+    bricks past ``budget_bytes``, and when the stored bricks pass it."""
+    path = Path(path)
+    lo, shape = _active_box(grid)
+    background = float(grid.background)
+    element = f"grid {grid.name!r}"
+    brick_bytes = 4 * STORED**3
+    least = math.ceil(int(grid.activeVoxelCount()) / 512) * brick_bytes  # each brick holds at most 512
+    if least > budget_bytes:
+        raise VolVizError(
+            f"its {int(grid.activeVoxelCount()):,} active voxels need at least {least / 2**30:.2f} GiB of bricks, "
+            f"past the preview's {budget_bytes / 2**30:.2f} GiB",
+            path=path,
+            element=element,
+        )
+    _check_brick_index(shape, budget_bytes, path, element)
+    layers = brick_grid(shape)[0]
+    slab = np.empty(slab_shape(shape), dtype=np.float32)
+
+    def slabs():
+        for bx in range(layers):
+            grid.copyToArray(slab, ijk=(int(lo[0]) + BRICK * bx, int(lo[1]), int(lo[2])))
+            yield slab
+
+    steps = collect_bricks(slabs(), background)
+    while True:
+        try:
+            done, kept = next(steps)
+        except StopIteration as finished:
+            coords, bricks = finished.value
+            break
+        if kept * brick_bytes > budget_bytes:
+            raise VolVizError(
+                f"its stored bricks pass the preview's {budget_bytes / 2**30:.2f} GiB ({kept:,} bricks of "
+                f"{STORED}^3 voxels by layer {done} of {layers}): the cloud fills too much of its box",
+                path=path,
+                element=element,
+            )
+        yield done, layers
+    bricks = {"coords": coords, "bricks": bricks}
+    return _volume_of(grid, bricks, lo, path, SparseVolume, shape=shape, background=background)
+
+
+def _check_brick_index(shape, budget_bytes: int, path, element: str) -> None:
+    """Refuse a box whose brick index (one texel a brick) would not be one 3D texture within
+    a quarter of the budget, or whose slabs (one layer of bricks across the box) would not fit
+    in a quarter of the memory available: two voxels 10^6 apart are a box of 125,001 bricks a
+    side, stored or not."""
+    from ..gpu_shaders.volume_fit import MAX_3D_TEXTURE_SIZE
+
+    bricks = brick_grid(shape)
+    index_bytes = 4 * math.prod(bricks)
+    slab_bytes = 4 * math.prod(slab_shape(shape))
+    box = " x ".join(str(n) for n in shape)
+    if max(bricks) > MAX_3D_TEXTURE_SIZE or index_bytes > budget_bytes // 4:
+        raise VolVizError(
+            f"its active voxels span a box of {box} voxels: the index of its {BRICK}^3 bricks "
+            f"({' x '.join(str(n) for n in bricks)}, {index_bytes / 2**20:,.0f} MiB) does not fit the GPU",
+            path=path,
+            element=element,
+        )
+    if slab_bytes > available_memory_bytes() // 4:
+        raise VolVizError(
+            f"its active voxels span a box of {box} voxels: one layer of bricks across it is "
+            f"{slab_bytes / 2**30:.1f} GiB, past a quarter of the memory available",
+            path=path,
+            element=element,
+        )
 
 
 def _check_dense_box(grid, shape, path) -> None:

@@ -111,7 +111,7 @@ def cmd_info(args) -> dict:
             "grids": [],
             "timings": {"read": time.perf_counter() - t},
         }
-    volumes = read_volumes(args.input, **options)
+    volumes = read_volumes(args.input, **options, sparse=True, progress=True)  # a VDB cloud: its bricks' stats
     levels = _multiscale_levels(args)
     for k, shape in enumerate(levels):
         print(f"level {k}: {shape}")
@@ -139,10 +139,11 @@ def cmd_info(args) -> dict:
 
 def _multiscale_levels(args) -> list:
     """An OME-Zarr image's level shapes, finest first ([] for every other file)."""
+    from ..addon.grid_import import is_vdb
     from ..core.readers import format_for
     from ..core.readers.ome_zarr import levels_of, read_ome_zarr
 
-    if format_for(args.input, args.format).read is not read_ome_zarr:
+    if is_vdb(args.input, args.format) or format_for(args.input, args.format).read is not read_ome_zarr:
         return []
     return levels_of(args.input)
 
@@ -275,12 +276,13 @@ def cmd_preview(args) -> dict:
     from ..addon.grid_import import default_transfer_function
     from ..addon.image_files import save_image
     from ..addon.preview_render import preview_resources
-    from ..addon.vdb_files import read_vdb
+    from ..addon.vdb_files import read_vdb_preview
     from ..core.preview_settings import PreviewSettings
     from ..gpu_shaders.gpu_context import init_gpu
     from ..gpu_shaders.raymarch import render_offscreen
 
-    volume = read_vdb(args.input, args.grid)[0]
+    init_gpu()  # the GPU's texture limit chooses between a dense texture and a brick atlas
+    volume = read_vdb_preview(args.input, args.grid, progress=True)  # the bar on stderr
     tf = _load_tf(args) or default_transfer_function(volume, args.preset)
     camera = _camera_for(volume, args)
     info = init_gpu()
@@ -341,6 +343,7 @@ def cmd_preview(args) -> dict:
         "grids": [volume.stats().as_dict()],
         "gpu": info.as_dict(),
         "level": level,
+        **({"sparse": _sparse_summary(resources)} if resources.sparse else {}),
         "transfer_function": tf.as_dict(),
         "camera": {
             "camera_to_world": camera.camera_to_world.tolist(),
@@ -429,6 +432,18 @@ def _stereo_outputs(args, resources, settings, camera, legends):
         outputs[layout] = str(save_image(stereo_path(args.out, layout), image))
     outputs["image"] = outputs["side_by_side"]
     return pair, outputs
+
+
+def _sparse_summary(resources) -> dict:
+    """How a sparse volume was drawn: its stored bricks, the share of the box they are, and
+    the bytes of its atlas and index beside those of a dense texture of the box."""
+    volume = resources.volume
+    return {
+        "stored_bricks": len(volume.coords),
+        "brick_fill": volume.fill,
+        "texture_bytes": resources.volume_tex_bytes,
+        "dense_bytes": volume.dense_bytes,
+    }
 
 
 def _preview_legends(args, volume, tf, camera) -> list:

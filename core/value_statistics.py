@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .sparse_volume import SparseVolume
 from .volume import Volume
 
 # Percentiles that bound the default TF range: outliers (a hot pixel, a
@@ -49,10 +50,13 @@ class ValueStatistics:
         return self.maximum - max(1.0, abs(self.maximum)), self.maximum
 
 
-def value_statistics(volume: Volume) -> ValueStatistics:
-    """Statistics over the valid (unmasked) voxels."""
-    values = volume.data if volume.active is None else volume.data[volume.active]
-    flat = values.ravel()
+def value_statistics(volume: Volume | SparseVolume) -> ValueStatistics:
+    """Statistics over the valid (unmasked) voxels; of a sparse volume, over its stored bricks."""
+    if isinstance(volume, SparseVolume):
+        flat, dtype, masked = volume.values(), "float32", 0
+    else:
+        values = volume.data if volume.active is None else volume.data[volume.active]
+        flat, dtype, masked = values.ravel(), volume.source_dtype, volume.masked_voxels
     if flat.size == 0:
         flat = np.zeros(1, np.float32)
     stride = max(1, flat.size // MAX_SAMPLES)
@@ -68,8 +72,8 @@ def value_statistics(volume: Volume) -> ValueStatistics:
         float(high),
         tuple(int(c) for c in counts),
         tuple(float(e) for e in edges),
-        volume.source_dtype,
-        volume.masked_voxels,
+        dtype,
+        masked,
         tuple(int(c) for c in fine),
         (lo, hi if hi > lo else lo + 1.0),
     )

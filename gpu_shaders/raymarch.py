@@ -16,6 +16,7 @@ from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS, gradient_method
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
 from ..core.preview_settings import MAX_CLIP_PLANES, MAX_ISOSURFACES, PreviewSettings
+from ..core.sparse_volume import SparseVolume
 from ..core.stereo import eyes
 from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
@@ -88,6 +89,9 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
         info.sampler(6, "FLOAT_3D", "next_tex")
     if _has(defines, "EMPTY_SKIP"):
         info.sampler(2, "FLOAT_3D", "occupancy_tex")
+    if _has(defines, "SPARSE"):
+        info.sampler(11, "FLOAT_3D", "brick_index_tex")
+        info.define("BRICK", str(BRICK))
     if _has(defines, "DEPTH_TEXTURE"):
         info.sampler(3, "FLOAT_2D", "depth_tex")
     if _has(defines, "PRE_CLASSIFICATION"):
@@ -118,10 +122,16 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
     return info
 
 
-def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool = False, blend: bool = False) -> tuple:
+def variant_defines(
+    settings: PreviewSettings, tf: TransferFunction, depth: bool = False, blend: bool = False, sparse: bool = False
+) -> tuple:
     """The shader variant for these settings, this TF (log scale is compiled in; a label
-    map's table makes the LABELS variant), a depth texture, and a blend of two time steps."""
+    map's table makes the LABELS variant), a depth texture, a blend of two time steps, and
+    a sparse volume's brick atlas."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
+    if sparse:
+        check_sparse_drawable(settings, tf, blend)
+        extra += (("SPARSE", "1"),)
     if isinstance(tf, LabelTable):
         if settings.shaded is not None or settings.lit is not None:
             raise VolVizError("a label map is drawn unlit (its IDs have no gradient, nor a TF to shadow)")
@@ -131,6 +141,26 @@ def variant_defines(settings: PreviewSettings, tf: TransferFunction, depth: bool
     if blend:
         extra += (("INTERPOLATE_STEPS", "1"),)
     return settings.defines + extra
+
+
+def check_sparse_drawable(settings: PreviewSettings, tf: TransferFunction, blend: bool = False) -> None:
+    """Refuse what the brick atlas cannot draw: effects that read a dense copy of the volume
+    (pre-classification, a gradient texture, the lit preview's shadow volume), label maps and
+    blends of two time steps."""
+    needs_dense = [
+        (settings.mode == "composite" and settings.pre_classification and not settings.pre_integration,
+         "pre-classification"),
+        (settings.shaded is not None and settings.shaded.gradient == "texture", "a gradient texture"),
+        (settings.lit is not None, "the lit preview (its shadow volume)"),
+        (isinstance(tf, LabelTable), "a label map"),
+        (blend, "blending two time steps"),
+    ]  # fmt: skip
+    refused = [what for cond, what in needs_dense if cond]
+    if refused:
+        raise VolVizError(
+            f"a sparse volume (drawn from its stored bricks) cannot show {', '.join(refused)}: "
+            "turn it off, or read a dense copy that fits"
+        )
 
 
 def _cube_batch(shader):
@@ -184,6 +214,9 @@ class VolumeResources:
     # How the texture stores the values (core.texture_precision): value = lo + span * stored.
     precision: str = "float32"
     encoding: Encoding = field(default_factory=Encoding)
+    # A sparse volume: volume_tex is its brick atlas and this each brick's slot in it.
+    brick_index_tex: object = field(default=None, repr=False)
+    volume_tex_bytes: int = 0  # of a sparse volume: its atlas and index
 
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction, precision: str = "float32") -> VolumeResources:
@@ -193,6 +226,29 @@ class VolumeResources:
         encoding = encoding_for(volume.data, precision)
         texture = _texture_3d(encoding.stored(volume.data), PRECISIONS[precision].texture_format)
         return cls(volume, tf, texture, upload_lut_texture(tf), precision=precision, encoding=encoding)
+
+    @classmethod
+    def create_sparse(cls, volume: SparseVolume, tf: TransferFunction, max_side: int | None = None) -> VolumeResources:
+        """A sparse volume on the GPU: the atlas of its stored bricks and their index (float32;
+        ``max_side``: the 3D texture limit, the GPU's own by default)."""
+        from .volume_fit import texture_limit
+
+        check_usable("float32", getattr(tf, "log_scale", False), isinstance(tf, LabelTable))
+        atlas = volume.atlas(texture_limit() if max_side is None else max_side)
+        index = volume.index_grid()
+        return cls(
+            volume,
+            tf,
+            _texture_3d(atlas),
+            upload_lut_texture(tf),
+            brick_ranges=volume.value_ranges(),
+            brick_index_tex=_texture_3d(index),
+            volume_tex_bytes=int(atlas.nbytes + index.nbytes),
+        )
+
+    @property
+    def sparse(self) -> bool:
+        return self.brick_index_tex is not None
 
     @property
     def shader_normalisation(self) -> tuple[float, float]:
@@ -343,7 +399,8 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
     offset, scale = resources.shader_normalisation
     params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
     iso = resources.stored_value(settings.iso_value)
-    params[36:40] = (iso, float(seed), min(resources.volume.voxel_size), 0.0)
+    background = resources.stored_value(resources.volume.background) if resources.sparse else 0.0
+    params[36:40] = (iso, float(seed), min(resources.volume.voxel_size), background)
     params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), resources.blend)
     shaded, lit = settings.shaded, settings.lit
     if shaded is not None:
@@ -398,15 +455,20 @@ def draw_volume(
     tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
     mvp = np.asarray(projection) @ np.asarray(view) @ tex_to_world
     if settings.shaded is not None and settings.shaded.gradient == "auto":
-        method = gradient_method("auto", resources.volume.data.size)
+        # A sparse volume has no dense copy to take a gradient texture of: central differences.
+        method = "central" if resources.sparse else gradient_method("auto", resources.volume.data.size)
         settings = replace(settings, shaded=replace(settings.shaded, gradient=method))
-    defines = variant_defines(settings, resources.tf, depth_texture is not None, resources.next_tex is not None)
+    defines = variant_defines(
+        settings, resources.tf, depth_texture is not None, resources.next_tex is not None, resources.sparse
+    )
     shader = shader_for(defines)
     batch = _cube_batch(shader)
     # Every texture first: the shadow volume's compute pass binds a shader of its own.
     samplers = {"volume_tex": resources.volume_tex, "tf_lut": resources.lut_tex}
     if resources.next_tex is not None:
         samplers["next_tex"] = resources.next_tex
+    if resources.sparse:
+        samplers["brick_index_tex"] = resources.brick_index_tex
     if _has(defines, "EMPTY_SKIP"):
         samplers["occupancy_tex"] = resources.occupancy_texture(settings)
     if depth_texture is not None:

@@ -12,7 +12,8 @@
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
- * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), and the composite's
+ * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), SPARSE (a brick atlas and its
+ * index for a volume held as its stored bricks), and the composite's
  * lighting (core/lighting.py has the equations): SHADED (GRADIENT_TEXTURE,
  * GRADIENT_MODULATION, HEADLIGHT, OUTPUT_NORMALS) or LIT_LIGHTS (a count; AMBIENT). */
 
@@ -36,6 +37,16 @@ float normalised(float value)
   return tf_normalised(value, params.value_step.xy);
 }
 
+/* Voxels along i, j, k. */
+vec3 grid_size()
+{
+#ifdef SPARSE
+  return params.bricks.xyz * float(BRICK);
+#else
+  return vec3(textureSize(volume_tex, 0).zyx);
+#endif
+}
+
 #ifdef LABELS
 /* A label map: IDs sampled nearest-neighbour (never blended between IDs) and looked up in
  * the label table (one texel per ID: colour, extinction; 0 for background and hidden). */
@@ -56,6 +67,28 @@ vec4 classify(float value)
   return tf_lookup(normalised(value));
 }
 
+#ifdef SPARSE
+/* A sparse volume (core/sparse_volume.py): volume_tex is the atlas of stored bricks (BRICK + 1
+ * voxels a side: a brick and the first voxel of the next), brick_index_tex each brick's slot
+ * in it (-1: absent, every sample there is the background, mode_params.w). The position is
+ * clamped to the voxel centres as a clamped dense texture reads it; the atlas's filtering
+ * then reads the same two voxels along each axis as the dense texture would. */
+float sample_volume(vec3 p)
+{
+  vec3 n = grid_size();
+  vec3 x = clamp(p * n - 0.5, vec3(0.0), n - 1.0);
+  ivec3 b = ivec3(x / float(BRICK));
+  float slot = texelFetch(brick_index_tex, b.zyx, 0).r;
+  if (slot < 0.0) {
+    return params.mode_params.w;
+  }
+  ivec3 slots = textureSize(volume_tex, 0).zyx / (BRICK + 1);
+  int s = int(slot);
+  ivec3 a = ivec3(s % slots.x, (s / slots.x) % slots.y, s / (slots.x * slots.y));
+  vec3 q = (vec3(a * (BRICK + 1)) + (x - float(BRICK) * vec3(b)) + 0.5) / vec3(slots * (BRICK + 1));
+  return textureLod(volume_tex, q.zyx, 0.0).r;
+}
+#else
 float sample_volume(vec3 p)
 {
   /* 3D textures hold [i, j, k] axes reversed. */
@@ -67,6 +100,7 @@ float sample_volume(vec3 p)
   return textureLod(volume_tex, p.zyx, 0.0).r;
 #endif
 }
+#endif /* SPARSE */
 #endif
 
 #if defined(SHADING) || defined(SHADED)
@@ -74,7 +108,7 @@ float sample_volume(vec3 p)
  * coordinates at p (the isosurfaces' normals and the shaded composite's). */
 vec3 central_gradient(vec3 p)
 {
-  vec3 h = 1.0 / vec3(textureSize(volume_tex, 0).zyx);
+  vec3 h = 1.0 / grid_size();
   return vec3(sample_volume(p + vec3(h.x, 0, 0)) - sample_volume(p - vec3(h.x, 0, 0)),
               sample_volume(p + vec3(0, h.y, 0)) - sample_volume(p - vec3(0, h.y, 0)),
               sample_volume(p + vec3(0, 0, h.z)) - sample_volume(p - vec3(0, 0, h.z))) /

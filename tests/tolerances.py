@@ -225,3 +225,13 @@ SHADOW_POSITION_VOXELS = 1.0
 # so each voxel is within 2^-11 of its value (relative) in the normal range (the absolute
 # floor below it, 2^-25, is the cache's own HALF_ABSOLUTE_ERROR).
 HALF_FLOAT_RELATIVE = 2.0**-11
+
+# Sparse (brick atlas) vs dense draw of one volume: the same two voxels are filtered along
+# each axis, only the texture coordinate differs (the atlas's, rounded in float32): measured
+# 2.4e-7 composite, 2.9e-6 at a shaded isosurface (its refined hit moves with the rounding)
+# on a 90-voxel box. A brick misplaced by one voxel, or its apron missing, gives > 1e-2.
+SPARSE_VS_DENSE_ABS = 1e-5
+
+# The same across a box 16x wider (a cloud far from the rest of its VDB): texture positions
+# round to ~1e-7 of the box, 1e-4 voxel here, and the samples' values with them.
+SPARSE_FAR_VS_DENSE_ABS = 2e-4
