@@ -214,10 +214,10 @@ def read_vdb_preview(
 
 def scan_vdb_bricks(path, grid, budget_bytes: int):
     """Step generator (layers of bricks done, total) returning a float grid's ``SparseVolume``
-    over its active box: the box read one layer of bricks at a time (a slab of STORED voxels
-    along x and the whole box across; OpenVDB fills what is not stored with its background),
-    never the whole box. Refused, before reading, when its active voxels alone would be
-    bricks past ``budget_bytes``, and when the stored bricks pass it."""
+    over its active box, read piece by piece where OpenVDB's tree holds anything but the
+    background (``_occupied_pieces``), never the whole box. Refused, before reading, when
+    its active voxels alone would be bricks past ``budget_bytes``, and when the stored
+    bricks pass it."""
     path = Path(path)
     lo, shape = _active_box(grid)
     background = float(grid.background)
@@ -233,20 +233,15 @@ def scan_vdb_bricks(path, grid, budget_bytes: int):
         )
     _check_brick_index(shape, budget_bytes, path, element)
     layers = brick_grid(shape)[0]
-    slab = np.empty(slab_shape(shape), dtype=np.float32)
-
-    def slabs():
-        for bx in range(layers):
-            grid.copyToArray(slab, ijk=(int(lo[0]) + BRICK * bx, int(lo[1]), int(lo[2])))
-            yield slab
-
-    steps = collect_bricks(slabs(), background)
+    steps = collect_bricks(_occupied_pieces(grid, lo, shape), background, tuple(int(v) for v in lo))
     while True:
         try:
             done, kept = next(steps)
         except StopIteration as finished:
             coords, bricks = finished.value
             break
+        except VolVizError as err:  # a voxel that is not finite
+            raise VolVizError(err.reason, path=path, element=element) from None
         if kept * brick_bytes > budget_bytes:
             raise VolVizError(
                 f"its stored bricks pass the preview's {budget_bytes / 2**30:.2f} GiB ({kept:,} bricks of "
@@ -257,6 +252,72 @@ def scan_vdb_bricks(path, grid, budget_bytes: int):
         yield done, layers
     bricks = {"coords": coords, "bricks": bricks}
     return _volume_of(grid, bricks, lo, path, SparseVolume, shape=shape, background=background)
+
+
+# A layer of bricks is read in tiles of TILE_BRICKS^2 bricks across (128 voxels: what one
+# node of OpenVDB's lower internal level spans, in its default tree).
+TILE_BRICKS = 16
+
+
+def _background_regions(grid, lo, shape) -> tuple[int, np.ndarray, np.ndarray]:
+    """(span, first, occupied): OpenVDB's tree cut into the regions its lower internal nodes
+    span (128^3 voxels in the default 5-4-3 tree, aligned at multiples of the span), over the
+    box and one voxel past it; ``occupied[r]`` False where region ``first + r`` is one tile of
+    the background (no node below the upper internal level: nothing stored there), found by
+    one accessor query a region (``getValueDepth``)."""
+    dims = grid.nodeLog2Dims()
+    span = 1 << (int(dims[-1]) + int(dims[-2]))
+    tile_depth = len(dims) - 3  # a value at this depth or above is a tile of a region or larger
+    first = np.floor_divide(lo, span)
+    last = np.floor_divide(np.asarray(lo) + np.asarray(shape), span)  # the apron voxel past the box
+    accessor = grid.getConstAccessor()
+    background = grid.background
+    occupied = np.ones(tuple(int(v) for v in last - first + 1), dtype=bool)
+    for r in np.ndindex(occupied.shape):
+        ijk = tuple(int(v) for v in (first + r) * span)
+        if accessor.getValueDepth(ijk) <= tile_depth:
+            occupied[r] = accessor.getValue(ijk) != background
+    return span, first, occupied
+
+
+def _occupied_pieces(grid, lo, shape):
+    """The pieces ``collect_bricks`` takes, (bx, by, bz, slab), for the tiles of each layer of
+    bricks (TILE_BRICKS^2 bricks across, their stored windows) that meet a region of the tree
+    holding anything but the background (``_background_regions``); the others are
+    background throughout and never read. Each tile is copied out of the grid by OpenVDB
+    (``copyToArray``)."""
+    span, first, occupied = _background_regions(grid, lo, shape)
+    lo = np.asarray(lo, dtype=np.int64)
+    bricks = brick_grid(shape)
+
+    def regions(axis, start_voxel, stop_voxel):
+        """The region indices (into ``occupied``) along ``axis`` that box voxels [start, stop] meet."""
+        a = (lo[axis] + start_voxel) // span - first[axis]
+        b = (lo[axis] + stop_voxel) // span - first[axis]
+        return slice(int(a), int(b) + 1)
+
+    tiles_y = range(0, bricks[1], TILE_BRICKS)
+    tiles_z = range(0, bricks[2], TILE_BRICKS)
+    buffers = {}
+    for bx in range(bricks[0]):
+        in_layer = occupied[regions(0, BRICK * bx, BRICK * bx + BRICK)].any(axis=0)
+        for by in tiles_y:
+            ny = min(TILE_BRICKS, bricks[1] - by)
+            rows = in_layer[regions(1, BRICK * by, BRICK * (by + ny))]
+            for bz in tiles_z:
+                nz = min(TILE_BRICKS, bricks[2] - bz)
+                if not rows[:, regions(2, BRICK * bz, BRICK * (bz + nz))].any():
+                    continue
+                slab = buffers.get((ny, nz))
+                if slab is None:
+                    slab = buffers[(ny, nz)] = np.empty((STORED, BRICK * ny + 1, BRICK * nz + 1), dtype=np.float32)
+                grid.copyToArray(slab, ijk=tuple(int(v) for v in lo + (BRICK * bx, BRICK * by, BRICK * bz)))
+                yield bx, by, bz, slab
+        yield bx, 0, 0, _EMPTY_PIECE  # the layer is done (progress), nothing more in it
+
+
+# A piece with no bricks: what _occupied_pieces yields at the end of each layer.
+_EMPTY_PIECE = np.zeros((STORED, 1, 1), dtype=np.float32)
 
 
 def _check_brick_index(shape, budget_bytes: int, path, element: str) -> None:

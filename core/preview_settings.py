@@ -134,6 +134,8 @@ class PreviewSettings:
             and not (self.mode == "iso" and self.isosurfaces)
         ):
             defines.append(("EMPTY_SKIP", "1"))
+        if self.mode in ("mip", "minip") and self.empty_skip:
+            defines.append(("RANGE_SKIP", "1"))
         if self.mode == "iso" and self.isosurfaces:
             defines.append(("ISO_SURFACES", str(len(self.isosurfaces))))
         if self.mode == "iso" and (self.shading or self.output_normals):

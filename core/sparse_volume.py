@@ -25,7 +25,7 @@ import numpy as np
 from .empty_space import BRICK
 from .errors import VolVizError
 from .progress import run_steps
-from .volume import GridStats, Volume, unit_box_matrix
+from .volume import GridStats, Volume, first_nonfinite_index, unit_box_matrix
 
 STORED = BRICK + 1  # voxels a stored brick holds along each axis
 ABSENT = -1.0  # the index of a brick that is not stored
@@ -54,21 +54,43 @@ def slab_shape(shape) -> tuple[int, int, int]:
     return (STORED, BRICK * by + 1, BRICK * bz + 1)
 
 
-def collect_bricks(slabs, background: float = 0.0):
-    """Step generator: for each layer of bricks bx = 0, 1, ... that ``slabs`` yields (arrays
-    of ``slab_shape``; voxels past the box hold the background, or anything: a clamped
-    sample never weighs them), it keeps the bricks with a stored voxel other than the
-    background and yields (layers done, bricks kept so far); returns (coords, bricks)."""
-    coords, bricks, kept = [], [], 0
+def stored_windows(slab: np.ndarray, background: float = 0.0) -> np.ndarray:
+    """(by, bz) bool: which bricks of one layer (``stored_blocks``' slab) have a voxel other
+    than the background in their stored window. The slab is reduced along x first (a
+    column is all background where its largest and smallest values both are), then each
+    window's 8 columns and its apron column and row on the (y, z) plane: two passes over
+    the slab and none over its windows (their 1.4x overlap)."""
     background = np.float32(background)
-    for bx, slab in enumerate(slabs):
-        if np.count_nonzero(slab != background):  # a layer all background (the common case): one cheap test
-            blocks = stored_blocks(slab)
-            present = np.argwhere((blocks != background).any(axis=(2, 3, 4)))
-            if len(present):
-                coords.append(np.column_stack([np.full(len(present), bx), present]).astype(np.int32))
-                bricks.append(blocks[present[:, 0], present[:, 1]])  # a copy: the slab is reused
-                kept += len(present)
+    columns = (slab.max(axis=0) != background) | (slab.min(axis=0) != background)  # (8 by + 1, 8 bz + 1)
+    by, bz = (columns.shape[0] - 1) // BRICK, (columns.shape[1] - 1) // BRICK
+    own = columns[: BRICK * by, : BRICK * bz].reshape(by, BRICK, bz, BRICK).any(axis=(1, 3))
+    next_row = columns[BRICK::BRICK, : BRICK * bz].reshape(by, bz, BRICK).any(axis=2)  # y = 8 (b + 1)
+    next_column = columns[: BRICK * by, BRICK::BRICK].reshape(by, BRICK, bz).any(axis=1)  # z = 8 (c + 1)
+    return own | next_row | next_column | columns[BRICK::BRICK, BRICK::BRICK]
+
+
+def collect_bricks(pieces, background: float = 0.0, first_voxel=(0, 0, 0)):
+    """Step generator over the pieces of a box, each (bx, by, bz, slab): the bricks of layer bx
+    from brick (by, bz) on, ``slab`` shaped (STORED, BRICK ny + 1, BRICK nz + 1) for ny x nz
+    of them (voxels past the box hold the background, or anything: a clamped sample never
+    weighs them). Keeps the bricks with a stored voxel other than the background
+    (``stored_windows``) and yields (bx + 1, bricks kept so far) after each piece; returns
+    (coords, bricks). A voxel that is not finite is refused, named by its index in the file
+    (the box's first voxel is ``first_voxel`` there). A piece may be a whole layer."""
+    coords, bricks, kept = [], [], 0
+    for bx, by, bz, slab in pieces:
+        present = np.argwhere(stored_windows(slab, background))
+        if len(present):
+            layer = stored_blocks(slab)[present[:, 0], present[:, 1]]  # a copy: the slab is reused
+            bad = first_nonfinite_index(layer)
+            if bad is not None:  # never a NaN in a texture
+                n, i, j, k = bad
+                box = (BRICK * bx + i, BRICK * (by + int(present[n, 0])) + j, BRICK * (bz + int(present[n, 1])) + k)
+                voxel = tuple(int(a) + int(b) for a, b in zip(box, first_voxel, strict=True))
+                raise VolVizError(f"value {layer[bad]} at voxel {voxel} is not finite")
+            coords.append(np.column_stack([np.full(len(present), bx), present + (by, bz)]).astype(np.int32))
+            bricks.append(layer)
+            kept += len(present)
         yield bx + 1, kept
     coords = np.concatenate(coords) if coords else np.zeros((0, 3), np.int32)
     bricks = np.concatenate(bricks) if bricks else np.zeros((0, STORED, STORED, STORED), np.float32)
@@ -113,9 +135,9 @@ class SparseVolume:
             raise ValueError("a stored brick lies outside the box")
 
     @classmethod
-    def from_slabs(cls, shape, index_to_world, slabs, background: float = 0.0, **names) -> SparseVolume:
-        """The stored bricks of a box read one layer of bricks at a time (``collect_bricks``)."""
-        coords, bricks = run_steps(collect_bricks(slabs, background))
+    def from_pieces(cls, shape, index_to_world, pieces, background: float = 0.0, **names) -> SparseVolume:
+        """The stored bricks of a box read piece by piece (``collect_bricks``)."""
+        coords, bricks = run_steps(collect_bricks(pieces, background))
         return cls(shape, index_to_world, coords, bricks, float(background), **names)
 
     @classmethod
@@ -125,9 +147,9 @@ class SparseVolume:
         padded = np.full(padded_shape, np.float32(background), dtype=np.float32)
         nx, ny, nz = volume.shape
         padded[:nx, :ny, :nz] = volume.data
-        slabs = (padded[BRICK * bx : BRICK * bx + STORED] for bx in range(brick_grid(volume.shape)[0]))
-        return cls.from_slabs(
-            volume.shape, volume.index_to_world, slabs, background, field_name=volume.field_name, units=volume.units
+        layers = ((bx, 0, 0, padded[BRICK * bx : BRICK * bx + STORED]) for bx in range(brick_grid(volume.shape)[0]))
+        return cls.from_pieces(
+            volume.shape, volume.index_to_world, layers, background, field_name=volume.field_name, units=volume.units
         )
 
     @property

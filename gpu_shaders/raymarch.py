@@ -89,6 +89,8 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
         info.sampler(6, "FLOAT_3D", "next_tex")
     if _has(defines, "EMPTY_SKIP"):
         info.sampler(2, "FLOAT_3D", "occupancy_tex")
+    if _has(defines, "RANGE_SKIP"):
+        info.sampler(12, "FLOAT_3D", "range_tex")
     if _has(defines, "SPARSE"):
         info.sampler(11, "FLOAT_3D", "brick_index_tex")
         info.define("BRICK", str(BRICK))
@@ -201,6 +203,7 @@ class VolumeResources:
     brick_ranges: tuple = field(default=None, repr=False)
     _occupancy_tex: object = field(default=None, repr=False)
     _occupancy_key: tuple = field(default=None, repr=False)
+    _range_tex: object = field(default=None, repr=False)
     _classified_tex: object = field(default=None, repr=False)
     _preint: tuple = field(default=None, repr=False)
     _gradient: tuple = field(default=None, repr=False)  # (texture, scale)
@@ -369,6 +372,21 @@ class VolumeResources:
             self._classified_tex = float_texture(self.volume.shape[::-1], "RGBA32F", rgba)
         return self._classified_tex
 
+    def range_texture(self):
+        """RG32F per brick: the (min, max) its samples can read (``brick_value_ranges``), as the
+        texture holds values, for MIP and MinIP to pass over the bricks that cannot change
+        them. Made once per volume."""
+        if self._range_tex is None:
+            if self.brick_ranges is None:
+                self.brick_ranges = brick_value_ranges(self._values())
+            ranges = (np.stack(self.brick_ranges, axis=-1).astype(np.float64) - self.encoding.lo) / self.encoding.span
+            if self.precision != "float32":
+                # A compact texture rounds each value to its format (8 bits: 1/255 of the range
+                # at most, 16 bits less): widen by that, so a brick is never passed over wrongly.
+                ranges += np.array([-1.0, 1.0]) / 255.0
+            self._range_tex = float_texture(ranges.shape[:3][::-1], "RG32F", ranges)
+        return self._range_tex
+
     def occupancy_texture(self, settings: PreviewSettings):
         """Per brick, its skip distance (``skip_distances``) to the bricks that may contribute:
         visible under the TF (composite) or reaching the threshold (first-hit modes). Brick
@@ -471,6 +489,8 @@ def draw_volume(
         samplers["brick_index_tex"] = resources.brick_index_tex
     if _has(defines, "EMPTY_SKIP"):
         samplers["occupancy_tex"] = resources.occupancy_texture(settings)
+    if _has(defines, "RANGE_SKIP"):
+        samplers["range_tex"] = resources.range_texture()
     if depth_texture is not None:
         samplers["depth_tex"] = depth_texture
     if _has(defines, "PRE_CLASSIFICATION"):

@@ -10,7 +10,7 @@
  *
  * Modes (exactly one is defined): MODE_COMPOSITE, MODE_MIP, MODE_MINIP,
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
- * EARLY_TERMINATION, EMPTY_SKIP, SHADING (OUTPUT_NORMALS for tests), JITTER,
+ * EARLY_TERMINATION, EMPTY_SKIP, RANGE_SKIP (MIP, MinIP), SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
  * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), SPARSE (a brick atlas and its
  * index for a volume held as its stored bricks), and the composite's
@@ -419,7 +419,7 @@ void main()
 #  endif
 #endif
 
-#ifdef EMPTY_SKIP
+#if defined(EMPTY_SKIP) || defined(RANGE_SKIP)
   float brick_exit = -1.0; /* where the current, occupied brick ends */
 #endif
   int i = 0;
@@ -453,6 +453,27 @@ void main()
         t_prev = t_out; /* below the threshold: the brick's whole range is */
         v_prev = sample_volume(origin + t_out * dir);
 #  endif
+        continue;
+      }
+      brick_exit = t_out;
+    }
+#endif
+#ifdef RANGE_SKIP
+    /* MIP and MinIP: a brick whose whole range (range_tex: min, max of what its samples can
+     * read) cannot pass the projection so far changes nothing: jump to the first sample past
+     * it (the samples stay where they were, so the image is bit-identical). Over a sparse
+     * volume's absent bricks (the background) this is most of the ray. */
+    if (t + 0.5 * seg >= brick_exit) {
+      ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
+      vec2 range = texelFetch(range_tex, brick.zyx, 0).rg;
+      float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
+#  ifdef MODE_MIP
+      bool unchanged = range.y <= projected;
+#  else
+      bool unchanged = range.x >= projected;
+#  endif
+      if (unchanged) {
+        i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
         continue;
       }
       brick_exit = t_out;

@@ -99,6 +99,27 @@ def test_the_sparse_draw_equals_the_dense_draw(addon, gpu_info, name):
 
 
 @pytest.mark.gpu
+@pytest.mark.parametrize("mode", ["mip", "minip"])
+@pytest.mark.parametrize("storage", ["dense", "sparse", "8-bit"])
+def test_projections_pass_over_bricks_that_cannot_change_them(addon, gpu_info, mode, storage):
+    # MIP (MinIP) jumps over a brick whose largest (smallest) value cannot pass the projection
+    # so far: most of a sparse volume's ray. The image is the one without the jumps.
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _cloud()
+    if storage == "sparse":
+        resources = raymarch.VolumeResources.create_sparse(
+            addon.core.sparse_volume.SparseVolume.from_volume(volume), TF
+        )
+    else:
+        resources = raymarch.VolumeResources.create(volume, TF, "float32" if storage == "dense" else "unorm8")
+    cam = camera.view_camera(volume.world_corners(), 96, 80)
+    jumped = raymarch.render_offscreen(resources, cam, PreviewSettings(mode=mode))
+    marched = raymarch.render_offscreen(resources, cam, PreviewSettings(mode=mode, empty_skip=False))
+    assert ("RANGE_SKIP", "1") in PreviewSettings(mode=mode).defines
+    assert np.array_equal(jumped, marched)
+
+
+@pytest.mark.gpu
 def test_what_needs_a_dense_copy_is_refused(addon, gpu_info):
     raymarch = addon.gpu_shaders.raymarch
     resources = raymarch.VolumeResources.create_sparse(addon.core.sparse_volume.SparseVolume.from_volume(_cloud()), TF)
@@ -123,14 +144,28 @@ def _write_vdb(addon, path, pieces):
     return path
 
 
-def test_a_vdb_reads_to_the_bricks_of_its_dense_copy(addon, tmp_path):
+@pytest.mark.parametrize("layout", ["one cloud", "clouds across tree nodes and a constant tile"])
+def test_a_vdb_reads_to_the_bricks_of_its_dense_copy(addon, tmp_path, layout):
+    # The bricks are read where OpenVDB's tree holds anything but the background (128^3
+    # regions of its lower internal nodes, tiles of 16x16 bricks a layer): the same bricks as
+    # cutting the whole dense box, with pieces across region borders (a negative offset too)
+    # and an active tile of a constant (no leaves under it).
     vdb_files = addon.addon.vdb_files
-    path = _write_vdb(addon, tmp_path / "cloud.vdb", [((3, 5, 7), _cloud().data)])
+    pieces = [((3, 5, 7), _cloud().data)]
+    if layout != "one cloud":
+        pieces += [((120, -20, 250), _cloud().data), ((200, 130, 60), _cloud(0.0).data[::-1])]
+    path = _write_vdb(addon, tmp_path / "cloud.vdb", pieces)
+    if layout != "one cloud":
+        vdb = vdb_files.openvdb_module()
+        grid = vdb.read(str(path), "density")
+        grid.fill((256, 0, 128), (383, 127, 255), 0.5, True)  # one tile of the upper internal node
+        vdb.write(str(path), grids=[grid])
     dense = vdb_files.read_vdb(path)[0]
     grid = vdb_files._float_grids(path)[0]
     sparse = addon.core.progress.run_steps(vdb_files.scan_vdb_bricks(path, grid, 1 << 30))
     expected = addon.core.sparse_volume.SparseVolume.from_volume(dense)
     assert sparse.shape == dense.shape and np.allclose(sparse.index_to_world, dense.index_to_world)
+    assert len(expected.coords) and expected.fill < 0.5
     order = np.lexsort(sparse.coords.T[::-1])
     assert np.array_equal(sparse.coords[order], expected.coords)
     assert np.array_equal(sparse.bricks[order], expected.bricks)
@@ -200,6 +235,21 @@ def test_a_cloud_too_big_for_its_bricks_is_refused_with_the_numbers(addon, tmp_p
     accessor.setValueOn((10**6, 10**6, 10**6), 1.0)
     with pytest.raises(addon.core.errors.VolVizError, match="index of its 8\\^3 bricks"):
         addon.core.progress.run_steps(vdb_files.scan_vdb_bricks(path, grid, 1 << 30))
+
+
+def test_a_voxel_that_is_not_finite_is_refused_naming_it(addon, tmp_path):
+    # The dense read refuses a NaN (Volume does); the bricks must too: never a NaN in a texture.
+    vdb_files = addon.addon.vdb_files
+    piece = _blob((16, 16, 16), (8, 8, 8), 6)
+    path = _write_vdb(addon, tmp_path / "nan.vdb", [((0, 0, 0), piece), ((1200,) * 3, piece)])
+    vdb = vdb_files.openvdb_module()
+    grid = vdb.read(str(path), "density")
+    grid.getAccessor().setValueOn((1203, 1204, 1205), float("nan"))  # copyFromArray drops NaNs
+    vdb.write(str(path), grids=[grid])
+    with pytest.raises(
+        addon.core.errors.VolVizError, match=r"nan\.vdb.*grid 'density'.*nan at voxel \(1203, 1204, 1205\)"
+    ):
+        vdb_files.read_vdb_preview(path)
 
 
 def _view_from_above(volume, size=64):
