@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import select
 import shutil
 import subprocess
@@ -163,6 +164,21 @@ def _vtk_seed(folder: Path, grid: np.ndarray, put) -> None:
             writer.SetFileTypeToBinary()
         writer.Write()
         put(name.split(".")[-1], "grid", folder / name)
+    # Particles as VTK PolyData: points, a mass and a smoothing length per point.
+    rng = np.random.default_rng(3)
+    points = vtk.vtkPoints()
+    points.SetData(numpy_support.numpy_to_vtk(rng.random((50, 3)), deep=True))
+    poly = vtk.vtkPolyData()
+    poly.SetPoints(points)
+    for field, values in (("mass", np.full(50, 0.02)), ("h", np.full(50, 0.1))):
+        array = numpy_support.numpy_to_vtk(values, deep=True)
+        array.SetName(field)
+        poly.GetPointData().AddArray(array)
+    writer = vtk.vtkXMLPolyDataWriter()
+    writer.SetFileName(str(folder / "points.vtp"))
+    writer.SetInputData(poly)
+    writer.Write()
+    put("vtp", "particles", folder / "points.vtp")
 
 
 # -- mutations -----------------------------------------------------------------------------------
@@ -201,6 +217,31 @@ def _dimension_pokes(data: bytes, rng) -> list[tuple[str, bytes]]:
     return out
 
 
+def _xml_attribute_pokes(data: bytes) -> list[tuple[str, bytes]]:
+    """A VTK XML file's attributes that VTK takes on trust, made what crashed it (components
+    huge, negative or zero; a String type where numbers are read) or left memory
+    uninitialised (a piece smaller than the whole extent)."""
+    if not data.startswith(b"<?xml") and b"<VTKFile" not in data[:512]:
+        return []
+    out = []
+    tag = re.search(rb"<DataArray [^>]*>", data)
+    if tag:
+        for label, components in (("huge", b"1000000000"), ("negative", b"-3"), ("zero", b"0")):
+            poked = tag.group(0).replace(b"<DataArray ", b'<DataArray NumberOfComponents="' + components + b'" ', 1)
+            out.append((f"NumberOfComponents {label}", data.replace(tag.group(0), poked, 1)))
+        out.append(
+            ("type String", data.replace(tag.group(0), re.sub(rb'type="\w+"', b'type="String"', tag.group(0)), 1))
+        )
+    piece = re.search(rb'<Piece Extent="([^"]*)"', data)
+    if piece:
+        smaller = b" ".join(piece.group(1).split()[:5]) + b" 0"
+        out.append(("piece smaller than the whole extent", data.replace(piece.group(1), smaller, 1)))
+    points = re.search(rb'NumberOfPoints="\d+"', data)
+    if points:
+        out.append(("NumberOfPoints huge", data.replace(points.group(0), b'NumberOfPoints="99999999999999"', 1)))
+    return out
+
+
 def mutations(data: bytes, rng, count: int) -> list[tuple[str, bytes]]:
     """Up to ``count`` mutated copies of ``data``: (what was done, the bytes)."""
     n = len(data)
@@ -213,6 +254,7 @@ def mutations(data: bytes, rng, count: int) -> list[tuple[str, bytes]]:
         cut = max(1, int(n * frac))
         out.append((f"truncated at {cut}/{n}", data[:cut]))
     out.append((f"truncated at {n - 1}/{n}", data[: n - 1]))
+    out += _xml_attribute_pokes(data)
     out += _dimension_pokes(data, rng)
     while len(out) < count:
         buf = bytearray(data)

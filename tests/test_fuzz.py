@@ -206,3 +206,33 @@ def test_fe_fields_of_another_length_and_short_cells_are_refused():
     with pytest.raises(VolVizError, match="3 nodes per cell where a tetra has 4"):
         mesh_from_meshio(meshio.Mesh(points, [("tetra", np.array([[0, 1, 2], [1, 2, 3]]))]), "m.vtu")
     assert mesh_from_meshio(meshio.Mesh(points, tetra, cell_data={"p": [np.ones(2)]}), "m.vtu").cell_count == 2
+
+
+XML_POKES = {
+    "vti": [
+        "NumberOfComponents huge",
+        "NumberOfComponents negative",
+        "type String",
+        "piece smaller than the whole extent",
+    ],
+    "vtp": ["NumberOfComponents huge", "NumberOfComponents negative", "type String", "NumberOfPoints huge"],
+}
+
+
+@pytest.mark.parametrize("fmt, mutation", [(f, m) for f, pokes in XML_POKES.items() for m in pokes])
+def test_vtk_xml_attributes_vtk_crashed_on_are_refused(tmp_path, fmt, mutation):
+    # VTK's XML readers aborted the process on NumberOfComponents 1e9 or -3 (std::bad_alloc),
+    # segfaulted on a String type where numbers are read, and left a smaller piece's rest
+    # uninitialised (8.6e27 among the values): the header is checked in Python first. Each
+    # read runs in the harness's child process, so a crash shows as one.
+    kind, seed = fuzz_inputs.seed_files(tmp_path / "seeds")[fmt]
+    poked = dict(fuzz_inputs._xml_attribute_pokes(Path(seed).read_bytes()))[mutation]
+    target = tmp_path / f"poked.{fmt}"
+    target.write_bytes(poked)
+    worker = fuzz_inputs.Worker()
+    try:
+        result = worker.run(fuzz_inputs.Case(fmt, kind, mutation, str(target)), timeout=60.0)
+    finally:
+        worker.stop()
+    assert result["outcome"] == "refused", result
+    assert f"poked.{fmt}" in result["detail"]

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import VolVizError
+from ..vtk_xml_header import check_vtk_xml_header
 from .columns import particles_from_arrays
 
 
@@ -42,6 +43,7 @@ def read_vtp(path, *, columns=None, notes=None, **_):
         raise VolVizError(
             "reading .vtp needs the vtk Python package (pip install vtk), which VolViz does not bundle", path=path
         ) from None
+    check_vtk_xml_header(path, "PolyData")  # what VTK would crash on
     reader = vtkXMLPolyDataReader()
     reader.SetFileName(str(path))
     reader.Update()

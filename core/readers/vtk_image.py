@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
+from ..vtk_xml_header import check_vtk_xml_header
 from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
 
 # Legacy dataset kinds VolViz does not read as grids, with what to do instead.
@@ -175,6 +176,7 @@ def read_vti(
     reader = vtk["vtkXMLImageDataReader"]()
     if not reader.CanReadFile(str(path)):
         raise VolVizError('not a VTK XML ImageData file (no <VTKFile type="ImageData"> header)', path=path)
+    check_vtk_xml_header(path, "ImageData")  # what VTK would crash on, or leave uninitialised
     image = _read_image(vtk, reader, path, "VTK ImageData")
     return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
 
