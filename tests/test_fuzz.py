@@ -236,3 +236,80 @@ def test_vtk_xml_attributes_vtk_crashed_on_are_refused(tmp_path, fmt, mutation):
         worker.stop()
     assert result["outcome"] == "refused", result
     assert f"poked.{fmt}" in result["detail"]
+
+
+def _snapshot(path, **extra):
+    """A small SWIFT-like snapshot (PartType0 with coordinates, masses, smoothing lengths);
+    ``extra(group)`` adds to it."""
+    import h5py
+
+    rng = np.random.default_rng(0)
+    with h5py.File(path, "w") as f:
+        group = f.create_group("PartType0")
+        group["Coordinates"] = rng.random((20, 3))
+        group["SmoothingLengths"] = np.full(20, 0.2)
+        for make in extra.values():
+            make(f, group)
+        if "Masses" not in group:
+            group["Masses"] = np.full(20, 0.05)
+    return path
+
+
+def test_hdf5_links_and_storage_outside_the_files_folder_are_refused(tmp_path):
+    # h5py follows an external link, external storage and a virtual dataset's source to any
+    # file: each must be a regular file in the snapshot's folder (or below), as a detached
+    # header's data file must.
+    import h5py
+
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    other = _snapshot(outside / "other.hdf5")
+    (outside / "raw.bin").write_bytes(np.full(20, 0.05).tobytes())
+    inside = tmp_path / "data"
+    inside.mkdir()
+    shutil.copy(other, inside / "other.hdf5")
+    shutil.copy(outside / "raw.bin", inside / "raw.bin")
+
+    def external_link(target):
+        return lambda f, g: g.__setitem__("Masses", h5py.ExternalLink(str(target), "/PartType0/Masses"))
+
+    def external_storage(target):
+        return lambda f, g: g.create_dataset("Masses", shape=(20,), dtype="<f8", external=[(str(target), 0, 160)])
+
+    def virtual(target):
+        def make(f, g):
+            layout = h5py.VirtualLayout(shape=(20,), dtype="<f8")
+            layout[:] = h5py.VirtualSource(str(target), "/PartType0/Masses", shape=(20,))
+            g.create_virtual_dataset("Masses", layout)
+
+        return make
+
+    for kind, make, good, bad in (
+        ("external link", external_link, "other.hdf5", "../elsewhere/other.hdf5"),
+        ("external storage", external_storage, "raw.bin", "../elsewhere/raw.bin"),
+        ("virtual dataset", virtual, "other.hdf5", str(outside / "other.hdf5")),
+    ):
+        read = read_particles(_snapshot(inside / f"good {kind}.hdf5", Masses=make(good)))
+        np.testing.assert_array_equal(read.masses, np.full(20, 0.05))  # inside the folder: read
+        with pytest.raises(VolVizError, match=f"{kind}.*'?Masses'?.*outside the folder of bad {kind}.hdf5"):
+            read_particles(_snapshot(inside / f"bad {kind}.hdf5", Masses=make(bad)))
+
+
+def test_an_hdf5_dataset_declared_but_never_written_is_refused_before_reading(tmp_path):
+    # A dataset declared at 10^10 values with no data: h5py would allocate its fill value
+    # (80 GB) before anything says it is missing; a small one would read as zeros.
+    import tracemalloc
+
+    huge = _snapshot(
+        tmp_path / "huge.hdf5",
+        Masses=lambda f, g: g.create_dataset("Masses", shape=(10**10,), dtype="<f8", chunks=(1 << 20,)),
+    )
+    tracemalloc.start()
+    with pytest.raises(VolVizError, match=r"huge\.hdf5.*Masses.*past half the memory"):
+        read_particles(huge)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 1 << 24
+    empty = _snapshot(tmp_path / "empty.hdf5", Masses=lambda f, g: g.create_dataset("Masses", shape=(20,), dtype="<f8"))
+    with pytest.raises(VolVizError, match=r"empty\.hdf5.*Masses.*holds none \(never written\)"):
+        read_particles(empty)

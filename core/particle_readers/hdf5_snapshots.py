@@ -15,6 +15,8 @@ import h5py
 import numpy as np
 
 from ..errors import VolVizError
+from ..memory_budget import available_memory_bytes
+from ..readers.common import data_file_beside
 from .columns import SYNONYMS, find_column, particles_from_arrays
 
 UNIT_ATTRIBUTES = ("Expression for physical CGS units", "units", "Units", "unit")
@@ -28,6 +30,68 @@ def _unit(dataset) -> str:
     return ""
 
 
+def _check_link(group, key: str, path) -> None:
+    """An external link may only lead to a regular file in the HDF5 file's folder or below it
+    (``data_file_beside``): h5py follows it to any file otherwise (``/etc/passwd``'s
+    neighbours, a FIFO)."""
+    link = group.get(key, getlink=True)
+    if isinstance(link, h5py.ExternalLink):
+        data_file_beside(path, link.filename, f"external link {key!r} to")
+
+
+def _values(dataset, path) -> np.ndarray:
+    """A dataset's values, refused before reading when they would come from outside the
+    file's folder (external storage, a virtual dataset's sources), when the file does not
+    hold them (declared, never written: h5py would hand back its fill value), or when they
+    cannot fit in half the memory available."""
+    name = dataset.name
+    if dataset.is_virtual:
+        for source in dataset.virtual_sources():
+            if source.file_name != ".":
+                data_file_beside(path, source.file_name, f"virtual dataset {name!r}'s source")
+    nbytes = int(dataset.size) * dataset.dtype.itemsize
+    if nbytes > available_memory_bytes() // 2:
+        raise VolVizError(
+            f"declares {dataset.shape} values of {dataset.dtype} ({nbytes / 2**30:.1f} GiB), past half the "
+            "memory available: refused before reading",
+            path=path,
+            element=name,
+        )
+    if dataset.external:
+        return _external_values(dataset, path)
+    if nbytes and not dataset.is_virtual and dataset.id.get_storage_size() == 0:
+        raise VolVizError(f"declares {dataset.shape} values but holds none (never written)", path=path, element=name)
+    return dataset[()]
+
+
+def _external_values(dataset, path) -> np.ndarray:
+    """A dataset stored in raw files beside the HDF5 file, read here: each file checked
+    (``data_file_beside``, relative to the HDF5 file's folder, where HDF5 itself would take
+    the working directory) and holding its segment, the segments together its values."""
+    nbytes = int(dataset.size) * dataset.dtype.itemsize
+    segments, held = [], 0
+    for file_name, offset, size in dataset.external:
+        name = file_name.decode() if isinstance(file_name, bytes) else str(file_name)
+        target = data_file_beside(path, name, f"external storage of {dataset.name!r} in")
+        take = min(int(size), nbytes - held)
+        if take <= 0:
+            break
+        with open(target, "rb") as handle:
+            handle.seek(int(offset))
+            data = handle.read(take)
+        if len(data) < take:
+            raise VolVizError(
+                f"external file {name!r} holds {len(data)} of the {take} bytes from byte {offset}",
+                path=path,
+                element=dataset.name,
+            )
+        segments.append(data)
+        held += take
+    if held < nbytes:
+        raise VolVizError(f"external storage holds {held} of {nbytes} bytes", path=path, element=dataset.name)
+    return np.frombuffer(b"".join(segments), dtype=dataset.dtype).reshape(dataset.shape).copy()
+
+
 def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = None, notes=None, **_):
     try:
         handle = h5py.File(path, "r")
@@ -35,6 +99,8 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
         raise VolVizError(f"not a readable HDF5 file ({err})", path=path) from None
     with handle:
         name = group or (f"PartType{part_type}" if f"PartType{part_type}" in handle else "/")
+        if name != "/" and name.strip("/") in handle:
+            _check_link(handle, name.strip("/"), path)
         if name not in handle:
             types = [k for k in handle if k.startswith("PartType")]
             raise VolVizError(f"no group {name!r} (particle groups: {', '.join(types) or 'none'})", path=path)
@@ -43,14 +109,20 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
         wanted = {v for v in mapping.values()}
         arrays, units = {}, {}
         for key in wanted:
+            parent, _, leaf = key.rpartition("/")
+            owner = handle[parent or "/"] if key.startswith("/") else source
+            if leaf in owner:
+                _check_link(owner, leaf, path)
             target = handle[key] if key.startswith("/") else source.get(key)
             if not isinstance(target, h5py.Dataset):
                 raise VolVizError(f"no dataset {key!r}", path=path, element="columns")
-            arrays[key] = target[()]
+            arrays[key] = _values(target, path)
             units[key] = _unit(target)
-        for key, dataset in source.items():
+        for key in source:
+            _check_link(source, key, path)
+            dataset = source[key]
             if isinstance(dataset, h5py.Dataset) and dataset.ndim in (1, 2) and key not in arrays:
-                arrays[key] = dataset[()]
+                arrays[key] = _values(dataset, path)
                 units[key] = _unit(dataset)
         if not arrays:
             raise VolVizError(f"group {name!r} holds no datasets", path=path)

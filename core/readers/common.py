@@ -242,7 +242,7 @@ def data_file_beside(header_path, name: str, element: str = "data file"):
         target.relative_to(folder)
     except ValueError:
         raise VolVizError(
-            f"data file {name!r} lies outside the header's folder ({target}): refused",
+            f"{element} {name!r} lies outside the folder of {Path(header_path).name} ({target}): refused",
             path=header_path,
             element=element,
         ) from None
