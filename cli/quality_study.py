@@ -12,6 +12,9 @@ reference that does not share the code under test where one exists:
   the analytic density at fixed random points, and the grid's mass error.
 * ``fe``: the resampling grid's resolution on two jittered hexahedral meshes of
   an analytic field; errors of the grid (trilinear) against the field.
+* ``texture``: the preview's texture precision (float32, half, normalised 16-bit and 8-bit)
+  over samples per voxel, against the preview sweep's CPU reference of the float32 data:
+  what each compact format adds to the step's error, and the bytes it takes on the GPU.
 * ``lighting``: the preview's lighting (issue 23). The shaded composite over samples per
   voxel, gradients on the fly and from a texture, against the CPU shaded integral
   (``core/lit_reference.py``); the lit preview (a sun and the world, g = 0.3) over the shadow
@@ -55,7 +58,7 @@ from ..core.transfer_function import COOL_TO_WARM, from_relative
 from ..reference import image_metrics
 from ..reference.study_report import Measurement, Sweep, save_study
 
-SWEEPS = ("preview", "lighting", "sph", "fe", "cycles", "mitsuba")
+SWEEPS = ("preview", "texture", "lighting", "sph", "fe", "cycles", "mitsuba")
 REFERENCE_SAMPLE_FACTOR = 8
 
 
@@ -143,6 +146,7 @@ def _image_errors(rgb, reference) -> dict:
 def planned_measurements(size: StudySize, names) -> int:
     counts = {
         "preview": len(PREVIEW_VARIANTS) * len(size.preview_spv) + 1,
+        "texture": len(TEXTURE_PRECISIONS) * len(size.preview_spv) + 1,
         "lighting": 2 * len(size.preview_spv) + len(LIT_SPV) * len(size.shadow_resolutions) + 2,
         "sph": len(size.sph_kernels) * len(size.sph_resolutions),
         "fe": len(size.fe_meshes) * len(size.fe_resolutions),
@@ -185,6 +189,55 @@ def preview_sweep(size: StudySize, tick) -> Sweep:
             wall, cpu, image = timed(lambda s=settings: render_offscreen(resources, camera, s), size.repeats)
             rgb = np.asarray(image, np.float64)[..., :3]
             sweep.measurements.append(Measurement(variant, spv, wall, cpu, _image_errors(rgb, reference)))
+            tick()
+    return sweep
+
+
+# The texture sweep's formats (core.texture_precision), as the panel's Texture names them.
+TEXTURE_PRECISIONS = {
+    "float32": "float 32-bit",
+    "half": "half float (16-bit)",
+    "unorm16": "normalised 16-bit",
+    "unorm8": "normalised 8-bit",
+}
+
+
+def texture_sweep(size: StudySize, tick) -> Sweep:
+    from ..core.texture_precision import PRECISIONS
+    from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
+
+    volume = analytic_fields.gaussian_blobs((size.preview_grid,) * 3, size=2.0)
+    tf = from_relative((0.0, 1.0), COOL_TO_WARM, PREVIEW_EXTINCTION, PREVIEW_MAX_EXTINCTION)
+    px = size.preview_pixels
+    camera = frame_points(0.65 * volume.world_corners(), px, px)
+    voxel = min(volume.voxel_size)
+    reference_step = voxel / (4.0 * max(size.preview_spv))
+    reference = integrate_emission_absorption(volume, tf, camera, max_step=reference_step)[..., :3]
+    tick()
+    sweep = Sweep(
+        name="texture",
+        title="Preview texture precision: samples per voxel",
+        knob="samples per voxel",
+        metrics={
+            "rmse": "RMSE of linear premultiplied RGB against the reference",
+            "max": "largest per-channel difference in linear RGB",
+            "texture_mib": "the volume's texture on the GPU (MiB)",
+        },
+        primary="rmse",
+        reference=f"CPU emission-absorption integral of the float32 data (numpy, post-classified, midpoint rule) "
+        f"at 1/{voxel / reference_step:g} voxel steps",
+        setup=f"three Gaussian blobs on {size.preview_grid}^3, {px}x{px} pixels, the preview sweep's TF, "
+        "post-classified with opacity correction; each format normalised to the data's range",
+        converging=("float 32-bit",),
+    )
+    for precision, variant in TEXTURE_PRECISIONS.items():
+        resources = VolumeResources.create(volume, tf, precision)
+        mib = volume.data.size * PRECISIONS[precision].bytes_per_voxel / 2**20
+        for spv in size.preview_spv:
+            settings = PreviewSettings(samples_per_voxel=spv)
+            wall, cpu, image = timed(lambda s=settings, r=resources: render_offscreen(r, camera, s), size.repeats)
+            errors = {**_image_errors(np.asarray(image, np.float64)[..., :3], reference), "texture_mib": mib}
+            sweep.measurements.append(Measurement(variant, spv, wall, cpu, errors))
             tick()
     return sweep
 
@@ -468,6 +521,7 @@ def run_study(out, only: str | None = None, quick: bool = False) -> dict:
     gpu = init_gpu()
     runners = {
         "preview": preview_sweep,
+        "texture": texture_sweep,
         "lighting": lighting_sweep,
         "sph": sph_sweep,
         "fe": fe_sweep,

@@ -202,3 +202,60 @@ def first_hit(
 def homogeneous_slab_radiance(color, sigma: float, length: float) -> np.ndarray:
     """Analytic emission-absorption through a homogeneous slab: ``c (1 - exp(-sigma L))``."""
     return np.asarray(color, dtype=np.float64) * opacity_from_optical_depth(sigma * length)
+
+
+def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarray:
+    """Reference image (height, width, 4) float64 of overlapping volumes as one medium.
+
+    members : (Volume, TransferFunction, object_to_world) each. Every ray is cut, over the
+    world interval where it meets any of the boxes, into equal pieces of at most
+    ``max_step`` world units; over each piece every volume adds, for the part of the piece
+    inside its box (length l_i), the optical depth sigma_i l_i and the emission
+    sigma_i l_i c_i (post-classified trilinear samples at that part's middle, edges
+    clamped): the piece's opacity is 1 - exp(-sum sigma_i l_i), its colour the
+    depth-weighted mean of the c_i, composited front to back.
+    """
+    origins, dirs = camera.pixel_centre_rays()
+    origins, dirs = origins.reshape(-1, 3), dirs.reshape(-1, 3)
+    placed = []
+    t0, t1 = np.full(len(origins), np.inf), np.full(len(origins), -np.inf)
+    for volume, tf, object_to_world in members:
+        index_to_world = np.asarray(object_to_world, dtype=np.float64) @ volume.index_to_world
+        world_to_index = np.linalg.inv(index_to_world)
+        o_idx = origins @ world_to_index[:3, :3].T + world_to_index[:3, 3]
+        d_idx = dirs @ world_to_index[:3, :3].T  # world distance t along dirs is t along d_idx
+        n = np.asarray(volume.shape, dtype=np.float64)
+        enter, leave = ray_box_interval(o_idx, d_idx, np.full(3, -0.5), n - 0.5)
+        hit = leave > enter
+        t0 = np.where(hit, np.minimum(t0, enter), t0)
+        t1 = np.where(hit, np.maximum(t1, leave), t1)
+        placed.append((volume, tf, o_idx, d_idx, enter, np.where(hit, leave, enter)))
+    idx = np.flatnonzero(t1 > t0)
+    length = (t1 - t0)[idx]
+    pieces = max(1, int(np.ceil(length.max(initial=0.0) / max_step)))
+    piece = length / pieces
+    rgb = np.zeros((len(origins), 3))
+    log_t = np.zeros(len(origins))
+    for m in range(pieces):
+        a, b = t0[idx] + m * piece, t0[idx] + (m + 1) * piece
+        tau = np.zeros(len(idx))
+        emitted = np.zeros((len(idx), 3))
+        for volume, tf, o_idx, d_idx, enter, leave in placed:
+            lo, hi = np.maximum(a, enter[idx]), np.minimum(b, leave[idx])
+            inside = hi > lo
+            if not inside.any():
+                continue
+            mid = 0.5 * (lo + hi)[inside]
+            points = o_idx[idx][inside] + mid[:, None] * d_idx[idx][inside]
+            color, sigma = tf.classify(sample(volume, points))
+            depth = sigma * (hi - lo)[inside]
+            tau[inside] += depth
+            emitted[inside] += depth[:, None] * color
+        weight = np.exp(log_t[idx]) * opacity_from_optical_depth(tau)
+        color = np.divide(emitted, tau[:, None], out=np.zeros_like(emitted), where=tau[:, None] > 0)
+        rgb[idx] += weight[:, None] * color
+        log_t[idx] -= tau
+    image = np.empty((len(origins), 4))
+    image[:, :3] = rgb
+    image[:, 3] = -np.expm1(log_t)
+    return image.reshape(camera.height, camera.width, 4)

@@ -520,20 +520,33 @@ def draw_volume(
 
 
 def draw_volumes(items, view: np.ndarray, projection: np.ndarray, depth_texture=None, seed: int = 0) -> None:
-    """Draw several (resources, object_to_world, settings) back to front with premultiplied blending.
+    """Draw several (resources, object_to_world, settings) back to front with premultiplied blending;
+    overlapping composites blended sample by sample in one pass (``overlap.groups``).
 
     The one drawing path of the viewport handler and of offscreen renders.
     """
     import gpu
 
+    from .overlap import draw_group, groups, union_box_to_world
+
     eye = np.linalg.inv(view)[:3, 3]
 
-    def distance(item):
-        resources, object_to_world, _ = item
-        centre = (object_to_world @ resources.volume.unit_box_to_world() @ (0.5, 0.5, 0.5, 1.0))[:3]
+    def distance(group):
+        if len(group) > 1:
+            centre = (union_box_to_world(group) @ (0.5, 0.5, 0.5, 1.0))[:3]
+        else:
+            resources, object_to_world, _ = group[0]
+            centre = (object_to_world @ resources.volume.unit_box_to_world() @ (0.5, 0.5, 0.5, 1.0))[:3]
         return -np.linalg.norm(centre - eye)
 
-    for resources, object_to_world, settings in sorted(items, key=distance):
+    for group in sorted(groups(items), key=distance):
+        if len(group) > 1:
+            gpu.state.blend_set("ALPHA_PREMULT")
+            gpu.state.depth_test_set("NONE")
+            gpu.state.depth_mask_set(False)
+            draw_group(group, view, projection, depth_texture)
+            continue
+        resources, object_to_world, settings = group[0]
         first_hit = settings.mode in ("iso", "dvt")
         opaque = first_hit and not settings.isosurfaces  # several surfaces may be see-through
         gpu.state.blend_set("NONE" if opaque else "ADDITIVE" if settings.additive else "ALPHA_PREMULT")

@@ -16,7 +16,7 @@ from volviz.reference.study_report import load_study
 
 pytestmark = [pytest.mark.slow, pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
 
-SWEEPS = ("preview", "lighting", "sph", "fe", "cycles", "mitsuba")
+SWEEPS = ("preview", "texture", "lighting", "sph", "fe", "cycles", "mitsuba")
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +75,23 @@ def test_preview_errors_follow_the_theory_of_each_scheme(study):
     assert naive[-1] > 10 * corrected[-1]
     # Pre-classification converges to another integral: its error stalls at its bias.
     assert pre[-1] > 10 * corrected[-1]
+
+
+def test_texture_precision_costs_what_its_quantisation_says(study):
+    # 16-bit formats (a quantum of 1.5e-5 of the range, half's 2.4e-4 relative) add nothing the
+    # step's own error does not swamp; 8 bits (1/255 of the range) leave a floor above
+    # float32's converged error. The bytes: 2 and 1 a voxel against 4.
+    out, _ = study
+    _, sweeps = load_study(out / "study.json")
+    texture = next(s for s in sweeps if s.name == "texture")
+    exact = _curve(texture, "float 32-bit", "rmse")
+    assert np.all(np.diff(exact) < 0)
+    for variant, relative in (("normalised 16-bit", 0.01), ("half float (16-bit)", 0.02)):
+        np.testing.assert_allclose(_curve(texture, variant, "rmse"), exact, rtol=relative)
+    assert _curve(texture, "normalised 8-bit", "rmse")[-1] > 2 * exact[-1]
+    mib = {m.variant: m.errors["texture_mib"] for m in texture.measurements}
+    assert mib["normalised 16-bit"] == mib["half float (16-bit)"] == mib["float 32-bit"] / 2
+    assert mib["normalised 8-bit"] == mib["float 32-bit"] / 4
 
 
 def test_lighting_sweeps_gradients_and_shadow_resolution_with_their_cost(study):

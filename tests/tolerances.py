@@ -235,3 +235,11 @@ SPARSE_VS_DENSE_ABS = 1e-5
 # The same across a box 16x wider (a cloud far from the rest of its VDB): texture positions
 # round to ~1e-7 of the box, 1e-4 voxel here, and the samples' values with them.
 SPARSE_FAR_VS_DENSE_ABS = 2e-4
+
+# Overlapping volumes in one pass vs the CPU reference of the summed media: the GPU's
+# midpoint steps (4 a voxel) against the reference's pieces of 1/8 voxel, both second order,
+# and float32 sampling; the same bounds as one volume's preview against its reference, away
+# from the boxes' outlines (a grazing ray there moves by 4e-3 in one volume's own pass too).
+# Drawn one after another instead, the overlap is off by > 0.1.
+OVERLAP_VS_REFERENCE_MAX = 2e-3
+OVERLAP_VS_REFERENCE_RMSE = 2e-4

@@ -1,0 +1,113 @@
+/* Overlapping volumes blended sample by sample (OVERLAP of them, 2..MAX_OVERLAP): one ray
+ * through the world box that holds them all ("box space" [0, 1]^3), each step sampling every
+ * volume over the part of the step inside its box, classified by that volume's own TF.
+ * Optical depths add and the emitted colour is their weighted mean, c = sum(tau_i c_i) / tau
+ * with tau = sum(sigma_i ds_i): alpha = 1 - exp(-tau), radiance += T alpha c, the
+ * emission-absorption of the summed media (core/raymarch_reference.integrate_overlapping),
+ * where drawing one volume after another would composite each whole volume over the next.
+ * Effects: DEPTH_TEXTURE (opaque geometry ends the rays). */
+
+float opacity_of(float tau)
+{
+  return (tau < 1e-4) ? tau * (1.0 - 0.5 * tau) : 1.0 - exp(-tau);
+}
+
+float safe_component(float x)
+{
+  return (abs(x) < 1e-20) ? 1e-20 : x;
+}
+
+/* A value to the TF's u: (v - offset) scale, of log10(v) where norm.z is 1. */
+float normalised(float value, vec4 norm)
+{
+  if (norm.z > 0.5) {
+    value = log(max(value, LOG_FLOOR)) * 0.43429448190325176;
+  }
+  return clamp((value - norm.x) * norm.y, 0.0, 1.0);
+}
+
+/* Volume K over the step [t, t + seg]: the part of the step inside its box, [a, b], adds
+ * its optical depth sigma_K (b - a) and emission, sampled at that part's middle (a volume's
+ * box face inside a step cuts the step as a single volume's own pass cuts its first and
+ * last steps at its box). */
+#define ADD_VOLUME(K, VOLUME, LUT) \
+  { \
+    float a = max(t, t_in[K]); \
+    float b = min(t + seg, t_out[K]); \
+    if (b > a) { \
+      vec3 q = q_origin[K] + 0.5 * (a + b) * q_dir[K]; \
+      float u = normalised(textureLod(VOLUME, q.zyx, 0.0).r, ov.norm[K]); \
+      vec4 tf = textureLod(LUT, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE), 0.0); \
+      float tau_k = tf.a * (b - a) * world_per_box; \
+      tau += tau_k; \
+      emitted += tau_k * tf.rgb; \
+    } \
+  }
+
+void main()
+{
+  vec2 ndc = clip_pos.xy / clip_pos.w;
+  vec4 near_h = ov.ndc_to_box * vec4(ndc, -1.0, 1.0);
+  vec4 mid_h = ov.ndc_to_box * vec4(ndc, 0.0, 1.0);
+  vec3 origin = near_h.xyz / near_h.w;
+  vec3 dir = normalize(mid_h.xyz / mid_h.w - origin);
+
+  vec3 inv_dir = 1.0 / vec3(safe_component(dir.x), safe_component(dir.y), safe_component(dir.z));
+  vec3 t_a = -origin * inv_dir;
+  vec3 t_b = (vec3(1.0) - origin) * inv_dir;
+  vec3 t_lo = min(t_a, t_b);
+  vec3 t_hi = max(t_a, t_b);
+  float t_enter = max(max(t_lo.x, t_lo.y), max(t_lo.z, 0.0));
+  float t_exit = min(min(t_hi.x, t_hi.y), t_hi.z);
+#ifdef DEPTH_TEXTURE
+  float scene_depth = texelFetch(depth_tex, ivec2(gl_FragCoord.xy), 0).r;
+  if (scene_depth < 1.0) {
+    vec4 hit_h = ov.ndc_to_box * vec4(ndc, scene_depth * 2.0 - 1.0, 1.0);
+    t_exit = min(t_exit, dot(hit_h.xyz / hit_h.w - origin, dir));
+  }
+#endif
+  if (t_exit <= t_enter) {
+    discard;
+  }
+
+  /* Each volume's ray in its texture space, q = q_origin + t q_dir, and where it is inside. */
+  vec3 q_origin[OVERLAP], q_dir[OVERLAP];
+  float t_in[OVERLAP], t_out[OVERLAP];
+  for (int k = 0; k < OVERLAP; k++) {
+    q_origin[k] = (ov.tex_from_box[k] * vec4(origin, 1.0)).xyz;
+    q_dir[k] = mat3(ov.tex_from_box[k]) * dir;
+    vec3 inv_q = 1.0 / vec3(safe_component(q_dir[k].x), safe_component(q_dir[k].y), safe_component(q_dir[k].z));
+    vec3 q_a = -q_origin[k] * inv_q;
+    vec3 q_b = (vec3(1.0) - q_origin[k]) * inv_q;
+    vec3 q_lo = min(q_a, q_b);
+    vec3 q_hi = max(q_a, q_b);
+    t_in[k] = max(max(q_lo.x, q_lo.y), q_lo.z);
+    t_out[k] = min(min(q_hi.x, q_hi.y), q_hi.z);
+  }
+
+  float world_per_box = length(mat3(ov.box_to_world) * dir);
+  float ds = max(ov.step.x / world_per_box, (t_exit - t_enter) / float(MAX_STEPS - 2));
+  int steps = int(min(ceil((t_exit - t_enter) / ds), float(MAX_STEPS)));
+  vec3 radiance = vec3(0.0);
+  float transmittance = 1.0;
+  for (int i = 0; i < steps && transmittance >= ov.step.y; i++) {
+    float t = t_enter + float(i) * ds;
+    float seg = min(t + ds, t_exit) - t;
+    float tau = 0.0;
+    vec3 emitted = vec3(0.0);
+    ADD_VOLUME(0, volume_tex0, tf_lut0)
+    ADD_VOLUME(1, volume_tex1, tf_lut1)
+#if OVERLAP > 2
+    ADD_VOLUME(2, volume_tex2, tf_lut2)
+#endif
+#if OVERLAP > 3
+    ADD_VOLUME(3, volume_tex3, tf_lut3)
+#endif
+    if (tau > 0.0) {
+      float alpha = opacity_of(tau);
+      radiance += transmittance * alpha * (emitted / tau);
+      transmittance *= 1.0 - alpha;
+    }
+  }
+  frag_color = vec4(radiance, 1.0 - transmittance);
+}
