@@ -1217,7 +1217,9 @@ def build_parser() -> argparse.ArgumentParser:
     study = sub.add_parser(
         "study", help="measure error against time for every quality knob (CSV, plots, markdown summary)"
     )
-    study.add_argument("--only", default=None, help="comma-separated sweeps: preview, texture, lighting, sph, fe, cycles, mitsuba")
+    study.add_argument(
+        "--only", default=None, help="comma-separated sweeps: preview, texture, lighting, sph, fe, cycles, mitsuba"
+    )
     study.add_argument("--out", default="out/study", help="folder for the CSVs, plots, study.md and study.json")
     study.add_argument("--quick", action="store_true", help="small inputs and few points (under 2 minutes)")
     _add_json(study)
