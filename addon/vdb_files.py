@@ -15,7 +15,7 @@ from ..core.memory_budget import available_memory_bytes
 from ..core.progress import run_steps, run_with_progress
 from ..core.readers.common import check_allocation
 from ..core.sparse_volume import STORED, SparseVolume, brick_grid, collect_bricks, slab_shape
-from ..core.volume import Volume, unit_box_matrix
+from ..core.volume import SHARED_INSIDE, Volume, inside_grid_name, is_auxiliary_grid, unit_box_matrix
 
 
 def openvdb_module():
@@ -80,6 +80,7 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
         if volume.units:
             grid["units"] = volume.units
         grids.append(grid)
+    grids += _inside_grids(vdb, volumes, grids)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -88,6 +89,24 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def _inside_grids(vdb, volumes, grids) -> list:
+    """The inside masks of the fields with holes (where each is defined, for the preview to
+    interpolate within it): one SHARED_INSIDE grid when their masks are the same (the
+    fields of one FE mesh), else one per field."""
+    holed = [(volume, grid) for volume, grid in zip(volumes, grids, strict=True) if volume.has_holes]
+    if not holed:
+        return []
+    shared = all(v.same_grid(holed[0][0]) and np.array_equal(v.active, holed[0][0].active) for v, _ in holed)
+    out = []
+    for volume, grid in holed[:1] if shared else holed:
+        inside = vdb.FloatGrid()
+        inside.name = SHARED_INSIDE if shared else inside_grid_name(volume.field_name)
+        inside.copyFromArray(np.ascontiguousarray(volume.active, dtype=np.float32))
+        inside.transform = grid.transform
+        out.append(inside)
+    return out
 
 
 def vdb_output_path(source, vdb_path=None) -> Path:
@@ -129,7 +148,12 @@ def _float_grids(path, grid_name: str | None = None) -> list:
             grids, _metadata = vdb.readAll(str(path))
     except Exception as err:  # openvdb raises its own IoError/ValueError types
         raise VolVizError(f"not a readable OpenVDB file ({err})", path=path) from None
-    grids = [g for g in grids if (grid_name is None or g.name == grid_name) and g.valueTypeName in ("float", "double")]
+    grids = [
+        g
+        for g in grids
+        if (g.name == grid_name if grid_name is not None else not is_auxiliary_grid(g.name))
+        and g.valueTypeName in ("float", "double")
+    ]
     if not grids:
         wanted = f"a float grid named {grid_name!r}" if grid_name else "a float grid"
         raise VolVizError(f"has no {wanted}", path=path)
@@ -157,12 +181,31 @@ def _volume_of(grid, array, lo, path, cls=Volume, **fields):
 
 def _dense_volume(grid, path: Path) -> Volume:
     """A float grid as a dense Volume over its active bounding box (refused when that box
-    cannot fit in memory)."""
+    cannot fit in memory), with the ``active`` mask of its inside grid where the file has one."""
     lo, shape = _active_box(grid)
     _check_dense_box(grid, shape, path)
     array = np.zeros(shape, dtype=np.float32)
     grid.copyToArray(array, ijk=tuple(int(v) for v in lo))
-    return _volume_of(grid, {"data": array}, lo, path)
+    inside = _inside_grid(path, grid.name)
+    if inside is None:
+        return _volume_of(grid, {"data": array}, lo, path)
+    mask = np.zeros(shape, dtype=np.float32)
+    inside.copyToArray(mask, ijk=tuple(int(v) for v in lo))
+    return _volume_of(grid, {"data": array}, lo, path, active=mask > 0.5, zeros_inside=True)
+
+
+def _inside_grid(path: Path, field_name: str):
+    """The inside grid written beside ``field_name`` (an FE field with holes: its own, or the
+    one its mesh's fields share), or None."""
+    vdb = openvdb_module()
+    try:
+        names = {header.name for header in vdb.readAllGridMetadata(str(path))}
+        for name in (inside_grid_name(field_name), SHARED_INSIDE):
+            if name in names:
+                return vdb.read(str(path), name)
+        return None
+    except Exception:  # openvdb's own error types: a damaged helper grid means no holes drawn
+        return None
 
 
 def read_vdb(path, grid_name: str | None = None) -> list[Volume]:

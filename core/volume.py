@@ -45,6 +45,24 @@ def first_nonfinite_index(data: np.ndarray):
     return tuple(int(v) for v in np.argwhere(bad)[0])
 
 
+# The grid that says where a field is defined (1 inside an FE mesh, 0 in its holes and
+# outside), written beside fields whose ``active`` mask has holes (``zeros_inside``): one
+# SHARED_INSIDE grid for the fields of one mesh (their masks are the same), else one per
+# field named ``inside_grid_name(field)``.
+INSIDE_SUFFIX = "__inside"
+SHARED_INSIDE = "volviz" + INSIDE_SUFFIX
+
+
+def inside_grid_name(field_name: str) -> str:
+    return f"{field_name}{INSIDE_SUFFIX}"
+
+
+def is_auxiliary_grid(name: str) -> bool:
+    """Whether a VDB grid is a helper beside the fields (an inside mask, a label map's
+    masks), not a field of its own."""
+    return name.endswith(INSIDE_SUFFIX) or "__label_" in name
+
+
 def unit_box_matrix(index_to_world: np.ndarray, shape) -> np.ndarray:
     """4x4 taking the box fractions [0, 1]^3 of a grid of ``shape`` voxels (voxel i spans
     i - 1/2 .. i + 1/2 in index space) to world: ``Volume.unit_box_to_world`` without the data."""
@@ -150,6 +168,12 @@ class Volume:
     def voxel_size(self) -> tuple[float, float, float]:
         """World length of one voxel step along i, j and k."""
         return tuple(float(v) for v in np.linalg.norm(self.index_to_world[:3, :3], axis=0))
+
+    @property
+    def has_holes(self) -> bool:
+        """Whether the field is defined on part of its box only (an FE mesh's inside, with its
+        holes): ``active`` marks where, and the preview interpolates among those voxels."""
+        return self.zeros_inside and self.active is not None and not bool(self.active.all())
 
     @property
     def masked_voxels(self) -> int:

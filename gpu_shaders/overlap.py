@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.label_maps import LabelTable
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
+from .ray_proxy import MAX_STEPS, cube_batch, gpu_matrix
 from .shader_library import compiled, source
 
 MAX_OVERLAP = 4
@@ -45,6 +46,7 @@ def fusable(item) -> bool:
         and not settings.jitter
         and not isinstance(resources.tf, LabelTable)
         and not resources.sparse
+        and resources.inside_tex is None
         and resources.next_tex is None
     )
 
@@ -110,8 +112,6 @@ def _overlap_info(defines, count: int):
     info.fragment_out(0, "VEC4", "frag_color")
     info.define("LUT_SIZE", str(LUT_SIZE))
     info.define("LOG_FLOOR", repr(LOG_FLOOR))
-    from .raymarch import MAX_STEPS
-
     info.define("MAX_STEPS", str(MAX_STEPS))
     for name, value in defines:
         info.define(name, value)
@@ -155,14 +155,12 @@ def draw_group(group, view: np.ndarray, projection: np.ndarray, depth_texture=No
     the caller sets the blending)."""
     import gpu
 
-    from .raymarch import _cube_batch, _gpu_matrix
-
     shader = shader_for(len(group), depth_texture is not None)
-    batch = _cube_batch(shader)
+    batch = cube_batch(shader)
     floats, mvp = params(group, view, projection)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", floats.size, floats))
     shader.bind()
-    shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
+    shader.uniform_float("model_view_projection", gpu_matrix(mvp))
     shader.uniform_block("ov", ubo)
     for k, (resources, _, _) in enumerate(group):
         shader.uniform_sampler(f"volume_tex{k}", resources.volume_tex)

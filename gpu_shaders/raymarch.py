@@ -21,21 +21,8 @@ from ..core.stereo import eyes
 from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
 from ..core.volume import Volume
+from .ray_proxy import MAX_STEPS, cube_batch, gpu_matrix
 from .shader_library import compiled, float_texture, source
-
-MAX_STEPS = 1 << 16
-
-# The unit cube as 12 outward-facing (counter-clockwise seen from outside) triangles,
-# two to a line with the face they cover (fmt: skip keeps the pairs).
-CUBE_VERTICES = [(x, y, z) for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]
-CUBE_TRIANGLES = [
-    (0, 1, 3), (0, 3, 2),  # x = 0
-    (4, 6, 7), (4, 7, 5),  # x = 1
-    (0, 4, 5), (0, 5, 1),  # y = 0
-    (2, 3, 7), (2, 7, 6),  # y = 1
-    (0, 2, 6), (0, 6, 4),  # z = 0
-    (1, 5, 7), (1, 7, 3),  # z = 1
-]  # fmt: skip
 
 # Per-draw parameters in one uniform block (std140: 2 mat4, 6 vec4, vec4[MAX_LIGHTS] twice,
 # vec4[MAX_CLIP_PLANES]).
@@ -59,8 +46,6 @@ struct RaymarchParams {{
 PARAMS_FLOATS = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS + 8 * MAX_ISOSURFACES + 4 * MAX_CLIP_PLANES
 ISO_OFFSET = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS
 CLIP_OFFSET = PARAMS_FLOATS - 4 * MAX_CLIP_PLANES
-
-_batch_cache: dict = {}
 
 
 def _has(defines, name: str) -> bool:
@@ -91,6 +76,8 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
         info.sampler(2, "FLOAT_3D", "occupancy_tex")
     if _has(defines, "RANGE_SKIP"):
         info.sampler(12, "FLOAT_3D", "range_tex")
+    if _has(defines, "HOLES"):
+        info.sampler(13, "FLOAT_3D", "inside_tex")
     if _has(defines, "SPARSE"):
         info.sampler(11, "FLOAT_3D", "brick_index_tex")
         info.define("BRICK", str(BRICK))
@@ -125,12 +112,21 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
 
 
 def variant_defines(
-    settings: PreviewSettings, tf: TransferFunction, depth: bool = False, blend: bool = False, sparse: bool = False
+    settings: PreviewSettings,
+    tf: TransferFunction,
+    depth: bool = False,
+    blend: bool = False,
+    sparse: bool = False,
+    holes: bool = False,
 ) -> tuple:
     """The shader variant for these settings, this TF (log scale is compiled in; a label
-    map's table makes the LABELS variant), a depth texture, a blend of two time steps, and
-    a sparse volume's brick atlas."""
+    map's table makes the LABELS variant), a depth texture, a blend of two time steps, a
+    sparse volume's brick atlas, and a field with holes (its inside mask: the composite
+    post-classified interpolates within it)."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
+    plain_composite = settings.mode == "composite" and not settings.pre_integration and not settings.pre_classification
+    if holes and plain_composite and not blend and not isinstance(tf, LabelTable):
+        extra += (("HOLES", "1"),)
     if sparse:
         check_sparse_drawable(settings, tf, blend)
         extra += (("SPARSE", "1"),)
@@ -163,16 +159,6 @@ def check_sparse_drawable(settings: PreviewSettings, tf: TransferFunction, blend
             f"a sparse volume (drawn from its stored bricks) cannot show {', '.join(refused)}: "
             "turn it off, or read a dense copy that fits"
         )
-
-
-def _cube_batch(shader):
-    from gpu_extras.batch import batch_for_shader
-
-    batch = _batch_cache.get(id(shader))
-    if batch is None:
-        batch = batch_for_shader(shader, "TRIS", {"pos": CUBE_VERTICES}, indices=CUBE_TRIANGLES)
-        _batch_cache[id(shader)] = batch
-    return batch
 
 
 def _texture_3d(array: np.ndarray, texture_format: str = "R32F"):
@@ -217,6 +203,8 @@ class VolumeResources:
     # How the texture stores the values (core.texture_precision): value = lo + span * stored.
     precision: str = "float32"
     encoding: Encoding = field(default_factory=Encoding)
+    # A field with holes (``Volume.has_holes``): 1 where it is defined, 0 elsewhere.
+    inside_tex: object = field(default=None, repr=False)
     # A sparse volume: volume_tex is its brick atlas and this each brick's slot in it.
     brick_index_tex: object = field(default=None, repr=False)
     volume_tex_bytes: int = 0  # of a sparse volume: its atlas and index
@@ -224,11 +212,14 @@ class VolumeResources:
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction, precision: str = "float32") -> VolumeResources:
         check_usable(precision, getattr(tf, "log_scale", False), isinstance(tf, LabelTable))
+        inside = _texture_3d(volume.active.astype(np.float32), "R8") if volume.has_holes else None
         if precision == "float32":
-            return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf))
+            return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf), inside_tex=inside)
         encoding = encoding_for(volume.data, precision)
         texture = _texture_3d(encoding.stored(volume.data), PRECISIONS[precision].texture_format)
-        return cls(volume, tf, texture, upload_lut_texture(tf), precision=precision, encoding=encoding)
+        return cls(
+            volume, tf, texture, upload_lut_texture(tf), precision=precision, encoding=encoding, inside_tex=inside
+        )
 
     @classmethod
     def create_sparse(cls, volume: SparseVolume, tf: TransferFunction, max_side: int | None = None) -> VolumeResources:
@@ -403,12 +394,6 @@ class VolumeResources:
         return self._occupancy_tex
 
 
-def _gpu_matrix(m: np.ndarray):
-    from mathutils import Matrix
-
-    return Matrix(m.tolist())
-
-
 def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSettings, seed: int) -> np.ndarray:
     params = np.zeros(PARAMS_FLOATS, dtype=np.float32)
     # GLSL matrices are column-major: the transpose's rows are the columns.
@@ -477,16 +462,23 @@ def draw_volume(
         method = "central" if resources.sparse else gradient_method("auto", resources.volume.data.size)
         settings = replace(settings, shaded=replace(settings.shaded, gradient=method))
     defines = variant_defines(
-        settings, resources.tf, depth_texture is not None, resources.next_tex is not None, resources.sparse
+        settings,
+        resources.tf,
+        depth_texture is not None,
+        resources.next_tex is not None,
+        resources.sparse,
+        resources.inside_tex is not None,
     )
     shader = shader_for(defines)
-    batch = _cube_batch(shader)
+    batch = cube_batch(shader)
     # Every texture first: the shadow volume's compute pass binds a shader of its own.
     samplers = {"volume_tex": resources.volume_tex, "tf_lut": resources.lut_tex}
     if resources.next_tex is not None:
         samplers["next_tex"] = resources.next_tex
     if resources.sparse:
         samplers["brick_index_tex"] = resources.brick_index_tex
+    if _has(defines, "HOLES"):
+        samplers["inside_tex"] = resources.inside_tex
     if _has(defines, "EMPTY_SKIP"):
         samplers["occupancy_tex"] = resources.occupancy_texture(settings)
     if _has(defines, "RANGE_SKIP"):
@@ -507,7 +499,7 @@ def draw_volume(
     params = _params(resources, mvp, tex_to_world, settings, seed)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     shader.bind()
-    shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
+    shader.uniform_float("model_view_projection", gpu_matrix(mvp))
     shader.uniform_block("params", ubo)
     for name, texture in samplers.items():
         shader.uniform_sampler(name, texture)

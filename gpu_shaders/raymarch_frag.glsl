@@ -12,7 +12,8 @@
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, RANGE_SKIP (MIP, MinIP), SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
- * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), SPARSE (a brick atlas and its
+ * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), HOLES (composite: a field
+ * interpolated within its inside mask), SPARSE (a brick atlas and its
  * index for a volume held as its stored bricks), and the composite's
  * lighting (core/lighting.py has the equations): SHADED (GRADIENT_TEXTURE,
  * GRADIENT_MODULATION, HEADLIGHT, OUTPUT_NORMALS) or LIT_LIGHTS (a count; AMBIENT). */
@@ -508,6 +509,14 @@ void main()
 #if defined(MODE_COMPOSITE) && !defined(PRE_INTEGRATION)
 #  ifdef PRE_CLASSIFICATION
     vec4 tf = texture(classified_tex, p.zyx); /* colour and extinction interpolated */
+#  elif defined(HOLES)
+    /* A field defined on part of its box (an FE mesh with holes; inside_tex: 1 where it is,
+     * 0 elsewhere, the texture holding 0 there): interpolated among the inside voxels only,
+     * sum(w a v) / sum(w a), so no ramp towards the holes' 0; a sample is inside where the
+     * interpolated mask reaches 1/2 (the faces between inside and outside voxels). */
+    float inside = textureLod(inside_tex, p.zyx, 0.0).r;
+    vec4 tf = classify(inside > 0.0 ? value / inside : 0.0);
+    tf.a = (inside >= 0.5) ? tf.a : 0.0;
 #  else
     vec4 tf = classify(value);
 #  endif

@@ -10,7 +10,8 @@ import numpy as np
 from ..core.camera import Camera
 from ..core.slice_settings import SliceSettings, box_polygon, texture_plane
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
-from .raymarch import VolumeResources, _gpu_matrix, offscreen_image
+from .ray_proxy import gpu_matrix
+from .raymarch import VolumeResources, offscreen_image
 from .shader_library import compiled, source
 
 
@@ -84,7 +85,7 @@ def draw_slices(resources: VolumeResources, object_to_world, view, projection, s
     batch = batch_for_shader(shader, "TRIS", {"pos": vertices}, indices=triangles)
     offset, scale = resources.shader_normalisation
     shader.bind()
-    shader.uniform_float("model_view_projection", _gpu_matrix(mvp))
+    shader.uniform_float("model_view_projection", gpu_matrix(mvp))
     shader.uniform_float("slice_params", (offset, scale, settings.opacity, resources.blend))
     shader.uniform_sampler("volume_tex", resources.volume_tex)
     if blend:

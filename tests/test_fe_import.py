@@ -47,7 +47,9 @@ def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, sc
     assert result == {"FINISHED"}
     obj = bpy.data.objects["part"]
     obj.data.grids.load()
-    assert sorted(g.name for g in obj.data.grids) == ["f", "id", "u", "z"]
+    # The fields, and the one mask of where they are defined (the mesh's inside: the preview
+    # interpolates within it, tests/test_holes.py).
+    assert sorted(g.name for g in obj.data.grids) == ["f", "id", "u", "volviz__inside", "z"]
     surface = bpy.data.objects["part surface"]
     assert len(surface.data.polygons) == 6 * 16 + 6 * 4  # the outer box and the hole's walls (4x4 cells, 2x2 hole)
     vdb = addon.addon.vdb_files.openvdb_module()

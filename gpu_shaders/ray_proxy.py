@@ -1,0 +1,41 @@
+"""What every ray-marching pass shares: the proxy cube each draws (its back faces give one
+fragment a pixel, the camera inside too), matrices handed to the gpu module, and the most
+steps a ray takes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_STEPS = 1 << 16
+
+# The unit cube as 12 outward-facing (counter-clockwise seen from outside) triangles,
+# two to a line with the face they cover (fmt: skip keeps the pairs).
+CUBE_VERTICES = [(x, y, z) for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)]
+CUBE_TRIANGLES = [
+    (0, 1, 3), (0, 3, 2),  # x = 0
+    (4, 6, 7), (4, 7, 5),  # x = 1
+    (0, 4, 5), (0, 5, 1),  # y = 0
+    (2, 3, 7), (2, 7, 6),  # y = 1
+    (0, 2, 6), (0, 6, 4),  # z = 0
+    (1, 5, 7), (1, 7, 3),  # z = 1
+]  # fmt: skip
+
+_batch_cache: dict = {}
+
+
+def cube_batch(shader):
+    """The unit cube's batch for ``shader`` (made once per shader)."""
+    from gpu_extras.batch import batch_for_shader
+
+    batch = _batch_cache.get(id(shader))
+    if batch is None:
+        batch = batch_for_shader(shader, "TRIS", {"pos": CUBE_VERTICES}, indices=CUBE_TRIANGLES)
+        _batch_cache[id(shader)] = batch
+    return batch
+
+
+def gpu_matrix(m: np.ndarray):
+    """A 4x4 numpy matrix as the mathutils Matrix the gpu module takes."""
+    from mathutils import Matrix
+
+    return Matrix(m.tolist())

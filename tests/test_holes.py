@@ -1,0 +1,77 @@
+"""Holes and mesh boundaries (#24): a field defined on part of its box (resampled from an FE
+mesh with a hole: its ``active`` mask) is interpolated among the inside voxels only, so the
+preview shows no ramp towards the hole's 0 at its edge; the mask travels in the VDB beside
+the field (and is no field of its own)."""
+
+import numpy as np
+import pytest
+
+from tolerances import ANALYTIC_SLAB_ABS
+from volviz.core import camera, transfer_function
+from volviz.core.preview_settings import PreviewSettings
+from volviz.core.raymarch_reference import homogeneous_slab_radiance
+from volviz.core.volume import Volume, affine_from_voxel_size
+
+VOXEL = 0.1
+VALUE = 0.6
+HOLE = (6, 10)  # voxels 6 <= i < 10 are the hole through the mesh (outside it)
+TF = transfer_function.ramp((0.0, 1.0), 10.0, color=(0.9, 0.7, 0.3))
+
+
+def _slab_with_a_hole() -> Volume:
+    """A constant field on 16 x 12 x 10 voxels with a slot through it, 0 there (as resampling
+    writes it outside the mesh)."""
+    shape = (16, 12, 10)
+    active = np.ones(shape, bool)
+    active[HOLE[0] : HOLE[1]] = False
+    data = np.where(active, VALUE, 0.0).astype(np.float32)
+    return Volume(data, affine_from_voxel_size(VOXEL), field_name="stress", active=active, zeros_inside=True)
+
+
+def _down_z(volume, width_px):
+    """Orthographic rays straight down -z over the volume's x extent, one pixel row."""
+    nx, ny, nz = volume.shape
+    centre = volume.index_to_world_points([((nx - 1) / 2, (ny - 1) / 2, (nz - 1) / 2)])[0]
+    c2w = camera.look_at(centre + (0, 0, 5.0), centre, up=(0, 1, 0))
+    return camera.Camera.orthographic(c2w, width_px, 4, nx * VOXEL, clip_start=1.0, clip_end=30.0)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("with_mask", [True, False])
+def test_the_edge_of_a_hole_keeps_the_inside_value(addon, gpu_info, with_mask):
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _slab_with_a_hole()
+    if not with_mask:
+        volume = Volume(volume.data, volume.index_to_world, field_name="stress")  # the plain path, for contrast
+    cam = _down_z(volume, 160)  # 10 pixels a voxel across x
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, TF), cam, PreviewSettings())
+    origins, _ = cam.pixel_centre_rays()
+    x_index = origins[1, :, 0] / VOXEL  # each pixel column's index position along x
+    row = image[1]
+    # Up to the faces between the hole's voxels and the mesh's (at 5.5 and 9.5), inside the box.
+    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
+    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    depth = volume.shape[2] * VOXEL
+    expected = homogeneous_slab_radiance(
+        TF.color_at(np.array([VALUE]))[0], float(TF.extinction_at(np.array([VALUE]))[0]), depth
+    )
+    error = np.abs(row[inside, :3] - expected).max()
+    if with_mask:
+        assert error <= ANALYTIC_SLAB_ABS  # the full value up to the hole's face
+        assert row[(x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05), 3].max() == 0.0  # nothing in the hole
+    else:
+        assert error > 10 * ANALYTIC_SLAB_ABS  # the ramp the mask removes (interpolation towards the hole's 0)
+
+
+def test_the_inside_mask_travels_in_the_vdb_beside_its_field(addon, tmp_path):
+    vdb_files = addon.addon.vdb_files
+    volume = _slab_with_a_hole()
+    path = vdb_files.write_vdb(tmp_path / "fe.vdb", [volume])
+    read = vdb_files.read_vdb(path)
+    assert [v.field_name for v in read] == ["stress"]  # the mask is no field of its own
+    assert read[0].has_holes
+    np.testing.assert_array_equal(read[0].active, volume.active)
+    np.testing.assert_array_equal(read[0].data, volume.data)
+    whole = Volume(np.full((4, 4, 4), 0.5, np.float32), np.eye(4), active=np.ones((4, 4, 4), bool), zeros_inside=True)
+    path = vdb_files.write_vdb(tmp_path / "whole.vdb", [whole])
+    assert not vdb_files.read_vdb(path)[0].has_holes  # no mask written for a field defined everywhere
