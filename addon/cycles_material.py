@@ -84,8 +84,10 @@ def build_volume_material(
     style: str = "scattering",
     anisotropy: float = 0.0,
     clip: Clip | None = None,
+    inside_grid: str | None = None,
 ):
-    """A new material (bpy.types.Material) for a volume of ``grid_name``."""
+    """A new material (bpy.types.Material) for a volume of ``grid_name`` (``inside_grid``:
+    see ``update_volume_material``)."""
     import bpy
 
     if style not in MATERIAL_STYLES:
@@ -93,7 +95,7 @@ def build_volume_material(
     material = bpy.data.materials.new(name)
     if material.node_tree is None:  # Blender < 5 makes node trees on request only
         material.use_nodes = True
-    update_volume_material(material, grid_name, tf, style, anisotropy, clip)
+    update_volume_material(material, grid_name, tf, style, anisotropy, clip, inside_grid)
     return material
 
 
@@ -254,18 +256,26 @@ def update_volume_material(
     style: str = "scattering",
     anisotropy: float = 0.0,
     clip: Clip | None = None,
+    inside_grid: str | None = None,
 ) -> None:
     """Rebuild the node tree from the TF (called whenever the TF changes).
 
     anisotropy : Henyey-Greenstein g of the scattering (Mitsuba's ``hg`` phase).
     clip : the clip box and plane, a mask on the extinction and so the emission (None: nothing cut).
+    inside_grid : the grid of where the field is defined (an FE mesh with holes), or None: the
+        field is then interpolated within it, as the preview does (``_within_inside``).
     """
     tree, volume = _fresh_volume_shader(material, anisotropy)
     nodes, links = tree.nodes, tree.links
     attribute = nodes.new("ShaderNodeAttribute")
     attribute.attribute_name = grid_name
     attribute.location = (-700, 0)
-    color_out, sigma_out = tf_node_chain(tree, attribute.outputs["Fac"], tf, f"{material.name} LUT")
+    value, inside = attribute.outputs["Fac"], None
+    if inside_grid is not None:
+        value, inside = _within_inside(tree, value, inside_grid)
+    color_out, sigma_out = tf_node_chain(tree, value, tf, f"{material.name} LUT")
+    if inside is not None:
+        sigma_out = _multiply(tree, sigma_out, inside, (600, -450))
     if clip is not None:
         sigma_out = _multiply(tree, sigma_out, clip_mask(tree, clip), (600, -300))  # the clipped extinction
     links.new(sigma_out, volume.inputs["Density"])
@@ -276,6 +286,33 @@ def update_volume_material(
         volume.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
         links.new(color_out, volume.inputs["Emission Color"])
         links.new(sigma_out, volume.inputs["Emission Strength"])
+
+
+def _within_inside(tree, value, inside_grid: str):
+    """(value, inside) sockets of a field defined within the mask ``inside_grid`` (1 inside,
+    0 in its holes): the field interpolated among the inside voxels, value / mask (Cycles
+    interpolates both alike, and the field is 0 outside), and 1 where the interpolated mask
+    reaches 1/2, else 0 (the faces between inside and outside voxels): the preview's HOLES."""
+    nodes, links = tree.nodes, tree.links
+    mask = nodes.new("ShaderNodeAttribute")
+    mask.attribute_name = inside_grid
+    mask.location = (-900, -250)
+    floor = nodes.new("ShaderNodeMath")
+    floor.operation = "MAXIMUM"
+    floor.inputs[1].default_value = 1e-6
+    floor.location = (-700, -250)
+    links.new(mask.outputs["Fac"], floor.inputs[0])
+    divide = nodes.new("ShaderNodeMath")
+    divide.operation = "DIVIDE"
+    divide.location = (-550, -100)
+    links.new(value, divide.inputs[0])
+    links.new(floor.outputs["Value"], divide.inputs[1])
+    step = nodes.new("ShaderNodeMath")
+    step.operation = "GREATER_THAN"
+    step.inputs[1].default_value = 0.5 - 1e-6
+    step.location = (-550, -350)
+    links.new(mask.outputs["Fac"], step.inputs[0])
+    return divide.outputs["Value"], step.outputs["Value"]
 
 
 def _fresh_volume_shader(material, anisotropy: float):

@@ -194,16 +194,37 @@ def _dense_volume(grid, path: Path) -> Volume:
     return _volume_of(grid, {"data": array}, lo, path, active=mask > 0.5, zeros_inside=True)
 
 
+_inside_names: dict = {}  # (path, size, mtime, field) -> the inside grid's name or None
+
+
+def inside_grid_of(path, field_name: str) -> str | None:
+    """The name of the inside grid a .vdb holds for ``field_name`` (its own, or the one its
+    mesh's fields share), or None; from the grids' metadata, cached while the file stays the
+    same (the material asks on every TF edit)."""
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        return None
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns, field_name)
+    if key not in _inside_names:
+        try:
+            names = {header.name for header in openvdb_module().readAllGridMetadata(str(path))}
+        except Exception:  # openvdb's own error types: an unreadable file has no mask to use
+            names = set()
+        wanted = (inside_grid_name(field_name), SHARED_INSIDE)
+        _inside_names[key] = next((n for n in wanted if n in names), None)
+    return _inside_names[key]
+
+
 def _inside_grid(path: Path, field_name: str):
     """The inside grid written beside ``field_name`` (an FE field with holes: its own, or the
     one its mesh's fields share), or None."""
-    vdb = openvdb_module()
-    try:
-        names = {header.name for header in vdb.readAllGridMetadata(str(path))}
-        for name in (inside_grid_name(field_name), SHARED_INSIDE):
-            if name in names:
-                return vdb.read(str(path), name)
+    name = inside_grid_of(path, field_name)
+    if name is None:
         return None
+    try:
+        return openvdb_module().read(str(path), name)
     except Exception:  # openvdb's own error types: a damaged helper grid means no holes drawn
         return None
 

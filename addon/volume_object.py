@@ -14,6 +14,7 @@ from ..core.transfer_function import FeatureBand, TransferFunction
 from . import tf_widgets
 from .cycles_material import Clip, build_volume_material, update_label_material, update_volume_material
 from .scene_lights import lights_of, shading_of
+from .vdb_files import inside_grid_of
 
 _bulk = [0]
 
@@ -140,8 +141,13 @@ def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | Non
         return None  # e.g. Min >= Max while the user is typing: keep the last good material
     field_name, tf, style, anisotropy, clip = inputs
     if obj.data.materials and obj.data.materials[0] is not None:
-        update = update_label_material if isinstance(tf, LabelTable) else update_volume_material
-        update(obj.data.materials[0], field_name, tf, style, anisotropy, clip)
+        import bpy
+
+        if isinstance(tf, LabelTable):
+            update_label_material(obj.data.materials[0], field_name, tf, style, anisotropy, clip)
+        else:
+            inside = inside_grid_of(bpy.path.abspath(obj.data.filepath), field_name) if obj.data.filepath else None
+            update_volume_material(obj.data.materials[0], field_name, tf, style, anisotropy, clip, inside)
     return tf
 
 
@@ -180,7 +186,8 @@ def create_volume_object(
         # floats. Every active voxel counts, at float32 as in the VDB and in Mitsuba's grids.
         data.render.clipping = 0.0
         data.render.precision = "FULL"
-        material = build_volume_material(f"{name} TF", grid_name, tf, style, anisotropy)
+        inside = inside_grid_of(vdb_path, grid_name)  # an FE field with holes: interpolated within them
+        material = build_volume_material(f"{name} TF", grid_name, tf, style, anisotropy, inside_grid=inside)
         if label_ids is not None:
             tf = LabelTable(tuple((k, palette_color(n), True) for n, k in enumerate(label_ids)))
             update_label_material(material, grid_name, tf, style, anisotropy)

@@ -75,3 +75,48 @@ def test_the_inside_mask_travels_in_the_vdb_beside_its_field(addon, tmp_path):
     whole = Volume(np.full((4, 4, 4), 0.5, np.float32), np.eye(4), active=np.ones((4, 4, 4), bool), zeros_inside=True)
     path = vdb_files.write_vdb(tmp_path / "whole.vdb", [whole])
     assert not vdb_files.read_vdb(path)[0].has_holes  # no mask written for a field defined everywhere
+
+
+@pytest.mark.cycles
+@pytest.mark.parametrize("with_mask", [True, False])
+def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, tmp_path, with_mask):
+    # The material divides the field by its interpolated inside mask and keeps what reaches
+    # 1/2, as the preview does: in Cycles (emission style, a black world) the band within a
+    # voxel of the slot's faces is as bright as the mesh's middle; without the mask it ramps.
+    import bpy
+
+    from volviz.core.effects import Effects
+
+    volume = _slab_with_a_hole()
+    if not with_mask:
+        volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    path = addon.addon.vdb_files.write_vdb(tmp_path / "slot.vdb", [volume])
+    assert bpy.ops.volviz.import_grid(filepath=str(path), frame_camera=False) == {"FINISHED"}
+    obj = bpy.context.active_object
+    settings = obj.volviz
+    settings.style = "emission"
+    settings.value_min, settings.value_max, settings.max_extinction = 0.0, 1.0, 10.0
+    cam = _down_z(volume, 160)
+    cam = camera.Camera.orthographic(
+        cam.camera_to_world, 160, 16, volume.shape[0] * VOXEL, clip_start=1.0, clip_end=30.0
+    )
+    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    scene.render.resolution_x, scene.render.resolution_y = cam.width, cam.height
+    scene.render.resolution_percentage = 100
+    addon.addon.cycles_render.configure_cycles(
+        scene,
+        Effects.for_medium(albedo=0.0, emission=True, environment=False),
+        addon.addon.cycles_render.CyclesSettings(samples=32),
+    )
+    image = addon.addon.cycles_render.render_cycles(scene)
+    origins, _ = cam.pixel_centre_rays()
+    x_index = origins[cam.height // 2, :, 0] / VOXEL
+    column = image[4:-4, :, :3].mean(axis=(0, 2))
+    middle = column[(x_index > 1) & (x_index < 4)].mean()
+    band = column[((x_index > 5.0) & (x_index < 5.4)) | ((x_index > 9.6) & (x_index < 10.0))].mean()
+    if with_mask:
+        assert band >= 0.95 * middle
+        assert column[(x_index > 6) & (x_index < 9)].max() <= 0.02 * middle  # nothing in the slot
+    else:
+        assert band < 0.85 * middle
