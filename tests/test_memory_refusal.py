@@ -148,3 +148,80 @@ def test_a_resampling_whose_passes_would_not_fit_is_refused_by_their_measured_pe
     peak, message = _peak_traced(lambda: run_steps(steps))
     assert peak < 16 << 20  # the particles and their neighbour search, not the grid
     assert "snap.csv" in message and "resampling 300 particles" in message and f"({n}, {n}, {n})" in message
+
+
+PEAK_CASES = {  # file kind: (write it, the model's dtype, compressed, scaled)
+    "float64 .nii.gz": ("nii.gz", "float64", True, False),
+    "uint8 .nii": ("nii", "uint8", False, False),
+    "scaled int16 .nii.gz": ("scaled", "int16", True, True),
+    "float64 gzip NRRD": ("nrrd", "float64", True, False),
+    "float32 gzip NRRD": ("nrrd", "float32", True, False),
+    "float64 .npy": ("npy", "float64", False, False),
+}
+
+
+def _write_peak_case(folder, kind: str, dtype: str):
+    import nibabel as nib
+    import nrrd
+    import numpy as np
+
+    data = (np.random.default_rng(0).random((48, 48, 48)) * 100).astype(dtype)
+    if kind in ("nii.gz", "nii", "scaled"):
+        image = nib.Nifti1Image(data, np.eye(4))
+        if kind == "scaled":
+            image.header.set_slope_inter(0.5, 1.0)
+        path = folder / f"a.{'nii.gz' if kind != 'nii' else 'nii'}"
+        nib.save(image, path)
+    elif kind == "nrrd":
+        path = folder / "a.nrrd"
+        nrrd.write(str(path), data, {"encoding": "gzip"})
+    else:
+        path = folder / "a.npy"
+        np.save(path, data)
+    return path, data.size
+
+
+@pytest.mark.parametrize("case", PEAK_CASES)
+def test_the_allocation_check_bounds_what_a_read_peaks_at(tmp_path, case):
+    # The check counted 4 bytes a voxel; a float64 .nii.gz read peaks at about 25 (the
+    # compressed stream, the array made of it, float64 temporaries, the float32 volume).
+    # Measured by tracemalloc (numpy reports its buffers to it): the model is at or above
+    # every read, and within 3x of it (it must not refuse what fits by far).
+    from volviz.core.readers.common import read_peak_bytes
+
+    kind, dtype, compressed, scaled = PEAK_CASES[case]
+    path, voxels = _write_peak_case(tmp_path, kind, dtype)
+    tracemalloc.start()
+    read_grid(path)
+    peak = tracemalloc.get_traced_memory()[1] / voxels
+    tracemalloc.stop()
+    model = read_peak_bytes(dtype, compressed=compressed, scaled=scaled)
+    assert peak <= model <= 3 * peak + 13, (peak, model)
+
+
+def test_a_header_whose_read_would_not_fit_is_refused_by_that_peak(tmp_path):
+    # A float64 .nii.gz header claiming N^3 voxels that fit at 4 bytes a voxel (what the
+    # check counted) but whose read would peak past the memory available: refused naming
+    # the bytes a voxel, before anything is read.
+    import gzip
+    import io
+
+    import nibabel as nib
+    import numpy as np
+
+    edge = math.ceil((memory_budget.available_memory_bytes() / 8) ** (1 / 3))  # 4 bytes a voxel: half of it
+    header = nib.Nifti1Header()
+    header.set_data_shape((edge, edge, edge))
+    header.set_data_dtype(np.float64)
+    header.set_data_offset(352)
+    buffer = io.BytesIO()
+    header.write_to(buffer)
+    path = tmp_path / "claims.nii.gz"
+    with gzip.open(path, "wb") as handle:
+        handle.write(buffer.getvalue().ljust(352, b"\0") + bytes(64))
+    tracemalloc.start()
+    with pytest.raises(VolVizError, match=r"claims\.nii\.gz.*reading .* of float64 \(37 bytes a voxel\)"):
+        read_grid(path)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 1 << 24

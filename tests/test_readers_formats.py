@@ -1220,7 +1220,7 @@ def test_special_files_are_refused_before_they_are_opened(tmp_path):
 
 @pytest.mark.parametrize(
     "data_file, reason",
-    [("pipe.raw", "named pipe"), ("../outside.raw", "outside the header's folder"), ("/etc/passwd", "outside")],
+    [("pipe.raw", "named pipe"), ("../outside.raw", "outside the folder of"), ("/etc/passwd", "outside")],
 )
 def test_a_detached_nrrd_reads_only_a_regular_file_beside_it(tmp_path, data_file, reason):
     import os

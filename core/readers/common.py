@@ -93,8 +93,37 @@ class Placement:
 FROM_FILE = Placement()
 
 
-def check_allocation(shape, path, element: str, bytes_per_voxel: int = 4) -> None:
-    """Refuse a grid whose header asks for more than VolViz can hold, before allocating it."""
+def read_peak_bytes(dtype=None, *, compressed: bool = False, scaled: bool = False, components: int = 1) -> int:
+    """Bytes a voxel a read peaks at: the file's values (``components`` of ``dtype`` each;
+    float64 when the reader scales them, as nibabel's slope and DICOM's rescale do), once
+    more when they come out of a compressed stream (the decompressed buffer and the array
+    made of it), and the float64 temporaries, the float32 volume and its mask. Measured with
+    tracemalloc (tests/test_memory_refusal.py): float64 .nii.gz 25, a gzip NRRD 31, scaled
+    .nii.gz 25, uint8 .nii 8 bytes a voxel; this bound is at or above each. Without a dtype:
+    the float32 volume alone (4)."""
+    if dtype is None:
+        return 4
+    values = (8 if scaled else np.dtype(dtype).itemsize) * max(1, int(components))
+    return (3 if compressed else 2) * values + 13
+
+
+def check_allocation(
+    shape,
+    path,
+    element: str,
+    bytes_per_voxel: int | None = None,
+    *,
+    dtype=None,
+    compressed: bool = False,
+    scaled: bool = False,
+    components: int = 1,
+) -> None:
+    """Refuse a grid whose header asks for more than VolViz can hold, before allocating it:
+    more voxels than MAX_VOXELS, or a read peaking (``read_peak_bytes`` of the file's
+    ``dtype``, compression, scaling and components; or ``bytes_per_voxel`` given) past the
+    memory available."""
+    if bytes_per_voxel is None:
+        bytes_per_voxel = read_peak_bytes(dtype, compressed=compressed, scaled=scaled, components=components)
     shape = tuple(int(n) for n in shape)
     if len(shape) != 3 or min(shape) < 1:
         raise VolVizError(f"expected 3 dimensions >= 1, got {shape}", path=path, element=element)
@@ -103,7 +132,12 @@ def check_allocation(shape, path, element: str, bytes_per_voxel: int = 4) -> Non
         raise VolVizError(
             f"{shape} is {voxels:.3g} voxels, more than the limit of {MAX_VOXELS:.3g}", path=path, element=element
         )
-    check_fits(voxels * bytes_per_voxel, f"{shape} as float32", path=path, element=element)
+    what = (
+        f"{shape} as float32"
+        if dtype is None
+        else f"reading {shape} of {np.dtype(dtype)} ({bytes_per_voxel} bytes a voxel)"
+    )
+    check_fits(voxels * bytes_per_voxel, what, path=path, element=element)
 
 
 def check_dtype(dtype, path, element: str) -> None:

@@ -96,8 +96,15 @@ def read_nibabel(
         )
     count = shape[3] if len(shape) == 4 else 1
     time_step = check_time_step(time_step, count, path)
-    check_allocation(shape[:3], path, name)
     check_dtype(image.get_data_dtype(), path, name)
+    check_allocation(
+        shape[:3],
+        path,
+        name,
+        dtype=image.get_data_dtype(),
+        compressed=path.name.lower().endswith((".gz", ".mgz", ".bz2")),
+        scaled=_is_scaled(image),
+    )
     try:
         # Slicing the proxy reads only that volume and applies scl_slope / scl_inter.
         data = np.asanyarray(image.dataobj[..., time_step] if len(shape) == 4 else image.dataobj)
@@ -118,6 +125,13 @@ def read_nibabel(
             labels=_is_label_map(image),
         )
     ]
+
+
+def _is_scaled(image) -> bool:
+    """Whether nibabel scales the stored values (a NIfTI slope or intercept): it reads them
+    as float64 then."""
+    slope, inter = getattr(image.dataobj, "slope", 1.0), getattr(image.dataobj, "inter", 0.0)
+    return bool(np.isfinite(slope) and slope != 1.0) or bool(np.isfinite(inter) and inter != 0.0)
 
 
 def _is_label_map(image) -> bool:

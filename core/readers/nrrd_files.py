@@ -163,7 +163,7 @@ def read_nrrd(
                 path=path,
                 element="dimension",
             )
-        check_allocation(sizes, path, name)
+        check_allocation(sizes, path, name)  # the voxel count first: before the type is looked up
         try:
             # pynrrd's own NRRD-type-to-dtype table (no public accessor in pynrrd 1.1, pinned in requirements.txt).
             dtype = nrrd.reader._determine_datatype(header)
@@ -172,6 +172,8 @@ def read_nrrd(
         except nrrd.NRRDError as err:
             raise VolVizError(f"unreadable NRRD header ({err})", path=path, element="type") from None
         check_dtype(dtype, path, name)
+        compressed = str(header.get("encoding", "raw")).lower() in ("gzip", "gz", "bzip2", "bz2")
+        check_allocation(sizes, path, name, dtype=dtype, compressed=compressed)
         affine = _file_affine(header, path)
         _check_data_size(path, header, fh, dtype)
         try:

@@ -52,7 +52,7 @@ def read_npy(
     check_dtype(array.dtype, path, name)
     if array.ndim != 3:
         raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=name)
-    check_allocation(array.shape, path, name)
+    check_allocation(array.shape, path, name, dtype=array.dtype)
     return [to_volume(array, placement.affine(), path=path, field_name=name, nonfinite=nonfinite)]
 
 
@@ -85,7 +85,7 @@ def read_npz(
                 if field_name:
                     raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=key)
                 continue
-            check_allocation(array.shape, path, key)
+            check_allocation(array.shape, path, key, dtype=array.dtype)
             volumes.append(to_volume(array, placement.affine(), path=path, field_name=key, nonfinite=nonfinite))
     if not volumes:
         raise VolVizError("holds no 3D array", path=path)

@@ -80,7 +80,7 @@ def read_raw(
         raise VolVizError("file not found", path=path)
     shape, dtype, header_bytes, numpy_order = _layout(path, shape, dtype, byte_order, header_bytes, order)
     name = field_name or path.stem
-    check_allocation(shape, path, name)
+    check_allocation(shape, path, name, dtype=dtype)
     need = header_bytes + int(np.prod(shape)) * dtype.itemsize
     have = path.stat().st_size
     layout = f"{header_bytes} header bytes + {shape} x {dtype.itemsize}-byte {dtype.name}"
