@@ -135,7 +135,7 @@ def test_nrrd_truncated_gzip_data(tmp_path):
     path = tmp_path / "t.nrrd"
     nrrd.write(str(path), marked_grid("float32"))
     path.write_bytes(path.read_bytes()[:-20])
-    with pytest.raises(VolVizError, match="cannot read the gzip data") as err:
+    with pytest.raises(VolVizError, match="truncated: sizes .* need 240 bytes of data, its gzip stream holds") as err:
         read_grid(path)
     assert_names(err, path)
 
@@ -1248,3 +1248,21 @@ def test_a_damaged_npz_member_and_an_empty_npy_are_errors_naming_the_file(tmp_pa
     with pytest.raises(VolVizError, match="cannot read as .npy") as err:
         read_grid(tmp_path / "empty.npy")
     assert_names(err, tmp_path / "empty.npy")
+
+
+def test_a_gzip_nrrd_whose_stream_outgrows_its_sizes_is_refused_as_it_decompresses(tmp_path):
+    # 8^3 float32 voxels (2 KB) claimed, 256 MB of zeros in the stream (250 KB compressed):
+    # pynrrd decompressed it all before finding out; the read stops past the 2 KB.
+    import gzip
+    import tracemalloc
+
+    path = write_nrrd_text(tmp_path / "bomb.nrrd", b"", type="float", sizes="8 8 8")
+    head = path.read_bytes().replace(b"encoding: raw", b"encoding: gzip")
+    zeros = gzip.compress(bytes(1 << 24), compresslevel=9)
+    path.write_bytes(head + b"".join([zeros] * 16))  # gzip members one after another: 256 MB
+    tracemalloc.start()
+    with pytest.raises(VolVizError, match=r"bomb\.nrrd.*decompresses to more than the 2048 bytes"):
+        read_grid(path)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 8 << 20

@@ -17,6 +17,7 @@ as metres (``Placement.scale`` overrides both).
 
 from __future__ import annotations
 
+import bz2
 import os
 import zlib
 from pathlib import Path
@@ -91,6 +92,59 @@ def _check_data_size(path: Path, header, fh, dtype: np.dtype) -> None:
             path=path,
             element="sizes",
         )
+
+
+COMPRESSED = {"gzip": "gzip", "gz": "gzip", "bzip2": "bzip2", "bz2": "bzip2"}
+CHUNK = 1 << 16  # compressed bytes read at a time
+
+
+def _capped_decompress(path: Path, header, fh, dtype: np.dtype) -> np.ndarray | None:
+    """A gzip or bzip2 NRRD's data, decompressed here a chunk at a time and never past the
+    bytes its sizes hold (pynrrd decompresses the whole stream first: a few hundred KB of
+    compressed zeros claiming 8^3 voxels grew to gigabytes); refused when the stream holds
+    more or less than that. None for other encodings, and for skips (pynrrd reads those)."""
+    kind = COMPRESSED.get(str(header.get("encoding", "")).lower())
+    line_skip = int(header.get("lineskip", header.get("line skip", 0)))
+    byte_skip = int(header.get("byteskip", header.get("byte skip", 0)))
+    if kind is None or line_skip or byte_skip:
+        return None
+    sizes = tuple(int(n) for n in header["sizes"])
+    need = int(np.prod(sizes, dtype=object)) * dtype.itemsize
+    data_file = header.get("datafile", header.get("data file"))
+    source = open(data_file_beside(path, data_file), "rb") if data_file is not None else fh
+    decompressor = zlib.decompressobj(zlib.MAX_WBITS | 32) if kind == "gzip" else bz2.BZ2Decompressor()
+    out, pending = bytearray(), b""
+    try:
+        while not decompressor.eof:
+            if kind == "gzip":
+                data = pending or source.read(CHUNK)
+                if not data:
+                    break
+                out += decompressor.decompress(data, need + 1 - len(out))
+                pending = decompressor.unconsumed_tail
+            else:
+                data = source.read(CHUNK) if decompressor.needs_input else b""
+                if decompressor.needs_input and not data:
+                    break
+                out += decompressor.decompress(data, need + 1 - len(out))
+            if len(out) > need:
+                raise VolVizError(
+                    f"its {kind} data decompresses to more than the {need} bytes sizes {sizes} hold: refused",
+                    path=path,
+                    element="data",
+                )
+    except (zlib.error, OSError, EOFError, ValueError) as err:
+        raise VolVizError(f"cannot read the {kind} data ({err})", path=path, element="data") from None
+    finally:
+        if source is not fh:
+            source.close()
+    if len(out) < need:
+        raise VolVizError(
+            f"truncated: sizes {sizes} need {need} bytes of data, its {kind} stream holds {len(out)}",
+            path=path,
+            element="sizes",
+        )
+    return np.frombuffer(bytes(out), dtype=dtype).reshape(sizes, order="F")
 
 
 def _file_affine(header, path: Path) -> np.ndarray:
@@ -176,8 +230,10 @@ def read_nrrd(
         check_allocation(sizes, path, name, dtype=dtype, compressed=compressed)
         affine = _file_affine(header, path)
         _check_data_size(path, header, fh, dtype)
+        data = _capped_decompress(path, header, fh, dtype)
         try:
-            data = nrrd.read_data(header, fh, str(path), index_order="F")
+            if data is None:
+                data = nrrd.read_data(header, fh, str(path), index_order="F")
         except FileNotFoundError as err:
             raise VolVizError(f"data file {err.filename!r} not found", path=path, element="data file") from None
         except (nrrd.NRRDError, ValueError, OSError, EOFError, zlib.error) as err:
