@@ -156,16 +156,23 @@ def planned_measurements(size: StudySize, names) -> int:
     return sum(counts[n] for n in names)
 
 
-def preview_sweep(size: StudySize, tick) -> Sweep:
-    from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
-
+def _preview_scene(size: StudySize):
+    """The preview and texture sweeps' input: (volume, TF, camera, voxel, reference step,
+    the CPU reference image's RGB) for three Gaussian blobs and a TF with a dense band."""
     volume = analytic_fields.gaussian_blobs((size.preview_grid,) * 3, size=2.0)
     tf = from_relative((0.0, 1.0), COOL_TO_WARM, PREVIEW_EXTINCTION, PREVIEW_MAX_EXTINCTION)
-    px = size.preview_pixels
-    camera = frame_points(0.65 * volume.world_corners(), px, px)
+    camera = frame_points(0.65 * volume.world_corners(), size.preview_pixels, size.preview_pixels)
     voxel = min(volume.voxel_size)
     reference_step = voxel / (4.0 * max(size.preview_spv))
     reference = integrate_emission_absorption(volume, tf, camera, max_step=reference_step)[..., :3]
+    return volume, tf, camera, voxel, reference_step, reference
+
+
+def preview_sweep(size: StudySize, tick) -> Sweep:
+    from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
+
+    volume, tf, camera, voxel, reference_step, reference = _preview_scene(size)
+    px = size.preview_pixels
     tick()
     resources = VolumeResources.create(volume, tf)
     sweep = Sweep(
@@ -206,13 +213,8 @@ def texture_sweep(size: StudySize, tick) -> Sweep:
     from ..core.texture_precision import PRECISIONS
     from ..gpu_shaders.raymarch import VolumeResources, render_offscreen
 
-    volume = analytic_fields.gaussian_blobs((size.preview_grid,) * 3, size=2.0)
-    tf = from_relative((0.0, 1.0), COOL_TO_WARM, PREVIEW_EXTINCTION, PREVIEW_MAX_EXTINCTION)
+    volume, tf, camera, voxel, reference_step, reference = _preview_scene(size)
     px = size.preview_pixels
-    camera = frame_points(0.65 * volume.world_corners(), px, px)
-    voxel = min(volume.voxel_size)
-    reference_step = voxel / (4.0 * max(size.preview_spv))
-    reference = integrate_emission_absorption(volume, tf, camera, max_step=reference_step)[..., :3]
     tick()
     sweep = Sweep(
         name="texture",

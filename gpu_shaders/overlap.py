@@ -116,7 +116,7 @@ def _overlap_info(defines, count: int):
     for name, value in defines:
         info.define(name, value)
     info.vertex_source(source("raymarch_vert.glsl"))
-    info.fragment_source(source("overlap_frag.glsl"))
+    info.fragment_source(source("ray_lib.glsl") + source("overlap_frag.glsl"))
     return info
 
 

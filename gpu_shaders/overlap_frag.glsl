@@ -7,16 +7,6 @@
  * where drawing one volume after another would composite each whole volume over the next.
  * Effects: DEPTH_TEXTURE (opaque geometry ends the rays). */
 
-float opacity_of(float tau)
-{
-  return (tau < 1e-4) ? tau * (1.0 - 0.5 * tau) : 1.0 - exp(-tau);
-}
-
-float safe_component(float x)
-{
-  return (abs(x) < 1e-20) ? 1e-20 : x;
-}
-
 /* A value to the TF's u: (v - offset) scale, of log10(v) where norm.z is 1. */
 float normalised(float value, vec4 norm)
 {
@@ -47,18 +37,9 @@ float normalised(float value, vec4 norm)
 void main()
 {
   vec2 ndc = clip_pos.xy / clip_pos.w;
-  vec4 near_h = ov.ndc_to_box * vec4(ndc, -1.0, 1.0);
-  vec4 mid_h = ov.ndc_to_box * vec4(ndc, 0.0, 1.0);
-  vec3 origin = near_h.xyz / near_h.w;
-  vec3 dir = normalize(mid_h.xyz / mid_h.w - origin);
-
-  vec3 inv_dir = 1.0 / vec3(safe_component(dir.x), safe_component(dir.y), safe_component(dir.z));
-  vec3 t_a = -origin * inv_dir;
-  vec3 t_b = (vec3(1.0) - origin) * inv_dir;
-  vec3 t_lo = min(t_a, t_b);
-  vec3 t_hi = max(t_a, t_b);
-  float t_enter = max(max(t_lo.x, t_lo.y), max(t_lo.z, 0.0));
-  float t_exit = min(min(t_hi.x, t_hi.y), t_hi.z);
+  vec3 origin, dir, inv_dir;
+  float t_enter, t_exit;
+  cube_ray(ov.ndc_to_box, ndc, origin, dir, inv_dir, t_enter, t_exit);
 #ifdef DEPTH_TEXTURE
   float scene_depth = texelFetch(depth_tex, ivec2(gl_FragCoord.xy), 0).r;
   if (scene_depth < 1.0) {

@@ -107,7 +107,7 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
     for name, value in defines:
         info.define(name, value)
     info.vertex_source(source("raymarch_vert.glsl"))
-    info.fragment_source(source("transfer_function_lib.glsl") + source("raymarch_frag.glsl"))
+    info.fragment_source(source("transfer_function_lib.glsl") + source("ray_lib.glsl") + source("raymarch_frag.glsl"))
     return info
 
 

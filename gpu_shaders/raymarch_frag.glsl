@@ -22,17 +22,6 @@
 #  define FIRST_HIT
 #endif
 
-float opacity_of(float tau)
-{
-  /* 1 - exp(-tau); the series avoids cancellation for tiny tau. */
-  return (tau < 1e-4) ? tau * (1.0 - 0.5 * tau) : 1.0 - exp(-tau);
-}
-
-float safe_component(float x)
-{
-  return (abs(x) < 1e-20) ? 1e-20 : x;
-}
-
 float normalised(float value)
 {
   return tf_normalised(value, params.value_step.xy);
@@ -321,7 +310,9 @@ void main()
   vec3 origin = near_h.xyz / near_h.w;
   vec3 dir = normalize(mid_h.xyz / mid_h.w - origin);
 
-  /* Slab test against the unit cube; t = 0 is the near clip plane. */
+  /* Slab test against the unit cube; t = 0 is the near clip plane. (ray_lib's cube_ray does
+   * the same, but as a call it compiles to other roundings in some variants here, and the
+   * variants' images must stay bit for bit equal.) */
   vec3 inv_dir = 1.0 / vec3(safe_component(dir.x), safe_component(dir.y), safe_component(dir.z));
   vec3 t_a = -origin * inv_dir;
   vec3 t_b = (vec3(1.0) - origin) * inv_dir;
