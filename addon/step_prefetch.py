@@ -183,10 +183,13 @@ class Prefetcher:
                 future.exception()
 
     def clear(self) -> None:
+        """Forget every step, and the direction of play (a fresh start plays forwards: the
+        last file's scrubbing back must not send the first frames' decoding the wrong way)."""
         with self._lock:
             for future in self._futures.values():
                 future.cancel()
             self._futures.clear()
+        _last_frame.update(frame=None, direction=1)
 
 
 PREFETCHER = Prefetcher()
