@@ -298,6 +298,7 @@ def scan_vdb_bricks(path, grid, budget_bytes: int):
     _check_brick_index(shape, budget_bytes, path, element)
     layers = brick_grid(shape)[0]
     steps = collect_bricks(_occupied_pieces(grid, lo, shape), background, tuple(int(v) for v in lo))
+    shown = 0  # the last layer reported: one step a layer, not one a tile
     while True:
         try:
             done, kept = next(steps)
@@ -313,7 +314,9 @@ def scan_vdb_bricks(path, grid, budget_bytes: int):
                 path=path,
                 element=element,
             )
-        yield done, layers
+        if done != shown:
+            shown = done
+            yield done, layers
     bricks = {"coords": coords, "bricks": bricks}
     return _volume_of(grid, bricks, lo, path, SparseVolume, shape=shape, background=background)
 
