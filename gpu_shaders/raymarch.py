@@ -24,6 +24,9 @@ from ..core.volume import Volume
 from .ray_proxy import MAX_STEPS, cube_batch, gpu_matrix
 from .shader_library import compiled, float_texture, source
 
+# The modes that project the samples along a ray (the HOLES variant takes their inside ones).
+PROJECTIONS = ("mip", "minip", "average")
+
 # Per-draw parameters in one uniform block (std140: 2 mat4, 6 vec4, vec4[MAX_LIGHTS] twice,
 # vec4[MAX_CLIP_PLANES]).
 RAYMARCH_PARAMS_STRUCT = f"""
@@ -125,7 +128,7 @@ def variant_defines(
     post-classified interpolates within it)."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
     plain_composite = settings.mode == "composite" and not settings.pre_integration and not settings.pre_classification
-    if holes and plain_composite and not blend and not isinstance(tf, LabelTable):
+    if holes and (plain_composite or settings.mode in PROJECTIONS) and not blend and not isinstance(tf, LabelTable):
         extra += (("HOLES", "1"),)
     if sparse:
         check_sparse_drawable(settings, tf, blend)
@@ -212,7 +215,7 @@ class VolumeResources:
     @classmethod
     def create(cls, volume: Volume, tf: TransferFunction, precision: str = "float32") -> VolumeResources:
         check_usable(precision, getattr(tf, "log_scale", False), isinstance(tf, LabelTable))
-        inside = _texture_3d(volume.active.astype(np.float32), "R8") if volume.has_holes else None
+        inside = _texture_3d(volume.active.astype(np.float32), "R16F") if volume.has_holes else None
         if precision == "float32":
             return cls(volume, tf, _texture_3d(volume.data), upload_lut_texture(tf), inside_tex=inside)
         encoding = encoding_for(volume.data, precision)

@@ -12,8 +12,8 @@
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
  * EARLY_TERMINATION, EMPTY_SKIP, RANGE_SKIP (MIP, MinIP), SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
- * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), HOLES (composite: a field
- * interpolated within its inside mask), SPARSE (a brick atlas and its
+ * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), HOLES (composite, MIP, MinIP,
+ * average: a field interpolated within its inside mask), SPARSE (a brick atlas and its
  * index for a volume held as its stored bricks), and the composite's
  * lighting (core/lighting.py has the equations): SHADED (GRADIENT_TEXTURE,
  * GRADIENT_MODULATION, HEADLIGHT, OUTPUT_NORMALS) or LIT_LIGHTS (a count; AMBIENT). */
@@ -497,6 +497,13 @@ void main()
 #else
     float value = sample_volume(p);
 #endif
+#if defined(HOLES) && !defined(MODE_COMPOSITE)
+    /* MIP, MinIP, average of a field with holes: its inside samples only (where the
+     * interpolated mask reaches 1/2), each interpolated within the mask. */
+    float inside = textureLod(inside_tex, p.zyx, 0.0).r;
+    bool outside = inside < 0.5;
+    value = inside > 0.0 ? value / inside : 0.0;
+#endif
 #if defined(MODE_COMPOSITE) && !defined(PRE_INTEGRATION)
 #  ifdef PRE_CLASSIFICATION
     vec4 tf = texture(classified_tex, p.zyx); /* colour and extinction interpolated */
@@ -520,12 +527,27 @@ void main()
     radiance += transmittance * LIGHT(alpha * tf.rgb, alpha, p, transmittance);
     transmittance *= 1.0 - alpha;
 #elif defined(MODE_MIP)
-    projected = max(projected, value);
+#  ifdef HOLES
+    if (!outside)
+#  endif
+    {
+      projected = max(projected, value);
+    }
 #elif defined(MODE_MINIP)
-    projected = min(projected, value);
+#  ifdef HOLES
+    if (!outside)
+#  endif
+    {
+      projected = min(projected, value);
+    }
 #elif defined(MODE_AVERAGE)
-    weighted += value * seg;
-    length_sum += seg;
+#  ifdef HOLES
+    if (!outside)
+#  endif
+    {
+      weighted += value * seg;
+      length_sum += seg;
+    }
 #elif defined(FIRST_HIT) && defined(ISO_SURFACES)
     /* The crossings of this step, refined, in the order the ray meets them. */
     float t_now = t + 0.5 * seg;

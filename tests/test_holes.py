@@ -16,6 +16,8 @@ VOXEL = 0.1
 VALUE = 0.6
 HOLE = (6, 10)  # voxels 6 <= i < 10 are the hole through the mesh (outside it)
 TF = transfer_function.ramp((0.0, 1.0), 10.0, color=(0.9, 0.7, 0.3))
+# For the projections: the colour is the value (a grey ramp), so a ramped value shows.
+GREY = transfer_function.TransferFunction((0.0, 1.0), ((0.0, (0, 0, 0)), (1.0, (1, 1, 1))), ((0.0, 1.0), (1.0, 1.0)))
 
 
 def _slab_with_a_hole() -> Volume:
@@ -61,6 +63,30 @@ def test_the_edge_of_a_hole_keeps_the_inside_value(addon, gpu_info, with_mask):
         assert row[(x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05), 3].max() == 0.0  # nothing in the hole
     else:
         assert error > 10 * ANALYTIC_SLAB_ABS  # the ramp the mask removes (interpolation towards the hole's 0)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("mode", ["mip", "minip", "average"])
+def test_projections_of_a_field_with_a_hole_take_its_inside_samples(addon, gpu_info, mode):
+    # MIP, MinIP and average over the slotted constant field: every ray through the mesh
+    # projects exactly its value up to the slot's faces (plain interpolation ramps towards
+    # the slot's 0 within a voxel of them, and MinIP would see that 0 on every ray that
+    # passes near the slot).
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _slab_with_a_hole()
+    cam = _down_z(volume, 160)
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, GREY), cam, PreviewSettings(mode=mode))
+    plain_volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    plain = raymarch.render_offscreen(
+        raymarch.VolumeResources.create(plain_volume, GREY), cam, PreviewSettings(mode=mode)
+    )
+    origins, _ = cam.pixel_centre_rays()
+    x_index = origins[1, :, 0] / VOXEL
+    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
+    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    expected = GREY.color_at(np.array([VALUE]))[0]
+    assert np.abs(image[1, inside, :3] - expected).max() <= 1e-5
+    assert np.abs(plain[1, inside, :3] - expected).max() > 0.05  # the ramp, without the mask
 
 
 def test_the_inside_mask_travels_in_the_vdb_beside_its_field(addon, tmp_path):
