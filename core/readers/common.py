@@ -159,6 +159,30 @@ def placed_volume(array, placement: Placement, file_affine, unit: str, *, path, 
     )
 
 
+def slices_to_volume_order(stack: np.ndarray) -> np.ndarray:
+    """(nz, ny, nx) pages of rows of columns to [i, j, k] = x, y, z with row 0 at the top (j = ny - 1)."""
+    return stack.transpose(2, 1, 0)[:, ::-1, :]
+
+
+def channel_volumes(stack, names, placement: Placement, file_affine, unit: str, *, path, **volume_options) -> list:
+    """One placed Volume per channel of a (c, nz, ny, nx) stack (a microscope's pages of rows),
+    named by ``names``; a single channel is a field of its own (channel -1)."""
+    channels = len(stack)
+    return [
+        placed_volume(
+            slices_to_volume_order(stack[c]),
+            placement,
+            file_affine,
+            unit,
+            path=path,
+            field_name=names[c],
+            channel=c if channels > 1 else -1,
+            **volume_options,
+        )
+        for c in range(channels)
+    ]
+
+
 def to_volume(
     array,
     affine,

@@ -28,7 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, placed_volume, to_volume
+from .common import (
+    FROM_FILE,
+    Placement,
+    channel_volumes,
+    check_allocation,
+    check_dtype,
+    check_time_step,
+    slices_to_volume_order,
+    to_volume,
+)
 
 # ITU-R BT.601 luma weights of R, G, B.
 LUMA_WEIGHTS = (0.299, 0.587, 0.114)
@@ -43,11 +52,6 @@ def _luminance(rgb: np.ndarray) -> np.ndarray:
     """(..., 3 or more) colour samples to (...) luminance, computed in float64 and stored as the
     float32 the Volume holds (extra samples, e.g. alpha, unused)."""
     return (rgb[..., :3].astype(np.float64) @ np.asarray(LUMA_WEIGHTS)).astype(np.float32)
-
-
-def _slices_to_volume_order(stack: np.ndarray) -> np.ndarray:
-    """(nz, ny, nx) pages of rows of columns to [i, j, k] = x, y, z with row 0 at the top (j = ny - 1)."""
-    return stack.transpose(2, 1, 0)[:, ::-1, :]
 
 
 class _LogRecords(logging.Handler):
@@ -226,21 +230,17 @@ def read_tiff(
     if spacing is not None:
         (sx, sy, sz), unit = spacing
         file_affine = np.diag([sx, sy, sz, 1.0])
-    return [
-        placed_volume(
-            _slices_to_volume_order(stack[c]),
-            placement,
-            file_affine,
-            unit,
-            path=path,
-            field_name=names[c],
-            nonfinite=nonfinite,
-            time_step=time_step,
-            time_steps=steps,
-            channel=c if channels > 1 else -1,
-        )
-        for c in range(channels)
-    ]
+    return channel_volumes(
+        stack,
+        names,
+        placement,
+        file_affine,
+        unit,
+        path=path,
+        nonfinite=nonfinite,
+        time_step=time_step,
+        time_steps=steps,
+    )
 
 
 def tiff_time_steps(path) -> int:
@@ -366,5 +366,5 @@ def read_png_stack(
         slices.append(_luminance(pixels) if mode in COLOUR_MODES else pixels)
     stack = np.stack(slices)
     return [
-        to_volume(_slices_to_volume_order(stack), placement.affine(), path=path, field_name=name, nonfinite=nonfinite)
+        to_volume(slices_to_volume_order(stack), placement.affine(), path=path, field_name=name, nonfinite=nonfinite)
     ]

@@ -35,10 +35,10 @@ from .common import (
     FROM_FILE,
     LENGTH_UNITS,
     Placement,
+    channel_volumes,
     check_allocation,
     check_dtype,
     check_time_step,
-    placed_volume,
 )
 
 
@@ -227,21 +227,17 @@ def read_ome_zarr(
         else f"{name}_c{c}"
         for c in range(channels)
     ] if channels > 1 else [name]  # fmt: skip
-    return [
-        placed_volume(
-            block[c].transpose(2, 1, 0)[:, ::-1, :],  # (z, y, x) -> [i, j, k] = x, y, z, row 0 at the top
-            placement,
-            file_affine,
-            unit,
-            path=path,
-            field_name=names[c],
-            nonfinite=nonfinite,
-            time_step=time_step,
-            time_steps=steps,
-            channel=c if channels > 1 else -1,
-        )
-        for c in range(channels)
-    ]
+    return channel_volumes(  # (c, z, y, x), row 0 at the top, as a microscope's TIFF
+        block,
+        names,
+        placement,
+        file_affine,
+        unit,
+        path=path,
+        nonfinite=nonfinite,
+        time_step=time_step,
+        time_steps=steps,
+    )
 
 
 def _fits(shape, space, channels) -> bool:
