@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.label_maps import LabelTable
-from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
-from .ray_proxy import MAX_STEPS, cube_batch, gpu_matrix
+from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info
 from .shader_library import compiled, source
 
 MAX_OVERLAP = 4
@@ -94,14 +93,7 @@ def shader_for(count: int, depth: bool):
 
 
 def _overlap_info(defines, count: int):
-    import gpu
-
-    iface = gpu.types.GPUStageInterfaceInfo("volviz_overlap_iface")
-    iface.smooth("VEC4", "clip_pos")
-    info = gpu.types.GPUShaderCreateInfo()
-    info.vertex_in(0, "VEC3", "pos")
-    info.vertex_out(iface)
-    info.push_constant("MAT4", "model_view_projection")
+    info = proxy_shader_info("overlap")
     info.typedef_source(OVERLAP_PARAMS_STRUCT)
     info.uniform_buf(0, "OverlapParams", "ov")
     for k in range(count):
@@ -109,13 +101,8 @@ def _overlap_info(defines, count: int):
         info.sampler(2 * k + 1, "FLOAT_1D", f"tf_lut{k}")
     if any(key == "DEPTH_TEXTURE" for key, _ in defines):
         info.sampler(2 * MAX_OVERLAP, "FLOAT_2D", "depth_tex")
-    info.fragment_out(0, "VEC4", "frag_color")
-    info.define("LUT_SIZE", str(LUT_SIZE))
-    info.define("LOG_FLOOR", repr(LOG_FLOOR))
-    info.define("MAX_STEPS", str(MAX_STEPS))
     for name, value in defines:
         info.define(name, value)
-    info.vertex_source(source("raymarch_vert.glsl"))
     info.fragment_source(source("ray_lib.glsl") + source("overlap_frag.glsl"))
     return info
 

@@ -34,6 +34,31 @@ def cube_batch(shader):
     return batch
 
 
+def proxy_shader_info(name: str):
+    """The part of a ray-marching pass's ``GPUShaderCreateInfo`` every pass shares: the cube's
+    vertices in, their clip position handed on (each fragment rebuilds its ray from it),
+    the ``model_view_projection`` push constant, one RGBA out, the transfer-function LUT's
+    constants and MAX_STEPS, and the proxy's vertex shader. The caller adds its uniforms,
+    samplers, defines and fragment source."""
+    import gpu
+
+    from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
+    from .shader_library import source
+
+    iface = gpu.types.GPUStageInterfaceInfo(f"volviz_{name}_iface")
+    iface.smooth("VEC4", "clip_pos")
+    info = gpu.types.GPUShaderCreateInfo()
+    info.vertex_in(0, "VEC3", "pos")
+    info.vertex_out(iface)
+    info.push_constant("MAT4", "model_view_projection")
+    info.fragment_out(0, "VEC4", "frag_color")
+    info.define("LUT_SIZE", str(LUT_SIZE))
+    info.define("LOG_FLOOR", repr(LOG_FLOOR))
+    info.define("MAX_STEPS", str(MAX_STEPS))
+    info.vertex_source(source("raymarch_vert.glsl"))
+    return info
+
+
 def gpu_matrix(m: np.ndarray):
     """A 4x4 numpy matrix as the mathutils Matrix the gpu module takes."""
     from mathutils import Matrix

@@ -19,9 +19,9 @@ from ..core.preview_settings import MAX_CLIP_PLANES, MAX_ISOSURFACES, PreviewSet
 from ..core.sparse_volume import SparseVolume
 from ..core.stereo import eyes
 from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
-from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
+from ..core.transfer_function import LUT_SIZE, TransferFunction
 from ..core.volume import Volume
-from .ray_proxy import MAX_STEPS, cube_batch, gpu_matrix
+from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info
 from .shader_library import compiled, float_texture, source
 
 # The modes that project the samples along a ray (the HOLES variant takes their inside ones).
@@ -61,14 +61,7 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
 
 
 def _raymarch_info(defines: tuple[tuple[str, str], ...]):
-    import gpu
-
-    iface = gpu.types.GPUStageInterfaceInfo("volviz_raymarch_iface")
-    iface.smooth("VEC4", "clip_pos")
-    info = gpu.types.GPUShaderCreateInfo()
-    info.vertex_in(0, "VEC3", "pos")
-    info.vertex_out(iface)
-    info.push_constant("MAT4", "model_view_projection")
+    info = proxy_shader_info("raymarch")
     info.typedef_source(RAYMARCH_PARAMS_STRUCT)
     info.uniform_buf(0, "RaymarchParams", "params")
     info.sampler(0, "FLOAT_3D", "volume_tex")
@@ -103,13 +96,8 @@ def _raymarch_info(defines: tuple[tuple[str, str], ...]):
         info.define("GRADIENT_FULL_SPAN", repr(GRADIENT_FULL_SPAN))
     if _has(defines, "MODE_ISO") or _has(defines, "MODE_DVT"):
         info.depth_write("ANY")
-    info.fragment_out(0, "VEC4", "frag_color")
-    info.define("LUT_SIZE", str(LUT_SIZE))
-    info.define("LOG_FLOOR", repr(LOG_FLOOR))
-    info.define("MAX_STEPS", str(MAX_STEPS))
     for name, value in defines:
         info.define(name, value)
-    info.vertex_source(source("raymarch_vert.glsl"))
     info.fragment_source(source("transfer_function_lib.glsl") + source("ray_lib.glsl") + source("raymarch_frag.glsl"))
     return info
 
