@@ -497,9 +497,12 @@ void main()
 #else
     float value = sample_volume(p);
 #endif
-#if defined(HOLES) && !defined(MODE_COMPOSITE)
-    /* MIP, MinIP, average of a field with holes: its inside samples only (where the
-     * interpolated mask reaches 1/2), each interpolated within the mask. */
+#ifdef HOLES
+    /* A field defined on part of its box (an FE mesh with holes; inside_tex: 1 where it is,
+     * 0 elsewhere, the texture holding 0 there): interpolated among the inside voxels only,
+     * sum(w a v) / sum(w a), so no ramp towards the holes' 0; a sample is inside where the
+     * interpolated mask reaches 1/2 (the faces between inside and outside voxels). The
+     * composite makes the others transparent; MIP, MinIP and average leave them out. */
     float inside = textureLod(inside_tex, p.zyx, 0.0).r;
     bool outside = inside < 0.5;
     value = inside > 0.0 ? value / inside : 0.0;
@@ -508,13 +511,8 @@ void main()
 #  ifdef PRE_CLASSIFICATION
     vec4 tf = texture(classified_tex, p.zyx); /* colour and extinction interpolated */
 #  elif defined(HOLES)
-    /* A field defined on part of its box (an FE mesh with holes; inside_tex: 1 where it is,
-     * 0 elsewhere, the texture holding 0 there): interpolated among the inside voxels only,
-     * sum(w a v) / sum(w a), so no ramp towards the holes' 0; a sample is inside where the
-     * interpolated mask reaches 1/2 (the faces between inside and outside voxels). */
-    float inside = textureLod(inside_tex, p.zyx, 0.0).r;
-    vec4 tf = classify(inside > 0.0 ? value / inside : 0.0);
-    tf.a = (inside >= 0.5) ? tf.a : 0.0;
+    vec4 tf = classify(value);
+    tf.a = outside ? 0.0 : tf.a;
 #  else
     vec4 tf = classify(value);
 #  endif
