@@ -41,11 +41,7 @@ void main()
   float t_enter, t_exit;
   cube_ray(ov.ndc_to_box, ndc, origin, dir, inv_dir, t_enter, t_exit);
 #ifdef DEPTH_TEXTURE
-  float scene_depth = texelFetch(depth_tex, ivec2(gl_FragCoord.xy), 0).r;
-  if (scene_depth < 1.0) {
-    vec4 hit_h = ov.ndc_to_box * vec4(ndc, scene_depth * 2.0 - 1.0, 1.0);
-    t_exit = min(t_exit, dot(hit_h.xyz / hit_h.w - origin, dir));
-  }
+  t_exit = scene_exit(ov.ndc_to_box, ndc, origin, dir, t_exit); /* opaque scene geometry ends the ray */
 #endif
   if (t_exit <= t_enter) {
     discard;

@@ -30,3 +30,17 @@ void cube_ray(mat4 ndc_to_cube, vec2 ndc, out vec3 origin, out vec3 dir, out vec
   t_enter = max(max(t_lo.x, t_lo.y), max(t_lo.z, 0.0));
   t_exit = min(min(t_hi.x, t_hi.y), t_hi.z);
 }
+
+#ifdef DEPTH_TEXTURE
+/* The exit distance of the ray, shortened to where opaque scene geometry ends it (depth_tex:
+ * the scene's NDC depth in [0, 1], 1 where nothing was drawn). */
+float scene_exit(mat4 ndc_to_cube, vec2 ndc, vec3 origin, vec3 dir, float t_exit)
+{
+  float scene_depth = texelFetch(depth_tex, ivec2(gl_FragCoord.xy), 0).r;
+  if (scene_depth >= 1.0) {
+    return t_exit;
+  }
+  vec4 hit_h = ndc_to_cube * vec4(ndc, scene_depth * 2.0 - 1.0, 1.0);
+  return min(t_exit, dot(hit_h.xyz / hit_h.w - origin, dir));
+}
+#endif

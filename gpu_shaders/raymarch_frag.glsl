@@ -342,12 +342,7 @@ void main()
 #endif
 
 #ifdef DEPTH_TEXTURE
-  /* Opaque scene geometry ends the ray at its depth. */
-  float scene_depth = texelFetch(depth_tex, ivec2(gl_FragCoord.xy), 0).r;
-  if (scene_depth < 1.0) {
-    vec4 hit_h = params.ndc_to_tex * vec4(ndc, scene_depth * 2.0 - 1.0, 1.0);
-    t_exit = min(t_exit, dot(hit_h.xyz / hit_h.w - origin, dir));
-  }
+  t_exit = scene_exit(params.ndc_to_tex, ndc, origin, dir, t_exit); /* opaque scene geometry ends the ray */
 #endif
 
   if (t_exit <= t_enter) {
