@@ -12,31 +12,38 @@ the tag and the reason.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import VolVizError
 
 NUMERIC_TYPES = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Float32", "Float64")
+DTYPES = {name: name.lower() for name in NUMERIC_TYPES}
 # More components than any field VolViz reads (a 3x3 tensor has 9); VTK itself takes any int.
 MAX_COMPONENTS = 64
 # More tuples (or points, cells) than an array of VolViz's largest grid (readers.common.MAX_VOXELS).
 MAX_COUNT = 1 << 33
 CHUNK = 1 << 24  # bytes scanned at a time
-_TAG = re.compile(rb"<(/?)(ImageData|PolyData|Piece|DataArray|PointData|CellData|FieldData|AppendedData)\b([^<>]*)>")
+_TAG = re.compile(
+    rb"<(/?)(VTKFile|ImageData|PolyData|Piece|DataArray|PointData|CellData|FieldData|AppendedData)\b([^<>]*)>"
+)
 _ATTRIBUTE = re.compile(rb'([A-Za-z_]\w*)\s*=\s*"([^"]*)"')
 
 
 def _tags(path: Path):
     """(closing, name, attributes) of the tags that matter, in file order, up to the
-    appended data (raw bytes after it may hold anything). Read in chunks; each chunk is
-    scanned up to its last "<" (a tag holds none inside), the rest kept for the next."""
+    appended data (raw bytes after it may hold anything). Read in chunks; a chunk ending
+    inside a tag (a "<" with no ">" after it) is scanned up to that "<" and the rest kept
+    for the next; text between tags (inline data of any length) is not kept."""
     with open(path, "rb") as handle:
         pending = b""
         while True:
             chunk = handle.read(CHUNK)
             pending += chunk
-            cut = pending.rfind(b"<") if chunk else len(pending)
-            scan, pending = pending[: max(cut, 0)], pending[max(cut, 0) :]
+            cut = pending.rfind(b"<")
+            if not chunk or cut < 0 or pending.find(b">", cut) >= 0:
+                cut = len(pending)
+            scan, pending = pending[:cut], pending[cut:]
             for match in _TAG.finditer(scan):
                 attributes = {k.decode("latin-1"): v.decode("latin-1") for k, v in _ATTRIBUTE.findall(match.group(3))}
                 yield bool(match.group(1)), match.group(2).decode(), attributes
@@ -68,16 +75,30 @@ def _extent(value, path: Path, element: str) -> tuple[int, ...]:
     return extent
 
 
-def check_vtk_xml_header(path, kind: str) -> None:
+@dataclass(frozen=True)
+class XmlArrays:
+    """What a checked header says VTK will hold: each point- and cell-data array as (numpy
+    dtype, components), and whether the blocks are compressed (decoded from a second buffer)."""
+
+    arrays: tuple = ()
+    compressed: bool = False
+
+
+def check_vtk_xml_header(path, kind: str) -> XmlArrays:
     """Refuse a VTK XML file of ``kind`` ("ImageData" or "PolyData") whose tags VTK would
     crash on or fill with uninitialised memory: a DataArray's NumberOfComponents outside
     1..MAX_COMPONENTS, its NumberOfTuples (or a Piece's counts) negative or past MAX_COUNT,
     a non-numeric type where the data are numbers (String is allowed in FieldData only),
     and, for ImageData, an extent that is not six ordered whole numbers or a Piece that is
-    not the whole extent (VolViz reads one piece covering the image)."""
+    not the whole extent (VolViz reads one piece covering the image). Returns the arrays
+    the file declares (``XmlArrays``), for the allocation check."""
     path = Path(path)
     whole, pieces, section = None, [], None
+    arrays, compressed = [], False
     for closing, name, attributes in _tags(path):
+        if name == "VTKFile" and not closing:
+            compressed = bool(attributes.get("compressor"))
+            continue
         if name in ("PointData", "CellData", "FieldData"):
             section = None if closing else name
             continue
@@ -101,7 +122,11 @@ def check_vtk_xml_header(path, kind: str) -> None:
                     path=path,
                     element=array,
                 )
-            _integer(attributes.get("NumberOfComponents", "1"), path, f"{array} NumberOfComponents", 1, MAX_COMPONENTS)
+            components = _integer(
+                attributes.get("NumberOfComponents", "1"), path, f"{array} NumberOfComponents", 1, MAX_COMPONENTS
+            )
+            if section in ("PointData", "CellData"):
+                arrays.append((DTYPES[type_name], components))
             if "NumberOfTuples" in attributes:
                 _integer(attributes["NumberOfTuples"], path, f"{array} NumberOfTuples", 0, MAX_COUNT)
     if kind == "ImageData" and whole is not None:
@@ -113,3 +138,4 @@ def check_vtk_xml_header(path, kind: str) -> None:
                 path=path,
                 element="Piece Extent",
             )
+    return XmlArrays(tuple(arrays), compressed)

@@ -6,8 +6,10 @@ import json
 import math
 import os
 import subprocess
+import sys
 import tracemalloc
 
+import numpy as np
 import pytest
 from test_sph_import import _write_csv
 
@@ -225,3 +227,109 @@ def test_a_header_whose_read_would_not_fit_is_refused_by_that_peak(tmp_path):
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 1 << 24
+
+
+# Reads measured in a child process (tests/read_peak_worker.py): the growth of its peak
+# resident size, which counts what C++ libraries (VTK, tifffile's codecs) allocate beside
+# numpy. Each case is written small (the warm-up read) and at READ_SHAPE.
+READ_SHAPE = (96, 88, 80)
+READER_CASES = (
+    "uint16 TIFF",
+    "uint16 zlib TIFF",
+    "RGB TIFF",
+    "8-bit PNG slices",
+    "float32 MRC",
+    "int8 MRC",
+    "int16 DICOM series",
+    "uint16 OME-Zarr, 2 channels",
+    "float64 .vti",
+    "float32 zlib .vti",
+    "3-component float32 .vti",
+    "float64 binary legacy .vtk",
+)
+
+
+def _write_reader_case(folder, case: str, shape):
+    import mrcfile
+    import tifffile
+    from PIL import Image
+
+    folder.mkdir(parents=True)
+    values = np.random.default_rng(1).random(shape) * 200  # [x, y, z]
+    stack = np.ascontiguousarray(values.transpose(2, 1, 0))  # [z, y, x]
+    if case.endswith("TIFF"):
+        path = folder / "a.tif"
+        if case == "RGB TIFF":
+            rgb = np.stack([stack, stack / 2, stack / 3], axis=-1).astype(np.uint8)
+            tifffile.imwrite(path, rgb, photometric="rgb")
+        else:
+            compression = "zlib" if "zlib" in case else None
+            tifffile.imwrite(path, stack.astype(np.uint16), compression=compression, photometric="minisblack")
+        return path
+    if case == "8-bit PNG slices":
+        for k, plane in enumerate(stack.astype(np.uint8)):
+            Image.fromarray(plane, mode="L").save(folder / f"slice_{k:03d}.png")
+        return folder / "slice_000.png"
+    if case.endswith("MRC"):
+        with mrcfile.new(folder / "a.mrc") as mrc:
+            mrc.set_data(stack.astype(np.float32 if case.startswith("float32") else np.int8))
+        return folder / "a.mrc"
+    if case == "int16 DICOM series":
+        from test_readers_formats import dicom_slices, write_dicom_series
+
+        positions = [(0.0, 0.0, float(k)) for k in range(shape[2])]
+        write_dicom_series(folder, dicom_slices(values.astype(np.int16), positions), intercept=-1024.0)
+        return folder
+    if case.endswith("OME-Zarr, 2 channels"):
+        from test_ome_zarr import write_ngff_04
+
+        image = stack.astype(np.uint16)[None, None]
+        chunks = (1, 1, 32, 32, 32)  # as microscopes' writers store them (tiny chunks cost zarr more)
+        return write_ngff_04(folder / "a.zarr", np.concatenate([image, image], axis=1), chunks)
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkIOLegacy import vtkStructuredPointsWriter
+    from vtkmodules.vtkIOXML import vtkXMLImageDataWriter
+
+    image = vtkImageData()
+    image.SetDimensions(*shape)
+    flat = values.ravel(order="F").astype(np.float32 if "float32" in case else np.float64)
+    if case.startswith("3-component"):
+        flat = np.stack([flat, flat, flat], axis=1)
+    array = numpy_to_vtk(np.ascontiguousarray(flat), deep=True)
+    array.SetName("f")
+    image.GetPointData().SetScalars(array)
+    if case.endswith(".vti"):
+        writer, path = vtkXMLImageDataWriter(), folder / "a.vti"
+        writer.SetCompressorTypeToZLib() if "zlib" in case else writer.SetCompressorTypeToNone()
+    else:
+        writer, path = vtkStructuredPointsWriter(), folder / "a.vtk"
+        writer.SetFileTypeToBinary()
+    writer.SetFileName(str(path))
+    writer.SetInputData(image)
+    assert writer.Write() == 1
+    return path
+
+
+@pytest.mark.parametrize("case", READER_CASES)
+def test_each_readers_allocation_check_bounds_what_its_read_peaks_at(tmp_path, monkeypatch, case):
+    # The check counted 4 bytes a voxel for these readers: a float64 .vti read peaks at about
+    # 27 (VTK's array, numpy's copy, the float32 volume). With the memory available set just
+    # under the measured peak, the reader refuses by its allocation check; at three times
+    # the peak (plus 13 bytes a voxel) it reads: the check is at or above what the read
+    # takes, and not far above it.
+    from fuzz_worker import ROOT
+
+    warm = _write_reader_case(tmp_path / "warm", case, (12, 10, 8))
+    big = _write_reader_case(tmp_path / "big", case, READ_SHAPE)
+    worker = ROOT / "tests" / "read_peak_worker.py"
+    done = subprocess.run([sys.executable, str(worker), str(warm), str(big)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    measured = json.loads(done.stdout.strip().splitlines()[-1])
+    peak = max(measured["rss"], measured["traced"])
+    voxels = int(np.prod(READ_SHAPE)) * (2 if "2 channels" in case else 1)
+    monkeypatch.setattr(memory_budget, "available_memory_bytes", lambda: int(0.98 * peak))
+    with pytest.raises(VolVizError, match="GiB of memory"):
+        read_grid(big)
+    monkeypatch.setattr(memory_budget, "available_memory_bytes", lambda: 3 * peak + 13 * voxels)
+    assert len(read_grid(big)) == measured["volumes"]

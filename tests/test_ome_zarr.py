@@ -27,16 +27,16 @@ def _marked():
     return image
 
 
-def write_ngff_04(path, image=None):
+def write_ngff_04(path, image=None, chunks=(1, 1, 3, 8, 10)):
     """An NGFF 0.4 image (Zarr v2): tczyx in micrometres, levels 0 and 1 (x, y, z halved),
-    channels labelled DAPI and GFP."""
+    channels labelled DAPI and GFP, stored in ``chunks``."""
     import zarr
 
     image = _marked() if image is None else image
     root = zarr.open_group(str(path), mode="w", zarr_format=2)
     coarse = image[:, :, ::2, ::2, ::2]
     for level, data in enumerate((image, coarse)):
-        array = root.create_array(str(level), shape=data.shape, chunks=(1, 1, 3, 8, 10), dtype=data.dtype)
+        array = root.create_array(str(level), shape=data.shape, chunks=chunks, dtype=data.dtype)
         array[:] = data
     axes = [{"name": "t", "type": "time", "unit": "second"}, {"name": "c", "type": "channel"}] + [
         {"name": n, "type": "space", "unit": "micrometer"} for n in "zyx"

@@ -384,6 +384,46 @@ def test_vtk_image_round_trip_every_point_array(tmp_path, writer):
     only(read_grid(path, field_name="rho"))
 
 
+@pytest.mark.parametrize("mode", ["ascii", "binary"])
+def test_vti_with_its_data_inline_past_the_header_checks_chunk_is_read(tmp_path, mode):
+    # ParaView's "ascii" and inline base64 .vti hold their values as text between tags: a
+    # file over the header check's 16 MiB scan chunk (here 160 x 160 x 144 float32, 20-40
+    # MB of text) was refused as "a tag longer than 16 MiB". It reads as VTK reads it.
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkIOXML import vtkXMLImageDataWriter
+
+    from volviz.core import vtk_xml_header
+
+    shape = (160, 160, 144)
+    values = np.random.default_rng(3).random(int(np.prod(shape)), dtype=np.float32)
+    image = vtkImageData()
+    image.SetDimensions(*shape)
+    array = numpy_to_vtk(values, deep=True)
+    array.SetName("rho")
+    image.GetPointData().AddArray(array)
+    writer = vtkXMLImageDataWriter()
+    path = tmp_path / "inline.vti"
+    writer.SetFileName(str(path))
+    writer.SetInputData(image)
+    writer.SetCompressorTypeToNone()
+    writer.SetDataModeToAscii() if mode == "ascii" else writer.SetDataModeToBinary()
+    assert writer.Write() == 1
+    assert path.stat().st_size > vtk_xml_header.CHUNK
+    volume = only(read_grid(path))
+    np.testing.assert_array_equal(volume.data, vtk_reads_back_shape(path, "rho", shape))
+
+
+def vtk_reads_back_shape(path, name, shape):
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLImageDataReader
+
+    reader = vtkXMLImageDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    return vtk_to_numpy(reader.GetOutput().GetPointData().GetArray(name)).reshape(shape, order="F")
+
+
 def test_vti_origin_spacing_direction_and_extent_place_the_voxel(tmp_path):
     # Rotation by +90 degrees about z, anisotropic spacing, an offset origin and an extent not starting at 0.
     direction = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]

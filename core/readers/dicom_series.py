@@ -250,6 +250,18 @@ def frame_count(header, file: Path, path: Path) -> int:
     return count
 
 
+def stored_dtype(header):
+    """The stored pixels' dtype (BitsAllocated 8, 16 or 32 and PixelRepresentation), or
+    None where the header does not say it plainly (the allocation check then counts the
+    float32 volume alone)."""
+    try:
+        bits = int(header.get("BitsAllocated", 16) or 16)
+        signed = int(header.get("PixelRepresentation", 0) or 0) == 1
+    except (TypeError, ValueError):
+        return None
+    return np.dtype(f"{'i' if signed else 'u'}{bits // 8}") if bits in (8, 16, 32) else None
+
+
 def check_pixel_length(dataset, frames: int, rows: int, columns: int, path: Path, element: str) -> None:
     """Native (uncompressed) pixel data must hold every pixel its header describes: a cut
     file is refused, not padded (pydicom reads what is there)."""
@@ -322,7 +334,7 @@ def read_dicom_series(
     is_ct = str(first.get("Modality", "")).upper() == "CT"
     name = field_name or ("HU" if is_ct else (path.name if path.is_dir() else path.stem))
     shape = (columns, rows, len(slices))
-    check_allocation(shape, path, name)
+    check_allocation(shape, path, name, dtype=stored_dtype(first))  # rescaled slice by slice
     data = np.empty(shape, dtype=np.float32)
     for k, (file, _) in enumerate(slices):
         pixels, slope, intercept = _pixels(file, path, rows, columns)
@@ -433,7 +445,8 @@ def read_multiframe(path, header, *, placement: Placement = FROM_FILE, field_nam
     rows, columns = int(header.get("Rows", 0) or 0), int(header.get("Columns", 0) or 0)
     if int(header.get("SamplesPerPixel", 1)) != 1:
         raise VolVizError(f"has {header.SamplesPerPixel} samples per pixel; expected greyscale", path=path)
-    check_allocation((columns, rows, frames), path, path.name)
+    # All frames at once: the file's pixel bytes and the array decoded from them.
+    check_allocation((columns, rows, frames), path, path.name, dtype=stored_dtype(header), compressed=True)
     positions, orientation, spacing, rescale = _frame_geometry(header, path, frames)
     if np.any(spacing <= 0):
         raise VolVizError(f"PixelSpacing {list(spacing)} must be > 0", path=path, element=path.name)

@@ -44,6 +44,8 @@ LUMA_WEIGHTS = (0.299, 0.587, 0.114)
 # Pillow modes read as one value per pixel, and the colour ones turned into luminance.
 GREY_MODES = ("L", "I;16", "I;16L", "I;16B", "I", "F")
 COLOUR_MODES = ("RGB",)
+# What Pillow gives a slice of each mode as (colour slices become float32 luminance).
+MODE_DTYPES = {"L": np.uint8, "I;16": np.uint16, "I;16L": np.uint16, "I;16B": np.uint16, "I": np.int32}
 # A numbered slice: everything up to the last run of digits before ".png", that run, the suffix.
 NUMBERED_PNG = re.compile(r"^(?P<prefix>.*?)(?P<number>\d+)(?P<suffix>\.png)$", re.IGNORECASE)
 
@@ -207,8 +209,17 @@ def read_tiff(
             time_step = check_time_step(time_step, steps, path)
             channels = size.get("C", 1)
             nz = size[pages[0]]
-            check_allocation((size["X"], size["Y"], nz * channels), path, name)
             check_dtype(series.dtype, path, name)
+            # The stack as stored (decompressed pages), then colour samples in float64 for luminance.
+            check_allocation(
+                (size["X"], size["Y"], nz * channels),
+                path,
+                name,
+                dtype=series.dtype,
+                compressed=series.keyframe.compression != tifffile.COMPRESSION.NONE,
+                scaled=colour,
+                components=size.get("S", 1) if colour else 1,
+            )
             try:
                 stack = series.asarray()
             except (ValueError, OSError, EOFError) as err:
@@ -354,7 +365,8 @@ def read_png_stack(
                 element=file.name,
             )
     (width, height), mode = first[1], first[2]
-    check_allocation((width, height, len(files)), path, name)
+    # Slices read one by one (colour ones to float32 luminance), then stacked.
+    check_allocation((width, height, len(files)), path, name, dtype=MODE_DTYPES.get(mode, np.float32))
     slices = []
     for file in files:
         with _open_image(file, path) as image:

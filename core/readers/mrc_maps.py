@@ -37,6 +37,18 @@ def _header(path: Path):
         raise VolVizError(f"not a readable MRC/CCP4 map ({err})", path=path, element="header") from None
 
 
+def _stored_dtype(header):
+    """The map's values' dtype by its MODE (memory-mapped: the float32 copy and its
+    temporaries are what the read allocates); None for a mode mrcfile does not know (the
+    read refuses it)."""
+    import mrcfile
+
+    try:
+        return mrcfile.utils.data_dtype_from_header(header)
+    except ValueError:
+        return None
+
+
 def read_mrc(path, *, placement: Placement = FROM_FILE, field_name: str | None = None, nonfinite: str = "refuse"):
     """One Volume from an MRC or CCP4 map (``.mrc``, ``.map``, ``.ccp4``, ``.mrcs``)."""
     import mrcfile
@@ -53,7 +65,7 @@ def read_mrc(path, *, placement: Placement = FROM_FILE, field_name: str | None =
     size = [0, 0, 0]
     for file_axis, world_axis in enumerate(axes):
         size[world_axis - 1] = counts[file_axis]
-    check_allocation(size, path, name)
+    check_allocation(size, path, name, dtype=_stored_dtype(header))
     try:
         with mrcfile.mmap(path, mode="r", permissive=False) as mrc:
             check_dtype(mrc.data.dtype, path, name)

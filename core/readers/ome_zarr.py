@@ -39,6 +39,7 @@ from .common import (
     check_allocation,
     check_dtype,
     check_time_step,
+    read_peak_bytes,
 )
 
 
@@ -198,9 +199,10 @@ def read_ome_zarr(
     zyx = [shapes[level][i] for i in space]
     check_dtype(array.dtype, path, name)
     try:
-        check_allocation((zyx[2], zyx[1], zyx[0] * channels), path, f"level {level}")
+        # Chunks are decompressed one at a time into the level's array.
+        check_allocation((zyx[2], zyx[1], zyx[0] * channels), path, f"level {level}", dtype=array.dtype)
     except VolVizError as err:
-        coarser = [k for k in range(level + 1, len(shapes)) if _fits(shapes[k], space, channels)]
+        coarser = [k for k in range(level + 1, len(shapes)) if _fits(shapes[k], space, channels, array.dtype)]
         hint = f"; level {coarser[0]} {shapes[coarser[0]]} fits (--level {coarser[0]})" if coarser else ""
         raise VolVizError(err.reason + hint, path=path, element=err.element) from None
     scale, translation = _transform(datasets[level].get("coordinateTransformations"), ndim, path, f"level {level}")
@@ -240,8 +242,8 @@ def read_ome_zarr(
     )
 
 
-def _fits(shape, space, channels) -> bool:
+def _fits(shape, space, channels, dtype) -> bool:
     from ..memory_budget import available_memory_bytes
 
     voxels = int(np.prod([shape[i] for i in space], dtype=np.int64)) * channels
-    return voxels * 4 <= available_memory_bytes()
+    return voxels * read_peak_bytes(dtype) <= available_memory_bytes()

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import VolVizError
 from ..vtk_xml_header import check_vtk_xml_header
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .common import FROM_FILE, Placement, check_allocation, check_dtype, read_peak_bytes, to_volume
 
 # Legacy dataset kinds VolViz does not read as grids, with what to do instead.
 LEGACY_NOT_IMAGES = (
@@ -106,6 +106,18 @@ def _shape_of(extent) -> tuple[int, int, int]:
     return tuple(int(extent[2 * a + 1]) - int(extent[2 * a]) + 1 for a in range(3))
 
 
+def _magnitude(values: np.ndarray) -> np.ndarray:
+    """The Euclidean norm of each row of (n, components) ``values``, summed in float64 one
+    component at a time: two float64 arrays at a time, where ``np.linalg.norm`` of the whole
+    float64 copy holds components + 1 (75 bytes a point for three float32 components)."""
+    squares = np.zeros(values.shape[0])
+    for component in range(values.shape[1]):
+        part = values[:, component].astype(np.float64)
+        part *= part
+        squares += part
+    return np.sqrt(squares, out=squares)
+
+
 def _volumes_from_image(vtk, image, path: Path, placement: Placement, field_name, nonfinite: str) -> list:
     shape = _shape_of(image.GetExtent())
     point_data, cell_data = image.GetPointData(), image.GetCellData()
@@ -132,7 +144,7 @@ def _volumes_from_image(vtk, image, path: Path, placement: Placement, field_name
         if values.shape[0] != int(np.prod(shape)):
             raise VolVizError(f"{values.shape[0]} values for {shape} points", path=path, element=name)
         if components > 1:
-            values = np.linalg.norm(values.reshape(values.shape[0], components).astype(np.float64), axis=1)
+            values = _magnitude(values.reshape(values.shape[0], components))
         # Point index n = i + nx * (j + ny * k): x fastest, Fortran order of (nx, ny, nz).
         grid = values.reshape(shape, order="F")
         volumes.append(to_volume(grid, affine, path=path, field_name=name, nonfinite=nonfinite))
@@ -141,8 +153,8 @@ def _volumes_from_image(vtk, image, path: Path, placement: Placement, field_name
     return volumes
 
 
-def _read_image(vtk, reader, path: Path, what: str):
-    """Header first (extent, allocation check), then the data."""
+def _read_image(vtk, reader, path: Path, what: str, bytes_per_voxel: int):
+    """Header first (extent, allocation check at ``bytes_per_voxel``), then the data."""
     reader.SetFileName(str(path))
     with _collect_errors(vtk, reader) as messages:
         reader.UpdateInformation()
@@ -150,7 +162,7 @@ def _read_image(vtk, reader, path: Path, what: str):
         extent = reader.GetOutputInformation(0).Get(vtk["WHOLE_EXTENT"]())
         if extent is None:
             raise VolVizError(f"cannot read {what} (no extent in the header)", path=path)
-        check_allocation(_shape_of(extent), path, "extent")
+        check_allocation(_shape_of(extent), path, "extent", bytes_per_voxel)
         reader.Update()
         _fail_on(messages, path, what)
     image = reader.GetOutput()
@@ -176,8 +188,9 @@ def read_vti(
     reader = vtk["vtkXMLImageDataReader"]()
     if not reader.CanReadFile(str(path)):
         raise VolVizError('not a VTK XML ImageData file (no <VTKFile type="ImageData"> header)', path=path)
-    check_vtk_xml_header(path, "ImageData")  # what VTK would crash on, or leave uninitialised
-    image = _read_image(vtk, reader, path, "VTK ImageData")
+    declared = check_vtk_xml_header(path, "ImageData")  # what VTK would crash on, or leave uninitialised
+    peak = _peak_bytes(declared.arrays, declared.compressed)
+    image = _read_image(vtk, reader, path, "VTK ImageData", peak)
     return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
 
 
@@ -204,9 +217,64 @@ def read_legacy_vtk(
                     raise VolVizError(reason, path=path)
             _fail_on(messages, path, "legacy VTK header")
             raise VolVizError("not a legacy VTK STRUCTURED_POINTS file", path=path)
-    image = _read_image(vtk, vtk["vtkStructuredPointsReader"](), path, "legacy VTK STRUCTURED_POINTS")
+    with open(path, "rb") as handle:
+        peak = _peak_bytes(legacy_arrays(handle.read(1 << 16)))
+    image = _read_image(vtk, vtk["vtkStructuredPointsReader"](), path, "legacy VTK STRUCTURED_POINTS", peak)
     _check_legacy_binary_length(image, path)
     return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
+
+
+def _peak_bytes(arrays, compressed: bool = False) -> int:
+    """Bytes a point the read peaks at: VTK holds every array at once (each ``(dtype,
+    components)``), and each becomes a float32 volume; a file declaring none is counted as
+    one float32 array."""
+    return sum(read_peak_bytes(dtype, compressed=compressed, components=n) for dtype, n in arrays or [("float32", 1)])
+
+
+# Legacy data types (vtkDataReader's names) as numpy dtypes; "bit" is counted as a byte.
+LEGACY_TYPES = {
+    b"bit": "uint8",
+    b"unsigned_char": "uint8",
+    b"char": "int8",
+    b"signed_char": "int8",
+    b"unsigned_short": "uint16",
+    b"short": "int16",
+    b"unsigned_int": "uint32",
+    b"int": "int32",
+    b"unsigned_long": "uint64",
+    b"long": "int64",
+    b"vtktypeint64": "int64",
+    b"vtktypeuint64": "uint64",
+    b"vtkidtype": "int64",
+    b"float": "float32",
+    b"double": "float64",
+}
+# Components of each legacy attribute keyword with a fixed count.
+LEGACY_COMPONENTS = {b"VECTORS": 3, b"NORMALS": 3, b"TENSORS": 9, b"TENSORS6": 6}
+
+
+def legacy_arrays(head: bytes) -> list:
+    """(dtype, components) of the data arrays a legacy file declares in ``head`` (its first
+    bytes: a binary file's later declarations come after data and are not seen; at least
+    the first is). Unknown types count as float64."""
+    arrays = []
+    for line in head.split(b"\n"):
+        words = line.split()
+        if not words:
+            continue
+        word = words[0].upper()
+        try:
+            if word == b"SCALARS" and len(words) >= 3:
+                arrays.append((LEGACY_TYPES.get(words[2].lower(), "float64"), int(words[3]) if len(words) > 3 else 1))
+            elif word in LEGACY_COMPONENTS and len(words) >= 3:
+                arrays.append((LEGACY_TYPES.get(words[2].lower(), "float64"), LEGACY_COMPONENTS[word]))
+            elif word == b"COLOR_SCALARS" and len(words) >= 3:
+                arrays.append(("float32", int(words[2])))
+            elif len(words) == 4 and words[3].lower() in LEGACY_TYPES and words[1].isdigit() and words[2].isdigit():
+                arrays.append((LEGACY_TYPES[words[3].lower()], int(words[1])))  # a FIELD's array line
+        except ValueError:
+            continue
+    return [(dtype, max(1, min(n, 64))) for dtype, n in arrays]
 
 
 DATA_KEYWORDS = (b"SCALARS", b"VECTORS", b"NORMALS", b"TENSORS", b"COLOR_SCALARS", b"FIELD")
