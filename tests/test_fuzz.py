@@ -313,3 +313,55 @@ def test_an_hdf5_dataset_declared_but_never_written_is_refused_before_reading(tm
     empty = _snapshot(tmp_path / "empty.hdf5", Masses=lambda f, g: g.create_dataset("Masses", shape=(20,), dtype="<f8"))
     with pytest.raises(VolVizError, match=r"empty\.hdf5.*Masses.*holds none \(never written\)"):
         read_particles(empty)
+
+
+def _tiff_with_strip(path, stream: bytes) -> None:
+    """An 8 x 8 x 8 uint8 zlib TIFF whose first page's one strip is ``stream``."""
+    import struct
+
+    import tifffile
+
+    tifffile.imwrite(path, np.ones((8, 8, 8), np.uint8), compression="zlib", photometric="minisblack")
+    with tifffile.TiffFile(path) as tif:
+        tags = tif.pages[0].tags
+        offset_at, count_at = tags["StripOffsets"].valueoffset, tags["StripByteCounts"].valueoffset
+        kinds = ("<H" if tags["StripOffsets"].dtype == 3 else "<I", "<H" if tags["StripByteCounts"].dtype == 3 else "<I")
+    data = bytearray(path.read_bytes())
+    struct.pack_into(kinds[0], data, offset_at, len(data))
+    struct.pack_into(kinds[1], data, count_at, len(stream))
+    path.write_bytes(bytes(data + stream))
+
+
+def test_a_tiff_strip_that_inflates_past_its_page_is_refused_without_inflating_it(tmp_path):
+    # A 64 kB zlib stream of 64 MB of zeros as the strip of an 8 x 8 page (64 bytes): tifffile's
+    # own zlib inflated all of it and kept the first 64 bytes. Decoded by imagecodecs into the
+    # page's size, it is refused with a peak far below the 64 MB.
+    import tracemalloc
+    import zlib
+
+    _tiff_with_strip(tmp_path / "fine.tif", zlib.compress(bytes(64)))
+    assert read_grid(tmp_path / "fine.tif")[0].data.shape == (8, 8, 8)  # the surgery itself reads
+    _tiff_with_strip(tmp_path / "bomb.tif", zlib.compress(bytes(64 << 20), 9))
+    tracemalloc.start()
+    try:
+        with pytest.raises(VolVizError, match="does not decode to its pages' size") as err:
+            read_grid(tmp_path / "bomb.tif")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert "bomb.tif" in str(err.value) and "DEFLATE" in str(err.value)
+    assert peak < 8 << 20
+
+
+@pytest.mark.parametrize("compression", ["lzw", "zstd", "lzma", "packbits"])
+def test_tiffs_compressed_as_microscopes_write_them_read_bit_for_bit(tmp_path, compression):
+    # LZW (ImageJ, many vendors' exports), ZSTD, LZMA and PackBits stacks, written by
+    # tifffile with imagecodecs, read as the uncompressed stack does.
+    import tifffile
+
+    stack = (np.random.default_rng(2).random((6, 7, 9)) * 4000).astype(np.uint16)
+    tifffile.imwrite(tmp_path / "plain.tif", stack, photometric="minisblack")
+    tifffile.imwrite(tmp_path / "packed.tif", stack, compression=compression, photometric="minisblack")
+    (plain,), (packed,) = read_grid(tmp_path / "plain.tif"), read_grid(tmp_path / "packed.tif")
+    np.testing.assert_array_equal(packed.data, plain.data)
+    assert packed.data.max() == stack.max()

@@ -598,9 +598,50 @@ def test_nifti_truncated(tmp_path):
 
     nibabel.save(nibabel.Nifti1Image(marked_grid("float32"), np.eye(4)), tmp_path / "t.nii")
     (tmp_path / "t.nii").write_bytes((tmp_path / "t.nii").read_bytes()[:-8])
-    with pytest.raises(VolVizError, match="truncated or unreadable voxel data") as err:
+    with pytest.raises(VolVizError, match="truncated: holds 232 bytes after its header's offset 352") as err:
         read_grid(tmp_path / "t.nii")
     assert_names(err, tmp_path / "t.nii")
+
+
+@pytest.mark.parametrize("suffix", [".nii", ".nii.gz"])
+@pytest.mark.parametrize("change", ["longer", "4D cut after its first step"])
+def test_a_nifti_whose_data_is_not_the_length_its_header_says_is_refused(tmp_path, suffix, change):
+    # nibabel reads the bytes one volume needs: 100 bytes more after the voxels, or a 4D
+    # file cut inside its second step, read as if whole. Refused with both lengths, gzipped
+    # too (its trailer's length, else inflating it in bounded reads).
+    import gzip
+
+    import nibabel
+
+    shape = (*SHAPE, 2) if change.startswith("4D") else SHAPE
+    nibabel.save(nibabel.Nifti1Image(np.ones(shape, np.float32), np.eye(4)), tmp_path / "a.nii")
+    data = (tmp_path / "a.nii").read_bytes()
+    assert read_grid(tmp_path / "a.nii")[0].data.shape == SHAPE
+    data = data + bytes(100) if change == "longer" else data[:-40]
+    path = tmp_path / f"b{suffix}"
+    if suffix == ".nii.gz":
+        with gzip.open(path, "wb") as stream:
+            stream.write(data)
+    else:
+        path.write_bytes(data)
+    expected = "longer than the 240 bytes" if change == "longer" else "fewer than the 480 bytes"
+    with pytest.raises(VolVizError, match=expected) as err:
+        read_grid(path)
+    assert_names(err, path)
+
+
+def test_a_multi_member_gzip_nifti_reads(tmp_path):
+    # bgzip writes one gzip member per block: the last member's trailer gives its own length,
+    # not the file's, so the check inflates the stream to count it, and it reads.
+    import gzip
+
+    import nibabel
+
+    grid = marked_grid("float32")
+    nibabel.save(nibabel.Nifti1Image(grid, np.eye(4)), tmp_path / "a.nii")
+    data = (tmp_path / "a.nii").read_bytes()
+    (tmp_path / "m.nii.gz").write_bytes(gzip.compress(data[:300]) + gzip.compress(data[300:]))
+    np.testing.assert_array_equal(only(read_grid(tmp_path / "m.nii.gz")).data, grid)
 
 
 def test_nifti_header_claiming_a_trillion_voxels_fails_before_reading(tmp_path):

@@ -78,6 +78,21 @@ def _tifffile_errors():
         logger.removeHandler(handler)
 
 
+def _require_capped_codecs(compression, path: Path, name: str) -> None:
+    """Compressed TIFFs are decoded by imagecodecs, into a buffer of each strip's or tile's
+    size: a stream that would inflate past it fails (tifffile's own zlib fallback inflates
+    all of it first: a 500 kB strip to 512 MB for an 8 x 8 page). Without imagecodecs such a
+    file is refused rather than read uncapped."""
+    try:
+        import imagecodecs  # noqa: F401
+    except ImportError:
+        raise VolVizError(
+            f"is compressed ({compression.name}); reading it needs the imagecodecs package (pip install imagecodecs)",
+            path=path,
+            element=name,
+        ) from None
+
+
 # Axes a TIFF series may have besides one page axis (z): rows, columns, colour samples,
 # channels and time (tifffile's names). Generic page axes ("I", "Q") are z.
 PAGE_AXES = ("Z", "I", "Q")
@@ -220,10 +235,19 @@ def read_tiff(
                 scaled=colour,
                 components=size.get("S", 1) if colour else 1,
             )
+            compression = series.keyframe.compression
+            if compression != tifffile.COMPRESSION.NONE:
+                _require_capped_codecs(compression, path, name)
             try:
                 stack = series.asarray()
             except (ValueError, OSError, EOFError) as err:
                 raise VolVizError(f"truncated or unreadable pixel data ({err})", path=path, element=name) from None
+            except RuntimeError as err:  # imagecodecs' errors: a segment past its page's size, a damaged stream
+                raise VolVizError(
+                    f"compressed pixel data ({compression.name}) that does not decode to its pages' size ({err})",
+                    path=path,
+                    element=name,
+                ) from None
             if errors:
                 raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=path, element=name)
             spacing = tiff_spacing(tif, path)

@@ -105,6 +105,7 @@ def read_nibabel(
         compressed=path.name.lower().endswith((".gz", ".mgz", ".bz2")),
         scaled=_is_scaled(image),
     )
+    _check_data_length(image, path)
     try:
         # Slicing the proxy reads only that volume and applies scl_slope / scl_inter.
         data = np.asanyarray(image.dataobj[..., time_step] if len(shape) == 4 else image.dataobj)
@@ -125,6 +126,69 @@ def read_nibabel(
             labels=_is_label_map(image),
         )
     ]
+
+
+def _check_data_length(image, path: Path) -> None:
+    """A NIfTI or Analyze image file must hold exactly the voxels its header describes from
+    its offset on, every time step included: a longer or shorter one is refused (nibabel
+    reads the bytes one volume needs and would take a wrong header's shape of a longer
+    file, or a 4D file cut after its first step). A gzipped one is checked by its trailer's
+    length (ISIZE); where that differs (a multi-member stream, or more than 4 GiB) by
+    inflating it in 1 MiB reads, never holding more."""
+    import nibabel
+
+    proxy = image.dataobj
+    target = image.file_map["image"].filename if "image" in image.file_map else None
+    if not isinstance(image, nibabel.analyze.AnalyzeImage) or target is None or not hasattr(proxy, "offset"):
+        return  # MGH has optional tags after its voxels; MINC, PAR/REC and AFNI are read by their own rules
+    target = Path(target)
+    if not target.is_file():
+        raise VolVizError(f"unreadable voxel data: its data file {target.name} is missing", path=path)
+    offset = int(proxy.offset)
+    expected = int(np.prod(proxy.shape, dtype=np.int64)) * np.dtype(proxy.dtype).itemsize
+    if target.name.lower().endswith(".gz"):
+        held = _gzip_length(target, offset + expected) - offset
+    else:
+        held = target.stat().st_size - offset
+    described = f"the {expected} bytes of voxel data its header describes ({tuple(proxy.shape)} of {np.dtype(proxy.dtype)})"
+    if held < expected:
+        raise VolVizError(
+            f"truncated: holds {max(held, 0)} bytes after its header's offset {offset}, fewer than {described}",
+            path=path,
+            element="voxel data",
+        )
+    if held > expected:
+        amount = f"more than {expected}" if held == expected + 1 and target.name.lower().endswith(".gz") else held
+        raise VolVizError(
+            f"holds {amount} bytes after its header's offset {offset}, longer than {described}: the header "
+            "does not match the data",
+            path=path,
+            element="voxel data",
+        )
+
+
+def _gzip_length(path: Path, expected: int) -> int:
+    """The inflated length of a gzip file, or ``expected`` + 1 when it is longer (read no further)."""
+    import gzip
+    import zlib
+
+    with open(path, "rb") as handle:
+        handle.seek(0, 2)
+        if handle.tell() >= 18:
+            handle.seek(-4, 2)
+            if int.from_bytes(handle.read(4), "little") == expected % (1 << 32) and expected < (1 << 32):
+                return expected
+    length = 0
+    try:
+        with gzip.open(path, "rb") as stream:
+            while length <= expected:
+                chunk = stream.read(1 << 20)
+                if not chunk:
+                    break
+                length += len(chunk)
+    except (OSError, EOFError, zlib.error) as err:
+        raise VolVizError(f"damaged gzip stream ({err})", path=path, element="voxel data") from None
+    return min(length, expected + 1)
 
 
 def _is_scaled(image) -> bool:
