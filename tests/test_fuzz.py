@@ -325,7 +325,7 @@ def _tiff_with_strip(path, stream: bytes) -> None:
     with tifffile.TiffFile(path) as tif:
         tags = tif.pages[0].tags
         offset_at, count_at = tags["StripOffsets"].valueoffset, tags["StripByteCounts"].valueoffset
-        kinds = ("<H" if tags["StripOffsets"].dtype == 3 else "<I", "<H" if tags["StripByteCounts"].dtype == 3 else "<I")
+        kinds = tuple("<H" if tags[tag].dtype == 3 else "<I" for tag in ("StripOffsets", "StripByteCounts"))
     data = bytearray(path.read_bytes())
     struct.pack_into(kinds[0], data, offset_at, len(data))
     struct.pack_into(kinds[1], data, count_at, len(stream))

@@ -150,7 +150,8 @@ def _check_data_length(image, path: Path) -> None:
         held = _gzip_length(target, offset + expected) - offset
     else:
         held = target.stat().st_size - offset
-    described = f"the {expected} bytes of voxel data its header describes ({tuple(proxy.shape)} of {np.dtype(proxy.dtype)})"
+    layout = f"{tuple(proxy.shape)} of {np.dtype(proxy.dtype)}"
+    described = f"the {expected} bytes of voxel data its header describes ({layout})"
     if held < expected:
         raise VolVizError(
             f"truncated: holds {max(held, 0)} bytes after its header's offset {offset}, fewer than {described}",
