@@ -62,6 +62,7 @@ class SteppedOperator:
     def _stop(self, context):
         context.window_manager.event_timer_remove(self._timer)
         context.window_manager.progress_end()
+        self._steps.close()  # a cancelled generator's own clean-up (GPU passes, open files) runs now
 
     def modal(self, context, event):
         if event.type == "ESC":

@@ -1,0 +1,76 @@
+"""An import cancelled halfway (Esc in the UI: the operator stops taking its steps and closes
+them) makes nothing in Blender and writes no file, in the output folder or beside the source;
+the same import run to its end does both (so the check can see them).
+
+Background Blender records no operator undo steps (``window_manager.print_undo_steps``
+lists only explicit pushes there), so the undo stack itself is not observable here: an
+operator that returns CANCELLED pushes none in a UI session either, and these imports
+return CANCELLED on Esc and on every error (tests/test_import_and_vdb.py)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_fe_import import _write as write_vtu
+from test_sph_import import _write_csv
+
+
+def _state(addon, *folders):
+    import bpy
+
+    counts = {name: len(getattr(bpy.data, name)) for name in ("objects", "volumes", "materials", "meshes", "images")}
+    files = sorted(str(p) for folder in folders for p in Path(folder).rglob("*"))
+    return counts, files
+
+
+KINDS = ("grid", "particles", "mesh")
+
+
+def _source(kind: str, folder: Path) -> Path:
+    folder.mkdir()
+    if kind == "grid":
+        np.save(folder / "g.npy", np.random.default_rng(0).random((12, 10, 8)))
+        return folder / "g.npy"
+    if kind == "particles":
+        return _write_csv(folder / "snap.csv", n=400)
+    return write_vtu(folder / "mesh.vtu")
+
+
+def _steps(addon, kind: str, path: Path, vdb_path=None):
+    if kind == "grid":
+        return addon.addon.grid_import.grid_import_steps(path, vdb_path)
+    passes = addon.addon.resample_passes
+    if kind == "particles":
+        source = addon.core.particle_pipeline.ParticleSource(str(path))
+        return addon.core.particle_pipeline.particle_steps(source, passes.sph_pass("gpu"), resolution=16)
+    return addon.core.mesh_pipeline.mesh_steps(str(path), passes.fe_pass("gpu"), resolution=16)
+
+
+def _run_operator(kind: str, path: Path):
+    import bpy
+
+    operator = {
+        "grid": bpy.ops.volviz.import_npy,
+        "particles": bpy.ops.volviz.import_particles,
+        "mesh": bpy.ops.volviz.import_fe_mesh,
+    }[kind]
+    options = {} if kind == "grid" else {"resolution": 16}
+    return operator(filepath=str(path), **options)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_an_import_cancelled_halfway_makes_and_writes_nothing(addon, scene, tmp_path, kind):
+    path = _source(kind, tmp_path / "source")
+    # How many steps the import takes (a grid's run writes its VDB: elsewhere).
+    count = sum(1 for _ in _steps(addon, kind, path, tmp_path / "counting" / "g.vdb"))
+    output = addon.addon.output_paths.output_folder()
+    before = _state(addon, path.parent, output)
+    steps = _steps(addon, kind, path)
+    for _ in range(count):  # every step (the work after the last one returns the result) ...
+        next(steps)
+    steps.close()  # ... then cancelled, as the operator's Esc does
+    assert count >= 3
+    assert _state(addon, path.parent, output) == before
+    assert _run_operator(kind, path) == {"FINISHED"}
+    counts, files = _state(addon, path.parent, output)
+    assert counts["objects"] > before[0]["objects"] and len(files) > len(before[1])
