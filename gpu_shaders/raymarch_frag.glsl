@@ -13,7 +13,7 @@
  * EARLY_TERMINATION, EMPTY_SKIP, RANGE_SKIP (MIP, MinIP), SHADING (OUTPUT_NORMALS for tests), JITTER,
  * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
  * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), HOLES (composite, MIP, MinIP,
- * average: a field interpolated within its inside mask), SPARSE (a brick atlas and its
+ * average, isosurfaces, DVT: a field interpolated within its inside mask), SPARSE (a brick atlas and its
  * index for a volume held as its stored bricks), and the composite's
  * lighting (core/lighting.py has the equations): SHADED (GRADIENT_TEXTURE,
  * GRADIENT_MODULATION, HEADLIGHT, OUTPUT_NORMALS) or LIT_LIGHTS (a count; AMBIENT). */
@@ -93,16 +93,83 @@ float sample_volume(vec3 p)
 #endif /* SPARSE */
 #endif
 
+#ifdef HOLES
+/* A field defined on part of its box (an FE mesh with holes; inside_tex: 1 where it is, 0
+ * elsewhere, the texture holding 0 there): interpolated among the inside voxels only,
+ * sum(w a v) / sum(w a), so no ramp towards the holes' 0; a point is inside where the
+ * interpolated mask reaches 1/2 (the faces between inside and outside voxels). */
+float inside_at(vec3 p)
+{
+  return textureLod(inside_tex, p.zyx, 0.0).r;
+}
+
+/* Below every isosurface's level: outside the field, no surface's solid is. */
+#  define OUTSIDE_VALUE -3.4e38
+
+/* The field where it is defined, OUTSIDE_VALUE elsewhere: the solid of a surface is where
+ * the field is defined and at or above its level, so the holes' faces close it. */
+float defined_value(vec3 p)
+{
+  float inside = inside_at(p);
+  return inside < 0.5 ? OUTSIDE_VALUE : sample_volume(p) / inside;
+}
+
+/* Where the ray crosses a hole's face (the mask's 1/2) between ta and tb, one inside and
+ * one outside: secant steps on the mask kept inside the bracket, then its last secant. */
+float refine_face(vec3 origin, vec3 dir, float ta, float tb)
+{
+  float ma = inside_at(origin + ta * dir) - 0.5;
+  float mb = inside_at(origin + tb * dir) - 0.5;
+  for (int r = 0; r < 6; r++) {
+    float tm = mix(ta, tb, clamp(abs(mb - ma) < 1e-30 ? 0.5 : -ma / (mb - ma), 0.05, 0.95));
+    float mm = inside_at(origin + tm * dir) - 0.5;
+    if ((mm < 0.0) == (ma < 0.0)) {
+      ta = tm;
+      ma = mm;
+    }
+    else {
+      tb = tm;
+      mb = mm;
+    }
+  }
+  return mix(ta, tb, clamp(abs(mb - ma) < 1e-30 ? 0.5 : -ma / (mb - ma), 0.0, 1.0));
+}
+#endif
+
 #if defined(SHADING) || defined(SHADED)
+#  ifdef HOLES
+/* One axis of the gradient of the defined field: central where both neighbours are inside,
+ * one-sided where one is (no difference across a hole's face), 0 where neither is. */
+float defined_difference(vec3 p, vec3 step, float here)
+{
+  float ahead = defined_value(p + step), behind = defined_value(p - step);
+  bool has_ahead = ahead > OUTSIDE_VALUE, has_behind = behind > OUTSIDE_VALUE;
+  if (has_ahead && has_behind) {
+    return 0.5 * (ahead - behind);
+  }
+  return has_ahead ? ahead - here : (has_behind ? here - behind : 0.0);
+}
+#  endif
+
 /* Central differences one texel apart: the field's gradient with respect to texture
- * coordinates at p (the isosurfaces' normals and the shaded composite's). */
+ * coordinates at p (the isosurfaces' normals and the shaded composite's); with holes, of
+ * the field among its inside voxels. */
 vec3 central_gradient(vec3 p)
 {
   vec3 h = 1.0 / grid_size();
+#  ifdef HOLES
+  float inside_here = inside_at(p);
+  float here = inside_here > 0.0 ? sample_volume(p) / inside_here : 0.0; /* at a face: the value beside it */
+  return vec3(defined_difference(p, vec3(h.x, 0, 0), here),
+              defined_difference(p, vec3(0, h.y, 0), here),
+              defined_difference(p, vec3(0, 0, h.z), here)) /
+         h;
+#  else
   return vec3(sample_volume(p + vec3(h.x, 0, 0)) - sample_volume(p - vec3(h.x, 0, 0)),
               sample_volume(p + vec3(0, h.y, 0)) - sample_volume(p - vec3(0, h.y, 0)),
               sample_volume(p + vec3(0, 0, h.z)) - sample_volume(p - vec3(0, 0, h.z))) /
          (2.0 * h);
+#  endif
 }
 #endif
 
@@ -110,9 +177,19 @@ vec3 central_gradient(vec3 p)
 /* An isosurface's world unit normal at a hit, taken to world space by M^-T, facing the eye
  * (view_dir, world, towards it): the field grows inwards, so the outward normal points down
  * the gradient; two-sided. */
-vec3 surface_normal(vec3 hit, vec3 view_dir)
+vec3 surface_normal(vec3 hit, vec3 view_dir, bool face)
 {
-  vec3 normal = -normalize(transpose(inverse(mat3(params.tex_to_world))) * central_gradient(hit));
+  vec3 gradient = central_gradient(hit);
+#  ifdef HOLES
+  if (face) {
+    /* A hole's face closing the surface: its normal is the mask's. */
+    vec3 h = 1.0 / grid_size();
+    gradient = vec3(inside_at(hit + vec3(h.x, 0, 0)) - inside_at(hit - vec3(h.x, 0, 0)),
+                    inside_at(hit + vec3(0, h.y, 0)) - inside_at(hit - vec3(0, h.y, 0)),
+                    inside_at(hit + vec3(0, 0, h.z)) - inside_at(hit - vec3(0, 0, h.z)));
+  }
+#  endif
+  vec3 normal = -normalize(transpose(inverse(mat3(params.tex_to_world))) * gradient);
   return dot(normal, view_dir) < 0.0 ? -normal : normal;
 }
 
@@ -267,10 +344,19 @@ void ambient_weights()
  * inside the bracket, then the secant of the last bracket. */
 float refine_crossing(vec3 origin, vec3 dir, float ta, float va, float tb, float vb, float iso)
 {
+#  ifdef HOLES
+  if (va == OUTSIDE_VALUE || vb == OUTSIDE_VALUE) {
+    return refine_face(origin, dir, ta, tb); /* the surface closed by a hole's face */
+  }
+#  endif
   for (int r = 0; r < 6; r++) {
     float span = vb - va;
     float tm = mix(ta, tb, clamp(abs(span) < 1e-30 ? 0.5 : (iso - va) / span, 0.05, 0.95));
+#  ifdef HOLES
+    float vm = defined_value(origin + tm * dir);
+#  else
     float vm = sample_volume(origin + tm * dir);
+#  endif
     if ((vm < iso) == (va < iso)) {
       ta = tm;
       va = vm;
@@ -285,11 +371,11 @@ float refine_crossing(vec3 origin, vec3 dir, float ta, float va, float tb, float
 }
 
 /* A surface's colour at a hit: flat, or Phong-shaded with a headlight as the single surface. */
-vec3 shade_hit(vec3 hit, vec3 dir, vec3 base)
+vec3 shade_hit(vec3 hit, vec3 dir, vec3 base, bool face)
 {
 #  ifdef SHADING
   vec3 view_dir = -normalize(mat3(params.tex_to_world) * dir);
-  return headlight_phong(base, surface_normal(hit, view_dir), view_dir);
+  return headlight_phong(base, surface_normal(hit, view_dir, face), view_dir);
 #  else
   return base;
 #  endif
@@ -387,7 +473,11 @@ void main()
 #elif defined(FIRST_HIT)
   float iso = params.mode_params.x;
   float t_prev = t_enter;
+#  ifdef HOLES
+  float v_prev = defined_value(origin + t_enter * dir);
+#  else
   float v_prev = sample_volume(origin + t_enter * dir);
+#  endif
   float t_hit = -1.0;
   float v_hit = 0.0;
 #  ifdef ISO_SURFACES
@@ -398,7 +488,7 @@ void main()
     if (v_prev >= params.iso[s].x && params.iso_rgba[s].a > 0.0) {
       /* The ray starts inside this surface: its cap at the entry, as the single surface's. */
       float a = params.iso_rgba[s].a;
-      radiance += transmittance * a * shade_hit(origin + t_enter * dir, dir, params.iso_rgba[s].rgb);
+      radiance += transmittance * a * shade_hit(origin + t_enter * dir, dir, params.iso_rgba[s].rgb, false);
       transmittance *= 1.0 - a;
       t_hit = t_enter;
     }
@@ -438,7 +528,11 @@ void main()
 #  endif
 #  ifdef FIRST_HIT
         t_prev = t_out; /* below the threshold: the brick's whole range is */
+#    ifdef HOLES
+        v_prev = defined_value(origin + t_out * dir);
+#    else
         v_prev = sample_volume(origin + t_out * dir);
+#    endif
 #  endif
         continue;
       }
@@ -493,14 +587,16 @@ void main()
     float value = sample_volume(p);
 #endif
 #ifdef HOLES
-    /* A field defined on part of its box (an FE mesh with holes; inside_tex: 1 where it is,
-     * 0 elsewhere, the texture holding 0 there): interpolated among the inside voxels only,
-     * sum(w a v) / sum(w a), so no ramp towards the holes' 0; a sample is inside where the
-     * interpolated mask reaches 1/2 (the faces between inside and outside voxels). The
-     * composite makes the others transparent; MIP, MinIP and average leave them out. */
-    float inside = textureLod(inside_tex, p.zyx, 0.0).r;
+    /* The field among its inside voxels (inside_at): the composite makes the samples outside
+     * transparent; MIP, MinIP and average leave them out; for the surfaces they are below
+     * every level (OUTSIDE_VALUE), so a hole's face closes a surface's solid. */
+    float inside = inside_at(p);
     bool outside = inside < 0.5;
+#  ifdef FIRST_HIT
+    value = outside ? OUTSIDE_VALUE : value / inside;
+#  else
     value = inside > 0.0 ? value / inside : 0.0;
+#  endif
 #endif
 #if defined(MODE_COMPOSITE) && !defined(PRE_INTEGRATION)
 #  ifdef PRE_CLASSIFICATION
@@ -561,9 +657,14 @@ void main()
         hit_s[k] = s;
       }
     }
+#  ifdef HOLES
+    bool face = v_prev == OUTSIDE_VALUE || value == OUTSIDE_VALUE;
+#  else
+    bool face = false;
+#  endif
     for (int k = 0; k < hits; k++) {
       float a = params.iso_rgba[hit_s[k]].a;
-      radiance += transmittance * a * shade_hit(origin + hit_t[k] * dir, dir, params.iso_rgba[hit_s[k]].rgb);
+      radiance += transmittance * a * shade_hit(origin + hit_t[k] * dir, dir, params.iso_rgba[hit_s[k]].rgb, face);
       transmittance *= 1.0 - a;
       if (t_hit < 0.0) {
         t_hit = hit_t[k]; /* the depth written: the first surface seen */
@@ -606,16 +707,27 @@ void main()
   if (t_hit < 0.0) {
     discard;
   }
+  bool face = false; /* the hit is on a hole's face (its normal is the mask's) */
   if (v_prev >= iso) {
     t_hit = t_enter; /* the ray starts inside the surface */
   }
+#  ifdef HOLES
+  else if (v_prev == OUTSIDE_VALUE) {
+    t_hit = refine_face(origin, dir, t_prev, t_hit); /* entering the field above the level */
+    face = true;
+  }
+#  endif
   else {
     /* Refine between the last sample below and the first above: secant, then bisection. */
     float t_lo_hit = t_prev, t_hi_hit = t_hit;
     float v_lo = v_prev, v_hi = v_hit;
     for (int r = 0; r < 6; r++) {
       float t_mid = mix(t_lo_hit, t_hi_hit, clamp((iso - v_lo) / max(v_hi - v_lo, 1e-30), 0.05, 0.95));
+#  ifdef HOLES
+      float v_mid = defined_value(origin + t_mid * dir);
+#  else
       float v_mid = sample_volume(origin + t_mid * dir);
+#  endif
       if (v_mid >= iso) {
         t_hi_hit = t_mid;
         v_hi = v_mid;
@@ -637,7 +749,7 @@ void main()
   vec3 base = classify(iso).rgb;
 #    ifdef SHADING
   vec3 view_dir = -normalize(mat3(params.tex_to_world) * dir);
-  vec3 normal = surface_normal(hit, view_dir);
+  vec3 normal = surface_normal(hit, view_dir, face);
 #      ifdef OUTPUT_NORMALS
   frag_color = vec4(normal, 1.0); /* world-space unit normal, for tests */
 #      else

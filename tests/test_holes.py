@@ -6,7 +6,7 @@ the field (and is no field of its own)."""
 import numpy as np
 import pytest
 
-from tolerances import ANALYTIC_SLAB_ABS
+from tolerances import ANALYTIC_SLAB_ABS, PROJECTION_ABS
 from volviz.core import camera, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.raymarch_reference import homogeneous_slab_radiance
@@ -146,3 +146,131 @@ def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, t
         assert column[(x_index > 6) & (x_index < 9)].max() <= 0.02 * middle  # nothing in the slot
     else:
         assert band < 0.85 * middle
+
+
+def _rising_with_a_hole() -> Volume:
+    """The slotted box of ``_slab_with_a_hole`` holding y / (ny - 1) (0 to 1 along y) inside
+    the mesh: its 0.5 isosurface is the plane j = 5.5, cut by the slot; the slot's faces
+    close the solid above the level."""
+    volume = _slab_with_a_hole()
+    j = np.arange(volume.shape[1], dtype=np.float32) / (volume.shape[1] - 1)
+    data = np.where(volume.active, j[None, :, None], 0.0).astype(np.float32)
+    return Volume(data, volume.index_to_world, field_name="stress", active=volume.active, zeros_inside=True)
+
+
+def _looking(volume, direction, up, size_px, extent):
+    """Orthographic rays along ``direction`` through the box's centre, ``size_px`` (width,
+    height) pixels over ``extent`` world units across."""
+    nx, ny, nz = volume.shape
+    centre = volume.index_to_world_points([((nx - 1) / 2, (ny - 1) / 2, (nz - 1) / 2)])[0]
+    c2w = camera.look_at(centre - 5.0 * np.asarray(direction, float), centre, up=up)
+    return camera.Camera.orthographic(c2w, *size_px, extent, clip_start=1.0, clip_end=30.0)
+
+
+ISO_HOLES_ABS = 1e-4  # a linear field among inside voxels is linear: the refined hit is exact
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("with_mask", [True, False])
+def test_an_isosurface_of_a_field_with_a_hole_stays_where_the_field_says_up_to_the_hole(addon, gpu_info, with_mask):
+    # Rays up +y onto the 0.5 surface of y / (ny - 1): every ray through the mesh meets it
+    # at j = 5.5, 0.6 above the box's bottom (DVT: the distance), up to the slot's faces; and
+    # its normal is -y there (shaded iso's normals). Plain interpolation ramps the field
+    # towards the slot's 0 within a voxel of its faces: the surface rises and tilts there.
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _rising_with_a_hole()
+    if not with_mask:
+        volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    cam = _looking(volume, (0, 1, 0), (0, 0, 1), (160, 4), volume.shape[0] * VOXEL)
+    resources = raymarch.VolumeResources.create(volume, GREY)
+    distance = raymarch.render_offscreen(resources, cam, PreviewSettings(mode="dvt", iso_value=0.5))
+    normals = raymarch.render_offscreen(resources, cam, PreviewSettings(mode="iso", iso_value=0.5, output_normals=True))
+    origins, _ = cam.pixel_centre_rays()
+    x_index = origins[1, :, 0] / VOXEL
+    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
+    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    slot = (x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05)
+    depth_error = np.abs(distance[1, inside, 0] - 6 * VOXEL).max()
+    normal_error = np.abs(normals[1, inside, :3] - (0.0, -1.0, 0.0)).max()
+    if with_mask:
+        assert depth_error <= ISO_HOLES_ABS and normal_error <= ISO_HOLES_ABS
+        assert distance[1, slot, 3].max() == 0.0  # no surface in the slot
+    else:
+        assert depth_error > 0.1 and normal_error > 0.1
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("with_mask", [True, False])
+def test_a_holes_face_closes_an_isosurface_where_the_field_is_above_its_level(addon, gpu_info, with_mask):
+    # Cut at the slot's middle (a clip plane keeping x >= 7.5 voxels) and looked at along +x,
+    # rays start in the slot and meet the mesh at its face, x = 9.5 voxels: where the field
+    # there is above 0.5 (j > 5.5) that face is the surface, 2 voxels from the cut, facing
+    # -x; below it there is no surface at all. Plain interpolation puts the surface where
+    # the ramp into the mesh reaches 0.5, deeper the lower the field.
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _rising_with_a_hole()
+    if not with_mask:
+        volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    cam = _looking(volume, (1, 0, 0), (0, 1, 0), (10, 120), 0.1)  # 120 rows over y's 1.2
+    cut = ((1.0, 0.0, 0.0, -7.5 * VOXEL),)
+    resources = raymarch.VolumeResources.create(volume, GREY)
+    distance = raymarch.render_offscreen(
+        resources, cam, PreviewSettings(mode="dvt", iso_value=0.5, clip_planes=cut, empty_skip=False)
+    )
+    normals = raymarch.render_offscreen(
+        resources, cam, PreviewSettings(mode="iso", iso_value=0.5, clip_planes=cut, output_normals=True)
+    )
+    origins, _ = cam.pixel_centre_rays()
+    y_index = origins[:, 5, 1] / VOXEL
+    above = (y_index > 5.5 + 0.3) & (y_index < 11.5 - 0.05)
+    below = (y_index < 5.5 - 0.05) & (y_index > -0.45)
+    depth_error = np.abs(distance[above, 5, 0] - 2 * VOXEL).max()
+    if with_mask:
+        assert depth_error <= ISO_HOLES_ABS
+        assert np.abs(normals[above, 5, :3] - (-1.0, 0.0, 0.0)).max() <= ISO_HOLES_ABS
+        assert distance[below, 5, 3].max() == 0.0
+    else:
+        assert depth_error > 0.02
+
+
+@pytest.mark.gpu
+def test_several_isosurfaces_of_a_field_with_a_hole_are_closed_by_its_faces(addon, gpu_info):
+    # Two half-opaque flat surfaces of the rising field, 0.3 red and 0.7 green. From below
+    # (+y) every ray through the mesh crosses both: 0.5 red + 0.25 green, alpha 0.75, up to
+    # the slot's faces (plain interpolation loses the 0.7 crossing within a voxel of them),
+    # nothing in the slot. From the cut slot along +x, a ray meets the face: where the field
+    # there is between the levels only the red surface's face, above both both, below none.
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _rising_with_a_hole()
+    surfaces = ((0.3, (1.0, 0.0, 0.0), 0.5), (0.7, (0.0, 1.0, 0.0), 0.5))
+    settings = PreviewSettings(mode="iso", isosurfaces=surfaces, shading=False)
+    both = np.array([0.5, 0.25, 0.0, 0.75])
+    from_below = _looking(volume, (0, 1, 0), (0, 0, 1), (160, 4), volume.shape[0] * VOXEL)
+    plain_volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    images = [
+        raymarch.render_offscreen(raymarch.VolumeResources.create(v, GREY), from_below, settings)
+        for v in (volume, plain_volume)
+    ]
+    origins, _ = from_below.pixel_centre_rays()
+    x_index = origins[1, :, 0] / VOXEL
+    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
+    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    slot = (x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05)
+    assert np.abs(images[0][1, inside] - both).max() <= PROJECTION_ABS
+    assert images[0][1, slot, 3].max() == 0.0
+    assert np.abs(images[1][1, inside] - both).max() > 0.1
+
+    from_slot = _looking(volume, (1, 0, 0), (0, 1, 0), (10, 120), 0.1)
+    cut = PreviewSettings(mode="iso", isosurfaces=surfaces, shading=False, clip_planes=((1.0, 0.0, 0.0, -7.5 * VOXEL),))
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, GREY), from_slot, cut)
+    origins, _ = from_slot.pixel_centre_rays()
+    level = origins[:, 5, 1] / VOXEL / (volume.shape[1] - 1)  # the field at each row's face
+    rows = {
+        "none": (level > -0.04) & (level < 0.3 - 0.04),
+        "red": (level > 0.3 + 0.04) & (level < 0.7 - 0.04),
+        "both": (level > 0.7 + 0.04) & (level < 1.04),
+    }
+    expected = {"none": np.zeros(4), "red": np.array([0.5, 0.0, 0.0, 0.5]), "both": both}
+    for name, where in rows.items():
+        assert where.sum() >= 10
+        assert np.abs(image[where, 5] - expected[name]).max() <= PROJECTION_ABS, name
