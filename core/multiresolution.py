@@ -8,6 +8,8 @@ from .volume import Volume
 
 # Output planes (along x) averaged at once: bounds the float64 temporaries to a slab.
 SLAB_PLANES = 16
+# A field with holes is drawn with its inside mask, a half-float texture beside the field's.
+HOLES_MASK_BYTES = 2
 
 
 def downsample(volume: Volume) -> Volume:
@@ -17,13 +19,31 @@ def downsample(volume: Volume) -> Volume:
     New sample i' sits at old index 2 i' + 1/2, so the affine gains a factor
     2 and a half-voxel shift: the volume keeps its place in the world.
 
+    A field with holes (``Volume.has_holes``) stays one: a new voxel is inside where at least
+    half its block is, and holds the mean of the block's inside voxels (the 0s outside left
+    out, so the coarse level has no ramp towards the holes either).
+
     The pairs are added one axis at a time on strided views, a slab of SLAB_PLANES output
     planes at a time: bit for bit numpy's mean over the three pair axes of a 6D reshape, which
     walks them strided, and 6-10x faster (measured: 0.19 -> 0.02 s at 256^3, 1.5 -> 0.22 s at
     512^3, 12.2 -> 2.1 s at 1024^3, the first frame of a volume past the GPU budget), its
     temporaries a slab's, not the volume's.
     """
-    data = volume.data
+    scale = np.diag([2.0, 2.0, 2.0, 1.0])
+    scale[:3, 3] = 0.5
+    affine = volume.index_to_world @ scale
+    coarse = block_means(volume.data)
+    if not volume.has_holes:
+        return Volume(coarse, affine, volume.field_name, volume.units)
+    coverage = block_means(volume.active.astype(np.float32))  # the block's inside fraction
+    inside = coverage >= 0.5
+    # The data hold 0 outside: the block's mean over its inside voxels is its mean / coverage.
+    values = np.divide(coarse, coverage, out=np.zeros_like(coarse), where=inside)
+    return Volume(values, affine, volume.field_name, volume.units, active=inside, zeros_inside=True)
+
+
+def block_means(data: np.ndarray) -> np.ndarray:
+    """The float32 means of the 2x2x2 blocks of ``data`` (edges padded), summed in float64."""
     pad = [(0, n % 2) for n in data.shape]
     padded = np.pad(data, pad, mode="edge") if any(p for _, p in pad) else data
     nx, ny, nz = (n // 2 for n in padded.shape)
@@ -36,9 +56,7 @@ def downsample(volume: Volume) -> Volume:
         pairs = pairs[:, 0::2] + pairs[:, 1::2]
         pairs = pairs[:, :, 0::2] + pairs[:, :, 1::2]
         coarse[start:stop] = pairs * 0.125
-    scale = np.diag([2.0, 2.0, 2.0, 1.0])
-    scale[:3, 3] = 0.5
-    return Volume(coarse, volume.index_to_world @ scale, volume.field_name, volume.units)
+    return coarse
 
 
 def fit(volume: Volume, max_texture_size: int, budget_bytes: int) -> tuple[Volume, int]:
@@ -56,10 +74,11 @@ def fit_compact(volume: Volume, max_texture_size: int, budget_bytes: int, compac
 
     level = 0
     while True:
+        mask = HOLES_MASK_BYTES if volume.has_holes else 0  # its inside mask's texture beside it
         if max(volume.shape) <= max_texture_size:
-            if volume.data.size * 4 <= budget_bytes:
+            if volume.data.size * (4 + mask) <= budget_bytes:
                 return volume, level, "float32"
-            compact_bytes = PRECISIONS[COMPACT_BEFORE_HALVING].bytes_per_voxel
+            compact_bytes = PRECISIONS[COMPACT_BEFORE_HALVING].bytes_per_voxel + mask
             if compact and volume.data.size * compact_bytes <= budget_bytes:
                 return volume, level, COMPACT_BEFORE_HALVING
         if max(volume.shape) == 1:

@@ -274,3 +274,33 @@ def test_several_isosurfaces_of_a_field_with_a_hole_are_closed_by_its_faces(addo
     for name, where in rows.items():
         assert where.sum() >= 10
         assert np.abs(image[where, 5] - expected[name]).max() <= PROJECTION_ABS, name
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("keep_mask", [True, False])
+def test_a_field_with_a_hole_halved_for_the_gpu_keeps_its_inside_value(addon, gpu_info, keep_mask):
+    # Past the preview's budget a volume is drawn at half resolution: the slotted field's
+    # coarse voxels are inside where half their block is, holding the mean of its inside
+    # voxels, so the coarse level's edge keeps the value too (the slot's faces stay at 5.5
+    # and 9.5). Halved as a plain field, the slot's 0s are averaged in and the edge ramps.
+    from volviz.core import multiresolution
+
+    raymarch = addon.gpu_shaders.raymarch
+    volume = _slab_with_a_hole()
+    budget = volume.data.size * 4 // 2  # the full resolution does not fit, its half does
+    shown, level = multiresolution.fit(
+        volume if keep_mask else Volume(volume.data, volume.index_to_world), 4096, budget
+    )
+    assert level == 1 and shown.has_holes == keep_mask
+    cam = _down_z(volume, 160)
+    image = raymarch.render_offscreen(raymarch.VolumeResources.create(shown, TF), cam, PreviewSettings())
+    origins, _ = cam.pixel_centre_rays()
+    x_index = origins[1, :, 0] / VOXEL
+    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
+    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    depth = volume.shape[2] * VOXEL
+    expected = homogeneous_slab_radiance(
+        TF.color_at(np.array([VALUE]))[0], float(TF.extinction_at(np.array([VALUE]))[0]), depth
+    )
+    error = np.abs(image[1, inside, :3] - expected).max()
+    assert error <= ANALYTIC_SLAB_ABS if keep_mask else error > 10 * ANALYTIC_SLAB_ABS
