@@ -207,7 +207,9 @@ def homogeneous_slab_radiance(color, sigma: float, length: float) -> np.ndarray:
 def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarray:
     """Reference image (height, width, 4) float64 of overlapping volumes as one medium.
 
-    members : (Volume, TransferFunction, object_to_world) each. Every ray is cut, over the
+    members : (Volume, TransferFunction, object_to_world) each, or with a fourth item, the
+    volume's world clip planes (nx, ny, nz, d), keeping n.p + d >= 0: its part of each ray
+    ends where they cut it. Every ray is cut, over the
     world interval where it meets any of the boxes, into equal pieces of at most
     ``max_step`` world units; over each piece every volume adds, for the part of the piece
     inside its box (length l_i), the optical depth sigma_i l_i and the emission
@@ -219,13 +221,21 @@ def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarra
     origins, dirs = origins.reshape(-1, 3), dirs.reshape(-1, 3)
     placed = []
     t0, t1 = np.full(len(origins), np.inf), np.full(len(origins), -np.inf)
-    for volume, tf, object_to_world in members:
+    for volume, tf, object_to_world, *clip in members:
         index_to_world = np.asarray(object_to_world, dtype=np.float64) @ volume.index_to_world
         world_to_index = np.linalg.inv(index_to_world)
         o_idx = origins @ world_to_index[:3, :3].T + world_to_index[:3, 3]
         d_idx = dirs @ world_to_index[:3, :3].T  # world distance t along dirs is t along d_idx
         n = np.asarray(volume.shape, dtype=np.float64)
         enter, leave = ray_box_interval(o_idx, d_idx, np.full(3, -0.5), n - 0.5)
+        for plane in clip[0] if clip else ():
+            normal, offset = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
+            along, dist = dirs @ normal, origins @ normal + offset
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cut = -dist / along
+            enter = np.where(along > 0, np.maximum(enter, cut), enter)
+            leave = np.where(along < 0, np.minimum(leave, cut), leave)
+            leave = np.where((along == 0) & (dist < 0), -np.inf, leave)
         hit = leave > enter
         t0 = np.where(hit, np.minimum(t0, enter), t0)
         t1 = np.where(hit, np.maximum(t1, leave), t1)

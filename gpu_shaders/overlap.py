@@ -3,9 +3,10 @@
 Two fields of one simulation, CT with PET: drawn one after another, each volume is
 composited whole over the next, so where they overlap the nearer one hides the other by
 its whole depth, not by what lies in front of each sample. Volumes whose boxes overlap and
-that draw the plain emission-absorption composite (the effects a volume may have are its
-own: a clip plane, lighting, pre-integration, a label map... keep it on its own pass) are
-drawn together, up to MAX_OVERLAP, in one pass through the world box that holds them all.
+that draw the plain emission-absorption composite, each cut by its own clip planes or not,
+are drawn together, up to MAX_OVERLAP, in one pass through the world box that holds them all
+(the other effects a volume may have are its own: lighting, pre-integration, holes, a label
+map... keep it on its own pass).
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.label_maps import LabelTable
-from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info
+from ..core.preview_settings import MAX_CLIP_PLANES
+from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info, texture_planes
 from .shader_library import compiled, source
 
 MAX_OVERLAP = 4
@@ -24,19 +26,21 @@ struct OverlapParams {{
   vec4 step;                        /* step (world), early-termination threshold */
   mat4 tex_from_box[{MAX_OVERLAP}]; /* each volume's texture space from box space */
   vec4 norm[{MAX_OVERLAP}];         /* each TF's offset, scale, log scale (1 or 0) */
+  vec4 clip[{MAX_OVERLAP * MAX_CLIP_PLANES}]; /* volume k's planes from k MAX_CLIP_PLANES (its texture space) */
+  vec4 clip_count;                  /* how many each volume has */
 }};
 """
-PARAMS_FLOATS = 16 + 16 + 4 + 16 * MAX_OVERLAP + 4 * MAX_OVERLAP
+CLIP_AT = 16 + 16 + 4 + 16 * MAX_OVERLAP + 4 * MAX_OVERLAP
+PARAMS_FLOATS = CLIP_AT + 4 * MAX_OVERLAP * MAX_CLIP_PLANES + 4
 
 
 def fusable(item) -> bool:
     """Whether a (resources, object_to_world, settings) item may share a pass: the plain
-    composite, no effect of its own."""
+    composite, no effect of its own but its clip planes."""
     resources, _, settings = item
     return (
         settings.mode == "composite"
         and not settings.additive
-        and not settings.clip_planes
         and settings.shaded is None
         and settings.lit is None
         and not settings.pre_integration
@@ -87,8 +91,9 @@ def groups(items) -> list[list]:
     return out
 
 
-def shader_for(count: int, depth: bool):
+def shader_for(count: int, depth: bool, clip: bool = False):
     defines = (("OVERLAP", str(count)),) + ((("DEPTH_TEXTURE", "1"),) if depth else ())
+    defines += (("CLIP_PLANES", "1"), ("MAX_CLIP_PLANES", str(MAX_CLIP_PLANES))) if clip else ()
     return compiled("overlap", defines, lambda: _overlap_info(defines, count))
 
 
@@ -127,13 +132,17 @@ def params(group, view: np.ndarray, projection: np.ndarray) -> tuple[np.ndarray,
     step = min(settings.step_length(resources.volume) for resources, _, settings in group)
     threshold = min(settings.early_termination for _, _, settings in group)
     out[32:36] = (step, threshold, 0.0, 0.0)
-    for k, (resources, object_to_world, _) in enumerate(group):
+    for k, (resources, object_to_world, settings) in enumerate(group):
         tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
         tex_from_box = np.linalg.inv(tex_to_world) @ box_to_world
         out[36 + 16 * k : 52 + 16 * k] = tex_from_box.T.ravel()
         offset, scale = resources.shader_normalisation
         norm_at = 36 + 16 * MAX_OVERLAP + 4 * k
         out[norm_at : norm_at + 4] = (offset, scale, 1.0 if getattr(resources.tf, "log_scale", False) else 0.0, 0.0)
+        planes = settings.clip_planes
+        clip_at = CLIP_AT + 4 * MAX_CLIP_PLANES * k
+        out[clip_at : clip_at + 4 * len(planes)] = np.ravel(texture_planes(planes, tex_to_world))
+        out[PARAMS_FLOATS - 4 + k] = len(planes)
     return out, mvp
 
 
@@ -142,7 +151,8 @@ def draw_group(group, view: np.ndarray, projection: np.ndarray, depth_texture=No
     the caller sets the blending)."""
     import gpu
 
-    shader = shader_for(len(group), depth_texture is not None)
+    clip = any(settings.clip_planes for _, _, settings in group)
+    shader = shader_for(len(group), depth_texture is not None, clip)
     batch = cube_batch(shader)
     floats, mvp = params(group, view, projection)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", floats.size, floats))

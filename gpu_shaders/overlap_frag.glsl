@@ -5,7 +5,8 @@
  * with tau = sum(sigma_i ds_i): alpha = 1 - exp(-tau), radiance += T alpha c, the
  * emission-absorption of the summed media (core/raymarch_reference.integrate_overlapping),
  * where drawing one volume after another would composite each whole volume over the next.
- * Effects: DEPTH_TEXTURE (opaque geometry ends the rays). */
+ * Effects: DEPTH_TEXTURE (opaque geometry ends the rays), CLIP_PLANES (each volume cut by its
+ * own planes: where it is kept bounds its part of the ray, as its own pass's). */
 
 /* A value to the TF's u: (v - offset) scale, of log10(v) where norm.z is 1. */
 float normalised(float value, vec4 norm)
@@ -60,6 +61,25 @@ void main()
     vec3 q_hi = max(q_a, q_b);
     t_in[k] = max(max(q_lo.x, q_lo.y), q_lo.z);
     t_out[k] = min(min(q_hi.x, q_hi.y), q_hi.z);
+#ifdef CLIP_PLANES
+    /* Keep n.q + d >= 0 for each of the volume's planes (in its texture space). */
+    for (int c = 0; c < int(ov.clip_count[k]); c++) {
+      vec4 plane = ov.clip[k * MAX_CLIP_PLANES + c];
+      float along = dot(plane.xyz, q_dir[k]);
+      float dist = dot(plane.xyz, q_origin[k]) + plane.w;
+      if (abs(along) < 1e-20) {
+        if (dist < 0.0) {
+          t_out[k] = -1.0e30;
+        }
+      }
+      else if (along > 0.0) {
+        t_in[k] = max(t_in[k], -dist / along);
+      }
+      else {
+        t_out[k] = min(t_out[k], -dist / along);
+      }
+    }
+#endif
   }
 
   float world_per_box = length(mat3(ov.box_to_world) * dir);

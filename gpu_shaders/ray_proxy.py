@@ -64,3 +64,13 @@ def gpu_matrix(m: np.ndarray):
     from mathutils import Matrix
 
     return Matrix(m.tolist())
+
+
+def texture_planes(world_planes, tex_to_world: np.ndarray, count: int | None = None) -> np.ndarray:
+    """(count or len, 4) texture-space planes of world planes (n, d) keeping n.p + d >= 0: with
+    p = M q + t they keep (M^T n).q + (n.t + d) >= 0 (rows past the planes zero)."""
+    out = np.zeros((len(world_planes) if count is None else count, 4))
+    for k, plane in enumerate(world_planes):
+        n, d = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
+        out[k] = (*(tex_to_world[:3, :3].T @ n), n @ tex_to_world[:3, 3] + d)
+    return out

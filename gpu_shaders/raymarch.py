@@ -21,7 +21,7 @@ from ..core.stereo import eyes
 from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
 from ..core.transfer_function import LUT_SIZE, TransferFunction
 from ..core.volume import Volume
-from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info
+from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info, texture_planes
 from .shader_library import compiled, float_texture, source
 
 # The modes that project the samples along a ray (the HOLES variant takes their inside ones;
@@ -416,16 +416,6 @@ def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSett
         )
     params[CLIP_OFFSET:] = np.ravel(texture_planes(settings.clip_planes, tex_to_world, MAX_CLIP_PLANES))
     return params
-
-
-def texture_planes(world_planes, tex_to_world: np.ndarray, count: int | None = None) -> np.ndarray:
-    """(count or len, 4) texture-space planes of world planes (n, d) keeping n.p + d >= 0: with
-    p = M q + t they keep (M^T n).q + (n.t + d) >= 0 (rows past the planes zero)."""
-    out = np.zeros((len(world_planes) if count is None else count, 4))
-    for k, plane in enumerate(world_planes):
-        n, d = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
-        out[k] = (*(tex_to_world[:3, :3].T @ n), n @ tex_to_world[:3, 3] + d)
-    return out
 
 
 def draw_volume(

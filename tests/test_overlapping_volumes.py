@@ -3,6 +3,7 @@ with its own TF and placement, are drawn in one pass as one medium (extinctions 
 emission weighted by them), equal to the CPU reference of the summed media; volumes apart,
 or with an effect of their own, are drawn as before."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -74,11 +75,18 @@ def _silhouettes(members, cam) -> np.ndarray:
 
     origins, dirs = cam.pixel_centre_rays()
     outline = np.zeros((cam.height, cam.width), bool)
-    for volume, _tf, object_to_world in members:
+    for volume, _tf, object_to_world, *clip in members:
         to_index = np.linalg.inv(np.asarray(object_to_world) @ volume.index_to_world)
         o = origins.reshape(-1, 3) @ to_index[:3, :3].T + to_index[:3, 3]
         d = dirs.reshape(-1, 3) @ to_index[:3, :3].T
         enter, leave = raymarch_reference.ray_box_interval(o, d, np.full(3, -0.5), np.asarray(volume.shape) - 0.5)
+        for plane in clip[0] if clip else ():  # a cut's edges too
+            along = dirs.reshape(-1, 3) @ plane[:3]
+            cut = -(origins.reshape(-1, 3) @ plane[:3] + plane[3]) / along
+            enter, leave = (
+                np.where(along > 0, np.maximum(enter, cut), enter),
+                np.where(along < 0, np.minimum(leave, cut), leave),
+            )
         hit = (leave > enter).reshape(cam.height, cam.width)
         outline |= ndimage.binary_dilation(hit) & ~ndimage.binary_erosion(hit)
     return outline
@@ -94,9 +102,9 @@ def test_volumes_apart_or_with_effects_of_their_own_are_drawn_alone(addon, gpu_i
     members = _pair()
     apart = [members[0], (members[1][0], members[1][1], _rotation(0.5, (5.0, 0.0, 0.0)))]
     assert [len(g) for g in overlap.groups(_items(addon, apart))] == [1, 1]
-    clipped = PreviewSettings(clip_planes=((0.0, 0.0, 1.0, 0.0),))
+    shaded = PreviewSettings(pre_integration=True)
     items = _items(addon, members)
-    items[1] = (items[1][0], items[1][1], clipped)
+    items[1] = (items[1][0], items[1][1], shaded)
     assert [len(g) for g in overlap.groups(items)] == [1, 1]
     # Drawn alone, a volume's image is its own pass's: the same as without the other.
     single = _items(addon, members[:1])
@@ -105,3 +113,27 @@ def test_volumes_apart_or_with_effects_of_their_own_are_drawn_alone(addon, gpu_i
     far = _items(addon, apart)
     with_far = raymarch.render_items(far, CAMERA)
     np.testing.assert_array_equal(with_far[..., 3] > 0, (alone[..., 3] > 0) | (with_far[..., 3] > 0))
+
+
+def test_overlapping_volumes_each_cut_by_its_own_clip_planes_are_one_medium(addon, gpu_info):
+    # CT cut to its upper half (z >= 0), PET by a slanted plane: drawn in one pass, each
+    # volume's part of a ray ends at its own cut, equal to the reference of the summed media
+    # cut so; the CT's cut shows (the image differs from the uncut pair's).
+    raymarch = addon.gpu_shaders.raymarch
+    members = _pair()
+    planes = (((0.0, 0.0, 1.0, 0.0),), ((-0.6, 0.8, 0.0, 0.1), (0.0, 0.0, -1.0, 0.3)))
+    cut = [(*member, clip) for member, clip in zip(members, planes, strict=True)]
+    items = [
+        (raymarch.VolumeResources.create(v, tf), m, dataclasses.replace(SETTINGS, clip_planes=clip))
+        for v, tf, m, clip in cut
+    ]
+    assert [len(g) for g in addon.gpu_shaders.overlap.groups(items)] == [2]
+    image = raymarch.render_items(items, CAMERA)
+    step = min(min(v.voxel_size) for v, _, _ in members) / 8.0
+    reference = raymarch_reference.integrate_overlapping(cut, CAMERA, step)
+    uncut = raymarch_reference.integrate_overlapping(members, CAMERA, step)
+    compared = ~_silhouettes(cut, CAMERA) & ~_silhouettes(members, CAMERA)
+    difference = (image - reference)[compared]
+    assert np.abs(difference).max() <= OVERLAP_VS_REFERENCE_MAX
+    assert np.sqrt(np.mean(difference**2)) <= OVERLAP_VS_REFERENCE_RMSE
+    assert np.abs(uncut - reference)[compared].max() > 50 * OVERLAP_VS_REFERENCE_MAX
