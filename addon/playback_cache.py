@@ -68,7 +68,7 @@ def _stem(vdb: Path, field: str | None, limit: int) -> str:
     return f"{vdb.name}.{field or '_'}.{int(limit)}"
 
 
-def _signature(vdb: Path) -> tuple[int, int, int]:
+def vdb_signature(vdb: Path) -> tuple[int, int, int]:
     """What says the VDB is the one an entry was made from: its size, modification time and
     inode (a VDB written again through a rename, as VolViz writes them, has a new inode even
     within the clock's tick)."""
@@ -85,7 +85,7 @@ def read(vdb, field: str | None, limit: int) -> CachedStep | None:
         with np.load(folder / f"{stem}.meta.npz", allow_pickle=False) as meta:
             header = json.loads(str(meta["header"]))
             affine, mins, maxs = meta["affine"], meta["mins"], meta["maxs"]
-        if header.get("format") != FORMAT or tuple(header["signature"]) != _signature(vdb):
+        if header.get("format") != FORMAT or tuple(header["signature"]) != vdb_signature(vdb):
             return None
         data = np.load(folder / f"{stem}.npy", allow_pickle=False)
     except (OSError, ValueError, KeyError, EOFError):
@@ -103,14 +103,14 @@ def write(vdb, field: str | None, limit: int, step: CachedStep, precision: str =
     if precision not in PRECISIONS:
         raise ValueError(f"playback cache precision must be one of {PRECISIONS}, got {precision!r}")
     vdb = Path(vdb)
-    signature = _signature(vdb)
+    signature = vdb_signature(vdb)
     folder, stem = folder_for(vdb), _stem(vdb, field, limit)
     folder.mkdir(parents=True, exist_ok=True)
     data = step.volume.data
     if precision == "half" and float(np.max(np.abs(data), initial=0.0)) <= HALF_MAX:
         data = data.astype(np.float16)
     voxels = folder / f"{stem}.npy"
-    _replace(voxels, lambda handle: np.save(handle, np.ascontiguousarray(data), allow_pickle=False))
+    write_atomically(voxels, lambda handle: np.save(handle, np.ascontiguousarray(data), allow_pickle=False))
     header = {
         "format": FORMAT,
         "signature": list(signature),
@@ -121,7 +121,7 @@ def write(vdb, field: str | None, limit: int, step: CachedStep, precision: str =
         "level": int(step.level),
     }
     mins, maxs = step.brick_ranges
-    _replace(
+    write_atomically(
         folder / f"{stem}.meta.npz",
         lambda handle: np.savez(
             handle, header=np.array(json.dumps(header)), affine=step.volume.index_to_world, mins=mins, maxs=maxs
@@ -130,7 +130,7 @@ def write(vdb, field: str | None, limit: int, step: CachedStep, precision: str =
     return voxels
 
 
-def _replace(path: Path, save) -> None:
+def write_atomically(path: Path, save) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(tmp, "wb") as handle:

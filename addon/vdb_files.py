@@ -248,7 +248,8 @@ def read_vdb_drawable(
     (``read_vdb``) when that fits ``budget_bytes`` (the GPU budget) at float32 and in memory;
     else, when its leaves fill little of the box (a cloud in a large extent), its stored
     bricks (``scan_vdb_bricks``, with a progress bar on the command line when ``progress``);
-    else dense, for the preview to halve."""
+    else dense, for the preview to halve. Bricks read once are kept in the brick cache
+    (``brick_cache``) and read from it while the VDB stays the same."""
     from ..gpu_shaders.volume_fit import MAX_3D_TEXTURE_SIZE, PREVIEW_MEMORY_BUDGET
 
     budget = PREVIEW_MEMORY_BUDGET if budget_bytes is None else budget_bytes
@@ -262,9 +263,22 @@ def read_vdb_drawable(
         if fits_dense or grid.leafCount() * 512 / math.prod(shape) > SPARSE_FILL:
             volumes.append(_dense_volume(grid, path))
             continue
-        scan = scan_vdb_bricks(path, grid, budget)
-        volumes.append(run_with_progress(scan, f"bricks of {grid.name or 'the grid'}") if progress else run_steps(scan))
+        volumes.append(_cached_bricks(path, grid, budget, progress))
     return volumes
+
+
+def _cached_bricks(path: Path, grid, budget: int, progress: bool) -> SparseVolume:
+    """A grid's stored bricks from the brick cache, else scanned (``scan_vdb_bricks``) and
+    cached; a cached entry past ``budget`` is scanned again, for the scan's own refusal."""
+    from . import brick_cache
+
+    cached = brick_cache.read(path, grid.name)
+    if cached is not None and cached.stored_bytes <= budget:
+        return cached
+    scan = scan_vdb_bricks(path, grid, budget)
+    volume = run_with_progress(scan, f"bricks of {grid.name or 'the grid'}") if progress else run_steps(scan)
+    brick_cache.write(path, grid.name, volume)
+    return volume
 
 
 def read_vdb_preview(

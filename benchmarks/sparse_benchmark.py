@@ -80,6 +80,7 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    os.environ["VOLVIZ_CACHE_DIR"] = str(out / "cache")  # the brick cache's entries stay with the run's files
     addon = open_addon()
     from volviz.core import camera
     from volviz.core import transfer_function as tfm
@@ -148,6 +149,29 @@ def main() -> None:
     big_rates, _ = _draw_rates(raymarch, big_res, big_cam, cases, args.repeats)
     label = f"{args.big}^3, {pieces} blobs ({100 * big.fill:.1f}% of bricks stored)"
     rows.append(("VolViz brick atlas", label, big_read, big_upload, big_res.volume_tex_bytes, big_rates, {}))
+    del big_res
+    # 3. The same cloud opened again: its bricks from the brick cache (written by the read above).
+    t = time.perf_counter()
+    again = vdb_files.read_vdb_preview(path)
+    again_read = time.perf_counter() - t
+    t = time.perf_counter()
+    again_res = raymarch.VolumeResources.create_sparse(again, tf)
+    again_upload = time.perf_counter() - t
+    report["cached_bricks_equal"] = bool(
+        np.array_equal(again.bricks, big.bricks) and np.array_equal(again.coords, big.coords)
+    )
+    rows.append(
+        (
+            "VolViz brick atlas, opened again (brick cache)",
+            label,
+            again_read,
+            again_upload,
+            again_res.volume_tex_bytes,
+            {},
+            {},
+        )
+    )
+    del again_res, again
     rows.append(("VolViz dense texture", label, math.nan, math.nan, 4 * args.big**3, {}, {}))
 
     lines = [
@@ -163,6 +187,11 @@ def main() -> None:
         worst = f"{max(diff.values()):.1e}" if diff else "-"
         lines.append(f"| {name} | {cloud} | {read:.2f} | {upload:.2f} | {nbytes / 2**20:,.0f} | {fps} | {worst} |")
     lines += ["", f"The big cloud's dense read: {report['big_dense']}"]
+    lines += [
+        "",
+        "The big cloud's first read scans OpenVDB's tree and writes the brick cache; opened again, its "
+        f"bricks come from the cache (the page cache warm), the same bricks: {report['cached_bricks_equal']}",
+    ]
     ratios = {m: sparse_rates[m] / vtk_rates[m] for m in vtk_rates}
     lines += ["", "Atlas fps / VTK fps on the shared cloud: " + ", ".join(f"{m} {r:.2f}x" for m, r in ratios.items())]
     text = "\n".join(lines)

@@ -40,6 +40,17 @@ def _load_source_package():
 _load_source_package()
 
 
+@pytest.fixture(scope="session", autouse=True)
+def volviz_cache_dir(tmp_path_factory):
+    """VolViz's own caches (the brick cache) in the session's folder, for this process and
+    the command lines it starts, never in the user's home."""
+    import os
+
+    folder = tmp_path_factory.mktemp("volviz-cache")
+    os.environ["VOLVIZ_CACHE_DIR"] = str(folder)
+    return folder
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
         if "blender" in item.fixturenames or "addon" in item.fixturenames:

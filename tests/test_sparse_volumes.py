@@ -291,3 +291,57 @@ def test_a_far_flung_cloud_imports_in_place_and_f12_draws_it_saved_and_reopened(
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "far.blend"))
     reopened = addon.addon.preview_engine.render_with_engine(bpy.context.scene)
     assert np.abs(reopened - expected).max() <= SPARSE_FAR_VS_DENSE_ABS
+
+
+def test_a_clouds_bricks_are_read_again_from_the_brick_cache_while_its_vdb_is_the_same(addon, tmp_path, monkeypatch):
+    # The first preview read scans OpenVDB's tree for the bricks and keeps them in the brick
+    # cache (the user's cache folder, nothing beside the VDB); the next read is the cache's,
+    # bit for bit the scan's. A VDB written again (new values, same name) is scanned again;
+    # a damaged entry is a miss, never a wrong read.
+    vdb_files, brick_cache = addon.addon.vdb_files, addon.addon.brick_cache
+    scans = []
+    real_scan = vdb_files.scan_vdb_bricks
+
+    def counted(*args, **kwargs):  # the real scan, counted
+        scans.append(args[0])
+        return real_scan(*args, **kwargs)
+
+    monkeypatch.setattr(vdb_files, "scan_vdb_bricks", counted)
+    piece = _blob((CLOUD_EDGE,) * 3, (CLOUD_EDGE / 2,) * 3, CLOUD_EDGE / 2 - 2) + np.float32(1e-6)
+    path = _write_vdb(addon, tmp_path / "cloud.vdb", [((0, 0, 0), piece), ((FAR,) * 3, piece)])
+    first = vdb_files.read_vdb_preview(path)
+    again = vdb_files.read_vdb_preview(path)
+    assert isinstance(again, addon.core.sparse_volume.SparseVolume) and len(scans) == 1
+    for name in ("coords", "bricks", "index_to_world"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
+    assert (again.shape, again.background, again.field_name) == (first.shape, first.background, first.field_name)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cloud.vdb"]
+    path = _write_vdb(addon, path, [((0, 0, 0), 0.5 * piece), ((FAR,) * 3, 0.5 * piece)])
+    changed = vdb_files.read_vdb_preview(path)
+    assert len(scans) == 2
+    assert changed.values().max() == pytest.approx(0.5 * first.values().max(), rel=1e-6)
+    bricks_file = brick_cache.root() / f"{brick_cache._stem(path, 'density')}.bricks.npy"
+    bricks_file.write_bytes(bricks_file.read_bytes()[:-100])  # cut short
+    damaged = vdb_files.read_vdb_preview(path)
+    assert len(scans) == 3
+    np.testing.assert_array_equal(damaged.bricks, changed.bricks)
+
+
+def test_the_brick_cache_keeps_under_its_limit_by_removing_the_entries_used_longest_ago(addon, tmp_path):
+    import os
+
+    brick_cache = addon.addon.brick_cache
+    for number, used in enumerate((300, 100, 200)):  # entry 1 used longest ago, then 2
+        (tmp_path / f"e{number}.bricks.npy").write_bytes(bytes(1000))
+        meta = tmp_path / f"e{number}.meta.npz"
+        meta.write_bytes(bytes(24))
+        os.utime(meta, ns=(used * 10**9, used * 10**9))
+    brick_cache.trim(tmp_path, 2100)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "e0.bricks.npy",
+        "e0.meta.npz",
+        "e2.bricks.npy",
+        "e2.meta.npz",
+    ]
+    brick_cache.trim(tmp_path, 1100)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["e0.bricks.npy", "e0.meta.npz"]
