@@ -85,6 +85,16 @@ def sample(volume: Volume, points_idx: np.ndarray) -> np.ndarray:
     return map_coordinates(volume.data.astype(np.float64, copy=False), points_idx.T, order=1, mode="nearest")
 
 
+def sample_within(volume: Volume, points_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(values, inside) at (N, 3) index-space points of a field with holes
+    (``Volume.has_holes``): trilinear among its inside voxels, sum(w a v) / sum(w a), and
+    whether the interpolated mask reaches 1/2 there (edges clamped)."""
+    mask = map_coordinates(volume.active.astype(np.float64), points_idx.T, order=1, mode="nearest")
+    raw = sample(volume, points_idx)
+    values = np.divide(raw, mask, out=np.zeros_like(raw), where=mask > 0)
+    return values, mask >= 0.5
+
+
 def integrate_emission_absorption(
     volume: Volume,
     tf: TransferFunction,
@@ -209,7 +219,8 @@ def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarra
 
     members : (Volume, TransferFunction, object_to_world) each, or with a fourth item, the
     volume's world clip planes (nx, ny, nz, d), keeping n.p + d >= 0: its part of each ray
-    ends where they cut it. Every ray is cut, over the
+    ends where they cut it. A volume with holes (``Volume.has_holes``) is sampled within its
+    inside mask (``sample_within``), with no medium outside it. Every ray is cut, over the
     world interval where it meets any of the boxes, into equal pieces of at most
     ``max_step`` world units; over each piece every volume adds, for the part of the piece
     inside its box (length l_i), the optical depth sigma_i l_i and the emission
@@ -257,7 +268,12 @@ def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarra
                 continue
             mid = 0.5 * (lo + hi)[inside]
             points = o_idx[idx][inside] + mid[:, None] * d_idx[idx][inside]
-            color, sigma = tf.classify(sample(volume, points))
+            if volume.has_holes:  # no medium where the field is not defined
+                values, defined = sample_within(volume, points)
+                color, sigma = tf.classify(values)
+                sigma = np.where(defined, sigma, 0.0)
+            else:
+                color, sigma = tf.classify(sample(volume, points))
             depth = sigma * (hi - lo)[inside]
             tau[inside] += depth
             emitted[inside] += depth[:, None] * color

@@ -4,9 +4,9 @@ Two fields of one simulation, CT with PET: drawn one after another, each volume 
 composited whole over the next, so where they overlap the nearer one hides the other by
 its whole depth, not by what lies in front of each sample. Volumes whose boxes overlap and
 that draw the plain emission-absorption composite, each cut by its own clip planes or not,
-are drawn together, up to MAX_OVERLAP, in one pass through the world box that holds them all
-(the other effects a volume may have are its own: lighting, pre-integration, holes, a label
-map... keep it on its own pass).
+each with holes (an inside mask) or not, are drawn together, up to MAX_OVERLAP, in one pass
+through the world box that holds them all (the other effects a volume may have are its own:
+lighting, pre-integration, a label map, a sparse atlas... keep it on its own pass).
 """
 
 from __future__ import annotations
@@ -49,7 +49,6 @@ def fusable(item) -> bool:
         and not settings.jitter
         and not isinstance(resources.tf, LabelTable)
         and not resources.sparse
-        and resources.inside_tex is None
         and resources.next_tex is None
     )
 
@@ -91,9 +90,11 @@ def groups(items) -> list[list]:
     return out
 
 
-def shader_for(count: int, depth: bool, clip: bool = False):
+def shader_for(count: int, depth: bool, clip: bool = False, holes: tuple = ()):
+    """The pass for ``count`` volumes; ``holes``: the numbers of those with an inside mask."""
     defines = (("OVERLAP", str(count)),) + ((("DEPTH_TEXTURE", "1"),) if depth else ())
     defines += (("CLIP_PLANES", "1"), ("MAX_CLIP_PLANES", str(MAX_CLIP_PLANES))) if clip else ()
+    defines += tuple((f"HOLES{k}", "1") for k in holes)
     return compiled("overlap", defines, lambda: _overlap_info(defines, count))
 
 
@@ -104,6 +105,8 @@ def _overlap_info(defines, count: int):
     for k in range(count):
         info.sampler(2 * k, "FLOAT_3D", f"volume_tex{k}")
         info.sampler(2 * k + 1, "FLOAT_1D", f"tf_lut{k}")
+        if any(key == f"HOLES{k}" for key, _ in defines):
+            info.sampler(2 * MAX_OVERLAP + 1 + k, "FLOAT_3D", f"inside_tex{k}")
     if any(key == "DEPTH_TEXTURE" for key, _ in defines):
         info.sampler(2 * MAX_OVERLAP, "FLOAT_2D", "depth_tex")
     for name, value in defines:
@@ -152,7 +155,8 @@ def draw_group(group, view: np.ndarray, projection: np.ndarray, depth_texture=No
     import gpu
 
     clip = any(settings.clip_planes for _, _, settings in group)
-    shader = shader_for(len(group), depth_texture is not None, clip)
+    holes = tuple(k for k, (resources, _, _) in enumerate(group) if resources.inside_tex is not None)
+    shader = shader_for(len(group), depth_texture is not None, clip, holes)
     batch = cube_batch(shader)
     floats, mvp = params(group, view, projection)
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", floats.size, floats))
@@ -162,6 +166,8 @@ def draw_group(group, view: np.ndarray, projection: np.ndarray, depth_texture=No
     for k, (resources, _, _) in enumerate(group):
         shader.uniform_sampler(f"volume_tex{k}", resources.volume_tex)
         shader.uniform_sampler(f"tf_lut{k}", resources.lut_tex)
+        if k in holes:
+            shader.uniform_sampler(f"inside_tex{k}", resources.inside_tex)
     if depth_texture is not None:
         shader.uniform_sampler("depth_tex", depth_texture)
     gpu.state.face_culling_set("FRONT")  # back faces: one fragment a pixel, the camera inside too

@@ -6,7 +6,9 @@
  * emission-absorption of the summed media (core/raymarch_reference.integrate_overlapping),
  * where drawing one volume after another would composite each whole volume over the next.
  * Effects: DEPTH_TEXTURE (opaque geometry ends the rays), CLIP_PLANES (each volume cut by its
- * own planes: where it is kept bounds its part of the ray, as its own pass's). */
+ * own planes: where it is kept bounds its part of the ray, as its own pass's), HOLESk (volume
+ * k's field is defined within its inside mask: interpolated among its inside voxels, no
+ * medium outside, as its own pass's HOLES). */
 
 /* A value to the TF's u: (v - offset) scale, of log10(v) where norm.z is 1. */
 float normalised(float value, vec4 norm)
@@ -21,17 +23,25 @@ float normalised(float value, vec4 norm)
  * its optical depth sigma_K (b - a) and emission, sampled at that part's middle (a volume's
  * box face inside a step cuts the step as a single volume's own pass cuts its first and
  * last steps at its box). */
-#define ADD_VOLUME(K, VOLUME, LUT) \
+#define ADD_VOLUME(K, VOLUME, LUT) ADD_SAMPLE(K, LUT, textureLod(VOLUME, q.zyx, 0.0).r, 1.0)
+/* With holes: sum(w a v) / sum(w a) among the inside voxels, none of the medium where the
+ * interpolated mask is under 1/2. */
+#define ADD_VOLUME_HOLES(K, VOLUME, LUT, INSIDE) \
+  ADD_SAMPLE(K, LUT, textureLod(VOLUME, q.zyx, 0.0).r, textureLod(INSIDE, q.zyx, 0.0).r)
+#define ADD_SAMPLE(K, LUT, RAW, INSIDE_AT) \
   { \
     float a = max(t, t_in[K]); \
     float b = min(t + seg, t_out[K]); \
     if (b > a) { \
       vec3 q = q_origin[K] + 0.5 * (a + b) * q_dir[K]; \
-      float u = normalised(textureLod(VOLUME, q.zyx, 0.0).r, ov.norm[K]); \
-      vec4 tf = textureLod(LUT, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE), 0.0); \
-      float tau_k = tf.a * (b - a) * world_per_box; \
-      tau += tau_k; \
-      emitted += tau_k * tf.rgb; \
+      float inside = INSIDE_AT; \
+      if (inside >= 0.5) { \
+        float u = normalised(RAW / inside, ov.norm[K]); \
+        vec4 tf = textureLod(LUT, (u * float(LUT_SIZE - 1) + 0.5) / float(LUT_SIZE), 0.0); \
+        float tau_k = tf.a * (b - a) * world_per_box; \
+        tau += tau_k; \
+        emitted += tau_k * tf.rgb; \
+      } \
     } \
   }
 
@@ -92,13 +102,29 @@ void main()
     float seg = min(t + ds, t_exit) - t;
     float tau = 0.0;
     vec3 emitted = vec3(0.0);
+#ifdef HOLES0
+    ADD_VOLUME_HOLES(0, volume_tex0, tf_lut0, inside_tex0)
+#else
     ADD_VOLUME(0, volume_tex0, tf_lut0)
+#endif
+#ifdef HOLES1
+    ADD_VOLUME_HOLES(1, volume_tex1, tf_lut1, inside_tex1)
+#else
     ADD_VOLUME(1, volume_tex1, tf_lut1)
+#endif
 #if OVERLAP > 2
+#  ifdef HOLES2
+    ADD_VOLUME_HOLES(2, volume_tex2, tf_lut2, inside_tex2)
+#  else
     ADD_VOLUME(2, volume_tex2, tf_lut2)
+#  endif
 #endif
 #if OVERLAP > 3
+#  ifdef HOLES3
+    ADD_VOLUME_HOLES(3, volume_tex3, tf_lut3, inside_tex3)
+#  else
     ADD_VOLUME(3, volume_tex3, tf_lut3)
+#  endif
 #endif
     if (tau > 0.0) {
       float alpha = opacity_of(tau);

@@ -137,3 +137,47 @@ def test_overlapping_volumes_each_cut_by_its_own_clip_planes_are_one_medium(addo
     assert np.abs(difference).max() <= OVERLAP_VS_REFERENCE_MAX
     assert np.sqrt(np.mean(difference**2)) <= OVERLAP_VS_REFERENCE_RMSE
     assert np.abs(uncut - reference)[compared].max() > 50 * OVERLAP_VS_REFERENCE_MAX
+
+
+def test_an_overlapping_field_with_holes_is_blended_within_its_mask(addon, gpu_info):
+    # The CT-like field (0.5 to 1) with a slot cut out of it (an FE mesh's hole: 0 there,
+    # outside its inside mask) overlapping the PET-like one, seen straight down the slot's
+    # faces: drawn in one pass, the slotted field is interpolated among its inside voxels and
+    # adds no medium in the slot, equal to the reference of the summed media sampled so;
+    # plain interpolation ramps the field towards the slot's 0 within a voxel of its faces.
+    from volviz.core.volume import Volume
+
+    raymarch = addon.gpu_shaders.raymarch
+    (ct, _red, ct_place), pet = _pair()
+    active = np.ones(ct.shape, bool)
+    active[14:22] = False  # a slot through the middle along x: faces at i = 13.5 and 21.5
+    values = np.where(active, 0.5 + 0.5 * ct.data / ct.data.max(), 0.0).astype(np.float32)
+    slotted = Volume(values, ct.index_to_world, "ct", active=active, zeros_inside=True)
+    light = transfer_function.ramp((0.0, 1.0), 3.0, color=(1.0, 0.2, 0.1))
+    members = [(slotted, light, ct_place), pet]
+    items = _items(addon, members)
+    assert items[0][0].inside_tex is not None
+    assert [len(g) for g in addon.gpu_shaders.overlap.groups(items)] == [2]
+    corners = slotted.world_corners()
+    centre = corners.mean(axis=0)
+    width = float(np.ptp(corners[:, 0]))
+    down = camera.Camera.orthographic(
+        camera.look_at(centre + (0.0, 0.0, 4.0), centre, up=(0, 1, 0)), 96, 64, width, clip_start=1.0, clip_end=10.0
+    )
+    image = raymarch.render_items(items, down)
+    step = min(min(v.voxel_size) for v, _, _ in members) / 8.0
+    reference = raymarch_reference.integrate_overlapping(members, down, step)
+    plain = raymarch_reference.integrate_overlapping(
+        [(Volume(slotted.data, slotted.index_to_world, "ct"), light, ct_place), pet], down, step
+    )
+    origins, _ = down.pixel_centre_rays()
+    i = (
+        origins[..., :3] @ np.linalg.inv(slotted.index_to_world)[:3, :3].T
+        + np.linalg.inv(slotted.index_to_world)[:3, 3]
+    )[..., 0]
+    at_a_face = (np.abs(i - 13.5) < 0.05) | (np.abs(i - 21.5) < 0.05)  # where the mask's 1/2 flips the ray
+    compared = ~_silhouettes(members, down) & ~at_a_face
+    difference = (image - reference)[compared]
+    assert np.abs(difference).max() <= OVERLAP_VS_REFERENCE_MAX
+    assert np.sqrt(np.mean(difference**2)) <= OVERLAP_VS_REFERENCE_RMSE
+    assert np.abs(plain - reference)[compared].max() > 50 * OVERLAP_VS_REFERENCE_MAX
