@@ -38,21 +38,34 @@ def _down_z(volume, width_px):
     return camera.Camera.orthographic(c2w, width_px, 4, nx * VOXEL, clip_start=1.0, clip_end=30.0)
 
 
+def _plain(volume) -> Volume:
+    """The same voxels without their inside mask: the plain path, for contrast."""
+    return Volume(volume.data, volume.index_to_world, field_name="stress")
+
+
+def _columns(x_index) -> tuple[np.ndarray, np.ndarray]:
+    """(inside, slot): the pixel columns through the mesh (inside the box, off the slot's faces
+    at 5.5 and 9.5 by 0.05 voxel) and those inside the slot."""
+    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
+    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    slot = (x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05)
+    return inside, slot
+
+
 @pytest.mark.gpu
 @pytest.mark.parametrize("with_mask", [True, False])
 def test_the_edge_of_a_hole_keeps_the_inside_value(addon, gpu_info, with_mask):
     raymarch = addon.gpu_shaders.raymarch
     volume = _slab_with_a_hole()
     if not with_mask:
-        volume = Volume(volume.data, volume.index_to_world, field_name="stress")  # the plain path, for contrast
+        volume = _plain(volume)
     cam = _down_z(volume, 160)  # 10 pixels a voxel across x
     image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, TF), cam, PreviewSettings())
     origins, _ = cam.pixel_centre_rays()
     x_index = origins[1, :, 0] / VOXEL  # each pixel column's index position along x
     row = image[1]
     # Up to the faces between the hole's voxels and the mesh's (at 5.5 and 9.5), inside the box.
-    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
-    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    inside, slot = _columns(x_index)
     depth = volume.shape[2] * VOXEL
     expected = homogeneous_slab_radiance(
         TF.color_at(np.array([VALUE]))[0], float(TF.extinction_at(np.array([VALUE]))[0]), depth
@@ -60,7 +73,7 @@ def test_the_edge_of_a_hole_keeps_the_inside_value(addon, gpu_info, with_mask):
     error = np.abs(row[inside, :3] - expected).max()
     if with_mask:
         assert error <= ANALYTIC_SLAB_ABS  # the full value up to the hole's face
-        assert row[(x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05), 3].max() == 0.0  # nothing in the hole
+        assert row[slot, 3].max() == 0.0  # nothing in the hole
     else:
         assert error > 10 * ANALYTIC_SLAB_ABS  # the ramp the mask removes (interpolation towards the hole's 0)
 
@@ -76,14 +89,13 @@ def test_projections_of_a_field_with_a_hole_take_its_inside_samples(addon, gpu_i
     volume = _slab_with_a_hole()
     cam = _down_z(volume, 160)
     image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, GREY), cam, PreviewSettings(mode=mode))
-    plain_volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    plain_volume = _plain(volume)
     plain = raymarch.render_offscreen(
         raymarch.VolumeResources.create(plain_volume, GREY), cam, PreviewSettings(mode=mode)
     )
     origins, _ = cam.pixel_centre_rays()
     x_index = origins[1, :, 0] / VOXEL
-    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
-    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    inside, _slot = _columns(x_index)
     expected = GREY.color_at(np.array([VALUE]))[0]
     assert np.abs(image[1, inside, :3] - expected).max() <= 1e-5
     assert np.abs(plain[1, inside, :3] - expected).max() > 0.05  # the ramp, without the mask
@@ -115,7 +127,7 @@ def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, t
 
     volume = _slab_with_a_hole()
     if not with_mask:
-        volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+        volume = _plain(volume)
     path = addon.addon.vdb_files.write_vdb(tmp_path / "slot.vdb", [volume])
     assert bpy.ops.volviz.import_grid(filepath=str(path), frame_camera=False) == {"FINISHED"}
     obj = bpy.context.active_object
@@ -180,16 +192,14 @@ def test_an_isosurface_of_a_field_with_a_hole_stays_where_the_field_says_up_to_t
     raymarch = addon.gpu_shaders.raymarch
     volume = _rising_with_a_hole()
     if not with_mask:
-        volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+        volume = _plain(volume)
     cam = _looking(volume, (0, 1, 0), (0, 0, 1), (160, 4), volume.shape[0] * VOXEL)
     resources = raymarch.VolumeResources.create(volume, GREY)
     distance = raymarch.render_offscreen(resources, cam, PreviewSettings(mode="dvt", iso_value=0.5))
     normals = raymarch.render_offscreen(resources, cam, PreviewSettings(mode="iso", iso_value=0.5, output_normals=True))
     origins, _ = cam.pixel_centre_rays()
     x_index = origins[1, :, 0] / VOXEL
-    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
-    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
-    slot = (x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05)
+    inside, slot = _columns(x_index)
     depth_error = np.abs(distance[1, inside, 0] - 6 * VOXEL).max()
     normal_error = np.abs(normals[1, inside, :3] - (0.0, -1.0, 0.0)).max()
     if with_mask:
@@ -210,7 +220,7 @@ def test_a_holes_face_closes_an_isosurface_where_the_field_is_above_its_level(ad
     raymarch = addon.gpu_shaders.raymarch
     volume = _rising_with_a_hole()
     if not with_mask:
-        volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+        volume = _plain(volume)
     cam = _looking(volume, (1, 0, 0), (0, 1, 0), (10, 120), 0.1)  # 120 rows over y's 1.2
     cut = ((1.0, 0.0, 0.0, -7.5 * VOXEL),)
     resources = raymarch.VolumeResources.create(volume, GREY)
@@ -246,16 +256,14 @@ def test_several_isosurfaces_of_a_field_with_a_hole_are_closed_by_its_faces(addo
     settings = PreviewSettings(mode="iso", isosurfaces=surfaces, shading=False)
     both = np.array([0.5, 0.25, 0.0, 0.75])
     from_below = _looking(volume, (0, 1, 0), (0, 0, 1), (160, 4), volume.shape[0] * VOXEL)
-    plain_volume = Volume(volume.data, volume.index_to_world, field_name="stress")
+    plain_volume = _plain(volume)
     images = [
         raymarch.render_offscreen(raymarch.VolumeResources.create(v, GREY), from_below, settings)
         for v in (volume, plain_volume)
     ]
     origins, _ = from_below.pixel_centre_rays()
     x_index = origins[1, :, 0] / VOXEL
-    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
-    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
-    slot = (x_index > faces[0] + 0.05) & (x_index < faces[1] - 0.05)
+    inside, slot = _columns(x_index)
     assert np.abs(images[0][1, inside] - both).max() <= PROJECTION_ABS
     assert images[0][1, slot, 3].max() == 0.0
     assert np.abs(images[1][1, inside] - both).max() > 0.1
@@ -296,8 +304,7 @@ def test_a_field_with_a_hole_halved_for_the_gpu_keeps_its_inside_value(addon, gp
     image = raymarch.render_offscreen(raymarch.VolumeResources.create(shown, TF), cam, PreviewSettings())
     origins, _ = cam.pixel_centre_rays()
     x_index = origins[1, :, 0] / VOXEL
-    faces = (HOLE[0] - 0.5, HOLE[1] - 0.5)
-    inside = ((x_index < faces[0] - 0.05) | (x_index > faces[1] + 0.05)) & (np.abs(x_index - 7.5) < 7.95)
+    inside, _slot = _columns(x_index)
     depth = volume.shape[2] * VOXEL
     expected = homogeneous_slab_radiance(
         TF.color_at(np.array([VALUE]))[0], float(TF.extinction_at(np.array([VALUE]))[0]), depth
