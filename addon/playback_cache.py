@@ -50,6 +50,10 @@ class CachedStep:
 
 
 def user_cache_root() -> Path:
+    """``$VOLVIZ_CACHE_DIR/playback`` where that is set (as the brick cache's), else the
+    user's cache folder's ``volviz/playback``."""
+    if os.environ.get("VOLVIZ_CACHE_DIR"):
+        return Path(os.environ["VOLVIZ_CACHE_DIR"]) / "playback"
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "volviz" / "playback"
 
