@@ -242,6 +242,7 @@ READER_CASES = (
     "int8 MRC",
     "int16 DICOM series",
     "uint16 OME-Zarr, 2 channels",
+    "uint16 OME-Zarr, 2 channels, 240-voxel chunks",
     "float64 .vti",
     "float32 zlib .vti",
     "3-component float32 .vti",
@@ -280,11 +281,12 @@ def _write_reader_case(folder, case: str, shape):
         positions = [(0.0, 0.0, float(k)) for k in range(shape[2])]
         write_dicom_series(folder, dicom_slices(values.astype(np.int16), positions), intercept=-1024.0)
         return folder
-    if case.endswith("OME-Zarr, 2 channels"):
+    if "OME-Zarr" in case:
         from test_ome_zarr import write_ngff_04
 
         image = stack.astype(np.uint16)[None, None]
-        chunks = (1, 1, 32, 32, 32)  # as microscopes' writers store them (tiny chunks cost zarr more)
+        # As microscopes' writers store them, or tiny (zarr holds a few kB more a chunk).
+        chunks = (1, 1, 3, 8, 10) if "240-voxel" in case else (1, 1, 32, 32, 32)
         return write_ngff_04(folder / "a.zarr", np.concatenate([image, image], axis=1), chunks)
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonDataModel import vtkImageData

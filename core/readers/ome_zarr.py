@@ -199,10 +199,10 @@ def read_ome_zarr(
     zyx = [shapes[level][i] for i in space]
     check_dtype(array.dtype, path, name)
     try:
-        # Chunks are decompressed one at a time into the level's array.
-        check_allocation((zyx[2], zyx[1], zyx[0] * channels), path, f"level {level}", dtype=array.dtype)
+        peak = _read_peak_bytes(array, types)
+        check_allocation((zyx[2], zyx[1], zyx[0] * channels), path, f"level {level}", peak, dtype=array.dtype)
     except VolVizError as err:
-        coarser = [k for k in range(level + 1, len(shapes)) if _fits(shapes[k], space, channels, array.dtype)]
+        coarser = [k for k in range(level + 1, len(shapes)) if _fits(shapes[k], space, channels, peak)]
         hint = f"; level {coarser[0]} {shapes[coarser[0]]} fits (--level {coarser[0]})" if coarser else ""
         raise VolVizError(err.reason + hint, path=path, element=err.element) from None
     scale, translation = _transform(datasets[level].get("coordinateTransformations"), ndim, path, f"level {level}")
@@ -242,8 +242,25 @@ def read_ome_zarr(
     )
 
 
-def _fits(shape, space, channels, dtype) -> bool:
+# What zarr holds for each chunk it reads beside the chunk's values (its request, buffers and
+# codec pipeline): measured 2.2-3.9 kB a chunk (tests/test_memory_refusal.py, 240-voxel chunks).
+CHUNK_OVERHEAD_BYTES = 8192
+
+
+def _read_peak_bytes(array, types) -> int:
+    """Bytes a voxel (and channel) a level's read peaks at: the values decompressed chunk by
+    chunk into the level's array (``read_peak_bytes`` of its dtype), and zarr's own per
+    chunk, spread over the voxels a chunk holds of the space and channel axes read."""
+    chunks = getattr(array, "chunks", None)
+    per_chunk = 0
+    if chunks is not None and len(chunks) == len(types):
+        voxels = int(np.prod([c for c, t in zip(chunks, types, strict=True) if t in ("space", "channel")]))
+        per_chunk = -(-CHUNK_OVERHEAD_BYTES // max(voxels, 1))
+    return read_peak_bytes(array.dtype) + per_chunk
+
+
+def _fits(shape, space, channels, bytes_per_voxel: int) -> bool:
     from ..memory_budget import available_memory_bytes
 
     voxels = int(np.prod([shape[i] for i in space], dtype=np.int64)) * channels
-    return voxels * read_peak_bytes(dtype) <= available_memory_bytes()
+    return voxels * bytes_per_voxel <= available_memory_bytes()
