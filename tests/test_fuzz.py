@@ -365,3 +365,33 @@ def test_tiffs_compressed_as_microscopes_write_them_read_bit_for_bit(tmp_path, c
     (plain,), (packed,) = read_grid(tmp_path / "plain.tif"), read_grid(tmp_path / "packed.tif")
     np.testing.assert_array_equal(packed.data, plain.data)
     assert packed.data.max() == stack.max()
+
+
+def test_a_nifti_whose_header_extensions_would_fill_memory_is_refused_by_its_header(tmp_path):
+    # A 1.4 MB .nii.gz whose vox_offset says its extensions take 300 MiB (one extension of
+    # that size, zeros that gzip to almost nothing): nibabel reads them all into memory
+    # (570 MB for 512 MiB, measured). Refused from the header's vox_offset, before it.
+    import gzip
+    import struct
+    import tracemalloc
+
+    import nibabel
+
+    nibabel.save(nibabel.Nifti1Image(np.ones((4, 4, 4), np.float32), np.eye(4)), tmp_path / "a.nii")
+    header = bytearray((tmp_path / "a.nii").read_bytes()[:352])
+    size = 300 << 20
+    struct.pack_into("<f", header, 108, float(size + 360))
+    header[348:352] = b"\x01\x00\x00\x00"  # an extension follows
+    with gzip.open(tmp_path / "ext.nii.gz", "wb", compresslevel=1) as stream:
+        stream.write(bytes(header) + struct.pack("<ii", size + 8, 4))
+        for _ in range(size >> 24):
+            stream.write(bytes(1 << 24))
+        stream.write(np.ones(64, np.float32).tobytes())
+    tracemalloc.start()
+    try:
+        with pytest.raises(VolVizError, match="vox_offset .* past 256 MiB of header extensions") as err:
+            read_grid(tmp_path / "ext.nii.gz")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert "ext.nii.gz" in str(err.value) and peak < 8 << 20

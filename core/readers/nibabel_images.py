@@ -54,6 +54,48 @@ def _label(path: Path) -> str:
     return "image"
 
 
+# The most a NIfTI file's header extensions (between its header and vox_offset: DICOM tags,
+# CIFTI's XML, ...) may take: nibabel reads them whole, and a gzipped file of 2.3 MB whose
+# vox_offset says 512 MiB made it allocate 570 MB (tests/test_fuzz.py).
+MAX_EXTENSIONS_BYTES = 256 << 20
+
+
+def _check_extensions_size(path: Path) -> None:
+    """Refuse a single-file NIfTI (``.nii``, ``.nii.gz``) whose vox_offset puts its voxels past
+    MAX_EXTENSIONS_BYTES, before nibabel reads the extensions up to there (NIfTI-1: a float32
+    at byte 108; NIfTI-2: an int64 at byte 168; either byte order by sizeof_hdr)."""
+    import gzip
+    import struct
+    import zlib
+
+    name = path.name.lower()
+    if not name.endswith((".nii", ".nii.gz")):
+        return
+    try:
+        with gzip.open(path, "rb") if name.endswith(".gz") else open(path, "rb") as handle:
+            head = handle.read(176)
+    except (OSError, EOFError, zlib.error):
+        return  # nibabel's own load says what is wrong with it
+    for order in "<>":
+        if len(head) < 176:
+            return
+        size = struct.unpack_from(f"{order}i", head, 0)[0]
+        if size in (348, 540):
+            offset = (
+                struct.unpack_from(f"{order}f", head, 108)[0]
+                if size == 348
+                else struct.unpack_from(f"{order}q", head, 168)[0]
+            )
+            if not offset <= MAX_EXTENSIONS_BYTES:  # NaN too
+                raise VolVizError(
+                    f"vox_offset {offset:.6g} puts its voxels past {MAX_EXTENSIONS_BYTES >> 20} MiB of header "
+                    "extensions (nibabel would read them all into memory)",
+                    path=path,
+                    element="header",
+                )
+            return
+
+
 def _load(path: Path):
     import nibabel
     from nibabel.filebasedimages import ImageFileError
@@ -83,6 +125,7 @@ def read_nibabel(
     path = Path(path)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
+    _check_extensions_size(path)
     image = _load(path)
     name = field_name or _stem(path)
     shape = tuple(int(n) for n in image.shape)
