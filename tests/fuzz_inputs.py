@@ -12,6 +12,7 @@ read as data) are failures. ``tests/test_fuzz.py`` runs a bounded set in the sui
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import random
@@ -74,6 +75,9 @@ def seed_files(folder: Path) -> dict:
     put("nii", "grid", folder / "grid.nii")
     nibabel.save(nibabel.Nifti1Image(grid, np.eye(4)), folder / "grid.nii.gz")
     put("nii.gz", "grid", folder / "grid.nii.gz")
+    single = (folder / "grid.nii").read_bytes()  # two gzip members, as bgzip writes them
+    (folder / "members.nii.gz").write_bytes(gzip.compress(single[:400]) + gzip.compress(single[400:]))
+    put("nii.bgz", "grid", folder / "members.nii.gz")
     nibabel.save(nibabel.MGHImage(grid, np.eye(4)), folder / "grid.mgz")
     put("mgz", "grid", folder / "grid.mgz")
     nrrd.write(str(folder / "raw.nrrd"), grid, {"encoding": "raw"})
@@ -87,6 +91,8 @@ def seed_files(folder: Path) -> dict:
     stack = np.ascontiguousarray(grid.transpose(2, 1, 0))
     tifffile.imwrite(folder / "zlib.tif", stack, compression="zlib", photometric="minisblack")
     put("tiff.zlib", "grid", folder / "zlib.tif")
+    tifffile.imwrite(folder / "lzw.tif", stack, compression="lzw", photometric="minisblack")
+    put("tiff.lzw", "grid", folder / "lzw.tif")
     with mrcfile.new(folder / "map.mrc") as mrc:
         mrc.set_data(np.ascontiguousarray(grid.transpose(2, 1, 0)))
         mrc.voxel_size = 1.5
