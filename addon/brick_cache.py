@@ -69,7 +69,10 @@ def read(vdb, grid: str) -> SparseVolume | None:
         )
     except (OSError, ValueError, KeyError, EOFError):
         return None
-    os.utime(f"{stem}.meta.npz")  # used now: the last to go
+    try:
+        os.utime(f"{stem}.meta.npz")  # used now: the last to go
+    except OSError:
+        pass  # a cache folder that is read-only now: the entry is still good
     return volume
 
 
