@@ -87,7 +87,8 @@ def _require_capped_codecs(compression, path: Path, name: str) -> None:
         import imagecodecs  # noqa: F401
     except ImportError:
         raise VolVizError(
-            f"is compressed ({compression.name}); reading it needs the imagecodecs package (pip install imagecodecs)",
+            f"is compressed ({getattr(compression, 'name', compression)}); reading it needs the imagecodecs "
+            "package (pip install imagecodecs)",
             path=path,
             element=name,
         ) from None
@@ -244,7 +245,8 @@ def read_tiff(
                 raise VolVizError(f"truncated or unreadable pixel data ({err})", path=path, element=name) from None
             except RuntimeError as err:  # imagecodecs' errors: a segment past its page's size, a damaged stream
                 raise VolVizError(
-                    f"compressed pixel data ({compression.name}) that does not decode to its pages' size ({err})",
+                    f"compressed pixel data ({getattr(compression, 'name', compression)}) that does not decode to "
+                    f"its pages' size ({err})",
                     path=path,
                     element=name,
                 ) from None
