@@ -26,19 +26,14 @@ from pathlib import Path
 import numpy as np
 
 from ..core.sparse_volume import STORED, SparseVolume
-from .playback_cache import vdb_signature, write_atomically
+from .playback_cache import vdb_signature, volviz_cache_folder, write_atomically
 
 FORMAT = 1
 LIMIT_BYTES = 8 << 30  # the folder's size past which the oldest entries are removed
 
 
 def root() -> Path:
-    """``$VOLVIZ_CACHE_DIR/bricks`` where that is set (the tests' own folder), else the
-    user's cache folder's ``volviz/bricks``."""
-    if os.environ.get("VOLVIZ_CACHE_DIR"):
-        return Path(os.environ["VOLVIZ_CACHE_DIR"]) / "bricks"
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "volviz" / "bricks"
+    return volviz_cache_folder("bricks")
 
 
 def _stem(vdb: Path, grid: str) -> str:

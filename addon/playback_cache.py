@@ -49,13 +49,13 @@ class CachedStep:
     brick_ranges: tuple
 
 
-def user_cache_root() -> Path:
-    """``$VOLVIZ_CACHE_DIR/playback`` where that is set (as the brick cache's), else the
-    user's cache folder's ``volviz/playback``."""
+def volviz_cache_folder(name: str) -> Path:
+    """VolViz's cache folder ``name``: under ``$VOLVIZ_CACHE_DIR`` where that is set (the
+    tests' own folder), else under the user's cache folder's ``volviz``."""
     if os.environ.get("VOLVIZ_CACHE_DIR"):
-        return Path(os.environ["VOLVIZ_CACHE_DIR"]) / "playback"
+        return Path(os.environ["VOLVIZ_CACHE_DIR"]) / name
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "volviz" / "playback"
+    return Path(base) / "volviz" / name
 
 
 def folder_for(vdb: Path) -> Path:
@@ -65,7 +65,7 @@ def folder_for(vdb: Path) -> Path:
     if os.access(beside if beside.is_dir() else vdb.parent, os.W_OK):
         return beside
     digest = hashlib.sha256(str(vdb.parent.resolve()).encode()).hexdigest()[:16]
-    return user_cache_root() / digest
+    return volviz_cache_folder("playback") / digest
 
 
 def _stem(vdb: Path, field: str | None, limit: int) -> str:

@@ -214,6 +214,20 @@ def homogeneous_slab_radiance(color, sigma: float, length: float) -> np.ndarray:
     return np.asarray(color, dtype=np.float64) * opacity_from_optical_depth(sigma * length)
 
 
+def clip_interval(origins, dirs, enter, leave, planes):
+    """(enter, leave) of rays ``origins + t dirs`` (world) cut by world clip planes (nx, ny, nz,
+    d), each keeping n.p + d >= 0; a ray parallel to a plane and outside it is left empty."""
+    for plane in planes:
+        normal, offset = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
+        along, dist = dirs @ normal, origins @ normal + offset
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cut = -dist / along
+        enter = np.where(along > 0, np.maximum(enter, cut), enter)
+        leave = np.where(along < 0, np.minimum(leave, cut), leave)
+        leave = np.where((along == 0) & (dist < 0), -np.inf, leave)
+    return enter, leave
+
+
 def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarray:
     """Reference image (height, width, 4) float64 of overlapping volumes as one medium.
 
@@ -239,14 +253,7 @@ def integrate_overlapping(members, camera: Camera, max_step: float) -> np.ndarra
         d_idx = dirs @ world_to_index[:3, :3].T  # world distance t along dirs is t along d_idx
         n = np.asarray(volume.shape, dtype=np.float64)
         enter, leave = ray_box_interval(o_idx, d_idx, np.full(3, -0.5), n - 0.5)
-        for plane in clip[0] if clip else ():
-            normal, offset = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
-            along, dist = dirs @ normal, origins @ normal + offset
-            with np.errstate(divide="ignore", invalid="ignore"):
-                cut = -dist / along
-            enter = np.where(along > 0, np.maximum(enter, cut), enter)
-            leave = np.where(along < 0, np.minimum(leave, cut), leave)
-            leave = np.where((along == 0) & (dist < 0), -np.inf, leave)
+        enter, leave = clip_interval(origins, dirs, enter, leave, clip[0] if clip else ())
         hit = leave > enter
         t0 = np.where(hit, np.minimum(t0, enter), t0)
         t1 = np.where(hit, np.maximum(t1, leave), t1)

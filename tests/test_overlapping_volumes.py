@@ -80,13 +80,9 @@ def _silhouettes(members, cam) -> np.ndarray:
         o = origins.reshape(-1, 3) @ to_index[:3, :3].T + to_index[:3, 3]
         d = dirs.reshape(-1, 3) @ to_index[:3, :3].T
         enter, leave = raymarch_reference.ray_box_interval(o, d, np.full(3, -0.5), np.asarray(volume.shape) - 0.5)
-        for plane in clip[0] if clip else ():  # a cut's edges too
-            along = dirs.reshape(-1, 3) @ plane[:3]
-            cut = -(origins.reshape(-1, 3) @ plane[:3] + plane[3]) / along
-            enter, leave = (
-                np.where(along > 0, np.maximum(enter, cut), enter),
-                np.where(along < 0, np.minimum(leave, cut), leave),
-            )
+        enter, leave = raymarch_reference.clip_interval(  # a cut's edges too
+            origins.reshape(-1, 3), dirs.reshape(-1, 3), enter, leave, clip[0] if clip else ()
+        )
         hit = (leave > enter).reshape(cam.height, cam.width)
         outline |= ndimage.binary_dilation(hit) & ~ndimage.binary_erosion(hit)
     return outline

@@ -226,18 +226,19 @@ def read_tiff(
             channels = size.get("C", 1)
             nz = size[pages[0]]
             check_dtype(series.dtype, path, name)
+            compression = series.keyframe.compression
+            compressed = compression != tifffile.COMPRESSION.NONE
             # The stack as stored (decompressed pages), then colour samples in float64 for luminance.
             check_allocation(
                 (size["X"], size["Y"], nz * channels),
                 path,
                 name,
                 dtype=series.dtype,
-                compressed=series.keyframe.compression != tifffile.COMPRESSION.NONE,
+                compressed=compressed,
                 scaled=colour,
                 components=size.get("S", 1) if colour else 1,
             )
-            compression = series.keyframe.compression
-            if compression != tifffile.COMPRESSION.NONE:
+            if compressed:
                 _require_capped_codecs(compression, path, name)
             try:
                 stack = series.asarray()

@@ -189,7 +189,8 @@ def _check_data_length(image, path: Path) -> None:
         raise VolVizError(f"unreadable voxel data: its data file {target.name} is missing", path=path)
     offset = int(proxy.offset)
     expected = int(np.prod(proxy.shape, dtype=np.int64)) * np.dtype(proxy.dtype).itemsize
-    if target.name.lower().endswith(".gz"):
+    gzipped = target.name.lower().endswith(".gz")
+    if gzipped:
         held = _gzip_length(target, offset + expected) - offset
     else:
         held = target.stat().st_size - offset
@@ -202,7 +203,7 @@ def _check_data_length(image, path: Path) -> None:
             element="voxel data",
         )
     if held > expected:
-        amount = f"more than {expected}" if held == expected + 1 and target.name.lower().endswith(".gz") else held
+        amount = f"more than {expected}" if gzipped and held == expected + 1 else held
         raise VolVizError(
             f"holds {amount} bytes after its header's offset {offset}, longer than {described}: the header "
             "does not match the data",

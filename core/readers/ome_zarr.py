@@ -198,8 +198,8 @@ def read_ome_zarr(
     channels = shapes[level][channel_axis] if channel_axis is not None else 1
     zyx = [shapes[level][i] for i in space]
     check_dtype(array.dtype, path, name)
+    peak = _read_peak_bytes(array, types)
     try:
-        peak = _read_peak_bytes(array, types)
         check_allocation((zyx[2], zyx[1], zyx[0] * channels), path, f"level {level}", peak, dtype=array.dtype)
     except VolVizError as err:
         coarser = [k for k in range(level + 1, len(shapes)) if _fits(shapes[k], space, channels, peak)]
