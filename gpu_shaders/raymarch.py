@@ -15,7 +15,7 @@ from ..core.label_maps import LabelTable
 from ..core.lighting import GRADIENT_FULL_SPAN, MAX_LIGHTS, gradient_method
 from ..core.preintegration import TABLE_SIZE as PREINT_SIZE
 from ..core.preintegration import preintegration_table
-from ..core.preview_settings import FIRST_HIT_MODES, MAX_CLIP_PLANES, MAX_ISOSURFACES, PreviewSettings
+from ..core.preview_settings import MAX_CLIP_PLANES, MAX_ISOSURFACES, PreviewSettings
 from ..core.sparse_volume import SparseVolume
 from ..core.stereo import eyes
 from ..core.texture_precision import PRECISIONS, Encoding, check_usable, encoding_for
@@ -23,10 +23,6 @@ from ..core.transfer_function import LUT_SIZE, TransferFunction
 from ..core.volume import Volume
 from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info, texture_planes
 from .shader_library import compiled, float_texture, source
-
-# The modes that project the samples along a ray (the HOLES variant takes their inside ones;
-# the surfaces of FIRST_HIT_MODES are closed by the holes' faces).
-PROJECTIONS = ("mip", "minip", "average")
 
 # Per-draw parameters in one uniform block (std140: 2 mat4, 6 vec4, vec4[MAX_LIGHTS] twice,
 # vec4[MAX_CLIP_PLANES]).
@@ -113,12 +109,11 @@ def variant_defines(
 ) -> tuple:
     """The shader variant for these settings, this TF (log scale is compiled in; a label
     map's table makes the LABELS variant), a depth texture, a blend of two time steps, a
-    sparse volume's brick atlas, and a field with holes (its inside mask: the composite
-    post-classified interpolates within it)."""
+    sparse volume's brick atlas, and a field with holes (its inside mask: every mode
+    interpolates within it, the composite when post-classified without pre-integration)."""
     extra = (("LOG_SCALE", "1"),) if tf.log_scale else ()
-    plain_composite = settings.mode == "composite" and not settings.pre_integration and not settings.pre_classification
-    with_holes = plain_composite or settings.mode in PROJECTIONS or settings.mode in FIRST_HIT_MODES
-    if holes and with_holes and not blend and not isinstance(tf, LabelTable):
+    classified_first = settings.mode == "composite" and (settings.pre_integration or settings.pre_classification)
+    if holes and not classified_first and not blend and not isinstance(tf, LabelTable):
         extra += (("HOLES", "1"),)
     if sparse:
         check_sparse_drawable(settings, tf, blend)
