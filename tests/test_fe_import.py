@@ -169,3 +169,53 @@ def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_pa
     vdb = addon.addon.vdb_files.openvdb_module()
     grids = {g.name: g for g in vdb.readAll(written)[0]}
     assert grids["z"].activeVoxelCount() == grids["f"].activeVoxelCount() == 12**3  # zeros inside stay active
+
+
+DVT_HOLE_ABS = 1e-3  # world units (voxel 0.05): a linear field among inside voxels puts the hit exactly
+
+
+@pytest.mark.gpu
+def test_an_imported_mesh_with_a_slot_keeps_its_isosurface_flat_to_the_slot_through_save_and_f12(
+    addon, scene, gpu_info, tmp_path
+):
+    # The user's path for holes in a surface: import a mesh with a slot cut through it
+    # (0.25 < x < 0.5) carrying g = y, Distance to Value at 0.5, save, reopen, F12 with the
+    # VolViz engine. Looking up +y, every pixel through the mesh meets the plane y = 0.5 at
+    # 0.5 - (the volume box's bottom), up to the slot's faces (the field is interpolated
+    # among the mesh's voxels: the inside mask read back from the VDB); nothing shows in the
+    # slot. Without the mask the field ramps to the slot's 0 within a voxel of its faces and
+    # the hit moves up there.
+    import bpy
+    from mathutils import Vector
+
+    core = addon.core
+    points, hexes = jittered_hexes(n=4, jitter=0.0, keep=lambda c: not 0.25 < c[0] < 0.5)
+    path = tmp_path / "slotted.vtu"
+    meshio.write(path, meshio.Mesh(points, [("hexahedron", hexes)], point_data={"g": points[:, 1]}))
+    assert bpy.ops.volviz.import_fe_mesh(filepath=str(path), fields="g", resolution=20) == {"FINISHED"}
+    obj = bpy.data.objects["slotted"]
+    obj.volviz.preview_mode, obj.volviz.iso_value = "dvt", 0.5
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "slotted.blend"))
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "slotted.blend"))
+    scene = bpy.context.scene
+    obj = bpy.data.objects["slotted"]
+    assert obj.volviz.preview_mode == "dvt"
+    corners = np.array([obj.matrix_world @ Vector(c) for c in obj.bound_box])
+    bottom = corners[:, 1].min()
+    cam = core.camera.Camera.orthographic(
+        core.camera.look_at((0.5, -3.0, 0.5), (0.5, 0.5, 0.5), up=(0, 0, 1)), 60, 60, 1.2, clip_start=0.5, clip_end=10.0
+    )
+    addon.addon.scene_setup.add_camera(scene, cam)
+    scene.render.film_transparent = True
+    image = addon.addon.preview_engine.render_with_engine(scene)
+    origins, _ = cam.pixel_centre_rays()
+    x, z = origins[..., 0], origins[..., 2]
+    rows = (z > 0.02) & (z < 0.98)
+    mesh = rows & (((x > 0.01) & (x < 0.249)) | ((x > 0.501) & (x < 0.99)))
+    slot = rows & (x > 0.26) & (x < 0.49)
+    assert mesh.sum() > 1000 and slot.sum() > 500
+    near_faces = mesh & ((np.abs(x - 0.25) < 0.05) | (np.abs(x - 0.5) < 0.05))  # within a voxel
+    assert np.abs(image[mesh][:, 0] - (0.5 - bottom)).max() <= DVT_HOLE_ABS
+    assert np.abs(image[near_faces][:, 0] - (0.5 - bottom)).max() <= DVT_HOLE_ABS
+    assert image[mesh][:, 3].min() == pytest.approx(1.0)
+    assert image[slot][:, 3].max() == 0.0
