@@ -74,6 +74,7 @@ def object_with_default_tf(
         statistics=statistics,
         source=source,
         units=volume.units,
+        magnification=volume.magnification,
     )
 
 
@@ -228,6 +229,7 @@ def make_grid_objects(read: GridRead, collection, style: str = defaults.STYLE) -
                 source=read.path,
                 label_ids=label_ids(volume.data) if volume.labels else None,
                 units=volume.units,
+                magnification=volume.magnification,
             )
             obj.volviz.additive = volume.channel >= 0  # microscopy channels add up in the preview
             made.append(obj)

@@ -119,7 +119,9 @@ def legends_for(scene, camera, context_object=None, color_bar: bool | None = Non
         if bar is not None:
             out.append((bar, settings.corner))
     if scale and obj is not None:
-        units = world_per_pixel(camera, _depth(np.asarray(camera.camera_to_world), obj))
+        # In the file's true lengths: a magnified volume's (micrometres placed as millimetres)
+        # scale bar divides its magnification out.
+        units = world_per_pixel(camera, _depth(np.asarray(camera.camera_to_world), obj)) / obj.volviz.magnification
         out.append((_scale_bar(units, "m", font_size=settings.font_size), OPPOSITE_CORNER[settings.corner]))
     return out
 

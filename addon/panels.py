@@ -58,6 +58,8 @@ def draw_data(layout, obj) -> None:
         col.label(text=settings.histogram)
     if settings.masked_voxels:
         col.label(text=f"{settings.masked_voxels} NaN/Inf voxels masked", icon="ERROR")
+    if settings.magnification != 1.0:
+        col.label(text=f"Placed {settings.magnification:.4g}x its file's size (for OpenVDB)", icon="INFO")
     if obj.data.is_sequence and "volviz_times" in obj:
         # A volume movie: which step the current frame shows, and its physical time.
         from ..core.time_series import sequence_frame

@@ -200,6 +200,13 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     units: bpy.props.StringProperty(
         name="Units", description="The field's unit (from the file; free text), shown in the colour bar"
     )
+    magnification: bpy.props.FloatProperty(
+        name="Magnification",
+        description="How many times larger than its file states the volume is placed (voxels under 0.1 mm are "
+        "magnified by a power of ten, as OpenVDB needs); the scale bar shows the file's true lengths",
+        default=1.0,
+        min=1e-12,
+    )
     masked_voxels: bpy.props.IntProperty(name="Masked Voxels", description="NaN/Inf voxels masked on import", min=0)
     histogram: bpy.props.StringProperty(name="Histogram", description="Value histogram (log counts), for display")
     histogram_log: bpy.props.BoolProperty(

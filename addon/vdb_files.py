@@ -31,6 +31,8 @@ def openvdb_module():
 # OpenVDB refuses an affine transform whose voxels are much under this (measured on the
 # bundled openvdb: 1e-4 m voxels are accepted, 1e-5 m ones "nearly singular").
 VDB_MIN_VOXEL = 1e-4
+# The grid metadata that keeps a magnified volume's Volume.magnification in its VDB.
+MAGNIFICATION_METADATA = "volviz_magnification"
 
 
 def magnified_for_vdb(volume: Volume) -> Volume:
@@ -43,7 +45,12 @@ def magnified_for_vdb(volume: Volume) -> Volume:
         return volume
     factor = 10.0 ** math.ceil(math.log10(VDB_MIN_VOXEL / smallest))
     magnified = np.diag([factor, factor, factor, 1.0]) @ volume.index_to_world
-    return dataclasses.replace(volume, index_to_world=magnified, world_scale=volume.world_scale * factor)
+    return dataclasses.replace(
+        volume,
+        index_to_world=magnified,
+        world_scale=volume.world_scale * factor,
+        magnification=volume.magnification * factor,
+    )
 
 
 def write_vdb(path, volumes: list[Volume]) -> Path:
@@ -79,6 +86,8 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
             ) from None
         if volume.units:
             grid["units"] = volume.units
+        if volume.magnification != 1.0:
+            grid[MAGNIFICATION_METADATA] = float(volume.magnification)
         grids.append(grid)
     grids += _inside_grids(vdb, volumes, grids)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -173,10 +182,29 @@ def _active_box(grid) -> tuple[np.ndarray, tuple[int, int, int]]:
 def _volume_of(grid, array, lo, path, cls=Volume, **fields):
     affine = _affine_of(grid) @ _translation(lo)
     units = grid["units"] if "units" in grid else ""
+    magnification = _magnification_of(grid)
     try:
-        return cls(index_to_world=affine, field_name=grid.name or "density", units=units, **fields, **array)
+        return cls(
+            index_to_world=affine,
+            field_name=grid.name or "density",
+            units=units,
+            magnification=magnification,
+            **fields,
+            **array,
+        )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=f"grid {grid.name!r}") from None
+
+
+def _magnification_of(grid) -> float:
+    """The magnification a VolViz import wrote on ``grid`` (1 where none, or not a positive
+    finite number: a file written elsewhere)."""
+    value = grid[MAGNIFICATION_METADATA] if MAGNIFICATION_METADATA in grid else 1.0
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return 1.0
+    return value if math.isfinite(value) and value > 0 else 1.0
 
 
 def _dense_volume(grid, path: Path) -> Volume:

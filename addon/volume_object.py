@@ -164,8 +164,12 @@ def create_volume_object(
     source=None,
     label_ids=None,
     units: str = "",
+    magnification: float = 1.0,
 ):
     """A Volume object reading ``vdb_path``, with a TF material; all or nothing.
+
+    magnification : how many times larger than its file the volume is placed
+    (``Volume.magnification``), kept on the object for its scale bar.
 
     label_ids : the IDs of a label map (the object shows them nearest-sampled, a colour each;
     its material reads their mask grids), or None for a scalar field.
@@ -212,6 +216,7 @@ def create_volume_object(
             if source is not None:
                 settings.source = str(source)
             settings.units = units
+            settings.magnification = magnification
             if statistics is not None:
                 settings.data_min, settings.data_max = statistics.minimum, statistics.maximum
                 settings.histogram = statistics.sparkline()

@@ -172,6 +172,21 @@ def world_per_pixel(camera, depth: float) -> float:
     return scale if p[3, 3] == 1.0 else scale * depth
 
 
+# SI prefixes for lengths under a centimetre (a microscope's micrometres, a cryo-EM map's
+# nanometres), largest first; longer ones are shown in metres as they are. Micrometres are
+# "um": Pillow's default font (the legends') has no glyph for the micro sign.
+METRE_PREFIXES = ((1e-3, "mm"), (1e-6, "um"), (1e-9, "nm"), (1e-12, "pm"))
+
+
+def length_label(length: float, unit: str = "m") -> str:
+    """A scale bar's text: in metres with an SI prefix below 1 cm ("500 nm", "2 um"),
+    otherwise the length as a tick label with its unit."""
+    if unit == "m" and 0 < length < 1e-2:
+        factor, name = next(((f, n) for f, n in METRE_PREFIXES if length >= f * (1 - 1e-9)), METRE_PREFIXES[-1])
+        return f"{length / factor:.3g} {name}"
+    return f"{tick_label(length, [length])} {unit}".strip()
+
+
 def scale_bar(units_per_pixel: float, unit: str = "m", target_px: int = 120, font_size: int = 13) -> Legend:
     """A bar of the longest 1-2-5 world length up to ``target_px`` pixels, labelled
     (``ticks`` holds (length, label, its width in pixels))."""
@@ -186,7 +201,7 @@ def scale_bar(units_per_pixel: float, unit: str = "m", target_px: int = 120, fon
     mantissa = wanted / 10.0**exponent
     length = (5.0 if mantissa >= 5.0 else 2.0 if mantissa >= 2.0 else 1.0) * 10.0**exponent  # 1-2-5, not longer
     px = length / units_per_pixel
-    label = f"{tick_label(length, [length])} {unit}".strip()
+    label = length_label(length, unit)
     font = _font(font_size)
     pad = max(4, font_size // 2)
     bar_px = max(int(round(px)), 1)

@@ -104,7 +104,7 @@ class SparseVolume:
     coords : (n, 3) int32 brick indices (bx, by, bz) of the stored bricks
     bricks : (n, STORED, STORED, STORED) float32, each brick's voxels and its apron
     background : the value of every voxel outside the stored bricks
-    index_to_world, field_name, units : as ``Volume``'s
+    index_to_world, field_name, units, magnification : as ``Volume``'s
     """
 
     shape: tuple[int, int, int]
@@ -114,6 +114,7 @@ class SparseVolume:
     background: float = 0.0
     field_name: str = "density"
     units: str = ""
+    magnification: float = 1.0
     _ranges: tuple = field(default=None, repr=False, compare=False)
 
     # What importers and the panel ask of every volume: a VDB's stored bricks are float32,

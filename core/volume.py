@@ -132,6 +132,10 @@ class Volume:
     # metres per that unit applied (1 when the numbers were taken as metres).
     length_unit: str = field(default="", compare=False)
     world_scale: float = field(default=1.0, compare=False)
+    # How many times larger than the file says the volume is placed (a power of ten: voxels
+    # too small for OpenVDB are magnified, addon/vdb_files.magnified_for_vdb); world_scale
+    # includes it. A scale bar divides it out, so it shows the file's true lengths.
+    magnification: float = field(default=1.0, compare=False)
     # Of a 4D file (time or volumes along a fourth axis): the step this volume is and how many
     # the file holds (1 for a 3D file).
     time_step: int = field(default=0, compare=False)

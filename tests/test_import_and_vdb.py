@@ -119,3 +119,42 @@ def test_an_unchecked_library_error_is_an_error_report_and_makes_nothing(addon, 
     with pytest.raises(RuntimeError, match="g.npy: unexpected ZeroDivisionError: division by zero"):
         bpy.ops.volviz.import_npy(filepath=str(tmp_path / "g.npy"))
     assert _counts() == before
+
+
+def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_bar(addon, scene, tmp_path):
+    # The microscope user's path: File > Import of an LZW-compressed ImageJ hyperstack (what
+    # ImageJ and many vendors' exports write), 0.5 x 0.5 um pixels, 2 um between slices.
+    # The VDB holds the same voxels, bit for bit, in the same place as the uncompressed
+    # stack's import; the voxel is the metadata's, magnified 1000x as every voxel under
+    # 0.1 mm is for OpenVDB. The magnification travels in the VDB and on the object, saved
+    # and reopened, and the scale bar divides it out: it measures micrometres.
+    import bpy
+    import tifffile
+
+    stack = (np.random.default_rng(4).random((5, 6, 7)) * 4000).astype(np.uint16)
+    for name, compression in (("plain", None), ("lzw", "lzw")):
+        tifffile.imwrite(
+            tmp_path / f"{name}.tif", stack, imagej=True, compression=compression,
+            resolution=(2.0, 2.0), metadata={"spacing": 2.0, "unit": "um", "axes": "ZYX"},
+        )  # fmt: skip
+    read = {}
+    for name in ("plain", "lzw"):
+        assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / f"{name}.tif")) == {"FINISHED"}
+        obj = bpy.context.active_object
+        (read[name],) = addon.addon.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
+    np.testing.assert_array_equal(read["lzw"].data, read["plain"].data)
+    np.testing.assert_array_equal(read["lzw"].index_to_world, read["plain"].index_to_world)
+    assert read["lzw"].data.max() == stack.max()
+    assert sorted(read["lzw"].voxel_size) == pytest.approx([0.5e-3, 0.5e-3, 2e-3], rel=1e-6)
+    assert read["lzw"].magnification == 1000.0
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "stack.blend"))
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "stack.blend"))
+    scene = bpy.context.scene
+    obj = bpy.data.objects["lzw"]
+    assert obj.volviz.magnification == 1000.0
+    core = addon.core
+    cam = core.camera.Camera.orthographic(core.camera.look_at((0, 0, 1.0), (0, 0, 0), up=(0, 1, 0)), 400, 300, 0.004)
+    ((bar, _),) = addon.addon.legend_overlay.legends_for(scene, cam, obj, color_bar=False, scale=True)
+    length, label, px = bar.ticks[0]  # true metres: 0.004 world units over 400 px are 4 um
+    assert px * 0.004 / 400 / 1000 == pytest.approx(length, rel=1e-9)
+    assert length == pytest.approx(1e-6) and label == "1 um"

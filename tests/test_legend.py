@@ -84,6 +84,17 @@ def test_the_scale_bar_is_as_long_as_its_label(ortho):
     assert float(label.split()[0]) == pytest.approx(length)
 
 
+@pytest.mark.parametrize(
+    ("length", "label"),
+    [(5e-7, "500 nm"), (2e-6, "2 um"), (1e-3, "1 mm"), (5e-3, "5 mm"), (0.05, "0.05 m"), (2.0, "2 m")],
+)
+def test_a_scale_bar_under_a_centimetre_says_its_length_with_an_si_prefix(length, label):
+    # A bar for a microscope's or cryo-EM map's pixels: 120 px at length / 100 a pixel are
+    # one 1-2-5 length, labelled with the prefix that makes it 1..999.
+    bar = legend.scale_bar(length / 100)
+    assert bar.ticks[0][0] == pytest.approx(length, rel=1e-12) and bar.ticks[0][1] == label
+
+
 def test_compositing_shows_the_legends_own_colours_in_srgb():
     tf = tfm.preset("turbo", (0.0, 1.0), 1.0)
     bar = legend.color_bar(tf, "t")
