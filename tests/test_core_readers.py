@@ -131,23 +131,28 @@ def test_every_nibabel_format_reads_as_nibabel_places_it_in_metres(tmp_path, fil
     np.testing.assert_allclose(volume.index_to_world[:3], volume.world_scale * image.affine[:3], rtol=1e-12, atol=1e-15)
 
 
-@pytest.mark.parametrize("name", ["example4d.nii.gz", "functional.nii"])
+@pytest.mark.parametrize("name", ["example4d.nii.gz", "functional.nii", "minc1_4d.mnc", "minc2-4d-d.mnc"])
 def test_nibabels_4d_files_are_time_series(name):
-    """nibabel's own 4D test files: ``time_steps`` is the fourth axis, each step is that
-    volume as nibabel reads it, and the file is a series of that many steps."""
+    """nibabel's own 4D test files: ``time_steps`` is the time axis (the fourth; MINC's
+    first, ``time`` before its space dimensions), each step is that volume as nibabel reads
+    it, placed by nibabel's affine (millimetres to metres), and the file is a series of
+    that many steps."""
     import nibabel
 
     from volviz.core.time_series import find_series
 
     path = Path(nibabel.__file__).parent / "tests" / "data" / name
     image = nibabel.load(path)
-    steps = image.shape[3]
+    minc = name.endswith(".mnc")
+    steps = image.shape[0 if minc else 3]
     assert steps > 1
     (first,) = read_grid(path)
     assert (first.time_step, first.time_steps) == (0, steps)
     (last,) = read_grid(path, time_step=steps - 1)
-    expected = np.asanyarray(image.dataobj[..., steps - 1]).astype(np.float32)
-    np.testing.assert_allclose(last.data, expected, rtol=1e-6, atol=1e-6)
+    expected = np.asanyarray(image.dataobj[steps - 1] if minc else image.dataobj[..., steps - 1])
+    np.testing.assert_allclose(last.data, expected.astype(np.float32), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(last.index_to_world[:3], last.world_scale * image.affine[:3], rtol=1e-12, atol=1e-15)
+    assert last.world_scale == (1e-3 if minc else last.world_scale)
     assert [step.part for step in find_series(path)] == list(range(steps))
 
 
@@ -160,6 +165,11 @@ def test_a_nibabel_header_without_its_data_is_refused_naming_the_file(tmp_path):
     with pytest.raises(VolVizError, match="unreadable voxel data") as err:
         read_grid(tmp_path / "scan.hdr")
     assert str(tmp_path / "scan.hdr") in str(err.value) and "scan.img" in str(err.value)
+    # A Philips .PAR without its .REC names the .REC (it said "file not found" of the .PAR).
+    shutil.copy(Path(nibabel.__file__).parent / "tests" / "data" / "T1.PAR", tmp_path / "T1.PAR")
+    with pytest.raises(VolVizError, match="its data file T1.REC is missing") as err:
+        read_grid(tmp_path / "T1.PAR")
+    assert str(tmp_path / "T1.PAR") in str(err.value)
     (tmp_path / "junk.mgz").write_bytes(b"not an mgz file at all")
     with pytest.raises(VolVizError, match="junk.mgz"):
         read_grid(tmp_path / "junk.mgz")

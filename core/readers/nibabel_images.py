@@ -103,7 +103,10 @@ def _load(path: Path):
 
     try:
         return nibabel.load(path)
-    except FileNotFoundError:
+    except FileNotFoundError as err:  # the header's own, or its data file's (a .PAR's .REC)
+        missing = Path(err.filename) if err.filename else path
+        if missing.name != path.name:
+            raise VolVizError(f"unreadable voxel data: its data file {missing.name} is missing", path=path) from None
         raise VolVizError("file not found", path=path) from None
     except (ImageFileError, HeaderDataError, ValueError, EOFError, OSError) as err:
         raise VolVizError(f"unreadable {_label(path)} header ({err})", path=path, element="header") from None
@@ -131,17 +134,13 @@ def read_nibabel(
     shape = tuple(int(n) for n in image.shape)
     if len(shape) not in (3, 4):
         raise VolVizError(f"expected a 3D (or 4D) image, got shape {shape}", path=path, element=name)
-    if len(shape) == 4 and type(image).__name__.startswith("Minc"):
-        raise VolVizError(
-            f"a 4D MINC image (shape {shape}, time first) is not read as a volume; give a 3D MINC file",
-            path=path,
-            element=name,
-        )
-    count = shape[3] if len(shape) == 4 else 1
+    axis = _time_axis(image, path, name)
+    count = shape[axis] if axis is not None else 1
     time_step = check_time_step(time_step, count, path)
+    space = tuple(n for a, n in enumerate(shape) if a != axis)
     check_dtype(image.get_data_dtype(), path, name)
     check_allocation(
-        shape[:3],
+        space,
         path,
         name,
         dtype=image.get_data_dtype(),
@@ -151,7 +150,10 @@ def read_nibabel(
     _check_data_length(image, path)
     try:
         # Slicing the proxy reads only that volume and applies scl_slope / scl_inter.
-        data = np.asanyarray(image.dataobj[..., time_step] if len(shape) == 4 else image.dataobj)
+        if axis is None:
+            data = np.asanyarray(image.dataobj)
+        else:
+            data = np.asanyarray(image.dataobj[(slice(None),) * axis + (time_step,)])
     except (OSError, ValueError, EOFError) as err:
         raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
     unit = _length_unit(image)
@@ -255,10 +257,33 @@ def _is_label_map(image) -> bool:
 
 
 def time_steps_of(path) -> int:
-    """The steps along a 4D image's fourth axis (1 for a 3D one), from the header."""
-    shape = _load(Path(path)).shape
-    return int(shape[3]) if len(shape) == 4 else 1
+    """The steps along a 4D image's time axis (1 for a 3D one), from the header."""
+    image = _load(Path(path))
+    axis = _time_axis(image, Path(path), _stem(Path(path)))
+    return int(image.shape[axis]) if axis is not None else 1
 
+
+def _time_axis(image, path: Path, name: str) -> int | None:
+    """The axis of a 4D image's steps (None for 3D): the fourth, except in MINC, whose
+    dimensions come in the file's order with the spatial ones last in nibabel's affine:
+    there it is the one dimension that is not x, y or z space (time, first in MINC's
+    convention and in nibabel's own 4D test files)."""
+    if len(image.shape) != 4:
+        return None
+    if not type(image).__name__.startswith("Minc"):
+        return 3
+    minc = getattr(image.dataobj, "minc_file", None)
+    names = list(getattr(minc, "_dim_names", ()))
+    spatial = set(getattr(minc, "_spatial_dims", ()))
+    others = [a for a, n in enumerate(names) if n not in spatial]
+    if len(names) != 4 or len(others) != 1 or others[0] != 0:
+        raise VolVizError(
+            f"a 4D MINC image (shape {tuple(image.shape)}, dimensions {names or 'unknown'}) whose steps are not "
+            "its first dimension is not read; give a 3D MINC file",
+            path=path,
+            element=name,
+        )
+    return 0
 
 def _length_unit(image) -> str:
     """The spatial unit of the image's affine: what a NIfTI header states (``xyzt_units``,
