@@ -285,6 +285,7 @@ def _time_axis(image, path: Path, name: str) -> int | None:
         )
     return 0
 
+
 def _length_unit(image) -> str:
     """The spatial unit of the image's affine: what a NIfTI header states (``xyzt_units``,
     "" when it states none); millimetres for every other format nibabel reads (Analyze,
