@@ -16,6 +16,7 @@ import numpy as np
 from ..core.errors import VolVizError
 from ..core.fe_cells import INSIDE_EPS, NEWTON_ITERATIONS
 from ..core.scan_convert import ScanPlan, ScanReport, fill_sub_voxel_cells
+from . import dealt_dispatch
 from .shader_library import compiled, row_texture, source
 from .volume_fit import check_gpu_grid
 
@@ -66,7 +67,8 @@ def _scan_info(kind: str, owner_pass: bool, fields: int):
     info.define("NEWTON_TOLERANCE", repr(NEWTON_TOLERANCE))
     info.define("HULL_MARGIN", repr(HULL_MARGIN))
     info.local_group_size(GROUP, 1, 1)
-    info.compute_source(source("fe_cell_lib.glsl") + source("scan_convert_comp.glsl"))
+    dealt_dispatch.declare(info)  # cells cost as their bounding boxes: dealt out to the driver's threads
+    info.compute_source(source("fe_cell_lib.glsl") + source("dealt_lib.glsl") + source("scan_convert_comp.glsl"))
     return info
 
 
@@ -94,6 +96,16 @@ def _point_texture(rows: np.ndarray):
             element="points",
         )
     return row_texture(rows, POINT_WIDTH)
+
+
+def _dispatch(shader, cells: int) -> None:
+    """Run a bound scan shader over ``cells`` cells, a row of TEX_WIDTH a dispatch row,
+    the workgroups dealt out to the driver's threads (dealt_dispatch)."""
+    import gpu
+
+    workgroups = (TEX_WIDTH // GROUP, -(-cells // TEX_WIDTH))
+    dealt_dispatch.bind(shader, workgroups[0] * workgroups[1])
+    gpu.compute.dispatch(shader, *workgroups, 1)
 
 
 def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
@@ -135,7 +147,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
             shader.image("hit_count", hit_tex)
             shader.uniform_int("cell_count", n)
             shader.uniform_int("grid_shape", grid_shape)
-            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-n // TEX_WIDTH), 1)
+            _dispatch(shader, n)
             counts = np.asarray(hit_tex.read(), dtype=np.float32).reshape(-1)[:n]
             np.add.at(hits, ids, counts.astype(np.int64))
             chunks.append((kind, start, stop, node_tex, info_tex))
@@ -173,7 +185,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
                 shader.image(f"out{q}", tex)
             shader.uniform_int("cell_count", len(cells))
             shader.uniform_int("grid_shape", grid_shape)
-            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-len(cells) // TEX_WIDTH), 1)
+            _dispatch(shader, len(cells))
         # Flat in C order over [i, j, k] (the CPU reference's order too).
         outs += [np.asarray(tex.read(), dtype=np.float32).reshape(-1) for tex in images]
     owned = np.asarray(owner.read(), dtype=np.uint32).reshape(-1) != 0

@@ -12,7 +12,7 @@
 
 void main()
 {
-  int cell = int(gl_GlobalInvocationID.y) * TEX_WIDTH + int(gl_GlobalInvocationID.x);
+  int cell = dealt_item(); /* the cells dealt out to the driver's threads (dealt_lib.glsl) */
   if (cell >= cell_count) {
     return;
   }

@@ -36,6 +36,7 @@ from ..core.sph_deposit import (
     report_for,
 )
 from ..core.sph_kernels import kernel
+from . import dealt_dispatch
 from .gpu_context import midshader_extensions_allowed
 from .shader_library import compiled, row_texture, source
 from .volume_fit import check_gpu_grid
@@ -129,9 +130,14 @@ def _deposit_info(kernel_name: str, quantities: int, float_atomics: bool):
     info.define("BOX_ROW", str(int(4 * MAX_BOX_H) + 3))
     info.define("FLOAT_ATOMICS", str(int(float_atomics)))
     info.local_group_size(GROUP, 1, 1)
+    dealt_dispatch.declare(info)
     extension = _extension_line() if float_atomics else ""
     info.compute_source(
-        extension + source("sph_kernels.glsl") + _tail_function(kernel_name) + source("sph_deposit_comp.glsl")
+        extension
+        + source("sph_kernels.glsl")
+        + _tail_function(kernel_name)
+        + source("dealt_lib.glsl")
+        + source("sph_deposit_comp.glsl")
     )
     return info
 
@@ -273,10 +279,12 @@ class GPUDeposit:
             for slot, q in enumerate(group):
                 shader.image(f"grid{slot}", images[q])
             shader.uniform_int("particle_count", batch.count)
+            rows = -(-batch.count // TEX_WIDTH)
+            dealt_dispatch.bind(shader, TEX_WIDTH // GROUP * rows)
             shader.uniform_int("grid_shape", shape[::-1])
             shader.uniform_float("spacing", tuple(float(v) for v in rel[::-1]))
             shader.uniform_float("voxel_volume", float(np.prod(rel)))
-            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, -(-batch.count // TEX_WIDTH), 1)
+            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, rows, 1)
         self.point_masses += int(np.count_nonzero(batch.h <= 0))
 
     def _world_scale(self, level: int, q: int) -> float:

@@ -119,7 +119,7 @@ float voxel_weight(vec3 v, vec3 c, float inv_h, int s)
 
 void main()
 {
-  int id = int(gl_GlobalInvocationID.y) * TEX_WIDTH + int(gl_GlobalInvocationID.x);
+  int id = dealt_item(); /* the particles dealt out to the driver's threads (dealt_lib.glsl) */
   if (id >= particle_count) {
     return;
   }
