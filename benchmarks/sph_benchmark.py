@@ -28,6 +28,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -156,11 +157,58 @@ def main(argv=None) -> int:
             )
         )
         print(_format(rows[-1]), flush=True)
-    table = _table(rows)
+    table = _table(rows) + "\n\n" + _add_floor(gpu_pass)
     print(table)
     (args.out / "sph_benchmark.md").write_text(table + "\n")
     (args.out / "sph_benchmark.json").write_text(json.dumps(rows, indent=2))
     return 0
+
+
+# What one voxel add costs this driver, apart from any kernel: ADD_GROUPS workgroups of 64
+# invocations each adding 1.0 ADDS times into a 128^3 R32F image along a stride.
+ADD_GROUPS, ADDS = 1024, 512
+_ADD_SOURCE = """
+void main()
+{
+  uint a = (gl_WorkGroupID.x * 977u + gl_LocalInvocationID.x * 131u) % 4096u;
+  for (int it = 0; it < ADDS; it++) {
+    imageAtomicAdd(grid, ivec3(int(a) % 128, int(a) / 128, int(gl_WorkGroupID.x) % 128), 1.0);
+    a = (a + 61u + uint(it)) % 4096u;
+  }
+}
+"""
+
+
+def _add_floor(gpu_pass, repeats: int = 3) -> str:
+    """A line: the driver's time for one float image atomic add (the deposit's voxel
+    write), the floor under a deposit of so many adds whatever its kernel costs."""
+    import gpu
+
+    if not gpu_pass.float_atomics_supported():
+        return "(this driver has no float image atomics: no add floor measured)"
+    info = gpu.types.GPUShaderCreateInfo()
+    info.image(0, "R32F", "FLOAT_3D", "grid", qualifiers={"READ", "WRITE"})
+    info.local_group_size(64, 1, 1)
+    info.define("ADDS", str(ADDS))
+    info.compute_source(gpu_pass._extension_line() + _ADD_SOURCE)
+    shader = gpu.shader.create_from_info(info)
+    image = gpu.types.GPUTexture((128, 128, 128), format="R32F")
+    best = float("inf")
+    for _ in range(repeats + 1):
+        image.clear(format="FLOAT", value=(0.0,))
+        start = time.perf_counter()
+        shader.bind()
+        shader.image("grid", image)
+        gpu.compute.dispatch(shader, ADD_GROUPS, 1, 1)
+        total = float(np.asarray(image.read(), dtype=np.float32).sum(dtype=np.float64))
+        best = min(best, time.perf_counter() - start)
+    adds = ADD_GROUPS * 64 * ADDS
+    if total != adds:
+        return f"(the add floor's image sums to {total:.0f}, not {adds}: not measured)"
+    return (
+        f"This driver's float image atomic add, no kernel: {best / adds * 1e9:.1f} ns an add "
+        f"({adds / 1e6:.0f}M adds into a 128^3 image in {best:.3f} s, best of {repeats})"
+    )
 
 
 def _row(label, n, wall, cpu, density, reference, dv, total, exact_of) -> dict:
