@@ -230,6 +230,32 @@ def test_pydicoms_rt_dose_grids_read_as_3d_doses(tmp_path, name):
         np.testing.assert_allclose(volume.index_to_world_points([(i, j, k)])[0], want, rtol=0, atol=1e-9)
 
 
+def test_one_instance_saved_in_several_transfer_syntaxes_reads_given_any_of_them(tmp_path):
+    """pydicom's MR_small in one folder as it ships: the same SOPInstanceUID explicit and
+    implicit VR, big endian, RLE, JPEG 2000 lossless and padded. Given any one, the series
+    is that one instance (it was refused: each "lies at the same position as" the others),
+    its pixels as pydicom decodes that file, rescaled; and a folder of them is one slice."""
+    import shutil
+
+    import pydicom
+    from pydicom.data import get_testdata_file
+
+    names = ["MR_small.dcm", "MR_small_implicit.dcm", "MR_small_bigendian.dcm", "MR_small_RLE.dcm"]
+    names += ["MR_small_jp2klossless.dcm", "MR_small_padded.dcm"]
+    for name in names:
+        shutil.copy(get_testdata_file(name), tmp_path / name)
+    for name in names:
+        ds = pydicom.dcmread(tmp_path / name)
+        expected = ds.pixel_array.astype(np.float64) * float(ds.get("RescaleSlope", 1)) + float(
+            ds.get("RescaleIntercept", 0)
+        )
+        (volume,) = read_grid(tmp_path / name)
+        assert volume.shape == (int(ds.Columns), int(ds.Rows), 1), name
+        np.testing.assert_allclose(volume.data[:, :, 0], expected.T, rtol=1e-6, err_msg=name)
+    (folder,) = read_grid(tmp_path, format_name="dicom")
+    assert folder.shape == (64, 64, 1)
+
+
 def test_a_dicom_file_with_a_bad_frame_count_is_refused_naming_it(tmp_path):
     """pydicom's badVR.dcm: NumberOfFrames is not a number (an error, not a traceback), and
     a good file beside it in the folder still reads."""

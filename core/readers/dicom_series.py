@@ -1,7 +1,9 @@
 """DICOM series (one 2D slice per file) and multi-frame files through pydicom.
 
 Given one file, its series is every file in the same folder with the same
-SeriesInstanceUID; given a folder, the one series in it (or ``series_uid``).
+SeriesInstanceUID; given a folder, the one series in it (or ``series_uid``). Files that
+are one instance (the same SOPInstanceUID: a slice exported twice, or once uncompressed
+and once compressed) count once: the file given, else the first by name.
 Headers are read first (without pixels), checked and sorted; pixels only
 after the allocation check.
 
@@ -136,7 +138,20 @@ def _series_headers(path: Path, series_uid: str | None) -> list:
             path=path,
             element="series",
         )
-    return series[wanted]
+    return _one_file_an_instance(series[wanted], path)
+
+
+def _one_file_an_instance(slices: list, path: Path) -> list:
+    """``slices`` with each SOPInstanceUID once: the given file where it is one of them,
+    else the first by name (slices without the UID are kept as they are)."""
+    chosen: dict = {}
+    for file, header in slices:
+        uid = header.get("SOPInstanceUID")
+        if uid is None:
+            chosen[("file", file)] = (file, header)
+        elif str(uid) not in chosen or file == path:
+            chosen[str(uid)] = (file, header)
+    return sorted(chosen.values(), key=lambda pair: pair[0].name)
 
 
 def _floats(header, keyword: str, count: int, file: Path, path: Path) -> np.ndarray:
