@@ -147,7 +147,10 @@ def _on_render_write(scene, *args) -> None:
     path = Path(bpy.path.abspath(scene.render.frame_path(frame=scene.frame_current)))
     if path.suffix.lower() not in (".png", ".exr") or not path.is_file():
         return
-    legends = legends_for(scene, camera_from_blender(scene))
+    if scene.camera.data.type == "PANO":  # no one length a pixel: the colour bar alone
+        legends = legends_for(scene, None, scale=False)
+    else:
+        legends = legends_for(scene, camera_from_blender(scene))
     if legends:
         image = read_image(path)  # a PNG's values as stored (sRGB), an EXR's linear
         if path.suffix.lower() == ".png":

@@ -141,6 +141,15 @@ def camera_from_blender(scene, camera_obj=None, *, depsgraph=None, camera_to_wor
     """
     if camera_obj is None:
         camera_obj = scene.camera
+    if camera_obj.data.type == "PANO":
+        # calc_matrix_camera gives a panoramic camera a perspective matrix: drawn through it,
+        # the preview would show another view than Cycles' F12.
+        raise VolVizError(
+            f"is a panoramic camera ({camera_obj.data.panorama_type.lower().replace('_', ' ')}): "
+            "VolViz's preview, its scale bar and the reference checks draw through perspective and "
+            "orthographic cameras; render it with Cycles, or make the camera perspective",
+            element=camera_obj.name,
+        )
     render = scene.render
     width = max(1, round(render.resolution_x * render.resolution_percentage / 100))
     height = max(1, round(render.resolution_y * render.resolution_percentage / 100))

@@ -12,6 +12,7 @@ Depth pass and bad scenes on their own.
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -253,6 +254,29 @@ def test_a_scene_without_a_camera_is_an_error_not_a_crash(addon, scene, gpu_info
     _use_engine(scene)
     with pytest.raises(RuntimeError, match="no camera"):
         bpy.ops.render.render(write_still=False)
+
+
+def test_a_panoramic_camera_is_refused_by_the_preview_not_drawn_as_a_perspective(addon, scene, gpu_info, tmp_path):
+    # Blender hands a panoramic camera a perspective matrix; drawn through it, F12 with the
+    # VolViz engine would show another view than Cycles'. It is an error naming the camera,
+    # and an animation's legend over a Cycles frame keeps its colour bar (no scale bar: no
+    # one length a pixel).
+    import bpy
+
+    _grid(tmp_path)
+    _add_camera(addon, scene, CENTRE + (0.0, -4.0, 0.0))
+    scene.camera.data.type = "PANO"
+    scene.camera.data.panorama_type = "EQUIRECTANGULAR"
+    _use_engine(scene)
+    with pytest.raises(RuntimeError, match=f"{scene.camera.name}: is a panoramic camera \\(equirectangular\\)"):
+        bpy.ops.render.render(write_still=False)
+    settings = scene.volviz_legend
+    settings.show_color_bar, settings.show_scale_bar, settings.in_renders = True, True, True
+    scene.render.filepath = str(tmp_path / "pano_")
+    frame = Path(bpy.path.abspath(scene.render.frame_path(frame=scene.frame_current)))
+    addon.addon.image_files.save_image(frame, np.zeros((120, 200, 4), np.float32))
+    addon.addon.legend_overlay._on_render_write(scene)
+    assert addon.addon.image_files.read_image(frame)[..., 3].max() > 0.5  # the colour bar, laid over the frame
 
 
 def test_volviz_render_with_the_preview_engine_is_f12(addon, scene, gpu_info, tmp_path, volviz):
