@@ -8,7 +8,7 @@ import importlib.util
 import numpy as np
 
 from ..core.errors import VolVizError
-from .mitsuba_scene import ReferenceScene, scene_dict
+from .mitsuba_scene import ReferenceScene, film_factors, scene_dict
 
 PREFERRED_VARIANTS = ("llvm_ad_rgb", "scalar_rgb")
 
@@ -45,6 +45,11 @@ def render_mitsuba(
     """(height, width, 3) float32 linear RGB, row 0 at the top; ``max_depth`` overrides the
     depth the scene's effects ask for."""
     mi = mitsuba_module(variant)
-    loaded = mi.load_dict(scene_dict(scene, spp, seed, max_depth))
-    image = mi.render(loaded, spp=spp, seed=seed)
-    return np.array(image, dtype=np.float32)
+    fx, fy = film_factors(scene.camera)
+    # Non-square pixels: a finer film of square ones, each camera pixel the box of its
+    # fx x fy film pixels, with at least spp samples in all.
+    film_spp = max(1, -(-spp // (fx * fy)))
+    loaded = mi.load_dict(scene_dict(scene, film_spp, seed, max_depth))
+    image = np.array(mi.render(loaded, spp=film_spp, seed=seed), dtype=np.float64)
+    height, width = scene.camera.height, scene.camera.width
+    return image.reshape(height, fy, width, fx, -1).mean(axis=(1, 3)).astype(np.float32)

@@ -9,7 +9,10 @@ Conventions written down once:
   also scales x and y by half the view's width. Lens shift: a perspective
   camera's off-axis projection terms become Mitsuba's principal point offset
   (p02 / 2, -p12 / 2, fractions of the film); an orthographic camera's shift
-  moves the sensor in its own plane.
+  moves the sensor in its own plane. Mitsuba's pixels are square: a view with
+  non-square ones (Blender's pixel aspect) is rendered on a film ``film_factors``
+  times finer along each axis, whose pixels are square, and boxed back to the camera's
+  pixels (``render_mitsuba``); the sensor's film fractions are the same on both.
 * Volume: ``gridvolume`` spans the unit cube with texel centres at
   (i + 1/2) / n, the same as the GPU preview, so its to_world is
   ``Volume.unit_box_to_world()``; the bounding ``cube`` shape spans [-1, 1]^3.
@@ -33,11 +36,13 @@ Conventions written down once:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 
 from ..core.camera import Camera
 from ..core.effects import Effects
+from ..core.errors import VolVizError
 from ..core.transfer_function import TransferFunction
 from ..core.volume import Volume
 
@@ -143,6 +148,30 @@ class ReferenceScene:
         return Effects.for_medium(albedo=albedo, emission=False, environment=lit, multiple=self.multiple_scattering)
 
 
+# The largest film factor for non-square pixels, and how close their ratio must be.
+MAX_FILM_FACTOR = 16
+FILM_FACTOR_TOLERANCE = 1e-6
+
+
+def film_factors(camera: Camera) -> tuple[int, int]:
+    """(fx, fy): the film Mitsuba renders the camera's view on is (width fx, height fy)
+    pixels, square ones: fx / fy is the camera's pixel aspect (a pixel's width over its
+    height, from its projection), as a ratio of small integers; (1, 1) for square pixels.
+    A pixel aspect no such ratio matches is refused."""
+    p = camera.projection
+    aspect = float(p[1, 1] / p[0, 0]) * camera.height / camera.width
+    if abs(aspect - 1.0) <= FILM_FACTOR_TOLERANCE:
+        return 1, 1
+    ratio = Fraction(aspect).limit_denominator(MAX_FILM_FACTOR)
+    if ratio.numerator > MAX_FILM_FACTOR or abs(float(ratio) / aspect - 1.0) > FILM_FACTOR_TOLERANCE:
+        raise VolVizError(
+            f"a pixel aspect of {aspect:.6g} is no ratio of integers up to {MAX_FILM_FACTOR}: Mitsuba's pixels are "
+            "square, and the check renders such views on a finer film of square ones",
+            element="camera",
+        )
+    return ratio.numerator, ratio.denominator
+
+
 def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
     import mitsuba as mi
 
@@ -154,10 +183,11 @@ def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
         shift[:2, 3] = (-p[0, 3] / p[0, 0], -p[1, 3] / p[1, 1])
         camera_to_world = camera_to_world @ shift
     to_world = camera_to_world @ BLENDER_TO_MITSUBA_CAMERA
+    fx, fy = film_factors(camera)
     film = {
         "type": "hdrfilm",
-        "width": camera.width,
-        "height": camera.height,
+        "width": camera.width * fx,
+        "height": camera.height * fy,
         "rfilter": {"type": "box"},
         "pixel_format": "rgb",
     }

@@ -85,10 +85,12 @@ def test_mitsuba(addon, setup):
     assert np.linalg.norm(np.subtract(weighted_centroid(darkness), expected)) < REGISTRATION_PX
 
 
-def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_info, tmp_path):
+@pytest.mark.parametrize("pixel_aspect", [(1.0, 1.0), (1.5, 1.0), (1.0, 2.0)])
+def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_info, tmp_path, pixel_aspect):
     # A camera made in Blender, not from our core values: vertical sensor fit on a landscape
-    # image, lens shift, a 35 mm lens. Its projection (read back with Blender's own
-    # calc_matrix_camera) must put the voxel at the same pixel in all three renderers.
+    # image, lens shift, a 35 mm lens, square or non-square pixels (an anamorphic output's
+    # pixel aspect). Its projection (read back with Blender's own calc_matrix_camera) must
+    # put the voxel at the same pixel in all three renderers.
     import bpy
     from mathutils import Matrix
 
@@ -102,6 +104,7 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
     scene.collection.objects.link(obj)
     scene.camera = obj
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 80, 48, 100
+    scene.render.pixel_aspect_x, scene.render.pixel_aspect_y = pixel_aspect
     cam = addon.addon.scene_snapshot.camera_from_blender(scene)
     expected = cam.project([target])[0]
     assert 0 < expected[0] < 80 and 0 < expected[1] < 48
