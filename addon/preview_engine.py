@@ -35,13 +35,17 @@ from .volume_object import preview_settings_of, steps_shown_at, transfer_functio
 ENGINE_ID = "VOLVIZ"
 # Depth where no surface was hit: Blender's "infinitely far" Z (what Cycles writes there).
 BACKGROUND_DEPTH = 1e10
+NO_DEPTH_OF_FIELD = (
+    "the camera's depth of field is not drawn by the VolViz engine, which renders through a pinhole "
+    "(every depth in focus); Cycles draws it"
+)
 # Blender's panels that every engine's users need (camera lens, world, dimensions shown by
-# default); each lists the engines it is drawn for in COMPAT_ENGINES.
+# default); each lists the engines it is drawn for in COMPAT_ENGINES. Not the camera's depth
+# of field: the engine draws through a pinhole (a frame with it on says so).
 COMPATIBLE_PANELS = (
     "DATA_PT_lens",
     "DATA_PT_camera",
     "DATA_PT_camera_stereoscopy",
-    "DATA_PT_camera_dof",
     "RENDER_PT_format",
     "RENDER_PT_frame_range",
     "RENDER_PT_stereoscopy",
@@ -140,6 +144,8 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
         if scene.camera is None:
             raise VolVizError("the scene has no camera to render through", element="camera")
         camera_obj = scene.camera.evaluated_get(depsgraph)  # at this frame of an animation
+        if camera_obj.data.dof.use_dof:
+            self.report({"WARNING"}, f"VolViz: {NO_DEPTH_OF_FIELD}")
         init_gpu()
         self.update_stats("VolViz", "loading volumes")
         drawable = frame_drawable(depsgraph)

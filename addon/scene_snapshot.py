@@ -54,6 +54,7 @@ def emission_question(scene) -> ReferenceScene:
     obj = volviz_objects(scene)[0]
     if scene.camera is None:
         raise VolVizError("the scene has no camera", element="scene")
+    _check_pinhole(scene.camera)
     if world_environment_map(scene) is not None:
         raise VolVizError("the emission check composites over a plain world colour, not a map", element="world")
     return ReferenceScene(
@@ -75,6 +76,17 @@ def render_effects(scene) -> Effects:
     return Effects(emission=bool(objects), scattering=level, environment=True)
 
 
+def _check_pinhole(camera_obj) -> None:
+    """The reference checks compare pinhole views: a camera with depth of field would have
+    Cycles blur what Mitsuba's sensor (and the EA reference) draw sharp."""
+    if camera_obj.data.dof.use_dof:
+        raise VolVizError(
+            "has depth of field on: the reference check compares pinhole views (Cycles would blur what Mitsuba "
+            "draws sharp); turn it off for the check",
+            element=camera_obj.name,
+        )
+
+
 def reference_scene_of(scene) -> ReferenceScene:
     """The scene's VolViz volumes, their TFs, the camera, world and lights, as the renderers'
     common question."""
@@ -94,6 +106,7 @@ def reference_scene_of(scene) -> ReferenceScene:
     obj = objects[0]
     if scene.camera is None:
         raise VolVizError("the scene has no camera", element="scene")
+    _check_pinhole(scene.camera)
     suns = suns_of(scene)
     if len(suns) > 1:
         raise VolVizError(f"the reference check handles one sun, the scene has {len(suns)}", element="scene")
