@@ -21,6 +21,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from ..core.depth_of_field import lens_views
 from ..core.errors import VolVizError
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, offscreen_layers
@@ -35,17 +36,16 @@ from .volume_object import preview_settings_of, steps_shown_at, transfer_functio
 ENGINE_ID = "VOLVIZ"
 # Depth where no surface was hit: Blender's "infinitely far" Z (what Cycles writes there).
 BACKGROUND_DEPTH = 1e10
-NO_DEPTH_OF_FIELD = (
-    "the camera's depth of field is not drawn by the VolViz engine, which renders through a pinhole "
-    "(every depth in focus); Cycles draws it"
+NO_ORTHOGRAPHIC_DEPTH_OF_FIELD = (
+    "an orthographic camera's depth of field is not drawn by the VolViz engine (every depth in focus); Cycles draws it"
 )
 # Blender's panels that every engine's users need (camera lens, world, dimensions shown by
-# default); each lists the engines it is drawn for in COMPAT_ENGINES. Not the camera's depth
-# of field: the engine draws through a pinhole (a frame with it on says so).
+# default); each lists the engines it is drawn for in COMPAT_ENGINES.
 COMPATIBLE_PANELS = (
     "DATA_PT_lens",
     "DATA_PT_camera",
     "DATA_PT_camera_stereoscopy",
+    "DATA_PT_camera_dof",
     "RENDER_PT_format",
     "RENDER_PT_frame_range",
     "RENDER_PT_stereoscopy",
@@ -103,6 +103,23 @@ def render_view(drawable, camera, background) -> tuple[np.ndarray, np.ndarray]:
     return rgba, camera.view_depth(ndc_depth, BACKGROUND_DEPTH).astype(np.float32)
 
 
+def thin_lens(camera_obj) -> tuple[float, float] | None:
+    """(aperture radius, focus distance), world units, of a camera with depth of field on,
+    as a thin lens takes them (the radius is half the focal length over the f-stop; the
+    focus is the focus object's distance along the view axis, else the focus distance),
+    or None."""
+    dof = camera_obj.data.dof
+    if not dof.use_dof:
+        return None
+    radius = camera_obj.data.lens * 1e-3 / (2.0 * max(dof.aperture_fstop, 1e-5))
+    focus = dof.focus_distance
+    if dof.focus_object is not None:
+        c2w = np.array(camera_obj.matrix_world)
+        target = np.array(dof.focus_object.matrix_world)[:3, 3]
+        focus = abs(float(np.dot(target - c2w[:3, 3], -c2w[:3, 2] / np.linalg.norm(c2w[:3, 2]))))
+    return radius, max(float(focus), 1e-6)
+
+
 def _metadata(drawable) -> dict:
     fields = {}
     for obj, (resources, _matrix, settings) in drawable:
@@ -144,8 +161,10 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
         if scene.camera is None:
             raise VolVizError("the scene has no camera to render through", element="camera")
         camera_obj = scene.camera.evaluated_get(depsgraph)  # at this frame of an animation
-        if camera_obj.data.dof.use_dof:
-            self.report({"WARNING"}, f"VolViz: {NO_DEPTH_OF_FIELD}")
+        lens = thin_lens(camera_obj)
+        if lens is not None and camera_obj.data.type == "ORTHO":
+            self.report({"WARNING"}, f"VolViz: {NO_ORTHOGRAPHIC_DEPTH_OF_FIELD}")
+            lens = None
         init_gpu()
         self.update_stats("VolViz", "loading volumes")
         drawable = frame_drawable(depsgraph)
@@ -160,6 +179,14 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
                 self.update_stats("VolViz", f"view {view or 'main'}: drawing {len(drawable)} volume(s)")
                 camera = probe if len(views) == 1 else self._eye_camera(depsgraph, camera_obj, view)
                 combined, depth = render_view(drawable, camera, background)
+                if lens is not None:  # the mean of pinholes over the aperture; Depth: the centre's
+                    pinholes = lens_views(camera, *lens)
+                    total = np.zeros_like(combined)
+                    for pinhole in pinholes:
+                        if self.test_break():
+                            return
+                        total += render_view(drawable, pinhole, background)[0]
+                    combined = total / len(pinholes)
                 layer = result.layers[0]
                 # Render results are stored bottom row first.
                 layer.passes.find_by_name("Combined", view).rect.foreach_set(combined[::-1].ravel())

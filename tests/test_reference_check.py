@@ -210,16 +210,11 @@ def test_a_spot_with_a_soft_edge_is_refused_by_the_check(addon, tmp_path):
 
 def test_a_camera_with_depth_of_field_is_refused_by_the_checks(addon, tmp_path):
     # Cycles would blur what Mitsuba's pinhole sensor draws sharp: a failed check that says
-    # nothing of the volume. Refused, naming the camera; and the VolViz engine, a pinhole
-    # too, does not show Blender's depth-of-field panel.
-    import bpy
-
+    # nothing of the volume. Refused, naming the camera.
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
     scene.camera.data.dof.use_dof = True
     with pytest.raises(addon.core.errors.VolVizError, match=f"{scene.camera.name}: has depth of field on"):
         addon.addon.scene_snapshot.reference_scene_of(scene)
-    assert "VOLVIZ" not in bpy.types.DATA_PT_camera_dof.COMPAT_ENGINES
-    assert "VOLVIZ" in bpy.types.DATA_PT_lens.COMPAT_ENGINES
 
 
 @pytest.mark.parametrize("name", ["area_light_rectangle", "area_light_disk"])

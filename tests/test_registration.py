@@ -129,3 +129,59 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
     for name, weights in (("preview", preview[..., 3]), ("cycles", cycles), ("mitsuba", mitsuba)):
         assert weights.max() > 0.3, name
         assert np.linalg.norm(np.subtract(weighted_centroid(weights), expected)) < REGISTRATION_PX, name
+
+
+def _spread(weights: np.ndarray) -> float:
+    """The weights' mean square distance from their centroid, px^2."""
+    y, x = np.mgrid[0 : weights.shape[0], 0 : weights.shape[1]] + 0.5
+    total = weights.sum()
+    cx, cy = (weights * x).sum() / total, (weights * y).sum() / total
+    return float((weights * ((x - cx) ** 2 + (y - cy) ** 2)).sum() / total)
+
+
+DOF_SPREAD_REL = {"preview": 0.08, "cycles": 0.15}  # the preview's 32 pinholes; Cycles' noise at 64 spp
+
+
+def test_depth_of_field_blurs_a_voxel_as_a_thin_lens_in_the_volviz_engine_and_cycles(addon, scene, gpu_info, tmp_path):
+    # A dark voxel 4.4 m away, the camera focused at 0.6 of that with an f-stop that makes
+    # the thin lens's disk of confusion 4 px in radius: R |d - f| / d on the focus plane.
+    # A disk of radius rho adds rho^2 / 2 to an image's mean square spread, in F12 with the
+    # VolViz engine (the mean of 32 pinholes over the aperture) and in Cycles alike.
+
+    volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
+    target = volume.index_to_world_points([VOXEL])[0]
+    dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
+    vdb = addon.addon.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
+    eye = target + (2.5, -3.0, 2.0)
+    cam = camera.Camera.perspective(camera.look_at(eye, target), 64, 64, math.radians(25), 0.5, 20.0)
+    blender_camera = addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    distance = float(np.linalg.norm(eye - target))
+    focus = 0.6 * distance
+    rho = 4.0  # px
+    radius = rho * focus * distance / (abs(distance - focus) * cam.projection[0, 0] * cam.width / 2.0)
+    lens = blender_camera.data
+    lens.dof.focus_distance = focus
+    lens.dof.aperture_fstop = lens.lens * 1e-3 / (2.0 * radius)
+
+    def darkness(engine):
+        if engine == "preview":
+            scene.render.film_transparent = False
+            image = addon.addon.preview_engine.render_with_engine(scene)
+        else:
+            effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
+            addon.addon.cycles_render.configure_cycles(
+                scene, effects, addon.addon.cycles_render.CyclesSettings(samples=64)
+            )
+            image = addon.addon.cycles_render.render_cycles(scene)
+        return 1.0 - image[..., :3].mean(axis=-1)
+
+    for engine in ("preview", "cycles"):
+        lens.dof.use_dof = False
+        sharp = darkness(engine)
+        lens.dof.use_dof = True
+        blurred = darkness(engine)
+        assert sharp.max() > 0.3 and blurred.max() < sharp.max(), engine
+        added = _spread(blurred) - _spread(sharp)
+        assert added == pytest.approx(rho**2 / 2.0, rel=DOF_SPREAD_REL[engine]), engine
