@@ -52,9 +52,7 @@ def emission_question(scene) -> ReferenceScene:
     the emission style's colour is emitted, its albedo 0)."""
     _up_to_date(scene)
     obj = volviz_objects(scene)[0]
-    if scene.camera is None:
-        raise VolVizError("the scene has no camera", element="scene")
-    _check_pinhole(scene.camera)
+    _check_reference_camera(scene)
     if world_environment_map(scene) is not None:
         raise VolVizError("the emission check composites over a plain world colour, not a map", element="world")
     return ReferenceScene(
@@ -76,9 +74,13 @@ def render_effects(scene) -> Effects:
     return Effects(emission=bool(objects), scattering=level, environment=True)
 
 
-def _check_pinhole(camera_obj) -> None:
-    """The reference checks compare pinhole views: a camera with depth of field would have
-    Cycles blur what Mitsuba's sensor (and the EA reference) draw sharp."""
+def _check_reference_camera(scene) -> None:
+    """The scene has a camera, and a pinhole one: the reference checks compare pinhole
+    views, and a camera with depth of field would have Cycles blur what Mitsuba's sensor
+    (and the EA reference) draw sharp."""
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera", element="scene")
+    camera_obj = scene.camera
     if camera_obj.data.dof.use_dof:
         raise VolVizError(
             "has depth of field on: the reference check compares pinhole views (Cycles would blur what Mitsuba "
@@ -104,9 +106,7 @@ def reference_scene_of(scene) -> ReferenceScene:
                 element=obj.name,
             )
     obj = objects[0]
-    if scene.camera is None:
-        raise VolVizError("the scene has no camera", element="scene")
-    _check_pinhole(scene.camera)
+    _check_reference_camera(scene)
     suns = suns_of(scene)
     if len(suns) > 1:
         raise VolVizError(f"the reference check handles one sun, the scene has {len(suns)}", element="scene")

@@ -17,7 +17,7 @@ Measured on llvmpipe (2 threads, 1M clumpy particles, the default at 128^3): the
 single workgroups (the two threads then add into the same voxels at once).
 
 A shader that deals declares ``declare(info)``, includes ``dealt_lib.glsl`` and takes its
-item from ``dealt_item()``; ``bind(shader, workgroups)`` sets the uniforms for a dispatch.
+item from ``dealt_item()``; ``dispatch(shader, row_workgroups, rows)`` runs it.
 """
 
 from __future__ import annotations
@@ -68,3 +68,11 @@ def bind(shader, workgroups: int, runs: int | None = None) -> None:
     runs = dealt_runs() if runs is None else runs
     shader.uniform_int("runs", runs)
     shader.uniform_int("blocks_per_run", blocks_per_run(workgroups, runs))
+
+
+def dispatch(shader, row_workgroups: int, rows: int) -> None:
+    """Run a bound dealing shader on (row_workgroups, rows, 1) workgroups, dealt out."""
+    import gpu
+
+    bind(shader, row_workgroups * rows)
+    gpu.compute.dispatch(shader, row_workgroups, rows, 1)

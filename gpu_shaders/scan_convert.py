@@ -98,16 +98,6 @@ def _point_texture(rows: np.ndarray):
     return row_texture(rows, POINT_WIDTH)
 
 
-def _dispatch(shader, cells: int) -> None:
-    """Run a bound scan shader over ``cells`` cells, a row of TEX_WIDTH a dispatch row,
-    the workgroups dealt out to the driver's threads (dealt_dispatch)."""
-    import gpu
-
-    workgroups = (TEX_WIDTH // GROUP, -(-cells // TEX_WIDTH))
-    dealt_dispatch.bind(shader, workgroups[0] * workgroups[1])
-    gpu.compute.dispatch(shader, *workgroups, 1)
-
-
 def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
     """GPU owner and value passes; the same outputs as ``scan_convert_cpu``."""
     import gpu
@@ -147,7 +137,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
             shader.image("hit_count", hit_tex)
             shader.uniform_int("cell_count", n)
             shader.uniform_int("grid_shape", grid_shape)
-            _dispatch(shader, n)
+            dealt_dispatch.dispatch(shader, TEX_WIDTH // GROUP, -(-n // TEX_WIDTH))
             counts = np.asarray(hit_tex.read(), dtype=np.float32).reshape(-1)[:n]
             np.add.at(hits, ids, counts.astype(np.int64))
             chunks.append((kind, start, stop, node_tex, info_tex))
@@ -185,7 +175,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
                 shader.image(f"out{q}", tex)
             shader.uniform_int("cell_count", len(cells))
             shader.uniform_int("grid_shape", grid_shape)
-            _dispatch(shader, len(cells))
+            dealt_dispatch.dispatch(shader, TEX_WIDTH // GROUP, -(-len(cells) // TEX_WIDTH))
         # Flat in C order over [i, j, k] (the CPU reference's order too).
         outs += [np.asarray(tex.read(), dtype=np.float32).reshape(-1) for tex in images]
     owned = np.asarray(owner.read(), dtype=np.uint32).reshape(-1) != 0

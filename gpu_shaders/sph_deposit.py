@@ -247,7 +247,6 @@ class GPUDeposit:
 
     def add(self, batch: LevelBatch) -> None:
         """Deposit (part of) one level's particles."""
-        import gpu
 
         g = batch.grid
         spacing = np.asarray(g.spacing, dtype=np.float64)
@@ -279,12 +278,10 @@ class GPUDeposit:
             for slot, q in enumerate(group):
                 shader.image(f"grid{slot}", images[q])
             shader.uniform_int("particle_count", batch.count)
-            rows = -(-batch.count // TEX_WIDTH)
-            dealt_dispatch.bind(shader, TEX_WIDTH // GROUP * rows)
             shader.uniform_int("grid_shape", shape[::-1])
             shader.uniform_float("spacing", tuple(float(v) for v in rel[::-1]))
             shader.uniform_float("voxel_volume", float(np.prod(rel)))
-            gpu.compute.dispatch(shader, TEX_WIDTH // GROUP, rows, 1)
+            dealt_dispatch.dispatch(shader, TEX_WIDTH // GROUP, -(-batch.count // TEX_WIDTH))
         self.point_masses += int(np.count_nonzero(batch.h <= 0))
 
     def _world_scale(self, level: int, q: int) -> float:
