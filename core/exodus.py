@@ -28,7 +28,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .errors import VolVizError
-from .fe_mesh import mesh_from_meshio
+from .fe_mesh import mesh_from_meshio, node_indices
 
 EXODUS_SUFFIXES = (".exo", ".e", ".ex2", ".exii", ".g", ".gen")
 # Volume element types by their name's start, and their corner-node counts.
@@ -132,10 +132,24 @@ def _numbered(nc: _NetCDF, prefix: str) -> list[tuple[int, str]]:
 def _points(nc: _NetCDF, path: Path) -> np.ndarray:
     if "coord" in nc:
         coords = nc.array("coord").astype(np.float64)
+        if coords.ndim != 2 or not 1 <= coords.shape[0] <= 3:
+            raise VolVizError(
+                f"coord has shape {coords.shape}: (num_dim, num_nodes) expected, num_dim 1 to 3",
+                path=path,
+                element="coordinates",
+            )
         return np.column_stack([coords.T, np.zeros((coords.shape[1], 3 - coords.shape[0]))])
     axes = [nc.array(f"coord{a}").astype(np.float64) if f"coord{a}" in nc else None for a in "xyz"]
     if axes[0] is None:
         raise VolVizError("no node coordinates (coordx or coord)", path=path, element="coordinates")
+    for axis, values in zip("xyz", axes, strict=True):
+        if values is not None and (values.ndim != 1 or values.shape != axes[0].shape):
+            raise VolVizError(
+                f"coord{axis} has shape {values.shape}: one value per node expected (rank 1, as long as coordx "
+                f"{axes[0].shape})",
+                path=path,
+                element="coordinates",
+            )
     return np.column_stack([a if a is not None else np.zeros_like(axes[0]) for a in axes])
 
 
@@ -144,14 +158,18 @@ def _blocks(nc: _NetCDF, path: Path, notes) -> list:
     blocks = []
     for number, name in _numbered(nc, "connect"):
         elem_type = (nc.attribute(name, "elem_type") or "").upper()
-        nodes = nc.array(name).astype(np.int64) - 1  # Exodus numbers nodes from 1
+        label = f"element block {number}"
+        nodes = node_indices(nc.array(name), path, label, "node number") - 1  # Exodus numbers nodes from 1
         if nodes.ndim != 2:
-            raise VolVizError(f"connectivity of shape {nodes.shape}", path=path, element=f"element block {number}")
+            raise VolVizError(f"connectivity of shape {nodes.shape}", path=path, element=label)
         kind = next(((k, n) for start, k, n in _VOLUME_KINDS if elem_type.startswith(start)), None)
         if kind is None:
-            blocks.append(SimpleNamespace(type=elem_type.lower() or "unknown", data=nodes))
+            blocks.append(SimpleNamespace(type=elem_type.lower() or "unknown", data=nodes, label=label))
             continue
         cell_type, corners = kind
+        if len(nodes) == 0:  # a block of no cells (its node count then says nothing): noted, skipped
+            blocks.append(SimpleNamespace(type=cell_type, data=np.zeros((0, corners), np.int64), label=label))
+            continue
         if nodes.shape[1] < corners:
             raise VolVizError(
                 f"{elem_type} cells with {nodes.shape[1]} nodes (a {cell_type} has {corners} corners)",
@@ -160,7 +178,7 @@ def _blocks(nc: _NetCDF, path: Path, notes) -> list:
             )
         if nodes.shape[1] > corners and notes is not None:
             notes.append(f"{len(nodes)} {elem_type} cells of block {number} used as {cell_type} (their corner nodes)")
-        blocks.append(SimpleNamespace(type=cell_type, data=nodes[:, :corners]))
+        blocks.append(SimpleNamespace(type=cell_type, data=nodes[:, :corners], label=label))
     return blocks
 
 

@@ -3,12 +3,14 @@ rest through meshio (XDMF time series by step); the time steps a file holds."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from .errors import VolVizError, reading
 from .exodus import exodus_times, is_exodus, read_exodus
 from .fe_mesh import FEMesh, mesh_from_meshio
 from .readers.common import check_regular_file
+from .vtk_xml_header import check_vtk_xml_header
 
 XDMF_SUFFIXES = (".xdmf", ".xmf")
 
@@ -62,6 +64,45 @@ def _read_time_step(path: Path, step: int):
     return meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data)
 
 
+NASTRAN_SUFFIXES = (".bdf", ".nas", ".fem")
+_GMSH_MARKER = re.compile(rb"^\$(\w+)[ \t\r]*$", re.MULTILINE)
+
+
+def _check_gmsh_sections(path: Path) -> None:
+    """Every ``$Section`` of a Gmsh file must end with its ``$EndSection``: meshio reads a file
+    cut inside a section, or between sections, as the sections before the cut (a mesh without
+    its fields, and no word of it)."""
+    with open(path, "rb") as handle:
+        data = handle.read()
+    open_section = None
+    for match in _GMSH_MARKER.finditer(data):
+        name = match.group(1).decode("latin-1")
+        if open_section is None:
+            if name.startswith("End"):
+                raise VolVizError(f"${name} at byte {match.start()} ends no section", path=path, element=f"${name}")
+            open_section = (name, match.start())
+        elif name == "End" + open_section[0]:
+            open_section = None
+    if open_section is not None:
+        name, at = open_section
+        raise VolVizError(
+            f"its section ${name} (from byte {at}) has no $End{name}: the file is cut short",
+            path=path,
+            element=f"${name}",
+        )
+
+
+def _check_nastran_end(path: Path) -> None:
+    """Nastran bulk data ends with ENDDATA: meshio reads blank lines after BEGIN BULK until it
+    finds a card, and at the end of a file cut there it waits for ever."""
+    with open(path, "rb") as handle:
+        data = handle.read()
+    if not re.search(rb"^ENDDATA", data, re.MULTILINE):
+        raise VolVizError(
+            "has no ENDDATA line (where Nastran bulk data ends): the file is cut short", path=path, element="ENDDATA"
+        )
+
+
 def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step: int | None = None) -> FEMesh:
     """Read a volume mesh: Exodus II with ``exodus`` (every time step), the rest with
     meshio (VTU, VTK, Gmsh, Abaqus, XDMF, Nastran, ...); ``time_step`` picks one step of
@@ -75,6 +116,14 @@ def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step:
     if format_name == "exodus" or (format_name is None and is_exodus(path)):
         with reading(path, "Exodus II file"):
             return read_exodus(path, time_step=time_step, notes=notes)
+    suffix = path.suffix.lower()
+    with reading(path, "mesh file"):
+        if format_name in (None, "vtu") and suffix == ".vtu":
+            check_vtk_xml_header(path, "UnstructuredGrid")  # what meshio would split or index wrongly
+        if format_name == "gmsh" or (format_name is None and suffix == ".msh"):
+            _check_gmsh_sections(path)
+        if format_name == "nastran" or (format_name is None and suffix in NASTRAN_SUFFIXES):
+            _check_nastran_end(path)
     try:
         if time_step is not None:
             mesh = _read_time_step(path, int(time_step))

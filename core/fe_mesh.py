@@ -80,6 +80,22 @@ def _finite(values, path, element):
         raise VolVizError(f"value {values[index]} is not finite", path=path, element=f"{element} at {index}")
 
 
+def node_indices(values, path, element: str, what: str = "node index") -> np.ndarray:
+    """Connectivity as int64 node indices: integers as they are, floats only where every one is
+    a whole number (casting n + 0.7 to n would wire the cell to another node), anything else
+    refused naming ``element``."""
+    values = np.asarray(values)
+    if values.dtype.kind in "iu":
+        return values.astype(np.int64)
+    if values.dtype.kind != "f":
+        raise VolVizError(f"connectivity of {values.dtype} is not node numbers", path=path, element=element)
+    whole = np.isfinite(values) & (values == np.round(values)) & (np.abs(values) < 2.0**62)
+    if not whole.all():
+        bad = float(values[~whole].flat[0])
+        raise VolVizError(f"{what} {bad:g} is not a whole number", path=path, element=element)
+    return values.astype(np.int64)
+
+
 def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
     """An FEMesh of the volume cells of a ``meshio.Mesh`` (surface and line cells are skipped)."""
     points = np.asarray(mesh.points, dtype=np.float64)
@@ -90,10 +106,16 @@ def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
     _finite(points, path, "point")
     cells, ids, kept_blocks = {}, {}, []
     global_index = 0
-    skipped = {}
+    skipped, empty = {}, []
     for block_index, block in enumerate(mesh.cells):
         kind = block.type
-        data = np.asarray(block.data, dtype=np.int64)
+        label = getattr(block, "label", None) or f"{kind} block {block_index}"
+        if np.size(block.data) == 0:  # no cells: nothing to read, said (a mesh of nothing is refused below)
+            empty.append(label)
+            if notes is not None:
+                notes.append(f"{label} holds no cells: skipped")
+            continue
+        data = node_indices(block.data, path, label)
         if kind in QUADRATIC:
             linear = QUADRATIC[kind]
             if notes is not None:
@@ -121,6 +143,8 @@ def mesh_from_meshio(mesh, path=None, notes=None) -> FEMesh:
         ids.setdefault(kind, []).append(np.arange(global_index, global_index + len(data)))
         kept_blocks.append(block_index)
         global_index += len(data)
+    if not cells and empty and not skipped:
+        raise VolVizError(f"holds no cells: its blocks ({', '.join(empty)}) are empty", path=path, element="cells")
     if not cells:
         raise VolVizError(
             f"no volume cells (tetra, hexahedron, wedge, pyramid); found {', '.join(skipped) or 'none'}",

@@ -1,10 +1,17 @@
-"""The fuzz harness's child process: reads {"kind", "path"} lines, reads each with VolViz's
-readers (the source tree's ``core``, no Blender), answers one JSON line per case. Runs
-with an address-space limit (``VOLVIZ_FUZZ_MEMORY`` bytes) so a read that believes a
-file's huge dimensions fails here with MemoryError instead of taking the machine."""
+"""The fuzz harness's child process: reads {"kind", "path", "options"} lines, reads each with
+VolViz's readers (the source tree's ``core``, no Blender), answers one JSON line per case: its
+outcome, a detail, and digests of what it read (``digest``: the values and their placement;
+``values``: the values and shapes alone), which the harness compares with its seed's. Runs
+with an address-space limit (``VOLVIZ_FUZZ_MEMORY`` bytes) so a read that believes a file's
+huge dimensions fails here with MemoryError instead of taking the machine.
+
+Kind ``vdb``: the bpy-free header check (``core/readers/vdb_header.py``); when the header is
+accepted and bpy is importable, the file is then read fully through Blender's openvdb (VolViz's
+own ``read_vdb``), bpy imported on the first such case only: the worker stays light otherwise."""
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import json
 import os
@@ -14,6 +21,7 @@ import traceback
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+_STATE = {"limit": 3 << 30, "bpy": None}
 
 
 def _load_volviz():
@@ -40,27 +48,114 @@ def _hook(name: str):
     return None
 
 
-def _read(kind: str, path: str):
+def _used_bytes() -> int:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[0]) * resource.getpagesize()
+
+
+def _limit_memory() -> None:
+    """The address space from now on: what is mapped plus the limit."""
+    _, hard = resource.getrlimit(resource.RLIMIT_AS)
+    resource.setrlimit(resource.RLIMIT_AS, (_used_bytes() + _STATE["limit"], hard))
+
+
+def _bpy_available() -> bool:
+    """Whether bpy imports here; imported on the first call (its own mappings outside the limit)."""
+    if _STATE["bpy"] is None:
+        _STATE["bpy"] = importlib.util.find_spec("bpy") is not None
+        if _STATE["bpy"]:
+            _, hard = resource.getrlimit(resource.RLIMIT_AS)
+            resource.setrlimit(resource.RLIMIT_AS, (hard, hard))
+            try:
+                import bpy
+
+                bpy.utils.expose_bundled_modules()
+                import openvdb  # noqa: F401
+            finally:
+                _limit_memory()
+    return _STATE["bpy"]
+
+
+class _Digest:
+    """Two digests of what was read: every array (``full``), and the values alone (``values``)."""
+
+    def __init__(self):
+        self.full, self.values = hashlib.sha256(), hashlib.sha256()
+
+    def add(self, array, placement: bool = False) -> None:
+        import numpy as np
+
+        if array is None:
+            piece = b"none"
+        else:
+            array = np.ascontiguousarray(array)
+            piece = str((array.dtype.str, array.shape)).encode() + array.tobytes()
+        self.full.update(piece)
+        if not placement:
+            self.values.update(piece)
+
+    def answer(self, finite: bool, detail: str) -> dict:
+        return {
+            "outcome": "clean" if finite else "nonfinite",
+            "detail": detail,
+            "digest": self.full.hexdigest(),
+            "values": self.values.hexdigest(),
+        }
+
+
+def _volumes(volumes) -> dict:
+    import numpy as np
+
+    digest = _Digest()
+    for volume in volumes:
+        digest.add(volume.data)
+        digest.add(volume.active)
+        digest.add(np.asarray(volume.index_to_world, dtype=np.float64), placement=True)
+    finite = all(np.isfinite(v.data if v.active is None else v.data[v.active]).all() for v in volumes)
+    return digest.answer(finite, f"{len(volumes)} volume(s) {[v.shape for v in volumes]}")
+
+
+def _read(kind: str, path: str, options: dict) -> dict:
     import numpy as np
 
     if kind.startswith("hook:"):
         _hook(kind.split(":", 1)[1])
-        return True, "hook"
+        return {"outcome": "clean", "detail": "hook"}
 
     from volviz.core.fe_files import read_fe_mesh
     from volviz.core.particle_readers import read_particles
     from volviz.core.readers import read_grid
 
     if kind == "grid":
-        volumes = read_grid(path)
-        finite = all(np.isfinite(v.data if v.active is None else v.data[v.active]).all() for v in volumes)
-        return finite, f"{len(volumes)} volume(s) {[v.shape for v in volumes]}"
+        return _volumes(read_grid(path, **options))
+    if kind == "vdb":
+        from volviz.core.readers.vdb_header import check_vdb_file
+
+        header = check_vdb_file(path)
+        if not _bpy_available():
+            return {"outcome": "clean", "detail": f"header of {len(header.grids)} grid(s) (no bpy to read them)"}
+        from volviz.addon.vdb_files import read_vdb
+
+        return _volumes(read_vdb(path))
+    digest = _Digest()
     if kind == "particles":
-        p = read_particles(path)
-        arrays = [a for a in (p.positions, p.smoothing_lengths, p.masses) if a is not None]
-        return all(np.isfinite(a).all() for a in arrays), f"{len(p.masses)} particles"
-    mesh = read_fe_mesh(path)
-    return bool(np.isfinite(mesh.points).all()), f"{len(mesh.points)} points"
+        p = read_particles(path, **options)
+        arrays = [p.positions, p.masses, p.smoothing_lengths, getattr(p, "densities", None)]
+        for array in arrays:
+            digest.add(array)
+        for name in sorted(p.fields):
+            digest.add(p.fields[name])
+        finite = all(np.isfinite(a).all() for a in arrays[:3] if a is not None)
+        return digest.answer(finite, f"{len(p.masses)} particles")
+    mesh = read_fe_mesh(path, **options)
+    digest.add(mesh.points)
+    for name in sorted(mesh.cells):
+        digest.add(mesh.cells[name])
+        digest.add(mesh.cell_ids[name])
+    for data in (mesh.point_data, mesh.cell_data):
+        for name in sorted(data):
+            digest.add(data[name])
+    return digest.answer(bool(np.isfinite(mesh.points).all()), f"{len(mesh.points)} points, {mesh.cell_count} cells")
 
 
 def main() -> None:
@@ -72,12 +167,8 @@ def main() -> None:
 
     from volviz.core.errors import VolVizError
 
-    limit = int(os.environ.get("VOLVIZ_FUZZ_MEMORY", 3 << 30))
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    used = 0
-    with open("/proc/self/statm") as statm:
-        used = int(statm.read().split()[0]) * resource.getpagesize()
-    resource.setrlimit(resource.RLIMIT_AS, (used + limit, hard))
+    _STATE["limit"] = int(os.environ.get("VOLVIZ_FUZZ_MEMORY", 3 << 30))
+    _limit_memory()
     answers = os.fdopen(os.dup(1), "w")  # the answers' own channel: libraries print to stdout
     os.dup2(2, 1)
     sys.stdout = sys.stderr
@@ -85,8 +176,7 @@ def main() -> None:
     for line in sys.stdin:
         case = json.loads(line)
         try:
-            finite, detail = _read(case["kind"], case["path"])
-            answer = {"outcome": "clean" if finite else "nonfinite", "detail": detail}
+            answer = _read(case["kind"], case["path"], case.get("options") or {})
         except VolVizError as err:
             answer = {"outcome": "refused", "detail": str(err)}
         except MemoryError:

@@ -3,6 +3,7 @@ format's own library, mutated; each case in a child process with a memory limit 
 timeout) must end clean or in a VolVizError, and each class of failure the fuzzing found
 has a hand-made file here, seen failing before its fix."""
 
+import re
 import shutil
 import struct
 import sys
@@ -17,14 +18,17 @@ from volviz.core.fe_files import read_fe_mesh
 from volviz.core.particle_readers import read_particles
 from volviz.core.readers import read_grid
 
-PER_SEED = 24  # about 480 cases, a few seconds; scripts/fuzz.py runs thousands
+PER_SEED = 24  # about 1,600 cases (60 seeds), some 15 s; scripts/fuzz.py --all runs every one (47,000)
 
 
 def test_a_bounded_fuzz_run_ends_clean_or_refused(tmp_path, capsys):
     results = fuzz_inputs.run_cases(fuzz_inputs.cases(tmp_path, PER_SEED, seed=11))
     with capsys.disabled():
         print(f"\nfuzz run: {len(results)} cases\n{fuzz_inputs.summary(results)}", file=sys.stderr)
-    assert len(results) > 400
+    assert len(results) > 1000
+    wanted = {"ply.faces", "vtp", "dcm.multiframe", "ome_zarr.v3", "mrc", "mgz", "minc2", "exodus"}
+    wanted |= {"vdb"} if fuzz_inputs.bpy_importable() else set()
+    assert wanted <= {case.fmt for case, _ in results}
     failed = fuzz_inputs.failures(results)
     assert not failed, "\n".join(f"{c.fmt} [{c.mutation}] {c.path}: {r}" for c, r in failed[:20])
     # Every refusal names the file (or, for a DICOM series, its folder).
@@ -46,6 +50,25 @@ def test_the_harness_sees_a_traceback_a_crash_and_a_hang(tmp_path):
             assert worker.run(case, timeout=3.0)["outcome"] == outcome, hook
     finally:
         worker.stop()
+
+
+def test_the_harness_sees_a_lie():
+    # A truncation (or a NaN in a header) that reads clean must read as its seed does; a count
+    # or placement changed must keep the seed's values. Otherwise the case lied.
+    seed = {"outcome": "clean", "detail": "seed", "digest": "a", "values": "v"}
+    moved = {"outcome": "clean", "detail": "moved", "digest": "b", "values": "v"}
+    other = {"outcome": "clean", "detail": "other", "digest": "c", "values": "w"}
+    case = fuzz_inputs.Case
+    results = fuzz_inputs.judge(
+        [
+            (case("npy", "grid", fuzz_inputs.AS_WRITTEN, "s"), seed),
+            (case("npy", "grid", "truncated", "t", oracle="same"), moved),
+            (case("npy", "grid", "spacing", "u", oracle="same-values"), moved),
+            (case("npy", "grid", "dims", "v", oracle="same-values"), other),
+            (case("npy", "grid", "flipped", "w", oracle="any"), other),
+        ]
+    )
+    assert [r["outcome"] for _, r in results] == ["clean", "lied", "clean", "lied", "clean"]
 
 
 # -- each class, by hand ---------------------------------------------------------------------------
@@ -225,7 +248,7 @@ def test_vtk_xml_attributes_vtk_crashed_on_are_refused(tmp_path, fmt, mutation):
     # segfaulted on a String type where numbers are read, and left a smaller piece's rest
     # uninitialised (8.6e27 among the values): the header is checked in Python first. Each
     # read runs in the harness's child process, so a crash shows as one.
-    kind, seed = fuzz_inputs.seed_files(tmp_path / "seeds")[fmt]
+    kind, seed = fuzz_inputs.seed_files(tmp_path / "seeds", {fmt})[fmt]
     poked = dict(fuzz_inputs._xml_attribute_pokes(Path(seed).read_bytes()))[mutation]
     target = tmp_path / f"poked.{fmt}"
     target.write_bytes(poked)
@@ -395,3 +418,178 @@ def test_a_nifti_whose_header_extensions_would_fill_memory_is_refused_by_its_hea
     finally:
         tracemalloc.stop()
     assert "ext.nii.gz" in str(err.value) and peak < 8 << 20
+
+
+# -- what the widened harness found (#35), each by hand -----------------------------------------
+
+
+def test_a_cut_file_in_a_dicom_series_folder_is_refused_not_left_out(tmp_path):
+    # A slice cut inside its header no longer parsed as DICOM and the series was read without
+    # it: two slices 4 mm apart, evenly spaced, so nothing looked wrong.
+    import pydicom
+    from pydicom.data import get_testdata_file
+    from pydicom.uid import generate_uid
+
+    uid = generate_uid()
+    for k in range(3):
+        dataset = pydicom.dcmread(get_testdata_file("MR_small.dcm"))
+        dataset.SeriesInstanceUID, dataset.SOPInstanceUID = uid, generate_uid()
+        dataset.file_meta.MediaStorageSOPInstanceUID = dataset.SOPInstanceUID
+        dataset.ImagePositionPatient = [0.0, 0.0, 2.0 * k]
+        dataset.save_as(tmp_path / f"mr{k}.dcm")
+    assert read_grid(tmp_path / "mr0.dcm")[0].shape == (64, 64, 3)
+    whole = (tmp_path / "mr1.dcm").read_bytes()
+    for cut in (0, 100, 214, 990, 1120):  # 1120: inside its SeriesInstanceUID (another series, cut short)
+        (tmp_path / "mr1.dcm").write_bytes(whole[:cut])
+        with pytest.raises(VolVizError, match=r"mr1\.dcm.*not a readable DICOM file"):
+            read_grid(tmp_path / "mr0.dcm")
+    (tmp_path / "mr1.dcm").unlink()
+    (tmp_path / "notes.txt").write_text("not DICOM, and not named so: left out")
+    assert read_grid(tmp_path / "mr0.dcm")[0].shape == (64, 64, 2)
+
+
+def test_an_mgh_whose_dimensions_do_not_match_its_data_is_refused(tmp_path):
+    # One fewer along x (or a uint8 type for float32 data): nibabel read that much and took
+    # the rest of the voxels for the scan parameters and tags that may follow them.
+    import nibabel
+
+    nibabel.save(nibabel.MGHImage(np.ones((6, 5, 4), np.float32), np.eye(4)), tmp_path / "g.mgh")
+    data = bytearray((tmp_path / "g.mgh").read_bytes())
+    for offset, fmt, value in ((4, ">i4", 5), (20, ">i4", 0)):  # dims[0]; type (0: uint8)
+        poked = bytearray(data)
+        poked[offset : offset + 4] = np.array([value], dtype=fmt).tobytes()
+        (tmp_path / "bad.mgh").write_bytes(bytes(poked))
+        with pytest.raises(VolVizError, match=r"bad\.mgh.*after its voxels"):
+            read_grid(tmp_path / "bad.mgh")
+
+
+def test_an_mrc_map_longer_than_its_header_says_is_refused(tmp_path):
+    # NX one fewer, or MODE 0 (int8) for float32 data: mrcfile read what the header described.
+    import mrcfile
+
+    with mrcfile.new(tmp_path / "m.mrc") as mrc:
+        mrc.set_data(np.ones((4, 5, 6), np.float32))
+    data = bytearray((tmp_path / "m.mrc").read_bytes())
+    for offset, value in ((0, 5), (12, 0)):
+        poked = bytearray(data)
+        struct.pack_into("<i", poked, offset, value)
+        (tmp_path / "bad.mrc").write_bytes(bytes(poked))
+        with pytest.raises(VolVizError, match=r"bad\.mrc.*holds \d+ bytes.*header says \d+"):
+            read_grid(tmp_path / "bad.mrc")
+
+
+def test_an_infinite_nrrd_spacing_is_refused_and_nan_reads_as_unknown(tmp_path):
+    # NRRD defines a NaN spacing as unknown (read as 1, as VolViz reads a missing one); an
+    # infinite one it does not define, and it was read as 1 too.
+    import nrrd
+
+    nrrd.write(str(tmp_path / "g.nrrd"), np.ones((6, 5, 4), np.float32), {"encoding": "raw", "spacings": [0.5] * 3})
+    text = (tmp_path / "g.nrrd").read_bytes()
+    (tmp_path / "nan.nrrd").write_bytes(re.sub(rb"spacings: [^\n]*", b"spacings: nan 0.5 0.5", text))
+    assert read_grid(tmp_path / "nan.nrrd")[0].voxel_size[0] == 1.0
+    (tmp_path / "inf.nrrd").write_bytes(re.sub(rb"spacings: [^\n]*", b"spacings: inf 0.5 0.5", text))
+    with pytest.raises(VolVizError, match=r"inf\.nrrd.*spacings.*inf"):
+        read_grid(tmp_path / "inf.nrrd")
+
+
+def _tiff_tag(path, tag: str):
+    import tifffile
+
+    with tifffile.TiffFile(path) as tif:
+        entry = tif.pages[0].tags[tag]
+        return entry.valueoffset, {3: "<H", 4: "<I"}[int(entry.dtype)], int(np.atleast_1d(entry.value)[0])
+
+
+@pytest.mark.parametrize("compression", [None, "zlib", "lzw"])
+def test_tiff_strips_over_the_header_or_each_other_are_refused(tmp_path, compression):
+    # StripOffsets 0 read the TIFF header as pixels; one byte on, the first page's strip ran
+    # into the second's (tifffile reads a contiguous stack from the first offset on).
+    import tifffile
+
+    stack = (np.arange(120, dtype=np.uint16).reshape(4, 5, 6) + 1).astype(np.uint16)
+    tifffile.imwrite(tmp_path / "g.tif", stack, photometric="minisblack", compression=compression)
+    at, fmt, offset = _tiff_tag(tmp_path / "g.tif", "StripOffsets")
+    for value in (0, 3, offset + 1) if compression is None else (0,):
+        data = bytearray((tmp_path / "g.tif").read_bytes())
+        struct.pack_into(fmt, data, at, value)
+        (tmp_path / "bad.tif").write_bytes(bytes(data))
+        with pytest.raises(VolVizError, match=r"bad\.tif.*strip 0 .*overlaps"):
+            read_grid(tmp_path / "bad.tif")
+
+
+def test_tiff_ccitt_compression_of_16_bit_pages_is_refused(tmp_path):
+    import tifffile
+
+    stack = (np.arange(120, dtype=np.uint16).reshape(4, 5, 6) + 1).astype(np.uint16)
+    tifffile.imwrite(tmp_path / "g.tif", stack, photometric="minisblack")
+    at, fmt, _ = _tiff_tag(tmp_path / "g.tif", "Compression")
+    for value in (2, 3, 4):
+        data = bytearray((tmp_path / "g.tif").read_bytes())
+        struct.pack_into(fmt, data, at, value)
+        (tmp_path / "bad.tif").write_bytes(bytes(data))
+        with pytest.raises(VolVizError, match=r"bad\.tif.*Compression .* 1-bit"):
+            read_grid(tmp_path / "bad.tif")
+
+
+def test_vtk_xml_appended_arrays_sharing_a_block_are_refused(tmp_path):
+    # The second array's offset set to the first's: both read the masses, as smoothing lengths too.
+    kind, seed = fuzz_inputs.seed_files(tmp_path / "seeds", {"vtp"})["vtp"]
+    data = Path(seed).read_bytes()
+    offsets = re.findall(rb'offset="(\d+)"', data)
+    poked = data.replace(b'offset="' + offsets[1] + b'"', b'offset="' + offsets[0] + b'"', 1)
+    (tmp_path / "shared.vtp").write_bytes(poked)
+    with pytest.raises(VolVizError, match=r"shared\.vtp.*'h'.*overlaps.*'mass'"):
+        read_particles(tmp_path / "shared.vtp")
+
+
+def test_an_ome_zarr_chunk_cut_short_is_refused(tmp_path):
+    # A Blosc chunk missing its last bytes decoded to other values (Blosc read past its end).
+    import zarr
+
+    from volviz.core.readers import read_grid as read
+
+    data = np.arange(120, dtype=np.float32).reshape(4, 5, 6)
+    root = zarr.open_group(str(tmp_path / "i.zarr"), mode="w", zarr_format=2)
+    root.create_array("0", shape=data.shape, chunks=(2, 5, 6), dtype=data.dtype)[:] = data
+    axes = [{"name": n, "type": "space"} for n in "zyx"]
+    transform = [{"type": "scale", "scale": [1.0, 1.0, 1.0]}]
+    root.attrs["multiscales"] = [
+        {"version": "0.4", "axes": axes, "datasets": [{"path": "0", "coordinateTransformations": transform}]}
+    ]
+    assert read(tmp_path / "i.zarr")[0].data.max() == 119.0
+    chunk = tmp_path / "i.zarr" / "0" / "1.0.0"
+    chunk.write_bytes(chunk.read_bytes()[:-3])
+    with pytest.raises(VolVizError, match=r"i\.zarr.*chunk 0/1\.0\.0 .*holds \d+ bytes.*Blosc header says \d+"):
+        read(tmp_path / "i.zarr")
+
+
+def test_a_gmsh_file_cut_between_or_in_its_sections_is_refused(tmp_path):
+    # Cut before $EndElements (or in the $NodeData line), meshio read the mesh without its fields.
+    import meshio
+
+    points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], dtype=np.float64)
+    mesh = meshio.Mesh(points, [("tetra", np.array([[0, 1, 2, 3], [1, 2, 3, 4]]))], point_data={"t": np.arange(5.0)})
+    mesh.write(tmp_path / "m.msh", file_format="gmsh", binary=True)
+    data = (tmp_path / "m.msh").read_bytes()
+    assert read_fe_mesh(tmp_path / "m.msh").point_data
+    for cut in (data.find(b"$EndElements"), data.find(b"$NodeData") + 9):
+        (tmp_path / "cut.msh").write_bytes(data[:cut])
+        with pytest.raises(VolVizError, match=r"cut\.msh.*\$(Elements|NodeData).* no \$End"):
+            read_fe_mesh(tmp_path / "cut.msh")
+
+
+def test_a_nastran_file_cut_after_begin_bulk_is_refused_not_waited_on(tmp_path):
+    # meshio reads blank lines after BEGIN BULK until it finds a card: at the end of a cut
+    # file, for ever. Read in the harness's child process, so a hang shows as one.
+    import meshio
+
+    points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float64)
+    meshio.Mesh(points, [("tetra", np.array([[0, 1, 2, 3]]))]).write(tmp_path / "m.bdf", file_format="nastran")
+    data = (tmp_path / "m.bdf").read_bytes()
+    (tmp_path / "cut.bdf").write_bytes(data[: data.find(b"BEGIN BULK") + 11])
+    worker = fuzz_inputs.Worker()
+    try:
+        result = worker.run(fuzz_inputs.Case("bdf", "fe", "by hand", str(tmp_path / "cut.bdf")), timeout=10.0)
+    finally:
+        worker.stop()
+    assert result["outcome"] == "refused" and "ENDDATA" in result["detail"], result

@@ -63,6 +63,27 @@ def find_column(arrays: dict, names) -> str | None:
     return None
 
 
+ROLE_NAMES = {"position": "positions", "x": "positions", "y": "positions", "z": "positions", "mass": "masses",
+              "h": "smoothing lengths", "density": "densities"}  # fmt: skip
+
+
+def real_numbers(values, name: str, role: str, path) -> np.ndarray:
+    """``values`` (the column ``name`` that plays ``role``) as an array of real numbers, or a
+    VolVizError: numpy would turn strings into the numbers they spell and drop complex
+    numbers' imaginary parts (and booleans are no masses or positions)."""
+    values = np.asarray(values)
+    if values.dtype.kind in "iuf":
+        return values
+    what = {"c": f"complex numbers ({values.dtype})", "U": "text (strings)", "S": "text (strings)"}.get(
+        values.dtype.kind, f"values of {values.dtype}"
+    )
+    raise VolVizError(
+        f"column {name!r} holds {what}: the {ROLE_NAMES.get(role, role)} must be real numbers",
+        path=path,
+        element=name,
+    )
+
+
 def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, units: dict | None = None, notes=None):
     """Particles from name -> (N,) or (N, 3) arrays, by the mapping or the common names."""
     mapping = dict(mapping or {})
@@ -78,7 +99,7 @@ def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, un
         if name is None:
             return None
         used.add(name)
-        return np.asarray(arrays[name])
+        return real_numbers(arrays[name], name, role, path)
 
     position = take("position") if "x" not in mapping else None
     if position is not None and position.ndim == 2 and position.shape[1] >= 3:
@@ -116,6 +137,8 @@ def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, un
             fields[base] = np.stack([rest.pop(n).astype(np.float64).reshape(-1) for n in names], axis=1)
     for name, values in rest.items():
         if values.dtype.kind not in "biuf":
+            if notes is not None:
+                notes.append(f"array {name!r} of {values.dtype} skipped (not real numbers)")
             continue
         if values.ndim == 1 or (values.ndim == 2 and values.shape[1] in (1, 3)):
             fields[name] = (

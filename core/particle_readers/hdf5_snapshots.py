@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import re
+
 import h5py
 import numpy as np
 
@@ -92,6 +94,24 @@ def _external_values(dataset, path) -> np.ndarray:
     return np.frombuffer(b"".join(segments), dtype=dataset.dtype).reshape(dataset.shape).copy()
 
 
+def _check_header_count(handle, group: str, positions, count: int, path) -> None:
+    """A Gadget/SWIFT header's NumPart_ThisFile must count the particles of the group read."""
+    match = re.fullmatch(r"/?PartType(\d+)", group)
+    if match is None or positions is None or "Header" not in handle:
+        return
+    table = handle["Header"].attrs.get("NumPart_ThisFile")
+    kind = int(match.group(1))
+    if table is None or np.ndim(table) != 1 or kind >= len(table):
+        return
+    if int(table[kind]) != count:
+        raise VolVizError(
+            f"the header's NumPart_ThisFile says {int(table[kind])} particles of type {kind}, but {positions!r} holds "
+            f"{count}: one of them lies, or the file is cut short",
+            path=path,
+            element="Header",
+        )
+
+
 def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = None, notes=None, **_):
     try:
         handle = h5py.File(path, "r")
@@ -135,12 +155,20 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
                 arrays["Masses"] = np.full(n, float(table[part_type]))
                 if notes is not None:
                     notes.append(f"masses from the header's MassTable: {float(table[part_type]):g}")
+        _check_header_count(handle, name, positions, n, path)
         ragged = [k for k, a in arrays.items() if np.ndim(a) >= 1 and len(a) != n and k not in wanted]
         roles = [k for k in ragged if any(find_column({k: None}, SYNONYMS[role]) for role in ("mass", "h", "density"))]
-        if roles:  # a particle property of another length is refused, never dropped (masses 1 instead)
-            key = roles[0]
+        # A particle property of another length is refused, never dropped (masses 1 instead); so is
+        # any longer dataset (the positions may be the part cut short), and in a PartType group,
+        # where every dataset holds one value a particle, any other length.
+        lying = roles + [k for k in ragged if len(arrays[k]) > n or name.strip("/").startswith("PartType")]
+        if lying:
+            key = lying[0]
             raise VolVizError(
-                f"dataset {key!r} holds {len(arrays[key])} values for {n} particles", path=path, element=name
+                f"dataset {key!r} holds {len(arrays[key])} values for {n} particles"
+                + (f" (the length of {positions!r})" if positions is not None else ""),
+                path=path,
+                element=name,
             )
         for key in ragged:
             arrays.pop(key)

@@ -5,11 +5,15 @@ environment; a clear error otherwise). Point data become fields."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..errors import VolVizError
+from ..memory_budget import check_fits
 from ..vtk_xml_header import check_vtk_xml_header
 from .columns import particles_from_arrays
+from .ply_header import check_ply_file
 
 
 def _arrays_of(points, point_data) -> dict:
@@ -22,6 +26,10 @@ def _arrays_of(points, point_data) -> dict:
 def read_meshio_points(path, *, columns=None, notes=None, **_):
     import meshio
 
+    if Path(path).suffix.lower() == ".vtu":
+        check_vtk_xml_header(path, "UnstructuredGrid")  # what meshio would split or index wrongly
+    elif Path(path).suffix.lower() == ".ply":
+        check_ply_file(path)  # what meshio would loop on, or read on into the next element
     try:
         mesh = meshio.read(path)
     # meshio raises ReadError, ValueError, KeyError... for bad files, and exits on some.
@@ -43,7 +51,9 @@ def read_vtp(path, *, columns=None, notes=None, **_):
         raise VolVizError(
             "reading .vtp needs the vtk Python package (pip install vtk), which VolViz does not bundle", path=path
         ) from None
-    check_vtk_xml_header(path, "PolyData")  # what VTK would crash on
+    declared = check_vtk_xml_header(path, "PolyData")  # what VTK would crash on, or read as other data
+    # VTK holds every array at once, and the positions and fields are copied once more here.
+    check_fits(2 * declared.declared_bytes, "reading its arrays", path=path, element="arrays")
     reader = vtkXMLPolyDataReader()
     reader.SetFileName(str(path))
     reader.Update()

@@ -3,12 +3,28 @@
 from __future__ import annotations
 
 import csv
+import re
 import warnings
 
 import numpy as np
 
 from ..errors import VolVizError
 from .columns import particles_from_arrays
+
+
+def _not_a_number(err: ValueError, names: list[str], path) -> VolVizError:
+    """numpy's refusal of a value as a VolVizError naming the column and the file's line (numpy
+    counts rows from 0 after the header and columns from 1)."""
+    found = re.search(r"string (.*) to float64 at row (\d+), column (\d+)", str(err))
+    if found is None:
+        return VolVizError(f"not a numeric table ({err})", path=path, element="rows")
+    value, row, column = found.group(1), int(found.group(2)), int(found.group(3))
+    name = names[column - 1] if 0 < column <= len(names) else f"number {column}"
+    return VolVizError(
+        f"not a numeric table: column {name!r} on line {row + 2} holds {value}, not a real number",
+        path=path,
+        element=f"column {name!r}",
+    )
 
 
 def read_table(path, *, columns=None, notes=None, **_):
@@ -34,7 +50,7 @@ def read_table(path, *, columns=None, notes=None, **_):
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data": reported below
             data = np.loadtxt(path, delimiter=delimiter, skiprows=1, ndmin=2, dtype=np.float64)
     except ValueError as err:
-        raise VolVizError(f"not a numeric table ({err})", path=path, element="rows") from None
+        raise _not_a_number(err, names, path) from None
     if data.shape[0] == 0:
         raise VolVizError("the file holds no particles", path=path, element="rows")
     if data.shape[1] != len(names):

@@ -41,6 +41,7 @@ SLICE_STEP_TOLERANCE = 0.01
 # Orientation cosines and pixel spacings of one series agree to this (absolute, relative).
 GEOMETRY_TOLERANCE = 1e-4
 REQUIRED_KEYWORDS = ("Rows", "Columns", "PixelSpacing", "ImageOrientationPatient", "ImagePositionPatient")
+UNDEFINED_LENGTH = 0xFFFFFFFF  # an encapsulated (compressed) value's length: its items say it
 
 
 def _header(file: Path, path: Path, *, must_be_dicom: bool):
@@ -49,13 +50,66 @@ def _header(file: Path, path: Path, *, must_be_dicom: bool):
     from pydicom.errors import InvalidDicomError
 
     try:
-        return pydicom.dcmread(file, stop_before_pixels=True)
+        header = pydicom.dcmread(file, stop_before_pixels=True)
+        _check_values_within_file(header, file, path)
+        return header
     except InvalidDicomError as err:
         if must_be_dicom:
             raise VolVizError(f"not a DICOM file ({err})", path=path, element=file.name) from None
+        if _looks_like_dicom(file):
+            raise VolVizError(
+                f"is named or marked as DICOM but is not a readable DICOM file ({err}): cut short or damaged; "
+                "leaving it out would read the series without it",
+                path=path,
+                element=file.name,
+            ) from None
         return None
     except (OSError, ValueError, EOFError, KeyError, TypeError) as err:
         raise VolVizError(f"unreadable DICOM header ({err})", path=path, element=file.name) from None
+
+
+def _check_values_within_file(header, file: Path, path: Path) -> None:
+    """Refuse a header one of whose elements' values runs past the end of the file: pydicom
+    reads what the file holds of it (a SeriesInstanceUID cut short is another series, and the
+    slice would be left out of its own). Checked on the elements as read, before conversion."""
+    size = file.stat().st_size
+    for tag in list(header.keys()):
+        raw = header.get_item(tag)
+        length, start = getattr(raw, "length", None), getattr(raw, "value_tell", None)
+        if length is None or start is None or length == UNDEFINED_LENGTH:
+            continue
+        if start + length > size:
+            keyword = getattr(raw, "keyword", None) or pydicom_keyword(tag)
+            raise VolVizError(
+                f"is not a readable DICOM file: its {keyword} declares {length} bytes from byte {start}, but the file "
+                f"holds {max(size - start, 0)}: cut short",
+                path=path,
+                element=file.name,
+            )
+
+
+def pydicom_keyword(tag) -> str:
+    from pydicom.datadict import keyword_for_tag
+
+    return keyword_for_tag(tag) or str(tag)
+
+
+def _looks_like_dicom(file: Path) -> bool:
+    """Whether a file that pydicom does not read claims to be DICOM: its .dcm name, or the DICM
+    marker of a Part 10 file at byte 128 (what ``readers._holds_dicom`` looks for)."""
+    if file.suffix.lower() == ".dcm":
+        return True
+    with open(file, "rb") as handle:
+        handle.seek(128)
+        return handle.read(4) == b"DICM"
+
+
+MEDIA_STORAGE_DIRECTORY = "1.2.840.10008.1.3.10"  # a DICOMDIR's SOP class: no series of its own
+
+
+def _is_directory_record(header) -> bool:
+    meta = getattr(header, "file_meta", None) or {}
+    return str(meta.get("MediaStorageSOPClassUID", "")) == MEDIA_STORAGE_DIRECTORY
 
 
 @dataclass(frozen=True)
@@ -98,8 +152,18 @@ def _series_of_folder(folder: Path, path: Path) -> dict:
     series: dict[str, list] = {}
     for file in sorted(f for f in folder.iterdir() if f.is_file()):
         header = _header(file, path, must_be_dicom=False)
-        if header is not None and header.get("SeriesInstanceUID") is not None:
+        if header is None:
+            continue
+        if header.get("SeriesInstanceUID") is not None:
             series.setdefault(str(header.SeriesInstanceUID), []).append((file, header))
+        elif _looks_like_dicom(file) and not _is_directory_record(header):
+            # pydicom reads a file cut inside its header as the elements before the cut.
+            raise VolVizError(
+                "is named or marked as DICOM but is not a readable DICOM file (no SeriesInstanceUID: cut short or "
+                "damaged); leaving it out would read the series without it",
+                path=path,
+                element=file.name,
+            )
     return series
 
 
@@ -165,11 +229,56 @@ def _floats(header, keyword: str, count: int, file: Path, path: Path) -> np.ndar
     return values
 
 
+def plain_numbers(values) -> str:
+    """Numbers as a message shows them: ``(1, 0, -0.5)``, never numpy reprs (``np.float64(1.0)``)
+    and without negative zeros."""
+    return "(" + ", ".join(f"{float(v) + 0.0:g}" for v in np.atleast_1d(values)) + ")"
+
+
 def _optional_float(header, keyword: str, default: float, file: Path, path: Path) -> float:
     """A single-valued numeric attribute, ``default`` when absent or empty."""
     if header.get(keyword) in (None, ""):
         return default
     return float(_floats(header, keyword, 1, file, path)[0])
+
+
+# A series whose slices lie in several orientations, each with at most this many slices, is a
+# localizer (a scout: one slice or a few in each of the three planes, to plan the real scan).
+LOCALIZER_SLICES = 3
+
+
+def _refuse_several_orientations(slices, path: Path) -> None:
+    """Refuse a series whose slices do not all share one ImageOrientationPatient, saying what it
+    is (a localizer: a few slices in each of several planes), each orientation as its row and
+    column directions, and what can be read of it instead."""
+    groups: list[tuple[np.ndarray, list[str]]] = []
+    for file, header in slices:
+        orientation = _floats(header, "ImageOrientationPatient", 6, file, path)
+        for known, names in groups:
+            if np.allclose(orientation, known, rtol=0, atol=GEOMETRY_TOLERANCE):
+                names.append(file.name)
+                break
+        else:
+            groups.append((orientation, [file.name]))
+    if len(groups) < 2:
+        return
+    what = (
+        f"a localizer: {len(slices)} slices in {len(groups)} orientations"
+        if all(len(names) <= LOCALIZER_SLICES for _, names in groups)
+        else f"{len(slices)} slices in {len(groups)} orientations, not one stack of parallel slices"
+    )
+    shown = "; ".join(
+        f"{', '.join(names[:3])}{' ...' if len(names) > 3 else ''}: rows along {plain_numbers(o[:3])}, "
+        f"columns along {plain_numbers(o[3:])}"
+        for o, names in groups
+    )
+    raise VolVizError(
+        f"is {what} ({shown}). VolViz reads a series of parallel slices as one volume: import one slice "
+        "on its own, each as a plane (copy its file into a folder of its own and import that file), or choose "
+        "another series of the folder with --series-uid UID (the Import DICOM dialog's Series)",
+        path=path,
+        element="ImageOrientationPatient",
+    )
 
 
 def _checked_geometry(slices, path: Path):
@@ -191,7 +300,8 @@ def _checked_geometry(slices, path: Path):
     orientation = _floats(first, "ImageOrientationPatient", 6, first_file, path)
     spacing = _floats(first, "PixelSpacing", 2, first_file, path)
     if np.any(spacing <= 0):
-        raise VolVizError(f"PixelSpacing {list(spacing)} must be > 0", path=path, element=first_file.name)
+        raise VolVizError(f"PixelSpacing {plain_numbers(spacing)} must be > 0", path=path, element=first_file.name)
+    _refuse_several_orientations(slices, path)
     for file, header in slices[1:]:
         if (header.Rows, header.Columns) != (first.Rows, first.Columns):
             raise VolVizError(
@@ -199,17 +309,10 @@ def _checked_geometry(slices, path: Path):
                 path=path,
                 element=file.name,
             )
-        other = _floats(header, "ImageOrientationPatient", 6, file, path)
-        if not np.allclose(other, orientation, rtol=0, atol=GEOMETRY_TOLERANCE):
-            raise VolVizError(
-                f"ImageOrientationPatient {list(other)} differs from {first_file.name}'s {list(orientation)}",
-                path=path,
-                element=file.name,
-            )
         other = _floats(header, "PixelSpacing", 2, file, path)
         if not np.allclose(other, spacing, rtol=GEOMETRY_TOLERANCE, atol=0):
             raise VolVizError(
-                f"PixelSpacing {list(other)} differs from {first_file.name}'s {list(spacing)}",
+                f"PixelSpacing {plain_numbers(other)} differs from {first_file.name}'s {plain_numbers(spacing)}",
                 path=path,
                 element=file.name,
             )
@@ -217,7 +320,7 @@ def _checked_geometry(slices, path: Path):
     normal = np.cross(row_cosines, column_cosines)
     if not np.isclose(np.linalg.norm(normal), 1.0, rtol=0, atol=1e-3):
         raise VolVizError(
-            f"ImageOrientationPatient {list(orientation)} is not two orthonormal directions",
+            f"ImageOrientationPatient {plain_numbers(orientation)} is not two orthonormal directions",
             path=path,
             element=first_file.name,
         )
@@ -277,9 +380,30 @@ def stored_dtype(header):
     return np.dtype(f"{'i' if signed else 'u'}{bits // 8}") if bits in (8, 16, 32) else None
 
 
+def _check_pixel_data_within_file(dataset, path: Path, element: str) -> None:
+    """Refuse a PixelData whose declared length runs past the end of its file: pydicom reads
+    what the file holds of it (and warns), so a header lying about it, or a file cut inside
+    it, would read as whatever bytes are there. Checked on the element as read (its length
+    and where its value starts), before it is converted."""
+    raw = dataset.get_item("PixelData") if "PixelData" in dataset else None
+    length, start = getattr(raw, "length", None), getattr(raw, "value_tell", None)
+    filename = getattr(dataset, "filename", None)
+    if length is None or start is None or length == UNDEFINED_LENGTH or not isinstance(filename, str | Path):
+        return
+    size = Path(filename).stat().st_size
+    if start + length > size:
+        raise VolVizError(
+            f"its PixelData declares {length} bytes from byte {start}, but the file holds {size - start} after "
+            "it: its length lies, or the file is cut short",
+            path=path,
+            element=element,
+        )
+
+
 def check_pixel_length(dataset, frames: int, rows: int, columns: int, path: Path, element: str) -> None:
     """Native (uncompressed) pixel data must hold every pixel its header describes: a cut
     file is refused, not padded (pydicom reads what is there)."""
+    _check_pixel_data_within_file(dataset, path, element)
     meta = getattr(dataset, "file_meta", None) or {}
     syntax = meta.get("TransferSyntaxUID")
     if "PixelData" not in dataset or (syntax is not None and syntax.is_compressed):
@@ -464,10 +588,10 @@ def read_multiframe(path, header, *, placement: Placement = FROM_FILE, field_nam
     check_allocation((columns, rows, frames), path, path.name, dtype=stored_dtype(header), compressed=True)
     positions, orientation, spacing, rescale = _frame_geometry(header, path, frames)
     if np.any(spacing <= 0):
-        raise VolVizError(f"PixelSpacing {list(spacing)} must be > 0", path=path, element=path.name)
+        raise VolVizError(f"PixelSpacing {plain_numbers(spacing)} must be > 0", path=path, element=path.name)
     normal = np.cross(orientation[:3], orientation[3:])
     if not np.isclose(np.linalg.norm(normal), 1.0, rtol=0, atol=1e-3):
-        raise VolVizError(f"ImageOrientationPatient {list(orientation)} is not orthonormal", path=path)
+        raise VolVizError(f"ImageOrientationPatient {plain_numbers(orientation)} is not orthonormal", path=path)
     order = np.argsort(positions @ normal, kind="stable")
     labels = [f"frame {k}" for k in order]
     step = _slice_step(labels, positions[order], normal, path, _lone_slice_step(header, path, path))

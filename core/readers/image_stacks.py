@@ -94,6 +94,162 @@ def _require_capped_codecs(compression, path: Path, name: str) -> None:
         ) from None
 
 
+# Sample sizes VolViz reads (tifffile unpacks other bit depths, 3 or 12 bits, into other values).
+SAMPLE_BITS = (1, 8, 16, 32, 64)
+
+
+def _check_pages(tif, path: Path) -> None:
+    """Refuse a TIFF whose pages' tags lie about their pixel data, each page's own tags read
+    (tifffile reads the pages of a series by the first one's): SamplesPerPixel under 1,
+    BitsPerSample not one of SAMPLE_BITS, a PhotometricInterpretation TIFF does not define, a
+    CCITT (fax) compression of a page that is not 1-bit, a page of another shape or type than
+    the first, a strip or tile that is empty, runs past the end of the file or lies over the
+    header, an IFD, a tag's values or another strip, and an uncompressed one whose
+    StripByteCounts (TileByteCounts) are not the bytes its rows hold (tifffile reads a contiguous
+    stack from its first offset, whatever the counts say)."""
+    import tifffile
+
+    size = tif.filehandle.size
+    photometrics = {int(value) for value in tifffile.PHOTOMETRIC}
+    first = None
+    structures = [(0, 16 if tif.is_bigtiff else 8, "the TIFF header")]
+    segments = []
+    for index in range(len(tif.pages)):
+        page = tif.pages.get(index, cache=False, aspage=True)
+        element = f"page {index}"
+        tags = page.tags
+        samples = tags["SamplesPerPixel"].value if "SamplesPerPixel" in tags else 1
+        if not isinstance(samples, int) or samples < 1:
+            raise VolVizError(f"SamplesPerPixel {samples} is not a count of 1 or more", path=path, element=element)
+        bits = tags["BitsPerSample"].value if "BitsPerSample" in tags else 1
+        for value in bits if isinstance(bits, tuple) else (bits,):
+            if value not in SAMPLE_BITS:
+                raise VolVizError(
+                    f"BitsPerSample {value} is not {', '.join(map(str, SAMPLE_BITS))}: VolViz reads whole samples",
+                    path=path,
+                    element=element,
+                )
+        if "PhotometricInterpretation" in tags:
+            photometric = int(tags["PhotometricInterpretation"].value)
+            if photometric not in photometrics:
+                raise VolVizError(
+                    f"PhotometricInterpretation {photometric} is not one TIFF defines", path=path, element=element
+                )
+        compression = int(tags["Compression"].value) if "Compression" in tags else 1
+        if compression in CCITT and bits != 1:
+            raise VolVizError(
+                f"Compression {compression} ({CCITT[compression]}) is for 1-bit pages, this one has BitsPerSample "
+                f"{bits}",
+                path=path,
+                element=element,
+            )
+        structures += _structures(tif, page)
+        segments += [
+            (int(o), int(o) + int(c), f"{'tile' if page.is_tiled else 'strip'} {k} of {element}")
+            for k, (o, c) in enumerate(zip(page.dataoffsets, page.databytecounts, strict=False))
+        ]
+        described = (page.shape, page.dtype)
+        if first is None:
+            first = described
+        elif described != first:
+            raise VolVizError(
+                f"holds {page.shape} of {page.dtype} where page 0 holds {first[0]} of {first[1]}",
+                path=path,
+                element=element,
+            )
+        _check_segments(page, size, path, element)
+    _check_overlaps(structures, segments, path)
+
+
+# TIFF's CCITT compressions (fax coding), defined for bilevel (1-bit) pages only.
+CCITT = {2: "CCITT RLE", 3: "CCITT T.4", 4: "CCITT T.6", 32771: "CCITT RLE W"}
+
+
+def _structures(tif, page) -> list[tuple[int, int, str]]:
+    """(start, end, what) of a page's IFD and of the tag values stored outside it."""
+    layout = tif.tiff
+    tags = list(page.tags)
+    out = [(page.offset, page.offset + layout.tagnosize + len(tags) * layout.tagsize + layout.offsetsize,
+            f"the IFD of page {page.index}")]  # fmt: skip
+    for tag in tags:
+        if tag.valuebytecount > layout.offsetsize:
+            out.append((tag.valueoffset, tag.valueoffset + tag.valuebytecount, f"tag {tag.name} of page {page.index}"))
+    return out
+
+
+def _check_overlaps(structures, segments, path: Path) -> None:
+    """No strip or tile may lie over the TIFF header, an IFD, a tag's values or another strip:
+    tifffile reads pixels from wherever the offsets point (StripOffsets 0: the header's bytes)."""
+    reach = None  # (end, start, what) of the entry reaching furthest so far
+    for start, end, what in sorted(structures + segments):
+        if reach is not None and start < reach[0]:
+            earlier_end, earlier_start, earlier = reach
+            if what.startswith(("strip", "tile")) or earlier.startswith(("strip", "tile")):
+                if what.startswith(("strip", "tile")):
+                    segment, first, last, overlapped = what, start, end, earlier
+                else:
+                    segment, first, last, overlapped = earlier, earlier_start, earlier_end, what
+                raise VolVizError(
+                    f"{segment} (bytes {first} to {last}) overlaps {overlapped}: its offset lies",
+                    path=path,
+                    element=segment.split(" of ")[-1],
+                )
+        if reach is None or end > reach[0]:
+            reach = (end, start, what)
+
+
+def _check_segments(page, size: int, path: Path, element: str) -> None:
+    """Each strip (tile) of ``page`` within the file and, uncompressed, of the size its rows hold."""
+    counts_tag = "TileByteCounts" if page.is_tiled else "StripByteCounts"
+    offsets, counts = page.dataoffsets, page.databytecounts
+    if len(offsets) != len(counts):
+        raise VolVizError(f"{len(offsets)} offsets for {len(counts)} {counts_tag}", path=path, element=element)
+    expected = None if page.compression != 1 or page.imagedepth > 1 else _segment_bytes(page)
+    for k, (offset, count) in enumerate(zip(offsets, counts, strict=True)):
+        what = f"{'tile' if page.is_tiled else 'strip'} {k}"
+        if count == 0 or offset + count > size:
+            raise VolVizError(
+                f"{counts_tag} {count} of {what} from byte {offset}: "
+                + ("empty" if count == 0 else f"past the end of the file ({size} bytes)"),
+                path=path,
+                element=element,
+            )
+        if expected is not None and count != expected[k]:
+            raise VolVizError(
+                f"{counts_tag} {count} of {what}, but its rows hold {expected[k]} bytes uncompressed "
+                f"(BitsPerSample {page.bitspersample}, SamplesPerPixel {page.samplesperpixel})",
+                path=path,
+                element=element,
+            )
+
+
+def _segment_bytes(page) -> list[int]:
+    """The bytes each strip (tile) of an uncompressed page holds: whole tiles, strips of
+    RowsPerStrip rows (the last of each plane what is left)."""
+    import tifffile
+
+    per_sample = page.bitspersample / 8
+    contiguous = page.planarconfig == tifffile.PLANARCONFIG.CONTIG
+    samples = page.samplesperpixel if contiguous else 1
+    if page.is_tiled:
+        tile = page.tilewidth * page.tilelength * max(page.tiledepth, 1) * samples
+        return [int(np.ceil(tile * per_sample))] * len(page.dataoffsets)
+    rows = max(1, min(page.rowsperstrip or page.imagelength, page.imagelength))
+    per_plane = -(-page.imagelength // rows)
+    row_bytes = int(np.ceil(page.imagewidth * samples * per_sample))
+    return [min(rows, page.imagelength - (k % per_plane) * rows) * row_bytes for k in range(len(page.dataoffsets))]
+
+
+def _short_strips_reason(message: str, page) -> str:
+    """Why tifffile found a compressed strip shorter than its page: the tags it was decoded by."""
+    if "truncated" not in message:
+        return ""
+    return (
+        f": its strips decode to fewer bytes than BitsPerSample {page.bitspersample} x SamplesPerPixel "
+        f"{page.samplesperpixel} x {page.imagewidth} x {page.imagelength} pixels need (a tag lies, or the data is cut)"
+    )
+
+
 # Axes a TIFF series may have besides one page axis (z): rows, columns, colour samples,
 # channels and time (tifffile's names). Generic page axes ("I", "Q") are z.
 PAGE_AXES = ("Z", "I", "Q")
@@ -200,6 +356,9 @@ def read_tiff(
         with tif:
             # Index every page first: a truncated chain of pages shows up here, as an ERROR record.
             len(tif.pages)
+            if errors:
+                raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=path)
+            _check_pages(tif, path)
             series = tif.series
             if errors:
                 raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=path)
@@ -252,7 +411,11 @@ def read_tiff(
                     element=name,
                 ) from None
             if errors:
-                raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=path, element=name)
+                raise VolVizError(
+                    f"truncated or damaged TIFF ({errors[0]}){_short_strips_reason(errors[0], series.keyframe)}",
+                    path=path,
+                    element=name,
+                )
             spacing = tiff_spacing(tif, path)
             names = _channel_names(tif, channels, name) if channels > 1 else [name]
     if colour:
@@ -353,6 +516,71 @@ def _open_image(file: Path, path: Path):
         raise VolVizError(f"cannot read as an image ({err})", path=path, element=file.name) from None
 
 
+# PNG colour types and their samples a pixel; Adam7's passes as (first column, first row, column step, row step).
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+PNG_SAMPLES = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
+ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2))
+
+
+def _png_stream_bytes(width: int, height: int, depth: int, colour: int, interlaced: bool) -> int:
+    """The bytes a PNG's IDAT stream inflates to: each row of each (Adam7) pass, its filter byte first."""
+    bits = PNG_SAMPLES.get(colour, 1) * depth
+    passes = ADAM7 if interlaced else ((0, 0, 1, 1),)
+    total = 0
+    for x0, y0, dx, dy in passes:
+        columns, rows = -(-(width - x0) // dx), -(-(height - y0) // dy)
+        if columns > 0 and rows > 0:
+            total += rows * (1 + -(-columns * bits // 8))
+    return total
+
+
+def _check_png_stream(file: Path, path: Path) -> None:
+    """Refuse a PNG slice whose IDAT stream inflates to more or fewer bytes than its IHDR's
+    rows need: Pillow decodes a complete stream that ends early and fills the rest of the
+    image with zeros. The chunks are walked with Pillow's own ChunkStream; the stream is
+    inflated here, never past the bytes expected."""
+    import struct
+    import zlib
+
+    from PIL import PngImagePlugin
+
+    with open(file, "rb") as handle:
+        if handle.read(8) != PNG_SIGNATURE:
+            return  # not a PNG: Pillow says what it is
+        chunks = PngImagePlugin.ChunkStream(handle)
+        decompressor, held, expected = zlib.decompressobj(), 0, None
+        try:
+            while True:
+                kind, _, length = chunks.read()
+                data = handle.read(length)
+                handle.read(4)  # the CRC, which Pillow checks
+                if len(data) < length:
+                    raise VolVizError(
+                        f"truncated or unreadable pixels (its {kind.decode('latin-1')} chunk is cut short)",
+                        path=path,
+                        element=file.name,
+                    )
+                if kind == b"IHDR":
+                    width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", data[:13])
+                    expected = _png_stream_bytes(width, height, depth, colour, interlace == 1)
+                elif kind == b"IDAT" and expected is not None and not decompressor.eof:
+                    held += len(decompressor.decompress(data, expected + 1 - held))
+                    if held > expected:
+                        break
+                elif kind == b"IEND":
+                    break
+        except (SyntaxError, struct.error, zlib.error, OSError) as err:
+            raise VolVizError(f"unreadable PNG chunks ({err})", path=path, element=file.name) from None
+    if expected is not None and held != expected:
+        amount = f"more than the {expected}" if held > expected else f"{held} of the {expected}"
+        raise VolVizError(
+            f"its pixel data (IDAT) inflates to {amount} bytes its {width} x {height} pixels need: the stream "
+            "does not match the image (Pillow would fill what is missing with zeros)",
+            path=path,
+            element=file.name,
+        )
+
+
 def read_png_stack(
     path,
     *,
@@ -397,6 +625,8 @@ def read_png_stack(
     slices = []
     for file in files:
         with _open_image(file, path) as image:
+            if image.format == "PNG":
+                _check_png_stream(file, path)
             try:
                 pixels = np.asarray(image)
             except (OSError, ValueError, SyntaxError) as err:

@@ -49,6 +49,26 @@ def _stored_dtype(header):
         return None
 
 
+def _check_file_size(path: Path, header, counts) -> None:
+    """An MRC file holds its 1024-byte header, its extended header (NSYMBT bytes) and the
+    voxels its NX, NY, NZ and MODE describe, and nothing more: mrcfile reads a longer file's
+    first voxels (a header claiming fewer, or a smaller type, than the data holds). A shorter
+    one mrcfile refuses itself."""
+    dtype = _stored_dtype(header)
+    if dtype is None:
+        return
+    extended = int(header.nsymbt)
+    expected = 1024 + extended + int(np.prod(counts, dtype=object)) * np.dtype(dtype).itemsize
+    size = path.stat().st_size
+    if size > expected:
+        raise VolVizError(
+            f"holds {size} bytes, but its header says {expected} (1024 + {extended} of extended header + "
+            f"{counts[0]} x {counts[1]} x {counts[2]} voxels of {np.dtype(dtype).name}): its NX, NY, NZ or MODE lie",
+            path=path,
+            element="header",
+        )
+
+
 def read_mrc(path, *, placement: Placement = FROM_FILE, field_name: str | None = None, nonfinite: str = "refuse"):
     """One Volume from an MRC or CCP4 map (``.mrc``, ``.map``, ``.ccp4``, ``.mrcs``)."""
     import mrcfile
@@ -66,6 +86,7 @@ def read_mrc(path, *, placement: Placement = FROM_FILE, field_name: str | None =
     for file_axis, world_axis in enumerate(axes):
         size[world_axis - 1] = counts[file_axis]
     check_allocation(size, path, name, dtype=_stored_dtype(header))
+    _check_file_size(path, header, counts)
     try:
         with mrcfile.mmap(path, mode="r", permissive=False) as mrc:
             check_dtype(mrc.data.dtype, path, name)

@@ -76,9 +76,12 @@ def _check_extensions_size(path: Path) -> None:
             head = handle.read(176)
     except (OSError, EOFError, zlib.error):
         return  # nibabel's own load says what is wrong with it
+    if len(head) < 176:
+        return
+    sizes = {struct.unpack_from(f"{order}i", head, 0)[0] for order in "<>"}
+    if not sizes & {348, 540}:
+        _refuse_header_size(min(sizes, key=abs), path)
     for order in "<>":
-        if len(head) < 176:
-            return
         size = struct.unpack_from(f"{order}i", head, 0)[0]
         if size in (348, 540):
             offset = (
@@ -94,6 +97,97 @@ def _check_extensions_size(path: Path) -> None:
                     element="header",
                 )
             return
+
+
+MGH_SCAN_PARAMETERS = 20  # TR, flip angle, TE, TI, FoV: five float32 after the voxels
+MGH_MAX_TAIL = 16 << 20  # bytes of tags after them VolViz reads through (FreeSurfer writes a few kB)
+
+
+def _check_mgh_tail(image, path: Path) -> None:
+    """An MGH/MGZ file holds its voxels, then nothing or the five scan parameters, then tags
+    (big-endian: an int32 tag, an int64 length, that many bytes). nibabel reads the voxels its
+    dims and type describe and does not look further: a header whose dims or type claim fewer
+    voxels than the file holds read as other data. Refused when what follows the voxels is not
+    that (read as the file holds it, inflated for .mgz, never past MGH_MAX_TAIL)."""
+    import gzip
+    import struct
+    import zlib
+
+    footer = int(image.header.get_footer_offset())
+    opener = gzip.open if path.name.lower().endswith(".mgz") else open
+    try:
+        with opener(path, "rb") as handle:
+            handle.seek(footer)
+            tail = handle.read(MGH_MAX_TAIL + 1)
+    except (OSError, EOFError, zlib.error) as err:
+        raise VolVizError(f"unreadable data ({err})", path=path, element="voxel data") from None
+    what = (
+        f"holds {len(tail)} bytes after its voxels ({tuple(int(n) for n in image.shape)} of "
+        f"{image.get_data_dtype()}) that are not MGH's scan parameters and tags: its dims or type may lie"
+    )
+    if len(tail) > MGH_MAX_TAIL or 0 < len(tail) < MGH_SCAN_PARAMETERS:
+        raise VolVizError(what, path=path, element="voxel data")
+    at = MGH_SCAN_PARAMETERS if tail else 0
+    while at < len(tail):
+        if at + 12 > len(tail):
+            raise VolVizError(what, path=path, element="voxel data")
+        tag, length = struct.unpack_from(">iq", tail, at)
+        if not 0 < tag < 1000 or not 0 <= length <= len(tail) - at - 12:
+            raise VolVizError(what, path=path, element="voxel data")
+        at += 12 + length
+
+
+def _refuse_header_size(size: int, path: Path) -> None:
+    raise VolVizError(
+        f"sizeof_hdr {size} is not 348 (NIfTI-1, Analyze) or 540 (NIfTI-2): not such a header, or a damaged "
+        "one (nibabel would take it for 348)",
+        path=path,
+        element="sizeof_hdr",
+    )
+
+
+def _check_header_fields(image, path: Path) -> None:
+    """Refuse the NIfTI and Analyze header fields nibabel reads past (its loader fixes them, or
+    ignores them): a sizeof_hdr that is not the header's size, a bitpix that disagrees with the
+    datatype (nibabel reads by the datatype), an infinite scl_slope (nibabel reads the values
+    unscaled). The header is read again as the file holds it (``check=False``: unfixed). A
+    scl_slope of NaN (nibabel's own "no scaling") or 0 (the standard's) is not a lie."""
+    import nibabel
+    from nibabel.openers import ImageOpener
+
+    header = image.header
+    holder = image.file_map.get("header", image.file_map.get("image"))  # a pair's .hdr, or the .nii itself
+    if not isinstance(header, nibabel.analyze.AnalyzeHeader) or holder is None:
+        return
+    source = holder.filename
+    if source is None:
+        return
+    with ImageOpener(source) as handle:
+        raw = type(header).from_fileobj(handle, check=False)
+    size, expected = int(raw["sizeof_hdr"]), int(type(header).template_dtype.itemsize)
+    if size != expected:
+        _refuse_header_size(size, path)
+    try:
+        dtype = raw.get_data_dtype()
+    except Exception:  # noqa: BLE001  (nibabel's own types for an unknown code: its loader said it already)
+        return
+    bitpix = int(raw["bitpix"])
+    if bitpix != dtype.itemsize * 8:
+        raise VolVizError(
+            f"bitpix {bitpix} disagrees with its datatype {dtype.name} ({dtype.itemsize * 8} bits): nibabel reads by "
+            "the datatype, so one of them lies",
+            path=path,
+            element="bitpix",
+        )
+    if "scl_slope" in raw:
+        slope = float(raw["scl_slope"])
+        if np.isinf(slope):
+            raise VolVizError(
+                f"scl_slope {slope:g} is not a scale factor (a finite number; 0 or NaN for none): nibabel would read "
+                "the values unscaled",
+                path=path,
+                element="scl_slope",
+            )
 
 
 def _load(path: Path):
@@ -130,6 +224,9 @@ def read_nibabel(
         raise VolVizError("file not found", path=path)
     _check_extensions_size(path)
     image = _load(path)
+    _check_header_fields(image, path)
+    if type(image).__name__ == "MGHImage":
+        _check_mgh_tail(image, path)
     name = field_name or _stem(path)
     shape = tuple(int(n) for n in image.shape)
     if len(shape) not in (3, 4):

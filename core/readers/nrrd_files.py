@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import bz2
 import os
+import re
 import zlib
 from pathlib import Path
 
@@ -147,6 +148,25 @@ def _capped_decompress(path: Path, header, fh, dtype: np.dtype) -> np.ndarray | 
     return np.frombuffer(bytes(out), dtype=dtype).reshape(sizes, order="F")
 
 
+def _check_whole_sizes(path: Path, fh) -> None:
+    """Refuse a ``sizes`` line whose entries are not whole numbers as NRRD writes them (an int
+    list): pynrrd reads "6.5" as 6. Read from the header's own text (the bytes before ``fh``'s
+    position, where pynrrd stopped)."""
+    end = fh.tell()
+    fh.seek(0)
+    text = fh.read(end)
+    fh.seek(end)
+    line = re.search(rb"^sizes:(.*)$", text, re.MULTILINE)
+    if line is None:
+        return
+    words = line.group(1).split()
+    if not all(re.fullmatch(rb"[+-]?\d+", word) for word in words):
+        shown = b" ".join(words).decode("latin-1")
+        raise VolVizError(
+            f"sizes {shown} are not whole numbers (NRRD's sizes are an int list)", path=path, element="sizes"
+        )
+
+
 def _file_affine(header, path: Path) -> np.ndarray:
     """(4, 4) index-to-world affine from the header, in RAS (see the module docstring)."""
     affine = np.eye(4)
@@ -167,6 +187,9 @@ def _file_affine(header, path: Path) -> np.ndarray:
         affine[:3, :3] = directions.T
     elif header.get("spacings") is not None:
         spacings = np.asarray(header["spacings"], dtype=np.float64)
+        if np.any(np.isinf(spacings)):  # NRRD defines NaN as an unknown spacing, not infinity
+            shown = " ".join(f"{v:g}" for v in spacings)
+            raise VolVizError(f"spacings {shown} are not finite (or NaN, unknown)", path=path, element="spacings")
         affine[:3, :3] = np.diag(np.where(np.isfinite(spacings), spacings, 1.0))
     if header.get("space origin") is not None:
         origin = np.asarray(header["space origin"], dtype=np.float64)
@@ -209,6 +232,7 @@ def read_nrrd(
         missing = [field for field in REQUIRED_FIELDS if field not in header]
         if missing:
             raise VolVizError(f"the header has no {', '.join(missing)}", path=path, element=missing[0])
+        _check_whole_sizes(path, fh)
         sizes = tuple(int(n) for n in header.get("sizes", ()))
         if header.get("dimension") != 3 or len(sizes) != 3:
             kinds = f" (kinds {' '.join(header['kinds'])})" if header.get("kinds") else ""

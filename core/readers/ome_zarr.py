@@ -211,6 +211,7 @@ def read_ome_zarr(
     index = tuple(
         time_step if t == "time" else slice(None) if t in ("space", "channel") else 0 for t in types
     )  # an axis of another type (a custom one) is read at 0
+    _check_blosc_chunks(array, path, f"level {level}")
     with _errors(path, f"level {level}"):
         block = np.asarray(array[index])
     kept = [i for i, t in enumerate(types) if t in ("space", "channel")]
@@ -240,6 +241,41 @@ def read_ome_zarr(
         time_step=time_step,
         time_steps=steps,
     )
+
+
+ZARR_METADATA = (".zarray", ".zattrs", ".zgroup", ".zmetadata", "zarr.json")
+
+
+def _check_blosc_chunks(array, path: Path, element: str) -> None:
+    """Refuse a Blosc-compressed level whose chunk files are not the size their Blosc header
+    (16 bytes: version, flags, type size, then the decoded, block and compressed sizes as
+    little-endian uint32) says: Blosc decodes a chunk cut short by reading past its end, into
+    other values. Checked on the files of a local store, before zarr reads them."""
+    import struct
+
+    compressors = getattr(array, "compressors", None) or ()
+    root = getattr(getattr(array, "store", None), "root", None)
+    if root is None or not any("blosc" in type(c).__name__.lower() for c in compressors):
+        return
+    filtered = bool(getattr(array, "filters", None))
+    chunk = int(np.prod(array.chunks, dtype=np.int64)) * np.dtype(array.dtype).itemsize
+    folder = Path(str(root)) / str(array.path)
+    for file in sorted(folder.rglob("*")):
+        if not file.is_file() or file.name in ZARR_METADATA:
+            continue
+        size = file.stat().st_size
+        with open(file, "rb") as handle:
+            head = handle.read(16)
+        decoded, _, stored = struct.unpack_from("<III", head, 4) if len(head) == 16 else (None, None, None)
+        if stored != size or (not filtered and decoded != chunk):
+            name = file.relative_to(path).as_posix() if file.is_relative_to(path) else file.name
+            said = "no Blosc header" if stored is None else f"its Blosc header says {stored} (of {decoded} decoded)"
+            raise VolVizError(
+                f"unreadable OME-Zarr data: chunk {name} holds {size} bytes, {said}; a chunk is {chunk} bytes "
+                "decoded: cut short or damaged",
+                path=path,
+                element=element,
+            )
 
 
 # What zarr holds for each chunk it reads beside the chunk's values (its request, buffers and

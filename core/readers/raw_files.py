@@ -7,6 +7,7 @@ origin come from ``placement`` (default 1 and 0).
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,20 @@ BYTE_ORDERS = {"little": "<", "big": ">"}
 ORDERS = {"x-fastest": "F", "z-fastest": "C"}
 
 
+def _whole_number(value) -> int | None:
+    """``value`` as an int when it is a whole number (an int, a float with no fraction, a
+    string of digits), None otherwise (6.9 is not read as 6)."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return int(value) if np.isfinite(value) and float(value).is_integer() else None
+    if isinstance(value, str) and re.fullmatch(r"\s*[+-]?\d+\s*", value):
+        return int(value)
+    return None
+
+
 def _layout(path: Path, shape, dtype, byte_order: str, header_bytes, order: str):
     """Validated (shape, dtype, header_bytes, numpy order) of the user's description."""
     if shape is None or dtype is None:
@@ -28,11 +43,17 @@ def _layout(path: Path, shape, dtype, byte_order: str, header_bytes, order: str)
             f"a raw file does not say its layout: give {missing} (e.g. shape=(nx, ny, nz), dtype='uint16')", path=path
         )
     try:
-        shape = tuple(int(n) for n in shape)
-    except (TypeError, ValueError):
+        given = tuple(shape)
+    except TypeError:
+        given = (shape,)
+    shape = tuple(_whole_number(n) for n in given)
+    if None in shape:
+        shown = "(" + ", ".join(str(n) for n in given) + ")"
         raise VolVizError(
-            f"shape must be three integers (nx, ny, nz), got {shape!r}", path=path, element="shape"
-        ) from None
+            f"shape must be three whole numbers (nx, ny, nz), got {shown}: a fraction of a voxel is no size",
+            path=path,
+            element="shape",
+        )
     if len(shape) != 3:
         raise VolVizError(f"expected a 3D shape (nx, ny, nz), got {shape}", path=path, element="shape")
     try:

@@ -90,6 +90,14 @@ def _fail_on(messages, path: Path, what: str) -> None:
         raise VolVizError(f"cannot read {what} ({messages[0]})", path=path)
 
 
+def _check_placement(image, path: Path, names=("SPACING", "ORIGIN")) -> None:
+    """A legacy file's SPACING and ORIGIN (VTK reads "nan" and "inf" as such) must be finite."""
+    for name, values in zip(names, (image.GetSpacing(), image.GetOrigin()), strict=True):
+        if not np.all(np.isfinite(values)):
+            shown = "(" + ", ".join(f"{float(v):g}" for v in values) + ")"
+            raise VolVizError(f"{name} {shown} is not three finite numbers", path=path, element=name)
+
+
 def _image_affine(image) -> np.ndarray:
     """(4, 4) affine from array index (i, j, k) to VTK's physical point."""
     direction = image.GetDirectionMatrix()
@@ -221,6 +229,7 @@ def read_legacy_vtk(
         peak = _peak_bytes(legacy_arrays(handle.read(1 << 16)))
     image = _read_image(vtk, vtk["vtkStructuredPointsReader"](), path, "legacy VTK STRUCTURED_POINTS", peak)
     _check_legacy_binary_length(image, path)
+    _check_placement(image, path)
     return _volumes_from_image(vtk, image, path, placement, field_name, nonfinite)
 
 
