@@ -9,8 +9,8 @@ Both ramps interpolate linearly between the TF's own control points, so the
 material is the TF exactly. A TF with more points than a ColorRamp holds
 (32; feature bands merge into 256-entry tables) is sampled instead by an
 Image Texture reading a packed float LUT image (RGB = colour, A =
-sigma / sigma_max, channel-packed so alpha does not premultiply), through the
-same texel-centre mapping as the preview's LUT.
+sigma / sigma_max, channel-packed so alpha does not premultiply), of 4096
+entries sampled nearest (``_lut_image``).
 
 In Cycles the Principled Volume's Density is the extinction coefficient per
 world unit; with Absorption Color black its extinction equals Density and
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.label_maps import MAX_RENDER_LABELS, mask_grid_name
-from ..core.transfer_function import LOG_FLOOR, LUT_SIZE, TransferFunction
+from ..core.transfer_function import LOG_FLOOR, TransferFunction
 
 RAMP_MAX_ELEMENTS = 32  # Blender's ColorRamp limit
 MATERIAL_STYLES = ("scattering", "emission")
@@ -58,20 +58,30 @@ def _fill_ramp(ramp_node, positions, rgba) -> None:
         element.color = tuple(float(c) for c in col)
 
 
+# Entries of the material's LUT image: sampled nearest (``_lut_image``), it is within half an
+# entry (1/8190 of the TF's range) of the TF, and exact at both ends.
+MATERIAL_LUT_SIZE = 4096
+
+
 def _lut_image(name: str, tf: TransferFunction):
-    """A packed, channel-packed float image holding the TF table (A = sigma / sigma_max)."""
+    """A packed, channel-packed float image holding the TF table (``TransferFunction.lut``:
+    entry i the TF at u = i / (N - 1); RGB = colour, A = sigma / sigma_max), sampled nearest at
+    the texel centre of u. Not filtered: EEVEE samples a Linear image texture in a volume
+    shader from a coarser mipmap level (measured: 15 % brighter than Cycles on an MRI through
+    the 256-point grey ramp), where Closest is the same in both."""
     import bpy
 
-    table = tf.lut(LUT_SIZE).astype(np.float64)
+    table = tf.lut(MATERIAL_LUT_SIZE).astype(np.float64)
     sigma_max = tf.max_extinction
     table[:, 3] = table[:, 3] / sigma_max if sigma_max > 0 else 0.0
     image = bpy.data.images.get(name)
-    if image is None or tuple(image.size) != (LUT_SIZE, 1):
+    if image is None or tuple(image.size) != (MATERIAL_LUT_SIZE, 1):
         if image is not None:
             bpy.data.images.remove(image)
-        image = bpy.data.images.new(name, LUT_SIZE, 1, alpha=True, float_buffer=True)
+        image = bpy.data.images.new(name, MATERIAL_LUT_SIZE, 1, alpha=True, float_buffer=True)
     image.colorspace_settings.name = "Non-Color"
     image.alpha_mode = "CHANNEL_PACKED"
+    image.use_half_precision = False  # EEVEE's texture in float32, as the table
     image.pixels.foreach_set(table.astype(np.float32).ravel())
     image.pack()
     return image
@@ -104,12 +114,17 @@ class Clip:
     """What a material cuts away, as the preview does. The clip box: box fractions ``lo`` ..
     ``hi`` (each (x, y, z) in [0, 1]) of the box that ``box_to_object`` (4x4, row-major
     tuples) takes from [0, 1]^3 to object space (``texture_box_planes``); None for none.
-    The clip planes: the objects named in ``plane_objects``, each keeping its local z >= 0."""
+    The clip planes: the objects named in ``plane_objects``, each keeping its local z >= 0.
+    The bounds: the box (4x4 from [0, 1]^3, as ``box_to_object``) beyond which the preview
+    draws nothing, where Cycles and EEVEE would draw something (the ring of face copies a
+    VolViz VDB holds around its data, ``vdb_files._ringed_grid``; or a TF that gives the
+    background 0 an extinction); None where nothing shows beyond it anyway."""
 
     box_to_object: tuple | None = None
     lo: tuple | None = None
     hi: tuple | None = None
     plane_objects: tuple = ()
+    bounds: tuple | None = None
 
 
 def _multiply(tree, a, b, location):
@@ -146,36 +161,48 @@ def _plane_mask(tree, plane_object, y: float = -1000):
 
 
 def clip_mask(tree, clip: Clip):
-    """Nodes giving 1 where ``clip`` keeps the shading point and 0 where it cuts. The box:
-    from the point's object coordinates, the box fraction f_i = A_i . p + b_i (A, b of the
-    inverse of ``box_to_object``) tested against lo_i and hi_i. Returns the mask socket."""
-    nodes, links = tree.nodes, tree.links
+    """Nodes giving 1 where ``clip`` keeps the shading point and 0 where it cuts (the clip
+    box, the bounds and the clip planes multiplied). Returns the mask socket."""
     mask = None
     if clip.box_to_object is not None:
-        to_box = np.linalg.inv(np.asarray(clip.box_to_object, dtype=np.float64))
-        coords = nodes.new("ShaderNodeTexCoord")
-        coords.label = "clip box"
-        coords.location = (-700, -500)
-        for axis in range(3):
-            dot = nodes.new("ShaderNodeVectorMath")
-            dot.operation = "DOT_PRODUCT"
-            dot.inputs[1].default_value = tuple(float(v) for v in to_box[axis, :3])
-            dot.location = (-500, -400 - 150 * axis)
-            links.new(coords.outputs["Object"], dot.inputs[0])
-            fraction = nodes.new("ShaderNodeMath")
-            fraction.operation = "ADD"
-            fraction.inputs[1].default_value = float(to_box[axis, 3])
-            fraction.location = (-350, -400 - 150 * axis)
-            links.new(dot.outputs["Value"], fraction.inputs[0])
-            for operation, bound in (("GREATER_THAN", clip.lo[axis]), ("LESS_THAN", clip.hi[axis])):
-                test = nodes.new("ShaderNodeMath")
-                test.operation = operation
-                test.inputs[1].default_value = float(bound)
-                test.location = (-200, -400 - 150 * axis - (0 if operation == "GREATER_THAN" else 70))
-                links.new(fraction.outputs["Value"], test.inputs[0])
-                mask = _multiply(tree, mask, test.outputs["Value"], (0, -400 - 150 * axis))
+        mask = _box_mask(tree, clip.box_to_object, clip.lo, clip.hi, "clip box", -400)
+    if clip.bounds is not None:
+        bounds = _box_mask(tree, clip.bounds, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), "bounds", -1900)
+        mask = _multiply(tree, mask, bounds, (150, -1900))
     for n, name in enumerate(clip.plane_objects):
         mask = _multiply(tree, mask, _plane_mask(tree, name, -1000 - 200 * n), (0, -1000 - 200 * n))
+    return mask
+
+
+def _box_mask(tree, box_to_object, lo, hi, label: str, y: float):
+    """1 where the shading point's box fraction f_i = A_i . p + b_i (p: its object
+    coordinates; A, b of the inverse of ``box_to_object``) lies within lo_i .. hi_i on every
+    axis, else 0: the mask socket."""
+    nodes, links = tree.nodes, tree.links
+    mask = None
+    to_box = np.linalg.inv(np.asarray(box_to_object, dtype=np.float64))
+    coords = nodes.new("ShaderNodeTexCoord")
+    coords.label = label
+    coords.location = (-700, y - 100)
+    for axis in range(3):
+        row = y - 150 * axis
+        dot = nodes.new("ShaderNodeVectorMath")
+        dot.operation = "DOT_PRODUCT"
+        dot.inputs[1].default_value = tuple(float(v) for v in to_box[axis, :3])
+        dot.location = (-500, row)
+        links.new(coords.outputs["Object"], dot.inputs[0])
+        fraction = nodes.new("ShaderNodeMath")
+        fraction.operation = "ADD"
+        fraction.inputs[1].default_value = float(to_box[axis, 3])
+        fraction.location = (-350, row)
+        links.new(dot.outputs["Value"], fraction.inputs[0])
+        for operation, bound in (("GREATER_THAN", lo[axis]), ("LESS_THAN", hi[axis])):
+            test = nodes.new("ShaderNodeMath")
+            test.operation = operation
+            test.inputs[1].default_value = float(bound)
+            test.location = (-200, row - (0 if operation == "GREATER_THAN" else 70))
+            links.new(fraction.outputs["Value"], test.inputs[0])
+            mask = _multiply(tree, mask, test.outputs["Value"], (0, row))
     return mask
 
 
@@ -231,15 +258,15 @@ def tf_node_chain(tree, value, tf: TransferFunction, lut_name: str):
         color_out, relative_ext = color_ramp.outputs["Color"], ext_ramp.outputs["Alpha"]
     else:
         # Texel centres: u = 0 at 0.5 / N, u = 1 at (N - 0.5) / N, as in the preview shader.
-        value_map.inputs["To Min"].default_value = 0.5 / LUT_SIZE
-        value_map.inputs["To Max"].default_value = (LUT_SIZE - 0.5) / LUT_SIZE
+        value_map.inputs["To Min"].default_value = 0.5 / MATERIAL_LUT_SIZE
+        value_map.inputs["To Max"].default_value = (MATERIAL_LUT_SIZE - 0.5) / MATERIAL_LUT_SIZE
         coords = nodes.new("ShaderNodeCombineXYZ")
         coords.inputs["Y"].default_value = 0.5
         coords.location = (50, 0)
         lut = nodes.new("ShaderNodeTexImage")
         lut.label = "transfer function"
         lut.image = _lut_image(lut_name, tf)
-        lut.interpolation = "Linear"
+        lut.interpolation = "Closest"
         lut.extension = "EXTEND"
         lut.location = (200, 0)
         links.new(value_map.outputs["Result"], coords.inputs["X"])

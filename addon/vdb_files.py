@@ -33,6 +33,11 @@ def openvdb_module():
 VDB_MIN_VOXEL = 1e-4
 # The grid metadata that keeps a magnified volume's Volume.magnification in its VDB.
 MAGNIFICATION_METADATA = "volviz_magnification"
+# The grid metadata giving the index box of the data VolViz wrote (its first and last voxel);
+# around it the grid holds one ring of copies of the data's faces (``_ringed_grid``).
+DATA_MIN_METADATA, DATA_MAX_METADATA = "volviz_data_min", "volviz_data_max"
+# The grid metadata of a microscopy channel: its index in its file and its display colour.
+CHANNEL_METADATA, CHANNEL_COLOR_METADATA = "volviz_channel", "volviz_channel_color"
 
 
 def magnified_for_vdb(volume: Volume) -> Volume:
@@ -59,22 +64,16 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     Each grid's transform is the volume's index-to-world affine, so the file
     places itself in world space; voxels equal to 0 are inactive (background),
     except those the volume's ``active`` mask marks as inside (``zeros_inside``).
+    Each grid holds its data and one ring of copies of the data's faces around it, and
+    states the data's box in its metadata (``_ringed_grid``).
     """
     vdb = openvdb_module()
     path = Path(path)
     grids = []
     for volume in volumes:
-        grid = vdb.FloatGrid()
+        inside_zeros = volume.active & (volume.data == 0) if volume.zeros_inside and volume.active is not None else None
+        grid = _ringed_grid(vdb, volume.data, inside_zeros)
         grid.name = volume.field_name
-        # copyFromArray ignores memory order and refuses read-only arrays
-        # (memory-mapped inputs): hand it a C-ordered, writable float32 copy.
-        grid.copyFromArray(np.array(volume.data, dtype=np.float32, order="C", copy=True))
-        if volume.zeros_inside and volume.active is not None:
-            # copyFromArray leaves every 0 inactive; where the volume says "inside" (an FE
-            # cell with a field value of exactly 0, say) switch it on again.
-            accessor = grid.getAccessor()
-            for ijk in np.argwhere(volume.active & (volume.data == 0)):
-                accessor.setActiveState(tuple(int(v) for v in ijk), True)
         # openvdb takes the matrix in row-vector convention (translation in the last row).
         try:
             grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
@@ -88,6 +87,10 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
             grid["units"] = volume.units
         if volume.magnification != 1.0:
             grid[MAGNIFICATION_METADATA] = float(volume.magnification)
+        if volume.channel >= 0:
+            grid[CHANNEL_METADATA] = int(volume.channel)
+        if volume.channel_color is not None:
+            grid[CHANNEL_COLOR_METADATA] = tuple(float(c) for c in volume.channel_color)
         grids.append(grid)
     grids += _inside_grids(vdb, volumes, grids)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -100,6 +103,34 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     return path
 
 
+def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None):
+    """A FloatGrid of ``data`` ((nx, ny, nz), voxel (i, j, k) at index (i, j, k)) and one ring of
+    voxels around it, each a copy of the data voxel nearest it, with the data's box in its
+    metadata (DATA_MIN_METADATA, DATA_MAX_METADATA).
+
+    Why the ring: a renderer of a VDB (Cycles, EEVEE, Houdini) interpolates the stored voxels
+    with the background (0) beyond them, so over the outer half voxel of the box a field
+    whose faces are not 0 fades towards 0, where the preview, ``volviz_ea`` and Mitsuba hold
+    the face's value out to the face (texture clamp to edge). With the ring every renderer
+    sees the face's value there; the material cuts at the data's box
+    (``cycles_material.Clip.bounds``), as the others end there.
+
+    inside_zeros : (nx, ny, nz) bool, voxels of value 0 to keep active (``zeros_inside``);
+    copyFromArray leaves every 0 inactive (the background).
+    """
+    grid = vdb.FloatGrid()
+    # copyFromArray ignores memory order and refuses read-only arrays (memory-mapped inputs):
+    # np.pad hands it a new C-ordered float32 array.
+    grid.copyFromArray(np.pad(np.asarray(data, dtype=np.float32), 1, mode="edge"), ijk=(-1, -1, -1))
+    if inside_zeros is not None:
+        accessor = grid.getAccessor()
+        for ijk in np.argwhere(np.pad(inside_zeros, 1, mode="edge")):
+            accessor.setActiveState(tuple(int(v) - 1 for v in ijk), True)
+    grid[DATA_MIN_METADATA] = (0, 0, 0)
+    grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in data.shape)
+    return grid
+
+
 def _inside_grids(vdb, volumes, grids) -> list:
     """The inside masks of the fields with holes (where each is defined, for the preview to
     interpolate within it): one SHARED_INSIDE grid when their masks are the same (the
@@ -110,9 +141,8 @@ def _inside_grids(vdb, volumes, grids) -> list:
     shared = all(v.same_grid(holed[0][0]) and np.array_equal(v.active, holed[0][0].active) for v, _ in holed)
     out = []
     for volume, grid in holed[:1] if shared else holed:
-        inside = vdb.FloatGrid()
+        inside = _ringed_grid(vdb, volume.active.astype(np.float32))
         inside.name = SHARED_INSIDE if shared else inside_grid_name(volume.field_name)
-        inside.copyFromArray(np.ascontiguousarray(volume.active, dtype=np.float32))
         inside.transform = grid.transform
         out.append(inside)
     return out
@@ -142,6 +172,9 @@ def _affine_of(grid) -> np.ndarray:
 
 def _float_grids(path, grid_name: str | None = None) -> list:
     """The float grids of a .vdb file (only ``grid_name``'s data read when given)."""
+    from ..core.readers.vdb_header import check_vdb_file  # OpenVDB reads a file cut short as wrong values
+
+    check_vdb_file(path)
     vdb = openvdb_module()
     path = Path(path)
     if not path.is_file():
@@ -170,19 +203,49 @@ def _float_grids(path, grid_name: str | None = None) -> list:
 
 
 def _active_box(grid) -> tuple[np.ndarray, tuple[int, int, int]]:
-    """(first voxel, shape) of a grid's active voxels' bounding box (one voxel at the
-    origin for an empty grid)."""
+    """(first voxel, shape) of the box a grid is read and drawn over: its active voxels'
+    bounding box (``_drawn_box``)."""
     lo, hi = grid.evalActiveVoxelBoundingBox()
-    lo, hi = np.asarray(lo), np.asarray(hi)
-    if np.any(hi < lo):  # no active voxels
-        lo, hi = np.zeros(3, int), np.zeros(3, int)
+    return _drawn_box(lo, hi, grid)
+
+
+def _drawn_box(lo, hi, grid) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """(first voxel, shape) of the box over which a grid whose active voxels span index
+    ``lo`` .. ``hi`` (inclusive) is read and drawn: that box and one voxel of the background
+    beyond it on every side (the voxels a renderer interpolates with at its faces), within
+    the data's box where VolViz wrote the file (``_ringed_grid``: its ring is no data). One
+    voxel at the origin for an empty grid."""
+    lo, hi = np.asarray(lo, dtype=np.int64) - 1, np.asarray(hi, dtype=np.int64) + 1
+    data = _data_box(grid)
+    if data is not None:
+        lo, hi = np.maximum(lo, data[0]), np.minimum(hi, data[1])
+    if np.any(hi < lo):  # no active voxels (within the data)
+        lo, hi = np.zeros(3, np.int64), np.zeros(3, np.int64)
     return lo, tuple(int(v) for v in hi - lo + 1)
+
+
+def _data_box(grid) -> tuple[np.ndarray, np.ndarray] | None:
+    """(first, last voxel) of the data VolViz wrote in ``grid`` (a grid or its metadata), or
+    None for a file written elsewhere (or metadata that is no box of whole voxels)."""
+    if DATA_MIN_METADATA not in grid or DATA_MAX_METADATA not in grid:
+        return None
+    try:
+        lo, hi = (np.asarray(grid[key], dtype=np.float64) for key in (DATA_MIN_METADATA, DATA_MAX_METADATA))
+    except (TypeError, ValueError):
+        return None
+    if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite(lo) & np.isfinite(hi)) or np.any(hi < lo):
+        return None
+    if np.any(lo != np.round(lo)) or np.any(hi != np.round(hi)):
+        return None
+    return lo.astype(np.int64), hi.astype(np.int64)
 
 
 def _volume_of(grid, array, lo, path, cls=Volume, **fields):
     affine = _affine_of(grid) @ _translation(lo)
     units = grid["units"] if "units" in grid else ""
     magnification = _magnification_of(grid)
+    if cls is Volume:
+        fields.update(_channel_of(grid))
     try:
         return cls(
             index_to_world=affine,
@@ -194,6 +257,22 @@ def _volume_of(grid, array, lo, path, cls=Volume, **fields):
         )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=f"grid {grid.name!r}") from None
+
+
+def _channel_of(grid) -> dict:
+    """The microscopy channel a VolViz import wrote on ``grid`` (its index and colour), as
+    Volume fields; none for other grids (or metadata that is no channel)."""
+    out = {}
+    try:
+        if CHANNEL_METADATA in grid:
+            out["channel"] = max(int(grid[CHANNEL_METADATA]), -1)
+        if CHANNEL_COLOR_METADATA in grid:
+            color = tuple(float(c) for c in grid[CHANNEL_COLOR_METADATA])
+            if len(color) == 3 and all(math.isfinite(c) and 0.0 <= c <= 1.0 for c in color):
+                out["channel_color"] = color
+    except (TypeError, ValueError):
+        return {}
+    return out
 
 
 def _magnification_of(grid) -> float:
@@ -471,10 +550,23 @@ def _check_dense_box(grid, shape, path) -> None:
         ) from None
 
 
-def read_vdb_box(path, grid_name: str | None = None) -> np.ndarray:
-    """The 4x4 from box fractions [0, 1]^3 to object space of a float grid's active bounding
-    box: the ``unit_box_to_world`` of the Volume ``read_vdb`` gives, from the file's metadata
-    alone (the bounding box OpenVDB stores with each grid; no voxel is read)."""
+@dataclasses.dataclass(frozen=True)
+class GridBoxes:
+    """A float grid's boxes, each as the 4x4 from box fractions [0, 1]^3 to object space.
+
+    drawn : the box ``read_vdb`` reads the grid over (the ``unit_box_to_world`` of its Volume)
+    data : the box of the data VolViz wrote (``_ringed_grid``), or None for a file written elsewhere
+    ring : whether the data's ring holds anything but the background (a face of the data not 0)
+    """
+
+    drawn: np.ndarray
+    data: np.ndarray | None
+    ring: bool
+
+
+def read_vdb_box(path, grid_name: str | None = None) -> GridBoxes:
+    """A float grid's boxes (``GridBoxes``) from the file's metadata alone (the bounding box
+    OpenVDB stores with each grid; no voxel is read)."""
     vdb = openvdb_module()
     path = Path(path)
     try:
@@ -489,9 +581,14 @@ def read_vdb_box(path, grid_name: str | None = None) -> np.ndarray:
         raise
     except Exception as err:  # openvdb's own error types; a grid written without its bounding box
         raise VolVizError(f"cannot read the grid's bounding box ({err})", path=path) from None
-    if np.any(hi < lo):
-        lo = hi = np.zeros(3, int)
-    return unit_box_matrix(_affine_of(grid) @ _translation(lo), hi - lo + 1)
+    affine = _affine_of(grid)
+    first, shape = _drawn_box(lo, hi, grid)
+    drawn = unit_box_matrix(affine @ _translation(first), shape)
+    data = _data_box(grid)
+    if data is None:
+        return GridBoxes(drawn, None, False)
+    ring = bool(np.all(hi >= lo) and (np.any(lo < data[0]) or np.any(hi > data[1])))
+    return GridBoxes(drawn, unit_box_matrix(affine @ _translation(data[0]), data[1] - data[0] + 1), ring)
 
 
 def _translation(offset) -> np.ndarray:

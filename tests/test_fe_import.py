@@ -56,10 +56,17 @@ def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, sc
     grids, _ = vdb.readAll(bpy.path.abspath(obj.data.filepath))
     by_name = {g.name: g for g in grids}
     # z is exactly 0 on a third of the mesh: those voxels are inside, so active.
-    assert by_name["z"].activeVoxelCount() == by_name["f"].activeVoxelCount() < 20**3
+    assert _active_in_data(by_name["z"]) == _active_in_data(by_name["f"]) < 20**3
     accessor = by_name["f"].getAccessor()
     assert not accessor.isValueOn((10, 10, 10))  # the hole
     assert accessor.isValueOn((1, 1, 1))
+
+
+def _active_in_data(grid) -> int:
+    """Active voxels of a VolViz grid within its data's box (not its ring of face copies)."""
+    lo, hi = (np.asarray(grid[key], dtype=int) for key in ("volviz_data_min", "volviz_data_max"))
+    accessor = grid.getConstAccessor()
+    return sum(accessor.isValueOn(tuple(int(v) for v in ijk)) for ijk in np.ndindex(*(hi - lo + 1)))
 
 
 def test_bad_mesh_leaves_the_scene_as_it_was(addon, scene, tmp_path):
@@ -168,7 +175,7 @@ def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_pa
     np.testing.assert_array_equal(read_vdb(written, "f")[0].data, before)
     vdb = addon.addon.vdb_files.openvdb_module()
     grids = {g.name: g for g in vdb.readAll(written)[0]}
-    assert grids["z"].activeVoxelCount() == grids["f"].activeVoxelCount() == 12**3  # zeros inside stay active
+    assert _active_in_data(grids["z"]) == _active_in_data(grids["f"]) == 12**3  # zeros inside stay active
 
 
 DVT_HOLE_ABS = 1e-3  # world units (voxel 0.05): a linear field among inside voxels puts the hit exactly
@@ -186,7 +193,6 @@ def test_an_imported_mesh_with_a_slot_keeps_its_isosurface_flat_to_the_slot_thro
     # slot. Without the mask the field ramps to the slot's 0 within a voxel of its faces and
     # the hit moves up there.
     import bpy
-    from mathutils import Vector
 
     core = addon.core
     points, hexes = jittered_hexes(n=4, jitter=0.0, keep=lambda c: not 0.25 < c[0] < 0.5)
@@ -200,8 +206,7 @@ def test_an_imported_mesh_with_a_slot_keeps_its_isosurface_flat_to_the_slot_thro
     scene = bpy.context.scene
     obj = bpy.data.objects["slotted"]
     assert obj.volviz.preview_mode == "dvt"
-    corners = np.array([obj.matrix_world @ Vector(c) for c in obj.bound_box])
-    bottom = corners[:, 1].min()
+    bottom = addon.addon.volume_object.box_corners(obj)[:, 1].min()  # the drawn box's face
     cam = core.camera.Camera.orthographic(
         core.camera.look_at((0.5, -3.0, 0.5), (0.5, 0.5, 0.5), up=(0, 0, 1)), 60, 60, 1.2, clip_start=0.5, clip_end=10.0
     )

@@ -26,15 +26,41 @@ def test_vdb_round_trip_keeps_values_and_placement(addon, tmp_path):
     np.testing.assert_allclose(back.index_to_world, _affine(), atol=VDB_AFFINE_ABS)
 
 
-def test_vdb_crops_to_active_voxels_but_keeps_world_positions(addon, tmp_path):
+def test_vdb_crops_to_active_voxels_and_the_background_around_them_but_keeps_world_positions(addon, tmp_path):
+    """A VDB reads over its active voxels' box and one voxel of the background around it (what
+    a renderer interpolates with at the box's faces), within the box of the data VolViz wrote
+    (its ring of face copies is no data)."""
+    vdb_files = addon.addon.vdb_files
     data = np.zeros((6, 6, 6), np.float32)
     data[2, 3, 4] = 7.0
+    data[5, 0, 5] = 2.0  # at the data's corner: no background beyond it
     volume = Volume(data, _affine())
-    (back,) = addon.addon.vdb_files.read_vdb(addon.addon.vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
-    assert back.shape == (1, 1, 1) and back.data[0, 0, 0] == 7.0
+    (back,) = vdb_files.read_vdb(vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
+    assert back.shape == (5, 5, 3)  # voxels 1..5, 0..4, 3..5: grown by one, cut at the data's box
+    assert back.data[1, 3, 1] == 7.0 and back.data[4, 0, 2] == 2.0 and back.data.sum() == 9.0
     np.testing.assert_allclose(
-        back.index_to_world_points([(0, 0, 0)]), volume.index_to_world_points([(2, 3, 4)]), atol=VDB_AFFINE_ABS
+        back.index_to_world_points([(1, 3, 1)]), volume.index_to_world_points([(2, 3, 4)]), atol=VDB_AFFINE_ABS
     )
+    boxes = vdb_files.read_vdb_box(tmp_path / "c.vdb")
+    np.testing.assert_allclose(boxes.drawn, back.unit_box_to_world(), atol=VDB_AFFINE_ABS)
+    np.testing.assert_allclose(boxes.data, volume.unit_box_to_world(), atol=VDB_AFFINE_ABS)  # all 6 x 6 x 6
+    assert boxes.ring  # the corner voxel's copies beyond the data's faces are not 0
+
+
+def test_a_vdb_written_elsewhere_reads_with_one_voxel_of_background_around_its_active_voxels(addon, tmp_path):
+    """A file without VolViz's data box (written by another tool): the box grows by one voxel of
+    the background on every side, so the preview fades its faces as Cycles does."""
+    vdb = addon.addon.vdb_files.openvdb_module()
+    grid = vdb.FloatGrid()
+    grid.name = "density"
+    grid.copyFromArray(np.full((3, 4, 5), 2.0, np.float32), ijk=(10, 20, 30))
+    vdb.write(str(tmp_path / "other.vdb"), grids=[grid])
+    (back,) = addon.addon.vdb_files.read_vdb(tmp_path / "other.vdb")
+    assert back.shape == (5, 6, 7)
+    assert back.data[1:-1, 1:-1, 1:-1].min() == 2.0 and back.data.sum() == 2.0 * 60
+    np.testing.assert_allclose(back.index_to_world[:3, 3], (9, 19, 29), atol=VDB_AFFINE_ABS)
+    boxes = addon.addon.vdb_files.read_vdb_box(tmp_path / "other.vdb")
+    assert boxes.data is None and not boxes.ring
 
 
 def test_a_vdb_takes_the_users_voxel_size_and_refuses_options_it_would_ignore(addon, tmp_path):

@@ -195,7 +195,8 @@ def test_a_cloud_in_a_large_box_previews_from_its_bricks(addon, gpu_info, tmp_pa
     both, alone = _far_cloud(addon, tmp_path)
     sparse = vdb_files.read_vdb_preview(both)
     assert isinstance(sparse, addon.core.sparse_volume.SparseVolume)
-    assert sparse.shape == (FAR + CLOUD_EDGE,) * 3 and sparse.fill < 1e-3
+    # Its active box and one voxel of the background around it (a file written elsewhere).
+    assert sparse.shape == (FAR + CLOUD_EDGE + 2,) * 3 and sparse.fill < 1e-3
     dense = vdb_files.read_vdb_preview(alone)
     assert isinstance(dense, addon.core.volume.Volume)
     cam = _view_from_above(dense)
@@ -210,16 +211,16 @@ def test_the_command_line_previews_a_far_flung_cloud(addon, volviz, tmp_path):
     both, _alone = _far_cloud(addon, tmp_path)
     info = json.loads(volviz("info", both, "--json").stdout.strip().splitlines()[-1])["grids"][0]
     piece = addon.addon.vdb_files.read_vdb(_alone)[0].data
-    assert info["shape"] == [FAR + CLOUD_EDGE] * 3
+    assert info["shape"] == [FAR + CLOUD_EDGE + 2] * 3  # the active box and a voxel of background around it
     assert info["sum"] == pytest.approx(2 * float(piece.sum(dtype=np.float64)), rel=1e-9)
     done = volviz("preview", both, "--mode", "mip", "--out", tmp_path / "far.png", "--json")
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert report["level"] == 0  # full resolution
     sparse = report["sparse"]
-    # The bricks whose stored window (voxels 8b .. 8b + 8) meets a piece: 0..5 along each axis
-    # for the lower one (voxels 0..47), 124..130 for the upper one (1000..1047: brick 124's
-    # window ends at voxel 1000).
-    assert sparse["stored_bricks"] == 6**3 + 7**3
+    # The bricks whose stored window (box voxels 8b .. 8b + 8) meets a piece; the box starts one
+    # voxel of background before the lower piece: 0..6 along each axis for the lower one (box
+    # voxels 1..48: brick 6's window starts at 48), 125..131 for the upper one (1001..1048).
+    assert sparse["stored_bricks"] == 7**3 + 7**3
     assert sparse["texture_bytes"] < sparse["dense_bytes"] / 100
     assert (tmp_path / "far.png").stat().st_size > 0
 
