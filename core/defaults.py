@@ -13,3 +13,11 @@ STYLE = "emission"
 # Where particles and meshes are resampled: the GPU pass, or the NumPy reference.
 BACKEND = "gpu"
 BACKENDS = ("gpu", "cpu")
+# The reference check (``volviz check``): it adds runs until a relative bias of the image mean
+# this large would be detected with probability CHECK_DETECTION_POWER, at most CHECK_MAX_RUNS
+# runs per renderer.
+CHECK_DETECT_BIAS = 0.01
+CHECK_DETECTION_POWER = 0.95
+CHECK_MAX_RUNS = 32
+# Samples per pixel of a final frame (Cycles, EEVEE, Mitsuba) when none is asked for.
+RENDER_SPP = 64

@@ -64,6 +64,7 @@ def run_with_progress(steps, label: str, show: bool = True, stage: str | None = 
         done, total = progress[-2:]
         if bar is None:
             bar = ProgressBar(label, total).__enter__()
+        bar.total = max(1, int(total))  # work that plans as it goes (a check adding runs) moves its total
         bar.update(done)
         last[0] = done
 
