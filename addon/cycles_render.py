@@ -1,8 +1,9 @@
 """Final frames with Cycles on the CPU, set up for comparison with Mitsuba.
 
 Defaults that would make a comparison meaningless are pinned: Standard view
-transform, linear 32-bit EXR output, no adaptive sampling, no denoiser, the
-a one-pixel box filter (Mitsuba's ``box``), a fixed seed.
+transform, linear 32-bit EXR output, no adaptive sampling, no denoiser (unless a
+frame to look at asks for OpenImageDenoise), a one-pixel box filter (Mitsuba's
+``box``), a fixed seed.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ class CyclesSettings:
     samples: int = 64
     seed: int = 0
     threads: int = 0  # 0 = all cores
+    # OpenImageDenoise (bundled with Blender) on the final image, with albedo and normal
+    # guides: for frames to look at, never for a comparison (it biases the noise away).
+    denoise: bool = False
 
 
 def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
@@ -34,7 +38,10 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     cycles.samples = settings.samples
     cycles.seed = settings.seed
     cycles.use_adaptive_sampling = False
-    cycles.use_denoising = False
+    cycles.use_denoising = settings.denoise
+    if settings.denoise:
+        cycles.denoiser = "OPENIMAGEDENOISE"
+        cycles.denoising_input_passes = "RGB_ALBEDO_NORMAL"
     cycles.volume_bounces = effects.cycles_volume_bounces
     cycles.max_bounces = max(effects.cycles_volume_bounces + 1, 1)
     cycles.transparent_max_bounces = 8

@@ -3,9 +3,9 @@
 EEVEE renders volumes in froxels: a grid of view-aligned cells, ``volumetric_tile_size``
 pixels wide, between ``volumetric_start`` and ``volumetric_end`` along the view. Its defaults
 (8-pixel tiles over 0.1 .. 100 m, 64 slices) blur a volume's edges over 8 pixels and spend
-most slices in front of or behind it; here the froxels are one pixel wide and span the
-VolViz volumes' depth range, the view transform is Standard and frames are linear 32-bit
-EXR, as for Cycles (``cycles_render``).
+most slices in front of or behind it; here the froxels are as narrow as FROXEL_BUDGET allows
+(one pixel up to about 512 x 512) and span the VolViz volumes' depth range, the view transform
+is Standard and frames are linear 32-bit EXR, as for Cycles (``cycles_render``).
 """
 
 from __future__ import annotations
@@ -20,11 +20,30 @@ from .scene_setup import volume_corners
 ENGINE_ID = "BLENDER_EEVEE"
 
 
+# The most froxels (pixels / tile^2 x slices) a frame's volumes are given: 1-pixel froxels up
+# to about 512 x 512 at 128 slices, 2-pixel ones up to 1024^2, 4 at 1920 x 1080 (EEVEE keeps
+# several float textures of that many froxels).
+FROXEL_BUDGET = 1 << 25
+TILE_SIZES = ("1", "2", "4", "8", "16")
+
+
 @dataclass(frozen=True)
 class EeveeSettings:
     samples: int = 16  # anti-aliasing samples per pixel (each also jitters the froxels)
     volume_slices: int = 128  # froxel slices along the view through the volumes' depth
-    tile_pixels: str = "1"  # froxel width in pixels: '1', '2', '4', '8' or '16'
+    # froxel width in pixels: '1', '2', '4', '8' or '16'; None: the smallest within FROXEL_BUDGET
+    tile_pixels: str | None = None
+
+
+def tile_for(scene, slices: int) -> str:
+    """The smallest froxel width (pixels) whose froxels at the scene's render size and
+    ``slices`` fit FROXEL_BUDGET."""
+    render = scene.render
+    pixels = render.resolution_x * render.resolution_y * (render.resolution_percentage / 100.0) ** 2
+    for tile in TILE_SIZES:
+        if pixels / int(tile) ** 2 * slices <= FROXEL_BUDGET:
+            return tile
+    return TILE_SIZES[-1]
 
 
 def volume_depth_range(scene) -> tuple[float, float] | None:
@@ -39,10 +58,22 @@ def volume_depth_range(scene) -> tuple[float, float] | None:
 
 
 def configure_eevee(scene, settings: EeveeSettings = EeveeSettings()) -> None:
+    """EEVEE as the scene's engine, its samples, its froxels fitted to the volumes
+    (``fit_volumetrics``), linear output."""
     scene.render.engine = ENGINE_ID
+    scene.eevee.taa_render_samples = settings.samples
+    scene.volviz_fit_eevee = settings.tile_pixels is None  # refitted per render (frame_handler.on_render_pre)
+    fit_volumetrics(scene, settings)
+    scene.render.film_transparent = False
+    pin_linear_output(scene)
+
+
+def fit_volumetrics(scene, settings: EeveeSettings = EeveeSettings()) -> None:
+    """EEVEE's froxels for the VolViz volumes: as narrow as FROXEL_BUDGET allows, evenly
+    spaced slices through the volumes' depth range (what an import leaves an EEVEE scene
+    with; the user's samples and output are left alone)."""
     eevee = scene.eevee
-    eevee.taa_render_samples = settings.samples
-    eevee.volumetric_tile_size = settings.tile_pixels
+    eevee.volumetric_tile_size = settings.tile_pixels or tile_for(scene, settings.volume_slices)
     eevee.volumetric_samples = settings.volume_slices
     eevee.volumetric_sample_distribution = 0.0  # slices evenly spaced through the range
     depth = volume_depth_range(scene)
@@ -52,8 +83,6 @@ def configure_eevee(scene, settings: EeveeSettings = EeveeSettings()) -> None:
         margin = 0.01 * (far - near)
         eevee.volumetric_start = max(scene.camera.data.clip_start, near - margin)
         eevee.volumetric_end = max(eevee.volumetric_start + 1e-3, far + margin)
-    scene.render.film_transparent = False
-    pin_linear_output(scene)
 
 
 def render_eevee(scene) -> np.ndarray:

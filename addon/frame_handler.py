@@ -6,6 +6,8 @@
   frame (the viewport's, F12's Render Animation, ``volviz render --frames``) each
   animated volume whose transfer function differs from the one its material was built
   from gets its material rebuilt. A volume without keyframes or drivers is passed over.
+* EEVEE's froxels: before each frame an EEVEE render makes, fitted to the volumes at that
+  render's size and camera (``on_render_pre``), in a scene VolViz set up for EEVEE.
 * Volume movies: it asks the prefetcher (``step_prefetch``) for the steps ahead in the
   direction of play and schedules their upload (``preview_cache``), so the drawing
   thread finds them ready."""
@@ -15,6 +17,9 @@ from __future__ import annotations
 import bpy
 
 from . import preview_cache, step_prefetch
+from .eevee_render import fit_volumetrics
+from .render_setup import engine_of
+from .scene_setup import volume_corners
 from .step_prefetch import PREFETCHER, note_frame, upcoming_keys
 from .volume_object import is_previewed, material_inputs, refresh_material
 
@@ -45,9 +50,10 @@ def refresh_animated_materials(scene, depsgraph=None) -> int:
 
 
 def _animated(obj) -> bool:
-    """Whether keyframes or drivers may move the object's ``volviz`` settings, or a clipped
-    sequence's box may change with the step shown (its material's clip box follows it)."""
-    if obj.volviz.use_clip_box and obj.data.is_sequence:
+    """Whether keyframes or drivers may move the object's ``volviz`` settings, or a
+    sequence's boxes may change with the step shown (its material's clip box and bounds
+    follow them, ``volume_object.clip_of``)."""
+    if obj.data.is_sequence:
         return True
     animation = obj.animation_data
     if animation is None:
@@ -71,12 +77,24 @@ def on_frame_change(scene, depsgraph=None) -> None:
         preview_cache.schedule_upload_ahead()
 
 
+@bpy.app.handlers.persistent
+def on_render_pre(scene, *args) -> None:
+    """EEVEE's froxels fitted to the VolViz volumes before each frame renders, at the render's
+    own size and camera (a scene set up for EEVEE by VolViz: ``Scene.volviz_fit_eevee``)."""
+    if scene.volviz_fit_eevee and engine_of(scene) == "eevee" and volume_corners(scene) is not None:
+        fit_volumetrics(scene)
+
+
 def register_handler() -> None:
     if on_frame_change not in bpy.app.handlers.frame_change_post:
         bpy.app.handlers.frame_change_post.append(on_frame_change)
+    if on_render_pre not in bpy.app.handlers.render_pre:
+        bpy.app.handlers.render_pre.append(on_render_pre)
 
 
 def unregister_handler() -> None:
+    if on_render_pre in bpy.app.handlers.render_pre:
+        bpy.app.handlers.render_pre.remove(on_render_pre)
     if on_frame_change in bpy.app.handlers.frame_change_post:
         bpy.app.handlers.frame_change_post.remove(on_frame_change)
     PREFETCHER.clear()

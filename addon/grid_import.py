@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import defaults
+from ..core.errors import VolVizError
 from ..core.label_maps import label_ids, label_masks
 from ..core.names import text_name
 from ..core.progress import run_steps
@@ -49,28 +50,75 @@ class ImportResult:
         return self.object_names[0] if self.object_names else None
 
 
-def default_transfer_function(volume: Volume, preset: str = defaults.PRESET, statistics=None) -> TransferFunction:
+def default_transfer_function(
+    volume: Volume, preset: str = defaults.PRESET, statistics=None, log_scale: bool = False
+) -> TransferFunction:
     """The preset over the data's robust range (or the preset's own range), dense
     enough to show structure across the volume. ``statistics``: the volume's
-    ``value_statistics`` when the caller has them already."""
+    ``value_statistics`` when the caller has them already. ``log_scale``: over log10 of the
+    values, the range of the positive ones (``log_range``)."""
     extent = float(np.ptp(volume.world_corners(), axis=0).max())
-    value_range = preset_range(preset) or (statistics or value_statistics(volume)).robust_range()
-    return preset_tf(preset, value_range, default_extinction(extent))
+    if log_scale:
+        value_range = log_range(volume)
+    else:
+        value_range = preset_range(preset) or (statistics or value_statistics(volume)).robust_range()
+    if volume.channel_color is not None and preset == defaults.PRESET:
+        # A microscope channel in its own colour (DAPI blue, GFP green), its extinction a ramp: as
+        # Fiji and napari show a channel, the channels adding up in the preview.
+        return channel_tf(value_range, default_extinction(extent), volume.channel_color, log_scale)
+    return preset_tf(preset, value_range, default_extinction(extent), log_scale)
+
+
+def channel_tf(value_range, sigma_max: float, color, log_scale: bool = False) -> TransferFunction:
+    """A channel's TF: its colour throughout, extinction rising from 0 at Min to ``sigma_max``."""
+    return TransferFunction(
+        tuple(value_range),
+        ((0.0, tuple(color)), (1.0, tuple(color))),
+        ((0.0, 0.0), (1.0, float(sigma_max))),
+        log_scale,
+    )
+
+
+# The share of positive values below a log-scale TF's Min (the rest of the range up to the largest).
+LOG_RANGE_PERCENTILE = 1.0
+
+
+def log_range(volume: Volume) -> tuple[float, float]:
+    """A log-scale TF's range: from the LOG_RANGE_PERCENTILE-th percentile of the field's
+    positive values to its largest (a density spanning decades: the diffuse gas to the
+    densest clump); refused for a field with no positive value."""
+    data = volume.data if volume.active is None else volume.data[volume.active]
+    positive = data[data > 0]
+    if positive.size == 0:
+        raise VolVizError("a log scale needs positive values; the field has none", element=volume.field_name)
+    lo, hi = float(np.percentile(positive, LOG_RANGE_PERCENTILE)), float(positive.max())
+    return (lo, hi) if hi > lo else (hi / 10.0, hi)
 
 
 def object_with_default_tf(
-    collection, vdb_path, volume: Volume, name: str, *, preset: str = defaults.PRESET, source=None
+    collection,
+    vdb_path,
+    volume: Volume,
+    name: str,
+    *,
+    preset: str = defaults.PRESET,
+    source=None,
+    style: str = defaults.STYLE,
+    log_scale: bool = False,
 ):
-    """A Volume object for one grid of ``vdb_path`` with the preset's default TF, the value
-    statistics computed once for both the TF's range and the panel."""
+    """A Volume object for one grid of ``vdb_path`` with the preset's default TF (over log10
+    of the values with ``log_scale``), the value statistics computed once for both the TF's
+    range and the panel, in ``style`` (default: the emission-absorption the preview shows, as
+    every import starts)."""
     statistics = value_statistics(volume)
     return create_volume_object(
         collection,
         vdb_path,
         volume.field_name,
-        default_transfer_function(volume, preset, statistics),
+        default_transfer_function(volume, preset, statistics, log_scale),
         name,
         preset=preset,
+        style=style,
         statistics=statistics,
         source=source,
         units=volume.units,

@@ -9,7 +9,9 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ImportHelper
 
+from .eevee_render import fit_volumetrics
 from .output_paths import import_output
+from .render_setup import engine_of
 from .scene_setup import DEFAULT_LOOK, LOOK_NONE, LOOKS, apply_look, frame_camera
 
 LOOK_ITEMS = [
@@ -49,7 +51,11 @@ class ImportDialog(ImportHelper):
 
     def make_render_ready(self, context) -> None:
         """After the import made its objects: the camera, then the look (its key light
-        comes from behind the camera)."""
+        comes from behind the camera); an EEVEE scene's froxels fitted to the volumes (its
+        defaults blur them over 8 pixels and spend most slices outside them)."""
         if self.frame_camera:
             frame_camera(context.scene)
         apply_look(context.scene, self.look)
+        if engine_of(context.scene) == "eevee":
+            context.scene.volviz_fit_eevee = True  # and again before each render, at its size
+            fit_volumetrics(context.scene)

@@ -25,6 +25,7 @@ def finish_import(
     source_record,
     preset: str = defaults.PRESET,
     context_object=None,
+    log_scale: bool = False,
 ):
     """Write ``result.volumes`` to ``vdb_path`` (default: beside ``path``) and, with a
     collection, link the objects; returns ``result`` with ``vdb_path``, ``object_names``
@@ -32,6 +33,7 @@ def finish_import(
 
     source_record : () -> the JSON stored on the object under ``source_key``.
     context_object : (collection, volume object's name) -> one more object, or None.
+    log_scale : the object's TF over log10 of the values (``grid_import.log_range``).
     """
     path = Path(path)
     vdb_path = vdb_output_path(path, vdb_path)
@@ -44,7 +46,13 @@ def finish_import(
     made = []
     try:
         obj = object_with_default_tf(
-            collection, vdb_path, result.volumes[0], path.name.split(".")[0], preset=preset, source=path
+            collection,
+            vdb_path,
+            result.volumes[0],
+            path.name.split(".")[0],
+            preset=preset,
+            source=path,
+            log_scale=log_scale,
         )
         made.append(obj)
         obj[source_key] = source_record()

@@ -43,8 +43,10 @@ def finish_particle_import(
     collection=None,
     point_cloud: bool = False,
     preset: str = defaults.PRESET,
+    log_scale: bool = False,
 ) -> ParticleResult:
-    """Write the VDB and make the objects (``import_finish``), the source recorded."""
+    """Write the VDB and make the objects (``import_finish``; ``log_scale``: the TF over log10
+    of the values), the source recorded."""
 
     def record():
         fields = [v.field_name for v in result.volumes]
@@ -62,6 +64,7 @@ def finish_particle_import(
         source_record=record,
         preset=preset,
         context_object=points if point_cloud else None,
+        log_scale=log_scale,
     )
 
 

@@ -28,12 +28,13 @@ from ..gpu_shaders.raymarch import VolumeResources, offscreen_layers
 from ..gpu_shaders.volume_fit import fit_to_gpu
 from .frame_output import render_still, set_exr_output
 from .preview_render import preview_resources
+from .render_setup import PREVIEW_ENGINE_ID
 from .scene_snapshot import camera_from_blender, world_color
 from .vdb_files import read_vdb, read_vdb_preview
 from .viewport_draw import draw_with_slices
 from .volume_object import preview_settings_of, steps_shown_at, transfer_function_of
 
-ENGINE_ID = "VOLVIZ"
+ENGINE_ID = PREVIEW_ENGINE_ID
 # Depth where no surface was hit: Blender's "infinitely far" Z (what Cycles writes there).
 BACKGROUND_DEPTH = 1e10
 NO_ORTHOGRAPHIC_DEPTH_OF_FIELD = (

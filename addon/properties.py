@@ -539,7 +539,14 @@ classes = (
 
 def register_properties():
     bpy.types.Object.volviz = bpy.props.PointerProperty(type=VolVizObjectSettings)
+    bpy.types.Scene.volviz_fit_eevee = bpy.props.BoolProperty(
+        name="Fit EEVEE Volumetrics",
+        description="Before each EEVEE render, fit its froxels to the VolViz volumes at the render's size and "
+        "camera (as narrow as the memory allows, slices through the volumes' depth only)",
+        default=False,
+    )
 
 
 def unregister_properties():
+    del bpy.types.Scene.volviz_fit_eevee
     del bpy.types.Object.volviz

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.camera import DEFAULT_FOV_X, Camera, frame_points, ortho_far, ortho_near
+from ..core.camera import DEFAULT_FOV_X, Camera, fit_points, ortho_far, ortho_near
 
 
 def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
@@ -196,7 +196,9 @@ LOOKS = {
     "dark": Look("Dark Scientific", "A near-black world and a key sun: the data against the dark", (0.01,) * 3, 3.0),
 }
 LOOK_NONE = "none"
-DEFAULT_LOOK = "studio"
+# Emission-absorption (the default style) shows the data against a near-black world; the light
+# grey Studio world left a grey-ramp CT or dose with little contrast.
+DEFAULT_LOOK = "dark"
 LOOK_SUN = "VolViz Key Light"
 
 
@@ -227,20 +229,22 @@ def apply_look(scene, name: str) -> None:
 
 
 def volume_corners(scene) -> np.ndarray | None:
-    """(8 n, 3) world corners of the boxes of every VolViz volume the scene renders; None if none."""
+    """(8 n, 3) world corners of the boxes of every VolViz volume the scene renders
+    (``volume_object.box_corners``); None if none."""
+    from .volume_object import box_corners
+
     scene.view_layers[0].update()  # Volume bounds are known once the depsgraph has loaded the grids
     boxes = []
     for obj in scene.objects:
         if obj.type == "VOLUME" and obj.volviz.is_volume and not obj.hide_render:
-            m = np.array(obj.matrix_world)
-            corners = np.array([tuple(v) for v in obj.bound_box], dtype=np.float64)
-            boxes.append(corners @ m[:3, :3].T + m[:3, 3])
+            boxes.append(box_corners(obj))
     return np.concatenate(boxes) if boxes else None
 
 
 def frame_camera(scene, corners=None, resolution=None):
     """Aim the scene camera (one is added when the scene has none) so that every VolViz
-    volume is in view, clip start and end around them; keeps the camera's lens and its
+    volume fills the view (``fit_points``: the boxes' corners as close as they stay in view,
+    a margin left), clip start and end around them; keeps the camera's lens and its
     direction of view. ``resolution``: (width, height) (default: the scene's)."""
     corners = volume_corners(scene) if corners is None else np.asarray(corners)
     if corners is None:
@@ -248,14 +252,14 @@ def frame_camera(scene, corners=None, resolution=None):
     width, height = resolution or (scene.render.resolution_x, scene.render.resolution_y)
     obj = scene.camera
     if obj is None or obj.type != "CAMERA":
-        return add_camera(scene, frame_points(corners, width, height))
+        return add_camera(scene, fit_points(corners, width, height))
     m = np.array(obj.matrix_world)
     data = obj.data
     data.sensor_fit = "HORIZONTAL"
     fov_x = data.angle if data.type == "PERSP" else DEFAULT_FOV_X
     data.type = "PERSP"
     percentage = scene.render.resolution_percentage  # the user's render size stays theirs
-    place_camera(scene, obj, frame_points(corners, width, height, direction=m[:3, 2], fov_x=fov_x))
+    place_camera(scene, obj, fit_points(corners, width, height, direction=m[:3, 2], fov_x=fov_x))
     scene.render.resolution_percentage = percentage
     return obj
 

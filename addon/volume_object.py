@@ -7,6 +7,8 @@ import json
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
+
 from ..core import defaults
 from ..core import transfer_function as tfm
 from ..core.label_maps import LabelTable, palette_color
@@ -108,29 +110,42 @@ def material_inputs(obj, settings=None) -> tuple | None:
     settings = settings or obj.volviz
     try:
         tf = transfer_function_of(settings)
-        clip = clip_of(obj, settings)
+        clip = clip_of(obj, settings, tf)
     except VolVizError:
         return None
     return settings.field_name, tf, settings.style, float(settings.anisotropy), clip
 
 
-def clip_of(obj, settings=None) -> Clip | None:
+def clip_of(obj, settings=None, tf=None) -> Clip | None:
     """What the object's material cuts away (None: nothing), as the preview cuts it: the
-    clip box in the box of the grid the frame shows (read from the VDB's metadata), and
-    the clip plane object (by name: the material follows it as it moves)."""
+    clip box in the box of the grid the frame shows (read from the VDB's metadata), the
+    clip plane objects (by name: the material follows them as they move), and the bounds
+    of what the preview draws where Cycles and EEVEE would draw beyond them (``Clip``):
+    the box drawn where ``tf`` (the TF in use) gives the background 0 an extinction (Cycles
+    would draw it around the grid's active voxels), else the data's box of a VDB whose ring of
+    face copies holds anything (the same on every step of a series)."""
     from .vdb_files import read_vdb_box
 
     settings = settings or obj.volviz
-    box = lo = hi = None
-    if settings.use_clip_box:
-        path = volume_file_at(obj)
-        if path is not None and path.is_file():  # outside a sequence's frames nothing shows
-            box = tuple(tuple(float(v) for v in row) for row in read_vdb_box(path, settings.field_name or None))
+    box = lo = hi = bounds = None
+    path = volume_file_at(obj)
+    if path is not None and path.is_file():  # outside a sequence's frames nothing shows
+        boxes = read_vdb_box(path, settings.field_name or None)
+        if settings.use_clip_box:
+            box = _rows(boxes.drawn)
             lo, hi = tuple(float(v) for v in settings.clip_min), tuple(float(v) for v in settings.clip_max)
+        if tf is not None and float(tf.classify(np.zeros(1))[1][0]) > 0:
+            bounds = _rows(boxes.drawn)
+        elif boxes.ring:
+            bounds = _rows(boxes.data)
     names = tuple((plane.original or plane).name for plane in clip_plane_objects(settings))
-    if box is None and not names:
+    if box is None and bounds is None and not names:
         return None
-    return Clip(box, lo, hi, names)
+    return Clip(box, lo, hi, names, bounds)
+
+
+def _rows(matrix) -> tuple:
+    return tuple(tuple(float(v) for v in row) for row in matrix)
 
 
 def refresh_material(obj, inputs: tuple | None = None) -> TransferFunction | None:
@@ -158,7 +173,7 @@ def create_volume_object(
     tf: TransferFunction,
     name: str,
     preset: str = "custom",
-    style: str = "scattering",
+    style: str = defaults.STYLE,
     anisotropy: float = 0.0,
     statistics=None,
     source=None,
@@ -226,6 +241,7 @@ def create_volume_object(
                 settings.masked_voxels = statistics.masked_voxels
         if label_ids is None:
             made.append((bpy.data.node_groups, tf_widgets.ensure_editor(obj)))
+        refresh_material(obj)  # with what the settings cut (the bounds of a VDB's ring: clip_of)
         collection.objects.link(obj)
         return obj
     except BaseException:
@@ -400,6 +416,23 @@ def volume_file_at(obj, frame: int | None = None) -> Path | None:
         return path
     number = _sequence_number(obj, frame)
     return None if number is None else _numbered_file(path, number)
+
+
+def box_corners(obj) -> np.ndarray:
+    """(8, 3) world corners of a Volume object's box: for a VolViz volume the box its VDB is
+    drawn over at the scene's frame (``vdb_files.read_vdb_box``, from the file's metadata),
+    else Blender's bounding box (which rounds a grid out to OpenVDB's 8^3 leaves)."""
+    from .vdb_files import read_vdb_box
+
+    m = np.array(obj.matrix_world)
+    path = volume_file_at(obj) if obj.volviz.is_volume and obj.data.filepath else None
+    if path is not None and path.is_file():
+        unit = read_vdb_box(path, obj.volviz.field_name or None).drawn
+        cube = np.array([[x, y, z, 1.0] for x in (0, 1) for y in (0, 1) for z in (0, 1)])
+        local = (cube @ np.asarray(unit).T)[:, :3]
+    else:
+        local = np.array([tuple(v) for v in obj.bound_box], dtype=np.float64)
+    return local @ m[:3, :3].T + m[:3, 3]
 
 
 def is_previewed(obj) -> bool:

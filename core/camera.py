@@ -196,6 +196,46 @@ def frame_points(
     )
 
 
+# The share of the frame's width and height left around a fitted volume (``fit_points``).
+FIT_MARGIN = 0.06
+
+
+def fit_points(
+    points,
+    width: int,
+    height: int,
+    direction=DEFAULT_VIEW_DIRECTION,
+    fov_x=DEFAULT_FOV_X,
+    up=(0.0, 0.0, 1.0),
+    margin: float = FIT_MARGIN,
+) -> Camera:
+    """A perspective camera looking along ``-direction`` at the points' centre from as close
+    as it can while every point (a box's corners) stays in view, ``margin`` of the frame
+    left free on each side: the nearest distance d at which |x| <= tan(fov_x/2)(1 - 2 margin)
+    (d - z) for every point (x, y, z in the view's axes about the centre), and so for y."""
+    pts = np.asarray(points, dtype=np.float64)
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    fov_y = 2.0 * math.atan(math.tan(fov_x / 2.0) * height / width)
+    axes = look_at(centre + np.asarray(direction, dtype=np.float64), centre, up)[:3, :3]
+    local = (pts - centre) @ axes  # columns: right, up, back (towards the camera)
+    keep = 1.0 - 2.0 * margin
+    tan_x, tan_y = math.tan(fov_x / 2.0) * keep, math.tan(fov_y / 2.0) * keep
+    distance = float(np.max(np.maximum(np.abs(local[:, 0]) / tan_x, np.abs(local[:, 1]) / tan_y) + local[:, 2]))
+    radius = float(np.linalg.norm(pts - centre, axis=1).max()) or 1.0
+    distance = max(distance, 1e-6 * radius)
+    d = np.asarray(direction, dtype=np.float64)
+    eye = centre + distance * d / np.linalg.norm(d)
+    near = distance - float(local[:, 2].max())
+    return Camera.perspective(
+        look_at(eye, centre, up),
+        width,
+        height,
+        fov_x,
+        clip_start=max(1e-4, 0.5 * near),
+        clip_end=(distance + radius) * 2.0,
+    )
+
+
 def view_camera(
     points,
     width: int,

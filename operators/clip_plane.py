@@ -6,7 +6,13 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..addon.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, clip_plane_objects, refresh_material
+from ..addon.volume_object import (
+    MAX_PLANE_OBJECTS,
+    attach_clip_plane,
+    box_corners,
+    clip_plane_objects,
+    refresh_material,
+)
 
 
 class _OnActiveVolume:
@@ -42,8 +48,7 @@ class VOLVIZ_OT_add_clip_plane(_OnActiveVolume, bpy.types.Operator):
 def empty_at_centre(context, volume_obj, name: str):
     """A single-arrow Empty at the volume's centre, half its size, in its collections."""
     context.view_layer.update()  # a Volume's bounds are known once its grids are loaded
-    m = np.array(volume_obj.matrix_world)
-    corners = np.array([tuple(c) for c in volume_obj.bound_box]) @ m[:3, :3].T + m[:3, 3]
+    corners = box_corners(volume_obj)
     empty = bpy.data.objects.new(name, None)
     empty.empty_display_type = "SINGLE_ARROW"
     empty.empty_display_size = float(0.5 * np.ptp(corners, axis=0).max()) or 1.0

@@ -49,12 +49,39 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
     normalize: bpy.props.BoolProperty(
         name="Normalise Fields", description="Shepard-normalise the fields other than density (intensive quantities)"
     )
+    part_type: bpy.props.IntProperty(
+        name="Particle Type",
+        description="HDF5 snapshots (SWIFT, Gadget, AREPO): the PartType group read (0 gas, 1 dark matter, 4 stars, "
+        "5 black holes)",
+        min=0,
+        max=9,
+        default=0,
+    )
+    smoothing: bpy.props.EnumProperty(
+        name="Smoothing Lengths",
+        description="How missing smoothing lengths h are estimated",
+        items=[
+            ("knn", "Neighbours", "h = half the distance to the k-th nearest neighbour"),
+            ("eta", "Density", "h = eta (m / rho)^(1/3) from each particle's mass and density"),
+        ],
+        default="knn",
+    )
+    neighbours: bpy.props.IntProperty(
+        name="Neighbours", description="k, for smoothing lengths from neighbours", min=2, max=512, default=32
+    )
+    log_scale: bpy.props.BoolProperty(
+        name="Log Scale",
+        description="Map log10 of the field (densities spanning decades), over its positive values",
+        default=False,
+    )
     point_cloud: bpy.props.BoolProperty(
         name="Particles as Points", description="Also make a point object of the particles, for context"
     )
 
     def _start(self):
-        self._source = ParticleSource(self.filepath, None, parse_columns(self.columns))
+        self._source = ParticleSource(
+            self.filepath, None, parse_columns(self.columns), self.part_type, self.smoothing, self.neighbours
+        )
         self._settings = quality_settings(self.quality, kernel=self.kernel, normalize=self.normalize)
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or (DENSITY_FIELD,)
         self._steps = particle_steps(
@@ -70,6 +97,7 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
             settings=self._settings,
             collection=context.collection,
             point_cloud=self.point_cloud,
+            log_scale=self.log_scale,
         )
         for other in context.selected_objects:
             other.select_set(False)
