@@ -1,17 +1,18 @@
 """Legends in the viewport and in renders: the colour bar of a VolViz volume's transfer
 function (ticks, field name and units) and a scale bar in world units.
 
-``core.legend`` draws them as RGBA images; here they are drawn in the 3D viewport by a
-``POST_PIXEL`` handler (one texture per legend, remade only when the TF, the title or
-the size changes) and composited into rendered frames (``composite_into``: the command
-line's ``render --legend`` and ``preview --legend``, and every frame an animation
-writes while the scene's *In Renders* is on, through ``render_write``). Placement and
-size are the scene's ``volviz_legend`` settings, in the sidebar's Legend panel.
+``core.legend`` draws them as RGBA images and lays them out to fit the image
+(``core.legend.lay_out``); here they are drawn in the 3D viewport by a ``POST_PIXEL``
+handler (one texture per legend, remade only when the TF, the title or the size changes)
+and composited into rendered frames (``composite_into``: the command line's ``render
+--legend`` and ``preview --legend``, and every frame an animation writes while the scene's
+*In Renders* is on, through ``render_write``). Placement and size are the scene's
+``volviz_legend`` settings, in the sidebar's Legend panel. The channels of a microscopy
+file (volumes marked *Add to Others*) get a colour bar each.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 
 import bpy
@@ -20,14 +21,15 @@ import numpy as np
 from ..core.color_space import srgb_to_linear
 from ..core.legend import (
     CORNERS,
-    OPPOSITE_CORNER,
-    color_bar,
-    composite_linear,
-    placement,
-    scale_bar,
-    view_depth,
-    world_per_pixel,
+    REFERENCE_HEIGHT,
+    ColorBarSpec,
+    LegendLayout,
+    channel_titles,
+    composite_placed,
+    file_units_per_pixel,
+    lay_out,
 )
+from .volume_object import box_corners
 
 CORNER_ITEMS = [(c, c.replace("_", " ").title(), f"Place the legend at the {c.replace('_', ' ')}") for c in CORNERS]
 
@@ -53,9 +55,27 @@ class VolVizLegendSettings(bpy.types.PropertyGroup):
         name="Title", description="Text above the bar (empty: the field's name and units)", default=""
     )
     corner: bpy.props.EnumProperty(name="Corner", items=CORNER_ITEMS, default="top_right")
-    length: bpy.props.IntProperty(name="Length", description="Bar length in pixels", min=32, max=4096, default=220)
-    thickness: bpy.props.IntProperty(name="Width", description="Bar width in pixels", min=4, max=256, default=16)
-    font_size: bpy.props.IntProperty(name="Font Size", description="Text height in pixels", min=6, max=96, default=13)
+    length: bpy.props.IntProperty(
+        name="Length",
+        description=f"Bar length in pixels at an image height of {REFERENCE_HEIGHT} (scaled with the height)",
+        min=32,
+        max=4096,
+        default=220,
+    )
+    thickness: bpy.props.IntProperty(
+        name="Width",
+        description=f"Bar width in pixels at an image height of {REFERENCE_HEIGHT} (scaled with the height)",
+        min=4,
+        max=256,
+        default=16,
+    )
+    font_size: bpy.props.IntProperty(
+        name="Font Size",
+        description=f"Text height in pixels at an image height of {REFERENCE_HEIGHT} (scaled with the height)",
+        min=6,
+        max=96,
+        default=13,
+    )
     in_renders: bpy.props.BoolProperty(
         name="In Renders",
         description="Composite the legends into the frames renders write (animations, volviz render)",
@@ -84,53 +104,99 @@ def title_of(obj, settings) -> str:
     return f"{field} ({obj.volviz.units})" if obj.volviz.units else field
 
 
-def color_bar_of(obj, settings):
+def _shown(obj, viewport: bool) -> bool:
+    return obj.visible_get() if viewport else not obj.hide_render
+
+
+def channels_of(scene, obj, viewport: bool = False) -> list:
+    """[(volume, its colour bar's title)]: ``obj`` and its title, or where ``obj`` is a channel
+    of a microscopy file (*Add to Others*), each channel of that file shown (in renders; in
+    the viewport with ``viewport``), in the scene's order, titled with its channel's name
+    (``channel_titles`` of the objects' names, which the import makes the file's and the
+    channel's: ``grid_import._object_name``), after the scene's Title where there is one."""
+    settings = scene.volviz_legend
+    if not obj.volviz.additive:
+        return [(obj, title_of(obj, settings))]
+    channels = [
+        o for o in scene.objects if _poll_volume(None, o) and o.volviz.additive and o.volviz.source == obj.volviz.source
+    ]
+    titles = dict(zip(channels, channel_titles([o.name for o in channels]), strict=True))
+    shown = [o for o in channels if _shown(o, viewport)] or [obj]
+    out = []
+    for o in shown:
+        title = f"{settings.title}: {titles[o]}" if settings.title else titles[o]
+        out.append((o, f"{title} ({o.volviz.units})" if o.volviz.units else title))
+    return out
+
+
+def color_bar_of(obj, settings, title: str | None = None):
+    """The ``ColorBarSpec`` of ``obj``'s TF, titled ``title`` (default ``title_of``); None
+    while its TF is no TF (e.g. Min >= Max while typing)."""
     from ..core.errors import VolVizError
     from .volume_object import transfer_function_of
 
     try:
         tf = transfer_function_of(obj.volviz)
     except VolVizError:
-        return None  # e.g. Min >= Max while typing
-    return _color_bar(tf, title_of(obj, settings), settings.length, settings.thickness, settings.font_size)
+        return None
+    return ColorBarSpec(tf, title_of(obj, settings) if title is None else title)
 
 
-# The viewport redraws often with nothing changed: each legend image is drawn (with Pillow)
-# once for its inputs (the TF is a frozen, hashable dataclass), not at every redraw.
-_color_bar = lru_cache(maxsize=16)(color_bar)
-_scale_bar = lru_cache(maxsize=16)(scale_bar)
+def _render_size(scene) -> tuple[int, int]:
+    render = scene.render
+    return (
+        max(1, round(render.resolution_x * render.resolution_percentage / 100)),
+        max(1, round(render.resolution_y * render.resolution_percentage / 100)),
+    )
 
 
-def _depth(camera_to_world: np.ndarray, obj) -> float:
-    centre = np.array(obj.matrix_world) @ np.append(np.mean([tuple(c) for c in obj.bound_box], axis=0), 1.0)
-    return view_depth(camera_to_world, centre[:3])
-
-
-def legends_for(scene, camera, context_object=None, color_bar: bool | None = None, scale: bool | None = None) -> list:
-    """[(Legend, corner)] to lay over a frame of ``camera`` (a core Camera): the scene's
-    choice of bars, or the ones ``color_bar`` and ``scale`` ask for."""
+def legends_for(
+    scene,
+    camera,
+    context_object=None,
+    color_bar: bool | None = None,
+    scale: bool | None = None,
+    *,
+    viewport: bool = False,
+    image_size=None,
+) -> LegendLayout:
+    """The legends to lay over a frame of ``camera`` (a core Camera; None: no scale bar), laid
+    out to fit it (``core.legend.lay_out``): the scene's choice of bars, or the ones
+    ``color_bar`` and ``scale`` ask for; a colour bar for each shown channel of a microscopy
+    file (``channels_of``; ``viewport``: shown in the viewport). ``image_size``: the frame's
+    (width, height) (default the camera's, else the scene's render size). Iterating gives
+    ((Legend, (x, y)), ...); its ``notes`` say what had no room."""
     settings = scene.volviz_legend
     obj = legend_volume(scene, context_object)
     color_bar = settings.show_color_bar if color_bar is None else color_bar
     scale = settings.show_scale_bar if scale is None else scale
-    out = []
+    if image_size is not None:
+        size = tuple(image_size)
+    else:
+        size = _render_size(scene) if camera is None else (camera.width, camera.height)
+    bars = []
     if color_bar and obj is not None:
-        bar = color_bar_of(obj, settings)
-        if bar is not None:
-            out.append((bar, settings.corner))
-    if scale and obj is not None:
+        specs = (color_bar_of(o, settings, title) for o, title in channels_of(scene, obj, viewport))
+        bars = [spec for spec in specs if spec is not None]
+    units = None
+    if scale and obj is not None and camera is not None:
         # In the file's true lengths: a magnified volume's (micrometres placed as millimetres)
         # scale bar divides its magnification out.
-        units = world_per_pixel(camera, _depth(np.asarray(camera.camera_to_world), obj)) / obj.volviz.magnification
-        out.append((_scale_bar(units, "m", font_size=settings.font_size), OPPOSITE_CORNER[settings.corner]))
-    return out
+        units = file_units_per_pixel(camera, box_corners(obj).mean(axis=0), obj.volviz.magnification)
+    return lay_out(
+        size,
+        tuple(bars),
+        units,
+        settings.corner,
+        length=settings.length,
+        thickness=settings.thickness,
+        font_size=settings.font_size,
+    )
 
 
 def composite_into(image: np.ndarray, legends) -> np.ndarray:
-    """A linear frame with the legends laid over it."""
-    for legend, corner in legends:
-        image = composite_linear(image, legend, corner)
-    return image
+    """A linear frame with the legends laid over it (a ``LegendLayout``, ``legends_for``'s)."""
+    return composite_placed(image, legends)
 
 
 # -- renders -----------------------------------------------------------------------------------
@@ -147,12 +213,16 @@ def _on_render_write(scene, *args) -> None:
     path = Path(bpy.path.abspath(scene.render.frame_path(frame=scene.frame_current)))
     if path.suffix.lower() not in (".png", ".exr") or not path.is_file():
         return
+    settings = scene.volviz_legend
+    if not (settings.show_color_bar or settings.show_scale_bar):
+        return
+    image = read_image(path)  # a PNG's values as stored (sRGB), an EXR's linear
+    size = (image.shape[1], image.shape[0])  # laid out to fit the frame as written
     if scene.camera.data.type == "PANO":  # no one length a pixel: the colour bar alone
-        legends = legends_for(scene, None, scale=False)
+        legends = legends_for(scene, None, scale=False, image_size=size)
     else:
-        legends = legends_for(scene, camera_from_blender(scene))
+        legends = legends_for(scene, camera_from_blender(scene), image_size=size)
     if legends:
-        image = read_image(path)  # a PNG's values as stored (sRGB), an EXR's linear
         if path.suffix.lower() == ".png":
             image[..., :3] = srgb_to_linear(image[..., :3])
         save_image(path, composite_into(image, legends))
@@ -162,6 +232,7 @@ def _on_render_write(scene, *args) -> None:
 
 _textures: dict = {}  # key -> (GPUTexture, width, height)
 _handle = None
+_viewport_notes: tuple = ()  # what the last viewport layout had no room for (the Legend panel shows it)
 
 
 def _texture(key, legend):
@@ -200,6 +271,7 @@ def _view_camera(region, rv3d):
 
 
 def draw_legends() -> None:
+    global _viewport_notes
     context = bpy.context
     scene, region, rv3d = context.scene, context.region, context.region_data
     if scene is None or rv3d is None or not hasattr(scene, "volviz_legend"):
@@ -207,10 +279,11 @@ def draw_legends() -> None:
     settings = scene.volviz_legend
     if not (settings.show_color_bar or settings.show_scale_bar):
         return
-    for legend, corner in legends_for(scene, _view_camera(region, rv3d), context.active_object):
-        key = (legend.rgba.shape, legend.ticks, float(legend.rgba.sum()))
+    legends = legends_for(scene, _view_camera(region, rv3d), context.active_object, viewport=True)
+    _viewport_notes = legends.notes
+    for legend, (x, y_top) in legends:
+        key = (legend.rgba.shape, legend.ticks, legend.title, float(legend.rgba.sum()))
         texture, w, h = _texture(key, legend)
-        x, y_top = placement((region.width, region.height), (w, h), corner)
         _draw_image(texture, x, region.height - y_top - h, w, h)  # region y runs upwards
 
 
@@ -228,6 +301,9 @@ def draw_panel(layout, scene) -> None:
     row.prop(settings, "thickness")
     col.prop(settings, "font_size")
     col.prop(settings, "in_renders")
+    if settings.show_color_bar or settings.show_scale_bar:
+        for note in _viewport_notes:
+            col.label(text=f"Viewport: {note}", icon="INFO")
 
 
 classes = (VolVizLegendSettings,)

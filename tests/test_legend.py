@@ -120,9 +120,9 @@ def _png(path):
     return np.asarray(Image.open(path).convert("RGB"), dtype=np.float64) / 255.0
 
 
-def _bar_in(png, bar, corner, margin=12):
-    h, w = png.shape[:2]
-    x, y = legend.placement((w, h), bar.size, corner, margin)
+def _bar_in(png, placed):
+    """The middle column of a placed colour bar ((Legend, (x, y)), a LegendLayout's) in an image."""
+    bar, (x, y) = placed
     x0, top, x1, bottom = bar.bar
     return png[y + top : y + bottom, x + (x0 + x1) // 2]
 
@@ -137,8 +137,10 @@ def test_volviz_preview_lays_the_colour_bar_over_its_png(volviz, tmp_path):
         "--legend", "--legend-corner", "top_left", "--scale-bar", "--out", tmp_path / "p.png",
     )  # fmt: skip
     tf = tfm.TransferFunction.from_json(tmp_path / "tf.json")
-    bar = legend.color_bar(tf, "density")
-    column = _bar_in(_png(tmp_path / "p.png"), bar, "top_left")
+    # Laid out to fit the 320 x 300 image beside a scale bar (whose length, any here, does
+    # not move the colour bar).
+    placed = legend.lay_out((320, 300), [legend.ColorBarSpec(tf, "density")], 1e-3, "top_left").placed[0]
+    column = _bar_in(_png(tmp_path / "p.png"), placed)
     u = 1.0 - (np.arange(len(column)) + 0.5) / len(column)
     np.testing.assert_allclose(column, linear_to_srgb(tf.color_at(u)), atol=LEGEND_PNG_ABS)
 
@@ -161,16 +163,17 @@ def test_render_animation_and_volviz_render_carry_the_legend(addon, scene, gpu_i
     scene.render.image_settings.file_format = "PNG"
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
     tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
-    bar = addon.addon.legend_overlay.color_bar_of(obj, settings)  # the scene's length, width, title
+    camera = addon.addon.scene_snapshot.camera_from_blender(scene)
+    # The scene's length, width and title, fitted to its 260 x 280 frame.
+    (placed,) = addon.addon.legend_overlay.legends_for(scene, camera, obj, color_bar=True, scale=False)
+    bar = placed[0]
     u = 1.0 - (np.arange(bar.bar[3] - bar.bar[1]) + 0.5) / (bar.bar[3] - bar.bar[1])
     expected = linear_to_srgb(tf.color_at(u))
-    np.testing.assert_allclose(
-        _bar_in(_png(tmp_path / "anim" / "f_0001.png"), bar, "bottom_right"), expected, atol=LEGEND_PNG_ABS
-    )
+    np.testing.assert_allclose(_bar_in(_png(tmp_path / "anim" / "f_0001.png"), placed), expected, atol=LEGEND_PNG_ABS)
     settings.in_renders = False
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "s.blend"))
     volviz("render", tmp_path / "s.blend", "--engine", "preview", "--legend", "--out", tmp_path / "r.png")
-    np.testing.assert_allclose(_bar_in(_png(tmp_path / "r.png"), bar, "bottom_right"), expected, atol=LEGEND_PNG_ABS)
+    np.testing.assert_allclose(_bar_in(_png(tmp_path / "r.png"), placed), expected, atol=LEGEND_PNG_ABS)
 
 
 @pytest.mark.gpu
@@ -219,7 +222,159 @@ def test_a_real_mri_gets_its_legend_in_a_preview_png(volviz, tmp_path):
     tf = tfm.TransferFunction.from_dict(report["transfer_function"])
     title = report["grids"][0]["name"]
     assert title == "anatomical"
-    bar = legend.color_bar(tf, title)
-    column = _bar_in(_png(tmp_path / "mri.png"), bar, "top_right")
+    placed = legend.lay_out((300, 280), [legend.ColorBarSpec(tf, title)]).placed[0]  # fitted to the image
+    column = _bar_in(_png(tmp_path / "mri.png"), placed)
     u = 1.0 - (np.arange(len(column)) + 0.5) / len(column)
     np.testing.assert_allclose(column, linear_to_srgb(tf.color_at(u)), atol=LEGEND_PNG_ABS)
+
+
+@pytest.mark.gpu
+def test_preview_and_render_scale_bars_say_the_same_micrometres(addon, scene, gpu_info, tmp_path, volviz):
+    """A microscope's stack in micrometres (0.5 um voxels, placed magnified x1000 so that
+    OpenVDB holds it): ``volviz preview --scale-bar`` labels its scale bar in the file's
+    lengths, as a render of the same volume through the same camera does (``render
+    --scale-bar``'s ``frame_with_legends``): 80 um across 320 px give a 20 um bar, not
+    "0.02 m" (the magnified world length). The preview's PNG is its plain PNG with the
+    render path's scale bar laid over it, pixel for pixel."""
+    import json
+
+    import bpy
+    import tifffile
+
+    z, y, x = np.meshgrid(np.arange(8), np.arange(20), np.arange(24), indexing="ij")
+    cells = np.exp(-((x - 12.0) ** 2 + (y - 10.0) ** 2) / 30.0).astype(np.float32)
+    tif = tmp_path / "cells.ome.tif"
+    tifffile.imwrite(tif, cells, metadata={"axes": "ZYX", "PhysicalSizeX": 0.5, "PhysicalSizeY": 0.5,
+                                           "PhysicalSizeZ": 0.5})  # fmt: skip
+    volviz("import-grid", tif, "--out", tmp_path / "cells.vdb")
+    view = ["preview", tmp_path / "cells.vdb", "--ortho", "0.08", "--width", "320", "--height", "240", "--json"]
+    report = json.loads(volviz(*view, "--out", tmp_path / "plain.png").stdout.strip().splitlines()[-1])
+    volviz(*view, "--scale-bar", "--out", tmp_path / "bar.png")
+
+    # The same file imported in Blender, framed by the preview's camera, its frame's legends.
+    assert bpy.ops.volviz.import_tiff(filepath=str(tif), frame_camera=False) == {"FINISHED"}
+    assert bpy.context.active_object.volviz.magnification == 1000.0
+    cam = addon.core.camera.Camera(
+        np.array(report["camera"]["camera_to_world"]), np.array(report["camera"]["projection"]), 320, 240
+    )
+    addon.addon.scene_setup.add_camera(scene, cam)
+    overlay = addon.addon.legend_overlay
+    ((bar, _),) = overlay.legends_for(scene, cam, None, color_bar=False, scale=True)
+    assert bar.ticks[0][1] == "20 um"
+    plain = _png(tmp_path / "plain.png")
+    rendered = addon.addon.reference_check.frame_with_legends(scene, _linear_of(plain), scale=True)
+    addon.addon.image_files.save_image(tmp_path / "expected.png", rendered)
+    expected, previewed = _png(tmp_path / "expected.png"), _png(tmp_path / "bar.png")
+    drawn = np.any(expected != plain, axis=2) | np.any(previewed != plain, axis=2)
+    assert drawn.any()
+    np.testing.assert_allclose(previewed[drawn], expected[drawn], atol=LEGEND_PNG_ABS)
+
+
+def _linear_of(srgb_rgb: np.ndarray) -> np.ndarray:
+    """(h, w, 4) linear float32, opaque, of an sRGB PNG's (h, w, 3) values."""
+    from volviz.core.color_space import srgb_to_linear
+
+    out = np.ones((*srgb_rgb.shape[:2], 4), np.float32)
+    out[..., :3] = srgb_to_linear(srgb_rgb)
+    return out
+
+
+def _changed_box(frame, out):
+    """(x0, y0, x1, y1) of the pixels where ``out`` differs from ``frame``."""
+    rows, cols = np.nonzero(np.any(out != frame, axis=2))
+    return int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1
+
+
+def _text_pixels(item, colour_bar: bool):
+    """(rows, cols) of a legend's text (labels, title, a scale bar's bar: what is brighter than
+    its box), drawn over a plain background (and the legend so drawn); a colour bar's own
+    colours left out."""
+    w, h = item.size
+    canvas = legend.composite_linear(np.full((h, w, 4), 0.5, np.float32), item, "top_left", margin=0)
+    text = canvas[..., 0] > canvas[0, 0, 0]  # the corner pixel is the box's own colour
+    if colour_bar:
+        x0, top, x1, bottom = item.bar
+        text[top:bottom, x0:x1] = False
+    return np.nonzero(text), canvas
+
+
+@pytest.mark.parametrize("corner", legend.CORNERS)
+@pytest.mark.parametrize("size", [(320, 240), (160, 120), (1920, 1080)])
+def test_the_legends_fit_the_image(addon, volume_obj, size, corner):
+    """The colour bar and the scale bar laid over a frame (``legends_for`` and
+    ``composite_into``: the viewport's, the renders' and ``volviz preview``'s), at a small
+    image size as at a large one: each lies wholly in the frame, every text pixel of its tick
+    labels and title (found in the legend drawn over a plain background) shown in the frame
+    unchanged, and the two do not overlap."""
+    import bpy
+
+    overlay = addon.addon.legend_overlay
+    scene = bpy.context.scene
+    scene.volviz_legend.corner, scene.volviz_legend.title = corner, "density (kg/m^3)"
+    w, h = size
+    centre = addon.addon.volume_object.box_corners(volume_obj).mean(axis=0)
+    cam = Camera.perspective(look_at(centre + (0.0, -6.0, 1.0), centre, up=(0, 0, 1)), w, h, math.radians(40))
+    legends = list(overlay.legends_for(scene, cam, volume_obj, color_bar=True, scale=True))
+    assert len(legends) == 2
+    frame = np.full((h, w, 4), 0.5, np.float32)
+    full = overlay.composite_into(frame, legends)
+    boxes = []
+    for n, entry in enumerate(legends):  # the colour bar, then the scale bar
+        item = entry[0]
+        x0, y0, x1, y1 = _changed_box(frame, overlay.composite_into(frame, [entry]))
+        boxes.append((x0, y0, x1, y1))
+        (rows, cols), canvas = _text_pixels(item, colour_bar=n == 0)
+        fr, fc = rows + y0, cols + x0
+        inside = (fr < h) & (fc < w)
+        if n == 0:
+            ys = [y for _, _, y in item.ticks]
+            half = np.abs(np.diff(ys)).min() / 2.0 if len(ys) > 1 else float(h)
+            for _value, label, y in item.ticks:
+                band = np.abs(rows + 0.5 - y) < half
+                assert band.any() and inside[band].all(), f"the label {label!r} runs out of the {w}x{h} frame"
+        assert inside.all(), f"text of the legend runs out of the {w}x{h} frame"
+        shown = full[fr, fc, :3]
+        np.testing.assert_array_equal(shown, canvas[rows, cols, :3], err_msg="text drawn over")
+        assert (x1 - x0, y1 - y0) == item.size, f"the legend ({item.size}) is cut to {(x1 - x0, y1 - y0)}"
+    (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = boxes
+    assert ax1 <= bx0 or bx1 <= ax0 or ay1 <= by0 or by1 <= ay0, f"the bars overlap: {boxes}"
+
+
+def test_the_colour_bar_grows_with_the_image(addon, volume_obj):
+    """The Legend panel's length and font size are those of a 512-pixel-high image (the
+    preview's default); a taller image scales them with its height, a small one down to the
+    floors (text still readable), whatever room there is."""
+    import bpy
+
+    overlay = addon.addon.legend_overlay
+    scene = bpy.context.scene
+    settings = scene.volviz_legend
+    c2w = look_at((0.0, -6.0, 1.0), (0.0, 0.0, 0.0), up=(0, 0, 1))
+
+    def bar_at(height):
+        cam = Camera.perspective(c2w, height * 4 // 3, height, math.radians(40))
+        ((bar, _),) = overlay.legends_for(scene, cam, volume_obj, color_bar=True, scale=False)
+        return bar
+
+    tall = bar_at(1080)
+    assert tall.bar[3] - tall.bar[1] == round(settings.length * 1080 / 512)
+    assert tall.font_size == round(settings.font_size * 1080 / 512)
+    usual = bar_at(512)
+    assert legend.REFERENCE_HEIGHT == 512
+    assert (usual.bar[3] - usual.bar[1], usual.font_size) == (settings.length, settings.font_size)
+    small = bar_at(120)
+    assert small.bar[3] - small.bar[1] >= legend.LENGTH_FLOOR and small.font_size >= legend.FONT_FLOOR
+
+
+def test_where_nothing_else_fits_the_scale_bar_is_left_out_with_a_note():
+    """Two channels' colour bars and a scale bar in a 160 x 120 image: at the least text and
+    bar length the three do not fit one column, so the scale bar is left out (last), said in
+    the layout's notes for the caller to report; the bars left lie in the frame, apart."""
+    bars = [legend.ColorBarSpec(tfm.preset("viridis", (0.0, 5.0), 1.0), "DAPI"),
+            legend.ColorBarSpec(tfm.preset("magma", (0.0, 2500.0), 1.0), "GFP")]  # fmt: skip
+    layout = legend.lay_out((160, 120), bars, 2.5e-7, "top_left", length=220)
+    assert [item.title for item, _ in layout] == ["DAPI", "GFP"]
+    assert layout.notes == ("the scale bar is left out: a 160 x 120 image has no room for it",)
+    (a, (ax, ay)), (b, (bx, by)) = layout.placed
+    assert ay + a.size[1] <= by and by + b.size[1] <= 120 and ax + a.size[0] <= 160
+    assert len(legend.lay_out((160, 120), bars[:1], 2.5e-7, "top_left", length=220)) == 2  # one bar: room for both
