@@ -8,6 +8,7 @@ One Blender session; each engine renders once untimed first (shader compilation:
 takes tens of seconds on llvmpipe, reported as "cold"), then --repeats timed renders.
 
 Usage: .venv/bin/python benchmarks/engines_benchmark.py [--grid 64] [--resolution 256] [--repeats 2]
+       [--cycles-spp 16 64 256] [--eevee-samples 16 64] [--smoke]
 Prints a markdown table.
 """
 
@@ -21,24 +22,18 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+import harness
+from first_frame_benchmark import VTK_PEER
 
-from first_frame_benchmark import VTK_SCRIPT  # noqa: E402 (the peer's script, one copy)
+SMOKE = {"grid": 16, "resolution": 32, "repeats": 0, "cycles_spp": [1], "eevee_samples": [1]}
 
 SESSION_SCRIPT = """
-import json, sys, time
+import json, time
 from pathlib import Path
-sys.path.insert(0, sys.argv[1])
-import blender_session, build_extension
-addon = blender_session.open_session(Path(sys.argv[2]), build_extension.build())
-import importlib
-for name in ("addon.preview_engine", "addon.cycles_render", "addon.eevee_render", "addon.scene_snapshot",
-             "cli.demo", "reference.emission_absorption", "reference.image_metrics"):
-    importlib.import_module(addon.__name__ + "." + name)
 import numpy as np
 addon.gpu_shaders.gpu_context.init_gpu()
-out, grid, resolution, repeats = Path(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6])
+out, grid, resolution, repeats = Path(argv[0]), int(argv[1]), int(argv[2]), int(argv[3])
+cycles_spp, eevee_samples = json.loads(argv[4]), json.loads(argv[5])
 scene = addon.addon.scene_setup.reset_to_empty_scene()
 obj, volume, camera = addon.cli.demo.blob_scene(scene, out, grid, resolution)
 np.save(out / "grid.npy", volume.data)
@@ -70,8 +65,8 @@ def eevee(samples):
 rows = []
 for name, setting, render in (
     ("VolViz engine", "2 samples/voxel", volviz),
-    ("Cycles", "16 spp", cycles(16)), ("Cycles", "64 spp", cycles(64)), ("Cycles", "256 spp", cycles(256)),
-    ("EEVEE", "16 samples", eevee(16)), ("EEVEE", "64 samples", eevee(64)),
+    *(("Cycles", f"{spp} spp", cycles(spp)) for spp in cycles_spp),
+    *(("EEVEE", f"{samples} samples", eevee(samples)) for samples in eevee_samples),
 ):
     t = time.perf_counter(); image = render(); cold = time.perf_counter() - t
     warm = []
@@ -79,44 +74,39 @@ for name, setting, render in (
         t = time.perf_counter(); image = render(); warm.append(time.perf_counter() - t)
     m = addon.reference.image_metrics.compare(image, reference)
     addon.addon.image_files.save_png(out / f"{name}_{setting}.png".replace(" ", "_").replace("/", "_"), image)
-    rows.append({"engine": name, "setting": setting, "cold": cold, "seconds": min(warm), "rmse": m["rmse"],
-                 "max_abs": m["max_abs"], "mean": float(image.mean())})
+    rows.append({"engine": name, "setting": setting, "cold": cold, "seconds": min(warm, default=cold),
+                 "rmse": m["rmse"], "max_abs": m["max_abs"], "mean": float(image.mean())})
 print(json.dumps({"rows": rows, "reference_seconds": reference_seconds, "reference_mean": float(reference.mean())}))
 """
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", type=int, default=64, help="voxels along each side of the demo's blobs")
     parser.add_argument("--resolution", type=int, default=256, help="image width and height")
-    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=2, help="warm renders (0: the cold one only)")
+    parser.add_argument("--cycles-spp", type=int, nargs="+", default=[16, 64, 256], help="a Cycles row each")
+    parser.add_argument("--eevee-samples", type=int, nargs="+", default=[16, 64], help="an EEVEE row each")
     parser.add_argument("--images", default=None, help="keep each engine's image (PNG) in this folder")
-    args = parser.parse_args()
+    args = harness.parse_args(parser, SMOKE, argv)
+    with_vtk = harness.peer_installed("vtk")
     with tempfile.TemporaryDirectory(prefix="volviz-engines-") as tmp:
         out = Path(args.images or tmp)
         out.mkdir(parents=True, exist_ok=True)
-        done = subprocess.run(
-            [
-                sys.executable,
-                "-c",
-                SESSION_SCRIPT,
-                str(ROOT / "scripts"),
-                str(Path(tmp) / "home"),
-                str(out),
-                str(args.grid),
-                str(args.resolution),
-                str(args.repeats),
-            ],
-            check=True,
-            capture_output=True,
-            text=True,
+        measured = harness.run_session(
+            SESSION_SCRIPT,
+            out,
+            args.grid,
+            args.resolution,
+            args.repeats,
+            json.dumps(args.cycles_spp),
+            json.dumps(args.eevee_samples),
         )
-        measured = json.loads(done.stdout.strip().splitlines()[-1])
         vtk = []
-        for _ in range(args.repeats):
+        for _ in range(max(args.repeats, 1) if with_vtk else 0):
             t = time.perf_counter()
             subprocess.run(
-                [sys.executable, "-c", VTK_SCRIPT, str(out / "grid.npy"), str(args.resolution), str(args.resolution)]
+                [sys.executable, str(VTK_PEER), str(out / "grid.npy"), str(args.resolution), str(args.resolution)]
                 + [str(Path(tmp) / "vtk.png")],
                 check=True,
                 capture_output=True,
@@ -129,15 +119,28 @@ def main() -> None:
         f"volviz_ea (8 x 8 rays per pixel, {measured['reference_seconds']:.1f} s; image mean "
         f"{measured['reference_mean']:.4f}):\n"
     )
-    print("| engine | setting | cold s | warm s | RMSE | max abs | image mean |\n|---|---|---|---|---|---|---|")
-    for row in measured["rows"]:
-        print(
-            f"| {row['engine']} | {row['setting']} | {row['cold']:.2f} | {row['seconds']:.2f} | "
-            f"{row['rmse']:.5f} | {row['max_abs']:.4f} | {row['mean']:.4f} |"
+    rows = [
+        [
+            row["engine"],
+            row["setting"],
+            f"{row['cold']:.2f}",
+            f"{row['seconds']:.2f}",
+            f"{row['rmse']:.5f}",
+            f"{row['max_abs']:.4f}",
+            f"{row['mean']:.4f}",
+        ]
+        for row in measured["rows"]
+    ]
+    if with_vtk:
+        rows.append(
+            ["VTK (fixed-point ray cast, own TF; a process with its start)", "composite", "", f"{min(vtk):.2f}"]
         )
-    print(f"| VTK (fixed-point ray cast, own TF; a process with its start) | composite | | {min(vtk):.2f} | | | |")
-    volviz = measured["rows"][0]["seconds"]
-    print(f"\nVTK / VolViz engine: {min(vtk) / volviz:.2f}x (VTK's time includes its Python start and file read)")
+        rows[-1] += [""] * 3
+    columns = ["engine", "setting", "cold s", "warm s", "RMSE", "max abs", "image mean"]
+    print(harness.markdown_table(columns, rows))
+    if with_vtk:
+        volviz = measured["rows"][0]["seconds"]
+        print(f"\nVTK / VolViz engine: {min(vtk) / volviz:.2f}x (VTK's time includes its Python start and file read)")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 jittered hexahedral mesh, field and voxel centres, in one run.
 
     .venv/bin/python benchmarks/fe_benchmark.py [--cells-per-side 58] [--resolution 128]
-        [--repeats 3] [--no-cpu-reference] [--out out/bench-fe]
+        [--repeats 3] [--no-cpu-reference] [--out out/bench-fe] [--smoke]
 
 Rows: the compute pass VolViz uses, the render-target formulation it was measured
 against (benchmarks/fe_slices_variant.py), the CPU reference and VTK.
@@ -12,7 +12,8 @@ up to 0.25 cell (fixed seed), point data f = sin(3x) cos(2y) + z^2. Columns: wal
 seconds (minimum of the repeats after an untimed run; the CPU reference once),
 process CPU seconds, active voxels, and the max / RMS error against the analytic
 f at the active voxels. VTK 9 (vtkProbeFilter on an image whose points are the
-VolViz voxel centres, 2 SMP threads) runs in its own process.
+VolViz voxel centres, 2 SMP threads) runs in its own process (its row left out where
+VTK is not installed).
 """
 
 from __future__ import annotations
@@ -23,15 +24,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import harness
 import numpy as np
+from fe_slices_variant import scan_convert_slices
+from harness import timed
 
-HERE = Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE), str(HERE.parent / "tests")]
+from fe_meshes import fe_mesh, jittered_hexes, voxel_centres
 
-from fe_slices_variant import scan_convert_slices  # noqa: E402
-from preview_benchmark import open_addon, timed  # noqa: E402
-
-from fe_meshes import fe_mesh, jittered_hexes, voxel_centres  # noqa: E402
+HERE = harness.HERE
+SMOKE = {"cells_per_side": 6, "resolution": 16, "repeats": 1}
 
 
 def smooth(x):
@@ -45,9 +46,9 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-cpu-reference", action="store_true", help="skip the (90 s) CPU reference row")
     parser.add_argument("--out", type=Path, default=Path("out/bench-fe"))
-    args = parser.parse_args(argv)
+    args = harness.parse_args(parser, SMOKE, argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    addon = open_addon()
+    addon = harness.open_addon()
     core = addon.core
     addon.gpu_shaders.gpu_context.init_gpu()
     import meshio
@@ -93,29 +94,30 @@ def main(argv=None) -> int:
     if not args.no_cpu_reference:
         wall, cpu_s, (cgrids, cactive, _) = timed(cpu, 0)
         row("VolViz CPU reference", wall, cpu_s, cgrids["f"], cactive)
-    prefix = str(args.out / "vtk_probe")
-    subprocess.run(
-        [
-            sys.executable,
-            str(HERE / "vtk_fe_peer.py"),
-            str(mesh_path),
-            prefix,
-            *map(str, grid.origin),
-            str(grid.spacing[0]),
-            *map(str, grid.shape),
-            "--repeats",
-            str(args.repeats),
-        ],
-        check=True,
-    )
-    info = json.loads(Path(prefix + ".json").read_text())
-    row(
-        f"VTK {info['version']} vtkProbeFilter, 2 threads",
-        info["wall"],
-        info["cpu"],
-        np.load(prefix + ".npy"),
-        np.load(prefix + "_mask.npy"),
-    )
+    if harness.peer_installed("vtk"):
+        prefix = str(args.out / "vtk_probe")
+        subprocess.run(
+            [
+                sys.executable,
+                str(HERE / "vtk_fe_peer.py"),
+                str(mesh_path),
+                prefix,
+                *map(str, grid.origin),
+                str(grid.spacing[0]),
+                *map(str, grid.shape),
+                "--repeats",
+                str(args.repeats),
+            ],
+            check=True,
+        )
+        info = json.loads(Path(prefix + ".json").read_text())
+        row(
+            f"VTK {info['version']} vtkProbeFilter, 2 threads",
+            info["wall"],
+            info["cpu"],
+            np.load(prefix + ".npy"),
+            np.load(prefix + "_mask.npy"),
+        )
     table = _table(rows)
     print(table)
     (args.out / "fe_benchmark.md").write_text(table + "\n")
@@ -123,23 +125,25 @@ def main(argv=None) -> int:
     return 0
 
 
+def _cells(r) -> list:
+    return [r["method"], r["cells"], f"{r['wall_s']:.2f}", f"{r['cpu_s']:.2f}", r["active_voxels"]] + [
+        f"{r['max_error']:.2e}",
+        f"{r['rms_error']:.2e}",
+    ]
+
+
 def _format(r) -> str:
-    return (
-        f"| {r['method']} | {r['cells']} | {r['wall_s']:.2f} | {r['cpu_s']:.2f} | {r['active_voxels']} | "
-        f"{r['max_error']:.2e} | {r['rms_error']:.2e} |"
-    )
+    return harness.table_row(_cells(r))
 
 
 def _table(rows) -> str:
-    lines = [
-        "| method | cells | wall s | CPU s | active voxels | max error | RMS error |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    lines += [_format(r) for r in rows]
+    columns = ["method", "cells", "wall s", "CPU s", "active voxels", "max error", "RMS error"]
+    text = harness.markdown_table(columns, [_cells(r) for r in rows])
     ours = rows[0]
     peer = rows[-1]
-    lines.append(f"\nVTK / VolViz GPU = {peer['wall_s'] / ours['wall_s']:.2f}x")
-    return "\n".join(lines)
+    if peer["method"].startswith("VTK"):
+        text += f"\n\nVTK / VolViz GPU = {peer['wall_s'] / ours['wall_s']:.2f}x"
+    return text
 
 
 if __name__ == "__main__":

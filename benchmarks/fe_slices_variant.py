@@ -22,14 +22,17 @@ import numpy as np
 
 TEX_WIDTH = 1024
 HERE = Path(__file__).resolve().parent
-_shader_cache: list = []  # compiled once per process, as the compute pass's shaders are
 
 
-def _shader(addon):
+def slices_shader(addon):
+    """The variant's shader, compiled on first use and cached as the compute pass's are
+    (``shader_library.compiled``)."""
+    return addon.gpu_shaders.shader_library.compiled("fe_slices_variant", (), lambda: _slices_info(addon))
+
+
+def _slices_info(addon):
     import gpu
 
-    if _shader_cache:
-        return _shader_cache[0]
     sc = addon.gpu_shaders.scan_convert
     source = addon.gpu_shaders.shader_library.source
     iface = gpu.types.GPUStageInterfaceInfo("volviz_fe_slices_iface")
@@ -65,8 +68,7 @@ def _shader(addon):
     lib = source("fe_cell_lib.glsl")
     info.vertex_source(lib + (HERE / "fe_slices_vert.glsl").read_text())
     info.fragment_source(lib + (HERE / "fe_slices_frag.glsl").read_text())
-    _shader_cache.append(gpu.shader.create_from_info(info))
-    return _shader_cache[0]
+    return info
 
 
 def scan_convert_slices(addon, plan):
@@ -75,6 +77,7 @@ def scan_convert_slices(addon, plan):
     from gpu_extras.batch import batch_for_shader
 
     sc = addon.gpu_shaders.scan_convert
+    row_texture = addon.gpu_shaders.shader_library.row_texture
     core = addon.core
     if set(plan.primitives.nodes) != {"hexahedron"} or len(plan.fields) > 3:
         raise ValueError("the slices variant takes hexahedra and up to three fields")
@@ -86,11 +89,11 @@ def scan_convert_slices(addon, plan):
     n = len(cells)
     point_rows = np.zeros((len(plan.index_points), 4), dtype=np.float32)
     point_rows[:, :3] = plan.index_points
-    point_tex = sc._point_texture(point_rows)
-    node_tex = sc._texture(sc._node_rows(nodes), TEX_WIDTH * 4)
+    point_tex = sc.point_texture(point_rows)
+    node_tex = row_texture(sc.node_rows(nodes), TEX_WIDTH * 4)
     info_rows = np.zeros((n, 4), dtype=np.float32)
     info_rows[:, 0], info_rows[:, 1] = cells // 65536, cells % 65536
-    info_tex = sc._texture(info_rows, TEX_WIDTH)
+    info_tex = row_texture(info_rows, TEX_WIDTH)
     point_values = np.zeros((len(plan.index_points), 4), dtype=np.float32)
     cell_values = np.zeros((n, 4), dtype=np.float32)
     for column, (_name, kind, data) in enumerate(plan.fields):
@@ -98,8 +101,8 @@ def scan_convert_slices(addon, plan):
             point_values[:, column] = data
         else:
             cell_values[:, column] = data[cells]
-    point_values_tex = sc._point_texture(point_values)
-    cell_values_tex = sc._texture(cell_values, TEX_WIDTH)
+    point_values_tex = sc.point_texture(point_values)
+    cell_values_tex = row_texture(cell_values, TEX_WIDTH)
     # (cell, slice) pairs: the slices whose voxel centres lie in the cell's z range.
     z = plan.index_points[nodes][:, :, 2]
     z_lo = np.maximum(np.ceil(z.min(axis=1) - 1e-6), 0).astype(np.int64)
@@ -112,10 +115,10 @@ def scan_convert_slices(addon, plan):
     starts = np.searchsorted(pair_slice, np.arange(nz + 1))
     pair_rows = np.zeros((len(pair_cell), 4), dtype=np.float32)
     pair_rows[:, 0], pair_rows[:, 1] = pair_cell // 65536, pair_cell % 65536
-    pair_tex = sc._texture(pair_rows, TEX_WIDTH)
+    pair_tex = row_texture(pair_rows, TEX_WIDTH)
     hit_tex = gpu.types.GPUTexture((TEX_WIDTH, max(1, -(-n // TEX_WIDTH))), format="R32UI")
     hit_tex.clear(format="UINT", value=(0,))
-    shader = _shader(addon)
+    shader = slices_shader(addon)
     quad = batch_for_shader(shader, "TRI_STRIP", {"quad": [(0, 0), (1, 0), (0, 1), (1, 1)]})
     color = gpu.types.GPUTexture((nx, ny), format="RGBA32F")
     depth = gpu.types.GPUTexture((nx, ny), format="DEPTH_COMPONENT32F")

@@ -8,65 +8,34 @@ cycles`` at the same size. VTK: vtkFixedPointVolumeRayCastMapper (its fastest ma
 this machine, docs/benchmarks.md), composite, same size.
 
 Usage: .venv/bin/python benchmarks/first_frame_benchmark.py [--size 256] [--width 480 --height 270] [--spp 16]
+       [--repeats 2] [--smoke]
 Prints a markdown table (min of --repeats runs).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import harness
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-
-VTK_SCRIPT = """
-import os, sys, time
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-import numpy as np, vtk
-from vtk.util import numpy_support
-path, width, height, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-volume = np.load(path)
-image = vtk.vtkImageData(); image.SetDimensions(*volume.shape); image.SetSpacing(0.01, 0.01, 0.01)
-image.GetPointData().SetScalars(numpy_support.numpy_to_vtk(np.ravel(volume, order="F"), deep=True))
-lo, hi = np.percentile(volume, (0.5, 99.5))
-colors = vtk.vtkColorTransferFunction()
-colors.AddRGBPoint(lo, 0, 0, 0); colors.AddRGBPoint(hi, 1, 1, 1)
-opacity = vtk.vtkPiecewiseFunction(); opacity.AddPoint(lo, 0.0); opacity.AddPoint(hi, 0.2)
-prop = vtk.vtkVolumeProperty(); prop.SetColor(colors); prop.SetScalarOpacity(opacity)
-prop.SetInterpolationTypeToLinear()
-mapper = vtk.vtkFixedPointVolumeRayCastMapper(); mapper.SetInputData(image)
-mapper.SetNumberOfThreads(os.cpu_count() or 2)
-actor = vtk.vtkVolume(); actor.SetMapper(mapper); actor.SetProperty(prop)
-renderer = vtk.vtkRenderer(); renderer.AddVolume(actor); renderer.ResetCamera()
-window = vtk.vtkRenderWindow(); window.SetOffScreenRendering(1); window.AddRenderer(renderer)
-window.SetSize(width, height)
-window.Render()
-grab = vtk.vtkWindowToImageFilter(); grab.SetInput(window); grab.Update()
-writer = vtk.vtkPNGWriter(); writer.SetFileName(out); writer.SetInputConnection(grab.GetOutputPort()); writer.Write()
-"""
-
+ROOT = harness.ROOT
+# VTK's side: one process (its Python start, the read, the ray cast, the PNG), timed whole.
+VTK_PEER = harness.HERE / "vtk_first_frame_peer.py"
+SMOKE = {"size": 16, "width": 32, "height": 18, "spp": 1, "repeats": 1}
 
 # The same two steps inside one Blender session, as a user of the UI has it open already:
 # the import operator's work (read, classify, write the VDB, objects, the render-ready scene)
 # and the first frame, preview and Cycles; session start and GPU start not timed.
 IN_SESSION_SCRIPT = """
-import json, sys, time
-from pathlib import Path
-sys.path.insert(0, sys.argv[1])
-import blender_session, build_extension
-addon = blender_session.open_session(Path(sys.argv[2]), build_extension.build())
-import importlib
-for name in ("grid_import", "scene_setup", "reference_check"):
-    importlib.import_module(addon.__name__ + ".addon." + name)
-import bpy
+import json, time
 addon.gpu_shaders.gpu_context.init_gpu()
-grid, out, width, height, spp = sys.argv[3], sys.argv[4], int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
+grid, out, width, height, spp = argv[0], argv[1], int(argv[2]), int(argv[3]), int(argv[4])
 times = {}
 for engine in ("preview", "cycles"):
     scene = addon.addon.scene_setup.reset_to_empty_scene()
@@ -96,123 +65,82 @@ def _timed(command: list) -> float:
     return time.perf_counter() - t
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--width", type=int, default=480)
     parser.add_argument("--height", type=int, default=270)
     parser.add_argument("--spp", type=int, default=16)
     parser.add_argument("--repeats", type=int, default=2)
-    args = parser.parse_args()
+    args = harness.parse_args(parser, SMOKE, argv)
+    with_vtk = harness.peer_installed("vtk")
     volviz = [str(ROOT / "volviz")]
     size = ["--resolution", str(args.width), str(args.height)]
     with tempfile.TemporaryDirectory(prefix="volviz-first-frame-") as tmp:
         tmp = Path(tmp)
-        np.save(tmp / "grid.npy", _blobs(args.size))
-        subprocess.run([*volviz, "info", str(tmp / "grid.npy")], check=True, capture_output=True)  # build once
-        rows = {"import-grid --blend": [], "render --engine preview": [], "render --engine cycles": [], "VTK": []}
+        grid, blend = str(tmp / "grid.npy"), str(tmp / "grid.blend")
+        np.save(grid, _blobs(args.size))
+        subprocess.run([*volviz, "info", grid], check=True, capture_output=True)  # build once
+        rows = {"import-grid --blend": [], "render --engine preview": [], "render --engine cycles": []}
+        rows.update({"VTK": []} if with_vtk else {})
         session = {"import": [], "preview": [], "cycles": []}
         for _ in range(args.repeats):
-            rows["import-grid --blend"].append(
-                _timed(
-                    [
-                        *volviz,
-                        "import-grid",
-                        str(tmp / "grid.npy"),
-                        "--out",
-                        str(tmp / "grid.vdb"),
-                        "--voxel-size",
-                        "0.01",
-                        "--blend",
-                        str(tmp / "grid.blend"),
-                    ]
-                )
-            )
-            rows["render --engine preview"].append(
-                _timed(
-                    [
-                        *volviz,
-                        "render",
-                        str(tmp / "grid.blend"),
-                        "--engine",
-                        "preview",
-                        *size,
-                        "--out",
-                        str(tmp / "preview.png"),
-                    ]
-                )
-            )
-            rows["render --engine cycles"].append(
-                _timed(
-                    [
-                        *volviz,
-                        "render",
-                        str(tmp / "grid.blend"),
-                        "--engine",
-                        "cycles",
-                        "--spp",
-                        str(args.spp),
-                        *size,
-                        "--out",
-                        str(tmp / "cycles.png"),
-                    ]
-                )
-            )
-            done = subprocess.run(
-                [
-                    sys.executable,
-                    "-c",
-                    IN_SESSION_SCRIPT,
-                    str(ROOT / "scripts"),
-                    str(tmp / "home"),
-                    str(tmp / "grid.npy"),
-                    str(tmp),
-                    str(args.width),
-                    str(args.height),
-                    str(args.spp),
-                ],
-                check=True,
-                capture_output=True,
-                text=True,
-            )
-            measured = json.loads(done.stdout.strip().splitlines()[-1])
+            import_grid = [
+                "import-grid",
+                grid,
+                "--out",
+                str(tmp / "grid.vdb"),
+                "--voxel-size",
+                "0.01",
+                "--blend",
+                blend,
+            ]
+            rows["import-grid --blend"].append(_timed([*volviz, *import_grid]))
+            preview = ["render", blend, "--engine", "preview", *size, "--out", str(tmp / "preview.png")]
+            rows["render --engine preview"].append(_timed([*volviz, *preview]))
+            cycles = [
+                "render",
+                blend,
+                "--engine",
+                "cycles",
+                "--spp",
+                str(args.spp),
+                *size,
+                "--out",
+                str(tmp / "cycles.png"),
+            ]
+            rows["render --engine cycles"].append(_timed([*volviz, *cycles]))
+            measured = harness.run_session(IN_SESSION_SCRIPT, grid, tmp, args.width, args.height, args.spp)
             session["import"].append(min(measured["import_preview"], measured["import_cycles"]))
             session["preview"].append(measured["preview"])
             session["cycles"].append(measured["cycles"])
-            rows["VTK"].append(
-                _timed(
-                    [
-                        sys.executable,
-                        "-c",
-                        VTK_SCRIPT,
-                        str(tmp / "grid.npy"),
-                        str(args.width),
-                        str(args.height),
-                        str(tmp / "vtk.png"),
-                    ]
-                )
-            )
+            if with_vtk:
+                vtk = [sys.executable, str(VTK_PEER), grid, str(args.width), str(args.height), str(tmp / "vtk.png")]
+                rows["VTK"].append(_timed(vtk))
     best = {name: min(times) for name, times in rows.items()}
     preview_total = best["import-grid --blend"] + best["render --engine preview"]
     cycles_total = best["import-grid --blend"] + best["render --engine cycles"]
-    print(f"{args.size}^3 float32 grid to a {args.width}x{args.height} image (wall s, min of {args.repeats}):\n")
-    print("| step | wall s |\n|---|---|")
-    for name, seconds in best.items():
-        print(f"| {name} | {seconds:.2f} |")
-    print(f"| VolViz to the first preview image (import + render) | {preview_total:.2f} |")
-    print(f"| VolViz to the first Cycles F12 image, {args.spp} spp (import + render) | {cycles_total:.2f} |")
     inside = {name: min(times) for name, times in session.items()}
-    print(f"| in an open Blender: import (read, VDB, objects, camera, look) | {inside['import']:.2f} |")
-    print(f"| in an open Blender: import + first preview frame | {inside['import'] + inside['preview']:.2f} |")
-    print(
-        f"| in an open Blender: import + first Cycles F12, {args.spp} spp | {inside['import'] + inside['cycles']:.2f} |"
-    )
     inside_preview = inside["import"] + inside["preview"]
-    ratios = (
-        f"VTK / VolViz preview, from the command line: {best['VTK'] / preview_total:.2f}x, "
-        f"in an open Blender: {best['VTK'] / inside_preview:.2f}x"
-    )
-    print(f"\n{ratios}; VTK / VolViz Cycles: {best['VTK'] / cycles_total:.2f}x")
+    table = [[name, f"{seconds:.2f}"] for name, seconds in best.items()]
+    table += [
+        ["VolViz to the first preview image (import + render)", f"{preview_total:.2f}"],
+        [f"VolViz to the first Cycles F12 image, {args.spp} spp (import + render)", f"{cycles_total:.2f}"],
+        ["in an open Blender: import (read, VDB, objects, camera, look)", f"{inside['import']:.2f}"],
+        ["in an open Blender: import + first preview frame", f"{inside_preview:.2f}"],
+        [
+            f"in an open Blender: import + first Cycles F12, {args.spp} spp",
+            f"{inside['import'] + inside['cycles']:.2f}",
+        ],
+    ]
+    print(f"{args.size}^3 float32 grid to a {args.width}x{args.height} image (wall s, min of {args.repeats}):\n")
+    print(harness.markdown_table(["step", "wall s"], table))
+    if with_vtk:
+        ratios = (
+            f"VTK / VolViz preview, from the command line: {best['VTK'] / preview_total:.2f}x, "
+            f"in an open Blender: {best['VTK'] / inside_preview:.2f}x"
+        )
+        print(f"\n{ratios}; VTK / VolViz Cycles: {best['VTK'] / cycles_total:.2f}x")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ at three resolutions) beside the unlit composite and VTK's shaded composite
 distance; error of each against VolViz's own at 16 samples per voxel.
 
     .venv/bin/python benchmarks/lighting_benchmark.py [--size 256] [--resolution 512] [--repeats 3] [--out DIR]
+        [--smoke]
 
 Prints a markdown table and writes it with a JSON copy to --out. Speed is the minimum wall
 time of the repeats after one untimed frame. VTK's shading (its light kit's headlight, its
@@ -19,8 +20,9 @@ import math
 import os
 import time
 
+import harness
 import numpy as np
-from preview_benchmark import benchmark_scene, errors, run_vtk_peer, timed
+from preview_benchmark import benchmark_scene, errors, run_vtk_peer
 
 
 def main() -> None:
@@ -68,7 +70,7 @@ def main() -> None:
     ]
     rows = []
     for kind, label, settings, extra_bytes in cases:
-        wall, cpu, image = timed(lambda s=settings: render(s), args.repeats)
+        wall, cpu, image = harness.timed(lambda s=settings: render(s), args.repeats)
         rmse, worst = errors(image[..., :3], references[kind][..., :3])
         row = {
             "renderer": "VolViz (gpu module)",
@@ -113,22 +115,19 @@ def main() -> None:
         )
     vtk_fps = [r["fps"] for r in rows if r["renderer"].startswith("VTK") and np.isfinite(r["fps"])]
     best_vtk = max(vtk_fps, default=math.nan)
-    lines = [
+    columns = ["renderer", "lighting", "setting", "fps", "RMSE", "max error", "extra MB", "shadow recompute s"]
+    columns.append("fps / best VTK shaded")
+    cells = [
+        [r["renderer"], r["lighting"], r["setting"], f"{r['fps']:.2f}", f"{r.get('rmse', math.nan):.1e}"]
+        + [f"{r.get('max_error', math.nan):.1e}", f"{r.get('extra_mb', math.nan):.0f}"]
+        + [f"{r.get('shadow_recompute_s', math.nan):.2f}", f"{r['fps'] / best_vtk:.2f}"]
+        for r in rows
+    ]
+    text = (
         f"Lighting benchmark: {args.size}^3 float volume, {args.resolution}x{args.resolution}, "
         f"{gpu_info.renderer}, {os.cpu_count()} cores; error against VolViz at 16 samples per voxel "
-        "(the lit rows: shadow volume 128).",
-        "",
-        "| renderer | lighting | setting | fps | RMSE | max error | extra MB | shadow recompute s "
-        "| fps / best VTK shaded |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['renderer']} | {r['lighting']} | {r['setting']} | {r['fps']:.2f} | {r.get('rmse', math.nan):.1e} | "
-            f"{r.get('max_error', math.nan):.1e} | {r.get('extra_mb', math.nan):.0f} | "
-            f"{r.get('shadow_recompute_s', math.nan):.2f} | {r['fps'] / best_vtk:.2f} |"
-        )
-    text = "\n".join(lines)
+        "(the lit rows: shadow volume 128).\n\n" + harness.markdown_table(columns, cells)
+    )
     print(text)
     (out / "lighting_benchmark.md").write_text(text + "\n")
     (out / "lighting_benchmark.json").write_text(json.dumps(rows, indent=2, default=float))

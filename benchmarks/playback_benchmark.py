@@ -2,14 +2,14 @@
 the decode / upload / draw split, beside VTK playing the same series.
 
     .venv/bin/python benchmarks/playback_benchmark.py [--sizes 128 256] [--steps 12] [--resolution 512]
-        [--no-hugepages]
+        [--no-hugepages] [--smoke]
 
 It runs itself with ``GLIBC_TUNABLES=glibc.malloc.hugetlb=1`` (as the ``volviz`` command
 does) unless ``--no-hugepages``: Mesa allocates each new 3D texture with malloc, and with
 transparent huge pages on "madvise" (this machine, Debian's default) a 64 MB texture is
 16,384 page faults of 4 KiB, 0.06 s of its 0.065 s upload; with the tunable, 32 faults and
 0.02 s. The playback cache's rows read each step back from ``.volviz-playback`` (raw
-float32) instead of decoding its VDB.
+float32) instead of decoding its VDB. Where VTK is not installed its columns read nan.
 
 A series of float32 volumes (a blob advected across the box) written as OpenVDB
 (VolViz) and as uncompressed .vti (VTK). VolViz per step: decode = ``read_vdb``,
@@ -40,12 +40,12 @@ import sys
 import time
 from pathlib import Path
 
+import harness
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-from preview_benchmark import open_addon  # noqa: E402
+HERE = harness.HERE
+# More steps than the decode-ahead keeps (step_prefetch.MIN_KEEP, 8): a long movie decodes each.
+SMOKE = {"sizes": [16], "steps": 10, "resolution": 32}
 
 
 def blob_step(n: int, k: int, steps: int) -> np.ndarray:
@@ -171,13 +171,14 @@ def main(argv=None) -> int:
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--out", type=Path, default=Path("out/bench-playback"))
     parser.add_argument("--no-hugepages", action="store_true", help="malloc's 4 KiB pages (no tunable)")
-    args = parser.parse_args(argv)
+    args = harness.parse_args(parser, SMOKE, argv)
     if not args.no_hugepages and "glibc.malloc.hugetlb" not in os.environ.get("GLIBC_TUNABLES", ""):
         tunables = ":".join(t for t in (os.environ.get("GLIBC_TUNABLES"), "glibc.malloc.hugetlb=1") if t)
         os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, "GLIBC_TUNABLES": tunables})
     args.out.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(args.out / ".volviz-playback", ignore_errors=True)  # the cache rows write their own
-    addon = open_addon()
+    addon = harness.open_addon()
+    with_vtk = harness.peer_installed("vtk")
     from volviz.core import camera as camera_math
     from volviz.core import transfer_function as tfm
     from volviz.core.empty_space import brick_value_ranges
@@ -194,12 +195,14 @@ def main(argv=None) -> int:
     for n in args.sizes:
         affine = affine_from_voxel_size(2.0 / n, (-1.0 + 1.0 / n,) * 3)
         vdbs, vtis = [], []
-        import vtk
-        from vtk.util import numpy_support
-
         for k in range(args.steps):
             data = blob_step(n, k, args.steps)
             vdbs.append(write_vdb(args.out / f"blob{n}_{k + 1:04d}.vdb", [Volume(data, affine, field_name="density")]))
+            if not with_vtk:
+                continue
+            vtk = harness.import_vtk()
+            from vtk.util import numpy_support
+
             image = vtk.vtkImageData()
             image.SetDimensions(n, n, n)
             image.SetSpacing(*(2.0 / n,) * 3)
@@ -264,13 +267,15 @@ def main(argv=None) -> int:
         }
         spec_path = args.out / f"vtk_spec_{n}.json"
         spec_path.write_text(json.dumps(spec))
-        done = subprocess.run(
-            [sys.executable, str(HERE / "vtk_playback_peer.py"), str(spec_path)],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        peer = json.loads(done.stdout.strip().splitlines()[-1])
+        peer = {"decode": math.nan, "draw": math.nan, "version": None}  # where VTK is not installed
+        if with_vtk:
+            done = subprocess.run(
+                [sys.executable, str(HERE / "vtk_playback_peer.py"), str(spec_path)],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            peer = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append(
             {
                 "size": n,
@@ -287,32 +292,28 @@ def main(argv=None) -> int:
             }
         )
         print(json.dumps(rows[-1]), flush=True)
-    lines = [
-        "| volume | VolViz decode s | cache read s | upload s | draw s | VolViz steps/s (synchronous) "
-        "| from the cache | VTK decode s | VTK draw s | VTK steps/s |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+    columns = ["volume", "VolViz decode s", "cache read s", "upload s", "draw s", "VolViz steps/s (synchronous)"]
+    columns += ["from the cache", "VTK decode s", "VTK draw s", "VTK steps/s"]
+    cells = [
+        [f"{r['size']}^3", f"{r['decode']:.3f}", f"{r['cache_read']:.3f}", f"{r['upload']:.3f}", f"{r['draw']:.3f}"]
+        + [f"{r['sync_steps_per_s']:.1f}", f"{1.0 / (r['cache_read'] + r['upload'] + r['draw']):.1f}"]
+        + [f"{r['vtk_decode']:.3f}", f"{r['vtk_draw']:.3f}", f"{r['vtk_steps_per_s']:.1f}"]
+        for r in rows
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['size']}^3 | {r['decode']:.3f} | {r['cache_read']:.3f} | {r['upload']:.3f} | {r['draw']:.3f} "
-            f"| {r['sync_steps_per_s']:.1f} | {1.0 / (r['cache_read'] + r['upload'] + r['draw']):.1f} "
-            f"| {r['vtk_decode']:.3f} | {r['vtk_draw']:.3f} | {r['vtk_steps_per_s']:.1f} |"
-        )
-    lines += [
-        "",
-        "| volume | played | VolViz steps/s | vs VTK | stalls / uploaded ahead | wrong / shown twice "
-        "| sustained steps/s (no frame skipped) | skipped there |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    lines = [harness.markdown_table(columns, cells), ""]
+    columns = ["volume", "played", "VolViz steps/s", "vs VTK", "stalls / uploaded ahead", "wrong / shown twice"]
+    columns += ["sustained steps/s (no frame skipped)", "skipped there"]
+    cells = []
     for r in rows:
         for case, c in r["cases"].items():
-            lines.append(
-                f"| {r['size']}^3 | {case} | {c['played_steps_per_s']:.1f} "
-                f"| {c['played_steps_per_s'] / r['vtk_steps_per_s']:.1f}x "
-                f"| {c['played_stalls']} / {c['played_uploaded_ahead']} of {c['played_frames']} "
-                f"| {c['played_wrong'] + c['paced_wrong']} / {c['played_shown_twice'] + c['paced_shown_twice']} "
-                f"| {c['paced_steps_per_s']:.1f} | {c['paced_skipped']} of {c['paced_frames'] + c['paced_skipped']} |"
+            cells.append(
+                [f"{r['size']}^3", case, f"{c['played_steps_per_s']:.1f}"]
+                + [f"{c['played_steps_per_s'] / r['vtk_steps_per_s']:.1f}x"]
+                + [f"{c['played_stalls']} / {c['played_uploaded_ahead']} of {c['played_frames']}"]
+                + [f"{c['played_wrong'] + c['paced_wrong']} / {c['played_shown_twice'] + c['paced_shown_twice']}"]
+                + [f"{c['paced_steps_per_s']:.1f}", f"{c['paced_skipped']} of {c['paced_frames'] + c['paced_skipped']}"]
             )
+    lines.append(harness.markdown_table(columns, cells))
     table = "\n".join(lines)
     hugepages = "glibc.malloc.hugetlb=1" in os.environ.get("GLIBC_TUNABLES", "")
     table += f"\n\nGLIBC_TUNABLES: {os.environ.get('GLIBC_TUNABLES', '(unset)')} (huge pages for malloc: {hugepages})"

@@ -3,6 +3,7 @@ volume, view, transfer function and sample distance; image error of each against
 a fine-step reference.
 
     .venv/bin/python benchmarks/preview_benchmark.py [--size 256] [--resolution 512] [--repeats 3] [--out DIR]
+        [--smoke]
 
 Prints a markdown table (and writes it with a JSON copy to --out). Speed is the
 minimum wall time of the repeats after one untimed frame; CPU seconds are the
@@ -20,28 +21,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import harness
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests")]
-
-import conftest  # noqa: E402, F401  (registers the source tree as package `volviz` for the core)
-
-from volviz.core.timing import timed  # noqa: E402, F401  (the other benchmarks import it from here)
-
-
-def open_addon():
-    import blender_session
-    import build_extension
-
-    home = Path(os.environ.get("VOLVIZ_BLENDER_HOME", ROOT / "build" / "bench-home"))
-    addon = blender_session.open_session(home, build_extension.build())
-    import importlib
-    import pkgutil
-
-    for info in pkgutil.walk_packages(addon.__path__, addon.__name__ + "."):
-        importlib.import_module(info.name)
-    return addon
+ROOT = harness.ROOT
+SMOKE = {"size": 16, "resolution": 32, "repeats": 1}
 
 
 def errors(image_rgb, reference_rgb) -> tuple[float, float]:
@@ -83,7 +67,9 @@ def vtk_peer_command(volume, tf, cam, fov_y: float, repeats: int, out: Path, nam
 
 def run_vtk_peer(volume, tf, cam, fov_y: float, repeats: int, out: Path, name: str, runs, iso: float = 0.5) -> dict:
     """VTK's mappers in a subprocess (``vtk_peer_command``): {"mapper:mode": {"seconds",
-    "cpu_seconds", "image"} or {"error"}}."""
+    "cpu_seconds", "image"} or {"error"}}; {} where VTK is not installed."""
+    if not harness.peer_installed("vtk"):
+        return {}
     command = vtk_peer_command(volume, tf, cam, fov_y, repeats, out, name, runs, iso)
     done = subprocess.run(command, capture_output=True, text=True, env=dict(os.environ))
     if done.returncode != 0:
@@ -108,16 +94,16 @@ class BenchmarkScene:
     cam: object
 
 
-def benchmark_scene(description: str) -> BenchmarkScene:
+def benchmark_scene(description: str, argv=None) -> BenchmarkScene:
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=str(ROOT / "out" / "benchmarks"))
-    args = parser.parse_args()
+    args = harness.parse_args(parser, SMOKE, argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    addon = open_addon()
+    addon = harness.open_addon()
     from volviz.core import analytic_fields, camera
     from volviz.core import transfer_function as tfm
 
@@ -171,7 +157,7 @@ def main() -> None:
         ("dvt", "2 spv", PreviewSettings(mode="dvt", iso_value=iso)),
     ]
     for mode, label, settings in cases:
-        wall, cpu, image = timed(ours(settings), args.repeats)
+        wall, cpu, image = harness.timed(ours(settings), args.repeats)
         rmse, worst = errors(image[..., :3], fine[mode][..., :3]) if mode in fine else (float("nan"),) * 2
         rows.append(
             {
@@ -231,23 +217,24 @@ def main() -> None:
         )
         for m in ("composite", "mip", "iso")
     }
-    lines = [
-        f"Preview benchmark: {args.size}^3 float volume, {args.resolution}x{args.resolution}, "
-        f"{gpu_info.renderer}, {os.cpu_count()} cores; error against VolViz at 16 samples per voxel.",
-        "",
-        "| renderer | mode | setting | fps | CPU s/frame | RMSE | max error | fps / best VTK |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    columns = ["renderer", "mode", "setting", "fps", "CPU s/frame", "RMSE", "max error", "fps / best VTK"]
+    cells = []
     for r in rows:
         ratio = (
             r["fps"] / best_vtk[r["mode"]]
             if r["mode"] in best_vtk and np.isfinite(best_vtk[r["mode"]])
             else float("nan")
         )
-        lines.append(
-            f"| {r['renderer']} | {r['mode']} | {r['setting']} | {r['fps']:.2f} | {r['cpu_seconds']:.2f} | "
-            f"{r['rmse']:.1e} | {r['max_error']:.1e} | {ratio:.2f} |"
+        cells.append(
+            [r["renderer"], r["mode"], r["setting"], f"{r['fps']:.2f}", f"{r['cpu_seconds']:.2f}"]
+            + [f"{r['rmse']:.1e}", f"{r['max_error']:.1e}", f"{ratio:.2f}"]
         )
+    lines = [
+        f"Preview benchmark: {args.size}^3 float volume, {args.resolution}x{args.resolution}, "
+        f"{gpu_info.renderer}, {os.cpu_count()} cores; error against VolViz at 16 samples per voxel.",
+        "",
+        harness.markdown_table(columns, cells),
+    ]
     # The issue's goal, per mode: VolViz's fastest setting whose error (RMSE and max) is no
     # larger than that of VTK's fastest mapper, against that mapper's rate.
     lines += ["", "At no larger error than VTK's fastest mapper (RMSE and max against the same reference):", ""]
@@ -271,13 +258,9 @@ def main() -> None:
                 f"{best['fps']:.2f} fps = {fastest['fps'] / best['fps']:.2f}x"
             )
     # What accuracy costs: composite error against the fine render as the step shrinks.
-    lines += [
-        "",
-        "Composite error (RMSE) against 16 samples per voxel, and the order between rows:",
-        "",
-        "| samples per voxel | opacity corrected | order | not corrected | pre-integrated | order |",
-        "|---|---|---|---|---|---|",
-    ]
+    columns = ["samples per voxel", "opacity corrected", "order", "not corrected", "pre-integrated", "order"]
+    lines += ["", "Composite error (RMSE) against 16 samples per voxel, and the order between rows:", ""]
+    lines.append(harness.table_header(columns))
     previous = None
     for spv in (0.25, 0.5, 1.0, 2.0, 4.0):
         row = []
@@ -287,7 +270,7 @@ def main() -> None:
             )
             row.append(errors(image[..., :3], fine["composite"][..., :3])[0])
         orders = ["" if previous is None else f"{math.log2(previous[k] / row[k]):.2f}" for k in (0, 2)]
-        lines.append(f"| {spv} | {row[0]:.2e} | {orders[0]} | {row[1]:.2e} | {row[2]:.2e} | {orders[1]} |")
+        lines.append(harness.table_row([spv, f"{row[0]:.2e}", orders[0], f"{row[1]:.2e}", f"{row[2]:.2e}", orders[1]]))
         previous = row
     table = "\n".join(lines)
     print(table)

@@ -7,7 +7,9 @@ machine's memory.
         [--sph-particles 10000 100000 1000000 10000000] [--sph-grid 256]
         [--sph-grids 128 256 512] [--sph-grid-particles 1000000]
         [--fe-cells 10000 100000 1000000 2000000] [--fe-grid 128]
-        [--bake-steps 10 50 200] [--bake-grid 64] [--out out/bench-scaling]
+        [--bake-steps 10 50 200] [--bake-grid 64] [--past-memory-stages STAGE ...]
+        [--past-memory-edges both] [--out out/bench-scaling]
+        [--smoke]
 
 Every point runs in a fresh process (the installed add-on in bpy), so its peak memory is its
 own: ``peak`` is the process's high-water resident set (VmHWM, reset once bpy, the add-on and
@@ -45,15 +47,26 @@ import sys
 import time
 from pathlib import Path
 
+import harness
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path[:0] = [str(HERE), str(ROOT / "tests")]
-
-import conftest  # noqa: E402, F401  (registers the source tree as package `volviz` for the core)
-
+HERE, ROOT = harness.HERE, harness.ROOT
 MIB = 1 << 20
+# One point a stage at tiny sizes; one stage asked past memory, at the voxel limit's edge alone.
+SMOKE = {
+    "repeats": 1,
+    "preview_sizes": [16],
+    "preview_images": [32],
+    "sph_particles": [2000],
+    "sph_grid": 16,
+    "sph_grids": [],
+    "fe_cells": [216],
+    "fe_grid": 16,
+    "bake_steps": [2],
+    "bake_grid": 8,
+    "past_memory_stages": ["sph"],
+    "past_memory_edges": "limit",
+}
 
 
 def _status_kb(field: str) -> int:
@@ -164,9 +177,7 @@ def bake_input(out: Path, steps: int, n: int) -> Path:
 
 
 def run_point(spec: dict) -> dict:
-    from preview_benchmark import open_addon
-
-    addon = open_addon()
+    addon = harness.open_addon()
     addon.gpu_shaders.gpu_context.init_gpu()
     base = _reset_peak()
     stage = spec["stage"]
@@ -324,48 +335,54 @@ _POINTS = {"preview": _preview_point, "sph": _sph_point, "fe": _fe_point, "bake"
 # --- the sweep (the parent) --------------------------------------------------------------
 
 
-def past_memory_edges() -> list[int]:
+def past_memory_edges(which: str = "both") -> list[int]:
     """Cube edges this machine cannot hold as float32: one past the available memory (1.25x)
-    but under the voxel limit where there is such an edge, and one past the voxel limit."""
+    but under the voxel limit where there is such an edge, and one past the voxel limit
+    (``which``: "both", or "limit" for the last alone)."""
+    harness.source_tree()
     from volviz.core.memory_budget import available_memory_bytes
     from volviz.core.readers.common import MAX_VOXELS
 
     over_memory = math.ceil((1.25 * available_memory_bytes() / 4) ** (1 / 3))
     over_limit = math.ceil(MAX_VOXELS ** (1 / 3)) * 2
-    return sorted({min(over_memory, over_limit), over_limit})
+    return [over_limit] if which == "limit" else sorted({min(over_memory, over_limit), over_limit})
 
 
 def _points(args) -> list[dict]:
     out = str(args.out)
     common = {"repeats": args.repeats, "out": out}
-    edges = past_memory_edges()
+    with_vtk, with_sarracen = harness.peer_installed("vtk"), harness.peer_installed("sarracen")
+    edges = past_memory_edges(args.past_memory_edges)
+    past = args.stages if args.past_memory_stages is None else args.past_memory_stages
     points = []
     if "preview" in args.stages:
         for n in args.preview_sizes:
-            spec = {"stage": "preview", "size": n, "images": args.preview_images, "peer": True}
+            spec = {"stage": "preview", "size": n, "images": args.preview_images, "peer": with_vtk}
             points.append({**spec, **common, "input": str(preview_input(args.out, n)), "x": n})
-        points += [{"stage": "preview", "size": n, "refusal": True, **common, "x": n} for n in edges]
+        points += [
+            {"stage": "preview", "size": n, "refusal": True, **common, "x": n} for n in edges if "preview" in past
+        ]
     if "sph" in args.stages:
         for count in args.sph_particles:
             spec = {"stage": "sph", "curve": f"particles at {args.sph_grid}^3", "particles": count}
-            points.append({**spec, "grid": args.sph_grid, "peer": True, **common, "x": count})
+            points.append({**spec, "grid": args.sph_grid, "peer": with_sarracen, **common, "x": count})
         for n in args.sph_grids:
             spec = {"stage": "sph", "curve": f"grid at {args.sph_grid_particles} particles", "grid": n}
-            points.append({**spec, "particles": args.sph_grid_particles, "peer": True, **common, "x": n})
+            points.append({**spec, "particles": args.sph_grid_particles, "peer": with_sarracen, **common, "x": n})
         for point in points:
             if point["stage"] == "sph":
                 point["input"] = str(particle_input(args.out, point["particles"]))
-        points += [{"stage": "sph", "grid": n, "refusal": True, **common, "x": n} for n in edges]
+        points += [{"stage": "sph", "grid": n, "refusal": True, **common, "x": n} for n in edges if "sph" in past]
     if "fe" in args.stages:
         for cells in args.fe_cells:
-            spec = {"stage": "fe", "cells": cells, "grid": args.fe_grid, "peer": True}
+            spec = {"stage": "fe", "cells": cells, "grid": args.fe_grid, "peer": with_vtk}
             points.append({**spec, **common, "input": str(mesh_input(args.out, cells)), "x": cells})
-        points += [{"stage": "fe", "grid": n, "refusal": True, **common, "x": n} for n in edges]
+        points += [{"stage": "fe", "grid": n, "refusal": True, **common, "x": n} for n in edges if "fe" in past]
     if "bake" in args.stages:
         for steps in args.bake_steps:
             spec = {"stage": "bake", "steps": steps, "grid": args.bake_grid}
             points.append({**spec, **common, "input": str(bake_input(args.out, steps, args.bake_grid)), "x": steps})
-        points += [{"stage": "bake", "grid": n, "refusal": True, **common, "x": n} for n in edges]
+        points += [{"stage": "bake", "grid": n, "refusal": True, **common, "x": n} for n in edges if "bake" in past]
     return points
 
 
@@ -413,10 +430,8 @@ def _curves(results) -> dict:
 
 
 def table(results) -> str:
-    lines = [
-        "| stage | curve | size | VolViz s (min / median / max) | peak MB | peer s | peer peak MB | peer / VolViz |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    columns = ["stage", "curve", "size", "VolViz s (min / median / max)", "peak MB", "peer s", "peer peak MB"]
+    lines = [harness.table_header([*columns, "peer / VolViz"])]
     for (stage, curve), pts in _curves(results).items():
         for r, sec in pts:
             size = f"{r['x']:,}" + ("^3" if stage == "preview" or "grid at" in curve else "")
@@ -425,15 +440,13 @@ def table(results) -> str:
             peer = r.get("peer_s")
             image_peer = stage != "preview" or curve.startswith(f"{r['images'][0]}^2")
             peer_cells = (
-                f"| {peer:.3f} | {r.get('peer_peak_mb', 0):.0f} | {peer / sec['min']:.2f}x "
+                [f"{peer:.3f}", f"{r.get('peer_peak_mb', 0):.0f}", f"{peer / sec['min']:.2f}x"]
                 if peer and image_peer
-                else "| - | - | - "
+                else ["-", "-", "-"]
             )
-            lines.append(
-                f"| {stage} | {curve} | {size} | {sec['min']:.3f} / {sec['median']:.3f} / {sec['max']:.3f} "
-                f"| {r['peak_mb']:.0f} {peer_cells}|"
-            )
-    lines += ["", "| stage | curve | time slope | peak-memory slope | peer time slope |", "|---|---|---|---|---|"]
+            times = f"{sec['min']:.3f} / {sec['median']:.3f} / {sec['max']:.3f}"
+            lines.append(harness.table_row([stage, curve, size, times, f"{r['peak_mb']:.0f}", *peer_cells]))
+    lines += ["", harness.table_header(["stage", "curve", "time slope", "peak-memory slope", "peer time slope"])]
     for (stage, curve), pts in _curves(results).items():
         kept = [(r, s) for r, s in pts if s["min"] >= 0.05]
         xs = [r["x"] for r, _ in kept]
@@ -442,12 +455,13 @@ def table(results) -> str:
         time_slope = slope(xs, [s["min"] for _, s in kept])
         memory_slope = slope(xs, [max(r["peak_mb"], 1e-3) for r, _ in kept])
         peer_slope = slope(xs, peers) if stage != "preview" or curve.startswith("512^2") else None
-        lines.append(f"| {stage} | {curve} | {fmt(time_slope)} | {fmt(memory_slope)} | {fmt(peer_slope)} |")
-    lines += ["", "| stage | asked for | answer | in s | peak MB |", "|---|---|---|---|---|"]
+        lines.append(harness.table_row([stage, curve, fmt(time_slope), fmt(memory_slope), fmt(peer_slope)]))
+    lines += ["", harness.table_header(["stage", "asked for", "answer", "in s", "peak MB"])]
     for r in results:
         if r.get("refusal"):
             answer = r.get("refused") or r.get("error") or "(accepted: no refusal)"
-            lines.append(f"| {r['stage']} | {r['x']}^3 | {answer} | {r.get('refusal_s', 0):.3f} | {r['peak_mb']:.0f} |")
+            cells = [r["stage"], f"{r['x']}^3", answer, f"{r.get('refusal_s', 0):.3f}", f"{r['peak_mb']:.0f}"]
+            lines.append(harness.table_row(cells))
     failed = [r for r in results if "error" in r and not r.get("refusal")]
     for r in failed:
         lines.append(f"\nfailed: {r['stage']} {r['x']}: {r['error']}")
@@ -503,7 +517,7 @@ def main(argv=None) -> int:
     parser.add_argument("--preview-images", type=int, nargs="+", default=[512, 1024])
     parser.add_argument("--sph-particles", type=int, nargs="+", default=[10_000, 100_000, 1_000_000, 10_000_000])
     parser.add_argument("--sph-grid", type=int, default=256)
-    parser.add_argument("--sph-grids", type=int, nargs="+", default=[128, 256, 512])
+    parser.add_argument("--sph-grids", type=int, nargs="*", default=[128, 256, 512])
     parser.add_argument("--sph-grid-particles", type=int, default=1_000_000)
     parser.add_argument("--fe-cells", type=int, nargs="+", default=[10_000, 100_000, 1_000_000, 2_000_000])
     parser.add_argument("--fe-grid", type=int, default=128)
@@ -511,7 +525,13 @@ def main(argv=None) -> int:
     parser.add_argument("--bake-grid", type=int, default=64)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench-scaling")
     parser.add_argument("--report-only", action="store_true", help="the table and plots of --out's scaling.json")
-    args = parser.parse_args(argv)
+    parser.add_argument(
+        "--past-memory-stages", nargs="*", default=None, choices=list(_POINTS), help="asked past memory (--stages)"
+    )
+    parser.add_argument(
+        "--past-memory-edges", choices=["both", "limit"], default="both", help="the sizes asked (past_memory_edges)"
+    )
+    args = harness.parse_args(parser, SMOKE, argv)
     if args.point is not None:
         print(json.dumps(run_point(json.loads(args.point))), flush=True)
         return 0

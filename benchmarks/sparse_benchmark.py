@@ -3,7 +3,7 @@ cloud in a 2048^3 extent that only the atlas holds; VTK's GPU ray cast of the de
 beside them (same volume, camera, TF table, sample distance).
 
     .venv/bin/python benchmarks/sparse_benchmark.py [--size 512] [--big 2048] [--big-fill 0.01]
-        [--resolution 512] [--repeats 3] [--out DIR]
+        [--budget-mb MB] [--resolution 512] [--repeats 3] [--out DIR] [--smoke]
 
 Each cloud is blobs of 64^3 voxels at random places (seeded). Prints a markdown table (and
 writes it with a JSON copy to --out): the time to read the VDB (dense over the active box,
@@ -18,20 +18,18 @@ import argparse
 import json
 import math
 import os
-import sys
 import time
 from pathlib import Path
 
+import harness
 import numpy as np
+from harness import timed
+from preview_benchmark import run_vtk_peer
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "benchmarks")]
-
-from preview_benchmark import open_addon, run_vtk_peer  # noqa: E402
-
-from volviz.core.timing import timed  # noqa: E402
-
+ROOT = harness.ROOT
 PIECE = 64
+# The big cloud at 256^3 fits a dense texture: read under a 16 MiB budget, it takes the atlas.
+SMOKE = {"size": 128, "big": 256, "budget_mb": 16, "resolution": 32, "repeats": 1}
 
 
 def _piece() -> np.ndarray:
@@ -68,20 +66,24 @@ def _draw_rates(raymarch, resources, cam, cases, repeats):
     return rates, images
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=512, help="edge of the cloud both paths hold")
     parser.add_argument("--fill", type=float, default=0.03, help="its share of blob voxels")
     parser.add_argument("--big", type=int, default=2048, help="edge of the cloud only the atlas holds")
     parser.add_argument("--big-fill", type=float, default=0.01)
+    parser.add_argument(
+        "--budget-mb", type=float, default=None, help="the GPU budget the big cloud is read under (the preview's)"
+    )
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=str(ROOT / "out" / "bench-sparse"))
-    args = parser.parse_args()
+    args = harness.parse_args(parser, SMOKE, argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     os.environ["VOLVIZ_CACHE_DIR"] = str(out / "cache")  # the brick cache's entries stay with the run's files
-    addon = open_addon()
+    budget = None if args.budget_mb is None else int(args.budget_mb * 2**20)
+    addon = harness.open_addon()
     from volviz.core import camera
     from volviz.core import transfer_function as tfm
     from volviz.core.preview_settings import PreviewSettings
@@ -103,7 +105,7 @@ def main() -> None:
     dense = vdb_files.read_vdb(path)[0]
     dense_read = time.perf_counter() - t
     t = time.perf_counter()
-    grid = vdb_files._float_grids(path)[0]
+    grid = vdb_files.openvdb_module().read(str(path), "density")  # what the preview's read takes, by name
     sparse = progress.run_steps(
         vdb_files.scan_vdb_bricks(path, grid, addon.gpu_shaders.volume_fit.PREVIEW_MEMORY_BUDGET)
     )
@@ -126,7 +128,9 @@ def main() -> None:
     rows.append(
         ("VolViz brick atlas", label, sparse_read, sparse_upload, sparse_res.volume_tex_bytes, sparse_rates, difference)
     )
-    rows.append(("VTK vtkGPUVolumeRayCastMapper (dense)", label, math.nan, math.nan, dense.data.nbytes, vtk_rates, {}))
+    if vtk:
+        vtk_row = ("VTK vtkGPUVolumeRayCastMapper (dense)", label, math.nan, math.nan, dense.data.nbytes, vtk_rates, {})
+        rows.append(vtk_row)
     del dense_res, dense, dense_images
 
     # 2. A cloud in a box too large for a dense texture (or memory): only the atlas holds it.
@@ -140,7 +144,7 @@ def main() -> None:
     except addon.core.errors.VolVizError as err:
         report["big_dense"] = str(err)
     t = time.perf_counter()
-    big = vdb_files.read_vdb_preview(path)
+    big = vdb_files.read_vdb_preview(path, budget_bytes=budget)
     big_read = time.perf_counter() - t
     t = time.perf_counter()
     big_res = raymarch.VolumeResources.create_sparse(big, tf)
@@ -152,7 +156,7 @@ def main() -> None:
     del big_res
     # 3. The same cloud opened again: its bricks from the brick cache (written by the read above).
     t = time.perf_counter()
-    again = vdb_files.read_vdb_preview(path)
+    again = vdb_files.read_vdb_preview(path, budget_bytes=budget)
     again_read = time.perf_counter() - t
     t = time.perf_counter()
     again_res = raymarch.VolumeResources.create_sparse(again, tf)
@@ -174,26 +178,32 @@ def main() -> None:
     del again_res, again
     rows.append(("VolViz dense texture", label, math.nan, math.nan, 4 * args.big**3, {}, {}))
 
+    columns = ["path", "cloud", "read s", "upload s", "GPU MiB", "composite fps", "MIP fps", "iso fps"]
+    columns.append("max difference")
+    cells = []
+    for name, cloud, read, upload, nbytes, rates, diff in rows:
+        fps = [f"{rates[m]:.2f}" if m in rates else "-" for m in cases]
+        worst = f"{max(diff.values()):.1e}" if diff else "-"
+        cells.append([name, cloud, f"{read:.2f}", f"{upload:.2f}", f"{nbytes / 2**20:,.0f}", *fps, worst])
     lines = [
         f"Sparse clouds: {gpu_info.renderer}, {os.cpu_count()} cores, {args.resolution}x{args.resolution}, "
         f"fps the best of {args.repeats} after one untimed frame; difference: the atlas's image against the "
         "dense texture's (premultiplied RGBA).",
         "",
-        "| path | cloud | read s | upload s | GPU MiB | composite fps | MIP fps | iso fps | max difference |",
-        "|---|---|---|---|---|---|---|---|---|",
+        harness.markdown_table(columns, cells),
     ]
-    for name, cloud, read, upload, nbytes, rates, diff in rows:
-        fps = " | ".join(f"{rates[m]:.2f}" if m in rates else "-" for m in cases)
-        worst = f"{max(diff.values()):.1e}" if diff else "-"
-        lines.append(f"| {name} | {cloud} | {read:.2f} | {upload:.2f} | {nbytes / 2**20:,.0f} | {fps} | {worst} |")
     lines += ["", f"The big cloud's dense read: {report['big_dense']}"]
     lines += [
         "",
         "The big cloud's first read scans OpenVDB's tree and writes the brick cache; opened again, its "
         f"bricks come from the cache (the page cache warm), the same bricks: {report['cached_bricks_equal']}",
     ]
-    ratios = {m: sparse_rates[m] / vtk_rates[m] for m in vtk_rates}
-    lines += ["", "Atlas fps / VTK fps on the shared cloud: " + ", ".join(f"{m} {r:.2f}x" for m, r in ratios.items())]
+    if vtk:
+        ratios = {m: sparse_rates[m] / vtk_rates[m] for m in vtk_rates}
+        lines += [
+            "",
+            "Atlas fps / VTK fps on the shared cloud: " + ", ".join(f"{m} {r:.2f}x" for m, r in ratios.items()),
+        ]
     text = "\n".join(lines)
     print(text)
     (out / "sparse_benchmark.md").write_text(text + "\n")

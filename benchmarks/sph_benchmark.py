@@ -2,7 +2,7 @@
 on the same 1,000,000 clumpy particles, bounds and kernel (cubic), in one run.
 
     .venv/bin/python benchmarks/sph_benchmark.py [--particles 1000000] [--resolutions 128 256]
-        [--repeats 3] [--cpu-max 128] [--out out/bench-sph]
+        [--repeats 3] [--cpu-max 128] [--exact-voxels 128] [--out out/bench-sph] [--smoke]
 
 Input (fixed seed): 8 Gaussian clumps plus 20 % uniform background in the unit
 cube, m = 1/N, h = half the distance to the 32nd neighbour (as in
@@ -17,7 +17,8 @@ in tests/test_core_sph_resample.py), the others sampled at voxel centres. The la
 column is independent of VolViz (``sph_reference.py``): the L1 error over a sample of
 --exact-voxels voxels (three quarters drawn where the mass is, a quarter uniformly)
 against the exact cell average of the SPH density, by brute-force quadrature.
-Sarracen runs in its own process (numba's LLVM apart from Blender's), 2 threads.
+Sarracen runs in its own process (numba's LLVM apart from Blender's), 2 threads (its
+rows left out where it is not installed).
 The GPU rows add with float image atomics where the driver has them (llvmpipe
 does), one row with the portable compare-and-swap loop.
 """
@@ -31,13 +32,13 @@ import sys
 import time
 from pathlib import Path
 
+import harness
 import numpy as np
+import sph_reference
+from harness import timed
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-import sph_reference  # noqa: E402
-from preview_benchmark import open_addon, timed  # noqa: E402  (after the path set-up)
+HERE = harness.HERE
+SMOKE = {"particles": 2000, "resolutions": [16], "repeats": 1, "exact_voxels": 16}
 
 
 def clumpy_particles(count: int, seed: int = 42):
@@ -67,9 +68,10 @@ def main(argv=None) -> int:
     parser.add_argument("--cpu-max", type=int, default=128, help="largest resolution for the (slow) CPU reference")
     parser.add_argument("--exact-voxels", type=int, default=128, help="voxels of the independent exact reference")
     parser.add_argument("--out", type=Path, default=Path("out/bench-sph"))
-    args = parser.parse_args(argv)
+    args = harness.parse_args(parser, SMOKE, argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    addon = open_addon()
+    with_sarracen = harness.peer_installed("sarracen")
+    addon = harness.open_addon()
     core = addon.core
     addon.gpu_shaders.gpu_context.init_gpu()
     gpu_pass = addon.gpu_shaders.sph_deposit
@@ -127,6 +129,8 @@ def main(argv=None) -> int:
             wall, cpu, density = timed(run, repeats)
             rows.append(_row(label, n, wall, cpu, density, reference, dv, total, exact_of))
             print(_format(rows[-1]), flush=True)
+        if not with_sarracen:
+            continue
         prefix = str(args.out / f"sarracen_{n}")
         subprocess.run(
             [
@@ -190,7 +194,7 @@ def _add_floor(gpu_pass, repeats: int = 3) -> str:
     info.image(0, "R32F", "FLOAT_3D", "grid", qualifiers={"READ", "WRITE"})
     info.local_group_size(64, 1, 1)
     info.define("ADDS", str(ADDS))
-    info.compute_source(gpu_pass._extension_line() + _ADD_SOURCE)
+    info.compute_source(gpu_pass.extension_line() + _ADD_SOURCE)
     shader = gpu.shader.create_from_info(info)
     image = gpu.types.GPUTexture((128, 128, 128), format="R32F")
     best = float("inf")
@@ -226,22 +230,26 @@ def _row(label, n, wall, cpu, density, reference, dv, total, exact_of) -> dict:
     }
 
 
+def _cells(row) -> list:
+    return [row["method"], f"{row['resolution']}^3", f"{row['wall_s']:.2f}", f"{row['cpu_s']:.2f}"] + [
+        f"{row['mass_error']:+.1e}",
+        f"{row['l1_error']:.4f}",
+        f"{row['l1_exact']:.4f}",
+    ]
+
+
 def _format(row) -> str:
-    return (
-        f"| {row['method']} | {row['resolution']}^3 | {row['wall_s']:.2f} | {row['cpu_s']:.2f} | "
-        f"{row['mass_error']:+.1e} | {row['l1_error']:.4f} | {row['l1_exact']:.4f} |"
-    )
+    return harness.table_row(_cells(row))
 
 
 def _table(rows) -> str:
-    lines = [
-        "| method | grid | wall s | CPU s | mass error | L1 vs reference | L1 vs exact (sampled) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    lines += [_format(r) for r in rows]
+    columns = ["method", "grid", "wall s", "CPU s", "mass error", "L1 vs reference", "L1 vs exact (sampled)"]
+    lines = [harness.markdown_table(columns, [_cells(r) for r in rows])]
     for n in sorted({r["resolution"] for r in rows}):
         at_n = [r for r in rows if r["resolution"] == n]
-        peer = next(r for r in at_n if r["method"].startswith("Sarracen"))
+        peer = next((r for r in at_n if r["method"].startswith("Sarracen")), None)
+        if peer is None:  # Sarracen is not installed
+            continue
         ours = next(r for r in at_n if r["method"].startswith("VolViz GPU, default"))
         lines.append(f"\n{n}^3: Sarracen / VolViz GPU default = {peer['wall_s'] / ours['wall_s']:.2f}x")
         gpu = [r for r in at_n if r["method"].startswith("VolViz GPU") and r["l1_exact"] <= peer["l1_exact"]]

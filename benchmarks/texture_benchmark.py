@@ -1,7 +1,7 @@
 """Compact volume textures (#24): memory, upload and draw time, and the image error each
 texture precision adds against float32, on the same volume, view and transfer function.
 
-    .venv/bin/python benchmarks/texture_benchmark.py [--size 256] [--resolution 512] [--repeats 3]
+    .venv/bin/python benchmarks/texture_benchmark.py [--size 256] [--resolution 512] [--repeats 3] [--smoke]
 
 Prints a markdown table. The error is the largest and the RMS difference of the frame
 against the float32 frame (composite with a colour map, and MIP through a grey ramp over
@@ -14,24 +14,22 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+import harness
+from harness import timed
+from preview_benchmark import errors
 
-from preview_benchmark import errors, open_addon  # noqa: E402
-
-from volviz.core.timing import timed  # noqa: E402
+SMOKE = {"size": 16, "resolution": 32, "repeats": 1}
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+    args = harness.parse_args(parser, SMOKE, argv)
 
-    addon = open_addon()
+    addon = harness.open_addon()
     from volviz.core import analytic_fields, camera
     from volviz.core import transfer_function as tfm
     from volviz.core.preview_settings import PreviewSettings
@@ -59,21 +57,22 @@ def main() -> None:
             row[f"{mode}_err"] = errors(image[..., :3], references[mode][..., :3])
         rows.append(row)
     mb = 1024.0**2
-    print(f"\nTexture precision at {args.size}^3, {args.resolution}^2, {gpu_info.renderer}\n")
-    print("| texture | bytes/voxel | MB (one) | MB (four 128^3) | upload s | composite s | composite max / RMS "
-          "error | MIP s | MIP max / RMS error (bound) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+    columns = ["texture", "bytes/voxel", "MB (one)", "MB (four 128^3)", "upload s", "composite s"]
+    columns += ["composite max / RMS error", "MIP s", "MIP max / RMS error (bound)"]
+    cells = []
     for row in rows:
         p = PRECISIONS[row["precision"]]
         one = args.size**3 * p.bytes_per_voxel / mb
         four = 4 * 128**3 * p.bytes_per_voxel / mb
         c_rms, c_max = row["composite_err"]
         m_rms, m_max = row["mip_err"]
-        print(
-            f"| {p.label} | {p.bytes_per_voxel} | {one:.0f} | {four:.0f} | {row['upload']:.3f} | "
-            f"{row['composite_s']:.3f} | {c_max:.2e} / {c_rms:.2e} | {row['mip_s']:.3f} | "
-            f"{m_max:.2e} / {m_rms:.2e} ({p.value_error:.1e}) |"
+        cells.append(
+            [p.label, p.bytes_per_voxel, f"{one:.0f}", f"{four:.0f}", f"{row['upload']:.3f}"]
+            + [f"{row['composite_s']:.3f}", f"{c_max:.2e} / {c_rms:.2e}", f"{row['mip_s']:.3f}"]
+            + [f"{m_max:.2e} / {m_rms:.2e} ({p.value_error:.1e})"]
         )
+    print(f"\nTexture precision at {args.size}^3, {args.resolution}^2, {gpu_info.renderer}\n")
+    print(harness.markdown_table(columns, cells))
 
 
 if __name__ == "__main__":

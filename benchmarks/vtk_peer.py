@@ -11,11 +11,11 @@ import os
 import sys
 import time
 
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+import harness
+import numpy as np
 
-import numpy as np  # noqa: E402
-import vtk  # noqa: E402
-from vtk.util import numpy_support  # noqa: E402
+vtk = harness.import_vtk()
+from vtk.util import numpy_support  # noqa: E402  (after the window's set-up)
 
 
 def image_data(volume: np.ndarray, spacing, origin):
@@ -74,19 +74,9 @@ def render(spec, mapper_name: str, mode: str):
     actor = vtk.vtkVolume()
     actor.SetMapper(mapper)
     actor.SetProperty(prop)
-    renderer = vtk.vtkRenderer()
+    renderer, window = harness.vtk_offscreen(spec["width"], spec["height"], background=(0, 0, 0))
     renderer.AddVolume(actor)
-    renderer.SetBackground(0, 0, 0)
-    window = vtk.vtkRenderWindow()
-    window.SetOffScreenRendering(1)
-    window.AddRenderer(renderer)
-    window.SetSize(spec["width"], spec["height"])
-    camera = renderer.GetActiveCamera()
-    camera.SetPosition(*spec["eye"])
-    camera.SetFocalPoint(*spec["target"])
-    camera.SetViewUp(*spec["up"])
-    camera.SetViewAngle(spec["fov_y_degrees"])  # VTK's view angle is vertical
-    camera.SetClippingRange(*spec["clip"])
+    harness.vtk_view(renderer, spec)
     window.Render()  # first frame: uploads and compiles, not timed
     times, cpu = [], []
     for _ in range(spec["repeats"]):
@@ -94,15 +84,7 @@ def render(spec, mapper_name: str, mode: str):
         window.Render()
         times.append(time.perf_counter() - t)
         cpu.append(time.process_time() - c)
-    grab = vtk.vtkWindowToImageFilter()
-    grab.SetInput(window)
-    grab.SetInputBufferTypeToRGB()
-    grab.ReadFrontBufferOff()
-    grab.Update()
-    out = grab.GetOutput()
-    w, h, _ = out.GetDimensions()
-    rgb = numpy_support.vtk_to_numpy(out.GetPointData().GetScalars()).reshape(h, w, 3)[::-1] / 255.0
-    return min(times), float(np.median(cpu)), rgb
+    return min(times), float(np.median(cpu)), harness.vtk_rgb(window)
 
 
 def main(spec_path: str) -> None:

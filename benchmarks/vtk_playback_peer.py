@@ -12,11 +12,11 @@ import os
 import sys
 import time
 
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+import harness
+import numpy as np
+from vtk_peer import volume_property
 
-import numpy as np  # noqa: E402
-import vtk  # noqa: E402
-from vtk_peer import volume_property  # noqa: E402
+vtk = harness.import_vtk()
 
 
 def main(spec_path: str) -> None:
@@ -28,18 +28,9 @@ def main(spec_path: str) -> None:
     actor = vtk.vtkVolume()
     actor.SetMapper(mapper)
     actor.SetProperty(volume_property(spec))
-    renderer = vtk.vtkRenderer()
+    renderer, window = harness.vtk_offscreen(spec["width"], spec["height"])
     renderer.AddVolume(actor)
-    window = vtk.vtkRenderWindow()
-    window.SetOffScreenRendering(1)
-    window.AddRenderer(renderer)
-    window.SetSize(spec["width"], spec["height"])
-    camera = renderer.GetActiveCamera()
-    camera.SetPosition(*spec["eye"])
-    camera.SetFocalPoint(*spec["target"])
-    camera.SetViewUp(*spec["up"])
-    camera.SetViewAngle(spec["fov_y_degrees"])
-    camera.SetClippingRange(*spec["clip"])
+    harness.vtk_view(renderer, spec)
     decode, draw = [], []
     for k, path in enumerate(spec["files"] * 2):  # the second pass is timed (the first warms up)
         t = time.perf_counter()

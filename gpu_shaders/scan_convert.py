@@ -72,7 +72,7 @@ def _scan_info(kind: str, owner_pass: bool, fields: int):
     return info
 
 
-def _node_rows(nodes: np.ndarray) -> np.ndarray:
+def node_rows(nodes: np.ndarray) -> np.ndarray:
     """(count * 4, 4) rows: each cell's node numbers (padded to 8) as 16-bit halves, the
     high halves in its first two texels and the low halves in the last two (exact in
     float32, as only float textures can be uploaded)."""
@@ -85,7 +85,7 @@ def _node_rows(nodes: np.ndarray) -> np.ndarray:
     return rows.reshape(-1, 4)
 
 
-def _point_texture(rows: np.ndarray):
+def point_texture(rows: np.ndarray):
     """A texel per mesh point, POINT_WIDTH to a row."""
     import gpu
 
@@ -113,7 +113,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
     owner.clear(format="UINT", value=(0,))  # 0: no owner; else 0xFFFFFFFF - cell id (atomicMax)
     point_rows = np.zeros((len(plan.index_points), 4), dtype=np.float32)
     point_rows[:, :3] = plan.index_points
-    point_tex = _point_texture(point_rows)
+    point_tex = point_texture(point_rows)
     hits = np.zeros(plan.cell_count, dtype=np.int64)
     chunks = []  # (kind, start, stop, node and info textures) kept for the value pass
     for kind, nodes in plan.primitives.nodes.items():
@@ -121,7 +121,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
         for start in range(0, len(nodes), CHUNK):
             stop = min(len(nodes), start + CHUNK)
             n = stop - start
-            node_tex = row_texture(_node_rows(nodes[start:stop]), TEX_WIDTH * 4)
+            node_tex = row_texture(node_rows(nodes[start:stop]), TEX_WIDTH * 4)
             ids = cells[start:stop]
             info_rows = np.zeros((n, 4), dtype=np.float32)
             info_rows[:, 0], info_rows[:, 1] = ids // 65536, ids % 65536
@@ -155,7 +155,7 @@ def scan_convert_gpu(plan: ScanPlan) -> tuple[dict, np.ndarray, ScanReport]:
         for column, (_name, field_kind, data) in enumerate(group):
             if field_kind == "point":
                 point_values[:, column] = data
-        point_values_tex = _point_texture(point_values)
+        point_values_tex = point_texture(point_values)
         for kind, start, stop, node_tex, info_tex in chunks:
             cells = plan.primitives.cell[kind][start:stop]
             cell_values = np.zeros((len(cells), 4), dtype=np.float32)

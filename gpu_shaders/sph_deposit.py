@@ -79,7 +79,7 @@ def float_atomics_supported() -> bool:
             info = gpu.types.GPUShaderCreateInfo()
             info.image(0, "R32F", "FLOAT_3D", "probe", qualifiers={"READ", "WRITE"})
             info.local_group_size(1, 1, 1)
-            info.compute_source(_extension_line() + _FLOAT_ATOMICS_PROBE)
+            info.compute_source(extension_line() + _FLOAT_ATOMICS_PROBE)
             try:
                 gpu.shader.create_from_info(info)
             except Exception:  # the driver's refusal: the portable path
@@ -88,7 +88,8 @@ def float_atomics_supported() -> bool:
     return _float_atomics["answer"]
 
 
-def _extension_line() -> str:
+def extension_line() -> str:
+    """The line enabling float image atomics (FLOAT_ATOMICS_EXTENSION), to go before a shader's source."""
     return f"#extension {FLOAT_ATOMICS_EXTENSION} : require\n"
 
 
@@ -131,7 +132,7 @@ def _deposit_info(kernel_name: str, quantities: int, float_atomics: bool):
     info.define("FLOAT_ATOMICS", str(int(float_atomics)))
     info.local_group_size(GROUP, 1, 1)
     dealt_dispatch.declare(info)
-    extension = _extension_line() if float_atomics else ""
+    extension = extension_line() if float_atomics else ""
     info.compute_source(
         extension
         + source("sph_kernels.glsl")

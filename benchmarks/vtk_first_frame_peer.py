@@ -1,0 +1,59 @@
+"""VTK from a grid file to its first image, in one process: read the array, ray-cast it
+off screen with vtkFixedPointVolumeRayCastMapper (composite, its own grey TF over the
+0.5-99.5 percentiles, its own camera), write a PNG. first_frame_benchmark.py and
+engines_benchmark.py time this process, its Python start included:
+
+    python vtk_first_frame_peer.py GRID.npy WIDTH HEIGHT OUT.png
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import harness
+import numpy as np
+
+
+def main(argv) -> None:
+    path, width, height, out = argv[0], int(argv[1]), int(argv[2]), argv[3]
+    vtk = harness.import_vtk()
+    from vtk.util import numpy_support
+
+    volume = np.load(path)
+    image = vtk.vtkImageData()
+    image.SetDimensions(*volume.shape)
+    image.SetSpacing(0.01, 0.01, 0.01)
+    image.GetPointData().SetScalars(numpy_support.numpy_to_vtk(np.ravel(volume, order="F"), deep=True))
+    lo, hi = np.percentile(volume, (0.5, 99.5))
+    colors = vtk.vtkColorTransferFunction()
+    colors.AddRGBPoint(lo, 0, 0, 0)
+    colors.AddRGBPoint(hi, 1, 1, 1)
+    opacity = vtk.vtkPiecewiseFunction()
+    opacity.AddPoint(lo, 0.0)
+    opacity.AddPoint(hi, 0.2)
+    prop = vtk.vtkVolumeProperty()
+    prop.SetColor(colors)
+    prop.SetScalarOpacity(opacity)
+    prop.SetInterpolationTypeToLinear()
+    mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+    mapper.SetInputData(image)
+    mapper.SetNumberOfThreads(os.cpu_count() or 2)
+    actor = vtk.vtkVolume()
+    actor.SetMapper(mapper)
+    actor.SetProperty(prop)
+    renderer, window = harness.vtk_offscreen(width, height)
+    renderer.AddVolume(actor)
+    renderer.ResetCamera()
+    window.Render()
+    grab = vtk.vtkWindowToImageFilter()
+    grab.SetInput(window)
+    grab.Update()
+    writer = vtk.vtkPNGWriter()
+    writer.SetFileName(out)
+    writer.SetInputConnection(grab.GetOutputPort())
+    writer.Write()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
