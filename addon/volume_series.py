@@ -30,6 +30,7 @@ from ..core.volume import Volume
 from .grid_import import object_with_default_tf
 from .step_conversion import convert_and_write
 from .vdb_files import read_vdb, write_vdb
+from .volume_object import remove_objects
 
 MANIFEST = "bake.json"
 
@@ -226,6 +227,30 @@ def bake_series(
     return run_with_progress(steps, "bake", show=show_progress)
 
 
+def make_volume_sequences(collection, result: BakeResult, *, frame_start: int = 1, preset: str = defaults.PRESET):
+    """The Volume objects of a bake (``make_volume_sequence``): one per channel where its files
+    hold a microscope's channels (each in its colour, adding up in the preview, as an import
+    of one step makes them), else one of its first field. All or none."""
+    if not result.files:
+        raise VolVizError("the bake made no files", element="series")
+    first = read_vdb(result.files[0])
+    channels = [v for v in first if v.channel >= 0]
+    stem = result.files[0].name.rsplit("_", 1)[0]
+    made = []
+    try:
+        for volume in channels or first[:1]:
+            name = f"{stem}_{volume.field_name}" if channels else stem
+            obj = make_volume_sequence(
+                collection, result, frame_start=frame_start, field_name=volume.field_name, preset=preset, name=name
+            )
+            obj.volviz.additive = bool(channels)
+            made.append(obj)
+    except BaseException:
+        remove_objects(made)
+        raise
+    return made
+
+
 def make_volume_sequence(
     collection,
     result: BakeResult,
@@ -235,9 +260,9 @@ def make_volume_sequence(
     preset: str = defaults.PRESET,
     name: str | None = None,
 ):
-    """A Volume object playing the baked files, step k at frame ``frame_start + k``, with a
-    transfer function over the first step's range; the steps' physical times are kept
-    on the object (``volviz_times``)."""
+    """A Volume object playing the baked files (``field_name``'s grid, default the first),
+    step k at frame ``frame_start + k``, with a transfer function over the first step's range;
+    the steps' physical times are kept on the object (``volviz_times``)."""
     if not result.files:
         raise VolVizError("the bake made no files", element="series")
     first = read_vdb(result.files[0], field_name)[0]

@@ -43,7 +43,7 @@ PRESET_HELP = (
 )
 KERNEL_NAMES = tuple(KERNELS)
 PREVIEW_SIZE = (512, 512)
-RENDER_SPP = 64
+RENDER_SPP = defaults.RENDER_SPP
 DEFAULT_FOV_DEGREES = round(math.degrees(DEFAULT_FOV_X), 6)
 
 
@@ -149,10 +149,9 @@ def _multiscale_levels(args) -> list:
 
 
 def cmd_import_grid(args) -> dict:
-    import bpy
 
     from ..addon.grid_import import import_grid
-    from ..addon.scene_setup import render_ready, reset_to_empty_scene
+    from ..addon.scene_setup import reset_to_empty_scene
 
     t = time.perf_counter()
     scene = reset_to_empty_scene()  # the startup file's cube, light and camera are not the user's
@@ -174,9 +173,7 @@ def cmd_import_grid(args) -> dict:
     )
     outputs = {"vdb": str(result.vdb_path), "objects": result.object_names}
     if args.blend:
-        render_ready(scene, args.look)
-        with captured_output():  # Blender's "Saved as" line
-            bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
+        _save_scene(scene, args)
         outputs["blend"] = str(args.blend)
     return {
         "command": "import-grid",
@@ -446,19 +443,24 @@ def _sparse_summary(resources) -> dict:
     }
 
 
-def _preview_legends(args, volume, tf, camera) -> list:
+def _preview_legends(args, volume, tf, camera):
     """The colour bar (of the grid's TF, titled with its name and units) and the scale bar
-    (at the volume's centre) that --legend and --scale-bar ask for."""
-    from ..core.legend import OPPOSITE_CORNER, color_bar, scale_bar, view_depth, world_per_pixel
+    (at the volume's centre, in the file's lengths: its magnification divided out) that
+    --legend and --scale-bar ask for, laid out to fit the image as the renders' and the
+    viewport's are (``core.legend.lay_out``); a ``LegendLayout``, what had no room in it
+    reported as a note on stderr."""
+    from ..core.legend import ColorBarSpec, file_units_per_pixel, lay_out
 
-    legends, corner = [], args.legend_corner or "top_right"
+    bars = []
     if args.legend:
         title = args.legend_title or (f"{volume.field_name} ({volume.units})" if volume.units else volume.field_name)
-        legends.append((color_bar(tf, title), corner))
+        bars.append(ColorBarSpec(tf, title))
+    units = None
     if args.scale_bar:
-        centre = volume.world_corners().mean(axis=0)
-        units = world_per_pixel(camera, view_depth(camera.camera_to_world, centre))
-        legends.append((scale_bar(units, "m"), OPPOSITE_CORNER[corner]))
+        units = file_units_per_pixel(camera, volume.world_corners().mean(axis=0), volume.magnification)
+    legends = lay_out((camera.width, camera.height), bars, units, args.legend_corner or "top_right")
+    for note in legends.notes:
+        print(f"note: {note}", file=sys.stderr)
     return legends
 
 
@@ -480,12 +482,116 @@ def _cut_scene(scene, planes) -> None:
         refresh_material(obj)
 
 
+def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool):
+    """The frames rendered on a Dask cluster (--scheduler, or a local one of --workers), one
+    task a frame, from a copy of the scene as this command has set it up (saved beside the
+    scene, so its relative paths hold, and removed after)."""
+    import bpy
+
+    from ..addon.dask_bake import open_client
+    from ..addon.reference_check import frame_targets
+    from ..addon.render_farm import farm_frames
+
+    source = Path(args.scene).resolve()
+    copy = source.with_name(f".{source.stem}.volviz-farm.blend")
+    with captured_output():
+        bpy.ops.wm.save_as_mainfile(filepath=str(copy), copy=True)
+    render = scene.render
+    options = {
+        "resolution": (render.resolution_x, render.resolution_y),
+        "percentage": render.resolution_percentage,
+        "denoise": denoise,
+        "legend": args.legend,
+        "scale": args.scale_bar,
+        "skip_existing": not render.use_overwrite,
+    }
+    targets = frame_targets(out, frames)
+    for path in targets.values():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    client, cluster = open_client(args.scheduler, args.workers)
+    try:
+        steps = farm_frames(client, copy, args.engine, spp, frames, targets, options)
+        paths, seconds = run_with_progress(steps, f"render {args.engine} on Dask")
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+        copy.unlink(missing_ok=True)
+    return list(paths.values()), [seconds[f] for f in sorted(seconds)]
+
+
+def _render_movie(scene, args, spp: int, frames: list, denoise: bool):
+    """The frames rendered to PNGs in a temporary folder, then encoded as the film --out at
+    --fps (default the scene's), refused before the first frame when it cannot be written."""
+    import tempfile
+
+    from ..addon.movie_output import check_movie_output, encode_movie
+    from ..addon.reference_check import render_frames
+
+    render = scene.render
+    width = round(render.resolution_x * render.resolution_percentage / 100)
+    height = round(render.resolution_y * render.resolution_percentage / 100)
+    fps = args.fps if args.fps is not None else render.fps
+    check_movie_output(args.out, width, height, fps)
+    with tempfile.TemporaryDirectory(prefix="volviz-film-") as tmp:
+        pattern = str(Path(tmp) / "####.png")
+        steps = render_frames(scene, args.engine, spp, frames, pattern, args.legend, args.scale_bar, denoise)
+        images, timings = run_with_progress(steps, f"render {args.engine}")
+        encode_movie(images, args.out, fps)
+    return [str(args.out)], timings
+
+
 def cmd_render(args) -> dict:
+    from ..addon.movie_output import is_movie
     from ..addon.reference_check import render_frames
 
     scene = _open_scene(args.scene)
     if scene.camera is None:
         raise VolVizError("the scene has no camera to render through", path=args.scene, element="camera")
+    preset = None
+    if args.render_preset is not None:
+        from ..addon.render_setup import RENDER_PRESETS
+
+        preset = RENDER_PRESETS[args.render_preset]
+        scene.render.resolution_percentage = preset.percentage
+    _set_image_size(scene, args)
+    frames = _frames(args.frames, scene)
+    if args.engine == "preview" and args.spp is not None:
+        raise VolVizError("the preview engine takes no --spp (it marches rays, one per pixel)", element="--spp")
+    spp = args.spp if args.spp is not None else preset.samples if preset else RENDER_SPP
+    _cut_scene(scene, _clip_planes(args.clip_plane))
+    if args.orbit is not None:
+        key_moves(scene, args)  # over --frames, before they render
+    if args.legend_title:
+        scene.volviz_legend.title = args.legend_title
+    if args.legend_corner:
+        scene.volviz_legend.corner = args.legend_corner
+    denoise = bool(preset and preset.denoise and args.engine == "cycles")
+    if args.no_overwrite:
+        scene.render.use_overwrite = False
+    if is_movie(args.out):
+        outputs, timings = _render_movie(scene, args, spp, frames, denoise)
+    elif args.scheduler or args.workers:
+        outputs, timings = _render_on_farm(scene, args, spp, frames, args.out, denoise)
+    else:
+        steps = render_frames(scene, args.engine, spp, frames, args.out, args.legend, args.scale_bar, denoise)
+        outputs, timings = run_with_progress(steps, f"render {args.engine}")
+    return {
+        "command": "render",
+        "inputs": {
+            "scene": str(args.scene),
+            "engine": args.engine,
+            "spp": spp,
+            "frames": frames,
+            "denoised": "OpenImageDenoise" if denoise else None,
+        },
+        "outputs": {"images": outputs},
+        "timings": {"frames": timings},
+    }
+
+
+def _set_image_size(scene, args) -> None:
+    """--resolution W H and --percentage on the scene's render size."""
     if args.resolution is not None:
         if min(args.resolution) < 1:
             raise VolVizError(f"--resolution takes W H >= 1, got {args.resolution}", element="--resolution")
@@ -494,22 +600,133 @@ def cmd_render(args) -> dict:
         if not 1 <= args.percentage <= 10000:
             raise VolVizError(f"--percentage takes 1..10000, got {args.percentage}", element="--percentage")
         scene.render.resolution_percentage = args.percentage
-    frames = _frames(args.frames, scene)
-    if args.engine == "preview" and args.spp is not None:
-        raise VolVizError("the preview engine takes no --spp (it marches rays, one per pixel)", element="--spp")
-    spp = RENDER_SPP if args.spp is None else args.spp
-    _cut_scene(scene, _clip_planes(args.clip_plane))
-    if args.legend_title:
-        scene.volviz_legend.title = args.legend_title
-    if args.legend_corner:
-        scene.volviz_legend.corner = args.legend_corner
-    steps = render_frames(scene, args.engine, spp, frames, args.out, args.legend, args.scale_bar)
-    outputs, timings = run_with_progress(steps, f"render {args.engine}")
+
+
+def _literal(text: str) -> str:
+    """``text`` for an argparse help string (which formats with %): its percent signs kept."""
+    return text.replace("%", "%%")
+
+
+def _add_orbit(parser) -> None:
+    parser.add_argument(
+        "--orbit",
+        type=float,
+        default=None,
+        metavar="DEGREES",
+        help="turn the camera this far about the vertical axis through the volumes' centre over --frames, "
+        "keeping its framing (whole turns loop: the last frame stops one step short)",
+    )
+
+
+def _add_image_size(parser) -> None:
+    parser.add_argument(
+        "--resolution", type=int, nargs=2, default=None, metavar=("W", "H"), help="image size (default: the scene's)"
+    )
+    parser.add_argument("--percentage", type=int, default=None, help="render size in percent (default: the scene's)")
+
+
+def _path_points(scene, text: str) -> np.ndarray:
+    """--path: a curve object of the scene by name, or a CSV/text file of x,y,z rows."""
+    import bpy
+
+    from ..addon.keyframes import path_of_curve
+
+    if text in bpy.data.objects:
+        return path_of_curve(bpy.data.objects[text])
+    path = Path(text)
+    if not path.is_file():
+        raise VolVizError("neither a curve object of the scene nor a file of x,y,z rows", path=text, element="--path")
+    try:
+        points = np.loadtxt(path, delimiter="," if path.suffix.lower() == ".csv" else None, ndmin=2)
+    except ValueError as err:
+        raise VolVizError(f"not a table of x,y,z numbers ({err})", path=path, element="--path") from None
+    if points.shape[1] != 3 or not np.all(np.isfinite(points)):
+        raise VolVizError(f"needs finite x,y,z rows, got {points.shape[1]} columns", path=path, element="--path")
+    return points
+
+
+def _volume_named(scene, name: str | None):
+    from ..addon.scene_snapshot import volviz_objects
+
+    volumes = volviz_objects(scene)
+    if name is not None:
+        volumes = [o for o in volumes if o.name == name]
+        if not volumes:
+            raise VolVizError(f"the scene has no VolViz volume named {name!r}", element="--volume")
+    if not volumes:
+        raise VolVizError("the scene has no VolViz volume", element="scene")
+    return volumes
+
+
+def key_moves(scene, args) -> list[str]:
+    """The keyframes the options of ``animate`` (and ``render --orbit``) ask for, over
+    --frames; what was keyed, in words."""
+    from ..addon import keyframes
+    from ..core.camera import look_at
+
+    first, last = _frames(args.frames, scene)[0], _frames(args.frames, scene)[-1]
+    frames, keyed = (first, last), []
+    moves = [m for m in ("orbit", "path", "to_view") if getattr(args, m, None) is not None]
+    if len(moves) > 1:
+        raise VolVizError("give one camera move: --orbit, --path or --to-view", element="command line")
+    if args.orbit is not None:
+        keyframes.key_orbit(scene, args.orbit, frames)
+        keyed.append(f"camera: {args.orbit:g} degree turntable")
+    if getattr(args, "path", None) is not None:
+        keyframes.key_path(scene, _path_points(scene, args.path), frames, look_at_centre=args.look_at_centre)
+        keyed.append(f"camera: along {args.path}")
+    if getattr(args, "to_view", None) is not None:
+        eye, target = (_vector(v, "--to-view") for v in args.to_view)
+        end = look_at(eye, target, _vector(args.up or "0,0,1", "--up"))
+        keyframes.key_between_views(scene, np.array(scene.camera.matrix_world), end, frames)
+        keyed.append("camera: to the view from " + ",".join(f"{v:g}" for v in eye))
+    for obj in _volume_named(scene, getattr(args, "volume", None)) if _look_moves(args) else []:
+        if args.tf_range is not None:
+            lo0, hi0, lo1, hi1 = args.tf_range
+            keyframes.key_tf_range(obj, frames, (lo0, hi0), (lo1, hi1))
+            keyed.append(f"{obj.name}: TF range")
+        if args.tf_presets is not None:
+            keyframes.key_preset_blend(obj, frames, *args.tf_presets)
+            keyed.append(f"{obj.name}: {args.tf_presets[0]} to {args.tf_presets[1]}")
+        if args.iso is not None:
+            keyframes.key_iso(obj, frames, *args.iso)
+            keyed.append(f"{obj.name}: iso value")
+        if args.sweep_clip_plane is not None:
+            plane = obj.volviz.clip_plane if obj.volviz.use_clip_plane else None
+            if plane is None:
+                raise VolVizError("--sweep-clip-plane moves the volume's clip plane; it has none", element=obj.name)
+            keyframes.key_clip_plane(plane, frames, args.sweep_clip_plane)
+            keyed.append(f"{obj.name}: clip plane swept {args.sweep_clip_plane:g} m")
+    scene.frame_start, scene.frame_end = first, last
+    return keyed
+
+
+def _look_moves(args) -> bool:
+    return any(getattr(args, m, None) is not None for m in ("tf_range", "tf_presets", "iso", "sweep_clip_plane"))
+
+
+def cmd_animate(args) -> dict:
+    import bpy
+
+    scene = _open_scene(args.scene)
+    if scene.camera is None:
+        raise VolVizError("the scene has no camera", path=args.scene, element="camera")
+    keyed = key_moves(scene, args)
+    if not keyed:
+        raise VolVizError(
+            "nothing to animate: give --orbit, --path, --to-view, --tf-range, --tf-presets, --iso or "
+            "--sweep-clip-plane",
+            element="command line",
+        )
+    out = Path(args.out or args.scene)
+    with captured_output():
+        bpy.ops.wm.save_as_mainfile(filepath=str(out.resolve()))
+    print("\n".join(keyed), file=sys.stderr)
     return {
-        "command": "render",
-        "inputs": {"scene": str(args.scene), "engine": args.engine, "spp": spp, "frames": frames},
-        "outputs": {"images": outputs},
-        "timings": {"frames": timings},
+        "command": "animate",
+        "inputs": {"scene": str(args.scene), "frames": [scene.frame_start, scene.frame_end]},
+        "keyed": keyed,
+        "outputs": {"blend": str(out)},
     }
 
 
@@ -517,11 +734,23 @@ def cmd_check(args) -> dict:
     from ..addon.reference_check import run_check
 
     scene = _open_scene(args.scene)
+    _set_image_size(scene, args)
     if args.engine == "preview":
         from ..addon.lit_check import lit_check_steps
 
         return run_with_progress(lit_check_steps(scene, args.spp, args.runs, args.out), "check preview")
-    return run_check(scene, args.spp, args.runs, args.out)
+    if args.detect < 0 or args.detect >= 1:
+        raise VolVizError(
+            f"--detect takes a fraction in [0, 1) (0: exactly --runs), got {args.detect}", element="--detect"
+        )
+    report = run_check(scene, args.spp, args.runs, args.out, detect=args.detect or None, max_runs=args.max_runs)
+    if not args.json:
+        print(
+            f"{report['verdict']}: relative difference {100 * report['relative_difference']:+.3f} %, "
+            f"a bias of {100 * report['detectable_bias']:.2f} % would be seen ({report['runs']} runs at "
+            f"{report['spp']} spp, {report['resolution'][0]}x{report['resolution'][1]})"
+        )
+    return report
 
 
 def cmd_demo(args) -> dict:
@@ -555,6 +784,8 @@ def cmd_study(args) -> dict:
 
 
 def _add_look(parser):
+    """The options of a saved scene (--blend): its look, the engine it renders with and its preset."""
+    from ..addon.render_setup import DEFAULT_ENGINE, ENGINES
     from ..addon.scene_setup import DEFAULT_LOOK, LOOK_NONE, LOOKS
 
     parser.add_argument(
@@ -563,6 +794,40 @@ def _add_look(parser):
         choices=(*LOOKS, LOOK_NONE),
         help=f"the world and key light of the --blend scene (default {DEFAULT_LOOK})",
     )
+    parser.add_argument(
+        "--render-engine",
+        default=DEFAULT_ENGINE,
+        choices=tuple(ENGINES),
+        help="the engine F12 and Render Animation use in the --blend scene, set up to show what the preview "
+        f"shows (preview: the VolViz engine; default {DEFAULT_ENGINE})",
+    )
+    _add_render_preset(parser, "of the --blend scene")
+
+
+def _add_render_preset(parser, whose: str) -> None:
+    from ..addon.render_setup import RENDER_PRESETS
+
+    parser.add_argument(
+        "--render-preset",
+        default=None,
+        choices=tuple(RENDER_PRESETS),
+        help=f"samples, size and denoising {whose}: "
+        + "; ".join(f"{k}: {_literal(p.description)}" for k, p in RENDER_PRESETS.items())
+        + f" (default: {defaults.RENDER_SPP} samples, no denoising, the size as it is)",
+    )
+
+
+def _save_scene(scene, args, corners=None, resolution=None) -> None:
+    """Frame the camera, apply the look, set the render engine up and save ``args.blend``."""
+    import bpy
+
+    from ..addon.render_setup import set_up_engine
+    from ..addon.scene_setup import render_ready
+
+    render_ready(scene, args.look, corners=corners, resolution=resolution)
+    set_up_engine(scene, args.render_engine, args.render_preset)
+    with captured_output():  # Blender's "Saved as" line
+        bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
 
 
 def _isosurfaces(args, tf) -> tuple:
@@ -859,9 +1124,8 @@ def cmd_resample_fe(args) -> dict:
 
 
 def cmd_bake(args) -> dict:
-    import bpy
 
-    from ..addon.volume_series import bake_series, make_volume_sequence
+    from ..addon.volume_series import bake_series, make_volume_sequences
     from ..core.bake_options import BakeOptions
     from ..core.file_kinds import kind_of
     from ..core.sph_grid import parse_bounds
@@ -907,16 +1171,13 @@ def cmd_bake(args) -> dict:
             cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
-        from ..addon.scene_setup import render_ready, reset_to_empty_scene
+        from ..addon.scene_setup import reset_to_empty_scene
 
         scene = reset_to_empty_scene()
-        obj = make_volume_sequence(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
+        objects = make_volume_sequences(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
         scene.frame_start, scene.frame_end = args.frame_start, args.frame_start + len(result.files) - 1
-        # A camera that frames every step (the union of their boxes).
-        render_ready(scene, args.look, corners=np.concatenate(result.corners), resolution=(256, 256))
-        with captured_output():  # Blender's "Saved as" line
-            bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.blend).resolve()))
-        outputs.update(blend=str(args.blend), object=obj.name)
+        _save_scene(scene, args, corners=np.concatenate(result.corners))  # framing every step's box
+        outputs.update(blend=str(args.blend), object=objects[0].name, objects=[o.name for o in objects])
     print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)
     return {
         "command": "bake",
@@ -1050,6 +1311,44 @@ def build_parser() -> argparse.ArgumentParser:
     _add_json(prev)
     prev.set_defaults(func=cmd_preview)
 
+    animate = sub.add_parser(
+        "animate", help="key a camera move and the look (TF, iso, clip plane) over frames; save the scene"
+    )
+    animate.add_argument("scene", help="a .blend file with VolViz volumes and a camera")
+    animate.add_argument("--frames", required=True, metavar="A-B", help="the frame range the moves span")
+    _add_orbit(animate)
+    animate.add_argument(
+        "--path",
+        default=None,
+        metavar="CURVE|FILE",
+        help="fly the camera along a curve object of the scene, or the x,y,z rows of a CSV/text file (world units), "
+        "at constant speed, looking ahead",
+    )
+    animate.add_argument("--look-at-centre", action="store_true", help="with --path: look at the volumes' centre")
+    animate.add_argument(
+        "--to-view", nargs=2, default=None, metavar=("EYE", "TARGET"), help="move the camera from its view to this one"
+    )
+    animate.add_argument("--up", default=None, metavar="X,Y,Z", help="--to-view's up direction (default 0,0,1)")
+    animate.add_argument(
+        "--tf-range", nargs=4, type=float, default=None, metavar=("MIN0", "MAX0", "MIN1", "MAX1"),
+        help="the TF's value range from MIN0..MAX0 on the first frame to MIN1..MAX1 on the last",
+    )  # fmt: skip
+    animate.add_argument(
+        "--tf-presets", nargs=2, default=None, metavar=("FIRST", "LAST"), help="blend the TF from one preset to another"
+    )
+    animate.add_argument("--iso", nargs=2, type=float, default=None, metavar=("FIRST", "LAST"), help="the iso value")
+    animate.add_argument(
+        "--sweep-clip-plane",
+        type=float,
+        default=None,
+        metavar="METRES",
+        help="move each volume's clip plane this far along its normal",
+    )
+    animate.add_argument("--volume", default=None, help="the volume whose look is keyed (default: every one)")
+    animate.add_argument("--out", default=None, help="the .blend to write (default: the scene itself)")
+    _add_json(animate)
+    animate.set_defaults(func=cmd_animate)
+
     render = sub.add_parser("render", help="render a scene's frames with Cycles, EEVEE, Mitsuba or the preview")
     render.add_argument("scene", help="a .blend file with VolViz volumes and a camera")
     render.add_argument(
@@ -1058,15 +1357,36 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("cycles", "eevee", "mitsuba", "preview"),
         help="preview: the VolViz engine (F12 with the GPU preview: every mode, clip box, slices)",
     )
-    render.add_argument("--out", required=True, help="image path (.png or .exr; # runs become the frame number)")
+    render.add_argument(
+        "--out",
+        required=True,
+        help="image path (.png or .exr; # runs become the frame number), or a film (.mp4: H.264 through Blender's "
+        "FFmpeg)",
+    )
+    render.add_argument("--fps", type=int, default=None, help="a film's frame rate (default: the scene's)")
+    render.add_argument(
+        "--no-overwrite",
+        action="store_true",
+        help="keep frames already on disk and render only the others (Blender's Output > Overwrite off; the "
+        "scene's own setting is followed without it)",
+    )
+    farm = render.add_mutually_exclusive_group()
+    farm.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="render the frames on this Dask scheduler's workers (they need this environment: bpy and VolViz)",
+    )
+    farm.add_argument(
+        "--workers", type=int, default=None, help="render the frames on a local Dask cluster of N processes"
+    )
     render.add_argument("--frames", default=None, metavar="A-B", help="frame range (default: the current frame)")
     render.add_argument(
         "--spp", type=int, default=None, help=f"samples per pixel (Cycles, EEVEE, Mitsuba; default {RENDER_SPP})"
     )
-    render.add_argument(
-        "--resolution", type=int, nargs=2, default=None, metavar=("W", "H"), help="image size (default: the scene's)"
-    )
-    render.add_argument("--percentage", type=int, default=None, help="render size in percent (default: the scene's)")
+    _add_image_size(render)
+    _add_render_preset(render, "of the frames (--spp and --percentage override it)")
+    _add_orbit(render)
     render.add_argument(
         "--clip-plane",
         action="append",
@@ -1088,8 +1408,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="what Cycles is checked against: Mitsuba within noise, or the lit preview checked against Cycles "
         "(single scattering; RMSE over the image's range, bound 2 %%)",
     )
-    check.add_argument("--spp", type=int, default=32)
-    check.add_argument("--runs", type=int, default=4, help="independent Cycles runs (and Mitsuba's) for the noise")
+    check.add_argument("--spp", type=int, default=32, help="samples per pixel of each run (default 32)")
+    check.add_argument(
+        "--runs",
+        type=int,
+        default=4,
+        help="independent Cycles runs (and Mitsuba's) for the noise: the fewest, with --detect (default 4)",
+    )
+    check.add_argument(
+        "--detect",
+        type=float,
+        default=defaults.CHECK_DETECT_BIAS,
+        help=f"add runs until a relative bias of the image mean this large would be seen (with probability "
+        f"{defaults.CHECK_DETECTION_POWER}; default {defaults.CHECK_DETECT_BIAS}: 1 %%; 0: exactly --runs); short "
+        "of it after --max-runs the "
+        "verdict is INCONCLUSIVE",
+    )
+    check.add_argument(
+        "--max-runs",
+        type=int,
+        default=defaults.CHECK_MAX_RUNS,
+        help=f"most runs per renderer (default {defaults.CHECK_MAX_RUNS})",
+    )
+    _add_image_size(check)
     check.add_argument("--out", default="out/check")
     _add_json(check)
     check.set_defaults(func=cmd_check)
@@ -1121,7 +1462,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--quality",
         default="default",
         choices=list(QUALITY_PRESETS),
-        help="deposit preset: " + "; ".join(f"{k}: {text}" for k, (_, text, _) in QUALITY_PRESETS.items()),
+        help="deposit preset: " + "; ".join(f"{k}: {_literal(text)}" for k, (_, text, _) in QUALITY_PRESETS.items()),
     )
     sph.add_argument(
         "--level-h",
@@ -1313,4 +1654,4 @@ def main(argv) -> int:
         for name, path in result.get("outputs", {}).items():
             print(f"{name}: {path}")
     sys.stdout.flush()
-    return 0
+    return 1 if result.get("verdict") in ("FAIL", "INCONCLUSIVE") else 0

@@ -144,6 +144,9 @@ class Volume:
     labels: bool = field(default=False, compare=False)
     # Channel c of a multi-channel file (microscopy), -1 for a field of its own.
     channel: int = field(default=-1, compare=False)
+    # The display colour the file gives the channel (linear RGB in 0..1: OME's Channel Color,
+    # an ImageJ LUT's brightest entry), None where it gives none.
+    channel_color: tuple | None = field(default=None, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "field_name", text_name(str(self.field_name)))

@@ -17,7 +17,7 @@ from ..addon.grid_target import GridTargetProperties
 from ..addon.import_dialog import ImportDialog
 from ..addon.output_paths import series_output
 from ..addon.stepped_operator import SteppedOperator
-from ..addon.volume_series import bake_steps, make_volume_sequence
+from ..addon.volume_series import bake_steps, make_volume_sequences
 from ..core.bake_options import BakeOptions
 from ..core.errors import VolVizError
 from ..core.progress import staged
@@ -75,14 +75,15 @@ class VOLVIZ_OT_import_series(SteppedOperator, GridTargetProperties, ImportDialo
         self._steps = staged(steps, "bake")
 
     def _finish(self, context, result):
-        obj = make_volume_sequence(context.collection, result, frame_start=self.frame_start)
+        objects = make_volume_sequences(context.collection, result, frame_start=self.frame_start)
         if self.set_frame_range:
             context.scene.frame_start = self.frame_start
             context.scene.frame_end = self.frame_start + len(result.files) - 1
         for other in context.selected_objects:
             other.select_set(False)
-        obj.select_set(True)
-        context.view_layer.objects.active = obj
+        for obj in objects:
+            obj.select_set(True)
+        context.view_layer.objects.active = objects[0]
         self.make_render_ready(context)
         self.report(
             {"INFO"},

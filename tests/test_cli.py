@@ -247,3 +247,18 @@ def test_a_file_name_that_is_not_utf8_imports_under_a_readable_name(volviz, tmp_
     assert Path(out["outputs"]["vdb"]) == tmp_path / "scan\ufffd.vdb" and (tmp_path / "scan\ufffd.vdb").is_file()
     report = _last_json(volviz("info", tmp_path / "scan\ufffd.vdb", "--json"))
     assert report["grids"][0]["name"] == "scan\ufffd"
+
+
+def test_every_subcommands_help_answers(addon, capsys):
+    """``volviz SUBCOMMAND --help`` prints its options for every subcommand (a help text with
+    a bare % made argparse raise instead: resample-sph's quality presets)."""
+    import argparse
+
+    parser = addon.cli.command_line.build_parser()
+    (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert len(commands.choices) > 10
+    for name in commands.choices:
+        with pytest.raises(SystemExit) as stop:
+            parser.parse_args([name, "--help"])
+        assert stop.value.code == 0, name
+        assert f"usage: volviz {name}" in capsys.readouterr().out, name

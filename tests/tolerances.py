@@ -243,3 +243,10 @@ SPARSE_FAR_VS_DENSE_ABS = 2e-4
 # Drawn one after another instead, the overlap is off by > 0.1.
 OVERLAP_VS_REFERENCE_MAX = 2e-3
 OVERLAP_VS_REFERENCE_RMSE = 2e-4
+
+# EEVEE (set up as ``render --engine eevee`` sets it: one-pixel froxels through the volumes'
+# depth, 128 slices) against the VolViz engine on the gallery's real files, relative to the
+# volume's own contribution (the mean of engine - world over the pixels it shows): EEVEE's
+# froxels hold the medium constant per slice, a bias, not noise. Measured -1.0 % on
+# nibabel's anatomical.nii; a Linear LUT image (a coarse mipmap) gave +15 %.
+EEVEE_VOLUME_BIAS = 0.03

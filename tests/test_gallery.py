@@ -1,0 +1,209 @@
+"""The real-data gallery: files that the readers' own libraries ship (nibabel's MRIs, MGZ,
+MINC and AFNI files, pydicom's multi-frame RT dose) and files written by the libraries as
+their users write them (an MRC map with mrcfile, an OME-Zarr image with zarr, a label map
+with nibabel), each imported as a user does (``import-grid --blend``: its default preset,
+the default look, the framing camera) and rendered as saved:
+
+* ``volviz check`` (Cycles against the deterministic reference ``volviz_ea``) must PASS
+  with the power to see a 1 % bias of the image mean (its default);
+* F12 in the VolViz engine must agree with independent Cycles runs within their noise
+  (``compare_to_deterministic``, the engine supersampled to the pixel box Cycles' box filter
+  integrates);
+* EEVEE, set up as ``render --engine eevee`` sets it, within EEVEE_VOLUME_BIAS of the engine.
+
+The faces of several of these files are not 0 (an MRI cut by its box): the case where
+Cycles rendered 9.4 % darker than the preview before VDBs held a ring of their faces.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tolerances import EEVEE_VOLUME_BIAS
+
+pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
+
+SIZE = (64, 48)
+SUPERSAMPLE = 4
+CYCLES_RUNS, CYCLES_SPP = 4, 32
+
+
+def _nibabel(name: str) -> Path:
+    import nibabel
+
+    return Path(nibabel.__file__).parent / "tests" / "data" / name
+
+
+def _pydicom(name: str) -> Path:
+    import pydicom.data
+
+    return Path(pydicom.data.get_testdata_file(name))
+
+
+def _blob(shape, centre, width):
+    axes = np.meshgrid(*(np.arange(n, dtype=np.float64) for n in shape), indexing="ij")
+    return np.exp(-sum((a - c) ** 2 for a, c in zip(axes, centre, strict=True)) / (2 * width**2))
+
+
+def _mrc_map(folder: Path) -> Path:
+    """A cryo-EM-like density map: two blobs in angstrom voxels, written by mrcfile."""
+    import mrcfile
+
+    data = (_blob((20, 24, 28), (9, 11, 12), 3.0) + 0.6 * _blob((20, 24, 28), (12, 15, 18), 2.0)).astype(np.float32)
+    path = folder / "map.mrc"
+    with mrcfile.new(path, overwrite=True) as mrc:
+        mrc.set_data(data)
+        mrc.voxel_size = 1.2
+    return path
+
+
+def _ome_zarr(folder: Path) -> Path:
+    """An NGFF 0.4 image (zyx, uint16, micrometre voxels): a cell-like shell, written by zarr."""
+    import zarr
+
+    shape = (16, 28, 24)
+    zz, yy, xx = np.meshgrid(*(np.arange(n) for n in shape), indexing="ij")
+    r = np.sqrt(((zz - 8) / 6.0) ** 2 + ((yy - 14) / 11.0) ** 2 + ((xx - 12) / 9.0) ** 2)
+    image = (4000 * np.exp(-(((r - 0.8) / 0.15) ** 2)) + 300 * np.exp(-(r**2) / 0.1)).astype(np.uint16)
+    path = folder / "cell.ome.zarr"
+    root = zarr.open_group(str(path), mode="w", zarr_format=2)
+    root.create_array("0", shape=image.shape, chunks=(8, 14, 12), dtype=image.dtype)[:] = image
+    axes = [{"name": n, "type": "space", "unit": "micrometer"} for n in "zyx"]
+    datasets = [{"path": "0", "coordinateTransformations": [{"type": "scale", "scale": [0.5, 0.2, 0.2]}]}]
+    root.attrs["multiscales"] = [{"version": "0.4", "name": "cell", "axes": axes, "datasets": datasets}]
+    return path
+
+
+def _label_map(folder: Path) -> Path:
+    """A segmentation in millimetres: three labelled regions, written by nibabel."""
+    import nibabel
+
+    labels = np.zeros((24, 20, 16), np.int16)
+    labels[4:12, 4:14, 3:12] = 1
+    labels[12:20, 6:16, 4:13] = 2
+    labels[8:16, 2:8, 6:10] = 5
+    image = nibabel.Nifti1Image(labels, np.diag([1.5, 1.5, 2.0, 1.0]))
+    image.header.set_xyzt_units("mm")
+    path = folder / "labels.nii.gz"
+    nibabel.save(image, path)
+    return path
+
+
+# name: (the file, written where needed; import-grid's options beyond the defaults)
+GALLERY = {
+    "nifti_mri": (lambda d: _nibabel("anatomical.nii"), ()),
+    "nifti_4d_step": (lambda d: _nibabel("example4d.nii.gz"), ("--time-step", "1")),
+    "mgz": (lambda d: _nibabel("test.mgz"), ()),
+    "minc": (lambda d: _nibabel("small.mnc"), ()),
+    "afni": (lambda d: _nibabel("scaled+tlrc.HEAD"), ()),
+    "dicom_rt_dose": (lambda d: _pydicom("rtdose.dcm"), ()),
+    "mrc_map": (_mrc_map, ()),
+    "ome_zarr": (_ome_zarr, ()),
+    "label_map": (_label_map, ("--labels",)),
+}
+
+
+def _open(blend: Path, size=SIZE):
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = size
+    scene.render.resolution_percentage = 100
+    return scene
+
+
+def _engine_box_filtered(addon, scene):
+    """F12 with the VolViz engine, SUPERSAMPLE^2 rays a pixel averaged: the box Cycles integrates."""
+    scene.render.resolution_percentage = 100 * SUPERSAMPLE
+    fine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
+    scene.render.resolution_percentage = 100
+    h, w = fine.shape[0] // SUPERSAMPLE, fine.shape[1] // SUPERSAMPLE
+    return fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
+
+
+def volume_bias(image, truth, world):
+    """(mean of image - mean of truth) / mean of (truth - world) over the pixels where the truth
+    shows the volume (differs from the world colour)."""
+    shown = np.abs(truth - world).max(axis=-1) > 1e-3
+    assert shown.sum() > 0.05 * shown.size, "the framed volume must fill part of the view"
+    return float((image[shown] - truth[shown]).mean() / np.abs(truth[shown] - world).mean())
+
+
+@pytest.fixture(scope="module")
+def gallery_files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("gallery")
+    return {name: (make(folder), options) for name, (make, options) in GALLERY.items()}
+
+
+@pytest.mark.parametrize("name", list(GALLERY))
+def test_a_real_file_renders_as_saved_the_same_in_every_engine(addon, gpu_info, gallery_files, name, tmp_path):
+    main = addon.cli.command_line.main
+    path, options = gallery_files[name]
+    blend = tmp_path / f"{name}.blend"
+    vdb = tmp_path / f"{name}.vdb"
+    assert main(["import-grid", str(path), "--out", str(vdb), "--blend", str(blend), *options]) == 0
+    # volviz check at its default power (1 %): PASS is 0, FAIL or INCONCLUSIVE 1.
+    status = main(["check", str(blend), "--resolution", *map(str, SIZE), "--out", str(tmp_path / "check"), "--json"])
+    report = json.loads((tmp_path / "check" / "report.json").read_text())
+    assert status == 0 and report["verdict"] == "PASS", {k: report[k] for k in ("verdict", "noise_test", "runs")}
+    assert report["detectable_bias"] <= 0.01
+
+    scene = _open(blend)
+    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    engine = _engine_box_filtered(addon, scene)
+    result = addon.reference.noise_test.compare_to_deterministic(
+        _cycles_runs(addon, scene), engine, samples_per_pixel=CYCLES_SPP
+    )
+    assert result.passed, result.as_dict()
+    eevee = addon.addon.eevee_render
+    eevee.configure_eevee(scene, eevee.EeveeSettings(samples=16))
+    assert abs(volume_bias(eevee.render_eevee(scene)[..., :3], engine, world)) <= EEVEE_VOLUME_BIAS
+
+
+def _cycles_runs(addon, scene, runs=CYCLES_RUNS, spp=CYCLES_SPP):
+    from volviz.core.effects import Effects
+
+    cycles = addon.addon.cycles_render
+    effects = Effects.for_medium(albedo=0.0, emission=True, environment=True)
+    images = []
+    for seed in range(runs):
+        cycles.configure_cycles(scene, effects, cycles.CyclesSettings(samples=spp, seed=seed))
+        images.append(cycles.render_cycles(scene)[..., :3])
+    return np.array(images)
+
+
+JOURNEYS = ("nifti_mri", "dicom_rt_dose", "ome_zarr")
+
+
+@pytest.mark.parametrize("name", JOURNEYS)
+def test_an_import_through_the_dialog_saved_and_reopened_renders_the_same_in_f12(
+    addon, scene, gpu_info, gallery_files, name, tmp_path
+):
+    """File > Import > VolViz with the dialog's defaults (the same operator the menu runs),
+    saved, reopened; F12 with the VolViz engine (``bpy.ops.render.render``) against Cycles."""
+    import bpy
+
+    path, options = gallery_files[name]
+    assert not options
+    assert bpy.ops.volviz.import_grid(filepath=str(path), output=str(tmp_path / f"{name}.vdb")) == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert obj.volviz.style == "emission" and obj.type == "VOLUME"
+    blend = tmp_path / f"{name}.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    scene = _open(blend)
+    scene.render.engine = addon.addon.render_setup.PREVIEW_ENGINE_ID
+    scene.render.film_transparent = False
+    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    scene.render.resolution_percentage = 100 * SUPERSAMPLE
+    fine = addon.addon.frame_output.render_still(scene)[..., :3]  # F12, as the user presses it
+    scene.render.resolution_percentage = 100
+    h, w = fine.shape[0] // SUPERSAMPLE, fine.shape[1] // SUPERSAMPLE
+    engine = fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
+    assert np.abs(engine - world).max() > 0.02, "F12 shows the volume"
+    result = addon.reference.noise_test.compare_to_deterministic(
+        _cycles_runs(addon, scene), engine, samples_per_pixel=CYCLES_SPP
+    )
+    assert result.passed, result.as_dict()
