@@ -62,10 +62,11 @@ def default_transfer_function(
         value_range = log_range(volume)
     else:
         value_range = preset_range(preset) or (statistics or value_statistics(volume)).robust_range()
-    if volume.channel_color is not None and preset == defaults.PRESET:
+    color = getattr(volume, "channel_color", None)  # a cloud's stored bricks are no channel
+    if color is not None and preset == defaults.PRESET:
         # A microscope channel in its own colour (DAPI blue, GFP green), its extinction a ramp: as
         # Fiji and napari show a channel, the channels adding up in the preview.
-        return channel_tf(value_range, default_extinction(extent), volume.channel_color, log_scale)
+        return channel_tf(value_range, default_extinction(extent), color, log_scale)
     return preset_tf(preset, value_range, default_extinction(extent), log_scale)
 
 

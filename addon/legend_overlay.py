@@ -28,6 +28,7 @@ from ..core.legend import (
     composite_placed,
     file_units_per_pixel,
     lay_out,
+    scale_bar_unit,
 )
 from .volume_object import box_corners
 
@@ -178,11 +179,13 @@ def legends_for(
     if color_bar and obj is not None:
         specs = (color_bar_of(o, settings, title) for o, title in channels_of(scene, obj, viewport))
         bars = [spec for spec in specs if spec is not None]
-    units = None
+    units, unit = None, "m"
     if scale and obj is not None and camera is not None:
         # In the file's true lengths: a magnified volume's (micrometres placed as millimetres)
-        # scale bar divides its magnification out.
+        # scale bar divides its magnification out; in its world unit where that is not metres
+        # (particles kept in their file's Mpc, as its VDB states).
         units = file_units_per_pixel(camera, box_corners(obj).mean(axis=0), obj.volviz.magnification)
+        unit = scale_bar_unit(_world_unit(obj))
     return lay_out(
         size,
         tuple(bars),
@@ -191,7 +194,17 @@ def legends_for(
         length=settings.length,
         thickness=settings.thickness,
         font_size=settings.font_size,
+        unit=unit,
     )
+
+
+def _world_unit(obj) -> str:
+    """The unit of ``obj``'s world coordinates where they are not metres, as its VDB's grid
+    states it (``vdb_files.world_unit_of``), "" for metres."""
+    from .vdb_files import world_unit_of
+
+    filepath = getattr(obj.data, "filepath", "")
+    return world_unit_of(bpy.path.abspath(filepath), obj.volviz.field_name) if filepath else ""
 
 
 def composite_into(image: np.ndarray, legends) -> np.ndarray:

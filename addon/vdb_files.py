@@ -38,17 +38,29 @@ MAGNIFICATION_METADATA = "volviz_magnification"
 DATA_MIN_METADATA, DATA_MAX_METADATA = "volviz_data_min", "volviz_data_max"
 # The grid metadata of a microscopy channel: its index in its file and its display colour.
 CHANNEL_METADATA, CHANNEL_COLOR_METADATA = "volviz_channel", "volviz_channel_color"
+# The grid metadata of a volume whose world coordinates are not metres (``Volume.world_unit``:
+# particles kept in their file's Mpc): the unit, and the metres in one (``world_scale``).
+LENGTH_UNIT_METADATA, METRES_PER_UNIT_METADATA = "volviz_length_unit", "volviz_metres_per_unit"
+
+
+# The smallest voxel a grid import places: smaller ones (a scan's millimetres, a microscope's
+# micrometres) are magnified by a power of ten up to it. Cycles draws every volume about
+# 0.75-0.9 mm off in object space (docs/conventions.md: measured without VolViz), 0.4 of an MRI's
+# 2 mm voxel; at 1 cm or more it is under a tenth of a voxel. OpenVDB itself needs VDB_MIN_VOXEL.
+MIN_PLACED_VOXEL = 1e-2
 
 
 def magnified_for_vdb(volume: Volume) -> Volume:
-    """``volume`` placed so that OpenVDB can hold it: voxels under VDB_MIN_VOXEL (a
-    microscope's micrometres, a cryo-EM map's angstroms) are magnified by the power of ten
-    that brings them to it, and ``world_scale`` (metres per file unit) says so; others as
-    they are."""
+    """``volume`` placed so that OpenVDB and Cycles hold it exactly: voxels under
+    MIN_PLACED_VOXEL (a scan's millimetres, a microscope's micrometres, a cryo-EM map's
+    angstroms) are magnified by the power of ten that brings them to it, and ``world_scale``
+    (metres per file unit) and ``magnification`` say so (scale bars divide it out); others
+    as they are."""
     smallest = min(volume.voxel_size)
-    if smallest >= VDB_MIN_VOXEL:
+    least = max(MIN_PLACED_VOXEL, VDB_MIN_VOXEL)
+    if smallest >= least:
         return volume
-    factor = 10.0 ** math.ceil(math.log10(VDB_MIN_VOXEL / smallest))
+    factor = 10.0 ** math.ceil(math.log10(least / smallest))
     magnified = np.diag([factor, factor, factor, 1.0]) @ volume.index_to_world
     return dataclasses.replace(
         volume,
@@ -91,6 +103,9 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
             grid[CHANNEL_METADATA] = int(volume.channel)
         if volume.channel_color is not None:
             grid[CHANNEL_COLOR_METADATA] = tuple(float(c) for c in volume.channel_color)
+        if volume.world_unit:
+            grid[LENGTH_UNIT_METADATA] = str(volume.world_unit)
+            grid[METRES_PER_UNIT_METADATA] = float(volume.world_scale)
         grids.append(grid)
     grids += _inside_grids(vdb, volumes, grids)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -246,6 +261,7 @@ def _volume_of(grid, array, lo, path, cls=Volume, **fields):
     magnification = _magnification_of(grid)
     if cls is Volume:
         fields.update(_channel_of(grid))
+        fields.update(_length_unit_of(grid))
     try:
         return cls(
             index_to_world=affine,
@@ -273,6 +289,48 @@ def _channel_of(grid) -> dict:
     except (TypeError, ValueError):
         return {}
     return out
+
+
+def _length_unit_of(grid) -> dict:
+    """The world unit a VolViz import wrote on ``grid`` (LENGTH_UNIT_METADATA: particles kept in
+    their file's Mpc) as Volume fields; none for other grids (or metadata that is no unit)."""
+    if LENGTH_UNIT_METADATA not in grid:
+        return {}
+    unit = grid[LENGTH_UNIT_METADATA]
+    try:
+        metres = float(grid[METRES_PER_UNIT_METADATA]) if METRES_PER_UNIT_METADATA in grid else 1.0
+    except (TypeError, ValueError):
+        metres = 1.0
+    if not isinstance(unit, str) or not unit.strip():
+        return {}
+    metres = metres if math.isfinite(metres) and metres > 0 else 1.0
+    return {"length_unit": unit, "world_unit": unit, "world_scale": metres}
+
+
+_world_units: dict = {}  # (path, size, mtime, field) -> the grid's world unit ("" for metres)
+
+
+def world_unit_of(path, field_name: str) -> str:
+    """The unit of a .vdb grid's world coordinates where they are not metres (its
+    LENGTH_UNIT_METADATA: "Mpc" for particles kept in their file's Mpc), "" for metres, from
+    the grid's metadata alone; cached while the file stays the same (the scale bar asks at
+    every redraw)."""
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        return ""
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns, field_name)
+    if key not in _world_units:
+        try:
+            vdb = openvdb_module()
+            headers = vdb.readAllGridMetadata(str(path))
+            header = next((h for h in headers if h.name == field_name), headers[0] if headers else None)
+            unit = _length_unit_of(header).get("world_unit", "") if header is not None else ""
+        except Exception:  # openvdb's own error types: a file it cannot read states no unit
+            unit = ""
+        _world_units[key] = unit
+    return _world_units[key]
 
 
 def _magnification_of(grid) -> float:

@@ -261,12 +261,20 @@ def world_per_pixel(camera, depth: float) -> float:
 
 
 def file_units_per_pixel(camera, point, magnification: float = 1.0) -> float:
-    """The file's length (metres) one pixel of ``camera`` spans at the world ``point`` (a
+    """The file's length (metres; in the volume's world unit where that is not metres,
+    ``scale_bar_unit``) one pixel of ``camera`` spans at the world ``point`` (a
     volume's centre): ``world_per_pixel`` at its view depth, the volume's ``magnification``
     divided out (a microscope's micrometres placed as millimetres: ``Volume.magnification``),
     so that a scale bar shows the file's true lengths. The scale bar of the viewport, of
     renders and of ``volviz preview``."""
     return world_per_pixel(camera, view_depth(camera.camera_to_world, point)) / magnification
+
+
+def scale_bar_unit(world_unit: str = "") -> str:
+    """The unit a volume's scale bar is labelled in: its world unit where its world coordinates
+    are not metres (``Volume.world_unit``: particles kept in their file's Mpc say "10 Mpc", not
+    "10 m"), else metres (with SI prefixes below a centimetre, ``length_label``)."""
+    return str(world_unit).strip() or "m"
 
 
 # SI prefixes for lengths under a centimetre (a microscope's micrometres, a cryo-EM map's
@@ -277,7 +285,7 @@ METRE_PREFIXES = ((1e-3, "mm"), (1e-6, "um"), (1e-9, "nm"), (1e-12, "pm"))
 
 def length_label(length: float, unit: str = "m") -> str:
     """A scale bar's text: in metres with an SI prefix below 1 cm ("500 nm", "2 um"),
-    otherwise the length as a tick label with its unit."""
+    otherwise the length as a tick label with its unit (any other unit as it is: "10 Mpc")."""
     if unit == "m" and 0 < length < 1e-2:
         factor, name = next(((f, n) for f, n in METRE_PREFIXES if length >= f * (1 - 1e-9)), METRE_PREFIXES[-1])
         return f"{length / factor:.3g} {name}"

@@ -113,8 +113,18 @@ def particle_steps(
     grids, report = yield from staged(resample(plan), "resample")
     timings["resample"] = time.perf_counter() - t
     report.notes = notes + report.notes
+    # Placed in the file's numbers: in its length unit where it states one (world_unit), so that
+    # the VDB and the scale bar say which.
     volumes = [
-        Volume(values, grid.index_to_world, field_name=name, units=particles.units.get(name, ""))
+        Volume(
+            values,
+            grid.index_to_world,
+            field_name=name,
+            units=particles.units.get(name, ""),
+            length_unit=particles.length_unit,
+            world_scale=particles.metres_per_unit,
+            world_unit=particles.length_unit,
+        )
         for name, values in grids.items()
     ]
     return ParticleResult(volumes, report, grid, notes, timings, particles=particles)

@@ -7,6 +7,11 @@ densities : (N,) float64, > 0 where the mass is > 0, or None (the SPH sum)
 fields : name -> (N,) or (N, 3) float64 per-particle attributes; a vector
     field ``v`` is offered as ``v`` (its magnitude) and ``v_x``, ``v_y``, ``v_z``
 units : name -> unit text, where the file has one
+length_unit : the length unit of the positions and smoothing lengths, as the file states it
+    ("Mpc", "kpc", ...; ``length_unit_of_cm``), "" where it states none; the positions stay
+    the file's numbers (one Blender unit is one of it: astrophysical lengths in metres would
+    not fit Blender)
+metres_per_unit : the metres in one ``length_unit`` (1 where none is stated)
 
 A field can be resampled by name (``field_values``); ``density`` is the mass
 density the SPH sum gives on the grid, not the particles' stored value.
@@ -23,6 +28,31 @@ from .errors import VolVizError
 DENSITY_FIELD = "density"
 COMPONENTS = ("x", "y", "z")
 
+# Length units snapshots state, in centimetres (a code's U_L, UnitLength_in_cm): the parsec by
+# the IAU 2015 definition (648000 / pi AU), the astronomical unit by the IAU 2012 one.
+AU_CM = 1.495978707e13
+PARSEC_CM = AU_CM * 648000.0 / np.pi
+LENGTH_UNITS_CM = {
+    "Mpc": 1e6 * PARSEC_CM,
+    "kpc": 1e3 * PARSEC_CM,
+    "pc": PARSEC_CM,
+    "AU": AU_CM,
+    "km": 1e5,
+    "m": 1e2,
+    "cm": 1.0,
+}
+# How near a stated U_L must be to a unit's to be named by it (files round it: 3.085678e24).
+UNIT_MATCH_REL = 1e-3
+
+
+def length_unit_of_cm(u_l: float) -> str:
+    """The name of a length unit given in centimetres: Mpc, kpc, pc, AU, km, m or cm where
+    ``u_l`` is within UNIT_MATCH_REL of it, else "N cm"."""
+    for name, cm in LENGTH_UNITS_CM.items():
+        if abs(u_l / cm - 1.0) <= UNIT_MATCH_REL:
+            return name
+    return f"{u_l:.6g} cm"
+
 
 @dataclass(frozen=True)
 class Particles:
@@ -33,6 +63,8 @@ class Particles:
     fields: dict = field(default_factory=dict)
     units: dict = field(default_factory=dict)
     path: str | None = None
+    length_unit: str = ""
+    metres_per_unit: float = 1.0
 
     def __post_init__(self):
         path = self.path
@@ -115,6 +147,8 @@ class Particles:
             self.fields,
             self.units,
             self.path,
+            self.length_unit,
+            self.metres_per_unit,
         )
 
 

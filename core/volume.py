@@ -88,6 +88,9 @@ class GridStats:
     world_scale: float = 1.0
     time_step: int = 0
     time_steps: int = 1
+    placement_note: str = ""
+    world_unit: str = ""
+    magnification: float = 1.0
 
     def as_dict(self) -> dict:
         return {
@@ -103,6 +106,9 @@ class GridStats:
             "world_scale": self.world_scale,
             "time_step": self.time_step,
             "time_steps": self.time_steps,
+            "placement_note": self.placement_note,
+            "world_unit": self.world_unit,
+            "magnification": self.magnification,
         }
 
 
@@ -132,6 +138,13 @@ class Volume:
     # metres per that unit applied (1 when the numbers were taken as metres).
     length_unit: str = field(default="", compare=False)
     world_scale: float = field(default=1.0, compare=False)
+    # How the length unit was chosen where the file states none, in words ("no unit stated:
+    # taken as mm, as NIfTI readers do"); "" where the file states it (or states none, as metres).
+    placement_note: str = field(default="", compare=False)
+    # The length unit of the world coordinates where they are not metres: particles keep their
+    # file's numbers (a snapshot's Mpc as metres would not fit Blender), so one Blender unit is
+    # one ``length_unit`` and ``world_scale`` the metres in it (not applied). "" for metres.
+    world_unit: str = field(default="", compare=False)
     # How many times larger than the file says the volume is placed (a power of ten: voxels
     # too small for OpenVDB are magnified, addon/vdb_files.magnified_for_vdb); world_scale
     # includes it. A scale bar divides it out, so it shows the file's true lengths.
@@ -227,4 +240,7 @@ class Volume:
             world_scale=self.world_scale,
             time_step=self.time_step,
             time_steps=self.time_steps,
+            placement_note=self.placement_note,
+            world_unit=self.world_unit,
+            magnification=self.magnification,
         )

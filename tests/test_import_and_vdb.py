@@ -151,8 +151,8 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     # The microscope user's path: File > Import of an LZW-compressed ImageJ hyperstack (what
     # ImageJ and many vendors' exports write), 0.5 x 0.5 um pixels, 2 um between slices.
     # The VDB holds the same voxels, bit for bit, in the same place as the uncompressed
-    # stack's import; the voxel is the metadata's, magnified 1000x as every voxel under
-    # 0.1 mm is for OpenVDB. The magnification travels in the VDB and on the object, saved
+    # stack's import; the voxel is the metadata's, magnified 10^5 x as every voxel under
+    # 1 cm is (to 5 cm: OpenVDB and Cycles' placement). The magnification travels in the VDB and on the object, saved
     # and reopened, and the scale bar divides it out: it measures micrometres.
     import bpy
     import tifffile
@@ -171,16 +171,16 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     np.testing.assert_array_equal(read["lzw"].data, read["plain"].data)
     np.testing.assert_array_equal(read["lzw"].index_to_world, read["plain"].index_to_world)
     assert read["lzw"].data.max() == stack.max()
-    assert sorted(read["lzw"].voxel_size) == pytest.approx([0.5e-3, 0.5e-3, 2e-3], rel=1e-6)
-    assert read["lzw"].magnification == 1000.0
+    assert sorted(read["lzw"].voxel_size) == pytest.approx([0.05, 0.05, 0.2], rel=1e-6)
+    assert read["lzw"].magnification == 1e5
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "stack.blend"))
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "stack.blend"))
     scene = bpy.context.scene
     obj = bpy.data.objects["lzw"]
-    assert obj.volviz.magnification == 1000.0
+    assert obj.volviz.magnification == 1e5
     core = addon.core
-    cam = core.camera.Camera.orthographic(core.camera.look_at((0, 0, 1.0), (0, 0, 0), up=(0, 1, 0)), 400, 300, 0.004)
+    cam = core.camera.Camera.orthographic(core.camera.look_at((0, 0, 1.0), (0, 0, 0), up=(0, 1, 0)), 400, 300, 0.4)
     ((bar, _),) = addon.addon.legend_overlay.legends_for(scene, cam, obj, color_bar=False, scale=True)
-    length, label, px = bar.ticks[0]  # true metres: 0.004 world units over 400 px are 4 um
-    assert px * 0.004 / 400 / 1000 == pytest.approx(length, rel=1e-9)
+    length, label, px = bar.ticks[0]  # true metres: 0.4 world units over 400 px are 4 um
+    assert px * 0.4 / 400 / 1e5 == pytest.approx(length, rel=1e-9)
     assert length == pytest.approx(1e-6) and label == "1 um"

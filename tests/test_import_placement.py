@@ -37,7 +37,9 @@ def imported(addon, scene, tmp_path):
 
     data = np.zeros(SHAPE, np.float32)
     data[MARKED] = 1.0
-    nibabel.save(nibabel.Nifti1Image(data, _affine()), tmp_path / "marked.nii.gz")
+    image = nibabel.Nifti1Image(data, _affine())
+    image.header.set_xyzt_units("meter")  # placed in metres as the affine says (no unit stated: millimetres)
+    nibabel.save(image, tmp_path / "marked.nii.gz")
     assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / "marked.nii.gz")) == {"FINISHED"}
     obj = bpy.context.active_object
     target = (_affine() @ (*MARKED, 1.0))[:3]

@@ -230,11 +230,11 @@ def test_a_real_mri_gets_its_legend_in_a_preview_png(volviz, tmp_path):
 
 @pytest.mark.gpu
 def test_preview_and_render_scale_bars_say_the_same_micrometres(addon, scene, gpu_info, tmp_path, volviz):
-    """A microscope's stack in micrometres (0.5 um voxels, placed magnified x1000 so that
-    OpenVDB holds it): ``volviz preview --scale-bar`` labels its scale bar in the file's
+    """A microscope's stack in micrometres (0.5 um voxels, placed magnified x10^5 so that
+    OpenVDB and Cycles hold it): ``volviz preview --scale-bar`` labels its scale bar in the file's
     lengths, as a render of the same volume through the same camera does (``render
     --scale-bar``'s ``frame_with_legends``): 80 um across 320 px give a 20 um bar, not
-    "0.02 m" (the magnified world length). The preview's PNG is its plain PNG with the
+    "2 m" (the magnified world length). The preview's PNG is its plain PNG with the
     render path's scale bar laid over it, pixel for pixel."""
     import json
 
@@ -247,13 +247,13 @@ def test_preview_and_render_scale_bars_say_the_same_micrometres(addon, scene, gp
     tifffile.imwrite(tif, cells, metadata={"axes": "ZYX", "PhysicalSizeX": 0.5, "PhysicalSizeY": 0.5,
                                            "PhysicalSizeZ": 0.5})  # fmt: skip
     volviz("import-grid", tif, "--out", tmp_path / "cells.vdb")
-    view = ["preview", tmp_path / "cells.vdb", "--ortho", "0.08", "--width", "320", "--height", "240", "--json"]
+    view = ["preview", tmp_path / "cells.vdb", "--ortho", "8", "--width", "320", "--height", "240", "--json"]
     report = json.loads(volviz(*view, "--out", tmp_path / "plain.png").stdout.strip().splitlines()[-1])
     volviz(*view, "--scale-bar", "--out", tmp_path / "bar.png")
 
     # The same file imported in Blender, framed by the preview's camera, its frame's legends.
     assert bpy.ops.volviz.import_tiff(filepath=str(tif), frame_camera=False) == {"FINISHED"}
-    assert bpy.context.active_object.volviz.magnification == 1000.0
+    assert bpy.context.active_object.volviz.magnification == 1e5
     cam = addon.core.camera.Camera(
         np.array(report["camera"]["camera_to_world"]), np.array(report["camera"]["projection"]), 320, 240
     )

@@ -570,7 +570,11 @@ def test_nifti_affine_places_the_voxel(tmp_path):
     volume = only(read_grid(tmp_path / "a.nii.gz"))
     expected = nibabel.affines.apply_affine(affine, MARK)
     np.testing.assert_allclose(expected, [-89.5, 114.0, -56.0])
-    np.testing.assert_allclose(volume.index_to_world_points([MARK])[0], expected, rtol=0, atol=READER_WORLD_ABS)
+    # The header states no unit: millimetres, as NIfTI's readers take it, placed in metres.
+    assert volume.length_unit == "mm"
+    np.testing.assert_allclose(
+        volume.index_to_world_points([MARK])[0], 1e-3 * expected, rtol=0, atol=1e-3 * READER_WORLD_ABS
+    )
 
 
 def test_nifti_4d_time_steps(tmp_path):

@@ -59,7 +59,8 @@ def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, t
         "import-grid", source, "--out", tmp_path / "brain.vdb", "--blend", tmp_path / "brain.blend", "--json"
     )
     (grid,) = _last_json(imported)["grids"]
-    assert (grid["file_length_unit"], grid["world_scale"]) == ("mm", 1e-3)  # the MRI's millimetres, in metres
+    # the MRI's millimetres, placed 10x (voxels under 1 cm are): a world unit is 1 cm of the file
+    assert (grid["file_length_unit"], grid["world_scale"]) == ("mm", 1e-2)
     size = ("--resolution", "48", "40")
     rendered_run = volviz(
         "render",

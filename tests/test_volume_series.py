@@ -456,7 +456,8 @@ def _write_4d_nifti(path, steps=3):
 
 def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene, tmp_path):
     """File > Import > Volume Series on one 4D file: one step per volume along its fourth
-    axis, step k at frame start + k, placed by the file's affine (2 mm voxels, in metres)."""
+    axis, step k at frame start + k, placed by the file's affine (2 mm voxels, in metres,
+    magnified 10x as every voxel under 1 cm is: Cycles' placement, docs/conventions.md)."""
     import bpy
 
     path = _write_4d_nifti(tmp_path / "fmri.nii", steps=3)
@@ -468,8 +469,9 @@ def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene,
     for k in (2, 0, 1):
         scene.frame_set(1 + k)
         volume = read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]
-        np.testing.assert_allclose(volume.voxel_size, (0.002,) * 3, rtol=1e-6)
-        np.testing.assert_allclose(_peak(volume), blob_centre(k))
+        assert volume.magnification == 10.0
+        np.testing.assert_allclose(volume.voxel_size, (0.02,) * 3, rtol=1e-6)
+        np.testing.assert_allclose(_peak(volume), blob_centre(k))  # its voxel index
 
 
 def test_bake_command_on_a_4d_file_places_it_and_refuses_ignored_options(tmp_path, volviz):

@@ -84,8 +84,18 @@ def real_numbers(values, name: str, role: str, path) -> np.ndarray:
     )
 
 
-def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, units: dict | None = None, notes=None):
-    """Particles from name -> (N,) or (N, 3) arrays, by the mapping or the common names."""
+def particles_from_arrays(
+    arrays: dict,
+    *,
+    path,
+    mapping: dict | None = None,
+    units: dict | None = None,
+    notes=None,
+    length_unit: str = "",
+    metres_per_unit: float = 1.0,
+):
+    """Particles from name -> (N,) or (N, 3) arrays, by the mapping or the common names;
+    positions in ``length_unit`` (``Particles.length_unit``, "" where the file states none)."""
     mapping = dict(mapping or {})
     for role, name in mapping.items():
         if name not in arrays:
@@ -146,4 +156,14 @@ def particles_from_arrays(arrays: dict, *, path, mapping: dict | None = None, un
             )
         elif notes is not None:
             notes.append(f"array {name!r} of shape {values.shape} skipped (not a scalar or 3-vector)")
-    return Particles(positions, masses, h, rho, fields, units or {}, None if path is None else str(path))
+    return Particles(
+        positions,
+        masses,
+        h,
+        rho,
+        fields,
+        units or {},
+        None if path is None else str(path),
+        length_unit,
+        metres_per_unit,
+    )

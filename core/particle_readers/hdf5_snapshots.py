@@ -4,7 +4,10 @@
   itself): ``Coordinates``, ``Masses`` (or the header's ``MassTable``),
   ``SmoothingLength(s)``, ``Density``/``Densities``, ``InternalEnergy``,
   ``Velocities`` and every other per-particle dataset of the group as a
-  field; units from SWIFT's "Expression for physical CGS units" attribute.
+  field; units from SWIFT's "Expression for physical CGS units" attribute; the length
+  unit from SWIFT's ``Units`` group (``Unit length in cgs (U_L)``) or Gadget-4's
+  ``UnitLength_in_cm`` (``Parameters``, ``Header``), named (``length_unit_of_cm``), the
+  positions kept in it. A ``PartType<N>`` the file lacks is refused naming those it holds.
 * Any other layout: the datasets of ``group`` (default the root), named by
   ``--columns`` where they do not use the common names.
 """
@@ -18,10 +21,83 @@ import numpy as np
 
 from ..errors import VolVizError
 from ..memory_budget import available_memory_bytes
+from ..particles import length_unit_of_cm
 from ..readers.common import data_file_beside
 from .columns import SYNONYMS, find_column, particles_from_arrays
 
 UNIT_ATTRIBUTES = ("Expression for physical CGS units", "units", "Units", "unit")
+# Where snapshots state their length unit in centimetres: (group, attribute), first found wins
+# (SWIFT's Units and InternalCodeUnits groups, Gadget-4's Parameters and Header).
+LENGTH_UNIT_ATTRIBUTES = (
+    ("Units", "Unit length in cgs (U_L)"),
+    ("InternalCodeUnits", "Unit length in cgs (U_L)"),
+    ("Parameters", "UnitLength_in_cm"),
+    ("Header", "UnitLength_in_cm"),
+)
+# What the particle types of SWIFT, Gadget and AREPO snapshots hold (the ones they agree on).
+PART_TYPE_NAMES = {0: "gas", 1: "dark matter", 4: "stars", 5: "black holes"}
+
+
+def _length_unit(handle, path) -> tuple[str, float, str] | None:
+    """(name, metres in one, where it was read) of the length unit a snapshot states (U_L in
+    cm), or None where it states none; refused where it is not one positive number."""
+    for group, key in LENGTH_UNIT_ATTRIBUTES:
+        if group not in handle or not isinstance(handle[group], h5py.Group) or key not in handle[group].attrs:
+            continue
+        value = np.asarray(handle[group].attrs[key]).reshape(-1)
+        if value.size != 1 or value.dtype.kind not in "iuf" or not (np.isfinite(value[0]) and value[0] > 0):
+            raise VolVizError(
+                f"{key} {value.tolist()} is not a length in cm (one positive number)", path=path, element=group
+            )
+        u_l = float(value[0])
+        return length_unit_of_cm(u_l), u_l * 1e-2, f"{group}/{key} = {u_l:.8g} cm"
+    return None
+
+
+def _part_types(handle, path) -> list[tuple[int, int | None]]:
+    """(N, particles) of each PartType<N> group of the file, in order of N; the count from its
+    Coordinates, else the header's NumPart_ThisFile (None where neither says)."""
+    header = handle.get("Header")
+    table = header.attrs.get("NumPart_ThisFile") if isinstance(header, h5py.Group) else None
+    found = []
+    for key in handle:
+        match = re.fullmatch(r"PartType(\d+)", key)
+        if match is None:
+            continue
+        _check_link(handle, key, path)
+        if not isinstance(handle.get(key), h5py.Group):
+            continue
+        kind, count = int(match.group(1)), None
+        coordinates = handle[key].get("Coordinates")
+        if isinstance(coordinates, h5py.Dataset) and coordinates.ndim >= 1:
+            count = int(coordinates.shape[0])
+        elif table is not None and np.ndim(table) == 1 and kind < len(table):
+            count = int(table[kind])
+        found.append((kind, count))
+    return sorted(found)
+
+
+def _part_type_text(kind: int, count: int | None) -> str:
+    """'PartType0 (gas, 1000 particles)': the group, what it holds, how many."""
+    parts = ([PART_TYPE_NAMES[kind]] if kind in PART_TYPE_NAMES else []) + (
+        [f"{count} particles"] if count is not None else []
+    )
+    return f"PartType{kind}" + (f" ({', '.join(parts)})" if parts else "")
+
+
+def _refuse_missing_part_type(handle, part_type: int, path) -> None:
+    """A PartType group asked for that the file lacks, where it holds others: name those."""
+    held = _part_types(handle, path)
+    if not held:
+        return
+    listed = ", ".join(_part_type_text(kind, count) for kind, count in held)
+    give = " or ".join(str(kind) for kind, _ in held)
+    raise VolVizError(
+        f"no PartType{part_type} group: the file holds {listed}; give --part-type {give} (Particle Type in the "
+        "import dialog)",
+        path=path,
+        element="part type",
+    )
 
 
 def _unit(dataset) -> str:
@@ -118,6 +194,8 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
     except OSError as err:
         raise VolVizError(f"not a readable HDF5 file ({err})", path=path) from None
     with handle:
+        if group is None and f"PartType{part_type}" not in handle:
+            _refuse_missing_part_type(handle, part_type, path)
         name = group or (f"PartType{part_type}" if f"PartType{part_type}" in handle else "/")
         if name != "/" and name.strip("/") in handle:
             _check_link(handle, name.strip("/"), path)
@@ -174,5 +252,10 @@ def read_hdf5(path, *, columns=None, part_type: int = 0, group: str | None = Non
             arrays.pop(key)
             if notes is not None:
                 notes.append(f"dataset {key!r} skipped: not one value per particle")
-    particles = particles_from_arrays(arrays, path=path, mapping=mapping, units=units, notes=notes)
-    return particles
+        length = _length_unit(handle, path)
+    unit, metres = ("", 1.0) if length is None else length[:2]
+    if length is not None and notes is not None:
+        notes.append(f"lengths in {unit} (U_L from {length[2]}): positions kept in {unit}, one Blender unit each")
+    return particles_from_arrays(
+        arrays, path=path, mapping=mapping, units=units, notes=notes, length_unit=unit, metres_per_unit=metres
+    )

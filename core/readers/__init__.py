@@ -16,7 +16,7 @@ from ..errors import VolVizError, reading
 from ..format_registry import FileFormat, FormatRegistry
 from .common import Placement, check_regular_file
 from .dicom_series import read_dicom_series
-from .image_stacks import read_png_stack, read_tiff
+from .image_stacks import SLICE_FORMATS, read_png_stack, read_tiff, slice_kind
 from .mrc_maps import read_mrc
 from .nibabel_images import FORMATS as NIBABEL_FORMATS
 from .nibabel_images import read_nibabel
@@ -52,9 +52,15 @@ register_format(GridFormat("ome_zarr", "OME-Zarr image", (".zarr", ".ome.zarr"),
 
 def format_for(path, format_name: str | None = None) -> GridFormat:
     """The format named, or the one whose extension the file has (``FormatRegistry.for_path``);
-    a folder holding DICOM files is a DICOM series, an OME-Zarr image's metadata file its folder's."""
-    if format_name is None and Path(path).is_dir() and _holds_dicom(Path(path)):
-        return FORMATS["dicom"]
+    a folder holding DICOM files is a DICOM series, one holding 2D TIFF or PNG slices a stack of
+    them (``image_stacks.slice_kind``: the kind most of its slices are), an OME-Zarr image's
+    metadata file its folder's."""
+    if format_name is None and Path(path).is_dir():
+        if _holds_dicom(Path(path)):
+            return FORMATS["dicom"]
+        kind = slice_kind(path) if not Path(path).name.lower().endswith(".zarr") else None
+        if kind is not None:
+            return FORMATS[SLICE_FORMATS[kind]]
     return FORMATS.for_path(image_folder(path), format_name)
 
 

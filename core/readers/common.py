@@ -167,10 +167,15 @@ def slices_to_volume_order(stack: np.ndarray) -> np.ndarray:
     return stack.transpose(2, 1, 0)[:, ::-1, :]
 
 
-def channel_volumes(stack, names, placement: Placement, file_affine, unit: str, *, path, **volume_options) -> list:
+def channel_volumes(
+    stack, names, placement: Placement, file_affine, unit: str, *, path, colors=None, **volume_options
+) -> list:
     """One placed Volume per channel of a (c, nz, ny, nx) stack (a microscope's pages of rows),
-    named by ``names``; a single channel is a field of its own (channel -1)."""
+    named by ``names``; a single channel is a field of its own (channel -1). ``colors``: each
+    channel's display colour (linear RGB 0..1, or None) where the file gives them; a single
+    channel keeps none (its TF is the preset's, as any field's)."""
     channels = len(stack)
+    colors = list(colors or []) + [None] * channels
     return [
         placed_volume(
             slices_to_volume_order(stack[c]),
@@ -180,10 +185,23 @@ def channel_volumes(stack, names, placement: Placement, file_affine, unit: str, 
             path=path,
             field_name=names[c],
             channel=c if channels > 1 else -1,
+            channel_color=colors[c] if channels > 1 else None,
             **volume_options,
         )
         for c in range(channels)
     ]
+
+
+def srgb_channel_color(rgb) -> tuple[float, float, float] | None:
+    """A channel's display colour as a file gives it, 8-bit sRGB (R, G, B in 0..255), as the
+    linear RGB in 0..1 that ``Volume.channel_color`` holds; None for white, which says no
+    colour (OME's default Color -1, ImageJ's Grays LUT): such a channel's TF is the preset's."""
+    from ..color_space import srgb_to_linear
+
+    rgb = np.asarray(rgb, dtype=np.float64)
+    if np.all(rgb >= 255.0):
+        return None
+    return tuple(float(c) for c in srgb_to_linear(rgb / 255.0))
 
 
 def to_volume(
@@ -200,6 +218,8 @@ def to_volume(
     time_steps: int = 1,
     labels: bool = False,
     channel: int = -1,
+    channel_color=None,
+    placement_note: str = "",
 ) -> Volume:
     """A float32 Volume from any numeric array of shape (nx, ny, nz) (step ``time_step`` of
     the ``time_steps`` a 4D file holds).
@@ -254,6 +274,8 @@ def to_volume(
             time_steps=time_steps,
             labels=labels,
             channel=channel,
+            channel_color=None if channel_color is None else tuple(float(c) for c in channel_color),
+            placement_note=placement_note,
         )
     except VolVizError as err:
         raise VolVizError(err.reason, path=path, element=field_name) from None

@@ -1,4 +1,6 @@
-"""Image stacks: a multi-page TIFF (tifffile) or numbered PNG slices (Pillow).
+"""Image stacks: a multi-page TIFF (tifffile), or a folder of 2D slices, single-page TIFFs
+(tifffile) or PNGs (Pillow), in numeric order of their names (``slice_2`` before ``slice_10``),
+of one format and one size (``read_grid`` picks the format by what the folder holds).
 
 Axes: column c of an image is x (i = c); row r is y counted upwards from the
 bottom row (j = ny - 1 - r), so that image row 0, the top of the picture,
@@ -14,7 +16,9 @@ Placement: an OME-TIFF's physical sizes (PhysicalSizeX/Y/Z and their units, micr
 when none is named) or an ImageJ hyperstack's (the X/Y resolution tags and ``spacing``,
 in its ``unit``) place the voxels, in metres; a plain TIFF or PNG slices state none: voxel
 size 1 unless ``placement`` says. ``placement`` overrides the file as for every reader.
-Channels (a C axis) become one Volume each; a T axis is time (``time_step``).
+Channels (a C axis) become one Volume each, in the display colour the file gives it (OME-XML's
+``Channel Color``, an ImageJ hyperstack's LUT: ``Volume.channel_color``); a T axis is time
+(``time_step``).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from .common import (
     check_dtype,
     check_time_step,
     slices_to_volume_order,
+    srgb_channel_color,
     to_volume,
 )
 
@@ -48,6 +53,14 @@ COLOUR_MODES = ("RGB",)
 MODE_DTYPES = {"L": np.uint8, "I;16": np.uint16, "I;16L": np.uint16, "I;16B": np.uint16, "I": np.int32}
 # A numbered slice: everything up to the last run of digits before ".png", that run, the suffix.
 NUMBERED_PNG = re.compile(r"^(?P<prefix>.*?)(?P<number>\d+)(?P<suffix>\.png)$", re.IGNORECASE)
+# The slices a folder of 2D images may hold, by extension, and the format that reads each kind;
+# its other files (a microscope's notes, metadata) are no slices.
+SLICE_KINDS = {".tif": "TIFF", ".tiff": "TIFF", ".png": "PNG"}
+SLICE_FORMATS = {"TIFF": "tiff", "PNG": "png_stack"}
+NUMBERED_SLICE = {
+    "TIFF": re.compile(r"^(?P<prefix>.*?)(?P<number>\d+)(?P<suffix>\.tiff?)$", re.IGNORECASE),
+    "PNG": NUMBERED_PNG,
+}
 
 
 def _luminance(rgb: np.ndarray) -> np.ndarray:
@@ -327,6 +340,47 @@ def _channel_names(tif, count: int, name: str) -> list[str]:
     return names
 
 
+def _ome_channel_color(value) -> tuple | None:
+    """OME-XML's Channel Color, a signed 32-bit integer of R, G, B, A bytes from the most
+    significant (-1: opaque white), as linear RGB; None where it is no integer."""
+    try:
+        rgba = int(value) & 0xFFFFFFFF
+    except (TypeError, ValueError):
+        return None
+    return srgb_channel_color(((rgba >> 24) & 255, (rgba >> 16) & 255, (rgba >> 8) & 255))
+
+
+def _lut_color(lut) -> tuple | None:
+    """An ImageJ LUT's ((3, 256) R, G, B) brightest entry (by BT.601 luma) as linear RGB; None
+    for what is no LUT or an all-black one."""
+    lut = np.asarray(lut)
+    if lut.ndim != 2 or lut.shape[0] != 3 or lut.shape[1] < 1 or lut.dtype.kind not in "iu":
+        return None
+    luma = np.asarray(LUMA_WEIGHTS) @ lut.astype(np.float64)
+    brightest = int(np.argmax(luma))
+    if luma[brightest] <= 0:
+        return None
+    scale = 255.0 / 65535.0 if lut.max() > 255 else 1.0  # 16-bit LUTs (TIFF colour maps) to 8 bits
+    return srgb_channel_color(lut[:, brightest].astype(np.float64) * scale)
+
+
+def _channel_colors(tif, count: int) -> list:
+    """The display colour each channel has in the file (linear RGB, or None): OME-XML's Channel
+    Color, an ImageJ hyperstack's LUTs."""
+    colors = [None] * count
+    if tif.is_ome:
+        channels = _ome_pixels(tif).get("Channel", [])
+        channels = channels if isinstance(channels, list) else [channels]
+        for k, channel in enumerate(channels[:count]):
+            if isinstance(channel, dict) and channel.get("Color") is not None:
+                colors[k] = _ome_channel_color(channel["Color"])
+    elif tif.is_imagej:
+        luts = (tif.imagej_metadata or {}).get("LUTs") or []
+        for k, lut in enumerate(list(luts)[:count]):
+            colors[k] = _lut_color(lut)
+    return colors
+
+
 def read_tiff(
     path,
     *,
@@ -345,6 +399,8 @@ def read_tiff(
     import tifffile
 
     path = Path(path)
+    if path.is_dir():
+        return _read_tiff_slices(path, placement=placement, field_name=field_name, nonfinite=nonfinite)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
     name = field_name or path.stem.removesuffix(".ome")
@@ -418,6 +474,7 @@ def read_tiff(
                 )
             spacing = tiff_spacing(tif, path)
             names = _channel_names(tif, channels, name) if channels > 1 else [name]
+            colors = _channel_colors(tif, channels)
     if colour:
         stack = _luminance(np.moveaxis(stack, axes.index("S"), -1))
         axes = axes.replace("S", "")
@@ -438,6 +495,7 @@ def read_tiff(
         file_affine,
         unit,
         path=path,
+        colors=colors,
         nonfinite=nonfinite,
         time_step=time_step,
         time_steps=steps,
@@ -462,16 +520,7 @@ def _numbered_slices(path: Path) -> tuple[list[Path], str]:
     """The numbered slice files of the set that ``path`` (a slice or a directory) belongs to,
     in numeric order, and the set's prefix."""
     if path.is_dir():
-        matches = [(f, NUMBERED_PNG.match(f.name)) for f in path.iterdir() if f.is_file()]
-        matches = [(f, m) for f, m in matches if m]
-        prefixes = sorted({f"{m['prefix']}<n>{m['suffix']}" for _, m in matches})
-        if not matches:
-            raise VolVizError("holds no numbered .png slices (named like slice_000.png, slice_001.png, ...)", path=path)
-        if len(prefixes) > 1:
-            raise VolVizError(
-                f"holds several numbered .png sets ({', '.join(prefixes)}); give one slice of the set to read",
-                path=path,
-            )
+        return _folder_slices(path, "PNG")
     else:
         if not path.is_file():
             raise VolVizError("file not found", path=path)
@@ -488,6 +537,60 @@ def _numbered_slices(path: Path) -> tuple[list[Path], str]:
             for f, m in matches
             if m and m["prefix"] == match["prefix"] and m["suffix"].lower() == match["suffix"].lower()
         ]
+    return _in_numeric_order(matches, path)
+
+
+def slice_kind(folder) -> str | None:
+    """The kind of 2D slices ``folder`` holds ("TIFF", "PNG"; where it mixes them, the kind
+    most of them are), None where it holds none."""
+    kinds = [SLICE_KINDS[f.suffix.lower()] for f in _slice_candidates(Path(folder))]
+    return max(dict.fromkeys(kinds), key=kinds.count) if kinds else None
+
+
+def _slice_candidates(folder: Path) -> list[Path]:
+    """The files of ``folder`` that are slices by their extension (SLICE_KINDS), by name."""
+    return sorted(
+        f for f in folder.iterdir() if f.suffix.lower() in SLICE_KINDS and not f.name.startswith(".") and f.is_file()
+    )
+
+
+def _folder_slices(folder: Path, kind: str) -> tuple[list[Path], str]:
+    """The numbered ``kind`` slices of ``folder`` in numeric order and their prefix; a folder
+    mixing kinds is refused naming the first file of the fewer kind, one of the other kind
+    says what it holds."""
+    files = _slice_candidates(folder)
+    held = slice_kind(folder)
+    odd = next((f for f in files if SLICE_KINDS[f.suffix.lower()] != held), None)
+    if odd is not None:
+        raise VolVizError(
+            f"is a {SLICE_KINDS[odd.suffix.lower()]} slice in a folder of {held} slices: a folder of slices "
+            "holds one format (move it out, or convert it)",
+            path=folder,
+            element=odd.name,
+        )
+    if held is not None and held != kind:
+        raise VolVizError(
+            f"holds {held} slices, not {kind} (read it without a format, or with --format {SLICE_FORMATS[held]})",
+            path=folder,
+        )
+    example = "slice_000.png, slice_001.png" if kind == "PNG" else "slice_000.tif, slice_001.tif"
+    extension = ".png" if kind == "PNG" else ".tif"
+    matches = [(f, NUMBERED_SLICE[kind].match(f.name)) for f in files]
+    matches = [(f, m) for f, m in matches if m]
+    prefixes = sorted({f"{m['prefix']}<n>{m['suffix']}" for _, m in matches})
+    if not matches:
+        raise VolVizError(f"holds no numbered {extension} slices (named like {example}, ...)", path=folder)
+    if len(prefixes) > 1:
+        raise VolVizError(
+            f"holds several numbered {extension} sets ({', '.join(prefixes)}); give one slice of the set to read",
+            path=folder,
+        )
+    return _in_numeric_order(matches, folder)
+
+
+def _in_numeric_order(matches, path: Path) -> tuple[list[Path], str]:
+    """(file, NUMBERED match) of one set's slices in numeric order (2 before 10) and the set's
+    prefix; refused where two have one number or the numbers skip one."""
     numbered = sorted((int(m["number"]), f) for f, m in matches)
     step = numbered[1][0] - numbered[0][0] if len(numbered) > 1 else 1
     for (before, previous), (number, file) in pairwise(numbered):
@@ -636,4 +739,100 @@ def read_png_stack(
     stack = np.stack(slices)
     return [
         to_volume(slices_to_volume_order(stack), placement.affine(), path=path, field_name=name, nonfinite=nonfinite)
+    ]
+
+
+@contextmanager
+def _tiff_slice(file: Path, folder: Path):
+    """A TIFF slice of ``folder`` opened and checked (``_check_pages``): (its one series, whether
+    it is RGB, tifffile's ERROR records) while open; a file of several pages, or of no 2D
+    image, refused naming it."""
+    import tifffile
+
+    with _tifffile_errors() as errors:
+        try:
+            tif = tifffile.TiffFile(file)
+        except (tifffile.TiffFileError, ValueError, OSError) as err:
+            raise VolVizError(f"cannot read as TIFF ({err})", path=folder, element=file.name) from None
+        with tif:
+            pages = len(tif.pages)
+            if errors:
+                raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=folder, element=file.name)
+            if pages != 1:
+                raise VolVizError(
+                    f"holds {pages} pages, not one 2D slice (a stack of its own: give the file itself)",
+                    path=folder,
+                    element=file.name,
+                )
+            _check_pages(tif, file)
+            series = tif.series[0]
+            colour = series.keyframe.photometric == tifffile.PHOTOMETRIC.RGB and "S" in series.axes
+            if series.axes.replace("S", "") != "YX" or ("S" in series.axes and not colour):
+                raise VolVizError(
+                    f"expected a 2D slice (rows, columns; or RGB), got shape {series.shape} (axes {series.axes})",
+                    path=folder,
+                    element=file.name,
+                )
+            yield series, colour, errors
+
+
+def _read_tiff_slices(folder: Path, *, placement: Placement, field_name: str | None, nonfinite: str) -> list:
+    """One Volume from a folder of single-page TIFF slices, stacked as z in numeric order of
+    their names (``_folder_slices``), all of one size and type (RGB ones as luminance)."""
+    files, prefix = _folder_slices(folder, "TIFF")
+    name = field_name or prefix.rstrip("_-. ") or folder.name
+    first = None
+    for file in files:
+        with _tiff_slice(file, folder) as (series, colour, _):
+            size = dict(zip(series.axes, series.shape, strict=True))
+            described = ((size["X"], size["Y"]), str(series.dtype), "RGB" if colour else "grey")
+            compression = series.keyframe.compression
+        if first is None:
+            first = (file, *described, compression)
+        elif described != first[1:4]:
+            (w, h), dtype, kind = described
+            (w0, h0), dtype0, kind0 = first[1:4]
+            raise VolVizError(
+                f"is {w}x{h} pixels of {dtype} {kind}, but the first slice {first[0].name} is {w0}x{h0} pixels of "
+                f"{dtype0} {kind0}",
+                path=folder,
+                element=file.name,
+            )
+    (width, height), dtype, kind, compression = first[1:]
+    check_dtype(dtype, folder, first[0].name)
+    colour = kind == "RGB"
+    compressed = int(compression) != 1
+    check_allocation(
+        (width, height, len(files)),
+        folder,
+        name,
+        dtype=dtype,
+        compressed=compressed,
+        scaled=colour,
+        components=3 if colour else 1,
+    )
+    if compressed:
+        _require_capped_codecs(compression, folder, first[0].name)
+    slices = []
+    for file in files:
+        with _tiff_slice(file, folder) as (series, rgb, errors):
+            try:
+                pixels = series.asarray()
+            except (ValueError, OSError, EOFError, RuntimeError) as err:
+                raise VolVizError(
+                    f"truncated or unreadable pixel data ({err})", path=folder, element=file.name
+                ) from None
+            if errors:
+                raise VolVizError(f"truncated or damaged TIFF ({errors[0]})", path=folder, element=file.name)
+            if rgb:
+                pixels = _luminance(np.moveaxis(pixels, series.axes.index("S"), -1))
+        slices.append(pixels)
+    return [
+        to_volume(
+            slices_to_volume_order(np.stack(slices)),
+            placement.affine(),
+            path=folder,
+            field_name=name,
+            nonfinite=nonfinite,
+        )
     ]

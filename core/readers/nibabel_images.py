@@ -8,7 +8,8 @@ voxel sizes), which maps voxel index (i, j, k) to RAS+ world coordinates:
 Lengths are in the unit NIfTI's header states (``xyzt_units``) and millimetres in
 the other formats (their world is scanner millimetres), placed in metres
 (``Placement.scale`` overrides; a NIfTI header that states no unit is taken as
-metres, and the Volume says so: ``length_unit`` "").
+millimetres, as NIfTI's readers take it (FSL, nibabel's users, ITK), and the Volume says so:
+``placement_note``).
 
 Values: nibabel's scaling (``scl_slope``/``scl_inter``, MINC's and PAR/REC's) is
 applied by its array proxy, so integer data with a non-trivial scaling become
@@ -27,7 +28,7 @@ from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_t
 
 # name: (label, extensions, the length unit when the header states none)
 FORMATS = {
-    "nifti": ("NIfTI", (".nii", ".nii.gz"), ""),
+    "nifti": ("NIfTI", (".nii", ".nii.gz"), "mm"),
     "analyze": ("Analyze / NIfTI pair", (".hdr", ".img"), "mm"),
     "mgh": ("FreeSurfer MGH / MGZ", (".mgh", ".mgz"), "mm"),
     "minc": ("MINC 1 / 2", (".mnc",), "mm"),
@@ -254,6 +255,10 @@ def read_nibabel(
     except (OSError, ValueError, EOFError) as err:
         raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
     unit = _length_unit(image)
+    note = ""
+    if not unit and placement.scale is None:  # a NIfTI header that states none: as NIfTI's readers take it
+        unit = FORMATS["nifti"][2]
+        note = f"no unit stated: taken as {unit}, as NIfTI readers do"
     return [
         placed_volume(
             data,
@@ -266,6 +271,7 @@ def read_nibabel(
             time_step=time_step,
             time_steps=count,
             labels=_is_label_map(image),
+            placement_note=note,
         )
     ]
 

@@ -8,7 +8,8 @@ under ``ome`` in ``zarr.json``), the same image at several resolutions, finest f
 ``axes`` name the array's dimensions (2 to 5 of time, channel and space, as names with a
 ``type`` and a ``unit`` from 0.4, as bare names before); VolViz reads the three space axes
 of one level (``level``, 0 = the finest), one Volume per channel (named by the ``omero``
-metadata's channel labels where it has them), of time step ``time_step``.
+metadata's channel labels where it has them, coloured by its channel colours: hex RGB,
+``Volume.channel_color``), of time step ``time_step``.
 
 Placement: the level's ``coordinateTransformations`` (a ``scale``, optionally a
 ``translation``, then the multiscale's own, applied after), in each space axis' unit
@@ -40,6 +41,7 @@ from .common import (
     check_dtype,
     check_time_step,
     read_peak_bytes,
+    srgb_channel_color,
 )
 
 
@@ -230,6 +232,8 @@ def read_ome_zarr(
         else f"{name}_c{c}"
         for c in range(channels)
     ] if channels > 1 else [name]  # fmt: skip
+    entries = [labels[c] if c < len(labels) and isinstance(labels[c], dict) else {} for c in range(channels)]
+    colors = [_hex_color(entry.get("color")) for entry in entries]
     return channel_volumes(  # (c, z, y, x), row 0 at the top, as a microscope's TIFF
         block,
         names,
@@ -237,10 +241,24 @@ def read_ome_zarr(
         file_affine,
         unit,
         path=path,
+        colors=colors,
         nonfinite=nonfinite,
         time_step=time_step,
         time_steps=steps,
     )
+
+
+def _hex_color(text) -> tuple | None:
+    """An omero channel's ``color`` (hex RGB, "0000FF"; a leading "#" allowed) as linear RGB;
+    None where it is not one."""
+    digits = str(text or "").strip().removeprefix("#")
+    if len(digits) != 6:
+        return None
+    try:
+        rgb = [int(digits[k : k + 2], 16) for k in (0, 2, 4)]
+    except ValueError:
+        return None
+    return srgb_channel_color(rgb)
 
 
 ZARR_METADATA = (".zarray", ".zattrs", ".zgroup", ".zmetadata", "zarr.json")
