@@ -32,18 +32,21 @@ def set_exr_output(image) -> None:
 
 def render_still(scene) -> np.ndarray:
     """Render the scene camera's view with the scene's engine (``bpy.ops.render.render``,
-    as F12): (height, width, 4) float32 of the EXR it writes, row 0 at the top."""
+    as F12): (height, width, 4) float32 of the EXR it writes, row 0 at the top. The scene's
+    output path and format are put back afterwards."""
     import bpy
 
+    render, image = scene.render, scene.render.image_settings
+    saved = (render.filepath, image.file_format, image.color_depth, image.exr_codec)
     with tempfile.TemporaryDirectory(prefix="volviz-frame-") as tmp:
         path = Path(tmp) / "frame.exr"
-        previous = scene.render.filepath
-        scene.render.filepath = str(path)
+        render.filepath = str(path)
+        set_exr_output(image)  # a scene saved for PNG frames would write frame.png
         try:
             with captured_output():  # Blender's "Saved:" line, the engines' progress and compile logs
                 bpy.ops.render.render(write_still=True, scene=scene.name)
         finally:
-            scene.render.filepath = previous
+            render.filepath, image.file_format, image.color_depth, image.exr_codec = saved
         if not path.is_file():
             raise VolVizError(f"{scene.render.engine} rendered nothing (see the messages above)", element="render")
         return read_image(path)

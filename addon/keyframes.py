@@ -2,7 +2,7 @@
 follow in every engine: the scene camera's moves (``core.camera_paths``: a turntable, a
 flight along a path, a move between two views) and what a volume's look is made of: its
 transfer function's range, a blend from one preset to another, its iso value, a clip
-plane's position.
+plane's position, and the speed a volume movie plays at (slow motion).
 
 Every move is keyed linearly (a camera move on every frame; the look at the range's first
 and last frame), so a frame between two keys is their linear blend. A volume's material
@@ -11,6 +11,8 @@ reads them on each frame.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -25,8 +27,8 @@ from .volume_object import bulk_edit, fill_points, refresh_material
 BLEND_POINTS = 32
 
 
-def _linear(id_block) -> None:
-    """Every keyframe of ``id_block``'s action interpolated linearly."""
+def _interpolate(id_block, kind: str) -> None:
+    """Every keyframe of ``id_block``'s action interpolated as ``kind`` (LINEAR, CONSTANT)."""
     from bpy_extras import anim_utils
 
     animation = id_block.animation_data
@@ -35,7 +37,16 @@ def _linear(id_block) -> None:
     channels = anim_utils.action_get_channelbag_for_slot(animation.action, animation.action_slot)
     for curve in channels.fcurves if channels is not None else ():
         for point in curve.keyframe_points:
-            point.interpolation = "LINEAR"
+            point.interpolation = kind
+
+
+def _linear(id_block) -> None:
+    _interpolate(id_block, "LINEAR")
+
+
+def _held(id_block) -> None:
+    """Each key held until the next: a step shown whole, never a blend of two."""
+    _interpolate(id_block, "CONSTANT")
 
 
 def volumes_centre(scene) -> np.ndarray:
@@ -188,3 +199,29 @@ def key_clip_plane(plane_obj, frames: tuple[int, int], distance: float) -> None:
         plane_obj.location = tuple(start[:3, 3] + offset * normal)
         plane_obj.keyframe_insert("location", frame=frame)
     _linear(plane_obj)
+
+
+def key_time_speed(obj, frames: tuple[int, int], speed: float) -> list[int]:
+    """A volume movie (a VDB sequence, as ``bake`` makes it) played at ``speed`` time steps a
+    frame over ``frames``: 0.5 holds each step two frames (slow motion), 2 skips every other
+    one. From the step the first frame shows, frame f shows step floor(s0 + speed (f - first)),
+    held at the last step. Blender's own sequence settings carry it (the Volume's frame offset
+    keyed on every frame, held), so Render Animation, Cycles, EEVEE and the VolViz engine all
+    read the same file. Returns the step (0-based) each frame of the range shows."""
+    first, last = _frames(frames)
+    data = obj.data
+    if obj.type != "VOLUME" or not data.is_sequence:
+        raise VolVizError(
+            "a time speed plays a volume movie (a VDB sequence); this volume is one file", element=obj.name
+        )
+    if not (math.isfinite(speed) and speed > 0):
+        raise VolVizError(f"the time speed is time steps a frame, above 0; got {speed:g}", element="time speed")
+    steps = len(obj.get("volviz_times", ())) or data.frame_duration
+    start = min(max(first - data.frame_start, 0), steps - 1)
+    shown = [min(int(math.floor(start + speed * (f - first) + 1e-9)), steps - 1) for f in range(first, last + 1)]
+    data.frame_duration = max(data.frame_duration, last - data.frame_start + 1)
+    for f, step in zip(range(first, last + 1), shown, strict=True):
+        data.frame_offset = step - (f - data.frame_start)  # file number k + 1 + offset = step + 1
+        data.keyframe_insert("frame_offset", frame=f)
+    _held(data)
+    return shown

@@ -26,7 +26,7 @@ from ..core.errors import VolVizError
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, offscreen_layers
 from ..gpu_shaders.volume_fit import fit_to_gpu
-from .frame_output import render_still, set_exr_output
+from .frame_output import render_still
 from .preview_render import preview_resources
 from .render_setup import PREVIEW_ENGINE_ID
 from .scene_snapshot import camera_from_blender, world_color
@@ -216,16 +216,13 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
 def render_with_engine(scene) -> np.ndarray:
     """F12 with the VolViz engine, as the interface runs it (``bpy.ops.render.render``):
     (height, width, 4) float32 linear RGBA of the scene camera's view, row 0 at the top.
-    The scene's engine and output format are put back afterwards."""
-    render = scene.render
-    image = render.image_settings
-    saved = (render.engine, image.file_format, image.color_depth, image.exr_codec)
-    render.engine = ENGINE_ID
-    set_exr_output(image)
+    The scene's engine is put back afterwards."""
+    saved = scene.render.engine
+    scene.render.engine = ENGINE_ID
     try:
         return render_still(scene)
     finally:
-        render.engine, image.file_format, image.color_depth, image.exr_codec = saved
+        scene.render.engine = saved
 
 
 def _compatible_panels():

@@ -75,6 +75,7 @@ def check_steps(
     mitsuba_reference: ReferenceScene | None = None,
     detect: float | None = None,
     max_runs: int = MAX_RUNS,
+    keep_runs: bool = False,
 ):
     """The check as a generator: yields (renders done, renders planned) after each render,
     then returns the report (``StopIteration.value``). Nothing is written until every
@@ -84,6 +85,7 @@ def check_steps(
         the image mean, 0.01 = 1 %) the fewest: runs are added until the check would detect
         that bias (``NoiseComparison.detectable_bias``) or ``max_runs`` are done.
     mitsuba_reference : ask Mitsuba a different question (tests perturb it to see the check fail).
+    keep_runs : write every run's image too (``<renderer>_run_<k>.exr``), for statistics of one's own.
     """
     if runs < 3:
         raise VolVizError("the noise estimate needs at least 3 runs per renderer", element="runs")
@@ -93,7 +95,8 @@ def check_steps(
     out = Path(out_dir)
     objects = volviz_objects(scene)
     if len(objects) == 1 and objects[0].volviz.style == "emission":
-        return (yield from emission_check_steps(scene, spp, (runs, detect, max_runs), out, mitsuba_reference))
+        plan = (runs, detect, max_runs)
+        return (yield from emission_check_steps(scene, spp, plan, out, mitsuba_reference, keep_runs))
     reference = reference_scene_of(scene)
     skipped = reference.effects.skipped()
     images = {"cycles": [], "mitsuba": []}
@@ -143,6 +146,7 @@ def check_steps(
                 "mitsuba_max_depth": reference.effects.mitsuba_max_depth,
             },
             "skipped": costs,
+            "run_images": _write_runs(out, images) if keep_runs else {},
         },
         lines=[
             f"{done} runs per renderer at {spp} samples per pixel; effects {reference.effects.describe()}; "
@@ -174,7 +178,9 @@ def _planned(done: int, result, runs: int, detect: float | None, max_runs: int) 
 EA_PIXEL_SAMPLES = 8  # sub-pixel rays per axis: the reference integrates each pixel's box as the film does
 
 
-def emission_check_steps(scene, spp: int, plan: tuple, out: Path, question: ReferenceScene | None = None):
+def emission_check_steps(
+    scene, spp: int, plan: tuple, out: Path, question: ReferenceScene | None = None, keep_runs: bool = False
+):
     """The check for an emission-style volume: Cycles runs against the Dr.Jit
     emission-absorption integrator ``volviz_ea`` (deterministic: ray marching at 1/32 voxel,
     8 x 8 rays per pixel, rendered first), by one-sample t tests (``compare_to_deterministic``).
@@ -217,6 +223,7 @@ def emission_check_steps(scene, spp: int, plan: tuple, out: Path, question: Refe
             "method": "emission-absorption: Cycles against the Dr.Jit integrator volviz_ea",
             "simulated": {"cycles_volume_bounces": effects.cycles_volume_bounces},
             "skipped": [],
+            "run_images": _write_runs(out, {"cycles": runs_images}) if keep_runs else {},
         },
         lines=[
             f"{done} Cycles runs at {spp} samples per pixel against volviz_ea (ray marching at 1/32 voxel, "
@@ -227,6 +234,15 @@ def emission_check_steps(scene, spp: int, plan: tuple, out: Path, question: Refe
             "",
         ],
     )
+
+
+def _write_runs(out: Path, images: dict) -> dict:
+    """Each renderer's runs as ``<renderer>_run_<k>.exr``: {renderer: [paths]}."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for name, runs in images.items():
+        written[name] = [str(save_exr(out / f"{name}_run_{k}.exr", image)) for k, image in enumerate(runs)]
+    return written
 
 
 def _unresolved_text(unresolved: int) -> str:
@@ -333,10 +349,12 @@ def run_check(
     mitsuba_reference: ReferenceScene | None = None,
     detect: float | None = None,
     max_runs: int = MAX_RUNS,
+    keep_runs: bool = False,
 ) -> dict:
     """Render independent Cycles and Mitsuba (or volviz_ea) images, compare within noise, write
     the report (a progress bar on stderr). See ``check_steps``."""
-    return run_with_progress(check_steps(scene, spp, runs, out_dir, mitsuba_reference, detect, max_runs), "check")
+    steps = check_steps(scene, spp, runs, out_dir, mitsuba_reference, detect, max_runs, keep_runs)
+    return run_with_progress(steps, "check")
 
 
 def frame_path(pattern: str, frame: int) -> Path:

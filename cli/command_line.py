@@ -449,7 +449,7 @@ def _preview_legends(args, volume, tf, camera):
     --legend and --scale-bar ask for, laid out to fit the image as the renders' and the
     viewport's are (``core.legend.lay_out``); a ``LegendLayout``, what had no room in it
     reported as a note on stderr."""
-    from ..core.legend import ColorBarSpec, file_units_per_pixel, lay_out
+    from ..core.legend import ColorBarSpec, file_units_per_pixel, lay_out, scale_bar_unit
 
     bars = []
     if args.legend:
@@ -458,7 +458,8 @@ def _preview_legends(args, volume, tf, camera):
     units = None
     if args.scale_bar:
         units = file_units_per_pixel(camera, volume.world_corners().mean(axis=0), volume.magnification)
-    legends = lay_out((camera.width, camera.height), bars, units, args.legend_corner or "top_right")
+    unit = scale_bar_unit(getattr(volume, "world_unit", ""))  # particles kept in their file's Mpc: "10 Mpc"
+    legends = lay_out((camera.width, camera.height), bars, units, args.legend_corner or "top_right", unit=unit)
     for note in legends.notes:
         print(f"note: {note}", file=sys.stderr)
     return legends
@@ -480,6 +481,17 @@ def _cut_scene(scene, planes) -> None:
                     f"{obj.name} would have more than {MAX_PLANE_OBJECTS} clip planes", element="--clip-plane"
                 )
         refresh_material(obj)
+
+
+def _render_frames_to(scene, args, spp: int, frames: list, out: str, denoise: bool):
+    """(image paths, seconds per frame rendered) of ``frames`` rendered to ``out``: here, or on
+    a Dask cluster with --scheduler or --workers."""
+    from ..addon.reference_check import render_frames
+
+    if args.scheduler or args.workers:
+        return _render_on_farm(scene, args, spp, frames, out, denoise)
+    steps = render_frames(scene, args.engine, spp, frames, out, args.legend, args.scale_bar, denoise)
+    return run_with_progress(steps, f"render {args.engine}")
 
 
 def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool):
@@ -526,7 +538,6 @@ def _render_movie(scene, args, spp: int, frames: list, denoise: bool):
     import tempfile
 
     from ..addon.movie_output import check_movie_output, encode_movie
-    from ..addon.reference_check import render_frames
 
     render = scene.render
     width = round(render.resolution_x * render.resolution_percentage / 100)
@@ -534,16 +545,13 @@ def _render_movie(scene, args, spp: int, frames: list, denoise: bool):
     fps = args.fps if args.fps is not None else render.fps
     check_movie_output(args.out, width, height, fps)
     with tempfile.TemporaryDirectory(prefix="volviz-film-") as tmp:
-        pattern = str(Path(tmp) / "####.png")
-        steps = render_frames(scene, args.engine, spp, frames, pattern, args.legend, args.scale_bar, denoise)
-        images, timings = run_with_progress(steps, f"render {args.engine}")
+        images, timings = _render_frames_to(scene, args, spp, frames, str(Path(tmp) / "####.png"), denoise)
         encode_movie(images, args.out, fps)
     return [str(args.out)], timings
 
 
 def cmd_render(args) -> dict:
     from ..addon.movie_output import is_movie
-    from ..addon.reference_check import render_frames
 
     scene = _open_scene(args.scene)
     if scene.camera is None:
@@ -571,11 +579,8 @@ def cmd_render(args) -> dict:
         scene.render.use_overwrite = False
     if is_movie(args.out):
         outputs, timings = _render_movie(scene, args, spp, frames, denoise)
-    elif args.scheduler or args.workers:
-        outputs, timings = _render_on_farm(scene, args, spp, frames, args.out, denoise)
     else:
-        steps = render_frames(scene, args.engine, spp, frames, args.out, args.legend, args.scale_bar, denoise)
-        outputs, timings = run_with_progress(steps, f"render {args.engine}")
+        outputs, timings = _render_frames_to(scene, args, spp, frames, args.out, denoise)
     return {
         "command": "render",
         "inputs": {
@@ -691,6 +696,9 @@ def key_moves(scene, args) -> list[str]:
         if args.iso is not None:
             keyframes.key_iso(obj, frames, *args.iso)
             keyed.append(f"{obj.name}: iso value")
+        if getattr(args, "time_speed", None) is not None:
+            shown = keyframes.key_time_speed(obj, frames, args.time_speed)
+            keyed.append(f"{obj.name}: {args.time_speed:g} time steps a frame (steps {shown[0]}..{shown[-1]})")
         if args.sweep_clip_plane is not None:
             plane = obj.volviz.clip_plane if obj.volviz.use_clip_plane else None
             if plane is None:
@@ -702,7 +710,9 @@ def key_moves(scene, args) -> list[str]:
 
 
 def _look_moves(args) -> bool:
-    return any(getattr(args, m, None) is not None for m in ("tf_range", "tf_presets", "iso", "sweep_clip_plane"))
+    return any(
+        getattr(args, m, None) is not None for m in ("tf_range", "tf_presets", "iso", "sweep_clip_plane", "time_speed")
+    )
 
 
 def cmd_animate(args) -> dict:
@@ -714,8 +724,8 @@ def cmd_animate(args) -> dict:
     keyed = key_moves(scene, args)
     if not keyed:
         raise VolVizError(
-            "nothing to animate: give --orbit, --path, --to-view, --tf-range, --tf-presets, --iso or "
-            "--sweep-clip-plane",
+            "nothing to animate: give --orbit, --path, --to-view, --tf-range, --tf-presets, --iso, "
+            "--sweep-clip-plane or --time-speed",
             element="command line",
         )
     out = Path(args.out or args.scene)
@@ -743,7 +753,15 @@ def cmd_check(args) -> dict:
         raise VolVizError(
             f"--detect takes a fraction in [0, 1) (0: exactly --runs), got {args.detect}", element="--detect"
         )
-    report = run_check(scene, args.spp, args.runs, args.out, detect=args.detect or None, max_runs=args.max_runs)
+    report = run_check(
+        scene,
+        args.spp,
+        args.runs,
+        args.out,
+        detect=args.detect or None,
+        max_runs=args.max_runs,
+        keep_runs=args.keep_runs,
+    )
     if not args.json:
         print(
             f"{report['verdict']}: relative difference {100 * report['relative_difference']:+.3f} %, "
@@ -815,6 +833,15 @@ def _add_render_preset(parser, whose: str) -> None:
         + "; ".join(f"{k}: {_literal(p.description)}" for k, p in RENDER_PRESETS.items())
         + f" (default: {defaults.RENDER_SPP} samples, no denoising, the size as it is)",
     )
+
+
+def _blend_scene(args):
+    """An empty scene for the objects of a command given --blend (None without it)."""
+    if not args.blend:
+        return None
+    from ..addon.scene_setup import reset_to_empty_scene
+
+    return reset_to_empty_scene()
 
 
 def _save_scene(scene, args, corners=None, resolution=None) -> None:
@@ -1049,7 +1076,20 @@ def cmd_resample_sph(args) -> dict:
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
     )
-    result = finish_particle_import(result, path=args.input, source=source, settings=settings, vdb_path=args.out)
+    scene = _blend_scene(args)
+    result = finish_particle_import(
+        result,
+        path=args.input,
+        source=source,
+        settings=settings,
+        vdb_path=args.out,
+        collection=scene.collection if scene else None,
+        log_scale=args.log_scale,
+    )
+    outputs = {"vdb": str(result.vdb_path)}
+    if scene is not None:
+        _save_scene(scene, args)
+        outputs.update(blend=str(args.blend), objects=result.object_names)
     report = result.report.as_dict()
     for note in report["notes"]:
         print(f"note: {note}", file=sys.stderr)
@@ -1069,7 +1109,7 @@ def cmd_resample_sph(args) -> dict:
             "level_h": None if settings.level_h == float("inf") else settings.level_h,
             "subsamples": settings.subsamples,
         },
-        "outputs": {"vdb": str(result.vdb_path)},
+        "outputs": outputs,
         "grid": {
             "origin": list(result.grid.origin),
             "voxel_size": list(result.grid.spacing),
@@ -1099,7 +1139,14 @@ def cmd_resample_fe(args) -> dict:
         format_name=args.format,
         time_step=args.time_step,
     )
-    result = finish_mesh_import(result, path=args.input, vdb_path=args.out)
+    scene = _blend_scene(args)
+    result = finish_mesh_import(
+        result, path=args.input, vdb_path=args.out, collection=scene.collection if scene else None
+    )
+    outputs = {"vdb": str(result.vdb_path)}
+    if scene is not None:
+        _save_scene(scene, args)
+        outputs.update(blend=str(args.blend), objects=result.object_names)
     report = result.report.as_dict()
     for note in report["notes"]:
         print(f"note: {note}", file=sys.stderr)
@@ -1111,7 +1158,7 @@ def cmd_resample_fe(args) -> dict:
             "backend": args.backend,
             "time_step": args.time_step,
         },
-        "outputs": {"vdb": str(result.vdb_path)},
+        "outputs": outputs,
         "grid": {
             "origin": list(result.grid.origin),
             "voxel_size": list(result.grid.spacing),
@@ -1344,6 +1391,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="METRES",
         help="move each volume's clip plane this far along its normal",
     )
+    animate.add_argument(
+        "--time-speed",
+        type=float,
+        default=None,
+        metavar="STEPS",
+        help="play a volume movie at this many time steps a frame (0.5: slow motion, each step held two frames)",
+    )
     animate.add_argument("--volume", default=None, help="the volume whose look is keyed (default: every one)")
     animate.add_argument("--out", default=None, help="the .blend to write (default: the scene itself)")
     _add_json(animate)
@@ -1430,6 +1484,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=defaults.CHECK_MAX_RUNS,
         help=f"most runs per renderer (default {defaults.CHECK_MAX_RUNS})",
     )
+    check.add_argument(
+        "--keep-runs",
+        action="store_true",
+        help="also write every run's image (cycles_run_K.exr, and mitsuba_run_K.exr) into --out",
+    )
     _add_image_size(check)
     check.add_argument("--out", default="out/check")
     _add_json(check)
@@ -1440,6 +1499,13 @@ def build_parser() -> argparse.ArgumentParser:
         "input", type=Path, help="a particle file: .csv/.tsv, .npz, .hdf5 (SWIFT, Gadget), .vtu/.vtk/.vtp, .ply"
     )
     sph.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
+    sph.add_argument("--blend", default=None, help="also save a render-ready scene with the volume here")
+    sph.add_argument(
+        "--log-scale",
+        action="store_true",
+        help="the --blend volume's TF over log10 of the density (its positive values)",
+    )
+    _add_look(sph)
     sph.add_argument("--format", default=None, help="particle format (default: from the extension)")
     size = sph.add_mutually_exclusive_group()
     size.add_argument(
@@ -1494,6 +1560,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="a volume mesh: Exodus II (.exo, .e) or what meshio reads (.vtu, .vtk, .msh, .inp, .xdmf, .bdf, ...)",
     )
     fe.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
+    fe.add_argument("--blend", default=None, help="also save a render-ready scene with the volume here")
+    _add_look(fe)
     fe.add_argument("--format", default=None, help="meshio file format (default: from the extension)")
     fe_size = fe.add_mutually_exclusive_group()
     fe_size.add_argument(
@@ -1592,9 +1660,15 @@ def _time_text(grid: dict) -> str:
 
 
 def _placement_text(grid: dict) -> str:
-    """How the file's lengths became metres, for the text output."""
-    unit = grid.get("file_length_unit") or "no unit stated"
-    return f"in metres ({unit}, x{grid.get('world_scale', 1.0):g})"
+    """How the file's lengths became metres (what was taken where the file states no unit), or
+    that they stayed in the file's unit (particles in Mpc: one Blender unit each), for the text
+    output."""
+    if grid.get("world_unit"):
+        return f"in {grid['world_unit']} (one Blender unit each, {grid.get('world_scale', 1.0):g} m)"
+    unit = grid.get("placement_note") or grid.get("file_length_unit") or "no unit stated"
+    magnified = grid.get("magnification", 1.0)
+    larger = f"; placed {magnified:g}x its size, its scale bars divide it out" if magnified != 1.0 else ""
+    return f"in metres ({unit}, x{grid.get('world_scale', 1.0):g}{larger})"
 
 
 def _json_default(value):

@@ -1,8 +1,11 @@
 """Label maps (segmentations): integer IDs per voxel, each label a colour, shown or hidden.
 
-A label map is never interpolated between IDs: the preview samples it nearest-neighbour
-(``texelFetch``) and looks the ID up in a table of ``MAX_LABEL + 1`` at most (colour and
-extinction; 0 for label 0, the background, and for hidden labels). The table is what
+A label map is never interpolated between IDs: the preview reads its voxels
+nearest-neighbour (``texelFetch``) and looks each ID up in a table of ``MAX_LABEL + 1`` at
+most (colour and extinction; 0 for label 0, the background, and for hidden labels). The
+composite blends the 8 looked-up voxels around a sample trilinearly (extinction, and
+extinction x colour), which is each label's mask interpolated: what Cycles and EEVEE read
+from the VDB's mask grids and what the reference ``volviz_ea`` computes. The table is what
 ``LabelTable.lut`` returns; the GPU side treats it as the transfer function of the volume.
 """
 

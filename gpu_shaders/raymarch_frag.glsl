@@ -39,7 +39,8 @@ vec3 grid_size()
 
 #ifdef LABELS
 /* A label map: IDs sampled nearest-neighbour (never blended between IDs) and looked up in
- * the label table (one texel per ID: colour, extinction; 0 for background and hidden). */
+ * the label table (one texel per ID: colour, extinction; 0 for background and hidden); the
+ * composite blends the looked-up voxels (classify_labels). */
 vec4 classify(float value)
 {
   return texelFetch(tf_lut, clamp(int(value + 0.5), 0, textureSize(tf_lut, 0) - 1), 0);
@@ -50,6 +51,27 @@ float sample_volume(vec3 p)
   ivec3 size = textureSize(volume_tex, 0);
   ivec3 texel = clamp(ivec3(floor(p.zyx * vec3(size))), ivec3(0), size - ivec3(1));
   return texelFetch(volume_tex, texel, 0).r;
+}
+
+/* The composite's colour and extinction of a label map at p: the 8 voxels around it, each
+ * ID looked up in the table, their extinction and emission (extinction x colour) blended
+ * trilinearly (clamped at the faces). That is each label's mask interpolated, as Cycles
+ * and EEVEE read the VDB's mask grids: no ID between two is ever looked up, and two
+ * labels' colours meet over a voxel's width where the IDs' voxels do. */
+vec4 classify_labels(vec3 p)
+{
+  ivec3 size = textureSize(volume_tex, 0);
+  vec3 x = p.zyx * vec3(size) - 0.5;
+  vec3 f = x - floor(x);
+  ivec3 base = ivec3(floor(x));
+  vec4 sum = vec4(0.0);
+  for (int c = 0; c < 8; c++) {
+    ivec3 corner = ivec3(c & 1, (c >> 1) & 1, c >> 2);
+    vec3 w = mix(1.0 - f, f, vec3(corner));
+    vec4 entry = classify(texelFetch(volume_tex, clamp(base + corner, ivec3(0), size - ivec3(1)), 0).r);
+    sum += (w.x * w.y * w.z) * vec4(entry.rgb * entry.a, entry.a);
+  }
+  return vec4(sum.a > 0.0 ? sum.rgb / sum.a : vec3(0.0), sum.a);
 }
 #else
 vec4 classify(float value)
@@ -604,6 +626,8 @@ void main()
 #  elif defined(HOLES)
     vec4 tf = classify(value);
     tf.a = outside ? 0.0 : tf.a;
+#  elif defined(LABELS)
+    vec4 tf = classify_labels(p);
 #  else
     vec4 tf = classify(value);
 #  endif

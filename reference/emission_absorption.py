@@ -9,6 +9,10 @@ the volume, Dr.Jit's texture does the trilinear lookups (texel centres at
 from its control points (no LUT), and each ray is cut into equal pieces no
 longer than ``step`` world units, in a symbolic loop compiled for the LLVM
 backend.
+
+A label map (``LabelTable``) is classified as Cycles reads its mask grids: the 8 voxels
+around a point, each ID looked up in the table (Dr.Jit gathers, no texture filtering),
+their extinction and emission blended trilinearly.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import math
 import numpy as np
 
 from ..core.camera import Camera
+from ..core.label_maps import LabelTable
 from ..core.transfer_function import LOG_FLOOR, TransferFunction
 from ..core.volume import Volume
 from .mitsuba_render import mitsuba_module
@@ -52,6 +57,34 @@ def classify(mi, tf: TransferFunction, value):
     return mi.Color3f(*channels), mi.Float(sigma)
 
 
+def classify_labels(mi, ids, lut, shape, p):
+    """(colour Color3f, sigma Float) of a label map at texture-space points ``p`` ([0, 1]^3
+    along i, j, k; voxel centres at (i + 1/2) / n): the 8 voxels around each, their table
+    entries (``ids``: the IDs flat in C order over ``shape``; ``lut``: the (N, 4) table flat)
+    weighted trilinearly, edges clamped; emitted colour sum(w sigma c) / sum(w sigma)."""
+    import drjit as dr
+
+    x = [p[a] * shape[a] - 0.5 for a in range(3)]
+    base = [dr.floor(x[a]) for a in range(3)]
+    f = [x[a] - base[a] for a in range(3)]
+    rows = len(lut) // 4
+    emitted, sigma = [mi.Float(0.0)] * 3, mi.Float(0.0)
+    for c in range(8):
+        corner = (c & 1, (c >> 1) & 1, c >> 2)
+        weight = mi.Float(1.0)
+        index = []
+        for a in range(3):
+            weight *= f[a] if corner[a] else 1.0 - f[a]
+            index.append(mi.Int32(dr.clip(base[a] + corner[a], 0, shape[a] - 1)))
+        flat = (index[0] * shape[1] + index[1]) * shape[2] + index[2]
+        row = mi.Int32(dr.clip(dr.round(dr.gather(mi.Float, ids, flat)), 0, rows - 1)) * 4
+        extinction = weight * dr.gather(mi.Float, lut, row + 3)
+        emitted = [emitted[k] + extinction * dr.gather(mi.Float, lut, row + k) for k in range(3)]
+        sigma += extinction
+    inverse = dr.select(sigma > 0.0, 1.0 / sigma, 0.0)
+    return mi.Color3f(*(e * inverse for e in emitted)), sigma
+
+
 _registered: set = set()
 
 
@@ -72,6 +105,10 @@ def register() -> None:
         def configure(self, volume: Volume, tf: TransferFunction) -> None:
             grid = np.ascontiguousarray(volume.data.transpose(2, 1, 0)[..., None], dtype=np.float32)
             self.texture = mi.Texture3f(mi.TensorXf(grid))
+            self.labels = None
+            if isinstance(tf, LabelTable):  # IDs and their table, gathered (never filtered)
+                ids = mi.Float(np.ascontiguousarray(volume.data, dtype=np.float32).ravel())
+                self.labels = (ids, mi.Float(tf.lut().ravel()), tuple(int(n) for n in volume.data.shape))
             box = volume.unit_box_to_world()
             self.world_to_tex = mi.Transform4f(np.linalg.inv(box).tolist())
             self.tex_to_world = mi.Transform4f(box.tolist())
@@ -92,15 +129,18 @@ def register() -> None:
             radiance = mi.Color3f(0.0)
             log_t = mi.Float(0.0)
             i = mi.UInt32(0)
-            texture, tf = self.texture, self.tf
+            texture, tf, labels = self.texture, self.tf, self.labels
 
             def cond(i, radiance, log_t):
                 return hit & (i < pieces)
 
             def body(i, radiance, log_t):
                 t = t0 + (mi.Float(i) + 0.5) * dt
-                value = texture.eval(o + t * d)[0]
-                color, sigma = classify(mi, tf, value)
+                q = o + t * d
+                if labels is None:
+                    color, sigma = classify(mi, tf, texture.eval(q)[0])
+                else:
+                    color, sigma = classify_labels(mi, *labels, q)
                 tau = sigma * dt * world_per_tex
                 opacity = dr.select(tau < 1e-4, tau * (1.0 - 0.5 * tau), 1.0 - dr.exp(-tau))
                 radiance += dr.exp(log_t) * opacity * color

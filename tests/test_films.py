@@ -205,3 +205,53 @@ def test_a_farm_with_a_worker_killed_midway_renders_the_serial_frames(addon, sav
         client.close()
         cluster.close()
     assert seconds == {} and {f: os.stat(p).st_mtime_ns for f, p in again.items()} == before
+
+
+def _movie(addon, folder):
+    """Three steps of the blob, each 30 % brighter than the last, baked with ``--blend``."""
+    axes = np.meshgrid(*(np.linspace(-1, 1, n) for n in (16, 14, 12)), indexing="ij")
+    blob = np.exp(-(axes[0] ** 2 + 2 * axes[1] ** 2 + axes[2] ** 2) * 3).astype(np.float32)
+    steps = folder / "steps"
+    steps.mkdir()
+    for k in range(3):
+        np.save(steps / f"s_{k:03d}.npy", blob * (1 + 0.3 * k))
+    blend = folder / "movie.blend"
+    command = ["bake", str(steps / "s_000.npy"), "--out", str(folder / "movie"), "--voxel-size", "0.01"]
+    assert addon.cli.command_line.main([*command, "--blend", str(blend), "--look", "none"]) == 0
+    _edit(blend, _transparent_at_size)
+    return blend
+
+
+def test_a_movie_at_half_speed_holds_each_step_two_frames_in_every_engine(addon, gpu_info, tmp_path):
+    """``animate --time-speed 0.5`` over frames 1-6 of a 3-step movie: the frames show steps
+    0, 0, 1, 1, 2, 2; frame 4 in the VolViz engine, in Cycles (the same seed) and in EEVEE is
+    frame 2 of the movie as baked, and not its frame 3."""
+    import bpy
+
+    main = addon.cli.command_line.main
+    blend = _movie(addon, tmp_path)
+    keyed = tmp_path / "slow.blend"
+    assert main(["animate", str(blend), "--frames", "1-6", "--time-speed", "0.5", "--out", str(keyed)]) == 0
+
+    def frames(path, shown):
+        bpy.ops.wm.open_mainfile(filepath=str(path))
+        scene = bpy.context.scene
+        obj = next(o for o in scene.objects if o.type == "VOLUME")
+        images = {}
+        for frame in shown:
+            scene.frame_set(frame)
+            images[frame] = (
+                addon.addon.volume_object._sequence_number(obj, frame),
+                addon.addon.preview_engine.render_with_engine(scene)[..., :3],
+                addon.addon.reference_check.render_engine(scene, "cycles", 16, seed=0)[..., :3],
+                addon.addon.reference_check.render_engine(scene, "eevee", 4)[..., :3],
+            )
+        return images
+
+    slow = frames(keyed, range(1, 7))
+    assert [slow[f][0] for f in range(1, 7)] == [1, 1, 2, 2, 3, 3]
+    baked = frames(blend, (2, 3))
+    for engine in (1, 2, 3):  # the VolViz engine, Cycles, EEVEE
+        same = np.abs(slow[4][engine] - baked[2][engine]).mean()
+        other = np.abs(slow[4][engine] - baked[3][engine]).mean()
+        assert same < 1e-3 * other, (engine, same, other)

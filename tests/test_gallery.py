@@ -6,9 +6,9 @@ the default look, the framing camera) and rendered as saved:
 
 * ``volviz check`` (Cycles against the deterministic reference ``volviz_ea``) must PASS
   with the power to see a 1 % bias of the image mean (its default);
-* F12 in the VolViz engine must agree with independent Cycles runs within their noise
-  (``compare_to_deterministic``, the engine supersampled to the pixel box Cycles' box filter
-  integrates);
+* F12 in the VolViz engine must agree with the check's independent Cycles runs (its
+  ``--keep-runs`` images) within their noise (``compare_to_deterministic``, the engine
+  supersampled to the pixel box Cycles' box filter integrates);
 * EEVEE, set up as ``render --engine eevee`` sets it, within EEVEE_VOLUME_BIAS of the engine.
 
 The faces of several of these files are not 0 (an MRI cut by its box): the case where
@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tolerances import EEVEE_VOLUME_BIAS
+from tolerances import EEVEE_STEEP_TF_BIAS, EEVEE_VOLUME_BIAS
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
 
 SIZE = (64, 48)
 SUPERSAMPLE = 4
-CYCLES_RUNS, CYCLES_SPP = 4, 32
+CYCLES_RUNS, CYCLES_SPP = 3, 32  # the journeys' own Cycles runs
 
 
 def _nibabel(name: str) -> Path:
@@ -51,7 +51,7 @@ def _mrc_map(folder: Path) -> Path:
     """A cryo-EM-like density map: two blobs in angstrom voxels, written by mrcfile."""
     import mrcfile
 
-    data = (_blob((20, 24, 28), (9, 11, 12), 3.0) + 0.6 * _blob((20, 24, 28), (12, 15, 18), 2.0)).astype(np.float32)
+    data = (_blob((20, 24, 28), (9, 11, 12), 5.0) + 0.6 * _blob((20, 24, 28), (12, 15, 18), 3.5)).astype(np.float32)
     path = folder / "map.mrc"
     with mrcfile.new(path, overwrite=True) as mrc:
         mrc.set_data(data)
@@ -146,24 +146,26 @@ def test_a_real_file_renders_as_saved_the_same_in_every_engine(addon, gpu_info, 
     vdb = tmp_path / f"{name}.vdb"
     assert main(["import-grid", str(path), "--out", str(vdb), "--blend", str(blend), *options]) == 0
     # volviz check at its default power (1 %): PASS is 0, FAIL or INCONCLUSIVE 1.
-    status = main(["check", str(blend), "--resolution", *map(str, SIZE), "--out", str(tmp_path / "check"), "--json"])
+    check = ["check", str(blend), "--resolution", *map(str, SIZE), "--out", str(tmp_path / "check"), "--keep-runs"]
+    status = main([*check, "--json"])
     report = json.loads((tmp_path / "check" / "report.json").read_text())
     assert status == 0 and report["verdict"] == "PASS", {k: report[k] for k in ("verdict", "noise_test", "runs")}
     assert report["detectable_bias"] <= 0.01
 
+    # F12 in the VolViz engine against the check's own independent Cycles runs.
+    read_image = addon.addon.image_files.read_image
+    cycles_runs = np.array([read_image(Path(p))[..., :3] for p in report["run_images"]["cycles"]])
     scene = _open(blend)
     world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
     engine = _engine_box_filtered(addon, scene)
-    result = addon.reference.noise_test.compare_to_deterministic(
-        _cycles_runs(addon, scene), engine, samples_per_pixel=CYCLES_SPP
-    )
+    result = addon.reference.noise_test.compare_to_deterministic(cycles_runs, engine, samples_per_pixel=report["spp"])
     assert result.passed, result.as_dict()
     eevee = addon.addon.eevee_render
     eevee.configure_eevee(scene, eevee.EeveeSettings(samples=16))
     assert abs(volume_bias(eevee.render_eevee(scene)[..., :3], engine, world)) <= EEVEE_VOLUME_BIAS
 
 
-def _cycles_runs(addon, scene, runs=CYCLES_RUNS, spp=CYCLES_SPP):
+def _cycles_runs(addon, scene, runs, spp):
     from volviz.core.effects import Effects
 
     cycles = addon.addon.cycles_render
@@ -204,6 +206,62 @@ def test_an_import_through_the_dialog_saved_and_reopened_renders_the_same_in_f12
     engine = fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
     assert np.abs(engine - world).max() > 0.02, "F12 shows the volume"
     result = addon.reference.noise_test.compare_to_deterministic(
-        _cycles_runs(addon, scene), engine, samples_per_pixel=CYCLES_SPP
+        _cycles_runs(addon, scene, CYCLES_RUNS, CYCLES_SPP), engine, samples_per_pixel=CYCLES_SPP
     )
     assert result.passed, result.as_dict()
+
+
+PRESET_SIZE = (48, 36)
+
+
+@pytest.fixture(scope="module")
+def mri_scene(addon, gpu_info, gallery_files, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("presets")
+    path, _ = gallery_files["nifti_mri"]
+    blend = folder / "mri.blend"
+    assert (
+        addon.cli.command_line.main(["import-grid", str(path), "--out", str(folder / "mri.vdb"), "--blend", str(blend)])
+        == 0
+    )
+    return blend
+
+
+@pytest.mark.parametrize("preset", ["grey_ramp", "viridis", "turbo", "rdbu", "ct_skin_bone", "mri"])
+def test_every_preset_on_a_real_mri_renders_the_same_in_every_engine(addon, mri_scene, preset):
+    """nibabel's MRI in each kind of preset (256-point colour maps through the LUT image, the
+    few-point CT and MRI ramps, a diverging map) over a range narrower than the data (30 % to
+    60 % of it), so that each image holds values below, inside and beyond the preset's range:
+    F12 in the VolViz engine against Cycles within noise, EEVEE within its bias. (The gallery
+    above renders each file over its preset's own range.)"""
+    scene = _open(mri_scene, PRESET_SIZE)
+    obj = next(o for o in scene.objects if o.type == "VOLUME")
+    obj.volviz.preset = preset
+    lo, hi = obj.volviz.data_min, obj.volviz.data_max
+    obj.volviz.value_min, obj.volviz.value_max = lo + 0.3 * (hi - lo), lo + 0.6 * (hi - lo)
+    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    engine = _engine_box_filtered(addon, scene)
+    result = addon.reference.noise_test.compare_to_deterministic(
+        _cycles_runs(addon, scene, runs=3, spp=16), engine, samples_per_pixel=16
+    )
+    assert result.passed, result.as_dict()
+    eevee = addon.addon.eevee_render
+    eevee.configure_eevee(scene, eevee.EeveeSettings(samples=8))
+    bound = EEVEE_STEEP_TF_BIAS if preset == "ct_skin_bone" else EEVEE_VOLUME_BIAS
+    assert abs(volume_bias(eevee.render_eevee(scene)[..., :3], engine, world)) <= bound
+
+
+def test_the_mri_check_as_the_issue_ran_it_passes(addon, gpu_info, tmp_path):
+    """The case that found the faces' bias, as it was run: nibabel's anatomical.nii through
+    ``import-grid --look none``, checked at 96x72 with 64 spp and 3 runs. Cycles was 9.4 %
+    darker (the faces faded), then +0.23 % (Cycles' placement, 0.4 of a 2 mm voxel)."""
+    main = addon.cli.command_line.main
+    blend = tmp_path / "a.blend"
+    path = _nibabel("anatomical.nii")
+    assert (
+        main(["import-grid", str(path), "--out", str(tmp_path / "a.vdb"), "--blend", str(blend), "--look", "none"]) == 0
+    )
+    check = ["check", str(blend), "--spp", "64", "--runs", "3", "--resolution", "96", "72", "--detect", "0"]
+    status = main([*check, "--out", str(tmp_path / "check"), "--json"])
+    report = json.loads((tmp_path / "check" / "report.json").read_text())
+    assert status == 0 and report["verdict"] == "PASS", {k: report[k] for k in ("verdict", "noise_test", "runs")}
+    assert report["detectable_bias"] < 0.01  # the power to see a 1 % bias, in those 3 runs

@@ -1,9 +1,10 @@
 """Label maps: integer IDs never blended, a colour each, each shown or hidden.
 
-The oracle is the label table itself: seen straight through a slab of two labels (1 on
-the left, 3 on the right), every pixel is exactly label 1's or label 3's colour times the
-slab's opacity, never label 2's (which the IDs' linear interpolation would pass through)
-nor a mixture, and the boundary lies where the voxels' faces do; a hidden label vanishes.
+The oracle is the label table and each label's mask interpolated (what Cycles reads from
+the VDB's mask grids): seen straight through a slab of two labels (1 on the left, 3 on the
+right), every pixel is label 1's colour, label 3's, or between the two voxels' centres their
+trilinear blend, never label 2's (which the IDs' linear interpolation would pass through);
+a hidden label's mask takes its extinction and colour away.
 """
 
 import math
@@ -48,15 +49,20 @@ def test_the_preview_never_blends_label_ids(addon, gpu_info):
     image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, table), cam, settings)
     opacity = 1.0 - math.exp(-EXTINCTION * 1.0)  # 10 voxels of 0.1 m along z
     rgb = image[4, :, :3] / opacity
-    red, blue = np.isclose(rgb, COLOURS[1], atol=1e-3).all(axis=1), np.isclose(rgb, COLOURS[3], atol=1e-3).all(axis=1)
-    assert np.all(red | blue), "every pixel one label's colour: none blended, no label 2"
-    # The boundary at the voxels' shared face, x = 0.35 m (voxel 3 spans 0.25..0.35): pixel
-    # centres 0.8 / 64 apart from x = -0.05.
+    # Label 1's and label 3's masks interpolated, as Cycles reads them: between the centres of
+    # voxels 3 and 4 (x = 0.30 and 0.40 m) the colour goes from red to blue, never through label
+    # 2's green (the IDs' linear interpolation would pass it). Pixel centres 0.8 / 64 apart from
+    # x = -0.05.
     x = -0.05 + (np.arange(64) + 0.5) * 0.8 / 64
-    np.testing.assert_array_equal(red, x < 0.35)
+    blue = np.clip((x - 0.30) / 0.1, 0.0, 1.0)
+    np.testing.assert_allclose(rgb, np.c_[1.0 - blue, np.zeros_like(x), blue], atol=2e-3)
     hidden = LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
     image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, hidden), cam, settings)
-    assert np.all(image[4, x < 0.34, 3] == 0.0) and np.all(image[4, x > 0.36, 3] > 0.99)
+    np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=2e-3)
+    shown = image[4, blue > 0]
+    np.testing.assert_allclose(
+        shown[:, :3] / shown[:, 3:], np.broadcast_to([0.0, 0.0, 1.0], (len(shown), 3)), atol=2e-3
+    )
 
 
 @pytest.mark.gpu
@@ -74,6 +80,7 @@ def test_a_nifti_label_map_renders_its_labels_in_f12_and_cycles(addon, scene, gp
 
     image = nibabel.Nifti1Image(_two_labels().data.astype(np.int16), np.diag([0.1, 0.1, 0.1, 1.0]))
     image.header.set_intent("label")
+    image.header.set_xyzt_units("meter")  # 0.1 m voxels, as the camera frames them (no unit stated: millimetres)
     nibabel.save(image, tmp_path / "seg.nii")
     assert bpy.ops.volviz.import_nifti(filepath=str(tmp_path / "seg.nii"), frame_camera=False) == {"FINISHED"}
     obj = bpy.context.active_object
@@ -111,3 +118,24 @@ def test_a_nifti_label_map_renders_its_labels_in_f12_and_cycles(addon, scene, gp
     preview, cycles = renders()
     for image in (preview, cycles):
         assert image[left].max() < 0.02 and image[right, 2].min() > 0.9 * opacity
+
+
+@pytest.mark.mitsuba
+def test_the_emission_reference_blends_label_masks_as_the_preview():
+    """volviz_ea (Dr.Jit) classifies a label map by its 8 voxels' table entries, as the
+    preview and Cycles' mask grids do: the slab's red-to-blue blend between the voxel centres
+    and a hidden label's mask taken away, against the same closed form."""
+    from volviz.core.label_maps import LabelTable  # the class the reference module checks for
+    from volviz.reference.emission_absorption import render_reference
+
+    c2w = camera.look_at((0.35, 0.15, 5.0), (0.35, 0.15, 0.0), up=(0, 1, 0))
+    cam = camera.Camera.orthographic(c2w, 64, 8, 0.8, clip_start=1.0, clip_end=10.0)
+    x = -0.05 + (np.arange(64) + 0.5) * 0.8 / 64
+    blue = np.clip((x - 0.30) / 0.1, 0.0, 1.0)
+    table = LabelTable(tuple((k, rgb, True) for k, rgb in COLOURS.items()), extinction=EXTINCTION)
+    image = render_reference(_two_labels(), table, cam)
+    opacity = 1.0 - math.exp(-EXTINCTION * 1.0)
+    np.testing.assert_allclose(image[4, :, :3] / opacity, np.c_[1.0 - blue, np.zeros_like(x), blue], atol=2e-3)
+    hidden = LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
+    image = render_reference(_two_labels(), hidden, cam)
+    np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=2e-3)

@@ -18,10 +18,6 @@ from volviz.core.errors import VolVizError
 from volviz.core.readers import read_grid
 from volviz.core.readers.common import MAX_VOXELS
 
-# Start-up of the command line (bpy, the add-on, numpy, the GPU): ~0.5 GiB here. A refused
-# size allocates nothing more; past this, something was allocated before the refusal.
-STARTUP_RSS_MAX = 2 << 30
-
 
 def _edge_past_memory(factor: float = 2.0) -> int:
     """A cube edge whose float32 grid needs ``factor`` times what is available now, or past
@@ -69,28 +65,40 @@ def test_a_grid_file_asking_for_too_much_is_refused_by_its_header(tmp_path):
     assert "huge.nhdr" in message and ("GiB" in message or "voxels" in message)
 
 
+def _run_for_rss(command, folder) -> tuple[int, int, str]:
+    """(exit code, the process's peak resident bytes, its stdout) of one command line run,
+    with its own Blender home."""
+    with open(folder / "out.txt", "w") as out, open(folder / "err.txt", "w") as err:
+        process = subprocess.Popen(
+            command, stdout=out, stderr=err, env=dict(os.environ, VOLVIZ_BLENDER_HOME=str(folder / "home"))
+        )
+        _pid, status, usage = os.wait4(process.pid, 0)  # this process's own rusage
+    return os.waitstatus_to_exitcode(status), usage.ru_maxrss * 1024, (folder / "out.txt").read_text()
+
+
 def test_the_command_line_refuses_a_resolution_past_memory(tmp_path):
-    # volviz resample-sph at an edge needing twice the available memory: exit 2 with the
-    # reason, no VDB, and the process's own peak that of its start-up.
+    # volviz resample-sph at an edge needing 1.25 times the available memory: exit 2 with the
+    # reason, no VDB, and the process's peak that of the same command run at 8^3 voxels (its
+    # start-up: bpy, the add-on, the GPU). Measured against that run, not a fixed size: where
+    # malloc's huge pages back every allocation, a start-up's resident size is 3 GiB, not 0.4.
     from conftest import ROOT
 
     path = _write_csv(tmp_path / "snap.csv", n=500)
     n = _edge_past_memory(1.25)  # past memory, under the voxel limit (on up to 27 GiB free)
-    command = [str(ROOT / "volviz"), "resample-sph", str(path), "--out", str(tmp_path / "x.vdb")]
-    command += ["--bounds", "0,-3,0,1,-2,1"]  # a cube: n^3 voxels
-    with open(tmp_path / "out.txt", "w") as out, open(tmp_path / "err.txt", "w") as err:
-        process = subprocess.Popen(
-            [*command, "--resolution", str(n), "--json"],
-            stdout=out,
-            stderr=err,
-            env=dict(os.environ, VOLVIZ_BLENDER_HOME=str(tmp_path / "home")),
-        )
-        _pid, status, usage = os.wait4(process.pid, 0)  # this process's own rusage
-    assert os.waitstatus_to_exitcode(status) == 2, (tmp_path / "err.txt").read_text()[-2000:]
-    error = json.loads((tmp_path / "out.txt").read_text().strip().splitlines()[-1])["error"]
+    command = [str(ROOT / "volviz"), "resample-sph", str(path), "--bounds", "0,-3,0,1,-2,1", "--json"]  # a cube
+    (tmp_path / "small").mkdir()
+    small = tmp_path / "small" / "x.vdb"
+    code, startup_rss, _ = _run_for_rss([*command, "--out", str(small), "--resolution", "8"], tmp_path / "small")
+    assert code == 0 and small.is_file()
+    code, refused_rss, out = _run_for_rss(
+        [*command, "--out", str(tmp_path / "x.vdb"), "--resolution", str(n)], tmp_path
+    )
+    assert code == 2, (tmp_path / "err.txt").read_text()[-2000:]
+    error = json.loads(out.strip().splitlines()[-1])["error"]
     assert "GiB" in error or "voxels" in error
     assert not (tmp_path / "x.vdb").exists()
-    assert usage.ru_maxrss * 1024 < STARTUP_RSS_MAX
+    # n^3 float32 voxels are more than 10 GiB; anything allocated for them shows here.
+    assert refused_rss < startup_rss + (256 << 20), (refused_rss >> 20, startup_rss >> 20)
 
 
 @pytest.mark.parametrize("kind", ["two voxels far apart", "one huge active tile"])

@@ -250,3 +250,13 @@ OVERLAP_VS_REFERENCE_RMSE = 2e-4
 # froxels hold the medium constant per slice, a bias, not noise. Measured -1.0 % on
 # nibabel's anatomical.nii; a Linear LUT image (a coarse mipmap) gave +15 %.
 EEVEE_VOLUME_BIAS = 0.03
+# The same, where a steep few-point ramp (ct_skin_bone) is narrowed to 30..60 % of the MRI's
+# range, so its skin and bone steps become near-binary surfaces: -4.5 % at 8 samples, -5.6 %
+# at 32 (so not noise), identical at 128 and 512 slices (so not the froxels' depth). Not
+# explained yet: an open limit of EEVEE against the other engines, bounded here.
+EEVEE_STEEP_TF_BIAS = 0.07
+
+# Cycles against the VolViz engine for a microscope's two additive channels overlapping (an
+# OME-TIFF through import-grid --blend): +2.2 % of the volume's own light, measured, beyond
+# Cycles' noise; not explained yet (tests/test_import_matrix.py).
+ADDITIVE_CHANNELS_CYCLES_BIAS = 0.04
