@@ -496,7 +496,8 @@ class VolVizObjectSettings(bpy.types.PropertyGroup):
     additive: bpy.props.BoolProperty(
         name="Add to Others",
         description="Add this volume's preview to what is behind it instead of compositing over it (the "
-        "channels of a microscopy file, each with its own transfer function; set on import)",
+        "channels of a microscopy file, each with its own transfer function; set on import). Where "
+        "channels overlap, the emission-absorption composite draws them as one medium, as Cycles does",
         default=False,
     )
     show_preview: bpy.props.BoolProperty(

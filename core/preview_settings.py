@@ -42,9 +42,11 @@ class PreviewSettings:
         (front and back value), so thin TF features survive large steps
     opacity_correction : False uses each sample's opacity for one voxel whatever the
         step (the naive scheme, kept only to measure what correction buys)
-    additive : the image is added to what is drawn before it instead of composited over
-        it: the channels of a microscopy file, each with its own TF, as microscopy viewers
-        combine them (a MIP per channel, summed)
+    additive : the image (premultiplied) is added to what is drawn before it instead of
+        composited over it: the channels of a microscopy file, each with its own TF, as
+        microscopy viewers combine them (a MIP per channel, summed); overlapping channels
+        in the plain composite are drawn as one medium instead (their light adds, each
+        dims what lies behind it), as Cycles, EEVEE and the reference render them
     shaded : composite with gradient Blinn-Phong lighting (a ``core.lighting.Shading``), or None
     isosurfaces : 'iso' with several surfaces, each (value, (r, g, b), opacity), up to
         MAX_ISOSURFACES: every crossing of each along the ray (in and out) refined, shaded and

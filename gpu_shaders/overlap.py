@@ -40,7 +40,6 @@ def fusable(item) -> bool:
     resources, _, settings = item
     return (
         settings.mode == "composite"
-        and not settings.additive
         and settings.shaded is None
         and settings.lit is None
         and not settings.pre_integration

@@ -519,7 +519,7 @@ def draw_volumes(items, view: np.ndarray, projection: np.ndarray, depth_texture=
         resources, object_to_world, settings = group[0]
         first_hit = settings.mode in ("iso", "dvt")
         opaque = first_hit and not settings.isosurfaces  # several surfaces may be see-through
-        gpu.state.blend_set("NONE" if opaque else "ADDITIVE" if settings.additive else "ALPHA_PREMULT")
+        gpu.state.blend_set("NONE" if opaque else "ADDITIVE_PREMULT" if settings.additive else "ALPHA_PREMULT")
         gpu.state.depth_test_set("LESS_EQUAL" if first_hit else "NONE")
         gpu.state.depth_mask_set(first_hit)
         draw_volume(resources, object_to_world, view, projection, settings, depth_texture, seed)

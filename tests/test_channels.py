@@ -126,3 +126,24 @@ def test_each_shown_channel_gets_its_own_colour_bar(addon, scene, gpu_info, tmp_
     objects["cells_GFP"].hide_render = True
     ((bar, _),) = overlay.legends_for(scene, camera, None, color_bar=True, scale=False)
     assert bar.title == "DAPI"
+
+
+def test_a_channel_alone_adds_its_whole_composite(addon, scene, gpu_info, tmp_path):
+    """A channel drawn alone in the emission-absorption composite adds its premultiplied
+    image: over a transparent black film, the same as the volume composited (not additive)
+    within float rounding. Drawn with the colour times its alpha again, a dense channel was
+    25 % darker than Cycles and the reference (the blend Blender calls ADDITIVE)."""
+    import bpy
+
+    _two_channel_tiff(tmp_path / "cells.ome.tif")
+    assert bpy.ops.volviz.import_tiff(filepath=str(tmp_path / "cells.ome.tif"), frame_camera=True) == {"FINISHED"}
+    objects = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    assert all(o.volviz.additive and o.volviz.preview_mode == "composite" for o in objects)
+    objects[0].hide_render = True
+    scene.render.engine, scene.render.film_transparent = "VOLVIZ", True
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 28, 100
+    added = addon.addon.preview_engine.render_with_engine(scene)
+    objects[1].volviz.additive = False
+    composited = addon.addon.preview_engine.render_with_engine(scene)
+    assert composited[..., 3].max() > 0.5, "the channel must be dense somewhere"
+    np.testing.assert_allclose(added[..., :3], composited[..., :3], rtol=0, atol=1e-6)

@@ -15,12 +15,15 @@ from test_gallery import volume_bias
 from test_readers_formats import write_dicom_series
 
 from fe_meshes import jittered_hexes
-from tolerances import ADDITIVE_CHANNELS_CYCLES_BIAS, EEVEE_VOLUME_BIAS
+from tolerances import EEVEE_VOLUME_BIAS
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles]
 
 SIZE = (48, 36)
 SUPERSAMPLE = 4
+# Cycles spends its fixed ~7 s building its volume octree before the first sample; 64 spp
+# cost little more than 16 and resolve the slivers at a volume's edges that few samples hit.
+CYCLES_SPP = 64
 
 
 def _blob(shape):
@@ -111,16 +114,11 @@ def test_every_import_kind_renders_the_same_in_every_engine_with_its_legends(add
     setup.set_up_engine(scene, "cycles", seed=0)
     runs = []
     for seed in range(3):
-        scene.cycles.seed, scene.cycles.samples = seed, 16
+        scene.cycles.seed, scene.cycles.samples = seed, CYCLES_SPP
         runs.append(_f12(addon, scene))
-    if kind == "ome_tiff_channels":
-        # Two additive channels overlapping: Cycles renders them 2.2 % brighter than the VolViz
-        # engine (measured at 48x36, 3 x 16 spp; t = 15.8), beyond its noise. Not explained yet:
-        # an open limit, bounded here and stated in the user guide.
-        assert abs(volume_bias(np.mean(runs, axis=0), engine, world)) <= ADDITIVE_CHANNELS_CYCLES_BIAS
-    else:
-        result = addon.reference.noise_test.compare_to_deterministic(np.array(runs), engine, samples_per_pixel=16)
-        assert result.passed, result.as_dict()
+    # Two microscope channels overlapping are one medium in every engine (each dims the other).
+    result = addon.reference.noise_test.compare_to_deterministic(np.array(runs), engine, samples_per_pixel=CYCLES_SPP)
+    assert result.passed, result.as_dict()
 
     setup.set_up_engine(scene, "eevee")
     scene.eevee.taa_render_samples = 8

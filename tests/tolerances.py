@@ -255,8 +255,3 @@ EEVEE_VOLUME_BIAS = 0.03
 # at 32 (so not noise), identical at 128 and 512 slices (so not the froxels' depth). Not
 # explained yet: an open limit of EEVEE against the other engines, bounded here.
 EEVEE_STEEP_TF_BIAS = 0.07
-
-# Cycles against the VolViz engine for a microscope's two additive channels overlapping (an
-# OME-TIFF through import-grid --blend): +2.2 % of the volume's own light, measured, beyond
-# Cycles' noise; not explained yet (tests/test_import_matrix.py).
-ADDITIVE_CHANNELS_CYCLES_BIAS = 0.04
