@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.effects import Effects
-from .frame_output import pin_linear_output, render_still
+from .frame_output import pin_linear_output, render_still, use_engine
 
 # A box one pixel wide: each pixel averages its whole footprint, as Mitsuba's
 # ``box`` filter does. (A 0.01 px box samples only the pixel centre: at a
@@ -32,7 +32,7 @@ class CyclesSettings:
 
 
 def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
-    scene.render.engine = "CYCLES"
+    use_engine(scene, "CYCLES")
     cycles = scene.cycles
     cycles.device = "CPU"
     cycles.samples = settings.samples
@@ -50,6 +50,10 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     cycles.pixel_filter_type = "BOX"
     cycles.filter_width = PIXEL_BOX_WIDTH
     scene.render.film_transparent = False
+    # Cycles builds its volume octree (the shader at 128^3 x 16 points: ~7 s for a VolViz
+    # material on 2 cores) for each render it syncs; persistent data keeps it over renders
+    # that change only samples, seed or camera (a check's runs, an orbit's frames).
+    scene.render.use_persistent_data = True
     scene.render.threads_mode = "FIXED" if settings.threads else "AUTO"
     if settings.threads:
         scene.render.threads = settings.threads

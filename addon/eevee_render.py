@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frame_output import pin_linear_output, render_still
+from .frame_output import pin_linear_output, render_still, use_engine
 from .scene_setup import volume_corners
 
 ENGINE_ID = "BLENDER_EEVEE"
@@ -60,7 +60,7 @@ def volume_depth_range(scene) -> tuple[float, float] | None:
 def configure_eevee(scene, settings: EeveeSettings = EeveeSettings()) -> None:
     """EEVEE as the scene's engine, its samples, its froxels fitted to the volumes
     (``fit_volumetrics``), linear output."""
-    scene.render.engine = ENGINE_ID
+    use_engine(scene, ENGINE_ID)
     scene.eevee.taa_render_samples = settings.samples
     scene.volviz_fit_eevee = settings.tile_pixels is None  # refitted per render (frame_handler.on_render_pre)
     fit_volumetrics(scene, settings)

@@ -13,6 +13,14 @@ from ..core.terminal import captured_output
 from .image_files import read_image
 
 
+def use_engine(scene, engine_id: str) -> None:
+    """Make ``engine_id`` the scene's render engine. Assigned only when it differs: setting
+    the engine, even to itself, frees Cycles' persistent data, and the next render builds its
+    volume octree again (a fixed ~7 s for a VolViz volume on 2 cores)."""
+    if scene.render.engine != engine_id:
+        scene.render.engine = engine_id
+
+
 def pin_linear_output(scene) -> None:
     """Standard view transform, no look, exposure 0, gamma 1; 32-bit ZIP (lossless) OpenEXR:
     the frames hold the renderer's linear values, for comparison and for the arrays."""

@@ -8,19 +8,39 @@ import numpy as np
 
 from ..core.color_space import linear_to_srgb
 
+# The one image datablock EXR frames are read through, kept between reads: removing an ID
+# makes Cycles' persistent data sync the whole scene again, its volume octree included (a
+# fixed ~7 s a render of a VolViz volume), where a run of renders of one scene reuses it.
+READ_BACK_IMAGE = ".volviz-read-back"
+
 
 def read_image(path) -> np.ndarray:
     """(height, width, 4) float32 of an image file as Blender loads it (linear for EXR),
-    row 0 at the top."""
+    row 0 at the top. An EXR is read through READ_BACK_IMAGE, pointed at each new file."""
     import bpy
 
+    path = Path(path)
+    image = bpy.data.images.get(READ_BACK_IMAGE)
+    # Pointed at the file it last read, reload() keeps the old pixels: that file is read anew.
+    if path.suffix.lower() == ".exr" and (image is None or Path(bpy.path.abspath(image.filepath)) != path):
+        if image is None:
+            image = bpy.data.images.load(str(path))
+            image.name = READ_BACK_IMAGE
+        else:
+            image.filepath = str(path)
+            image.reload()
+        return _pixels(image)
     image = bpy.data.images.load(str(path))
     try:
-        w, h = image.size
-        pixels = np.empty(w * h * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
+        return _pixels(image)
     finally:
         bpy.data.images.remove(image)
+
+
+def _pixels(image) -> np.ndarray:
+    w, h = image.size
+    pixels = np.empty(w * h * 4, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
     return np.ascontiguousarray(pixels.reshape(h, w, 4)[::-1])
 
 

@@ -26,7 +26,7 @@ from ..core.errors import VolVizError
 from ..gpu_shaders.gpu_context import init_gpu
 from ..gpu_shaders.raymarch import VolumeResources, offscreen_layers
 from ..gpu_shaders.volume_fit import fit_to_gpu
-from .frame_output import render_still
+from .frame_output import render_still, use_engine
 from .preview_render import preview_resources
 from .render_setup import PREVIEW_ENGINE_ID
 from .scene_snapshot import camera_from_blender, world_color
@@ -218,11 +218,11 @@ def render_with_engine(scene) -> np.ndarray:
     (height, width, 4) float32 linear RGBA of the scene camera's view, row 0 at the top.
     The scene's engine is put back afterwards."""
     saved = scene.render.engine
-    scene.render.engine = ENGINE_ID
+    use_engine(scene, ENGINE_ID)
     try:
         return render_still(scene)
     finally:
-        scene.render.engine = saved
+        use_engine(scene, saved)
 
 
 def _compatible_panels():

@@ -12,7 +12,7 @@ from ..core.errors import VolVizError
 from .cycles_render import CyclesSettings, configure_cycles
 from .eevee_render import ENGINE_ID as EEVEE_ID
 from .eevee_render import EeveeSettings, configure_eevee
-from .frame_output import pin_linear_output
+from .frame_output import pin_linear_output, use_engine
 
 PREVIEW_ENGINE_ID = "VOLVIZ"  # the VolViz engine's bl_idname (preview_engine.VOLVIZ_RE_preview)
 CYCLES_ID = "CYCLES"
@@ -62,7 +62,7 @@ def set_up_engine(scene, engine: str | None = None, preset: str | None = None, s
     if chosen is not None:
         scene.render.resolution_percentage = chosen.percentage
     if engine == "preview":
-        scene.render.engine = PREVIEW_ENGINE_ID
+        use_engine(scene, PREVIEW_ENGINE_ID)
         pin_linear_output(scene)
     elif engine == "cycles":
         settings = CyclesSettings(samples=samples, seed=seed, denoise=bool(chosen and chosen.denoise))
