@@ -8,6 +8,7 @@ frame to look at asks for OpenImageDenoise), a one-pixel box filter (Mitsuba's
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,11 @@ class CyclesSettings:
     # OpenImageDenoise (bundled with Blender) on the final image, with albedo and normal
     # guides: for frames to look at, never for a comparison (it biases the noise away).
     denoise: bool = False
+    # Cycles' biased volumes: ray marching at volume_step_rate voxels a step, no octree of
+    # majorants to build (its fixed ~7 s for a VolViz volume), for frames to look at. None:
+    # as the scene has it; a check asks for False (the unbiased null-scattering estimator).
+    biased_volumes: bool | None = None
+    volume_step_rate: float = 1.0
 
 
 def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
@@ -47,6 +53,10 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     cycles.transparent_max_bounces = 8
     cycles.sample_clamp_direct = 0.0
     cycles.sample_clamp_indirect = 0.0
+    if settings.biased_volumes is not None:
+        cycles.volume_biased = settings.biased_volumes
+        if settings.biased_volumes:
+            cycles.volume_step_rate = settings.volume_step_rate
     cycles.pixel_filter_type = "BOX"
     cycles.filter_width = PIXEL_BOX_WIDTH
     scene.render.film_transparent = False
@@ -58,6 +68,18 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     if settings.threads:
         scene.render.threads = settings.threads
     pin_linear_output(scene)
+
+
+@contextmanager
+def unbiased_volumes(scene):
+    """Cycles' unbiased volumes for the renders inside (a check's truth), whatever the scene
+    is set to (a Draft preset ray-marches); the scene's own mode put back after."""
+    saved = scene.cycles.volume_biased
+    scene.cycles.volume_biased = False
+    try:
+        yield
+    finally:
+        scene.cycles.volume_biased = saved
 
 
 def render_cycles(scene) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 from ..core.effects import Effects
 from ..core.errors import VolVizError
 from ..reference.image_metrics import rmse
-from .cycles_render import CyclesSettings, configure_cycles, render_cycles
+from .cycles_render import CyclesSettings, configure_cycles, render_cycles, unbiased_volumes
 from .image_files import save_exr, save_png
 from .preview_engine import render_with_engine
 from .scene_snapshot import volviz_objects
@@ -55,12 +55,13 @@ def lit_check_steps(scene, spp: int, runs: int, out_dir):
     yield 1, total
     effects = Effects(emission=False, scattering="single", environment=True)
     runs_images = []
-    for k in range(runs):
-        t = time.perf_counter()
-        configure_cycles(scene, effects, CyclesSettings(samples=spp, seed=k))
-        runs_images.append(render_cycles(scene)[..., :3])
-        timings["cycles"] += time.perf_counter() - t
-        yield k + 2, total
+    with unbiased_volumes(scene):
+        for k in range(runs):
+            t = time.perf_counter()
+            configure_cycles(scene, effects, CyclesSettings(samples=spp, seed=k))
+            runs_images.append(render_cycles(scene)[..., :3])
+            timings["cycles"] += time.perf_counter() - t
+            yield k + 2, total
     cycles = np.mean(runs_images, axis=0)
     image_range = float(cycles.max() - cycles.min()) or 1.0
     difference = rmse(preview, cycles)

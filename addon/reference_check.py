@@ -19,7 +19,7 @@ from ..reference.image_metrics import compare
 from ..reference.mitsuba_render import render_mitsuba
 from ..reference.mitsuba_scene import ReferenceScene
 from ..reference.noise_test import compare_within_noise
-from .cycles_render import CyclesSettings, configure_cycles, render_cycles
+from .cycles_render import CyclesSettings, configure_cycles, render_cycles, unbiased_volumes
 from .eevee_render import EeveeSettings, configure_eevee, render_eevee
 from .image_files import save_exr, save_image, save_png
 from .preview_engine import render_with_engine
@@ -68,6 +68,21 @@ MAX_RUNS = defaults.CHECK_MAX_RUNS
 
 
 def check_steps(
+    scene,
+    spp: int,
+    runs: int,
+    out_dir,
+    mitsuba_reference: ReferenceScene | None = None,
+    detect: float | None = None,
+    max_runs: int = MAX_RUNS,
+    keep_runs: bool = False,
+):
+    """``_check_steps`` with Cycles' unbiased volumes, whatever the scene renders with."""
+    with unbiased_volumes(scene):
+        return (yield from _check_steps(scene, spp, runs, out_dir, mitsuba_reference, detect, max_runs, keep_runs))
+
+
+def _check_steps(
     scene,
     spp: int,
     runs: int,

@@ -29,12 +29,23 @@ class RenderPreset:
     samples: int  # Cycles' and EEVEE's samples per pixel
     percentage: int  # of the scene's resolution
     denoise: bool  # OpenImageDenoise on Cycles' frames
+    # Cycles' volumes ray-marched (its biased mode) at this many voxels a step, None: unbiased.
+    volume_step_rate: float | None = None
+
+    def cycles_settings(self, seed: int = 0) -> CyclesSettings:
+        step = self.volume_step_rate
+        return CyclesSettings(
+            samples=self.samples, seed=seed, denoise=self.denoise, biased_volumes=step is not None,
+            volume_step_rate=step or 1.0,
+        )  # fmt: skip
 
 
 RENDER_PRESETS = {
-    "draft": RenderPreset("Draft", "16 samples at half size, denoised: a quick look", 16, 50, True),
-    "preview": RenderPreset("Preview", "64 samples at full size, denoised", 64, 100, True),
-    "final": RenderPreset("Final", "256 samples at full size, denoised", 256, 100, True),
+    "draft": RenderPreset(
+        "Draft", "16 samples at half size, denoised, volumes ray-marched: a quick look", 16, 50, True, 1.0
+    ),
+    "preview": RenderPreset("Preview", "64 samples at full size, denoised, volumes ray-marched", 64, 100, True, 1.0),
+    "final": RenderPreset("Final", "256 samples at full size, denoised, unbiased volumes", 256, 100, True),
 }
 
 
@@ -65,7 +76,7 @@ def set_up_engine(scene, engine: str | None = None, preset: str | None = None, s
         use_engine(scene, PREVIEW_ENGINE_ID)
         pin_linear_output(scene)
     elif engine == "cycles":
-        settings = CyclesSettings(samples=samples, seed=seed, denoise=bool(chosen and chosen.denoise))
+        settings = chosen.cycles_settings(seed) if chosen else CyclesSettings(samples=samples, seed=seed)
         configure_cycles(scene, render_effects(scene), settings)
     else:
         configure_eevee(scene, EeveeSettings(samples=samples))

@@ -562,6 +562,8 @@ def cmd_render(args) -> dict:
 
         preset = RENDER_PRESETS[args.render_preset]
         scene.render.resolution_percentage = preset.percentage
+        scene.cycles.volume_biased = preset.volume_step_rate is not None  # kept by each frame's set-up
+        scene.cycles.volume_step_rate = preset.volume_step_rate or scene.cycles.volume_step_rate
     _set_image_size(scene, args)
     frames = _frames(args.frames, scene)
     if args.engine == "preview" and args.spp is not None:
