@@ -4,8 +4,11 @@ and their error against the deterministic emission-absorption reference (the Dr.
 integrator ``volviz_ea``, 8 x 8 rays per pixel), beside VTK ray-casting the same grid to
 an image of the same size (time only: its transfer function and camera are its own).
 
-One Blender session; each engine renders once untimed first (shader compilation: EEVEE's
-takes tens of seconds on llvmpipe, reported as "cold"), then --repeats timed renders.
+One Blender session; each engine renders once first ("cold": shader compilation, EEVEE's
+tens of seconds on llvmpipe; Cycles' first sync of the scene, its volume octree included
+where its volumes are unbiased), then --repeats timed renders ("warm": Cycles with
+persistent data, as VolViz sets it, the octree kept). Cycles' rows are unbiased (Final, a
+check) and ray-marched at one voxel a step (Draft, Preview).
 
 Usage: .venv/bin/python benchmarks/engines_benchmark.py [--grid 64] [--resolution 256] [--repeats 2]
        [--cycles-spp 16 64 256] [--eevee-samples 16 64] [--smoke]
@@ -49,12 +52,21 @@ reference = ea[..., :3] + (1.0 - ea[..., 3:]) * np.asarray(question.environment)
 def volviz():
     return addon.addon.preview_engine.render_with_engine(scene)[..., :3]
 
-def cycles(spp):
+def cycles(spp, biased=False):
     def render():
-        settings = addon.addon.cycles_render.CyclesSettings(samples=spp)
+        settings = addon.addon.cycles_render.CyclesSettings(samples=spp, biased_volumes=biased)
         addon.addon.cycles_render.configure_cycles(scene, effects, settings)
         return addon.addon.cycles_render.render_cycles(scene)[..., :3]
     return render
+
+def fresh(render):  # the first render of a scene Cycles has not synced: persistent data off
+    def first():
+        scene.render.use_persistent_data = False
+        try:
+            return render()
+        finally:
+            scene.render.use_persistent_data = True
+    return first
 
 def eevee(samples):
     def render():
@@ -66,9 +78,11 @@ rows = []
 for name, setting, render in (
     ("VolViz engine", "2 samples/voxel", volviz),
     *(("Cycles", f"{spp} spp", cycles(spp)) for spp in cycles_spp),
+    *(("Cycles, ray-marched (Draft, Preview)", f"{spp} spp", cycles(spp, True)) for spp in cycles_spp),
     *(("EEVEE", f"{samples} samples", eevee(samples)) for samples in eevee_samples),
 ):
-    t = time.perf_counter(); image = render(); cold = time.perf_counter() - t
+    first = fresh(render) if name.startswith("Cycles") else render
+    t = time.perf_counter(); image = first(); cold = time.perf_counter() - t
     warm = []
     for _ in range(repeats):
         t = time.perf_counter(); image = render(); warm.append(time.perf_counter() - t)
@@ -115,7 +129,8 @@ def main(argv=None) -> None:
     size = f"{args.resolution}x{args.resolution}"
     print(
         f"The demo's blobs ({args.grid}^3) to a {size} image in the default look, one Blender session "
-        f"(min of {args.repeats} warm runs; cold = the first, with shader compilation). Error against "
+        f"(min of {args.repeats} warm runs; cold = the first, with shader compilation and Cycles' first "
+        "sync). Error against "
         f"volviz_ea (8 x 8 rays per pixel, {measured['reference_seconds']:.1f} s; image mean "
         f"{measured['reference_mean']:.4f}):\n"
     )

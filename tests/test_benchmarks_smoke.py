@@ -119,6 +119,7 @@ SMOKES = {
         ours=(
             rf"^\| VolViz engine \| 2 samples/voxel \| {NUMBER} \| {NUMBER} \|",
             rf"^\| Cycles \| 1 spp \| {NUMBER} \|",
+            rf"^\| Cycles, ray-marched \(Draft, Preview\) \| 1 spp \| {NUMBER} \|",
             rf"^\| EEVEE \| 1 samples \| {NUMBER} \|",
         ),
         peers=(("vtk", rf"^\| VTK \(fixed-point ray cast, [^|]+ \| composite \| +\| {NUMBER} \|"),),
