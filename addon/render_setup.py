@@ -42,9 +42,9 @@ class RenderPreset:
 
 RENDER_PRESETS = {
     "draft": RenderPreset(
-        "Draft", "16 samples at half size, denoised, volumes ray-marched: a quick look", 16, 50, True, 1.0
+        "Draft", "4 samples at half size, denoised, volumes ray-marched: a quick look", 4, 50, True, 1.0
     ),
-    "preview": RenderPreset("Preview", "64 samples at full size, denoised, volumes ray-marched", 64, 100, True, 1.0),
+    "preview": RenderPreset("Preview", "16 samples at full size, denoised, volumes ray-marched", 16, 100, True, 1.0),
     "final": RenderPreset("Final", "256 samples at full size, denoised, unbiased volumes", 256, 100, True),
 }
 

@@ -52,8 +52,12 @@ def main(argv=None) -> None:
         "",
         harness.table_header(columns),
     ]
-    for name in args.scenes or scenes.SCENES:
+    # Mitsuba's media do not emit: the emission-style scenes are checked against volviz_ea.
+    scattering = [name for name, spec in scenes.SCENES.items() if spec.style == "scattering"]
+    for name in args.scenes or scattering:
         spec = scenes.SCENES[name]
+        if spec.style != "scattering":
+            raise SystemExit(f"{name}: an emission-style scene (checked against volviz_ea, not Mitsuba)")
         path = scenes.build_scene(spec, out / "reference_scenes" / name)
         bpy.ops.wm.open_mainfile(filepath=str(path))
         scene = bpy.context.scene
