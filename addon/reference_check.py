@@ -67,19 +67,11 @@ def write_check_images(out: Path, images: dict, result) -> None:
 MAX_RUNS = defaults.CHECK_MAX_RUNS
 
 
-def check_steps(
-    scene,
-    spp: int,
-    runs: int,
-    out_dir,
-    mitsuba_reference: ReferenceScene | None = None,
-    detect: float | None = None,
-    max_runs: int = MAX_RUNS,
-    keep_runs: bool = False,
-):
-    """``_check_steps`` with Cycles' unbiased volumes, whatever the scene renders with."""
+def check_steps(scene, *arguments, **options):
+    """``_check_steps`` (its arguments) with Cycles' unbiased volumes, whatever the scene is
+    saved with (a Draft preset ray-marches), put back when the check ends or is cancelled."""
     with unbiased_volumes(scene):
-        return (yield from _check_steps(scene, spp, runs, out_dir, mitsuba_reference, detect, max_runs, keep_runs))
+        return (yield from _check_steps(scene, *arguments, **options))
 
 
 def _check_steps(
