@@ -17,7 +17,7 @@ _cli_handle = None
 def _modules():
     """The modules whose ``classes`` are registered, in order (property groups first),
     and the import menu entries, in menu order."""
-    from .addon import import_menu, legend_overlay, panels, preferences, preview_engine, properties
+    from .addon.ui import import_menu, legend_overlay, panels, preferences, preview_engine, properties
     from .operators import (
         clip_plane,
         import_grid,
@@ -59,7 +59,7 @@ def register():
     global _cli_handle
     import bpy
 
-    from .addon import (
+    from .addon.ui import (
         frame_handler,
         import_menu,
         legend_overlay,
@@ -90,7 +90,15 @@ def unregister():
     global _cli_handle
     import bpy
 
-    from .addon import frame_handler, import_menu, legend_overlay, preview_engine, properties, tf_editor, viewport_draw
+    from .addon.ui import (
+        frame_handler,
+        import_menu,
+        legend_overlay,
+        preview_engine,
+        properties,
+        tf_editor,
+        viewport_draw,
+    )
 
     class_modules, _menus = _modules()
     if _cli_handle is not None:

@@ -39,9 +39,11 @@ def _scene(addon, folder: Path, size):
     import nibabel
 
     from_file = Path(nibabel.__file__).parent / "tests" / "data" / "anatomical.nii"
-    setup = addon.addon.scene_setup
+    setup = addon.addon.bridge.scene_setup
     scene = setup.reset_to_empty_scene()
-    result = addon.addon.grid_import.import_grid(from_file, folder / "anatomical.vdb", collection=scene.collection)
+    result = addon.addon.bridge.grid_import.import_grid(
+        from_file, folder / "anatomical.vdb", collection=scene.collection
+    )
     scene.render.resolution_x, scene.render.resolution_y = size
     setup.render_ready(scene, setup.LOOK_NONE)
     scene.render.resolution_percentage = 100
@@ -72,9 +74,9 @@ def main(argv=None) -> None:
         noise = addon.reference.noise_test
         ea = addon.reference.emission_absorption
         effects = addon.core.effects.Effects.for_medium(albedo=0.0, emission=True, environment=False)
-        cycles = addon.addon.cycles_render
+        cycles = addon.addon.bridge.cycles_render
         scene, _ = _scene(addon, Path(tmp), args.size)
-        question = addon.addon.scene_snapshot.emission_question(scene)
+        question = addon.addon.bridge.scene_snapshot.emission_question(scene)
         t = time.perf_counter()
         reference = ea.render_reference(question.volume, question.tf, question.camera, pixel_samples=8)[..., :3]
         print(f"volviz_ea: {time.perf_counter() - t:.1f} s", file=sys.stderr)

@@ -37,11 +37,11 @@ import numpy as np
 addon.gpu_shaders.gpu_context.init_gpu()
 out, grid, resolution, repeats = Path(argv[0]), int(argv[1]), int(argv[2]), int(argv[3])
 cycles_spp, eevee_samples = json.loads(argv[4]), json.loads(argv[5])
-scene = addon.addon.scene_setup.reset_to_empty_scene()
+scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
 obj, volume, camera = addon.cli.demo.blob_scene(scene, out, grid, resolution)
 np.save(out / "grid.npy", volume.data)
 effects = addon.core.effects.Effects.for_medium(albedo=0.0, emission=True, environment=True)
-question = addon.addon.scene_snapshot.emission_question(scene)
+question = addon.addon.bridge.scene_snapshot.emission_question(scene)
 t = time.perf_counter()
 ea = addon.reference.emission_absorption.render_reference(
     question.volume, question.tf, question.camera, pixel_samples=8
@@ -50,13 +50,13 @@ reference_seconds = time.perf_counter() - t
 reference = ea[..., :3] + (1.0 - ea[..., 3:]) * np.asarray(question.environment)
 
 def volviz():
-    return addon.addon.preview_engine.render_with_engine(scene)[..., :3]
+    return addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3]
 
 def cycles(spp, biased=False):
     def render():
-        settings = addon.addon.cycles_render.CyclesSettings(samples=spp, biased_volumes=biased)
-        addon.addon.cycles_render.configure_cycles(scene, effects, settings)
-        return addon.addon.cycles_render.render_cycles(scene)[..., :3]
+        settings = addon.addon.bridge.cycles_render.CyclesSettings(samples=spp, biased_volumes=biased)
+        addon.addon.bridge.cycles_render.configure_cycles(scene, effects, settings)
+        return addon.addon.bridge.cycles_render.render_cycles(scene)[..., :3]
     return render
 
 def fresh(render):  # the first render of a scene Cycles has not synced: persistent data off
@@ -70,8 +70,9 @@ def fresh(render):  # the first render of a scene Cycles has not synced: persist
 
 def eevee(samples):
     def render():
-        addon.addon.eevee_render.configure_eevee(scene, addon.addon.eevee_render.EeveeSettings(samples=samples))
-        return addon.addon.eevee_render.render_eevee(scene)[..., :3]
+        eevee_render = addon.addon.bridge.eevee_render
+        eevee_render.configure_eevee(scene, eevee_render.EeveeSettings(samples=samples))
+        return eevee_render.render_eevee(scene)[..., :3]
     return render
 
 rows = []
@@ -87,7 +88,7 @@ for name, setting, render in (
     for _ in range(repeats):
         t = time.perf_counter(); image = render(); warm.append(time.perf_counter() - t)
     m = addon.reference.image_metrics.compare(image, reference)
-    addon.addon.image_files.save_png(out / f"{name}_{setting}.png".replace(" ", "_").replace("/", "_"), image)
+    addon.addon.bridge.image_files.save_png(out / f"{name}_{setting}.png".replace(" ", "_").replace("/", "_"), image)
     rows.append({"engine": name, "setting": setting, "cold": cold, "seconds": min(warm, default=cold),
                  "rmse": m["rmse"], "max_abs": m["max_abs"], "mean": float(image.mean())})
 print(json.dumps({"rows": rows, "reference_seconds": reference_seconds, "reference_mean": float(reference.mean())}))

@@ -38,14 +38,15 @@ addon.gpu_shaders.gpu_context.init_gpu()
 grid, out, width, height, spp = argv[0], argv[1], int(argv[2]), int(argv[3]), int(argv[4])
 times = {}
 for engine in ("preview", "cycles"):
-    scene = addon.addon.scene_setup.reset_to_empty_scene()
+    scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
     scene.render.resolution_x, scene.render.resolution_y = width, height
     t = time.perf_counter()
-    addon.addon.grid_import.import_grid(grid, f"{out}/{engine}.vdb", voxel_size=0.01, collection=scene.collection)
-    addon.addon.scene_setup.render_ready(scene)
+    bridge = addon.addon.bridge
+    bridge.grid_import.import_grid(grid, f"{out}/{engine}.vdb", voxel_size=0.01, collection=scene.collection)
+    addon.addon.bridge.scene_setup.render_ready(scene)
     times[f"import_{engine}"] = time.perf_counter() - t
     t = time.perf_counter()
-    addon.addon.reference_check.render_engine(scene, engine, spp)
+    addon.addon.bridge.reference_check.render_engine(scene, engine, spp)
     times[engine] = time.perf_counter() - t
 print(json.dumps(times))
 """

@@ -88,10 +88,10 @@ def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int)
 
     ui = addon.addon
     raymarch = addon.gpu_shaders.raymarch
-    scene = addon.addon.scene_setup.reset_to_empty_scene()
-    result = addon.addon.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
-    obj = addon.addon.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
-    addon.addon.volume_object.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
+    scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
+    result = addon.addon.bridge.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
+    obj = addon.addon.bridge.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
+    addon.addon.bridge.volume_object.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
     prefetch.PREFETCH_WITHOUT_WINDOW = True
     prefetch.PREFETCHER.clear()
     cache.clear()
@@ -188,8 +188,8 @@ def main(argv=None) -> int:
     addon.gpu_shaders.gpu_context.init_gpu()
     raymarch = addon.gpu_shaders.raymarch
     fit_to_gpu = addon.gpu_shaders.volume_fit.fit_to_gpu
-    read_vdb, write_vdb = addon.addon.vdb_files.read_vdb, addon.addon.vdb_files.write_vdb
-    playback_cache = addon.addon.playback_cache
+    read_vdb, write_vdb = addon.addon.bridge.vdb_files.read_vdb, addon.addon.bridge.vdb_files.write_vdb
+    playback_cache = addon.core.playback_cache
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     rows = []
     for n in args.sizes:

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/reference_benchmark.py [--target 0.01] [--scenes NAME ...] [--spp 4 16 64]
         [--reference-spp 256] [--runs 2] [--out DIR] [--smoke]
 
-For each scene of addon/reference_scenes.py: a reference image (the mean
+For each scene of addon/bridge/reference_scenes.py: a reference image (the mean
 of both renderers at 256 samples per pixel, which agree within noise), then
 each renderer at 4, 16 and 64 samples per pixel: wall time (minimum of 2 runs)
 and RMSE against the reference. The samples needed follow RMSE = k / sqrt(spp),
@@ -42,7 +42,7 @@ def main(argv=None) -> None:
     addon = harness.open_addon()
     import bpy
 
-    scenes, check = addon.addon.reference_scenes, addon.addon.reference_check
+    scenes, check = addon.addon.bridge.reference_scenes, addon.addon.bridge.reference_check
     spps = args.spp
     columns = ["scene", "renderer", f"RMSE at {' / '.join(map(str, spps))} spp", f"s at {spps[-1]} spp"]
     columns += ["to reach the target", "Mitsuba / Cycles time"]
@@ -61,7 +61,7 @@ def main(argv=None) -> None:
         path = scenes.build_scene(spec, out / "reference_scenes" / name)
         bpy.ops.wm.open_mainfile(filepath=str(path))
         scene = bpy.context.scene
-        question = addon.addon.scene_snapshot.reference_scene_of(scene)
+        question = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
         reference = np.mean([check.render_engine(scene, e, args.reference_spp, 99, question) for e in engines], axis=0)
         reach = {}
         for engine in engines:

@@ -266,7 +266,7 @@ def _sph_point(addon, spec) -> dict:
 
     walls, density = _timed_runs(resample, spec["repeats"])
     volume = core.volume.Volume(density, grid.index_to_world)
-    addon.addon.vdb_files.write_vdb(Path(spec["out"]) / "sph_point.vdb", [volume])
+    addon.addon.bridge.vdb_files.write_vdb(Path(spec["out"]) / "sph_point.vdb", [volume])
     out = {"seconds": _spread(walls)}
     if spec.get("peer"):
         prefix = str(Path(spec["out"]) / f"sarracen_{spec['particles']}_{spec['grid']}")
@@ -288,7 +288,7 @@ def _fe_point(addon, spec) -> dict:
 
     walls, (grids, active, _report) = _timed_runs(scan, spec["repeats"])
     volume = core.volume.Volume(grids["f"], grid.index_to_world, active=active, zeros_inside=True)
-    addon.addon.vdb_files.write_vdb(Path(spec["out"]) / "fe_point.vdb", [volume])
+    addon.addon.bridge.vdb_files.write_vdb(Path(spec["out"]) / "fe_point.vdb", [volume])
     out = {"seconds": _spread(walls), "cells": int(mesh.cell_count)}
     if spec.get("peer"):
         prefix = str(Path(spec["out"]) / f"vtk_probe_{spec['cells']}")
@@ -308,13 +308,13 @@ def _bake_point(addon, spec) -> dict:
         folder.mkdir(exist_ok=True)
         for k in range(2):
             _huge_header(folder / f"huge_{k:04d}.nhdr", spec["grid"])
-        work = lambda: addon.addon.volume_series.bake_series(folder / "huge_0000.nhdr", folder / "baked")  # noqa: E731
+        work = lambda: addon.addon.bridge.volume_series.bake_series(folder / "huge_0000.nhdr", folder / "baked")  # noqa: E731
         return _refused(addon.core, work)
     target = Path(spec["out"]) / f"baked_{spec['steps']}"
 
     def bake():
         shutil.rmtree(target, ignore_errors=True)  # every run converts every step
-        return addon.addon.volume_series.bake_series(spec["input"], target)
+        return addon.addon.bridge.volume_series.bake_series(spec["input"], target)
 
     walls, result = _timed_runs(bake, max(1, spec["repeats"] - 1) if spec["steps"] > 50 else spec["repeats"])
     return {"seconds": _spread(walls), "files": len(result.files)}

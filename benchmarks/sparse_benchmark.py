@@ -43,7 +43,7 @@ def _piece() -> np.ndarray:
 def write_cloud(addon, path: Path, edge: int, fill: float, seed: int) -> int:
     """A VDB of blobs placed at random in an edge^3 box (one in each corner, so the active
     box is the whole extent), about ``fill`` of the box's bricks holding them; the pieces."""
-    vdb = addon.addon.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_files.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     rng = np.random.default_rng(seed)
@@ -89,7 +89,7 @@ def main(argv=None) -> None:
     from volviz.core.preview_settings import PreviewSettings
 
     gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
-    raymarch, vdb_files, progress = addon.gpu_shaders.raymarch, addon.addon.vdb_files, addon.core.progress
+    raymarch, vdb_files, progress = addon.gpu_shaders.raymarch, addon.addon.bridge.vdb_files, addon.core.progress
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     cases = {
         "composite": PreviewSettings(),

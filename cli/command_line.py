@@ -21,15 +21,7 @@ import numpy as np
 from ..core import defaults
 from ..core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION
 from ..core.errors import VolVizError
-from ..core.lighting import (
-    DEFAULT_SHADOW_RESOLUTION,
-    GRADIENT_METHODS,
-    MAX_LIGHTS,
-    Light,
-    Lights,
-    Shading,
-    parse_light,
-)
+from ..core.lighting import DEFAULT_SHADOW_RESOLUTION, GRADIENT_METHODS, MAX_LIGHTS, Light, Lights, Shading, parse_light
 from ..core.preview_settings import PREVIEW_MODES
 from ..core.progress import run_with_progress
 from ..core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
@@ -93,7 +85,7 @@ def _several_dicom_series(args) -> list:
 
 
 def cmd_info(args) -> dict:
-    from ..addon.grid_import import read_volumes
+    from ..addon.bridge.grid_import import read_volumes
     from ..core.value_statistics import value_statistics
 
     t = time.perf_counter()
@@ -139,7 +131,7 @@ def cmd_info(args) -> dict:
 
 def _multiscale_levels(args) -> list:
     """An OME-Zarr image's level shapes, finest first ([] for every other file)."""
-    from ..addon.grid_import import is_vdb
+    from ..addon.bridge.grid_import import is_vdb
     from ..core.readers import format_for
     from ..core.readers.ome_zarr import levels_of, read_ome_zarr
 
@@ -150,8 +142,8 @@ def _multiscale_levels(args) -> list:
 
 def cmd_import_grid(args) -> dict:
 
-    from ..addon.grid_import import import_grid
-    from ..addon.scene_setup import reset_to_empty_scene
+    from ..addon.bridge.grid_import import import_grid
+    from ..addon.bridge.scene_setup import reset_to_empty_scene
 
     t = time.perf_counter()
     scene = reset_to_empty_scene()  # the startup file's cube, light and camera are not the user's
@@ -159,7 +151,7 @@ def cmd_import_grid(args) -> dict:
         raise VolVizError("a label map is coloured per label: --tf would be ignored", element="--labels")
     out = args.out
     if Path(out).is_dir():  # a folder: a unique name in it, as the import dialog's Output does
-        from ..addon.output_paths import import_output
+        from ..addon.ui.output_paths import import_output
 
         out = import_output(args.input, str(out) + "/")
     result = import_grid(
@@ -270,10 +262,10 @@ def _camera_for(volume, args):
 
 
 def cmd_preview(args) -> dict:
-    from ..addon.grid_import import default_transfer_function
-    from ..addon.image_files import save_image
-    from ..addon.preview_render import preview_resources
-    from ..addon.vdb_files import read_vdb_preview
+    from ..addon.bridge.grid_import import default_transfer_function
+    from ..addon.bridge.image_files import save_image
+    from ..addon.bridge.preview_render import preview_resources
+    from ..addon.bridge.vdb_files import read_vdb_preview
     from ..core.preview_settings import PreviewSettings
     from ..gpu_shaders.gpu_context import init_gpu
     from ..gpu_shaders.raymarch import render_offscreen
@@ -315,7 +307,7 @@ def cmd_preview(args) -> dict:
     if args.stereo is not None:
         image, outputs = _stereo_outputs(args, resources, settings, camera, legends)
     elif legends:
-        from ..addon.legend_overlay import composite_into
+        from ..addon.bridge.legends import composite_into
 
         image = composite_into(image, legends)
         save_image(args.out, image)
@@ -412,8 +404,8 @@ def stereo_path(out, layout: str) -> Path:
 def _stereo_outputs(args, resources, settings, camera, legends):
     """The stereo pair of --stereo SEPARATION: side by side (left eye on the left) at --out,
     a red-cyan anaglyph (red from the left eye, green and blue from the right) beside it."""
-    from ..addon.image_files import save_image
-    from ..addon.legend_overlay import composite_into
+    from ..addon.bridge.image_files import save_image
+    from ..addon.bridge.legends import composite_into
     from ..core import stereo
     from ..gpu_shaders.raymarch import render_stereo
 
@@ -468,7 +460,7 @@ def _preview_legends(args, volume, tf, camera):
 def _cut_scene(scene, planes) -> None:
     """--clip-plane on render: an Empty per plane, cutting every VolViz volume of the scene
     (the preview, Cycles and EEVEE alike, as the UI's clip planes do)."""
-    from ..addon.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty, refresh_material
+    from ..addon.bridge.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty, refresh_material
 
     if not planes:
         return
@@ -486,7 +478,7 @@ def _cut_scene(scene, planes) -> None:
 def _render_frames_to(scene, args, spp: int, frames: list, out: str, denoise: bool):
     """(image paths, seconds per frame rendered) of ``frames`` rendered to ``out``: here, or on
     a Dask cluster with --scheduler or --workers."""
-    from ..addon.reference_check import render_frames
+    from ..addon.bridge.reference_check import render_frames
 
     if args.scheduler or args.workers:
         return _render_on_farm(scene, args, spp, frames, out, denoise)
@@ -500,9 +492,9 @@ def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool
     scene, so its relative paths hold, and removed after)."""
     import bpy
 
-    from ..addon.dask_bake import open_client
-    from ..addon.reference_check import frame_targets
-    from ..addon.render_farm import farm_frames
+    from ..addon.bridge.dask_bake import open_client
+    from ..addon.bridge.reference_check import frame_targets
+    from ..addon.bridge.render_farm import farm_frames
 
     source = Path(args.scene).resolve()
     copy = source.with_name(f".{source.stem}.volviz-farm.blend")
@@ -537,7 +529,7 @@ def _render_movie(scene, args, spp: int, frames: list, denoise: bool):
     --fps (default the scene's), refused before the first frame when it cannot be written."""
     import tempfile
 
-    from ..addon.movie_output import check_movie_output, encode_movie
+    from ..addon.bridge.movie_output import check_movie_output, encode_movie
 
     render = scene.render
     width = round(render.resolution_x * render.resolution_percentage / 100)
@@ -551,14 +543,14 @@ def _render_movie(scene, args, spp: int, frames: list, denoise: bool):
 
 
 def cmd_render(args) -> dict:
-    from ..addon.movie_output import is_movie
+    from ..addon.bridge.movie_output import is_movie
 
     scene = _open_scene(args.scene)
     if scene.camera is None:
         raise VolVizError("the scene has no camera to render through", path=args.scene, element="camera")
     preset = None
     if args.render_preset is not None:
-        from ..addon.render_setup import RENDER_PRESETS
+        from ..addon.bridge.render_setup import RENDER_PRESETS
 
         preset = RENDER_PRESETS[args.render_preset]
         scene.render.resolution_percentage = preset.percentage
@@ -636,7 +628,7 @@ def _path_points(scene, text: str) -> np.ndarray:
     """--path: a curve object of the scene by name, or a CSV/text file of x,y,z rows."""
     import bpy
 
-    from ..addon.keyframes import path_of_curve
+    from ..addon.bridge.keyframes import path_of_curve
 
     if text in bpy.data.objects:
         return path_of_curve(bpy.data.objects[text])
@@ -653,7 +645,7 @@ def _path_points(scene, text: str) -> np.ndarray:
 
 
 def _volume_named(scene, name: str | None):
-    from ..addon.scene_snapshot import volviz_objects
+    from ..addon.bridge.scene_snapshot import volviz_objects
 
     volumes = volviz_objects(scene)
     if name is not None:
@@ -668,7 +660,7 @@ def _volume_named(scene, name: str | None):
 def key_moves(scene, args) -> list[str]:
     """The keyframes the options of ``animate`` (and ``render --orbit``) ask for, over
     --frames; what was keyed, in words."""
-    from ..addon import keyframes
+    from ..addon.bridge import keyframes
     from ..core.camera import look_at
 
     first, last = _frames(args.frames, scene)[0], _frames(args.frames, scene)[-1]
@@ -743,12 +735,12 @@ def cmd_animate(args) -> dict:
 
 
 def cmd_check(args) -> dict:
-    from ..addon.reference_check import run_check
+    from ..addon.bridge.reference_check import run_check
 
     scene = _open_scene(args.scene)
     _set_image_size(scene, args)
     if args.engine == "preview":
-        from ..addon.lit_check import lit_check_steps
+        from ..addon.bridge.lit_check import lit_check_steps
 
         return run_with_progress(lit_check_steps(scene, args.spp, args.runs, args.out), "check preview")
     if args.detect < 0 or args.detect >= 1:
@@ -805,8 +797,8 @@ def cmd_study(args) -> dict:
 
 def _add_look(parser):
     """The options of a saved scene (--blend): its look, the engine it renders with and its preset."""
-    from ..addon.render_setup import DEFAULT_ENGINE, ENGINES
-    from ..addon.scene_setup import DEFAULT_LOOK, LOOK_NONE, LOOKS
+    from ..addon.bridge.render_setup import DEFAULT_ENGINE, ENGINES
+    from ..addon.bridge.scene_setup import DEFAULT_LOOK, LOOK_NONE, LOOKS
 
     parser.add_argument(
         "--look",
@@ -825,7 +817,7 @@ def _add_look(parser):
 
 
 def _add_render_preset(parser, whose: str) -> None:
-    from ..addon.render_setup import RENDER_PRESETS
+    from ..addon.bridge.render_setup import RENDER_PRESETS
 
     parser.add_argument(
         "--render-preset",
@@ -841,7 +833,7 @@ def _blend_scene(args):
     """An empty scene for the objects of a command given --blend (None without it)."""
     if not args.blend:
         return None
-    from ..addon.scene_setup import reset_to_empty_scene
+    from ..addon.bridge.scene_setup import reset_to_empty_scene
 
     return reset_to_empty_scene()
 
@@ -850,8 +842,8 @@ def _save_scene(scene, args, corners=None, resolution=None) -> None:
     """Frame the camera, apply the look, set the render engine up and save ``args.blend``."""
     import bpy
 
-    from ..addon.render_setup import set_up_engine
-    from ..addon.scene_setup import render_ready
+    from ..addon.bridge.render_setup import set_up_engine
+    from ..addon.bridge.scene_setup import render_ready
 
     render_ready(scene, args.look, corners=corners, resolution=resolution)
     set_up_engine(scene, args.render_engine, args.render_preset)
@@ -1039,7 +1031,7 @@ def _add_input(parser):
 
 
 def cmd_resample_sph(args) -> dict:
-    from ..addon.particle_import import finish_particle_import, resample
+    from ..addon.bridge.particle_import import finish_particle_import, resample
     from ..core.particle_pipeline import ParticleSource
     from ..core.particle_readers.columns import parse_columns
     from ..core.sph_grid import parse_bounds
@@ -1124,7 +1116,7 @@ def cmd_resample_sph(args) -> dict:
 
 
 def cmd_resample_fe(args) -> dict:
-    from ..addon.mesh_import import convert, finish_mesh_import
+    from ..addon.bridge.mesh_import import convert, finish_mesh_import
     from ..core.sph_grid import parse_bounds
 
     if args.resolution is None and args.voxel_size is None:
@@ -1174,7 +1166,7 @@ def cmd_resample_fe(args) -> dict:
 
 def cmd_bake(args) -> dict:
 
-    from ..addon.volume_series import bake_series, make_volume_sequences
+    from ..addon.bridge.volume_series import bake_series, make_volume_sequences
     from ..core.bake_options import BakeOptions
     from ..core.file_kinds import kind_of
     from ..core.sph_grid import parse_bounds
@@ -1199,7 +1191,7 @@ def cmd_bake(args) -> dict:
     )
     client = cluster = None
     if args.scheduler or args.workers is not None:
-        from ..addon.dask_bake import open_client
+        from ..addon.bridge.dask_bake import open_client
 
         client, cluster = open_client(args.scheduler, args.workers)
     try:
@@ -1220,7 +1212,7 @@ def cmd_bake(args) -> dict:
             cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
-        from ..addon.scene_setup import reset_to_empty_scene
+        from ..addon.bridge.scene_setup import reset_to_empty_scene
 
         scene = reset_to_empty_scene()
         objects = make_volume_sequences(scene.collection, result, frame_start=args.frame_start, preset=args.preset)

@@ -17,13 +17,13 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
-from ..addon.grid_import import import_grid
-from ..addon.image_files import save_png
-from ..addon.preview_engine import render_with_engine
-from ..addon.preview_render import render_object_preview
-from ..addon.scene_setup import add_camera, reset_to_empty_scene, set_world_color
-from ..addon.volume_object import transfer_function_of
+from ..addon.bridge.cycles_render import CyclesSettings, configure_cycles, render_cycles
+from ..addon.bridge.grid_import import import_grid
+from ..addon.bridge.image_files import save_png
+from ..addon.bridge.preview_render import render_object_preview
+from ..addon.bridge.render_setup import render_with_engine
+from ..addon.bridge.scene_setup import add_camera, reset_to_empty_scene, set_world_color
+from ..addon.bridge.volume_object import transfer_function_of
 from ..core.analytic_fields import gaussian_blobs
 from ..core.camera import frame_points
 from ..core.defaults import STYLE

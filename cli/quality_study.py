@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import map_coordinates
 
-from ..addon.study_record import record_for_presets
+from ..addon.bridge.study_record import record_for_presets
 from ..core import analytic_fields
 from ..core.camera import frame_points
 from ..core.errors import VolVizError
@@ -446,8 +446,8 @@ def _render_sweep(name: str, title: str, render, size: StudySize, tick, setup: s
 
 
 def _render_scene(size: StudySize, folder: Path):
-    from ..addon.scene_setup import reset_to_empty_scene
-    from ..addon.volume_object import transfer_function_of
+    from ..addon.bridge.scene_setup import reset_to_empty_scene
+    from ..addon.bridge.volume_object import transfer_function_of
     from .demo import blob_scene
 
     scene = reset_to_empty_scene()
@@ -463,7 +463,7 @@ def _render_setup(size: StudySize) -> str:
 
 
 def cycles_sweep(size: StudySize, tick, folder: Path) -> Sweep:
-    from ..addon.cycles_render import CyclesSettings, configure_cycles, render_cycles
+    from ..addon.bridge.cycles_render import CyclesSettings, configure_cycles, render_cycles
     from ..reference.mitsuba_scene import ReferenceScene
 
     scene, volume, tf, camera = _render_scene(size, folder)

@@ -2,7 +2,7 @@
 convention, Blender's camera axes: looking along -Z, +Y up): a turntable about a point, a
 flight along a path of points, and a move between two views.
 
-Each returns ``count`` matrices, frame k of the range the k-th; ``addon.keyframes`` puts
+Each returns ``count`` matrices, frame k of the range the k-th; ``addon.bridge.keyframes`` puts
 them on a Blender camera as keyframes.
 """
 

@@ -3,7 +3,7 @@
 Colour maps and the hand-made presets are display colours (what a colour map's
 author chose on screen); transfer functions, the preview's LUT and the Cycles
 material hold scene-linear values, and images are encoded back to sRGB when
-written (``addon.image_files.save_png``). The conversion is done once, where a
+written (``addon.bridge.image_files.save_png``). The conversion is done once, where a
 display colour becomes a TF point.
 """
 

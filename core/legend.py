@@ -1,7 +1,7 @@
 """Legends: a colour bar of a transfer function with value ticks, its field's name and
 units, and a scale bar in world units, drawn as one RGBA image.
 
-The same image is drawn in the viewport (``addon.legend_overlay``) and composited into
+The same image is drawn in the viewport (``addon.ui.legend_overlay``) and composited into
 rendered stills and animation frames (``composite_linear``), so the two show the same
 legend. Pixels are display (sRGB) colours with straight alpha: the bar at value v shows
 the TF's colour at v as an sRGB image shows it (``linear_to_srgb(tf.color_at(u))``).

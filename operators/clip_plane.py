@@ -6,7 +6,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..addon.volume_object import (
+from ..addon.bridge.volume_object import (
     MAX_PLANE_OBJECTS,
     attach_clip_plane,
     box_corners,

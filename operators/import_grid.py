@@ -10,9 +10,9 @@ from pathlib import Path
 
 import bpy
 
-from ..addon.grid_import import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
-from ..addon.import_dialog import ImportDialog
-from ..addon.stepped_operator import SteppedOperator
+from ..addon.bridge.grid_import import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
+from ..addon.ui.import_dialog import ImportDialog
+from ..addon.ui.stepped_operator import SteppedOperator
 from ..core.errors import VolVizError
 from ..core.file_kinds import GRID_EXTENSIONS
 from ..core.readers import FORMATS

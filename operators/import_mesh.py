@@ -1,16 +1,16 @@
 """File > Import > FE Mesh, and converting one more mesh field: the operators (the work is
-``addon.mesh_import``)."""
+``addon.bridge.mesh_import``)."""
 
 from __future__ import annotations
 
 import bpy
 
-from ..addon.fields_on_demand import AddFieldOperator, field_menu
-from ..addon.grid_target import GridTargetProperties
-from ..addon.import_dialog import ImportDialog
-from ..addon.mesh_import import SOURCE_KEY, convert_field, finish_mesh_import
-from ..addon.resample_passes import fe_pass
-from ..addon.stepped_operator import SteppedOperator
+from ..addon.bridge.fields_on_demand import AddFieldOperator, field_menu
+from ..addon.bridge.grid_target import GridTargetProperties
+from ..addon.bridge.mesh_import import SOURCE_KEY, convert_field, finish_mesh_import
+from ..addon.bridge.resample_passes import fe_pass
+from ..addon.ui.import_dialog import ImportDialog
+from ..addon.ui.stepped_operator import SteppedOperator
 from ..core.file_kinds import MESH_EXTENSIONS
 from ..core.mesh_pipeline import mesh_steps
 

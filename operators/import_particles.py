@@ -1,16 +1,16 @@
 """File > Import > SPH Particles, and resampling one more particle field: the operators
-(the work is ``addon.particle_import``)."""
+(the work is ``addon.bridge.particle_import``)."""
 
 from __future__ import annotations
 
 import bpy
 
-from ..addon.fields_on_demand import AddFieldOperator, field_menu
-from ..addon.grid_target import GridTargetProperties
-from ..addon.import_dialog import ImportDialog
-from ..addon.particle_import import SOURCE_KEY, finish_particle_import, resample_field
-from ..addon.resample_passes import sph_pass
-from ..addon.stepped_operator import SteppedOperator
+from ..addon.bridge.fields_on_demand import AddFieldOperator, field_menu
+from ..addon.bridge.grid_target import GridTargetProperties
+from ..addon.bridge.particle_import import SOURCE_KEY, finish_particle_import, resample_field
+from ..addon.bridge.resample_passes import sph_pass
+from ..addon.ui.import_dialog import ImportDialog
+from ..addon.ui.stepped_operator import SteppedOperator
 from ..core.file_kinds import PARTICLE_EXTENSIONS
 from ..core.particle_pipeline import ParticleSource, particle_steps
 from ..core.particle_readers.columns import parse_columns

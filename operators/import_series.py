@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import bpy
 
-from ..addon.grid_target import GridTargetProperties
-from ..addon.import_dialog import ImportDialog
-from ..addon.output_paths import series_output
-from ..addon.stepped_operator import SteppedOperator
-from ..addon.volume_series import bake_steps, make_volume_sequences
+from ..addon.bridge.grid_target import GridTargetProperties
+from ..addon.bridge.volume_series import bake_steps, make_volume_sequences
+from ..addon.ui.import_dialog import ImportDialog
+from ..addon.ui.output_paths import series_output
+from ..addon.ui.stepped_operator import SteppedOperator
 from ..core.bake_options import BakeOptions
 from ..core.errors import VolVizError
 from ..core.progress import staged

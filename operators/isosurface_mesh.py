@@ -1,10 +1,10 @@
-"""Isosurface to Mesh: the preview's isosurface as a mesh Cycles and EEVEE render (``addon.isosurface_mesh``)."""
+"""Isosurface to Mesh: the preview's isosurface as a mesh Cycles and EEVEE render (``addon.bridge.isosurface_mesh``)."""
 
 from __future__ import annotations
 
 import bpy
 
-from ..addon.isosurface_mesh import isosurfaces_of, make_isosurface
+from ..addon.bridge.isosurface_mesh import isosurfaces_of, make_isosurface
 from ..core.errors import VolVizError
 
 

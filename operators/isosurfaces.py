@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import bpy
 
-from ..addon import isosurface_mesh
-from ..addon.volume_object import MAX_MORE_ISOSURFACES, transfer_function_of
+from ..addon.bridge import isosurface_mesh
+from ..addon.bridge.volume_object import MAX_MORE_ISOSURFACES, transfer_function_of
 from .clip_plane import _OnActiveVolume
 
 

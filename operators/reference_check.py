@@ -1,11 +1,11 @@
-"""Render > Check Against Mitsuba: the operator (the check is ``addon.reference_check``)."""
+"""Render > Check Against Mitsuba: the operator (the check is ``addon.bridge.reference_check``)."""
 
 from __future__ import annotations
 
 import bpy
 
-from ..addon.reference_check import check_steps
-from ..addon.stepped_operator import SteppedOperator
+from ..addon.bridge.reference_check import check_steps
+from ..addon.ui.stepped_operator import SteppedOperator
 from ..core import defaults
 from ..core.progress import staged
 from ..reference.mitsuba_render import mitsuba_missing

@@ -1,12 +1,12 @@
-"""Render Preview Frame: the GPU preview through the scene camera into an image (``addon.preview_render``)."""
+"""Render Preview Frame: the GPU preview through the scene camera into an image (``addon.bridge.preview_render``)."""
 
 from __future__ import annotations
 
 import bpy
 import numpy as np
 
-from ..addon.preview_render import render_object_preview
-from ..addon.scene_snapshot import camera_from_blender
+from ..addon.bridge.preview_render import render_object_preview
+from ..addon.bridge.scene_snapshot import camera_from_blender
 from ..core import stereo
 from ..core.errors import VolVizError
 

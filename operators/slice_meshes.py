@@ -1,10 +1,10 @@
-"""Slices to Meshes: the preview's slices as planes Cycles and EEVEE render (``addon.slice_meshes``)."""
+"""Slices to Meshes: the preview's slices as planes Cycles and EEVEE render (``addon.bridge.slice_meshes``)."""
 
 from __future__ import annotations
 
 import bpy
 
-from ..addon.slice_meshes import make_slices
+from ..addon.bridge.slice_meshes import make_slices
 from ..core.errors import VolVizError
 
 

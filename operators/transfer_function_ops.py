@@ -8,14 +8,9 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from ..addon.tf_editor import after_edit
-from ..addon.tf_widgets import ensure_editor
-from ..addon.volume_object import (
-    bulk_edit,
-    label_preset,
-    load_transfer_function_file,
-    transfer_function_of,
-)
+from ..addon.bridge.tf_widgets import ensure_editor
+from ..addon.bridge.volume_object import bulk_edit, label_preset, load_transfer_function_file, transfer_function_of
+from ..addon.ui.tf_editor import after_edit
 from ..core.errors import VolVizError
 
 COLLECTIONS = [
@@ -100,7 +95,7 @@ class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
     )
 
     def execute(self, context):
-        from ..addon.vdb_files import read_vdb
+        from ..addon.bridge.vdb_files import read_vdb
         from ..core.value_statistics import percentile_range
 
         obj = _active_volume(context)

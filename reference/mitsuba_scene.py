@@ -69,7 +69,7 @@ class Sun:
 class PointLight:
     """A point light. position : (3,) world; intensity : (r, g, b) radiant intensity
     in W/sr (Mitsuba's ``point``). From Blender: Power P (W) times colour over
-    4 pi (addon.scene_lights.POINT_POWER_TO_INTENSITY, measured against Cycles)."""
+    4 pi (addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY, measured against Cycles)."""
 
     position: tuple[float, float, float]
     intensity: tuple[float, float, float]
@@ -94,7 +94,7 @@ class AreaLight:
     """A one-sided area light. to_world : (4, 4) maps Mitsuba's shape (``rectangle``:
     [-1, 1]^2, ``disk``: the unit disk, both at z = 0 emitting towards +z) onto the light;
     radiance : (r, g, b) W/(m^2 sr), uniform (Lambertian). From Blender: Power P over the
-    area A and pi, P / (pi A) times the colour (addon.scene_lights.area_lights_of)."""
+    area A and pi, P / (pi A) times the colour (addon.bridge.scene_lights.area_lights_of)."""
 
     shape: str
     to_world: np.ndarray

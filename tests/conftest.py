@@ -87,7 +87,7 @@ def gpu_info(addon):
 
 @pytest.fixture
 def scene(addon):
-    return addon.addon.scene_setup.reset_to_empty_scene()
+    return addon.addon.bridge.scene_setup.reset_to_empty_scene()
 
 
 @pytest.fixture(scope="module")

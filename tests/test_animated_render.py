@@ -31,12 +31,12 @@ def _scene(addon, tmp_path):
     obj.volviz.style = "scattering"  # lit by the white world: the extinction shows
     scene = bpy.context.scene
     corners = addon.core.volume.Volume(np.zeros((16, 16, 16)), np.diag([0.1, 0.1, 0.1, 1.0])).world_corners()
-    addon.addon.scene_setup.add_camera(scene, frame_points(corners, 40, 32))
-    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.scene_setup.add_camera(scene, frame_points(corners, 40, 32))
+    addon.addon.bridge.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0), 1.0)
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.8, emission=False, environment=True),
-        addon.addon.cycles_render.CyclesSettings(samples=4, seed=3, threads=1),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=4, seed=3, threads=1),
     )
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 40, 32, 100
     return scene, obj
@@ -58,7 +58,7 @@ def test_render_animation_follows_a_keyframed_transfer_function(addon, scene, tm
     scene.frame_start, scene.frame_end, scene.frame_step = 1, 10, 9
     scene.render.filepath = str(tmp_path / "anim" / "f_####")
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
-    animated = {f: addon.addon.image_files.read_image(tmp_path / "anim" / f"f_{f:04d}.exr") for f in KEYS}
+    animated = {f: addon.addon.bridge.image_files.read_image(tmp_path / "anim" / f"f_{f:04d}.exr") for f in KEYS}
 
     # The same frames rendered still, the values set by hand on a scene without keyframes.
     obj = bpy.data.objects[name]
@@ -69,6 +69,6 @@ def test_render_animation_follows_a_keyframed_transfer_function(addon, scene, tm
             setattr(obj.volviz, key, value)
         scene.render.filepath = str(tmp_path / "still" / f"f_{frame:04d}.exr")
         bpy.ops.render.render(write_still=True)
-        still = addon.addon.image_files.read_image(Path(scene.render.filepath))
+        still = addon.addon.bridge.image_files.read_image(Path(scene.render.filepath))
         np.testing.assert_allclose(animated[frame], still, atol=ANIMATED_FRAME_ABS)
     assert np.abs(animated[1] - animated[10]).mean() > ANIMATED_FRAMES_DIFFER

@@ -140,7 +140,7 @@ def _channel_objects(scene):
 
 
 def _tf_colour(addon, obj) -> np.ndarray:
-    tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
     colours = tf.color_at(np.linspace(0.0, 1.0, 5))
     np.testing.assert_allclose(colours, np.broadcast_to(colours[0], colours.shape), atol=1e-6)  # one colour
     return colours[0]
@@ -165,7 +165,7 @@ def test_an_imported_ome_tiff_shows_each_channel_in_its_colour_in_f12(addon, gpu
     for shown, (bright, dark) in zip(objects, ((2, (0, 1)), (1, (0, 2))), strict=True):
         for obj in objects:
             obj.hide_render = obj is not shown
-        total = addon.addon.preview_engine.render_with_engine(scene)[..., :3].sum(axis=(0, 1))
+        total = addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3].sum(axis=(0, 1))
         assert total[bright] > 0.5, f"{shown.name} must show"
         assert total[bright] > 20 * max(total[d] for d in dark), f"{shown.name} in its colour: {total}"
 

@@ -42,19 +42,19 @@ def test_two_channels_add_up_in_f12(addon, scene, gpu_info, tmp_path):
         obj.volviz.preview_mode = "mip"
     # Half-micrometre voxels are magnified by a power of ten to 1 cm or more (x10^5, to 5 cm:
     # OpenVDB's and Cycles' placement), as the import reports; the camera frames the volume where it is.
-    volume = addon.addon.grid_import.read_volumes(tmp_path / "cells.ome.tif")[0]
+    volume = addon.addon.bridge.grid_import.read_volumes(tmp_path / "cells.ome.tif")[0]
     assert volume.world_scale == pytest.approx(0.1) and volume.voxel_size[0] == pytest.approx(0.05)
-    corners = addon.addon.scene_setup.volume_corners(scene)
+    corners = addon.addon.bridge.scene_setup.volume_corners(scene)
     cam = addon.core.camera.frame_points(corners, 32, 28, direction=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0))
-    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
     scene.render.engine, scene.render.film_transparent = "VOLVIZ", True
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 28, 100
-    both = addon.addon.preview_engine.render_with_engine(scene)
+    both = addon.addon.bridge.render_setup.render_with_engine(scene)
     alone = []
     for shown in objects:
         for obj in objects:
             obj.hide_render = obj is not shown
-        alone.append(addon.addon.preview_engine.render_with_engine(scene))
+        alone.append(addon.addon.bridge.render_setup.render_with_engine(scene))
     assert min(image[..., :3].max() for image in alone) > 0.3, "each channel must show"
     np.testing.assert_allclose(both[..., :3], alone[0][..., :3] + alone[1][..., :3], rtol=0, atol=1e-6)
 
@@ -81,19 +81,19 @@ def test_each_shown_channel_gets_its_own_colour_bar(addon, scene, gpu_info, tmp_
     assert bpy.ops.volviz.import_tiff(filepath=str(tmp_path / "cells.ome.tif"), frame_camera=False) == {"FINISHED"}
     objects = {o.volviz.field_name: o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume}
     objects["cells_DAPI"].volviz.preset, objects["cells_GFP"].volviz.preset = "viridis", "magma"
-    tfs = {name: addon.addon.volume_object.transfer_function_of(o.volviz) for name, o in objects.items()}
-    corners = addon.addon.scene_setup.volume_corners(scene)
+    tfs = {name: addon.addon.bridge.volume_object.transfer_function_of(o.volviz) for name, o in objects.items()}
+    corners = addon.addon.bridge.scene_setup.volume_corners(scene)
     cam = addon.core.camera.frame_points(corners, 320, 240, direction=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0))
-    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
     scene.render.engine = "VOLVIZ"
-    overlay = addon.addon.legend_overlay
-    camera = addon.addon.scene_snapshot.camera_from_blender(scene)
+    overlay = addon.addon.bridge.legends
+    camera = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
 
     placed = list(overlay.legends_for(scene, camera, None, color_bar=True, scale=False))
     assert len(placed) == 2, "one colour bar per channel"
     assert [bar.title for bar, _ in placed] == ["DAPI", "GFP"]
     frame = np.full((240, 320, 4), 0.5, np.float32)
-    out = addon.addon.reference_check.frame_with_legends(scene, frame, legend=True)
+    out = addon.addon.bridge.reference_check.frame_with_legends(scene, frame, legend=True)
     boxes = []
     for (bar, (x, y)), field in zip(placed, ("cells_DAPI", "cells_GFP"), strict=True):
         w, h = bar.size
@@ -142,8 +142,8 @@ def test_a_channel_alone_adds_its_whole_composite(addon, scene, gpu_info, tmp_pa
     objects[0].hide_render = True
     scene.render.engine, scene.render.film_transparent = "VOLVIZ", True
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 28, 100
-    added = addon.addon.preview_engine.render_with_engine(scene)
+    added = addon.addon.bridge.render_setup.render_with_engine(scene)
     objects[1].volviz.additive = False
-    composited = addon.addon.preview_engine.render_with_engine(scene)
+    composited = addon.addon.bridge.render_setup.render_with_engine(scene)
     assert composited[..., 3].max() > 0.5, "the channel must be dense somewhere"
     np.testing.assert_allclose(added[..., :3], composited[..., :3], rtol=0, atol=1e-6)

@@ -1,8 +1,9 @@
 """The layers hold by themselves (docs/contributing.md, "Layers"):
 
 * every module's imports, at the top and inside functions, go only down the table
-  below (``cli`` over ``operators`` over ``addon`` over ``gpu_shaders`` and
-  ``reference`` over ``core``), and no two modules import each other round a circle;
+  below (``cli`` over ``operators`` over the add-on's interface ``addon/ui`` over its
+  bridge ``addon/bridge`` over ``gpu_shaders`` and ``reference`` over ``core``), and no
+  two modules import each other round a circle;
 * ``core`` imports and runs with bpy, gpu and mitsuba blocked;
 * every module in ``operators/`` defines an operator, and the root module only registers.
 """
@@ -19,11 +20,16 @@ ALLOWED = {
     "core": set(),
     "reference": {"core"},
     "gpu_shaders": {"core"},
-    "addon": {"core", "reference", "gpu_shaders"},
-    "operators": {"core", "reference", "gpu_shaders", "addon"},
-    "cli": {"core", "reference", "gpu_shaders", "addon", "operators"},
-    "": set(PACKAGES),  # the root __init__.py registers everything
+    "addon.bridge": {"core", "reference", "gpu_shaders"},
+    "addon.ui": {"core", "reference", "gpu_shaders", "addon.bridge"},
+    "addon": set(),  # the package's own __init__ holds only its docstring
+    "operators": {"core", "reference", "gpu_shaders", "addon.bridge", "addon.ui"},
+    "cli": {"core", "reference", "gpu_shaders", "addon.bridge", "addon.ui", "operators"},
+    "": set(PACKAGES) | {"addon.bridge", "addon.ui"},  # the root __init__.py registers everything
 }
+# The add-on's two halves are layers of their own: what the user sees and touches (ui) may
+# import what builds and reads Blender data (bridge), never the reverse.
+HALVES = ("addon.ui", "addon.bridge")
 # Modules from outside that a folder may not import, at any depth.
 FORBIDDEN_OUTSIDE = {
     "core": {"bpy", "bpy_extras", "gpu", "gpu_extras", "mathutils", "mitsuba", "drjit", "openvdb"},
@@ -71,6 +77,10 @@ GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
 
 
 def _folder(name: str) -> str:
+    """The layer a module belongs to: its top folder, or the add-on's half."""
+    for half in HALVES:
+        if name == half or name.startswith(half + "."):
+            return half
     return name.split(".")[0]
 
 
@@ -125,21 +135,24 @@ def test_no_import_cycle():
 
 def test_the_layering_checks_see_a_wrong_import_and_a_circle():
     # The checks can fail: a core module importing the add-on, and a circle, are found.
-    GRAPH["core.volume"][0].add("addon.volume_object")
-    GRAPH["addon.volume_object"][0].add("addon.vdb_files")
-    GRAPH["addon.vdb_files"][0].add("addon.volume_object")
+    GRAPH["core.volume"][0].add("addon.bridge.volume_object")
+    GRAPH["addon.bridge.vdb_files"][0].add("addon.ui.panels")
+    GRAPH["addon.bridge.volume_object"][0].add("addon.bridge.vdb_files")
+    GRAPH["addon.bridge.vdb_files"][0].add("addon.bridge.volume_object")
     try:
         try:
             test_every_import_goes_down_the_layers()
         except AssertionError as err:
-            assert "core.volume imports addon.volume_object" in str(err)
+            assert "core.volume imports addon.bridge.volume_object" in str(err)
+            assert "addon.bridge.vdb_files imports addon.ui.panels" in str(err)
         else:
             raise AssertionError("an upward import was not seen")
         assert _cycle() is not None
     finally:
-        GRAPH["core.volume"][0].discard("addon.volume_object")
-        GRAPH["addon.vdb_files"][0].discard("addon.volume_object")
-        GRAPH["addon.volume_object"][0].discard("addon.vdb_files")
+        GRAPH["core.volume"][0].discard("addon.bridge.volume_object")
+        GRAPH["addon.bridge.vdb_files"][0].discard("addon.ui.panels")
+        GRAPH["addon.bridge.vdb_files"][0].discard("addon.bridge.volume_object")
+        GRAPH["addon.bridge.volume_object"][0].discard("addon.bridge.vdb_files")
 
 
 def test_every_operators_module_defines_an_operator():

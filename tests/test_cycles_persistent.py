@@ -17,7 +17,7 @@ def _render(addon, scene, seed=0, fresh=False):
     """Cycles at 8 spp; ``fresh``: with persistent data off for this one render."""
     scene.cycles.seed, scene.cycles.samples = seed, 8
     scene.render.use_persistent_data = not fresh
-    image = addon.addon.frame_output.render_still(scene)[..., :3]
+    image = addon.addon.bridge.frame_output.render_still(scene)[..., :3]
     scene.render.use_persistent_data = True
     return image
 
@@ -25,7 +25,7 @@ def _render(addon, scene, seed=0, fresh=False):
 def _cycles_scene(addon, folder, kind):
     scene, _ = _imported(addon, folder, kind)
     scene.render.resolution_x, scene.render.resolution_y = SIZE
-    addon.addon.render_setup.set_up_engine(scene, "cycles", seed=0)
+    addon.addon.bridge.render_setup.set_up_engine(scene, "cycles", seed=0)
     assert scene.render.use_persistent_data
     return scene
 

@@ -52,7 +52,7 @@ def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, sc
     assert sorted(g.name for g in obj.data.grids) == ["f", "id", "u", "volviz__inside", "z"]
     surface = bpy.data.objects["part surface"]
     assert len(surface.data.polygons) == 6 * 16 + 6 * 4  # the outer box and the hole's walls (4x4 cells, 2x2 hole)
-    vdb = addon.addon.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_files.openvdb_module()
     grids, _ = vdb.readAll(bpy.path.abspath(obj.data.filepath))
     by_name = {g.name: g for g in grids}
     # z is exactly 0 on a third of the mesh: those voxels are inside, so active.
@@ -78,7 +78,7 @@ def test_bad_mesh_leaves_the_scene_as_it_was(addon, scene, tmp_path):
     with pytest.raises(RuntimeError, match="no volume cells"):
         bpy.ops.volviz.import_fe_mesh(filepath=str(path), surface=True)
     assert _counts() == before and not (tmp_path / "flat.vdb").exists()
-    assert not list(addon.addon.output_paths.output_folder().glob("flat*.vdb"))
+    assert not list(addon.addon.ui.output_paths.output_folder().glob("flat*.vdb"))
 
 
 def test_resample_fe_command_line(tmp_path):
@@ -166,14 +166,14 @@ def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_pa
     bpy.context.view_layer.objects.active = obj
     names = [i[0] for i in addon.operators.import_mesh._field_items(None, bpy.context)]
     assert set(names) >= {"f", "z", "u", "u_x", "id"}
-    read_vdb = addon.addon.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_files.read_vdb
     written = bpy.path.abspath(obj.data.filepath)
     before = read_vdb(written, "f")[0].data.copy()
     assert bpy.ops.volviz.convert_mesh_field(field_name="z") == {"FINISHED"}
     assert obj.volviz.field_name == "z"
     assert sorted(v.field_name for v in read_vdb(written)) == ["f", "z"]
     np.testing.assert_array_equal(read_vdb(written, "f")[0].data, before)
-    vdb = addon.addon.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_files.openvdb_module()
     grids = {g.name: g for g in vdb.readAll(written)[0]}
     assert _active_in_data(grids["z"]) == _active_in_data(grids["f"]) == 12**3  # zeros inside stay active
 
@@ -206,13 +206,13 @@ def test_an_imported_mesh_with_a_slot_keeps_its_isosurface_flat_to_the_slot_thro
     scene = bpy.context.scene
     obj = bpy.data.objects["slotted"]
     assert obj.volviz.preview_mode == "dvt"
-    bottom = addon.addon.volume_object.box_corners(obj)[:, 1].min()  # the drawn box's face
+    bottom = addon.addon.bridge.volume_object.box_corners(obj)[:, 1].min()  # the drawn box's face
     cam = core.camera.Camera.orthographic(
         core.camera.look_at((0.5, -3.0, 0.5), (0.5, 0.5, 0.5), up=(0, 0, 1)), 60, 60, 1.2, clip_start=0.5, clip_end=10.0
     )
-    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
     scene.render.film_transparent = True
-    image = addon.addon.preview_engine.render_with_engine(scene)
+    image = addon.addon.bridge.render_setup.render_with_engine(scene)
     origins, _ = cam.pixel_centre_rays()
     x, z = origins[..., 0], origins[..., 2]
     rows = (z > 0.02) & (z < 0.98)

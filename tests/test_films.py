@@ -54,7 +54,7 @@ def _transparent_at_size(scene):
 
 
 def _read(addon, path):
-    return addon.addon.image_files.read_image(path)
+    return addon.addon.bridge.image_files.read_image(path)
 
 
 def test_a_turntable_shows_what_volviz_preview_draws_from_each_frames_camera(addon, saved_scene, tmp_path):
@@ -70,7 +70,7 @@ def test_a_turntable_shows_what_volviz_preview_draws_from_each_frames_camera(add
     scene = bpy.context.scene
     start = np.array(scene.camera.matrix_world)
     fov = math.degrees(scene.camera.data.angle)
-    centre = addon.addon.keyframes.volumes_centre(scene)
+    centre = addon.addon.bridge.keyframes.volumes_centre(scene)
     frames = addon.core.camera_paths.orbit(start, centre, 360.0, 4)
     seen = []
     for k, m in enumerate(frames):
@@ -100,7 +100,7 @@ def _by_hand(lo, hi, plane_offset):
 def _with_clip_plane(addon):
     def change(scene):
         obj = next(o for o in scene.objects if o.type == "VOLUME")
-        volume_object = addon.addon.volume_object
+        volume_object = addon.addon.bridge.volume_object
         plane = volume_object.plane_empty(scene.collection, (1.0, 0.0, 0.0, -0.04), "Cut")
         assert volume_object.attach_clip_plane(obj, plane)
         volume_object.refresh_material(obj)
@@ -149,7 +149,7 @@ def test_a_film_holds_its_frames_at_its_size_and_one_that_cannot_be_written_is_r
     assert (
         main(["render", str(blend), "--engine", "preview", "--frames", "1-6", "--orbit", "90", "--out", str(film)]) == 0
     )
-    assert addon.addon.movie_output.movie_frames(film) == (6, SIZE)
+    assert addon.addon.bridge.movie_output.movie_frames(film) == (6, SIZE)
     capsys.readouterr()
     odd = ["--resolution", "47", "36"]
     assert main(["render", str(blend), "--engine", "preview", "--frames", "1-3", *odd, "--out", str(film)]) == 2
@@ -170,7 +170,11 @@ def test_a_farm_with_a_worker_killed_midway_renders_the_serial_frames(addon, sav
     serial = tmp_path / "serial" / "f_####.exr"
     assert main(["render", str(animated), "--engine", "preview", "--frames", "1-8", "--out", str(serial)]) == 0
 
-    dask_bake, farm, check = addon.addon.dask_bake, addon.addon.render_farm, addon.addon.reference_check
+    dask_bake, farm, check = (
+        addon.addon.bridge.dask_bake,
+        addon.addon.bridge.render_farm,
+        addon.addon.bridge.reference_check,
+    )
     bpy.ops.wm.open_mainfile(filepath=str(animated))
     frames = list(range(1, 9))
     targets = check.frame_targets(str(tmp_path / "farm" / "f_####.exr"), frames)
@@ -241,10 +245,10 @@ def test_a_movie_at_half_speed_holds_each_step_two_frames_in_every_engine(addon,
         for frame in shown:
             scene.frame_set(frame)
             images[frame] = (
-                addon.addon.volume_object._sequence_number(obj, frame),
-                addon.addon.preview_engine.render_with_engine(scene)[..., :3],
-                addon.addon.reference_check.render_engine(scene, "cycles", 16, seed=0)[..., :3],
-                addon.addon.reference_check.render_engine(scene, "eevee", 4)[..., :3],
+                addon.addon.bridge.volume_object._sequence_number(obj, frame),
+                addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3],
+                addon.addon.bridge.reference_check.render_engine(scene, "cycles", 16, seed=0)[..., :3],
+                addon.addon.bridge.reference_check.render_engine(scene, "eevee", 4)[..., :3],
             )
         return images
 

@@ -118,7 +118,7 @@ def _open(blend: Path, size=SIZE):
 def _engine_box_filtered(addon, scene):
     """F12 with the VolViz engine, SUPERSAMPLE^2 rays a pixel averaged: the box Cycles integrates."""
     scene.render.resolution_percentage = 100 * SUPERSAMPLE
-    fine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
+    fine = addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3]
     scene.render.resolution_percentage = 100
     h, w = fine.shape[0] // SUPERSAMPLE, fine.shape[1] // SUPERSAMPLE
     return fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
@@ -153,14 +153,14 @@ def test_a_real_file_renders_as_saved_the_same_in_every_engine(addon, gpu_info, 
     assert report["detectable_bias"] <= 0.01
 
     # F12 in the VolViz engine against the check's own independent Cycles runs.
-    read_image = addon.addon.image_files.read_image
+    read_image = addon.addon.bridge.image_files.read_image
     cycles_runs = np.array([read_image(Path(p))[..., :3] for p in report["run_images"]["cycles"]])
     scene = _open(blend)
-    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     engine = _engine_box_filtered(addon, scene)
     result = addon.reference.noise_test.compare_to_deterministic(cycles_runs, engine, samples_per_pixel=report["spp"])
     assert result.passed, result.as_dict()
-    eevee = addon.addon.eevee_render
+    eevee = addon.addon.bridge.eevee_render
     eevee.configure_eevee(scene, eevee.EeveeSettings(samples=16))
     assert abs(volume_bias(eevee.render_eevee(scene)[..., :3], engine, world)) <= EEVEE_VOLUME_BIAS
 
@@ -168,7 +168,7 @@ def test_a_real_file_renders_as_saved_the_same_in_every_engine(addon, gpu_info, 
 def _cycles_runs(addon, scene, runs, spp):
     from volviz.core.effects import Effects
 
-    cycles = addon.addon.cycles_render
+    cycles = addon.addon.bridge.cycles_render
     effects = Effects.for_medium(albedo=0.0, emission=True, environment=True)
     images = []
     for seed in range(runs):
@@ -196,11 +196,11 @@ def test_an_import_through_the_dialog_saved_and_reopened_renders_the_same_in_f12
     blend = tmp_path / f"{name}.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     scene = _open(blend)
-    scene.render.engine = addon.addon.render_setup.PREVIEW_ENGINE_ID
+    scene.render.engine = addon.addon.bridge.render_setup.PREVIEW_ENGINE_ID
     scene.render.film_transparent = False
-    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     scene.render.resolution_percentage = 100 * SUPERSAMPLE
-    fine = addon.addon.frame_output.render_still(scene)[..., :3]  # F12, as the user presses it
+    fine = addon.addon.bridge.frame_output.render_still(scene)[..., :3]  # F12, as the user presses it
     scene.render.resolution_percentage = 100
     h, w = fine.shape[0] // SUPERSAMPLE, fine.shape[1] // SUPERSAMPLE
     engine = fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
@@ -238,13 +238,13 @@ def test_every_preset_on_a_real_mri_renders_the_same_in_every_engine(addon, mri_
     obj.volviz.preset = preset
     lo, hi = obj.volviz.data_min, obj.volviz.data_max
     obj.volviz.value_min, obj.volviz.value_max = lo + 0.3 * (hi - lo), lo + 0.6 * (hi - lo)
-    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     engine = _engine_box_filtered(addon, scene)
     result = addon.reference.noise_test.compare_to_deterministic(
         _cycles_runs(addon, scene, runs=3, spp=16), engine, samples_per_pixel=16
     )
     assert result.passed, result.as_dict()
-    eevee = addon.addon.eevee_render
+    eevee = addon.addon.bridge.eevee_render
     eevee.configure_eevee(scene, eevee.EeveeSettings(samples=8))
     bound = EEVEE_STEEP_TF_BIAS if preset == "ct_skin_bone" else EEVEE_VOLUME_BIAS
     assert abs(volume_bias(eevee.render_eevee(scene)[..., :3], engine, world)) <= bound

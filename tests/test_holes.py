@@ -102,7 +102,7 @@ def test_projections_of_a_field_with_a_hole_take_its_inside_samples(addon, gpu_i
 
 
 def test_the_inside_mask_travels_in_the_vdb_beside_its_field(addon, tmp_path):
-    vdb_files = addon.addon.vdb_files
+    vdb_files = addon.addon.bridge.vdb_files
     volume = _slab_with_a_hole()
     path = vdb_files.write_vdb(tmp_path / "fe.vdb", [volume])
     read = vdb_files.read_vdb(path)
@@ -128,7 +128,7 @@ def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, t
     volume = _slab_with_a_hole()
     if not with_mask:
         volume = _plain(volume)
-    path = addon.addon.vdb_files.write_vdb(tmp_path / "slot.vdb", [volume])
+    path = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "slot.vdb", [volume])
     assert bpy.ops.volviz.import_grid(filepath=str(path), frame_camera=False) == {"FINISHED"}
     obj = bpy.context.active_object
     settings = obj.volviz
@@ -138,16 +138,16 @@ def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, t
     cam = camera.Camera.orthographic(
         cam.camera_to_world, 160, 16, volume.shape[0] * VOXEL, clip_start=1.0, clip_end=30.0
     )
-    addon.addon.scene_setup.add_camera(scene, cam)
-    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
     scene.render.resolution_x, scene.render.resolution_y = cam.width, cam.height
     scene.render.resolution_percentage = 100
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=True, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=32),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=32),
     )
-    image = addon.addon.cycles_render.render_cycles(scene)
+    image = addon.addon.bridge.cycles_render.render_cycles(scene)
     origins, _ = cam.pixel_centre_rays()
     x_index = origins[cam.height // 2, :, 0] / VOXEL
     column = image[4:-4, :, :3].mean(axis=(0, 2))

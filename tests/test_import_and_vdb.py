@@ -19,8 +19,8 @@ def _affine():
 def test_vdb_round_trip_keeps_values_and_placement(addon, tmp_path):
     rng = np.random.default_rng(4)
     data = rng.uniform(0.1, 2.0, size=(5, 6, 7)).astype(np.float32)
-    path = addon.addon.vdb_files.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
-    (back,) = addon.addon.vdb_files.read_vdb(path)
+    path = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
+    (back,) = addon.addon.bridge.vdb_files.read_vdb(path)
     assert back.field_name == "temperature" and back.units == "K"
     np.testing.assert_allclose(back.data, data, atol=VDB_VALUE_ABS)
     np.testing.assert_allclose(back.index_to_world, _affine(), atol=VDB_AFFINE_ABS)
@@ -30,7 +30,7 @@ def test_vdb_crops_to_active_voxels_and_the_background_around_them_but_keeps_wor
     """A VDB reads over its active voxels' box and one voxel of the background around it (what
     a renderer interpolates with at the box's faces), within the box of the data VolViz wrote
     (its ring of face copies is no data)."""
-    vdb_files = addon.addon.vdb_files
+    vdb_files = addon.addon.bridge.vdb_files
     data = np.zeros((6, 6, 6), np.float32)
     data[2, 3, 4] = 7.0
     data[5, 0, 5] = 2.0  # at the data's corner: no background beyond it
@@ -50,16 +50,16 @@ def test_vdb_crops_to_active_voxels_and_the_background_around_them_but_keeps_wor
 def test_a_vdb_written_elsewhere_reads_with_one_voxel_of_background_around_its_active_voxels(addon, tmp_path):
     """A file without VolViz's data box (written by another tool): the box grows by one voxel of
     the background on every side, so the preview fades its faces as Cycles does."""
-    vdb = addon.addon.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_files.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     grid.copyFromArray(np.full((3, 4, 5), 2.0, np.float32), ijk=(10, 20, 30))
     vdb.write(str(tmp_path / "other.vdb"), grids=[grid])
-    (back,) = addon.addon.vdb_files.read_vdb(tmp_path / "other.vdb")
+    (back,) = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "other.vdb")
     assert back.shape == (5, 6, 7)
     assert back.data[1:-1, 1:-1, 1:-1].min() == 2.0 and back.data.sum() == 2.0 * 60
     np.testing.assert_allclose(back.index_to_world[:3, 3], (9, 19, 29), atol=VDB_AFFINE_ABS)
-    boxes = addon.addon.vdb_files.read_vdb_box(tmp_path / "other.vdb")
+    boxes = addon.addon.bridge.vdb_files.read_vdb_box(tmp_path / "other.vdb")
     assert boxes.data is None and not boxes.ring
 
 
@@ -69,8 +69,8 @@ def test_a_vdb_takes_the_users_voxel_size_and_refuses_options_it_would_ignore(ad
     from volviz.core.errors import VolVizError
 
     data = np.ones((4, 5, 6), np.float32)
-    path = addon.addon.vdb_files.write_vdb(tmp_path / "v.vdb", [Volume(data, _affine())])
-    read_volumes = addon.addon.grid_import.read_volumes
+    path = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "v.vdb", [Volume(data, _affine())])
+    read_volumes = addon.addon.bridge.grid_import.read_volumes
     (placed,) = read_volumes(path, voxel_size=0.25, origin=(1.0, 2.0, 3.0))
     np.testing.assert_allclose(placed.voxel_size, (0.25,) * 3, atol=VDB_AFFINE_ABS)
     np.testing.assert_allclose(placed.index_to_world[:3, 3], (1.0, 2.0, 3.0), atol=VDB_AFFINE_ABS)
@@ -125,7 +125,7 @@ def test_bad_input_is_reported_and_leaves_the_scene_as_it_was(addon, scene, tmp_
     assert str(path) in str(err.value)
     assert _counts() == before
     assert not (tmp_path / "bad.vdb").exists()
-    assert not list(addon.addon.output_paths.output_folder().glob("bad*.vdb"))
+    assert not list(addon.addon.ui.output_paths.output_folder().glob("bad*.vdb"))
 
 
 def test_an_unchecked_library_error_is_an_error_report_and_makes_nothing(addon, scene, tmp_path, monkeypatch):
@@ -167,7 +167,7 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     for name in ("plain", "lzw"):
         assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / f"{name}.tif")) == {"FINISHED"}
         obj = bpy.context.active_object
-        (read[name],) = addon.addon.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
+        (read[name],) = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
     np.testing.assert_array_equal(read["lzw"].data, read["plain"].data)
     np.testing.assert_array_equal(read["lzw"].index_to_world, read["plain"].index_to_world)
     assert read["lzw"].data.max() == stack.max()
@@ -180,7 +180,7 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     assert obj.volviz.magnification == 1e5
     core = addon.core
     cam = core.camera.Camera.orthographic(core.camera.look_at((0, 0, 1.0), (0, 0, 0), up=(0, 1, 0)), 400, 300, 0.4)
-    ((bar, _),) = addon.addon.legend_overlay.legends_for(scene, cam, obj, color_bar=False, scale=True)
+    ((bar, _),) = addon.addon.bridge.legends.legends_for(scene, cam, obj, color_bar=False, scale=True)
     length, label, px = bar.ticks[0]  # true metres: 0.4 world units over 400 px are 4 um
     assert px * 0.4 / 400 / 1e5 == pytest.approx(length, rel=1e-9)
     assert length == pytest.approx(1e-6) and label == "1 um"

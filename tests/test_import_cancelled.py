@@ -38,8 +38,8 @@ def _source(kind: str, folder: Path) -> Path:
 
 def _steps(addon, kind: str, path: Path, vdb_path=None):
     if kind == "grid":
-        return addon.addon.grid_import.grid_import_steps(path, vdb_path)
-    passes = addon.addon.resample_passes
+        return addon.addon.bridge.grid_import.grid_import_steps(path, vdb_path)
+    passes = addon.addon.bridge.resample_passes
     if kind == "particles":
         source = addon.core.particle_pipeline.ParticleSource(str(path))
         return addon.core.particle_pipeline.particle_steps(source, passes.sph_pass("gpu"), resolution=16)
@@ -63,7 +63,7 @@ def test_an_import_cancelled_halfway_makes_and_writes_nothing(addon, scene, tmp_
     path = _source(kind, tmp_path / "source")
     # How many steps the import takes (a grid's run writes its VDB: elsewhere).
     count = sum(1 for _ in _steps(addon, kind, path, tmp_path / "counting" / "g.vdb"))
-    output = addon.addon.output_paths.output_folder()
+    output = addon.addon.ui.output_paths.output_folder()
     before = _state(addon, path.parent, output)
     steps = _steps(addon, kind, path)
     for _ in range(count):  # every step (the work after the last one returns the result) ...

@@ -86,7 +86,7 @@ def _imported(addon, folder, kind):
     assert addon.cli.command_line.main([*command, *out, "--blend", str(blend), "--render-engine", "preview"]) == 0
     bpy.ops.wm.open_mainfile(filepath=str(blend))
     scene = bpy.context.scene
-    assert scene.render.engine == addon.addon.render_setup.PREVIEW_ENGINE_ID
+    assert scene.render.engine == addon.addon.bridge.render_setup.PREVIEW_ENGINE_ID
     scene.render.resolution_x, scene.render.resolution_y = SIZE
     scene.frame_set(scene.frame_end if kind == "baked_series" else scene.frame_current)
     return scene, blend
@@ -94,7 +94,7 @@ def _imported(addon, folder, kind):
 
 def _f12(addon, scene, percentage=100):
     scene.render.resolution_percentage = percentage
-    image = addon.addon.frame_output.render_still(scene)[..., :3]
+    image = addon.addon.bridge.frame_output.render_still(scene)[..., :3]
     scene.render.resolution_percentage = 100
     return image
 
@@ -107,10 +107,10 @@ def test_every_import_kind_renders_the_same_in_every_engine_with_its_legends(add
     fine = _f12(addon, scene, 100 * SUPERSAMPLE)
     h, w = SIZE[1], SIZE[0]
     engine = fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
-    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     assert np.abs(engine - world).max() > 0.02, "F12 shows the volume"
 
-    setup = addon.addon.render_setup
+    setup = addon.addon.bridge.render_setup
     setup.set_up_engine(scene, "cycles", seed=0)
     runs = []
     for seed in range(3):
@@ -127,8 +127,8 @@ def test_every_import_kind_renders_the_same_in_every_engine_with_its_legends(add
     # The legends over a frame: a colour bar per volume (per channel), each titled, and a scale bar,
     # at a size they fit in (at 48x36 they have no room, and say so).
     scene.render.resolution_x, scene.render.resolution_y = 640, 480
-    layout = addon.addon.legend_overlay.legends_for(
-        scene, addon.addon.scene_snapshot.camera_from_blender(scene), None, True, True
+    layout = addon.addon.bridge.legends.legends_for(
+        scene, addon.addon.bridge.scene_snapshot.camera_from_blender(scene), None, True, True
     )
     placed = list(layout)
     assert len(placed) == len(volumes) + 1, [getattr(legend, "ticks", None) for legend, _ in placed]

@@ -62,7 +62,7 @@ def test_the_blender_grid_transform_puts_the_voxel_at_its_world_point(imported):
 def test_the_preview_shows_the_voxel_at_its_pixel(addon, gpu_info, imported):
     obj, _, cam, expected = imported
     obj.volviz.max_extinction = 30.0
-    image = addon.addon.preview_render.render_object_preview(obj, cam)
+    image = addon.addon.bridge.preview_render.render_object_preview(obj, cam)
     assert np.linalg.norm(np.subtract(weighted_centroid(image[..., 3]), expected)) < REGISTRATION_PX
 
 
@@ -74,15 +74,17 @@ def test_cycles_shows_the_voxel_at_its_pixel(addon, imported):
     scene = bpy.context.scene
     obj.volviz.style = "emission"
     settings = obj.volviz  # white at every value: the voxel's brightness is its extinction's
-    addon.addon.volume_object.apply_transfer_function(
+    addon.addon.bridge.volume_object.apply_transfer_function(
         settings, addon.core.transfer_function.ramp((settings.value_min, settings.value_max), 30.0)
     )
-    addon.addon.volume_object.refresh_material(obj)
-    addon.addon.scene_setup.add_camera(scene, cam)
-    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 0.0)
+    addon.addon.bridge.volume_object.refresh_material(obj)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 0.0)
     effects = Effects(emission=True, environment=False)
-    addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=64))
-    image = addon.addon.cycles_render.render_cycles(scene)
+    addon.addon.bridge.cycles_render.configure_cycles(
+        scene, effects, addon.addon.bridge.cycles_render.CyclesSettings(samples=64)
+    )
+    image = addon.addon.bridge.cycles_render.render_cycles(scene)
     brightness = image[..., :3].mean(axis=-1)
     assert brightness.max() > 0.2, "the voxel must show"
     assert np.linalg.norm(np.subtract(weighted_centroid(brightness), expected)) < REGISTRATION_PX
@@ -107,4 +109,4 @@ def test_bad_files_of_any_format_leave_the_scene_as_it_was(addon, scene, tmp_pat
     assert str(path) in str(err.value)
     assert {k: len(getattr(bpy.data, k)) for k in before} == before
     assert not (tmp_path / "bad.vdb").exists()
-    assert not list(addon.addon.output_paths.output_folder().glob("bad*.vdb"))
+    assert not list(addon.addon.ui.output_paths.output_folder().glob("bad*.vdb"))

@@ -53,14 +53,14 @@ def test_the_mesh_lies_on_the_isosurface_and_follows_the_threshold(addon, scene,
 
     obj = _blob(addon, scene, tmp_path)
     assert bpy.ops.volviz.isosurface_mesh() == {"FINISHED"}
-    (mesh_obj,) = addon.addon.isosurface_mesh.isosurfaces_of(obj)
+    (mesh_obj,) = addon.addon.bridge.isosurface_mesh.isosurfaces_of(obj)
     assert obj.hide_render and not mesh_obj.hide_render
     for threshold in (0.5, 0.8):
         obj.volviz.iso_value = threshold  # the update callback moves the modifier's threshold
         expected = math.sqrt(-S * math.log(threshold))
         assert _mean_radius(mesh_obj) == pytest.approx(expected, abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
     colour = mesh_obj.data.materials[0].node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value
-    tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
     np.testing.assert_allclose(colour[:3], tf.classify(np.array([0.8]))[0][0], atol=1e-6)
 
 
@@ -73,18 +73,18 @@ def test_cycles_renders_the_preview_isosurface_silhouette(addon, scene, gpu_info
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(CENTRE + (1.2, -2.0, 0.9), CENTRE), 48, 40, math.radians(40), 0.5, 20.0
     )
-    addon.addon.scene_setup.add_camera(scene, camera)
+    addon.addon.bridge.scene_setup.add_camera(scene, camera)
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 48, 40, 100
     scene.render.film_transparent = True
-    preview = addon.addon.preview_engine.render_with_engine(scene)[..., 3] > 0.5
+    preview = addon.addon.bridge.render_setup.render_with_engine(scene)[..., 3] > 0.5
     assert bpy.ops.volviz.isosurface_mesh() == {"FINISHED"}
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=False, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=16),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=16),
     )
     scene.render.film_transparent = True
-    cycles = addon.addon.cycles_render.render_cycles(scene)[..., 3] > 0.5
+    cycles = addon.addon.bridge.cycles_render.render_cycles(scene)[..., 3] > 0.5
     assert preview.sum() > 200, "the view must show the surface"
     iou = (preview & cycles).sum() / (preview | cycles).sum()
     assert iou >= ISO_MESH_IOU, iou
@@ -102,7 +102,7 @@ def test_several_isosurfaces_become_meshes_that_follow_them(addon, scene, tmp_pa
     inner = obj.volviz.more_isosurfaces[0]
     inner.value, inner.color, inner.opacity = 0.8, (0.2, 0.9, 0.1), 1.0
     assert bpy.ops.volviz.isosurface_mesh() == {"FINISHED"}
-    outer_mesh, inner_mesh = addon.addon.isosurface_mesh.isosurfaces_of(obj)
+    outer_mesh, inner_mesh = addon.addon.bridge.isosurface_mesh.isosurfaces_of(obj)
     for mesh_obj, threshold in ((outer_mesh, 0.5), (inner_mesh, 0.8)):
         expected = math.sqrt(-S * math.log(threshold))
         assert _mean_radius(mesh_obj) == pytest.approx(expected, abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
@@ -114,5 +114,5 @@ def test_several_isosurfaces_become_meshes_that_follow_them(addon, scene, tmp_pa
     inner.value = 0.7  # the update callback moves its mesh
     assert _mean_radius(inner_mesh) == pytest.approx(math.sqrt(-S * math.log(0.7)), abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
     assert bpy.ops.volviz.remove_isosurface(index=0) == {"FINISHED"}
-    assert addon.addon.isosurface_mesh.isosurfaces_of(obj) == [outer_mesh]
+    assert addon.addon.bridge.isosurface_mesh.isosurfaces_of(obj) == [outer_mesh]
     assert not any(o.name.endswith("Isosurface 2") for o in bpy.data.objects)

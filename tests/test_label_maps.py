@@ -89,21 +89,21 @@ def test_a_nifti_label_map_renders_its_labels_in_f12_and_cycles(addon, scene, gp
     settings.labels[0].color, settings.labels[1].color = COLOURS[1], COLOURS[3]
     settings.max_extinction = EXTINCTION
     c2w = camera.look_at((0.35, 0.15, 5.0), (0.35, 0.15, 0.0), up=(0, 1, 0))
-    addon.addon.scene_setup.add_camera(scene, camera.Camera.orthographic(c2w, 32, 8, 0.8, 1.0, 10.0))
-    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    addon.addon.bridge.scene_setup.add_camera(scene, camera.Camera.orthographic(c2w, 32, 8, 0.8, 1.0, 10.0))
+    addon.addon.bridge.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 8, 100
     x = -0.05 + (np.arange(32) + 0.5) * 0.8 / 32
     left, right = x < 0.3, x > 0.4
     opacity = 1.0 - math.exp(-EXTINCTION * 1.0)
 
     def renders():
-        preview = addon.addon.preview_engine.render_with_engine(scene)[4, :, :3]
-        addon.addon.cycles_render.configure_cycles(
+        preview = addon.addon.bridge.render_setup.render_with_engine(scene)[4, :, :3]
+        addon.addon.bridge.cycles_render.configure_cycles(
             scene,
             Effects.for_medium(albedo=0.0, emission=True, environment=False),
-            addon.addon.cycles_render.CyclesSettings(samples=16),
+            addon.addon.bridge.cycles_render.CyclesSettings(samples=16),
         )
-        return preview, addon.addon.cycles_render.render_cycles(scene)[4, :, :3]
+        return preview, addon.addon.bridge.cycles_render.render_cycles(scene)[4, :, :3]
 
     preview, cycles = renders()
     for image in (preview, cycles):

@@ -162,10 +162,10 @@ def test_render_animation_and_volviz_render_carry_the_legend(addon, scene, gpu_i
     scene.render.filepath = str(tmp_path / "anim" / "f_####")
     scene.render.image_settings.file_format = "PNG"
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
-    tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
-    camera = addon.addon.scene_snapshot.camera_from_blender(scene)
+    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    camera = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     # The scene's length, width and title, fitted to its 260 x 280 frame.
-    (placed,) = addon.addon.legend_overlay.legends_for(scene, camera, obj, color_bar=True, scale=False)
+    (placed,) = addon.addon.bridge.legends.legends_for(scene, camera, obj, color_bar=True, scale=False)
     bar = placed[0]
     u = 1.0 - (np.arange(bar.bar[3] - bar.bar[1]) + 0.5) / (bar.bar[3] - bar.bar[1])
     expected = linear_to_srgb(tf.color_at(u))
@@ -183,7 +183,7 @@ def test_the_viewport_handler_draws_the_legend_image(addon, gpu_info):
     import gpu
     from mathutils import Matrix
 
-    overlay = addon.addon.legend_overlay
+    overlay = addon.addon.ui.legend_overlay
     bar = legend.color_bar(tfm.preset("cividis", (0.0, 3.0), 1.0), "pressure (Pa)")
     w, h = bar.size
     offscreen = gpu.types.GPUOffScreen(w, h, format="RGBA32F")
@@ -257,13 +257,13 @@ def test_preview_and_render_scale_bars_say_the_same_micrometres(addon, scene, gp
     cam = addon.core.camera.Camera(
         np.array(report["camera"]["camera_to_world"]), np.array(report["camera"]["projection"]), 320, 240
     )
-    addon.addon.scene_setup.add_camera(scene, cam)
-    overlay = addon.addon.legend_overlay
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
+    overlay = addon.addon.bridge.legends
     ((bar, _),) = overlay.legends_for(scene, cam, None, color_bar=False, scale=True)
     assert bar.ticks[0][1] == "20 um"
     plain = _png(tmp_path / "plain.png")
-    rendered = addon.addon.reference_check.frame_with_legends(scene, _linear_of(plain), scale=True)
-    addon.addon.image_files.save_image(tmp_path / "expected.png", rendered)
+    rendered = addon.addon.bridge.reference_check.frame_with_legends(scene, _linear_of(plain), scale=True)
+    addon.addon.bridge.image_files.save_image(tmp_path / "expected.png", rendered)
     expected, previewed = _png(tmp_path / "expected.png"), _png(tmp_path / "bar.png")
     drawn = np.any(expected != plain, axis=2) | np.any(previewed != plain, axis=2)
     assert drawn.any()
@@ -308,11 +308,11 @@ def test_the_legends_fit_the_image(addon, volume_obj, size, corner):
     unchanged, and the two do not overlap."""
     import bpy
 
-    overlay = addon.addon.legend_overlay
+    overlay = addon.addon.bridge.legends
     scene = bpy.context.scene
     scene.volviz_legend.corner, scene.volviz_legend.title = corner, "density (kg/m^3)"
     w, h = size
-    centre = addon.addon.volume_object.box_corners(volume_obj).mean(axis=0)
+    centre = addon.addon.bridge.volume_object.box_corners(volume_obj).mean(axis=0)
     cam = Camera.perspective(look_at(centre + (0.0, -6.0, 1.0), centre, up=(0, 0, 1)), w, h, math.radians(40))
     legends = list(overlay.legends_for(scene, cam, volume_obj, color_bar=True, scale=True))
     assert len(legends) == 2
@@ -346,7 +346,7 @@ def test_the_colour_bar_grows_with_the_image(addon, volume_obj):
     floors (text still readable), whatever room there is."""
     import bpy
 
-    overlay = addon.addon.legend_overlay
+    overlay = addon.addon.bridge.legends
     scene = bpy.context.scene
     settings = scene.volviz_legend
     c2w = look_at((0.0, -6.0, 1.0), (0.0, 0.0, 0.0), up=(0, 0, 1))

@@ -12,7 +12,7 @@ pytestmark = [pytest.mark.cycles]
 
 @pytest.fixture(scope="module")
 def lit_blend(addon, tmp_path_factory):
-    scenes = addon.addon.reference_scenes
+    scenes = addon.addon.bridge.reference_scenes
     return scenes.build_scene(scenes.SCENES["lit_preview"], tmp_path_factory.mktemp("lit-scene"))
 
 
@@ -34,7 +34,7 @@ def test_the_check_fails_when_the_preview_lights_differently(addon, lit_blend, t
 
     bpy.ops.wm.open_mainfile(filepath=str(lit_blend))
     scene = bpy.context.scene
-    check = addon.addon.lit_check
+    check = addon.addon.bridge.lit_check
     sun = next(o for o in scene.objects if o.type == "LIGHT")
     steps = check.lit_check_steps(scene, 64, 2, tmp_path)
     next(steps)  # the preview rendered with the scene's sun
@@ -71,13 +71,13 @@ def test_lit_by_the_scene_is_saved_reopened_and_rendered_with_the_scenes_lights(
     scene = bpy.context.scene
     obj = next(o for o in scene.objects if o.type == "VOLUME")
     assert (obj.volviz.lighting, obj.volviz.shadow_resolution) == ("lit", 128)
-    image = addon.addon.preview_engine.render_with_engine(scene)
-    spec = addon.addon.reference_scenes.SCENES["lit_preview"]
+    image = addon.addon.bridge.render_setup.render_with_engine(scene)
+    spec = addon.addon.bridge.reference_scenes.SCENES["lit_preview"]
     direction, irradiance = spec.sun
     lights = Lights((Light("sun", direction, irradiance),), world=spec.world, anisotropy=spec.anisotropy)
-    volume = addon.addon.scene_snapshot.placed_volume(obj)
-    tf = addon.addon.volume_object.transfer_function_of(obj.volviz)
-    cam = addon.addon.scene_snapshot.camera_from_blender(scene)
+    volume = addon.addon.bridge.scene_snapshot.placed_volume(obj)
+    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    cam = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     step = min(volume.voxel_size) / 4
     lighting = lit_reference.single_scattering(volume, tf, lights)
     reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step, lighting=lighting)

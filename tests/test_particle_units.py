@@ -129,7 +129,7 @@ def test_resample_sph_writes_the_unit_and_the_scale_bar_says_mpc(addon, scene, t
     grid = out["grids"][0]
     assert (grid["file_length_unit"], grid["world_unit"]) == ("Mpc", "Mpc")
     # The VDB's grid metadata states it, and a VDB read back has it.
-    vdb_files = addon.addon.vdb_files
+    vdb_files = addon.addon.bridge.vdb_files
     (header,) = vdb_files.openvdb_module().readAllGridMetadata(str(vdb))
     assert header[vdb_files.LENGTH_UNIT_METADATA] == "Mpc"
     (volume,) = vdb_files.read_vdb(vdb)
@@ -137,17 +137,17 @@ def test_resample_sph_writes_the_unit_and_the_scale_bar_says_mpc(addon, scene, t
     assert volume.world_scale == pytest.approx(3.08567758e22)
 
     # The scale bar of a render of it, in Mpc: the layout's label and its image.
-    (name,) = addon.addon.grid_import.import_grid(vdb, collection=scene.collection).object_names
-    corners = addon.addon.scene_setup.volume_corners(scene)
+    (name,) = addon.addon.bridge.grid_import.import_grid(vdb, collection=scene.collection).object_names
+    corners = addon.addon.bridge.scene_setup.volume_corners(scene)
     cam = addon.core.camera.frame_points(corners, 200, 160, direction=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0))
-    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 200, 160, 100
-    camera = addon.addon.scene_snapshot.camera_from_blender(scene)
-    layout = addon.addon.legend_overlay.legends_for(scene, camera, None, color_bar=False, scale=True)
+    camera = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
+    layout = addon.addon.bridge.legends.legends_for(scene, camera, None, color_bar=False, scale=True)
     ((bar, _),) = layout
     ((length, label, _),) = bar.ticks
     assert label == f"{legend.tick_label(length, [length])} Mpc" and 1.0 <= length <= 10.0, label
-    centre = addon.addon.volume_object.box_corners(bpy.data.objects[name]).mean(axis=0)
+    centre = addon.addon.bridge.volume_object.box_corners(bpy.data.objects[name]).mean(axis=0)
     expected = legend.scale_bar(legend.file_units_per_pixel(camera, centre), "Mpc", legend.SCALE_BAR_PX, bar.font_size)
     np.testing.assert_array_equal(bar.rgba, expected.rgba)
 

@@ -16,7 +16,7 @@ def _decoded_from_vdb(addon, path, field, limit):
     from volviz.core.empty_space import brick_value_ranges
 
     volume, level = addon.gpu_shaders.volume_fit.fit_to_gpu(
-        addon.addon.vdb_files.read_vdb(path, field or None)[0], limit=limit
+        addon.addon.bridge.vdb_files.read_vdb(path, field or None)[0], limit=limit
     )
     return volume, level, brick_value_ranges(volume.data)
 
@@ -39,7 +39,7 @@ def test_a_movie_played_once_replays_from_the_cache_bit_for_bit(addon, gpu_info,
     hits, writes = stats.cache_hits, stats.cache_writes
     _play(scene, prefetch, cache, obj, range(1, 6))
     assert (stats.cache_hits - hits, stats.cache_writes - writes) == (0, 5)
-    folder = result.files[0].parent / addon.addon.playback_cache.FOLDER
+    folder = result.files[0].parent / addon.core.playback_cache.FOLDER
     assert len(list(folder.glob("*.meta.npz"))) == 5
     prefetch.PREFETCHER.clear()
     cache.clear()
@@ -47,7 +47,7 @@ def test_a_movie_played_once_replays_from_the_cache_bit_for_bit(addon, gpu_info,
     assert (stats.cache_hits - hits, stats.cache_writes - writes) == (5, 5)
     limit = prefetch.PREFETCHER._texture_limit()
     for path in result.files:
-        entry = addon.addon.playback_cache.read(path, field, limit)
+        entry = addon.core.playback_cache.read(path, field, limit)
         volume, level, (mins, maxs) = _decoded_from_vdb(addon, path, field, limit)
         assert entry.volume.data.dtype == np.float32
         assert np.array_equal(entry.volume.data, volume.data)
@@ -63,12 +63,12 @@ def test_a_changed_or_damaged_entry_is_decoded_again(addon, gpu_info, scene, tmp
     from volviz.core.volume import Volume
 
     obj, result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=3)
-    pc, field = addon.addon.playback_cache, obj.volviz.field_name
+    pc, field = addon.core.playback_cache, obj.volviz.field_name
     _play(scene, prefetch, cache, obj, range(1, 4))
     limit = prefetch.PREFETCHER._texture_limit()
     first, second, third = result.files
-    old = addon.addon.vdb_files.read_vdb(first, field)[0]
-    addon.addon.vdb_files.write_vdb(first, [Volume(old.data[::-1].copy(), old.index_to_world, field_name=field)])
+    old = addon.addon.bridge.vdb_files.read_vdb(first, field)[0]
+    addon.addon.bridge.vdb_files.write_vdb(first, [Volume(old.data[::-1].copy(), old.index_to_world, field_name=field)])
     assert pc.read(first, field, limit) is None
     voxels = pc.folder_for(second) / f"{second.name}.{field}.{limit}.npy"
     with open(voxels, "r+b") as handle:
@@ -95,7 +95,7 @@ def test_half_float_entries_hold_the_voxels_within_the_half_bound(addon, gpu_inf
     # rounding of a half float), half the bytes of float32.
     obj, result, prefetch, cache = _playing(addon, scene, tmp_path, monkeypatch, steps=2)
     monkeypatch.setattr(prefetch, "PLAYBACK_CACHE_PRECISION", "half")
-    pc, field = addon.addon.playback_cache, obj.volviz.field_name
+    pc, field = addon.core.playback_cache, obj.volviz.field_name
     _play(scene, prefetch, cache, obj, (1, 2))
     limit = prefetch.PREFETCHER._texture_limit()
     for path in result.files:
@@ -127,7 +127,7 @@ def test_the_preference_turns_the_cache_off(addon, gpu_info, scene, tmp_path, mo
         writes = prefetch.STATS.cache_writes
         _play(scene, prefetch, cache, obj, (1, 2))
         assert prefetch.STATS.cache_writes == writes
-        assert not (result.files[0].parent / addon.addon.playback_cache.FOLDER).exists()
+        assert not (result.files[0].parent / addon.core.playback_cache.FOLDER).exists()
     finally:
         prefs.playback_cache = "float32"
     assert prefetch.USE_PLAYBACK_CACHE is True and prefetch.PLAYBACK_CACHE_PRECISION == "float32"
@@ -135,4 +135,4 @@ def test_the_preference_turns_the_cache_off(addon, gpu_info, scene, tmp_path, mo
 
 def test_an_unknown_precision_is_refused(addon):
     with pytest.raises(ValueError, match="precision"):
-        addon.addon.playback_cache.write(__file__, None, 1, None, "bfloat16")
+        addon.core.playback_cache.write(__file__, None, 1, None, "bfloat16")

@@ -34,7 +34,7 @@ def _down_z(*extra):
 
 
 def _exr(addon, path):
-    return addon.addon.image_files.read_image(path)
+    return addon.addon.bridge.image_files.read_image(path)
 
 
 def test_a_plane_across_the_rays_cuts_at_its_depth(addon, volviz, slab, tmp_path):

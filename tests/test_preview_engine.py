@@ -46,12 +46,12 @@ def _cli_preview(addon, capsys, vdb, out, *args):
     status = addon.cli.command_line.main(["preview", str(vdb), "--out", str(out), "--json", *map(str, args)])
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert status == 0, report
-    return addon.addon.image_files.read_image(out), report
+    return addon.addon.bridge.image_files.read_image(out), report
 
 
 def _camera_file(addon, scene, path):
     """The scene camera as ``volviz preview --camera`` reads it (the --json report's form)."""
-    camera = addon.addon.scene_snapshot.camera_from_blender(scene)
+    camera = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     path.write_text(
         json.dumps(
             {
@@ -79,7 +79,7 @@ def _add_camera(addon, scene, eye, fov_degrees=35.0):
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(eye, CENTRE), *SIZE, math.radians(fov_degrees), 0.5, 20.0
     )
-    return addon.addon.scene_setup.add_camera(scene, camera)
+    return addon.addon.bridge.scene_setup.add_camera(scene, camera)
 
 
 @pytest.mark.parametrize("mode", ["composite", "mip", "minip", "average", "iso", "dvt"])
@@ -89,7 +89,7 @@ def test_f12_equals_volviz_preview_in_every_mode(addon, scene, gpu_info, tmp_pat
     obj.volviz.preview_mode = mode
     obj.volviz.iso_value = 0.5
     _use_engine(scene)
-    image = addon.addon.preview_engine.render_with_engine(scene)
+    image = addon.addon.bridge.render_setup.render_with_engine(scene)
     camera = _camera_file(addon, scene, tmp_path / "camera.json")
     expected, _ = _cli_preview(
         addon, capsys, vdb, tmp_path / "cli.exr", "--camera", camera, "--mode", mode, "--iso", 0.5
@@ -112,7 +112,7 @@ def test_render_animation_with_a_moving_camera_equals_volviz_preview_per_frame(
         camera = addon.core.camera.Camera.perspective(
             addon.core.camera.look_at(eye, CENTRE), *SIZE, math.radians(35), 0.5, 20.0
         )
-        addon.addon.scene_setup.place_camera(scene, camera_obj, camera)
+        addon.addon.bridge.scene_setup.place_camera(scene, camera_obj, camera)
         camera_obj.keyframe_insert("location", frame=frame)
         camera_obj.keyframe_insert("rotation_euler", frame=frame)
     blend = tmp_path / "moving.blend"
@@ -129,7 +129,7 @@ def test_render_animation_with_a_moving_camera_equals_volviz_preview_per_frame(
         scene.frame_set(frame)
         camera = _camera_file(addon, scene, tmp_path / f"camera_{frame}.json")
         expected, _ = _cli_preview(addon, capsys, vdb, tmp_path / f"cli_{frame}.exr", "--camera", camera)
-        frames[frame] = addon.addon.image_files.read_image(tmp_path / "anim" / f"f_{frame:04d}.exr")
+        frames[frame] = addon.addon.bridge.image_files.read_image(tmp_path / "anim" / f"f_{frame:04d}.exr")
         np.testing.assert_allclose(frames[frame], expected, rtol=0, atol=ENGINE_VS_PREVIEW_ABS)
     assert np.abs(frames[1] - frames[4]).max() > 0.1, "the camera moved: the frames must differ"
 
@@ -152,13 +152,13 @@ def test_stereo_views_are_the_two_eyes(addon, scene, gpu_info, tmp_path):
     settings.views_format = "INDIVIDUAL"
     scene.render.filepath = str(tmp_path / "eye")
     assert bpy.ops.render.render(write_still=True) == {"FINISHED"}
-    left, right = (addon.addon.image_files.read_image(tmp_path / f"eye_{side}.exr") for side in "LR")
+    left, right = (addon.addon.bridge.image_files.read_image(tmp_path / f"eye_{side}.exr") for side in "LR")
     scene.view_layers[0].update()
-    resources = addon.addon.preview_engine.step_resources(obj, scene.frame_current)
-    settings = addon.addon.volume_object.preview_settings_of(obj, resources.volume)
+    resources = addon.addon.ui.preview_engine.step_resources(obj, scene.frame_current)
+    settings = addon.addon.bridge.volume_object.preview_settings_of(obj, resources.volume)
     items = [(resources, np.array(obj.matrix_world), settings)]
     expected = addon.gpu_shaders.raymarch.render_stereo(
-        items, addon.addon.scene_snapshot.camera_from_blender(scene), interocular=0.3
+        items, addon.addon.bridge.scene_snapshot.camera_from_blender(scene), interocular=0.3
     )
     for image, want in zip((left, right), expected, strict=True):
         np.testing.assert_allclose(image, want, rtol=0, atol=CAMERA_ROUNDING_ABS)
@@ -182,7 +182,7 @@ def _blob_at_convergence(addon, scene, tmp_path, mode):
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(centre + (0.0, -3.0, 0.0), centre), *SIZE, math.radians(40), 0.5, 20.0
     )
-    stereo = addon.addon.scene_setup.add_camera(scene, camera).data.stereo
+    stereo = addon.addon.bridge.scene_setup.add_camera(scene, camera).data.stereo
     stereo.convergence_mode, stereo.convergence_distance, stereo.interocular_distance = mode, 3.0, 0.3
     stereo.pivot = "CENTER"
     scene.render.use_multiview, scene.render.views_format = True, "STEREO_3D"
@@ -191,7 +191,7 @@ def _blob_at_convergence(addon, scene, tmp_path, mode):
     settings.views_format = "INDIVIDUAL"
     scene.render.filepath = str(tmp_path / f"dot_{mode}")
     assert bpy.ops.render.render(write_still=True) == {"FINISHED"}
-    return [addon.addon.image_files.read_image(tmp_path / f"dot_{mode}_{side}.exr") for side in "LR"]
+    return [addon.addon.bridge.image_files.read_image(tmp_path / f"dot_{mode}_{side}.exr") for side in "LR"]
 
 
 def _centroid_x(image) -> float:
@@ -230,10 +230,10 @@ def test_depth_pass_is_the_distance_to_the_isosurface(addon, scene, gpu_info, tm
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(centre + (0.0, -distance, 0.0), centre), 33, 33, math.radians(30), 0.5, 20.0
     )
-    addon.addon.scene_setup.add_camera(scene, camera)
+    addon.addon.bridge.scene_setup.add_camera(scene, camera)
     scene.render.resolution_x = scene.render.resolution_y = 33
-    engine = addon.addon.preview_engine
-    cam = addon.addon.scene_snapshot.camera_from_blender(scene)
+    engine = addon.addon.ui.preview_engine
+    cam = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
 
     def depth_pass():
         obj.update_tag()  # a fresh evaluated copy, as F12's own depsgraph has
@@ -274,9 +274,9 @@ def test_a_panoramic_camera_is_refused_by_the_preview_not_drawn_as_a_perspective
     settings.show_color_bar, settings.show_scale_bar, settings.in_renders = True, True, True
     scene.render.filepath = str(tmp_path / "pano_")
     frame = Path(bpy.path.abspath(scene.render.frame_path(frame=scene.frame_current)))
-    addon.addon.image_files.save_image(frame, np.zeros((120, 200, 4), np.float32))
-    addon.addon.legend_overlay._on_render_write(scene)
-    assert addon.addon.image_files.read_image(frame)[..., 3].max() > 0.5  # the colour bar, laid over the frame
+    addon.addon.bridge.image_files.save_image(frame, np.zeros((120, 200, 4), np.float32))
+    addon.addon.bridge.legends.on_render_write(scene)
+    assert addon.addon.bridge.image_files.read_image(frame)[..., 3].max() > 0.5  # the colour bar, laid over the frame
 
 
 def test_volviz_render_with_the_preview_engine_is_f12(addon, scene, gpu_info, tmp_path, volviz):
@@ -291,9 +291,9 @@ def test_volviz_render_with_the_preview_engine_is_f12(addon, scene, gpu_info, tm
     scene.render.engine = "CYCLES"  # the command line picks the engine, whatever the scene's
     blend = tmp_path / "iso.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
-    expected = addon.addon.preview_engine.render_with_engine(scene)
+    expected = addon.addon.bridge.render_setup.render_with_engine(scene)
     volviz("render", blend, "--engine", "preview", "--out", tmp_path / "iso.exr")
-    image = addon.addon.image_files.read_image(tmp_path / "iso.exr")
+    image = addon.addon.bridge.image_files.read_image(tmp_path / "iso.exr")
     np.testing.assert_allclose(image[..., :3], expected[..., :3], rtol=0, atol=ENGINE_VS_PREVIEW_ABS)
     refused = volviz("render", blend, "--engine", "preview", "--spp", "4", "--out", tmp_path / "x.exr", expect=2)
     assert "--spp" in refused.stderr and not (tmp_path / "x.exr").exists()
@@ -319,6 +319,6 @@ def test_volviz_render_clip_plane_cuts_as_volviz_preview_does(addon, scene, gpu_
         ["render", str(blend), "--engine", "preview", "--clip-plane", plane, "--out", str(tmp_path / "r.exr")]
     )
     assert status == 0, capsys.readouterr()
-    image = addon.addon.image_files.read_image(tmp_path / "r.exr")
+    image = addon.addon.bridge.image_files.read_image(tmp_path / "r.exr")
     # volviz render writes the frame over the world (black here): the premultiplied colour.
     np.testing.assert_allclose(image[..., :3], expected[..., :3], rtol=0, atol=CAMERA_ROUNDING_ABS)

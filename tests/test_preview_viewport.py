@@ -39,15 +39,15 @@ CAMERA = camera.Camera.perspective(camera.look_at((2.5, -3.2, 1.8), (0.2, -0.1, 
 def test_the_viewport_path_is_the_offscreen_path(addon, gpu_info, blob_object, mode):
     blob_object.volviz.preview_mode = mode
     blob_object.volviz.iso_value = 0.3
-    offscreen = addon.addon.preview_render.render_object_preview(blob_object, CAMERA)
-    items = addon.addon.viewport_draw.draw_items([blob_object], interactive=False)
+    offscreen = addon.addon.bridge.preview_render.render_object_preview(blob_object, CAMERA)
+    items = addon.addon.ui.viewport_draw.draw_items([blob_object], interactive=False)
     viewport = addon.gpu_shaders.raymarch.render_items(items, CAMERA)
     assert offscreen[..., 3].max() > 0.2
     np.testing.assert_array_equal(viewport, offscreen)
 
 
 def test_moving_the_view_draws_the_coarse_step(addon, gpu_info, blob_object):
-    items = addon.addon.viewport_draw.draw_items([blob_object], interactive=True)
+    items = addon.addon.ui.viewport_draw.draw_items([blob_object], interactive=True)
     volume = items[0][0].volume
     assert items[0][2].step_length(volume) == pytest.approx(min(volume.voxel_size) / 0.5)
 
@@ -55,9 +55,9 @@ def test_moving_the_view_draws_the_coarse_step(addon, gpu_info, blob_object):
 def test_the_clip_box_follows_the_object(addon, gpu_info, blob_object):
     blob_object.volviz.use_clip_box = True
     blob_object.volviz.clip_max = (0.5, 1.0, 1.0)
-    clipped = addon.addon.preview_render.render_object_preview(blob_object, CAMERA)
+    clipped = addon.addon.bridge.preview_render.render_object_preview(blob_object, CAMERA)
     blob_object.volviz.use_clip_box = False
-    full = addon.addon.preview_render.render_object_preview(blob_object, CAMERA)
+    full = addon.addon.bridge.preview_render.render_object_preview(blob_object, CAMERA)
     assert 0.2 < clipped[..., 3].sum() / full[..., 3].sum() < 0.8
 
 

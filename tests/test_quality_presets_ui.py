@@ -62,12 +62,12 @@ def test_choosing_a_preset_sets_its_knobs_and_editing_one_makes_it_custom(addon,
 
 
 def test_the_panel_prints_each_presets_price_from_the_study_or_an_estimate(addon, volume_obj):
-    record = addon.addon.study_record
+    record = addon.addon.bridge.study_record
     path = record.record_path()
     assert path is not None
     path.unlink(missing_ok=True)
     layout = RecordingLayout()
-    addon.addon.panels.draw_volume_settings(layout, volume_obj)
+    addon.addon.ui.panels.draw_volume_settings(layout, volume_obj)
     labels = [text for kind, text in layout.log if kind == "label"]
     for preset in quality_presets.PRESETS:
         line = next(t for t in labels if t.startswith(preset.label + ":"))
@@ -91,7 +91,7 @@ def test_the_panel_prints_each_presets_price_from_the_study_or_an_estimate(addon
     path.write_text(json.dumps(study))
     try:
         layout = RecordingLayout()
-        addon.addon.panels.draw_volume_settings(layout, volume_obj)
+        addon.addon.ui.panels.draw_volume_settings(layout, volume_obj)
         labels = [text for kind, text in layout.log if kind == "label"]
         assert any(t.startswith("Final: 500 ms, RMSE 0.01 (measured)") for t in labels), labels
     finally:

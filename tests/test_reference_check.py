@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _scene(addon, name: str, out) -> Path:
-    scenes = addon.addon.reference_scenes
+    scenes = addon.addon.bridge.reference_scenes
     return scenes.build_scene(scenes.SCENES[name], out)
 
 
@@ -36,7 +36,7 @@ def _open(blend):
 
 
 def test_cycles_and_mitsuba_agree_within_noise(addon, blend, tmp_path):
-    report = addon.addon.reference_check.run_check(_open(blend), spp=16, runs=4, out_dir=tmp_path)
+    report = addon.addon.bridge.reference_check.run_check(_open(blend), spp=16, runs=4, out_dir=tmp_path)
     assert report["passed"], report["noise_test"]
     # Single scattering is what the scene asks for; multiple scattering, skipped, is priced
     # and would visibly change this bright medium (albedo 1): far above the run-to-run noise.
@@ -51,7 +51,7 @@ def test_cycles_and_mitsuba_agree_within_noise(addon, blend, tmp_path):
 def test_an_absorbing_medium_skips_scattering_and_loses_nothing(addon, tmp_path):
     # Albedo 0: no scattering is simulated. Simulating it anyway changes the image by no
     # more than the noise between two runs (bound: 1.5x the run-to-run RMSE).
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, "absorbing", tmp_path))
     report = check.run_check(scene, spp=8, runs=3, out_dir=tmp_path / "check")
     assert report["passed"], report["noise_test"]
@@ -63,9 +63,9 @@ def test_an_absorbing_medium_skips_scattering_and_loses_nothing(addon, tmp_path)
 
 @pytest.mark.parametrize("factor", [2.0, 0.7])
 def test_the_check_fails_when_the_density_differs(addon, blend, tmp_path, factor):
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(blend)
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     wrong = type(reference)(
         reference.volume, check.scaled_extinction(reference.tf, factor), reference.camera, reference.environment
     )
@@ -104,11 +104,11 @@ def test_check_and_render_from_the_command_line(blend, tmp_path):
 
 
 def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(sun_blend)
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.sun is not None and reference.anisotropy == pytest.approx(0.8)
-    sun = addon.addon.reference_scenes.SCENES["sun_forward_g0.8"].sun
+    sun = addon.addon.bridge.reference_scenes.SCENES["sun_forward_g0.8"].sun
     np.testing.assert_allclose(reference.sun.direction, np.array(sun[0]) / np.linalg.norm(sun[0]), atol=1e-6)
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path)
     assert report["passed"], report["noise_test"]
@@ -118,9 +118,9 @@ def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
 def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_path, wrong):
     from dataclasses import replace
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(sun_blend)
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     if wrong == "phase flipped":
         question = replace(reference, anisotropy=-reference.anisotropy)
     else:
@@ -133,9 +133,9 @@ def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_p
 
 @pytest.mark.parametrize("name", ["multiple_scattering", "dense_tau_above_50", "anisotropic_voxels"])
 def test_more_reference_scenes_agree(addon, tmp_path, name):
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, name, tmp_path))
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     if name == "multiple_scattering":
         assert reference.effects.scattering == "multiple" and reference.effects.mitsuba_max_depth == -1
     elif name == "anisotropic_voxels":
@@ -150,11 +150,11 @@ def test_more_reference_scenes_agree(addon, tmp_path, name):
 def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, "point_light_40W", tmp_path))
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (light,) = reference.points
-    power_to_intensity = addon.addon.scene_lights.POINT_POWER_TO_INTENSITY
+    power_to_intensity = addon.addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY
     np.testing.assert_allclose(light.intensity, [40.0 / power_to_intensity] * 3, rtol=1e-6)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     # The other reading of a Blender watt found in the wild, P / (4 pi^2), is pi times darker: reported.
@@ -172,7 +172,7 @@ def test_the_check_operator_runs_on_the_current_frame(addon, blend, tmp_path):
 
 
 def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
-    steps = addon.addon.reference_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
+    steps = addon.addon.bridge.reference_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
     assert next(steps) == (1, 7)  # 3 runs x 2 renderers + multiple scattering priced
     steps.close()  # what a cancelled operator does
     assert not (tmp_path / "stopped").exists()
@@ -181,12 +181,12 @@ def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
 def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (spot,) = reference.spots
     assert spot.cutoff == pytest.approx(math.radians(15.0))  # half of Blender's 30 degree Spot Size
-    power_to_intensity = addon.addon.scene_lights.POINT_POWER_TO_INTENSITY
+    power_to_intensity = addon.addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY
     np.testing.assert_allclose(spot.intensity, [60.0 / power_to_intensity] * 3, rtol=1e-6)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     for label, wrong_spot in {
@@ -204,7 +204,7 @@ def test_a_spot_with_a_soft_edge_is_refused_by_the_check(addon, tmp_path):
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
     next(o for o in scene.objects if o.type == "LIGHT").data.spot_blend = 0.2
     with pytest.raises(addon.core.errors.VolVizError, match="Blend 0"):
-        addon.addon.scene_snapshot.reference_scene_of(scene)
+        addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert bpy.context.scene is scene
 
 
@@ -214,16 +214,16 @@ def test_a_camera_with_depth_of_field_is_refused_by_the_checks(addon, tmp_path):
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
     scene.camera.data.dof.use_dof = True
     with pytest.raises(addon.core.errors.VolVizError, match=f"{scene.camera.name}: has depth of field on"):
-        addon.addon.scene_snapshot.reference_scene_of(scene)
+        addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
 
 
 @pytest.mark.parametrize("name", ["area_light_rectangle", "area_light_disk"])
 def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, name):
     from dataclasses import replace
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, name, tmp_path))
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (area,) = reference.areas
     sx, sy = (1.0, 0.5) if name.endswith("rectangle") else (0.8, 0.8)
     a = sx * sy if name.endswith("rectangle") else math.pi * sx * sy / 4
@@ -237,10 +237,10 @@ def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, n
 def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, "environment_map", tmp_path))
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
-    sky = addon.addon.reference_scenes.gradient_sky()
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
+    sky = addon.addon.bridge.reference_scenes.gradient_sky()
     np.testing.assert_allclose(reference.environment_map, sky, atol=1e-6)  # read back from the saved EXR
     assert reference.environment == (0.0, 0.0, 0.0) and reference.effects.environment
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
@@ -257,12 +257,12 @@ def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_pat
 def test_an_emission_style_volume_is_checked_against_the_ea_integrator(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, "emission_absorption", tmp_path))
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")
     assert report["passed"], report["noise_test"]
     assert (tmp_path / "right" / "volviz_ea.exr").is_file() and report["method"].startswith("emission")
-    question = addon.addon.scene_snapshot.emission_question(scene)
+    question = addon.addon.bridge.scene_snapshot.emission_question(scene)
     brighter = replace(
         question.tf, color_points=tuple((u, tuple(1.1 * c for c in rgb)) for u, rgb in question.tf.color_points)
     )
@@ -282,12 +282,12 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
 
     import bpy
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open(_scene(addon, "environment", tmp_path))
     scene.camera.location = [1.8 * c for c in scene.camera.location]
     small = np.exp(-np.sum((np.mgrid[0:12, 0:12, 0:12].T - 5.5) ** 2, axis=-1) / 8.0).T
     np.save(tmp_path / "small.npy", small.astype(np.float32))
-    result = addon.addon.grid_import.import_grid(
+    result = addon.addon.bridge.grid_import.import_grid(
         tmp_path / "small.npy",
         tmp_path / "small.vdb",
         voxel_size=0.07,
@@ -303,7 +303,7 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     second.volviz.max_extinction = 12.0
     for point in second.volviz.color_points:
         point.color = (0.9, 0.6, 0.3)
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert len(reference.media) == 2
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     wrong_medium = replace(reference.more_media[0], tf=check.scaled_extinction(reference.more_media[0].tf, 2.0))
@@ -311,4 +311,4 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     assert not check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "wrong", mitsuba_reference=wrong)["passed"]
     second.location = (0.0, 0.0, -1.5)  # into the blobs' box
     with pytest.raises(addon.core.errors.VolVizError, match="overlap"):
-        addon.addon.scene_snapshot.reference_scene_of(scene)
+        addon.addon.bridge.scene_snapshot.reference_scene_of(scene)

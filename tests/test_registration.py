@@ -59,16 +59,18 @@ def test_preview(addon, gpu_info, setup):
 def test_cycles(addon, scene, setup, tmp_path):
     volume, cam, expected = setup
     tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))  # albedo 0: absorption only
-    vdb = addon.addon.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
-    addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
-    blender_camera = addon.addon.scene_setup.add_camera(scene, cam)
+    vdb = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    addon.addon.bridge.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
+    blender_camera = addon.addon.bridge.scene_setup.add_camera(scene, cam)
     # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
-    projection = addon.addon.scene_snapshot.camera_from_blender(scene, blender_camera).projection
+    projection = addon.addon.bridge.scene_snapshot.camera_from_blender(scene, blender_camera).projection
     np.testing.assert_allclose(projection, cam.projection, rtol=1e-5, atol=1e-6)
-    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    addon.addon.bridge.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
-    addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=32))
-    image = addon.addon.cycles_render.render_cycles(scene)
+    addon.addon.bridge.cycles_render.configure_cycles(
+        scene, effects, addon.addon.bridge.cycles_render.CyclesSettings(samples=32)
+    )
+    image = addon.addon.bridge.cycles_render.render_cycles(scene)
     darkness = 1.0 - image[..., :3].mean(axis=-1)
     assert darkness.max() > 0.3, "the voxel must show"
     assert np.linalg.norm(np.subtract(weighted_centroid(darkness), expected)) < REGISTRATION_PX
@@ -105,7 +107,7 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
     scene.camera = obj
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 80, 48, 100
     scene.render.pixel_aspect_x, scene.render.pixel_aspect_y = pixel_aspect
-    cam = addon.addon.scene_snapshot.camera_from_blender(scene)
+    cam = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     expected = cam.project([target])[0]
     assert 0 < expected[0] < 80 and 0 < expected[1] < 48
 
@@ -116,12 +118,14 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
         PreviewSettings(samples_per_voxel=8.0),
     )
     dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
-    vdb = addon.addon.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
-    addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
-    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    vdb = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    addon.addon.bridge.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
+    addon.addon.bridge.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
-    addon.addon.cycles_render.configure_cycles(scene, effects, addon.addon.cycles_render.CyclesSettings(samples=32))
-    cycles = 1.0 - addon.addon.cycles_render.render_cycles(scene)[..., :3].mean(axis=-1)
+    addon.addon.bridge.cycles_render.configure_cycles(
+        scene, effects, addon.addon.bridge.cycles_render.CyclesSettings(samples=32)
+    )
+    cycles = 1.0 - addon.addon.bridge.cycles_render.render_cycles(scene)[..., :3].mean(axis=-1)
     reference = addon.reference
     mitsuba = 1.0 - reference.mitsuba_render.render_mitsuba(
         reference.mitsuba_scene.ReferenceScene(volume, dark_tf, cam), spp=32
@@ -151,12 +155,12 @@ def test_depth_of_field_blurs_a_voxel_as_a_thin_lens_in_the_volviz_engine_and_cy
     volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
     target = volume.index_to_world_points([VOXEL])[0]
     dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
-    vdb = addon.addon.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
-    addon.addon.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
+    vdb = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    addon.addon.bridge.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
     eye = target + (2.5, -3.0, 2.0)
     cam = camera.Camera.perspective(camera.look_at(eye, target), 64, 64, math.radians(25), 0.5, 20.0)
-    blender_camera = addon.addon.scene_setup.add_camera(scene, cam)
-    addon.addon.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
+    blender_camera = addon.addon.bridge.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     distance = float(np.linalg.norm(eye - target))
     focus = 0.6 * distance
     rho = 4.0  # px
@@ -168,13 +172,13 @@ def test_depth_of_field_blurs_a_voxel_as_a_thin_lens_in_the_volviz_engine_and_cy
     def darkness(engine):
         if engine == "preview":
             scene.render.film_transparent = False
-            image = addon.addon.preview_engine.render_with_engine(scene)
+            image = addon.addon.bridge.render_setup.render_with_engine(scene)
         else:
             effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
-            addon.addon.cycles_render.configure_cycles(
-                scene, effects, addon.addon.cycles_render.CyclesSettings(samples=64)
+            addon.addon.bridge.cycles_render.configure_cycles(
+                scene, effects, addon.addon.bridge.cycles_render.CyclesSettings(samples=64)
             )
-            image = addon.addon.cycles_render.render_cycles(scene)
+            image = addon.addon.bridge.cycles_render.render_cycles(scene)
         return 1.0 - image[..., :3].mean(axis=-1)
 
     for engine in ("preview", "cycles"):

@@ -38,8 +38,8 @@ def _clipped_box(addon, scene, tmp_path):
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(centre + (0.0, -4.0, 0.0), centre), *SIZE, math.radians(40), 1.0, 10.0
     )
-    addon.addon.scene_setup.add_camera(scene, camera)
-    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    addon.addon.bridge.scene_setup.add_camera(scene, camera)
+    addon.addon.bridge.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
     return obj
 
 
@@ -61,25 +61,25 @@ def test_the_clip_box_cuts_cycles_and_eevee_where_it_cuts_the_preview(addon, sce
     obj = _clipped_box(addon, scene, tmp_path)
     scene.render.resolution_x, scene.render.resolution_y = SIZE
     scene.render.resolution_percentage = 100
-    preview = addon.addon.preview_engine.render_with_engine(scene)
+    preview = addon.addon.bridge.render_setup.render_with_engine(scene)
     expected = _cut_columns(preview)
-    unclipped_edge = addon.addon.scene_snapshot.camera_from_blender(scene).project(
+    unclipped_edge = addon.addon.bridge.scene_snapshot.camera_from_blender(scene).project(
         [np.array(obj.matrix_world)[:3, :3] @ (2.0, 0.6, 0.5)]
     )[0, 0]
     assert expected.mean() < unclipped_edge - 5, "the preview must cut the box"
 
     from volviz.core.effects import Effects
 
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=True, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=64),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=64),
     )
-    cycles = _cut_columns(addon.addon.cycles_render.render_cycles(scene))
+    cycles = _cut_columns(addon.addon.bridge.cycles_render.render_cycles(scene))
     np.testing.assert_allclose(cycles, expected, atol=CUT_EDGE_PX)
 
-    addon.addon.eevee_render.configure_eevee(scene)
-    eevee = _cut_columns(addon.addon.eevee_render.render_eevee(scene))
+    addon.addon.bridge.eevee_render.configure_eevee(scene)
+    eevee = _cut_columns(addon.addon.bridge.eevee_render.render_eevee(scene))
     np.testing.assert_allclose(eevee, expected, atol=CUT_EDGE_PX)
 
 
@@ -98,16 +98,20 @@ def test_an_oblique_clip_plane_cuts_cycles_and_eevee_where_it_cuts_the_preview(a
     plane.rotation_euler = (0.0, math.radians(-90 - 25), 0.0)  # +Z turned to -x, tilted about y
     scene.render.resolution_x, scene.render.resolution_y = SIZE
     scene.render.resolution_percentage = 100
-    expected = _cut_columns(addon.addon.preview_engine.render_with_engine(scene))
+    expected = _cut_columns(addon.addon.bridge.render_setup.render_with_engine(scene))
     assert np.ptp(expected) > 1.0, "the cut must be slanted"
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=True, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=64),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=64),
     )
-    np.testing.assert_allclose(_cut_columns(addon.addon.cycles_render.render_cycles(scene)), expected, atol=CUT_EDGE_PX)
-    addon.addon.eevee_render.configure_eevee(scene)
-    np.testing.assert_allclose(_cut_columns(addon.addon.eevee_render.render_eevee(scene)), expected, atol=CUT_EDGE_PX)
+    np.testing.assert_allclose(
+        _cut_columns(addon.addon.bridge.cycles_render.render_cycles(scene)), expected, atol=CUT_EDGE_PX
+    )
+    addon.addon.bridge.eevee_render.configure_eevee(scene)
+    np.testing.assert_allclose(
+        _cut_columns(addon.addon.bridge.eevee_render.render_eevee(scene)), expected, atol=CUT_EDGE_PX
+    )
 
 
 def _kept(image) -> np.ndarray:
@@ -131,22 +135,22 @@ def test_several_clip_planes_cut_the_preview_and_cycles_alike(addon, scene, gpu_
     assert bpy.ops.volviz.add_clip_plane() == {"FINISHED"}
     first = obj.volviz.clip_plane
     first.location, first.rotation_euler = (1.3, 0.6, 0.5), (0.0, math.radians(-90 - 20), 0.0)
-    one_plane = _kept(addon.addon.preview_engine.render_with_engine(scene))
+    one_plane = _kept(addon.addon.bridge.render_setup.render_with_engine(scene))
     assert bpy.ops.volviz.add_clip_plane() == {"FINISHED"}
     assert len(obj.volviz.more_clip_planes) == 1
     second = obj.volviz.more_clip_planes[0].plane
     second.location, second.rotation_euler = (0.9, 0.6, 0.7), (math.radians(180 - 15), 0.0, 0.0)  # +Z down
     bpy.context.view_layer.update()
-    preview = _kept(addon.addon.preview_engine.render_with_engine(scene))
+    preview = _kept(addon.addon.bridge.render_setup.render_with_engine(scene))
     assert preview.sum() < one_plane.sum() - 40, "the second plane must cut too"
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=True, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=64),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=64),
     )
-    cycles = _kept(addon.addon.cycles_render.render_cycles(scene))
+    cycles = _kept(addon.addon.bridge.cycles_render.render_cycles(scene))
     edge = preview ^ ndimage.binary_erosion(preview)
     near_edge = ndimage.binary_dilation(edge, iterations=int(math.ceil(CUT_EDGE_PX)))
     assert not np.any((cycles != preview) & ~near_edge)
     assert bpy.ops.volviz.remove_clip_plane(index=0) == {"FINISHED"}
-    assert np.array_equal(_kept(addon.addon.preview_engine.render_with_engine(scene)), one_plane)
+    assert np.array_equal(_kept(addon.addon.bridge.render_setup.render_with_engine(scene)), one_plane)

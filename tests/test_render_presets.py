@@ -44,9 +44,9 @@ def _open(blend):
 def test_each_preset_renders_as_the_preview_shows(addon, tmp_path, preset):
     scene = _open(_saved(addon, tmp_path, preset))
     assert scene.render.engine == "CYCLES" and scene.cycles.volume_biased == (preset != "final")
-    cycles = addon.addon.frame_output.render_still(scene)[..., :3]
-    engine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
-    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    cycles = addon.addon.bridge.frame_output.render_still(scene)[..., :3]
+    engine = addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3]
+    world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     bias = volume_bias(cycles, engine, world)
     assert abs(bias) <= DRAFT_PRESET_BIAS, f"{preset}: {100 * bias:+.2f} % at {cycles.shape[1]}x{cycles.shape[0]}"
 

@@ -28,7 +28,7 @@ def _last_json(done):
 
 def _in_view(addon, scene, corners) -> np.ndarray:
     """The corners' pixel positions, asserting each is in the image and inside the clip range."""
-    camera = addon.addon.scene_snapshot.camera_from_blender(scene)
+    camera = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     pixels = camera.project(corners)
     assert (pixels[:, 0] >= 0).all() and (pixels[:, 0] <= camera.width).all(), pixels
     assert (pixels[:, 1] >= 0).all() and (pixels[:, 1] <= camera.height).all(), pixels
@@ -47,7 +47,7 @@ def _box_mask(pixels, width, height) -> np.ndarray:
 
 
 def _load_rgb(addon, path) -> np.ndarray:
-    return addon.addon.image_files.read_image(path)[..., :3]
+    return addon.addon.bridge.image_files.read_image(path)[..., :3]
 
 
 def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, tmp_path):
@@ -87,7 +87,7 @@ def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, t
     assert not [o.name for o in scene.objects if o.type == "MESH"], "the startup cube came along"
     (obj,) = [o for o in scene.objects if o.type == "VOLUME"]
     scene.render.resolution_x, scene.render.resolution_y = 48, 40
-    volume = addon.addon.vdb_files.read_vdb(tmp_path / "brain.vdb")[0]
+    volume = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "brain.vdb")[0]
     corners = volume.world_corners() @ np.array(obj.matrix_world)[:3, :3].T + np.array(obj.matrix_world)[:3, 3]
     pixels = _in_view(addon, scene, corners)
 
@@ -129,7 +129,7 @@ def test_ui_import_frames_the_startup_camera_and_keeps_the_users_objects(addon, 
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "startup.blend"))
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 48, 27
-    cycles = addon.addon.cycles_render
+    cycles = addon.addon.bridge.cycles_render
     cycles.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.8, emission=False, environment=True),

@@ -47,20 +47,20 @@ def test_the_default_look_of_a_rotated_anisotropic_volume_is_cycles(addon, scene
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(centre + (2.0, -2.6, 1.2), centre), *SIZE, math.radians(40), 0.5, 20.0
     )
-    addon.addon.scene_setup.add_camera(scene, camera)
-    addon.addon.scene_setup.set_world_color(scene, (0.1, 0.15, 0.2), 1.0)
+    addon.addon.bridge.scene_setup.add_camera(scene, camera)
+    addon.addon.bridge.scene_setup.set_world_color(scene, (0.1, 0.15, 0.2), 1.0)
     render = scene.render
     render.resolution_x, render.resolution_y, render.resolution_percentage = *SIZE, 100 * SUPERSAMPLE
-    fine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
+    fine = addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3]
     preview = fine.reshape(SIZE[1], SUPERSAMPLE, SIZE[0], SUPERSAMPLE, 3).mean(axis=(1, 3))
     render.resolution_percentage = 100
     effects = Effects.for_medium(albedo=0.0, emission=True, environment=True)
     runs = []
     for seed in range(4):
-        addon.addon.cycles_render.configure_cycles(
-            scene, effects, addon.addon.cycles_render.CyclesSettings(samples=32, seed=seed)
+        addon.addon.bridge.cycles_render.configure_cycles(
+            scene, effects, addon.addon.bridge.cycles_render.CyclesSettings(samples=32, seed=seed)
         )
-        runs.append(addon.addon.cycles_render.render_cycles(scene)[..., :3])
+        runs.append(addon.addon.bridge.cycles_render.render_cycles(scene)[..., :3])
     assert np.abs(preview - 0.5 * (0.1 + 0.2)).max() > 0.1, "the view must show the volume"
     result = addon.reference.noise_test.compare_to_deterministic(np.array(runs), preview)
     assert result.passed, result.as_dict()

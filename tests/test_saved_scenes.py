@@ -42,9 +42,9 @@ def _saved(addon, tmp_path, engine):
 
 def _engine_image(addon, scene):
     previous = scene.render.engine
-    scene.render.engine = addon.addon.render_setup.PREVIEW_ENGINE_ID
+    scene.render.engine = addon.addon.bridge.render_setup.PREVIEW_ENGINE_ID
     scene.render.resolution_percentage = PERCENTAGE * SUPERSAMPLE
-    fine = addon.addon.frame_output.render_still(scene)[..., :3]
+    fine = addon.addon.bridge.frame_output.render_still(scene)[..., :3]
     scene.render.resolution_percentage = PERCENTAGE
     scene.render.engine = previous
     h, w = fine.shape[0] // SUPERSAMPLE, fine.shape[1] // SUPERSAMPLE
@@ -53,8 +53,8 @@ def _engine_image(addon, scene):
 
 def test_saved_with_the_volviz_engine_f12_is_the_preview(addon, gpu_info, tmp_path):
     scene = _saved(addon, tmp_path, "preview")
-    assert scene.render.engine == addon.addon.render_setup.PREVIEW_ENGINE_ID
-    image = addon.addon.frame_output.render_still(scene)[..., :3]
+    assert scene.render.engine == addon.addon.bridge.render_setup.PREVIEW_ENGINE_ID
+    image = addon.addon.bridge.frame_output.render_still(scene)[..., :3]
     assert image.shape[:2] == (54, 96) and image.max() > 0.1
 
 
@@ -65,7 +65,7 @@ def test_saved_with_cycles_f12_is_the_preview_within_noise(addon, gpu_info, tmp_
     runs = []
     for seed in range(4):
         scene.cycles.seed = seed  # the saved settings otherwise, F12 as the user presses it
-        runs.append(addon.addon.frame_output.render_still(scene)[..., :3])
+        runs.append(addon.addon.bridge.frame_output.render_still(scene)[..., :3])
     result = addon.reference.noise_test.compare_to_deterministic(
         np.array(runs), engine, samples_per_pixel=scene.cycles.samples
     )
@@ -79,7 +79,7 @@ def test_saved_with_eevee_f12_is_the_preview_within_its_bias(addon, gpu_info, tm
     assert scene.render.engine == "BLENDER_EEVEE" and scene.volviz_fit_eevee
     assert scene.eevee.volumetric_tile_size == "4"  # fitted at the saved 1920 x 1080 ...
     engine = _engine_image(addon, scene)
-    image = addon.addon.frame_output.render_still(scene)[..., :3]
+    image = addon.addon.bridge.frame_output.render_still(scene)[..., :3]
     assert scene.eevee.volumetric_tile_size == "1"  # ... and again at 96 x 54 for this render
-    world = np.asarray(addon.addon.scene_snapshot.world_color(scene))
+    world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     assert abs(volume_bias(image, engine, world)) <= EEVEE_VOLUME_BIAS

@@ -50,34 +50,34 @@ def _preview_then_cycles(addon, scene, eye_offset):
     camera = addon.core.camera.Camera.perspective(
         addon.core.camera.look_at(centre + eye_offset, centre), *SIZE, math.radians(40), 0.5, 20.0
     )
-    addon.addon.scene_setup.add_camera(scene, camera)
-    addon.addon.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
+    addon.addon.bridge.scene_setup.add_camera(scene, camera)
+    addon.addon.bridge.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 1.0)
     render = scene.render
     render.resolution_x, render.resolution_y, render.resolution_percentage = *SIZE, 100 * SUPERSAMPLE
-    fine = addon.addon.preview_engine.render_with_engine(scene)[..., :3]
+    fine = addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3]
     preview = fine.reshape(SIZE[1], SUPERSAMPLE, SIZE[0], SUPERSAMPLE, 3).mean(axis=(1, 3))
     render.resolution_percentage = 100
     assert bpy.ops.volviz.slice_meshes(hide_volume=True) == {"FINISHED"}
-    addon.addon.cycles_render.configure_cycles(
+    addon.addon.bridge.cycles_render.configure_cycles(
         scene,
         Effects.for_medium(albedo=0.0, emission=True, environment=False),
-        addon.addon.cycles_render.CyclesSettings(samples=64),
+        addon.addon.bridge.cycles_render.CyclesSettings(samples=64),
     )
-    return preview, addon.addon.cycles_render.render_cycles(scene)[..., :3]
+    return preview, addon.addon.bridge.cycles_render.render_cycles(scene)[..., :3]
 
 
 def test_cycles_renders_the_preview_slices(addon, scene, gpu_info, tmp_path):
 
     obj = _volume(addon, scene, tmp_path)
     preview, cycles = _preview_then_cycles(addon, scene, (0.5, -3.0, 0.7))
-    assert len(addon.addon.slice_meshes.slices_of(obj)) == 4
+    assert len(addon.addon.bridge.slice_meshes.slices_of(obj)) == 4
     assert preview.max() > 0.3, "the view must show the slices"
     rmse = float(np.sqrt(np.mean((cycles - preview) ** 2)))
     assert rmse < SLICE_PLANES_RMSE, rmse
     obj.volviz.slice_count = 2  # an edit rebuilds the planes
-    assert len(addon.addon.slice_meshes.slices_of(obj)) == 2
+    assert len(addon.addon.bridge.slice_meshes.slices_of(obj)) == 2
     obj.volviz.slices = "none"
-    assert addon.addon.slice_meshes.slices_of(obj) == []
+    assert addon.addon.bridge.slice_meshes.slices_of(obj) == []
 
 
 def test_an_oblique_slice_renders_in_cycles_as_in_the_preview(addon, scene, gpu_info, tmp_path):
@@ -94,7 +94,7 @@ def test_an_oblique_slice_renders_in_cycles_as_in_the_preview(addon, scene, gpu_
     plane.rotation_euler = (math.radians(30), math.radians(20), 0.0)
     bpy.context.view_layer.update()
     preview, cycles = _preview_then_cycles(addon, scene, (1.2, -2.6, 1.6))
-    (slice_obj,) = addon.addon.slice_meshes.slices_of(obj)
+    (slice_obj,) = addon.addon.bridge.slice_meshes.slices_of(obj)
     assert 3 <= len(slice_obj.data.vertices) <= 6
     assert preview.max() > 0.3 and (preview.sum(axis=-1) > 0.05).mean() > 0.2, "the view must show the slice"
     rmse = float(np.sqrt(np.mean((cycles - preview) ** 2)))

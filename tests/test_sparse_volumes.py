@@ -134,7 +134,7 @@ def test_what_needs_a_dense_copy_is_refused(addon, gpu_info):
 
 def _write_vdb(addon, path, pieces):
     """A VDB of float arrays placed at voxel offsets, voxels of 0.01 m."""
-    vdb = addon.addon.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_files.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     for offset, array in pieces:
@@ -150,7 +150,7 @@ def test_a_vdb_reads_to_the_bricks_of_its_dense_copy(addon, tmp_path, layout):
     # regions of its lower internal nodes, tiles of 16x16 bricks a layer): the same bricks as
     # cutting the whole dense box, with pieces across region borders (a negative offset too)
     # and an active tile of a constant (no leaves under it).
-    vdb_files = addon.addon.vdb_files
+    vdb_files = addon.addon.bridge.vdb_files
     pieces = [((3, 5, 7), _cloud().data)]
     if layout != "one cloud":
         pieces += [((120, -20, 250), _cloud().data), ((200, 130, 60), _cloud(0.0).data[::-1])]
@@ -191,7 +191,7 @@ def test_a_cloud_in_a_large_box_previews_from_its_bricks(addon, gpu_info, tmp_pa
     # twice. Drawn from its bricks it is at full resolution: equal to the dense draw of its
     # upper piece alone (the rays enter both boxes at the same top face, so the samples sit
     # at the same places), seen from above.
-    raymarch, vdb_files = addon.gpu_shaders.raymarch, addon.addon.vdb_files
+    raymarch, vdb_files = addon.gpu_shaders.raymarch, addon.addon.bridge.vdb_files
     both, alone = _far_cloud(addon, tmp_path)
     sparse = vdb_files.read_vdb_preview(both)
     assert isinstance(sparse, addon.core.sparse_volume.SparseVolume)
@@ -210,7 +210,7 @@ def test_a_cloud_in_a_large_box_previews_from_its_bricks(addon, gpu_info, tmp_pa
 def test_the_command_line_previews_a_far_flung_cloud(addon, volviz, tmp_path):
     both, _alone = _far_cloud(addon, tmp_path)
     info = json.loads(volviz("info", both, "--json").stdout.strip().splitlines()[-1])["grids"][0]
-    piece = addon.addon.vdb_files.read_vdb(_alone)[0].data
+    piece = addon.addon.bridge.vdb_files.read_vdb(_alone)[0].data
     assert info["shape"] == [FAR + CLOUD_EDGE + 2] * 3  # the active box and a voxel of background around it
     assert info["sum"] == pytest.approx(2 * float(piece.sum(dtype=np.float64)), rel=1e-9)
     done = volviz("preview", both, "--mode", "mip", "--out", tmp_path / "far.png", "--json")
@@ -226,7 +226,7 @@ def test_the_command_line_previews_a_far_flung_cloud(addon, volviz, tmp_path):
 
 
 def test_a_cloud_too_big_for_its_bricks_is_refused_with_the_numbers(addon, tmp_path):
-    vdb_files = addon.addon.vdb_files
+    vdb_files = addon.addon.bridge.vdb_files
     path = _write_vdb(addon, tmp_path / "dense.vdb", [((0, 0, 0), np.ones((64, 64, 64), np.float32))])
     grid = vdb_files._float_grids(path)[0]
     with pytest.raises(addon.core.errors.VolVizError, match=r"dense\.vdb.*grid 'density'.*262,144 active voxels"):
@@ -240,7 +240,7 @@ def test_a_cloud_too_big_for_its_bricks_is_refused_with_the_numbers(addon, tmp_p
 
 def test_a_voxel_that_is_not_finite_is_refused_naming_it(addon, tmp_path):
     # The dense read refuses a NaN (Volume does); the bricks must too: never a NaN in a texture.
-    vdb_files = addon.addon.vdb_files
+    vdb_files = addon.addon.bridge.vdb_files
     piece = _blob((16, 16, 16), (8, 8, 8), 6)
     path = _write_vdb(addon, tmp_path / "nan.vdb", [((0, 0, 0), piece), ((1200,) * 3, piece)])
     vdb = vdb_files.openvdb_module()
@@ -272,25 +272,25 @@ def test_a_far_flung_cloud_imports_in_place_and_f12_draws_it_saved_and_reopened(
     assert bpy.ops.volviz.import_grid(filepath=str(both), frame_camera=False) == {"FINISHED"}
     obj = bpy.context.active_object
     assert bpy.path.abspath(obj.data.filepath) == str(both)
-    dense = addon.addon.vdb_files.read_vdb_preview(alone)
+    dense = addon.addon.bridge.vdb_files.read_vdb_preview(alone)
     cam = _view_from_above(dense)
-    addon.addon.scene_setup.add_camera(scene, cam)
+    addon.addon.bridge.scene_setup.add_camera(scene, cam)
     scene.render.engine = "VOLVIZ"
     scene.render.film_transparent = True
     scene.render.resolution_x, scene.render.resolution_y = cam.width, cam.height
     scene.render.resolution_percentage = 100
-    volume_object, raymarch = addon.addon.volume_object, addon.gpu_shaders.raymarch
+    volume_object, raymarch = addon.addon.bridge.volume_object, addon.gpu_shaders.raymarch
     tf = volume_object.transfer_function_of(obj.volviz)
     settings = volume_object.preview_settings_of(obj, dense)
     expected = raymarch.render_offscreen(raymarch.VolumeResources.create(dense, tf), cam, settings)
     assert expected[..., 3].max() > 0.1  # the default TF (extinction for the whole 10 m box) is faint here
-    image = addon.addon.preview_engine.render_with_engine(scene)
+    image = addon.addon.bridge.render_setup.render_with_engine(scene)
     assert np.abs(image - expected).max() <= SPARSE_FAR_VS_DENSE_ABS
-    addon.addon.preview_cache.resources_for(obj)
-    assert "stored bricks" in addon.addon.preview_cache.shown_bricks(obj)
+    addon.addon.bridge.preview_cache.resources_for(obj)
+    assert "stored bricks" in addon.addon.bridge.preview_cache.shown_bricks(obj)
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "far.blend"))
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "far.blend"))
-    reopened = addon.addon.preview_engine.render_with_engine(bpy.context.scene)
+    reopened = addon.addon.bridge.render_setup.render_with_engine(bpy.context.scene)
     assert np.abs(reopened - expected).max() <= SPARSE_FAR_VS_DENSE_ABS
 
 
@@ -299,7 +299,7 @@ def test_a_clouds_bricks_are_read_again_from_the_brick_cache_while_its_vdb_is_th
     # cache (the user's cache folder, nothing beside the VDB); the next read is the cache's,
     # bit for bit the scan's. A VDB written again (new values, same name) is scanned again;
     # a damaged entry is a miss, never a wrong read.
-    vdb_files, brick_cache = addon.addon.vdb_files, addon.addon.brick_cache
+    vdb_files, brick_cache = addon.addon.bridge.vdb_files, addon.core.brick_cache
     scans = []
     real_scan = vdb_files.scan_vdb_bricks
 
@@ -331,7 +331,7 @@ def test_a_clouds_bricks_are_read_again_from_the_brick_cache_while_its_vdb_is_th
 def test_the_brick_cache_keeps_under_its_limit_by_removing_the_entries_used_longest_ago(addon, tmp_path):
     import os
 
-    brick_cache = addon.addon.brick_cache
+    brick_cache = addon.core.brick_cache
     for number, used in enumerate((300, 100, 200)):  # entry 1 used longest ago, then 2
         (tmp_path / f"e{number}.bricks.npy").write_bytes(bytes(1000))
         meta = tmp_path / f"e{number}.meta.npz"

@@ -43,7 +43,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     record = json.loads(obj["volviz_particles"])
     assert record["fields"] == ["density", "temperature"] and max(record["grid"]["shape"]) == 40
     # The VDB holds what the CPU reference computes from the same file (independent path).
-    vdb = addon.addon.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath), "density")[0]
+    vdb = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath), "density")[0]
     core = addon.core
     particles, _ = core.sph_estimates.complete(core.particle_readers.read_particles(path))
     grid = core.sph_grid.ResampleGrid(
@@ -52,7 +52,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     assert record["level_h"] == 2.0 and record["box_h"] == 1.0  # the Quality preset, recorded for added fields
     settings = core.sph_deposit.DepositSettings(level_h=2.0)
     cpu, report = core.sph_deposit.resample_cpu(core.sph_deposit.plan_deposit(particles, grid, ["density"], settings))
-    full = addon.addon.fields_on_demand.place_on_grid(vdb, grid).data
+    full = addon.addon.bridge.fields_on_demand.place_on_grid(vdb, grid).data
     assert np.abs(full - cpu["density"]).max() / cpu["density"].max() < SPH_GPU_VS_CPU_REL
     assert abs(report.mass_on_grid / 2.0 - 1) < 1e-3
 
@@ -64,12 +64,12 @@ def test_a_field_added_later_is_the_only_one_resampled(addon, scene, tmp_path):
     bpy.ops.volviz.import_particles(filepath=str(path), resolution=24)
     obj = bpy.data.objects["p"]
     written = bpy.path.abspath(obj.data.filepath)
-    before = addon.addon.vdb_files.read_vdb(written, "density")[0].data.copy()
-    result = addon.addon.particle_import.resample_field(obj, "velocity", backend="cpu")
+    before = addon.addon.bridge.vdb_files.read_vdb(written, "density")[0].data.copy()
+    result = addon.addon.bridge.particle_import.resample_field(obj, "velocity", backend="cpu")
     assert [v.field_name for v in result.volumes] == ["velocity"]  # just that field
-    names = sorted(v.field_name for v in addon.addon.vdb_files.read_vdb(written))
+    names = sorted(v.field_name for v in addon.addon.bridge.vdb_files.read_vdb(written))
     assert names == ["density", "velocity"]
-    after = addon.addon.vdb_files.read_vdb(written, "density")[0].data
+    after = addon.addon.bridge.vdb_files.read_vdb(written, "density")[0].data
     np.testing.assert_array_equal(after, before)
     assert obj.volviz.field_name == "velocity"
     assert json.loads(obj["volviz_particles"])["fields"] == ["density", "velocity"]
@@ -90,7 +90,7 @@ def test_bad_particle_files_leave_the_scene_as_it_was(addon, scene, tmp_path, co
     assert str(path) in str(err.value) and message in str(err.value)
     assert _counts() == before
     assert not (tmp_path / "bad.vdb").exists()
-    assert not list(addon.addon.output_paths.output_folder().glob("bad*.vdb"))
+    assert not list(addon.addon.ui.output_paths.output_folder().glob("bad*.vdb"))
 
 
 def test_resample_sph_command_line(volviz, tmp_path):

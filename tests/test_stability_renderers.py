@@ -23,7 +23,7 @@ ENGINES = ("cycles", "mitsuba")
 def _open_scene(addon, tmp_path, **spec):
     import bpy
 
-    scenes = addon.addon.reference_scenes
+    scenes = addon.addon.bridge.reference_scenes
     path = scenes.build_scene(scenes.SceneSpec(resolution=(24, 20), **spec), tmp_path)
     bpy.ops.wm.open_mainfile(filepath=str(path))
     return bpy.context.scene
@@ -36,9 +36,9 @@ def _assert_sane(image):
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_albedo_one_in_a_white_furnace_is_invisible(addon, tmp_path, engine):
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open_scene(addon, tmp_path, albedo=1.0, multiple=True, max_extinction=20.0)
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.effects.scattering == "multiple"
     image = check.render_engine(scene, engine, spp=32, reference=reference)
     _assert_sane(image)
@@ -48,9 +48,9 @@ def test_albedo_one_in_a_white_furnace_is_invisible(addon, tmp_path, engine):
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_medium_of_optical_depth_1e4_is_opaque_and_finite(addon, tmp_path, engine):
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
     scene = _open_scene(addon, tmp_path, albedo=0.8, max_extinction=3e4)
-    reference = addon.addon.scene_snapshot.reference_scene_of(scene)
+    reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.tf.max_extinction * 0.5 > 1e4  # sigma_max over about the blob's radius
     image = check.render_engine(scene, engine, spp=16, reference=reference)
     _assert_sane(image)
@@ -71,13 +71,13 @@ def test_values_far_from_one_reach_cycles_intact(addon, tmp_path, scale):
     # (RMSE within 1.3x, mean within 0.01).
     import bpy
 
-    check = addon.addon.reference_check
+    check = addon.addon.bridge.reference_check
 
     def render(value_scale, seed):
         scene = _open_scene(
             addon, tmp_path / f"s{value_scale:g}", albedo=0.8, max_extinction=6.0, value_scale=value_scale
         )
-        obj = addon.addon.scene_snapshot.volviz_objects(scene)[0]
+        obj = addon.addon.bridge.scene_snapshot.volviz_objects(scene)[0]
         assert obj.volviz.value_max > 0.5 * value_scale  # the TF range follows the data
         image = check.render_engine(scene, "cycles", spp=16, seed=seed)
         bpy.ops.wm.read_homefile(use_empty=True)

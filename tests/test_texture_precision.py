@@ -91,7 +91,7 @@ def test_log_scale_and_label_maps_keep_float32(addon, gpu_info):
     log_tf = transfer_function.preset("inferno", (1e-3, 1e3), 1.0, log_scale=True)
     with pytest.raises(addon.core.errors.VolVizError, match="log-scale transfer function needs float32"):
         addon.gpu_shaders.raymarch.VolumeResources.create(volume, log_tf, "unorm16")
-    resources, _level = addon.addon.preview_render.preview_resources(volume, log_tf, "unorm8")
+    resources, _level = addon.addon.bridge.preview_render.preview_resources(volume, log_tf, "unorm8")
     assert resources.precision == "float32"
 
 

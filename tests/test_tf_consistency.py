@@ -97,7 +97,7 @@ def _bake(addon, tf, which: str) -> tuple[np.ndarray, np.ndarray]:
     """
     import bpy
 
-    scene = addon.addon.scene_setup.reset_to_empty_scene()
+    scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
     bpy.ops.mesh.primitive_plane_add()
     plane = bpy.context.active_object
     material = bpy.data.materials.new("bake")
@@ -113,7 +113,7 @@ def _bake(addon, tf, which: str) -> tuple[np.ndarray, np.ndarray]:
     to_value.clamp = False
     tree.links.new(coords.outputs["UV"], split.inputs["Vector"])
     tree.links.new(split.outputs["X"], to_value.inputs["Value"])
-    color, sigma = addon.addon.cycles_material.tf_node_chain(tree, to_value.outputs["Result"], tf, "bake LUT")
+    color, sigma = addon.addon.bridge.cycles_material.tf_node_chain(tree, to_value.outputs["Result"], tf, "bake LUT")
     emission = tree.nodes.new("ShaderNodeEmission")
     output = tree.nodes.new("ShaderNodeOutputMaterial")
     if which == "colour":

@@ -12,11 +12,11 @@ U = np.linspace(0.0, 1.0, 37)
 
 
 def _tf(addon, obj):
-    return addon.addon.volume_object.transfer_function_of(obj.volviz)
+    return addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
 
 
 def _editor(addon, obj):
-    return addon.addon.tf_widgets.nodes_of(obj)
+    return addon.addon.bridge.tf_widgets.nodes_of(obj)
 
 
 def _preview_lut(addon, obj):
@@ -35,14 +35,14 @@ def _preview_mip(addon, obj):
     from volviz.core import camera
     from volviz.core.preview_settings import PreviewSettings
 
-    (volume,) = addon.addon.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
+    (volume,) = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
     nx, ny, nz = volume.shape
     centre = volume.index_to_world_points([((nx - 1) / 2, (ny - 1) / 2, (nz - 1) / 2)])[0]
     world = np.array(obj.matrix_world)
     centre = (world @ np.append(centre, 1.0))[:3]
     c2w = camera.look_at(centre + (0, 0, 50.0), centre, up=(0, 1, 0))
     cam = camera.Camera.orthographic(c2w, nx, ny, nx * volume.voxel_size[0], clip_start=1.0, clip_end=100.0)
-    image = addon.addon.preview_render.render_object_preview(obj, cam, PreviewSettings(mode="mip"))
+    image = addon.addon.bridge.preview_render.render_object_preview(obj, cam, PreviewSettings(mode="mip"))
     top = volume.data[:, :, -1].T[::-1]  # rows from the top of the image (+y up)
     return image, _tf(addon, obj).normalise(top)
 
@@ -103,7 +103,7 @@ def test_a_curve_edit_drives_the_extinction(addon, gpu_info, volume_obj):
     points.new(0.5, 0.8).handle_type = "VECTOR"
     points[0].location = (0.0, 0.1)
     curve.mapping.update()
-    addon.addon.tf_editor.reconcile_all()  # what the panel's redraw schedules
+    addon.addon.ui.tf_editor.reconcile_all()  # what the panel's redraw schedules
     sigma_max = volume_obj.volviz.max_extinction
     expected = np.interp(U, [0.0, 0.5, 1.0], [0.1, 0.8, 1.0])
     np.testing.assert_allclose(_curve(curve), expected, atol=1e-6)
@@ -121,7 +121,7 @@ def test_smooth_ramps_and_curves_are_sampled(addon, gpu_info, volume_obj):
     elements.new(0.3).color = (1.0, 0.0, 0.0, 1.0)
     curve.mapping.curves[0].points.new(0.3, 0.7)  # an AUTO (smooth) handle
     curve.mapping.update()
-    addon.addon.tf_editor.reconcile_all()
+    addon.addon.ui.tf_editor.reconcile_all()
     assert len(volume_obj.volviz.color_points) == 256
     lut = _preview_lut(addon, volume_obj)
     np.testing.assert_allclose(lut[:, :3], _ramp(ramp), atol=TF_EDITOR_SAMPLED_ABS)
@@ -169,7 +169,7 @@ def test_an_import_failing_in_the_editor_leaves_nothing_behind(addon, scene, tmp
     def broken(obj):
         raise ValueError("the editor broke")
 
-    monkeypatch.setattr(addon.addon.tf_widgets, "write_editor", broken)
+    monkeypatch.setattr(addon.addon.bridge.tf_widgets, "write_editor", broken)
     before = (len(bpy.data.node_groups), len(bpy.data.objects), len(bpy.data.volumes), len(bpy.data.materials))
     np.save(tmp_path / "g.npy", np.ones((3, 3, 3)))
     with pytest.raises(RuntimeError, match="g.npy"):

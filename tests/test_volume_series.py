@@ -73,7 +73,7 @@ def _peak(volume):
 def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, tmp_path):
     import bpy
 
-    series = addon.addon.volume_series
+    series = addon.addon.bridge.volume_series
     first = write_blob_series(tmp_path / "in")
     out = tmp_path / "baked"
     result = series.bake_series(first, out)
@@ -81,7 +81,7 @@ def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, t
         "blob_0001.vdb",
         "blob_0002.vdb",
     ]
-    read_vdb = addon.addon.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_files.read_vdb
     for k, path in enumerate(result.files):
         assert np.allclose(_peak(read_vdb(path)[0]), blob_centre(k))
     # A second bake converts nothing; a changed input converts only its step.
@@ -93,7 +93,7 @@ def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, t
     assert third.converted == [3]
     # The Volume sequence: step k at frame 5 + k, forwards and backwards.
     obj = series.make_volume_sequence(scene.collection, third, frame_start=5)
-    file_at = addon.addon.volume_object.volume_file_at
+    file_at = addon.addon.bridge.volume_object.volume_file_at
     for k in list(range(STEPS)) + list(reversed(range(STEPS))):
         scene.frame_set(5 + k)
         path = file_at(obj)
@@ -153,10 +153,12 @@ def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_p
     folder = Path(bpy.path.abspath(obj.data.filepath)).parent
     assert folder.name == "blob_vdb" and not (tmp_path / "in" / "blob_vdb").exists()
     assert sorted(p.name for p in folder.glob("*.vdb")) == [f"blob_{k:04d}.vdb" for k in range(1, 5)]
-    read_vdb = addon.addon.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_files.read_vdb
     for k in (0, 3, 1):
         scene.frame_set(3 + k)
-        np.testing.assert_allclose(_peak(read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]), blob_centre(k))
+        np.testing.assert_allclose(
+            _peak(read_vdb(addon.addon.bridge.volume_object.volume_file_at(obj))[0]), blob_centre(k)
+        )
     names = set(bpy.data.objects.keys())
     with pytest.raises(RuntimeError, match="no files"):
         bpy.ops.volviz.import_series(filepath=str(tmp_path / "in" / "none_0001.npy"))
@@ -188,8 +190,8 @@ def _assert_one_step_per_time(addon, path, tmp_path):
     series = find_series(path)
     assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
     options = addon.core.bake_options.BakeOptions(fields=("T",), resolution=12, backend="cpu")
-    result = addon.addon.volume_series.bake_series(path, tmp_path / "baked", options=options)
-    read_vdb = addon.addon.vdb_files.read_vdb
+    result = addon.addon.bridge.volume_series.bake_series(path, tmp_path / "baked", options=options)
+    read_vdb = addon.addon.bridge.vdb_files.read_vdb
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
     assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
@@ -210,8 +212,8 @@ def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
 def _playing(addon, scene, tmp_path, monkeypatch, steps, stride=1):
     """A baked blob sequence from frame 1 with the prefetcher and the GPU cache cleared and
     decoding ahead on although headless (no window draws): (obj, result, prefetch, cache)."""
-    series = addon.addon.volume_series
-    prefetch, cache = addon.addon.step_prefetch, addon.addon.preview_cache
+    series = addon.addon.bridge.volume_series
+    prefetch, cache = addon.addon.bridge.step_prefetch, addon.addon.bridge.preview_cache
     result = series.bake_series(write_blob_series(tmp_path / "in", steps=steps), tmp_path / "baked", stride=stride)
     obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
     monkeypatch.setattr(prefetch, "PREFETCH_WITHOUT_WINDOW", True)
@@ -249,7 +251,7 @@ def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info
     for frame in (8, 7):  # scrubbing back: the handler now decodes the frames before
         show(frame)
     assert stats.stalls - stalls == 2
-    assert addon.addon.frame_handler.on_frame_change in bpy.app.handlers.frame_change_post
+    assert addon.addon.ui.frame_handler.on_frame_change in bpy.app.handlers.frame_change_post
 
 
 def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, tmp_path, monkeypatch):
@@ -363,8 +365,8 @@ def test_a_rebake_rewrites_no_in_between_frame_and_a_new_stride_reconverts(addon
     # The cache covers the interpolated frames too: the same bake again writes nothing.
     # With another stride the step files move (step k at frame k * stride + 1); an old
     # in-between file now at a step's name must not be taken for that step.
-    series = addon.addon.volume_series
-    read_vdb = addon.addon.vdb_files.read_vdb
+    series = addon.addon.bridge.volume_series
+    read_vdb = addon.addon.bridge.vdb_files.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     out = tmp_path / "slow"
     series.bake_series(first, out, stride=3)
@@ -392,13 +394,13 @@ def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, sc
     from volviz.core import transfer_function as tfm
 
     cool_warm = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (1.0, 1.0)), 4.0)
-    addon.addon.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
-    first = addon.addon.vdb_files.read_vdb(result.files[0])[0]
+    addon.addon.bridge.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
+    first = addon.addon.bridge.vdb_files.read_vdb(result.files[0])[0]
     cam = camera.frame_points(first.world_corners(), 40, 40, fov_x=math.radians(40))
     cut = SliceSettings(planes=((2, 0.4),), opacity=1.0)
 
     def images():
-        items = addon.addon.viewport_draw.draw_items([obj], interactive=False)
+        items = addon.addon.ui.viewport_draw.draw_items([obj], interactive=False)
         resources = items[0][0]
         return resources, raymarch.render_items(items, cam), slices.render_slices(resources, cam, cut)
 
@@ -426,8 +428,8 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the
     # steps themselves stay where they were baked, and the sequence plays every frame.
-    series = addon.addon.volume_series
-    read = addon.addon.vdb_files.read_vdb
+    series = addon.addon.bridge.volume_series
+    read = addon.addon.bridge.vdb_files.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     result = series.bake_series(first, tmp_path / "slow", stride=3)
     assert [f.name for f in result.files] == [f"blob_{n:04d}.vdb" for n in range(1, 8)]
@@ -465,10 +467,10 @@ def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene,
     assert bpy.ops.volviz.import_series(filepath=str(path), frame_start=1) == {"FINISHED"}
     obj = bpy.context.view_layer.objects.active
     assert obj.data.is_sequence and obj.data.frame_duration == 3
-    read_vdb = addon.addon.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_files.read_vdb
     for k in (2, 0, 1):
         scene.frame_set(1 + k)
-        volume = read_vdb(addon.addon.volume_object.volume_file_at(obj))[0]
+        volume = read_vdb(addon.addon.bridge.volume_object.volume_file_at(obj))[0]
         assert volume.magnification == 10.0
         np.testing.assert_allclose(volume.voxel_size, (0.02,) * 3, rtol=1e-6)
         np.testing.assert_allclose(_peak(volume), blob_centre(k))  # its voxel index
