@@ -91,7 +91,7 @@ def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int)
     scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
     result = addon.addon.bridge.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
     obj = addon.addon.bridge.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
-    addon.addon.bridge.volume_object.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
+    addon.addon.bridge.tf_settings.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
     prefetch.PREFETCH_WITHOUT_WINDOW = True
     prefetch.PREFETCHER.clear()
     cache.clear()

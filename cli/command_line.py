@@ -460,7 +460,8 @@ def _preview_legends(args, volume, tf, camera):
 def _cut_scene(scene, planes) -> None:
     """--clip-plane on render: an Empty per plane, cutting every VolViz volume of the scene
     (the preview, Cycles and EEVEE alike, as the UI's clip planes do)."""
-    from ..addon.bridge.volume_object import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty, refresh_material
+    from ..addon.bridge.clip_planes import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty
+    from ..addon.bridge.object_material import refresh_material
 
     if not planes:
         return

@@ -23,7 +23,7 @@ from ..addon.bridge.image_files import save_png
 from ..addon.bridge.preview_render import render_object_preview
 from ..addon.bridge.render_setup import render_with_engine
 from ..addon.bridge.scene_setup import add_camera, reset_to_empty_scene, set_world_color
-from ..addon.bridge.volume_object import transfer_function_of
+from ..addon.bridge.tf_settings import transfer_function_of
 from ..core.analytic_fields import gaussian_blobs
 from ..core.camera import frame_points
 from ..core.defaults import STYLE

@@ -447,7 +447,7 @@ def _render_sweep(name: str, title: str, render, size: StudySize, tick, setup: s
 
 def _render_scene(size: StudySize, folder: Path):
     from ..addon.bridge.scene_setup import reset_to_empty_scene
-    from ..addon.bridge.volume_object import transfer_function_of
+    from ..addon.bridge.tf_settings import transfer_function_of
     from .demo import blob_scene
 
     scene = reset_to_empty_scene()

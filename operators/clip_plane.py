@@ -6,13 +6,9 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..addon.bridge.volume_object import (
-    MAX_PLANE_OBJECTS,
-    attach_clip_plane,
-    box_corners,
-    clip_plane_objects,
-    refresh_material,
-)
+from ..addon.bridge.clip_planes import MAX_PLANE_OBJECTS, attach_clip_plane, clip_plane_objects
+from ..addon.bridge.object_material import refresh_material
+from ..addon.bridge.volume_object import box_corners
 
 
 class _OnActiveVolume:

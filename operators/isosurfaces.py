@@ -6,7 +6,8 @@ from __future__ import annotations
 import bpy
 
 from ..addon.bridge import isosurface_mesh
-from ..addon.bridge.volume_object import MAX_MORE_ISOSURFACES, transfer_function_of
+from ..addon.bridge.object_settings import MAX_MORE_ISOSURFACES
+from ..addon.bridge.tf_settings import transfer_function_of
 from .clip_plane import _OnActiveVolume
 
 

@@ -8,8 +8,9 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
+from ..addon.bridge.tf_settings import bulk_edit, label_preset, transfer_function_of
 from ..addon.bridge.tf_widgets import ensure_editor
-from ..addon.bridge.volume_object import bulk_edit, label_preset, load_transfer_function_file, transfer_function_of
+from ..addon.bridge.volume_object import load_transfer_function_file
 from ..addon.ui.tf_editor import after_edit
 from ..core.errors import VolVizError
 

@@ -140,7 +140,7 @@ def _channel_objects(scene):
 
 
 def _tf_colour(addon, obj) -> np.ndarray:
-    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     colours = tf.color_at(np.linspace(0.0, 1.0, 5))
     np.testing.assert_allclose(colours, np.broadcast_to(colours[0], colours.shape), atol=1e-6)  # one colour
     return colours[0]

@@ -81,7 +81,7 @@ def test_each_shown_channel_gets_its_own_colour_bar(addon, scene, gpu_info, tmp_
     assert bpy.ops.volviz.import_tiff(filepath=str(tmp_path / "cells.ome.tif"), frame_camera=False) == {"FINISHED"}
     objects = {o.volviz.field_name: o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume}
     objects["cells_DAPI"].volviz.preset, objects["cells_GFP"].volviz.preset = "viridis", "magma"
-    tfs = {name: addon.addon.bridge.volume_object.transfer_function_of(o.volviz) for name, o in objects.items()}
+    tfs = {name: addon.addon.bridge.tf_settings.transfer_function_of(o.volviz) for name, o in objects.items()}
     corners = addon.addon.bridge.scene_setup.volume_corners(scene)
     cam = addon.core.camera.frame_points(corners, 320, 240, direction=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0))
     addon.addon.bridge.scene_setup.add_camera(scene, cam)

@@ -100,10 +100,10 @@ def _by_hand(lo, hi, plane_offset):
 def _with_clip_plane(addon):
     def change(scene):
         obj = next(o for o in scene.objects if o.type == "VOLUME")
-        volume_object = addon.addon.bridge.volume_object
-        plane = volume_object.plane_empty(scene.collection, (1.0, 0.0, 0.0, -0.04), "Cut")
-        assert volume_object.attach_clip_plane(obj, plane)
-        volume_object.refresh_material(obj)
+        clip_planes, object_material = addon.addon.bridge.clip_planes, addon.addon.bridge.object_material
+        plane = clip_planes.plane_empty(scene.collection, (1.0, 0.0, 0.0, -0.04), "Cut")
+        assert clip_planes.attach_clip_plane(obj, plane)
+        object_material.refresh_material(obj)
 
     return change
 
@@ -245,7 +245,7 @@ def test_a_movie_at_half_speed_holds_each_step_two_frames_in_every_engine(addon,
         for frame in shown:
             scene.frame_set(frame)
             images[frame] = (
-                addon.addon.bridge.volume_object._sequence_number(obj, frame),
+                addon.addon.bridge.sequence_frames._sequence_number(obj, frame),
                 addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3],
                 addon.addon.bridge.reference_check.render_engine(scene, "cycles", 16, seed=0)[..., :3],
                 addon.addon.bridge.reference_check.render_engine(scene, "eevee", 4)[..., :3],

@@ -74,10 +74,10 @@ def test_cycles_shows_the_voxel_at_its_pixel(addon, imported):
     scene = bpy.context.scene
     obj.volviz.style = "emission"
     settings = obj.volviz  # white at every value: the voxel's brightness is its extinction's
-    addon.addon.bridge.volume_object.apply_transfer_function(
+    addon.addon.bridge.tf_settings.apply_transfer_function(
         settings, addon.core.transfer_function.ramp((settings.value_min, settings.value_max), 30.0)
     )
-    addon.addon.bridge.volume_object.refresh_material(obj)
+    addon.addon.bridge.object_material.refresh_material(obj)
     addon.addon.bridge.scene_setup.add_camera(scene, cam)
     addon.addon.bridge.scene_setup.set_world_color(scene, (0.0, 0.0, 0.0), 0.0)
     effects = Effects(emission=True, environment=False)

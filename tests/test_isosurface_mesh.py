@@ -60,7 +60,7 @@ def test_the_mesh_lies_on_the_isosurface_and_follows_the_threshold(addon, scene,
         expected = math.sqrt(-S * math.log(threshold))
         assert _mean_radius(mesh_obj) == pytest.approx(expected, abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
     colour = mesh_obj.data.materials[0].node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value
-    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     np.testing.assert_allclose(colour[:3], tf.classify(np.array([0.8]))[0][0], atol=1e-6)
 
 

@@ -124,7 +124,7 @@ def test_add_isosurface_in_the_panel_and_f12_draws_both(addon, scene, gpu_info, 
     cam = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     raymarch = addon.gpu_shaders.raymarch
     (read,) = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
-    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     resources = raymarch.VolumeResources.create(read, tf)
     skin = tuple(float(c) for c in tf.classify([0.0])[0][0])
     settings = PreviewSettings(

@@ -162,7 +162,7 @@ def test_render_animation_and_volviz_render_carry_the_legend(addon, scene, gpu_i
     scene.render.filepath = str(tmp_path / "anim" / "f_####")
     scene.render.image_settings.file_format = "PNG"
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
-    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     camera = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     # The scene's length, width and title, fitted to its 260 x 280 frame.
     (placed,) = addon.addon.bridge.legends.legends_for(scene, camera, obj, color_bar=True, scale=False)

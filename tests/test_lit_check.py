@@ -76,7 +76,7 @@ def test_lit_by_the_scene_is_saved_reopened_and_rendered_with_the_scenes_lights(
     direction, irradiance = spec.sun
     lights = Lights((Light("sun", direction, irradiance),), world=spec.world, anisotropy=spec.anisotropy)
     volume = addon.addon.bridge.scene_snapshot.placed_volume(obj)
-    tf = addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     cam = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     step = min(volume.voxel_size) / 4
     lighting = lit_reference.single_scattering(volume, tf, lights)

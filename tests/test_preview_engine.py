@@ -155,7 +155,7 @@ def test_stereo_views_are_the_two_eyes(addon, scene, gpu_info, tmp_path):
     left, right = (addon.addon.bridge.image_files.read_image(tmp_path / f"eye_{side}.exr") for side in "LR")
     scene.view_layers[0].update()
     resources = addon.addon.ui.preview_engine.step_resources(obj, scene.frame_current)
-    settings = addon.addon.bridge.volume_object.preview_settings_of(obj, resources.volume)
+    settings = addon.addon.bridge.object_settings.preview_settings_of(obj, resources.volume)
     items = [(resources, np.array(obj.matrix_world), settings)]
     expected = addon.gpu_shaders.raymarch.render_stereo(
         items, addon.addon.bridge.scene_snapshot.camera_from_blender(scene), interocular=0.3

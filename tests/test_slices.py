@@ -54,10 +54,10 @@ def test_object_slice_settings(addon, scene, tmp_path):
     np.save(tmp_path / "g.npy", np.ones((4, 4, 4)))
     bpy.ops.volviz.import_grid(filepath=str(tmp_path / "g.npy"))
     obj = bpy.context.active_object
-    volume_object = addon.addon.bridge.volume_object
-    assert volume_object.slice_settings_of(obj) is None
+    object_settings = addon.addon.bridge.object_settings
+    assert object_settings.slice_settings_of(obj) is None
     obj.volviz.slices, obj.volviz.slice_count, obj.volviz.slice_opacity = "multi", 3, 0.5
-    got, expected = volume_object.slice_settings_of(obj), SliceSettings.multi(2, 3, 0.5)
+    got, expected = object_settings.slice_settings_of(obj), SliceSettings.multi(2, 3, 0.5)
     assert (got.planes, got.opacity) == (expected.planes, expected.opacity)
 
 

@@ -279,9 +279,10 @@ def test_a_far_flung_cloud_imports_in_place_and_f12_draws_it_saved_and_reopened(
     scene.render.film_transparent = True
     scene.render.resolution_x, scene.render.resolution_y = cam.width, cam.height
     scene.render.resolution_percentage = 100
-    volume_object, raymarch = addon.addon.bridge.volume_object, addon.gpu_shaders.raymarch
-    tf = volume_object.transfer_function_of(obj.volviz)
-    settings = volume_object.preview_settings_of(obj, dense)
+    tf_settings, object_settings = addon.addon.bridge.tf_settings, addon.addon.bridge.object_settings
+    raymarch = addon.gpu_shaders.raymarch
+    tf = tf_settings.transfer_function_of(obj.volviz)
+    settings = object_settings.preview_settings_of(obj, dense)
     expected = raymarch.render_offscreen(raymarch.VolumeResources.create(dense, tf), cam, settings)
     assert expected[..., 3].max() > 0.1  # the default TF (extinction for the whole 10 m box) is faint here
     image = addon.addon.bridge.render_setup.render_with_engine(scene)

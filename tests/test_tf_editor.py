@@ -12,7 +12,7 @@ U = np.linspace(0.0, 1.0, 37)
 
 
 def _tf(addon, obj):
-    return addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    return addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
 
 
 def _editor(addon, obj):

@@ -9,7 +9,7 @@ from volviz.core import transfer_function as tfm
 
 
 def _tf(addon, obj):
-    return addon.addon.bridge.volume_object.transfer_function_of(obj.volviz)
+    return addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
 
 
 def _node_types(obj):

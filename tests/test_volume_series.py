@@ -93,7 +93,7 @@ def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, t
     assert third.converted == [3]
     # The Volume sequence: step k at frame 5 + k, forwards and backwards.
     obj = series.make_volume_sequence(scene.collection, third, frame_start=5)
-    file_at = addon.addon.bridge.volume_object.volume_file_at
+    file_at = addon.addon.bridge.sequence_frames.volume_file_at
     for k in list(range(STEPS)) + list(reversed(range(STEPS))):
         scene.frame_set(5 + k)
         path = file_at(obj)
@@ -157,7 +157,7 @@ def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_p
     for k in (0, 3, 1):
         scene.frame_set(3 + k)
         np.testing.assert_allclose(
-            _peak(read_vdb(addon.addon.bridge.volume_object.volume_file_at(obj))[0]), blob_centre(k)
+            _peak(read_vdb(addon.addon.bridge.sequence_frames.volume_file_at(obj))[0]), blob_centre(k)
         )
     names = set(bpy.data.objects.keys())
     with pytest.raises(RuntimeError, match="no files"):
@@ -394,7 +394,7 @@ def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, sc
     from volviz.core import transfer_function as tfm
 
     cool_warm = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (1.0, 1.0)), 4.0)
-    addon.addon.bridge.volume_object.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
+    addon.addon.bridge.tf_settings.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
     first = addon.addon.bridge.vdb_files.read_vdb(result.files[0])[0]
     cam = camera.frame_points(first.world_corners(), 40, 40, fov_x=math.radians(40))
     cut = SliceSettings(planes=((2, 0.4),), opacity=1.0)
@@ -470,7 +470,7 @@ def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene,
     read_vdb = addon.addon.bridge.vdb_files.read_vdb
     for k in (2, 0, 1):
         scene.frame_set(1 + k)
-        volume = read_vdb(addon.addon.bridge.volume_object.volume_file_at(obj))[0]
+        volume = read_vdb(addon.addon.bridge.sequence_frames.volume_file_at(obj))[0]
         assert volume.magnification == 10.0
         np.testing.assert_allclose(volume.voxel_size, (0.02,) * 3, rtol=1e-6)
         np.testing.assert_allclose(_peak(volume), blob_centre(k))  # its voxel index

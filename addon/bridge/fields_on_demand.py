@@ -48,7 +48,8 @@ def place_on_grid(volume: Volume, grid: ResampleGrid, active=None, zeros_inside:
 def show_field(obj, volume: Volume) -> None:
     """Make the object show ``volume``'s field: the TF keeps its colours and takes the
     field's robust range; the panel's data statistics follow."""
-    from .volume_object import bulk_edit, refresh_material
+    from .object_material import refresh_material
+    from .tf_settings import bulk_edit
 
     stats = value_statistics(volume)
     settings = obj.volviz

@@ -15,7 +15,8 @@ from __future__ import annotations
 import bpy
 
 from ...core.errors import VolVizError
-from .volume_object import MAX_MORE_ISOSURFACES, transfer_function_of
+from .object_settings import MAX_MORE_ISOSURFACES
+from .tf_settings import transfer_function_of
 
 MODIFIER_NAME = "VolViz Isosurface"
 SOURCE_KEY = "volviz_isosurface_of"  # on the mesh object: the volume object's name

@@ -19,8 +19,9 @@ import numpy as np
 from ...core import transfer_function as tfm
 from ...core.camera_paths import along_path, between_views, orbit
 from ...core.errors import VolVizError
+from .object_material import refresh_material
 from .scene_setup import volume_corners
-from .volume_object import bulk_edit, fill_points, refresh_material
+from .tf_settings import bulk_edit, fill_points
 
 # Points a preset blend is keyed on (both presets resampled there): a ColorRamp's limit, so
 # Cycles and EEVEE evaluate the blend with their own ramps.

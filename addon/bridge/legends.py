@@ -81,7 +81,7 @@ def color_bar_of(obj, settings, title: str | None = None):
     """The ``ColorBarSpec`` of ``obj``'s TF, titled ``title`` (default ``title_of``); None
     while its TF is no TF (e.g. Min >= Max while typing)."""
     from ...core.errors import VolVizError
-    from ..bridge.volume_object import transfer_function_of
+    from ..bridge.tf_settings import transfer_function_of
 
     try:
         tf = transfer_function_of(obj.volviz)

@@ -24,9 +24,11 @@ import bpy
 from ...core.errors import VolVizError
 from ...gpu_shaders.raymarch import VolumeResources
 from .preview_render import preview_resources
+from .sequence_frames import steps_shown_at
 from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
+from .tf_settings import transfer_function_of
 from .vdb_files import read_vdb_preview
-from .volume_object import is_previewed, steps_shown_at, transfer_function_of
+from .volume_object import is_previewed
 
 # object session_uid -> (key, VolumeResources or None when loading failed): what the draw shows
 _cache: dict = {}

@@ -13,8 +13,10 @@ from ...gpu_shaders import raymarch, slices
 from ...gpu_shaders.gpu_context import init_gpu
 from ...gpu_shaders.raymarch import VolumeResources, render_offscreen
 from ...gpu_shaders.volume_fit import fit_with_precision
+from .object_settings import preview_settings_of, slice_settings_of
+from .sequence_frames import volume_file_at
+from .tf_settings import transfer_function_of
 from .vdb_files import read_vdb_preview
-from .volume_object import preview_settings_of, slice_settings_of, transfer_function_of, volume_file_at
 
 
 def preview_resources(volume, tf, request: str = "auto"):

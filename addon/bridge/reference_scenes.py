@@ -16,7 +16,8 @@ from ...core.camera import Camera, look_at
 from ...core.transfer_function import ramp
 from . import scene_setup
 from .grid_import import import_grid
-from .volume_object import apply_transfer_function, refresh_material
+from .object_material import refresh_material
+from .tf_settings import apply_transfer_function
 
 
 @dataclass(frozen=True)

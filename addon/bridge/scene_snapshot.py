@@ -25,8 +25,8 @@ from .scene_lights import (
     suns_of,
     world_color,
 )
+from .tf_settings import transfer_function_of
 from .vdb_files import read_vdb
-from .volume_object import transfer_function_of
 
 
 def volviz_objects(scene) -> list:

@@ -19,8 +19,11 @@ import numpy as np
 from ...core.errors import VolVizError
 from ...core.slice_settings import box_polygon, plane_basis, slice_value_image, texture_plane, trilinear_at
 from .cycles_material import tf_node_chain
+from .object_settings import slice_settings_of
+from .sequence_frames import volume_file_at
+from .tf_settings import transfer_function_of
 from .vdb_files import read_vdb
-from .volume_object import remove_objects, slice_settings_of, transfer_function_of, volume_file_at
+from .volume_object import remove_objects
 
 SOURCE_KEY = "volviz_slice_of"  # on each slice object: the volume object's name
 

@@ -227,7 +227,7 @@ def upcoming_keys(obj, frame: int, direction: int, frame_range: tuple[int, int])
     """(file, field) of the next AHEAD steps an object's sequence shows after ``frame``, in
     playback order, looping over the scene's frame range: the files of the frames to come
     (a slow-motion frame that blends two steps shows both), not those shown now."""
-    from .volume_object import sequence_stride, steps_shown_at
+    from .sequence_frames import sequence_stride, steps_shown_at
 
     field = obj.volviz.field_name
     shown_now = {str(p) for p in steps_shown_at(obj, frame)[0]}

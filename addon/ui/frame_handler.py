@@ -18,10 +18,11 @@ import bpy
 
 from ..bridge import preview_cache, step_prefetch
 from ..bridge.eevee_render import fit_volumetrics
+from ..bridge.object_material import material_inputs, refresh_material
 from ..bridge.render_setup import engine_of
 from ..bridge.scene_setup import volume_corners
 from ..bridge.step_prefetch import PREFETCHER, note_frame, upcoming_keys
-from ..bridge.volume_object import is_previewed, material_inputs, refresh_material
+from ..bridge.volume_object import is_previewed
 
 # object session_uid -> the material inputs (field, TF, style, anisotropy, clip box) last applied.
 _applied: dict = {}
@@ -52,7 +53,7 @@ def refresh_animated_materials(scene, depsgraph=None) -> int:
 def _animated(obj) -> bool:
     """Whether keyframes or drivers may move the object's ``volviz`` settings, or a
     sequence's boxes may change with the step shown (its material's clip box and bounds
-    follow them, ``volume_object.clip_of``)."""
+    follow them, ``object_material.clip_of``)."""
     if obj.data.is_sequence:
         return True
     animation = obj.animation_data

@@ -63,7 +63,7 @@ def draw_data(layout, obj) -> None:
     if obj.data.is_sequence and "volviz_times" in obj:
         # A volume movie: which step the current frame shows, and its physical time.
         from ...core.time_series import sequence_frame
-        from ..bridge.volume_object import sequence_stride
+        from ..bridge.sequence_frames import sequence_stride
 
         data, times = obj.data, list(obj["volviz_times"])
         frame = bpy.context.scene.frame_current
@@ -104,7 +104,7 @@ def _draw_histogram(layout, obj) -> None:
     """The data's histogram over Min..Max, as the colour ramp below spans it."""
     from ...core.errors import VolVizError
     from ...core.value_statistics import histogram_line
-    from ..bridge.volume_object import transfer_function_of
+    from ..bridge.tf_settings import transfer_function_of
 
     if "volviz_histogram" not in obj or obj.volviz.use_bands:
         return

@@ -26,11 +26,13 @@ from ...core.errors import VolVizError
 from ...gpu_shaders.gpu_context import init_gpu
 from ...gpu_shaders.raymarch import VolumeResources, offscreen_layers
 from ...gpu_shaders.volume_fit import fit_to_gpu
+from ..bridge.object_settings import preview_settings_of
 from ..bridge.preview_render import draw_with_slices, preview_resources
 from ..bridge.render_setup import PREVIEW_ENGINE_ID
 from ..bridge.scene_snapshot import camera_from_blender, world_color
+from ..bridge.sequence_frames import steps_shown_at
+from ..bridge.tf_settings import transfer_function_of
 from ..bridge.vdb_files import read_vdb, read_vdb_preview
-from ..bridge.volume_object import preview_settings_of, steps_shown_at, transfer_function_of
 
 ENGINE_ID = PREVIEW_ENGINE_ID
 # Depth where no surface was hit: Blender's "infinitely far" Z (what Cycles writes there).

@@ -3,7 +3,7 @@
 The transfer function lives here and only here: colour points, relative
 extinction points (times Max Extinction), or feature bands. Every edit
 rebuilds the Cycles material and the preview's LUT from the one core
-TransferFunction that ``addon.bridge.volume_object.transfer_function_of`` derives.
+TransferFunction that ``addon.bridge.tf_settings.transfer_function_of`` derives.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import bpy
 from ...core import defaults
 from ...core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
 from ...core.transfer_function import PRESET_LABELS, REVERSED
-from ..bridge import isosurface_mesh, slice_meshes, volume_object
+from ..bridge import isosurface_mesh, slice_meshes, tf_settings
 from . import tf_editor
 
 QUALITY_ITEMS = [
@@ -30,7 +30,7 @@ QUALITY_NAMES = [item[0] for item in QUALITY_ITEMS]
 
 
 def _tf_changed(self, context):
-    if volume_object.in_bulk_edit():
+    if tf_settings.in_bulk_edit():
         return  # a preset or a file is filling the points; one refresh follows
     obj = self.id_data
     if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
@@ -70,8 +70,8 @@ def _set_quality(self, index: int) -> None:
 def _preset_chosen(self, context):
     if self.preset == "custom":
         return
-    with volume_object.bulk_edit():
-        volume_object.apply_preset(self, self.preset + (REVERSED if self.preset_reversed else ""))
+    with tf_settings.bulk_edit():
+        tf_settings.apply_preset(self, self.preset + (REVERSED if self.preset_reversed else ""))
     _tf_changed(self, context)
 
 

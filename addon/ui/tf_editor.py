@@ -21,14 +21,14 @@ from __future__ import annotations
 import bpy
 
 from ...core.color_ramp_fit import MAX_RAMP_STOPS
-from ..bridge import isosurface_mesh, slice_meshes, volume_object
+from ..bridge import isosurface_mesh, object_material, slice_meshes, tf_settings
 from ..bridge.tf_widgets import editor_signature, nodes_of, points_signature, read_editor, remember, write_editor
 
 
 def refresh_derived(obj) -> None:
     """Everything the TF drives: the material (the preview compares TFs at each draw),
     the isosurface mesh's colour and the slice planes."""
-    volume_object.refresh_material(obj)
+    object_material.refresh_material(obj)
     isosurface_mesh.sync(obj)
     slice_meshes.sync(obj)
 
@@ -48,9 +48,9 @@ def reconcile(obj, points_too: bool = True) -> str | None:
     seen_editor, _, seen_points = settings.tf_editor_state.partition("\n")
     if editor_signature(obj) != seen_editor:
         colors, extinction = read_editor(obj)
-        with volume_object.bulk_edit():
-            volume_object.fill_points(settings, colors, extinction)
-            volume_object.label_preset(settings)  # edited: Custom
+        with tf_settings.bulk_edit():
+            tf_settings.fill_points(settings, colors, extinction)
+            tf_settings.label_preset(settings)  # edited: Custom
         remember(obj)
         refresh_derived(obj)
         return "editor"
@@ -77,7 +77,7 @@ def reconcile_all(points_too: bool = True) -> None:
 def _on_depsgraph_update(scene, depsgraph) -> None:
     """Every depsgraph update (a frame change, a moved object, a widget edit): only the
     widgets' cheap fingerprint is compared here."""
-    if not volume_object.in_bulk_edit():
+    if not tf_settings.in_bulk_edit():
         reconcile_all(points_too=False)
 
 

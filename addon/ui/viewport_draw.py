@@ -16,8 +16,9 @@ import numpy as np
 
 from ...gpu_shaders import raymarch
 from ..bridge import preview_cache
+from ..bridge.object_settings import preview_settings_of
 from ..bridge.preview_render import draw_with_slices
-from ..bridge.volume_object import is_previewed, preview_settings_of
+from ..bridge.volume_object import is_previewed
 
 REFINE_AFTER = 0.3  # seconds of a still view before the fine step is drawn
 
