@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..addon.bridge.volume_object import is_volviz_volume
 from ..core import defaults
 from ..core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION
 from ..core.errors import VolVizError
@@ -465,7 +466,7 @@ def _cut_scene(scene, planes) -> None:
 
     if not planes:
         return
-    volumes = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    volumes = [o for o in scene.objects if is_volviz_volume(o)]
     empties = [plane_empty(scene.collection, p, f"--clip-plane {n + 1}") for n, p in enumerate(planes)]
     for obj in volumes:
         for empty in empties:

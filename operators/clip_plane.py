@@ -9,20 +9,10 @@ import numpy as np
 from ..addon.bridge.clip_planes import MAX_PLANE_OBJECTS, attach_clip_plane, clip_plane_objects
 from ..addon.bridge.object_material import refresh_material
 from ..addon.bridge.volume_object import box_corners
+from ..addon.ui.volume_operators import OnActiveVolume, RemoveByIndex
 
 
-class _OnActiveVolume:
-    """Operators on the active VolViz volume, undoable."""
-
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
-
-
-class VOLVIZ_OT_add_clip_plane(_OnActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_add_clip_plane(OnActiveVolume, bpy.types.Operator):
     """Cut the active volume with a plane (an Empty at its centre; its arrow points to the side kept)"""
 
     bl_idname = "volviz.add_clip_plane"
@@ -54,7 +44,7 @@ def empty_at_centre(context, volume_obj, name: str):
     return empty
 
 
-class VOLVIZ_OT_add_slice_plane(_OnActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_add_slice_plane(OnActiveVolume, bpy.types.Operator):
     """Slice the active volume along a plane in any orientation (an Empty at its centre: move
     and rotate it; the slice is its local XY plane)"""
 
@@ -70,21 +60,17 @@ class VOLVIZ_OT_add_slice_plane(_OnActiveVolume, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_remove_clip_plane(_OnActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_remove_clip_plane(RemoveByIndex, bpy.types.Operator):
     """Stop cutting the active volume with one of its More Clip Planes (the Empty stays)"""
 
     bl_idname = "volviz.remove_clip_plane"
     bl_label = "Remove Clip Plane"
     index: bpy.props.IntProperty(name="Index", description="Which of More Clip Planes", min=0)
 
-    def execute(self, context):
-        settings = context.active_object.volviz
-        if self.index >= len(settings.more_clip_planes):
-            self.report({"ERROR"}, f"no clip plane {self.index} to remove")
-            return {"CANCELLED"}
-        settings.more_clip_planes.remove(self.index)
-        refresh_material(context.active_object)
-        return {"FINISHED"}
+    collection, noun = "more_clip_planes", "clip plane"
+
+    def after_remove(self, obj) -> None:
+        refresh_material(obj)
 
 
 classes = (VOLVIZ_OT_add_clip_plane, VOLVIZ_OT_remove_clip_plane, VOLVIZ_OT_add_slice_plane)

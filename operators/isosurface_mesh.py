@@ -5,10 +5,10 @@ from __future__ import annotations
 import bpy
 
 from ..addon.bridge.isosurface_mesh import isosurfaces_of, make_isosurface
-from ..core.errors import VolVizError
+from ..addon.ui.volume_operators import MeshesForRenders
 
 
-class VOLVIZ_OT_isosurface_mesh(bpy.types.Operator):
+class VOLVIZ_OT_isosurface_mesh(MeshesForRenders, bpy.types.Operator):
     """Make the active volume's isosurfaces meshes that Cycles and EEVEE render (they follow the
     Threshold and More Isosurfaces)"""
 
@@ -22,22 +22,11 @@ class VOLVIZ_OT_isosurface_mesh(bpy.types.Operator):
         default=True,
     )
 
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume
-
-    def execute(self, context):
-        try:
-            mesh_obj = make_isosurface(context.active_object, self.hide_volume)
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        threshold = context.active_object.volviz.iso_value
-        count = len(isosurfaces_of(context.active_object))
+    def make(self, obj) -> str:
+        mesh_obj = make_isosurface(obj, hide_volume=False)  # the mixin hides the volume
+        count = len(isosurfaces_of(obj))
         more = f" and {count - 1} more" if count > 1 else ""
-        self.report({"INFO"}, f"Isosurface mesh '{mesh_obj.name}' at threshold {threshold:g}{more}")
-        return {"FINISHED"}
+        return f"Isosurface mesh '{mesh_obj.name}' at threshold {obj.volviz.iso_value:g}{more}"
 
 
 classes = (VOLVIZ_OT_isosurface_mesh,)

@@ -8,10 +8,10 @@ import bpy
 from ..addon.bridge import isosurface_mesh
 from ..addon.bridge.object_settings import MAX_MORE_ISOSURFACES
 from ..addon.bridge.tf_settings import transfer_function_of
-from .clip_plane import _OnActiveVolume
+from ..addon.ui.volume_operators import OnActiveVolume, RemoveByIndex
 
 
-class VOLVIZ_OT_add_isosurface(_OnActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_add_isosurface(OnActiveVolume, bpy.types.Operator):
     """Draw one more isosurface of the active volume (half way from the threshold to the data's
     maximum, in the transfer function's colour there); make the outer ones see-through with
     their opacity"""
@@ -34,21 +34,17 @@ class VOLVIZ_OT_add_isosurface(_OnActiveVolume, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_remove_isosurface(_OnActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_remove_isosurface(RemoveByIndex, bpy.types.Operator):
     """Stop drawing one of the active volume's More Isosurfaces"""
 
     bl_idname = "volviz.remove_isosurface"
     bl_label = "Remove Isosurface"
     index: bpy.props.IntProperty(name="Index", description="Which of More Isosurfaces", min=0)
 
-    def execute(self, context):
-        settings = context.active_object.volviz
-        if self.index >= len(settings.more_isosurfaces):
-            self.report({"ERROR"}, f"no isosurface {self.index} to remove")
-            return {"CANCELLED"}
-        settings.more_isosurfaces.remove(self.index)
-        isosurface_mesh.sync(context.active_object)  # its mesh, if made, goes with it
-        return {"FINISHED"}
+    collection, noun = "more_isosurfaces", "isosurface"
+
+    def after_remove(self, obj) -> None:
+        isosurface_mesh.sync(obj)  # its mesh, if made, goes with it
 
 
 classes = (VOLVIZ_OT_add_isosurface, VOLVIZ_OT_remove_isosurface)

@@ -7,6 +7,7 @@ import numpy as np
 
 from ..addon.bridge.preview_render import render_object_preview
 from ..addon.bridge.scene_snapshot import camera_from_blender
+from ..addon.bridge.volume_object import active_volume
 from ..core import stereo
 from ..core.errors import VolVizError
 
@@ -28,8 +29,7 @@ class VOLVIZ_OT_render_preview(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume and context.scene.camera is not None
+        return active_volume(context) is not None and context.scene.camera is not None
 
     def execute(self, context):
         scene = context.scene

@@ -5,10 +5,11 @@ from __future__ import annotations
 import bpy
 
 from ..addon.bridge.slice_meshes import make_slices
-from ..core.errors import VolVizError
+from ..addon.bridge.volume_object import active_volume
+from ..addon.ui.volume_operators import MeshesForRenders
 
 
-class VOLVIZ_OT_slice_meshes(bpy.types.Operator):
+class VOLVIZ_OT_slice_meshes(MeshesForRenders, bpy.types.Operator):
     """Make the active volume's slices planes that Cycles and EEVEE render (rebuilt when the slices change)"""
 
     bl_idname = "volviz.slice_meshes"
@@ -23,20 +24,11 @@ class VOLVIZ_OT_slice_meshes(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.slices != "none"
+        obj = active_volume(context)
+        return obj is not None and obj.volviz.slices != "none"
 
-    def execute(self, context):
-        obj = context.active_object
-        try:
-            made = make_slices(obj)
-        except VolVizError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        if self.hide_volume:
-            obj.hide_render = True
-        self.report({"INFO"}, f"{len(made)} slice plane(s) for '{obj.name}'")
-        return {"FINISHED"}
+    def make(self, obj) -> str:
+        return f"{len(make_slices(obj))} slice plane(s) for '{obj.name}'"
 
 
 classes = (VOLVIZ_OT_slice_meshes,)

@@ -10,8 +10,9 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..addon.bridge.tf_settings import bulk_edit, label_preset, transfer_function_of
 from ..addon.bridge.tf_widgets import ensure_editor
-from ..addon.bridge.volume_object import load_transfer_function_file
+from ..addon.bridge.volume_object import active_volume, load_transfer_function_file
 from ..addon.ui.tf_editor import after_edit
+from ..addon.ui.volume_operators import OnActiveVolume
 from ..core.errors import VolVizError
 
 COLLECTIONS = [
@@ -21,18 +22,7 @@ COLLECTIONS = [
 ]
 
 
-def _active_volume(context):
-    obj = context.active_object
-    return obj if obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume else None
-
-
-class _ActiveVolume:
-    @classmethod
-    def poll(cls, context):
-        return _active_volume(context) is not None
-
-
-class VOLVIZ_OT_tf_add(_ActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_tf_add(OnActiveVolume, bpy.types.Operator):
     """Add a control point or a feature band to the active volume's transfer function"""
 
     bl_idname = "volviz.tf_add"
@@ -41,7 +31,7 @@ class VOLVIZ_OT_tf_add(_ActiveVolume, bpy.types.Operator):
     collection: bpy.props.EnumProperty(name="What", description="Which list to add to", items=COLLECTIONS)
 
     def execute(self, context):
-        obj = _active_volume(context)
+        obj = active_volume(context)
         settings = obj.volviz
         items = getattr(settings, self.collection)
         with bulk_edit():
@@ -62,7 +52,7 @@ class VOLVIZ_OT_tf_add(_ActiveVolume, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_tf_remove(_ActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_tf_remove(OnActiveVolume, bpy.types.Operator):
     """Remove a control point or a feature band"""
 
     bl_idname = "volviz.tf_remove"
@@ -72,7 +62,7 @@ class VOLVIZ_OT_tf_remove(_ActiveVolume, bpy.types.Operator):
     index: bpy.props.IntProperty(name="Index", description="Which entry", min=0)
 
     def execute(self, context):
-        obj = _active_volume(context)
+        obj = active_volume(context)
         items = getattr(obj.volviz, self.collection)
         if self.collection != "bands" and len(items) <= 1:
             self.report({"ERROR"}, "a transfer function needs at least one point")
@@ -82,7 +72,7 @@ class VOLVIZ_OT_tf_remove(_ActiveVolume, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_tf_fit_range(OnActiveVolume, bpy.types.Operator):
     """Set Min and Max to percentiles of the data (default its robust range, 0.5th to 99.5th)"""
 
     bl_idname = "volviz.tf_fit_range"
@@ -99,7 +89,7 @@ class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
         from ..addon.bridge.vdb_files import read_vdb
         from ..core.value_statistics import percentile_range
 
-        obj = _active_volume(context)
+        obj = active_volume(context)
         try:
             volume = read_vdb(bpy.path.abspath(obj.data.filepath), obj.volviz.field_name or None)[0]
         except VolVizError as err:
@@ -111,16 +101,17 @@ class VOLVIZ_OT_tf_fit_range(_ActiveVolume, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_tf_save(_ActiveVolume, bpy.types.Operator, ExportHelper):
+class VOLVIZ_OT_tf_save(OnActiveVolume, bpy.types.Operator, ExportHelper):
     """Save the active volume's transfer function as a JSON file (for other objects or --tf)"""
 
     bl_idname = "volviz.tf_save"
     bl_label = "Save Transfer Function"
+    bl_options = {"REGISTER"}  # writes a file, changes nothing to undo
     filename_ext = ".json"
     filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
 
     def execute(self, context):
-        settings = _active_volume(context).volviz
+        settings = active_volume(context).volviz
         try:
             tf = transfer_function_of(settings)
         except VolVizError as err:
@@ -143,7 +134,7 @@ class VOLVIZ_OT_tf_save(_ActiveVolume, bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):
+class VOLVIZ_OT_tf_load(OnActiveVolume, bpy.types.Operator, ImportHelper):
     """Load a transfer function JSON file onto the active volume"""
 
     bl_idname = "volviz.tf_load"
@@ -153,7 +144,7 @@ class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):
     filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
 
     def execute(self, context):
-        obj = _active_volume(context)
+        obj = active_volume(context)
         try:
             load_transfer_function_file(obj, self.filepath)
         except (VolVizError, KeyError, TypeError, ValueError) as err:
@@ -163,7 +154,7 @@ class VOLVIZ_OT_tf_load(_ActiveVolume, bpy.types.Operator, ImportHelper):
         return {"FINISHED"}
 
 
-class VOLVIZ_OT_tf_editor(_ActiveVolume, bpy.types.Operator):
+class VOLVIZ_OT_tf_editor(OnActiveVolume, bpy.types.Operator):
     """Edit the transfer function with Blender's colour ramp and curve widgets (for volumes
     made before the widgets existed)"""
 
@@ -172,7 +163,7 @@ class VOLVIZ_OT_tf_editor(_ActiveVolume, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        ensure_editor(_active_volume(context))
+        ensure_editor(active_volume(context))
         return {"FINISHED"}
 
 

@@ -23,12 +23,12 @@ from ...core.legend import (
     lay_out,
     scale_bar_unit,
 )
-from .volume_object import box_corners
+from .volume_object import box_corners, is_volviz_volume
 
 
 def shows_color_bar(obj) -> bool:
     """Whether a colour bar can show this object's TF: a VolViz volume that is not a label map."""
-    return obj.type == "VOLUME" and obj.volviz.is_volume and not obj.volviz.is_labels
+    return is_volviz_volume(obj) and not obj.volviz.is_labels
 
 
 # -- what to draw ------------------------------------------------------------------------------

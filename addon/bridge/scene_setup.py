@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...core.camera import DEFAULT_FOV_X, Camera, fit_points, ortho_far, ortho_near
+from .volume_object import is_volviz_volume
 
 
 def add_camera(scene, camera: Camera, name: str = "VolViz Camera"):
@@ -236,7 +237,7 @@ def volume_corners(scene) -> np.ndarray | None:
     scene.view_layers[0].update()  # Volume bounds are known once the depsgraph has loaded the grids
     boxes = []
     for obj in scene.objects:
-        if obj.type == "VOLUME" and obj.volviz.is_volume and not obj.hide_render:
+        if is_volviz_volume(obj) and not obj.hide_render:
             boxes.append(box_corners(obj))
     return np.concatenate(boxes) if boxes else None
 

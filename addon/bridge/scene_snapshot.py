@@ -27,10 +27,11 @@ from .scene_lights import (
 )
 from .tf_settings import transfer_function_of
 from .vdb_files import read_vdb
+from .volume_object import is_volviz_volume
 
 
 def volviz_objects(scene) -> list:
-    return [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume and not o.hide_render]
+    return [o for o in scene.objects if is_volviz_volume(o) and not o.hide_render]
 
 
 def _up_to_date(scene) -> None:

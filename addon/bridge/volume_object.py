@@ -110,7 +110,7 @@ def box_corners(obj) -> np.ndarray:
     from .vdb_files import read_vdb_box
 
     m = np.array(obj.matrix_world)
-    path = volume_file_at(obj) if obj.volviz.is_volume and obj.data.filepath else None
+    path = volume_file_at(obj) if is_volviz_volume(obj) and obj.data.filepath else None
     if path is not None and path.is_file():
         unit = read_vdb_box(path, obj.volviz.field_name or None).drawn
         cube = np.array([[x, y, z, 1.0] for x in (0, 1) for y in (0, 1) for z in (0, 1)])
@@ -120,9 +120,23 @@ def box_corners(obj) -> np.ndarray:
     return local @ m[:3, :3].T + m[:3, 3]
 
 
+def is_volviz_volume(obj) -> bool:
+    """A Blender Volume object that VolViz made (``volviz.is_volume``); False for None and
+    for any other datablock."""
+    import bpy
+
+    return isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume
+
+
+def active_volume(context):
+    """The context's active object when it is a VolViz volume, else None."""
+    obj = context.active_object
+    return obj if is_volviz_volume(obj) else None
+
+
 def is_previewed(obj) -> bool:
     """A VolViz volume the GPU preview draws."""
-    return obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.show_preview
+    return is_volviz_volume(obj) and obj.volviz.show_preview
 
 
 def remove_objects(objects) -> None:

@@ -22,7 +22,7 @@ from ..bridge.object_material import material_inputs, refresh_material
 from ..bridge.render_setup import engine_of
 from ..bridge.scene_setup import volume_corners
 from ..bridge.step_prefetch import PREFETCHER, note_frame, upcoming_keys
-from ..bridge.volume_object import is_previewed
+from ..bridge.volume_object import is_previewed, is_volviz_volume
 
 # object session_uid -> the material inputs (field, TF, style, anisotropy, clip box) last applied.
 _applied: dict = {}
@@ -38,7 +38,7 @@ def refresh_animated_materials(scene, depsgraph=None) -> int:
     handler changed data, so the rebuilt material is the one this frame renders with."""
     rebuilt = 0
     for obj in scene.objects:
-        if obj.type != "VOLUME" or not obj.volviz.is_volume or not _animated(obj):
+        if not is_volviz_volume(obj) or not _animated(obj):
             continue  # an edit by hand rebuilds the material through its update callback
         settings = obj.evaluated_get(depsgraph).volviz if depsgraph is not None else None
         inputs = material_inputs(obj, settings)

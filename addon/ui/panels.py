@@ -14,12 +14,8 @@ from ...reference.mitsuba_render import mitsuba_missing
 from ..bridge.preview_cache import shown_bricks, shown_shape
 from ..bridge.scene_lights import scene_light_list
 from ..bridge.study_record import last_study
+from ..bridge.volume_object import active_volume
 from . import legend_overlay, tf_editor
-
-
-def _volume(context):
-    obj = context.active_object
-    return obj if obj is not None and obj.type == "VOLUME" and obj.volviz.is_volume else None
 
 
 def _draw_points(layout, settings, collection: str, value_prop: str) -> None:
@@ -321,7 +317,7 @@ class VOLVIZ_PT_volume(bpy.types.Panel):
 
     def draw(self, context):
         self.layout.menu("VOLVIZ_MT_import", text="Import", icon="IMPORT")
-        obj = _volume(context)
+        obj = active_volume(context)
         if obj is None:
             self.layout.label(text="Select a VolViz volume")
             return
@@ -332,7 +328,7 @@ def _subpanel(label: str, icon: str, draw) -> type:
     """A sidebar subpanel of VOLVIZ_PT_volume drawing one section for the active volume."""
 
     def draw_panel(self, context):
-        draw(self.layout, _volume(context))
+        draw(self.layout, active_volume(context))
 
     def draw_header(self, context):
         self.layout.label(icon=icon)
@@ -348,7 +344,7 @@ def _subpanel(label: str, icon: str, draw) -> type:
             "bl_region_type": "UI",
             "bl_category": "VolViz",
             "bl_parent_id": "VOLVIZ_PT_volume",
-            "poll": classmethod(lambda cls, context: _volume(context) is not None),
+            "poll": classmethod(lambda cls, context: active_volume(context) is not None),
             "draw": draw_panel,
             "draw_header": draw_header,
         },
@@ -365,10 +361,10 @@ class VOLVIZ_PT_volume_data(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return _volume(context) is not None
+        return active_volume(context) is not None
 
     def draw(self, context):
-        draw_volume_settings(self.layout, _volume(context))
+        draw_volume_settings(self.layout, active_volume(context))
 
 
 class VOLVIZ_PT_legend(bpy.types.Panel):

@@ -33,6 +33,7 @@ from ..bridge.scene_snapshot import camera_from_blender, world_color
 from ..bridge.sequence_frames import steps_shown_at
 from ..bridge.tf_settings import transfer_function_of
 from ..bridge.vdb_files import read_vdb, read_vdb_preview
+from ..bridge.volume_object import is_volviz_volume
 
 ENGINE_ID = PREVIEW_ENGINE_ID
 # Depth where no surface was hit: Blender's "infinitely far" Z (what Cycles writes there).
@@ -83,7 +84,7 @@ def frame_drawable(depsgraph) -> list:
     frame = depsgraph.scene.frame_current
     drawable = []
     for obj in depsgraph.objects:
-        if obj.type != "VOLUME" or not obj.volviz.is_volume:
+        if not is_volviz_volume(obj):
             continue
         resources = step_resources(obj, frame)
         if resources is not None:

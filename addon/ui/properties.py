@@ -14,6 +14,7 @@ from ...core import defaults
 from ...core.quality_presets import PRESET_BY_NAME, PRESETS, matching_preset
 from ...core.transfer_function import PRESET_LABELS, REVERSED
 from ..bridge import isosurface_mesh, slice_meshes, tf_settings
+from ..bridge.volume_object import is_volviz_volume
 from . import tf_editor
 
 QUALITY_ITEMS = [
@@ -33,19 +34,19 @@ def _tf_changed(self, context):
     if tf_settings.in_bulk_edit():
         return  # a preset or a file is filling the points; one refresh follows
     obj = self.id_data
-    if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
+    if is_volviz_volume(obj):
         tf_editor.after_edit(obj)  # the ramp and curve, material, isosurface colour, slice planes
 
 
 def _slices_changed(self, context):
     obj = self.id_data
-    if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
+    if is_volviz_volume(obj):
         slice_meshes.sync(obj)
 
 
 def _iso_changed(self, context):
     obj = self.id_data
-    if isinstance(obj, bpy.types.Object) and obj.type == "VOLUME" and obj.volviz.is_volume:
+    if is_volviz_volume(obj):
         isosurface_mesh.sync(obj)
 
 

@@ -23,6 +23,7 @@ import bpy
 from ...core.color_ramp_fit import MAX_RAMP_STOPS
 from ..bridge import isosurface_mesh, object_material, slice_meshes, tf_settings
 from ..bridge.tf_widgets import editor_signature, nodes_of, points_signature, read_editor, remember, write_editor
+from ..bridge.volume_object import is_volviz_volume
 
 
 def refresh_derived(obj) -> None:
@@ -69,7 +70,7 @@ def after_edit(obj) -> None:
 
 def reconcile_all(points_too: bool = True) -> None:
     for obj in bpy.data.objects:
-        if obj.type == "VOLUME" and obj.volviz.is_volume and obj.volviz.tf_editor is not None:
+        if is_volviz_volume(obj) and obj.volviz.tf_editor is not None:
             reconcile(obj, points_too)
 
 

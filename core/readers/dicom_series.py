@@ -450,6 +450,18 @@ def _pixels(file: Path, path: Path, rows: int, columns: int) -> tuple[np.ndarray
     return pixels, slope, intercept
 
 
+def _ras_affine(row_cosines, column_cosines, spacing, step, first_position) -> np.ndarray:
+    """The 4x4 index (column, row, slice) to RAS millimetres of a stack of DICOM images: the
+    row and column cosines (3,) times PixelSpacing (row spacing, column spacing), the slice
+    step (3,) and the first slice's ImagePositionPatient, in LPS, then negated to RAS."""
+    affine = np.eye(4)
+    affine[:3, 0] = np.asarray(row_cosines) * spacing[1]
+    affine[:3, 1] = np.asarray(column_cosines) * spacing[0]
+    affine[:3, 2] = step
+    affine[:3, 3] = first_position
+    return LPS_TO_RAS @ affine
+
+
 def read_dicom_series(
     path,
     *,
@@ -479,17 +491,11 @@ def read_dicom_series(
         pixels, slope, intercept = _pixels(file, path, rows, columns)
         # Stored value to modality value (HU for CT), in float64, then [row, column] to [i, j] = [column, row].
         data[:, :, k] = (pixels.astype(np.float64) * slope + intercept).T
-    # Index (column, row, slice) to LPS millimetres, then to RAS.
-    affine = np.eye(4)
-    affine[:3, 0] = row_cosines * spacing[1]
-    affine[:3, 1] = column_cosines * spacing[0]
-    affine[:3, 2] = step
-    affine[:3, 3] = positions[0]
     return [
         placed_volume(
             data,
             placement,
-            LPS_TO_RAS @ affine,
+            _ras_affine(row_cosines, column_cosines, spacing, step, positions[0]),
             "mm",
             path=path,
             field_name=name,
@@ -615,16 +621,11 @@ def read_multiframe(path, header, *, placement: Placement = FROM_FILE, field_nam
     modality = str(header.get("Modality", "")).upper()
     units = {"CT": "HU", "RTDOSE": str(header.get("DoseUnits", "") or "")}.get(modality, "")
     name = field_name or {"CT": "HU", "RTDOSE": "dose"}.get(modality, path.stem)
-    affine = np.eye(4)
-    affine[:3, 0] = orientation[:3] * spacing[1]
-    affine[:3, 1] = orientation[3:] * spacing[0]
-    affine[:3, 2] = step
-    affine[:3, 3] = positions[order[0]]
     return [
         placed_volume(
             data,
             placement,
-            LPS_TO_RAS @ affine,
+            _ras_affine(orientation[:3], orientation[3:], spacing, step, positions[order[0]]),
             "mm",
             path=path,
             field_name=name,
