@@ -1,0 +1,83 @@
+"""``volviz check``: render with Cycles and Mitsuba and test that they agree within noise."""
+
+from __future__ import annotations
+
+from ...core import defaults
+from ...core.errors import VolVizError
+from ...core.progress import run_with_progress
+from ..options import add_image_size, add_json, open_scene, set_image_size
+
+
+def add_parser(sub) -> None:
+    """The subcommand's arguments."""
+    check = sub.add_parser("check", help="render with Cycles and Mitsuba and test that they agree within noise")
+    check.add_argument("scene", help="a .blend file with one VolViz volume (scattering style) and a camera")
+    check.add_argument(
+        "--engine",
+        default="mitsuba",
+        choices=("mitsuba", "preview"),
+        help="what Cycles is checked against: Mitsuba within noise, or the lit preview checked against Cycles "
+        "(single scattering; RMSE over the image's range, bound 2 %%)",
+    )
+    check.add_argument("--spp", type=int, default=32, help="samples per pixel of each run (default 32)")
+    check.add_argument(
+        "--runs",
+        type=int,
+        default=4,
+        help="independent Cycles runs (and Mitsuba's) for the noise: the fewest, with --detect (default 4)",
+    )
+    check.add_argument(
+        "--detect",
+        type=float,
+        default=defaults.CHECK_DETECT_BIAS,
+        help=f"add runs until a relative bias of the image mean this large would be seen (with probability "
+        f"{defaults.CHECK_DETECTION_POWER}; default {defaults.CHECK_DETECT_BIAS}: 1 %%; 0: exactly --runs); short "
+        "of it after --max-runs the "
+        "verdict is INCONCLUSIVE",
+    )
+    check.add_argument(
+        "--max-runs",
+        type=int,
+        default=defaults.CHECK_MAX_RUNS,
+        help=f"most runs per renderer (default {defaults.CHECK_MAX_RUNS})",
+    )
+    check.add_argument(
+        "--keep-runs",
+        action="store_true",
+        help="also write every run's image (cycles_run_K.exr, and mitsuba_run_K.exr) into --out",
+    )
+    add_image_size(check)
+    check.add_argument("--out", default="out/check")
+    add_json(check)
+    check.set_defaults(func=run)
+
+
+def run(args) -> dict:
+    from ...addon.bridge.reference_check import run_check
+
+    scene = open_scene(args.scene)
+    set_image_size(scene, args)
+    if args.engine == "preview":
+        from ...addon.bridge.lit_check import lit_check_steps
+
+        return run_with_progress(lit_check_steps(scene, args.spp, args.runs, args.out), "check preview")
+    if args.detect < 0 or args.detect >= 1:
+        raise VolVizError(
+            f"--detect takes a fraction in [0, 1) (0: exactly --runs), got {args.detect}", element="--detect"
+        )
+    report = run_check(
+        scene,
+        args.spp,
+        args.runs,
+        args.out,
+        detect=args.detect or None,
+        max_runs=args.max_runs,
+        keep_runs=args.keep_runs,
+    )
+    if not args.json:
+        print(
+            f"{report['verdict']}: relative difference {100 * report['relative_difference']:+.3f} %, "
+            f"a bias of {100 * report['detectable_bias']:.2f} % would be seen ({report['runs']} runs at "
+            f"{report['spp']} spp, {report['resolution'][0]}x{report['resolution'][1]})"
+        )
+    return report

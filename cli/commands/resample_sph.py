@@ -1,0 +1,158 @@
+"""``volviz resample-sph``: resample SPH particles to an OpenVDB volume (GPU pass or CPU)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ...core import defaults
+from ...core.errors import VolVizError
+from ...core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
+from ..options import KERNEL_NAMES, add_json, add_look, blend_scene, literal, save_scene
+
+
+def add_parser(sub) -> None:
+    """The subcommand's arguments."""
+    sph = sub.add_parser("resample-sph", help="resample SPH particles to an OpenVDB volume (GPU pass or CPU)")
+    sph.add_argument(
+        "input", type=Path, help="a particle file: .csv/.tsv, .npz, .hdf5 (SWIFT, Gadget), .vtu/.vtk/.vtp, .ply"
+    )
+    sph.add_argument("--out", required=True, help="the .vdb file to write (one grid per field)")
+    sph.add_argument("--blend", default=None, help="also save a render-ready scene with the volume here")
+    sph.add_argument(
+        "--log-scale",
+        action="store_true",
+        help="the --blend volume's TF over log10 of the density (its positive values)",
+    )
+    add_look(sph)
+    sph.add_argument("--format", default=None, help="particle format (default: from the extension)")
+    size = sph.add_mutually_exclusive_group()
+    size.add_argument(
+        "--resolution", type=int, default=None, help=f"voxels along the longest side (default {defaults.RESOLUTION})"
+    )
+    size.add_argument(
+        "--voxel-size", type=float, nargs="+", default=None, metavar="S", help="voxel size (1 or 3 values)"
+    )
+    sph.add_argument("--columns", default=None, help="role=NAME,...: x, y, z, position, mass, h, density")
+    sph.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1 (default: every particle's whole support)")
+    sph.add_argument("--kernel", default="cubic", choices=sorted(KERNEL_NAMES))
+    sph.add_argument("--fields", default="density", help="comma-separated fields (default: density)")
+    sph.add_argument("--normalize", action="store_true", help="Shepard-normalise the fields other than density")
+    sph.add_argument("--min-weight", type=float, default=0.05, help="Shepard weight below which a voxel is empty")
+    sph.add_argument("--backend", default=defaults.BACKEND, choices=defaults.BACKENDS)
+    sph.add_argument("--part-type", type=int, default=0, help="HDF5 snapshots: the PartType group (default 0, gas)")
+    sph.add_argument("--smoothing", default="knn", choices=("knn", "eta"), help="how to estimate missing h")
+    sph.add_argument("--neighbours", type=int, default=32, help="neighbours for estimated h (default 32)")
+    sph.add_argument(
+        "--quality",
+        default="default",
+        choices=list(QUALITY_PRESETS),
+        help="deposit preset: " + "; ".join(f"{k}: {literal(text)}" for k, (_, text, _) in QUALITY_PRESETS.items()),
+    )
+    sph.add_argument(
+        "--level-h",
+        type=float,
+        default=None,
+        help="h in voxels above which particles deposit on coarser grids "
+        f"(0: never; default {DepositSettings.level_h:g}, or the --quality preset's)",
+    )
+    sph.add_argument(
+        "--box-h",
+        type=float,
+        default=None,
+        help="h in voxels below which a particle deposits its kernel's (separable) cell integrals "
+        f"(0: never, sub-points instead; at most {MAX_BOX_H:g}; default {DepositSettings.box_h:g})",
+    )
+    sph.add_argument(
+        "--subsamples",
+        type=int,
+        default=None,
+        help="most sub-points per axis for particles below a voxel when --box-h 0",
+    )
+    add_json(sph)
+    sph.set_defaults(func=run)
+
+
+def run(args) -> dict:
+    from ...addon.bridge.particle_import import finish_particle_import, resample
+    from ...core.particle_pipeline import ParticleSource
+    from ...core.particle_readers.columns import parse_columns
+    from ...core.sph_grid import parse_bounds
+
+    if (args.resolution is None) == (args.voxel_size is None):
+        if args.voxel_size is None:
+            args.resolution = defaults.RESOLUTION
+        else:
+            raise VolVizError("give --resolution or --voxel-size, not both", element="command line")
+    fields = tuple(f.strip() for f in args.fields.split(",") if f.strip())
+    source = ParticleSource(
+        str(args.input),
+        args.format,
+        parse_columns(args.columns),
+        args.part_type,
+        args.smoothing,
+        args.neighbours,
+    )
+    explicit = {}  # the knobs given on the command line override the --quality preset
+    if args.level_h is not None:
+        explicit["level_h"] = args.level_h if args.level_h > 0 else float("inf")
+    if args.box_h is not None:
+        explicit["box_h"] = args.box_h
+    if args.subsamples is not None:
+        explicit["subsamples"] = args.subsamples
+    settings = quality_settings(
+        args.quality, kernel=args.kernel, normalize=args.normalize, min_weight=args.min_weight, **explicit
+    )
+    result = resample(
+        source,
+        args.backend,
+        show_progress=True,
+        fields=fields,
+        settings=settings,
+        resolution=args.resolution,
+        voxel_size=args.voxel_size,
+        bounds=parse_bounds(args.bounds) if args.bounds else None,
+    )
+    scene = blend_scene(args)
+    result = finish_particle_import(
+        result,
+        path=args.input,
+        source=source,
+        settings=settings,
+        vdb_path=args.out,
+        collection=scene.collection if scene else None,
+        log_scale=args.log_scale,
+    )
+    outputs = {"vdb": str(result.vdb_path)}
+    if scene is not None:
+        save_scene(scene, args)
+        outputs.update(blend=str(args.blend), objects=result.object_names)
+    report = result.report.as_dict()
+    for note in report["notes"]:
+        print(f"note: {note}", file=sys.stderr)
+    print(
+        f"mass on grid / total - 1 = {report['mass_error']:.3g}; {report['particles_outside']} particles outside",
+        file=sys.stderr,
+    )
+    return {
+        "command": "resample-sph",
+        "inputs": {
+            "file": str(args.input),
+            "fields": list(fields),
+            "kernel": args.kernel,
+            "backend": args.backend,
+            "quality": args.quality,
+            "box_h": settings.box_h,
+            "level_h": None if settings.level_h == float("inf") else settings.level_h,
+            "subsamples": settings.subsamples,
+        },
+        "outputs": outputs,
+        "grid": {
+            "origin": list(result.grid.origin),
+            "voxel_size": list(result.grid.spacing),
+            "shape": list(result.grid.shape),
+        },
+        "grids": [v.stats().as_dict() for v in result.volumes],
+        "report": report,
+        "timings": result.timings,
+    }
