@@ -410,27 +410,50 @@ vec3 shade_hit(vec3 hit, vec3 dir, vec3 base, bool face)
 #  define LIGHT(contribution, alpha, p, weight) (contribution)
 #endif
 
-void main()
-{
-  vec2 ndc = clip_pos.xy / clip_pos.w;
-  vec4 near_h = params.ndc_to_tex * vec4(ndc, -1.0, 1.0);
-  vec4 mid_h = params.ndc_to_tex * vec4(ndc, 0.0, 1.0);
-  vec3 origin = near_h.xyz / near_h.w;
-  vec3 dir = normalize(mid_h.xyz / mid_h.w - origin);
+/* The stages of the march. main() runs them in order: ray_setup (the fragment's ray in
+ * texture space, cut to what is marched), lighting_setup (the lightings' per-pixel values),
+ * step_layout (the ray's steps), the mode's march (march_composite, march_projection,
+ * march_average, march_surfaces, march_first_hit) and the mode's output (frag_color, and
+ * gl_FragDepth in the first-hit modes: write_composite, write_projection, write_surfaces,
+ * write_first_hit). */
 
-  /* Slab test against the unit cube; t = 0 is the near clip plane. (ray_lib's cube_ray does
-   * the same, but as a call it compiles to other roundings in some variants here, and the
-   * variants' images must stay bit for bit equal.) */
-  vec3 inv_dir = 1.0 / vec3(safe_component(dir.x), safe_component(dir.y), safe_component(dir.z));
-  vec3 t_a = -origin * inv_dir;
-  vec3 t_b = (vec3(1.0) - origin) * inv_dir;
-  vec3 t_lo = min(t_a, t_b);
-  vec3 t_hi = max(t_a, t_b);
-  float t_enter = max(max(t_lo.x, t_lo.y), max(t_lo.z, 0.0));
-  float t_exit = min(min(t_hi.x, t_hi.y), t_hi.z);
+/* One fragment's ray in texture space: its origin on the near clip plane (t = 0), its unit
+ * direction, the reciprocals of its components (kept away from 0), and the stretch
+ * [t_enter, t_exit] (texture units along dir) that is marched: inside the unit cube and
+ * the clip planes, in front of opaque scene geometry. */
+struct Ray {
+  vec3 origin;
+  vec3 dir;
+  vec3 inv_dir;
+  float t_enter;
+  float t_exit;
+};
+
+/* A ray's steps: their length ds (texture units along the ray), where the first one
+ * starts (t_first, before t_enter when jittered), how many there are, and the world length
+ * of one texture unit along the ray. */
+struct Steps {
+  float ds;
+  float t_first;
+  int count;
+  float world_per_tex;
+};
+
+/* One step: its start t and length seg (texture units along the ray, cut to
+ * [t_enter, t_exit]), and its midpoint, where it samples: t_mid along the ray, p in
+ * texture space. */
+struct Step {
+  float t;
+  float seg;
+  float t_mid;
+  vec3 p;
+};
 
 #ifdef CLIP_PLANES
-  /* Keep n.p + d >= 0 for every plane (given in texture space). */
+/* [t_enter, t_exit] cut to keep n.p + d >= 0 for every plane (given in texture space); a
+ * ray parallel to a plane and outside it keeps nothing (t_exit = -1). */
+void clip_to_planes(vec3 origin, vec3 dir, inout float t_enter, inout float t_exit)
+{
   for (int c = 0; c < CLIP_PLANES; c++) {
     vec4 plane = params.clip[c];
     float along = dot(plane.xyz, dir);
@@ -447,17 +470,49 @@ void main()
       t_exit = min(t_exit, -dist / along);
     }
   }
+}
 #endif
 
+/* The setup stage: this fragment's ray, cut to what is marched; the fragment is discarded
+ * where nothing of it is left. */
+Ray ray_setup()
+{
+  Ray ray;
+  vec2 ndc = clip_pos.xy / clip_pos.w;
+  vec4 near_h = params.ndc_to_tex * vec4(ndc, -1.0, 1.0);
+  vec4 mid_h = params.ndc_to_tex * vec4(ndc, 0.0, 1.0);
+  ray.origin = near_h.xyz / near_h.w;
+  ray.dir = normalize(mid_h.xyz / mid_h.w - ray.origin);
+
+  /* Slab test against the unit cube; t = 0 is the near clip plane. (ray_lib's cube_ray does
+   * the same, but as a call it compiles to other roundings in some variants here, and the
+   * variants' images must stay bit for bit equal.) */
+  ray.inv_dir = 1.0 / vec3(safe_component(ray.dir.x), safe_component(ray.dir.y), safe_component(ray.dir.z));
+  vec3 t_a = -ray.origin * ray.inv_dir;
+  vec3 t_b = (vec3(1.0) - ray.origin) * ray.inv_dir;
+  vec3 t_lo = min(t_a, t_b);
+  vec3 t_hi = max(t_a, t_b);
+  ray.t_enter = max(max(t_lo.x, t_lo.y), max(t_lo.z, 0.0));
+  ray.t_exit = min(min(t_hi.x, t_hi.y), t_hi.z);
+
+#ifdef CLIP_PLANES
+  clip_to_planes(ray.origin, ray.dir, ray.t_enter, ray.t_exit);
+#endif
 #ifdef DEPTH_TEXTURE
-  t_exit = scene_exit(params.ndc_to_tex, ndc, origin, dir, t_exit); /* opaque scene geometry ends the ray */
+  ray.t_exit = scene_exit(params.ndc_to_tex, ndc, ray.origin, ray.dir, ray.t_exit); /* opaque scene geometry ends the ray */
 #endif
-
-  if (t_exit <= t_enter) {
+  if (ray.t_exit <= ray.t_enter) {
     discard;
   }
+  return ray;
+}
+
+/* The lightings' per-pixel values (the globals beside lighting()): the direction towards
+ * the eye, the world light's six phase weights, the matrix taking gradients to world. */
+void lighting_setup(Ray ray)
+{
 #if defined(SHADED) || defined(LIT_LIGHTS)
-  eye_dir = -normalize(mat3(params.tex_to_world) * dir);
+  eye_dir = -normalize(mat3(params.tex_to_world) * ray.dir);
 #endif
 #if defined(LIT_LIGHTS) && defined(AMBIENT)
   ambient_weights();
@@ -465,314 +520,496 @@ void main()
 #ifdef SHADED
   normal_matrix = transpose(inverse(mat3(params.tex_to_world)));
 #endif
+}
 
-  float world_per_tex = length(mat3(params.tex_to_world) * dir);
+/* The ray's steps: the world step length (value_step.z) in texture units along the ray. */
+Steps step_layout(Ray ray)
+{
+  Steps steps;
+  steps.world_per_tex = length(mat3(params.tex_to_world) * ray.dir);
   /* A step so short that the ray would need more than MAX_STEPS is lengthened
    * to fit: the whole ray is always integrated. */
-  float ds = max(params.value_step.z / world_per_tex, (t_exit - t_enter) / float(MAX_STEPS - 2));
+  steps.ds = max(params.value_step.z / steps.world_per_tex, (ray.t_exit - ray.t_enter) / float(MAX_STEPS - 2));
 #ifdef JITTER
   /* The first step is shortened by a random fraction; the rest keep length ds. */
-  float t_first = t_enter - (1.0 - jitter_of(gl_FragCoord.xy)) * ds;
+  steps.t_first = ray.t_enter - (1.0 - jitter_of(gl_FragCoord.xy)) * steps.ds;
 #else
-  float t_first = t_enter;
+  steps.t_first = ray.t_enter;
 #endif
-  int steps = int(min(ceil((t_exit - t_first) / ds), float(MAX_STEPS)));
+  steps.count = int(min(ceil((ray.t_exit - steps.t_first) / steps.ds), float(MAX_STEPS)));
+  return steps;
+}
+
+/* Step i covers [t_first + i ds, t_first + (i + 1) ds], cut to [t_enter, t_exit]. */
+Step step_at(Ray ray, Steps steps, int i)
+{
+  Step at;
+  at.t = max(steps.t_first + float(i) * steps.ds, ray.t_enter);
+  at.seg = min(steps.t_first + float(i + 1) * steps.ds, ray.t_exit) - at.t;
+  at.t_mid = at.t + 0.5 * at.seg;
+  at.p = ray.origin + at.t_mid * ray.dir;
+  return at;
+}
+
+#if defined(EMPTY_SKIP) || defined(RANGE_SKIP)
+/* The brick holding texture point p (bricks.xyz = n / BRICK: brick b spans texture
+ * [b, b + 1] / bricks.xyz). */
+ivec3 brick_at(vec3 p)
+{
+  return clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
+}
+
+/* Where a jump from step i to t_out lands: the first step whose midpoint is past t_out
+ * (the samples stay where they were), at least the next one. */
+int first_step_past(Steps steps, int i, float t_out)
+{
+  return max(i + 1, int(ceil((t_out - steps.t_first) / steps.ds - 0.5)));
+}
+#endif
+
+#ifdef EMPTY_SKIP
+/* Entering a new brick (at's midpoint at or past brick_exit): look it up once. One the TF
+ * makes transparent (or that stays below the threshold) contributes exactly nothing, nor
+ * does any brick nearer to it than its skip distance d: true to jump past the cube of
+ * bricks within d - 1 of it, t_out where the ray leaves that cube; else brick_exit becomes
+ * where this, occupied, brick ends. */
+bool skips_empty(Ray ray, Step at, inout float brick_exit, out float t_out)
+{
+  t_out = brick_exit;
+  if (at.t_mid >= brick_exit) {
+    ivec3 brick = brick_at(at.p);
+    float skip = texelFetch(occupancy_tex, brick.zyx, 0).r;
+    vec3 reach = vec3(max(skip - 1.0, 0.0));
+    t_out = box_exit(ray.origin,
+                     ray.inv_dir,
+                     (vec3(brick) - reach) / params.bricks.xyz,
+                     (vec3(brick + 1) + reach) / params.bricks.xyz);
+    if (skip > 0.0) {
+      return true;
+    }
+    brick_exit = t_out;
+  }
+  return false;
+}
+#endif
+
+#ifdef RANGE_SKIP
+/* MIP and MinIP, entering a new brick: true when its whole range (range_tex: min, max of
+ * what its samples can read) cannot pass the projection so far, so it changes nothing
+ * (t_out: where the ray leaves it; the image stays bit-identical); else brick_exit becomes
+ * where it ends. Over a sparse volume's absent bricks (the background) this is most of the
+ * ray. */
+bool skips_range(Ray ray, Step at, float projected, inout float brick_exit, out float t_out)
+{
+  t_out = brick_exit;
+  if (at.t_mid >= brick_exit) {
+    ivec3 brick = brick_at(at.p);
+    vec2 range = texelFetch(range_tex, brick.zyx, 0).rg;
+    t_out = box_exit(ray.origin, ray.inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
+#  ifdef MODE_MIP
+    bool unchanged = range.y <= projected;
+#  else
+    bool unchanged = range.x >= projected;
+#  endif
+    if (unchanged) {
+      return true;
+    }
+    brick_exit = t_out;
+  }
+  return false;
+}
+#endif
+
+/* The field's value at a step's midpoint p. With holes, of the field among its inside
+ * voxels (inside_at), outside true where p is not in it: the composite makes those samples
+ * transparent, MIP, MinIP and average leave them out, and for the surfaces they are below
+ * every level (OUTSIDE_VALUE), so a hole's face closes a surface's solid. */
+float step_value(vec3 p, out bool outside)
+{
+  float value = sample_volume(p);
+  outside = false;
+#ifdef HOLES
+  float inside = inside_at(p);
+  outside = inside < 0.5;
+#  ifdef FIRST_HIT
+  value = outside ? OUTSIDE_VALUE : value / inside;
+#  else
+  value = inside > 0.0 ? value / inside : 0.0;
+#  endif
+#endif
+  return value;
+}
 
 #if defined(MODE_COMPOSITE)
+#  ifdef PRE_INTEGRATION
+/* A step's colour (premultiplied) and opacity, pre-integrated. A full step's from the table
+ * of the TF integrated between the values at its ends (read there; the midpoint is not
+ * sampled): u_front, the normalised value where it starts, is carried from the step before
+ * while front_valid. A shortened first or last step's by the midpoint rule, as without
+ * pre-integration. */
+vec4 preintegrated_step(Ray ray, Steps steps, Step at, inout float u_front, inout bool front_valid)
+{
+  if (at.seg > 0.999 * steps.ds) {
+    if (!front_valid) {
+      u_front = normalised(sample_volume(ray.origin + at.t * ray.dir));
+    }
+    float u_back = normalised(sample_volume(ray.origin + (at.t + at.seg) * ray.dir));
+    vec4 segment = texture(preint_tex, (vec2(u_front, u_back) * float(PREINT_SIZE - 1) + 0.5) / float(PREINT_SIZE));
+    u_front = u_back;
+    front_valid = true;
+    return segment;
+  }
+  vec4 tf = classify(sample_volume(at.p));
+  float alpha = opacity_of(tf.a * at.seg * steps.world_per_tex);
+  front_valid = false;
+  return vec4(alpha * tf.rgb, alpha);
+}
+#  else
+/* A step's colour (premultiplied) and opacity from its midpoint's colour and extinction:
+ * pre-classified (interpolated), post-classified (with holes, transparent outside the
+ * field), or a label map's blend (classify_labels). The opacity for the step's world
+ * length; with NO_OPACITY_CORRECTION, the naive scheme's: defined for a one-voxel step,
+ * used for any step. */
+vec4 classified_step(Steps steps, Step at)
+{
+#    ifdef PRE_CLASSIFICATION
+  vec4 tf = texture(classified_tex, at.p.zyx); /* colour and extinction interpolated */
+#    elif defined(HOLES)
+  bool outside;
+  vec4 tf = classify(step_value(at.p, outside));
+  tf.a = outside ? 0.0 : tf.a;
+#    elif defined(LABELS)
+  vec4 tf = classify_labels(at.p);
+#    else
+  vec4 tf = classify(sample_volume(at.p));
+#    endif
+#    ifdef NO_OPACITY_CORRECTION
+  float alpha = opacity_of(tf.a * params.mode_params.z);
+#    else
+  float alpha = opacity_of(tf.a * at.seg * steps.world_per_tex);
+#    endif
+  return vec4(alpha * tf.rgb, alpha);
+}
+#  endif
+
+/* The composite: emission and absorption front to back, each step's contribution lit
+ * (LIGHT). Returns the radiance (premultiplied RGB) and the transmittance left (A). */
+vec4 march_composite(Ray ray, Steps steps)
+{
   vec3 radiance = vec3(0.0);
   float transmittance = 1.0;
 #  ifdef PRE_INTEGRATION
   float u_front = 0.0;
   bool front_valid = false; /* u_front holds the value where this step starts */
 #  endif
-#elif defined(MODE_MIP)
+#  ifdef EMPTY_SKIP
+  float brick_exit = -1.0; /* where the current, occupied brick ends */
+#  endif
+  int i = 0;
+#  ifdef EARLY_TERMINATION
+  /* Early ray termination folded into the loop test: no extra branch per step. */
+  while (i < steps.count && transmittance >= params.value_step.w) {
+#  else
+  while (i < steps.count) {
+#  endif
+    Step at = step_at(ray, steps, i);
+#  ifdef EMPTY_SKIP
+    float t_out;
+    if (skips_empty(ray, at, brick_exit, t_out)) {
+      i = first_step_past(steps, i, t_out);
+#    ifdef PRE_INTEGRATION
+      front_valid = false;
+#    endif
+      continue;
+    }
+#  endif
+#  ifdef PRE_INTEGRATION
+    vec4 rgba = preintegrated_step(ray, steps, at, u_front, front_valid);
+#  else
+    vec4 rgba = classified_step(steps, at);
+#  endif
+    radiance += transmittance * LIGHT(rgba.rgb, rgba.a, at.p, transmittance);
+    transmittance *= 1.0 - rgba.a;
+    i++;
+  }
+  return vec4(radiance, transmittance);
+}
+
+/* The composite's output: the radiance and alpha 1 - transmittance (premultiplied); shaded
+ * with OUTPUT_NORMALS, for tests, the opacity-weighted mean of the samples' world normals in
+ * place of the radiance. */
+void write_composite(vec4 marched)
+{
+#  if defined(SHADED) && defined(OUTPUT_NORMALS)
+  frag_color = vec4(length(normal_sum) > 0.0 ? normalize(normal_sum) : vec3(0.0), 1.0 - marched.a);
+#  else
+  frag_color = vec4(marched.rgb, 1.0 - marched.a);
+#  endif
+}
+
+#elif defined(MODE_MIP) || defined(MODE_MINIP)
+/* MIP's largest value along the ray, MinIP's smallest (with holes, of the samples inside
+ * the field); the two differ in that one operation. */
+float march_projection(Ray ray, Steps steps)
+{
+#  ifdef MODE_MIP
   float projected = -3.4e38;
-#elif defined(MODE_MINIP)
+#  else
   float projected = 3.4e38;
+#  endif
+#  ifdef RANGE_SKIP
+  float brick_exit = -1.0; /* where the current brick ends */
+#  endif
+  int i = 0;
+  while (i < steps.count) {
+    Step at = step_at(ray, steps, i);
+#  ifdef RANGE_SKIP
+    float t_out;
+    if (skips_range(ray, at, projected, brick_exit, t_out)) {
+      i = first_step_past(steps, i, t_out);
+      continue;
+    }
+#  endif
+    bool outside;
+    float value = step_value(at.p, outside);
+    if (!outside) {
+#  ifdef MODE_MIP
+      projected = max(projected, value);
+#  else
+      projected = min(projected, value);
+#  endif
+    }
+    i++;
+  }
+  return projected;
+}
+
 #elif defined(MODE_AVERAGE)
+/* The length-weighted mean value along the ray (with holes, over its stretches inside the
+ * field). */
+float march_average(Ray ray, Steps steps)
+{
   float weighted = 0.0;
   float length_sum = 0.0;
-#elif defined(FIRST_HIT)
-  float iso = params.mode_params.x;
-  float t_prev = t_enter;
+  for (int i = 0; i < steps.count; i++) {
+    Step at = step_at(ray, steps, i);
+    bool outside;
+    float value = step_value(at.p, outside);
+    if (!outside) {
+      weighted += value * at.seg;
+      length_sum += at.seg;
+    }
+  }
+  return weighted / max(length_sum, 1e-30);
+}
+#endif
+
+#if defined(MODE_MIP) || defined(MODE_MINIP) || defined(MODE_AVERAGE)
+/* A projection's output: the TF's colour of the projected value, opaque. */
+void write_projection(float value)
+{
+  frag_color = vec4(classify(value).rgb, 1.0);
+}
+#endif
+
+#ifdef FIRST_HIT
+/* The field at p; with holes, OUTSIDE_VALUE outside it. */
+float field_at(vec3 p)
+{
 #  ifdef HOLES
-  float v_prev = defined_value(origin + t_enter * dir);
+  return defined_value(p);
 #  else
-  float v_prev = sample_volume(origin + t_enter * dir);
+  return sample_volume(p);
 #  endif
-  float t_hit = -1.0;
-  float v_hit = 0.0;
-#  ifdef ISO_SURFACES
-  /* Several surfaces: every crossing composited front to back by its opacity. */
-  vec3 radiance = vec3(0.0);
-  float transmittance = 1.0;
+}
+
+/* A first-hit mode's depth: the NDC depth, in [0, 1], of the hit (texture space). */
+void write_depth(vec3 hit)
+{
+  vec4 hit_clip = model_view_projection * vec4(hit, 1.0);
+  gl_FragDepth = clamp(0.5 * hit_clip.z / hit_clip.w + 0.5, 0.0, 1.0);
+}
+#endif
+
+#if defined(FIRST_HIT) && defined(ISO_SURFACES)
+/* Several surfaces composited front to back by their opacities: the radiance
+ * (premultiplied), the transmittance left, and where the ray meets the first surface seen
+ * (t_hit, texture units along it; < 0: none). */
+struct Layers {
+  vec3 radiance;
+  float transmittance;
+  float t_hit;
+};
+
+/* Surface s, met at t (on a hole's face: face), composited behind the layers so far. */
+void add_layer(inout Layers layers, Ray ray, int s, float t, bool face)
+{
+  float a = params.iso_rgba[s].a;
+  layers.radiance += layers.transmittance * a * shade_hit(ray.origin + t * ray.dir, ray.dir, params.iso_rgba[s].rgb, face);
+  layers.transmittance *= 1.0 - a;
+  if (layers.t_hit < 0.0) {
+    layers.t_hit = t; /* the depth written: the first surface seen */
+  }
+}
+
+/* The crossings between the samples (t_prev, v_prev) and (t_now, value), refined,
+ * composited in the order the ray meets them. */
+void add_crossings(inout Layers layers, Ray ray, float t_prev, float v_prev, float t_now, float value)
+{
+  float hit_t[ISO_SURFACES];
+  int hit_s[ISO_SURFACES];
+  int hits = 0;
+  for (int s = 0; s < ISO_SURFACES; s++) {
+    float level = params.iso[s].x;
+    if ((v_prev < level) != (value < level) && params.iso_rgba[s].a > 0.0) {
+      float th = refine_crossing(ray.origin, ray.dir, t_prev, v_prev, t_now, value, level);
+      int k = hits++;
+      while (k > 0 && hit_t[k - 1] > th) {
+        hit_t[k] = hit_t[k - 1];
+        hit_s[k] = hit_s[k - 1];
+        k--;
+      }
+      hit_t[k] = th;
+      hit_s[k] = s;
+    }
+  }
+#  ifdef HOLES
+  bool face = v_prev == OUTSIDE_VALUE || value == OUTSIDE_VALUE;
+#  else
+  bool face = false;
+#  endif
+  for (int k = 0; k < hits; k++) {
+    add_layer(layers, ray, hit_s[k], hit_t[k], face);
+  }
+}
+
+/* Several isosurfaces (iso, iso_rgba): every crossing composited front to back by its
+ * opacity, until the transmittance left is below 1e-4. */
+Layers march_surfaces(Ray ray, Steps steps)
+{
+  Layers layers = Layers(vec3(0.0), 1.0, -1.0);
+  float t_prev = ray.t_enter;
+  float v_prev = field_at(ray.origin + ray.t_enter * ray.dir);
   for (int s = 0; s < ISO_SURFACES; s++) {
     if (v_prev >= params.iso[s].x && params.iso_rgba[s].a > 0.0) {
       /* The ray starts inside this surface: its cap at the entry, as the single surface's. */
-      float a = params.iso_rgba[s].a;
-      radiance += transmittance * a * shade_hit(origin + t_enter * dir, dir, params.iso_rgba[s].rgb, false);
-      transmittance *= 1.0 - a;
-      t_hit = t_enter;
+      add_layer(layers, ray, s, ray.t_enter, false);
     }
   }
-#  endif
-#endif
+  for (int i = 0; i < steps.count; i++) {
+    Step at = step_at(ray, steps, i);
+    bool outside;
+    float value = step_value(at.p, outside);
+    add_crossings(layers, ray, t_prev, v_prev, at.t_mid, value);
+    t_prev = at.t_mid;
+    v_prev = value;
+    if (layers.transmittance < 1e-4) {
+      break;
+    }
+  }
+  return layers;
+}
 
-#if defined(EMPTY_SKIP) || defined(RANGE_SKIP)
-  float brick_exit = -1.0; /* where the current, occupied brick ends */
-#endif
-  int i = 0;
-#if defined(MODE_COMPOSITE) && defined(EARLY_TERMINATION)
-  /* Early ray termination folded into the loop test: no extra branch per step. */
-  while (i < steps && transmittance >= params.value_step.w) {
-#else
-  while (i < steps) {
-#endif
-    float t = max(t_first + float(i) * ds, t_enter);
-    float seg = min(t_first + float(i + 1) * ds, t_exit) - t;
-    vec3 p = origin + (t + 0.5 * seg) * dir;
-#ifdef EMPTY_SKIP
-    /* Entering a new brick: look it up once. One the TF makes transparent (or
-     * that stays below the threshold) contributes exactly nothing, nor does any
-     * brick nearer to it than its skip distance d: jump to the first sample past
-     * the cube of bricks within d - 1 of it (the samples stay where they were).
-     * bricks.xyz = n / BRICK: brick b spans texture [b, b + 1] / bricks.xyz. */
-    if (t + 0.5 * seg >= brick_exit) {
-      ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
-      float skip = texelFetch(occupancy_tex, brick.zyx, 0).r;
-      vec3 reach = vec3(max(skip - 1.0, 0.0));
-      float t_out = box_exit(
-          origin, inv_dir, (vec3(brick) - reach) / params.bricks.xyz, (vec3(brick + 1) + reach) / params.bricks.xyz);
-      if (skip > 0.0) {
-        i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
-#  ifdef PRE_INTEGRATION
-        front_valid = false;
-#  endif
-#  ifdef FIRST_HIT
-        t_prev = t_out; /* below the threshold: the brick's whole range is */
-#    ifdef HOLES
-        v_prev = defined_value(origin + t_out * dir);
-#    else
-        v_prev = sample_volume(origin + t_out * dir);
-#    endif
-#  endif
-        continue;
-      }
-      brick_exit = t_out;
-    }
-#endif
-#ifdef RANGE_SKIP
-    /* MIP and MinIP: a brick whose whole range (range_tex: min, max of what its samples can
-     * read) cannot pass the projection so far changes nothing: jump to the first sample past
-     * it (the samples stay where they were, so the image is bit-identical). Over a sparse
-     * volume's absent bricks (the background) this is most of the ray. */
-    if (t + 0.5 * seg >= brick_exit) {
-      ivec3 brick = clamp(ivec3(p * params.bricks.xyz), ivec3(0), ivec3(ceil(params.bricks.xyz)) - 1);
-      vec2 range = texelFetch(range_tex, brick.zyx, 0).rg;
-      float t_out = box_exit(origin, inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
-#  ifdef MODE_MIP
-      bool unchanged = range.y <= projected;
-#  else
-      bool unchanged = range.x >= projected;
-#  endif
-      if (unchanged) {
-        i = max(i + 1, int(ceil((t_out - t_first) / ds - 0.5)));
-        continue;
-      }
-      brick_exit = t_out;
-    }
-#endif
-#if defined(MODE_COMPOSITE) && defined(PRE_INTEGRATION)
-    if (seg > 0.999 * ds) {
-      /* A full step: the table integrates the TF between the values at its ends
-       * (read there; the midpoint is not sampled). */
-      if (!front_valid) {
-        u_front = normalised(sample_volume(origin + t * dir));
-      }
-      float u_back = normalised(sample_volume(origin + (t + seg) * dir));
-      vec4 segment = texture(preint_tex, (vec2(u_front, u_back) * float(PREINT_SIZE - 1) + 0.5) /
-                                             float(PREINT_SIZE));
-      radiance += transmittance * LIGHT(segment.rgb, segment.a, p, transmittance);
-      transmittance *= 1.0 - segment.a;
-      u_front = u_back;
-      front_valid = true;
-    }
-    else {
-      /* A shortened first or last step: the midpoint rule, as without pre-integration. */
-      vec4 tf = classify(sample_volume(p));
-      float alpha = opacity_of(tf.a * seg * world_per_tex);
-      radiance += transmittance * LIGHT(alpha * tf.rgb, alpha, p, transmittance);
-      transmittance *= 1.0 - alpha;
-      front_valid = false;
-    }
-#else
-    float value = sample_volume(p);
-#endif
-#ifdef HOLES
-    /* The field among its inside voxels (inside_at): the composite makes the samples outside
-     * transparent; MIP, MinIP and average leave them out; for the surfaces they are below
-     * every level (OUTSIDE_VALUE), so a hole's face closes a surface's solid. */
-    float inside = inside_at(p);
-    bool outside = inside < 0.5;
-#  ifdef FIRST_HIT
-    value = outside ? OUTSIDE_VALUE : value / inside;
-#  else
-    value = inside > 0.0 ? value / inside : 0.0;
-#  endif
-#endif
-#if defined(MODE_COMPOSITE) && !defined(PRE_INTEGRATION)
-#  ifdef PRE_CLASSIFICATION
-    vec4 tf = texture(classified_tex, p.zyx); /* colour and extinction interpolated */
-#  elif defined(HOLES)
-    vec4 tf = classify(value);
-    tf.a = outside ? 0.0 : tf.a;
-#  elif defined(LABELS)
-    vec4 tf = classify_labels(p);
-#  else
-    vec4 tf = classify(value);
-#  endif
-#  ifdef NO_OPACITY_CORRECTION
-    /* The naive scheme: opacity defined for a one-voxel step, used for any step. */
-    float alpha = opacity_of(tf.a * params.mode_params.z);
-#  else
-    float alpha = opacity_of(tf.a * seg * world_per_tex);
-#  endif
-    radiance += transmittance * LIGHT(alpha * tf.rgb, alpha, p, transmittance);
-    transmittance *= 1.0 - alpha;
-#elif defined(MODE_MIP)
-#  ifdef HOLES
-    if (!outside)
-#  endif
-    {
-      projected = max(projected, value);
-    }
-#elif defined(MODE_MINIP)
-#  ifdef HOLES
-    if (!outside)
-#  endif
-    {
-      projected = min(projected, value);
-    }
-#elif defined(MODE_AVERAGE)
-#  ifdef HOLES
-    if (!outside)
-#  endif
-    {
-      weighted += value * seg;
-      length_sum += seg;
-    }
-#elif defined(FIRST_HIT) && defined(ISO_SURFACES)
-    /* The crossings of this step, refined, in the order the ray meets them. */
-    float t_now = t + 0.5 * seg;
-    float hit_t[ISO_SURFACES];
-    int hit_s[ISO_SURFACES];
-    int hits = 0;
-    for (int s = 0; s < ISO_SURFACES; s++) {
-      float level = params.iso[s].x;
-      if ((v_prev < level) != (value < level) && params.iso_rgba[s].a > 0.0) {
-        float th = refine_crossing(origin, dir, t_prev, v_prev, t_now, value, level);
-        int k = hits++;
-        while (k > 0 && hit_t[k - 1] > th) {
-          hit_t[k] = hit_t[k - 1];
-          hit_s[k] = hit_s[k - 1];
-          k--;
-        }
-        hit_t[k] = th;
-        hit_s[k] = s;
-      }
-    }
-#  ifdef HOLES
-    bool face = v_prev == OUTSIDE_VALUE || value == OUTSIDE_VALUE;
-#  else
-    bool face = false;
-#  endif
-    for (int k = 0; k < hits; k++) {
-      float a = params.iso_rgba[hit_s[k]].a;
-      radiance += transmittance * a * shade_hit(origin + hit_t[k] * dir, dir, params.iso_rgba[hit_s[k]].rgb, face);
-      transmittance *= 1.0 - a;
-      if (t_hit < 0.0) {
-        t_hit = hit_t[k]; /* the depth written: the first surface seen */
-      }
-    }
-    t_prev = t_now;
-    v_prev = value;
-    if (transmittance < 1e-4) {
-      break;
-    }
+/* The surfaces' output: their radiance and alpha (premultiplied), the first one's depth;
+ * discarded where the ray meets none. */
+void write_surfaces(Ray ray, Layers layers)
+{
+  if (layers.t_hit < 0.0) {
+    discard;
+  }
+  write_depth(ray.origin + layers.t_hit * ray.dir);
+  frag_color = vec4(layers.radiance, 1.0 - layers.transmittance);
+}
+
 #elif defined(FIRST_HIT)
+/* Where a single surface (the level mode_params.x) may be along the ray: the last sample
+ * below the level (t_lo, v_lo) and the first at or above it (t_hi, v_hi; t_hi < 0: none),
+ * t in texture units along the ray. */
+struct Bracket {
+  float t_lo;
+  float v_lo;
+  float t_hi;
+  float v_hi;
+};
+
+/* Isosurface and DVT: the march to the first sample at or above the level. */
+Bracket march_first_hit(Ray ray, Steps steps, float iso)
+{
+  Bracket b = Bracket(ray.t_enter, field_at(ray.origin + ray.t_enter * ray.dir), -1.0, 0.0);
+#  ifdef EMPTY_SKIP
+  float brick_exit = -1.0; /* where the current, occupied brick ends */
+#  endif
+  int i = 0;
+  while (i < steps.count) {
+    Step at = step_at(ray, steps, i);
+#  ifdef EMPTY_SKIP
+    float t_out;
+    if (skips_empty(ray, at, brick_exit, t_out)) {
+      i = first_step_past(steps, i, t_out);
+      b.t_lo = t_out; /* below the threshold: the brick's whole range is */
+      b.v_lo = field_at(ray.origin + t_out * ray.dir);
+      continue;
+    }
+#  endif
+    bool outside;
+    float value = step_value(at.p, outside);
     if (value >= iso) {
-      t_hit = t + 0.5 * seg; /* refined after the loop: no divergent work in it */
-      v_hit = value;
+      b.t_hi = at.t_mid; /* refined after the march: no divergent work in it */
+      b.v_hi = value;
       break;
     }
-    t_prev = t + 0.5 * seg;
-    v_prev = value;
-#endif
+    b.t_lo = at.t_mid;
+    b.v_lo = value;
     i++;
   }
+  return b;
+}
 
-#if defined(MODE_COMPOSITE) && defined(SHADED) && defined(OUTPUT_NORMALS)
-  /* The opacity-weighted mean of the samples' world normals, for tests. */
-  frag_color = vec4(length(normal_sum) > 0.0 ? normalize(normal_sum) : vec3(0.0), 1.0 - transmittance);
-#elif defined(MODE_COMPOSITE)
-  frag_color = vec4(radiance, 1.0 - transmittance);
-#elif defined(MODE_MIP) || defined(MODE_MINIP)
-  frag_color = vec4(classify(projected).rgb, 1.0);
-#elif defined(MODE_AVERAGE)
-  frag_color = vec4(classify(weighted / max(length_sum, 1e-30)).rgb, 1.0);
-#elif defined(FIRST_HIT) && defined(ISO_SURFACES)
-  if (t_hit < 0.0) {
-    discard;
-  }
-  vec4 hit_clip = model_view_projection * vec4(origin + t_hit * dir, 1.0);
-  gl_FragDepth = clamp(0.5 * hit_clip.z / hit_clip.w + 0.5, 0.0, 1.0);
-  frag_color = vec4(radiance, 1.0 - transmittance);
-#elif defined(FIRST_HIT)
-  if (t_hit < 0.0) {
-    discard;
-  }
-  bool face = false; /* the hit is on a hole's face (its normal is the mask's) */
-  if (v_prev >= iso) {
-    t_hit = t_enter; /* the ray starts inside the surface */
+/* Where the ray meets the surface of a bracket that holds one (t_hi >= 0), texture units
+ * along it: at the entry where the ray starts inside the surface; on a hole's face (face
+ * true: the normal there is the mask's) where it enters the field above the level; else
+ * refined between the last sample below and the first above: secant, then bisection. */
+float refined_hit(Ray ray, Bracket b, float iso, out bool face)
+{
+  face = false;
+  if (b.v_lo >= iso) {
+    return ray.t_enter; /* the ray starts inside the surface */
   }
 #  ifdef HOLES
-  else if (v_prev == OUTSIDE_VALUE) {
-    t_hit = refine_face(origin, dir, t_prev, t_hit); /* entering the field above the level */
+  if (b.v_lo == OUTSIDE_VALUE) {
     face = true;
+    return refine_face(ray.origin, ray.dir, b.t_lo, b.t_hi); /* entering the field above the level */
   }
 #  endif
-  else {
-    /* Refine between the last sample below and the first above: secant, then bisection. */
-    float t_lo_hit = t_prev, t_hi_hit = t_hit;
-    float v_lo = v_prev, v_hi = v_hit;
-    for (int r = 0; r < 6; r++) {
-      float t_mid = mix(t_lo_hit, t_hi_hit, clamp((iso - v_lo) / max(v_hi - v_lo, 1e-30), 0.05, 0.95));
-#  ifdef HOLES
-      float v_mid = defined_value(origin + t_mid * dir);
-#  else
-      float v_mid = sample_volume(origin + t_mid * dir);
-#  endif
-      if (v_mid >= iso) {
-        t_hi_hit = t_mid;
-        v_hi = v_mid;
-      }
-      else {
-        t_lo_hit = t_mid;
-        v_lo = v_mid;
-      }
+  for (int r = 0; r < 6; r++) {
+    float t_mid = mix(b.t_lo, b.t_hi, clamp((iso - b.v_lo) / max(b.v_hi - b.v_lo, 1e-30), 0.05, 0.95));
+    float v_mid = field_at(ray.origin + t_mid * ray.dir);
+    if (v_mid >= iso) {
+      b.t_hi = t_mid;
+      b.v_hi = v_mid;
     }
-    t_hit = mix(t_lo_hit, t_hi_hit, clamp((iso - v_lo) / max(v_hi - v_lo, 1e-30), 0.0, 1.0));
+    else {
+      b.t_lo = t_mid;
+      b.v_lo = v_mid;
+    }
   }
-  vec3 hit = origin + t_hit * dir;
-  vec4 hit_clip = model_view_projection * vec4(hit, 1.0);
-  gl_FragDepth = clamp(0.5 * hit_clip.z / hit_clip.w + 0.5, 0.0, 1.0);
+  return mix(b.t_lo, b.t_hi, clamp((iso - b.v_lo) / max(b.v_hi - b.v_lo, 1e-30), 0.0, 1.0));
+}
+
+/* The single surface's output, met at t_hit (on a hole's face: face): its depth, and DVT's
+ * distance (world units) from where the ray enters the volume to it, or the isosurface's
+ * colour: the TF's at the level, flat or Phong-shaded with a headlight (OUTPUT_NORMALS,
+ * for tests: its world unit normal). */
+void write_first_hit(Ray ray, Steps steps, float iso, float t_hit, bool face)
+{
+  vec3 hit = ray.origin + t_hit * ray.dir;
+  write_depth(hit);
 #  if defined(MODE_DVT)
-  /* Distance (world units) from where the ray enters the volume to the surface. */
-  frag_color = vec4(vec3((t_hit - t_enter) * world_per_tex), 1.0);
+  frag_color = vec4(vec3((t_hit - ray.t_enter) * steps.world_per_tex), 1.0);
 #  else
   vec3 base = classify(iso).rgb;
 #    ifdef SHADING
-  vec3 view_dir = -normalize(mat3(params.tex_to_world) * dir);
+  vec3 view_dir = -normalize(mat3(params.tex_to_world) * ray.dir);
   vec3 normal = surface_normal(hit, view_dir, face);
 #      ifdef OUTPUT_NORMALS
   frag_color = vec4(normal, 1.0); /* world-space unit normal, for tests */
@@ -783,5 +1020,30 @@ void main()
   frag_color = vec4(base, 1.0);
 #    endif
 #  endif
+}
+#endif
+
+void main()
+{
+  Ray ray = ray_setup();
+  lighting_setup(ray);
+  Steps steps = step_layout(ray);
+#if defined(MODE_COMPOSITE)
+  write_composite(march_composite(ray, steps));
+#elif defined(MODE_MIP) || defined(MODE_MINIP)
+  write_projection(march_projection(ray, steps));
+#elif defined(MODE_AVERAGE)
+  write_projection(march_average(ray, steps));
+#elif defined(FIRST_HIT) && defined(ISO_SURFACES)
+  write_surfaces(ray, march_surfaces(ray, steps));
+#elif defined(FIRST_HIT)
+  float iso = params.mode_params.x;
+  Bracket bracket = march_first_hit(ray, steps, iso);
+  if (bracket.t_hi < 0.0) {
+    discard;
+  }
+  bool face; /* the hit is on a hole's face (its normal is the mask's) */
+  float t_hit = refined_hit(ray, bracket, iso, face);
+  write_first_hit(ray, steps, iso, t_hit, face);
 #endif
 }
