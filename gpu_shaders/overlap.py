@@ -17,21 +17,22 @@ from ..core.label_maps import LabelTable
 from ..core.preview_settings import MAX_CLIP_PLANES
 from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info, texture_planes
 from .shader_library import compiled, source
+from .uniform_block import Member, UniformBlock
 
 MAX_OVERLAP = 4
-OVERLAP_PARAMS_STRUCT = f"""
-struct OverlapParams {{
-  mat4 ndc_to_box;
-  mat4 box_to_world;
-  vec4 step;                        /* step (world), early-termination threshold */
-  mat4 tex_from_box[{MAX_OVERLAP}]; /* each volume's texture space from box space */
-  vec4 norm[{MAX_OVERLAP}];         /* each TF's offset, scale, log scale (1 or 0) */
-  vec4 clip[{MAX_OVERLAP * MAX_CLIP_PLANES}]; /* volume k's planes from k MAX_CLIP_PLANES (its texture space) */
-  vec4 clip_count;                  /* how many each volume has */
-}};
-"""
-CLIP_AT = 16 + 16 + 4 + 16 * MAX_OVERLAP + 4 * MAX_OVERLAP
-PARAMS_FLOATS = CLIP_AT + 4 * MAX_OVERLAP * MAX_CLIP_PLANES + 4
+# The pass's parameters in one uniform block (the shader's ``ov``).
+OVERLAP_PARAMS = UniformBlock(
+    "OverlapParams",
+    (
+        Member("ndc_to_box", "mat4"),
+        Member("box_to_world", "mat4"),
+        Member("step", "vec4", comment="step (world), early-termination threshold"),
+        Member("tex_from_box", "mat4", MAX_OVERLAP, "each volume's texture space from box space"),
+        Member("norm", "vec4", MAX_OVERLAP, "each TF's offset, scale, log scale (1 or 0)"),
+        Member("clip", "vec4", MAX_OVERLAP * MAX_CLIP_PLANES, "volume k's planes from k MAX_CLIP_PLANES on (texture)"),
+        Member("clip_count", "vec4", comment="how many each volume has"),
+    ),
+)
 
 
 def fusable(item) -> bool:
@@ -99,7 +100,7 @@ def shader_for(count: int, depth: bool, clip: bool = False, holes: tuple = ()):
 
 def _overlap_info(defines, count: int):
     info = proxy_shader_info("overlap")
-    info.typedef_source(OVERLAP_PARAMS_STRUCT)
+    info.typedef_source(OVERLAP_PARAMS.glsl())
     info.uniform_buf(0, "OverlapParams", "ov")
     for k in range(count):
         info.sampler(2 * k, "FLOAT_3D", f"volume_tex{k}")
@@ -128,23 +129,26 @@ def params(group, view: np.ndarray, projection: np.ndarray) -> tuple[np.ndarray,
     """(the uniform block's floats, the proxy's model-view-projection) of a group."""
     box_to_world = union_box_to_world(group)
     mvp = np.asarray(projection) @ np.asarray(view) @ box_to_world
-    out = np.zeros(PARAMS_FLOATS, dtype=np.float32)
-    out[0:16] = np.linalg.inv(mvp).T.ravel()  # GLSL matrices are column-major
-    out[16:32] = box_to_world.T.ravel()
+    out = OVERLAP_PARAMS.zeros()
+
+    def member(name: str) -> np.ndarray:
+        return OVERLAP_PARAMS.member(out, name)
+
+    member("ndc_to_box")[:] = np.linalg.inv(mvp).T.ravel()  # GLSL matrices are column-major
+    member("box_to_world")[:] = box_to_world.T.ravel()
     step = min(settings.step_length(resources.volume) for resources, _, settings in group)
     threshold = min(settings.early_termination for _, _, settings in group)
-    out[32:36] = (step, threshold, 0.0, 0.0)
+    member("step")[:] = (step, threshold, 0.0, 0.0)
     for k, (resources, object_to_world, settings) in enumerate(group):
         tex_to_world = np.asarray(object_to_world, dtype=np.float64) @ resources.volume.unit_box_to_world()
         tex_from_box = np.linalg.inv(tex_to_world) @ box_to_world
-        out[36 + 16 * k : 52 + 16 * k] = tex_from_box.T.ravel()
+        member("tex_from_box")[k] = tex_from_box.T.ravel()
         offset, scale = resources.shader_normalisation
-        norm_at = 36 + 16 * MAX_OVERLAP + 4 * k
-        out[norm_at : norm_at + 4] = (offset, scale, 1.0 if getattr(resources.tf, "log_scale", False) else 0.0, 0.0)
+        member("norm")[k] = (offset, scale, 1.0 if getattr(resources.tf, "log_scale", False) else 0.0, 0.0)
         planes = settings.clip_planes
-        clip_at = CLIP_AT + 4 * MAX_CLIP_PLANES * k
-        out[clip_at : clip_at + 4 * len(planes)] = np.ravel(texture_planes(planes, tex_to_world))
-        out[PARAMS_FLOATS - 4 + k] = len(planes)
+        first = MAX_CLIP_PLANES * k
+        member("clip")[first : first + len(planes)] = texture_planes(planes, tex_to_world)
+        member("clip_count")[k] = len(planes)
     return out, mvp
 
 

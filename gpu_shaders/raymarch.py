@@ -23,29 +23,27 @@ from ..core.transfer_function import LUT_SIZE, TransferFunction
 from ..core.volume import Volume
 from .ray_proxy import cube_batch, gpu_matrix, proxy_shader_info, texture_planes
 from .shader_library import compiled, float_texture, source
+from .uniform_block import Member, UniformBlock
 
-# Per-draw parameters in one uniform block (std140: 2 mat4, 6 vec4, vec4[MAX_LIGHTS] twice,
-# vec4[MAX_CLIP_PLANES]).
-RAYMARCH_PARAMS_STRUCT = f"""
-struct RaymarchParams {{
-  mat4 ndc_to_tex;
-  mat4 tex_to_world;
-  vec4 value_step;  /* TF offset, TF scale, step (world), early-termination threshold */
-  vec4 mode_params; /* iso value, jitter seed, smallest voxel edge (world), unused */
-  vec4 bricks;      /* voxels / BRICK along x, y, z (empty-space skipping), weight of next_tex */
-  vec4 shade;       /* shaded: ambient, diffuse, specular, shininess */
-  vec4 light_dir;   /* shaded: world direction towards the light; w: the gradient texture's scale */
-  vec4 world;       /* lit: the world's radiance (rgb), the HG anisotropy g */
-  vec4 light[{MAX_LIGHTS}];   /* lit: a sun's direction of travel or a point's position (world); w 1 point */
-  vec4 light_rgb[{MAX_LIGHTS}]; /* lit: a sun's irradiance, a point's intensity (W/sr), linear RGB */
-  vec4 iso[{MAX_ISOSURFACES}];     /* several isosurfaces: x the value (as the texture holds it) */
-  vec4 iso_rgba[{MAX_ISOSURFACES}]; /* their colours and opacities */
-  vec4 clip[{MAX_CLIP_PLANES}];    /* texture-space planes, n.p + d >= 0 kept */
-}};
-"""
-PARAMS_FLOATS = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS + 8 * MAX_ISOSURFACES + 4 * MAX_CLIP_PLANES
-ISO_OFFSET = 16 + 16 + 6 * 4 + 8 * MAX_LIGHTS
-CLIP_OFFSET = PARAMS_FLOATS - 4 * MAX_CLIP_PLANES
+# Per-draw parameters in one uniform block (the shader's ``params``).
+RAYMARCH_PARAMS = UniformBlock(
+    "RaymarchParams",
+    (
+        Member("ndc_to_tex", "mat4"),
+        Member("tex_to_world", "mat4"),
+        Member("value_step", "vec4", comment="TF offset, TF scale, step (world), early-termination threshold"),
+        Member("mode_params", "vec4", comment="iso value, jitter seed, smallest voxel edge (world), sparse background"),
+        Member("bricks", "vec4", comment="voxels / BRICK along x, y, z (empty-space skipping), weight of next_tex"),
+        Member("shade", "vec4", comment="shaded: ambient, diffuse, specular, shininess"),
+        Member("light_dir", "vec4", comment="shaded: world direction to the light; w the gradient texture scale"),
+        Member("world", "vec4", comment="lit: the world's radiance (rgb), the HG anisotropy g"),
+        Member("light", "vec4", MAX_LIGHTS, "lit: a sun's travel direction or a point's position (world); w 1 point"),
+        Member("light_rgb", "vec4", MAX_LIGHTS, "lit: a sun's irradiance, a point's intensity (W/sr), linear RGB"),
+        Member("iso", "vec4", MAX_ISOSURFACES, "several isosurfaces: x the value (as the texture holds it)"),
+        Member("iso_rgba", "vec4", MAX_ISOSURFACES, "their colours and opacities"),
+        Member("clip", "vec4", MAX_CLIP_PLANES, "texture-space planes, n.p + d >= 0 kept"),
+    ),
+)
 
 
 def _has(defines, name: str) -> bool:
@@ -59,7 +57,7 @@ def shader_for(defines: tuple[tuple[str, str], ...]):
 
 def _raymarch_info(defines: tuple[tuple[str, str], ...]):
     info = proxy_shader_info("raymarch")
-    info.typedef_source(RAYMARCH_PARAMS_STRUCT)
+    info.typedef_source(RAYMARCH_PARAMS.glsl())
     info.uniform_buf(0, "RaymarchParams", "params")
     info.sampler(0, "FLOAT_3D", "volume_tex")
     info.sampler(1, "FLOAT_1D", "tf_lut")
@@ -383,33 +381,35 @@ class VolumeResources:
 
 
 def _params(resources: VolumeResources, mvp, tex_to_world, settings: PreviewSettings, seed: int) -> np.ndarray:
-    params = np.zeros(PARAMS_FLOATS, dtype=np.float32)
+    """The values of ``RAYMARCH_PARAMS`` for one draw: (floats,) float32."""
+    params = RAYMARCH_PARAMS.zeros()
+
+    def member(name: str) -> np.ndarray:
+        return RAYMARCH_PARAMS.member(params, name)
+
     # GLSL matrices are column-major: the transpose's rows are the columns.
-    params[0:16] = np.linalg.inv(mvp).T.ravel()
-    params[16:32] = tex_to_world.T.ravel()
+    member("ndc_to_tex")[:] = np.linalg.inv(mvp).T.ravel()
+    member("tex_to_world")[:] = tex_to_world.T.ravel()
     offset, scale = resources.shader_normalisation
-    params[32:36] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
+    member("value_step")[:] = (offset, scale, settings.step_length(resources.volume), settings.early_termination)
     iso = resources.stored_value(settings.iso_value)
     background = resources.stored_value(resources.volume.background) if resources.sparse else 0.0
-    params[36:40] = (iso, float(seed), min(resources.volume.voxel_size), background)
-    params[40:44] = (*(np.asarray(resources.volume.shape) / BRICK), resources.blend)
+    member("mode_params")[:] = (iso, float(seed), min(resources.volume.voxel_size), background)
+    member("bricks")[:] = (*(np.asarray(resources.volume.shape) / BRICK), resources.blend)
     shaded, lit = settings.shaded, settings.lit
     if shaded is not None:
-        params[44:48] = (shaded.ambient, shaded.diffuse, shaded.specular, shaded.shininess)
+        member("shade")[:] = (shaded.ambient, shaded.diffuse, shaded.specular, shaded.shininess)
         scale = resources.gradient_scale if shaded.gradient == "texture" else 0.0
-        params[48:52] = (*(shaded.light_direction or (0.0, 0.0, 1.0)), scale)
+        member("light_dir")[:] = (*(shaded.light_direction or (0.0, 0.0, 1.0)), scale)
     if lit is not None:
-        params[52:56] = (*lit.world, lit.anisotropy)
+        member("world")[:] = (*lit.world, lit.anisotropy)
         for k, light in enumerate(lit.lights):
-            params[56 + 4 * k : 60 + 4 * k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
-            params[56 + 4 * MAX_LIGHTS + 4 * k : 59 + 4 * MAX_LIGHTS + 4 * k] = light.radiant
+            member("light")[k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
+            member("light_rgb")[k, :3] = light.radiant
     for k, (value, rgb, opacity) in enumerate(settings.isosurfaces):
-        params[ISO_OFFSET + 4 * k] = resources.stored_value(value)
-        params[ISO_OFFSET + 4 * MAX_ISOSURFACES + 4 * k : ISO_OFFSET + 4 * MAX_ISOSURFACES + 4 * k + 4] = (
-            *rgb,
-            opacity,
-        )
-    params[CLIP_OFFSET:] = np.ravel(texture_planes(settings.clip_planes, tex_to_world, MAX_CLIP_PLANES))
+        member("iso")[k, 0] = resources.stored_value(value)
+        member("iso_rgba")[k] = (*rgb, opacity)
+    member("clip")[:] = texture_planes(settings.clip_planes, tex_to_world, MAX_CLIP_PLANES)
     return params
 
 

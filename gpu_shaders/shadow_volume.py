@@ -16,24 +16,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.lighting import Lights, shadow_shape
+from ..core.lighting import MAX_LIGHTS, Lights, shadow_shape
 from ..core.preview_settings import MAX_CLIP_PLANES
 from ..core.transfer_function import LOG_FLOOR, LUT_SIZE
 from .shader_library import compiled, source
+from .uniform_block import Member, UniformBlock
 
 GROUP = 4  # invocations per axis of a work group
 MAX_SHADOW_STEPS = 1 << 12
-SHADOW_PARAMS_STRUCT = f"""
-struct ShadowParams {{
-  mat4 tex_to_world;
-  mat4 world_to_tex;
-  vec4 value_step;  /* TF offset, TF scale (of the values the texture holds), step (world), unused */
-  vec4 light[3];    /* xyz: a sun's direction of travel or a point light's position (world); w: 1 point, 0 sun */
-  vec4 clip[{MAX_CLIP_PLANES}];     /* texture-space planes, n.p + d >= 0 kept */
-}};
-"""
-PARAMS_FLOATS = 16 + 16 + 4 + 12 + 4 * MAX_CLIP_PLANES
 
+# Both passes' parameters in one uniform block (the shaders' ``params``).
+SHADOW_PARAMS = UniformBlock(
+    "ShadowParams",
+    (
+        Member("tex_to_world", "mat4"),
+        Member("world_to_tex", "mat4"),
+        Member("value_step", "vec4", comment="TF offset, TF scale (of the texture's values), step (world), unused"),
+        Member("light", "vec4", MAX_LIGHTS, "xyz a sun's travel direction or a point's position (world); w 1 point"),
+        Member("clip", "vec4", MAX_CLIP_PLANES, "texture-space planes, n.p + d >= 0 kept"),
+    ),
+)
 
 MAX_SUBSAMPLES = 8  # per axis, for the mean extinction of a shadow voxel
 
@@ -54,7 +56,7 @@ def _shadow_info(lights: int, ambient: bool, clip_planes: int, log_scale: bool, 
     import gpu
 
     info = gpu.types.GPUShaderCreateInfo()
-    info.typedef_source(SHADOW_PARAMS_STRUCT)
+    info.typedef_source(SHADOW_PARAMS.glsl())
     info.uniform_buf(0, "ShadowParams", "params")
     if subsamples:
         info.define("SIGMA_PASS", "1")
@@ -98,16 +100,16 @@ def compute_shadow_volume(
     import gpu
 
     grid = shadow_shape(shape, lights.shadow_resolution)
-    params = np.zeros(PARAMS_FLOATS, dtype=np.float32)
-    params[0:16] = tex_to_world.T.ravel()
-    params[16:32] = np.linalg.inv(tex_to_world).T.ravel()
+    params = SHADOW_PARAMS.zeros()
+    SHADOW_PARAMS.member(params, "tex_to_world")[:] = tex_to_world.T.ravel()
+    SHADOW_PARAMS.member(params, "world_to_tex")[:] = np.linalg.inv(tex_to_world).T.ravel()
     # The march's step: half a shadow voxel's shortest world edge.
     step_world = 0.5 * min(np.linalg.norm(tex_to_world[:3, a]) / grid[a] for a in range(3))
-    params[32:36] = (*normalisation, step_world, 0.0)
+    SHADOW_PARAMS.member(params, "value_step")[:] = (*normalisation, step_world, 0.0)
     for k, light in enumerate(lights.lights):
-        params[36 + 4 * k : 40 + 4 * k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
+        SHADOW_PARAMS.member(params, "light")[k] = (*light.vector, 1.0 if light.kind == "point" else 0.0)
     for k, plane in enumerate(clip_planes_tex):
-        params[48 + 4 * k : 52 + 4 * k] = plane
+        SHADOW_PARAMS.member(params, "clip")[k] = plane
     texture = gpu.types.GPUTexture(grid[::-1], format="RGBA32F")
     ubo = gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", params.size, params))
     groups = [-(-n // GROUP) for n in grid[::-1]]
