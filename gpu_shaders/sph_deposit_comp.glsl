@@ -117,6 +117,116 @@ float voxel_weight(vec3 v, vec3 c, float inv_h, int s)
   return sum / (fs * fs * fs);
 }
 
+/* The sum of W over the voxel centres (point samples, s = 1) in the support sphere
+ * (radius 2h) of a particle at c, over its whole footprint [lo, hi] (unclipped by the
+ * grid), row by row; the voxels outside the sphere have W = 0. */
+float point_total(vec3 c, float h, float inv_h, ivec3 lo, ivec3 hi)
+{
+  float radius2 = 4.0 * h * h;
+  float total = 0.0;
+  for (int k = lo.z; k <= hi.z; k++) {
+    float dz = (float(k) - c.z) * spacing.z;
+    for (int j = lo.y; j <= hi.y; j++) {
+      float dy = (float(j) - c.y) * spacing.y;
+      float rest = radius2 - dz * dz - dy * dy;
+      if (rest <= 0.0) {
+        continue;
+      }
+      float half_width = sqrt(rest) / spacing.x;
+      int i0 = int(ceil(c.x - half_width)), i1 = int(floor(c.x + half_width));
+      for (int i = i0; i <= i1; i++) {
+        total += sph_kernel(length(vec3((float(i) - c.x) * spacing.x, dy, dz)) * inv_h);
+      }
+    }
+  }
+  return total;
+}
+
+/* Point samples (most particles): q times W at each voxel centre times factor deposited
+ * into the grid's voxels of [lo, hi] (clipped to the grid) whose centres lie in the
+ * support sphere, row by row. */
+void deposit_points(vec3 c, float h, float inv_h, ivec3 lo, ivec3 hi, float factor, vec4 q)
+{
+  float radius2 = 4.0 * h * h;
+  for (int k = lo.z; k <= hi.z; k++) {
+    float dz = (float(k) - c.z) * spacing.z;
+    for (int j = lo.y; j <= hi.y; j++) {
+      float dy = (float(j) - c.y) * spacing.y;
+      float rest = radius2 - dz * dz - dy * dy;
+      if (rest <= 0.0) {
+        continue;
+      }
+      float half_width = sqrt(rest) / spacing.x;
+      int i0 = max(int(ceil(c.x - half_width)), 0), i1 = min(int(floor(c.x + half_width)), grid_shape.x - 1);
+      for (int i = i0; i <= i1; i++) {
+        float w = sph_kernel(length(vec3((float(i) - c.x) * spacing.x, dy, dz)) * inv_h);
+        if (w > 0.0) {
+          deposit(ivec3(i, j, k), w * factor, q);
+        }
+      }
+    }
+  }
+}
+
+/* s > 1: the sum over the whole (unclipped) footprint's voxels of the mean of W over each
+ * one's s^3 sub-points. It runs over the sub-point lattice (spacing 1 / s, sub-point a of
+ * voxel v at v + (a + 1/2) / s - 1/2) row by row inside the support sphere only: the
+ * sub-points outside it have W = 0. */
+float subsample_total(vec3 c, float h, float inv_h, int s)
+{
+  float radius2 = 4.0 * h * h;
+  float fs = float(s);
+  float total = 0.0;
+  ivec3 f_lo = ivec3(ceil((c - 2.0 * h / spacing + 0.5) * fs - 0.5));
+  ivec3 f_hi = ivec3(floor((c + 2.0 * h / spacing + 0.5) * fs - 0.5));
+  for (int k = f_lo.z; k <= f_hi.z; k++) {
+    float dz = ((float(k) + 0.5) / fs - 0.5 - c.z) * spacing.z;
+    for (int j = f_lo.y; j <= f_hi.y; j++) {
+      float dy = ((float(j) + 0.5) / fs - 0.5 - c.y) * spacing.y;
+      float rest = radius2 - dz * dz - dy * dy;
+      if (rest <= 0.0) {
+        continue;
+      }
+      float half_width = sqrt(rest) / spacing.x;
+      int i0 = int(ceil((c.x - half_width + 0.5) * fs - 0.5));
+      int i1 = int(floor((c.x + half_width + 0.5) * fs - 0.5));
+      for (int i = i0; i <= i1; i++) {
+        float dx = ((float(i) + 0.5) / fs - 0.5 - c.x) * spacing.x;
+        total += sph_kernel(length(vec3(dx, dy, dz)) * inv_h);
+      }
+    }
+  }
+  return total / (fs * fs * fs);
+}
+
+/* s > 1: q times each voxel's mean W over its s^3 sub-points (voxel_weight) times factor,
+ * deposited into the voxels of [lo, hi] (clipped to the grid) with a sub-point in the
+ * support, row by row: a voxel's sub-points lie within sub_reach of its centre along each
+ * axis. */
+void deposit_subsamples(vec3 c, float h, float inv_h, int s, ivec3 lo, ivec3 hi, float factor, vec4 q)
+{
+  float radius2 = 4.0 * h * h;
+  float sub_reach = 0.5 - 0.5 / float(s);
+  for (int k = lo.z; k <= hi.z; k++) {
+    float dz = max(abs(float(k) - c.z) - sub_reach, 0.0) * spacing.z;
+    for (int j = lo.y; j <= hi.y; j++) {
+      float dy = max(abs(float(j) - c.y) - sub_reach, 0.0) * spacing.y;
+      float rest = radius2 - dz * dz - dy * dy;
+      if (rest < 0.0) {
+        continue;
+      }
+      float half_width = sqrt(rest) / spacing.x + sub_reach;
+      int i0 = max(int(ceil(c.x - half_width)), lo.x), i1 = min(int(floor(c.x + half_width)), hi.x);
+      for (int i = i0; i <= i1; i++) {
+        float w = voxel_weight(vec3(i, j, k), c, inv_h, s);
+        if (w > 0.0) {
+          deposit(ivec3(i, j, k), w * factor, q);
+        }
+      }
+    }
+  }
+}
+
 void main()
 {
   int id = dealt_item(); /* the particles dealt out to the driver's threads (dealt_lib.glsl) */
@@ -147,110 +257,21 @@ void main()
   ivec3 lo = ivec3(ceil(c - reach));
   ivec3 hi = ivec3(floor(c + reach));
   float factor = 1.0 / h3;
-  if (s == 1) {
-    /* Point samples (most particles): only the voxels whose centres lie in the support
-     * sphere (radius 2h), row by row; the others have W = 0. */
-    float radius2 = 4.0 * h * h;
-    if (explicit_norm) {
-      float total = 0.0;
-      for (int k = lo.z; k <= hi.z; k++) {
-        float dz = (float(k) - c.z) * spacing.z;
-        for (int j = lo.y; j <= hi.y; j++) {
-          float dy = (float(j) - c.y) * spacing.y;
-          float rest = radius2 - dz * dz - dy * dy;
-          if (rest <= 0.0) {
-            continue;
-          }
-          float half_width = sqrt(rest) / spacing.x;
-          int i0 = int(ceil(c.x - half_width)), i1 = int(floor(c.x + half_width));
-          for (int i = i0; i <= i1; i++) {
-            total += sph_kernel(length(vec3((float(i) - c.x) * spacing.x, dy, dz)) * inv_h);
-          }
-        }
-      }
-      if (total * voxel_volume <= POINT_MASS_FRACTION * h3) {
-        deposit_point_mass(centre_voxel, q);
-        return;
-      }
-      factor = 1.0 / (total * voxel_volume);
-    }
-    lo = max(lo, ivec3(0));
-    hi = min(hi, grid_shape - 1);
-    for (int k = lo.z; k <= hi.z; k++) {
-      float dz = (float(k) - c.z) * spacing.z;
-      for (int j = lo.y; j <= hi.y; j++) {
-        float dy = (float(j) - c.y) * spacing.y;
-        float rest = radius2 - dz * dz - dy * dy;
-        if (rest <= 0.0) {
-          continue;
-        }
-        float half_width = sqrt(rest) / spacing.x;
-        int i0 = max(int(ceil(c.x - half_width)), 0), i1 = min(int(floor(c.x + half_width)), grid_shape.x - 1);
-        for (int i = i0; i <= i1; i++) {
-          float w = sph_kernel(length(vec3((float(i) - c.x) * spacing.x, dy, dz)) * inv_h);
-          if (w > 0.0) {
-            deposit(ivec3(i, j, k), w * factor, q);
-          }
-        }
-      }
-    }
-    return;
-  }
-  float radius2 = 4.0 * h * h;
-  float fs = float(s);
   if (explicit_norm) {
-    /* Normalise over the whole (unclipped) footprint: every particle deposits its mass.
-     * The sum runs over the sub-point lattice (spacing 1 / s, sub-point a of voxel v at
-     * v + (a + 1/2) / s - 1/2) row by row inside the support sphere only: the sub-points
-     * outside it have W = 0, so this is the sum over the footprint's voxels. */
-    float total = 0.0;
-    ivec3 f_lo = ivec3(ceil((c - 2.0 * h / spacing + 0.5) * fs - 0.5));
-    ivec3 f_hi = ivec3(floor((c + 2.0 * h / spacing + 0.5) * fs - 0.5));
-    for (int k = f_lo.z; k <= f_hi.z; k++) {
-      float dz = ((float(k) + 0.5) / fs - 0.5 - c.z) * spacing.z;
-      for (int j = f_lo.y; j <= f_hi.y; j++) {
-        float dy = ((float(j) + 0.5) / fs - 0.5 - c.y) * spacing.y;
-        float rest = radius2 - dz * dz - dy * dy;
-        if (rest <= 0.0) {
-          continue;
-        }
-        float half_width = sqrt(rest) / spacing.x;
-        int i0 = int(ceil((c.x - half_width + 0.5) * fs - 0.5));
-        int i1 = int(floor((c.x + half_width + 0.5) * fs - 0.5));
-        for (int i = i0; i <= i1; i++) {
-          float dx = ((float(i) + 0.5) / fs - 0.5 - c.x) * spacing.x;
-          total += sph_kernel(length(vec3(dx, dy, dz)) * inv_h);
-        }
-      }
-    }
-    total /= fs * fs * fs;
+    /* Normalise over the whole (unclipped) footprint: every particle deposits its mass. */
+    float total = s == 1 ? point_total(c, h, inv_h, lo, hi) : subsample_total(c, h, inv_h, s);
     if (total * voxel_volume <= POINT_MASS_FRACTION * h3) {
       deposit_point_mass(centre_voxel, q);
       return;
     }
     factor = 1.0 / (total * voxel_volume);
   }
-  /* Only the voxels with a sub-point in the support, row by row: a voxel's sub-points lie
-   * within sub_reach of its centre along each axis. */
-  float sub_reach = 0.5 - 0.5 / fs;
   lo = max(lo, ivec3(0));
   hi = min(hi, grid_shape - 1);
-  for (int k = lo.z; k <= hi.z; k++) {
-    float dz = max(abs(float(k) - c.z) - sub_reach, 0.0) * spacing.z;
-    for (int j = lo.y; j <= hi.y; j++) {
-      float dy = max(abs(float(j) - c.y) - sub_reach, 0.0) * spacing.y;
-      float rest = radius2 - dz * dz - dy * dy;
-      if (rest < 0.0) {
-        continue;
-      }
-      float half_width = sqrt(rest) / spacing.x + sub_reach;
-      int i0 = max(int(ceil(c.x - half_width)), lo.x), i1 = min(int(floor(c.x + half_width)), hi.x);
-      for (int i = i0; i <= i1; i++) {
-        float w = voxel_weight(vec3(i, j, k), c, inv_h, s);
-        if (w > 0.0) {
-          deposit(ivec3(i, j, k), w * factor, q);
-        }
-      }
-    }
+  if (s == 1) {
+    deposit_points(c, h, inv_h, lo, hi, factor, q);
+  }
+  else {
+    deposit_subsamples(c, h, inv_h, s, lo, hi, factor, q);
   }
 }
