@@ -10,8 +10,9 @@
  *
  * Modes (exactly one is defined): MODE_COMPOSITE, MODE_MIP, MODE_MINIP,
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
- * EARLY_TERMINATION, EMPTY_SKIP, RANGE_SKIP (MIP, MinIP), SHADING (OUTPUT_NORMALS for tests), JITTER,
- * CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE, PRE_CLASSIFICATION,
+ * EARLY_TERMINATION, EMPTY_SKIP (composite, one isosurface, DVT), RANGE_SKIP (MIP, MinIP),
+ * SHADING (OUTPUT_NORMALS for tests), JITTER, CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE,
+ * PRE_CLASSIFICATION,
  * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), HOLES (composite, MIP, MinIP,
  * average, isosurfaces, DVT: a field interpolated within its inside mask), SPARSE (a brick atlas and its
  * index for a volume held as its stored bricks), and the composite's
@@ -499,7 +500,8 @@ Ray ray_setup()
   clip_to_planes(ray.origin, ray.dir, ray.t_enter, ray.t_exit);
 #endif
 #ifdef DEPTH_TEXTURE
-  ray.t_exit = scene_exit(params.ndc_to_tex, ndc, ray.origin, ray.dir, ray.t_exit); /* opaque scene geometry ends the ray */
+  /* Opaque scene geometry ends the ray. */
+  ray.t_exit = scene_exit(params.ndc_to_tex, ndc, ray.origin, ray.dir, ray.t_exit);
 #endif
   if (ray.t_exit <= ray.t_enter) {
     discard;
@@ -845,7 +847,8 @@ struct Layers {
 void add_layer(inout Layers layers, Ray ray, int s, float t, bool face)
 {
   float a = params.iso_rgba[s].a;
-  layers.radiance += layers.transmittance * a * shade_hit(ray.origin + t * ray.dir, ray.dir, params.iso_rgba[s].rgb, face);
+  vec3 colour = shade_hit(ray.origin + t * ray.dir, ray.dir, params.iso_rgba[s].rgb, face);
+  layers.radiance += layers.transmittance * a * colour;
   layers.transmittance *= 1.0 - a;
   if (layers.t_hit < 0.0) {
     layers.t_hit = t; /* the depth written: the first surface seen */
