@@ -188,7 +188,7 @@ def main(argv=None) -> int:
     addon.gpu_shaders.gpu_context.init_gpu()
     raymarch = addon.gpu_shaders.raymarch
     fit_to_gpu = addon.gpu_shaders.volume_fit.fit_to_gpu
-    read_vdb, write_vdb = addon.addon.bridge.vdb_files.read_vdb, addon.addon.bridge.vdb_files.write_vdb
+    read_vdb, write_vdb = addon.addon.bridge.vdb_read.read_vdb, addon.addon.bridge.vdb_write.write_vdb
     playback_cache = addon.core.playback_cache
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     rows = []

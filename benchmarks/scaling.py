@@ -266,7 +266,7 @@ def _sph_point(addon, spec) -> dict:
 
     walls, density = _timed_runs(resample, spec["repeats"])
     volume = core.volume.Volume(density, grid.index_to_world)
-    addon.addon.bridge.vdb_files.write_vdb(Path(spec["out"]) / "sph_point.vdb", [volume])
+    addon.addon.bridge.vdb_write.write_vdb(Path(spec["out"]) / "sph_point.vdb", [volume])
     out = {"seconds": _spread(walls)}
     if spec.get("peer"):
         prefix = str(Path(spec["out"]) / f"sarracen_{spec['particles']}_{spec['grid']}")
@@ -288,7 +288,7 @@ def _fe_point(addon, spec) -> dict:
 
     walls, (grids, active, _report) = _timed_runs(scan, spec["repeats"])
     volume = core.volume.Volume(grids["f"], grid.index_to_world, active=active, zeros_inside=True)
-    addon.addon.bridge.vdb_files.write_vdb(Path(spec["out"]) / "fe_point.vdb", [volume])
+    addon.addon.bridge.vdb_write.write_vdb(Path(spec["out"]) / "fe_point.vdb", [volume])
     out = {"seconds": _spread(walls), "cells": int(mesh.cell_count)}
     if spec.get("peer"):
         prefix = str(Path(spec["out"]) / f"vtk_probe_{spec['cells']}")

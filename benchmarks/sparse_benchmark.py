@@ -43,7 +43,7 @@ def _piece() -> np.ndarray:
 def write_cloud(addon, path: Path, edge: int, fill: float, seed: int) -> int:
     """A VDB of blobs placed at random in an edge^3 box (one in each corner, so the active
     box is the whole extent), about ``fill`` of the box's bricks holding them; the pieces."""
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     rng = np.random.default_rng(seed)
@@ -89,7 +89,9 @@ def main(argv=None) -> None:
     from volviz.core.preview_settings import PreviewSettings
 
     gpu_info = addon.gpu_shaders.gpu_context.init_gpu()
-    raymarch, vdb_files, progress = addon.gpu_shaders.raymarch, addon.addon.bridge.vdb_files, addon.core.progress
+    raymarch, progress = addon.gpu_shaders.raymarch, addon.core.progress
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_format = addon.addon.bridge.vdb_format
     tf = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (0.1, 0.0), (1.0, 1.0)), 8.0)
     cases = {
         "composite": PreviewSettings(),
@@ -102,12 +104,12 @@ def main(argv=None) -> None:
     path = out / "cloud.vdb"
     pieces = write_cloud(addon, path, args.size, args.fill, seed=1)
     t = time.perf_counter()
-    dense = vdb_files.read_vdb(path)[0]
+    dense = vdb_read.read_vdb(path)[0]
     dense_read = time.perf_counter() - t
     t = time.perf_counter()
-    grid = vdb_files.openvdb_module().read(str(path), "density")  # what the preview's read takes, by name
+    grid = vdb_format.openvdb_module().read(str(path), "density")  # what the preview's read takes, by name
     sparse = progress.run_steps(
-        vdb_files.scan_vdb_bricks(path, grid, addon.gpu_shaders.volume_fit.PREVIEW_MEMORY_BUDGET)
+        vdb_read.scan_vdb_bricks(path, grid, addon.gpu_shaders.volume_fit.PREVIEW_MEMORY_BUDGET)
     )
     sparse_read = time.perf_counter() - t
     fov = math.radians(40.0)
@@ -139,12 +141,12 @@ def main(argv=None) -> None:
     pieces = write_cloud(addon, path, args.big, args.big_fill, seed=2)
     report["big_write_s"] = time.perf_counter() - t
     try:
-        vdb_files.read_vdb(path)
+        vdb_read.read_vdb(path)
         report["big_dense"] = "read (this machine holds its box)"
     except addon.core.errors.VolVizError as err:
         report["big_dense"] = str(err)
     t = time.perf_counter()
-    big = vdb_files.read_vdb_preview(path, budget_bytes=budget)
+    big = vdb_read.read_vdb_preview(path, budget_bytes=budget)
     big_read = time.perf_counter() - t
     t = time.perf_counter()
     big_res = raymarch.VolumeResources.create_sparse(big, tf)
@@ -156,7 +158,7 @@ def main(argv=None) -> None:
     del big_res
     # 3. The same cloud opened again: its bricks from the brick cache (written by the read above).
     t = time.perf_counter()
-    again = vdb_files.read_vdb_preview(path, budget_bytes=budget)
+    again = vdb_read.read_vdb_preview(path, budget_bytes=budget)
     again_read = time.perf_counter() - t
     t = time.perf_counter()
     again_res = raymarch.VolumeResources.create_sparse(again, tf)

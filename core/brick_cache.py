@@ -1,6 +1,6 @@
 """The brick cache: a sparse VDB's stored bricks kept on disk, so it opens again in a moment.
 
-Reading a cloud's bricks out of OpenVDB's tree (``vdb_files.scan_vdb_bricks``: the regions
+Reading a cloud's bricks out of OpenVDB's tree (``vdb_read.scan_vdb_bricks``: the regions
 holding data found, their tiles copied, bricks cut with their aprons) is most of opening it:
 12-16 s for a 2048^3 cloud of 41M active voxels here. The same bricks read back from a raw
 ``.npy`` (memory-mapped: pages come in as the atlas is filled) take a fraction of a second

@@ -146,7 +146,7 @@ class Volume:
     # one ``length_unit`` and ``world_scale`` the metres in it (not applied). "" for metres.
     world_unit: str = field(default="", compare=False)
     # How many times larger than the file says the volume is placed (a power of ten: voxels
-    # too small for OpenVDB are magnified, addon/vdb_files.magnified_for_vdb); world_scale
+    # too small for OpenVDB are magnified, addon/vdb_write.magnified_for_vdb); world_scale
     # includes it. A scale bar divides it out, so it shows the file's true lengths.
     magnification: float = field(default=1.0, compare=False)
     # Of a 4D file (time or volumes along a fourth axis): the step this volume is and how many

@@ -86,7 +86,7 @@ class VOLVIZ_OT_tf_fit_range(OnActiveVolume, bpy.types.Operator):
     )
 
     def execute(self, context):
-        from ..addon.bridge.vdb_files import read_vdb
+        from ..addon.bridge.vdb_read import read_vdb
         from ..core.value_statistics import percentile_range
 
         obj = active_volume(context)

@@ -134,7 +134,7 @@ def _read(kind: str, path: str, options: dict) -> dict:
         header = check_vdb_file(path)
         if not _bpy_available():
             return {"outcome": "clean", "detail": f"header of {len(header.grids)} grid(s) (no bpy to read them)"}
-        from volviz.addon.bridge.vdb_files import read_vdb
+        from volviz.addon.bridge.vdb_read import read_vdb
 
         return _volumes(read_vdb(path))
     digest = _Digest()

@@ -161,7 +161,7 @@ def test_preview_with_a_given_camera_writes_a_linear_exr_matching_the_reference(
     cam = Camera(np.array(out["camera"]["camera_to_world"]), np.array(out["camera"]["projection"]), 40, 32)
     tf = TransferFunction.from_json(tmp_path / "tf.json")
     # The VDB holds only the active (non-zero) voxels: read the same cropped volume back.
-    (volume,) = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "b.vdb")
+    (volume,) = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "b.vdb")
     reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=0.01)
     assert reference[..., 3].max() > 0.3
     assert np.abs(image - reference).max() < PREVIEW_VS_REFERENCE_MAX

@@ -136,23 +136,23 @@ def test_no_import_cycle():
 def test_the_layering_checks_see_a_wrong_import_and_a_circle():
     # The checks can fail: a core module importing the add-on, and a circle, are found.
     GRAPH["core.volume"][0].add("addon.bridge.volume_object")
-    GRAPH["addon.bridge.vdb_files"][0].add("addon.ui.panels")
-    GRAPH["addon.bridge.volume_object"][0].add("addon.bridge.vdb_files")
-    GRAPH["addon.bridge.vdb_files"][0].add("addon.bridge.volume_object")
+    GRAPH["addon.bridge.vdb_read"][0].add("addon.ui.panels")
+    GRAPH["addon.bridge.volume_object"][0].add("addon.bridge.vdb_read")
+    GRAPH["addon.bridge.vdb_read"][0].add("addon.bridge.volume_object")
     try:
         try:
             test_every_import_goes_down_the_layers()
         except AssertionError as err:
             assert "core.volume imports addon.bridge.volume_object" in str(err)
-            assert "addon.bridge.vdb_files imports addon.ui.panels" in str(err)
+            assert "addon.bridge.vdb_read imports addon.ui.panels" in str(err)
         else:
             raise AssertionError("an upward import was not seen")
         assert _cycle() is not None
     finally:
         GRAPH["core.volume"][0].discard("addon.bridge.volume_object")
-        GRAPH["addon.bridge.vdb_files"][0].discard("addon.ui.panels")
-        GRAPH["addon.bridge.vdb_files"][0].discard("addon.bridge.volume_object")
-        GRAPH["addon.bridge.volume_object"][0].discard("addon.bridge.vdb_files")
+        GRAPH["addon.bridge.vdb_read"][0].discard("addon.ui.panels")
+        GRAPH["addon.bridge.vdb_read"][0].discard("addon.bridge.volume_object")
+        GRAPH["addon.bridge.volume_object"][0].discard("addon.bridge.vdb_read")
 
 
 def test_every_operators_module_defines_an_operator():

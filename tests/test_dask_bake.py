@@ -35,7 +35,7 @@ def _options(addon):
 
 
 def _grids(addon, files):
-    read = addon.addon.bridge.vdb_files.read_vdb
+    read = addon.addon.bridge.vdb_read.read_vdb
     return [(v.field_name, v.data, v.index_to_world) for f in files for v in read(f)]
 
 

@@ -34,6 +34,6 @@ def test_the_dicom_dialog_lists_the_series_and_imports_the_one_picked(addon, sce
     # Picking the MR series from a CT file's folder imports the MR series.
     assert bpy.ops.volviz.import_dicom(filepath=str(ct[0]), series_uid=mr.uid) == {"FINISHED"}
     obj = bpy.context.active_object
-    volume = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))[0]
+    volume = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath))[0]
     assert volume.data.shape[2] == 2 and obj.volviz.field_name != "HU"
     np.testing.assert_allclose(volume.data.max(), 2 * grid[:, :, :2].max())

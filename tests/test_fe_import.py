@@ -52,7 +52,7 @@ def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, sc
     assert sorted(g.name for g in obj.data.grids) == ["f", "id", "u", "volviz__inside", "z"]
     surface = bpy.data.objects["part surface"]
     assert len(surface.data.polygons) == 6 * 16 + 6 * 4  # the outer box and the hole's walls (4x4 cells, 2x2 hole)
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     grids, _ = vdb.readAll(bpy.path.abspath(obj.data.filepath))
     by_name = {g.name: g for g in grids}
     # z is exactly 0 on a third of the mesh: those voxels are inside, so active.
@@ -166,14 +166,14 @@ def test_a_mesh_field_added_later_is_the_only_one_converted(addon, scene, tmp_pa
     bpy.context.view_layer.objects.active = obj
     names = [i[0] for i in addon.operators.import_mesh._field_items(None, bpy.context)]
     assert set(names) >= {"f", "z", "u", "u_x", "id"}
-    read_vdb = addon.addon.bridge.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
     written = bpy.path.abspath(obj.data.filepath)
     before = read_vdb(written, "f")[0].data.copy()
     assert bpy.ops.volviz.convert_mesh_field(field_name="z") == {"FINISHED"}
     assert obj.volviz.field_name == "z"
     assert sorted(v.field_name for v in read_vdb(written)) == ["f", "z"]
     np.testing.assert_array_equal(read_vdb(written, "f")[0].data, before)
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     grids = {g.name: g for g in vdb.readAll(written)[0]}
     assert _active_in_data(grids["z"]) == _active_in_data(grids["f"]) == 12**3  # zeros inside stay active
 

@@ -102,17 +102,18 @@ def test_projections_of_a_field_with_a_hole_take_its_inside_samples(addon, gpu_i
 
 
 def test_the_inside_mask_travels_in_the_vdb_beside_its_field(addon, tmp_path):
-    vdb_files = addon.addon.bridge.vdb_files
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_write = addon.addon.bridge.vdb_write
     volume = _slab_with_a_hole()
-    path = vdb_files.write_vdb(tmp_path / "fe.vdb", [volume])
-    read = vdb_files.read_vdb(path)
+    path = vdb_write.write_vdb(tmp_path / "fe.vdb", [volume])
+    read = vdb_read.read_vdb(path)
     assert [v.field_name for v in read] == ["stress"]  # the mask is no field of its own
     assert read[0].has_holes
     np.testing.assert_array_equal(read[0].active, volume.active)
     np.testing.assert_array_equal(read[0].data, volume.data)
     whole = Volume(np.full((4, 4, 4), 0.5, np.float32), np.eye(4), active=np.ones((4, 4, 4), bool), zeros_inside=True)
-    path = vdb_files.write_vdb(tmp_path / "whole.vdb", [whole])
-    assert not vdb_files.read_vdb(path)[0].has_holes  # no mask written for a field defined everywhere
+    path = vdb_write.write_vdb(tmp_path / "whole.vdb", [whole])
+    assert not vdb_read.read_vdb(path)[0].has_holes  # no mask written for a field defined everywhere
 
 
 @pytest.mark.cycles
@@ -128,7 +129,7 @@ def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, t
     volume = _slab_with_a_hole()
     if not with_mask:
         volume = _plain(volume)
-    path = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "slot.vdb", [volume])
+    path = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "slot.vdb", [volume])
     assert bpy.ops.volviz.import_grid(filepath=str(path), frame_camera=False) == {"FINISHED"}
     obj = bpy.context.active_object
     settings = obj.volviz

@@ -19,8 +19,8 @@ def _affine():
 def test_vdb_round_trip_keeps_values_and_placement(addon, tmp_path):
     rng = np.random.default_rng(4)
     data = rng.uniform(0.1, 2.0, size=(5, 6, 7)).astype(np.float32)
-    path = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
-    (back,) = addon.addon.bridge.vdb_files.read_vdb(path)
+    path = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "r.vdb", [Volume(data, _affine(), "temperature", "K")])
+    (back,) = addon.addon.bridge.vdb_read.read_vdb(path)
     assert back.field_name == "temperature" and back.units == "K"
     np.testing.assert_allclose(back.data, data, atol=VDB_VALUE_ABS)
     np.testing.assert_allclose(back.index_to_world, _affine(), atol=VDB_AFFINE_ABS)
@@ -30,18 +30,19 @@ def test_vdb_crops_to_active_voxels_and_the_background_around_them_but_keeps_wor
     """A VDB reads over its active voxels' box and one voxel of the background around it (what
     a renderer interpolates with at the box's faces), within the box of the data VolViz wrote
     (its ring of face copies is no data)."""
-    vdb_files = addon.addon.bridge.vdb_files
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_write = addon.addon.bridge.vdb_write
     data = np.zeros((6, 6, 6), np.float32)
     data[2, 3, 4] = 7.0
     data[5, 0, 5] = 2.0  # at the data's corner: no background beyond it
     volume = Volume(data, _affine())
-    (back,) = vdb_files.read_vdb(vdb_files.write_vdb(tmp_path / "c.vdb", [volume]))
+    (back,) = vdb_read.read_vdb(vdb_write.write_vdb(tmp_path / "c.vdb", [volume]))
     assert back.shape == (5, 5, 3)  # voxels 1..5, 0..4, 3..5: grown by one, cut at the data's box
     assert back.data[1, 3, 1] == 7.0 and back.data[4, 0, 2] == 2.0 and back.data.sum() == 9.0
     np.testing.assert_allclose(
         back.index_to_world_points([(1, 3, 1)]), volume.index_to_world_points([(2, 3, 4)]), atol=VDB_AFFINE_ABS
     )
-    boxes = vdb_files.read_vdb_box(tmp_path / "c.vdb")
+    boxes = vdb_read.read_vdb_box(tmp_path / "c.vdb")
     np.testing.assert_allclose(boxes.drawn, back.unit_box_to_world(), atol=VDB_AFFINE_ABS)
     np.testing.assert_allclose(boxes.data, volume.unit_box_to_world(), atol=VDB_AFFINE_ABS)  # all 6 x 6 x 6
     assert boxes.ring  # the corner voxel's copies beyond the data's faces are not 0
@@ -50,16 +51,16 @@ def test_vdb_crops_to_active_voxels_and_the_background_around_them_but_keeps_wor
 def test_a_vdb_written_elsewhere_reads_with_one_voxel_of_background_around_its_active_voxels(addon, tmp_path):
     """A file without VolViz's data box (written by another tool): the box grows by one voxel of
     the background on every side, so the preview fades its faces as Cycles does."""
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     grid.copyFromArray(np.full((3, 4, 5), 2.0, np.float32), ijk=(10, 20, 30))
     vdb.write(str(tmp_path / "other.vdb"), grids=[grid])
-    (back,) = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "other.vdb")
+    (back,) = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "other.vdb")
     assert back.shape == (5, 6, 7)
     assert back.data[1:-1, 1:-1, 1:-1].min() == 2.0 and back.data.sum() == 2.0 * 60
     np.testing.assert_allclose(back.index_to_world[:3, 3], (9, 19, 29), atol=VDB_AFFINE_ABS)
-    boxes = addon.addon.bridge.vdb_files.read_vdb_box(tmp_path / "other.vdb")
+    boxes = addon.addon.bridge.vdb_read.read_vdb_box(tmp_path / "other.vdb")
     assert boxes.data is None and not boxes.ring
 
 
@@ -69,7 +70,7 @@ def test_a_vdb_takes_the_users_voxel_size_and_refuses_options_it_would_ignore(ad
     from volviz.core.errors import VolVizError
 
     data = np.ones((4, 5, 6), np.float32)
-    path = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "v.vdb", [Volume(data, _affine())])
+    path = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "v.vdb", [Volume(data, _affine())])
     read_volumes = addon.addon.bridge.grid_import.read_volumes
     (placed,) = read_volumes(path, voxel_size=0.25, origin=(1.0, 2.0, 3.0))
     np.testing.assert_allclose(placed.voxel_size, (0.25,) * 3, atol=VDB_AFFINE_ABS)
@@ -167,7 +168,7 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     for name in ("plain", "lzw"):
         assert bpy.ops.volviz.import_grid(filepath=str(tmp_path / f"{name}.tif")) == {"FINISHED"}
         obj = bpy.context.active_object
-        (read[name],) = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
+        (read[name],) = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath))
     np.testing.assert_array_equal(read["lzw"].data, read["plain"].data)
     np.testing.assert_array_equal(read["lzw"].index_to_world, read["plain"].index_to_world)
     assert read["lzw"].data.max() == stack.max()

@@ -59,12 +59,12 @@ def test_an_openvdb_file_is_read_where_it_is(addon, scene, tmp_path, cache):
 
     data = np.arange(60, dtype=np.float32).reshape(3, 4, 5) + 1.0
     source = tmp_path / "cloud.vdb"
-    addon.addon.bridge.vdb_files.write_vdb(source, [Volume(data, affine_from_voxel_size((0.5, 0.5, 0.5)), "density")])
+    addon.addon.bridge.vdb_write.write_vdb(source, [Volume(data, affine_from_voxel_size((0.5, 0.5, 0.5)), "density")])
     assert bpy.ops.volviz.import_vdb(filepath=str(source)) == {"FINISHED"}
     obj = bpy.context.active_object
     assert Path(bpy.path.abspath(obj.data.filepath)) == source  # no copy
     assert not cache.exists() or not list(cache.iterdir())
-    np.testing.assert_array_equal(addon.addon.bridge.vdb_files.read_vdb(source, "density")[0].data, data)
+    np.testing.assert_array_equal(addon.addon.bridge.vdb_read.read_vdb(source, "density")[0].data, data)
 
 
 def test_one_import_submenu_and_dropped_files_run_the_imports(addon, scene, tmp_path, cache):

@@ -86,7 +86,7 @@ def test_volviz_preview_draws_several_isosurfaces(volviz, addon, tmp_path):
     assert out["inputs"]["isosurfaces"] == [[0.0, [1.0, 0.0, 0.0], 0.5], [0.3, [0.0, 1.0, 0.0], 1.0]]
     image = _read_exr(tmp_path / "i.exr")
     cam = camera.Camera(np.array(out["camera"]["camera_to_world"]), np.array(out["camera"]["projection"]), 40, 40)
-    (read,) = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "s.vdb")
+    (read,) = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "s.vdb")
     raymarch = addon.gpu_shaders.raymarch
     resources = raymarch.VolumeResources.create(read, transfer_function.constant((-1.0, 1.0), 1.0))
     settings = PreviewSettings(mode="iso", isosurfaces=((0.0, (1, 0, 0), 0.5), (0.3, (0, 1, 0), 1.0)))
@@ -123,7 +123,7 @@ def test_add_isosurface_in_the_panel_and_f12_draws_both(addon, scene, gpu_info, 
     image = addon.addon.bridge.render_setup.render_with_engine(scene)
     cam = addon.addon.bridge.scene_snapshot.camera_from_blender(scene)
     raymarch = addon.gpu_shaders.raymarch
-    (read,) = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
+    (read,) = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath))
     tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     resources = raymarch.VolumeResources.create(read, tf)
     skin = tuple(float(c) for c in tf.classify([0.0])[0][0])

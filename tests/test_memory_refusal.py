@@ -106,7 +106,7 @@ def test_a_sparse_vdb_whose_box_cannot_fit_is_refused_with_its_active_count(addo
     # VDBs are read densely over their active voxels' box: one whose box is petabytes (two
     # voxels 10^6 apart on every axis) or 4096^3 (one active tile) is refused before the box
     # is allocated, naming the file, the grid and its active voxels.
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     if kind == "two voxels far apart":
@@ -119,7 +119,7 @@ def test_a_sparse_vdb_whose_box_cannot_fit_is_refused_with_its_active_count(addo
         active = f"{4096**3:,} active voxels"
     path = tmp_path / "sparse.vdb"
     vdb.write(str(path), grids=[grid])
-    peak, message = _peak_traced(lambda: addon.addon.bridge.vdb_files.read_vdb(path), addon.core.errors.VolVizError)
+    peak, message = _peak_traced(lambda: addon.addon.bridge.vdb_read.read_vdb(path), addon.core.errors.VolVizError)
     assert peak < 1 << 20
     assert "sparse.vdb" in message and "grid 'density'" in message and active in message
 

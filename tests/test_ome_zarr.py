@@ -170,7 +170,7 @@ def test_file_import_of_an_ome_zarr_metadata_file_imports_its_level(addon, scene
     assert bpy.ops.volviz.import_ome_zarr(filepath=str(path / ".zattrs"), level=1, frame_camera=False) == {"FINISHED"}
     objects = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
     assert sorted(o.volviz.field_name for o in objects) == ["tissue_DAPI", "tissue_GFP"]
-    shown = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(objects[0].data.filepath))[0]
+    shown = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(objects[0].data.filepath))[0]
     assert shown.shape == (10, 8, 3)  # the coarse level
     before = len(bpy.data.objects)
     with pytest.raises(RuntimeError, match="has no level 4"):

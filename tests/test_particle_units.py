@@ -129,10 +129,11 @@ def test_resample_sph_writes_the_unit_and_the_scale_bar_says_mpc(addon, scene, t
     grid = out["grids"][0]
     assert (grid["file_length_unit"], grid["world_unit"]) == ("Mpc", "Mpc")
     # The VDB's grid metadata states it, and a VDB read back has it.
-    vdb_files = addon.addon.bridge.vdb_files
-    (header,) = vdb_files.openvdb_module().readAllGridMetadata(str(vdb))
-    assert header[vdb_files.LENGTH_UNIT_METADATA] == "Mpc"
-    (volume,) = vdb_files.read_vdb(vdb)
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_format = addon.addon.bridge.vdb_format
+    (header,) = vdb_format.openvdb_module().readAllGridMetadata(str(vdb))
+    assert header[vdb_format.LENGTH_UNIT_METADATA] == "Mpc"
+    (volume,) = vdb_read.read_vdb(vdb)
     assert (volume.length_unit, volume.world_unit) == ("Mpc", "Mpc")
     assert volume.world_scale == pytest.approx(3.08567758e22)
 

@@ -16,7 +16,7 @@ def _decoded_from_vdb(addon, path, field, limit):
     from volviz.core.empty_space import brick_value_ranges
 
     volume, level = addon.gpu_shaders.volume_fit.fit_to_gpu(
-        addon.addon.bridge.vdb_files.read_vdb(path, field or None)[0], limit=limit
+        addon.addon.bridge.vdb_read.read_vdb(path, field or None)[0], limit=limit
     )
     return volume, level, brick_value_ranges(volume.data)
 
@@ -67,8 +67,8 @@ def test_a_changed_or_damaged_entry_is_decoded_again(addon, gpu_info, scene, tmp
     _play(scene, prefetch, cache, obj, range(1, 4))
     limit = prefetch.PREFETCHER._texture_limit()
     first, second, third = result.files
-    old = addon.addon.bridge.vdb_files.read_vdb(first, field)[0]
-    addon.addon.bridge.vdb_files.write_vdb(first, [Volume(old.data[::-1].copy(), old.index_to_world, field_name=field)])
+    old = addon.addon.bridge.vdb_read.read_vdb(first, field)[0]
+    addon.addon.bridge.vdb_write.write_vdb(first, [Volume(old.data[::-1].copy(), old.index_to_world, field_name=field)])
     assert pc.read(first, field, limit) is None
     voxels = pc.folder_for(second) / f"{second.name}.{field}.{limit}.npy"
     with open(voxels, "r+b") as handle:

@@ -248,7 +248,7 @@ def test_volviz_preview_lights_as_its_options_say(volviz, addon, tmp_path, light
     image = _read_exr(tmp_path / "p.exr")
     cam = camera.Camera(np.array(out["camera"]["camera_to_world"]), np.array(out["camera"]["projection"]), 32, 28)
     tf = transfer_function.TransferFunction.from_json(tmp_path / "tf.json")
-    (volume,) = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "b.vdb")
+    (volume,) = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "b.vdb")
     if lighting == "shading":
         lit = lit_reference.shaded(volume, tf, Shading(light_direction=(0.2, -0.6, 0.8)))
         bound = SHADED_VS_REFERENCE_MAX
@@ -294,7 +294,7 @@ def test_a_real_mri_shaded_from_the_command_line_matches_the_cpu_reference(volvi
 
     mri = Path(nibabel.testing.data_path) / "anatomical.nii"
     volviz("import-grid", mri, "--out", tmp_path / "mri.vdb")
-    (volume,) = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "mri.vdb")
+    (volume,) = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "mri.vdb")
     view = ("--width", "24", "--height", "20", "--step", "8", "--preset", "mri")
     cases = {
         "shading": (("--shading", "--gradient", "central"), SHADED_VS_REFERENCE_MAX),

@@ -59,7 +59,7 @@ def test_preview(addon, gpu_info, setup):
 def test_cycles(addon, scene, setup, tmp_path):
     volume, cam, expected = setup
     tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))  # albedo 0: absorption only
-    vdb = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    vdb = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "voxel.vdb", [volume])
     addon.addon.bridge.volume_object.create_volume_object(scene.collection, vdb, "density", tf, "voxel")
     blender_camera = addon.addon.bridge.scene_setup.add_camera(scene, cam)
     # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
@@ -118,7 +118,7 @@ def test_a_blender_camera_with_vertical_sensor_fit_and_shift(addon, scene, gpu_i
         PreviewSettings(samples_per_voxel=8.0),
     )
     dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
-    vdb = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    vdb = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "voxel.vdb", [volume])
     addon.addon.bridge.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
     addon.addon.bridge.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
@@ -155,7 +155,7 @@ def test_depth_of_field_blurs_a_voxel_as_a_thin_lens_in_the_volviz_engine_and_cy
     volume = analytic_fields.single_voxel(SHAPE, VOXEL, _affine(), value=1.0)
     target = volume.index_to_world_points([VOXEL])[0]
     dark_tf = transfer_function.ramp((0.0, 1.0), SIGMA_MAX, color=(0.0, 0.0, 0.0))
-    vdb = addon.addon.bridge.vdb_files.write_vdb(tmp_path / "voxel.vdb", [volume])
+    vdb = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "voxel.vdb", [volume])
     addon.addon.bridge.volume_object.create_volume_object(scene.collection, vdb, "density", dark_tf, "voxel")
     eye = target + (2.5, -3.0, 2.0)
     cam = camera.Camera.perspective(camera.look_at(eye, target), 64, 64, math.radians(25), 0.5, 20.0)

@@ -87,7 +87,7 @@ def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, t
     assert not [o.name for o in scene.objects if o.type == "MESH"], "the startup cube came along"
     (obj,) = [o for o in scene.objects if o.type == "VOLUME"]
     scene.render.resolution_x, scene.render.resolution_y = 48, 40
-    volume = addon.addon.bridge.vdb_files.read_vdb(tmp_path / "brain.vdb")[0]
+    volume = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "brain.vdb")[0]
     corners = volume.world_corners() @ np.array(obj.matrix_world)[:3, :3].T + np.array(obj.matrix_world)[:3, 3]
     pixels = _in_view(addon, scene, corners)
 

@@ -134,7 +134,7 @@ def test_what_needs_a_dense_copy_is_refused(addon, gpu_info):
 
 def _write_vdb(addon, path, pieces):
     """A VDB of float arrays placed at voxel offsets, voxels of 0.01 m."""
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     grid = vdb.FloatGrid()
     grid.name = "density"
     for offset, array in pieces:
@@ -150,19 +150,20 @@ def test_a_vdb_reads_to_the_bricks_of_its_dense_copy(addon, tmp_path, layout):
     # regions of its lower internal nodes, tiles of 16x16 bricks a layer): the same bricks as
     # cutting the whole dense box, with pieces across region borders (a negative offset too)
     # and an active tile of a constant (no leaves under it).
-    vdb_files = addon.addon.bridge.vdb_files
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_format = addon.addon.bridge.vdb_format
     pieces = [((3, 5, 7), _cloud().data)]
     if layout != "one cloud":
         pieces += [((120, -20, 250), _cloud().data), ((200, 130, 60), _cloud(0.0).data[::-1])]
     path = _write_vdb(addon, tmp_path / "cloud.vdb", pieces)
     if layout != "one cloud":
-        vdb = vdb_files.openvdb_module()
+        vdb = vdb_format.openvdb_module()
         grid = vdb.read(str(path), "density")
         grid.fill((256, 0, 128), (383, 127, 255), 0.5, True)  # one tile of the upper internal node
         vdb.write(str(path), grids=[grid])
-    dense = vdb_files.read_vdb(path)[0]
-    grid = vdb_files._float_grids(path)[0]
-    sparse = addon.core.progress.run_steps(vdb_files.scan_vdb_bricks(path, grid, 1 << 30))
+    dense = vdb_read.read_vdb(path)[0]
+    grid = vdb_read._float_grids(path)[0]
+    sparse = addon.core.progress.run_steps(vdb_read.scan_vdb_bricks(path, grid, 1 << 30))
     expected = addon.core.sparse_volume.SparseVolume.from_volume(dense)
     assert sparse.shape == dense.shape and np.allclose(sparse.index_to_world, dense.index_to_world)
     assert len(expected.coords) and expected.fill < 0.5
@@ -191,13 +192,14 @@ def test_a_cloud_in_a_large_box_previews_from_its_bricks(addon, gpu_info, tmp_pa
     # twice. Drawn from its bricks it is at full resolution: equal to the dense draw of its
     # upper piece alone (the rays enter both boxes at the same top face, so the samples sit
     # at the same places), seen from above.
-    raymarch, vdb_files = addon.gpu_shaders.raymarch, addon.addon.bridge.vdb_files
+    raymarch = addon.gpu_shaders.raymarch
+    vdb_read = addon.addon.bridge.vdb_read
     both, alone = _far_cloud(addon, tmp_path)
-    sparse = vdb_files.read_vdb_preview(both)
+    sparse = vdb_read.read_vdb_preview(both)
     assert isinstance(sparse, addon.core.sparse_volume.SparseVolume)
     # Its active box and one voxel of the background around it (a file written elsewhere).
     assert sparse.shape == (FAR + CLOUD_EDGE + 2,) * 3 and sparse.fill < 1e-3
-    dense = vdb_files.read_vdb_preview(alone)
+    dense = vdb_read.read_vdb_preview(alone)
     assert isinstance(dense, addon.core.volume.Volume)
     cam = _view_from_above(dense)
     for settings in (PreviewSettings(samples_per_voxel=2.0), PreviewSettings(mode="iso", iso_value=0.4)):
@@ -210,7 +212,7 @@ def test_a_cloud_in_a_large_box_previews_from_its_bricks(addon, gpu_info, tmp_pa
 def test_the_command_line_previews_a_far_flung_cloud(addon, volviz, tmp_path):
     both, _alone = _far_cloud(addon, tmp_path)
     info = json.loads(volviz("info", both, "--json").stdout.strip().splitlines()[-1])["grids"][0]
-    piece = addon.addon.bridge.vdb_files.read_vdb(_alone)[0].data
+    piece = addon.addon.bridge.vdb_read.read_vdb(_alone)[0].data
     assert info["shape"] == [FAR + CLOUD_EDGE + 2] * 3  # the active box and a voxel of background around it
     assert info["sum"] == pytest.approx(2 * float(piece.sum(dtype=np.float64)), rel=1e-9)
     done = volviz("preview", both, "--mode", "mip", "--out", tmp_path / "far.png", "--json")
@@ -226,31 +228,32 @@ def test_the_command_line_previews_a_far_flung_cloud(addon, volviz, tmp_path):
 
 
 def test_a_cloud_too_big_for_its_bricks_is_refused_with_the_numbers(addon, tmp_path):
-    vdb_files = addon.addon.bridge.vdb_files
+    vdb_read = addon.addon.bridge.vdb_read
     path = _write_vdb(addon, tmp_path / "dense.vdb", [((0, 0, 0), np.ones((64, 64, 64), np.float32))])
-    grid = vdb_files._float_grids(path)[0]
+    grid = vdb_read._float_grids(path)[0]
     with pytest.raises(addon.core.errors.VolVizError, match=r"dense\.vdb.*grid 'density'.*262,144 active voxels"):
-        addon.core.progress.run_steps(vdb_files.scan_vdb_bricks(path, grid, 1 << 20))
+        addon.core.progress.run_steps(vdb_read.scan_vdb_bricks(path, grid, 1 << 20))
     # Two voxels 10^6 apart: the index of the box's bricks alone could not be a texture.
     accessor = grid.getAccessor()
     accessor.setValueOn((10**6, 10**6, 10**6), 1.0)
     with pytest.raises(addon.core.errors.VolVizError, match="index of its 8\\^3 bricks"):
-        addon.core.progress.run_steps(vdb_files.scan_vdb_bricks(path, grid, 1 << 30))
+        addon.core.progress.run_steps(vdb_read.scan_vdb_bricks(path, grid, 1 << 30))
 
 
 def test_a_voxel_that_is_not_finite_is_refused_naming_it(addon, tmp_path):
     # The dense read refuses a NaN (Volume does); the bricks must too: never a NaN in a texture.
-    vdb_files = addon.addon.bridge.vdb_files
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_format = addon.addon.bridge.vdb_format
     piece = _blob((16, 16, 16), (8, 8, 8), 6)
     path = _write_vdb(addon, tmp_path / "nan.vdb", [((0, 0, 0), piece), ((1200,) * 3, piece)])
-    vdb = vdb_files.openvdb_module()
+    vdb = vdb_format.openvdb_module()
     grid = vdb.read(str(path), "density")
     grid.getAccessor().setValueOn((1203, 1204, 1205), float("nan"))  # copyFromArray drops NaNs
     vdb.write(str(path), grids=[grid])
     with pytest.raises(
         addon.core.errors.VolVizError, match=r"nan\.vdb.*grid 'density'.*nan at voxel \(1203, 1204, 1205\)"
     ):
-        vdb_files.read_vdb_preview(path)
+        vdb_read.read_vdb_preview(path)
 
 
 def _view_from_above(volume, size=64):
@@ -272,7 +275,7 @@ def test_a_far_flung_cloud_imports_in_place_and_f12_draws_it_saved_and_reopened(
     assert bpy.ops.volviz.import_grid(filepath=str(both), frame_camera=False) == {"FINISHED"}
     obj = bpy.context.active_object
     assert bpy.path.abspath(obj.data.filepath) == str(both)
-    dense = addon.addon.bridge.vdb_files.read_vdb_preview(alone)
+    dense = addon.addon.bridge.vdb_read.read_vdb_preview(alone)
     cam = _view_from_above(dense)
     addon.addon.bridge.scene_setup.add_camera(scene, cam)
     scene.render.engine = "VOLVIZ"
@@ -300,31 +303,32 @@ def test_a_clouds_bricks_are_read_again_from_the_brick_cache_while_its_vdb_is_th
     # cache (the user's cache folder, nothing beside the VDB); the next read is the cache's,
     # bit for bit the scan's. A VDB written again (new values, same name) is scanned again;
     # a damaged entry is a miss, never a wrong read.
-    vdb_files, brick_cache = addon.addon.bridge.vdb_files, addon.core.brick_cache
+    brick_cache = addon.core.brick_cache
+    vdb_read = addon.addon.bridge.vdb_read
     scans = []
-    real_scan = vdb_files.scan_vdb_bricks
+    real_scan = vdb_read.scan_vdb_bricks
 
     def counted(*args, **kwargs):  # the real scan, counted
         scans.append(args[0])
         return real_scan(*args, **kwargs)
 
-    monkeypatch.setattr(vdb_files, "scan_vdb_bricks", counted)
+    monkeypatch.setattr(vdb_read, "scan_vdb_bricks", counted)
     piece = _blob((CLOUD_EDGE,) * 3, (CLOUD_EDGE / 2,) * 3, CLOUD_EDGE / 2 - 2) + np.float32(1e-6)
     path = _write_vdb(addon, tmp_path / "cloud.vdb", [((0, 0, 0), piece), ((FAR,) * 3, piece)])
-    first = vdb_files.read_vdb_preview(path)
-    again = vdb_files.read_vdb_preview(path)
+    first = vdb_read.read_vdb_preview(path)
+    again = vdb_read.read_vdb_preview(path)
     assert isinstance(again, addon.core.sparse_volume.SparseVolume) and len(scans) == 1
     for name in ("coords", "bricks", "index_to_world"):
         np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
     assert (again.shape, again.background, again.field_name) == (first.shape, first.background, first.field_name)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cloud.vdb"]
     path = _write_vdb(addon, path, [((0, 0, 0), 0.5 * piece), ((FAR,) * 3, 0.5 * piece)])
-    changed = vdb_files.read_vdb_preview(path)
+    changed = vdb_read.read_vdb_preview(path)
     assert len(scans) == 2
     assert changed.values().max() == pytest.approx(0.5 * first.values().max(), rel=1e-6)
     bricks_file = brick_cache.root() / f"{brick_cache._stem(path, 'density')}.bricks.npy"
     bricks_file.write_bytes(bricks_file.read_bytes()[:-100])  # cut short
-    damaged = vdb_files.read_vdb_preview(path)
+    damaged = vdb_read.read_vdb_preview(path)
     assert len(scans) == 3
     np.testing.assert_array_equal(damaged.bricks, changed.bricks)
 

@@ -43,7 +43,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     record = json.loads(obj["volviz_particles"])
     assert record["fields"] == ["density", "temperature"] and max(record["grid"]["shape"]) == 40
     # The VDB holds what the CPU reference computes from the same file (independent path).
-    vdb = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath), "density")[0]
+    vdb = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath), "density")[0]
     core = addon.core
     particles, _ = core.sph_estimates.complete(core.particle_readers.read_particles(path))
     grid = core.sph_grid.ResampleGrid(
@@ -64,12 +64,12 @@ def test_a_field_added_later_is_the_only_one_resampled(addon, scene, tmp_path):
     bpy.ops.volviz.import_particles(filepath=str(path), resolution=24)
     obj = bpy.data.objects["p"]
     written = bpy.path.abspath(obj.data.filepath)
-    before = addon.addon.bridge.vdb_files.read_vdb(written, "density")[0].data.copy()
+    before = addon.addon.bridge.vdb_read.read_vdb(written, "density")[0].data.copy()
     result = addon.addon.bridge.particle_import.resample_field(obj, "velocity", backend="cpu")
     assert [v.field_name for v in result.volumes] == ["velocity"]  # just that field
-    names = sorted(v.field_name for v in addon.addon.bridge.vdb_files.read_vdb(written))
+    names = sorted(v.field_name for v in addon.addon.bridge.vdb_read.read_vdb(written))
     assert names == ["density", "velocity"]
-    after = addon.addon.bridge.vdb_files.read_vdb(written, "density")[0].data
+    after = addon.addon.bridge.vdb_read.read_vdb(written, "density")[0].data
     np.testing.assert_array_equal(after, before)
     assert obj.volviz.field_name == "velocity"
     assert json.loads(obj["volviz_particles"])["fields"] == ["density", "velocity"]

@@ -35,7 +35,7 @@ def _preview_mip(addon, obj):
     from volviz.core import camera
     from volviz.core.preview_settings import PreviewSettings
 
-    (volume,) = addon.addon.bridge.vdb_files.read_vdb(bpy.path.abspath(obj.data.filepath))
+    (volume,) = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath))
     nx, ny, nz = volume.shape
     centre = volume.index_to_world_points([((nx - 1) / 2, (ny - 1) / 2, (nz - 1) / 2)])[0]
     world = np.array(obj.matrix_world)

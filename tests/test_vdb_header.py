@@ -23,7 +23,7 @@ def _two_grids(vdb, path):
 
 
 def test_the_header_and_descriptors_of_a_vdb_openvdb_wrote_are_read(addon, tmp_path):
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     path = _two_grids(vdb, tmp_path / "two.vdb")
     header = vdb_header.read_vdb_header(path)
     assert header.file_version == vdb.FILE_FORMAT_VERSION
@@ -38,7 +38,7 @@ def test_the_header_and_descriptors_of_a_vdb_openvdb_wrote_are_read(addon, tmp_p
 
 
 def test_a_vdb_cut_anywhere_is_refused_naming_what_is_cut(addon, tmp_path):
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     whole = _two_grids(vdb, tmp_path / "two.vdb").read_bytes()
     header = vdb_header.read_vdb_header(tmp_path / "two.vdb")
     first, second = header.grids
@@ -62,13 +62,13 @@ def test_a_vdb_cut_anywhere_is_refused_naming_what_is_cut(addon, tmp_path):
     # OpenVDB itself reads the file missing its last byte; VolViz's reader refuses it.
     (tmp_path / "cut.vdb").write_bytes(whole[:-1])
     with pytest.raises(addon.core.errors.VolVizError, match=r"temperature.*ends at byte \d+.*holds \d+"):
-        addon.addon.bridge.vdb_files.read_vdb(tmp_path / "cut.vdb")
+        addon.addon.bridge.vdb_read.read_vdb(tmp_path / "cut.vdb")
 
 
 def test_a_descriptor_that_lies_is_refused(addon, tmp_path):
     import struct
 
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     whole = bytearray(_two_grids(vdb, tmp_path / "two.vdb").read_bytes())
     header = vdb_header.read_vdb_header(tmp_path / "two.vdb")
     at = header.grids[0].grid_position - 24  # its grid, block and end positions
@@ -96,18 +96,20 @@ def test_every_kind_of_vdb_the_suite_writes_passes_the_check_and_reads(addon, tm
     # types, instanced trees, half floats, empty grids, file metadata, no grids at all).
     from volviz.core.volume import Volume
 
-    vdb_files = addon.addon.bridge.vdb_files
-    vdb = vdb_files.openvdb_module()
+    vdb_read = addon.addon.bridge.vdb_read
+    vdb_write = addon.addon.bridge.vdb_write
+    vdb_format = addon.addon.bridge.vdb_format
+    vdb = vdb_format.openvdb_module()
     data = np.linspace(0.0, 2.0, 6 * 5 * 4, dtype=np.float32).reshape(6, 5, 4)
     active = data > 0.5
     written = [
-        vdb_files.write_vdb(tmp_path / "one.vdb", [Volume(data, np.eye(4), "density")]),
-        vdb_files.write_vdb(
+        vdb_write.write_vdb(tmp_path / "one.vdb", [Volume(data, np.eye(4), "density")]),
+        vdb_write.write_vdb(
             tmp_path / "holes.vdb",
             [Volume(data, np.eye(4), "a", active=active), Volume(data * 2, np.eye(4), "b", active=active)],
         ),
-        vdb_files.write_vdb(
-            tmp_path / "tiny.vdb", [vdb_files.magnified_for_vdb(Volume(data, np.diag([1e-6, 1e-6, 1e-6, 1.0])))]
+        vdb_write.write_vdb(
+            tmp_path / "tiny.vdb", [vdb_write.magnified_for_vdb(Volume(data, np.diag([1e-6, 1e-6, 1e-6, 1.0])))]
         ),
     ]
     floats = vdb.FloatGrid()
@@ -140,7 +142,7 @@ def test_every_kind_of_vdb_the_suite_writes_passes_the_check_and_reads(addon, tm
         if path.name != "none.vdb":
             assert header.grids[-1].end_position == path.stat().st_size, path.name
         if path.name not in ("none.vdb",):
-            assert vdb_files.read_vdb(path), path.name
+            assert vdb_read.read_vdb(path), path.name
     instance_header = vdb_header.read_vdb_header(tmp_path / "instanced.vdb")
     assert instance_header.grids[1].instance_parent == "density"
 
@@ -149,7 +151,7 @@ def test_a_grid_whose_metadata_is_not_text_is_refused_before_openvdb_reads_it(ad
     # Found by the fuzz harness: a byte of a grid's metadata name flipped made OpenVDB hand
     # Python a name it could not decode (a UnicodeDecodeError out of the reader), another read
     # past 20 s. A grid's own metadata (after its descriptor) is read here as the file's is.
-    vdb = addon.addon.bridge.vdb_files.openvdb_module()
+    vdb = addon.addon.bridge.vdb_format.openvdb_module()
     whole = bytearray(_two_grids(vdb, tmp_path / "two.vdb").read_bytes())
     at = whole.find(b"units", vdb_header.read_vdb_header(tmp_path / "two.vdb").grids[0].grid_position)
     whole[at] = 0xFF
@@ -157,4 +159,4 @@ def test_a_grid_whose_metadata_is_not_text_is_refused_before_openvdb_reads_it(ad
     with pytest.raises(VolVizError, match=r"metadata of grid 'density'.*not UTF-8"):
         vdb_header.check_vdb_file(tmp_path / "bad.vdb")
     with pytest.raises(addon.core.errors.VolVizError, match=r"bad\.vdb.*not UTF-8"):
-        addon.addon.bridge.vdb_files.read_vdb(tmp_path / "bad.vdb")
+        addon.addon.bridge.vdb_read.read_vdb(tmp_path / "bad.vdb")

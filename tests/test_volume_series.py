@@ -81,7 +81,7 @@ def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, t
         "blob_0001.vdb",
         "blob_0002.vdb",
     ]
-    read_vdb = addon.addon.bridge.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
     for k, path in enumerate(result.files):
         assert np.allclose(_peak(read_vdb(path)[0]), blob_centre(k))
     # A second bake converts nothing; a changed input converts only its step.
@@ -153,7 +153,7 @@ def test_import_series_operator_bakes_and_plays_the_sequence(addon, scene, tmp_p
     folder = Path(bpy.path.abspath(obj.data.filepath)).parent
     assert folder.name == "blob_vdb" and not (tmp_path / "in" / "blob_vdb").exists()
     assert sorted(p.name for p in folder.glob("*.vdb")) == [f"blob_{k:04d}.vdb" for k in range(1, 5)]
-    read_vdb = addon.addon.bridge.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
     for k in (0, 3, 1):
         scene.frame_set(3 + k)
         np.testing.assert_allclose(
@@ -191,7 +191,7 @@ def _assert_one_step_per_time(addon, path, tmp_path):
     assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
     options = addon.core.bake_options.BakeOptions(fields=("T",), resolution=12, backend="cpu")
     result = addon.addon.bridge.volume_series.bake_series(path, tmp_path / "baked", options=options)
-    read_vdb = addon.addon.bridge.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
     assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
@@ -366,7 +366,7 @@ def test_a_rebake_rewrites_no_in_between_frame_and_a_new_stride_reconverts(addon
     # With another stride the step files move (step k at frame k * stride + 1); an old
     # in-between file now at a step's name must not be taken for that step.
     series = addon.addon.bridge.volume_series
-    read_vdb = addon.addon.bridge.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     out = tmp_path / "slow"
     series.bake_series(first, out, stride=3)
@@ -395,7 +395,7 @@ def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, sc
 
     cool_warm = tfm.from_relative((0.0, 1.0), tfm.COOL_TO_WARM, ((0.0, 0.0), (1.0, 1.0)), 4.0)
     addon.addon.bridge.tf_settings.apply_transfer_function(obj.volviz, cool_warm)  # colour varies: slices show it
-    first = addon.addon.bridge.vdb_files.read_vdb(result.files[0])[0]
+    first = addon.addon.bridge.vdb_read.read_vdb(result.files[0])[0]
     cam = camera.frame_points(first.world_corners(), 40, 40, fov_x=math.radians(40))
     cut = SliceSettings(planes=((2, 0.4),), opacity=1.0)
 
@@ -429,7 +429,7 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the
     # steps themselves stay where they were baked, and the sequence plays every frame.
     series = addon.addon.bridge.volume_series
-    read = addon.addon.bridge.vdb_files.read_vdb
+    read = addon.addon.bridge.vdb_read.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     result = series.bake_series(first, tmp_path / "slow", stride=3)
     assert [f.name for f in result.files] == [f"blob_{n:04d}.vdb" for n in range(1, 8)]
@@ -467,7 +467,7 @@ def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene,
     assert bpy.ops.volviz.import_series(filepath=str(path), frame_start=1) == {"FINISHED"}
     obj = bpy.context.view_layer.objects.active
     assert obj.data.is_sequence and obj.data.frame_duration == 3
-    read_vdb = addon.addon.bridge.vdb_files.read_vdb
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
     for k in (2, 0, 1):
         scene.frame_set(1 + k)
         volume = read_vdb(addon.addon.bridge.sequence_frames.volume_file_at(obj))[0]

@@ -117,7 +117,7 @@ class Clip:
     The clip planes: the objects named in ``plane_objects``, each keeping its local z >= 0.
     The bounds: the box (4x4 from [0, 1]^3, as ``box_to_object``) beyond which the preview
     draws nothing, where Cycles and EEVEE would draw something (the ring of face copies a
-    VolViz VDB holds around its data, ``vdb_files._ringed_grid``; or a TF that gives the
+    VolViz VDB holds around its data, ``vdb_write._ringed_grid``; or a TF that gives the
     background 0 an extinction); None where nothing shows beyond it anyway."""
 
     box_to_object: tuple | None = None

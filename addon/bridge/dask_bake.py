@@ -4,7 +4,7 @@
 processes; ``--scheduler ADDRESS`` uses an existing Dask distributed scheduler
 (its workers need this environment: bpy and VolViz, as ``./volviz`` has). Each
 task converts one step and writes its VDB to a temporary name that it renames
-when complete (``vdb_files.write_vdb``), so a task that dies leaves nothing a
+when complete (``vdb_write.write_vdb``), so a task that dies leaves nothing a
 reader could take for a finished step, and Dask simply runs it again on
 another worker. Only the parent process writes ``bake.json``, from the tasks'
 results, so the manifest never races.

@@ -18,7 +18,8 @@ from ...core.errors import VolVizError
 from ...core.sph_grid import ResampleGrid, grid_of_record
 from ...core.value_statistics import value_statistics
 from ...core.volume import Volume
-from .vdb_files import read_vdb, write_vdb
+from .vdb_read import read_vdb
+from .vdb_write import write_vdb
 
 
 def source_record(obj, key: str, what: str) -> dict:

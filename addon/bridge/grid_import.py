@@ -19,12 +19,12 @@ from ...core.label_maps import label_ids, label_masks
 from ...core.names import text_name
 from ...core.progress import run_steps
 from ...core.readers import read_grid, refuse_unused_options
-from ...core.readers.common import Placement
 from ...core.transfer_function import TransferFunction, default_extinction, preset_range
 from ...core.transfer_function import preset as preset_tf
 from ...core.value_statistics import value_statistics
 from ...core.volume import Volume
-from .vdb_files import magnified_for_vdb, read_vdb, read_vdb_drawable, vdb_output_path, write_vdb
+from .vdb_read import read_vdb_placed
+from .vdb_write import magnified_for_vdb, vdb_output_path, write_vdb
 from .volume_object import create_volume_object, remove_objects
 
 VDB_FORMAT = "vdb"
@@ -151,20 +151,9 @@ def read_volumes(
     path = Path(path)
     if is_vdb(path, format_name):
         refuse_unused_options("OpenVDB", list(format_options), path)
-        if sparse and scale is None:
-            volumes = read_vdb_drawable(path, field_name, progress=progress)
-        else:
-            volumes = read_vdb(path, field_name)
-        if voxel_size is not None or origin is not None:  # the user's placement over the file's
-            given = Placement(voxel_size=voxel_size, origin=origin)
-            volumes = [dataclasses.replace(v, index_to_world=given.affine(v.index_to_world)) for v in volumes]
-        if scale is None:
-            return volumes
-        factor = Placement(scale=scale).world_scale(path=path)
-        return [
-            dataclasses.replace(v, index_to_world=np.diag([factor] * 3 + [1.0]) @ v.index_to_world, world_scale=factor)
-            for v in volumes
-        ]
+        return read_vdb_placed(
+            path, field_name, voxel_size=voxel_size, origin=origin, scale=scale, sparse=sparse, progress=progress
+        )
     volumes = read_grid(
         path,
         format_name=format_name,

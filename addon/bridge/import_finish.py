@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ...core import defaults
 from .grid_import import object_with_default_tf
-from .vdb_files import vdb_output_path, write_vdb
+from .vdb_write import vdb_output_path, write_vdb
 from .volume_object import remove_objects
 
 

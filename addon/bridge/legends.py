@@ -147,8 +147,8 @@ def legends_for(
 
 def _world_unit(obj) -> str:
     """The unit of ``obj``'s world coordinates where they are not metres, as its VDB's grid
-    states it (``vdb_files.world_unit_of``), "" for metres."""
-    from ..bridge.vdb_files import world_unit_of
+    states it (``vdb_read.world_unit_of``), "" for metres."""
+    from ..bridge.vdb_read import world_unit_of
 
     filepath = getattr(obj.data, "filepath", "")
     return world_unit_of(bpy.path.abspath(filepath), obj.volviz.field_name) if filepath else ""

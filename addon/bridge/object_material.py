@@ -11,7 +11,7 @@ from .clip_planes import clip_plane_objects
 from .cycles_material import Clip, update_label_material, update_volume_material
 from .sequence_frames import volume_file_at
 from .tf_settings import transfer_function_of
-from .vdb_files import inside_grid_of
+from .vdb_read import inside_grid_of
 
 
 def material_inputs(obj, settings=None) -> tuple | None:
@@ -37,7 +37,7 @@ def clip_of(obj, settings=None, tf=None) -> Clip | None:
     the box drawn where ``tf`` (the TF in use) gives the background 0 an extinction (Cycles
     would draw it around the grid's active voxels), else the data's box of a VDB whose ring of
     face copies holds anything (the same on every step of a series)."""
-    from .vdb_files import read_vdb_box
+    from .vdb_read import read_vdb_box
 
     settings = settings or obj.volviz
     box = lo = hi = bounds = None

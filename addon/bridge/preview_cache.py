@@ -27,7 +27,7 @@ from .preview_render import preview_resources
 from .sequence_frames import steps_shown_at
 from .step_prefetch import PREFETCHER, STATS, playback_direction, upcoming_keys
 from .tf_settings import transfer_function_of
-from .vdb_files import read_vdb_preview
+from .vdb_read import read_vdb_preview
 from .volume_object import is_previewed
 
 # object session_uid -> (key, VolumeResources or None when loading failed): what the draw shows

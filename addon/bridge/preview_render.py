@@ -16,7 +16,7 @@ from ...gpu_shaders.volume_fit import fit_with_precision
 from .object_settings import preview_settings_of, slice_settings_of
 from .sequence_frames import volume_file_at
 from .tf_settings import transfer_function_of
-from .vdb_files import read_vdb_preview
+from .vdb_read import read_vdb_preview
 
 
 def preview_resources(volume, tf, request: str = "auto"):

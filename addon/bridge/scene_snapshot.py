@@ -26,7 +26,7 @@ from .scene_lights import (
     world_color,
 )
 from .tf_settings import transfer_function_of
-from .vdb_files import read_vdb
+from .vdb_read import read_vdb
 from .volume_object import is_volviz_volume
 
 

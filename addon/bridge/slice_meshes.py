@@ -22,7 +22,7 @@ from .cycles_material import tf_node_chain
 from .object_settings import slice_settings_of
 from .sequence_frames import volume_file_at
 from .tf_settings import transfer_function_of
-from .vdb_files import read_vdb
+from .vdb_read import read_vdb
 from .volume_object import remove_objects
 
 SOURCE_KEY = "volviz_slice_of"  # on each slice object: the volume object's name

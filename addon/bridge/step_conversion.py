@@ -17,7 +17,7 @@ from ...core.sph_deposit import DepositSettings
 from .grid_import import read_volumes
 from .mesh_import import convert
 from .particle_import import resample
-from .vdb_files import write_vdb
+from .vdb_write import write_vdb
 
 
 def convert_step(path: Path, kind: str, options: BakeOptions, series_name: str = "volume", part=None) -> list:

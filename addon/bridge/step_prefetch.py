@@ -83,7 +83,7 @@ class Prefetcher:
         from ...core import playback_cache
         from ...core.empty_space import brick_value_ranges
         from ...gpu_shaders.volume_fit import fit_to_gpu
-        from .vdb_files import read_vdb
+        from .vdb_read import read_vdb
 
         t = time.perf_counter()
         path, field = key

@@ -16,7 +16,7 @@ from .cycles_material import build_volume_material, update_label_material
 from .object_material import refresh_material
 from .sequence_frames import volume_file_at
 from .tf_settings import apply_transfer_function, bulk_edit
-from .vdb_files import inside_grid_of
+from .vdb_read import inside_grid_of
 
 
 def create_volume_object(
@@ -105,9 +105,9 @@ def create_volume_object(
 
 def box_corners(obj) -> np.ndarray:
     """(8, 3) world corners of a Volume object's box: for a VolViz volume the box its VDB is
-    drawn over at the scene's frame (``vdb_files.read_vdb_box``, from the file's metadata),
+    drawn over at the scene's frame (``vdb_read.read_vdb_box``, from the file's metadata),
     else Blender's bounding box (which rounds a grid out to OpenVDB's 8^3 leaves)."""
-    from .vdb_files import read_vdb_box
+    from .vdb_read import read_vdb_box
 
     m = np.array(obj.matrix_world)
     path = volume_file_at(obj) if is_volviz_volume(obj) and obj.data.filepath else None

@@ -29,7 +29,8 @@ from ...core.time_series import find_series
 from ...core.volume import Volume
 from .grid_import import object_with_default_tf
 from .step_conversion import convert_and_write
-from .vdb_files import read_vdb, write_vdb
+from .vdb_read import read_vdb
+from .vdb_write import write_vdb
 from .volume_object import remove_objects
 
 MANIFEST = "bake.json"

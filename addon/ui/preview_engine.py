@@ -32,7 +32,7 @@ from ..bridge.render_setup import PREVIEW_ENGINE_ID
 from ..bridge.scene_snapshot import camera_from_blender, world_color
 from ..bridge.sequence_frames import steps_shown_at
 from ..bridge.tf_settings import transfer_function_of
-from ..bridge.vdb_files import read_vdb, read_vdb_preview
+from ..bridge.vdb_read import read_vdb, read_vdb_preview
 from ..bridge.volume_object import is_volviz_volume
 
 ENGINE_ID = PREVIEW_ENGINE_ID

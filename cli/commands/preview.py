@@ -284,7 +284,7 @@ def run(args) -> dict:
     from ...addon.bridge.grid_import import default_transfer_function
     from ...addon.bridge.image_files import save_image
     from ...addon.bridge.preview_render import preview_resources
-    from ...addon.bridge.vdb_files import read_vdb_preview
+    from ...addon.bridge.vdb_read import read_vdb_preview
     from ...core.preview_settings import PreviewSettings
     from ...gpu_shaders.gpu_context import init_gpu
     from ...gpu_shaders.raymarch import render_offscreen

@@ -4,7 +4,7 @@ Every reader is ``read_x(path, *, placement, field_name, nonfinite, **format_opt
 (a file may hold several fields). Readers validate before allocating, never
 let NaN/Inf through (refused, or masked when asked), and raise VolVizError
 naming the file, the element and the reason. OpenVDB files are read in
-``addon/bridge/vdb_files.py`` (the openvdb module lives inside Blender).
+``addon/bridge/vdb_read.py`` (the openvdb module lives inside Blender).
 """
 
 from __future__ import annotations

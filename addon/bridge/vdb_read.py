@@ -1,10 +1,11 @@
-"""OpenVDB files through the ``openvdb`` module bundled inside Blender."""
+"""OpenVDB files to Volumes: float grids read densely over their active box, or as the
+preview draws them (a cloud too big for its box as its stored bricks, kept in the brick
+cache), their boxes, inside masks and world units from the metadata VolViz wrote."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -13,164 +14,19 @@ from ...core.empty_space import BRICK
 from ...core.errors import VolVizError
 from ...core.memory_budget import available_memory_bytes
 from ...core.progress import run_steps, run_with_progress
-from ...core.readers.common import check_allocation
+from ...core.readers.common import Placement, check_allocation
 from ...core.sparse_volume import STORED, SparseVolume, brick_grid, collect_bricks, slab_shape
 from ...core.volume import SHARED_INSIDE, Volume, inside_grid_name, is_auxiliary_grid, unit_box_matrix
-
-
-def openvdb_module():
-    """Blender's own openvdb (importable only after expose_bundled_modules)."""
-    import bpy
-
-    bpy.utils.expose_bundled_modules()
-    import openvdb
-
-    return openvdb
-
-
-# OpenVDB refuses an affine transform whose voxels are much under this (measured on the
-# bundled openvdb: 1e-4 m voxels are accepted, 1e-5 m ones "nearly singular").
-VDB_MIN_VOXEL = 1e-4
-# The grid metadata that keeps a magnified volume's Volume.magnification in its VDB.
-MAGNIFICATION_METADATA = "volviz_magnification"
-# The grid metadata giving the index box of the data VolViz wrote (its first and last voxel);
-# around it the grid holds one ring of copies of the data's faces (``_ringed_grid``).
-DATA_MIN_METADATA, DATA_MAX_METADATA = "volviz_data_min", "volviz_data_max"
-# The grid metadata of a microscopy channel: its index in its file and its display colour.
-CHANNEL_METADATA, CHANNEL_COLOR_METADATA = "volviz_channel", "volviz_channel_color"
-# The grid metadata of a volume whose world coordinates are not metres (``Volume.world_unit``:
-# particles kept in their file's Mpc): the unit, and the metres in one (``world_scale``).
-LENGTH_UNIT_METADATA, METRES_PER_UNIT_METADATA = "volviz_length_unit", "volviz_metres_per_unit"
-
-
-# The smallest voxel a grid import places: smaller ones (a scan's millimetres, a microscope's
-# micrometres) are magnified by a power of ten up to it. Cycles draws every volume about
-# 0.75-0.9 mm off in object space (docs/conventions.md: measured without VolViz), 0.4 of an MRI's
-# 2 mm voxel; at 1 cm or more it is under a tenth of a voxel. OpenVDB itself needs VDB_MIN_VOXEL.
-MIN_PLACED_VOXEL = 1e-2
-
-
-def magnified_for_vdb(volume: Volume) -> Volume:
-    """``volume`` placed so that OpenVDB and Cycles hold it exactly: voxels under
-    MIN_PLACED_VOXEL (a scan's millimetres, a microscope's micrometres, a cryo-EM map's
-    angstroms) are magnified by the power of ten that brings them to it, and ``world_scale``
-    (metres per file unit) and ``magnification`` say so (scale bars divide it out); others
-    as they are."""
-    smallest = min(volume.voxel_size)
-    least = max(MIN_PLACED_VOXEL, VDB_MIN_VOXEL)
-    if smallest >= least:
-        return volume
-    factor = 10.0 ** math.ceil(math.log10(least / smallest))
-    magnified = np.diag([factor, factor, factor, 1.0]) @ volume.index_to_world
-    return dataclasses.replace(
-        volume,
-        index_to_world=magnified,
-        world_scale=volume.world_scale * factor,
-        magnification=volume.magnification * factor,
-    )
-
-
-def write_vdb(path, volumes: list[Volume]) -> Path:
-    """Write volumes as float grids, one per field, atomically (temp file + rename).
-
-    Each grid's transform is the volume's index-to-world affine, so the file
-    places itself in world space; voxels equal to 0 are inactive (background),
-    except those the volume's ``active`` mask marks as inside (``zeros_inside``).
-    Each grid holds its data and one ring of copies of the data's faces around it, and
-    states the data's box in its metadata (``_ringed_grid``).
-    """
-    vdb = openvdb_module()
-    path = Path(path)
-    grids = []
-    for volume in volumes:
-        inside_zeros = volume.active & (volume.data == 0) if volume.zeros_inside and volume.active is not None else None
-        grid = _ringed_grid(vdb, volume.data, inside_zeros)
-        grid.name = volume.field_name
-        # openvdb takes the matrix in row-vector convention (translation in the last row).
-        try:
-            grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
-        except ArithmeticError as err:  # OpenVDB's own refusal of the affine
-            raise VolVizError(
-                f"OpenVDB cannot hold voxels of {min(volume.voxel_size):.3g} m ({err}); give a larger scale",
-                path=path,
-                element=volume.field_name,
-            ) from None
-        if volume.units:
-            grid["units"] = volume.units
-        if volume.magnification != 1.0:
-            grid[MAGNIFICATION_METADATA] = float(volume.magnification)
-        if volume.channel >= 0:
-            grid[CHANNEL_METADATA] = int(volume.channel)
-        if volume.channel_color is not None:
-            grid[CHANNEL_COLOR_METADATA] = tuple(float(c) for c in volume.channel_color)
-        if volume.world_unit:
-            grid[LENGTH_UNIT_METADATA] = str(volume.world_unit)
-            grid[METRES_PER_UNIT_METADATA] = float(volume.world_scale)
-        grids.append(grid)
-    grids += _inside_grids(vdb, volumes, grids)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        vdb.write(str(tmp), grids=grids)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
-def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None):
-    """A FloatGrid of ``data`` ((nx, ny, nz), voxel (i, j, k) at index (i, j, k)) and one ring of
-    voxels around it, each a copy of the data voxel nearest it, with the data's box in its
-    metadata (DATA_MIN_METADATA, DATA_MAX_METADATA).
-
-    Why the ring: a renderer of a VDB (Cycles, EEVEE, Houdini) interpolates the stored voxels
-    with the background (0) beyond them, so over the outer half voxel of the box a field
-    whose faces are not 0 fades towards 0, where the preview, ``volviz_ea`` and Mitsuba hold
-    the face's value out to the face (texture clamp to edge). With the ring every renderer
-    sees the face's value there; the material cuts at the data's box
-    (``cycles_material.Clip.bounds``), as the others end there.
-
-    inside_zeros : (nx, ny, nz) bool, voxels of value 0 to keep active (``zeros_inside``);
-    copyFromArray leaves every 0 inactive (the background).
-    """
-    grid = vdb.FloatGrid()
-    # copyFromArray ignores memory order and refuses read-only arrays (memory-mapped inputs):
-    # np.pad hands it a new C-ordered float32 array.
-    grid.copyFromArray(np.pad(np.asarray(data, dtype=np.float32), 1, mode="edge"), ijk=(-1, -1, -1))
-    if inside_zeros is not None:
-        accessor = grid.getAccessor()
-        for ijk in np.argwhere(np.pad(inside_zeros, 1, mode="edge")):
-            accessor.setActiveState(tuple(int(v) - 1 for v in ijk), True)
-    grid[DATA_MIN_METADATA] = (0, 0, 0)
-    grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in data.shape)
-    return grid
-
-
-def _inside_grids(vdb, volumes, grids) -> list:
-    """The inside masks of the fields with holes (where each is defined, for the preview to
-    interpolate within it): one SHARED_INSIDE grid when their masks are the same (the
-    fields of one FE mesh), else one per field."""
-    holed = [(volume, grid) for volume, grid in zip(volumes, grids, strict=True) if volume.has_holes]
-    if not holed:
-        return []
-    shared = all(v.same_grid(holed[0][0]) and np.array_equal(v.active, holed[0][0].active) for v, _ in holed)
-    out = []
-    for volume, grid in holed[:1] if shared else holed:
-        inside = _ringed_grid(vdb, volume.active.astype(np.float32))
-        inside.name = SHARED_INSIDE if shared else inside_grid_name(volume.field_name)
-        inside.transform = grid.transform
-        out.append(inside)
-    return out
-
-
-def vdb_output_path(source, vdb_path=None) -> Path:
-    """Where an import writes its VDB: ``vdb_path``, or beside the source with its stem;
-    never the source itself."""
-    source = Path(source)
-    out = Path(vdb_path) if vdb_path else source.parent / (source.name.split(".")[0] + ".vdb")
-    if out.resolve() == source.resolve():
-        raise VolVizError("output would overwrite the input (give another output path)", path=source)
-    return out
+from .vdb_format import (
+    CHANNEL_COLOR_METADATA,
+    CHANNEL_METADATA,
+    DATA_MAX_METADATA,
+    DATA_MIN_METADATA,
+    LENGTH_UNIT_METADATA,
+    MAGNIFICATION_METADATA,
+    METRES_PER_UNIT_METADATA,
+    openvdb_module,
+)
 
 
 def _affine_of(grid) -> np.ndarray:
@@ -398,6 +254,28 @@ def read_vdb(path, grid_name: str | None = None) -> list[Volume]:
     """Float grids of a .vdb file as dense Volumes over their active bounding box."""
     path = Path(path)
     return [_dense_volume(grid, path) for grid in _float_grids(path, grid_name)]
+
+
+def read_vdb_placed(
+    path, grid_name: str | None = None, *, voxel_size=None, origin=None, scale=None, sparse=False, progress=False
+) -> list:
+    """A .vdb file's float grids as an import reads them: dense (``read_vdb``), or with
+    ``sparse`` and no ``scale`` as the preview draws them (``read_vdb_drawable``, a progress
+    bar when ``progress``); placed by the user's ``voxel_size`` and ``origin`` over the
+    file's own placement where given, and scaled by ``scale`` metres per file unit."""
+    volumes = (
+        read_vdb_drawable(path, grid_name, progress=progress) if sparse and scale is None else read_vdb(path, grid_name)
+    )
+    if voxel_size is not None or origin is not None:  # the user's placement over the file's
+        given = Placement(voxel_size=voxel_size, origin=origin)
+        volumes = [dataclasses.replace(v, index_to_world=given.affine(v.index_to_world)) for v in volumes]
+    if scale is None:
+        return volumes
+    factor = Placement(scale=scale).world_scale(path=path)
+    return [
+        dataclasses.replace(v, index_to_world=np.diag([factor] * 3 + [1.0]) @ v.index_to_world, world_scale=factor)
+        for v in volumes
+    ]
 
 
 # The preview draws a grid from its stored bricks (``SparseVolume``) rather than densely when

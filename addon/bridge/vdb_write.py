@@ -1,0 +1,155 @@
+"""Volumes to OpenVDB files: placed so OpenVDB and Cycles hold them exactly, written
+atomically as float grids with a ring of face copies, the data's box and VolViz's metadata,
+and the inside masks of fields with holes; where an import writes its file."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ...core.errors import VolVizError
+from ...core.volume import SHARED_INSIDE, Volume, inside_grid_name
+from .vdb_format import (
+    CHANNEL_COLOR_METADATA,
+    CHANNEL_METADATA,
+    DATA_MAX_METADATA,
+    DATA_MIN_METADATA,
+    LENGTH_UNIT_METADATA,
+    MAGNIFICATION_METADATA,
+    METRES_PER_UNIT_METADATA,
+    VDB_MIN_VOXEL,
+    openvdb_module,
+)
+
+# The smallest voxel a grid import places: smaller ones (a scan's millimetres, a microscope's
+# micrometres) are magnified by a power of ten up to it. Cycles draws every volume about
+# 0.75-0.9 mm off in object space (docs/conventions.md: measured without VolViz), 0.4 of an MRI's
+# 2 mm voxel; at 1 cm or more it is under a tenth of a voxel. OpenVDB itself needs VDB_MIN_VOXEL.
+MIN_PLACED_VOXEL = 1e-2
+
+
+def magnified_for_vdb(volume: Volume) -> Volume:
+    """``volume`` placed so that OpenVDB and Cycles hold it exactly: voxels under
+    MIN_PLACED_VOXEL (a scan's millimetres, a microscope's micrometres, a cryo-EM map's
+    angstroms) are magnified by the power of ten that brings them to it, and ``world_scale``
+    (metres per file unit) and ``magnification`` say so (scale bars divide it out); others
+    as they are."""
+    smallest = min(volume.voxel_size)
+    least = max(MIN_PLACED_VOXEL, VDB_MIN_VOXEL)
+    if smallest >= least:
+        return volume
+    factor = 10.0 ** math.ceil(math.log10(least / smallest))
+    magnified = np.diag([factor, factor, factor, 1.0]) @ volume.index_to_world
+    return dataclasses.replace(
+        volume,
+        index_to_world=magnified,
+        world_scale=volume.world_scale * factor,
+        magnification=volume.magnification * factor,
+    )
+
+
+def write_vdb(path, volumes: list[Volume]) -> Path:
+    """Write volumes as float grids, one per field, atomically (temp file + rename).
+
+    Each grid's transform is the volume's index-to-world affine, so the file
+    places itself in world space; voxels equal to 0 are inactive (background),
+    except those the volume's ``active`` mask marks as inside (``zeros_inside``).
+    Each grid holds its data and one ring of copies of the data's faces around it, and
+    states the data's box in its metadata (``_ringed_grid``).
+    """
+    vdb = openvdb_module()
+    path = Path(path)
+    grids = []
+    for volume in volumes:
+        inside_zeros = volume.active & (volume.data == 0) if volume.zeros_inside and volume.active is not None else None
+        grid = _ringed_grid(vdb, volume.data, inside_zeros)
+        grid.name = volume.field_name
+        # openvdb takes the matrix in row-vector convention (translation in the last row).
+        try:
+            grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
+        except ArithmeticError as err:  # OpenVDB's own refusal of the affine
+            raise VolVizError(
+                f"OpenVDB cannot hold voxels of {min(volume.voxel_size):.3g} m ({err}); give a larger scale",
+                path=path,
+                element=volume.field_name,
+            ) from None
+        if volume.units:
+            grid["units"] = volume.units
+        if volume.magnification != 1.0:
+            grid[MAGNIFICATION_METADATA] = float(volume.magnification)
+        if volume.channel >= 0:
+            grid[CHANNEL_METADATA] = int(volume.channel)
+        if volume.channel_color is not None:
+            grid[CHANNEL_COLOR_METADATA] = tuple(float(c) for c in volume.channel_color)
+        if volume.world_unit:
+            grid[LENGTH_UNIT_METADATA] = str(volume.world_unit)
+            grid[METRES_PER_UNIT_METADATA] = float(volume.world_scale)
+        grids.append(grid)
+    grids += _inside_grids(vdb, volumes, grids)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        vdb.write(str(tmp), grids=grids)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None):
+    """A FloatGrid of ``data`` ((nx, ny, nz), voxel (i, j, k) at index (i, j, k)) and one ring of
+    voxels around it, each a copy of the data voxel nearest it, with the data's box in its
+    metadata (DATA_MIN_METADATA, DATA_MAX_METADATA).
+
+    Why the ring: a renderer of a VDB (Cycles, EEVEE, Houdini) interpolates the stored voxels
+    with the background (0) beyond them, so over the outer half voxel of the box a field
+    whose faces are not 0 fades towards 0, where the preview, ``volviz_ea`` and Mitsuba hold
+    the face's value out to the face (texture clamp to edge). With the ring every renderer
+    sees the face's value there; the material cuts at the data's box
+    (``cycles_material.Clip.bounds``), as the others end there.
+
+    inside_zeros : (nx, ny, nz) bool, voxels of value 0 to keep active (``zeros_inside``);
+    copyFromArray leaves every 0 inactive (the background).
+    """
+    grid = vdb.FloatGrid()
+    # copyFromArray ignores memory order and refuses read-only arrays (memory-mapped inputs):
+    # np.pad hands it a new C-ordered float32 array.
+    grid.copyFromArray(np.pad(np.asarray(data, dtype=np.float32), 1, mode="edge"), ijk=(-1, -1, -1))
+    if inside_zeros is not None:
+        accessor = grid.getAccessor()
+        for ijk in np.argwhere(np.pad(inside_zeros, 1, mode="edge")):
+            accessor.setActiveState(tuple(int(v) - 1 for v in ijk), True)
+    grid[DATA_MIN_METADATA] = (0, 0, 0)
+    grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in data.shape)
+    return grid
+
+
+def _inside_grids(vdb, volumes, grids) -> list:
+    """The inside masks of the fields with holes (where each is defined, for the preview to
+    interpolate within it): one SHARED_INSIDE grid when their masks are the same (the
+    fields of one FE mesh), else one per field."""
+    holed = [(volume, grid) for volume, grid in zip(volumes, grids, strict=True) if volume.has_holes]
+    if not holed:
+        return []
+    shared = all(v.same_grid(holed[0][0]) and np.array_equal(v.active, holed[0][0].active) for v, _ in holed)
+    out = []
+    for volume, grid in holed[:1] if shared else holed:
+        inside = _ringed_grid(vdb, volume.active.astype(np.float32))
+        inside.name = SHARED_INSIDE if shared else inside_grid_name(volume.field_name)
+        inside.transform = grid.transform
+        out.append(inside)
+    return out
+
+
+def vdb_output_path(source, vdb_path=None) -> Path:
+    """Where an import writes its VDB: ``vdb_path``, or beside the source with its stem;
+    never the source itself."""
+    source = Path(source)
+    out = Path(vdb_path) if vdb_path else source.parent / (source.name.split(".")[0] + ".vdb")
+    if out.resolve() == source.resolve():
+        raise VolVizError("output would overwrite the input (give another output path)", path=source)
+    return out
