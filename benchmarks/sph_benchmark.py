@@ -13,7 +13,7 @@ seconds, total mass on the grid / particle mass - 1, and the L1 error of the
 mass distribution (sum |rho - rho_ref| dV / M) against the reference: VolViz on
 one level (no coarse grids: no prolongation blur), particles below a voxel as
 their cell integrals (within 0.3-4 % of the exact ones per particle, tested
-in tests/test_core_sph_resample.py), the others sampled at voxel centres. The last
+in tests/core/test_sph_resample.py), the others sampled at voxel centres. The last
 column is independent of VolViz (``sph_reference.py``): the L1 error over a sample of
 --exact-voxels voxels (three quarters drawn where the mass is, a quarter uniformly)
 against the exact cell average of the SPH density, by brute-force quadrature.

@@ -2,5 +2,5 @@
 camera math, CPU reference integrators, effect analysis).
 
 Nothing in this package may import bpy, gpu or mitsuba;
-``tests/test_core_layering.py`` enforces that.
+``tests/project/test_layering.py`` enforces that.
 """

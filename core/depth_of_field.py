@@ -7,7 +7,7 @@ A point at view depth d, with the focus at f and an aperture of radius R, is dra
 disk of radius R |d - f| / d on the focus plane (similar triangles), as a thin lens draws
 it. The aperture's points are a Vogel spiral scaled so that their mean square radius is the
 uniform disk's, R^2 / 2: the blur's second moment is the thin lens's exactly, whatever the
-number of points (tests/test_registration.py measures it on a voxel, beside Cycles')."""
+number of points (tests/ui/test_registration.py measures it on a voxel, beside Cycles')."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ What a particle p deposits into voxel v (``W`` the kernel, world units):
   kernel's true cell integrals only by the kernel not being a Gaussian (the
   one radial separable kernel): 0.3-1 % of the particle's mass (L1) at
   h = 0.4 voxel, 1-4 % at 0.7-1 voxel for the five kernels, against a
-  24^3-point midpoint rule of each cell (tests/test_core_sph_resample.py),
+  24^3-point midpoint rule of each cell (tests/core/test_sph_resample.py),
   where 2^3 sub-points are off by 6-45 %.
 * ``w_pv``, otherwise: W at the voxel centre, or the mean of W over ``s^3``
   sub-points of the voxel (``s`` up to ``DepositSettings.subsamples``, for

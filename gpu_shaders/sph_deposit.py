@@ -46,7 +46,7 @@ GROUP = 64
 CHUNK = TEX_WIDTH * 1024  # particles per dispatch (three RGBA32F textures of 32 MiB)
 # Four images per dispatch. An earlier shader (point samples through the sub-point
 # function, a branchy kernel) lost 2-4 % of some particles' deposits on llvmpipe (Mesa
-# 22.3) with four images and not with one, deterministically; tests/test_gpu_sph.py
+# 22.3) with four images and not with one, deterministically; tests/gpu/test_gpu_sph.py
 # (five quantities: a pass of four and one of one) guards this.
 QUANTITIES_PER_PASS = 4
 PROLONG_GROUP = 4

@@ -50,7 +50,7 @@ BLENDER_TO_MITSUBA_CAMERA = np.diag([-1.0, 1.0, -1.0, 1.0])
 # Mitsuba's envmap is Y-up with u = atan2(x, -z) / 2 pi; Blender's equirectangular world
 # texture is Z-up with u = 1/2 - atan2(y, x) / 2 pi and v = acos(z) / pi from the top row.
 # The rotation taking Mitsuba's local axes (x, y, z) to Blender's world (y, z, x): found by
-# rendering a u/v gradient sky in both along seven directions (tests/test_reference_check.py
+# rendering a u/v gradient sky in both along seven directions (tests/bridge/test_reference_check.py
 # checks it within noise, and a quarter-turned map is reported as different).
 ENVMAP_TO_WORLD = np.array([[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 

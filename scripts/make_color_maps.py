@@ -1,7 +1,7 @@
 """Write core/data/color_maps.json from matplotlib's colour-map data.
 
 The extension does not bundle matplotlib (it is large); it ships the tables this
-script takes from it, and tests/test_color_maps.py checks every entry against
+script takes from it, and tests/core/test_color_maps.py checks every entry against
 matplotlib again. Run it with the development environment's Python after a
 matplotlib upgrade:
 

@@ -21,8 +21,14 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parent
+# The tests' folders mirror the layers (core, gpu, bridge, ui, cli, journeys, project); the
+# helpers beside this file (tolerances, fe_meshes, ...), scripts/ and every folder's test
+# modules (some share their file writers by module name) import as top-level modules.
 sys.path.insert(0, str(ROOT / "scripts"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+for _folder in sorted(p for p in HERE.iterdir() if p.is_dir() and any(p.glob("test_*.py"))):
+    sys.path.insert(0, str(_folder))
+sys.path.insert(0, str(HERE))
 
 
 def _load_source_package():

@@ -25,7 +25,7 @@ other data than the seed's (a truncation, a NaN or Inf in the header: the same d
 refusal; a count, a size or a placement field changed: the same values, or a refusal). The
 seed itself is read first and must be clean; every case is compared with it by digest.
 
-``tests/test_fuzz.py`` runs a bounded sample in the suite; ``scripts/fuzz.py`` runs every
+``tests/core/test_fuzz.py`` runs a bounded sample in the suite; ``scripts/fuzz.py`` runs every
 deterministic case and as many byte flips as asked, and prints counts per format and outcome.
 """
 

@@ -257,6 +257,6 @@ EEVEE_VOLUME_BIAS = 0.03
 EEVEE_STEEP_TF_BIAS = 0.07
 # F12 in Cycles with a render preset (Draft and Preview ray-march the volumes at one voxel a
 # step, Final is unbiased; all denoised) against the VolViz engine, over the volume's pixels
-# (tests/test_render_presets.py): measured Draft -0.33 %, Preview +0.08 %, Final -0.12 % on a
+# (tests/bridge/test_render_presets.py): measured Draft -0.33 %, Preview +0.08 %, Final -0.12 % on a
 # blob with a step inside; 16 voxels a step gave -17 %.
 DRAFT_PRESET_BIAS = 0.01

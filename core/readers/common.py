@@ -100,7 +100,7 @@ def read_peak_bytes(dtype=None, *, compressed: bool = False, scaled: bool = Fals
     made of it), and the float64 temporaries, the float32 volume and its mask; with several
     components, the float64 sum of squares and one component that make their magnitude (or
     luminance). Measured with tracemalloc and the peak resident size
-    (tests/test_memory_refusal.py): float64 .nii.gz 25, a gzip NRRD 31, scaled .nii.gz 25,
+    (tests/cli/test_memory_refusal.py): float64 .nii.gz 25, a gzip NRRD 31, scaled .nii.gz 25,
     uint8 .nii 8, float64 .vti 26, RGB TIFF 35 bytes a voxel; this bound is at or above
     each. Without a dtype: the float32 volume alone (4)."""
     if dtype is None:

@@ -57,7 +57,7 @@ def _label(path: Path) -> str:
 
 # The most a NIfTI file's header extensions (between its header and vox_offset: DICOM tags,
 # CIFTI's XML, ...) may take: nibabel reads them whole, and a gzipped file of 2.3 MB whose
-# vox_offset says 512 MiB made it allocate 570 MB (tests/test_fuzz.py).
+# vox_offset says 512 MiB made it allocate 570 MB (tests/core/test_fuzz.py).
 MAX_EXTENSIONS_BYTES = 256 << 20
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BENCHMARKS = ROOT / "benchmarks"
 # Modules of benchmarks/ that are not benchmarks: the shared harness, the peers' processes
 # and helpers the benchmarks import or start (each runs inside a benchmark's smoke run).

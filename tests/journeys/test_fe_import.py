@@ -12,7 +12,7 @@ import pytest
 
 from fe_meshes import jittered_hexes, linear
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _write(path, keep=None):
@@ -48,7 +48,7 @@ def test_operator_makes_a_volume_with_inactive_outside_and_the_surface(addon, sc
     obj = bpy.data.objects["part"]
     obj.data.grids.load()
     # The fields, and the one mask of where they are defined (the mesh's inside: the preview
-    # interpolates within it, tests/test_holes.py).
+    # interpolates within it, tests/gpu/test_holes.py).
     assert sorted(g.name for g in obj.data.grids) == ["f", "id", "u", "volviz__inside", "z"]
     surface = bpy.data.objects["part surface"]
     assert len(surface.data.polygons) == 6 * 16 + 6 * 4  # the outer box and the hole's walls (4x4 cells, 2x2 hole)

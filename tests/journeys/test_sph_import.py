@@ -9,7 +9,7 @@ import pytest
 
 from tolerances import SPH_GPU_VS_CPU_REL
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _write_csv(path, n=2000, seed=3):

@@ -12,7 +12,7 @@ import pytest
 from volviz.core.errors import VolVizError
 from volviz.core.time_series import find_series, sequence_frame
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STEPS = 6
 N = 24
 

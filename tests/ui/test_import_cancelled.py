@@ -5,7 +5,7 @@ the same import run to its end does both (so the check can see them).
 Background Blender records no operator undo steps (``window_manager.print_undo_steps``
 lists only explicit pushes there), so the undo stack itself is not observable here: an
 operator that returns CANCELLED pushes none in a UI session either, and these imports
-return CANCELLED on Esc and on every error (tests/test_import_and_vdb.py)."""
+return CANCELLED on Esc and on every error (tests/bridge/test_import_and_vdb.py)."""
 
 from pathlib import Path
 

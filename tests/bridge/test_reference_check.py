@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 pytestmark = [pytest.mark.cycles, pytest.mark.mitsuba]
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _scene(addon, name: str, out) -> Path:

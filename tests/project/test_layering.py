@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("core", "reference", "gpu_shaders", "addon", "operators", "cli")
 # Which of the extension's folders each folder may import (its own always).
 ALLOWED = {

@@ -8,7 +8,7 @@ import tomllib
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MODULE = "bl_ext.user_default.volviz"
 OPERATORS = ("VOLVIZ_OT_import_grid", "VOLVIZ_OT_render_preview", "VOLVIZ_OT_reference_check", "VOLVIZ_OT_tf_load")
 PANELS = ("VOLVIZ_PT_volume", "VOLVIZ_PT_volume_data")
