@@ -341,7 +341,7 @@ def past_memory_edges(which: str = "both") -> list[int]:
     (``which``: "both", or "limit" for the last alone)."""
     harness.source_tree()
     from volviz.core.memory_budget import available_memory_bytes
-    from volviz.core.readers.common import MAX_VOXELS
+    from volviz.core.readers.input_checks import MAX_VOXELS
 
     over_memory = math.ceil((1.25 * available_memory_bytes() / 4) ** (1 / 3))
     over_limit = math.ceil(MAX_VOXELS ** (1 / 3)) * 2

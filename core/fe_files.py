@@ -9,7 +9,7 @@ from pathlib import Path
 from .errors import VolVizError, reading
 from .exodus import exodus_times, is_exodus, read_exodus
 from .fe_mesh import FEMesh, mesh_from_meshio
-from .readers.common import check_regular_file
+from .readers.input_checks import check_regular_file
 from .vtk_xml_header import check_vtk_xml_header
 
 XDMF_SUFFIXES = (".xdmf", ".xmf")

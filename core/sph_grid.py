@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import VolVizError
 from .particles import Particles
-from .readers.common import check_allocation
+from .readers.input_checks import check_allocation
 from .sph_kernels import SUPPORT
 from .volume import affine_from_voxel_size
 

@@ -197,7 +197,7 @@ class Volume:
 
     @property
     def masked_voxels(self) -> int:
-        """Voxels whose input value was NaN/Inf and were masked to 0 (see readers.common.to_volume)."""
+        """Voxels whose input value was NaN/Inf and were masked to 0 (see readers.arrays.to_volume)."""
         return 0 if self.active is None else int(self.active.size - np.count_nonzero(self.active))
 
     def same_grid(self, other: Volume) -> bool:

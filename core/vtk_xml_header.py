@@ -31,7 +31,7 @@ NUMERIC_TYPES = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
 DTYPES = {name: name.lower() for name in NUMERIC_TYPES}
 # More components than any field VolViz reads (a 3x3 tensor has 9); VTK itself takes any int.
 MAX_COMPONENTS = 64
-# More tuples (or points, cells) than an array of VolViz's largest grid (readers.common.MAX_VOXELS).
+# More tuples (or points, cells) than an array of VolViz's largest grid (readers.input_checks.MAX_VOXELS).
 MAX_COUNT = 1 << 33
 CHUNK = 1 << 24  # bytes scanned at a time
 DATASETS = ("ImageData", "PolyData", "UnstructuredGrid")

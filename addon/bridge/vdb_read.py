@@ -14,7 +14,8 @@ from ...core.empty_space import BRICK
 from ...core.errors import VolVizError
 from ...core.memory_budget import available_memory_bytes
 from ...core.progress import run_steps, run_with_progress
-from ...core.readers.common import Placement, check_allocation
+from ...core.readers.input_checks import check_allocation
+from ...core.readers.placement import Placement
 from ...core.sparse_volume import STORED, SparseVolume, brick_grid, collect_bricks, slab_shape
 from ...core.volume import SHARED_INSIDE, Volume, inside_grid_name, is_auxiliary_grid, unit_box_matrix
 from .vdb_format import (

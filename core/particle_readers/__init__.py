@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import VolVizError, reading
 from ..format_registry import FileFormat, FormatRegistry
-from ..readers.common import check_regular_file
+from ..readers.input_checks import check_regular_file
 from .hdf5_snapshots import read_hdf5
 from .numpy_archives import read_npz
 from .point_meshes import read_meshio_points, read_vtp

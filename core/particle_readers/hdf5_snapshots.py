@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import VolVizError
 from ..memory_budget import available_memory_bytes
 from ..particles import length_unit_of_cm
-from ..readers.common import data_file_beside
+from ..readers.input_checks import data_file_beside
 from .columns import SYNONYMS, find_column, particles_from_arrays
 
 UNIT_ATTRIBUTES = ("Expression for physical CGS units", "units", "Units", "unit")

@@ -29,7 +29,7 @@ PLY_TYPES = {
 }  # fmt: skip
 FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 MAX_HEADER = 1 << 20  # bytes a header may take (meshio's own are a few hundred)
-MAX_ROWS = 1 << 33  # rows an element may claim (readers.common.MAX_VOXELS)
+MAX_ROWS = 1 << 33  # rows an element may claim (readers.input_checks.MAX_VOXELS)
 _COUNT = re.compile(r"[0-9]+")
 
 

@@ -14,15 +14,16 @@ from pathlib import Path
 
 from ..errors import VolVizError, reading
 from ..format_registry import FileFormat, FormatRegistry
-from .common import Placement, check_regular_file
 from .dicom_series import read_dicom_series
 from .image_stacks import SLICE_FORMATS, read_png_stack, read_tiff, slice_kind
+from .input_checks import check_regular_file
 from .mrc_maps import read_mrc
 from .nibabel_images import FORMATS as NIBABEL_FORMATS
 from .nibabel_images import read_nibabel
 from .nrrd_files import read_nrrd
 from .numpy_files import read_npy, read_npz
 from .ome_zarr import image_folder, read_ome_zarr
+from .placement import Placement
 from .raw_files import read_raw
 from .vtk_image import read_legacy_vtk, read_vti
 

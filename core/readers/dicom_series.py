@@ -32,7 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, placed_volume
+from .arrays import placed_volume
+from .input_checks import check_allocation, check_dtype
+from .placement import FROM_FILE, Placement
 
 # World = LPS_TO_RAS @ LPS point: DICOM's left-posterior-superior to right-anterior-superior.
 LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])

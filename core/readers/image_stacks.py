@@ -32,17 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import (
-    FROM_FILE,
-    Placement,
-    channel_volumes,
-    check_allocation,
-    check_dtype,
-    check_time_step,
-    slices_to_volume_order,
-    srgb_channel_color,
-    to_volume,
-)
+from .arrays import channel_volumes, slices_to_volume_order, srgb_channel_color, to_volume
+from .input_checks import check_allocation, check_dtype, check_time_step
+from .placement import FROM_FILE, Placement
 
 # ITU-R BT.601 luma weights of R, G, B.
 LUMA_WEIGHTS = (0.299, 0.587, 0.114)
@@ -291,7 +283,7 @@ def tiff_spacing(tif, path) -> tuple[tuple[float, float, float], str] | None:
     """((x, y, z) voxel size, its length unit) a microscopy TIFF states: OME-XML's
     PhysicalSizeX/Y/Z with their units, or ImageJ's X/Y resolution tags and ``spacing``
     with its ``unit``; None for a plain TIFF (which states no z spacing)."""
-    from .common import length_unit_scale
+    from .placement import length_unit_scale
 
     if tif.is_ome:
         pixels = _ome_pixels(tif)

@@ -24,7 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, check_time_step, placed_volume
+from .arrays import placed_volume
+from .input_checks import check_allocation, check_dtype, check_time_step
+from .placement import FROM_FILE, Placement
 
 # name: (label, extensions, the length unit when the header states none)
 FORMATS = {

@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .arrays import to_volume
+from .input_checks import check_allocation, check_dtype
+from .placement import FROM_FILE, Placement
 
 
 def _open_npy(path: Path):

@@ -32,17 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import (
-    FROM_FILE,
-    LENGTH_UNITS,
-    Placement,
-    channel_volumes,
-    check_allocation,
-    check_dtype,
-    check_time_step,
-    read_peak_bytes,
-    srgb_channel_color,
-)
+from .arrays import channel_volumes, srgb_channel_color
+from .input_checks import check_allocation, check_dtype, check_time_step, read_peak_bytes
+from .placement import FROM_FILE, LENGTH_UNITS, Placement
 
 
 @contextmanager

@@ -13,7 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, to_volume
+from .arrays import to_volume
+from .input_checks import check_allocation, check_dtype
+from .placement import FROM_FILE, Placement
 
 BYTE_ORDERS = {"little": "<", "big": ">"}
 # 'x-fastest': x varies fastest on disk (Fortran order of (nx, ny, nz), as C code writing data[z][y][x]

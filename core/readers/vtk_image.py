@@ -24,7 +24,9 @@ import numpy as np
 
 from ..errors import VolVizError
 from ..vtk_xml_header import check_vtk_xml_header
-from .common import FROM_FILE, Placement, check_allocation, check_dtype, read_peak_bytes, to_volume
+from .arrays import to_volume
+from .input_checks import check_allocation, check_dtype, read_peak_bytes
+from .placement import FROM_FILE, Placement
 
 # Legacy dataset kinds VolViz does not read as grids, with what to do instead.
 LEGACY_NOT_IMAGES = (

@@ -16,7 +16,7 @@ from test_sph_import import _write_csv
 from volviz.core import memory_budget, sph_grid
 from volviz.core.errors import VolVizError
 from volviz.core.readers import read_grid
-from volviz.core.readers.common import MAX_VOXELS
+from volviz.core.readers.input_checks import MAX_VOXELS
 
 
 def _edge_past_memory(factor: float = 2.0) -> int:
@@ -197,7 +197,7 @@ def test_the_allocation_check_bounds_what_a_read_peaks_at(tmp_path, case):
     # compressed stream, the array made of it, float64 temporaries, the float32 volume).
     # Measured by tracemalloc (numpy reports its buffers to it): the model is at or above
     # every read, and within 3x of it (it must not refuse what fits by far).
-    from volviz.core.readers.common import read_peak_bytes
+    from volviz.core.readers.input_checks import read_peak_bytes
 
     kind, dtype, compressed, scaled = PEAK_CASES[case]
     path, voxels = _write_peak_case(tmp_path, kind, dtype)

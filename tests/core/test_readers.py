@@ -68,7 +68,7 @@ def test_files_that_state_their_units_are_placed_in_metres(tmp_path):
     import nibabel
     import nrrd
 
-    from volviz.core.readers.common import length_unit_scale
+    from volviz.core.readers.placement import length_unit_scale
 
     source = Path(nibabel.__file__).parent / "tests" / "data" / "anatomical.nii"
     shutil.copy(source, tmp_path / "anatomical.nii")
