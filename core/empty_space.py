@@ -45,8 +45,9 @@ def brick_value_ranges(data: np.ndarray, brick: int = BRICK) -> tuple[np.ndarray
     A trilinear sample inside brick b reads voxels up to one beyond it, so a brick's
     range is taken over its voxels and a one-voxel apron. A box reduction is separable:
     one axis at a time, the first pass over the whole volume by reshaping (no copy),
-    the others over arrays a brick's length smaller (0.04-0.1 s at 256^3 here; a 3x3x3
-    neighbourhood filter first took 1.1 s, the first frame of every new volume).
+    the others over arrays a brick's length smaller, where a 3x3x3 neighbourhood filter
+    would compute a range at every voxel of the volume (the first frame of every new
+    volume waits on this; the timings: docs/benchmarks.md, "Volume movies: playback rate").
     """
     values = np.asarray(data, dtype=np.float32)
     ranges = []

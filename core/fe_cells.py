@@ -63,7 +63,7 @@ def corner_jacobians(by_axis: np.ndarray, edges) -> np.ndarray:
     count = by_axis.shape[2]
     out = np.empty((len(edges), count))
     # Every temporary is a reused buffer: fresh (C,) arrays per operation cost more in page
-    # faults than the arithmetic for 200k cells (4x the time).
+    # faults than the arithmetic does.
     e1, e2, e3 = (np.empty((3, count)) for _ in range(3))
     t1, t2 = np.empty(count), np.empty(count)
     for i, (a, b, c) in enumerate(edges):

@@ -5,8 +5,7 @@ allocating it.
 swapping (``MemAvailable`` in /proc/meminfo: free memory plus the page cache and slabs it
 can reclaim), lowered to what the control group still allows where one caps the process
 (``memory.max`` - ``memory.current``, cgroup v2). Free pages alone (``sysconf``) undercount
-it by the page cache: after reading a few GB of files, 18 GiB "free" on this machine where
-22 GiB can be had.
+it by the page cache, which after reading a few GB of files holds gigabytes that can be had.
 """
 
 from __future__ import annotations
@@ -62,17 +61,15 @@ def check_fits(need: int, what: str, *, path=None, element: str) -> None:
         )
 
 
-# What the resampling passes peak at, measured by benchmarks/scaling.py (VmHWM above the
-# start-up, input read included; docs/benchmarks.md, "How cost grows"): the GPU pass's images
-# (host memory on llvmpipe), the read back, the Volume and OpenVDB's copy of the grid, per
-# voxel and field; and the particles' plan (sort keys, levels, footprints) per particle. SPH
-# on 1M particles: 279 MB at 128^3, 462 MB at 256^3, 2.2 GB at 512^3 (19 bytes a voxel past
-# the particles); 10M particles at 256^3: 1.7 GB (140 bytes a particle with its arrays).
+# What the resampling passes peak at, in bytes, rounded up from the peaks benchmarks/scaling.py
+# measures (VmHWM above the start-up, input read included; the peaks: docs/benchmarks.md,
+# "How cost grows"). SPH per voxel and field: the GPU pass's images (host memory on
+# llvmpipe), the read back, the Volume and OpenVDB's copy of the grid; per particle: the
+# plan (sort keys, levels, footprints).
 SPH_BYTES_PER_VOXEL = 20
 SPH_BYTES_PER_PARTICLE = 100  # the plan's; the particles themselves are read already
-# FE scan conversion at 128^3: 105 MB with 10^4 hexahedra, 1.8 GB with 2 x 10^6 (880 bytes a
-# cell, the .vtu read included; the mesh's own arrays are 95 of them): the voxels as SPH's
-# (owner and value images, read back, the VDB copy), the cells at the measured bound.
+# FE scan conversion: the voxels as SPH's (owner and value images, read back, the VDB copy);
+# the cells at the measured peak a cell, the .vtu read included.
 FE_BYTES_PER_VOXEL = 20
 FE_BYTES_PER_CELL = 800
 

@@ -24,10 +24,10 @@ def downsample(volume: Volume) -> Volume:
     out, so the coarse level has no ramp towards the holes either).
 
     The pairs are added one axis at a time on strided views, a slab of SLAB_PLANES output
-    planes at a time: bit for bit numpy's mean over the three pair axes of a 6D reshape, which
-    walks them strided, and 6-10x faster (measured: 0.19 -> 0.02 s at 256^3, 1.5 -> 0.22 s at
-    512^3, 12.2 -> 2.1 s at 1024^3, the first frame of a volume past the GPU budget), its
-    temporaries a slab's, not the volume's.
+    planes at a time: bit for bit numpy's mean over the three pair axes of a 6D reshape, but
+    without its strided walk over those axes (the first frame of a volume past the GPU budget
+    waits on this; the timings: docs/benchmarks.md, "How cost grows"), its temporaries a
+    slab's, not the volume's.
     """
     scale = np.diag([2.0, 2.0, 2.0, 1.0])
     scale[:3, 3] = 0.5

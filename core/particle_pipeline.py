@@ -167,7 +167,7 @@ def source_of_record(record: dict) -> tuple[ParticleSource, DepositSettings]:
         kernel=record["kernel"],
         level_h=record["level_h"] if record["level_h"] is not None else math.inf,
         subsamples=record["subsamples"],
-        box_h=record.get("box_h", 0.0),  # volumes made before cell integrals used sub-points
+        box_h=record.get("box_h", 0.0),  # a record without box_h deposited with sub-points
         normalize=record["normalize"],
         min_weight=record["min_weight"],
     )

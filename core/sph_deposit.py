@@ -79,6 +79,8 @@ MAX_SUBSAMPLES = 8
 @dataclass(frozen=True)
 class DepositSettings:
     """kernel : name in sph_kernels.KERNELS
+    box_h : smoothing length in voxels below which particles deposit the separable cell
+        integral (0: never; at most MAX_BOX_H)
     level_h : smoothing length in voxels above which particles go to coarser levels (inf: never)
     max_level : the coarsest level (2^max_level times the fine voxel)
     subsamples : most sub-points per axis for particles smaller than a voxel (1: point sampling)
@@ -108,9 +110,9 @@ class DepositSettings:
             raise VolVizError(f"min_weight must be finite and >= 0, got {self.min_weight}", element="min_weight")
 
 
-# Named settings, best first (the import dialog's Quality and --quality). Measured on 1M
-# clumpy particles by benchmarks/sph_benchmark.py (128^3 / 256^3 on 2 cores, llvmpipe;
-# L1 of the mass distribution against one level): see docs/benchmarks.md.
+# Named settings, best first (the import dialog's Quality and --quality). Their cost and
+# error (L1 of the mass distribution against one level, benchmarks/sph_benchmark.py):
+# docs/benchmarks.md, "SPH particles".
 QUALITY_PRESETS = {
     "accurate": ("Accurate", "Coarse levels only above h = 2 voxels", {"level_h": 2.0}),
     "default": ("Default", "Coarse levels above h = 1.5 voxels", {}),
@@ -238,8 +240,8 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     Vectorised over all particles at once (each particle's level sets its voxel size),
     and one sort orders them by level, deposit kind and place (see _sort_key), so each
     level's batch is a slice of one gather. Per-particle values are kept as one
-    contiguous array per axis or quantity (1M particles: a (n, 3) gather costs 2x three
-    column gathers; the fresh pages of large temporaries are much of the plan's time)."""
+    contiguous array per axis or quantity (a strided (n, 3) gather costs more than three
+    column gathers, and the fresh pages of large temporaries are much of the plan's time)."""
     if particles.smoothing_lengths is None:
         raise VolVizError("the particles have no smoothing lengths (estimate them first)", element="smoothing length")
     k = kernel(settings.kernel)
@@ -319,11 +321,11 @@ def _sort_key(centre: np.ndarray, level: np.ndarray, sub: np.ndarray, shape) -> 
     brick of B^3 voxels of its level (B a power of two, at least SORT_BRICK, as small as
     lets every group's bricks number below 2^16, so numpy sorts the key by radix; the
     particles beyond the last level, level max + 1, come last). Neighbouring GPU lanes
-    then run the same code and add into nearby voxels. Measured on llvmpipe (1M clumpy
-    particles, 128^3): 16-18 % faster than footprint-major with cells scattered by a hash
-    (meant to spare the compare-and-swap retries of lanes adding to one voxel): the caches
-    matter more than the retries; cells sorted within the bricks (an int64 key) were no
-    faster than bricks of 4, 8 or 16 alone, and the sort 5x slower."""
+    then run the same code and add into nearby voxels: the caches matter more than the
+    compare-and-swap retries of lanes adding to one voxel, which a footprint-major order
+    with cells scattered by a hash would spare. A 16-bit key, not cells sorted within the
+    bricks by an int64 key, because the finer order gains nothing and its sort costs more
+    (the orders compared: docs/benchmarks.md, "How the GPU pass deposits")."""
     fine = np.asarray(shape, dtype=np.int64)
     top = int(level.max())
     shapes = np.maximum(1, -(-fine[None, :] // np.left_shift(1, np.arange(top + 1))[:, None]))  # (level, axis)
@@ -382,10 +384,8 @@ def coarse_smoothing_lengths(h: np.ndarray, spacing: np.ndarray, ratio, k, box_h
     particles lie), cell integrals by a further box (c^2 / 12). The kernel is deposited
     with h' such that the spread matches the particle's own:
     h'^2 var_W + blur = h^2 var_W (var_W: Kernel.axis_variance), so the coarse levels
-    add no blur to second order (h' at least MIN_SHRINK h). Measured on 1M clumpy
-    particles at 256^3 (benchmarks/sph_benchmark.py): L1 from one level's result
-    0.018 -> 0.013 (levels above h = 1 voxel), 0.0027 -> 0.0006 (above h = 2), and
-    slightly faster (smaller footprints)."""
+    add no blur to second order (h' at least MIN_SHRINK h), and the smaller footprints cost
+    less (the error this removes: docs/user-guide.md, "How a particle is deposited")."""
     ratio = np.asarray(ratio, dtype=np.float64)
     c2 = float(np.mean(np.asarray(spacing, dtype=np.float64) ** 2)) * ratio * ratio  # the coarse voxel's
     tent = c2 / (6.0 * k.axis_variance)

@@ -69,7 +69,7 @@ class Kernel:
 
     lattice_h : smallest h (in voxels) at which the sum of W over voxel
     centres times the voxel volume is within 1e-4 of 1 for any sub-voxel
-    offset (measured by tests/core/test_sph_kernels.py); above it the
+    offset (checked by tests/core/test_sph_kernels.py); above it the
     per-particle normalisation may use the analytic value 1 instead of the
     explicit sum.
     """

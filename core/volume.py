@@ -40,7 +40,7 @@ def affine_from_voxel_size(voxel_size, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
 def first_nonfinite_index(data: np.ndarray):
     """Index tuple of the first NaN/Inf in ``data``, or None when all are finite."""
     if data.size == 0 or (np.isfinite(data.min()) and np.isfinite(data.max())):
-        return None  # min and max propagate NaN and show +-Inf: two passes, no mask (3x faster)
+        return None  # min and max propagate NaN and show +-Inf: two passes, no mask to allocate
     bad = ~np.isfinite(data)
     return tuple(int(v) for v in np.argwhere(bad)[0])
 

@@ -10,11 +10,9 @@ together): one run per thread left a thread with most of the work. Dealt out, ru
 the dispatch holds blocks t, t + runs, t + 2 runs, ... of the items' own order, so each
 thread gets every part of the grid and every kind of item alike, and the items of a
 block (DEAL_GROUPS workgroups) stay neighbours. A GPU that schedules workgroups itself
-gets one run: the items in their own order.
-
-Measured on llvmpipe (2 threads, 1M clumpy particles, the default at 128^3): the deposit
-0.66-0.71 s dealt in blocks of 4 workgroups, 0.96 s in one run per thread, 0.77 s dealt in
-single workgroups (the two threads then add into the same voxels at once).
+gets one run: the items in their own order. Blocks of several workgroups, not single
+ones, keep two threads from adding into the same voxels at once (the timings of each way:
+docs/benchmarks.md, "How the GPU pass deposits").
 
 A shader that deals declares ``declare(info)``, includes ``dealt_lib.glsl`` and takes its
 item from ``dealt_item()``; ``dispatch(shader, row_workgroups, rows)`` runs it.

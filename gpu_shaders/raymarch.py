@@ -149,8 +149,8 @@ def check_sparse_drawable(settings: PreviewSettings, tf: TransferFunction, blend
 
 def _texture_3d(array: np.ndarray, texture_format: str = "R32F"):
     """3D texture of an [i, j, k] array, axes reversed: texel (s, t, r) holds
-    array[r, t, s], so the array's own (C) order is GL's and uploads without the
-    transposing copy (which took 5x the upload itself at 256^3). Shaders sample at p.zyx.
+    array[r, t, s], so the array's own (C) order is GL's and uploads without a
+    transposing copy (which costs more than the upload itself). Shaders sample at p.zyx.
     ``texture_format``: R32F, or a compact one of ``core.texture_precision`` (the array
     then holds the stored, normalised values)."""
     return float_texture(array.shape[::-1], texture_format, array)

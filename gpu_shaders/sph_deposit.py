@@ -3,20 +3,18 @@ scattering into images with float atomic adds (``imageAtomicAdd`` on R32F where
 the driver has GL_NV_shader_atomic_float, else a compare-and-swap loop on the
 float bits of R32UI images: float_atomics_supported).
 
-Measured on llvmpipe (2 cores) against two other GPU formulations, on 1M
-clumpy particles at 128^3 (docs/benchmarks.md has the table):
-slices as render targets with one point sprite per (particle, slice) pay
-~0.25-1 us of primitive set-up per sprite; a gather over per-brick particle
-lists spends seconds building the lists on the CPU. The per-particle
-scatter was the fastest and needs no CPU preparation beyond the plan.
+Why a per-particle scatter: it needs no CPU preparation beyond the plan, where
+slices as render targets pay primitive set-up per (particle, slice) sprite and a
+gather over per-brick particle lists must build the lists on the CPU (the three
+compared: docs/benchmarks.md, "How the GPU pass deposits").
 
 Everything runs in voxel units (lengths in the level's smallest voxel side,
 quantities scaled to at most 1) so any world units fit float32; the grids
 come back in float32 world units. The GPU sees every grid with its axes
 reversed (the shaders' x is the grid's k: centres, spacing and shapes go up
 as zyx, and the kernel is radial), so the images hold the C-ordered
-``[i, j, k]`` array and read back with no transposing float64 copy (0.2-0.4 s
-of a 256^3 run), the deposit rows running along the images' rows. Particles
+``[i, j, k]`` array and read back with no transposing float64 copy, the deposit
+rows running along the images' rows. Particles
 are uploaded in chunks of at most
 ``CHUNK`` per dispatch, quantities in groups of four.
 """
@@ -44,17 +42,16 @@ from .volume_fit import check_gpu_grid
 TEX_WIDTH = 2048
 GROUP = 64
 CHUNK = TEX_WIDTH * 1024  # particles per dispatch (three RGBA32F textures of 32 MiB)
-# Four images per dispatch. An earlier shader (point samples through the sub-point
-# function, a branchy kernel) lost 2-4 % of some particles' deposits on llvmpipe (Mesa
-# 22.3) with four images and not with one, deterministically; tests/gpu/test_gpu_sph.py
-# (five quantities: a pass of four and one of one) guards this.
+# Four images per dispatch. llvmpipe (Mesa 22.3) can lose 2-4 % of some particles'
+# deposits with four images and not with one, deterministically (seen with point samples
+# through the sub-point function and a branchy kernel); tests/gpu/test_gpu_sph.py (five
+# quantities: a pass of four and one of one) guards this.
 QUANTITIES_PER_PASS = 4
 PROLONG_GROUP = 4
 COARSE_PER_PASS = 4  # coarse levels added onto the fine grid in one pass
 
-# Float image atomics: measured on llvmpipe (1M clumpy particles, 128^3, one run each way
-# in one process) the deposit takes 1.0-1.3 s where the compare-and-swap loop takes
-# 1.45-1.7 s, the same sums.
+# Float image atomics: one add per voxel write where the compare-and-swap loop retries,
+# the same sums (their timings: docs/benchmarks.md, "How the GPU pass deposits").
 FLOAT_ATOMICS_EXTENSION = "GL_NV_shader_atomic_float"
 _FLOAT_ATOMICS_PROBE = """
 void main()
@@ -297,7 +294,7 @@ class GPUDeposit:
         levels are added in passes of up to COARSE_PER_PASS, the first of which also
         takes the fine level, so the fine grid is written once or twice, not once a level
         (a 256^3 grid: 2M invocations a pass). With float atomics the fine level's R32F
-        image is the one added to (no second 64 MB image at 256^3: 0.06 s to allocate)."""
+        image is the one added to (no second image to allocate: 64 MB at 256^3)."""
         import gpu
 
         fine = self.plan.grid

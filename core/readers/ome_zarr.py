@@ -289,7 +289,8 @@ def _check_blosc_chunks(array, path: Path, element: str) -> None:
 
 
 # What zarr holds for each chunk it reads beside the chunk's values (its request, buffers and
-# codec pipeline): measured 2.2-3.9 kB a chunk (tests/cli/test_memory_refusal.py, 240-voxel chunks).
+# codec pipeline), in bytes: an upper bound, with margin, of what tests/cli/test_memory_refusal.py
+# sees with 240-voxel chunks (docs/benchmarks.md, "How cost grows", has the number).
 CHUNK_OVERHEAD_BYTES = 8192
 
 
