@@ -1,46 +1,17 @@
 """Mass-conserving deposition of SPH particles onto a grid: the plan that the
 GPU pass and the CPU reference share, and the CPU reference itself.
 
-What a particle p deposits into voxel v (``W`` the kernel, world units):
+Three deposit regimes, by a particle's smoothing length h in voxels (the smallest side):
 
-* particles smaller than a voxel (h below ``DepositSettings.box_h`` of the
-  smallest voxel side) deposit the kernel integrated over each voxel, as in
-  Petkova et al. 2018's exact mapping, in a separable form: the fraction of
-  the particle's mass in voxel v is ``F_x(v) F_y(v) F_z(v)``, each factor the
-  exact integral of the kernel's 1D marginal over the voxel's extent along
-  that axis (differences of ``Kernel.cdf`` at the voxel's faces). The slab masses along every axis are
-  exact, the factors along an axis sum to 1, so the particle deposits exactly
-  its mass with no normalisation pass; the product differs from the radial
-  kernel's true cell integrals only by the kernel not being a Gaussian (the
-  one radial separable kernel): 0.3-1 % of the particle's mass (L1) at
-  h = 0.4 voxel, 1-4 % at 0.7-1 voxel for the five kernels, against a
-  24^3-point midpoint rule of each cell (tests/core/test_sph_resample.py),
-  where 2^3 sub-points are off by 6-45 %.
-* ``w_pv``, otherwise: W at the voxel centre, or the mean of W over ``s^3``
-  sub-points of the voxel (``s`` up to ``DepositSettings.subsamples``, for
-  particles below a voxel when ``box_h`` is 0): a midpoint-rule estimate of
-  the kernel's integral over the cell.
-* normalised per particle: ``W~_pv = w_pv / (dV * sum_v' w_pv')``, the sum
-  over the particle's whole (unclipped) footprint, so every particle
-  deposits exactly its mass (minus what falls outside the grid). Where h is
-  at least ``Kernel.lattice_h`` voxels the lattice sum is within 1e-4 of 1
-  and the analytic value is used instead (no second loop). A particle whose
-  support holds no sample (h far below a voxel, or h = 0) deposits all of
-  itself into the voxel that contains it (so does one whose samples hold less
-  than ``POINT_MASS_FRACTION`` of the kernel's integral).
-* large particles are deposited on a grid 2^L times coarser, where h is
-  between ``level_h`` and ``2 level_h`` coarse voxels, and the coarse grids
-  are added to the fine one by trilinear prolongation (which conserves
-  mass): the cost per particle stays bounded for any h. The prolongation's
-  blur (a tent one coarse voxel wide) is compensated by depositing with a
-  smaller h whose spread plus the blur's equals the particle's
-  (``coarse_smoothing_lengths``).
-  ``level_h = inf`` deposits everything on the fine grid.
+* h below ``DepositSettings.box_h``: the kernel integrated over each voxel, as a
+  product of three exact 1D cell integrals (``Kernel.cdf``), no normalisation pass;
+* otherwise W at the voxel centres (or the mean over ``s^3`` sub-points), normalised
+  over the particle's whole footprint so that it deposits exactly its mass;
+* h above ``DepositSettings.level_h``: on a grid 2^L times coarser, added to the fine
+  one by trilinear prolongation, with a smaller h that makes up for its blur.
 
-Outputs: density ``sum_p m_p W~``; a field A as the SPH interpolant
-``sum_p (m_p / rho_p) A_p W~``, or normalised (Shepard) by
-``sum_p (m_p / rho_p) W~`` where that weight is at least ``min_weight``
-(0 elsewhere: empty space is 0, never NaN or a blow-up).
+The method, its accuracy and the outputs' formulas: docs/user-guide.md, "How a
+particle is deposited" (under "SPH particles").
 """
 
 from __future__ import annotations
