@@ -15,7 +15,7 @@ reference that does not share the code under test where one exists:
 * ``texture``: the preview's texture precision (float32, half, normalised 16-bit and 8-bit)
   over samples per voxel, against the preview sweep's CPU reference of the float32 data:
   what each compact format adds to the step's error, and the bytes it takes on the GPU.
-* ``lighting``: the preview's lighting (issue 23). The shaded composite over samples per
+* ``lighting``: the preview's lighting. The shaded composite over samples per
   voxel, gradients on the fly and from a texture, against the CPU shaded integral
   (``core/lit_reference.py``); the lit preview (a sun and the world, g = 0.3) over the shadow
   volume's resolution at 1, 2 and 4 samples per voxel, against the CPU single-scattering

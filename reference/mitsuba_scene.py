@@ -69,7 +69,7 @@ class Sun:
 class PointLight:
     """A point light. position : (3,) world; intensity : (r, g, b) radiant intensity
     in W/sr (Mitsuba's ``point``). From Blender: Power P (W) times colour over
-    4 pi (addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY, measured against Cycles)."""
+    4 pi (addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY, checked against Cycles)."""
 
     position: tuple[float, float, float]
     intensity: tuple[float, float, float]
@@ -216,7 +216,7 @@ def sensor_dict(camera: Camera, spp: int, seed: int) -> dict:
         "far_clip": float(far),
         "to_world": mi.ScalarTransform4f(to_world.tolist()),
         # Lens shift: the off-axis terms of the projection, as fractions of the film
-        # (measured: +x right, +y down in Mitsuba; the projection's y points up).
+        # (Mitsuba's: +x right, +y down; the projection's y points up).
         "principal_point_offset_x": float(p[0, 2] / 2.0),
         "principal_point_offset_y": float(-p[1, 2] / 2.0),
         "film": film,

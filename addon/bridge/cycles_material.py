@@ -67,8 +67,8 @@ def _lut_image(name: str, tf: TransferFunction):
     """A packed, channel-packed float image holding the TF table (``TransferFunction.lut``:
     entry i the TF at u = i / (N - 1); RGB = colour, A = sigma / sigma_max), sampled nearest at
     the texel centre of u. Not filtered: EEVEE samples a Linear image texture in a volume
-    shader from a coarser mipmap level (measured: 15 % brighter than Cycles on an MRI through
-    the 256-point grey ramp), where Closest is the same in both."""
+    shader from a coarser mipmap level, so it would not match Cycles (docs/benchmarks.md,
+    "F12 with each engine", has by how much), where Closest is the same in both."""
     import bpy
 
     table = tf.lut(MATERIAL_LUT_SIZE).astype(np.float64)

@@ -31,7 +31,7 @@ class CyclesSettings:
     # guides: for frames to look at, never for a comparison (it biases the noise away).
     denoise: bool = False
     # Cycles' biased volumes: ray marching at volume_step_rate voxels a step, no octree of
-    # majorants to build (its fixed ~7 s for a VolViz volume), for frames to look at. None:
+    # majorants to build (a fixed cost of seconds), for frames to look at. None:
     # as the scene has it; a check asks for False (the unbiased null-scattering estimator).
     biased_volumes: bool | None = None
     volume_step_rate: float = 1.0
@@ -60,9 +60,10 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     cycles.pixel_filter_type = "BOX"
     cycles.filter_width = PIXEL_BOX_WIDTH
     scene.render.film_transparent = False
-    # Cycles builds its volume octree (the shader at 128^3 x 16 points: ~7 s for a VolViz
-    # material on 2 cores) for each render it syncs; persistent data keeps it over renders
-    # that change only samples, seed or camera (a check's runs, an orbit's frames).
+    # Cycles builds its volume octree (the shader evaluated at 128^3 x 16 points: a fixed cost
+    # of seconds, docs/benchmarks.md, "F12 with each engine") for each render it syncs;
+    # persistent data keeps it over renders that change only samples, seed or camera (a
+    # check's runs, an orbit's frames).
     scene.render.use_persistent_data = True
     scene.render.threads_mode = "FIXED" if settings.threads else "AUTO"
     if settings.threads:

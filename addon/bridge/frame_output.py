@@ -16,7 +16,7 @@ from .image_files import read_image
 def use_engine(scene, engine_id: str) -> None:
     """Make ``engine_id`` the scene's render engine. Assigned only when it differs: setting
     the engine, even to itself, frees Cycles' persistent data, and the next render builds its
-    volume octree again (a fixed ~7 s for a VolViz volume on 2 cores)."""
+    volume octree again (a fixed cost of seconds: docs/benchmarks.md, "F12 with each engine")."""
     if scene.render.engine != engine_id:
         scene.render.engine = engine_id
 

@@ -10,7 +10,7 @@ from ...core.color_space import linear_to_srgb
 
 # The one image datablock EXR frames are read through, kept between reads: removing an ID
 # makes Cycles' persistent data sync the whole scene again, its volume octree included (a
-# fixed ~7 s a render of a VolViz volume), where a run of renders of one scene reuses it.
+# fixed cost of seconds a render), where a run of renders of one scene reuses it.
 READ_BACK_IMAGE = ".volviz-read-back"
 
 

@@ -23,7 +23,8 @@ from .image_files import save_exr, save_png
 from .render_setup import render_with_engine
 from .scene_snapshot import volviz_objects
 
-# The bound: the lit preview within 2 % of the image's range of converged Cycles.
+# What the lit check holds the lit preview to: within 2 % of the image's range of converged
+# Cycles (RMSE over that range).
 LIT_VS_CYCLES_RANGE = 0.02
 
 

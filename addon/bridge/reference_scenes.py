@@ -51,7 +51,7 @@ SCENES = {
         world=(0.0, 0.0, 0.0), sun=((0.45, -0.65, -0.3), (3.0, 3.0, 3.0)), anisotropy=0.8, max_extinction=10.0
     ),
     "multiple_scattering": SceneSpec(albedo=0.8, multiple=True, max_extinction=12.0),
-    # The lit preview's check against Cycles (issue 23): a sun, a constant world, g = 0.5.
+    # The lit preview's check against Cycles: a sun, a constant world, g = 0.5.
     "lit_preview": SceneSpec(
         world=(0.15, 0.15, 0.2),
         sun=((0.45, -0.65, -0.3), (3.0, 3.0, 3.0)),

@@ -11,9 +11,9 @@ import numpy as np
 from ...core.lighting import MAX_LIGHTS, Light, Lights, Shading
 
 # A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
-# in Cycles: measured by the reference check, which tells it from the other
-# reading found in the wild, P / (4 pi^2), by the factor pi (Cycles was pi times
-# brighter than Mitsuba with that one; tests/bridge/test_reference_check.py).
+# in Cycles: the reference check tells it from the other reading found in the
+# wild, P / (4 pi^2), by the factor pi (with that one Cycles comes out pi times
+# brighter than Mitsuba; tests/test_reference_check.py).
 POINT_POWER_TO_INTENSITY = 4.0 * math.pi
 
 

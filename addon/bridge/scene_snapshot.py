@@ -182,8 +182,9 @@ def camera_from_blender(scene, camera_obj=None, *, depsgraph=None, camera_to_wor
 
 def _shifted(projection: np.ndarray, lens, delta: float, width: int, height: int) -> np.ndarray:
     """``projection`` with the lens shifted ``delta`` more along x: Blender's shift is a
-    fraction of the sensor-fit side (measured: 2 shift fit / width in NDC, added to
-    P[0, 2] for a perspective camera, taken from P[0, 3] for an orthographic one)."""
+    fraction of the sensor-fit side (in NDC 2 shift fit / width, as Blender's own
+    projection has it: added to P[0, 2] for a perspective camera, taken from P[0, 3] for an
+    orthographic one)."""
     fit = {"HORIZONTAL": width, "VERTICAL": height}.get(lens.sensor_fit, max(width, height))
     ndc = 2.0 * delta * fit / width
     shifted = projection.copy()

@@ -4,7 +4,7 @@ A ``frame_change_post`` handler asks, for every previewed VolViz sequence, for t
 of the next ``AHEAD`` frames in the direction playback is going (forwards, or backwards
 when scrubbing back); one worker thread reads them (OpenVDB), fits them to the GPU's
 limits and takes their empty-space brick ranges, or reads all that back from the playback
-cache on disk (``playback_cache``: 15x faster than the VDB), writing it there on the first
+cache on disk (``playback_cache``: one raw read, no VDB decode), writing it there on the first
 decode. When the draw needs a step, ``take``
 hands over the decoded step; if it is not ready the draw waits for it or decodes it
 itself, and that is a stall. Uploading stays on the main thread (GPU textures belong to

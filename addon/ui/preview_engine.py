@@ -141,8 +141,8 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
     bl_use_preview = False
     # A GPU context of its own for render() in the interface, whose renders run in a thread;
     # in the background (the command line, scripts) render() runs in the main thread with the
-    # one gpu.init() made: the very context `volviz preview` draws in (its own differed by
-    # float rounding, up to 3e-6, measured).
+    # one gpu.init() made: the very context `volviz preview` draws in, so the two images are
+    # the same (a context of its own differs by float rounding).
     bl_use_gpu_context = not bpy.app.background
     bl_use_postprocess = True
 
