@@ -13,7 +13,7 @@ from ...core.lighting import MAX_LIGHTS, Light, Lights, Shading
 # A Blender point light of Power P watts has radiant intensity P / (4 pi) W/sr
 # in Cycles: the reference check tells it from the other reading found in the
 # wild, P / (4 pi^2), by the factor pi (with that one Cycles comes out pi times
-# brighter than Mitsuba; tests/test_reference_check.py).
+# brighter than Mitsuba; tests/bridge/test_reference_check.py).
 POINT_POWER_TO_INTENSITY = 4.0 * math.pi
 
 
