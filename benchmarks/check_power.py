@@ -71,7 +71,7 @@ def main(argv=None) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         addon = harness.open_addon()
-        noise = addon.reference.noise_test
+        noise = addon.reference.noise_statistics
         ea = addon.reference.emission_absorption
         effects = addon.core.effects.Effects.for_medium(albedo=0.0, emission=True, environment=False)
         cycles = addon.addon.bridge.cycles_render

@@ -46,7 +46,7 @@ for engine in ("preview", "cycles"):
     addon.addon.bridge.scene_setup.render_ready(scene)
     times[f"import_{engine}"] = time.perf_counter() - t
     t = time.perf_counter()
-    addon.addon.bridge.reference_check.render_engine(scene, engine, spp)
+    addon.addon.bridge.render_check.render_engine(scene, engine, spp)
     times[engine] = time.perf_counter() - t
 print(json.dumps(times))
 """

@@ -42,7 +42,7 @@ def main(argv=None) -> None:
     addon = harness.open_addon()
     import bpy
 
-    scenes, check = addon.addon.bridge.reference_scenes, addon.addon.bridge.reference_check
+    scenes, check = addon.addon.bridge.reference_scenes, addon.addon.bridge.render_check
     spps = args.spp
     columns = ["scene", "renderer", f"RMSE at {' / '.join(map(str, spps))} spp", f"s at {spps[-1]} spp"]
     columns += ["to reach the target", "Mitsuba / Cycles time"]

@@ -6,7 +6,7 @@ workers need this environment: bpy and VolViz). Blender renders only on its main
 and a Dask worker runs tasks on threads of its own: each worker keeps one render process
 (``RenderProcess``: bpy on its own main thread, VolViz registered as Blender would on
 enabling it, the scene opened once), which dies with the worker. It sets the frame and
-renders it as a serial render does (``reference_check.render_engine``, the frame as the
+renders it as a serial render does (``render_check.render_engine``, the frame as the
 seed: the same image), laying the legend over it where asked, and writes it to a temporary
 name it renames when complete: a worker that dies leaves no frame a rerun could take for
 finished, and Dask runs its frames again on another worker. Frames already on disk are
@@ -126,7 +126,7 @@ def render_frame(blend: str, frame: int, engine: str, spp: int, target: str, opt
     to ``target`` atomically; (frame, path, seconds)."""
     from ...gpu_shaders.gpu_context import init_gpu
     from .image_files import save_image
-    from .reference_check import frame_with_legends, render_engine
+    from .render_check import frame_with_legends, render_engine
 
     if engine == "preview":
         init_gpu()

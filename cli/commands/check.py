@@ -53,7 +53,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.reference_check import run_check
+    from ...addon.bridge.render_check import run_check
 
     scene = open_scene(args.scene)
     set_image_size(scene, args)

@@ -82,7 +82,7 @@ def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool
     import bpy
 
     from ...addon.bridge.dask_bake import open_client
-    from ...addon.bridge.reference_check import frame_targets
+    from ...addon.bridge.render_check import frame_targets
     from ...addon.bridge.render_farm import farm_frames
 
     source = Path(args.scene).resolve()
@@ -116,7 +116,7 @@ def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool
 def _render_frames_to(scene, args, spp: int, frames: list, out: str, denoise: bool):
     """(image paths, seconds per frame rendered) of ``frames`` rendered to ``out``: here, or on
     a Dask cluster with --scheduler or --workers."""
-    from ...addon.bridge.reference_check import render_frames
+    from ...addon.bridge.render_check import render_frames
 
     if args.scheduler or args.workers:
         return _render_on_farm(scene, args, spp, frames, out, denoise)

@@ -93,7 +93,7 @@ def test_each_shown_channel_gets_its_own_colour_bar(addon, scene, gpu_info, tmp_
     assert len(placed) == 2, "one colour bar per channel"
     assert [bar.title for bar, _ in placed] == ["DAPI", "GFP"]
     frame = np.full((240, 320, 4), 0.5, np.float32)
-    out = addon.addon.bridge.reference_check.frame_with_legends(scene, frame, legend=True)
+    out = addon.addon.bridge.render_check.frame_with_legends(scene, frame, legend=True)
     boxes = []
     for (bar, (x, y)), field in zip(placed, ("cells_DAPI", "cells_GFP"), strict=True):
         w, h = bar.size

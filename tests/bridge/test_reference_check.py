@@ -36,7 +36,7 @@ def _open(blend):
 
 
 def test_cycles_and_mitsuba_agree_within_noise(addon, blend, tmp_path):
-    report = addon.addon.bridge.reference_check.run_check(_open(blend), spp=16, runs=4, out_dir=tmp_path)
+    report = addon.addon.bridge.render_check.run_check(_open(blend), spp=16, runs=4, out_dir=tmp_path)
     assert report["passed"], report["noise_test"]
     # Single scattering is what the scene asks for; multiple scattering, skipped, is priced
     # and would visibly change this bright medium (albedo 1): far above the run-to-run noise.
@@ -51,7 +51,7 @@ def test_cycles_and_mitsuba_agree_within_noise(addon, blend, tmp_path):
 def test_an_absorbing_medium_skips_scattering_and_loses_nothing(addon, tmp_path):
     # Albedo 0: no scattering is simulated. Simulating it anyway changes the image by no
     # more than the noise between two runs (bound: 1.5x the run-to-run RMSE).
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, "absorbing", tmp_path))
     report = check.run_check(scene, spp=8, runs=3, out_dir=tmp_path / "check")
     assert report["passed"], report["noise_test"]
@@ -63,7 +63,7 @@ def test_an_absorbing_medium_skips_scattering_and_loses_nothing(addon, tmp_path)
 
 @pytest.mark.parametrize("factor", [2.0, 0.7])
 def test_the_check_fails_when_the_density_differs(addon, blend, tmp_path, factor):
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(blend)
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     wrong = type(reference)(
@@ -104,7 +104,7 @@ def test_check_and_render_from_the_command_line(blend, tmp_path):
 
 
 def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(sun_blend)
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.sun is not None and reference.anisotropy == pytest.approx(0.8)
@@ -118,7 +118,7 @@ def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
 def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_path, wrong):
     from dataclasses import replace
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(sun_blend)
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     if wrong == "phase flipped":
@@ -133,7 +133,7 @@ def test_the_check_fails_for_a_wrong_phase_or_light_unit(addon, sun_blend, tmp_p
 
 @pytest.mark.parametrize("name", ["multiple_scattering", "dense_tau_above_50", "anisotropic_voxels"])
 def test_more_reference_scenes_agree(addon, tmp_path, name):
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, name, tmp_path))
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     if name == "multiple_scattering":
@@ -150,7 +150,7 @@ def test_more_reference_scenes_agree(addon, tmp_path, name):
 def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, "point_light_40W", tmp_path))
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (light,) = reference.points
@@ -172,7 +172,7 @@ def test_the_check_operator_runs_on_the_current_frame(addon, blend, tmp_path):
 
 
 def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
-    steps = addon.addon.bridge.reference_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
+    steps = addon.addon.bridge.render_check.check_steps(_open(blend), 4, 3, tmp_path / "stopped")
     assert next(steps) == (1, 7)  # 3 runs x 2 renderers + multiple scattering priced
     steps.close()  # what a cancelled operator does
     assert not (tmp_path / "stopped").exists()
@@ -181,7 +181,7 @@ def test_a_check_stopped_early_writes_nothing(addon, blend, tmp_path):
 def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, "spot_light_30deg", tmp_path))
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (spot,) = reference.spots
@@ -221,7 +221,7 @@ def test_a_camera_with_depth_of_field_is_refused_by_the_checks(addon, tmp_path):
 def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, name):
     from dataclasses import replace
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, name, tmp_path))
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (area,) = reference.areas
@@ -237,7 +237,7 @@ def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, n
 def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, "environment_map", tmp_path))
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     sky = addon.addon.bridge.reference_scenes.gradient_sky()
@@ -257,7 +257,7 @@ def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_pat
 def test_an_emission_style_volume_is_checked_against_the_ea_integrator(addon, tmp_path):
     from dataclasses import replace
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, "emission_absorption", tmp_path))
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")
     assert report["passed"], report["noise_test"]
@@ -282,7 +282,7 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
 
     import bpy
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open(_scene(addon, "environment", tmp_path))
     scene.camera.location = [1.8 * c for c in scene.camera.location]
     small = np.exp(-np.sum((np.mgrid[0:12, 0:12, 0:12].T - 5.5) ** 2, axis=-1) / 8.0).T

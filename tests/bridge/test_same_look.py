@@ -62,5 +62,5 @@ def test_the_default_look_of_a_rotated_anisotropic_volume_is_cycles(addon, scene
         )
         runs.append(addon.addon.bridge.cycles_render.render_cycles(scene)[..., :3])
     assert np.abs(preview - 0.5 * (0.1 + 0.2)).max() > 0.1, "the view must show the volume"
-    result = addon.reference.noise_test.compare_to_deterministic(np.array(runs), preview)
+    result = addon.reference.noise_statistics.compare_to_deterministic(np.array(runs), preview)
     assert result.passed, result.as_dict()

@@ -36,7 +36,7 @@ def _assert_sane(image):
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_albedo_one_in_a_white_furnace_is_invisible(addon, tmp_path, engine):
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open_scene(addon, tmp_path, albedo=1.0, multiple=True, max_extinction=20.0)
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.effects.scattering == "multiple"
@@ -48,7 +48,7 @@ def test_albedo_one_in_a_white_furnace_is_invisible(addon, tmp_path, engine):
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_medium_of_optical_depth_1e4_is_opaque_and_finite(addon, tmp_path, engine):
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
     scene = _open_scene(addon, tmp_path, albedo=0.8, max_extinction=3e4)
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.tf.max_extinction * 0.5 > 1e4  # sigma_max over about the blob's radius
@@ -71,7 +71,7 @@ def test_values_far_from_one_reach_cycles_intact(addon, tmp_path, scale):
     # (RMSE within 1.3x, mean within 0.01).
     import bpy
 
-    check = addon.addon.bridge.reference_check
+    check = addon.addon.bridge.render_check
 
     def render(value_scale, seed):
         scene = _open_scene(

@@ -262,7 +262,7 @@ def test_preview_and_render_scale_bars_say_the_same_micrometres(addon, scene, gp
     ((bar, _),) = overlay.legends_for(scene, cam, None, color_bar=False, scale=True)
     assert bar.ticks[0][1] == "20 um"
     plain = _png(tmp_path / "plain.png")
-    rendered = addon.addon.bridge.reference_check.frame_with_legends(scene, _linear_of(plain), scale=True)
+    rendered = addon.addon.bridge.render_check.frame_with_legends(scene, _linear_of(plain), scale=True)
     addon.addon.bridge.image_files.save_image(tmp_path / "expected.png", rendered)
     expected, previewed = _png(tmp_path / "expected.png"), _png(tmp_path / "bar.png")
     drawn = np.any(expected != plain, axis=2) | np.any(previewed != plain, axis=2)

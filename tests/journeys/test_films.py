@@ -173,7 +173,7 @@ def test_a_farm_with_a_worker_killed_midway_renders_the_serial_frames(addon, sav
     dask_bake, farm, check = (
         addon.addon.bridge.dask_bake,
         addon.addon.bridge.render_farm,
-        addon.addon.bridge.reference_check,
+        addon.addon.bridge.render_check,
     )
     bpy.ops.wm.open_mainfile(filepath=str(animated))
     frames = list(range(1, 9))
@@ -247,8 +247,8 @@ def test_a_movie_at_half_speed_holds_each_step_two_frames_in_every_engine(addon,
             images[frame] = (
                 addon.addon.bridge.sequence_frames._sequence_number(obj, frame),
                 addon.addon.bridge.render_setup.render_with_engine(scene)[..., :3],
-                addon.addon.bridge.reference_check.render_engine(scene, "cycles", 16, seed=0)[..., :3],
-                addon.addon.bridge.reference_check.render_engine(scene, "eevee", 4)[..., :3],
+                addon.addon.bridge.render_check.render_engine(scene, "cycles", 16, seed=0)[..., :3],
+                addon.addon.bridge.render_check.render_engine(scene, "eevee", 4)[..., :3],
             )
         return images
 

@@ -158,7 +158,9 @@ def test_a_real_file_renders_as_saved_the_same_in_every_engine(addon, gpu_info, 
     scene = _open(blend)
     world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     engine = _engine_box_filtered(addon, scene)
-    result = addon.reference.noise_test.compare_to_deterministic(cycles_runs, engine, samples_per_pixel=report["spp"])
+    result = addon.reference.noise_statistics.compare_to_deterministic(
+        cycles_runs, engine, samples_per_pixel=report["spp"]
+    )
     assert result.passed, result.as_dict()
     eevee = addon.addon.bridge.eevee_render
     eevee.configure_eevee(scene, eevee.EeveeSettings(samples=16))
@@ -205,7 +207,7 @@ def test_an_import_through_the_dialog_saved_and_reopened_renders_the_same_in_f12
     h, w = fine.shape[0] // SUPERSAMPLE, fine.shape[1] // SUPERSAMPLE
     engine = fine.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE, 3).mean(axis=(1, 3))
     assert np.abs(engine - world).max() > 0.02, "F12 shows the volume"
-    result = addon.reference.noise_test.compare_to_deterministic(
+    result = addon.reference.noise_statistics.compare_to_deterministic(
         _cycles_runs(addon, scene, CYCLES_RUNS, CYCLES_SPP), engine, samples_per_pixel=CYCLES_SPP
     )
     assert result.passed, result.as_dict()
@@ -240,7 +242,7 @@ def test_every_preset_on_a_real_mri_renders_the_same_in_every_engine(addon, mri_
     obj.volviz.value_min, obj.volviz.value_max = lo + 0.3 * (hi - lo), lo + 0.6 * (hi - lo)
     world = np.asarray(addon.addon.bridge.scene_snapshot.world_color(scene))
     engine = _engine_box_filtered(addon, scene)
-    result = addon.reference.noise_test.compare_to_deterministic(
+    result = addon.reference.noise_statistics.compare_to_deterministic(
         _cycles_runs(addon, scene, runs=3, spp=16), engine, samples_per_pixel=16
     )
     assert result.passed, result.as_dict()

@@ -117,7 +117,9 @@ def test_every_import_kind_renders_the_same_in_every_engine_with_its_legends(add
         scene.cycles.seed, scene.cycles.samples = seed, CYCLES_SPP
         runs.append(_f12(addon, scene))
     # Two microscope channels overlapping are one medium in every engine (each dims the other).
-    result = addon.reference.noise_test.compare_to_deterministic(np.array(runs), engine, samples_per_pixel=CYCLES_SPP)
+    result = addon.reference.noise_statistics.compare_to_deterministic(
+        np.array(runs), engine, samples_per_pixel=CYCLES_SPP
+    )
     assert result.passed, result.as_dict()
 
     setup.set_up_engine(scene, "eevee")

@@ -66,7 +66,7 @@ def test_saved_with_cycles_f12_is_the_preview_within_noise(addon, gpu_info, tmp_
     for seed in range(4):
         scene.cycles.seed = seed  # the saved settings otherwise, F12 as the user presses it
         runs.append(addon.addon.bridge.frame_output.render_still(scene)[..., :3])
-    result = addon.reference.noise_test.compare_to_deterministic(
+    result = addon.reference.noise_statistics.compare_to_deterministic(
         np.array(runs), engine, samples_per_pixel=scene.cycles.samples
     )
     assert result.passed, result.as_dict()

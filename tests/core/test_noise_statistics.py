@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from volviz.reference.noise_test import compare_within_noise
+from volviz.reference.noise_statistics import compare_within_noise
 
 
 def _runs(rng, mean, sigma, k=6, shape=(24, 24, 3)):
@@ -30,7 +30,7 @@ def test_noise_free_pixels_must_agree_exactly():
 
 
 def test_runs_against_a_deterministic_reference_pass_within_noise_and_fail_beyond_it():
-    from volviz.reference.noise_test import compare_to_deterministic
+    from volviz.reference.noise_statistics import compare_to_deterministic
 
     rng = np.random.default_rng(3)
     truth = rng.uniform(0.2, 0.8, (16, 16, 3))

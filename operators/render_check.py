@@ -1,10 +1,10 @@
-"""Render > Check Against Mitsuba: the operator (the check is ``addon.bridge.reference_check``)."""
+"""Render > Check Against Mitsuba: the operator (the check is ``addon.bridge.render_check``)."""
 
 from __future__ import annotations
 
 import bpy
 
-from ..addon.bridge.reference_check import check_steps
+from ..addon.bridge.render_check import check_steps
 from ..addon.ui.stepped_operator import SteppedOperator
 from ..core import defaults
 from ..core.progress import staged

@@ -18,7 +18,7 @@ from ...core.transfer_function import TransferFunction
 from ...reference.image_metrics import compare
 from ...reference.mitsuba_render import render_mitsuba
 from ...reference.mitsuba_scene import ReferenceScene
-from ...reference.noise_test import compare_within_noise
+from ...reference.noise_statistics import compare_within_noise
 from .cycles_render import CyclesSettings, configure_cycles, render_cycles, unbiased_volumes
 from .eevee_render import EeveeSettings, configure_eevee, render_eevee
 from .image_files import save_exr, save_image, save_png
@@ -195,7 +195,7 @@ def emission_check_steps(
     outputs as the scattering check, ``volviz_ea.*`` in place of ``mitsuba.*``."""
     from ...core.effects import Effects
     from ...reference.emission_absorption import render_reference
-    from ...reference.noise_test import compare_to_deterministic
+    from ...reference.noise_statistics import compare_to_deterministic
 
     runs, detect, max_runs = plan
     reference = emission_question(scene)
