@@ -260,3 +260,70 @@ EEVEE_STEEP_TF_BIAS = 0.07
 # (tests/bridge/test_render_presets.py): measured Draft -0.33 %, Preview +0.08 %, Final -0.12 % on a
 # blob with a step inside; 16 voxels a step gave -17 %.
 DRAFT_PRESET_BIAS = 0.01
+
+# -- tests/core ----------------------------------------------------------------------------
+# Rounding: a value computed two ways in float64 (a round trip, a closed form, an exact
+# rescaling), or through float32 storage (a table, a grid, a file's float32 column: half an
+# ulp is 6e-8 relative, the bound leaves a few ulps of arithmetic).
+FLOAT64_ROUNDING_ABS = 1e-12  # values of order 1
+FLOAT64_ROUNDING_REL = 1e-12
+FLOAT32_ROUNDING_REL = 1e-6
+FLOAT32_ROUNDING_ABS = 1e-6  # beside FLOAT32_ROUNDING_REL, for the zeros
+# Beside FLOAT64_ROUNDING_REL for a file's affine scaled to metres (entries ~1e-3): its zeros.
+AFFINE_IN_METRES_ZERO_ABS = 1e-15
+# Opacity correction against its closed form: the same float64 expression, a few ulps.
+OPACITY_CLOSED_FORM_REL = 1e-14
+# A tiny opacity (1e-12) keeps its digits: the naive 1 - (1 - a)^2 cancels to garbage in
+# float64.
+OPACITY_TINY_REL = 1e-9
+# The TF's float32 LUT at a control point (u = i / (n - 1) hits each exactly): float32
+# storage of colours <= 1 (half an ulp is 6e-8).
+TF_LUT_CONTROL_POINT_ABS = 1e-7
+# A feature band's hue sampled 1e-3 inside the band's edges, against the edges' colours
+# (red, green): the bound the test states.
+TF_BAND_HUE_ABS = 0.02
+# cool_to_warm's middle against matplotlib's coolwarm (the mean of its two middle entries):
+# the issue's bug wrote 0.938 for the grey 0.865.
+COOL_TO_WARM_MIDDLE_ABS = 3e-3
+# The sRGB curve at 0.5 against its IEC 61966-2-1 value, quoted to 6 decimals.
+SRGB_CURVE_QUOTED_ABS = 1e-6
+# A kernel of q is non-increasing: consecutive values may rise by float64 rounding only.
+SPH_KERNEL_MONOTONE_SLACK = 1e-15
+# A kernel's lattice sum at h >= lattice_h, against 1: what lets the deposit use the
+# analytic normalisation (the bound the test's name states).
+SPH_LATTICE_SUM_ABS = 1e-4
+# A kernel's closed-form tail (its integral beyond a plane) against nested adaptive
+# quadrature (epsabs 1e-13, 1e-14).
+SPH_KERNEL_TAIL_ABS = 1e-9
+# Prolonging a coarse level to the fine grid keeps its mass (r^3 fine cells per coarse one):
+# float64 sums only.
+SPH_PROLONG_MASS_REL = 1e-9
+SPH_PROLONG_MASS_ABS = 1e-9
+# The deposited mass centroid against the particle, in voxels: a half-voxel shift of a
+# coarse level gives far more.
+SPH_CENTROID_VOXELS = 0.02
+# A particle of h = 0.6 voxel: point sampling with 2^3 sub-points moves its centroid by a
+# fraction of a voxel; the separable cell integral (the default below a voxel) by less.
+SPH_SUB_POINTS_CENTROID_VOXELS = 0.1
+SPH_CELL_INTEGRAL_CENTROID_VOXELS = 0.05
+# Particles below a voxel: the separable cell integral against the radial kernel's cell
+# integrals, L1 over the voxels as a fraction of the mass (h = 0.15 and 0.4 voxel; 0.7 and
+# 0.95 voxel); from h = 0.4 voxel it is below this fraction of the sub-points' error.
+SPH_CELL_INTEGRALS_L1_NARROW = 0.02
+SPH_CELL_INTEGRALS_L1_WIDE = 0.05
+SPH_CELL_INTEGRALS_VS_SUB_POINTS = 0.75
+# FE: a linear field on a tetrahedron of values ~300, stored in float32 (~3e-5).
+FE_LINEAR_LARGE_VALUES_ABS = 1e-4
+# FE: a voxel holding several sub-voxel cells takes their mean, ~ f at their centre.
+FE_SUB_VOXEL_MEAN_ABS = 1e-3
+# FE: a hexahedron's interpolation weights of a point inside it (the inverse map): they sum
+# to one, are non-negative up to FE_HEX_WEIGHTS_ABS and reproduce the point within it (the
+# bounds the test states).
+FE_HEX_WEIGHTS_SUM_ABS = 1e-9
+FE_HEX_WEIGHTS_ABS = 1e-6
+# Camera fit: the box's corners lie inside the frame's margin (pixels, rounding only), and
+# one touches it (within this fraction of the frame's larger side).
+CAMERA_FIT_MARGIN_PX = 1e-6
+CAMERA_FIT_TOUCH_REL = 1e-6
+# Quality curves: interpolation on a power law is exact in log-log (float64 logs and exps).
+QUALITY_CURVE_REL = 1e-9

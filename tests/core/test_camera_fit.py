@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from tolerances import CAMERA_FIT_MARGIN_PX, CAMERA_FIT_TOUCH_REL
 from volviz.core.camera import FIT_MARGIN, fit_points
 
 
@@ -27,7 +28,7 @@ def test_every_corner_is_in_view_and_the_box_fills_the_frame(box, direction, siz
     px = camera.project(corners)  # (8, 2) pixel coordinates
     w, h = size
     lo, hi = np.array([FIT_MARGIN * w, FIT_MARGIN * h]), np.array([(1 - FIT_MARGIN) * w, (1 - FIT_MARGIN) * h])
-    assert np.all(px >= lo - 1e-6) and np.all(px <= hi + 1e-6), px
+    assert np.all(px >= lo - CAMERA_FIT_MARGIN_PX) and np.all(px <= hi + CAMERA_FIT_MARGIN_PX), px
     # As close as it can be: some corner touches the margin's edge (in x or in y).
     touch = np.minimum(np.abs(px - lo), np.abs(px - hi))
-    assert touch.min() < 1e-6 * max(size)
+    assert touch.min() < CAMERA_FIT_TOUCH_REL * max(size)

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tolerances import COLOR_MAP_PNG_ABS, COLOR_MAP_ROUND_TRIP_ABS, COLOR_MAP_TABLE_ABS
+from tolerances import (
+    COLOR_MAP_PNG_ABS,
+    COLOR_MAP_ROUND_TRIP_ABS,
+    COLOR_MAP_TABLE_ABS,
+    COOL_TO_WARM_MIDDLE_ABS,
+    FLOAT64_ROUNDING_ABS,
+    SRGB_CURVE_QUOTED_ABS,
+)
 from volviz.core import color_maps
 from volviz.core import transfer_function as tfm
 from volviz.core.color_space import linear_to_srgb, srgb_to_linear
@@ -50,25 +57,27 @@ def test_a_presets_points_are_the_map_linearised_once(preset, cmap):
     np.testing.assert_allclose(linear_to_srgb(points), color_maps.srgb_table(cmap), atol=COLOR_MAP_ROUND_TRIP_ABS)
     reverse = tfm.preset(preset + "_r", (0.0, 1.0), 3.0)
     u = np.linspace(0.0, 1.0, 256)
-    np.testing.assert_allclose(reverse.color_at(u), tf.color_at(1.0 - u), atol=1e-12)
+    np.testing.assert_allclose(reverse.color_at(u), tf.color_at(1.0 - u), atol=FLOAT64_ROUNDING_ABS)
     np.testing.assert_allclose(reverse.extinction_at(u), tf.extinction_at(u))  # extinction kept
 
 
 def test_the_cool_to_warm_middle_grey_is_displayed_as_the_maps():
     # The issue: the middle grey 0.865 was used as a linear value and written as 0.938.
     tf = tfm.preset("cool_to_warm", (0.0, 1.0), 1.0)
-    np.testing.assert_allclose(linear_to_srgb(tf.color_at(0.5)), _package("coolwarm")[127:129].mean(0), atol=3e-3)
+    np.testing.assert_allclose(
+        linear_to_srgb(tf.color_at(0.5)), _package("coolwarm")[127:129].mean(0), atol=COOL_TO_WARM_MIDDLE_ABS
+    )
 
 
 def test_hand_made_presets_are_display_colours_too():
     tf = tfm.preset("ct_skin_bone", tfm.CT_RANGE, 1.0)
-    np.testing.assert_allclose(linear_to_srgb(tf.color_at(0.43)), (0.95, 0.92, 0.85), atol=1e-9)
+    np.testing.assert_allclose(linear_to_srgb(tf.color_at(0.43)), (0.95, 0.92, 0.85), atol=COLOR_MAP_ROUND_TRIP_ABS)
 
 
 def test_srgb_round_trip():
     x = np.linspace(0.0, 1.0, 1001)
-    np.testing.assert_allclose(linear_to_srgb(srgb_to_linear(x)), x, atol=1e-12)
-    assert srgb_to_linear(0.5) == pytest.approx(0.214041, abs=1e-6)  # the IEC 61966-2-1 curve
+    np.testing.assert_allclose(linear_to_srgb(srgb_to_linear(x)), x, atol=FLOAT64_ROUNDING_ABS)
+    assert srgb_to_linear(0.5) == pytest.approx(0.214041, abs=SRGB_CURVE_QUOTED_ABS)  # the IEC 61966-2-1 curve
 
 
 def test_unknown_names_are_refused_naming_the_known_ones():

@@ -5,7 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import CAMERA_PX, REFERENCE_SLAB_ABS
+from tolerances import (
+    CAMERA_PX,
+    FLOAT32_ROUNDING_REL,
+    OPACITY_CLOSED_FORM_REL,
+    OPACITY_TINY_REL,
+    REFERENCE_SLAB_ABS,
+    TF_LUT_CONTROL_POINT_ABS,
+)
 from volviz.core import analytic_fields, camera, opacity, raymarch_reference, transfer_function
 from volviz.core.errors import VolVizError
 from volviz.core.volume import affine_from_voxel_size
@@ -14,7 +21,9 @@ from volviz.core.volume import affine_from_voxel_size
 class TestOpacityCorrection:
     def test_matches_the_closed_form(self):
         a, ds, ds0 = 0.3, 0.7, 0.25
-        assert opacity.corrected_opacity(a, ds, ds0) == pytest.approx(1 - (1 - a) ** (ds / ds0), rel=1e-14)
+        assert opacity.corrected_opacity(a, ds, ds0) == pytest.approx(
+            1 - (1 - a) ** (ds / ds0), rel=OPACITY_CLOSED_FORM_REL
+        )
 
     def test_alpha_exactly_one_and_zero(self):
         assert opacity.corrected_opacity(1.0, 0.1, 1.0) == 1.0
@@ -23,11 +32,11 @@ class TestOpacityCorrection:
 
     def test_tiny_opacity_keeps_its_digits(self):
         # 1 - (1 - 1e-12)^2 cancels to garbage in naive float64; the exact value is 2e-12.
-        assert opacity.corrected_opacity(1e-12, 2.0, 1.0) == pytest.approx(2e-12, rel=1e-9)
+        assert opacity.corrected_opacity(1e-12, 2.0, 1.0) == pytest.approx(2e-12, rel=OPACITY_TINY_REL)
 
     def test_extinction_round_trip(self):
         sigma = opacity.extinction_from_opacity(0.4, 0.1)
-        assert opacity.opacity_from_optical_depth(sigma * 0.1) == pytest.approx(0.4, rel=1e-14)
+        assert opacity.opacity_from_optical_depth(sigma * 0.1) == pytest.approx(0.4, rel=OPACITY_CLOSED_FORM_REL)
         assert opacity.extinction_from_opacity(1.0, 0.1) == math.inf
 
 
@@ -37,8 +46,8 @@ class TestTransferFunction:
         n = len(transfer_function.COOL_TO_WARM)
         lut = tf.lut(n)  # u = i / (n - 1) hits every control point exactly
         for u, rgb in transfer_function.COOL_TO_WARM:
-            np.testing.assert_allclose(lut[round(u * (n - 1)), :3], rgb, atol=1e-7)
-        np.testing.assert_allclose(lut[:, 3], 5.0 * np.linspace(0.0, 1.0, n), rtol=1e-6)
+            np.testing.assert_allclose(lut[round(u * (n - 1)), :3], rgb, atol=TF_LUT_CONTROL_POINT_ABS)
+        np.testing.assert_allclose(lut[:, 3], 5.0 * np.linspace(0.0, 1.0, n), rtol=FLOAT32_ROUNDING_REL)
 
     def test_values_outside_the_range_clamp(self):
         tf = transfer_function.ramp((0.0, 1.0), 3.0)

@@ -5,6 +5,7 @@ import meshio
 import numpy as np
 import pytest
 
+from tolerances import FLOAT32_ROUNDING_REL
 from volviz.core.errors import VolVizError
 from volviz.core.particle_readers import read_particles
 from volviz.core.particle_readers.columns import parse_columns
@@ -21,12 +22,12 @@ TEMP = RNG.uniform(100, 200, N)
 
 def _check(p, *, has_h=True, has_rho=True):
     assert p.count == N
-    np.testing.assert_allclose(p.positions, POS, rtol=1e-6)
-    np.testing.assert_allclose(p.masses, MASS, rtol=1e-6)
+    np.testing.assert_allclose(p.positions, POS, rtol=FLOAT32_ROUNDING_REL)
+    np.testing.assert_allclose(p.masses, MASS, rtol=FLOAT32_ROUNDING_REL)
     if has_h:
-        np.testing.assert_allclose(p.smoothing_lengths, H, rtol=1e-6)
+        np.testing.assert_allclose(p.smoothing_lengths, H, rtol=FLOAT32_ROUNDING_REL)
     if has_rho:
-        np.testing.assert_allclose(p.densities, RHO, rtol=1e-6)
+        np.testing.assert_allclose(p.densities, RHO, rtol=FLOAT32_ROUNDING_REL)
 
 
 @pytest.mark.parametrize("delimiter, suffix", [(",", ".csv"), ("\t", ".tsv"), (" ", ".txt")])

@@ -10,6 +10,13 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from tolerances import (
+    FE_HEX_WEIGHTS_ABS,
+    FE_HEX_WEIGHTS_SUM_ABS,
+    SPH_KERNEL_MONOTONE_SLACK,
+    SPH_PROLONG_MASS_ABS,
+    SPH_PROLONG_MASS_REL,
+)
 from volviz.core import camera, opacity, preintegration, raymarch_reference, sph_deposit, sph_kernels
 from volviz.core import transfer_function as tfm
 from volviz.core.scan_convert import _weights
@@ -121,7 +128,7 @@ def test_pre_integrated_segments_are_physical(tf, ds):
 def test_sph_kernels_are_non_negative_and_fall_with_distance(name, q):
     w = sph_kernels.kernel(name).of_q(np.sort(q))
     assert np.all(np.isfinite(w)) and np.all(w >= 0.0)
-    assert np.all(np.diff(w) <= 1e-15)
+    assert np.all(np.diff(w) <= SPH_KERNEL_MONOTONE_SLACK)
     assert np.all(w[np.sort(q) >= sph_kernels.SUPPORT] == 0.0)
 
 
@@ -138,7 +145,7 @@ def test_prolongation_keeps_mass_and_sign(coarse, ratio_log2):
     fine = sph_deposit.prolong(coarse, fine_shape, r)
     assert np.all(np.isfinite(fine)) and np.all(fine >= 0.0)
     # Each coarse cell is r^3 fine cells: the same mass at the fine cell volume.
-    np.testing.assert_allclose(fine.sum(), coarse.sum() * r**3, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(fine.sum(), coarse.sum() * r**3, rtol=SPH_PROLONG_MASS_REL, atol=SPH_PROLONG_MASS_ABS)
 
 
 @PROPERTY
@@ -169,6 +176,6 @@ def test_hexahedron_weights_are_a_partition_of_unity_inside(corners, local):
     w, inside = _weights("hexahedron", hexa[None], points[None])
     w = w[0]
     assert np.all(inside) and np.all(np.isfinite(w))
-    np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=1e-9)
-    assert np.all(w >= -1e-6)
-    np.testing.assert_allclose(w @ hexa, points, atol=1e-6)  # and they reproduce the point
+    np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=FE_HEX_WEIGHTS_SUM_ABS)
+    assert np.all(w >= -FE_HEX_WEIGHTS_ABS)
+    np.testing.assert_allclose(w @ hexa, points, atol=FE_HEX_WEIGHTS_ABS)  # and they reproduce the point

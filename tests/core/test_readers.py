@@ -5,6 +5,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tolerances import (
+    AFFINE_IN_METRES_ZERO_ABS,
+    FLOAT32_ROUNDING_ABS,
+    FLOAT32_ROUNDING_REL,
+    FLOAT64_ROUNDING_ABS,
+    FLOAT64_ROUNDING_REL,
+    READER_WORLD_ABS,
+)
 from volviz.core.errors import VolVizError
 from volviz.core.readers import read_grid
 
@@ -75,12 +83,12 @@ def test_files_that_state_their_units_are_placed_in_metres(tmp_path):
     image = nibabel.load(source)
     assert image.header.get_xyzt_units()[0] == "mm"
     (brain,) = read_grid(tmp_path / "anatomical.nii")
-    np.testing.assert_allclose(brain.index_to_world[:3], 1e-3 * image.affine[:3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(brain.index_to_world[:3], 1e-3 * image.affine[:3], rtol=0, atol=FLOAT64_ROUNDING_ABS)
     assert (brain.length_unit, brain.world_scale) == ("mm", 1e-3)
     extent = np.ptp(brain.world_corners(), axis=0)
     assert (extent < 0.1).all()  # a brain is centimetres across, not 66 m
     (given,) = read_grid(tmp_path / "anatomical.nii", scale=0.01)
-    np.testing.assert_allclose(given.index_to_world[:3], 0.01 * image.affine[:3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(given.index_to_world[:3], 0.01 * image.affine[:3], rtol=0, atol=FLOAT64_ROUNDING_ABS)
 
     header = {
         "space": "right-anterior-superior",
@@ -90,8 +98,8 @@ def test_files_that_state_their_units_are_placed_in_metres(tmp_path):
     }
     nrrd.write(str(tmp_path / "cells.nrrd"), np.ones((3, 4, 5), np.float32), header)
     (cells,) = read_grid(tmp_path / "cells.nrrd")
-    np.testing.assert_allclose(np.diag(cells.index_to_world)[:3], [2e-6, 3e-6, 4e-6], rtol=1e-12)
-    np.testing.assert_allclose(cells.index_to_world[:3, 3], [1e-5, 0.0, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(np.diag(cells.index_to_world)[:3], [2e-6, 3e-6, 4e-6], rtol=FLOAT64_ROUNDING_REL)
+    np.testing.assert_allclose(cells.index_to_world[:3, 3], [1e-5, 0.0, 0.0], rtol=FLOAT64_ROUNDING_REL)
     assert cells.length_unit == "um" and length_unit_scale("micron") == 1e-6
     # Numbers without a unit are metres, and say so.
     np.save(tmp_path / "plain.npy", np.ones((2, 2, 2)))
@@ -125,10 +133,17 @@ def test_every_nibabel_format_reads_as_nibabel_places_it_in_metres(tmp_path, fil
     expected = np.asanyarray(image.dataobj)
     expected = expected[..., 0] if expected.ndim == 4 else expected
     (volume,) = read_grid(tmp_path / files[0])
-    np.testing.assert_allclose(volume.data, expected.astype(np.float32), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        volume.data, expected.astype(np.float32), rtol=FLOAT32_ROUNDING_REL, atol=FLOAT32_ROUNDING_ABS
+    )
     unit = volume.length_unit
     assert unit in ("mm", "") and volume.world_scale == (1e-3 if unit == "mm" else 1.0)
-    np.testing.assert_allclose(volume.index_to_world[:3], volume.world_scale * image.affine[:3], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        volume.index_to_world[:3],
+        volume.world_scale * image.affine[:3],
+        rtol=FLOAT64_ROUNDING_REL,
+        atol=AFFINE_IN_METRES_ZERO_ABS,
+    )
 
 
 @pytest.mark.parametrize("name", ["example4d.nii.gz", "functional.nii", "minc1_4d.mnc", "minc2-4d-d.mnc"])
@@ -150,8 +165,15 @@ def test_nibabels_4d_files_are_time_series(name):
     assert (first.time_step, first.time_steps) == (0, steps)
     (last,) = read_grid(path, time_step=steps - 1)
     expected = np.asanyarray(image.dataobj[steps - 1] if minc else image.dataobj[..., steps - 1])
-    np.testing.assert_allclose(last.data, expected.astype(np.float32), rtol=1e-6, atol=1e-6)
-    np.testing.assert_allclose(last.index_to_world[:3], last.world_scale * image.affine[:3], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        last.data, expected.astype(np.float32), rtol=FLOAT32_ROUNDING_REL, atol=FLOAT32_ROUNDING_ABS
+    )
+    np.testing.assert_allclose(
+        last.index_to_world[:3],
+        last.world_scale * image.affine[:3],
+        rtol=FLOAT64_ROUNDING_REL,
+        atol=AFFINE_IN_METRES_ZERO_ABS,
+    )
     assert last.world_scale == (1e-3 if minc else last.world_scale)
     assert [step.part for step in find_series(path)] == list(range(steps))
 
@@ -215,7 +237,7 @@ def test_pydicoms_rt_dose_grids_read_as_3d_doses(tmp_path, name):
     expected = ds.pixel_array.astype(np.float64) * float(ds.DoseGridScaling)
     assert volume.shape == (int(ds.Columns), int(ds.Rows), frames)
     for k, frame in enumerate(order):
-        np.testing.assert_allclose(volume.data[:, :, k], expected[frame].T, rtol=1e-6)
+        np.testing.assert_allclose(volume.data[:, :, k], expected[frame].T, rtol=FLOAT32_ROUNDING_REL)
     row, column = np.array(ds.ImageOrientationPatient[:3], float), np.array(ds.ImageOrientationPatient[3:], float)
     normal = np.cross(row, column)
     dr, dc = (float(v) for v in ds.PixelSpacing)
@@ -227,7 +249,7 @@ def test_pydicoms_rt_dose_grids_read_as_3d_doses(tmp_path, name):
             + (offsets[order[k]] - offsets[0]) * normal
         )
         want = np.array([-lps[0], -lps[1], lps[2]]) * 1e-3
-        np.testing.assert_allclose(volume.index_to_world_points([(i, j, k)])[0], want, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(volume.index_to_world_points([(i, j, k)])[0], want, rtol=0, atol=READER_WORLD_ABS)
 
 
 def test_one_instance_saved_in_several_transfer_syntaxes_reads_given_any_of_them(tmp_path):
@@ -251,7 +273,7 @@ def test_one_instance_saved_in_several_transfer_syntaxes_reads_given_any_of_them
         )
         (volume,) = read_grid(tmp_path / name)
         assert volume.shape == (int(ds.Columns), int(ds.Rows), 1), name
-        np.testing.assert_allclose(volume.data[:, :, 0], expected.T, rtol=1e-6, err_msg=name)
+        np.testing.assert_allclose(volume.data[:, :, 0], expected.T, rtol=FLOAT32_ROUNDING_REL, err_msg=name)
     (folder,) = read_grid(tmp_path, format_name="dicom")
     assert folder.shape == (64, 64, 1)
 
@@ -327,4 +349,4 @@ def test_an_enhanced_multiframe_image_is_placed_frame_by_frame(tmp_path):
     # voxel (column 3, row 2, frame k): LPS (2 - k, 10 + 3 * 0.5, 20 - 2 * 0.8) mm
     for k in range(3):
         want = np.array([-(2.0 - k), -(10 + 3 * 0.5), 20 - 2 * 0.8]) * 1e-3
-        np.testing.assert_allclose(volume.index_to_world_points([(3, 2, k)])[0], want, atol=1e-12)
+        np.testing.assert_allclose(volume.index_to_world_points([(3, 2, k)])[0], want, atol=FLOAT64_ROUNDING_ABS)

@@ -13,7 +13,7 @@ import zlib
 import numpy as np
 import pytest
 
-from tolerances import READER_WORLD_ABS
+from tolerances import FLOAT32_ROUNDING_REL, FLOAT64_ROUNDING_REL, READER_WORLD_ABS
 from volviz.core.errors import VolVizError
 from volviz.core.readers import format_for, read_grid
 
@@ -1177,11 +1177,11 @@ def test_imagej_hyperstack_channels_time_and_micrometre_spacing(tmp_path):
     volumes = read_grid(path, time_step=2)
     for c, volume in enumerate(volumes):
         assert volume.shape == (20, 16, 5) and (volume.length_unit, volume.world_scale) == ("micron", 1e-6)
-        np.testing.assert_allclose(volume.voxel_size, (0.25e-6, 0.5e-6, 2e-6), rtol=1e-12)
+        np.testing.assert_allclose(volume.voxel_size, (0.25e-6, 0.5e-6, 2e-6), rtol=FLOAT64_ROUNDING_REL)
         where, value = _marked_voxel_world(volume)
         assert value == 20 + c + 1  # the step and channel asked for
         # column 7 -> i = 7; row 5 -> j = 15 - 5 (rows count down from the top); page 3 -> k = 3
-        np.testing.assert_allclose(where, (7 * 0.25e-6, 10 * 0.5e-6, 3 * 2e-6), rtol=1e-12)
+        np.testing.assert_allclose(where, (7 * 0.25e-6, 10 * 0.5e-6, 3 * 2e-6), rtol=FLOAT64_ROUNDING_REL)
     with pytest.raises(VolVizError, match="time step 3 is out of range: the file holds 3") as err:
         read_grid(path, time_step=3)
     assert_names(err, path)
@@ -1209,7 +1209,7 @@ def test_ome_tiff_channel_names_and_physical_sizes(tmp_path):
         assert (volume.time_steps, volume.length_unit) == (1, "µm")
         where, value = _marked_voxel_world(volume)
         assert value == 10 + c + 1
-        np.testing.assert_allclose(where, (7 * 0.25e-6, 10 * 0.5e-6, 3 * 2e-6), rtol=1e-12)
+        np.testing.assert_allclose(where, (7 * 0.25e-6, 10 * 0.5e-6, 3 * 2e-6), rtol=FLOAT64_ROUNDING_REL)
     # The user's voxel size wins over the file's, in metres.
     (given,) = read_grid(path, voxel_size=0.001, field_name=None)[:1]
     np.testing.assert_allclose(given.voxel_size, (0.001,) * 3)
@@ -1238,7 +1238,7 @@ def test_mrc_map_places_a_marked_voxel_in_angstroms(tmp_path):
     (index,) = np.argwhere(volume.data > 0)
     assert tuple(index) == (7, 5, 3)
     expected = np.array([10 + (2 + 7) * 1.5, 20 + (3 + 5) * 2.0, 30 + (4 + 3) * 2.5]) * 1e-10
-    np.testing.assert_allclose(volume.index_to_world_points([index])[0], expected, rtol=1e-6)
+    np.testing.assert_allclose(volume.index_to_world_points([index])[0], expected, rtol=FLOAT32_ROUNDING_REL)
     # Columns along z, rows along x, sections along y.
     _write_mrc(
         tmp_path / "permuted.map", data, voxel=(1.0, 1.0, 1.0), start=(0, 0, 0), origin=(0, 0, 0), axes=(3, 1, 2)

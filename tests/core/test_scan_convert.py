@@ -7,7 +7,7 @@ import pytest
 import volviz.core as core
 import volviz.core.fe_files  # noqa: F401  (core.fe_files for the helpers)
 from fe_meshes import HEX_TO_TETS, HEX_TO_WEDGES, fe_mesh, jittered_hexes, linear, voxel_centres
-from tolerances import FE_LINEAR_ABS, FE_MIN_ORDER
+from tolerances import FE_LINEAR_ABS, FE_LINEAR_LARGE_VALUES_ABS, FE_MIN_ORDER, FE_SUB_VOXEL_MEAN_ABS
 from volviz.core.errors import VolVizError
 from volviz.core.scan_convert import plan_scan, scan_convert_cpu
 from volviz.core.sph_grid import make_grid
@@ -96,7 +96,9 @@ def test_one_cell_and_a_cell_far_larger_than_the_domain():
     mesh = fe_mesh(core, points, {"tetra": np.array([[0, 1, 2, 3]])}, {"f": linear(points)}, {"id": np.array([7.0])})
     grids, active, report, grid = _convert(mesh, ["f", "id"], resolution=10)
     assert active.all() and np.all(grids["id"] == 7.0)
-    assert np.max(np.abs(grids["f"] - linear(voxel_centres(grid)))) < 1e-4  # values ~300 in float32
+    assert (
+        np.max(np.abs(grids["f"] - linear(voxel_centres(grid)))) < FE_LINEAR_LARGE_VALUES_ABS
+    )  # values ~300 in float32
 
 
 def test_cells_far_smaller_than_a_voxel_still_fill_it():
@@ -106,7 +108,9 @@ def test_cells_far_smaller_than_a_voxel_still_fill_it():
     assert report.sub_voxel_cells == len(hexes)
     assert active.sum() == 1
     (v,) = np.argwhere(active)
-    assert abs(grids["f"][tuple(v)] - linear(np.full(3, 0.405))) < 1e-3  # the cells' mean ~ f at their centre
+    assert (
+        abs(grids["f"][tuple(v)] - linear(np.full(3, 0.405))) < FE_SUB_VOXEL_MEAN_ABS
+    )  # the cells' mean ~ f at their centre
 
 
 def test_degenerate_inverted_and_tangled_cells_are_counted_and_never_nan():

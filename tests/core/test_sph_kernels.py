@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from tolerances import KERNEL_INTEGRAL_ABS
+from tolerances import (
+    FLOAT64_ROUNDING_ABS,
+    KERNEL_INTEGRAL_ABS,
+    SPH_KERNEL_MONOTONE_SLACK,
+    SPH_KERNEL_TAIL_ABS,
+    SPH_LATTICE_SUM_ABS,
+)
 from volviz.core.sph_kernels import KERNELS, SUPPORT, kernel
 
 
@@ -24,7 +30,7 @@ def test_kernel_has_compact_support_2h_and_is_positive_inside(name):
     values = w.of_q(q)
     assert np.all(values[q >= SUPPORT] == 0)
     assert np.all(values[q < SUPPORT - 1e-3] > 0)
-    assert np.all(np.diff(values) <= 1e-15)  # non-increasing
+    assert np.all(np.diff(values) <= SPH_KERNEL_MONOTONE_SLACK)  # non-increasing
 
 
 @pytest.mark.parametrize("name", list(KERNELS))
@@ -40,7 +46,7 @@ def test_lattice_sum_is_within_1e4_of_one_above_lattice_h(name):
             axis = np.arange(-r, r + 1)
             x, y, z = np.meshgrid(axis - c[0], axis - c[1], axis - c[2], indexing="ij")
             worst = max(worst, abs(float(w(np.sqrt(x * x + y * y + z * z), h).sum()) - 1.0))
-    assert worst < 1e-4
+    assert worst < SPH_LATTICE_SUM_ABS
 
 
 def test_unknown_kernel_is_a_clear_error():
@@ -63,9 +69,9 @@ def test_marginal_tail_is_the_mass_of_the_kernel_beyond_a_plane(name):
 
     for u in (0.0, 0.05, 0.3, 2.0 / 3.0, 0.9, 1.0, 1.25, 4.0 / 3.0, 1.7, 1.95):
         expected = quad(slab_density, u, SUPPORT, epsabs=1e-13, limit=200)[0]
-        assert abs(float(w.tail(u)) - expected) < 1e-9, (u, float(w.tail(u)), expected)
+        assert abs(float(w.tail(u)) - expected) < SPH_KERNEL_TAIL_ABS, (u, float(w.tail(u)), expected)
     assert float(w.tail(SUPPORT)) == 0.0 and float(w.tail(5.0)) == 0.0
     # Intervals: the shares of consecutive cells sum to 1 (the deposit's mass conservation).
     edges = np.linspace(-2.3, 2.1, 12) + 0.017
     shares = np.diff(w.cdf(edges))
-    assert np.all(shares >= 0) and abs(shares.sum() - 1.0) < 1e-12
+    assert np.all(shares >= 0) and abs(shares.sum() - 1.0) < FLOAT64_ROUNDING_ABS

@@ -4,10 +4,17 @@ import numpy as np
 import pytest
 
 from tolerances import (
+    FLOAT32_ROUNDING_REL,
+    SPH_CELL_INTEGRAL_CENTROID_VOXELS,
+    SPH_CELL_INTEGRALS_L1_NARROW,
+    SPH_CELL_INTEGRALS_L1_WIDE,
+    SPH_CELL_INTEGRALS_VS_SUB_POINTS,
+    SPH_CENTROID_VOXELS,
     SPH_MASS_REL,
     SPH_PARTICLE_MASS_ANALYTIC,
     SPH_PARTICLE_MASS_EXPLICIT,
     SPH_SHEPARD_CONSTANT_REL,
+    SPH_SUB_POINTS_CENTROID_VOXELS,
     SPH_UNIFORM_INTERIOR_REL,
 )
 from volviz.core.errors import VolVizError
@@ -62,7 +69,7 @@ def test_each_particle_deposits_its_own_mass(h_voxels, subsamples, box_h, level_
         # its prolongation beyond it (here up to 1e-5 of the mass): the analytic tolerance.
         exact &= batch.level == 0
         tol = SPH_PARTICLE_MASS_EXPLICIT if exact else SPH_PARTICLE_MASS_ANALYTIC
-        assert abs(mass / 2.5 - 1) < tol + 1e-6, (h_voxels, mass)  # + float32 storage of the grid
+        assert abs(mass / 2.5 - 1) < tol + FLOAT32_ROUNDING_REL, (h_voxels, mass)  # + float32 storage of the grid
 
 
 def test_point_mass_lands_in_the_voxel_that_holds_it():
@@ -72,7 +79,7 @@ def test_point_mass_lands_in_the_voxel_that_holds_it():
     (where,) = np.argwhere(grids["density"] > 0)
     assert tuple(where) == (2, 5, 9)
     assert report.point_masses == 1
-    assert grids["density"].sum() * grid.voxel_volume == pytest.approx(1.0, rel=1e-6)
+    assert grids["density"].sum() * grid.voxel_volume == pytest.approx(1.0, rel=FLOAT32_ROUNDING_REL)
 
 
 def _lattice(n=14, dp=0.1, h_over_dp=2.0, rho=3.0, value=2.75):
@@ -109,7 +116,7 @@ def test_particles_outside_the_bounds_are_counted_and_left_out():
     p = Particles(pos, [1.0, 1.0, 1.0], [0.05, 0.05, 0.05])
     grids, report, grid = _resample(p, bounds=(np.zeros(3), np.ones(3)))
     assert report.outside == 2
-    assert report.mass_on_grid == pytest.approx(1.0, rel=1e-6)
+    assert report.mass_on_grid == pytest.approx(1.0, rel=FLOAT32_ROUNDING_REL)
     assert "2 particles lie outside" in report.notes[0]
 
 
@@ -124,7 +131,7 @@ def test_duplicates_zero_mass_and_a_huge_h_stay_finite():
         for values in grids.values():
             assert np.all(np.isfinite(values))
         big = 1.0 * KERNELS["cubic"](0.0, 50.0)  # the huge particle is nearly constant over the box
-        assert report.mass_on_grid == pytest.approx(2.0 + big, rel=1e-3)
+        assert report.mass_on_grid == pytest.approx(2.0 + big, rel=SPH_MASS_REL)
 
 
 def test_anisotropic_voxels_conserve_mass():
@@ -189,16 +196,16 @@ def _centroid_error(h_voxels, subsamples=2, voxel=0.1, box_h=DepositSettings.box
 @pytest.mark.parametrize("h_voxels", [2.5, 5.0, 11.0, 23.0])
 def test_deposit_is_centred_on_the_particle_on_every_level(h_voxels):
     """The mass centroid sits at the particle: catches half-voxel shifts of the coarse levels."""
-    assert np.all(np.abs(_centroid_error(h_voxels)) < 0.02)
+    assert np.all(np.abs(_centroid_error(h_voxels)) < SPH_CENTROID_VOXELS)
 
 
 def test_sub_voxel_particles_alias_less_with_more_sub_points():
     """Point sampling a particle of h = 0.6 voxel moves its centroid by a fraction of a voxel;
     sub-points (the midpoint rule of the exact cell integral) shrink that."""
     errors = {s: np.abs(_centroid_error(0.6, s, box_h=0.0)).max() for s in (1, 2)}
-    assert errors[2] < errors[1] and errors[2] < 0.1, errors
+    assert errors[2] < errors[1] and errors[2] < SPH_SUB_POINTS_CENTROID_VOXELS, errors
     box = np.abs(_centroid_error(0.6)).max()  # the separable cell integral (the default below a voxel)
-    assert box < errors[2] and box < 0.05, (box, errors)
+    assert box < errors[2] and box < SPH_CELL_INTEGRAL_CENTROID_VOXELS, (box, errors)
 
 
 def _cell_integrals(centre, h, kernel_name, spacing, extent, points=24):
@@ -218,7 +225,15 @@ def _cell_integrals(centre, h, kernel_name, spacing, extent, points=24):
     return out
 
 
-@pytest.mark.parametrize("h_voxels, tolerance", [(0.15, 0.02), (0.4, 0.02), (0.7, 0.05), (0.95, 0.05)])
+@pytest.mark.parametrize(
+    "h_voxels, tolerance",
+    [
+        (0.15, SPH_CELL_INTEGRALS_L1_NARROW),
+        (0.4, SPH_CELL_INTEGRALS_L1_NARROW),
+        (0.7, SPH_CELL_INTEGRALS_L1_WIDE),
+        (0.95, SPH_CELL_INTEGRALS_L1_WIDE),
+    ],
+)
 @pytest.mark.parametrize("kernel_name", ["cubic", "wendland_c2"])
 def test_particles_below_a_voxel_deposit_their_cell_integrals(h_voxels, tolerance, kernel_name):
     """The separable cell integral against the radial kernel's cell integrals (L1 over the
@@ -243,7 +258,7 @@ def test_particles_below_a_voxel_deposit_their_cell_integrals(h_voxels, toleranc
             errors[name] = np.abs(window - truth).sum()
         assert errors["box"] < tolerance, errors
         if h_voxels >= 0.4:  # (below, both are mostly the voxel that holds the particle)
-            assert errors["box"] < 0.75 * errors["sub-points"], errors
+            assert errors["box"] < SPH_CELL_INTEGRALS_VS_SUB_POINTS * errors["sub-points"], errors
 
 
 @pytest.mark.parametrize(

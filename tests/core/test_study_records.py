@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from tolerances import QUALITY_CURVE_REL
 from volviz.core import quality_presets as qp
 from volviz.reference import study_report as sr
 
@@ -59,8 +60,8 @@ def test_curve_interpolation_is_exact_on_a_power_law():
     points = [(v, 0.01 * v, 0.1 * v**-2) for v in (0.5, 1.0, 2.0, 8.0)]
     for value in (0.5, 0.7, 3.0, 8.0, 16.0, 0.25):
         seconds, error, exact = qp.curve_at(points, value)
-        assert seconds == pytest.approx(0.01 * value, rel=1e-9)
-        assert error == pytest.approx(0.1 * value**-2, rel=1e-9)
+        assert seconds == pytest.approx(0.01 * value, rel=QUALITY_CURVE_REL)
+        assert error == pytest.approx(0.1 * value**-2, rel=QUALITY_CURVE_REL)
         assert exact == any(math.isclose(value, v) for v, _, _ in points)
 
 

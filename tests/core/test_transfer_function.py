@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from tolerances import FLOAT64_ROUNDING_ABS, TF_BAND_HUE_ABS
 from volviz.core import transfer_function as tfm
 from volviz.core.errors import VolVizError
 from volviz.core.transfer_function import FeatureBand, TransferFunction
@@ -28,7 +29,9 @@ def test_ct_preset_keeps_air_clear_and_bone_dense():
 
 def test_log_scale_normalises_decades_evenly():
     tf = tfm.preset("grey_ramp", (1e-30, 1e30), 6.0, log_scale=True)
-    np.testing.assert_allclose(tf.normalise([1e-30, 1.0, 1e30, 0.0, -5.0]), [0.0, 0.5, 1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        tf.normalise([1e-30, 1.0, 1e30, 0.0, -5.0]), [0.0, 0.5, 1.0, 0.0, 0.0], atol=FLOAT64_ROUNDING_ABS
+    )
     with pytest.raises(VolVizError, match="log-scale value range must be > 0"):
         tfm.preset("grey_ramp", (0.0, 1.0), 1.0, log_scale=True)
 
@@ -59,21 +62,21 @@ class TestFeatureBands:
     def test_a_band_is_clear_outside_and_constant_inside(self):
         tf = tfm.merge_bands([FeatureBand(0.5, 0.2, hue_scale=0.0, hue_shift=0.0, opacity=0.5)], (0.0, 10.0), 4.0)
         color, sigma = tf.classify(np.array([1.0, 4.5, 5.0, 5.5, 9.0]))
-        np.testing.assert_allclose(sigma, [0.0, 2.0, 2.0, 2.0, 0.0], atol=1e-12)
-        np.testing.assert_allclose(color[1:4], [[1.0, 0.0, 0.0]] * 3, atol=1e-12)  # hue 0 = red
+        np.testing.assert_allclose(sigma, [0.0, 2.0, 2.0, 2.0, 0.0], atol=FLOAT64_ROUNDING_ABS)
+        np.testing.assert_allclose(color[1:4], [[1.0, 0.0, 0.0]] * 3, atol=FLOAT64_ROUNDING_ABS)  # hue 0 = red
 
     def test_hue_sweeps_across_the_band(self):
         tf = tfm.merge_bands([FeatureBand(0.5, 0.5, hue_scale=1 / 3, hue_shift=0.0)], (0.0, 1.0), 1.0, size=1001)
         start, end = tf.color_at(np.array([0.25 + 1e-3, 0.75 - 1e-3]))
-        np.testing.assert_allclose(start, [1.0, 0.0, 0.0], atol=0.02)  # red
-        np.testing.assert_allclose(end, [0.0, 1.0, 0.0], atol=0.02)  # green (hue 1/3)
+        np.testing.assert_allclose(start, [1.0, 0.0, 0.0], atol=TF_BAND_HUE_ABS)  # red
+        np.testing.assert_allclose(end, [0.0, 1.0, 0.0], atol=TF_BAND_HUE_ABS)  # green (hue 1/3)
 
     def test_overlapping_bands_add_extinction_and_mix_colour(self):
         red, blue = FeatureBand(0.5, 0.4, 0.0, 0.0, 0.4), FeatureBand(0.5, 0.4, 0.0, 2 / 3, 0.4)
         tf = tfm.merge_bands([red, blue], (0.0, 1.0), 10.0)
         color, sigma = tf.classify(np.array([0.5]))
         assert sigma[0] == pytest.approx(8.0)
-        np.testing.assert_allclose(color[0], [0.5, 0.0, 0.5], atol=1e-12)
+        np.testing.assert_allclose(color[0], [0.5, 0.0, 0.5], atol=FLOAT64_ROUNDING_ABS)
 
     def test_bad_bands_are_refused(self):
         with pytest.raises(VolVizError, match="width > 0"):
