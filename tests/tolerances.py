@@ -327,3 +327,69 @@ CAMERA_FIT_MARGIN_PX = 1e-6
 CAMERA_FIT_TOUCH_REL = 1e-6
 # Quality curves: interpolation on a power law is exact in log-log (float64 logs and exps).
 QUALITY_CURVE_REL = 1e-9
+
+# -- tests/gpu -----------------------------------------------------------------------------
+# The Dr.Jit reference integrator (float32) against the analytic homogeneous slab.
+DRJIT_REFERENCE_SLAB_ABS = 1e-5
+# Pre-integration on a band TF at least ~halves the plain midpoint rule's worst error
+# against the reference (measured 0.044 against 0.094: BAND_PREVIEW_ABS).
+PREINTEGRATION_GAIN_RATIO = 0.6
+# Mitsuba's mean image against the reference's, relative: Mitsuba averages over each pixel's
+# area, the reference samples its centre.
+MITSUBA_PIXEL_AREA_MEAN_REL = 0.02
+# A floor under the binomial standard error of a block's mean, for expected values at 0 or 1.
+MITSUBA_STDERR_FLOOR = 1e-4
+# The GLSL kernels against numpy's, point by point, relative to the peak: float32 evaluation.
+SPH_GLSL_KERNEL_REL = 2e-6
+# SPH stability: a Shepard mean stays within the particles' values (float32 division).
+SPH_SHEPARD_RANGE_REL = 1e-5
+# The floor for the grid's empty voxels beside a relative bound (values ~1e3 elsewhere).
+SPH_EMPTY_VOXEL_ABS = 1e-9
+# A thousand coincident particles against one a thousand times: 1000 float32 additions on
+# the GPU (1000 x 6e-8).
+SPH_COINCIDENT_REL = 1e-4
+# Slicing the box: a slice polygon's area against the regular hexagon's (float64 geometry).
+SLICE_POLYGON_AREA_REL = 1e-9
+# The CPU first-hit reference lands on the sphere's surface, in voxels.
+FIRST_HIT_REFERENCE_VOXELS = 0.05
+# Clip planes that cut nothing leave the image as it was (the bound the test states).
+CLIP_PLANES_NO_CUT_ABS = 1e-6
+# Pre- against post-classification with a TF linear in the value (they commute).
+PRE_VS_POST_LINEAR_TF_ABS = 1e-5
+# Shading with the gradient texture (the voxels' central differences, interpolated) against
+# the on-the-fly central differences of the interpolated field: not the same in principle,
+# the bound the test states. The shading itself must move the image by more than
+# SHADING_CHANGES_IMAGE (the check can fail).
+TEXTURE_VS_ON_THE_FLY_GRADIENT_ABS = 0.05
+SHADING_CHANGES_IMAGE = 0.1
+# A field with a hole (an inside mask): without the mask, the projection ramps towards the
+# slot's 0 by more than this near it (the check can fail).
+HOLE_UNMASKED_RAMP = 0.05
+# Cycles at a hole, emission only, against the mesh's middle brightness: with the mask, the
+# band within a voxel of the slot's faces is as bright (at least this fraction) and the
+# slot dark (at most this fraction); without it the band ramps (below this fraction).
+HOLE_BAND_MIN_RATIO = 0.95
+HOLE_SLOT_MAX_RATIO = 0.02
+HOLE_UNMASKED_BAND_MAX_RATIO = 0.85
+# Label maps: the red-to-blue blend of two labels' interpolated masks (the preview at 4
+# samples per voxel, the Dr.Jit reference) against its closed form.
+LABEL_BLEND_ABS = 2e-3
+# Label maps in the preview and Cycles (16 samples): a label's colour times the slab's
+# opacity; a colour that must be absent (label 2's green between 1 and 3, a hidden label);
+# a shown label at least this fraction of its opacity.
+LABEL_COLOUR_ABS = 0.03
+LABEL_ABSENT_MAX = 0.02
+LABEL_SHOWN_MIN_RATIO = 0.9
+# Stability: the eye on or inside the box's face: the centre ray against the slab integral
+# over what remains (the bound the test states).
+CAMERA_INSIDE_SLAB_ABS = 2e-3
+# Values from 1e-30 to 1e30 on a log scale: each column's colour against u at its voxel.
+LOG_SCALE_COLOUR_ABS = 2e-3
+# A volume 1e5 m from the origin against the same at the origin: float32 world positions
+# would be off by ~0.008 m there (a quarter voxel); volume-local marching keeps the image.
+FAR_FROM_ORIGIN_ABS = 2e-3
+# Denormal values render as zero: the image against an all-zero volume's (the GPU may flush
+# float32 subnormals, numpy keeps them).
+DENORMAL_VS_ZERO_ABS = 1e-6
+# An 8-bit texture must show its quantisation (else the test sees float32).
+UNORM8_MIN_ERROR = 1e-4

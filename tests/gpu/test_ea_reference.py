@@ -6,7 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import BAND_PREVIEW_ABS, BAND_REFERENCES_ABS, EA_REFERENCES_ABS, PREVIEW_VS_REFERENCE_MAX
+from tolerances import (
+    BAND_PREVIEW_ABS,
+    BAND_REFERENCES_ABS,
+    DRJIT_REFERENCE_SLAB_ABS,
+    EA_REFERENCES_ABS,
+    MITSUBA_PIXEL_AREA_MEAN_REL,
+    PREINTEGRATION_GAIN_RATIO,
+    PREVIEW_VS_REFERENCE_MAX,
+)
 from volviz.core import analytic_fields, camera, raymarch_reference, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.volume import affine_from_voxel_size
@@ -32,8 +40,8 @@ def test_the_reference_integrator_solves_the_homogeneous_slab(addon):
     cam = camera.Camera.orthographic(camera.look_at((0.45, 0.45, 3.0), (0.45, 0.45, 0.0), up=(0, 1, 0)), 8, 8, 0.6)
     image = addon.reference.emission_absorption.render_reference(volume, tf, cam)
     expected = raymarch_reference.homogeneous_slab_radiance((0.9, 0.5, 0.2), 2.5, 0.4)
-    np.testing.assert_allclose(image[..., :3], np.broadcast_to(expected, (8, 8, 3)), atol=1e-5)
-    np.testing.assert_allclose(image[..., 3], 1 - math.exp(-2.5 * 0.4), atol=1e-5)
+    np.testing.assert_allclose(image[..., :3], np.broadcast_to(expected, (8, 8, 3)), atol=DRJIT_REFERENCE_SLAB_ABS)
+    np.testing.assert_allclose(image[..., 3], 1 - math.exp(-2.5 * 0.4), atol=DRJIT_REFERENCE_SLAB_ABS)
 
 
 # Pieces per voxel of the references, and the bound on their difference: smooth
@@ -70,7 +78,7 @@ def test_the_preview_at_default_quality_agrees_with_the_reference(addon, gpu_inf
         return
     plain = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, tf), CAMERA, PreviewSettings())
     assert error < BAND_PREVIEW_ABS
-    assert error < 0.6 * np.abs(plain - reference).max()  # pre-integration at least ~halves it
+    assert error < PREINTEGRATION_GAIN_RATIO * np.abs(plain - reference).max()  # pre-integration at least ~halves it
 
 
 def test_the_integrator_renders_through_mitsuba(addon):
@@ -86,4 +94,4 @@ def test_the_integrator_renders_through_mitsuba(addon):
     centres = ea.render_reference(volume, tf, CAMERA)
     assert np.all(np.isfinite(image))
     # Mitsuba averages over each pixel's area, the reference samples its centre.
-    assert abs(image[..., :3].mean() - centres[..., :3].mean()) < 0.02 * centres[..., :3].mean()
+    assert abs(image[..., :3].mean() - centres[..., :3].mean()) < MITSUBA_PIXEL_AREA_MEAN_REL * centres[..., :3].mean()

@@ -6,7 +6,13 @@ import zlib
 import numpy as np
 import pytest
 
-from tolerances import SPH_GPU_VS_CPU_REL, SPH_GPU_VS_CPU_SHEPARD_REL
+from tolerances import (
+    FLOAT32_ROUNDING_REL,
+    SPH_GLSL_KERNEL_REL,
+    SPH_GPU_VS_CPU_REL,
+    SPH_GPU_VS_CPU_SHEPARD_REL,
+    SPH_MASS_REL,
+)
 
 
 @pytest.fixture(autouse=True, params=[True, False], ids=["float-atomics", "compare-and-swap"])
@@ -74,7 +80,7 @@ def test_gpu_matches_cpu_for_every_kernel(addon, gpu_info, kernel_name, seed):
     cpu, gpu, cr, gr, plan = _both(addon, p, ["density"], settings, 1 / 32)
     assert len(plan.levels) >= 2  # fine and coarse levels both exercised
     _assert_close(cpu, gpu)
-    assert abs(gr.mass_on_grid / gr.total_mass - 1) < 1e-3
+    assert abs(gr.mass_on_grid / gr.total_mass - 1) < SPH_MASS_REL
 
 
 @pytest.mark.parametrize("normalize", [False, True])
@@ -101,7 +107,7 @@ def test_gpu_handles_extreme_units_and_point_masses(addon, gpu_info):
     cpu, gpu, cr, gr, _ = _both(addon, p, ["density"], core.sph_deposit.DepositSettings(), scale / 40)
     _assert_close(cpu, gpu)
     assert gr.point_masses == 25 and cr.point_masses >= 25
-    assert abs(gr.mass_on_grid / gr.total_mass - 1) < 1e-3
+    assert abs(gr.mass_on_grid / gr.total_mass - 1) < SPH_MASS_REL
 
 
 def test_glsl_kernels_match_numpy_point_by_point(addon, gpu_info):
@@ -117,7 +123,9 @@ def test_glsl_kernels_match_numpy_point_by_point(addon, gpu_info):
         ijk = np.stack(np.meshgrid(*[np.arange(n) for n in grid.shape], indexing="ij"), axis=-1)
         world = np.asarray(grid.origin) + ijk * 0.1
         expected = kernel(np.linalg.norm(world - p.positions[0], axis=-1), 0.35)
-        np.testing.assert_allclose(gpu["density"], expected, rtol=0, atol=2e-6 * expected.max(), err_msg=name)
+        np.testing.assert_allclose(
+            gpu["density"], expected, rtol=0, atol=SPH_GLSL_KERNEL_REL * expected.max(), err_msg=name
+        )
 
 
 @pytest.mark.parametrize("smallest_h", [0.3, 6.0])  # with and without a fine level
@@ -149,7 +157,7 @@ def test_a_tiny_particle_on_a_voxel_face_splits_its_mass_in_half(addon, gpu_info
     assert np.all(plan.levels[0].subsamples == core.sph_deposit.BOX)
     for grids, _ in (core.sph_deposit.resample_cpu(plan), addon.gpu_shaders.sph_deposit.resample_gpu(plan)):
         mass = grids["density"].astype(np.float64) * grid.voxel_volume
-        assert mass.sum() == pytest.approx(3.0, rel=1e-6)
+        assert mass.sum() == pytest.approx(3.0, rel=FLOAT32_ROUNDING_REL)
         nonzero = sorted(round(float(v), 6) for v in mass[mass > 0])
         # The second sits on a corner: 2/8 in each of 8 voxels, two of which also hold the first's halves.
         assert nonzero == [0.25] * 6 + [0.75] * 2, nonzero

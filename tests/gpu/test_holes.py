@@ -6,7 +6,14 @@ the field (and is no field of its own)."""
 import numpy as np
 import pytest
 
-from tolerances import ANALYTIC_SLAB_ABS, PROJECTION_ABS
+from tolerances import (
+    ANALYTIC_SLAB_ABS,
+    HOLE_BAND_MIN_RATIO,
+    HOLE_SLOT_MAX_RATIO,
+    HOLE_UNMASKED_BAND_MAX_RATIO,
+    HOLE_UNMASKED_RAMP,
+    PROJECTION_ABS,
+)
 from volviz.core import camera, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.raymarch_reference import homogeneous_slab_radiance
@@ -97,8 +104,8 @@ def test_projections_of_a_field_with_a_hole_take_its_inside_samples(addon, gpu_i
     x_index = origins[1, :, 0] / VOXEL
     inside, _slot = _columns(x_index)
     expected = GREY.color_at(np.array([VALUE]))[0]
-    assert np.abs(image[1, inside, :3] - expected).max() <= 1e-5
-    assert np.abs(plain[1, inside, :3] - expected).max() > 0.05  # the ramp, without the mask
+    assert np.abs(image[1, inside, :3] - expected).max() <= PROJECTION_ABS
+    assert np.abs(plain[1, inside, :3] - expected).max() > HOLE_UNMASKED_RAMP  # the ramp, without the mask
 
 
 def test_the_inside_mask_travels_in_the_vdb_beside_its_field(addon, tmp_path):
@@ -155,10 +162,10 @@ def test_cycles_keeps_the_inside_value_at_the_hole_too(addon, scene, gpu_info, t
     middle = column[(x_index > 1) & (x_index < 4)].mean()
     band = column[((x_index > 5.0) & (x_index < 5.4)) | ((x_index > 9.6) & (x_index < 10.0))].mean()
     if with_mask:
-        assert band >= 0.95 * middle
-        assert column[(x_index > 6) & (x_index < 9)].max() <= 0.02 * middle  # nothing in the slot
+        assert band >= HOLE_BAND_MIN_RATIO * middle
+        assert column[(x_index > 6) & (x_index < 9)].max() <= HOLE_SLOT_MAX_RATIO * middle  # nothing in the slot
     else:
-        assert band < 0.85 * middle
+        assert band < HOLE_UNMASKED_BAND_MAX_RATIO * middle
 
 
 def _rising_with_a_hole() -> Volume:

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from tolerances import LABEL_ABSENT_MAX, LABEL_BLEND_ABS, LABEL_COLOUR_ABS, LABEL_SHOWN_MIN_RATIO
 from volviz.core import camera
 from volviz.core.errors import VolVizError
 from volviz.core.label_maps import label_ids
@@ -55,13 +56,13 @@ def test_the_preview_never_blends_label_ids(addon, gpu_info):
     # x = -0.05.
     x = -0.05 + (np.arange(64) + 0.5) * 0.8 / 64
     blue = np.clip((x - 0.30) / 0.1, 0.0, 1.0)
-    np.testing.assert_allclose(rgb, np.c_[1.0 - blue, np.zeros_like(x), blue], atol=2e-3)
+    np.testing.assert_allclose(rgb, np.c_[1.0 - blue, np.zeros_like(x), blue], atol=LABEL_BLEND_ABS)
     hidden = LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
     image = raymarch.render_offscreen(raymarch.VolumeResources.create(volume, hidden), cam, settings)
-    np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=2e-3)
+    np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=LABEL_BLEND_ABS)
     shown = image[4, blue > 0]
     np.testing.assert_allclose(
-        shown[:, :3] / shown[:, 3:], np.broadcast_to([0.0, 0.0, 1.0], (len(shown), 3)), atol=2e-3
+        shown[:, :3] / shown[:, 3:], np.broadcast_to([0.0, 0.0, 1.0], (len(shown), 3)), atol=LABEL_BLEND_ABS
     )
 
 
@@ -107,17 +108,17 @@ def test_a_nifti_label_map_renders_its_labels_in_f12_and_cycles(addon, scene, gp
 
     preview, cycles = renders()
     for image in (preview, cycles):
-        assert image[:, 1].max() < 0.02, "no ID between 1 and 3 (label 2 is green)"
+        assert image[:, 1].max() < LABEL_ABSENT_MAX, "no ID between 1 and 3 (label 2 is green)"
         np.testing.assert_allclose(
-            image[left], np.broadcast_to(np.array(COLOURS[1]) * opacity, image[left].shape), atol=0.03
+            image[left], np.broadcast_to(np.array(COLOURS[1]) * opacity, image[left].shape), atol=LABEL_COLOUR_ABS
         )
         np.testing.assert_allclose(
-            image[right], np.broadcast_to(np.array(COLOURS[3]) * opacity, image[right].shape), atol=0.03
+            image[right], np.broadcast_to(np.array(COLOURS[3]) * opacity, image[right].shape), atol=LABEL_COLOUR_ABS
         )
     settings.labels[0].visible = False
     preview, cycles = renders()
     for image in (preview, cycles):
-        assert image[left].max() < 0.02 and image[right, 2].min() > 0.9 * opacity
+        assert image[left].max() < LABEL_ABSENT_MAX and image[right, 2].min() > LABEL_SHOWN_MIN_RATIO * opacity
 
 
 @pytest.mark.mitsuba
@@ -135,7 +136,9 @@ def test_the_emission_reference_blends_label_masks_as_the_preview():
     table = LabelTable(tuple((k, rgb, True) for k, rgb in COLOURS.items()), extinction=EXTINCTION)
     image = render_reference(_two_labels(), table, cam)
     opacity = 1.0 - math.exp(-EXTINCTION * 1.0)
-    np.testing.assert_allclose(image[4, :, :3] / opacity, np.c_[1.0 - blue, np.zeros_like(x), blue], atol=2e-3)
+    np.testing.assert_allclose(
+        image[4, :, :3] / opacity, np.c_[1.0 - blue, np.zeros_like(x), blue], atol=LABEL_BLEND_ABS
+    )
     hidden = LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
     image = render_reference(_two_labels(), hidden, cam)
-    np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=2e-3)
+    np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=LABEL_BLEND_ABS)

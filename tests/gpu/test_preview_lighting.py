@@ -14,7 +14,9 @@ from tolerances import (
     LIT_SLAB_ABS,
     LIT_VS_REFERENCE_MAX,
     SHADED_VS_REFERENCE_MAX,
+    SHADING_CHANGES_IMAGE,
     SHADOW_POSITION_VOXELS,
+    TEXTURE_VS_ON_THE_FLY_GRADIENT_ABS,
 )
 from volviz.core import analytic_fields, camera, lit_reference, raymarch_reference, transfer_function
 from volviz.core.lighting import Light, Lights, Shading, henyey_greenstein, shadow_shape
@@ -70,7 +72,7 @@ def test_shaded_composite_matches_its_cpu_reference(addon, gpu_info, shading):
     lighting = lit_reference.shaded(volume, tf, shading)
     reference = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step / 2, lighting=lighting)
     unlit = raymarch_reference.integrate_emission_absorption(volume, tf, cam, max_step=step / 2)
-    assert np.abs(reference - unlit).max() > 0.1, "the shading must change the image"
+    assert np.abs(reference - unlit).max() > SHADING_CHANGES_IMAGE, "the shading must change the image"
     if shading.gradient == "texture":
         # The gradient of the voxels' central differences, interpolated, is not the
         # central difference of the interpolated field: the texture is checked against
@@ -78,7 +80,7 @@ def test_shaded_composite_matches_its_cpu_reference(addon, gpu_info, shading):
         on_the_fly = _render(
             addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=Shading(gradient="central"))
         )
-        assert np.abs(image - on_the_fly).max() < 0.05
+        assert np.abs(image - on_the_fly).max() < TEXTURE_VS_ON_THE_FLY_GRADIENT_ABS
         # Auto takes the texture for a volume this small (what the benchmark found faster).
         auto = _render(addon, volume, tf, cam, PreviewSettings(step_world=step, shaded=Shading(gradient="auto")))
         np.testing.assert_array_equal(auto, image)

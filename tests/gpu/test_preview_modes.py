@@ -8,8 +8,11 @@ import pytest
 
 from tolerances import (
     ANALYTIC_SLAB_ABS,
+    CLIP_PLANES_NO_CUT_ABS,
+    FIRST_HIT_REFERENCE_VOXELS,
     ISO_NORMAL_DEGREES,
     ISO_SURFACE_VOXELS,
+    PRE_VS_POST_LINEAR_TF_ABS,
     PREINTEGRATION_ABS,
     PREVIEW_VS_REFERENCE_MAX,
     PROJECTION_ABS,
@@ -129,7 +132,9 @@ def test_cpu_first_hit_reference_lands_on_the_sphere():
     volume, centre, radius = _sphere()
     points, _ = raymarch_reference.first_hit(volume, _sphere_camera(), 0.0)
     hit = ~np.isnan(points[..., 0])
-    assert np.abs(np.linalg.norm(points[hit] - centre, axis=-1) - radius).max() < 0.05 * min(volume.voxel_size)
+    assert np.abs(np.linalg.norm(points[hit] - centre, axis=-1) - radius).max() < FIRST_HIT_REFERENCE_VOXELS * min(
+        volume.voxel_size
+    )
 
 
 def test_composite_error_falls_with_the_step_at_second_order(addon, gpu_info):
@@ -200,7 +205,7 @@ def test_effects_that_change_nothing_leave_the_image_identical(addon, gpu_info):
     np.testing.assert_array_equal(skipped, base)  # empty-space skipping: bit for bit
     far_planes = box_clip_planes((-5, -5, -5), (5, 5, 5))
     clipped = _render(addon, volume, tf, cam, PreviewSettings(empty_skip=False, clip_planes=far_planes))
-    np.testing.assert_allclose(clipped, base, atol=1e-6)
+    np.testing.assert_allclose(clipped, base, atol=CLIP_PLANES_NO_CUT_ABS)
     no_geometry = _render(addon, volume, tf, cam, PreviewSettings(empty_skip=False), scene_depth=np.ones((40, 40)))
     np.testing.assert_array_equal(no_geometry, base)
     iso = _render(addon, volume, tf, cam, PreviewSettings(mode="iso", iso_value=0.4, empty_skip=False))
@@ -255,7 +260,7 @@ def test_pre_and_post_classification_agree_for_a_linear_tf(addon, gpu_info):
     cam = camera.Camera.perspective(camera.look_at((2.2, -2.9, 1.7), (0, 0, 0)), 32, 32, math.radians(35))
     pre = _render(addon, volume, tf, cam, PreviewSettings(pre_classification=True))
     post = _render(addon, volume, tf, cam, PreviewSettings())
-    np.testing.assert_allclose(pre, post, atol=1e-5)
+    np.testing.assert_allclose(pre, post, atol=PRE_VS_POST_LINEAR_TF_ABS)
 
 
 def test_pre_integration_keeps_a_thin_feature_at_large_steps(addon, gpu_info):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from test_preview_modes import GREY, _down_z, _index_xy, _linear_volume
 
-from tolerances import PROJECTION_ABS
+from tolerances import FLOAT64_ROUNDING_ABS, PROJECTION_ABS, SLICE_POLYGON_AREA_REL
 from volviz.core.slice_settings import SliceSettings, slice_value_image
 
 pytestmark = pytest.mark.gpu
@@ -38,8 +38,8 @@ def test_semi_transparent_multi_slices_composite_over_each_other(addon, gpu_info
         color = (0.2 + 0.03 * i + 0.02 * j + 0.05 * k) / 2.0
         expected_rgb = 0.3 * color + 0.7 * expected_rgb
         expected_alpha = 0.3 + 0.7 * expected_alpha
-    np.testing.assert_allclose(image[..., 0], expected_rgb, atol=1e-5)
-    np.testing.assert_allclose(image[..., 3], expected_alpha, atol=1e-5)
+    np.testing.assert_allclose(image[..., 0], expected_rgb, atol=PROJECTION_ABS)
+    np.testing.assert_allclose(image[..., 3], expected_alpha, atol=PROJECTION_ABS)
 
 
 def test_the_slice_reference_interpolates_between_planes():
@@ -90,10 +90,12 @@ def test_an_oblique_slice_is_cut_to_the_box():
     assert len(square) == 4 and np.allclose(square[:, 2], 0.5)
     hexagon = box_polygon((1.0, 1.0, 1.0, -1.5))  # the cube's middle cross-section
     assert len(hexagon) == 6
-    assert np.allclose(hexagon.sum(axis=1), 1.5) and np.all((hexagon >= -1e-12) & (hexagon <= 1 + 1e-12))
+    assert np.allclose(hexagon.sum(axis=1), 1.5) and np.all(
+        (hexagon >= -FLOAT64_ROUNDING_ABS) & (hexagon <= 1 + FLOAT64_ROUNDING_ABS)
+    )
     # Ordered around the centre: the fan's area is the regular hexagon's, 3 sqrt(3) / 2 s^2, s = sqrt(2) / 2.
     c = hexagon.mean(axis=0)
     pairs = zip(hexagon, np.roll(hexagon, -1, 0), strict=True)
     area = 0.5 * sum(np.linalg.norm(np.cross(a - c, b - c)) for a, b in pairs)
-    assert area == pytest.approx(3 * np.sqrt(3) / 4, rel=1e-9)
+    assert area == pytest.approx(3 * np.sqrt(3) / 4, rel=SLICE_POLYGON_AREA_REL)
     assert len(box_polygon((1.0, 0.0, 0.0, -2.0))) == 0  # misses the box

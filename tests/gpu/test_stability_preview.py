@@ -6,7 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import ANALYTIC_SLAB_ABS
+from tolerances import (
+    ANALYTIC_SLAB_ABS,
+    CAMERA_INSIDE_SLAB_ABS,
+    DENORMAL_VS_ZERO_ABS,
+    FAR_FROM_ORIGIN_ABS,
+    FLOAT32_ROUNDING_ABS,
+    LOG_SCALE_COLOUR_ABS,
+)
 from volviz.core import analytic_fields, camera, raymarch_reference, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.volume import Volume, affine_from_voxel_size
@@ -31,7 +38,7 @@ def _straight_down(centre, width_m, pixels=16):
 def _assert_sane(image):
     assert np.all(np.isfinite(image)), "NaN or Inf in the image"
     assert image.min() >= 0.0, "negative colour"
-    assert image[..., 3].max() <= 1.0 + 1e-6
+    assert image[..., 3].max() <= 1.0 + FLOAT32_ROUNDING_ABS
 
 
 def test_optical_depth_of_a_million_saturates_without_nan(addon, gpu_info):
@@ -39,7 +46,7 @@ def test_optical_depth_of_a_million_saturates_without_nan(addon, gpu_info):
     tf = transfer_function.constant((0.0, 2.0), 1e6, COLOR)  # tau = 1e6 over the 1 m box
     image = _render(addon, volume, tf, _straight_down((0.375, 0.375, 0.375), 0.8))
     _assert_sane(image)
-    np.testing.assert_allclose(image[..., :3], np.broadcast_to(COLOR, (16, 16, 3)), atol=1e-6)
+    np.testing.assert_allclose(image[..., :3], np.broadcast_to(COLOR, (16, 16, 3)), atol=FLOAT32_ROUNDING_ABS)
     assert np.all(image[..., 3] == 1.0)  # transmittance exactly 0
 
 
@@ -88,7 +95,7 @@ def test_camera_on_the_boundary_of_the_volume(addon, gpu_info, eye_offset):
     _assert_sane(image)
     # The centre ray runs the whole 0.8 m depth (minus the near clip distance).
     expected = raymarch_reference.homogeneous_slab_radiance(COLOR, 2.0, 0.8 - eye_offset)
-    np.testing.assert_allclose(image[3:5, 3:5, :3].mean(axis=(0, 1)), expected, atol=2e-3)
+    np.testing.assert_allclose(image[3:5, 3:5, :3].mean(axis=(0, 1)), expected, atol=CAMERA_INSIDE_SLAB_ABS)
 
 
 @pytest.mark.parametrize("shape", [(1, 1, 1), (1, 6, 6), (6, 1, 6)])
@@ -116,7 +123,7 @@ def test_values_from_1e_minus_30_to_1e30_on_a_log_scale(addon, gpu_info):
     _assert_sane(image)
     # Colour = u = (exponent + 30) / 60 at each column's voxel, times the slab opacity.
     opacity = 1 - math.exp(-5.0 * 0.4)
-    np.testing.assert_allclose(image[1, :, 0], (exponents + 30) / 60 * opacity, atol=2e-3)
+    np.testing.assert_allclose(image[1, :, 0], (exponents + 30) / 60 * opacity, atol=LOG_SCALE_COLOUR_ABS)
 
 
 def test_far_from_the_origin_the_image_does_not_move(addon, gpu_info):
@@ -135,7 +142,7 @@ def test_far_from_the_origin_the_image_does_not_move(addon, gpu_info):
     _assert_sane(b)
     # float32 world positions at 1e5 would be off by ~0.008 m here (a quarter voxel);
     # marching in volume-local coordinates keeps the image in place.
-    assert np.abs(a - b).max() < 2e-3
+    assert np.abs(a - b).max() < FAR_FROM_ORIGIN_ABS
 
 
 def test_camera_inside_the_volume(addon, gpu_info):
@@ -150,7 +157,7 @@ def test_camera_inside_the_volume(addon, gpu_info):
     image = _render(addon, volume, tf, cam, PreviewSettings(early_termination=0.0))
     _assert_sane(image)
     expected = raymarch_reference.homogeneous_slab_radiance(COLOR, 2.0, 0.4 - 1e-4)
-    np.testing.assert_allclose(image[3:5, 3:5, :3].mean(axis=(0, 1)), expected, atol=2e-3)
+    np.testing.assert_allclose(image[3:5, 3:5, :3].mean(axis=(0, 1)), expected, atol=CAMERA_INSIDE_SLAB_ABS)
 
 
 @pytest.mark.parametrize("step", [1e-6, 0.05, 10.0])
@@ -172,7 +179,7 @@ def test_opacity_exactly_one_and_exactly_zero_through_the_correction(addon, gpu_
     clear, dense = image[:, 1:6], image[:, 10:15]  # x in [-0.05, 0.25) and [0.45, 0.75)
     assert np.all(clear == 0.0)
     assert np.all(dense[..., 3] == 1.0)
-    np.testing.assert_allclose(dense[..., :3], np.broadcast_to(COLOR, dense[..., :3].shape), atol=1e-6)
+    np.testing.assert_allclose(dense[..., :3], np.broadcast_to(COLOR, dense[..., :3].shape), atol=FLOAT32_ROUNDING_ABS)
 
 
 def test_float16_input_keeps_its_values_and_range(addon, gpu_info, tmp_path):
@@ -209,10 +216,12 @@ def test_denormal_values_render_as_zero(addon, gpu_info):
     ):
         a, b = _render(addon, denormal, tf, cam), _render(addon, zero, tf, cam)
         _assert_sane(a)
-        assert np.abs(a - b).max() < 1e-6
+        assert np.abs(a - b).max() < DENORMAL_VS_ZERO_ABS
         ref = raymarch_reference.integrate_emission_absorption(denormal, tf, cam)
         assert np.all(np.isfinite(ref))
-        np.testing.assert_allclose(ref, raymarch_reference.integrate_emission_absorption(zero, tf, cam), atol=1e-6)
+        np.testing.assert_allclose(
+            ref, raymarch_reference.integrate_emission_absorption(zero, tf, cam), atol=DENORMAL_VS_ZERO_ABS
+        )
 
 
 @pytest.mark.parametrize("gradient", ["central", "texture"])

@@ -14,6 +14,14 @@ import pytest
 import volviz.core as core
 import volviz.core.fe_mesh  # noqa: F401  (core.fe_mesh for the helpers)
 from fe_meshes import fe_mesh, jittered_hexes
+from tolerances import (
+    FE_GPU_VS_CPU_REL,
+    FLOAT32_ROUNDING_ABS,
+    FLOAT32_ROUNDING_REL,
+    SPH_COINCIDENT_REL,
+    SPH_EMPTY_VOXEL_ABS,
+    SPH_SHEPARD_RANGE_REL,
+)
 from volviz.core.particles import Particles
 from volviz.core.scan_convert import plan_scan, scan_convert_cpu
 from volviz.core.sph_deposit import DepositSettings, plan_deposit, resample_cpu
@@ -44,8 +52,8 @@ def test_shepard_weights_near_zero_give_zero_not_nan(addon, gpu_info, min_weight
     for grids, _ in _sph_both(addon, p, ("density", "T"), DepositSettings(normalize=True, min_weight=min_weight), grid):
         t = grids["T"]
         assert np.all(np.isfinite(t)) and np.all(np.isfinite(grids["density"]))
-        assert np.all((t == 0) | ((t >= 1 - 1e-5) & (t <= 7 + 1e-5)))
-        assert np.any(np.isclose(t, 7.0, rtol=1e-5))  # the ordinary particle's own value
+        assert np.all((t == 0) | ((t >= 1 - SPH_SHEPARD_RANGE_REL) & (t <= 7 + SPH_SHEPARD_RANGE_REL)))
+        assert np.any(np.isclose(t, 7.0, rtol=SPH_SHEPARD_RANGE_REL))  # the ordinary particle's own value
 
 
 def test_every_particle_with_h_zero_is_a_point_mass(addon, gpu_info):
@@ -59,8 +67,8 @@ def test_every_particle_with_h_zero_is_a_point_mass(addon, gpu_info):
     expected = np.zeros(grid.shape)
     np.add.at(expected, tuple(np.floor(grid.to_index(pos) + 0.5).astype(int).T), masses / grid.voxel_volume)
     for grids, report in _sph_both(addon, p, ("density",), DepositSettings(), grid):
-        np.testing.assert_allclose(grids["density"], expected, rtol=1e-6, atol=1e-9)
-        assert report.mass_on_grid == pytest.approx(masses.sum(), rel=1e-6)
+        np.testing.assert_allclose(grids["density"], expected, rtol=FLOAT32_ROUNDING_REL, atol=SPH_EMPTY_VOXEL_ABS)
+        assert report.mass_on_grid == pytest.approx(masses.sum(), rel=FLOAT32_ROUNDING_REL)
 
 
 def test_a_thousand_coincident_particles_are_one_particle_a_thousand_times(addon, gpu_info):
@@ -77,9 +85,11 @@ def test_a_thousand_coincident_particles_are_one_particle_a_thousand_times(addon
         _sph_both(addon, one, ("density", "T"), settings, grid),
         strict=True,
     ):
-        np.testing.assert_allclose(crowd_grids["density"], 1000 * one_grids["density"], rtol=1e-4, atol=1e-9)
+        np.testing.assert_allclose(
+            crowd_grids["density"], 1000 * one_grids["density"], rtol=SPH_COINCIDENT_REL, atol=SPH_EMPTY_VOXEL_ABS
+        )
         filled = one_grids["T"] > 0
-        np.testing.assert_allclose(crowd_grids["T"][filled], values.mean(), rtol=1e-4)
+        np.testing.assert_allclose(crowd_grids["T"][filled], values.mean(), rtol=SPH_COINCIDENT_REL)
 
 
 @pytest.mark.parametrize("squash", ["sliver 1e-6", "sliver 1e-12", "corner 1e-7", "corner 1e-11"])
@@ -108,6 +118,9 @@ def test_cells_with_near_zero_jacobians_stay_bounded(addon, gpu_info, squash):
     gpu, gpu_active, _ = addon.gpu_shaders.scan_convert.scan_convert_gpu(plan)
     for values, active in ((cpu["f"], cpu_active), (gpu["f"], gpu_active)):
         assert np.all(np.isfinite(values))
-        assert values[active].min() >= f.min() - 1e-6 and values[active].max() <= f.max() + 1e-6
+        assert (
+            values[active].min() >= f.min() - FLOAT32_ROUNDING_ABS
+            and values[active].max() <= f.max() + FLOAT32_ROUNDING_ABS
+        )
     assert np.array_equal(cpu_active, gpu_active)
-    assert np.abs(cpu["f"] - gpu["f"]).max() < 1e-5
+    assert np.abs(cpu["f"] - gpu["f"]).max() < FE_GPU_VS_CPU_REL

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import PROJECTION_ABS, UNORM8_FILTERED_LEVELS
+from tolerances import FLOAT32_ROUNDING_ABS, PROJECTION_ABS, UNORM8_FILTERED_LEVELS, UNORM8_MIN_ERROR
 from volviz.core import analytic_fields, camera, transfer_function
 from volviz.core.multiresolution import fit_compact
 from volviz.core.preview_settings import PreviewSettings
@@ -50,7 +50,7 @@ def test_a_mip_moves_by_no_more_than_the_quantisation_bound(addon, gpu_info, pre
     bound = UNORM8_FILTERED_LEVELS / 255 if precision == "unorm8" else PRECISIONS[precision].value_error
     assert error <= bound + PROJECTION_ABS, error
     if precision == "unorm8":
-        assert error > 1e-4, "an 8-bit texture must show its quantisation (else the test sees float32)"
+        assert error > UNORM8_MIN_ERROR, "an 8-bit texture must show its quantisation (else the test sees float32)"
 
 
 @pytest.mark.gpu
@@ -82,7 +82,7 @@ def test_the_encoding_round_trips_within_its_bound():
         offset, scale = encoding.normalisation(-1.0e5, 1.0 / 3.0e6)
         # u computed from stored values equals u computed from the values
         expected = (data.astype(np.float64) + 1.0e5) / 3.0e6
-        np.testing.assert_allclose((stored - offset) * scale, expected, atol=1e-6)  # float32 storage
+        np.testing.assert_allclose((stored - offset) * scale, expected, atol=FLOAT32_ROUNDING_ABS)  # float32 storage
 
 
 @pytest.mark.gpu

@@ -15,7 +15,16 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import ANALYTIC_SLAB_ABS, BAKE_UV_PRECISION, MITSUBA_STDERR_SIGMAS, NODE_TREE_ABS
+from tolerances import (
+    ANALYTIC_SLAB_ABS,
+    BAKE_UV_PRECISION,
+    FLOAT32_ROUNDING_ABS,
+    FLOAT32_ROUNDING_REL,
+    FLOAT64_ROUNDING_REL,
+    MITSUBA_STDERR_FLOOR,
+    MITSUBA_STDERR_SIGMAS,
+    NODE_TREE_ABS,
+)
 from volviz.core import camera, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.transfer_function import FeatureBand
@@ -167,8 +176,8 @@ def test_mitsuba_grids_hold_the_tf(addon, name):
         volume = _blocks(depth)
         sigma_grid, albedo_grid = reference.mitsuba_scene.medium_grids(volume, tf)
         color, sigma = tf.classify(VALUES.astype(np.float32))  # the grid holds float32 values
-        np.testing.assert_allclose(sigma_grid[0, 0, ::BLOCK, 0], sigma, rtol=1e-6)
-        np.testing.assert_allclose(albedo_grid[0, 0, ::BLOCK], np.clip(color, 0, 1), atol=1e-6)
+        np.testing.assert_allclose(sigma_grid[0, 0, ::BLOCK, 0], sigma, rtol=FLOAT32_ROUNDING_REL)
+        np.testing.assert_allclose(albedo_grid[0, 0, ::BLOCK], np.clip(color, 0, 1), atol=FLOAT32_ROUNDING_ABS)
         # Absorbing medium (albedo 0) in front of a white environment: exp(-sigma L).
         rendered = reference.mitsuba_render.render_mitsuba(
             reference.mitsuba_scene.ReferenceScene(volume, black, _camera(volume)), spp=MITSUBA_SPP
@@ -180,7 +189,7 @@ def test_mitsuba_grids_hold_the_tf(addon, name):
         # middle columns of a block see its value alone.
         means = rendered[..., 0].reshape(BLOCK, len(VALUES), BLOCK)[:, :, 1:3].mean(axis=(0, 2))
         samples = BLOCK * 2 * MITSUBA_SPP
-        stderr = np.sqrt(expected * (1 - expected) / samples) + 1e-4
+        stderr = np.sqrt(expected * (1 - expected) / samples) + MITSUBA_STDERR_FLOOR
         np.testing.assert_array_less(np.abs(means - expected), MITSUBA_STDERR_SIGMAS * stderr)
 
 
@@ -190,5 +199,5 @@ def test_two_depths_separate_colour_from_extinction():
     i1, i2 = (_expected_emission(tf, d) for d in DEPTHS)
     _, sigma = tf.classify(VALUES)
     ratio = (1 - np.exp(-sigma * DEPTHS[1] * VOXEL)) / (1 - np.exp(-sigma * DEPTHS[0] * VOXEL))
-    np.testing.assert_allclose(i2[:, 0] / i1[:, 0], ratio, rtol=1e-12)
+    np.testing.assert_allclose(i2[:, 0] / i1[:, 0], ratio, rtol=FLOAT64_ROUNDING_REL)
     assert math.isfinite(ratio.sum())
