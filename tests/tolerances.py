@@ -393,3 +393,37 @@ FAR_FROM_ORIGIN_ABS = 2e-3
 DENORMAL_VS_ZERO_ABS = 1e-6
 # An 8-bit texture must show its quantisation (else the test sees float32).
 UNORM8_MIN_ERROR = 1e-4
+
+# -- tests/bridge --------------------------------------------------------------------------
+# Blender stores object and grid matrices in float32: a voxel placed through them, and the
+# column norms (ratios) of a rotated transform read back from them.
+BLENDER_MATRIX_ABS = 1e-5
+BLENDER_MATRIX_REL = 1e-5
+# A colour quoted to 4 decimals (sRGB 200/255 linearised: 0.5776).
+LINEAR_COLOUR_QUOTED_ABS = 1e-4
+# Albedo 1 in a white furnace is invisible: the image's mean within this of 1, its median
+# pixel within WHITE_FURNACE_MEDIAN_ABS (Monte Carlo noise at 32 spp).
+WHITE_FURNACE_MEAN_ABS = 0.02
+WHITE_FURNACE_MEDIAN_ABS = 0.1
+# An opaque medium of albedo 0.8 under a white sky returns at most 0.8 in single scattering,
+# plus noise: its 99th percentile stays below this.
+OPAQUE_MEDIUM_P99_MAX = 1.2
+# Values scaled by 1e-6 or 1e6 (the TF range alike) against the unscaled render: no further
+# apart than two renders with different seeds (RMSE within this ratio of theirs, mean within
+# VALUE_SCALE_MEAN_ABS).
+VALUE_SCALE_NOISE_RATIO = 1.3
+VALUE_SCALE_MEAN_ABS = 0.01
+# A playback step's peak against the blob's centre at that frame, in voxels: the right step.
+PLAYBACK_PEAK_VOXELS = 0.5
+# Cycles with persistent data: another seed gives the same picture (mean within this
+# fraction), other noise.
+SEED_MEAN_REL = 0.05
+# A render kept with persistent data against a fresh one, same seed: the same image; a
+# narrowed TF range must move it by more than 10x this.
+PERSISTENT_VS_FRESH_ABS = 1e-6
+# A movie's next step (30 % different) changes the persistent render by more than this.
+MOVIE_STEPS_DIFFER = 1e-4
+# A sparse cloud's sum as `volviz info` reports it against numpy's (the bound the test states).
+SPARSE_INFO_SUM_REL = 1e-9
+# A scale bar's tick under a magnification of 1e5 against its length in true metres.
+SCALE_BAR_MAGNIFIED_REL = 1e-9

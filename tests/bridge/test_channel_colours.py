@@ -11,6 +11,7 @@ ImageJ time-lapse baked with ``bake --blend``, one Volume sequence per channel i
 import numpy as np
 import pytest
 
+from tolerances import FLOAT32_ROUNDING_ABS, FLOAT64_ROUNDING_ABS, LINEAR_COLOUR_QUOTED_ABS
 from volviz.core.color_space import srgb_to_linear
 from volviz.core.readers import read_grid
 
@@ -98,8 +99,10 @@ def test_an_ome_tiffs_channel_colours_become_the_channels_linear_colours(tmp_pat
     volumes = read_grid(path)
     assert [v.field_name for v in volumes] == ["cells_DAPI", "cells_GFP", "cells_mCherry"]
     for volume, rgb in zip(volumes, (BLUE, MID_GREEN, ORANGE), strict=True):
-        assert volume.channel_color == pytest.approx(_linear(rgb), abs=1e-12)
-    assert volumes[1].channel_color[1] == pytest.approx(0.5776, abs=1e-4)  # sRGB 200/255, linearised
+        assert volume.channel_color == pytest.approx(_linear(rgb), abs=FLOAT64_ROUNDING_ABS)
+    assert volumes[1].channel_color[1] == pytest.approx(
+        0.5776, abs=LINEAR_COLOUR_QUOTED_ABS
+    )  # sRGB 200/255, linearised
     # White (OME's default Color, -1) is no colour; nor is a file that gives none: the channels'
     # TFs are then the preset's.
     white = write_ome_tiff(tmp_path / "white.ome.tif", [(255, 255, 255), GREEN])
@@ -118,16 +121,16 @@ def test_an_imagej_hyperstacks_luts_colour_its_channels_at_every_time_step(tmp_p
     for step in (0, 1):
         volumes = read_grid(path, time_step=step)
         assert [v.channel for v in volumes] == [0, 1]
-        assert volumes[0].channel_color == pytest.approx(_linear(BLUE), abs=1e-12)
-        assert volumes[1].channel_color == pytest.approx(_linear(MID_GREEN), abs=1e-12)
+        assert volumes[0].channel_color == pytest.approx(_linear(BLUE), abs=FLOAT64_ROUNDING_ABS)
+        assert volumes[1].channel_color == pytest.approx(_linear(MID_GREEN), abs=FLOAT64_ROUNDING_ABS)
 
 
 def test_an_ome_zarrs_omero_colours_colour_its_channels(tmp_path):
     path = write_ngff_channels(tmp_path / "cells.ome.zarr", ["0000FF", "00C800"])
     dapi, gfp = read_grid(path)
     assert (dapi.field_name, gfp.field_name) == ("cells_DAPI", "cells_GFP")
-    assert dapi.channel_color == pytest.approx(_linear(BLUE), abs=1e-12)
-    assert gfp.channel_color == pytest.approx(_linear(MID_GREEN), abs=1e-12)
+    assert dapi.channel_color == pytest.approx(_linear(BLUE), abs=FLOAT64_ROUNDING_ABS)
+    assert gfp.channel_color == pytest.approx(_linear(MID_GREEN), abs=FLOAT64_ROUNDING_ABS)
 
 
 # -- journeys ------------------------------------------------------------------------------------
@@ -142,7 +145,9 @@ def _channel_objects(scene):
 def _tf_colour(addon, obj) -> np.ndarray:
     tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
     colours = tf.color_at(np.linspace(0.0, 1.0, 5))
-    np.testing.assert_allclose(colours, np.broadcast_to(colours[0], colours.shape), atol=1e-6)  # one colour
+    np.testing.assert_allclose(
+        colours, np.broadcast_to(colours[0], colours.shape), atol=FLOAT32_ROUNDING_ABS
+    )  # one colour
     return colours[0]
 
 
@@ -158,8 +163,8 @@ def test_an_imported_ome_tiff_shows_each_channel_in_its_colour_in_f12(addon, gpu
     scene = bpy.context.scene
     dapi, gfp = objects = _channel_objects(scene)
     assert (dapi.volviz.field_name, gfp.volviz.field_name) == ("cells_DAPI", "cells_GFP")
-    np.testing.assert_allclose(_tf_colour(addon, dapi), _linear(BLUE), atol=1e-6)
-    np.testing.assert_allclose(_tf_colour(addon, gfp), _linear(GREEN), atol=1e-6)
+    np.testing.assert_allclose(_tf_colour(addon, dapi), _linear(BLUE), atol=FLOAT32_ROUNDING_ABS)
+    np.testing.assert_allclose(_tf_colour(addon, gfp), _linear(GREEN), atol=FLOAT32_ROUNDING_ABS)
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 40, 32, 100
     scene.render.film_transparent = True
     for shown, (bright, dark) in zip(objects, ((2, (0, 1)), (1, (0, 2))), strict=True):
@@ -182,4 +187,4 @@ def test_a_baked_imagej_time_lapse_makes_one_sequence_per_channel_in_its_colour(
     assert (first.volviz.field_name, second.volviz.field_name) == ("movie_c0", "movie_c1")
     for obj, rgb in ((first, BLUE), (second, GREEN)):
         assert obj.data.is_sequence and obj.data.frame_duration == 2 and obj.volviz.additive
-        np.testing.assert_allclose(_tf_colour(addon, obj), _linear(rgb), atol=1e-6)
+        np.testing.assert_allclose(_tf_colour(addon, obj), _linear(rgb), atol=FLOAT32_ROUNDING_ABS)

@@ -10,6 +10,8 @@ rounding, where compositing one over the other would hide the first behind the s
 import numpy as np
 import pytest
 
+from tolerances import FLOAT32_ROUNDING_ABS
+
 pytestmark = pytest.mark.gpu
 
 
@@ -56,7 +58,7 @@ def test_two_channels_add_up_in_f12(addon, scene, gpu_info, tmp_path):
             obj.hide_render = obj is not shown
         alone.append(addon.addon.bridge.render_setup.render_with_engine(scene))
     assert min(image[..., :3].max() for image in alone) > 0.3, "each channel must show"
-    np.testing.assert_allclose(both[..., :3], alone[0][..., :3] + alone[1][..., :3], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(both[..., :3], alone[0][..., :3] + alone[1][..., :3], rtol=0, atol=FLOAT32_ROUNDING_ABS)
 
 
 def _png(path):
@@ -146,4 +148,4 @@ def test_a_channel_alone_adds_its_whole_composite(addon, scene, gpu_info, tmp_pa
     objects[1].volviz.additive = False
     composited = addon.addon.bridge.render_setup.render_with_engine(scene)
     assert composited[..., 3].max() > 0.5, "the channel must be dense somewhere"
-    np.testing.assert_allclose(added[..., :3], composited[..., :3], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(added[..., :3], composited[..., :3], rtol=0, atol=FLOAT32_ROUNDING_ABS)

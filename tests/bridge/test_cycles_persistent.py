@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from test_import_matrix import _imported
 
+from tolerances import MOVIE_STEPS_DIFFER, PERSISTENT_VS_FRESH_ABS, SEED_MEAN_REL
+
 pytestmark = [pytest.mark.cycles, pytest.mark.blender]
 
 SIZE = (40, 30)
@@ -35,15 +37,15 @@ def test_a_changed_transfer_function_shows_in_the_next_render(addon, tmp_path):
     obj = next(o for o in scene.objects if o.type == "VOLUME")
     before = _render(addon, scene, seed=1)
     again = _render(addon, scene, seed=2)
-    assert np.abs(before.mean() - again.mean()) < 0.05 * before.mean() and np.abs(before - again).max() > 0, (
+    assert np.abs(before.mean() - again.mean()) < SEED_MEAN_REL * before.mean() and np.abs(before - again).max() > 0, (
         "another seed: the same picture, other noise"
     )
     settings = obj.volviz
     settings.value_max = settings.value_min + 0.5 * (settings.value_max - settings.value_min)
     kept = _render(addon, scene, seed=1)
     fresh = _render(addon, scene, seed=1, fresh=True)
-    assert np.abs(kept - before).mean() > 10 * 1e-6, "the narrowed range must change the picture"
-    np.testing.assert_allclose(kept, fresh, rtol=0, atol=1e-6)
+    assert np.abs(kept - before).mean() > 10 * PERSISTENT_VS_FRESH_ABS, "the narrowed range must change the picture"
+    np.testing.assert_allclose(kept, fresh, rtol=0, atol=PERSISTENT_VS_FRESH_ABS)
 
 
 def test_a_movie_s_next_step_shows_in_the_next_render(addon, tmp_path):
@@ -53,5 +55,5 @@ def test_a_movie_s_next_step_shows_in_the_next_render(addon, tmp_path):
     scene.frame_set(scene.frame_end)
     kept = _render(addon, scene)
     fresh = _render(addon, scene, fresh=True)
-    assert np.abs(kept - first).mean() > 1e-4, "the steps differ by 30 % a step"
-    np.testing.assert_allclose(kept, fresh, rtol=0, atol=1e-6)
+    assert np.abs(kept - first).mean() > MOVIE_STEPS_DIFFER, "the steps differ by 30 % a step"
+    np.testing.assert_allclose(kept, fresh, rtol=0, atol=PERSISTENT_VS_FRESH_ABS)

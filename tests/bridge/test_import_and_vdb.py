@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tolerances import VDB_AFFINE_ABS, VDB_VALUE_ABS
+from tolerances import FLOAT32_ROUNDING_REL, SCALE_BAR_MAGNIFIED_REL, VDB_AFFINE_ABS, VDB_VALUE_ABS
 from volviz.core.volume import Volume
 
 
@@ -172,7 +172,7 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     np.testing.assert_array_equal(read["lzw"].data, read["plain"].data)
     np.testing.assert_array_equal(read["lzw"].index_to_world, read["plain"].index_to_world)
     assert read["lzw"].data.max() == stack.max()
-    assert sorted(read["lzw"].voxel_size) == pytest.approx([0.05, 0.05, 0.2], rel=1e-6)
+    assert sorted(read["lzw"].voxel_size) == pytest.approx([0.05, 0.05, 0.2], rel=FLOAT32_ROUNDING_REL)
     assert read["lzw"].magnification == 1e5
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "stack.blend"))
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "stack.blend"))
@@ -183,5 +183,5 @@ def test_an_lzw_imagej_stack_imports_as_its_uncompressed_twin_with_a_true_scale_
     cam = core.camera.Camera.orthographic(core.camera.look_at((0, 0, 1.0), (0, 0, 0), up=(0, 1, 0)), 400, 300, 0.4)
     ((bar, _),) = addon.addon.bridge.legends.legends_for(scene, cam, obj, color_bar=False, scale=True)
     length, label, px = bar.ticks[0]  # true metres: 0.4 world units over 400 px are 4 um
-    assert px * 0.4 / 400 / 1e5 == pytest.approx(length, rel=1e-9)
+    assert px * 0.4 / 400 / 1e5 == pytest.approx(length, rel=SCALE_BAR_MAGNIFIED_REL)
     assert length == pytest.approx(1e-6) and label == "1 um"

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import REGISTRATION_PX
+from tolerances import BLENDER_MATRIX_ABS, REGISTRATION_PX
 from volviz.core import camera
 from volviz.core.effects import Effects
 from volviz.reference.image_metrics import weighted_centroid
@@ -55,7 +55,7 @@ def test_the_blender_grid_transform_puts_the_voxel_at_its_world_point(imported):
     obj.data.grids.load()
     grid = obj.data.grids[0]
     index_to_world = np.array(obj.matrix_world) @ np.array(grid.matrix_object)
-    np.testing.assert_allclose((index_to_world @ (*MARKED, 1.0))[:3], target, atol=1e-5)
+    np.testing.assert_allclose((index_to_world @ (*MARKED, 1.0))[:3], target, atol=BLENDER_MATRIX_ABS)
 
 
 @pytest.mark.gpu

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import ISO_MESH_IOU, ISO_MESH_RADIUS_VOXELS
+from tolerances import FLOAT32_ROUNDING_ABS, ISO_MESH_IOU, ISO_MESH_RADIUS_VOXELS
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles]
 
@@ -61,7 +61,7 @@ def test_the_mesh_lies_on_the_isosurface_and_follows_the_threshold(addon, scene,
         assert _mean_radius(mesh_obj) == pytest.approx(expected, abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
     colour = mesh_obj.data.materials[0].node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value
     tf = addon.addon.bridge.tf_settings.transfer_function_of(obj.volviz)
-    np.testing.assert_allclose(colour[:3], tf.classify(np.array([0.8]))[0][0], atol=1e-6)
+    np.testing.assert_allclose(colour[:3], tf.classify(np.array([0.8]))[0][0], atol=FLOAT32_ROUNDING_ABS)
 
 
 def test_cycles_renders_the_preview_isosurface_silhouette(addon, scene, gpu_info, tmp_path):
@@ -107,7 +107,7 @@ def test_several_isosurfaces_become_meshes_that_follow_them(addon, scene, tmp_pa
         expected = math.sqrt(-S * math.log(threshold))
         assert _mean_radius(mesh_obj) == pytest.approx(expected, abs=ISO_MESH_RADIUS_VOXELS * VOXEL)
     bsdf = inner_mesh.data.materials[0].node_tree.nodes["Principled BSDF"]
-    np.testing.assert_allclose(bsdf.inputs["Base Color"].default_value[:3], (0.2, 0.9, 0.1), atol=1e-6)
+    np.testing.assert_allclose(bsdf.inputs["Base Color"].default_value[:3], (0.2, 0.9, 0.1), atol=FLOAT32_ROUNDING_ABS)
     assert outer_mesh.data.materials[0].node_tree.nodes["Principled BSDF"].inputs["Alpha"].default_value == (
         pytest.approx(0.4)
     )

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from test_volume_series import _peak, _playing, blob_centre
 
-from tolerances import HALF_FLOAT_RELATIVE
+from tolerances import HALF_FLOAT_RELATIVE, PLAYBACK_PEAK_VOXELS
 
 
 def _decoded_from_vdb(addon, path, field, limit):
@@ -26,7 +26,7 @@ def _play(scene, prefetch, cache, obj, frames):
         scene.frame_set(frame)
         prefetch.PREFETCHER.wait_all()
         resources = cache.resources_for(obj)
-        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=PLAYBACK_PEAK_VOXELS)
 
 
 def test_a_movie_played_once_replays_from_the_cache_bit_for_bit(addon, gpu_info, scene, tmp_path, monkeypatch):
@@ -82,7 +82,9 @@ def test_a_changed_or_damaged_entry_is_decoded_again(addon, gpu_info, scene, tmp
     scene.frame_set(1)
     prefetch.PREFETCHER.wait_all()
     shown = cache.resources_for(obj).volume
-    np.testing.assert_allclose(_peak(shown), [old.data.shape[0] - 1 - blob_centre(0)[0], *blob_centre(0)[1:]], atol=0.5)
+    np.testing.assert_allclose(
+        _peak(shown), [old.data.shape[0] - 1 - blob_centre(0)[0], *blob_centre(0)[1:]], atol=PLAYBACK_PEAK_VOXELS
+    )
     _play(scene, prefetch, cache, obj, (2, 3))
     assert prefetch.STATS.cache_writes - writes == 3
     for path in result.files:

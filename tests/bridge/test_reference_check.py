@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tolerances import BLENDER_MATRIX_REL, FLOAT32_ROUNDING_ABS, FLOAT32_ROUNDING_REL
+
 pytestmark = [pytest.mark.cycles, pytest.mark.mitsuba]
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -109,7 +111,9 @@ def test_forward_scattering_under_a_sun_agrees(addon, sun_blend, tmp_path):
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     assert reference.sun is not None and reference.anisotropy == pytest.approx(0.8)
     sun = addon.addon.bridge.reference_scenes.SCENES["sun_forward_g0.8"].sun
-    np.testing.assert_allclose(reference.sun.direction, np.array(sun[0]) / np.linalg.norm(sun[0]), atol=1e-6)
+    np.testing.assert_allclose(
+        reference.sun.direction, np.array(sun[0]) / np.linalg.norm(sun[0]), atol=FLOAT32_ROUNDING_ABS
+    )
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path)
     assert report["passed"], report["noise_test"]
 
@@ -140,7 +144,7 @@ def test_more_reference_scenes_agree(addon, tmp_path, name):
         assert reference.effects.scattering == "multiple" and reference.effects.mitsuba_max_depth == -1
     elif name == "anisotropic_voxels":
         spacing = np.linalg.norm(reference.volume.index_to_world[:3, :3], axis=0)  # rotated, so column norms
-        np.testing.assert_allclose(spacing / spacing[0], [1.0, 0.8 / 1.3, 0.55 / 1.3], rtol=1e-5)
+        np.testing.assert_allclose(spacing / spacing[0], [1.0, 0.8 / 1.3, 0.55 / 1.3], rtol=BLENDER_MATRIX_REL)
     else:
         assert reference.tf.max_extinction * 0.3 > 50  # sigma_max over about the blob's diameter
     report = check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "check")
@@ -155,7 +159,7 @@ def test_a_point_light_agrees_and_its_power_unit_is_checked(addon, tmp_path):
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     (light,) = reference.points
     power_to_intensity = addon.addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY
-    np.testing.assert_allclose(light.intensity, [40.0 / power_to_intensity] * 3, rtol=1e-6)
+    np.testing.assert_allclose(light.intensity, [40.0 / power_to_intensity] * 3, rtol=FLOAT32_ROUNDING_REL)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     # The other reading of a Blender watt found in the wild, P / (4 pi^2), is pi times darker: reported.
     wrong = replace(reference, points=(replace(light, intensity=tuple(c / math.pi for c in light.intensity)),))
@@ -187,7 +191,7 @@ def test_a_spot_light_agrees_and_its_cone_angle_and_power_are_checked(addon, tmp
     (spot,) = reference.spots
     assert spot.cutoff == pytest.approx(math.radians(15.0))  # half of Blender's 30 degree Spot Size
     power_to_intensity = addon.addon.bridge.scene_lights.POINT_POWER_TO_INTENSITY
-    np.testing.assert_allclose(spot.intensity, [60.0 / power_to_intensity] * 3, rtol=1e-6)
+    np.testing.assert_allclose(spot.intensity, [60.0 / power_to_intensity] * 3, rtol=FLOAT32_ROUNDING_REL)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     for label, wrong_spot in {
         "full angle read as the half angle": replace(spot, cutoff=2 * spot.cutoff),
@@ -227,7 +231,7 @@ def test_area_lights_agree_and_their_radiance_unit_is_checked(addon, tmp_path, n
     (area,) = reference.areas
     sx, sy = (1.0, 0.5) if name.endswith("rectangle") else (0.8, 0.8)
     a = sx * sy if name.endswith("rectangle") else math.pi * sx * sy / 4
-    np.testing.assert_allclose(area.radiance, [60.0 / (math.pi * a)] * 3, rtol=1e-6)
+    np.testing.assert_allclose(area.radiance, [60.0 / (math.pi * a)] * 3, rtol=FLOAT32_ROUNDING_REL)
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     # Radiance P / A (without the Lambertian pi) is pi times too bright: reported.
     wrong = replace(reference, areas=(replace(area, radiance=tuple(c * math.pi for c in area.radiance)),))
@@ -241,7 +245,9 @@ def test_an_environment_map_agrees_and_its_orientation_is_checked(addon, tmp_pat
     scene = _open(_scene(addon, "environment_map", tmp_path))
     reference = addon.addon.bridge.scene_snapshot.reference_scene_of(scene)
     sky = addon.addon.bridge.reference_scenes.gradient_sky()
-    np.testing.assert_allclose(reference.environment_map, sky, atol=1e-6)  # read back from the saved EXR
+    np.testing.assert_allclose(
+        reference.environment_map, sky, atol=FLOAT32_ROUNDING_ABS
+    )  # read back from the saved EXR
     assert reference.environment == (0.0, 0.0, 0.0) and reference.effects.environment
     assert check.run_check(scene, spp=16, runs=4, out_dir=tmp_path / "right")["passed"]
     # A quarter turn about the vertical (u shifted by 1/4) and the map upside down: reported.

@@ -9,7 +9,13 @@ import json
 import numpy as np
 import pytest
 
-from tolerances import SPARSE_FAR_VS_DENSE_ABS, SPARSE_VS_DENSE_ABS
+from tolerances import (
+    FLOAT32_ROUNDING_REL,
+    FLOAT64_ROUNDING_REL,
+    SPARSE_FAR_VS_DENSE_ABS,
+    SPARSE_INFO_SUM_REL,
+    SPARSE_VS_DENSE_ABS,
+)
 from volviz.core import camera, transfer_function
 from volviz.core.empty_space import brick_value_ranges
 from volviz.core.lighting import Shading
@@ -58,7 +64,7 @@ def test_stored_bricks_hold_every_voxel_of_the_box(background):
         else:
             at = (slot % ax, slot // ax % ay, slot // (ax * ay))
             assert np.array_equal(atlas[tuple(slice(STORED * a, STORED * a + STORED) for a in at)], window), b
-    assert sparse.stats().sum == pytest.approx(float(volume.data.sum(dtype=np.float64)), rel=1e-12)
+    assert sparse.stats().sum == pytest.approx(float(volume.data.sum(dtype=np.float64)), rel=FLOAT64_ROUNDING_REL)
 
 
 def test_brick_ranges_bound_what_every_sample_reads():
@@ -214,7 +220,7 @@ def test_the_command_line_previews_a_far_flung_cloud(addon, volviz, tmp_path):
     info = json.loads(volviz("info", both, "--json").stdout.strip().splitlines()[-1])["grids"][0]
     piece = addon.addon.bridge.vdb_read.read_vdb(_alone)[0].data
     assert info["shape"] == [FAR + CLOUD_EDGE + 2] * 3  # the active box and a voxel of background around it
-    assert info["sum"] == pytest.approx(2 * float(piece.sum(dtype=np.float64)), rel=1e-9)
+    assert info["sum"] == pytest.approx(2 * float(piece.sum(dtype=np.float64)), rel=SPARSE_INFO_SUM_REL)
     done = volviz("preview", both, "--mode", "mip", "--out", tmp_path / "far.png", "--json")
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert report["level"] == 0  # full resolution
@@ -325,7 +331,7 @@ def test_a_clouds_bricks_are_read_again_from_the_brick_cache_while_its_vdb_is_th
     path = _write_vdb(addon, path, [((0, 0, 0), 0.5 * piece), ((FAR,) * 3, 0.5 * piece)])
     changed = vdb_read.read_vdb_preview(path)
     assert len(scans) == 2
-    assert changed.values().max() == pytest.approx(0.5 * first.values().max(), rel=1e-6)
+    assert changed.values().max() == pytest.approx(0.5 * first.values().max(), rel=FLOAT32_ROUNDING_REL)
     bricks_file = brick_cache.root() / f"{brick_cache._stem(path, 'density')}.bricks.npy"
     bricks_file.write_bytes(bricks_file.read_bytes()[:-100])  # cut short
     damaged = vdb_read.read_vdb_preview(path)

@@ -16,6 +16,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tolerances import (
+    OPAQUE_MEDIUM_P99_MAX,
+    VALUE_SCALE_MEAN_ABS,
+    VALUE_SCALE_NOISE_RATIO,
+    WHITE_FURNACE_MEAN_ABS,
+    WHITE_FURNACE_MEDIAN_ABS,
+)
+
 pytestmark = [pytest.mark.cycles, pytest.mark.mitsuba, pytest.mark.slow]
 ENGINES = ("cycles", "mitsuba")
 
@@ -42,8 +50,8 @@ def test_albedo_one_in_a_white_furnace_is_invisible(addon, tmp_path, engine):
     assert reference.effects.scattering == "multiple"
     image = check.render_engine(scene, engine, spp=32, reference=reference)
     _assert_sane(image)
-    assert abs(image.mean() - 1.0) < 0.02, image.mean()
-    assert np.percentile(np.abs(image - 1.0), 50) < 0.1
+    assert abs(image.mean() - 1.0) < WHITE_FURNACE_MEAN_ABS, image.mean()
+    assert np.percentile(np.abs(image - 1.0), 50) < WHITE_FURNACE_MEDIAN_ABS
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -59,7 +67,7 @@ def test_a_medium_of_optical_depth_1e4_is_opaque_and_finite(addon, tmp_path, eng
     hit = image.mean(axis=-1) < 0.99
     assert hit.mean() > 0.2, "the dense blobs should cover part of the view"
     assert image[hit].mean() < 0.8
-    assert np.percentile(image[hit], 99) < 1.2
+    assert np.percentile(image[hit], 99) < OPAQUE_MEDIUM_P99_MAX
 
 
 @pytest.mark.parametrize("scale", [1e-6, 1e6])
@@ -86,5 +94,5 @@ def test_values_far_from_one_reach_cycles_intact(addon, tmp_path, scale):
     a, b, scaled = render(1.0, 3), render(1.0, 4), render(scale, 3)
     _assert_sane(scaled)
     noise = np.sqrt(np.mean((a - b) ** 2))
-    assert np.sqrt(np.mean((scaled - a) ** 2)) < 1.3 * noise
-    assert abs(scaled.mean() - a.mean()) < 0.01
+    assert np.sqrt(np.mean((scaled - a) ** 2)) < VALUE_SCALE_NOISE_RATIO * noise
+    assert abs(scaled.mean() - a.mean()) < VALUE_SCALE_MEAN_ABS
