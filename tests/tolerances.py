@@ -427,3 +427,22 @@ MOVIE_STEPS_DIFFER = 1e-4
 SPARSE_INFO_SUM_REL = 1e-9
 # A scale bar's tick under a magnification of 1e5 against its length in true metres.
 SCALE_BAR_MAGNIFIED_REL = 1e-9
+
+# -- tests/cli -----------------------------------------------------------------------------
+# A clip plane across the rays: the median cut depth within this many ray steps of the plane
+# (the test's bound beside CLIP_PLANE_CUT_STEPS per ray); away from it (0.01) the kept
+# side's opacity is the full slab's.
+CLIP_PLANE_MEDIAN_CUT_STEPS = 0.1
+CLIP_PLANE_KEPT_ALPHA_REL = 1e-3
+# A SWIFT snapshot's named length unit (AU, km, ...) against the snapshot's own value.
+SWIFT_NAMED_UNIT_REL = 1e-3
+# A legend tick's row (pixels) against its value's place on the bar: float64 arithmetic.
+LEGEND_TICK_ROW_PX = 1e-9
+# A legend tick's printed label against its value.
+LEGEND_LABEL_REL = 1e-6
+# The quality study: halving the step divides a second-order error by about 4 (at least
+# this here); the naive scheme equals the opacity-corrected one at one sample per voxel;
+# the SPH resampling's mass error stays below STUDY_SPH_MASS_ERROR.
+STUDY_SECOND_ORDER_MIN_RATIO = 2.5
+STUDY_NAIVE_AT_ONE_SAMPLE_REL = 1e-5
+STUDY_SPH_MASS_ERROR = 1e-4

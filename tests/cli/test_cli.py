@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tolerances import FLOAT64_ROUNDING_REL, VDB_AFFINE_ABS
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -49,9 +51,9 @@ def test_import_grid_writes_a_vdb_that_reads_back_the_same(volviz, tmp_path):
     a, b = imported["grids"][0], info["grids"][0]
     assert a["shape"] == b["shape"] == [6, 5, 4]
     np.testing.assert_allclose(
-        b["index_to_world"], [[0.1, 0, 0, 1], [0, 0.2, 0, 2], [0, 0, 0.3, 3], [0, 0, 0, 1]], atol=1e-12
+        b["index_to_world"], [[0.1, 0, 0, 1], [0, 0.2, 0, 2], [0, 0, 0.3, 3], [0, 0, 0, 1]], atol=VDB_AFFINE_ABS
     )
-    assert b["sum"] == pytest.approx(float(data.sum(dtype=np.float64)), rel=1e-12)
+    assert b["sum"] == pytest.approx(float(data.sum(dtype=np.float64)), rel=FLOAT64_ROUNDING_REL)
     assert (b["min"], b["max"]) == (float(data.min()), float(data.max()))
 
 

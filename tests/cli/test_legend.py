@@ -10,7 +10,16 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tolerances import LEGEND_BAR_ABS, LEGEND_DRAW_ABS, LEGEND_PNG_ABS, LEGEND_TICK_COLOR_ABS
+from tolerances import (
+    FLOAT32_ROUNDING_ABS,
+    FLOAT64_ROUNDING_REL,
+    LEGEND_BAR_ABS,
+    LEGEND_DRAW_ABS,
+    LEGEND_LABEL_REL,
+    LEGEND_PNG_ABS,
+    LEGEND_TICK_COLOR_ABS,
+    LEGEND_TICK_ROW_PX,
+)
 from volviz.core import legend
 from volviz.core import transfer_function as tfm
 from volviz.core.camera import Camera, look_at
@@ -47,10 +56,10 @@ def test_the_bar_shows_the_tf_and_the_ticks_sit_at_their_values(case):
     for value, label, y in bar.ticks:
         assert vmin <= value <= vmax
         u = u_of(value, vmin, vmax)
-        assert y == pytest.approx(top + (1.0 - u) * length, abs=1e-9)
+        assert y == pytest.approx(top + (1.0 - u) * length, abs=LEGEND_TICK_ROW_PX)
         row = min(int(y), bottom - 1)
         np.testing.assert_allclose(bar.rgba[row, x0, :3], linear_to_srgb(tf.color_at(u)), atol=LEGEND_TICK_COLOR_ABS)
-        assert float(label) == pytest.approx(value, rel=1e-6)
+        assert float(label) == pytest.approx(value, rel=LEGEND_LABEL_REL)
 
 
 def test_ticks_are_round_numbers():
@@ -73,10 +82,10 @@ def test_the_scale_bar_is_as_long_as_its_label(ortho):
         cam = Camera.perspective(c2w, 400, 300, math.radians(40))
         expected = 2.0 * 5.0 * math.tan(math.radians(20)) / 400  # at the target's distance
     units = legend.world_per_pixel(cam, legend.view_depth(c2w, (0.0, 0.0, 0.0)))
-    assert units == pytest.approx(expected, rel=1e-12)
+    assert units == pytest.approx(expected, rel=FLOAT64_ROUNDING_REL)
     bar = legend.scale_bar(units, "m")
     length, label, px = bar.ticks[0]
-    assert px * units == pytest.approx(length, rel=1e-12)
+    assert px * units == pytest.approx(length, rel=FLOAT64_ROUNDING_REL)
     mantissa = length / 10 ** math.floor(math.log10(length))
     assert round(mantissa, 9) in (1.0, 2.0, 5.0) and 120 / 2.5 <= px <= 120
     x0, _, x1, _ = bar.bar
@@ -92,7 +101,7 @@ def test_a_scale_bar_under_a_centimetre_says_its_length_with_an_si_prefix(length
     # A bar for a microscope's or cryo-EM map's pixels: 120 px at length / 100 a pixel are
     # one 1-2-5 length, labelled with the prefix that makes it 1..999.
     bar = legend.scale_bar(length / 100)
-    assert bar.ticks[0][0] == pytest.approx(length, rel=1e-12) and bar.ticks[0][1] == label
+    assert bar.ticks[0][0] == pytest.approx(length, rel=FLOAT64_ROUNDING_REL) and bar.ticks[0][1] == label
 
 
 def test_compositing_shows_the_legends_own_colours_in_srgb():
@@ -103,7 +112,7 @@ def test_compositing_shows_the_legends_own_colours_in_srgb():
     x, y = legend.placement((400, 300), bar.size, "bottom_left", 5)
     x0, top, x1, bottom = bar.bar
     np.testing.assert_allclose(
-        linear_to_srgb(out[y + top : y + bottom, x + x0, :3]), bar.rgba[top:bottom, x0, :3], atol=1e-6
+        linear_to_srgb(out[y + top : y + bottom, x + x0, :3]), bar.rgba[top:bottom, x0, :3], atol=FLOAT32_ROUNDING_ABS
     )
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tolerances import AFFINE_IN_METRES_ZERO_ABS, FLOAT64_ROUNDING_REL
 from volviz.core.readers import read_grid
 
 NOTE = "no unit stated: taken as mm, as NIfTI readers do"
@@ -26,7 +27,9 @@ def test_nibabels_standard_nifti_states_no_unit_and_is_placed_in_millimetres():
     assert image.header.get_xyzt_units()[0] == "unknown"
     (volume,) = read_grid(_standard())
     assert (volume.length_unit, volume.world_scale, volume.placement_note) == ("mm", 1e-3, NOTE)
-    np.testing.assert_allclose(volume.index_to_world[:3], 1e-3 * image.affine[:3], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        volume.index_to_world[:3], 1e-3 * image.affine[:3], rtol=FLOAT64_ROUNDING_REL, atol=AFFINE_IN_METRES_ZERO_ABS
+    )
     assert volume.stats().as_dict()["placement_note"] == NOTE
 
 
@@ -40,8 +43,8 @@ def test_a_written_nifti_without_a_unit_is_millimetres_one_with_a_unit_is_in_it(
     assert nibabel.load(tmp_path / "none.nii.gz").header["xyzt_units"] == 0
     (volume,) = read_grid(tmp_path / "none.nii.gz")
     assert (volume.length_unit, volume.placement_note) == ("mm", NOTE)
-    assert volume.voxel_size == pytest.approx((2e-3, 2e-3, 3e-3), rel=1e-12)
-    np.testing.assert_allclose(volume.index_to_world[:3, 3], [0.01, -0.02, 0.005], rtol=1e-12)
+    assert volume.voxel_size == pytest.approx((2e-3, 2e-3, 3e-3), rel=FLOAT64_ROUNDING_REL)
+    np.testing.assert_allclose(volume.index_to_world[:3, 3], [0.01, -0.02, 0.005], rtol=FLOAT64_ROUNDING_REL)
     # A scale given is the metres per file unit: nothing is taken.
     (given,) = read_grid(tmp_path / "none.nii.gz", scale=1.0)
     assert (given.world_scale, given.placement_note) == (1.0, "") and given.voxel_size == (2.0, 2.0, 3.0)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from test_readers_formats import _marked_voxel_world, assert_names
 
+from tolerances import FLOAT64_ROUNDING_REL
 from volviz.core.errors import VolVizError
 from volviz.core.readers import format_for, grid_time_steps, read_grid
 from volviz.core.readers.ome_zarr import levels_of
@@ -78,7 +79,7 @@ def test_ngff_04_channels_time_and_physical_placement(tmp_path):
         np.testing.assert_allclose(
             where,
             [(10.0 + 7 * 0.25) * 1e-6, (-1.0 + (rows - 1 - 5) * 0.5) * 1e-6, (4.0 + 3 * 2.0) * 1e-6],
-            rtol=1e-12,
+            rtol=FLOAT64_ROUNDING_REL,
         )
 
 
@@ -86,9 +87,11 @@ def test_a_coarser_level_has_its_own_scale(tmp_path):
     path = write_ngff_04(tmp_path / "tissue.ome.zarr")
     fine, coarse = read_grid(path)[0], read_grid(path, level=1)[0]
     assert fine.shape == (20, 16, 6) and coarse.shape == (10, 8, 3)
-    np.testing.assert_allclose(np.asarray(coarse.voxel_size) / np.asarray(fine.voxel_size), 2.0, rtol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(coarse.voxel_size) / np.asarray(fine.voxel_size), 2.0, rtol=FLOAT64_ROUNDING_REL
+    )
     # The boxes start at the same translation (the coarse rows are mirrored within their own box).
-    np.testing.assert_allclose(coarse.index_to_world[:3, 3], fine.index_to_world[:3, 3], rtol=1e-12)
+    np.testing.assert_allclose(coarse.index_to_world[:3, 3], fine.index_to_world[:3, 3], rtol=FLOAT64_ROUNDING_REL)
 
 
 def test_ngff_05_on_zarr_v3_in_nanometres(tmp_path):
@@ -111,8 +114,8 @@ def test_ngff_05_on_zarr_v3_in_nanometres(tmp_path):
     (volume,) = read_grid(path)
     assert volume.field_name == "em"
     np.testing.assert_array_equal(volume.data, data.transpose(2, 1, 0)[:, ::-1, :])
-    np.testing.assert_allclose(volume.voxel_size, (2e-9, 4e-9, 6e-9), rtol=1e-12)
-    np.testing.assert_allclose(volume.index_to_world[:3, 3], (14e-9, 12e-9, 10e-9), rtol=1e-12)
+    np.testing.assert_allclose(volume.voxel_size, (2e-9, 4e-9, 6e-9), rtol=FLOAT64_ROUNDING_REL)
+    np.testing.assert_allclose(volume.index_to_world[:3, 3], (14e-9, 12e-9, 10e-9), rtol=FLOAT64_ROUNDING_REL)
 
 
 def test_bad_ome_zarr_is_refused_naming_the_file(tmp_path):

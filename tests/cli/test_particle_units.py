@@ -15,6 +15,7 @@ import h5py
 import numpy as np
 import pytest
 
+from tolerances import FLOAT64_ROUNDING_REL, SWIFT_NAMED_UNIT_REL
 from volviz.core.errors import VolVizError
 from volviz.core.particle_readers import read_particles
 
@@ -68,7 +69,9 @@ def test_a_swift_snapshots_length_unit_is_recognised(tmp_path, u_l, name, metres
     notes = []
     particles = read_particles(write_snapshot(tmp_path / "snap.hdf5", units=u_l), notes=notes)
     assert particles.length_unit == name
-    assert particles.metres_per_unit == pytest.approx(metres, rel=1e-3 if name != "2.5e+10 cm" else 1e-12)
+    assert particles.metres_per_unit == pytest.approx(
+        metres, rel=SWIFT_NAMED_UNIT_REL if name != "2.5e+10 cm" else FLOAT64_ROUNDING_REL
+    )
     assert particles.positions.max() <= 10.0  # the file's numbers, not metres
     assert any(name in note and "U_L" in note for note in notes), notes
 

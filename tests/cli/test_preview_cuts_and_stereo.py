@@ -7,7 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import CAMERA_ROUNDING_ABS, CLIP_PLANE_CUT_STEPS, STEREO_EYE_ABS
+from tolerances import (
+    CAMERA_ROUNDING_ABS,
+    CLIP_PLANE_CUT_STEPS,
+    CLIP_PLANE_KEPT_ALPHA_REL,
+    CLIP_PLANE_MEDIAN_CUT_STEPS,
+    STEREO_EYE_ABS,
+)
 
 VOXEL = 0.1
 N = 16
@@ -57,7 +63,7 @@ def test_a_plane_across_the_rays_cuts_at_its_depth(addon, volviz, slab, tmp_path
     top = (N - 0.5) * VOXEL
     step = VOXEL / 2.0  # two samples per voxel, the default
     np.testing.assert_allclose(top - kept, cut, atol=CLIP_PLANE_CUT_STEPS * step)
-    assert abs(float(np.median(top - kept)) - cut) < 0.1 * step
+    assert abs(float(np.median(top - kept)) - cut) < CLIP_PLANE_MEDIAN_CUT_STEPS * step
 
 
 def test_an_oblique_plane_keeps_the_side_its_equation_keeps(addon, volviz, slab, tmp_path):
@@ -71,7 +77,7 @@ def test_an_oblique_plane_keeps_the_side_its_equation_keeps(addon, volviz, slab,
     side = (x[None, :] * n[0] + y[:, None] * n[1]) + d
     assert np.all(alpha[side < -0.01] == 0.0)
     full = 1.0 - math.exp(-N * VOXEL)
-    np.testing.assert_allclose(alpha[side > 0.01], full, rtol=1e-3)
+    np.testing.assert_allclose(alpha[side > 0.01], full, rtol=CLIP_PLANE_KEPT_ALPHA_REL)
     assert (side < -0.01).sum() > 50 and (side > 0.01).sum() > 50
 
 

@@ -11,6 +11,7 @@ import json
 import numpy as np
 import pytest
 
+from tolerances import STUDY_NAIVE_AT_ONE_SAMPLE_REL, STUDY_SECOND_ORDER_MIN_RATIO, STUDY_SPH_MASS_ERROR
 from volviz.core import quality_presets
 from volviz.reference.study_report import load_study
 
@@ -68,10 +69,10 @@ def test_preview_errors_follow_the_theory_of_each_scheme(study):
     naive = _curve(preview, "post-classified, no opacity correction", "rmse")
     pre = _curve(preview, "pre-classified", "rmse")
     # Second order: halving the step divides the error by about 4 (at least 2.5 here).
-    assert np.all(corrected[:-1] / corrected[1:] > 2.5), corrected
+    assert np.all(corrected[:-1] / corrected[1:] > STUDY_SECOND_ORDER_MIN_RATIO), corrected
     # The naive scheme is the corrected one at exactly one sample per voxel, and wrong elsewhere.
     one = spv.index(1.0)
-    assert naive[one] == pytest.approx(corrected[one], rel=1e-5)
+    assert naive[one] == pytest.approx(corrected[one], rel=STUDY_NAIVE_AT_ONE_SAMPLE_REL)
     assert naive[-1] > 10 * corrected[-1]
     # Pre-classification converges to another integral: its error stalls at its bias.
     assert pre[-1] > 10 * corrected[-1]
@@ -114,7 +115,7 @@ def test_resampling_keeps_mass_and_renderers_noise_falls_with_samples(study):
     out, _ = study
     _, sweeps = load_study(out / "study.json")
     by_name = {s.name: s for s in sweeps}
-    assert max(m.errors["mass"] for m in by_name["sph"].measurements) < 1e-4
+    assert max(m.errors["mass"] for m in by_name["sph"].measurements) < STUDY_SPH_MASS_ERROR
     for name in ("cycles", "mitsuba"):
         sweep = by_name[name]
         spp = np.array(sorted(m.value for m in sweep.measurements))
