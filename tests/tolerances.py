@@ -446,3 +446,24 @@ LEGEND_LABEL_REL = 1e-6
 STUDY_SECOND_ORDER_MIN_RATIO = 2.5
 STUDY_NAIVE_AT_ONE_SAMPLE_REL = 1e-5
 STUDY_SPH_MASS_ERROR = 1e-4
+
+# -- tests/journeys ------------------------------------------------------------------------
+# `volviz check` on the lit scene: the RMSE over the image's range, where Cycles' noise is
+# not below the difference; and the check's own pass (the bounds the test states).
+LIT_CHECK_RMSE_OVER_RANGE = 0.01
+LIT_CHECK_PASS_RMSE_OVER_RANGE = 0.02
+# A rendered orbit frame against `volviz preview` from that frame's camera (given as text
+# to 12 digits).
+ORBIT_FRAME_VS_PREVIEW_ABS = 2e-4
+# A keyed TF range and clip plane rendered as frame 3 against the still set by hand (the
+# same seed).
+KEYED_VS_HAND_FRAME_ABS = 1e-5
+# A slow-motion frame against the baked step it shows, relative to its difference from the
+# next step.
+SAME_STEP_VS_OTHER_RATIO = 1e-3
+# The gallery's check: the power to see a 1 % bias in its 3 runs.
+GALLERY_DETECTABLE_BIAS = 0.01
+# A baked series' maxima step by exactly 2.5 (T = x + 10 t at the same voxels): float32.
+BAKED_SERIES_MAXIMA_ABS = 1e-4
+# Steps interpolated on the GPU against the baked in-between file (the bound the test states).
+INTERPOLATED_VS_BAKED_STEP_ABS = 2e-5

@@ -17,6 +17,8 @@ import signal
 import numpy as np
 import pytest
 
+from tolerances import KEYED_VS_HAND_FRAME_ABS, ORBIT_FRAME_VS_PREVIEW_ABS, SAME_STEP_VS_OTHER_RATIO
+
 pytestmark = [pytest.mark.gpu]
 
 SIZE = (48, 36)
@@ -81,7 +83,7 @@ def test_a_turntable_shows_what_volviz_preview_draws_from_each_frames_camera(add
         command = ["preview", str(vdb), "--out", str(drawn), "--width", str(SIZE[0]), "--height", str(SIZE[1])]
         assert main([*command, f"--eye={view[0]}", f"--target={view[1]}", f"--up={view[2]}", f"--fov={fov:.12g}"]) == 0
         frame = _read(addon, tmp_path / f"orbit_{k + 1:04d}.exr")
-        np.testing.assert_allclose(frame[..., :3], _read(addon, drawn)[..., :3], atol=2e-4)
+        np.testing.assert_allclose(frame[..., :3], _read(addon, drawn)[..., :3], atol=ORBIT_FRAME_VS_PREVIEW_ABS)
         seen.append(frame)
     assert np.abs(seen[0] - seen[2]).max() > 0.05, "half a turn shows the blob from the other side"
 
@@ -134,7 +136,7 @@ def test_a_keyed_tf_range_and_clip_plane_render_as_the_stills_set_by_hand(addon,
         # The still rendered as frame 3 too: Cycles' seed is the frame.
         assert main(["render", str(still), "--engine", engine, "--frames", "3-3", *spp, "--out", str(hand_frame)]) == 0
         a, b = _read(addon, keyed_frame), _read(addon, hand_frame)
-        np.testing.assert_allclose(a, b, atol=1e-5, err_msg=engine)
+        np.testing.assert_allclose(a, b, atol=KEYED_VS_HAND_FRAME_ABS, err_msg=engine)
         first = tmp_path / f"first_{engine}.exr"
         assert main(["render", str(animated), "--engine", engine, "--frames", "1-1", *spp, "--out", str(first)]) == 0
         assert np.abs(_read(addon, first) - a).max() > 0.02, f"{engine}: the keys must move the look"
@@ -258,4 +260,4 @@ def test_a_movie_at_half_speed_holds_each_step_two_frames_in_every_engine(addon,
     for engine in (1, 2, 3):  # the VolViz engine, Cycles, EEVEE
         same = np.abs(slow[4][engine] - baked[2][engine]).mean()
         other = np.abs(slow[4][engine] - baked[3][engine]).mean()
-        assert same < 1e-3 * other, (engine, same, other)
+        assert same < SAME_STEP_VS_OTHER_RATIO * other, (engine, same, other)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tolerances import EEVEE_STEEP_TF_BIAS, EEVEE_VOLUME_BIAS
+from tolerances import EEVEE_STEEP_TF_BIAS, EEVEE_VOLUME_BIAS, GALLERY_DETECTABLE_BIAS
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
 
@@ -266,4 +266,4 @@ def test_the_mri_check_as_the_issue_ran_it_passes(addon, gpu_info, tmp_path):
     status = main([*check, "--out", str(tmp_path / "check"), "--json"])
     report = json.loads((tmp_path / "check" / "report.json").read_text())
     assert status == 0 and report["verdict"] == "PASS", {k: report[k] for k in ("verdict", "noise_test", "runs")}
-    assert report["detectable_bias"] < 0.01  # the power to see a 1 % bias, in those 3 runs
+    assert report["detectable_bias"] < GALLERY_DETECTABLE_BIAS  # the power to see a 1 % bias, in those 3 runs

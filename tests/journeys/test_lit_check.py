@@ -7,6 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from tolerances import LIT_CHECK_PASS_RMSE_OVER_RANGE, LIT_CHECK_RMSE_OVER_RANGE
+
 pytestmark = [pytest.mark.cycles]
 
 
@@ -22,8 +24,8 @@ def test_the_lit_preview_matches_cycles_within_two_percent(volviz, lit_blend, tm
     report = json.loads(done.stdout.strip().splitlines()[-1])
     metrics = report["metrics"]
     assert metrics["image_range"] > 0.3  # the sun lights the blobs
-    assert metrics["cycles_noise_below_difference"] or metrics["rmse_over_range"] < 0.01
-    assert report["passed"] and metrics["rmse_over_range"] <= 0.02, metrics
+    assert metrics["cycles_noise_below_difference"] or metrics["rmse_over_range"] < LIT_CHECK_RMSE_OVER_RANGE
+    assert report["passed"] and metrics["rmse_over_range"] <= LIT_CHECK_PASS_RMSE_OVER_RANGE, metrics
     for name in ("preview.png", "cycles.png", "difference.png", "report.md"):
         assert (tmp_path / name).stat().st_size > 0
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tolerances import SPH_GPU_VS_CPU_REL
+from tolerances import SPH_GPU_VS_CPU_REL, SPH_MASS_REL
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -54,7 +54,7 @@ def test_operator_makes_one_volume_with_a_grid_per_field(addon, scene, tmp_path)
     cpu, report = core.sph_deposit.resample_cpu(core.sph_deposit.plan_deposit(particles, grid, ["density"], settings))
     full = addon.addon.bridge.fields_on_demand.place_on_grid(vdb, grid).data
     assert np.abs(full - cpu["density"]).max() / cpu["density"].max() < SPH_GPU_VS_CPU_REL
-    assert abs(report.mass_on_grid / 2.0 - 1) < 1e-3
+    assert abs(report.mass_on_grid / 2.0 - 1) < SPH_MASS_REL
 
 
 def test_a_field_added_later_is_the_only_one_resampled(addon, scene, tmp_path):

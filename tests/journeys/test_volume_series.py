@@ -9,6 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tolerances import (
+    BAKED_SERIES_MAXIMA_ABS,
+    FLOAT32_ROUNDING_ABS,
+    FLOAT32_ROUNDING_REL,
+    INTERPOLATED_VS_BAKED_STEP_ABS,
+    PLAYBACK_PEAK_VOXELS,
+)
 from volviz.core.errors import VolVizError
 from volviz.core.time_series import find_series, sequence_frame
 
@@ -194,7 +201,7 @@ def _assert_one_step_per_time(addon, path, tmp_path):
     read_vdb = addon.addon.bridge.vdb_read.read_vdb
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
-    assert np.allclose(np.diff(maxima), 2.5, atol=1e-4)  # T = x + 10 t at the same voxels
+    assert np.allclose(np.diff(maxima), 2.5, atol=BAKED_SERIES_MAXIMA_ABS)  # T = x + 10 t at the same voxels
 
 
 def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
@@ -236,7 +243,7 @@ def test_playback_decodes_the_next_steps_ahead_and_counts_stalls(addon, gpu_info
         scene.frame_set(frame)  # runs the frame-change handler: requests frames ahead
         prefetch.PREFETCHER.wait_all()
         resources = cache.resources_for(obj)
-        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=PLAYBACK_PEAK_VOXELS)
 
     scene.frame_set(1)
     prefetch.PREFETCHER.wait_all()
@@ -267,7 +274,7 @@ def test_playback_uploads_the_next_step_between_frames(addon, gpu_info, scene, t
     def show(frame):
         scene.frame_set(frame)
         resources = cache.resources_for(obj)
-        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=PLAYBACK_PEAK_VOXELS)
         prefetch.PREFETCHER.wait_all()
 
     def swapped_in_ahead(frame):
@@ -310,7 +317,7 @@ def test_a_movie_within_the_texture_budget_replays_without_uploads(
         scene.frame_set(frame)
         prefetch.PREFETCHER.wait_all()
         resources = cache.resources_for(obj)
-        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=0.5)
+        np.testing.assert_allclose(_peak(resources.volume), blob_centre(frame - 1), atol=PLAYBACK_PEAK_VOXELS)
     assert len(uploaded) == uploads
 
 
@@ -357,7 +364,7 @@ def test_decoded_steps_stay_in_memory_up_to_the_budget(addon, gpu_info, scene, t
     before = prefetch.STATS.stalls
     scene.frame_set(1)
     resources = cache.resources_for(obj)
-    np.testing.assert_allclose(_peak(resources.volume), blob_centre(0), atol=0.5)
+    np.testing.assert_allclose(_peak(resources.volume), blob_centre(0), atol=PLAYBACK_PEAK_VOXELS)
     assert prefetch.STATS.stalls - before == stalls
 
 
@@ -420,8 +427,8 @@ def test_slow_motion_frames_blend_their_two_steps_on_the_gpu(addon, gpu_info, sc
         baked, image, cut_image = images()
         obj.volviz.interpolate_steps = True
         assert baked.next_tex is None and image[..., 3].max() > 0.05
-        assert np.abs(blended - image).max() < 2e-5
-        assert np.abs(cut_blended - cut_image).max() < 2e-5 and cut_image[..., 3].max() > 0
+        assert np.abs(blended - image).max() < INTERPOLATED_VS_BAKED_STEP_ABS
+        assert np.abs(cut_blended - cut_image).max() < INTERPOLATED_VS_BAKED_STEP_ABS and cut_image[..., 3].max() > 0
 
 
 def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path):
@@ -435,8 +442,8 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     assert [f.name for f in result.files] == [f"blob_{n:04d}.vdb" for n in range(1, 8)]
     a, b = read(result.files[0])[0].data, read(result.files[3])[0].data
     for j, w in ((1, 1 / 3), (2, 2 / 3)):
-        np.testing.assert_allclose(read(result.files[j])[0].data, (1 - w) * a + w * b, atol=1e-6)
-    np.testing.assert_allclose(_peak(read(result.files[6])[0]), blob_centre(2), atol=0.5)
+        np.testing.assert_allclose(read(result.files[j])[0].data, (1 - w) * a + w * b, atol=FLOAT32_ROUNDING_ABS)
+    np.testing.assert_allclose(_peak(read(result.files[6])[0]), blob_centre(2), atol=PLAYBACK_PEAK_VOXELS)
     np.testing.assert_allclose(result.times[1], result.times[0] + (result.times[3] - result.times[0]) / 3)
     obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
     assert obj.data.frame_duration == 7
@@ -472,7 +479,7 @@ def test_a_4d_nifti_imports_as_a_volume_sequence_of_its_time_steps(addon, scene,
         scene.frame_set(1 + k)
         volume = read_vdb(addon.addon.bridge.sequence_frames.volume_file_at(obj))[0]
         assert volume.magnification == 10.0
-        np.testing.assert_allclose(volume.voxel_size, (0.02,) * 3, rtol=1e-6)
+        np.testing.assert_allclose(volume.voxel_size, (0.02,) * 3, rtol=FLOAT32_ROUNDING_REL)
         np.testing.assert_allclose(_peak(volume), blob_centre(k))  # its voxel index
 
 
@@ -487,7 +494,9 @@ def test_bake_command_on_a_4d_file_places_it_and_refuses_ignored_options(tmp_pat
     )
     assert len(out["files"]) == 2
     placed = json.loads(volviz("info", out["files"][1], "--json").stdout.strip().splitlines()[-1])["grids"][0]
-    np.testing.assert_allclose(placed["voxel_size"], (0.01,) * 3, rtol=1e-6)  # the voxel size given, not 2 mm
+    np.testing.assert_allclose(
+        placed["voxel_size"], (0.01,) * 3, rtol=FLOAT32_ROUNDING_REL
+    )  # the voxel size given, not 2 mm
     refused = volviz("bake", path, "--out", tmp_path / "other", "--resolution", "64", expect=2)
     assert "--resolution would be ignored for a grid series" in refused.stderr
     assert not (tmp_path / "other").exists()
