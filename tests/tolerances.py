@@ -467,3 +467,15 @@ GALLERY_DETECTABLE_BIAS = 0.01
 BAKED_SERIES_MAXIMA_ABS = 1e-4
 # Steps interpolated on the GPU against the baked in-between file (the bound the test states).
 INTERPOLATED_VS_BAKED_STEP_ABS = 2e-5
+
+# -- tests/ui ------------------------------------------------------------------------------
+# Stereo: off-axis eyes see the convergence point on the same pixel (centroids, pixels);
+# parallel eyes see it f b / D pixels apart (relative), or in the viewport's stereo pair
+# (pixels).
+STEREO_CONVERGENCE_PX = 0.05
+STEREO_PARALLEL_DISPARITY_REL = 0.02
+STEREO_DISPARITY_PX = 0.5
+# `volviz preview`'s EXR against render_offscreen in this process from the camera it reports.
+PREVIEW_EXR_VS_OFFSCREEN_ABS = 1e-6
+# F12 of isosurfaces with the VolViz engine against render_offscreen from the scene's camera.
+ISO_ENGINE_VS_PREVIEW_ABS = 1e-5

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from test_cli import _last_json, _read_exr
 
-from tolerances import ISO_SURFACE_VOXELS
+from tolerances import FLOAT32_ROUNDING_ABS, ISO_ENGINE_VS_PREVIEW_ABS, ISO_SURFACE_VOXELS, PREVIEW_EXR_VS_OFFSCREEN_ABS
 from volviz.core import analytic_fields, camera, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.volume import Volume, affine_from_voxel_size
@@ -55,8 +55,12 @@ def test_several_isosurfaces_land_on_both_radii_and_composite_in_depth_order(add
     image, _ = draw(0.5)
     distance = np.linalg.norm(np.cross(origins - centre, dirs), axis=-1)  # of each ray from the centre
     core, shell = distance < 0.25, (distance > 0.35) & (distance < 0.55)
-    np.testing.assert_allclose(image[core], np.broadcast_to((0.5, 0.5, 0.0, 1.0), image[core].shape), atol=1e-6)
-    np.testing.assert_allclose(image[shell], np.broadcast_to((0.75, 0.0, 0.0, 0.75), image[shell].shape), atol=1e-6)
+    np.testing.assert_allclose(
+        image[core], np.broadcast_to((0.5, 0.5, 0.0, 1.0), image[core].shape), atol=FLOAT32_ROUNDING_ABS
+    )
+    np.testing.assert_allclose(
+        image[shell], np.broadcast_to((0.75, 0.0, 0.0, 0.75), image[shell].shape), atol=FLOAT32_ROUNDING_ABS
+    )
 
 
 def _along_ray(cam, ndc_depth):
@@ -90,7 +94,9 @@ def test_volviz_preview_draws_several_isosurfaces(volviz, addon, tmp_path):
     raymarch = addon.gpu_shaders.raymarch
     resources = raymarch.VolumeResources.create(read, transfer_function.constant((-1.0, 1.0), 1.0))
     settings = PreviewSettings(mode="iso", isosurfaces=((0.0, (1, 0, 0), 0.5), (0.3, (0, 1, 0), 1.0)))
-    np.testing.assert_allclose(image, raymarch.render_offscreen(resources, cam, settings), atol=1e-6)
+    np.testing.assert_allclose(
+        image, raymarch.render_offscreen(resources, cam, settings), atol=PREVIEW_EXR_VS_OFFSCREEN_ABS
+    )
     assert image[..., 1].max() > 0.2 and image[..., 0].max() > 0.4  # both surfaces seen
     done = volviz(*args, "--mode", "mip", "--isosurface", "0.1", expect=2)
     assert "--mode iso" in done.stderr
@@ -133,4 +139,4 @@ def test_add_isosurface_in_the_panel_and_f12_draws_both(addon, scene, gpu_info, 
     )  # fmt: skip
     expected = raymarch.render_offscreen(resources, cam, settings, np.array(obj.matrix_world))
     assert expected[..., 1].max() > 0.3  # the inner surface shows through the outer
-    np.testing.assert_allclose(image, expected, atol=1e-5)
+    np.testing.assert_allclose(image, expected, atol=ISO_ENGINE_VS_PREVIEW_ABS)

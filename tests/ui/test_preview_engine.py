@@ -17,7 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tolerances import CAMERA_ROUNDING_ABS, ENGINE_VS_PREVIEW_ABS, ISO_SURFACE_VOXELS
+from tolerances import (
+    CAMERA_ROUNDING_ABS,
+    ENGINE_VS_PREVIEW_ABS,
+    ISO_SURFACE_VOXELS,
+    STEREO_CONVERGENCE_PX,
+    STEREO_PARALLEL_DISPARITY_REL,
+)
 
 pytestmark = pytest.mark.gpu
 
@@ -204,10 +210,12 @@ def test_off_axis_stereo_converges_at_the_convergence_distance(addon, scene, gpu
     convergence distance lands on the same pixel in both (zero disparity); parallel eyes see
     it f b / D pixels apart (f the focal length in pixels, b the interocular distance)."""
     left, right = _blob_at_convergence(addon, scene, tmp_path, "OFFAXIS")
-    assert _centroid_x(left) == pytest.approx(_centroid_x(right), abs=0.05)
+    assert _centroid_x(left) == pytest.approx(_centroid_x(right), abs=STEREO_CONVERGENCE_PX)
     left, right = _blob_at_convergence(addon, scene, tmp_path, "PARALLEL")
     focal_px = SIZE[0] / 2 / math.tan(math.radians(40) / 2)
-    assert _centroid_x(left) - _centroid_x(right) == pytest.approx(focal_px * 0.3 / 3.0, rel=0.02)
+    assert _centroid_x(left) - _centroid_x(right) == pytest.approx(
+        focal_px * 0.3 / 3.0, rel=STEREO_PARALLEL_DISPARITY_REL
+    )
 
 
 def test_depth_pass_is_the_distance_to_the_isosurface(addon, scene, gpu_info, tmp_path):

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from tolerances import FLOAT32_ROUNDING_REL, FLOAT64_ROUNDING_ABS, STEREO_DISPARITY_PX
 from volviz.core import analytic_fields, camera, multiresolution, transfer_function
 from volviz.core.preview_settings import PreviewSettings, texture_box_planes
 from volviz.core.volume import Volume, affine_from_voxel_size
@@ -73,7 +74,7 @@ def test_stereo_pair_shifts_a_voxel_by_its_disparity(addon, gpu_info):
     # Parallel cameras 0.2 m apart, 2 m from the voxel: disparity = f * b / z pixels.
     focal_px = 32 / math.tan(math.radians(15))
     disparity = weighted_centroid(left[..., 3])[0] - weighted_centroid(right[..., 3])[0]
-    assert disparity == pytest.approx(focal_px * 0.2 / 2.0, abs=0.5)
+    assert disparity == pytest.approx(focal_px * 0.2 / 2.0, abs=STEREO_DISPARITY_PX)
 
 
 def test_texture_box_planes_keep_the_fraction_of_a_rotated_box():
@@ -97,8 +98,8 @@ def test_downsampling_keeps_the_volume_in_place_and_its_mean():
     volume = Volume(rng.uniform(0, 1, (16, 12, 8)).astype(np.float32), affine_from_voxel_size(0.1, (1.0, 2.0, 3.0)))
     coarse = multiresolution.downsample(volume)
     assert coarse.shape == (8, 6, 4)
-    np.testing.assert_allclose(coarse.world_corners(), volume.world_corners(), atol=1e-12)
-    assert coarse.data.mean() == pytest.approx(volume.data.mean(), rel=1e-6)
+    np.testing.assert_allclose(coarse.world_corners(), volume.world_corners(), atol=FLOAT64_ROUNDING_ABS)
+    assert coarse.data.mean() == pytest.approx(volume.data.mean(), rel=FLOAT32_ROUNDING_REL)
     fitted, level = multiresolution.fit(volume, max_texture_size=5, budget_bytes=1 << 30)
     assert level == 2 and max(fitted.shape) <= 5
 

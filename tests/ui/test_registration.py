@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import REGISTRATION_PX
+from tolerances import BLENDER_MATRIX_REL, FLOAT32_ROUNDING_ABS, REGISTRATION_PX
 from volviz.core import analytic_fields, camera, transfer_function
 from volviz.core.effects import Effects
 from volviz.core.preview_settings import PreviewSettings
@@ -64,7 +64,7 @@ def test_cycles(addon, scene, setup, tmp_path):
     blender_camera = addon.addon.bridge.scene_setup.add_camera(scene, cam)
     # Blender's own projection of that camera (sensor fit, shift) is the one we asked for.
     projection = addon.addon.bridge.scene_snapshot.camera_from_blender(scene, blender_camera).projection
-    np.testing.assert_allclose(projection, cam.projection, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(projection, cam.projection, rtol=BLENDER_MATRIX_REL, atol=FLOAT32_ROUNDING_ABS)
     addon.addon.bridge.scene_setup.set_world_color(scene, (1.0, 1.0, 1.0))
     effects = Effects.for_medium(albedo=0.0, emission=False, environment=True)
     addon.addon.bridge.cycles_render.configure_cycles(

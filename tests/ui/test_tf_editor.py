@@ -5,7 +5,13 @@ widgets stay in step through presets, files, saving and reopening."""
 import numpy as np
 import pytest
 
-from tolerances import TF_EDITOR_ABS, TF_EDITOR_FIT_SRGB_ABS, TF_EDITOR_LUT_ABS, TF_EDITOR_SAMPLED_ABS
+from tolerances import (
+    FLOAT32_ROUNDING_ABS,
+    TF_EDITOR_ABS,
+    TF_EDITOR_FIT_SRGB_ABS,
+    TF_EDITOR_LUT_ABS,
+    TF_EDITOR_SAMPLED_ABS,
+)
 from volviz.core.color_space import linear_to_srgb
 
 U = np.linspace(0.0, 1.0, 37)
@@ -70,7 +76,9 @@ def test_an_import_gets_the_widgets_showing_its_tf(addon, gpu_info, volume_obj):
     tf = _tf(addon, volume_obj)
     assert len(ramp.color_ramp.elements) <= 32
     np.testing.assert_allclose(linear_to_srgb(_ramp(ramp)), linear_to_srgb(tf.color_at(U)), atol=TF_EDITOR_FIT_SRGB_ABS)
-    np.testing.assert_allclose(_curve(curve) * volume_obj.volviz.max_extinction, tf.extinction_at(U), atol=1e-6)
+    np.testing.assert_allclose(
+        _curve(curve) * volume_obj.volviz.max_extinction, tf.extinction_at(U), atol=FLOAT32_ROUNDING_ABS
+    )
     assert volume_obj.volviz.tf_editor.name.startswith(".VolViz TF")
 
 
@@ -106,7 +114,7 @@ def test_a_curve_edit_drives_the_extinction(addon, gpu_info, volume_obj):
     addon.addon.ui.tf_editor.reconcile_all()  # what the panel's redraw schedules
     sigma_max = volume_obj.volviz.max_extinction
     expected = np.interp(U, [0.0, 0.5, 1.0], [0.1, 0.8, 1.0])
-    np.testing.assert_allclose(_curve(curve), expected, atol=1e-6)
+    np.testing.assert_allclose(_curve(curve), expected, atol=FLOAT32_ROUNDING_ABS)
     np.testing.assert_allclose(_preview_lut(addon, volume_obj)[:, 3], expected * sigma_max, rtol=TF_EDITOR_ABS)
     _, relative = _cycles(volume_obj)
     np.testing.assert_allclose(relative, expected, atol=TF_EDITOR_ABS)
@@ -157,10 +165,10 @@ def test_the_widgets_survive_saving_and_reopening(addon, gpu_info, volume_obj, t
     obj = next(o for o in bpy.data.objects if o.volviz.is_volume)
     ramp, _ = _editor(addon, obj)
     assert tuple(ramp.color_ramp.elements[0].color)[:3] == pytest.approx((0.0, 0.5, 0.0))
-    assert _tf(addon, obj).color_at(0.0) == pytest.approx((0.0, 0.5, 0.0), abs=1e-6)
+    assert _tf(addon, obj).color_at(0.0) == pytest.approx((0.0, 0.5, 0.0), abs=FLOAT32_ROUNDING_ABS)
     ramp.color_ramp.elements[0].color = (0.7, 0.0, 0.0, 1.0)  # the handler still listens
     bpy.context.view_layer.update()
-    assert _tf(addon, obj).color_at(0.0) == pytest.approx((0.7, 0.0, 0.0), abs=1e-6)
+    assert _tf(addon, obj).color_at(0.0) == pytest.approx((0.7, 0.0, 0.0), abs=FLOAT32_ROUNDING_ABS)
 
 
 def test_an_import_failing_in_the_editor_leaves_nothing_behind(addon, scene, tmp_path, monkeypatch):

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from tolerances import FLOAT32_ROUNDING_ABS
 from volviz.core import transfer_function as tfm
 
 
@@ -22,14 +23,18 @@ def test_import_stores_the_default_tf_and_the_data_statistics(addon, volume_obj)
     assert (settings.data_min, settings.data_max) == (0.0, 2.0)
     assert len(settings.histogram) == 48 and settings.source_dtype == "float64"
     tf = _tf(addon, volume_obj)
-    np.testing.assert_allclose(tf.lut(), tfm.preset("grey_ramp", tf.value_range, tf.max_extinction).lut(), atol=1e-6)
+    np.testing.assert_allclose(
+        tf.lut(), tfm.preset("grey_ramp", tf.value_range, tf.max_extinction).lut(), atol=FLOAT32_ROUNDING_ABS
+    )
 
 
 def test_choosing_a_preset_fills_the_points_and_rebuilds_the_material(addon, volume_obj):
     volume_obj.volviz.preset = "cool_to_warm"
     tf = _tf(addon, volume_obj)
     # Blender stores the points as float32: compare the tables.
-    np.testing.assert_allclose(tf.lut(), tfm.cool_to_warm(tf.value_range, tf.max_extinction).lut(), atol=1e-6)
+    np.testing.assert_allclose(
+        tf.lut(), tfm.cool_to_warm(tf.value_range, tf.max_extinction).lut(), atol=FLOAT32_ROUNDING_ABS
+    )
     assert "ShaderNodeTexImage" in _node_types(volume_obj)  # a colour map's 256 entries: the LUT image
     volume_obj.volviz.preset = "mri"  # a few points: ramps
     ramp = next(n for n in volume_obj.data.materials[0].node_tree.nodes if n.label == "colour")
@@ -54,7 +59,7 @@ def test_bands_switch_the_material_to_the_lut_image(addon, volume_obj):
         tf.value_range,
         volume_obj.volviz.max_extinction,
     )
-    np.testing.assert_allclose(tf.lut(), expected.lut(), atol=1e-6)
+    np.testing.assert_allclose(tf.lut(), expected.lut(), atol=FLOAT32_ROUNDING_ABS)
     assert "ShaderNodeTexImage" in _node_types(volume_obj)
 
 
@@ -74,7 +79,7 @@ def test_save_and_load_round_trip_onto_another_object(addon, volume_obj, tmp_pat
     assert bpy.ops.volviz.tf_load(filepath=str(tmp_path / "tf.json")) == {"FINISHED"}
     loaded = _tf(addon, other)
     assert loaded.log_scale and loaded.value_range == pytest.approx(saved.value_range)
-    np.testing.assert_allclose(loaded.lut(), saved.lut(), atol=1e-6)
+    np.testing.assert_allclose(loaded.lut(), saved.lut(), atol=FLOAT32_ROUNDING_ABS)
     assert "ShaderNodeMath" in _node_types(other)
 
 
