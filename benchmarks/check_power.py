@@ -41,7 +41,7 @@ def _scene(addon, folder: Path, size):
     from_file = Path(nibabel.__file__).parent / "tests" / "data" / "anatomical.nii"
     setup = addon.addon.bridge.scene_setup
     scene = setup.reset_to_empty_scene()
-    result = addon.addon.bridge.grid_import.import_grid(
+    result = addon.addon.bridge.import_grid.import_grid(
         from_file, folder / "anatomical.vdb", collection=scene.collection
     )
     scene.render.resolution_x, scene.render.resolution_y = size

@@ -42,7 +42,7 @@ for engine in ("preview", "cycles"):
     scene.render.resolution_x, scene.render.resolution_y = width, height
     t = time.perf_counter()
     bridge = addon.addon.bridge
-    bridge.grid_import.import_grid(grid, f"{out}/{engine}.vdb", voxel_size=0.01, collection=scene.collection)
+    bridge.import_grid.import_grid(grid, f"{out}/{engine}.vdb", voxel_size=0.01, collection=scene.collection)
     addon.addon.bridge.scene_setup.render_ready(scene)
     times[f"import_{engine}"] = time.perf_counter() - t
     t = time.perf_counter()

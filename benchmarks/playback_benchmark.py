@@ -89,8 +89,8 @@ def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int)
     ui = addon.addon
     raymarch = addon.gpu_shaders.raymarch
     scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
-    result = addon.addon.bridge.volume_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
-    obj = addon.addon.bridge.volume_series.make_volume_sequence(scene.collection, result, frame_start=1)
+    result = addon.addon.bridge.import_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))
+    obj = addon.addon.bridge.import_series.make_volume_sequence(scene.collection, result, frame_start=1)
     addon.addon.bridge.tf_settings.apply_transfer_function(obj.volviz, tf)  # the synchronous run's TF
     prefetch.PREFETCH_WITHOUT_WINDOW = True
     prefetch.PREFETCHER.clear()

@@ -26,7 +26,7 @@ reports its own peak:
   particles of ``sph_benchmark.py`` (h from 32 neighbours); Sarracen's 3D interpolation.
 * fe: plan + GPU scan conversion of jittered hexahedra, then the VDB written;
   VTK's vtkProbeFilter on the same mesh and voxel centres.
-* bake: ``volume_series.bake_series`` of k steps of a --bake-grid^3 grid (.npy) to
+* bake: ``import_series.bake_series`` of k steps of a --bake-grid^3 grid (.npy) to
   VDBs, playback cache not involved; no peer bakes a series to OpenVDB here.
 
 Past memory: each stage is asked for a size this machine cannot hold, and the table says
@@ -308,13 +308,13 @@ def _bake_point(addon, spec) -> dict:
         folder.mkdir(exist_ok=True)
         for k in range(2):
             _huge_header(folder / f"huge_{k:04d}.nhdr", spec["grid"])
-        work = lambda: addon.addon.bridge.volume_series.bake_series(folder / "huge_0000.nhdr", folder / "baked")  # noqa: E731
+        work = lambda: addon.addon.bridge.import_series.bake_series(folder / "huge_0000.nhdr", folder / "baked")  # noqa: E731
         return _refused(addon.core, work)
     target = Path(spec["out"]) / f"baked_{spec['steps']}"
 
     def bake():
         shutil.rmtree(target, ignore_errors=True)  # every run converts every step
-        return addon.addon.bridge.volume_series.bake_series(spec["input"], target)
+        return addon.addon.bridge.import_series.bake_series(spec["input"], target)
 
     walls, result = _timed_runs(bake, max(1, spec["repeats"] - 1) if spec["steps"] > 50 else spec["repeats"])
     return {"seconds": _spread(walls), "files": len(result.files)}

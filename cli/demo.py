@@ -18,8 +18,8 @@ import bpy
 import numpy as np
 
 from ..addon.bridge.cycles_render import CyclesSettings, configure_cycles, render_cycles
-from ..addon.bridge.grid_import import import_grid
 from ..addon.bridge.image_files import save_png
+from ..addon.bridge.import_grid import import_grid
 from ..addon.bridge.preview_render import render_object_preview
 from ..addon.bridge.render_setup import render_with_engine
 from ..addon.bridge.scene_setup import add_camera, reset_to_empty_scene, set_world_color

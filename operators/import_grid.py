@@ -10,7 +10,7 @@ from pathlib import Path
 
 import bpy
 
-from ..addon.bridge.grid_import import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
+from ..addon.bridge.import_grid import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
 from ..addon.ui.import_dialog import ImportDialog
 from ..addon.ui.stepped_operator import SteppedOperator
 from ..core.errors import VolVizError

@@ -1,5 +1,5 @@
 """File > Import > FE Mesh, and converting one more mesh field: the operators (the work is
-``addon.bridge.mesh_import``)."""
+``addon.bridge.import_mesh``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import bpy
 
 from ..addon.bridge.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.bridge.grid_target import GridTargetProperties
-from ..addon.bridge.mesh_import import SOURCE_KEY, convert_field, finish_mesh_import
+from ..addon.bridge.import_mesh import SOURCE_KEY, convert_field, finish_mesh_import
 from ..addon.bridge.resample_passes import fe_pass
 from ..addon.ui.import_dialog import ImportDialog
 from ..addon.ui.stepped_operator import SteppedOperator

@@ -1,5 +1,5 @@
 """File > Import > SPH Particles, and resampling one more particle field: the operators
-(the work is ``addon.bridge.particle_import``)."""
+(the work is ``addon.bridge.import_particles``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import bpy
 
 from ..addon.bridge.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.bridge.grid_target import GridTargetProperties
-from ..addon.bridge.particle_import import SOURCE_KEY, finish_particle_import, resample_field
+from ..addon.bridge.import_particles import SOURCE_KEY, finish_particle_import, resample_field
 from ..addon.bridge.resample_passes import sph_pass
 from ..addon.ui.import_dialog import ImportDialog
 from ..addon.ui.stepped_operator import SteppedOperator

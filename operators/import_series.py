@@ -14,7 +14,7 @@ from __future__ import annotations
 import bpy
 
 from ..addon.bridge.grid_target import GridTargetProperties
-from ..addon.bridge.volume_series import bake_steps, make_volume_sequences
+from ..addon.bridge.import_series import bake_steps, make_volume_sequences
 from ..addon.ui.import_dialog import ImportDialog
 from ..addon.ui.output_paths import series_output
 from ..addon.ui.stepped_operator import SteppedOperator

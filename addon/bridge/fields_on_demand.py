@@ -1,7 +1,7 @@
 """Fields converted on demand for volumes made from particles or meshes.
 
 Such an object records its source, grid and converted fields as JSON in a custom
-property (``particle_import.SOURCE_KEY``, ``mesh_import.SOURCE_KEY``). Choosing a
+property (``import_particles.SOURCE_KEY``, ``import_mesh.SOURCE_KEY``). Choosing a
 field in the panel shows it; one not yet on the grid is converted first, onto the
 same grid, and added to the object's VDB beside the grids already there (which
 are not converted again).
@@ -111,7 +111,7 @@ def field_menu(key: str, verb: str):
 class AddFieldOperator:
     """Mixin of the operators that show one more field of a particle or mesh volume:
     available on objects that record a source under ``source_key``; ``add_field(obj,
-    field_name)`` (``particle_import.resample_field``, ``mesh_import.convert_field``)
+    field_name)`` (``import_particles.resample_field``, ``import_mesh.convert_field``)
     does the work, a VolVizError is reported and cancels."""
 
     bl_options = {"REGISTER", "UNDO"}

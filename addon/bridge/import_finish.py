@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from ...core import defaults
-from .grid_import import object_with_default_tf
+from .import_grid import object_with_default_tf
 from .vdb_write import vdb_output_path, write_vdb
 from .volume_object import remove_objects
 
@@ -33,7 +33,7 @@ def finish_import(
 
     source_record : () -> the JSON stored on the object under ``source_key``.
     context_object : (collection, volume object's name) -> one more object, or None.
-    log_scale : the object's TF over log10 of the values (``grid_import.log_range``).
+    log_scale : the object's TF over log10 of the values (``import_grid.log_range``).
     """
     path = Path(path)
     vdb_path = vdb_output_path(path, vdb_path)

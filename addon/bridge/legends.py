@@ -61,7 +61,7 @@ def channels_of(scene, obj, viewport: bool = False) -> list:
     of a microscopy file (*Add to Others*), each channel of that file shown (in renders; in
     the viewport with ``viewport``), in the scene's order, titled with its channel's name
     (``channel_titles`` of the objects' names, which the import makes the file's and the
-    channel's: ``grid_import._object_name``), after the scene's Title where there is one."""
+    channel's: ``import_grid._object_name``), after the scene's Title where there is one."""
     settings = scene.volviz_legend
     if not obj.volviz.additive:
         return [(obj, title_of(obj, settings))]

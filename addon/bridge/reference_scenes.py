@@ -15,7 +15,7 @@ from ...core.analytic_fields import gaussian_blobs
 from ...core.camera import Camera, look_at
 from ...core.transfer_function import ramp
 from . import scene_setup
-from .grid_import import import_grid
+from .import_grid import import_grid
 from .object_material import refresh_material
 from .tf_settings import apply_transfer_function
 

@@ -11,7 +11,7 @@ from ...core.errors import VolVizError
 from ...core.terminal import captured_output
 from .clip_planes import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty
 from .object_material import refresh_material
-from .render_setup import set_up_engine
+from .render_setup import RENDER_PRESETS, set_up_engine
 from .scene_setup import render_ready
 from .volume_object import is_volviz_volume
 
@@ -57,3 +57,38 @@ def save_scene(scene, blend, look: str, engine: str, preset: str, corners=None, 
     set_up_engine(scene, engine, preset)
     with captured_output():  # Blender's "Saved as" line
         bpy.ops.wm.save_as_mainfile(filepath=str(Path(blend).resolve()))
+
+
+def save_as(path, copy: bool = False) -> Path:
+    """Save the open scene as ``path`` (``copy``: a copy, the open file stays the current one)."""
+    path = Path(path).resolve()
+    with captured_output():  # Blender's "Saved as" line
+        bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=copy)
+    return path
+
+
+def set_frame_range(scene, first: int, last: int) -> None:
+    """The frames Render Animation renders: ``first`` .. ``last``."""
+    scene.frame_start, scene.frame_end = first, last
+
+
+def apply_render_options(
+    scene, preset: str | None = None, legend_title: str = "", legend_corner: str = "", overwrite: bool = True
+):
+    """What ``volviz render`` asks of the scene before it renders: the render preset's size
+    and Cycles volume mode (ray-marched or unbiased, which each frame's set-up keeps), the
+    legend's title and corner where given, and whether existing frames are rendered again.
+    The preset chosen (a RenderPreset) or None."""
+    chosen = None
+    if preset is not None:
+        chosen = RENDER_PRESETS[preset]
+        scene.render.resolution_percentage = chosen.percentage
+        scene.cycles.volume_biased = chosen.volume_step_rate is not None
+        scene.cycles.volume_step_rate = chosen.volume_step_rate or scene.cycles.volume_step_rate
+    if legend_title:
+        scene.volviz_legend.title = legend_title
+    if legend_corner:
+        scene.volviz_legend.corner = legend_corner
+    if not overwrite:
+        scene.render.use_overwrite = False
+    return chosen

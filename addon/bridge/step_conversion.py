@@ -14,9 +14,9 @@ from ...core.errors import VolVizError
 from ...core.particle_pipeline import ParticleSource
 from ...core.particles import DENSITY_FIELD
 from ...core.sph_deposit import DepositSettings
-from .grid_import import read_volumes
-from .mesh_import import convert
-from .particle_import import resample
+from .import_grid import read_volumes
+from .import_mesh import convert
+from .import_particles import resample
 from .vdb_write import write_vdb
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import bpy
 
 from ...core.names import text_name
-from ..bridge.volume_series import series_stem
+from ..bridge.import_series import series_stem
 from .preferences import cache_folder
 
 BLEND_FOLDER = "//volviz"

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from ...core.errors import VolVizError
-from ...core.terminal import captured_output
 from ..options import add_json, add_orbit, frame_list, open_scene, vector
 
 
@@ -103,6 +102,7 @@ def key_moves(scene, args) -> list[str]:
     """The keyframes the options of ``animate`` (and ``render --orbit``) ask for, over
     --frames; what was keyed, in words."""
     from ...addon.bridge import keyframes
+    from ...addon.bridge.scene_files import set_frame_range
     from ...core.camera import look_at
 
     first, last = frame_list(args.frames, scene)[0], frame_list(args.frames, scene)[-1]
@@ -141,12 +141,12 @@ def key_moves(scene, args) -> list[str]:
                 raise VolVizError("--sweep-clip-plane moves the volume's clip plane; it has none", element=obj.name)
             keyframes.key_clip_plane(plane, frames, args.sweep_clip_plane)
             keyed.append(f"{obj.name}: clip plane swept {args.sweep_clip_plane:g} m")
-    scene.frame_start, scene.frame_end = first, last
+    set_frame_range(scene, first, last)
     return keyed
 
 
 def run(args) -> dict:
-    import bpy
+    from ...addon.bridge.scene_files import save_as
 
     scene = open_scene(args.scene)
     if scene.camera is None:
@@ -159,8 +159,7 @@ def run(args) -> dict:
             element="command line",
         )
     out = Path(args.out or args.scene)
-    with captured_output():
-        bpy.ops.wm.save_as_mainfile(filepath=str(out.resolve()))
+    save_as(out)
     print("\n".join(keyed), file=sys.stderr)
     return {
         "command": "animate",

@@ -63,7 +63,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> dict:
 
-    from ...addon.bridge.volume_series import bake_series, make_volume_sequences
+    from ...addon.bridge.import_series import bake_series, make_volume_sequences
     from ...core.bake_options import BakeOptions
     from ...core.file_kinds import kind_of
     from ...core.sph_grid import parse_bounds
@@ -109,11 +109,12 @@ def run(args) -> dict:
             cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
+        from ...addon.bridge.scene_files import set_frame_range
         from ...addon.bridge.scene_setup import reset_to_empty_scene
 
         scene = reset_to_empty_scene()
         objects = make_volume_sequences(scene.collection, result, frame_start=args.frame_start, preset=args.preset)
-        scene.frame_start, scene.frame_end = args.frame_start, args.frame_start + len(result.files) - 1
+        set_frame_range(scene, args.frame_start, args.frame_start + len(result.files) - 1)
         save_scene(scene, args, corners=np.concatenate(result.corners))  # framing every step's box
         outputs.update(blend=str(args.blend), object=objects[0].name, objects=[o.name for o in objects])
     print(f"{len(result.converted)} steps converted, {len(result.cached)} up to date", file=sys.stderr)

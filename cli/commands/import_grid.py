@@ -33,7 +33,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> dict:
 
-    from ...addon.bridge.grid_import import import_grid
+    from ...addon.bridge.import_grid import import_grid
     from ...addon.bridge.scene_setup import reset_to_empty_scene
 
     t = time.perf_counter()

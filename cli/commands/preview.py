@@ -281,8 +281,8 @@ def _lighting_of(args, camera):
 
 
 def run(args) -> dict:
-    from ...addon.bridge.grid_import import default_transfer_function
     from ...addon.bridge.image_files import save_image
+    from ...addon.bridge.import_grid import default_transfer_function
     from ...addon.bridge.preview_render import preview_resources
     from ...addon.bridge.vdb_read import read_vdb_preview
     from ...core.preview_settings import PreviewSettings

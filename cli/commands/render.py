@@ -6,7 +6,6 @@ from pathlib import Path
 
 from ...core.errors import VolVizError
 from ...core.progress import run_with_progress
-from ...core.terminal import captured_output
 from ..options import (
     RENDER_SPP,
     add_image_size,
@@ -79,16 +78,14 @@ def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool
     """The frames rendered on a Dask cluster (--scheduler, or a local one of --workers), one
     task a frame, from a copy of the scene as this command has set it up (saved beside the
     scene, so its relative paths hold, and removed after)."""
-    import bpy
-
     from ...addon.bridge.dask_bake import open_client
     from ...addon.bridge.render_check import frame_targets
     from ...addon.bridge.render_farm import farm_frames
+    from ...addon.bridge.scene_files import save_as
 
     source = Path(args.scene).resolve()
     copy = source.with_name(f".{source.stem}.volviz-farm.blend")
-    with captured_output():
-        bpy.ops.wm.save_as_mainfile(filepath=str(copy), copy=True)
+    save_as(copy, copy=True)
     render = scene.render
     options = {
         "resolution": (render.resolution_x, render.resolution_y),
@@ -148,31 +145,20 @@ def run(args) -> dict:
     scene = open_scene(args.scene)
     if scene.camera is None:
         raise VolVizError("the scene has no camera to render through", path=args.scene, element="camera")
-    preset = None
-    if args.render_preset is not None:
-        from ...addon.bridge.render_setup import RENDER_PRESETS
+    from ...addon.bridge.scene_files import apply_render_options, cut_scene
 
-        preset = RENDER_PRESETS[args.render_preset]
-        scene.render.resolution_percentage = preset.percentage
-        scene.cycles.volume_biased = preset.volume_step_rate is not None  # kept by each frame's set-up
-        scene.cycles.volume_step_rate = preset.volume_step_rate or scene.cycles.volume_step_rate
+    preset = apply_render_options(
+        scene, args.render_preset, args.legend_title, args.legend_corner, overwrite=not args.no_overwrite
+    )
     set_image_size(scene, args)
     frames = frame_list(args.frames, scene)
     if args.engine == "preview" and args.spp is not None:
         raise VolVizError("the preview engine takes no --spp (it marches rays, one per pixel)", element="--spp")
     spp = args.spp if args.spp is not None else preset.samples if preset else RENDER_SPP
-    from ...addon.bridge.scene_files import cut_scene
-
     cut_scene(scene, clip_planes(args.clip_plane))
     if args.orbit is not None:
         key_moves(scene, args)  # over --frames, before they render
-    if args.legend_title:
-        scene.volviz_legend.title = args.legend_title
-    if args.legend_corner:
-        scene.volviz_legend.corner = args.legend_corner
     denoise = bool(preset and preset.denoise and args.engine == "cycles")
-    if args.no_overwrite:
-        scene.render.use_overwrite = False
     if is_movie(args.out):
         outputs, timings = _render_movie(scene, args, spp, frames, denoise)
     else:

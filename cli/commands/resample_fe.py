@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.mesh_import import convert, finish_mesh_import
+    from ...addon.bridge.import_mesh import convert, finish_mesh_import
     from ...core.sph_grid import parse_bounds
 
     if args.resolution is None and args.voxel_size is None:

@@ -74,7 +74,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.particle_import import finish_particle_import, resample
+    from ...addon.bridge.import_particles import finish_particle_import, resample
     from ...core.particle_pipeline import ParticleSource
     from ...core.particle_readers.columns import parse_columns
     from ...core.sph_grid import parse_bounds

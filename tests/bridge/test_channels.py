@@ -44,7 +44,7 @@ def test_two_channels_add_up_in_f12(addon, scene, gpu_info, tmp_path):
         obj.volviz.preview_mode = "mip"
     # Half-micrometre voxels are magnified by a power of ten to 1 cm or more (x10^5, to 5 cm:
     # OpenVDB's and Cycles' placement), as the import reports; the camera frames the volume where it is.
-    volume = addon.addon.bridge.grid_import.read_volumes(tmp_path / "cells.ome.tif")[0]
+    volume = addon.addon.bridge.import_grid.read_volumes(tmp_path / "cells.ome.tif")[0]
     assert volume.world_scale == pytest.approx(0.1) and volume.voxel_size[0] == pytest.approx(0.05)
     corners = addon.addon.bridge.scene_setup.volume_corners(scene)
     cam = addon.core.camera.frame_points(corners, 32, 28, direction=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0))

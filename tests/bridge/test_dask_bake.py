@@ -49,7 +49,7 @@ def _assert_identical(addon, a, b):
 def series_and_serial(addon, tmp_path_factory):
     folder = tmp_path_factory.mktemp("dask")
     first = _particle_series(folder / "in")
-    serial = addon.addon.bridge.volume_series.bake_series(first, folder / "serial", options=_options(addon))
+    serial = addon.addon.bridge.import_series.bake_series(first, folder / "serial", options=_options(addon))
     assert len(serial.converted) == STEPS
     return folder, first, serial
 
@@ -64,7 +64,7 @@ def client(addon):
 
 def test_a_two_worker_bake_equals_the_serial_one_bit_for_bit(addon, series_and_serial, client):
     folder, first, serial = series_and_serial
-    series = addon.addon.bridge.volume_series
+    series = addon.addon.bridge.import_series
     parallel = series.bake_series(first, folder / "parallel", options=_options(addon), client=client)
     assert sorted(parallel.converted) == list(range(STEPS))
     assert [f.name for f in parallel.files] == [f.name for f in serial.files]
@@ -76,7 +76,7 @@ def test_a_two_worker_bake_equals_the_serial_one_bit_for_bit(addon, series_and_s
 
 def test_killing_a_worker_mid_bake_still_gives_the_complete_series(addon, series_and_serial, client):
     folder, first, serial = series_and_serial
-    series = addon.addon.bridge.volume_series
+    series = addon.addon.bridge.import_series
     out = folder / "killed"
     steps = series.bake_steps(first, out, options=_options(addon), client=client)
     done, total = next(steps)  # one step finished; others are running on both workers

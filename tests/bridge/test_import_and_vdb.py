@@ -71,7 +71,7 @@ def test_a_vdb_takes_the_users_voxel_size_and_refuses_options_it_would_ignore(ad
 
     data = np.ones((4, 5, 6), np.float32)
     path = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "v.vdb", [Volume(data, _affine())])
-    read_volumes = addon.addon.bridge.grid_import.read_volumes
+    read_volumes = addon.addon.bridge.import_grid.read_volumes
     (placed,) = read_volumes(path, voxel_size=0.25, origin=(1.0, 2.0, 3.0))
     np.testing.assert_allclose(placed.voxel_size, (0.25,) * 3, atol=VDB_AFFINE_ABS)
     np.testing.assert_allclose(placed.index_to_world[:3, 3], (1.0, 2.0, 3.0), atol=VDB_AFFINE_ABS)

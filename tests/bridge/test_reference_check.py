@@ -293,7 +293,7 @@ def test_two_volumes_agree_and_the_second_ones_tf_is_checked(addon, tmp_path):
     scene.camera.location = [1.8 * c for c in scene.camera.location]
     small = np.exp(-np.sum((np.mgrid[0:12, 0:12, 0:12].T - 5.5) ** 2, axis=-1) / 8.0).T
     np.save(tmp_path / "small.npy", small.astype(np.float32))
-    result = addon.addon.bridge.grid_import.import_grid(
+    result = addon.addon.bridge.import_grid.import_grid(
         tmp_path / "small.npy",
         tmp_path / "small.vdb",
         voxel_size=0.07,

@@ -141,7 +141,7 @@ def test_resample_sph_writes_the_unit_and_the_scale_bar_says_mpc(addon, scene, t
     assert volume.world_scale == pytest.approx(3.08567758e22)
 
     # The scale bar of a render of it, in Mpc: the layout's label and its image.
-    (name,) = addon.addon.bridge.grid_import.import_grid(vdb, collection=scene.collection).object_names
+    (name,) = addon.addon.bridge.import_grid.import_grid(vdb, collection=scene.collection).object_names
     corners = addon.addon.bridge.scene_setup.volume_corners(scene)
     cam = addon.core.camera.frame_points(corners, 200, 160, direction=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0))
     addon.addon.bridge.scene_setup.add_camera(scene, cam)

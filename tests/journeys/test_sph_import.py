@@ -65,7 +65,7 @@ def test_a_field_added_later_is_the_only_one_resampled(addon, scene, tmp_path):
     obj = bpy.data.objects["p"]
     written = bpy.path.abspath(obj.data.filepath)
     before = addon.addon.bridge.vdb_read.read_vdb(written, "density")[0].data.copy()
-    result = addon.addon.bridge.particle_import.resample_field(obj, "velocity", backend="cpu")
+    result = addon.addon.bridge.import_particles.resample_field(obj, "velocity", backend="cpu")
     assert [v.field_name for v in result.volumes] == ["velocity"]  # just that field
     names = sorted(v.field_name for v in addon.addon.bridge.vdb_read.read_vdb(written))
     assert names == ["density", "velocity"]

@@ -80,7 +80,7 @@ def _peak(volume):
 def test_bake_is_cached_and_the_sequence_shows_step_k_at_frame_k(addon, scene, tmp_path):
     import bpy
 
-    series = addon.addon.bridge.volume_series
+    series = addon.addon.bridge.import_series
     first = write_blob_series(tmp_path / "in")
     out = tmp_path / "baked"
     result = series.bake_series(first, out)
@@ -197,7 +197,7 @@ def _assert_one_step_per_time(addon, path, tmp_path):
     series = find_series(path)
     assert [(s.part, s.time) for s in series.steps] == [(0, 0.0), (1, 0.25), (2, 0.5)]
     options = addon.core.bake_options.BakeOptions(fields=("T",), resolution=12, backend="cpu")
-    result = addon.addon.bridge.volume_series.bake_series(path, tmp_path / "baked", options=options)
+    result = addon.addon.bridge.import_series.bake_series(path, tmp_path / "baked", options=options)
     read_vdb = addon.addon.bridge.vdb_read.read_vdb
     maxima = [float(read_vdb(f)[0].data.max()) for f in result.files]
     assert result.times == [0.0, 0.25, 0.5]
@@ -219,7 +219,7 @@ def test_exodus_time_series_is_one_step_per_time(addon, tmp_path):
 def _playing(addon, scene, tmp_path, monkeypatch, steps, stride=1):
     """A baked blob sequence from frame 1 with the prefetcher and the GPU cache cleared and
     decoding ahead on although headless (no window draws): (obj, result, prefetch, cache)."""
-    series = addon.addon.bridge.volume_series
+    series = addon.addon.bridge.import_series
     prefetch, cache = addon.addon.bridge.step_prefetch, addon.addon.bridge.preview_cache
     result = series.bake_series(write_blob_series(tmp_path / "in", steps=steps), tmp_path / "baked", stride=stride)
     obj = series.make_volume_sequence(scene.collection, result, frame_start=1)
@@ -372,7 +372,7 @@ def test_a_rebake_rewrites_no_in_between_frame_and_a_new_stride_reconverts(addon
     # The cache covers the interpolated frames too: the same bake again writes nothing.
     # With another stride the step files move (step k at frame k * stride + 1); an old
     # in-between file now at a step's name must not be taken for that step.
-    series = addon.addon.bridge.volume_series
+    series = addon.addon.bridge.import_series
     read_vdb = addon.addon.bridge.vdb_read.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     out = tmp_path / "slow"
@@ -435,7 +435,7 @@ def test_a_stride_bakes_interpolated_frames_between_steps(addon, scene, tmp_path
     # Slow motion: 3 frames per step; the frames between steps k and k + 1 are
     # (1 - w) A + w B (w = 1/3, 2/3) of the baked steps, exactly (float32 rounding); the
     # steps themselves stay where they were baked, and the sequence plays every frame.
-    series = addon.addon.bridge.volume_series
+    series = addon.addon.bridge.import_series
     read = addon.addon.bridge.vdb_read.read_vdb
     first = write_blob_series(tmp_path / "in", steps=3)
     result = series.bake_series(first, tmp_path / "slow", stride=3)

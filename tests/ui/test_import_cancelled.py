@@ -38,7 +38,7 @@ def _source(kind: str, folder: Path) -> Path:
 
 def _steps(addon, kind: str, path: Path, vdb_path=None):
     if kind == "grid":
-        return addon.addon.bridge.grid_import.grid_import_steps(path, vdb_path)
+        return addon.addon.bridge.import_grid.grid_import_steps(path, vdb_path)
     passes = addon.addon.bridge.resample_passes
     if kind == "particles":
         source = addon.core.particle_pipeline.ParticleSource(str(path))

@@ -27,7 +27,7 @@ from ...core.file_kinds import KINDS, kind_of
 from ...core.progress import run_with_progress
 from ...core.time_series import find_series
 from ...core.volume import Volume
-from .grid_import import object_with_default_tf
+from .import_grid import object_with_default_tf
 from .step_conversion import convert_and_write
 from .vdb_read import read_vdb
 from .vdb_write import write_vdb
