@@ -71,8 +71,8 @@ def play_sequence(
     the object's 'While Moving' step, as the viewport draws while the animation plays.
     ``cache``: steps read back from the playback cache (written by the first pass), else
     decoded from their VDBs every time."""
-    ui = addon.addon
-    prefetch, gpu_cache = ui.step_prefetch, ui.preview_cache
+    bridge = addon.addon.bridge
+    prefetch, gpu_cache = bridge.step_prefetch, bridge.preview_cache
     saved = prefetch.MEMORY_BUDGET, gpu_cache.STEP_TEXTURE_BUDGET, prefetch.USE_PLAYBACK_CACHE
     if long_movie:
         prefetch.MEMORY_BUDGET, gpu_cache.STEP_TEXTURE_BUDGET = 1, 0
@@ -86,7 +86,7 @@ def play_sequence(
 def _play(addon, prefetch, cache, vdbs, cam, tf, interactive: bool, passes: int) -> dict:
     import bpy
 
-    ui = addon.addon
+    ui = addon.addon.ui
     raymarch = addon.gpu_shaders.raymarch
     scene = addon.addon.bridge.scene_setup.reset_to_empty_scene()
     result = addon.addon.bridge.import_series.BakeResult(files=[Path(p) for p in vdbs], times=list(range(len(vdbs))))

@@ -94,9 +94,11 @@ def main(argv) -> int:
         import traceback
 
         where = getattr(args, "input", None) or getattr(args, "scene", None) or getattr(args, "series", None)
-        message = (
-            f"{where}: unexpected {type(err).__name__}: {err}" if where else f"unexpected {type(err).__name__}: {err}"
-        )
+        what = f"unexpected {type(err).__name__}: {err}"
+        cause = err.__cause__ or err.__context__  # e.g. what raised inside Dr.Jit's loop
+        if cause is not None and str(cause) not in str(err):
+            what += f" (from {type(cause).__name__}: {cause})"
+        message = f"{where}: {what}" if where else what
         print(f"volviz: error: {message} (a check VolViz lacks; --verbose prints where)", file=sys.stderr)
         if args.verbose:
             traceback.print_exc()

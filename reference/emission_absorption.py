@@ -18,6 +18,7 @@ their extinction and emission blended trilinearly.
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 
@@ -29,6 +30,10 @@ from .mitsuba_render import mitsuba_module
 from .mitsuba_scene import sensor_dict
 
 PLUGIN = "volviz_ea"
+# The name this copy of the module registers its integrator under: a process can import two
+# copies (the installed extension and the source tree, each with its own LabelTable class),
+# and each copy's renders must reach its own integrator.
+_PLUGIN_ID = f"{PLUGIN}_{zlib.crc32(__name__.encode()):08x}"
 
 
 def _piecewise_linear(dr, u, points):
@@ -89,7 +94,7 @@ _registered: set = set()
 
 
 def register() -> None:
-    """Register ``volviz_ea`` with Mitsuba (once per process and variant)."""
+    """Register ``volviz_ea`` with Mitsuba (once per copy of this module and variant)."""
     mi = mitsuba_module()
     if mi.variant() in _registered:
         return
@@ -152,7 +157,7 @@ def register() -> None:
         def aov_names(self):
             return ["alpha"]
 
-    mi.register_integrator(PLUGIN, lambda props: EmissionAbsorptionIntegrator(props))
+    mi.register_integrator(_PLUGIN_ID, lambda props: EmissionAbsorptionIntegrator(props))
 
 
 def render_reference(
@@ -167,7 +172,7 @@ def render_reference(
     register()
     if step is None:
         step = min(volume.voxel_size) / 32.0
-    integrator = mi.load_dict({"type": PLUGIN, "step": float(step)})
+    integrator = mi.load_dict({"type": _PLUGIN_ID, "step": float(step)})
     integrator.configure(volume, tf)
     sensor = mi.load_dict(sensor_dict(camera, spp=1, seed=0))
     scene = mi.load_dict({"type": "scene"})

@@ -1,4 +1,4 @@
-"""The fuzz harness (#22, #35): valid seed files of every format the readers accept, written
+"""The fuzz harness: valid seed files of every format the readers accept, written
 with each format's own library (or shipped by it), mutated, each case read by VolViz's readers
 in a child process with a memory limit and a timeout.
 

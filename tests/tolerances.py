@@ -3,7 +3,7 @@
 Fix the code, never loosen these to get green.
 """
 
-# Preview vs the analytic slab c (1 - exp(-sigma L)): the issue's bound. The
+# Preview vs the analytic slab c (1 - exp(-sigma L)): the promised bound. The
 # shader works in float32 and stops rays at transmittance 1e-4 (early ray
 # termination), both far below it.
 ANALYTIC_SLAB_ABS = 1e-3
@@ -65,7 +65,7 @@ READER_WORLD_ABS = 1e-9
 # texture values and LUT interpolation only.
 PROJECTION_ABS = 1e-5
 # Isosurface of a sphere's signed-distance field: the hit lies on the sphere
-# within this many voxels (the issue's bound: a tenth of a voxel).
+# within this many voxels (the promised bound: a tenth of a voxel).
 ISO_SURFACE_VOXELS = 0.1
 # Shaded normal vs the sphere's analytic normal at the hit (central
 # differences of the trilinear field one texel apart).
@@ -92,7 +92,7 @@ BAND_PREVIEW_ABS = 0.05
 # (scipy quad, piecewise-polynomial integrand split at its breakpoints).
 KERNEL_INTEGRAL_ABS = 1e-10
 
-# Total mass on the grid vs the particles' for any mix of h (issue #3's bound).
+# Total mass on the grid vs the particles' for any mix of h (the promised bound).
 # Each particle is normalised over its own footprint, so only the analytic
 # normalisation of well-resolved particles (lattice error < 1e-4 by
 # construction) and float rounding remain.
@@ -105,13 +105,13 @@ SPH_PARTICLE_MASS_ANALYTIC = 1e-4
 
 # A uniform field on a particle lattice (h = 2 spacings), away from the edges:
 # the kernel's lattice sum at h/dp = 2 is within 1e-4 of 1 (cubic); the bound
-# is the issue's.
+# is the one promised.
 SPH_UNIFORM_INTERIOR_REL = 1e-3
 # Shepard normalisation of a constant is that constant: float64 rounding only.
 SPH_SHEPARD_CONSTANT_REL = 1e-9
 
 # GPU (float32, atomic adds in any order) vs CPU reference (float64), relative
-# to the grid's largest value (issue #3's bound). Measured ~1.5e-5.
+# to the grid's largest value (the promised bound). Measured ~1.5e-5.
 SPH_GPU_VS_CPU_REL = 1e-4
 # Shepard-normalised fields N / w divide two deposits by a weight w >= min_weight
 # (0.05): d(N/w) <= dN / w + |N/w| dw / w, each term at most SPH_GPU_VS_CPU_REL /
@@ -126,7 +126,7 @@ FE_LINEAR_ABS = 2e-6
 # order must be at least this (trilinear interpolation is second order).
 FE_MIN_ORDER = 1.8
 # GPU (float32 Newton, tolerance 1e-5 of the cell size) vs the CPU reference
-# (float64), relative to the largest value (issue #4's bound).
+# (float64), relative to the largest value (the promised bound).
 FE_GPU_VS_CPU_REL = 1e-5
 
 # A frame of an animated transfer function rendered by Render Animation against the same
@@ -153,11 +153,11 @@ CAMERA_ROUNDING_ABS = 2e-5
 # the same margin as CYCLES_VS_MITSUBA_NOISE_RATIO.
 PREVIEW_VS_CYCLES_NOISE_RATIO = 1.6
 # Where a clip box cuts a volume in the image: Cycles and EEVEE against the preview, in pixels
-# (the issue's bound: the cut edge within one pixel).
+# (the promised bound: the cut edge within one pixel).
 CUT_EDGE_PX = 1.0
 # The isosurface mesh (Blender's Volume to Mesh) against the analytic sphere: its mean vertex
 # radius, in voxels; and its Cycles silhouette against the preview's (intersection over
-# union; the issue's bound).
+# union; the promised bound).
 ISO_MESH_RADIUS_VOXELS = 0.25
 ISO_MESH_IOU = 0.95
 # Slice planes in Cycles against the preview's slices (8 x 8 rays per pixel, box-averaged):
@@ -165,12 +165,12 @@ ISO_MESH_IOU = 0.95
 # Cycles' sampling of each pixel's footprint at 64 samples.
 SLICE_PLANES_RMSE = 0.01
 
-# -- colour maps (#25) --------------------------------------------------------------------
+# -- colour maps --------------------------------------------------------------------
 # The shipped tables against matplotlib's: stored to 7 decimals.
 COLOR_MAP_TABLE_ABS = 1e-6
 # A preset's scene-linear points encoded back to sRGB against the map's display colours.
 COLOR_MAP_ROUND_TRIP_ABS = 1e-9
-# A preview PNG (8-bit sRGB) against the map's colours: the issue's bound (rounding is 1/2).
+# A preview PNG (8-bit sRGB) against the map's colours: the promised bound (rounding is 1/2).
 COLOR_MAP_PNG_ABS = 2.0 / 255.0
 # The TF editor's ramp and curve against the preview LUT and the Cycles ramps: float32 storage.
 TF_EDITOR_ABS = 1e-5
@@ -191,7 +191,7 @@ LEGEND_TICK_COLOR_ABS = 2.0 / 255.0
 # The viewport's textured quad against the legend image: linear filtering at its edge rows.
 LEGEND_DRAW_ABS = 1e-4
 # A clip plane across the rays: where the preview cuts, recovered from the slab's opacity,
-# against the plane equation: half a ray step (the issue's bound).
+# against the plane equation: half a ray step (the promised bound).
 CLIP_PLANE_CUT_STEPS = 0.5
 # Each eye of `volviz preview --stereo` against a preview from that eye's own camera (EXR).
 STEREO_EYE_ABS = 1e-6
@@ -200,12 +200,12 @@ STEREO_EYE_ABS = 1e-6
 # 40x36x32 volume, 1.7 at 256^3 (benchmarks/texture_benchmark.py); bound 2.5.
 UNORM8_FILTERED_LEVELS = 2.5
 
-# Lighting (issue 23). The shaded composite vs its CPU reference (the same central
+# Lighting. The shaded composite vs its CPU reference (the same central
 # differences, shading and step, float64): the specular power (32) magnifies float32
 # gradient rounding near highlights. Measured 4.6e-4 (headlight) and 2.6e-3 (a light from
 # the side, no gradient modulation, the sharper highlights).
 SHADED_VS_REFERENCE_MAX = 5e-3
-# The lit preview vs the closed form of a sun in a homogeneous slab: the issue's bound. What
+# The lit preview vs the closed form of a sun in a homogeneous slab: the promised bound. What
 # remains is the shadow volume's trilinear interpolation of exp(-sigma z / mu) and its clamp
 # in the top half voxel (estimated 4e-4 together for the test's slab; measured 2.4e-4 with
 # optical depths in the volume, 1.6e-4 when it held exp(-tau)).
@@ -217,7 +217,7 @@ LIT_SLAB_ABS = 1e-3
 # shadow volume's trilinear optical depth across the blobs' steep shadow edges (5.4e-3 when
 # the volume held exp(-tau)).
 LIT_VS_REFERENCE_MAX = 3e-3
-# A blob's shadow on a sheet vs the line through its centre along the light: the issue's
+# A blob's shadow on a sheet vs the line through its centre along the light: the promised
 # one voxel (measured 0.45 voxel for the centroid of the shadow's core).
 SHADOW_POSITION_VOXELS = 1.0
 
@@ -283,7 +283,7 @@ TF_LUT_CONTROL_POINT_ABS = 1e-7
 # (red, green): the bound the test states.
 TF_BAND_HUE_ABS = 0.02
 # cool_to_warm's middle against matplotlib's coolwarm (the mean of its two middle entries):
-# the issue's bug wrote 0.938 for the grey 0.865.
+# a table off by one entry writes 0.938 for the grey 0.865.
 COOL_TO_WARM_MIDDLE_ABS = 3e-3
 # The sRGB curve at 0.5 against its IEC 61966-2-1 value, quoted to 6 decimals.
 SRGB_CURVE_QUOTED_ABS = 1e-6

@@ -1,4 +1,4 @@
-"""Hard cases for the final-frame renderers (the issue #8 stability list, Cycles and
+"""Hard cases for the final-frame renderers (the stability list, Cycles and
 Mitsuba part), each with its expected result stated as a bound.
 
 * albedo exactly 1 in a white furnace: a medium that neither absorbs nor emits, lit by a

@@ -1,5 +1,5 @@
 """The OpenVDB file header and grid descriptors, read without bpy (core/readers/vdb_header.py)
-and checked before OpenVDB reads a file (#35): OpenVDB read a .vdb missing its last byte as
+and checked before OpenVDB reads a file: OpenVDB read a .vdb missing its last byte as
 a grid of wrong values and said nothing. The files are written by Blender's own openvdb (the
 ``addon`` fixture's ``openvdb_module``), then cut by hand."""
 

@@ -1,4 +1,4 @@
-"""Legends (#25): the colour bar's pixels are the TF's colours at their values, its ticks sit
+"""Legends: the colour bar's pixels are the TF's colours at their values, its ticks sit
 where the TF's normalisation puts them (linear and log), the scale bar is as long as it
 says; the same legend is laid over `volviz preview` images, `volviz render` frames and the
 frames a Render Animation writes."""

@@ -1,5 +1,5 @@
 """`volviz preview --clip-plane` cuts where the plane equation says, and `--stereo` writes
-each eye's own view side by side and as a red-cyan anaglyph (#24)."""
+each eye's own view side by side and as a red-cyan anaglyph."""
 
 import json
 import math

@@ -1,4 +1,4 @@
-"""Colour maps (#25): the tables VolViz ships are matplotlib's, presets hold them linearised
+"""Colour maps: the tables VolViz ships are matplotlib's, presets hold them linearised
 once, and a preview PNG shows the map's own colours."""
 
 import json
@@ -46,7 +46,7 @@ def test_every_entry_is_matplotlibs(name):
     )
 
 
-def test_the_shipped_maps_are_the_issues_list():
+def test_the_shipped_maps_are_the_promised_list():
     assert set(color_maps.names()) == set(MATPLOTLIB_NAMES)
 
 
@@ -62,7 +62,7 @@ def test_a_presets_points_are_the_map_linearised_once(preset, cmap):
 
 
 def test_the_cool_to_warm_middle_grey_is_displayed_as_the_maps():
-    # The issue: the middle grey 0.865 was used as a linear value and written as 0.938.
+    # The middle grey 0.865 is a display value: used as a linear one it would be written as 0.938.
     tf = tfm.preset("cool_to_warm", (0.0, 1.0), 1.0)
     np.testing.assert_allclose(
         linear_to_srgb(tf.color_at(0.5)), _package("coolwarm")[127:129].mean(0), atol=COOL_TO_WARM_MIDDLE_ABS

@@ -1,4 +1,4 @@
-"""A DICOM localizer (#35): pydicom's own test series dicomdirtests/98892003/MR2 holds three
+"""A DICOM localizer: pydicom's own test series dicomdirtests/98892003/MR2 holds three
 series, two of them localizers of one slice in each of three orientations. VolViz reads a
 series of parallel slices as a volume; such a series is refused saying what it is, with its
 orientations as plain numbers (not ``np.float64(1.0)``), and what the user can do instead."""

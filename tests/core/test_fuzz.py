@@ -1,4 +1,4 @@
-"""Hostile input (#22): a bounded fuzz run over every reader (seed files written by each
+"""Hostile input: a bounded fuzz run over every reader (seed files written by each
 format's own library, mutated; each case in a child process with a memory limit and a
 timeout) must end clean or in a VolVizError, and each class of failure the fuzzing found
 has a hand-made file here, seen failing before its fix."""
@@ -420,7 +420,7 @@ def test_a_nifti_whose_header_extensions_would_fill_memory_is_refused_by_its_hea
     assert "ext.nii.gz" in str(err.value) and peak < 8 << 20
 
 
-# -- what the widened harness found (#35), each by hand -----------------------------------------
+# -- what the widened harness found, each by hand -----------------------------------------
 
 
 def test_a_cut_file_in_a_dicom_series_folder_is_refused_not_left_out(tmp_path):

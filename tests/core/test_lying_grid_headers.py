@@ -1,4 +1,4 @@
-"""Grid files whose headers lie (#35): each read as data that is not the file's (a fractional
+"""Grid files whose headers lie: each read as data that is not the file's (a fractional
 size rounded down, a field the library ignores, pixels read past their strip or zero-filled)
 and is refused now, naming the file, the field and the reason, with plain numbers. Every file
 is written by the format's own library (pynrrd, nibabel, tifffile, Pillow, pydicom), then

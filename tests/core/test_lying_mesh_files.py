@@ -1,4 +1,4 @@
-"""FE mesh files whose structure lies (#35): an Exodus ``coordx`` of rank 2 (its columns read
+"""FE mesh files whose structure lies: an Exodus ``coordx`` of rank 2 (its columns read
 as more coordinates), connectivity stored as floats (n + 0.7 read as n), an element block with
 no cells (a mesh of nothing, or a confusing node count), Exodus and meshio files alike. Each
 is written by netCDF4 (the reference netCDF library) or meshio, with the lie put in by hand."""

@@ -1,4 +1,4 @@
-"""Particle files whose values are not what they claim (#35): positions stored as strings or
+"""Particle files whose values are not what they claim: positions stored as strings or
 complex numbers (numpy turned the strings into numbers and dropped the imaginary parts), an
 HDF5 snapshot with a dataset longer than its Coordinates (skipped: the coordinates may be the
 part that is cut short) or a header whose particle count disagrees with them. Written with

@@ -1,4 +1,4 @@
-"""PLY files are checked before meshio reads them (#35): meshio loops for ever at the end of a
+"""PLY files are checked before meshio reads them: meshio loops for ever at the end of a
 binary PLY cut inside its header, and reads a binary PLY whose ``element vertex`` claims more
 rows than it holds on into the next element's bytes (a particle made of face indices). Each
 file here is a valid one written by meshio, then cut or edited by hand; the reads that hang run

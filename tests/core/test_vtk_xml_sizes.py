@@ -1,4 +1,4 @@
-"""VTK XML files whose header disagrees with the data they hold (#35), checked in Python
+"""VTK XML files whose header disagrees with the data they hold, checked in Python
 before VTK or meshio read them (core/vtk_xml_header.py): a .vtp claiming 2e9 points made VTK
 abort the process (it allocates what NumberOfPoints says); a .vti with 500 values for 120
 points read the first 120; a NaN or infinite Spacing or Origin read as 1 and 0; a .vtu

@@ -1,4 +1,4 @@
-"""Holes and mesh boundaries (#24): a field defined on part of its box (resampled from an FE
+"""Holes and mesh boundaries: a field defined on part of its box (resampled from an FE
 mesh with a hole: its ``active`` mask) is interpolated among the inside voxels only, so the
 preview shows no ramp towards the hole's 0 at its edge; the mask travels in the VDB beside
 the field (and is no field of its own)."""

@@ -122,15 +122,20 @@ def test_a_nifti_label_map_renders_its_labels_in_f12_and_cycles(addon, scene, gp
 
 
 @pytest.mark.mitsuba
-def test_the_emission_reference_blends_label_masks_as_the_preview():
+def test_the_emission_reference_blends_label_masks_as_the_preview(addon):
     """volviz_ea (Dr.Jit) classifies a label map by its 8 voxels' table entries, as the
     preview and Cycles' mask grids do: the slab's red-to-blue blend between the voxel centres
-    and a hidden label's mask taken away, against the same closed form."""
+    and a hidden label's mask taken away, against the same closed form; and the installed
+    extension's copy of the module, rendering after the source tree's in the same process,
+    draws the same labels (each copy reaches its own integrator and LabelTable)."""
     from volviz.core.label_maps import LabelTable  # the class the reference module checks for
     from volviz.reference.emission_absorption import render_reference
 
     c2w = camera.look_at((0.35, 0.15, 5.0), (0.35, 0.15, 0.0), up=(0, 1, 0))
     cam = camera.Camera.orthographic(c2w, 64, 8, 0.8, clip_start=1.0, clip_end=10.0)
+    installed = addon.core.label_maps.LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
+    volume = addon.core.volume.Volume(_two_labels().data, _two_labels().index_to_world)
+    first = addon.reference.emission_absorption.render_reference(volume, installed, cam)  # registers first
     x = -0.05 + (np.arange(64) + 0.5) * 0.8 / 64
     blue = np.clip((x - 0.30) / 0.1, 0.0, 1.0)
     table = LabelTable(tuple((k, rgb, True) for k, rgb in COLOURS.items()), extinction=EXTINCTION)
@@ -142,3 +147,6 @@ def test_the_emission_reference_blends_label_masks_as_the_preview():
     hidden = LabelTable(((1, COLOURS[1], False), (3, COLOURS[3], True)), extinction=EXTINCTION)
     image = render_reference(_two_labels(), hidden, cam)
     np.testing.assert_allclose(image[4, :, 3], 1.0 - np.exp(-EXTINCTION * 1.0 * blue), atol=LABEL_BLEND_ABS)
+    again = addon.reference.emission_absorption.render_reference(volume, installed, cam)  # after the source's
+    np.testing.assert_array_equal(again, image)
+    np.testing.assert_array_equal(first, image)

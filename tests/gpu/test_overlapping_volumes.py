@@ -1,4 +1,4 @@
-"""Overlapping volumes blended sample by sample (#24): two fields whose boxes overlap, each
+"""Overlapping volumes blended sample by sample: two fields whose boxes overlap, each
 with its own TF and placement, are drawn in one pass as one medium (extinctions added,
 emission weighted by them), equal to the CPU reference of the summed media; volumes apart,
 or with an effect of their own, are drawn as before."""

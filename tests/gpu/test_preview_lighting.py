@@ -1,4 +1,4 @@
-"""Light in the preview (issue 23): the shaded composite and the lit (single-scattering)
+"""Light in the preview: the shaded composite and the lit (single-scattering)
 preview against analytic values and their CPU references (core/lit_reference.py)."""
 
 import itertools
@@ -289,7 +289,7 @@ def test_a_real_mri_shaded_from_the_command_line_matches_the_cpu_reference(volvi
     # user would with --shading; the EXR against the CPU reference of what the options describe,
     # on the volume the VDB holds, through the report's own camera and TF. (--lit on this noisy
     # scan differs from the exact-shadow reference by 4.0e-3, above the smooth fields' 3e-3:
-    # open in the issue note, not checked here.)
+    # a known limit of the exact-shadow comparison on noisy data, not checked here.)
     from pathlib import Path
 
     import nibabel.testing

@@ -1,5 +1,5 @@
 """Hard cases for the preview, each named after what it would break, with the
-expected result stated as a bound (the issue #8 stability list, preview part)."""
+expected result stated as a bound (the stability list, preview part)."""
 
 import math
 

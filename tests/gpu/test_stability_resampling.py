@@ -1,4 +1,4 @@
-"""Hard cases for resampling (the issue #8 stability list, SPH and FE part), each named
+"""Hard cases for resampling (the stability list, SPH and FE part), each named
 after what it would break, with its bound; CPU reference and GPU pass alike.
 
 Other hard cases of the same list live beside the code they guard: duplicate particles,

@@ -1,4 +1,4 @@
-"""Compact textures (#24): half, normalised 16-bit and 8-bit volume textures decode to the
+"""Compact textures: half, normalised 16-bit and 8-bit volume textures decode to the
 values within their quantisation bound, the preview's images move by no more than that
 bound allows, and the budget rule takes 16 bits a voxel before it halves the resolution."""
 

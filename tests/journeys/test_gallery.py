@@ -252,7 +252,7 @@ def test_every_preset_on_a_real_mri_renders_the_same_in_every_engine(addon, mri_
     assert abs(volume_bias(eevee.render_eevee(scene)[..., :3], engine, world)) <= bound
 
 
-def test_the_mri_check_as_the_issue_ran_it_passes(addon, gpu_info, tmp_path):
+def test_the_mri_check_on_the_reported_commands_passes(addon, gpu_info, tmp_path):
     """The case that found the faces' bias, as it was run: nibabel's anatomical.nii through
     ``import-grid --look none``, checked at 96x72 with 64 spp and 3 runs. Cycles was 9.4 %
     darker (the faces faded), then +0.23 % (Cycles' placement, 0.4 of a 2 mm voxel)."""

@@ -1,4 +1,4 @@
-"""The lit preview against converged Cycles (issue 23): a scene with a sun, a constant world
+"""The lit preview against converged Cycles: a scene with a sun, a constant world
 and anisotropy 0.5, saved and checked through ``volviz check --engine preview`` as a user
 runs it; and the check failing when the preview's light is wrong."""
 

@@ -1,4 +1,4 @@
-"""Several isosurfaces of one volume (issue 24): every crossing of each surface refined,
+"""Several isosurfaces of one volume: every crossing of each surface refined,
 shaded and composited front to back by its opacity; from the panel (Add Isosurface), the
 command line (--isosurface) and the core, against the analytic radii of nested spheres."""
 

@@ -1,4 +1,4 @@
-"""The TF in Blender's own widgets (#25): an edit in the ColorRamp or the curve changes the
+"""The TF in Blender's own widgets: an edit in the ColorRamp or the curve changes the
 preview's LUT and the Cycles material to the same colour and extinction; the points and the
 widgets stay in step through presets, files, saving and reopening."""
 
