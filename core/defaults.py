@@ -19,5 +19,8 @@ BACKENDS = ("gpu", "cpu")
 CHECK_DETECT_BIAS = 0.01
 CHECK_DETECTION_POWER = 0.95
 CHECK_MAX_RUNS = 32
+# Samples per pixel of each of the check's runs, and the fewest runs per renderer.
+CHECK_SPP = 32
+CHECK_RUNS = 4
 # Samples per pixel of a final frame (Cycles, EEVEE, Mitsuba) when none is asked for.
 RENDER_SPP = 64

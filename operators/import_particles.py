@@ -16,6 +16,7 @@ from ..core.particle_pipeline import ParticleSource, particle_steps
 from ..core.particle_readers.columns import parse_columns
 from ..core.particles import DENSITY_FIELD
 from ..core.sph_deposit import QUALITY_PRESETS, quality_settings
+from ..core.sph_estimates import DEFAULT_NEIGHBOURS, SMOOTHING_METHODS
 from ..core.sph_kernels import KERNELS
 
 KERNEL_ITEMS = [(k, k.replace("_", " ").title(), f"The {k} kernel (support 2h)") for k in KERNELS]
@@ -64,10 +65,14 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
             ("knn", "Neighbours", "h = half the distance to the k-th nearest neighbour"),
             ("eta", "Density", "h = eta (m / rho)^(1/3) from each particle's mass and density"),
         ],
-        default="knn",
+        default=SMOOTHING_METHODS[0],
     )
     neighbours: bpy.props.IntProperty(
-        name="Neighbours", description="k, for smoothing lengths from neighbours", min=2, max=512, default=32
+        name="Neighbours",
+        description="k, for smoothing lengths from neighbours",
+        min=2,
+        max=512,
+        default=DEFAULT_NEIGHBOURS,
     )
     log_scale: bpy.props.BoolProperty(
         name="Log Scale",

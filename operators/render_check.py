@@ -18,9 +18,14 @@ class VOLVIZ_OT_reference_check(SteppedOperator, bpy.types.Operator):
     bl_idname = "volviz.reference_check"
     bl_label = "Check Against Mitsuba"
     cancel_message = "Reference check cancelled; nothing written"
-    spp: bpy.props.IntProperty(name="Samples", description="Samples per pixel of each render", min=1, default=32)
+    spp: bpy.props.IntProperty(
+        name="Samples", description="Samples per pixel of each render", min=1, default=defaults.CHECK_SPP
+    )
     runs: bpy.props.IntProperty(
-        name="Runs", description="Independent renders per renderer (the fewest, with Detect)", min=3, default=4
+        name="Runs",
+        description="Independent renders per renderer (the fewest, with Detect)",
+        min=3,
+        default=defaults.CHECK_RUNS,
     )
     detect: bpy.props.FloatProperty(
         name="Detect",

@@ -19,12 +19,18 @@ def add_parser(sub) -> None:
         help="what Cycles is checked against: Mitsuba within noise, or the lit preview checked against Cycles "
         "(single scattering; RMSE over the image's range, bound 2 %%)",
     )
-    check.add_argument("--spp", type=int, default=32, help="samples per pixel of each run (default 32)")
+    check.add_argument(
+        "--spp",
+        type=int,
+        default=defaults.CHECK_SPP,
+        help=f"samples per pixel of each run (default {defaults.CHECK_SPP})",
+    )
     check.add_argument(
         "--runs",
         type=int,
-        default=4,
-        help="independent Cycles runs (and Mitsuba's) for the noise: the fewest, with --detect (default 4)",
+        default=defaults.CHECK_RUNS,
+        help="independent Cycles runs (and Mitsuba's) for the noise: the fewest, with --detect "
+        f"(default {defaults.CHECK_RUNS})",
     )
     check.add_argument(
         "--detect",

@@ -8,6 +8,7 @@ from pathlib import Path
 from ...core import defaults
 from ...core.errors import VolVizError
 from ...core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
+from ...core.sph_estimates import DEFAULT_NEIGHBOURS, SMOOTHING_METHODS
 from ..options import KERNEL_NAMES, add_json, add_look, blend_scene, literal, save_scene
 
 
@@ -35,14 +36,26 @@ def add_parser(sub) -> None:
     )
     sph.add_argument("--columns", default=None, help="role=NAME,...: x, y, z, position, mass, h, density")
     sph.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1 (default: every particle's whole support)")
-    sph.add_argument("--kernel", default="cubic", choices=sorted(KERNEL_NAMES))
+    sph.add_argument("--kernel", default=DepositSettings.kernel, choices=sorted(KERNEL_NAMES))
     sph.add_argument("--fields", default="density", help="comma-separated fields (default: density)")
     sph.add_argument("--normalize", action="store_true", help="Shepard-normalise the fields other than density")
-    sph.add_argument("--min-weight", type=float, default=0.05, help="Shepard weight below which a voxel is empty")
+    sph.add_argument(
+        "--min-weight",
+        type=float,
+        default=DepositSettings.min_weight,
+        help="Shepard weight below which a voxel is empty",
+    )
     sph.add_argument("--backend", default=defaults.BACKEND, choices=defaults.BACKENDS)
     sph.add_argument("--part-type", type=int, default=0, help="HDF5 snapshots: the PartType group (default 0, gas)")
-    sph.add_argument("--smoothing", default="knn", choices=("knn", "eta"), help="how to estimate missing h")
-    sph.add_argument("--neighbours", type=int, default=32, help="neighbours for estimated h (default 32)")
+    sph.add_argument(
+        "--smoothing", default=SMOOTHING_METHODS[0], choices=SMOOTHING_METHODS, help="how to estimate missing h"
+    )
+    sph.add_argument(
+        "--neighbours",
+        type=int,
+        default=DEFAULT_NEIGHBOURS,
+        help=f"neighbours for estimated h (default {DEFAULT_NEIGHBOURS})",
+    )
     sph.add_argument(
         "--quality",
         default="default",
