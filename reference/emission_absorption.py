@@ -30,9 +30,9 @@ from .mitsuba_render import mitsuba_module
 from .mitsuba_scene import sensor_dict
 
 PLUGIN = "volviz_ea"
-# The name this copy of the module registers its integrator under: a process can import two
-# copies (the installed extension and the source tree, each with its own LabelTable class),
-# and each copy's renders must reach its own integrator.
+# The public name of the integrator (a Mitsuba scene's "type"), and the one this copy of the
+# module renders through: a process can import two copies (the installed extension and the
+# source tree, each with its own LabelTable class), and each copy's renders must reach its own.
 _PLUGIN_ID = f"{PLUGIN}_{zlib.crc32(__name__.encode()):08x}"
 
 
@@ -157,7 +157,8 @@ def register() -> None:
         def aov_names(self):
             return ["alpha"]
 
-    mi.register_integrator(_PLUGIN_ID, lambda props: EmissionAbsorptionIntegrator(props))
+    for name in (_PLUGIN_ID, PLUGIN):  # its own name, and the public one (the last copy's)
+        mi.register_integrator(name, lambda props: EmissionAbsorptionIntegrator(props))
 
 
 def render_reference(

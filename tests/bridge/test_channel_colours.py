@@ -14,6 +14,7 @@ import pytest
 from tolerances import FLOAT32_ROUNDING_ABS, FLOAT64_ROUNDING_ABS, LINEAR_COLOUR_QUOTED_ABS
 from volviz.core.color_space import srgb_to_linear
 from volviz.core.readers import read_grid
+from volviz_objects import volviz_volumes
 
 BLUE, GREEN = (0, 0, 255), (0, 255, 0)
 ORANGE = (255, 128, 0)  # red set: its RGBA integer is negative as a signed 32-bit value
@@ -137,9 +138,7 @@ def test_an_ome_zarrs_omero_colours_colour_its_channels(tmp_path):
 
 
 def _channel_objects(scene):
-    return sorted(
-        (o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume), key=lambda o: o.volviz.field_name
-    )
+    return sorted(volviz_volumes(scene), key=lambda o: o.volviz.field_name)
 
 
 def _tf_colour(addon, obj) -> np.ndarray:

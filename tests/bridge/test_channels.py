@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tolerances import FLOAT32_ROUNDING_ABS
+from volviz_objects import volviz_volumes
 
 pytestmark = pytest.mark.gpu
 
@@ -37,7 +38,7 @@ def test_two_channels_add_up_in_f12(addon, scene, gpu_info, tmp_path):
 
     _two_channel_tiff(tmp_path / "cells.ome.tif")
     assert bpy.ops.volviz.import_tiff(filepath=str(tmp_path / "cells.ome.tif"), frame_camera=False) == {"FINISHED"}
-    objects = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    objects = volviz_volumes(scene)
     assert sorted(o.volviz.field_name for o in objects) == ["cells_DAPI", "cells_GFP"]
     assert all(o.volviz.additive for o in objects)
     for obj in objects:
@@ -81,7 +82,7 @@ def test_each_shown_channel_gets_its_own_colour_bar(addon, scene, gpu_info, tmp_
 
     _two_channel_tiff(tmp_path / "cells.ome.tif")
     assert bpy.ops.volviz.import_tiff(filepath=str(tmp_path / "cells.ome.tif"), frame_camera=False) == {"FINISHED"}
-    objects = {o.volviz.field_name: o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume}
+    objects = {o.volviz.field_name: o for o in volviz_volumes(scene)}
     objects["cells_DAPI"].volviz.preset, objects["cells_GFP"].volviz.preset = "viridis", "magma"
     tfs = {name: addon.addon.bridge.tf_settings.transfer_function_of(o.volviz) for name, o in objects.items()}
     corners = addon.addon.bridge.scene_setup.volume_corners(scene)
@@ -139,7 +140,7 @@ def test_a_channel_alone_adds_its_whole_composite(addon, scene, gpu_info, tmp_pa
 
     _two_channel_tiff(tmp_path / "cells.ome.tif")
     assert bpy.ops.volviz.import_tiff(filepath=str(tmp_path / "cells.ome.tif"), frame_camera=True) == {"FINISHED"}
-    objects = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    objects = volviz_volumes(scene)
     assert all(o.volviz.additive and o.volviz.preview_mode == "composite" for o in objects)
     objects[0].hide_render = True
     scene.render.engine, scene.render.film_transparent = "VOLVIZ", True

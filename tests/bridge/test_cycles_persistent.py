@@ -9,6 +9,7 @@ import pytest
 from test_import_matrix import _imported
 
 from tolerances import MOVIE_STEPS_DIFFER, PERSISTENT_VS_FRESH_ABS, SEED_MEAN_REL
+from volviz_objects import volviz_volumes
 
 pytestmark = [pytest.mark.cycles, pytest.mark.blender]
 
@@ -34,7 +35,7 @@ def _cycles_scene(addon, folder, kind):
 
 def test_a_changed_transfer_function_shows_in_the_next_render(addon, tmp_path):
     scene = _cycles_scene(addon, tmp_path, "grid")
-    obj = next(o for o in scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(scene)[0]
     before = _render(addon, scene, seed=1)
     again = _render(addon, scene, seed=2)
     assert np.abs(before.mean() - again.mean()) < SEED_MEAN_REL * before.mean() and np.abs(before - again).max() > 0, (

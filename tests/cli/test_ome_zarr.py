@@ -13,6 +13,7 @@ from tolerances import FLOAT64_ROUNDING_REL
 from volviz.core.errors import VolVizError
 from volviz.core.readers import format_for, grid_time_steps, read_grid
 from volviz.core.readers.ome_zarr import levels_of
+from volviz_objects import volviz_volumes
 
 # (T, C, Z, Y, X); one voxel marked per (t, c): value 10 t + c + 1 at z 3, row 5, column 7.
 SHAPE = (3, 2, 6, 16, 20)
@@ -171,7 +172,7 @@ def test_file_import_of_an_ome_zarr_metadata_file_imports_its_level(addon, scene
 
     path = write_ngff_04(tmp_path / "tissue.ome.zarr", _marked() + 1)  # no zero voxel: the VDB's box is the grid
     assert bpy.ops.volviz.import_ome_zarr(filepath=str(path / ".zattrs"), level=1, frame_camera=False) == {"FINISHED"}
-    objects = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    objects = volviz_volumes(scene)
     assert sorted(o.volviz.field_name for o in objects) == ["tissue_DAPI", "tissue_GFP"]
     shown = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(objects[0].data.filepath))[0]
     assert shown.shape == (10, 8, 3)  # the coarse level

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from tolerances import KEYED_VS_HAND_FRAME_ABS, ORBIT_FRAME_VS_PREVIEW_ABS, SAME_STEP_VS_OTHER_RATIO
+from volviz_objects import volviz_volumes
 
 pytestmark = [pytest.mark.gpu]
 
@@ -90,7 +91,7 @@ def test_a_turntable_shows_what_volviz_preview_draws_from_each_frames_camera(add
 
 def _by_hand(lo, hi, plane_offset):
     def change(scene):
-        obj = next(o for o in scene.objects if o.type == "VOLUME")
+        obj = volviz_volumes(scene)[0]
         obj.volviz.value_min, obj.volviz.value_max = lo, hi
         plane = obj.volviz.clip_plane
         normal = np.array(plane.matrix_world)[:3, 2]
@@ -101,7 +102,7 @@ def _by_hand(lo, hi, plane_offset):
 
 def _with_clip_plane(addon):
     def change(scene):
-        obj = next(o for o in scene.objects if o.type == "VOLUME")
+        obj = volviz_volumes(scene)[0]
         clip_planes, object_material = addon.addon.bridge.clip_planes, addon.addon.bridge.object_material
         plane = clip_planes.plane_empty(scene.collection, (1.0, 0.0, 0.0, -0.04), "Cut")
         assert clip_planes.attach_clip_plane(obj, plane)
@@ -118,7 +119,7 @@ def test_a_keyed_tf_range_and_clip_plane_render_as_the_stills_set_by_hand(addon,
     main = addon.cli.command_line.main
     _edit(blend, _with_clip_plane(addon))
     bpy.ops.wm.open_mainfile(filepath=str(blend))
-    obj = next(o for o in bpy.context.scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(bpy.context.scene)[0]
     lo, hi = obj.volviz.value_min, obj.volviz.value_max
     animated = tmp_path / "animated.blend"
     keyed = ["--tf-range", str(lo), str(hi), str(lo + 0.4 * (hi - lo)), str(hi), "--sweep-clip-plane", "0.08"]
@@ -242,7 +243,7 @@ def test_a_movie_at_half_speed_holds_each_step_two_frames_in_every_engine(addon,
     def frames(path, shown):
         bpy.ops.wm.open_mainfile(filepath=str(path))
         scene = bpy.context.scene
-        obj = next(o for o in scene.objects if o.type == "VOLUME")
+        obj = volviz_volumes(scene)[0]
         images = {}
         for frame in shown:
             scene.frame_set(frame)

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from tolerances import EEVEE_STEEP_TF_BIAS, EEVEE_VOLUME_BIAS, GALLERY_DETECTABLE_BIAS
+from volviz_objects import volviz_volumes
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles, pytest.mark.mitsuba]
 
@@ -236,7 +237,7 @@ def test_every_preset_on_a_real_mri_renders_the_same_in_every_engine(addon, mri_
     F12 in the VolViz engine against Cycles within noise, EEVEE within its bias. (The gallery
     above renders each file over its preset's own range.)"""
     scene = _open(mri_scene, PRESET_SIZE)
-    obj = next(o for o in scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(scene)[0]
     obj.volviz.preset = preset
     lo, hi = obj.volviz.data_min, obj.volviz.data_max
     obj.volviz.value_min, obj.volviz.value_max = lo + 0.3 * (hi - lo), lo + 0.6 * (hi - lo)

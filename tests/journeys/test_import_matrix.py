@@ -16,6 +16,7 @@ from test_readers_formats import write_dicom_series
 
 from fe_meshes import jittered_hexes
 from tolerances import EEVEE_VOLUME_BIAS
+from volviz_objects import volviz_volumes
 
 pytestmark = [pytest.mark.gpu, pytest.mark.cycles]
 
@@ -102,7 +103,7 @@ def _f12(addon, scene, percentage=100):
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_every_import_kind_renders_the_same_in_every_engine_with_its_legends(addon, gpu_info, kind, tmp_path):
     scene, blend = _imported(addon, tmp_path, kind)
-    volumes = [o for o in scene.objects if o.type == "VOLUME" and o.volviz.is_volume]
+    volumes = volviz_volumes(scene)
     assert volumes and all(o.volviz.style == "emission" for o in volumes)
     fine = _f12(addon, scene, 100 * SUPERSAMPLE)
     h, w = SIZE[1], SIZE[0]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tolerances import LIT_CHECK_PASS_RMSE_OVER_RANGE, LIT_CHECK_RMSE_OVER_RANGE
+from volviz_objects import volviz_volumes
 
 pytestmark = [pytest.mark.cycles]
 
@@ -61,7 +62,7 @@ def test_lit_by_the_scene_is_saved_reopened_and_rendered_with_the_scenes_lights(
     from volviz.core.lighting import Light, Lights
 
     bpy.ops.wm.open_mainfile(filepath=str(lit_blend))
-    obj = next(o for o in bpy.context.scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(bpy.context.scene)[0]
     obj.volviz.lighting = "lit"
     obj.volviz.quality = "final"
     assert obj.volviz.shadow_resolution == 128
@@ -71,7 +72,7 @@ def test_lit_by_the_scene_is_saved_reopened_and_rendered_with_the_scenes_lights(
     bpy.ops.wm.save_as_mainfile(filepath=str(saved))
     bpy.ops.wm.open_mainfile(filepath=str(saved))
     scene = bpy.context.scene
-    obj = next(o for o in scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(scene)[0]
     assert (obj.volviz.lighting, obj.volviz.shadow_resolution) == ("lit", 128)
     image = addon.addon.bridge.render_setup.render_with_engine(scene)
     spec = addon.addon.bridge.reference_scenes.SCENES["lit_preview"]
@@ -94,7 +95,7 @@ def test_the_check_refuses_a_scene_it_cannot_answer(volviz, lit_blend, tmp_path)
     import bpy
 
     bpy.ops.wm.open_mainfile(filepath=str(lit_blend))
-    obj = next(o for o in bpy.context.scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(bpy.context.scene)[0]
     obj.volviz.style = "emission"
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "emission.blend"))
     out = tmp_path / "check"

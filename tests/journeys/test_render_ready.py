@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from tolerances import VOLUME_SHOWN_MIN_DIFFERENCE
+from volviz_objects import volviz_volumes
 
 NIBABEL_DATA = Path(pytest.importorskip("nibabel").__file__).parent / "tests" / "data"
 
@@ -85,7 +86,7 @@ def test_import_grid_blend_renders_the_volume_at_the_size_asked(volviz, addon, t
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "brain.blend"))
     scene = bpy.context.scene
     assert not [o.name for o in scene.objects if o.type == "MESH"], "the startup cube came along"
-    (obj,) = [o for o in scene.objects if o.type == "VOLUME"]
+    (obj,) = volviz_volumes(scene)
     scene.render.resolution_x, scene.render.resolution_y = 48, 40
     volume = addon.addon.bridge.vdb_read.read_vdb(tmp_path / "brain.vdb")[0]
     corners = volume.world_corners() @ np.array(obj.matrix_world)[:3, :3].T + np.array(obj.matrix_world)[:3, 3]

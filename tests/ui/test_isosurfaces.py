@@ -10,6 +10,7 @@ from tolerances import FLOAT32_ROUNDING_ABS, ISO_ENGINE_VS_PREVIEW_ABS, ISO_SURF
 from volviz.core import analytic_fields, camera, transfer_function
 from volviz.core.preview_settings import PreviewSettings
 from volviz.core.volume import Volume, affine_from_voxel_size
+from volviz_objects import volviz_volumes
 
 pytestmark = pytest.mark.gpu
 
@@ -122,7 +123,7 @@ def test_add_isosurface_in_the_panel_and_f12_draws_both(addon, scene, gpu_info, 
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "iso.blend"))
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "iso.blend"))
     scene = bpy.context.scene
-    obj = next(o for o in scene.objects if o.type == "VOLUME")
+    obj = volviz_volumes(scene)[0]
     assert len(obj.volviz.more_isosurfaces) == 1
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 40, 32, 100
     scene.render.film_transparent = True
