@@ -1,4 +1,4 @@
-"""The long fuzz run (#22, #35): every seed format, every deterministic mutation (truncations
+"""The long fuzz run: every seed format, every deterministic mutation (truncations
 at every header byte and structure boundary, header fields set to NaN, Inf, 0, negative,
 fractional and huge) and as many random byte flips as asked, each case read by VolViz's
 readers in a child process with a memory limit and a timeout; prints the counts per format
