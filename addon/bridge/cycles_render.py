@@ -37,6 +37,15 @@ class CyclesSettings:
     volume_step_rate: float = 1.0
 
 
+def set_volume_mode(scene, settings: CyclesSettings) -> None:
+    """Cycles' volumes as ``settings`` ask: ray-marched at their step rate, unbiased (the
+    step rate left as it is), or as the scene has them (``biased_volumes`` None)."""
+    if settings.biased_volumes is not None:
+        scene.cycles.volume_biased = settings.biased_volumes
+        if settings.biased_volumes:
+            scene.cycles.volume_step_rate = settings.volume_step_rate
+
+
 def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     use_engine(scene, "CYCLES")
     cycles = scene.cycles
@@ -53,10 +62,7 @@ def configure_cycles(scene, effects: Effects, settings: CyclesSettings) -> None:
     cycles.transparent_max_bounces = 8
     cycles.sample_clamp_direct = 0.0
     cycles.sample_clamp_indirect = 0.0
-    if settings.biased_volumes is not None:
-        cycles.volume_biased = settings.biased_volumes
-        if settings.biased_volumes:
-            cycles.volume_step_rate = settings.volume_step_rate
+    set_volume_mode(scene, settings)
     cycles.pixel_filter_type = "BOX"
     cycles.filter_width = PIXEL_BOX_WIDTH
     scene.render.film_transparent = False

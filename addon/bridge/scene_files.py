@@ -10,6 +10,7 @@ import bpy
 from ...core.errors import VolVizError
 from ...core.terminal import captured_output
 from .clip_planes import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty
+from .cycles_render import set_volume_mode
 from .object_material import refresh_material
 from .render_setup import RENDER_PRESETS, set_up_engine
 from .scene_setup import render_ready
@@ -55,8 +56,7 @@ def save_scene(scene, blend, look: str, engine: str, preset: str, corners=None, 
     set the render engine and preset up, and save the scene as ``blend``."""
     render_ready(scene, look, corners=corners, resolution=resolution)
     set_up_engine(scene, engine, preset)
-    with captured_output():  # Blender's "Saved as" line
-        bpy.ops.wm.save_as_mainfile(filepath=str(Path(blend).resolve()))
+    save_as(blend)
 
 
 def save_as(path, copy: bool = False) -> Path:
@@ -83,8 +83,7 @@ def apply_render_options(
     if preset is not None:
         chosen = RENDER_PRESETS[preset]
         scene.render.resolution_percentage = chosen.percentage
-        scene.cycles.volume_biased = chosen.volume_step_rate is not None
-        scene.cycles.volume_step_rate = chosen.volume_step_rate or scene.cycles.volume_step_rate
+        set_volume_mode(scene, chosen.cycles_settings())
     if legend_title:
         scene.volviz_legend.title = legend_title
     if legend_corner:

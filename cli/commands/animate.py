@@ -105,7 +105,8 @@ def key_moves(scene, args) -> list[str]:
     from ...addon.bridge.scene_files import set_frame_range
     from ...core.camera import look_at
 
-    first, last = frame_list(args.frames, scene)[0], frame_list(args.frames, scene)[-1]
+    asked = frame_list(args.frames, scene)
+    first, last = asked[0], asked[-1]
     frames, keyed = (first, last), []
     moves = [m for m in ("orbit", "path", "to_view") if getattr(args, m, None) is not None]
     if len(moves) > 1:
