@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from .errors import VolVizError, reading
+from .errors import ReadError, VolVizError, errors_of_kind, reading
 from .exodus import exodus_times, is_exodus, read_exodus
 from .fe_mesh import FEMesh, mesh_from_meshio
 from .readers.input_checks import check_regular_file
@@ -103,6 +103,23 @@ def _check_nastran_end(path: Path) -> None:
         )
 
 
+# VTK's sized type names (vtktypeint64, ...), which VTK 9 writes in its legacy 4.x files too
+# (PyVista's own example meshes hold them): meshio 5.3's 4.2 reader lacks them and refuses the
+# file with a KeyError, its 5.1 reader has them. The same names, for the 4.2 reader.
+VTK_SIZED_TYPES = {f"vtktype{kind}{bits}": f"{kind}{bits}" for kind in ("int", "uint") for bits in (8, 16, 32, 64)} | {
+    "vtktypefloat32": "float32",
+    "vtktypefloat64": "float64",
+}
+
+
+def _read_vtk_sized_types() -> None:
+    from meshio.vtk import _vtk_42
+
+    for name, dtype in VTK_SIZED_TYPES.items():
+        _vtk_42.vtk_to_numpy_dtype_name.setdefault(name, dtype)
+
+
+@errors_of_kind(ReadError)
 def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step: int | None = None) -> FEMesh:
     """Read a volume mesh: Exodus II with ``exodus`` (every time step), the rest with
     meshio (VTU, VTK, Gmsh, Abaqus, XDMF, Nastran, ...); ``time_step`` picks one step of
@@ -124,6 +141,7 @@ def read_fe_mesh(path, *, format_name: str | None = None, notes=None, time_step:
             _check_gmsh_sections(path)
         if format_name == "nastran" or (format_name is None and suffix in NASTRAN_SUFFIXES):
             _check_nastran_end(path)
+    _read_vtk_sized_types()
     try:
         if time_step is not None:
             mesh = _read_time_step(path, int(time_step))

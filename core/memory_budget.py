@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .errors import VolVizError
+from .errors import MemoryLimit
 
 MEMINFO = Path("/proc/meminfo")
 CGROUP = Path("/sys/fs/cgroup")
@@ -54,7 +54,7 @@ def check_fits(need: int, what: str, *, path=None, element: str) -> None:
     when they are more than can be allocated now."""
     have = available_memory_bytes()
     if need > have:
-        raise VolVizError(
+        raise MemoryLimit(
             f"{what} needs about {need / 2**30:.1f} GiB of memory, only {have / 2**30:.1f} GiB is available",
             path=path,
             element=element,

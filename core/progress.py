@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import contextmanager
+from contextvars import ContextVar
 
 
 class ProgressBar:
@@ -40,6 +42,22 @@ class ProgressBar:
         return False
 
 
+# What draws the bars of ``run_with_progress``: the terminal's by default, a notebook's
+# (tqdm) while the library's verbs run (``api.notebook_progress``).
+_BAR = ContextVar("volviz_progress_bar", default=ProgressBar)
+
+
+@contextmanager
+def bars_drawn_by(factory):
+    """Inside it, ``run_with_progress`` draws its bars with ``factory(label, total)`` (an object
+    with ``total``, ``update(done)``, ``__enter__`` and ``__exit__``, as ``ProgressBar``)."""
+    token = _BAR.set(factory)
+    try:
+        yield
+    finally:
+        _BAR.reset(token)
+
+
 def run_steps(steps, on_step=None):
     """Run a step generator to its end and return its result; ``on_step(*progress)``
     is called with what each step yields."""
@@ -63,13 +81,17 @@ def run_with_progress(steps, label: str, show: bool = True, stage: str | None = 
             return
         done, total = progress[-2:]
         if bar is None:
-            bar = ProgressBar(label, total).__enter__()
+            bar = _BAR.get()(label, total).__enter__()
         bar.total = max(1, int(total))  # work that plans as it goes (a check adding runs) moves its total
         bar.update(done)
         last[0] = done
 
     try:
-        result = run_steps(steps, update if show else None)
+        try:
+            result = run_steps(steps, update if show else None)
+        except BaseException:
+            steps.close()  # an interrupt (Ctrl-C, a notebook's stop): the work's own clean-up runs now
+            raise
         if bar is not None and last[0] != bar.total:
             bar.update(bar.total)  # the last step's count was the work started, not done
         return result

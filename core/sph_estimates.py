@@ -17,7 +17,6 @@ All use scipy's cKDTree with every core.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import VolVizError
 from .particles import Particles
@@ -33,6 +32,8 @@ def knn_smoothing_lengths(positions: np.ndarray, neighbours: int = DEFAULT_NEIGH
     Duplicate positions give h = 0 only when more than k particles coincide;
     a single particle gets h = 0 (deposited as a point mass).
     """
+    from scipy.spatial import cKDTree  # imported where used: the command line's help stays quick
+
     n = len(positions)
     k = min(int(neighbours), n - 1)
     if k < 1:
@@ -41,7 +42,7 @@ def knn_smoothing_lengths(positions: np.ndarray, neighbours: int = DEFAULT_NEIGH
     return 0.5 * distances[:, -1]
 
 
-def _neighbour_pairs(tree: cKDTree, points: np.ndarray, radii, chunk: int):
+def _neighbour_pairs(tree, points: np.ndarray, radii, chunk: int):
     """Per chunk of ``points``: (start, stop, owner, other) with ``owner`` the chunk-local index
     of a point and ``other`` the tree index of each neighbour within its radius (a scalar or
     one per point)."""
@@ -63,6 +64,8 @@ def _kernel_sum(w, masses, r, h, owner, count) -> np.ndarray:
 
 def sph_densities(positions, masses, smoothing_lengths, kernel_name: str = "cubic", chunk: int = 200_000) -> np.ndarray:
     """(N,) rho_i = sum_j m_j W(r_ij, h_i), in mass per world unit cubed."""
+    from scipy.spatial import cKDTree  # imported where used: the command line's help stays quick
+
     w = kernel(kernel_name)
     h = np.asarray(smoothing_lengths, dtype=np.float64)
     rho = np.empty(len(positions))
@@ -75,6 +78,8 @@ def sph_densities(positions, masses, smoothing_lengths, kernel_name: str = "cubi
 def scatter_sum_at(points, positions, masses, smoothing_lengths, kernel_name: str = "cubic", chunk: int = 50_000):
     """(M,) sum_j m_j W(|x - x_j|, h_j) at world points x: the SPH density field itself
     (each particle with its own h), which a resampled grid converges to."""
+    from scipy.spatial import cKDTree  # imported where used: the command line's help stays quick
+
     w = kernel(kernel_name)
     points = np.asarray(points, dtype=np.float64)
     h = np.asarray(smoothing_lengths, dtype=np.float64)

@@ -180,6 +180,18 @@ class Volume:
         object.__setattr__(self, "data", data)
         object.__setattr__(self, "index_to_world", affine)
 
+    def __repr__(self) -> str:
+        lo, hi = float(self.data.min()), float(self.data.max())
+        voxel = ", ".join(f"{v:.4g}" for v in self.voxel_size)
+        unit = self.world_unit or "m"
+        kind = " labels" if self.labels else ""
+        steps = f", time step {self.time_step} of {self.time_steps}" if self.time_steps > 1 else ""
+        units = f" {self.units}" if self.units else ""
+        return (
+            f"<Volume {self.field_name!r}{kind} {self.shape}, voxel ({voxel}) {unit}, "
+            f"values [{lo:.4g}, {hi:.4g}]{units}{steps}>"
+        )
+
     @property
     def shape(self) -> tuple[int, int, int]:
         return tuple(int(n) for n in self.data.shape)

@@ -33,7 +33,7 @@ def finish_import(
 
     source_record : () -> the JSON stored on the object under ``source_key``.
     context_object : (collection, volume object's name) -> one more object, or None.
-    log_scale : the object's TF over log10 of the values (``import_grid.log_range``).
+    log_scale : the object's TF over log10 of the values (``core.volume_tf.log_range``).
     """
     path = Path(path)
     vdb_path = vdb_output_path(path, vdb_path)

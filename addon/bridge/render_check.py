@@ -406,15 +406,17 @@ def render_frames(
 ):
     """Render ``frames`` of the scene with one engine (``render_engine``, the frame as the
     seed) to ``out`` (``frame_targets``); yields (done, total) per frame, returns (the image
-    paths, seconds per frame rendered). ``legend``, ``scale``: lay the colour bar, the scale
-    bar over each frame (``frame_with_legends``). With the scene's Overwrite off (Blender's
-    Output > Overwrite), a frame already on disk is kept and not rendered again."""
-    targets = frame_targets(out, frames)
+    paths, seconds per frame rendered). ``out`` None: the frames are kept in memory and returned
+    as arrays (the library's ``Scene.render``), (height, width, 3) linear RGB each. ``legend``,
+    ``scale``: lay the colour bar, the scale bar over each frame (``frame_with_legends``). With
+    the scene's Overwrite off (Blender's Output > Overwrite), a frame already on disk is kept
+    and not rendered again."""
+    targets = frame_targets(out, frames) if out is not None else dict.fromkeys(frames)
     outputs, timings = [], []
     yield 0, len(frames)
     for n, frame in enumerate(frames):
         path = targets[frame]
-        if not scene.render.use_overwrite and path.is_file():
+        if path is not None and not scene.render.use_overwrite and path.is_file():
             outputs.append(str(path))
             yield n + 1, len(frames)
             continue
@@ -423,7 +425,11 @@ def render_frames(
         with captured_output():  # Blender's and Cycles' log lines, between the progress bar's
             image = render_engine(scene, engine, spp, seed=frame, denoise=denoise)
         timings.append(time.perf_counter() - t)
-        save_image(path, frame_with_legends(scene, image, legend, scale))
-        outputs.append(str(path))
+        image = frame_with_legends(scene, image, legend, scale)
+        if path is None:
+            outputs.append(image)
+        else:
+            save_image(path, image)
+            outputs.append(str(path))
         yield n + 1, len(frames)
     return outputs, timings

@@ -5,12 +5,11 @@ the import dialogs), set up as ``volviz render --engine`` sets it; and the rende
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ...core import defaults
 from ...core.errors import VolVizError
+from ...core.render_choices import DEFAULT_ENGINE, ENGINE_NAMES, RENDER_PRESETS, RenderPreset  # noqa: F401
 from .cycles_render import CyclesSettings, configure_cycles
 from .eevee_render import ENGINE_ID as EEVEE_ID
 from .eevee_render import EeveeSettings, configure_eevee
@@ -20,35 +19,16 @@ PREVIEW_ENGINE_ID = "VOLVIZ"  # the VolViz engine's bl_idname (preview_engine.VO
 CYCLES_ID = "CYCLES"
 # Our engine names -> Blender's engine IDs.
 ENGINES = {"preview": PREVIEW_ENGINE_ID, "cycles": CYCLES_ID, "eevee": EEVEE_ID}
-# The engine a saved scene renders with when none is chosen: final frames are Cycles'.
-DEFAULT_ENGINE = "cycles"
+assert tuple(ENGINES) == ENGINE_NAMES
 
 
-@dataclass(frozen=True)
-class RenderPreset:
-    label: str
-    description: str
-    samples: int  # Cycles' and EEVEE's samples per pixel
-    percentage: int  # of the scene's resolution
-    denoise: bool  # OpenImageDenoise on Cycles' frames
-    # Cycles' volumes ray-marched (its biased mode) at this many voxels a step, None: unbiased.
-    volume_step_rate: float | None = None
-
-    def cycles_settings(self, seed: int = 0) -> CyclesSettings:
-        step = self.volume_step_rate
-        return CyclesSettings(
-            samples=self.samples, seed=seed, denoise=self.denoise, biased_volumes=step is not None,
-            volume_step_rate=step or 1.0,
-        )  # fmt: skip
-
-
-RENDER_PRESETS = {
-    "draft": RenderPreset(
-        "Draft", "4 samples at half size, denoised, volumes ray-marched: a quick look", 4, 50, True, 1.0
-    ),
-    "preview": RenderPreset("Preview", "16 samples at full size, denoised, volumes ray-marched", 16, 100, True, 1.0),
-    "final": RenderPreset("Final", "256 samples at full size, denoised, unbiased volumes", 256, 100, True),
-}
+def cycles_settings(preset: RenderPreset, seed: int = 0) -> CyclesSettings:
+    """Cycles' settings of a render preset: its samples, denoising and volume mode."""
+    step = preset.volume_step_rate
+    return CyclesSettings(
+        samples=preset.samples, seed=seed, denoise=preset.denoise, biased_volumes=step is not None,
+        volume_step_rate=step or 1.0,
+    )  # fmt: skip
 
 
 def engine_of(scene) -> str | None:
@@ -78,7 +58,7 @@ def set_up_engine(scene, engine: str | None = None, preset: str | None = None, s
         use_engine(scene, PREVIEW_ENGINE_ID)
         pin_linear_output(scene)
     elif engine == "cycles":
-        settings = chosen.cycles_settings(seed) if chosen else CyclesSettings(samples=samples, seed=seed)
+        settings = cycles_settings(chosen, seed) if chosen else CyclesSettings(samples=samples, seed=seed)
         configure_cycles(scene, render_effects(scene), settings)
     else:
         configure_eevee(scene, EeveeSettings(samples=samples))

@@ -12,7 +12,7 @@ from ...core.terminal import captured_output
 from .clip_planes import MAX_PLANE_OBJECTS, attach_clip_plane, plane_empty
 from .cycles_render import set_volume_mode
 from .object_material import refresh_material
-from .render_setup import RENDER_PRESETS, set_up_engine
+from .render_setup import RENDER_PRESETS, cycles_settings, set_up_engine
 from .scene_setup import render_ready
 from .volume_object import is_volviz_volume
 
@@ -83,7 +83,7 @@ def apply_render_options(
     if preset is not None:
         chosen = RENDER_PRESETS[preset]
         scene.render.resolution_percentage = chosen.percentage
-        set_volume_mode(scene, chosen.cycles_settings())
+        set_volume_mode(scene, cycles_settings(chosen))
     if legend_title:
         scene.volviz_legend.title = legend_title
     if legend_corner:

@@ -5,11 +5,11 @@ world and lights from a small set of looks."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ...core.camera import DEFAULT_FOV_X, Camera, fit_points, ortho_far, ortho_near
+from ...core.render_choices import DEFAULT_LOOK, LOOK_NONE, LOOKS, Look  # noqa: F401  (the looks, here as before)
 from .volume_object import is_volviz_volume
 
 
@@ -180,26 +180,6 @@ def set_world_environment(scene, rgb_map: np.ndarray, path, strength: float = 1.
     scene.world.node_tree.links.new(texture.outputs["Color"], nodes["Background"].inputs["Color"])
 
 
-@dataclass(frozen=True)
-class Look:
-    """A world and key light for a new scene: the world's constant colour (linear RGB,
-    strength 1) and a sun of ``sun`` W/m^2 from above the camera (0: none)."""
-
-    label: str
-    description: str
-    world: tuple
-    sun: float
-
-
-# The looks an import offers; "none" leaves the scene's world and lights as they are.
-LOOKS = {
-    "studio": Look("Studio", "A light grey world and a key sun from above the camera", (0.45, 0.45, 0.45), 2.0),
-    "dark": Look("Dark Scientific", "A near-black world and a key sun: the data against the dark", (0.01,) * 3, 3.0),
-}
-LOOK_NONE = "none"
-# Emission-absorption (the default style) shows the data against a near-black world; the light
-# grey Studio world left a grey-ramp CT or dose with little contrast.
-DEFAULT_LOOK = "dark"
 LOOK_SUN = "VolViz Key Light"
 
 

@@ -3,6 +3,8 @@ the smallest voxel OpenVDB holds, and the grid metadata keys VolViz writes and r
 
 from __future__ import annotations
 
+from ...core.vdb_placement import VDB_MIN_VOXEL  # noqa: F401  (OpenVDB's smallest voxel, here as before)
+
 
 def openvdb_module():
     """Blender's own openvdb (importable only after expose_bundled_modules)."""
@@ -12,11 +14,6 @@ def openvdb_module():
     import openvdb
 
     return openvdb
-
-
-# OpenVDB refuses an affine transform whose voxels are much under this (measured on the
-# bundled openvdb: 1e-4 m voxels are accepted, 1e-5 m ones "nearly singular").
-VDB_MIN_VOXEL = 1e-4
 
 
 # The grid metadata that keeps a magnified volume's Volume.magnification in its VDB.

@@ -4,8 +4,6 @@ and the inside masks of fields with holes; where an import writes its file."""
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import os
 from pathlib import Path
 
@@ -21,35 +19,8 @@ from .vdb_format import (
     LENGTH_UNIT_METADATA,
     MAGNIFICATION_METADATA,
     METRES_PER_UNIT_METADATA,
-    VDB_MIN_VOXEL,
     openvdb_module,
 )
-
-# The smallest voxel a grid import places: smaller ones (a scan's millimetres, a microscope's
-# micrometres) are magnified by a power of ten up to it. Cycles draws every volume about
-# 0.75-0.9 mm off in object space (docs/conventions.md: measured without VolViz), 0.4 of an MRI's
-# 2 mm voxel; at 1 cm or more it is under a tenth of a voxel. OpenVDB itself needs VDB_MIN_VOXEL.
-MIN_PLACED_VOXEL = 1e-2
-
-
-def magnified_for_vdb(volume: Volume) -> Volume:
-    """``volume`` placed so that OpenVDB and Cycles hold it exactly: voxels under
-    MIN_PLACED_VOXEL (a scan's millimetres, a microscope's micrometres, a cryo-EM map's
-    angstroms) are magnified by the power of ten that brings them to it, and ``world_scale``
-    (metres per file unit) and ``magnification`` say so (scale bars divide it out); others
-    as they are."""
-    smallest = min(volume.voxel_size)
-    least = max(MIN_PLACED_VOXEL, VDB_MIN_VOXEL)
-    if smallest >= least:
-        return volume
-    factor = 10.0 ** math.ceil(math.log10(least / smallest))
-    magnified = np.diag([factor, factor, factor, 1.0]) @ volume.index_to_world
-    return dataclasses.replace(
-        volume,
-        index_to_world=magnified,
-        world_scale=volume.world_scale * factor,
-        magnification=volume.magnification * factor,
-    )
 
 
 def write_vdb(path, volumes: list[Volume]) -> Path:

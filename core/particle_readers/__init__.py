@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import VolVizError, reading
+from ..errors import ReadError, VolVizError, errors_of_kind, reading
 from ..format_registry import FileFormat, FormatRegistry
 from ..readers.input_checks import check_regular_file
 from .hdf5_snapshots import read_hdf5
@@ -39,6 +39,7 @@ def particle_format_for(path, format_name: str | None = None) -> ParticleFormat:
     return PARTICLE_FORMATS.for_path(path, format_name)
 
 
+@errors_of_kind(ReadError)
 def read_particles(path, *, format_name: str | None = None, columns=None, notes=None, **options):
     """Read a particle file (see the module docstring)."""
     path = Path(path)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import inspect
 from pathlib import Path
 
-from ..errors import VolVizError, reading
+from ..errors import ReadError, VolVizError, errors_of_kind, reading
 from ..format_registry import FileFormat, FormatRegistry
 from .dicom_series import read_dicom_series
 from .image_stacks import SLICE_FORMATS, read_png_stack, read_tiff, slice_kind
@@ -85,6 +85,7 @@ def _holds_dicom(folder: Path, looked_at: int = 16) -> bool:
     return False
 
 
+@errors_of_kind(ReadError)
 def read_grid(
     path,
     *,

@@ -109,7 +109,8 @@ def test_every_kind_of_vdb_the_suite_writes_passes_the_check_and_reads(addon, tm
             [Volume(data, np.eye(4), "a", active=active), Volume(data * 2, np.eye(4), "b", active=active)],
         ),
         vdb_write.write_vdb(
-            tmp_path / "tiny.vdb", [vdb_write.magnified_for_vdb(Volume(data, np.diag([1e-6, 1e-6, 1e-6, 1.0])))]
+            tmp_path / "tiny.vdb",
+            [addon.core.vdb_placement.magnified_for_vdb(Volume(data, np.diag([1e-6, 1e-6, 1e-6, 1.0])))],
         ),
     ]
     floats = vdb.FloatGrid()
