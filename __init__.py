@@ -3,7 +3,8 @@
 This file only registers the extension: the property groups, operators and
 panels in a literal order, the File > Import entries, the viewport's draw and
 frame handlers and the ``volviz`` command. Everything else lives in the
-packages beside it (see README.md, and docs/contributing.md for the layers).
+packages beside it (see README.md, and docs/contributing.md for the layers); the
+Python library's names (``import volviz; volviz.read(...)``) are looked up in ``api/``.
 Nothing is imported until Blender calls register(), so the bpy-free ``core``
 stays importable without Blender.
 
@@ -12,6 +13,20 @@ failure is never swallowed: a half-registered add-on is worse than an error.
 """
 
 _cli_handle = None
+
+
+def __getattr__(name):
+    """The Python library's names (``volviz.read``, ``volviz.Scene``, ...: ``api/``), imported
+    on first use; registering the extension imports none of them."""
+    from .api import public_attribute
+
+    return public_attribute(__name__, name)
+
+
+def __dir__():
+    from .api import PUBLIC
+
+    return sorted([*globals(), *PUBLIC, "__version__"])
 
 
 def _modules():

@@ -22,7 +22,10 @@ from .commands import SUBCOMMANDS
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ..api import version
+
     parser = argparse.ArgumentParser(prog="volviz", description="VolViz: scientific volumes in Blender")
+    parser.add_argument("--version", action="version", version=f"volviz {version()}")
     parser.add_argument(
         "--verbose", action="store_true", help="show Blender's set-up and the GPU driver's messages (EGL, Mesa)"
     )
@@ -30,6 +33,27 @@ def build_parser() -> argparse.ArgumentParser:
     for name in SUBCOMMANDS:
         importlib.import_module(f"{commands.__name__}.{name}").add_parser(sub)
     return parser
+
+
+def needs_blender(args) -> bool:
+    """Whether a parsed command needs the Blender session: not ``tf``, nor ``info`` on a file
+    VolViz reads itself (every format but OpenVDB's)."""
+    if args.command == "tf":
+        return False
+    if args.command == "info":
+        from ..api.reading import is_vdb
+
+        return is_vdb(args.input, args.format)
+    return True
+
+
+def parse(argv):
+    """(the parsed arguments, None) or (None, the exit status) where parsing ended the command
+    (``--help``, ``--version``, an argument error: argparse has printed why)."""
+    try:
+        return build_parser().parse_args(list(argv)), None
+    except SystemExit as stop:
+        return None, int(stop.code or 0)
 
 
 def _normalise(args) -> None:
@@ -71,11 +95,9 @@ def _json_default(value):
 
 def main(argv) -> int:
     """Entry point; returns the exit status (0 ok, 2 bad input or failure)."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(list(argv))
-    except SystemExit as stop:
-        return int(stop.code or 0)
+    args, status = parse(argv)
+    if args is None:
+        return status
     if args.verbose:
         import os
 

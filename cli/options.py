@@ -149,7 +149,7 @@ def add_image_size(parser) -> None:
 
 
 def add_render_preset(parser, whose: str) -> None:
-    from ..addon.bridge.render_setup import RENDER_PRESETS
+    from ..core.render_choices import RENDER_PRESETS
 
     parser.add_argument(
         "--render-preset",
@@ -163,8 +163,7 @@ def add_render_preset(parser, whose: str) -> None:
 
 def add_look(parser):
     """The options of a saved scene (--blend): its look, the engine it renders with and its preset."""
-    from ..addon.bridge.render_setup import DEFAULT_ENGINE, ENGINES
-    from ..addon.bridge.scene_setup import DEFAULT_LOOK, LOOK_NONE, LOOKS
+    from ..core.render_choices import DEFAULT_ENGINE, DEFAULT_LOOK, ENGINE_NAMES, LOOK_NONE, LOOKS
 
     parser.add_argument(
         "--look",
@@ -175,7 +174,7 @@ def add_look(parser):
     parser.add_argument(
         "--render-engine",
         default=DEFAULT_ENGINE,
-        choices=tuple(ENGINES),
+        choices=ENGINE_NAMES,
         help="the engine F12 and Render Animation use in the --blend scene, set up to show what the preview "
         f"shows (preview: the VolViz engine; default {DEFAULT_ENGINE})",
     )

@@ -1,5 +1,7 @@
-"""``./volviz ARGS``: build the extension if needed, install it into an
-isolated Blender user folder, and run its command line inside bpy."""
+"""``./volviz ARGS``: parse the arguments in the source tree (no Blender: ``--help``,
+``--version`` and argument errors answer at once, and ``tf`` and ``info`` on the formats VolViz
+reads itself run there); every other command builds the extension if needed, installs it
+into an isolated Blender user folder and runs its command line inside bpy."""
 
 from __future__ import annotations
 
@@ -24,12 +26,29 @@ def _terminal():
     return module
 
 
+def _source_command_line():
+    """The source tree's ``cli.command_line``, the tree imported as package ``volviz``."""
+    if "volviz" not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            "volviz", HERE.parent / "__init__.py", submodule_search_locations=[str(HERE.parent)]
+        )
+        sys.modules["volviz"] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules["volviz"])
+    return importlib.import_module("volviz.cli.command_line")
+
+
 def main() -> int:
     args = sys.argv[1:]
     terminal = _terminal()
     if "--verbose" in args:
         args.remove("--verbose")
         os.environ[terminal.VERBOSE_ENV] = "1"  # the GPU start's EGL and Mesa lines too
+    command_line = _source_command_line()
+    parsed, status = command_line.parse(args)
+    if parsed is None:
+        return status  # --help, --version or an argument error: answered without Blender
+    if not command_line.needs_blender(parsed):
+        return command_line.main(args)
     with terminal.captured_output():
         zip_path = build_extension.build()
         home = Path(os.environ.get("VOLVIZ_BLENDER_HOME", HERE.parent / "build" / "blender-home"))

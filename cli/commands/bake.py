@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from ...core import defaults
-from ...core.errors import VolVizError
 from ..options import PRESET_HELP, PRESETS, add_json, add_look, save_scene
 
 
@@ -62,51 +61,25 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-
-    from ...addon.bridge.import_series import bake_series, make_volume_sequences
-    from ...core.bake_options import BakeOptions
-    from ...core.file_kinds import kind_of
+    from ...addon.bridge.import_series import make_volume_sequences
+    from ...api.baking import bake
     from ...core.sph_grid import parse_bounds
-    from ...core.time_series import find_series
 
-    kind = args.kind or kind_of(find_series(args.series)[0].path)
-    ignored = (
-        [flag for flag, value in (("--resolution", args.resolution), ("--bounds", args.bounds)) if value is not None]
-        if kind == "grid"
-        else (["--origin"] if args.origin is not None else [])
-    )
-    if ignored:
-        use = "a grid series is placed by --voxel-size and --origin" if kind == "grid" else "--origin places grids"
-        raise VolVizError(f"{', '.join(ignored)} would be ignored for a {kind} series ({use})", element="bake")
-    options = BakeOptions(
-        fields=tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None,
-        resolution=args.resolution or defaults.RESOLUTION,
+    result = bake(
+        args.series,
+        args.out,
+        kind=args.kind,
+        name=args.name,
+        fields=[f.strip() for f in args.fields.split(",") if f.strip()] if args.fields else None,
+        resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
+        origin=args.origin,
         backend=args.backend,
-        origin=tuple(args.origin) if args.origin is not None else None,
+        stride=args.stride,
+        scheduler=args.scheduler,
+        workers=args.workers,
     )
-    client = cluster = None
-    if args.scheduler or args.workers is not None:
-        from ...addon.bridge.dask_bake import open_client
-
-        client, cluster = open_client(args.scheduler, args.workers)
-    try:
-        result = bake_series(
-            args.series,
-            args.out,
-            name=args.name,
-            kind=args.kind,
-            options=options,
-            show_progress=True,
-            client=client,
-            stride=args.stride,
-        )
-    finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
     outputs = {"folder": str(Path(args.out)), "first": str(result.files[0])}
     if args.blend:
         from ...addon.bridge.scene_files import set_frame_range

@@ -3,20 +3,16 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
-import time
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from ...core import defaults
-from ...core.camera import DEFAULT_VIEW_DIRECTION
 from ...core.errors import VolVizError
 from ...core.lighting import (
     DEFAULT_SHADOW_RESOLUTION,
-    Light,
     Lights,
     Shading,
     parse_light,
@@ -147,23 +143,23 @@ def _camera_file(path):
 
 def _camera_for(volume, args):
     """The camera the options describe: a camera file, or by default one that frames the volume."""
-    from ...core.camera import view_camera
+    from ...api.preview import preview_camera
 
     given = [flag for name, flag in CAMERA_VIEW_OPTIONS.items() if getattr(args, name) is not None]
     if args.camera is not None:
         if given:
             raise VolVizError(f"--camera sets the whole view; {', '.join(given)} would be ignored", element="--camera")
         return _camera_file(args.camera)
-    return view_camera(
-        volume.world_corners(),
-        PREVIEW_SIZE[0] if args.width is None else args.width,
-        PREVIEW_SIZE[1] if args.height is None else args.height,
+    return preview_camera(
+        volume,
+        args.width,
+        args.height,
         eye=vector(args.eye, "--eye") if args.eye else None,
         target=vector(args.target, "--target") if args.target else None,
         up=vector(args.up or "0,0,1", "--up"),
-        direction=args.view or DEFAULT_VIEW_DIRECTION,
-        fov_x=math.radians(args.fov if args.fov is not None else DEFAULT_FOV_DEGREES),
-        ortho_width=args.ortho,
+        view=args.view,
+        fov=args.fov,
+        ortho=args.ortho,
     )
 
 
@@ -173,57 +169,27 @@ def stereo_path(out, layout: str) -> Path:
     return out if layout == "side_by_side" else out.with_name(f"{out.stem}_{layout}{out.suffix}")
 
 
-def _stereo_outputs(args, resources, settings, camera, legends):
+def _stereo_outputs(args, pair):
     """The stereo pair of --stereo SEPARATION: side by side (left eye on the left) at --out,
     a red-cyan anaglyph (red from the left eye, green and blue from the right) beside it."""
     from ...addon.bridge.image_files import save_image
-    from ...addon.bridge.legends import composite_into
     from ...core import stereo
-    from ...gpu_shaders.raymarch import render_stereo
 
-    if not (math.isfinite(args.stereo) and args.stereo > 0):
-        raise VolVizError(
-            f"--stereo takes the eyes' separation in world units (> 0), got {args.stereo}", element="--stereo"
-        )
-    left, right = render_stereo([(resources, np.eye(4), settings)], camera, args.stereo)
-    left, right = composite_into(left, legends), composite_into(right, legends)
-    pair = stereo.side_by_side(left, right)
+    left, right = pair
     outputs = {}
-    for layout, image in (("side_by_side", pair), ("anaglyph", stereo.anaglyph(left, right))):
+    layouts = (("side_by_side", stereo.side_by_side(left, right)), ("anaglyph", stereo.anaglyph(left, right)))
+    for layout, image in layouts:
         outputs[layout] = str(save_image(stereo_path(args.out, layout), image))
     outputs["image"] = outputs["side_by_side"]
-    return pair, outputs
-
-
-def _sparse_summary(resources) -> dict:
-    """How a sparse volume was drawn: its stored bricks, the share of the box they are, and
-    the bytes of its atlas and index beside those of a dense texture of the box."""
-    volume = resources.volume
-    return {
-        "stored_bricks": len(volume.coords),
-        "brick_fill": volume.fill,
-        "texture_bytes": resources.volume_tex_bytes,
-        "dense_bytes": volume.dense_bytes,
-    }
+    return outputs
 
 
 def _preview_legends(args, volume, tf, camera):
-    """The colour bar (of the grid's TF, titled with its name and units) and the scale bar
-    (at the volume's centre, in the file's lengths: its magnification divided out) that
-    --legend and --scale-bar ask for, laid out to fit the image as the renders' and the
-    viewport's are (``core.legend.lay_out``); a ``LegendLayout``, what had no room in it
-    reported as a note on stderr."""
-    from ...core.legend import ColorBarSpec, file_units_per_pixel, lay_out, scale_bar_unit
+    """The colour bar and scale bar that --legend and --scale-bar ask for
+    (``api.preview.preview_legends``), what had no room reported as a note on stderr."""
+    from ...api.preview import preview_legends
 
-    bars = []
-    if args.legend:
-        title = args.legend_title or (f"{volume.field_name} ({volume.units})" if volume.units else volume.field_name)
-        bars.append(ColorBarSpec(tf, title))
-    units = None
-    if args.scale_bar:
-        units = file_units_per_pixel(camera, volume.world_corners().mean(axis=0), volume.magnification)
-    unit = scale_bar_unit(getattr(volume, "world_unit", ""))  # particles kept in their file's Mpc: "10 Mpc"
-    legends = lay_out((camera.width, camera.height), bars, units, args.legend_corner or "top_right", unit=unit)
+    legends = preview_legends(volume, tf, camera, args.legend, args.scale_bar, args.legend_title, args.legend_corner)
     for note in legends.notes:
         print(f"note: {note}", file=sys.stderr)
     return legends
@@ -273,65 +239,41 @@ def _lighting_of(args, camera):
     if args.light:
         lights = tuple(parse_light(text) for text in args.light)
     else:
-        # A key light over the viewer's left shoulder: from behind the camera, above, left.
-        right, up, back = (camera.camera_to_world[:3, c] for c in range(3))
-        lights = (Light("sun", tuple(-(up - 0.5 * right + 0.7 * back)), 3.0),)
+        from ...api.preview import key_light
+
+        lights = key_light(camera).lights
     world = vector(args.world, "--world") if args.world else (0.0, 0.0, 0.0)
     return None, Lights(lights, world=world, anisotropy=args.anisotropy, shadow_resolution=args.shadow_resolution)
 
 
 def run(args) -> dict:
     from ...addon.bridge.image_files import save_image
-    from ...addon.bridge.import_grid import default_transfer_function
-    from ...addon.bridge.preview_render import preview_resources
-    from ...addon.bridge.vdb_read import read_vdb_preview
+    from ...api.preview import read_for_preview, render_preview
     from ...core.preview_settings import PreviewSettings
-    from ...gpu_shaders.gpu_context import init_gpu
-    from ...gpu_shaders.raymarch import render_offscreen
+    from ...core.volume_tf import default_transfer_function
 
-    init_gpu()  # the GPU's texture limit chooses between a dense texture and a brick atlas
-    volume = read_vdb_preview(args.input, args.grid, progress=True)  # the bar on stderr
+    volume = read_for_preview(args.input, args.grid)  # the bar on stderr
     tf = load_tf(args) or default_transfer_function(volume, args.preset)
     camera = _camera_for(volume, args)
-    info = init_gpu()
     iso = args.iso if args.iso is not None else float(np.mean(tf.value_range))
     shaded, lit = _lighting_of(args, camera)
-    surfaces = _isosurfaces(args, tf)
     settings = PreviewSettings(
         mode=args.mode,
         samples_per_voxel=args.step,
         iso_value=iso,
-        isosurfaces=surfaces,
+        isosurfaces=_isosurfaces(args, tf),
         jitter=args.jitter,
         clip_planes=clip_planes(args.clip_plane),
         shaded=shaded,
         lit=lit,
     )
-    t = time.perf_counter()
-    resources, level = preview_resources(volume, tf, args.texture)
-    upload = time.perf_counter() - t
-    render_offscreen(resources, camera, settings)  # compiles the variant; not timed
-    t = time.perf_counter()
-    image = render_offscreen(resources, camera, settings)
-    draw = time.perf_counter() - t
-    timings = {"upload": upload, "render": draw}
-    if lit is not None:
-        # The transmittance volume again (the frame above reused it): its recompute's cost.
-        resources.clear_shadow()
-        t = time.perf_counter()
-        render_offscreen(resources, camera, settings)
-        timings["shadow_volume"] = max(time.perf_counter() - t - draw, 0.0)
     legends = _preview_legends(args, volume, tf, camera)
-    outputs = {"image": str(args.out)}
-    if args.stereo is not None:
-        image, outputs = _stereo_outputs(args, resources, settings, camera, legends)
-    elif legends:
-        from ...addon.bridge.legends import composite_into
-
-        image = composite_into(image, legends)
-        save_image(args.out, image)
+    result = render_preview(volume, tf, camera, settings, args.texture, legends, args.stereo)
+    if result.stereo is not None:
+        outputs = _stereo_outputs(args, result.stereo)
     else:
-        save_image(args.out, image)
+        outputs = {"image": str(save_image(args.out, result.image))}
+    image = result.image
     return {
         "command": "preview",
         "inputs": {
@@ -342,16 +284,16 @@ def run(args) -> dict:
             "isosurfaces": [list(s) for s in settings.isosurfaces],
             "clip_planes": [list(p) for p in settings.clip_planes],
             "stereo": args.stereo,
-            "texture": resources.precision,
+            "texture": result.precision,
             "lighting": "shaded" if shaded else "lit" if lit else "none",
             **({"shading": asdict(shaded)} if shaded else {}),
             **({"lights": asdict(lit)} if lit else {}),
         },
         "outputs": outputs,
         "grids": [volume.stats().as_dict()],
-        "gpu": info.as_dict(),
-        "level": level,
-        **({"sparse": _sparse_summary(resources)} if resources.sparse else {}),
+        "gpu": result.gpu,
+        "level": result.level,
+        **({"sparse": result.sparse} if result.sparse else {}),
         "transfer_function": tf.as_dict(),
         "camera": {
             "camera_to_world": camera.camera_to_world.tolist(),
@@ -363,5 +305,5 @@ def run(args) -> dict:
             "mean_rgb": [float(v) for v in image[..., :3].mean(axis=(0, 1))],
             "mean_alpha": float(image[..., 3].mean()),
         },
-        "timings": timings,
+        "timings": result.timings,
     }

@@ -37,21 +37,19 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.import_mesh import convert, finish_mesh_import
+    from ...addon.bridge.import_mesh import finish_mesh_import
+    from ...api.resample import resample_mesh
     from ...core.sph_grid import parse_bounds
 
-    if args.resolution is None and args.voxel_size is None:
-        args.resolution = defaults.RESOLUTION
     fields = tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None
-    result = convert(
+    result = resample_mesh(
         args.input,
-        args.backend,
-        show_progress=True,
         fields=fields,
         resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
-        format_name=args.format,
+        backend=args.backend,
+        format=args.format,
         time_step=args.time_step,
     )
     scene = blend_scene(args)

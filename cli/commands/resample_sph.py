@@ -6,8 +6,7 @@ import sys
 from pathlib import Path
 
 from ...core import defaults
-from ...core.errors import VolVizError
-from ...core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings, quality_settings
+from ...core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings
 from ...core.sph_estimates import DEFAULT_NEIGHBOURS, SMOOTHING_METHODS
 from ..options import KERNEL_NAMES, add_json, add_look, blend_scene, literal, save_scene
 
@@ -87,44 +86,37 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.import_particles import finish_particle_import, resample
-    from ...core.particle_pipeline import ParticleSource
+    from ...addon.bridge.import_particles import finish_particle_import
+    from ...api.resample import resample_particles, sph_settings, sph_source
     from ...core.particle_readers.columns import parse_columns
     from ...core.sph_grid import parse_bounds
 
-    if (args.resolution is None) == (args.voxel_size is None):
-        if args.voxel_size is None:
-            args.resolution = defaults.RESOLUTION
-        else:
-            raise VolVizError("give --resolution or --voxel-size, not both", element="command line")
     fields = tuple(f.strip() for f in args.fields.split(",") if f.strip())
-    source = ParticleSource(
-        str(args.input),
-        args.format,
-        parse_columns(args.columns),
-        args.part_type,
-        args.smoothing,
-        args.neighbours,
+    source = sph_source(
+        args.input,
+        format=args.format,
+        columns=parse_columns(args.columns),
+        part_type=args.part_type,
+        smoothing=args.smoothing,
+        neighbours=args.neighbours,
     )
-    explicit = {}  # the knobs given on the command line override the --quality preset
-    if args.level_h is not None:
-        explicit["level_h"] = args.level_h if args.level_h > 0 else float("inf")
-    if args.box_h is not None:
-        explicit["box_h"] = args.box_h
-    if args.subsamples is not None:
-        explicit["subsamples"] = args.subsamples
-    settings = quality_settings(
-        args.quality, kernel=args.kernel, normalize=args.normalize, min_weight=args.min_weight, **explicit
+    settings = sph_settings(
+        args.quality,
+        kernel=args.kernel,
+        normalize=args.normalize,
+        min_weight=args.min_weight,
+        level_h=args.level_h,
+        box_h=args.box_h,
+        subsamples=args.subsamples,
     )
-    result = resample(
+    result = resample_particles(
         source,
-        args.backend,
-        show_progress=True,
+        settings,
         fields=fields,
-        settings=settings,
         resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
+        backend=args.backend,
     )
     scene = blend_scene(args)
     result = finish_particle_import(

@@ -1,9 +1,9 @@
 """The layers hold by themselves (docs/contributing.md, "Layers"):
 
 * every module's imports, at the top and inside functions, go only down the table
-  below (``cli`` over ``operators`` over the add-on's interface ``addon/ui`` over its
-  bridge ``addon/bridge`` over ``gpu_shaders`` and ``reference`` over ``core``), and no
-  two modules import each other round a circle;
+  below (``cli`` over the Python library's verbs ``api`` and ``operators``, those over the
+  add-on's interface ``addon/ui`` or its bridge ``addon/bridge``, over ``gpu_shaders`` and
+  ``reference``, over ``core``), and no two modules import each other round a circle;
 * ``core`` imports and runs with bpy, gpu and mitsuba blocked;
 * every module in ``operators/`` defines an operator, and the root module only registers.
 """
@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("core", "reference", "gpu_shaders", "addon", "operators", "cli")
+PACKAGES = ("core", "reference", "gpu_shaders", "addon", "operators", "api", "cli")
 # Which of the extension's folders each folder may import (its own always).
 ALLOWED = {
     "core": set(),
@@ -24,7 +24,9 @@ ALLOWED = {
     "addon.ui": {"core", "reference", "gpu_shaders", "addon.bridge"},
     "addon": set(),  # the package's own __init__ holds only its docstring
     "operators": {"core", "reference", "gpu_shaders", "addon.bridge", "addon.ui"},
-    "cli": {"core", "reference", "gpu_shaders", "addon.bridge", "addon.ui", "operators"},
+    # The library's verbs: over the bridge (never the interface: a script has no panels).
+    "api": {"core", "reference", "gpu_shaders", "addon.bridge"},
+    "cli": {"core", "reference", "gpu_shaders", "addon.bridge", "addon.ui", "operators", "api"},
     "": set(PACKAGES) | {"addon.bridge", "addon.ui"},  # the root __init__.py registers everything
 }
 # The add-on's two halves are layers of their own: what the user sees and touches (ui) may
