@@ -237,27 +237,33 @@ def render(generation, engine: str, spp: int | None, frames, out=None, legend=Fa
 
 
 def check(generation, engine="mitsuba", spp=defaults.CHECK_SPP, runs=defaults.CHECK_RUNS, out="out/check", **options):
-    """``volviz check`` on the scene: its report (the verdict, the difference, the noise)."""
+    """``volviz check`` on the Scene's scene (``check_scene``)."""
+    return check_scene(_scene(generation), engine, spp, runs, out, **options)
+
+
+def check_scene(
+    scene,
+    engine="mitsuba",
+    spp=defaults.CHECK_SPP,
+    runs=defaults.CHECK_RUNS,
+    out="out/check",
+    detect=defaults.CHECK_DETECT_BIAS,
+    max_runs=defaults.CHECK_MAX_RUNS,
+    keep_runs=False,
+) -> dict:
+    """Cycles against Mitsuba within noise (``engine`` mitsuba: ``detect`` the bias of the
+    image mean to be seen, runs added up to ``max_runs``), or the lit preview against Cycles
+    (preview); the report, its verdict PASS, FAIL or INCONCLUSIVE. A progress bar."""
     from ..addon.bridge.render_check import run_check
     from ..core.progress import run_with_progress
 
-    scene = _scene(generation)
     if engine == "preview":
         from ..addon.bridge.lit_check import lit_check_steps
 
         return run_with_progress(lit_check_steps(scene, spp, runs, out), "check preview")
-    detect = options.get("detect", defaults.CHECK_DETECT_BIAS)
     if detect < 0 or detect >= 1:
         raise OptionError(f"--detect takes a fraction in [0, 1) (0: exactly --runs), got {detect}", element="--detect")
-    return run_check(
-        scene,
-        spp,
-        runs,
-        out,
-        detect=detect or None,
-        max_runs=options.get("max_runs", defaults.CHECK_MAX_RUNS),
-        keep_runs=options.get("keep_runs", False),
-    )
+    return run_check(scene, spp, runs, out, detect=detect or None, max_runs=max_runs, keep_runs=keep_runs)
 
 
 def describe(generation) -> dict:

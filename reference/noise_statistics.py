@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from ..core.defaults import CHECK_DETECTION_POWER
 
@@ -32,6 +31,14 @@ FALSE_ALARM_RATE = 0.01
 BLOCK = 4
 # The probability with which a check detects the bias it states as ``detectable_bias``.
 DETECTION_POWER = CHECK_DETECTION_POWER
+
+
+def _t_quantile(q, dof):
+    """Student's t quantile (scipy.stats, imported here: it costs seconds to import, and the
+    extension's start, the command line's and the library's need none of it)."""
+    from scipy import stats
+
+    return stats.t.ppf(q, dof)
 
 
 @dataclass(frozen=True)
@@ -104,7 +111,7 @@ def _detectable(se: float, threshold: float, dof: float, mean: float) -> float:
     ``threshold`` detects with probability DETECTION_POWER."""
     if se <= 0:
         return 0.0
-    power = float(stats.t.ppf(DETECTION_POWER, dof))
+    power = float(_t_quantile(DETECTION_POWER, dof))
     return (threshold + power) * se / abs(mean) if mean != 0 else float("inf")
 
 
@@ -119,7 +126,7 @@ def compare_within_noise(a_runs, b_runs, alpha: float = FALSE_ALARM_RATE, block:
     (mean_a, var_a, dof_a), (mean_b, var_b, dof_b) = _image_mean(a, block), _image_mean(b, block)
     diff, se = mean_a - mean_b, np.sqrt(var_a + var_b)
     dof = (var_a + var_b) ** 2 / (var_a**2 / dof_a + var_b**2 / dof_b) if se > 0 else min(dof_a, dof_b)
-    global_threshold = float(stats.t.ppf(1.0 - alpha / 4.0, dof))
+    global_threshold = float(_t_quantile(1.0 - alpha / 4.0, dof))
     global_t = float(diff / se) if se > 0 else (0.0 if abs(diff) < 1e-9 else float("inf"))
     global_ok = abs(global_t) <= global_threshold
     detectable = _detectable(float(se), global_threshold, dof, mean_b)
@@ -136,7 +143,7 @@ def compare_within_noise(a_runs, b_runs, alpha: float = FALSE_ALARM_RATE, block:
     t = np.where(noisy, diff / np.where(noisy, se, 1.0), 0.0)
     tests = int(noisy.sum())
     per_test = 1.0 - (1.0 - alpha / 2.0) ** (1.0 / max(tests, 1))
-    thresholds = stats.t.ppf(1.0 - per_test / 2.0, dof)
+    thresholds = _t_quantile(1.0 - per_test / 2.0, dof)
     failing = (noisy & (np.abs(t) > thresholds)) | (~spread_a & ~spread_b & (np.abs(diff) > 1e-6))
     return NoiseComparison(
         passed=bool(global_ok and not failing.any()),
@@ -183,7 +190,7 @@ def compare_to_deterministic(
     mean, variance, dof = _image_mean(a, block)
     ref_mean = float(_blocks(ref[None], block).mean())
     se, diff = np.sqrt(variance), mean - ref_mean
-    global_threshold = float(stats.t.ppf(1.0 - alpha / 4.0, dof))
+    global_threshold = float(_t_quantile(1.0 - alpha / 4.0, dof))
     global_t = float(diff / se) if se > 0 else (0.0 if abs(diff) <= 1e-6 else float("inf"))
     blocks, ref_blocks = _blocks(a, block), _blocks(ref[None], block)[0]
     spread = blocks.var(axis=0, ddof=1)
@@ -192,7 +199,7 @@ def compare_to_deterministic(
     t = np.where(noisy, block_diff / np.sqrt(np.where(noisy, spread, 1.0) / k), 0.0)
     tests = int(noisy.sum())
     per_test = 1.0 - (1.0 - alpha / 2.0) ** (1.0 / max(tests, 1))
-    threshold = float(stats.t.ppf(1.0 - per_test / 2.0, k - 1))
+    threshold = float(_t_quantile(1.0 - per_test / 2.0, k - 1))
     beyond = np.abs(block_diff) > np.maximum(tolerance * np.abs(ref_blocks), ABSOLUTE_FLOOR)
     if samples_per_pixel is not None:
         brightest = max(float(np.abs(a).max(initial=0.0)), float(np.abs(ref).max(initial=0.0)), 1e-30)

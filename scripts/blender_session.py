@@ -31,6 +31,10 @@ def open_session(user_home, zip_path):
     os.environ["HOME"] = str(user_home)
     import bpy
 
+    # bpy turns bytecode caching off; without it every start compiles the extension and its
+    # bundled wheels again (1.5 s, most of it scipy's). This session's user folder is its own.
+    sys.dont_write_bytecode = False
+
     stamp = user_home / "volviz-installed.sha256"
     digest = _digest(Path(zip_path))
     installed = stamp.is_file() and stamp.read_text() == digest

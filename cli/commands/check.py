@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 from ...core import defaults
-from ...core.errors import VolVizError
-from ...core.progress import run_with_progress
 from ..options import add_image_size, add_json, open_scene, set_image_size
 
 
@@ -59,27 +57,22 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.render_check import run_check
+    from ...api.scene_ops import check_scene
 
     scene = open_scene(args.scene)
     set_image_size(scene, args)
-    if args.engine == "preview":
-        from ...addon.bridge.lit_check import lit_check_steps
-
-        return run_with_progress(lit_check_steps(scene, args.spp, args.runs, args.out), "check preview")
-    if args.detect < 0 or args.detect >= 1:
-        raise VolVizError(
-            f"--detect takes a fraction in [0, 1) (0: exactly --runs), got {args.detect}", element="--detect"
-        )
-    report = run_check(
+    report = check_scene(
         scene,
+        args.engine,
         args.spp,
         args.runs,
         args.out,
-        detect=args.detect or None,
+        detect=args.detect,
         max_runs=args.max_runs,
         keep_runs=args.keep_runs,
     )
+    if args.engine == "preview":
+        return report
     if not args.json:
         print(
             f"{report['verdict']}: relative difference {100 * report['relative_difference']:+.3f} %, "

@@ -32,7 +32,7 @@ def _several_dicom_series(args) -> list:
 
 def _multiscale_levels(args) -> list:
     """An OME-Zarr image's level shapes, finest first ([] for every other file)."""
-    from ...addon.bridge.import_grid import is_vdb
+    from ...api.reading import is_vdb
     from ...core.readers import format_for
     from ...core.readers.ome_zarr import levels_of, read_ome_zarr
 
@@ -42,7 +42,7 @@ def _multiscale_levels(args) -> list:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.import_grid import read_volumes
+    from ...api.reading import read_volumes
     from ...core.value_statistics import value_statistics
 
     t = time.perf_counter()

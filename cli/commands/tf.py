@@ -18,10 +18,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> dict:
-    from ...core.transfer_function import preset, preset_range
+    from ...api.verbs import tf as make_tf
 
-    value_range = tuple(args.range) if args.range else preset_range(args.preset) or (0.0, 1.0)
-    tf = preset(args.preset, value_range, args.max_extinction, args.log_scale)
+    tf = make_tf(args.preset, range=args.range, max_extinction=args.max_extinction, log_scale=args.log_scale)
     tf.to_json(args.out)
     return {
         "command": "tf",
