@@ -26,7 +26,7 @@ PUBLIC = {
     "bake": "api.verbs",
     "Scene": "api.scene",
     "Image": "api.image",
-    "Resampled": "api.resample",
+    "Resampled": "api.resampled",
     "Volume": "core.volume",
     "Particles": "core.particles",
     "TransferFunction": "core.transfer_function",

@@ -107,11 +107,15 @@ def read_for_preview(path, grid=None):
     return read_vdb_preview(path, grid, progress=True)
 
 
-def render_preview(volume, tf, camera, settings, texture: str = "auto", legends=None, stereo=None) -> PreviewResult:
+def render_preview(
+    volume, tf, camera, settings, texture: str = "auto", legends=None, stereo=None, timed: bool = True
+) -> PreviewResult:
     """The preview of ``volume`` through ``tf`` seen by ``camera`` with ``settings`` (a
     ``PreviewSettings``); ``legends`` (a ``LegendLayout``) laid over it; ``stereo``: the
     eyes' separation of a parallel pair (the result's ``stereo`` holds (left, right), its
-    image the pair side by side)."""
+    image the pair side by side). ``timed``: the frame drawn once more after the shader's
+    compile, so that its time is the frame's alone (and the lit preview's shadow volume
+    again, for its own); off, one frame (the library's: the image is what is wanted)."""
     from ..addon.bridge.legends import composite_into
     from ..addon.bridge.preview_render import preview_resources
     from ..gpu_shaders.gpu_context import init_gpu
@@ -121,11 +125,12 @@ def render_preview(volume, tf, camera, settings, texture: str = "auto", legends=
     t = time.perf_counter()
     resources, level = preview_resources(volume, tf, texture)
     upload = time.perf_counter() - t
-    render_offscreen(resources, camera, settings)  # compiles the variant; not timed
+    if timed:
+        render_offscreen(resources, camera, settings)  # compiles the variant; not timed
     t = time.perf_counter()
     image = render_offscreen(resources, camera, settings)
     timings = {"upload": upload, "render": time.perf_counter() - t}
-    if settings.lit is not None:
+    if timed and settings.lit is not None:
         # The transmittance volume again (the frame above reused it): its recompute's cost.
         resources.clear_shadow()
         t = time.perf_counter()

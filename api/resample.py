@@ -5,7 +5,7 @@ when the backend is the GPU pass). The options are the command line's, by the sa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..core import defaults
 from ..core.errors import OptionError
@@ -13,6 +13,7 @@ from ..core.particle_pipeline import ParticleSource
 from ..core.particles import Particles
 from ..core.sph_deposit import quality_settings
 from ..core.sph_estimates import DEFAULT_NEIGHBOURS
+from .resampled import Resampled
 
 SMOOTHING_DEFAULT = "knn"
 
@@ -121,30 +122,6 @@ def resample_mesh(
         format_name=format,
         time_step=time_step,
     )
-
-
-@dataclass(frozen=True)
-class Resampled:
-    """What a resample made: the volumes by field, the pipeline's report (mass on the grid,
-    particles outside, notes), the grid and the seconds of each stage. Where a verb takes a
-    volume, it takes this too (its first field)."""
-
-    volumes: dict
-    report: dict = field(default_factory=dict)
-    grid: dict = field(default_factory=dict)
-    timings: dict = field(default_factory=dict)
-
-    @property
-    def volume(self):
-        """The first field's Volume."""
-        return next(iter(self.volumes.values()))
-
-    def __getitem__(self, name):
-        return self.volumes[name]
-
-    def __repr__(self) -> str:
-        fields = ", ".join(self.volumes)
-        return f"<volviz.Resampled {fields} on {tuple(self.grid.get('shape', ()))}, report {sorted(self.report)}>"
 
 
 def resampled(result) -> Resampled:

@@ -14,26 +14,36 @@ from ..core.errors import OptionError
 from ..core.volume import Volume
 from . import session
 from .image import Image
-from .resample import Resampled
+from .resampled import Resampled
 
 OPS = "api.scene_ops"
 
 
 class Scene:
-    """A render-ready scene: ``Scene(volume, ...)`` or ``Scene()`` then ``add``.
+    """A render-ready scene: ``Scene(volume, ...)`` (each volume added with ``tf``, ``preset``
+    and ``style``, as ``add`` takes them) or ``Scene()`` then ``add``.
 
     Volumes added from memory are written as VDB files into ``folder`` (default a temporary
     work folder; ``save`` copies them beside the .blend). The camera frames the volumes as
     they are added until it is placed (``frame``, ``camera = ...``, ``orbit``)."""
 
-    def __init__(self, *volumes, resolution=(960, 540), look: str | None = None, folder=None):
+    def __init__(
+        self,
+        *volumes,
+        resolution=(960, 540),
+        look: str | None = None,
+        folder=None,
+        tf=None,
+        preset: str = defaults.PRESET,
+        style: str = defaults.STYLE,
+    ):
         self._folder = Path(folder) if folder is not None else None
         self._work = None
         self._names = itertools.count(1)
         self._generation = session.call(OPS, "new_scene")
         self.resolution = resolution
         for volume in volumes:
-            self.add(volume)
+            self.add(volume, tf=tf, preset=preset, style=style)
         if look is not None:
             self.look(look)
 

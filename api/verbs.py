@@ -17,7 +17,7 @@ from ..core.volume import Volume, affine_from_voxel_size
 from . import session
 from .image import Image
 from .reading import read_volumes, reader_options
-from .resample import Resampled
+from .resampled import Resampled
 
 
 def read_all(path, *, labels=None, **options) -> list[Volume]:
@@ -168,7 +168,9 @@ def preview(
         lit=lit,
     )
     legends = preview_legends(shown, transfer, camera, legend, scale_bar, legend_title, legend_corner)
-    result = session.call("api.preview", "render_preview", shown, transfer, camera, settings, texture, legends, stereo)
+    result = session.call(
+        "api.preview", "render_preview", shown, transfer, camera, settings, texture, legends, stereo, timed=False
+    )
     info = {
         "engine": "preview",
         "mode": mode,

@@ -9,7 +9,6 @@ the code a user's Blender runs, not the source tree.
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import os
 import sys
@@ -19,7 +18,10 @@ MODULE = "bl_ext.user_default.volviz"
 
 
 def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """The zip as built: its size and modification time (build_extension rewrites it only when an
+    input changed; hashing its tens of MB took 0.15 s of every start)."""
+    stat = path.stat()
+    return f"{stat.st_size}:{stat.st_mtime_ns}"
 
 
 def open_session(user_home, zip_path):
