@@ -52,3 +52,16 @@ if [[ ! -f "$stamp" || "$(cat "$stamp")" != "$want" ]]; then
   "$venv/bin/python" -m pip install -q -r "$root/requirements.txt" >&2
   echo "$want" > "$stamp"
 fi
+
+# `import volviz` in the environment: the source tree, as package volviz (its folder may have
+# any name), through a .pth line naming a folder that holds a link called volviz to it.
+link_dir="$root/build/python"
+if [[ ! -L "$link_dir/volviz" || "$(readlink "$link_dir/volviz")" != "$root" ]]; then
+  mkdir -p "$link_dir"
+  ln -sfn "$root" "$link_dir/volviz"
+fi
+site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+pth="$site/volviz-source.pth"
+if [[ ! -f "$pth" || "$(cat "$pth")" != "$link_dir" ]]; then
+  echo "$link_dir" > "$pth"
+fi
