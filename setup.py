@@ -20,8 +20,9 @@ setup(
     package_dir={"volviz": "."},
     packages=packages,
     package_data={
-        "volviz": ["blender_manifest.toml", "scripts/*.py", "scripts/*.sh"],
-        **{p: ["*.glsl", "*.json", "*.npz", "*.csv", "data/*", "README.md"] for p in packages},
+        **{p: ["*.glsl", "*.json", "data/*", "README.md"] for p in packages},
+        # The extension's own build (api.session builds and installs it on first need).
+        "volviz": ["blender_manifest.toml", "README.md", "scripts/*.py", "scripts/*.sh"],
     },
     include_package_data=False,
 )
