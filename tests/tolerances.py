@@ -479,3 +479,17 @@ STEREO_DISPARITY_PX = 0.5
 PREVIEW_EXR_VS_OFFSCREEN_ABS = 1e-6
 # F12 of isosurfaces with the VolViz engine against render_offscreen from the scene's camera.
 ISO_ENGINE_VS_PREVIEW_ABS = 1e-5
+
+# The library's Scene.render against `volviz render` of the scene it saved: the same Cycles
+# frame (the frame number its seed) in two processes; linear RGB per pixel.
+LIBRARY_CYCLES_SAME_SEED = 0.0
+
+# The notebook's images show their volumes: the share of pixels that differ from the corner's
+# background by more than 8 of 255 in some channel (seen 0.06-0.37: the SPH ball's Cycles frame
+# the least; an empty frame is 0).
+NOTEBOOK_IMAGE_FILL = 0.03
+
+# The SPH GPU pass run twice on the same particles: float32 atomic adds in the order the
+# threads take (seen: 3.3e-6 absolute at values ~0.7, 5e-7 relative); relative, and absolute
+# against the field's largest value.
+SPH_GPU_ORDER = 1e-5

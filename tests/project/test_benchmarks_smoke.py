@@ -37,6 +37,7 @@ HELPERS = {
     "vtk_first_frame_peer",
     "vtk_peer",
     "vtk_playback_peer",
+    "library_peers",
 }
 WORKERS = 2
 TIMEOUT_S = 600
@@ -133,6 +134,20 @@ SMOKES = {
         peers=(("vtk", rf"^\| VTK \| {NUMBER} \|"),),
         out_option=None,
     ),
+    "library_benchmark": Smoke(
+        ours=(
+            rf"^\| volviz preview \| {NUMBER} \| {NUMBER} \| {NUMBER} \| {NUMBER} \|",
+            rf"^\| volviz cycles \| {NUMBER} \|",
+            rf"^\| ./volviz --help \| {NUMBER} \|",
+            rf"^\| ./volviz info grid.npy \(no Blender\) \| {NUMBER} \|",
+        ),
+        peers=(
+            ("vtk", rf"^\| vtk \| {NUMBER} \| {NUMBER} \|"),
+            ("pyvista", rf"^\| pyvista \| {NUMBER} \| {NUMBER} \|"),
+            ("yt", rf"^\| yt \| {NUMBER} \| {NUMBER} \|"),
+        ),
+        out_option=None,
+    ),
     "scaling": Smoke(
         ours=(
             rf"^\| fe \| fe \| 216 \| {NUMBER} / ",
@@ -150,6 +165,7 @@ SMOKES = {
 ORDER = [
     "scaling",
     "first_frame_benchmark",
+    "library_benchmark",
     "engines_benchmark",
     "check_power",
     "reference_benchmark",
@@ -162,6 +178,7 @@ ORDER = [
     "fe_benchmark",
 ]
 MARKS = {"engines_benchmark": [pytest.mark.cycles], "first_frame_benchmark": [pytest.mark.cycles]}
+MARKS |= {"library_benchmark": [pytest.mark.cycles]}
 MARKS |= {"check_power": [pytest.mark.cycles], "reference_benchmark": [pytest.mark.cycles, pytest.mark.mitsuba]}
 
 
