@@ -230,7 +230,7 @@ def test_an_error_no_reader_checked_still_exits_2_naming_the_file(addon, tmp_pat
     def broken(*args, **kwargs):
         raise ZeroDivisionError("division by zero")
 
-    monkeypatch.setattr(addon.addon.bridge.import_grid, "read_volumes", broken)
+    monkeypatch.setattr(addon.api.reading, "read_volumes", broken)
     status = addon.cli.command_line.main(["info", str(tmp_path / "g.npy")])
     said = capsys.readouterr().err
     assert status == 2
