@@ -166,21 +166,28 @@ class Scene:
         legend: bool = False,
         scale_bar: bool = False,
         denoise: bool = False,
+        fps: int | None = None,
+        workers: int | None = None,
+        scheduler: str | None = None,
     ):
         """Render the current frame (or ``frames``, a list or range) with ``engine`` (cycles,
         eevee, mitsuba, preview) at ``spp`` samples per pixel (default 64), as ``volviz
-        render`` does. Without ``out``: an ``Image`` (a list for several frames); with it,
-        the frames written there (``#`` runs become the frame number) and their paths."""
-
+        render`` does. Without ``out``: an ``Image`` (a list for several frames); with it, the
+        frames written there (``#`` runs become the frame number) or a film (``.mp4`` at
+        ``fps``, default the scene's), and their paths. ``workers`` (a local Dask cluster of
+        that many processes) or ``scheduler``: the frames rendered there (a saved scene)."""
         images, seconds = self._call(
             "render",
             engine,
             spp,
             None if frames is None else list(frames),
             None if out is None else str(out),
-            legend,
-            scale_bar,
-            denoise,
+            legend=legend,
+            scale_bar=scale_bar,
+            denoise=denoise,
+            fps=fps,
+            workers=workers,
+            scheduler=scheduler,
         )
         if out is not None:
             return [Path(p) for p in images]

@@ -219,11 +219,12 @@ def save(generation, blend, engine=None, preset=None, volumes_folder=None) -> st
     return str(save_as(blend))
 
 
-def render(generation, engine: str, spp: int | None, frames, out=None, legend=False, scale_bar=False, denoise=False):
-    """The frames rendered with ``engine``: to ``out`` (paths; ``#`` runs are the frame) or,
-    without it, as arrays ((height, width, 3) linear RGB each); the seconds of each frame."""
-    from ..addon.bridge.render_check import render_frames
-    from ..core.progress import run_with_progress
+def render(generation, engine: str, spp: int | None, frames, out=None, **options):
+    """The frames rendered with ``engine`` (``api.rendering.render_scene``: to ``out``, a film,
+    a cluster, or as arrays without ``out``); (outputs, seconds per frame)."""
+    import bpy
+
+    from .rendering import render_scene
 
     scene = _scene(generation)
     if scene.camera is None:
@@ -232,8 +233,7 @@ def render(generation, engine: str, spp: int | None, frames, out=None, legend=Fa
         raise OptionError("the preview engine takes no spp (it marches rays, one per pixel)", element="spp")
     frames = [scene.frame_current] if frames is None else list(frames)
     spp = defaults.RENDER_SPP if spp is None else int(spp)
-    steps = render_frames(scene, engine, spp, frames, out, legend, scale_bar, denoise)
-    return run_with_progress(steps, f"render {engine}")
+    return render_scene(scene, engine, spp, frames, out, blend=bpy.data.filepath or None, **options)
 
 
 def check(generation, engine="mitsuba", spp=defaults.CHECK_SPP, runs=defaults.CHECK_RUNS, out="out/check", **options):

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from ...core.errors import VolVizError
-from ...core.progress import run_with_progress
 from ..options import (
     RENDER_SPP,
     add_image_size,
@@ -74,73 +71,8 @@ def add_parser(sub) -> None:
     render.set_defaults(func=run)
 
 
-def _render_on_farm(scene, args, spp: int, frames: list, out: str, denoise: bool):
-    """The frames rendered on a Dask cluster (--scheduler, or a local one of --workers), one
-    task a frame, from a copy of the scene as this command has set it up (saved beside the
-    scene, so its relative paths hold, and removed after)."""
-    from ...addon.bridge.dask_bake import open_client
-    from ...addon.bridge.render_check import frame_targets
-    from ...addon.bridge.render_farm import farm_frames
-    from ...addon.bridge.scene_files import save_as
-
-    source = Path(args.scene).resolve()
-    copy = source.with_name(f".{source.stem}.volviz-farm.blend")
-    save_as(copy, copy=True)
-    render = scene.render
-    options = {
-        "resolution": (render.resolution_x, render.resolution_y),
-        "percentage": render.resolution_percentage,
-        "denoise": denoise,
-        "legend": args.legend,
-        "scale": args.scale_bar,
-        "skip_existing": not render.use_overwrite,
-    }
-    targets = frame_targets(out, frames)
-    for path in targets.values():
-        path.parent.mkdir(parents=True, exist_ok=True)
-    client, cluster = open_client(args.scheduler, args.workers)
-    try:
-        steps = farm_frames(client, copy, args.engine, spp, frames, targets, options)
-        paths, seconds = run_with_progress(steps, f"render {args.engine} on Dask")
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-        copy.unlink(missing_ok=True)
-    return list(paths.values()), [seconds[f] for f in sorted(seconds)]
-
-
-def _render_frames_to(scene, args, spp: int, frames: list, out: str, denoise: bool):
-    """(image paths, seconds per frame rendered) of ``frames`` rendered to ``out``: here, or on
-    a Dask cluster with --scheduler or --workers."""
-    from ...addon.bridge.render_check import render_frames
-
-    if args.scheduler or args.workers:
-        return _render_on_farm(scene, args, spp, frames, out, denoise)
-    steps = render_frames(scene, args.engine, spp, frames, out, args.legend, args.scale_bar, denoise)
-    return run_with_progress(steps, f"render {args.engine}")
-
-
-def _render_movie(scene, args, spp: int, frames: list, denoise: bool):
-    """The frames rendered to PNGs in a temporary folder, then encoded as the film --out at
-    --fps (default the scene's), refused before the first frame when it cannot be written."""
-    import tempfile
-
-    from ...addon.bridge.movie_output import check_movie_output, encode_movie
-
-    render = scene.render
-    width = round(render.resolution_x * render.resolution_percentage / 100)
-    height = round(render.resolution_y * render.resolution_percentage / 100)
-    fps = args.fps if args.fps is not None else render.fps
-    check_movie_output(args.out, width, height, fps)
-    with tempfile.TemporaryDirectory(prefix="volviz-film-") as tmp:
-        images, timings = _render_frames_to(scene, args, spp, frames, str(Path(tmp) / "####.png"), denoise)
-        encode_movie(images, args.out, fps)
-    return [str(args.out)], timings
-
-
 def run(args) -> dict:
-    from ...addon.bridge.movie_output import is_movie
+    from ...api.rendering import render_scene
 
     scene = open_scene(args.scene)
     if scene.camera is None:
@@ -159,10 +91,20 @@ def run(args) -> dict:
     if args.orbit is not None:
         key_moves(scene, args)  # over --frames, before they render
     denoise = bool(preset and preset.denoise and args.engine == "cycles")
-    if is_movie(args.out):
-        outputs, timings = _render_movie(scene, args, spp, frames, denoise)
-    else:
-        outputs, timings = _render_frames_to(scene, args, spp, frames, args.out, denoise)
+    outputs, timings = render_scene(
+        scene,
+        args.engine,
+        spp,
+        frames,
+        args.out,
+        legend=args.legend,
+        scale_bar=args.scale_bar,
+        denoise=denoise,
+        fps=args.fps,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        blend=args.scene,
+    )
     return {
         "command": "render",
         "inputs": {

@@ -310,3 +310,25 @@ def test_an_interrupted_resample_leaves_nothing_and_the_next_one_runs(lib, addon
     monkeypatch.setattr(bars, "update", update)
     assert list(tmp_path.iterdir()) == [snap]
     assert lib.resample_sph(snap, resolution=16).volume.data.sum() > 0
+
+
+def test_an_orbit_renders_as_the_command_line_renders_its_frames_and_film(lib, addon, tmp_path):
+    """A turntable keyed from Python, its frames rendered by ``Scene.render(frames=..., out=...)``
+    and by ``volviz render --frames`` of the saved scene: the same PNGs (the VolViz engine is
+    deterministic); the film encodes the same frames."""
+    axes = np.meshgrid(*(np.linspace(-1, 1, n) for n in (20, 12, 8)), indexing="ij")
+    vol = lib.from_array(np.exp(-3 * sum(a**2 for a in axes)), voxel_size=0.05)
+    scene = lib.Scene(vol, resolution=SIZE)
+    scene.orbit(90, frames=(1, 3))
+    blend = scene.save(tmp_path / "turn.blend")
+    mine = scene.render("preview", frames=range(1, 4), out=tmp_path / "lib" / "f_####.png")
+    assert [p.name for p in mine] == ["f_0001.png", "f_0002.png", "f_0003.png"]
+    _cli("render", blend, "--engine", "preview", "--frames", "1-3", "--out", tmp_path / "cli" / "f_####.png",
+         home=tmp_path / "cli-home")  # fmt: skip
+    read = addon.addon.bridge.image_files.read_image
+    frames = [read(p) for p in mine]
+    for path, frame in zip(mine, frames, strict=True):
+        np.testing.assert_array_equal(frame, read(tmp_path / "cli" / path.name))
+    assert np.abs(frames[0] - frames[2]).max() > 0.05  # the camera turned
+    film = scene.render("preview", frames=range(1, 4), out=tmp_path / "turn.mp4")
+    assert film == [tmp_path / "turn.mp4"] and film[0].stat().st_size > 1000
