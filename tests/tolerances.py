@@ -493,3 +493,7 @@ NOTEBOOK_IMAGE_FILL = 0.03
 # threads take (seen: 3.3e-6 absolute at values ~0.7, 5e-7 relative); relative, and absolute
 # against the field's largest value.
 SPH_GPU_ORDER = 1e-5
+
+# Derivatives of a field linear in space (a rotation's curl, a source's divergence): exact in
+# exact arithmetic; the field's float32 storage leaves up to 3e-6 (seen) at values ~1.
+VECTOR_LINEAR_EXACT = 2e-5

@@ -74,6 +74,38 @@ def _float_grids(path, grid_name: str | None = None) -> list:
     return grids
 
 
+def read_vdb_vectors(path, grid_name: str | None = None) -> list:
+    """The Vec3s (and Vec3d) grids of a .vdb file as dense ``VectorVolume``s over their data
+    box (VolViz's files) or their active voxels' box and one voxel beyond (others')."""
+    from ...core.vector_fields import VectorVolume
+
+    vdb = openvdb_module()
+    path = Path(path)
+    if not path.is_file():
+        raise VolVizError("file not found", path=path)
+    try:
+        grids, _metadata = vdb.readAll(str(path))
+    except Exception as err:  # openvdb raises its own IoError/ValueError types
+        raise VolVizError(f"not a readable OpenVDB file ({err})", path=path) from None
+    grids = [g for g in grids if g.valueTypeName in ("vec3s", "vec3d") and grid_name in (None, g.name)]
+    if not grids:
+        named = f" named {grid_name!r}" if grid_name else ""
+        raise VolVizError(f"holds no vector grid{named} (vec3s, vec3d)", path=path)
+    fields = []
+    for grid in grids:
+        lo, shape = _active_box(grid)
+        check_allocation(shape, path, f"grid {grid.name!r}", 12)  # three float32 a voxel
+        data = np.zeros((*shape, 3), np.float32)
+        grid.copyToArray(data, ijk=tuple(int(v) for v in lo))
+        affine = _affine_of(grid) @ _translation(lo)
+        units = grid["units"] if "units" in grid else ""
+        try:
+            fields.append(VectorVolume(data, affine, grid.name or "velocity", units))
+        except VolVizError as err:
+            raise VolVizError(err.reason, path=path, element=f"grid {grid.name!r}") from None
+    return fields
+
+
 def _active_box(grid) -> tuple[np.ndarray, tuple[int, int, int]]:
     """(first voxel, shape) of the box a grid is read and drawn over: its active voxels'
     bounding box (``_drawn_box``)."""

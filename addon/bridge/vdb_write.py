@@ -71,6 +71,46 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     return path
 
 
+def write_vector_vdb(path, vectors, volumes=()) -> Path:
+    """Write vector fields (``core.vector_fields.VectorVolume``) as Vec3s grids, with scalar
+    ``volumes`` beside them (``write_vdb``'s grids), atomically: Blender reads each vector grid
+    as one (VECTOR_FLOAT, 3 channels), Houdini and OpenVDB's tools as vec3s. Each holds its data
+    and one ring of copies of its faces, its data box in the metadata, as the float grids."""
+    vdb = openvdb_module()
+    path = Path(path)
+    grids = []
+    for field in vectors:
+        grid = vdb.Vec3SGrid()
+        padded = np.pad(np.asarray(field.data, dtype=np.float32), ((1, 1), (1, 1), (1, 1), (0, 0)), mode="edge")
+        grid.copyFromArray(padded, ijk=(-1, -1, -1))
+        grid[DATA_MIN_METADATA] = (0, 0, 0)
+        grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in field.shape)
+        grid.name = field.field_name
+        try:
+            grid.transform = vdb.createLinearTransform(field.index_to_world.T.tolist())
+        except ArithmeticError as err:
+            reason = f"OpenVDB cannot hold these voxels ({err})"
+            raise VolVizError(reason, path=path, element=field.field_name) from None
+        if field.units:
+            grid["units"] = field.units
+        grids.append(grid)
+    if volumes:
+        scalars = path.with_name(f".{path.name}.{os.getpid()}.scalars.vdb")
+        try:
+            write_vdb(scalars, list(volumes))
+            grids += vdb.readAll(str(scalars))[0]
+        finally:
+            scalars.unlink(missing_ok=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        vdb.write(str(tmp), grids=grids)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
 def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None):
     """A FloatGrid of ``data`` ((nx, ny, nz), voxel (i, j, k) at index (i, j, k)) and one ring of
     voxels around it, each a copy of the data voxel nearest it, with the data's box in its
