@@ -36,11 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def needs_blender(args) -> bool:
-    """Whether a parsed command needs the Blender session: not ``tf``, nor ``info`` on a file
-    VolViz reads itself (every format but OpenVDB's)."""
+    """Whether a parsed command needs the Blender session: not ``tf``, nor ``info`` and
+    ``probe`` on a file VolViz reads itself (every format but OpenVDB's)."""
     if args.command == "tf":
         return False
-    if args.command == "info":
+    if args.command in ("info", "probe"):
         from ..api.reading import is_vdb
 
         return is_vdb(args.input, args.format)

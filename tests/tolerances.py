@@ -497,3 +497,7 @@ SPH_GPU_ORDER = 1e-5
 # Derivatives of a field linear in space (a rotation's curl, a source's divergence): exact in
 # exact arithmetic; the field's float32 storage leaves up to 3e-6 (seen) at values ~1.
 VECTOR_LINEAR_EXACT = 2e-5
+
+# A probe of a multilinear field (which trilinear interpolation holds exactly) against the
+# polynomial: the field's float32 storage (values ~1).
+PROBE_EXACT = 1e-6

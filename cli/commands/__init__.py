@@ -10,6 +10,7 @@ SUBCOMMANDS = (
     "animate",
     "render",
     "check",
+    "probe",
     "resample_sph",
     "resample_fe",
     "bake",
