@@ -501,3 +501,9 @@ VECTOR_LINEAR_EXACT = 2e-5
 # A probe of a multilinear field (which trilinear interpolation holds exactly) against the
 # polynomial: the field's float32 storage (values ~1).
 PROBE_EXACT = 1e-6
+
+# Streamlines (core/streamlines.py, tolerance 1e-9 a step): a rotation's circles after three
+# turns, relative radius drift; the end of an ABC-flow line against solve_ivp (DOP853, rtol
+# 1e-10) on the same trilinear field, world units (local tolerance 1e-10 a step, 100-ish steps).
+STREAMLINE_CIRCLE_RADIUS = 1e-7  # seen 1.5e-8
+STREAMLINE_ABC = 2e-8  # seen 1.8e-9
