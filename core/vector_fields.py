@@ -52,6 +52,11 @@ class VectorVolume:
     def shape(self) -> tuple[int, int, int]:
         return tuple(int(n) for n in self.data.shape[:3])
 
+    @property
+    def voxel_size(self) -> tuple[float, float, float]:
+        """World length of one voxel step along i, j and k (as a ``Volume``'s)."""
+        return Volume(np.zeros((1, 1, 1), np.float32), self.index_to_world).voxel_size
+
     def _scalar(self, values, name: str, units: str | None = None) -> Volume:
         return Volume(values.astype(np.float32), self.index_to_world, field_name=name,
                       units=self.units if units is None else units)  # fmt: skip

@@ -34,20 +34,35 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     """
     vdb = openvdb_module()
     path = Path(path)
+    return _write_atomically(vdb, path, _float_grids(vdb, path, volumes))
+
+
+def write_vector_vdb(path, vectors, volumes=()) -> Path:
+    """Write vector fields (``core.vector_fields.VectorVolume``) as Vec3s grids, with scalar
+    ``volumes`` beside them (``write_vdb``'s grids), atomically: Blender reads each vector grid
+    as one (VECTOR_FLOAT, 3 channels), Houdini and OpenVDB's tools as vec3s. Each holds its data
+    and one ring of copies of its faces, its data box in the metadata, as the float grids."""
+    vdb = openvdb_module()
+    path = Path(path)
+    grids = []
+    for field in vectors:
+        grid = _ringed_grid(vdb, field.data, grid=vdb.Vec3SGrid())
+        grid.name = field.field_name
+        _place(vdb, grid, field.index_to_world, path, field.field_name, min(field.voxel_size))
+        if field.units:
+            grid["units"] = field.units
+        grids.append(grid)
+    return _write_atomically(vdb, path, grids + _float_grids(vdb, path, list(volumes)))
+
+
+def _float_grids(vdb, path: Path, volumes: list[Volume]) -> list:
+    """The float grids of ``volumes`` (with VolViz's metadata) and their inside masks."""
     grids = []
     for volume in volumes:
         inside_zeros = volume.active & (volume.data == 0) if volume.zeros_inside and volume.active is not None else None
         grid = _ringed_grid(vdb, volume.data, inside_zeros)
         grid.name = volume.field_name
-        # openvdb takes the matrix in row-vector convention (translation in the last row).
-        try:
-            grid.transform = vdb.createLinearTransform(volume.index_to_world.T.tolist())
-        except ArithmeticError as err:  # OpenVDB's own refusal of the affine
-            raise VolVizError(
-                f"OpenVDB cannot hold voxels of {min(volume.voxel_size):.3g} m ({err}); give a larger scale",
-                path=path,
-                element=volume.field_name,
-            ) from None
+        _place(vdb, grid, volume.index_to_world, path, volume.field_name, min(volume.voxel_size))
         if volume.units:
             grid["units"] = volume.units
         if volume.magnification != 1.0:
@@ -60,7 +75,25 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
             grid[LENGTH_UNIT_METADATA] = str(volume.world_unit)
             grid[METRES_PER_UNIT_METADATA] = float(volume.world_scale)
         grids.append(grid)
-    grids += _inside_grids(vdb, volumes, grids)
+    return grids + _inside_grids(vdb, volumes, grids)
+
+
+def _place(vdb, grid, index_to_world: np.ndarray, path: Path, element: str, smallest_voxel: float) -> None:
+    """The grid's transform: the index-to-world affine (openvdb takes it in row-vector
+    convention, the translation in the last row), refused with a message where OpenVDB
+    cannot hold the voxels."""
+    try:
+        grid.transform = vdb.createLinearTransform(index_to_world.T.tolist())
+    except ArithmeticError as err:  # OpenVDB's own refusal of the affine
+        raise VolVizError(
+            f"OpenVDB cannot hold voxels of {smallest_voxel:.3g} m ({err}); give a larger scale",
+            path=path,
+            element=element,
+        ) from None
+
+
+def _write_atomically(vdb, path: Path, grids: list) -> Path:
+    """``grids`` written to ``path`` through a temporary file renamed over it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -71,50 +104,12 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     return path
 
 
-def write_vector_vdb(path, vectors, volumes=()) -> Path:
-    """Write vector fields (``core.vector_fields.VectorVolume``) as Vec3s grids, with scalar
-    ``volumes`` beside them (``write_vdb``'s grids), atomically: Blender reads each vector grid
-    as one (VECTOR_FLOAT, 3 channels), Houdini and OpenVDB's tools as vec3s. Each holds its data
-    and one ring of copies of its faces, its data box in the metadata, as the float grids."""
-    vdb = openvdb_module()
-    path = Path(path)
-    grids = []
-    for field in vectors:
-        grid = vdb.Vec3SGrid()
-        padded = np.pad(np.asarray(field.data, dtype=np.float32), ((1, 1), (1, 1), (1, 1), (0, 0)), mode="edge")
-        grid.copyFromArray(padded, ijk=(-1, -1, -1))
-        grid[DATA_MIN_METADATA] = (0, 0, 0)
-        grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in field.shape)
-        grid.name = field.field_name
-        try:
-            grid.transform = vdb.createLinearTransform(field.index_to_world.T.tolist())
-        except ArithmeticError as err:
-            reason = f"OpenVDB cannot hold these voxels ({err})"
-            raise VolVizError(reason, path=path, element=field.field_name) from None
-        if field.units:
-            grid["units"] = field.units
-        grids.append(grid)
-    if volumes:
-        scalars = path.with_name(f".{path.name}.{os.getpid()}.scalars.vdb")
-        try:
-            write_vdb(scalars, list(volumes))
-            grids += vdb.readAll(str(scalars))[0]
-        finally:
-            scalars.unlink(missing_ok=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        vdb.write(str(tmp), grids=grids)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
-def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None):
+def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None, grid=None):
     """A FloatGrid of ``data`` ((nx, ny, nz), voxel (i, j, k) at index (i, j, k)) and one ring of
     voxels around it, each a copy of the data voxel nearest it, with the data's box in its
-    metadata (DATA_MIN_METADATA, DATA_MAX_METADATA).
+    metadata (DATA_MIN_METADATA, DATA_MAX_METADATA). ``grid``: an empty grid of another value
+    type to fill instead (a Vec3SGrid of (nx, ny, nz, 3) ``data``: the ring around the voxels,
+    not the components).
 
     Why the ring: a renderer of a VDB (Cycles, EEVEE, Houdini) interpolates the stored voxels
     with the background (0) beyond them, so over the outer half voxel of the box a field
@@ -126,16 +121,18 @@ def _ringed_grid(vdb, data: np.ndarray, inside_zeros: np.ndarray | None = None):
     inside_zeros : (nx, ny, nz) bool, voxels of value 0 to keep active (``zeros_inside``);
     copyFromArray leaves every 0 inactive (the background).
     """
-    grid = vdb.FloatGrid()
+    grid = vdb.FloatGrid() if grid is None else grid
+    data = np.asarray(data, dtype=np.float32)
+    ring = [(1, 1)] * 3 + [(0, 0)] * (data.ndim - 3)
     # copyFromArray ignores memory order and refuses read-only arrays (memory-mapped inputs):
     # np.pad hands it a new C-ordered float32 array.
-    grid.copyFromArray(np.pad(np.asarray(data, dtype=np.float32), 1, mode="edge"), ijk=(-1, -1, -1))
+    grid.copyFromArray(np.pad(data, ring, mode="edge"), ijk=(-1, -1, -1))
     if inside_zeros is not None:
         accessor = grid.getAccessor()
         for ijk in np.argwhere(np.pad(inside_zeros, 1, mode="edge")):
             accessor.setActiveState(tuple(int(v) - 1 for v in ijk), True)
     grid[DATA_MIN_METADATA] = (0, 0, 0)
-    grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in data.shape)
+    grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in data.shape[:3])
     return grid
 
 
