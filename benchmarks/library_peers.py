@@ -21,46 +21,14 @@ import sys
 import time
 
 import numpy as np
-
-SPACING = 0.01  # metres, as the library's side reads the file (voxel_size=0.01)
+from vtk_first_frame_peer import SPACING  # metres, as the library's side reads the file (voxel_size=0.01)
 
 
 def _vtk_call(path, width, height):
-    import harness
-    import vtk
     from vtk.util import numpy_support
+    from vtk_first_frame_peer import ray_cast
 
-    volume = np.load(path)
-    image = vtk.vtkImageData()
-    image.SetDimensions(*volume.shape)
-    image.SetSpacing(SPACING, SPACING, SPACING)
-    image.GetPointData().SetScalars(numpy_support.numpy_to_vtk(np.ravel(volume, order="F"), deep=True))
-    lo, hi = np.percentile(volume, (0.5, 99.5))
-    colors = vtk.vtkColorTransferFunction()
-    colors.AddRGBPoint(lo, 0, 0, 0)
-    colors.AddRGBPoint(hi, 1, 1, 1)
-    opacity = vtk.vtkPiecewiseFunction()
-    opacity.AddPoint(lo, 0.0)
-    opacity.AddPoint(hi, 0.2)
-    prop = vtk.vtkVolumeProperty()
-    prop.SetColor(colors)
-    prop.SetScalarOpacity(opacity)
-    prop.SetInterpolationTypeToLinear()
-    mapper = vtk.vtkFixedPointVolumeRayCastMapper()
-    mapper.SetSampleDistance(SPACING / 2)
-    mapper.AutoAdjustSampleDistancesOff()
-    mapper.SetInputData(image)
-    mapper.SetNumberOfThreads(os.cpu_count() or 2)
-    actor = vtk.vtkVolume()
-    actor.SetMapper(mapper)
-    actor.SetProperty(prop)
-    renderer, window = harness.vtk_offscreen(width, height)
-    renderer.AddVolume(actor)
-    renderer.ResetCamera()
-    window.Render()
-    grab = vtk.vtkWindowToImageFilter()
-    grab.SetInput(window)
-    grab.Update()
+    grab, _window = ray_cast(path, width, height, sample_distance=SPACING / 2)
     return numpy_support.vtk_to_numpy(grab.GetOutput().GetPointData().GetScalars())
 
 

@@ -14,16 +14,21 @@ import sys
 import harness
 import numpy as np
 
+SPACING = 0.01  # metres per voxel, as VolViz's side reads the file
 
-def main(argv) -> None:
-    path, width, height, out = argv[0], int(argv[1]), int(argv[2]), argv[3]
+
+def ray_cast(path, width: int, height: int, sample_distance: float | None = None):
+    """The grid file ray-cast off screen (composite, a grey TF over the 0.5-99.5 percentiles,
+    VTK's own camera); ``sample_distance`` in world units (default VTK's own, one unit, with
+    its automatic coarsening). (the window's image, a vtkWindowToImageFilter updated; the
+    window, which the image needs alive until it is read)."""
     vtk = harness.import_vtk()
     from vtk.util import numpy_support
 
     volume = np.load(path)
     image = vtk.vtkImageData()
     image.SetDimensions(*volume.shape)
-    image.SetSpacing(0.01, 0.01, 0.01)
+    image.SetSpacing(SPACING, SPACING, SPACING)
     image.GetPointData().SetScalars(numpy_support.numpy_to_vtk(np.ravel(volume, order="F"), deep=True))
     lo, hi = np.percentile(volume, (0.5, 99.5))
     colors = vtk.vtkColorTransferFunction()
@@ -37,6 +42,9 @@ def main(argv) -> None:
     prop.SetScalarOpacity(opacity)
     prop.SetInterpolationTypeToLinear()
     mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+    if sample_distance is not None:
+        mapper.SetSampleDistance(sample_distance)
+        mapper.AutoAdjustSampleDistancesOff()
     mapper.SetInputData(image)
     mapper.SetNumberOfThreads(os.cpu_count() or 2)
     actor = vtk.vtkVolume()
@@ -49,6 +57,13 @@ def main(argv) -> None:
     grab = vtk.vtkWindowToImageFilter()
     grab.SetInput(window)
     grab.Update()
+    return grab, window
+
+
+def main(argv) -> None:
+    path, width, height, out = argv[0], int(argv[1]), int(argv[2]), argv[3]
+    vtk = harness.import_vtk()
+    grab, _window = ray_cast(path, width, height)
     writer = vtk.vtkPNGWriter()
     writer.SetFileName(out)
     writer.SetInputConnection(grab.GetOutputPort())
