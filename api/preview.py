@@ -62,11 +62,11 @@ def key_light(camera) -> Lights:
     return Lights((Light("sun", tuple(-(up - 0.5 * right + 0.7 * back)), 3.0),))
 
 
-def check_lighting(mode: str, shading, lights) -> None:
+def check_lighting(mode: str, shaded: bool, lit: bool) -> None:
     """Shading and lights light the composite mode only, and not both at once."""
-    if shading is not None and lights is not None:
+    if shaded and lit:
         raise OptionError("--shading and --lit are two lightings: choose one", element="--lit")
-    if (shading is not None or lights is not None) and mode != "composite":
+    if (shaded or lit) and mode != "composite":
         raise OptionError(f"--shading and --lit light the composite mode, not --mode {mode}", element="--mode")
 
 

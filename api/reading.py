@@ -4,18 +4,10 @@ runs without Blender; an OpenVDB file is read through Blender's openvdb (the ses
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 from ..core.errors import OptionError
 from ..core.label_maps import label_ids
-from ..core.vdb_placement import magnified_for_vdb
-
-VDB_FORMAT = "vdb"
-
-
-def is_vdb(path, format_name=None) -> bool:
-    """Whether ``path`` is read as an OpenVDB file (its extension, or ``format_name``)."""
-    return format_name == VDB_FORMAT or (format_name is None and Path(path).suffix.lower() == ".vdb")
+from ..core.vdb_placement import is_vdb, magnified_for_vdb
 
 
 def reader_options(
@@ -78,3 +70,12 @@ def read_volumes(path, *, sparse: bool = False, progress: bool = False, labels=N
         if v.labels:
             label_ids(v.data, path=path, element=v.field_name)  # integer IDs, or an error naming the file
     return volumes
+
+
+def only_field(volumes: list, path, choose: str, element: str | None = "field"):
+    """The one volume of a file's ``volumes``; several refused, naming them and how to
+    ``choose`` one (the caller's words: "probe one with --field")."""
+    if len(volumes) > 1:
+        names = ", ".join(v.field_name for v in volumes)
+        raise OptionError(f"holds {len(volumes)} fields ({names}): {choose}", path=path, element=element)
+    return volumes[0]

@@ -39,7 +39,6 @@ class Scene:
     ):
         self._folder = Path(folder) if folder is not None else None
         self._work = None
-        self._names = itertools.count(1)
         self._generation = session.call(OPS, "new_scene")
         self.resolution = resolution
         for volume in volumes:
@@ -51,7 +50,7 @@ class Scene:
     def open(cls, blend) -> Scene:
         """A saved .blend file as the scene (its camera, lights and volumes as saved)."""
         scene = cls.__new__(cls)
-        scene._folder, scene._work, scene._names = None, None, itertools.count(1)
+        scene._folder, scene._work = None, None
         scene._generation = session.call(OPS, "open_scene", str(blend))
         return scene
 
@@ -63,9 +62,10 @@ class Scene:
             self._work = Path(tempfile.mkdtemp(prefix="volviz-scene-"))
         folder = self._folder or self._work
         path = folder / f"{name}.vdb"
-        while path.exists():  # a second volume of the same name: name_2.vdb, ...
-            path = folder / f"{name}_{next(self._names) + 1}.vdb"
-        return path
+        for k in itertools.count(2):  # a second volume of the same name: name_2.vdb, ...
+            if not path.exists():
+                return path
+            path = folder / f"{name}_{k}.vdb"
 
     def add(self, volume, *, tf=None, preset: str = defaults.PRESET, style: str = defaults.STYLE, name=None, **options):
         """Add a volume: a ``Volume`` (or a list of them, one VDB), a resample's result (every

@@ -20,7 +20,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..core.errors import SessionError, VolVizError
+from ..core.errors import SessionError
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALLED = "bl_ext.user_default.volviz"
@@ -35,11 +35,6 @@ def installed():
     if _installed is None:
         _installed = _start()
     return _installed
-
-
-def started() -> bool:
-    """Whether this process holds the Blender session already."""
-    return _installed is not None or OWN.startswith("bl_ext.")
 
 
 def _start():
@@ -90,10 +85,8 @@ def convert(value, source: str, target: str):
     if dataclasses.is_dataclass(value):
         fields = {f.name: convert(getattr(value, f.name), source, target) for f in dataclasses.fields(value) if f.init}
         return twin(**fields)
-    if isinstance(value, VolVizError) or hasattr(value, "reason"):
+    if hasattr(value, "reason"):  # a VolVizError of either copy
         return twin(value.reason, path=value.path, element=value.element)
-    if hasattr(value, "__volviz_state__"):
-        return twin.from_state(convert(value.__volviz_state__(), source, target))
     return value
 
 

@@ -16,7 +16,7 @@ from ..core.transfer_function import TransferFunction
 from ..core.volume import Volume, affine_from_voxel_size
 from . import session
 from .image import Image
-from .reading import read_volumes, reader_options
+from .reading import only_field, read_volumes, reader_options
 from .resampled import Resampled
 
 
@@ -35,14 +35,7 @@ def read(path, *, labels=None, **options) -> Volume:
     """The one field of a file (``read_all``'s options; ``field=`` picks one of several).
     A file of several fields (channels, arrays) without ``field`` is refused, naming them."""
     volumes = read_all(path, labels=labels, **options)
-    if len(volumes) > 1:
-        names = ", ".join(v.field_name for v in volumes)
-        raise OptionError(
-            f"holds {len(volumes)} fields ({names}): read(path, field=NAME) reads one, read_all(path) all",
-            path=path,
-            element="field",
-        )
-    return volumes[0]
+    return only_field(volumes, path, "read(path, field=NAME) reads one, read_all(path) all")
 
 
 def from_array(
@@ -156,7 +149,7 @@ def preview(
         raise OptionError("shading is True or a volviz Shading", element="shading")
     if lit is not None and not isinstance(lit, Lights):
         raise OptionError("lights is True or a volviz Lights", element="lights")
-    check_lighting(mode, shaded, lit)
+    check_lighting(mode, shaded is not None, lit is not None)
     settings = PreviewSettings(
         mode=mode,
         samples_per_voxel=samples_per_voxel,

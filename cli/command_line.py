@@ -41,7 +41,7 @@ def needs_blender(args) -> bool:
     if args.command == "tf":
         return False
     if args.command in ("info", "probe"):
-        from ..api.reading import is_vdb
+        from ..core.vdb_placement import is_vdb
 
         return is_vdb(args.input, args.format)
     return True

@@ -13,9 +13,9 @@ from .exodus import EXODUS_SUFFIXES
 from .fe_files import XDMF_SUFFIXES
 from .particle_readers import PARTICLE_FORMATS
 from .readers import FORMATS
+from .vdb_placement import VDB_EXTENSIONS
 
 KINDS = ("grid", "particles", "mesh")
-VDB_EXTENSIONS = (".vdb",)
 GRID_EXTENSIONS = FORMATS.extensions() + VDB_EXTENSIONS
 # meshio's volume-mesh formats that VolViz scan-converts, and Exodus II.
 MESH_EXTENSIONS = (".vtu", ".vtk", ".msh", ".inp", *EXODUS_SUFFIXES, *XDMF_SUFFIXES, ".bdf", ".nas", ".fem")

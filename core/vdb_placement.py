@@ -1,15 +1,27 @@
-"""Where a grid goes in an OpenVDB file (and so in Blender): voxels too small for OpenVDB and
-Cycles are magnified by a power of ten, and the volume says by how much. bpy-free, so the
-library's ``read`` and ``volviz info`` place a file as an import does without Blender."""
+"""OpenVDB files without Blender: which paths are read as one (``is_vdb``), and where a grid
+goes in one (and so in Blender): voxels too small for OpenVDB and Cycles are magnified by a
+power of ten, and the volume says by how much. bpy-free, so the library's ``read`` and
+``volviz info`` place a file as an import does without Blender."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 
 from .volume import Volume
+
+# The --format name of OpenVDB files (read through Blender's openvdb, not a core reader).
+VDB_FORMAT = "vdb"
+VDB_EXTENSIONS = (".vdb",)
+
+
+def is_vdb(path, format_name=None) -> bool:
+    """Whether ``path`` is read as an OpenVDB file (its extension, or ``format_name``)."""
+    return format_name == VDB_FORMAT or (format_name is None and Path(path).suffix.lower() in VDB_EXTENSIONS)
+
 
 # OpenVDB refuses an affine transform whose voxels are much under this (measured on the
 # bundled openvdb: 1e-4 m voxels are accepted, 1e-5 m ones "nearly singular").

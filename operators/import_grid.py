@@ -10,7 +10,7 @@ from pathlib import Path
 
 import bpy
 
-from ..addon.bridge.import_grid import VDB_FORMAT, grid_import_steps, is_vdb, make_grid_objects
+from ..addon.bridge.import_grid import grid_import_steps, make_grid_objects
 from ..addon.ui.import_dialog import ImportDialog
 from ..addon.ui.stepped_operator import SteppedOperator
 from ..core.errors import VolVizError
@@ -18,6 +18,7 @@ from ..core.file_kinds import GRID_EXTENSIONS
 from ..core.readers import FORMATS
 from ..core.readers.dicom_series import dicom_series_in
 from ..core.transfer_function import PRESET_LABELS
+from ..core.vdb_placement import VDB_FORMAT, is_vdb
 
 # -- operators --------------------------------------------------------------------------------
 

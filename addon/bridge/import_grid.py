@@ -18,14 +18,12 @@ from ...core.progress import run_steps
 from ...core.readers import read_grid, refuse_unused_options
 from ...core.transfer_function import TransferFunction
 from ...core.value_statistics import value_statistics
-from ...core.vdb_placement import magnified_for_vdb
+from ...core.vdb_placement import is_vdb, magnified_for_vdb
 from ...core.volume import Volume
 from ...core.volume_tf import default_transfer_function
 from .vdb_read import read_vdb_placed
 from .vdb_write import vdb_output_path, write_vdb
 from .volume_object import create_volume_object, remove_objects
-
-VDB_FORMAT = "vdb"
 
 
 @dataclass(frozen=True)
@@ -122,12 +120,6 @@ def read_volumes(
 def _object_name(path: Path, volume: Volume, count: int) -> str:
     stem = text_name(path.name.split(".")[0] or path.stem)
     return stem if count == 1 and volume.field_name in (stem, text_name(path.stem)) else f"{stem} {volume.field_name}"
-
-
-def is_vdb(path, format_name=None) -> bool:
-    """Whether the import reads ``path`` as OpenVDB (named so, or by its extension)."""
-    path = Path(path)
-    return format_name == VDB_FORMAT or (format_name is None and path.suffix.lower() == ".vdb")
 
 
 @dataclass(frozen=True)

@@ -32,9 +32,9 @@ def _several_dicom_series(args) -> list:
 
 def _multiscale_levels(args) -> list:
     """An OME-Zarr image's level shapes, finest first ([] for every other file)."""
-    from ...api.reading import is_vdb
     from ...core.readers import format_for
     from ...core.readers.ome_zarr import levels_of, read_ome_zarr
+    from ...core.vdb_placement import is_vdb
 
     if is_vdb(args.input, args.format) or format_for(args.input, args.format).read is not read_ome_zarr:
         return []

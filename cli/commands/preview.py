@@ -227,8 +227,9 @@ def _lighting_of(args, camera):
         raise VolVizError("--light, --world, --anisotropy and --shadow-resolution go with --lit", element="--lit")
     if not args.shading and (args.shade_light or args.no_modulation or args.gradient != "auto"):
         raise VolVizError("--gradient, --no-modulation and --shade-light go with --shading", element="--shading")
-    if (args.shading or args.lit) and args.mode != "composite":
-        raise VolVizError(f"--shading and --lit light the composite mode, not --mode {args.mode}", element="--mode")
+    from ...api.preview import check_lighting, key_light
+
+    check_lighting(args.mode, args.shading, args.lit)
     if args.shading:
         direction = vector(args.shade_light, "--shade-light") if args.shade_light else None
         return Shading(
@@ -239,8 +240,6 @@ def _lighting_of(args, camera):
     if args.light:
         lights = tuple(parse_light(text) for text in args.light)
     else:
-        from ...api.preview import key_light
-
         lights = key_light(camera).lights
     world = vector(args.world, "--world") if args.world else (0.0, 0.0, 0.0)
     return None, Lights(lights, world=world, anisotropy=args.anisotropy, shadow_resolution=args.shadow_resolution)

@@ -51,14 +51,11 @@ def _plot(profile, path: Path) -> Path:
 def run(args) -> dict:
     import numpy as np
 
-    from ...api.reading import read_volumes
+    from ...api.reading import only_field, read_volumes
     from ...core.probing import line_profile, probe
 
     volumes = read_volumes(args.input, **read_options(args))
-    if len(volumes) > 1:
-        names = ", ".join(v.field_name for v in volumes)
-        raise VolVizError(f"holds {len(volumes)} fields ({names}): probe one with --field", path=args.input)
-    volume = volumes[0]
+    volume = only_field(volumes, args.input, "probe one with --field", element=None)
     report = {"command": "probe", "inputs": {"file": str(args.input), "field": volume.field_name}, "outputs": {}}
     if args.at:
         points = np.array([vector(text, "--at") for text in args.at])
