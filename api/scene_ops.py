@@ -9,8 +9,6 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import numpy as np
-
 from ..core import defaults
 from ..core.errors import OptionError, SessionError
 
@@ -103,29 +101,19 @@ def set_resolution(generation, width: int, height: int) -> None:
 
 def frame(generation, direction=None, fov=None) -> None:
     """The camera framing every volume, looking along -``direction`` (from the volumes'
-    centre towards the camera; default the camera's own), ``fov`` degrees wide."""
+    centre towards the camera; default the camera's own), ``fov`` degrees wide (default the
+    camera's lens)."""
     global _camera_set
     import math
 
-    from ..addon.bridge.scene_setup import add_camera, frame_camera, place_camera, volume_corners
-    from ..core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION, fit_points
+    from ..addon.bridge.scene_setup import frame_camera, volume_corners
 
     scene = _scene(generation)
     corners = volume_corners(scene)
     if corners is None:
         raise OptionError("the scene has no volumes to frame", element="Scene.frame")
     _camera_set = True
-    if direction is None and fov is None and scene.camera is not None:
-        frame_camera(scene, corners)
-        return
-    if direction is None:
-        direction = np.array(scene.camera.matrix_world)[:3, 2] if scene.camera is not None else DEFAULT_VIEW_DIRECTION
-    fov_x = math.radians(fov) if fov is not None else DEFAULT_FOV_X
-    camera = fit_points(corners, scene.render.resolution_x, scene.render.resolution_y, direction=direction, fov_x=fov_x)
-    if scene.camera is None:
-        add_camera(scene, camera)
-    else:
-        place_camera(scene, scene.camera, camera)
+    frame_camera(scene, corners, direction=direction, fov_x=None if fov is None else math.radians(fov))
 
 
 def set_camera(generation, camera) -> None:

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ...core.camera import DEFAULT_FOV_X, Camera, fit_points, ortho_far, ortho_near
+from ...core.camera import DEFAULT_FOV_X, DEFAULT_VIEW_DIRECTION, Camera, fit_points, ortho_far, ortho_near
 from ...core.render_choices import DEFAULT_LOOK, LOOK_NONE, LOOKS, Look  # noqa: F401  (the looks, here as before)
 from .volume_object import is_volviz_volume
 
@@ -222,25 +222,30 @@ def volume_corners(scene) -> np.ndarray | None:
     return np.concatenate(boxes) if boxes else None
 
 
-def frame_camera(scene, corners=None, resolution=None):
+def frame_camera(scene, corners=None, resolution=None, direction=None, fov_x=None):
     """Aim the scene camera (one is added when the scene has none) so that every VolViz
     volume fills the view (``fit_points``: the boxes' corners as close as they stay in view,
     a margin left), clip start and end around them; keeps the camera's lens and its
-    direction of view. ``resolution``: (width, height) (default: the scene's)."""
+    direction of view unless ``fov_x`` (radians) or ``direction`` (from the volumes towards
+    the camera) is given. ``resolution``: (width, height) (default: the scene's)."""
     corners = volume_corners(scene) if corners is None else np.asarray(corners)
     if corners is None:
         return scene.camera
     width, height = resolution or (scene.render.resolution_x, scene.render.resolution_y)
     obj = scene.camera
     if obj is None or obj.type != "CAMERA":
-        return add_camera(scene, fit_points(corners, width, height))
+        view = DEFAULT_VIEW_DIRECTION if direction is None else direction
+        lens = DEFAULT_FOV_X if fov_x is None else fov_x
+        return add_camera(scene, fit_points(corners, width, height, direction=view, fov_x=lens))
     m = np.array(obj.matrix_world)
     data = obj.data
     data.sensor_fit = "HORIZONTAL"
-    fov_x = data.angle if data.type == "PERSP" else DEFAULT_FOV_X
+    if fov_x is None:
+        fov_x = data.angle if data.type == "PERSP" else DEFAULT_FOV_X
     data.type = "PERSP"
+    view = m[:3, 2] if direction is None else direction
     percentage = scene.render.resolution_percentage  # the user's render size stays theirs
-    place_camera(scene, obj, fit_points(corners, width, height, direction=m[:3, 2], fov_x=fov_x))
+    place_camera(scene, obj, fit_points(corners, width, height, direction=view, fov_x=fov_x))
     scene.render.resolution_percentage = percentage
     return obj
 
