@@ -134,7 +134,10 @@ def camera_of(generation):
     from ..addon.bridge.scene_snapshot import camera_from_blender
 
     scene = _scene(generation)
-    return None if scene.camera is None else camera_from_blender(scene)
+    if scene.camera is None:
+        return None
+    scene.view_layers[0].update()  # the camera's lens as set, not the depsgraph's last evaluation
+    return camera_from_blender(scene)
 
 
 def orbit(generation, degrees: float, first: int, last: int) -> None:

@@ -332,3 +332,17 @@ def test_an_orbit_renders_as_the_command_line_renders_its_frames_and_film(lib, a
     assert np.abs(frames[0] - frames[2]).max() > 0.05  # the camera turned
     film = scene.render("preview", frames=range(1, 4), out=tmp_path / "turn.mp4")
     assert film == [tmp_path / "turn.mp4"] and film[0].stat().st_size > 1000
+
+
+def test_scene_frame_places_the_camera_as_asked_and_camera_reads_it_back(lib):
+    """frame(direction, fov) looks along -direction with that lens, the next frame keeps the
+    lens; the camera read back is the one set (not the depsgraph's previous evaluation)."""
+    scene = lib.Scene(lib.from_array(np.ones((8, 8, 8)), voxel_size=0.1), resolution=SIZE)
+    direction = np.array([0.2, 0.0, 1.0])
+    scene.frame(direction=direction, fov=30)
+    camera = scene.camera
+    np.testing.assert_allclose(camera.camera_to_world[:3, 2], direction / np.linalg.norm(direction), atol=1e-6)
+    assert np.degrees(camera.fov_x) == pytest.approx(30.0, abs=1e-4)
+    assert (camera.width, camera.height) == SIZE
+    scene.frame(direction=(1.0, -1.0, 0.3))
+    assert np.degrees(scene.camera.fov_x) == pytest.approx(30.0, abs=1e-4)
