@@ -77,10 +77,19 @@ def grid_size(resolution, voxel_size):
 
 
 def resample_particles(
-    source, settings, *, fields=("density",), resolution=None, voxel_size=None, bounds=None, backend=defaults.BACKEND
+    source,
+    settings,
+    *,
+    fields=("density",),
+    vectors=(),
+    resolution=None,
+    voxel_size=None,
+    bounds=None,
+    backend=defaults.BACKEND,
 ):
-    """The particles of ``source`` (``sph_source``) resampled with ``settings``; a
-    ParticleResult. A progress bar (the command line's, or the notebook's)."""
+    """The particles of ``source`` (``sph_source``) resampled with ``settings`` (``vectors``:
+    particle vectors kept as vectors, their mass-weighted means); a ParticleResult. A progress
+    bar (the command line's, or the notebook's)."""
     from ..addon.bridge.import_particles import resample
 
     resolution, voxel_size = grid_size(resolution, voxel_size)
@@ -89,6 +98,7 @@ def resample_particles(
         backend,
         show_progress=True,
         fields=tuple(fields),
+        vectors=tuple(vectors),
         settings=settings,
         resolution=resolution,
         voxel_size=voxel_size,
@@ -131,6 +141,7 @@ def resampled(result) -> Resampled:
         result.report.as_dict(),
         {"origin": list(result.grid.origin), "voxel_size": list(result.grid.spacing), "shape": list(result.grid.shape)},
         dict(result.timings),
+        {v.field_name: v for v in getattr(result, "vectors", ())},
     )
 
 

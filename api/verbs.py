@@ -191,6 +191,7 @@ def resample_sph(
     particles,
     *,
     fields=("density",),
+    vectors=(),
     resolution: int | None = None,
     voxel_size=None,
     bounds=None,
@@ -212,11 +213,16 @@ def resample_sph(
     of ``resolution`` voxels along its longest side (default 128) or of ``voxel_size``, over
     ``bounds`` ((x0, y0, z0), (x1, y1, z1); default every particle's support), as
     ``volviz resample-sph`` does with the same options (``quality`` preset and its knobs,
-    ``backend`` gpu or cpu). A ``Resampled``: ``.volume``, ``.volumes[field]``, ``.report``."""
+    ``backend`` gpu or cpu). ``vectors``: particle vector fields (``velocity``) kept as vectors,
+    the mass-weighted mean per voxel, in ``.vectors[name]`` (a ``VectorVolume``; its magnitude
+    among the volumes as ``NAME_magnitude``). A ``Resampled``: ``.volume``,
+    ``.volumes[field]``, ``.vectors``, ``.report``."""
     from .resample import sph_settings, sph_source
 
     if isinstance(fields, str):
         fields = (fields,)
+    if isinstance(vectors, str):
+        vectors = (vectors,)
     source = sph_source(
         particles if not isinstance(particles, Path) else str(particles),
         format=format,
@@ -240,6 +246,7 @@ def resample_sph(
         source,
         settings,
         fields=tuple(fields),
+        vectors=tuple(vectors),
         resolution=resolution,
         voxel_size=voxel_size,
         bounds=bounds,

@@ -17,14 +17,24 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from . import defaults
 from .memory_budget import SPH_BYTES_PER_PARTICLE, SPH_BYTES_PER_VOXEL, check_resample_fits
 from .particle_readers import read_particles
 from .particles import DENSITY_FIELD
 from .progress import staged
-from .sph_deposit import DepositSettings, deposit_level_cpu, plan_deposit, resample_steps
+from .sph_deposit import (
+    DepositSettings,
+    deposit_level_cpu,
+    plan_deposit,
+    resample_steps,
+    vector_components,
+    vector_request,
+)
 from .sph_estimates import DEFAULT_NEIGHBOURS, complete
 from .sph_grid import ResampleGrid, ResampleResult, grid_record, make_grid, support_bounds
+from .vector_fields import VectorVolume
 from .volume import Volume
 
 # Particles per step of the CPU reference (a progress step, and a point to cancel at).
@@ -63,6 +73,7 @@ def particle_steps(
     resample=cpu_resample,
     *,
     fields=(DENSITY_FIELD,),
+    vectors=(),
     settings: DepositSettings | None = None,
     resolution: int | None = defaults.RESOLUTION,
     voxel_size=None,
@@ -70,6 +81,10 @@ def particle_steps(
     grid: ResampleGrid | None = None,
 ):
     """Yields (stage, done, total); returns a ParticleResult (volumes named by field).
+
+    vectors : particle vector fields to resample as vectors (the mass-weighted mean,
+        ``sph_deposit.vector_request``): each one a ``VectorVolume`` in ``result.vectors``
+        and its magnitude, ``NAME_magnitude``, among the volumes.
 
     resample : plan -> a generator of (done, total) returning (grids, report): the GPU
         pass (``gpu_shaders.sph_deposit.resample_gpu_steps``) or ``cpu_resample``.
@@ -86,6 +101,7 @@ def particle_steps(
     for name in fields:
         if name != DENSITY_FIELD:
             particles.field_values(name)  # a clear error before any work for an unknown field
+    vectors = {name: particles.vector_named(name) for name in dict.fromkeys(vectors)}  # asked -> the file's
     t = time.perf_counter()
     yield "estimate", 0, 1
     needs_density = any(f != DENSITY_FIELD for f in fields)
@@ -101,13 +117,13 @@ def particle_steps(
         grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
     check_resample_fits(
         grid.shape,
-        len(fields),
+        len(fields) + 3 * len(vectors),
         SPH_BYTES_PER_VOXEL,
         len(particles.masses) * SPH_BYTES_PER_PARTICLE,
         what=f"resampling {len(particles.masses):,} particles",
         path=getattr(source, "path", None),
     )
-    plan = plan_deposit(particles, grid, fields, settings)
+    plan = plan_deposit(particles, grid, [*fields, *map(vector_request, vectors.values())], settings)
     timings["plan"] = time.perf_counter() - t
     t = time.perf_counter()
     grids, report = yield from staged(resample(plan), "resample")
@@ -115,19 +131,25 @@ def particle_steps(
     report.notes = notes + report.notes
     # Placed in the file's numbers: in its length unit where it states one (world_unit), so that
     # the VDB and the scale bar say which.
+    placed = {"length_unit": particles.length_unit, "world_scale": particles.metres_per_unit,
+              "world_unit": particles.length_unit}  # fmt: skip
+    vector_fields = []
+    for name, key in vectors.items():
+        data = np.stack([grids.pop(c) for c in vector_components(key)], axis=-1)
+        vector = VectorVolume(data, grid.index_to_world, field_name=name, units=particles.units.get(key, ""))
+        vector_fields.append(vector)
+        grids[f"{name}_magnitude"] = vector.magnitude().data
     volumes = [
-        Volume(
-            values,
-            grid.index_to_world,
-            field_name=name,
-            units=particles.units.get(name, ""),
-            length_unit=particles.length_unit,
-            world_scale=particles.metres_per_unit,
-            world_unit=particles.length_unit,
-        )
+        Volume(values, grid.index_to_world, field_name=name, units=_units_of(particles, name), **placed)
         for name, values in grids.items()
     ]
-    return ParticleResult(volumes, report, grid, notes, timings, particles=particles)
+    return ParticleResult(volumes, report, grid, notes, timings, particles=particles, vectors=vector_fields)
+
+
+def _units_of(particles, name: str) -> str:
+    if name in particles.units or not name.endswith("_magnitude"):
+        return particles.units.get(name, "")
+    return particles.units.get(particles.vector_named(name.removesuffix("_magnitude")), "")
 
 
 def source_record(source: ParticleSource, settings: DepositSettings, grid: ResampleGrid, fields, available=()) -> str:

@@ -125,6 +125,24 @@ class Particles:
                 names += [f"{name}_{c}" for c in COMPONENTS]
         return names
 
+    def vector_named(self, name: str) -> str:
+        """The vector field a user's ``name`` means: that key, or the one equal to it ignoring
+        case and a plural s (HDF5 snapshots' ``Velocities`` for ``velocity``)."""
+        vectors = [n for n, v in self.fields.items() if v.ndim == 2]
+        if name in vectors:
+            return name
+
+        def key(text: str) -> str:
+            text = text.lower()
+            return text[:-3] + "y" if text.endswith("ies") else text.removesuffix("s")
+
+        matches = [n for n in vectors if key(n) == key(name)]
+        if len(matches) != 1:
+            raise VolVizError(
+                f"no vector field {name!r} (vectors: {', '.join(vectors) or 'none'})", path=self.path, element="vectors"
+            )
+        return matches[0]
+
     def field_values(self, name: str) -> np.ndarray:
         """(N,) float64 values of a scalar field, a vector's magnitude or one component."""
         if name in self.fields:

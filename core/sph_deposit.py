@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import VolVizError
-from .particles import DENSITY_FIELD, Particles
+from .particles import COMPONENTS, DENSITY_FIELD, Particles
 from .progress import run_steps
 from .sph_grid import ResampleGrid
 from .sph_kernels import SUPPORT, kernel
@@ -43,6 +43,10 @@ SMALLEST_WEIGHT = float(np.finfo(np.float32).tiny)
 MAX_BOX_H = 4.0
 SORT_BRICK = 8  # voxels per side of the bricks a level's particles are sorted by (_sort_key)
 MIN_SHRINK = 0.25  # the smallest h' / h of coarse_smoothing_lengths
+# A requested field "NAME:vector": the mass-weighted mean of particle vector NAME,
+# sum_j m_j v_j W / sum_j m_j W, out as three grids NAME_x, NAME_y, NAME_z.
+VECTOR_MARK = ":vector"
+MASS_WEIGHT = "__mass"
 BOX = 0  # LevelBatch.subsamples of a particle deposited as the separable cell integral
 MAX_SUBSAMPLES = 8
 
@@ -180,15 +184,49 @@ class ResampleReport:
         }
 
 
+def vector_request(name: str) -> str:
+    """The field to request for the mass-weighted mean of particle vector ``name``."""
+    return f"{name}{VECTOR_MARK}"
+
+
+def vector_components(name: str) -> tuple[str, str, str]:
+    """The output grids of ``vector_request(name)``."""
+    return tuple(f"{name}_{c}" for c in COMPONENTS)
+
+
 def quantity_columns(particles: Particles, fields, normalize: bool) -> tuple[tuple[str, ...], np.ndarray]:
-    """The per-particle quantities to deposit for the requested fields: (names, (N, Q))."""
+    """The per-particle quantities to deposit for the requested fields: (names, (N, Q)).
+
+    A vector request (``vector_request``) deposits m v_c per component and the mass once
+    (``MASS_WEIGHT``): its mean is their ratio, whatever ``normalize`` says."""
     fields = list(dict.fromkeys(fields))
     if not fields:
         raise VolVizError("no fields to resample", element="fields")
+    vectors = [f[: -len(VECTOR_MARK)] for f in fields if f.endswith(VECTOR_MARK)]
+    fields = [f for f in fields if not f.endswith(VECTOR_MARK)]
     names, columns = [], []
     others = [f for f in fields if f != DENSITY_FIELD]
     if DENSITY_FIELD in fields:
         names.append(DENSITY_FIELD)
+        columns.append(particles.masses)
+    for name in vectors:
+        values = particles.fields.get(name)
+        if values is None or values.ndim != 2:
+            known = [n for n, v in particles.fields.items() if v.ndim == 2]
+            raise VolVizError(
+                f"no vector field {name!r} (vectors: {', '.join(known) or 'none'})",
+                path=particles.path,
+                element="fields",
+            )
+        for component, out in enumerate(vector_components(name)):
+            if out in others:
+                raise VolVizError(
+                    f"{out!r} asked both as a component and as part of the vector {name!r}", element="fields"
+                )
+            names.append(out + VECTOR_MARK)
+            columns.append(particles.masses * values[:, component])
+    if vectors:
+        names.append(MASS_WEIGHT)
         columns.append(particles.masses)
     if others:
         if particles.densities is None:
@@ -259,7 +297,7 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
         part = slice(int(start), int(stop))
         batch = (centre[part], hp[part], sub[part], explicit[part], quantities[part])
         batches.append(LevelBatch(int(lv), grid.level(int(lv)), *batch))
-    output = tuple(n for n in names if not n.startswith("__"))
+    output = tuple(n.removesuffix(VECTOR_MARK) for n in names if not n.startswith("__"))
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
 
 
@@ -506,20 +544,31 @@ def combine_levels(plan: DepositPlan, level_grids: dict) -> np.ndarray:
     return total
 
 
+def _ratio(values: np.ndarray, weight: np.ndarray, floor: float) -> np.ndarray:
+    # Weights below float32's smallest normal number are no weight at all (also when
+    # the guard is off, min_weight = 0): 0, never 0/0 or a ratio of denormals.
+    keep = weight >= max(floor, SMALLEST_WEIGHT)
+    return np.divide(values, weight, out=np.zeros_like(values), where=keep)
+
+
 def finish(plan: DepositPlan, combined: np.ndarray) -> dict:
     """Output grids (name -> (nx, ny, nz) float32) from the combined quantities."""
     names = plan.quantity_names
     grids = {}
     weight = combined[names.index("__weight")] if "__weight" in names else None
+    mass = combined[names.index(MASS_WEIGHT)] if MASS_WEIGHT in names else None
+    # The mass density a voxel needs for a mean: min_weight of the particles' mean over the grid.
+    grid_volume = max(plan.grid.voxel_volume * float(np.prod(plan.grid.shape)), 1e-300)
+    mass_floor = plan.settings.min_weight * plan.total_mass / grid_volume
     for q, name in enumerate(names):
         if name.startswith("__"):
             continue
         values = combined[q]
-        if weight is not None and name != DENSITY_FIELD:
-            # Weights below float32's smallest normal number are no weight at all (also when
-            # the guard is off, min_weight = 0): 0, never 0/0 or a ratio of denormals.
-            keep = weight >= max(plan.settings.min_weight, SMALLEST_WEIGHT)
-            values = np.divide(values, weight, out=np.zeros_like(values), where=keep)
+        if name.endswith(VECTOR_MARK):
+            values = _ratio(values, mass, mass_floor)
+            name = name.removesuffix(VECTOR_MARK)
+        elif weight is not None and name != DENSITY_FIELD:
+            values = _ratio(values, weight, plan.settings.min_weight)
         grids[name] = values.astype(np.float32, copy=False)
     return grids
 

@@ -113,7 +113,8 @@ def grid_of_record(record: dict) -> ResampleGrid:
 class ResampleResult:
     """What a particle or mesh pipeline returns: the volumes (one per field, on ``grid``),
     the resampling report, the readers' notes and the seconds per stage; the import
-    sets ``vdb_path`` and ``object_names``."""
+    sets ``vdb_path`` and ``object_names``. ``vectors``: the vector fields resampled
+    (``VectorVolume``, on the same grid; each one's magnitude is among ``volumes``)."""
 
     volumes: list
     report: object
@@ -122,3 +123,4 @@ class ResampleResult:
     timings: dict
     vdb_path: object = None
     object_names: list = field(default_factory=list)
+    vectors: list = field(default_factory=list)

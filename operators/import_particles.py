@@ -37,6 +37,12 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
         "others need per-particle densities, estimated when missing)",
         default=DENSITY_FIELD,
     )
+    vectors: bpy.props.StringProperty(
+        name="Vector Fields",
+        description="Comma-separated particle vectors kept as vectors (the mass-weighted mean per voxel, a vector "
+        "grid for streamlines and glyphs; its magnitude a field), e.g. velocity",
+        default="",
+    )
     columns: bpy.props.StringProperty(
         name="Columns", description="Map roles to the file's names: x=COL,y=COL,z=COL,mass=COL,h=COL,density=COL"
     )
@@ -89,8 +95,14 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
         )
         self._settings = quality_settings(self.quality, kernel=self.kernel, normalize=self.normalize)
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or (DENSITY_FIELD,)
+        vectors = tuple(v.strip() for v in self.vectors.split(",") if v.strip())
         self._steps = particle_steps(
-            self._source, sph_pass(self.backend), fields=fields, settings=self._settings, **self.grid_options()
+            self._source,
+            sph_pass(self.backend),
+            fields=fields,
+            vectors=vectors,
+            settings=self._settings,
+            **self.grid_options(),
         )
 
     def _finish(self, context, result):

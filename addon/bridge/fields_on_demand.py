@@ -18,8 +18,8 @@ from ...core.errors import VolVizError
 from ...core.sph_grid import ResampleGrid, grid_of_record
 from ...core.value_statistics import value_statistics
 from ...core.volume import Volume
-from .vdb_read import read_vdb
-from .vdb_write import write_vdb
+from .vdb_read import read_vdb, read_vdb_vectors
+from .vdb_write import write_vdb, write_vector_vdb
 
 
 def source_record(obj, key: str, what: str) -> dict:
@@ -82,7 +82,11 @@ def add_field(obj, key: str, what: str, field_name: str, convert):
     result = convert(record, grid)
     new = result.volumes[0]
     existing = [place_on_grid(v, grid, new.active, new.zeros_inside) for v in read_vdb(vdb_path)]
-    write_vdb(vdb_path, existing + result.volumes)
+    vectors = read_vdb_vectors(vdb_path, none_ok=True)
+    if vectors:
+        write_vector_vdb(vdb_path, vectors, existing + result.volumes)
+    else:
+        write_vdb(vdb_path, existing + result.volumes)
     record["fields"].append(field_name)
     obj[key] = json.dumps(record)
     obj.data.filepath = obj.data.filepath  # reload the grids

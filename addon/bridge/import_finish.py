@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ...core import defaults
 from .import_grid import object_with_default_tf
-from .vdb_write import vdb_output_path, write_vdb
+from .vdb_write import vdb_output_path, write_vdb, write_vector_vdb
 from .volume_object import remove_objects
 
 
@@ -27,7 +27,8 @@ def finish_import(
     context_object=None,
     log_scale: bool = False,
 ):
-    """Write ``result.volumes`` to ``vdb_path`` (default: beside ``path``) and, with a
+    """Write ``result.volumes`` (and ``result.vectors`` as vector grids) to ``vdb_path``
+    (default: beside ``path``) and, with a
     collection, link the objects; returns ``result`` with ``vdb_path``, ``object_names``
     and the write time set.
 
@@ -38,7 +39,10 @@ def finish_import(
     path = Path(path)
     vdb_path = vdb_output_path(path, vdb_path)
     t = time.perf_counter()
-    write_vdb(vdb_path, result.volumes)
+    if getattr(result, "vectors", None):
+        write_vector_vdb(vdb_path, result.vectors, result.volumes)
+    else:
+        write_vdb(vdb_path, result.volumes)
     result.timings["write"] = time.perf_counter() - t
     result.vdb_path = vdb_path
     if collection is None:

@@ -75,6 +75,7 @@ def import_particles(
     format_name=None,
     columns=None,
     fields=(DENSITY_FIELD,),
+    vectors=(),
     kernel_name: str = "cubic",
     resolution: int | None = defaults.RESOLUTION,
     voxel_size=None,
@@ -93,6 +94,7 @@ def import_particles(
 ) -> ParticleResult:
     """Resample ``path`` and write ``vdb_path`` (default: beside the input); with a
     collection, link a Volume object showing the first field (the others are grids of it).
+    ``vectors``: particle vector fields kept as vectors (mass-weighted means, Vec3s grids).
     Nothing is made in Blender when any step fails."""
     source = ParticleSource(str(path), format_name, dict(columns or {}), smoothing=smoothing, neighbours=neighbours)
     settings = DepositSettings(
@@ -107,6 +109,7 @@ def import_particles(
         backend,
         show_progress,
         fields=tuple(fields),
+        vectors=tuple(vectors),
         settings=settings,
         resolution=resolution,
         voxel_size=voxel_size,

@@ -74,9 +74,10 @@ def _float_grids(path, grid_name: str | None = None) -> list:
     return grids
 
 
-def read_vdb_vectors(path, grid_name: str | None = None) -> list:
+def read_vdb_vectors(path, grid_name: str | None = None, *, none_ok: bool = False) -> list:
     """The Vec3s (and Vec3d) grids of a .vdb file as dense ``VectorVolume``s over their data
-    box (VolViz's files) or their active voxels' box and one voxel beyond (others')."""
+    box (VolViz's files) or their active voxels' box and one voxel beyond (others'); a file
+    without one is an error unless ``none_ok`` (then [])."""
     from ...core.vector_fields import VectorVolume
 
     vdb = openvdb_module()
@@ -88,6 +89,8 @@ def read_vdb_vectors(path, grid_name: str | None = None) -> list:
     except Exception as err:  # openvdb raises its own IoError/ValueError types
         raise VolVizError(f"not a readable OpenVDB file ({err})", path=path) from None
     grids = [g for g in grids if g.valueTypeName in ("vec3s", "vec3d") and grid_name in (None, g.name)]
+    if not grids and none_ok:
+        return []
     if not grids:
         named = f" named {grid_name!r}" if grid_name else ""
         raise VolVizError(f"holds no vector grid{named} (vec3s, vec3d)", path=path)

@@ -37,6 +37,12 @@ def add_parser(sub) -> None:
     sph.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1 (default: every particle's whole support)")
     sph.add_argument("--kernel", default=DepositSettings.kernel, choices=sorted(KERNEL_NAMES))
     sph.add_argument("--fields", default="density", help="comma-separated fields (default: density)")
+    sph.add_argument(
+        "--vectors",
+        default="",
+        help="comma-separated particle vectors kept as vectors (e.g. velocity): the mass-weighted mean per voxel, "
+        "a Vec3s grid beside NAME_magnitude",
+    )
     sph.add_argument("--normalize", action="store_true", help="Shepard-normalise the fields other than density")
     sph.add_argument(
         "--min-weight",
@@ -92,6 +98,7 @@ def run(args) -> dict:
     from ...core.sph_grid import parse_bounds
 
     fields = tuple(f.strip() for f in args.fields.split(",") if f.strip())
+    vectors = tuple(f.strip() for f in args.vectors.split(",") if f.strip())
     source = sph_source(
         args.input,
         format=args.format,
@@ -113,6 +120,7 @@ def run(args) -> dict:
         source,
         settings,
         fields=fields,
+        vectors=vectors,
         resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
@@ -144,6 +152,7 @@ def run(args) -> dict:
         "inputs": {
             "file": str(args.input),
             "fields": list(fields),
+            "vectors": list(vectors),
             "kernel": args.kernel,
             "backend": args.backend,
             "quality": args.quality,
