@@ -44,6 +44,7 @@ def _modules():
         render_check,
         render_preview,
         slice_meshes,
+        streamlines,
         transfer_function_ops,
     )
 
@@ -60,6 +61,7 @@ def _modules():
         render_check,
         isosurface_mesh,
         slice_meshes,
+        streamlines,
         clip_plane,
         isosurfaces,
         panels,

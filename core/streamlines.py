@@ -15,9 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import VolVizError
+from .progress import run_steps
 from .vector_fields import VectorVolume
 
 ORDER = 4  # of the classic Runge-Kutta step
+PROGRESS_EVERY = 16  # steps of all lines between two progress reports
 END_REASONS = ("box", "speed", "length", "steps")
 
 
@@ -25,7 +27,8 @@ END_REASONS = ("box", "speed", "length", "steps")
 class StreamlineSettings:
     """tolerance : the local error a step may make, in world units of position.
     step : the first step, in world units of length travelled; max_step, min_step bound it.
-    fixed : keep ``step`` (no error control): for measuring the scheme's order."""
+    fixed : one RK4 step of ``step`` at a time, no error control (VTK's fixed step; for
+        measuring the scheme's order)."""
 
     tolerance: float = 1e-6
     step: float = 0.01
@@ -60,19 +63,34 @@ class Streamline:
 
 def trilinear_velocity(field: VectorVolume):
     """(velocity, inside): functions of (N, 3) world points, the field trilinearly interpolated
-    there and whether each lies in the box of grid vertices."""
-    from scipy.ndimage import map_coordinates
-
+    there (float64, from the float32 grid; clamped to the box) and whether each lies in the
+    box of grid vertices. One gather of the three components per cell corner."""
     inverse = np.linalg.inv(field.index_to_world)
-    upper = np.asarray(field.shape, dtype=np.float64) - 1.0
-    data = [field.data[..., c].astype(np.float64) for c in range(3)]
+    linear, offset = inverse[:3, :3].T.copy(), inverse[:3, 3].copy()
+    shape = np.asarray(field.shape)
+    upper = shape.astype(np.float64) - 1.0
+    flat = field.data.reshape(-1, 3)
+    strides = np.array([shape[1] * shape[2], shape[2], 1])
+    # The corners' offsets in the flat array; an axis of one vertex has no second corner.
+    step = np.where(shape > 1, strides, 0)
+    corners = [(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)]
+    corner_offsets = [a * step[0] + b * step[1] + c * step[2] for a, b, c in corners]
 
     def index(points):
-        return points @ inverse[:3, :3].T + inverse[:3, 3]
+        return points @ linear + offset
 
     def velocity(points):
-        ijk = np.clip(index(points), 0.0, upper).T
-        return np.stack([map_coordinates(d, ijk, order=1, mode="nearest") for d in data], axis=1)
+        ijk = np.clip(index(points), 0.0, upper)
+        low = np.minimum(ijk.astype(np.int64), np.maximum(shape - 2, 0))
+        frac = ijk - low
+        base = low[:, 0] * strides[0] + low[:, 1] * strides[1] + low[:, 2]
+        weights = (1.0 - frac, frac)
+        out = np.zeros((len(points), 3))
+        for (a, b, c), corner in zip(corners, corner_offsets, strict=True):
+            w = weights[a][:, 0] * weights[b][:, 1]
+            w *= weights[c][:, 2]
+            out += w[:, None] * np.take(flat, base + corner, axis=0)  # take: 4x fancy indexing's speed
+        return out
 
     def inside(points):
         ijk = index(points)
@@ -97,6 +115,12 @@ def trace(field, seeds, settings: StreamlineSettings | None = None, inside=None)
     """One streamline per seed ((N, 3) world points), downstream. ``field``: a VectorVolume
     (trilinear, ending at its box) or a function of (N, 3) points (with ``inside``, a function
     saying which points are in the domain; everywhere without it)."""
+    return run_steps(trace_steps(field, seeds, settings, inside))
+
+
+def trace_steps(field, seeds, settings: StreamlineSettings | None = None, inside=None):
+    """``trace`` as a step generator: yields ("trace", steps done, max_steps) every
+    PROGRESS_EVERY steps (a point to show progress and to cancel at); returns the lines."""
     settings = settings or StreamlineSettings()
     if isinstance(field, VectorVolume):
         velocity, inside = trilinear_velocity(field)
@@ -107,62 +131,79 @@ def trace(field, seeds, settings: StreamlineSettings | None = None, inside=None)
     if seeds.ndim != 2 or seeds.shape[1] != 3 or not np.all(np.isfinite(seeds)):
         raise VolVizError(f"seeds are (N, 3) finite world points, got shape {seeds.shape}", element="streamlines")
     n = len(seeds)
-    paths = [[p] for p in seeds]
-    speeds = [[s] for s in np.linalg.norm(velocity(seeds), axis=1)]
-    arcs = [[0.0] for _ in range(n)]
-    ends = ["" for _ in range(n)]
+    # Every line's points in one block, filled as they are accepted (count[k] so far); it grows
+    # by doubling, so a line of many steps costs no Python list per point.
+    capacity = min(settings.max_steps + 1, 64)
+    points = np.empty((capacity, n, 3))
+    speeds = np.empty((capacity, n))
+    arcs = np.empty((capacity, n))
+    points[0], speeds[0], arcs[0] = seeds, np.linalg.norm(velocity(seeds), axis=1), 0.0
+    count = np.ones(n, dtype=np.int64)
+    end = np.full(n, -1, dtype=np.int8)  # index in END_REASONS, -1 while running
     travelled = np.zeros(n)
     p = seeds.copy()
     step = np.full(n, settings.step)  # length per step
     active = inside(p)
-    for k in np.flatnonzero(~active):
-        ends[k] = "box"
+    end[~active] = END_REASONS.index("box")
     steps = 0
     while active.any():
+        if steps % PROGRESS_EVERY == 0:
+            yield "trace", steps, settings.max_steps
         idx = np.flatnonzero(active)
         v = velocity(p[idx])
         speed = np.linalg.norm(v, axis=1)
         slow = speed < settings.min_speed
-        for k in idx[slow]:
-            ends[k] = "speed"
+        end[idx[slow]] = END_REASONS.index("speed")
         active[idx[slow]] = False
         idx, speed = idx[~slow], speed[~slow]
         if steps >= settings.max_steps:
-            for k in idx:
-                ends[k] = "steps"
+            end[idx] = END_REASONS.index("steps")
             break
         if idx.size == 0:
             break
         remaining = settings.max_length - travelled[idx]
         length = np.minimum(step[idx], remaining)
         dt = length / speed
-        full, _ = rk4_step(velocity, p[idx], dt)
-        first, arc_first = rk4_step(velocity, p[idx], dt / 2)
-        half, arc_second = rk4_step(velocity, first, dt / 2)
-        arc = arc_first + arc_second
-        if settings.fixed:
+        if settings.fixed:  # one step of the given length: the scheme alone, as VTK's fixed step
+            half, arc = rk4_step(velocity, p[idx], dt)
             accept = np.ones(idx.size, dtype=bool)
         else:
+            full, _ = rk4_step(velocity, p[idx], dt)
+            first, arc_first = rk4_step(velocity, p[idx], dt / 2)
+            half, arc_second = rk4_step(velocity, first, dt / 2)
+            arc = arc_first + arc_second
             error = np.linalg.norm(half - full, axis=1) / 15.0
             accept = (error <= settings.tolerance) | (step[idx] <= settings.min_step)
             grow = 0.9 * (settings.tolerance / np.maximum(error, 1e-300)) ** (1.0 / (ORDER + 1))
             step[idx] = np.clip(step[idx] * np.clip(grow, 0.2, 5.0), settings.min_step, settings.max_step)
         moved, new, arc = idx[accept], half[accept], arc[accept]
         leaving = ~inside(new)
-        for k in moved[leaving]:
-            ends[k] = "box"
+        end[moved[leaving]] = END_REASONS.index("box")
         active[moved[leaving]] = False
         keep, new, arc = moved[~leaving], new[~leaving], arc[~leaving]
         travelled[keep] += arc
         p[keep] = new
-        keep_speed = np.linalg.norm(velocity(new), axis=1) if keep.size else np.zeros(0)
-        for k, point, s in zip(keep, new, keep_speed, strict=True):
-            paths[k].append(point)
-            speeds[k].append(s)
-            arcs[k].append(travelled[k])
+        if keep.size:
+            if count[keep].max() >= len(points):
+                points, speeds, arcs = (_grown(a) for a in (points, speeds, arcs))
+            at = count[keep]
+            points[at, keep] = new
+            speeds[at, keep] = np.linalg.norm(velocity(new), axis=1)
+            arcs[at, keep] = travelled[keep]
+            count[keep] += 1
         done = keep[travelled[keep] >= settings.max_length * (1 - 1e-12)]
-        for k in done:
-            ends[k] = "length"
+        end[done] = END_REASONS.index("length")
         active[done] = False
         steps += 1
-    return [Streamline(np.array(paths[k]), np.array(speeds[k]), np.array(arcs[k]), ends[k]) for k in range(n)]
+    return [
+        Streamline(
+            points[: count[k], k].copy(), speeds[: count[k], k].copy(), arcs[: count[k], k].copy(), END_REASONS[end[k]]
+        )  # fmt: skip
+        for k in range(n)
+    ]
+
+
+def _grown(block: np.ndarray) -> np.ndarray:
+    grown = np.empty((2 * len(block), *block.shape[1:]), dtype=block.dtype)
+    grown[: len(block)] = block
+    return grown

@@ -507,3 +507,23 @@ PROBE_EXACT = 1e-6
 # 1e-10) on the same trilinear field, world units (local tolerance 1e-10 a step, 100-ish steps).
 STREAMLINE_CIRCLE_RADIUS = 1e-7  # seen 1.5e-8
 STREAMLINE_ABC = 2e-8  # seen 1.8e-9
+
+# SPH velocities resampled as mass-weighted means (sum m v W / sum m W) of a rigid rotation
+# v = w x (x - c): the error in units of |w| h. Everywhere a voxel has mass, the kernel's
+# first moment is at most about h off the voxel (one-sided at the edge: seen 0.72 on a
+# jittered lattice); inside, more than 2h from the edge, a uniform lattice's moments cancel
+# (float32 storage, and the coarse levels' prolongation: seen 1.7e-5); a jittered lattice
+# (0.3 of the spacing) leaves its aliasing, seen 0.046.
+SPH_VECTOR_ROTATION_BY_H = 1.0
+SPH_VECTOR_LATTICE_INTERIOR = 1e-4
+SPH_VECTOR_JITTERED_INTERIOR = 0.1
+
+# The streamlines journey (tests/journeys/test_streamlines.py): a pixel is a line's where the
+# render with the lines differs from the one without by more than this (linear RGB; Cycles'
+# noise at 8 spp over the faint volume stays under it, the lines emit ~0.3-1); the lines of a
+# resampled rigid rotation keep their radius and height within this many h (the resampled
+# field's error is bounded by h, tests/core/test_sph_vectors.py); each engine's line pixels
+# within a pixel of the other's, this fraction of them (tube edges antialiased differently).
+STREAMLINE_PIXEL_DIFFERENCE = 0.08
+STREAMLINE_RESAMPLED_RADIUS_BY_H = 1.0
+STREAMLINE_ENGINES_OVERLAP = 0.9

@@ -9,7 +9,7 @@ from ...core.errors import VolVizError
 from ...core.label_maps import LabelTable
 from ...core.preview_settings import PreviewSettings
 from ...core.sparse_volume import SparseVolume
-from ...gpu_shaders import raymarch, slices
+from ...gpu_shaders import polylines, raymarch, slices
 from ...gpu_shaders.gpu_context import init_gpu
 from ...gpu_shaders.raymarch import VolumeResources, render_offscreen
 from ...gpu_shaders.volume_fit import fit_with_precision
@@ -45,12 +45,29 @@ def render_object_preview(obj, camera: Camera, settings: PreviewSettings | None 
     return render_offscreen(resources, camera, settings, np.array(obj.matrix_world))
 
 
-def draw_with_slices(drawable, view: np.ndarray, projection: np.ndarray, depth=None) -> None:
+def draw_with_slices(drawable, view: np.ndarray, projection: np.ndarray, depth=None, lines=()) -> None:
     """Draw (object, (resources, object_to_world, settings)) pairs: the volumes back to front,
     then each object's slices. The one drawing order of the viewport and of F12 with the
-    VolViz engine (``addon.ui.preview_engine``)."""
+    VolViz engine (``addon.ui.preview_engine``).
+
+    lines : polylines drawn first, opaque (``streamline_curves.drawn_lines``): their depth
+    stops the rays, so they sit inside the volumes (the viewport's own drawing of curves does
+    this through the scene depth)."""
+    if lines:
+        polylines.draw_polylines(lines, view, projection)
+        depth = _framebuffer_depth()
     raymarch.draw_volumes([item for _, item in drawable], view, projection, depth)
     for obj, (resources, object_to_world, _settings) in drawable:
         slice_settings = slice_settings_of(obj)
         if slice_settings is not None:
             slices.draw_slices(resources, object_to_world, view, projection, slice_settings)
+
+
+def _framebuffer_depth():
+    """The bound framebuffer's depth so far, as the ray-marcher's depth texture."""
+    import gpu
+
+    _x, _y, w, h = gpu.state.viewport_get()
+    depth = gpu.state.active_framebuffer_get().read_depth(0, 0, w, h)
+    depth.dimensions = w * h
+    return raymarch.depth_texture_from(np.array(depth, dtype=np.float32).reshape(h, w))

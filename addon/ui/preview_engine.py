@@ -31,6 +31,7 @@ from ..bridge.preview_render import draw_with_slices, preview_resources
 from ..bridge.render_setup import PREVIEW_ENGINE_ID
 from ..bridge.scene_snapshot import camera_from_blender, world_color
 from ..bridge.sequence_frames import steps_shown_at
+from ..bridge.streamline_curves import drawn_lines, is_streamlines
 from ..bridge.tf_settings import transfer_function_of
 from ..bridge.vdb_read import read_vdb, read_vdb_preview
 from ..bridge.volume_object import is_volviz_volume
@@ -93,12 +94,21 @@ def frame_drawable(depsgraph) -> list:
     return drawable
 
 
-def render_view(drawable, camera, background) -> tuple[np.ndarray, np.ndarray]:
+def frame_lines(depsgraph) -> list:
+    """The polylines of every streamlines object the depsgraph renders (``drawn_lines``)."""
+    lines = []
+    for obj in depsgraph.objects:
+        if is_streamlines(obj) and not obj.hide_render:
+            lines += drawn_lines(obj)
+    return lines
+
+
+def render_view(drawable, camera, background, lines=()) -> tuple[np.ndarray, np.ndarray]:
     """(Combined (h, w, 4) RGBA, Depth (h, w)) of one view, row 0 at the top.
 
     background : linear RGB under the volumes (alpha 1 then), or None for a transparent film
-    (premultiplied RGBA, as ``volviz preview`` writes)."""
-    rgba, ndc_depth = offscreen_layers(camera, lambda view, proj: draw_with_slices(drawable, view, proj))
+    (premultiplied RGBA, as ``volviz preview`` writes). lines : streamlines drawn inside them."""
+    rgba, ndc_depth = offscreen_layers(camera, lambda view, proj: draw_with_slices(drawable, view, proj, lines=lines))
     if background is not None:
         rgba[..., :3] += (1.0 - rgba[..., 3:]) * np.asarray(background, dtype=np.float32)
         rgba[..., 3] = 1.0
@@ -170,6 +180,7 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
         init_gpu()
         self.update_stats("VolViz", "loading volumes")
         drawable = frame_drawable(depsgraph)
+        lines = frame_lines(depsgraph)
         background = None if scene.render.film_transparent else world_color(scene)
         probe = camera_from_blender(scene, camera_obj, depsgraph=depsgraph)
         result = self.begin_result(0, 0, probe.width, probe.height, layer=depsgraph.view_layer.name)
@@ -180,14 +191,14 @@ class VOLVIZ_RE_preview(bpy.types.RenderEngine):
                     return
                 self.update_stats("VolViz", f"view {view or 'main'}: drawing {len(drawable)} volume(s)")
                 camera = probe if len(views) == 1 else self._eye_camera(depsgraph, camera_obj, view)
-                combined, depth = render_view(drawable, camera, background)
+                combined, depth = render_view(drawable, camera, background, lines)
                 if lens is not None:  # the mean of pinholes over the aperture; Depth: the centre's
                     pinholes = lens_views(camera, *lens)
                     total = np.zeros_like(combined)
                     for pinhole in pinholes:
                         if self.test_break():
                             return
-                        total += render_view(drawable, pinhole, background)[0]
+                        total += render_view(drawable, pinhole, background, lines)[0]
                     combined = total / len(pinholes)
                 layer = result.layers[0]
                 # Render results are stored bottom row first.
