@@ -527,3 +527,6 @@ SPH_VECTOR_JITTERED_INTERIOR = 0.1
 STREAMLINE_PIXEL_DIFFERENCE = 0.08
 STREAMLINE_RESAMPLED_RADIUS_BY_H = 1.0
 STREAMLINE_ENGINES_OVERLAP = 0.9
+# A line's length against --max-length in a non-uniform field: the last step's time is set
+# from the speed at its start, the speed changes along it (seen 4e-5 relative).
+STREAMLINE_LENGTH_REL = 1e-3

@@ -11,6 +11,7 @@ SUBCOMMANDS = (
     "render",
     "check",
     "probe",
+    "streamlines",
     "resample_sph",
     "resample_fe",
     "bake",
