@@ -123,6 +123,9 @@ class Volume:
     active : optional (nx, ny, nz) bool, False where the input had no valid value
     source_dtype : the value type in the file the data came from (data itself is float32)
     zeros_inside : voxels of value 0 that ``active`` marks stay active in OpenVDB files
+    vector : the (nx, ny, nz, 3) float32 vector field whose magnitude ``data`` is (a file's
+        vector array, its components in world axes as stored), named ``vector_name``; OpenVDB
+        files hold it as a Vec3s grid beside ``data``'s (None for a scalar field)
     """
 
     data: np.ndarray
@@ -160,6 +163,8 @@ class Volume:
     # The display colour the file gives the channel (linear RGB in 0..1: OME's Channel Color,
     # an ImageJ LUT's brightest entry), None where it gives none.
     channel_color: tuple | None = field(default=None, compare=False)
+    vector: np.ndarray | None = field(default=None, compare=False, repr=False)
+    vector_name: str = field(default="", compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "field_name", text_name(str(self.field_name)))
@@ -179,6 +184,20 @@ class Volume:
             raise VolVizError("index_to_world must be an invertible affine (last row 0 0 0 1)", element=self.field_name)
         object.__setattr__(self, "data", data)
         object.__setattr__(self, "index_to_world", affine)
+        if self.vector is not None:
+            vector = np.ascontiguousarray(self.vector, dtype=np.float32)
+            if vector.shape != (*data.shape, 3):
+                raise VolVizError(f"its vector is {vector.shape}, not {(*data.shape, 3)}", element=self.field_name)
+            object.__setattr__(self, "vector", vector)
+            object.__setattr__(self, "vector_name", text_name(self.vector_name or self.field_name))
+
+    def vector_field(self):
+        """The vector this volume is the magnitude of, as a ``VectorVolume`` (None for a scalar)."""
+        if self.vector is None:
+            return None
+        from .vector_fields import VectorVolume
+
+        return VectorVolume(self.vector, self.index_to_world, self.vector_name, self.units)
 
     def __repr__(self) -> str:
         lo, hi = float(self.data.min()), float(self.data.max())

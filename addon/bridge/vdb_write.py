@@ -30,8 +30,13 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     places itself in world space; voxels equal to 0 are inactive (background),
     except those the volume's ``active`` mask marks as inside (``zeros_inside``).
     Each grid holds its data and one ring of copies of the data's faces around it, and
-    states the data's box in its metadata (``_ringed_grid``).
+    states the data's box in its metadata (``_ringed_grid``). A volume that carries a vector
+    (``Volume.vector``: a file's vector array, the volume its magnitude) has it written
+    beside as a Vec3s grid named ``vector_name`` (``write_vector_vdb``).
     """
+    carried = [v.vector_field() for v in volumes if v.vector is not None]
+    if carried:
+        return write_vector_vdb(path, carried, volumes)
     vdb = openvdb_module()
     path = Path(path)
     return _write_atomically(vdb, path, _float_grids(vdb, path, volumes))
@@ -45,6 +50,7 @@ def write_vector_vdb(path, vectors, volumes=()) -> Path:
     vdb = openvdb_module()
     path = Path(path)
     grids = []
+    vectors = list({field.field_name: field for field in vectors}.values())  # one grid a name
     for field in vectors:
         grid = _ringed_grid(vdb, field.data, grid=vdb.Vec3SGrid())
         grid.name = field.field_name

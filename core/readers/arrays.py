@@ -3,6 +3,8 @@ values refused or masked, slices stacked, microscope channels split with their c
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..errors import VolVizError
@@ -141,6 +143,51 @@ def placed_volume(array, placement: Placement, file_affine, unit: str, *, path, 
     length ``unit``: the affine in metres, and the unit and factor it was read with."""
     return to_volume(
         array,
+        placement.affine(file_affine, unit, path),
+        path=path,
+        length_unit=unit,
+        world_scale=placement.world_scale(unit, path),
+        **volume_options,
+    )
+
+
+# Bytes a voxel of ``vector_volume`` peaks at beside its input: float64 sum of squares and
+# magnitude, the finite mask, the float32 vector and magnitude, one float32 component copy.
+VECTOR_PEAK_BYTES = 8 + 8 + 1 + 12 + 4 + 12
+
+
+def vector_volume(components, affine, *, path, field_name: str, nonfinite: str = "refuse", **volume_options) -> Volume:
+    """The magnitude of a (nx, ny, nz, 3) vector array as a Volume named ``NAME_magnitude``
+    that carries the vector (``Volume.vector``, named ``field_name``). A voxel with a NaN/Inf
+    component is refused, or masked (0, its vector 0) as ``to_volume`` masks."""
+    components = np.asarray(components)
+    check_dtype(components.dtype, path, field_name)
+    if components.ndim != 4 or components.shape[3] != 3:
+        raise VolVizError(
+            f"expected (nx, ny, nz, 3) vectors, got shape {components.shape}", path=path, element=field_name
+        )
+    squares = np.zeros(components.shape[:3])
+    finite = np.ones(components.shape[:3], dtype=bool)
+    for c in range(3):
+        part = components[..., c].astype(np.float64)
+        if components.dtype.kind == "f":
+            finite &= np.isfinite(part)
+        squares += np.where(np.isfinite(part), part, 0.0) ** 2
+    magnitude = np.sqrt(squares)
+    if not finite.all():
+        magnitude[~finite] = np.nan  # to_volume refuses or masks it, naming the voxel
+    volume = to_volume(magnitude, affine, path=path, field_name=f"{field_name}_magnitude", nonfinite=nonfinite,
+                       **volume_options)  # fmt: skip
+    vector = np.where(finite[..., None], components, 0).astype(np.float32)
+    if not np.all(np.isfinite(vector)):
+        raise VolVizError("a vector component exceeds float32 range", path=path, element=field_name)
+    return dataclasses.replace(volume, vector=vector, vector_name=field_name, source_dtype=str(components.dtype))
+
+
+def placed_vector_volume(components, placement: Placement, file_affine, unit: str, *, path, **volume_options) -> Volume:
+    """``vector_volume`` placed as ``placed_volume`` places."""
+    return vector_volume(
+        components,
         placement.affine(file_affine, unit, path),
         path=path,
         length_unit=unit,

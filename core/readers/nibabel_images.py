@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .arrays import placed_volume
+from .arrays import placed_vector_volume, placed_volume
 from .input_checks import check_allocation, check_dtype, check_time_step
 from .placement import FROM_FILE, Placement
 
@@ -232,8 +232,12 @@ def read_nibabel(
         _check_mgh_tail(image, path)
     name = field_name or _stem(path)
     shape = tuple(int(n) for n in image.shape)
+    if len(shape) == 5 and shape[3] == 1 and shape[4] == 3:
+        return [_vector_image(image, path, name, placement, nonfinite)]
     if len(shape) not in (3, 4):
-        raise VolVizError(f"expected a 3D (or 4D) image, got shape {shape}", path=path, element=name)
+        raise VolVizError(
+            f"expected a 3D (or 4D) image or a vector image (x, y, z, 1, 3), got shape {shape}", path=path, element=name
+        )
     axis = _time_axis(image, path, name)
     count = shape[axis] if axis is not None else 1
     time_step = check_time_step(time_step, count, path)
@@ -276,6 +280,27 @@ def read_nibabel(
             placement_note=note,
         )
     ]
+
+
+def _vector_image(image, path: Path, name: str, placement: Placement, nonfinite: str):
+    """A NIfTI vector image (x, y, z, 1, 3: NIfTI's fifth dimension holds a voxel's values,
+    as a displacement or velocity field is stored) as its magnitude carrying the vector."""
+    space = tuple(int(n) for n in image.shape[:3])
+    check_dtype(image.get_data_dtype(), path, name)
+    check_allocation(space, path, name, dtype=image.get_data_dtype(), components=3,
+                     compressed=path.name.lower().endswith((".gz", ".bz2")), scaled=_is_scaled(image))  # fmt: skip
+    _check_data_length(image, path)
+    try:
+        data = np.asanyarray(image.dataobj)[:, :, :, 0, :]
+    except (OSError, ValueError, EOFError) as err:
+        raise VolVizError(f"truncated or unreadable voxel data ({err})", path=path, element=name) from None
+    unit = _length_unit(image)
+    note = ""
+    if not unit and placement.scale is None:
+        unit = FORMATS["nifti"][2]
+        note = f"no unit stated: taken as {unit}, as NIfTI readers do"
+    return placed_vector_volume(data, placement, image.affine, unit, path=path, field_name=name, nonfinite=nonfinite,
+                                placement_note=note)  # fmt: skip
 
 
 def _check_data_length(image, path: Path) -> None:

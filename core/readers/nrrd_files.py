@@ -13,6 +13,11 @@ axes (an unknown spacing counts as 1), else unit voxels at the origin. A
 ``3D-*-handed`` spaces are taken as they are. Lengths are in the header's
 ``space units`` (usually mm) and placed in metres; a header without them is taken
 as metres (``Placement.scale`` overrides both).
+
+A 4D file with an axis of 3 vector components (a ``kinds`` of ``vector``, ``3-vector``,
+``covariant-vector``, ...; without kinds, the axis of size 3 with no space direction) is read
+as its magnitude carrying the vector (``Volume.vector``), its components taken from the
+``measurement frame`` into the space and flipped to RAS as the positions are.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .arrays import placed_volume
+from .arrays import placed_vector_volume, placed_volume
 from .input_checks import check_allocation, check_dtype, data_file_beside
 from .placement import FROM_FILE, Placement
 
@@ -46,6 +51,8 @@ SPACE_TO_RAS = {
     "3d-left-handed": np.eye(4),
 }
 ENCODINGS_READ_AS_IS = ("raw",)
+# Axis kinds of a vector's components (NRRD's kinds of 3 values that transform as a direction).
+VECTOR_KINDS = ("vector", "3-vector", "covariant-vector", "normal", "3-normal", "3-gradient")
 REQUIRED_FIELDS = ("type", "dimension", "sizes", "encoding")
 
 
@@ -236,7 +243,11 @@ def read_nrrd(
             raise VolVizError(f"the header has no {', '.join(missing)}", path=path, element=missing[0])
         _check_whole_sizes(path, fh)
         sizes = tuple(int(n) for n in header.get("sizes", ()))
-        if header.get("dimension") != 3 or len(sizes) != 3:
+        vector_axis = _vector_axis(header, sizes)
+        spatial = header  # the three space axes' header: a vector file's without its vector axis
+        if vector_axis is not None:
+            spatial, sizes = _spatial_header(header, vector_axis), sizes[:vector_axis] + sizes[vector_axis + 1 :]
+        if spatial.get("dimension") != 3 or len(sizes) != 3:
             kinds = f" (kinds {' '.join(header['kinds'])})" if header.get("kinds") else ""
             raise VolVizError(
                 f"expected 3D data, the header gives dimension {header.get('dimension')} with sizes {sizes}{kinds}",
@@ -253,8 +264,9 @@ def read_nrrd(
             raise VolVizError(f"unreadable NRRD header ({err})", path=path, element="type") from None
         check_dtype(dtype, path, name)
         compressed = str(header.get("encoding", "raw")).lower() in ("gzip", "gz", "bzip2", "bz2")
-        check_allocation(sizes, path, name, dtype=dtype, compressed=compressed)
-        affine = _file_affine(header, path)
+        components = 3 if vector_axis is not None else 1
+        check_allocation(sizes, path, name, dtype=dtype, compressed=compressed, components=components)
+        affine = _file_affine(spatial, path)
         _check_data_size(path, header, fh, dtype)
         data = _capped_decompress(path, header, fh, dtype)
         try:
@@ -266,8 +278,64 @@ def read_nrrd(
             raise VolVizError(
                 f"cannot read the {header.get('encoding')} data ({err})", path=path, element="data"
             ) from None
-    unit = _space_unit(header, path)
+    unit = _space_unit(spatial, path)
+    if vector_axis is not None:
+        components = _world_components(np.moveaxis(data, vector_axis, -1), header, path)
+        return [placed_vector_volume(components, placement, affine, unit, path=path, field_name=name,
+                                     nonfinite=nonfinite)]  # fmt: skip
     return [placed_volume(data, placement, affine, unit, path=path, field_name=name, nonfinite=nonfinite)]
+
+
+def _vector_axis(header, sizes) -> int | None:
+    """The axis of a 4D file's vector components: of size 3 and a vector kind (or, without
+    kinds, the one axis of size 3 with no space direction); None for any other file."""
+    if header.get("dimension") != 4 or len(sizes) != 4:
+        return None
+    kinds = [str(k).lower() for k in header.get("kinds", [])]
+    if kinds:
+        axes = [a for a, k in enumerate(kinds) if k in VECTOR_KINDS and sizes[a] == 3]
+    else:
+        directions = header.get("space directions")
+        if directions is None:
+            return None
+        axes = [
+            a for a, row in enumerate(directions) if sizes[a] == 3 and (row is None or not np.all(np.isfinite(row)))
+        ]
+    return axes[0] if len(axes) == 1 else None
+
+
+def _spatial_header(header, axis: int) -> dict:
+    """The header of the three spatial axes (the vector axis taken out), as a 3D file's."""
+    spatial = dict(header)
+    spatial["dimension"] = 3
+    for key in ("sizes", "kinds", "spacings", "space directions"):
+        if header.get(key) is not None:
+            values = list(header[key])
+            spatial[key] = values[:axis] + values[axis + 1 :]
+            if key == "space directions":
+                spatial[key] = np.array([np.asarray(row, dtype=np.float64) for row in spatial[key]])
+    return spatial
+
+
+def _world_components(components: np.ndarray, header, path) -> np.ndarray:
+    """Vector components in VolViz's world axes: from the ``measurement frame`` (its columns
+    the frame's axes in the space) into the space, then the space's flip to RAS."""
+    matrix = np.eye(3)
+    frame = header.get("measurement frame")
+    if frame is not None:
+        frame = np.asarray(frame, dtype=np.float64)
+        if frame.shape != (3, 3) or not np.all(np.isfinite(frame)):
+            raise VolVizError(f"expected a 3x3 measurement frame, got {frame.tolist()}", path=path,
+                              element="measurement frame")  # fmt: skip
+        matrix = frame.T  # pynrrd gives the frame's vectors as rows
+    space = header.get("space")
+    if space is not None and space.lower() in SPACE_TO_RAS:
+        matrix = SPACE_TO_RAS[space.lower()][:3, :3] @ matrix
+    if np.allclose(matrix, np.eye(3)):
+        return components
+    return (components.astype(np.float64) @ matrix.T).astype(
+        components.dtype if components.dtype.kind == "f" else np.float64
+    )
 
 
 def _space_unit(header, path) -> str:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .arrays import to_volume
+from .arrays import VECTOR_PEAK_BYTES, to_volume, vector_volume
 from .input_checks import check_allocation, check_dtype
 from .placement import FROM_FILE, Placement
 
@@ -43,7 +43,9 @@ def check_exact_length(path: Path, expected: int, element: str) -> None:
 def read_npy(
     path, *, placement: Placement = FROM_FILE, field_name: str | None = None, nonfinite: str = "refuse"
 ) -> list:
-    """One Volume from a 3D ``.npy`` array indexed [i, j, k] = x, y, z.
+    """One Volume from a 3D ``.npy`` array indexed [i, j, k] = x, y, z, or from an
+    (nx, ny, nz, 3) array of vectors: their magnitude, ``NAME_magnitude``, carrying the vector
+    (``Volume.vector``, components in world axes).
 
     The file carries no placement: voxel size and origin come from
     ``placement`` (default 1 and 0).
@@ -52,18 +54,35 @@ def read_npy(
     array = _open_npy(path)
     name = field_name or path.stem
     check_dtype(array.dtype, path, name)
+    return [_volume_of(array, placement, path, name, nonfinite, required=True)]
+
+
+def _is_vectors(array) -> bool:
+    return array.ndim == 4 and array.shape[3] == 3
+
+
+def _volume_of(array, placement, path: Path, name: str, nonfinite: str, required: bool):
+    """A 3D array's Volume, or a vector array's magnitude; None for another rank unless ``required``."""
+    if _is_vectors(array):
+        check_allocation(array.shape[:3], path, name, bytes_per_voxel=VECTOR_PEAK_BYTES + 3 * array.dtype.itemsize)
+        vector_name = name.removesuffix("_magnitude")
+        return vector_volume(array, placement.affine(), path=path, field_name=vector_name, nonfinite=nonfinite)
     if array.ndim != 3:
-        raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=name)
+        if not required:
+            return None
+        raise VolVizError(
+            f"expected a 3D array (or (nx, ny, nz, 3) vectors), got shape {array.shape}", path=path, element=name
+        )
     check_allocation(array.shape, path, name, dtype=array.dtype)
-    return [to_volume(array, placement.affine(), path=path, field_name=name, nonfinite=nonfinite)]
+    return to_volume(array, placement.affine(), path=path, field_name=name, nonfinite=nonfinite)
 
 
 def read_npz(
     path, *, placement: Placement = FROM_FILE, field_name: str | None = None, nonfinite: str = "refuse"
 ) -> list:
-    """Every 3D array of a ``.npz`` archive as a Volume named after its key
-    (or only ``field_name``). Arrays of other ranks are skipped; an archive
-    without a 3D array is an error."""
+    """Every 3D array of a ``.npz`` archive as a Volume named after its key, and every
+    (nx, ny, nz, 3) one as its magnitude carrying the vector (as ``read_npy``), or only
+    ``field_name``. Arrays of other ranks are skipped; an archive without one is an error."""
     path = Path(path)
     if not path.is_file():
         raise VolVizError("file not found", path=path)
@@ -83,12 +102,9 @@ def read_npz(
                 raise VolVizError(f"not a plain numeric array ({err})", path=path, element=key) from None
             except (zipfile.BadZipFile, EOFError, OSError, zlib.error) as err:  # a damaged member
                 raise VolVizError(f"damaged archive member ({err})", path=path, element=key) from None
-            if array.ndim != 3:
-                if field_name:
-                    raise VolVizError(f"expected a 3D array, got shape {array.shape}", path=path, element=key)
-                continue
-            check_allocation(array.shape, path, key, dtype=array.dtype)
-            volumes.append(to_volume(array, placement.affine(), path=path, field_name=key, nonfinite=nonfinite))
+            volume = _volume_of(array, placement, path, key, nonfinite, required=bool(field_name))
+            if volume is not None:
+                volumes.append(volume)
     if not volumes:
-        raise VolVizError("holds no 3D array", path=path)
+        raise VolVizError("holds no 3D array (nor (nx, ny, nz, 3) vectors)", path=path)
     return volumes

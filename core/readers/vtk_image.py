@@ -2,7 +2,9 @@
 
 Every point-data array becomes a Volume named after the array; an array with
 several components (a vector, a tensor) becomes its Euclidean norm, named
-``NAME_magnitude``. Cell data is skipped (it lives on cell centres, not grid
+``NAME_magnitude``; a 3-component one (a vector) carries its vector too
+(``Volume.vector``, components in VTK's world axes), written as a Vec3s
+grid. Cell data is skipped (it lives on cell centres, not grid
 points); a file with cell data only is an error.
 
 VTK stores points x fastest, the same [x, y, z] order as VolViz. Placement:
@@ -24,7 +26,7 @@ import numpy as np
 
 from ..errors import VolVizError
 from ..vtk_xml_header import check_vtk_xml_header
-from .arrays import to_volume
+from .arrays import to_volume, vector_volume
 from .input_checks import check_allocation, check_dtype, read_peak_bytes
 from .placement import FROM_FILE, Placement
 
@@ -153,6 +155,11 @@ def _volumes_from_image(vtk, image, path: Path, placement: Placement, field_name
         check_dtype(values.dtype, path, name)
         if values.shape[0] != int(np.prod(shape)):
             raise VolVizError(f"{values.shape[0]} values for {shape} points", path=path, element=name)
+        if components == 3:  # a vector: its magnitude carrying it (components in world axes, as VTK's)
+            # Point index n = i + nx * (j + ny * k): x fastest, so (nz, ny, nx, 3) in C order.
+            grid = values.reshape(shape[::-1] + (3,)).transpose(2, 1, 0, 3)
+            volumes.append(vector_volume(grid, affine, path=path, field_name=base, nonfinite=nonfinite))
+            continue
         if components > 1:
             values = _magnitude(values.reshape(values.shape[0], components))
         # Point index n = i + nx * (j + ny * k): x fastest, Fortran order of (nx, ny, nz).

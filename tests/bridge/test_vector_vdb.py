@@ -46,3 +46,24 @@ def test_a_file_without_vector_grids_says_so(addon, tmp_path):
     path = addon.addon.bridge.vdb_write.write_vdb(tmp_path / "s.vdb", [Volume(np.ones((3, 3, 3)), np.eye(4))])
     with pytest.raises(addon.core.errors.VolVizError, match=r"s\.vdb: holds no vector grid \(vec3s, vec3d\)"):
         addon.addon.bridge.vdb_read.read_vdb_vectors(path)
+
+
+def test_an_imported_vector_file_keeps_its_vectors_as_a_vec3s_grid(addon, scene, tmp_path):
+    """A NumPy (nx, ny, nz, 3) array imported through the operator: the object shows the
+    magnitude, the VDB holds the vector grid equal to the array at the import's placement,
+    and the Data panel's streamlines find it."""
+    import bpy
+
+    v = np.random.default_rng(3).normal(size=(6, 5, 4, 3)).astype(np.float32)
+    np.save(tmp_path / "flow.npy", v)
+    done = bpy.ops.volviz.import_grid(filepath=str(tmp_path / "flow.npy"), use_voxel_size=True, voxel_size=(0.5,) * 3)
+    assert done == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert obj.volviz.field_name == "flow_magnitude"
+    obj.data.grids.load()
+    assert {g.name: g.data_type for g in obj.data.grids}["flow"] == "VECTOR_FLOAT"
+    (field,) = addon.addon.bridge.vdb_read.read_vdb_vectors(bpy.path.abspath(obj.data.filepath))
+    np.testing.assert_array_equal(field.data, v)
+    scalar = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath), "flow_magnitude")[0]
+    np.testing.assert_allclose(field.index_to_world, scalar.index_to_world)
+    assert field.voxel_size == (0.5, 0.5, 0.5)

@@ -695,7 +695,9 @@ def test_nifti_not_3d_missing_and_garbage(tmp_path):
     import nibabel
 
     nibabel.save(nibabel.Nifti1Image(np.zeros((5, 4), np.float32), np.eye(4)), tmp_path / "flat.nii")
-    with pytest.raises(VolVizError, match=r"expected a 3D \(or 4D\) image, got shape \(5, 4\)") as err:
+    with pytest.raises(
+        VolVizError, match=r"expected a 3D \(or 4D\) image or a vector image .*got shape \(5, 4\)"
+    ) as err:
         read_grid(tmp_path / "flat.nii")
     assert_names(err, tmp_path / "flat.nii")
     with pytest.raises(VolVizError, match="file not found"):
