@@ -77,12 +77,11 @@ def test_nrrd_vectors_turned_into_ras(tmp_path, axis):
     directions.insert(axis, [np.nan] * 3)
     kinds = ["domain"] * 3
     kinds.insert(axis, "vector")
-    header = {"kinds": kinds, "space": "left-posterior-superior", "space directions": np.array(directions),
-              "space origin": np.array([1.0, 2.0, 3.0]), "measurement frame": frame, "space units": ["mm"] * 3}  # fmt: skip
+    placed = {"space": "left-posterior-superior", "space origin": np.array([1.0, 2.0, 3.0]), "space units": ["mm"] * 3}
+    header = {**placed, "kinds": kinds, "space directions": np.array(directions), "measurement frame": frame}
     nrrd.write(str(tmp_path / "flow.nrrd"), np.moveaxis(v, -1, axis), header)
-    nrrd.write(str(tmp_path / "scalar.nrrd"), v[..., 0], {
-        "space": "left-posterior-superior", "space directions": np.array([d for d in directions if np.isfinite(d[0])]),
-        "space origin": np.array([1.0, 2.0, 3.0]), "space units": ["mm"] * 3})  # fmt: skip
+    spatial = np.array([d for d in directions if np.isfinite(d[0])])
+    nrrd.write(str(tmp_path / "scalar.nrrd"), v[..., 0], {**placed, "space directions": spatial})
     volume = read_grid(tmp_path / "flow.nrrd")[0]
     in_space = v.astype(np.float64) @ frame  # v_space = sum_c v_c frame[c]
     _check(volume, (in_space * [-1.0, -1.0, 1.0]).astype(np.float32), "flow")
