@@ -9,6 +9,7 @@ import json
 import bpy
 import numpy as np
 
+from ..addon.bridge.resample_passes import streamline_pass
 from ..addon.bridge.streamline_curves import (
     STREAMLINES_KEY,
     LineLook,
@@ -23,8 +24,9 @@ from ..addon.bridge.streamline_curves import (
 )
 from ..addon.bridge.volume_object import active_volume
 from ..addon.ui.stepped_operator import SteppedOperator
+from ..core import defaults
 from ..core.errors import VolVizError
-from ..core.streamlines import StreamlineSettings, trace_steps
+from ..core.streamlines import StreamlineSettings
 
 SEED_ITEMS = [
     ("plane", "Plane (Empty)", "Count x count seeds over the Empty's local XY square (its display size)"),
@@ -60,6 +62,14 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
     both_ways: bpy.props.BoolProperty(name="Both Ways", description="Trace upstream too, joined at the seed")
     radius: bpy.props.FloatProperty(name="Radius", description="Tube radius (0: half a voxel)", min=0.0)
     radius_by_speed: bpy.props.BoolProperty(name="Radius by Speed", description="Thicker where the flow is faster")
+    backend: bpy.props.EnumProperty(
+        name="Backend",
+        items=[
+            ("gpu", "GPU", "The compute pass (float32; the CPU where a tolerance needs float64)"),
+            ("cpu", "CPU", "The NumPy reference (float64)"),
+        ],  # fmt: skip
+        default=defaults.BACKEND,
+    )
 
     @classmethod
     def poll(cls, context):
@@ -96,10 +106,10 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
         )
         seeds = self._seeds_world(context, obj, matrix)
         local = seeds @ np.linalg.inv(matrix)[:3, :3].T + np.linalg.inv(matrix)[:3, 3]
-        self._settings = settings
-        self._steps = self._both(field, local, settings)
+        self._settings, self._notes = settings, []
+        self._steps = self._both(streamline_pass(self.backend, self._notes), field, local, settings)
 
-    def _both(self, field, seeds, settings):
+    def _both(self, trace_steps, field, seeds, settings):
         ahead = yield from trace_steps(field, seeds, settings)
         if not self.both_ways:
             return ahead
@@ -121,10 +131,13 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
                 "tolerance": self._settings.tolerance,
                 "max_steps": self._settings.max_steps,
                 "both_ways": self.both_ways,
+                "backend": self.backend,
             }
         )
         points = sum(len(line.points) for line in lines)
-        self.report({"INFO"}, f"{len(lines)} streamlines ({points} points) through {self._field.field_name!r}")
+        notes = "; ".join(self._notes)
+        self.report({"INFO"}, f"{len(lines)} streamlines ({points} points) through {self._field.field_name!r}"
+                    + (f" ({notes})" if notes else ""))  # fmt: skip
 
 
 classes = (VOLVIZ_OT_add_streamlines,)

@@ -530,3 +530,10 @@ STREAMLINE_ENGINES_OVERLAP = 0.9
 # A line's length against --max-length in a non-uniform field: the last step's time is set
 # from the speed at its start, the speed changes along it (seen 4e-5 relative).
 STREAMLINE_LENGTH_REL = 1e-3
+
+# The GPU streamline pass (float32) against the CPU reference (float64), same settings: the
+# lines' points (fixed steps) or ends (adaptive: float32's error estimates choose other steps)
+# after 60 voxels of a rotation and an ABC flow at 32^3, in voxels; a rotation's circles'
+# radius drift beyond the reference's own (1.1 times it), relative: float32's rounding.
+STREAMLINE_GPU_VS_CPU_VOXELS = 0.05
+STREAMLINE_GPU_CIRCLE_RADIUS = 2e-6

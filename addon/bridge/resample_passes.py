@@ -44,3 +44,28 @@ def fe_pass(backend: str):
         return scan_convert_gpu(plan)
 
     return gpu_scan
+
+
+def streamline_pass(backend: str, notes: list | None = None):
+    """(field, seeds, settings) -> steps returning the lines: the GPU integrator, or the CPU
+    reference where ``backend`` is cpu or the GPU's float32 cannot hold the settings
+    (``gpu_shaders.streamlines.why_not_gpu``; the reason goes to ``notes``)."""
+    from ...core.streamlines import trace_steps
+
+    _check(backend)
+    if backend == "cpu":
+        return trace_steps
+
+    def gpu_trace(field, seeds, settings):
+        from ...gpu_shaders.gpu_context import init_gpu
+        from ...gpu_shaders.streamlines import trace_gpu_steps, why_not_gpu
+
+        reason = why_not_gpu(field, settings)
+        if reason is not None:
+            if notes is not None:
+                notes.append(f"streamlines traced on the CPU: {reason}")
+            return trace_steps(field, seeds, settings)
+        init_gpu()
+        return trace_gpu_steps(field, seeds, settings)
+
+    return gpu_trace

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from ...core.errors import VolVizError
-from ...core.streamlines import StreamlineSettings, trace
 from ...core.transfer_function import TransferFunction, preset
 from .vdb_read import read_vdb, read_vdb_vectors
 
@@ -98,16 +97,6 @@ def vector_grid_of(vdb_path, grid_name: str | None = None):
         names = ", ".join(f.field_name for f in fields)
         raise VolVizError(f"holds several vector grids ({names}); name one", path=vdb_path, element="vector grid")
     return fields[0]
-
-
-def trace_lines(field, seeds_world, to_field: np.ndarray, settings: StreamlineSettings, both: bool = False):
-    """Lines from world seeds through ``field`` (placed in its VDB's space, which the matrix
-    ``to_field`` maps world points into): downstream, or both ways joined at the seed."""
-    seeds = np.asarray(seeds_world, dtype=np.float64) @ to_field[:3, :3].T + to_field[:3, 3]
-    lines = trace(field, seeds, settings)
-    if not both:
-        return lines
-    return joined_both_ways(lines, trace(reversed_field(field), seeds, settings))
 
 
 def reversed_field(field):
@@ -205,31 +194,6 @@ def make_streamlines_object(collection, name: str, lines, look: LineLook, matrix
         bpy.data.hair_curves.remove(curves)
         raise
     return obj
-
-
-def streamlines_for_volume(
-    volume_obj,
-    seeds_world,
-    *,
-    collection,
-    settings: StreamlineSettings | None = None,
-    look: LineLook | None = None,
-    grid_name: str | None = None,
-    both: bool = False,
-    name: str | None = None,
-):
-    """Streamlines through the vector grid of a VolViz volume object, from world seeds, as a
-    Curves object placed with the volume (``make_streamlines_object``)."""
-    import bpy
-
-    vdb_path = Path(bpy.path.abspath(volume_obj.data.filepath))
-    field = vector_grid_of(vdb_path, grid_name)
-    matrix = np.array(volume_obj.matrix_world, dtype=np.float64)
-    lines = trace_lines(field, seeds_world, np.linalg.inv(matrix), settings or StreamlineSettings(), both)
-    look = look or LineLook()
-    return make_streamlines_object(
-        collection, name or f"{volume_obj.name} streamlines", lines, look, volume_obj.matrix_world.copy()
-    ), lines
 
 
 def scalar_grid_of(volume_obj, grid_name: str):

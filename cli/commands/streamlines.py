@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...core import defaults
 from ...core.errors import VolVizError
 from ...core.streamlines import StreamlineSettings
 from ..options import add_json, add_look, vector
@@ -43,6 +44,12 @@ def add_parser(sub) -> None:
     lines.add_argument("--max-length", type=float, default=None, help="longest line (default: no limit)")
     lines.add_argument("--max-steps", type=int, default=2000, help="most steps a line takes (default 2000)")
     lines.add_argument("--both", action="store_true", help="trace upstream too, joined at the seed")
+    lines.add_argument(
+        "--backend",
+        default=defaults.BACKEND,
+        choices=defaults.BACKENDS,
+        help="gpu: the compute pass (float32; the CPU where --tolerance needs float64); cpu: the NumPy reference",
+    )
     lines.add_argument("--radius", type=float, default=None, help=".blend: tube radius (default half a voxel)")
     lines.add_argument("--radius-by-speed", action="store_true", help=".blend: thicker where the flow is faster")
     lines.add_argument("--field", default=None, help=".blend: the scalar grid the volume shows (default the first)")
@@ -147,9 +154,9 @@ def write_csv(path: Path, lines) -> Path:
 
 
 def run(args) -> dict:
-    from ...addon.bridge.streamline_curves import LineLook, trace_lines, vector_grid_of
+    from ...addon.bridge.resample_passes import streamline_pass
+    from ...addon.bridge.streamline_curves import LineLook, joined_both_ways, reversed_field, vector_grid_of
     from ...core.progress import run_with_progress
-    from ...core.streamlines import trace_steps
 
     out = Path(args.out)
     if out.suffix.lower() not in OUTPUTS:
@@ -165,16 +172,21 @@ def run(args) -> dict:
         max_steps=args.max_steps,
     )
     seeds = _seeds(args, field, vdb_path)
+    notes = []
+    trace_steps = streamline_pass(args.backend, notes)
+    lines = run_with_progress(trace_steps(field, seeds, settings), "streamlines")
     if args.both:
-        lines = trace_lines(field, seeds, np.eye(4), settings, both=True)
-    else:
-        lines = run_with_progress(trace_steps(field, seeds, settings), "streamlines")
+        behind = run_with_progress(trace_steps(reversed_field(field), seeds, settings), "streamlines upstream")
+        lines = joined_both_ways(lines, behind)
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
     lines = [line for line in lines if len(line.points) >= 2]
     if not lines:
         raise VolVizError("no streamline has two points (every seed is outside the field or at rest)", path=vdb_path)
     report = {
         "command": "streamlines",
-        "inputs": {"file": str(vdb_path), "grid": field.field_name, "seeds": len(seeds)},
+        "inputs": {"file": str(vdb_path), "grid": field.field_name, "seeds": len(seeds), "backend": args.backend},
+        "notes": notes,
         "lines": len(lines),
         "points": int(sum(len(line.points) for line in lines)),
         "ends": {reason: sum(line.end == reason for line in lines) for reason in sorted({line.end for line in lines})},

@@ -148,6 +148,17 @@ SMOKES = {
         ),
         out_option=None,
     ),
+    "streamline_benchmark": Smoke(
+        ours=(
+            rf"^\| VolViz CPU, RK4 fixed step \| 20 \| {NUMBER} \|",
+            rf"^\| VolViz GPU, RK4 adaptive \(tol 1e-06\) \| 20 \| {NUMBER} \|",
+        ),
+        peers=(
+            ("vtk", rf"^\| VTK vtkStreamTracer, RK4 fixed step \| 20 \| {NUMBER} \|"),
+            ("yt", rf"^\| yt Streamlines, RK4 \(5 seeds\) \| 5 \| {NUMBER} \|"),
+        ),
+        out_option=None,
+    ),
     "scaling": Smoke(
         ours=(
             rf"^\| fe \| fe \| 216 \| {NUMBER} / ",
@@ -176,6 +187,7 @@ ORDER = [
     "lighting_benchmark",
     "texture_benchmark",
     "fe_benchmark",
+    "streamline_benchmark",
 ]
 MARKS = {"engines_benchmark": [pytest.mark.cycles], "first_frame_benchmark": [pytest.mark.cycles]}
 MARKS |= {"library_benchmark": [pytest.mark.cycles]}
