@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -47,11 +48,22 @@ def needs_blender(args) -> bool:
     return True
 
 
+# A point or vector that starts with a minus sign ("-0.8,0,0.2"): argparse would take it for
+# an option (it takes only plain negative numbers for values).
+NEGATIVE_LIST = re.compile(r"^-[0-9.][0-9.eE+-]*(,[-+]?[0-9.][0-9.eE+-]*)+$")
+
+
+def protect_negative_lists(argv) -> list:
+    """``argv`` with each such value led by a space, which argparse reads as a value and the
+    number parsers strip (``--at -1,2,3`` and ``--seed-line -0.8,0,0 0.8,0,0`` as written)."""
+    return [f" {arg}" if NEGATIVE_LIST.match(arg) else arg for arg in argv]
+
+
 def parse(argv):
     """(the parsed arguments, None) or (None, the exit status) where parsing ended the command
     (``--help``, ``--version``, an argument error: argparse has printed why)."""
     try:
-        return build_parser().parse_args(list(argv)), None
+        return build_parser().parse_args(protect_negative_lists(argv)), None
     except SystemExit as stop:
         return None, int(stop.code or 0)
 

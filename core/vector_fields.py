@@ -109,3 +109,11 @@ class VectorVolume:
         if name == "curl_magnitude":
             return self.curl().magnitude()
         raise VolVizError(f"unknown derived field {name!r} (known: {', '.join(DERIVED)})", element=self.field_name)
+
+
+def carried_vector(volume: Volume) -> VectorVolume | None:
+    """The vector a volume is the magnitude of (``Volume.vector``: a file's vector array), as a
+    ``VectorVolume`` on its grid; None for a scalar field."""
+    if volume.vector is None:
+        return None
+    return VectorVolume(volume.vector, volume.index_to_world, volume.vector_name, volume.units)

@@ -125,7 +125,8 @@ class Volume:
     zeros_inside : voxels of value 0 that ``active`` marks stay active in OpenVDB files
     vector : the (nx, ny, nz, 3) float32 vector field whose magnitude ``data`` is (a file's
         vector array, its components in world axes as stored), named ``vector_name``; OpenVDB
-        files hold it as a Vec3s grid beside ``data``'s (None for a scalar field)
+        files hold it as a Vec3s grid beside ``data``'s (None for a scalar field;
+        ``vector_fields.carried_vector`` makes it a ``VectorVolume``)
     """
 
     data: np.ndarray
@@ -190,14 +191,6 @@ class Volume:
                 raise VolVizError(f"its vector is {vector.shape}, not {(*data.shape, 3)}", element=self.field_name)
             object.__setattr__(self, "vector", vector)
             object.__setattr__(self, "vector_name", text_name(self.vector_name or self.field_name))
-
-    def vector_field(self):
-        """The vector this volume is the magnitude of, as a ``VectorVolume`` (None for a scalar)."""
-        if self.vector is None:
-            return None
-        from .vector_fields import VectorVolume
-
-        return VectorVolume(self.vector, self.index_to_world, self.vector_name, self.units)
 
     def __repr__(self) -> str:
         lo, hi = float(self.data.min()), float(self.data.max())

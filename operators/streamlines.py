@@ -4,14 +4,11 @@ Modal with a progress bar; Esc cancels and makes nothing."""
 
 from __future__ import annotations
 
-import json
-
 import bpy
 import numpy as np
 
 from ..addon.bridge.resample_passes import streamline_pass
 from ..addon.bridge.streamline_curves import (
-    STREAMLINES_KEY,
     LineLook,
     joined_both_ways,
     make_streamlines_object,
@@ -118,21 +115,19 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
 
     def _finish(self, context, lines):
         obj = self._volume
-        made = make_streamlines_object(
-            context.collection, f"{obj.name} streamlines", lines, self._look, obj.matrix_world.copy()
-        )
-        made[STREAMLINES_KEY] = json.dumps(
-            {
-                "volume": obj.name,
-                "vector_grid": self._field.field_name,
-                "seeds": self.seeds,
-                "seed_object": self.seed_object,
-                "count": self.count,
-                "tolerance": self._settings.tolerance,
-                "max_steps": self._settings.max_steps,
-                "both_ways": self.both_ways,
-                "backend": self.backend,
-            }
+        record = {
+            "volume": obj.name,
+            "vector_grid": self._field.field_name,
+            "seeds": self.seeds,
+            "seed_object": self.seed_object,
+            "count": self.count,
+            "tolerance": self._settings.tolerance,
+            "max_steps": self._settings.max_steps,
+            "both_ways": self.both_ways,
+            "backend": self.backend,
+        }
+        make_streamlines_object(
+            context.collection, f"{obj.name} streamlines", lines, self._look, obj.matrix_world.copy(), record
         )
         points = sum(len(line.points) for line in lines)
         notes = "; ".join(self._notes)

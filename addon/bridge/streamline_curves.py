@@ -10,6 +10,7 @@ the volume object's matrix, so they sit where the volume is drawn and rendered."
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -165,9 +166,10 @@ def _material():
     return material
 
 
-def make_streamlines_object(collection, name: str, lines, look: LineLook, matrix_world=None):
-    """A Curves object of ``lines`` (in its local coordinates), linked to ``collection``;
-    all or nothing."""
+def make_streamlines_object(collection, name: str, lines, look: LineLook, matrix_world=None, record=None):
+    """A Curves object of ``lines`` (in its local coordinates), linked to ``collection``, with
+    what made it (``record``, a dict) under STREAMLINES_KEY: the VolViz engine draws the
+    objects that have it. All or nothing."""
     import bpy
 
     lines = [line for line in lines if len(line.points) >= 2]
@@ -185,6 +187,7 @@ def make_streamlines_object(collection, name: str, lines, look: LineLook, matrix
             layer.data.foreach_set("color" if kind == "FLOAT_COLOR" else "value", values)
         curves.materials.append(_material())
         obj = bpy.data.objects.new(name, curves)
+        obj[STREAMLINES_KEY] = json.dumps(record or {})
         if matrix_world is not None:
             obj.matrix_world = matrix_world
         collection.objects.link(obj)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ...core.errors import VolVizError
+from ...core.vector_fields import carried_vector
 from ...core.volume import SHARED_INSIDE, Volume, inside_grid_name
 from .vdb_format import (
     CHANNEL_COLOR_METADATA,
@@ -34,7 +35,7 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     (``Volume.vector``: a file's vector array, the volume its magnitude) has it written
     beside as a Vec3s grid named ``vector_name`` (``write_vector_vdb``).
     """
-    carried = [v.vector_field() for v in volumes if v.vector is not None]
+    carried = [carried_vector(v) for v in volumes if v.vector is not None]
     if carried:
         return write_vector_vdb(path, carried, volumes)
     vdb = openvdb_module()

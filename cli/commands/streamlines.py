@@ -198,13 +198,19 @@ def run(args) -> dict:
         report["outputs"]["csv"] = str(write_csv(out, lines))
     else:
         report["outputs"].update(
-            _blend(args, vdb_path, lines, LineLook(radius=args.radius or 0.5 * voxel, by_speed=args.radius_by_speed))
+            _blend(
+                args,
+                vdb_path,
+                lines,
+                LineLook(radius=args.radius or 0.5 * voxel, by_speed=args.radius_by_speed),
+                {"command": "volviz streamlines", **report["inputs"], "tolerance": settings.tolerance},
+            )
         )
     print(f"{report['lines']} streamlines, {report['points']} points, ends {report['ends']}", file=sys.stderr)
     return report
 
 
-def _blend(args, vdb_path: Path, lines, look) -> dict:
+def _blend(args, vdb_path: Path, lines, look, record: dict) -> dict:
     """The volume (its --field) and the lines in a render-ready scene saved as --out."""
     import bpy
 
@@ -223,8 +229,9 @@ def _blend(args, vdb_path: Path, lines, look) -> dict:
         raise VolVizError(f"no scalar grid {args.field!r} (has {fields})", path=vdb_path, element="--field")
     remove_objects([bpy.data.objects[n] for n in result.object_names if n != shown[0]])
     volume = bpy.data.objects[shown[0]]
+    record = {**record, "volume": volume.name}
     made = make_streamlines_object(
-        scene.collection, f"{volume.name} streamlines", lines, look, volume.matrix_world.copy()
+        scene.collection, f"{volume.name} streamlines", lines, look, volume.matrix_world.copy(), record
     )
     args.blend = args.out
     save_scene(scene, args)

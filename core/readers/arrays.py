@@ -151,11 +151,6 @@ def placed_volume(array, placement: Placement, file_affine, unit: str, *, path, 
     )
 
 
-# Bytes a voxel of ``vector_volume`` peaks at beside its input: float64 sum of squares and
-# magnitude, the finite mask, the float32 vector and magnitude, one float32 component copy.
-VECTOR_PEAK_BYTES = 8 + 8 + 1 + 12 + 4 + 12
-
-
 def vector_volume(components, affine, *, path, field_name: str, nonfinite: str = "refuse", **volume_options) -> Volume:
     """The magnitude of a (nx, ny, nz, 3) vector array as a Volume named ``NAME_magnitude``
     that carries the vector (``Volume.vector``, named ``field_name``). A voxel with a NaN/Inf

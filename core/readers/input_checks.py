@@ -20,13 +20,18 @@ MAX_VOXELS = 1 << 33
 SUPPORTED_KINDS = "biuf"
 
 
+# A 3-component array is a vector, kept beside its magnitude (``arrays.vector_volume``): the
+# float32 vector, the masked copy it is made from and the float64 magnitude.
+VECTOR_KEPT_BYTES = 12 + 12 + 8
+
+
 def read_peak_bytes(dtype=None, *, compressed: bool = False, scaled: bool = False, components: int = 1) -> int:
     """Bytes a voxel a read peaks at: the file's values (``components`` of ``dtype`` each;
     float64 when the reader scales them, as nibabel's slope and DICOM's rescale do), once
     more when they come out of a compressed stream (the decompressed buffer and the array
     made of it), and the float64 temporaries, the float32 volume and its mask; with several
     components, the float64 sum of squares and one component that make their magnitude (or
-    luminance). Measured with tracemalloc and the peak resident size
+    luminance), and a vector's kept copy (``VECTOR_KEPT_BYTES``). Measured with tracemalloc and the peak resident size
     (tests/cli/test_memory_refusal.py): float64 .nii.gz 25, a gzip NRRD 31, scaled .nii.gz 25,
     uint8 .nii 8, float64 .vti 26, RGB TIFF 35 bytes a voxel; this bound is at or above
     each. Without a dtype: the float32 volume alone (4)."""
@@ -34,7 +39,8 @@ def read_peak_bytes(dtype=None, *, compressed: bool = False, scaled: bool = Fals
         return 4
     components = max(1, int(components))
     values = (8 if scaled else np.dtype(dtype).itemsize) * components
-    return (3 if compressed else 2) * values + 13 + (16 if components > 1 else 0)
+    kept = VECTOR_KEPT_BYTES if components == 3 else 0
+    return (3 if compressed else 2) * values + 13 + (16 if components > 1 else 0) + kept
 
 
 def check_allocation(

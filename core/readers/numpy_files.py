@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VolVizError
-from .arrays import VECTOR_PEAK_BYTES, to_volume, vector_volume
+from .arrays import to_volume, vector_volume
 from .input_checks import check_allocation, check_dtype
 from .placement import FROM_FILE, Placement
 
@@ -64,7 +64,7 @@ def _is_vectors(array) -> bool:
 def _volume_of(array, placement, path: Path, name: str, nonfinite: str, required: bool):
     """A 3D array's Volume, or a vector array's magnitude; None for another rank unless ``required``."""
     if _is_vectors(array):
-        check_allocation(array.shape[:3], path, name, bytes_per_voxel=VECTOR_PEAK_BYTES + 3 * array.dtype.itemsize)
+        check_allocation(array.shape[:3], path, name, dtype=array.dtype, components=3)
         vector_name = name.removesuffix("_magnitude")
         return vector_volume(array, placement.affine(), path=path, field_name=vector_name, nonfinite=nonfinite)
     if array.ndim != 3:

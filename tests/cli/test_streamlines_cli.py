@@ -56,7 +56,8 @@ def test_lines_written_as_ply_read_back_in_blender(addon, scene, volviz, rotatin
     import bpy
 
     out = tmp_path / "lines.ply"
-    report = _report(volviz("streamlines", rotating_vdb, "--seed-line", "0.2,0,0", "0.6,0,0", "--count", "4",
+    # Points that start with a minus sign are values, not options (as a user types them).
+    report = _report(volviz("streamlines", rotating_vdb, "--seed-line", "-0.6,0,0", "-0.2,0,0", "--count", "4",
                             "--max-length", "1", "--out", out, "--json"))  # fmt: skip
     assert bpy.ops.wm.ply_import(filepath=str(out)) == {"FINISHED"}
     mesh = bpy.context.active_object.data
@@ -72,7 +73,9 @@ def test_a_blend_holds_the_volume_and_the_lines(addon, volviz, rotating_vdb, tmp
     bpy.ops.wm.open_mainfile(filepath=str(out))
     kinds = sorted(o.type for o in bpy.data.objects if o.type in ("VOLUME", "CURVES"))
     assert kinds == ["CURVES", "VOLUME"]
-    curves = next(o for o in bpy.data.objects if o.type == "CURVES").data
+    lines = next(o for o in bpy.data.objects if o.type == "CURVES")
+    assert addon.addon.bridge.streamline_curves.is_streamlines(lines)  # the VolViz engine draws it
+    curves = lines.data
     assert 1 <= len(curves.curves) <= 20
     radius = np.empty(len(curves.points), np.float32)
     curves.attributes["radius"].data.foreach_get("value", radius)

@@ -10,6 +10,7 @@ import pytest
 from tolerances import FLOAT32_ROUNDING_REL
 from volviz.core.errors import VolVizError
 from volviz.core.readers import read_grid
+from volviz.core.vector_fields import carried_vector
 
 SHAPE = (4, 5, 6)
 
@@ -24,7 +25,7 @@ def _check(volume, expected, name):
     np.testing.assert_allclose(
         volume.data, np.linalg.norm(expected.astype(np.float64), axis=-1), rtol=FLOAT32_ROUNDING_REL
     )
-    field = volume.vector_field()
+    field = carried_vector(volume)
     assert field.field_name == name and np.array_equal(field.index_to_world, volume.index_to_world)
 
 
