@@ -14,6 +14,7 @@ from ..addon.bridge.streamline_curves import (
     make_streamlines_object,
     reversed_field,
     scalar_grid_of,
+    scalars_along,
     seeds_above,
     seeds_of_points,
     seeds_on_empty,
@@ -126,8 +127,9 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
             "both_ways": self.both_ways,
             "backend": self.backend,
         }
+        scalars = scalars_along(bpy.path.abspath(obj.data.filepath), [line for line in lines if len(line.points) >= 2])
         make_streamlines_object(
-            context.collection, f"{obj.name} streamlines", lines, self._look, obj.matrix_world.copy(), record
+            context.collection, f"{obj.name} streamlines", lines, self._look, obj.matrix_world.copy(), record, scalars
         )
         points = sum(len(line.points) for line in lines)
         notes = "; ".join(self._notes)

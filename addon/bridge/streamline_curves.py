@@ -24,6 +24,7 @@ SPEED = "speed"
 ARC = "arc"
 COLOR = "line_color"
 SEED_SHAPES = ("plane", "line", "points", "threshold")
+OWN_ATTRIBUTES = ("position", "radius", SPEED, ARC, COLOR)
 MATERIAL_NAME = "VolViz streamlines"
 STREAMLINES_KEY = "volviz_streamlines"  # on the Curves object: JSON of what made it
 
@@ -166,10 +167,29 @@ def _material():
     return material
 
 
-def make_streamlines_object(collection, name: str, lines, look: LineLook, matrix_world=None, record=None):
+def scalars_along(vdb_path, lines) -> dict:
+    """Every scalar grid of a VDB sampled (trilinearly, as the preview samples) at the lines'
+    points, in the VDB's coordinates: name -> (points,) float32, the lines in order; the
+    lines lie inside the box, a point outside any grid's box reads 0."""
+    from ...core.probing import probe
+
+    points = np.concatenate([line.points for line in lines])
+    scalars = {}
+    for volume in read_vdb(vdb_path):
+        if volume.field_name in OWN_ATTRIBUTES:
+            continue
+        values = probe(volume, points)
+        scalars[volume.field_name] = np.nan_to_num(values, nan=0.0).astype(np.float32)
+    return scalars
+
+
+def make_streamlines_object(
+    collection, name: str, lines, look: LineLook, matrix_world=None, record=None, scalars=None
+):  # fmt: skip
     """A Curves object of ``lines`` (in its local coordinates), linked to ``collection``, with
     what made it (``record``, a dict) under STREAMLINES_KEY: the VolViz engine draws the
-    objects that have it. All or nothing."""
+    objects that have it. ``scalars``: more per-point attributes (``scalars_along``; for
+    shaders, Geometry Nodes and exporters). All or nothing."""
     import bpy
 
     lines = [line for line in lines if len(line.points) >= 2]
@@ -185,6 +205,9 @@ def make_streamlines_object(collection, name: str, lines, look: LineLook, matrix
             layer = curves.attributes.get(key) or curves.attributes.new(key, kind, "POINT")
             values = attributes[key].astype(np.float32).ravel()
             layer.data.foreach_set("color" if kind == "FLOAT_COLOR" else "value", values)
+        for key, values in (scalars or {}).items():
+            layer = curves.attributes.new(key, "FLOAT", "POINT")
+            layer.data.foreach_set("value", np.asarray(values, dtype=np.float32))
         curves.materials.append(_material())
         obj = bpy.data.objects.new(name, curves)
         obj[STREAMLINES_KEY] = json.dumps(record or {})

@@ -110,18 +110,21 @@ def _points_file(path: Path) -> np.ndarray:
     return points
 
 
-def write_ply(path: Path, lines) -> Path:
-    """Polylines as PLY: vertices (x, y, z, speed, arc, line) and edges (vertex1, vertex2),
-    the elements the PLY format names for line segments; binary little-endian."""
+def write_ply(path: Path, lines, scalars=None) -> Path:
+    """Polylines as PLY: vertices (x, y, z, speed, arc, line and each of ``scalars``) and edges
+    (vertex1, vertex2), the elements the PLY format names for line segments; binary
+    little-endian."""
+    scalars = scalars or {}
     points = np.concatenate([line.points for line in lines])
     n = len(points)
-    vertex = np.empty(
-        n, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("speed", "<f4"), ("arc", "<f4"), ("line", "<i4")]
-    )
+    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("speed", "<f4"), ("arc", "<f4"), ("line", "<i4")]
+    vertex = np.empty(n, dtype=fields + [(name, "<f4") for name in scalars])
     vertex["x"], vertex["y"], vertex["z"] = points.T
     vertex["speed"] = np.concatenate([line.speed for line in lines])
     vertex["arc"] = np.concatenate([line.arc for line in lines])
     vertex["line"] = np.concatenate([np.full(len(line.points), k) for k, line in enumerate(lines)])
+    for name, values in scalars.items():
+        vertex[name] = values
     starts = np.cumsum([0, *[len(line.points) for line in lines]])[:-1]
     edges = np.concatenate(
         [
@@ -133,7 +136,8 @@ def write_ply(path: Path, lines) -> Path:
         "ply\nformat binary_little_endian 1.0\ncomment VolViz streamlines\n"
         f"element vertex {n}\nproperty float x\nproperty float y\nproperty float z\n"
         "property float speed\nproperty float arc\nproperty int line\n"
-        f"element edge {len(edges)}\nproperty int vertex1\nproperty int vertex2\nend_header\n"
+        + "".join(f"property float {name}\n" for name in scalars)
+        + f"element edge {len(edges)}\nproperty int vertex1\nproperty int vertex2\nend_header\n"
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "wb") as handle:
@@ -143,19 +147,32 @@ def write_ply(path: Path, lines) -> Path:
     return path
 
 
-def write_csv(path: Path, lines) -> Path:
-    rows = [
-        np.column_stack([np.full(len(line.points), k), line.points, line.speed, line.arc])
-        for k, line in enumerate(lines)
-    ]
+def write_csv(path: Path, lines, scalars=None) -> Path:
+    """A row a point: line, x, y, z, speed, arc and each of ``scalars``."""
+    scalars = scalars or {}
+    rows = np.concatenate(
+        [
+            np.column_stack([np.full(len(line.points), k), line.points, line.speed, line.arc])
+            for k, line in enumerate(lines)
+        ]
+    )
+    if scalars:
+        rows = np.column_stack([rows, *scalars.values()])
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(path, np.concatenate(rows), delimiter=",", header="line,x,y,z,speed,arc", comments="", fmt="%.9g")
+    header = ",".join(["line", "x", "y", "z", "speed", "arc", *scalars])
+    np.savetxt(path, rows, delimiter=",", header=header, comments="", fmt="%.9g")
     return path
 
 
 def run(args) -> dict:
     from ...addon.bridge.resample_passes import streamline_pass
-    from ...addon.bridge.streamline_curves import LineLook, joined_both_ways, reversed_field, vector_grid_of
+    from ...addon.bridge.streamline_curves import (
+        LineLook,
+        joined_both_ways,
+        reversed_field,
+        scalars_along,
+        vector_grid_of,
+    )
     from ...core.progress import run_with_progress
 
     out = Path(args.out)
@@ -192,10 +209,12 @@ def run(args) -> dict:
         "ends": {reason: sum(line.end == reason for line in lines) for reason in sorted({line.end for line in lines})},
         "outputs": {},
     }
+    scalars = scalars_along(vdb_path, lines)
+    report["scalars"] = list(scalars)
     if out.suffix.lower() == ".ply":
-        report["outputs"]["ply"] = str(write_ply(out, lines))
+        report["outputs"]["ply"] = str(write_ply(out, lines, scalars))
     elif out.suffix.lower() == ".csv":
-        report["outputs"]["csv"] = str(write_csv(out, lines))
+        report["outputs"]["csv"] = str(write_csv(out, lines, scalars))
     else:
         report["outputs"].update(
             _blend(
@@ -204,13 +223,14 @@ def run(args) -> dict:
                 lines,
                 LineLook(radius=args.radius or 0.5 * voxel, by_speed=args.radius_by_speed),
                 {"command": "volviz streamlines", **report["inputs"], "tolerance": settings.tolerance},
+                scalars,
             )
         )
     print(f"{report['lines']} streamlines, {report['points']} points, ends {report['ends']}", file=sys.stderr)
     return report
 
 
-def _blend(args, vdb_path: Path, lines, look, record: dict) -> dict:
+def _blend(args, vdb_path: Path, lines, look, record: dict, scalars: dict) -> dict:
     """The volume (its --field) and the lines in a render-ready scene saved as --out."""
     import bpy
 
@@ -231,7 +251,13 @@ def _blend(args, vdb_path: Path, lines, look, record: dict) -> dict:
     volume = bpy.data.objects[shown[0]]
     record = {**record, "volume": volume.name}
     made = make_streamlines_object(
-        scene.collection, f"{volume.name} streamlines", lines, look, volume.matrix_world.copy(), record
+        scene.collection,
+        f"{volume.name} streamlines",
+        lines,
+        look,
+        volume.matrix_world.copy(),
+        record,
+        scalars,
     )
     args.blend = args.out
     save_scene(scene, args)

@@ -37,7 +37,14 @@ def test_lines_written_as_csv_circle_the_axis(volviz, rotating_vdb, tmp_path):
                   "--max-length", "2", "--out", out, "--json")  # fmt: skip
     report = _report(done)
     table = np.loadtxt(out, delimiter=",", skiprows=1)
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[:6] == ["line", "x", "y", "z", "speed", "arc"] and {"density", "velocity_magnitude"} <= set(header)
     assert report["lines"] == len(np.unique(table[:, 0])) and report["points"] == len(table)
+    # The grids' values where the lines are: the magnitude grid read there is the lines' speed
+    # (trilinear of |v| against |trilinear v|: close where the flow is not slow).
+    fast = table[:, 4] > 0.3
+    magnitude = table[fast, header.index("velocity_magnitude")]
+    assert np.median(np.abs(magnitude / table[fast, 4] - 1)) < 1e-2
     h = 2.0 / 32 * 2  # two voxels: about the particles' h
     moving = 0
     for k in np.unique(table[:, 0]):
