@@ -27,32 +27,12 @@ def add_parser(sub) -> None:
     probe.set_defaults(func=run)
 
 
-def _plot(profile, path: Path) -> Path:
-    """The profile as a PNG: distance along the line against the field, with its unit."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(6.4, 3.6), dpi=100)
-    axes.plot(profile.distance, profile.values, color="#1f77b4")
-    start = ", ".join(f"{v:.4g}" for v in profile.start)
-    end = ", ".join(f"{v:.4g}" for v in profile.end)
-    axes.set_xlabel(f"distance from ({start}) towards ({end}) [m]")
-    axes.set_ylabel(f"{profile.field_name} [{profile.units}]" if profile.units else profile.field_name)
-    axes.grid(True, alpha=0.3)
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path)
-    plt.close(figure)
-    return path
-
-
 def run(args) -> dict:
     import numpy as np
 
     from ...api.reading import only_field, read_volumes
     from ...core.probing import line_profile, probe
+    from ...core.profile_plot import plot_profile
 
     volumes = read_volumes(args.input, **read_options(args))
     volume = only_field(volumes, args.input, "probe one with --field", element=None)
@@ -72,7 +52,7 @@ def run(args) -> dict:
             out.parent.mkdir(parents=True, exist_ok=True)
             out.write_text(profile.csv())
         elif out.suffix.lower() == ".png":
-            _plot(profile, out)
+            plot_profile(profile, out, length_unit=volume.world_unit or "m")
         else:
             raise VolVizError("a profile is written as .png (a plot) or .csv", path=out, element="--out")
         report["outputs"] = {"profile": str(out)}
