@@ -35,6 +35,7 @@ def _modules():
     from .addon.ui import import_menu, legend_overlay, panels, preferences, preview_engine, properties
     from .operators import (
         clip_plane,
+        glyphs,
         import_grid,
         import_mesh,
         import_particles,
@@ -63,6 +64,7 @@ def _modules():
         isosurface_mesh,
         slice_meshes,
         streamlines,
+        glyphs,
         plot_over_line,
         clip_plane,
         isosurfaces,

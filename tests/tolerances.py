@@ -537,3 +537,7 @@ STREAMLINE_LENGTH_REL = 1e-3
 # radius drift beyond the reference's own (1.1 times it), relative: float32's rounding.
 STREAMLINE_GPU_VS_CPU_VOXELS = 0.05
 STREAMLINE_GPU_CIRCLE_RADIUS = 2e-6
+
+# Glyph arrows (Geometry Nodes, realised): each tip against point + v / |v| * length * |v| / max,
+# world units; float32 vertex positions of values ~1.
+GLYPH_TIP = 1e-5

@@ -128,13 +128,18 @@ def import_particles(
 
 
 def _points_object(collection, name: str, particles):
-    """The particles as a vertex-only mesh with a 'radius' (= h) attribute, for context."""
+    """The particles as a vertex-only mesh with a 'radius' (= h) attribute and each vector field
+    (velocities, ...) as a vector attribute of its name (for glyphs on the particles)."""
     mesh = bpy.data.meshes.new(name)
     try:
         mesh.vertices.add(particles.count)
         mesh.vertices.foreach_set("co", particles.positions.astype(np.float32).ravel())
         radius = mesh.attributes.new("radius", "FLOAT", "POINT")
         radius.data.foreach_set("value", particles.smoothing_lengths.astype(np.float32))
+        for field_name, values in particles.fields.items():
+            if values.ndim == 2 and field_name not in mesh.attributes:
+                layer = mesh.attributes.new(field_name, "FLOAT_VECTOR", "POINT")
+                layer.data.foreach_set("vector", values.astype(np.float32).ravel())
         mesh.update()
         obj = bpy.data.objects.new(name, mesh)
     except BaseException:

@@ -146,7 +146,8 @@ def line_attributes(lines, look: LineLook) -> dict:
     }
 
 
-def _material():
+def emission_material():
+    """The emission material of the lines and glyphs: their ``line_color`` attribute."""
     import bpy
 
     material = bpy.data.materials.get(MATERIAL_NAME)
@@ -208,7 +209,7 @@ def make_streamlines_object(
         for key, values in (scalars or {}).items():
             layer = curves.attributes.new(key, "FLOAT", "POINT")
             layer.data.foreach_set("value", np.asarray(values, dtype=np.float32))
-        curves.materials.append(_material())
+        curves.materials.append(emission_material())
         obj = bpy.data.objects.new(name, curves)
         obj[STREAMLINES_KEY] = json.dumps(record or {})
         if matrix_world is not None:

@@ -86,6 +86,7 @@ def draw_data(layout, obj) -> None:
     if vectors:
         col.label(text=f"Vector grids: {', '.join(vectors)}", icon="FORCE_WIND")
         col.operator("volviz.add_streamlines", icon="FORCE_WIND")
+        col.operator("volviz.add_glyphs", icon="EMPTY_SINGLE_ARROW")
 
 
 def draw_labels(layout, settings) -> None:
