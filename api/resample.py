@@ -13,6 +13,7 @@ from ..core.particle_pipeline import ParticleSource
 from ..core.particles import Particles
 from ..core.sph_deposit import quality_settings
 from ..core.sph_estimates import DEFAULT_NEIGHBOURS
+from ..core.vector_fields import carried_vector
 from .resampled import Resampled
 
 SMOOTHING_DEFAULT = "knn"
@@ -110,6 +111,7 @@ def resample_mesh(
     path,
     *,
     fields=None,
+    vectors=(),
     resolution=None,
     voxel_size=None,
     bounds=None,
@@ -117,7 +119,8 @@ def resample_mesh(
     format=None,
     time_step=None,
 ):
-    """The FE mesh of ``path`` scan-converted (its fields, default the first); a MeshResult."""
+    """The FE mesh of ``path`` scan-converted (its fields, default the first; ``vectors`` kept
+    as vectors); a MeshResult."""
     from ..addon.bridge.import_mesh import convert
 
     resolution, voxel_size = grid_size(resolution, voxel_size)
@@ -126,6 +129,7 @@ def resample_mesh(
         backend,
         show_progress=True,
         fields=tuple(fields) if fields else None,
+        vectors=tuple(vectors),
         resolution=resolution,
         voxel_size=voxel_size,
         bounds=bounds,
@@ -141,7 +145,10 @@ def resampled(result) -> Resampled:
         result.report.as_dict(),
         {"origin": list(result.grid.origin), "voxel_size": list(result.grid.spacing), "shape": list(result.grid.shape)},
         dict(result.timings),
-        {v.field_name: v for v in getattr(result, "vectors", ())},
+        {
+            v.field_name: v
+            for v in [*getattr(result, "vectors", ()), *filter(None, map(carried_vector, result.volumes))]
+        },
     )
 
 

@@ -258,6 +258,7 @@ def resample_fe(
     mesh,
     *,
     fields=None,
+    vectors=(),
     resolution: int | None = None,
     voxel_size=None,
     bounds=None,
@@ -267,14 +268,18 @@ def resample_fe(
 ) -> Resampled:
     """A finite-element mesh file (VTU, Exodus II, Gmsh, XDMF, Abaqus, ... through meshio)
     scan-converted to a grid, its fields (default the first) sampled with the cells' own
-    interpolation, as ``volviz resample-fe`` does. A ``Resampled``."""
+    interpolation, as ``volviz resample-fe`` does; ``vectors`` (point or cell vectors) kept as
+    vectors, in ``.vectors[name]``. A ``Resampled``."""
     if isinstance(fields, str):
         fields = (fields,)
+    if isinstance(vectors, str):
+        vectors = (vectors,)
     return session.call(
         "api.resample",
         "resampled_mesh",
         str(mesh),
         fields=fields,
+        vectors=tuple(vectors),
         resolution=resolution,
         voxel_size=voxel_size,
         bounds=bounds,

@@ -59,6 +59,10 @@ class FEMesh:
                     names += [f"{name}_{c}" for c in COMPONENTS]
         return names
 
+    def vector_names(self) -> list[str]:
+        """The point and cell data of 3 components (vectors)."""
+        return [n for data in (self.point_data, self.cell_data) for n, v in data.items() if v.ndim == 2]
+
     def field(self, name: str) -> tuple[str, np.ndarray]:
         """('point' | 'cell', (P,) or (C,) float64 values) of a field, magnitude or component."""
         for kind, data in (("point", self.point_data), ("cell", self.cell_data)):

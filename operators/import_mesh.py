@@ -39,11 +39,19 @@ class VOLVIZ_OT_import_fe_mesh(SteppedOperator, GridTargetProperties, ImportDial
     fields: bpy.props.StringProperty(
         name="Fields", description="Comma-separated point or cell data to convert (empty: the first)"
     )
+    vectors: bpy.props.StringProperty(
+        name="Vector Fields",
+        description="Comma-separated point or cell vectors kept as vectors (a vector grid for streamlines and "
+        "glyphs; its magnitude a field)",
+    )
     surface: bpy.props.BoolProperty(name="Outer Surface", description="Also make the mesh's outer surface (wireframe)")
 
     def _start(self):
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or None
-        self._steps = mesh_steps(self.filepath, fe_pass(self.backend), fields=fields, **self.grid_options())
+        vectors = tuple(v.strip() for v in self.vectors.split(",") if v.strip())
+        self._steps = mesh_steps(
+            self.filepath, fe_pass(self.backend), fields=fields, vectors=vectors, **self.grid_options()
+        )
 
     def _finish(self, context, result):
         result = finish_mesh_import(

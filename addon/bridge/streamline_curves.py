@@ -174,6 +174,8 @@ def scalars_along(vdb_path, lines) -> dict:
     lines lie inside the box, a point outside any grid's box reads 0."""
     from ...core.probing import probe
 
+    if not lines:
+        return {}
     points = np.concatenate([line.points for line in lines])
     scalars = {}
     for volume in read_vdb(vdb_path):

@@ -28,6 +28,11 @@ def add_parser(sub) -> None:
     fe_size.add_argument("--voxel-size", type=float, nargs="+", default=None, metavar="S", help="voxel size (1 or 3)")
     fe.add_argument("--bounds", default=None, help="x0,y0,z0,x1,y1,z1: convert only this box (default: the mesh's)")
     fe.add_argument("--fields", default=None, help="comma-separated point/cell data (default: the first)")
+    fe.add_argument(
+        "--vectors",
+        default="",
+        help="comma-separated point/cell vectors kept as vectors: a Vec3s grid beside NAME_magnitude",
+    )
     fe.add_argument("--backend", default=defaults.BACKEND, choices=defaults.BACKENDS)
     fe.add_argument(
         "--time-step", type=int, default=None, metavar="K", help="XDMF/Exodus time series: step K, from 0 (default 0)"
@@ -42,9 +47,11 @@ def run(args) -> dict:
     from ...core.sph_grid import parse_bounds
 
     fields = tuple(f.strip() for f in args.fields.split(",") if f.strip()) if args.fields else None
+    vectors = tuple(f.strip() for f in args.vectors.split(",") if f.strip())
     result = resample_mesh(
         args.input,
         fields=fields,
+        vectors=vectors,
         resolution=args.resolution,
         voxel_size=args.voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,

@@ -3,6 +3,7 @@ same (values, placement, units), Blender reads each as one vector grid, and the 
 readers keep reading the float grids of the same file."""
 
 import numpy as np
+import pytest
 
 from volviz.core.vector_fields import VectorVolume
 from volviz.core.volume import Volume
@@ -67,3 +68,39 @@ def test_an_imported_vector_file_keeps_its_vectors_as_a_vec3s_grid(addon, scene,
     scalar = addon.addon.bridge.vdb_read.read_vdb(bpy.path.abspath(obj.data.filepath), "flow_magnitude")[0]
     np.testing.assert_allclose(field.index_to_world, scalar.index_to_world)
     assert field.voxel_size == (0.5, 0.5, 0.5)
+
+
+def test_an_fe_mesh_vector_imported_on_the_gpu_is_the_linear_field(addon, scene, tmp_path):
+    """A .vtu's linear point vector through the FE import operator (the GPU pass): the VDB's
+    vector grid is the field at the voxels (the GPU's float32 interpolation), streamlines run on it."""
+    import bpy
+    import meshio
+
+    from fe_meshes import HEX_TO_TETS, jittered_hexes
+    from tolerances import FE_GPU_VS_CPU_REL
+
+    points, hexes = jittered_hexes(n=4, jitter=0.2, seed=2)
+    tets = np.concatenate([hexes[:, list(p)] for p in HEX_TO_TETS])
+    v = np.stack([points[:, 1] - 0.5, 0.5 - points[:, 0], 0.1 + 0.0 * points[:, 2]], axis=1)
+    meshio.write(tmp_path / "swirl.vtu", meshio.Mesh(points, [("tetra", tets)], point_data={"v": v}))
+    done = bpy.ops.volviz.import_fe_mesh(filepath=str(tmp_path / "swirl.vtu"), vectors="v", resolution=12)
+    assert done == {"FINISHED"}
+    obj = bpy.context.active_object
+    assert obj.volviz.field_name == "v_magnitude"
+    (field,) = addon.addon.bridge.vdb_read.read_vdb_vectors(bpy.path.abspath(obj.data.filepath))
+    ijk = np.stack(np.meshgrid(*[np.arange(n) for n in field.shape], indexing="ij"), axis=-1)
+    x = ijk @ field.index_to_world[:3, :3].T + field.index_to_world[:3, 3]
+    expected = np.stack([x[..., 1] - 0.5, 0.5 - x[..., 0], np.full(x.shape[:3], 0.1)], axis=-1)
+    inside = np.all((x > 1e-6) & (x < 1 - 1e-6), axis=-1)  # the VDB's ring of face copies lies outside
+    assert np.abs(field.data[inside] - expected[inside]).max() < FE_GPU_VS_CPU_REL * 10
+    bpy.ops.object.empty_add(location=(0.75, 0.5, 0.2))
+    seeds = bpy.context.active_object
+    seeds.name = "S"
+    bpy.context.view_layer.objects.active = obj
+    # Its display size 1: both seeds (the line's ends) outside the mesh: a clear refusal, nothing made.
+    with pytest.raises(RuntimeError, match="no streamline has two points"):
+        bpy.ops.volviz.add_streamlines(seeds="line", seed_object="S", count=2, max_length=1.0)
+    assert not any(o.type == "CURVES" for o in bpy.data.objects)
+    seeds.empty_display_size = 0.1
+    done = bpy.ops.volviz.add_streamlines(seeds="line", seed_object="S", count=2, max_length=1.0)
+    assert done == {"FINISHED"}
