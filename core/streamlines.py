@@ -207,3 +207,20 @@ def _grown(block: np.ndarray) -> np.ndarray:
     grown = np.empty((2 * len(block), *block.shape[1:]), dtype=block.dtype)
     grown[: len(block)] = block
     return grown
+
+
+def reversed_field(field):
+    """-v: its streamlines are the upstream halves."""
+    return VectorVolume(-field.data, field.index_to_world, field.field_name, field.units)
+
+
+def joined_both_ways(ahead, behind) -> list:
+    """Each downstream line with its upstream half before it (reversed), the arc from the
+    upstream end; it ends as the downstream half ends."""
+    joined = []
+    for down, up in zip(ahead, behind, strict=True):
+        points = np.concatenate([up.points[::-1], down.points[1:]])
+        speed = np.concatenate([up.speed[::-1], down.speed[1:]])
+        arc = np.concatenate([up.length - up.arc[::-1], up.length + down.arc[1:]])
+        joined.append(type(down)(points, speed, arc, down.end))
+    return joined

@@ -10,9 +10,7 @@ import numpy as np
 from ..addon.bridge.resample_passes import streamline_pass
 from ..addon.bridge.streamline_curves import (
     LineLook,
-    joined_both_ways,
     make_streamlines_object,
-    reversed_field,
     scalar_grid_of,
     scalars_along,
     seeds_above,
@@ -24,7 +22,7 @@ from ..addon.bridge.volume_object import active_volume
 from ..addon.ui.stepped_operator import SteppedOperator
 from ..core import defaults
 from ..core.errors import VolVizError
-from ..core.streamlines import StreamlineSettings
+from ..core.streamlines import StreamlineSettings, joined_both_ways, reversed_field
 
 SEED_ITEMS = [
     ("plane", "Plane (Empty)", "Count x count seeds over the Empty's local XY square (its display size)"),

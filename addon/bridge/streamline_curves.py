@@ -101,25 +101,6 @@ def vector_grid_of(vdb_path, grid_name: str | None = None):
     return fields[0]
 
 
-def reversed_field(field):
-    """-v: its streamlines are the upstream halves."""
-    from ...core.vector_fields import VectorVolume
-
-    return VectorVolume(-field.data, field.index_to_world, field.field_name, field.units)
-
-
-def joined_both_ways(ahead, behind) -> list:
-    """Each downstream line with its upstream half before it (reversed), the arc from the
-    upstream end; it ends as the downstream half ends."""
-    joined = []
-    for down, up in zip(ahead, behind, strict=True):
-        points = np.concatenate([up.points[::-1], down.points[1:]])
-        speed = np.concatenate([up.speed[::-1], down.speed[1:]])
-        arc = np.concatenate([up.length - up.arc[::-1], up.length + down.arc[1:]])
-        joined.append(type(down)(points, speed, arc, down.end))
-    return joined
-
-
 def speed_tf(lines, look: LineLook) -> TransferFunction:
     if look.tf is not None:
         return look.tf

@@ -166,14 +166,9 @@ def write_csv(path: Path, lines, scalars=None) -> Path:
 
 def run(args) -> dict:
     from ...addon.bridge.resample_passes import streamline_pass
-    from ...addon.bridge.streamline_curves import (
-        LineLook,
-        joined_both_ways,
-        reversed_field,
-        scalars_along,
-        vector_grid_of,
-    )
+    from ...addon.bridge.streamline_curves import LineLook, scalars_along, vector_grid_of
     from ...core.progress import run_with_progress
+    from ...core.streamlines import joined_both_ways, reversed_field
 
     out = Path(args.out)
     if out.suffix.lower() not in OUTPUTS:

@@ -86,9 +86,13 @@ try:
     volviz.read("no_such_scan.nii")
 except volviz.ReadError as err:
     missing = str(err)
+import numpy as np
+np.save("flow.npy", np.ones((4, 4, 4, 3), np.float32))
+flow = volviz.vectors("flow.npy")
+lines = volviz.streamlines(flow, [[0.5, 0.5, 0.5]], max_length=1.0)
 print(json.dumps({"bpy": "bpy" in sys.modules, "shape": vol.shape, "sum": float(vol.data.sum(dtype="float64")),
                   "range": list(tf.value_range), "arr": arr.shape, "version": volviz.__version__,
-                  "missing": missing}))
+                  "missing": missing, "line": round(float(lines[0].length), 9)}))
 """
 
 
@@ -103,6 +107,7 @@ def test_import_volviz_and_its_bpy_free_verbs_start_no_blender(tmp_path):
     assert out["shape"] == [33, 41, 25] and out["arr"] == [1, 1, 2]
     assert out["version"] == tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
     assert out["missing"] == "no_such_scan.nii: file not found"
+    assert out["line"] == 1.0  # a streamline of a vector file, traced without Blender
     import nibabel
 
     assert out["sum"] == pytest.approx(float(np.asarray(nibabel.load(path).dataobj, dtype=np.float64).sum()), rel=1e-6)
@@ -346,3 +351,33 @@ def test_scene_frame_places_the_camera_as_asked_and_camera_reads_it_back(lib):
     assert (camera.width, camera.height) == SIZE
     scene.frame(direction=(1.0, -1.0, 0.3))
     assert np.degrees(scene.camera.fov_x) == pytest.approx(30.0, abs=1e-4)
+
+
+def test_vectors_streamlines_and_probes_from_python(lib, addon, tmp_path):
+    """A NumPy vector file read as a vector bpy-free, its streamlines on the CPU (a rotation's
+    circles) and on the GPU (the CPU's within float32), the same from its saved VDB, probes
+    and a profile of its magnitude equal to the field."""
+    from tolerances import PROBE_EXACT, STREAMLINE_GPU_VS_CPU_VOXELS
+
+    n, h = 33, 1.0 / 32
+    axis = np.arange(n) * h - 0.5
+    x, y, z = np.meshgrid(axis, axis, axis, indexing="ij")
+    np.save(tmp_path / "spin.npy", np.stack([-y, x, np.zeros_like(z)], axis=-1).astype(np.float32))
+    flow = lib.vectors(lib.read(tmp_path / "spin.npy", voxel_size=h))
+    assert flow.field_name == "spin" and flow.shape == (n, n, n)
+    centre = flow.index_to_world[:3, 3] + 0.5  # the rotation's axis through the box's middle
+    seeds = centre + [[0.1, 0.0, 0.0], [0.3, 0.0, 0.1]]
+    cpu = lib.streamlines(flow, seeds, tolerance=1e-8, max_length=1.0)
+    for line in cpu:
+        radius = np.hypot(line.points[:, 0] - centre[0], line.points[:, 1] - centre[1])
+        assert line.end == "length" and np.ptp(radius) < 1e-6
+    gpu = lib.streamlines(flow, seeds, max_length=1.0, fixed=True, step=0.5 * h, backend="gpu")
+    reference = lib.streamlines(flow, seeds, max_length=1.0, fixed=True, step=0.5 * h)
+    for a, b in zip(gpu, reference, strict=True):
+        m = min(len(a.points), len(b.points))
+        assert np.abs(a.points[:m] - b.points[:m]).max() / h < STREAMLINE_GPU_VS_CPU_VOXELS
+    magnitude = lib.read(tmp_path / "spin.npy", voxel_size=h)
+    values = lib.probe(magnitude, [centre + [0.25, 0.0, 0.0]])  # |v| = the distance from the axis
+    assert abs(values[0] - 0.25) < PROBE_EXACT
+    line = lib.profile(magnitude, centre, centre + [0.375, 0.0, 0.0], samples=4)  # on vertices: exact
+    np.testing.assert_allclose(line.values, [0.0, 0.125, 0.25, 0.375], atol=PROBE_EXACT)
