@@ -32,6 +32,23 @@ SEED_ITEMS = [
 ]
 
 
+def seeds_in_scene(kind: str, seed_object: str, count: int, obj, matrix, threshold_grid="", threshold=0.0):
+    """World seeds: on an Empty (plane, line), at an object's points, or above a value of the
+    volume ``obj``'s scalar grid (placed by ``matrix``, its world matrix)."""
+    if kind == "threshold":
+        volume = scalar_grid_of(obj, threshold_grid or obj.volviz.field_name)
+        local = seeds_above(volume, threshold, count)
+        return local @ matrix[:3, :3].T + matrix[:3, 3]
+    seed = bpy.data.objects.get(seed_object)
+    if seed is None:
+        raise VolVizError(f"no object named {seed_object!r} to seed from", element="seeds")
+    if kind == "points":
+        return seeds_of_points(seed)
+    if seed.type != "EMPTY":
+        raise VolVizError(f"{seed.name!r} is a {seed.type.lower()}, not an Empty", element="seeds")
+    return seeds_on_empty(seed, kind, count)
+
+
 class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
     """Trace streamlines through the active volume's vector grid (RK4, adaptive step) from seeds
     on an Empty, an object's points or where a field is high; a Curves object Cycles and EEVEE render"""
@@ -71,23 +88,8 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
     def poll(cls, context):
         return active_volume(context) is not None
 
-    def _seeds_world(self, context, obj, matrix):
-        if self.seeds == "threshold":
-            volume = scalar_grid_of(obj, self.threshold_grid or obj.volviz.field_name)
-            local = seeds_above(volume, self.threshold, self.count)
-            return local @ matrix[:3, :3].T + matrix[:3, 3]
-        seed = bpy.data.objects.get(self.seed_object)
-        if seed is None:
-            raise VolVizError(f"no object named {self.seed_object!r} to seed from", element="seeds")
-        if self.seeds == "points":
-            return seeds_of_points(seed)
-        if seed.type != "EMPTY":
-            raise VolVizError(f"{seed.name!r} is a {seed.type.lower()}, not an Empty", element="seeds")
-        return seeds_on_empty(seed, self.seeds, self.count)
-
     def _start(self):
-        context = bpy.context
-        obj = active_volume(context)
+        obj = active_volume(bpy.context)
         self._volume = obj
         matrix = np.array(obj.matrix_world, dtype=np.float64)
         field = vector_grid_of(bpy.path.abspath(obj.data.filepath), self.vector_grid or None)
@@ -100,7 +102,9 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
             max_length=self.max_length or np.inf,
             max_steps=self.max_steps,
         )
-        seeds = self._seeds_world(context, obj, matrix)
+        seeds = seeds_in_scene(
+            self.seeds, self.seed_object, self.count, obj, matrix, self.threshold_grid, self.threshold
+        )
         local = seeds @ np.linalg.inv(matrix)[:3, :3].T + np.linalg.inv(matrix)[:3, 3]
         self._settings, self._notes = settings, []
         self._steps = self._both(streamline_pass(self.backend, self._notes), field, local, settings)

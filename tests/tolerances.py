@@ -541,3 +541,10 @@ STREAMLINE_GPU_CIRCLE_RADIUS = 2e-6
 # Glyph arrows (Geometry Nodes, realised): each tip against point + v / |v| * length * |v| / max,
 # world units; float32 vertex positions of values ~1.
 GLYPH_TIP = 1e-5
+
+# Pathlines (core/pathlines.py): a uniform field linear in time, x = x0 + a t + b t^2 / 2,
+# which the time blend holds and RK4 integrates exactly (float32 field storage: seen 4e-7);
+# a steady rotation's particles on their circles at the angle w t (RK4, 4 substeps a frame
+# of 0.05 rad: seen 2e-9 relative).
+PATHLINE_QUADRATIC = 1e-6
+PATHLINE_ROTATION_REL = 1e-6

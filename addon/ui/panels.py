@@ -87,6 +87,8 @@ def draw_data(layout, obj) -> None:
         col.label(text=f"Vector grids: {', '.join(vectors)}", icon="FORCE_WIND")
         col.operator("volviz.add_streamlines", icon="FORCE_WIND")
         col.operator("volviz.add_glyphs", icon="EMPTY_SINGLE_ARROW")
+        if obj.data.is_sequence:
+            col.operator("volviz.add_pathlines", icon="PARTICLES")
 
 
 def draw_labels(layout, settings) -> None:
