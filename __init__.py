@@ -49,6 +49,7 @@ def _modules():
         slice_meshes,
         streamlines,
         transfer_function_ops,
+        viewport_probe,
     )
 
     class_modules = (
@@ -67,6 +68,7 @@ def _modules():
         streamlines,
         pathlines,
         glyphs,
+        viewport_probe,
         plot_over_line,
         clip_plane,
         isosurfaces,

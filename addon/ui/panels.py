@@ -82,6 +82,7 @@ def draw_data(layout, obj) -> None:
         row = col.row(align=True)
         row.operator_menu_enum("volviz.convert_mesh_field", "field_name", text="Field", icon="MESH_DATA")
     col.operator("volviz.plot_over_line", icon="GRAPH")
+    col.operator("volviz.probe_viewport", icon="EYEDROPPER")
     vectors = [g.name for g in obj.data.grids if g.data_type == "VECTOR_FLOAT"]
     if vectors:
         col.label(text=f"Vector grids: {', '.join(vectors)}", icon="FORCE_WIND")
