@@ -122,6 +122,36 @@ def _draw_histogram(layout, obj) -> None:
     row = layout.row(align=True)
     row.label(text=line or "(no voxels in Min..Max)")
     row.prop(obj.volviz, "histogram_log", text="", icon="GRAPH")
+    picture = histogram_picture(obj, tf)
+    if picture is not None and picture.preview is not None and picture.preview.icon_id:  # none headless
+        layout.template_icon(icon_value=picture.preview.icon_id, scale=6.0)
+
+
+HISTOGRAM_IMAGE = "VolViz histogram"
+_pictured: dict = {}  # the image's key: what it shows
+
+
+def histogram_picture(obj, tf):
+    """The histogram picture (``core.histogram_image``) of ``obj`` under ``tf``, in the image
+    datablock HISTOGRAM_IMAGE, redrawn when the data, the TF or the log setting change."""
+    from ...core.histogram_image import histogram_image
+
+    counts, extent = list(obj["volviz_histogram"]), tuple(obj["volviz_histogram_range"])
+    key = (obj.name, hash(tuple(counts)), extent, repr(tf), bool(obj.volviz.histogram_log))
+    image = bpy.data.images.get(HISTOGRAM_IMAGE)
+    if image is not None and _pictured.get("key") == key:
+        return image
+    pixels = histogram_image(counts, extent, tf, log_counts=obj.volviz.histogram_log)
+    height, width = pixels.shape[:2]
+    if image is None or tuple(image.size) != (width, height):
+        if image is not None:
+            bpy.data.images.remove(image)
+        image = bpy.data.images.new(HISTOGRAM_IMAGE, width, height, alpha=True, float_buffer=True)
+    image.pixels.foreach_set(pixels.ravel())
+    image.update()
+    image.preview_ensure()
+    _pictured["key"] = key
+    return image
 
 
 def draw_transfer_function(layout, obj) -> None:

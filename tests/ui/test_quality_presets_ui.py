@@ -36,6 +36,10 @@ class RecordingLayout:
     def separator(self, **kwargs):
         pass
 
+    def template_icon(self, icon_value=0, **kwargs):
+        assert icon_value > 0  # an image's preview: the histogram picture
+        self.log.append(("icon", icon_value))
+
     def template_color_ramp(self, data, name, **kwargs):
         assert hasattr(data, name), name
         self.log.append(("color_ramp", name))
