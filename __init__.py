@@ -35,6 +35,7 @@ def _modules():
     from .addon.ui import import_menu, legend_overlay, panels, preferences, preview_engine, properties
     from .operators import (
         clip_plane,
+        derived_fields,
         glyphs,
         import_grid,
         import_mesh,
@@ -68,6 +69,7 @@ def _modules():
         streamlines,
         pathlines,
         glyphs,
+        derived_fields,
         viewport_probe,
         plot_over_line,
         clip_plane,

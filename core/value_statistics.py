@@ -63,8 +63,12 @@ def value_statistics(volume: Volume | SparseVolume) -> ValueStatistics:
     sample = flat[::stride]
     low, high = np.percentile(sample, ROBUST_PERCENTILES)
     lo, hi = float(flat.min()), float(flat.max())
-    counts, edges = np.histogram(flat, bins=HISTOGRAM_BINS, range=(lo, hi if hi > lo else lo + 1.0))
-    fine, _ = np.histogram(flat, bins=FINE_BINS, range=(lo, hi if hi > lo else lo + 1.0))
+    # A field constant to float32's rounding (a rotation's vorticity: 3 +- 2e-7) has no span
+    # NumPy can cut into bins: a unit one instead, as for an exactly constant field.
+    resolvable = hi - lo > 64 * float(np.finfo(np.float32).eps) * max(abs(lo), abs(hi))
+    top = hi if resolvable else lo + 1.0
+    counts, edges = np.histogram(flat, bins=HISTOGRAM_BINS, range=(lo, top))
+    fine, _ = np.histogram(flat, bins=FINE_BINS, range=(lo, top))
     return ValueStatistics(
         lo,
         hi,
@@ -75,7 +79,7 @@ def value_statistics(volume: Volume | SparseVolume) -> ValueStatistics:
         dtype,
         masked,
         tuple(int(c) for c in fine),
-        (lo, hi if hi > lo else lo + 1.0),
+        (lo, top),
     )
 
 

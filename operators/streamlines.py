@@ -18,6 +18,7 @@ from ..addon.bridge.streamline_curves import (
     seeds_on_empty,
     vector_grid_of,
 )
+from ..addon.bridge.tf_settings import transfer_function_of
 from ..addon.bridge.volume_object import active_volume
 from ..addon.ui.stepped_operator import SteppedOperator
 from ..core import defaults
@@ -94,7 +95,9 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
         matrix = np.array(obj.matrix_world, dtype=np.float64)
         field = vector_grid_of(bpy.path.abspath(obj.data.filepath), self.vector_grid or None)
         voxel = min(field.voxel_size)
-        self._field, self._look = field, LineLook(radius=self.radius or 0.5 * voxel, by_speed=self.radius_by_speed)
+        colors = transfer_function_of(obj.volviz).color_points  # the lines in the volume's colour map
+        look = LineLook(radius=self.radius or 0.5 * voxel, by_speed=self.radius_by_speed, colors=colors)
+        self._field, self._look = field, look
         settings = StreamlineSettings(
             tolerance=self.tolerance,
             step=self.step or voxel,

@@ -33,12 +33,15 @@ STREAMLINES_KEY = "volviz_streamlines"  # on the Curves object: JSON of what mad
 class LineLook:
     """radius : tube radius in world units (at the largest speed when ``by_speed``)
     by_speed : the radius grows with the speed, from ``radius * thinnest`` at speed 0
-    tf : the colour map of the speed (None: viridis over the lines' speeds)"""
+    tf : the colour map of the speed (None: ``colors`` over the lines' speeds)
+    colors : a transfer function's colour points, ((u, (r, g, b)), ...), stretched over the
+        lines' speeds (None: viridis); the operator gives the volume's own"""
 
     radius: float = 0.01
     by_speed: bool = False
     thinnest: float = 0.2
     tf: TransferFunction | None = None
+    colors: tuple | None = None
 
     def __post_init__(self):
         if not (np.isfinite(self.radius) and self.radius > 0):
@@ -106,7 +109,10 @@ def speed_tf(lines, look: LineLook) -> TransferFunction:
         return look.tf
     speeds = np.concatenate([line.speed for line in lines])
     lo, hi = float(speeds.min()), float(speeds.max())
-    return preset("viridis", (lo, hi if hi > lo else lo + 1.0), 1.0)
+    span = (lo, hi if hi > lo else lo + 1.0)
+    if look.colors is not None:
+        return TransferFunction(span, tuple(look.colors), ((0.0, 1.0), (1.0, 1.0)))
+    return preset("viridis", span, 1.0)
 
 
 def line_attributes(lines, look: LineLook) -> dict:

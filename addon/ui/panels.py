@@ -88,6 +88,7 @@ def draw_data(layout, obj) -> None:
         col.label(text=f"Vector grids: {', '.join(vectors)}", icon="FORCE_WIND")
         col.operator("volviz.add_streamlines", icon="FORCE_WIND")
         col.operator("volviz.add_glyphs", icon="EMPTY_SINGLE_ARROW")
+        col.operator_menu_enum("volviz.add_derived_field", "derived", text="Derived Field", icon="MOD_WAVE")
         if obj.data.is_sequence:
             col.operator("volviz.add_pathlines", icon="PARTICLES")
 

@@ -1,7 +1,7 @@
 """Streamlines as a user makes them: a SPH snapshot with velocities imported through the
 operator (velocity kept as a vector grid), lines added from a seed plane (an Empty), the
-scene saved and reopened, F12 in Cycles and in the VolViz engine: the lines' pixels lie
-inside the volume's projection, and both engines draw them at the same pixels."""
+scene saved and reopened, F12 in Cycles, EEVEE and the VolViz engine: the lines' pixels lie
+inside the volume's projection, and every engine draws them at Cycles' pixels."""
 
 from pathlib import Path
 
@@ -129,7 +129,7 @@ def test_the_lines_follow_the_resampled_rotation(addon, saved_streamlines):
         assert abs(np.median(s) / (OMEGA * radius[0]) - 1) < SPH_GPU_VS_CPU_REL + STREAMLINE_RESAMPLED_RADIUS_BY_H
 
 
-def test_cycles_and_the_volviz_engine_draw_the_lines_at_the_same_pixels(addon, saved_streamlines, tmp_path):
+def test_cycles_eevee_and_the_volviz_engine_draw_the_lines_at_the_same_pixels(addon, saved_streamlines, tmp_path):
     import bpy
 
     _blend, volume_name, lines_name = saved_streamlines
@@ -140,7 +140,7 @@ def test_cycles_and_the_volviz_engine_draw_the_lines_at_the_same_pixels(addon, s
     lines, volume = bpy.data.objects[lines_name], bpy.data.objects[volume_name]
     box = _projected_box(scene, volume)
     masks = {}
-    for engine in ("CYCLES", "VOLVIZ"):
+    for engine in ("CYCLES", "VOLVIZ", "BLENDER_EEVEE"):
         with_lines = _render(scene, engine, tmp_path / f"{engine}_lines.exr")
         lines.hide_render = True
         without = _render(scene, engine, tmp_path / f"{engine}_volume.exr")
@@ -148,7 +148,9 @@ def test_cycles_and_the_volviz_engine_draw_the_lines_at_the_same_pixels(addon, s
         masks[engine] = _line_pixels(with_lines, without)
         assert masks[engine].sum() > 100, engine
         assert (masks[engine] & box).sum() == masks[engine].sum(), engine
-    cycles, volviz = masks["CYCLES"], masks["VOLVIZ"]
-    # Within a pixel: each engine's line pixels next to the other's.
-    assert (cycles & _dilated(volviz)).sum() / cycles.sum() > STREAMLINE_ENGINES_OVERLAP
-    assert (volviz & _dilated(cycles)).sum() / volviz.sum() > STREAMLINE_ENGINES_OVERLAP
+    cycles = masks["CYCLES"]
+    # Within a pixel: each engine's line pixels next to Cycles', and Cycles' next to each's.
+    for engine in ("VOLVIZ", "BLENDER_EEVEE"):
+        other = masks[engine]
+        assert (cycles & _dilated(other)).sum() / cycles.sum() > STREAMLINE_ENGINES_OVERLAP, engine
+        assert (other & _dilated(cycles)).sum() / other.sum() > STREAMLINE_ENGINES_OVERLAP, engine
