@@ -80,15 +80,8 @@ def streamlines(
     field = vectors(field)
     if backend not in defaults.BACKENDS:
         raise OptionError(f"backend must be one of {defaults.BACKENDS}, got {backend!r}", element="backend")
-    voxel = min(field.voxel_size)
-    step = step or voxel
-    settings = StreamlineSettings(
-        tolerance=tolerance,
-        step=step,
-        max_step=step if fixed else max(8 * voxel, step),
-        max_length=max_length or np.inf,
-        max_steps=max_steps,
-        fixed=fixed,
+    settings = StreamlineSettings.on_grid(
+        field, tolerance=tolerance, step=step, max_length=max_length, max_steps=max_steps, fixed=fixed
     )
     seeds = np.atleast_2d(np.asarray(seeds, dtype=np.float64))
     if backend == "gpu":

@@ -210,14 +210,7 @@ def quantity_columns(particles: Particles, fields, normalize: bool) -> tuple[tup
         names.append(DENSITY_FIELD)
         columns.append(particles.masses)
     for name in vectors:
-        values = particles.fields.get(name)
-        if values is None or values.ndim != 2:
-            known = [n for n, v in particles.fields.items() if v.ndim == 2]
-            raise VolVizError(
-                f"no vector field {name!r} (vectors: {', '.join(known) or 'none'})",
-                path=particles.path,
-                element="fields",
-            )
+        values = particles.fields[particles.vector_named(name)]
         for component, out in enumerate(vector_components(name)):
             if out in others:
                 raise VolVizError(

@@ -39,6 +39,22 @@ class StreamlineSettings:
     min_speed: float = 1e-9
     fixed: bool = False
 
+    @classmethod
+    def on_grid(cls, field, *, tolerance, step=None, max_length=None, max_steps=10_000, fixed=False):
+        """The settings the operator, ``volviz streamlines`` and the library use on ``field``'s
+        grid: the first step ``step`` (default a voxel), steps up to 8 voxels (``fixed``: all
+        of ``step``), no length limit where ``max_length`` is None or 0."""
+        voxel = min(field.voxel_size)
+        step = step or voxel
+        return cls(
+            tolerance=tolerance,
+            step=step,
+            max_step=step if fixed else max(8 * voxel, step),
+            max_length=max_length or np.inf,
+            max_steps=max_steps,
+            fixed=fixed,
+        )
+
     def __post_init__(self):
         if not (self.tolerance > 0 and self.step > 0 and self.max_step >= self.min_step > 0):
             raise VolVizError("tolerance and steps must be > 0, min_step <= max_step", element="streamlines")

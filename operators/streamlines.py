@@ -7,6 +7,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from ..addon.bridge.grid_target import BACKEND_ITEMS
 from ..addon.bridge.resample_passes import streamline_pass
 from ..addon.bridge.streamline_curves import (
     LineLook,
@@ -78,10 +79,8 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
     radius_by_speed: bpy.props.BoolProperty(name="Radius by Speed", description="Thicker where the flow is faster")
     backend: bpy.props.EnumProperty(
         name="Backend",
-        items=[
-            ("gpu", "GPU", "The compute pass (float32; the CPU where a tolerance needs float64)"),
-            ("cpu", "CPU", "The NumPy reference (float64)"),
-        ],  # fmt: skip
+        description="Where to trace (the GPU pass is float32: a tolerance it cannot hold is traced on the CPU)",
+        items=BACKEND_ITEMS,
         default=defaults.BACKEND,
     )
 
@@ -98,12 +97,8 @@ class VOLVIZ_OT_add_streamlines(SteppedOperator, bpy.types.Operator):
         colors = transfer_function_of(obj.volviz).color_points  # the lines in the volume's colour map
         look = LineLook(radius=self.radius or 0.5 * voxel, by_speed=self.radius_by_speed, colors=colors)
         self._field, self._look = field, look
-        settings = StreamlineSettings(
-            tolerance=self.tolerance,
-            step=self.step or voxel,
-            max_step=max(8 * voxel, self.step),
-            max_length=self.max_length or np.inf,
-            max_steps=self.max_steps,
+        settings = StreamlineSettings.on_grid(
+            field, tolerance=self.tolerance, step=self.step, max_length=self.max_length, max_steps=self.max_steps
         )
         seeds = seeds_in_scene(
             self.seeds, self.seed_object, self.count, obj, matrix, self.threshold_grid, self.threshold

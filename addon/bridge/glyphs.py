@@ -11,12 +11,11 @@ the arrows; the material emits ``line_color`` as the streamlines' does."""
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from ...core.errors import VolVizError
 from ...core.transfer_function import preset
+from .made_objects import discard, link_made
 from .streamline_curves import COLOR, emission_material
 
 GLYPHS_KEY = "volviz_glyphs"  # on the object: JSON of what made it
@@ -139,7 +138,7 @@ def make_glyphs_object(collection, name: str, points, vectors, *, length: float,
     tf = tf or preset("viridis", (float(magnitude.min()), top if top > magnitude.min() else top + 1.0), 1.0)
     rgb = tf.color_at(tf.normalise(magnitude))
     mesh = bpy.data.meshes.new(name)
-    made = []
+    made = [mesh]
     try:
         mesh.vertices.add(len(points))
         mesh.vertices.foreach_set("co", points.astype(np.float32).ravel())
@@ -157,13 +156,7 @@ def make_glyphs_object(collection, name: str, points, vectors, *, length: float,
         for item in tree.interface.items_tree:
             if getattr(item, "name", "") == "Scale" and item.in_out == "INPUT":  # Blender 5's modifier inputs
                 getattr(modifier.properties.inputs, item.identifier).value = float(length / top)
-        obj[GLYPHS_KEY] = json.dumps(record or {})
-        if matrix_world is not None:
-            obj.matrix_world = matrix_world
-        collection.objects.link(obj)
+        return link_made(obj, collection, GLYPHS_KEY, record, matrix_world)
     except BaseException:
-        for item in made:
-            (bpy.data.objects if item.__class__.__name__ == "Object" else bpy.data.node_groups).remove(item)
-        bpy.data.meshes.remove(mesh)
+        discard(made)
         raise
-    return obj

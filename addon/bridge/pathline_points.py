@@ -6,12 +6,11 @@ sphere of ``radius``, coloured by its first speed (the emission of ``line_color`
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from ...core.errors import VolVizError
 from ...core.transfer_function import preset
+from .made_objects import discard, link_made
 from .sequence_frames import sequence_stride, volume_file_at
 from .streamline_curves import COLOR, emission_material
 from .vdb_read import read_vdb_vectors
@@ -79,7 +78,7 @@ def make_pathline_points(collection, name: str, paths, frames, *, radius: float,
 
     count = paths.positions.shape[1]
     mesh = bpy.data.meshes.new(name)
-    made = []
+    made = [mesh]
     try:
         mesh.vertices.add(count)
         mesh.vertices.foreach_set("co", paths.positions[0].astype(np.float32).ravel())
@@ -97,24 +96,10 @@ def make_pathline_points(collection, name: str, paths, frames, *, radius: float,
             for at, value in ((frame - 1, 0.0), (frame, 1.0), (frame + 1, 0.0)):
                 key.value = value
                 key.keyframe_insert("value", frame=at)
-        for curve in mesh.shape_keys.animation_data.action.fcurves if _has_fcurves(mesh) else ():
-            for point in curve.keyframe_points:
-                point.interpolation = "CONSTANT"
         modifier = obj.modifiers.new("VolViz pathline points", "NODES")
         modifier.node_group = tree = _points_tree(radius)
         made.append(tree)
-        obj[PATHLINES_KEY] = json.dumps(record or {})
-        if matrix_world is not None:
-            obj.matrix_world = matrix_world
-        collection.objects.link(obj)
+        return link_made(obj, collection, PATHLINES_KEY, record, matrix_world)
     except BaseException:
-        for item in made:
-            (bpy.data.objects if item.__class__.__name__ == "Object" else bpy.data.node_groups).remove(item)
-        bpy.data.meshes.remove(mesh)
+        discard(made)
         raise
-    return obj
-
-
-def _has_fcurves(mesh) -> bool:
-    action = getattr(getattr(mesh.shape_keys, "animation_data", None), "action", None)
-    return action is not None and hasattr(action, "fcurves")

@@ -10,7 +10,6 @@ the volume object's matrix, so they sit where the volume is drawn and rendered."
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import numpy as np
 
 from ...core.errors import VolVizError
 from ...core.transfer_function import TransferFunction, preset
+from .made_objects import discard, link_made
 from .vdb_read import read_vdb, read_vdb_vectors
 
 SPEED = "speed"
@@ -188,6 +188,7 @@ def make_streamlines_object(
                           element="streamlines")  # fmt: skip
     attributes = line_attributes(lines, look)
     curves = bpy.data.hair_curves.new(name)
+    made = [curves]
     try:
         curves.add_curves([len(line.points) for line in lines])
         curves.attributes["position"].data.foreach_set("vector", attributes["position"].astype(np.float32).ravel())
@@ -200,16 +201,11 @@ def make_streamlines_object(
             layer.data.foreach_set("value", np.asarray(values, dtype=np.float32))
         curves.materials.append(emission_material())
         obj = bpy.data.objects.new(name, curves)
-        obj[STREAMLINES_KEY] = json.dumps(record or {})
-        if matrix_world is not None:
-            obj.matrix_world = matrix_world
-        collection.objects.link(obj)
+        made.append(obj)
+        return link_made(obj, collection, STREAMLINES_KEY, record, matrix_world)
     except BaseException:
-        if name in bpy.data.objects and bpy.data.objects[name].data == curves:
-            bpy.data.objects.remove(bpy.data.objects[name])
-        bpy.data.hair_curves.remove(curves)
+        discard(made)
         raise
-    return obj
 
 
 def scalar_grid_of(volume_obj, grid_name: str):

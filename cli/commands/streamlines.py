@@ -176,12 +176,8 @@ def run(args) -> dict:
     vdb_path = Path(args.input)
     field = vector_grid_of(vdb_path, args.grid)
     voxel = min(field.voxel_size)
-    settings = StreamlineSettings(
-        tolerance=args.tolerance,
-        step=args.step or voxel,
-        max_step=max(8 * voxel, args.step or 0.0),
-        max_length=args.max_length or np.inf,
-        max_steps=args.max_steps,
+    settings = StreamlineSettings.on_grid(
+        field, tolerance=args.tolerance, step=args.step, max_length=args.max_length, max_steps=args.max_steps
     )
     seeds = _seeds(args, field, vdb_path)
     notes = []

@@ -138,17 +138,20 @@ def to_volume(
         raise VolVizError(err.reason, path=path, element=field_name) from None
 
 
+def placement_options(placement: Placement, file_affine, unit: str, path) -> dict:
+    """What ``to_volume`` and ``vector_volume`` take to place a volume by ``placement`` from
+    the file's own affine (None: none) in its length ``unit``: the affine in metres, and the
+    unit and factor it was read with."""
+    return {
+        "affine": placement.affine(file_affine, unit, path),
+        "length_unit": unit,
+        "world_scale": placement.world_scale(unit, path),
+    }
+
+
 def placed_volume(array, placement: Placement, file_affine, unit: str, *, path, **volume_options) -> Volume:
-    """``to_volume`` placed by ``placement`` from the file's own affine (None: none) in its
-    length ``unit``: the affine in metres, and the unit and factor it was read with."""
-    return to_volume(
-        array,
-        placement.affine(file_affine, unit, path),
-        path=path,
-        length_unit=unit,
-        world_scale=placement.world_scale(unit, path),
-        **volume_options,
-    )
+    """``to_volume`` placed by ``placement`` (``placement_options``)."""
+    return to_volume(array, path=path, **placement_options(placement, file_affine, unit, path), **volume_options)
 
 
 def vector_volume(components, affine, *, path, field_name: str, nonfinite: str = "refuse", **volume_options) -> Volume:
@@ -182,10 +185,5 @@ def vector_volume(components, affine, *, path, field_name: str, nonfinite: str =
 def placed_vector_volume(components, placement: Placement, file_affine, unit: str, *, path, **volume_options) -> Volume:
     """``vector_volume`` placed as ``placed_volume`` places."""
     return vector_volume(
-        components,
-        placement.affine(file_affine, unit, path),
-        path=path,
-        length_unit=unit,
-        world_scale=placement.world_scale(unit, path),
-        **volume_options,
+        components, path=path, **placement_options(placement, file_affine, unit, path), **volume_options
     )

@@ -3,6 +3,7 @@ SPH particles with their velocities, through the operator; the Geometry Nodes ar
 the vectors put them, a colour per magnitude, saved and reopened, rendered in Cycles."""
 
 import numpy as np
+from render_checks import pixels_added_by
 
 from tolerances import GLYPH_TIP
 
@@ -61,17 +62,9 @@ def test_arrows_on_a_grid_point_along_the_field(addon, scene, tmp_path):
     assert not np.allclose(colour[np.argmin(magnitude)], colour[np.argmax(magnitude)])  # by magnitude
     # F12 in Cycles shows them (the pixels where the render with them differs from without).
     scene = bpy.context.scene
-    scene.render.engine, scene.cycles.samples = "CYCLES", 4
+    scene.cycles.samples = 4
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 96, 72, 100
-    renders = []
-    for hidden in (False, True):
-        glyphs.hide_render = hidden
-        scene.render.filepath = str(tmp_path / f"g{hidden}.exr")
-        scene.render.image_settings.file_format = "OPEN_EXR"
-        bpy.ops.render.render(write_still=True)
-        image = bpy.data.images.load(scene.render.filepath)
-        renders.append(np.array(image.pixels[:]).reshape(72, 96, 4))
-    assert (np.abs(renders[0] - renders[1])[..., :3].max(axis=-1) > 0.05).sum() > 50
+    assert pixels_added_by(glyphs, scene, "CYCLES", tmp_path, 0.05).sum() > 50
 
 
 def test_arrows_on_particles_carry_their_velocities(addon, scene, tmp_path):

@@ -5,6 +5,7 @@ the particles (a uniform field linear in time: x0 + a t + b t^2 / 2, t in frames
 reopened, rendered in Cycles."""
 
 import numpy as np
+from render_checks import pixels_added_by
 
 from tolerances import PATHLINE_QUADRATIC
 
@@ -46,14 +47,6 @@ def test_pathlines_follow_the_movie(addon, scene, tmp_path):
         seeds = world if seeds is None else seeds
         np.testing.assert_allclose(world, seeds + A * k + B * k**2 / 2, atol=PATHLINE_QUADRATIC * 10)
     scene.frame_set(3)
-    scene.render.engine, scene.cycles.samples = "CYCLES", 4
+    scene.cycles.samples = 4
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 96, 72, 100
-    renders = []
-    for hidden in (False, True):
-        points.hide_render = hidden
-        scene.render.filepath = str(tmp_path / f"p{hidden}.exr")
-        scene.render.image_settings.file_format = "OPEN_EXR"
-        bpy.ops.render.render(write_still=True)
-        image = bpy.data.images.load(scene.render.filepath)
-        renders.append(np.array(image.pixels[:]).reshape(72, 96, 4))
-    assert (np.abs(renders[0] - renders[1])[..., :3].max(axis=-1) > 0.05).sum() > 5
+    assert pixels_added_by(points, scene, "CYCLES", tmp_path, 0.05).sum() > 5

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from render_checks import pixels_added_by
 
 from tolerances import (
     SPH_GPU_VS_CPU_REL,
@@ -32,25 +33,6 @@ def _rotating_snapshot(path: Path, n: int = 6000, seed: int = 9) -> Path:
         g["Masses"] = np.full(len(positions), 1.0 / len(positions))
         g["Velocities"] = velocities
     return path
-
-
-def _render(scene, engine: str, out: Path) -> np.ndarray:
-    import bpy
-
-    scene.render.engine = engine
-    scene.render.filepath = str(out)
-    scene.render.image_settings.file_format = "OPEN_EXR"
-    bpy.ops.render.render(write_still=True)
-    image = bpy.data.images.load(str(out))
-    try:
-        pixels = np.array(image.pixels[:], dtype=np.float32).reshape(image.size[1], image.size[0], 4)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels[::-1]
-
-
-def _line_pixels(with_lines: np.ndarray, without: np.ndarray) -> np.ndarray:
-    return np.abs(with_lines[..., :3] - without[..., :3]).max(axis=-1) > STREAMLINE_PIXEL_DIFFERENCE
 
 
 def _dilated(mask: np.ndarray) -> np.ndarray:
@@ -141,11 +123,7 @@ def test_cycles_eevee_and_the_volviz_engine_draw_the_lines_at_the_same_pixels(ad
     box = _projected_box(scene, volume)
     masks = {}
     for engine in ("CYCLES", "VOLVIZ", "BLENDER_EEVEE"):
-        with_lines = _render(scene, engine, tmp_path / f"{engine}_lines.exr")
-        lines.hide_render = True
-        without = _render(scene, engine, tmp_path / f"{engine}_volume.exr")
-        lines.hide_render = False
-        masks[engine] = _line_pixels(with_lines, without)
+        masks[engine] = pixels_added_by(lines, scene, engine, tmp_path, STREAMLINE_PIXEL_DIFFERENCE)
         assert masks[engine].sum() > 100, engine
         assert (masks[engine] & box).sum() == masks[engine].sum(), engine
     cycles = masks["CYCLES"]
