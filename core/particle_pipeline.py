@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import defaults
+from .errors import MemoryLimit
 from .memory_budget import SPH_BYTES_PER_PARTICLE, SPH_BYTES_PER_VOXEL, check_resample_fits
 from .particle_readers import read_particles
 from .particles import DENSITY_FIELD
@@ -37,6 +38,8 @@ from .sph_grid import ResampleGrid, ResampleResult, grid_record, make_grid, supp
 from .vector_fields import VectorVolume
 from .volume import Volume
 
+# What a refusal for memory suggests (``sph_out_of_core``).
+OUT_OF_CORE_HINT = "an HDF5 snapshot resamples out of core within a budget: --memory-budget SIZE"
 # Particles per step of the CPU reference (a progress step, and a point to cancel at).
 CPU_CHUNK = 100_000
 
@@ -112,17 +115,20 @@ def particle_steps(
         notes += estimated
     timings["estimate"] = time.perf_counter() - t
     t = time.perf_counter()
-    if grid is None:
-        lo, hi = bounds if bounds is not None else support_bounds(particles)
-        grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
-    check_resample_fits(
-        grid.shape,
-        len(fields) + 3 * len(vectors),
-        SPH_BYTES_PER_VOXEL,
-        len(particles.masses) * SPH_BYTES_PER_PARTICLE,
-        what=f"resampling {len(particles.masses):,} particles",
-        path=getattr(source, "path", None),
-    )
+    try:
+        if grid is None:
+            lo, hi = bounds if bounds is not None else support_bounds(particles)
+            grid = make_grid(lo, hi, resolution=resolution, voxel_size=voxel_size)
+        check_resample_fits(
+            grid.shape,
+            len(fields) + 3 * len(vectors),
+            SPH_BYTES_PER_VOXEL,
+            len(particles.masses) * SPH_BYTES_PER_PARTICLE,
+            what=f"resampling {len(particles.masses):,} particles",
+            path=getattr(source, "path", None),
+        )
+    except MemoryLimit as err:
+        raise MemoryLimit(f"{err.reason}; {OUT_OF_CORE_HINT}", path=err.path, element=err.element) from None
     plan = plan_deposit(particles, grid, [*fields, *map(vector_request, vectors.values())], settings)
     timings["plan"] = time.perf_counter() - t
     t = time.perf_counter()

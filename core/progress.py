@@ -70,18 +70,24 @@ def run_steps(steps, on_step=None):
             on_step(*progress)
 
 
-def run_with_progress(steps, label: str, show: bool = True, stage: str | None = None):
+def run_with_progress(steps, label: str, show: bool = True, stage: str | None = None, by_stage: bool = False):
     """Run a step generator with a command-line progress bar (its last two values,
-    done and total); with ``stage``, only that stage's steps move the bar. Its result."""
-    bar, last = None, [None]
+    done and total); with ``stage``, only that stage's steps move the bar; ``by_stage``: a
+    bar for each stage in turn, labelled with it. Its result."""
+    bar, last, shown = None, [None], [None]
 
     def update(*progress):
         nonlocal bar
         if stage is not None and progress[0] != stage:
             return
         done, total = progress[-2:]
+        if by_stage and bar is not None and progress[0] != shown[0]:
+            bar.update(bar.total)
+            bar.__exit__(None, None, None)
+            bar = None
         if bar is None:
-            bar = _BAR.get()(label, total).__enter__()
+            shown[0] = progress[0]
+            bar = _BAR.get()(f"{label}: {progress[0]}" if by_stage else label, total).__enter__()
         bar.total = max(1, int(total))  # work that plans as it goes (a check adding runs) moves its total
         bar.update(done)
         last[0] = done

@@ -159,6 +159,9 @@ class DepositPlan:
     levels: tuple[LevelBatch, ...]
     total_mass: float
     outside: int  # particles whose support misses the grid entirely
+    # The passes hand back each quantity's sum (named by quantity_names) unfinished: the
+    # out-of-core deposit adds a tile's chunks of particles before it finishes them.
+    raw: bool = False
 
 
 @dataclass
@@ -254,8 +257,11 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
     centre = np.empty((3, len(h)))
     np.subtract(particles.positions.T, np.asarray(grid.origin)[:, None], out=centre)
     centre /= spacing[:, None]
-    touches = _touching(centre, h, spacing, grid.shape)
+    touches = touching_grid(centre, h, spacing, grid.shape)
     outside = int(len(h) - np.count_nonzero(touches))
+    output = tuple(n.removesuffix(VECTOR_MARK) for n in names if not n.startswith("__"))
+    if outside == len(h):  # none reaches the grid (a tile of the out-of-core deposit, say)
+        return DepositPlan(grid, settings, names, output, (), float(particles.masses.sum()), outside)
     if math.isinf(settings.level_h):
         level = np.zeros(len(h), dtype=np.int64)
     else:  # floor(log2(h / (level_h voxels))) as frexp's exponent - 1 (0 for h = 0)
@@ -290,11 +296,10 @@ def plan_deposit(particles: Particles, grid: ResampleGrid, fields, settings: Dep
         part = slice(int(start), int(stop))
         batch = (centre[part], hp[part], sub[part], explicit[part], quantities[part])
         batches.append(LevelBatch(int(lv), grid.level(int(lv)), *batch))
-    output = tuple(n.removesuffix(VECTOR_MARK) for n in names if not n.startswith("__"))
     return DepositPlan(grid, settings, names, output, tuple(batches), float(particles.masses.sum()), outside)
 
 
-def _touching(centre: np.ndarray, h: np.ndarray, spacing: np.ndarray, shape) -> np.ndarray:
+def touching_grid(centre: np.ndarray, h: np.ndarray, spacing: np.ndarray, shape) -> np.ndarray:
     """(n,) bool: the particles whose support overlaps the grid. All of them when every
     centre lies in it (the usual bounds: a few reductions, not seven passes an axis)."""
     upper = np.asarray(shape) - 0.5
@@ -544,24 +549,37 @@ def _ratio(values: np.ndarray, weight: np.ndarray, floor: float) -> np.ndarray:
     return np.divide(values, weight, out=np.zeros_like(values), where=keep)
 
 
+def mass_floor(settings: DepositSettings, total_mass: float, grid: ResampleGrid) -> float:
+    """The mass density a voxel needs for a mass-weighted mean: min_weight of the particles'
+    mean over the grid."""
+    grid_volume = max(grid.voxel_volume * float(np.prod(grid.shape)), 1e-300)
+    return settings.min_weight * total_mass / grid_volume
+
+
 def finish(plan: DepositPlan, combined: np.ndarray) -> dict:
-    """Output grids (name -> (nx, ny, nz) float32) from the combined quantities."""
-    names = plan.quantity_names
+    """Output grids (name -> (nx, ny, nz) float32) from the combined quantities; a ``raw``
+    plan's quantities as they are (name -> float32 sum)."""
+    if plan.raw:
+        return {name: np.asarray(combined[q], dtype=np.float32) for q, name in enumerate(plan.quantity_names)}
+    floor = mass_floor(plan.settings, plan.total_mass, plan.grid)
+    return finish_quantities(plan.quantity_names, combined, plan.settings, floor)
+
+
+def finish_quantities(names, combined, settings: DepositSettings, floor: float) -> dict:
+    """``finish`` of quantities ``names`` summed in ``combined`` ((Q, *shape)), the mass
+    floor of the vector means given (``mass_floor`` of the whole grid)."""
     grids = {}
     weight = combined[names.index("__weight")] if "__weight" in names else None
     mass = combined[names.index(MASS_WEIGHT)] if MASS_WEIGHT in names else None
-    # The mass density a voxel needs for a mean: min_weight of the particles' mean over the grid.
-    grid_volume = max(plan.grid.voxel_volume * float(np.prod(plan.grid.shape)), 1e-300)
-    mass_floor = plan.settings.min_weight * plan.total_mass / grid_volume
     for q, name in enumerate(names):
         if name.startswith("__"):
             continue
         values = combined[q]
         if name.endswith(VECTOR_MARK):
-            values = _ratio(values, mass, mass_floor)
+            values = _ratio(values, mass, floor)
             name = name.removesuffix(VECTOR_MARK)
         elif weight is not None and name != DENSITY_FIELD:
-            values = _ratio(values, weight, plan.settings.min_weight)
+            values = _ratio(values, weight, settings.min_weight)
         grids[name] = values.astype(np.float32, copy=False)
     return grids
 

@@ -71,8 +71,10 @@ def parse_bounds(text: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(values[:3]), np.array(values[3:])
 
 
-def make_grid(lo, hi, *, resolution: int | None = None, voxel_size=None) -> ResampleGrid:
-    """The grid over [lo, hi] at ``resolution`` voxels along the longest side, or at ``voxel_size``."""
+def make_grid(lo, hi, *, resolution: int | None = None, voxel_size=None, dense: bool = True) -> ResampleGrid:
+    """The grid over [lo, hi] at ``resolution`` voxels along the longest side, or at ``voxel_size``;
+    refused where it has more voxels than VolViz holds or, ``dense``, where its float32 array
+    cannot be allocated now (an out-of-core deposit holds it a tile at a time)."""
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     if lo.shape != (3,) or hi.shape != (3,) or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise VolVizError("bounds must be six finite numbers", element="bounds")
@@ -95,7 +97,7 @@ def make_grid(lo, hi, *, resolution: int | None = None, voxel_size=None) -> Resa
         spacing = np.full(3, extent.max() / int(resolution))
     # A tolerance so that an extent of exactly N voxels gives N, not N + 1.
     shape = np.maximum(1, np.ceil(extent / spacing - 1e-9)).astype(int)
-    check_allocation(tuple(int(n) for n in shape), None, "grid")
+    check_allocation(tuple(int(n) for n in shape), None, "grid", bytes_per_voxel=None if dense else 0)
     return ResampleGrid(tuple(lo + 0.5 * spacing), tuple(spacing), tuple(int(n) for n in shape))
 
 

@@ -87,6 +87,14 @@ def add_parser(sub) -> None:
         default=None,
         help="most sub-points per axis for particles below a voxel when --box-h 0",
     )
+    sph.add_argument(
+        "--memory-budget",
+        default=None,
+        metavar="SIZE",
+        help="read the snapshot out of core within SIZE of memory (e.g. 4G): HDF5 snapshots larger than memory, "
+        "read in slices, binned to tiles on disk and deposited a tile at a time into a sparse VDB (smoothing "
+        "lengths must be in the file)",
+    )
     add_json(sph)
     sph.set_defaults(func=run)
 
@@ -116,6 +124,8 @@ def run(args) -> dict:
         box_h=args.box_h,
         subsamples=args.subsamples,
     )
+    if args.memory_budget is not None:
+        return _run_out_of_core(args, source, settings, fields, vectors)
     result = resample_particles(
         source,
         settings,
@@ -170,3 +180,56 @@ def run(args) -> dict:
         "report": report,
         "timings": result.timings,
     }
+
+
+def _run_out_of_core(args, source, settings, fields, vectors) -> dict:
+    """``--memory-budget``: the out-of-core deposit into a sparse VDB, linked into --blend's scene."""
+    from ...addon.bridge.import_grid import object_with_default_tf, read_volumes
+    from ...addon.bridge.particles_out_of_core import resample_out_of_core
+    from ...api.resample import grid_size
+    from ...core.sph_grid import parse_bounds
+    from ...core.sph_out_of_core import parse_budget
+
+    resolution, voxel_size = grid_size(args.resolution, args.voxel_size)
+    result, vdb_path = resample_out_of_core(
+        source,
+        parse_budget(args.memory_budget),
+        args.out,
+        backend=args.backend,
+        fields=fields,
+        vectors=vectors,
+        settings=settings,
+        resolution=resolution,
+        voxel_size=voxel_size,
+        bounds=parse_bounds(args.bounds) if args.bounds else None,
+        show_progress=True,
+    )
+    outputs = {"vdb": str(vdb_path)}
+    scene = blend_scene(args)
+    if scene is not None:
+        # The VDB as the preview draws it (a cloud too big for its dense box as its bricks).
+        shown = next(v for v in read_volumes(vdb_path, sparse=True) if v.field_name == result.fields[0])
+        obj = object_with_default_tf(
+            scene.collection,
+            vdb_path,
+            shown,
+            args.input.name.split(".")[0],
+            source=args.input,
+            log_scale=args.log_scale,
+        )
+        save_scene(scene, args)
+        outputs.update(blend=str(args.blend), objects=[obj.name])
+    report = result.report.as_dict()
+    for note in report["notes"]:
+        print(f"note: {note}", file=sys.stderr)
+    return {
+        "command": "resample-sph",
+        "inputs": {"file": str(args.input), "fields": list(fields), "vectors": list(vectors), "kernel": args.kernel,
+                   "backend": args.backend, "quality": args.quality, "memory_budget": parse_budget(args.memory_budget)},
+        "outputs": outputs,
+        "grid": {"origin": list(result.grid.origin), "voxel_size": list(result.grid.spacing),
+                 "shape": list(result.grid.shape)},
+        "out_of_core": {"tile": result.tiling.tile, "apron": result.tiling.pad, "planned_bytes": result.planned_bytes},
+        "report": report,
+        "timings": result.timings,
+    }  # fmt: skip

@@ -131,7 +131,7 @@ def _values(dataset, path) -> np.ndarray:
     if nbytes > available_memory_bytes() // 2:
         raise VolVizError(
             f"declares {dataset.shape} values of {dataset.dtype} ({nbytes / 2**30:.1f} GiB), past half the "
-            "memory available: refused before reading",
+            "memory available: refused before reading (resample it out of core: --memory-budget SIZE)",
             path=path,
             element=name,
         )
