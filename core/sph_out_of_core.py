@@ -306,6 +306,7 @@ def out_of_core_steps(
     bounds=None,
     grid: ResampleGrid | None = None,
     scratch: Path | None = None,
+    run_tiles=None,
 ):
     """Yields (stage, done, total); returns an OutOfCoreResult (the grids went to ``sink``).
 
@@ -316,7 +317,11 @@ def out_of_core_steps(
         tile at a time, a vector as its components (``vector_components`` of the file's name).
         The sink is the result's ``sink``.
     budget : bytes this work may hold at once (the slices, a tile, its particles, the result)
+    run_tiles : (jobs, resample) -> a generator of rows done and TileOutputs: where the tiles
+        are deposited (default ``local_tiles``, here one after another; a Dask cluster's)
+    scratch : the folder for the tiles' scratch files (they must be readable where the tiles run)
     """
+    run_tiles = run_tiles or local_tiles
     settings = settings or DepositSettings()
     timings, notes = {}, []
     t = time.perf_counter()
@@ -366,9 +371,8 @@ def out_of_core_steps(
             )
         chunk = max(MIN_CHUNK, min(chunk, (working - tile_bytes) // particle_bytes))
         t = time.perf_counter()
-        report = yield from _deposit_tiles(
-            rows, probe, scan, tiling, written, folder, chunk, resample, sink, requested, settings
-        )
+        jobs = _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings)
+        report = yield from _deposit_tiles(rows, scan, tiling, jobs, run_tiles, resample, sink, requested)
         timings["deposit"] = time.perf_counter() - t
     finally:
         shutil.rmtree(folder, ignore_errors=True)
@@ -401,41 +405,98 @@ class _TileSum:
             self.per_level[level] = self.per_level.get(level, 0) + n
 
 
+@dataclass(frozen=True)
+class TileJob:
+    """One tile's deposit, all it needs (a Dask worker gets it whole): its scratch rows, where
+    they go, how they deposit and finish."""
+
+    path: str  # the tile's scratch file
+    rows: int
+    columns: tuple
+    like: Particles  # a particle of the file: its units, path and length unit
+    grid: ResampleGrid  # the padded tile's grid
+    cut: tuple  # the tile's own voxels within it (slices)
+    first: tuple  # the tile's first voxel in the whole grid
+    fields: tuple  # the requested fields (vector requests included)
+    settings: DepositSettings
+    floor: float  # the whole grid's mass floor
+    chunk: int
+
+
+@dataclass
+class TileOutput:
+    first: tuple
+    grids: dict  # name -> the tile's own voxels, float32 (empty where no particle reached it)
+    point_masses: int
+    per_level: dict
+
+
+def tile_steps(job: TileJob, resample):
+    """Steps (rows of the tile done); returns its TileOutput. The scratch file is removed."""
+    width = sum(w for _, w in job.columns)
+    make_plan = partial(_tile_plan, columns=job.columns, like=job.like, grid=job.grid, fields=job.fields,
+                        settings=job.settings)  # fmt: skip
+    tile_sum = _TileSum(job.grid.shape)
+    yield from _chunked_deposit(Path(job.path), job.rows, width, job.chunk, make_plan, resample, tile_sum.add)
+    Path(job.path).unlink(missing_ok=True)
+    grids = {}
+    if tile_sum.acc is not None:
+        finished = finish_quantities(tile_sum.names, tile_sum.acc, job.settings, job.floor)
+        grids = {name: np.ascontiguousarray(values[job.cut]) for name, values in finished.items()}
+    return TileOutput(job.first, grids, tile_sum.point_masses, tile_sum.per_level)
+
+
+def local_tiles(jobs, resample):
+    """The tiles deposited here, one after another: yields rows done (over all jobs) and each
+    TileOutput as it is made (the protocol of ``out_of_core_steps``' ``run_tiles``)."""
+    done = 0
+    for job in jobs:
+        steps = tile_steps(job, resample)
+        while True:
+            try:
+                step = next(steps)
+            except StopIteration as finished:
+                output = finished.value
+                break
+            yield done + step
+        done += job.rows
+        yield output
+
+
 def _tile_plan(table, *, columns, like, grid, fields, settings):
     return replace(plan_deposit(_particles_of(table, columns, like), grid, fields, settings), raw=True)
 
 
-def _deposit_tiles(rows, probe, scan, tiling, written, folder, chunk, resample, sink, requested, settings):
-    """Steps ("deposit", rows done, rows binned) over the tiles; returns the ResampleReport."""
-    grid = tiling.grid
-    width = sum(w for _, w in scan.columns)
-    floor = mass_floor(settings, scan.total_mass, grid)
-    total = sum(written.values())
-    done, point_masses, mass_on_grid, per_level = 0, 0, 0.0, {}
+def _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings) -> list:
+    floor = mass_floor(settings, scan.total_mass, tiling.grid)
+    jobs = []
     for tile in sorted(written):
         index = np.unravel_index(tile, tiling.counts)
         lo, hi = tiling.padded(index)
-        sub = tiling.sub_grid(lo, hi)
-        make_plan = partial(_tile_plan, columns=scan.columns, like=probe, grid=sub, fields=requested, settings=settings)
-        tile_sum = _TileSum(sub.shape)
-        path = folder / f"{tile}.rows"
-        for step in _chunked_deposit(path, written[tile], width, chunk, make_plan, resample, tile_sum.add):
-            yield "deposit", done + step, total
-        done += written[tile]
-        path.unlink(missing_ok=True)
-        point_masses += tile_sum.point_masses
-        for level, n in tile_sum.per_level.items():
-            per_level[level] = per_level.get(level, 0) + n
-        if tile_sum.acc is None:
-            continue
-        grids = finish_quantities(tile_sum.names, tile_sum.acc, settings, floor)
-        del tile_sum
         own_lo, own_hi = tiling.own(index)
         cut = tuple(slice(int(a - p), int(b - p)) for a, b, p in zip(own_lo, own_hi, lo, strict=True))
-        grids = {name: np.ascontiguousarray(values[cut]) for name, values in grids.items()}
-        if DENSITY_FIELD in grids:
-            mass_on_grid += float(grids[DENSITY_FIELD].sum(dtype=np.float64)) * grid.voxel_volume
-        sink(own_lo, grids)
+        jobs.append(TileJob(str(folder / f"{tile}.rows"), written[tile], scan.columns, probe, tiling.sub_grid(lo, hi),
+                            cut, tuple(int(v) for v in own_lo), tuple(requested), settings, floor, chunk))  # fmt: skip
+    return jobs
+
+
+def _deposit_tiles(rows, scan, tiling, jobs, run_tiles, resample, sink, requested):
+    """Steps ("deposit", rows done, rows binned) over the tiles; returns the ResampleReport."""
+    grid = tiling.grid
+    total = sum(job.rows for job in jobs)
+    point_masses, mass_on_grid, per_level = 0, 0.0, {}
+    for item in run_tiles(jobs, resample):
+        if not isinstance(item, TileOutput):
+            yield "deposit", int(item), total
+            continue
+        point_masses += item.point_masses
+        for level, n in item.per_level.items():
+            per_level[level] = per_level.get(level, 0) + n
+        if not item.grids:
+            continue
+        if DENSITY_FIELD in item.grids:
+            mass_on_grid += float(item.grids[DENSITY_FIELD].sum(dtype=np.float64)) * grid.voxel_volume
+        sink(np.asarray(item.first), item.grids)
     outside = _outside(rows, scan, grid)
     mass = mass_on_grid if DENSITY_FIELD in requested else float("nan")
     report = ResampleReport(scan.total_mass, mass, scan.count, outside, point_masses, per_level)

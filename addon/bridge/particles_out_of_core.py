@@ -10,18 +10,20 @@ unit in the metadata.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from ...core import defaults
-from ...core.errors import VolVizError
+from ...core.errors import OptionError, VolVizError
 from ...core.particle_pipeline import ParticleSource
 from ...core.particle_readers import particle_format_for
 from ...core.particle_readers.hdf5_chunks import HDF5Rows
-from ...core.progress import run_with_progress
+from ...core.progress import run_steps, run_with_progress
 from ...core.sph_deposit import DepositSettings, vector_components
-from ...core.sph_out_of_core import OutOfCoreResult, out_of_core_steps
+from ...core.sph_out_of_core import OutOfCoreResult, out_of_core_steps, tile_steps
+from .dask_bake import open_client
 from .resample_passes import sph_pass
 from .vdb_format import (
     DATA_MAX_METADATA,
@@ -96,10 +98,16 @@ def resample_out_of_core(
     voxel_size=None,
     bounds=None,
     show_progress: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> tuple[OutOfCoreResult, Path]:
     """Resample a snapshot larger than memory within ``budget`` bytes into ``vdb_path``
     (default: beside it); (the result, the VDB written). Only HDF5 snapshots are read in
-    slices; smoothing lengths (and densities, for fields other than density) must be in it."""
+    slices; smoothing lengths (and densities, for fields other than density) must be in it.
+
+    workers / scheduler : deposit the tiles on a local Dask cluster of ``workers`` processes
+    or on the cluster of ``scheduler`` (its workers must read this machine's scratch folder);
+    each worker holds a tile within the budget, as this process does."""
     path = Path(source.path)
     if particle_format_for(path, source.format_name).name != "hdf5":
         raise VolVizError(
@@ -109,14 +117,65 @@ def resample_out_of_core(
         )
     vdb_path = vdb_output_path(path, vdb_path)
     with HDF5Rows(path, columns=source.columns, part_type=source.part_type, fields=fields, vectors=vectors) as rows:
-        steps = out_of_core_steps(
-            rows, sph_pass(backend), TiledVDB, fields=fields, vectors=vectors, settings=settings, budget=budget,
-            resolution=resolution, voxel_size=voxel_size, bounds=bounds,
-        )  # fmt: skip
-        result = run_with_progress(steps, "resample-sph", show=show_progress, by_stage=True)
+        with _tile_runner(backend, workers, scheduler) as run_tiles:
+            steps = out_of_core_steps(
+                rows, sph_pass(backend), TiledVDB, fields=fields, vectors=vectors, settings=settings, budget=budget,
+                resolution=resolution, voxel_size=voxel_size, bounds=bounds, run_tiles=run_tiles,
+            )  # fmt: skip
+            result = run_with_progress(steps, "resample-sph", show=show_progress, by_stage=True)
         probe = rows.read(0, 1)
     units = {name: probe.units.get(name, "") for name in result.fields}
     units.update({name: probe.units.get(key, "") for name, key in result.vectors.items()})
     units.update({f"{name}_magnitude": units[name] for name in result.vectors})
     result.sink.write(vdb_path, result.grid.index_to_world, units, probe.length_unit, probe.metres_per_unit)
     return result, vdb_path
+
+
+@contextmanager
+def _tile_runner(backend: str, workers: int | None, scheduler: str | None):
+    """None (the tiles deposited here) or a runner over a Dask cluster, closed after."""
+    if workers is None and scheduler is None:
+        yield None
+        return
+    if backend != "cpu":
+        # gpu.init in a Dask worker's task thread gets no EGL surface (EGL_BAD_MATCH) and the
+        # first dispatch kills the worker: the tiles run the CPU pass there.
+        raise OptionError(
+            "the GPU pass does not start in a Dask worker's thread: spread the tiles with --backend cpu, or deposit "
+            "them here on the GPU (without --workers / --scheduler)",
+            element="--workers" if workers is not None else "--scheduler",
+        )
+    client, cluster = open_client(scheduler, workers)
+    try:
+        yield dask_tiles(client, backend)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def dask_tiles(client, backend: str):
+    """``out_of_core_steps``' run_tiles on a Dask client: a task a tile (``tile_task``), the
+    outputs taken as they finish (a task lost with its worker runs again elsewhere)."""
+    import distributed
+
+    def run(jobs, _resample):
+        futures = {
+            client.submit(
+                tile_task, job, backend, key=f"volviz-tile-{i}-{Path(job.path).name}", pure=False, retries=2
+            ): job
+            for i, job in enumerate(jobs)
+        }
+        done = 0
+        for future in distributed.as_completed(futures):
+            output = future.result()
+            done += futures[future].rows
+            yield done
+            yield output
+
+    return run
+
+
+def tile_task(job, backend: str):
+    """One tile on a worker: its pass started there."""
+    return run_steps(tile_steps(job, sph_pass(backend)))

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ...core import defaults
+from ...core.errors import OptionError
 from ...core.sph_deposit import MAX_BOX_H, QUALITY_PRESETS, DepositSettings
 from ...core.sph_estimates import DEFAULT_NEIGHBOURS, SMOOTHING_METHODS
 from ..options import KERNEL_NAMES, add_json, add_look, blend_scene, literal, save_scene
@@ -95,6 +96,13 @@ def add_parser(sub) -> None:
         "read in slices, binned to tiles on disk and deposited a tile at a time into a sparse VDB (smoothing "
         "lengths must be in the file)",
     )
+    cluster = sph.add_mutually_exclusive_group()
+    cluster.add_argument(
+        "--workers", type=int, default=None, help="with --memory-budget: deposit the tiles on a local Dask cluster"
+    )
+    cluster.add_argument(
+        "--scheduler", default=None, help="with --memory-budget: deposit the tiles on this Dask scheduler's workers"
+    )
     add_json(sph)
     sph.set_defaults(func=run)
 
@@ -126,6 +134,9 @@ def run(args) -> dict:
     )
     if args.memory_budget is not None:
         return _run_out_of_core(args, source, settings, fields, vectors)
+    if args.workers is not None or args.scheduler is not None:
+        raise OptionError("--workers and --scheduler spread an out-of-core deposit: give --memory-budget too",
+                          element="command line")  # fmt: skip
     result = resample_particles(
         source,
         settings,
@@ -203,6 +214,8 @@ def _run_out_of_core(args, source, settings, fields, vectors) -> dict:
         voxel_size=voxel_size,
         bounds=parse_bounds(args.bounds) if args.bounds else None,
         show_progress=True,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
     outputs = {"vdb": str(vdb_path)}
     scene = blend_scene(args)
