@@ -272,14 +272,31 @@ def bin_rows(rows, scan: Scan, tiling: Tiling, chunk: int, folder: Path):
     return written
 
 
-def _chunked_deposit(path: Path, n: int, width: int, chunk: int, make_plan, resample, accumulate):
-    """Steps (rows of the tile done) over a tile's rows a chunk at a time: each planned, run
-    through the pass and added up."""
+def _spilled_rows(path, width: int):
+    """(start, count) -> float64 rows of a tile's scratch file."""
+
+    def read(start: int, count: int) -> np.ndarray:
+        table = np.fromfile(path, dtype=np.float64, count=count * width, offset=start * width * 8)
+        return table.reshape(count, width)
+
+    return read
+
+
+def _file_rows(rows, columns):
+    """(start, count) -> float64 rows read from the file itself (a grid of one tile: no scratch)."""
+
+    def read(start: int, count: int) -> np.ndarray:
+        return _rows_of(rows.read(start, start + count), columns)
+
+    return read
+
+
+def _chunked_deposit(read_table, n: int, chunk: int, make_plan, resample, accumulate):
+    """Steps (rows of the tile done) over a tile's rows a chunk at a time (``read_table(start,
+    count)``): each planned, run through the pass and added up."""
     for start in range(0, n, chunk):
         count = min(chunk, n - start)
-        table = np.fromfile(path, dtype=np.float64, count=count * width, offset=start * width * 8).reshape(count, width)
-        plan = make_plan(table)
-        del table
+        plan = make_plan(read_table(start, count))
         if plan.levels:
             steps = resample(plan)
             while True:
@@ -321,7 +338,6 @@ def out_of_core_steps(
         are deposited (default ``local_tiles``, here one after another; a Dask cluster's)
     scratch : the folder for the tiles' scratch files (they must be readable where the tiles run)
     """
-    run_tiles = run_tiles or local_tiles
     settings = settings or DepositSettings()
     timings, notes = {}, []
     t = time.perf_counter()
@@ -352,9 +368,18 @@ def out_of_core_steps(
     scratch = Path(scratch) if scratch is not None else volviz_cache_folder("out_of_core")
     scratch.mkdir(parents=True, exist_ok=True)
     folder = Path(tempfile.mkdtemp(prefix=f"sph-{os.getpid()}-", dir=scratch))
+    # One tile holds the grid (the usual case for grids that fit and particles that do not):
+    # deposited straight from the file, a chunk at a time, with no scratch files to write and
+    # read back. Spread over workers, the tiles always go through scratch files.
+    direct = int(np.prod(tiling.counts)) == 1 and run_tiles is None
     try:
         t = time.perf_counter()
-        written = yield from bin_rows(rows, scan, tiling, scan_chunk, folder)
+        if direct:
+            written = {0: scan.count}
+            run_tiles = partial(local_tiles, read_table=_file_rows(rows, scan.columns))
+        else:
+            written = yield from bin_rows(rows, scan, tiling, scan_chunk, folder)
+        run_tiles = run_tiles or local_tiles
         timings["bin"] = time.perf_counter() - t
         tile_voxels = sum(int(np.prod(np.subtract(*tiling.own(np.unravel_index(i, tiling.counts))[::-1])))
                           for i in written)  # fmt: skip
@@ -371,17 +396,21 @@ def out_of_core_steps(
             )
         chunk = max(MIN_CHUNK, min(chunk, (working - tile_bytes) // particle_bytes))
         t = time.perf_counter()
-        jobs = _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings)
+        jobs = _tile_jobs(probe, scan, tiling, written, None if direct else folder, chunk, requested, settings)
         report = yield from _deposit_tiles(rows, scan, tiling, jobs, run_tiles, resample, sink, requested)
         timings["deposit"] = time.perf_counter() - t
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     spilled = sum(written.values())
-    notes.append(
-        f"out of core: {len(written)} of {int(np.prod(tiling.counts))} tiles of {tiling.tile}^3 voxels (apron "
-        f"{tiling.pad}) hold particles; {spilled:,} rows binned for {scan.count:,} particles "
-        f"({spilled / max(1, scan.count):.3f} per particle); chunks of {chunk:,} particles"
-    )
+    if direct:
+        notes.append(f"out of core: one tile of {tiling.tile}^3 voxels, deposited from the file in chunks of "
+                     f"{chunk:,} particles")  # fmt: skip
+    else:
+        notes.append(
+            f"out of core: {len(written)} of {int(np.prod(tiling.counts))} tiles of {tiling.tile}^3 voxels (apron "
+            f"{tiling.pad}) hold particles; {spilled:,} rows binned for {scan.count:,} particles "
+            f"({spilled / max(1, scan.count):.3f} per particle); chunks of {chunk:,} particles"
+        )
     report.notes = notes + report.notes
     planned = result_bytes + tile_bytes + chunk * particle_bytes
     return OutOfCoreResult(grid, tuple(fields), vectors, report, tiling, notes, timings, planned, sink)
@@ -410,7 +439,7 @@ class TileJob:
     """One tile's deposit, all it needs (a Dask worker gets it whole): its scratch rows, where
     they go, how they deposit and finish."""
 
-    path: str  # the tile's scratch file
+    path: str | None  # the tile's scratch file (None: the rows come from the file itself)
     rows: int
     columns: tuple
     like: Particles  # a particle of the file: its units, path and length unit
@@ -431,14 +460,17 @@ class TileOutput:
     per_level: dict
 
 
-def tile_steps(job: TileJob, resample):
-    """Steps (rows of the tile done); returns its TileOutput. The scratch file is removed."""
+def tile_steps(job: TileJob, resample, read_table=None):
+    """Steps (rows of the tile done); returns its TileOutput. The rows come from its scratch
+    file (removed after), or from ``read_table(start, count)``."""
     width = sum(w for _, w in job.columns)
     make_plan = partial(_tile_plan, columns=job.columns, like=job.like, grid=job.grid, fields=job.fields,
                         settings=job.settings)  # fmt: skip
     tile_sum = _TileSum(job.grid.shape)
-    yield from _chunked_deposit(Path(job.path), job.rows, width, job.chunk, make_plan, resample, tile_sum.add)
-    Path(job.path).unlink(missing_ok=True)
+    read_table = read_table or _spilled_rows(job.path, width)
+    yield from _chunked_deposit(read_table, job.rows, job.chunk, make_plan, resample, tile_sum.add)
+    if job.path is not None:
+        Path(job.path).unlink(missing_ok=True)
     grids = {}
     if tile_sum.acc is not None:
         finished = finish_quantities(tile_sum.names, tile_sum.acc, job.settings, job.floor)
@@ -446,12 +478,12 @@ def tile_steps(job: TileJob, resample):
     return TileOutput(job.first, grids, tile_sum.point_masses, tile_sum.per_level)
 
 
-def local_tiles(jobs, resample):
+def local_tiles(jobs, resample, read_table=None):
     """The tiles deposited here, one after another: yields rows done (over all jobs) and each
     TileOutput as it is made (the protocol of ``out_of_core_steps``' ``run_tiles``)."""
     done = 0
     for job in jobs:
-        steps = tile_steps(job, resample)
+        steps = tile_steps(job, resample, read_table)
         while True:
             try:
                 step = next(steps)
@@ -475,8 +507,11 @@ def _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings)
         lo, hi = tiling.padded(index)
         own_lo, own_hi = tiling.own(index)
         cut = tuple(slice(int(a - p), int(b - p)) for a, b, p in zip(own_lo, own_hi, lo, strict=True))
-        jobs.append(TileJob(str(folder / f"{tile}.rows"), written[tile], scan.columns, probe, tiling.sub_grid(lo, hi),
-                            cut, tuple(int(v) for v in own_lo), tuple(requested), settings, floor, chunk))  # fmt: skip
+        path = None if folder is None else str(folder / f"{tile}.rows")
+        first = tuple(int(v) for v in own_lo)
+        job = TileJob(path, written[tile], scan.columns, probe, tiling.sub_grid(lo, hi), cut, first,
+                      tuple(requested), settings, floor, chunk)  # fmt: skip
+        jobs.append(job)
     return jobs
 
 

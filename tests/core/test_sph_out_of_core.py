@@ -164,3 +164,27 @@ def test_budget_sizes_parse():
     assert parse_budget(1000) == 1000
     with pytest.raises(VolVizError, match="memory"):
         parse_budget("lots")
+
+
+def test_a_grid_of_one_tile_is_deposited_straight_from_the_file(tmp_path):
+    # The budget holds the whole grid as one tile, not all the particles (chunks of them): no
+    # scratch file is written, and the field is the in-memory one.
+    path = write_clustered_snapshot(tmp_path / "snap.hdf5", n=30000)
+    settings = DepositSettings()
+    memory = in_memory(path, settings, ("density",), (), 32)
+    scratch = tmp_path / "scratch"
+    with HDF5Rows(path) as rows:
+        steps = out_of_core_steps(rows, cpu_resample, sink_for, budget=4 * 2**20, grid=memory.grid, scratch=scratch)
+        seen = set()
+        while True:
+            try:
+                stage, _done, _total = next(steps)
+            except StopIteration as finished:
+                ooc = finished.value
+                break
+            seen.add(stage)
+            assert not any(scratch.rglob("*.rows"))
+    assert ooc.tiling.counts == (1, 1, 1) and "bin" not in seen
+    (note,) = [note for note in ooc.report.notes if "one tile" in note]
+    assert int(note.rsplit("chunks of ", 1)[1].split()[0].replace(",", "")) < 30000, note
+    assert_same_field(ooc.sink.grids["density"], memory.volumes[0].data, "density")

@@ -159,6 +159,13 @@ SMOKES = {
         ),
         out_option=None,
     ),
+    "out_of_core_benchmark": Smoke(
+        ours=(
+            rf"^\| VolViz GPU, out of core \(16M budget\) \| 20,000 \| 24\^3 \| {NUMBER} \| {NUMBER} \|",
+            rf"^\| VolViz CPU, out of core, Dask \(2 workers\) \| 20,000 \| 24\^3 \| {NUMBER} \|",
+        ),
+        peers=(("sarracen", rf"^\| Sarracen sph_interpolate \(2 threads\) \| 20,000 \| 24\^3 \| {NUMBER} \|"),),
+    ),
     "scaling": Smoke(
         ours=(
             rf"^\| fe \| fe \| 216 \| {NUMBER} / ",
@@ -188,6 +195,7 @@ ORDER = [
     "texture_benchmark",
     "fe_benchmark",
     "streamline_benchmark",
+    "out_of_core_benchmark",
 ]
 MARKS = {"engines_benchmark": [pytest.mark.cycles], "first_frame_benchmark": [pytest.mark.cycles]}
 MARKS |= {"library_benchmark": [pytest.mark.cycles]}
