@@ -148,6 +148,8 @@ def main() -> None:
         ("composite", "2 spv + jitter", PreviewSettings(jitter=True)),
         ("composite", "0.5 spv (while moving)", PreviewSettings(samples_per_voxel=0.5)),
         ("mip", "2 spv", PreviewSettings(mode="mip")),
+        ("mip", "2 spv, range skipping without the bound", PreviewSettings(mode="mip", projection_bound=False)),
+        ("mip", "2 spv, no skipping", PreviewSettings(mode="mip", empty_skip=False)),
         ("mip", "0.5 spv (while moving)", PreviewSettings(mode="mip", samples_per_voxel=0.5)),
         ("minip", "2 spv", PreviewSettings(mode="minip")),
         ("average", "2 spv", PreviewSettings(mode="average")),

@@ -34,6 +34,8 @@ class PreviewSettings:
     jitter : randomise each ray's first step (against wood-grain artefacts)
     empty_skip : skip bricks of 8^3 voxels that cannot contribute: transparent under the TF
         (composite) or entirely below the threshold (iso, dvt); same image, faster
+    projection_bound : MIP and MinIP (with empty_skip) first walk the brick ranges for a value
+        the ray reaches for sure and pass over every brick beyond it; same image, faster
     clip_planes : up to MAX_CLIP_PLANES world-space planes (nx, ny, nz, d); the half-space n.p + d >= 0 is kept
     output_normals : 'iso' writes the world-space surface normal instead of a colour (for tests)
     pre_classification : composite classifies each voxel first and interpolates colour and
@@ -65,6 +67,7 @@ class PreviewSettings:
     shading: bool = True
     jitter: bool = False
     empty_skip: bool = True
+    projection_bound: bool = True
     clip_planes: tuple = ()
     output_normals: bool = False
     pre_classification: bool = False
@@ -138,6 +141,8 @@ class PreviewSettings:
             defines.append(("EMPTY_SKIP", "1"))
         if self.mode in ("mip", "minip") and self.empty_skip:
             defines.append(("RANGE_SKIP", "1"))
+            if self.projection_bound:
+                defines.append(("PROJECTION_BOUND", "1"))
         if self.mode == "iso" and self.isosurfaces:
             defines.append(("ISO_SURFACES", str(len(self.isosurfaces))))
         if self.mode == "iso" and (self.shading or self.output_normals):

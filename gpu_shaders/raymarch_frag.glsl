@@ -10,7 +10,8 @@
  *
  * Modes (exactly one is defined): MODE_COMPOSITE, MODE_MIP, MODE_MINIP,
  * MODE_AVERAGE, MODE_ISO, MODE_DVT. Effects, each compiled in only when on:
- * EARLY_TERMINATION, EMPTY_SKIP (composite, one isosurface, DVT), RANGE_SKIP (MIP, MinIP),
+ * EARLY_TERMINATION, EMPTY_SKIP (composite, one isosurface, DVT), RANGE_SKIP (MIP, MinIP;
+ * PROJECTION_BOUND: with a bound walked first),
  * SHADING (OUTPUT_NORMALS for tests), JITTER, CLIP_PLANES (a count), DEPTH_TEXTURE, LOG_SCALE,
  * PRE_CLASSIFICATION,
  * PRE_INTEGRATION, INTERPOLATE_STEPS (two time steps blended), HOLES (composite, MIP, MinIP,
@@ -601,7 +602,7 @@ bool skips_empty(Ray ray, Step at, inout float brick_exit, out float t_out)
  * (t_out: where the ray leaves it; the image stays bit-identical); else brick_exit becomes
  * where it ends. Over a sparse volume's absent bricks (the background) this is most of the
  * ray. */
-bool skips_range(Ray ray, Step at, float projected, inout float brick_exit, out float t_out)
+bool skips_range(Ray ray, Step at, float projected, float bound, inout float brick_exit, out float t_out)
 {
   t_out = brick_exit;
   if (at.t_mid >= brick_exit) {
@@ -609,9 +610,9 @@ bool skips_range(Ray ray, Step at, float projected, inout float brick_exit, out 
     vec2 range = texelFetch(range_tex, brick.zyx, 0).rg;
     t_out = box_exit(ray.origin, ray.inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
 #  ifdef MODE_MIP
-    bool unchanged = range.y <= projected;
+    bool unchanged = range.y <= projected || range.y < bound;
 #  else
-    bool unchanged = range.x >= projected;
+    bool unchanged = range.x >= projected || range.x > bound;
 #  endif
     if (unchanged) {
       return true;
@@ -619,6 +620,47 @@ bool skips_range(Ray ray, Step at, float projected, inout float brick_exit, out 
     brick_exit = t_out;
   }
   return false;
+}
+
+/* What the projection reaches for sure, from the brick ranges alone: every brick holding a
+ * step's midpoint gives the ray a sample within its range, so MIP's result is at least the
+ * largest of their minima (MinIP's at most the smallest of their maxima). Walking them costs
+ * a texel a brick; the march then passes over every brick whose whole range lies beyond the
+ * bound (strictly, less a margin for the trilinear sum's rounding): none of its samples can
+ * be the projection, which some sample of the bound's own brick reaches, so the image stays
+ * bit-identical. Where rays cross a bright core, the dimmer bricks in front of it are not
+ * sampled at all (range skipping alone samples every brick whose range passes the running
+ * value: most of a smooth field's front half). With holes a brick's samples may all be
+ * outside the field: no bound (nor without PROJECTION_BOUND, the benchmark's comparison). */
+float projection_bound(Ray ray, Steps steps)
+{
+#  ifdef MODE_MIP
+  float bound = -3.4e38;
+#  else
+  float bound = 3.4e38;
+#  endif
+#  if defined(PROJECTION_BOUND) && !defined(HOLES)
+  int i = 0;
+  while (i < steps.count) {
+    Step at = step_at(ray, steps, i);
+    ivec3 brick = brick_at(at.p);
+    vec2 range = texelFetch(range_tex, brick.zyx, 0).rg;
+#    ifdef MODE_MIP
+    bound = max(bound, range.x);
+#    else
+    bound = min(bound, range.y);
+#    endif
+    float t_out = box_exit(
+        ray.origin, ray.inv_dir, vec3(brick) / params.bricks.xyz, vec3(brick + 1) / params.bricks.xyz);
+    i = first_step_past(steps, i, t_out);
+  }
+#    ifdef MODE_MIP
+  bound -= 1e-5 * abs(bound);
+#    else
+  bound += 1e-5 * abs(bound);
+#    endif
+#  endif
+  return bound;
 }
 #endif
 
@@ -761,13 +803,21 @@ float march_projection(Ray ray, Steps steps)
 #  endif
 #  ifdef RANGE_SKIP
   float brick_exit = -1.0; /* where the current brick ends */
+  float bound = projection_bound(ray, steps);
+#  endif
+  /* The TF's colour stops changing where the normalised value clamps (at 1 for MIP, 0 for
+   * MinIP, the other way round for a falling scale): a ray that reaches it is done. */
+#  if defined(MODE_MIP) && !defined(LABELS)
+  float saturated = params.value_step.y > 0.0 ? 1.0 : 0.0;
+#  elif !defined(LABELS)
+  float saturated = params.value_step.y > 0.0 ? 0.0 : 1.0;
 #  endif
   int i = 0;
   while (i < steps.count) {
     Step at = step_at(ray, steps, i);
 #  ifdef RANGE_SKIP
     float t_out;
-    if (skips_range(ray, at, projected, brick_exit, t_out)) {
+    if (skips_range(ray, at, projected, bound, brick_exit, t_out)) {
       i = first_step_past(steps, i, t_out);
       continue;
     }
@@ -779,6 +829,11 @@ float march_projection(Ray ray, Steps steps)
       projected = max(projected, value);
 #  else
       projected = min(projected, value);
+#  endif
+#  ifndef LABELS
+      if (normalised(projected) == saturated) {
+        break;
+      }
 #  endif
     }
     i++;

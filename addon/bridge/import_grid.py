@@ -14,8 +14,10 @@ from pathlib import Path
 from ...core import defaults
 from ...core.label_maps import label_ids, label_masks
 from ...core.names import text_name
-from ...core.progress import run_steps
+from ...core.errors import MemoryLimit
+from ...core.progress import run_steps, run_with_progress
 from ...core.readers import read_grid, refuse_unused_options
+from ...core.sparse_volume import SparseVolume
 from ...core.transfer_function import TransferFunction
 from ...core.value_statistics import value_statistics
 from ...core.vdb_placement import is_vdb, magnified_for_vdb
@@ -104,17 +106,45 @@ def read_volumes(
         return read_vdb_placed(
             path, field_name, voxel_size=voxel_size, origin=origin, scale=scale, sparse=sparse, progress=progress
         )
-    volumes = read_grid(
-        path,
-        format_name=format_name,
-        voxel_size=voxel_size,
-        origin=origin,
-        field_name=field_name,
-        nonfinite=nonfinite,
-        scale=scale,
-        **format_options,
-    )
+    try:
+        volumes = read_grid(
+            path,
+            format_name=format_name,
+            voxel_size=voxel_size,
+            origin=origin,
+            field_name=field_name,
+            nonfinite=nonfinite,
+            scale=scale,
+            **format_options,
+        )
+    except MemoryLimit as refusal:
+        # Past memory as a dense array: a mappable file is read as its stored bricks.
+        return [read_past_memory(path, refusal, format_name=format_name, voxel_size=voxel_size, origin=origin,
+                                 field_name=field_name, nonfinite=nonfinite, scale=scale, progress=progress,
+                                 **format_options)]  # fmt: skip
     return [magnified_for_vdb(v) for v in volumes]  # what the VDB (and so Blender) can hold
+
+
+def read_past_memory(path: Path, refusal: MemoryLimit, *, format_name, voxel_size, origin, field_name, nonfinite,
+                     scale, progress: bool = False, **format_options) -> SparseVolume:  # fmt: skip
+    """A grid file too big for a dense array, as its stored bricks (``core.readers.sparse_grids``):
+    a memory-mapped .npy, raw or raw-encoded NRRD, kept within half the memory available
+    (the bricks and OpenVDB's copy of them). Any other file is refused as the dense read was."""
+    from ...core.memory_budget import available_memory_bytes
+    from ...core.readers import format_for
+    from ...core.readers.placement import Placement
+    from ...core.readers.sparse_grids import MAPPERS, sparse_steps
+
+    fmt = format_for(path, format_name)
+    if fmt.name not in MAPPERS:
+        raise refusal
+    if nonfinite != "refuse":
+        raise MemoryLimit(f"{refusal.reason}; read as bricks, a grid past memory takes no --nonfinite mask",
+                          path=refusal.path, element=refusal.element)  # fmt: skip
+    mapped = MAPPERS[fmt.name](path, Placement(voxel_size=voxel_size, origin=origin, scale=scale), field_name,
+                                **format_options)  # fmt: skip
+    steps = sparse_steps(mapped, available_memory_bytes() // 4)  # the bricks, and OpenVDB's copy of them
+    return run_with_progress(steps, f"{path.name}: bricks", show=progress)
 
 
 def _object_name(path: Path, volume: Volume, count: int) -> str:

@@ -9,7 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ...core.empty_space import BRICK
 from ...core.errors import VolVizError
+from ...core.sparse_volume import SparseVolume
 from ...core.vector_fields import carried_vector
 from ...core.volume import SHARED_INSIDE, Volume, inside_grid_name
 from .vdb_format import (
@@ -35,7 +37,7 @@ def write_vdb(path, volumes: list[Volume]) -> Path:
     (``Volume.vector``: a file's vector array, the volume its magnitude) has it written
     beside as a Vec3s grid named ``vector_name`` (``write_vector_vdb``).
     """
-    carried = [carried_vector(v) for v in volumes if v.vector is not None]
+    carried = [carried_vector(v) for v in volumes if getattr(v, "vector", None) is not None]
     if carried:
         return write_vector_vdb(path, carried, volumes)
     vdb = openvdb_module()
@@ -66,6 +68,9 @@ def _float_grids(vdb, path: Path, volumes: list[Volume]) -> list:
     """The float grids of ``volumes`` (with VolViz's metadata) and their inside masks."""
     grids = []
     for volume in volumes:
+        if isinstance(volume, SparseVolume):
+            grids.append(_sparse_grid(vdb, path, volume))
+            continue
         inside_zeros = volume.active & (volume.data == 0) if volume.zeros_inside and volume.active is not None else None
         grid = _ringed_grid(vdb, volume.data, inside_zeros)
         grid.name = volume.field_name
@@ -82,7 +87,25 @@ def _float_grids(vdb, path: Path, volumes: list[Volume]) -> list:
             grid[LENGTH_UNIT_METADATA] = str(volume.world_unit)
             grid[METRES_PER_UNIT_METADATA] = float(volume.world_scale)
         grids.append(grid)
-    return grids + _inside_grids(vdb, volumes, grids)
+    dense = [(v, g) for v, g in zip(volumes, grids, strict=True) if not isinstance(v, SparseVolume)]
+    return grids + _inside_grids(vdb, [v for v, _ in dense], [g for _, g in dense])
+
+
+def _sparse_grid(vdb, path: Path, volume: SparseVolume):
+    """A FloatGrid of a sparse volume's stored bricks (their own voxels, inside the box; the
+    background elsewhere), with its data box in the metadata. No ring of face copies: a
+    cloud's faces are its background."""
+    grid = vdb.FloatGrid(float(volume.background))
+    inside = np.minimum(BRICK, np.asarray(volume.shape) - BRICK * volume.coords)
+    for coord, brick, (nx, ny, nz) in zip(volume.coords, volume.bricks, inside, strict=True):
+        grid.copyFromArray(np.ascontiguousarray(brick[:nx, :ny, :nz]), ijk=tuple(int(c) * BRICK for c in coord))
+    grid.name = volume.field_name
+    _place(vdb, grid, volume.index_to_world, path, volume.field_name, min(volume.voxel_size))
+    if volume.units:
+        grid["units"] = volume.units
+    grid[DATA_MIN_METADATA] = (0, 0, 0)
+    grid[DATA_MAX_METADATA] = tuple(int(n) - 1 for n in volume.shape)
+    return grid
 
 
 def _place(vdb, grid, index_to_world: np.ndarray, path: Path, element: str, smallest_voxel: float) -> None:

@@ -5,7 +5,6 @@ voxel comes from one tile, whichever worker made it and whenever it came back)."
 from __future__ import annotations
 
 import numpy as np
-
 from snapshot_files import write_clustered_snapshot
 
 

@@ -67,10 +67,14 @@ def test_projections_of_a_linear_field(addon, gpu_info, mode, k_of):
 
 
 @pytest.mark.parametrize("mode", ["mip", "minip", "average"])
-def test_projections_match_the_cpu_reference(addon, gpu_info, mode):
+@pytest.mark.parametrize("top", [1.0, 0.3], ids=["tf over the values", "tf saturating"])
+def test_projections_match_the_cpu_reference(addon, gpu_info, mode, top):
+    # With the TF's range ending below the brightest values (0.3), MIP rays stop where the
+    # colour saturates (MinIP where it bottoms out, at the TF's 0): still the reference's colour.
     volume = analytic_fields.gaussian_blobs((20, 18, 16), size=2.0)
     cam = camera.Camera.perspective(camera.look_at((2.0, -2.6, 1.5), (0, 0, 0)), 32, 28, math.radians(40))
-    tf = transfer_function.TransferFunction((0.0, 1.0), ((0.0, (0, 0, 0)), (1.0, (1, 1, 1))), ((0, 1), (1, 1)))
+    lo = 0.0 if mode != "minip" or top == 1.0 else 0.05
+    tf = transfer_function.TransferFunction((lo, top), ((0.0, (0, 0, 0)), (1.0, (1, 1, 1))), ((0, 1), (1, 1)))
     # A sampled maximum falls short of the true one by ~ f'' ds^2 / 8: fine steps here;
     # what coarse ones cost is the benchmark's business.
     step = min(volume.voxel_size) / 16
@@ -78,7 +82,10 @@ def test_projections_match_the_cpu_reference(addon, gpu_info, mode):
     reference = raymarch_reference.project_values(volume, cam, mode, max_step=step / 4)
     seen = ~np.isnan(reference)
     assert seen.sum() > 100
-    np.testing.assert_allclose(image[..., 0][seen], np.clip(reference[seen], 0, 1), atol=PREVIEW_VS_REFERENCE_MAX)
+    expected = np.clip((reference[seen] - lo) / (top - lo), 0, 1)
+    if top < 1.0 and mode != "average":
+        assert np.mean(expected == (1.0 if mode == "mip" else 0.0)) > 0.1  # the TF saturates on many rays
+    np.testing.assert_allclose(image[..., 0][seen], expected, atol=PREVIEW_VS_REFERENCE_MAX / (top - lo))
 
 
 def _sphere(radius=0.6):
