@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...core import defaults
+from ...core.errors import MemoryLimit
 from ...core.label_maps import label_ids, label_masks
 from ...core.names import text_name
-from ...core.errors import MemoryLimit
 from ...core.progress import run_steps, run_with_progress
 from ...core.readers import read_grid, refuse_unused_options
 from ...core.sparse_volume import SparseVolume
