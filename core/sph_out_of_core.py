@@ -164,9 +164,9 @@ def choose_tiling(
     chunk = (budget - working(tile)) // max(1, particle_bytes)
     if working(smallest) + MIN_CHUNK * particle_bytes > budget:
         raise MemoryLimit(
-            f"a budget of {budget / 2**20:.0f} MiB holds no tile of {smallest}^3 voxels with a {pad}-voxel apron "
-            f"({working(smallest) / 2**20:.0f} MiB) and {MIN_CHUNK:,} particles "
-            f"({MIN_CHUNK * particle_bytes / 2**20:.0f} MiB): give a larger --memory-budget",
+            f"a budget of {budget / 2**20:.1f} MiB holds no tile of {smallest}^3 voxels with a {pad}-voxel apron "
+            f"({working(smallest) / 2**20:.1f} MiB) and {MIN_CHUNK:,} particles "
+            f"({MIN_CHUNK * particle_bytes / 2**20:.1f} MiB): give a larger --memory-budget",
             element="memory budget",
         )
     return Tiling(grid, int(tile), int(pad)), int(max(MIN_CHUNK, chunk))

@@ -3,11 +3,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import bpy
 
 from ..addon.bridge.fields_on_demand import AddFieldOperator, field_menu
 from ..addon.bridge.grid_target import GridTargetProperties
 from ..addon.bridge.import_particles import SOURCE_KEY, finish_particle_import, resample_field
+from ..addon.bridge.particles_out_of_core import link_out_of_core, out_of_core_import_steps
 from ..addon.bridge.resample_passes import sph_pass
 from ..addon.ui.import_dialog import ImportDialog
 from ..addon.ui.stepped_operator import SteppedOperator
@@ -88,6 +91,13 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
     point_cloud: bpy.props.BoolProperty(
         name="Particles as Points", description="Also make a point object of the particles, for context"
     )
+    memory_budget: bpy.props.FloatProperty(
+        name="Memory Budget (GiB)",
+        description="0: in memory. Else an HDF5 snapshot larger than memory is read out of core within this budget: "
+        "in slices, binned to tiles, deposited a tile at a time into a sparse VDB (smoothing lengths from the file)",
+        min=0.0,
+        default=0.0,
+    )
 
     def _start(self):
         self._source = ParticleSource(
@@ -96,6 +106,12 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
         self._settings = quality_settings(self.quality, kernel=self.kernel, normalize=self.normalize)
         fields = tuple(f.strip() for f in self.fields.split(",") if f.strip()) or (DENSITY_FIELD,)
         vectors = tuple(v.strip() for v in self.vectors.split(",") if v.strip())
+        if self.memory_budget > 0:
+            self._steps = out_of_core_import_steps(
+                self._source, int(self.memory_budget * 2**30), self.vdb_output(), backend=self.backend, fields=fields,
+                vectors=vectors, settings=self._settings, **self.grid_options(),
+            )  # fmt: skip
+            return
         self._steps = particle_steps(
             self._source,
             sph_pass(self.backend),
@@ -106,6 +122,9 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
         )
 
     def _finish(self, context, result):
+        if self.memory_budget > 0:
+            self._finish_out_of_core(context, *result)
+            return
         result = finish_particle_import(
             result,
             path=self.filepath,
@@ -127,6 +146,21 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
             {"INFO"},
             f"Resampled {r['particles']} particles to {result.grid.shape} "
             f"(mass on grid / total - 1 = {r['mass_error']:.2g}; {r['particles_outside']} outside)",
+        )
+
+    def _finish_out_of_core(self, context, result, vdb_path):
+        name = Path(self.filepath).name.split(".")[0]
+        obj = link_out_of_core(result, vdb_path, context.collection, name, self.filepath, self.log_scale)
+        for other in context.selected_objects:
+            other.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        self.make_render_ready(context)
+        r = result.report.as_dict()
+        self.report(
+            {"INFO"},
+            f"Resampled {r['particles']} particles out of core to {result.grid.shape} in tiles of "
+            f"{result.tiling.tile}^3 (mass on grid / total - 1 = {r['mass_error']:.2g})",
         )
 
 

@@ -108,6 +108,20 @@ def resample_out_of_core(
     workers / scheduler : deposit the tiles on a local Dask cluster of ``workers`` processes
     or on the cluster of ``scheduler`` (its workers must read this machine's scratch folder);
     each worker holds a tile within the budget, as this process does."""
+    with _tile_runner(backend, workers, scheduler) as run_tiles:
+        steps = out_of_core_import_steps(
+            source, budget, vdb_path, backend=backend, fields=fields, vectors=vectors, settings=settings,
+            resolution=resolution, voxel_size=voxel_size, bounds=bounds, run_tiles=run_tiles,
+        )  # fmt: skip
+        return run_with_progress(steps, "resample-sph", show=show_progress, by_stage=True)
+
+
+def out_of_core_import_steps(source: ParticleSource, budget: int, vdb_path=None, *, backend=defaults.BACKEND,
+                             run_tiles=None, **options):  # fmt: skip
+    """``resample_out_of_core`` as steps (stage, done, total), for the import operator's timer
+    (Esc closes it: the file and the scratch files are closed and removed); returns (the
+    result, the VDB written). ``options``: ``out_of_core_steps``' fields, vectors, settings,
+    resolution, voxel_size, bounds."""
     path = Path(source.path)
     if particle_format_for(path, source.format_name).name != "hdf5":
         raise VolVizError(
@@ -116,19 +130,26 @@ def resample_out_of_core(
             element="memory budget",
         )
     vdb_path = vdb_output_path(path, vdb_path)
+    fields, vectors = options.get("fields", ("density",)), options.get("vectors", ())
     with HDF5Rows(path, columns=source.columns, part_type=source.part_type, fields=fields, vectors=vectors) as rows:
-        with _tile_runner(backend, workers, scheduler) as run_tiles:
-            steps = out_of_core_steps(
-                rows, sph_pass(backend), TiledVDB, fields=fields, vectors=vectors, settings=settings, budget=budget,
-                resolution=resolution, voxel_size=voxel_size, bounds=bounds, run_tiles=run_tiles,
-            )  # fmt: skip
-            result = run_with_progress(steps, "resample-sph", show=show_progress, by_stage=True)
+        result = yield from out_of_core_steps(
+            rows, sph_pass(backend), TiledVDB, budget=budget, run_tiles=run_tiles, **options
+        )
         probe = rows.read(0, 1)
     units = {name: probe.units.get(name, "") for name in result.fields}
     units.update({name: probe.units.get(key, "") for name, key in result.vectors.items()})
     units.update({f"{name}_magnitude": units[name] for name in result.vectors})
     result.sink.write(vdb_path, result.grid.index_to_world, units, probe.length_unit, probe.metres_per_unit)
     return result, vdb_path
+
+
+def link_out_of_core(result: OutOfCoreResult, vdb_path, collection, name: str, source_path, log_scale: bool = False):
+    """A Volume object showing the first field of an out-of-core VDB (read as the preview
+    draws it: a cloud too big for its dense box as its bricks), the default TF."""
+    from .import_grid import object_with_default_tf, read_volumes
+
+    shown = next(v for v in read_volumes(vdb_path, sparse=True) if v.field_name == result.fields[0])
+    return object_with_default_tf(collection, vdb_path, shown, name, source=source_path, log_scale=log_scale)
 
 
 @contextmanager

@@ -195,8 +195,7 @@ def run(args) -> dict:
 
 def _run_out_of_core(args, source, settings, fields, vectors) -> dict:
     """``--memory-budget``: the out-of-core deposit into a sparse VDB, linked into --blend's scene."""
-    from ...addon.bridge.import_grid import object_with_default_tf, read_volumes
-    from ...addon.bridge.particles_out_of_core import resample_out_of_core
+    from ...addon.bridge.particles_out_of_core import link_out_of_core, resample_out_of_core
     from ...api.resample import grid_size
     from ...core.sph_grid import parse_bounds
     from ...core.sph_out_of_core import parse_budget
@@ -220,16 +219,8 @@ def _run_out_of_core(args, source, settings, fields, vectors) -> dict:
     outputs = {"vdb": str(vdb_path)}
     scene = blend_scene(args)
     if scene is not None:
-        # The VDB as the preview draws it (a cloud too big for its dense box as its bricks).
-        shown = next(v for v in read_volumes(vdb_path, sparse=True) if v.field_name == result.fields[0])
-        obj = object_with_default_tf(
-            scene.collection,
-            vdb_path,
-            shown,
-            args.input.name.split(".")[0],
-            source=args.input,
-            log_scale=args.log_scale,
-        )
+        name = args.input.name.split(".")[0]
+        obj = link_out_of_core(result, vdb_path, scene.collection, name, args.input, args.log_scale)
         save_scene(scene, args)
         outputs.update(blend=str(args.blend), objects=[obj.name])
     report = result.report.as_dict()

@@ -174,3 +174,41 @@ def test_the_field_menu_lists_the_files_fields_and_switches_or_resamples(addon, 
     assert json.loads(obj["volviz_particles"])["fields"] == ["density", "temperature"]
     assert bpy.ops.volviz.resample_particle_field(field_name="density") == {"FINISHED"}  # already there: shown
     assert obj.volviz.field_name == "density"
+
+
+def test_the_operator_resamples_a_snapshot_out_of_core_as_in_memory(addon, scene, tmp_path, monkeypatch):
+    # File > Import with a Memory Budget: the same object and field as the in-memory import
+    # (within the GPU pass's tolerance), from a VDB deposited in tiles.
+    import bpy
+    from snapshot_files import write_clustered_snapshot
+
+    path = write_clustered_snapshot(tmp_path / "snap.hdf5", n=6000)
+    common = {"filepath": str(path), "resolution": 48, "fields": "density"}
+    assert bpy.ops.volviz.import_particles(**common, output=str(tmp_path / "memory.vdb")) == {"FINISHED"}
+    budget = 4 / 1024  # GiB: tiles of 32^3 of the 48^3 grid
+    tiles = []
+    bridge = addon.addon.bridge.particles_out_of_core
+    real_sink = bridge.TiledVDB.__call__
+    monkeypatch.setattr(
+        bridge.TiledVDB, "__call__", lambda self, first, grids: tiles.append(first) or real_sink(self, first, grids)
+    )
+    monkeypatch.setattr(addon.operators.import_particles, "particle_steps", None)  # not the in-memory path
+    done = bpy.ops.volviz.import_particles(**common, output=str(tmp_path / "ooc.vdb"), memory_budget=budget)
+    assert done == {"FINISHED"}
+    (obj,) = [o for o in bpy.data.objects if o.type == "VOLUME" and o.data.filepath.endswith("ooc.vdb")]
+    assert obj.volviz.field_name == "density" and obj.name.startswith("snap")
+    assert len(tiles) > 1
+    read_vdb = addon.addon.bridge.vdb_read.read_vdb
+    (ours,), (theirs,) = read_vdb(tmp_path / "ooc.vdb", "density"), read_vdb(tmp_path / "memory.vdb", "density")
+    assert ours.data.shape == theirs.data.shape
+    assert np.abs(ours.data - theirs.data).max() <= SPH_GPU_VS_CPU_REL * theirs.data.max()
+
+
+def test_a_table_out_of_core_is_refused_and_the_scene_stays_as_it_was(addon, scene, tmp_path):
+    import bpy
+
+    path = _write_csv(tmp_path / "blob.csv")
+    before = _counts()
+    with pytest.raises(RuntimeError, match="HDF5"):
+        bpy.ops.volviz.import_particles(filepath=str(path), resolution=24, memory_budget=1.0)
+    assert _counts() == before

@@ -74,3 +74,25 @@ def test_an_import_cancelled_halfway_makes_and_writes_nothing(addon, scene, tmp_
     assert _run_operator(kind, path) == {"FINISHED"}
     counts, files = _state(addon, path.parent, output)
     assert counts["objects"] > before[0]["objects"] and len(files) > len(before[1])
+
+
+def test_an_out_of_core_import_cancelled_halfway_leaves_no_file(addon, scene, tmp_path):
+    # Esc at the last step of --memory-budget's import (tiles deposited, the VDB not yet
+    # written): no VDB, no scratch file left, nothing made.
+    from snapshot_files import write_clustered_snapshot
+
+    (tmp_path / "source").mkdir()
+    path = write_clustered_snapshot(tmp_path / "source" / "snap.hdf5", n=4000)
+    ooc = addon.addon.bridge.particles_out_of_core
+    source = addon.core.particle_pipeline.ParticleSource(str(path))
+    scratch = addon.core.playback_cache.volviz_cache_folder("out_of_core")
+    scratch.mkdir(parents=True, exist_ok=True)
+    budget = 4 * 2**20  # several tiles: the particles go through scratch files
+    count = sum(1 for _ in ooc.out_of_core_import_steps(source, budget, tmp_path / "counting.vdb", resolution=40))
+    output = addon.addon.ui.output_paths.output_folder()
+    before = _state(addon, path.parent, output, scratch)
+    steps = ooc.out_of_core_import_steps(source, budget, output / "snap.vdb", resolution=40)
+    stages = {next(steps)[0] for _ in range(count)}
+    assert {"scan", "bin", "deposit"} <= stages
+    steps.close()
+    assert _state(addon, path.parent, output, scratch) == before
