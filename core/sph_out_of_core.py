@@ -123,6 +123,8 @@ class Scan:
     max_h: float
     total_mass: float
     columns: tuple  # ((name, width), ...) of the scratch rows
+    cell_lo: np.ndarray | None = None  # (cells, 3): the supports' box of each SWIFT cell's particles
+    cell_hi: np.ndarray | None = None
 
 
 @dataclass
@@ -205,6 +207,10 @@ def scan_rows(rows, chunk: int):
     """Steps ("scan", done, count) over the file; returns its Scan."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     max_h, total_mass, columns = 0.0, 0.0, None
+    cells = getattr(rows, "cells", None)
+    cell_lo = cell_hi = None
+    if cells is not None:
+        cell_lo, cell_hi = np.full((len(cells), 3), np.inf), np.full((len(cells), 3), -np.inf)
     for start in range(0, rows.count, chunk):
         stop = min(rows.count, start + chunk)
         particles = rows.read(start, stop)
@@ -221,8 +227,20 @@ def scan_rows(rows, chunk: int):
         hi = np.maximum(hi, (particles.positions + reach).max(axis=0))
         max_h = max(max_h, float(particles.smoothing_lengths.max()))
         total_mass += float(particles.masses.sum())
+        if cells is not None:
+            _cell_bounds(cells, start, particles.positions - reach, particles.positions + reach, cell_lo, cell_hi)
         yield "scan", stop, rows.count
-    return Scan(rows.count, lo, hi, max_h, total_mass, columns)
+    return Scan(rows.count, lo, hi, max_h, total_mass, columns, cell_lo, cell_hi)
+
+
+def _cell_bounds(cells: np.ndarray, start: int, low: np.ndarray, high: np.ndarray, cell_lo, cell_hi) -> None:
+    """Widen each cell's supports' box by the rows [start, start + len(low)) it holds."""
+    stop = start + len(low)
+    first = int(np.searchsorted(cells[:, 1], start, side="right"))
+    last = int(np.searchsorted(cells[:, 0], stop, side="left"))
+    runs = np.clip(cells[first:last, 0], start, stop) - start  # where each cell's rows begin in the chunk
+    np.minimum(cell_lo[first:last], np.minimum.reduceat(low, runs, axis=0), out=cell_lo[first:last])
+    np.maximum(cell_hi[first:last], np.maximum.reduceat(high, runs, axis=0), out=cell_hi[first:last])
 
 
 def _tile_ranges(centre: np.ndarray, reach: np.ndarray, tiling: Tiling):
@@ -287,6 +305,15 @@ def _file_rows(rows, columns):
 
     def read(start: int, count: int) -> np.ndarray:
         return _rows_of(rows.read(start, start + count), columns)
+
+    return read
+
+
+def _range_rows(rows, ranges, columns):
+    """(start, count) -> float64 rows of the concatenated row ``ranges`` of the file."""
+
+    def read(start: int, count: int) -> np.ndarray:
+        return _rows_of(rows.read_ranges(ranges, start, start + count), columns)
 
     return read
 
@@ -372,11 +399,19 @@ def out_of_core_steps(
     # deposited straight from the file, a chunk at a time, with no scratch files to write and
     # read back. Spread over workers, the tiles always go through scratch files.
     direct = int(np.prod(tiling.counts)) == 1 and run_tiles is None
+    # A SWIFT snapshot's cells (its particles sorted by cell): each tile reads the cells whose
+    # particles' supports reach it, straight from the file, no scratch files either.
+    by_cells = not direct and run_tiles is None and scan.cell_lo is not None
+    ranges = {}
     try:
         t = time.perf_counter()
         if direct:
             written = {0: scan.count}
             run_tiles = partial(local_tiles, read_table=_file_rows(rows, scan.columns))
+        elif by_cells:
+            ranges = _cell_tiles(rows.cells, scan, tiling)
+            written = {tile: sum(b - a for a, b in spans) for tile, spans in ranges.items()}
+            run_tiles = partial(local_tiles, rows=rows)
         else:
             written = yield from bin_rows(rows, scan, tiling, scan_chunk, folder)
         run_tiles = run_tiles or local_tiles
@@ -396,13 +431,20 @@ def out_of_core_steps(
             )
         chunk = max(MIN_CHUNK, min(chunk, (working - tile_bytes) // particle_bytes))
         t = time.perf_counter()
-        jobs = _tile_jobs(probe, scan, tiling, written, None if direct else folder, chunk, requested, settings)
+        jobs = _tile_jobs(probe, scan, tiling, written, None if direct or by_cells else folder, chunk, requested,
+                          settings, ranges)  # fmt: skip
         report = yield from _deposit_tiles(rows, scan, tiling, jobs, run_tiles, resample, sink, requested)
         timings["deposit"] = time.perf_counter() - t
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     spilled = sum(written.values())
-    if direct:
+    if by_cells:
+        notes.append(
+            f"out of core: {len(written)} of {int(np.prod(tiling.counts))} tiles of {tiling.tile}^3 voxels (apron "
+            f"{tiling.pad}) read from the snapshot's {len(rows.cells):,} cells, {spilled:,} rows for "
+            f"{scan.count:,} particles ({spilled / max(1, scan.count):.3f} per particle); no scratch files"
+        )
+    elif direct:
         notes.append(f"out of core: one tile of {tiling.tile}^3 voxels, deposited from the file in chunks of "
                      f"{chunk:,} particles")  # fmt: skip
     else:
@@ -411,6 +453,8 @@ def out_of_core_steps(
             f"{tiling.pad}) hold particles; {spilled:,} rows binned for {scan.count:,} particles "
             f"({spilled / max(1, scan.count):.3f} per particle); chunks of {chunk:,} particles"
         )
+    if getattr(rows, "cell_note", ""):
+        notes.append(rows.cell_note)
     report.notes = notes + report.notes
     planned = result_bytes + tile_bytes + chunk * particle_bytes
     return OutOfCoreResult(grid, tuple(fields), vectors, report, tiling, notes, timings, planned, sink)
@@ -450,6 +494,7 @@ class TileJob:
     settings: DepositSettings
     floor: float  # the whole grid's mass floor
     chunk: int
+    ranges: tuple = ()  # the file's row ranges it reads (SWIFT cells), where not a scratch file
 
 
 @dataclass
@@ -478,12 +523,17 @@ def tile_steps(job: TileJob, resample, read_table=None):
     return TileOutput(job.first, grids, tile_sum.point_masses, tile_sum.per_level)
 
 
-def local_tiles(jobs, resample, read_table=None):
+def local_tiles(jobs, resample, read_table=None, rows=None):
     """The tiles deposited here, one after another: yields rows done (over all jobs) and each
-    TileOutput as it is made (the protocol of ``out_of_core_steps``' ``run_tiles``)."""
+    TileOutput as it is made (the protocol of ``out_of_core_steps``' ``run_tiles``). A job's
+    rows come from ``read_table``, else from its row ranges of ``rows`` (the open file), else
+    from its scratch file."""
     done = 0
     for job in jobs:
-        steps = tile_steps(job, resample, read_table)
+        table = read_table
+        if table is None and job.ranges:
+            table = _range_rows(rows, job.ranges, job.columns)
+        steps = tile_steps(job, resample, table)
         while True:
             try:
                 step = next(steps)
@@ -499,7 +549,28 @@ def _tile_plan(table, *, columns, like, grid, fields, settings):
     return replace(plan_deposit(_particles_of(table, columns, like), grid, fields, settings), raw=True)
 
 
-def _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings) -> list:
+def _cell_tiles(cells: np.ndarray, scan: Scan, tiling: Tiling) -> dict:
+    """{tile: its row ranges}: the cells whose particles' supports (from the scan) reach the
+    tile's padded box (a voxel generous), adjacent cells' runs merged."""
+    grid = tiling.grid
+    origin, spacing = np.asarray(grid.origin), np.asarray(grid.spacing)
+    out = {}
+    for tile in range(int(np.prod(tiling.counts))):
+        lo, hi = tiling.padded(np.unravel_index(tile, tiling.counts))
+        box_lo = origin + (lo - 1.5) * spacing
+        box_hi = origin + (hi + 0.5) * spacing
+        reach = np.all((scan.cell_hi > box_lo) & (scan.cell_lo < box_hi), axis=1)
+        chosen = cells[reach]
+        if not len(chosen):
+            continue
+        breaks = np.flatnonzero(chosen[1:, 0] != chosen[:-1, 1]) + 1
+        starts = chosen[np.r_[0, breaks], 0]
+        stops = chosen[np.r_[breaks - 1, len(chosen) - 1], 1]
+        out[tile] = tuple((int(a), int(b)) for a, b in zip(starts, stops, strict=True))
+    return out
+
+
+def _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings, ranges=None) -> list:
     floor = mass_floor(settings, scan.total_mass, tiling.grid)
     jobs = []
     for tile in sorted(written):
@@ -510,7 +581,7 @@ def _tile_jobs(probe, scan, tiling, written, folder, chunk, requested, settings)
         path = None if folder is None else str(folder / f"{tile}.rows")
         first = tuple(int(v) for v in own_lo)
         job = TileJob(path, written[tile], scan.columns, probe, tiling.sub_grid(lo, hi), cut, first,
-                      tuple(requested), settings, floor, chunk)  # fmt: skip
+                      tuple(requested), settings, floor, chunk, (ranges or {}).get(tile, ()))  # fmt: skip
         jobs.append(job)
     return jobs
 

@@ -104,6 +104,7 @@ class HDF5Rows:
         length = _length_unit(handle, path)
         self.length_unit, self.metres_per_unit = ("", 1.0) if length is None else length[:2]
         self.group = name
+        self.cells, self.cell_note = _cell_ranges(handle, name, self.count)
 
     @property
     def row_bytes(self) -> int:
@@ -123,6 +124,26 @@ class HDF5Rows:
         except VolVizError as err:
             raise VolVizError(f"{err.reason} (in rows {start}..{stop - 1} of {self.group})", path=self.path,
                               element=err.element) from None  # fmt: skip
+
+    def read_ranges(self, ranges, start: int, stop: int):
+        """``Particles`` of rows [start, stop) of the concatenation of row ``ranges``."""
+        pieces, at = [], 0
+        for a, b in ranges:
+            lo, hi = max(a, a + start - at), min(b, a + stop - at)
+            if lo < hi:
+                pieces.append((lo, hi))
+            at += b - a
+            if at >= stop:
+                break
+        if len(pieces) == 1:
+            return self.read(*pieces[0])
+        arrays = {k: np.concatenate([d[a:b] for a, b in pieces]) for k, d in self.datasets.items()}
+        if self.table_mass is not None:
+            arrays["Masses"] = np.full(stop - start, self.table_mass)
+        return particles_from_arrays(
+            arrays, path=self.path, mapping=self.mapping, units=self.units, length_unit=self.length_unit,
+            metres_per_unit=self.metres_per_unit,
+        )  # fmt: skip
 
     def close(self) -> None:
         self._file.close()
@@ -146,3 +167,32 @@ def _datasets_of(probe, field: str, datasets: dict) -> set:
             if key.lower() in (f"{base}_{suffix}", f"v{suffix}", f"vel{suffix}", f"vel_{suffix}"):
                 found.add(key)
     return found
+
+
+def _cell_ranges(handle, group: str, count: int):
+    """(the (start, stop) row range of each of SWIFT's top-level cells, in file order, or None;
+    a note where the file has cell metadata VolViz does not use). SWIFT writes ``Cells/Counts``
+    and ``Cells/Offsets`` per particle type: its particles sorted by cell, each cell's a
+    contiguous run. Used only where the runs tile the group's rows exactly; which cells a tile
+    needs is decided from the particles read, not from the cells' stated centres."""
+    kind = group.strip("/")
+    cells = handle.get("Cells")
+    if not isinstance(cells, h5py.Group) or not kind.startswith("PartType"):
+        return None, ""
+    counts, offsets = cells.get(f"Counts/{kind}"), cells.get(f"Offsets/{kind}")
+    if not isinstance(counts, h5py.Dataset) or not isinstance(offsets, h5py.Dataset):
+        return None, ""
+    counts, offsets = np.asarray(counts[()], dtype=np.int64).ravel(), np.asarray(offsets[()], dtype=np.int64).ravel()
+    order = np.argsort(offsets, kind="stable")
+    counts, offsets = counts[order], offsets[order]
+    keep = counts > 0
+    counts, offsets = counts[keep], offsets[keep]
+    if (
+        len(counts) != len(offsets)
+        or not len(counts)
+        or offsets[0] != 0
+        or np.any(offsets[1:] != offsets[:-1] + counts[:-1])
+        or offsets[-1] + counts[-1] != count
+    ):
+        return None, f"Cells/Offsets/{kind} and Counts/{kind} do not tile the {count} rows: cells not used"
+    return np.stack([offsets, offsets + counts], axis=1), ""

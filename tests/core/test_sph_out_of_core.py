@@ -11,7 +11,7 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
-from snapshot_files import write_clustered_snapshot
+from snapshot_files import sort_into_cells, write_clustered_snapshot
 
 from volviz.core.errors import MemoryLimit, VolVizError
 from volviz.core.particle_pipeline import ParticleSource, cpu_resample, particle_steps
@@ -188,3 +188,34 @@ def test_a_grid_of_one_tile_is_deposited_straight_from_the_file(tmp_path):
     (note,) = [note for note in ooc.report.notes if "one tile" in note]
     assert int(note.rsplit("chunks of ", 1)[1].split()[0].replace(",", "")) < 30000, note
     assert_same_field(ooc.sink.grids["density"], memory.volumes[0].data, "density")
+
+
+def test_a_swift_snapshots_cells_give_each_tile_its_particles(tmp_path):
+    # Particles sorted by SWIFT's top-level cells (Cells/Counts, Cells/Offsets): each tile
+    # reads the cells whose particles' supports reach it, with no scratch file, and the field
+    # is the in-memory one. Cell metadata that does not tile the rows is left unused (binned).
+    path = sort_into_cells(write_clustered_snapshot(tmp_path / "snap.hdf5", n=8000, halo_h=(0.1, 0.3)), cells=6)
+    settings = DepositSettings()
+    memory = in_memory(path, settings, ("density",), (), 64)
+    scratch = tmp_path / "scratch"
+    with HDF5Rows(path) as rows:
+        assert rows.cells is not None and len(rows.cells) > 50
+        steps = out_of_core_steps(rows, cpu_resample, sink_for, budget=6 * 2**20, grid=memory.grid, scratch=scratch)
+        while True:
+            try:
+                next(steps)
+            except StopIteration as finished:
+                ooc = finished.value
+                break
+            assert not any(scratch.rglob("*.rows"))
+    assert ooc.tiling.counts != (1, 1, 1)
+    (note,) = [note for note in ooc.report.notes if "cells" in note]
+    per_particle = float(note.split("(")[2].split()[0])
+    assert per_particle < 4.0, note  # each tile reads the cells near it (the whole file: 8)
+    assert_same_field(ooc.sink.grids["density"], memory.volumes[0].data, "density")
+    with h5py.File(path, "r+") as f:
+        f["Cells/Offsets/PartType0"][3] += 1  # no longer the runs of the rows
+    with HDF5Rows(path) as rows:
+        assert rows.cells is None and "not used" in rows.cell_note
+        ooc, sink = out_of_core(path, settings, ("density",), (), memory.grid, 6 * 2**20)
+    assert_same_field(sink.grids["density"], memory.volumes[0].data, "density")
