@@ -135,12 +135,7 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
             point_cloud=self.point_cloud,
             log_scale=self.log_scale,
         )
-        for other in context.selected_objects:
-            other.select_set(False)
-        obj = bpy.data.objects[result.object_names[0]]
-        obj.select_set(True)
-        context.view_layer.objects.active = obj
-        self.make_render_ready(context)
+        self._show(context, bpy.data.objects[result.object_names[0]])
         r = result.report.as_dict()
         self.report(
             {"INFO"},
@@ -148,14 +143,17 @@ class VOLVIZ_OT_import_particles(SteppedOperator, GridTargetProperties, ImportDi
             f"(mass on grid / total - 1 = {r['mass_error']:.2g}; {r['particles_outside']} outside)",
         )
 
-    def _finish_out_of_core(self, context, result, vdb_path):
-        name = Path(self.filepath).name.split(".")[0]
-        obj = link_out_of_core(result, vdb_path, context.collection, name, self.filepath, self.log_scale)
+    def _show(self, context, obj) -> None:
+        """The new volume selected and active alone, the scene made render-ready."""
         for other in context.selected_objects:
             other.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
         self.make_render_ready(context)
+
+    def _finish_out_of_core(self, context, result, vdb_path):
+        name = Path(self.filepath).name.split(".")[0]
+        self._show(context, link_out_of_core(result, vdb_path, context.collection, name, self.filepath, self.log_scale))
         r = result.report.as_dict()
         self.report(
             {"INFO"},
