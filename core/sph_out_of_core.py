@@ -149,11 +149,12 @@ def coarsest_pad(max_h: float, grid: ResampleGrid, settings: DepositSettings) ->
 
 
 def choose_tiling(
-    grid: ResampleGrid, pad: int, quantities: int, particle_bytes: int, budget: int
+    grid: ResampleGrid, pad: int, quantities: int, particle_bytes: int, budget: int, widest: int | None = None
 ) -> tuple[Tiling, int]:
     """(tiling, particles a chunk): the largest tile (a multiple of ``pad`` and of MIN_TILE's
-    power of two) whose working set takes at most half the budget, the rest for a chunk of
-    particles. Refused where even the smallest tile and MIN_CHUNK particles do not fit."""
+    power of two) whose working set takes at most half the budget and whose padded side is at
+    most ``widest`` voxels (the GPU's largest 3D texture), the rest for a chunk of particles.
+    Refused where even the smallest tile and MIN_CHUNK particles do not fit."""
     step = max(pad, 8)
     largest = -(-max(int(n) for n in grid.shape) // step) * step
     smallest = max(step, -(-MIN_TILE // step) * step)
@@ -161,7 +162,16 @@ def choose_tiling(
     def working(t):
         return Tiling(grid, t, pad).working_bytes(quantities)
 
-    fitting = [t for t in range(smallest, max(smallest, largest) + 1, step) if working(t) <= budget // 2]
+    def narrow(t):
+        return widest is None or min(max(int(n) for n in grid.shape), t + 2 * pad) <= widest
+
+    if not narrow(smallest):
+        raise VolVizError(
+            f"no tile of {smallest}^3 voxels and its {pad}-voxel apron fits the GPU's largest 3D texture ({widest} "
+            "a side): resample at a coarser resolution, or on the CPU (--backend cpu)",
+            element="grid",
+        )
+    fitting = [t for t in range(smallest, max(smallest, largest) + 1, step) if working(t) <= budget // 2 and narrow(t)]
     tile = fitting[-1] if fitting else smallest
     chunk = (budget - working(tile)) // max(1, particle_bytes)
     if working(smallest) + MIN_CHUNK * particle_bytes > budget:
@@ -351,6 +361,7 @@ def out_of_core_steps(
     grid: ResampleGrid | None = None,
     scratch: Path | None = None,
     run_tiles=None,
+    widest: int | None = None,
 ):
     """Yields (stage, done, total); returns an OutOfCoreResult (the grids went to ``sink``).
 
@@ -364,6 +375,7 @@ def out_of_core_steps(
     run_tiles : (jobs, resample) -> a generator of rows done and TileOutputs: where the tiles
         are deposited (default ``local_tiles``, here one after another; a Dask cluster's)
     scratch : the folder for the tiles' scratch files (they must be readable where the tiles run)
+    widest : the most voxels a padded tile may span (the GPU pass's largest 3D texture), or None
     """
     settings = settings or DepositSettings()
     timings, notes = {}, []
@@ -389,9 +401,9 @@ def out_of_core_steps(
     pad = coarsest_pad(scan.max_h, grid, settings)
     whole = int(np.prod(grid.shape)) * outputs * RESULT_BYTES
     try:
-        tiling, chunk = choose_tiling(grid, pad, len(names), particle_bytes, budget - whole)
+        tiling, chunk = choose_tiling(grid, pad, len(names), particle_bytes, budget - whole, widest)
     except MemoryLimit:
-        tiling, chunk = choose_tiling(grid, pad, len(names), particle_bytes, budget)
+        tiling, chunk = choose_tiling(grid, pad, len(names), particle_bytes, budget, widest)
     scratch = Path(scratch) if scratch is not None else volviz_cache_folder("out_of_core")
     scratch.mkdir(parents=True, exist_ok=True)
     folder = Path(tempfile.mkdtemp(prefix=f"sph-{os.getpid()}-", dir=scratch))

@@ -133,7 +133,7 @@ def out_of_core_import_steps(source: ParticleSource, budget: int, vdb_path=None,
     fields, vectors = options.get("fields", ("density",)), options.get("vectors", ())
     with HDF5Rows(path, columns=source.columns, part_type=source.part_type, fields=fields, vectors=vectors) as rows:
         result = yield from out_of_core_steps(
-            rows, sph_pass(backend), TiledVDB, budget=budget, run_tiles=run_tiles, **options
+            rows, sph_pass(backend), TiledVDB, budget=budget, run_tiles=run_tiles, widest=_widest(backend), **options
         )
         probe = rows.read(0, 1)
     units = {name: probe.units.get(name, "") for name in result.fields}
@@ -141,6 +141,17 @@ def out_of_core_import_steps(source: ParticleSource, budget: int, vdb_path=None,
     units.update({f"{name}_magnitude": units[name] for name in result.vectors})
     result.sink.write(vdb_path, result.grid.index_to_world, units, probe.length_unit, probe.metres_per_unit)
     return result, vdb_path
+
+
+def _widest(backend: str) -> int | None:
+    """The GPU's largest 3D texture side, which a padded tile must fit (None on the CPU)."""
+    if backend != "gpu":
+        return None
+    from ...gpu_shaders.gpu_context import init_gpu
+    from ...gpu_shaders.volume_fit import texture_limit
+
+    init_gpu()
+    return texture_limit()
 
 
 def link_out_of_core(result: OutOfCoreResult, vdb_path, collection, name: str, source_path, log_scale: bool = False):

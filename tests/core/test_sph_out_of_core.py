@@ -219,3 +219,17 @@ def test_a_swift_snapshots_cells_give_each_tile_its_particles(tmp_path):
         assert rows.cells is None and "not used" in rows.cell_note
         ooc, sink = out_of_core(path, settings, ("density",), (), memory.grid, 6 * 2**20)
     assert_same_field(sink.grids["density"], memory.volumes[0].data, "density")
+
+
+def test_a_padded_tile_never_passes_the_gpus_widest_texture(tmp_path):
+    # A grid wider than the GPU's largest 3D texture is cut into tiles that fit it (padded),
+    # whatever the budget allows; a texture narrower than the smallest tile is refused by name.
+    path = write_clustered_snapshot(tmp_path / "snap.hdf5", n=3000)
+    memory = in_memory(path, DepositSettings(), ("density",), (), 48)
+    with HDF5Rows(path) as rows:
+        ooc = run_steps(out_of_core_steps(rows, cpu_resample, sink_for, budget=2**30, grid=memory.grid, widest=40))
+    padded = max(int(b - a) for a, b in zip(*ooc.tiling.padded((0, 0, 0)), strict=True))
+    assert ooc.tiling.counts != (1, 1, 1) and padded <= 40
+    assert_same_field(ooc.sink.grids["density"], memory.volumes[0].data, "density")
+    with HDF5Rows(path) as rows, pytest.raises(VolVizError, match="largest 3D texture"):
+        run_steps(out_of_core_steps(rows, cpu_resample, sink_for, budget=2**30, grid=memory.grid, widest=16))
