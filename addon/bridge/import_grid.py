@@ -106,22 +106,13 @@ def read_volumes(
         return read_vdb_placed(
             path, field_name, voxel_size=voxel_size, origin=origin, scale=scale, sparse=sparse, progress=progress
         )
+    options = {"format_name": format_name, "voxel_size": voxel_size, "origin": origin, "field_name": field_name,
+               "nonfinite": nonfinite, "scale": scale, **format_options}  # fmt: skip
     try:
-        volumes = read_grid(
-            path,
-            format_name=format_name,
-            voxel_size=voxel_size,
-            origin=origin,
-            field_name=field_name,
-            nonfinite=nonfinite,
-            scale=scale,
-            **format_options,
-        )
+        volumes = read_grid(path, **options)
     except MemoryLimit as refusal:
         # Past memory as a dense array: a mappable file is read as its stored bricks.
-        return [read_past_memory(path, refusal, format_name=format_name, voxel_size=voxel_size, origin=origin,
-                                 field_name=field_name, nonfinite=nonfinite, scale=scale, progress=progress,
-                                 **format_options)]  # fmt: skip
+        return [read_past_memory(path, refusal, progress=progress, **options)]
     return [magnified_for_vdb(v) for v in volumes]  # what the VDB (and so Blender) can hold
 
 
